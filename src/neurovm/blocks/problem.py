@@ -1,0 +1,473 @@
+"""Blocks-world problems (paper §3.1, §3.4): validation, JSON files, sampling, symbolic distance.
+
+A *towers* value lists one tower per base ``t0``..``t{k-1}``, each tower bottom to top, e.g.
+``(("b0", "b2", "b4"), (), ("b3",), (), ("b1",), (), ())``. Blocks are ``b0``..``b{n-1}``.
+Only on-top relations matter for a goal (paper §3.1), never which base a tower stands on.
+
+Everything a user can get wrong in a problem file raises :class:`~neurovm.errors.NeurovmError`
+with a one-line message ``SOURCE: what is wrong``; the file format is in
+``design/interfaces.md``.
+"""
+
+from __future__ import annotations
+
+import json
+import numbers
+import os
+import re
+import tempfile
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from neurovm.errors import NeurovmError
+
+Towers = tuple[tuple[str, ...], ...]
+
+DEFAULT_BASES = 7
+DEFAULT_MAX_HEIGHT = 3
+_KEYS = ("bases", "max_height", "start", "goal")
+_BLOCK_NAME = re.compile(r"b(0|[1-9][0-9]*)")  # canonical only: "b01" would alias "b1"
+_SHOW_LIMIT = 40  # characters of an offending value quoted in a message
+
+
+# --------------------------------------------------------------------------- messages
+
+
+def _show(value: Any) -> str:
+    """A short rendering of an offending value for a one-line message."""
+    if isinstance(value, str):
+        text = repr(value)
+    else:
+        try:
+            text = json.dumps(value)
+        except (TypeError, ValueError):
+            text = repr(value)
+    text = " ".join(text.split())  # never let a value break the message over lines
+    return text if len(text) <= _SHOW_LIMIT else text[: _SHOW_LIMIT - 3] + "..."
+
+
+def _block_number(name: str) -> int | None:
+    """The n of a canonical block name ``bn``, else None."""
+    match = _BLOCK_NAME.fullmatch(name)
+    return int(match.group(1)) if match else None
+
+
+def _block_range(n: int) -> str:
+    return "b0" if n == 1 else f"b0..b{n - 1}"
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _checked_size(value: Any, key: str, source: str) -> int:
+    # bool is an int subclass; `"bases": true` is a mistake, not 1.
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise NeurovmError(f"{source}: {key} must be a positive integer, got {_show(value)}")
+    return int(value)
+
+
+def _checked_towers(value: Any, key: str, bases: int, max_height: int, source: str) -> Towers:
+    if not isinstance(value, (list, tuple)):
+        raise NeurovmError(
+            f"{source}: {key} must be a list of towers (lists of block names), got {_show(value)}"
+        )
+    towers = []
+    for k, tower in enumerate(value):
+        if not isinstance(tower, (list, tuple)):
+            raise NeurovmError(
+                f"{source}: {key} tower {k} must be a list of block names, got {_show(tower)}"
+            )
+        for name in tower:
+            if not isinstance(name, str):
+                raise NeurovmError(
+                    f"{source}: {key} tower {k} holds {_show(name)}, expected a block name like 'b0'"
+                )
+        towers.append(tuple(tower))
+    if len(towers) != bases:
+        raise NeurovmError(f"{source}: {key} has {len(towers)} towers, expected bases = {bases}")
+    total = sum(len(tower) for tower in towers)
+    if total > bases * max_height:
+        raise NeurovmError(
+            f"{source}: {key} has {total} blocks, more than bases * max_height = {bases * max_height}"
+        )
+    for k, tower in enumerate(towers):
+        if len(tower) > max_height:
+            raise NeurovmError(
+                f"{source}: {key} tower {k} has {len(tower)} blocks, more than max_height {max_height}"
+            )
+    return tuple(towers)
+
+
+def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
+    """Start holds exactly b0..b{n-1} once each; goal holds the same blocks once each."""
+    n = sum(len(tower) for tower in start)
+    if n == 0:
+        raise NeurovmError(f"{source}: start has no blocks; a problem needs at least one")
+    in_start: set[str] = set()
+    for tower in start:
+        for name in tower:
+            number = _block_number(name)
+            if number is None or number >= n:
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+            if name in in_start:
+                raise NeurovmError(f"{source}: block {name} appears twice in start")
+            in_start.add(name)
+    in_goal: set[str] = set()
+    for tower in goal:
+        for name in tower:
+            if _block_number(name) is None:
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+            if name in in_goal:
+                raise NeurovmError(f"{source}: block {name} appears twice in goal")
+            if name not in in_start:
+                raise NeurovmError(f"{source}: block {name} is in goal but not in start")
+            in_goal.add(name)
+    missing = sorted(in_start - in_goal, key=_block_number)
+    if len(missing) == 1:
+        raise NeurovmError(f"{source}: block {missing[0]} is missing from goal")
+    if missing:
+        raise NeurovmError(f"{source}: blocks {', '.join(missing)} are missing from goal")
+
+
+def _validated(
+    bases: Any, max_height: Any, start: Any, goal: Any, source: str
+) -> tuple[int, int, Towers, Towers]:
+    bases = _checked_size(bases, "bases", source)
+    max_height = _checked_size(max_height, "max_height", source)
+    start = _checked_towers(start, "start", bases, max_height, source)
+    goal = _checked_towers(goal, "goal", bases, max_height, source)
+    _check_blocks(start, goal, source)
+    return bases, max_height, start, goal
+
+
+# --------------------------------------------------------------------------- the problem
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One restacking problem: start and goal towers on ``bases`` bases, ``max_height`` levels.
+
+    Constructing one validates it (a ``Problem`` is always well formed) and turns lists into
+    tuples, so problems hash and compare by value. ``start`` and ``goal`` have placeholder
+    defaults only so the fields can follow ``bases`` and ``max_height`` in the paper's order;
+    leaving them out is an error.
+    """
+
+    bases: int = DEFAULT_BASES
+    max_height: int = DEFAULT_MAX_HEIGHT
+    start: Towers = ()
+    goal: Towers = ()
+
+    def __post_init__(self) -> None:
+        values = _validated(self.bases, self.max_height, self.start, self.goal, "<problem>")
+        for name, value in zip(("bases", "max_height", "start", "goal"), values):
+            object.__setattr__(self, name, value)
+
+    @property
+    def num_blocks(self) -> int:
+        return sum(len(tower) for tower in self.start)
+
+    @property
+    def blocks(self) -> tuple[str, ...]:
+        """``("b0", "b1", ...)`` in number order (so ``b10`` follows ``b9``)."""
+        return tuple(f"b{n}" for n in range(self.num_blocks))
+
+    def to_json(self) -> dict[str, Any]:
+        """The interfaces.md object (plain dicts and lists, ready for ``json.dump``)."""
+        return {
+            "bases": self.bases,
+            "max_height": self.max_height,
+            "start": [list(tower) for tower in self.start],
+            "goal": [list(tower) for tower in self.goal],
+        }
+
+    @classmethod
+    def from_json(cls, obj: Any, *, source: str = "<problem>") -> Problem:
+        """Validate a decoded JSON object; ``source`` names it in error messages."""
+        if not isinstance(obj, Mapping):
+            raise NeurovmError(
+                f"{source}: expected a problem object with keys 'start' and 'goal', got {_show(obj)}"
+            )
+        unknown = [key for key in obj if key not in _KEYS]
+        if len(unknown) == 1:
+            raise NeurovmError(f"{source}: unknown key {unknown[0]!r}")
+        if unknown:
+            raise NeurovmError(f"{source}: unknown keys {', '.join(map(repr, unknown))}")
+        for key in ("start", "goal"):
+            if key not in obj:
+                raise NeurovmError(f"{source}: missing key {key!r}")
+        bases, max_height, start, goal = _validated(
+            obj.get("bases", DEFAULT_BASES),
+            obj.get("max_height", DEFAULT_MAX_HEIGHT),
+            obj["start"],
+            obj["goal"],
+            source,
+        )
+        return cls(bases=bases, max_height=max_height, start=start, goal=goal)
+
+
+# --------------------------------------------------------------------------- files
+
+
+class _StrictJsonError(ValueError):
+    """Valid-looking JSON that a problem file must not contain (duplicate keys, NaN)."""
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    obj: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in obj:
+            raise _StrictJsonError(f"duplicate key {key!r}")
+        obj[key] = value
+    return obj
+
+
+def _no_constants(name: str) -> Any:
+    raise _StrictJsonError(f"{name} is not a JSON number")
+
+
+def _read_json(path: str | os.PathLike[str]) -> Any:
+    name = os.fspath(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as error:
+        raise NeurovmError(f"{name}: cannot read: {error.strerror or error}") from None
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
+    try:
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants)
+    except _StrictJsonError as error:
+        raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
+    except json.JSONDecodeError as error:
+        raise NeurovmError(
+            f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}"
+        ) from None
+    except RecursionError:
+        raise NeurovmError(f"{name}: not JSON: nested too deeply") from None
+
+
+def load_problems(path: str | os.PathLike[str]) -> list[Problem]:
+    """Every problem in a file holding one problem object or a list of them (a problem set)."""
+    name = os.fspath(path)
+    obj = _read_json(path)
+    if isinstance(obj, dict):
+        return [Problem.from_json(obj, source=name)]
+    if isinstance(obj, list):
+        if not obj:
+            raise NeurovmError(f"{name}: empty problem set, expected at least one problem")
+        return [Problem.from_json(item, source=f"{name}[{i}]") for i, item in enumerate(obj)]
+    raise NeurovmError(f"{name}: expected a problem object or a list of them, got {_show(obj)}")
+
+
+def load_problem(path: str | os.PathLike[str]) -> Problem:
+    """The one problem in a file (a problem set of one is accepted)."""
+    problems = load_problems(path)
+    if len(problems) != 1:
+        raise NeurovmError(
+            f"{os.fspath(path)}: holds a set of {len(problems)} problems, expected exactly one"
+        )
+    return problems[0]
+
+
+def _format_problem_json(problem: Problem, indent: str) -> str:
+    # One tower list per line reads like the interfaces.md example and diffs well.
+    fields = [f'{indent}  "{key}": {json.dumps(value)}' for key, value in problem.to_json().items()]
+    return indent + "{\n" + ",\n".join(fields) + "\n" + indent + "}"
+
+
+def _write_atomic(path: str | os.PathLike[str], text: str) -> None:
+    """Write ``text`` so readers see the old file or the whole new one, never a part."""
+    target = Path(path)
+    try:
+        fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as error:
+        raise NeurovmError(f"{os.fspath(path)}: cannot write: {error.strerror or error}") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(text)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temp, target)
+    except OSError as error:
+        os.unlink(temp)
+        raise NeurovmError(f"{os.fspath(path)}: cannot write: {error.strerror or error}") from None
+    except BaseException:
+        os.unlink(temp)
+        raise
+
+
+def save_problems(path: str | os.PathLike[str], problems: Problem | Iterable[Problem]) -> None:
+    """Write one problem (as an object) or a problem set (as a list), atomically."""
+    if isinstance(problems, Problem):
+        text = _format_problem_json(problems, "") + "\n"
+    else:
+        problems = list(problems)
+        for problem in problems:
+            if not isinstance(problem, Problem):
+                raise TypeError(f"save_problems expects Problem objects, got {type(problem)}")
+        if not problems:
+            raise NeurovmError(f"{os.fspath(path)}: refusing to write an empty problem set")
+        body = ",\n".join(_format_problem_json(problem, "  ") for problem in problems)
+        text = "[\n" + body + "\n]\n"
+    _write_atomic(path, text)
+
+
+# --------------------------------------------------------------------------- symbolic distance
+
+
+def on_top_pairs(towers: Iterable[Sequence[str]]) -> set[tuple[str, str]]:
+    """Every ``(b, b')`` with ``b'`` directly on top of ``b``."""
+    return {(tower[i], tower[i + 1]) for tower in towers for i in range(len(tower) - 1)}
+
+
+def symbolic_distance(
+    goal_towers: Iterable[Sequence[str]], final_towers: Iterable[Sequence[str]]
+) -> int:
+    """Paper §3.4: pairs ``(b, b')`` with ``b'`` on ``b`` in the goal but not in the final state.
+
+    A goal block standing on a base counts nothing, wherever it ends up.
+    """
+    return len(on_top_pairs(goal_towers) - on_top_pairs(final_towers))
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+def _checked_count(value: Any, key: str, minimum: int, why: str = "") -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise NeurovmError(f"{key} must be an integer, got {_show(value)}")
+    if value < minimum:
+        reason = f" {why}" if why else ""
+        raise NeurovmError(f"{key} must be at least {minimum}{reason}, got {value}")
+    return int(value)
+
+
+def _sample_towers(
+    rng: np.random.Generator, num_blocks: int, num_bases: int, max_height: int
+) -> Towers:
+    towers: list[list[str]] = [[] for _ in range(num_bases)]
+    for n in range(num_blocks):
+        not_full = [k for k, tower in enumerate(towers) if len(tower) < max_height]
+        towers[not_full[int(rng.integers(len(not_full)))]].append(f"b{n}")
+    return tuple(tuple(tower) for tower in towers)
+
+
+def sample_problem(
+    rng: np.random.Generator,
+    num_blocks: int,
+    num_bases: int = DEFAULT_BASES,
+    max_height: int = DEFAULT_MAX_HEIGHT,
+) -> Problem:
+    """A random problem by the paper's sampler (§3.4), with symbolic distance > 0.
+
+    Start and goal are drawn independently: blocks b0, b1, ... in turn each go on a tower chosen
+    uniformly among those not yet full (so every tower reads in increasing block order, as in
+    the paper). A pair whose start already satisfies the goal is redrawn whole, so the result
+    follows the paper's distribution conditioned on distance > 0.
+
+    A nonzero distance needs two blocks, two bases and towers of two (anything less makes every
+    sampled problem already solved), so smaller arguments raise NeurovmError rather than loop.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"sample_problem needs a numpy.random.Generator, got {type(rng)}")
+    num_blocks = _checked_count(
+        num_blocks, "num_blocks", 2, "(a problem with one block is always already solved)"
+    )
+    num_bases = _checked_count(
+        num_bases, "num_bases", 2, "(on one base the sampler always builds the same tower)"
+    )
+    max_height = _checked_count(
+        max_height, "max_height", 2, "(with towers of one block nothing is ever on top)"
+    )
+    if num_blocks > num_bases * max_height:
+        raise NeurovmError(
+            f"num_blocks {num_blocks} does not fit on {num_bases} bases of max_height "
+            f"{max_height} (at most {num_bases * max_height})"
+        )
+    while True:  # accepts with probability >= 1/num_bases**2 (b0, b1 stacked vs apart)
+        start = _sample_towers(rng, num_blocks, num_bases, max_height)
+        goal = _sample_towers(rng, num_blocks, num_bases, max_height)
+        if symbolic_distance(goal, start) > 0:
+            return Problem(bases=num_bases, max_height=max_height, start=start, goal=goal)
+
+
+# --------------------------------------------------------------------------- enumeration
+
+
+def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
+    """Every arrangement of ``b0``..``b{blocks-1}`` on ``bases`` towers of at most ``max_height``.
+
+    For exhaustive tests on small cases: the count grows like ``bases * (bases+1) * ...``.
+    """
+    blocks = _checked_count(blocks, "blocks", 1)
+    bases = _checked_count(bases, "bases", 1)
+    max_height = _checked_count(max_height, "max_height", 1)
+    # Insert each new block at any height of any tower with room: every arrangement arises
+    # exactly once, because removing its highest-numbered block gives back its one parent.
+    states: list[Towers] = [tuple(() for _ in range(bases))]
+    for n in range(blocks):
+        name = f"b{n}"
+        grown: list[Towers] = []
+        for state in states:
+            for k, tower in enumerate(state):
+                if len(tower) < max_height:
+                    for level in range(len(tower) + 1):
+                        new_tower = tower[:level] + (name,) + tower[level:]
+                        grown.append(state[:k] + (new_tower,) + state[k + 1 :])
+        states = grown
+    return states
+
+
+def all_problems(blocks: int, bases: int, max_height: int) -> list[Problem]:
+    """Every (start, goal) pair of :func:`all_states` with symbolic distance > 0."""
+    states = all_states(blocks, bases, max_height)
+    pairs = [on_top_pairs(state) for state in states]
+    return [
+        Problem(bases=bases, max_height=max_height, start=start, goal=goal)
+        for start, start_pairs in zip(states, pairs)
+        for goal, goal_pairs in zip(states, pairs)
+        if goal_pairs - start_pairs
+    ]
+
+
+# --------------------------------------------------------------------------- rendering
+
+
+def format_towers(towers: Sequence[Sequence[str]], *, height: int | None = None) -> str:
+    """Towers side by side over their base labels, for a terminal.
+
+    ``height`` pads to that many rows (pass ``max_height`` so renders line up)::
+
+        b4
+        b2
+        b0      b3      b1
+        --  --  --  --  --  --  --
+        t0  t1  t2  t3  t4  t5  t6
+    """
+    names = [name for tower in towers for name in tower]
+    width = max([2, len(f"t{len(towers) - 1}")] + [len(name) for name in names])
+    rows = max([height or 0] + [len(tower) for tower in towers])
+    lines = []
+    for level in reversed(range(rows)):
+        cells = [tower[level] if level < len(tower) else "" for tower in towers]
+        lines.append("  ".join(cell.ljust(width) for cell in cells).rstrip())
+    lines.append("  ".join("-" * width for _ in towers))
+    lines.append("  ".join(f"t{k}".ljust(width) for k in range(len(towers))).rstrip())
+    return "\n".join(lines)
+
+
+def format_problem(problem: Problem) -> str:
+    """Start and goal renderings side by side under the headings ``start`` and ``goal``."""
+    left = format_towers(problem.start, height=problem.max_height).splitlines()
+    right = format_towers(problem.goal, height=problem.max_height).splitlines()
+    width = max(len(line) for line in left)
+    gap = "    "
+    lines = ["start".ljust(width) + gap + "goal"]
+    lines += [a.ljust(width) + gap + b for a, b in zip(left, right)]
+    return "\n".join(line.rstrip() for line in lines)
