@@ -1,0 +1,108 @@
+"""The assembler's output: a complete machine, its program memory and all initial memories.
+
+Timing model (paper eq. 9, taken literally). The gate layer is recalled from the instruction
+pointer one tick ahead of the layers it gates::
+
+    gts(t+1) = step(W_exe ipt(t))
+    v_r(t+1) = sigma(sum_C u_C(t) W_C v_q(t))        (held when no recall gate into r is open)
+    W_C(t+1) = W_C(t) + l_C(t) H(W_C, v_q(t), v_r(t))
+
+so the gate pattern stored at program address ``a`` acts in the tick *after* ``ipt`` held
+``a``, while ``ipt`` already holds the next address. Consequences the assembler handles:
+
+- a literal ``put`` at address ``a`` is keyed by ``a + 1`` (the ``ipt`` value when it acts),
+  and so is the ``call`` target of a call at ``a``;
+- after any jump, the gates of the address the jump left from act once more: that address
+  is a pad that only increments (the "extra program addresses" of paper §3.3);
+- a call stores the return address ``a + 1`` (its pad) in ``ret``; a return lands there.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from neurovm.machine import Connection, MachineSpec, Register, Value
+
+
+@dataclass(frozen=True)
+class SourceLoc:
+    file: str
+    line: int
+    col: int
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}"
+
+
+@dataclass(frozen=True)
+class Instruction:
+    """The gate pattern at one program address (one row of ``exe``)."""
+
+    recalls: tuple[str, ...] = ()  # connections whose recall gate is open
+    stores: tuple[str, ...] = ()  # connections whose storage gate is open
+    halt: bool = False
+    loc: SourceLoc | None = None
+    note: str = ""  # what this address is for, e.g. "call free_spot", "pad", "ret 1/2"
+
+    @property
+    def gate_names(self) -> tuple[str, ...]:
+        names = list(self.recalls) + [f"{s}(store)" for s in self.stores]
+        if self.halt:
+            names.append("halt")
+        return tuple(sorted(names))
+
+
+@dataclass
+class Program:
+    """An assembled program together with the machine it runs on.
+
+    ``memories`` holds every initial key-value association of every connection (the machine's
+    own, the program's ``inc``/``call``/``put``/``rin``/``push``/``pop``/``mov`` tables and the
+    connections' defaults). ``exe`` is not among them: it is ``code``.
+    """
+
+    machine: MachineSpec
+    code: tuple[Instruction, ...]
+    labels: dict[str, int]
+    entry: int
+    memories: dict[str, dict[str, Value]]
+    connections: tuple[Connection, ...]  # materialized, in gate order
+    registers: tuple[Register, ...]  # all registers with their final symbol sets
+    source_file: str = "<program>"
+    boot: Instruction = field(default_factory=lambda: Instruction(recalls=("inc",), note="boot"))
+
+    @property
+    def gates(self) -> tuple[str, ...]:
+        """Names of the gts neurons: recall gates, storage gates, halt."""
+        rec = [c.name for c in self.connections]
+        sto = [f"{c.name}(store)" for c in self.connections]
+        return tuple(rec + sto + ["halt"])
+
+    def register(self, name: str) -> Register:
+        for r in self.registers:
+            if r.name == name:
+                return r
+        raise KeyError(name)
+
+    def connection(self, name: str) -> Connection:
+        for c in self.connections:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    @property
+    def symbolic_registers(self) -> tuple[Register, ...]:
+        return tuple(r for r in self.registers if not r.real)
+
+    def listing(self) -> str:
+        """Address, source line and gates of every program address."""
+        by_addr = {a: name for name, a in self.labels.items()}
+        lines = []
+        for a, ins in enumerate(self.code):
+            label = f"{by_addr[a]}:" if a in by_addr else ""
+            src = f"{ins.loc.line:4d}  {ins.loc.text.strip()}" if ins.loc else "      "
+            lines.append(
+                f"{a:5d}  {label:<16s}{src:<44s} {ins.note:<14s} {' '.join(ins.gate_names)}"
+            )
+        return "\n".join(lines)

@@ -1,0 +1,201 @@
+"""Machine descriptions: registers, connections and their initial key-value memories.
+
+A machine is the symbolic side of the NVM (paper §2.4.1, Figure 5): registers hold one
+symbol each (or a real vector, like ``jnt``), and directed connections between registers are
+rewritable key-value tables. The same description feeds the reference VM (dicts) and the
+neural VM (codecs and weight matrices).
+
+Core registers and connections (``ipt``, ``spt``, ``jmp``; ``inc``, ``call``, ``ret``,
+``rin``, ``push``, ``pop``, ``put_*``, ``mov_*``, ``stash_*``) are added by
+:func:`neurovm.asm.assemble`; a user declares only the application's part, in Python with
+:class:`MachineBuilder` or in the assembly source with ``.register`` / ``.connection`` /
+``.mov`` / ``.memory`` directives.
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from neurovm.errors import NeurovmError
+
+#: Register names the machine reserves for itself.
+CORE_REGISTERS = ("ipt", "spt", "gts")
+NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+SYMBOL_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
+
+Value = str | tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Register:
+    """One register (a neural layer in the NVM).
+
+    ``symbols`` is None for a general-purpose register whose symbols are derived from the
+    registers it is ``mov``-connected to and the literals ``put`` into it. ``real`` registers
+    hold a vector of ``size`` floats (identity activation), like the paper's ``jnt``.
+    ``size`` for a symbolic register overrides the codec size (a power of two >= symbols).
+    """
+
+    name: str
+    symbols: tuple[str, ...] | None = None
+    real: bool = False
+    size: int | None = None
+
+    @property
+    def general_purpose(self) -> bool:
+        return self.symbols is None and not self.real
+
+
+@dataclass(frozen=True)
+class Connection:
+    """A directed key-value connection ``src -> dst``.
+
+    ``plastic`` connections may be stored into while a program runs. ``default`` is the value
+    recalled for every key of ``src`` that no memory binds (the paper's ``nil`` outside a
+    mapping's domain); it is compiled as explicit associations.
+    """
+
+    name: str
+    src: str
+    dst: str
+    plastic: bool = False
+    default: str | None = None
+    kind: str = "user"  # user | core | mov | put | stash
+
+
+@dataclass
+class MachineSpec:
+    """Registers, connections, mov groups and initial memories of a machine."""
+
+    registers: dict[str, Register] = field(default_factory=dict)
+    connections: dict[str, Connection] = field(default_factory=dict)
+    mov_groups: list[tuple[str, ...]] = field(default_factory=list)
+    memories: dict[str, dict[str, Value]] = field(default_factory=dict)
+    stack_depth: int = 32
+
+    def copy(self) -> MachineSpec:
+        return MachineSpec(
+            registers=dict(self.registers),
+            connections=dict(self.connections),
+            mov_groups=list(self.mov_groups),
+            memories={k: dict(v) for k, v in self.memories.items()},
+            stack_depth=self.stack_depth,
+        )
+
+
+class MachineBuilder:
+    """Declare a machine in Python; every method validates and raises NeurovmError.
+
+    >>> m = MachineBuilder()
+    >>> _ = m.register("loc", ["l0", "l1", "nil"]).connection("right_of", "loc", "loc",
+    ...     default="nil").memory("right_of", {"l0": "l1"})
+    """
+
+    def __init__(self, spec: MachineSpec | None = None):
+        self.spec = spec.copy() if spec is not None else MachineSpec()
+        # the flag register that `rin` reads; general purpose unless declared with symbols
+        self.spec.registers.setdefault("jmp", Register("jmp"))
+
+    def register(
+        self,
+        name: str,
+        symbols: list[str] | tuple[str, ...] | None = None,
+        *,
+        real: int | None = None,
+        size: int | None = None,
+    ) -> MachineBuilder:
+        if not NAME_RE.match(name):
+            raise NeurovmError(f"register name {name!r} is not an identifier")
+        if name in CORE_REGISTERS:
+            raise NeurovmError(f"register name {name!r} is reserved for the machine")
+        if name in self.spec.registers and not (name == "jmp" and self.spec.registers[name] == Register("jmp")):
+            raise NeurovmError(f"register {name!r} declared twice")
+        if real is not None:
+            if symbols is not None:
+                raise NeurovmError(f"real-valued register {name!r} takes no symbols")
+            if real < 1:
+                raise NeurovmError(f"real-valued register {name!r} needs a size >= 1")
+            self.spec.registers[name] = Register(name, None, real=True, size=real)
+            return self
+        syms: tuple[str, ...] | None = None
+        if symbols is not None:
+            syms = tuple(symbols)
+            for s in syms:
+                if not SYMBOL_RE.match(s):
+                    raise NeurovmError(f"symbol {s!r} of register {name!r} is not a valid symbol")
+            dup = {s for s in syms if syms.count(s) > 1}
+            if dup:
+                raise NeurovmError(f"register {name!r} lists symbol {sorted(dup)[0]!r} twice")
+            if not syms:
+                raise NeurovmError(f"register {name!r} needs at least one symbol")
+        if size is not None:
+            check_codec_size(name, size, len(syms) if syms else 1)
+        self.spec.registers[name] = Register(name, syms, size=size)
+        return self
+
+    def connection(
+        self,
+        name: str,
+        src: str,
+        dst: str,
+        *,
+        plastic: bool = False,
+        default: str | None = None,
+        kind: str = "user",
+    ) -> MachineBuilder:
+        if not NAME_RE.match(name):
+            raise NeurovmError(f"connection name {name!r} is not an identifier")
+        if name in self.spec.connections:
+            raise NeurovmError(f"connection {name!r} declared twice")
+        for r in (src, dst):
+            if r not in self.spec.registers and r not in ("ipt", "spt"):
+                raise NeurovmError(f"connection {name!r}: unknown register {r!r}")
+        if src in self.spec.registers and self.spec.registers[src].real:
+            raise NeurovmError(
+                f"connection {name!r}: real-valued register {src!r} cannot be a key (source)"
+            )
+        self.spec.connections[name] = Connection(name, src, dst, plastic, default, kind)
+        return self
+
+    def mov(self, *registers: str) -> MachineBuilder:
+        """Declare mov connections between every ordered pair of ``registers``."""
+        for r in registers:
+            if r not in self.spec.registers:
+                raise NeurovmError(f"mov group: unknown register {r!r}")
+            if self.spec.registers[r].real:
+                raise NeurovmError(f"mov group: real-valued register {r!r} cannot take part")
+        self.spec.mov_groups.append(tuple(dict.fromkeys(registers)))
+        return self
+
+    def memory(self, connection: str, pairs: dict[str, Value]) -> MachineBuilder:
+        if connection not in self.spec.connections:
+            raise NeurovmError(f"memory: unknown connection {connection!r}")
+        self.spec.memories.setdefault(connection, {}).update(pairs)
+        return self
+
+    def stack(self, depth: int) -> MachineBuilder:
+        if depth < 1:
+            raise NeurovmError(f"stack depth must be >= 1, got {depth}")
+        self.spec.stack_depth = depth
+        return self
+
+    def build(self) -> MachineSpec:
+        return self.spec.copy()
+
+
+def check_codec_size(register: str, size: int, n_symbols: int) -> None:
+    """Raise NeurovmError unless ``size`` is a power of two that holds ``n_symbols``."""
+    if size < 1 or size & (size - 1):
+        raise NeurovmError(f"codec size {size} of register {register!r} is not a power of two")
+    if size < n_symbols:
+        raise NeurovmError(
+            f"codec too small: register {register!r} has {n_symbols} symbols but size {size};"
+            f" use a size of at least {next_pow2(n_symbols)}"
+        )
+
+
+def next_pow2(n: int) -> int:
+    return 1 << max(0, (n - 1).bit_length())

@@ -1,0 +1,18 @@
+"""The neural VM: codecs, the fast store-erase rule, compilation to weights, batched dynamics."""
+
+from neurovm.nvm.codec import Codec, hadamard
+from neurovm.nvm.compile import CompiledNVM, compile_program
+from neurovm.nvm.learning import fast_store_erase, sigma, store_erase_delta
+from neurovm.nvm.network import NVM, NVMRun
+
+__all__ = [
+    "NVM",
+    "Codec",
+    "CompiledNVM",
+    "NVMRun",
+    "compile_program",
+    "fast_store_erase",
+    "hadamard",
+    "sigma",
+    "store_erase_delta",
+]

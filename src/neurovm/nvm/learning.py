@@ -1,0 +1,32 @@
+"""The fast store-erase learning rule (paper eq. 4) and the activation of eq. 5."""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+TANH1 = math.tanh(1.0)
+
+
+def sigma(a: torch.Tensor) -> torch.Tensor:
+    """tanh(a) / tanh(1): stable fixed points at ±1 keep ±1 patterns clean (eq. 5)."""
+    return torch.tanh(a) * (1.0 / TANH1)
+
+
+def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x).
+
+    Unbatched: ``w [Ny, Nx]``, ``x [Nx]``, ``y [Ny]``. Batched: ``w [B, Ny, Nx]`` (or shared
+    ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``.
+    """
+    n = x.shape[-1]
+    if x.dim() == 1:
+        return torch.outer(y - w @ x, x) / n
+    wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
+    return (y - wx).unsqueeze(2) * x.unsqueeze(1) / n
+
+
+def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """W + H(W, x, y): after it, W x == y for ±1 x, and every key orthogonal to x is untouched."""
+    return w + store_erase_delta(w, x, y)

@@ -1,0 +1,124 @@
+"""The reference VM (paper §2.4.1): purely symbolic, dict-backed connections.
+
+It follows the same gated semantics as the NVM (see :mod:`neurovm.asm.program` for the
+timing), with every connection a Python dict, so its traces are the gold standard the NVM
+must reproduce tick for tick. Standard library only.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from neurovm.asm.program import Instruction, Program
+from neurovm.machine import Value
+from neurovm.trace import Trace, initial_state
+
+EMPTY = Instruction(note="empty")
+DEFAULT_MAX_TICKS = 100_000
+
+
+@dataclass
+class RunResult:
+    """What one run of a machine produced (shared by RVM and NVM runs of one instance)."""
+
+    ticks: int
+    outcome: str  # halt | fault | limit
+    message: str
+    final: dict[str, Value]  # register -> symbol (tuple for real registers)
+    memories: dict[str, dict[str, Value]] = field(default_factory=dict)  # plastic ones, decoded
+    trace: Trace | None = None
+    outputs: dict[str, list[tuple[int, Value]]] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+class RVM:
+    """Run ``program`` symbolically. ``memories`` overrides/extends initial associations."""
+
+    def __init__(self, program: Program, memories: dict[str, dict[str, Value]] | None = None):
+        self.program = program
+        self.conns = {c.name: c for c in program.connections}
+        self.mem: dict[str, dict[str, Value]] = {k: dict(v) for k, v in program.memories.items()}
+        for k, v in (memories or {}).items():
+            self.mem[k].update(v)
+        self.state = initial_state(program)
+        self.gates: Instruction = program.boot
+        self.tick_count = 0
+
+    def step(self) -> str | None:
+        """Advance one tick. Returns None, or a fault message."""
+        g = self.gates
+        st = self.state
+        ipt = st["ipt"]
+        a = int(ipt)  # type: ignore[arg-type]
+        code = self.program.code
+        nxt = code[a] if a < len(code) else EMPTY
+        new: dict[str, Value] = {}
+        for c in g.recalls:
+            conn = self.conns[c]
+            key = st[conn.src]
+            try:
+                new[conn.dst] = self.mem[c][key]  # type: ignore[index]
+            except KeyError:
+                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}"
+        for c in g.stores:
+            conn = self.conns[c]
+            self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
+        st.update(new)
+        self.gates = nxt
+        self.tick_count += 1
+        return None
+
+    def run(
+        self,
+        max_ticks: int = DEFAULT_MAX_TICKS,
+        trace: bool = True,
+        outputs: tuple[str, ...] = (),
+        on_tick: Callable[[int, dict[str, Value]], None] | None = None,
+    ) -> RunResult:
+        t0 = time.perf_counter()
+        regs = tuple(r.name for r in self.program.registers)
+        tr = Trace(regs) if trace else None
+        outs: dict[str, list[tuple[int, Value]]] = {r: [] for r in outputs}
+        writers = {r: {c.name for c in self.program.connections if c.dst == r} for r in outputs}
+        outcome, message = "limit", f"no halt within {max_ticks} ticks"
+        while True:
+            g = self.gates
+            if tr is not None:
+                tr.rows.append((tuple(self.state[r] for r in regs), g.gate_names))
+            if g.halt:
+                outcome, message = "halt", ""
+                break
+            if not g.recalls and not g.stores:
+                outcome, message = "fault", f"tick {self.tick_count}: no gate open (ipt={self.state['ipt']})"
+                break
+            if self.tick_count >= max_ticks:
+                break
+            t = self.tick_count
+            fault = self.step()
+            if fault is not None:
+                outcome, message = "fault", fault
+                break
+            for r in outputs:
+                if writers[r].intersection(g.recalls):
+                    outs[r].append((t, self.state[r]))
+            if on_tick is not None:
+                on_tick(t, self.state)
+        if tr is not None:
+            tr.outcome, tr.message = outcome, message
+        plastic = {c.name: dict(self.mem[c.name]) for c in self.program.connections if c.plastic}
+        return RunResult(
+            ticks=self.tick_count,
+            outcome=outcome,
+            message=message,
+            final=dict(self.state),
+            memories=plastic,
+            trace=tr,
+            outputs=outs,
+            seconds=time.perf_counter() - t0,
+        )
+
+
+def run_rvm(program: Program, memories=None, **kw) -> RunResult:
+    return RVM(program, memories).run(**kw)

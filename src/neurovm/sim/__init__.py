@@ -1,0 +1,58 @@
+"""The embodied world: PyBullet physics, the Poppy Ergo Jr, inverse kinematics, pictures, Gym env.
+
+Importing this package is cheap: it registers the Gymnasium id ``neurovm/PoppyBlocks-v0``
+(the env module, and with it PyBullet, loads only when ``gymnasium.make`` is called) and
+imports the submodules on first use of a name from them::
+
+    from neurovm.sim import World, pose_table
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+ENV_ID = "neurovm/PoppyBlocks-v0"
+
+_EXPORTS = {
+    "World": "world",
+    "MotionResult": "world",
+    "base_position": "world",
+    "base_positions": "world",
+    "base_yaw": "world",
+    "fingertip_targets": "world",
+    "on_top_relation": "world",
+    "towers_from_positions": "world",
+    "pose_table": "ik",
+    "pose_table_report": "ik",
+    "pose_symbols": "ik",
+    "location_symbol": "ik",
+    "render_still": "render",
+    "MotionRecorder": "render",
+    "PoppyBlocksEnv": "env",
+}
+
+__all__ = ["ENV_ID", *_EXPORTS]
+
+
+def _register() -> None:
+    try:
+        import gymnasium
+    except ImportError:  # the env is optional for users of the world alone
+        return
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="neurovm.sim.env:PoppyBlocksEnv")
+
+
+_register()
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'neurovm.sim' has no attribute {name!r}")
+    return getattr(importlib.import_module(f"neurovm.sim.{module}"), name)
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

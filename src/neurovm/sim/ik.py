@@ -1,0 +1,254 @@
+"""The pose table (the `ik` memory): joint angles for every gripper pose symbol.
+
+For each base k and level h in 0..3 there are two poses: ``to{k}_{h}`` (gripper open,
+fingertips at +-0.02 m along the base's local y axis around the grip point) and
+``tc{k}_{h}`` (closed, +-0.01 m); plus ``rest`` (all joints 0). Each is solved once with
+PyBullet's ``calculateInverseKinematics2`` on both fingertip links at once, in a DIRECT
+client of its own, checked by forward kinematics, and cached on disk.
+
+Solver choice: PyBullet's damped least squares with its default damping (0.1) stalls a few
+millimetres short of these targets however many iterations it is given (measured: 2-9 mm
+after 1000 iterations). With damping 1e-3 it converges to about 1e-8 m in a few rounds.
+Each round is one 1000-iteration call started from the previous round's answer; the
+first round starts from the rest pose, so every pose lies on the same branch (m2..m6 do
+not depend on k; m1 just turns with the base).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from neurovm.errors import NeurovmError
+from neurovm.sim import world as w
+
+IK_ITERATIONS = 1000  # per calculateInverseKinematics2 call
+IK_DAMPING = 1e-3  # joint damping of the least-squares step
+IK_ROUNDS = 20  # calls at most per pose
+IK_RESIDUAL = 1e-7  # m, stop refining a pose once both fingertips are this close
+IK_CACHE_VERSION = 1  # bump when the solver changes meaning
+
+REST = "rest"
+
+
+# --------------------------------------------------------------------------- symbols
+
+
+def location_symbol(k: int, h: int) -> str:
+    """``l{k}_{h}``: level h of base k."""
+    return f"l{k}_{h}"
+
+
+def pose_symbol(k: int, h: int, *, closed: bool) -> str:
+    """``tc{k}_{h}`` (closed) or ``to{k}_{h}`` (open)."""
+    return f"{'tc' if closed else 'to'}{k}_{h}"
+
+
+def pose_symbols(num_bases: int = 7) -> list[str]:
+    """Every pose symbol: for each base, for each level, open then closed; then ``rest``."""
+    symbols = [
+        pose_symbol(k, h, closed=closed)
+        for k in range(num_bases)
+        for h in range(w.NUM_LEVELS)
+        for closed in (False, True)
+    ]
+    return [*symbols, REST]
+
+
+def pose_targets(symbol: str, num_bases: int = 7) -> np.ndarray:
+    """The two fingertip targets (fixed tip, moving tip) of a pose symbol, shape [2, 3]."""
+    try:
+        kind, rest = symbol[:2], symbol[2:]
+        k_text, h_text = rest.split("_")
+        k, h = int(k_text), int(h_text)
+        if kind not in ("to", "tc") or not (0 <= k < num_bases and 0 <= h < w.NUM_LEVELS):
+            raise ValueError
+    except ValueError:
+        raise NeurovmError(
+            f"not a pose symbol with targets: {symbol!r} (expected to{{k}}_{{h}} or "
+            f"tc{{k}}_{{h}}, k < {num_bases}, h < {w.NUM_LEVELS})"
+        ) from None
+    delta = w.CLOSED_DELTA if kind == "tc" else w.OPEN_DELTA
+    return w.fingertip_targets(k, h, delta, num_bases)
+
+
+# --------------------------------------------------------------------------- solving
+
+
+def _wrap(angles: np.ndarray) -> np.ndarray:
+    """Angles into [-pi, pi]: the joints are continuous, and this is the shortest way round."""
+    return np.array([math.remainder(float(a), 2 * math.pi) for a in angles])
+
+
+def _fingertip_error(robot: int, client: int, angles: np.ndarray, targets: np.ndarray) -> float:
+    w.set_joint_angles(robot, angles, client)
+    tips = w.fingertip_positions(robot, client)
+    return float(np.max(np.linalg.norm(tips - targets, axis=1)))
+
+
+def solve_pose(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray, float]:
+    """Joint angles putting the fingertips on ``targets`` [2, 3]; and the worst error (m)."""
+    angles = np.zeros(w.NUM_JOINTS)
+    error = _fingertip_error(robot, client, angles, targets)
+    for _ in range(IK_ROUNDS):
+        solution = pb.calculateInverseKinematics2(
+            robot,
+            list(w.FINGERTIP_LINKS),
+            targets.tolist(),
+            jointDamping=[IK_DAMPING] * w.NUM_JOINTS,
+            maxNumIterations=IK_ITERATIONS,
+            residualThreshold=IK_RESIDUAL * 1e-3,
+            physicsClientId=client,
+        )
+        angles = np.asarray(solution, dtype=float)  # [6]: the movable joints in order
+        error = _fingertip_error(robot, client, angles, targets)
+        if error < IK_RESIDUAL:
+            break
+    angles = _wrap(angles)
+    return angles, _fingertip_error(robot, client, angles, targets)
+
+
+def compute_pose_table(num_bases: int = 7) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Solve every pose (no cache): symbol -> angles [6], and symbol -> fingertip error (m)."""
+    client = pb.connect(pb.DIRECT)
+    try:
+        robot = w.load_robot(client)
+        table: dict[str, np.ndarray] = {}
+        errors: dict[str, float] = {}
+        for symbol in pose_symbols(num_bases):
+            if symbol == REST:
+                table[symbol], errors[symbol] = np.zeros(w.NUM_JOINTS), 0.0
+            else:
+                table[symbol], errors[symbol] = solve_pose(
+                    robot, client, pose_targets(symbol, num_bases)
+                )
+        return table, errors
+    finally:
+        pb.disconnect(physicsClientId=client)
+
+
+# --------------------------------------------------------------------------- caching
+
+
+def cache_dir() -> Path:
+    """``$NEUROVM_CACHE`` if set, else ``$XDG_CACHE_HOME/neurovm``, else ``~/.cache/neurovm``."""
+    if os.environ.get("NEUROVM_CACHE"):
+        return Path(os.environ["NEUROVM_CACHE"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "neurovm"
+
+
+def cache_key(num_bases: int) -> str:
+    """A hash of everything the table depends on: world geometry, solver and robot model."""
+    parameters = {
+        "version": IK_CACHE_VERSION,
+        "num_bases": num_bases,
+        "arc": [w.ARC_RADIUS, w.ARC_ANGLE],
+        "levels": [w.NUM_LEVELS, w.GRIP_LEVEL_Z0, w.GRIP_LEVEL_PITCH],
+        "deltas": [w.OPEN_DELTA, w.CLOSED_DELTA],
+        "solver": [IK_ITERATIONS, IK_DAMPING, IK_ROUNDS, IK_RESIDUAL],
+        "pybullet": pb.getAPIVersion(),
+    }
+    digest = hashlib.sha256(json.dumps(parameters, sort_keys=True).encode())
+    digest.update(w.urdf_text().encode())
+    return digest.hexdigest()[:16]
+
+
+def _cache_path(num_bases: int) -> Path:
+    return cache_dir() / f"ik-{cache_key(num_bases)}.json"
+
+
+def _read_cache(path: Path, num_bases: int) -> tuple[dict[str, np.ndarray], dict[str, float]] | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        symbols = pose_symbols(num_bases)
+        table = {s: np.array(data["poses"][s], dtype=float) for s in symbols}
+        errors = {s: float(data["errors"][s]) for s in symbols}
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # missing or damaged: solve again and overwrite
+    if any(angles.shape != (w.NUM_JOINTS,) for angles in table.values()):
+        return None
+    return table, errors
+
+
+def _write_cache(
+    path: Path, num_bases: int, table: dict[str, np.ndarray], errors: dict[str, float]
+) -> None:
+    data = {
+        "num_bases": num_bases,
+        "max_error_m": max(errors.values()),
+        "poses": {s: [float(a) for a in angles] for s, angles in table.items()},
+        "errors": errors,
+    }
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError:
+        return  # an unwritable cache only costs the time to solve again
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            json.dump(data, file, indent=1)
+        os.replace(temp, path)
+    except OSError:
+        try:
+            os.unlink(temp)
+        except OSError:
+            pass
+
+
+@functools.lru_cache(maxsize=None)
+def _cached_table(num_bases: int) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    path = _cache_path(num_bases)
+    cached = _read_cache(path, num_bases)
+    if cached is not None:
+        return cached
+    table, errors = compute_pose_table(num_bases)
+    _write_cache(path, num_bases, table, errors)
+    return table, errors
+
+
+def _checked_bases(num_bases: int) -> int:
+    if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
+        raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
+    return num_bases
+
+
+def pose_table(num_bases: int = 7) -> dict[str, np.ndarray]:
+    """Pose symbol -> joint angles m1..m6 [6] (radians), for every symbol of pose_symbols.
+
+    Solved once per process and cached on disk (see :func:`cache_dir`); the arrays
+    returned are fresh copies.
+    """
+    table, _ = _cached_table(_checked_bases(num_bases))
+    return {symbol: angles.copy() for symbol, angles in table.items()}
+
+
+@dataclass(frozen=True)
+class IKReport:
+    """How well the pose table hits its fingertip targets (forward kinematics check).
+
+    Attributes:
+        max_error: the worst fingertip distance from its target over all poses, metres.
+        worst_pose: the pose symbol where that happens.
+        errors: pose symbol -> worst of its two fingertip errors, metres.
+    """
+
+    max_error: float
+    worst_pose: str
+    errors: dict[str, float]
+
+
+def pose_table_report(num_bases: int = 7) -> IKReport:
+    """The forward-kinematics check of :func:`pose_table` (same cache)."""
+    _, errors = _cached_table(_checked_bases(num_bases))
+    worst = max(errors, key=lambda symbol: errors[symbol])
+    return IKReport(max_error=errors[worst], worst_pose=worst, errors=dict(errors))

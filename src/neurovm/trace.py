@@ -1,0 +1,130 @@
+"""Execution traces shared by both machines, and their comparison.
+
+Row ``t`` of a trace is the machine state at tick ``t``: every register's symbol (a tuple of
+floats for real-valued registers) and the gates open at that tick. A machine that halts at
+tick ``T`` has ``T + 1`` rows (the last shows the ``halt`` gate) and ``ticks == T``.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from neurovm.asm.program import Program
+from neurovm.machine import Value
+
+UNDECODABLE = "?"
+
+
+@dataclass
+class Trace:
+    registers: tuple[str, ...]
+    rows: list[tuple[tuple[Value, ...], tuple[str, ...]]] = field(default_factory=list)
+    outcome: str = "halt"  # halt | fault | limit
+    message: str = ""
+
+    @property
+    def ticks(self) -> int:
+        return len(self.rows) - 1
+
+    def value(self, tick: int, register: str) -> Value:
+        return self.rows[tick][0][self.registers.index(register)]
+
+    def to_json(self) -> dict:
+        return {
+            "registers": list(self.registers),
+            "rows": [
+                {"values": [list(v) if isinstance(v, tuple) else v for v in vals], "gates": list(g)}
+                for vals, g in self.rows
+            ],
+            "outcome": self.outcome,
+            "message": self.message,
+        }
+
+
+def initial_symbol(symbols: tuple[str, ...]) -> str:
+    """Registers start out holding ``nil`` when they have it, else their first symbol."""
+    return "nil" if "nil" in symbols else symbols[0]
+
+
+def initial_state(program: Program) -> dict[str, Value]:
+    state: dict[str, Value] = {}
+    for r in program.registers:
+        if r.real:
+            state[r.name] = (0.0,) * (r.size or 0)
+        elif r.name == "ipt":
+            state[r.name] = str(program.entry)
+        elif r.name == "spt":
+            state[r.name] = "0"
+        else:
+            state[r.name] = initial_symbol(r.symbols or ())
+    return state
+
+
+def _same(a: Value, b: Value, atol: float) -> bool:
+    if isinstance(a, tuple) and isinstance(b, tuple):
+        return len(a) == len(b) and all(
+            math.isclose(x, y, rel_tol=0.0, abs_tol=atol) for x, y in zip(a, b)
+        )
+    return a == b
+
+
+def _fmt(v: Value) -> str | list[float]:
+    return [round(x, 6) for x in v] if isinstance(v, tuple) else v
+
+
+def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | None:
+    """The first (tick, register, expected, got) where two traces differ, or None.
+
+    Real-valued registers compare within ``atol``. Different lengths diverge at the first tick
+    one trace lacks (register ``"ticks"``); different outcomes at the end (``"outcome"``).
+    """
+    for t, (row_e, row_g) in enumerate(zip(expected.rows, got.rows)):
+        for name, a, b in zip(expected.registers, row_e[0], row_g[0]):
+            if not _same(a, b, atol):
+                return {"tick": t, "register": name, "expected": _fmt(a), "got": _fmt(b)}
+        if row_e[1] != row_g[1]:
+            return {"tick": t, "register": "gts", "expected": list(row_e[1]), "got": list(row_g[1])}
+    if len(expected.rows) != len(got.rows):
+        t = min(len(expected.rows), len(got.rows))
+        return {"tick": t, "register": "ticks", "expected": expected.ticks, "got": got.ticks}
+    if expected.outcome != got.outcome:
+        return {"tick": expected.ticks, "register": "outcome",
+                "expected": expected.outcome, "got": got.outcome}
+    return None
+
+
+def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10,
+                 registers: tuple[str, ...] | None = None) -> str:
+    """Register symbols and open gates tick by tick, as in the paper's Figure 7C."""
+    regs = registers or tuple(r for r in trace.registers)
+    idx = [trace.registers.index(r) for r in regs]
+    end = min(len(trace.rows), start + ticks)
+    cells = []
+    for t in range(start, end):
+        vals, gates = trace.rows[t]
+        row = [str(t)]
+        for i in idx:
+            v = vals[i]
+            row.append(" ".join(f"{x:+.2f}" for x in v) if isinstance(v, tuple) else str(v))
+        src = ""
+        if t > 0:
+            prev = trace.rows[t - 1][0][trace.registers.index("ipt")]
+            try:
+                ins = program.code[int(prev)]  # gates acting at t come from ipt at t - 1
+                src = f"{ins.loc.line}: {ins.loc.text.strip()}" if ins.loc else ins.note
+            except (ValueError, IndexError):
+                src = ""
+        else:
+            src = "boot"
+        row.append(" ".join(gates))
+        row.append(src)
+        cells.append(row)
+    head = ["tick", *regs, "open gates", "source"]
+    widths = [max(len(head[j]), *(len(r[j]) for r in cells)) if cells else len(head[j])
+              for j in range(len(head))]
+    out = ["  ".join(h.ljust(w) for h, w in zip(head, widths))]
+    out.append("  ".join("-" * w for w in widths))
+    out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells]
+    return "\n".join(out)
