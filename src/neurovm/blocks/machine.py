@@ -1,0 +1,147 @@
+"""The block-stacking machine of the paper's Figure 5, and problem encoding (§3.2).
+
+Registers ``obj`` (blocks, bases, nil), ``loc`` (locations ``l<k>_<h>``, nil), ``tar`` (pose
+symbols ``to<k>_<h>`` / ``tc<k>_<h>``, ``rest``), ``jnt`` (real, one neuron per joint) and the
+general-purpose ``r0``, ``r1``, ``jmp``. Connections ``above``, ``right_of``, ``next``
+(constant mappings), ``loc_of``, ``obj_at`` (the state, plastic: the program updates them),
+``goal`` (the problem's goal), the pose connections ``po``, ``to``, ``tc``, ``pc`` (loc -> tar)
+and ``ik`` (tar -> jnt).
+
+A problem is input as weights: one fast store-erase step per key-value pair of ``loc_of``,
+``obj_at`` and ``goal`` (:func:`problem_memories`, then ``CompiledNVM.compile_memory``).
+"""
+
+from __future__ import annotations
+
+import functools
+from importlib import resources
+
+import numpy as np
+
+from neurovm.asm import Program, assemble
+from neurovm.blocks.problem import Problem
+from neurovm.blocks.symbolic_world import pose_symbol
+from neurovm.errors import NeurovmError
+from neurovm.machine import MachineBuilder, MachineSpec
+
+NUM_JOINTS = 6
+PROBLEM_CONNECTIONS = ("loc_of", "obj_at", "goal")
+#: The paper's trainable connections (eq. 15).
+TRAINABLE = ("next", "right_of", "above", "to", "tc", "po", "pc", "ik")
+
+
+def location(k: int, h: int) -> str:
+    return f"l{k}_{h}"
+
+
+def placeholder_ik(num_bases: int, max_height: int = 3) -> dict[str, tuple[float, ...]]:
+    """Distinct joint vectors per pose, for runs without physics (``--sim none``).
+
+    The simulation replaces these with real inverse kinematics (neurovm.sim.ik).
+    """
+    table: dict[str, tuple[float, ...]] = {"rest": (0.0,) * NUM_JOINTS}
+    for k in range(num_bases):
+        for h in range(max_height + 1):
+            for closed in (False, True):
+                v = (0.1 * k - 0.3, 0.1 * h, -0.05 * h, 0.01 * k, 0.0, 0.2 if closed else -0.2)
+                table[pose_symbol(k, h, closed)] = v
+    return table
+
+
+def blocks_machine(num_bases: int = 7, max_height: int = 3,
+                   ik: dict[str, tuple[float, ...]] | None = None) -> MachineSpec:
+    """The Figure 5 machine for ``num_bases`` towers of at most ``max_height`` blocks."""
+    if num_bases < 1 or max_height < 1:
+        raise NeurovmError("the blocks machine needs at least one base and max_height >= 1")
+    K, H = num_bases, max_height
+    blocks = [f"b{n}" for n in range(K)]
+    bases = [f"t{k}" for k in range(K)]
+    locs = [location(k, h) for k in range(K) for h in range(H + 1)]
+    poses = [pose_symbol(k, h, c) for k in range(K) for h in range(H + 1) for c in (False, True)]
+    m = MachineBuilder()
+    m.register("obj", blocks + bases + ["nil"])
+    m.register("loc", locs + ["nil"])
+    m.register("tar", poses + ["rest"])
+    m.register("jnt", real=NUM_JOINTS)
+    m.register("r0").register("r1")
+    m.mov("r0", "r1", "jmp", "obj", "loc")
+    m.connection("above", "loc", "loc", default="nil")
+    m.connection("right_of", "loc", "loc", default="nil")
+    m.connection("next", "obj", "obj", default="nil")
+    m.connection("loc_of", "obj", "loc", plastic=True, default="nil")
+    m.connection("obj_at", "loc", "obj", plastic=True, default="nil")
+    m.connection("goal", "obj", "obj", default="nil")
+    for name in ("po", "to", "tc", "pc"):
+        m.connection(name, "loc", "tar")
+    m.connection("ik", "tar", "jnt")
+    m.memory("above", {location(k, h): location(k, h + 1) for k in range(K) for h in range(H)})
+    m.memory("right_of", {location(k, h): location(k + 1, h) for k in range(K - 1)
+                          for h in range(H + 1)})
+    m.memory("next", {f"t{k}": f"t{k + 1}" for k in range(K - 1)})
+    at = lambda k, h, closed: pose_symbol(k, h, closed)  # noqa: E731
+    m.memory("to", {location(k, h): at(k, h, False) for k in range(K) for h in range(H + 1)})
+    m.memory("tc", {location(k, h): at(k, h, True) for k in range(K) for h in range(H + 1)})
+    m.memory("po", {location(k, h): at(k, H, False) for k in range(K) for h in range(H + 1)})
+    m.memory("pc", {location(k, h): at(k, H, True) for k in range(K) for h in range(H + 1)})
+    table = ik if ik is not None else placeholder_ik(K, H)
+    missing = [p for p in poses + ["rest"] if p not in table]
+    if missing:
+        raise NeurovmError(f"ik table lacks pose {missing[0]!r}")
+    m.memory("ik", {p: tuple(float(x) for x in np.asarray(table[p]).ravel()) for p in poses + ["rest"]})
+    return m.build()
+
+
+def restack_source() -> str:
+    return resources.files("neurovm.blocks").joinpath("restack.nasm").read_text()
+
+
+def restack_program(num_bases: int = 7, max_height: int = 3,
+                    ik: dict[str, tuple[float, ...]] | None = None) -> Program:
+    """The restacking program assembled on the blocks machine."""
+    key = None if ik is None else tuple(sorted((k, tuple(v)) for k, v in ik.items()))
+    return _restack_cached(num_bases, max_height, key)
+
+
+@functools.lru_cache(maxsize=16)
+def _restack_cached(num_bases: int, max_height: int, ik_key) -> Program:
+    ik = None if ik_key is None else {k: v for k, v in ik_key}
+    return assemble(restack_source(), "restack.nasm", blocks_machine(num_bases, max_height, ik))
+
+
+def check_solvable(problem: Problem) -> None:
+    """The unstack-then-restack procedure needs a ground spot for every block."""
+    if problem.num_blocks > problem.bases:
+        raise NeurovmError(
+            f"the restacking program needs at most one block per base: {problem.num_blocks}"
+            f" blocks on {problem.bases} bases"
+        )
+
+
+def problem_memories(problem: Problem) -> dict[str, dict[str, str]]:
+    """The key-value pairs a problem puts into ``loc_of``, ``obj_at`` and ``goal``."""
+    check_solvable(problem)
+    loc_of, obj_at, goal = {}, {}, {}
+    for k, tower in enumerate(problem.start):
+        for h, b in enumerate(tower):
+            loc_of[b] = location(k, h)
+            obj_at[location(k, h)] = b
+    for k, tower in enumerate(problem.goal):
+        below = f"t{k}"
+        for b in tower:
+            goal[below] = b
+            below = b
+    return {"loc_of": loc_of, "obj_at": obj_at, "goal": goal}
+
+
+def towers_from_memory(obj_at: dict[str, str], num_bases: int, max_height: int) -> list[list[str]]:
+    """Read towers back from an ``obj_at`` table (the program's own bookkeeping)."""
+    out = []
+    for k in range(num_bases):
+        tower = []
+        for h in range(max_height + 1):
+            b = obj_at.get(location(k, h), "nil")
+            if b == "nil":
+                break
+            tower.append(b)
+        out.append(tower)
+    return out
