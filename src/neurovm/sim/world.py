@@ -47,6 +47,14 @@ JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
 POSITION_GAIN = 0.25  # PyBullet position-control gain
 PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 
+# Bullet keeps contact points (and pads every bounding box) out to this distance. Its
+# default, 0.02 m, is a whole cube: a finger hovering over a tower keeps contacts with
+# every cube near it, which costs narrow-phase and solver time and keeps resting cubes
+# from sleeping. 5 mm still finds every contact well before bodies touch: nothing here
+# moves more than about 5 mm in one step (1.2 m/s, a cube falling from the perch level).
+DEFAULT_CONTACT_BREAKING_THRESHOLD = 0.02  # m, Bullet's built-in value
+FAST_CONTACT_BREAKING_THRESHOLD = 0.005  # m
+
 NUM_JOINTS = 6  # m1..m6
 MOVABLE_JOINTS = (0, 1, 2, 3, 4, 6)  # PyBullet joint indices of m1..m5, m6
 FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
@@ -96,14 +104,17 @@ def cube_position(k: int, h: int, num_bases: int) -> np.ndarray:
 def fingertip_targets(k: int, h: int, delta: float, num_bases: int) -> np.ndarray:
     """The two fingertip targets of a grip at level h of base k, shape [2, 3].
 
-    Row 0 is for the fixed tip (link 5), row 1 for the moving tip (link 7): ``+delta`` and
-    ``-delta`` along the base's local y axis around ``(x_k, y_k, 0.01 + 0.02 h)``.
+    Row 0 is for the fixed tip (link 5), row 1 for the moving tip (link 7): ``-delta`` and
+    ``+delta`` along the base's local y axis around ``(x_k, y_k, 0.01 + 0.02 h)``. This way
+    round the jaws open the natural way (m6 turns by about +0.13 rad to open and -0.16 rad to
+    close from rest); the other assignment is also reachable, but only with the moving finger
+    swung right through the fixed one (m6 near -1 rad), which cannot grip a cube.
     """
     theta = base_yaw(k, num_bases)
     centre = base_position(k, num_bases)
     centre[2] = GRIP_LEVEL_Z0 + GRIP_LEVEL_PITCH * h
     local_y = np.array([-math.sin(theta), math.cos(theta), 0.0])
-    return np.stack([centre + delta * local_y, centre - delta * local_y])
+    return np.stack([centre - delta * local_y, centre + delta * local_y])
 
 
 # --------------------------------------------------------------------------- the robot model
@@ -282,9 +293,19 @@ class World:
     Args:
         num_bases: tower bases on the arc (7 in the paper's validation, 5 in training).
         gui: open a PyBullet GUI window instead of a DIRECT (headless) client.
-        fast: speed-ups that do not change which towers result: the fixed robot base and
-            the static plane never need their contact resolved, so that pair is filtered out
-            of collision detection. ``fast=False`` keeps PyBullet's defaults.
+        fast: speed-ups that do not change which towers result (the tests check this on
+            scripted pick-and-place runs):
+
+            - the fixed robot base and the static plane never need their contact resolved,
+              so that pair is filtered out of collision detection;
+            - cubes may sleep (Bullet's deactivation: still for 2 s), so resting towers
+              cost nothing until something touches them, which wakes them;
+            - contacts are kept out to FAST_CONTACT_BREAKING_THRESHOLD instead of Bullet's
+              0.02 m (see the constant's comment).
+
+            ``fast=False`` keeps PyBullet's defaults. Bullet holds the contact threshold in
+            a process-wide variable, so each World sets its own value whenever it steps;
+            Worlds of both kinds can share a process.
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -306,6 +327,9 @@ class World:
         self.physics_steps = 0  # total steps since the last reset
         self._zeros = [0.0] * NUM_JOINTS
         self._gains = [POSITION_GAIN] * NUM_JOINTS
+        self._contact_threshold = (
+            FAST_CONTACT_BREAKING_THRESHOLD if fast else DEFAULT_CONTACT_BREAKING_THRESHOLD
+        )
         self.reset([[] for _ in range(num_bases)])
 
     # ------------------------------------------------------------------ lifecycle
@@ -409,6 +433,11 @@ class World:
                     baseOrientation=orientation,
                     physicsClientId=c,
                 )
+                if self.fast:
+                    pb.changeDynamics(
+                        body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
+                        physicsClientId=c,
+                    )
                 cubes.append((block_number(name), name, body))
         cubes.sort()
         self._cubes = {name: body for _, name, body in cubes}
@@ -452,6 +481,12 @@ class World:
         return towers_from_positions(self.block_positions(), self.num_bases)
 
     # ------------------------------------------------------------------ moving
+
+    def _prepare_to_step(self) -> None:
+        # Process-wide in Bullet (see the class docstring): set ours before stepping.
+        pb.setPhysicsEngineParameter(
+            contactBreakingThreshold=self._contact_threshold, physicsClientId=self._client
+        )
 
     def _command(self, angles: Sequence[float]) -> None:
         pb.setJointMotorControlArray(
@@ -505,6 +540,7 @@ class World:
         steps = max(1, math.ceil(float(np.linalg.norm(delta)) / JOINT_SPEED / TIME_STEP))
         fractions = np.arange(1, steps + 1) / steps  # [steps]
         waypoints = (start + fractions[:, None] * delta).tolist()  # [steps, 6]
+        self._prepare_to_step()
         command = self._command
         step = pb.stepSimulation
         c = self._client
@@ -522,6 +558,7 @@ class World:
     def settle(self, steps: int = 240) -> None:
         """Simulate ``steps`` physics steps holding the last command (cubes come to rest)."""
         self._check_open()
+        self._prepare_to_step()
         for _ in range(steps):
             pb.stepSimulation(physicsClientId=self._client)
         self.physics_steps += steps

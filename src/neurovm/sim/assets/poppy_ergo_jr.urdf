@@ -8,12 +8,20 @@
   fingertip links; PyBullet loads the joints in the order
   m1, m2, m3, m4, m5, t7f, m6, t7m, so the fingertip links are indices 5 and 7.
 
-  Inertias: every link's inertial frame is put at the centre of its primitive shape with
-  the shape's orientation, and the diagonal entries are those of a solid body of that
-  shape and the given mass (cylinder, axis z: Ixx = Iyy = m(3r^2 + L^2)/12, Izz = m r^2/2;
-  box a x b x c: Ixx = m(b^2 + c^2)/12, ...). section_5 has no shape in the model; it is
-  given the inertia of a solid sphere of radius 0.01 m. Load with
-  URDF_USE_INERTIA_FROM_FILE so that PyBullet uses these numbers.
+  Inertias (kg m^2): every link's inertial frame is put at the centre of its primitive
+  shape with the shape's orientation. The diagonal entries are those of a solid body of
+  that shape and the given mass (cylinder, axis z: Ixx = Iyy = m(3r^2 + L^2)/12,
+  Izz = m r^2/2; box a x b x c: Ixx = m(b^2 + c^2)/12, ...); section_5 has no shape and
+  counts as a solid sphere of radius 0.01 m. Each link a servo turns (long_U,
+  section_1..section_5) then gets 0.003 added to all three entries: the reflected rotor
+  inertia of a geared servo (an XL-320 has a 238:1 gearbox, so a rotor of about
+  5e-8 kg m^2 looks like 238^2 * 5e-8 = 0.003 at the output shaft). URDF has no
+  joint armature, so it is spread over all three axes. It matters: with the solid-shape
+  inertias alone (1e-5 kg m^2 links carrying 1 kg fingertips) Bullet's 50 solver
+  iterations do not converge and the arm sags 5-9 mm under gravity, which wrecks grasps;
+  with it the joints hold their targets to about 1e-3 rad. The fingertip links are fixed
+  to section_4/section_5 and get no extra term. Load with URDF_USE_INERTIA_FROM_FILE so
+  that PyBullet uses these numbers.
 
   The fingertip link frames sit at the very tips of the fingers (the IK targets); the
   finger boxes extend 0.025 m back from there towards the wrist.
@@ -46,7 +54,7 @@
     <inertial>
       <origin xyz="0 0 0.01" rpy="0 0 0"/>
       <mass value="10"/>
-      <inertia ixx="0.0013333" ixy="0" ixz="0" iyy="0.0013333" iyz="0" izz="0.002"/>
+      <inertia ixx="0.0043333" ixy="0" ixz="0" iyy="0.0043333" iyz="0" izz="0.005"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0.01" rpy="0 0 0"/>
@@ -63,7 +71,7 @@
     <inertial>
       <origin xyz="0.025 0 0" rpy="0 1.5707963267948966 0"/>
       <mass value="0.1"/>
-      <inertia ixx="3.0833e-05" ixy="0" ixz="0" iyy="3.0833e-05" iyz="0" izz="2.0e-05"/>
+      <inertia ixx="0.003030833" ixy="0" ixz="0" iyy="0.003030833" iyz="0" izz="0.00302"/>
     </inertial>
     <visual>
       <origin xyz="0.025 0 0" rpy="0 1.5707963267948966 0"/>
@@ -80,7 +88,7 @@
     <inertial>
       <origin xyz="0.025 0 0" rpy="0 1.5707963267948966 0"/>
       <mass value="0.1"/>
-      <inertia ixx="3.0833e-05" ixy="0" ixz="0" iyy="3.0833e-05" iyz="0" izz="2.0e-05"/>
+      <inertia ixx="0.003030833" ixy="0" ixz="0" iyy="0.003030833" iyz="0" izz="0.00302"/>
     </inertial>
     <visual>
       <origin xyz="0.025 0 0" rpy="0 1.5707963267948966 0"/>
@@ -97,7 +105,7 @@
     <inertial>
       <origin xyz="0 -0.025 0" rpy="1.5707963267948966 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="3.0833e-05" ixy="0" ixz="0" iyy="3.0833e-05" iyz="0" izz="2.0e-05"/>
+      <inertia ixx="0.003030833" ixy="0" ixz="0" iyy="0.003030833" iyz="0" izz="0.00302"/>
     </inertial>
     <visual>
       <origin xyz="0 -0.025 0" rpy="1.5707963267948966 0 0"/>
@@ -114,7 +122,7 @@
     <inertial>
       <origin xyz="0 -0.035 0" rpy="1.5707963267948966 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="1.75e-05" ixy="0" ixz="0" iyy="1.75e-05" iyz="0" izz="2.0e-05"/>
+      <inertia ixx="0.0030175" ixy="0" ixz="0" iyy="0.0030175" iyz="0" izz="0.00302"/>
     </inertial>
     <visual>
       <origin xyz="0 -0.035 0" rpy="1.5707963267948966 0 0"/>
@@ -148,7 +156,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.1"/>
-      <inertia ixx="4.0e-06" ixy="0" ixz="0" iyy="4.0e-06" iyz="0" izz="4.0e-06"/>
+      <inertia ixx="0.003004" ixy="0" ixz="0" iyy="0.003004" iyz="0" izz="0.003004"/>
     </inertial>
   </link>
 
