@@ -94,6 +94,20 @@ class NVMRun:
                          self.seconds)
 
 
+def _recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None) -> torch.Tensor:
+    """W x for every instance (or the instances ``idx``): ``[B, N]`` (or ``[len(idx), N]``).
+
+    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance.
+    """
+    if idx is not None:
+        x = x[idx]
+        if w.dim() == 3:
+            w = w[idx]
+    if w.dim() == 2:
+        return x @ w.T
+    return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
+
+
 class NVM:
     """A compiled NVM as tensors of one dtype on one device, ready to run batches."""
 
@@ -141,7 +155,7 @@ class NVM:
         recalls = []
         for dst, terms in by_dst.items():
             every = any(full for *_, full in terms)
-            mask = None if every else [g for _, _, g, _ in terms]
+            mask = None if every else torch.tensor([g for _, _, g, _ in terms], device=self.device)
             recalls.append((dst, dst in self.real, terms, mask))
         plan = _Plan(recalls, stores, bool(anyf[self.halt_gate]))
         self._plans[key] = plan
@@ -215,46 +229,57 @@ class NVM:
             gnext = (acts["ipt"] @ exe_t) > 0.5  # eq. 9: [B, G]
             if any_halted:
                 gnext = torch.where(halted.unsqueeze(1), gb, gnext)
-            gf = None
             new = {}
+            gf = None
             for dst, is_real, terms, mask in plan.recalls:
-                acc = None
-                for name, src, gi, full in terms:
-                    w = W[name]
-                    x = acts[src]
-                    out = x @ w.T if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
-                    if not full:
-                        if gf is None:
-                            gf = gb.to(self.dtype)
-                        out = out * gf[:, gi : gi + 1]
-                    acc = out if acc is None else acc + out
+                if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
+                    name, src, _, _ = terms[0]
+                    acc = _recall(W[name], acts[src])
+                else:
+                    # instances whose gate is closed contribute 0 (eq. 6)
+                    if gf is None:
+                        gf = gb.to(self.dtype)
+                    acc = None
+                    for name, src, gi, full in terms:
+                        w = W[name]
+                        if full:
+                            out = _recall(w, acts[src])
+                        elif w.dim() == 2:  # shared weights: cheaper to mask than to gather
+                            out = _recall(w, acts[src]) * gf[:, gi : gi + 1]
+                        else:  # one matrix per instance: compute only the open instances
+                            idx = gb[:, gi].nonzero().squeeze(1)
+                            base = acc if acc is not None else torch.zeros_like(acts[dst])
+                            acc = base.index_add(0, idx, _recall(w, acts[src], idx))
+                            continue
+                        acc = out if acc is None else acc + out
                 v = acc if is_real else torch.tanh(acc) * _INV_TANH1  # eq. 5 (identity if real)
                 if mask is not None:
-                    v = torch.where(gb[:, mask].any(1, keepdim=True), v, acts[dst])
+                    v = torch.where(gb.index_select(1, mask).any(1, keepdim=True), v, acts[dst])
                 new[dst] = v
             for name, src, dst, gi, full in plan.stores:
                 w = W[name]
                 x, y = acts[src], acts[dst]  # [B, M], [B, N]
-                if w.dim() == 2:  # B == 1
-                    d = torch.outer(y[0] - w @ x[0], x[0])
-                else:
-                    d = (y - torch.bmm(w, x.unsqueeze(2)).squeeze(2)).unsqueeze(2) * x.unsqueeze(1)
-                    if not full:
-                        if gf is None:
-                            gf = gb.to(self.dtype)
-                        d = d * gf[:, gi].view(B, 1, 1)
                 scale = 1.0 / x.shape[1]
-                if grad:
-                    W[name] = w + d * scale
+                if w.dim() == 2:  # B == 1
+                    d = torch.outer(y[0] - w @ x[0], x[0]) * scale
+                    W[name] = w + d if grad else w.add_(d)
+                    continue
+                idx = None if full else gb[:, gi].nonzero().squeeze(1)
+                if idx is not None:
+                    x, y = x[idx], y[idx]
+                wi = w if idx is None else w[idx]
+                d = (y - torch.bmm(wi, x.unsqueeze(2)).squeeze(2)).unsqueeze(2) * (x.unsqueeze(1) * scale)
+                if idx is None:
+                    W[name] = w + d if grad else w.add_(d)
                 else:
-                    w.add_(d, alpha=scale)
+                    W[name] = w.index_add(0, idx, d) if grad else w.index_add_(0, idx, d)
             for dst, _, _, mask in plan.recalls:
                 if dst in outs:
                     v = new[dst]
                     if mask is None:
                         who = range(B)
                     else:  # only instances whose own gate into the output was open
-                        who = gb[:, mask].any(1).nonzero().flatten().tolist()
+                        who = gb.index_select(1, mask).any(1).nonzero().flatten().tolist()
                     for b in who:
                         outs[dst][b].append((t, v[b]))
             acts.update(new)
