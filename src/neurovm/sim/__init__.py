@@ -32,7 +32,24 @@ _EXPORTS = {
     "PoppyBlocksEnv": "env",
 }
 
-__all__ = ["ENV_ID", *_EXPORTS]
+__all__ = [  # noqa: RUF022 - grouped by module, like _EXPORTS
+    "ENV_ID",
+    "World",
+    "MotionResult",
+    "base_position",
+    "base_positions",
+    "base_yaw",
+    "fingertip_targets",
+    "on_top_relation",
+    "towers_from_positions",
+    "pose_table",
+    "pose_table_report",
+    "pose_symbols",
+    "location_symbol",
+    "render_still",
+    "MotionRecorder",
+    "PoppyBlocksEnv",
+]
 
 
 def _register() -> None:

@@ -167,7 +167,9 @@ def _cache_path(num_bases: int) -> Path:
     return cache_dir() / f"ik-{cache_key(num_bases)}.json"
 
 
-def _read_cache(path: Path, num_bases: int) -> tuple[dict[str, np.ndarray], dict[str, float]] | None:
+def _read_cache(
+    path: Path, num_bases: int
+) -> tuple[dict[str, np.ndarray], dict[str, float]] | None:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
         symbols = pose_symbols(num_bases)
@@ -205,7 +207,7 @@ def _write_cache(
             pass
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _cached_table(num_bases: int) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     path = _cache_path(num_bases)
     cached = _read_cache(path, num_bases)

@@ -14,6 +14,7 @@ which faces -y) and yaw ``theta_k``.
 
 from __future__ import annotations
 
+import contextlib
 import importlib.resources
 import math
 import re
@@ -21,6 +22,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
+from typing import Self
 
 import numpy as np
 import pybullet as pb
@@ -353,13 +355,11 @@ class World:
     def close(self) -> None:
         """Disconnect the client; the World is unusable afterwards. Safe to call twice."""
         if self._client >= 0:
-            try:
+            with contextlib.suppress(pb.error):
                 pb.disconnect(physicsClientId=self._client)
-            except pb.error:
-                pass
             self._client = -1
 
-    def __enter__(self) -> World:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(
@@ -371,10 +371,9 @@ class World:
         self.close()
 
     def __del__(self) -> None:
-        try:
+        # At interpreter exit pybullet may already be half torn down.
+        with contextlib.suppress(pb.error, AttributeError, TypeError):
             self.close()
-        except Exception:
-            pass
 
     def _check_open(self) -> None:
         if self._client < 0:
@@ -435,7 +434,9 @@ class World:
                 )
                 if self.fast:
                     pb.changeDynamics(
-                        body, -1, activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
+                        body,
+                        -1,
+                        activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
                         physicsClientId=c,
                     )
                 cubes.append((block_number(name), name, body))

@@ -1,0 +1,180 @@
+"""A Gymnasium environment around :class:`~neurovm.sim.world.World`: restack blocks by joint targets.
+
+Registered as ``neurovm/PoppyBlocks-v0`` (``gymnasium.make("neurovm/PoppyBlocks-v0")``
+after ``import neurovm.sim``). One episode is one random problem (paper §3.4 sampler); one
+step is one motion (paper §3.5: a joint command held until its interpolation ends).
+
+- action: the joint target m1..m6, Box(-pi, pi, [6]) radians.
+- observation: Dict with
+    ``joints``  Box(-pi, pi, [6]): current joint angles, wrapped;
+    ``towers``  MultiDiscrete [num_bases, num_blocks]: the towers read from the cube
+                positions, entry (k, h) = n + 1 for block bn at level h of base k, 0 empty;
+    ``goal``    the goal towers in the same encoding (constant over an episode).
+  ``num_blocks`` levels per base make the encoding lossless: no reading is taller.
+- reward: minus the movement penalty of the motion (eqs. 11-12); at the end of the episode
+  minus the symbolic distance (§3.4) is added (the paper's eq. 14 in spirit).
+- terminated: the symbolic distance reached 0; truncated: ``max_motions`` motions made.
+- info: ``movement_penalty``, ``symbolic_distance``, ``physics_steps``, ``reward_movement``,
+  ``reward_symbolic`` (the two reward terms), and ``problem`` (JSON) after reset.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from neurovm.errors import NeurovmError
+from neurovm.sim.world import NUM_JOINTS, World, block_number
+
+
+def encode_towers(towers: Any, num_bases: int, levels: int) -> np.ndarray:
+    """Towers -> [num_bases, levels] int64, entry n + 1 for block bn, 0 for empty."""
+    grid = np.zeros((num_bases, levels), dtype=np.int64)
+    for k, tower in enumerate(towers):
+        for h, name in enumerate(tower[:levels]):
+            grid[k, h] = block_number(name) + 1
+    return grid
+
+
+def on_top_towers(on_top: dict[str, str | None]) -> list[list[str]]:
+    """The on-top pairs as two-block towers, for symbolic_distance.
+
+    The distance needs only the pairs of eq. 10; reading whole towers first would add a
+    false pair where two chains end up stacked at one base.
+    """
+    return [[below, above] for below, above in on_top.items() if above is not None]
+
+
+class PoppyBlocksEnv(gymnasium.Env):
+    """Restack ``num_blocks`` cubes on ``num_bases`` bases with the Poppy Ergo Jr.
+
+    Args:
+        num_blocks: cubes per problem (5 in the paper's training runs).
+        num_bases: tower bases (5 in training, 7 in validation).
+        max_height: cubes per tower at most, in sampled problems.
+        max_motions: motions per episode before truncation.
+        render_mode: None or ``"rgb_array"``.
+        fast: the World's speed-ups (see :class:`World`).
+        render_size: (width, height) of rendered frames in pixels.
+
+    ``reset(options={"problem": Problem})`` runs a given problem instead of sampling one.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        num_blocks: int = 5,
+        num_bases: int = 5,
+        max_height: int = 3,
+        max_motions: int = 64,
+        render_mode: str | None = None,
+        *,
+        fast: bool = True,
+        render_size: tuple[int, int] = (320, 240),
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise NeurovmError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if max_motions < 1:
+            raise NeurovmError(f"max_motions must be at least 1, got {max_motions}")
+        self.num_blocks = num_blocks
+        self.num_bases = num_bases
+        self.max_height = max_height
+        self.max_motions = max_motions
+        self.render_mode = render_mode
+        self.render_size = render_size
+        self.action_space = spaces.Box(-math.pi, math.pi, shape=(NUM_JOINTS,), dtype=np.float32)
+        grid = np.full((num_bases, num_blocks), num_blocks + 1, dtype=np.int64)
+        self.observation_space = spaces.Dict(
+            {
+                "joints": spaces.Box(-math.pi, math.pi, shape=(NUM_JOINTS,), dtype=np.float32),
+                "towers": spaces.MultiDiscrete(grid),
+                "goal": spaces.MultiDiscrete(grid),
+            }
+        )
+        self._world = World(num_bases, fast=fast)
+        self._problem: Any = None
+        self._goal_grid = np.zeros((num_bases, num_blocks), dtype=np.int64)
+        self._motions = 0
+
+    @property
+    def world(self) -> World:
+        """The simulation (for scripted control and pictures)."""
+        return self._world
+
+    @property
+    def problem(self) -> Any:
+        """The current :class:`~neurovm.blocks.problem.Problem`."""
+        return self._problem
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        joints = np.array([math.remainder(a, 2 * math.pi) for a in self._world.joint_angles()])
+        joints = np.clip(joints.astype(np.float32), -np.float32(math.pi), np.float32(math.pi))
+        towers = encode_towers(self._world.towers(), self.num_bases, self.num_blocks)
+        return {"joints": joints, "towers": towers, "goal": self._goal_grid.copy()}
+
+    def _distance(self) -> int:
+        from neurovm.blocks.problem import symbolic_distance
+
+        return symbolic_distance(self._problem.goal, on_top_towers(self._world.on_top()))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        from neurovm.blocks.problem import Problem, sample_problem
+
+        problem = (options or {}).get("problem")
+        if problem is None:
+            problem = sample_problem(
+                self.np_random, self.num_blocks, self.num_bases, self.max_height
+            )
+        elif not isinstance(problem, Problem):
+            raise NeurovmError(f"options['problem'] must be a Problem, got {type(problem)}")
+        elif problem.bases != self.num_bases or problem.num_blocks > self.num_blocks:
+            raise NeurovmError(
+                f"problem has {problem.bases} bases and {problem.num_blocks} blocks; this env "
+                f"takes {self.num_bases} bases and at most {self.num_blocks} blocks"
+            )
+        self._problem = problem
+        self._goal_grid = encode_towers(problem.goal, self.num_bases, self.num_blocks)
+        self._world.reset(problem.start)
+        self._motions = 0
+        info = {"problem": problem.to_json(), "symbolic_distance": self._distance()}
+        return self._observation(), info
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._problem is None:
+            raise NeurovmError("call reset() before step()")
+        target = np.clip(np.asarray(action, dtype=float), -math.pi, math.pi)
+        motion = self._world.move_to(target)
+        self._motions += 1
+        distance = self._distance()
+        terminated = distance == 0
+        truncated = not terminated and self._motions >= self.max_motions
+        reward_movement = -motion.movement_penalty
+        reward_symbolic = -float(distance) if terminated or truncated else 0.0
+        info = {
+            "movement_penalty": motion.movement_penalty,
+            "symbolic_distance": distance,
+            "physics_steps": motion.steps,
+            "reward_movement": reward_movement,
+            "reward_symbolic": reward_symbolic,
+        }
+        reward = reward_movement + reward_symbolic
+        return self._observation(), float(reward), terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            return None
+        from neurovm.sim.render import render_still
+
+        width, height = self.render_size
+        return render_still(self._world, width, height)
+
+    def close(self) -> None:
+        self._world.close()

@@ -1,0 +1,221 @@
+"""Pictures of the world: offscreen stills and recordings of motions (for figures only).
+
+Rendering runs in DIRECT mode with PyBullet's software renderer (ER_TINY_RENDERER) and
+explicit view and projection matrices, so it works headless; about 17 frames/s at
+320x240. Never render while training.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from neurovm.errors import NeurovmError
+from neurovm.sim.world import BLOCK_COLOURS, World, block_number
+
+# A camera in front of the arc, a little above it, looking back at the robot.
+CAMERA_EYE = (0.0, -0.40, 0.20)  # m
+CAMERA_TARGET = (0.0, -0.08, 0.04)  # m
+CAMERA_UP = (0.0, 0.0, 1.0)
+CAMERA_FOV = 42.0  # degrees, vertical
+STRIP_HEIGHT = 64  # px, the start/goal panel under each recorded frame
+
+
+def render_still(world: World, width: int = 320, height: int = 240) -> np.ndarray:
+    """The scene as an RGB image, shape [height, width, 3], uint8."""
+    if width < 1 or height < 1:
+        raise NeurovmError(f"image size must be positive, got {width}x{height}")
+    view = pb.computeViewMatrix(CAMERA_EYE, CAMERA_TARGET, CAMERA_UP)
+    projection = pb.computeProjectionMatrixFOV(
+        fov=CAMERA_FOV, aspect=width / height, nearVal=0.01, farVal=3.0
+    )
+    _, _, rgba, _, _ = pb.getCameraImage(
+        width,
+        height,
+        viewMatrix=view,
+        projectionMatrix=projection,
+        renderer=pb.ER_TINY_RENDERER,
+        flags=pb.ER_NO_SEGMENTATION_MASK,
+        physicsClientId=world.client,
+    )
+    pixels = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
+    return np.ascontiguousarray(pixels[:, :, :3])
+
+
+def towers_strip(
+    start_towers: Sequence[Sequence[str]] | None,
+    goal_towers: Sequence[Sequence[str]] | None,
+    width: int,
+    height: int = STRIP_HEIGHT,
+) -> np.ndarray:
+    """A panel showing start and goal towers as coloured squares, shape [height, width, 3].
+
+    Drawn with matplotlib's Agg backend (headless); each block in its simulation colour,
+    with its name, one column per base.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Rectangle
+
+    dpi = 100
+    figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor="white")
+    canvas = FigureCanvasAgg(figure)
+    panels = [("start", start_towers), ("goal", goal_towers)]
+    panels = [(label, towers) for label, towers in panels if towers is not None]
+    for i, (label, towers) in enumerate(panels):
+        axes = figure.add_axes((i / len(panels), 0.0, 1 / len(panels), 1.0))
+        axes.set_axis_off()
+        bases = max(1, len(towers))
+        levels = max([3, *(len(tower) for tower in towers)])
+        axes.set_xlim(-0.5, bases + 0.5)
+        axes.set_ylim(-0.6, levels + 0.9)
+        axes.text(bases / 2, levels + 0.35, label, ha="center", va="center", fontsize=7)
+        for k, tower in enumerate(towers):
+            axes.plot([k + 0.1, k + 0.9], [-0.05, -0.05], color="0.5", linewidth=1)
+            for h, name in enumerate(tower):
+                colour = BLOCK_COLOURS[block_number(name) % len(BLOCK_COLOURS)]
+                axes.add_patch(
+                    Rectangle((k + 0.15, h), 0.7, 0.9, facecolor=colour, edgecolor="0.2", lw=0.5)
+                )
+                light = sum(colour[:3]) / 3 > 0.5
+                axes.text(
+                    k + 0.5,
+                    h + 0.45,
+                    name,
+                    ha="center",
+                    va="center",
+                    fontsize=5,
+                    color="black" if light else "white",
+                )
+    canvas.draw()
+    pixels = np.asarray(canvas.buffer_rgba(), dtype=np.uint8)[:, :, :3]
+    return np.ascontiguousarray(pixels[:height, :width])
+
+
+class MotionRecorder:
+    """Captures a frame every ``every`` physics steps of :meth:`World.move_to`.
+
+    Pass it (or its :meth:`on_step`) as the ``on_step`` hook::
+
+        recorder = MotionRecorder(world, start_towers=start, goal_towers=goal)
+        recorder.capture()                       # the first frame
+        world.move_to(target, on_step=recorder)
+        recorder.save("episode.gif")
+
+    With start or goal towers given, every frame carries a strip showing them underneath.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        *,
+        every: int = 8,
+        width: int = 320,
+        height: int = 240,
+        start_towers: Sequence[Sequence[str]] | None = None,
+        goal_towers: Sequence[Sequence[str]] | None = None,
+    ) -> None:
+        if every < 1:
+            raise NeurovmError(f"every must be a positive number of physics steps, got {every}")
+        self.world = world
+        self.every = every
+        self.width = width
+        self.height = height
+        self.frames: list[np.ndarray] = []  # each [height (+ strip), width, 3] uint8
+        self._steps = 0
+        self._strip = (
+            towers_strip(start_towers, goal_towers, width)
+            if start_towers is not None or goal_towers is not None
+            else None
+        )
+
+    def capture(self) -> None:
+        """Add a frame of the scene as it is now."""
+        frame = render_still(self.world, self.width, self.height)
+        if self._strip is not None:
+            frame = np.concatenate([frame, self._strip], axis=0)
+        self.frames.append(frame)
+
+    def on_step(self, step: int) -> None:
+        """The move_to hook: a frame every ``every`` physics steps (counted across motions)."""
+        self._steps += 1
+        if self._steps % self.every == 0:
+            self.capture()
+
+    __call__ = on_step
+
+    @property
+    def frame_duration_ms(self) -> float:
+        """Real-time playback: ``every`` steps of 1/240 s per frame."""
+        return 1000.0 * self.every / 240.0
+
+    def save(self, path: str | os.PathLike[str], *, duration_ms: float | None = None) -> Path:
+        """Write the frames as GIF (``.gif``) or MP4 (``.mp4``, needs an mp4 writer), atomically.
+
+        Args:
+            path: the file to write; its suffix picks the format.
+            duration_ms: per frame; real time (:attr:`frame_duration_ms`) by default.
+        """
+        target = Path(path)
+        if not self.frames:
+            raise NeurovmError(f"{target}: nothing recorded yet; pass the recorder to move_to")
+        suffix = target.suffix.lower()
+        if suffix not in (".gif", ".mp4"):
+            raise NeurovmError(f"{target}: unknown video format {suffix!r}; use .gif or .mp4")
+        mp4_backend = _mp4_backend() if suffix == ".mp4" else None
+        if suffix == ".mp4" and mp4_backend is None:
+            raise NeurovmError(
+                f"{target}: writing .mp4 needs the 'av' or 'imageio-ffmpeg' package; "
+                "install one or save as .gif"
+            )
+        duration = self.frame_duration_ms if duration_ms is None else float(duration_ms)
+        frames = np.stack(self.frames)  # [n, H, W, 3]
+        try:
+            fd, temp_name = tempfile.mkstemp(
+                prefix=f".{target.stem}.", suffix=suffix, dir=target.parent
+            )
+        except OSError as error:
+            raise NeurovmError(f"{target}: cannot write: {error.strerror or error}") from None
+        os.close(fd)
+        temp = Path(temp_name)
+        try:
+            if suffix == ".gif":
+                import imageio.v3 as iio
+
+                iio.imwrite(temp, frames, extension=".gif", duration=duration, loop=0)
+            else:
+                _write_mp4(temp, frames, 1000.0 / duration, mp4_backend)
+            os.replace(temp, target)
+        finally:
+            if temp.exists():
+                temp.unlink()
+        return target
+
+
+def _mp4_backend() -> str | None:
+    """Which installed package can write MP4: PyAV, imageio-ffmpeg, or none."""
+    import importlib.util
+
+    for module, backend in (("av", "pyav"), ("imageio_ffmpeg", "ffmpeg")):
+        if importlib.util.find_spec(module) is not None:
+            return backend
+    return None
+
+
+def _write_mp4(path: Path, frames: np.ndarray, fps: float, backend: str | None) -> None:
+    if backend == "pyav":
+        import imageio.v3 as iio
+
+        iio.imwrite(path, frames, extension=".mp4", plugin="pyav", codec="libx264", fps=fps)
+    else:
+        import imageio.v2 as iio2
+
+        iio2.mimwrite(path, list(frames), format="FFMPEG", fps=fps)
