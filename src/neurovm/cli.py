@@ -303,8 +303,7 @@ def _lazy(module: str, name: str):
 
 
 def _register_experiment_commands() -> None:
-    for module in ("neurovm.experiments.validate", "neurovm.experiments.train",
-                   "neurovm.sim.render"):
+    for module in ("neurovm.experiments.validate", "neurovm.experiments.train"):
         try:
             mod = __import__(module, fromlist=["CLI_COMMANDS"])
         except ImportError:
@@ -316,6 +315,10 @@ def _register_experiment_commands() -> None:
 def main(argv: list[str] | None = None) -> None:
     """Entry point: user errors -> one line on stderr, exit status 2."""
     _register_experiment_commands()
+    import torch
+
+    # the NVM's layers are small: one thread is as fast as two and never fights other work
+    torch.set_num_threads(1)
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
     except NeurovmError as e:

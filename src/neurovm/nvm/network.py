@@ -196,12 +196,15 @@ class NVM:
         outcome = ["limit"] * B
         outs: dict[str, list] = {r: [[] for _ in range(B)] for r in outputs}
         rows: list | None = [] if record else None
+        # with record, every register is decoded as it is written (symbol index, -1 when no
+        # symbol is within reach); decoding is observation only, nothing reads it back
+        codes = {n: self._decode_codes(n, v) for n, v in acts.items()} if record else {}
         exe_t = self.exe_t
         any_halted = False
         t = 0
         while True:
             if rows is not None:
-                rows.append((dict(acts), gb))
+                rows.append((dict(codes), gb))
             if B == 1:
                 bits = gb[0].cpu().numpy()
                 anyf = allf = bits
@@ -283,6 +286,9 @@ class NVM:
                     for b in who:
                         outs[dst][b].append((t, v[b]))
             acts.update(new)
+            if rows is not None:
+                for n, v in new.items():
+                    codes[n] = self._decode_codes(n, v)
             gb = gnext
             t += 1
         for b in range(B):
@@ -293,6 +299,15 @@ class NVM:
         return run
 
     # ------------------------------------------------------------------ decoding
+    def _decode_codes(self, name: str, v: torch.Tensor) -> torch.Tensor:
+        """Symbol indices [B] of activities ``v`` [B, N] (-1: undecodable); real values as is."""
+        v = v.detach()
+        if name in self.real:
+            return v
+        sims = v @ self._patterns[name].T  # [B, S]
+        best, idx = sims.max(1)
+        return torch.where(best > 0.5 * v.shape[1], idx, torch.full_like(idx, -1))
+
     def decode_rows(self, rows: list, b: int, ticks: int, outcome: str) -> Trace:
         prog = self.compiled.program
         names = self.reg_names
@@ -300,16 +315,14 @@ class NVM:
         cols: list[list[Value]] = []
         first_bad = T
         for n in names:
-            stack = torch.stack([rows[t][0][n][b] for t in range(T)]).detach()  # [T, N]
+            stack = torch.stack([rows[t][0][n][b] for t in range(T)]).cpu()
             if n in self.real:
-                cols.append([tuple(float(x) for x in row) for row in stack.double().cpu()])
+                cols.append([tuple(float(x) for x in row) for row in stack.double()])
                 continue
-            sims = (stack @ self._patterns[n].T) / stack.shape[1]  # [T, S]
-            best, idx = sims.max(1)
             syms = self.compiled.codecs[n].symbols
             col: list[Value] = []
-            for t, (s, i) in enumerate(zip(best.tolist(), idx.tolist())):
-                if s > 0.5:
+            for t, i in enumerate(stack.tolist()):
+                if i >= 0:
                     col.append(syms[i])
                 else:
                     col.append(UNDECODABLE)
