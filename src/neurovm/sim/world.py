@@ -503,7 +503,11 @@ class World:
     def movement_penalty(self) -> float:
         """Paper eq. 11 now: sum over cubes of |velocity| * |cube - gripper point|."""
         c = self._client
-        tips = pb.getLinkStates(self._robot, FINGERTIP_LINKS, physicsClientId=c)
+        # computeForwardKinematics: the link poses cached by stepSimulation are those of
+        # the step's start, a step behind the cubes' positions.
+        tips = pb.getLinkStates(
+            self._robot, FINGERTIP_LINKS, computeForwardKinematics=1, physicsClientId=c
+        )
         a, b = tips[0][4], tips[1][4]
         gripper = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2)
         total = 0.0

@@ -1,0 +1,154 @@
+"""The Gymnasium env: API conformance, determinism, reward terms, a scripted solve."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+gymnasium = pytest.importorskip("gymnasium")
+
+from gymnasium.utils.env_checker import check_env
+
+from neurovm.blocks.problem import Problem
+from neurovm.errors import NeurovmError
+from neurovm.sim import ENV_ID, ik
+from neurovm.sim.env import PoppyBlocksEnv, encode_towers
+
+pytestmark = pytest.mark.sim
+
+BASES = 5
+# b1 from base 1 onto b0: one on-top pair to make.
+PROBLEM = Problem(
+    bases=BASES,
+    max_height=3,
+    start=(("b0",), ("b1",), (), (), ()),
+    goal=(("b0", "b1"), (), (), (), ()),
+)
+SCRIPT = ["to1_3", "to1_0", "tc1_0", "tc1_3", "tc0_3", "tc0_1", "to0_1", "to0_3"]
+
+
+@pytest.fixture(scope="module")
+def poses(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
+    mp = pytest.MonkeyPatch()
+    mp.setenv("NEUROVM_CACHE", str(tmp_path_factory.mktemp("ik-cache")))
+    ik._cached_table.cache_clear()
+    try:
+        yield ik.pose_table(BASES)
+    finally:
+        ik._cached_table.cache_clear()
+        mp.undo()
+
+
+def test_check_env_passes() -> None:
+    env = PoppyBlocksEnv(render_mode="rgb_array")
+    try:
+        check_env(env, skip_render_check=False)
+    finally:
+        env.close()
+
+
+def test_registered_id_makes_the_env() -> None:
+    env = gymnasium.make(ENV_ID, num_blocks=3, max_motions=4)
+    try:
+        assert isinstance(env.unwrapped, PoppyBlocksEnv)
+        obs, info = env.reset(seed=0)
+        assert env.observation_space.contains(obs)
+        assert info["symbolic_distance"] > 0  # the sampler never returns a solved problem
+    finally:
+        env.close()
+
+
+def test_observation_encodes_towers_and_goal() -> None:
+    env = PoppyBlocksEnv(num_blocks=3)
+    try:
+        obs, info = env.reset(seed=1, options={"problem": PROBLEM})
+        expected = np.zeros((BASES, 3), dtype=np.int64)
+        expected[0, 0], expected[1, 0] = 1, 2  # b0 at (0, 0), b1 at (1, 0)
+        np.testing.assert_array_equal(obs["towers"], expected)
+        goal = np.zeros((BASES, 3), dtype=np.int64)
+        goal[0, :2] = [1, 2]
+        np.testing.assert_array_equal(obs["goal"], goal)
+        np.testing.assert_array_equal(obs["joints"], np.zeros(6, dtype=np.float32))
+        assert info["symbolic_distance"] == 1
+        assert info["problem"] == PROBLEM.to_json()
+        np.testing.assert_array_equal(encode_towers(PROBLEM.goal, BASES, 3), goal)
+    finally:
+        env.close()
+
+
+def test_same_seed_same_episode() -> None:
+    def episode(seed: int) -> list:
+        env = PoppyBlocksEnv(num_blocks=4, max_motions=3)
+        try:
+            env.action_space.seed(seed)
+            obs, info = env.reset(seed=seed)
+            out = [info["problem"], obs]
+            for _ in range(3):
+                out.append(env.step(env.action_space.sample())[:4])
+            return out
+        finally:
+            env.close()
+
+    first, second = episode(7), episode(7)
+    assert first[0] == second[0]
+    for a, b in zip(first[1:], second[1:]):
+        assert repr(a) == repr(b)  # observations (arrays), rewards, flags: bit for bit
+    assert episode(8)[0] != first[0]
+
+
+def test_scripted_solve_terminates_without_symbolic_penalty(
+    poses: dict[str, np.ndarray],
+) -> None:
+    env = PoppyBlocksEnv(num_blocks=2, num_bases=BASES)
+    try:
+        env.reset(seed=0, options={"problem": PROBLEM})
+        for count, symbol in enumerate(SCRIPT, start=1):
+            obs, reward, terminated, truncated, info = env.step(poses[symbol])
+            assert reward == pytest.approx(info["reward_movement"] + info["reward_symbolic"])
+            assert info["reward_movement"] == -info["movement_penalty"] <= 0
+            if terminated:
+                break
+        assert terminated and not truncated
+        # Eq. 10 has no height limit: b1 counts as on b0 as soon as it is carried over it.
+        assert count >= SCRIPT.index("tc0_3") + 1
+        assert info["symbolic_distance"] == 0 and info["reward_symbolic"] == 0.0
+        assert obs["towers"][0, 1] == 2  # b1 reads as standing on b0
+    finally:
+        env.close()
+
+
+def test_truncation_adds_the_symbolic_distance(poses: dict[str, np.ndarray]) -> None:
+    env = PoppyBlocksEnv(num_blocks=2, num_bases=BASES, max_motions=2)
+    try:
+        env.reset(seed=0, options={"problem": PROBLEM})
+        *_, terminated, truncated, info = env.step(poses["to3_3"])
+        assert not terminated and not truncated and info["reward_symbolic"] == 0.0
+        _, reward, terminated, truncated, info = env.step(poses["rest"])
+        assert truncated and not terminated
+        assert info["reward_symbolic"] == -1.0
+        assert reward == pytest.approx(-info["movement_penalty"] - 1.0)
+    finally:
+        env.close()
+
+
+def test_render_and_bad_arguments() -> None:
+    env = PoppyBlocksEnv(num_blocks=2, render_mode="rgb_array", render_size=(64, 48))
+    try:
+        with pytest.raises(NeurovmError):
+            env.step(np.zeros(6))  # before reset
+        env.reset(seed=0)
+        frame = env.render()
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8
+        with pytest.raises(NeurovmError):
+            env.reset(
+                options={
+                    "problem": Problem(
+                        bases=7, start=PROBLEM.start + ((), ()), goal=PROBLEM.goal + ((), ())
+                    )
+                }
+            )
+    finally:
+        env.close()
+    with pytest.raises(NeurovmError):
+        PoppyBlocksEnv(render_mode="human")
