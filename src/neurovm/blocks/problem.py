@@ -393,7 +393,7 @@ def sample_problem(
     while True:  # accepts with probability >= 1/num_bases**2 (b0, b1 stacked vs apart)
         start = _sample_towers(rng, num_blocks, num_bases, max_height)
         goal = _sample_towers(rng, num_blocks, num_bases, max_height)
-        if True:
+        if symbolic_distance(goal, start) > 0:
             return Problem(bases=num_bases, max_height=max_height, start=start, goal=goal)
 
 
