@@ -366,3 +366,45 @@ def test_render_still_and_recorder(poses: dict[str, np.ndarray], tmp_path) -> No
         if render._mp4_backend() is None:
             with pytest.raises(NeurovmError, match="mp4"):
                 recorder.save(tmp_path / "motion.mp4")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fast", [True, False])
+def test_random_pick_and_place_moves_mostly_succeed(
+    fast: bool, poses: dict[str, np.ndarray]
+) -> None:
+    """Grasp quality: random single moves among 5 random towers, read back after each.
+
+    The paper's reference fails some moves too (its Figure 4; about 3 % of moves, to judge
+    by its error rates). Measured here: 66/72 (fast) and 64/72 (default). Most failures are
+    the carried cube clipping the top cube of a full tower on the way past: between perch
+    poses only m1 turns, so the cube travels at constant height with its bottom at about
+    0.059 m, and a tower of three reaches 0.060 m. Grasps themselves almost never fail. A
+    drop well below 85 % means the grasp or the arm's tracking broke.
+    """
+    ok = total = 0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        towers: list[list[str]] = [[] for _ in range(NUM_BASES)]
+        for n in range(5):  # the paper's sampler: each block on a random tower with room
+            towers[int(rng.choice([k for k in range(NUM_BASES) if len(towers[k]) < 3]))].append(
+                f"b{n}"
+            )
+        with World(NUM_BASES, fast=fast) as w:
+            w.reset(towers)
+            for _ in range(6):
+                k = int(rng.choice([k for k in range(NUM_BASES) if towers[k]]))
+                free = [j for j in range(NUM_BASES) if j != k and len(towers[j]) < 3]
+                j = int(rng.choice(free))
+                src, dst = (k, len(towers[k]) - 1), (j, len(towers[j]))
+                towers[j].append(towers[k].pop())
+                for symbol in _pick_and_place(src, dst)[:-1]:
+                    w.move_to(poses[symbol])
+                total += 1
+                read = w.towers()
+                ok += read == towers
+                towers = read
+                if any(len(tower) > 3 for tower in towers):
+                    break
+    print(f"fast={fast}: {ok}/{total} moves read back as planned")
+    assert ok >= 0.85 * total, f"{ok}/{total} moves succeeded"
