@@ -16,9 +16,12 @@ from neurovm.blocks.problem import (
     save_problems,
     symbolic_distance,
 )
+from neurovm.blocks.symbolic_world import SymbolicWorld, WorldError, parse_pose, pose_symbol
 
 __all__ = [
     "Problem",
+    "SymbolicWorld",
+    "WorldError",
     "all_problems",
     "all_states",
     "format_problem",
@@ -26,6 +29,8 @@ __all__ = [
     "load_problem",
     "load_problems",
     "on_top_pairs",
+    "parse_pose",
+    "pose_symbol",
     "sample_problem",
     "save_problems",
     "symbolic_distance",
