@@ -185,15 +185,17 @@ def run_physics(problem: Problem, motions: list[Motion], *, world=None, record: 
     try:
         w.reset([list(t) for t in problem.start])
         if record is not None:
-            from neurovm.sim.render import EpisodeRecorder
+            from neurovm.sim.render import MotionRecorder
 
-            recorder = EpisodeRecorder(w, problem)
+            recorder = MotionRecorder(w, start_towers=[list(t) for t in problem.start],
+                                      goal_towers=[list(t) for t in problem.goal])
+            recorder.capture()
         penalties = []
         steps = 0
         for i, m in enumerate(motions):
             target = m.joints if noise is None else tuple(float(a + b) for a, b in zip(m.joints, noise[i]))
             r = w.move_to(target, on_step=recorder.on_step if recorder else None)
-            penalties.append(float(r.penalty))
+            penalties.append(float(r.movement_penalty))
             steps += r.steps
         final = w.towers()
         if recorder is not None:
