@@ -184,6 +184,35 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
         click.echo(format_table(tr, program, start, ticks, regs))
 
 
+@cli.command()
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
+@click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
+@click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True)
+def render(problem, out, width, height):
+    """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
+    import os
+
+    import imageio.v3 as iio
+    import numpy as np
+
+    from neurovm.blocks.problem import load_problem
+    from neurovm.sim.render import render_still, towers_strip
+    from neurovm.sim.world import World
+
+    prob = load_problem(problem)
+    if not out.lower().endswith(".png"):
+        raise NeurovmError(f"--out {out!r}: write a .png file")
+    with World(prob.bases) as w:
+        w.reset([list(t) for t in prob.start])
+        img = render_still(w, width, height)
+    strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
+    tmp = f"{out}.tmp.png"
+    iio.imwrite(tmp, np.concatenate([img, strip], axis=0))
+    os.replace(tmp, out)
+    say(f"wrote {out}")
+
+
 # ---------------------------------------------------------------------------------- programs
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
