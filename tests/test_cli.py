@@ -1,0 +1,136 @@
+"""The command line as a user meets it: outputs, JSON fields, one-line errors with exit 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER_CASE = {
+    "bases": 7,
+    "start": [["b0", "b2", "b4"], [], ["b3"], [], ["b1"], [], []],
+    "goal": [["b0", "b4"], ["b1"], [], ["b2", "b3"], [], [], []],
+}
+
+
+def neurovm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def one_line_error(p: subprocess.CompletedProcess) -> str:
+    assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip() and "pybullet build time" not in ln]
+    assert len(lines) == 1, p.stderr
+    assert "Traceback" not in p.stderr
+    return lines[0]
+
+
+@pytest.fixture
+def problem_file(tmp_path: Path) -> Path:
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(PAPER_CASE))
+    return f
+
+
+def test_compare_json_fields(problem_file):
+    p = neurovm("compare", str(problem_file), "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    assert out["traces_equal"] is True and out["first_divergence"] is None
+    assert out["rvm_ticks"] == out["nvm_ticks"] > 100
+
+
+@pytest.mark.parametrize("machine", ["rvm", "nvm"])
+def test_solve_symbolic_json(problem_file, machine):
+    p = neurovm("solve", str(problem_file), "--machine", machine, "--sim", "none", "--json")
+    assert p.returncode == 0, p.stderr
+    out = json.loads(p.stdout)
+    for key in ("ticks", "symbolic_distance", "final", "motions", "seconds"):
+        assert key in out
+    assert out["symbolic_distance"] == 0
+    assert len(out["final"]) == 7
+
+
+def test_trace_table_has_requested_ticks(problem_file):
+    p = neurovm("trace", str(problem_file), "--start", "40", "--ticks", "5",
+                "--registers", "ipt,spt,jmp")
+    assert p.returncode == 0, p.stderr
+    rows = p.stdout.strip().splitlines()
+    assert rows[0].split()[:4] == ["tick", "ipt", "spt", "jmp"]
+    assert [r.split()[0] for r in rows[2:]] == ["40", "41", "42", "43", "44"]
+
+
+@pytest.mark.parametrize("bad, needle", [
+    ("not json", "not JSON"),
+    ('{"bases": 7}', "start"),
+    (json.dumps({**PAPER_CASE, "extra": 1}), "unknown key"),
+    (json.dumps({**PAPER_CASE, "start": PAPER_CASE["start"][:-1]}), "tower"),
+    (json.dumps({**PAPER_CASE, "goal": [["b0", "b4", "b1", "b2"], ["b3"], [], [], [], [], []]}),
+     "max_height"),
+    (json.dumps({**PAPER_CASE, "goal": [["b0", "b4"], ["b1"], [], ["b2", "b2"], [], [], []]}),
+     "b2"),
+    ("[]", "empty"),
+])
+def test_bad_problem_files_one_line_exit_2(tmp_path, bad, needle):
+    f = tmp_path / "bad.json"
+    f.write_text(bad)
+    line = one_line_error(neurovm("solve", str(f), "--sim", "none"))
+    assert needle.lower() in line.lower(), line
+    assert str(f) in line or "bad.json" in line
+
+
+def test_missing_problem_file(tmp_path):
+    line = one_line_error(neurovm("compare", str(tmp_path / "nope.json")))
+    assert "nope.json" in line
+
+
+@pytest.mark.parametrize("args", [
+    ["solve", "x.json", "--machine", "quantum"],
+    ["trace", "x.json", "--ticks", "0"],
+    ["demo", "--blocks", "9"],
+    ["nosuchcommand"],
+])
+def test_bad_flags_exit_2(args):
+    one_line_error(neurovm(*args))
+
+
+def test_asm_error_has_file_line_col(tmp_path):
+    f = tmp_path / "bad.nasm"
+    f.write_text(".register a x y nil\nmain:\n    put a z\n")
+    line = one_line_error(neurovm("asm", str(f)))
+    assert line.endswith("3:11: literal 'z' is not a symbol of register 'a'"), line
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in (ROOT / "examples").glob("*.nasm")))
+def test_examples_run_on_both_machines(example):
+    outs = {}
+    for m in ("rvm", "nvm"):
+        p = neurovm("run", str(ROOT / "examples" / example), "--machine", m, "--json")
+        assert p.returncode == 0, p.stderr
+        outs[m] = json.loads(p.stdout)
+    assert outs["rvm"]["ticks"] == outs["nvm"]["ticks"]
+    rf, nf = outs["rvm"]["final"], outs["nvm"]["final"]
+    assert rf.keys() == nf.keys()
+    for k in rf:
+        if isinstance(rf[k], list):  # real-valued register
+            assert rf[k] == pytest.approx(nf[k], abs=1e-4), k
+        else:
+            assert rf[k] == nf[k], k
+
+
+def test_asm_listing_shows_pads():
+    p = neurovm("asm", str(ROOT / "examples" / "countdown.nasm"))
+    assert p.returncode == 0
+    assert "pad" in p.stdout and "call down" in p.stdout
+
+
+def test_demo_symbolic():
+    p = neurovm("demo", "--sim", "none", "--blocks", "3", "--seed", "1")
+    assert p.returncode == 0, p.stderr
+    assert "NVM trace == RVM trace at every tick: yes" in p.stdout
+    assert "symbolic distance 0" in p.stdout
