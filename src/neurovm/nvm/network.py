@@ -28,7 +28,7 @@ from neurovm.machine import Value
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.learning import TANH1
 from neurovm.rvm import DEFAULT_MAX_TICKS, RunResult
-from neurovm.trace import UNDECODABLE, Trace, initial_state
+from neurovm.trace import UNDECODABLE, Trace, first_divergence, initial_state
 
 _INV_TANH1 = 1.0 / TANH1
 
@@ -74,6 +74,49 @@ class NVMRun:
         if self.rows is None:
             raise ValueError("run with record=True to get traces")
         return self.nvm.decode_rows(self.rows, b, self.ticks[b], self.outcome[b])
+
+    def code_matrix(self, name: str) -> torch.Tensor:
+        """Recorded symbol indices of register ``name``: ``[T, B]`` (-1 undecodable), or the
+        recorded values ``[T, B, N]`` for a real register."""
+        if self.rows is None:
+            raise ValueError("run with record=True")
+        cache = self.extra.setdefault("codes", {})
+        if name not in cache:
+            cache[name] = torch.stack([r[0][name] for r in self.rows]).cpu()
+        return cache[name]
+
+    def first_divergence(self, b: int, expected: Trace, atol: float = 1e-4) -> dict | None:
+        """Like :func:`neurovm.trace.first_divergence` against instance ``b``, vectorized.
+
+        Much faster than decoding a full trace when checking many instances of a batch.
+        """
+        c = self.nvm.compiled
+        if expected.ticks != self.ticks[b] or expected.outcome != self.outcome[b]:
+            return first_divergence(expected, self.trace(b), atol)
+        T = expected.ticks + 1
+        for j, name in enumerate(expected.registers):
+            col = [row[0][j] for row in expected.rows]
+            got = self.code_matrix(name)[:T, b]
+            if name in self.nvm.real:
+                want = torch.tensor(col, dtype=got.dtype)
+                bad = ((want - got).abs() > atol).any(1)
+            else:
+                index = c.codecs[name].index
+                want = torch.tensor([index.get(v, -2) for v in col])  # type: ignore[arg-type]
+                bad = want != got
+            if bool(bad.any()):
+                return first_divergence(expected, self.trace(b), atol)
+        gates = self.extra.get("gates")
+        if gates is None:
+            gates = self.extra["gates"] = torch.stack([r[1] for r in self.rows]).cpu()
+        gi = c.gate_index
+        want_g = torch.zeros(T, len(gi), dtype=torch.bool)
+        for t, row in enumerate(expected.rows):
+            for g in row[1]:
+                want_g[t, gi[g]] = True
+        if not torch.equal(want_g, gates[:T, b]):
+            return first_divergence(expected, self.trace(b), atol)
+        return None
 
     def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
         prog = self.nvm.compiled.program
