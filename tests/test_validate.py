@@ -1,0 +1,187 @@
+"""`neurovm validate` end to end: files, summary figures, kill + --resume, bad flags."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from neurovm.experiments.plots import FIGURES
+from neurovm.experiments.validate import TRIAL_FIELDS, trial_problem
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+
+def neurovm(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], capture_output=True,
+                          text=True, timeout=timeout, env=ENV)
+
+
+def lines(path: Path) -> list[dict]:
+    data = path.read_text()
+    assert data.endswith("\n")
+    return [json.loads(line) for line in data.splitlines()]
+
+
+def key(r: dict) -> tuple[int, int]:
+    return r["blocks"], r["index"]
+
+
+def essentials(r: dict) -> tuple:
+    return (key(r), json.dumps(r["problem"], sort_keys=True), r["rvm_ticks"], r["nvm_ticks"],
+            r["rvm_symbolic_distance"], r["nvm_symbolic_distance"], r["traces_equal"])
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validate") / "run"
+    p = neurovm("validate", "--blocks", "3-4", "--trials", "2", "--workers", "2", "--seed", "5",
+                "--out", str(out), "--json")
+    assert p.returncode == 0, p.stderr
+    return out, p
+
+
+def test_tiny_run_files(tiny_run):
+    out, p = tiny_run
+    recs = lines(out / "trials.jsonl")
+    assert len(recs) == 4
+    assert sorted(key(r) for r in recs) == [(3, 0), (3, 1), (4, 0), (4, 1)]
+    for r in recs:
+        assert set(TRIAL_FIELDS) <= set(r), set(TRIAL_FIELDS) - set(r)
+        assert r["error"] is None
+        assert r["seed"] == 5
+        assert r["problem"] == trial_problem(5, r["blocks"], r["index"]).to_json()
+        assert r["ticks_equal"] is True and r["rvm_ticks"] == r["nvm_ticks"] > 0
+        assert r["traces_equal"] is True and r["trace_divergence"] is None
+        assert r["rvm_physics_steps"] > 0 and r["nvm_physics_steps"] > 0
+        assert r["nvm_network_seconds"] <= r["nvm_seconds"]
+        assert len(r["nvm_penalties"]) > 0
+        assert math.isclose(sum(r["nvm_penalties"]), r["nvm_movement_penalty"], rel_tol=1e-2,
+                            abs_tol=1e-6)
+    # the summary on stdout is summary.json
+    summary = json.loads((out / "summary.json").read_text())
+    assert json.loads(p.stdout) == summary
+    assert "trials" in p.stderr  # the human paragraph goes to stderr
+    for name in FIGURES:
+        png = out / "figures" / f"{name}.png"
+        assert png.read_bytes()[:8] == PNG_MAGIC, name
+        assert png.stat().st_size > 1000
+    assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
+
+
+def _se(xs):
+    m = sum(xs) / len(xs)
+    return math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1) / len(xs))
+
+
+def test_tiny_run_summary_recomputed(tiny_run):
+    out, _ = tiny_run
+    recs = lines(out / "trials.jsonl")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["seed"] == 5 and s["workers"] == 2 and s["blocks"] == [3, 4]
+    assert s["wall_seconds"] > 0 and s["missing"] == 0
+    groups = {"3": [r for r in recs if r["blocks"] == 3], "4": [r for r in recs if r["blocks"] == 4],
+              "overall": recs}
+    for name, rs in groups.items():
+        g = s["overall"] if name == "overall" else s["by_blocks"][name]
+        assert g["trials"] == g["completed"] == len(rs)
+        assert g["errors"] == 0
+        assert g["ticks_equal"] == g["traces_equal"] == len(rs)
+        for m in ("rvm", "nvm"):
+            ticks = [r[f"{m}_ticks"] for r in rs]
+            dist = [r[f"{m}_symbolic_distance"] for r in rs]
+            gm = g[m]
+            assert gm["ticks_mean"] == pytest.approx(sum(ticks) / len(ticks))
+            assert (gm["ticks_min"], gm["ticks_max"]) == (min(ticks), max(ticks))
+            assert gm["clock_rate_hz"] == pytest.approx(
+                sum(ticks) / sum(r[f"{m}_seconds"] for r in rs))
+            assert gm["network_clock_rate_hz"] == pytest.approx(
+                sum(ticks) / sum(r[f"{m}_network_seconds"] for r in rs))
+            assert gm["symbolic_distance_mean"] == pytest.approx(sum(dist) / len(dist))
+            assert gm["symbolic_distance_se"] == pytest.approx(_se(dist), abs=1e-12)
+            assert gm["symbolic_error_fraction"] == pytest.approx(
+                sum(d > 0 for d in dist) / len(dist))
+            pen = [r[f"{m}_movement_penalty"] for r in rs]
+            assert gm["movement_penalty_mean"] == pytest.approx(sum(pen) / len(pen))
+
+
+def test_existing_run_needs_resume(tiny_run):
+    out, _ = tiny_run
+    before = (out / "trials.jsonl").read_bytes()
+    p = neurovm("validate", "--blocks", "3-4", "--trials", "2", "--seed", "5", "--out", str(out))
+    assert p.returncode == 2
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and "--resume" in err[0]
+    assert (out / "trials.jsonl").read_bytes() == before
+
+
+def test_kill_then_resume_equals_uninterrupted(tmp_path):
+    args = ["--blocks", "3", "--trials", "2", "--workers", "1", "--seed", "11"]
+    killed = tmp_path / "killed"
+    trials = killed / "trials.jsonl"
+    proc = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "validate", *args,
+                             "--out", str(killed)], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env=ENV)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline:
+            if trials.exists() and trials.read_bytes().count(b"\n") >= 1:
+                break
+            if proc.poll() is not None:
+                break
+            time.sleep(0.02)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.wait(30)
+    assert trials.read_bytes().count(b"\n") >= 1
+    with open(trials, "ab") as f:  # a torn write
+        f.write(b'{"blocks": 3, "index": 1, "seed": 11, "probl')
+    # a larger --trials on resume adds only the missing trials
+    p = neurovm("validate", *args[:2], "--trials", "3", *args[4:], "--out", str(killed), "--resume")
+    assert p.returncode == 0, p.stderr
+    resumed = lines(trials)
+    assert sorted(key(r) for r in resumed) == [(3, i) for i in range(3)]  # no duplicates
+
+    full = tmp_path / "full"
+    p = neurovm("validate", *args[:2], "--trials", "3", *args[4:], "--out", str(full))
+    assert p.returncode == 0, p.stderr
+    uninterrupted = lines(full / "trials.jsonl")
+    assert sorted(map(essentials, resumed)) == sorted(map(essentials, uninterrupted))
+    a = json.loads((killed / "summary.json").read_text())
+    b = json.loads((full / "summary.json").read_text())
+    assert a["overall"]["trials"] == b["overall"]["trials"] == 3
+    for m in ("rvm", "nvm"):
+        for k in ("ticks_mean", "symbolic_distance_mean", "symbolic_distance_se"):
+            assert a["overall"][m][k] == b["overall"][m][k]
+
+
+@pytest.mark.parametrize("flags, words", [
+    (["--trials", "0"], "--trials"),
+    (["--workers", "0"], "--workers"),
+    (["--blocks", "1-3"], "--blocks"),
+    (["--blocks", "3-8"], "--blocks"),
+    (["--blocks", "x"], "--blocks"),
+])
+def test_bad_flags_exit_2_with_one_line(tmp_path, capsys, flags, words):
+    from neurovm.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["validate", "--out", str(tmp_path / "o"), *flags])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not (tmp_path / "o" / "trials.jsonl").exists()
+
+
+def test_problems_do_not_depend_on_run_size():
+    assert trial_problem(0, 5, 3).to_json() == trial_problem(0, 5, 3).to_json()
+    assert trial_problem(0, 5, 3).to_json() != trial_problem(1, 5, 3).to_json()
+    assert trial_problem(0, 5, 3).num_blocks == 5
