@@ -1,0 +1,200 @@
+"""Vanilla policy gradient (paper §3.5): the estimator against hand computations, and tiny
+end-to-end training runs (files, checkpoint, exact resume, Ray backend == local)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from neurovm.experiments import rl
+
+# --------------------------------------------------------------------------- the estimator
+
+
+def test_rewards_to_go_and_baseline_by_hand() -> None:
+    penalties = np.array([[0.1, 0.2, 0.3],
+                          [0.0, 0.1, 0.0]])
+    distance = np.array([1.0, 0.0])
+    r = rl.rewards(penalties, distance)  # eq. 14: -rho, and -d_sym at the last motion
+    np.testing.assert_allclose(r, [[-0.1, -0.2, -1.3], [0.0, -0.1, 0.0]])
+    R = rl.rewards_to_go(r)  # eq. 16
+    np.testing.assert_allclose(R, [[-1.6, -1.5, -1.3], [-0.1, -0.1, 0.0]])
+    b = rl.baseline(R)  # eq. 17
+    np.testing.assert_allclose(b, [-0.85, -0.8, -0.65])
+    np.testing.assert_allclose(rl.advantages(penalties, distance),
+                               [[-0.75, -0.7, -0.65], [0.75, 0.7, 0.65]])
+    assert penalties[0, 2] == 0.3  # inputs untouched
+
+
+def test_log_prob_is_the_normal_density() -> None:
+    theta = torch.tensor([[0.1, -0.2, 0.3]], dtype=torch.float64)
+    mean = torch.tensor([[0.0, 0.0, 0.25]], dtype=torch.float64)
+    eps = 0.2
+    want = sum(math.log(math.exp(-((t - m) ** 2) / (2 * eps**2)) / (eps * math.sqrt(2 * math.pi)))
+               for t, m in zip(theta[0].tolist(), mean[0].tolist()))
+    assert rl.gaussian_log_prob(theta, mean, eps).item() == pytest.approx(want)
+
+
+def test_surrogate_gradient_is_eq_18_in_closed_form() -> None:
+    """A fake policy whose means depend linearly on a parameter: v = (A w + c) as [T, 6].
+
+    d/dw of the surrogate must be -scale * sum_{n,t,j} (R - b)_{nt} (theta - v)_{ntj} / eps^2
+    * dv_{tj}/dw, i.e. minus eq. 18's policy-gradient estimate.
+    """
+    rng = np.random.default_rng(3)
+    T, K, D, eps = 4, 3, 5, 0.0174
+    A = torch.as_tensor(rng.standard_normal((T * 6, D)))
+    c = torch.as_tensor(rng.standard_normal(T * 6))
+    w = torch.zeros(D, dtype=torch.float64, requires_grad=True)
+    means = (A @ w + c).view(T, 6)
+    noise = rl.sample_noise(rng, K, T, eps)
+    adv = rl.advantages(rng.random((K, T)), rng.integers(0, 3, K).astype(float))
+    scale = 1.0 / (2 * K)
+    loss = rl.surrogate_loss(means, noise, adv, eps, scale)
+    (grad,) = torch.autograd.grad(loss, w)
+    # closed form: theta - v = noise; dv_{tj}/dw = A[6t + j]
+    want = np.zeros(D)
+    An = A.numpy()
+    for n in range(K):
+        for t in range(T):
+            for j in range(6):
+                want += adv[n, t] * noise[n, t, j] / eps**2 * An[6 * t + j]
+    np.testing.assert_allclose(grad.numpy(), -scale * want, rtol=1e-9, atol=1e-9)
+
+
+def test_policy_gradient_ascends_reward_on_a_bandit() -> None:
+    """The sign end to end: reward -(theta - 0.3)^2 pulls a mean at 0 towards 0.3."""
+    rng = np.random.default_rng(0)
+    w = torch.zeros(6, dtype=torch.float64, requires_grad=True)
+    opt = torch.optim.Adam([w], lr=0.01)
+    for _ in range(60):
+        means = w.view(1, 6)
+        noise = rl.sample_noise(rng, 16, 1, 0.05)
+        theta = means.detach().numpy()[None] + noise
+        pen = ((theta - 0.3) ** 2).sum(-1)  # [K, T=1], a penalty as in eq. 14
+        loss = rl.surrogate_loss(means, noise, rl.advantages(pen, np.zeros(16)), 0.05, 1 / 16)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert np.all(w.detach().numpy() > 0.2)
+
+
+# --------------------------------------------------------------------------- end to end
+
+TINY = ["--problems", "2", "--episodes", "3", "--blocks", "3", "--bases", "3", "--seed", "7"]
+TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
+
+
+def _neurovm(*args: str) -> None:
+    from neurovm.cli import main
+
+    main(list(args))
+
+
+def _numbers(rows: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+
+
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    """4 iterations in one go, two worker processes."""
+    from neurovm.experiments.train import read_metrics
+
+    out = tmp_path_factory.mktemp("straight")
+    _neurovm("train", "--iterations", "4", *TINY, "--workers", "2", "--out", str(out))
+    return out, read_metrics(out / "metrics.csv")
+
+
+def test_training_run_writes_its_files(straight) -> None:
+    from neurovm.blocks.machine import TRAINABLE
+    from neurovm.experiments.train import metric_columns
+
+    out, rows = straight
+    header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert header == metric_columns(TRAINABLE)
+    for col in ("iteration", "mean_reward", "mean_symbolic_distance",
+                "noiseless_symbolic_distance", "seconds"):
+        assert col in header
+    assert [r["iteration"] for r in rows] == [0, 1, 2, 3]
+    assert all(r["mean_reward"] <= 0 for r in rows)
+    assert (out / "figures" / "fig10a_reward_distance.png").stat().st_size > 1000
+    assert (out / "figures" / "fig10b_weight_change.png").stat().st_size > 1000
+    assert list((out / "tensorboard").glob("events.out.tfevents.*"))
+
+
+def test_checkpoint_holds_plain_values_and_only_omega_moved(straight) -> None:
+    from neurovm.blocks.machine import TRAINABLE
+    from neurovm.episode import compiled_restack
+    from neurovm.experiments.train import network
+
+    out, rows = straight
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert ckpt["iteration"] == 4
+    assert set(ckpt["weights"]) == set(TRAINABLE) == set(ckpt["initial"])
+    assert ckpt["config"]["seed"] == 7 and ckpt["config"]["episodes"] == 3
+    assert "state" in ckpt["adam"] and "numpy_noise" in ckpt["rng"]
+    nvm = network(3, "float32")
+    for c in TRAINABLE:
+        change = (ckpt["weights"][c] - ckpt["initial"][c]).abs().max().item()
+        assert change > 0, c  # every connection of Omega learned something
+        assert change == pytest.approx(rows[-1][f"max_change_{c}"])
+        assert torch.equal(ckpt["initial"][c], nvm.weights[c])
+    # training never wrote into the network's own (fixed) weights
+    compiled = compiled_restack(3, 3, "pybullet")
+    for c in ("inc", "obj_at", "loc_of", "goal", "ret", "call"):
+        if c in compiled.weights:
+            assert torch.equal(nvm.weights[c], compiled.weights[c].to(torch.float32)), c
+    assert torch.equal(nvm.exe_t, compiled.exe.T.contiguous().to(torch.float32))
+
+
+def test_resume_is_exact(straight, tmp_path) -> None:
+    """2 iterations, then --resume to 4 (one worker, in process) == 4 straight (2 workers)."""
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.train import read_metrics
+
+    _, rows = straight
+    out = tmp_path / "split"
+    _neurovm("train", "--iterations", "2", *TINY, "--workers", "1", "--out", str(out))
+    assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows[:2])
+    with pytest.raises(NeurovmError, match="--resume"):
+        from neurovm.experiments.train import TrainConfig, train
+
+        train(TrainConfig(iterations=3, problems=2, episodes=3, blocks=(3,), bases=3, seed=7),
+              out)
+    _neurovm("train", "--iterations", "4", *TINY, "--workers", "1", "--out", str(out),
+             "--resume")
+    assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows)
+    with pytest.raises(NeurovmError, match="seed"):
+        from neurovm.experiments.train import TrainConfig, train
+
+        train(TrainConfig(iterations=5, problems=2, episodes=3, blocks=(3,), bases=3, seed=8),
+              out, resume=True)
+
+
+def test_evaluate_compares_compiled_and_tuned(straight) -> None:
+    from neurovm.experiments.train import evaluate
+
+    out, _ = straight
+    res = evaluate(out / "checkpoint.pt", problems=2, blocks=(3,), seed=1, workers=1)
+    assert res["iterations_trained"] == 4
+    for name in ("compiled", "tuned"):
+        assert len(res[name]["symbolic_distance"]) == 2
+        assert res[name]["mean_movement_penalty"] >= 0
+
+
+def test_ray_backend_gives_the_same_numbers(straight, tmp_path) -> None:
+    import ray  # the Ray backend is part of the package: no Ray is a failure, not a skip
+
+    from neurovm.experiments.train import read_metrics
+
+    _, rows = straight
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        out = tmp_path / "ray"
+        _neurovm("train", "--iterations", "2", *TINY, "--backend", "ray", "--out", str(out))
+        assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows[:2])
+    finally:
+        ray.shutdown()
