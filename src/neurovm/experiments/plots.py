@@ -106,9 +106,19 @@ def fig8d(records, path):
     for ax, key, title in ((axes[0], "seconds", "whole episode (with physics)"),
                            (axes[1], "network_seconds", "machine alone (no physics)")):
         if ok:
+            import numpy as np
+
+            scale = 1 if key == "seconds" else 1000
+            vals = {m: [max(r[f"{m}_{key}"] * scale, 1e-6) for r in ok] for m in ("rvm", "nvm")}
+            every = vals["rvm"] + vals["nvm"]
+            lo, hi = min(every), max(every)
+            if key == "seconds":
+                bins = np.linspace(lo, hi if hi > lo else lo + 1e-6, 41)
+            else:  # the RVM is orders of magnitude faster than the NVM: log bins, log axis
+                bins = np.geomspace(lo, hi if hi > lo else lo * 1.01, 41)
+                ax.set_xscale("log")
             for m in ("rvm", "nvm"):
-                vals = [r[f"{m}_{key}"] * (1 if key == "seconds" else 1000) for r in ok]
-                ax.hist(vals, bins=40, alpha=0.6, color=COLOURS[m], label=m.upper())
+                ax.hist(vals[m], bins=bins, alpha=0.6, color=COLOURS[m], label=m.upper())
             ax.legend(fontsize=8)
         else:
             _empty(ax)
