@@ -290,10 +290,14 @@ class NVM:
                         w = W[name]
                         if full:
                             out = _recall(w, acts[src])
-                        elif w.dim() == 2:  # shared weights: cheaper to mask than to gather
-                            out = _recall(w, acts[src]) * gf[:, gi : gi + 1]
-                        else:  # one matrix per instance: compute only the open instances
+                        else:
                             idx = gb[:, gi].nonzero().squeeze(1)
+                            if w.dim() == 2 and 4 * len(idx) > B:
+                                # shared weights, open in many instances: mask, don't gather
+                                out = _recall(w, acts[src]) * gf[:, gi : gi + 1]
+                                acc = out if acc is None else acc + out
+                                continue
+                            # compute only the instances whose gate is open
                             base = acc if acc is not None else torch.zeros_like(acts[dst])
                             acc = base.index_add(0, idx, _recall(w, acts[src], idx))
                             continue
