@@ -113,29 +113,33 @@ def test_tiny_run_summary_recomputed(tiny_run):
             assert gm["movement_penalty_mean"] == pytest.approx(sum(pen) / len(pen))
 
 
-def test_existing_run_needs_resume(tiny_run):
+def test_existing_run_needs_resume(tiny_run, capsys):
+    from neurovm.cli import main
+
     out, _ = tiny_run
     before = (out / "trials.jsonl").read_bytes()
-    p = neurovm("validate", "--blocks", "3-4", "--trials", "2", "--seed", "5", "--out", str(out))
-    assert p.returncode == 2
-    err = p.stderr.strip().splitlines()
-    assert len(err) == 1 and "--resume" in err[0]
+    with pytest.raises(SystemExit) as e:
+        main(["validate", "--blocks", "3-4", "--trials", "2", "--seed", "5", "--out", str(out)])
+    assert e.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--resume" in err[0], err
     assert (out / "trials.jsonl").read_bytes() == before
 
 
-def test_kill_then_resume_equals_uninterrupted(tmp_path):
-    args = ["--blocks", "3", "--trials", "2", "--workers", "1", "--seed", "11"]
+def test_kill_then_resume_equals_uninterrupted(tiny_run, tmp_path):
+    """Kill a one-worker run after its first line, tear a line, resume with more trials:
+    the trials equal those of the uninterrupted two-worker run with the same seed."""
+    full, _ = tiny_run
     killed = tmp_path / "killed"
     trials = killed / "trials.jsonl"
-    proc = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "validate", *args,
+    proc = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3-4",
+                             "--trials", "1", "--workers", "1", "--seed", "5",
                              "--out", str(killed)], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, env=ENV)
     try:
         deadline = time.monotonic() + 90
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and proc.poll() is None:
             if trials.exists() and trials.read_bytes().count(b"\n") >= 1:
-                break
-            if proc.poll() is not None:
                 break
             time.sleep(0.02)
         proc.send_signal(signal.SIGKILL)
@@ -143,24 +147,22 @@ def test_kill_then_resume_equals_uninterrupted(tmp_path):
         proc.wait(30)
     assert trials.read_bytes().count(b"\n") >= 1
     with open(trials, "ab") as f:  # a torn write
-        f.write(b'{"blocks": 3, "index": 1, "seed": 11, "probl')
+        f.write(b'{"blocks": 4, "index": 0, "seed": 5, "probl')
     # a larger --trials on resume adds only the missing trials
-    p = neurovm("validate", *args[:2], "--trials", "3", *args[4:], "--out", str(killed), "--resume")
+    p = neurovm("validate", "--blocks", "3-4", "--trials", "2", "--workers", "1", "--seed", "5",
+                "--out", str(killed), "--resume")
     assert p.returncode == 0, p.stderr
     resumed = lines(trials)
-    assert sorted(key(r) for r in resumed) == [(3, i) for i in range(3)]  # no duplicates
-
-    full = tmp_path / "full"
-    p = neurovm("validate", *args[:2], "--trials", "3", *args[4:], "--out", str(full))
-    assert p.returncode == 0, p.stderr
+    assert sorted(key(r) for r in resumed) == [(3, 0), (3, 1), (4, 0), (4, 1)]  # no duplicates
     uninterrupted = lines(full / "trials.jsonl")
     assert sorted(map(essentials, resumed)) == sorted(map(essentials, uninterrupted))
     a = json.loads((killed / "summary.json").read_text())
     b = json.loads((full / "summary.json").read_text())
-    assert a["overall"]["trials"] == b["overall"]["trials"] == 3
-    for m in ("rvm", "nvm"):
-        for k in ("ticks_mean", "symbolic_distance_mean", "symbolic_distance_se"):
-            assert a["overall"][m][k] == b["overall"][m][k]
+    assert a["overall"]["trials"] == b["overall"]["trials"] == 4
+    for g in ("3", "4"):
+        for m in ("rvm", "nvm"):
+            for k in ("ticks_mean", "symbolic_distance_mean", "symbolic_distance_se"):
+                assert a["by_blocks"][g][m][k] == b["by_blocks"][g][m][k]
 
 
 @pytest.mark.parametrize("flags, words", [
