@@ -89,7 +89,7 @@ def fig8c(records, path):
         lo, hi = min(x + y), max(x + y)
         ax.plot([lo, hi], [lo, hi], color="0.6", lw=1, zorder=0, label="equal time")
         sc = ax.scatter(x, y, s=8, alpha=0.5, c=[r["blocks"] for r in ok], cmap="viridis")
-        fig.colorbar(sc, ax=ax, label="blocks")
+        fig.colorbar(sc, ax=ax, label="blocks", ticks=sorted({r["blocks"] for r in ok}))
         ax.legend(loc="upper left", fontsize=8)
     else:
         _empty(ax)
@@ -146,6 +146,7 @@ def fig9a(records, path):
             ax.errorbar(xs, means, yerr=ses, fmt="o-", capsize=3, color=COLOURS[m],
                         label=m.upper())
         ax.set_xticks(blocks)
+        ax.set_ylim(bottom=0, top=max(0.1, ax.get_ylim()[1]))
         ax.legend(fontsize=8)
     else:
         _empty(ax)
