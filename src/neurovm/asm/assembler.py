@@ -430,6 +430,8 @@ class _Asm:
                 if not c.plastic:
                     raise self.err(s.loc, s.args[0].col, f"connection {name!r} is not plastic; declare it 'plastic' to store into it")
                 return []
+            if c.dst == "ipt":  # every data tick already recalls `inc` into ipt
+                raise self.err(s.loc, s.args[0].col, f"connection {name!r} writes 'ipt', which every data tick increments; programs cannot recall into it")
             return [c.dst]
         if op == "call":
             self.arity(s, 1, "call LABEL")
