@@ -19,7 +19,6 @@ import math
 import numpy as np
 import torch
 
-
 # --------------------------------------------------------------------------- rewards (eqs. 14, 16, 17)
 
 

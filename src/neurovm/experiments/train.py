@@ -160,7 +160,7 @@ def physics(problems: list, means: list[np.ndarray], noise: list[np.ndarray], *,
     for i, res in run_jobs(rl.episode_job, jobs, workers=workers, backend=backend,
                            address=address):
         if isinstance(res, JobFailed):
-            raise RuntimeError(f"physics of problem {i} failed: {res}")
+            raise JobFailed(f"physics of problem {i}: {res}")
         results[i] = res
     return results
 
