@@ -99,26 +99,37 @@ def _numbers(rows: list[dict]) -> list[dict]:
 
 
 @pytest.fixture(scope="module")
-def straight(tmp_path_factory):
-    """4 iterations in one go, two worker processes."""
+def two(tmp_path_factory):
+    """2 iterations with two worker processes (the physics in parallel)."""
     from neurovm.experiments.train import read_metrics
 
-    out = tmp_path_factory.mktemp("straight")
-    _neurovm("train", "--iterations", "4", *TINY, "--workers", "2", "--out", str(out))
+    out = tmp_path_factory.mktemp("two")
+    _neurovm("train", "--iterations", "2", *TINY, "--workers", "2", "--out", str(out))
     return out, read_metrics(out / "metrics.csv")
 
 
-def test_training_run_writes_its_files(straight) -> None:
+@pytest.fixture(scope="module")
+def straight(tmp_path_factory):
+    """4 iterations in one go, one worker (in process)."""
+    from neurovm.experiments.train import read_metrics
+
+    out = tmp_path_factory.mktemp("straight")
+    _neurovm("train", "--iterations", "4", *TINY, "--workers", "1", "--out", str(out))
+    return out, read_metrics(out / "metrics.csv")
+
+
+def test_training_run_writes_its_files(two, straight) -> None:
     from neurovm.blocks.machine import TRAINABLE
     from neurovm.experiments.train import metric_columns
 
-    out, rows = straight
+    out, rows = two
+    assert _numbers(rows) == _numbers(straight[1][:2])  # workers change no number
     header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
     assert header == metric_columns(TRAINABLE)
     for col in ("iteration", "mean_reward", "mean_symbolic_distance",
                 "noiseless_symbolic_distance", "seconds"):
         assert col in header
-    assert [r["iteration"] for r in rows] == [0, 1, 2, 3]
+    assert [r["iteration"] for r in rows] == [0, 1]
     assert all(r["mean_reward"] <= 0 for r in rows)
     assert (out / "figures" / "fig10a_reward_distance.png").stat().st_size > 1000
     assert (out / "figures" / "fig10b_weight_change.png").stat().st_size > 1000
@@ -150,39 +161,69 @@ def test_checkpoint_holds_plain_values_and_only_omega_moved(straight) -> None:
     assert torch.equal(nvm.exe_t, compiled.exe.T.contiguous().to(torch.float32))
 
 
-def test_resume_is_exact(straight, tmp_path) -> None:
-    """2 iterations, then --resume to 4 (one worker, in process) == 4 straight (2 workers)."""
+def test_resume_is_exact(two, straight, tmp_path) -> None:
+    """2 iterations (2 workers), then --resume to 4 (1 worker) == 4 straight."""
+    import shutil
+
     from neurovm.errors import NeurovmError
-    from neurovm.experiments.train import read_metrics
+    from neurovm.experiments.train import TrainConfig, read_metrics, train
 
     _, rows = straight
     out = tmp_path / "split"
-    _neurovm("train", "--iterations", "2", *TINY, "--workers", "1", "--out", str(out))
-    assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows[:2])
+    shutil.copytree(two[0], out)
     with pytest.raises(NeurovmError, match="--resume"):
-        from neurovm.experiments.train import TrainConfig, train
-
         train(TrainConfig(iterations=3, problems=2, episodes=3, blocks=(3,), bases=3, seed=7),
               out)
     _neurovm("train", "--iterations", "4", *TINY, "--workers", "1", "--out", str(out),
              "--resume")
     assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows)
+    a = torch.load(out / "checkpoint.pt", weights_only=True)
+    b = torch.load(straight[0] / "checkpoint.pt", weights_only=True)
+    for c, w in b["weights"].items():
+        assert torch.equal(a["weights"][c], w), c
     with pytest.raises(NeurovmError, match="seed"):
-        from neurovm.experiments.train import TrainConfig, train
-
         train(TrainConfig(iterations=5, problems=2, episodes=3, blocks=(3,), bases=3, seed=8),
               out, resume=True)
 
 
-def test_evaluate_compares_compiled_and_tuned(straight) -> None:
-    from neurovm.experiments.train import evaluate
+def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
+    import json
 
     out, _ = straight
-    res = evaluate(out / "checkpoint.pt", problems=2, blocks=(3,), seed=1, workers=1)
+    capsys.readouterr()
+    _neurovm("evaluate", str(out / "checkpoint.pt"), "--problems", "2", "--blocks", "3",
+             "--seed", "1", "--workers", "1", "--json")
+    res = json.loads(capsys.readouterr().out)
     assert res["iterations_trained"] == 4
     for name in ("compiled", "tuned"):
         assert len(res[name]["symbolic_distance"]) == 2
         assert res[name]["mean_movement_penalty"] >= 0
+        assert res[name]["mean_symbolic_distance"] == np.mean(res[name]["symbolic_distance"])
+
+
+def test_user_errors_exit_2(tmp_path, capsys) -> None:
+    for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"]):
+        with pytest.raises(SystemExit) as e:
+            _neurovm("train", "--iterations", "1", *TINY, *args, "--out", str(tmp_path / "x"))
+        assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "inc_typo" in err
+    with pytest.raises(SystemExit) as e:
+        _neurovm("evaluate", str(tmp_path / "missing.pt"))
+    assert e.value.code == 2
+
+
+def test_repeats_are_independent_runs(tmp_path) -> None:
+    from neurovm.experiments.train import TrainConfig, train_repeats
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=2, blocks=(3,), bases=3, seed=7,
+                      workers=1)
+    runs = train_repeats(cfg, tmp_path, repeats=2)
+    assert [len(r) for r in runs] == [1, 1]
+    assert (tmp_path / "repeat-1" / "checkpoint.pt").exists()
+    assert torch.load(tmp_path / "repeat-1" / "checkpoint.pt", weights_only=True)["config"][
+        "seed"] == 8
+    assert (tmp_path / "figures" / "fig14_repeats.png").stat().st_size > 1000
 
 
 def test_ray_backend_gives_the_same_numbers(straight, tmp_path) -> None:
