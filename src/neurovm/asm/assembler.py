@@ -102,6 +102,8 @@ class _Asm:
                 label_loc = loc
                 if not NAME_RE.match(label):
                     raise self.err(loc, toks[0].col, f"bad label name {label!r}")
+                if label in (NOT_NIL, YES_NIL):
+                    raise self.err(loc, toks[0].col, f"label {label!r} is reserved for the machine's rin firmware")
                 toks = toks[1:]
             elif len(toks) > 1 and toks[1].text == ":":
                 raise self.err(loc, toks[1].col, "no space allowed before ':' of a label")
