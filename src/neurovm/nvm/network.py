@@ -155,8 +155,12 @@ class NVM:
     """A compiled NVM as tensors of one dtype on one device, ready to run batches."""
 
     def __init__(self, compiled: CompiledNVM, dtype: torch.dtype = torch.float32,
-                 device: str | torch.device = "cpu"):
+                 device: str | torch.device = "cpu", threads: int | None = 1):
+        """``threads``: torch CPU threads while a batch runs (restored afterwards). The
+        layers are small, so one thread is fastest and never fights other processes; None
+        leaves torch's setting alone."""
         self.compiled = compiled
+        self.threads = threads
         self.dtype = dtype
         self.device = torch.device(device)
         prog = compiled.program
@@ -205,7 +209,18 @@ class NVM:
         return plan
 
     # ------------------------------------------------------------------ run
-    def run(
+    def run(self, *args, **kwargs) -> NVMRun:
+        """Run ``batch`` instances until every one halts (see :meth:`_run` for arguments)."""
+        if self.threads is None or self.device.type != "cpu":
+            return self._run(*args, **kwargs)
+        before = torch.get_num_threads()
+        torch.set_num_threads(self.threads)
+        try:
+            return self._run(*args, **kwargs)
+        finally:
+            torch.set_num_threads(before)
+
+    def _run(
         self,
         batch: int = 1,
         weights: dict[str, torch.Tensor] | None = None,
