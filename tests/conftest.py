@@ -1,0 +1,27 @@
+"""Shared test setup: make ``tests/`` importable so tests can ``from strategies import ...``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+TESTS = Path(__file__).resolve().parent
+if str(TESTS) not in sys.path:
+    sys.path.insert(0, str(TESTS))
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """Run a module's tests on one torch thread (restored after).
+
+    The NVM's tensors are tiny; on a busy machine torch's thread pool spends far longer
+    waiting for its threads than computing (one batched property test: 50 s vs 2 s).
+    """
+    import torch  # here, not at the top: tests that never touch torch don't import it
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

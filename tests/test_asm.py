@@ -1,0 +1,213 @@
+"""The assembler: every user error names FILE:LINE:COL; addresses, pads and the listing."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from neurovm.asm import assemble, assemble_file
+from neurovm.errors import NeurovmError
+
+HEAD = """\
+.register a x y nil
+.register b x nil
+.register r0
+.mov r0 a
+.connection f a b default nil
+.connection p a b plastic
+main:
+"""  # 7 lines: the code of each case starts on line 8
+
+#: (case, source after HEAD, line, column, what the message says)
+# fmt: off
+ERRORS = [
+    ("unknown register", "    put c x\n", 8, 9, "unknown register 'c'"),
+    ("unknown register as mov source", "    nop\n    mov r0 zz\n", 9, 12, "unknown register 'zz'"),
+    ("unknown connection", "    recall g\n", 8, 12, "unknown connection 'g'"),
+    ("unknown routine", "    nop\n    nop\n    call nowhere\n", 10, 10,
+     "unknown routine 'nowhere'"),
+    ("duplicate label", "    nop\nmain:\n    nop\n", 9, 1,
+     "duplicate label 'main' (first defined at line 7)"),
+    ("duplicate label after code", "f2: nop\n  f2:  nop\n", 9, 3, "duplicate label 'f2'"),
+    ("mov between unconnected registers", "    mov b a\n", 8, 5,
+     "no mov connection from 'a' to 'b'"),
+    ("literal not a symbol of the register", "    put a z\n", 8, 11,
+     "literal 'z' is not a symbol of register 'a'"),
+    ("literal of no register into general purpose", "    put r0 q\n", 8, 12,
+     "literal 'q' is not a symbol of any register"),
+    ("unknown instruction", "    jump main\n", 8, 5, "unknown instruction 'jump'"),
+    ("store into a non-plastic connection", "    store f\n", 8, 11,
+     "connection 'f' is not plastic"),
+    ("two writes to one register in one tick", "    put a x | recall f | mov a r0\n", 8, 26,
+     "register 'a' is written twice in one tick"),
+    ("two writes via a recall", "    recall f | put b x\n", 8, 16, "register 'b' is written twice"),
+    ("one connection twice in one tick", "    recall p | store p\n", 8, 22,
+     "connection 'p' used twice in one tick"),
+    ("control op in a compound tick", "    put a x | call main\n", 8, 15,
+     "'call' cannot share a tick"),
+    ("empty statement around |", "    put a x |\n", 8, 13, "empty statement around '|'"),
+    ("bad directive", ".regster q a\n", 8, 1, "unknown directive '.regster'"),
+    ("codec too small", "    nop\n.codec a 2\n", 9, 1,
+     "codec too small: register 'a' has 3 symbols but size 2; use a size of at least 4"),
+    ("codec not a power of two", ".codec a 6\n", 8, 1,
+     "codec size 6 of register 'a' is not a power of two"),
+    ("codec of an unknown register", ".codec qq 4\n", 8, 1, "unknown register 'qq'"),
+    ("codec size not an integer", ".codec a four\n", 8, 10, "expected an integer, got 'four'"),
+    ("wrong arity: mov with one operand", "    mov r0\n", 8, 5, "usage: mov DST SRC"),
+    ("wrong arity: recall with two", "    recall f p\n", 8, 14, "usage: recall CONNECTION"),
+    ("wrong arity: ret with one", "    ret a\n", 8, 9, "usage: ret"),
+    ("wrong arity: push with none", "    push\n", 8, 5, "usage: push REGISTER"),
+    ("wrong arity: directive", ".memory f x\n", 8, 1, "usage: .memory CONNECTION KEY VALUE"),
+    ("connection to an unknown register", ".connection h a q\n", 8, 1,
+     "connection 'h': unknown register 'q'"),
+    ("memory of an unknown connection", ".memory zz x x\n", 8, 1,
+     "memory: unknown connection 'zz'"),
+    ("memory key not a symbol", ".memory f q x\n", 8, 11,
+     "memory key 'q' is not a symbol of register 'a'"),
+    ("bad .connection option", ".connection h a b sticky\n", 8, 19,
+     "unexpected 'sticky' in .connection"),
+    ("program uses a machine register", "    put ipt 0\n", 8, 9,
+     "register 'ipt' is the machine's own"),
+    ("mov to itself", "    mov a a\n", 8, 11, "mov from a register to itself"),
+    ("stack depth not an integer", ".stack deep\n", 8, 8, "expected an integer, got 'deep'"),
+    ("stack depth zero", ".stack 0\n", 8, 1, "stack depth must be >= 1, got 0"),
+    ("label with a space before ':'", "loop : nop\n", 8, 6, "no space allowed before ':'"),
+    # the rin firmware's own labels: a user routine by that name was silently replaced
+    ("firmware label", "    nop\n  __yes_nil: nop\n", 9, 3, "label '__yes_nil' is reserved"),
+    # a recall into ipt would collide with the tick's own `inc` (the NVM would sum the two)
+    ("recall into ipt", ".connection jump a ipt\n    put a x\n    recall jump\n", 10, 12,
+     "connection 'jump' writes 'ipt'"),
+]
+# fmt: on
+
+
+@pytest.mark.parametrize("case, code, line, col, message", ERRORS, ids=[e[0] for e in ERRORS])
+def test_error_names_file_line_col(case: str, code: str, line: int, col: int, message: str) -> None:
+    with pytest.raises(NeurovmError) as info:
+        assemble(HEAD + code, "prog.nasm")
+    text = str(info.value)
+    assert text.startswith(f"prog.nasm:{line}:{col}: "), text
+    assert message in text
+    assert "\n" not in text  # the CLI prints it on one line
+
+
+def test_errors_take_the_file_name_of_assemble_file(tmp_path) -> None:
+    path = tmp_path / "bad.nasm"
+    path.write_text(HEAD + "    put a z\n")
+    with pytest.raises(NeurovmError, match=re.escape(f"{path}:8:11: literal 'z'")):
+        assemble_file(path)
+
+
+def test_unreadable_file_is_a_user_error(tmp_path) -> None:
+    with pytest.raises(NeurovmError, match="cannot read program"):
+        assemble_file(tmp_path / "missing.nasm")
+
+
+def test_memory_value_outside_the_destination() -> None:
+    with pytest.raises(NeurovmError, match=r"^prog\.nasm:8:\d+: memory value 'q' is not a symbol"):
+        assemble(HEAD + ".memory f x q\n", "prog.nasm")
+
+
+def test_valid_head_assembles() -> None:
+    assemble(HEAD + "    put a x | put r0 y\n    recall f | store p\n", "prog.nasm")
+
+
+# ---------------------------------------------------------------------- addresses and pads
+
+LAYOUT = """\
+.register a x y nil
+.register b x nil
+.mov a b jmp
+main:
+    call f              ; 0 call, 1 pad
+    halt                ; 2
+f:  push a              ; 3
+    pop a               ; 4, 5
+    mov jmp a           ; 6
+    rin                 ; 7 rin, 8 pad
+    put a x | put b x   ; 9
+    ret                 ; 10, 11, 12 pad
+"""
+
+
+def test_addresses_and_inserted_pads() -> None:
+    p = assemble(LAYOUT, "layout.nasm")
+    notes = [ins.note for ins in p.code]
+    assert notes == [
+        "call f",
+        "pad",  # a call takes 2 addresses
+        "halt",
+        "push a",  # push 1
+        "pop a 1/2",
+        "pop a 2/2",  # pop 2
+        "mov",
+        "rin",
+        "pad",  # rin 2
+        "put",
+        "ret 1/2",
+        "ret 2/2",
+        "pad",  # ret 3
+        "halt (end)",  # appended after the last instruction
+        "not_nil ret 1/2",
+        "not_nil ret 2/2",
+        "pad",  # rin's firmware (paper Fig. 7A, 1-7)
+        "yes_nil pop",
+        "yes_nil ret 1/2",
+        "yes_nil ret 2/2",
+        "pad",
+    ]
+    assert p.labels == {"main": 0, "f": 3, "__not_nil": 14, "__yes_nil": 17}
+    assert p.entry == 0
+    lines = [ins.loc.line if ins.loc else None for ins in p.code]
+    assert lines[:13] == [5, 5, 6, 7, 8, 8, 9, 10, 10, 11, 12, 12, 12]
+    gates = [ins.gate_names for ins in p.code]
+    assert gates[0] == ("call", "push", "ret(store)")
+    assert gates[1] == gates[8] == gates[12] == ("inc",)
+    assert gates[3] == ("inc", "push", "stash_a(store)")
+    assert gates[4] == ("inc", "pop") and gates[5] == ("inc", "stash_a")
+    assert gates[7] == ("push", "ret(store)", "rin")
+    assert gates[9] == ("inc", "put_a", "put_b")
+    assert gates[10] == ("inc", "pop") and gates[11] == ("ret",)
+    assert gates[17] == ("inc", "pop")  # yes_nil pops one frame more than not_nil
+
+
+def test_targets_and_literals_are_keyed_one_address_later() -> None:
+    """gts(t+1) = step(W_exe ipt(t)): the gates of address a act while ipt holds a + 1."""
+    p = assemble(LAYOUT, "layout.nasm")
+    assert p.memories["call"] == {"1": "3"}
+    assert p.memories["put_a"] == {"10": "x"} and p.memories["put_b"] == {"10": "x"}
+    assert p.memories["rin"] == {"nil": "17", "x": "14", "y": "14"}
+    assert p.memories["inc"] == {str(a): str(a + 1) for a in range(len(p.code))}
+    assert p.register("ipt").symbols == tuple(str(a) for a in range(len(p.code) + 1))
+
+
+def test_entry_is_main_wherever_it_is() -> None:
+    p = assemble(".register a x\nf: put a x\n   ret\nmain: call f\n", "m.nasm")
+    assert p.entry == p.labels["main"] == 4  # f: 0 put, 1-3 ret
+    q = assemble(".register a x\n   put a x\n", "m.nasm")
+    assert q.entry == 0
+
+
+def test_general_purpose_symbols_are_derived() -> None:
+    p = assemble(LAYOUT.replace(".mov a b jmp", ".register r0\n.mov a b jmp r0"), "gp.nasm")
+    assert set(p.register("r0").symbols) == {"x", "y", "nil"}
+    assert set(p.register("jmp").symbols) == {"x", "y", "nil"}
+
+
+def test_listing_shows_every_address() -> None:
+    p = assemble(LAYOUT, "layout.nasm")
+    lines = p.listing().splitlines()
+    assert len(lines) == len(p.code)
+    assert [int(ln.split()[0]) for ln in lines] == list(range(len(p.code)))
+    # address, label, source line and text (comment included), note, open gates
+    assert re.match(
+        r"^\s*0\s+main:\s+5  call f .*; 0 call, 1 pad\s+call f\s+call push ret\(store\)$", lines[0]
+    )
+    assert re.match(r"^\s*1\s+5  call f .*\s+pad\s+inc$", lines[1])
+    assert re.match(
+        r"^\s*3\s+f:\s+7  f:  push a .*\s+push a\s+inc push stash_a\(store\)$", lines[3]
+    )
+    assert re.match(r"^\s*12\s+12  ret .*\s+pad\s+inc$", lines[12])
+    assert re.match(r"^\s*13\s+halt \(end\)\s+halt$", lines[13])
+    assert "__yes_nil:" in lines[17]

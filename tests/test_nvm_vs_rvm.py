@@ -1,0 +1,335 @@
+"""The neural VM against its oracle: NVM trace == RVM trace, tick by tick.
+
+Random machines and programs come from :mod:`strategies` (assembly text, so the assembler
+is in the loop too). Batched runs give every instance its own data: initial weights of the
+user connections built with ``compile_memory`` and passed as ``[B, N, M]``, while the RVM
+oracle of instance ``b`` gets the same pairs as ``memories``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from hypothesis import HealthCheck, Phase, assume, given, note, settings
+from hypothesis import strategies as st
+
+from neurovm.asm import assemble, assemble_file
+from neurovm.asm.program import Program
+from neurovm.nvm import NVM, NVMRun, compile_program
+from neurovm.rvm import RVM, RunResult, run_rvm
+from neurovm.trace import Trace, first_divergence
+from strategies import GenProgram, instance_memories, programs
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+MAX_TICKS = 5000  # generated programs halt in a few hundred ticks at most
+DTYPES = [pytest.param(torch.float32, id="float32"), pytest.param(torch.float64, id="float64")]
+PROPERTY = settings(
+    deadline=None,
+    suppress_health_check=[
+        HealthCheck.too_slow,
+        HealthCheck.data_too_large,
+        HealthCheck.large_base_example,
+    ],
+)
+
+
+def run_both(
+    program: Program, dtype: torch.dtype, memories: list[dict] | None = None, seed: int = 0
+) -> tuple[list[RunResult], NVMRun]:
+    """RVM results, one per instance, and one batched NVM run over the same instances."""
+    memories = memories if memories is not None else [{}]
+    compiled = compile_program(program, seed=seed)
+    names = sorted({n for m in memories for n in m})
+    weights = {
+        n: torch.stack([compiled.compile_memory(n, m.get(n, {})) for m in memories])  # [B, N, M]
+        for n in names
+    }
+    run = NVM(compiled, dtype=dtype).run(
+        batch=len(memories), weights=weights or None, record=True, max_ticks=MAX_TICKS
+    )
+    refs = [RVM(program, memories=m).run(max_ticks=MAX_TICKS) for m in memories]
+    return refs, run
+
+
+def fault_tick(trace: Trace) -> str:
+    return trace.message.split(":")[0]  # "tick N"
+
+
+def assert_same_runs(program: Program, refs: list[RunResult], run: NVMRun) -> None:
+    user_plastic = [c.name for c in program.connections if c.plastic and c.kind == "user"]
+    for b, ref in enumerate(refs):
+        assert ref.outcome != "limit", "a generated program must halt (or fault)"
+        got = run.trace(b)
+        div = first_divergence(ref.trace, got)
+        assert div is None, f"instance {b} diverges: {div}\n{program.listing()}"
+        if ref.outcome == "fault":
+            assert fault_tick(got) == fault_tick(ref.trace), (ref.trace.message, got.message)
+            continue
+        # the final state (read from the final activities, not the trace) and the learned
+        # memories (decoded from the final weights) agree too
+        res = run.result(b)
+        for reg, v in ref.final.items():
+            if isinstance(v, tuple):
+                assert res.final[reg] == pytest.approx(v, abs=1e-4), reg
+            else:
+                assert res.final[reg] == v, (b, reg)
+        mems = res.memories
+        for name in user_plastic:
+            conn = program.connection(name)
+            if program.register(conn.dst).real:
+                for k, v in ref.memories[name].items():
+                    assert mems[name][k] == pytest.approx(v, abs=1e-4)
+            else:
+                assert mems[name] == ref.memories[name], name
+
+
+# ---------------------------------------------------------------------- random programs
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@settings(PROPERTY, max_examples=300)
+@given(gen=programs(), seed=st.integers(0, 2**16))
+def test_random_programs_single_instance(gen: GenProgram, seed: int, dtype) -> None:
+    note(gen.text)
+    program = assemble(gen.text, "gen.nasm")
+    refs, run = run_both(program, dtype, seed=seed)
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@settings(PROPERTY, max_examples=200)
+@given(data=st.data(), seed=st.integers(0, 2**16))
+def test_random_programs_batched_with_per_instance_data(data, seed: int, dtype) -> None:
+    gen = data.draw(programs(data_driven=True), label="program")
+    note(gen.text)
+    program = assemble(gen.text, "gen.nasm")
+    batch = data.draw(st.integers(2, 4), label="batch")
+    memories = [
+        data.draw(instance_memories(program, gen.user_connections), label=f"data {b}")
+        for b in range(batch)
+    ]
+    assume(any(m != memories[0] for m in memories[1:]))  # the point: different data
+    refs, run = run_both(program, dtype, memories, seed=seed)
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("data_driven", [False, True], ids=["plain", "data_driven"])
+def test_most_generated_programs_halt(data_driven: bool) -> None:
+    """Faults are valid comparisons, but the generator must mostly make halting programs
+    (and never one that runs on forever)."""
+    outcomes: list[str] = []
+
+    @settings(
+        max_examples=200,
+        deadline=None,
+        database=None,
+        derandomize=True,
+        phases=[Phase.generate],
+        suppress_health_check=list(HealthCheck),
+    )
+    @given(programs(data_driven=data_driven))
+    def draw(gen: GenProgram) -> None:
+        outcomes.append(run_rvm(assemble(gen.text), max_ticks=MAX_TICKS, trace=False).outcome)
+
+    draw()
+    assert "limit" not in outcomes
+    assert outcomes.count("halt") >= 0.75 * len(outcomes), outcomes
+
+
+# ---------------------------------------------------------------------- examples
+
+#: What each example computes, worked out by hand (see the comment atop each file).
+EXAMPLE_FINALS = {
+    "countdown.nasm": {"num": "nil", "jmp": "nil", "spt": "0"},
+    "linked_list.nasm": {
+        "cur": "nil",
+        "prv": "a1",
+        "nxt": "nil",
+        "val": "w",
+        "pt": "m8",
+        "r0": "nil",
+        "jmp": "nil",
+        "spt": "0",
+    },
+    "counter.nasm": {"num": "n5", "odd": "k2", "jmp": "nil", "r0": "nil", "spt": "0"},
+}
+EXAMPLE_MEMORIES = {
+    "linked_list.nasm": {
+        "heap": {
+            "m0": "w",
+            "m1": "x",
+            "m2": "y",
+            "m3": "z",
+            "m4": "z",
+            "m5": "y",
+            "m6": "x",
+            "m7": "w",
+            "m8": "nil",
+            "nil": "nil",
+        },
+        "next": {"a1": "a3", "a3": "a0", "a0": "a2", "a2": "nil", "nil": "nil"},
+    },
+    "counter.nasm": {"stop": {**{f"n{i}": "go" for i in range(8)}, "n5": "nil"}},
+}
+
+
+def test_every_example_is_checked() -> None:
+    assert sorted(p.name for p in EXAMPLES.glob("*.nasm")) == sorted(EXAMPLE_FINALS)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("name", sorted(EXAMPLE_FINALS))
+def test_examples_run_equal_on_both_machines(name: str, dtype) -> None:
+    program = assemble_file(EXAMPLES / name)
+    refs, run = run_both(program, dtype)
+    assert refs[0].outcome == "halt", refs[0].message
+    assert_same_runs(program, refs, run)
+    for reg, sym in EXAMPLE_FINALS[name].items():
+        assert refs[0].final[reg] == sym, reg
+        assert run.result(0).final[reg] == sym, reg
+    for conn, pairs in EXAMPLE_MEMORIES.get(name, {}).items():
+        assert refs[0].memories[conn] == pairs
+        assert run.result(0).memories[conn] == pairs
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_countdown_batched_per_instance_start(dtype) -> None:
+    """Different data per instance: each instance counts down a differently wired chain,
+    so instances run for different numbers of ticks and take different branches."""
+    program = assemble_file(EXAMPLES / "countdown.nasm")
+    memories = [
+        {},
+        {"dec": {"n3": "n0"}},
+        {"dec": {"n3": "nil"}},
+        {"dec": {"n2": "n3", "n3": "n1"}},
+    ]
+    refs, run = run_both(program, dtype, memories, seed=3)
+    assert len({r.ticks for r in refs}) == 4  # really different runs
+    assert_same_runs(program, refs, run)
+
+
+# ---------------------------------------------------------------------- faults
+
+RECURSE = """
+.register num n0 n1 n2 n3 nil
+.connection dec num num default nil
+.memory dec n1 n0
+.memory dec n2 n1
+.memory dec n3 n2
+.mov num jmp
+.stack {depth}
+main:
+    put num n3
+    call down
+    halt
+down:
+    mov jmp num
+    rin
+    recall dec
+    call down
+    ret
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_stack_overflow_faults_both_at_same_tick(dtype) -> None:
+    program = assemble(RECURSE.format(depth=2), "deep.nasm")
+    refs, run = run_both(program, dtype)
+    ref, got = refs[0].trace, run.trace(0)
+    assert ref.outcome == "fault" and "push" in ref.message
+    assert got.outcome == "fault" and "spt" in got.message
+    assert first_divergence(ref, got) is None
+    assert fault_tick(got) == fault_tick(ref)
+    # and a deep enough stack makes the same program halt on both
+    program = assemble(RECURSE.format(depth=6), "deep.nasm")  # 5 calls + 1 rin
+    refs, run = run_both(program, dtype)
+    assert refs[0].outcome == "halt"
+    assert_same_runs(program, refs, run)
+
+
+UNBOUND = """
+.register key k0 k1 k2
+.register val v0 v1 nil
+.connection tab key val          ; no default: k2 is unbound
+.memory tab k0 v0
+.memory tab k1 v1
+main:
+    put key k1
+    recall tab
+    put key k2
+    nop
+    recall tab
+    halt
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_recall_of_unbound_key_faults_both_at_same_tick(dtype) -> None:
+    program = assemble(UNBOUND, "unbound.nasm")
+    refs, run = run_both(program, dtype)
+    ref, got = refs[0].trace, run.trace(0)
+    assert ref.outcome == got.outcome == "fault"
+    assert "unbound key 'k2'" in ref.message
+    assert first_divergence(ref, got) is None
+    assert fault_tick(got) == fault_tick(ref)
+    assert ref.value(ref.ticks, "val") == "v1"  # the last good value
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_batch_where_only_some_instances_fault(dtype) -> None:
+    """Instance 1 binds k2 and halts; instances 0 and 2 fault; all at their own ticks."""
+    program = assemble(UNBOUND, "unbound.nasm")
+    memories = [{}, {"tab": {"k2": "v0"}}, {"tab": {"k0": "v1"}}]
+    refs, run = run_both(program, dtype, memories)
+    assert [r.outcome for r in refs] == ["fault", "halt", "fault"]
+    assert_same_runs(program, refs, run)
+    assert run.result(1).final["val"] == "v0"
+
+
+UNDERFLOW = """
+.register a x y nil
+.mov a jmp
+main:
+    push a
+    pop a
+    pop a           ; nothing left to pop: spt would go below 0
+    halt
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_unbalanced_pop_faults_both_at_same_tick(dtype) -> None:
+    program = assemble(UNDERFLOW, "underflow.nasm")
+    refs, run = run_both(program, dtype)
+    ref, got = refs[0].trace, run.trace(0)
+    assert ref.outcome == got.outcome == "fault"
+    assert first_divergence(ref, got) is None
+    assert fault_tick(got) == fault_tick(ref)
+
+
+MOV_MISSING = """
+.register big a b c nil
+.register small a nil
+.mov big small
+main:
+    put big a
+    mov small big
+    put big c
+    mov small big   ; small has no symbol c
+    halt
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_mov_of_symbol_the_destination_lacks_faults_both(dtype) -> None:
+    program = assemble(MOV_MISSING, "mov.nasm")
+    refs, run = run_both(program, dtype)
+    ref, got = refs[0].trace, run.trace(0)
+    assert ref.outcome == got.outcome == "fault"
+    assert "mov_big_small" in ref.message
+    assert first_divergence(ref, got) is None
+    assert fault_tick(got) == fault_tick(ref)
