@@ -332,7 +332,8 @@ def _lazy(module: str, name: str):
 
 
 def _register_experiment_commands() -> None:
-    for module in ("neurovm.experiments.validate", "neurovm.experiments.train"):
+    for module in ("neurovm.experiments.validate", "neurovm.experiments.train",
+                   "neurovm.experiments.explain"):
         try:
             mod = __import__(module, fromlist=["CLI_COMMANDS"])
         except ImportError:

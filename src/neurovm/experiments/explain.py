@@ -1,0 +1,130 @@
+"""What did training change? Read a training checkpoint back in symbolic terms.
+
+For every tuned connection, every key is recalled through the compiled W(0) and the tuned
+W, and the two recalls are compared where a person can read them:
+
+- a symbolic destination (``above``, ``to``, ``po`` ...): does the key still decode to the
+  same symbol, and how much decoding margin is left (1 = a clean ±1 pattern; below 0 the
+  recall would name another symbol)?
+- ``ik`` (joint angles): how far each pose's joint vector moved (degrees), and where the
+  gripper ends up instead (millimetres, by forward kinematics of the URDF; + z is up), the
+  paper's Figure 12 in numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import click
+import numpy as np
+import torch
+
+from neurovm.nvm.learning import sigma
+
+
+def _margins(codec, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
+    """Decoded symbol and margin (best - second similarity) of each column of ``acts``."""
+    sims = codec.patterns @ acts / codec.size  # [S, K]
+    order = np.argsort(-sims, axis=0)
+    best = sims[order[0], np.arange(sims.shape[1])]
+    second = sims[order[1], np.arange(sims.shape[1])] if sims.shape[0] > 1 else -np.ones_like(best)
+    syms = [codec.symbols[i] if b > 0.5 else None for i, b in zip(order[0], best)]
+    return syms, best - second
+
+
+def explain_checkpoint(path, top: int = 5) -> dict:
+    from neurovm.episode import compiled_restack
+    from neurovm.experiments.train import load_checkpoint
+
+    ckpt = load_checkpoint(path)
+    bases = int(ckpt["config"]["bases"])
+    compiled = compiled_restack(bases, 3, "pybullet")
+    prog = compiled.program
+    report: dict = {"checkpoint": str(path), "iterations": int(ckpt["iteration"]), "connections": {}}
+    for name, tuned in ckpt["weights"].items():
+        w0 = ckpt["initial"][name].double()
+        w1 = tuned.double()
+        c = prog.connection(name)
+        keys = compiled.codecs[c.src]
+        x = torch.from_numpy(keys.patterns).T  # [N_src, S]
+        entry = {
+            "max_abs_change": float((w1 - w0).abs().max()),
+            "relative_change": float((w1 - w0).norm() / max(w0.norm(), 1e-12)),
+        }
+        if prog.register(c.dst).real:
+            entry.update(_explain_ik(keys.symbols, (w0 @ x).numpy(), (w1 @ x).numpy(), bases, top))
+        else:
+            dst = compiled.codecs[c.dst]
+            s0, m0 = _margins(dst, sigma(w0 @ x).numpy())
+            s1, m1 = _margins(dst, sigma(w1 @ x).numpy())
+            bound = [i for i, s in enumerate(s0) if s is not None]
+            changed = [keys.symbols[i] for i in bound if s1[i] != s0[i]]
+            entry.update({
+                "keys": len(bound),
+                "keys_decoding_differently": changed,
+                "min_margin_compiled": float(m0[bound].min()) if bound else None,
+                "min_margin_tuned": float(m1[bound].min()) if bound else None,
+                "mean_margin_tuned": float(m1[bound].mean()) if bound else None,
+            })
+        report["connections"][name] = entry
+    return report
+
+
+def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> dict:
+    """Joint-angle and gripper-position changes of every pose (j: [6, S])."""
+    from neurovm.sim.world import World, fingertip_positions, set_joint_angles
+
+    deg = np.degrees(np.abs(j1 - j0)).max(0)  # [S]
+    moves = []
+    with World(bases) as w:
+        w.reset([[] for _ in range(bases)])
+        for i, pose in enumerate(poses):
+            pts = []
+            for j in (j0, j1):
+                set_joint_angles(w.robot, j[:, i], w.client)
+                pts.append(fingertip_positions(w.robot, w.client).mean(0))
+            d = (pts[1] - pts[0]) * 1000.0
+            moves.append((pose, float(deg[i]), [round(float(v), 2) for v in d]))
+    moves.sort(key=lambda m: -math.hypot(*m[2]))
+    dz = [m[2][2] for m in moves]
+    return {
+        "max_joint_change_deg": float(deg.max()),
+        "mean_gripper_shift_mm": float(np.mean([math.hypot(*m[2]) for m in moves])),
+        "mean_vertical_shift_mm": float(np.mean(dz)),
+        "largest_gripper_shifts": [{"pose": p, "max_joint_change_deg": round(a, 3),
+                                    "gripper_shift_mm_xyz": d} for p, a, d in moves[:top]],
+    }
+
+
+@click.command("explain")
+@click.argument("checkpoint", type=click.Path(dir_okay=False))
+@click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
+              help="How many poses to list by gripper shift.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
+def explain_command(checkpoint, top, as_json):
+    """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""
+    import json
+
+    rep = explain_checkpoint(checkpoint, top)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    click.echo(f"{checkpoint}: {rep['iterations']} iterations of training")
+    for name, e in rep["connections"].items():
+        line = f"  {name:>9s}: max |dW| {e['max_abs_change']:.4f}, relative {e['relative_change']:.2%}"
+        if "keys" in e:
+            diff = e["keys_decoding_differently"]
+            line += (f"; {e['keys']} keys, {len(diff)} decode differently"
+                     f"{' (' + ', '.join(diff[:5]) + ')' if diff else ''}; min margin "
+                     f"{e['min_margin_compiled']:.3f} -> {e['min_margin_tuned']:.3f}")
+        else:
+            line += (f"; joints moved up to {e['max_joint_change_deg']:.2f} deg, gripper by "
+                     f"{e['mean_gripper_shift_mm']:.2f} mm on average "
+                     f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
+        click.echo(line)
+        for m in e.get("largest_gripper_shifts", []):
+            x, y, z = m["gripper_shift_mm_xyz"]
+            click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")
+
+
+CLI_COMMANDS = [explain_command]
