@@ -17,7 +17,8 @@ def one_torch_thread():
     """Run a module's tests on one torch thread (restored after).
 
     The NVM's tensors are tiny; on a busy machine torch's thread pool spends far longer
-    waiting for its threads than computing (one batched property test: 50 s vs 2 s).
+    waiting for its threads than computing (one batched property test took 50 s instead of
+    2 s). ``NVM.run`` now limits itself; compiling weights and decoding do not.
     """
     import torch  # here, not at the top: tests that never touch torch don't import it
 
