@@ -211,3 +211,16 @@ def test_listing_shows_every_address() -> None:
     assert re.match(r"^\s*12\s+12  ret .*\s+pad\s+inc$", lines[12])
     assert re.match(r"^\s*13\s+halt \(end\)\s+halt$", lines[13])
     assert "__yes_nil:" in lines[17]
+
+
+def test_connection_into_real_register_must_bind_every_key():
+    from neurovm.asm import assemble
+    from neurovm.errors import NeurovmError
+
+    src = (".register k a b nil\n.real v 2\n.connection f k v\n.memory f a [1, 2]\n"
+           "main:\n    put k a\n    recall f\n")
+    with pytest.raises(NeurovmError, match="must bind every symbol of 'k'; 'b' has no .memory"):
+        assemble(src, "real.nasm")
+    ok = src + "" 
+    assemble(ok.replace(".memory f a [1, 2]\n", ".memory f a [1, 2]\n.memory f b [0, 0]\n"
+                        ".memory f nil [0, 0]\n"), "real.nasm")

@@ -219,6 +219,8 @@ class _Asm:
                     )
                 labels[ln.label] = ln.label_loc  # type: ignore[assignment]
 
+        used_conns = {s.args[0].text for ln in self.lines for tick in ln.ticks for s in tick
+                      if s.op.text == "recall" and s.args}
         movs_used: set[tuple[str, str]] = set()
         puts: dict[str, set[str]] = {}
         stashes: set[str] = set()
@@ -341,6 +343,15 @@ class _Asm:
                 self.check_memory(registers, c, None, c.default)
                 for k in registers[c.src].symbols or ():
                     mem[c.name].setdefault(k, c.default)
+            if registers[c.dst].real and c.name in used_conns:
+                # a real layer has no codec: an unbound key would recall zeros unnoticed in
+                # the NVM while the RVM faults, so every key must be bound
+                missing = [k for k in registers[c.src].symbols or () if k not in mem[c.name]]
+                if missing:
+                    raise NeurovmError(
+                        f"{self.file}: connection {c.name!r} into real-valued register {c.dst!r}"
+                        f" must bind every symbol of {c.src!r}; {missing[0]!r} has no .memory"
+                    )
 
         entry = addr_labels.get("main", 0)
         order = ["ipt", "spt"] + [r for r in registers if r not in ("ipt", "spt")]

@@ -133,8 +133,12 @@ class NVMRun:
         }
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
-        return RunResult(ticks, outcome, tr.message if tr else "", final, mems, tr, outs,
-                         self.seconds)
+        message = tr.message if tr else ""
+        bad = [n for n, v in final.items() if v == UNDECODABLE]
+        if tr is None and bad and outcome == "halt":
+            # without a recording the fault's tick is unknown, but not that it happened
+            outcome, message = "fault", f"register {bad[0]!r} undecodable at the end"
+        return RunResult(ticks, outcome, message, final, mems, tr, outs, self.seconds)
 
 
 def _recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None) -> torch.Tensor:
