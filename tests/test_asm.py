@@ -221,6 +221,5 @@ def test_connection_into_real_register_must_bind_every_key():
            "main:\n    put k a\n    recall f\n")
     with pytest.raises(NeurovmError, match="must bind every symbol of 'k'; 'b' has no .memory"):
         assemble(src, "real.nasm")
-    ok = src + "" 
-    assemble(ok.replace(".memory f a [1, 2]\n", ".memory f a [1, 2]\n.memory f b [0, 0]\n"
+    assemble(src.replace(".memory f a [1, 2]\n", ".memory f a [1, 2]\n.memory f b [0, 0]\n"
                         ".memory f nil [0, 0]\n"), "real.nasm")
