@@ -178,7 +178,11 @@ def fig9b(records, path):
         ax2.set_ylabel("cumulative movement penalty")
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
-        ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8)
+        from matplotlib.ticker import MaxNLocator
+
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.set_ylim(top=max(pens) * 1.25 if max(pens) > 0 else 1.0)
+        ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
         ax.set_title(f"B: movement penalty, {rep['blocks']} blocks, trial {rep['index']} "
                      f"(symbolic distance {rep['nvm_symbolic_distance']})", fontsize=10)
     _save(fig, path)
