@@ -134,3 +134,11 @@ def test_demo_symbolic():
     assert p.returncode == 0, p.stderr
     assert "NVM trace == RVM trace at every tick: yes" in p.stdout
     assert "symbolic distance 0" in p.stdout
+
+
+@pytest.mark.sim
+def test_demo_default_pybullet():
+    p = neurovm("demo", "--blocks", "3", "--seed", "0")
+    assert p.returncode == 0, p.stderr
+    assert "simulated Poppy Ergo Jr" in p.stdout
+    assert "NVM trace == RVM trace at every tick: yes" in p.stdout

@@ -284,6 +284,7 @@ def demo(num_blocks, bases, sim, record, seed):
     import numpy as np
 
     from neurovm.blocks.problem import format_problem, format_towers, sample_problem
+    from neurovm.episode import run_machine
     from neurovm.episode import solve as solve_episode
     from neurovm.trace import first_divergence
 
@@ -295,7 +296,7 @@ def demo(num_blocks, bases, sim, record, seed):
     click.echo(f"A random {num_blocks}-block problem on {bases} bases (seed {seed}):")
     click.echo(format_problem(prob))
     ep, n = solve_episode(prob, "nvm", sim, seed=seed, record=record, trace=True)
-    r_ep, r = solve_episode(prob, "rvm", "none", trace=True)
+    r = run_machine(prob, "rvm", sim, trace=True)  # the oracle, on the same ik table
     click.echo(f"\nThe neural VM ran {ep.ticks} ticks ({ep.ticks / max(ep.network_seconds, 1e-9):,.0f}"
                f" ticks/s) and sent {ep.motions} joint commands to the "
                + ("simulated Poppy Ergo Jr." if sim == "pybullet" else "symbolic world."))
