@@ -192,13 +192,14 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
     out, _ = straight
     capsys.readouterr()
     _neurovm("evaluate", str(out / "checkpoint.pt"), "--problems", "2", "--blocks", "3",
-             "--seed", "1", "--workers", "1", "--json")
+             "--seed", "1", "--noisy", "1", "--workers", "1", "--json")
     res = json.loads(capsys.readouterr().out)
     assert res["iterations_trained"] == 4
     for name in ("compiled", "tuned"):
         assert len(res[name]["symbolic_distance"]) == 2
         assert res[name]["mean_movement_penalty"] >= 0
         assert res[name]["mean_symbolic_distance"] == np.mean(res[name]["symbolic_distance"])
+        assert res[name]["noisy"]["mean_reward"] <= 0
 
 
 def test_user_errors_exit_2(tmp_path, capsys) -> None:

@@ -457,10 +457,23 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
 # --------------------------------------------------------------------------- evaluation
 
 
+def evaluation_noise(seed: int, problem: int, episodes: int, motions: int,
+                     epsilon: float) -> np.ndarray:
+    """eps * z for held-out episodes [K, T, 6]: motion t of episode n gets the same z
+    whatever T is, so compiled and tuned weights face the same noise (common random numbers)."""
+    rows = [np.random.default_rng([EVAL_STREAM, seed, problem, n]).standard_normal((motions, 6))
+            for n in range(episodes)]
+    return epsilon * np.asarray(rows).reshape(episodes, motions, 6)
+
+
 def evaluate(checkpoint: Path | str, problems: int, blocks: tuple[int, ...] | None = None,
-             seed: int = 0, *, workers: int | None = None, backend: str = "local",
-             address: str | None = None) -> dict:
-    """Compiled W(0) vs tuned weights on the same held-out problems, noiseless, in PyBullet."""
+             seed: int = 0, *, noisy: int = 0, workers: int | None = None,
+             backend: str = "local", address: str | None = None) -> dict:
+    """Compiled W(0) vs tuned weights on the same held-out problems, noiseless, in PyBullet.
+
+    With ``noisy`` > 0 also that many episodes per problem with the training's exploration
+    noise (the same noise for both weight sets): the objective the training optimises.
+    """
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])
@@ -470,18 +483,26 @@ def evaluate(checkpoint: Path | str, problems: int, blocks: tuple[int, ...] | No
     nvm = network(bases, cfg["dtype"])
     probs = evaluation_problems(problems, blocks, bases, seed)
     out: dict = {"checkpoint": str(checkpoint), "iterations_trained": int(ckpt["iteration"]),
-                 "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed}
+                 "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
+                 "noisy_episodes": noisy}
     for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
         with torch.no_grad():
             means = joint_means(nvm, probs, weights)
         plain = [m.double().numpy() for m in means]
-        empty = [np.zeros((0, len(m), 6)) for m in plain]
-        res = physics(probs, plain, empty, workers=workers, backend=backend, address=address)
+        noise = [evaluation_noise(seed, p, noisy, len(m), float(cfg["epsilon"]))
+                 for p, m in enumerate(plain)]
+        res = physics(probs, plain, noise, workers=workers, backend=backend, address=address)
         dist = [float(r["distance"][0]) for r in res]
         pen = [float(r["penalties"][0].sum()) for r in res]
         out[name] = {"mean_symbolic_distance": float(np.mean(dist)),
                      "mean_movement_penalty": float(np.mean(pen)),
                      "symbolic_distance": dist, "movement_penalty": pen}
+        if noisy:
+            nd = np.array([r["distance"][1:] for r in res])  # [P, K]
+            npen = np.array([r["penalties"][1:].sum(1) for r in res])
+            out[name]["noisy"] = {"mean_symbolic_distance": float(nd.mean()),
+                                  "mean_movement_penalty": float(npen.mean()),
+                                  "mean_reward": float(-(nd + npen).mean())}
     return out
 
 
@@ -546,17 +567,20 @@ def train_command(iterations, problems, episodes, blocks, bases, seed, out, resu
 @click.option("--problems", type=click.IntRange(min=1), default=64, show_default=True)
 @click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
 @click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--noisy", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Also this many episodes per problem with the training's exploration noise.")
 @click.option("--workers", type=click.IntRange(min=1), default=None)
 @click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
               show_default=True)
 @click.option("--address", default=None)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
-def evaluate_command(checkpoint, problems, blocks, seed, workers, backend, address, as_json):
+def evaluate_command(checkpoint, problems, blocks, seed, noisy, workers, backend, address,
+                     as_json):
     """Compiled vs tuned weights of CHECKPOINT on the same seeded held-out problems."""
     from neurovm.cli import block_range, emit, say
 
     res = evaluate(checkpoint, problems, tuple(block_range(blocks)) if blocks else None, seed,
-                   workers=workers, backend=backend, address=address)
+                   noisy=noisy, workers=workers, backend=backend, address=address)
     if as_json:
         emit(res)
         return
@@ -566,6 +590,11 @@ def evaluate_command(checkpoint, problems, blocks, seed, workers, backend, addre
         r = res[name]
         say(f"  {name:>8s}: mean symbolic distance {r['mean_symbolic_distance']:.3f}, "
             f"mean movement penalty {r['mean_movement_penalty']:.4f}")
+        if noisy:
+            q = r["noisy"]
+            say(f"  {'':>8s}  with noise ({noisy} episodes each): mean reward "
+                f"{q['mean_reward']:.4f}, symbolic distance {q['mean_symbolic_distance']:.3f}, "
+                f"movement penalty {q['mean_movement_penalty']:.4f}")
 
 
 CLI_COMMANDS = [train_command, evaluate_command]
