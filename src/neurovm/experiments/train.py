@@ -496,13 +496,16 @@ def evaluate(checkpoint: Path | str, problems: int, blocks: tuple[int, ...] | No
         pen = [float(r["penalties"][0].sum()) for r in res]
         out[name] = {"mean_symbolic_distance": float(np.mean(dist)),
                      "mean_movement_penalty": float(np.mean(pen)),
-                     "symbolic_distance": dist, "movement_penalty": pen}
+                     "symbolic_distance": dist, "movement_penalty": pen,
+                     "motions": [len(m) for m in plain]}
         if noisy:
             nd = np.array([r["distance"][1:] for r in res])  # [P, K]
             npen = np.array([r["penalties"][1:].sum(1) for r in res])
             out[name]["noisy"] = {"mean_symbolic_distance": float(nd.mean()),
                                   "mean_movement_penalty": float(npen.mean()),
-                                  "mean_reward": float(-(nd + npen).mean())}
+                                  "mean_reward": float(-(nd + npen).mean()),
+                                  "symbolic_distance": nd.mean(1).tolist(),  # per problem
+                                  "movement_penalty": npen.mean(1).tolist()}
     return out
 
 
