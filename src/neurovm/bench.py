@@ -60,9 +60,9 @@ def nvm_rate(problems, batch: int, repeats: int, grad: bool = False) -> float:
     return total_ticks / best
 
 
-def run_bench(quick: bool = False, physics: bool = True) -> dict:
+def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
     torch.set_num_threads(1)
-    probs = _problems(256)
+    probs = _problems(256, seed=seed)
     reps = 1 if quick else 3
     figs: dict = {
         "program": "restack.nasm",

@@ -56,6 +56,7 @@ def block_range(text: str) -> list[int]:
 
 
 def seed_option(f):
+    # every command takes --seed (interfaces.md); deterministic commands simply ignore it
     return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(f)
 
 
@@ -189,13 +190,13 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
 @click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
 @click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True)
-def render(problem, out, width, height):
+@seed_option
+def render(problem, out, width, height, seed):
     """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
-    import os
-
     import imageio.v3 as iio
     import numpy as np
 
+    from neurovm.atomic import atomic_path
     from neurovm.blocks.problem import load_problem
     from neurovm.sim.render import render_still, towers_strip
     from neurovm.sim.world import World
@@ -207,17 +208,17 @@ def render(problem, out, width, height):
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)
     strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
-    tmp = f"{out}.tmp.png"
-    iio.imwrite(tmp, np.concatenate([img, strip], axis=0))
-    os.replace(tmp, out)
+    with atomic_path(out, suffix=".png") as tmp:
+        iio.imwrite(tmp, np.concatenate([img, strip], axis=0))
     say(f"wrote {out}")
 
 
 # ---------------------------------------------------------------------------------- programs
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
+@seed_option
 @json_option
-def asm(program, as_json):
+def asm(program, seed, as_json):
     """Assemble PROGRAM.nasm and print its listing (address, source line, gates)."""
     from neurovm.asm import assemble_file
 
@@ -312,12 +313,13 @@ def demo(num_blocks, bases, sim, record, seed):
 @cli.command()
 @click.option("--quick", is_flag=True, help="Fewer repetitions.")
 @click.option("--physics/--no-physics", default=True, show_default=True)
+@seed_option
 @json_option
-def bench(quick, physics, as_json):
+def bench(quick, physics, seed, as_json):
     """Performance figures (ticks/s of RVM and NVM, physics steps/s) as JSON."""
     from neurovm.bench import run_bench
 
-    figs = run_bench(quick=quick, physics=physics)
+    figs = run_bench(quick=quick, physics=physics, seed=seed)
     if as_json:
         emit(figs)
     else:

@@ -17,10 +17,10 @@ import torch
 
 from neurovm.blocks.machine import (
     PROBLEM_CONNECTIONS,
+    placeholder_ik,
     problem_memories,
     restack_program,
     towers_from_memory,
-    placeholder_ik,
 )
 from neurovm.blocks.problem import Problem, symbolic_distance
 from neurovm.blocks.symbolic_world import SymbolicWorld

@@ -128,7 +128,7 @@ class MachineBuilder:
                     raise NeurovmError(f"symbol {s!r} of register {name!r} is not a valid symbol")
             dup = {s for s in syms if syms.count(s) > 1}
             if dup:
-                raise NeurovmError(f"register {name!r} lists symbol {sorted(dup)[0]!r} twice")
+                raise NeurovmError(f"register {name!r} lists symbol {min(dup)!r} twice")
             if not syms:
                 raise NeurovmError(f"register {name!r} needs at least one symbol")
         if size is not None:

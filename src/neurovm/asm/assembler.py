@@ -314,7 +314,7 @@ class _Asm:
         names = [c.name for c in conns]
         dup = {x for x in names if names.count(x) > 1}
         if dup:
-            raise NeurovmError(f"{self.file}: connection name {sorted(dup)[0]!r} clashes with a core connection")
+            raise NeurovmError(f"{self.file}: connection name {min(dup)!r} clashes with a core connection")
 
         # -------- memories
         mem: dict[str, dict[str, Value]] = {c.name: {} for c in conns}

@@ -78,7 +78,7 @@ def blocks_machine(num_bases: int = 7, max_height: int = 3,
     m.memory("right_of", {location(k, h): location(k + 1, h) for k in range(K - 1)
                           for h in range(H + 1)})
     m.memory("next", {f"t{k}": f"t{k + 1}" for k in range(K - 1)})
-    at = lambda k, h, closed: pose_symbol(k, h, closed)  # noqa: E731
+    at = lambda k, h, closed: pose_symbol(k, h, closed)
     m.memory("to", {location(k, h): at(k, h, False) for k in range(K) for h in range(H + 1)})
     m.memory("tc", {location(k, h): at(k, h, True) for k in range(K) for h in range(H + 1)})
     m.memory("po", {location(k, h): at(k, H, False) for k in range(K) for h in range(H + 1)})

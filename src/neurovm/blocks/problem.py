@@ -15,7 +15,6 @@ import json
 import numbers
 import os
 import re
-import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from neurovm.atomic import write_text
 from neurovm.errors import NeurovmError
 
 Towers = tuple[tuple[str, ...], ...]
@@ -281,27 +281,6 @@ def _format_problem_json(problem: Problem, indent: str) -> str:
     return indent + "{\n" + ",\n".join(fields) + "\n" + indent + "}"
 
 
-def _write_atomic(path: str | os.PathLike[str], text: str) -> None:
-    """Write ``text`` so readers see the old file or the whole new one, never a part."""
-    target = Path(path)
-    try:
-        fd, temp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    except OSError as error:
-        raise NeurovmError(f"{os.fspath(path)}: cannot write: {error.strerror or error}") from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temp, target)
-    except OSError as error:
-        os.unlink(temp)
-        raise NeurovmError(f"{os.fspath(path)}: cannot write: {error.strerror or error}") from None
-    except BaseException:
-        os.unlink(temp)
-        raise
-
-
 def save_problems(path: str | os.PathLike[str], problems: Problem | Iterable[Problem]) -> None:
     """Write one problem (as an object) or a problem set (as a list), atomically."""
     if isinstance(problems, Problem):
@@ -315,7 +294,7 @@ def save_problems(path: str | os.PathLike[str], problems: Problem | Iterable[Pro
             raise NeurovmError(f"{os.fspath(path)}: refusing to write an empty problem set")
         body = ",\n".join(_format_problem_json(problem, "  ") for problem in problems)
         text = "[\n" + body + "\n]\n"
-    _write_atomic(path, text)
+    write_text(path, text)
 
 
 # --------------------------------------------------------------------------- symbolic distance

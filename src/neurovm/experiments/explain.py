@@ -100,8 +100,10 @@ def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> 
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
 @click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
               help="How many poses to list by gripper shift.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Accepted like every command's; explain is deterministic.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
-def explain_command(checkpoint, top, as_json):
+def explain_command(checkpoint, top, seed, as_json):
     """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""
     import json
 

@@ -24,7 +24,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import time
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -33,6 +32,7 @@ import click
 import numpy as np
 import torch
 
+from neurovm.atomic import atomic_path, write_text
 from neurovm.errors import NeurovmError
 from neurovm.experiments import rl
 
@@ -201,12 +201,8 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
         "rng": {"numpy_noise": state.noise_rng.bit_generator.state,
                 "torch": torch.get_rng_state()},
     }
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as f:
-        torch.save(ckpt, f)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        torch.save(ckpt, tmp)
 
 
 def load_checkpoint(path: Path | str) -> dict:
@@ -328,9 +324,7 @@ def write_metrics(path: Path, rows: list[dict], columns: list[str]) -> None:
     w.writeheader()
     for r in rows:
         w.writerow({k: repr(r[k]) if isinstance(r[k], float) else r[k] for k in columns})
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    write_text(path, buf.getvalue())
 
 
 def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) -> list[Path]:

@@ -25,6 +25,7 @@ from typing import Any
 
 import click
 
+from neurovm.atomic import write_text
 from neurovm.errors import NeurovmError
 
 BASES = 7
@@ -133,19 +134,6 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict) -> dict:
 # --------------------------------------------------------------------------- the trials file
 
 
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
 def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
     """The complete lines of ``trials.jsonl``; ``repair`` truncates a torn last line away."""
     if not path.exists():
@@ -171,20 +159,6 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
         del key
         records.append(rec)
     return records
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and os.replace."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-    _fsync_dir(path.parent)
-
-
-# --------------------------------------------------------------------------- the summary
 
 
 def _mean(xs: list[float]) -> float | None:
@@ -336,7 +310,7 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
 
     write_figures(records_in_order(records, blocks, trials), out / "figures")
     summary["wall_seconds"] = time.perf_counter() - t0  # figures included
-    write_atomic(out / SUMMARY_FILE, (json.dumps(summary, indent=2) + "\n").encode("utf-8"))
+    write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
     return summary
 
 

@@ -21,13 +21,13 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pybullet as pb
 
+from neurovm.atomic import write_text
 from neurovm.errors import NeurovmError
 from neurovm.sim import world as w
 
@@ -193,18 +193,9 @@ def _write_cache(
     }
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, temp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    except OSError:
-        return  # an unwritable cache only costs the time to solve again
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as file:
-            json.dump(data, file, indent=1)
-        os.replace(temp, path)
-    except OSError:
-        try:
-            os.unlink(temp)
-        except OSError:
-            pass
+        write_text(path, json.dumps(data, indent=1))
+    except (OSError, NeurovmError):
+        pass  # an unwritable cache only costs the time to solve again
 
 
 @functools.cache

@@ -8,13 +8,13 @@ explicit view and projection matrices, so it works headless; about 17 frames/s a
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pybullet as pb
 
+from neurovm.atomic import atomic_path
 from neurovm.errors import NeurovmError
 from neurovm.sim.world import BLOCK_COLOURS, World, block_number
 
@@ -178,25 +178,13 @@ class MotionRecorder:
             )
         duration = self.frame_duration_ms if duration_ms is None else float(duration_ms)
         frames = np.stack(self.frames)  # [n, H, W, 3]
-        try:
-            fd, temp_name = tempfile.mkstemp(
-                prefix=f".{target.stem}.", suffix=suffix, dir=target.parent
-            )
-        except OSError as error:
-            raise NeurovmError(f"{target}: cannot write: {error.strerror or error}") from None
-        os.close(fd)
-        temp = Path(temp_name)
-        try:
+        with atomic_path(target, suffix=suffix) as temp:
             if suffix == ".gif":
                 import imageio.v3 as iio
 
                 iio.imwrite(temp, frames, extension=".gif", duration=duration, loop=0)
             else:
                 _write_mp4(temp, frames, 1000.0 / duration, mp4_backend)
-            os.replace(temp, target)
-        finally:
-            if temp.exists():
-                temp.unlink()
         return target
 
 
