@@ -68,34 +68,55 @@ def run_jobs(
         return
     pending = dict(enumerate(jobs))
     deaths = {i: 0 for i in pending}
-    ctx = mp.get_context("spawn")
     while pending:
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker) as ex:
-            futs = {ex.submit(fn, *job): i for i, job in pending.items()}
-            broken = False
-            while futs:
-                done, _ = wait(futs, return_when=FIRST_COMPLETED)
-                for f in done:
-                    i = futs.pop(f)
-                    try:
-                        res = f.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        deaths[i] += 1
-                        if deaths[i] > retries:
-                            pending.pop(i)
-                            yield i, JobFailed(f"job {i}: worker died {deaths[i]} times")
-                        continue
-                    except Exception as e:  # noqa: BLE001
+        ex = _pool(workers)
+        futs = {ex.submit(fn, *job): i for i, job in pending.items()}
+        broken = False
+        while futs:
+            done, _ = wait(futs, return_when=FIRST_COMPLETED)
+            for f in done:
+                i = futs.pop(f)
+                try:
+                    res = f.result()
+                except BrokenProcessPool:
+                    broken = True
+                    deaths[i] += 1
+                    if deaths[i] > retries:
                         pending.pop(i)
-                        yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
-                        continue
+                        yield i, JobFailed(f"job {i}: worker died {deaths[i]} times")
+                    continue
+                except Exception as e:  # noqa: BLE001
                     pending.pop(i)
-                    yield i, res
-                if broken:
-                    break  # rebuild the pool; unfinished jobs run again
+                    yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
+                    continue
+                pending.pop(i)
+                yield i, res
             if broken:
-                ex.shutdown(wait=False, cancel_futures=True)
+                break  # rebuild the pool; unfinished jobs run again
+        if broken:
+            _discard_pool()
+
+
+# One pool per process, kept between calls: workers keep their per-process state (a PyBullet
+# world, imported torch) from one call to the next, e.g. across training iterations.
+_POOL: tuple[int, ProcessPoolExecutor] | None = None
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    global _POOL
+    if _POOL is None or _POOL[0] != workers:
+        _discard_pool()
+        ex = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                                 initializer=_init_worker)
+        _POOL = (workers, ex)
+    return _POOL[1]
+
+
+def _discard_pool() -> None:
+    global _POOL
+    if _POOL is not None:
+        _POOL[1].shutdown(wait=False, cancel_futures=True)
+        _POOL = None
 
 
 def _run_ray(fn, jobs, address, retries) -> Iterator[tuple[int, Any]]:
