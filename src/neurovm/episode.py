@@ -97,14 +97,13 @@ def problem_weights(nvm, problem: Problem) -> dict[str, torch.Tensor]:
 
 def motions_of(result: RunResult) -> list[Motion]:
     """Joint commands with the pose each was recalled from."""
-    tars = dict(result.outputs.get("tar", []))
+    tar_writes = sorted(result.outputs.get("tar", []))  # (tick, pose) in tick order
     out = []
-    pose = "rest"
-    last_tar_tick = sorted(tars)
-    i = 0
+    pose, i = "rest", 0
     for t, joints in result.outputs["jnt"]:
-        while i < len(last_tar_tick) and last_tar_tick[i] < t:
-            pose = tars[last_tar_tick[i]]
+        # the pose a motion at tick t recalls is the last one written into tar before t
+        while i < len(tar_writes) and tar_writes[i][0] < t:
+            pose = tar_writes[i][1]
             i += 1
         out.append(Motion(t, str(pose), tuple(joints)))  # type: ignore[arg-type]
     return out
