@@ -24,7 +24,7 @@ _WORLDS: dict = {}
 
 
 def replay(problem_json: dict, fast: bool) -> dict:
-    from neurovm.blocks.problem import Problem, symbolic_distance
+    from neurovm.blocks.problem import Problem, symbolic_distance_of_pairs
     from neurovm.episode import motions_of, run_machine, run_physics
     from neurovm.sim.world import World
 
@@ -34,9 +34,9 @@ def replay(problem_json: dict, fast: bool) -> dict:
         _WORLDS[key] = World(p.bases, fast=fast)
     motions = motions_of(run_machine(p, "rvm", "pybullet"))
     t0 = time.perf_counter()
-    final, penalties, steps = run_physics(p, motions, world=_WORLDS[key])
+    final, penalties, steps, pairs = run_physics(p, motions, world=_WORLDS[key])
     dt = time.perf_counter() - t0
-    return {"distance": symbolic_distance(p.goal, final), "final": final,
+    return {"distance": symbolic_distance_of_pairs(p.goal, pairs), "final": final,
             "penalty": float(sum(penalties)), "steps": steps, "seconds": dt}
 
 

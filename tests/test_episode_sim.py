@@ -48,3 +48,34 @@ def test_both_machines_send_the_same_joint_commands(episodes):
     pr, pn = episodes["rvm"][2], episodes["nvm"][2]
     for b in pr:
         np.testing.assert_allclose(pn[b], pr[b], atol=2e-3)
+
+
+def _move_cube(world, name: str, xyz) -> None:
+    import pybullet as pb
+
+    body = world.cube_ids[name]
+    _, orientation = pb.getBasePositionAndOrientation(body, physicsClientId=world.client)
+    pb.resetBasePositionAndOrientation(body, list(xyz), orientation,
+                                       physicsClientId=world.client)
+
+
+def test_symbolic_distance_is_eq10_pairs_not_the_towers_reading():
+    """A cube knocked off its tower, lying beside it, is on top of nothing (eq. 10)."""
+    from neurovm.blocks.problem import symbolic_distance, symbolic_distance_of_pairs
+    from neurovm.episode import final_pairs
+    from neurovm.sim.world import CUBE_SIDE, World
+
+    goal = [["b0", "b1"], [], []]
+    with World(3) as world:
+        world.reset(goal)
+        bottom = world.block_positions()["b0"]
+        top = world.block_positions()["b1"]
+        assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 0
+        # 15 mm off the top, onto the ground beside the tower
+        _move_cube(world, "b1", (bottom[0] + 0.015, bottom[1], CUBE_SIDE / 2))
+        assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 1
+        # the towers reading stacks the stray cube back onto its neighbour: the old error
+        assert symbolic_distance(goal, world.towers()) == 0
+        # put back on top, off centre but within s/2 in x and y
+        _move_cube(world, "b1", (bottom[0] + 0.009, bottom[1] - 0.009, top[2]))
+        assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 0

@@ -22,7 +22,12 @@ from neurovm.blocks.machine import (
     restack_program,
     towers_from_memory,
 )
-from neurovm.blocks.problem import Problem, symbolic_distance
+from neurovm.blocks.problem import (
+    Problem,
+    pairs_of_relation,
+    symbolic_distance,
+    symbolic_distance_of_pairs,
+)
 from neurovm.blocks.symbolic_world import SymbolicWorld
 from neurovm.errors import NeurovmError
 from neurovm.rvm import RVM, RunResult
@@ -155,10 +160,12 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
                 errors.append(str(e))
         final = w.towers()
         penalty = None
+        dist = symbolic_distance(problem.goal, final)
     else:
-        final, penalties, steps = run_physics(problem, motions, world=world, record=record)
+        final, penalties, steps, pairs = run_physics(problem, motions, world=world,
+                                                     record=record)
         penalty = float(sum(penalties))
-    dist = symbolic_distance(problem.goal, final)
+        dist = symbolic_distance_of_pairs(problem.goal, pairs)  # eq. 10, not the towers
     ep = EpisodeResult(
         machine=machine, sim=sim, ticks=res.ticks, outcome=res.outcome,
         symbolic_distance=dist, final=final, program_final=program_final,
@@ -170,9 +177,18 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
     return ep, res
 
 
+def final_pairs(world) -> set[tuple[str, str]]:
+    """The on-top pairs of eq. 10 on the world's cube positions now (paper §3.4)."""
+    return pairs_of_relation(world.on_top())
+
+
 def run_physics(problem: Problem, motions: list[Motion], *, world=None, record: str | None = None,
                 noise=None):
-    """Replay joint commands in PyBullet; returns (final towers, penalty per motion, steps).
+    """Replay joint commands in PyBullet.
+
+    Returns (final towers, penalty per motion, steps, final on-top pairs): the symbolic
+    distance is computed from the pairs (eq. 10 on the final cube positions); the towers
+    reading is for pictures only.
 
     ``noise`` (optional) is added to each command, as the policy's exploration in training.
     """
@@ -197,9 +213,10 @@ def run_physics(problem: Problem, motions: list[Motion], *, world=None, record: 
             penalties.append(float(r.movement_penalty))
             steps += r.steps
         final = w.towers()
+        pairs = final_pairs(w)
         if recorder is not None:
             recorder.save(record)
-        return final, penalties, steps
+        return final, penalties, steps, pairs
     finally:
         if own:
             w.close()

@@ -109,9 +109,9 @@ def episode_job(problem, means: np.ndarray, noise: np.ndarray) -> dict:
 
     Returns:
         ``penalties`` [1 + K, T] (eq. 12 per motion), ``distance`` [1 + K] (symbolic
-        distance of the final towers) and ``steps`` [1 + K] physics steps; row 0 noiseless.
+        distance of the final eq. 10 pairs) and ``steps`` [1 + K] physics steps; row 0 noiseless.
     """
-    from neurovm.blocks.problem import symbolic_distance
+    from neurovm.blocks.problem import symbolic_distance_of_pairs
     from neurovm.episode import Motion, run_physics
 
     world = _world(problem.bases)
@@ -119,9 +119,9 @@ def episode_job(problem, means: np.ndarray, noise: np.ndarray) -> dict:
     rows = [None, *noise]
     penalties, distance, steps = [], [], []
     for z in rows:
-        final, pen, n = run_physics(problem, motions, world=world, noise=z)
+        _, pen, n, pairs = run_physics(problem, motions, world=world, noise=z)
         penalties.append(pen)
-        distance.append(symbolic_distance(problem.goal, final))
+        distance.append(symbolic_distance_of_pairs(problem.goal, pairs))  # eq. 10 pairs
         steps.append(n)
     return {"penalties": np.asarray(penalties, dtype=np.float64).reshape(len(rows), len(means)),
             "distance": np.asarray(distance, dtype=np.float64),

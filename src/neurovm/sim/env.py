@@ -40,15 +40,6 @@ def encode_towers(towers: Any, num_bases: int, levels: int) -> np.ndarray:
     return grid
 
 
-def on_top_towers(on_top: dict[str, str | None]) -> list[list[str]]:
-    """The on-top pairs as two-block towers, for symbolic_distance.
-
-    The distance needs only the pairs of eq. 10; reading whole towers first would add a
-    false pair where two chains end up stacked at one base.
-    """
-    return [[below, above] for below, above in on_top.items() if above is not None]
-
-
 class PoppyBlocksEnv(gymnasium.Env):
     """Restack ``num_blocks`` cubes on ``num_bases`` bases with the Poppy Ergo Jr.
 
@@ -118,9 +109,12 @@ class PoppyBlocksEnv(gymnasium.Env):
         return {"joints": joints, "towers": towers, "goal": self._goal_grid.copy()}
 
     def _distance(self) -> int:
-        from neurovm.blocks.problem import symbolic_distance
+        from neurovm.blocks.problem import pairs_of_relation, symbolic_distance_of_pairs
 
-        return symbolic_distance(self._problem.goal, on_top_towers(self._world.on_top()))
+        # eq. 10 pairs: reading whole towers first would add a false pair where two chains
+        # end up stacked at one base
+        return symbolic_distance_of_pairs(self._problem.goal,
+                                          pairs_of_relation(self._world.on_top()))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
