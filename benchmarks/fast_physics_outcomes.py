@@ -24,20 +24,20 @@ _WORLDS: dict = {}
 
 
 def replay(problem_json: dict, fast: bool) -> dict:
-    from neurovm.blocks.problem import Problem, symbolic_distance_of_pairs
-    from neurovm.episode import motions_of, run_machine, run_physics
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import machine_commands, rollout
     from neurovm.sim.world import World
 
     p = Problem.from_json(problem_json)
     key = (p.bases, fast)
     if key not in _WORLDS:
         _WORLDS[key] = World(p.bases, fast=fast)
-    motions = motions_of(run_machine(p, "rvm", "pybullet"))
+    commands = machine_commands([p], "rvm", sim="pybullet").commands[0]
     t0 = time.perf_counter()
-    final, penalties, steps, pairs = run_physics(p, motions, world=_WORLDS[key])
+    ro = rollout(_WORLDS[key], p, commands.joints)
     dt = time.perf_counter() - t0
-    return {"distance": symbolic_distance_of_pairs(p.goal, pairs), "final": final,
-            "penalty": float(sum(penalties)), "steps": steps, "seconds": dt}
+    return {"distance": ro.symbolic_distance(p.goal), "final": ro.final,
+            "penalty": float(ro.penalties.sum()), "steps": ro.physics_steps, "seconds": dt}
 
 
 def sign_test(a: list[int], b: list[int]) -> float:

@@ -18,7 +18,7 @@ PAPER_CASE = {
 
 
 def neurovm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], check=False, capture_output=True,
                           text=True, cwd=cwd, timeout=600)
 
 

@@ -35,11 +35,12 @@ def check_rvm_solves(p: Problem) -> int:
 
 
 def check_nvm_batch(problems: list[Problem], dtype: str = "float32") -> None:
-    from neurovm.bench import batched_weights
+    from neurovm.blocks.encode import problem_weights
 
     nvm = restack_nvm(problems[0].bases, problems[0].max_height, "none", dtype)
+    weights = problem_weights(nvm.compiled, [problem_memories(p) for p in problems])
     with torch.no_grad():
-        run = nvm.run(len(problems), weights=batched_weights(nvm, problems), record=True)
+        run = nvm.run(len(problems), weights=weights, record=True)
     for b, p in enumerate(problems):
         div = run.first_divergence(b, rvm_trace(p))
         assert div is None, (p, div)

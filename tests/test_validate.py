@@ -21,7 +21,7 @@ ENV = {**os.environ, "OMP_NUM_THREADS": "1"}
 
 
 def neurovm(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], check=False, capture_output=True,
                           text=True, timeout=timeout, env=ENV)
 
 

@@ -1,7 +1,10 @@
 """Performance figures for `neurovm bench` (printed, never asserted).
 
 All NVM figures run the restacking program (the largest program we have) on random 5-block
-problems on 7 bases, one torch thread, float32, no autograd unless named.
+problems on 7 bases, one torch thread, float32, no autograd unless named. The problems
+enter the network as the episode path's machine side builds them
+(:func:`neurovm.blocks.encode.problem_weights`); the figures time ``NVM.run`` alone.
+``episode_seconds_5_blocks`` is one whole episode through :func:`neurovm.episode.solve`.
 """
 
 from __future__ import annotations
@@ -9,22 +12,17 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import torch
 
+from neurovm.blocks.machine import problem_memories
 from neurovm.blocks.problem import sample_problem
+from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
+
+BLOCKS = 5
 
 
-def _problems(n: int, blocks: int = 5, bases: int = 7, seed: int = 0):
+def _problems(n: int, blocks: int = BLOCKS, bases: int = DEFAULT_BASES, seed: int = 0):
     rng = np.random.default_rng(seed)
     return [sample_problem(rng, blocks, bases) for _ in range(n)]
-
-
-def batched_weights(nvm, problems) -> dict[str, torch.Tensor]:
-    """Per-instance problem weights [B, N, M] for a batch of problems."""
-    from neurovm.episode import problem_weights
-
-    per = [problem_weights(nvm, p) for p in problems]
-    return {k: torch.stack([w[k] for w in per]) for k in per[0]}
 
 
 def rvm_rate(problems) -> float:
@@ -39,12 +37,13 @@ def rvm_rate(problems) -> float:
 
 
 def nvm_rate(problems, batch: int, repeats: int, grad: bool = False) -> float:
+    import torch
+
+    from neurovm.blocks.encode import problem_weights
     from neurovm.episode import restack_nvm
 
-    nvm = restack_nvm(7, 3, "none")
-    w = batched_weights(nvm, problems[:batch])
-    if batch == 1:
-        w = {k: v[0] for k, v in w.items()}
+    nvm = restack_nvm(DEFAULT_BASES, MAX_HEIGHT, "none")
+    w = problem_weights(nvm.compiled, [problem_memories(p) for p in problems[:batch]])
     params = {}
     if grad:
         params = {k: nvm.weights[k].clone().requires_grad_(True) for k in ("ik", "above", "to")}
@@ -60,7 +59,25 @@ def nvm_rate(problems, batch: int, repeats: int, grad: bool = False) -> float:
     return total_ticks / best
 
 
+def episode_figures(repeats: int = 3) -> dict[str, float]:
+    """Wall time of one 5-block NVM episode in PyBullet (network + physics), best of runs."""
+    from neurovm.episode import solve
+    from neurovm.sim.world import World
+
+    problems = _problems(repeats, seed=5)
+    best, steps = float("inf"), 0
+    with World(DEFAULT_BASES) as world:
+        solve(problems[0], "nvm", "pybullet", world=world)  # compile + IK cache, not timed
+        for p in problems:
+            ep, _ = solve(p, "nvm", "pybullet", world=world)
+            if ep.seconds < best:
+                best, steps = ep.seconds, ep.physics_steps
+    return {"episode_seconds_5_blocks": round(best, 3), "episode_physics_steps_5_blocks": steps}
+
+
 def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
+    import torch
+
     torch.set_num_threads(1)
     probs = _problems(256, seed=seed)
     reps = 1 if quick else 3
@@ -81,4 +98,5 @@ def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
             figs["physics"] = "unavailable"
         else:
             figs.update(physics_figures(quick=quick))
+            figs.update(episode_figures(1 if quick else 3))
     return figs

@@ -20,26 +20,31 @@ import numpy as np
 
 from neurovm.asm import Program, assemble
 from neurovm.blocks.problem import Problem
-from neurovm.blocks.symbolic_world import pose_symbol
+from neurovm.blocks.vocabulary import (
+    DEFAULT_BASES,
+    MAX_HEIGHT,
+    NUM_JOINTS,
+    REST,
+    base_name,
+    block_name,
+    location_symbol,
+    pose_symbol,
+    pose_symbols,
+)
 from neurovm.errors import NeurovmError
 from neurovm.machine import MachineBuilder, MachineSpec
 
-NUM_JOINTS = 6
 PROBLEM_CONNECTIONS = ("loc_of", "obj_at", "goal")
 #: The paper's trainable connections (eq. 15).
 TRAINABLE = ("next", "right_of", "above", "to", "tc", "po", "pc", "ik")
 
 
-def location(k: int, h: int) -> str:
-    return f"l{k}_{h}"
-
-
-def placeholder_ik(num_bases: int, max_height: int = 3) -> dict[str, tuple[float, ...]]:
+def placeholder_ik(num_bases: int, max_height: int = MAX_HEIGHT) -> dict[str, tuple[float, ...]]:
     """Distinct joint vectors per pose, for runs without physics (``--sim none``).
 
     The simulation replaces these with real inverse kinematics (neurovm.sim.ik).
     """
-    table: dict[str, tuple[float, ...]] = {"rest": (0.0,) * NUM_JOINTS}
+    table: dict[str, tuple[float, ...]] = {REST: (0.0,) * NUM_JOINTS}
     for k in range(num_bases):
         for h in range(max_height + 1):
             for closed in (False, True):
@@ -48,20 +53,20 @@ def placeholder_ik(num_bases: int, max_height: int = 3) -> dict[str, tuple[float
     return table
 
 
-def blocks_machine(num_bases: int = 7, max_height: int = 3,
+def blocks_machine(num_bases: int = DEFAULT_BASES, max_height: int = MAX_HEIGHT,
                    ik: dict[str, tuple[float, ...]] | None = None) -> MachineSpec:
     """The Figure 5 machine for ``num_bases`` towers of at most ``max_height`` blocks."""
     if num_bases < 1 or max_height < 1:
         raise NeurovmError("the blocks machine needs at least one base and max_height >= 1")
     K, H = num_bases, max_height
-    blocks = [f"b{n}" for n in range(K)]
-    bases = [f"t{k}" for k in range(K)]
-    locs = [location(k, h) for k in range(K) for h in range(H + 1)]
-    poses = [pose_symbol(k, h, c) for k in range(K) for h in range(H + 1) for c in (False, True)]
+    blocks = [block_name(n) for n in range(K)]
+    bases = [base_name(k) for k in range(K)]
+    locs = [location_symbol(k, h) for k in range(K) for h in range(H + 1)]
+    poses = pose_symbols(K, H)
     m = MachineBuilder()
     m.register("obj", blocks + bases + ["nil"])
     m.register("loc", locs + ["nil"])
-    m.register("tar", poses + ["rest"])
+    m.register("tar", [*poses, REST])
     m.register("jnt", real=NUM_JOINTS)
     m.register("r0").register("r1")
     m.mov("r0", "r1", "jmp", "obj", "loc")
@@ -74,20 +79,20 @@ def blocks_machine(num_bases: int = 7, max_height: int = 3,
     for name in ("po", "to", "tc", "pc"):
         m.connection(name, "loc", "tar")
     m.connection("ik", "tar", "jnt")
-    m.memory("above", {location(k, h): location(k, h + 1) for k in range(K) for h in range(H)})
-    m.memory("right_of", {location(k, h): location(k + 1, h) for k in range(K - 1)
+    m.memory("above", {location_symbol(k, h): location_symbol(k, h + 1) for k in range(K) for h in range(H)})
+    m.memory("right_of", {location_symbol(k, h): location_symbol(k + 1, h) for k in range(K - 1)
                           for h in range(H + 1)})
-    m.memory("next", {f"t{k}": f"t{k + 1}" for k in range(K - 1)})
+    m.memory("next", {base_name(k): base_name(k + 1) for k in range(K - 1)})
     at = lambda k, h, closed: pose_symbol(k, h, closed)
-    m.memory("to", {location(k, h): at(k, h, False) for k in range(K) for h in range(H + 1)})
-    m.memory("tc", {location(k, h): at(k, h, True) for k in range(K) for h in range(H + 1)})
-    m.memory("po", {location(k, h): at(k, H, False) for k in range(K) for h in range(H + 1)})
-    m.memory("pc", {location(k, h): at(k, H, True) for k in range(K) for h in range(H + 1)})
+    m.memory("to", {location_symbol(k, h): at(k, h, False) for k in range(K) for h in range(H + 1)})
+    m.memory("tc", {location_symbol(k, h): at(k, h, True) for k in range(K) for h in range(H + 1)})
+    m.memory("po", {location_symbol(k, h): at(k, H, False) for k in range(K) for h in range(H + 1)})
+    m.memory("pc", {location_symbol(k, h): at(k, H, True) for k in range(K) for h in range(H + 1)})
     table = ik if ik is not None else placeholder_ik(K, H)
-    missing = [p for p in poses + ["rest"] if p not in table]
+    missing = [p for p in [*poses, REST] if p not in table]
     if missing:
         raise NeurovmError(f"ik table lacks pose {missing[0]!r}")
-    m.memory("ik", {p: tuple(float(x) for x in np.asarray(table[p]).ravel()) for p in poses + ["rest"]})
+    m.memory("ik", {p: tuple(float(x) for x in np.asarray(table[p]).ravel()) for p in [*poses, REST]})
     return m.build()
 
 
@@ -95,7 +100,7 @@ def restack_source() -> str:
     return resources.files("neurovm.blocks").joinpath("restack.nasm").read_text()
 
 
-def restack_program(num_bases: int = 7, max_height: int = 3,
+def restack_program(num_bases: int = DEFAULT_BASES, max_height: int = MAX_HEIGHT,
                     ik: dict[str, tuple[float, ...]] | None = None) -> Program:
     """The restacking program assembled on the blocks machine."""
     key = None if ik is None else tuple(sorted((k, tuple(v)) for k, v in ik.items()))
@@ -123,10 +128,10 @@ def problem_memories(problem: Problem) -> dict[str, dict[str, str]]:
     loc_of, obj_at, goal = {}, {}, {}
     for k, tower in enumerate(problem.start):
         for h, b in enumerate(tower):
-            loc_of[b] = location(k, h)
-            obj_at[location(k, h)] = b
+            loc_of[b] = location_symbol(k, h)
+            obj_at[location_symbol(k, h)] = b
     for k, tower in enumerate(problem.goal):
-        below = f"t{k}"
+        below = base_name(k)
         for b in tower:
             goal[below] = b
             below = b
@@ -139,7 +144,7 @@ def towers_from_memory(obj_at: dict[str, str], num_bases: int, max_height: int) 
     for k in range(num_bases):
         tower = []
         for h in range(max_height + 1):
-            b = obj_at.get(location(k, h), "nil")
+            b = obj_at.get(location_symbol(k, h), "nil")
             if b == "nil":
                 break
             tower.append(b)

@@ -4,6 +4,9 @@ A *towers* value lists one tower per base ``t0``..``t{k-1}``, each tower bottom 
 ``(("b0", "b2", "b4"), (), ("b3",), (), ("b1",), (), ())``. Blocks are ``b0``..``b{n-1}``.
 Only on-top relations matter for a goal (paper §3.1), never which base a tower stands on.
 
+The symbolic distance lives in :mod:`neurovm.blocks.distance` and the text renderings in
+:mod:`neurovm.blocks.text`; both are importable from here too.
+
 Everything a user can get wrong in a problem file raises :class:`~neurovm.errors.NeurovmError`
 with a one-line message ``SOURCE: what is wrong``; the file format is in
 ``design/interfaces.md``.
@@ -14,8 +17,7 @@ from __future__ import annotations
 import json
 import numbers
 import os
-import re
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,14 +25,20 @@ from typing import Any
 import numpy as np
 
 from neurovm.atomic import write_text
+from neurovm.blocks.distance import (
+    on_top_pairs,
+    pairs_of_relation,
+    symbolic_distance,
+    symbolic_distance_of_pairs,
+)
+from neurovm.blocks.text import format_problem, format_towers
+from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT, block_name, block_number
 from neurovm.errors import NeurovmError
 
 Towers = tuple[tuple[str, ...], ...]
 
-DEFAULT_BASES = 7
-DEFAULT_MAX_HEIGHT = 3
+DEFAULT_MAX_HEIGHT = MAX_HEIGHT
 _KEYS = ("bases", "max_height", "start", "goal")
-_BLOCK_NAME = re.compile(r"b(0|[1-9][0-9]*)")  # canonical only: "b01" would alias "b1"
 _SHOW_LIMIT = 40  # characters of an offending value quoted in a message
 
 
@@ -48,12 +56,6 @@ def _show(value: Any) -> str:
             text = repr(value)
     text = " ".join(text.split())  # never let a value break the message over lines
     return text if len(text) <= _SHOW_LIMIT else text[: _SHOW_LIMIT - 3] + "..."
-
-
-def _block_number(name: str) -> int | None:
-    """The n of a canonical block name ``bn``, else None."""
-    match = _BLOCK_NAME.fullmatch(name)
-    return int(match.group(1)) if match else None
 
 
 def _block_range(n: int) -> str:
@@ -110,7 +112,7 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
     in_start: set[str] = set()
     for tower in start:
         for name in tower:
-            number = _block_number(name)
+            number = block_number(name)
             if number is None or number >= n:
                 raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
             if name in in_start:
@@ -119,14 +121,14 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
     in_goal: set[str] = set()
     for tower in goal:
         for name in tower:
-            if _block_number(name) is None:
+            if block_number(name) is None:
                 raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
             if name in in_goal:
                 raise NeurovmError(f"{source}: block {name} appears twice in goal")
             if name not in in_start:
                 raise NeurovmError(f"{source}: block {name} is in goal but not in start")
             in_goal.add(name)
-    missing = sorted(in_start - in_goal, key=_block_number)
+    missing = sorted(in_start - in_goal, key=block_number)
     if len(missing) == 1:
         raise NeurovmError(f"{source}: block {missing[0]} is missing from goal")
     if missing:
@@ -174,7 +176,7 @@ class Problem:
     @property
     def blocks(self) -> tuple[str, ...]:
         """``("b0", "b1", ...)`` in number order (so ``b10`` follows ``b9``)."""
-        return tuple(f"b{n}" for n in range(self.num_blocks))
+        return tuple(block_name(n) for n in range(self.num_blocks))
 
     def to_json(self) -> dict[str, Any]:
         """The interfaces.md object (plain dicts and lists, ready for ``json.dump``)."""
@@ -297,46 +299,6 @@ def save_problems(path: str | os.PathLike[str], problems: Problem | Iterable[Pro
     write_text(path, text)
 
 
-# --------------------------------------------------------------------------- symbolic distance
-
-
-def on_top_pairs(towers: Iterable[Sequence[str]]) -> set[tuple[str, str]]:
-    """Every ``(b, b')`` with ``b'`` directly on top of ``b``."""
-    return {(tower[i], tower[i + 1]) for tower in towers for i in range(len(tower) - 1)}
-
-
-def pairs_of_relation(on_top: Mapping[str, str | None]) -> set[tuple[str, str]]:
-    """The pairs ``(b, b')`` of an on-top relation ``b -> b'`` (None: nothing on ``b``).
-
-    Eq. 10 read from cube positions (:meth:`neurovm.sim.world.World.on_top`) has this form.
-    """
-    return {(below, above) for below, above in on_top.items() if above is not None}
-
-
-def symbolic_distance_of_pairs(
-    goal_towers: Iterable[Sequence[str]], final_pairs: Iterable[tuple[str, str]]
-) -> int:
-    """Paper §3.4: goal pairs ``(b, b')`` (``b'`` on ``b``) missing from ``final_pairs``.
-
-    In the embodied world ``final_pairs`` are the eq. 10 pairs of the final cube positions,
-    never pairs read from reconstructed towers: a cube knocked off its tower and lying
-    beside it is on top of nothing, wherever a towers reading would stack it.
-    """
-    return len(on_top_pairs(goal_towers) - set(final_pairs))
-
-
-def symbolic_distance(
-    goal_towers: Iterable[Sequence[str]], final_towers: Iterable[Sequence[str]]
-) -> int:
-    """Paper §3.4: pairs ``(b, b')`` with ``b'`` on ``b`` in the goal but not in the final state.
-
-    A goal block standing on a base counts nothing, wherever it ends up. For symbolic
-    towers (a problem, the symbolic world); the embodied world uses
-    :func:`symbolic_distance_of_pairs` with the eq. 10 pairs.
-    """
-    return symbolic_distance_of_pairs(goal_towers, on_top_pairs(final_towers))
-
-
 # --------------------------------------------------------------------------- sampling
 
 
@@ -355,7 +317,7 @@ def _sample_towers(
     towers: list[list[str]] = [[] for _ in range(num_bases)]
     for n in range(num_blocks):
         not_full = [k for k, tower in enumerate(towers) if len(tower) < max_height]
-        towers[not_full[int(rng.integers(len(not_full)))]].append(f"b{n}")
+        towers[not_full[int(rng.integers(len(not_full)))]].append(block_name(n))
     return tuple(tuple(tower) for tower in towers)
 
 
@@ -413,7 +375,7 @@ def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
     # exactly once, because removing its highest-numbered block gives back its one parent.
     states: list[Towers] = [tuple(() for _ in range(bases))]
     for n in range(blocks):
-        name = f"b{n}"
+        name = block_name(n)
         grown: list[Towers] = []
         for state in states:
             for k, tower in enumerate(state):
@@ -437,38 +399,9 @@ def all_problems(blocks: int, bases: int, max_height: int) -> list[Problem]:
     ]
 
 
-# --------------------------------------------------------------------------- rendering
-
-
-def format_towers(towers: Sequence[Sequence[str]], *, height: int | None = None) -> str:
-    """Towers side by side over their base labels, for a terminal.
-
-    ``height`` pads to that many rows (pass ``max_height`` so renders line up)::
-
-        b4
-        b2
-        b0      b3      b1
-        --  --  --  --  --  --  --
-        t0  t1  t2  t3  t4  t5  t6
-    """
-    names = [name for tower in towers for name in tower]
-    width = max([2, len(f"t{len(towers) - 1}")] + [len(name) for name in names])
-    rows = max([height or 0] + [len(tower) for tower in towers])
-    lines = []
-    for level in reversed(range(rows)):
-        cells = [tower[level] if level < len(tower) else "" for tower in towers]
-        lines.append("  ".join(cell.ljust(width) for cell in cells).rstrip())
-    lines.append("  ".join("-" * width for _ in towers))
-    lines.append("  ".join(f"t{k}".ljust(width) for k in range(len(towers))).rstrip())
-    return "\n".join(lines)
-
-
-def format_problem(problem: Problem) -> str:
-    """Start and goal renderings side by side under the headings ``start`` and ``goal``."""
-    left = format_towers(problem.start, height=problem.max_height).splitlines()
-    right = format_towers(problem.goal, height=problem.max_height).splitlines()
-    width = max(len(line) for line in left)
-    gap = "    "
-    lines = ["start".ljust(width) + gap + "goal"]
-    lines += [a.ljust(width) + gap + b for a, b in zip(left, right)]
-    return "\n".join(line.rstrip() for line in lines)
+__all__ = [
+    "DEFAULT_BASES", "DEFAULT_MAX_HEIGHT", "Problem", "Towers", "all_problems", "all_states",
+    "format_problem", "format_towers", "load_problem", "load_problems", "on_top_pairs",
+    "pairs_of_relation", "sample_problem", "save_problems", "symbolic_distance",
+    "symbolic_distance_of_pairs",
+]

@@ -22,14 +22,14 @@ Every error is kept in ``errors`` with the 0-based index of the pose that caused
 
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from neurovm.blocks.problem import Problem, symbolic_distance
+from neurovm.blocks.distance import symbolic_distance
+from neurovm.blocks.problem import Problem
+from neurovm.blocks.vocabulary import REST, parse_pose, pose_symbol, pose_symbols
 
-REST = "rest"
-_POSE = re.compile(r"(to|tc)(0|[1-9][0-9]*)_(0|[1-9][0-9]*)")
+__all__ = ["REST", "SymbolicWorld", "WorldError", "all_poses", "parse_pose", "pose_symbol"]
 
 
 @dataclass(frozen=True)
@@ -44,38 +44,9 @@ class WorldError:
         return f"step {self.step} ({self.pose}): {self.message}"
 
 
-def pose_symbol(base: int, level: int, closed: bool) -> str:
-    """``tc{base}_{level}`` if ``closed`` else ``to{base}_{level}``."""
-    return f"{'tc' if closed else 'to'}{base}_{level}"
-
-
 def all_poses(bases: int, max_height: int) -> list[str]:
     """Every pose symbol of a world: ``rest``, then ``to``/``tc`` at each base and level."""
-    return [REST] + [
-        pose_symbol(k, h, closed)
-        for k in range(bases)
-        for h in range(max_height + 1)
-        for closed in (False, True)
-    ]
-
-
-def parse_pose(pose: str, bases: int, max_height: int) -> tuple[int, int, bool] | None:
-    """``(base, level, closed)`` of a pose symbol, None for ``rest``.
-
-    Raises ValueError for anything else: the machine emitted a symbol no world has, which is a
-    bug in the program or the compiler, not something a user did.
-    """
-    if pose == REST:
-        return None
-    match = _POSE.fullmatch(pose) if isinstance(pose, str) else None
-    if match is None:
-        raise ValueError(f"unknown pose symbol {pose!r}")
-    base, level = int(match.group(2)), int(match.group(3))
-    if base >= bases or level > max_height:
-        raise ValueError(
-            f"pose {pose!r} is outside the world: bases t0..t{bases - 1}, levels 0..{max_height}"
-        )
-    return base, level, match.group(1) == "tc"
+    return [REST, *pose_symbols(bases, max_height)]
 
 
 class SymbolicWorld:

@@ -15,16 +15,16 @@ from __future__ import annotations
 
 import math
 
-import click
 import numpy as np
 import torch
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.nvm.learning import sigma
 
 
 def _margins(codec, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
     """Decoded symbol and margin (best - second similarity) of each column of ``acts``."""
-    sims = codec.patterns @ acts / codec.size  # [S, K]
+    sims = codec.similarities(acts)  # [S, K]
     order = np.argsort(-sims, axis=0)
     best = sims[order[0], np.arange(sims.shape[1])]
     second = sims[order[1], np.arange(sims.shape[1])] if sims.shape[0] > 1 else -np.ones_like(best)
@@ -33,12 +33,14 @@ def _margins(codec, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
 
 
 def explain_checkpoint(path, top: int = 5) -> dict:
+    """Per tuned connection of the checkpoint at ``path``: how far it moved, and what that
+    means as symbols (keys decoding differently, margins) or as poses (``ik``)."""
     from neurovm.episode import compiled_restack
-    from neurovm.experiments.train import load_checkpoint
+    from neurovm.experiments.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(path)
     bases = int(ckpt["config"]["bases"])
-    compiled = compiled_restack(bases, 3, "pybullet")
+    compiled = compiled_restack(bases, MAX_HEIGHT, "pybullet")
     prog = compiled.program
     report: dict = {"checkpoint": str(path), "iterations": int(ckpt["iteration"]), "connections": {}}
     for name, tuned in ckpt["weights"].items():
@@ -94,39 +96,3 @@ def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> 
         "largest_gripper_shifts": [{"pose": p, "max_joint_change_deg": round(a, 3),
                                     "gripper_shift_mm_xyz": d} for p, a, d in moves[:top]],
     }
-
-
-@click.command("explain")
-@click.argument("checkpoint", type=click.Path(dir_okay=False))
-@click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
-              help="How many poses to list by gripper shift.")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Accepted like every command's; explain is deterministic.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
-def explain_command(checkpoint, top, seed, as_json):
-    """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""
-    import json
-
-    rep = explain_checkpoint(checkpoint, top)
-    if as_json:
-        click.echo(json.dumps(rep))
-        return
-    click.echo(f"{checkpoint}: {rep['iterations']} iterations of training")
-    for name, e in rep["connections"].items():
-        line = f"  {name:>9s}: max |dW| {e['max_abs_change']:.4f}, relative {e['relative_change']:.2%}"
-        if "keys" in e:
-            diff = e["keys_decoding_differently"]
-            line += (f"; {e['keys']} keys, {len(diff)} decode differently"
-                     f"{' (' + ', '.join(diff[:5]) + ')' if diff else ''}; min margin "
-                     f"{e['min_margin_compiled']:.3f} -> {e['min_margin_tuned']:.3f}")
-        else:
-            line += (f"; joints moved up to {e['max_joint_change_deg']:.2f} deg, gripper by "
-                     f"{e['mean_gripper_shift_mm']:.2f} mm on average "
-                     f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
-        click.echo(line)
-        for m in e.get("largest_gripper_shifts", []):
-            x, y, z = m["gripper_shift_mm_xyz"]
-            click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")
-
-
-CLI_COMMANDS = [explain_command]

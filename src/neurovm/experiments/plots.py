@@ -1,7 +1,9 @@
-"""Validation figures (paper Figures 8 and 9) from trial records; matplotlib's Agg backend.
+"""Validation figures from trial records (matplotlib's Agg backend): Figure 8 (A: ticks NVM
+vs RVM, B: ticks by block count, C: runtime NVM vs RVM, D: runtime histograms) and Figure 9
+(A: symbolic distance by block count, B: movement penalty of a representative episode).
 
 Each figure is drawn on its own :class:`matplotlib.figure.Figure` (no pyplot state) and
-written atomically: a temporary PNG in the same folder, then ``os.replace``.
+written atomically (:func:`save_figure`, through :mod:`neurovm.atomic`).
 """
 
 from __future__ import annotations
@@ -11,15 +13,17 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from neurovm.atomic import atomic_path
+from neurovm.experiments.stats import mean, standard_error
+
 FIGURES = ("fig8a_ticks", "fig8b_ticks_by_blocks", "fig8c_runtime", "fig8d_runtime_hist",
            "fig9a_symbolic_distance", "fig9b_movement_penalty")
 COLOURS = {"rvm": "tab:blue", "nvm": "tab:orange"}
 
 
-def _save(fig: Figure, path: Path) -> None:
+def save_figure(fig: Figure, path: Path) -> None:
+    """Write ``fig`` as a PNG atomically (a temporary file beside ``path``, then renamed)."""
     FigureCanvasAgg(fig)
-    from neurovm.atomic import atomic_path
-
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
 
@@ -42,6 +46,7 @@ def representative_trial(records: list[dict]) -> dict | None:
 
 
 def fig8a(records, path):
+    """Figure 8A: ticks of the NVM against the RVM, one point per trial."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
     ax = fig.add_subplot()
@@ -58,10 +63,11 @@ def fig8a(records, path):
         _empty(ax)
     ax.set_xlabel("RVM ticks")
     ax.set_ylabel("NVM ticks")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def fig8b(records, path):
+    """Figure 8B: NVM ticks by block count."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
     ax = fig.add_subplot()
@@ -76,10 +82,11 @@ def fig8b(records, path):
     ax.set_xlabel("blocks")
     ax.set_ylabel("ticks")
     ax.set_title("B: ticks by block count")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def fig8c(records, path):
+    """Figure 8C: episode runtime with physics, NVM against RVM."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
     ax = fig.add_subplot()
@@ -96,10 +103,11 @@ def fig8c(records, path):
     ax.set_xlabel("RVM episode time (s)")
     ax.set_ylabel("NVM episode time (s)")
     ax.set_title("C: runtime with physics, NVM vs RVM")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def fig8d(records, path):
+    """Figure 8D: runtime histograms, with physics and of the machine alone."""
     ok = _ok(records)
     fig = Figure(figsize=(9, 3.8))
     axes = fig.subplots(1, 2)
@@ -125,12 +133,11 @@ def fig8d(records, path):
         ax.set_xlabel("runtime (s)" if key == "seconds" else "runtime (ms)")
         ax.set_ylabel("trials")
         ax.set_title(f"D: runtime, {title}", fontsize=10)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def fig9a(records, path):
-    from neurovm.experiments.validate import _mean, _se
-
+    """Figure 9A: mean symbolic distance (± s.e.) by block count, NVM and RVM."""
     ok = _ok(records)
     fig = Figure(figsize=(4.8, 4.2))
     ax = fig.add_subplot()
@@ -140,8 +147,8 @@ def fig9a(records, path):
             means, ses = [], []
             for b in blocks:
                 d = [r[f"{m}_symbolic_distance"] for r in ok if r["blocks"] == b]
-                means.append(_mean(d))
-                ses.append(_se(d))
+                means.append(mean(d))
+                ses.append(standard_error(d))
             xs = [b + (k - 0.5) * 0.15 for b in blocks]
             ax.errorbar(xs, means, yerr=ses, fmt="o-", capsize=3, color=COLOURS[m],
                         label=m.upper())
@@ -153,10 +160,11 @@ def fig9a(records, path):
     ax.set_xlabel("blocks")
     ax.set_ylabel("symbolic distance (mean ± s.e.)")
     ax.set_title("A: symbolic distance by block count")
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def fig9b(records, path):
+    """Figure 9B: movement penalty per motion (eq. 12) of a representative episode."""
     rep = representative_trial(records)
     fig = Figure(figsize=(6.5, 4.0))
     ax = fig.add_subplot()
@@ -185,7 +193,7 @@ def fig9b(records, path):
         ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
         ax.set_title(f"B: movement penalty, {rep['blocks']} blocks, trial {rep['index']} "
                      f"(symbolic distance {rep['nvm_symbolic_distance']})", fontsize=10)
-    _save(fig, path)
+    save_figure(fig, path)
 
 
 def write_figures(records: list[dict], folder: Path) -> list[Path]:

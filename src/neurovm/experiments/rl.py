@@ -8,8 +8,8 @@ K = N - 1 noisy episodes:
     penalties  rho_hat  [K, T]     movement penalty of each motion          (eq. 12)
     distance   d_sym    [K]        symbolic distance at the episode's end
 
-The physics side (:func:`episode_job`) runs in worker processes: it only needs the problem,
-the mean joint vectors as plain numbers and the noise, and returns plain numbers.
+The episodes themselves (penalties and distances from the joint commands plus noise) come
+from the world side of the episode path, :func:`neurovm.episode.rollouts`.
 """
 
 from __future__ import annotations
@@ -83,46 +83,3 @@ def surrogate_loss(means: torch.Tensor, noise: np.ndarray, adv: np.ndarray, epsi
     theta = means.detach().double().unsqueeze(0) + torch.as_tensor(noise, dtype=torch.float64)
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
     return -scale * (torch.as_tensor(adv, dtype=torch.float64) * logp).sum()
-
-
-# --------------------------------------------------------------------------- physics (worker side)
-
-_WORLDS: dict = {}  # per process: num_bases -> World (created on first use, in the worker)
-
-
-def _world(num_bases: int):
-    from neurovm.sim.world import World
-
-    w = _WORLDS.get(num_bases)
-    if w is None:
-        w = _WORLDS[num_bases] = World(num_bases)
-    return w
-
-
-def episode_job(problem, means: np.ndarray, noise: np.ndarray) -> dict:
-    """One problem's episodes in PyBullet: first noiseless, then one per noise matrix.
-
-    Args:
-        problem: a :class:`neurovm.blocks.problem.Problem`.
-        means: joint vectors v [T, 6] (float64).
-        noise: eps * z [K, T, 6]; K may be 0 (evaluation).
-
-    Returns:
-        ``penalties`` [1 + K, T] (eq. 12 per motion), ``distance`` [1 + K] (symbolic
-        distance of the final eq. 10 pairs) and ``steps`` [1 + K] physics steps; row 0 noiseless.
-    """
-    from neurovm.blocks.problem import symbolic_distance_of_pairs
-    from neurovm.episode import Motion, run_physics
-
-    world = _world(problem.bases)
-    motions = [Motion(t, "", tuple(float(x) for x in v)) for t, v in enumerate(means)]
-    rows = [None, *noise]
-    penalties, distance, steps = [], [], []
-    for z in rows:
-        _, pen, n, pairs = run_physics(problem, motions, world=world, noise=z)
-        penalties.append(pen)
-        distance.append(symbolic_distance_of_pairs(problem.goal, pairs))  # eq. 10 pairs
-        steps.append(n)
-    return {"penalties": np.asarray(penalties, dtype=np.float64).reshape(len(rows), len(means)),
-            "distance": np.asarray(distance, dtype=np.float64),
-            "steps": np.asarray(steps, dtype=np.int64)}

@@ -16,20 +16,19 @@ so it does not depend on completion order.
 from __future__ import annotations
 
 import json
-import math
 import os
-import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import click
-
 from neurovm.atomic import write_text
+from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
+from neurovm.experiments.plots import write_figures
+from neurovm.experiments.stats import mean, rate, standard_error
 
-BASES = 7
-MAX_HEIGHT = 3
+BASES = DEFAULT_BASES
 MIN_BLOCKS = 2
 SIM = "pybullet"
 TRIALS_FILE = "trials.jsonl"
@@ -62,22 +61,6 @@ def trial_problem(seed: int, blocks: int, index: int, bases: int = BASES):
 
 # --------------------------------------------------------------------------- the worker side
 
-_STATE: dict[str, Any] = {}  # per process: the PyBullet world and the compiled NVM
-
-
-def _worker_state(bases: int) -> dict[str, Any]:
-    if _STATE.get("bases") != bases:
-        from neurovm.episode import restack_nvm
-        from neurovm.sim.world import World
-
-        if "world" in _STATE:
-            _STATE["world"].close()
-        _STATE.clear()
-        _STATE["world"] = World(bases)
-        _STATE["nvm"] = restack_nvm(bases, MAX_HEIGHT, SIM)  # compiled once per process
-        _STATE["bases"] = bases
-    return _STATE
-
 
 def _sig(x: float, digits: int = 4) -> float:
     return float(f"{x:.{digits}g}")
@@ -85,21 +68,17 @@ def _sig(x: float, digits: int = 4) -> float:
 
 def run_trial(seed: int, blocks: int, index: int, problem_json: dict) -> dict:
     """One trial: both machines on one problem in PyBullet, plus the trace comparison."""
-    import torch
-
     from neurovm.blocks.problem import Problem
-    from neurovm.episode import run_machine, solve
+    from neurovm.episode import process_world, run_machine, solve
     from neurovm.trace import first_divergence
 
     t0 = time.perf_counter()
     problem = Problem.from_json(problem_json)
-    state = _worker_state(problem.bases)
-    world = state["world"]
-    with torch.no_grad():
-        rvm, _ = solve(problem, "rvm", SIM, world=world)
-        nvm, _ = solve(problem, "nvm", SIM, world=world)
-        rvm_trace = run_machine(problem, "rvm", SIM, trace=True)
-        nvm_trace = run_machine(problem, "nvm", SIM, trace=True)
+    world = process_world(problem.bases)  # one per worker process, reset for each episode
+    rvm, _ = solve(problem, "rvm", SIM, world=world)
+    nvm, _ = solve(problem, "nvm", SIM, world=world)
+    rvm_trace = run_machine(problem, "rvm", SIM, trace=True)
+    nvm_trace = run_machine(problem, "nvm", SIM, trace=True)
     div = first_divergence(rvm_trace.trace, nvm_trace.trace)
     return {
         "blocks": blocks,
@@ -161,23 +140,6 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
     return records
 
 
-def _mean(xs: list[float]) -> float | None:
-    return sum(xs) / len(xs) if xs else None
-
-
-def _se(xs: list[float]) -> float | None:
-    n = len(xs)
-    if n < 2:
-        return 0.0 if n == 1 else None
-    m = sum(xs) / n
-    return math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1) / n)
-
-
-def _rate(ticks: list[int], seconds: list[float]) -> float | None:
-    s = sum(seconds)
-    return sum(ticks) / s if s > 0 else None
-
-
 def summarize_group(records: list[dict]) -> dict:
     """Figures of one group of trial records (a block count, or all)."""
     ok = [r for r in records if not r.get("error")]
@@ -196,20 +158,20 @@ def summarize_group(records: list[dict]) -> dict:
         pen = [r[f"{m}_movement_penalty"] for r in ok if r[f"{m}_movement_penalty"] is not None]
         steps = [r[f"{m}_physics_steps"] for r in ok]
         out[m] = {
-            "ticks_mean": _mean(ticks),
+            "ticks_mean": mean(ticks),
             "ticks_min": min(ticks) if ticks else None,
             "ticks_max": max(ticks) if ticks else None,
             # clock rates: total ticks / total seconds, with physics (the whole episode) and
             # of the network (or the RVM) alone
-            "clock_rate_hz": _rate(ticks, secs),
-            "network_clock_rate_hz": _rate(ticks, net),
-            "seconds_mean": _mean(secs),
-            "network_seconds_mean": _mean(net),
-            "symbolic_distance_mean": _mean(dist),
-            "symbolic_distance_se": _se(dist),
+            "clock_rate_hz": rate(ticks, secs),
+            "network_clock_rate_hz": rate(ticks, net),
+            "seconds_mean": mean(secs),
+            "network_seconds_mean": mean(net),
+            "symbolic_distance_mean": mean(dist),
+            "symbolic_distance_se": standard_error(dist),
             "symbolic_error_fraction": (sum(1 for d in dist if d > 0) / len(dist)) if dist else None,
-            "movement_penalty_mean": _mean(pen),
-            "physics_steps_mean": _mean(steps),
+            "movement_penalty_mean": mean(pen),
+            "physics_steps_mean": mean(steps),
         }
     return out
 
@@ -236,10 +198,10 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
 def human_summary(s: dict) -> str:
     o = s["overall"]
     parts = [
-        f"{o['trials']} trials ({', '.join(str(b) for b in s['blocks'])} blocks, seed "
+        (f"{o['trials']} trials ({', '.join(str(b) for b in s['blocks'])} blocks, seed "
         f"{s['seed']}, {s['workers']} workers, {s['wall_seconds']:.0f} s for {s['trials_run']} "
         f"new trials): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
-        f"traces equal in {o['traces_equal']}; {o['errors']} errors."
+        f"traces equal in {o['traces_equal']}; {o['errors']} errors.")
     ]
     if o["completed"]:
         r, n = o["rvm"], o["nvm"]
@@ -263,10 +225,26 @@ def human_summary(s: dict) -> str:
 # --------------------------------------------------------------------------- the run
 
 
-def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers: int,
-                   resume: bool, progress: bool = True) -> dict:
-    from neurovm.parallel import JobFailed, run_jobs
+def check_blocks(blocks: list[int]) -> None:
+    """Block counts a validation run takes: MIN_BLOCKS..BASES (one block per base at most)."""
+    if not blocks or min(blocks) < MIN_BLOCKS or max(blocks) > min(BASES, BASES * MAX_HEIGHT):
+        raise NeurovmError(f"--blocks: block counts must be within {MIN_BLOCKS}..{BASES} "
+                           f"({BASES} bases), got {blocks}")
 
+
+def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 0,
+                   workers: int | None = None, resume: bool = False,
+                   progress: Callable[[int, int], None] | None = None) -> dict:
+    """Paper §3.4 in ``out``: every missing trial of ``blocks`` x ``trials``, then the summary
+    and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish."""
+    from neurovm.parallel import JobFailed, default_workers, run_jobs
+
+    check_blocks(blocks)
+    if trials < 1:
+        raise NeurovmError(f"--trials must be at least 1, got {trials}")
+    workers = default_workers() if workers is None else workers
+    if workers < 1:
+        raise NeurovmError(f"--workers must be at least 1, got {workers}")
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     path = out / TRIALS_FILE
@@ -275,21 +253,15 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
     existing = read_trials(path, repair=True) if resume else []
     seeds = {r.get("seed") for r in existing}
     if existing and seeds != {seed}:
-        raise NeurovmError(f"{path} was written with --seed {sorted(seeds, key=str)[0]}, "
+        raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
                            f"not {seed}: resume with the same seed")
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
     todo = [(b, i) for b in blocks for i in range(trials) if (b, i) not in done]
     jobs = [(seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo]
 
     records = list(existing)
-    bar = None
-    if progress and jobs:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), file=sys.stderr, unit="trial", desc="validate",
-                   dynamic_ncols=True)
     with open(path, "ab") as f:
-        for j, res in run_jobs(run_trial, jobs, workers=workers):
+        for done, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
             if isinstance(res, JobFailed):
                 s, b, i, pj = jobs[j]
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
@@ -299,15 +271,11 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
             f.flush()
             os.fsync(f.fileno())
             records.append(rec)
-            if bar is not None:
-                bar.update(1)
-    if bar is not None:
-        bar.close()
+            if progress is not None:
+                progress(done, len(jobs))
 
     summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                         wall_seconds=time.perf_counter() - t0, trials_run=len(jobs))
-    from neurovm.experiments.plots import write_figures
-
     write_figures(records_in_order(records, blocks, trials), out / "figures")
     summary["wall_seconds"] = time.perf_counter() - t0  # figures included
     write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
@@ -323,38 +291,3 @@ def records_in_order(records: list[dict], blocks: list[int], trials: int) -> lis
         if key in wanted:
             chosen.setdefault(key, r)
     return [chosen[k] for k in sorted(chosen)]
-
-
-@click.command("validate")
-@click.option("--blocks", "blocks_text", default="3-7", show_default=True,
-              help="Block counts: a range like 3-7, or a list like 3,5.")
-@click.option("--trials", type=int, default=500, show_default=True,
-              help="Trials per block count.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
-              help="Output folder (trials.jsonl, summary.json, figures/).")
-@click.option("--workers", type=int, default=None, help="Worker processes [default: cores].")
-@click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
-@click.option("--json", "as_json", is_flag=True, help="Print summary.json on stdout.")
-def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
-    """Paper §3.4: RVM vs NVM on random problems in PyBullet (ticks, time, symbolic distance)."""
-    from neurovm.cli import block_range, emit, say
-    from neurovm.parallel import default_workers
-
-    blocks = block_range(blocks_text)
-    if max(blocks) > BASES * MAX_HEIGHT or min(blocks) < MIN_BLOCKS or max(blocks) > BASES:
-        raise NeurovmError(f"--blocks: block counts must be within {MIN_BLOCKS}..{BASES} "
-                           f"({BASES} bases), got {blocks_text!r}")
-    if trials < 1:
-        raise NeurovmError(f"--trials must be at least 1, got {trials}")
-    if workers is None:
-        workers = default_workers()
-    if workers < 1:
-        raise NeurovmError(f"--workers must be at least 1, got {workers}")
-    summary = run_validation(Path(out_dir), blocks, trials, seed, workers, resume)
-    say(human_summary(summary))
-    if as_json:
-        emit(summary)
-
-
-CLI_COMMANDS = [validate]

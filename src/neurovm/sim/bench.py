@@ -13,7 +13,8 @@ include the per-step position command and the movement penalty sampled every 5 s
 Each figure is the best of ``repeats`` runs (wall clock), after 2 s of simulated settling
 so the resting cubes are at rest (and, with ``fast=True``, asleep). Never pass/fail on time.
 
-Usage: ``python -m neurovm.sim.bench [--repeats N]`` (``neurovm bench`` includes these figures).
+Usage: ``python -m neurovm.sim.bench [--repeats N]`` (``neurovm bench`` includes these figures,
+and the whole-episode figures of :mod:`neurovm.bench`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import argparse
 import json
 import time
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT, REST, pose_symbol
 from neurovm.sim.ik import pose_table
 from neurovm.sim.world import World
 
@@ -42,12 +44,11 @@ def _rate(world: World, towers: list[list[str]], symbols: list[str], poses: dict
 
 
 def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
-    """Steps per second of the scenes in the module docstring (best of ``repeats``), and
-    ``episode_seconds_5_blocks``: one whole 5-block episode, NVM + physics, 7 bases."""
+    """Steps per second of the scenes in the module docstring (best of ``repeats``)."""
     if quick:
         repeats = 1
     poses = pose_table(NUM_BASES)
-    tour = [symbol for k in range(NUM_BASES) for symbol in (f"to{k}_3", "rest")]
+    tour = [s for k in range(NUM_BASES) for s in (pose_symbol(k, MAX_HEIGHT, False), REST)]
     scenes = {
         "physics_steps_per_s": (True, TOWERS, tour),
         "physics_steps_per_s_default": (False, TOWERS, tour),
@@ -62,27 +63,7 @@ def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
     figures["speedup_fast_over_default"] = round(
         figures["physics_steps_per_s"] / figures["physics_steps_per_s_default"], 2
     )
-    figures.update(episode_figures(repeats))
     return figures
-
-
-def episode_figures(repeats: int = 3) -> dict[str, float]:
-    """Wall time of one 5-block NVM episode in PyBullet (network + physics), best of runs."""
-    import numpy as np
-
-    from neurovm.blocks.problem import sample_problem
-    from neurovm.episode import solve
-
-    rng = np.random.default_rng(5)
-    problems = [sample_problem(rng, 5, NUM_BASES) for _ in range(repeats)]
-    best, steps = float("inf"), 0
-    with World(NUM_BASES) as world:
-        solve(problems[0], "nvm", "pybullet", world=world)  # compile + IK cache, not timed
-        for p in problems:
-            ep, _ = solve(p, "nvm", "pybullet", world=world)
-            if ep.seconds < best:
-                best, steps = ep.seconds, ep.physics_steps
-    return {"episode_seconds_5_blocks": round(best, 3), "episode_physics_steps_5_blocks": steps}
 
 
 def main() -> None:

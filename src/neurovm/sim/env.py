@@ -27,8 +27,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS
+from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
-from neurovm.sim.world import NUM_JOINTS, World, block_number
+from neurovm.sim.world import World
 
 
 def encode_towers(towers: Any, num_bases: int, levels: int) -> np.ndarray:
@@ -61,7 +63,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         self,
         num_blocks: int = 5,
         num_bases: int = 5,
-        max_height: int = 3,
+        max_height: int = MAX_HEIGHT,
         max_motions: int = 64,
         render_mode: str | None = None,
         *,

@@ -28,6 +28,15 @@ import numpy as np
 import pybullet as pb
 
 from neurovm.atomic import write_text
+from neurovm.blocks.vocabulary import (
+    DEFAULT_BASES,
+    NUM_JOINTS,
+    NUM_LEVELS,
+    REST,
+    location_symbol,
+    pose_symbol,
+)
+from neurovm.blocks.vocabulary import pose_symbols as grip_poses
 from neurovm.errors import NeurovmError
 from neurovm.sim import world as w
 
@@ -37,45 +46,29 @@ IK_ROUNDS = 20  # calls at most per pose
 IK_RESIDUAL = 1e-7  # m, stop refining a pose once both fingertips are this close
 IK_CACHE_VERSION = 1  # bump when the solver changes meaning
 
-REST = "rest"
-
+__all__ = ["REST", "location_symbol", "pose_symbol", "pose_symbols", "pose_table",
+           "pose_table_report"]
 
 # --------------------------------------------------------------------------- symbols
 
 
-def location_symbol(k: int, h: int) -> str:
-    """``l{k}_{h}``: level h of base k."""
-    return f"l{k}_{h}"
-
-
-def pose_symbol(k: int, h: int, *, closed: bool) -> str:
-    """``tc{k}_{h}`` (closed) or ``to{k}_{h}`` (open)."""
-    return f"{'tc' if closed else 'to'}{k}_{h}"
-
-
-def pose_symbols(num_bases: int = 7) -> list[str]:
+def pose_symbols(num_bases: int = DEFAULT_BASES) -> list[str]:
     """Every pose symbol: for each base, for each level, open then closed; then ``rest``."""
-    symbols = [
-        pose_symbol(k, h, closed=closed)
-        for k in range(num_bases)
-        for h in range(w.NUM_LEVELS)
-        for closed in (False, True)
-    ]
-    return [*symbols, REST]
+    return [*grip_poses(num_bases, NUM_LEVELS - 1), REST]
 
 
-def pose_targets(symbol: str, num_bases: int = 7) -> np.ndarray:
+def pose_targets(symbol: str, num_bases: int = DEFAULT_BASES) -> np.ndarray:
     """The two fingertip targets (fixed tip, moving tip) of a pose symbol, shape [2, 3]."""
     try:
         kind, rest = symbol[:2], symbol[2:]
         k_text, h_text = rest.split("_")
         k, h = int(k_text), int(h_text)
-        if kind not in ("to", "tc") or not (0 <= k < num_bases and 0 <= h < w.NUM_LEVELS):
+        if kind not in ("to", "tc") or not (0 <= k < num_bases and 0 <= h < NUM_LEVELS):
             raise ValueError
     except ValueError:
         raise NeurovmError(
             f"not a pose symbol with targets: {symbol!r} (expected to{{k}}_{{h}} or "
-            f"tc{{k}}_{{h}}, k < {num_bases}, h < {w.NUM_LEVELS})"
+            f"tc{{k}}_{{h}}, k < {num_bases}, h < {NUM_LEVELS})"
         ) from None
     delta = w.CLOSED_DELTA if kind == "tc" else w.OPEN_DELTA
     return w.fingertip_targets(k, h, delta, num_bases)
@@ -97,14 +90,14 @@ def _fingertip_error(robot: int, client: int, angles: np.ndarray, targets: np.nd
 
 def solve_pose(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray, float]:
     """Joint angles putting the fingertips on ``targets`` [2, 3]; and the worst error (m)."""
-    angles = np.zeros(w.NUM_JOINTS)
+    angles = np.zeros(NUM_JOINTS)
     error = _fingertip_error(robot, client, angles, targets)
     for _ in range(IK_ROUNDS):
         solution = pb.calculateInverseKinematics2(
             robot,
             list(w.FINGERTIP_LINKS),
             targets.tolist(),
-            jointDamping=[IK_DAMPING] * w.NUM_JOINTS,
+            jointDamping=[IK_DAMPING] * NUM_JOINTS,
             maxNumIterations=IK_ITERATIONS,
             residualThreshold=IK_RESIDUAL * 1e-3,
             physicsClientId=client,
@@ -117,7 +110,7 @@ def solve_pose(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray
     return angles, _fingertip_error(robot, client, angles, targets)
 
 
-def compute_pose_table(num_bases: int = 7) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+def compute_pose_table(num_bases: int = DEFAULT_BASES) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     """Solve every pose (no cache): symbol -> angles [6], and symbol -> fingertip error (m)."""
     client = pb.connect(pb.DIRECT)
     try:
@@ -126,7 +119,7 @@ def compute_pose_table(num_bases: int = 7) -> tuple[dict[str, np.ndarray], dict[
         errors: dict[str, float] = {}
         for symbol in pose_symbols(num_bases):
             if symbol == REST:
-                table[symbol], errors[symbol] = np.zeros(w.NUM_JOINTS), 0.0
+                table[symbol], errors[symbol] = np.zeros(NUM_JOINTS), 0.0
             else:
                 table[symbol], errors[symbol] = solve_pose(
                     robot, client, pose_targets(symbol, num_bases)
@@ -153,7 +146,7 @@ def cache_key(num_bases: int) -> str:
         "version": IK_CACHE_VERSION,
         "num_bases": num_bases,
         "arc": [w.ARC_RADIUS, w.ARC_ANGLE],
-        "levels": [w.NUM_LEVELS, w.GRIP_LEVEL_Z0, w.GRIP_LEVEL_PITCH],
+        "levels": [NUM_LEVELS, w.GRIP_LEVEL_Z0, w.GRIP_LEVEL_PITCH],
         "deltas": [w.OPEN_DELTA, w.CLOSED_DELTA],
         "solver": [IK_ITERATIONS, IK_DAMPING, IK_ROUNDS, IK_RESIDUAL],
         "pybullet": pb.getAPIVersion(),
@@ -177,7 +170,7 @@ def _read_cache(
         errors = {s: float(data["errors"][s]) for s in symbols}
     except (OSError, ValueError, KeyError, TypeError):
         return None  # missing or damaged: solve again and overwrite
-    if any(angles.shape != (w.NUM_JOINTS,) for angles in table.values()):
+    if any(angles.shape != (NUM_JOINTS,) for angles in table.values()):
         return None
     return table, errors
 
@@ -215,7 +208,7 @@ def _checked_bases(num_bases: int) -> int:
     return num_bases
 
 
-def pose_table(num_bases: int = 7) -> dict[str, np.ndarray]:
+def pose_table(num_bases: int = DEFAULT_BASES) -> dict[str, np.ndarray]:
     """Pose symbol -> joint angles m1..m6 [6] (radians), for every symbol of pose_symbols.
 
     Solved once per process and cached on disk (see :func:`cache_dir`); the arrays
@@ -240,7 +233,7 @@ class IKReport:
     errors: dict[str, float]
 
 
-def pose_table_report(num_bases: int = 7) -> IKReport:
+def pose_table_report(num_bases: int = DEFAULT_BASES) -> IKReport:
     """The forward-kinematics check of :func:`pose_table` (same cache)."""
     _, errors = _cached_table(_checked_bases(num_bases))
     worst = max(errors, key=lambda symbol: errors[symbol])

@@ -17,7 +17,6 @@ from __future__ import annotations
 import contextlib
 import importlib.resources
 import math
-import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,6 +27,8 @@ import numpy as np
 import pybullet as pb
 import pybullet_data
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
+from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
 
 # --------------------------------------------------------------------------- constants
@@ -39,8 +40,8 @@ CUBE_MASS = 2.0  # kg
 CUBE_PITCH = 0.0201  # m, vertical spacing of placed cubes (a hair of air between them)
 ARC_RADIUS = -0.16  # m (negative: the arc lies on the robot's -y side)
 ARC_ANGLE = 1.57  # rad, alpha: the angle the bases span
-NUM_LEVELS = 4  # h = 0..3; h = 3 is the perch level above a full tower
-MAX_HEIGHT = 3  # cubes per tower at most
+# NUM_LEVELS (h = 0..3; h = 3 is the perch above a full tower), MAX_HEIGHT (cubes per tower
+# at most) and NUM_JOINTS (m1..m6) come from neurovm.blocks.vocabulary
 GRIP_LEVEL_Z0 = 0.01  # m, fingertip height at level 0 (a cube's centre)
 GRIP_LEVEL_PITCH = 0.02  # m, fingertip height step per level
 OPEN_DELTA = 0.02  # m, fingertip offset from the grip point, gripper open
@@ -57,11 +58,8 @@ PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 DEFAULT_CONTACT_BREAKING_THRESHOLD = 0.02  # m, Bullet's built-in value
 FAST_CONTACT_BREAKING_THRESHOLD = 0.005  # m
 
-NUM_JOINTS = 6  # m1..m6
 MOVABLE_JOINTS = (0, 1, 2, 3, 4, 6)  # PyBullet joint indices of m1..m5, m6
 FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
-
-_BLOCK_NAME = re.compile(r"b(0|[1-9][0-9]*)")
 
 # One colour per block, in block-number order; cycled beyond ten blocks.
 BLOCK_COLOURS = (
@@ -172,37 +170,6 @@ def fingertip_positions(robot: int, client: int, *, forward_kinematics: bool = T
 # --------------------------------------------------------------------------- towers
 
 Towers = list[list[str]]
-
-
-def block_number(name: str) -> int:
-    """n of a block name ``bn``; NeurovmError for anything else."""
-    match = _BLOCK_NAME.fullmatch(name) if isinstance(name, str) else None
-    if match is None:
-        raise NeurovmError(f"block names must look like 'b0', 'b1', ...; got {name!r}")
-    return int(match.group(1))
-
-
-def _checked_towers(towers: Sequence[Sequence[str]], num_bases: int) -> Towers:
-    if isinstance(towers, (str, bytes)) or len(towers) != num_bases:
-        raise NeurovmError(
-            f"towers must be a list of {num_bases} towers (one per base), got {towers!r}"
-        )
-    seen: set[str] = set()
-    checked = []
-    for k, tower in enumerate(towers):
-        if isinstance(tower, (str, bytes)):
-            raise NeurovmError(f"tower {k} must be a list of block names, got {tower!r}")
-        if len(tower) > MAX_HEIGHT:
-            raise NeurovmError(
-                f"tower {k} has {len(tower)} blocks; at most {MAX_HEIGHT} fit on a base"
-            )
-        for name in tower:
-            block_number(name)
-            if name in seen:
-                raise NeurovmError(f"block {name} appears twice in the towers")
-            seen.add(name)
-        checked.append(list(tower))
-    return checked
 
 
 def on_top_relation(positions: dict[str, np.ndarray]) -> dict[str, str | None]:
@@ -392,7 +359,7 @@ class World:
                 (at most MAX_HEIGHT each).
         """
         self._check_open()
-        towers = _checked_towers(start_towers, self.num_bases)
+        towers = check_towers(start_towers, self.num_bases, MAX_HEIGHT)
         c = self._client
         pb.resetSimulation(physicsClientId=c)
         if self.gui:

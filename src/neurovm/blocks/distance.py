@@ -1,0 +1,48 @@
+"""The symbolic distance (paper §3.4): goal on-top pairs the final state does not hold.
+
+On-top pairs ``(b, b')`` say that block ``b'`` stands directly on block ``b``. In the
+symbolic world they are read from towers; in the embodied world from the final cube
+positions by eq. 10 (:meth:`neurovm.sim.world.World.on_top`), never from reconstructed
+towers. Standard library only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+
+
+def on_top_pairs(towers: Iterable[Sequence[str]]) -> set[tuple[str, str]]:
+    """Every ``(b, b')`` with ``b'`` directly on top of ``b``."""
+    return {(tower[i], tower[i + 1]) for tower in towers for i in range(len(tower) - 1)}
+
+
+def pairs_of_relation(on_top: Mapping[str, str | None]) -> set[tuple[str, str]]:
+    """The pairs ``(b, b')`` of an on-top relation ``b -> b'`` (None: nothing on ``b``).
+
+    Eq. 10 read from cube positions (:meth:`neurovm.sim.world.World.on_top`) has this form.
+    """
+    return {(below, above) for below, above in on_top.items() if above is not None}
+
+
+def symbolic_distance_of_pairs(
+    goal_towers: Iterable[Sequence[str]], final_pairs: Iterable[tuple[str, str]]
+) -> int:
+    """Paper §3.4: goal pairs ``(b, b')`` (``b'`` on ``b``) missing from ``final_pairs``.
+
+    In the embodied world ``final_pairs`` are the eq. 10 pairs of the final cube positions,
+    never pairs read from reconstructed towers: a cube knocked off its tower and lying
+    beside it is on top of nothing, wherever a towers reading would stack it.
+    """
+    return len(on_top_pairs(goal_towers) - set(final_pairs))
+
+
+def symbolic_distance(
+    goal_towers: Iterable[Sequence[str]], final_towers: Iterable[Sequence[str]]
+) -> int:
+    """Paper §3.4: pairs ``(b, b')`` with ``b'`` on ``b`` in the goal but not in the final state.
+
+    A goal block standing on a base counts nothing, wherever it ends up. For symbolic
+    towers (a problem, the symbolic world); the embodied world uses
+    :func:`symbolic_distance_of_pairs` with the eq. 10 pairs.
+    """
+    return symbolic_distance_of_pairs(goal_towers, on_top_pairs(final_towers))

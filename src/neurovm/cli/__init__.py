@@ -1,0 +1,71 @@
+"""`neurovm ...`: the command line, the top layer (see interfaces.md).
+
+Every command is a thin composition of library functions: the experiments are plain
+functions with typed arguments; only this package imports click. Human text and progress go
+to stderr; ``--json`` prints one JSON object on stdout. A user error (bad program, bad
+problem file, bad flag) prints one line and exits with status 2.
+
+Commands by module: :mod:`.problems` (solve, compare, trace, render), :mod:`.programs` (asm,
+run), :mod:`.tools` (demo, bench), :mod:`.experiments` (validate, train, evaluate, explain).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import click
+
+from neurovm.cli import experiments, problems, programs, tools
+from neurovm.cli.common import block_range, emit, say
+from neurovm.errors import NeurovmError
+
+__all__ = ["block_range", "cli", "emit", "main", "say"]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="neurovm")
+def cli() -> None:
+    """neurovm: a neural virtual machine that runs symbolic programs as recurrent networks,
+    here driving a simulated Poppy Ergo Jr arm that restacks blocks."""
+
+
+for _module in (problems, programs, tools, experiments):
+    for _command in _module.COMMANDS:
+        cli.add_command(_command)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: user errors -> one line on stderr, exit status 2."""
+    _one_torch_thread()
+    try:
+        cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
+    except NeurovmError as e:
+        click.echo(f"neurovm: error: {e}", err=True)
+        sys.exit(2)
+    except click.exceptions.NoArgsIsHelpError as e:
+        click.echo(e.ctx.get_help() if e.ctx else str(e), err=True)
+        sys.exit(2)
+    except click.UsageError as e:
+        cmd = e.ctx.command_path if e.ctx else "neurovm"
+        click.echo(f"{cmd}: error: {e.format_message()}", err=True)
+        sys.exit(2)
+    except click.exceptions.Abort:
+        click.echo("aborted", err=True)
+        sys.exit(130)
+    except click.ClickException as e:
+        click.echo(f"neurovm: error: {e.format_message()}", err=True)
+        sys.exit(e.exit_code if e.exit_code else 2)
+    except click.exceptions.Exit as e:
+        sys.exit(e.exit_code)
+    except BrokenPipeError:
+        sys.exit(0)
+
+
+def _one_torch_thread() -> None:
+    # the NVM's layers are small: one thread is as fast as two and never fights other work.
+    # torch is imported only by the commands that need it; it reads this at import.
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(1)
+    else:
+        os.environ["OMP_NUM_THREADS"] = "1"

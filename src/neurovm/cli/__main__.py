@@ -1,0 +1,5 @@
+"""``python -m neurovm.cli ...`` is ``neurovm ...``."""
+
+from neurovm.cli import main
+
+main()

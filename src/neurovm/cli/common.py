@@ -1,0 +1,135 @@
+"""What every command shares: output helpers, option parsers, and options built from a config.
+
+Human text and progress go to stderr (:func:`say`); ``--json`` prints one JSON object on
+stdout (:func:`emit`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import types
+import typing
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import click
+
+from neurovm.errors import NeurovmError
+
+MACHINE = click.Choice(["rvm", "nvm"])
+SIM = click.Choice(["none", "pybullet"])
+DTYPE = click.Choice(["float32", "float64"])
+
+
+def say(msg: str = "") -> None:
+    click.echo(msg, err=True)
+
+
+def emit(obj: dict) -> None:
+    click.echo(json.dumps(obj, default=_jsonable))
+
+
+def _jsonable(x):
+    if hasattr(x, "tolist"):
+        return x.tolist()
+    if isinstance(x, Path):
+        return str(x)
+    raise TypeError(type(x).__name__)
+
+
+def block_range(text: str) -> list[int]:
+    """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]."""
+    out: list[int] = []
+    try:
+        for part in text.split(","):
+            if "-" in part:
+                a, b = part.split("-", 1)
+                lo, hi = int(a), int(b)
+                if lo > hi:
+                    raise ValueError
+                out.extend(range(lo, hi + 1))
+            else:
+                out.append(int(part))
+    except ValueError:
+        raise NeurovmError(f"--blocks: expected a count or a range like 3-7, got {text!r}") from None
+    if not out or min(out) < 2:
+        raise NeurovmError(f"--blocks: block counts must be >= 2, got {text!r}")
+    return sorted(set(out))
+
+
+def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
+    """A parser for comma-separated names (``--trainable above,ik``); empty: the default."""
+
+    def parse(text: str | None) -> tuple[str, ...]:
+        if not text:
+            return ()
+        names = tuple(n.strip() for n in text.split(",") if n.strip())
+        if not names:
+            raise NeurovmError(f"{option}: name at least one")
+        return names
+
+    return parse
+
+
+def seed_option(f):
+    # every command takes --seed (interfaces.md); deterministic commands simply ignore it
+    return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(f)
+
+
+def json_option(f):
+    return click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")(f)
+
+
+def nvm_options(f):
+    f = click.option("--dtype", type=DTYPE, default="float32", show_default=True,
+                     help="NVM floating-point precision.")(f)
+    f = click.option("--device", default="cpu", show_default=True,
+                     help="torch device for the NVM (e.g. cuda).")(f)
+    return f
+
+
+# --------------------------------------------------------------------------- config -> options
+
+
+def _click_type(hint: Any, meta: dict) -> tuple[Any, bool]:
+    """The click type of a field's annotation, and whether None is allowed."""
+    optional = False
+    if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
+        args = [a for a in typing.get_args(hint) if a is not type(None)]
+        optional, hint = True, args[0]
+    if "choices" in meta:
+        return click.Choice(list(meta["choices"])), optional
+    if hint is int:
+        return (click.IntRange(min=meta["min"]) if "min" in meta else int), optional
+    if hint is float:
+        return float, optional
+    return str, optional  # text, parsed by the command (tuples: ranges, name lists)
+
+
+def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = None):
+    """Click options for every field of the config dataclass ``cls``, defaults and help from
+    the fields themselves (``metadata["help"]``), so they are written once.
+
+    Fields whose value is not a plain int / float / str / choice are passed as text; ``text``
+    maps such a field to how its default is shown (e.g. ``(5,)`` -> ``"5"``), and the command
+    parses the text back.
+    """
+    hints = typing.get_type_hints(cls)
+    text = text or {}
+
+    def decorate(f):
+        for fld in reversed(dataclasses.fields(cls)):
+            meta = dict(fld.metadata)
+            kind, _ = _click_type(hints[fld.name], meta)
+            default = fld.default
+            if fld.name in text:
+                default = text[fld.name](default) or None
+            help_text = meta.get("help", "")
+            f = click.option(f"--{fld.name.replace('_', '-')}", fld.name, type=kind,
+                             default=default, show_default=default is not None,
+                             help=help_text)(f)
+        return f
+
+    return decorate

@@ -1,0 +1,149 @@
+"""The experiments' commands: validate (paper §3.4), train and evaluate (§3.5), explain."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import click
+
+from neurovm.cli.common import block_range, config_options, emit, json_option, name_list, say
+from neurovm.experiments.train_config import TrainConfig
+
+
+@click.command("validate")
+@click.option("--blocks", "blocks_text", default="3-7", show_default=True,
+              help="Block counts: a range like 3-7, or a list like 3,5.")
+@click.option("--trials", type=int, default=500, show_default=True,
+              help="Trials per block count.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+              help="Output folder (trials.jsonl, summary.json, figures/).")
+@click.option("--workers", type=int, default=None, help="Worker processes [default: cores].")
+@click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
+@json_option
+def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
+    """Paper §3.4: RVM vs NVM on random problems in PyBullet (Figures 8 and 9)."""
+    from tqdm import tqdm
+
+    from neurovm.experiments.validate import human_summary, run_validation
+
+    bar = None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit="trial",
+                       desc="validate", dynamic_ncols=True)
+        bar.update(1)
+
+    try:
+        summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
+                                 resume, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    say(human_summary(summary))
+    if as_json:
+        emit(summary)
+
+
+_TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lambda v: ""}
+
+
+@click.command("train")
+@config_options(TrainConfig, text=_TRAIN_TEXT)
+@click.option("--out", type=click.Path(file_okay=False), required=True,
+              help="Output folder (metrics.csv, checkpoint.pt, config.json, figures/).")
+@click.option("--resume", is_flag=True, help="Continue the run in --out to --iterations.")
+@click.option("--repeats", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Independent runs (seeds S, S+1, ...) in DIR/repeat-<r>/ (Figure 14).")
+def train(out, resume, repeats, **fields):
+    """Fine-tune the compiled NVM by vanilla policy gradient (paper §3.5, Figure 10)."""
+    from neurovm.experiments.train import train as train_run
+    from neurovm.experiments.train import train_repeats
+
+    fields["blocks"] = tuple(block_range(fields["blocks"]))
+    fields["trainable"] = name_list("--trainable")(fields["trainable"])
+    cfg = TrainConfig(**fields)
+    t0 = time.perf_counter()
+    if repeats == 1:
+        rows = train_run(cfg, out, resume=resume, log=say)
+        say(f"{len(rows)} iterations in {out} ({time.perf_counter() - t0:.0f} s)")
+    else:
+        train_repeats(cfg, out, repeats, resume=resume, log=say)
+        say(f"{repeats} runs in {out} ({time.perf_counter() - t0:.0f} s)")
+
+
+@click.command("evaluate")
+@click.argument("checkpoint", type=click.Path(dir_okay=False))
+@click.option("--problems", type=click.IntRange(min=1), default=64, show_default=True)
+@click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--noisy", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Also this many episodes per problem with the training's exploration noise.")
+@click.option("--workers", type=click.IntRange(min=1), default=None)
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
+              show_default=True)
+@click.option("--address", default=None)
+@json_option
+def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, address, as_json):
+    """Compiled vs tuned weights of CHECKPOINT on the same seeded held-out problems."""
+    from neurovm.experiments.evaluate import evaluate as evaluate_checkpoint
+
+    res = evaluate_checkpoint(checkpoint, problems,
+                              tuple(block_range(blocks)) if blocks else None, seed, noisy=noisy,
+                              workers=workers, backend=backend, address=address)
+    if as_json:
+        emit(res)
+        return
+    say(f"{problems} held-out problems, {res['blocks']} blocks on {res['bases']} bases, "
+        f"after {res['iterations_trained']} iterations:")
+    for name in ("compiled", "tuned"):
+        r = res[name]
+        say(f"  {name:>8s}: mean symbolic distance {r['mean_symbolic_distance']:.3f}, "
+            f"mean movement penalty {r['mean_movement_penalty']:.4f}")
+        if noisy:
+            q = r["noisy"]
+            say(f"  {'':>8s}  with noise ({noisy} episodes each): mean reward "
+                f"{q['mean_reward']:.4f}, symbolic distance {q['mean_symbolic_distance']:.3f}, "
+                f"movement penalty {q['mean_movement_penalty']:.4f}")
+
+
+@click.command("explain")
+@click.argument("checkpoint", type=click.Path(dir_okay=False))
+@click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
+              help="How many poses to list by gripper shift.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Accepted like every command's; explain is deterministic.")
+@json_option
+def explain(checkpoint, top, seed, as_json):
+    """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""
+    from neurovm.experiments.explain import explain_checkpoint
+
+    rep = explain_checkpoint(checkpoint, top)
+    if as_json:
+        click.echo(json.dumps(rep))
+        return
+    click.echo(f"{checkpoint}: {rep['iterations']} iterations of training")
+    for name, e in rep["connections"].items():
+        click.echo(_explain_line(name, e))
+        for m in e.get("largest_gripper_shifts", []):
+            x, y, z = m["gripper_shift_mm_xyz"]
+            click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")
+
+
+def _explain_line(name: str, e: dict) -> str:
+    line = f"  {name:>9s}: max |dW| {e['max_abs_change']:.4f}, relative {e['relative_change']:.2%}"
+    if "keys" in e:
+        diff = e["keys_decoding_differently"]
+        return line + (f"; {e['keys']} keys, {len(diff)} decode differently"
+                       f"{' (' + ', '.join(diff[:5]) + ')' if diff else ''}; min margin "
+                       f"{e['min_margin_compiled']:.3f} -> {e['min_margin_tuned']:.3f}")
+    return line + (f"; joints moved up to {e['max_joint_change_deg']:.2f} deg, gripper by "
+                   f"{e['mean_gripper_shift_mm']:.2f} mm on average "
+                   f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
+
+
+COMMANDS = [validate, train, evaluate, explain]

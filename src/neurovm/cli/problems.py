@@ -1,0 +1,147 @@
+"""Commands on one blocks problem: solve, compare, trace, render."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+from neurovm.cli.common import MACHINE, SIM, emit, json_option, nvm_options, say, seed_option
+from neurovm.errors import NeurovmError
+
+
+@click.command()
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--machine", type=MACHINE, default="nvm", show_default=True)
+@click.option("--sim", type=SIM, default="none", show_default=True)
+@click.option("--record", type=click.Path(dir_okay=False), default=None,
+              help="With --sim pybullet: record the episode as .gif or .mp4.")
+@click.option("--gui", is_flag=True, help="With --sim pybullet: watch in a PyBullet window.")
+@nvm_options
+@seed_option
+@json_option
+def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
+    """Run the restacking program on one PROBLEM file."""
+    from neurovm.blocks.problem import format_problem, format_towers, load_problem
+    from neurovm.episode import solve as solve_episode
+
+    if (record or gui) and sim != "pybullet":
+        raise NeurovmError("--record and --gui need --sim pybullet")
+    prob = load_problem(problem)
+    world = None
+    if gui:
+        from neurovm.sim.world import World
+
+        world = World(prob.bases, gui=True)
+    ep, _ = solve_episode(prob, machine, sim, seed=seed, dtype=dtype, device=device,
+                          world=world, record=record)
+    if as_json:
+        out = ep.to_json()
+        out.pop("poses")
+        emit(out)
+    else:
+        say(format_problem(prob))
+        say("final:")
+        say(format_towers(ep.final))
+        say(episode_summary(ep))
+    if record:
+        say(f"recorded {record}")
+
+
+def episode_summary(ep) -> str:
+    pen = "" if ep.movement_penalty is None else f", movement penalty {ep.movement_penalty:.4f}"
+    errs = f", {len(ep.world_errors)} world errors" if ep.world_errors else ""
+    return (f"{ep.machine.upper()}: {ep.ticks} ticks, {ep.motions} motions, symbolic distance "
+            f"{ep.symbolic_distance}{pen}{errs}, {ep.seconds:.2f} s")
+
+
+@click.command()
+@click.argument("problem", type=click.Path(dir_okay=False))
+@nvm_options
+@seed_option
+@json_option
+def compare(problem, dtype, device, seed, as_json):
+    """Run RVM and NVM on PROBLEM without physics and compare their traces tick by tick."""
+    from neurovm.blocks.problem import load_problem
+    from neurovm.episode import run_machine
+    from neurovm.trace import first_divergence
+
+    prob = load_problem(problem)
+    r = run_machine(prob, "rvm", trace=True)
+    n = run_machine(prob, "nvm", trace=True, dtype=dtype, device=device, seed=seed)
+    div = first_divergence(r.trace, n.trace)
+    out = {"rvm_ticks": r.ticks, "nvm_ticks": n.ticks, "traces_equal": div is None,
+           "first_divergence": div, "rvm_seconds": r.seconds, "nvm_seconds": n.seconds}
+    if as_json:
+        emit(out)
+    else:
+        say(f"RVM {r.ticks} ticks, NVM {n.ticks} ticks: traces "
+            + ("equal at every tick" if div is None else f"diverge: {div}"))
+    if div is not None:
+        sys.exit(1)
+
+
+@click.command()
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--start", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--ticks", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--machine", type=MACHINE, default="nvm", show_default=True)
+@click.option("--registers", default=None, help="Comma-separated registers to show.")
+@nvm_options
+@seed_option
+@json_option
+def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_json):
+    """Register symbols and open gates for TICKS ticks from START (paper Figure 7C)."""
+    from neurovm.blocks.machine import restack_program
+    from neurovm.blocks.problem import load_problem
+    from neurovm.episode import run_machine
+    from neurovm.trace import format_table
+
+    prob = load_problem(problem)
+    res = run_machine(prob, machine, trace=True, dtype=dtype, device=device, seed=seed)
+    tr = res.trace
+    if start > tr.ticks:
+        raise NeurovmError(f"--start {start} is past the last tick ({tr.ticks})")
+    regs = tuple(registers.split(",")) if registers else None
+    for r in regs or ():
+        if r not in tr.registers:
+            raise NeurovmError(f"--registers: unknown register {r!r}; have {', '.join(tr.registers)}")
+    if as_json:
+        j = tr.to_json()
+        j["rows"] = j["rows"][start : start + ticks]
+        j["start"] = start
+        emit(j)
+    else:
+        program = restack_program(prob.bases, prob.max_height)
+        click.echo(format_table(tr, program, start, ticks, regs))
+
+
+@click.command()
+@click.argument("problem", type=click.Path(dir_okay=False))
+@click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
+@click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
+@click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True)
+@seed_option
+def render(problem, out, width, height, seed):
+    """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
+    import imageio.v3 as iio
+    import numpy as np
+
+    from neurovm.atomic import atomic_path
+    from neurovm.blocks.problem import load_problem
+    from neurovm.sim.render import render_still, towers_strip
+    from neurovm.sim.world import World
+
+    prob = load_problem(problem)
+    if not out.lower().endswith(".png"):
+        raise NeurovmError(f"--out {out!r}: write a .png file")
+    with World(prob.bases) as w:
+        w.reset([list(t) for t in prob.start])
+        img = render_still(w, width, height)
+    strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
+    with atomic_path(out, suffix=".png") as tmp:
+        iio.imwrite(tmp, np.concatenate([img, strip], axis=0))
+    say(f"wrote {out}")
+
+
+COMMANDS = [solve, compare, trace, render]

@@ -1,0 +1,66 @@
+"""The demo and the benchmark figures."""
+
+from __future__ import annotations
+
+import click
+
+from neurovm.cli.common import SIM, emit, json_option, seed_option
+from neurovm.cli.problems import episode_summary
+from neurovm.errors import NeurovmError
+
+
+@click.command()
+@click.option("--blocks", "num_blocks", type=click.IntRange(2, 7), default=4, show_default=True)
+@click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True)
+@click.option("--sim", type=SIM, default="pybullet", show_default=True)
+@click.option("--record", type=click.Path(dir_okay=False), default=None,
+              help="Record the episode (.gif); needs --sim pybullet.")
+@seed_option
+def demo(num_blocks, bases, sim, record, seed):
+    """Sample a problem, solve it on the NVM, show start, goal and outcome."""
+    import numpy as np
+
+    from neurovm.blocks.problem import format_problem, format_towers, sample_problem
+    from neurovm.episode import run_machine
+    from neurovm.episode import solve as solve_episode
+    from neurovm.trace import first_divergence
+
+    if num_blocks > bases:
+        raise NeurovmError(f"--blocks {num_blocks} needs at least as many --bases")
+    if record and sim != "pybullet":
+        raise NeurovmError("--record needs --sim pybullet")
+    prob = sample_problem(np.random.default_rng(seed), num_blocks, bases)
+    click.echo(f"A random {num_blocks}-block problem on {bases} bases (seed {seed}):")
+    click.echo(format_problem(prob))
+    ep, n = solve_episode(prob, "nvm", sim, seed=seed, record=record, trace=True)
+    r = run_machine(prob, "rvm", sim, trace=True)  # the oracle, on the same ik table
+    click.echo(f"\nThe neural VM ran {ep.ticks} ticks ({ep.ticks / max(ep.network_seconds, 1e-9):,.0f}"
+               f" ticks/s) and sent {ep.motions} joint commands to the "
+               + ("simulated Poppy Ergo Jr." if sim == "pybullet" else "symbolic world."))
+    click.echo("Final towers:")
+    click.echo(format_towers(ep.final))
+    click.echo(episode_summary(ep))
+    div = first_divergence(r.trace, n.trace)
+    click.echo("NVM trace == RVM trace at every tick: " + ("yes" if div is None else f"no, {div}"))
+    if record:
+        click.echo(f"recorded {record}")
+
+
+@click.command()
+@click.option("--quick", is_flag=True, help="Fewer repetitions.")
+@click.option("--physics/--no-physics", default=True, show_default=True)
+@seed_option
+@json_option
+def bench(quick, physics, seed, as_json):
+    """Performance figures (ticks/s of RVM and NVM, physics steps/s) as JSON."""
+    from neurovm.bench import run_bench
+
+    figs = run_bench(quick=quick, physics=physics, seed=seed)
+    if as_json:
+        emit(figs)
+    else:
+        for k, v in figs.items():
+            click.echo(f"{k:>32s}  {v}")
+
+
+COMMANDS = [demo, bench]

@@ -1,0 +1,235 @@
+"""The machine side of an episode: problems + weights -> joint commands, batched over problems.
+
+Every tick at which a recall into ``jnt`` is gated open is one *motion*: the new ``jnt``
+vector v_jnt is a joint command ``[6]`` (radians) for the world, and the pose symbol last
+written into ``tar`` before that tick names it (for the symbolic world). The world never
+feeds back into the machine (as in the paper), so the machine runs to completion first.
+
+The RVM runs each problem on its own and needs no torch; the NVM runs a batch of problems
+at once, one instance each: the problem enters as per-instance weights of ``loc_of``,
+``obj_at``, ``goal`` (:mod:`neurovm.blocks.encode`), built from one
+:func:`~neurovm.blocks.machine.problem_memories` per problem and run.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from neurovm.blocks.machine import placeholder_ik, problem_memories, restack_program
+from neurovm.blocks.problem import Problem
+from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
+from neurovm.errors import NeurovmError
+from neurovm.rvm import RVM, RunResult
+
+if TYPE_CHECKING:
+    import torch
+
+    from neurovm.nvm import NVM, CompiledNVM
+
+MACHINES = ("rvm", "nvm")
+SIMS = ("none", "pybullet")
+DEFAULT_MAX_TICKS = 100_000  # a restacking run takes < 1,300 ticks
+
+
+@dataclass(frozen=True)
+class Commands:
+    """One problem's joint commands, T motions.
+
+    Attributes:
+        joints: v_jnt at every motion ``[T, 6]`` float64, radians (what the world executes).
+        ticks: the tick of each motion ``[T]``.
+        poses: the pose symbol each motion was recalled from ``[T]`` (``"?"``: undecodable).
+        means: the same ``[T, 6]`` as a torch tensor carrying the autograd graph back to
+            the weights (NVM runs with ``grad=True``: the policy's means of eq. 13), else None.
+    """
+
+    joints: np.ndarray
+    ticks: tuple[int, ...]
+    poses: tuple[str, ...]
+    means: torch.Tensor | None = None
+
+    def __len__(self) -> int:
+        return len(self.ticks)
+
+
+@dataclass
+class MachineRun:
+    """The machine side of a batch of episodes: per problem, its commands and its run.
+
+    ``result(i)`` gives problem i's full :class:`~neurovm.rvm.RunResult` (final registers,
+    plastic memories, trace when recorded; ``outputs["tar"]`` as pose symbols), decoded on
+    first request: training needs only the commands.
+    """
+
+    machine: str
+    problems: list[Problem]
+    commands: list[Commands]
+    ticks: list[int]
+    outcomes: list[str]
+    seconds: float  # the machine alone, whole batch
+    _result: Callable[[int], RunResult] = field(repr=False)
+    _results: dict[int, RunResult] = field(default_factory=dict, repr=False)
+
+    def result(self, i: int = 0) -> RunResult:
+        if i not in self._results:
+            self._results[i] = self._result(i)
+        return self._results[i]
+
+
+# --------------------------------------------------------------------------- the programs
+
+
+def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT) -> dict[str, tuple[float, ...]]:
+    """The ``ik`` memory: PyBullet inverse kinematics, or placeholders for ``--sim none``."""
+    if sim == "pybullet":
+        from neurovm.sim.ik import pose_table
+
+        if max_height != MAX_HEIGHT:
+            raise NeurovmError(f"the PyBullet world has levels 0..{MAX_HEIGHT}: problems need "
+                               f"max_height {MAX_HEIGHT}")
+        return {k: tuple(float(x) for x in v) for k, v in pose_table(num_bases).items()}
+    return placeholder_ik(num_bases, max_height)
+
+
+@functools.lru_cache(maxsize=8)
+def compiled_restack(num_bases: int, max_height: int, sim: str, seed: int = 0) -> CompiledNVM:
+    """The compiled (float64) NVM of the restacking program; cached per world."""
+    from neurovm.nvm import compile_program
+
+    program = restack_program(num_bases, max_height, ik_table(sim, num_bases, max_height))
+    return compile_program(program, seed=seed)
+
+
+@functools.lru_cache(maxsize=8)
+def restack_nvm(num_bases: int, max_height: int, sim: str, dtype: str = "float32",
+                device: str = "cpu", seed: int = 0) -> NVM:
+    """The restacking NVM as tensors of ``dtype`` on ``device``; cached."""
+    import torch
+
+    from neurovm.nvm import NVM
+
+    return NVM(compiled_restack(num_bases, max_height, sim, seed), getattr(torch, dtype), device)
+
+
+# --------------------------------------------------------------------------- commands
+
+
+def commands_of(jnt: Sequence[tuple[int, Any]], tar: Sequence[tuple[int, str]],
+                means: torch.Tensor | None = None) -> Commands:
+    """Commands from the recorded ``jnt`` recalls and ``tar`` writes, each ``(tick, value)``."""
+    tar_writes = sorted(tar, key=lambda w: w[0])  # (tick, pose) in tick order
+    poses, pose, i = [], REST, 0
+    for t, _ in jnt:
+        # the pose a motion at tick t recalls is the last one written into tar before t
+        while i < len(tar_writes) and tar_writes[i][0] < t:
+            pose = tar_writes[i][1]
+            i += 1
+        poses.append(str(pose))
+    joints = np.array([np.asarray(v, dtype=np.float64) for _, v in jnt]).reshape(-1, NUM_JOINTS)
+    return Commands(joints, tuple(t for t, _ in jnt), tuple(poses), means)
+
+
+def machine_commands(
+    problems: Sequence[Problem],
+    machine: str = "nvm",
+    *,
+    sim: str = "pybullet",
+    weights: Mapping[str, torch.Tensor] | None = None,
+    grad: bool = False,
+    trace: bool = False,
+    dtype: str = "float32",
+    device: str = "cpu",
+    seed: int = 0,
+    max_ticks: int = DEFAULT_MAX_TICKS,
+) -> MachineRun:
+    """Run the restacking program on every problem: the machine side of their episodes.
+
+    Args:
+        problems: solvable problems (at most one block per base); for the NVM, all on the
+            same number of bases (one network runs them as a batch).
+        machine: ``"rvm"`` (symbolic, no torch) or ``"nvm"``.
+        sim: the world whose ``ik`` table the program holds: ``"pybullet"`` or ``"none"``.
+        weights: NVM only: initial weights to use instead of the compiled W(0), ``[N, M]``
+            shared by the batch (e.g. trained or trainable Omega).
+        grad: NVM only: run under autograd, so ``Commands.means`` carries the graph back
+            through every tick to ``weights`` that require grad.
+        trace: record traces (``result(i).trace``).
+        dtype, device, seed: the NVM's precision, torch device and compilation seed.
+        max_ticks: stop a run that has not halted by then.
+    """
+    if machine not in MACHINES:
+        raise NeurovmError(f"unknown machine {machine!r}: choose rvm or nvm")
+    if sim not in SIMS:
+        raise NeurovmError(f"unknown sim {sim!r}: choose none or pybullet")
+    problems = list(problems)
+    if not problems:
+        raise NeurovmError("machine_commands needs at least one problem")
+    memories = [problem_memories(p) for p in problems]  # once per run
+    if machine == "rvm":
+        if weights:
+            raise NeurovmError("weights are for the NVM: the RVM has none")
+        return _rvm_commands(problems, memories, sim, trace, max_ticks)
+    return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
+                         max_ticks)
+
+
+def _rvm_commands(problems, memories, sim, trace, max_ticks) -> MachineRun:
+    results = []
+    for p, mem in zip(problems, memories):
+        program = restack_program(p.bases, p.max_height, ik_table(sim, p.bases, p.max_height))
+        results.append(RVM(program, mem).run(max_ticks=max_ticks, trace=trace,
+                                              outputs=("jnt", "tar")))
+    commands = [commands_of(r.outputs["jnt"], r.outputs.get("tar", [])) for r in results]
+    return MachineRun("rvm", problems, commands, [r.ticks for r in results],
+                      [r.outcome for r in results], sum(r.seconds for r in results),
+                      results.__getitem__)
+
+
+def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
+                  max_ticks) -> MachineRun:
+    import torch
+
+    from neurovm.blocks.encode import problem_weights
+
+    bases = {(p.bases, p.max_height) for p in problems}
+    if len(bases) > 1:
+        raise NeurovmError("one NVM batch needs problems of one size (bases, max_height)")
+    ((num_bases, max_height),) = bases
+    nvm = restack_nvm(num_bases, max_height, sim, dtype, device, seed)
+    with torch.set_grad_enabled(grad):
+        w = problem_weights(nvm.compiled, memories)  # loc_of, obj_at, goal: [B, N, M]
+        run = nvm.run(len(problems), weights={**w, **(weights or {})}, max_ticks=max_ticks,
+                      record=trace, outputs=("jnt", "tar"))
+    tar_codec = nvm.compiled.codecs["tar"]
+    poses = []  # per instance: (tick, pose symbol) of every tar write
+    for per in run.outputs["tar"]:
+        poses.append([(t, tar_codec.decode(v.detach().double().cpu().numpy())[0] or "?")
+                      for t, v in per])
+    commands = []
+    for per, tar in zip(run.outputs["jnt"], poses):
+        means = torch.stack([v for _, v in per]) if per else torch.zeros(0, NUM_JOINTS,
+                                                                           dtype=nvm.dtype)
+        plain = [(t, v.detach().double().cpu().numpy()) for t, v in per]
+        commands.append(commands_of(plain, tar, means if grad else None))
+
+    def result(i: int) -> RunResult:
+        res = run.result(i)
+        res.outputs["tar"] = poses[i]
+        return res
+
+    return MachineRun("nvm", problems, commands, list(run.ticks), list(run.outcome), run.seconds,
+                      result)
+
+
+def run_machine(problem: Problem, machine: str = "rvm", sim: str = "none", *,
+                trace: bool = False, dtype: str = "float32", device: str = "cpu", seed: int = 0,
+                max_ticks: int = DEFAULT_MAX_TICKS) -> RunResult:
+    """One problem's :class:`~neurovm.rvm.RunResult` (``jnt`` and ``tar`` outputs recorded)."""
+    run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
+                           seed=seed, max_ticks=max_ticks)
+    return run.result(0)

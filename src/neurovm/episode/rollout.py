@@ -1,0 +1,170 @@
+"""The world side of an episode: world + joint commands (+ exploration noise) -> a rollout.
+
+A rollout replays T joint commands in a PyBullet :class:`~neurovm.sim.world.World` from the
+problem's start: each command is one motion (linear interpolation in joint space, eq. 11-12
+movement penalty sampled along it). The symbolic distance (paper §3.4) is computed from the
+eq. 10 on-top pairs of the final cube positions, never from a towers reading: a cube knocked
+off its tower and lying beside it is on top of nothing. ``World.towers()`` is kept in the
+rollout for pictures and messages only.
+
+:func:`rollouts` runs one problem's noiseless episode and its noisy ones (training,
+evaluation) in one process; :func:`run_rollouts` fans problems out to worker processes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from neurovm.blocks.problem import Problem, pairs_of_relation, symbolic_distance_of_pairs
+
+if TYPE_CHECKING:
+    from neurovm.sim.render import MotionRecorder
+    from neurovm.sim.world import World
+
+
+@dataclass
+class Rollout:
+    """What one episode did in the world.
+
+    Attributes:
+        penalties: movement penalty of every motion ``[T]`` (eq. 12).
+        pairs: the on-top pairs ``(below, above)`` of eq. 10 on the final cube positions.
+        final: the towers read from the final positions (pictures, messages; not the metric).
+        physics_steps: physics steps simulated.
+        trajectory: on request, the gripper point after every physics step ``[S, 3]`` (m).
+        recording: on request, the recorder holding the frames (``recording.frames``,
+            ``recording.save(path)``).
+    """
+
+    penalties: np.ndarray
+    pairs: frozenset[tuple[str, str]]
+    final: list[list[str]]
+    physics_steps: int
+    trajectory: np.ndarray | None = None
+    recording: MotionRecorder | None = None
+
+    def symbolic_distance(self, goal: Sequence[Sequence[str]]) -> int:
+        """Paper §3.4 from the eq. 10 pairs: goal pairs the world does not hold."""
+        return symbolic_distance_of_pairs(goal, self.pairs)
+
+    @property
+    def frames(self) -> list[np.ndarray] | None:
+        """Recorded frames ``[H, W, 3]`` uint8, when ``frames=True``."""
+        return None if self.recording is None else self.recording.frames
+
+
+def final_pairs(world: World) -> frozenset[tuple[str, str]]:
+    """The on-top pairs of eq. 10 on the world's cube positions now (paper §3.4)."""
+    return frozenset(pairs_of_relation(world.on_top()))
+
+
+def rollout(world: World, problem: Problem, joints: np.ndarray, *,
+            noise: np.ndarray | None = None, trajectory: bool = False,
+            frames: bool = False) -> Rollout:
+    """Reset ``world`` to ``problem.start`` and execute the joint commands.
+
+    Args:
+        world: a PyBullet world with ``problem.bases`` bases (reset here, so reusable).
+        problem: gives the start towers (and the goal for the recording's strip).
+        joints: the commands ``[T, 6]`` radians (``Commands.joints``).
+        noise: exploration added to the commands ``[T, 6]`` (eq. 13: theta = v + eps z).
+        trajectory: also record the gripper point after every physics step.
+        frames: also record frames (every 8 physics steps) with start and goal drawn under.
+    """
+    joints = np.asarray(joints, dtype=np.float64).reshape(len(joints), -1)
+    targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
+    start = [list(t) for t in problem.start]
+    world.reset(start)
+    recorder = None
+    if frames:
+        from neurovm.sim.render import MotionRecorder
+
+        recorder = MotionRecorder(world, start_towers=start,
+                                  goal_towers=[list(t) for t in problem.goal])
+        recorder.capture()
+    path: list[np.ndarray] | None = [] if trajectory else None
+    hook = _hook(world, recorder, path)
+    penalties = np.zeros(len(targets))
+    steps = 0
+    for i, target in enumerate(targets):
+        motion = world.move_to(tuple(float(a) for a in target), on_step=hook)
+        penalties[i] = float(motion.movement_penalty)
+        steps += motion.steps
+    return Rollout(penalties, final_pairs(world), world.towers(), steps,
+                   None if path is None else np.array(path).reshape(-1, 3), recorder)
+
+
+def _hook(world: World, recorder: MotionRecorder | None, path: list | None):
+    if recorder is None and path is None:
+        return None
+
+    def on_step(i: int) -> None:
+        if path is not None:
+            path.append(world.gripper_point())
+        if recorder is not None:
+            recorder.on_step(i)
+
+    return on_step
+
+
+# --------------------------------------------------------------------------- many episodes
+
+_WORLDS: dict[int, Any] = {}  # per process: num_bases -> World, created on first use
+
+
+def process_world(num_bases: int) -> World:
+    """This process's PyBullet world with ``num_bases`` bases (worker processes reuse it)."""
+    world = _WORLDS.get(num_bases)
+    if world is None:
+        from neurovm.sim.world import World
+
+        world = _WORLDS[num_bases] = World(num_bases)
+    return world
+
+
+@dataclass
+class Rollouts:
+    """One problem's episodes: row 0 noiseless, then one per noise matrix.
+
+    Attributes:
+        penalties: ``[1 + K, T]`` movement penalty per motion (eq. 12).
+        distance: ``[1 + K]`` symbolic distance from the final eq. 10 pairs.
+        steps: ``[1 + K]`` physics steps.
+    """
+
+    penalties: np.ndarray
+    distance: np.ndarray
+    steps: np.ndarray
+
+
+def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
+             world: World | None = None) -> Rollouts:
+    """The noiseless episode of ``joints`` ``[T, 6]``, then one per row of ``noise``
+    ``[K, T, 6]`` (K may be 0), in ``world`` (default: this process's)."""
+    world = world if world is not None else process_world(problem.bases)
+    runs = [rollout(world, problem, joints, noise=z) for z in [None, *noise]]
+    return Rollouts(
+        np.array([r.penalties for r in runs], dtype=np.float64).reshape(len(runs), len(joints)),
+        np.array([r.symbolic_distance(problem.goal) for r in runs], dtype=np.float64),
+        np.array([r.physics_steps for r in runs], dtype=np.int64),
+    )
+
+
+def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
+                 noise: Sequence[np.ndarray], *, workers: int | None = None,
+                 backend: str = "local", address: str | None = None) -> list[Rollouts]:
+    """:func:`rollouts` of every problem in parallel (:func:`neurovm.parallel.run_jobs`), in
+    problem order; raises JobFailed if a problem's physics keeps failing."""
+    from neurovm.parallel import JobFailed, run_jobs
+
+    jobs = list(zip(problems, joints, noise))
+    results: list = [None] * len(jobs)
+    for i, res in run_jobs(rollouts, jobs, workers=workers, backend=backend, address=address):
+        if isinstance(res, JobFailed):
+            raise JobFailed(f"physics of problem {i}: {res}")
+        results[i] = res
+    return results

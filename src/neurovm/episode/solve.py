@@ -1,0 +1,90 @@
+"""One blocks problem end to end: the machine side, then the world side (``--sim``)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
+
+from neurovm.blocks.machine import towers_from_memory
+from neurovm.blocks.problem import Problem, symbolic_distance
+from neurovm.blocks.symbolic_world import SymbolicWorld
+from neurovm.episode.machine import machine_commands
+from neurovm.episode.rollout import rollout
+from neurovm.rvm import RunResult
+
+if TYPE_CHECKING:
+    from neurovm.sim.world import World
+
+
+@dataclass
+class EpisodeResult:
+    machine: str
+    sim: str
+    ticks: int
+    outcome: str
+    symbolic_distance: int  # paper §3.4; in PyBullet from the final eq. 10 pairs
+    final: list[list[str]]  # towers the world ends with (in PyBullet: read for pictures)
+    program_final: list[list[str]]  # towers the program believes in (its obj_at)
+    agrees: bool  # world and program agree
+    motions: int
+    movement_penalty: float | None
+    seconds: float  # whole episode
+    network_seconds: float  # the machine alone
+    world_errors: list[str] = field(default_factory=list)
+    poses: list[str] = field(default_factory=list)
+    penalties: list[float] = field(default_factory=list)  # per motion (eq. 12)
+    physics_steps: int = 0
+    message: str = ""
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: int = 0,
+          dtype: str = "float32", device: str = "cpu", world: World | None = None,
+          record: str | None = None, trace: bool = False) -> tuple[EpisodeResult, RunResult]:
+    """Solve ``problem`` with ``machine`` in the world ``sim``; returns the episode and the run.
+
+    ``world`` (PyBullet only) is reused when given, else one is made and closed; ``record``
+    writes the episode as a .gif or .mp4.
+    """
+    t0 = time.perf_counter()
+    run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
+                           seed=seed)
+    res, commands = run.result(0), run.commands[0]
+    program_final = towers_from_memory(res.memories.get("obj_at", {}), problem.bases,
+                                       problem.max_height)
+    penalties: list[float] = []
+    errors: list[str] = []
+    steps = 0
+    penalty = None
+    if sim == "none":
+        w = SymbolicWorld(problem)
+        errors = [str(e) for e in w.apply_all(commands.poses)]
+        final = w.towers()
+        dist = symbolic_distance(problem.goal, final)
+    else:
+        from neurovm.sim.world import World
+
+        own = world is None
+        physical = World(problem.bases) if own else world
+        try:
+            ro = rollout(physical, problem, commands.joints, frames=record is not None)
+        finally:
+            if own:
+                physical.close()
+        if ro.recording is not None and record is not None:
+            ro.recording.save(record)
+        final, penalties, steps = ro.final, ro.penalties.tolist(), ro.physics_steps
+        penalty = float(sum(penalties))
+        dist = ro.symbolic_distance(problem.goal)  # eq. 10 pairs, not the towers reading
+    ep = EpisodeResult(
+        machine=machine, sim=sim, ticks=res.ticks, outcome=res.outcome,
+        symbolic_distance=dist, final=final, program_final=program_final,
+        agrees=[list(t) for t in final] == program_final, motions=len(commands),
+        movement_penalty=penalty, seconds=time.perf_counter() - t0,
+        network_seconds=res.seconds, world_errors=errors, poses=list(commands.poses),
+        penalties=penalties, physics_steps=steps, message=res.message,
+    )
+    return ep, res

@@ -1,0 +1,78 @@
+"""Compiled W(0) against tuned weights on the same held-out problems (paper §4.2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from neurovm.blocks.problem import sample_problem
+from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.episode import machine_commands, run_rollouts
+from neurovm.errors import NeurovmError
+from neurovm.experiments.checkpoint import load_checkpoint
+from neurovm.experiments.train import MAX_TICKS, SIM
+from neurovm.experiments.train_config import EVAL_STREAM
+
+
+def evaluation_problems(n: int, blocks: tuple[int, ...], bases: int, seed: int) -> list:
+    """Held-out problems: a stream no training run draws from."""
+    rng = np.random.default_rng([EVAL_STREAM, seed])
+    return [sample_problem(rng, int(rng.choice(blocks)), bases, MAX_HEIGHT) for _ in range(n)]
+
+
+def evaluation_noise(seed: int, problem: int, episodes: int, motions: int,
+                     epsilon: float) -> np.ndarray:
+    """eps * z for held-out episodes [K, T, 6]: motion t of episode n gets the same z
+    whatever T is, so compiled and tuned weights face the same noise (common random numbers)."""
+    rows = [np.random.default_rng([EVAL_STREAM, seed, problem, n]).standard_normal((motions, 6))
+            for n in range(episodes)]
+    return epsilon * np.asarray(rows).reshape(episodes, motions, 6)
+
+
+def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...] | None = None,
+             seed: int = 0, *, noisy: int = 0, workers: int | None = None,
+             backend: str = "local", address: str | None = None) -> dict:
+    """Compiled W(0) vs tuned weights on the same held-out problems, noiseless, in PyBullet.
+
+    With ``noisy`` > 0 also that many episodes per problem with the training's exploration
+    noise (the same noise for both weight sets): the objective the training optimises.
+    """
+    ckpt = load_checkpoint(checkpoint)
+    cfg = ckpt["config"]
+    bases = int(cfg["bases"])
+    blocks = tuple(blocks) if blocks else tuple(cfg["blocks"])
+    if max(blocks) > bases:
+        raise NeurovmError(f"--blocks {max(blocks)} does not fit the checkpoint's {bases} bases")
+    probs = evaluation_problems(problems, blocks, bases, seed)
+    out: dict = {"checkpoint": str(checkpoint), "iterations_trained": int(ckpt["iteration"]),
+                 "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
+                 "noisy_episodes": noisy}
+    for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
+        run = machine_commands(probs, "nvm", sim=SIM, weights=weights, dtype=cfg["dtype"],
+                               max_ticks=MAX_TICKS)
+        joints = [c.joints for c in run.commands]
+        noise = [evaluation_noise(seed, p, noisy, len(j), float(cfg["epsilon"]))
+                 for p, j in enumerate(joints)]
+        res = run_rollouts(probs, joints, noise, workers=workers, backend=backend,
+                           address=address)
+        out[name] = _figures(res, [len(j) for j in joints], noisy)
+    return out
+
+
+def _figures(res: list, motions: list[int], noisy: int) -> dict:
+    dist = [float(r.distance[0]) for r in res]
+    pen = [float(r.penalties[0].sum()) for r in res]
+    out = {"mean_symbolic_distance": float(np.mean(dist)),
+           "mean_movement_penalty": float(np.mean(pen)),
+           "symbolic_distance": dist, "movement_penalty": pen, "motions": motions}
+    if noisy:
+        nd = np.array([r.distance[1:] for r in res])  # [P, K]
+        npen = np.array([r.penalties[1:].sum(1) for r in res])
+        out["noisy"] = {"mean_symbolic_distance": float(nd.mean()),
+                        "mean_movement_penalty": float(npen.mean()),
+                        "mean_reward": float(-(nd + npen).mean()),
+                        "symbolic_distance": nd.mean(1).tolist(),  # per problem
+                        "movement_penalty": npen.mean(1).tolist()}
+    return out
+

@@ -1,0 +1,120 @@
+"""What a training run writes besides its checkpoint, every file atomically (house rule 5):
+
+- ``DIR/metrics.csv``: a header and one row per iteration (rewritten whole each time);
+- ``DIR/config.json``: the run's :class:`~neurovm.experiments.train_config.TrainConfig`;
+- ``DIR/tensorboard/``: the same metrics as TensorBoard scalars;
+- ``DIR/figures/``: Figure 10A (reward and symbolic distance per iteration) and Figure 10B
+  (max-norm weight change per connection), and for repeated runs Figure 14.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from neurovm.atomic import write_text
+from neurovm.experiments.plots import save_figure
+
+METRICS = "metrics.csv"
+CONFIG = "config.json"
+FIGURE_10A = "fig10a_reward_distance.png"
+FIGURE_10B = "fig10b_weight_change.png"
+FIGURE_14 = "fig14_repeats.png"
+
+
+def metric_columns(trainable: tuple[str, ...]) -> list[str]:
+    return (["iteration", "mean_reward", "mean_symbolic_distance", "noiseless_symbolic_distance",
+             "noiseless_reward", "mean_movement_penalty", "motions"]
+            + [f"max_change_{c}" for c in trainable]
+            + ["seconds", "nvm_seconds", "physics_seconds", "backward_seconds"])
+
+
+def read_metrics(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path, newline="") as f:
+        return [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
+                for row in csv.DictReader(f)]
+
+
+def write_metrics(path: Path, rows: list[dict], columns: list[str]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: repr(r[k]) if isinstance(r[k], float) else r[k] for k in columns})
+    write_text(path, buf.getvalue())
+
+
+def write_config(path: Path, config: dict) -> None:
+    write_text(path, json.dumps(config, indent=1) + "\n")
+
+
+class Scalars:
+    """TensorBoard scalars ``train/<column>`` of every metrics row."""
+
+    def __init__(self, folder: Path, columns: list[str], first_step: int) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
+        self.columns = columns
+        self.writer = SummaryWriter(str(folder), purge_step=first_step or None)
+
+    def add(self, row: dict) -> None:
+        for k in self.columns[1:]:
+            self.writer.add_scalar(f"train/{k}", row[k], row["iteration"])
+        self.writer.flush()
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) -> list[Path]:
+    """Figure 10A (reward, symbolic distance per iteration) and Figure 10B (max-norm change)."""
+    figdir.mkdir(parents=True, exist_ok=True)
+    it = [r["iteration"] for r in rows]
+    fig = Figure(figsize=(10, 3.8))
+    ax = fig.subplots(1, 2)
+    ax[0].plot(it, [r["mean_reward"] for r in rows], label="noisy episodes")
+    ax[0].plot(it, [r["noiseless_reward"] for r in rows], label="noiseless", alpha=0.7)
+    ax[0].set(xlabel="training iteration", ylabel="average reward", title="reward")
+    ax[1].plot(it, [r["mean_symbolic_distance"] for r in rows], label="noisy episodes")
+    ax[1].plot(it, [r["noiseless_symbolic_distance"] for r in rows], label="noiseless", alpha=0.7)
+    ax[1].set(xlabel="training iteration", ylabel="average symbolic distance",
+              title="symbolic distance")
+    for a in ax:
+        a.legend()
+    fig.tight_layout()
+    a_path = figdir / FIGURE_10A
+    save_figure(fig, a_path)
+    fig = Figure(figsize=(6, 3.8))
+    ax1 = fig.add_subplot()
+    for c in trainable:
+        ax1.plot(it, [r[f"max_change_{c}"] for r in rows], label=c)
+    ax1.set(xlabel="training iteration", ylabel=r"$\|W_C^{(i)} - W_C^{(0)}\|_\infty$",
+            title="max-norm weight change")
+    ax1.legend(ncol=2, fontsize=8)
+    fig.tight_layout()
+    b_path = figdir / FIGURE_10B
+    save_figure(fig, b_path)
+    return [a_path, b_path]
+
+
+def plot_repeats(runs: list[list[dict]], path: Path) -> Path:
+    """Figure 14: reward and symbolic distance of every independent run together."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = Figure(figsize=(10, 3.8))
+    ax = fig.subplots(1, 2)
+    for r, rows in enumerate(runs):
+        it = [x["iteration"] for x in rows]
+        ax[0].plot(it, [x["mean_reward"] for x in rows], label=f"run {r}")
+        ax[1].plot(it, [x["mean_symbolic_distance"] for x in rows], label=f"run {r}")
+    ax[0].set(xlabel="training iteration", ylabel="average reward")
+    ax[1].set(xlabel="training iteration", ylabel="average symbolic distance")
+    ax[0].legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+    return path
