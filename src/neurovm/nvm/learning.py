@@ -1,4 +1,9 @@
-"""The fast store-erase learning rule (paper eq. 4) and the activation of eq. 5."""
+"""The fast store-erase learning rule (paper eq. 4) and the activation of eq. 5.
+
+A connection C from register q to register r recalls v_r = sigma(W_C v_q) (eq. 1) and learns
+by W_C(t+1) = W_C(t) + Delta W_C(t) (eq. 2) with Delta W_C = H(W_C, v_q, v_r) (eq. 3), H
+the fast store-erase rule of eq. 4 (:func:`store_erase_delta`, :func:`fast_store_erase`).
+"""
 
 from __future__ import annotations
 
@@ -28,5 +33,6 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torc
 
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-    """W + H(W, x, y): after it, W x == y for ±1 x, and every key orthogonal to x is untouched."""
+    """W + H(W, x, y) (eqs. 2-4): after it, W x == y for ±1 x, and every key orthogonal to x
+    is untouched."""
     return w + store_erase_delta(w, x, y)

@@ -1,13 +1,14 @@
-"""The neural VM: batched recurrent dynamics of paper eqs. 5–9 in PyTorch.
+"""The neural VM: batched recurrent dynamics of paper eqs. 1-9 in PyTorch.
 
 One tick, for B independent instances at once::
 
     gts(t+1)  = step(W_exe ipt(t))                                  # eq. 9, step at 1/2
     v_r(t+1)  = sigma(sum_C u_C(t) W_C v_src(C)(t))  if some u_C(t) = 1 for C into r  (eq. 6)
               = v_r(t)                               otherwise (the layer holds its pattern)
-    W_C(t+1)  = W_C(t) + l_C(t) (v_dst - W_C v_src) v_src^T / N    # eqs. 4, 7
+    W_C(t+1)  = W_C(t) + l_C(t) (v_dst - W_C v_src) v_src^T / N    # eq. 4, eq. 7
 
-Gates are the gts neurons' values computed by the network; only the arithmetic of
+(eq. 1 is one gated recall; eq. 2 and eq. 3 one gated store.) Gates are the gts neurons' values
+(eq. 8: [..., u_C, ..., l_C, ...] = v_gts) computed by the network; only the arithmetic of
 connections whose gate is 0 in every instance is skipped (it would be multiplied by 0).
 Decoding never feeds back: it is used for traces and results only. The halting check reads
 the ``halt`` gate neuron.
