@@ -12,7 +12,9 @@ from pathlib import Path
 
 import click
 
-from neurovm.errors import NeurovmError
+from neurovm import limits
+from neurovm.clitypes import DEVICE, SEED, SEED_HELP, bounded_int, parse_block_counts
+from neurovm.errors import NeurovmError, one_line
 
 MACHINE = click.Choice(["rvm", "nvm"])
 SIM = click.Choice(["none", "pybullet"])
@@ -37,27 +39,12 @@ def _jsonable(x):
 
 def block_range(text: str) -> list[int]:
     """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]."""
-    out: list[int] = []
-    try:
-        for part in text.split(","):
-            if "-" in part:
-                a, b = part.split("-", 1)
-                lo, hi = int(a), int(b)
-                if lo > hi:
-                    raise ValueError
-                out.extend(range(lo, hi + 1))
-            else:
-                out.append(int(part))
-    except ValueError:
-        raise NeurovmError(f"--blocks: expected a count or a range like 3-7, got {text!r}") from None
-    if not out or min(out) < 2:
-        raise NeurovmError(f"--blocks: block counts must be >= 2, got {text!r}")
-    return sorted(set(out))
+    return parse_block_counts(text)
 
 
 def seed_option(f):
     # every command takes --seed (interfaces.md); deterministic commands simply ignore it
-    return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(f)
+    return click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)(f)
 
 
 def json_option(f):
@@ -67,7 +54,7 @@ def json_option(f):
 def nvm_options(f):
     f = click.option("--dtype", type=DTYPE, default="float32", show_default=True,
                      help="NVM floating-point precision.")(f)
-    f = click.option("--device", default="cpu", show_default=True,
+    f = click.option("--device", type=DEVICE, default="cpu", show_default=True,
                      help="torch device for the NVM (e.g. cuda).")(f)
     return f
 
@@ -153,8 +140,8 @@ def compare(problem, dtype, device, seed, as_json):
 
 @cli.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
-@click.option("--start", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--ticks", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--start", type=bounded_int(0), default=0, show_default=True)
+@click.option("--ticks", type=bounded_int(1), default=10, show_default=True)
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True)
 @click.option("--registers", default=None, help="Comma-separated registers to show.")
 @nvm_options
@@ -236,7 +223,8 @@ def asm(program, seed, as_json):
 @cli.command()
 @click.argument("program", type=click.Path(dir_okay=False))
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True)
-@click.option("--max-ticks", type=click.IntRange(min=1), default=100_000, show_default=True)
+@click.option("--max-ticks", type=bounded_int(1, limits.MAX_RUN_TICKS), default=100_000,
+              show_default=True)
 @click.option("--trace", "show_trace", is_flag=True, help="Also print the whole trace table.")
 @nvm_options
 @seed_option
@@ -354,21 +342,21 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(1)
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
-    except NeurovmError as e:
-        click.echo(f"neurovm: error: {e}", err=True)
+    except NeurovmError as e:  # the last line of defence: still one short line
+        click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
     except click.exceptions.NoArgsIsHelpError as e:
         click.echo(e.ctx.get_help() if e.ctx else str(e), err=True)
         sys.exit(2)
     except click.UsageError as e:
         cmd = e.ctx.command_path if e.ctx else "neurovm"
-        click.echo(f"{cmd}: error: {e.format_message()}", err=True)
+        click.echo(f"{one_line(cmd)}: error: {one_line(e.format_message())}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         sys.exit(130)
     except click.ClickException as e:
-        click.echo(f"neurovm: error: {e.format_message()}", err=True)
+        click.echo(f"neurovm: error: {one_line(e.format_message())}", err=True)
         sys.exit(e.exit_code if e.exit_code else 2)
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)

@@ -17,3 +17,61 @@ class MachineFault(Exception):
     Not a user error in the CLI sense: it is part of a trace, and both machines must fault at
     the same tick for their traces to be equal.
     """
+
+
+# --------------------------------------------------------------------------- one-line text
+# Messages quote what the user gave them; these keep every quote on one short line.
+
+_ESCAPES = {"\n": "\\n", "\r": "\\r", "\t": "\\t"}
+
+
+def one_line(text: str, limit: int | None = None) -> str:
+    """``text`` with line breaks and other control characters escaped, cut to ``limit``."""
+    from neurovm.limits import MESSAGE_LIMIT
+
+    limit = MESSAGE_LIMIT if limit is None else limit
+    out = "".join(
+        _ESCAPES.get(ch, ch) if ch.isprintable() or ch == " " else _ESCAPES.get(ch, repr(ch)[1:-1])
+        for ch in (text if len(text) <= 4 * limit else text[: 4 * limit])
+    )
+    if len(out) > limit or len(text) > 4 * limit:
+        out = out[: limit - 40] + f"... ({len(text):,} characters, cut)"
+    return out
+
+
+def show(value: object, limit: int | None = None) -> str:
+    """A short one-line rendering of an offending value: ``repr``, escaped and cut."""
+    from neurovm.limits import SHOW_LIMIT
+
+    limit = SHOW_LIMIT if limit is None else limit
+    if isinstance(value, (str, bytes)) and len(value) > 4 * limit:
+        value = value[: 4 * limit]
+        cut = True
+    else:
+        cut = False
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 - a value whose repr itself fails
+        text = f"<{type(value).__name__}>"
+    text = one_line(text, 10 * limit)
+    if cut or len(text) > limit:
+        text = text[: limit - 3] + "..."
+    return text
+
+
+def show_path(path: object) -> str:
+    """A path for a message: as it is when plain, quoted (escaped) when it holds spaces,
+    line breaks or control characters, cut in the middle when very long."""
+    import os
+
+    try:
+        text = os.fspath(path)  # type: ignore[arg-type]
+    except TypeError:
+        text = str(path)
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", "backslashreplace")
+    plain = text != "" and text.isprintable() and not any(ch.isspace() for ch in text)
+    shown = text if plain else repr(text)
+    if len(shown) > 160:
+        shown = shown[:80] + "..." + shown[-60:]
+    return shown

@@ -51,10 +51,13 @@ def run_jobs(
 
     A job whose function raised, or whose worker died more than ``retries`` times, yields
     ``(index, JobFailed(...))`` instead of stopping the whole run.
+
+    ``jobs`` is consumed lazily: at most :data:`IN_FLIGHT` jobs per worker are taken from it
+    before their results come back, so a run of any length (a generator of a trillion
+    trials) holds only a bounded number of jobs in memory.
     """
-    jobs = list(jobs)
     if backend == "ray":
-        yield from _run_ray(fn, jobs, address, retries)
+        yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return
     if backend != "local":
         raise ValueError(f"unknown backend {backend!r}")
@@ -66,8 +69,23 @@ def run_jobs(
             except Exception as e:  # noqa: BLE001 - reported per job
                 yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
         return
-    pending = dict(enumerate(jobs))
-    deaths = {i: 0 for i in pending}
+    source = enumerate(jobs)
+    pending: dict[int, tuple] = {}  # taken from ``jobs``, no result yet (bounded)
+    deaths: dict[int, int] = {}
+    exhausted = False
+
+    def refill() -> None:
+        nonlocal exhausted
+        while not exhausted and len(pending) < IN_FLIGHT * workers:
+            try:
+                i, job = next(source)
+            except StopIteration:
+                exhausted = True
+                return
+            pending[i] = tuple(job)
+            deaths[i] = 0
+
+    refill()
     while pending:
         ex = _pool(workers)
         futs = {ex.submit(fn, *job): i for i, job in pending.items()}
@@ -83,18 +101,31 @@ def run_jobs(
                     deaths[i] += 1
                     if deaths[i] > retries:
                         pending.pop(i)
-                        yield i, JobFailed(f"job {i}: worker died {deaths[i]} times")
+                        yield i, JobFailed(f"job {i}: worker died {deaths.pop(i)} times")
                     continue
                 except Exception as e:  # noqa: BLE001
                     pending.pop(i)
+                    deaths.pop(i)
                     yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
                     continue
                 pending.pop(i)
+                deaths.pop(i)
                 yield i, res
             if broken:
                 break  # rebuild the pool; unfinished jobs run again
+            # keep every worker busy: submit as many new jobs as finished
+            before = set(pending)
+            refill()
+            for j in pending.keys() - before:
+                futs[ex.submit(fn, *pending[j])] = j
         if broken:
             _discard_pool()
+        refill()
+
+
+#: Jobs per worker taken from the job iterator ahead of their results.
+IN_FLIGHT = 2
+
 
 
 # One pool per process, kept between calls: workers keep their per-process state (a PyBullet
@@ -119,19 +150,37 @@ def _discard_pool() -> None:
         _POOL = None
 
 
-def _run_ray(fn, jobs, address, retries) -> Iterator[tuple[int, Any]]:
+def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
+    from neurovm.errors import NeurovmError, show
+
     try:
         import ray
-    except ImportError as e:  # pragma: no cover - depends on the environment
-        from neurovm.errors import NeurovmError
-
-        raise NeurovmError("--backend ray needs Ray: pip install 'neurovm[ray]'") from e
+    except ImportError:
+        raise NeurovmError("--backend ray needs Ray, which is not installed: "
+                           "pip install 'neurovm[ray]' (or pip install ray)") from None
     if not ray.is_initialized():
-        ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+        try:
+            ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
+        except Exception as e:  # noqa: BLE001 - Ray raises bare Exceptions for bad addresses
+            where = f"the cluster at {show(address)}" if address else "a local Ray"
+            raise NeurovmError(f"--backend ray: cannot start or reach {where}: "
+                               f"{type(e).__name__}: {show(str(e), 160)}") from None
     remote = ray.remote(max_retries=retries, num_cpus=1)(fn)
-    refs = {remote.remote(*job): i for i, job in enumerate(jobs)}
-    while refs:
+    limit = IN_FLIGHT * (workers or max(1, int(ray.cluster_resources().get("CPU", 1))))
+    source = enumerate(jobs)
+    refs: dict[Any, int] = {}
+    exhausted = False
+    while True:
+        while not exhausted and len(refs) < limit:
+            try:
+                i, job = next(source)
+            except StopIteration:
+                exhausted = True
+                break
+            refs[remote.remote(*job)] = i
+        if not refs:
+            return
         done, _ = ray.wait(list(refs), num_returns=1)
         for r in done:
             i = refs.pop(r)
@@ -139,3 +188,32 @@ def _run_ray(fn, jobs, address, retries) -> Iterator[tuple[int, Any]]:
                 yield i, ray.get(r)
             except Exception as e:  # noqa: BLE001
                 yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
+
+
+class TrackedJobs:
+    """Jobs generated lazily, of known number, each remembered only while it runs.
+
+    Iterating (as :func:`run_jobs` does) generates the jobs one by one; :meth:`done` hands
+    back job ``j`` when its result arrives and forgets it, so memory stays bounded by the
+    jobs in flight whatever ``total`` is. ``len()`` is ``total`` (for a progress bar).
+    """
+
+    def __init__(self, jobs: Iterable[tuple], total: int) -> None:
+        self._jobs = jobs
+        self.total = total
+        self._running: dict[int, tuple] = {}
+
+    def __iter__(self) -> Iterator[tuple]:
+        for j, job in enumerate(self._jobs):
+            self._running[j] = job
+            yield job
+
+    def __len__(self) -> int:
+        return self.total
+
+    def __bool__(self) -> bool:
+        return self.total > 0
+
+    def done(self, j: int) -> tuple:
+        """Job ``j`` (whose result has come), forgotten from now on."""
+        return self._running.pop(j)

@@ -17,13 +17,13 @@ import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from neurovm import limits
 from neurovm.atomic import write_text
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 
 Towers = tuple[tuple[str, ...], ...]
 
@@ -52,6 +52,10 @@ def _show(value: Any) -> str:
 
 def _block_number(name: str) -> int | None:
     """The n of a canonical block name ``bn``, else None."""
+    # a longer number names no block of any problem within the limits (and Python refuses
+    # to convert more than 4,300 digits)
+    if len(name) > 1 + limits.MAX_BLOCK_DIGITS:
+        return None
     match = _BLOCK_NAME.fullmatch(name)
     return int(match.group(1)) if match else None
 
@@ -63,10 +67,21 @@ def _block_range(n: int) -> str:
 # --------------------------------------------------------------------------- validation
 
 
+_SIZE_LIMITS = {"bases": limits.MAX_BASES, "max_height": limits.MAX_HEIGHT}
+_SIZE_WHY = {
+    "bases": "the restacking program's stack and the world's arc hold no more",
+    "max_height": "the restacking program's stack holds no taller towers",
+}
+
+
 def _checked_size(value: Any, key: str, source: str) -> int:
     # bool is an int subclass; `"bases": true` is a mistake, not 1.
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise NeurovmError(f"{source}: {key} must be a positive integer, got {_show(value)}")
+    top = _SIZE_LIMITS.get(key)
+    if top is not None and value > top:
+        raise NeurovmError(f"{source}: {key} must be at most {top} ({_SIZE_WHY[key]}), "
+                           f"got {_show(value)}")
     return int(value)
 
 
@@ -112,7 +127,7 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
         for name in tower:
             number = _block_number(name)
             if number is None or number >= n:
-                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {_show(name)}")
             if name in in_start:
                 raise NeurovmError(f"{source}: block {name} appears twice in start")
             in_start.add(name)
@@ -120,7 +135,7 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
     for tower in goal:
         for name in tower:
             if _block_number(name) is None:
-                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {_show(name)}")
             if name in in_goal:
                 raise NeurovmError(f"{source}: block {name} appears twice in goal")
             if name not in in_start:
@@ -194,9 +209,9 @@ class Problem:
             )
         unknown = [key for key in obj if key not in _KEYS]
         if len(unknown) == 1:
-            raise NeurovmError(f"{source}: unknown key {unknown[0]!r}")
+            raise NeurovmError(f"{source}: unknown key {_show(unknown[0])}")
         if unknown:
-            raise NeurovmError(f"{source}: unknown keys {', '.join(map(repr, unknown))}")
+            raise NeurovmError(f"{source}: unknown keys {_show(', '.join(map(repr, unknown)))}")
         for key in ("start", "goal"):
             if key not in obj:
                 raise NeurovmError(f"{source}: missing key {key!r}")
@@ -230,18 +245,32 @@ def _no_constants(name: str) -> Any:
     raise _StrictJsonError(f"{name} is not a JSON number")
 
 
+def _no_long_integers(text: str) -> int:
+    # json would call int() on any number of digits; past 4,300 Python refuses (ValueError)
+    if len(text.lstrip("-")) > limits.MAX_JSON_INT_DIGITS:
+        raise _StrictJsonError(f"an integer of {len(text):,} digits is out of range")
+    return int(text)
+
+
 def _read_json(path: str | os.PathLike[str]) -> Any:
-    name = os.fspath(path)
+    name = show_path(path)
     try:
-        data = Path(path).read_bytes()
+        with open(path, "rb") as f:
+            data = f.read(limits.MAX_PROBLEM_FILE_BYTES + 1)
     except OSError as error:
         raise NeurovmError(f"{name}: cannot read: {error.strerror or error}") from None
+    except ValueError:  # an embedded NUL
+        raise NeurovmError(f"{name}: cannot read: not a valid path") from None
+    if len(data) > limits.MAX_PROBLEM_FILE_BYTES:
+        raise NeurovmError(f"{name}: larger than {limits.MAX_PROBLEM_FILE_BYTES // 2**20} MiB; "
+                           "not a problem file")
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError:
         raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants)
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants,
+                          parse_int=_no_long_integers)
     except _StrictJsonError as error:
         raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
     except json.JSONDecodeError as error:
@@ -254,7 +283,7 @@ def _read_json(path: str | os.PathLike[str]) -> Any:
 
 def load_problems(path: str | os.PathLike[str]) -> list[Problem]:
     """Every problem in a file holding one problem object or a list of them (a problem set)."""
-    name = os.fspath(path)
+    name = show_path(path)
     obj = _read_json(path)
     if isinstance(obj, dict):
         return [Problem.from_json(obj, source=name)]
@@ -270,7 +299,7 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
     problems = load_problems(path)
     if len(problems) != 1:
         raise NeurovmError(
-            f"{os.fspath(path)}: holds a set of {len(problems)} problems, expected exactly one"
+            f"{show_path(path)}: holds a set of {len(problems)} problems, expected exactly one"
         )
     return problems[0]
 

@@ -19,6 +19,7 @@ import click
 import numpy as np
 import torch
 
+from neurovm.clitypes import SEED
 from neurovm.nvm.learning import sigma
 
 
@@ -100,8 +101,8 @@ def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> 
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
 @click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
               help="How many poses to list by gripper shift.")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Accepted like every command's; explain is deterministic.")
+@click.option("--seed", type=SEED, default=0, show_default=True,
+              help="Accepted like every command's (0 to 2**63 - 1); explain is deterministic.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def explain_command(checkpoint, top, seed, as_json):
     """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""

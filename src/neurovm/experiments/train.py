@@ -32,7 +32,21 @@ import click
 import numpy as np
 import torch
 
+from neurovm import limits
 from neurovm.atomic import atomic_path, write_text
+from neurovm.checkpoint_check import FORMAT as CHECKPOINT_FORMAT
+from neurovm.checkpoint_check import check_train_values, fingerprint_for
+from neurovm.checkpoint_check import load_checkpoint as checked_checkpoint
+from neurovm.clitypes import (
+    EPSILON,
+    LR,
+    OUT_DIR,
+    SEED,
+    SEED_HELP,
+    WORKERS,
+    backend_callback,
+    bounded_int,
+)
 from neurovm.errors import NeurovmError
 from neurovm.experiments import rl
 
@@ -75,6 +89,7 @@ class TrainConfig:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
         if self.epsilon <= 0:
             raise NeurovmError("--epsilon must be positive")
+        check_train_values(self)
 
     def fixed(self) -> dict:
         """What must match between a checkpoint and a resumed run."""
@@ -192,7 +207,8 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
 def save_checkpoint(path: Path, state: TrainState) -> None:
     """Tensors and plain values only, written to a temporary file and renamed into place."""
     ckpt = {
-        "format": "neurovm-train-1",
+        "format": CHECKPOINT_FORMAT,
+        "machine": fingerprint_for(state.cfg.bases),
         "iteration": state.iteration,
         "config": state.cfg.as_dict(),
         "weights": {c: w.detach().clone() for c, w in state.params.items()},
@@ -206,12 +222,8 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
 
 
 def load_checkpoint(path: Path | str) -> dict:
-    try:
-        return torch.load(path, weights_only=True)
-    except FileNotFoundError:
-        raise NeurovmError(f"{path}: no such checkpoint") from None
-    except Exception as e:  # noqa: BLE001 - a torn or foreign file
-        raise NeurovmError(f"{path}: not a neurovm training checkpoint ({e})") from None
+    """Loaded with weights_only=True and checked against the machine its config names."""
+    return checked_checkpoint(path)
 
 
 def restore_state(cfg: TrainConfig, nvm, ckpt: dict) -> TrainState:
@@ -516,28 +528,34 @@ def _trainable_option(text: str | None) -> tuple[str, ...]:
 
 
 @click.command("train")
-@click.option("--iterations", type=click.IntRange(min=0), default=64, show_default=True)
-@click.option("--problems", type=click.IntRange(min=1), default=16, show_default=True,
+@click.option("--iterations", type=bounded_int(0, limits.MAX_ITERATIONS), default=64,
+              show_default=True)
+@click.option("--problems", type=bounded_int(1, limits.MAX_PROBLEMS), default=16,
+              show_default=True,
               help="Problems per iteration (P).")
-@click.option("--episodes", type=click.IntRange(min=2), default=16, show_default=True,
+@click.option("--episodes", type=bounded_int(2, limits.MAX_EPISODES), default=16,
+              show_default=True,
               help="Episodes per problem (N): one noiseless, N - 1 noisy.")
 @click.option("--blocks", default="5", show_default=True,
               help="Blocks per problem (a count, or a range like 3-5 sampled uniformly).")
-@click.option("--bases", type=click.IntRange(min=2), default=5, show_default=True)
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--out", type=click.Path(file_okay=False), required=True)
+@click.option("--bases", type=bounded_int(limits.MIN_SIM_BASES, limits.MAX_BASES), default=5,
+              show_default=True)
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--out", type=OUT_DIR, required=True)
 @click.option("--resume", is_flag=True, help="Continue the run in --out to --iterations.")
 @click.option("--trainable", default=None,
               help="Comma-separated connections to train (default: the paper's Omega).")
-@click.option("--lr", type=float, default=0.0005, show_default=True, help="Adam learning rate.")
-@click.option("--epsilon", type=float, default=0.0174, show_default=True,
+@click.option("--lr", type=LR, default=0.0005, show_default=True,
+              help=f"Adam learning rate, in (0, {limits.MAX_LR:g}].")
+@click.option("--epsilon", type=EPSILON, default=0.0174, show_default=True,
               help="Standard deviation of the joint-command noise (rad).")
-@click.option("--workers", type=click.IntRange(min=1), default=None,
+@click.option("--workers", type=WORKERS, default=None,
               help="Physics worker processes (default: one per CPU).")
 @click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
-              show_default=True)
+              show_default=True, callback=backend_callback)
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray).")
-@click.option("--repeats", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--repeats", type=bounded_int(1, limits.MAX_REPEATS), default=1,
+              show_default=True,
               help="Independent runs (seeds S, S+1, ...) in DIR/repeat-<r>/.")
 @click.option("--dtype", type=click.Choice(["float32", "float64"]), default="float32",
               show_default=True)
@@ -561,14 +579,15 @@ def train_command(iterations, problems, episodes, blocks, bases, seed, out, resu
 
 @click.command("evaluate")
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
-@click.option("--problems", type=click.IntRange(min=1), default=64, show_default=True)
-@click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--noisy", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Also this many episodes per problem with the training's exploration noise.")
-@click.option("--workers", type=click.IntRange(min=1), default=None)
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
+@click.option("--problems", type=bounded_int(1, limits.MAX_PROBLEMS), default=64,
               show_default=True)
+@click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--noisy", type=bounded_int(0, limits.MAX_EPISODES), default=0, show_default=True,
+              help="Also this many episodes per problem with the training's exploration noise.")
+@click.option("--workers", type=WORKERS, default=None)
+@click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
+              show_default=True, callback=backend_callback)
 @click.option("--address", default=None)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def evaluate_command(checkpoint, problems, blocks, seed, noisy, workers, backend, address,

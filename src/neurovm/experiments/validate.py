@@ -25,7 +25,9 @@ from typing import Any
 
 import click
 
+from neurovm import limits
 from neurovm.atomic import write_text
+from neurovm.clitypes import OUT_DIR, SEED, SEED_HELP, WORKERS, bounded_int
 from neurovm.errors import NeurovmError
 
 BASES = 7
@@ -265,7 +267,7 @@ def human_summary(s: dict) -> str:
 
 def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers: int,
                    resume: bool, progress: bool = True) -> dict:
-    from neurovm.parallel import JobFailed, run_jobs
+    from neurovm.parallel import JobFailed, TrackedJobs, run_jobs
 
     t0 = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -278,8 +280,10 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
         raise NeurovmError(f"{path} was written with --seed {sorted(seeds, key=str)[0]}, "
                            f"not {seed}: resume with the same seed")
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
-    todo = [(b, i) for b in blocks for i in range(trials) if (b, i) not in done]
-    jobs = [(seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo]
+    # lazily: a run of any length holds only the jobs in flight (never all of them)
+    todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
+    jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo),
+                       total=len(blocks) * trials - _requested(done, blocks, trials))
 
     records = list(existing)
     bar = None
@@ -290,8 +294,8 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
                    dynamic_ncols=True)
     with open(path, "ab") as f:
         for j, res in run_jobs(run_trial, jobs, workers=workers):
+            s, b, i, pj = jobs.done(j)
             if isinstance(res, JobFailed):
-                s, b, i, pj = jobs[j]
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
             else:
                 rec = res
@@ -316,24 +320,30 @@ def run_validation(out: Path, blocks: list[int], trials: int, seed: int, workers
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:
     """The records of the requested trials, one per (blocks, index), in that order."""
-    wanted = {(b, i) for b in blocks for i in range(trials)}
+    wanted = set(blocks)
     chosen: dict[tuple[int, int], dict] = {}
     for r in records:
         key = (int(r["blocks"]), int(r["index"]))
-        if key in wanted:
+        if key[0] in wanted and 0 <= key[1] < trials:
             chosen.setdefault(key, r)
     return [chosen[k] for k in sorted(chosen)]
+
+
+def _requested(done: set[tuple[int, int]], blocks: list[int], trials: int) -> int:
+    """How many of ``done`` are trials of this run (blocks in ``blocks``, index < trials)."""
+    wanted = set(blocks)
+    return sum(1 for b, i in done if b in wanted and 0 <= i < trials)
 
 
 @click.command("validate")
 @click.option("--blocks", "blocks_text", default="3-7", show_default=True,
               help="Block counts: a range like 3-7, or a list like 3,5.")
-@click.option("--trials", type=int, default=500, show_default=True,
+@click.option("--trials", type=bounded_int(1, limits.MAX_TRIALS), default=500, show_default=True,
               help="Trials per block count.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (trials.jsonl, summary.json, figures/).")
-@click.option("--workers", type=int, default=None, help="Worker processes [default: cores].")
+@click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
 @click.option("--json", "as_json", is_flag=True, help="Print summary.json on stdout.")
 def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):

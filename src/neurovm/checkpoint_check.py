@@ -1,0 +1,350 @@
+"""Training checkpoints: a safe load and a schema check, with one-line errors.
+
+A checkpoint (``DIR/checkpoint.pt``, written by ``experiments.train.save_checkpoint``) is::
+
+    format      "neurovm-train-2" ("neurovm-train-1": the same without "machine")
+    iteration   int >= 0: iterations done
+    config      the TrainConfig as plain values (CONFIG_KEYS)
+    machine     fingerprint of the compiled restacking machine it was trained on
+    weights     {connection: tensor}, the tuned Omega (keys = config["trainable"])
+    initial     {connection: tensor}, W_C(0): equal to the compiled machine's weights
+    adam        torch.optim.Adam.state_dict() over the Omega tensors, in trainable order
+    rng         {"numpy_noise": a PCG64 state dict, "torch": a uint8 tensor}
+
+:func:`load_checkpoint` reads a file with ``torch.load(weights_only=True)`` (so no code in
+it ever runs), then checks every entry above against the machine its config names: types,
+keys, shapes, finiteness, the fingerprint, and that ``initial`` *is* that machine's compiled
+W(0) (so a checkpoint of a 2-base run relabelled as 3 bases is refused even where the
+tensor shapes happen to agree). Whatever is wrong becomes one NeurovmError line.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import numbers
+import os
+from typing import Any
+
+from neurovm import limits
+from neurovm.errors import NeurovmError, show, show_path
+
+FORMAT = "neurovm-train-2"
+FORMATS = ("neurovm-train-1", FORMAT)  # those this version reads
+TOP_KEYS = ("format", "iteration", "config", "weights", "initial", "adam", "rng")
+CONFIG_KEYS = ("iterations", "problems", "episodes", "blocks", "bases", "seed", "trainable",
+               "lr", "epsilon", "dtype", "workers", "backend", "address")
+MAX_HEIGHT = 3  # training runs in PyBullet
+SIM = "pybullet"
+
+
+# --------------------------------------------------------------------------- the machine
+
+
+def machine_fingerprint(compiled) -> str:
+    """A short hash of what a weight means: the program (its listing), every register's
+    symbols and layer size, every connection's ends. Not of float values (the IK table is
+    solved numerically), so the same machine hashes the same on every computer."""
+    compiled = getattr(compiled, "compiled", compiled)  # an NVM or a CompiledNVM
+    prog = compiled.program
+    desc = {
+        "listing": prog.listing(),
+        "registers": [[r.name, bool(r.real), r.size, list(r.symbols or ())]
+                      for r in prog.registers],
+        "connections": [[c.name, c.src, c.dst, bool(c.plastic)] for c in prog.connections],
+        "sizes": dict(sorted(compiled.sizes.items())),
+    }
+    text = json.dumps(desc, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:32]
+
+
+def fingerprint_for(bases: int) -> str:
+    """The fingerprint of the machine a training run on ``bases`` bases uses."""
+    from neurovm.episode import compiled_restack
+
+    return machine_fingerprint(compiled_restack(bases, MAX_HEIGHT, SIM))
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def safe_load(path: str | os.PathLike[str]) -> Any:
+    """``torch.load(path, weights_only=True)``; a file it refuses is one line saying what
+    the file is not, and that nothing in it was executed."""
+    import pickle
+    import zipfile
+
+    import torch
+
+    name = show_path(path)
+    try:
+        size = os.stat(path).st_size
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except FileNotFoundError:
+        raise NeurovmError(f"{name}: no such checkpoint") from None
+    except IsADirectoryError:
+        raise NeurovmError(f"{name}: is a folder, not a checkpoint file") from None
+    except OSError as e:
+        raise NeurovmError(f"{name}: cannot read: {e.strerror or e}") from None
+    except ValueError:
+        raise NeurovmError(f"{name}: not a valid path") from None
+    if os.path.isdir(path):
+        raise NeurovmError(f"{name}: is a folder, not a checkpoint file")
+    if size == 0:
+        raise NeurovmError(f"{name}: not a neurovm checkpoint: the file is empty")
+    try:
+        return torch.load(path, weights_only=True, map_location="cpu")
+    except pickle.UnpicklingError:
+        what = ("holds Python objects beyond tensors and plain values, refused unread"
+                if head.startswith(b"PK") or head[:1] == b"\x80" else "not a torch file")
+        raise NeurovmError(f"{name}: not a neurovm checkpoint: {what} (nothing in it "
+                           "was executed)") from None
+    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, TypeError,
+            KeyError, AttributeError, IndexError, UnicodeDecodeError, MemoryError,
+            OverflowError):
+        # torch.load's text for these runs over many lines; say what the file is instead
+        if head.lstrip()[:1] in (b"{", b"["):
+            what = "it is JSON text, not a torch file"
+        elif head.startswith(b"PK"):
+            what = "a damaged or truncated torch file"
+        else:
+            what = "not a torch file"
+        raise NeurovmError(f"{name}: not a neurovm checkpoint: {what} (nothing in it was "
+                           "executed)") from None
+
+
+def load_checkpoint(path: str | os.PathLike[str]) -> dict:
+    """A checked checkpoint: loaded safely and matched against the machine it names."""
+    ckpt = safe_load(path)
+    check_checkpoint(ckpt, show_path(path))
+    return ckpt
+
+
+# --------------------------------------------------------------------------- the schema
+
+
+def _fail(source: str, what: str) -> NeurovmError:
+    return NeurovmError(f"{source}: not a valid neurovm checkpoint: {what}")
+
+
+def _int(x: Any, lo: int, hi: int) -> bool:
+    return isinstance(x, numbers.Integral) and not isinstance(x, bool) and lo <= x <= hi
+
+
+def _float(x: Any, lo: float, hi: float) -> bool:
+    return (isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+            and lo < x <= hi)
+
+
+def config_errors(cfg: dict) -> list[str]:
+    """What is wrong with a training config given as plain values (empty: nothing)."""
+    from neurovm.blocks.machine import TRAINABLE
+
+    bad: list[str] = []
+    if not isinstance(cfg, dict):
+        return [f"config must be a mapping, got {show(cfg)}"]
+    keys = set(cfg)
+    missing = [k for k in CONFIG_KEYS if k not in keys]
+    extra = [k for k in cfg if k not in CONFIG_KEYS]
+    if missing:
+        bad.append(f"config lacks {', '.join(missing)}")
+    if extra:
+        bad.append(f"config has unknown key {show(extra[0])}")
+    if bad:
+        return bad
+    checks = {
+        "iterations": _int(cfg["iterations"], 0, limits.MAX_ITERATIONS),
+        "problems": _int(cfg["problems"], 1, limits.MAX_PROBLEMS),
+        "episodes": _int(cfg["episodes"], 2, limits.MAX_EPISODES),
+        "bases": _int(cfg["bases"], limits.MIN_SIM_BASES, limits.MAX_BASES),
+        "seed": _int(cfg["seed"], 0, limits.MAX_SEED),
+        "lr": _float(cfg["lr"], 0.0, limits.MAX_LR),
+        "epsilon": _float(cfg["epsilon"], 0.0, limits.MAX_EPSILON),
+        "dtype": cfg["dtype"] in ("float32", "float64"),
+        "workers": cfg["workers"] is None or _int(cfg["workers"], 1, limits.MAX_WORKERS),
+        "backend": cfg["backend"] in ("local", "ray"),
+        "address": cfg["address"] is None or isinstance(cfg["address"], str),
+    }
+    for k, ok in checks.items():
+        if not ok:
+            bad.append(f"config {k} = {show(cfg[k])} is out of range or of the wrong type")
+    blocks, trainable = cfg["blocks"], cfg["trainable"]
+    if not (isinstance(blocks, (list, tuple)) and blocks
+            and all(_int(b, 2, limits.MAX_BLOCKS) for b in blocks)):
+        bad.append(f"config blocks = {show(blocks)} must be a list of block counts")
+    elif checks["bases"] and max(blocks) > cfg["bases"]:
+        bad.append(f"config blocks = {show(blocks)} do not fit on {cfg['bases']} bases")
+    if not (isinstance(trainable, (list, tuple)) and trainable
+            and all(isinstance(t, str) for t in trainable)
+            and len(set(trainable)) == len(trainable)):
+        bad.append(f"config trainable = {show(trainable)} must be a list of connection names")
+    elif any(t not in TRAINABLE for t in trainable):
+        odd = next(t for t in trainable if t not in TRAINABLE)
+        bad.append(f"config trainable names {show(odd)}, not a trainable connection")
+    return bad
+
+
+def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
+    """Raise one NeurovmError line for the first thing wrong with ``ckpt`` (see the module
+    docstring), including a mismatch with the compiled machine its config names."""
+    if not isinstance(ckpt, dict):
+        raise _fail(source, f"it holds a {type(ckpt).__name__}, not a checkpoint's mapping")
+    fmt = ckpt.get("format")
+    if fmt not in FORMATS:
+        if "format" not in ckpt:
+            raise _fail(source, "it has no 'format' entry")
+        raise _fail(source, f"format {show(fmt)}, expected {FORMAT}")
+    want = set(TOP_KEYS) | ({"machine"} if fmt == FORMAT else set())
+    missing = [k for k in TOP_KEYS + ("machine",) if k in want and k not in ckpt]
+    if missing:
+        raise _fail(source, f"it lacks the {show(missing[0])} entry")
+    extra = [k for k in ckpt if k not in want]
+    if extra:
+        raise _fail(source, f"unknown entry {show(extra[0])}")
+    if not _int(ckpt["iteration"], 0, limits.MAX_ITERATIONS):
+        raise _fail(source, f"iteration {show(ckpt['iteration'])} is not a count of iterations")
+    errs = config_errors(ckpt["config"])
+    if errs:
+        raise _fail(source, errs[0])
+    cfg = ckpt["config"]
+    nvm = _machine(cfg)
+    if fmt == FORMAT:
+        mine = machine_fingerprint(nvm)
+        if ckpt["machine"] != mine:
+            raise _fail(source, f"it was trained on another machine (fingerprint "
+                                f"{show(ckpt['machine'], 40)}) than its config names "
+                                f"({cfg['bases']} bases: {mine[:12]}...)")
+    trainable = list(cfg["trainable"])
+    for entry in ("weights", "initial"):
+        _check_tensors(ckpt[entry], entry, trainable, nvm, source)
+    _check_initial(ckpt["initial"], nvm, cfg, source)
+    _check_adam(ckpt["adam"], trainable, nvm, source)
+    _check_rng(ckpt["rng"], source)
+
+
+def _machine(cfg: dict):
+    from neurovm.episode import restack_nvm
+
+    return restack_nvm(int(cfg["bases"]), MAX_HEIGHT, SIM, cfg["dtype"])
+
+
+def _is_tensor(x: Any) -> bool:
+    import torch
+
+    return isinstance(x, torch.Tensor)
+
+
+def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str) -> None:
+    import torch
+
+    if not isinstance(d, dict):
+        raise _fail(source, f"{entry} must map connection names to tensors, got {show(d)}")
+    extra = [k for k in d if k not in trainable]
+    if extra:
+        raise _fail(source, f"{entry} holds {show(extra[0])}, not among config trainable")
+    for c in trainable:
+        if c not in d:
+            raise _fail(source, f"{entry} lacks connection {show(c)}")
+        w = d[c]
+        if not _is_tensor(w) or not w.is_floating_point():
+            raise _fail(source, f"{entry}[{show(c)}] is not a floating-point tensor")
+        shape = tuple(nvm.weights[c].shape)
+        if tuple(w.shape) != shape:
+            raise _fail(source, f"{entry}[{show(c)}] has shape {list(w.shape)}, the machine's "
+                                f"{c} is {list(shape)}")
+        if not bool(torch.isfinite(w).all()):
+            raise _fail(source, f"{entry}[{show(c)}] holds NaN or infinite values")
+
+
+def _check_initial(initial: dict, nvm, cfg: dict, source: str) -> None:
+    """``initial`` must be the compiled W(0) of the config's machine: the symbolic
+    connections exactly (to float32 rounding), ``ik`` to 0.05 rad (it is solved numerically,
+    so another computer's table may differ in the last digits, never by a base's angle)."""
+    for c, w in initial.items():
+        w0 = nvm.weights[c].detach().to("cpu").double()
+        tol = 0.05 if c == "ik" else 1e-5
+        if float((w.double() - w0).abs().max()) > tol:
+            raise _fail(source, f"initial[{show(c)}] is not the compiled weights of the "
+                                f"machine its config names ({cfg['bases']} bases): trained "
+                                "on another machine?")
+
+
+def _check_adam(adam: Any, trainable: list[str], nvm, source: str) -> None:
+    if not isinstance(adam, dict) or set(adam) != {"state", "param_groups"}:
+        raise _fail(source, "adam is not an Adam optimizer's state_dict")
+    groups, state = adam["param_groups"], adam["state"]
+    n = len(trainable)
+    if (not isinstance(groups, list) or len(groups) != 1 or not isinstance(groups[0], dict)
+            or groups[0].get("params") != list(range(n))):
+        raise _fail(source, f"adam's parameter groups do not hold the {n} trainable tensors")
+    g = groups[0]
+    for k in ("lr", "eps", "weight_decay"):
+        if not (isinstance(g.get(k), numbers.Real) and math.isfinite(g[k]) and g[k] >= 0):
+            raise _fail(source, f"adam's {k} is {show(g.get(k))}")
+    betas = g.get("betas")
+    if not (isinstance(betas, (list, tuple)) and len(betas) == 2
+            and all(isinstance(b, numbers.Real) and 0 <= b < 1 for b in betas)):
+        raise _fail(source, f"adam's betas are {show(betas)}")
+    if not isinstance(state, dict) or any(not _int(k, 0, n - 1) for k in state):
+        raise _fail(source, "adam's state is not keyed by the trainable tensors")
+    for k, s in state.items():
+        shape = tuple(nvm.weights[trainable[k]].shape)
+        if not isinstance(s, dict) or set(s) - {"step", "exp_avg", "exp_avg_sq"} \
+                or not {"step", "exp_avg", "exp_avg_sq"} <= set(s):
+            raise _fail(source, f"adam's state of {trainable[k]} lacks step/exp_avg/exp_avg_sq")
+        for m in ("exp_avg", "exp_avg_sq"):
+            if not _is_tensor(s[m]) or tuple(s[m].shape) != shape:
+                raise _fail(source, f"adam's {m} of {trainable[k]} does not have shape "
+                                    f"{list(shape)}")
+        step = s["step"]
+        if _is_tensor(step):
+            step = step.item() if step.numel() == 1 else None
+        if not (isinstance(step, numbers.Real) and math.isfinite(step) and step >= 0):
+            raise _fail(source, f"adam's step of {trainable[k]} is not a count")
+
+
+def _check_rng(rng: Any, source: str) -> None:
+    import numpy as np
+    import torch
+
+    if not isinstance(rng, dict) or set(rng) != {"numpy_noise", "torch"}:
+        raise _fail(source, "rng must hold 'numpy_noise' and 'torch' states")
+    try:
+        np.random.PCG64().state = rng["numpy_noise"]
+    except (TypeError, ValueError, KeyError, OverflowError):
+        raise _fail(source, "rng numpy_noise is not a PCG64 state") from None
+    t = rng["torch"]
+    if (not _is_tensor(t) or t.dtype != torch.uint8
+            or tuple(t.shape) != tuple(torch.get_rng_state().shape)):
+        raise _fail(source, "rng torch is not a torch CPU generator state")
+    try:
+        torch.Generator().set_state(t)
+    except (RuntimeError, TypeError, ValueError):
+        raise _fail(source, "rng torch is not a torch CPU generator state") from None
+
+
+# --------------------------------------------------------------------------- train's flags
+
+
+def check_train_values(cfg) -> None:
+    """TrainConfig values the CLI's types already bound, checked again for library callers
+    (``TrainConfig(lr=float("inf"))``): one NeurovmError line naming the flag."""
+    for flag, value, top in (("--lr", cfg.lr, limits.MAX_LR),
+                             ("--epsilon", cfg.epsilon, limits.MAX_EPSILON)):
+        if not _float(value, 0.0, top):
+            raise NeurovmError(f"{flag} must be a finite number in (0, {top:g}], "
+                               f"got {show(value)}")
+    for flag, value, lo, hi in (("--bases", cfg.bases, limits.MIN_SIM_BASES, limits.MAX_BASES),
+                                ("--problems", cfg.problems, 1, limits.MAX_PROBLEMS),
+                                ("--episodes", cfg.episodes, 2, limits.MAX_EPISODES),
+                                ("--iterations", cfg.iterations, 0, limits.MAX_ITERATIONS),
+                                ("--seed", cfg.seed, 0, limits.MAX_SEED)):
+        if not _int(value, lo, hi):
+            raise NeurovmError(f"{flag} must be an integer in {lo}..{hi}, got {show(value)}")
+    if cfg.workers is not None and not _int(cfg.workers, 1, limits.MAX_WORKERS):
+        raise NeurovmError(f"--workers must be in 1..{limits.MAX_WORKERS}, got {show(cfg.workers)}")
+    if not cfg.blocks or not all(_int(b, 2, limits.MAX_BLOCKS) for b in cfg.blocks):
+        raise NeurovmError(f"--blocks must be block counts in 2..{limits.MAX_BLOCKS}, "
+                           f"got {show(cfg.blocks)}")

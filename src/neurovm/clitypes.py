@@ -1,0 +1,251 @@
+"""Click parameter types that check a flag's value where it is parsed (the CLI layer).
+
+Each type turns a bad value into one short line (``click.BadParameter``) naming the flag
+and the accepted range, from :mod:`neurovm.limits`. The library below never sees an
+out-of-range value, so it never has to turn a ``ValueError`` deep inside numpy, torch or the
+OS into a message.
+
+- :data:`SEED`: ``--seed``, a non-negative integer below 2**63 (negatives are rejected, not
+  wrapped: numpy's seed sequences refuse them and a silent mapping would alias seeds).
+- :data:`DEVICE`: ``--device``, a torch device this machine has (cpu, cuda, cuda:N, mps).
+- :class:`FiniteFloat`: a float flag in a range, never NaN or infinite.
+- :data:`OUT_DIR`: ``--out DIR``, created (with its parents) while parsing.
+- :func:`bounded_int`: ``click.IntRange`` whose message never echoes a huge value.
+- :func:`parse_block_counts`: ``--blocks 3-7`` / ``3,5`` / ``5``.
+- :func:`check_backend`: ``--backend ray`` needs Ray.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import click
+
+from neurovm import limits
+from neurovm.errors import NeurovmError, show, show_path
+
+_INT_DIGITS = 40  # no bounded integer flag needs more; Python refuses past 4,300
+
+
+def _integer(param_type: click.ParamType, value: Any, param, ctx) -> int:
+    if isinstance(value, bool):
+        param_type.fail(f"{show(value)} is not an integer", param, ctx)
+    if isinstance(value, int):
+        return value
+    text = str(value).strip()
+    digits = text.lstrip("+-")
+    if not digits.isdigit() or not digits.isascii():
+        param_type.fail(f"{show(value)} is not an integer", param, ctx)
+    if len(digits.lstrip("0")) > _INT_DIGITS:
+        param_type.fail(f"an integer of {len(digits):,} digits is out of range", param, ctx)
+    return int(text)
+
+
+class BoundedInt(click.ParamType):
+    """An integer in ``[lo, hi]`` (``hi`` None: no upper bound beyond 40 digits)."""
+
+    name = "integer"
+
+    def __init__(self, lo: int | None = None, hi: int | None = None, why: str = "") -> None:
+        self.lo, self.hi, self.why = lo, hi, why
+
+    def get_metavar(self, param, ctx=None) -> str:  # click 8.1 and 8.2 both call this
+        return "INTEGER"
+
+    def convert(self, value, param, ctx) -> int:
+        n = _integer(self, value, param, ctx)
+        if (self.lo is not None and n < self.lo) or (self.hi is not None and n > self.hi):
+            why = f" ({self.why})" if self.why else ""
+            self.fail(f"{show(n, 30)} is not in {self._range()}{why}", param, ctx)
+        return n
+
+    def _range(self) -> str:
+        lo = "" if self.lo is None else f"{self.lo}"
+        hi = "" if self.hi is None else f"{self.hi:,}" if self.hi < 10**15 else f"{self.hi}"
+        return f"the range {lo}..{hi}"
+
+    def __repr__(self) -> str:
+        return f"BoundedInt({self.lo}, {self.hi})"
+
+
+def bounded_int(lo: int | None = None, hi: int | None = None, why: str = "") -> BoundedInt:
+    return BoundedInt(lo, hi, why)
+
+
+SEED = BoundedInt(0, limits.MAX_SEED, "a seed is a non-negative integer below 2**63")
+SEED_HELP = "Random seed: an integer from 0 to 2**63 - 1 (negative seeds are rejected)."
+WORKERS = BoundedInt(1, limits.MAX_WORKERS)
+
+
+class FiniteFloat(click.ParamType):
+    """A float in ``(lo, hi]`` (``lo_open``) or ``[lo, hi]``; NaN and infinities never."""
+
+    name = "float"
+
+    def __init__(self, lo: float, hi: float, *, lo_open: bool = False, unit: str = "") -> None:
+        self.lo, self.hi, self.lo_open, self.unit = lo, hi, lo_open, unit
+
+    def convert(self, value, param, ctx) -> float:
+        try:
+            x = float(value)
+        except (TypeError, ValueError, OverflowError):
+            self.fail(f"{show(value)} is not a number", param, ctx)
+        if not math.isfinite(x):
+            self.fail(f"{show(value)} is not a finite number", param, ctx)
+        if x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:
+            left = "(" if self.lo_open else "["
+            unit = f" {self.unit}" if self.unit else ""
+            self.fail(f"{x!r} is not in {left}{self.lo:g}, {self.hi:g}]{unit}", param, ctx)
+        return x
+
+    def __repr__(self) -> str:
+        return f"FiniteFloat({self.lo}, {self.hi})"
+
+
+LR = FiniteFloat(0.0, limits.MAX_LR, lo_open=True)
+EPSILON = FiniteFloat(0.0, limits.MAX_EPSILON, lo_open=True, unit="rad")
+
+
+class Device(click.ParamType):
+    """A torch device that exists here: ``cpu``, ``cuda``, ``cuda:N``, ``mps``."""
+
+    name = "device"
+    KINDS = ("cpu", "cuda", "mps")
+
+    def convert(self, value, param, ctx) -> str:
+        text = str(value)
+        try:
+            return check_device(text)
+        except NeurovmError as e:
+            self.fail(str(e), param, ctx)
+
+
+def check_device(text: str) -> str:
+    """``text`` if it names a torch device this machine can run the NVM on, else a one-line
+    NeurovmError saying what it has."""
+    import torch
+
+    choose = "choose cpu, cuda, cuda:N or mps (where this machine has them)"
+    try:
+        dev = torch.device(text)
+    except (RuntimeError, TypeError, ValueError):
+        raise NeurovmError(f"{show(text)} is not a torch device: {choose}") from None
+    if dev.type not in Device.KINDS:
+        raise NeurovmError(f"{show(text)} cannot run the NVM: {choose}")
+    if dev.type == "cuda":
+        if not torch.cuda.is_available():
+            raise NeurovmError(f"{show(text)}: this machine has no CUDA device; use --device cpu")
+        count = torch.cuda.device_count()
+        if dev.index is not None and dev.index >= count:
+            raise NeurovmError(f"{show(text)}: this machine has {count} CUDA device(s), "
+                               f"cuda:0..cuda:{count - 1}")
+    if dev.type == "mps":
+        mps = getattr(torch.backends, "mps", None)
+        if mps is None or not mps.is_available():
+            raise NeurovmError(f"{show(text)}: this machine has no MPS device; use --device cpu")
+    if dev.type == "cpu" and dev.index not in (None, 0):
+        raise NeurovmError(f"{show(text)}: the CPU device is cpu (or cpu:0)")
+    return text
+
+
+DEVICE = Device()
+
+
+def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Create folder ``path`` (and its parents) for results; a one-line NeurovmError if it
+    cannot be (empty name, a file in the way, no permission, a name too long)."""
+    text = os.fspath(path)
+    if not str(text).strip():
+        raise NeurovmError(f"{option} {show_path(text)}: name a folder (an empty name would "
+                           "write into the current folder)")
+    p = Path(text)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise NeurovmError(f"{option} {show_path(text)}: exists and is not a folder") from None
+    except OSError as e:
+        raise NeurovmError(f"{option} {show_path(text)}: cannot create the folder: "
+                           f"{e.strerror or e}") from None
+    except ValueError:  # an embedded NUL
+        raise NeurovmError(f"{option} {show_path(text)}: not a valid path") from None
+    if not p.is_dir():
+        raise NeurovmError(f"{option} {show_path(text)}: exists and is not a folder")
+    if not os.access(p, os.W_OK | os.X_OK):
+        raise NeurovmError(f"{option} {show_path(text)}: the folder is not writable")
+    return p
+
+
+class OutDir(click.ParamType):
+    """``--out DIR``: a folder for results, created while parsing (see :func:`make_out_dir`)."""
+
+    name = "directory"
+
+    def convert(self, value, param, ctx) -> str:
+        if isinstance(value, Path):
+            value = str(value)
+        option = param.opts[0] if param is not None and param.opts else "--out"
+        try:
+            make_out_dir(value, option)
+        except NeurovmError as e:
+            self.fail(str(e).removeprefix(f"{option} "), param, ctx)
+        return value
+
+
+OUT_DIR = OutDir()
+
+
+def parse_block_counts(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCKS,
+                       bottom: int = 2) -> list[int]:
+    """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]; every count in bottom..top."""
+    out: set[int] = set()
+    bad = NeurovmError(f"{option}: expected a count or a range like 3-7, got {show(text)}")
+    if not isinstance(text, str) or len(text) > 200:
+        raise bad
+    for part in text.split(","):
+        ends = part.split("-", 1) if "-" in part.strip()[1:] else [part]
+        nums = []
+        for e in ends:
+            e = e.strip()
+            if not e.isdigit() or not e.isascii() or len(e) > 6:
+                if e.lstrip("-").isdigit() and e.startswith("-"):
+                    raise NeurovmError(f"{option}: block counts must be >= {bottom}, "
+                                       f"got {show(text)}")
+                raise bad
+            nums.append(int(e))
+        lo, hi = nums[0], nums[-1]
+        if lo > hi:
+            raise bad
+        if lo < bottom:
+            raise NeurovmError(f"{option}: block counts must be >= {bottom}, got {show(text)}")
+        if hi > top:
+            raise NeurovmError(f"{option}: block counts must be at most {top}, got {show(text)}")
+        out.update(range(lo, hi + 1))
+    return sorted(out)
+
+
+def check_backend(backend: str, address: str | None = None) -> None:
+    """``--backend ray`` needs the Ray package; say how to install it."""
+    if backend == "local":
+        return
+    if backend != "ray":
+        raise NeurovmError(f"--backend {show(backend)}: choose local or ray")
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        raise NeurovmError("--backend ray needs Ray, which is not installed: "
+                           "pip install 'neurovm[ray]' (or pip install ray)") from None
+    except Exception as e:  # noqa: BLE001 - a broken Ray install is the user's environment
+        raise NeurovmError(f"--backend ray: Ray is installed but cannot be imported "
+                           f"({type(e).__name__}: {show(str(e), 120)}); reinstall it") from None
+
+
+def backend_callback(ctx, param, value):
+    """A click callback for ``--backend``: checks Ray is there when it is chosen."""
+    try:
+        check_backend(value)
+    except NeurovmError as e:
+        raise click.BadParameter(str(e).removeprefix("--backend "), ctx, param) from None
+    return value

@@ -1,0 +1,72 @@
+"""Every numeric bound an input must respect, in one place (README "Limits of inputs").
+
+A bound is here because something downstream cannot go past it, not to be tidy: the reason is
+next to each one. Problem files, command-line flags and checkpoints are all checked against
+these numbers before any work starts, so an out-of-range input is one line and exit status 2,
+never a hang, a ``MemoryError`` or a traceback.
+
+Standard library only: ``blocks/problem.py`` (which must not import click or torch) reads it.
+"""
+
+from __future__ import annotations
+
+# --------------------------------------------------------------------------- problems
+
+#: Bases (towers) of a problem. The restacking program recurses once per base on the
+#: machine's 32-entry stack (``unstack_all``, ``free_spot``, ``stack_all``) and twice per
+#: level (``unstack_from``): at 16 bases a sampled 3-high problem overflows it. 10 bases with
+#: towers of 6 are checked case by case (tests/test_bad_input.py). The world's arc is 0.25 m
+#: long: at 10 bases 8 mm of air is left between neighbouring cubes for the open jaws (a
+#: 7-block problem on 10 bases is solved in PyBullet); beyond, the jaws meet the neighbours.
+MAX_BASES = 10
+#: Fewest bases the PyBullet world (and the sampler) can lay out on its arc.
+MIN_SIM_BASES = 2
+#: Tallest tower of a problem without physics (``--sim none``): two stack entries per level.
+MAX_HEIGHT = 6
+#: Tallest tower the PyBullet world holds (levels 0..3, 3 is the perch above a full tower).
+SIM_MAX_HEIGHT = 3
+#: Blocks of a problem the program can solve: its unstack phase puts every block on the
+#: ground, one per base (checked by ``blocks.machine.check_solvable``).
+MAX_BLOCKS = MAX_BASES
+#: Digits of a block number ``b<n>``; more cannot name a block of a problem within the bounds
+#: above, and Python refuses to convert an integer of more than 4,300 digits at all.
+MAX_BLOCK_DIGITS = 4
+#: Digits of any integer in a problem file (JSON). Every meaningful number has at most two.
+MAX_JSON_INT_DIGITS = 20
+#: Size of a problem file or problem set (bytes): 100,000 problems fit in far less.
+MAX_PROBLEM_FILE_BYTES = 64 * 2**20
+
+# --------------------------------------------------------------------------- flags
+
+#: ``--seed``: a non-negative integer that fits in 63 bits (numpy's SeedSequence refuses
+#: negative seeds; torch, JSON and CSV readers keep 63-bit integers exactly).
+MAX_SEED = 2**63 - 1
+#: ``--workers``: processes are started one per worker; more than this is a typo.
+MAX_WORKERS = 256
+#: ``validate --trials`` per block count. Jobs are generated lazily, so this bounds only the
+#: integers written to ``trials.jsonl``.
+MAX_TRIALS = 10**12
+#: ``run --max-ticks``: about two minutes of NVM time for a program that never halts.
+MAX_RUN_TICKS = 10**6
+#: ``train --iterations``.
+MAX_ITERATIONS = 10**6
+#: ``train --problems``, ``evaluate --problems``: problems of one batched NVM run (with
+#: autograd through every tick in training: memory grows linearly with it).
+MAX_PROBLEMS = 256
+#: ``train --episodes``, ``evaluate --noisy``: episodes per problem.
+MAX_EPISODES = 128
+#: ``train --repeats``.
+MAX_REPEATS = 100
+#: ``train --lr``: Adam's step size, in (0, MAX_LR]. Beyond 1 every step leaves the compiled
+#: weights' range (they are within [-2, 2]).
+MAX_LR = 1.0
+#: ``train --epsilon``: the exploration noise's standard deviation (rad), in (0, MAX_EPSILON].
+#: One radian is 57 degrees of noise on every joint: anything larger is not exploration.
+MAX_EPSILON = 1.0
+
+# --------------------------------------------------------------------------- messages
+
+#: Characters of an offending value quoted in a one-line message.
+SHOW_LIMIT = 60
+#: Characters of a whole one-line error message.
+MESSAGE_LIMIT = 400
