@@ -24,11 +24,18 @@ def test_explain_names_the_changed_associations(tmp_path):
     new[1] += math.radians(2.0)
     tuned_ik = fast_store_erase(c.weights["ik"], c.encode_value("tar", "to1_0"),
                                 torch.tensor(new, dtype=torch.float64))
-    ckpt = {"format": "neurovm-train-1", "iteration": 3, "config": {"bases": 3},
-            "weights": {"above": tuned_above.float(), "ik": tuned_ik.float()},
-            "initial": {"above": w_above.float(), "ik": c.weights["ik"].float()}}
+    # a complete checkpoint (explain checks it against the machine) holding those weights
+    from neurovm.experiments.train import TrainConfig, network, new_state, save_checkpoint
+
+    cfg = TrainConfig(iterations=3, problems=1, episodes=2, blocks=(3,), bases=3,
+                      trainable=("above", "ik"))
+    state = new_state(cfg, network(3, "float32"))
+    state.iteration = 3
+    with torch.no_grad():
+        state.params["above"].copy_(tuned_above.float())
+        state.params["ik"].copy_(tuned_ik.float())
     path = tmp_path / "ck.pt"
-    torch.save(ckpt, path)
+    save_checkpoint(path, state)
     rep = explain_checkpoint(path, top=1)
     above = rep["connections"]["above"]
     assert above["keys_decoding_differently"] == ["l0_0"]

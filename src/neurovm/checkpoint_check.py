@@ -25,6 +25,7 @@ import json
 import math
 import numbers
 import os
+import warnings
 from typing import Any
 
 from neurovm import limits
@@ -95,18 +96,19 @@ def safe_load(path: str | os.PathLike[str]) -> Any:
     if size == 0:
         raise NeurovmError(f"{name}: not a neurovm checkpoint: the file is empty")
     try:
-        return torch.load(path, weights_only=True, map_location="cpu")
-    except pickle.UnpicklingError:
-        what = ("holds Python objects beyond tensors and plain values, refused unread"
-                if head.startswith(b"PK") or head[:1] == b"\x80" else "not a torch file")
-        raise NeurovmError(f"{name}: not a neurovm checkpoint: {what} (nothing in it "
-                           "was executed)") from None
-    except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError, TypeError,
-            KeyError, AttributeError, IndexError, UnicodeDecodeError, MemoryError,
-            OverflowError):
-        # torch.load's text for these runs over many lines; say what the file is instead
+        with warnings.catch_warnings():  # torch warns over many lines about odd pickles
+            warnings.simplefilter("ignore")
+            return torch.load(path, weights_only=True, map_location="cpu")
+    except (pickle.UnpicklingError, RuntimeError, EOFError, zipfile.BadZipFile, OSError,
+            ValueError, TypeError, KeyError, AttributeError, IndexError, UnicodeDecodeError,
+            MemoryError, OverflowError) as e:
+        # torch.load's own text runs over many lines; say what the file is instead
+        refused = (isinstance(e, pickle.UnpicklingError) and "Weights only load" in str(e)
+                   and (head.startswith(b"PK") or head[:1] == b"\x80"))
         if head.lstrip()[:1] in (b"{", b"["):
             what = "it is JSON text, not a torch file"
+        elif refused:
+            what = "it holds Python objects beyond tensors and plain values, refused unread"
         elif head.startswith(b"PK"):
             what = "a damaged or truncated torch file"
         else:

@@ -211,7 +211,10 @@ class Problem:
         if len(unknown) == 1:
             raise NeurovmError(f"{source}: unknown key {_show(unknown[0])}")
         if unknown:
-            raise NeurovmError(f"{source}: unknown keys {_show(', '.join(map(repr, unknown)))}")
+            more = f" and {len(unknown) - 5} more" if len(unknown) > 5 else ""
+            raise NeurovmError(
+                f"{source}: unknown keys {', '.join(_show(k) for k in unknown[:5])}{more}"
+            )
         for key in ("start", "goal"):
             if key not in obj:
                 raise NeurovmError(f"{source}: missing key {key!r}")
