@@ -102,7 +102,8 @@ def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> 
 @click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
               help="How many poses to list by gripper shift.")
 @click.option("--seed", type=SEED, default=0, show_default=True,
-              help="Accepted like every command's (0 to 2**63 - 1); explain is deterministic.")
+              help="Accepted like every command's (0 to 2**63 - 1; negative seeds are rejected); "
+                   "explain is deterministic.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object on stdout.")
 def explain_command(checkpoint, top, seed, as_json):
     """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""

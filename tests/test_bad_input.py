@@ -1,0 +1,494 @@
+"""Regression tests, one family of bad input each (issue 10): every user error is one line
+and exit status 2, found by a rule (validation) before any work starts; nothing wrong is
+accepted; a genuine bug still shows its traceback.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import pickle
+import stat
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from clihelp import assert_one_line_error, error_lines, invoke, run_subprocess
+
+from neurovm import limits
+from neurovm.errors import NeurovmError, one_line, show_path
+
+PAPER_CASE = {
+    "bases": 7,
+    "start": [["b0", "b2", "b4"], [], ["b3"], [], ["b1"], [], []],
+    "goal": [["b0", "b4"], ["b1"], [], ["b2", "b3"], [], [], []],
+}
+PROGRAM = """\
+.register cnt c0 c1 c2
+.register many
+main:
+    put cnt c0
+    halt
+"""
+HUGE = "1" * 5000  # past Python's 4,300-digit int conversion limit
+TINY_TRAIN = ["--problems", "1", "--episodes", "2", "--blocks", "3", "--bases", "3",
+              "--seed", "7", "--workers", "1"]
+
+
+@pytest.fixture
+def problem(tmp_path: Path) -> Path:
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(PAPER_CASE))
+    return f
+
+
+@pytest.fixture
+def program(tmp_path: Path) -> Path:
+    f = tmp_path / "p.nasm"
+    f.write_text(PROGRAM)
+    return f
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """A real one-iteration training run on 3 bases: its checkpoint is the base of the
+    mutated ones."""
+    out = tmp_path_factory.mktemp("trained")
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+def write_problem(tmp_path: Path, text: str, name: str = "bad.json") -> Path:
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+# --------------------------------------------------------------------------- tracebacks
+
+
+@pytest.mark.parametrize("text", [
+    '{"bases": ' + HUGE + ', "start": [], "goal": []}',
+    '{"max_height": -' + HUGE + ', "start": [], "goal": []}',
+    json.dumps(PAPER_CASE).replace('"b4"', '"b' + HUGE + '"'),
+    json.dumps(PAPER_CASE).replace('[]]', '[' + HUGE + ']]', 1),
+])
+def test_integers_beyond_the_conversion_limit(tmp_path, text):
+    f = write_problem(tmp_path, text)
+    for cmd in ("solve", "compare"):
+        assert_one_line_error(*_ce(invoke(cmd, str(f))))
+
+
+@pytest.mark.parametrize("args", [
+    ["compare", "{p}", "--seed", HUGE], ["trace", "{p}", "--ticks", HUGE],
+    ["run", "{n}", "--max-ticks", HUGE], ["validate", "--trials", HUGE, "--out", "{o}"],
+    ["trace", "{p}", "--start", "-" + HUGE],
+])
+def test_huge_integer_flags(problem, program, tmp_path, args):
+    args = [a.format(p=problem, n=program, o=tmp_path / "o") for a in args]
+    line = assert_one_line_error(*_ce(invoke(*args)))
+    assert "5,0" in line  # says how long, never echoes the digits
+
+
+def _ce(result):
+    code, _, err = result
+    return code, err
+
+
+@pytest.mark.parametrize("cmd", ["solve", "compare", "trace", "run", "demo", "validate",
+                                 "asm", "render", "bench", "train", "evaluate", "explain"])
+def test_negative_seed_is_rejected_and_help_says_so(problem, program, tmp_path, cmd):
+    target = {"run": [str(program)], "asm": [str(program)], "render": [str(problem), "--out",
+              str(tmp_path / "x.png")], "validate": ["--out", str(tmp_path / "v")],
+              "train": ["--out", str(tmp_path / "t")], "evaluate": [str(tmp_path / "c.pt")],
+              "explain": [str(tmp_path / "c.pt")], "demo": [], "bench": []}.get(cmd,
+                                                                                 [str(problem)])
+    assert_one_line_error(*_ce(invoke(cmd, *target, "--seed", "-1")), "--seed", "0..")
+    code, out, _ = invoke(cmd, "--help")
+    assert code == 0 and "negative" in " ".join(out.split())
+
+
+@pytest.mark.parametrize("device", ["foo", "", "meta", "cuda:99", "cpu:3", "xla"]
+                         + ([] if torch.cuda.is_available() else ["cuda", "cuda:0"])
+                         + ([] if torch.backends.mps.is_available() else ["mps"]))
+@pytest.mark.parametrize("cmd", ["solve", "compare", "trace", "run"])
+def test_device_is_validated(problem, program, cmd, device):
+    target = program if cmd == "run" else problem
+    assert_one_line_error(*_ce(invoke(cmd, str(target), "--device", device)), "--device")
+
+
+def test_out_folder_that_cannot_be_created(tmp_path, problem):
+    blocked = problem / "sub"  # a file is in the way
+    for cmd in (["validate", "--trials", "1"], ["train", "--iterations", "1", *TINY_TRAIN]):
+        assert_one_line_error(*_ce(invoke(*cmd, "--out", str(blocked))), "--out")
+        assert_one_line_error(*_ce(invoke(*cmd, "--out", str(problem))), "--out", "not a folder")
+    long_name = tmp_path / ("x" * 300)
+    assert_one_line_error(*_ce(invoke("validate", "--out", str(long_name))), "--out")
+
+
+def test_validate_generates_its_jobs_lazily(tmp_path, monkeypatch):
+    """10**12 trials: the first jobs arrive at once and memory stays small."""
+    import tracemalloc
+
+    import neurovm.parallel as parallel
+    from neurovm.experiments.validate import run_validation
+
+    class Enough(Exception):
+        pass
+
+    def three_jobs(fn, jobs, **kw):
+        it = iter(jobs)
+        for j in range(3):
+            next(it)
+            yield j, parallel.JobFailed("not run")
+        raise Enough
+
+    monkeypatch.setattr(parallel, "run_jobs", three_jobs)
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with pytest.raises(Enough):
+        run_validation(tmp_path, [3, 4], 10**12, 0, 1, False, progress=True)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert time.perf_counter() - t0 < 10 and peak < 50 * 2**20
+    assert len((tmp_path / "trials.jsonl").read_text().splitlines()) == 3
+
+
+def test_run_jobs_takes_jobs_as_it_goes():
+    """Two workers never hold more than IN_FLIGHT jobs each ahead of their results."""
+    import operator
+
+    from neurovm.parallel import IN_FLIGHT, run_jobs
+
+    taken = []
+
+    def jobs():
+        for i in range(40):
+            taken.append(i)
+            yield (i, 1)
+
+    seen = 0
+    for _, res in run_jobs(operator.add, jobs(), workers=2):
+        assert not isinstance(res, Exception)
+        seen += 1
+        assert len(taken) - seen <= IN_FLIGHT * 2
+    assert seen == 40
+
+
+@pytest.mark.parametrize("flag,value", [
+    ("--epsilon", "nan"), ("--epsilon", "inf"), ("--epsilon", "-inf"), ("--epsilon", "0"),
+    ("--epsilon", "-0.1"), ("--epsilon", "5"), ("--lr", "inf"), ("--lr", "nan"), ("--lr", "0"),
+    ("--lr", "-1e-3"), ("--lr", "1e308"), ("--lr", "x"),
+])
+def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, value):
+    out = tmp_path / "t"
+    line = assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN,
+                                             flag, value, "--out", str(out))), flag)
+    assert "(" in line or "finite" in line or "number" in line
+    assert not (out / "checkpoint.pt").exists()
+
+
+def test_train_config_checks_floats_for_library_callers():
+    from neurovm.experiments.train import TrainConfig
+
+    for bad in ({"lr": float("inf")}, {"epsilon": float("nan")}, {"bases": 2000},
+                {"seed": -1}, {"problems": 10**9}):
+        with pytest.raises(NeurovmError):
+            TrainConfig(blocks=(2,), **bad)
+
+
+def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
+    for cmd in (["train", "--iterations", "1", *TINY_TRAIN, "--out", str(tmp_path / "t")],
+                ["evaluate", str(tmp_path / "c.pt")]):
+        assert_one_line_error(*_ce(invoke(*cmd, "--backend", "ray")), "pip install")
+
+
+@pytest.mark.parametrize("key,value,needle", [
+    ("bases", 2000, "at most 10"), ("bases", 11, "at most 10"), ("max_height", 100, "at most 6"),
+    ("max_height", 10**18, "at most 6"),
+])
+def test_problem_sizes_are_bounded(tmp_path, key, value, needle):
+    f = write_problem(tmp_path, json.dumps({**PAPER_CASE, key: value}))
+    for cmd in ("solve", "compare", "trace", "render"):
+        extra = ["--out", str(tmp_path / "x.png")] if cmd == "render" else []
+        t0 = time.perf_counter()
+        assert_one_line_error(*_ce(invoke(cmd, str(f), *extra)), needle)
+        assert time.perf_counter() - t0 < 5
+
+
+def test_the_limits_fit_the_program():
+    """At MAX_BASES and MAX_HEIGHT the restacking program's stack never overflows: the
+    deepest cases (a tall tower at the far end, free spots far away) all halt solved."""
+    from neurovm.blocks.problem import Problem, sample_problem
+    from neurovm.episode import solve
+
+    K, H = limits.MAX_BASES, limits.MAX_HEIGHT
+    cases = []
+    for tall in range(2, H + 1):
+        for singles in range(0, K - tall + 1, 2):
+            n = tall + singles
+            names = [f"b{i}" for i in range(n)]
+            start = [[] for _ in range(K)]
+            for j in range(singles):
+                start[j] = [names[j]]
+            start[K - 1] = names[singles:]
+            goal = [[] for _ in range(K)]
+            goal[K - 1] = names[::-1][:min(H, n)]
+            for b, k in zip(names[::-1][min(H, n):], range(K - 2, -1, -1)):
+                goal[k] = [b]
+            cases.append(Problem(bases=K, max_height=H, start=start, goal=goal))
+    rng = np.random.default_rng(0)
+    cases += [sample_problem(rng, int(rng.integers(2, K + 1)), K, H) for _ in range(100)]
+    for p in cases:
+        ep, res = solve(p, "rvm", "none")
+        assert res.outcome == "halt" and ep.symbolic_distance == 0, (p, res.message)
+
+
+def test_blocks_flag_is_bounded(tmp_path):
+    for text in ("2-1000000000", "2-" + HUGE, "99", "1", "-3", "3-2", "a", ""):
+        t0 = time.perf_counter()
+        assert_one_line_error(*_ce(invoke("validate", "--blocks", text, "--out",
+                                          str(tmp_path / "v"))), "--blocks")
+        assert time.perf_counter() - t0 < 5
+
+
+# --------------------------------------------------------------------------- checkpoints
+
+
+def _mutations(src: dict) -> dict[str, object]:
+    def m(f):
+        c = copy.deepcopy(src)
+        f(c)
+        return c
+
+    relabel = lambda c: c["config"].update(bases=2, blocks=[2])  # noqa: E731
+    return {
+        "foo": {"foo": 1},
+        "state_dict": torch.nn.Linear(2, 2).state_dict(),
+        "bare_tensor": torch.zeros(3),
+        "no_adam": m(lambda c: c.pop("adam")),
+        "extra_weight": m(lambda c: c["weights"].__setitem__("inc", torch.zeros(8, 8))),
+        "misshapen_weight": m(lambda c: c["weights"].__setitem__("ik", torch.zeros(2, 2))),
+        "nan_weight": m(lambda c: c["weights"]["ik"].fill_(float("nan"))),
+        "iteration_x": m(lambda c: c.__setitem__("iteration", "x")),
+        "format_else": m(lambda c: c.__setitem__("format", "something-else-9")),
+        "relabelled_bases": m(relabel),
+        "relabelled_bases_v1": m(lambda c: (relabel(c), c.pop("machine"),
+                                            c.__setitem__("format", "neurovm-train-1"))),
+        "adam_shape": m(lambda c: c["adam"]["state"][0].__setitem__("exp_avg", torch.zeros(1))),
+        "rng": m(lambda c: c["rng"].__setitem__("numpy_noise", {"x": 1})),
+        "config_lr_nan": m(lambda c: c["config"].__setitem__("lr", float("nan"))),
+        "config_missing": m(lambda c: c["config"].pop("seed")),
+        "huge_key": m(lambda c: c.__setitem__("k" * 10**6, 1)),
+    }
+
+
+@pytest.fixture(scope="module")
+def mutated(trained, tmp_path_factory) -> dict[str, Path]:
+    src = torch.load(trained / "checkpoint.pt", weights_only=True)
+    d = tmp_path_factory.mktemp("mutated")
+    out = {}
+    for name, obj in _mutations(src).items():
+        torch.save(obj, d / f"{name}.pt")
+        out[name] = d / f"{name}.pt"
+    return out
+
+
+MUTATIONS = [
+    "foo", "state_dict", "bare_tensor", "no_adam", "extra_weight", "misshapen_weight",
+    "nan_weight", "iteration_x", "format_else", "relabelled_bases", "relabelled_bases_v1",
+    "adam_shape", "rng", "config_lr_nan", "config_missing", "huge_key"]
+
+
+@pytest.mark.parametrize("name", MUTATIONS)
+def test_foreign_checkpoints_are_refused_by_evaluate_and_explain(mutated, name):
+    for cmd in ("evaluate", "explain"):
+        assert_one_line_error(*_ce(invoke(cmd, str(mutated[name]))), "checkpoint")
+
+
+@pytest.mark.parametrize("name", ["foo", "no_adam", "relabelled_bases", "format_else",
+                                  "adam_shape", "iteration_x"])
+def test_foreign_checkpoints_are_refused_by_resume(mutated, tmp_path, name):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "checkpoint.pt").write_bytes(mutated[name].read_bytes())
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *TINY_TRAIN, "--out",
+                                      str(out), "--resume")), "checkpoint")
+
+
+def test_relabelled_checkpoint_is_not_accepted(mutated):
+    """Wrong acceptance: 2-base tensors under a 3-base config have the same shapes."""
+    for name in ("relabelled_bases", "relabelled_bases_v1"):
+        line = assert_one_line_error(*_ce(invoke("evaluate", str(mutated[name]))))
+        assert "machine" in line
+
+
+def test_other_format_is_not_accepted(mutated):
+    assert_one_line_error(*_ce(invoke("explain", str(mutated["format_else"]))),
+                          "something-else-9")
+
+
+def test_a_real_checkpoint_still_evaluates_explains_and_resumes(trained, tmp_path):
+    import shutil
+
+    from neurovm.checkpoint_check import FORMAT, fingerprint_for
+
+    ckpt = torch.load(trained / "checkpoint.pt", weights_only=True)
+    assert ckpt["format"] == FORMAT and ckpt["machine"] == fingerprint_for(3)
+    code, out, err = invoke("explain", str(trained / "checkpoint.pt"), "--json")
+    assert code == 0, err
+    assert json.loads(out)["iterations"] == 1
+    v1 = copy.deepcopy(ckpt)
+    v1.pop("machine")
+    v1["format"] = "neurovm-train-1"
+    torch.save(v1, tmp_path / "v1.pt")
+    assert invoke("explain", str(tmp_path / "v1.pt"))[0] == 0  # the old format still reads
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run),
+                          "--resume")
+    assert code == 0, err
+
+
+# --------------------------------------------------------------------------- wrong acceptance
+
+
+def test_validate_out_empty_is_refused(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert_one_line_error(*_ce(invoke("validate", "--trials", "1", "--out", "")), "--out")
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, "--out", "")))
+    assert list(tmp_path.iterdir()) == []
+
+
+# --------------------------------------------------------------------------- file modes
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_results_get_the_mode_of_a_plain_write(tmp_path, umask):
+    from neurovm.atomic import write_text
+
+    old = os.umask(umask)
+    try:
+        write_text(tmp_path / "new.json", "{}")
+        with open(tmp_path / "plain.json", "w") as f:
+            f.write("{}")
+        mode = lambda p: stat.S_IMODE(p.stat().st_mode)  # noqa: E731
+        assert mode(tmp_path / "new.json") == mode(tmp_path / "plain.json") == 0o666 & ~umask
+        os.chmod(tmp_path / "new.json", 0o640)
+        write_text(tmp_path / "new.json", "{}")  # an existing file keeps its mode
+        assert mode(tmp_path / "new.json") == 0o640
+    finally:
+        os.umask(old)
+
+
+def test_checkpoint_and_figures_are_readable_by_others(trained):
+    umask = os.umask(0)
+    os.umask(umask)
+    for f in ("checkpoint.pt", "metrics.csv", "figures/fig10a_reward_distance.png"):
+        assert stat.S_IMODE((trained / f).stat().st_mode) == 0o666 & ~umask, f
+
+
+# --------------------------------------------------------------------------- one line
+
+
+class _Plants:
+    """Pickled, it would create a folder when loaded: proof that nothing ran."""
+
+    def __init__(self, where: str) -> None:
+        self.where = where
+
+    def __reduce__(self):
+        return (os.mkdir, (self.where,))
+
+
+@pytest.mark.parametrize("kind", ["empty", "truncated", "junk", "json", "code", "code_zip"])
+def test_refused_checkpoint_files_are_one_line(trained, tmp_path, kind):
+    f = tmp_path / "c.pt"
+    marker = tmp_path / "EXECUTED"
+    data = (trained / "checkpoint.pt").read_bytes()
+    if kind == "empty":
+        f.write_bytes(b"")
+    elif kind == "truncated":
+        f.write_bytes(data[: len(data) // 2])
+    elif kind == "junk":
+        f.write_bytes(os.urandom(4096))
+    elif kind == "json":
+        f.write_text(json.dumps({"format": "neurovm-train-2"}))
+    elif kind == "code":
+        f.write_bytes(pickle.dumps(_Plants(str(marker))))
+    else:
+        torch.save({"format": "neurovm-train-2", "x": _Plants(str(marker))}, f)
+    for cmd in ("evaluate", "explain"):
+        line = assert_one_line_error(*_ce(invoke(cmd, str(f))), "not a neurovm checkpoint")
+        assert "nothing in it was executed" in line or kind == "empty"
+    assert not marker.exists()
+
+
+def test_paths_with_newlines_are_quoted(tmp_path):
+    odd = tmp_path / "a\nb.json"
+    line = assert_one_line_error(*_ce(invoke("solve", str(odd))), "\\n")
+    assert repr(str(odd)) in line
+    assert show_path("plain/path.json") == "plain/path.json"
+
+
+def test_long_values_are_cut(tmp_path):
+    f = write_problem(tmp_path, json.dumps({**PAPER_CASE, "k" * (50 * 2**20): 1}))
+    line = assert_one_line_error(*_ce(invoke("solve", str(f))), "unknown key")
+    assert len(line) < 300
+    assert len(one_line("x" * 10**7)) <= limits.MESSAGE_LIMIT
+
+
+def test_top_level_handler_is_a_last_line_of_defence(problem, monkeypatch):
+    import neurovm.blocks.problem as bp
+
+    def bad(path):
+        raise NeurovmError("first line\nsecond line " + "y" * 10**5)
+
+    monkeypatch.setattr(bp, "load_problem", bad)
+    line = assert_one_line_error(*_ce(invoke("solve", str(problem))), "first line\\nsecond")
+    assert len(line) <= limits.MESSAGE_LIMIT + 20
+
+
+def test_a_genuine_bug_still_shows_its_traceback(problem, monkeypatch):
+    import neurovm.episode as episode
+
+    def bug(*a, **k):
+        raise ZeroDivisionError("a bug, not a user error")
+
+    monkeypatch.setattr(episode, "solve", bug)
+    with pytest.raises(ZeroDivisionError):
+        invoke("solve", str(problem))
+
+
+# --------------------------------------------------------------------------- true processes
+
+
+def test_subprocess_exit_codes_and_no_hang(tmp_path, problem):
+    f = write_problem(tmp_path, json.dumps({**PAPER_CASE, "max_height": 100}))
+    for args in (["solve", str(f)], ["compare", str(f)], ["solve", str(problem), "--seed", "-5"],
+                 ["solve", str(problem), "--device", "meta"]):
+        t0 = time.perf_counter()
+        p = run_subprocess(*args, timeout=60)
+        assert time.perf_counter() - t0 < 60
+        assert_one_line_error(p.returncode, p.stderr)
+
+
+def test_subprocess_internal_bug_is_a_traceback(problem):
+    import subprocess
+    import sys
+
+    code = ("import neurovm.episode as e\n"
+            "def bug(*a, **k): raise ZeroDivisionError('bug')\n"
+            "e.solve = bug\n"
+            "from neurovm.cli import main\n"
+            f"main(['solve', {str(problem)!r}])\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1 and "Traceback" in p.stderr and "ZeroDivisionError" in p.stderr
+    assert len(error_lines(p.stderr)) > 1
