@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from clihelp import assert_one_line_error, error_lines, invoke, run_subprocess
 
+from clihelp import assert_one_line_error, error_lines, invoke, run_subprocess
 from neurovm import limits
 from neurovm.errors import NeurovmError, one_line, show_path
 
@@ -134,7 +134,7 @@ def test_validate_generates_its_jobs_lazily(tmp_path, monkeypatch):
     """10**12 trials: the first jobs arrive at once and memory stays small."""
     import tracemalloc
 
-    import neurovm.parallel as parallel
+    from neurovm import parallel
     from neurovm.experiments.validate import run_validation
 
     class Enough(Exception):
@@ -268,7 +268,7 @@ def _mutations(src: dict) -> dict[str, object]:
         f(c)
         return c
 
-    relabel = lambda c: c["config"].update(bases=2, blocks=[2])  # noqa: E731
+    relabel = lambda c: c["config"].update(bases=2, blocks=[2])
     return {
         "foo": {"foo": 1},
         "state_dict": torch.nn.Linear(2, 2).state_dict(),
@@ -379,7 +379,7 @@ def test_results_get_the_mode_of_a_plain_write(tmp_path, umask):
         write_text(tmp_path / "new.json", "{}")
         with open(tmp_path / "plain.json", "w") as f:
             f.write("{}")
-        mode = lambda p: stat.S_IMODE(p.stat().st_mode)  # noqa: E731
+        mode = lambda p: stat.S_IMODE(p.stat().st_mode)
         assert mode(tmp_path / "new.json") == mode(tmp_path / "plain.json") == 0o666 & ~umask
         os.chmod(tmp_path / "new.json", 0o640)
         write_text(tmp_path / "new.json", "{}")  # an existing file keeps its mode
@@ -457,7 +457,7 @@ def test_top_level_handler_is_a_last_line_of_defence(problem, monkeypatch):
 
 
 def test_a_genuine_bug_still_shows_its_traceback(problem, monkeypatch):
-    import neurovm.episode as episode
+    from neurovm import episode
 
     def bug(*a, **k):
         raise ZeroDivisionError("a bug, not a user error")
@@ -489,6 +489,7 @@ def test_subprocess_internal_bug_is_a_traceback(problem):
             "e.solve = bug\n"
             "from neurovm.cli import main\n"
             f"main(['solve', {str(problem)!r}])\n")
-    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                       check=False)
     assert p.returncode == 1 and "Traceback" in p.stderr and "ZeroDivisionError" in p.stderr
     assert len(error_lines(p.stderr)) > 1

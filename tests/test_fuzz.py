@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from clihelp import assert_one_line_error, invoke, run_subprocess
 
+from clihelp import assert_one_line_error, invoke, run_subprocess
 from neurovm import limits
 
 HUGE = "1" * 4400
@@ -93,7 +93,7 @@ def random_problem(rng) -> dict:
 
 def mutate_problem(rng, obj: dict) -> dict:
     obj = copy.deepcopy(obj)
-    towers = lambda k: obj[k] if isinstance(obj.get(k), list) else []  # noqa: E731
+    towers = lambda k: obj[k] if isinstance(obj.get(k), list) else []
     kind = rng.integers(10)
     if kind == 0:
         obj[["bases", "max_height"][rng.integers(2)]] = BAD_INTS[rng.integers(len(BAD_INTS))]
@@ -362,7 +362,7 @@ def test_fuzz_large(files):
 def test_fuzz_some_in_real_processes(files):
     """A few generated inputs through a real process: true exit codes, no hang."""
     rng = np.random.default_rng(SEED)
-    d, problem, program, ckpt = files
+    d, _, _, ckpt = files
     tmp = d / "proc"
     tmp.mkdir(exist_ok=True)
     cases = list(problem_cases(rng, 4, tmp)) + list(checkpoint_cases(rng, 2, tmp, ckpt))
