@@ -98,7 +98,7 @@ def mutate_problem(rng, obj: dict) -> dict:
     if kind == 0:
         obj[["bases", "max_height"][rng.integers(2)]] = BAD_INTS[rng.integers(len(BAD_INTS))]
     elif kind == 1:  # rename a block
-        full = [t for t in towers("start") if t]
+        full = [t for t in towers("start") if isinstance(t, list) and t]
         if full:
             t = full[rng.integers(len(full))]
             t[rng.integers(len(t))] = ["b" + HUGE, "b01", "x", "", "b-1", "B0", 0, None,
@@ -108,12 +108,13 @@ def mutate_problem(rng, obj: dict) -> dict:
     elif kind == 3:
         obj.pop(["start", "goal", "bases"][rng.integers(3)], None)
     elif kind == 4:  # move a block (may exceed max_height)
-        src = [t for t in towers("goal") if t]
+        src = [t for t in towers("goal") if isinstance(t, list) and t]
+        dst = [t for t in towers("goal") if isinstance(t, list)]
         if src:
             b = src[rng.integers(len(src))].pop()
-            towers("goal")[rng.integers(len(towers("goal")))].append(b)
+            dst[rng.integers(len(dst))].append(b)
     elif kind == 5:  # duplicate or drop a block
-        full = [t for t in towers("goal") if t]
+        full = [t for t in towers("goal") if isinstance(t, list) and t]
         if full:
             t = full[rng.integers(len(full))]
             t.append(t[0]) if rng.integers(2) else t.pop()
@@ -127,7 +128,7 @@ def mutate_problem(rng, obj: dict) -> dict:
         if isinstance(h, int) and not isinstance(h, bool) and 0 < h < 50:
             n = sum(len(t) for t in towers("start"))
             extra = [f"b{n + i}" for i in range(h + 1)]
-            if towers("start"):
+            if towers("start") and isinstance(towers("start")[0], list):
                 towers("start")[0].extend(extra)
                 towers("goal")[-1 if towers("goal") else 0:] = [extra] if towers("goal") else []
     return obj
