@@ -17,7 +17,7 @@ SRC = Path(neurovm.__file__).parent
 
 # Each module's layer; a module may import only from its own layer or lower ones.
 LAYERS = [
-    ("errors", "atomic", "parallel", "machine"),
+    ("errors", "limits", "atomic", "parallel", "machine"),
     ("asm", "trace", "rvm", "nvm"),
     ("blocks",),
     ("sim",),

@@ -8,11 +8,33 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
+
+_UMASK_LOCK = threading.Lock()
+
+
+def _umask() -> int:
+    """The process's umask (reading it means setting it: done under a lock, put back)."""
+    with _UMASK_LOCK:
+        mask = os.umask(0o022)
+        os.umask(mask)
+    return mask
+
+
+def plain_write_mode(target: Path) -> int:
+    """The mode ``open(target, "w")`` would leave: an existing file keeps its own, a new one
+    gets 0666 less the umask. mkstemp's 0600 must not survive the rename: collaborators on
+    a shared machine read the results."""
+    try:
+        return stat.S_IMODE(os.stat(target).st_mode)
+    except (OSError, ValueError):
+        return 0o666 & ~_umask()
 
 
 @contextlib.contextmanager
@@ -21,19 +43,24 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
     and is removed on failure. ``suffix`` lets writers that go by extension (PNG, GIF)
     recognise the temporary file. An OS error becomes a one-line NeurovmError."""
     target = Path(path)
+    if not os.fspath(path) or target.name in ("", ".", ".."):
+        raise NeurovmError(f"{show_path(path)}: name a file to write")
     try:
         fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
     except OSError as e:
-        raise NeurovmError(f"{target}: cannot write: {e.strerror or e}") from None
+        raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
+    except ValueError:  # an embedded NUL
+        raise NeurovmError(f"{show_path(target)}: cannot write: not a valid path") from None
     os.close(fd)
     temp = Path(name)
     try:
         yield temp
         with open(temp, "rb+") as f:
             os.fsync(f.fileno())
+        os.chmod(temp, plain_write_mode(target))
         os.replace(temp, target)
     except OSError as e:
-        raise NeurovmError(f"{target}: cannot write: {e.strerror or e}") from None
+        raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
     finally:
         if temp.exists():
             temp.unlink()
@@ -52,3 +79,64 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
+
+
+# --------------------------------------------------------------------------- result folders
+
+
+def _stat(p: Path) -> os.stat_result | None:
+    """``os.stat(p)``, None where nothing is there (or a file stands where a folder would)."""
+    try:
+        return os.stat(p)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+
+
+def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """``path`` as a folder for results that exists or can be created, checked without
+    creating anything; else a one-line NeurovmError (empty name, a file in the way, no
+    permission, a name too long). The CLI checks ``--out`` with it while parsing flags."""
+    text = os.fspath(path)
+    where = f"{option} {show_path(text)}"
+    if not str(text).strip():
+        raise NeurovmError(f"{where}: name a folder (an empty name would write into the "
+                           "current folder)")
+    if "\0" in str(text):
+        raise NeurovmError(f"{where}: not a valid path")
+    p = Path(text)
+    try:
+        st = _stat(p)
+        if st is not None:
+            if not stat.S_ISDIR(st.st_mode):
+                raise NeurovmError(f"{where}: exists and is not a folder")
+            if not os.access(p, os.W_OK | os.X_OK):
+                raise NeurovmError(f"{where}: the folder is not writable")
+            return p
+        parent = p.absolute().parent
+        while _stat(parent) is None and parent != parent.parent:
+            parent = parent.parent
+        st = _stat(parent)
+    except OSError as e:  # a name too long, a loop of links, no permission to look
+        raise NeurovmError(f"{where}: cannot create the folder: {e.strerror or e}") from None
+    if st is None or not stat.S_ISDIR(st.st_mode):
+        raise NeurovmError(f"{where}: cannot create the folder: {show_path(parent)} is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise NeurovmError(f"{where}: cannot create the folder: {show_path(parent)} is not "
+                           "writable")
+    return p
+
+
+def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
+    """Create folder ``path`` (and its parents) for results, when a command starts its
+    work; a one-line NeurovmError if it cannot be (see :func:`check_out_dir`)."""
+    p = check_out_dir(path, option)
+    where = f"{option} {show_path(path)}"
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise NeurovmError(f"{where}: exists and is not a folder") from None
+    except OSError as e:
+        raise NeurovmError(f"{where}: cannot create the folder: {e.strerror or e}") from None
+    if not p.is_dir():
+        raise NeurovmError(f"{where}: exists and is not a folder")
+    return p

@@ -19,11 +19,11 @@ import numbers
 import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from neurovm import limits
 from neurovm.atomic import write_text
 from neurovm.blocks.distance import (
     on_top_pairs,
@@ -31,9 +31,10 @@ from neurovm.blocks.distance import (
     symbolic_distance,
     symbolic_distance_of_pairs,
 )
+from neurovm.blocks.problem_json import read_json
 from neurovm.blocks.text import format_problem, format_towers
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT, block_name, block_number
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 
 Towers = tuple[tuple[str, ...], ...]
 
@@ -65,10 +66,21 @@ def _block_range(n: int) -> str:
 # --------------------------------------------------------------------------- validation
 
 
+_SIZE_LIMITS = {"bases": limits.MAX_BASES, "max_height": limits.MAX_HEIGHT}
+_SIZE_WHY = {
+    "bases": "the restacking program's stack and the world's arc hold no more",
+    "max_height": "the restacking program's stack holds no taller towers",
+}
+
+
 def _checked_size(value: Any, key: str, source: str) -> int:
     # bool is an int subclass; `"bases": true` is a mistake, not 1.
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise NeurovmError(f"{source}: {key} must be a positive integer, got {_show(value)}")
+    top = _SIZE_LIMITS.get(key)
+    if top is not None and value > top:
+        raise NeurovmError(f"{source}: {key} must be at most {top} ({_SIZE_WHY[key]}), "
+                           f"got {_show(value)}")
     return int(value)
 
 
@@ -114,7 +126,7 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
         for name in tower:
             number = block_number(name)
             if number is None or number >= n:
-                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {_show(name)}")
             if name in in_start:
                 raise NeurovmError(f"{source}: block {name} appears twice in start")
             in_start.add(name)
@@ -122,7 +134,7 @@ def _check_blocks(start: Towers, goal: Towers, source: str) -> None:
     for tower in goal:
         for name in tower:
             if block_number(name) is None:
-                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {name!r}")
+                raise NeurovmError(f"{source}: block names must be {_block_range(n)}, got {_show(name)}")
             if name in in_goal:
                 raise NeurovmError(f"{source}: block {name} appears twice in goal")
             if name not in in_start:
@@ -196,9 +208,12 @@ class Problem:
             )
         unknown = [key for key in obj if key not in _KEYS]
         if len(unknown) == 1:
-            raise NeurovmError(f"{source}: unknown key {unknown[0]!r}")
+            raise NeurovmError(f"{source}: unknown key {_show(unknown[0])}")
         if unknown:
-            raise NeurovmError(f"{source}: unknown keys {', '.join(map(repr, unknown))}")
+            more = f" and {len(unknown) - 5} more" if len(unknown) > 5 else ""
+            raise NeurovmError(
+                f"{source}: unknown keys {', '.join(_show(k) for k in unknown[:5])}{more}"
+            )
         for key in ("start", "goal"):
             if key not in obj:
                 raise NeurovmError(f"{source}: missing key {key!r}")
@@ -215,49 +230,10 @@ class Problem:
 # --------------------------------------------------------------------------- files
 
 
-class _StrictJsonError(ValueError):
-    """Valid-looking JSON that a problem file must not contain (duplicate keys, NaN)."""
-
-
-def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    obj: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in obj:
-            raise _StrictJsonError(f"duplicate key {key!r}")
-        obj[key] = value
-    return obj
-
-
-def _no_constants(name: str) -> Any:
-    raise _StrictJsonError(f"{name} is not a JSON number")
-
-
-def _read_json(path: str | os.PathLike[str]) -> Any:
-    name = os.fspath(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as error:
-        raise NeurovmError(f"{name}: cannot read: {error.strerror or error}") from None
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
-    try:
-        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants)
-    except _StrictJsonError as error:
-        raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
-    except json.JSONDecodeError as error:
-        raise NeurovmError(
-            f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}"
-        ) from None
-    except RecursionError:
-        raise NeurovmError(f"{name}: not JSON: nested too deeply") from None
-
-
 def load_problems(path: str | os.PathLike[str]) -> list[Problem]:
     """Every problem in a file holding one problem object or a list of them (a problem set)."""
-    name = os.fspath(path)
-    obj = _read_json(path)
+    name = show_path(path)
+    obj = read_json(path)
     if isinstance(obj, dict):
         return [Problem.from_json(obj, source=name)]
     if isinstance(obj, list):
@@ -272,7 +248,7 @@ def load_problem(path: str | os.PathLike[str]) -> Problem:
     problems = load_problems(path)
     if len(problems) != 1:
         raise NeurovmError(
-            f"{os.fspath(path)}: holds a set of {len(problems)} problems, expected exactly one"
+            f"{show_path(path)}: holds a set of {len(problems)} problems, expected exactly one"
         )
     return problems[0]
 

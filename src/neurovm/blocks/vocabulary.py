@@ -15,6 +15,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
+from neurovm import limits
 from neurovm.errors import NeurovmError
 
 MAX_HEIGHT = 3  # cubes per tower at most (the paper's problems and PyBullet world)
@@ -34,7 +35,11 @@ def block_name(n: int) -> str:
 
 def block_number(name: object) -> int | None:
     """The n of a canonical block name ``bn``, else None."""
-    match = _BLOCK_NAME.fullmatch(name) if isinstance(name, str) else None
+    # a longer number names no block of any problem within the limits (and Python refuses
+    # to convert more than 4,300 digits)
+    if not isinstance(name, str) or len(name) > 1 + limits.MAX_BLOCK_DIGITS:
+        return None
+    match = _BLOCK_NAME.fullmatch(name)
     return int(match.group(1)) if match else None
 
 

@@ -18,7 +18,7 @@ import click
 
 from neurovm.cli import experiments, problems, programs, tools
 from neurovm.cli.common import block_range, emit, say
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, one_line
 
 __all__ = ["block_range", "cli", "emit", "main", "say"]
 
@@ -40,21 +40,21 @@ def main(argv: list[str] | None = None) -> None:
     _one_torch_thread()
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
-    except NeurovmError as e:
-        click.echo(f"neurovm: error: {e}", err=True)
+    except NeurovmError as e:  # the last line of defence: still one short line
+        click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
     except click.exceptions.NoArgsIsHelpError as e:
         click.echo(e.ctx.get_help() if e.ctx else str(e), err=True)
         sys.exit(2)
     except click.UsageError as e:
         cmd = e.ctx.command_path if e.ctx else "neurovm"
-        click.echo(f"{cmd}: error: {e.format_message()}", err=True)
+        click.echo(f"{one_line(cmd)}: error: {one_line(e.format_message())}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
         sys.exit(130)
     except click.ClickException as e:
-        click.echo(f"neurovm: error: {e.format_message()}", err=True)
+        click.echo(f"neurovm: error: {one_line(e.format_message())}", err=True)
         sys.exit(e.exit_code if e.exit_code else 2)
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)

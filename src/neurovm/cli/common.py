@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import types
 import typing
 from collections.abc import Callable
@@ -16,7 +17,9 @@ from typing import Any
 
 import click
 
-from neurovm.errors import NeurovmError
+from neurovm import limits
+from neurovm.cli.params import DEVICE, SEED, SEED_HELP, FiniteFloat, bounded_int
+from neurovm.errors import NeurovmError, show
 
 MACHINE = click.Choice(["rvm", "nvm"])
 SIM = click.Choice(["none", "pybullet"])
@@ -39,24 +42,33 @@ def _jsonable(x):
     raise TypeError(type(x).__name__)
 
 
-def block_range(text: str) -> list[int]:
-    """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]."""
-    out: list[int] = []
-    try:
-        for part in text.split(","):
-            if "-" in part:
-                a, b = part.split("-", 1)
-                lo, hi = int(a), int(b)
-                if lo > hi:
-                    raise ValueError
-                out.extend(range(lo, hi + 1))
-            else:
-                out.append(int(part))
-    except ValueError:
-        raise NeurovmError(f"--blocks: expected a count or a range like 3-7, got {text!r}") from None
-    if not out or min(out) < 2:
-        raise NeurovmError(f"--blocks: block counts must be >= 2, got {text!r}")
-    return sorted(set(out))
+def block_range(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCKS,
+                bottom: int = 2) -> list[int]:
+    """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]; every count in bottom..top."""
+    out: set[int] = set()
+    bad = NeurovmError(f"{option}: expected a count or a range like 3-7, got {show(text)}")
+    if not isinstance(text, str) or len(text) > 200:
+        raise bad
+    for part in text.split(","):
+        ends = part.split("-", 1) if "-" in part.strip()[1:] else [part]
+        nums = []
+        for e in ends:
+            e = e.strip()
+            if not e.isdigit() or not e.isascii() or len(e) > 6:
+                if e.lstrip("-").isdigit() and e.startswith("-"):
+                    raise NeurovmError(f"{option}: block counts must be >= {bottom}, "
+                                       f"got {show(text)}")
+                raise bad
+            nums.append(int(e))
+        lo, hi = nums[0], nums[-1]
+        if lo > hi:
+            raise bad
+        if lo < bottom:
+            raise NeurovmError(f"{option}: block counts must be >= {bottom}, got {show(text)}")
+        if hi > top:
+            raise NeurovmError(f"{option}: block counts must be at most {top}, got {show(text)}")
+        out.update(range(lo, hi + 1))
+    return sorted(out)
 
 
 def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
@@ -75,7 +87,7 @@ def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
 
 def seed_option(f):
     # every command takes --seed (interfaces.md); deterministic commands simply ignore it
-    return click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")(f)
+    return click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)(f)
 
 
 def json_option(f):
@@ -85,7 +97,7 @@ def json_option(f):
 def nvm_options(f):
     f = click.option("--dtype", type=DTYPE, default="float32", show_default=True,
                      help="NVM floating-point precision.")(f)
-    f = click.option("--device", default="cpu", show_default=True,
+    f = click.option("--device", type=DEVICE, default="cpu", show_default=True,
                      help="torch device for the NVM (e.g. cuda).")(f)
     return f
 
@@ -94,7 +106,8 @@ def nvm_options(f):
 
 
 def _click_type(hint: Any, meta: dict) -> tuple[Any, bool]:
-    """The click type of a field's annotation, and whether None is allowed."""
+    """The click type of a field's annotation and bounds (``min``, ``max``, ``above``: an
+    open lower bound), and whether None is allowed."""
     optional = False
     if isinstance(hint, types.UnionType) or typing.get_origin(hint) is typing.Union:
         args = [a for a in typing.get_args(hint) if a is not type(None)]
@@ -102,22 +115,27 @@ def _click_type(hint: Any, meta: dict) -> tuple[Any, bool]:
     if "choices" in meta:
         return click.Choice(list(meta["choices"])), optional
     if hint is int:
-        return (click.IntRange(min=meta["min"]) if "min" in meta else int), optional
+        return bounded_int(meta.get("min"), meta.get("max"), meta.get("why", "")), optional
     if hint is float:
-        return float, optional
+        if "above" in meta:
+            return FiniteFloat(meta["above"], meta["max"], lo_open=True,
+                               unit=meta.get("unit", "")), optional
+        return FiniteFloat(meta.get("min", -math.inf), meta.get("max", math.inf)), optional
     return str, optional  # text, parsed by the command (tuples: ranges, name lists)
 
 
-def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = None):
-    """Click options for every field of the config dataclass ``cls``, defaults and help from
-    the fields themselves (``metadata["help"]``), so they are written once.
+def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = None,
+                   callbacks: dict[str, Callable] | None = None):
+    """Click options for every field of the config dataclass ``cls``, defaults, help and
+    bounds from the fields themselves (``metadata``), so they are written once.
 
     Fields whose value is not a plain int / float / str / choice are passed as text; ``text``
     maps such a field to how its default is shown (e.g. ``(5,)`` -> ``"5"``), and the command
-    parses the text back.
+    parses the text back. ``callbacks`` maps a field to a click callback (``--backend``).
     """
     hints = typing.get_type_hints(cls)
     text = text or {}
+    callbacks = callbacks or {}
 
     def decorate(f):
         for fld in reversed(dataclasses.fields(cls)):
@@ -129,7 +147,7 @@ def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = Non
             help_text = meta.get("help", "")
             f = click.option(f"--{fld.name.replace('_', '-')}", fld.name, type=kind,
                              default=default, show_default=default is not None,
-                             help=help_text)(f)
+                             help=help_text, callback=callbacks.get(fld.name))(f)
         return f
 
     return decorate

@@ -8,19 +8,22 @@ from pathlib import Path
 
 import click
 
+from neurovm import limits
 from neurovm.cli.common import block_range, config_options, emit, json_option, name_list, say
+from neurovm.cli.params import OUT_DIR, SEED, SEED_HELP, WORKERS, backend_callback, bounded_int
 from neurovm.experiments.train_config import TrainConfig
+from neurovm.parallel import BACKENDS
 
 
 @click.command("validate")
 @click.option("--blocks", "blocks_text", default="3-7", show_default=True,
               help="Block counts: a range like 3-7, or a list like 3,5.")
-@click.option("--trials", type=int, default=500, show_default=True,
+@click.option("--trials", type=bounded_int(1, limits.MAX_TRIALS), default=500, show_default=True,
               help="Trials per block count.")
-@click.option("--seed", type=int, default=0, show_default=True, help="Random seed.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False),
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (trials.jsonl, summary.json, figures/).")
-@click.option("--workers", type=int, default=None, help="Worker processes [default: cores].")
+@click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
 @json_option
 def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
@@ -53,11 +56,11 @@ _TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lam
 
 
 @click.command("train")
-@config_options(TrainConfig, text=_TRAIN_TEXT)
-@click.option("--out", type=click.Path(file_okay=False), required=True,
+@config_options(TrainConfig, text=_TRAIN_TEXT, callbacks={"backend": backend_callback})
+@click.option("--out", type=OUT_DIR, required=True,
               help="Output folder (metrics.csv, checkpoint.pt, config.json, figures/).")
 @click.option("--resume", is_flag=True, help="Continue the run in --out to --iterations.")
-@click.option("--repeats", type=click.IntRange(min=1), default=1, show_default=True,
+@click.option("--repeats", type=bounded_int(1, limits.MAX_REPEATS), default=1, show_default=True,
               help="Independent runs (seeds S, S+1, ...) in DIR/repeat-<r>/ (Figure 14).")
 def train(out, resume, repeats, **fields):
     """Fine-tune the compiled NVM by vanilla policy gradient (paper §3.5, Figure 10)."""
@@ -78,14 +81,15 @@ def train(out, resume, repeats, **fields):
 
 @click.command("evaluate")
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
-@click.option("--problems", type=click.IntRange(min=1), default=64, show_default=True)
-@click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
-@click.option("--seed", type=int, default=0, show_default=True)
-@click.option("--noisy", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Also this many episodes per problem with the training's exploration noise.")
-@click.option("--workers", type=click.IntRange(min=1), default=None)
-@click.option("--backend", type=click.Choice(["local", "ray"]), default="local",
+@click.option("--problems", type=bounded_int(1, limits.MAX_PROBLEMS), default=64,
               show_default=True)
+@click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--noisy", type=bounded_int(0, limits.MAX_EPISODES), default=0, show_default=True,
+              help="Also this many episodes per problem with the training's exploration noise.")
+@click.option("--workers", type=WORKERS, default=None)
+@click.option("--backend", type=click.Choice(BACKENDS), default="local",
+              show_default=True, callback=backend_callback)
 @click.option("--address", default=None)
 @json_option
 def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, address, as_json):
@@ -115,8 +119,9 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
 @click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
               help="How many poses to list by gripper shift.")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Accepted like every command's; explain is deterministic.")
+@click.option("--seed", type=SEED, default=0, show_default=True,
+              help="Accepted like every command's (0 to 2**63 - 1; negative seeds are rejected); "
+                   "explain is deterministic.")
 @json_option
 def explain(checkpoint, top, seed, as_json):
     """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""

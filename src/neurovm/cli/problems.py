@@ -7,6 +7,7 @@ import sys
 import click
 
 from neurovm.cli.common import MACHINE, SIM, emit, json_option, nvm_options, say, seed_option
+from neurovm.cli.params import bounded_int
 from neurovm.errors import NeurovmError
 
 
@@ -83,8 +84,8 @@ def compare(problem, dtype, device, seed, as_json):
 
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
-@click.option("--start", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--ticks", type=click.IntRange(min=1), default=10, show_default=True)
+@click.option("--start", type=bounded_int(0), default=0, show_default=True)
+@click.option("--ticks", type=bounded_int(1), default=10, show_default=True)
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True)
 @click.option("--registers", default=None, help="Comma-separated registers to show.")
 @nvm_options

@@ -6,7 +6,9 @@ import sys
 
 import click
 
+from neurovm import limits
 from neurovm.cli.common import MACHINE, emit, json_option, nvm_options, say, seed_option
+from neurovm.cli.params import bounded_int
 
 
 @click.command()
@@ -31,7 +33,8 @@ def asm(program, seed, as_json):
 @click.command()
 @click.argument("program", type=click.Path(dir_okay=False))
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True)
-@click.option("--max-ticks", type=click.IntRange(min=1), default=100_000, show_default=True)
+@click.option("--max-ticks", type=bounded_int(1, limits.MAX_RUN_TICKS), default=100_000,
+              show_default=True)
 @click.option("--trace", "show_trace", is_flag=True, help="Also print the whole trace table.")
 @nvm_options
 @seed_option

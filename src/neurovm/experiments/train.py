@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from neurovm.atomic import make_out_dir
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
@@ -143,7 +144,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
     else:
         state = new_state(cfg, nvm)
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     columns = metric_columns(cfg.trainable)
     # rows past the checkpoint (a crash between the two writes) are recomputed
     state.rows = [r for r in read_metrics(out / METRICS) if r["iteration"] < state.iteration]

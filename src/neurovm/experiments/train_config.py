@@ -7,9 +7,15 @@ iterations of 16 problems x 16 episodes, 5 blocks on 5 bases) and reference-fact
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+import math
+import numbers
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
-from neurovm.errors import NeurovmError
+from neurovm import limits
+from neurovm.errors import NeurovmError, show
+from neurovm.parallel import BACKENDS
 
 TRAIN_STREAM = 31_415  # problem streams: training and evaluation never share a problem
 EVAL_STREAM = 27_182
@@ -19,6 +25,9 @@ RUNTIME_FIELDS = ("iterations", "workers", "backend", "address")
 
 
 def _doc(text: str, **more) -> dict:
+    """A field's help and bounds: ``min`` / ``max`` (closed), ``above`` (an open lower bound),
+    ``choices``; ``why`` and ``unit`` go into the messages. The CLI's types are built from
+    these, and :func:`field_errors` checks them: each bound is written here once."""
     return {"help": text, **more}
 
 
@@ -26,41 +35,48 @@ def _doc(text: str, **more) -> dict:
 class TrainConfig:
     """What a training run does (the paper's §3.5 by default)."""
 
-    iterations: int = field(default=64, metadata=_doc("Training iterations.", min=0))
-    problems: int = field(default=16, metadata=_doc("Problems per iteration (P).", min=1))
+    iterations: int = field(default=64, metadata=_doc(
+        "Training iterations.", min=0, max=limits.MAX_ITERATIONS))
+    problems: int = field(default=16, metadata=_doc(
+        "Problems per iteration (P).", min=1, max=limits.MAX_PROBLEMS))
     episodes: int = field(default=16, metadata=_doc(
-        "Episodes per problem (N): one noiseless, N - 1 noisy.", min=2))
+        "Episodes per problem (N): one noiseless, N - 1 noisy.", min=2, max=limits.MAX_EPISODES,
+        why="one noiseless, one or more noisy"))
     blocks: tuple[int, ...] = field(default=(5,), metadata=_doc(
         "Blocks per problem (a count, or a range like 3-5 sampled uniformly)."))
-    bases: int = field(default=5, metadata=_doc("Tower bases.", min=2))
-    seed: int = field(default=0, metadata=_doc("Random seed (problems, noise)."))
+    bases: int = field(default=5, metadata=_doc(
+        "Tower bases.", min=limits.MIN_SIM_BASES, max=limits.MAX_BASES))
+    seed: int = field(default=0, metadata=_doc(
+        "Random seed (problems, noise): 0 to 2**63 - 1 (negative seeds are rejected).",
+        min=0, max=limits.MAX_SEED, why=limits.SEED_WHY))
     trainable: tuple[str, ...] = field(default=(), metadata=_doc(
         "Comma-separated connections to train (default: the paper's Omega, eq. 15)."))
-    lr: float = field(default=0.0005, metadata=_doc("Adam learning rate."))
+    lr: float = field(default=0.0005, metadata=_doc(
+        f"Adam learning rate, in (0, {limits.MAX_LR:g}].", above=0.0, max=limits.MAX_LR))
     epsilon: float = field(default=0.0174, metadata=_doc(
-        "Standard deviation of the joint-command noise, eq. 13 (rad)."))
+        "Standard deviation of the joint-command noise, eq. 13 (rad).", above=0.0,
+        max=limits.MAX_EPSILON, unit="rad"))
     dtype: str = field(default="float32", metadata=_doc(
         "NVM floating-point precision.", choices=("float32", "float64")))
     workers: int | None = field(default=None, metadata=_doc(
-        "Physics worker processes (default: one per CPU).", min=1))
+        "Physics worker processes (default: one per CPU).", min=1, max=limits.MAX_WORKERS))
     backend: str = field(default="local", metadata=_doc(
-        "Where the physics runs.", choices=("local", "ray")))
+        "Where the physics runs.", choices=BACKENDS))
     address: str | None = field(default=None, metadata=_doc(
         "Ray cluster address (default: a local Ray)."))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
 
-        self.blocks = tuple(int(b) for b in self.blocks)
+        self.blocks = tuple(self.blocks)
         self.trainable = tuple(self.trainable) or TRAINABLE
-        if self.episodes < 2:
-            raise NeurovmError("--episodes must be at least 2 (one noiseless, one or more noisy)")
-        if self.problems < 1 or self.iterations < 0:
-            raise NeurovmError("--problems must be >= 1 and --iterations >= 0")
+        # the CLI's types bound every flag already; library callers are checked here
+        errors = field_errors(asdict(self))
+        if errors:
+            raise NeurovmError(errors[0])
+        self.blocks = tuple(int(b) for b in self.blocks)
         if max(self.blocks) > self.bases:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
-        if self.epsilon <= 0:
-            raise NeurovmError("--epsilon must be positive")
 
     def fixed(self) -> dict:
         """What must match between a checkpoint and a resumed run."""
@@ -76,3 +92,50 @@ class TrainConfig:
     def from_dict(cls, d: dict) -> TrainConfig:
         """The inverse of :meth:`as_dict` (a checkpoint's ``config``)."""
         return cls(**{**d, "blocks": tuple(d["blocks"]), "trainable": tuple(d["trainable"])})
+
+
+def _bound_error(flag: str, value: Any, meta: dict) -> str | None:
+    """What is wrong with one field's ``value`` against its bounds (None: nothing)."""
+    if "choices" in meta:
+        if value not in meta["choices"]:
+            return f"{flag} must be one of {', '.join(meta['choices'])}, got {show(value)}"
+        return None
+    if "above" in meta:  # a float in (above, max]
+        ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+              and math.isfinite(value) and meta["above"] < value <= meta["max"])
+        if not ok:
+            unit = f" {meta['unit']}" if "unit" in meta else ""
+            return (f"{flag} must be a finite number in ({meta['above']:g}, {meta['max']:g}]"
+                    f"{unit}, got {show(value)}")
+        return None
+    if "min" in meta:  # an integer in [min, max]
+        ok = (isinstance(value, numbers.Integral) and not isinstance(value, bool)
+              and meta["min"] <= value <= meta["max"])
+        if not ok:
+            why = f" ({meta['why']})" if "why" in meta else ""
+            return f"{flag} must be an integer in {meta['min']}..{meta['max']}{why}, got {show(value)}"
+    return None
+
+
+def field_errors(values: Mapping[str, Any], prefix: str = "--") -> list[str]:
+    """What is out of bounds or of the wrong type among ``values`` (a TrainConfig's fields as
+    plain values: the config of a run or of a checkpoint), one line each naming the field
+    after ``prefix`` (``--lr``: the flag). Optional fields may be None; ``blocks`` must be
+    block counts the world can hold."""
+    errors = []
+    for fld in fields(TrainConfig):
+        if fld.name not in values:
+            continue
+        value, flag = values[fld.name], f"{prefix}{fld.name}"
+        if value is None and fld.default is None:
+            continue
+        error = _bound_error(flag, value, dict(fld.metadata))
+        if error:
+            errors.append(error)
+    blocks = values.get("blocks", (2,))
+    if not (isinstance(blocks, (list, tuple)) and blocks
+            and all(isinstance(b, numbers.Integral) and not isinstance(b, bool)
+                    and 2 <= b <= limits.MAX_BLOCKS for b in blocks)):
+        errors.append(f"{prefix}blocks must be block counts in 2..{limits.MAX_BLOCKS}, "
+                      f"got {show(blocks)}")
+    return errors

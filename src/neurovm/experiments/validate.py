@@ -22,7 +22,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm.atomic import write_text
+from neurovm.atomic import make_out_dir, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
@@ -237,7 +237,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                    progress: Callable[[int, int], None] | None = None) -> dict:
     """Paper §3.4 in ``out``: every missing trial of ``blocks`` x ``trials``, then the summary
     and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish."""
-    from neurovm.parallel import JobFailed, default_workers, run_jobs
+    from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs
 
     check_blocks(blocks)
     if trials < 1:
@@ -246,7 +246,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     if workers < 1:
         raise NeurovmError(f"--workers must be at least 1, got {workers}")
     t0 = time.perf_counter()
-    out.mkdir(parents=True, exist_ok=True)
+    make_out_dir(out)
     path = out / TRIALS_FILE
     if path.exists() and path.stat().st_size > 0 and not resume:
         raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
@@ -256,14 +256,16 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
                            f"not {seed}: resume with the same seed")
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
-    todo = [(b, i) for b in blocks for i in range(trials) if (b, i) not in done]
-    jobs = [(seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo]
+    # lazily: a run of any length holds only the jobs in flight (never all of them)
+    todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
+    jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo),
+                       total=len(blocks) * trials - _requested(done, blocks, trials))
 
     records = list(existing)
     with open(path, "ab") as f:
-        for done, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
+        for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
+            s, b, i, pj = jobs.done(j)
             if isinstance(res, JobFailed):
-                s, b, i, pj = jobs[j]
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
             else:
                 rec = res
@@ -272,7 +274,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
             os.fsync(f.fileno())
             records.append(rec)
             if progress is not None:
-                progress(done, len(jobs))
+                progress(n, len(jobs))
 
     summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                         wall_seconds=time.perf_counter() - t0, trials_run=len(jobs))
@@ -284,10 +286,16 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:
     """The records of the requested trials, one per (blocks, index), in that order."""
-    wanted = {(b, i) for b in blocks for i in range(trials)}
+    wanted = set(blocks)
     chosen: dict[tuple[int, int], dict] = {}
     for r in records:
         key = (int(r["blocks"]), int(r["index"]))
-        if key in wanted:
+        if key[0] in wanted and 0 <= key[1] < trials:
             chosen.setdefault(key, r)
     return [chosen[k] for k in sorted(chosen)]
+
+
+def _requested(done: set[tuple[int, int]], blocks: list[int], trials: int) -> int:
+    """How many of ``done`` are trials of this run (blocks in ``blocks``, index < trials)."""
+    wanted = set(blocks)
+    return sum(1 for b, i in done if b in wanted and 0 <= i < trials)

@@ -1,0 +1,72 @@
+"""A problem file's JSON, read strictly (design/interfaces.md).
+
+Beyond :func:`json.loads`: duplicate keys, NaN and Infinity, integers of more than
+:data:`neurovm.limits.MAX_JSON_INT_DIGITS` digits and files over
+:data:`neurovm.limits.MAX_PROBLEM_FILE_BYTES` are refused, and every failure is one
+NeurovmError line ``FILE: what is wrong``. :mod:`neurovm.blocks.problem` checks the value.
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+from neurovm import limits
+from neurovm.errors import NeurovmError, show_path
+
+
+class _StrictJsonError(ValueError):
+    """Valid-looking JSON that a problem file must not contain (duplicate keys, NaN)."""
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    obj: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in obj:
+            raise _StrictJsonError(f"duplicate key {key!r}")
+        obj[key] = value
+    return obj
+
+
+def _no_constants(name: str) -> Any:
+    raise _StrictJsonError(f"{name} is not a JSON number")
+
+
+def _no_long_integers(text: str) -> int:
+    # json would call int() on any number of digits; past 4,300 Python refuses (ValueError)
+    if len(text.lstrip("-")) > limits.MAX_JSON_INT_DIGITS:
+        raise _StrictJsonError(f"an integer of {len(text):,} digits is out of range")
+    return int(text)
+
+
+def read_json(path: str | os.PathLike[str]) -> Any:
+    """The JSON value of a problem file, read strictly; a one-line NeurovmError naming the
+    file for anything else."""
+    name = show_path(path)
+    try:
+        with open(path, "rb") as f:
+            data = f.read(limits.MAX_PROBLEM_FILE_BYTES + 1)
+    except OSError as error:
+        raise NeurovmError(f"{name}: cannot read: {error.strerror or error}") from None
+    except ValueError:  # an embedded NUL
+        raise NeurovmError(f"{name}: cannot read: not a valid path") from None
+    if len(data) > limits.MAX_PROBLEM_FILE_BYTES:
+        raise NeurovmError(f"{name}: larger than {limits.MAX_PROBLEM_FILE_BYTES // 2**20} MiB; "
+                           "not a problem file")
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
+    try:
+        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants,
+                          parse_int=_no_long_integers)
+    except _StrictJsonError as error:
+        raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
+    except json.JSONDecodeError as error:
+        raise NeurovmError(
+            f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}"
+        ) from None
+    except RecursionError:
+        raise NeurovmError(f"{name}: not JSON: nested too deeply") from None
