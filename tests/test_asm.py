@@ -48,20 +48,20 @@ ERRORS = [
      "'call' cannot share a tick"),
     ("empty statement around |", "    put a x |\n", 8, 13, "empty statement around '|'"),
     ("bad directive", ".regster q a\n", 8, 1, "unknown directive '.regster'"),
-    ("codec too small", "    nop\n.codec a 2\n", 9, 1,
+    ("codec too small", "    nop\n.codec a 2\n", 9, 10,
      "codec too small: register 'a' has 3 symbols but size 2; use a size of at least 4"),
-    ("codec not a power of two", ".codec a 6\n", 8, 1,
+    ("codec not a power of two", ".codec a 6\n", 8, 10,
      "codec size 6 of register 'a' is not a power of two"),
-    ("codec of an unknown register", ".codec qq 4\n", 8, 1, "unknown register 'qq'"),
+    ("codec of an unknown register", ".codec qq 4\n", 8, 8, "unknown register 'qq'"),
     ("codec size not an integer", ".codec a four\n", 8, 10, "expected an integer, got 'four'"),
     ("wrong arity: mov with one operand", "    mov r0\n", 8, 5, "usage: mov DST SRC"),
     ("wrong arity: recall with two", "    recall f p\n", 8, 14, "usage: recall CONNECTION"),
     ("wrong arity: ret with one", "    ret a\n", 8, 9, "usage: ret"),
     ("wrong arity: push with none", "    push\n", 8, 5, "usage: push REGISTER"),
     ("wrong arity: directive", ".memory f x\n", 8, 1, "usage: .memory CONNECTION KEY VALUE"),
-    ("connection to an unknown register", ".connection h a q\n", 8, 1,
+    ("connection to an unknown register", ".connection h a q\n", 8, 17,
      "connection 'h': unknown register 'q'"),
-    ("memory of an unknown connection", ".memory zz x x\n", 8, 1,
+    ("memory of an unknown connection", ".memory zz x x\n", 8, 9,
      "memory: unknown connection 'zz'"),
     ("memory key not a symbol", ".memory f q x\n", 8, 11,
      "memory key 'q' is not a symbol of register 'a'"),
@@ -71,7 +71,7 @@ ERRORS = [
      "register 'ipt' is the machine's own"),
     ("mov to itself", "    mov a a\n", 8, 11, "mov from a register to itself"),
     ("stack depth not an integer", ".stack deep\n", 8, 8, "expected an integer, got 'deep'"),
-    ("stack depth zero", ".stack 0\n", 8, 1, "stack depth must be >= 1, got 0"),
+    ("stack depth zero", ".stack 0\n", 8, 8, "stack depth must be >= 1, got 0"),
     ("label with a space before ':'", "loop : nop\n", 8, 6, "no space allowed before ':'"),
     # the rin firmware's own labels: a user routine by that name was silently replaced
     ("firmware label", "    nop\n  __yes_nil: nop\n", 9, 3, "label '__yes_nil' is reserved"),
@@ -223,3 +223,52 @@ def test_connection_into_real_register_must_bind_every_key():
         assemble(src, "real.nasm")
     assemble(src.replace(".memory f a [1, 2]\n", ".memory f a [1, 2]\n.memory f b [0, 0]\n"
                         ".memory f nil [0, 0]\n"), "real.nasm")
+
+
+# ---------------------------------------------------------------------- sizes a machine cannot hold
+
+
+def test_many_symbols_assemble_in_linear_time() -> None:
+    """100,000 symbols: every duplicate and membership check is a set lookup."""
+    import time
+
+    syms = " ".join(f"s{i}" for i in range(100_000))
+    src = f".register many {syms}\n.register r0\n.mov many r0\n.connection f many r0 default s0\n" \
+          ".memory f s99999 s1\nmain:\n    put many s5\n    mov r0 many\n"
+    t0 = time.perf_counter()
+    p = assemble(src, "many.nasm")
+    assert time.perf_counter() - t0 < 20  # was a hang (quadratic); well under 2 s idle
+    assert len(p.register("r0").symbols) == 100_000
+    with pytest.raises(NeurovmError, match=r"^dup\.nasm:1:28: register 'many' lists symbol 's1' twice"):
+        assemble(".register many s0 s1 s2 s3 s1\n", "dup.nasm")
+
+
+@pytest.mark.parametrize(
+    "src, where, what",
+    [
+        (".real big 1000000000\n", "big.nasm:1:11: ", "real-valued register 'big' of 1000000000 neurons"),
+        (".stack 1000000000\n", "big.nasm:1:8: ", "a stack of depth 1000000000"),
+    ],
+)
+def test_symbolic_sizes_over_the_build_limit_are_user_errors(src, where, what) -> None:
+    with pytest.raises(NeurovmError) as info:
+        assemble(src, "big.nasm")
+    text = str(info.value)
+    assert text.startswith(where + what) and "needs about" in text and "GiB" in text
+    assert "NEUROVM_MAX_BUILD_BYTES" in text and "\n" not in text
+
+
+def test_build_limit_from_environment_and_argument(monkeypatch) -> None:
+    from neurovm.machine import DEFAULT_MAX_BUILD_BYTES, max_build_bytes
+
+    monkeypatch.delenv("NEUROVM_MAX_BUILD_BYTES", raising=False)
+    assert max_build_bytes() == DEFAULT_MAX_BUILD_BYTES == 4 * 2**30
+    assert max_build_bytes(123) == 123
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "1e12")
+    assert max_build_bytes() == 10**12
+    assemble(".real big 1000000000\n", "big.nasm")  # 7.5 GiB is under 1 TB
+    with pytest.raises(NeurovmError, match="over the build limit of 1.0 KiB"):
+        assemble(".real big 1000\n", "big.nasm", max_build_bytes=1024)
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "lots")
+    with pytest.raises(NeurovmError, match="NEUROVM_MAX_BUILD_BYTES='lots' is not a number"):
+        max_build_bytes()

@@ -7,6 +7,7 @@ oracle is a Python dict fed the same stores.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -246,3 +247,70 @@ def test_hadamard_properties(n: int) -> None:
 def test_hadamard_rejects_sizes_that_are_not_powers_of_two(n: int) -> None:
     with pytest.raises(ValueError):
         hadamard(n)
+
+
+# ---------------------------------------------------------------------- build limit
+
+
+@pytest.mark.parametrize(
+    "src, largest",
+    [
+        (".stack 100000\n.register a x\nmain: put a x\n", "connection 'push' 131072 x 131072"),
+        (".register t a b nil\n.codec t 65536\n.connection f t t default nil\nmain: recall f\n",
+         "connection 'f' 65536 x 65536"),
+        (".register many " + " ".join(f"s{i}" for i in range(20_000)) + "\nmain: put many s1\n",
+         "the codec of 'many' (20000 symbols x 32768 neurons)"),
+    ],
+)
+def test_builds_over_the_limit_fail_before_allocating(src: str, largest: str) -> None:
+    import time
+
+    from neurovm.asm import assemble
+    from neurovm.nvm import compile_program
+    from neurovm.nvm.compile import build_bytes
+
+    program = assemble(src, "big.nasm")
+    need, what = build_bytes(program)
+    assert what == largest and need > 4 * 2**30
+    t0 = time.perf_counter()
+    with pytest.raises(NeurovmError) as info:
+        compile_program(program)
+    assert time.perf_counter() - t0 < 5  # an estimate, not an allocation
+    text = str(info.value)
+    assert text.startswith(f"big.nasm: building the NVM (largest: {largest}) needs about ")
+    assert "over the build limit of 4.0 GiB" in text and "\n" not in text
+    # the argument moves the limit (here: down, so a small build is refused too)
+    small = assemble(".register a x y\nmain: put a x\n", "small.nasm")
+    compile_program(small)
+    with pytest.raises(NeurovmError, match="over the build limit of 100 B"):
+        compile_program(small, max_build_bytes=100)
+
+
+def test_build_estimate_counts_what_compiling_allocates() -> None:
+    from neurovm.asm import assemble_file
+    from neurovm.nvm import compile_program
+    from neurovm.nvm.compile import build_bytes
+
+    program = assemble_file(Path(__file__).resolve().parent.parent / "examples" / "counter.nasm")
+    c = compile_program(program)
+    held = 8 * (c.exe.numel() + sum(w.numel() for w in c.weights.values())
+                + sum(cd.patterns.size for cd in c.codecs.values()))
+    need, _ = build_bytes(program)
+    assert held <= need <= 2 * held
+
+
+def test_decode_batch_numpy_and_torch_agree_with_decode() -> None:
+    c = Codec(KEYS, 16, np.random.default_rng(4))
+    rng = np.random.default_rng(5)
+    v = np.stack([c.encode("k2"), 0.7 * c.encode("k5"), np.zeros(16),
+                  0.6 * c.encode("k0") + 0.4 * c.encode("k1"), rng.standard_normal(16)])
+    idx, margin = c.decode_batch(v)  # [5], [5]
+    want = [c.decode(row) for row in v]
+    assert [c.symbols[i] if i >= 0 else None for i in idx] == [w[0] for w in want]
+    assert np.allclose(margin, [w[1] for w in want])
+    tidx, tmargin = c.decode_batch(torch.from_numpy(v))
+    assert tidx.tolist() == idx.tolist() and np.allclose(tmargin.numpy(), margin)
+    syms, m = c.decode_symbols(v[:2])
+    assert syms == ["k2", "k5"] and np.allclose(m, [1.0, 0.7])
+    # leading batch dimensions pass through: [2, 5, N] -> [2, 5]
+    assert c.decode_batch(np.stack([v, v]))[0].shape == (2, 5)

@@ -10,10 +10,3 @@ from __future__ import annotations
 class NeurovmError(Exception):
     """A user-caused error: bad program, bad problem file, codec too small, bad flag value."""
 
-
-class MachineFault(Exception):
-    """A run-time fault of a running machine (stack overflow, unbound key, undecodable layer).
-
-    Not a user error in the CLI sense: it is part of a trace, and both machines must fault at
-    the same tick for their traces to be equal.
-    """

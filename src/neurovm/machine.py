@@ -16,6 +16,7 @@ Standard library only.
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 
@@ -27,6 +28,12 @@ NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 SYMBOL_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
 
 Value = str | tuple[float, ...]
+
+#: Default ceiling on the memory one build may allocate (fits a 24 GiB machine with room to
+#: spare); NEUROVM_MAX_BUILD_BYTES or a ``max_build_bytes`` argument changes it.
+DEFAULT_MAX_BUILD_BYTES = 4 * 2**30
+#: What the symbolic machine spends per symbol it creates (a string, dict entries), roughly.
+SYMBOL_BYTES = 200
 
 
 @dataclass(frozen=True)
@@ -94,8 +101,9 @@ class MachineBuilder:
     ...     default="nil").memory("right_of", {"l0": "l1"})
     """
 
-    def __init__(self, spec: MachineSpec | None = None):
+    def __init__(self, spec: MachineSpec | None = None, max_build_bytes: int | None = None):
         self.spec = spec.copy() if spec is not None else MachineSpec()
+        self.max_build_bytes = max_build_bytes
         # the flag register that `rin` reads; general purpose unless declared with symbols
         self.spec.registers.setdefault("jmp", Register("jmp"))
 
@@ -118,17 +126,20 @@ class MachineBuilder:
                 raise NeurovmError(f"real-valued register {name!r} takes no symbols")
             if real < 1:
                 raise NeurovmError(f"real-valued register {name!r} needs a size >= 1")
+            check_build_bytes(8 * real, f"real-valued register {name!r} of {real} neurons",
+                              self.max_build_bytes)
             self.spec.registers[name] = Register(name, None, real=True, size=real)
             return self
         syms: tuple[str, ...] | None = None
         if symbols is not None:
             syms = tuple(symbols)
+            seen: set[str] = set()
             for s in syms:
                 if not SYMBOL_RE.match(s):
                     raise NeurovmError(f"symbol {s!r} of register {name!r} is not a valid symbol")
-            dup = {s for s in syms if syms.count(s) > 1}
-            if dup:
-                raise NeurovmError(f"register {name!r} lists symbol {min(dup)!r} twice")
+                if s in seen:
+                    raise NeurovmError(f"register {name!r} lists symbol {s!r} twice")
+                seen.add(s)
             if not syms:
                 raise NeurovmError(f"register {name!r} needs at least one symbol")
         if size is not None:
@@ -146,27 +157,41 @@ class MachineBuilder:
         default: str | None = None,
         kind: str = "user",
     ) -> MachineBuilder:
+        self.check_new_connection(name)
+        self.check_endpoint(name, src, source=True)
+        self.check_endpoint(name, dst, source=False)
+        self.spec.connections[name] = Connection(name, src, dst, plastic, default, kind)
+        return self
+
+    def check_new_connection(self, name: str) -> None:
         if not NAME_RE.match(name):
             raise NeurovmError(f"connection name {name!r} is not an identifier")
         if name in self.spec.connections:
             raise NeurovmError(f"connection {name!r} declared twice")
-        for r in (src, dst):
-            if r not in self.spec.registers and r not in ("ipt", "spt"):
-                raise NeurovmError(f"connection {name!r}: unknown register {r!r}")
-        if src in self.spec.registers and self.spec.registers[src].real:
+
+    def check_endpoint(self, name: str, register: str, source: bool) -> None:
+        """``register`` may be the source (key) or destination of connection ``name``."""
+        if register not in self.spec.registers and register not in ("ipt", "spt"):
+            raise NeurovmError(f"connection {name!r}: unknown register {register!r}")
+        if source and register in self.spec.registers and self.spec.registers[register].real:
             raise NeurovmError(
-                f"connection {name!r}: real-valued register {src!r} cannot be a key (source)"
+                f"connection {name!r}: real-valued register {register!r} cannot be a key (source)"
             )
-        self.spec.connections[name] = Connection(name, src, dst, plastic, default, kind)
-        return self
+
+    def check_mov_member(self, r: str) -> None:
+        if r not in self.spec.registers:
+            raise NeurovmError(f"mov group: unknown register {r!r}")
+        if self.spec.registers[r].real:
+            raise NeurovmError(f"mov group: real-valued register {r!r} cannot take part")
+
+    def check_symbol_count(self, what: str, n: int) -> None:
+        """The symbolic machine can hold ``n`` more symbols (``what`` names them)."""
+        check_build_bytes(SYMBOL_BYTES * n, f"{what} ({n} symbols)", self.max_build_bytes)
 
     def mov(self, *registers: str) -> MachineBuilder:
         """Declare mov connections between every ordered pair of ``registers``."""
         for r in registers:
-            if r not in self.spec.registers:
-                raise NeurovmError(f"mov group: unknown register {r!r}")
-            if self.spec.registers[r].real:
-                raise NeurovmError(f"mov group: real-valued register {r!r} cannot take part")
+            self.check_mov_member(r)
         self.spec.mov_groups.append(tuple(dict.fromkeys(registers)))
         return self
 
@@ -179,6 +204,7 @@ class MachineBuilder:
     def stack(self, depth: int) -> MachineBuilder:
         if depth < 1:
             raise NeurovmError(f"stack depth must be >= 1, got {depth}")
+        self.check_symbol_count(f"a stack of depth {depth}", depth)
         self.spec.stack_depth = depth
         return self
 
@@ -199,3 +225,39 @@ def check_codec_size(register: str, size: int, n_symbols: int) -> None:
 
 def next_pow2(n: int) -> int:
     return 1 << max(0, (n - 1).bit_length())
+
+
+def max_build_bytes(limit: int | None = None) -> int:
+    """The build memory limit: ``limit`` if given, else NEUROVM_MAX_BUILD_BYTES, else
+    :data:`DEFAULT_MAX_BUILD_BYTES`."""
+    if limit is not None:
+        return int(limit)
+    env = os.environ.get("NEUROVM_MAX_BUILD_BYTES", "").strip()
+    if not env:
+        return DEFAULT_MAX_BUILD_BYTES
+    try:
+        return int(float(env))
+    except ValueError:
+        raise NeurovmError(
+            f"NEUROVM_MAX_BUILD_BYTES={env!r} is not a number of bytes"
+        ) from None
+
+
+def format_bytes(n: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if n < 1024 or unit == "TiB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1024
+    raise AssertionError
+
+
+def check_build_bytes(need: int, what: str, limit: int | None = None) -> None:
+    """Raise NeurovmError (one line, with the estimate) when ``need`` bytes exceed the
+    build limit (see :func:`max_build_bytes`), before anything that large is allocated."""
+    lim = max_build_bytes(limit)
+    if need > lim:
+        raise NeurovmError(
+            f"{what} needs about {format_bytes(need)} of memory, over the build limit of"
+            f" {format_bytes(lim)}; make it smaller, or raise the limit"
+            " (environment variable NEUROVM_MAX_BUILD_BYTES, or argument max_build_bytes)"
+        )

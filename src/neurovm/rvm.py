@@ -9,28 +9,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 from neurovm.asm.program import Instruction, Program
 from neurovm.machine import Value
-from neurovm.trace import Trace, initial_state
+from neurovm.trace import DEFAULT_MAX_TICKS, RunResult, Trace, initial_state
 
 EMPTY = Instruction(note="empty")
-DEFAULT_MAX_TICKS = 100_000
 
-
-@dataclass
-class RunResult:
-    """What one run of a machine produced (shared by RVM and NVM runs of one instance)."""
-
-    ticks: int
-    outcome: str  # halt | fault | limit
-    message: str
-    final: dict[str, Value]  # register -> symbol (tuple for real registers)
-    memories: dict[str, dict[str, Value]] = field(default_factory=dict)  # plastic ones, decoded
-    trace: Trace | None = None
-    outputs: dict[str, list[tuple[int, Value]]] = field(default_factory=dict)
-    seconds: float = 0.0
+__all__ = ["DEFAULT_MAX_TICKS", "RVM", "RunResult", "run_rvm"]  # RunResult re-exported
 
 
 class RVM:

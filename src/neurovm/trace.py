@@ -15,6 +15,7 @@ from neurovm.asm.program import Program
 from neurovm.machine import Value
 
 UNDECODABLE = "?"
+DEFAULT_MAX_TICKS = 100_000
 
 
 @dataclass
@@ -41,6 +42,20 @@ class Trace:
             "outcome": self.outcome,
             "message": self.message,
         }
+
+
+@dataclass
+class RunResult:
+    """What one run of a machine produced (shared by RVM and NVM runs of one instance)."""
+
+    ticks: int
+    outcome: str  # halt | fault | limit
+    message: str
+    final: dict[str, Value]  # register -> symbol (tuple for real registers)
+    memories: dict[str, dict[str, Value]] = field(default_factory=dict)  # plastic ones, decoded
+    trace: Trace | None = None
+    outputs: dict[str, list[tuple[int, Value]]] = field(default_factory=dict)
+    seconds: float = 0.0
 
 
 def initial_symbol(symbols: tuple[str, ...]) -> str:

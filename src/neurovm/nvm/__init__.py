@@ -3,7 +3,8 @@
 from neurovm.nvm.codec import Codec, hadamard
 from neurovm.nvm.compile import CompiledNVM, compile_program
 from neurovm.nvm.learning import fast_store_erase, sigma, store_erase_delta
-from neurovm.nvm.network import NVM, NVMRun
+from neurovm.nvm.network import NVM
+from neurovm.nvm.result import NVMRun
 
 __all__ = [
     "NVM",

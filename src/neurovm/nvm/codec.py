@@ -1,8 +1,14 @@
-"""Codecs: one ±1 Hadamard pattern per symbol of a register (paper §2.4.2, Figure 1C).
+"""Codecs: one ±1 pattern per symbol of a register (paper §2.4.2, Figure 1C), and decoding.
 
-Patterns are distinct rows of a Sylvester Hadamard matrix, chosen at random and with every
-neuron's sign flipped at random (both keep the rows orthogonal), so distinct keys are exactly
-orthogonal, as the fast store-erase rule needs. NumPy only.
+Hadamard codecs (the default) take distinct rows of a Sylvester Hadamard matrix, chosen at
+random, with every neuron's sign flipped at random (both keep the rows orthogonal), so
+distinct keys are exactly orthogonal, as the fast store-erase rule needs. Random codecs
+draw every entry ±1 independently (Katz et al. 2019): any layer size works, but distinct
+patterns are only nearly orthogonal, so recalls carry crosstalk and decoding margins shrink
+as a layer fills up (see :mod:`neurovm.nvm.capacity`).
+
+The codec owns decoding: :meth:`Codec.decode_batch` turns activities ``[..., N]`` (NumPy or
+torch) into symbol indices and margins; every other decoder calls it.
 """
 
 from __future__ import annotations
@@ -11,52 +17,127 @@ import numpy as np
 
 from neurovm.machine import check_codec_size, next_pow2
 
+#: A pattern names a symbol only if its normalized similarity to it exceeds this.
+DECODE_THRESHOLD = 0.5
+
 
 def hadamard(n: int) -> np.ndarray:
     """Sylvester's construction: an ``n x n`` ±1 matrix with orthogonal rows (n a power of 2)."""
     if n < 1 or n & (n - 1):
         raise ValueError(f"Hadamard size must be a power of two, got {n}")
-    h = np.ones((1, 1))
-    while h.shape[0] < n:
-        h = np.block([[h, h], [h, -h]])
-    return h
+    return hadamard_rows(np.arange(n), n)
+
+
+def hadamard_rows(rows: np.ndarray, n: int, chunk: int = 1 << 22) -> np.ndarray:
+    """Rows ``rows`` of the ``n x n`` Sylvester matrix without building it: entry ``(i, j)``
+    is ``(-1) ** popcount(i & j)`` (the recursion ``H_2n = [[H, H], [H, -H]]`` unrolled)."""
+    rows = np.asarray(rows, dtype=np.int64)
+    out = np.empty((len(rows), n))  # [S, n]
+    cols = np.arange(n, dtype=np.int64)
+    step = max(1, chunk // max(n, 1))  # rows per block: bounds the integer temporaries
+    for i in range(0, len(rows), step):
+        bits = np.bitwise_count(rows[i : i + step, None] & cols[None, :]) & 1
+        out[i : i + step] = 1.0 - 2.0 * bits
+    return out
 
 
 class Codec:
     """Bidirectional symbol <-> pattern table of one register.
 
-    ``patterns`` has shape ``[S, N]``: row ``i`` is the pattern of ``symbols[i]``.
+    ``patterns`` has shape ``[S, N]``: row ``i`` is the pattern of ``symbols[i]``. ``kind`` is
+    ``"hadamard"`` (exactly orthogonal rows; the size a power of two) or ``"random"``
+    (independent ±1 entries; any size). For a Hadamard codec, ``rows`` and ``signs`` give
+    the construction: ``patterns[i] = H[rows[i]] * signs``.
     """
 
     def __init__(self, symbols: tuple[str, ...], size: int | None = None,
-                 rng: np.random.Generator | None = None, name: str = "?"):
-        n = size if size is not None else next_pow2(len(symbols))
-        check_codec_size(name, n, len(symbols))
+                 rng: np.random.Generator | None = None, name: str = "?",
+                 kind: str = "hadamard"):
         rng = rng if rng is not None else np.random.default_rng(0)
-        rows = rng.permutation(n)[: len(symbols)]
-        signs = rng.choice(np.array([-1.0, 1.0]), size=n)
         self.name = name
         self.symbols = tuple(symbols)
+        self.kind = kind
+        if kind == "random":
+            n = size if size is not None else max(1, 4 * len(symbols))
+            self.rows = None
+            self.signs = None
+            self.patterns = rng.choice(np.array([-1.0, 1.0]), size=(len(symbols), n))
+        else:
+            n = size if size is not None else next_pow2(len(symbols))
+            check_codec_size(name, n, len(symbols))
+            self.rows = rng.permutation(n)[: len(symbols)]
+            self.signs = rng.choice(np.array([-1.0, 1.0]), size=n)
+            self.patterns = hadamard_rows(self.rows, n) * self.signs  # [S, N]
         self.size = n
-        self.patterns = hadamard(n)[rows] * signs  # [S, N]
         self.index = {s: i for i, s in enumerate(self.symbols)}
+        self._torch: dict = {}
+
+    @property
+    def orthogonal(self) -> bool:
+        """Distinct patterns exactly orthogonal (what the closed-form compilation needs)."""
+        return self.kind == "hadamard"
 
     def encode(self, symbol: str) -> np.ndarray:
         return self.patterns[self.index[symbol]]
 
-    def similarities(self, v: np.ndarray) -> np.ndarray:
-        """Normalized dot products with every symbol's pattern: 1 for an exact match."""
-        return self.patterns @ np.asarray(v, dtype=float) / self.size
+    def similarities(self, v):
+        """Normalized dot products ``[..., S]`` of activities ``v [..., N]`` with every
+        symbol's pattern: 1 for an exact match. NumPy in, NumPy out; torch in, torch out."""
+        return v @ self._patterns_like(v).T / self.size
 
-    def decode(self, v: np.ndarray) -> tuple[str | None, float]:
-        """The symbol ``v`` represents and its margin over the next-closest symbol.
+    def decode_batch(self, v, margins: bool = True):
+        """Symbol indices and margins of activities ``v`` of shape ``[..., N]``.
 
-        Returns ``(None, margin)`` when no symbol's similarity exceeds 1/2 (the pattern is too
-        far from every symbol to name one).
+        Returns ``(indices, margins)``, both ``[...]`` (NumPy or torch, like ``v``): the
+        index of the most similar symbol, ``-1`` where no similarity exceeds
+        :data:`DECODE_THRESHOLD` (too far from every symbol to name one); the margin is the
+        best similarity minus the second best (``best + 1`` for a one-symbol codec), or
+        None when ``margins`` is False (cheaper: one max instead of a top-2).
         """
-        sims = self.similarities(v)
-        order = np.argsort(sims)[::-1]
-        best = sims[order[0]]
-        second = sims[order[1]] if len(order) > 1 else -1.0
-        margin = float(best - second)
-        return (self.symbols[order[0]] if best > 0.5 else None), margin
+        sims = self.similarities(v)  # [..., S]
+        if isinstance(sims, np.ndarray):
+            idx = sims.argmax(-1)
+            best = np.take_along_axis(sims, idx[..., None], -1)[..., 0]
+            idx = np.where(best > DECODE_THRESHOLD, idx, -1)
+            if not margins:
+                return idx, None
+            if sims.shape[-1] < 2:
+                return idx, best + 1.0
+            top2 = -np.partition(-sims, 1, axis=-1)[..., :2]
+            return idx, top2[..., 0] - top2[..., 1]
+        import torch
+
+        if not margins or sims.shape[-1] < 2:
+            best, idx = sims.max(-1)
+            idx = torch.where(best > DECODE_THRESHOLD, idx, torch.full_like(idx, -1))
+            return idx, (best + 1.0 if margins else None)
+        top, arg = sims.topk(2, dim=-1)
+        idx = torch.where(top[..., 0] > DECODE_THRESHOLD, arg[..., 0], torch.full_like(arg[..., 0], -1))
+        return idx, top[..., 0] - top[..., 1]
+
+    def decode_symbols(self, v) -> tuple[list[str | None], np.ndarray]:
+        """Symbols (None where undecodable) and margins of activities ``v [K, N]``."""
+        idx, margin = self.decode_batch(np.asarray(v, dtype=float))
+        return [self.symbols[i] if i >= 0 else None for i in idx.tolist()], margin
+
+    def decode(self, v) -> tuple[str | None, float]:
+        """The symbol one pattern ``v [N]`` represents and its margin over the next-closest
+        symbol; ``(None, margin)`` when no symbol is similar enough (see decode_batch)."""
+        syms, margin = self.decode_symbols(np.asarray(v, dtype=float)[None, :])
+        return syms[0], float(margin[0])
+
+    def _patterns_like(self, v):
+        if isinstance(v, np.ndarray):
+            return self.patterns
+        key = (v.dtype, v.device)
+        p = self._torch.get(key)
+        if p is None:
+            import torch
+
+            p = self._torch[key] = torch.from_numpy(self.patterns).to(dtype=v.dtype, device=v.device)
+        return p
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_torch"] = {}
+        return state

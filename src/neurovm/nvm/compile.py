@@ -16,7 +16,7 @@ import torch
 
 from neurovm.asm.program import Instruction, Program
 from neurovm.errors import NeurovmError
-from neurovm.machine import Value
+from neurovm.machine import Value, check_build_bytes, next_pow2
 from neurovm.nvm.codec import Codec
 from neurovm.nvm.learning import fast_store_erase
 
@@ -87,9 +87,57 @@ class CompiledNVM:
         return res
 
 
+def layer_sizes(program: Program) -> dict[str, int]:
+    """Neurons of every register's layer: a real register's size, else its codec's."""
+    return {r.name: int(r.size) if (r.real or r.size is not None) else next_pow2(len(r.symbols or ()))
+            for r in program.registers}
+
+
+def build_bytes(program: Program) -> tuple[int, str]:
+    """Bytes a float64 build of ``program`` allocates (codec patterns, every weight matrix,
+    exe, one working copy of the largest matrix), and the largest item in words."""
+    sizes = layer_sizes(program)
+    items = [(len(program.gates) * sizes["ipt"] * 8, f"exe {len(program.gates)} x {sizes['ipt']}")]
+    items += [(8 * sizes[c.dst] * sizes[c.src], f"connection {c.name!r} {sizes[c.dst]} x {sizes[c.src]}")
+              for c in program.connections]
+    items += [(8 * len(r.symbols or ()) * sizes[r.name],
+               f"the codec of {r.name!r} ({len(r.symbols or ())} symbols x {sizes[r.name]} neurons)")
+              for r in program.registers if not r.real]
+    largest = max(items)
+    return sum(b for b, _ in items) + largest[0], largest[1]
+
+
+def check_build(program: Program, max_build_bytes: int | None = None) -> int:
+    """Raise NeurovmError (with the estimate) if building ``program`` needs more memory than
+    the limit (:func:`neurovm.machine.max_build_bytes`); else return the estimate."""
+    need, largest = build_bytes(program)
+    check_build_bytes(need, f"{program.source_file}: building the NVM (largest: {largest})",
+                      max_build_bytes)
+    return need
+
+
 def compile_program(program: Program, seed: int = 0,
-                    memories: dict[str, dict[str, Value]] | None = None) -> CompiledNVM:
-    """Build codecs and W(0) for every connection of ``program`` (plus extra ``memories``)."""
+                    memories: dict[str, dict[str, Value]] | None = None,
+                    max_build_bytes: int | None = None, threads: int | None = 1) -> CompiledNVM:
+    """Build codecs and W(0) for every connection of ``program`` (plus extra ``memories``).
+
+    The memory the build needs is estimated first (:func:`check_build`). ``threads``: torch
+    CPU threads while compiling (restored afterwards; None leaves torch's setting alone):
+    on a busy machine torch's default pool made every store far slower.
+    """
+    check_build(program, max_build_bytes)
+    if threads is None:
+        return _compile(program, seed, memories)
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        return _compile(program, seed, memories)
+    finally:
+        torch.set_num_threads(before)
+
+
+def _compile(program: Program, seed: int,
+             memories: dict[str, dict[str, Value]] | None) -> CompiledNVM:
     rng = np.random.default_rng(seed)
     codecs: dict[str, Codec] = {}
     sizes: dict[str, int] = {}

@@ -20,11 +20,11 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torc
     Unbatched: ``w [Ny, Nx]``, ``x [Nx]``, ``y [Ny]``. Batched: ``w [B, Ny, Nx]`` (or shared
     ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``.
     """
-    n = x.shape[-1]
+    xn = x / x.shape[-1]  # scale the key, not the [.., Ny, Nx] product: one op fewer per entry
     if x.dim() == 1:
-        return torch.outer(y - w @ x, x) / n
+        return torch.outer(y - w @ x, xn)
     wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
-    return (y - wx).unsqueeze(2) * x.unsqueeze(1) / n
+    return (y - wx).unsqueeze(2) * xn.unsqueeze(1)
 
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

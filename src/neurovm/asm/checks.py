@@ -1,0 +1,160 @@
+"""Pass 2 of the assembler: check every statement against the machine, and collect what the
+code needs from it (mov connections, put literals, stashes).
+
+Each instruction has one check function: it validates the operands (errors at the bad
+operand's column) and returns the registers the statement writes, so a tick that writes a
+register twice is caught.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from neurovm.asm.syntax import Stmt, Tok, err
+from neurovm.machine import SYMBOL_RE, MachineSpec, Register
+
+#: Instructions that may share a tick with ``|``: one data operation each.
+DATA_OPS = ("mov", "put", "recall", "store")
+MACHINE_REGISTERS = ("ipt", "spt", "gts")
+
+
+@dataclass
+class Needs:
+    """What the program's statements ask of the machine (filled while checking)."""
+
+    spec: MachineSpec
+    labels: set[str]
+    mov_ok: set[tuple[str, str]]
+    symbols_anywhere: set[str]  # every declared symbol of every register
+    movs_used: set[tuple[str, str]] = field(default_factory=set)  # (src, dst)
+    puts: dict[str, set[str]] = field(default_factory=dict)  # register -> literals
+    stashes: set[str] = field(default_factory=set)
+    recalled: set[str] = field(default_factory=set)  # user connections recalled somewhere
+    tick_conns: set[str] = field(default_factory=set)  # connections used in the current tick
+
+
+def reg(n: Needs, tok: Tok, s: Stmt, symbolic: bool = True) -> Register:
+    if tok.text in MACHINE_REGISTERS:
+        raise err(s.loc, tok.col, f"register {tok.text!r} is the machine's own; programs cannot use it here")
+    r = n.spec.registers.get(tok.text)
+    if r is None:
+        raise err(s.loc, tok.col, f"unknown register {tok.text!r}")
+    if symbolic and r.real:
+        raise err(s.loc, tok.col, f"register {tok.text!r} is real-valued; '{s.op.text}' needs a symbolic register")
+    return r
+
+
+def arity(s: Stmt, k: int, usage: str) -> None:
+    if len(s.args) != k:
+        col = s.args[k].col if len(s.args) > k else s.op.col
+        raise err(s.loc, col, f"usage: {usage}")
+
+
+def label(n: Needs, s: Stmt, tok: Tok, what: str = "routine") -> str:
+    if tok.text not in n.labels:
+        raise err(s.loc, tok.col, f"unknown {what} {tok.text!r}")
+    return tok.text
+
+
+def _mov(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 2, "mov DST SRC")
+    dst, src = reg(n, s.args[0], s), reg(n, s.args[1], s)
+    if dst.name == src.name:
+        raise err(s.loc, s.args[1].col, "mov from a register to itself")
+    if (src.name, dst.name) not in n.mov_ok:
+        raise err(s.loc, s.op.col,
+                  f"no mov connection from {src.name!r} to {dst.name!r}; declare both in a .mov group")
+    n.movs_used.add((src.name, dst.name))
+    return [dst.name]
+
+
+def _put(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 2, "put DST SYMBOL")
+    dst = reg(n, s.args[0], s)
+    lit = s.args[1].text
+    if not SYMBOL_RE.match(lit):
+        raise err(s.loc, s.args[1].col, f"bad literal {lit!r}")
+    if dst.symbols is not None and lit not in dst.symbols:
+        raise err(s.loc, s.args[1].col, f"literal {lit!r} is not a symbol of register {dst.name!r}")
+    if dst.symbols is None and lit not in n.symbols_anywhere and not (dst.name == "jmp" and lit == "nil"):
+        raise err(s.loc, s.args[1].col,
+                  f"literal {lit!r} is not a symbol of any register; declare it in a .register")
+    n.puts.setdefault(dst.name, set()).add(lit)
+    return [dst.name]
+
+
+def _recall_store(n: Needs, s: Stmt) -> list[str]:
+    op = s.op.text
+    arity(s, 1, f"{op} CONNECTION")
+    name = s.args[0].text
+    c = n.spec.connections.get(name)
+    if c is None:
+        raise err(s.loc, s.args[0].col, f"unknown connection {name!r}")
+    if name in n.tick_conns:
+        raise err(s.loc, s.args[0].col, f"connection {name!r} used twice in one tick")
+    n.tick_conns.add(name)
+    if op == "store":
+        if not c.plastic:
+            raise err(s.loc, s.args[0].col,
+                      f"connection {name!r} is not plastic; declare it 'plastic' to store into it")
+        return []
+    if c.dst == "ipt":  # every data tick already recalls `inc` into ipt
+        raise err(s.loc, s.args[0].col,
+                  f"connection {name!r} writes 'ipt', which every data tick increments; programs cannot recall into it")
+    n.recalled.add(name)
+    return [c.dst]
+
+
+def _call(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 1, "call LABEL")
+    label(n, s, s.args[0])
+    return []
+
+
+def _no_operands(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 0, s.op.text)
+    return []
+
+
+def _push_pop(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 1, f"{s.op.text} REGISTER")
+    r = reg(n, s.args[0], s)
+    n.stashes.add(r.name)
+    return [r.name] if s.op.text == "pop" else []
+
+
+CHECKS: dict[str, Callable[[Needs, Stmt], list[str]]] = {
+    "mov": _mov,
+    "put": _put,
+    "recall": _recall_store,
+    "store": _recall_store,
+    "call": _call,
+    "ret": _no_operands,
+    "rin": _no_operands,
+    "nop": _no_operands,
+    "halt": _no_operands,
+    "push": _push_pop,
+    "pop": _push_pop,
+}
+
+
+def check_tick(n: Needs, tick: list[Stmt]) -> None:
+    """Check the statements of one tick: known instructions, only data operations combined,
+    no register written twice."""
+    if len(tick) > 1:
+        for s in tick:
+            if s.op.text not in DATA_OPS:
+                raise err(s.loc, s.op.col,
+                          f"'{s.op.text}' cannot share a tick; only {', '.join(DATA_OPS)} can be"
+                          " combined with '|'")
+    n.tick_conns = set()
+    writes: set[str] = set()
+    for s in tick:
+        check = CHECKS.get(s.op.text)
+        if check is None:
+            raise err(s.loc, s.op.col, f"unknown instruction {s.op.text!r}")
+        for w in check(n, s):
+            if w in writes:
+                raise err(s.loc, s.op.col, f"register {w!r} is written twice in one tick")
+            writes.add(w)

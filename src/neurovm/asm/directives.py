@@ -1,0 +1,142 @@
+"""The assembler's directives: machine declarations in the source (``.register`` ...).
+
+Each handler reads its operands and declares through :class:`MachineBuilder`; an error
+points at the operand that caused it (``FILE:LINE:COL``), or at the directive when an
+operand is missing.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from neurovm.asm.program import SourceLoc
+from neurovm.asm.syntax import Directive, Tok, err
+from neurovm.errors import NeurovmError
+from neurovm.machine import MachineBuilder, Value
+
+
+@dataclass
+class Declarations:
+    """What directives declared beyond the builder's machine, with source locations."""
+
+    builder: MachineBuilder
+    memory_locs: dict[tuple[str, str], SourceLoc] = field(default_factory=dict)
+    codecs: dict[str, tuple[int, str, SourceLoc, Tok, Tok]] = field(default_factory=dict)
+
+
+def at(d: Directive, tok: Tok | None, fn: Callable[[], object]) -> None:
+    """Run a builder call; a NeurovmError it raises is located at ``tok`` (or ``d``)."""
+    try:
+        fn()
+    except NeurovmError as e:
+        raise err(d.loc, tok.col if tok is not None else d.name.col, str(e)) from None
+
+
+def need(d: Directive, n: int, usage: str, exact: bool = False) -> None:
+    if len(d.args) < n or (exact and len(d.args) != n):
+        col = d.args[n].col if exact and len(d.args) > n else d.name.col
+        raise err(d.loc, col, f"usage: {usage}")
+
+
+def integer(d: Directive, tok: Tok) -> int:
+    try:
+        return int(tok.text)
+    except ValueError:
+        raise err(d.loc, tok.col, f"expected an integer, got {tok.text!r}") from None
+
+
+def value(d: Directive, tok: Tok) -> Value:
+    t = tok.text
+    if t.startswith("["):
+        if not t.endswith("]"):
+            raise err(d.loc, tok.col, "unterminated vector '['")
+        try:
+            return tuple(float(x) for x in t[1:-1].replace(",", " ").split())
+        except ValueError:
+            raise err(d.loc, tok.col, f"bad vector {t!r}") from None
+    return t
+
+
+def _register(d: Directive, decl: Declarations) -> None:
+    need(d, 1, ".register NAME [SYMBOL ...]")
+    name, syms = d.args[0], d.args[1:]
+    seen: dict[str, Tok] = {}
+    for s in syms:  # located here, not in the builder: the duplicate's own column
+        if s.text in seen:
+            raise err(d.loc, s.col, f"register {name.text!r} lists symbol {s.text!r} twice")
+        seen[s.text] = s
+    at(d, name, lambda: decl.builder.register(name.text, [s.text for s in syms] or None))
+
+
+def _real(d: Directive, decl: Declarations) -> None:
+    need(d, 2, ".real NAME SIZE", exact=True)
+    size = integer(d, d.args[1])
+    at(d, d.args[1], lambda: decl.builder.register(d.args[0].text, real=size))
+
+
+def _codec(d: Directive, decl: Declarations) -> None:
+    need(d, 2, ".codec REGISTER SIZE", exact=True)
+    size_tok = d.args[1]
+    decl.codecs[d.args[0].text] = (integer(d, size_tok), "hadamard", d.loc, d.args[0], size_tok)
+
+
+def _connection(d: Directive, decl: Declarations) -> None:
+    need(d, 3, ".connection NAME SRC DST [plastic] [default SYMBOL]")
+    plastic, default = False, None
+    rest = d.args[3:]
+    i = 0
+    while i < len(rest):
+        if rest[i].text == "plastic":
+            plastic = True
+        elif rest[i].text == "default" and i + 1 < len(rest):
+            default = rest[i + 1].text
+            i += 1
+        else:
+            raise err(d.loc, rest[i].col, f"unexpected {rest[i].text!r} in .connection")
+        i += 1
+    name, src, dst = d.args[:3]
+    b = decl.builder
+    at(d, name, lambda: b.check_new_connection(name.text))
+    for r in (src, dst):
+        at(d, r, lambda r=r: b.check_endpoint(name.text, r.text, source=r is src))
+    at(d, name, lambda: b.connection(name.text, src.text, dst.text, plastic=plastic, default=default))
+
+
+def _mov(d: Directive, decl: Declarations) -> None:
+    need(d, 2, ".mov REGISTER REGISTER [...]")
+    for a in d.args:
+        at(d, a, lambda a=a: decl.builder.check_mov_member(a.text))
+    decl.builder.mov(*[a.text for a in d.args])
+
+
+def _memory(d: Directive, decl: Declarations) -> None:
+    need(d, 3, ".memory CONNECTION KEY VALUE", exact=True)
+    conn, key = d.args[0], d.args[1]
+    v = value(d, d.args[2])
+    at(d, conn, lambda: decl.builder.memory(conn.text, {key.text: v}))
+    decl.memory_locs[(conn.text, key.text)] = SourceLoc(d.loc.file, d.loc.line, key.col, d.loc.text)
+
+
+def _stack(d: Directive, decl: Declarations) -> None:
+    need(d, 1, ".stack DEPTH", exact=True)
+    depth = integer(d, d.args[0])
+    at(d, d.args[0], lambda: decl.builder.stack(depth))
+
+
+DIRECTIVES: dict[str, Callable[[Directive, Declarations], None]] = {
+    ".register": _register,
+    ".real": _real,
+    ".codec": _codec,
+    ".connection": _connection,
+    ".mov": _mov,
+    ".memory": _memory,
+    ".stack": _stack,
+}
+
+
+def apply(d: Directive, decl: Declarations) -> None:
+    handler = DIRECTIVES.get(d.name.text)
+    if handler is None:
+        raise err(d.loc, d.name.col, f"unknown directive {d.name.text!r}")
+    handler(d, decl)

@@ -1,0 +1,96 @@
+"""Pass 1 of the assembler: source lines -> labels, statements and directives.
+
+A line is ``[LABEL:] [STATEMENT [| STATEMENT ...]]``, or a directive ``.NAME ARG ...``;
+``;`` or ``#`` starts a comment. Statements joined by ``|`` share one tick.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass, field
+
+from neurovm.asm.program import SourceLoc
+from neurovm.errors import NeurovmError
+from neurovm.machine import NAME_RE
+
+TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^\s|\[]+")
+COMMENT_RE = re.compile(r"[;#]")
+#: Labels and names the machine keeps for its own firmware and layers.
+RESERVED_PREFIX = "__"
+
+
+@dataclass
+class Tok:
+    text: str
+    col: int  # 1-based
+
+
+@dataclass
+class Stmt:
+    op: Tok
+    args: list[Tok]
+    loc: SourceLoc
+
+
+@dataclass
+class Line:
+    label: str | None
+    label_loc: SourceLoc | None
+    ticks: list[list[Stmt]] = field(default_factory=list)  # [] or [stmts of one tick]
+
+
+@dataclass
+class Directive:
+    name: Tok
+    args: list[Tok]
+    loc: SourceLoc
+
+
+def err(loc: SourceLoc, col: int | None, msg: str) -> NeurovmError:
+    return NeurovmError(f"{loc.file}:{loc.line}:{col or loc.col}: {msg}")
+
+
+def tokenize(text: str, filename: str):
+    """Yield ``(tokens, loc)`` for every line with code, in order."""
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        code = COMMENT_RE.split(raw, maxsplit=1)[0]
+        toks = [Tok(m.group(0), m.start() + 1) for m in TOKEN_RE.finditer(code)]
+        if toks:
+            yield toks, SourceLoc(filename, lineno, toks[0].col, raw)
+
+
+def parse_line(toks: list[Tok], loc: SourceLoc) -> Line | Directive:
+    """One line's label and statements, or its directive."""
+    if toks[0].text.startswith("."):
+        return Directive(toks[0], toks[1:], loc)
+    label = label_loc = None
+    if toks[0].text.endswith(":"):
+        label, label_loc = toks[0].text[:-1], loc
+        if not NAME_RE.match(label):
+            raise err(loc, toks[0].col, f"bad label name {label!r}")
+        if label.startswith(RESERVED_PREFIX):
+            raise err(loc, toks[0].col, f"label {label!r} is reserved for the machine's firmware"
+                      f" (names starting with {RESERVED_PREFIX!r})")
+        toks = toks[1:]
+    elif len(toks) > 1 and toks[1].text == ":":
+        raise err(loc, toks[1].col, "no space allowed before ':' of a label")
+    line = Line(label, label_loc)
+    if toks:
+        line.ticks.append(statements(toks, loc))
+    return line
+
+
+def statements(toks: list[Tok], loc: SourceLoc) -> list[Stmt]:
+    """The statements of one tick, split at ``|``."""
+    groups: list[list[Tok]] = [[]]
+    for t in toks:
+        if t.text == "|":
+            groups.append([])
+        else:
+            groups[-1].append(t)
+    stmts = []
+    for g in groups:
+        if not g:
+            raise err(loc, toks[-1].col, "empty statement around '|'")
+        stmts.append(Stmt(g[0], g[1:], SourceLoc(loc.file, loc.line, g[0].col, loc.text)))
+    return stmts

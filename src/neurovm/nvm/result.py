@@ -1,0 +1,157 @@
+"""The result of a batched NVM run: final activities and weights, the recorded ticks, and
+their decoding into the RVM's trace format (decoding is observation only: nothing in the
+network reads it back)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+from neurovm.machine import Value
+from neurovm.trace import UNDECODABLE, RunResult, Trace, first_divergence
+
+if TYPE_CHECKING:
+    from neurovm.nvm.network import NVM
+
+
+@dataclass
+class NVMRun:
+    """The result of one batched run. Per-instance views come from :meth:`result`."""
+
+    nvm: NVM
+    batch: int
+    ticks: list[int]
+    outcome: list[str]
+    acts: dict[str, torch.Tensor]  # final activities [B, N]
+    weights: dict[str, torch.Tensor]  # final weights: [N, M] shared or [B, N, M]
+    outputs: dict[str, list[list[tuple[int, torch.Tensor]]]]  # reg -> per instance [(t, v)]
+    rows: list | None = None  # recorded (acts, gate bits) per tick, for traces
+    seconds: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    def weight(self, name: str, b: int) -> torch.Tensor:
+        w = self.weights[name]
+        return w[b] if w.dim() == 3 else w
+
+    def decode_register(self, name: str, b: int) -> Value:
+        v = self.acts[name][b].detach().double().cpu().numpy()
+        if name in self.nvm.real:
+            return tuple(float(x) for x in v)
+        sym, _ = self.nvm.compiled.codecs[name].decode(v)
+        return sym if sym is not None else UNDECODABLE
+
+    def trace(self, b: int = 0) -> Trace:
+        """Decode instance ``b``'s recorded activity into the RVM's trace format."""
+        if self.rows is None:
+            raise ValueError("run with record=True to get traces")
+        return decode_rows(self.nvm, self.rows, b, self.ticks[b], self.outcome[b])
+
+    def code_matrix(self, name: str) -> torch.Tensor:
+        """Recorded symbol indices of register ``name``: ``[T, B]`` (-1 undecodable), or the
+        recorded values ``[T, B, N]`` for a real register."""
+        if self.rows is None:
+            raise ValueError("run with record=True")
+        cache = self.extra.setdefault("codes", {})
+        if name not in cache:
+            cache[name] = torch.stack([r[0][name] for r in self.rows]).cpu()
+        return cache[name]
+
+    def first_divergence(self, b: int, expected: Trace, atol: float = 1e-4) -> dict | None:
+        """Like :func:`neurovm.trace.first_divergence` against instance ``b``, vectorized.
+
+        Much faster than decoding a full trace when checking many instances of a batch.
+        """
+        c = self.nvm.compiled
+        if expected.ticks != self.ticks[b] or expected.outcome != self.outcome[b]:
+            return first_divergence(expected, self.trace(b), atol)
+        T = expected.ticks + 1
+        for j, name in enumerate(expected.registers):
+            col = [row[0][j] for row in expected.rows]
+            got = self.code_matrix(name)[:T, b]
+            if name in self.nvm.real:
+                want = torch.tensor(col, dtype=got.dtype)
+                bad = ((want - got).abs() > atol).any(1)
+            else:
+                index = c.codecs[name].index
+                want = torch.tensor([index.get(v, -2) for v in col])  # type: ignore[arg-type]
+                bad = want != got
+            if bool(bad.any()):
+                return first_divergence(expected, self.trace(b), atol)
+        gates = self.extra.get("gates")
+        if gates is None:
+            gates = self.extra["gates"] = torch.stack([r[1] for r in self.rows]).cpu()
+        gi = c.gate_index
+        want_g = torch.zeros(T, len(gi), dtype=torch.bool)
+        for t, row in enumerate(expected.rows):
+            for g in row[1]:
+                want_g[t, gi[g]] = True
+        if not torch.equal(want_g, gates[:T, b]):
+            return first_divergence(expected, self.trace(b), atol)
+        return None
+
+    def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
+        prog = self.nvm.compiled.program
+        final = {r.name: self.decode_register(r.name, b) for r in prog.registers}
+        mems = {}
+        if plastic_memories:
+            for c in prog.connections:
+                if c.plastic and c.kind == "user":
+                    mems[c.name] = self.nvm.compiled.decode_memory(c.name, self.weight(c.name, b).cpu())
+        tr = self.trace(b) if self.rows is not None else None
+        outs = {
+            r: [(t, tuple(float(x) for x in v.detach().cpu().double())) for t, v in per[b]]
+            for r, per in self.outputs.items()
+        }
+        outcome = tr.outcome if tr is not None else self.outcome[b]
+        ticks = tr.ticks if tr is not None else self.ticks[b]
+        message = tr.message if tr else ""
+        bad = [n for n, v in final.items() if v == UNDECODABLE]
+        if tr is None and bad and outcome == "halt":
+            # without a recording the fault's tick is unknown, but not that it happened
+            outcome, message = "fault", f"register {bad[0]!r} undecodable at the end"
+        return RunResult(ticks, outcome, message, final, mems, tr, outs, self.seconds)
+
+
+def decode_rows(nvm: NVM, rows: list, b: int, ticks: int, outcome: str) -> Trace:
+    """Instance ``b``'s recorded rows (symbol indices per register, gate bits) as a trace;
+    the first undecodable register ends it as a fault, one tick after its cause."""
+    prog = nvm.compiled.program
+    names = nvm.reg_names
+    T = min(len(rows), ticks + 1)
+    cols: list[list[Value]] = []
+    first_bad = T
+    for n in names:
+        stack = torch.stack([rows[t][0][n][b] for t in range(T)]).cpu()
+        if n in nvm.real:
+            cols.append([tuple(float(x) for x in row) for row in stack.double()])
+            continue
+        syms = nvm.compiled.codecs[n].symbols
+        col: list[Value] = []
+        for t, i in enumerate(stack.tolist()):
+            if i >= 0:
+                col.append(syms[i])
+            else:
+                col.append(UNDECODABLE)
+                first_bad = min(first_bad, t)
+        cols.append(col)
+    gate_names = prog.gates
+    gbits = torch.stack([rows[t][1][b] for t in range(T)]).cpu().numpy()
+    tr = Trace(names)
+    for t in range(T):
+        g = tuple(sorted(gate_names[i] for i in np.flatnonzero(gbits[t])))
+        tr.rows.append((tuple(col[t] for col in cols), g))
+    tr.outcome = outcome
+    if first_bad < T:
+        # the tick before the undecodable pattern appeared is where the fault happened
+        reg = next(n for n, col in zip(names, cols) if col[first_bad] == UNDECODABLE)
+        tr.rows = tr.rows[:first_bad]
+        tr.outcome = "fault"
+        tr.message = f"tick {first_bad - 1}: register {reg!r} undecodable"
+    elif outcome == "fault":
+        tr.message = f"tick {ticks}: no gate open"
+    elif outcome == "limit":
+        tr.message = f"no halt within {ticks} ticks"
+    return tr

@@ -1,0 +1,196 @@
+"""One tick of the NVM, for B instances at once, as its four steps (paper eqs. 4–9).
+
+1. gates: which connections the gate bits ``gts(t)`` open (:func:`plan_for`, cached by the
+   bits), and the next gate bits ``gts(t+1) = step(W_exe ipt(t))`` (:func:`next_gates`);
+2. recalls: ``v_r(t+1) = sigma(sum_C u_C W_C v_src(C))`` into every register some open
+   gate writes; the others hold their pattern (:func:`recalls`);
+3. stores: ``W_C(t+1) = W_C + l_C H(W_C, v_src, v_dst)`` (:func:`stores`);
+4. halting: an instance stops at the tick its ``halt`` gate is open (or no gate is)
+   (:func:`halting`).
+
+Only the arithmetic of connections whose gate is 0 in every instance is skipped (it would
+be multiplied by 0); where a gate is open in some instances only, the open ones are
+computed and the others contribute 0 (eq. 6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from neurovm.nvm.learning import sigma, store_erase_delta
+
+
+@dataclass
+class Plan:
+    """What one distinct gate configuration asks of a tick (cached by gate bits)."""
+
+    recalls: list  # (dst, is_real, [(conn, src, gate, full)], mask_gates | None)
+    stores: list  # (conn, src, dst, gate, full)
+    halt: bool
+
+
+@dataclass
+class RunState:
+    """Everything that changes while a batch runs."""
+
+    W: dict[str, torch.Tensor]  # connection -> [N, M] shared or [B, N, M] per instance
+    acts: dict[str, torch.Tensor]  # register -> [B, N]
+    gb: torch.Tensor  # gate bits acting this tick [B, G]
+    halted: torch.Tensor  # [B] bool
+    ticks: list[int]
+    outcome: list[str]
+    t: int = 0
+    any_halted: bool = False
+    gf: torch.Tensor | None = None  # gb as floats, made when a tick needs it
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def batch(self) -> int:
+        return len(self.ticks)
+
+
+def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.ndarray,
+              device) -> Plan:
+    """The recalls and stores of one gate configuration (``anyf``/``allf``: open in some /
+    in every instance, one flag per gate)."""
+    C = len(conns)
+    by_dst: dict[str, list] = {}
+    stores = []
+    for i, c in enumerate(conns):
+        if anyf[i]:
+            by_dst.setdefault(c.dst, []).append((c.name, c.src, i, bool(allf[i])))
+        j = C + i
+        if anyf[j]:
+            stores.append((c.name, c.src, c.dst, j, bool(allf[j])))
+    recalls = []
+    for dst, terms in by_dst.items():
+        every = any(full for *_, full in terms)
+        mask = None if every else torch.tensor([g for _, _, g, _ in terms], device=device)
+        recalls.append((dst, dst in real, terms, mask))
+    return Plan(recalls, stores, bool(anyf[halt_gate]))
+
+
+def gate_flags(gb: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    """Per gate: open in some instance, open in every instance."""
+    if gb.shape[0] == 1:
+        bits = gb[0].cpu().numpy()
+        return bits, bits
+    return gb.any(0).cpu().numpy(), gb.all(0).cpu().numpy()
+
+
+def halting(s: RunState, plan: Plan, anyf: np.ndarray, halt_gate: int) -> bool:
+    """Mark the instances that stop this tick; True when every instance has stopped."""
+    gb = s.gb
+    if s.batch == 1:
+        if plan.halt or not anyf.any():
+            s.ticks[0], s.outcome[0] = s.t, ("halt" if plan.halt else "fault")
+            return True
+        return False
+    live = gb.any(1)
+    if not plan.halt and bool(live.all()):
+        return False
+    done = (gb[:, halt_gate] | ~live) & ~s.halted
+    for b in done.nonzero().flatten().tolist():
+        s.ticks[b] = s.t
+        s.outcome[b] = "halt" if bool(gb[b, halt_gate]) else "fault"
+    s.halted = s.halted | done
+    s.any_halted = True
+    return bool(s.halted.all())
+
+
+def next_gates(s: RunState, exe_t: torch.Tensor) -> torch.Tensor:
+    """gts(t+1) = step(W_exe ipt(t)) (eq. 9, step at 1/2); stopped instances keep theirs."""
+    gnext = (s.acts["ipt"] @ exe_t) > 0.5  # [B, G]
+    if s.any_halted:
+        gnext = torch.where(s.halted.unsqueeze(1), s.gb, gnext)
+    return gnext
+
+
+def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None) -> torch.Tensor:
+    """W x for every instance (or the instances ``idx``): ``[B, N]`` (or ``[len(idx), N]``).
+
+    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance.
+    """
+    if idx is not None:
+        x = x[idx]
+        if w.dim() == 3:
+            w = w[idx]
+    if w.dim() == 2:
+        return x @ w.T
+    return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
+
+
+def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
+    """sum_C u_C W_C v_src(C) over the open connections into ``dst`` (eq. 6)."""
+    if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
+        name, src, _, _ = terms[0]
+        return recall(s.W[name], s.acts[src])
+    if s.gf is None:
+        s.gf = s.gb.to(dtype)
+    B = s.batch
+    acc = None
+    for name, src, gi, full in terms:
+        w = s.W[name]
+        if full:
+            out = recall(w, s.acts[src])
+        else:
+            idx = s.gb[:, gi].nonzero().squeeze(1)
+            if not (w.dim() == 2 and 4 * len(idx) > B):
+                # compute only the instances whose gate is open
+                base = acc if acc is not None else torch.zeros_like(s.acts[dst])
+                acc = base.index_add(0, idx, recall(w, s.acts[src], idx))
+                continue
+            # shared weights, open in many instances: mask, don't gather
+            out = recall(w, s.acts[src]) * s.gf[:, gi : gi + 1]
+        acc = out if acc is None else acc + out
+    return acc  # type: ignore[return-value]
+
+
+def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
+    """New activities of every register an open recall gate writes (eqs. 5, 6); where the
+    gates into a register are open in some instances only, the others hold their pattern."""
+    s.gf = None
+    new = {}
+    for dst, is_real, terms, mask in plan.recalls:
+        acc = _summed_input(s, dst, terms, dtype)
+        v = acc if is_real else sigma(acc)  # eq. 5 (identity for a real register)
+        if mask is not None:
+            v = torch.where(s.gb.index_select(1, mask).any(1, keepdim=True), v, s.acts[dst])
+        new[dst] = v
+    return new
+
+
+def stores(s: RunState, plan: Plan, grad: bool) -> None:
+    """The fast store-erase rule on every connection whose storage gate is open (eqs. 4, 7),
+    in place unless gradients are being recorded."""
+    for name, src, dst, gi, full in plan.stores:
+        w = s.W[name]
+        x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
+        if w.dim() == 2:  # B == 1
+            d = store_erase_delta(w, x[0], y[0])
+            s.W[name] = w + d if grad else w.add_(d)
+            continue
+        if full:
+            d = store_erase_delta(w, x, y)
+            s.W[name] = w + d if grad else w.add_(d)
+            continue
+        idx = s.gb[:, gi].nonzero().squeeze(1)
+        d = store_erase_delta(w[idx], x[idx], y[idx])
+        s.W[name] = w.index_add(0, idx, d) if grad else w.index_add_(0, idx, d)
+
+
+def collect_outputs(s: RunState, plan: Plan, new: dict, outs: dict) -> None:
+    """Append ``(t, v)`` for every output register an instance's own open gate wrote."""
+    for dst, _, _, mask in plan.recalls:
+        if dst not in outs:
+            continue
+        v = new[dst]
+        if mask is None:
+            who = range(s.batch)
+        else:
+            who = s.gb.index_select(1, mask).any(1).nonzero().flatten().tolist()
+        for b in who:
+            outs[dst][b].append((s.t, v[b]))
