@@ -74,6 +74,9 @@ def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
         "nvm_ticks_per_s_b256": round(nvm_rate(probs, 256, reps)),
         "reference_nvm_ticks_per_s": 1270,
     }
+    from neurovm.nvm.compile_bench import compile_figures
+
+    figs.update(compile_figures(lengths=(500, 1000) if quick else (500, 1000, 2000), seed=seed))
     if physics:
         try:
             from neurovm.sim.bench import physics_figures

@@ -50,6 +50,7 @@ class Register:
     symbols: tuple[str, ...] | None = None
     real: bool = False
     size: int | None = None
+    code: str = "hadamard"  # hadamard | random: how the NVM's codec draws the patterns
 
     @property
     def general_purpose(self) -> bool:

@@ -28,16 +28,21 @@ def hadamard(n: int) -> np.ndarray:
     return hadamard_rows(np.arange(n), n)
 
 
-def hadamard_rows(rows: np.ndarray, n: int, chunk: int = 1 << 22) -> np.ndarray:
-    """Rows ``rows`` of the ``n x n`` Sylvester matrix without building it: entry ``(i, j)``
-    is ``(-1) ** popcount(i & j)`` (the recursion ``H_2n = [[H, H], [H, -H]]`` unrolled)."""
+def hadamard_rows(rows: np.ndarray, n: int) -> np.ndarray:
+    """Rows ``rows`` of the ``n x n`` Sylvester matrix without building it.
+
+    ``H_2m = [[H_m, H_m], [H_m, -H_m]]``: row ``i`` of ``H_2m`` is row ``i mod m`` of
+    ``H_m`` followed by the same row times -1 if bit ``log2 m`` of ``i`` is set. Doubling
+    from ``H_1 = [1]`` costs about two writes per entry of the result.
+    """
     rows = np.asarray(rows, dtype=np.int64)
     out = np.empty((len(rows), n))  # [S, n]
-    cols = np.arange(n, dtype=np.int64)
-    step = max(1, chunk // max(n, 1))  # rows per block: bounds the integer temporaries
-    for i in range(0, len(rows), step):
-        bits = np.bitwise_count(rows[i : i + step, None] & cols[None, :]) & 1
-        out[i : i + step] = 1.0 - 2.0 * bits
+    out[:, :1] = 1.0
+    m, level = 1, 0
+    while m < n:
+        flip = np.where((rows >> level) & 1, -1.0, 1.0)[:, None]  # [S, 1]
+        np.multiply(out[:, :m], flip, out=out[:, m : 2 * m])
+        m, level = 2 * m, level + 1
     return out
 
 

@@ -3,8 +3,10 @@
 Every association, the program's own (``inc``, ``call``, ``put``, ``rin``, ``push``, ``pop``,
 ``mov``) and the application's, is written into its connection's weight matrix with one step
 of the fast store-erase rule, starting from zero weights; ``exe`` gets one store per program
-address, with the address's gate pattern (0/1 values) as the value. Weights are compiled in
-float64 and cast when a network is built.
+address, with the address's gate pattern (0/1 values) as the value. With Hadamard keys the
+steps are applied all at once in closed form (:mod:`neurovm.nvm.closed_form`), equal to the
+step-by-step weights to rounding. Weights are compiled in float64 and cast when a network
+is built. The memory a build needs is estimated before anything is allocated.
 """
 
 from __future__ import annotations
@@ -17,8 +19,12 @@ import torch
 from neurovm.asm.program import Instruction, Program
 from neurovm.errors import NeurovmError
 from neurovm.machine import Value, check_build_bytes, next_pow2
+from neurovm.nvm.closed_form import stored_weights
 from neurovm.nvm.codec import Codec
 from neurovm.nvm.learning import fast_store_erase
+
+#: ``compile_memory(..., base=ZERO)``: start from zero weights without allocating them first.
+ZERO = torch.zeros(0)
 
 
 @dataclass
@@ -52,22 +58,49 @@ class CompiledNVM:
         return torch.from_numpy(self.codecs[register].encode(value))  # type: ignore[arg-type]
 
     def compile_memory(self, connection: str, pairs: dict[str, Value],
-                       base: torch.Tensor | None = None) -> torch.Tensor:
+                       base: torch.Tensor | None = None, sequential: bool = False) -> torch.Tensor:
         """Store ``pairs`` into ``connection`` with the fast store-erase rule, one step each.
 
         Starts from ``base`` (default: the compiled W(0) of the connection). This is how a
         problem instance becomes weights (paper §3.2: the NVM's input is initial weights).
+        With orthogonal keys all steps are applied at once in closed form
+        (:mod:`neurovm.nvm.closed_form`); ``sequential`` forces the step-by-step rule.
         """
         c = self.program.connection(connection)
-        w = (self.weights[connection] if base is None else base).clone()
-        src, dst = self.program.register(c.src), self.program.register(c.dst)
-        for k, v in pairs.items():
-            if k not in self.codecs[c.src].index:
-                raise NeurovmError(f"{connection}: key {k!r} is not a symbol of {src.name!r}")
-            if not dst.real and v not in self.codecs[c.dst].index:
-                raise NeurovmError(f"{connection}: value {v!r} is not a symbol of {dst.name!r}")
-            w = fast_store_erase(w, self.encode_value(c.src, k), self.encode_value(c.dst, v))
+        keys = self.codecs[c.src]
+        dst = self.program.register(c.dst)
+        key_idx, table, val_idx = self._pair_arrays(connection, keys, dst, pairs)
+        if base is ZERO:  # compiling from zero weights
+            w = None if not sequential else torch.zeros(self.sizes[c.dst], self.sizes[c.src],
+                                                        dtype=torch.float64)
+        else:
+            w = self.weights[connection] if base is None else base
+        if not sequential:
+            return stored_weights(keys, key_idx, table, val_idx, w, self.sizes[c.dst])
+        w = w.double().clone()  # type: ignore[union-attr]
+        for k, v in zip(key_idx, val_idx):
+            w = fast_store_erase(w, torch.from_numpy(keys.patterns[k]), torch.from_numpy(table[v]))
         return w
+
+    def _pair_arrays(self, connection: str, keys: Codec, dst, pairs: dict[str, Value]):
+        """Key indices, a table of value rows and each pair's row in it."""
+        key_idx = np.empty(len(pairs), dtype=np.int64)
+        for i, k in enumerate(pairs):
+            j = keys.index.get(k)  # type: ignore[arg-type]
+            if j is None:
+                raise NeurovmError(f"{connection}: key {k!r} is not a symbol of {keys.name!r}")
+            key_idx[i] = j
+        if dst.real:
+            table = np.array([tuple(v) for v in pairs.values()], dtype=float).reshape(len(pairs), dst.size)
+            return key_idx, table, np.arange(len(pairs))
+        vals = self.codecs[dst.name]
+        val_idx = np.empty(len(pairs), dtype=np.int64)
+        for i, v in enumerate(pairs.values()):
+            j = vals.index.get(v)  # type: ignore[arg-type]
+            if j is None:
+                raise NeurovmError(f"{connection}: value {v!r} is not a symbol of {dst.name!r}")
+            val_idx[i] = j
+        return key_idx, vals.patterns, val_idx
 
     def decode_memory(self, connection: str, w: torch.Tensor) -> dict[str, Value]:
         """Recall every key of ``connection`` from weights ``w`` and decode the values."""
@@ -118,26 +151,29 @@ def check_build(program: Program, max_build_bytes: int | None = None) -> int:
 
 def compile_program(program: Program, seed: int = 0,
                     memories: dict[str, dict[str, Value]] | None = None,
-                    max_build_bytes: int | None = None, threads: int | None = 1) -> CompiledNVM:
+                    max_build_bytes: int | None = None, threads: int | None = 1,
+                    sequential: bool = False) -> CompiledNVM:
     """Build codecs and W(0) for every connection of ``program`` (plus extra ``memories``).
 
     The memory the build needs is estimated first (:func:`check_build`). ``threads``: torch
     CPU threads while compiling (restored afterwards; None leaves torch's setting alone):
-    on a busy machine torch's default pool made every store far slower.
+    on a busy machine torch's default pool made every store far slower. ``sequential``
+    applies the fast store-erase rule one association at a time (the reference the closed
+    form is tested against; always so for random codes).
     """
     check_build(program, max_build_bytes)
     if threads is None:
-        return _compile(program, seed, memories)
+        return _compile(program, seed, memories, sequential)
     before = torch.get_num_threads()
     torch.set_num_threads(threads)
     try:
-        return _compile(program, seed, memories)
+        return _compile(program, seed, memories, sequential)
     finally:
         torch.set_num_threads(before)
 
 
-def _compile(program: Program, seed: int,
-             memories: dict[str, dict[str, Value]] | None) -> CompiledNVM:
+def _compile(program: Program, seed: int, memories: dict[str, dict[str, Value]] | None,
+             sequential: bool = False) -> CompiledNVM:
     rng = np.random.default_rng(seed)
     codecs: dict[str, Codec] = {}
     sizes: dict[str, int] = {}
@@ -145,18 +181,23 @@ def _compile(program: Program, seed: int,
         if r.real:
             sizes[r.name] = int(r.size or 0)
         else:
-            codecs[r.name] = Codec(r.symbols or (), r.size, rng, name=r.name)
+            codecs[r.name] = Codec(r.symbols or (), r.size, rng, name=r.name, kind=r.code)
             sizes[r.name] = codecs[r.name].size
     gate_index = {name: i for i, name in enumerate(program.gates)}
     compiled = CompiledNVM(program, codecs, sizes, {}, torch.zeros(0), gate_index, seed)
     for c in program.connections:
-        zero = torch.zeros(sizes[c.dst], sizes[c.src], dtype=torch.float64)
         pairs = dict(program.memories.get(c.name, {}))
         pairs.update((memories or {}).get(c.name, {}))
-        compiled.weights[c.name] = compiled.compile_memory(c.name, pairs, base=zero)
-    exe = torch.zeros(len(gate_index), sizes["ipt"], dtype=torch.float64)
+        compiled.weights[c.name] = compiled.compile_memory(c.name, pairs, ZERO, sequential)
+    # exe: one store per program address, the address's gate pattern (0/1) as the value
+    gates = np.stack([compiled.gate_vector(ins).numpy() for ins in program.code])  # [A, G]
     ipt = codecs["ipt"]
-    for a, ins in enumerate(program.code):
-        exe = fast_store_erase(exe, torch.from_numpy(ipt.encode(str(a))), compiled.gate_vector(ins))
+    addr = np.array([ipt.index[str(a)] for a in range(len(program.code))])
+    if sequential:
+        exe = torch.zeros(len(gate_index), sizes["ipt"], dtype=torch.float64)
+        for a in range(len(program.code)):
+            exe = fast_store_erase(exe, torch.from_numpy(ipt.patterns[addr[a]]), torch.from_numpy(gates[a]))
+    else:
+        exe = stored_weights(ipt, addr, gates, np.arange(len(addr)))
     compiled.exe = exe
     return compiled

@@ -1,0 +1,99 @@
+"""Compilation in closed form equals the fast store-erase rule applied step by step.
+
+Oracle: ``compile_program(..., sequential=True)`` and ``compile_memory(..., sequential=True)``
+store one association at a time, exactly as eq. 4 reads; the closed form (one product, or a
+Walsh–Hadamard transform, per connection) must give the same weights to rounding.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from neurovm.asm import assemble, assemble_file
+from neurovm.blocks.machine import problem_memories, restack_program
+from neurovm.blocks.problem import sample_problem
+from neurovm.nvm import Codec, compile_program, hadamard
+from neurovm.nvm.closed_form import fwht_, stored_weights
+from neurovm.nvm.compile_bench import compile_figure, straight_line_source
+from strategies import programs
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+
+
+def assert_same_weights(a, b, atol: float = 1e-12) -> None:
+    assert a.weights.keys() == b.weights.keys()
+    for k in a.weights:
+        assert torch.allclose(a.weights[k], b.weights[k], atol=atol, rtol=0), k
+    assert torch.allclose(a.exe, b.exe, atol=atol, rtol=0)
+
+
+@pytest.mark.parametrize("n", [1, 2, 32, 64, 256])
+def test_fwht_is_a_product_with_the_sylvester_matrix(n: int) -> None:
+    x = torch.randn(5, n, dtype=torch.float64, generator=torch.Generator().manual_seed(n))
+    want = x @ torch.from_numpy(hadamard(n))
+    assert torch.allclose(fwht_(x.clone()), want, atol=1e-9)
+
+
+def test_restack_compiles_to_the_sequential_weights() -> None:
+    p = restack_program(7, 3)
+    assert_same_weights(compile_program(p, seed=5), compile_program(p, seed=5, sequential=True))
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in EXAMPLES.glob("*.nasm")))
+def test_examples_compile_to_the_sequential_weights(name: str) -> None:
+    p = assemble_file(EXAMPLES / name)
+    assert_same_weights(compile_program(p, seed=1), compile_program(p, seed=1, sequential=True))
+
+
+def test_long_program_uses_the_transform_and_still_agrees() -> None:
+    p = assemble(straight_line_source(300), "straight.nasm")  # inc, exe, put: hundreds of keys
+    assert_same_weights(compile_program(p), compile_program(p, sequential=True), atol=1e-11)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@given(gen=programs(), seed=st.integers(0, 1000))
+def test_random_programs_compile_to_the_sequential_weights(gen, seed: int) -> None:
+    p = assemble(gen.text, "gen.nasm")
+    assert_same_weights(compile_program(p, seed=seed), compile_program(p, seed=seed, sequential=True))
+
+
+def test_problem_memories_on_top_of_compiled_weights() -> None:
+    """compile_memory from a non-zero base: the keys' old values are erased, others kept."""
+    p = restack_program(7, 3)
+    c = compile_program(p, seed=2)
+    prob = sample_problem(np.random.default_rng(3), 5, 7)
+    for conn, pairs in problem_memories(prob).items():
+        fast = c.compile_memory(conn, pairs)
+        slow = c.compile_memory(conn, pairs, sequential=True)
+        assert torch.allclose(fast, slow, atol=1e-12, rtol=0), conn
+        assert c.decode_memory(conn, fast) == c.decode_memory(conn, slow)
+
+
+@pytest.mark.parametrize("k", [3, 200])  # the product path and the transform path
+def test_stored_weights_over_a_base_by_hand(k: int) -> None:
+    keys = Codec(tuple(f"k{i}" for i in range(256)), None, np.random.default_rng(0))
+    vals = Codec(tuple(f"v{i}" for i in range(8)), None, np.random.default_rng(1))
+    rng = np.random.default_rng(k)
+    base = torch.from_numpy(rng.standard_normal((vals.size, keys.size)))
+    key_idx = rng.permutation(256)[:k]
+    val_idx = rng.integers(0, 8, size=k)
+    w = base.clone()
+    for a, b in zip(key_idx, val_idx):
+        x, y = torch.from_numpy(keys.patterns[a]), torch.from_numpy(vals.patterns[b])
+        w = w + torch.outer(y - w @ x, x) / keys.size
+    got = stored_weights(keys, key_idx, vals.patterns, val_idx, base)
+    assert torch.allclose(got, w, atol=1e-10)
+
+
+def test_compile_figure_reports_time_and_memory() -> None:
+    fig = compile_figure(200)
+    assert fig["addresses"] == 200 and fig["ipt_neurons"] == 256
+    assert fig["held_bytes"] <= fig["estimated_bytes"]
+    assert fig["compile_s"] >= 0 and fig["max_rss_bytes"] > 0
