@@ -22,6 +22,20 @@ that most drawn programs halt normally.
 
 A connection into the real-valued register binds every key (a real register has no codec,
 so the NVM could not notice a recall of an unbound key there).
+
+The instructions of issue 12 join in, halting by construction too:
+
+- ``jmp L`` and ``cmp A B`` + ``jeq/jne L`` only jump *forward*, to a label later in the
+  same block (same bracket level);
+- a *jmp loop* ``top: cmp cnt zz; jeq end; recall dec; BODY; jmp top; end:`` runs while
+  ``cnt`` is not nil (``zz`` holds nil), and BODY cannot raise ``cnt`` (it is not main's
+  code: no ``put cnt``, no ``recall start``), so it ends within the chain's length;
+- indirect calls ``put lab fJ; call lab`` (and, in main, ``recall pick; call lab`` with
+  per-instance labels) and tail jumps ``put lab fJ; jmp lab`` keep the call graph a DAG;
+- heap instructions on ``.heap N`` (``alloc`` past N cells, ``nxt``/``prv`` past the ends,
+  ``drf`` of a symbol never ``ref``'d all fault, on both machines at the same tick);
+- ``in REG`` reads a seeded input function (:class:`SeededInputs`);
+- a second named program ``two`` (a second main block, ``.program two main2 REG=SYM``).
 """
 
 from __future__ import annotations
@@ -46,16 +60,38 @@ class MachineDraft:
     connections: dict[str, Conn]  # name -> (src, dst, plastic, default)
     lines: list[str] = field(default_factory=list)  # the declaration text
     data_driven: bool = False  # branch on recalled data wherever possible (set by programs)
+    heap: int = 0  # cells of the heap; 0: no heap
+    labels: list[int] = field(default_factory=lambda: [0])  # a counter for fresh label names
+
+    def fresh_label(self) -> str:
+        self.labels[0] += 1
+        return f"L{self.labels[0]}"
+
+    @property
+    def comparable(self) -> tuple[str, ...]:
+        """Registers cmp may read."""
+        return (*self.symbols, *self.general)
+
+    @property
+    def input_registers(self) -> tuple[str, ...]:
+        return tuple(r for r in self.symbols if r not in ("cnt", "hp"))
 
     @property
     def data_registers(self) -> tuple[str, ...]:
         """Symbolic registers code may write with put/mov/pop (cnt only by recall dec)."""
         return tuple(r for r in (*self.symbols, *self.general) if r != "cnt")
 
+    def literals(self, reg: str) -> tuple[str, ...]:
+        """Symbols ``put`` may write into ``reg``."""
+        if reg in self.symbols:
+            return self.symbols[reg]
+        return self.declared_symbols() + (("nil",) if reg == "jmp" else ())
+
     def declared_symbols(self) -> tuple[str, ...]:
         out: list[str] = []
-        for syms in self.symbols.values():
-            out += [s for s in syms if s not in out]
+        for name, syms in self.symbols.items():
+            if name != "hp":
+                out += [s for s in syms if s not in out]
         return tuple(out)
 
     def mov_pairs(self) -> list[tuple[str, str, bool]]:
@@ -110,17 +146,24 @@ def machines(
     for g in general:
         lines.append(f".register {g}")
     general = (*general, "jmp")  # the flag register is general purpose
+    heap = draw(st.integers(4, 8)) if draw(st.booleans()) else 0
+    if heap:  # the heap's registers: hp (addresses) and hv (general purpose)
+        lines.append(f".heap {heap}")
+        symbols["hp"] = (*(f"h{i}" for i in range(heap)), "nil")
+        general = (*general, "hv")
 
     # mov groups: the general-purpose registers with some symbolic ones; sometimes a second
     # group of symbolic registers only
-    sym_names = list(symbols)
+    sym_names = [r for r in symbols if r != "hp"]
     members = draw(
         st.lists(st.sampled_from(sym_names), min_size=1, max_size=len(sym_names), unique=True)
     )
     if "cnt" in symbols and "cnt" not in members:
         members.append("cnt")
+    if heap and draw(st.booleans()):
+        members.append("hp")
     groups = [tuple(draw(st.permutations([*general, *members])))]
-    if len(symbols) >= 2 and draw(st.booleans()):
+    if len(sym_names) >= 2 and draw(st.booleans()):
         groups.append(
             tuple(draw(st.lists(st.sampled_from(sym_names), min_size=2, max_size=3, unique=True)))
         )
@@ -134,12 +177,12 @@ def machines(
         lines.append(f".real jnt {real_regs['jnt']}")
 
     conns: dict[str, Conn] = {}
-    plain_syms = [s for s in symbols if s != "cnt"]
-    keyable = list(symbols)  # cnt may be a key
+    plain_syms = [s for s in symbols if s not in ("cnt", "hp")]
+    keyable = [s for s in symbols if s != "hp"]  # cnt may be a key
     n_conns = draw(st.integers(1, 4))
     for i in range(n_conns):
         src = draw(st.sampled_from(keyable))
-        dst = draw(st.sampled_from(plain_syms + list(general)))  # into jmp: data-driven rin
+        dst = draw(st.sampled_from(plain_syms + [g for g in general if g != "hv"]))  # jmp: rin
         if flag and i == n_conns - 1 and not any(c[1] == "jmp" for c in conns.values()):
             dst = "jmp"
         plastic = draw(st.booleans())
@@ -169,6 +212,7 @@ def machines(
         for key in symbols[src]:
             lines.append(f".memory ik {key} {_vector(draw, real_regs['jnt'])}")
     if k:
+        lines.append(".register zz nil")  # a constant nil: jmp loops end on cmp cnt zz
         conns["dec"] = ("cnt", "cnt", False, "nil")
         lines.append(".connection dec cnt cnt default nil")
         for j in range(1, k):
@@ -181,10 +225,17 @@ def machines(
         for key in symbols[src]:
             if draw(st.booleans()):
                 lines.append(f".memory start {key} c{draw(st.integers(0, k - 1))}")
-    return MachineDraft(symbols, general, real_regs, k, groups, conns, lines)
+    return MachineDraft(symbols, general, real_regs, k, groups, conns, lines, heap=heap)
 
 
 # ---------------------------------------------------------------------- code
+
+
+HEAP_DRAWS = ("alloc", "alloc", "nxt", "prv", "mem", "mem", "rem", "rem", "ref", "ref", "drf")
+HEAP_CONFLICTS = {"alloc": ("alloc",), "nxt": ("nxt",), "prv": ("prv",), "mem": ("heap",),
+                  "rem": ("heap",), "ref": ("ref",), "drf": ("ref",)}
+HEAP_WRITES = {"alloc": ("hp",), "nxt": ("hp",), "prv": ("hp",), "mem": (), "rem": ("hv",),
+               "ref": (), "drf": ("hp",)}
 
 
 @st.composite
@@ -196,8 +247,27 @@ def data_tick(draw, m: MachineDraft, in_main: bool) -> str:
     movs = m.mov_pairs()
     safe_movs = [p for p in movs if p[2]]
     putable = list(m.data_registers) + (["cnt"] if in_main and m.chain else [])
+    kinds = ["mov", "mov", "put", "recall", "recall", "store", "in"] + ["heap"] * (3 if m.heap else 0)
     for _ in range(draw(st.integers(1, 3))):
-        kind = draw(st.sampled_from(("mov", "mov", "put", "recall", "recall", "store")))
+        kind = draw(st.sampled_from(kinds))
+        if kind == "heap":
+            op = draw(st.sampled_from(HEAP_DRAWS))
+            if (op in ("nxt", "prv", "drf", "alloc") and "hp" in written) or (op == "rem" and "hv" in written) \
+                    or any(o in used for o in HEAP_CONFLICTS[op]):
+                continue
+            ops.append(op)
+            used.update(HEAP_CONFLICTS[op])
+            written.update(HEAP_WRITES[op])
+            continue
+        if kind == "in":
+            if not m.input_registers or draw(st.integers(0, 2)):
+                continue
+            reg = draw(st.sampled_from(m.input_registers))
+            if reg in written:
+                continue
+            ops.append(f"in {reg}")
+            written.add(reg)
+            continue
         if kind == "mov" and movs:
             pool = safe_movs if safe_movs and draw(st.integers(0, 9)) else movs
             dst, src, _ = draw(st.sampled_from(pool))
@@ -209,11 +279,7 @@ def data_tick(draw, m: MachineDraft, in_main: bool) -> str:
             dst = draw(st.sampled_from(putable))
             if dst in written:
                 continue
-            if dst in m.symbols:
-                lit = draw(st.sampled_from(m.symbols[dst]))
-            else:
-                extra = ("nil",) if dst == "jmp" else ()
-                lit = draw(st.sampled_from(m.declared_symbols() + extra))
+            lit = draw(st.sampled_from(m.literals(dst)))
             ops.append(f"put {dst} {lit}")
             written.add(dst)
         elif kind in ("recall", "store"):
@@ -234,16 +300,7 @@ def data_tick(draw, m: MachineDraft, in_main: bool) -> str:
                 written.add(dst)
     if not ops:
         reg = draw(st.sampled_from(m.data_registers))
-        lit = draw(
-            st.sampled_from(
-                m.symbols[reg]
-                if reg in m.symbols
-                else ("nil",)
-                if reg == "jmp"
-                else m.declared_symbols()
-            )
-        )
-        ops.append(f"put {reg} {lit}")
+        ops.append(f"put {reg} {draw(st.sampled_from(m.literals(reg)))}")
     return " | ".join(ops)
 
 
@@ -265,13 +322,24 @@ def body(
     for _ in range(draw(st.integers(0, max_items))):
         kinds = ["data", "data", "data", "nop"]
         if routine + 1 < n_routines:
-            kinds += ["call", "call"]
+            kinds += ["call", "call", "icall"]
+            if not in_main and not in_bracket:
+                kinds += ["tail"]
         if not in_main and not in_bracket:
             kinds += ["rin"]
         if depth < 2:
-            kinds += ["bracket"]
+            kinds += ["bracket", "skip", "cond"]
+            if m.chain and not in_main:
+                kinds += ["loop"]
         kind = draw(st.sampled_from(kinds))
-        if kind == "data":
+        if kind in ("skip", "cond", "loop"):
+            out += draw(jump_block(m, kind, routine, n_routines, in_main, in_bracket, depth))
+        elif kind == "icall":
+            out += [f"put lab f{draw(st.integers(routine + 1, n_routines - 1))}", "call lab"]
+        elif kind == "tail":  # a tail jump: the routine jumped to returns to our caller
+            out += [f"put lab f{draw(st.integers(routine + 1, n_routines - 1))}", "jmp lab"]
+            break  # the rest of this block would be dead code
+        elif kind == "data":
             out.append(draw(data_tick(m, in_main)))
         elif kind == "nop":
             out.append("nop")
@@ -295,12 +363,42 @@ def body(
     return out
 
 
+@st.composite
+def jump_block(draw, m: MachineDraft, kind: str, routine: int, n_routines: int, in_main: bool,
+               in_bracket: bool, depth: int) -> list[str]:
+    """A forward jump over a block, a comparison and a conditional forward jump, or a
+    counted jmp loop (see the module docstring for why each ends)."""
+    inner = draw(body(m, routine, n_routines, in_main and kind != "loop", in_bracket, depth + 1,
+                      max_items=3))
+    end = m.fresh_label()
+    if kind == "skip":
+        return [f"jmp {end}", *inner, f"{end}:"]
+    if kind == "cond":
+        a, b = draw(st.sampled_from(m.comparable)), draw(st.sampled_from(m.comparable))
+        return [f"cmp {a} {b}", f"{draw(st.sampled_from(('jeq', 'jne')))} {end}", *inner, f"{end}:"]
+    top = m.fresh_label()
+    return [f"{top}:", "cmp cnt zz", f"jeq {end}", "recall dec", *inner, f"jmp {top}", f"{end}:"]
+
+
+class SeededInputs:
+    """An input function for ``in REG``: a symbol of REG chosen from (seed, tick), so both
+    machines (and reruns) see the same stream."""
+
+    def __init__(self, program, seed: int):
+        self.program, self.seed = program, seed
+
+    def __call__(self, tick: int, register: str) -> str:
+        syms = self.program.register(register).symbols
+        return syms[(self.seed * 7919 + tick * 104729 + len(register)) % len(syms)]
+
+
 @dataclass
 class GenProgram:
     """A drawn program: its assembly text and the machine it declares."""
 
     text: str
     machine: MachineDraft
+    starts: tuple[str | None, ...] = (None,)  # the named programs to start (None: default)
 
     @property
     def user_connections(self) -> tuple[str, ...]:
@@ -325,6 +423,13 @@ def programs(
     m = draw(machine)
     m.data_driven = data_driven
     n = draw(st.integers(1, 4))
+    # indirect calls: `lab` holds routine labels; `pick` chooses one from data
+    pick_src = draw(st.sampled_from([r for r in m.symbols if r not in ("cnt", "hp")]))
+    m.lines += [".register lab", f".connection pick {pick_src} lab default f0"]
+    m.connections["pick"] = (pick_src, "lab", False, "f0")
+    for key in m.symbols[pick_src]:
+        if draw(st.booleans()):
+            m.lines.append(f".memory pick {key} f{draw(st.integers(0, n - 1))}")
     routines: list[list[str]] = []
     for i in range(n):
         loop = m.chain > 0 and draw(st.integers(0, 1 if data_driven else 2)) == 0
@@ -344,10 +449,21 @@ def programs(
             elif how == "recall":
                 main_code.append("recall start")
         main_code += draw(body(m, -1, n, True, max_items=4))
-        main_code.append(f"call f{draw(st.integers(0, n - 1))}")
+        if draw(st.integers(0, 3)) == 0:
+            main_code += ["recall pick", "call lab"]
+        else:
+            main_code.append(f"call f{draw(st.integers(0, n - 1))}")
     main = ["main:"] + [f"    {s}" for s in main_code]
 
     blocks = [main, *routines]
+    starts: tuple[str | None, ...] = (None,)
+    if draw(st.integers(0, 2)) == 0:  # a second named program with a preset register
+        main2 = [*draw(body(m, -1, n, True, max_items=4)), f"call f{draw(st.integers(0, n - 1))}"]
+        blocks.append(["main2:"] + [f"    {s}" for s in main2] + ["    halt"])
+        reg = draw(st.sampled_from([r for r in m.symbols if r not in ("cnt", "hp")]))
+        m.lines += [".program main main",
+                    f".program two main2 {reg}={draw(st.sampled_from(m.symbols[reg]))}"]
+        starts = (None, "two")
     if draw(st.booleans()):  # main need not come first: execution starts at `main`
         blocks = draw(st.permutations(blocks))
     if blocks[-1] is not main or draw(st.booleans()):
@@ -362,7 +478,7 @@ def programs(
     if draw(st.booleans()):  # comments in odd places must not matter
         i = draw(st.integers(0, len(text_lines) - 1))
         text_lines[i] = text_lines[i] + "   # a comment"
-    return GenProgram("\n".join(text_lines) + "\n", m)
+    return GenProgram("\n".join(text_lines) + "\n", m, starts)
 
 
 @st.composite

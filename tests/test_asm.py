@@ -78,6 +78,44 @@ ERRORS = [
     # a recall into ipt would collide with the tick's own `inc` (the NVM would sum the two)
     ("recall into ipt", ".connection jump a ipt\n    put a x\n    recall jump\n", 10, 12,
      "connection 'jump' writes 'ipt'"),
+    # the instruction set of issue 12
+    ("jmp to an unknown label", "    jmp nowhere\n", 8, 9,
+     "unknown label 'nowhere' (neither a label nor a register)"),
+    ("jmp with two operands", "    jmp main main\n", 8, 14, "usage: jmp LABEL|REGISTER"),
+    ("jmp through a machine register", "    jmp ipt\n", 8, 9, "register 'ipt' is the machine's own"),
+    ("call through an unknown register", "    call zz\n", 8, 10, "unknown routine 'zz'"),
+    ("label and register with one name", "a: nop\n    jmp a\n", 9, 9,
+     "'a' is both a label and a register"),
+    ("cmp with one operand", "    cmp a\n", 8, 5, "usage: cmp REGISTER REGISTER"),
+    ("cmp of an unknown register", "    cmp a zz\n", 8, 11, "unknown register 'zz'"),
+    ("cmp in a compound tick", "    put a x | cmp a b\n", 8, 15, "'cmp' cannot share a tick"),
+    ("jeq to an unknown label", "    jeq nowhere\n", 8, 9, "unknown label 'nowhere'"),
+    ("jne without a label", "    jne\n", 8, 5, "usage: jne LABEL"),
+    ("flag register without eq", ".register jmp x nil\n    cmp a b\n", 9, 5,
+     "'cmp' needs symbols 'eq' and 'ne' in register 'jmp'"),
+    ("heap instruction without a heap", "    alloc\n", 8, 5,
+     "'alloc' needs a heap; declare one with .heap SIZE"),
+    ("heap instruction with an operand", ".heap 4\n    rem a\n", 9, 9, "usage: rem"),
+    ("heap declared twice", ".heap 4\n.heap 4\n", 9, 1, "the heap is declared twice"),
+    ("heap of size zero", ".heap 0\n", 8, 7, "heap size must be >= 1"),
+    ("one heap connection twice in a tick", ".heap 4\n    rem | mem\n", 9, 11,
+     "'mem' uses heap connection '__heap' a second time"),
+    ("two heap moves in one tick", ".heap 4\n    nxt | prv\n", 9, 11, "register 'hp' is written twice"),
+    ("in without a register", "    in\n", 8, 5, "usage: in REGISTER"),
+    ("in of an unknown register", "    in zz\n", 8, 8, "unknown register 'zz'"),
+    ("program at an unknown label", ".program p nowhere\n", 8, 12,
+     "unknown label 'nowhere' for program 'p'"),
+    ("program preset not a symbol", ".program p main a=zz\n", 8, 17,
+     "preset 'zz' is not a symbol of register 'a'"),
+    ("program preset of an unknown register", ".program p main q=x\n", 8, 17,
+     "unknown register 'q' in a preset"),
+    ("program preset without =", ".program p main a\n", 8, 17, "expected REGISTER=SYMBOL"),
+    ("program declared twice", ".program p main\n.program p main\n", 9, 10,
+     "program 'p' declared twice"),
+    ("random codec factor not a number", ".codec a random xq\n", 8, 17, "expected a factor like x8"),
+    ("random codec of size zero", ".codec a random 0\n", 8, 17, "codec size must be >= 1"),
+    ("register name reserved for the machine", ".register __k x\n", 8, 11,
+     "register name '__k' is reserved"),
 ]
 # fmt: on
 
@@ -272,3 +310,55 @@ def test_build_limit_from_environment_and_argument(monkeypatch) -> None:
     monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "lots")
     with pytest.raises(NeurovmError, match="NEUROVM_MAX_BUILD_BYTES='lots' is not a number"):
         max_build_bytes()
+
+
+def test_listing_shows_every_label_of_an_address() -> None:
+    p = assemble(".register a x\nmain:\nstart: put a x\n", "two.nasm")
+    assert p.labels["main"] == p.labels["start"] == 0
+    assert "main: start:" in p.listing().splitlines()[0]
+
+
+def test_new_instructions_lay_out_as_documented() -> None:
+    src = """\
+.register a x y nil
+.register lab
+.heap 4
+.program other f a=y
+main:
+    jmp f            ; 0 call, 1 pad
+f:  put lab f        ; 2
+    cmp a lab        ; 3-7
+    jeq f            ; 8 __br8, 9 pad
+    call lab         ; 10, 11
+    alloc | in a     ; 12
+"""
+    p = assemble(src, "new.nasm")
+    notes = [ins.note for ins in p.code[:13]]
+    assert notes == ["jmp f", "pad", "put", *(f"cmp a lab {i}/5" for i in range(1, 6)),
+                     "jeq f", "pad", "call lab", "pad", "alloc"]
+    assert p.code[0].gate_names == ("call",)  # a jump without push or ret store
+    assert p.memories["call"]["1"] == "2"
+    assert p.code[8].gate_names == ("__br8",)
+    assert p.memories["__br8"]["eq"] == "2" and p.memories["__br8"]["ne"] == "10"
+    assert p.code[10].gate_names == ("jump_lab", "push", "ret(store)")
+    assert p.memories["jump_lab"] == {"f": "2"}
+    assert set(p.code[12].gate_names) == {"inc", "mov___hf_hp", "__hfx", "__in_a"}
+    assert p.starts["other"].entry == 2 and p.starts["other"].presets == {"a": "y"}
+    assert p.default_start == "main" and p.entry == 0
+    assert set(p.register("jmp").symbols) >= {"eq", "ne", "nil"}
+    assert p.register("hp").symbols == ("h0", "h1", "h2", "h3", "nil")
+    assert set(p.register("hv").symbols) >= {"nil", "h0", "h3"}
+
+
+def test_rvm_validates_memory_overrides() -> None:
+    from neurovm.rvm import RVM
+
+    p = assemble(HEAD + "    recall f\n", "prog.nasm")
+    RVM(p, memories={"f": {"x": "x"}})
+    for mem, msg in [({"g": {}}, "unknown connection 'g'"),
+                     ({"f": {"q": "x"}}, "key 'q' of 'f' is not a symbol of 'a'"),
+                     ({"f": {"x": "y"}}, "value 'y' of 'f' is not a symbol of 'b'")]:
+        with pytest.raises(NeurovmError, match=re.escape(msg)):
+            RVM(p, memories=mem)
+    with pytest.raises(NeurovmError, match="no program named 'zz'"):
+        RVM(p, start="zz")

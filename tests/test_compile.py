@@ -97,3 +97,53 @@ def test_compile_figure_reports_time_and_memory() -> None:
     assert fig["addresses"] == 200 and fig["ipt_neurons"] == 256
     assert fig["held_bytes"] <= fig["estimated_bytes"]
     assert fig["compile_s"] >= 0 and fig["max_rss_bytes"] > 0
+
+
+# ---------------------------------------------------------------------- random codes
+
+
+RANDOM = """
+.register num n0 n1 n2 n3 n4 n5 n6 n7 nil
+.codec num random {size}
+.connection succ num num default nil
+.memory succ n0 n1
+.memory succ n1 n2
+.memory succ n2 n3
+.memory succ n3 n4
+main:
+    put num n0
+    recall succ
+    recall succ
+    recall succ
+"""
+
+
+def test_random_codec_sizes_and_patterns() -> None:
+    p = assemble(RANDOM.format(size="x8"), "r.nasm")
+    assert p.register("num").code == "random" and p.register("num").size == 72  # 8 x 9
+    c = compile_program(p)
+    cd = c.codecs["num"]
+    assert cd.kind == "random" and not cd.orthogonal and cd.patterns.shape == (9, 72)
+    assert set(np.unique(cd.patterns)) == {-1.0, 1.0}
+    assert assemble(RANDOM.format(size="100"), "r.nasm").register("num").size == 100
+
+
+def test_small_random_layer_warns_with_its_margin() -> None:
+    from neurovm.nvm.capacity import CapacityWarning, check_capacity, pattern_crosstalk
+
+    with pytest.warns(CapacityWarning, match=r"layer 'num' \(9 random neurons, 9 symbols\) is too small"):
+        compile_program(assemble(RANDOM.format(size="x1"), "r.nasm"), seed=0)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a roomy layer: no warning at all
+        big = compile_program(assemble(RANDOM.format(size="x64"), "r.nasm"), seed=0)
+    margins = check_capacity(big)
+    assert margins["succ"] > 0.5 and pattern_crosstalk(big.codecs["num"]) < 0.5
+    assert pattern_crosstalk(big.codecs["ipt"]) == 0.0  # Hadamard: exactly orthogonal
+
+
+def test_random_codes_compile_step_by_step() -> None:
+    """Keys that are not orthogonal: the closed form does not apply; both paths are the rule."""
+    p = assemble(RANDOM.format(size="x16"), "r.nasm")
+    assert_same_weights(compile_program(p, seed=4), compile_program(p, seed=4, sequential=True))

@@ -20,7 +20,7 @@ from neurovm.asm.program import Program
 from neurovm.nvm import NVM, NVMRun, compile_program
 from neurovm.rvm import RVM, RunResult, run_rvm
 from neurovm.trace import Trace, first_divergence
-from strategies import GenProgram, instance_memories, programs
+from strategies import GenProgram, SeededInputs, instance_memories, programs
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -38,10 +38,16 @@ PROPERTY = settings(
 
 
 def run_both(
-    program: Program, dtype: torch.dtype, memories: list[dict] | None = None, seed: int = 0
+    program: Program, dtype: torch.dtype, memories: list[dict] | None = None, seed: int = 0,
+    starts: list[str | None] | None = None, inputs: list[list[str] | None] | None = None,
 ) -> tuple[list[RunResult], NVMRun]:
-    """RVM results, one per instance, and one batched NVM run over the same instances."""
-    memories = memories if memories is not None else [{}]
+    """RVM results, one per instance, and one batched NVM run over the same instances
+    (``starts``: the named program of each instance; ``inputs``: each one's input stream)."""
+    B = max(len(x) for x in (memories, starts, inputs) if x is not None) if any(
+        x is not None for x in (memories, starts, inputs)) else 1
+    memories = memories if memories is not None else [{}] * B
+    starts = starts if starts is not None else [None] * B
+    inputs = inputs if inputs is not None else [None] * B
     compiled = compile_program(program, seed=seed)
     names = sorted({n for m in memories for n in m})
     weights = {
@@ -49,9 +55,11 @@ def run_both(
         for n in names
     }
     run = NVM(compiled, dtype=dtype).run(
-        batch=len(memories), weights=weights or None, record=True, max_ticks=MAX_TICKS
+        batch=B, weights=weights or None, record=True, max_ticks=MAX_TICKS,
+        starts=starts, inputs=inputs,
     )
-    refs = [RVM(program, memories=m).run(max_ticks=MAX_TICKS) for m in memories]
+    refs = [RVM(program, memories=m, start=s, inputs=i).run(max_ticks=MAX_TICKS)
+            for m, s, i in zip(memories, starts, inputs)]
     return refs, run
 
 
@@ -60,7 +68,7 @@ def fault_tick(trace: Trace) -> str:
 
 
 def assert_same_runs(program: Program, refs: list[RunResult], run: NVMRun) -> None:
-    user_plastic = [c.name for c in program.connections if c.plastic and c.kind == "user"]
+    user_plastic = [c.name for c in program.connections if c.plastic and c.kind in ("user", "heap")]
     for b, ref in enumerate(refs):
         assert ref.outcome != "limit", "a generated program must halt (or fault)"
         got = run.trace(b)
@@ -92,11 +100,13 @@ def assert_same_runs(program: Program, refs: list[RunResult], run: NVMRun) -> No
 
 @pytest.mark.parametrize("dtype", DTYPES)
 @settings(PROPERTY, max_examples=300)
-@given(gen=programs(), seed=st.integers(0, 2**16))
-def test_random_programs_single_instance(gen: GenProgram, seed: int, dtype) -> None:
+@given(data=st.data(), gen=programs(), seed=st.integers(0, 2**16))
+def test_random_programs_single_instance(data, gen: GenProgram, seed: int, dtype) -> None:
     note(gen.text)
     program = assemble(gen.text, "gen.nasm")
-    refs, run = run_both(program, dtype, seed=seed)
+    start = data.draw(st.sampled_from(gen.starts), label="start")
+    refs, run = run_both(program, dtype, seed=seed, starts=[start],
+                         inputs=[SeededInputs(program, seed)])
     assert_same_runs(program, refs, run)
 
 
@@ -113,7 +123,9 @@ def test_random_programs_batched_with_per_instance_data(data, seed: int, dtype) 
         for b in range(batch)
     ]
     assume(any(m != memories[0] for m in memories[1:]))  # the point: different data
-    refs, run = run_both(program, dtype, memories, seed=seed)
+    starts = [data.draw(st.sampled_from(gen.starts), label=f"start {b}") for b in range(batch)]
+    inputs = [SeededInputs(program, seed + b) for b in range(batch)]  # diverging streams
+    refs, run = run_both(program, dtype, memories, seed=seed, starts=starts, inputs=inputs)
     assert_same_runs(program, refs, run)
 
 
@@ -133,7 +145,10 @@ def test_most_generated_programs_halt(data_driven: bool) -> None:
     )
     @given(programs(data_driven=data_driven))
     def draw(gen: GenProgram) -> None:
-        outcomes.append(run_rvm(assemble(gen.text), max_ticks=MAX_TICKS, trace=False).outcome)
+        p = assemble(gen.text)
+        for start in gen.starts:
+            r = run_rvm(p, start=start, inputs=SeededInputs(p, 0), max_ticks=MAX_TICKS, trace=False)
+            outcomes.append(r.outcome)
 
     draw()
     assert "limit" not in outcomes
@@ -156,7 +171,14 @@ EXAMPLE_FINALS = {
         "spt": "0",
     },
     "counter.nasm": {"num": "n5", "odd": "k2", "jmp": "nil", "r0": "nil", "spt": "0"},
+    "loop.nasm": {"num": "nil", "cnt": "k10", "jmp": "eq", "spt": "0"},
+    "strcmp.nasm": {"same": "no", "c1": "t", "ch": "r", "e1": "h3", "spt": "0"},
+    "heap_list.nasm": {"seen": "z", "visits": "v3", "hp": "h2", "hv": "y", "head": "h4"},
+    "two_programs.nasm": {"a": "q", "b": "p"},  # the default program: swap
+    "echo.nasm": {"r0": "eof", "out": "c", "n": "k3"},
 }
+#: How each example is run when it needs more than its default program: starts, inputs.
+EXAMPLE_RUNS = {"echo.nasm": {"inputs": [["a", "b", "c", "eof"]]}}
 EXAMPLE_MEMORIES = {
     "linked_list.nasm": {
         "heap": {
@@ -185,7 +207,7 @@ def test_every_example_is_checked() -> None:
 @pytest.mark.parametrize("name", sorted(EXAMPLE_FINALS))
 def test_examples_run_equal_on_both_machines(name: str, dtype) -> None:
     program = assemble_file(EXAMPLES / name)
-    refs, run = run_both(program, dtype)
+    refs, run = run_both(program, dtype, **EXAMPLE_RUNS.get(name, {}))
     assert refs[0].outcome == "halt", refs[0].message
     assert_same_runs(program, refs, run)
     for reg, sym in EXAMPLE_FINALS[name].items():
@@ -333,3 +355,79 @@ def test_mov_of_symbol_the_destination_lacks_faults_both(dtype) -> None:
     assert "mov_big_small" in ref.message
     assert first_divergence(ref, got) is None
     assert fault_tick(got) == fault_tick(ref)
+
+
+# ---------------------------------------------------------------------- the new instructions
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_loop_with_jmp_is_not_bounded_by_the_stack(dtype) -> None:
+    """.stack 1, 10 iterations: a loop by `jmp` never pushes."""
+    program = assemble_file(EXAMPLES / "loop.nasm")
+    refs, run = run_both(program, dtype)
+    tr = refs[0].trace
+    assert refs[0].outcome == "halt" and {tr.value(t, "spt") for t in range(tr.ticks + 1)} == {"0"}
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_strcmp_equal_strings(dtype) -> None:
+    program = assemble((EXAMPLES / "strcmp.nasm").read_text().replace("put hv r", "put hv t"),
+                       "strcmp_same.nasm")
+    refs, run = run_both(program, dtype)
+    assert refs[0].final["same"] == "yes"
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_two_programs_batched_each_with_its_start_state(dtype) -> None:
+    program = assemble_file(EXAMPLES / "two_programs.nasm")
+    assert sorted(program.starts) == ["swap", "twice"] and program.default_start == "swap"
+    refs, run = run_both(program, dtype, starts=["twice", "swap", "twice"])
+    assert [r.final["a"] for r in refs] == ["r", "q", "r"]
+    assert refs[1].final["b"] == "p" and refs[0].ticks != refs[1].ticks
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_echo_streams_different_input_per_instance(dtype) -> None:
+    program = assemble_file(EXAMPLES / "echo.nasm")
+    streams = [["a", "eof"], ["c", "b", "a", "b", "eof"], ["eof"], ["a", "b"]]
+    refs, run = run_both(program, dtype, inputs=streams)
+    assert [r.final["n"] for r in refs[:3]] == ["k1", "k4", "k0"]
+    assert [r.final["out"] for r in refs[:3]] == ["a", "b", "nil"]
+    assert refs[3].outcome == "fault" and "no input left" in refs[3].message  # ran dry
+    assert_same_runs(program, refs, run)
+    # a live source: a function of (tick, register)
+    live = RVM(program, inputs=lambda t, reg: "eof" if t > 20 else "b").run()
+    nvm = NVM(compile_program(program), dtype).run(1, inputs=lambda t, reg: "eof" if t > 20 else "b")
+    assert nvm.result(0).final == live.final and nvm.ticks[0] == live.ticks
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("name", ["counter.nasm", "linked_list.nasm", "strcmp.nasm"])
+def test_examples_with_random_codes_run_equal(name: str, dtype) -> None:
+    """Random ±1 codes (32 neurons per symbol) on every user register: still NVM == RVM."""
+    program = assemble_file(EXAMPLES / name)
+    text = (EXAMPLES / name).read_text()
+    regs = [r.name for r in program.registers if r.name not in ("ipt", "spt") and not r.real
+            and not r.name.startswith("__")]
+    text += "".join(f".codec {r} random x32\n" for r in regs)
+    program = assemble(text, name)
+    refs, run = run_both(program, dtype, seed=1)
+    assert refs[0].outcome == "halt"
+    assert_same_runs(program, refs, run)
+
+
+def test_run_program_helper_on_both_machines() -> None:
+    from neurovm.errors import NeurovmError
+    from neurovm.runner import run_program
+
+    p = assemble_file(EXAMPLES / "echo.nasm")
+    rvm = run_program(p, "rvm", inputs=["b", "a", "eof"], record=True)
+    nvm = run_program(p, "nvm", inputs=["b", "a", "eof"], record=True)
+    assert rvm.final["n"] == nvm.final["n"] == "k2" and first_divergence(rvm.trace, nvm.trace) is None
+    with pytest.raises(NeurovmError, match="input 'q' for register 'r0' is not one of its symbols"):
+        run_program(p, "nvm", inputs=["q"])
+    with pytest.raises(NeurovmError, match="no program named 'nope'"):
+        run_program(assemble_file(EXAMPLES / "two_programs.nasm"), "nvm", start="nope")

@@ -118,8 +118,9 @@ class MachineBuilder:
     ) -> MachineBuilder:
         if not NAME_RE.match(name):
             raise NeurovmError(f"register name {name!r} is not an identifier")
-        if name in CORE_REGISTERS:
-            raise NeurovmError(f"register name {name!r} is reserved for the machine")
+        if name in CORE_REGISTERS or name.startswith("__"):
+            raise NeurovmError(f"register name {name!r} is reserved for the machine"
+                               " (so are all names starting with '__')")
         if name in self.spec.registers and not (name == "jmp" and self.spec.registers[name] == Register("jmp")):
             raise NeurovmError(f"register {name!r} declared twice")
         if real is not None:
@@ -167,6 +168,9 @@ class MachineBuilder:
     def check_new_connection(self, name: str) -> None:
         if not NAME_RE.match(name):
             raise NeurovmError(f"connection name {name!r} is not an identifier")
+        if name.startswith("__"):
+            raise NeurovmError(f"connection name {name!r} is reserved for the machine"
+                               " (names starting with '__')")
         if name in self.spec.connections:
             raise NeurovmError(f"connection {name!r} declared twice")
 

@@ -11,8 +11,17 @@ import time
 from collections.abc import Callable
 
 from neurovm.asm.program import Instruction, Program
+from neurovm.errors import NeurovmError
 from neurovm.machine import Value
-from neurovm.trace import DEFAULT_MAX_TICKS, RunResult, Trace, initial_state
+from neurovm.trace import (
+    DEFAULT_MAX_TICKS,
+    InputSource,
+    InputStream,
+    RunResult,
+    Trace,
+    check_input,
+    initial_state,
+)
 
 EMPTY = Instruction(note="empty")
 
@@ -22,15 +31,32 @@ __all__ = ["DEFAULT_MAX_TICKS", "RVM", "RunResult", "run_rvm"]  # RunResult re-e
 class RVM:
     """Run ``program`` symbolically. ``memories`` overrides/extends initial associations."""
 
-    def __init__(self, program: Program, memories: dict[str, dict[str, Value]] | None = None):
+    def __init__(self, program: Program, memories: dict[str, dict[str, Value]] | None = None,
+                 start: str | None = None, inputs: InputSource | None = None):
+        """``start``: which named program runs (None: the default); ``inputs``: what the
+        environment writes when the program executes ``in REG``."""
         self.program = program
         self.conns = {c.name: c for c in program.connections}
         self.mem: dict[str, dict[str, Value]] = {k: dict(v) for k, v in program.memories.items()}
         for k, v in (memories or {}).items():
+            check_memories(program, k, v)
             self.mem[k].update(v)
-        self.state = initial_state(program)
+        self.state = initial_state(program, start)
         self.gates: Instruction = program.boot
         self.tick_count = 0
+        self.inputs = InputStream(inputs)
+
+    def read_inputs(self, g: Instruction) -> str | None:
+        """The environment writes the input layer for every open ``in`` gate."""
+        for c in g.recalls:
+            conn = self.conns[c]
+            if conn.kind == "input":
+                sym = self.inputs.next(self.tick_count, conn.dst)
+                if sym is None:
+                    return f"tick {self.tick_count}: no input left for {conn.dst!r}"
+                check_input(self.program, conn.dst, sym)
+                self.state[conn.src] = sym
+        return None
 
     def step(self) -> str | None:
         """Advance one tick. Returns None, or a fault message."""
@@ -40,6 +66,9 @@ class RVM:
         a = int(ipt)  # type: ignore[arg-type]
         code = self.program.code
         nxt = code[a] if a < len(code) else EMPTY
+        fault = self.read_inputs(g)
+        if fault is not None:
+            return fault
         new: dict[str, Value] = {}
         for c in g.recalls:
             conn = self.conns[c]
@@ -106,5 +135,25 @@ class RVM:
         )
 
 
-def run_rvm(program: Program, memories=None, **kw) -> RunResult:
-    return RVM(program, memories).run(**kw)
+def run_rvm(program: Program, memories=None, start: str | None = None,
+            inputs: InputSource | None = None, **kw) -> RunResult:
+    return RVM(program, memories, start, inputs).run(**kw)
+
+
+def check_memories(program: Program, connection: str, pairs: dict[str, Value]) -> None:
+    """``memories=`` overrides must name a connection and fit its registers (user error)."""
+    try:
+        c = program.connection(connection)
+    except KeyError:
+        raise NeurovmError(f"memories: unknown connection {connection!r}") from None
+    src, dst = program.register(c.src), program.register(c.dst)
+    keys, vals = set(src.symbols or ()), set(dst.symbols or ())
+    for k, v in pairs.items():
+        if k not in keys:
+            raise NeurovmError(f"memories: key {k!r} of {connection!r} is not a symbol of {c.src!r}")
+        if dst.real:
+            if not isinstance(v, tuple) or len(v) != dst.size:
+                raise NeurovmError(f"memories: value of {connection!r}[{k!r}] must be"
+                                   f" {dst.size} numbers")
+        elif v not in vals:
+            raise NeurovmError(f"memories: value {v!r} of {connection!r} is not a symbol of {c.dst!r}")

@@ -9,9 +9,11 @@ Standard library only.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from neurovm.asm.program import Program
+from neurovm.errors import NeurovmError
 from neurovm.machine import Value
 
 UNDECODABLE = "?"
@@ -58,22 +60,54 @@ class RunResult:
     seconds: float = 0.0
 
 
+#: What the environment feeds ``in REG``: symbols in order, or a function
+#: ``(tick, register) -> symbol`` (None: nothing left).
+InputSource = Iterable[str] | Callable[[int, str], "str | None"]
+
+
+class InputStream:
+    """The environment's side of ``in REG``: asked for a symbol at the tick ``in`` acts."""
+
+    def __init__(self, source: InputSource | None = None):
+        self._fn = source if callable(source) else None
+        self._it = None if callable(source) else iter(source or ())
+        self.consumed: list[tuple[int, str, str]] = []  # (tick, register, symbol)
+
+    def next(self, tick: int, register: str) -> str | None:
+        if self._fn is not None:
+            sym = self._fn(tick, register)
+        else:
+            sym = next(self._it, None)  # type: ignore[arg-type]
+        if sym is not None:
+            self.consumed.append((tick, register, sym))
+        return sym
+
+
+def check_input(program: Program, register: str, symbol: str) -> None:
+    """An input symbol must be one the register can hold (a user error otherwise)."""
+    if symbol not in program.register(register).symbols:  # type: ignore[operator]
+        raise NeurovmError(f"input {symbol!r} for register {register!r} is not one of its symbols")
+
+
 def initial_symbol(symbols: tuple[str, ...]) -> str:
     """Registers start out holding ``nil`` when they have it, else their first symbol."""
     return "nil" if "nil" in symbols else symbols[0]
 
 
-def initial_state(program: Program) -> dict[str, Value]:
+def initial_state(program: Program, start: str | None = None) -> dict[str, Value]:
+    """Register contents at tick 0 of the named program (None: the default one): ``nil``
+    or the first symbol, the program's presets, ipt at its entry, the stack empty."""
+    st = program.start(start)
     state: dict[str, Value] = {}
     for r in program.registers:
         if r.real:
             state[r.name] = (0.0,) * (r.size or 0)
         elif r.name == "ipt":
-            state[r.name] = str(program.entry)
+            state[r.name] = str(st.entry)
         elif r.name == "spt":
             state[r.name] = "0"
         else:
-            state[r.name] = initial_symbol(r.symbols or ())
+            state[r.name] = st.presets.get(r.name, initial_symbol(r.symbols or ()))
     return state
 
 

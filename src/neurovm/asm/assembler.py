@@ -12,6 +12,9 @@ Syntax, one statement a line, ``;`` or ``#`` starts a comment::
     .memory above l0_0 l0_1         ; an initial key -> value association
     .memory ik rest [0, 0, 0, 0, 0, 0]
     .stack 32                       ; stack depth
+    .codec r0 random x16            ; random ±1 codes, 16 neurons per symbol
+    .heap 64                        ; addressable memory: registers hp (address), hv (value)
+    .program fast main r0=b0        ; a named program: entry label and preset registers
 
     main:                           ; execution starts at `main` if present, else at the top
         put loc l0_0
@@ -20,8 +23,11 @@ Syntax, one statement a line, ``;`` or ``#`` starts a comment::
         halt
 
 Instructions: ``mov DST SRC``, ``put DST SYMBOL``, ``recall CONN``, ``store CONN``,
-``call LABEL``, ``ret``, ``rin`` (return if ``jmp`` holds ``nil``), ``push REG``, ``pop REG``,
-``nop``, ``halt``. A ``halt`` is appended after the last user instruction.
+``call LABEL|REG``, ``ret``, ``rin`` (return if ``jmp`` holds ``nil``), ``jmp LABEL|REG``,
+``cmp A B`` (``jmp`` <- ``eq`` or ``ne``), ``jeq LABEL``, ``jne LABEL``, ``push REG``,
+``pop REG``, ``in REG`` (input from the environment), the heap's ``alloc``, ``nxt``,
+``prv``, ``mem``, ``rem``, ``ref``, ``drf``, ``nop``, ``halt``. A ``halt`` is appended after
+the last user instruction. docs/language.md documents each one.
 
 The passes: parse (:mod:`~neurovm.asm.syntax`, directives in
 :mod:`~neurovm.asm.directives`), labels, statement checks (:mod:`~neurovm.asm.checks`),
@@ -36,9 +42,15 @@ from pathlib import Path
 
 from neurovm.asm import directives
 from neurovm.asm.checks import Needs, check_tick
-from neurovm.asm.complete import core_connections, core_memories, derive_symbols
+from neurovm.asm.complete import (
+    core_connections,
+    core_memories,
+    derive_symbols,
+    heap_cells,
+    machine_registers,
+)
 from neurovm.asm.layout import Layout, lay_out
-from neurovm.asm.program import Program, SourceLoc
+from neurovm.asm.program import Program, SourceLoc, Start
 from neurovm.asm.syntax import Directive, Line, err, parse_line, tokenize
 from neurovm.errors import NeurovmError
 from neurovm.machine import (
@@ -69,22 +81,26 @@ class _Asm:
         self.parse()
         labels = self.collect_labels()
         needs = self.check_statements(labels)
-        derive_symbols(self.spec, needs.puts, self.file)
-        lay = lay_out(self.lines)
-        registers = self.complete_registers(lay)
+        derive_symbols(self.spec, needs.puts, self.file, self.seeds(needs))
+        self.check_flag(needs)
+        lay = lay_out(self.lines, labels)
+        registers = self.complete_registers(lay, needs)
         conns = core_connections(lay, needs, self.spec, self.file)
         mem = core_memories(lay, registers, conns, self.spec.stack_depth)
         self.user_memories(registers, mem, needs)
+        starts, default = self.starts(lay, registers)
         order = ["ipt", "spt"] + [r for r in registers if r not in ("ipt", "spt")]
         return Program(
             machine=self.spec,
             code=tuple(lay.code),
             labels=dict(lay.labels),
-            entry=lay.labels.get("main", 0),
+            entry=starts[default].entry if default in starts else lay.labels.get("main", 0),
             memories=mem,
             connections=tuple(conns),
             registers=tuple(registers[r] for r in order),
             source_file=self.file,
+            starts=starts,
+            default_start=default,
         )
 
     def parse(self) -> None:
@@ -115,6 +131,7 @@ class _Asm:
             labels=set(labels),
             mov_ok={(a, b) for g in spec.mov_groups for a in g for b in g if a != b},
             symbols_anywhere={s for r in spec.registers.values() for s in r.symbols or ()},
+            heap=self.decl.heap is not None,
         )
         for ln in self.lines:
             for tick in ln.ticks:
@@ -124,24 +141,69 @@ class _Asm:
                 raise err(loc, reg_tok.col, f"unknown register {name!r}")
         return needs
 
-    def complete_registers(self, lay: Layout) -> dict[str, Register]:
-        """The user's registers with their codec sizes, and the machine's ipt and spt."""
+    def seeds(self, needs: Needs) -> dict[str, list[str]]:
+        """Symbols general-purpose registers need besides what flows into them."""
+        seeds: dict[str, list[str]] = {}
+        if needs.flag_loc is not None:
+            seeds["jmp"] = ["eq", "ne"]
+        if self.decl.heap is not None:
+            seeds["hv"] = ["nil", *heap_cells(self.decl.heap[0])]
+        for _, presets, _, _ in self.decl.starts.values():
+            for reg, sym in presets.items():
+                seeds.setdefault(reg, []).append(sym)
+        return seeds
+
+    def check_flag(self, needs: Needs) -> None:
+        s = needs.flag_loc
+        syms = self.spec.registers["jmp"].symbols or ()
+        if s is not None and not {"eq", "ne"} <= set(syms):
+            raise err(s.loc, s.op.col, f"'{s.op.text}' needs symbols 'eq' and 'ne' in register"
+                      " 'jmp'; add them to its .register (or leave jmp general purpose)")
+
+    def complete_registers(self, lay: Layout, needs: Needs) -> dict[str, Register]:
+        """The user's registers with their codecs, the firmware's, and ipt and spt."""
         registers = dict(self.spec.registers)
         registers["ipt"] = Register("ipt", tuple(str(a) for a in range(len(lay.code) + 1)))
         registers["spt"] = Register("spt", tuple(str(s) for s in range(self.spec.stack_depth + 1)))
-        for name, (size, _, loc, reg_tok, size_tok) in self.decl.codecs.items():
+        machine_registers(registers, needs, self.decl.heap[0] if self.decl.heap else None)
+        for name, (size, kind, loc, reg_tok, size_tok) in self.decl.codecs.items():
             r = registers[name]
             if r.real:
                 raise err(loc, reg_tok.col, f"register {name!r} is real-valued: it has no codec")
+            n_syms = len(r.symbols or ())
+            if size < 0:  # a factor (per mille) times the symbols
+                size = max(1, -(-n_syms * -size // 1000))
             try:
-                check_codec_size(name, size, len(r.symbols or ()))
+                if kind == "hadamard":
+                    check_codec_size(name, size, n_syms)
             except NeurovmError as e:
                 raise err(loc, size_tok.col, str(e)) from None
-            registers[name] = Register(name, r.symbols, size=size)
+            registers[name] = Register(name, r.symbols, size=size, code=kind)
         for r in registers.values():
-            if r.size is not None and not r.real:
+            if r.size is not None and not r.real and r.code == "hadamard":
                 check_codec_size(r.name, r.size, len(r.symbols or ()))
         return registers
+
+    def starts(self, lay: Layout, registers: dict[str, Register]) -> tuple[dict[str, Start], str]:
+        """The named programs (.program) and the default one: ``main`` (declared, or the
+        ``main`` label), else the first declared, else address 0."""
+        starts: dict[str, Start] = {}
+        for name, (label, presets, loc, toks) in self.decl.starts.items():
+            if label not in lay.labels or label.startswith("__"):
+                raise err(loc, toks[1].col, f"unknown label {label!r} for program {name!r}")
+            for tok in toks[2:]:
+                reg, _, sym = tok.text.partition("=")
+                r = registers.get(reg)
+                if r is None or reg in ("ipt", "spt") or reg.startswith("__"):
+                    raise err(loc, tok.col, f"unknown register {reg!r} in a preset")
+                if r.real:
+                    raise err(loc, tok.col, f"register {reg!r} is real-valued; presets are symbols")
+                if sym not in (r.symbols or ()):
+                    raise err(loc, tok.col, f"preset {sym!r} is not a symbol of register {reg!r}")
+            starts[name] = Start(name, lay.labels[label], dict(presets))
+        implicit = "main" in lay.labels or not starts  # the main label, or address 0
+        default = "main" if "main" in starts or implicit else next(iter(starts))
+        return starts, default
 
     def user_memories(self, registers: dict[str, Register], mem: dict[str, dict[str, Value]],
                       needs: Needs) -> None:

@@ -14,9 +14,23 @@ from dataclasses import dataclass, field
 from neurovm.asm.syntax import Stmt, Tok, err
 from neurovm.machine import SYMBOL_RE, MachineSpec, Register
 
-#: Instructions that may share a tick with ``|``: one data operation each.
-DATA_OPS = ("mov", "put", "recall", "store")
+#: The heap's instructions (paper Figure 2), each one recall or store of a heap connection:
+#: op -> (recalled connections, stored connections, registers written).
+HEAP_OPS = {
+    "alloc": (("mov___hf_hp", "__hfx"), (), ("hp", "__hf")),
+    "nxt": (("__hnx",), (), ("hp",)),
+    "prv": (("__hpv",), (), ("hp",)),
+    "mem": ((), ("__heap",), ()),
+    "rem": (("__heap",), (), ("hv",)),
+    "ref": ((), ("__ref",), ()),
+    "drf": (("__ref",), (), ("hp",)),
+}
+#: Instructions that may share a tick with ``|``: each is data movement within one tick.
+DATA_OPS = ("mov", "put", "recall", "store", "in", *HEAP_OPS)
 MACHINE_REGISTERS = ("ipt", "spt", "gts")
+#: The comparison firmware's layers: the shared key layer and the result.
+CMP_KEY, CMP_VAL = "__cmk", "__cmv"
+INPUT = "__in"
 
 
 @dataclass
@@ -32,6 +46,11 @@ class Needs:
     stashes: set[str] = field(default_factory=set)
     recalled: set[str] = field(default_factory=set)  # user connections recalled somewhere
     tick_conns: set[str] = field(default_factory=set)  # connections used in the current tick
+    jumps_via: set[str] = field(default_factory=set)  # registers of indirect jumps and calls
+    compared: dict[str, None] = field(default_factory=dict)  # registers cmp reads, in order
+    flag_loc: Stmt | None = None  # the first cmp/jeq/jne: they need eq and ne in jmp
+    inputs: dict[str, None] = field(default_factory=dict)  # registers `in` writes
+    heap: bool = False  # a .heap was declared
 
 
 def reg(n: Needs, tok: Tok, s: Stmt, symbolic: bool = True) -> Register:
@@ -77,7 +96,8 @@ def _put(n: Needs, s: Stmt) -> list[str]:
         raise err(s.loc, s.args[1].col, f"bad literal {lit!r}")
     if dst.symbols is not None and lit not in dst.symbols:
         raise err(s.loc, s.args[1].col, f"literal {lit!r} is not a symbol of register {dst.name!r}")
-    if dst.symbols is None and lit not in n.symbols_anywhere and not (dst.name == "jmp" and lit == "nil"):
+    if dst.symbols is None and lit not in n.symbols_anywhere and lit not in n.labels \
+            and not (dst.name == "jmp" and lit == "nil"):
         raise err(s.loc, s.args[1].col,
                   f"literal {lit!r} is not a symbol of any register; declare it in a .register")
     n.puts.setdefault(dst.name, set()).add(lit)
@@ -106,10 +126,59 @@ def _recall_store(n: Needs, s: Stmt) -> list[str]:
     return [c.dst]
 
 
-def _call(n: Needs, s: Stmt) -> list[str]:
-    arity(s, 1, "call LABEL")
-    label(n, s, s.args[0])
+def _call_jmp(n: Needs, s: Stmt) -> list[str]:
+    """``call/jmp LABEL`` or, through a register holding a label, ``call/jmp REG``."""
+    op = s.op.text
+    arity(s, 1, f"{op} LABEL|REGISTER")
+    tok = s.args[0]
+    is_label, is_reg = tok.text in n.labels, tok.text in n.spec.registers
+    if is_label and is_reg:
+        raise err(s.loc, tok.col, f"{tok.text!r} is both a label and a register; rename one")
+    if is_label:
+        return []
+    if not is_reg and tok.text not in MACHINE_REGISTERS:
+        raise err(s.loc, tok.col, f"unknown {'routine' if op == 'call' else 'label'} {tok.text!r}"
+                  " (neither a label nor a register)")
+    n.jumps_via.add(reg(n, tok, s).name)
     return []
+
+
+def _cmp(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 2, "cmp REGISTER REGISTER")
+    for tok in s.args:
+        n.compared[reg(n, tok, s).name] = None
+    n.flag_loc = n.flag_loc or s
+    return ["jmp"]
+
+
+def _branch(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 1, f"{s.op.text} LABEL")
+    label(n, s, s.args[0], "label")
+    n.flag_loc = n.flag_loc or s
+    return []
+
+
+def _in(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 1, "in REGISTER")
+    r = reg(n, s.args[0], s)
+    n.inputs[r.name] = None
+    conn = f"{INPUT}_{r.name}"
+    if conn in n.tick_conns:
+        raise err(s.loc, s.args[0].col, f"'in {r.name}' used twice in one tick")
+    n.tick_conns.add(conn)
+    return [r.name]
+
+
+def _heap_op(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 0, s.op.text)
+    if not n.heap:
+        raise err(s.loc, s.op.col, f"'{s.op.text}' needs a heap; declare one with .heap SIZE")
+    recalls, stores, writes = HEAP_OPS[s.op.text]
+    for c in (*recalls, *stores):
+        if c in n.tick_conns:
+            raise err(s.loc, s.op.col, f"'{s.op.text}' uses heap connection {c!r} a second time in this tick")
+        n.tick_conns.add(c)
+    return list(writes)
 
 
 def _no_operands(n: Needs, s: Stmt) -> list[str]:
@@ -129,7 +198,13 @@ CHECKS: dict[str, Callable[[Needs, Stmt], list[str]]] = {
     "put": _put,
     "recall": _recall_store,
     "store": _recall_store,
-    "call": _call,
+    "call": _call_jmp,
+    "jmp": _call_jmp,
+    "cmp": _cmp,
+    "jeq": _branch,
+    "jne": _branch,
+    "in": _in,
+    **{op: _heap_op for op in HEAP_OPS},
     "ret": _no_operands,
     "rin": _no_operands,
     "nop": _no_operands,

@@ -6,7 +6,7 @@ Every check here is linear (or n log n) in the number of symbols: sets, not list
 
 from __future__ import annotations
 
-from neurovm.asm.checks import Needs
+from neurovm.asm.checks import CMP_KEY, CMP_VAL, INPUT, Needs
 from neurovm.asm.layout import NOT_NIL, YES_NIL, Layout
 from neurovm.errors import NeurovmError
 from neurovm.machine import Connection, MachineSpec, Register, Value
@@ -25,13 +25,18 @@ class _SymbolSets:
         return len(cur) > before
 
 
-def derive_symbols(spec: MachineSpec, puts: dict[str, set[str]], file: str) -> None:
-    """Give every general-purpose register the union of what can flow into it."""
+def derive_symbols(spec: MachineSpec, puts: dict[str, set[str]], file: str,
+                   seeds: dict[str, list[str]] | None = None) -> None:
+    """Give every general-purpose register the union of what can flow into it (``seeds``:
+    symbols a register needs whatever flows in, e.g. the heap's addresses)."""
     regs = spec.registers
     gp = [r.name for r in regs.values() if r.general_purpose]
     sets = _SymbolSets(gp)
     if "jmp" in sets.sets:
         sets.add("jmp", ["nil"])
+    for r, syms in (seeds or {}).items():
+        if r in sets.sets:
+            sets.add(r, syms)
     for r, lits in puts.items():
         if r in sets.sets:
             sets.add(r, sorted(lits))
@@ -73,6 +78,22 @@ def core_connections(lay: Layout, needs: Needs, spec: MachineSpec, file: str) ->
     ]
     if "rin" in lay.firmware:
         conns.append(Connection("rin", "jmp", "ipt", kind="core"))
+    conns += [Connection(f"jump_{r}", r, "ipt", kind="core") for r in sorted(needs.jumps_via)]
+    conns += [Connection(f"__br{a}", "jmp", "ipt", kind="core") for a, _, _ in lay.branches]
+    if needs.compared:
+        conns.append(Connection("__cmt", CMP_KEY, CMP_VAL, plastic=True, kind="core"))
+        needs.movs_used |= {(r, CMP_KEY) for r in needs.compared} | {(CMP_VAL, "jmp")}
+        needs.puts.setdefault(CMP_VAL, set()).update(("eq", "ne"))
+    if needs.heap:
+        conns += [
+            Connection("__heap", "hp", "hv", plastic=True, default="nil", kind="heap"),
+            Connection("__ref", "hv", "hp", plastic=True, kind="heap"),
+            Connection("__hnx", "hp", "hp", kind="heap"),
+            Connection("__hpv", "hp", "hp", kind="heap"),
+            Connection("__hfx", "__hf", "__hf", kind="heap"),
+        ]
+        needs.movs_used.add(("__hf", "hp"))
+    conns += [Connection(f"{INPUT}_{r}", INPUT, r, kind="input") for r in needs.inputs]
     conns += list(spec.connections.values())
     for a, b in sorted(needs.movs_used):
         conns.append(Connection(f"mov_{a}_{b}", a, b, kind="mov"))
@@ -105,7 +126,53 @@ def core_memories(lay: Layout, registers: dict[str, Register], conns: list[Conne
     for a, r, lit in lay.put_lits:
         mem[f"put_{r}"][str(a + 1)] = lit
     for c in conns:
-        if c.kind == "mov":
+        if c.kind in ("mov", "input"):
             dst_syms = set(registers[c.dst].symbols or ())
             mem[c.name] = {s: s for s in registers[c.src].symbols or () if s in dst_syms}
+        elif c.name.startswith("jump_"):  # label symbols -> their addresses
+            mem[c.name] = {s: str(lay.labels[s]) for s in registers[c.src].symbols or ()
+                           if s in lay.labels}
+    for a, op, target in lay.branches:  # the flag decides: target, or on after the pad
+        t, on = str(lay.labels[target]), str(a + 2)
+        mem[f"__br{a}"] = {s: (t if (s == "eq") == (op == "jeq") else on)
+                           for s in registers["jmp"].symbols or ()}
+    if "__cmt" in mem:
+        mem["__cmt"] = {s: "ne" for s in registers[CMP_KEY].symbols or ()}
+    if "__heap" in mem:
+        mem.update(heap_memories(registers))
     return mem
+
+
+def heap_memories(registers: dict[str, Register]) -> dict[str, dict[str, Value]]:
+    """Cells read nil until written; next/previous address (nil past either end); the
+    allocator's free pointer runs h0, h1, ... and then ``full`` (where ``alloc`` faults)."""
+    cells = [s for s in registers["__hf"].symbols or () if s != "full"]
+    nxt = dict(zip(cells, [*cells[1:], "nil"]))
+    return {
+        "__heap": {s: "nil" for s in registers["hp"].symbols or ()},
+        "__hnx": nxt,
+        "__hpv": dict(zip(cells, ["nil", *cells[:-1]])),
+        "__hfx": dict(zip(cells, [*cells[1:], "full"])),
+    }
+
+
+def machine_registers(registers: dict[str, Register], needs: Needs, heap_size: int | None) -> None:
+    """The firmware's own layers: the comparison's key and result, the heap allocator,
+    the input layer (its symbols: everything an ``in`` may deliver)."""
+    if needs.compared:
+        union: dict[str, None] = {}
+        for r in needs.compared:
+            union.update(dict.fromkeys(registers[r].symbols or ()))
+        registers[CMP_KEY] = Register(CMP_KEY, tuple(union))
+        registers[CMP_VAL] = Register(CMP_VAL, ("ne", "eq"))
+    if heap_size is not None:
+        registers["__hf"] = Register("__hf", (*heap_cells(heap_size), "full"))
+    if needs.inputs:
+        union = {}
+        for r in needs.inputs:
+            union.update(dict.fromkeys(registers[r].symbols or ()))
+        registers[INPUT] = Register(INPUT, tuple(union))
+
+
+def heap_cells(size: int) -> list[str]:
+    return [f"h{i}" for i in range(size)]

@@ -23,6 +23,9 @@ class Declarations:
     builder: MachineBuilder
     memory_locs: dict[tuple[str, str], SourceLoc] = field(default_factory=dict)
     codecs: dict[str, tuple[int, str, SourceLoc, Tok, Tok]] = field(default_factory=dict)
+    # .program NAME LABEL REG=SYM ...: name -> (label, presets, loc, operand tokens)
+    starts: dict[str, tuple[str, dict[str, str], SourceLoc, list[Tok]]] = field(default_factory=dict)
+    heap: tuple[int, SourceLoc, Tok] | None = None
 
 
 def at(d: Directive, tok: Tok | None, fn: Callable[[], object]) -> None:
@@ -76,9 +79,26 @@ def _real(d: Directive, decl: Declarations) -> None:
 
 
 def _codec(d: Directive, decl: Declarations) -> None:
-    need(d, 2, ".codec REGISTER SIZE", exact=True)
-    size_tok = d.args[1]
-    decl.codecs[d.args[0].text] = (integer(d, size_tok), "hadamard", d.loc, d.args[0], size_tok)
+    need(d, 2, ".codec REGISTER [random] SIZE")
+    if d.args[1].text == "random":
+        need(d, 3, ".codec REGISTER random SIZE|xFACTOR", exact=True)
+        kind, size_tok = "random", d.args[2]
+    else:
+        need(d, 2, ".codec REGISTER SIZE", exact=True)
+        kind, size_tok = "hadamard", d.args[1]
+    if kind == "random" and size_tok.text.startswith("x"):  # neurons per symbol
+        try:
+            factor = float(size_tok.text[1:])
+        except ValueError:
+            raise err(d.loc, size_tok.col, f"expected a factor like x8, got {size_tok.text!r}") from None
+        if not factor > 0:
+            raise err(d.loc, size_tok.col, f"size factor must be > 0, got {size_tok.text!r}")
+        size = -int(factor * 1000)  # resolved against the final symbol count (per mille)
+    else:
+        size = integer(d, size_tok)
+        if size < 1:
+            raise err(d.loc, size_tok.col, f"codec size must be >= 1, got {size}")
+    decl.codecs[d.args[0].text] = (size, kind, d.loc, d.args[0], size_tok)
 
 
 def _connection(d: Directive, decl: Declarations) -> None:
@@ -124,6 +144,36 @@ def _stack(d: Directive, decl: Declarations) -> None:
     at(d, d.args[0], lambda: decl.builder.stack(depth))
 
 
+def _program(d: Directive, decl: Declarations) -> None:
+    need(d, 2, ".program NAME LABEL [REGISTER=SYMBOL ...]")
+    name = d.args[0]
+    if name.text in decl.starts:
+        raise err(d.loc, name.col, f"program {name.text!r} declared twice")
+    presets: dict[str, str] = {}
+    for a in d.args[2:]:
+        reg, eq, sym = a.text.partition("=")
+        if not eq or not reg or not sym:
+            raise err(d.loc, a.col, f"expected REGISTER=SYMBOL, got {a.text!r}")
+        if reg in presets:
+            raise err(d.loc, a.col, f"register {reg!r} preset twice")
+        presets[reg] = sym
+    decl.starts[name.text] = (d.args[1].text, presets, d.loc, d.args)
+
+
+def _heap(d: Directive, decl: Declarations) -> None:
+    need(d, 1, ".heap SIZE", exact=True)
+    size = integer(d, d.args[0])
+    if decl.heap is not None:
+        raise err(d.loc, d.name.col, "the heap is declared twice")
+    if size < 1:
+        raise err(d.loc, d.args[0].col, f"heap size must be >= 1, got {size}")
+    b = decl.builder
+    at(d, d.args[0], lambda: b.check_symbol_count(f"a heap of {size} cells", 3 * size))
+    at(d, d.name, lambda: b.register("hp", [*(f"h{i}" for i in range(size)), "nil"]))
+    at(d, d.name, lambda: b.register("hv"))
+    decl.heap = (size, d.loc, d.args[0])
+
+
 DIRECTIVES: dict[str, Callable[[Directive, Declarations], None]] = {
     ".register": _register,
     ".real": _real,
@@ -132,6 +182,8 @@ DIRECTIVES: dict[str, Callable[[Directive, Declarations], None]] = {
     ".mov": _mov,
     ".memory": _memory,
     ".stack": _stack,
+    ".program": _program,
+    ".heap": _heap,
 }
 
 

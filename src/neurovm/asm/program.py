@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from neurovm.errors import NeurovmError
 from neurovm.machine import Connection, MachineSpec, Register, Value
 
 
@@ -53,6 +54,15 @@ class Instruction:
         return tuple(sorted(names))
 
 
+@dataclass(frozen=True)
+class Start:
+    """A named program of the network: where it starts and what its registers hold then."""
+
+    name: str
+    entry: int  # program address
+    presets: dict[str, str] = field(default_factory=dict)  # register -> symbol at tick 0
+
+
 @dataclass
 class Program:
     """An assembled program together with the machine it runs on.
@@ -71,6 +81,18 @@ class Program:
     registers: tuple[Register, ...]  # all registers with their final symbol sets
     source_file: str = "<program>"
     boot: Instruction = field(default_factory=lambda: Instruction(recalls=("inc",), note="boot"))
+    starts: dict[str, Start] = field(default_factory=dict)  # named programs (.program)
+    default_start: str = "main"
+
+    def start(self, name: str | None = None) -> Start:
+        """The named program (None: the default one); NeurovmError if there is none."""
+        name = self.default_start if name is None else name
+        if name in self.starts:
+            return self.starts[name]
+        if name == self.default_start:
+            return Start(name, self.entry)
+        known = ", ".join(sorted(self.starts)) or "none declared"
+        raise NeurovmError(f"{self.source_file}: no program named {name!r} ({known})")
 
     @property
     def gates(self) -> tuple[str, ...]:
@@ -97,10 +119,12 @@ class Program:
 
     def listing(self) -> str:
         """Address, source line and gates of every program address."""
-        by_addr = {a: name for name, a in self.labels.items()}
+        by_addr: dict[int, list[str]] = {}
+        for name, a in self.labels.items():
+            by_addr.setdefault(a, []).append(name)
         lines = []
         for a, ins in enumerate(self.code):
-            label = f"{by_addr[a]}:" if a in by_addr else ""
+            label = " ".join(f"{n}:" for n in by_addr.get(a, []))
             src = f"{ins.loc.line:4d}  {ins.loc.text.strip()}" if ins.loc else "      "
             lines.append(
                 f"{a:5d}  {label:<16s}{src:<44s} {ins.note:<14s} {' '.join(ins.gate_names)}"

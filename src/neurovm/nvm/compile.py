@@ -19,6 +19,7 @@ import torch
 from neurovm.asm.program import Instruction, Program
 from neurovm.errors import NeurovmError
 from neurovm.machine import Value, check_build_bytes, next_pow2
+from neurovm.nvm.capacity import check_capacity
 from neurovm.nvm.closed_form import stored_weights
 from neurovm.nvm.codec import Codec
 from neurovm.nvm.learning import fast_store_erase
@@ -162,12 +163,14 @@ def compile_program(program: Program, seed: int = 0,
     form is tested against; always so for random codes).
     """
     check_build(program, max_build_bytes)
-    if threads is None:
-        return _compile(program, seed, memories, sequential)
     before = torch.get_num_threads()
-    torch.set_num_threads(threads)
+    if threads is not None:
+        torch.set_num_threads(threads)
     try:
-        return _compile(program, seed, memories, sequential)
+        compiled = _compile(program, seed, memories, sequential)
+        if any(cd.kind == "random" for cd in compiled.codecs.values()):
+            check_capacity(compiled)  # warns when a random layer is too small
+        return compiled
     finally:
         torch.set_num_threads(before)
 

@@ -17,13 +17,21 @@ Gradients flow from any layer at any tick to the initial weights of any connecti
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import torch
 
 from neurovm.nvm import tick
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.result import NVMRun, decode_rows
-from neurovm.trace import DEFAULT_MAX_TICKS, Trace, initial_state
+from neurovm.trace import (
+    DEFAULT_MAX_TICKS,
+    InputSource,
+    InputStream,
+    Trace,
+    check_input,
+    initial_state,
+)
 
 __all__ = ["NVM", "NVMRun"]
 
@@ -46,16 +54,32 @@ class NVM:
         self.real = {r.name for r in prog.registers if r.real}
         self.weights = {k: w.to(dtype=dtype, device=self.device) for k, w in compiled.weights.items()}
         self.exe_t = compiled.exe.T.contiguous().to(dtype=dtype, device=self.device)  # [N_ipt, G]
-        state = initial_state(prog)
-        self.init_acts = {
-            r.name: compiled.encode_value(r.name, state[r.name]).to(dtype=dtype, device=self.device)
-            for r in prog.registers
-        }
+        self._start_acts: dict[str, dict[str, torch.Tensor]] = {}
+        self.init_acts = self.start_acts(None)
         boot = torch.zeros(compiled.num_gates, dtype=torch.bool)
         boot[compiled.gate_index["inc"]] = True
         self.boot = boot.to(self.device)
         self.reg_names = tuple(r.name for r in prog.registers)
         self._plans: dict[bytes, tick.Plan] = {}
+
+    def start_acts(self, start: str | None) -> dict[str, torch.Tensor]:
+        """Initial activities ``[N]`` of every register for the named program."""
+        key = start or self.compiled.program.default_start
+        if key not in self._start_acts:
+            state = initial_state(self.compiled.program, start)
+            self._start_acts[key] = {
+                n: self.compiled.encode_value(n, v).to(dtype=self.dtype, device=self.device)
+                for n, v in state.items()
+            }
+        return self._start_acts[key]
+
+    def encode_input(self, register: str, symbol: str | None) -> torch.Tensor:
+        """The input layer's pattern for ``symbol`` (checked against ``register``)."""
+        codec = self.compiled.codecs["__in"]
+        if symbol is None:
+            return torch.zeros(codec.size, dtype=self.dtype, device=self.device)
+        check_input(self.compiled.program, register, symbol)
+        return torch.from_numpy(codec.encode(symbol)).to(dtype=self.dtype, device=self.device)
 
     # ------------------------------------------------------------------ run
     def run(self, *args, **kwargs) -> NVMRun:
@@ -76,17 +100,23 @@ class NVM:
         max_ticks: int = DEFAULT_MAX_TICKS,
         record: bool = False,
         outputs: tuple[str, ...] = (),
+        starts: str | Sequence[str | None] | None = None,
+        inputs: InputSource | Sequence[InputSource | None] | None = None,
     ) -> NVMRun:
         """Run ``batch`` instances until every one halts (or faults, or ``max_ticks``).
 
         ``weights`` overrides initial weights: ``[N, M]`` shared by all instances (e.g.
         trainable parameters) or ``[B, N, M]`` per instance (e.g. a problem's ``obj_at``).
         With ``record``, every register is decoded as it is written (symbol index, -1 when
-        no symbol is within reach), for traces.
+        no symbol is within reach), for traces. ``starts``: the named program every
+        instance runs (one name for all, or one per instance; None: the default program).
+        ``inputs``: what the environment writes when ``in REG`` asks, per instance (a list)
+        or, for ``batch == 1``, one source: symbols in order or ``f(tick, register)``.
         """
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
-        s = self._start(batch, weights)
+        s = self._start(batch, weights, starts)
+        streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
         rows: list | None = [] if record else None
         codes = {n: self._decode_codes(n, v) for n, v in s.acts.items()} if record else {}
@@ -98,7 +128,9 @@ class NVM:
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
                 break
             gnext = tick.next_gates(s, self.exe_t)
+            fed = tick.read_inputs(s, plan, streams, self.encode_input) if plan.inputs else {}
             new = tick.recalls(s, plan, self.dtype)
+            new.update(fed)
             tick.stores(s, plan, grad)
             if outs:
                 tick.collect_outputs(s, plan, new, outs)
@@ -112,7 +144,20 @@ class NVM:
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs, rows,
                       time.perf_counter() - t0)
 
-    def _start(self, B: int, weights: dict[str, torch.Tensor] | None) -> tick.RunState:
+    @staticmethod
+    def _streams(B: int, inputs) -> list[InputStream]:
+        if inputs is None:
+            return [InputStream() for _ in range(B)]
+        if B == 1 and (callable(inputs) or not isinstance(inputs, (list, tuple))
+                       or all(isinstance(x, str) for x in inputs)):
+            return [InputStream(inputs)]
+        if len(inputs) != B or any(isinstance(x, str) for x in inputs):
+            raise ValueError(f"inputs: one source (a list of symbols, or a function) per"
+                             f" instance expected for a batch of {B}")
+        return [InputStream(x) for x in inputs]
+
+    def _start(self, B: int, weights: dict[str, torch.Tensor] | None,
+               starts: str | Sequence[str | None] | None = None) -> tick.RunState:
         """Initial weights (overrides cast; private copies of plastic ones, so stores never
         touch the caller's tensors), activities and the boot gates of a batch of ``B``."""
         W: dict[str, torch.Tensor] = dict(self.weights)
@@ -126,7 +171,13 @@ class NVM:
             if c.plastic:
                 w = W[c.name]
                 W[c.name] = w.expand(B, *w.shape).clone() if (B > 1 and w.dim() == 2) else w.clone()
-        acts = {n: v.expand(B, -1).clone() for n, v in self.init_acts.items()}
+        if starts is None or isinstance(starts, str):
+            acts = {n: v.expand(B, -1).clone() for n, v in self.start_acts(starts).items()}
+        else:
+            if len(starts) != B:
+                raise ValueError(f"starts: one program per instance expected, got {len(starts)} for {B}")
+            per = [self.start_acts(x) for x in starts]
+            acts = {n: torch.stack([p[n] for p in per]) for n in self.init_acts}
         return tick.RunState(
             W=W,
             acts=acts,

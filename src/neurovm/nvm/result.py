@@ -98,7 +98,7 @@ class NVMRun:
         mems = {}
         if plastic_memories:
             for c in prog.connections:
-                if c.plastic and c.kind == "user":
+                if c.plastic and c.kind in ("user", "heap"):
                     mems[c.name] = self.nvm.compiled.decode_memory(c.name, self.weight(c.name, b).cpu())
         tr = self.trace(b) if self.rows is not None else None
         outs = {

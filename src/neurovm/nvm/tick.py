@@ -30,6 +30,7 @@ class Plan:
     recalls: list  # (dst, is_real, [(conn, src, gate, full)], mask_gates | None)
     stores: list  # (conn, src, dst, gate, full)
     halt: bool
+    inputs: list = field(default_factory=list)  # (conn, dst, gate): `in` asks the environment
 
 
 @dataclass
@@ -70,7 +71,24 @@ def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.
         every = any(full for *_, full in terms)
         mask = None if every else torch.tensor([g for _, _, g, _ in terms], device=device)
         recalls.append((dst, dst in real, terms, mask))
-    return Plan(recalls, stores, bool(anyf[halt_gate]))
+    inputs = [(c.name, c.dst, i) for i, c in enumerate(conns) if anyf[i] and c.kind == "input"]
+    return Plan(recalls, stores, bool(anyf[halt_gate]), inputs)
+
+
+def read_inputs(s: RunState, plan: Plan, streams: list, encode) -> dict[str, torch.Tensor]:
+    """Before the recalls, the environment writes the input layer of every instance whose
+    ``in`` gate is open: ``encode(register, symbol)`` (zeros when the stream has run dry,
+    which the recall then carries into the register: a fault, as in the RVM)."""
+    if not plan.inputs:
+        return {}
+    layer = "__in"
+    v = s.acts[layer].clone()
+    for _, dst, gi in plan.inputs:
+        who = [0] if s.batch == 1 else s.gb[:, gi].nonzero().flatten().tolist()
+        for b in who:
+            v[b] = encode(dst, streams[b].next(s.t, dst))
+    s.acts[layer] = v
+    return {layer: v}
 
 
 def gate_flags(gb: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:

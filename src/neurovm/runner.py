@@ -1,0 +1,32 @@
+"""Run a general program on either machine: the one call behind ``neurovm run``.
+
+``start`` picks a named program (``.program``; None: the default one), ``inputs`` is what
+the environment writes when the program executes ``in REG`` (symbols in order, or a
+function ``(tick, register) -> symbol``).
+"""
+
+from __future__ import annotations
+
+from neurovm.asm.program import Program
+from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult
+
+
+def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
+                inputs: InputSource | None = None, max_ticks: int = DEFAULT_MAX_TICKS,
+                record: bool = False, seed: int = 0, dtype: str = "float32",
+                device: str = "cpu") -> RunResult:
+    """One run of ``program`` on ``machine`` (``rvm`` or ``nvm``)."""
+    if machine == "rvm":
+        from neurovm.rvm import RVM
+
+        return RVM(program, start=start, inputs=inputs).run(max_ticks=max_ticks, trace=record)
+    import torch
+
+    from neurovm.nvm import NVM, compile_program
+
+    program.start(start)  # an unknown name is a user error before anything is built
+    with torch.no_grad():
+        nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
+        run = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
+                      inputs=[inputs] if inputs is not None else None)
+    return run.result(0)
