@@ -263,10 +263,11 @@ def data_tick(draw, m: MachineDraft, in_main: bool) -> str:
             if not m.input_registers or draw(st.integers(0, 2)):
                 continue
             reg = draw(st.sampled_from(m.input_registers))
-            if reg in written:
+            if reg in written or "in" in used:  # one input symbol per tick
                 continue
             ops.append(f"in {reg}")
             written.add(reg)
+            used.add("in")
             continue
         if kind == "mov" and movs:
             pool = safe_movs if safe_movs and draw(st.integers(0, 9)) else movs

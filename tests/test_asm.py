@@ -103,6 +103,7 @@ ERRORS = [
     ("two heap moves in one tick", ".heap 4\n    nxt | prv\n", 9, 11, "register 'hp' is written twice"),
     ("in without a register", "    in\n", 8, 5, "usage: in REGISTER"),
     ("in of an unknown register", "    in zz\n", 8, 8, "unknown register 'zz'"),
+    ("two ins in one tick", "    in a | in b\n", 8, 12, "only one 'in' per tick"),
     ("program at an unknown label", ".program p nowhere\n", 8, 12,
      "unknown label 'nowhere' for program 'p'"),
     ("program preset not a symbol", ".program p main a=zz\n", 8, 17,

@@ -106,11 +106,16 @@ def test_asm_error_has_file_line_col(tmp_path):
     assert line.endswith("3:11: literal 'z' is not a symbol of register 'a'"), line
 
 
+#: Examples that read input (`in`) get it on the command line.
+EXAMPLE_ARGS = {"echo.nasm": ("--input", "a b c eof")}
+
+
 @pytest.mark.parametrize("example", sorted(p.name for p in (ROOT / "examples").glob("*.nasm")))
 def test_examples_run_on_both_machines(example):
     outs = {}
     for m in ("rvm", "nvm"):
-        p = neurovm("run", str(ROOT / "examples" / example), "--machine", m, "--json")
+        p = neurovm("run", str(ROOT / "examples" / example), "--machine", m, "--json",
+                    *EXAMPLE_ARGS.get(example, ()))
         assert p.returncode == 0, p.stderr
         outs[m] = json.loads(p.stdout)
     assert outs["rvm"]["ticks"] == outs["nvm"]["ticks"]

@@ -238,25 +238,20 @@ def asm(program, seed, as_json):
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True)
 @click.option("--max-ticks", type=click.IntRange(min=1), default=100_000, show_default=True)
 @click.option("--trace", "show_trace", is_flag=True, help="Also print the whole trace table.")
+@click.option("--program", "start", default=None, help="Which named program (.program) to run.")
+@click.option("--input", "inputs", default=None, help="Symbols `in` reads, in order: \"a b c\".")
 @nvm_options
 @seed_option
 @json_option
-def run(program, machine, max_ticks, show_trace, dtype, device, seed, as_json):
+def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, seed, as_json):
     """Run a general PROGRAM.nasm and print the final registers."""
-    import torch
-
     from neurovm.asm import assemble_file
-    from neurovm.nvm import NVM, compile_program
-    from neurovm.rvm import run_rvm
+    from neurovm.runner import run_program
     from neurovm.trace import format_table
 
     p = assemble_file(program)
-    if machine == "rvm":
-        res = run_rvm(p, max_ticks=max_ticks, trace=show_trace)
-    else:
-        with torch.no_grad():
-            nvm = NVM(compile_program(p, seed=seed), getattr(torch, dtype), device)
-            res = nvm.run(1, max_ticks=max_ticks, record=show_trace).result(0)
+    res = run_program(p, machine, start=start, inputs=inputs.split() if inputs else None,
+                      max_ticks=max_ticks, record=show_trace, seed=seed, dtype=dtype, device=device)
     if show_trace and res.trace is not None:
         click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1))
     if as_json:

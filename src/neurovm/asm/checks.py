@@ -162,10 +162,9 @@ def _in(n: Needs, s: Stmt) -> list[str]:
     arity(s, 1, "in REGISTER")
     r = reg(n, s.args[0], s)
     n.inputs[r.name] = None
-    conn = f"{INPUT}_{r.name}"
-    if conn in n.tick_conns:
-        raise err(s.loc, s.args[0].col, f"'in {r.name}' used twice in one tick")
-    n.tick_conns.add(conn)
+    if INPUT in n.tick_conns:  # the input layer holds one symbol at a time
+        raise err(s.loc, s.op.col, "only one 'in' per tick: the environment writes one symbol")
+    n.tick_conns.add(INPUT)
     return [r.name]
 
 
