@@ -19,6 +19,7 @@ SRC = Path(neurovm.__file__).parent
 LAYERS = [
     ("errors", "limits", "atomic", "parallel", "machine"),
     ("asm", "trace", "rvm", "nvm"),
+    ("runner",),
     ("blocks",),
     ("sim",),
     ("episode",),
@@ -69,9 +70,9 @@ def test_imports_run_one_way(module, path):
         assert _layer(name) <= own, f"{module} (layer {own}) imports {name} ({_layer(name)})"
 
 
-# Modules other engineers are splitting (issue 9): the assembler's passes (asm), the world's
-# internals (physics speed). Remove an entry when its module is split.
-BEING_SPLIT = {"neurovm.asm.assembler", "neurovm.sim.world"}
+# Modules other engineers are splitting (issue 9): the world's internals (physics speed).
+# Remove an entry when its module is split.
+BEING_SPLIT = {"neurovm.sim.world"}
 
 
 def test_no_module_over_400_lines():

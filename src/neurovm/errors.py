@@ -11,14 +11,6 @@ class NeurovmError(Exception):
     """A user-caused error: bad program, bad problem file, codec too small, bad flag value."""
 
 
-class MachineFault(Exception):
-    """A run-time fault of a running machine (stack overflow, unbound key, undecodable layer).
-
-    Not a user error in the CLI sense: it is part of a trace, and both machines must fault at
-    the same tick for their traces to be equal.
-    """
-
-
 # --------------------------------------------------------------------------- one-line text
 # Messages quote what the user gave them; these keep every quote on one short line.
 

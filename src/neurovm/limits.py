@@ -49,6 +49,9 @@ MAX_WORKERS = 256
 MAX_TRIALS = 10**12
 #: ``run --max-ticks``: about two minutes of NVM time for a program that never halts.
 MAX_RUN_TICKS = 10**6
+#: ``run --input``: symbols given to ``in``. One ``in`` reads one symbol per tick, so a run
+#: within ``--max-ticks`` can never read more.
+MAX_INPUT_SYMBOLS = MAX_RUN_TICKS
 #: ``train --iterations``.
 MAX_ITERATIONS = 10**6
 #: ``train --problems``, ``evaluate --problems``: problems of one batched NVM run (with

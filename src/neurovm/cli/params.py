@@ -13,6 +13,8 @@ OS into a message.
   starts its work (:func:`neurovm.atomic.make_out_dir`), so a command that fails on another
   flag leaves no empty folder behind.
 - :func:`bounded_int`: ``click.IntRange`` whose message never echoes a huge value.
+- :data:`INPUT_SYMBOLS`: ``run --input "a b c"``, the symbols ``in`` reads, as a tuple
+  (which register may hold each is checked against the program by :mod:`neurovm.runner`).
 - :func:`backend_callback`: ``--backend ray`` needs Ray (:func:`neurovm.parallel.check_backend`).
 """
 
@@ -173,6 +175,29 @@ class OutDir(click.ParamType):
 
 
 OUT_DIR = OutDir()
+
+
+class InputSymbols(click.ParamType):
+    """Symbols separated by spaces, each a symbol of the assembly language."""
+
+    name = "symbols"
+
+    def convert(self, value, param, ctx) -> tuple[str, ...]:
+        if isinstance(value, tuple):
+            return value
+        from neurovm.machine import SYMBOL_RE
+
+        symbols = tuple(str(value).split())
+        if len(symbols) > limits.MAX_INPUT_SYMBOLS:
+            self.fail(f"{len(symbols):,} symbols is more than {limits.MAX_INPUT_SYMBOLS:,} "
+                      "(one `in` reads one symbol per tick)", param, ctx)
+        for sym in symbols:
+            if not SYMBOL_RE.match(sym):
+                self.fail(f"{show(sym)} is not a symbol (letters, digits, _ . + -)", param, ctx)
+        return symbols
+
+
+INPUT_SYMBOLS = InputSymbols()
 
 
 def backend_callback(ctx, param, value):

@@ -25,6 +25,7 @@ from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
 from neurovm.errors import NeurovmError
 from neurovm.rvm import RVM, RunResult
+from neurovm.trace import UNDECODABLE
 
 if TYPE_CHECKING:
     import torch
@@ -208,8 +209,11 @@ def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, 
     tar_codec = nvm.compiled.codecs["tar"]
     poses = []  # per instance: (tick, pose symbol) of every tar write
     for per in run.outputs["tar"]:
-        poses.append([(t, tar_codec.decode(v.detach().double().cpu().numpy())[0] or "?")
-                      for t, v in per])
+        syms: list[str | None] = []
+        if per:
+            acts = torch.stack([v for _, v in per]).detach().double().cpu().numpy()  # [writes, N]
+            syms = tar_codec.decode_symbols(acts)[0]
+        poses.append([(t, s or UNDECODABLE) for (t, _), s in zip(per, syms)])
     commands = []
     for per, tar in zip(run.outputs["jnt"], poses):
         means = torch.stack([v for _, v in per]) if per else torch.zeros(0, NUM_JOINTS,

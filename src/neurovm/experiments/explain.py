@@ -22,16 +22,6 @@ from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.nvm.learning import sigma
 
 
-def _margins(codec, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
-    """Decoded symbol and margin (best - second similarity) of each column of ``acts``."""
-    sims = codec.similarities(acts)  # [S, K]
-    order = np.argsort(-sims, axis=0)
-    best = sims[order[0], np.arange(sims.shape[1])]
-    second = sims[order[1], np.arange(sims.shape[1])] if sims.shape[0] > 1 else -np.ones_like(best)
-    syms = [codec.symbols[i] if b > 0.5 else None for i, b in zip(order[0], best)]
-    return syms, best - second
-
-
 def explain_checkpoint(path, top: int = 5) -> dict:
     """Per tuned connection of the checkpoint at ``path``: how far it moved, and what that
     means as symbols (keys decoding differently, margins) or as poses (``ik``)."""
@@ -57,8 +47,8 @@ def explain_checkpoint(path, top: int = 5) -> dict:
             entry.update(_explain_ik(keys.symbols, (w0 @ x).numpy(), (w1 @ x).numpy(), bases, top))
         else:
             dst = compiled.codecs[c.dst]
-            s0, m0 = _margins(dst, sigma(w0 @ x).numpy())
-            s1, m1 = _margins(dst, sigma(w1 @ x).numpy())
+            s0, m0 = dst.decode_symbols(sigma(w0 @ x).numpy().T)  # one row per key
+            s1, m1 = dst.decode_symbols(sigma(w1 @ x).numpy().T)
             bound = [i for i, s in enumerate(s0) if s is not None]
             changed = [keys.symbols[i] for i in bound if s1[i] != s0[i]]
             entry.update({
