@@ -121,6 +121,55 @@ def test_device_is_validated(problem, program, cmd, device):
     assert_one_line_error(*_ce(invoke(cmd, str(target), "--device", device)), "--device")
 
 
+# --------------------------------------------------------------------------- run --program/--input
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+@pytest.mark.parametrize("machine", ["rvm", "nvm"])
+@pytest.mark.parametrize(("example", "args", "needles"), [
+    ("two_programs.nasm", ["--program", "nope"], ["no program named 'nope'", "swap, twice"]),
+    ("two_programs.nasm", ["--program", "k" * 10_000], ["no program named", "..."]),
+    ("two_programs.nasm", ["--program", ""], ["no program named ''"]),
+    ("echo.nasm", ["--input", "a zz eof"], ["input 'zz' is not a symbol of r0"]),
+    ("echo.nasm", ["--input", "a b\x01"], ["--input", "is not a symbol"]),
+    ("echo.nasm", ["--input", "a|b"], ["--input", "'a|b' is not a symbol"]),
+    ("countdown.nasm", ["--input", "n0"], ["no `in` instruction"]),
+])
+def test_run_program_and_input_are_checked(machine, example, args, needles):
+    code, _, err = invoke("run", str(EXAMPLES / example), "--machine", machine, *args)
+    assert_one_line_error(code, err, *needles)
+
+
+@pytest.mark.parametrize("machine", ["rvm", "nvm"])
+def test_run_program_and_input_still_run(machine):
+    code, out, err = invoke("run", str(EXAMPLES / "two_programs.nasm"), "--machine", machine,
+                            "--program", "twice", "--json")
+    assert code == 0, err
+    assert json.loads(out)["final"]["a"] == "r"  # the file's own comment: twice p = r
+    code, out, err = invoke("run", str(EXAMPLES / "echo.nasm"), "--machine", machine,
+                            "--input", " a  b c eof ", "--json")
+    assert code == 0, err
+    final = json.loads(out)["final"]
+    assert (final["out"], final["n"]) == ("c", "k3")
+
+
+def test_run_program_refuses_before_building(monkeypatch):
+    """An unknown name or input is refused before the NVM is compiled (no build cost)."""
+    import neurovm.nvm
+    from neurovm.asm import assemble_file
+    from neurovm.runner import run_program
+
+    def no_build(*a, **k):
+        raise AssertionError("compiled before the inputs were checked")
+
+    monkeypatch.setattr(neurovm.nvm, "compile_program", no_build)
+    with pytest.raises(NeurovmError, match="no program named 'zz'"):
+        run_program(assemble_file(EXAMPLES / "two_programs.nasm"), "nvm", start="zz")
+    with pytest.raises(NeurovmError, match="input 'q' is not"):
+        run_program(assemble_file(EXAMPLES / "echo.nasm"), "nvm", inputs=["a", "q"])
+
+
 def test_out_folder_that_cannot_be_created(tmp_path, problem):
     blocked = problem / "sub"  # a file is in the way
     for cmd in (["validate", "--trials", "1"], ["train", "--iterations", "1", *TINY_TRAIN]):

@@ -189,13 +189,16 @@ def flag_cases(rng, n: int, tmp: Path, problem: Path, program: Path, ckpt: Path)
         "--iterations": (["1"], ["-1", str(10**7)]),
         "--bases": (["3"], ["1", "11", "2000", HUGE]),
         "--noisy": (["0"], ["-1", "100000"]),
+        "--program": (["main"], ["nope", "", "\n", "é", "k" * 10_000]),
+        "--input": (["", "  "], ["c0", "c0 c1", "\x00", "é", "a|b", "k" * 10_000]),
     }
     commands = {  # command, fixed arguments, flags it takes, whether a valid run is cheap
         "solve": ([str(problem), "--machine", "rvm"], ["--seed", "--device"], True),
         "compare": ([str(problem)], ["--seed", "--device"], True),
         "trace": ([str(problem), "--machine", "rvm"], ["--seed", "--device", "--ticks",
                                                        "--start"], True),
-        "run": ([str(program), "--machine", "rvm"], ["--seed", "--device", "--max-ticks"], True),
+        "run": ([str(program), "--machine", ("rvm", "nvm")[int(rng.integers(2))]],
+                ["--seed", "--device", "--max-ticks", "--program", "--input"], True),
         "asm": ([str(program)], ["--seed"], True),
         "validate": (["--blocks", "3"], ["--seed", "--out", "--trials", "--workers",
                                           "--blocks"], False),
@@ -241,7 +244,10 @@ main:
 def program_cases(rng, n: int, tmp: Path):
     tokens = PROGRAM.split()
     pool = [HUGE, "-" + HUGE, "c9", ".register", "main:", "halt", "put", "|", "[1 2",
-            "[" + HUGE + "]", "1e400", "nan", "\x00", "é", "; x", "k" * 10_000]
+            "[" + HUGE + "]", "1e400", "nan", "\x00", "é", "; x", "k" * 10_000,
+            # the instructions and directives of issue 12
+            "in", "jmp", "cmp", "jeq", "jne", "alloc", "nxt", "mem", "ref", "drf", ".heap",
+            ".program", "random", "x0", "cnt=c9"]
     for i in range(n):
         lines = PROGRAM.splitlines()
         for _ in range(int(rng.integers(1, 4))):

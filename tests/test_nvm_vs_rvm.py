@@ -427,7 +427,10 @@ def test_run_program_helper_on_both_machines() -> None:
     rvm = run_program(p, "rvm", inputs=["b", "a", "eof"], record=True)
     nvm = run_program(p, "nvm", inputs=["b", "a", "eof"], record=True)
     assert rvm.final["n"] == nvm.final["n"] == "k2" and first_divergence(rvm.trace, nvm.trace) is None
-    with pytest.raises(NeurovmError, match="input 'q' for register 'r0' is not one of its symbols"):
-        run_program(p, "nvm", inputs=["q"])
+    for machine in ("rvm", "nvm"):
+        with pytest.raises(NeurovmError, match="input 'q' is not a symbol of r0"):
+            run_program(p, machine, inputs=["q"])  # a list: refused before the run
+        with pytest.raises(NeurovmError, match="input 'q' for register 'r0' is not one of its"):
+            run_program(p, machine, inputs=lambda tick, reg: "q")  # live: at the tick it is read
     with pytest.raises(NeurovmError, match="no program named 'nope'"):
         run_program(assemble_file(EXAMPLES / "two_programs.nasm"), "nvm", start="nope")

@@ -8,14 +8,21 @@ function ``(tick, register) -> symbol``).
 from __future__ import annotations
 
 from neurovm.asm.program import Program
-from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult
+from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_inputs
 
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
                 inputs: InputSource | None = None, max_ticks: int = DEFAULT_MAX_TICKS,
                 record: bool = False, seed: int = 0, dtype: str = "float32",
                 device: str = "cpu") -> RunResult:
-    """One run of ``program`` on ``machine`` (``rvm`` or ``nvm``)."""
+    """One run of ``program`` on ``machine`` (``rvm`` or ``nvm``).
+
+    An unknown ``start`` or an input symbol no ``in`` can read is a NeurovmError raised
+    before either machine is built.
+    """
+    program.start(start)
+    if isinstance(inputs, (list, tuple)):
+        check_inputs(program, inputs)
     if machine == "rvm":
         from neurovm.rvm import RVM
 
@@ -24,7 +31,6 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
 
     from neurovm.nvm import NVM, compile_program
 
-    program.start(start)  # an unknown name is a user error before anything is built
     with torch.no_grad():
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
         run = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,

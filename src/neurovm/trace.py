@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from neurovm.asm.program import Program
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.machine import Value
 
 UNDECODABLE = "?"
@@ -86,7 +86,20 @@ class InputStream:
 def check_input(program: Program, register: str, symbol: str) -> None:
     """An input symbol must be one the register can hold (a user error otherwise)."""
     if symbol not in program.register(register).symbols:  # type: ignore[operator]
-        raise NeurovmError(f"input {symbol!r} for register {register!r} is not one of its symbols")
+        raise NeurovmError(f"input {show(symbol)} for register {register!r} is not one of its "
+                           "symbols")
+
+
+def check_inputs(program: Program, symbols: Iterable[str]) -> None:
+    """Before a run: every symbol given must be one some register that ``in`` reads can
+    hold, so an input no ``in`` could ever accept is refused before anything is built."""
+    readers = sorted({c.dst for c in program.connections if c.kind == "input"})
+    known = {s for r in readers for s in program.register(r).symbols or ()}
+    for sym in symbols:
+        if sym not in known:
+            where = (f"a symbol of {', '.join(readers)} (the registers `in` reads)" if readers
+                     else "read: the program has no `in` instruction")
+            raise NeurovmError(f"input {show(sym)} is not {where}")
 
 
 def initial_symbol(symbols: tuple[str, ...]) -> str:

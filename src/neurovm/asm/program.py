@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.machine import Connection, MachineSpec, Register, Value
 
 
@@ -92,7 +92,8 @@ class Program:
         if name == self.default_start:
             return Start(name, self.entry)
         known = ", ".join(sorted(self.starts)) or "none declared"
-        raise NeurovmError(f"{self.source_file}: no program named {name!r} ({known})")
+        raise NeurovmError(f"{self.source_file}: no program named {show(name)} "
+                           f"(programs: {known})")
 
     @property
     def gates(self) -> tuple[str, ...]:
