@@ -170,6 +170,13 @@ def test_run_program_refuses_before_building(monkeypatch):
         run_program(assemble_file(EXAMPLES / "echo.nasm"), "nvm", inputs=["a", "q"])
 
 
+@pytest.mark.parametrize("value", ["inf", "nan", "-1", "4 GiB", "1" * 400])
+def test_build_limit_from_the_environment_is_checked(monkeypatch, value):
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", value)
+    code, _, err = invoke("run", str(EXAMPLES / "loop.nasm"), "--machine", "nvm")
+    assert_one_line_error(code, err, "NEUROVM_MAX_BUILD_BYTES=", "is not a number of bytes")
+
+
 def test_out_folder_that_cannot_be_created(tmp_path, problem):
     blocked = problem / "sub"  # a file is in the way
     for cmd in (["validate", "--trials", "1"], ["train", "--iterations", "1", *TINY_TRAIN]):

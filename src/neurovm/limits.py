@@ -68,6 +68,13 @@ MAX_LR = 1.0
 #: One radian is 57 degrees of noise on every joint: anything larger is not exploration.
 MAX_EPSILON = 1.0
 
+# --------------------------------------------------------------------------- builds
+
+#: Default ceiling on the memory one NVM build may allocate (fits a 24 GiB machine with room
+#: to spare); NEUROVM_MAX_BUILD_BYTES or a ``max_build_bytes`` argument changes it
+#: (:func:`neurovm.machine.check_build_bytes`).
+DEFAULT_MAX_BUILD_BYTES = 4 * 2**30
+
 # --------------------------------------------------------------------------- messages
 
 #: Characters of an offending value quoted in a one-line message.

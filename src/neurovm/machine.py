@@ -16,11 +16,13 @@ Standard library only.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
 
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
+from neurovm.limits import DEFAULT_MAX_BUILD_BYTES
 
 #: Register names the machine reserves for itself.
 CORE_REGISTERS = ("ipt", "spt", "gts")
@@ -29,9 +31,6 @@ SYMBOL_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
 
 Value = str | tuple[float, ...]
 
-#: Default ceiling on the memory one build may allocate (fits a 24 GiB machine with room to
-#: spare); NEUROVM_MAX_BUILD_BYTES or a ``max_build_bytes`` argument changes it.
-DEFAULT_MAX_BUILD_BYTES = 4 * 2**30
 #: What the symbolic machine spends per symbol it creates (a string, dict entries), roughly.
 SYMBOL_BYTES = 200
 
@@ -241,10 +240,13 @@ def max_build_bytes(limit: int | None = None) -> int:
     if not env:
         return DEFAULT_MAX_BUILD_BYTES
     try:
-        return int(float(env))
+        n = float(env)
+        if not math.isfinite(n) or n < 0:
+            raise ValueError(env)
+        return int(n)
     except ValueError:
         raise NeurovmError(
-            f"NEUROVM_MAX_BUILD_BYTES={env!r} is not a number of bytes"
+            f"NEUROVM_MAX_BUILD_BYTES={show(env)} is not a number of bytes"
         ) from None
 
 
