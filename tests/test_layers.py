@@ -1,6 +1,6 @@
-"""Imports run one way (ARCHITECTURE.md): machine -> asm / rvm / nvm -> blocks -> sim ->
-episode -> experiments -> cli; only the cli imports click; the RVM in the symbolic world
-needs no torch."""
+"""Imports run one way (ARCHITECTURE.md): machine -> asm / rvm / nvm -> runner -> blocks ->
+sim -> episode -> experiments -> cli; only the cli imports click; the RVM in the symbolic
+world needs no torch; modules stay under 400 lines, functions in nvm/ and asm/ under 60."""
 
 from __future__ import annotations
 
@@ -78,6 +78,19 @@ BEING_SPLIT = {"neurovm.sim.world"}
 def test_no_module_over_400_lines():
     long = {m: n for m, p in _modules()
             if (n := len(p.read_text().splitlines())) > 420 and m not in BEING_SPLIT}
+    assert not long, long
+
+
+def test_no_function_over_60_lines_in_nvm_and_asm():
+    """ARCHITECTURE.md: a tick is gates, recalls, stores, halting; an assembler is passes."""
+    long = {}
+    for module, path in _modules():
+        if module.split(".")[1] not in ("nvm", "asm"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            is_def = isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            if is_def and (n := node.end_lineno - node.lineno + 1) > 60:
+                long[f"{module}.{node.name}"] = n
     assert not long, long
 
 
