@@ -13,6 +13,7 @@ evaluation) in one process; :func:`run_rollouts` fans problems out to worker pro
 
 from __future__ import annotations
 
+import atexit
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -122,8 +123,15 @@ def process_world(num_bases: int) -> World:
     if world is None:
         from neurovm.sim.world import World
 
+        if not _WORLDS:  # close them before interpreter teardown half-unloads pybullet
+            atexit.register(_close_process_worlds)
         world = _WORLDS[num_bases] = World(num_bases)
     return world
+
+
+def _close_process_worlds() -> None:
+    while _WORLDS:
+        _WORLDS.popitem()[1].close()
 
 
 @dataclass

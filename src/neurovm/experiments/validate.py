@@ -261,7 +261,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
 
     records = list(existing)
     with open(path, "ab") as f:
-        for done, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
+        for finished, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
             if isinstance(res, JobFailed):
                 s, b, i, pj = jobs[j]
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
@@ -272,7 +272,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
             os.fsync(f.fileno())
             records.append(rec)
             if progress is not None:
-                progress(done, len(jobs))
+                progress(finished, len(jobs))
 
     summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                         wall_seconds=time.perf_counter() - t0, trials_run=len(jobs))
