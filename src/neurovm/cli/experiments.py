@@ -49,7 +49,8 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
         emit(summary)
 
 
-_TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lambda v: ""}
+_TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lambda v: "",
+               "lr_per_connection": lambda v: v}
 
 
 @click.command("train")
@@ -60,7 +61,8 @@ _TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lam
 @click.option("--repeats", type=click.IntRange(min=1), default=1, show_default=True,
               help="Independent runs (seeds S, S+1, ...) in DIR/repeat-<r>/ (Figure 14).")
 def train(out, resume, repeats, **fields):
-    """Fine-tune the compiled NVM by vanilla policy gradient (paper §3.5, Figure 10)."""
+    """Fine-tune the compiled NVM by vanilla policy gradient (paper §3.5, Figure 10), or
+    by PPO (--algo ppo); a held-out compiled-vs-tuned check ends every run (summary.json)."""
     from neurovm.experiments.train import train as train_run
     from neurovm.experiments.train import train_repeats
 
@@ -146,4 +148,28 @@ def _explain_line(name: str, e: dict) -> str:
                    f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
 
 
-COMMANDS = [validate, train, evaluate, explain]
+@click.command("tune-table")
+@click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
+@click.option("--out", default=None, type=click.Path(file_okay=False),
+              help="Also write DIR/tune_table.md and DIR/tune_table.json.")
+@json_option
+def tune_table(folders, out, as_json):
+    """The comparison table of training runs: one FOLDER per configuration (a run, or the
+    repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
+    from neurovm.atomic import write_text
+    from neurovm.experiments.tune_table import markdown_table
+    from neurovm.experiments.tune_table import tune_table as build
+
+    table = build(list(folders))
+    text = markdown_table(table)
+    if out:
+        Path(out).mkdir(parents=True, exist_ok=True)
+        write_text(Path(out) / "tune_table.md", text)
+        write_text(Path(out) / "tune_table.json", json.dumps(table, indent=1) + "\n")
+    if as_json:
+        emit(table)
+    else:
+        click.echo(text, nl=False)
+
+
+COMMANDS = [validate, train, evaluate, explain, tune_table]

@@ -17,6 +17,7 @@ import torch
 from neurovm.atomic import atomic_path
 from neurovm.errors import NeurovmError
 from neurovm.experiments.train_config import TrainConfig
+from neurovm.experiments.tuning import param_groups
 
 FORMAT = "neurovm-train-1"
 
@@ -48,7 +49,7 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
     initial = {c: nvm.weights[c].detach().clone() for c in cfg.trainable}
     params = {c: w.clone().requires_grad_(True) for c, w in initial.items()}
     # Adam with the paper's learning rate and default betas / eps
-    opt = torch.optim.Adam(list(params.values()), lr=cfg.lr)
+    opt = torch.optim.Adam(param_groups(cfg, params), lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, 1])  # the exploration noise, one stream per run
     return TrainState(cfg, params, initial, opt, rng)
 

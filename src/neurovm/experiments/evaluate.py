@@ -11,7 +11,6 @@ from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, run_rollouts
 from neurovm.errors import NeurovmError
 from neurovm.experiments.checkpoint import load_checkpoint
-from neurovm.experiments.train import MAX_TICKS, SIM
 from neurovm.experiments.train_config import EVAL_STREAM
 
 
@@ -49,15 +48,29 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
                  "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
                  "noisy_episodes": noisy}
     for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
-        run = machine_commands(probs, "nvm", sim=SIM, weights=weights, dtype=cfg["dtype"],
-                               max_ticks=MAX_TICKS)
-        joints = [c.joints for c in run.commands]
-        noise = [evaluation_noise(seed, p, noisy, len(j), float(cfg["epsilon"]))
-                 for p, j in enumerate(joints)]
-        res = run_rollouts(probs, joints, noise, workers=workers, backend=backend,
-                           address=address)
-        out[name] = _figures(res, [len(j) for j in joints], noisy)
+        out[name] = evaluate_weights(weights, probs, seed, noisy, float(cfg["epsilon"]),
+                                     cfg["dtype"], workers=workers, backend=backend,
+                                     address=address)
     return out
+
+
+def evaluate_weights(weights, probs: list, seed: int, noisy: int, epsilon: float, dtype: str,
+                     *, workers: int | None = None, backend: str = "local",
+                     address: str | None = None) -> dict:
+    """One weight set on held-out problems: the noiseless episode and ``noisy`` noisy ones
+    each (:func:`evaluation_noise`: the same noise for every weight set).
+
+    Besides the means, ``episodes`` holds every episode's numbers, ``[P][1 + noisy]``
+    (column 0 noiseless), so paired statistics can be recomputed from the file.
+    """
+    from neurovm.experiments.train import MAX_TICKS, SIM  # train imports the held-out check
+
+    run = machine_commands(probs, "nvm", sim=SIM, weights=weights, dtype=dtype,
+                           max_ticks=MAX_TICKS)
+    joints = [c.joints for c in run.commands]
+    noise = [evaluation_noise(seed, p, noisy, len(j), epsilon) for p, j in enumerate(joints)]
+    res = run_rollouts(probs, joints, noise, workers=workers, backend=backend, address=address)
+    return _figures(res, [len(j) for j in joints], noisy)
 
 
 def _figures(res: list, motions: list[int], noisy: int) -> dict:
@@ -65,7 +78,9 @@ def _figures(res: list, motions: list[int], noisy: int) -> dict:
     pen = [float(r.penalties[0].sum()) for r in res]
     out = {"mean_symbolic_distance": float(np.mean(dist)),
            "mean_movement_penalty": float(np.mean(pen)),
-           "symbolic_distance": dist, "movement_penalty": pen, "motions": motions}
+           "symbolic_distance": dist, "movement_penalty": pen, "motions": motions,
+           "episodes": {"symbolic_distance": [r.distance.tolist() for r in res],
+                        "movement_penalty": [r.penalties.sum(1).tolist() for r in res]}}
     if noisy:
         nd = np.array([r.distance[1:] for r in res])  # [P, K]
         npen = np.array([r.penalties[1:].sum(1) for r in res])

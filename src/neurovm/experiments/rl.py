@@ -10,6 +10,18 @@ K = N - 1 noisy episodes:
 
 The episodes themselves (penalties and distances from the joint commands plus noise) come
 from the world side of the episode path, :func:`neurovm.episode.rollouts`.
+
+Beside the paper's VPG (eq. 18, :func:`surrogate_loss`), the pieces of PPO (Schulman et al.
+2017; reference-facts §8) and of the practical options of :mod:`.tuning`:
+
+    log_prob_old  log phi(theta | v_old, eps^2 I)   [K, T]  at collection time, a constant
+    ratio         r = pi_new / pi_old                [K, T]  one per motion (see below)
+    grads         g_A, g_B  per connection            [*]    from two halves of the problems
+
+PPO treats each motion as one decision, as eq. 18 does: the policy at motion t is the
+Gaussian around that motion's v_jnt, and the per-motion ratio multiplies the per-motion
+advantage R - b. No product of ratios over earlier motions is formed (the NVM's means do
+not depend on earlier sampled actions: the world never feeds back into the machine).
 """
 
 from __future__ import annotations
@@ -83,3 +95,82 @@ def surrogate_loss(means: torch.Tensor, noise: np.ndarray, adv: np.ndarray, epsi
     theta = means.detach().double().unsqueeze(0) + torch.as_tensor(noise, dtype=torch.float64)
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
     return -scale * (torch.as_tensor(adv, dtype=torch.float64) * logp).sum()
+
+
+# --------------------------------------------------------------------------- PPO (reference-facts §8)
+
+
+def clipped_surrogate_loss(means: torch.Tensor, theta: torch.Tensor, log_prob_old: torch.Tensor,
+                           adv: np.ndarray, epsilon: float, clip: float,
+                           scale: float) -> tuple[torch.Tensor, torch.Tensor]:
+    """-scale * sum_{n,t} min(r A, clip(r, 1 - c, 1 + c) A), r = pi_new(theta) / pi_old(theta).
+
+    At r = 1 (the first epoch, means == the collection's) its gradient equals
+    :func:`surrogate_loss`'s: d(r A)/dv = r A (theta - v) / eps^2 and r = 1.
+
+    Args:
+        means: v_new [T, 6] from the NVM re-run with the current weights (with graph).
+        theta: the sampled commands [K, T, 6] (float64 constants).
+        log_prob_old: log phi(theta | v_old, eps^2 I) [K, T] at collection time.
+        adv: the advantages [K, T].
+        clip: epsilon_c of the clipped objective (0.2 commonly).
+        scale: 1 / (P K), as for VPG.
+
+    Returns:
+        (loss, ratio [K, T] detached)
+    """
+    logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
+    ratio = torch.exp(logp - log_prob_old)
+    a = torch.as_tensor(adv, dtype=torch.float64)
+    objective = torch.minimum(ratio * a, torch.clamp(ratio, 1 - clip, 1 + clip) * a)
+    return -scale * objective.sum(), ratio.detach()
+
+
+def ppo_statistics(ratio: torch.Tensor, clip: float) -> dict:
+    """Fraction of motions whose ratio is outside [1 - c, 1 + c], and the approximate KL
+    E[(r - 1) - log r] (>= 0, Schulman's low-variance estimator) of pi_old || pi_new."""
+    r = ratio.double()
+    return {"clip_fraction": float(((r - 1).abs() > clip).double().mean()),
+            "approx_kl": float(((r - 1) - torch.log(r)).mean())}
+
+
+# --------------------------------------------------------------------------- practical options
+
+
+def normalise_advantages(adv: list[np.ndarray]) -> list[np.ndarray]:
+    """(A - mean) / std over every noisy episode and motion of the batch (all problems)."""
+    flat = np.concatenate([a.ravel() for a in adv])
+    if flat.size < 2:
+        return adv
+    mu, sd = flat.mean(), flat.std()
+    return [(a - mu) / (sd + 1e-8) for a in adv]
+
+
+def antithetic_noise(rng: np.random.Generator, episodes: int, motions: int, epsilon: float,
+                     joints: int = 6) -> np.ndarray:
+    """eps * z for ``episodes`` episodes in pairs (z, -z): episode 2k + 1 mirrors 2k (for an
+    odd count the last episode's mirror is left out).
+
+    Each is still a sample of N(0, eps^2 I), but the pair's first-order effects on the
+    reward cancel in the baseline-subtracted estimate, lowering its variance.  [K, T, joints].
+    """
+    half = epsilon * rng.standard_normal(((episodes + 1) // 2, motions, joints))
+    pairs = np.stack([half, -half], axis=1).reshape(-1, motions, joints)
+    return pairs[:episodes]
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+
+def split_half_cosine(a: torch.Tensor, b: torch.Tensor) -> float:
+    """cos(g_A, g_B) of two gradient estimates from disjoint halves of the problems.
+
+    Both estimate the same expected gradient g plus independent noise, so E[cos] is about
+    |g|^2 / (|g|^2 + noise variance): near 1 the step follows a signal, near 0 it is noise.
+    NaN when either is zero (nothing to compare).
+    """
+    a, b = a.double().ravel(), b.double().ravel()
+    na, nb = float(a.norm()), float(b.norm())
+    if na == 0.0 or nb == 0.0:
+        return math.nan
+    return float(a @ b) / (na * nb)

@@ -10,6 +10,8 @@ commands and commands into rewards.
 
 from __future__ import annotations
 
+import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -18,11 +20,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from neurovm.atomic import write_text
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
 from neurovm.errors import NeurovmError
-from neurovm.experiments import rl
+from neurovm.experiments import heldout, rl, tuning
 from neurovm.experiments.checkpoint import (
     TrainState,
     load_checkpoint,
@@ -30,6 +33,7 @@ from neurovm.experiments.checkpoint import (
     restore_state,
     save_checkpoint,
 )
+from neurovm.experiments.ppo import ppo_update
 from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
 from neurovm.experiments.train_records import (
     CONFIG,
@@ -43,12 +47,16 @@ from neurovm.experiments.train_records import (
     write_config,
     write_metrics,
 )
+from neurovm.experiments.tune_table import markdown_table, tune_table
 
 __all__ = ["TrainConfig", "metric_columns", "network", "read_metrics", "train",
            "train_iteration", "train_repeats", "training_problems"]
 
 SIM = "pybullet"
 CHECKPOINT = "checkpoint.pt"
+SUMMARY = "summary.json"
+SUMMARY_FORMAT = "neurovm-train-summary-1"
+HELDOUT = "heldout"  # DIR/heldout/iteration-<i>.json: the checks every --heldout-every
 MAX_TICKS = 20_000  # a restacking run takes < 1,300 ticks; a broken one stops here
 Log = Callable[[str], None]
 
@@ -80,30 +88,39 @@ def train_iteration(state: TrainState) -> dict:
     t_nvm = time.perf_counter()
 
     # 2. exploration, drawn here in problem order so no number depends on workers or
-    #    backend: theta = v + eps z at motion ticks only (eq. 13)
-    noise = [rl.sample_noise(state.noise_rng, K, len(c), cfg.epsilon) for c in run.commands]
+    #    backend: theta = v + eps z at motion ticks only (eq. 13); --noise antithetic pairs
+    #    z with -z
+    noise = [tuning.exploration_noise(cfg, state.noise_rng, K, len(c)) for c in run.commands]
 
     # 3. physics, in parallel: per problem its noiseless episode, then the K noisy ones
     results = run_rollouts(problems, [c.joints for c in run.commands], noise,
                            workers=cfg.workers, backend=cfg.backend, address=cfg.address)
     t_phys = time.perf_counter()
 
-    # 4. eq. 18. Each problem adds -(1/(P K)) sum_{n,t} (R - b) log phi(theta | v, eps^2 I),
-    #    R from eqs. 14 and 16, b from eq. 17, over the noisy episodes only. The 1/(P K) only
-    #    rescales the gradient, and Adam is nearly invariant to a constant scale (only its
-    #    tiny eps term is not), so summing over problems (reference-facts §4) or averaging
-    #    gives practically the same steps.
+    # 4. advantages R - b (eqs. 14, 16, 17) over the noisy episodes only; a problem without
+    #    motions has nothing to credit. --advantage-norm batch rescales them over the batch.
+    adv = [rl.advantages(res.penalties[1:], res.distance[1:]) if len(c) else np.zeros((K, 0))
+           for c, res in zip(run.commands, results)]
+    if cfg.advantage_norm == "batch":
+        adv = rl.normalise_advantages(adv)
+
+    # 5. the update. VPG, eq. 18: each problem adds -(1/(P K)) sum_{n,t} (R - b) log phi(theta
+    #    | v, eps^2 I). The 1/(P K) only rescales the gradient, and Adam is nearly invariant to
+    #    a constant scale (only its tiny eps term is not), so summing over problems
+    #    (reference-facts §4) or averaging gives practically the same steps. PPO: several
+    #    Adam steps on the clipped surrogate of the same episodes (experiments/ppo.py).
     scale = 1.0 / (cfg.problems * K)
-    loss = torch.zeros((), dtype=torch.float64)
-    for m, z, res in zip(means, noise, results):
-        if len(m) == 0:
-            continue  # no motions: nothing to credit
-        adv = rl.advantages(res.penalties[1:], res.distance[1:])
-        loss = loss + rl.surrogate_loss(m, z, adv, cfg.epsilon, scale)
-    state.optimizer.zero_grad()
-    if loss.requires_grad:
-        loss.backward()  # through every tick of the batched run
-        state.optimizer.step()
+    before = {c: w.detach().clone() for c, w in state.params.items()}
+    if cfg.algo == "ppo":
+        step = ppo_update(state.optimizer, state.params, run.commands, noise, adv,
+                          epsilon=cfg.epsilon, clip=cfg.ppo_clip, epochs=cfg.ppo_epochs,
+                          scale=scale, rerun=lambda: machine_commands(
+                              problems, "nvm", sim=SIM, weights=state.params, grad=True,
+                              dtype=cfg.dtype, max_ticks=MAX_TICKS).commands)
+    else:
+        terms = [rl.surrogate_loss(m, z, a, cfg.epsilon, scale) if len(m) else None
+                 for m, z, a in zip(means, noise, adv)]
+        step = tuning.gradient_step(state.optimizer, state.params, terms)
     state.iteration = i + 1
     t_back = time.perf_counter()
 
@@ -111,6 +128,8 @@ def train_iteration(state: TrainState) -> dict:
     with torch.no_grad():  # ||W_C(i+1) - W_C(0)||_inf, after this iteration's step
         for c, w in state.params.items():
             row[f"max_change_{c}"] = float((w - state.initial[c]).abs().max())
+    row.update(step)  # split-half gradient cosines and norms (PPO: its ratio statistics)
+    row.update(tuning.update_sizes(before, state.params))
     row.update(seconds=t_back - t0, nvm_seconds=t_nvm - t0, physics_seconds=t_phys - t_nvm,
                backward_seconds=t_back - t_phys)
     return row
@@ -144,7 +163,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     else:
         state = new_state(cfg, nvm)
     out.mkdir(parents=True, exist_ok=True)
-    columns = metric_columns(cfg.trainable)
+    columns = metric_columns(cfg.trainable, cfg.algo)
     # rows past the checkpoint (a crash between the two writes) are recomputed
     state.rows = [r for r in read_metrics(out / METRICS) if r["iteration"] < state.iteration]
     write_metrics(out / METRICS, state.rows, columns)
@@ -154,6 +173,15 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         while state.iteration < cfg.iterations:
             row = train_iteration(state)
             state.rows.append(row)
+            if (cfg.heldout_problems and cfg.heldout_every and state.iteration < cfg.iterations
+                    and state.iteration % cfg.heldout_every == 0):
+                # before the checkpoint: a run killed during the check redoes the iteration
+                check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
+                (out / HELDOUT).mkdir(exist_ok=True)
+                write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
+                scalars.add_heldout(check)
+                if log:
+                    log("\n".join(heldout.report_lines(check)))
             write_metrics(out / METRICS, state.rows, columns)
             save_checkpoint(ckpt_path, state)
             scalars.add(row)
@@ -164,7 +192,46 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         scalars.close()
     if state.rows:
         plot_training(state.rows, cfg.trainable, out / "figures")
+    summary = write_summary(state, out)
+    if log and summary["heldout"]:
+        log("\n".join(heldout.report_lines(summary["heldout"])))
     return state.rows
+
+
+def write_summary(state: TrainState, out: Path) -> dict:
+    """``DIR/summary.json``: the run's config, wall time, last metrics row, and the final
+    held-out check (per-episode numbers included); a finished run's check is reused."""
+    cfg = state.cfg
+    old = json.loads((out / SUMMARY).read_text()) if (out / SUMMARY).exists() else {}
+    check = None
+    if cfg.heldout_problems:
+        check = old.get("heldout")
+        if not heldout.same_check(check, cfg, state.iteration):
+            check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
+    train_s = float(sum(r["seconds"] for r in state.rows))
+    summary = {"format": SUMMARY_FORMAT, "algo": cfg.algo, "seed": cfg.seed,
+               "iterations": state.iteration, "config": cfg.as_dict(),
+               "training_seconds": train_s,
+               "wall_seconds": train_s + (check["seconds"] if check else 0.0),
+               "episodes": state.iteration * cfg.problems * cfg.episodes,
+               "last_iteration": state.rows[-1] if state.rows else None, "heldout": check}
+    write_text(out / SUMMARY, _json(summary))
+    return summary
+
+
+def _json(obj: dict) -> str:
+    # NaN (a diagnostic with nothing to compare) as null: summary files stay strict JSON
+    return json.dumps(_finite(obj), indent=1) + "\n"
+
+
+def _finite(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite(v) for v in x]
+    return x
 
 
 def _progress_line(row: dict, iterations: int) -> str:
@@ -187,4 +254,9 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
             log(f"repeat {r + 1}/{repeats} (seed {c.seed})")
         runs.append(train(c, out / f"repeat-{r}", resume=resume, log=log))
     plot_repeats(runs, out / "figures" / FIGURE_14)
+    table = tune_table([out])
+    write_text(out / SUMMARY, json.dumps(table, indent=1) + "\n")
+    write_text(out / "table.md", markdown_table(table))
+    if log:
+        log(markdown_table(table))
     return runs

@@ -15,7 +15,10 @@ TRAIN_STREAM = 31_415  # problem streams: training and evaluation never share a 
 EVAL_STREAM = 27_182
 #: fields that only say how episodes are run: they never change a number, so they may
 #: differ between a checkpoint and the run that resumes it
-RUNTIME_FIELDS = ("iterations", "workers", "backend", "address")
+RUNTIME_FIELDS = ("iterations", "workers", "backend", "address",
+                  # the held-out check reads the weights, it never changes them
+                  "heldout_problems", "heldout_noisy", "heldout_every")
+ALGOS = ("vpg", "ppo")
 
 
 def _doc(text: str, **more) -> dict:
@@ -47,6 +50,29 @@ class TrainConfig:
         "Where the physics runs.", choices=("local", "ray")))
     address: str | None = field(default=None, metadata=_doc(
         "Ray cluster address (default: a local Ray)."))
+    # beside the paper's VPG (the default, unchanged): what makes tuning work in practice
+    # (experiments/tuning.py); each option leaves the episodes (the physics budget) as they are
+    algo: str = field(default="vpg", metadata=_doc(
+        "Policy-gradient algorithm: the paper's vanilla policy gradient, or PPO's clipped "
+        "surrogate over several epochs per batch.", choices=ALGOS))
+    ppo_epochs: int = field(default=4, metadata=_doc(
+        "PPO: optimisation epochs (Adam steps) over each batch of episodes.", min=1))
+    ppo_clip: float = field(default=0.2, metadata=_doc(
+        "PPO: clip range epsilon_c of the ratio pi_new / pi_old."))
+    advantage_norm: str = field(default="none", metadata=_doc(
+        "Normalise the advantages R - b over each batch (mean 0, std 1).",
+        choices=("none", "batch")))
+    noise: str = field(default="independent", metadata=_doc(
+        "Exploration noise: independent per episode (the paper) or antithetic pairs (z, -z).",
+        choices=("independent", "antithetic")))
+    lr_per_connection: str = field(default="", metadata=_doc(
+        "Adam learning rates for some connections, e.g. ik=0.0001,tc=0.0002 (others: --lr)."))
+    heldout_problems: int = field(default=64, metadata=_doc(
+        "Held-out problems for the compiled-vs-tuned check at the end (0: none).", min=0))
+    heldout_noisy: int = field(default=15, metadata=_doc(
+        "Noisy episodes per held-out problem (besides the noiseless one).", min=0))
+    heldout_every: int = field(default=0, metadata=_doc(
+        "Also run the held-out check every this many iterations (0: only at the end).", min=0))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
@@ -61,6 +87,13 @@ class TrainConfig:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
         if self.epsilon <= 0:
             raise NeurovmError("--epsilon must be positive")
+        self.lr_per_connection = self.lr_per_connection or ""
+        unknown = set(learning_rates(self)) - set(self.trainable)
+        if unknown:
+            raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "
+                               f"the trained connections ({', '.join(self.trainable)})")
+        if not 0 < self.ppo_clip < 1:
+            raise NeurovmError("--ppo-clip must be between 0 and 1")
 
     def fixed(self) -> dict:
         """What must match between a checkpoint and a resumed run."""
@@ -76,3 +109,19 @@ class TrainConfig:
     def from_dict(cls, d: dict) -> TrainConfig:
         """The inverse of :meth:`as_dict` (a checkpoint's ``config``)."""
         return cls(**{**d, "blocks": tuple(d["blocks"]), "trainable": tuple(d["trainable"])})
+
+
+def learning_rates(cfg: TrainConfig) -> dict[str, float]:
+    """``--lr-per-connection`` as {connection: learning rate} (connections not named: --lr)."""
+    out: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in cfg.lr_per_connection.split(","))):
+        name, _, value = part.partition("=")
+        try:
+            lr = float(value)
+        except ValueError:
+            lr = -1.0
+        if not name.strip() or lr <= 0:
+            raise NeurovmError(f"--lr-per-connection: expected CONNECTION=RATE (a positive "
+                               f"number), got {part!r}")
+        out[name.strip()] = lr
+    return out

@@ -26,10 +26,19 @@ FIGURE_10B = "fig10b_weight_change.png"
 FIGURE_14 = "fig14_repeats.png"
 
 
-def metric_columns(trainable: tuple[str, ...]) -> list[str]:
+#: per connection and iteration (experiments/tuning.py): the split-half gradient cosine (the
+#: gradient's signal-to-noise), the gradient's norm, and the size of the update
+DIAGNOSTICS = ("grad_cosine", "grad_norm", "update_max", "update_rms")
+PPO_COLUMNS = ("ppo_clip_fraction", "ppo_approx_kl", "ppo_dropped")
+
+
+def metric_columns(trainable: tuple[str, ...], algo: str = "vpg") -> list[str]:
+    """The metrics.csv header. ``backward_seconds`` is the whole update (PPO: its re-runs)."""
     return (["iteration", "mean_reward", "mean_symbolic_distance", "noiseless_symbolic_distance",
              "noiseless_reward", "mean_movement_penalty", "motions"]
             + [f"max_change_{c}" for c in trainable]
+            + [f"{d}_{c}" for d in DIAGNOSTICS for c in trainable]
+            + (list(PPO_COLUMNS) if algo == "ppo" else [])
             + ["seconds", "nvm_seconds", "physics_seconds", "backward_seconds"])
 
 
@@ -68,6 +77,13 @@ class Scalars:
             self.writer.add_scalar(f"train/{k}", row[k], row["iteration"])
         self.writer.flush()
 
+    def add_heldout(self, check: dict) -> None:
+        """``heldout/<figure>_difference`` (tuned - compiled) of a held-out check."""
+        for name, st in check["paired"].items():
+            self.writer.add_scalar(f"heldout/{name}_difference", st["difference"]["mean"],
+                                   check["iteration"])
+        self.writer.flush()
+
     def close(self) -> None:
         self.writer.close()
 
@@ -104,16 +120,27 @@ def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) ->
 
 
 def plot_repeats(runs: list[list[dict]], path: Path) -> Path:
-    """Figure 14: reward and symbolic distance of every independent run together."""
+    """Figure 14: reward and symbolic distance per iteration over independent runs: their
+    mean and 95 % confidence band (t interval over runs), each run a thin line."""
+    from neurovm.experiments.stats import mean_ci
+
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = Figure(figsize=(10, 3.8))
     ax = fig.subplots(1, 2)
-    for r, rows in enumerate(runs):
-        it = [x["iteration"] for x in rows]
-        ax[0].plot(it, [x["mean_reward"] for x in rows], label=f"run {r}")
-        ax[1].plot(it, [x["mean_symbolic_distance"] for x in rows], label=f"run {r}")
-    ax[0].set(xlabel="training iteration", ylabel="average reward")
-    ax[1].set(xlabel="training iteration", ylabel="average symbolic distance")
+    for a, key, label in ((ax[0], "mean_reward", "average reward"),
+                          (ax[1], "mean_symbolic_distance", "average symbolic distance")):
+        for r, rows in enumerate(runs):
+            a.plot([x["iteration"] for x in rows], [x[key] for x in rows], lw=0.7, alpha=0.4,
+                   label=f"run {r}")
+        n = min((len(rows) for rows in runs), default=0)
+        if n and len(runs) > 1:
+            stats = [mean_ci([rows[i][key] for rows in runs]) for i in range(n)]
+            it = [runs[0][i]["iteration"] for i in range(n)]
+            a.plot(it, [s["mean"] for s in stats], color="k", lw=2,
+                   label=f"mean of {len(runs)} runs")
+            a.fill_between(it, [s["ci_low"] for s in stats], [s["ci_high"] for s in stats],
+                           color="k", alpha=0.15, label="95 % CI")
+        a.set(xlabel="training iteration", ylabel=label)
     ax[0].legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, path)

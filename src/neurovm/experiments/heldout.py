@@ -1,0 +1,103 @@
+"""The held-out check of a training run: compiled W(0) against the tuned weights on problems
+no training run draws, with common random numbers, as paired differences with 95 % CIs.
+
+Every run, every algorithm and every seed meets the same held-out problems (the evaluation
+stream, seed :data:`HELDOUT_SEED`) and, problem by problem and episode by episode, the same
+noise (:func:`~neurovm.experiments.evaluate.evaluation_noise`), so the difference between
+two weight sets is not blurred by different luck. The episodes are run by
+:func:`~neurovm.experiments.evaluate.evaluate_weights`, the one compiled-vs-tuned path.
+
+The unit of the statistics is the problem: per problem p the tuned weights' figure minus
+the compiled weights' figure (each averaged over that problem's noisy episodes), and a
+Student t interval over the P differences. Lower is better for distance and penalty, higher
+for reward (reward = -(movement penalty + symbolic distance), eq. 14 summed over motions).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from neurovm.experiments.stats import mean_ci
+from neurovm.experiments.train_config import TrainConfig
+
+HELDOUT_SEED = 0
+#: what the check reports, name -> (figure, episodes): noisy = the mean over the noisy ones
+METRICS = {
+    "reward": ("reward", "noisy"),
+    "symbolic_distance": ("symbolic_distance", "noisy"),
+    "movement_penalty": ("movement_penalty", "noisy"),
+    "reward_noiseless": ("reward", "noiseless"),
+    "symbolic_distance_noiseless": ("symbolic_distance", "noiseless"),
+    "movement_penalty_noiseless": ("movement_penalty", "noiseless"),
+}
+
+
+def per_problem(episodes: dict) -> dict[str, np.ndarray]:
+    """Per-problem figures [P] from per-episode numbers ``[P][1 + K]`` (column 0 noiseless)."""
+    d = np.asarray(episodes["symbolic_distance"], dtype=np.float64)
+    m = np.asarray(episodes["movement_penalty"], dtype=np.float64)
+    d, m = d.reshape(len(d), -1), m.reshape(len(m), -1)
+    r = -(d + m)
+    out = {}
+    for name, (fig, which) in METRICS.items():
+        x = {"reward": r, "symbolic_distance": d, "movement_penalty": m}[fig]
+        if which == "noiseless":
+            out[name] = x[:, 0]
+        elif x.shape[1] > 1:
+            out[name] = x[:, 1:].mean(1)
+    return out
+
+
+def paired_statistics(compiled: dict, tuned: dict) -> dict:
+    """Means of each weight set, and tuned - compiled per problem with its 95 % CI, for every
+    figure of :data:`METRICS` the episodes allow (noisy ones need K >= 1)."""
+    a, b = per_problem(compiled), per_problem(tuned)
+    out: dict = {}
+    for name in a:
+        diff = (b[name] - a[name]).tolist()
+        c0, c1 = float(a[name].mean()), float(b[name].mean())
+        out[name] = {"compiled": c0, "tuned": c1, "difference": mean_ci(diff),
+                     "relative_change": (c1 - c0) / abs(c0) if c0 else None}
+    return out
+
+
+def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int) -> dict:
+    """Run the check for ``cfg``'s held-out sizes; per-episode numbers are kept in it."""
+    from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
+
+    t0 = time.perf_counter()
+    probs = evaluation_problems(cfg.heldout_problems, cfg.blocks, cfg.bases, HELDOUT_SEED)
+    episodes = {}
+    for name, w in (("compiled", initial), ("tuned", tuned)):
+        res = evaluate_weights(w, probs, HELDOUT_SEED, cfg.heldout_noisy, cfg.epsilon, cfg.dtype,
+                               workers=cfg.workers, backend=cfg.backend, address=cfg.address)
+        episodes[name] = res["episodes"]
+    return {"iteration": iteration, "problems": cfg.heldout_problems,
+            "noisy_episodes": cfg.heldout_noisy, "blocks": list(cfg.blocks), "bases": cfg.bases,
+            "seed": HELDOUT_SEED, "paired": paired_statistics(episodes["compiled"],
+                                                              episodes["tuned"]),
+            "episodes": episodes, "seconds": time.perf_counter() - t0}
+
+
+def same_check(a: dict | None, cfg: TrainConfig, iteration: int) -> bool:
+    """Whether a saved check ``a`` is the one ``cfg`` asks for after ``iteration``."""
+    return bool(a) and (a.get("iteration"), a.get("problems"), a.get("noisy_episodes"),
+                        a.get("blocks")) == (iteration, cfg.heldout_problems,
+                                             cfg.heldout_noisy, list(cfg.blocks))
+
+
+def report_lines(check: dict) -> list[str]:
+    """The check as text: one line per figure, compiled -> tuned, difference [95 % CI]."""
+    head = (f"held-out check after {check['iteration']} iterations: {check['problems']} "
+            f"problems x (1 noiseless + {check['noisy_episodes']} noisy) episodes, the same "
+            f"noise for both weight sets (tuned - compiled, 95 % CI over problems):")
+    lines = [head]
+    for name, s in check["paired"].items():
+        d = s["difference"]
+        rel = f" ({s['relative_change']:+.0%})" if s["relative_change"] is not None else ""
+        ci = "" if d["ci_low"] is None else f" [{d['ci_low']:+.4f}, {d['ci_high']:+.4f}]"
+        lines.append(f"  {name:>28s}: {s['compiled']:.4f} -> {s['tuned']:.4f}{rel}, "
+                     f"difference {d['mean']:+.4f}{ci}")
+    return lines

@@ -1,0 +1,89 @@
+"""What makes tuning work in practice, beside the paper's VPG (issue 13), and the diagnostics
+that say why: each piece one small function the training loop calls.
+
+- :func:`param_groups`: Adam learning rates per connection (``--lr-per-connection``);
+- :func:`exploration_noise`: independent (the paper) or antithetic noise (``--noise``);
+- :func:`gradient_step`: one Adam step on a sum of per-problem loss terms, measuring on the
+  way the split-half gradient cosine per connection (the gradient's signal-to-noise).
+
+None of them changes what the paper's VPG computes when left at its default: the default
+param groups are the one list of the first build, the independent noise is
+:func:`~neurovm.experiments.rl.sample_noise`, and :func:`gradient_step` sums and
+back-propagates the loss exactly as before (the half-gradient is a separate autograd pass).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from neurovm.experiments import rl
+from neurovm.experiments.train_config import TrainConfig, learning_rates
+
+
+def param_groups(cfg: TrainConfig, params: dict[str, torch.Tensor]) -> list:
+    """Adam's parameters: one list at ``cfg.lr`` (the paper), or one group per connection
+    when ``--lr-per-connection`` names some (the rest at ``cfg.lr``)."""
+    rates = learning_rates(cfg)
+    if not rates:
+        return list(params.values())
+    return [{"params": [w], "lr": rates.get(c, cfg.lr)} for c, w in params.items()]
+
+
+def exploration_noise(cfg: TrainConfig, rng: np.random.Generator, episodes: int,
+                      motions: int) -> np.ndarray:
+    """eps * z [K, T, 6] for one problem's noisy episodes, as ``--noise`` says."""
+    if cfg.noise == "antithetic":
+        return rl.antithetic_noise(rng, episodes, motions, cfg.epsilon)
+    return rl.sample_noise(rng, episodes, motions, cfg.epsilon)
+
+
+def gradient_step(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor],
+                  terms: list[torch.Tensor | None], diagnose: bool = True) -> dict:
+    """Minimise sum(terms) by one optimizer step; return the gradient diagnostics.
+
+    ``terms[p]`` is problem p's part of the loss (None: no motions). The gradient of the
+    even-numbered problems, g_A, comes from its own autograd pass (the graph kept), the full
+    g from ``loss.backward()``; g_B = g - g_A is the odd-numbered problems'. Per connection c
+    the row gets ``grad_cosine_c`` = cos(g_A, g_B) (NaN with fewer than two problems) and
+    ``grad_norm_c`` = |g| (Frobenius).
+    """
+    loss = torch.zeros((), dtype=torch.float64)
+    for t in terms:
+        if t is not None:
+            loss = loss + t
+    names = list(params)
+    row = {f"grad_cosine_{c}": math.nan for c in names}
+    row.update({f"grad_norm_{c}": 0.0 for c in names})
+    half = [t for p, t in enumerate(terms) if p % 2 == 0 and t is not None and t.requires_grad]
+    other = [t for p, t in enumerate(terms) if p % 2 == 1 and t is not None and t.requires_grad]
+    g_a = None
+    if diagnose and half and other:
+        g_a = torch.autograd.grad(sum(half), [params[c] for c in names], retain_graph=True,
+                                  allow_unused=True)
+    optimizer.zero_grad()
+    if not loss.requires_grad:
+        return row
+    loss.backward()  # through every tick of the batched run
+    for k, c in enumerate(names):
+        g = params[c].grad
+        g = torch.zeros_like(params[c]) if g is None else g.detach()
+        row[f"grad_norm_{c}"] = float(g.double().norm())
+        if g_a is not None:
+            a = torch.zeros_like(g) if g_a[k] is None else g_a[k].detach()
+            row[f"grad_cosine_{c}"] = rl.split_half_cosine(a, g - a)
+    optimizer.step()
+    return row
+
+
+def update_sizes(before: dict[str, torch.Tensor], params: dict[str, torch.Tensor]) -> dict:
+    """The size of this iteration's update per connection: max |W(i+1) - W(i)| and its RMS."""
+    row = {}
+    with torch.no_grad():
+        for c, w in params.items():
+            d = (w.detach() - before[c]).double()
+            row[f"update_max_{c}"] = float(d.abs().max()) if d.numel() else 0.0
+            row[f"update_rms_{c}"] = float(d.pow(2).mean().sqrt()) if d.numel() else 0.0
+    return row
