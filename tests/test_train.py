@@ -84,7 +84,9 @@ def test_policy_gradient_ascends_reward_on_a_bandit() -> None:
 
 # --------------------------------------------------------------------------- end to end
 
-TINY = ["--problems", "2", "--episodes", "3", "--blocks", "3", "--bases", "3", "--seed", "7"]
+TINY = ["--problems", "2", "--episodes", "3", "--blocks", "3", "--bases", "3", "--seed", "7",
+        "--heldout-problems", "2", "--heldout-noisy", "1"]
+SMALL_HELDOUT = {"heldout_problems": 2, "heldout_noisy": 1}
 TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
 
 
@@ -95,7 +97,9 @@ def _neurovm(*args: str) -> None:
 
 
 def _numbers(rows: list[dict]) -> list[dict]:
-    return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
+    # NaN (a split-half cosine with nothing to compare) compares equal to itself here
+    return [{k: ("nan" if v != v else v) for k, v in r.items() if k not in TIMING}
+            for r in rows]
 
 
 @pytest.fixture(scope="module")
@@ -172,8 +176,8 @@ def test_resume_is_exact(two, straight, tmp_path) -> None:
     out = tmp_path / "split"
     shutil.copytree(two[0], out)
     with pytest.raises(NeurovmError, match="--resume"):
-        train(TrainConfig(iterations=3, problems=2, episodes=3, blocks=(3,), bases=3, seed=7),
-              out)
+        train(TrainConfig(iterations=3, problems=2, episodes=3, blocks=(3,), bases=3, seed=7,
+                          **SMALL_HELDOUT), out)
     _neurovm("train", "--iterations", "4", *TINY, "--workers", "1", "--out", str(out),
              "--resume")
     assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows)
@@ -182,8 +186,8 @@ def test_resume_is_exact(two, straight, tmp_path) -> None:
     for c, w in b["weights"].items():
         assert torch.equal(a["weights"][c], w), c
     with pytest.raises(NeurovmError, match="seed"):
-        train(TrainConfig(iterations=5, problems=2, episodes=3, blocks=(3,), bases=3, seed=8),
-              out, resume=True)
+        train(TrainConfig(iterations=5, problems=2, episodes=3, blocks=(3,), bases=3, seed=8,
+                          **SMALL_HELDOUT), out, resume=True)
 
 
 def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
@@ -215,16 +219,22 @@ def test_user_errors_exit_2(tmp_path, capsys) -> None:
 
 
 def test_repeats_are_independent_runs(tmp_path) -> None:
+    import json
+
     from neurovm.experiments.train import TrainConfig, train_repeats
 
     cfg = TrainConfig(iterations=1, problems=1, episodes=2, blocks=(3,), bases=3, seed=7,
-                      workers=1)
+                      workers=1, heldout_problems=2, heldout_noisy=1)
     runs = train_repeats(cfg, tmp_path, repeats=2)
     assert [len(r) for r in runs] == [1, 1]
     assert (tmp_path / "repeat-1" / "checkpoint.pt").exists()
     assert torch.load(tmp_path / "repeat-1" / "checkpoint.pt", weights_only=True)["config"][
         "seed"] == 8
     assert (tmp_path / "figures" / "fig14_repeats.png").stat().st_size > 1000
+    # the repeats' table: one row per run, from their summaries
+    table = json.loads((tmp_path / "summary.json").read_text())
+    assert [r["seed"] for r in table["configurations"][0]["runs"]] == [7, 8]
+    assert "| seed |" in (tmp_path / "table.md").read_text()
 
 
 def test_ray_backend_gives_the_same_numbers(straight, tmp_path) -> None:

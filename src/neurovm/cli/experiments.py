@@ -131,6 +131,18 @@ def explain(checkpoint, top, seed, as_json):
     click.echo(f"{checkpoint}: {rep['iterations']} iterations of training")
     for name, e in rep["connections"].items():
         click.echo(_explain_line(name, e))
+        if "associations" in e:
+            a = e["associations"]
+            mean = a["mean_stored_association_change"]
+            click.echo(f"             {a['in_key_span']:.0%} of the change in directions keys use; "
+                       f"stored associations changed by {mean or 0.0:+.4f} on average "
+                       f"(compiled strength 1)")
+            for k in a["largest_association_changes"][:top]:
+                moves = ", ".join(f"{m['direction']} {m['symbol']} {m['association_change']:+.4f}"
+                                  for m in k["associations"])
+                click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {k['tuned']}, "
+                           f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): "
+                           f"{moves}")
         for m in e.get("largest_gripper_shifts", []):
             x, y, z = m["gripper_shift_mm_xyz"]
             click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")

@@ -19,6 +19,7 @@ import numpy as np
 import torch
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.experiments.explain_symbolic import explain_associations
 from neurovm.nvm.learning import sigma
 
 
@@ -67,6 +68,7 @@ def explain_checkpoint(path, top: int = 5) -> dict:
                 "min_margin_compiled": float(m0[bound].min()) if bound else None,
                 "min_margin_tuned": float(m1[bound].min()) if bound else None,
                 "mean_margin_tuned": float(m1[bound].mean()) if bound else None,
+                "associations": explain_associations(w0, w1, keys, dst, top),
             })
         report["connections"][name] = entry
     return report

@@ -67,6 +67,10 @@ class TrainConfig:
         choices=("independent", "antithetic")))
     lr_per_connection: str = field(default="", metadata=_doc(
         "Adam learning rates for some connections, e.g. ik=0.0001,tc=0.0002 (others: --lr)."))
+    lr_scale: str = field(default="none", metadata=_doc(
+        "fan-in: divide each connection's learning rate by its source layer's size, so one "
+        "Adam step moves a recalled vector by about the rate, not rate x size.",
+        choices=("none", "fan-in")))
     heldout_problems: int = field(default=64, metadata=_doc(
         "Held-out problems for the compiled-vs-tuned check at the end (0: none).", min=0))
     heldout_noisy: int = field(default=15, metadata=_doc(

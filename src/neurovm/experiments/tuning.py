@@ -25,11 +25,26 @@ from neurovm.experiments.train_config import TrainConfig, learning_rates
 
 def param_groups(cfg: TrainConfig, params: dict[str, torch.Tensor]) -> list:
     """Adam's parameters: one list at ``cfg.lr`` (the paper), or one group per connection
-    when ``--lr-per-connection`` names some (the rest at ``cfg.lr``)."""
+    when ``--lr-per-connection`` names some (the rest at ``cfg.lr``) or ``--lr-scale fan-in``
+    divides each rate by the connection's fan-in.
+
+    Why fan-in: Adam moves every weight by about its rate per step whatever the gradient's
+    size, and a recall W x sums N_src such moves. When the signs line up with a key x (one
+    pose dominating the gradient), the recalled vector moves by rate x N_src: 5e-4 x 64 =
+    0.032 rad for an ``ik`` pose, twice the exploration eps; and when they do not, every other
+    key still drifts by about rate x sqrt(N_src). Dividing by N_src makes one step move a
+    recall by at most the rate.
+    """
     rates = learning_rates(cfg)
-    if not rates:
+    if not rates and cfg.lr_scale == "none":
         return list(params.values())
-    return [{"params": [w], "lr": rates.get(c, cfg.lr)} for c, w in params.items()]
+    groups = []
+    for c, w in params.items():
+        lr = rates.get(c, cfg.lr)
+        if cfg.lr_scale == "fan-in":
+            lr /= w.shape[-1]
+        groups.append({"params": [w], "lr": lr})
+    return groups
 
 
 def exploration_noise(cfg: TrainConfig, rng: np.random.Generator, episodes: int,

@@ -1,0 +1,77 @@
+"""What training did to a symbolic connection (``above``, ``right_of``, ``next`` ...): which
+associations moved, in which direction, and what that does to the recalled symbols.
+
+A compiled connection is an associative memory: for a bound key x (a ±1 pattern of the
+source codec) W(0) x = y, the ±1 pattern of the value it recalls (fast store-erase, eq. 4),
+so the *association strength* of x -> s, a_s(x) = s . W x / N_dst, is 1 for the stored
+value and 0 for every other symbol s. Training moves W by dW; per key we report
+
+- ``association_change`` da_s(x) = s . dW x / N_dst for the destination symbols it moved
+  most: + towards s, - away from s (the stored value's own strength falling is the
+  association weakening; another symbol's rising is a rival growing);
+- the recalled symbol and its margin (best - second similarity after sigma, eq. 5) under
+  W(0) and under the tuned W: a margin below 0 would name another symbol;
+- ``in_key_span``: the share of |dW| (Frobenius) that lies in the span of the source
+  codec's patterns. The rest moves directions no key ever presents: it changes no recall.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from neurovm.nvm.learning import sigma
+
+
+def _decode(dst, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
+    """Decoded symbol (None below similarity 1/2) and margin of each column of ``acts``."""
+    sims = dst.similarities(acts)  # [S_dst, K]
+    order = np.argsort(-sims, axis=0)
+    cols = np.arange(sims.shape[1])
+    best = sims[order[0], cols]
+    second = sims[order[1], cols] if sims.shape[0] > 1 else -np.ones_like(best)
+    return [dst.symbols[i] if b > 0.5 else None for i, b in zip(order[0], best)], best - second
+
+
+def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int = 5,
+                         per_key: int = 2) -> dict:
+    """Association changes of one symbolic connection, W(0) -> W(1) ``[N_dst, N_src]``.
+
+    Args:
+        src, dst: the source and destination codecs (:class:`~neurovm.nvm.codec.Codec`).
+        top: how many keys to list (the largest association change first).
+        per_key: how many destination symbols to list per key.
+    """
+    w0, w1 = w0.double(), w1.double()
+    x = torch.from_numpy(src.patterns).T  # [N_src, S_src]
+    dw = w1 - w0
+    assoc = dst.patterns @ (dw @ x).numpy() / dst.size  # [S_dst, S_src]: da_s(x)
+    s0, m0 = _decode(dst, sigma(w0 @ x).numpy())
+    s1, m1 = _decode(dst, sigma(w1 @ x).numpy())
+    # projection of dW onto the span of the keys: Q Q^T with Q orthonormal (patterns / sqrt N)
+    q = src.patterns.T / np.sqrt(src.size)  # [N_src, S_src], orthonormal columns
+    dwn = dw.numpy()
+    total = float(np.linalg.norm(dwn))
+    in_span = float(np.linalg.norm(dwn @ q)) / total if total else 0.0
+    keys = []
+    for k, key in enumerate(src.symbols):
+        if s0[k] is None:
+            continue  # unbound: recalls nothing in W(0), so no association to read
+        order = np.argsort(-np.abs(assoc[:, k]))[:per_key]
+        keys.append({
+            "key": key, "compiled": s0[k], "tuned": s1[k],
+            "margin_compiled": float(m0[k]), "margin_tuned": float(m1[k]),
+            "largest_change": float(np.abs(assoc[:, k]).max()),
+            "associations": [{"symbol": dst.symbols[i], "association_change": float(assoc[i, k]),
+                              "direction": "towards" if assoc[i, k] > 0 else "away from"}
+                             for i in order],
+        })
+    keys.sort(key=lambda e: -e["largest_change"])
+    stored = [assoc[dst.index[e["compiled"]], src.index[e["key"]]] for e in keys]
+    return {
+        "in_key_span": in_span,
+        "bound_keys": len(keys),
+        "keys_recalling_differently": [e["key"] for e in keys if e["tuned"] != e["compiled"]],
+        "mean_stored_association_change": float(np.mean(stored)) if stored else None,
+        "largest_association_changes": keys[:top],
+    }

@@ -1,0 +1,348 @@
+"""Issue 13: PPO's clipped surrogate, the practical options, the gradient diagnostics and the
+held-out statistics, each against a hand computation; tiny end-to-end PPO runs with a real
+kill and resume; the comparison table; ``explain`` on the symbolic connections."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from neurovm.experiments import rl, tuning
+from neurovm.experiments.stats import mean_ci, t_quantile_975
+
+# --------------------------------------------------------------------------- PPO by hand
+
+
+def test_clipped_surrogate_and_its_gradient_by_hand() -> None:
+    """Three motions, one episode, one joint, eps = 0.5, clip 0.2:
+
+    t0: A = +1, r = exp(0.03 / 0.5) = 1.0618 inside [0.8, 1.2]: r A, gradient r A (theta - v) / eps^2
+    t1: A = -2, r = exp(-0.4 / 0.5) = 0.4493 < 0.8: min picks clip(r) A = -1.6, no gradient
+    t2: A = -1, r = exp(0.21 / 0.5) = 1.5220 > 1.2: min picks r A (the worse), gradient flows
+    """
+    eps, clip = 0.5, 0.2
+    v_old = torch.tensor([[0.0], [0.0], [0.0]], dtype=torch.float64)
+    theta = torch.tensor([[[0.2], [-0.3], [0.5]]], dtype=torch.float64)  # [K=1, T=3, 1]
+    v = torch.tensor([[0.1], [0.4], [0.3]], dtype=torch.float64, requires_grad=True)
+    adv = np.array([[1.0, -2.0, -1.0]])
+    logp_old = rl.gaussian_log_prob(theta, v_old.unsqueeze(0), eps)
+    loss, ratio = rl.clipped_surrogate_loss(v, theta, logp_old, adv, eps, clip, scale=1.0)
+    r = [math.exp(-((0.2 - 0.1) ** 2 - 0.2**2) / (2 * eps**2)),
+         math.exp(-((-0.3 - 0.4) ** 2 - 0.3**2) / (2 * eps**2)),
+         math.exp(-((0.5 - 0.3) ** 2 - 0.5**2) / (2 * eps**2))]
+    np.testing.assert_allclose(r, [1.0618365, 0.4493290, 1.5219616], rtol=1e-6)
+    np.testing.assert_allclose(ratio[0].numpy(), r, rtol=1e-12)
+    want_loss = -(r[0] * 1.0 + 0.8 * -2.0 + r[2] * -1.0)
+    assert loss.item() == pytest.approx(want_loss, rel=1e-12)
+    (g,) = torch.autograd.grad(loss, v)
+    want_g = [-(r[0] * 1.0 * (0.2 - 0.1) / eps**2), 0.0, -(r[2] * -1.0 * (0.5 - 0.3) / eps**2)]
+    np.testing.assert_allclose(g[:, 0].numpy(), want_g, rtol=1e-12, atol=1e-15)
+    st = rl.ppo_statistics(ratio, clip)
+    assert st["clip_fraction"] == pytest.approx(2 / 3)
+    assert st["approx_kl"] == pytest.approx(np.mean([(x - 1) - math.log(x) for x in r]))
+
+
+def test_ppo_first_epoch_gradient_is_vpgs() -> None:
+    """At v == v_old (r = 1) the clipped surrogate's gradient is eq. 18's."""
+    rng = np.random.default_rng(5)
+    T, K, eps = 4, 3, 0.0174
+    w = torch.as_tensor(rng.standard_normal((T, 6)), dtype=torch.float64).requires_grad_(True)
+    noise = rl.sample_noise(rng, K, T, eps)
+    adv = rl.advantages(rng.random((K, T)), rng.integers(0, 3, K).astype(float))
+    theta = w.detach().unsqueeze(0) + torch.as_tensor(noise)
+    logp_old = rl.gaussian_log_prob(theta, w.detach().unsqueeze(0), eps)
+    (g_ppo,) = torch.autograd.grad(
+        rl.clipped_surrogate_loss(w, theta, logp_old, adv, eps, 0.2, 0.1)[0], w)
+    (g_vpg,) = torch.autograd.grad(rl.surrogate_loss(w, noise, adv, eps, 0.1), w)
+    np.testing.assert_allclose(g_ppo.numpy(), g_vpg.numpy(), rtol=1e-10)
+
+
+def test_ppo_update_takes_epochs_steps_and_drops_changed_motion_sequences() -> None:
+    """A fake NVM (means = w) and a re-run that changes problem 1's ticks after epoch 0."""
+    from neurovm.episode import Commands
+    from neurovm.experiments.ppo import ppo_update
+
+    rng = np.random.default_rng(1)
+    w = torch.zeros(2, 6, dtype=torch.float64, requires_grad=True)
+    params = {"ik": w}
+    opt = torch.optim.SGD([w], lr=1e-4)
+
+    def commands(ticks=((3, 9), (4, 8))):
+        return [Commands(np.zeros((2, 6)), t, ("a", "b"), w * 1.0) for t in ticks]
+
+    noise = [rl.sample_noise(rng, 2, 2, 0.1) for _ in range(2)]
+    adv = [np.array([[1.0, -1.0], [-1.0, 1.0]])] * 2
+    calls = []
+
+    def rerun():
+        calls.append(1)
+        return commands(((3, 9), (4, 7)))  # problem 1 now moves at another tick
+
+    row = ppo_update(opt, params, commands(), noise, adv, epsilon=0.1, clip=0.2, epochs=3,
+                     scale=0.25, rerun=rerun)
+    assert len(calls) == 2  # epoch 0 reuses the collection's means
+    assert row["ppo_dropped"] == 2.0  # problem 1 sat out epochs 1 and 2
+    assert math.isfinite(row["grad_cosine_ik"]) and row["grad_norm_ik"] > 0
+    assert 0.0 <= row["ppo_clip_fraction"] <= 1.0 and row["ppo_approx_kl"] >= 0.0
+
+
+# --------------------------------------------------------------------------- options
+
+
+def test_advantage_normalisation_and_antithetic_noise() -> None:
+    adv = [np.array([[1.0, 3.0]]), np.array([[5.0], [7.0]])]
+    out = rl.normalise_advantages(adv)
+    flat = np.array([1.0, 3.0, 5.0, 7.0])
+    np.testing.assert_allclose(out[0], (adv[0] - 4.0) / (flat.std() + 1e-8))
+    np.testing.assert_allclose(out[1], (adv[1] - 4.0) / (flat.std() + 1e-8))
+    z = rl.antithetic_noise(np.random.default_rng(0), 5, 3, 0.1)
+    assert z.shape == (5, 3, 6)
+    np.testing.assert_array_equal(z[1], -z[0])
+    np.testing.assert_array_equal(z[3], -z[2])
+    assert not np.array_equal(z[4], -z[3])
+    # the default is the paper's independent noise, draw for draw
+    from neurovm.experiments.train_config import TrainConfig
+
+    a = tuning.exploration_noise(TrainConfig(), np.random.default_rng(3), 4, 2)
+    np.testing.assert_array_equal(a, rl.sample_noise(np.random.default_rng(3), 4, 2, 0.0174))
+
+
+def test_per_connection_learning_rates() -> None:
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.train_config import TrainConfig
+
+    params = {"next": torch.zeros(16, 16), "ik": torch.zeros(6, 64)}
+    assert tuning.param_groups(TrainConfig(), params) == list(params.values())  # the paper's
+    groups = tuning.param_groups(TrainConfig(lr_per_connection="ik=0.0001"), params)
+    assert [g["lr"] for g in groups] == [0.0005, 0.0001]
+    groups = tuning.param_groups(TrainConfig(lr_scale="fan-in", lr=0.0064), params)
+    assert [g["lr"] for g in groups] == [0.0064 / 16, 0.0064 / 64]
+    for bad in ("ik=x", "ik=-1", "nope=0.1", "=0.1"):
+        with pytest.raises(NeurovmError, match="lr-per-connection"):
+            TrainConfig(lr_per_connection=bad)
+
+
+# --------------------------------------------------------------------------- diagnostics
+
+
+def test_split_half_cosine_of_known_vectors() -> None:
+    a = torch.tensor([1.0, 0.0, 1.0])
+    assert rl.split_half_cosine(a, torch.tensor([1.0, 0.0, 1.0])) == pytest.approx(1.0)
+    assert rl.split_half_cosine(a, torch.tensor([0.0, 5.0, 0.0])) == pytest.approx(0.0)
+    assert rl.split_half_cosine(a, torch.tensor([1.0, 1.0, 0.0])) == pytest.approx(0.5)
+    assert rl.split_half_cosine(a, -2 * a) == pytest.approx(-1.0)
+    assert math.isnan(rl.split_half_cosine(a, torch.zeros(3)))
+
+
+def test_gradient_step_columns_on_a_hand_built_case() -> None:
+    """Loss terms linear in the weights, so the halves' gradients are known vectors:
+    problems 0, 2 (half A) give u0 + u2 for ``a`` and p0 + p2 for ``b``; problem 1 gives u1
+    for ``a`` and nothing for ``b`` (its cosine is NaN: nothing to compare)."""
+    a = torch.zeros(2, dtype=torch.float64, requires_grad=True)
+    b = torch.zeros(3, dtype=torch.float64, requires_grad=True)
+    u0, u1, u2 = (torch.tensor(x, dtype=torch.float64) for x in ([1.0, 2.0], [3.0, -1.0],
+                                                                  [0.0, 1.0]))
+    p0, p2 = torch.tensor([1.0, 0.0, 0.0], dtype=torch.float64), torch.tensor(
+        [0.0, 2.0, 0.0], dtype=torch.float64)
+    terms = [u0 @ a + p0 @ b, u1 @ a, None, u2 @ a + p2 @ b]  # a None: no motions
+    # (the None sits at index 2: half A is indices 0 and 2, so A = {0}, B = {1, 3})
+    opt = torch.optim.SGD([a, b], lr=1.0)
+    before = {"a": a.detach().clone(), "b": b.detach().clone()}
+    row = tuning.gradient_step(opt, {"a": a, "b": b}, terms)
+    ga, gb = u0, u1 + u2  # half A (term 0), half B (terms 1 and 3)
+    want = float(ga @ gb) / float(ga.norm() * gb.norm())
+    assert row["grad_cosine_a"] == pytest.approx(want)
+    assert row["grad_cosine_b"] == pytest.approx(0.0)  # p0 . p2 = 0
+    assert row["grad_norm_a"] == pytest.approx(float((u0 + u1 + u2).norm()))
+    assert row["grad_norm_b"] == pytest.approx(float((p0 + p2).norm()))
+    np.testing.assert_allclose(a.detach().numpy(), -(u0 + u1 + u2).numpy())  # SGD, lr 1
+    up = tuning.update_sizes(before, {"a": a, "b": b})
+    assert up["update_max_a"] == pytest.approx(4.0)  # |-(1 + 3 + 0)|
+    assert up["update_rms_b"] == pytest.approx(math.sqrt((1 + 4 + 0) / 3))
+    one = tuning.gradient_step(opt, {"a": a, "b": b}, [u0 @ a])
+    assert math.isnan(one["grad_cosine_a"])  # one problem: no halves
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def test_t_quantiles_and_mean_ci() -> None:
+    assert t_quantile_975(1) == 12.706 and t_quantile_975(30) == 2.042
+    assert t_quantile_975(31) == pytest.approx(2.0395, abs=2e-4)
+    assert t_quantile_975(63) == pytest.approx(1.9983, abs=2e-4)
+    assert t_quantile_975(1000) == pytest.approx(1.9623, abs=2e-4)
+    s = mean_ci([1.0, 2.0, 6.0])
+    se = np.std([1.0, 2.0, 6.0], ddof=1) / math.sqrt(3)
+    assert s["mean"] == pytest.approx(3.0) and s["se"] == pytest.approx(se)
+    assert s["ci_low"] == pytest.approx(3.0 - 4.303 * se)
+    assert mean_ci([2.0])["ci_low"] is None
+
+
+# --------------------------------------------------------------------------- end to end
+
+PPO = ["--algo", "ppo", "--ppo-epochs", "2", "--problems", "2", "--episodes", "3", "--blocks",
+       "3", "--bases", "3", "--seed", "3", "--workers", "1", "--heldout-problems", "3",
+       "--heldout-noisy", "2"]
+TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
+
+
+def _neurovm(*args: str) -> None:
+    from neurovm.cli import main
+
+    main(list(args))
+
+
+def _numbers(rows: list[dict]) -> list[dict]:
+    return [{k: ("nan" if v != v else v) for k, v in r.items() if k not in TIMING}
+            for r in rows]
+
+
+@pytest.fixture(scope="module")
+def ppo_run(tmp_path_factory):
+    from neurovm.experiments.train import read_metrics
+
+    out = tmp_path_factory.mktemp("ppo")
+    _neurovm("train", "--iterations", "3", *PPO, "--out", str(out))
+    return out, read_metrics(out / "metrics.csv")
+
+
+def test_ppo_run_writes_diagnostics_and_a_heldout_summary(ppo_run) -> None:
+    from neurovm.blocks.machine import TRAINABLE
+    from neurovm.experiments.train import metric_columns
+
+    out, rows = ppo_run
+    header = (out / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert header == metric_columns(TRAINABLE, "ppo")
+    for c in TRAINABLE:
+        for d in ("grad_cosine", "grad_norm", "update_max", "update_rms"):
+            assert f"{d}_{c}" in header
+    for r in rows:
+        assert all(-1 <= r[f"grad_cosine_{c}"] <= 1 for c in TRAINABLE
+                   if r[f"grad_cosine_{c}"] == r[f"grad_cosine_{c}"])
+        assert r["ppo_approx_kl"] >= 0 and 0 <= r["ppo_clip_fraction"] <= 1
+    # the update sizes add up to the change since W(0) (first iteration: they are the same)
+    assert rows[0]["update_max_ik"] == pytest.approx(rows[0]["max_change_ik"])
+    s = json.loads((out / "summary.json").read_text())
+    assert s["algo"] == "ppo" and s["iterations"] == 3 and s["episodes"] == 3 * 2 * 3
+    assert s["wall_seconds"] >= s["training_seconds"] > 0
+
+
+def test_heldout_statistics_recomputed_from_the_episodes(ppo_run) -> None:
+    """The paired differences and CIs, redone here from the saved per-episode numbers."""
+    out, _ = ppo_run
+    h = json.loads((out / "summary.json").read_text())["heldout"]
+    assert h["problems"] == 3 and h["noisy_episodes"] == 2
+    ep = {w: {k: np.array(v) for k, v in h["episodes"][w].items()} for w in ("compiled", "tuned")}
+    assert ep["compiled"]["symbolic_distance"].shape == (3, 3)  # [P, 1 + K]
+
+    def figure(w, name):
+        d, m = ep[w]["symbolic_distance"], ep[w]["movement_penalty"]
+        x = {"reward": -(d + m), "symbolic_distance": d, "movement_penalty": m}[
+            name.replace("_noiseless", "")]
+        return x[:, 0] if name.endswith("_noiseless") else x[:, 1:].mean(1)
+
+    for name in ("reward", "symbolic_distance", "movement_penalty", "reward_noiseless",
+                 "symbolic_distance_noiseless", "movement_penalty_noiseless"):
+        diff = figure("tuned", name) - figure("compiled", name)
+        got = h["paired"][name]
+        assert got["compiled"] == pytest.approx(figure("compiled", name).mean())
+        assert got["difference"]["mean"] == pytest.approx(diff.mean())
+        half = 4.303 * diff.std(ddof=1) / math.sqrt(3)  # t(0.975, 2 df)
+        assert got["difference"]["ci_low"] == pytest.approx(diff.mean() - half)
+        assert got["difference"]["ci_high"] == pytest.approx(diff.mean() + half)
+    # the same check as `neurovm evaluate --noisy`: the held-out path is the evaluate one
+    import torch as _t
+
+    from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
+    from neurovm.experiments.heldout import HELDOUT_SEED
+
+    ckpt = _t.load(out / "checkpoint.pt", weights_only=True)
+    probs = evaluation_problems(3, (3,), 3, HELDOUT_SEED)
+    res = evaluate_weights(ckpt["weights"], probs, HELDOUT_SEED, 2, 0.0174, "float32", workers=1)
+    assert res["episodes"] == h["episodes"]["tuned"]
+
+
+def test_ppo_kill_and_resume_is_exact(ppo_run, tmp_path) -> None:
+    """Kill a PPO run (SIGKILL) after its first iteration, resume: the same numbers."""
+    import os
+
+    from neurovm.experiments.train import read_metrics
+
+    out_straight, rows = ppo_run
+    out = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    proc = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "train", "--iterations", "3", *PPO,
+                             "--out", str(out)], env=env, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and proc.poll() is None:
+            if len(read_metrics(out / "metrics.csv")) >= 1:
+                break
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait()
+    assert 1 <= len(read_metrics(out / "metrics.csv")) < 3, "the run was not killed mid-way"
+    _neurovm("train", "--iterations", "3", *PPO, "--out", str(out), "--resume")
+    assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows)
+    a = torch.load(out / "checkpoint.pt", weights_only=True)
+    b = torch.load(out_straight / "checkpoint.pt", weights_only=True)
+    for c, w in b["weights"].items():
+        assert torch.equal(a["weights"][c], w), c
+    sa = json.loads((out / "summary.json").read_text())["heldout"]
+    sb = json.loads((out_straight / "summary.json").read_text())["heldout"]
+    assert sa["paired"] == sb["paired"] and sa["episodes"] == sb["episodes"]
+
+
+def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
+    out, _ = ppo_run
+    capsys.readouterr()
+    _neurovm("tune-table", str(out), "--out", str(tmp_path), "--json")
+    table = json.loads(capsys.readouterr().out)
+    (cfg,) = table["configurations"]
+    assert cfg["algo"] == "ppo" and len(cfg["runs"]) == 1
+    run = cfg["runs"][0]
+    h = json.loads((out / "summary.json").read_text())["heldout"]["paired"]
+    assert run["reward"]["mean"] == h["reward"]["difference"]["mean"]
+    assert run["targets"]["reward"] == (h["reward"]["difference"]["ci_low"] > 0)
+    md = (tmp_path / "tune_table.md").read_text()
+    assert md.count("| ppo") == 0 and "(ppo)" in md and "reward CI > 0" in md
+    with pytest.raises(SystemExit) as e:
+        _neurovm("tune-table", str(tmp_path / "nothing"))
+    assert e.value.code == 2
+
+
+# --------------------------------------------------------------------------- explain
+
+
+@pytest.mark.sim
+def test_explain_reads_association_changes_of_above(tmp_path) -> None:
+    """A hand-made change: above[l0_0] pulled 0.3 of the way towards l0_2's pattern."""
+    from neurovm.episode import compiled_restack
+    from neurovm.experiments.explain import explain_checkpoint
+
+    c = compiled_restack(3, 3, "pybullet")
+    w0 = c.weights["above"]
+    key = torch.as_tensor(c.encode_value("loc", "l0_0"), dtype=torch.float64)
+    towards = torch.as_tensor(c.encode_value("loc", "l0_2"), dtype=torch.float64)
+    w1 = w0 + 0.3 * torch.outer(towards, key) / key.numel()
+    ckpt = {"format": "neurovm-train-1", "iteration": 1, "config": {"bases": 3},
+            "weights": {"above": w1.float()}, "initial": {"above": w0.float()}}
+    torch.save(ckpt, tmp_path / "ck.pt")
+    a = explain_checkpoint(tmp_path / "ck.pt", top=3)["connections"]["above"]["associations"]
+    top = a["largest_association_changes"][0]
+    assert top["key"] == "l0_0" and top["compiled"] == "l0_1" == top["tuned"]
+    assert top["associations"][0]["symbol"] == "l0_2"
+    assert top["associations"][0]["direction"] == "towards"
+    assert top["associations"][0]["association_change"] == pytest.approx(0.3, abs=1e-6)
+    # sigma(1 * l0_1 + 0.3 * l0_2) still names l0_1, with a smaller margin
+    assert top["margin_tuned"] < top["margin_compiled"] == pytest.approx(1.0)
+    assert a["keys_recalling_differently"] == []
+    assert a["in_key_span"] == pytest.approx(1.0)
