@@ -313,7 +313,7 @@ def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
     assert run["reward"]["mean"] == h["reward"]["difference"]["mean"]
     assert run["targets"]["reward"] == (h["reward"]["difference"]["ci_low"] > 0)
     md = (tmp_path / "tune_table.md").read_text()
-    assert md.count("| ppo") == 0 and "(ppo)" in md and "reward CI > 0" in md
+    assert f"| {out.name} (ppo) |" in md and "reward CI > 0" in md
     with pytest.raises(SystemExit) as e:
         _neurovm("tune-table", str(tmp_path / "nothing"))
     assert e.value.code == 2
