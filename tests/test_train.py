@@ -98,7 +98,7 @@ def _neurovm(*args: str) -> None:
 
 def _numbers(rows: list[dict]) -> list[dict]:
     # NaN (a split-half cosine with nothing to compare) compares equal to itself here
-    return [{k: ("nan" if v != v else v) for k, v in r.items() if k not in TIMING}
+    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items() if k not in TIMING}
             for r in rows]
 
 

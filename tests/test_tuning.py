@@ -200,7 +200,7 @@ def _neurovm(*args: str) -> None:
 
 
 def _numbers(rows: list[dict]) -> list[dict]:
-    return [{k: ("nan" if v != v else v) for k, v in r.items() if k not in TIMING}
+    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items() if k not in TIMING}
             for r in rows]
 
 
@@ -225,7 +225,7 @@ def test_ppo_run_writes_diagnostics_and_a_heldout_summary(ppo_run) -> None:
             assert f"{d}_{c}" in header
     for r in rows:
         assert all(-1 <= r[f"grad_cosine_{c}"] <= 1 for c in TRAINABLE
-                   if r[f"grad_cosine_{c}"] == r[f"grad_cosine_{c}"])
+                   if not math.isnan(r[f"grad_cosine_{c}"]))
         assert r["ppo_approx_kl"] >= 0 and 0 <= r["ppo_clip_fraction"] <= 1
     # the update sizes add up to the change since W(0) (first iteration: they are the same)
     assert rows[0]["update_max_ik"] == pytest.approx(rows[0]["max_change_ik"])
