@@ -209,7 +209,7 @@ def ppo_run(tmp_path_factory):
     from neurovm.experiments.train import read_metrics
 
     out = tmp_path_factory.mktemp("ppo")
-    _neurovm("train", "--iterations", "3", *PPO, "--out", str(out))
+    _neurovm("train", "--iterations", "3", *PPO, "--heldout-every", "2", "--out", str(out))
     return out, read_metrics(out / "metrics.csv")
 
 
@@ -232,6 +232,10 @@ def test_ppo_run_writes_diagnostics_and_a_heldout_summary(ppo_run) -> None:
     s = json.loads((out / "summary.json").read_text())
     assert s["algo"] == "ppo" and s["iterations"] == 3 and s["episodes"] == 3 * 2 * 3
     assert s["wall_seconds"] >= s["training_seconds"] > 0
+    # --heldout-every 2: a check after iteration 2 (the one after 3 is the summary's)
+    assert sorted(p.name for p in (out / "heldout").iterdir()) == ["iteration-2.json"]
+    mid = json.loads((out / "heldout" / "iteration-2.json").read_text())
+    assert mid["iteration"] == 2 and mid["paired"]["reward"]["difference"]["n"] == 3
 
 
 def test_heldout_statistics_recomputed_from_the_episodes(ppo_run) -> None:
