@@ -43,6 +43,7 @@ from neurovm import limits
 from neurovm.atomic import atomic_path
 from neurovm.errors import NeurovmError, show, show_path
 from neurovm.experiments.train_config import TrainConfig, field_errors
+from neurovm.experiments.tuning import param_groups
 
 FORMAT = "neurovm-train-2"
 FORMATS = ("neurovm-train-1", FORMAT)  # those this version reads
@@ -77,7 +78,7 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
     initial = {c: nvm.weights[c].detach().clone() for c in cfg.trainable}
     params = {c: w.clone().requires_grad_(True) for c, w in initial.items()}
     # Adam with the paper's learning rate and default betas / eps
-    opt = torch.optim.Adam(list(params.values()), lr=cfg.lr)
+    opt = torch.optim.Adam(param_groups(cfg, params), lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, 1])  # the exploration noise, one stream per run
     return TrainState(cfg, params, initial, opt, rng)
 
@@ -327,17 +328,20 @@ def _check_adam(adam: Any, trainable: list[str], nvm, source: str) -> None:
         raise _fail(source, "adam is not an Adam optimizer's state_dict")
     groups, state = adam["param_groups"], adam["state"]
     n = len(trainable)
-    if (not isinstance(groups, list) or len(groups) != 1 or not isinstance(groups[0], dict)
-            or groups[0].get("params") != list(range(n))):
+    # one group (the paper's single rate) or one per connection (--lr-per-connection,
+    # --lr-scale): either way the groups hold the n trainable tensors in order
+    if (not isinstance(groups, list) or not groups
+            or not all(isinstance(g, dict) and isinstance(g.get("params"), list) for g in groups)
+            or [p for g in groups for p in g["params"]] != list(range(n))):
         raise _fail(source, f"adam's parameter groups do not hold the {n} trainable tensors")
-    g = groups[0]
-    for k in ("lr", "eps", "weight_decay"):
-        if not (isinstance(g.get(k), numbers.Real) and math.isfinite(g[k]) and g[k] >= 0):
-            raise _fail(source, f"adam's {k} is {show(g.get(k))}")
-    betas = g.get("betas")
-    if not (isinstance(betas, (list, tuple)) and len(betas) == 2
-            and all(isinstance(b, numbers.Real) and 0 <= b < 1 for b in betas)):
-        raise _fail(source, f"adam's betas are {show(betas)}")
+    for g in groups:
+        for k in ("lr", "eps", "weight_decay"):
+            if not (isinstance(g.get(k), numbers.Real) and math.isfinite(g[k]) and g[k] >= 0):
+                raise _fail(source, f"adam's {k} is {show(g.get(k))}")
+        betas = g.get("betas")
+        if not (isinstance(betas, (list, tuple)) and len(betas) == 2
+                and all(isinstance(b, numbers.Real) and 0 <= b < 1 for b in betas)):
+            raise _fail(source, f"adam's betas are {show(betas)}")
     if not isinstance(state, dict) or any(not _int(k, 0, n - 1) for k in state):
         raise _fail(source, "adam's state is not keyed by the trainable tensors")
     for k, s in state.items():
