@@ -21,7 +21,10 @@ TRAIN_STREAM = 31_415  # problem streams: training and evaluation never share a 
 EVAL_STREAM = 27_182
 #: fields that only say how episodes are run: they never change a number, so they may
 #: differ between a checkpoint and the run that resumes it
-RUNTIME_FIELDS = ("iterations", "workers", "backend", "address")
+RUNTIME_FIELDS = ("iterations", "workers", "backend", "address",
+                  # the held-out check reads the weights, it never changes them
+                  "heldout_problems", "heldout_noisy", "heldout_every")
+ALGOS = ("vpg", "ppo")
 
 
 def _doc(text: str, **more) -> dict:
@@ -64,6 +67,36 @@ class TrainConfig:
         "Where the physics runs.", choices=BACKENDS))
     address: str | None = field(default=None, metadata=_doc(
         "Ray cluster address (default: a local Ray)."))
+    # beside the paper's VPG (the default, unchanged): what makes tuning work in practice
+    # (experiments/tuning.py); each option leaves the episodes (the physics budget) as they are
+    algo: str = field(default="vpg", metadata=_doc(
+        "Policy-gradient algorithm: the paper's vanilla policy gradient, or PPO's clipped "
+        "surrogate over several epochs per batch.", choices=ALGOS))
+    ppo_epochs: int = field(default=4, metadata=_doc(
+        "PPO: optimisation epochs (Adam steps) over each batch of episodes.", min=1, max=100))
+    ppo_clip: float = field(default=0.2, metadata=_doc(
+        "PPO: clip range epsilon_c of the ratio pi_new / pi_old.", above=0.0, max=0.99))
+    advantage_norm: str = field(default="none", metadata=_doc(
+        "Normalise the advantages R - b over each batch (mean 0, std 1).",
+        choices=("none", "batch")))
+    noise: str = field(default="independent", metadata=_doc(
+        "Exploration noise: independent per episode (the paper) or antithetic pairs (z, -z).",
+        choices=("independent", "antithetic")))
+    lr_per_connection: str = field(default="", metadata=_doc(
+        "Adam learning rates for some connections, e.g. ik=0.0001,tc=0.0002 (others: --lr)."))
+    lr_scale: str = field(default="none", metadata=_doc(
+        "fan-in: divide each connection's learning rate by its source layer's size, so one "
+        "Adam step moves a recalled vector by about the rate, not rate x size.",
+        choices=("none", "fan-in")))
+    heldout_problems: int = field(default=64, metadata=_doc(
+        "Held-out problems for the compiled-vs-tuned check at the end (0: none).", min=0,
+        max=limits.MAX_PROBLEMS))
+    heldout_noisy: int = field(default=15, metadata=_doc(
+        "Noisy episodes per held-out problem (besides the noiseless one).", min=0,
+        max=limits.MAX_EPISODES))
+    heldout_every: int = field(default=0, metadata=_doc(
+        "Also run the held-out check every this many iterations (0: only at the end).", min=0,
+        max=limits.MAX_ITERATIONS))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
@@ -77,6 +110,11 @@ class TrainConfig:
         self.blocks = tuple(int(b) for b in self.blocks)
         if max(self.blocks) > self.bases:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
+        self.lr_per_connection = self.lr_per_connection or ""
+        unknown = set(learning_rates(self)) - set(self.trainable)
+        if unknown:
+            raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "
+                               f"the trained connections ({', '.join(self.trainable)})")
 
     def fixed(self) -> dict:
         """What must match between a checkpoint and a resumed run."""
@@ -139,3 +177,19 @@ def field_errors(values: Mapping[str, Any], prefix: str = "--") -> list[str]:
         errors.append(f"{prefix}blocks must be block counts in 2..{limits.MAX_BLOCKS}, "
                       f"got {show(blocks)}")
     return errors
+
+
+def learning_rates(cfg: TrainConfig) -> dict[str, float]:
+    """``--lr-per-connection`` as {connection: learning rate} (connections not named: --lr)."""
+    out: dict[str, float] = {}
+    for part in filter(None, (p.strip() for p in cfg.lr_per_connection.split(","))):
+        name, _, value = part.partition("=")
+        try:
+            lr = float(value)
+        except ValueError:
+            lr = -1.0
+        if not name.strip() or not (math.isfinite(lr) and 0 < lr <= limits.MAX_LR):
+            raise NeurovmError(f"--lr-per-connection: expected CONNECTION=RATE (a finite "
+                               f"number in (0, {limits.MAX_LR:g}]), got {show(part)}")
+        out[name.strip()] = lr
+    return out
