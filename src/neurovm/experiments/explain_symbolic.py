@@ -23,16 +23,6 @@ import torch
 from neurovm.nvm.learning import sigma
 
 
-def _decode(dst, acts: np.ndarray) -> tuple[list[str | None], np.ndarray]:
-    """Decoded symbol (None below similarity 1/2) and margin of each column of ``acts``."""
-    sims = dst.similarities(acts)  # [S_dst, K]
-    order = np.argsort(-sims, axis=0)
-    cols = np.arange(sims.shape[1])
-    best = sims[order[0], cols]
-    second = sims[order[1], cols] if sims.shape[0] > 1 else -np.ones_like(best)
-    return [dst.symbols[i] if b > 0.5 else None for i, b in zip(order[0], best)], best - second
-
-
 def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int = 5,
                          per_key: int = 2) -> dict:
     """Association changes of one symbolic connection, W(0) -> W(1) ``[N_dst, N_src]``.
@@ -46,8 +36,8 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
     x = torch.from_numpy(src.patterns).T  # [N_src, S_src]
     dw = w1 - w0
     assoc = dst.patterns @ (dw @ x).numpy() / dst.size  # [S_dst, S_src]: da_s(x)
-    s0, m0 = _decode(dst, sigma(w0 @ x).numpy())
-    s1, m1 = _decode(dst, sigma(w1 @ x).numpy())
+    s0, m0 = dst.decode_symbols(sigma(w0 @ x).numpy().T)  # the codec decodes, [S_src]
+    s1, m1 = dst.decode_symbols(sigma(w1 @ x).numpy().T)
     # projection of dW onto the span of the keys: Q Q^T with Q orthonormal (patterns / sqrt N)
     q = src.patterns.T / np.sqrt(src.size)  # [N_src, S_src], orthonormal columns
     dwn = dw.numpy()
