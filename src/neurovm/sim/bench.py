@@ -13,6 +13,9 @@ include the per-step position command and the movement penalty sampled every 5 s
 Each figure is the best of ``repeats`` runs (wall clock), after 2 s of simulated settling
 so the resting cubes are at rest (and, with ``fast=True``, asleep). Never pass/fail on time.
 
+Whole episodes: ``episode_steps_<n>_blocks`` and ``episode_seconds_<n>_blocks`` for n = 3..7
+(:func:`episode_figures`), next to the paper's implementation's steps.
+
 Usage: ``python -m neurovm.sim.bench [--repeats N]`` (``neurovm bench`` includes these figures).
 """
 
@@ -21,6 +24,8 @@ from __future__ import annotations
 import argparse
 import json
 import time
+
+import numpy as np
 
 from neurovm.sim.ik import pose_table
 from neurovm.sim.world import World
@@ -43,7 +48,7 @@ def _rate(world: World, towers: list[list[str]], symbols: list[str], poses: dict
 
 def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
     """Steps per second of the scenes in the module docstring (best of ``repeats``), and
-    ``episode_seconds_5_blocks``: one whole 5-block episode, NVM + physics, 7 bases."""
+    the per-block-count episode figures of :func:`episode_figures`."""
     if quick:
         repeats = 1
     poses = pose_table(NUM_BASES)
@@ -62,27 +67,45 @@ def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
     figures["speedup_fast_over_default"] = round(
         figures["physics_steps_per_s"] / figures["physics_steps_per_s_default"], 2
     )
-    figures.update(episode_figures(repeats))
+    figures.update(episode_figures(1 if quick else 4))
     return figures
 
 
-def episode_figures(repeats: int = 3) -> dict[str, float]:
-    """Wall time of one 5-block NVM episode in PyBullet (network + physics), best of runs."""
-    import numpy as np
+EPISODE_BLOCKS = (3, 4, 5, 6, 7)
+# The paper's implementation, physics steps per episode (reference-facts §5), for comparison.
+REFERENCE_EPISODE_STEPS = {3: 833, 4: 1155, 5: 1521, 6: 1805, 7: 2071}
 
+
+def episode_figures(problems_per_count: int = 4, seed: int = 5) -> dict[str, float]:
+    """Physics steps and wall seconds of whole NVM episodes in PyBullet, 7 bases, by blocks.
+
+    For each block count n in EPISODE_BLOCKS, ``problems_per_count`` random problems are
+    solved by ``neurovm.episode.solve(problem, "nvm", "pybullet")`` in one World, and the
+    means are reported as ``episode_steps_<n>_blocks`` and ``episode_seconds_<n>_blocks``
+    (network + physics; compiling and the IK table are done first, untimed), next to
+    ``reference_episode_steps_<n>_blocks``. The problems depend only on ``seed``.
+    """
     from neurovm.blocks.problem import sample_problem
     from neurovm.episode import solve
 
-    rng = np.random.default_rng(5)
-    problems = [sample_problem(rng, 5, NUM_BASES) for _ in range(repeats)]
-    best, steps = float("inf"), 0
+    rng = np.random.default_rng(seed)
+    problems = {
+        n: [sample_problem(rng, n, NUM_BASES) for _ in range(problems_per_count)]
+        for n in EPISODE_BLOCKS
+    }
+    figures: dict[str, float] = {}
     with World(NUM_BASES) as world:
-        solve(problems[0], "nvm", "pybullet", world=world)  # compile + IK cache, not timed
-        for p in problems:
-            ep, _ = solve(p, "nvm", "pybullet", world=world)
-            if ep.seconds < best:
-                best, steps = ep.seconds, ep.physics_steps
-    return {"episode_seconds_5_blocks": round(best, 3), "episode_physics_steps_5_blocks": steps}
+        solve(problems[EPISODE_BLOCKS[0]][0], "nvm", "pybullet", world=world)  # warm-up
+        for n, group in problems.items():
+            episodes = [solve(p, "nvm", "pybullet", world=world)[0] for p in group]
+            figures[f"episode_steps_{n}_blocks"] = round(
+                float(np.mean([ep.physics_steps for ep in episodes])), 1
+            )
+            figures[f"episode_seconds_{n}_blocks"] = round(
+                float(np.mean([ep.seconds for ep in episodes])), 3
+            )
+            figures[f"reference_episode_steps_{n}_blocks"] = REFERENCE_EPISODE_STEPS[n]
+    return figures
 
 
 def main() -> None:

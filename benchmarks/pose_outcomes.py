@@ -1,0 +1,297 @@
+"""Do shorter poses or faster physics change outcomes? (issue 11: "the robot must not get worse")
+
+For N random problems (equal numbers of 3..7 blocks, 7 bases) both machines, RVM and NVM,
+run the restacking program with the pose table of each setting, and their joint commands are
+replayed in PyBullet under that setting. A setting is ``METHOD`` or ``METHOD+OPTION+...``:
+METHOD a pose method of :mod:`neurovm.sim.ik` (``exact``: the first build's table, ``short``)
+and OPTIONs the World settings of :data:`WORLD_OPTIONS`.
+
+Prints JSON, per machine and setting: mean symbolic distance (paper §3.4, from the eq. 10
+on-top pairs of the final cube positions, as sim/env.py; not from World.towers(), which
+hides errors), mean movement penalty (eq. 12), physics steps and seconds per episode per
+block count, steps/s; and per machine the paired comparison of ``--after`` against
+``--before``: mean per-problem difference with its 95% CI (t), Wilcoxon signed-rank and sign
+test p-values, how many problems end with different on-top pairs / different towers.
+Also checks that NVM and RVM give the same joint commands (to float32 rounding).
+
+Usage: ``python benchmarks/pose_outcomes.py --problems 500 --before exact --after short``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+
+# World keyword arguments by option name (added with each physics lever).
+WORLD_OPTIONS: dict[str, dict] = {
+    "it20": {"solver_iterations": 20},
+    "it30": {"solver_iterations": 30},
+    "res4": {"solver_residual": 1e-4},
+    "sleep": {"sleep_at_reset": True},
+}
+
+_CACHE: dict = {}
+
+
+def _parse(setting: str) -> tuple[str, dict]:
+    """``METHOD[:NAME=VALUE...][+OPTION...]`` -> (method spec, World kwargs)."""
+    method, *options = setting.split("+")
+    kwargs: dict = {}
+    for option in options:
+        kwargs.update(WORLD_OPTIONS[option])
+    return method, kwargs
+
+
+def _table(spec: str) -> dict:
+    """The pose table of ``METHOD[:NAME=VALUE...]``: ik's settings overridden by name (so a
+    variant can be benchmarked before it becomes the default; the cache key follows)."""
+    from neurovm.sim import ik
+
+    method, *overrides = spec.split(":")
+    saved = {}
+    try:
+        for item in overrides:
+            name, value = item.split("=")
+            saved[name] = getattr(ik, name)
+            setattr(ik, name, type(saved[name])(float(value)))
+        ik._cached_table.cache_clear()
+        return ik.pose_table(7, method)
+    finally:
+        for name, value in saved.items():
+            setattr(ik, name, value)
+        ik._cached_table.cache_clear()
+
+
+def _machine_motions(problem, machine: str, method: str):
+    """The program's motions with the given pose table (as episode.run_machine does)."""
+    import torch
+
+    from neurovm.blocks.machine import problem_memories, restack_program
+    from neurovm.episode import motions_of, problem_weights
+    from neurovm.rvm import RVM
+
+    bases, height = problem.bases, problem.max_height
+    key = ("program", bases, method)
+    if key not in _CACHE:
+        ik = {s: tuple(float(a) for a in v) for s, v in _table(method).items()}
+        _CACHE[key] = restack_program(bases, height, ik)
+    program = _CACHE[key]
+    if machine == "rvm":
+        run = RVM(program, problem_memories(problem)).run(outputs=("jnt", "tar"))
+        return motions_of(run), run.ticks
+    from neurovm.nvm import NVM, compile_program
+
+    key = ("nvm", bases, method)
+    if key not in _CACHE:
+        _CACHE[key] = NVM(compile_program(program, seed=0), torch.float32, "cpu")
+    nvm = _CACHE[key]
+    with torch.no_grad():
+        run = nvm.run(1, weights=problem_weights(nvm, problem), outputs=("jnt", "tar"))
+    result = run.result(0)
+    codec = nvm.compiled.codecs["tar"]
+    result.outputs["tar"] = [
+        (t, codec.decode(torch.tensor(v).numpy())[0] or "?") for t, v in result.outputs["tar"]
+    ]
+    return motions_of(result), result.ticks
+
+
+def episode(problem_json: dict, setting: str, machine: str) -> dict:
+    """One problem, one machine, one setting: the outcome figures of the module docstring."""
+    from neurovm.blocks.problem import Problem, symbolic_distance
+    from neurovm.episode import run_physics
+    from neurovm.sim.env import on_top_towers
+    from neurovm.sim.world import World
+
+    problem = Problem.from_json(problem_json)
+    method, kwargs = _parse(setting)
+    motions, ticks = _machine_motions(problem, machine, method)
+    key = ("world", problem.bases, setting)
+    if key not in _CACHE:
+        _CACHE[key] = World(problem.bases, **kwargs)
+    world = _CACHE[key]
+    start = time.perf_counter()
+    towers, penalties, steps = run_physics(problem, motions, world=world)
+    seconds = time.perf_counter() - start
+    on_top = world.on_top()
+    return {
+        "distance": symbolic_distance(problem.goal, on_top_towers(on_top)),
+        "pairs": sorted([b, a] for b, a in on_top.items() if a is not None),
+        "towers": towers,
+        "penalty": float(sum(penalties)),
+        "steps": steps,
+        "seconds": seconds,
+        "ticks": ticks,
+        "joints": [list(m.joints) for m in motions],
+    }
+
+
+# --------------------------------------------------------------------------- statistics
+
+
+def _t_quantile_975(dof: int) -> float:
+    """Two-sided 95% quantile of Student's t (Cornish-Fisher series; < 1e-3 off for dof >= 5)."""
+    z = 1.959963984540054
+    g1 = (z**3 + z) / 4
+    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
+    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
+    return z + g1 / dof + g2 / dof**2 + g3 / dof**3
+
+
+def paired(before: list[float], after: list[float]) -> dict:
+    """Mean of after - before, its 95% t interval, Wilcoxon signed-rank and sign-test p."""
+    d = np.asarray(after, dtype=float) - np.asarray(before, dtype=float)
+    n = d.size
+    mean = float(d.mean())
+    half = _t_quantile_975(n - 1) * float(d.std(ddof=1)) / math.sqrt(n) if n > 1 else math.inf
+    return {
+        "mean_difference": mean,
+        "ci95": [mean - half, mean + half],
+        "wilcoxon_p": wilcoxon_p(d),
+        "sign_test_p": sign_test_p(d),
+        "better": int(np.sum(d < 0)),
+        "worse": int(np.sum(d > 0)),
+        "same": int(np.sum(d == 0)),
+    }
+
+
+def wilcoxon_p(d: np.ndarray) -> float:
+    """Two-sided Wilcoxon signed-rank p (zeros dropped, ties mid-ranked, normal approx.)."""
+    d = d[d != 0]
+    n = d.size
+    if n == 0:
+        return 1.0
+    magnitude = np.abs(d)
+    order = np.argsort(magnitude, kind="stable")
+    ranks = np.empty(n)
+    ranks[order] = np.arange(1, n + 1)
+    for value in np.unique(magnitude):  # mid-ranks for ties
+        tied = magnitude == value
+        ranks[tied] = ranks[tied].mean()
+    w_plus = float(ranks[d > 0].sum())
+    mean = n * (n + 1) / 4
+    _, counts = np.unique(magnitude, return_counts=True)
+    var = n * (n + 1) * (2 * n + 1) / 24 - float(np.sum(counts**3 - counts)) / 48
+    if var <= 0:
+        return 1.0
+    z = (abs(w_plus - mean) - 0.5) / math.sqrt(var)
+    return float(min(1.0, math.erfc(max(z, 0.0) / math.sqrt(2))))
+
+
+def sign_test_p(d: np.ndarray) -> float:
+    """Two-sided exact sign test (zeros dropped)."""
+    wins, losses = int(np.sum(d > 0)), int(np.sum(d < 0))
+    n = wins + losses
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(wins, losses) + 1)) / 2**n
+    return min(1.0, 2 * tail)
+
+
+# --------------------------------------------------------------------------- main
+
+
+def summary(results: list[dict], blocks: list[int]) -> dict:
+    by_blocks = {}
+    for n in sorted(set(blocks)):
+        rs = [r for r, b in zip(results, blocks) if b == n]
+        by_blocks[str(n)] = {
+            "problems": len(rs),
+            "mean_distance": float(np.mean([r["distance"] for r in rs])),
+            "mean_steps": float(np.mean([r["steps"] for r in rs])),
+            "mean_seconds": float(np.mean([r["seconds"] for r in rs])),
+            "mean_ticks": float(np.mean([r["ticks"] for r in rs])),
+        }
+    d = [r["distance"] for r in results]
+    return {
+        "mean_symbolic_distance": float(np.mean(d)),
+        "stderr": float(np.std(d, ddof=1) / math.sqrt(len(d))),
+        "any_error": int(sum(x > 0 for x in d)),
+        "mean_movement_penalty": float(np.mean([r["penalty"] for r in results])),
+        "steps_per_s": sum(r["steps"] for r in results) / sum(r["seconds"] for r in results),
+        "by_blocks": by_blocks,
+    }
+
+
+def main() -> None:
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.parallel import JobFailed, run_jobs
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", type=int, default=500)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--before", default="exact")
+    ap.add_argument("--after", default="short", help="one setting, or several, comma-separated")
+    ap.add_argument("--machines", default="rvm,nvm")
+    args = ap.parse_args()
+    afters = args.after.split(",")
+    settings = [args.before, *afters]
+    for setting in settings:
+        _table(_parse(setting)[0])  # solved (and cached on disk) before the workers start
+    machines = args.machines.split(",")
+    rng = np.random.default_rng(args.seed)
+    blocks = [3 + i % 5 for i in range(args.problems)]
+    problems = [sample_problem(rng, n, 7).to_json() for n in blocks]
+    # Interleaved: both settings of a problem run next to each other, so machine load
+    # affects their timings alike.
+    jobs = [(p, s, m) for p in problems for m in machines for s in settings]
+    out: dict[tuple, dict] = {}
+    wall = time.perf_counter()
+    for i, r in run_jobs(episode, jobs, workers=args.workers):
+        if isinstance(r, JobFailed):
+            raise SystemExit(str(r))
+        _, s, m = jobs[i]
+        out[(i // (len(machines) * len(settings)), s, m)] = r
+    report: dict = {
+        "problems": args.problems,
+        "seed": args.seed,
+        "before": args.before,
+        "after": afters,
+        "wall_seconds": round(time.perf_counter() - wall, 1),
+    }
+    for m in machines:
+        per = {s: [out[(j, s, m)] for j in range(len(problems))] for s in settings}
+        report[m] = {s: summary(per[s], blocks) for s in settings}
+        report[m]["per_problem"] = {
+            s: {k: [r[k] for r in per[s]] for k in ("distance", "penalty", "steps", "pairs")}
+            for s in settings
+        }
+        b = per[args.before]
+        for after in afters:
+            a = per[after]
+            report[m][f"vs_before_{after}"] = {
+                "paired_distance": paired([r["distance"] for r in b], [r["distance"] for r in a]),
+                "paired_penalty": paired([r["penalty"] for r in b], [r["penalty"] for r in a]),
+                "different_on_top_pairs": sum(x["pairs"] != y["pairs"] for x, y in zip(b, a)),
+                "different_towers": sum(x["towers"] != y["towers"] for x, y in zip(b, a)),
+                "worse_problems": [
+                    j for j, (x, y) in enumerate(zip(b, a)) if y["distance"] > x["distance"]
+                ],
+                "better_problems": [
+                    j for j, (x, y) in enumerate(zip(b, a)) if y["distance"] < x["distance"]
+                ],
+            }
+    if set(machines) >= {"rvm", "nvm"}:
+        for s in settings:
+            worst, same_outcome = 0.0, 0
+            for j in range(len(problems)):
+                r, n = out[(j, s, "rvm")], out[(j, s, "nvm")]
+                if len(r["joints"]) != len(n["joints"]):
+                    worst = math.inf
+                else:
+                    diff = np.abs(np.array(r["joints"]) - np.array(n["joints"]))
+                    worst = max(worst, float(diff.max()) if diff.size else 0.0)
+                same_outcome += r["pairs"] == n["pairs"]
+            report[f"nvm_vs_rvm_{s}"] = {
+                "max_joint_difference": worst,
+                "same_on_top_pairs": same_outcome,
+            }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
