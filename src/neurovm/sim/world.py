@@ -57,6 +57,11 @@ PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 DEFAULT_CONTACT_BREAKING_THRESHOLD = 0.02  # m, Bullet's built-in value
 FAST_CONTACT_BREAKING_THRESHOLD = 0.005  # m
 
+# Bullet's sequential-impulse solver: iterations per step (its default, 50) and the residual
+# below which it stops early (PyBullet's default, 1e-7).
+DEFAULT_SOLVER_ITERATIONS = 50
+DEFAULT_SOLVER_RESIDUAL = 1e-7
+
 NUM_JOINTS = 6  # m1..m6
 MOVABLE_JOINTS = (0, 1, 2, 3, 4, 6)  # PyBullet joint indices of m1..m5, m6
 FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
@@ -308,17 +313,36 @@ class World:
             ``fast=False`` keeps PyBullet's defaults. Bullet holds the contact threshold in
             a process-wide variable, so each World sets its own value whenever it steps;
             Worlds of both kinds can share a process.
+        solver_iterations: iterations of Bullet's constraint solver per step (its default
+            DEFAULT_SOLVER_ITERATIONS).
+        solver_residual: the solver stops iterating once its residual is below this.
+        sleep_at_reset: with ``fast``, cubes start asleep instead of sleeping after 2 s of
+            stillness: they are placed at rest, and a touch wakes them (and the cubes in
+            contact with them). Bullet still integrates the first step, so an upper cube
+            drops its 0.1 mm of air before it sleeps.
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
     """
 
-    def __init__(self, num_bases: int = 7, *, gui: bool = False, fast: bool = True) -> None:
+    def __init__(
+        self,
+        num_bases: int = 7,
+        *,
+        gui: bool = False,
+        fast: bool = True,
+        solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
+        solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
+        sleep_at_reset: bool = False,
+    ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
         self.num_bases = num_bases
         self.fast = fast
         self.gui = gui
+        self.solver_iterations = solver_iterations
+        self.solver_residual = solver_residual
+        self.sleep_at_reset = sleep_at_reset
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
@@ -399,6 +423,11 @@ class World:
             pb.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0, physicsClientId=c)
         pb.setGravity(0.0, 0.0, GRAVITY, physicsClientId=c)
         pb.setTimeStep(TIME_STEP, physicsClientId=c)
+        pb.setPhysicsEngineParameter(
+            numSolverIterations=self.solver_iterations,
+            solverResidualThreshold=self.solver_residual,
+            physicsClientId=c,
+        )
         self._plane = pb.loadURDF(
             str(Path(pybullet_data.getDataPath()) / "plane.urdf"), physicsClientId=c
         )
@@ -439,6 +468,10 @@ class World:
                         activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
                         physicsClientId=c,
                     )
+                    if self.sleep_at_reset:
+                        pb.changeDynamics(
+                            body, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=c
+                        )
                 cubes.append((block_number(name), name, body))
         cubes.sort()
         self._cubes = {name: body for _, name, body in cubes}
