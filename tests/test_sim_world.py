@@ -155,10 +155,9 @@ def test_pose_table_puts_fingertips_on_their_targets(poses: dict[str, np.ndarray
     finally:
         pb.disconnect(physicsClientId=client)
     print(f"IK worst fingertip error {worst * 1000:.2e} mm")
-    assert worst < 5e-3
+    assert worst < 1e-3  # both pose methods (tests/test_sim_ik.py checks each)
     report = ik.pose_table_report(NUM_BASES)
-    assert report.max_error == pytest.approx(worst, abs=1e-9)
-    assert report.max_error < 1e-5  # measured: about 1e-7 m
+    assert report.max_error == pytest.approx(worst, abs=1e-7)
 
 
 def test_pose_table_cache_is_written_once_and_read_back(
@@ -171,7 +170,8 @@ def test_pose_table_cache_is_written_once_and_read_back(
         files = list(tmp_path.iterdir())
         assert [f.name for f in files] == [f"ik-{ik.cache_key(NUM_BASES)}.json"]  # no temp left
         data = json.loads(files[0].read_text())
-        assert data["max_error_m"] < 1e-5
+        assert data["max_error_m"] < 1e-3
+        assert data["method"] == ik.DEFAULT_POSE_METHOD
         ik._cached_table.cache_clear()
         again = ik.pose_table(NUM_BASES)  # from the file this time
         for symbol, angles in solved.items():
@@ -408,3 +408,29 @@ def test_random_pick_and_place_moves_mostly_succeed(
                     break
     print(f"fast={fast}: {ok}/{total} moves read back as planned")
     assert ok >= 0.85 * total, f"{ok}/{total} moves succeeded"
+
+
+def test_sleep_at_reset_keeps_cubes_still_until_touched(poses: dict[str, np.ndarray]) -> None:
+    with World(NUM_BASES, sleep_at_reset=True) as w:
+        w.reset(START)
+        w.settle(1)  # Bullet integrates the first step before the sleep takes hold
+        placed = w.block_positions()
+        w.settle(60)
+        for name, position in w.block_positions().items():  # asleep: nothing moves
+            np.testing.assert_array_equal(position, placed[name])
+        for symbol in _pick_and_place(*MOVE):
+            w.move_to(poses[symbol])
+        assert w.towers() == EXPECTED  # touching wakes them
+        assert w.on_top() == {"b0": "b2", "b1": None, "b2": None}
+    with World(NUM_BASES) as w:  # the default: placed cubes settle onto each other
+        w.reset(START)
+        w.settle(60)
+        assert w.block_positions()["b2"][2] < world.cube_position(1, 1, NUM_BASES)[2] - 5e-5
+
+
+def test_solver_settings_reach_bullet() -> None:
+    with World(NUM_BASES, solver_iterations=17, solver_residual=1e-4) as w:
+        params = pb.getPhysicsEngineParameters(physicsClientId=w.client)
+        assert params["numSolverIterations"] == 17  # the residual is not read back by PyBullet
+        w.reset(START)  # and they survive resetSimulation
+        assert pb.getPhysicsEngineParameters(physicsClientId=w.client)["numSolverIterations"] == 17
