@@ -4,7 +4,8 @@ All NVM figures run the restacking program (the largest program we have) on rand
 problems on 7 bases, one torch thread, float32, no autograd unless named. The problems
 enter the network as the episode path's machine side builds them
 (:func:`neurovm.blocks.encode.problem_weights`); the figures time ``NVM.run`` alone.
-``episode_seconds_5_blocks`` is one whole episode through :func:`neurovm.episode.solve`.
+``episode_steps_<n>_blocks`` and ``episode_seconds_<n>_blocks`` (n = 3..7) are means over
+whole episodes through :func:`neurovm.episode.solve` (:func:`episode_figures`).
 """
 
 from __future__ import annotations
@@ -59,20 +60,37 @@ def nvm_rate(problems, batch: int, repeats: int, grad: bool = False) -> float:
     return total_ticks / best
 
 
-def episode_figures(repeats: int = 3) -> dict[str, float]:
-    """Wall time of one 5-block NVM episode in PyBullet (network + physics), best of runs."""
+EPISODE_BLOCKS = (3, 4, 5, 6, 7)
+# The paper's implementation, physics steps per episode (reference-facts §5), for comparison.
+REFERENCE_EPISODE_STEPS = {3: 833, 4: 1155, 5: 1521, 6: 1805, 7: 2071}
+
+
+def episode_figures(problems_per_count: int = 2, seed: int = 5) -> dict[str, float]:
+    """Physics steps and wall seconds of whole NVM episodes in PyBullet, 7 bases, by blocks.
+
+    For each block count n in EPISODE_BLOCKS, ``problems_per_count`` random problems are
+    solved by :func:`neurovm.episode.solve` (``"nvm"``, ``"pybullet"``) in one World, and
+    the means are reported as ``episode_steps_<n>_blocks`` and ``episode_seconds_<n>_blocks``
+    (network + physics; compiling and the IK table are done first, untimed), next to
+    ``reference_episode_steps_<n>_blocks``. The problems depend only on ``seed``.
+    """
     from neurovm.episode import solve
     from neurovm.sim.world import World
 
-    problems = _problems(repeats, seed=5)
-    best, steps = float("inf"), 0
+    rng = np.random.default_rng(seed)
+    problems = {n: [sample_problem(rng, n, DEFAULT_BASES) for _ in range(problems_per_count)]
+                for n in EPISODE_BLOCKS}
+    figures: dict[str, float] = {}
     with World(DEFAULT_BASES) as world:
-        solve(problems[0], "nvm", "pybullet", world=world)  # compile + IK cache, not timed
-        for p in problems:
-            ep, _ = solve(p, "nvm", "pybullet", world=world)
-            if ep.seconds < best:
-                best, steps = ep.seconds, ep.physics_steps
-    return {"episode_seconds_5_blocks": round(best, 3), "episode_physics_steps_5_blocks": steps}
+        solve(problems[EPISODE_BLOCKS[0]][0], "nvm", "pybullet", world=world)  # warm-up
+        for n, group in problems.items():
+            episodes = [solve(p, "nvm", "pybullet", world=world)[0] for p in group]
+            figures[f"episode_steps_{n}_blocks"] = round(
+                float(np.mean([ep.physics_steps for ep in episodes])), 1)
+            figures[f"episode_seconds_{n}_blocks"] = round(
+                float(np.mean([ep.seconds for ep in episodes])), 3)
+            figures[f"reference_episode_steps_{n}_blocks"] = REFERENCE_EPISODE_STEPS[n]
+    return figures
 
 
 def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
@@ -101,5 +119,5 @@ def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
             figs["physics"] = "unavailable"
         else:
             figs.update(physics_figures(quick=quick))
-            figs.update(episode_figures(1 if quick else 3))
+            figs.update(episode_figures(1 if quick else 2))
     return figs

@@ -85,36 +85,50 @@ class MachineRun:
 # --------------------------------------------------------------------------- the programs
 
 
-def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT) -> dict[str, tuple[float, ...]]:
-    """The ``ik`` memory: PyBullet inverse kinematics, or placeholders for ``--sim none``."""
+def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
+             method: str | None = None) -> dict[str, tuple[float, ...]]:
+    """The ``ik`` memory: PyBullet inverse kinematics with pose ``method`` (one of
+    ``neurovm.sim.ik.POSE_METHODS``; None: its default), or placeholders for ``--sim none``."""
     if sim == "pybullet":
         from neurovm.sim.ik import pose_table
 
         if max_height != MAX_HEIGHT:
             raise NeurovmError(f"the PyBullet world has levels 0..{MAX_HEIGHT}: problems need "
                                f"max_height {MAX_HEIGHT}")
-        return {k: tuple(float(x) for x in v) for k, v in pose_table(num_bases).items()}
+        table = pose_table(num_bases) if method is None else pose_table(num_bases, method)
+        return {k: tuple(float(x) for x in v) for k, v in table.items()}
     return placeholder_ik(num_bases, max_height)
 
 
+def compiled_restack(num_bases: int, max_height: int, sim: str, seed: int = 0, *,
+                     pose_method: str | None = None) -> CompiledNVM:
+    """The compiled (float64) NVM of the restacking program; cached per world and pose table."""
+    return _compiled_restack(num_bases, max_height, sim, seed, pose_method)
+
+
 @functools.lru_cache(maxsize=8)
-def compiled_restack(num_bases: int, max_height: int, sim: str, seed: int = 0) -> CompiledNVM:
-    """The compiled (float64) NVM of the restacking program; cached per world."""
+def _compiled_restack(num_bases, max_height, sim, seed, pose_method) -> CompiledNVM:
     from neurovm.nvm import compile_program
 
-    program = restack_program(num_bases, max_height, ik_table(sim, num_bases, max_height))
-    return compile_program(program, seed=seed)
+    ik = ik_table(sim, num_bases, max_height, method=pose_method)
+    return compile_program(restack_program(num_bases, max_height, ik), seed=seed)
+
+
+def restack_nvm(num_bases: int, max_height: int, sim: str, dtype: str = "float32",
+                device: str = "cpu", seed: int = 0, *,
+                pose_method: str | None = None) -> NVM:
+    """The restacking NVM as tensors of ``dtype`` on ``device``; cached."""
+    return _restack_nvm(num_bases, max_height, sim, dtype, device, seed, pose_method)
 
 
 @functools.lru_cache(maxsize=8)
-def restack_nvm(num_bases: int, max_height: int, sim: str, dtype: str = "float32",
-                device: str = "cpu", seed: int = 0) -> NVM:
-    """The restacking NVM as tensors of ``dtype`` on ``device``; cached."""
+def _restack_nvm(num_bases, max_height, sim, dtype, device, seed, pose_method) -> NVM:
     import torch
 
     from neurovm.nvm import NVM
 
-    return NVM(compiled_restack(num_bases, max_height, sim, seed), getattr(torch, dtype), device)
+    compiled = compiled_restack(num_bases, max_height, sim, seed, pose_method=pose_method)
+    return NVM(compiled, getattr(torch, dtype), device)
 
 
 # --------------------------------------------------------------------------- commands
@@ -147,6 +161,7 @@ def machine_commands(
     device: str = "cpu",
     seed: int = 0,
     max_ticks: int = DEFAULT_MAX_TICKS,
+    pose_method: str | None = None,
 ) -> MachineRun:
     """Run the restacking program on every problem: the machine side of their episodes.
 
@@ -162,6 +177,8 @@ def machine_commands(
         trace: record traces (``result(i).trace``).
         dtype, device, seed: the NVM's precision, torch device and compilation seed.
         max_ticks: stop a run that has not halted by then.
+        pose_method: the PyBullet pose table the program holds (``neurovm.sim.ik``; None:
+            its default, the only one validated ; benchmarks/pose_outcomes.py compares others).
     """
     if machine not in MACHINES:
         raise NeurovmError(f"unknown machine {machine!r}: choose rvm or nvm")
@@ -174,15 +191,16 @@ def machine_commands(
     if machine == "rvm":
         if weights:
             raise NeurovmError("weights are for the NVM: the RVM has none")
-        return _rvm_commands(problems, memories, sim, trace, max_ticks)
+        return _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method)
     return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
-                         max_ticks)
+                         max_ticks, pose_method)
 
 
-def _rvm_commands(problems, memories, sim, trace, max_ticks) -> MachineRun:
+def _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method) -> MachineRun:
     results = []
     for p, mem in zip(problems, memories):
-        program = restack_program(p.bases, p.max_height, ik_table(sim, p.bases, p.max_height))
+        ik = ik_table(sim, p.bases, p.max_height, method=pose_method)
+        program = restack_program(p.bases, p.max_height, ik)
         results.append(RVM(program, mem).run(max_ticks=max_ticks, trace=trace,
                                               outputs=("jnt", "tar")))
     commands = [commands_of(r.outputs["jnt"], r.outputs.get("tar", [])) for r in results]
@@ -192,7 +210,7 @@ def _rvm_commands(problems, memories, sim, trace, max_ticks) -> MachineRun:
 
 
 def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
-                  max_ticks) -> MachineRun:
+                  max_ticks, pose_method) -> MachineRun:
     import torch
 
     from neurovm.blocks.encode import problem_weights
@@ -201,7 +219,7 @@ def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, 
     if len(bases) > 1:
         raise NeurovmError("one NVM batch needs problems of one size (bases, max_height)")
     ((num_bases, max_height),) = bases
-    nvm = restack_nvm(num_bases, max_height, sim, dtype, device, seed)
+    nvm = restack_nvm(num_bases, max_height, sim, dtype, device, seed, pose_method=pose_method)
     with torch.set_grad_enabled(grad):
         w = problem_weights(nvm.compiled, memories)  # loc_of, obj_at, goal: [B, N, M]
         run = nvm.run(len(problems), weights={**w, **(weights or {})}, max_ticks=max_ticks,
