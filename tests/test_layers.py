@@ -70,14 +70,9 @@ def test_imports_run_one_way(module, path):
         assert _layer(name) <= own, f"{module} (layer {own}) imports {name} ({_layer(name)})"
 
 
-# Modules other engineers are splitting (issue 9): the world's internals (physics speed).
-# Remove an entry when its module is split.
-BEING_SPLIT = {"neurovm.sim.world"}
-
-
 def test_no_module_over_400_lines():
     long = {m: n for m, p in _modules()
-            if (n := len(p.read_text().splitlines())) > 420 and m not in BEING_SPLIT}
+            if (n := len(p.read_text().splitlines())) > 420}
     assert not long, long
 
 

@@ -1,24 +1,21 @@
 """The embodied world (paper §3.1, §3.4): a Poppy Ergo Jr and coloured cubes in PyBullet.
 
 One :class:`World` owns one PyBullet client. It places cubes on tower bases, moves the
-arm to joint targets the way the paper's system does (linear interpolation in joint space,
-one position-control step per physics step) and reads the symbolic state back from cube
-positions with the on-top relation of eq. 10. The movement penalty of eqs. 11-12 is
-accumulated during each motion.
+arm to joint targets the way the paper's system does and reads the symbolic state back
+from cube positions with the on-top relation of eq. 10. The pieces live in modules of
+their own and are re-exported here, so ``from neurovm.sim.world import ...`` gives them all:
 
-Geometry (reference-facts §1), all lengths in metres and angles in radians: base k of
-``num_bases`` sits on an arc at angle ``theta_k = (pi - alpha)/2 + alpha*k/(num_bases-1)``,
-position ``(r cos theta_k, r sin theta_k, 0)`` with ``r = -0.16`` (in front of the robot,
-which faces -y) and yaw ``theta_k``.
+- :mod:`neurovm.sim.geometry`: the arc of bases, cube and grip positions (reference-facts
+  §1), the robot description and its fingertips;
+- :mod:`neurovm.sim.motion`: joint-space interpolation and the movement penalty
+  (eqs. 11-12);
+- :mod:`neurovm.sim.readings`: eq. 10 on-top pairs and towers read from cube positions.
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib.resources
-import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Self
@@ -30,25 +27,57 @@ import pybullet_data
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
+from neurovm.sim.geometry import (
+    ARC_ANGLE,
+    ARC_RADIUS,
+    CLOSED_DELTA,
+    CUBE_PITCH,
+    CUBE_SIDE,
+    FINGERTIP_LINKS,
+    GRIP_LEVEL_PITCH,
+    GRIP_LEVEL_Z0,
+    MOVABLE_JOINTS,
+    OPEN_DELTA,
+    base_position,
+    base_positions,
+    base_yaw,
+    cube_position,
+    fingertip_positions,
+    fingertip_targets,
+    load_robot,
+    set_joint_angles,
+    urdf_path,
+    urdf_text,
+)
+from neurovm.sim.motion import (
+    JOINT_SPEED,
+    PENALTY_STRIDE,
+    POSITION_GAIN,
+    TIME_STEP,
+    MotionResult,
+    StepHook,
+    drive,
+    joint_target,
+    movement_penalty,
+    waypoints,
+)
+from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 
-# --------------------------------------------------------------------------- constants
+__all__ = [
+    "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
+    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_SOLVER_ITERATIONS",
+    "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY",
+    "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOVABLE_JOINTS",
+    "NUM_JOINTS", "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult",
+    "StepHook", "Towers", "World", "base_position", "base_positions", "base_yaw",
+    "block_number", "cube_position", "fingertip_positions", "fingertip_targets", "load_robot",
+    "on_top_relation", "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
+]
 
-TIME_STEP = 1.0 / 240.0  # s
+# --------------------------------------------------------------------------- physics
+
 GRAVITY = -9.81  # m/s^2
-CUBE_SIDE = 0.02  # m
 CUBE_MASS = 2.0  # kg
-CUBE_PITCH = 0.0201  # m, vertical spacing of placed cubes (a hair of air between them)
-ARC_RADIUS = -0.16  # m (negative: the arc lies on the robot's -y side)
-ARC_ANGLE = 1.57  # rad, alpha: the angle the bases span
-# NUM_LEVELS (h = 0..3; h = 3 is the perch above a full tower), MAX_HEIGHT (cubes per tower
-# at most) and NUM_JOINTS (m1..m6) come from neurovm.blocks.vocabulary
-GRIP_LEVEL_Z0 = 0.01  # m, fingertip height at level 0 (a cube's centre)
-GRIP_LEVEL_PITCH = 0.02  # m, fingertip height step per level
-OPEN_DELTA = 0.02  # m, fingertip offset from the grip point, gripper open
-CLOSED_DELTA = 0.01  # m, same, gripper closed
-JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
-POSITION_GAIN = 0.25  # PyBullet position-control gain
-PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 
 # Bullet keeps contact points (and pads every bounding box) out to this distance. Its
 # default, 0.02 m, is a whole cube: a finger hovering over a tower keeps contacts with
@@ -62,9 +91,6 @@ FAST_CONTACT_BREAKING_THRESHOLD = 0.005  # m
 # below which it stops early (PyBullet's default, 1e-7).
 DEFAULT_SOLVER_ITERATIONS = 50
 DEFAULT_SOLVER_RESIDUAL = 1e-7
-
-MOVABLE_JOINTS = (0, 1, 2, 3, 4, 6)  # PyBullet joint indices of m1..m5, m6
-FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
 
 # One colour per block, in block-number order; cycled beyond ten blocks.
 BLOCK_COLOURS = (
@@ -80,185 +106,8 @@ BLOCK_COLOURS = (
     (0.55, 0.35, 0.15, 1.0),  # brown
 )
 
-# --------------------------------------------------------------------------- geometry
-
-
-def base_yaw(k: int, num_bases: int) -> float:
-    """theta_k, the angle (and the cube yaw) of base k, in radians."""
-    if num_bases < 2:
-        raise NeurovmError(f"num_bases must be at least 2, got {num_bases}")
-    return (math.pi - ARC_ANGLE) / 2 + ARC_ANGLE * k / (num_bases - 1)
-
-
-def base_position(k: int, num_bases: int) -> np.ndarray:
-    """(x, y, 0) of base k, shape [3], metres."""
-    theta = base_yaw(k, num_bases)
-    return np.array([ARC_RADIUS * math.cos(theta), ARC_RADIUS * math.sin(theta), 0.0])
-
-
-def base_positions(num_bases: int) -> np.ndarray:
-    """All bases, shape [num_bases, 3]."""
-    return np.stack([base_position(k, num_bases) for k in range(num_bases)])
-
-
-def cube_position(k: int, h: int, num_bases: int) -> np.ndarray:
-    """Where a cube placed at level h of base k starts (its centre), shape [3]."""
-    return base_position(k, num_bases) + np.array([0.0, 0.0, CUBE_SIDE / 2 + h * CUBE_PITCH])
-
-
-def fingertip_targets(k: int, h: int, delta: float, num_bases: int) -> np.ndarray:
-    """The two fingertip targets of a grip at level h of base k, shape [2, 3].
-
-    Row 0 is for the fixed tip (link 5), row 1 for the moving tip (link 7): ``-delta`` and
-    ``+delta`` along the base's local y axis around ``(x_k, y_k, 0.01 + 0.02 h)``. This way
-    round the jaws open the natural way (m6 turns by about +0.13 rad to open and -0.16 rad to
-    close from rest); the other assignment is also reachable, but only with the moving finger
-    swung right through the fixed one (m6 near -1 rad), which cannot grip a cube.
-    """
-    theta = base_yaw(k, num_bases)
-    centre = base_position(k, num_bases)
-    centre[2] = GRIP_LEVEL_Z0 + GRIP_LEVEL_PITCH * h
-    local_y = np.array([-math.sin(theta), math.cos(theta), 0.0])
-    return np.stack([centre - delta * local_y, centre + delta * local_y])
-
-
-# --------------------------------------------------------------------------- the robot model
-
-_URDF_RESOURCE = importlib.resources.files("neurovm.sim") / "assets" / "poppy_ergo_jr.urdf"
-
-
-def urdf_text() -> str:
-    """The robot description, as text (it keys the IK cache)."""
-    return _URDF_RESOURCE.read_text(encoding="utf-8")
-
-
-def urdf_path() -> Path:
-    """Absolute path of the robot description (the package is installed as files)."""
-    path = Path(str(_URDF_RESOURCE))
-    if not path.is_file():
-        raise NeurovmError(f"robot description missing: {path}; reinstall neurovm")
-    return path
-
-
-def load_robot(client: int) -> int:
-    """Load the Poppy Ergo Jr at the origin, base fixed, into ``client``; its body id.
-
-    URDF_USE_INERTIA_FROM_FILE: take the inertias written in the URDF (see its comment)
-    rather than PyBullet's estimate from the collision shapes.
-    """
-    return pb.loadURDF(
-        str(urdf_path()),
-        basePosition=(0.0, 0.0, 0.0),
-        useFixedBase=True,
-        flags=pb.URDF_USE_INERTIA_FROM_FILE,
-        physicsClientId=client,
-    )
-
-
-def set_joint_angles(robot: int, angles: Sequence[float], client: int) -> None:
-    """Teleport the six joints to ``angles`` with zero velocity (no physics)."""
-    for index, angle in zip(MOVABLE_JOINTS, angles):
-        pb.resetJointState(robot, index, float(angle), 0.0, physicsClientId=client)
-
-
-def fingertip_positions(robot: int, client: int, *, forward_kinematics: bool = True) -> np.ndarray:
-    """World positions of the two fingertip link frames, shape [2, 3]."""
-    states = pb.getLinkStates(
-        robot,
-        FINGERTIP_LINKS,
-        computeForwardKinematics=int(forward_kinematics),
-        physicsClientId=client,
-    )
-    return np.array([states[0][4], states[1][4]])  # [4]: URDF link frame, not the COM
-
-
-# --------------------------------------------------------------------------- towers
-
-Towers = list[list[str]]
-
-
-def on_top_relation(positions: dict[str, np.ndarray]) -> dict[str, str | None]:
-    """Paper eq. 10: for each block, the lowest block above it within s/2 in x and y.
-
-    ``positions`` maps block names to centres, shape [3]. Blocks with nothing on top map to
-    None. Ties in z are broken by name so the result never depends on dict order.
-    """
-    names = sorted(positions, key=block_number)
-    xyz = np.array([positions[name] for name in names]).reshape(-1, 3)  # [n, 3]
-    result: dict[str, str | None] = {}
-    for i, name in enumerate(names):
-        near = np.max(np.abs(xyz[:, :2] - xyz[i, :2]), axis=1) < CUBE_SIDE / 2
-        above = near & (xyz[:, 2] > xyz[i, 2])
-        candidates = np.flatnonzero(above)
-        if candidates.size == 0:
-            result[name] = None
-        else:
-            result[name] = names[int(candidates[np.argmin(xyz[candidates, 2])])]
-    return result
-
-
-def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> Towers:
-    """Read towers (one list per base, bottom to top) from cube centres.
-
-    The rule, which places every block exactly once:
-
-    1. Chains: a block that no other block is on top of (eq. 10) starts a chain, which
-       follows ``on_top`` upwards. Chains start lowest first (ties by name); a block that
-       two chains would both reach (two blocks under one tilted block) stays in the first.
-    2. Each chain goes to the base nearest (in x, y) to its bottom block, however far that
-       is: a cube knocked off the arc, or a chain standing on a fallen cube, still shows up
-       at the nearest base rather than vanishing.
-    3. Chains sent to the same base are stacked in the order of their bottoms' heights.
-
-    Only the on-top pairs matter to the symbolic distance; this reading exists for
-    observations and pictures. A tower read this way may be taller than MAX_HEIGHT.
-    """
-    on_top = on_top_relation(positions)
-    supported = {upper for upper in on_top.values() if upper is not None}
-    bottoms = sorted(
-        (name for name in on_top if name not in supported),
-        key=lambda name: (float(positions[name][2]), block_number(name)),
-    )
-    bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
-    chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
-    placed: set[str] = set()
-    for bottom in bottoms:
-        chain: list[str] = []
-        block: str | None = bottom
-        while block is not None and block not in placed:
-            chain.append(block)
-            placed.add(block)
-            block = on_top[block]
-        xy = np.asarray(positions[bottom][:2])
-        k = int(np.argmin(np.linalg.norm(bases_xy - xy, axis=1)))
-        chains_at[k].append((float(positions[bottom][2]), chain))
-    towers: Towers = []
-    for chains in chains_at:
-        chains.sort(key=lambda item: item[0])
-        towers.append([name for _, chain in chains for name in chain])
-    return towers
-
 
 # --------------------------------------------------------------------------- the world
-
-
-@dataclass(frozen=True)
-class MotionResult:
-    """What one :meth:`World.move_to` did.
-
-    Attributes:
-        steps: physics steps simulated (one control step each).
-        movement_penalty: eq. 12, the sum over the motion of eq. 11, sampled every
-            PENALTY_STRIDE steps and multiplied by PENALTY_STRIDE (m^2/s summed over steps).
-        joints: joint angles when the interpolation ended, shape [6], radians.
-    """
-
-    steps: int
-    movement_penalty: float
-    joints: np.ndarray
-
-
-StepHook = Callable[[int], None]
 
 
 class World:
@@ -501,21 +350,8 @@ class World:
         )
 
     def movement_penalty(self) -> float:
-        """Paper eq. 11 now: sum over cubes of |velocity| * |cube - gripper point|."""
-        c = self._client
-        # computeForwardKinematics: the link poses cached by stepSimulation are those of
-        # the step's start, a step behind the cubes' positions.
-        tips = pb.getLinkStates(
-            self._robot, FINGERTIP_LINKS, computeForwardKinematics=1, physicsClientId=c
-        )
-        a, b = tips[0][4], tips[1][4]
-        gripper = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2)
-        total = 0.0
-        for body in self._cube_ids:
-            position = pb.getBasePositionAndOrientation(body, physicsClientId=c)[0]
-            velocity = pb.getBaseVelocity(body, physicsClientId=c)[0]
-            total += math.hypot(*velocity) * math.dist(position, gripper)
-        return total
+        """Paper eq. 11 now (:func:`neurovm.sim.motion.movement_penalty`)."""
+        return movement_penalty(self._client, self._robot, self._cube_ids)
 
     def move_to(self, target: Sequence[float], *, on_step: StepHook | None = None) -> MotionResult:
         """Drive the joints to ``target`` (shape [6], radians) as the paper's system does.
@@ -535,30 +371,11 @@ class World:
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
-        goal = np.asarray(target, dtype=float)
-        if goal.shape != (NUM_JOINTS,) or not np.all(np.isfinite(goal)):
-            raise NeurovmError(
-                f"a joint target must be {NUM_JOINTS} finite angles in radians, got {target!r}"
-            )
-        start = self.joint_angles()
-        delta = goal - start
-        steps = max(1, math.ceil(float(np.linalg.norm(delta)) / JOINT_SPEED / TIME_STEP))
-        fractions = np.arange(1, steps + 1) / steps  # [steps]
-        waypoints = (start + fractions[:, None] * delta).tolist()  # [steps, 6]
+        path = waypoints(self.joint_angles(), joint_target(target))
         self._prepare_to_step()
-        command = self._command
-        step = pb.stepSimulation
-        c = self._client
-        penalty = 0.0
-        for i, angles in enumerate(waypoints):
-            command(angles)
-            step(physicsClientId=c)
-            if i % PENALTY_STRIDE == 0:
-                penalty += PENALTY_STRIDE * self.movement_penalty()
-            if on_step is not None:
-                on_step(i)
-        self.physics_steps += steps
-        return MotionResult(steps=steps, movement_penalty=penalty, joints=self.joint_angles())
+        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
+        self.physics_steps += len(path)
+        return MotionResult(steps=len(path), movement_penalty=penalty, joints=self.joint_angles())
 
     def settle(self, steps: int = 240) -> None:
         """Simulate ``steps`` physics steps holding the last command (cubes come to rest)."""

@@ -1,0 +1,124 @@
+"""Where things are (paper §3.1, reference-facts §1): the tower bases, cubes and grip
+targets on the arc, and the Poppy Ergo Jr's description (URDF, joints, fingertips).
+
+All lengths in metres and angles in radians: base k of ``num_bases`` sits on an arc at angle
+``theta_k = (pi - alpha)/2 + alpha*k/(num_bases-1)``, position ``(r cos theta_k, r sin
+theta_k, 0)`` with ``r = -0.16`` (in front of the robot, which faces -y) and yaw ``theta_k``.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+
+from neurovm.errors import NeurovmError
+
+CUBE_SIDE = 0.02  # m
+CUBE_PITCH = 0.0201  # m, vertical spacing of placed cubes (a hair of air between them)
+ARC_RADIUS = -0.16  # m (negative: the arc lies on the robot's -y side)
+ARC_ANGLE = 1.57  # rad, alpha: the angle the bases span
+# NUM_LEVELS (h = 0..3; h = 3 is the perch above a full tower), MAX_HEIGHT (cubes per tower
+# at most) and NUM_JOINTS (m1..m6) come from neurovm.blocks.vocabulary
+GRIP_LEVEL_Z0 = 0.01  # m, fingertip height at level 0 (a cube's centre)
+GRIP_LEVEL_PITCH = 0.02  # m, fingertip height step per level
+OPEN_DELTA = 0.02  # m, fingertip offset from the grip point, gripper open
+CLOSED_DELTA = 0.01  # m, same, gripper closed
+
+MOVABLE_JOINTS = (0, 1, 2, 3, 4, 6)  # PyBullet joint indices of m1..m5, m6
+FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
+
+# --------------------------------------------------------------------------- geometry
+
+
+def base_yaw(k: int, num_bases: int) -> float:
+    """theta_k, the angle (and the cube yaw) of base k, in radians."""
+    if num_bases < 2:
+        raise NeurovmError(f"num_bases must be at least 2, got {num_bases}")
+    return (math.pi - ARC_ANGLE) / 2 + ARC_ANGLE * k / (num_bases - 1)
+
+
+def base_position(k: int, num_bases: int) -> np.ndarray:
+    """(x, y, 0) of base k, shape [3], metres."""
+    theta = base_yaw(k, num_bases)
+    return np.array([ARC_RADIUS * math.cos(theta), ARC_RADIUS * math.sin(theta), 0.0])
+
+
+def base_positions(num_bases: int) -> np.ndarray:
+    """All bases, shape [num_bases, 3]."""
+    return np.stack([base_position(k, num_bases) for k in range(num_bases)])
+
+
+def cube_position(k: int, h: int, num_bases: int) -> np.ndarray:
+    """Where a cube placed at level h of base k starts (its centre), shape [3]."""
+    return base_position(k, num_bases) + np.array([0.0, 0.0, CUBE_SIDE / 2 + h * CUBE_PITCH])
+
+
+def fingertip_targets(k: int, h: int, delta: float, num_bases: int) -> np.ndarray:
+    """The two fingertip targets of a grip at level h of base k, shape [2, 3].
+
+    Row 0 is for the fixed tip (link 5), row 1 for the moving tip (link 7): ``-delta`` and
+    ``+delta`` along the base's local y axis around ``(x_k, y_k, 0.01 + 0.02 h)``. This way
+    round the jaws open the natural way (m6 turns by about +0.13 rad to open and -0.16 rad to
+    close from rest); the other assignment is also reachable, but only with the moving finger
+    swung right through the fixed one (m6 near -1 rad), which cannot grip a cube.
+    """
+    theta = base_yaw(k, num_bases)
+    centre = base_position(k, num_bases)
+    centre[2] = GRIP_LEVEL_Z0 + GRIP_LEVEL_PITCH * h
+    local_y = np.array([-math.sin(theta), math.cos(theta), 0.0])
+    return np.stack([centre - delta * local_y, centre + delta * local_y])
+
+
+# --------------------------------------------------------------------------- the robot model
+
+_URDF_RESOURCE = importlib.resources.files("neurovm.sim") / "assets" / "poppy_ergo_jr.urdf"
+
+
+def urdf_text() -> str:
+    """The robot description, as text (it keys the IK cache)."""
+    return _URDF_RESOURCE.read_text(encoding="utf-8")
+
+
+def urdf_path() -> Path:
+    """Absolute path of the robot description (the package is installed as files)."""
+    path = Path(str(_URDF_RESOURCE))
+    if not path.is_file():
+        raise NeurovmError(f"robot description missing: {path}; reinstall neurovm")
+    return path
+
+
+def load_robot(client: int) -> int:
+    """Load the Poppy Ergo Jr at the origin, base fixed, into ``client``; its body id.
+
+    URDF_USE_INERTIA_FROM_FILE: take the inertias written in the URDF (see its comment)
+    rather than PyBullet's estimate from the collision shapes.
+    """
+    return pb.loadURDF(
+        str(urdf_path()),
+        basePosition=(0.0, 0.0, 0.0),
+        useFixedBase=True,
+        flags=pb.URDF_USE_INERTIA_FROM_FILE,
+        physicsClientId=client,
+    )
+
+
+def set_joint_angles(robot: int, angles: Sequence[float], client: int) -> None:
+    """Teleport the six joints to ``angles`` with zero velocity (no physics)."""
+    for index, angle in zip(MOVABLE_JOINTS, angles):
+        pb.resetJointState(robot, index, float(angle), 0.0, physicsClientId=client)
+
+
+def fingertip_positions(robot: int, client: int, *, forward_kinematics: bool = True) -> np.ndarray:
+    """World positions of the two fingertip link frames, shape [2, 3]."""
+    states = pb.getLinkStates(
+        robot,
+        FINGERTIP_LINKS,
+        computeForwardKinematics=int(forward_kinematics),
+        physicsClientId=client,
+    )
+    return np.array([states[0][4], states[1][4]])  # [4]: URDF link frame, not the COM

@@ -1,0 +1,97 @@
+"""Moving the arm as the paper's system does, and what a motion costs (eqs. 11-12).
+
+A motion goes linearly in joint space from the current angles to the target over
+``|target - current| / JOINT_SPEED`` seconds (at least one step), one position-control
+command per physics step. The movement penalty of eq. 11 (sum over cubes of
+``|velocity| * |cube - gripper point|``) is sampled every PENALTY_STRIDE steps and
+multiplied by PENALTY_STRIDE; its sum over the motion is eq. 12.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from neurovm.blocks.vocabulary import NUM_JOINTS
+from neurovm.errors import NeurovmError
+from neurovm.sim.geometry import FINGERTIP_LINKS
+
+TIME_STEP = 1.0 / 240.0  # s
+JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
+POSITION_GAIN = 0.25  # PyBullet position-control gain
+PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
+
+
+@dataclass(frozen=True)
+class MotionResult:
+    """What one :meth:`World.move_to` did.
+
+    Attributes:
+        steps: physics steps simulated (one control step each).
+        movement_penalty: eq. 12, the sum over the motion of eq. 11, sampled every
+            PENALTY_STRIDE steps and multiplied by PENALTY_STRIDE (m^2/s summed over steps).
+        joints: joint angles when the interpolation ended, shape [6], radians.
+    """
+
+    steps: int
+    movement_penalty: float
+    joints: np.ndarray
+
+
+StepHook = Callable[[int], None]
+
+
+def joint_target(target: Sequence[float]) -> np.ndarray:
+    """``target`` as a [6] array of radians; NeurovmError unless six finite angles."""
+    goal = np.asarray(target, dtype=float)
+    if goal.shape != (NUM_JOINTS,) or not np.all(np.isfinite(goal)):
+        raise NeurovmError(
+            f"a joint target must be {NUM_JOINTS} finite angles in radians, got {target!r}"
+        )
+    return goal
+
+
+def waypoints(start: np.ndarray, goal: np.ndarray) -> list[list[float]]:
+    """The commanded angles of a motion from ``start`` to ``goal`` [6], one per step."""
+    delta = goal - start
+    steps = max(1, math.ceil(float(np.linalg.norm(delta)) / JOINT_SPEED / TIME_STEP))
+    fractions = np.arange(1, steps + 1) / steps  # [steps]
+    return (start + fractions[:, None] * delta).tolist()  # [steps, 6]
+
+
+def movement_penalty(client: int, robot: int, cube_ids: Sequence[int]) -> float:
+    """Paper eq. 11 now: sum over cubes of |velocity| * |cube - gripper point|."""
+    # computeForwardKinematics: the link poses cached by stepSimulation are those of
+    # the step's start, a step behind the cubes' positions.
+    tips = pb.getLinkStates(robot, FINGERTIP_LINKS, computeForwardKinematics=1,
+                            physicsClientId=client)
+    a, b = tips[0][4], tips[1][4]
+    gripper = ((a[0] + b[0]) / 2, (a[1] + b[1]) / 2, (a[2] + b[2]) / 2)
+    total = 0.0
+    for body in cube_ids:
+        position = pb.getBasePositionAndOrientation(body, physicsClientId=client)[0]
+        velocity = pb.getBaseVelocity(body, physicsClientId=client)[0]
+        total += math.hypot(*velocity) * math.dist(position, gripper)
+    return total
+
+
+def drive(client: int, robot: int, cube_ids: Sequence[int], path: list[list[float]],
+          command: Callable[[list[float]], None], on_step: StepHook | None = None) -> float:
+    """Command each angle vector of ``path`` and step once; eq. 12 over the motion.
+
+    ``command`` sends one position-control command; ``on_step(i)`` runs after step i.
+    """
+    step = pb.stepSimulation
+    penalty = 0.0
+    for i, angles in enumerate(path):
+        command(angles)
+        step(physicsClientId=client)
+        if i % PENALTY_STRIDE == 0:
+            penalty += PENALTY_STRIDE * movement_penalty(client, robot, cube_ids)
+        if on_step is not None:
+            on_step(i)
+    return penalty

@@ -1,0 +1,74 @@
+"""Reading the symbolic state back from cube positions: the on-top relation of paper eq. 10
+(the only source of the symbolic distance, §3.4) and, for observations and pictures, towers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neurovm.blocks.vocabulary import checked_block_number as block_number
+from neurovm.sim.geometry import CUBE_SIDE, base_positions
+
+Towers = list[list[str]]
+
+
+def on_top_relation(positions: dict[str, np.ndarray]) -> dict[str, str | None]:
+    """Paper eq. 10: for each block, the lowest block above it within s/2 in x and y.
+
+    ``positions`` maps block names to centres, shape [3]. Blocks with nothing on top map to
+    None. Ties in z are broken by name so the result never depends on dict order.
+    """
+    names = sorted(positions, key=block_number)
+    xyz = np.array([positions[name] for name in names]).reshape(-1, 3)  # [n, 3]
+    result: dict[str, str | None] = {}
+    for i, name in enumerate(names):
+        near = np.max(np.abs(xyz[:, :2] - xyz[i, :2]), axis=1) < CUBE_SIDE / 2
+        above = near & (xyz[:, 2] > xyz[i, 2])
+        candidates = np.flatnonzero(above)
+        if candidates.size == 0:
+            result[name] = None
+        else:
+            result[name] = names[int(candidates[np.argmin(xyz[candidates, 2])])]
+    return result
+
+
+def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> Towers:
+    """Read towers (one list per base, bottom to top) from cube centres.
+
+    The rule, which places every block exactly once:
+
+    1. Chains: a block that no other block is on top of (eq. 10) starts a chain, which
+       follows ``on_top`` upwards. Chains start lowest first (ties by name); a block that
+       two chains would both reach (two blocks under one tilted block) stays in the first.
+    2. Each chain goes to the base nearest (in x, y) to its bottom block, however far that
+       is: a cube knocked off the arc, or a chain standing on a fallen cube, still shows up
+       at the nearest base rather than vanishing.
+    3. Chains sent to the same base are stacked in the order of their bottoms' heights.
+
+    Only the on-top pairs matter to the symbolic distance; this reading exists for
+    observations and pictures. A tower read this way may be taller than MAX_HEIGHT.
+    """
+    on_top = on_top_relation(positions)
+    supported = {upper for upper in on_top.values() if upper is not None}
+    bottoms = sorted(
+        (name for name in on_top if name not in supported),
+        key=lambda name: (float(positions[name][2]), block_number(name)),
+    )
+    bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
+    chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
+    placed: set[str] = set()
+    for bottom in bottoms:
+        chain: list[str] = []
+        block: str | None = bottom
+        while block is not None and block not in placed:
+            chain.append(block)
+            placed.add(block)
+            block = on_top[block]
+        xy = np.asarray(positions[bottom][:2])
+        k = int(np.argmin(np.linalg.norm(bases_xy - xy, axis=1)))
+        chains_at[k].append((float(positions[bottom][2]), chain))
+    towers: Towers = []
+    for chains in chains_at:
+        chains.sort(key=lambda item: item[0])
+        towers.append([name for _, chain in chains for name in chain])
+    return towers
