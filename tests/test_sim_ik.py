@@ -15,7 +15,8 @@ import pytest
 pb = pytest.importorskip("pybullet")
 
 from neurovm.errors import NeurovmError
-from neurovm.sim import ik, world
+from neurovm.sim import ik, kinematics, world
+from neurovm.sim import short_poses as sp
 
 pytestmark = pytest.mark.sim
 
@@ -44,7 +45,7 @@ def _targets(k: int, h: int, delta: float) -> np.ndarray:
 def test_numpy_kinematics_matches_pybullet_and_finite_differences() -> None:
     rng = np.random.default_rng(3)
     angles = rng.uniform(-math.pi, math.pi, size=(20, 6))
-    tips, jacobian = ik.fingertip_kinematics(angles)
+    tips, jacobian = kinematics.fingertip_kinematics(angles)
     client = pb.connect(pb.DIRECT)
     try:
         robot = pb.loadURDF(str(world.urdf_path()), useFixedBase=True, physicsClientId=client)
@@ -59,7 +60,7 @@ def test_numpy_kinematics_matches_pybullet_and_finite_differences() -> None:
         pb.disconnect(physicsClientId=client)
     h = 1e-6
     for j in range(6):
-        moved, _ = ik.fingertip_kinematics(angles + h * np.eye(6)[j])
+        moved, _ = kinematics.fingertip_kinematics(angles + h * np.eye(6)[j])
         np.testing.assert_allclose(jacobian[:, :, j], (moved - tips).reshape(-1, 6) / h, atol=1e-5)
 
 
@@ -92,7 +93,7 @@ def test_every_pose_of_every_method_is_within_1_mm_of_its_targets(
                 assert worst < 1e-5
             else:
                 assert worst < 1e-3
-                assert worst <= ik.SHORT_TOLERANCE + 1e-7
+                assert worst <= sp.SHORT_TOLERANCE + 1e-7
     finally:
         pb.disconnect(physicsClientId=client)
 
@@ -117,9 +118,9 @@ def test_short_poses_shorten_every_motion_of_a_grip(
                 before = np.linalg.norm(exact[a] - exact[b])
                 after = np.linalg.norm(short[a] - short[b])
                 assert after <= before + 1e-9, (a, b, before, after)
-    template = [short[s] for s in ik._template_symbols(0)]
-    exact_template = [exact[s] for s in ik._template_symbols(0)]
-    assert ik.motion_cost(np.stack(template)) < 0.75 * ik.motion_cost(np.stack(exact_template))
+    template = [short[s] for s in sp.template_symbols(0)]
+    exact_template = [exact[s] for s in sp.template_symbols(0)]
+    assert sp.motion_cost(np.stack(template)) < 0.75 * sp.motion_cost(np.stack(exact_template))
 
 
 def test_short_poses_of_every_base_are_one_arm_turned_by_m1(
@@ -128,7 +129,7 @@ def test_short_poses_of_every_base_are_one_arm_turned_by_m1(
     short = tables["short"]
     for k in range(1, NUM_BASES):
         turn = world.base_yaw(k, NUM_BASES) - world.base_yaw(0, NUM_BASES)
-        for s0, sk in zip(ik._template_symbols(0), ik._template_symbols(k)):
+        for s0, sk in zip(sp.template_symbols(0), sp.template_symbols(k)):
             np.testing.assert_allclose(short[sk][1:], short[s0][1:], atol=1e-12)
             assert math.remainder(short[sk][0] - short[s0][0] - turn, 2 * math.pi) == pytest.approx(
                 0.0, abs=1e-12
@@ -139,19 +140,19 @@ def test_shorten_poses_is_deterministic_and_keeps_offsets_in_the_balls() -> None
     client = pb.connect(pb.DIRECT)
     try:
         robot = world.load_robot(client)
-        symbols = ik._template_symbols(2)
+        symbols = sp.template_symbols(2)
         targets = np.stack([ik.pose_targets(s, NUM_BASES) for s in symbols])
         exact = np.stack([ik.solve_pose(robot, client, t)[0] for t in targets])
     finally:
         pb.disconnect(physicsClientId=client)
-    exact = ik._solve_near(exact, targets)
-    first, offsets = ik.shorten_poses(exact, targets, tolerance=5e-4)
-    second, _ = ik.shorten_poses(exact, targets, tolerance=5e-4)
+    exact = kinematics.solve_near(exact, targets)
+    first, offsets = sp.shorten_poses(exact, targets, tolerance=5e-4)
+    second, _ = sp.shorten_poses(exact, targets, tolerance=5e-4)
     np.testing.assert_array_equal(first, second)
     assert np.linalg.norm(offsets, axis=-1).max() <= 5e-4 + 1e-12
-    tips, _ = ik.fingertip_kinematics(first)
+    tips, _ = kinematics.fingertip_kinematics(first)
     np.testing.assert_allclose(tips, targets + offsets, atol=1e-10)
-    assert ik.motion_cost(first) < ik.motion_cost(exact)
+    assert sp.motion_cost(first) < sp.motion_cost(exact)
 
 
 def test_cache_key_names_the_method_and_bad_methods_raise() -> None:
@@ -168,12 +169,12 @@ def test_feasible_offsets_respect_ball_squeeze_and_floor() -> None:
     outward = np.zeros_like(offsets)
     outward[::2] = [1.0, 0.0, 0.0]
     floor = np.where(np.arange(200) % 3 == 0, 5e-4, -np.inf)
-    result = ik._feasible(offsets, 1e-3, outward, floor)
+    result = sp._feasible(offsets, 1e-3, outward, floor)
     pairs = offsets[:100].reshape(50, 2, 3)
     out = np.zeros_like(pairs)
     out[:, 0], out[:, 1] = [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]
     lift = np.where(np.arange(50) % 2 == 0, 8e-4, 0.0)
-    centred = ik._centred(pairs, 1e-3, out, lift)
+    centred = sp._centred(pairs, 1e-3, out, lift)
     np.testing.assert_allclose(centred.mean(axis=1), np.stack([0 * lift, 0 * lift, lift], 1))
     assert np.all(np.linalg.norm(centred, axis=-1) <= 1e-3 + 1e-12)
     assert np.all(np.sum(centred * out, axis=-1) <= 1e-15)
@@ -182,7 +183,7 @@ def test_feasible_offsets_respect_ball_squeeze_and_floor() -> None:
     assert np.all(result[:, 2] >= floor - 1e-15)
     inside = np.array([[1e-4, -2e-4, 6e-4]])
     np.testing.assert_array_equal(
-        ik._feasible(inside, 1e-3, np.zeros((1, 3)), np.array([5e-4])), inside
+        sp._feasible(inside, 1e-3, np.zeros((1, 3)), np.array([5e-4])), inside
     )
 
 
@@ -192,16 +193,16 @@ def test_short_perch_poses_are_raised_and_closed_poses_hold_the_cube_centred(
     short = tables["short"]
     for k in range(NUM_BASES):
         for h, delta, kind in [(3, 0.02, "to"), (3, 0.01, "tc"), (0, 0.01, "tc"), (2, 0.01, "tc")]:
-            tips, _ = ik.fingertip_kinematics(short[f"{kind}{k}_{h}"])
+            tips, _ = kinematics.fingertip_kinematics(short[f"{kind}{k}_{h}"])
             targets = _targets(k, h, delta)
             if h == 3:
-                assert np.all(tips[0, :, 2] >= targets[:, 2] + ik.SHORT_PERCH_RAISE - 1e-9)
+                assert np.all(tips[0, :, 2] >= targets[:, 2] + sp.SHORT_PERCH_RAISE - 1e-9)
             if kind == "tc":  # no fingertip further from the grip point than its target
                 centre = targets.mean(axis=0)
                 away = (targets - centre) / delta  # unit vectors along the grip axis
                 assert np.all(np.sum((tips[0] - centre) * away, axis=1) <= delta + 1e-9)
                 # and the cube is held centred: midpoint on the grip point (raised at the perch)
-                lift = ik.SHORT_PERCH_RAISE if h == 3 else 0.0
+                lift = sp.SHORT_PERCH_RAISE if h == 3 else 0.0
                 np.testing.assert_allclose(
                     tips[0].mean(axis=0), centre + [0.0, 0.0, lift], atol=1e-9
                 )
