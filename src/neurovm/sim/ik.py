@@ -2,9 +2,16 @@
 
 For each base k and level h in 0..3 there are two poses: ``to{k}_{h}`` (gripper open,
 fingertips at +-0.02 m along the base's local y axis around the grip point) and
-``tc{k}_{h}`` (closed, +-0.01 m); plus ``rest`` (all joints 0). Each is solved once with
-PyBullet's ``calculateInverseKinematics2`` on both fingertip links at once, in a DIRECT
-client of its own, checked by forward kinematics, and cached on disk.
+``tc{k}_{h}`` (closed, +-0.01 m); plus ``rest`` (all joints 0). The table is solved once
+per pose method, checked by PyBullet's forward kinematics, and cached on disk.
+
+Pose methods (:data:`POSE_METHODS`):
+
+- ``"exact"`` (the default): each pose is solved on its own with PyBullet's
+  ``calculateInverseKinematics2`` on both fingertip links at once, to about 1e-7 m.
+- ``"short"``: every fingertip within ``SHORT_TOLERANCE`` (under 1 mm) of its target, the
+  poses chosen so that the motions the restacking program makes between them are short in
+  joint space (:mod:`neurovm.sim.short_poses`).
 
 Solver choice: PyBullet's damped least squares with its default damping (0.1) stalls a few
 millimetres short of these targets however many iterations it is given (measured: 2-9 mm
@@ -38,13 +45,22 @@ from neurovm.blocks.vocabulary import (
 )
 from neurovm.blocks.vocabulary import pose_symbols as grip_poses
 from neurovm.errors import NeurovmError
+from neurovm.sim import short_poses as sp
 from neurovm.sim import world as w
+from neurovm.sim.short_poses import short_template, template_symbols
 
 IK_ITERATIONS = 1000  # per calculateInverseKinematics2 call
 IK_DAMPING = 1e-3  # joint damping of the least-squares step
 IK_ROUNDS = 20  # calls at most per pose
 IK_RESIDUAL = 1e-7  # m, stop refining a pose once both fingertips are this close
-IK_CACHE_VERSION = 1  # bump when the solver changes meaning
+IK_CACHE_VERSION = 2  # bump when a solver changes meaning
+
+POSE_METHODS = ("exact", "short")
+# "short" cuts physics steps per episode by 22-23 % with the same symbolic distances on 500
+# problems, but raises the movement penalty by 13 % (benchmarks/results/
+# pose_outcomes_exact_vs_short_centred.json); issue 11 asks for outcomes the same or better,
+# so the default stays "exact" until that is fixed or accepted.
+DEFAULT_POSE_METHOD = "exact"
 
 __all__ = ["REST", "location_symbol", "pose_symbol", "pose_symbols", "pose_table",
            "pose_table_report"]
@@ -110,21 +126,60 @@ def solve_pose(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray
     return angles, _fingertip_error(robot, client, angles, targets)
 
 
-def compute_pose_table(num_bases: int = DEFAULT_BASES) -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """Solve every pose (no cache): symbol -> angles [6], and symbol -> fingertip error (m)."""
+def _checked_method(method: str) -> str:
+    if method not in POSE_METHODS:
+        raise NeurovmError(
+            f"unknown pose method {method!r}: choose one of {', '.join(POSE_METHODS)}"
+        )
+    return method
+
+
+def _short_table(robot: int, client: int, num_bases: int) -> dict[str, np.ndarray]:
+    """The "short" poses (:mod:`neurovm.sim.short_poses`): one base shortened, the others
+    the same arm turned by m1.
+
+    Every base is the first one turned about the z axis through m1 (position, yaw and
+    fingertip targets all rotate by theta_k - theta_0), so one set of eight poses serves all.
+    """
+    symbols = template_symbols(0)
+    targets = np.stack([pose_targets(symbol, num_bases) for symbol in symbols])  # [8, 2, 3]
+    exact = np.stack([solve_pose(robot, client, t)[0] for t in targets])  # [8, 6]
+    poses = short_template(exact, targets, symbols)
+    table = {}
+    for k in range(num_bases):
+        turn = w.base_yaw(k, num_bases) - w.base_yaw(0, num_bases)
+        for symbol, angles in zip(template_symbols(k), poses):
+            turned = angles.copy()
+            turned[0] += turn
+            table[symbol] = _wrap(turned)
+    return table
+
+
+def compute_pose_table(
+    num_bases: int = DEFAULT_BASES, method: str = DEFAULT_POSE_METHOD
+) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Solve every pose (no cache): symbol -> angles [6], and symbol -> fingertip error (m).
+
+    The errors are measured with PyBullet's forward kinematics, independently of the
+    numpy kinematics the "short" method optimises with.
+    """
+    _checked_method(method)
     client = pb.connect(pb.DIRECT)
     try:
         robot = w.load_robot(client)
-        table: dict[str, np.ndarray] = {}
-        errors: dict[str, float] = {}
+        table: dict[str, np.ndarray] = {REST: np.zeros(NUM_JOINTS)}
+        errors: dict[str, float] = {REST: 0.0}
+        short = _short_table(robot, client, num_bases) if method == "short" else {}
         for symbol in pose_symbols(num_bases):
             if symbol == REST:
-                table[symbol], errors[symbol] = np.zeros(NUM_JOINTS), 0.0
+                continue
+            targets = pose_targets(symbol, num_bases)
+            if method == "short":
+                table[symbol] = short[symbol]
+                errors[symbol] = _fingertip_error(robot, client, short[symbol], targets)
             else:
-                table[symbol], errors[symbol] = solve_pose(
-                    robot, client, pose_targets(symbol, num_bases)
-                )
-        return table, errors
+                table[symbol], errors[symbol] = solve_pose(robot, client, targets)
+        return {s: table[s] for s in pose_symbols(num_bases)}, errors
     finally:
         pb.disconnect(physicsClientId=client)
 
@@ -140,11 +195,22 @@ def cache_dir() -> Path:
     return Path(base) / "neurovm"
 
 
-def cache_key(num_bases: int) -> str:
-    """A hash of everything the table depends on: world geometry, solver and robot model."""
+def cache_key(num_bases: int, method: str = DEFAULT_POSE_METHOD) -> str:
+    """A hash of everything the table depends on: world geometry, pose method and its
+    settings, solver and robot model."""
+    short = [
+        sp.SHORT_TOLERANCE,
+        list(sp.SHORT_LEVEL_WEIGHTS),
+        sp.SHORT_KEEP_SQUEEZE,
+        sp.SHORT_PERCH_RAISE,
+        sp.SHORT_CENTRED_GRIP,
+        sp.SHORT_MAX_ITERATIONS,
+        sp.SHORT_RELATIVE_GAIN,
+    ]
     parameters = {
         "version": IK_CACHE_VERSION,
         "num_bases": num_bases,
+        "method": [_checked_method(method), short if method == "short" else None],
         "arc": [w.ARC_RADIUS, w.ARC_ANGLE],
         "levels": [NUM_LEVELS, w.GRIP_LEVEL_Z0, w.GRIP_LEVEL_PITCH],
         "deltas": [w.OPEN_DELTA, w.CLOSED_DELTA],
@@ -156,8 +222,8 @@ def cache_key(num_bases: int) -> str:
     return digest.hexdigest()[:16]
 
 
-def _cache_path(num_bases: int) -> Path:
-    return cache_dir() / f"ik-{cache_key(num_bases)}.json"
+def _cache_path(num_bases: int, method: str) -> Path:
+    return cache_dir() / f"ik-{cache_key(num_bases, method)}.json"
 
 
 def _read_cache(
@@ -176,10 +242,11 @@ def _read_cache(
 
 
 def _write_cache(
-    path: Path, num_bases: int, table: dict[str, np.ndarray], errors: dict[str, float]
+    path: Path, num_bases: int, method: str, table: dict[str, np.ndarray], errors: dict[str, float]
 ) -> None:
     data = {
         "num_bases": num_bases,
+        "method": method,
         "max_error_m": max(errors.values()),
         "poses": {s: [float(a) for a in angles] for s, angles in table.items()},
         "errors": errors,
@@ -192,13 +259,15 @@ def _write_cache(
 
 
 @functools.cache
-def _cached_table(num_bases: int) -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    path = _cache_path(num_bases)
+def _cached_table(
+    num_bases: int, method: str = DEFAULT_POSE_METHOD
+) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    path = _cache_path(num_bases, method)
     cached = _read_cache(path, num_bases)
     if cached is not None:
         return cached
-    table, errors = compute_pose_table(num_bases)
-    _write_cache(path, num_bases, table, errors)
+    table, errors = compute_pose_table(num_bases, method)
+    _write_cache(path, num_bases, method, table, errors)
     return table, errors
 
 
@@ -208,13 +277,13 @@ def _checked_bases(num_bases: int) -> int:
     return num_bases
 
 
-def pose_table(num_bases: int = DEFAULT_BASES) -> dict[str, np.ndarray]:
+def pose_table(num_bases: int = DEFAULT_BASES, method: str = DEFAULT_POSE_METHOD) -> dict[str, np.ndarray]:
     """Pose symbol -> joint angles m1..m6 [6] (radians), for every symbol of pose_symbols.
 
-    Solved once per process and cached on disk (see :func:`cache_dir`); the arrays
-    returned are fresh copies.
+    ``method`` is one of :data:`POSE_METHODS` (module docstring). Solved once per process
+    and cached on disk (see :func:`cache_dir`); the arrays returned are fresh copies.
     """
-    table, _ = _cached_table(_checked_bases(num_bases))
+    table, _ = _cached_table(_checked_bases(num_bases), _checked_method(method))
     return {symbol: angles.copy() for symbol, angles in table.items()}
 
 
@@ -233,8 +302,8 @@ class IKReport:
     errors: dict[str, float]
 
 
-def pose_table_report(num_bases: int = DEFAULT_BASES) -> IKReport:
+def pose_table_report(num_bases: int = DEFAULT_BASES, method: str = DEFAULT_POSE_METHOD) -> IKReport:
     """The forward-kinematics check of :func:`pose_table` (same cache)."""
-    _, errors = _cached_table(_checked_bases(num_bases))
+    _, errors = _cached_table(_checked_bases(num_bases), _checked_method(method))
     worst = max(errors, key=lambda symbol: errors[symbol])
     return IKReport(max_error=errors[worst], worst_pose=worst, errors=dict(errors))
