@@ -35,7 +35,7 @@ main:
 """
 HUGE = "1" * 5000  # past Python's 4,300-digit int conversion limit
 TINY_TRAIN = ["--problems", "1", "--episodes", "2", "--blocks", "3", "--bases", "3",
-              "--seed", "7", "--workers", "1"]
+              "--seed", "7", "--workers", "1", "--heldout-problems", "0"]
 
 
 @pytest.fixture

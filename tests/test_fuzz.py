@@ -318,7 +318,8 @@ def files(tmp_path_factory):
     program.write_text(PROGRAM)
     out = d / "trained"
     code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
-                          "--blocks", "3", "--bases", "3", "--workers", "1", "--out", str(out))
+                          "--blocks", "3", "--bases", "3", "--workers", "1", "--heldout-problems", "0",
+                          "--out", str(out))
     assert code == 0, err
     return d, problem, program, out / "checkpoint.pt"
 
