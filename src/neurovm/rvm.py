@@ -45,6 +45,8 @@ class RVM:
         self.gates: Instruction = program.boot
         self.tick_count = 0
         self.inputs = InputStream(inputs)
+        # the connections an ``in`` opens: most programs have none, and the tick loop is hot
+        self.input_conns = frozenset(c for c, conn in self.conns.items() if conn.kind == "input")
 
     def read_inputs(self, g: Instruction) -> str | None:
         """The environment writes the input layer for every open ``in`` gate."""
@@ -66,9 +68,10 @@ class RVM:
         a = int(ipt)  # type: ignore[arg-type]
         code = self.program.code
         nxt = code[a] if a < len(code) else EMPTY
-        fault = self.read_inputs(g)
-        if fault is not None:
-            return fault
+        if self.input_conns and not self.input_conns.isdisjoint(g.recalls):
+            fault = self.read_inputs(g)
+            if fault is not None:
+                return fault
         new: dict[str, Value] = {}
         for c in g.recalls:
             conn = self.conns[c]
