@@ -1,0 +1,26 @@
+"""Outcomes of the default episode under the source tree on PYTHONPATH, one JSON line per problem.
+
+Run it once with the new tree and once with an older checkout (``git worktree add``), then
+diff the two files: the same seeded problems, RVM in PyBullet, so any difference in the
+final towers, physics steps or movement penalty comes from the code, not the draw::
+
+    PYTHONPATH=src python benchmarks/episode_outcomes_vs_commit.py 200 > new.jsonl
+    PYTHONPATH=/tmp/old/src python benchmarks/episode_outcomes_vs_commit.py 200 > old.jsonl
+"""
+
+import json
+import sys
+
+import numpy as np
+
+from neurovm.blocks.problem import sample_problem
+from neurovm.episode import solve
+
+n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
+rng = np.random.default_rng(2026)
+for i in range(n):
+    p = sample_problem(rng, 3 + i % 5, 7, 3)
+    ep, _ = solve(p, "rvm", "pybullet")
+    print(json.dumps({"i": i, "start": [list(t) for t in p.start], "final": ep.final,
+                      "steps": ep.physics_steps, "penalty": ep.movement_penalty,
+                      "distance": ep.symbolic_distance}), flush=True)
