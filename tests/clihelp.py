@@ -6,6 +6,7 @@ raise anything but a clean exit fails the test that fed it, with the traceback t
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,22 @@ from click.testing import CliRunner
 from neurovm.limits import MESSAGE_LIMIT
 
 ROOT = Path(__file__).resolve().parents[1]
+#: metrics.csv columns that measure time: they differ between runs that compute the same
+TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
+
+
+def run_main(*args: str) -> None:
+    """``neurovm ARGS`` in this process, exceptions and exits escaping to the test."""
+    from neurovm.cli import main
+
+    main(list(args))
+
+
+def metric_numbers(rows: list[dict]) -> list[dict]:
+    """metrics.csv rows without the timing columns; NaN (a split-half cosine with nothing to
+    compare) compares equal to itself here."""
+    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
+             for k, v in r.items() if k not in TIMING} for r in rows]
 
 
 def invoke(*args: str) -> tuple[int, str, str]:

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 import torch
 
+from clihelp import metric_numbers as _numbers
+from clihelp import run_main as _neurovm
 from neurovm.experiments import rl
 
 # --------------------------------------------------------------------------- the estimator
@@ -87,19 +89,6 @@ def test_policy_gradient_ascends_reward_on_a_bandit() -> None:
 TINY = ["--problems", "2", "--episodes", "3", "--blocks", "3", "--bases", "3", "--seed", "7",
         "--heldout-problems", "2", "--heldout-noisy", "1"]
 SMALL_HELDOUT = {"heldout_problems": 2, "heldout_noisy": 1}
-TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
-
-
-def _neurovm(*args: str) -> None:
-    from neurovm.cli import main
-
-    main(list(args))
-
-
-def _numbers(rows: list[dict]) -> list[dict]:
-    # NaN (a split-half cosine with nothing to compare) compares equal to itself here
-    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items() if k not in TIMING}
-            for r in rows]
 
 
 @pytest.fixture(scope="module")

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 import torch
 
+from clihelp import metric_numbers as _numbers
+from clihelp import run_main as _neurovm
 from neurovm.experiments import rl, tuning
 from neurovm.experiments.stats import mean_ci, t_quantile_975
 
@@ -190,18 +192,6 @@ def test_t_quantiles_and_mean_ci() -> None:
 PPO = ["--algo", "ppo", "--ppo-epochs", "2", "--problems", "2", "--episodes", "3", "--blocks",
        "3", "--bases", "3", "--seed", "3", "--workers", "1", "--heldout-problems", "3",
        "--heldout-noisy", "2"]
-TIMING = {"seconds", "nvm_seconds", "physics_seconds", "backward_seconds"}
-
-
-def _neurovm(*args: str) -> None:
-    from neurovm.cli import main
-
-    main(list(args))
-
-
-def _numbers(rows: list[dict]) -> list[dict]:
-    return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items() if k not in TIMING}
-            for r in rows]
 
 
 @pytest.fixture(scope="module")
