@@ -39,6 +39,12 @@ class Rollout:
         trajectory: on request, the gripper point after every physics step ``[S, 3]`` (m).
         recording: on request, the recorder holding the frames (``recording.frames``,
             ``recording.save(path)``).
+        motion_steps: ``[T + 1]`` where each motion starts: motion i ran physics steps
+            ``motion_steps[i] .. motion_steps[i + 1] - 1`` (0-based, over the episode).
+        cube_path: on request (``cubes=True``), every cube's centre ``[S + 1, n_cubes, 3]``
+            (m): row 0 at the reset, row s + 1 after physics step s; cubes in
+            :attr:`cube_names` order.
+        cube_names: the blocks of ``cube_path``'s columns (block-number order).
     """
 
     penalties: np.ndarray
@@ -47,6 +53,9 @@ class Rollout:
     physics_steps: int
     trajectory: np.ndarray | None = None
     recording: MotionRecorder | None = None
+    motion_steps: np.ndarray | None = None
+    cube_path: np.ndarray | None = None
+    cube_names: tuple[str, ...] = ()
 
     def symbolic_distance(self, goal: Sequence[Sequence[str]]) -> int:
         """Paper §3.4 from the eq. 10 pairs: goal pairs the world does not hold."""
@@ -65,7 +74,8 @@ def final_pairs(world: World) -> frozenset[tuple[str, str]]:
 
 def rollout(world: World, problem: Problem, joints: np.ndarray, *,
             noise: np.ndarray | None = None, trajectory: bool = False,
-            frames: bool = False) -> Rollout:
+            frames: bool = False, cubes: bool = False,
+            recorder: MotionRecorder | None = None) -> Rollout:
     """Reset ``world`` to ``problem.start`` and execute the joint commands.
 
     Args:
@@ -75,37 +85,54 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         noise: exploration added to the commands ``[T, 6]`` (eq. 13: theta = v + eps z).
         trajectory: also record the gripper point after every physics step.
         frames: also record frames (every 8 physics steps) with start and goal drawn under.
+        cubes: also record every cube's position after every physics step (``cube_path``).
+        recorder: a recorder of one's own (anything with ``on_step(i)``, e.g. one that films
+            a window of steps) instead of the one ``frames`` makes; it is returned as
+            ``recording``.
     """
     joints = np.asarray(joints, dtype=np.float64).reshape(len(joints), -1)
     targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
     start = [list(t) for t in problem.start]
     world.reset(start)
-    recorder = None
-    if frames:
+    if recorder is None and frames:
         from neurovm.sim.render import MotionRecorder
 
         recorder = MotionRecorder(world, start_towers=start,
                                   goal_towers=[list(t) for t in problem.goal])
         recorder.capture()
     path: list[np.ndarray] | None = [] if trajectory else None
-    hook = _hook(world, recorder, path)
+    names = tuple(world.cube_ids) if cubes else ()
+    cube_rows: list[np.ndarray] | None = [_cube_row(world, names)] if cubes else None
+    hook = _hook(world, recorder, path, cube_rows, names)
     penalties = np.zeros(len(targets))
+    starts = np.zeros(len(targets) + 1, dtype=np.int64)
     steps = 0
     for i, target in enumerate(targets):
         motion = world.move_to(tuple(float(a) for a in target), on_step=hook)
         penalties[i] = float(motion.movement_penalty)
         steps += motion.steps
+        starts[i + 1] = steps
     return Rollout(penalties, final_pairs(world), world.towers(), steps,
-                   None if path is None else np.array(path).reshape(-1, 3), recorder)
+                   None if path is None else np.array(path).reshape(-1, 3), recorder, starts,
+                   None if cube_rows is None else np.array(cube_rows).reshape(-1, len(names), 3),
+                   names)
 
 
-def _hook(world: World, recorder: MotionRecorder | None, path: list | None):
-    if recorder is None and path is None:
+def _cube_row(world: World, names: tuple[str, ...]) -> np.ndarray:
+    positions = world.block_positions()
+    return np.array([positions[n] for n in names]).reshape(len(names), 3)
+
+
+def _hook(world: World, recorder: MotionRecorder | None, path: list | None,
+          cube_rows: list | None = None, names: tuple[str, ...] = ()):
+    if recorder is None and path is None and cube_rows is None:
         return None
 
     def on_step(i: int) -> None:
         if path is not None:
             path.append(world.gripper_point())
+        if cube_rows is not None:
+            cube_rows.append(_cube_row(world, names))
         if recorder is not None:
             recorder.on_step(i)
 
