@@ -59,6 +59,9 @@ MAX_ITERATIONS = 10**6
 MAX_PROBLEMS = 256
 #: ``train --episodes``, ``evaluate --noisy``: episodes per problem.
 MAX_EPISODES = 128
+#: ``survey --problems`` and ``survey --gallery`` (failures pictured).
+MAX_SURVEY_PROBLEMS = 10**6
+MAX_GALLERY = 1000
 #: ``train --repeats``.
 MAX_REPEATS = 100
 #: ``train --lr``: Adam's step size, in (0, MAX_LR]. Beyond 1 every step leaves the compiled

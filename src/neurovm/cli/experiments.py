@@ -1,4 +1,5 @@
-"""The experiments' commands: validate (paper §3.4), train and evaluate (§3.5), explain."""
+"""The experiments' commands: validate (paper §3.4), train and evaluate (§3.5), explain,
+tune-table, survey (§4.2)."""
 
 from __future__ import annotations
 
@@ -10,7 +11,15 @@ import click
 
 from neurovm import limits
 from neurovm.cli.common import block_range, config_options, emit, json_option, name_list, say
-from neurovm.cli.params import OUT_DIR, SEED, SEED_HELP, WORKERS, backend_callback, bounded_int
+from neurovm.cli.params import (
+    OUT_DIR,
+    SEED,
+    SEED_HELP,
+    WORKERS,
+    FiniteFloat,
+    backend_callback,
+    bounded_int,
+)
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 
@@ -189,4 +198,55 @@ def tune_table(folders, out, as_json):
         click.echo(text, nl=False)
 
 
-COMMANDS = [validate, train, evaluate, explain, tune_table]
+@click.command("survey")
+@click.option("--problems", type=bounded_int(1, limits.MAX_SURVEY_PROBLEMS), default=1000,
+              show_default=True, help="Random problems (validate's trials, block counts cycled).")
+@click.option("--blocks", "blocks_text", default="5-7", show_default=True,
+              help="Block counts: a range like 5-7, or a list like 3,5.")
+@click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
+@click.option("--noise", type=FiniteFloat(0.0, limits.MAX_EPSILON, unit="rad"), default=0.0,
+              show_default=True, help="Exploration noise eps added to every joint command "
+              "(as in training's episodes); 0: the noiseless episode.")
+@click.option("--checkpoint", type=click.Path(dir_okay=False), default=None,
+              help="A `neurovm train` checkpoint: also run its tuned weights (Figures 11-13).")
+@click.option("--gallery", type=bounded_int(0, limits.MAX_GALLERY), default=12,
+              show_default=True, help="A GIF and a still for at most this many failures.")
+@click.option("--out", "out_dir", required=True, type=OUT_DIR,
+              help="Output folder (survey.json, table.md, gallery/, figures).")
+@click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
+@json_option
+def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, as_json):
+    """Where the compiled program fails (paper §4.2): every missing goal pair of N random
+    problems classified by what happened physically; with --checkpoint, compiled vs tuned.
+    A rerun with the same --out continues."""
+    from tqdm import tqdm
+
+    from neurovm.experiments.survey import SurveyConfig, run_survey
+
+    cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
+                       noise=noise, checkpoint=checkpoint, gallery=gallery)
+    bar = None
+
+    def progress(done: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit="problem",
+                       desc="survey", dynamic_ncols=True)
+        bar.update(done)
+
+    try:
+        summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
+    finally:
+        if bar is not None:
+            bar.close()
+    for label in summary["runs"]:
+        t = summary["totals"][label]
+        kinds = ", ".join(f"{k} {n}" for k, n in t["by_type"].items() if n) or "none"
+        say(f"{label}: {t['problems_failed']}/{t['problems']} problems failed, "
+            f"{t['failures']} failures ({kinds}); mean distance {t['mean_symbolic_distance']:.3f}")
+    say(f"written to {out_dir}")
+    if as_json:
+        emit({k: v for k, v in summary.items() if k != "records"})
+
+
+COMMANDS = [validate, train, evaluate, explain, tune_table, survey]

@@ -1,0 +1,328 @@
+"""`neurovm survey`: where the compiled program fails, and what tuning fixes (paper §4.2).
+
+Problem ``j`` of a survey has ``blocks[j % len(blocks)]`` blocks and is validate's trial
+``(blocks, j // len(blocks))`` under the same seed (:func:`~neurovm.experiments.validate.
+trial_problem`), so it does not depend on the run's size. The compiled NVM (and, given a
+``neurovm train`` checkpoint, the tuned weights too) runs every problem in PyBullet with
+cube positions recorded, and :mod:`neurovm.experiments.failures` classifies every goal
+pair missing at the end.
+
+Problems run in fixed chunks of CHUNK consecutive indices (one NVM batch each, so a
+problem's commands never depend on which other problems a run or a resume batches with
+it). The parent appends one JSON line per problem to ``DIR/problems.jsonl`` (flushed and
+fsynced); a rerun with the same ``--out`` and settings reruns only the chunks that file
+lacks, then rewrites ``survey.json``, ``table.md`` and the pictures
+(:mod:`neurovm.experiments.survey_figures`) from it, atomically. The commands of every run
+that failed are kept in the file, so the gallery replays exactly those episodes.
+
+Every episode goes through :func:`survey_rollout`: the one place that will pass a world
+setting and per-problem world seeds (drawn in problem order, :func:`world_seed`) on.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from neurovm.atomic import make_out_dir, write_text
+from neurovm.blocks.vocabulary import DEFAULT_BASES
+from neurovm.errors import NeurovmError
+from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
+
+CHUNK = 25  # problems per NVM batch and per job
+CONFIG_FILE = "survey_config.json"
+RECORDS_FILE = "problems.jsonl"
+SURVEY_FILE = "survey.json"
+TABLE_FILE = "table.md"
+NOISE_STREAM = 0x5E5  # seed-sequence prefixes of the survey's exploration noise and world seeds
+WORLD_STREAM = 0x3D1
+DEFAULT_GALLERY = 12
+
+
+@dataclass(frozen=True)
+class SurveyConfig:
+    """What a survey runs; a resumed survey must have the same.
+
+    Attributes:
+        problems: how many problems.
+        blocks: the block counts, cycled over the problems.
+        seed: problems (validate's trial problems), noise and world seeds follow from it.
+        bases: tower bases (a checkpoint's own number when one is given).
+        noise: exploration noise eps (radians) added to every joint command, as in
+            training's episodes (eq. 13); 0: the noiseless episode.
+        checkpoint: a ``neurovm train`` checkpoint: also run its tuned weights.
+        gallery: pictures for at most this many failures (of the compiled weights).
+    """
+
+    problems: int = 1000
+    blocks: tuple[int, ...] = (5, 6, 7)
+    seed: int = 0
+    bases: int = DEFAULT_BASES
+    noise: float = 0.0
+    checkpoint: str | None = None
+    gallery: int = DEFAULT_GALLERY
+
+    def to_json(self) -> dict:
+        return {**asdict(self), "blocks": list(self.blocks)}
+
+
+def survey_problem(cfg: SurveyConfig, j: int):
+    """Problem ``j`` of the survey (module docstring) and its seed triple."""
+    from neurovm.experiments.validate import trial_problem
+
+    blocks = cfg.blocks[j % len(cfg.blocks)]
+    index = j // len(cfg.blocks)
+    return trial_problem(cfg.seed, blocks, index, cfg.bases), [cfg.seed, blocks, index]
+
+
+def world_seed(seed: int, j: int) -> int:
+    """Problem ``j``'s world seed (drawn in problem order, whatever the workers)."""
+    return int(np.random.default_rng([WORLD_STREAM, seed, j]).integers(2**63 - 1))
+
+
+def survey_noise(cfg: SurveyConfig, j: int, motions: int) -> np.ndarray | None:
+    """eps * z for problem ``j`` ``[T, 6]``; motion t gets the same z whatever T is, so
+    compiled and tuned weights face the same noise. None when ``cfg.noise`` is 0."""
+    if cfg.noise <= 0:
+        return None
+    z = np.random.default_rng([NOISE_STREAM, cfg.seed, j]).standard_normal((motions, 6))
+    return cfg.noise * z
+
+
+def survey_rollout(problem, joints: np.ndarray, *, noise: np.ndarray | None = None,
+                   recorder: Callable[[Any], Any] | None = None, setting: Any = None,
+                   world_seeds: int | None = None):
+    """The one rollout call of the survey: cube positions and the gripper path recorded.
+
+    ``recorder(world)`` makes a recorder for the episode (pictures); ``setting`` and
+    ``world_seeds`` (this episode's seed) are for perturbed worlds and passed on only when
+    given, so the default world's episodes stay what they are.
+    """
+    from neurovm.episode import process_world, rollout
+
+    world = process_world(problem.bases) if setting is None else process_world(
+        problem.bases, setting)
+    extra = {} if world_seeds is None else {"world_seed": world_seeds}
+    return rollout(world, problem, joints, noise=noise, cubes=True, trajectory=True,
+                   recorder=None if recorder is None else recorder(world), **extra)
+
+
+# --------------------------------------------------------------------------- the worker side
+
+
+@functools.lru_cache(maxsize=2)
+def _checkpoint(path: str) -> dict:
+    from neurovm.experiments.checkpoint import load_checkpoint
+
+    return load_checkpoint(path)
+
+
+def weight_sets(cfg: SurveyConfig) -> dict[str, tuple[Any, str]]:
+    """Label -> (weights, dtype): the compiled NVM, and the checkpoint's tuned weights."""
+    if cfg.checkpoint is None:
+        return {"compiled": (None, "float32")}
+    ckpt = _checkpoint(cfg.checkpoint)
+    dtype = str(ckpt["config"]["dtype"])
+    return {"compiled": (ckpt["initial"], dtype), "tuned": (ckpt["weights"], dtype)}
+
+
+def survey_chunk(cfg_json: dict, start: int, stop: int) -> list[dict]:
+    """Problems ``start .. stop - 1`` with every weight set: one record each."""
+    from neurovm.episode import machine_commands
+    from neurovm.experiments.train import MAX_TICKS
+
+    cfg = config_from_json(cfg_json)
+    found = [survey_problem(cfg, j) for j in range(start, stop)]
+    probs = [p for p, _ in found]
+    records = [{"index": j, "blocks": seed[1], "seed": seed, "problem": p.to_json(),
+                "world_seed": world_seed(cfg.seed, j)}
+               for j, (p, seed) in zip(range(start, stop), found)]
+    for label, (weights, dtype) in weight_sets(cfg).items():
+        run = machine_commands(probs, "nvm", sim="pybullet", weights=weights, dtype=dtype,
+                               max_ticks=MAX_TICKS)
+        for j, rec, p, c in zip(range(start, stop), records, probs, run.commands):
+            rec[label] = run_record(p, c.joints, c.poses, survey_noise(cfg, j, len(c)))
+    for rec in records:  # keep the commands of both runs where either failed (the gallery)
+        if not any(rec[label]["distance"] for label in weight_sets(cfg)):
+            for label in weight_sets(cfg):
+                rec[label].pop("joints"), rec[label].pop("poses")
+    return records
+
+
+def run_record(problem, joints: np.ndarray, poses, noise: np.ndarray | None) -> dict:
+    """One episode: its distance, failures, penalties by phase, and its commands."""
+    ro = survey_rollout(problem, joints, noise=noise)
+    failures, events = failures_of(problem, poses, ro)
+    by_phase = dict.fromkeys(PHASES, 0.0)
+    for phase, pen in zip(motion_phases(poses, problem.bases), ro.penalties):
+        by_phase[phase] += float(pen)
+    return {"distance": ro.symbolic_distance(problem.goal),
+            "failures": [f.to_json() for f in failures], "events": len(events),
+            "movement_penalty": float(ro.penalties.sum()),
+            "phase_penalties": {k: v for k, v in by_phase.items() if v},
+            "motions": len(poses), "physics_steps": ro.physics_steps,
+            "joints": np.asarray(joints, dtype=np.float64).tolist(), "poses": list(poses)}
+
+
+# --------------------------------------------------------------------------- the run
+
+
+def config_from_json(d: dict) -> SurveyConfig:
+    return SurveyConfig(**{**d, "blocks": tuple(d["blocks"])})
+
+
+def check_config(cfg: SurveyConfig) -> None:
+    """One-line errors for settings no survey can run."""
+    if cfg.problems < 1:
+        raise NeurovmError(f"--problems must be at least 1, got {cfg.problems}")
+    if not cfg.blocks or min(cfg.blocks) < 2:
+        raise NeurovmError("--blocks: block counts must be at least 2")
+    if max(cfg.blocks) > cfg.bases:
+        raise NeurovmError(f"--blocks {max(cfg.blocks)} does not fit {cfg.bases} bases "
+                           "(the program needs a free ground spot per block)")
+    if cfg.gallery < 0:
+        raise NeurovmError(f"--gallery must be at least 0, got {cfg.gallery}")
+
+
+def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
+    """``cfg`` with a checkpoint's number of bases (its tuned weights are for those)."""
+    if cfg.checkpoint is None:
+        return cfg
+    ckpt = _checkpoint(str(cfg.checkpoint))
+    return SurveyConfig(**{**asdict(cfg), "bases": int(ckpt["config"]["bases"])})
+
+
+def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None,
+               progress: Callable[[int, int], None] | None = None,
+               log: Callable[[str], None] | None = None) -> dict:
+    """Run (or continue) the survey in ``out``; returns survey.json's content."""
+    from neurovm.experiments.survey_figures import write_pictures
+    from neurovm.parallel import JobFailed, run_jobs
+
+    cfg = resolve_config(cfg)
+    check_config(cfg)
+    out = make_out_dir(out)
+    _check_resume(out, cfg)
+    path = out / RECORDS_FILE
+    done = {r["index"] for r in read_records(path, repair=True)}
+    chunks = [(s, min(s + CHUNK, cfg.problems)) for s in range(0, cfg.problems, CHUNK)]
+    todo = [c for c in chunks if any(j not in done for j in range(*c))]
+    total = sum(b - a for a, b in todo)
+    with open(path, "a", encoding="utf-8") as f:
+        for i, res in run_jobs(survey_chunk, [(cfg.to_json(), a, b) for a, b in todo],
+                               workers=workers):
+            if isinstance(res, JobFailed):
+                raise NeurovmError(f"survey problems {todo[i][0]}..{todo[i][1] - 1}: {res}")
+            for rec in res:
+                if rec["index"] not in done:
+                    f.write(json.dumps(rec) + "\n")
+                    done.add(rec["index"])
+            f.flush()
+            os.fsync(f.fileno())
+            if progress is not None:
+                progress(len(res), total)
+    records = sorted(read_records(path), key=lambda r: r["index"])
+    summary = summarize(cfg, records)
+    summary.update(write_pictures(out, cfg, records, log=log))
+    write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
+    write_text(out / TABLE_FILE, markdown_table(summary))
+    return summary
+
+
+def _check_resume(out: Path, cfg: SurveyConfig) -> None:
+    path = out / CONFIG_FILE
+    if path.exists():
+        try:
+            old = json.loads(path.read_text(encoding="utf-8"))
+        except (ValueError, OSError):
+            raise NeurovmError(f"{path}: not a survey configuration") from None
+        if old != cfg.to_json():
+            diff = sorted(k for k in cfg.to_json() if old.get(k) != cfg.to_json()[k])
+            raise NeurovmError(f"{out} holds a survey with other settings ({', '.join(diff)}); "
+                               "use another --out or the same settings")
+    else:
+        write_text(path, json.dumps(cfg.to_json(), indent=1) + "\n")
+
+
+def read_records(path: Path, *, repair: bool = False) -> list[dict]:
+    """The complete lines of ``problems.jsonl``; ``repair`` truncates a torn last line."""
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if end < len(data) and repair:
+        with open(path, "r+b") as f:
+            f.truncate(end)
+            f.flush()
+            os.fsync(f.fileno())
+    out = []
+    for n, line in enumerate(data[:end].decode("utf-8").splitlines(), 1):
+        try:
+            rec = json.loads(line)
+            int(rec["index"])
+        except (ValueError, KeyError, TypeError):
+            raise NeurovmError(f"{path}:{n}: not a survey record") from None
+        out.append(rec)
+    return out
+
+
+# --------------------------------------------------------------------------- the summary
+
+
+def _totals(records: list[dict], label: str) -> dict:
+    by_type = dict.fromkeys(FAILURE_TYPES, 0)
+    for r in records:
+        for f in r[label]["failures"]:
+            by_type[f["type"]] += 1
+    dist = [r[label]["distance"] for r in records]
+    return {"problems": len(records), "problems_failed": sum(1 for d in dist if d),
+            "failures": sum(by_type.values()), "by_type": by_type,
+            "mean_symbolic_distance": float(np.mean(dist)) if dist else None,
+            "mean_movement_penalty": (float(np.mean([r[label]["movement_penalty"]
+                                                     for r in records])) if records else None)}
+
+
+def summarize(cfg: SurveyConfig, records: list[dict]) -> dict:
+    """survey.json without the pictures: per problem, totals, and per block count."""
+    labels = list(weight_sets_labels(cfg))
+    per = [{k: r[k] for k in ("index", "blocks", "seed", "problem", "world_seed")}
+           | {lab: {k: v for k, v in r[lab].items() if k not in ("joints", "poses")}
+              for lab in labels} for r in records]
+    by_blocks = {str(b): {lab: _totals([r for r in records if r["blocks"] == b], lab)
+                          for lab in labels} for b in sorted(set(cfg.blocks))}
+    return {"config": cfg.to_json(), "runs": labels, "failure_types": list(FAILURE_TYPES),
+            "totals": {lab: _totals(records, lab) for lab in labels}, "by_blocks": by_blocks,
+            "records": per}
+
+
+def weight_sets_labels(cfg: SurveyConfig) -> tuple[str, ...]:
+    return ("compiled",) if cfg.checkpoint is None else ("compiled", "tuned")
+
+
+def markdown_table(summary: dict) -> str:
+    """Failures by type per block count (table.md)."""
+    types = summary["failure_types"]
+    lines = [f"Failures by type, {summary['config']['problems']} problems on "
+             f"{summary['config']['bases']} bases (seed {summary['config']['seed']}, noise "
+             f"{summary['config']['noise']} rad)", "",
+             "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
+             + " | all |", "|" + "---|" * (len(types) + 6)]
+    rows = [(b, summary["by_blocks"][b]) for b in summary["by_blocks"]]
+    rows.append(("all", summary["totals"] and {lab: summary["totals"][lab]
+                                               for lab in summary["runs"]}))
+    for lab in summary["runs"]:
+        for b, group in rows:
+            t = group[lab]
+            dist = "-" if t["mean_symbolic_distance"] is None else \
+                f"{t['mean_symbolic_distance']:.3f}"
+            lines.append(f"| {lab} | {b} | {t['problems']} | {t['problems_failed']} | {dist} | "
+                         + " | ".join(str(t["by_type"][k]) for k in types)
+                         + f" | {t['failures']} |")
+    return "\n".join(lines) + "\n"
