@@ -1,0 +1,162 @@
+"""`neurovm survey` on a few small problems: records, totals, gallery, resume, checkpoints.
+
+Exploration noise (``noise``) makes failures common on 3-4 block problems, so a handful of
+problems has some to classify and picture; the default world fails on only a few percent.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+torch = pytest.importorskip("torch")
+iio = pytest.importorskip("imageio.v3")
+
+from clihelp import invoke  # noqa: E402
+from neurovm.blocks.problem import Problem  # noqa: E402
+from neurovm.episode import machine_commands, process_world, rollout  # noqa: E402
+from neurovm.errors import NeurovmError  # noqa: E402
+from neurovm.experiments.failures import FAILURE_TYPES  # noqa: E402
+from neurovm.experiments.survey import (  # noqa: E402
+    RECORDS_FILE,
+    SURVEY_FILE,
+    SurveyConfig,
+    run_survey,
+    survey_noise,
+    survey_problem,
+)
+
+CFG = SurveyConfig(problems=6, blocks=(3, 4), seed=0, noise=0.03, gallery=2)
+
+
+@pytest.fixture(scope="module")
+def surveyed(tmp_path_factory) -> tuple[Path, dict]:
+    out = tmp_path_factory.mktemp("survey")
+    return out, run_survey(out, CFG, workers=1)
+
+
+def _recount(records: list[dict], label: str) -> dict:
+    by_type = dict.fromkeys(FAILURE_TYPES, 0)
+    for r in records:
+        for f in r[label]["failures"]:
+            by_type[f["type"]] += 1
+    return by_type
+
+
+def test_totals_are_the_records_and_failures_are_the_distances(surveyed):
+    _, s = surveyed
+    recs = s["records"]
+    assert [r["index"] for r in recs] == list(range(CFG.problems))
+    assert [r["blocks"] for r in recs] == [3, 4, 3, 4, 3, 4]
+    t = s["totals"]["compiled"]
+    assert t["by_type"] == _recount(recs, "compiled")
+    assert t["failures"] == sum(len(r["compiled"]["failures"]) for r in recs)
+    assert t["problems_failed"] == sum(1 for r in recs if r["compiled"]["distance"])
+    assert t["mean_symbolic_distance"] == pytest.approx(
+        np.mean([r["compiled"]["distance"] for r in recs]))
+    for b, group in s["by_blocks"].items():
+        mine = [r for r in recs if r["blocks"] == int(b)]
+        assert group["compiled"]["by_type"] == _recount(mine, "compiled")
+    for r in recs:  # one failure per missing goal pair (eq. 10), each of a known type
+        run = r["compiled"]
+        assert len(run["failures"]) == run["distance"]
+        assert all(f["type"] in FAILURE_TYPES for f in run["failures"])
+        assert all(f["step"] is None or 0 <= f["step"] < run["physics_steps"]
+                   for f in run["failures"])
+    assert t["failures"] >= 1  # this noise makes some
+
+
+def test_distances_match_an_independent_episode(surveyed):
+    # the same problem, the NVM's commands and the same noise, in a plain rollout without
+    # any recording: the survey's recording does not change the episode
+    _, s = surveyed
+    problems = [survey_problem(CFG, j)[0] for j in range(CFG.problems)]
+    for p, r in zip(problems, s["records"]):
+        assert Problem.from_json(r["problem"]).to_json() == p.to_json()
+    run = machine_commands(problems, "nvm", sim="pybullet")
+    world = process_world(CFG.bases)
+    for j, (p, c) in enumerate(zip(problems, run.commands)):
+        ro = rollout(world, p, c.joints, noise=survey_noise(CFG, j, len(c)))
+        assert ro.symbolic_distance(p.goal) == s["records"][j]["compiled"]["distance"]
+
+
+def test_gallery_files_decode_and_show_the_failures(surveyed):
+    out, s = surveyed
+    n = min(CFG.gallery, s["totals"]["compiled"]["failures"])
+    assert len(s["gallery"]) == n >= 1
+    for g in s["gallery"]:
+        frames = iio.imread(out / g["gif"], index=None)
+        assert frames.ndim == 4 and frames.shape[0] >= 10 and frames.shape[2] == 320
+        still = iio.imread(out / g["png"])
+        assert still.shape[1] == 320 and still.shape[2] == 3 and still.std() > 10
+        rec = s["records"][g["index"]]
+        assert rec["compiled"]["failures"][g["failure"]]["type"] == g["type"]
+    table = (out / "table.md").read_text()
+    assert f"| compiled | all | {CFG.problems} |" in table
+
+
+def test_resume_continues_and_gives_the_same_survey(surveyed, tmp_path):
+    out, s = surveyed
+    first = (out / SURVEY_FILE).read_bytes()
+    lines = (out / RECORDS_FILE).read_bytes().splitlines(keepends=True)
+    (out / RECORDS_FILE).write_bytes(b"".join(lines[:-2]) + lines[-2][:30])  # torn, 2 lost
+    gif = out / s["gallery"][0]["gif"]
+    gif.unlink()
+    again = run_survey(out, CFG, workers=1)
+    assert (out / SURVEY_FILE).read_bytes() == first and again == s
+    assert gif.exists()
+    assert len((out / RECORDS_FILE).read_bytes().splitlines()) == CFG.problems
+    with pytest.raises(NeurovmError, match="other settings"):
+        run_survey(out, SurveyConfig(**{**CFG.__dict__, "seed": 1}), workers=1)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("trained")
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "2", "--episodes", "3",
+                          "--heldout-problems", "0", "--blocks", "3", "--bases", "5",
+                          "--workers", "1", "--lr", "0.002", "--out", str(out))
+    assert code == 0, err[-2000:]
+    return out / "checkpoint.pt"
+
+
+def _figures_decode(out: Path, s: dict) -> None:
+    for name in ("fig13", "fig12c"):
+        assert iio.imread(out / s["figures"][name]).ndim == 3
+    if s["fixed_case"] is None:
+        assert "fixed_case_note" in s and not (out / "fig11_fixed_case.gif").exists()
+        return
+    rec = s["records"][s["fixed_case"]["index"]]
+    assert rec["compiled"]["distance"] > 0 and rec["tuned"]["distance"] == 0
+    gif = iio.imread(out / s["figures"]["fig11"], index=None)
+    assert gif.shape[2] == 2 * 320 + 6  # compiled | tuned
+    assert iio.imread(out / s["figures"]["fig12ab"]).ndim == 3
+
+
+def test_compiled_vs_tuned_with_a_checkpoint(checkpoint, tmp_path):
+    cfg = SurveyConfig(problems=8, blocks=(3,), noise=0.02, gallery=0,
+                       checkpoint=str(checkpoint))
+    s = run_survey(tmp_path / "s", cfg, workers=1)
+    assert s["config"]["bases"] == 5 and s["runs"] == ["compiled", "tuned"]
+    for label in s["runs"]:
+        assert s["totals"][label]["by_type"] == _recount(s["records"], label)
+        assert all(len(r[label]["failures"]) == r[label]["distance"] for r in s["records"])
+    _figures_decode(tmp_path / "s", s)
+
+
+def test_tuned_weights_equal_to_the_compiled_ones_change_nothing(checkpoint, tmp_path):
+    ckpt = torch.load(checkpoint, weights_only=False)
+    ckpt["weights"] = {k: v.clone() for k, v in ckpt["initial"].items() if k in ckpt["weights"]}
+    same = tmp_path / "same.pt"
+    torch.save(ckpt, same)
+    cfg = SurveyConfig(problems=4, blocks=(3,), noise=0.03, gallery=0, checkpoint=str(same))
+    s = run_survey(tmp_path / "s", cfg, workers=1)
+    for r in s["records"]:
+        assert r["compiled"] == r["tuned"]  # the same episode, failures and penalties
+    assert s["fixed_case"] is None and "fixed_case_note" in s
+    _figures_decode(tmp_path / "s", s)
+    assert json.loads((tmp_path / "s" / SURVEY_FILE).read_text()) == s
