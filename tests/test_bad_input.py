@@ -549,3 +549,41 @@ def test_subprocess_internal_bug_is_a_traceback(problem):
                        check=False)
     assert p.returncode == 1 and "Traceback" in p.stderr and "ZeroDivisionError" in p.stderr
     assert len(error_lines(p.stderr)) > 1
+
+
+# --------------------------------------------------------------------------- survey
+
+
+@pytest.mark.parametrize("args,needles", [
+    (["--problems", "0"], ["--problems"]),
+    (["--problems", HUGE], ["--problems"]),
+    (["--blocks", "8"], ["--blocks 8", "does not fit 7 bases"]),
+    (["--blocks", "1"], ["--blocks"]),
+    (["--blocks", "3-x"], ["--blocks"]),
+    (["--noise", "nan"], ["--noise"]),
+    (["--noise", "inf"], ["--noise"]),
+    (["--noise", "-0.1"], ["--noise"]),
+    (["--gallery", "-1"], ["--gallery"]),
+    (["--seed", "-1"], ["--seed"]),
+    (["--workers", "0"], ["--workers"]),
+    (["--checkpoint", "/nonexistent/c.pt"], ["c.pt"]),
+])
+def test_survey_flags_are_checked_before_any_work(tmp_path, args, needles):
+    out = tmp_path / "s"
+    assert_one_line_error(*_ce(invoke("survey", "--problems", "1", *args, "--out", str(out))),
+                          *needles)
+    assert not out.exists()
+
+
+def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_path, problem):
+    # the tiny checkpoint has 3 bases: the default 5-7 blocks do not fit
+    assert_one_line_error(*_ce(invoke("survey", "--checkpoint", str(trained / "checkpoint.pt"),
+                                      "--out", str(tmp_path / "c"))), "does not fit 3 bases")
+    assert_one_line_error(*_ce(invoke("survey", "--out", str(problem))), "--out", "not a folder")
+    out = tmp_path / "s"
+    code, _, err = invoke("survey", "--problems", "1", "--blocks", "2", "--gallery", "0",
+                          "--workers", "1", "--out", str(out))
+    assert code == 0, err[-2000:]
+    assert_one_line_error(*_ce(invoke("survey", "--problems", "2", "--blocks", "2",
+                                      "--workers", "1", "--out", str(out))),
+                          "other settings", "problems")

@@ -149,7 +149,7 @@ def test_compiled_vs_tuned_with_a_checkpoint(checkpoint, tmp_path):
 
 
 def test_tuned_weights_equal_to_the_compiled_ones_change_nothing(checkpoint, tmp_path):
-    ckpt = torch.load(checkpoint, weights_only=False)
+    ckpt = torch.load(checkpoint, weights_only=True)
     ckpt["weights"] = {k: v.clone() for k, v in ckpt["initial"].items() if k in ckpt["weights"]}
     same = tmp_path / "same.pt"
     torch.save(ckpt, same)
