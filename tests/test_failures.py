@@ -14,10 +14,10 @@ import pytest
 
 pytest.importorskip("pybullet")
 
-from neurovm.blocks.distance import on_top_pairs  # noqa: E402
-from neurovm.blocks.problem import Problem  # noqa: E402
-from neurovm.episode import ik_table, machine_commands, process_world, rollout  # noqa: E402
-from neurovm.experiments.failures import (  # noqa: E402
+from neurovm.blocks.distance import on_top_pairs
+from neurovm.blocks.problem import Problem
+from neurovm.episode import ik_table, machine_commands, process_world, rollout
+from neurovm.experiments.failures import (
     FAILURE_TYPES,
     failures_of,
     held_blocks,

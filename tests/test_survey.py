@@ -16,12 +16,12 @@ pytest.importorskip("pybullet")
 torch = pytest.importorskip("torch")
 iio = pytest.importorskip("imageio.v3")
 
-from clihelp import invoke  # noqa: E402
-from neurovm.blocks.problem import Problem  # noqa: E402
-from neurovm.episode import machine_commands, process_world, rollout  # noqa: E402
-from neurovm.errors import NeurovmError  # noqa: E402
-from neurovm.experiments.failures import FAILURE_TYPES  # noqa: E402
-from neurovm.experiments.survey import (  # noqa: E402
+from clihelp import invoke
+from neurovm.blocks.problem import Problem
+from neurovm.episode import machine_commands, process_world, rollout
+from neurovm.errors import NeurovmError
+from neurovm.experiments.failures import FAILURE_TYPES
+from neurovm.experiments.survey import (
     RECORDS_FILE,
     SURVEY_FILE,
     SurveyConfig,

@@ -47,7 +47,7 @@ import numpy as np
 from neurovm.blocks.distance import on_top_pairs
 from neurovm.blocks.problem import Problem
 from neurovm.blocks.symbolic_world import SymbolicWorld
-from neurovm.blocks.vocabulary import MAX_HEIGHT, REST, parse_pose
+from neurovm.blocks.vocabulary import MAX_HEIGHT, parse_pose
 from neurovm.sim.geometry import CUBE_SIDE
 
 MOVED_M = 0.003  # a cube counts as moved once 3 mm from where it was (resting cubes: < 0.1)

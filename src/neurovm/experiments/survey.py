@@ -15,8 +15,9 @@ lacks, then rewrites ``survey.json``, ``table.md`` and the pictures
 (:mod:`neurovm.experiments.survey_figures`) from it, atomically. The commands of every run
 that failed are kept in the file, so the gallery replays exactly those episodes.
 
-Every episode goes through :func:`survey_rollout`: the one place that will pass a world
-setting and per-problem world seeds (drawn in problem order, :func:`world_seed`) on.
+Every episode goes through :func:`survey_rollout` with the keywords of :func:`world_args`:
+the one place that will pass a world setting and per-problem world seeds (drawn in problem
+order, :func:`world_seed`) on.
 """
 
 from __future__ import annotations
@@ -96,6 +97,14 @@ def survey_noise(cfg: SurveyConfig, j: int, motions: int) -> np.ndarray | None:
     return cfg.noise * z
 
 
+def world_args(cfg: SurveyConfig, j: int) -> dict:
+    """The world of problem ``j``'s episodes, as :func:`survey_rollout` keywords: the default
+    world (nothing) for now. When the survey takes a world setting (``--world``), this is
+    the one place to return ``{"setting": ..., "world_seeds": world_seed(cfg.seed, j)}``."""
+    del cfg, j
+    return {}
+
+
 def survey_rollout(problem, joints: np.ndarray, *, noise: np.ndarray | None = None,
                    recorder: Callable[[Any], Any] | None = None, setting: Any = None,
                    world_seeds: int | None = None):
@@ -148,7 +157,8 @@ def survey_chunk(cfg_json: dict, start: int, stop: int) -> list[dict]:
         run = machine_commands(probs, "nvm", sim="pybullet", weights=weights, dtype=dtype,
                                max_ticks=MAX_TICKS)
         for j, rec, p, c in zip(range(start, stop), records, probs, run.commands):
-            rec[label] = run_record(p, c.joints, c.poses, survey_noise(cfg, j, len(c)))
+            rec[label] = run_record(p, c.joints, c.poses, survey_noise(cfg, j, len(c)),
+                                    **world_args(cfg, j))
     for rec in records:  # keep the commands of both runs where either failed (the gallery)
         if not any(rec[label]["distance"] for label in weight_sets(cfg)):
             for label in weight_sets(cfg):
@@ -156,9 +166,10 @@ def survey_chunk(cfg_json: dict, start: int, stop: int) -> list[dict]:
     return records
 
 
-def run_record(problem, joints: np.ndarray, poses, noise: np.ndarray | None) -> dict:
+def run_record(problem, joints: np.ndarray, poses, noise: np.ndarray | None,
+               **world: Any) -> dict:
     """One episode: its distance, failures, penalties by phase, and its commands."""
-    ro = survey_rollout(problem, joints, noise=noise)
+    ro = survey_rollout(problem, joints, noise=noise, **world)
     failures, events = failures_of(problem, poses, ro)
     by_phase = dict.fromkeys(PHASES, 0.0)
     for phase, pen in zip(motion_phases(poses, problem.bases), ro.penalties):
@@ -309,14 +320,14 @@ def weight_sets_labels(cfg: SurveyConfig) -> tuple[str, ...]:
 def markdown_table(summary: dict) -> str:
     """Failures by type per block count (table.md)."""
     types = summary["failure_types"]
-    lines = [f"Failures by type, {summary['config']['problems']} problems on "
-             f"{summary['config']['bases']} bases (seed {summary['config']['seed']}, noise "
-             f"{summary['config']['noise']} rad)", "",
+    c = summary["config"]
+    title = (f"Failures by type, {c['problems']} problems on {c['bases']} bases "
+             f"(seed {c['seed']}, noise {c['noise']} rad)")
+    lines = [title, "",
              "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
              + " | all |", "|" + "---|" * (len(types) + 6)]
     rows = [(b, summary["by_blocks"][b]) for b in summary["by_blocks"]]
-    rows.append(("all", summary["totals"] and {lab: summary["totals"][lab]
-                                               for lab in summary["runs"]}))
+    rows.append(("all", summary["totals"]))
     for lab in summary["runs"]:
         for b, group in rows:
             t = group[lab]

@@ -97,7 +97,7 @@ def _window(step: int | None, steps: int) -> tuple[int, int, int]:
 
 def replay(rec: dict, label: str, cfg, windows: list[tuple[int, int, int]]):
     """Problem ``rec``'s episode with ``label``'s kept commands, filming ``windows``."""
-    from neurovm.experiments.survey import survey_noise, survey_rollout
+    from neurovm.experiments.survey import survey_noise, survey_rollout, world_args
 
     problem = Problem.from_json(rec["problem"])
     joints = np.asarray(rec[label]["joints"], dtype=np.float64)
@@ -108,7 +108,7 @@ def replay(rec: dict, label: str, cfg, windows: list[tuple[int, int, int]]):
         return made[-1]
 
     ro = survey_rollout(problem, joints, noise=survey_noise(cfg, rec["index"], len(joints)),
-                        recorder=recorder)
+                        recorder=recorder, **world_args(cfg, rec["index"]))
     return ro, made[0]
 
 
@@ -166,7 +166,7 @@ def write_gallery(out: Path, cfg, records: list[dict], log) -> list[dict]:
             log(f"survey: gallery, problem {rec['index']} ({len(items)} failure(s))")
         folder.mkdir(exist_ok=True)
         steps = rec["compiled"]["physics_steps"]
-        ro, cam = replay(rec, "compiled", cfg, [_window(f["step"], steps) for _, f in items])
+        _, cam = replay(rec, "compiled", cfg, [_window(f["step"], steps) for _, f in items])
         for j, name in enumerate(names):
             save_gif(folder / f"{name}.gif", cam.frames[j])
             save_png(folder / f"{name}.png", cam.stills[j])
@@ -208,16 +208,18 @@ def _rvm_joints(rec: dict) -> np.ndarray:
 def fig12ab(rec: dict, failure: dict, cfg, path: Path) -> None:
     """Figure 12A/B: the gripper point in 3-D, RVM (A) and tuned NVM (B), whole episode
     (top) and the motions around the failing grasp (bottom), cubes where they were then."""
-    from neurovm.experiments.survey import survey_noise, survey_rollout
+    from neurovm.experiments.survey import survey_noise, survey_rollout, world_args
 
     problem = Problem.from_json(rec["problem"])
-    rvm = _rvm_joints(rec)
-    runs = {"rvm": survey_rollout(problem, rvm, noise=survey_noise(cfg, rec["index"], len(rvm)))}
-    tuned = np.asarray(rec["tuned"]["joints"], dtype=np.float64)
-    runs["tuned"] = survey_rollout(problem, tuned,
-                                   noise=survey_noise(cfg, rec["index"], len(tuned)))
+    j = rec["index"]
+    runs = {}
+    for label, joints in (("rvm", _rvm_joints(rec)),
+                          ("tuned", np.asarray(rec["tuned"]["joints"], dtype=np.float64))):
+        runs[label] = survey_rollout(problem, joints, noise=survey_noise(cfg, j, len(joints)),
+                                     **world_args(cfg, j))
+    motions = len(runs["rvm"].penalties)
     fig = Figure(figsize=(9, 8))
-    m = int(failure["motion"]) if failure["motion"] is not None else len(rvm) - 1
+    m = int(failure["motion"]) if failure["motion"] is not None else motions - 1
     for col, (label, ro) in enumerate(runs.items()):
         lo = int(ro.motion_steps[max(0, m - 1)])
         hi = int(ro.motion_steps[min(len(ro.motion_steps) - 1, m + 2)])
