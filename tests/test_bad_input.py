@@ -100,11 +100,12 @@ def _ce(result):
 
 
 @pytest.mark.parametrize("cmd", ["solve", "compare", "trace", "run", "demo", "validate",
-                                 "asm", "render", "bench", "train", "evaluate", "explain"])
+                                 "asm", "render", "bench", "train", "evaluate", "explain",
+                                 "survey"])
 def test_negative_seed_is_rejected_and_help_says_so(problem, program, tmp_path, cmd):
     target = {"run": [str(program)], "asm": [str(program)], "render": [str(problem), "--out",
               str(tmp_path / "x.png")], "validate": ["--out", str(tmp_path / "v")],
-              "train": ["--out", str(tmp_path / "t")], "evaluate": [str(tmp_path / "c.pt")],
+              "survey": ["--out", str(tmp_path / "s")], "train": ["--out", str(tmp_path / "t")], "evaluate": [str(tmp_path / "c.pt")],
               "explain": [str(tmp_path / "c.pt")], "demo": [], "bench": []}.get(cmd,
                                                                                  [str(problem)])
     assert_one_line_error(*_ce(invoke(cmd, *target, "--seed", "-1")), "--seed", "0..")

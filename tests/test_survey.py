@@ -138,13 +138,18 @@ def _figures_decode(out: Path, s: dict) -> None:
 
 
 def test_compiled_vs_tuned_with_a_checkpoint(checkpoint, tmp_path):
-    cfg = SurveyConfig(problems=8, blocks=(3,), noise=0.02, gallery=0,
+    cfg = SurveyConfig(problems=8, blocks=(3,), noise=0.02, gallery=1,
                        checkpoint=str(checkpoint))
     s = run_survey(tmp_path / "s", cfg, workers=1)
     assert s["config"]["bases"] == 5 and s["runs"] == ["compiled", "tuned"]
     for label in s["runs"]:
         assert s["totals"][label]["by_type"] == _recount(s["records"], label)
         assert all(len(r[label]["failures"]) == r[label]["distance"] for r in s["records"])
+        pictured = s["gallery" if label == "compiled" else "gallery_tuned"]
+        assert len(pictured) == min(1, s["totals"][label]["failures"])
+        for g in pictured:
+            assert s["records"][g["index"]][label]["failures"][g["failure"]]["type"] == g["type"]
+            assert iio.imread(tmp_path / "s" / g["png"]).shape[1] == 320
     _figures_decode(tmp_path / "s", s)
 
 

@@ -7,7 +7,8 @@ physics steps around the moment each failure went wrong is filmed, every FRAME_E
 step. Files already there are not rendered again (a resumed survey).
 
 - ``gallery/P-K-TYPE.gif`` and ``.png``: failure K of problem P (compiled weights): the
-  window and the still at the failure's step.
+  window and the still at the failure's step; with a checkpoint also
+  ``gallery/tuned-P-K-TYPE.*`` for the tuned weights' failures.
 - with a checkpoint: ``fig13_failure_types.png`` (counts by type, compiled vs tuned),
   ``fig11_fixed_case.gif`` (compiled | tuned, side by side, on a problem tuning fixed),
   ``fig12ab_trajectories.png`` (the gripper in 3-D, RVM and tuned NVM on that problem,
@@ -118,6 +119,7 @@ def write_pictures(out: Path, cfg, records: list[dict],
     res: dict = {"gallery": write_gallery(out, cfg, records, log)}
     if cfg.checkpoint is None:
         return res
+    res["gallery_tuned"] = write_gallery(out, cfg, records, log, "tuned")
     fig13(records, out / FIG13)
     fig12c(records, out / FIG12C)
     res["figures"] = {"fig13": FIG13, "fig12c": FIG12C}
@@ -138,11 +140,14 @@ def write_pictures(out: Path, cfg, records: list[dict],
     return res
 
 
-def write_gallery(out: Path, cfg, records: list[dict], log) -> list[dict]:
-    """Per failure of the compiled weights (at most ``cfg.gallery``): a GIF and a still."""
+def write_gallery(out: Path, cfg, records: list[dict], log,
+                  label: str = "compiled") -> list[dict]:
+    """Per failure of ``label``'s weights (at most ``cfg.gallery``): a GIF and a still
+    (the tuned weights' files are named ``tuned-P-K-TYPE``)."""
     chosen: list[tuple[dict, int, dict]] = []
+    prefix = "" if label == "compiled" else f"{label}-"
     for rec in records:
-        for k, f in enumerate(rec["compiled"]["failures"]):
+        for k, f in enumerate(rec[label]["failures"]):
             if len(chosen) < cfg.gallery:
                 chosen.append((rec, k, f))
     entries = []
@@ -154,7 +159,7 @@ def write_gallery(out: Path, cfg, records: list[dict], log) -> list[dict]:
         if rec["index"] not in by_problem:
             continue
         items = by_problem[rec["index"]]
-        names = [f"{rec['index']:05d}-{k}-{f['type']}" for k, f in items]
+        names = [f"{prefix}{rec['index']:05d}-{k}-{f['type']}" for k, f in items]
         for (k, f), name in zip(items, names):
             entries.append({"index": rec["index"], "failure": k, "type": f["type"],
                             "step": f["step"], "gif": f"{GALLERY_DIR}/{name}.gif",
@@ -163,10 +168,10 @@ def write_gallery(out: Path, cfg, records: list[dict], log) -> list[dict]:
                for n in names):
             continue
         if log:
-            log(f"survey: gallery, problem {rec['index']} ({len(items)} failure(s))")
+            log(f"survey: gallery, problem {rec['index']} ({label}, {len(items)} failure(s))")
         folder.mkdir(exist_ok=True)
-        steps = rec["compiled"]["physics_steps"]
-        _, cam = replay(rec, "compiled", cfg, [_window(f["step"], steps) for _, f in items])
+        steps = rec[label]["physics_steps"]
+        _, cam = replay(rec, label, cfg, [_window(f["step"], steps) for _, f in items])
         for j, name in enumerate(names):
             save_gif(folder / f"{name}.gif", cam.frames[j])
             save_png(folder / f"{name}.png", cam.stills[j])
