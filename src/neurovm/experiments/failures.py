@@ -23,7 +23,8 @@ centre and the gripper point after every physics step) and the program's motion 
    right, so what happened to it before does not explain where it ended):
 
    - ``displaced``: a cube not held moved while the gripper was at a grasp or placement
-     (descend, close, lift, lower), e.g. a neighbour hit by the fingers (Figure 11);
+     (descend, close, lift, lower; release for a cube outside the released cube's tower),
+     e.g. a neighbour hit by the fingers (Figure 11) or the tower under the grasped cube;
    - ``unstable-release``: the released cube, or the tower it was put on, moved after the
      gripper opened on it (release, retreat);
    - ``knocked``: a cube not held moved while the arm moved between bases or to/from rest
