@@ -60,7 +60,7 @@ MAX_PROBLEMS = 256
 #: ``train --episodes``, ``evaluate --noisy``: episodes per problem.
 MAX_EPISODES = 128
 #: ``survey --problems`` and ``survey --gallery`` (failures pictured).
-MAX_SURVEY_PROBLEMS = 10**6
+MAX_SURVEY_PROBLEMS = 10**5  # survey.json holds a record (about 1 kB) per problem
 MAX_GALLERY = 1000
 #: ``train --repeats``.
 MAX_REPEATS = 100
