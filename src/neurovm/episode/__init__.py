@@ -14,8 +14,10 @@ the benchmarks compose them:
 
 - the world side (:mod:`neurovm.episode.rollout`)::
 
-      rollout(world, problem, joints [T, 6], *, noise=None, trajectory=False, frames=False)
-          -> Rollout(penalties [T], pairs (eq. 10), final, physics_steps, trajectory, recording)
+      rollout(world, problem, joints [T, 6], *, noise=None, trajectory=False, frames=False,
+              cubes=False, recorder=None)
+          -> Rollout(penalties [T], pairs (eq. 10), final, physics_steps, trajectory, recording,
+                     motion_steps [T + 1], cube_path [S + 1, n, 3], cube_names)
       rollouts(problem, joints, noise [K, T, 6]) -> Rollouts   # noiseless + K noisy episodes
       run_rollouts(problems, joints, noise, workers=...)       # in worker processes
 
