@@ -124,7 +124,7 @@ class NVM:
         while True:
             if rows is not None:
                 rows.append((dict(codes), s.gb))
-            anyf, allf = tick.gate_flags(s.gb)
+            anyf, allf = tick.gate_flags(s)
             plan = self._plan(anyf, allf)
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
                 break

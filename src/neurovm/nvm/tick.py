@@ -47,10 +47,35 @@ class RunState:
     any_halted: bool = False
     gf: torch.Tensor | None = None  # gb as floats, made when a tick needs it
     extra: dict = field(default_factory=dict)
+    gn: np.ndarray | None = None  # gb as a NumPy array (the tick's bookkeeping reads it)
+    opened: dict = field(default_factory=dict)  # gate -> instances it opens, this tick
 
     @property
     def batch(self) -> int:
         return len(self.ticks)
+
+    def new_tick(self) -> None:
+        """Forget what the last tick's gate bits said (call when ``gb`` changes)."""
+        self.gn = self.gb.cpu().numpy()
+        self.opened = {}
+        self.gf = None
+
+    def open_in(self, gate: int) -> torch.Tensor:
+        """The instances (a LongTensor on the batch's device) whose ``gate`` is open."""
+        idx = self.opened.get(gate)
+        if idx is None:
+            idx = torch.from_numpy(np.flatnonzero(self.gn[:, gate])).to(self.gb.device)
+            self.opened[gate] = idx
+        return idx
+
+    def any_open(self, gates: list[int]) -> torch.Tensor:
+        """[B, 1] bool: some gate of ``gates`` is open in the instance."""
+        key = tuple(gates)
+        m = self.opened.get(key)
+        if m is None:
+            m = torch.from_numpy(self.gn[:, gates].any(1)).to(self.gb.device).unsqueeze(1)
+            self.opened[key] = m
+        return m
 
 
 def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.ndarray,
@@ -69,7 +94,7 @@ def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.
     recalls = []
     for dst, terms in by_dst.items():
         every = any(full for *_, full in terms)
-        mask = None if every else torch.tensor([g for _, _, g, _ in terms], device=device)
+        mask = None if every else [g for _, _, g, _ in terms]
         recalls.append((dst, dst in real, terms, mask))
     inputs = [(c.name, c.dst, i) for i, c in enumerate(conns) if anyf[i] and c.kind == "input"]
     return Plan(recalls, stores, bool(anyf[halt_gate]), inputs)
@@ -84,37 +109,40 @@ def read_inputs(s: RunState, plan: Plan, streams: list, encode) -> dict[str, tor
     layer = "__in"
     v = s.acts[layer].clone()
     for _, dst, gi in plan.inputs:
-        who = [0] if s.batch == 1 else s.gb[:, gi].nonzero().flatten().tolist()
+        who = [0] if s.batch == 1 else np.flatnonzero(s.gn[:, gi]).tolist()
         for b in who:
             v[b] = encode(dst, streams[b].next(s.t, dst))
     s.acts[layer] = v
     return {layer: v}
 
 
-def gate_flags(gb: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
-    """Per gate: open in some instance, open in every instance."""
-    if gb.shape[0] == 1:
-        bits = gb[0].cpu().numpy()
+def gate_flags(s: RunState) -> tuple[np.ndarray, np.ndarray]:
+    """Per gate: open in some instance, open in every instance (of the tick's gate bits)."""
+    s.new_tick()
+    if s.batch == 1:
+        bits = s.gn[0]
         return bits, bits
-    return gb.any(0).cpu().numpy(), gb.all(0).cpu().numpy()
+    count = np.count_nonzero(s.gn, axis=0)
+    return count > 0, count == s.batch
 
 
 def halting(s: RunState, plan: Plan, anyf: np.ndarray, halt_gate: int) -> bool:
     """Mark the instances that stop this tick; True when every instance has stopped."""
-    gb = s.gb
     if s.batch == 1:
         if plan.halt or not anyf.any():
             s.ticks[0], s.outcome[0] = s.t, ("halt" if plan.halt else "fault")
             return True
         return False
-    live = gb.any(1)
-    if not plan.halt and bool(live.all()):
+    gn = s.gn
+    live = gn.any(1)
+    if not plan.halt and live.all():
         return False
-    done = (gb[:, halt_gate] | ~live) & ~s.halted
-    for b in done.nonzero().flatten().tolist():
+    halted = s.halted.cpu().numpy()
+    done = (gn[:, halt_gate] | ~live) & ~halted
+    for b in np.flatnonzero(done).tolist():
         s.ticks[b] = s.t
-        s.outcome[b] = "halt" if bool(gb[b, halt_gate]) else "fault"
-    s.halted = s.halted | done
+        s.outcome[b] = "halt" if gn[b, halt_gate] else "fault"
+    s.halted = torch.from_numpy(halted | done).to(s.gb.device)
     s.any_halted = True
     return bool(s.halted.all())
 
@@ -133,9 +161,9 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None) ->
     ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance.
     """
     if idx is not None:
-        x = x[idx]
+        x = x.index_select(0, idx)
         if w.dim() == 3:
-            w = w[idx]
+            w = w.index_select(0, idx)  # a copy of whole rows: far cheaper than w[idx]
     if w.dim() == 2:
         return x @ w.T
     return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
@@ -146,8 +174,6 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
     if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
         name, src, _, _ = terms[0]
         return recall(s.W[name], s.acts[src])
-    if s.gf is None:
-        s.gf = s.gb.to(dtype)
     B = s.batch
     acc = None
     for name, src, gi, full in terms:
@@ -155,13 +181,15 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
         if full:
             out = recall(w, s.acts[src])
         else:
-            idx = s.gb[:, gi].nonzero().squeeze(1)
+            idx = s.open_in(gi)
             if not (w.dim() == 2 and 4 * len(idx) > B):
                 # compute only the instances whose gate is open
                 base = acc if acc is not None else torch.zeros_like(s.acts[dst])
                 acc = base.index_add(0, idx, recall(w, s.acts[src], idx))
                 continue
             # shared weights, open in many instances: mask, don't gather
+            if s.gf is None:
+                s.gf = s.gb.to(dtype)
             out = recall(w, s.acts[src]) * s.gf[:, gi : gi + 1]
         acc = out if acc is None else acc + out
     return acc  # type: ignore[return-value]
@@ -170,13 +198,12 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
 def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
     """New activities of every register an open recall gate writes (eqs. 5, 6); where the
     gates into a register are open in some instances only, the others hold their pattern."""
-    s.gf = None
     new = {}
     for dst, is_real, terms, mask in plan.recalls:
         acc = _summed_input(s, dst, terms, dtype)
         v = acc if is_real else sigma(acc)  # eq. 5 (identity for a real register)
         if mask is not None:
-            v = torch.where(s.gb.index_select(1, mask).any(1, keepdim=True), v, s.acts[dst])
+            v = torch.where(s.any_open(mask), v, s.acts[dst])
         new[dst] = v
     return new
 
@@ -195,8 +222,8 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
             d = store_erase_delta(w, x, y)
             s.W[name] = w + d if grad else w.add_(d)
             continue
-        idx = s.gb[:, gi].nonzero().squeeze(1)
-        d = store_erase_delta(w[idx], x[idx], y[idx])
+        idx = s.open_in(gi)
+        d = store_erase_delta(w.index_select(0, idx), x.index_select(0, idx), y.index_select(0, idx))
         s.W[name] = w.index_add(0, idx, d) if grad else w.index_add_(0, idx, d)
 
 
@@ -209,6 +236,6 @@ def collect_outputs(s: RunState, plan: Plan, new: dict, outs: dict) -> None:
         if mask is None:
             who = range(s.batch)
         else:
-            who = s.gb.index_select(1, mask).any(1).nonzero().flatten().tolist()
+            who = np.flatnonzero(s.gn[:, mask].any(1)).tolist()
         for b in who:
             outs[dst][b].append((s.t, v[b]))
