@@ -19,11 +19,13 @@ def sigma(a: torch.Tensor) -> torch.Tensor:
     return torch.tanh(a) * (1.0 / TANH1)
 
 
-def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
+                      out: torch.Tensor | None = None) -> torch.Tensor:
     """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x).
 
     Unbatched: ``w [Ny, Nx]``, ``x [Nx]``, ``y [Ny]``. Batched: ``w [B, Ny, Nx]`` (or shared
-    ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``.
+    ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``, written into ``out`` when
+    given (batched only; a buffer reused across ticks saves a large allocation per store).
     """
     xn = x / x.shape[-1]  # scale the key, not the [.., Ny, Nx] product: one op fewer per entry
     if x.dim() == 1:
@@ -31,7 +33,9 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torc
     wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
     # the outer products as a batched matmul with an inner dimension of 1: the same products
     # as a broadcast multiply, several times faster on [B, Ny, 1] x [B, 1, Nx]
-    return torch.bmm((y - wx).unsqueeze(2), xn.unsqueeze(1))
+    if out is None:
+        return torch.bmm((y - wx).unsqueeze(2), xn.unsqueeze(1))
+    return torch.bmm((y - wx).unsqueeze(2), xn.unsqueeze(1), out=out)
 
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -117,6 +117,7 @@ class NVM:
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
+        s.grad = grad
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
         rows: list | None = [] if record else None

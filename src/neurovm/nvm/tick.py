@@ -19,8 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
-from neurovm.nvm.learning import sigma, store_erase_delta
+from neurovm.nvm.learning import TANH1, sigma, store_erase_delta
+from neurovm.nvm.state import RunState
 
 
 @dataclass
@@ -31,51 +33,6 @@ class Plan:
     stores: list  # (conn, src, dst, gate, full)
     halt: bool
     inputs: list = field(default_factory=list)  # (conn, dst, gate): `in` asks the environment
-
-
-@dataclass
-class RunState:
-    """Everything that changes while a batch runs."""
-
-    W: dict[str, torch.Tensor]  # connection -> [N, M] shared or [B, N, M] per instance
-    acts: dict[str, torch.Tensor]  # register -> [B, N]
-    gb: torch.Tensor  # gate bits acting this tick [B, G]
-    halted: torch.Tensor  # [B] bool
-    ticks: list[int]
-    outcome: list[str]
-    t: int = 0
-    any_halted: bool = False
-    gf: torch.Tensor | None = None  # gb as floats, made when a tick needs it
-    extra: dict = field(default_factory=dict)
-    gn: np.ndarray | None = None  # gb as a NumPy array (the tick's bookkeeping reads it)
-    opened: dict = field(default_factory=dict)  # gate -> instances it opens, this tick
-
-    @property
-    def batch(self) -> int:
-        return len(self.ticks)
-
-    def new_tick(self) -> None:
-        """Forget what the last tick's gate bits said (call when ``gb`` changes)."""
-        self.gn = self.gb.cpu().numpy()
-        self.opened = {}
-        self.gf = None
-
-    def open_in(self, gate: int) -> torch.Tensor:
-        """The instances (a LongTensor on the batch's device) whose ``gate`` is open."""
-        idx = self.opened.get(gate)
-        if idx is None:
-            idx = torch.from_numpy(np.flatnonzero(self.gn[:, gate])).to(self.gb.device)
-            self.opened[gate] = idx
-        return idx
-
-    def any_open(self, gates: list[int]) -> torch.Tensor:
-        """[B, 1] bool: some gate of ``gates`` is open in the instance."""
-        key = tuple(gates)
-        m = self.opened.get(key)
-        if m is None:
-            m = torch.from_numpy(self.gn[:, gates].any(1)).to(self.gb.device).unsqueeze(1)
-            self.opened[key] = m
-        return m
 
 
 def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.ndarray,
@@ -122,8 +79,7 @@ def gate_flags(s: RunState) -> tuple[np.ndarray, np.ndarray]:
     if s.batch == 1:
         bits = s.gn[0]
         return bits, bits
-    count = np.count_nonzero(s.gn, axis=0)
-    return count > 0, count == s.batch
+    return s.count > 0, s.count == s.batch
 
 
 def halting(s: RunState, plan: Plan, anyf: np.ndarray, halt_gate: int) -> bool:
@@ -155,44 +111,84 @@ def next_gates(s: RunState, exe_t: torch.Tensor) -> torch.Tensor:
     return gnext
 
 
-def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None) -> torch.Tensor:
+def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
+           s: RunState | None = None, name: str = "") -> torch.Tensor:
     """W x for every instance (or the instances ``idx``): ``[B, N]`` (or ``[len(idx), N]``).
 
-    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance.
+    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance (the rows
+    of ``idx`` are copied into ``s``'s scratch buffer for ``name`` when ``s`` is given).
     """
     if idx is not None:
         x = x.index_select(0, idx)
         if w.dim() == 3:
-            w = w.index_select(0, idx)  # a copy of whole rows: far cheaper than w[idx]
+            w = s.rows_of(name, w, idx) if s is not None else w.index_select(0, idx)
     if w.dim() == 2:
-        return x @ w.T
+        return F.linear(x, w)  # x @ w.T, with less dispatch
     return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
 
 
+def _act(s: RunState, a: torch.Tensor) -> torch.Tensor:
+    """sigma(a) (eq. 5); in place on the fresh sum ``a`` when no gradients are recorded."""
+    return sigma(a) if s.grad else a.tanh_().mul_(1.0 / TANH1)
+
+
+def _add_rows(s: RunState, acc: torch.Tensor, idx: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
+    """acc with r added to its rows idx (in place on the fresh ``acc`` without gradients)."""
+    return acc.index_add(0, idx, r) if s.grad else acc.index_add_(0, idx, r)
+
+
 def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
-    """sum_C u_C W_C v_src(C) over the open connections into ``dst`` (eq. 6)."""
+    """sum_C u_C W_C v_src(C) over the open connections into ``dst`` (eq. 6): first the
+    connections computed for every instance (masked where some are closed), then the
+    gathered ones added into their open instances' rows."""
     if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
         name, src, _, _ = terms[0]
         return recall(s.W[name], s.acts[src])
-    B = s.batch
     acc = None
+    gathered = []
     for name, src, gi, full in terms:
         w = s.W[name]
-        if full:
-            out = recall(w, s.acts[src])
-        else:
-            idx = s.open_in(gi)
-            if not (w.dim() == 2 and 4 * len(idx) > B):
-                # compute only the instances whose gate is open
-                base = acc if acc is not None else torch.zeros_like(s.acts[dst])
-                acc = base.index_add(0, idx, recall(w, s.acts[src], idx))
-                continue
-            # shared weights, open in many instances: mask, don't gather
+        if not full and _gathered(s, w, gi):
+            gathered.append((name, src, gi))
+            continue
+        out = recall(w, s.acts[src])
+        if not full:  # shared weights, open in many instances: mask, don't gather
             if s.gf is None:
                 s.gf = s.gb.to(dtype)
-            out = recall(w, s.acts[src]) * s.gf[:, gi : gi + 1]
-        acc = out if acc is None else acc + out
+            col = s.gf[:, gi : gi + 1]
+            out = out * col if s.grad else out.mul_(col)
+        acc = out if acc is None else (acc + out if s.grad else acc.add_(out))
+    for name, src, gi in gathered:
+        idx = s.open_in(gi)
+        if acc is None:
+            acc = torch.zeros_like(s.acts[dst])
+        acc = _add_rows(s, acc, idx, recall(s.W[name], s.acts[src], idx, s, name))
     return acc  # type: ignore[return-value]
+
+
+def _gathered(s: RunState, w: torch.Tensor, gate: int) -> bool:
+    """The recall through ``gate`` is computed for its open instances only (gathered):
+    always for per-instance weights; for shared ones when at most a quarter are open."""
+    return w.dim() == 3 or 4 * int(s.count[gate]) <= s.batch
+
+
+def _sparse_recall(s: RunState, dst: str, is_real: bool, terms: list,
+                   mask: list[int]) -> torch.Tensor:
+    """A register written in few instances, every recall into it gathered: the sum, sigma
+    and the write touch only the instances some gate into it opens."""
+    rows = np.flatnonzero(s.gn[:, mask].any(1))
+    acc = None
+    for name, src, gi, _ in terms:
+        r = recall(s.W[name], s.acts[src], s.open_in(gi), s, name)
+        if len(terms) == 1:
+            acc = r
+            break
+        if acc is None:
+            acc = torch.zeros(len(rows), r.shape[1], dtype=r.dtype, device=r.device)
+        pos = s._to_device(np.searchsorted(rows, np.flatnonzero(s.gn[:, gi])))
+        acc = _add_rows(s, acc, pos, r)
+    v = acc if is_real else _act(s, acc)  # eq. 5 (identity for a real register)
+    return s.acts[dst].index_copy(0, s._to_device(rows), v)
 
 
 def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
@@ -200,8 +196,11 @@ def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
     gates into a register are open in some instances only, the others hold their pattern."""
     new = {}
     for dst, is_real, terms, mask in plan.recalls:
+        if mask is not None and all(_gathered(s, s.W[t[0]], t[2]) for t in terms):
+            new[dst] = _sparse_recall(s, dst, is_real, terms, mask)
+            continue
         acc = _summed_input(s, dst, terms, dtype)
-        v = acc if is_real else sigma(acc)  # eq. 5 (identity for a real register)
+        v = acc if is_real else _act(s, acc)  # eq. 5 (identity for a real register)
         if mask is not None:
             v = torch.where(s.any_open(mask), v, s.acts[dst])
         new[dst] = v
@@ -219,11 +218,12 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
             s.W[name] = w + d if grad else w.add_(d)
             continue
         if full:
-            d = store_erase_delta(w, x, y)
+            d = store_erase_delta(w, x, y, out=s.buffer(name, "delta", w, s.batch))
             s.W[name] = w + d if grad else w.add_(d)
             continue
         idx = s.open_in(gi)
-        d = store_erase_delta(w.index_select(0, idx), x.index_select(0, idx), y.index_select(0, idx))
+        d = store_erase_delta(s.rows_of(name, w, idx), x.index_select(0, idx),
+                              y.index_select(0, idx), out=s.buffer(name, "delta", w, len(idx)))
         s.W[name] = w.index_add(0, idx, d) if grad else w.index_add_(0, idx, d)
 
 

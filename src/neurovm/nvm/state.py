@@ -1,0 +1,79 @@
+"""What changes while a batch of NVM instances runs, and the per-tick views of the gate bits
+that the steps of :mod:`neurovm.nvm.tick` share (open instances per gate, scratch buffers)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+
+@dataclass
+class RunState:
+    """Everything that changes while a batch runs."""
+
+    W: dict[str, torch.Tensor]  # connection -> [N, M] shared or [B, N, M] per instance
+    acts: dict[str, torch.Tensor]  # register -> [B, N]
+    gb: torch.Tensor  # gate bits acting this tick [B, G]
+    halted: torch.Tensor  # [B] bool
+    ticks: list[int]
+    outcome: list[str]
+    t: int = 0
+    any_halted: bool = False
+    gf: torch.Tensor | None = None  # gb as floats, made when a tick needs it
+    extra: dict = field(default_factory=dict)
+    gn: np.ndarray | None = None  # gb as a NumPy array (the tick's bookkeeping reads it)
+    grad: bool = False  # gradients recorded: no in-place updates, no reused buffers
+    opened: dict = field(default_factory=dict)  # gate -> instances it opens, this tick
+    count: np.ndarray | None = None  # per gate: in how many instances it is open, this tick
+    on_cpu: bool = True
+
+    @property
+    def batch(self) -> int:
+        return len(self.ticks)
+
+    def new_tick(self) -> None:
+        """Read this tick's gate bits (call when ``gb`` changes): NumPy view, open counts."""
+        self.gn = self.gb.cpu().numpy()
+        if self.batch > 1:
+            self.count = np.count_nonzero(self.gn, axis=0)
+        self.opened = {}
+        self.gf = None
+        self.on_cpu = self.gb.device.type == "cpu"
+
+    def _to_device(self, a: np.ndarray) -> torch.Tensor:
+        t = torch.from_numpy(a)
+        return t if self.on_cpu else t.to(self.gb.device)
+
+    def open_in(self, gate: int) -> torch.Tensor:
+        """The instances (a LongTensor on the batch's device) whose ``gate`` is open."""
+        idx = self.opened.get(gate)
+        if idx is None:
+            idx = self._to_device(np.flatnonzero(self.gn[:, gate]))
+            self.opened[gate] = idx
+        return idx
+
+    def buffer(self, name: str, slot: str, like: torch.Tensor, rows: int) -> torch.Tensor | None:
+        """Without gradients, the first ``rows`` rows of a per-run scratch tensor shaped like
+        ``like`` (``[B, N, M]``; allocated once, not on every tick); with gradients, None."""
+        if self.grad:
+            return None
+        buf = self.extra.get((name, slot))
+        if buf is None:
+            buf = self.extra[(name, slot)] = torch.empty_like(like)
+        return buf[:rows]
+
+    def rows_of(self, name: str, w: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """``w[idx]`` for per-instance weights ``w [B, N, M]`` (into a scratch buffer)."""
+        buf = self.buffer(name, "rows", w, idx.shape[0])
+        return w.index_select(0, idx) if buf is None else torch.index_select(w, 0, idx, out=buf)
+
+    def any_open(self, gates: list[int]) -> torch.Tensor:
+        """[B, 1] bool: some gate of ``gates`` is open in the instance."""
+        key = tuple(gates)
+        m = self.opened.get(key)
+        if m is None:
+            m = self._to_device(self.gn[:, gates].any(1)).unsqueeze(1)
+            self.opened[key] = m
+        return m
