@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from click.testing import CliRunner
@@ -32,6 +34,20 @@ def metric_numbers(rows: list[dict]) -> list[dict]:
     compare) compares equal to itself here."""
     return [{k: ("nan" if isinstance(v, float) and math.isnan(v) else v)
              for k, v in r.items() if k not in TIMING} for r in rows]
+
+
+@contextmanager
+def local_ray(num_cpus: int = 1) -> Iterator[str]:
+    """A Ray cluster of this machine for the duration of the block, started by (and
+    connected to) this process; yields its address for ``--address``. Ray is part of the
+    package: no Ray is a failure, not a skip."""
+    import ray
+
+    ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
 
 
 def invoke(*args: str) -> tuple[int, str, str]:

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from clihelp import local_ray
 from clihelp import metric_numbers as _numbers
 from clihelp import run_main as _neurovm
 from neurovm.experiments import rl
@@ -227,15 +228,10 @@ def test_repeats_are_independent_runs(tmp_path) -> None:
 
 
 def test_ray_backend_gives_the_same_numbers(straight, tmp_path) -> None:
-    import ray  # the Ray backend is part of the package: no Ray is a failure, not a skip
-
     from neurovm.experiments.train import read_metrics
 
     _, rows = straight
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
+    with local_ray(num_cpus=2):  # this process is connected: train uses it, no --address
         out = tmp_path / "ray"
         _neurovm("train", "--iterations", "2", *TINY, "--backend", "ray", "--out", str(out))
         assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows[:2])
-    finally:
-        ray.shutdown()

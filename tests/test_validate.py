@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from clihelp import local_ray
 from neurovm.experiments.plots import FIGURES
 from neurovm.experiments.validate import TRIAL_FIELDS, trial_problem
 
@@ -75,6 +76,26 @@ def test_tiny_run_files(tiny_run):
         assert png.read_bytes()[:8] == PNG_MAGIC, name
         assert png.stat().st_size > 1000
     assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
+
+
+def test_a_ray_cluster_runs_the_same_trials(tiny_run, tmp_path):
+    """--backend ray --address: a Ray cluster this test starts, reached by its address from
+    another process; each trial's record is the local backend's (ticks, traces, distances)."""
+    out = tmp_path / "ray"
+    with local_ray(num_cpus=1) as address:
+        p = neurovm("validate", "--blocks", "3-4", "--trials", "1", "--seed", "5",
+                    "--backend", "ray", "--address", address, "--out", str(out), "--json",
+                    timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    local = {key(r): r for r in lines(tiny_run[0] / "trials.jsonl")}
+    recs = lines(out / "trials.jsonl")
+    assert sorted(key(r) for r in recs) == [(3, 0), (4, 0)]
+    for r in recs:
+        assert r["error"] is None
+        assert essentials(r) == essentials(local[key(r)])
+        for f in ("rvm_physics_steps", "nvm_physics_steps", "nvm_movement_penalty"):
+            assert r[f] == local[key(r)][f], f
+    assert json.loads(p.stdout)["overall"]["ticks_equal"] == 2
 
 
 def _se(xs):

@@ -25,8 +25,12 @@ from neurovm.parallel import BACKENDS
               help="Output folder (trials.jsonl, summary.json, figures/).")
 @click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
+@click.option("--backend", type=click.Choice(BACKENDS), default="local", show_default=True,
+              callback=backend_callback, help="Where the trials run: worker processes here, "
+              "or a Ray cluster.")
+@click.option("--address", default=None, help="Ray cluster address (default: a local Ray).")
 @json_option
-def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
+def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, address, as_json):
     """Paper §3.4: RVM vs NVM on random problems in PyBullet (Figures 8 and 9)."""
     from tqdm import tqdm
 
@@ -43,7 +47,7 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
 
     try:
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
-                                 resume, progress=progress)
+                                 resume, progress=progress, backend=backend, address=address)
     finally:
         if bar is not None:
             bar.close()

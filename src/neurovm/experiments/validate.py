@@ -234,12 +234,16 @@ def check_blocks(blocks: list[int]) -> None:
 
 def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 0,
                    workers: int | None = None, resume: bool = False,
-                   progress: Callable[[int, int], None] | None = None) -> dict:
+                   progress: Callable[[int, int], None] | None = None,
+                   backend: str = "local", address: str | None = None) -> dict:
     """Paper §3.4 in ``out``: every missing trial of ``blocks`` x ``trials``, then the summary
-    and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish."""
-    from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs
+    and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish. The
+    trials run on ``backend`` (:data:`neurovm.parallel.BACKENDS`; ``ray``: the cluster at
+    ``address``, None for a local Ray); a trial's record does not depend on where it ran."""
+    from neurovm.parallel import JobFailed, TrackedJobs, check_backend, default_workers, run_jobs
 
     check_blocks(blocks)
+    check_backend(backend)
     if trials < 1:
         raise NeurovmError(f"--trials must be at least 1, got {trials}")
     workers = default_workers() if workers is None else workers
@@ -263,7 +267,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
 
     records = list(existing)
     with open(path, "ab") as f:
-        for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
+        for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers, backend=backend,
+                                              address=address), 1):
             s, b, i, pj = jobs.done(j)
             if isinstance(res, JobFailed):
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
