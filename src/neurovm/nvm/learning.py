@@ -31,11 +31,9 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
     if x.dim() == 1:
         return torch.outer(y - w @ x, xn)
     wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
-    # the outer products as a batched matmul with an inner dimension of 1: the same products
-    # as a broadcast multiply, several times faster on [B, Ny, 1] x [B, 1, Nx]
     if out is None:
-        return torch.bmm((y - wx).unsqueeze(2), xn.unsqueeze(1))
-    return torch.bmm((y - wx).unsqueeze(2), xn.unsqueeze(1), out=out)
+        return (y - wx).unsqueeze(2) * xn.unsqueeze(1)
+    return torch.mul((y - wx).unsqueeze(2), xn.unsqueeze(1), out=out)
 
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -140,7 +140,7 @@ class NVM:
             if rows is not None:
                 for n, v in new.items():
                     codes[n] = self._decode_codes(n, v)
-            s.gb = gnext
+            s.set_gates(gnext)
             s.t += 1
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs, rows,

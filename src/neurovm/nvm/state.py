@@ -33,14 +33,21 @@ class RunState:
     def batch(self) -> int:
         return len(self.ticks)
 
+    def set_gates(self, bits: np.ndarray) -> None:
+        """The next tick's gate bits ``[B, G]`` (bool)."""
+        t = torch.from_numpy(bits)
+        self.gb = t if self.on_cpu else t.to(self.gb.device)
+        self.gn = bits
+
     def new_tick(self) -> None:
-        """Read this tick's gate bits (call when ``gb`` changes): NumPy view, open counts."""
-        self.gn = self.gb.cpu().numpy()
+        """Read this tick's gate bits: NumPy view, open counts, no cached views."""
+        if self.gn is None:
+            self.on_cpu = self.gb.device.type == "cpu"
+            self.gn = self.gb.cpu().numpy()
         if self.batch > 1:
             self.count = np.count_nonzero(self.gn, axis=0)
         self.opened = {}
         self.gf = None
-        self.on_cpu = self.gb.device.type == "cpu"
 
     def _to_device(self, a: np.ndarray) -> torch.Tensor:
         t = torch.from_numpy(a)

@@ -103,11 +103,13 @@ def halting(s: RunState, plan: Plan, anyf: np.ndarray, halt_gate: int) -> bool:
     return bool(s.halted.all())
 
 
-def next_gates(s: RunState, exe_t: torch.Tensor) -> torch.Tensor:
-    """gts(t+1) = step(W_exe ipt(t)) (eq. 9, step at 1/2); stopped instances keep theirs."""
-    gnext = (s.acts["ipt"] @ exe_t) > 0.5  # [B, G]
+def next_gates(s: RunState, exe_t: torch.Tensor) -> np.ndarray:
+    """gts(t+1) = step(W_exe ipt(t)) (eq. 9, step at 1/2) as bits ``[B, G]`` (NumPy: the
+    step cuts the graph, and the tick's bookkeeping reads them there); stopped instances
+    keep theirs."""
+    gnext = (s.acts["ipt"] @ exe_t).detach().cpu().numpy() > 0.5
     if s.any_halted:
-        gnext = torch.where(s.halted.unsqueeze(1), s.gb, gnext)
+        gnext = np.where(s.halted.cpu().numpy()[:, None], s.gn, gnext)
     return gnext
 
 
