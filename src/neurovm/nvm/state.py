@@ -28,6 +28,7 @@ class RunState:
     opened: dict = field(default_factory=dict)  # gate -> instances it opens, this tick
     count: np.ndarray | None = None  # per gate: in how many instances it is open, this tick
     on_cpu: bool = True
+    transposed: dict = field(default_factory=dict)  # connection -> W^T (see :meth:`wt`)
 
     @property
     def batch(self) -> int:
@@ -48,6 +49,14 @@ class RunState:
             self.count = np.count_nonzero(self.gn, axis=0)
         self.opened = {}
         self.gf = None
+
+    def wt(self, name: str) -> torch.Tensor:
+        """``W[name].T``, contiguous (shared ``[N, M]`` weights): made once per run, or
+        after each store into it, since ``x @ W^T`` is fastest with W^T laid out in rows."""
+        t = self.transposed.get(name)
+        if t is None:
+            t = self.transposed[name] = self.W[name].T.contiguous()
+        return t
 
     def _to_device(self, a: np.ndarray) -> torch.Tensor:
         t = torch.from_numpy(a)

@@ -107,7 +107,7 @@ def next_gates(s: RunState, exe_t: torch.Tensor) -> np.ndarray:
     """gts(t+1) = step(W_exe ipt(t)) (eq. 9, step at 1/2) as bits ``[B, G]`` (NumPy: the
     step cuts the graph, and the tick's bookkeeping reads them there); stopped instances
     keep theirs."""
-    gnext = (s.acts["ipt"] @ exe_t).detach().cpu().numpy() > 0.5
+    gnext = torch.mm(s.acts["ipt"], exe_t).detach().cpu().numpy() > 0.5
     if s.any_halted:
         gnext = np.where(s.halted.cpu().numpy()[:, None], s.gn, gnext)
     return gnext
@@ -117,15 +117,16 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
            s: RunState | None = None, name: str = "") -> torch.Tensor:
     """W x for every instance (or the instances ``idx``): ``[B, N]`` (or ``[len(idx), N]``).
 
-    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance (the rows
-    of ``idx`` are copied into ``s``'s scratch buffer for ``name`` when ``s`` is given).
+    ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance. Given the
+    run ``s``, shared weights are read as ``s.wt(name)`` and the rows ``idx`` of per-instance
+    ones are copied into its scratch buffer.
     """
     if idx is not None:
         x = x.index_select(0, idx)
         if w.dim() == 3:
             w = s.rows_of(name, w, idx) if s is not None else w.index_select(0, idx)
     if w.dim() == 2:
-        return F.linear(x, w)  # x @ w.T, with less dispatch
+        return torch.mm(x, s.wt(name)) if s is not None else x @ w.T
     return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
 
 
@@ -145,7 +146,7 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
     gathered ones added into their open instances' rows."""
     if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
         name, src, _, _ = terms[0]
-        return recall(s.W[name], s.acts[src])
+        return recall(s.W[name], s.acts[src], s=s, name=name)
     acc = None
     gathered = []
     for name, src, gi, full in terms:
@@ -153,7 +154,7 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
         if not full and _gathered(s, w, gi):
             gathered.append((name, src, gi))
             continue
-        out = recall(w, s.acts[src])
+        out = recall(w, s.acts[src], s=s, name=name)
         if not full:  # shared weights, open in many instances: mask, don't gather
             if s.gf is None:
                 s.gf = s.gb.to(dtype)
@@ -218,6 +219,7 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         if w.dim() == 2:  # B == 1
             d = store_erase_delta(w, x[0], y[0])
             s.W[name] = w + d if grad else w.add_(d)
+            s.transposed.pop(name, None)
             continue
         if full:
             d = store_erase_delta(w, x, y, out=s.buffer(name, "delta", w, s.batch))
