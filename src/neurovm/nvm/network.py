@@ -117,7 +117,8 @@ class NVM:
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
-        s.grad = grad
+        # gradients are recorded only where some weight asks for them: else in-place updates
+        s.grad = grad and any(w.requires_grad for w in s.W.values())
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
         rows: list | None = [] if record else None
@@ -133,7 +134,7 @@ class NVM:
             fed = tick.read_inputs(s, plan, streams, self.encode_input) if plan.inputs else {}
             new = tick.recalls(s, plan, self.dtype)
             new.update(fed)
-            tick.stores(s, plan, grad)
+            tick.stores(s, plan, s.grad)
             if outs:
                 tick.collect_outputs(s, plan, new, outs)
             s.acts.update(new)

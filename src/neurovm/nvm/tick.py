@@ -114,19 +114,21 @@ def next_gates(s: RunState, exe_t: torch.Tensor) -> np.ndarray:
 
 
 def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
-           s: RunState | None = None, name: str = "") -> torch.Tensor:
+           s: RunState | None = None, name: str = "", real: bool = True) -> torch.Tensor:
     """W x for every instance (or the instances ``idx``): ``[B, N]`` (or ``[len(idx), N]``).
 
     ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance. Given the
-    run ``s``, shared weights are read as ``s.wt(name)`` and the rows ``idx`` of per-instance
-    ones are copied into its scratch buffer.
+    run ``s``, the rows ``idx`` of per-instance weights are copied into its scratch buffer,
+    and shared weights into a symbolic register (not ``real``) are read as ``s.wt(name)``:
+    faster, and rounded differently in the last bit, which sigma's saturation at +-1 absorbs
+    but a real register (joint angles, into physics) would carry, so those keep ``x @ w.T``.
     """
     if idx is not None:
         x = x.index_select(0, idx)
         if w.dim() == 3:
             w = s.rows_of(name, w, idx) if s is not None else w.index_select(0, idx)
     if w.dim() == 2:
-        return torch.mm(x, s.wt(name)) if s is not None else x @ w.T
+        return x @ w.T if s is None or real else torch.mm(x, s.wt(name))
     return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
 
 
@@ -140,13 +142,13 @@ def _add_rows(s: RunState, acc: torch.Tensor, idx: torch.Tensor, r: torch.Tensor
     return acc.index_add(0, idx, r) if s.grad else acc.index_add_(0, idx, r)
 
 
-def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
+def _summed_input(s: RunState, dst: str, real: bool, terms: list, dtype) -> torch.Tensor:
     """sum_C u_C W_C v_src(C) over the open connections into ``dst`` (eq. 6): first the
     connections computed for every instance (masked where some are closed), then the
     gathered ones added into their open instances' rows."""
     if len(terms) == 1 and terms[0][3]:  # one connection, open in every instance
         name, src, _, _ = terms[0]
-        return recall(s.W[name], s.acts[src], s=s, name=name)
+        return recall(s.W[name], s.acts[src], s=s, name=name, real=real)
     acc = None
     gathered = []
     for name, src, gi, full in terms:
@@ -154,7 +156,7 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
         if not full and _gathered(s, w, gi):
             gathered.append((name, src, gi))
             continue
-        out = recall(w, s.acts[src], s=s, name=name)
+        out = recall(w, s.acts[src], s=s, name=name, real=real)
         if not full:  # shared weights, open in many instances: mask, don't gather
             if s.gf is None:
                 s.gf = s.gb.to(dtype)
@@ -165,7 +167,7 @@ def _summed_input(s: RunState, dst: str, terms: list, dtype) -> torch.Tensor:
         idx = s.open_in(gi)
         if acc is None:
             acc = torch.zeros_like(s.acts[dst])
-        acc = _add_rows(s, acc, idx, recall(s.W[name], s.acts[src], idx, s, name))
+        acc = _add_rows(s, acc, idx, recall(s.W[name], s.acts[src], idx, s, name, real))
     return acc  # type: ignore[return-value]
 
 
@@ -182,7 +184,7 @@ def _sparse_recall(s: RunState, dst: str, is_real: bool, terms: list,
     rows = np.flatnonzero(s.gn[:, mask].any(1))
     acc = None
     for name, src, gi, _ in terms:
-        r = recall(s.W[name], s.acts[src], s.open_in(gi), s, name)
+        r = recall(s.W[name], s.acts[src], s.open_in(gi), s, name, is_real)
         if len(terms) == 1:
             acc = r
             break
@@ -202,7 +204,7 @@ def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
         if mask is not None and all(_gathered(s, s.W[t[0]], t[2]) for t in terms):
             new[dst] = _sparse_recall(s, dst, is_real, terms, mask)
             continue
-        acc = _summed_input(s, dst, terms, dtype)
+        acc = _summed_input(s, dst, is_real, terms, dtype)
         v = acc if is_real else _act(s, acc)  # eq. 5 (identity for a real register)
         if mask is not None:
             v = torch.where(s.any_open(mask), v, s.acts[dst])
