@@ -33,6 +33,7 @@ class Plan:
     stores: list  # (conn, src, dst, gate, full)
     halt: bool
     inputs: list = field(default_factory=list)  # (conn, dst, gate): `in` asks the environment
+    live: bool = True  # some gate is open (in some instance)
 
 
 def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.ndarray,
@@ -54,7 +55,7 @@ def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.
         mask = None if every else [g for _, _, g, _ in terms]
         recalls.append((dst, dst in real, terms, mask))
     inputs = [(c.name, c.dst, i) for i, c in enumerate(conns) if anyf[i] and c.kind == "input"]
-    return Plan(recalls, stores, bool(anyf[halt_gate]), inputs)
+    return Plan(recalls, stores, bool(anyf[halt_gate]), inputs, bool(anyf.any()))
 
 
 def read_inputs(s: RunState, plan: Plan, streams: list, encode) -> dict[str, torch.Tensor]:
@@ -85,7 +86,7 @@ def gate_flags(s: RunState) -> tuple[np.ndarray, np.ndarray]:
 def halting(s: RunState, plan: Plan, anyf: np.ndarray, halt_gate: int) -> bool:
     """Mark the instances that stop this tick; True when every instance has stopped."""
     if s.batch == 1:
-        if plan.halt or not anyf.any():
+        if plan.halt or not plan.live:
             s.ticks[0], s.outcome[0] = s.t, ("halt" if plan.halt else "fault")
             return True
         return False
@@ -119,16 +120,17 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
 
     ``w`` is ``[N, M]`` shared by all instances or ``[B, N, M]`` one per instance. Given the
     run ``s``, the rows ``idx`` of per-instance weights are copied into its scratch buffer,
-    and shared weights into a symbolic register (not ``real``) are read as ``s.wt(name)``:
-    faster, and rounded differently in the last bit, which sigma's saturation at +-1 absorbs
-    but a real register (joint angles, into physics) would carry, so those keep ``x @ w.T``.
+    and shared weights into a symbolic register (not ``real``) are read as ``s.wt(name)``
+    when no gradients are recorded: faster, and rounded differently in the last bit, which
+    sigma's saturation at +-1 absorbs but a real register (joint angles, into physics) or a
+    gradient would carry, so those keep ``x @ w.T`` (the same numbers as ever).
     """
     if idx is not None:
         x = x.index_select(0, idx)
         if w.dim() == 3:
             w = s.rows_of(name, w, idx) if s is not None else w.index_select(0, idx)
     if w.dim() == 2:
-        return x @ w.T if s is None or real else torch.mm(x, s.wt(name))
+        return x @ w.T if s is None or real or s.grad else torch.mm(x, s.wt(name))
     return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
 
 
