@@ -11,6 +11,12 @@
 Only the arithmetic of connections whose gate is 0 in every instance is skipped (it would
 be multiplied by 0); where a gate is open in some instances only, the open ones are
 computed and the others contribute 0 (eq. 6).
+
+Cost: a tick is some tens of small torch ops, so the bookkeeping (which instances a gate
+opens, the halting check) reads the gate bits in NumPy, once per tick; a register written by
+few instances is computed on those rows only; and when no gradients are recorded, sums,
+sigma and stores work in place and per-instance weights are gathered into buffers kept for
+the run (see :class:`neurovm.nvm.state.RunState`).
 """
 
 from __future__ import annotations
@@ -19,7 +25,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 
 from neurovm.nvm.learning import TANH1, sigma, store_erase_delta
 from neurovm.nvm.state import RunState
