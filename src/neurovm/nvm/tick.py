@@ -113,7 +113,10 @@ def next_gates(s: RunState, exe_t: torch.Tensor) -> np.ndarray:
     """gts(t+1) = step(W_exe ipt(t)) (eq. 9, step at 1/2) as bits ``[B, G]`` (NumPy: the
     step cuts the graph, and the tick's bookkeeping reads them there); stopped instances
     keep theirs."""
-    gnext = torch.mm(s.acts["ipt"], exe_t).detach().cpu().numpy() > 0.5
+    g = torch.mm(s.acts["ipt"], exe_t)
+    if s.grad:
+        g = g.detach()
+    gnext = (g.numpy() if s.on_cpu else g.cpu().numpy()) > 0.5
     if s.any_halted:
         gnext = np.where(s.halted.cpu().numpy()[:, None], s.gn, gnext)
     return gnext
@@ -208,6 +211,11 @@ def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
     gates into a register are open in some instances only, the others hold their pattern."""
     new = {}
     for dst, is_real, terms, mask in plan.recalls:
+        if mask is None and len(terms) == 1:  # one connection, open in every instance
+            name, src, _, _ = terms[0]
+            acc = recall(s.W[name], s.acts[src], s=s, name=name, real=is_real)
+            new[dst] = acc if is_real else _act(s, acc)
+            continue
         if mask is not None and all(_gathered(s, s.W[t[0]], t[2]) for t in terms):
             new[dst] = _sparse_recall(s, dst, is_real, terms, mask)
             continue
