@@ -19,17 +19,21 @@ def sigma(a: torch.Tensor) -> torch.Tensor:
     return torch.tanh(a) * (1.0 / TANH1)
 
 
-def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
+                      out: torch.Tensor | None = None) -> torch.Tensor:
     """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x).
 
     Unbatched: ``w [Ny, Nx]``, ``x [Nx]``, ``y [Ny]``. Batched: ``w [B, Ny, Nx]`` (or shared
-    ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``.
+    ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``, written into ``out`` when
+    given (batched only; a buffer reused across ticks saves a large allocation per store).
     """
     xn = x / x.shape[-1]  # scale the key, not the [.., Ny, Nx] product: one op fewer per entry
     if x.dim() == 1:
         return torch.outer(y - w @ x, xn)
     wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
-    return (y - wx).unsqueeze(2) * xn.unsqueeze(1)
+    if out is None:
+        return (y - wx).unsqueeze(2) * xn.unsqueeze(1)
+    return torch.mul((y - wx).unsqueeze(2), xn.unsqueeze(1), out=out)
 
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

@@ -117,6 +117,8 @@ class NVM:
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
+        # gradients are recorded only where some weight asks for them: else in-place updates
+        s.grad = grad and any(w.requires_grad for w in s.W.values())
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
         rows: list | None = [] if record else None
@@ -124,7 +126,7 @@ class NVM:
         while True:
             if rows is not None:
                 rows.append((dict(codes), s.gb))
-            anyf, allf = tick.gate_flags(s.gb)
+            anyf, allf = tick.gate_flags(s)
             plan = self._plan(anyf, allf)
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
                 break
@@ -132,14 +134,14 @@ class NVM:
             fed = tick.read_inputs(s, plan, streams, self.encode_input) if plan.inputs else {}
             new = tick.recalls(s, plan, self.dtype)
             new.update(fed)
-            tick.stores(s, plan, grad)
+            tick.stores(s, plan, s.grad)
             if outs:
                 tick.collect_outputs(s, plan, new, outs)
             s.acts.update(new)
             if rows is not None:
                 for n, v in new.items():
                     codes[n] = self._decode_codes(n, v)
-            s.gb = gnext
+            s.set_gates(gnext)
             s.t += 1
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs, rows,
