@@ -2,7 +2,12 @@
 
 A motion goes linearly in joint space from the current angles to the target over
 ``|target - current| / JOINT_SPEED`` seconds (at least one step), one position-control
-command per physics step. The movement penalty of eq. 11 (sum over cubes of
+command per physics step. ``|.|`` is the motion norm (MOTION_NORMS): ``"linf"``, the
+largest joint distance, so the fastest joint turns at JOINT_SPEED, as in the paper
+authors' public code (their blocks-world env's trajectory code, in a commented-out version:
+``distance = np.fabs(target_position - actual_position).max(); velocity = 1.5;
+duration = distance / velocity``); or ``"l2"``, the Euclidean joint distance (the first
+build's). The movement penalty of eq. 11 (sum over cubes of
 ``|velocity| * |cube - gripper point|``) is sampled every PENALTY_STRIDE steps and
 multiplied by PENALTY_STRIDE; its sum over the motion is eq. 12.
 """
@@ -24,6 +29,8 @@ TIME_STEP = 1.0 / 240.0  # s
 JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
 POSITION_GAIN = 0.25  # PyBullet position-control gain
 PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
+MOTION_NORMS = ("l2", "linf")  # joint-space distance that sets a motion's duration
+DEFAULT_MOTION_NORM = "l2"
 
 
 @dataclass(frozen=True)
@@ -55,10 +62,24 @@ def joint_target(target: Sequence[float]) -> np.ndarray:
     return goal
 
 
-def waypoints(start: np.ndarray, goal: np.ndarray) -> list[list[float]]:
+def checked_motion_norm(norm: str) -> str:
+    """``norm`` if it is one of MOTION_NORMS; NeurovmError otherwise."""
+    if norm not in MOTION_NORMS:
+        raise NeurovmError(f"motion norm must be one of {', '.join(MOTION_NORMS)}, got {norm!r}")
+    return norm
+
+
+def motion_steps(delta: np.ndarray, norm: str = DEFAULT_MOTION_NORM) -> int:
+    """Physics steps of a motion by ``delta`` [6] radians: distance / JOINT_SPEED, >= 1."""
+    distance = float(np.abs(delta).max()) if norm == "linf" else float(np.linalg.norm(delta))
+    return max(1, math.ceil(distance / JOINT_SPEED / TIME_STEP))
+
+
+def waypoints(start: np.ndarray, goal: np.ndarray,
+              norm: str = DEFAULT_MOTION_NORM) -> list[list[float]]:
     """The commanded angles of a motion from ``start`` to ``goal`` [6], one per step."""
     delta = goal - start
-    steps = max(1, math.ceil(float(np.linalg.norm(delta)) / JOINT_SPEED / TIME_STEP))
+    steps = motion_steps(delta, norm)
     fractions = np.arange(1, steps + 1) / steps  # [steps]
     return (start + fractions[:, None] * delta).tolist()  # [steps, 6]
 

@@ -50,12 +50,15 @@ from neurovm.sim.geometry import (
     urdf_text,
 )
 from neurovm.sim.motion import (
+    DEFAULT_MOTION_NORM,
     JOINT_SPEED,
+    MOTION_NORMS,
     PENALTY_STRIDE,
     POSITION_GAIN,
     TIME_STEP,
     MotionResult,
     StepHook,
+    checked_motion_norm,
     drive,
     joint_target,
     movement_penalty,
@@ -65,7 +68,8 @@ from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
-    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_SOLVER_ITERATIONS",
+    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_MOTION_NORM",
+    "DEFAULT_SOLVER_ITERATIONS", "MOTION_NORMS",
     "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY",
     "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOVABLE_JOINTS",
     "NUM_JOINTS", "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult",
@@ -136,6 +140,8 @@ class World:
             stillness: they are placed at rest, and a touch wakes them (and the cubes in
             contact with them). Bullet still integrates the first step, so an upper cube
             drops its 0.1 mm of air before it sleeps.
+        motion_norm: the joint distance that sets a motion's duration (``"linf"`` or
+            ``"l2"``; :mod:`neurovm.sim.motion`).
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -150,6 +156,7 @@ class World:
         solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
+        motion_norm: str = DEFAULT_MOTION_NORM,
     ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
@@ -159,6 +166,7 @@ class World:
         self.solver_iterations = solver_iterations
         self.solver_residual = solver_residual
         self.sleep_at_reset = sleep_at_reset
+        self.motion_norm = checked_motion_norm(motion_norm)
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
@@ -357,7 +365,8 @@ class World:
         """Drive the joints to ``target`` (shape [6], radians) as the paper's system does.
 
         The commanded angles go linearly in joint space from the current angles to
-        ``target`` over ``|target - current| / JOINT_SPEED`` seconds (at least one step),
+        ``target`` over ``|target - current| / JOINT_SPEED`` seconds (at least one step;
+        ``|.|`` the World's motion norm),
         one position-control command per physics step. The motion ends with the
         interpolation; the joints lag the command a little and are not waited for.
 
@@ -371,7 +380,7 @@ class World:
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
-        path = waypoints(self.joint_angles(), joint_target(target))
+        path = waypoints(self.joint_angles(), joint_target(target), self.motion_norm)
         self._prepare_to_step()
         penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
         self.physics_steps += len(path)
