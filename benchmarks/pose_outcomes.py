@@ -4,7 +4,8 @@ For N random problems (equal numbers of 3..7 blocks, 7 bases) both machines, RVM
 run the restacking program with the pose table of each setting, and their joint commands are
 replayed in PyBullet under that setting. A setting is ``METHOD`` or ``METHOD+OPTION+...``:
 METHOD a pose method of :mod:`neurovm.sim.ik` (``exact``: the first build's table, ``short``)
-and OPTIONs the World settings of :data:`WORLD_OPTIONS`.
+and OPTIONs World settings: names of :data:`WORLD_OPTIONS` (``linf``: the L-infinity motion
+norm, ``it20``: 20 solver iterations...) or any World keyword as ``KEY=VALUE``.
 
 Prints JSON, per machine and setting: mean symbolic distance (paper §3.4, from the eq. 10
 on-top pairs of the final cube positions, as every episode; not from World.towers(), which
@@ -40,12 +41,33 @@ WORLD_OPTIONS: dict[str, dict] = {
 _WORLDS: dict = {}  # per worker process: setting -> World
 
 
+def _value(text: str):
+    """``20`` -> 20, ``1e-4`` -> 0.0001, ``true`` -> True, anything else stays text."""
+    for convert in (int, float):
+        try:
+            return convert(text)
+        except ValueError:
+            pass
+    return {"true": True, "false": False}.get(text.lower(), text)
+
+
 def _parse(setting: str) -> tuple[str, dict]:
-    """``METHOD[+OPTION...]`` -> (pose method, World kwargs)."""
+    """``METHOD[+OPTION...]`` -> (pose method, World kwargs).
+
+    An OPTION is a name of :data:`WORLD_OPTIONS` or any World keyword as ``KEY=VALUE``
+    (e.g. ``exact+motion_norm=linf+solver_iterations=30``).
+    """
     method, *options = setting.split("+")
     kwargs: dict = {}
     for option in options:
-        kwargs.update(WORLD_OPTIONS[option])
+        if "=" in option:
+            key, text = option.split("=", 1)
+            kwargs[key] = _value(text)
+        elif option in WORLD_OPTIONS:
+            kwargs.update(WORLD_OPTIONS[option])
+        else:
+            raise SystemExit(f"unknown option {option!r} (known: {', '.join(WORLD_OPTIONS)}, "
+                             "or KEY=VALUE of a World keyword)")
     return method, kwargs
 
 

@@ -252,11 +252,17 @@ def test_bad_towers_raise_the_project_error(towers: list[list[str]]) -> None:
 # --------------------------------------------------------------------------- motions
 
 
-def test_move_to_interpolates_for_norm_over_speed_seconds(poses: dict[str, np.ndarray]) -> None:
-    with World(NUM_BASES) as w:
+@pytest.mark.parametrize("norm", ["l2", "linf"])
+def test_move_to_interpolates_for_norm_over_speed_seconds(
+    poses: dict[str, np.ndarray], norm: str
+) -> None:
+    # Hand computation: the Euclidean joint distance, or the largest single joint's (the
+    # paper authors' code), over 1.5 rad/s, in steps of 1/240 s.
+    with World(NUM_BASES, motion_norm=norm) as w:
         target = poses["to3_1"]
         result = w.move_to(target)
-        assert result.steps == math.ceil(np.linalg.norm(target) / 1.5 * 240)
+        distance = np.linalg.norm(target) if norm == "l2" else np.max(np.abs(target))
+        assert result.steps == math.ceil(distance / 1.5 * 240)
         assert np.max(np.abs(result.joints - target)) < 0.05  # a little lag, no more
         assert w.physics_steps == result.steps
         assert w.move_to(w.joint_angles()).steps == 1  # nothing to do still takes one step
@@ -264,6 +270,11 @@ def test_move_to_interpolates_for_norm_over_speed_seconds(poses: dict[str, np.nd
             w.move_to([0.0] * 5)
         with pytest.raises(NeurovmError):
             w.move_to([0.0, 0.0, math.nan, 0.0, 0.0, 0.0])
+
+
+def test_an_unknown_motion_norm_raises_the_project_error() -> None:
+    with pytest.raises(NeurovmError, match="motion norm"):
+        World(NUM_BASES, motion_norm="l1")
 
 
 def test_movement_penalty_is_eq_11_sampled_every_5_steps(poses: dict[str, np.ndarray]) -> None:
