@@ -69,9 +69,9 @@ from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
     "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_MOTION_NORM",
-    "DEFAULT_SOLVER_ITERATIONS", "MOTION_NORMS",
-    "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY",
-    "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOVABLE_JOINTS",
+    "DEFAULT_SOLVER_ITERATIONS", "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD",
+    "FINGERTIP_LINKS", "GRAVITY", "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED",
+    "MAX_HEIGHT", "MOTION_NORMS", "MOVABLE_JOINTS",
     "NUM_JOINTS", "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult",
     "StepHook", "Towers", "World", "base_position", "base_positions", "base_yaw",
     "block_number", "cube_position", "fingertip_positions", "fingertip_targets", "load_robot",
