@@ -32,6 +32,7 @@ WORLD_OPTIONS: dict[str, dict] = {
     "l2": {"motion_norm": "l2"},
     "linf": {"motion_norm": "linf"},
     "it10": {"solver_iterations": 10},
+    "ff": {"feedforward": True},
     "it20": {"solver_iterations": 20},
     "it30": {"solver_iterations": 30},
     "res4": {"solver_residual": 1e-4},

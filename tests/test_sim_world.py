@@ -272,6 +272,22 @@ def test_move_to_interpolates_for_norm_over_speed_seconds(
             w.move_to([0.0, 0.0, math.nan, 0.0, 0.0, 0.0])
 
 
+def test_feedforward_removes_the_position_loops_lag(poses: dict[str, np.ndarray]) -> None:
+    # Position gain 0.25 with target velocity 0: at a steady commanded velocity the joint
+    # settles where 0.25 * error / dt equals that velocity, i.e. about 4 steps' worth of
+    # motion behind the command. Commanding the interpolation's velocity as well leaves no
+    # steady error (what remains is gravity's sag and the stop at the last step).
+    target = poses["to3_1"]
+    lag = {}
+    for feedforward in (False, True):
+        with World(NUM_BASES, motion_norm="linf", feedforward=feedforward) as w:
+            result = w.move_to(target)
+            lag[feedforward] = float(np.max(np.abs(result.joints - target)))
+    per_step = float(np.max(np.abs(target))) / result.steps  # rad of the fastest joint
+    assert lag[False] > 2 * per_step
+    assert lag[True] < 0.5 * per_step
+
+
 def test_an_unknown_motion_norm_raises_the_project_error() -> None:
     with pytest.raises(NeurovmError, match="motion norm"):
         World(NUM_BASES, motion_norm="l1")

@@ -100,16 +100,25 @@ def movement_penalty(client: int, robot: int, cube_ids: Sequence[int]) -> float:
     return total
 
 
+def path_velocity(path: list[list[float]], start: np.ndarray) -> list[float]:
+    """The joint velocities [6] rad/s of the interpolation ``path`` from ``start``."""
+    return ((np.asarray(path[-1]) - start) / (len(path) * TIME_STEP)).tolist()
+
+
 def drive(client: int, robot: int, cube_ids: Sequence[int], path: list[list[float]],
-          command: Callable[[list[float]], None], on_step: StepHook | None = None) -> float:
+          command: Callable[[list[float], list[float] | None], None],
+          on_step: StepHook | None = None, velocity: list[float] | None = None) -> float:
     """Command each angle vector of ``path`` and step once; eq. 12 over the motion.
 
-    ``command`` sends one position-control command; ``on_step(i)`` runs after step i.
+    ``command(angles, velocities)`` sends one position-control command (velocities None:
+    target velocity 0); ``velocity``, if given, is the target velocity of every step but the
+    last (which stops at 0); ``on_step(i)`` runs after step i.
     """
     step = pb.stepSimulation
     penalty = 0.0
+    last = len(path) - 1
     for i, angles in enumerate(path):
-        command(angles)
+        command(angles, velocity if i < last else None)
         step(physicsClientId=client)
         if i % PENALTY_STRIDE == 0:
             penalty += PENALTY_STRIDE * movement_penalty(client, robot, cube_ids)

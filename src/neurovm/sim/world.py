@@ -62,6 +62,7 @@ from neurovm.sim.motion import (
     drive,
     joint_target,
     movement_penalty,
+    path_velocity,
     waypoints,
 )
 from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
@@ -130,9 +131,8 @@ class World:
             - contacts are kept out to FAST_CONTACT_BREAKING_THRESHOLD instead of Bullet's
               0.02 m (see the constant's comment).
 
-            ``fast=False`` keeps PyBullet's defaults. Bullet holds the contact threshold in
-            a process-wide variable, so each World sets its own value whenever it steps;
-            Worlds of both kinds can share a process.
+            ``fast=False`` keeps PyBullet's defaults. Bullet's contact threshold is
+            process-wide, so each World sets its own whenever it steps.
         solver_iterations: iterations of Bullet's constraint solver per step (its default
             DEFAULT_SOLVER_ITERATIONS).
         solver_residual: the solver stops iterating once its residual is below this.
@@ -142,6 +142,8 @@ class World:
             drops its 0.1 mm of air before it sleeps.
         motion_norm: the joint distance that sets a motion's duration (``"linf"`` or
             ``"l2"``; :mod:`neurovm.sim.motion`).
+        feedforward: command the interpolation's joint velocity as the target velocity (the
+            joints then follow without lag) instead of 0 (the paper's; they lag ~4 steps).
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -157,6 +159,7 @@ class World:
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
         motion_norm: str = DEFAULT_MOTION_NORM,
+        feedforward: bool = False,
     ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
@@ -167,6 +170,7 @@ class World:
         self.solver_residual = solver_residual
         self.sleep_at_reset = sleep_at_reset
         self.motion_norm = checked_motion_norm(motion_norm)
+        self.feedforward = feedforward
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
@@ -346,13 +350,13 @@ class World:
             contactBreakingThreshold=self._contact_threshold, physicsClientId=self._client
         )
 
-    def _command(self, angles: Sequence[float]) -> None:
+    def _command(self, angles: Sequence[float], velocities: list[float] | None = None) -> None:
         pb.setJointMotorControlArray(
             self._robot,
             MOVABLE_JOINTS,
             pb.POSITION_CONTROL,
             targetPositions=angles,
-            targetVelocities=self._zeros,
+            targetVelocities=self._zeros if velocities is None else velocities,
             positionGains=self._gains,
             physicsClientId=self._client,
         )
@@ -366,23 +370,24 @@ class World:
 
         The commanded angles go linearly in joint space from the current angles to
         ``target`` over ``|target - current| / JOINT_SPEED`` seconds (at least one step;
-        ``|.|`` the World's motion norm),
-        one position-control command per physics step. The motion ends with the
-        interpolation; the joints lag the command a little and are not waited for.
+        ``|.|`` the motion norm), one position-control command per physics step. The
+        motion ends with the interpolation; the joints are not waited for.
 
         Args:
             target: joint angles m1..m6.
-            on_step: called as ``on_step(i)`` after physics step i (0-based) of this motion,
-                e.g. to record frames.
+            on_step: called as ``on_step(i)`` after physics step i (0-based) of this motion.
 
         Returns:
             The steps taken and the movement penalty (eq. 12), sampled at steps
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
-        path = waypoints(self.joint_angles(), joint_target(target), self.motion_norm)
+        start = self.joint_angles()
+        path = waypoints(start, joint_target(target), self.motion_norm)
+        velocity = path_velocity(path, start) if self.feedforward else None
         self._prepare_to_step()
-        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
+        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command,
+                        on_step, velocity)
         self.physics_steps += len(path)
         return MotionResult(steps=len(path), movement_penalty=penalty, joints=self.joint_angles())
 
