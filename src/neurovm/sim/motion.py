@@ -6,8 +6,13 @@ command per physics step. ``|.|`` is the motion norm (MOTION_NORMS): ``"linf"``,
 largest joint distance, so the fastest joint turns at JOINT_SPEED, as in the paper
 authors' public code (their blocks-world env's trajectory code, in a commented-out version:
 ``distance = np.fabs(target_position - actual_position).max(); velocity = 1.5;
-duration = distance / velocity``); or ``"l2"``, the Euclidean joint distance (the first
-build's). The movement penalty of eq. 11 (sum over cubes of
+duration = distance / velocity``), the default; or ``"l2"``, the Euclidean joint distance
+(the first build's). By default (DEFAULT_FEEDFORWARD) each command also carries the
+interpolation's joint velocity as its target velocity (0 at the motion's last step), so the
+joints follow without the ~4 steps of lag a 0.25 position gain gives at target velocity 0;
+Linf alone (faster in Cartesian space, more lag) ended 5-7 of 500 problems worse, Linf with
+the feed-forward none worse and the movement penalty unchanged (benchmarks/results/
+motion_norm_solver_outcomes.json, feedforward_outcomes.json). The movement penalty of eq. 11 (sum over cubes of
 ``|velocity| * |cube - gripper point|``) is sampled every PENALTY_STRIDE steps and
 multiplied by PENALTY_STRIDE; its sum over the motion is eq. 12.
 """
@@ -30,7 +35,8 @@ JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
 POSITION_GAIN = 0.25  # PyBullet position-control gain
 PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 MOTION_NORMS = ("l2", "linf")  # joint-space distance that sets a motion's duration
-DEFAULT_MOTION_NORM = "l2"
+DEFAULT_MOTION_NORM = "linf"
+DEFAULT_FEEDFORWARD = True  # command the interpolation's velocity too (see above)
 
 
 @dataclass(frozen=True)

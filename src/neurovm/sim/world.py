@@ -50,6 +50,7 @@ from neurovm.sim.geometry import (
     urdf_text,
 )
 from neurovm.sim.motion import (
+    DEFAULT_FEEDFORWARD,
     DEFAULT_MOTION_NORM,
     JOINT_SPEED,
     MOTION_NORMS,
@@ -69,14 +70,14 @@ from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
-    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_MOTION_NORM",
-    "DEFAULT_SOLVER_ITERATIONS", "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD",
-    "FINGERTIP_LINKS", "GRAVITY", "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED",
-    "MAX_HEIGHT", "MOTION_NORMS", "MOVABLE_JOINTS",
-    "NUM_JOINTS", "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult",
-    "StepHook", "Towers", "World", "base_position", "base_positions", "base_yaw",
-    "block_number", "cube_position", "fingertip_positions", "fingertip_targets", "load_robot",
-    "on_top_relation", "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
+    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_FEEDFORWARD",
+    "DEFAULT_MOTION_NORM", "DEFAULT_SOLVER_ITERATIONS", "DEFAULT_SOLVER_RESIDUAL",
+    "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY", "GRIP_LEVEL_PITCH",
+    "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOTION_NORMS", "MOVABLE_JOINTS", "NUM_JOINTS",
+    "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult", "StepHook",
+    "Towers", "World", "base_position", "base_positions", "base_yaw", "block_number",
+    "cube_position", "fingertip_positions", "fingertip_targets", "load_robot", "on_top_relation",
+    "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
 ]
 
 # --------------------------------------------------------------------------- physics
@@ -140,10 +141,9 @@ class World:
             stillness: they are placed at rest, and a touch wakes them (and the cubes in
             contact with them). Bullet still integrates the first step, so an upper cube
             drops its 0.1 mm of air before it sleeps.
-        motion_norm: the joint distance that sets a motion's duration (``"linf"`` or
-            ``"l2"``; :mod:`neurovm.sim.motion`).
+        motion_norm: what sets a motion's duration, ``"linf"`` or ``"l2"`` (sim.motion).
         feedforward: command the interpolation's joint velocity as the target velocity (the
-            joints then follow without lag) instead of 0 (the paper's; they lag ~4 steps).
+            joints follow without lag) instead of 0 (they lag ~4 steps); default True.
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -159,7 +159,7 @@ class World:
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
         motion_norm: str = DEFAULT_MOTION_NORM,
-        feedforward: bool = False,
+        feedforward: bool = DEFAULT_FEEDFORWARD,
     ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
