@@ -59,7 +59,9 @@ POSE_METHODS = ("exact", "short")
 # "short" cuts physics steps per episode by 22-23 % with the same symbolic distances on 500
 # problems, but raises the movement penalty by 13 % (benchmarks/results/
 # pose_outcomes_exact_vs_short_centred.json); issue 11 asks for outcomes the same or better,
-# so the default stays "exact" until that is fixed or accepted.
+# so the default stays "exact" until that is fixed or accepted. With the Linf motion norm and
+# velocity feed-forward (the default motion since) it still raises it by 18 % (+0.041;
+# benchmarks/results/feedforward_outcomes.json).
 DEFAULT_POSE_METHOD = "exact"
 
 __all__ = ["REST", "location_symbol", "pose_symbol", "pose_symbols", "pose_table",
