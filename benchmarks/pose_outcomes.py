@@ -29,6 +29,7 @@ import numpy as np
 
 # World keyword arguments by option name (added with each physics lever).
 WORLD_OPTIONS: dict[str, dict] = {
+    "first": {"motion_norm": "l2", "feedforward": False},  # the first build's motion
     "l2": {"motion_norm": "l2"},
     "linf": {"motion_norm": "linf"},
     "it10": {"solver_iterations": 10},
