@@ -2,7 +2,17 @@
 
 A motion goes linearly in joint space from the current angles to the target over
 ``|target - current| / JOINT_SPEED`` seconds (at least one step), one position-control
-command per physics step. The movement penalty of eq. 11 (sum over cubes of
+command per physics step. ``|.|`` is the motion norm (MOTION_NORMS): ``"linf"``, the
+largest joint distance, so the fastest joint turns at JOINT_SPEED, as in the paper
+authors' public code (their blocks-world env's trajectory code, in a commented-out version:
+``distance = np.fabs(target_position - actual_position).max(); velocity = 1.5;
+duration = distance / velocity``), the default; or ``"l2"``, the Euclidean joint distance
+(the first build's). By default (DEFAULT_FEEDFORWARD) each command also carries the
+interpolation's joint velocity as its target velocity (0 at the motion's last step), so the
+joints follow without the ~4 steps of lag a 0.25 position gain gives at target velocity 0;
+Linf alone (faster in Cartesian space, more lag) ended 5-7 of 500 problems worse, Linf with
+the feed-forward none worse and the movement penalty unchanged (benchmarks/results/
+motion_norm_solver_outcomes.json, feedforward_outcomes.json). The movement penalty of eq. 11 (sum over cubes of
 ``|velocity| * |cube - gripper point|``) is sampled every PENALTY_STRIDE steps and
 multiplied by PENALTY_STRIDE; its sum over the motion is eq. 12.
 """
@@ -24,6 +34,9 @@ TIME_STEP = 1.0 / 240.0  # s
 JOINT_SPEED = 1.5  # rad/s, speed of the joint-space interpolation
 POSITION_GAIN = 0.25  # PyBullet position-control gain
 PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
+MOTION_NORMS = ("l2", "linf")  # joint-space distance that sets a motion's duration
+DEFAULT_MOTION_NORM = "linf"
+DEFAULT_FEEDFORWARD = True  # command the interpolation's velocity too (see above)
 
 
 @dataclass(frozen=True)
@@ -55,10 +68,24 @@ def joint_target(target: Sequence[float]) -> np.ndarray:
     return goal
 
 
-def waypoints(start: np.ndarray, goal: np.ndarray) -> list[list[float]]:
+def checked_motion_norm(norm: str) -> str:
+    """``norm`` if it is one of MOTION_NORMS; NeurovmError otherwise."""
+    if norm not in MOTION_NORMS:
+        raise NeurovmError(f"motion norm must be one of {', '.join(MOTION_NORMS)}, got {norm!r}")
+    return norm
+
+
+def motion_steps(delta: np.ndarray, norm: str = DEFAULT_MOTION_NORM) -> int:
+    """Physics steps of a motion by ``delta`` [6] radians: distance / JOINT_SPEED, >= 1."""
+    distance = float(np.abs(delta).max()) if norm == "linf" else float(np.linalg.norm(delta))
+    return max(1, math.ceil(distance / JOINT_SPEED / TIME_STEP))
+
+
+def waypoints(start: np.ndarray, goal: np.ndarray,
+              norm: str = DEFAULT_MOTION_NORM) -> list[list[float]]:
     """The commanded angles of a motion from ``start`` to ``goal`` [6], one per step."""
     delta = goal - start
-    steps = max(1, math.ceil(float(np.linalg.norm(delta)) / JOINT_SPEED / TIME_STEP))
+    steps = motion_steps(delta, norm)
     fractions = np.arange(1, steps + 1) / steps  # [steps]
     return (start + fractions[:, None] * delta).tolist()  # [steps, 6]
 
@@ -79,16 +106,25 @@ def movement_penalty(client: int, robot: int, cube_ids: Sequence[int]) -> float:
     return total
 
 
+def path_velocity(path: list[list[float]], start: np.ndarray) -> list[float]:
+    """The joint velocities [6] rad/s of the interpolation ``path`` from ``start``."""
+    return ((np.asarray(path[-1]) - start) / (len(path) * TIME_STEP)).tolist()
+
+
 def drive(client: int, robot: int, cube_ids: Sequence[int], path: list[list[float]],
-          command: Callable[[list[float]], None], on_step: StepHook | None = None) -> float:
+          command: Callable[[list[float], list[float] | None], None],
+          on_step: StepHook | None = None, velocity: list[float] | None = None) -> float:
     """Command each angle vector of ``path`` and step once; eq. 12 over the motion.
 
-    ``command`` sends one position-control command; ``on_step(i)`` runs after step i.
+    ``command(angles, velocities)`` sends one position-control command (velocities None:
+    target velocity 0); ``velocity``, if given, is the target velocity of every step but the
+    last (which stops at 0); ``on_step(i)`` runs after step i.
     """
     step = pb.stepSimulation
     penalty = 0.0
+    last = len(path) - 1
     for i, angles in enumerate(path):
-        command(angles)
+        command(angles, velocity if i < last else None)
         step(physicsClientId=client)
         if i % PENALTY_STRIDE == 0:
             penalty += PENALTY_STRIDE * movement_penalty(client, robot, cube_ids)

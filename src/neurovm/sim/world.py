@@ -50,28 +50,34 @@ from neurovm.sim.geometry import (
     urdf_text,
 )
 from neurovm.sim.motion import (
+    DEFAULT_FEEDFORWARD,
+    DEFAULT_MOTION_NORM,
     JOINT_SPEED,
+    MOTION_NORMS,
     PENALTY_STRIDE,
     POSITION_GAIN,
     TIME_STEP,
     MotionResult,
     StepHook,
+    checked_motion_norm,
     drive,
     joint_target,
     movement_penalty,
+    path_velocity,
     waypoints,
 )
 from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
-    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_SOLVER_ITERATIONS",
-    "DEFAULT_SOLVER_RESIDUAL", "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY",
-    "GRIP_LEVEL_PITCH", "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOVABLE_JOINTS",
-    "NUM_JOINTS", "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult",
-    "StepHook", "Towers", "World", "base_position", "base_positions", "base_yaw",
-    "block_number", "cube_position", "fingertip_positions", "fingertip_targets", "load_robot",
-    "on_top_relation", "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
+    "CUBE_SIDE", "DEFAULT_CONTACT_BREAKING_THRESHOLD", "DEFAULT_FEEDFORWARD",
+    "DEFAULT_MOTION_NORM", "DEFAULT_SOLVER_ITERATIONS", "DEFAULT_SOLVER_RESIDUAL",
+    "FAST_CONTACT_BREAKING_THRESHOLD", "FINGERTIP_LINKS", "GRAVITY", "GRIP_LEVEL_PITCH",
+    "GRIP_LEVEL_Z0", "JOINT_SPEED", "MAX_HEIGHT", "MOTION_NORMS", "MOVABLE_JOINTS", "NUM_JOINTS",
+    "OPEN_DELTA", "PENALTY_STRIDE", "POSITION_GAIN", "TIME_STEP", "MotionResult", "StepHook",
+    "Towers", "World", "base_position", "base_positions", "base_yaw", "block_number",
+    "cube_position", "fingertip_positions", "fingertip_targets", "load_robot", "on_top_relation",
+    "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
 ]
 
 # --------------------------------------------------------------------------- physics
@@ -126,9 +132,8 @@ class World:
             - contacts are kept out to FAST_CONTACT_BREAKING_THRESHOLD instead of Bullet's
               0.02 m (see the constant's comment).
 
-            ``fast=False`` keeps PyBullet's defaults. Bullet holds the contact threshold in
-            a process-wide variable, so each World sets its own value whenever it steps;
-            Worlds of both kinds can share a process.
+            ``fast=False`` keeps PyBullet's defaults. Bullet's contact threshold is
+            process-wide, so each World sets its own whenever it steps.
         solver_iterations: iterations of Bullet's constraint solver per step (its default
             DEFAULT_SOLVER_ITERATIONS).
         solver_residual: the solver stops iterating once its residual is below this.
@@ -136,6 +141,9 @@ class World:
             stillness: they are placed at rest, and a touch wakes them (and the cubes in
             contact with them). Bullet still integrates the first step, so an upper cube
             drops its 0.1 mm of air before it sleeps.
+        motion_norm: what sets a motion's duration, ``"linf"`` or ``"l2"`` (sim.motion).
+        feedforward: command the interpolation's joint velocity as the target velocity (the
+            joints follow without lag) instead of 0 (they lag ~4 steps); default True.
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -150,6 +158,8 @@ class World:
         solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
+        motion_norm: str = DEFAULT_MOTION_NORM,
+        feedforward: bool = DEFAULT_FEEDFORWARD,
     ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
@@ -159,6 +169,8 @@ class World:
         self.solver_iterations = solver_iterations
         self.solver_residual = solver_residual
         self.sleep_at_reset = sleep_at_reset
+        self.motion_norm = checked_motion_norm(motion_norm)
+        self.feedforward = feedforward
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
@@ -338,13 +350,13 @@ class World:
             contactBreakingThreshold=self._contact_threshold, physicsClientId=self._client
         )
 
-    def _command(self, angles: Sequence[float]) -> None:
+    def _command(self, angles: Sequence[float], velocities: list[float] | None = None) -> None:
         pb.setJointMotorControlArray(
             self._robot,
             MOVABLE_JOINTS,
             pb.POSITION_CONTROL,
             targetPositions=angles,
-            targetVelocities=self._zeros,
+            targetVelocities=self._zeros if velocities is None else velocities,
             positionGains=self._gains,
             physicsClientId=self._client,
         )
@@ -357,23 +369,25 @@ class World:
         """Drive the joints to ``target`` (shape [6], radians) as the paper's system does.
 
         The commanded angles go linearly in joint space from the current angles to
-        ``target`` over ``|target - current| / JOINT_SPEED`` seconds (at least one step),
-        one position-control command per physics step. The motion ends with the
-        interpolation; the joints lag the command a little and are not waited for.
+        ``target`` over ``|target - current| / JOINT_SPEED`` seconds (at least one step;
+        ``|.|`` the motion norm), one position-control command per physics step. The
+        motion ends with the interpolation; the joints are not waited for.
 
         Args:
             target: joint angles m1..m6.
-            on_step: called as ``on_step(i)`` after physics step i (0-based) of this motion,
-                e.g. to record frames.
+            on_step: called as ``on_step(i)`` after physics step i (0-based) of this motion.
 
         Returns:
             The steps taken and the movement penalty (eq. 12), sampled at steps
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
-        path = waypoints(self.joint_angles(), joint_target(target))
+        start = self.joint_angles()
+        path = waypoints(start, joint_target(target), self.motion_norm)
+        velocity = path_velocity(path, start) if self.feedforward else None
         self._prepare_to_step()
-        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
+        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command,
+                        on_step, velocity)
         self.physics_steps += len(path)
         return MotionResult(steps=len(path), movement_penalty=penalty, joints=self.joint_angles())
 
