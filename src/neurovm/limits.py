@@ -81,3 +81,28 @@ DEFAULT_MAX_BUILD_BYTES = 4 * 2**30
 SHOW_LIMIT = 60
 #: Characters of a whole one-line error message.
 MESSAGE_LIMIT = 400
+
+# --------------------------------------------------------------------------- world settings
+
+#: ``--world``: the bounds of each perturbation of the PyBullet world
+#: (:mod:`neurovm.sim.perturb`), name -> (lowest, highest), closed. Each bound is where the
+#: world stops being the paper's task rather than a harder version of it:
+WORLD_BOUNDS = {
+    # cube side drawn from s (1 +- spread): a 0.02 m cube narrower than 0.016 m slips through
+    # the closed jaws (0.02 m apart), one wider than 0.024 m no longer fits the open ones
+    "size_spread": (0.0, 0.2),
+    # cube mass drawn from m (1 +- spread): a mass must stay positive
+    "mass_spread": (0.0, 0.9),
+    # cube lateral friction times this: below 0.05 nothing can be lifted, above 4 cubes glue
+    "friction_scale": (0.05, 4.0),
+    # per-episode offset of every joint target (rad): 0.2 rad of m1 is 3 cm at the bases
+    "servo_bias": (0.0, 0.2),
+    # the servos' position gain times this (lower: the joints lag the command more)
+    "servo_gain_scale": (0.1, 4.0),
+    # per-cube offset in x and y at reset (m): beyond s/2 a cube is not on its tower (eq. 10)
+    "base_jitter": (0.0, 0.01),
+    # per-cube yaw offset at reset (rad): a quarter turn is the same cube again
+    "yaw_jitter": (0.0, 0.785),
+}
+#: Characters of a ``--world`` setting (seven fields of a few digits each fit in far less).
+MAX_WORLD_SPEC = 400

@@ -10,7 +10,16 @@ import click
 
 from neurovm import limits
 from neurovm.cli.common import block_range, config_options, emit, json_option, name_list, say
-from neurovm.cli.params import OUT_DIR, SEED, SEED_HELP, WORKERS, backend_callback, bounded_int
+from neurovm.cli.params import (
+    OUT_DIR,
+    SEED,
+    SEED_HELP,
+    WORKERS,
+    backend_callback,
+    bounded_int,
+    world_callback,
+    world_option,
+)
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 
@@ -25,8 +34,9 @@ from neurovm.parallel import BACKENDS
               help="Output folder (trials.jsonl, summary.json, figures/).")
 @click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
+@world_option
 @json_option
-def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
+def validate(blocks_text, trials, seed, out_dir, workers, resume, world, as_json):
     """Paper §3.4: RVM vs NVM on random problems in PyBullet (Figures 8 and 9)."""
     from tqdm import tqdm
 
@@ -43,7 +53,7 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, as_json):
 
     try:
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
-                                 resume, progress=progress)
+                                 resume, progress=progress, world=world)
     finally:
         if bar is not None:
             bar.close()
@@ -57,7 +67,8 @@ _TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lam
 
 
 @click.command("train")
-@config_options(TrainConfig, text=_TRAIN_TEXT, callbacks={"backend": backend_callback})
+@config_options(TrainConfig, text=_TRAIN_TEXT,
+                callbacks={"backend": backend_callback, "world": world_callback})
 @click.option("--out", type=OUT_DIR, required=True,
               help="Output folder (metrics.csv, checkpoint.pt, config.json, figures/).")
 @click.option("--resume", is_flag=True, help="Continue the run in --out to --iterations.")
@@ -93,14 +104,18 @@ def train(out, resume, repeats, **fields):
 @click.option("--backend", type=click.Choice(BACKENDS), default="local",
               show_default=True, callback=backend_callback)
 @click.option("--address", default=None)
+@world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
+              "validate) [default: the checkpoint's, as trained].")
 @json_option
-def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, address, as_json):
+def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, address, world,
+             as_json):
     """Compiled vs tuned weights of CHECKPOINT on the same seeded held-out problems."""
     from neurovm.experiments.evaluate import evaluate as evaluate_checkpoint
 
     res = evaluate_checkpoint(checkpoint, problems,
                               tuple(block_range(blocks)) if blocks else None, seed, noisy=noisy,
-                              workers=workers, backend=backend, address=address)
+                              workers=workers, backend=backend, address=address,
+                              world=world)
     if as_json:
         emit(res)
         return

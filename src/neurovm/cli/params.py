@@ -16,6 +16,8 @@ OS into a message.
 - :data:`INPUT_SYMBOLS`: ``run --input "a b c"``, the symbols ``in`` reads, as a tuple
   (which register may hold each is checked against the program by :mod:`neurovm.runner`).
 - :func:`backend_callback`: ``--backend ray`` needs Ray (:func:`neurovm.parallel.check_backend`).
+- :data:`WORLD` / :func:`world_option`: ``--world SETTING``, perturbations of the PyBullet
+  world (:func:`neurovm.sim.perturb.parse_world`), as a WorldSetting.
 """
 
 from __future__ import annotations
@@ -208,4 +210,47 @@ def backend_callback(ctx, param, value):
         check_backend(value)
     except NeurovmError as e:
         raise click.BadParameter(str(e).removeprefix("--backend "), ctx, param) from None
+    return value
+
+
+class World(click.ParamType):
+    """``--world SETTING``: a preset (default, hard), KEY=VALUE,... or PRESET,KEY=VALUE,...
+    (:func:`neurovm.sim.perturb.parse_world`), converted to a WorldSetting."""
+
+    name = "setting"
+
+    def convert(self, value, param, ctx):
+        from neurovm.sim.perturb import WorldSetting, parse_world
+
+        if isinstance(value, WorldSetting):
+            return value
+        try:
+            return parse_world(value)
+        except NeurovmError as e:
+            self.fail(str(e).removeprefix("--world: "), param, ctx)
+
+
+WORLD = World()
+WORLD_HELP = ("Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
+              "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"; keys "
+              "size_spread, mass_spread, friction_scale, servo_bias, servo_gain_scale, "
+              "base_jitter, yaw_jitter).")
+
+
+def world_option(f=None, *, default: str | None = "default", help_text: str = WORLD_HELP):
+    """The one ``--world`` option (validate, evaluate, survey; train's comes from
+    TrainConfig.world, checked by :func:`world_callback`)."""
+    def decorate(g):
+        return click.option("--world", "world", type=WORLD, default=default,
+                            show_default=default is not None, help=help_text)(g)
+
+    return decorate(f) if f is not None else decorate
+
+
+def world_callback(ctx, param, value):
+    """A click callback for a text ``--world`` (train's, from TrainConfig): checked where it
+    is parsed, kept as text (TrainConfig records its canonical spec)."""
+    if value is None:
+        return value
+    WORLD.convert(value, param, ctx)
     return value

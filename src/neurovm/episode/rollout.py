@@ -9,6 +9,13 @@ rollout for pictures and messages only.
 
 :func:`rollouts` runs one problem's noiseless episode and its noisy ones (training,
 evaluation) in one process; :func:`run_rollouts` fans problems out to worker processes.
+
+World settings (:mod:`neurovm.sim.perturb`): every episode may be given a *world seed*, which
+draws its perturbations (servo offsets, cube placement, sizes...). Callers draw the seeds in
+problem order from their run's seed (never depending on workers or backend), like the
+exploration noise; episodes that share a world seed (the RVM's and the NVM's of one problem,
+the compiled and the tuned weights' of one held-out problem) meet the same world. Under the
+default setting the seeds change nothing.
 """
 
 from __future__ import annotations
@@ -21,6 +28,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from neurovm.blocks.problem import Problem, pairs_of_relation, symbolic_distance_of_pairs
+from neurovm.errors import NeurovmError
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
 
 if TYPE_CHECKING:
     from neurovm.sim.render import MotionRecorder
@@ -65,7 +74,7 @@ def final_pairs(world: World) -> frozenset[tuple[str, str]]:
 
 def rollout(world: World, problem: Problem, joints: np.ndarray, *,
             noise: np.ndarray | None = None, trajectory: bool = False,
-            frames: bool = False) -> Rollout:
+            frames: bool = False, world_seed: int | None = None) -> Rollout:
     """Reset ``world`` to ``problem.start`` and execute the joint commands.
 
     Args:
@@ -75,11 +84,13 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         noise: exploration added to the commands ``[T, 6]`` (eq. 13: theta = v + eps z).
         trajectory: also record the gripper point after every physics step.
         frames: also record frames (every 8 physics steps) with start and goal drawn under.
+        world_seed: draws the episode's perturbations under ``world.setting`` (ignored by the
+            default setting).
     """
     joints = np.asarray(joints, dtype=np.float64).reshape(len(joints), -1)
     targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
     start = [list(t) for t in problem.start]
-    world.reset(start)
+    world.reset(start, seed=world_seed)
     recorder = None
     if frames:
         from neurovm.sim.render import MotionRecorder
@@ -114,18 +125,19 @@ def _hook(world: World, recorder: MotionRecorder | None, path: list | None):
 
 # --------------------------------------------------------------------------- many episodes
 
-_WORLDS: dict[int, Any] = {}  # per process: num_bases -> World, created on first use
+_WORLDS: dict[tuple, Any] = {}  # per process: (num_bases, setting) -> World, made on first use
 
 
-def process_world(num_bases: int) -> World:
-    """This process's PyBullet world with ``num_bases`` bases (worker processes reuse it)."""
-    world = _WORLDS.get(num_bases)
+def process_world(num_bases: int, setting: WorldSetting = DEFAULT_WORLD) -> World:
+    """This process's PyBullet world with ``num_bases`` bases under ``setting`` (worker
+    processes reuse it)."""
+    world = _WORLDS.get((num_bases, setting))
     if world is None:
         from neurovm.sim.world import World
 
         if not _WORLDS:  # close them before interpreter teardown half-unloads pybullet
             atexit.register(_close_process_worlds)
-        world = _WORLDS[num_bases] = World(num_bases)
+        world = _WORLDS[num_bases, setting] = World(num_bases, setting=setting)
     return world
 
 
@@ -150,11 +162,21 @@ class Rollouts:
 
 
 def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
-             world: World | None = None) -> Rollouts:
+             world: World | None = None, setting: WorldSetting = DEFAULT_WORLD,
+             world_seeds: Sequence[int] | None = None) -> Rollouts:
     """The noiseless episode of ``joints`` ``[T, 6]``, then one per row of ``noise``
-    ``[K, T, 6]`` (K may be 0), in ``world`` (default: this process's)."""
-    world = world if world is not None else process_world(problem.bases)
-    runs = [rollout(world, problem, joints, noise=z) for z in [None, *noise]]
+    ``[K, T, 6]`` (K may be 0), in ``world`` (default: this process's under ``setting``).
+
+    ``world_seeds``: one world seed per episode ``[1 + K]`` (None: every episode seed None).
+    """
+    world = world if world is not None else process_world(problem.bases, setting)
+    episodes = [None, *noise]
+    seeds = [None] * len(episodes) if world_seeds is None else [int(s) for s in world_seeds]
+    if len(seeds) != len(episodes):
+        raise NeurovmError(f"world_seeds: {len(episodes)} episodes need as many seeds, "
+                           f"got {len(seeds)}")
+    runs = [rollout(world, problem, joints, noise=z, world_seed=s)
+            for z, s in zip(episodes, seeds)]
     return Rollouts(
         np.array([r.penalties for r in runs], dtype=np.float64).reshape(len(runs), len(joints)),
         np.array([r.symbolic_distance(problem.goal) for r in runs], dtype=np.float64),
@@ -162,16 +184,32 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
     )
 
 
+def _rollouts_job(problem, joints, noise, setting, seeds) -> Rollouts:
+    return rollouts(problem, joints, noise, setting=setting, world_seeds=seeds)
+
+
 def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
                  noise: Sequence[np.ndarray], *, workers: int | None = None,
-                 backend: str = "local", address: str | None = None) -> list[Rollouts]:
+                 backend: str = "local", address: str | None = None,
+                 setting: WorldSetting = DEFAULT_WORLD,
+                 world_seeds: Sequence[Sequence[int]] | None = None) -> list[Rollouts]:
     """:func:`rollouts` of every problem in parallel (:func:`neurovm.parallel.run_jobs`), in
-    problem order; raises JobFailed if a problem's physics keeps failing."""
+    problem order; raises JobFailed if a problem's physics keeps failing. ``world_seeds``:
+    per problem, one world seed per episode (None: no seeds)."""
     from neurovm.parallel import JobFailed, run_jobs
 
-    jobs = list(zip(problems, joints, noise))
+    if world_seeds is not None and len(world_seeds) != len(problems):
+        raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
+                           f"got {len(world_seeds)}")
+    if setting.is_default and world_seeds is None:
+        jobs = list(zip(problems, joints, noise))
+        fn = rollouts
+    else:
+        seeds = world_seeds if world_seeds is not None else [None] * len(problems)
+        jobs = [(p, j, z, setting, s) for p, j, z, s in zip(problems, joints, noise, seeds)]
+        fn = _rollouts_job
     results: list = [None] * len(jobs)
-    for i, res in run_jobs(rollouts, jobs, workers=workers, backend=backend, address=address):
+    for i, res in run_jobs(fn, jobs, workers=workers, backend=backend, address=address):
         if isinstance(res, JobFailed):
             raise JobFailed(f"physics of problem {i}: {res}")
         results[i] = res

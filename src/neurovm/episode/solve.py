@@ -12,6 +12,7 @@ from neurovm.blocks.symbolic_world import SymbolicWorld
 from neurovm.episode.machine import machine_commands
 from neurovm.episode.rollout import rollout
 from neurovm.rvm import RunResult
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
 
 if TYPE_CHECKING:
     from neurovm.sim.world import World
@@ -43,11 +44,14 @@ class EpisodeResult:
 
 def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: int = 0,
           dtype: str = "float32", device: str = "cpu", world: World | None = None,
-          record: str | None = None, trace: bool = False) -> tuple[EpisodeResult, RunResult]:
+          record: str | None = None, trace: bool = False,
+          setting: WorldSetting = DEFAULT_WORLD,
+          world_seed: int | None = None) -> tuple[EpisodeResult, RunResult]:
     """Solve ``problem`` with ``machine`` in the world ``sim``; returns the episode and the run.
 
-    ``world`` (PyBullet only) is reused when given, else one is made and closed; ``record``
-    writes the episode as a .gif or .mp4.
+    ``world`` (PyBullet only) is reused when given (with its own setting), else one is made
+    under ``setting`` and closed; ``world_seed`` draws the episode's perturbations
+    (:mod:`neurovm.sim.perturb`); ``record`` writes the episode as a .gif or .mp4.
     """
     t0 = time.perf_counter()
     run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
@@ -68,9 +72,10 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
         from neurovm.sim.world import World
 
         own = world is None
-        physical = World(problem.bases) if own else world
+        physical = World(problem.bases, setting=setting) if own else world
         try:
-            ro = rollout(physical, problem, commands.joints, frames=record is not None)
+            ro = rollout(physical, problem, commands.joints, frames=record is not None,
+                         world_seed=world_seed)
         finally:
             if own:
                 physical.close()

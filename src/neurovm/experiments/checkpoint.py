@@ -218,7 +218,8 @@ def config_errors(cfg: dict) -> list[str]:
     if not isinstance(cfg, dict):
         return [f"config must be a mapping, got {show(cfg)}"]
     keys = set(cfg)
-    missing = [k for k in CONFIG_KEYS if k not in keys]
+    # "world" came later: a checkpoint without it was trained in the default world
+    missing = [k for k in CONFIG_KEYS if k not in keys and k != "world"]
     extra = [k for k in cfg if k not in CONFIG_KEYS]
     if missing:
         bad.append(f"config lacks {', '.join(missing)}")

@@ -12,6 +12,7 @@ from neurovm.episode import machine_commands, run_rollouts
 from neurovm.errors import NeurovmError
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.train_config import EVAL_STREAM
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
 
 
 def evaluation_problems(n: int, blocks: tuple[int, ...], bases: int, seed: int) -> list:
@@ -29,13 +30,23 @@ def evaluation_noise(seed: int, problem: int, episodes: int, motions: int,
     return epsilon * np.asarray(rows).reshape(episodes, motions, 6)
 
 
+def evaluation_world_seeds(seed: int, problems: int, noisy: int) -> list[list[int]]:
+    """World seeds ``[P][1 + noisy]`` of held-out episode n of problem p: a function of
+    (seed, p, n) only, so every weight set meets the same worlds (common random numbers)."""
+    return [[world_seed(seed, EVAL_STREAM, p, n) for n in range(1 + noisy)]
+            for p in range(problems)]
+
+
 def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...] | None = None,
              seed: int = 0, *, noisy: int = 0, workers: int | None = None,
-             backend: str = "local", address: str | None = None) -> dict:
+             backend: str = "local", address: str | None = None,
+             world: WorldSetting | None = None) -> dict:
     """Compiled W(0) vs tuned weights on the same held-out problems, noiseless, in PyBullet.
 
     With ``noisy`` > 0 also that many episodes per problem with the training's exploration
     noise (the same noise for both weight sets): the objective the training optimises.
+    ``world``: the world setting (None: the one the checkpoint was trained in); both weight
+    sets meet the same world seeds (:func:`evaluation_world_seeds`).
     """
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
@@ -44,21 +55,25 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     if max(blocks) > bases:
         raise NeurovmError(f"--blocks {max(blocks)} does not fit the checkpoint's {bases} bases")
     probs = evaluation_problems(problems, blocks, bases, seed)
+    world = parse_world(cfg.get("world", "default")) if world is None else world
     out: dict = {"checkpoint": str(checkpoint), "iterations_trained": int(ckpt["iteration"]),
                  "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
                  "noisy_episodes": noisy}
+    if not world.is_default:
+        out["world"] = world.spec
     for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
         out[name] = evaluate_weights(weights, probs, seed, noisy, float(cfg["epsilon"]),
                                      cfg["dtype"], workers=workers, backend=backend,
-                                     address=address)
+                                     address=address, setting=world)
     return out
 
 
 def evaluate_weights(weights, probs: list, seed: int, noisy: int, epsilon: float, dtype: str,
                      *, workers: int | None = None, backend: str = "local",
-                     address: str | None = None) -> dict:
+                     address: str | None = None, setting: WorldSetting = DEFAULT_WORLD) -> dict:
     """One weight set on held-out problems: the noiseless episode and ``noisy`` noisy ones
-    each (:func:`evaluation_noise`: the same noise for every weight set).
+    each (:func:`evaluation_noise`: the same noise for every weight set), in the world
+    ``setting`` (:func:`evaluation_world_seeds`: the same worlds for every weight set).
 
     Besides the means, ``episodes`` holds every episode's numbers, ``[P][1 + noisy]``
     (column 0 noiseless), so paired statistics can be recomputed from the file.
@@ -69,7 +84,9 @@ def evaluate_weights(weights, probs: list, seed: int, noisy: int, epsilon: float
                            max_ticks=MAX_TICKS)
     joints = [c.joints for c in run.commands]
     noise = [evaluation_noise(seed, p, noisy, len(j), epsilon) for p, j in enumerate(joints)]
-    res = run_rollouts(probs, joints, noise, workers=workers, backend=backend, address=address)
+    seeds = None if setting.is_default else evaluation_world_seeds(seed, len(probs), noisy)
+    res = run_rollouts(probs, joints, noise, workers=workers, backend=backend, address=address,
+                       setting=setting, world_seeds=seeds)
     return _figures(res, [len(j) for j in joints], noisy)
 
 

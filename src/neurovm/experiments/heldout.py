@@ -66,13 +66,16 @@ def paired_statistics(compiled: dict, tuned: dict) -> dict:
 def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int) -> dict:
     """Run the check for ``cfg``'s held-out sizes; per-episode numbers are kept in it."""
     from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
+    from neurovm.sim.perturb import parse_world
 
     t0 = time.perf_counter()
     probs = evaluation_problems(cfg.heldout_problems, cfg.blocks, cfg.bases, HELDOUT_SEED)
     episodes = {}
+    setting = parse_world(cfg.world)  # the same world seeds for both weight sets
     for name, w in (("compiled", initial), ("tuned", tuned)):
         res = evaluate_weights(w, probs, HELDOUT_SEED, cfg.heldout_noisy, cfg.epsilon, cfg.dtype,
-                               workers=cfg.workers, backend=cfg.backend, address=cfg.address)
+                               workers=cfg.workers, backend=cfg.backend, address=cfg.address,
+                               setting=setting)
         episodes[name] = res["episodes"]
     return {"iteration": iteration, "problems": cfg.heldout_problems,
             "noisy_episodes": cfg.heldout_noisy, "blocks": list(cfg.blocks), "bases": cfg.bases,

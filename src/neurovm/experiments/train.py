@@ -48,6 +48,7 @@ from neurovm.experiments.train_records import (
     write_metrics,
 )
 from neurovm.experiments.tune_table import markdown_table, tune_table
+from neurovm.sim.perturb import parse_world, world_seed
 
 __all__ = ["TrainConfig", "metric_columns", "network", "read_metrics", "train",
            "train_iteration", "train_repeats", "training_problems"]
@@ -93,8 +94,14 @@ def train_iteration(state: TrainState) -> dict:
     noise = [tuning.exploration_noise(cfg, state.noise_rng, K, len(c)) for c in run.commands]
 
     # 3. physics, in parallel: per problem its noiseless episode, then the K noisy ones
+    #    (--world: one world seed per problem, drawn from seed and iteration, shared by its
+    #    episodes, so its advantages compare noise, not worlds)
+    setting = parse_world(cfg.world)
+    seeds = None if setting.is_default else [
+        [world_seed(cfg.seed, TRAIN_STREAM, i, p)] * cfg.episodes for p in range(len(problems))]
     results = run_rollouts(problems, [c.joints for c in run.commands], noise,
-                           workers=cfg.workers, backend=cfg.backend, address=cfg.address)
+                           workers=cfg.workers, backend=cfg.backend, address=cfg.address,
+                           setting=setting, world_seeds=seeds)
     t_phys = time.perf_counter()
 
     # 4. advantages R - b (eqs. 14, 16, 17) over the noisy episodes only; a problem without

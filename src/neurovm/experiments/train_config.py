@@ -97,9 +97,16 @@ class TrainConfig:
     heldout_every: int = field(default=0, metadata=_doc(
         "Also run the held-out check every this many iterations (0: only at the end).", min=0,
         max=limits.MAX_ITERATIONS))
+    # after every other field, so the order of the others (and their options) is unchanged
+    world: str = field(default="default", metadata=_doc(
+        "Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
+        "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"); recorded as the "
+        "canonical spec.", world=True))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
+
+        from neurovm.sim.perturb import parse_world
 
         self.blocks = tuple(self.blocks)
         self.trainable = tuple(self.trainable) or TRAINABLE
@@ -108,6 +115,7 @@ class TrainConfig:
         if errors:
             raise NeurovmError(errors[0])
         self.blocks = tuple(int(b) for b in self.blocks)
+        self.world = parse_world(self.world).spec  # "hard" is recorded as what it means
         if max(self.blocks) > self.bases:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
         self.lr_per_connection = self.lr_per_connection or ""
@@ -134,6 +142,14 @@ class TrainConfig:
 
 def _bound_error(flag: str, value: Any, meta: dict) -> str | None:
     """What is wrong with one field's ``value`` against its bounds (None: nothing)."""
+    if meta.get("world"):
+        from neurovm.sim.perturb import parse_world
+
+        try:
+            parse_world(value)
+        except NeurovmError as e:
+            return f"{flag}: {str(e).removeprefix('--world: ')}"
+        return None
     if "choices" in meta:
         if value not in meta["choices"]:
             return f"{flag} must be one of {', '.join(meta['choices'])}, got {show(value)}"

@@ -11,6 +11,11 @@ The parent appends one complete JSON line per finished trial to ``DIR/trials.jso
 (write, flush, fsync). ``--resume`` drops a torn last line and runs only the trials the
 file lacks; the summary is computed from the file's lines sorted by ``(blocks, index)``,
 so it does not depend on completion order.
+
+``--world`` (:mod:`neurovm.sim.perturb`): trial ``(blocks, index)``'s world seed is
+``world_seed(seed, blocks, index)``, the same for its RVM and NVM episodes. Under a setting
+other than the default, trial lines and the summary record it (``world``, ``world_seed``)
+and ``--resume`` refuses a file written under another one.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
 from neurovm.experiments.stats import mean, rate, standard_error
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
 
 BASES = DEFAULT_BASES
 MIN_BLOCKS = 2
@@ -66,21 +72,26 @@ def _sig(x: float, digits: int = 4) -> float:
     return float(f"{x:.{digits}g}")
 
 
-def run_trial(seed: int, blocks: int, index: int, problem_json: dict) -> dict:
-    """One trial: both machines on one problem in PyBullet, plus the trace comparison."""
+def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
+              world: str = "default") -> dict:
+    """One trial: both machines on one problem in PyBullet, plus the trace comparison;
+    ``world``: the setting's spec (both episodes under the trial's world seed)."""
     from neurovm.blocks.problem import Problem
     from neurovm.episode import process_world, run_machine, solve
     from neurovm.trace import first_divergence
 
     t0 = time.perf_counter()
     problem = Problem.from_json(problem_json)
-    world = process_world(problem.bases)  # one per worker process, reset for each episode
-    rvm, _ = solve(problem, "rvm", SIM, world=world)
-    nvm, _ = solve(problem, "nvm", SIM, world=world)
+    setting = parse_world(world)
+    # one per worker process, reset for each episode
+    physical = process_world(problem.bases, setting)
+    ws = None if setting.is_default else world_seed(seed, blocks, index)
+    rvm, _ = solve(problem, "rvm", SIM, world=physical, world_seed=ws)
+    nvm, _ = solve(problem, "nvm", SIM, world=physical, world_seed=ws)
     rvm_trace = run_machine(problem, "rvm", SIM, trace=True)
     nvm_trace = run_machine(problem, "nvm", SIM, trace=True)
     div = first_divergence(rvm_trace.trace, nvm_trace.trace)
-    return {
+    rec = {
         "blocks": blocks,
         "index": index,
         "seed": seed,
@@ -108,6 +119,9 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict) -> dict:
         "nvm_penalties": [_sig(p) for p in nvm.penalties],  # per motion (eq. 12), for Fig. 9B
         "trial_seconds": time.perf_counter() - t0,
     }
+    if not setting.is_default:
+        rec["world"], rec["world_seed"] = setting.spec, ws
+    return rec
 
 
 # --------------------------------------------------------------------------- the trials file
@@ -177,10 +191,11 @@ def summarize_group(records: list[dict]) -> dict:
 
 
 def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
-              workers: int, wall_seconds: float, trials_run: int) -> dict:
+              workers: int, wall_seconds: float, trials_run: int,
+              world: WorldSetting = DEFAULT_WORLD) -> dict:
     """summary.json: per block count and overall, from records in (blocks, index) order."""
     recs = records_in_order(records, blocks, trials)
-    return {
+    out = {
         "seed": seed,
         "bases": BASES,
         "blocks": blocks,
@@ -193,6 +208,9 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
                       for b in blocks},
         "overall": summarize_group(recs),
     }
+    if not world.is_default:
+        out["world"] = world.spec
+    return out
 
 
 def human_summary(s: dict) -> str:
@@ -234,9 +252,11 @@ def check_blocks(blocks: list[int]) -> None:
 
 def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 0,
                    workers: int | None = None, resume: bool = False,
-                   progress: Callable[[int, int], None] | None = None) -> dict:
+                   progress: Callable[[int, int], None] | None = None,
+                   world: WorldSetting = DEFAULT_WORLD) -> dict:
     """Paper §3.4 in ``out``: every missing trial of ``blocks`` x ``trials``, then the summary
-    and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish."""
+    and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish; ``world``:
+    the world setting (:mod:`neurovm.sim.perturb`)."""
     from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs
 
     check_blocks(blocks)
@@ -255,18 +275,26 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     if existing and seeds != {seed}:
         raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
                            f"not {seed}: resume with the same seed")
+    worlds = {r.get("world", "default") for r in existing}
+    if existing and worlds != {world.spec}:
+        raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
+                           f"{world.spec}: resume with the same --world")
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
     # lazily: a run of any length holds only the jobs in flight (never all of them)
     todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
-    jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json()) for b, i in todo),
+    extra = () if world.is_default else (world.spec,)
+    jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json(), *extra)
+                        for b, i in todo),
                        total=len(blocks) * trials - _requested(done, blocks, trials))
 
     records = list(existing)
     with open(path, "ab") as f:
         for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers), 1):
-            s, b, i, pj = jobs.done(j)
+            s, b, i, pj, *_ = jobs.done(j)
             if isinstance(res, JobFailed):
                 rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
+                if extra:
+                    rec["world"] = world.spec
             else:
                 rec = res
             f.write((json.dumps(rec, separators=(",", ":")) + "\n").encode("utf-8"))
@@ -277,7 +305,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                 progress(n, len(jobs))
 
     summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
-                        wall_seconds=time.perf_counter() - t0, trials_run=len(jobs))
+                        wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
+                        world=world)
     write_figures(records_in_order(records, blocks, trials), out / "figures")
     summary["wall_seconds"] = time.perf_counter() - t0  # figures included
     write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")

@@ -30,6 +30,10 @@ _EXPORTS = {
     "render_still": "render",
     "MotionRecorder": "render",
     "PoppyBlocksEnv": "env",
+    "WorldSetting": "perturb",
+    "DEFAULT_WORLD": "perturb",
+    "PRESETS": "perturb",
+    "parse_world": "perturb",
 }
 
 __all__ = [  # noqa: RUF022 - grouped by module, like _EXPORTS
@@ -49,6 +53,10 @@ __all__ = [  # noqa: RUF022 - grouped by module, like _EXPORTS
     "render_still",
     "MotionRecorder",
     "PoppyBlocksEnv",
+    "WorldSetting",
+    "DEFAULT_WORLD",
+    "PRESETS",
+    "parse_world",
 ]
 
 

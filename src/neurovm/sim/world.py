@@ -61,7 +61,9 @@ from neurovm.sim.motion import (
     movement_penalty,
     waypoints,
 )
+from neurovm.sim.perturb import DEFAULT_WORLD, Perturbation, WorldSetting, draw
 from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
+from neurovm.sim.scene import BLOCK_COLOURS, CUBE_MASS, place_cubes
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
@@ -72,12 +74,12 @@ __all__ = [
     "StepHook", "Towers", "World", "base_position", "base_positions", "base_yaw",
     "block_number", "cube_position", "fingertip_positions", "fingertip_targets", "load_robot",
     "on_top_relation", "set_joint_angles", "towers_from_positions", "urdf_path", "urdf_text",
+    "DEFAULT_WORLD", "WorldSetting",
 ]
 
 # --------------------------------------------------------------------------- physics
 
 GRAVITY = -9.81  # m/s^2
-CUBE_MASS = 2.0  # kg
 
 # Bullet keeps contact points (and pads every bounding box) out to this distance. Its
 # default, 0.02 m, is a whole cube: a finger hovering over a tower keeps contacts with
@@ -92,19 +94,6 @@ FAST_CONTACT_BREAKING_THRESHOLD = 0.005  # m
 DEFAULT_SOLVER_ITERATIONS = 50
 DEFAULT_SOLVER_RESIDUAL = 1e-7
 
-# One colour per block, in block-number order; cycled beyond ten blocks.
-BLOCK_COLOURS = (
-    (0.90, 0.10, 0.10, 1.0),  # red
-    (0.95, 0.85, 0.10, 1.0),  # yellow
-    (0.15, 0.45, 0.95, 1.0),  # blue
-    (0.10, 0.75, 0.25, 1.0),  # green
-    (0.95, 0.50, 0.05, 1.0),  # orange
-    (0.60, 0.20, 0.80, 1.0),  # purple
-    (0.10, 0.10, 0.10, 1.0),  # black
-    (0.10, 0.80, 0.80, 1.0),  # cyan
-    (0.95, 0.45, 0.70, 1.0),  # pink
-    (0.55, 0.35, 0.15, 1.0),  # brown
-)
 
 
 # --------------------------------------------------------------------------- the world
@@ -136,6 +125,8 @@ class World:
             stillness: they are placed at rest, and a touch wakes them (and the cubes in
             contact with them). Bullet still integrates the first step, so an upper cube
             drops its 0.1 mm of air before it sleeps.
+        setting: perturbations of the world (:mod:`neurovm.sim.perturb`), drawn anew at every
+            :meth:`reset` from its seed; the default perturbs nothing.
 
     One World owns one client; create it inside the process that uses it (a PyBullet
     client does not survive fork or pickling).
@@ -150,6 +141,7 @@ class World:
         solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
+        setting: WorldSetting = DEFAULT_WORLD,
     ) -> None:
         if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
             raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
@@ -159,6 +151,10 @@ class World:
         self.solver_iterations = solver_iterations
         self.solver_residual = solver_residual
         self.sleep_at_reset = sleep_at_reset
+        if not isinstance(setting, WorldSetting):
+            raise NeurovmError(f"setting must be a WorldSetting, got {type(setting).__name__}")
+        self.setting = setting
+        self.perturbation: Perturbation | None = None  # this episode's draw (None: default)
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
@@ -221,7 +217,7 @@ class World:
 
     # ------------------------------------------------------------------ scene
 
-    def reset(self, start_towers: Sequence[Sequence[str]]) -> None:
+    def reset(self, start_towers: Sequence[Sequence[str]], seed: int | None = None) -> None:
         """Rebuild the scene: robot at rest (all joints 0), cubes placed on the towers.
 
         The whole simulation is rebuilt from scratch, so the same towers and the same joint
@@ -230,9 +226,13 @@ class World:
         Args:
             start_towers: one list per base, bottom to top, of block names ``b0``, ``b1``...
                 (at most MAX_HEIGHT each).
+            seed: the world seed that draws this episode's perturbations (None: 0); the same
+                seed gives the same episode bit for bit. The default setting ignores it.
         """
         self._check_open()
         towers = check_towers(start_towers, self.num_bases, MAX_HEIGHT)
+        self.perturbation = None if self.setting.is_default else draw(self.setting, seed)
+        self._gains = [POSITION_GAIN * self.setting.servo_gain_scale] * NUM_JOINTS
         c = self._client
         pb.resetSimulation(physicsClientId=c)
         if self.gui:
@@ -255,40 +255,8 @@ class World:
             # Both bodies are immovable: their contact costs time every step and does nothing.
             pb.setCollisionFilterPair(self._plane, self._robot, -1, -1, 0, physicsClientId=c)
 
-        cubes = []
-        shape = pb.createCollisionShape(
-            pb.GEOM_BOX, halfExtents=[CUBE_SIDE / 2] * 3, physicsClientId=c
-        )
-        for k, tower in enumerate(towers):
-            orientation = pb.getQuaternionFromEuler((0.0, 0.0, base_yaw(k, self.num_bases)))
-            for h, name in enumerate(tower):
-                colour = BLOCK_COLOURS[block_number(name) % len(BLOCK_COLOURS)]
-                visual = pb.createVisualShape(
-                    pb.GEOM_BOX,
-                    halfExtents=[CUBE_SIDE / 2] * 3,
-                    rgbaColor=colour,
-                    physicsClientId=c,
-                )
-                body = pb.createMultiBody(
-                    baseMass=CUBE_MASS,
-                    baseCollisionShapeIndex=shape,
-                    baseVisualShapeIndex=visual,
-                    basePosition=cube_position(k, h, self.num_bases).tolist(),
-                    baseOrientation=orientation,
-                    physicsClientId=c,
-                )
-                if self.fast:
-                    pb.changeDynamics(
-                        body,
-                        -1,
-                        activationState=pb.ACTIVATION_STATE_ENABLE_SLEEPING,
-                        physicsClientId=c,
-                    )
-                    if self.sleep_at_reset:
-                        pb.changeDynamics(
-                            body, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=c
-                        )
-                cubes.append((block_number(name), name, body))
+        cubes = place_cubes(c, towers, self.num_bases, fast=self.fast,
+                            sleep_at_reset=self.sleep_at_reset, perturbation=self.perturbation)
         cubes.sort()
         self._cubes = {name: body for _, name, body in cubes}
         self._cube_ids = tuple(body for _, _, body in cubes)
@@ -371,7 +339,10 @@ class World:
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
-        path = waypoints(self.joint_angles(), joint_target(target))
+        goal = joint_target(target)
+        if self.perturbation is not None and self.setting.servo_bias:
+            goal = goal + self.perturbation.joint_bias  # the servos' calibration error
+        path = waypoints(self.joint_angles(), goal)
         self._prepare_to_step()
         penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
         self.physics_steps += len(path)
