@@ -66,12 +66,12 @@ def commands(cache: Path, machine: str, seed: int, blocks: int, indices: list[in
 
 
 def run_chunk(setting, seed: int, blocks: int, indices: list[int], cache: Path,
-              workers: int) -> list[dict]:
+              workers: int, machines: tuple[str, ...] = MACHINES) -> list[dict]:
     probs = [trial_problem(seed, blocks, i) for i in indices]
     seeds = [[world_seed(seed, blocks, i)] for i in indices]
     recs = [{"blocks": blocks, "index": i, "seed": seed, "world": setting.spec,
              "world_seed": s[0]} for i, s in zip(indices, seeds)]
-    for m in MACHINES:
+    for m in machines:
         joints = commands(cache, m, seed, blocks, indices)
         res = run_rollouts(probs, [joints[i] for i in indices],
                            [np.zeros((0, len(joints[i]), 6)) for i in indices],
@@ -89,7 +89,7 @@ def summarize(records: list[dict], spec: str, blocks: list[int], n: int) -> dict
         rs = [r for r in records if r["blocks"] == b and r["index"] < n]
         g: dict = {"trials": len(rs)}
         for m in MACHINES:
-            d = [r[f"{m}_distance"] for r in rs]
+            d = [r[f"{m}_distance"] for r in rs if f"{m}_distance" in r]
             mu, paper = mean(d), PAPER[m].get(b)
             g[m] = {"mean": mu, "se": standard_error(d),
                     "error_share": (sum(x > 0 for x in d) / len(d)) if d else None,
@@ -111,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--chunk", type=int, default=50, help="trials per saved chunk")
+    ap.add_argument("--machines", default="nvm,rvm", help="nvm,rvm (default) or one of them")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--cache", type=Path, default=None,
                     help="folder of cached joint commands (default OUT/commands)")
@@ -140,9 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             todo = [i for i in range(a.problems) if (b, i) not in done]
             for lo_i in range(0, len(todo), a.chunk):
                 recs = run_chunk(setting, a.seed, b, todo[lo_i:lo_i + a.chunk], a.cache,
-                                 a.workers)
-                for r in recs:
-                    f.write(json.dumps(r) + "\n")
+                                 a.workers, tuple(a.machines.split(",")))
+                f.writelines(json.dumps(r) + "\n" for r in recs)
                 f.flush()
                 records += recs
                 print(f"{b} blocks: {lo_i + len(recs)}/{len(todo)} new trials, "

@@ -105,7 +105,6 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
-
         from neurovm.sim.perturb import parse_world
 
         self.blocks = tuple(self.blocks)
