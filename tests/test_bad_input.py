@@ -248,6 +248,49 @@ def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, valu
     assert not (out / "checkpoint.pt").exists()
 
 
+WORLD_BAD = [("friction_scale=abc", "number"), ("bogus=1", "unknown key"),
+             ("servo_bias=nan", "finite"), ("base_jitter=-0.001", "finite"),
+             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected")]
+
+
+@pytest.mark.parametrize("cmd", ["validate", "train", "evaluate"])
+@pytest.mark.parametrize("value,needle", WORLD_BAD)
+def test_world_settings_are_checked_by_every_command(tmp_path, cmd, value, needle):
+    out = tmp_path / "o"
+    args = {"validate": ["validate", "--trials", "1", "--out", str(out)],
+            "train": ["train", "--iterations", "1", *TINY_TRAIN, "--out", str(out)],
+            "evaluate": ["evaluate", str(tmp_path / "none.pt")]}[cmd]
+    assert_one_line_error(*_ce(invoke(*args, "--world", value)), "--world", needle)
+    assert not out.exists()
+
+
+def test_train_config_checks_the_world_for_library_callers():
+    from neurovm.experiments.train import TrainConfig
+
+    with pytest.raises(NeurovmError, match="world"):
+        TrainConfig(blocks=(2,), world="servo_bias=nan")
+    cfg = TrainConfig(blocks=(2,), world="hard")
+    assert cfg.world != "hard" and "servo_bias=" in cfg.world  # recorded as what it means
+
+
+def test_resume_under_another_world_is_refused(trained, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *TINY_TRAIN, "--out",
+                                      str(run), "--resume", "--world", "hard")), "world")
+
+
+def test_validate_resume_under_another_world_is_refused(tmp_path):
+    out = tmp_path / "v"
+    out.mkdir()
+    rec = {"blocks": 3, "index": 0, "seed": 0, "error": "x", "world": "servo_bias=0.01"}
+    (out / "trials.jsonl").write_text(json.dumps(rec) + "\n")
+    assert_one_line_error(*_ce(invoke("validate", "--blocks", "3", "--trials", "1", "--out",
+                                      str(out), "--resume")), "--world")
+
+
 def test_train_config_checks_floats_for_library_callers():
     from neurovm.experiments.train import TrainConfig
 
@@ -342,6 +385,7 @@ def _mutations(src: dict) -> dict[str, object]:
         "rng": m(lambda c: c["rng"].__setitem__("numpy_noise", {"x": 1})),
         "config_lr_nan": m(lambda c: c["config"].__setitem__("lr", float("nan"))),
         "config_missing": m(lambda c: c["config"].pop("seed")),
+        "config_world_bad": m(lambda c: c["config"].__setitem__("world", "servo_bias=nan")),
         "huge_key": m(lambda c: c.__setitem__("k" * 10**6, 1)),
     }
 
@@ -360,7 +404,7 @@ def mutated(trained, tmp_path_factory) -> dict[str, Path]:
 MUTATIONS = [
     "foo", "state_dict", "bare_tensor", "no_adam", "extra_weight", "misshapen_weight",
     "nan_weight", "iteration_x", "format_else", "relabelled_bases", "relabelled_bases_v1",
-    "adam_shape", "rng", "config_lr_nan", "config_missing", "huge_key"]
+    "adam_shape", "rng", "config_lr_nan", "config_missing", "config_world_bad", "huge_key"]
 
 
 @pytest.mark.parametrize("name", MUTATIONS)
