@@ -247,3 +247,30 @@ def test_rollouts_take_one_world_seed_per_episode(joints):
     assert same.penalties[0].tobytes() == same.penalties[1].tobytes()
     assert other.penalties[0].tobytes() == same.penalties[0].tobytes()
     assert other.penalties[1].tobytes() != same.penalties[1].tobytes()
+
+
+def test_train_and_evaluate_record_and_use_the_world(tmp_path):
+    import json
+
+    from clihelp import invoke
+
+    out, spec = tmp_path / "t", parse_world("servo_bias=0.03").spec
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
+                          "--blocks", "3", "--bases", "3", "--seed", "7", "--workers", "1",
+                          "--heldout-problems", "2", "--heldout-noisy", "1",
+                          "--world", "servo_bias=0.03", "--out", str(out))
+    assert code == 0, err
+    assert json.loads((out / "config.json").read_text())["world"] == spec
+    assert json.loads((out / "summary.json").read_text())["heldout"]["problems"] == 2
+    ckpt = str(out / "checkpoint.pt")
+    runs = {}
+    for extra in ([], ["--world", "default"], ["--world", "servo_bias=0.03"]):
+        code, text, err = invoke("evaluate", ckpt, "--problems", "2", "--workers", "1",
+                                 "--json", *extra)
+        assert code == 0, err
+        runs[tuple(extra)] = json.loads(text)
+    as_trained = runs[()]
+    assert as_trained["world"] == spec and "world" not in runs[("--world", "default")]
+    assert as_trained["compiled"] == runs[("--world", "servo_bias=0.03")]["compiled"]
+    assert (as_trained["compiled"]["movement_penalty"]
+            != runs[("--world", "default")]["compiled"]["movement_penalty"])

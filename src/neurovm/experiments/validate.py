@@ -235,6 +235,8 @@ def human_summary(s: dict) -> str:
             for b, g in s["by_blocks"].items() if g["completed"]
         )
         parts.append(f" Symbolic distance by block count (mean ± s.e.) {dist}.")
+    if s.get("world"):
+        parts.append(f" World: {s['world']}.")
     if s["missing"]:
         parts.append(f" {s['missing']} trials missing (run again with --resume).")
     return "".join(parts)
