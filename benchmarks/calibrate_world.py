@@ -10,7 +10,8 @@ only the physics is run per setting, in ``--workers`` processes (the same rollou
 training and evaluation: :func:`neurovm.episode.run_rollouts`).
 
 Every finished chunk appends its trials to ``OUT/trials.jsonl``; running the same command
-again skips the trials the file holds (resumable). ``OUT/summary.json`` and stdout get::
+again skips the trials the file holds (resumable), machine by machine, so ``--machines nvm``
+first and ``--machines rvm`` later fill in the same folder. ``OUT/summary.json`` and stdout get::
 
     {"world": spec, "trials": N, "by_blocks": {"3": {"nvm": {"mean", "se", "error_share",
      "paper", "within_50pct"}, "rvm": {...}}, ...}, "all_nvm_within_50pct": bool}
@@ -134,19 +135,28 @@ def main(argv: list[str] | None = None) -> int:
             continue
     if any(r["world"] != setting.spec or r["seed"] != a.seed for r in records):
         sys.exit(f"{path} holds trials of another --world or --seed: use another --out")
-    done = {(r["blocks"], r["index"]) for r in records}
+    machines = tuple(a.machines.split(","))
+    if not machines or any(m not in MACHINES for m in machines):
+        sys.exit(f"--machines: choose among {', '.join(MACHINES)}")
+    merged: dict = {}  # (blocks, index) -> the trial, its lines merged (one per machine run)
+    for r in records:
+        merged.setdefault((r["blocks"], r["index"]), {}).update(r)
     t0 = time.perf_counter()
     with open(path, "a") as f:
         for b in blocks:
-            todo = [i for i in range(a.problems) if (b, i) not in done]
-            for lo_i in range(0, len(todo), a.chunk):
-                recs = run_chunk(setting, a.seed, b, todo[lo_i:lo_i + a.chunk], a.cache,
-                                 a.workers, tuple(a.machines.split(",")))
-                f.writelines(json.dumps(r) + "\n" for r in recs)
-                f.flush()
-                records += recs
-                print(f"{b} blocks: {lo_i + len(recs)}/{len(todo)} new trials, "
-                      f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+            for m in machines:  # one machine at a time: --machines nvm first, rvm later
+                todo = [i for i in range(a.problems)
+                        if f"{m}_distance" not in merged.get((b, i), {})]
+                for lo_i in range(0, len(todo), a.chunk):
+                    recs = run_chunk(setting, a.seed, b, todo[lo_i:lo_i + a.chunk], a.cache,
+                                     a.workers, (m,))
+                    f.writelines(json.dumps(r) + "\n" for r in recs)
+                    f.flush()
+                    for r in recs:
+                        merged.setdefault((b, r["index"]), {}).update(r)
+                    print(f"{b} blocks, {m}: {lo_i + len(recs)}/{len(todo)} new trials, "
+                          f"{time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+    records = list(merged.values())
     summary = summarize(records, setting.spec, blocks, a.problems)
     summary["wall_seconds_this_run"] = time.perf_counter() - t0
     write_text(a.out / "summary.json", json.dumps(summary, indent=2) + "\n")
