@@ -25,6 +25,7 @@ pytestmark = pytest.mark.sim
 THREE = Problem.from_json({"bases": 3, "start": [["b0", "b1"], [], ["b2"]],
                            "goal": [[], ["b2", "b0", "b1"], []]})
 SHAKY = WorldSetting(size_spread=0.05, mass_spread=0.5, friction_scale=0.7, servo_bias=0.03,
+                     grip_bias=0.01,
                      servo_gain_scale=0.8, base_jitter=0.004, yaw_jitter=0.2)
 
 
@@ -191,13 +192,14 @@ def test_mass_size_and_friction_are_as_set():
 
 
 def test_servo_bias_offsets_where_the_joints_settle():
-    s = WorldSetting(servo_bias=0.05)
+    s = WorldSetting(servo_bias=0.05, grip_bias=0.02)
     target = [0.3, -0.2, 0.4, 0.1, -0.3, 0.2]
     with World(3, setting=s) as w, World(3) as plain:
         w.reset([[], [], []], seed=9)
         plain.reset([[], [], []])
         bias = w.perturbation.joint_bias
-        assert np.all(np.abs(bias) <= 0.05) and np.abs(bias).max() > 0.005
+        assert np.all(np.abs(bias[:5]) <= 0.05) and np.abs(bias).max() > 0.005
+        assert abs(bias[5]) <= 0.02 and bias[5] != 0
         for world in (w, plain):
             world.move_to(target)
             world.settle(2000)

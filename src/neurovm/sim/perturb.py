@@ -11,9 +11,11 @@ field                         unit    neutral  what
 ``size_spread``               1       0        each cube's side is s (1 + u), u uniform in +-spread
 ``mass_spread``               1       0        each cube's mass is m (1 + u), u uniform in +-spread
 ``friction_scale``            1       1        every cube's lateral friction times this
-``servo_bias``                rad     0        per episode, every joint target m1..m6 is offset by
-                                               its own u uniform in +-bias (a servo that does not
-                                               reach the IK pose exactly: calibration error)
+``servo_bias``                rad     0        per episode, every arm joint target m1..m5 is
+                                               offset by its own u uniform in +-bias (a servo that
+                                               does not reach the IK pose exactly: calibration)
+``grip_bias``                 rad     0        the same for the gripper m6 (the jaws close a
+                                               little more or less than the IK says)
 ``servo_gain_scale``          1       1        the servos' position gain times this (more lag)
 ``base_jitter``               m       0        each cube starts offset by u, v uniform in +-jitter
                                                in x and y (misaligned towers)
@@ -53,6 +55,7 @@ class WorldSetting:
     mass_spread: float = 0.0
     friction_scale: float = 1.0
     servo_bias: float = 0.0
+    grip_bias: float = 0.0
     servo_gain_scale: float = 1.0
     base_jitter: float = 0.0
     yaw_jitter: float = 0.0
@@ -89,7 +92,7 @@ DEFAULT_WORLD = WorldSetting()
 #: ``hard``: calibrated so that the compiled NVM's mean symbolic distance per block count
 #: lies within +-50 % of the paper's (README "A world as hard as the paper's";
 #: benchmarks/calibrate_world.py).
-HARD_WORLD = WorldSetting(servo_bias=0.02, base_jitter=0.002, yaw_jitter=0.1)
+HARD_WORLD = WorldSetting(servo_bias=0.035, grip_bias=0.035)
 
 PRESETS = {"default": DEFAULT_WORLD, "hard": HARD_WORLD}
 KEYS = tuple(f.name for f in fields(WorldSetting))
@@ -170,7 +173,9 @@ def draw(setting: WorldSetting, seed: int | None, joints: int = 6) -> Perturbati
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise NeurovmError(f"a world seed must be a non-negative integer, got {show(seed)}")
     u = np.random.default_rng([WORLD_STREAM, int(seed)]).uniform(-1.0, 1.0, joints)
-    return Perturbation(setting, int(seed), setting.servo_bias * u)
+    scale = np.full(joints, setting.servo_bias)
+    scale[-1] = setting.grip_bias  # m6, the gripper
+    return Perturbation(setting, int(seed), scale * u)
 
 
 def world_seed(seed: int, *keys: int) -> int:

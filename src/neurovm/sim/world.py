@@ -373,8 +373,9 @@ class World:
         """
         self._check_open()
         goal = joint_target(target)
-        if self.perturbation is not None and self.setting.servo_bias:
-            goal = goal + self.perturbation.joint_bias  # the servos' calibration error
+        p = self.perturbation
+        if p is not None and (p.setting.servo_bias or p.setting.grip_bias):
+            goal = goal + p.joint_bias  # the servos' calibration error
         path = waypoints(self.joint_angles(), goal)
         self._prepare_to_step()
         penalty = drive(self._client, self._robot, self._cube_ids, path, self._command, on_step)
