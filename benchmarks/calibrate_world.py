@@ -92,7 +92,7 @@ def summarize(records: list[dict], spec: str, blocks: list[int], n: int) -> dict
         for m in MACHINES:
             d = [r[f"{m}_distance"] for r in rs if f"{m}_distance" in r]
             mu, paper = mean(d), PAPER[m].get(b)
-            g[m] = {"mean": mu, "se": standard_error(d),
+            g[m] = {"n": len(d), "mean": mu, "se": standard_error(d),
                     "error_share": (sum(x > 0 for x in d) / len(d)) if d else None,
                     "paper": paper, "paper_error_share": PAPER_ERROR_SHARE[m].get(b),
                     "within_50pct": (None if mu is None or paper is None

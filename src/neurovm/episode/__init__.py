@@ -14,10 +14,12 @@ the benchmarks compose them:
 
 - the world side (:mod:`neurovm.episode.rollout`)::
 
-      rollout(world, problem, joints [T, 6], *, noise=None, trajectory=False, frames=False)
+      rollout(world, problem, joints [T, 6], *, noise=None, trajectory=False, frames=False,
+              world_seed=None)
           -> Rollout(penalties [T], pairs (eq. 10), final, physics_steps, trajectory, recording)
-      rollouts(problem, joints, noise [K, T, 6]) -> Rollouts   # noiseless + K noisy episodes
-      run_rollouts(problems, joints, noise, workers=...)       # in worker processes
+      rollouts(problem, joints, noise [K, T, 6], *, setting=DEFAULT_WORLD,
+               world_seeds=None [1 + K]) -> Rollouts     # noiseless + K noisy episodes
+      run_rollouts(problems, joints, noise, workers=..., setting=..., world_seeds=[P][1 + K])
 
   world + commands (+ exploration noise) -> per-motion penalties, the final eq. 10 pairs
   (the symbolic distance, paper §3.4), physics steps, and on request the gripper trajectory

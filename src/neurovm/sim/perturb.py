@@ -91,8 +91,12 @@ DEFAULT_WORLD = WorldSetting()
 
 #: ``hard``: calibrated so that the compiled NVM's mean symbolic distance per block count
 #: lies within +-50 % of the paper's (README "A world as hard as the paper's";
-#: benchmarks/calibrate_world.py).
-HARD_WORLD = WorldSetting(servo_bias=0.035, grip_bias=0.035)
+#: benchmarks/calibrate_world.py). Servo offsets alone: every other perturbation tried beside
+#: them (jitter, lower friction, lower gain) multiplied the failures of weakly gripped cubes,
+#: which raised 3 blocks past the paper's band long before 5 blocks reached it; a gripper
+#: offset smaller than the arm's keeps the 3-block failures (mostly jaws closing too little)
+#: down while the arm's offsets fail the crowded problems.
+HARD_WORLD = WorldSetting(servo_bias=0.04, grip_bias=0.025)
 
 PRESETS = {"default": DEFAULT_WORLD, "hard": HARD_WORLD}
 KEYS = tuple(f.name for f in fields(WorldSetting))
