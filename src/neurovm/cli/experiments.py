@@ -228,8 +228,11 @@ def tune_table(folders, out, as_json):
 @click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (survey.json, table.md, gallery/, figures).")
 @click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
+@world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
+              "validate) [default: the checkpoint's world, else default].")
 @json_option
-def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, as_json):
+def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, world,
+           as_json):
     """Where the compiled program fails (paper §4.2): every missing goal pair of N random
     problems classified by what happened physically; with --checkpoint, compiled vs tuned.
     A rerun with the same --out continues."""
@@ -238,7 +241,8 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     from neurovm.experiments.survey import SurveyConfig, run_survey
 
     cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
-                       noise=noise, checkpoint=checkpoint, gallery=gallery)
+                       noise=noise, checkpoint=checkpoint, gallery=gallery,
+                       world=None if world is None else world.spec)
     bar = None
 
     def progress(done: int, total: int) -> None:

@@ -60,6 +60,8 @@ class SurveyConfig:
             training's episodes (eq. 13); 0: the noiseless episode.
         checkpoint: a ``neurovm train`` checkpoint: also run its tuned weights.
         gallery: pictures for at most this many failures (of the compiled weights).
+        world: the world setting's spec (:mod:`neurovm.sim.perturb`); None: the checkpoint's
+            world, or the default world without one.
     """
 
     problems: int = 1000
@@ -69,6 +71,7 @@ class SurveyConfig:
     noise: float = 0.0
     checkpoint: str | None = None
     gallery: int = DEFAULT_GALLERY
+    world: str | None = None
 
     def to_json(self) -> dict:
         return {**asdict(self), "blocks": list(self.blocks)}
@@ -83,9 +86,13 @@ def survey_problem(cfg: SurveyConfig, j: int):
     return trial_problem(cfg.seed, blocks, index, cfg.bases), [cfg.seed, blocks, index]
 
 
-def world_seed(seed: int, j: int) -> int:
-    """Problem ``j``'s world seed (drawn in problem order, whatever the workers)."""
-    return int(np.random.default_rng([WORLD_STREAM, seed, j]).integers(2**63 - 1))
+def world_seed(seed: int, j: int, blocks: tuple[int, ...] = (5, 6, 7)) -> int:
+    """Problem ``j``'s world seed: validate's for the same trial ``(blocks, index)``
+    (:func:`neurovm.sim.perturb.world_seed`), so survey problem j meets the same world as
+    that validation trial; a function of the numbers only, whatever the workers."""
+    from neurovm.sim.perturb import world_seed as trial_world_seed
+
+    return trial_world_seed(seed, blocks[j % len(blocks)], j // len(blocks))
 
 
 def survey_noise(cfg: SurveyConfig, j: int, motions: int) -> np.ndarray | None:
@@ -98,11 +105,15 @@ def survey_noise(cfg: SurveyConfig, j: int, motions: int) -> np.ndarray | None:
 
 
 def world_args(cfg: SurveyConfig, j: int) -> dict:
-    """The world of problem ``j``'s episodes, as :func:`survey_rollout` keywords: the default
-    world (nothing) for now. When the survey takes a world setting (``--world``), this is
-    the one place to return ``{"setting": ..., "world_seeds": world_seed(cfg.seed, j)}``."""
-    del cfg, j
-    return {}
+    """The world of problem ``j``'s episodes, as :func:`survey_rollout` keywords: nothing for
+    the default world (its episodes stay bit for bit what they were), else the setting and
+    the problem's world seed."""
+    from neurovm.sim.perturb import parse_world
+
+    setting = parse_world(cfg.world or "default")
+    if setting.is_default:
+        return {}
+    return {"setting": setting, "world_seeds": world_seed(cfg.seed, j, cfg.blocks)}
 
 
 def survey_rollout(problem, joints: np.ndarray, *, noise: np.ndarray | None = None,
@@ -151,7 +162,7 @@ def survey_chunk(cfg_json: dict, start: int, stop: int) -> list[dict]:
     found = [survey_problem(cfg, j) for j in range(start, stop)]
     probs = [p for p, _ in found]
     records = [{"index": j, "blocks": seed[1], "seed": seed, "problem": p.to_json(),
-                "world_seed": world_seed(cfg.seed, j)}
+                "world_seed": world_seed(cfg.seed, j, cfg.blocks)}
                for j, (p, seed) in zip(range(start, stop), found)]
     for label, (weights, dtype) in weight_sets(cfg).items():
         run = machine_commands(probs, "nvm", sim="pybullet", weights=weights, dtype=dtype,
@@ -203,11 +214,18 @@ def check_config(cfg: SurveyConfig) -> None:
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
-    """``cfg`` with a checkpoint's number of bases (its tuned weights are for those)."""
-    if cfg.checkpoint is None:
-        return cfg
-    ckpt = _checkpoint(str(cfg.checkpoint))
-    return SurveyConfig(**{**asdict(cfg), "bases": int(ckpt["config"]["bases"])})
+    """``cfg`` with a checkpoint's number of bases (its tuned weights are for those) and the
+    world's canonical spec (without ``--world``: the checkpoint's world, else the default)."""
+    from neurovm.sim.perturb import parse_world
+
+    fields = asdict(cfg)
+    if cfg.checkpoint is not None:
+        ckpt = _checkpoint(str(cfg.checkpoint))
+        fields["bases"] = int(ckpt["config"]["bases"])
+        if cfg.world is None:
+            fields["world"] = str(ckpt["config"].get("world", "default"))
+    fields["world"] = parse_world(fields["world"] or "default").spec
+    return SurveyConfig(**fields)
 
 
 def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None,
