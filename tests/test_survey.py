@@ -165,3 +165,24 @@ def test_tuned_weights_equal_to_the_compiled_ones_change_nothing(checkpoint, tmp
     assert s["fixed_case"] is None and "fixed_case_note" in s
     _figures_decode(tmp_path / "s", s)
     assert json.loads((tmp_path / "s" / SURVEY_FILE).read_text()) == s
+
+
+def test_world_setting_reaches_every_episode_with_validates_world_seed(tmp_path):
+    """--world: problem j meets the world seed of validate's trial (blocks, index), and its
+    recorded distance is what a plain rollout of the same commands gives in that world."""
+    from neurovm.sim.perturb import parse_world, world_seed
+
+    cfg = SurveyConfig(problems=3, blocks=(3,), seed=2, world="hard", gallery=0)
+    s = run_survey(tmp_path, cfg, workers=1)
+    setting = parse_world("hard")
+    assert s["config"]["world"] == setting.spec
+    probs = [Problem.from_json(r["problem"]) for r in s["records"]]
+    run = machine_commands(probs, "nvm", sim="pybullet")  # one chunk: the survey's batch
+    world = process_world(probs[0].bases, setting)
+    for r, p, c in zip(s["records"], probs, run.commands):
+        assert r["world_seed"] == world_seed(2, 3, r["index"])
+        ro = rollout(world, p, c.joints, world_seed=r["world_seed"])
+        assert world.perturbation is not None
+        assert r["compiled"]["distance"] == ro.symbolic_distance(p.goal)
+    with pytest.raises(NeurovmError, match="world"):  # a resume under another world
+        run_survey(tmp_path, SurveyConfig(problems=3, blocks=(3,), seed=2, gallery=0), workers=1)
