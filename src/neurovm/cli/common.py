@@ -6,12 +6,13 @@ stdout (:func:`emit`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
 import types
 import typing
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +29,30 @@ DTYPE = click.Choice(["float32", "float64"])
 
 def say(msg: str = "") -> None:
     click.echo(msg, err=True)
+
+
+@contextlib.contextmanager
+def progress_bar(unit: str, desc: str, *, per_call: int | None = None
+                 ) -> Iterator[Callable[[int, int], None]]:
+    """A tqdm bar on stderr for a long run's ``progress(n, total)`` callback, opened at its
+    first call (so a run with nothing to do draws none) and closed on exit. The bar advances
+    by ``n``, or by ``per_call`` on every call when given."""
+    from tqdm import tqdm
+
+    bar = None
+
+    def progress(n: int, total: int) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit=unit, desc=desc,
+                       dynamic_ncols=True)
+        bar.update(n if per_call is None else per_call)
+
+    try:
+        yield progress
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def emit(obj: dict) -> None:

@@ -10,7 +10,15 @@ from pathlib import Path
 import click
 
 from neurovm import limits
-from neurovm.cli.common import block_range, config_options, emit, json_option, name_list, say
+from neurovm.cli.common import (
+    block_range,
+    config_options,
+    emit,
+    json_option,
+    name_list,
+    progress_bar,
+    say,
+)
 from neurovm.cli.params import (
     OUT_DIR,
     SEED,
@@ -45,26 +53,12 @@ from neurovm.parallel import BACKENDS
 def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, address, world,
              as_json):
     """Paper §3.4: RVM vs NVM on random problems in PyBullet (Figures 8 and 9)."""
-    from tqdm import tqdm
-
     from neurovm.experiments.validate import human_summary, run_validation
 
-    bar = None
-
-    def progress(done: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit="trial",
-                       desc="validate", dynamic_ncols=True)
-        bar.update(1)
-
-    try:
+    with progress_bar("trial", "validate", per_call=1) as progress:
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
                                  resume, progress=progress, backend=backend, address=address,
                                  world=world)
-    finally:
-        if bar is not None:
-            bar.close()
     say(human_summary(summary))
     if as_json:
         emit(summary)
@@ -236,27 +230,13 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     """Where the compiled program fails (paper §4.2): every missing goal pair of N random
     problems classified by what happened physically; with --checkpoint, compiled vs tuned.
     A rerun with the same --out continues."""
-    from tqdm import tqdm
-
     from neurovm.experiments.survey import SurveyConfig, run_survey
 
     cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
                        noise=noise, checkpoint=checkpoint, gallery=gallery,
                        world=None if world is None else world.spec)
-    bar = None
-
-    def progress(done: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit="problem",
-                       desc="survey", dynamic_ncols=True)
-        bar.update(done)
-
-    try:
+    with progress_bar("problem", "survey") as progress:
         summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
-    finally:
-        if bar is not None:
-            bar.close()
     for label in summary["runs"]:
         t = summary["totals"][label]
         kinds = ", ".join(f"{k} {n}" for k, n in t["by_type"].items() if n) or "none"
