@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import json
 import math
+import sys
 import types
 import typing
 from collections.abc import Callable, Iterator
@@ -44,7 +45,7 @@ def progress_bar(unit: str, desc: str, *, per_call: int | None = None
     def progress(n: int, total: int) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=total, file=click.get_text_stream("stderr"), unit=unit, desc=desc,
+            bar = tqdm(total=total, file=sys.stderr, unit=unit, desc=desc,
                        dynamic_ncols=True)
         bar.update(n if per_call is None else per_call)
 
