@@ -42,8 +42,7 @@ CONFIG_FILE = "survey_config.json"
 RECORDS_FILE = "problems.jsonl"
 SURVEY_FILE = "survey.json"
 TABLE_FILE = "table.md"
-NOISE_STREAM = 0x5E5  # seed-sequence prefixes of the survey's exploration noise and world seeds
-WORLD_STREAM = 0x3D1
+NOISE_STREAM = 0x5E5  # seed-sequence prefix of the survey's exploration noise
 DEFAULT_GALLERY = 12
 
 
