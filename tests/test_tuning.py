@@ -22,6 +22,28 @@ from neurovm.experiments.stats import mean_ci, t_quantile_975
 # --------------------------------------------------------------------------- PPO by hand
 
 
+def test_penalty_discount_by_hand() -> None:
+    """gamma = 0.5, two episodes, three motions: R_t = -sum_k 0.5^(k-t) rho_k - d_sym.
+
+    episode 0: rho = (0.1, 0.2, 0.4), d = 1: R_2 = -0.4 - 1 = -1.4,
+               R_1 = -0.2 - 0.5 * 0.4 - 1 = -1.4, R_0 = -0.1 - 0.5 * 0.2 - 0.25 * 0.4 - 1 = -1.3
+    episode 1: rho = (0, 0.4, 0), d = 0: R = (-0.2, -0.4, 0)
+    baseline: (-0.75, -0.9, -0.7); advantages (-0.55, -0.5, -0.7) and (+0.55, +0.5, +0.7)
+    """
+    penalties = np.array([[0.1, 0.2, 0.4], [0.0, 0.4, 0.0]])
+    distance = np.array([1.0, 0.0])
+    np.testing.assert_allclose(rl.rewards_to_go(-penalties, 0.5),
+                               [[-0.3, -0.4, -0.4], [-0.2, -0.4, 0.0]])
+    np.testing.assert_allclose(rl.advantages(penalties, distance, 0.5),
+                               [[-0.55, -0.5, -0.7], [0.55, 0.5, 0.7]])
+    # gamma = 1 is the paper's eq. 16 exactly (the same code path as the default)
+    np.testing.assert_array_equal(rl.advantages(penalties, distance, 1.0),
+                                  rl.advantages(penalties, distance))
+    # and the loop agrees with the cumulative sum when gamma is just below 1
+    np.testing.assert_allclose(rl.rewards_to_go(-penalties, 1 - 1e-12),
+                               rl.rewards_to_go(-penalties), atol=1e-9)
+
+
 def test_clipped_surrogate_and_its_gradient_by_hand() -> None:
     """Three motions, one episode, one joint, eps = 0.5, clip 0.2:
 

@@ -41,9 +41,20 @@ def rewards(penalties: np.ndarray, distance: np.ndarray) -> np.ndarray:
     return r
 
 
-def rewards_to_go(r: np.ndarray) -> np.ndarray:
-    """Eq. 16: R_t = sum_{k >= t} r_k, per episode (a reversed cumulative sum).  [K, T]."""
-    return np.flip(np.cumsum(np.flip(r, axis=1), axis=1), axis=1).copy()
+def rewards_to_go(r: np.ndarray, discount: float = 1.0) -> np.ndarray:
+    """Eq. 16: R_t = sum_{k >= t} discount^(k - t) r_k, per episode.  [K, T].
+
+    ``discount`` 1 (the paper) is a reversed cumulative sum.
+    """
+    r = np.asarray(r, dtype=np.float64)
+    if discount == 1.0:
+        return np.flip(np.cumsum(np.flip(r, axis=1), axis=1), axis=1).copy()
+    R = np.zeros_like(r)
+    running = np.zeros(r.shape[0])
+    for t in range(r.shape[1] - 1, -1, -1):
+        running = r[:, t] + discount * running
+        R[:, t] = running
+    return R
 
 
 def baseline(R: np.ndarray) -> np.ndarray:
@@ -55,9 +66,23 @@ def baseline(R: np.ndarray) -> np.ndarray:
     return R.mean(axis=0)
 
 
-def advantages(penalties: np.ndarray, distance: np.ndarray) -> np.ndarray:
-    """R - b for every noisy episode and motion (eqs. 14, 16, 17).  [K, T]."""
-    R = rewards_to_go(rewards(penalties, distance))
+def advantages(penalties: np.ndarray, distance: np.ndarray,
+               penalty_discount: float = 1.0) -> np.ndarray:
+    """R - b for every noisy episode and motion (eqs. 14, 16, 17).  [K, T].
+
+    ``penalty_discount`` gamma < 1 (``--penalty-discount``; the paper: 1) credits motion t
+    with the movement penalties of the motions after it discounted by gamma^(k - t), and with
+    the whole symbolic distance at the end as before:
+    R_t = -sum_{k >= t} gamma^(k - t) rho_hat_k - d_sym. A motion's noise moves mostly its own
+    penalty and the next one's (cubes knocked, a cube settling after release), while the
+    later motions' penalties add only their own noise to R_t: a shorter credit horizon cuts
+    that variance (and ignores effects further ahead than about 1 / (1 - gamma) motions).
+    """
+    if penalty_discount == 1.0:
+        R = rewards_to_go(rewards(penalties, distance))
+    else:
+        pen = -np.asarray(penalties, dtype=np.float64)
+        R = rewards_to_go(pen, penalty_discount) - np.asarray(distance, dtype=np.float64)[:, None]
     return R - baseline(R)[None, :]
 
 

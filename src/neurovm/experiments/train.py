@@ -105,8 +105,10 @@ def train_iteration(state: TrainState) -> dict:
     t_phys = time.perf_counter()
 
     # 4. advantages R - b (eqs. 14, 16, 17) over the noisy episodes only; a problem without
-    #    motions has nothing to credit. --advantage-norm batch rescales them over the batch.
-    adv = [rl.advantages(res.penalties[1:], res.distance[1:]) if len(c) else np.zeros((K, 0))
+    #    motions has nothing to credit. --penalty-discount < 1 shortens the penalties'
+    #    credit; --advantage-norm batch rescales them over the batch.
+    adv = [rl.advantages(res.penalties[1:], res.distance[1:], cfg.penalty_discount)
+           if len(c) else np.zeros((K, 0))
            for c, res in zip(run.commands, results)]
     if cfg.advantage_norm == "batch":
         adv = rl.normalise_advantages(adv)

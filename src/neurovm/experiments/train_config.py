@@ -102,6 +102,10 @@ class TrainConfig:
         "Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
         "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"); recorded as the "
         "canonical spec.", world=True))
+    penalty_discount: float = field(default=1.0, metadata=_doc(
+        "Credit each motion with the later motions' movement penalties discounted by this "
+        "per motion (the symbolic distance undiscounted); 1: the paper's reward-to-go.",
+        above=0.0, max=1.0))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
