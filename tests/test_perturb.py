@@ -207,6 +207,27 @@ def test_servo_bias_offsets_where_the_joints_settle():
         np.testing.assert_allclose(w.joint_angles(), np.array(target) + bias, atol=2e-3)
 
 
+def test_servo_offset_is_one_fixed_calibration_error_for_every_episode():
+    """servo_offset: the same joint offset whatever the world seed, on m1..m5 only, within
+    its bound; on top of servo_bias's per-episode draw; and the joints settle on it."""
+    s = WorldSetting(servo_offset=0.04)
+    offsets = [draw(s, seed).joint_bias for seed in (0, 7, 12345)]
+    for o in offsets[1:]:
+        np.testing.assert_array_equal(o, offsets[0])
+    o = offsets[0]
+    assert o[5] == 0 and np.all(np.abs(o) <= 0.04) and np.abs(o).max() > 0.01
+    both = WorldSetting(servo_offset=0.04, servo_bias=0.02)
+    np.testing.assert_allclose(draw(both, 7).joint_bias,
+                               draw(WorldSetting(servo_bias=0.02), 7).joint_bias + o)
+    assert parse_world(s.spec) == s and s.spec == "servo_offset=0.04"
+    target = [0.3, -0.2, 0.4, 0.1, -0.3, 0.2]
+    with World(3, setting=s) as w:
+        w.reset([[], [], []], seed=3)
+        w.move_to(target)
+        w.settle(2000)
+        np.testing.assert_allclose(w.joint_angles(), np.array(target) + o, atol=2e-3)
+
+
 def test_lower_servo_gain_lags_more():
     target = [0.6, -0.4, 0.5, 0.2, -0.3, 0.2]
     lag = {}

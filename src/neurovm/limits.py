@@ -100,6 +100,8 @@ WORLD_BOUNDS = {
     "friction_scale": (0.05, 4.0),
     # per-episode offset of every joint target (rad): 0.2 rad of m1 is 3 cm at the bases
     "servo_bias": (0.0, 0.2),
+    # a fixed offset of the arm's joint targets, the same every episode (rad)
+    "servo_offset": (0.0, 0.2),
     # the same for the gripper m6 (rad): 0.2 rad is about the whole opening of the jaws
     "grip_bias": (0.0, 0.2),
     # the servos' position gain times this (lower: the joints lag the command more)

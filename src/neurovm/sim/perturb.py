@@ -20,10 +20,15 @@ field                         unit    neutral  what
 ``base_jitter``               m       0        each cube starts offset by u, v uniform in +-jitter
                                                in x and y (misaligned towers)
 ``yaw_jitter``                rad     0        each cube starts turned by u uniform in +-jitter
+``servo_offset``              rad     0        every arm joint target m1..m5 offset by a fixed
+                                               u uniform in +-offset, the same in every episode
+                                               (one robot's calibration error, which the compiled
+                                               IK does not know and tuning can learn)
 ============================  ======  =======  ==================================================
 
 An episode's perturbation is drawn from its *world seed* (:func:`draw`): the joint offsets
-from ``[WORLD_STREAM, seed]``, each cube's own numbers from ``[WORLD_STREAM, seed, n]`` for
+from ``[WORLD_STREAM, seed]`` (plus ``servo_offset``'s fixed vector, drawn once from
+``[WORLD_STREAM, 2]``, whatever the seed), each cube's own numbers from ``[WORLD_STREAM, seed, n]`` for
 block ``b<n>``, so a cube's perturbation does not depend on where it stands or which other
 cubes exist. The RVM's and the NVM's episode of one problem under one world seed therefore
 meet the same world. With the default setting nothing is drawn and the world is bit for bit
@@ -59,6 +64,7 @@ class WorldSetting:
     servo_gain_scale: float = 1.0
     base_jitter: float = 0.0
     yaw_jitter: float = 0.0
+    servo_offset: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -179,7 +185,14 @@ def draw(setting: WorldSetting, seed: int | None, joints: int = 6) -> Perturbati
     u = np.random.default_rng([WORLD_STREAM, int(seed)]).uniform(-1.0, 1.0, joints)
     scale = np.full(joints, setting.servo_bias)
     scale[-1] = setting.grip_bias  # m6, the gripper
-    return Perturbation(setting, int(seed), scale * u)
+    return Perturbation(setting, int(seed), scale * u + fixed_offset(setting, joints))
+
+
+def fixed_offset(setting: WorldSetting, joints: int = 6) -> np.ndarray:
+    """``servo_offset``'s calibration error [joints] rad: the same in every episode (m6: 0)."""
+    u = np.random.default_rng([WORLD_STREAM, 2]).uniform(-1.0, 1.0, joints)
+    u[-1] = 0.0
+    return setting.servo_offset * u
 
 
 def world_seed(seed: int, *keys: int) -> int:

@@ -353,7 +353,7 @@ class World:
         start = self.joint_angles()
         goal = joint_target(target)
         p = self.perturbation
-        if p is not None and (p.setting.servo_bias or p.setting.grip_bias):
+        if p is not None and p.joint_bias.any():
             goal = goal + p.joint_bias  # the servos' calibration error
         path = waypoints(start, goal, self.motion_norm)
         velocity = path_velocity(path, start) if self.feedforward else None
