@@ -330,6 +330,19 @@ def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
     assert run["targets"]["reward"] == (h["reward"]["difference"]["ci_low"] > 0)
     md = (tmp_path / "tune_table.md").read_text()
     assert f"| {out.name} (ppo) |" in md and "reward CI > 0" in md
+    assert (tmp_path / f"fig14_{out.name}.png").stat().st_size > 1000  # Figure 14 of its runs
+    # the same from a folder of repeats, one of them unfinished (no summary: left out)
+    from neurovm.experiments.tune_table import run_metrics
+    from neurovm.experiments.train_records import read_metrics
+
+    reps = tmp_path / "reps"
+    for r in (1, 3):
+        (reps / f"repeat-{r}").mkdir(parents=True)
+        for f in ("metrics.csv", "summary.json"):
+            (reps / f"repeat-{r}" / f).write_bytes((out / f).read_bytes())
+    (reps / "repeat-3" / "summary.json").unlink()
+    (got,) = run_metrics(reps)
+    assert _numbers(got) == _numbers(read_metrics(out / "metrics.csv"))
     with pytest.raises(SystemExit) as e:
         _neurovm("tune-table", str(tmp_path / "nothing"))
     assert e.value.code == 2

@@ -185,13 +185,15 @@ def _explain_line(name: str, e: dict) -> str:
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--out", default=None, type=click.Path(file_okay=False),
-              help="Also write DIR/tune_table.md and DIR/tune_table.json.")
+              help="Also write DIR/tune_table.md, DIR/tune_table.json and, per FOLDER, "
+                   "Figure 14 of its runs (DIR/fig14_<folder name>.png).")
 @json_option
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
     from neurovm.atomic import write_text
-    from neurovm.experiments.tune_table import markdown_table
+    from neurovm.experiments.train_records import plot_repeats
+    from neurovm.experiments.tune_table import markdown_table, run_metrics
     from neurovm.experiments.tune_table import tune_table as build
 
     table = build(list(folders))
@@ -200,6 +202,10 @@ def tune_table(folders, out, as_json):
         Path(out).mkdir(parents=True, exist_ok=True)
         write_text(Path(out) / "tune_table.md", text)
         write_text(Path(out) / "tune_table.json", json.dumps(table, indent=1) + "\n")
+        for folder in folders:
+            name = "".join(ch if ch.isalnum() or ch in "-_." else "_"
+                           for ch in Path(folder).resolve().name)
+            plot_repeats(run_metrics(folder), Path(out) / f"fig14_{name}.png")
     if as_json:
         emit(table)
     else:

@@ -40,6 +40,19 @@ def run_summaries(folder: Path | str) -> list[dict]:
     return [_read(p) for p in reps]
 
 
+def run_metrics(folder: Path | str) -> list[list[dict]]:
+    """The per-iteration metrics of each run of one configuration's folder (as
+    :func:`run_summaries` finds the runs): what Figure 14 draws."""
+    from neurovm.experiments.train_records import read_metrics
+
+    folder = Path(folder)
+    if (folder / "summary.json").exists() and (folder / "metrics.csv").exists():
+        return [read_metrics(folder / "metrics.csv")]
+    reps = sorted(folder.glob("repeat-*/metrics.csv"),
+                  key=lambda p: int(re.sub(r"\D", "", p.parent.name) or 0))
+    return [read_metrics(p) for p in reps if (p.parent / "summary.json").exists()]
+
+
 def _read(path: Path) -> dict:
     try:
         return json.loads(path.read_text())
