@@ -460,6 +460,15 @@ def test_a_real_checkpoint_still_evaluates_explains_and_resumes(trained, tmp_pat
     v1["format"] = "neurovm-train-1"
     torch.save(v1, tmp_path / "v1.pt")
     assert invoke("explain", str(tmp_path / "v1.pt"))[0] == 0  # the old format still reads
+    # keys that came later (world, penalty_discount): an older run's checkpoint lacks them,
+    # and it was trained at their defaults
+    older = copy.deepcopy(ckpt)
+    for key in ("world", "penalty_discount"):
+        older["config"].pop(key)
+    torch.save(older, tmp_path / "older.pt")
+    code, out, err = invoke("explain", str(tmp_path / "older.pt"), "--json")
+    assert code == 0, err
+    assert json.loads(out)["iterations"] == 1
     run = tmp_path / "run"
     shutil.copytree(trained, run)
     code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run),

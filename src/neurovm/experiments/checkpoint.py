@@ -210,6 +210,9 @@ def _int(x: Any, lo: int, hi: int) -> bool:
     return isinstance(x, numbers.Integral) and not isinstance(x, bool) and lo <= x <= hi
 
 
+LATER_KEYS = ("world", "penalty_discount")
+
+
 def config_errors(cfg: dict) -> list[str]:
     """What is wrong with a training config given as plain values (empty: nothing)."""
     from neurovm.blocks.machine import TRAINABLE
@@ -218,8 +221,9 @@ def config_errors(cfg: dict) -> list[str]:
     if not isinstance(cfg, dict):
         return [f"config must be a mapping, got {show(cfg)}"]
     keys = set(cfg)
-    # "world" came later: a checkpoint without it was trained in the default world
-    missing = [k for k in CONFIG_KEYS if k not in keys and k != "world"]
+    # keys that came later: a checkpoint without one was trained at its default (the default
+    # world, the paper's undiscounted reward-to-go)
+    missing = [k for k in CONFIG_KEYS if k not in keys and k not in LATER_KEYS]
     extra = [k for k in cfg if k not in CONFIG_KEYS]
     if missing:
         bad.append(f"config lacks {', '.join(missing)}")
