@@ -136,8 +136,9 @@ def main() -> None:
     episodes_per_run = 64 * 16 * 16 + 64 * 16 * 2
     steps_5_blocks = 1845  # mean physics steps of a 5-block episode (neurovm bench, default)
     paper_steps_5_blocks = 1521  # reference-facts §5
-    two_worker_scaling = 2 * alone["robot_alone_moving"] / np.mean(
-        [p["robot_alone_moving"] for p in pair])
+    # 4-second samples are noisy (one process can come out slower than each of two): at most 2
+    two_worker_scaling = min(2.0, 2 * alone["robot_alone_moving"] / np.mean(
+        [p["robot_alone_moving"] for p in pair]))
     floor = {f"steps_{n}": episodes_per_run * n * alone["robot_alone_moving"] * 1e-6
              / two_worker_scaling / 60 for n in (steps_5_blocks, paper_steps_5_blocks)}
     actual = {f"steps_{n}": episodes_per_run * n * episodes["default"]["us_per_step"] * 1e-6
