@@ -24,33 +24,33 @@ RUN_FORMAT = "neurovm-train-summary-1"
 TARGETS = ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty")
 
 
+def _run_folders(folder: Path) -> list[Path]:
+    """The finished runs of one configuration's folder: the folder itself when it holds a
+    run's summary, else its ``repeat-<r>/`` folders that hold one, in repeat order."""
+    own = folder / "summary.json"
+    if own.exists() and _read(own).get("format") == RUN_FORMAT:
+        return [folder]
+    reps = sorted(folder.glob("repeat-*/summary.json"),
+                  key=lambda p: int(re.sub(r"\D", "", p.parent.name) or 0))
+    return [p.parent for p in reps]
+
+
 def run_summaries(folder: Path | str) -> list[dict]:
     """The run summaries of one configuration's folder, in repeat order."""
     folder = Path(folder)
-    own = folder / "summary.json"
-    if own.exists():
-        s = _read(own)
-        if s.get("format") == RUN_FORMAT:
-            return [s]
-    reps = sorted(folder.glob("repeat-*/summary.json"),
-                  key=lambda p: int(re.sub(r"\D", "", p.parent.name) or 0))
-    if not reps:
+    runs = _run_folders(folder)
+    if not runs:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
                            f"repeat-*/summary.json): is the run finished?")
-    return [_read(p) for p in reps]
+    return [_read(r / "summary.json") for r in runs]
 
 
 def run_metrics(folder: Path | str) -> list[list[dict]]:
-    """The per-iteration metrics of each run of one configuration's folder (as
-    :func:`run_summaries` finds the runs): what Figure 14 draws."""
+    """The per-iteration metrics of each finished run of one configuration's folder (the
+    runs :func:`run_summaries` reads): what Figure 14 draws."""
     from neurovm.experiments.train_records import read_metrics
 
-    folder = Path(folder)
-    if (folder / "summary.json").exists() and (folder / "metrics.csv").exists():
-        return [read_metrics(folder / "metrics.csv")]
-    reps = sorted(folder.glob("repeat-*/metrics.csv"),
-                  key=lambda p: int(re.sub(r"\D", "", p.parent.name) or 0))
-    return [read_metrics(p) for p in reps if (p.parent / "summary.json").exists()]
+    return [read_metrics(r / "metrics.csv") for r in _run_folders(Path(folder))]
 
 
 def _read(path: Path) -> dict:
