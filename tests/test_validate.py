@@ -95,7 +95,11 @@ def test_a_ray_cluster_runs_the_same_trials(tiny_run, tmp_path):
         assert essentials(r) == essentials(local[key(r)])
         for f in ("rvm_physics_steps", "nvm_physics_steps", "nvm_movement_penalty"):
             assert r[f] == local[key(r)][f], f
-    assert json.loads(p.stdout)["overall"]["ticks_equal"] == 2
+    summary = json.loads(p.stdout)
+    assert summary["overall"]["ticks_equal"] == 2
+    # no --workers on Ray: one job per cluster CPU, not one per CPU of this machine
+    assert summary["backend"] == "ray" and summary["workers"] is None
+    assert "Ray, one job per cluster CPU" in p.stderr
 
 
 def _se(xs):
@@ -108,6 +112,7 @@ def test_tiny_run_summary_recomputed(tiny_run):
     recs = lines(out / "trials.jsonl")
     s = json.loads((out / "summary.json").read_text())
     assert s["seed"] == 5 and s["workers"] == 2 and s["blocks"] == [3, 4]
+    assert s["backend"] == "local" and "2 workers" in tiny_run[1].stderr
     assert s["wall_seconds"] > 0 and s["missing"] == 0
     groups = {"3": [r for r in recs if r["blocks"] == 3], "4": [r for r in recs if r["blocks"] == 4],
               "overall": recs}

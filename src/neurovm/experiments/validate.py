@@ -191,8 +191,8 @@ def summarize_group(records: list[dict]) -> dict:
 
 
 def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
-              workers: int, wall_seconds: float, trials_run: int,
-              world: WorldSetting = DEFAULT_WORLD) -> dict:
+              workers: int | None, wall_seconds: float, trials_run: int,
+              world: WorldSetting = DEFAULT_WORLD, backend: str = "local") -> dict:
     """summary.json: per block count and overall, from records in (blocks, index) order."""
     recs = records_in_order(records, blocks, trials)
     out = {
@@ -200,7 +200,8 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
         "bases": BASES,
         "blocks": blocks,
         "trials_per_block_count": trials,
-        "workers": workers,
+        "workers": workers,  # None: on Ray, one job per cluster CPU
+        "backend": backend,
         "wall_seconds": wall_seconds,  # this invocation
         "trials_run": trials_run,  # by this invocation (the rest came from the file)
         "missing": len(blocks) * trials - len(recs),
@@ -213,11 +214,19 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
     return out
 
 
+def _where(s: dict) -> str:
+    """'2 workers', or on Ray '2 workers on Ray' / 'Ray, one job per cluster CPU'."""
+    n, backend = s.get("workers"), s.get("backend", "local")
+    if backend == "local":
+        return f"{n} workers"
+    return f"{n} workers on Ray" if n else "Ray, one job per cluster CPU"
+
+
 def human_summary(s: dict) -> str:
     o = s["overall"]
     parts = [
         (f"{o['trials']} trials ({', '.join(str(b) for b in s['blocks'])} blocks, seed "
-        f"{s['seed']}, {s['workers']} workers, {s['wall_seconds']:.0f} s for {s['trials_run']} "
+        f"{s['seed']}, {_where(s)}, {s['wall_seconds']:.0f} s for {s['trials_run']} "
         f"new trials): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
         f"traces equal in {o['traces_equal']}; {o['errors']} errors.")
     ]
@@ -268,9 +277,13 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     check_backend(backend)
     if trials < 1:
         raise NeurovmError(f"--trials must be at least 1, got {trials}")
-    workers = default_workers() if workers is None else workers
-    if workers < 1:
+    if workers is not None and workers < 1:
         raise NeurovmError(f"--workers must be at least 1, got {workers}")
+    if workers is None and backend == "local":
+        workers = default_workers()
+    # on Ray, no --workers means as many jobs in flight as the cluster has CPUs (not this
+    # machine's count); the summary records the backend beside the number
+
     t0 = time.perf_counter()
     make_out_dir(out)
     path = out / TRIALS_FILE
@@ -313,7 +326,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
 
     summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                         wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
-                        world=world)
+                        world=world, backend=backend)
     write_figures(records_in_order(records, blocks, trials), out / "figures")
     summary["wall_seconds"] = time.perf_counter() - t0  # figures included
     write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
