@@ -42,7 +42,9 @@ from neurovm.parallel import BACKENDS
 @click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
 @click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (trials.jsonl, summary.json, figures/).")
-@click.option("--workers", type=WORKERS, default=None, help="Worker processes, or jobs in flight on Ray [default: this machine's cores; on Ray the cluster's CPUs].")
+@click.option("--workers", type=WORKERS, default=None,
+              help="Worker processes, or jobs in flight on Ray [default: this machine's cores; "
+                   "on Ray the cluster's CPUs].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
 @click.option("--backend", type=click.Choice(BACKENDS), default="local", show_default=True,
               callback=backend_callback, help="Where the trials run: worker processes here, "
