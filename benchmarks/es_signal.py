@@ -25,7 +25,6 @@ import json
 import time
 
 import numpy as np
-
 from gradient_signal import signal
 
 

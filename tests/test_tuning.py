@@ -332,8 +332,8 @@ def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
     assert f"| {out.name} (ppo) |" in md and "reward CI > 0" in md
     assert (tmp_path / f"fig14_{out.name}.png").stat().st_size > 1000  # Figure 14 of its runs
     # the same from a folder of repeats, one of them unfinished (no summary: left out)
-    from neurovm.experiments.tune_table import run_metrics
     from neurovm.experiments.train_records import read_metrics
+    from neurovm.experiments.tune_table import run_metrics
 
     reps = tmp_path / "reps"
     for r in (1, 3):
