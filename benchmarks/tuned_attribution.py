@@ -1,0 +1,71 @@
+"""Which tuned connection changes the noiseless episodes? (issue 13's diagnosis)
+
+For a training checkpoint, runs the held-out problems of the training's check (64 problems,
+HELDOUT_SEED, noiseless) with the compiled weights W(0) and with W(0) where one connection
+(or one group) takes its tuned value, and prints per variant the mean movement penalty and
+symbolic distance with the paired difference against W(0) (95 % t interval over problems).
+
+    python benchmarks/tuned_attribution.py CHECKPOINT [--problems 64] [--workers 1] [--out F]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+from neurovm.experiments.checkpoint import load_checkpoint
+from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
+from neurovm.experiments.heldout import HELDOUT_SEED
+from neurovm.experiments.stats import mean_ci
+
+POSES = ("tc", "po", "pc", "ik")  # the connections that end in joint angles
+SYMBOLIC = ("next", "right_of", "above", "to")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("checkpoint")
+    ap.add_argument("--problems", type=int, default=64)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args()
+    ckpt = load_checkpoint(a.checkpoint)
+    cfg = ckpt["config"]
+    initial, tuned = ckpt["initial"], ckpt["weights"]
+    probs = evaluation_problems(a.problems, tuple(cfg["blocks"]), int(cfg["bases"]), HELDOUT_SEED)
+    names = list(tuned)
+    variants = {"compiled": ()}
+    variants.update({f"only {c}": (c,) for c in names})
+    variants["pose connections"] = tuple(c for c in POSES if c in tuned)
+    variants["symbolic connections"] = tuple(c for c in SYMBOLIC if c in tuned)
+    variants["all tuned"] = tuple(names)
+    t0 = time.perf_counter()
+    res = {}
+    for name, which in variants.items():
+        w = {c: (tuned[c] if c in which else initial[c]) for c in names}
+        r = evaluate_weights(w, probs, HELDOUT_SEED, 0, float(cfg["epsilon"]), cfg["dtype"],
+                             workers=a.workers)
+        res[name] = (np.array(r["movement_penalty"]), np.array(r["symbolic_distance"]))
+    p0, d0 = res["compiled"]
+    table = {}
+    for name, (p, d) in res.items():
+        table[name] = {"movement_penalty": float(p.mean()), "symbolic_distance": float(d.mean()),
+                       "penalty_difference": mean_ci((p - p0).tolist()),
+                       "distance_difference": mean_ci((d - d0).tolist())}
+        dp = table[name]["penalty_difference"]
+        print(f"{name:22s} penalty {p.mean():.3f} ({dp['mean']:+.3f} [{dp['ci_low']:+.3f}, "
+              f"{dp['ci_high']:+.3f}])  distance {d.mean():.3f}")
+    out = {"checkpoint": a.checkpoint, "problems": a.problems, "noiseless": True,
+           "load_at_start": os.getloadavg(), "seconds": time.perf_counter() - t0,
+           "variants": table}
+    if a.out:
+        with open(a.out, "w") as f:
+            json.dump(out, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
