@@ -6,6 +6,11 @@ HELDOUT_SEED, noiseless) with the compiled weights W(0) and with W(0) where one 
 symbolic distance with the paired difference against W(0) (95 % t interval over problems).
 
     python benchmarks/tuned_attribution.py CHECKPOINT [--problems 64] [--workers 1] [--out F]
+        [--noisy K] [--only "compiled,all but ik"]
+
+``--noisy K`` also runs K noisy episodes per problem (the held-out check's noise, the same for
+every variant) and reports the noisy distance and penalty; ``--only`` picks variants by name
+("compiled", "only C", "all but C", "pose connections", "symbolic connections", "all tuned").
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ def main() -> None:
     ap.add_argument("--problems", type=int, default=64)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--noisy", type=int, default=0)
+    ap.add_argument("--only", default="")
     a = ap.parse_args()
     ckpt = load_checkpoint(a.checkpoint)
     cfg = ckpt["config"]
@@ -42,24 +49,35 @@ def main() -> None:
     variants.update({f"only {c}": (c,) for c in names})
     variants["pose connections"] = tuple(c for c in POSES if c in tuned)
     variants["symbolic connections"] = tuple(c for c in SYMBOLIC if c in tuned)
+    variants.update({f"all but {c}": tuple(n for n in names if n != c) for c in names})
     variants["all tuned"] = tuple(names)
+    if a.only:
+        keep = [v.strip() for v in a.only.split(",")]
+        variants = {k: variants[k] for k in ["compiled"] + keep if k in variants}
     t0 = time.perf_counter()
     res = {}
     for name, which in variants.items():
         w = {c: (tuned[c] if c in which else initial[c]) for c in names}
-        r = evaluate_weights(w, probs, HELDOUT_SEED, 0, float(cfg["epsilon"]), cfg["dtype"],
-                             workers=a.workers)
-        res[name] = (np.array(r["movement_penalty"]), np.array(r["symbolic_distance"]))
-    p0, d0 = res["compiled"]
+        r = evaluate_weights(w, probs, HELDOUT_SEED, a.noisy, float(cfg["epsilon"]),
+                             cfg["dtype"], workers=a.workers)
+        res[name] = {"": (np.array(r["movement_penalty"]), np.array(r["symbolic_distance"]))}
+        if a.noisy:
+            res[name]["noisy "] = (np.array(r["noisy"]["movement_penalty"]),
+                                   np.array(r["noisy"]["symbolic_distance"]))
     table = {}
-    for name, (p, d) in res.items():
-        table[name] = {"movement_penalty": float(p.mean()), "symbolic_distance": float(d.mean()),
-                       "penalty_difference": mean_ci((p - p0).tolist()),
-                       "distance_difference": mean_ci((d - d0).tolist())}
-        dp = table[name]["penalty_difference"]
-        print(f"{name:22s} penalty {p.mean():.3f} ({dp['mean']:+.3f} [{dp['ci_low']:+.3f}, "
-              f"{dp['ci_high']:+.3f}])  distance {d.mean():.3f}")
-    out = {"checkpoint": a.checkpoint, "problems": a.problems, "noiseless": True,
+    for name, kinds in res.items():
+        table[name] = {}
+        for kind, (p, d) in kinds.items():
+            p0, d0 = res["compiled"][kind]
+            dp, dd = mean_ci((p - p0).tolist()), mean_ci((d - d0).tolist())
+            table[name].update({f"{kind}movement_penalty": float(p.mean()),
+                                f"{kind}symbolic_distance": float(d.mean()),
+                                f"{kind}penalty_difference": dp,
+                                f"{kind}distance_difference": dd})
+            print(f"{name:22s} {kind or 'noiseless '}penalty {p.mean():.3f} ({dp['mean']:+.3f} "
+                  f"[{dp['ci_low']:+.3f}, {dp['ci_high']:+.3f}])  distance {d.mean():.3f} "
+                  f"({dd['mean']:+.3f} [{dd['ci_low']:+.3f}, {dd['ci_high']:+.3f}])")
+    out = {"checkpoint": a.checkpoint, "problems": a.problems, "noisy_episodes": a.noisy,
            "load_at_start": os.getloadavg(), "seconds": time.perf_counter() - t0,
            "variants": table}
     if a.out:
