@@ -6,11 +6,13 @@ HELDOUT_SEED, noiseless) with the compiled weights W(0) and with W(0) where one 
 symbolic distance with the paired difference against W(0) (95 % t interval over problems).
 
     python benchmarks/tuned_attribution.py CHECKPOINT [--problems 64] [--workers 1] [--out F]
-        [--noisy K] [--only "compiled,all but ik"]
+        [--noisy K] [--only "compiled,all but ik"] [--scales 0.5,2]
 
 ``--noisy K`` also runs K noisy episodes per problem (the held-out check's noise, the same for
 every variant) and reports the noisy distance and penalty; ``--only`` picks variants by name
-("compiled", "only C", "all but C", "pose connections", "symbolic connections", "all tuned").
+("compiled", "only C", "all but C", "pose connections", "symbolic connections", "all tuned");
+``--scales`` adds "all tuned xA": W(0) + A (W - W(0)) for each A (is the change's effect linear
+in its size, or does a shorter step trade better?).
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ def main() -> None:
     ap.add_argument("--out", default=None)
     ap.add_argument("--noisy", type=int, default=0)
     ap.add_argument("--only", default="")
+    ap.add_argument("--scales", default="")
     a = ap.parse_args()
     ckpt = load_checkpoint(a.checkpoint)
     cfg = ckpt["config"]
@@ -51,13 +54,17 @@ def main() -> None:
     variants["symbolic connections"] = tuple(c for c in SYMBOLIC if c in tuned)
     variants.update({f"all but {c}": tuple(n for n in names if n != c) for c in names})
     variants["all tuned"] = tuple(names)
+    scales = [float(x) for x in a.scales.split(",") if x.strip()]
+    variants.update({f"all tuned x{x:g}": tuple(names) for x in scales})
     if a.only:
-        keep = [v.strip() for v in a.only.split(",")]
+        keep = [v.strip() for v in a.only.split(",")] + [f"all tuned x{x:g}" for x in scales]
         variants = {k: variants[k] for k in ["compiled"] + keep if k in variants}
     t0 = time.perf_counter()
     res = {}
     for name, which in variants.items():
-        w = {c: (tuned[c] if c in which else initial[c]) for c in names}
+        x = float(name.split(" x")[1]) if " x" in name else 1.0
+        w = {c: (initial[c] + x * (tuned[c] - initial[c]) if c in which else initial[c])
+             for c in names}
         r = evaluate_weights(w, probs, HELDOUT_SEED, a.noisy, float(cfg["epsilon"]),
                              cfg["dtype"], workers=a.workers)
         res[name] = {"": (np.array(r["movement_penalty"]), np.array(r["symbolic_distance"]))}
