@@ -283,7 +283,6 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         workers = default_workers()
     # on Ray, no --workers means as many jobs in flight as the cluster has CPUs (not this
     # machine's count); the summary records the backend beside the number
-
     t0 = time.perf_counter()
     make_out_dir(out)
     path = out / TRIALS_FILE
