@@ -22,12 +22,9 @@ import json
 import os
 import time
 
-import numpy as np
-
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
-from neurovm.experiments.heldout import HELDOUT_SEED
-from neurovm.experiments.stats import mean_ci
+from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
 
 POSES = ("tc", "po", "pc", "ik")  # the connections that end in joint angles
 SYMBOLIC = ("next", "right_of", "above", "to")
@@ -48,41 +45,38 @@ def main() -> None:
     initial, tuned = ckpt["initial"], ckpt["weights"]
     probs = evaluation_problems(a.problems, tuple(cfg["blocks"]), int(cfg["bases"]), HELDOUT_SEED)
     names = list(tuned)
-    variants = {"compiled": ()}
-    variants.update({f"only {c}": (c,) for c in names})
-    variants["pose connections"] = tuple(c for c in POSES if c in tuned)
-    variants["symbolic connections"] = tuple(c for c in SYMBOLIC if c in tuned)
-    variants.update({f"all but {c}": tuple(n for n in names if n != c) for c in names})
-    variants["all tuned"] = tuple(names)
+    variants = {"compiled": ((), 1.0)}  # name -> (the connections taking tuned values, A)
+    variants.update({f"only {c}": ((c,), 1.0) for c in names})
+    variants["pose connections"] = (tuple(c for c in POSES if c in tuned), 1.0)
+    variants["symbolic connections"] = (tuple(c for c in SYMBOLIC if c in tuned), 1.0)
+    variants.update({f"all but {c}": (tuple(n for n in names if n != c), 1.0) for c in names})
+    variants["all tuned"] = (tuple(names), 1.0)
     scales = [float(x) for x in a.scales.split(",") if x.strip()]
-    variants.update({f"all tuned x{x:g}": tuple(names) for x in scales})
+    variants.update({f"all tuned x{x:g}": (tuple(names), x) for x in scales})
     if a.only:
         keep = [v.strip() for v in a.only.split(",")] + [f"all tuned x{x:g}" for x in scales]
         variants = {k: variants[k] for k in ["compiled"] + keep if k in variants}
     t0 = time.perf_counter()
-    res = {}
-    for name, which in variants.items():
-        x = float(name.split(" x")[1]) if " x" in name else 1.0
+    episodes = {}
+    for name, (which, x) in variants.items():
         w = {c: (initial[c] + x * (tuned[c] - initial[c]) if c in which else initial[c])
              for c in names}
-        r = evaluate_weights(w, probs, HELDOUT_SEED, a.noisy, float(cfg["epsilon"]),
-                             cfg["dtype"], workers=a.workers)
-        res[name] = {"": (np.array(r["movement_penalty"]), np.array(r["symbolic_distance"]))}
-        if a.noisy:
-            res[name]["noisy "] = (np.array(r["noisy"]["movement_penalty"]),
-                                   np.array(r["noisy"]["symbolic_distance"]))
+        episodes[name] = evaluate_weights(w, probs, HELDOUT_SEED, a.noisy, float(cfg["epsilon"]),
+                                          cfg["dtype"], workers=a.workers)["episodes"]
+    kinds = {"": "_noiseless", "noisy ": ""} if a.noisy else {"": "_noiseless"}
     table = {}
-    for name, kinds in res.items():
+    for name, eps in episodes.items():
+        stats = paired_statistics(episodes["compiled"], eps)  # the held-out check's statistics
         table[name] = {}
-        for kind, (p, d) in kinds.items():
-            p0, d0 = res["compiled"][kind]
-            dp, dd = mean_ci((p - p0).tolist()), mean_ci((d - d0).tolist())
-            table[name].update({f"{kind}movement_penalty": float(p.mean()),
-                                f"{kind}symbolic_distance": float(d.mean()),
+        for kind, suffix in kinds.items():
+            pen, dist = stats["movement_penalty" + suffix], stats["symbolic_distance" + suffix]
+            dp, dd = pen["difference"], dist["difference"]
+            table[name].update({f"{kind}movement_penalty": pen["tuned"],
+                                f"{kind}symbolic_distance": dist["tuned"],
                                 f"{kind}penalty_difference": dp,
                                 f"{kind}distance_difference": dd})
-            print(f"{name:22s} {kind or 'noiseless '}penalty {p.mean():.3f} ({dp['mean']:+.3f} "
-                  f"[{dp['ci_low']:+.3f}, {dp['ci_high']:+.3f}])  distance {d.mean():.3f} "
+            print(f"{name:22s} {kind or 'noiseless '}penalty {pen['tuned']:.3f} ({dp['mean']:+.3f} "
+                  f"[{dp['ci_low']:+.3f}, {dp['ci_high']:+.3f}])  distance {dist['tuned']:.3f} "
                   f"({dd['mean']:+.3f} [{dd['ci_low']:+.3f}, {dd['ci_high']:+.3f}])")
     out = {"checkpoint": a.checkpoint, "problems": a.problems, "noisy_episodes": a.noisy,
            "load_at_start": os.getloadavg(), "seconds": time.perf_counter() - t0,
