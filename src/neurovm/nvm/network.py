@@ -188,10 +188,11 @@ class NVM:
             halted=torch.zeros(B, dtype=torch.bool, device=self.device),
             ticks=[-1] * B,
             outcome=["limit"] * B,
+            batch=B,
         )
 
     def _plan(self, anyf, allf) -> tick.Plan:
-        key = anyf.tobytes() + allf.tobytes()
+        key = anyf.tobytes() if anyf is allf else anyf.tobytes() + allf.tobytes()
         plan = self._plans.get(key)
         if plan is None:
             plan = self._plans[key] = tick.make_plan(

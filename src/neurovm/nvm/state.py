@@ -19,6 +19,7 @@ class RunState:
     halted: torch.Tensor  # [B] bool
     ticks: list[int]
     outcome: list[str]
+    batch: int = 1  # B, the number of instances
     t: int = 0
     any_halted: bool = False
     gf: torch.Tensor | None = None  # gb as floats, made when a tick needs it
@@ -29,10 +30,7 @@ class RunState:
     count: np.ndarray | None = None  # per gate: in how many instances it is open, this tick
     on_cpu: bool = True
     transposed: dict = field(default_factory=dict)  # connection -> W^T (see :meth:`wt`)
-
-    @property
-    def batch(self) -> int:
-        return len(self.ticks)
+    inv_tanh1: torch.Tensor | None = None  # 1/tanh(1) as a 0-dim tensor (see tick._act)
 
     def set_gates(self, bits: np.ndarray) -> None:
         """The next tick's gate bits ``[B, G]`` (bool)."""

@@ -143,8 +143,14 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
 
 
 def _act(s: RunState, a: torch.Tensor) -> torch.Tensor:
-    """sigma(a) (eq. 5); in place on the fresh sum ``a`` when no gradients are recorded."""
-    return sigma(a) if s.grad else a.tanh_().mul_(1.0 / TANH1)
+    """sigma(a) (eq. 5); in place on the fresh sum ``a`` when no gradients are recorded,
+    the factor 1/tanh(1) a 0-dim tensor of the run's dtype (the same product as the Python
+    float, without wrapping a scalar on every call)."""
+    if s.grad:
+        return sigma(a)
+    if s.inv_tanh1 is None:
+        s.inv_tanh1 = torch.tensor(1.0 / TANH1, dtype=a.dtype)
+    return a.tanh_().mul_(s.inv_tanh1)
 
 
 def _add_rows(s: RunState, acc: torch.Tensor, idx: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
@@ -235,8 +241,14 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
         if w.dim() == 2:  # B == 1
             d = store_erase_delta(w, x[0], y[0])
-            s.W[name] = w + d if grad else w.add_(d)
-            s.transposed.pop(name, None)
+            if grad:
+                s.W[name] = w + d
+                s.transposed.pop(name, None)
+            else:
+                w.add_(d)
+                wt = s.transposed.get(name)
+                if wt is not None:  # keep W^T in step: the same sums, element for element
+                    wt.add_(d.T)
             continue
         if full:
             d = store_erase_delta(w, x, y, out=s.buffer(name, "delta", w, s.batch))
