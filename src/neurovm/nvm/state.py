@@ -49,11 +49,13 @@ class RunState:
         self.gf = None
 
     def wt(self, name: str) -> torch.Tensor:
-        """``W[name].T``, contiguous (shared ``[N, M]`` weights): made once per run, or
-        after each store into it, since ``x @ W^T`` is fastest with W^T laid out in rows."""
+        """``W[name].T``, contiguous (shared ``[N, M]`` weights), since ``x @ W^T`` is
+        fastest with W^T laid out in rows: made once per run, and a store adds its change to
+        W and to this copy (a copy always: ``.T.contiguous()`` is a view when a side is 1)."""
         t = self.transposed.get(name)
         if t is None:
-            t = self.transposed[name] = self.W[name].T.contiguous()
+            w = self.W[name]
+            t = self.transposed[name] = w.T.clone(memory_format=torch.contiguous_format)
         return t
 
     def _to_device(self, a: np.ndarray) -> torch.Tensor:
@@ -82,6 +84,10 @@ class RunState:
         """``w[idx]`` for per-instance weights ``w [B, N, M]`` (into a scratch buffer)."""
         buf = self.buffer(name, "rows", w, idx.shape[0])
         return w.index_select(0, idx) if buf is None else torch.index_select(w, 0, idx, out=buf)
+
+    def none_open(self, gates: list[int]) -> torch.Tensor:
+        """The instances (a LongTensor) in which no gate of ``gates`` is open."""
+        return self._to_device(np.flatnonzero(~self.gn[:, gates].any(1)))
 
     def any_open(self, gates: list[int]) -> torch.Tensor:
         """[B, 1] bool: some gate of ``gates`` is open in the instance."""

@@ -228,7 +228,12 @@ def recalls(s: RunState, plan: Plan, dtype) -> dict[str, torch.Tensor]:
         acc = _summed_input(s, dst, is_real, terms, dtype)
         v = acc if is_real else _act(s, acc)  # eq. 5 (identity for a real register)
         if mask is not None:
-            v = torch.where(s.any_open(mask), v, s.acts[dst])
+            if s.grad:
+                v = torch.where(s.any_open(mask), v, s.acts[dst])
+            else:  # the fresh v takes the held rows back: a few rows, not a [B, N] select
+                held = s.none_open(mask)
+                if len(held):
+                    v.index_copy_(0, held, s.acts[dst].index_select(0, held))
         new[dst] = v
     return new
 
