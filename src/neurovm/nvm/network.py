@@ -196,7 +196,7 @@ class NVM:
         plan = self._plans.get(key)
         if plan is None:
             plan = self._plans[key] = tick.make_plan(
-                self.conns, self.real, self.halt_gate, anyf, allf, self.device
+                self.conns, self.real, self.halt_gate, anyf, allf
             )
         return plan
 

@@ -41,8 +41,8 @@ class Plan:
     live: bool = True  # some gate is open (in some instance)
 
 
-def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray, allf: np.ndarray,
-              device) -> Plan:
+def make_plan(conns, real: set[str], halt_gate: int, anyf: np.ndarray,
+              allf: np.ndarray) -> Plan:
     """The recalls and stores of one gate configuration (``anyf``/``allf``: open in some /
     in every instance, one flag per gate)."""
     C = len(conns)
