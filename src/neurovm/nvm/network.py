@@ -24,6 +24,7 @@ import torch
 
 from neurovm.nvm import tick
 from neurovm.nvm.compile import CompiledNVM
+from neurovm.nvm.learning import TANH1
 from neurovm.nvm.result import NVMRun, decode_rows
 from neurovm.trace import (
     DEFAULT_MAX_TICKS,
@@ -189,6 +190,7 @@ class NVM:
             ticks=[-1] * B,
             outcome=["limit"] * B,
             batch=B,
+            inv_tanh1=torch.tensor(1.0 / TANH1, dtype=self.dtype),
         )
 
     def _plan(self, anyf, allf) -> tick.Plan:

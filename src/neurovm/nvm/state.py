@@ -30,7 +30,7 @@ class RunState:
     count: np.ndarray | None = None  # per gate: in how many instances it is open, this tick
     on_cpu: bool = True
     transposed: dict = field(default_factory=dict)  # connection -> W^T (see :meth:`wt`)
-    inv_tanh1: torch.Tensor | None = None  # 1/tanh(1) as a 0-dim tensor (see tick._act)
+    inv_tanh1: torch.Tensor | None = None  # 1/tanh(1), 0-dim, the run's dtype (tick._act)
 
     def set_gates(self, bits: np.ndarray) -> None:
         """The next tick's gate bits ``[B, G]`` (bool)."""

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from neurovm.nvm.learning import TANH1, sigma, store_erase_delta
+from neurovm.nvm.learning import sigma, store_erase_delta
 from neurovm.nvm.state import RunState
 
 
@@ -146,11 +146,7 @@ def _act(s: RunState, a: torch.Tensor) -> torch.Tensor:
     """sigma(a) (eq. 5); in place on the fresh sum ``a`` when no gradients are recorded,
     the factor 1/tanh(1) a 0-dim tensor of the run's dtype (the same product as the Python
     float, without wrapping a scalar on every call)."""
-    if s.grad:
-        return sigma(a)
-    if s.inv_tanh1 is None:
-        s.inv_tanh1 = torch.tensor(1.0 / TANH1, dtype=a.dtype)
-    return a.tanh_().mul_(s.inv_tanh1)
+    return sigma(a) if s.grad else a.tanh_().mul_(s.inv_tanh1)
 
 
 def _add_rows(s: RunState, acc: torch.Tensor, idx: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
