@@ -320,18 +320,19 @@ def test_decode_batch_numpy_and_torch_agree_with_decode() -> None:
 def test_the_runs_transposed_weights_are_copies_that_a_store_keeps_in_step(shape) -> None:
     """W^T is kept for fast recalls and updated by the stores in place; a view of W (which
     ``.T.contiguous()`` returns when a side has size 1) would take every change twice."""
+    from neurovm.nvm import tick
     from neurovm.nvm.state import RunState
 
     g = torch.Generator().manual_seed(0)
     w = torch.randn(*shape, generator=g, dtype=torch.float64)
-    s = RunState(W={"c": w}, acts={}, gb=torch.zeros(1, 1, dtype=torch.bool),
+    x = torch.randn(1, shape[1], generator=g, dtype=torch.float64).sign()
+    y = torch.randn(1, shape[0], generator=g, dtype=torch.float64).sign()
+    s = RunState(W={"c": w}, acts={"x": x, "y": y}, gb=torch.zeros(1, 1, dtype=torch.bool),
                  halted=torch.zeros(1, dtype=torch.bool), ticks=[-1], outcome=["limit"])
     wt = s.wt("c")
     assert wt.data_ptr() != w.data_ptr() and wt.is_contiguous()
-    x = torch.randn(shape[1], generator=g, dtype=torch.float64).sign()
-    y = torch.randn(shape[0], generator=g, dtype=torch.float64).sign()
-    d = store_erase_delta(w, x, y)
-    w.add_(d)
-    wt.add_(d.T)  # what tick.stores does
+    plan = tick.Plan(recalls=[], stores=[("c", "x", "y", 0, True)], halt=False)
+    tick.stores(s, plan, grad=False)  # the store of one instance: W and W^T in place
+    x, y = x[0], y[0]
     assert torch.equal(s.wt("c"), w.T.contiguous())
     assert torch.allclose(w @ x, y)  # eq. 4: after the store, W x == y

@@ -242,9 +242,8 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
         if w.dim() == 2:  # B == 1
             d = store_erase_delta(w, x[0], y[0])
-            if grad:
+            if grad:  # (recalls never read W^T while gradients are recorded)
                 s.W[name] = w + d
-                s.transposed.pop(name, None)
             else:
                 w.add_(d)
                 wt = s.transposed.get(name)
