@@ -434,3 +434,22 @@ def test_run_program_helper_on_both_machines() -> None:
             run_program(p, machine, inputs=lambda tick, reg: "q")  # live: at the tick it is read
     with pytest.raises(NeurovmError, match="no program named 'nope'"):
         run_program(assemble_file(EXAMPLES / "two_programs.nasm"), "nvm", start="nope")
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_a_dry_input_faults_on_both_machines_without_a_recording(dtype) -> None:
+    """echo with no input: the RVM faults at tick 1; the NVM, unrecorded, reads zeros,
+    wanders off every symbol and runs into the tick limit, which its result reports as the
+    fault it is (not as a program that merely never halts). Recorded, it finds the tick."""
+    program = assemble_file(EXAMPLES / "echo.nasm")
+    ref = RVM(program).run(max_ticks=500)
+    assert ref.outcome == "fault" and ref.ticks == 1
+    nvm = NVM(compile_program(program), dtype)
+    plain = nvm.run(1, max_ticks=500).result(0)
+    assert plain.outcome == "fault" and "undecodable" in plain.message
+    recorded = nvm.run(1, max_ticks=500, record=True).result(0)
+    assert (recorded.outcome, recorded.ticks) == ("fault", 1)
+    # a program that loops for ever on valid symbols is still a limit, not a fault
+    loop = assemble(".register r0 a b\nmain:\n    put r0 a\n    jmp main\n", "forever.nasm")
+    assert RVM(loop).run(max_ticks=300).outcome == "limit"
+    assert NVM(compile_program(loop), dtype).run(1, max_ticks=300).result(0).outcome == "limit"

@@ -109,9 +109,14 @@ class NVMRun:
         ticks = tr.ticks if tr is not None else self.ticks[b]
         message = tr.message if tr else ""
         bad = [n for n, v in final.items() if v == UNDECODABLE]
-        if tr is None and bad and outcome == "halt":
-            # without a recording the fault's tick is unknown, but not that it happened
-            outcome, message = "fault", f"register {bad[0]!r} undecodable at the end"
+        if tr is None and bad and outcome in ("halt", "limit"):
+            # without a recording the fault's tick is unknown, but not that it happened (a
+            # run that ran into the tick limit with a register off every symbol left the
+            # symbolic regime somewhere on the way: the RVM reports that run as a fault too)
+            outcome = "fault"
+            message = (f"register {bad[0]!r} undecodable at the end"
+                       + (" and no halt" if self.outcome[b] == "limit" else "")
+                       + "; a recorded run (--trace) finds the tick of the fault")
         return RunResult(ticks, outcome, message, final, mems, tr, outs, self.seconds)
 
 
