@@ -453,3 +453,17 @@ def test_a_dry_input_faults_on_both_machines_without_a_recording(dtype) -> None:
     loop = assemble(".register r0 a b\nmain:\n    put r0 a\n    jmp main\n", "forever.nasm")
     assert RVM(loop).run(max_ticks=300).outcome == "limit"
     assert NVM(compile_program(loop), dtype).run(1, max_ticks=300).result(0).outcome == "limit"
+
+
+def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> None:
+    """`neurovm run`'s call: an NVM fault is located by a recorded re-run (echo with too
+    little input faults at the tick the RVM names), and no trace is returned unasked."""
+    from neurovm.runner import run_program
+
+    program = assemble_file(EXAMPLES / "echo.nasm")
+    for inputs in (None, ["a", "b"], ["c"] * 40):
+        ref = run_program(program, "rvm", inputs=inputs)
+        got = run_program(program, "nvm", inputs=inputs)
+        assert ref.outcome == got.outcome == "fault"
+        assert got.ticks == ref.ticks and got.trace is None
+        assert got.message == f"tick {ref.ticks}: register 'r0' undecodable"

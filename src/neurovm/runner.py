@@ -7,8 +7,14 @@ function ``(tick, register) -> symbol``).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from neurovm.asm.program import Program
 from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_inputs
+
+# an NVM fault found without a recording is run again, recorded, to find its tick, over at
+# most this many ticks (a recording costs about 0.2 ms a tick here: 3 s at this length)
+RECORDED_RERUN_TICKS = 16_384
 
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
@@ -35,4 +41,18 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
         run = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
                       inputs=[inputs] if inputs is not None else None)
-    return run.result(0)
+        res = run.result(0)
+        if not record and res.outcome == "fault" and not callable(inputs):
+            # an unrecorded run only knows that it left the symbols, not when: the same run
+            # again (deterministic), recorded over 64, 1024, ... ticks, finds the tick, as the
+            # RVM reports it (a recording costs about 0.2 ms a tick, so it stops at 16,384)
+            limit = 64
+            while limit <= RECORDED_RERUN_TICKS:
+                again = nvm.run(1, max_ticks=min(limit, res.ticks), record=True, starts=start,
+                                inputs=[inputs] if inputs is not None else None).result(0)
+                if again.outcome == "fault":  # (its trace was not asked for)
+                    return replace(again, trace=None, seconds=res.seconds + again.seconds)
+                if limit >= res.ticks:
+                    break
+                limit *= 16
+    return res
