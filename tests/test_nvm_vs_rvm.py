@@ -467,3 +467,17 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
         assert ref.outcome == got.outcome == "fault"
         assert got.ticks == ref.ticks and got.trace is None
         assert got.message == f"tick {ref.ticks}: register 'r0' undecodable"
+
+
+@pytest.mark.parametrize("name", ["linked_list.nasm", "heap_list.nasm", "strcmp.nasm", "counter.nasm"])
+def test_both_machines_report_the_same_learned_memories(name) -> None:
+    """`neurovm run --json`'s `memories`: the program's own plastic connections (user and
+    heap), the same set and pairs from both machines; the firmware's stay inside."""
+    from neurovm.runner import run_program
+
+    program = assemble_file(EXAMPLES / name)
+    ref, got = run_program(program, "rvm"), run_program(program, "nvm")
+    assert ref.outcome == got.outcome == "halt"
+    assert ref.memories == got.memories
+    kinds = {c.name: c.kind for c in program.connections}
+    assert all(kinds[k] in ("user", "heap") for k in ref.memories)
