@@ -650,3 +650,20 @@ def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_p
     assert_one_line_error(*_ce(invoke("survey", "--problems", "2", "--blocks", "2",
                                       "--workers", "1", "--out", str(out))),
                           "other settings", "problems")
+
+
+def test_a_codec_too_small_for_its_recalls_warns_in_one_line(tmp_path):
+    """Random codes of 4 neurons for 10 symbols compile (the user asked for them) but the
+    NVM cannot tell the symbols apart: the warning says so on one line of its own, and the
+    run still answers (here wrongly: the RVM holds j at the end, the NVM not)."""
+    prog = tmp_path / "tiny_codec.nasm"
+    prog.write_text(".register r0 a b c d e f g h i j\n.codec r0 random 4\n"
+                    "main:\n    put r0 a\n    put r0 j\n    halt\n")
+    p = run_subprocess("run", str(prog), "--json", timeout=120)
+    assert p.returncode == 0, p.stderr
+    lines = [x for x in p.stderr.splitlines() if x.strip()]
+    assert len(lines) == 1 and lines[0].startswith("neurovm: warning: ")
+    assert "layer 'r0' (4 random neurons, 10 symbols) is too small" in lines[0]
+    assert json.loads(p.stdout)["final"]["r0"] != "j"
+    rvm = run_subprocess("run", str(prog), "--machine", "rvm", "--json", timeout=120)
+    assert rvm.stderr.strip() == "" and json.loads(rvm.stdout)["final"]["r0"] == "j"

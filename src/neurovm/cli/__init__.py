@@ -38,6 +38,7 @@ for _module in (problems, programs, tools, experiments):
 def main(argv: list[str] | None = None) -> None:
     """Entry point: user errors -> one line on stderr, exit status 2."""
     _one_torch_thread()
+    _one_line_warnings()
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
     except NeurovmError as e:  # the last line of defence: still one short line
@@ -60,6 +61,25 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(e.exit_code)
     except BrokenPipeError:
         sys.exit(0)
+
+
+def _one_line_warnings() -> None:
+    """neurovm's own warnings (e.g. a codec too small for its recalls) as one line each,
+    ``neurovm: warning: ...``, not Python's two lines with a source line of ours; other
+    libraries' warnings keep Python's format (their location helps whoever reports them)."""
+    import warnings
+
+    plain = warnings.formatwarning
+    if getattr(plain, "neurovm", False):  # installed by an earlier main() in this process
+        return
+
+    def fmt(message, category, filename, lineno, line=None):
+        if category.__module__.split(".")[0] == "neurovm":
+            return f"neurovm: warning: {one_line(str(message))}\n"
+        return plain(message, category, filename, lineno, line)
+
+    fmt.neurovm = True  # type: ignore[attr-defined]
+    warnings.formatwarning = fmt
 
 
 def _one_torch_thread() -> None:
