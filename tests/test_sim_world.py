@@ -81,6 +81,41 @@ def test_bases_lie_on_the_arc_of_reference_facts() -> None:
     np.testing.assert_allclose(np.linalg.norm(xy, axis=1), 0.16)
 
 
+def test_more_than_8_bases_widen_the_arc_to_the_papers_spacing() -> None:
+    """Up to 8 bases the paper's arc, to the last bit; for 9 and 10 the arc widens so that
+    neighbours stand as far apart as the paper's 7 (an open gripper reaches 2 cm either side
+    of a cube's centre, so 10 bases on the paper's arc, 2.8 cm apart, are too close)."""
+    alpha, r = 1.57, -0.16
+    for n in range(2, 9):
+        for k in range(n):
+            assert world.base_yaw(k, n) == (math.pi - alpha) / 2 + alpha * k / (n - 1)
+    spacing7 = np.linalg.norm(np.diff(world.base_positions(7), axis=0), axis=1)
+    for n in (9, 10):
+        xy = world.base_positions(n)[:, :2]
+        gaps = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        np.testing.assert_allclose(gaps, spacing7[0], rtol=1e-9)
+        np.testing.assert_allclose(np.linalg.norm(xy, axis=1), 0.16)
+        assert np.all(xy[:, 1] < 0) and np.all(np.diff(xy[:, 0]) > 0)  # still in front
+        # symmetric about the robot's axis
+        assert world.base_yaw(0, n) + world.base_yaw(n - 1, n) == pytest.approx(math.pi)
+
+
+def test_a_ten_base_problem_is_solved_in_pybullet() -> None:
+    """A 10-base, 10-block problem that ended with a cube knocked off its tower on the
+    paper's arc (distance 1): the RVM's episode on the widened arc reaches the goal."""
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import solve
+
+    p = Problem.from_json({
+        "bases": 10, "max_height": 3,
+        "start": [["b5"], [], ["b8"], ["b9"], ["b1", "b2"], ["b0"], ["b3"], [],
+                  ["b4", "b6", "b7"], []],
+        "goal": [[], ["b3"], ["b7"], ["b6", "b9"], ["b1"], ["b4", "b5"], ["b2"], [], ["b8"],
+                 ["b0"]]})
+    ep, _ = solve(p, machine="rvm", sim="pybullet")
+    assert ep.symbolic_distance == 0 and not ep.world_errors
+
+
 def test_fingertip_targets_straddle_the_grip_point_along_local_y() -> None:
     for k, h, delta in [(0, 0, 0.02), (3, 2, 0.01), (6, 3, 0.02)]:
         a, b = world.fingertip_targets(k, h, delta, NUM_BASES)

@@ -3,7 +3,8 @@ targets on the arc, and the Poppy Ergo Jr's description (URDF, joints, fingertip
 
 All lengths in metres and angles in radians: base k of ``num_bases`` sits on an arc at angle
 ``theta_k = (pi - alpha)/2 + alpha*k/(num_bases-1)``, position ``(r cos theta_k, r sin
-theta_k, 0)`` with ``r = -0.16`` (in front of the robot, which faces -y) and yaw ``theta_k``.
+theta_k, 0)`` with ``r = -0.16`` (in front of the robot, which faces -y) and yaw ``theta_k``;
+``alpha = 1.57`` for up to 8 bases, wider beyond (:func:`arc_angle`).
 """
 
 from __future__ import annotations
@@ -35,11 +36,25 @@ FINGERTIP_LINKS = (5, 7)  # fixed_tip, moving_tip
 # --------------------------------------------------------------------------- geometry
 
 
+def arc_angle(num_bases: int) -> float:
+    """alpha, the angle the bases span: the paper's 1.57 rad up to 8 bases; from 9, wider,
+    so that neighbouring bases stand as far apart as the paper's 7 (4.2 cm centre to
+    centre). On the paper's arc 9 and 10 bases stand 3.1 and 2.8 cm apart, about the open
+    gripper's reach (2 cm either side of a cube's centre), and the RVM's 7-block episodes
+    ended wrong in 11 and 49 of 60 random problems; on the wider arc in 4 and 2, and no
+    problem ended worse (``benchmarks/wide_arc_outcomes.py``). 8 bases (3.6 cm) keep the
+    paper's arc: there the wider one changed no distance but raised the movement penalty."""
+    if num_bases <= 8:
+        return ARC_ANGLE
+    return ARC_ANGLE * (num_bases - 1) / 6
+
+
 def base_yaw(k: int, num_bases: int) -> float:
     """theta_k, the angle (and the cube yaw) of base k, in radians."""
     if num_bases < 2:
         raise NeurovmError(f"num_bases must be at least 2, got {num_bases}")
-    return (math.pi - ARC_ANGLE) / 2 + ARC_ANGLE * k / (num_bases - 1)
+    alpha = arc_angle(num_bases)
+    return (math.pi - alpha) / 2 + alpha * k / (num_bases - 1)
 
 
 def base_position(k: int, num_bases: int) -> np.ndarray:

@@ -213,7 +213,7 @@ def cache_key(num_bases: int, method: str = DEFAULT_POSE_METHOD) -> str:
         "version": IK_CACHE_VERSION,
         "num_bases": num_bases,
         "method": [_checked_method(method), short if method == "short" else None],
-        "arc": [w.ARC_RADIUS, w.ARC_ANGLE],
+        "arc": [w.ARC_RADIUS, w.arc_angle(num_bases)],  # (1.57 up to 8 bases: keys kept)
         "levels": [NUM_LEVELS, w.GRIP_LEVEL_Z0, w.GRIP_LEVEL_PITCH],
         "deltas": [w.OPEN_DELTA, w.CLOSED_DELTA],
         "solver": [IK_ITERATIONS, IK_DAMPING, IK_ROUNDS, IK_RESIDUAL],
