@@ -39,9 +39,9 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
 
     with torch.no_grad():
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
-        run = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
-                      inputs=[inputs] if inputs is not None else None)
-        res = run.result(0)
+        streams = [inputs] if inputs is not None else None
+        res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
+                      inputs=streams).result(0)
         if not record and res.outcome == "fault" and not callable(inputs):
             # an unrecorded run only knows that it left the symbols, not when: the same run
             # again (deterministic), recorded over 64, 1024, ... ticks, finds the tick, as the
@@ -49,7 +49,7 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
             limit = 64
             while limit <= RECORDED_RERUN_TICKS:
                 again = nvm.run(1, max_ticks=min(limit, res.ticks), record=True, starts=start,
-                                inputs=[inputs] if inputs is not None else None).result(0)
+                                inputs=streams).result(0)
                 if again.outcome == "fault":  # (its trace was not asked for)
                     return replace(again, trace=None, seconds=res.seconds + again.seconds)
                 if limit >= res.ticks:

@@ -125,10 +125,7 @@ class RVM:
                 on_tick(t, self.state)
         if tr is not None:
             tr.outcome, tr.message = outcome, message
-        # the program's own learned memories (user and heap connections), as the NVM's result
-        # decodes them; the firmware's (return addresses, stashes, cmp's table) stay inside
-        plastic = {c.name: dict(self.mem[c.name]) for c in self.program.connections
-                   if c.plastic and c.kind in ("user", "heap")}
+        plastic = {c.name: dict(self.mem[c.name]) for c in self.program.learned_connections}
         return RunResult(
             ticks=self.tick_count,
             outcome=outcome,

@@ -115,6 +115,13 @@ class Program:
         raise KeyError(name)
 
     @property
+    def learned_connections(self) -> tuple[Connection, ...]:
+        """The program's own plastic connections (user and heap), whose memories both
+        machines report at the end of a run; the firmware's (return addresses, stashes,
+        ``cmp``'s table) are not among them."""
+        return tuple(c for c in self.connections if c.plastic and c.kind in ("user", "heap"))
+
+    @property
     def symbolic_registers(self) -> tuple[Register, ...]:
         return tuple(r for r in self.registers if not r.real)
 

@@ -97,9 +97,8 @@ class NVMRun:
         final = {r.name: self.decode_register(r.name, b) for r in prog.registers}
         mems = {}
         if plastic_memories:
-            for c in prog.connections:
-                if c.plastic and c.kind in ("user", "heap"):
-                    mems[c.name] = self.nvm.compiled.decode_memory(c.name, self.weight(c.name, b).cpu())
+            for c in prog.learned_connections:
+                mems[c.name] = self.nvm.compiled.decode_memory(c.name, self.weight(c.name, b).cpu())
         tr = self.trace(b) if self.rows is not None else None
         outs = {
             r: [(t, tuple(float(x) for x in v.detach().cpu().double())) for t, v in per[b]]
