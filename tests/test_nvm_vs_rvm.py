@@ -379,6 +379,32 @@ def test_strcmp_equal_strings(dtype) -> None:
     assert_same_runs(program, refs, run)
 
 
+PARALLEL_READS = """
+.register r0 A B C
+.heap 4
+.mov r0 hv
+main:  alloc
+       put hv A
+       put r0 B
+       {write}
+       put hv C
+       rem                  ; hv <- what the cell holds
+       halt
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("write, cell", [("mov hv r0 | mem", "A"),   # mem reads hv of before the tick
+                                         ("mov hv r0\n       mem", "B")])
+def test_statements_of_one_tick_read_the_registers_of_before_it(write, cell, dtype) -> None:
+    """Hand-computed: the network updates every layer at once, so in `mov hv r0 | mem` the
+    cell gets the old hv (A); on two ticks it gets r0 (B)."""
+    program = assemble(PARALLEL_READS.format(write=write), "parallel.nasm")
+    refs, run = run_both(program, dtype)
+    assert refs[0].outcome == "halt" and refs[0].final["hv"] == cell
+    assert_same_runs(program, refs, run)
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_two_programs_batched_each_with_its_start_state(dtype) -> None:
     program = assemble_file(EXAMPLES / "two_programs.nasm")
