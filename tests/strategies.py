@@ -25,7 +25,7 @@ so the NVM could not notice a recall of an unbound key there).
 
 The instructions of issue 12 join in, halting by construction too:
 
-- ``jmp L`` and ``cmp A B`` + ``jeq/jne L`` only jump *forward*, to a label later in the
+- ``jmp L`` and ``cmp A B`` (B a register or a symbol of A) + ``jeq/jne L`` only jump *forward*, to a label later in the
   same block (same bracket level);
 - a *jmp loop* ``top: cmp cnt zz; jeq end; recall dec; BODY; jmp top; end:`` runs while
   ``cnt`` is not nil (``zz`` holds nil), and BODY cannot raise ``cnt`` (it is not main's
@@ -375,7 +375,11 @@ def jump_block(draw, m: MachineDraft, kind: str, routine: int, n_routines: int, 
     if kind == "skip":
         return [f"jmp {end}", *inner, f"{end}:"]
     if kind == "cond":
-        a, b = draw(st.sampled_from(m.comparable)), draw(st.sampled_from(m.comparable))
+        a = draw(st.sampled_from(m.comparable))
+        if a in m.symbols and draw(st.booleans()):  # against a literal symbol of a
+            b = draw(st.sampled_from(m.symbols[a]))
+        else:
+            b = draw(st.sampled_from(m.comparable))
         return [f"cmp {a} {b}", f"{draw(st.sampled_from(('jeq', 'jne')))} {end}", *inner, f"{end}:"]
     top = m.fresh_label()
     return [f"{top}:", "cmp cnt zz", f"jeq {end}", "recall dec", *inner, f"jmp {top}", f"{end}:"]

@@ -73,6 +73,8 @@ ERRORS = [
     ("stack depth not an integer", ".stack deep\n", 8, 8, "expected an integer, got 'deep'"),
     ("stack depth zero", ".stack 0\n", 8, 8, "stack depth must be >= 1, got 0"),
     ("label with a space before ':'", "loop : nop\n", 8, 6, "no space allowed before ':'"),
+    ("label starting with a digit", "1st: nop\n", 8, 1, "bad label name '1st'"),
+    ("label with a dash", "stl-not: nop\n", 8, 1, "bad label name 'stl-not'"),
     # the rin firmware's own labels: a user routine by that name was silently replaced
     ("firmware label", "    nop\n  __yes_nil: nop\n", 9, 3, "label '__yes_nil' is reserved"),
     # a recall into ipt would collide with the tick's own `inc` (the NVM would sum the two)
@@ -86,8 +88,11 @@ ERRORS = [
     ("call through an unknown register", "    call zz\n", 8, 10, "unknown routine 'zz'"),
     ("label and register with one name", "a: nop\n    jmp a\n", 9, 9,
      "'a' is both a label and a register"),
-    ("cmp with one operand", "    cmp a\n", 8, 5, "usage: cmp REGISTER REGISTER"),
-    ("cmp of an unknown register", "    cmp a zz\n", 8, 11, "unknown register 'zz'"),
+    ("cmp with one operand", "    cmp a\n", 8, 5, "usage: cmp REGISTER REGISTER|SYMBOL"),
+    ("cmp of an unknown register", "    cmp zz a\n", 8, 9, "unknown register 'zz'"),
+    ("cmp with a symbol the register lacks", "    cmp a zz\n", 8, 11,
+     "'zz' is neither a register nor a symbol of register 'a'"),
+    ("cmp with a bad literal", "    cmp a x,y\n", 8, 11, "bad literal 'x,y'"),
     ("cmp in a compound tick", "    put a x | cmp a b\n", 8, 15, "'cmp' cannot share a tick"),
     ("jeq to an unknown label", "    jeq nowhere\n", 8, 9, "unknown label 'nowhere'"),
     ("jne without a label", "    jne\n", 8, 5, "usage: jne LABEL"),

@@ -405,6 +405,65 @@ def test_statements_of_one_tick_read_the_registers_of_before_it(write, cell, dty
     assert_same_runs(program, refs, run)
 
 
+#: The 2019 NVM's standard-library logic routines (dotted labels, cmp against a literal),
+#: re-expressed: one named program per (routine, a, b); the result lands in ra.
+LOGIC = """
+.register ra true false
+.register rb true false
+.register op not and or
+{programs}
+main:       cmp op not
+            jeq do.not
+            cmp op and
+            jeq do.and
+            call stl.or
+            halt
+do.not:     call stl.not
+            halt
+do.and:     call stl.and
+            halt
+stl.not:    cmp ra true
+            jeq stl.not.false
+            put ra true
+            ret
+stl.not.false:
+            put ra false
+            ret
+stl.and:    cmp ra false
+            jeq stl.and.false
+            cmp rb false
+            jeq stl.and.false
+            put ra true
+            ret
+stl.and.false:
+            put ra false
+            ret
+stl.or:     cmp ra true
+            jeq stl.or.true
+            cmp rb true
+            jeq stl.or.true
+            put ra false
+            ret
+stl.or.true:
+            put ra true
+            ret
+"""
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_2019_logic_routines_against_python_booleans(dtype) -> None:
+    cases = [(op, a, b) for op in ("not", "and", "or") for a in (True, False) for b in (True, False)]
+    word = {True: "true", False: "false"}
+    programs = "\n".join(f".program {op}.{word[a]}.{word[b]} main op={op} ra={word[a]} rb={word[b]}"
+                         for op, a, b in cases)
+    program = assemble(LOGIC.format(programs=programs), "logic.nasm")
+    starts = [f"{op}.{word[a]}.{word[b]}" for op, a, b in cases]
+    refs, run = run_both(program, dtype, starts=starts)
+    expect = {"not": lambda a, b: not a, "and": lambda a, b: a and b, "or": lambda a, b: a or b}
+    assert [r.final["ra"] for r in refs] == [word[expect[op](a, b)] for op, a, b in cases]
+    assert_same_runs(program, refs, run)
+
+
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_two_programs_batched_each_with_its_start_state(dtype) -> None:
     program = assemble_file(EXAMPLES / "two_programs.nasm")

@@ -48,6 +48,7 @@ class Needs:
     tick_conns: set[str] = field(default_factory=set)  # connections used in the current tick
     jumps_via: set[str] = field(default_factory=set)  # registers of indirect jumps and calls
     compared: dict[str, None] = field(default_factory=dict)  # registers cmp reads, in order
+    compared_literals: dict[str, None] = field(default_factory=dict)  # symbols cmp compares with
     flag_loc: Stmt | None = None  # the first cmp/jeq/jne: they need eq and ne in jmp
     inputs: dict[str, None] = field(default_factory=dict)  # registers `in` writes
     heap: bool = False  # a .heap was declared
@@ -144,9 +145,25 @@ def _call_jmp(n: Needs, s: Stmt) -> list[str]:
 
 
 def _cmp(n: Needs, s: Stmt) -> list[str]:
-    arity(s, 2, "cmp REGISTER REGISTER")
-    for tok in s.args:
-        n.compared[reg(n, tok, s).name] = None
+    """``cmp A B``: B a register, or a symbol (a literal) when no register has that name."""
+    arity(s, 2, "cmp REGISTER REGISTER|SYMBOL")
+    a, b = s.args
+    ra = reg(n, a, s)
+    n.compared[ra.name] = None
+    if b.text in n.spec.registers or b.text in MACHINE_REGISTERS:
+        n.compared[reg(n, b, s).name] = None
+    else:
+        if not SYMBOL_RE.match(b.text):
+            raise err(s.loc, b.col, f"bad literal {b.text!r}")
+        if ra.symbols is not None and b.text not in ra.symbols:
+            raise err(s.loc, b.col, f"{b.text!r} is neither a register nor a symbol of register"
+                      f" {ra.name!r}: the comparison could never be equal")
+        if ra.symbols is None and b.text not in n.symbols_anywhere and b.text not in n.labels:
+            raise err(s.loc, b.col, f"{b.text!r} is neither a register nor a symbol of any register;"
+                      " declare it in a .register")
+        n.compared_literals[b.text] = None
+        n.puts.setdefault(CMP_KEY, set()).add(b.text)
+        s.literal = True
     n.flag_loc = n.flag_loc or s
     return ["jmp"]
 

@@ -163,6 +163,7 @@ def machine_registers(registers: dict[str, Register], needs: Needs, heap_size: i
         union: dict[str, None] = {}
         for r in needs.compared:
             union.update(dict.fromkeys(registers[r].symbols or ()))
+        union.update(needs.compared_literals)
         registers[CMP_KEY] = Register(CMP_KEY, tuple(union))
         registers[CMP_VAL] = Register(CMP_VAL, ("ne", "eq"))
     if heap_size is not None:

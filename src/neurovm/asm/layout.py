@@ -99,6 +99,9 @@ def _cmp(lay: Layout, s: Stmt) -> list[Instruction]:
     the result to ``jmp``, and store ``ne`` under A again so the table is as it was."""
     a, b = s.args[0].text, s.args[1].text
     mov_a, mov_b, put = f"mov_{a}_{CMP_KEY}", f"mov_{b}_{CMP_KEY}", f"put_{CMP_VAL}"
+    if s.literal:  # cmp A SYMBOL: the key layer gets the symbol from a put
+        mov_b = f"put_{CMP_KEY}"
+        lay.put_lits.append((lay.here + 1, CMP_KEY, b))
     lay.put_lits.append((lay.here, CMP_VAL, "eq"))
     lay.put_lits.append((lay.here + 3, CMP_VAL, "ne"))
     steps = [

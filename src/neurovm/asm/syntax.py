@@ -11,10 +11,12 @@ from dataclasses import dataclass, field
 
 from neurovm.asm.program import SourceLoc
 from neurovm.errors import NeurovmError
-from neurovm.machine import NAME_RE
 
 TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^\s|\[]+")
 COMMENT_RE = re.compile(r"[;#]")
+#: A label: an identifier, with dots allowed after its first character (`stl.not`, as in the
+#: 2019 NVM's standard library). Labels are symbols of `ipt` and of jump registers.
+LABEL_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 #: Labels and names the machine keeps for its own firmware and layers.
 RESERVED_PREFIX = "__"
 
@@ -30,6 +32,8 @@ class Stmt:
     op: Tok
     args: list[Tok]
     loc: SourceLoc
+    #: set by the checks: the last operand is a literal symbol, not a register (`cmp r0 A`)
+    literal: bool = False
 
 
 @dataclass
@@ -66,7 +70,7 @@ def parse_line(toks: list[Tok], loc: SourceLoc) -> Line | Directive:
     label = label_loc = None
     if toks[0].text.endswith(":"):
         label, label_loc = toks[0].text[:-1], loc
-        if not NAME_RE.match(label):
+        if not LABEL_RE.match(label):
             raise err(loc, toks[0].col, f"bad label name {label!r}")
         if label.startswith(RESERVED_PREFIX):
             raise err(loc, toks[0].col, f"label {label!r} is reserved for the machine's firmware"
