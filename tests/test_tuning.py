@@ -383,3 +383,54 @@ def test_explain_reads_association_changes_of_above(tmp_path) -> None:
     assert top["margin_tuned"] < top["margin_compiled"] == pytest.approx(1.0)
     assert a["keys_recalling_differently"] == []
     assert a["in_key_span"] == pytest.approx(1.0)
+
+
+# --------------------------------------------------------------------------- --freeze-keys
+
+def test_freeze_keys_projection_on_a_hand_built_case() -> None:
+    """Q = I - X^T (X X^T)^-1 X keeps the frozen keys' recall and no other (by hand)."""
+    from neurovm.experiments.checkpoint import TrainState
+
+    x = torch.tensor([[1.0, 1.0, 1.0, 1.0], [1.0, -1.0, 1.0, -1.0], [1.0, 1.0, -1.0, -1.0]])
+    frozen = x[:1].double()
+    q = torch.eye(4, dtype=torch.float64) - frozen.T @ frozen / 4  # orthogonal codes: X X^T = 4
+    w0 = torch.zeros(2, 4)
+    w = torch.tensor([[1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 0.0, 8.0]], requires_grad=True)
+    state = TrainState(None, {"c": w}, {"c": w0}, None, None, keep={"c": q})
+    state.hold_frozen_keys()
+    assert torch.allclose(w.detach() @ x[0], w0 @ x[0], atol=1e-6)  # the frozen key: as compiled
+    # the other keys keep the whole change: (W - W0) x_k unchanged for k orthogonal to x_0
+    before = torch.tensor([[1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 0.0, 8.0]])
+    for k in (1, 2):
+        assert torch.allclose(w.detach() @ x[k], before @ x[k], atol=1e-6)
+
+
+def test_freeze_keys_holds_the_closed_poses_through_training(tmp_path) -> None:
+    """A tiny VPG run with --freeze-keys ik=tc*: every closed pose's joint vector is the
+    compiled one, open poses moved; a bad spec is one line and exit 2."""
+    from neurovm.blocks.vocabulary import MAX_HEIGHT
+    from neurovm.episode import compiled_restack
+
+    out = tmp_path / "freeze"
+    _neurovm("train", "--iterations", "2", "--problems", "2", "--episodes", "3", "--blocks", "3",
+             "--bases", "3", "--seed", "4", "--workers", "1", "--heldout-problems", "0",
+             "--lr-scale", "fan-in", "--lr", "0.05", "--freeze-keys", "ik=tc*", "--out", str(out))
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert ckpt["config"]["freeze_keys"] == "ik=tc*"
+    compiled = compiled_restack(3, MAX_HEIGHT, "pybullet")
+    codec = compiled.codecs[compiled.program.connection("ik").src]
+    x = torch.from_numpy(codec.patterns).double().T  # [N, S]
+    j0, j1 = ckpt["initial"]["ik"].double() @ x, ckpt["weights"]["ik"].double() @ x
+    moved = (j1 - j0).abs().max(0).values
+    closed = [i for i, s in enumerate(codec.symbols) if s.startswith("tc")]
+    opened = [i for i, s in enumerate(codec.symbols) if s.startswith("to")]
+    assert closed and float(moved[closed].max()) < 1e-6
+    assert float(moved[opened].max()) > 1e-3
+    for bad, says in (("ik", "CONNECTION=PATTERN"), ("ik=zz*", "no key of 'ik' matches"),
+                      ("inc=t*", "not among the trained connections")):
+        with pytest.raises(SystemExit) as e:
+            _neurovm("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
+                     "--blocks", "3", "--bases", "3", "--workers", "1", "--freeze-keys", bad,
+                     "--out", str(tmp_path / "bad"))
+        assert e.value.code == 2
+    assert not (tmp_path / "bad" / "checkpoint.pt").exists()

@@ -67,7 +67,7 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, addre
 
 
 _TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lambda v: "",
-               "lr_per_connection": lambda v: v}
+               "lr_per_connection": lambda v: v, "freeze_keys": lambda v: v}
 
 
 @click.command("train")

@@ -60,6 +60,16 @@ class TrainState:
     noise_rng: np.random.Generator
     iteration: int = 0  # iterations done
     rows: list[dict] = field(default_factory=list)
+    #: --freeze-keys: per connection Q = I - P_F [N_src, N_src], P_F the projection onto the
+    #: frozen keys' codes; after every optimizer step W <- W(0) + (W - W(0)) Q
+    keep: dict[str, torch.Tensor] = field(default_factory=dict)
+
+    def hold_frozen_keys(self) -> None:
+        """Put the frozen keys' recalls back to the compiled ones (exactly, for any codes)."""
+        with torch.no_grad():
+            for c, q in self.keep.items():
+                w, w0 = self.params[c], self.initial[c]
+                w.copy_((w0.double() + (w.double() - w0.double()) @ q).to(w.dtype))
 
 
 def check_trainable(nvm, names: tuple[str, ...]) -> None:
@@ -80,7 +90,30 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
     # Adam with the paper's learning rate and default betas / eps
     opt = torch.optim.Adam(param_groups(cfg, params), lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, 1])  # the exploration noise, one stream per run
-    return TrainState(cfg, params, initial, opt, rng)
+    return TrainState(cfg, params, initial, opt, rng, keep=frozen_key_projections(cfg, nvm))
+
+
+def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
+    """``--freeze-keys`` as the matrices Q = I - X^T (X X^T)^-1 X, X the frozen keys' codes
+    [F, N] of each named connection's source layer (float64)."""
+    from fnmatch import fnmatchcase
+
+    from neurovm.experiments.train_config import frozen_key_patterns
+
+    out = {}
+    for name, patterns in frozen_key_patterns(cfg).items():
+        codec = nvm.compiled.codecs.get(nvm.compiled.program.connection(name).src)
+        if codec is None:
+            raise NeurovmError(f"--freeze-keys: {name!r} reads a real-valued layer; it has no keys")
+        rows = [i for i, s in enumerate(codec.symbols) if any(fnmatchcase(s, p) for p in patterns)]
+        if not rows:
+            raise NeurovmError(f"--freeze-keys: no key of {name!r} matches "
+                               f"{'+'.join(patterns)} (its keys: {', '.join(codec.symbols[:8])}"
+                               f"{', ...' if len(codec.symbols) > 8 else ''})")
+        x = torch.from_numpy(np.asarray(codec.patterns, dtype=np.float64)[rows])  # [F, N]
+        proj = x.T @ torch.linalg.solve(x @ x.T, x)
+        out[name] = torch.eye(x.shape[1], dtype=torch.float64) - proj
+    return out
 
 
 def save_checkpoint(path: Path, state: TrainState) -> None:

@@ -34,7 +34,8 @@ from neurovm.experiments.tuning import gradient_step
 def ppo_update(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor],
                commands: Sequence[Commands], noise: Sequence[np.ndarray],
                adv: Sequence[np.ndarray], *, epsilon: float, clip: float, epochs: int,
-               scale: float, rerun: Callable[[], Sequence[Commands]]) -> dict:
+               scale: float, rerun: Callable[[], Sequence[Commands]],
+               after_step: Callable[[], None] | None = None) -> dict:
     """``epochs`` Adam steps on the clipped surrogate of one batch; returns the metrics row
     part (epoch 0's gradient diagnostics, the last epoch's ratio statistics).
 
@@ -44,6 +45,7 @@ def ppo_update(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor]
         adv: R - b [K, T] per problem (normalised or not).
         scale: 1 / (P K), as VPG's.
         rerun: the NVM forward with the current weights and autograd: new commands.
+        after_step: run after every Adam step (``--freeze-keys``).
     """
     # theta and log pi_old: constants of the batch
     old = [c.means.detach().double() for c in commands]
@@ -66,7 +68,8 @@ def ppo_update(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor]
             loss, r = rl.clipped_surrogate_loss(m, th, lp, a, epsilon, clip, scale)
             terms.append(loss)
             ratios.append(r.ravel())
-        diag = gradient_step(optimizer, params, terms, diagnose=epoch == 0)
+        diag = gradient_step(optimizer, params, terms, diagnose=epoch == 0,
+                             after_step=after_step)
         if epoch == 0:
             row.update(diag)
         if ratios:

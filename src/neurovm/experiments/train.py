@@ -120,16 +120,18 @@ def train_iteration(state: TrainState) -> dict:
     #    Adam steps on the clipped surrogate of the same episodes (experiments/ppo.py).
     scale = 1.0 / (cfg.problems * K)
     before = {c: w.detach().clone() for c, w in state.params.items()}
+    hold = state.hold_frozen_keys if state.keep else None  # --freeze-keys
     if cfg.algo == "ppo":
         step = ppo_update(state.optimizer, state.params, run.commands, noise, adv,
                           epsilon=cfg.epsilon, clip=cfg.ppo_clip, epochs=cfg.ppo_epochs,
                           scale=scale, rerun=lambda: machine_commands(
                               problems, "nvm", sim=SIM, weights=state.params, grad=True,
-                              dtype=cfg.dtype, max_ticks=MAX_TICKS).commands)
+                              dtype=cfg.dtype, max_ticks=MAX_TICKS).commands,
+                          after_step=hold)
     else:
         terms = [rl.surrogate_loss(m, z, a, cfg.epsilon, scale) if len(m) else None
                  for m, z, a in zip(means, noise, adv)]
-        step = tuning.gradient_step(state.optimizer, state.params, terms)
+        step = tuning.gradient_step(state.optimizer, state.params, terms, after_step=hold)
     state.iteration = i + 1
     t_back = time.perf_counter()
 

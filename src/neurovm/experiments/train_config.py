@@ -106,6 +106,10 @@ class TrainConfig:
         "Credit each motion with the later motions' movement penalties discounted by this "
         "per motion (the symbolic distance undiscounted); 1: the paper's reward-to-go.",
         above=0.0, max=1.0))
+    freeze_keys: str = field(default="", metadata=_doc(
+        "Keep some keys of a trained connection at their compiled recall, e.g. ik=tc* (the "
+        "closed-gripper poses) or ik=tc*+rest: CONNECTION=PATTERN[+PATTERN...], comma-"
+        "separated; shell-style patterns over the connection's key symbols."))
 
     def __post_init__(self) -> None:
         from neurovm.blocks.machine import TRAINABLE
@@ -125,6 +129,11 @@ class TrainConfig:
         unknown = set(learning_rates(self)) - set(self.trainable)
         if unknown:
             raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "
+                               f"the trained connections ({', '.join(self.trainable)})")
+        self.freeze_keys = self.freeze_keys or ""
+        unknown = set(frozen_key_patterns(self)) - set(self.trainable)
+        if unknown:
+            raise NeurovmError(f"--freeze-keys: {', '.join(sorted(unknown))} not among "
                                f"the trained connections ({', '.join(self.trainable)})")
 
     def fixed(self) -> dict:
@@ -211,4 +220,19 @@ def learning_rates(cfg: TrainConfig) -> dict[str, float]:
             raise NeurovmError(f"--lr-per-connection: expected CONNECTION=RATE (a finite "
                                f"number in (0, {limits.MAX_LR:g}]), got {show(part)}")
         out[name.strip()] = lr
+    return out
+
+
+def frozen_key_patterns(cfg: TrainConfig) -> dict[str, tuple[str, ...]]:
+    """``--freeze-keys`` as {connection: (pattern, ...)}."""
+    out: dict[str, tuple[str, ...]] = {}
+    for part in filter(None, (p.strip() for p in cfg.freeze_keys.split(","))):
+        name, eq, pats = part.partition("=")
+        patterns = tuple(q.strip() for q in pats.split("+"))
+        if not eq or not name.strip() or not all(patterns):
+            raise NeurovmError(f"--freeze-keys: expected CONNECTION=PATTERN[+PATTERN...], "
+                               f"got {show(part)}")
+        if name.strip() in out:
+            raise NeurovmError(f"--freeze-keys: {name.strip()!r} named twice")
+        out[name.strip()] = patterns
     return out

@@ -14,6 +14,8 @@ back-propagates the loss exactly as before (the half-gradient is a separate auto
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import math
 
 import numpy as np
@@ -56,14 +58,16 @@ def exploration_noise(cfg: TrainConfig, rng: np.random.Generator, episodes: int,
 
 
 def gradient_step(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor],
-                  terms: list[torch.Tensor | None], diagnose: bool = True) -> dict:
+                  terms: list[torch.Tensor | None], diagnose: bool = True,
+                  after_step: Callable[[], None] | None = None) -> dict:
     """Minimise sum(terms) by one optimizer step; return the gradient diagnostics.
 
     ``terms[p]`` is problem p's part of the loss (None: no motions). The gradient of the
     even-numbered problems, g_A, comes from its own autograd pass (the graph kept), the full
     g from ``loss.backward()``; g_B = g - g_A is the odd-numbered problems'. Per connection c
     the row gets ``grad_cosine_c`` = cos(g_A, g_B) (NaN with fewer than two problems) and
-    ``grad_norm_c`` = |g| (Frobenius).
+    ``grad_norm_c`` = |g| (Frobenius). ``after_step`` runs after the optimizer's step
+    (``--freeze-keys``: the frozen keys put back).
     """
     loss = torch.zeros((), dtype=torch.float64)
     for t in terms:
@@ -90,6 +94,8 @@ def gradient_step(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tens
             a = torch.zeros_like(g) if g_a[k] is None else g_a[k].detach()
             row[f"grad_cosine_{c}"] = rl.split_half_cosine(a, g - a)
     optimizer.step()
+    if after_step is not None:
+        after_step()
     return row
 
 
