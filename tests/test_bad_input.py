@@ -277,6 +277,15 @@ def test_train_config_checks_the_world_for_library_callers():
 def test_resume_under_another_world_is_refused(trained, tmp_path):
     import shutil
 
+    for key, value in (("freeze_keys", 5), ("lr_per_connection", ["ik"])):
+        odd = copy.deepcopy(ckpt)
+        odd["config"][key] = value
+        torch.save(odd, tmp_path / "odd.pt")
+        assert_one_line_error(*_ce(invoke("explain", str(tmp_path / "odd.pt"))), key)
+    odd = copy.deepcopy(ckpt)
+    odd["config"]["freeze_keys"] = "ik"
+    torch.save(odd, tmp_path / "odd.pt")
+    assert_one_line_error(*_ce(invoke("evaluate", str(tmp_path / "odd.pt"))), "freeze-keys")
     run = tmp_path / "run"
     shutil.copytree(trained, run)
     assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *TINY_TRAIN, "--out",
@@ -460,15 +469,24 @@ def test_a_real_checkpoint_still_evaluates_explains_and_resumes(trained, tmp_pat
     v1["format"] = "neurovm-train-1"
     torch.save(v1, tmp_path / "v1.pt")
     assert invoke("explain", str(tmp_path / "v1.pt"))[0] == 0  # the old format still reads
-    # keys that came later (world, penalty_discount): an older run's checkpoint lacks them,
-    # and it was trained at their defaults
+    # keys that came later (world, penalty_discount, freeze_keys): an older run's checkpoint
+    # lacks them, and it was trained at their defaults
     older = copy.deepcopy(ckpt)
-    for key in ("world", "penalty_discount"):
+    for key in ("world", "penalty_discount", "freeze_keys"):
         older["config"].pop(key)
     torch.save(older, tmp_path / "older.pt")
     code, out, err = invoke("explain", str(tmp_path / "older.pt"), "--json")
     assert code == 0, err
     assert json.loads(out)["iterations"] == 1
+    for key, value in (("freeze_keys", 5), ("lr_per_connection", ["ik"])):
+        odd = copy.deepcopy(ckpt)
+        odd["config"][key] = value
+        torch.save(odd, tmp_path / "odd.pt")
+        assert_one_line_error(*_ce(invoke("explain", str(tmp_path / "odd.pt"))), key)
+    odd = copy.deepcopy(ckpt)
+    odd["config"]["freeze_keys"] = "ik"
+    torch.save(odd, tmp_path / "odd.pt")
+    assert_one_line_error(*_ce(invoke("evaluate", str(tmp_path / "odd.pt"))), "freeze-keys")
     run = tmp_path / "run"
     shutil.copytree(trained, run)
     code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run),

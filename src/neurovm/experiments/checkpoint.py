@@ -243,7 +243,7 @@ def _int(x: Any, lo: int, hi: int) -> bool:
     return isinstance(x, numbers.Integral) and not isinstance(x, bool) and lo <= x <= hi
 
 
-LATER_KEYS = ("world", "penalty_discount")
+LATER_KEYS = ("world", "penalty_discount", "freeze_keys")
 
 
 def config_errors(cfg: dict) -> list[str]:
@@ -255,7 +255,7 @@ def config_errors(cfg: dict) -> list[str]:
         return [f"config must be a mapping, got {show(cfg)}"]
     keys = set(cfg)
     # keys that came later: a checkpoint without one was trained at its default (the default
-    # world, the paper's undiscounted reward-to-go)
+    # world, the paper's undiscounted reward-to-go, no frozen keys)
     missing = [k for k in CONFIG_KEYS if k not in keys and k not in LATER_KEYS]
     extra = [k for k in cfg if k not in CONFIG_KEYS]
     if missing:
@@ -269,6 +269,20 @@ def config_errors(cfg: dict) -> list[str]:
         bad.append(f"config address = {show(cfg['address'])} must be text or None")
     if not bad and max(cfg["blocks"]) > cfg["bases"]:
         bad.append(f"config blocks = {show(cfg['blocks'])} do not fit on {cfg['bases']} bases")
+    from types import SimpleNamespace
+
+    from neurovm.experiments.train_config import frozen_key_patterns, learning_rates
+
+    for key, parse in (("lr_per_connection", learning_rates), ("freeze_keys", frozen_key_patterns)):
+        if key not in cfg:
+            continue
+        if not isinstance(cfg[key], str):
+            bad.append(f"config {key} = {show(cfg[key])} must be text")
+            continue
+        try:
+            parse(SimpleNamespace(**{key: cfg[key]}))
+        except NeurovmError as e:
+            bad.append(f"config {key}: {e}")
     trainable = cfg["trainable"]
     if not (isinstance(trainable, (list, tuple)) and trainable
             and all(isinstance(t, str) for t in trainable)
