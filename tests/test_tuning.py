@@ -405,15 +405,18 @@ def test_freeze_keys_projection_on_a_hand_built_case() -> None:
         assert torch.allclose(w.detach() @ x[k], before @ x[k], atol=1e-6)
 
 
-def test_freeze_keys_holds_the_closed_poses_through_training(tmp_path) -> None:
-    """A tiny VPG run with --freeze-keys ik=tc*: every closed pose's joint vector is the
-    compiled one, open poses moved; a bad spec is one line and exit 2."""
+@pytest.mark.parametrize("algo", ["vpg", "ppo"])
+def test_freeze_keys_holds_the_closed_poses_through_training(algo, tmp_path) -> None:
+    """A tiny run with --freeze-keys ik=tc*: every closed pose's joint vector is the
+    compiled one, open poses moved (PPO: after each of its Adam steps); a bad spec is one
+    line and exit 2."""
     from neurovm.blocks.vocabulary import MAX_HEIGHT
     from neurovm.episode import compiled_restack
 
     out = tmp_path / "freeze"
     _neurovm("train", "--iterations", "2", "--problems", "2", "--episodes", "3", "--blocks", "3",
              "--bases", "3", "--seed", "4", "--workers", "1", "--heldout-problems", "0",
+             "--algo", algo, "--ppo-epochs", "2",
              "--lr-scale", "fan-in", "--lr", "0.05", "--freeze-keys", "ik=tc*", "--out", str(out))
     ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
     assert ckpt["config"]["freeze_keys"] == "ik=tc*"
