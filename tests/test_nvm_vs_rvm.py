@@ -465,6 +465,19 @@ def test_2019_logic_routines_against_python_booleans(dtype) -> None:
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("a, lit, out", [("A", "A", "yes"), ("B", "A", "no")])
+def test_cmp_against_a_literal_then_against_the_flag(a, lit, out, dtype) -> None:
+    """`cmp r0 SYM` (the 2019 cmpv), then `cmp jmp eq` on the flag it left (hand-computed)."""
+    src = (".register r0 A B nil\n.register out yes no\n"
+           f"main: put r0 {a}\n cmp r0 {lit}\n cmp jmp eq\n jeq y\n put out no\n halt\n"
+           "y: put out yes\n halt\n")
+    program = assemble(src, "cmpv.nasm")
+    refs, run = run_both(program, dtype)
+    assert refs[0].final["out"] == out
+    assert_same_runs(program, refs, run)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
 def test_two_programs_batched_each_with_its_start_state(dtype) -> None:
     program = assemble_file(EXAMPLES / "two_programs.nasm")
     assert sorted(program.starts) == ["swap", "twice"] and program.default_start == "swap"

@@ -158,7 +158,9 @@ def _cmp(n: Needs, s: Stmt) -> list[str]:
         if ra.symbols is not None and b.text not in ra.symbols:
             raise err(s.loc, b.col, f"{b.text!r} is neither a register nor a symbol of register"
                       f" {ra.name!r}: the comparison could never be equal")
-        if ra.symbols is None and b.text not in n.symbols_anywhere and b.text not in n.labels:
+        flag = ra.name == "jmp" and b.text in ("eq", "ne", "nil")  # what cmp and rin put there
+        if ra.symbols is None and b.text not in n.symbols_anywhere and b.text not in n.labels \
+                and not flag:
             raise err(s.loc, b.col, f"{b.text!r} is neither a register nor a symbol of any register;"
                       " declare it in a .register")
         n.compared_literals[b.text] = None
