@@ -16,13 +16,14 @@ import sys
 import numpy as np
 import torch
 
-from neurovm.episode import machine_commands, rollout, compiled_restack
+from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.episode import compiled_restack, machine_commands, rollout
 from neurovm.experiments.checkpoint import load_checkpoint
-from neurovm.experiments.evaluate import evaluation_problems, evaluation_noise
+from neurovm.experiments.evaluate import evaluation_noise, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED
 from neurovm.experiments.stats import mean_ci
-from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.sim.world import World
+
 ck = load_checkpoint(sys.argv[1]); P = int(sys.argv[2]); K = int(sys.argv[3]) if len(sys.argv) > 3 else 0
 cfg = ck["config"]; bases = int(cfg["bases"])
 comp = compiled_restack(bases, MAX_HEIGHT, "pybullet")
@@ -30,7 +31,7 @@ c = comp.program.connection("ik"); codec = comp.codecs[c.src]
 X = torch.from_numpy(codec.patterns).double()  # [S, N]
 syms = list(codec.symbols)
 def group(s):
-    if s.startswith("tc") or s.startswith("to"):
+    if s.startswith(("tc", "to")):
         h = int(s.split("_")[1]); kind = s[:2]
         return f"{kind} perch" if h == MAX_HEIGHT else f"{kind} low"
     return "other"

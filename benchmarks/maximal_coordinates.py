@@ -21,9 +21,9 @@ import time
 import numpy as np
 import pybullet as pb
 
-import neurovm.sim.scene as scene
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import machine_commands, rollout
+from neurovm.sim import scene
 from neurovm.sim.world import World
 
 
@@ -34,7 +34,7 @@ class _MaximalCoordinates:
         return getattr(pb, name)
 
     @staticmethod
-    def createMultiBody(**kw):  # noqa: N802 (PyBullet's name)
+    def createMultiBody(**kw):
         return pb.createMultiBody(useMaximalCoordinates=1, **kw)
 
 
@@ -63,9 +63,9 @@ def main() -> None:
             outcome[name] = out
     scene.pb = pb
     report = {"problems": problems, "episodes_per_problem": 4, "load_at_start": load}
-    for name in cost:
+    for name, us in cost.items():
         o = np.array(outcome[name])
-        report[name] = {"us_per_step": cost[name], "mean_distance": float(o[:, 0].mean()),
+        report[name] = {"us_per_step": us, "mean_distance": float(o[:, 0].mean()),
                         "mean_penalty": float(o[:, 1].mean())}
     print(json.dumps(report, indent=1))
 

@@ -26,12 +26,12 @@ import time
 import numpy as np
 import pybullet as pb
 
-import neurovm.sim.motion as motion
 from neurovm.episode import machine_commands, rollout
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluation_noise, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED
 from neurovm.experiments.stats import mean_ci
+from neurovm.sim import motion
 from neurovm.sim.geometry import CUBE_SIDE
 from neurovm.sim.world import FINGERTIP_LINKS, World
 
@@ -90,8 +90,8 @@ def episodes(weights, probs, cfg, noisy: int, split: Split) -> dict:
             row["others"].append(split.others)
             row["offset_mm"].append(1e3 * float(np.mean(split.offsets)) if split.offsets else 0.0)
             row["distance"].append(float(r.symbolic_distance(prob.goal)))
-        for k in out:
-            out[k].append(row[k])
+        for k, column in out.items():
+            column.append(row[k])
     world.close()
     return out
 

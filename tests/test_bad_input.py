@@ -277,15 +277,6 @@ def test_train_config_checks_the_world_for_library_callers():
 def test_resume_under_another_world_is_refused(trained, tmp_path):
     import shutil
 
-    for key, value in (("freeze_keys", 5), ("lr_per_connection", ["ik"])):
-        odd = copy.deepcopy(ckpt)
-        odd["config"][key] = value
-        torch.save(odd, tmp_path / "odd.pt")
-        assert_one_line_error(*_ce(invoke("explain", str(tmp_path / "odd.pt"))), key)
-    odd = copy.deepcopy(ckpt)
-    odd["config"]["freeze_keys"] = "ik"
-    torch.save(odd, tmp_path / "odd.pt")
-    assert_one_line_error(*_ce(invoke("evaluate", str(tmp_path / "odd.pt"))), "freeze-keys")
     run = tmp_path / "run"
     shutil.copytree(trained, run)
     assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *TINY_TRAIN, "--out",

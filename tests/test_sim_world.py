@@ -85,7 +85,7 @@ def test_more_than_8_bases_widen_the_arc_to_the_papers_spacing() -> None:
     """Up to 8 bases the paper's arc, to the last bit; for 9 and 10 the arc widens so that
     neighbours stand as far apart as the paper's 7 (an open gripper reaches 2 cm either side
     of a cube's centre, so 10 bases on the paper's arc, 2.8 cm apart, are too close)."""
-    alpha, r = 1.57, -0.16
+    alpha = 1.57
     for n in range(2, 9):
         for k in range(n):
             assert world.base_yaw(k, n) == (math.pi - alpha) / 2 + alpha * k / (n - 1)

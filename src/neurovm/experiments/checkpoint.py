@@ -42,8 +42,8 @@ import torch
 from neurovm import limits
 from neurovm.atomic import atomic_path
 from neurovm.errors import NeurovmError, show, show_path
-from neurovm.experiments.train_config import TrainConfig, field_errors
-from neurovm.experiments.tuning import param_groups
+from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
+from neurovm.experiments.tuning import frozen_key_projections, param_groups
 
 FORMAT = "neurovm-train-2"
 FORMATS = ("neurovm-train-1", FORMAT)  # those this version reads
@@ -91,29 +91,6 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
     opt = torch.optim.Adam(param_groups(cfg, params), lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, 1])  # the exploration noise, one stream per run
     return TrainState(cfg, params, initial, opt, rng, keep=frozen_key_projections(cfg, nvm))
-
-
-def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
-    """``--freeze-keys`` as the matrices Q = I - X^T (X X^T)^-1 X, X the frozen keys' codes
-    [F, N] of each named connection's source layer (float64)."""
-    from fnmatch import fnmatchcase
-
-    from neurovm.experiments.train_config import frozen_key_patterns
-
-    out = {}
-    for name, patterns in frozen_key_patterns(cfg).items():
-        codec = nvm.compiled.codecs.get(nvm.compiled.program.connection(name).src)
-        if codec is None:
-            raise NeurovmError(f"--freeze-keys: {name!r} reads a real-valued layer; it has no keys")
-        rows = [i for i, s in enumerate(codec.symbols) if any(fnmatchcase(s, p) for p in patterns)]
-        if not rows:
-            raise NeurovmError(f"--freeze-keys: no key of {name!r} matches "
-                               f"{'+'.join(patterns)} (its keys: {', '.join(codec.symbols[:8])}"
-                               f"{', ...' if len(codec.symbols) > 8 else ''})")
-        x = torch.from_numpy(np.asarray(codec.patterns, dtype=np.float64)[rows])  # [F, N]
-        proj = x.T @ torch.linalg.solve(x @ x.T, x)
-        out[name] = torch.eye(x.shape[1], dtype=torch.float64) - proj
-    return out
 
 
 def save_checkpoint(path: Path, state: TrainState) -> None:
@@ -269,20 +246,7 @@ def config_errors(cfg: dict) -> list[str]:
         bad.append(f"config address = {show(cfg['address'])} must be text or None")
     if not bad and max(cfg["blocks"]) > cfg["bases"]:
         bad.append(f"config blocks = {show(cfg['blocks'])} do not fit on {cfg['bases']} bases")
-    from types import SimpleNamespace
-
-    from neurovm.experiments.train_config import frozen_key_patterns, learning_rates
-
-    for key, parse in (("lr_per_connection", learning_rates), ("freeze_keys", frozen_key_patterns)):
-        if key not in cfg:
-            continue
-        if not isinstance(cfg[key], str):
-            bad.append(f"config {key} = {show(cfg[key])} must be text")
-            continue
-        try:
-            parse(SimpleNamespace(**{key: cfg[key]}))
-        except NeurovmError as e:
-            bad.append(f"config {key}: {e}")
+    bad += text_field_errors(cfg)
     trainable = cfg["trainable"]
     if not (isinstance(trainable, (list, tuple)) and trainable
             and all(isinstance(t, str) for t in trainable)

@@ -236,3 +236,22 @@ def frozen_key_patterns(cfg: TrainConfig) -> dict[str, tuple[str, ...]]:
             raise NeurovmError(f"--freeze-keys: {name.strip()!r} named twice")
         out[name.strip()] = patterns
     return out
+
+
+def text_field_errors(cfg: Mapping[str, Any]) -> list[str]:
+    """What is wrong with a config's text fields (``lr_per_connection``, ``freeze_keys``)
+    given as plain values: not text, or text that does not parse."""
+    from types import SimpleNamespace
+
+    bad = []
+    for key, parse in (("lr_per_connection", learning_rates), ("freeze_keys", frozen_key_patterns)):
+        if key not in cfg:
+            continue
+        if not isinstance(cfg[key], str):
+            bad.append(f"config {key} = {show(cfg[key])} must be text")
+            continue
+        try:
+            parse(SimpleNamespace(**{key: cfg[key]}))
+        except NeurovmError as e:
+            bad.append(f"config {key}: {e}")
+    return bad

@@ -14,15 +14,16 @@ back-propagates the loss exactly as before (the half-gradient is a separate auto
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import math
+from collections.abc import Callable
+from fnmatch import fnmatchcase
 
 import numpy as np
 import torch
 
+from neurovm.errors import NeurovmError
 from neurovm.experiments import rl
-from neurovm.experiments.train_config import TrainConfig, learning_rates
+from neurovm.experiments.train_config import TrainConfig, frozen_key_patterns, learning_rates
 
 
 def param_groups(cfg: TrainConfig, params: dict[str, torch.Tensor]) -> list:
@@ -108,3 +109,22 @@ def update_sizes(before: dict[str, torch.Tensor], params: dict[str, torch.Tensor
             row[f"update_max_{c}"] = float(d.abs().max()) if d.numel() else 0.0
             row[f"update_rms_{c}"] = float(d.pow(2).mean().sqrt()) if d.numel() else 0.0
     return row
+
+
+def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
+    """``--freeze-keys`` as the matrices Q = I - X^T (X X^T)^-1 X, X the frozen keys' codes
+    [F, N] of each named connection's source layer (float64)."""
+    out = {}
+    for name, patterns in frozen_key_patterns(cfg).items():
+        codec = nvm.compiled.codecs.get(nvm.compiled.program.connection(name).src)
+        if codec is None:
+            raise NeurovmError(f"--freeze-keys: {name!r} reads a real-valued layer; it has no keys")
+        rows = [i for i, s in enumerate(codec.symbols) if any(fnmatchcase(s, p) for p in patterns)]
+        if not rows:
+            raise NeurovmError(f"--freeze-keys: no key of {name!r} matches "
+                               f"{'+'.join(patterns)} (its keys: {', '.join(codec.symbols[:8])}"
+                               f"{', ...' if len(codec.symbols) > 8 else ''})")
+        x = torch.from_numpy(np.asarray(codec.patterns, dtype=np.float64)[rows])  # [F, N]
+        proj = x.T @ torch.linalg.solve(x @ x.T, x)
+        out[name] = torch.eye(x.shape[1], dtype=torch.float64) - proj
+    return out
