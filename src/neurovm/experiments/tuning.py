@@ -124,7 +124,13 @@ def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
             raise NeurovmError(f"--freeze-keys: no key of {name!r} matches "
                                f"{'+'.join(patterns)} (its keys: {', '.join(codec.symbols[:8])}"
                                f"{', ...' if len(codec.symbols) > 8 else ''})")
-        x = torch.from_numpy(np.asarray(codec.patterns, dtype=np.float64)[rows])  # [F, N]
-        proj = x.T @ torch.linalg.solve(x @ x.T, x)
-        out[name] = torch.eye(x.shape[1], dtype=torch.float64) - proj
+        proj = key_projection(codec.patterns, rows)
+        out[name] = torch.eye(proj.shape[0], dtype=torch.float64) - proj
     return out
+
+
+def key_projection(patterns, rows: list[int]) -> torch.Tensor:
+    """P = X^T (X X^T)^-1 X [N, N] (float64), X the codes ``patterns[rows]`` [F, N]: W P
+    keeps what W does to those keys and nothing of what it does to any other code."""
+    x = torch.from_numpy(np.asarray(patterns, dtype=np.float64)[rows])
+    return x.T @ torch.linalg.solve(x @ x.T, x)
