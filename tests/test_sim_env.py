@@ -40,10 +40,15 @@ def poses(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
         mp.undo()
 
 
+# the actions are joint angles in radians (the paper's policy acts on joint commands), so the
+# checker's advice to normalise Box actions to [-1, 1] is declined on purpose
+@pytest.mark.filterwarnings("ignore:.*symmetric and normalized space")
+@pytest.mark.filterwarnings("error::UserWarning")
 def test_check_env_passes() -> None:
-    env = PoppyBlocksEnv(render_mode="rgb_array")
+    # made through the registry, so the checker also tries the other render modes via the spec
+    env = gymnasium.make(ENV_ID, render_mode="rgb_array")
     try:
-        check_env(env, skip_render_check=False)
+        check_env(env.unwrapped, skip_render_check=False)
     finally:
         env.close()
 
