@@ -330,6 +330,8 @@ def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
     assert run["targets"]["reward"] == (h["reward"]["difference"]["ci_low"] > 0)
     md = (tmp_path / "tune_table.md").read_text()
     assert f"| {out.name} (ppo) |" in md and "reward CI > 0" in md
+    episodes = 3 * 2 * 3  # the physics budget: iterations x problems x episodes (PPO's flags)
+    assert run["episodes"] == episodes and f"| {episodes:,} |" in md
     assert (tmp_path / f"fig14_{out.name}.png").stat().st_size > 1000  # Figure 14 of its runs
     # the same from a folder of repeats, one of them unfinished (no summary: left out)
     from neurovm.experiments.train_records import read_metrics

@@ -130,14 +130,14 @@ def markdown_table(table: dict) -> str:
     """The table as markdown: one line per run, and per configuration the target counts."""
     head = ("| configuration | seed | held-out reward Δ [95 % CI] | noisy symbolic distance | "
             "noiseless distance Δ | movement penalty Δ (noisy) | movement penalty Δ "
-            "(noiseless) | wall time (min) |")
-    lines = [head, "| " + " | ".join(["---"] * 8) + " |"]
+            "(noiseless) | training episodes | wall time (min) |")
+    lines = [head, "| " + " | ".join(["---"] * 9) + " |"]
     for c in table["configurations"]:
         for r in c["runs"]:
             lines.append(f"| {c['label']} ({c['algo']}) | {r['seed']} | {_ci(r, 'reward')} | "
                          f"{_dist(r)} | {_ci(r, 'symbolic_distance_noiseless')} | "
                          f"{_ci(r, 'movement_penalty')} | "
-                         f"{_ci(r, 'movement_penalty_noiseless')} | "
+                         f"{_ci(r, 'movement_penalty_noiseless')} | {r['episodes']:,} | "
                          f"{r['wall_seconds'] / 60:.1f} |")
     lines.append("")
     lines.append("| configuration | runs | reward CI > 0 | noisy distance −50 % | noiseless "
