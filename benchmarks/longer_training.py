@@ -40,6 +40,8 @@ def compare(earlier: str, later: str) -> dict:
 
 
 def _ci(d: dict) -> str:
+    if d["ci_low"] is None:  # a single held-out problem: no interval
+        return f"{d['mean']:+.3f}"
     return f"{d['mean']:+.3f} [{d['ci_low']:+.3f}, {d['ci_high']:+.3f}]"
 
 
