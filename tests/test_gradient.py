@@ -133,7 +133,7 @@ def test_gates_are_detached() -> None:
     g_exe, g_w = torch.autograd.grad(loss, [nvm.exe_t, w], allow_unused=True)
     assert g_exe is None
     assert g_w is not None and g_w.abs().max() > 0
-    assert all(not gates.requires_grad for _, gates in run.rows)
+    assert not run.rows.gates.requires_grad
     assert run.acts["ipt"].requires_grad  # ipt is in the graph; the step cuts it off
     # and the run under autograd is the same run as without
     with torch.no_grad():

@@ -579,3 +579,26 @@ def test_both_machines_report_the_same_learned_memories(name) -> None:
     assert ref.memories == got.memories
     kinds = {c.name: c.kind for c in program.connections}
     assert all(kinds[k] in ("user", "heap") for k in ref.memories)
+
+
+def test_a_recording_is_the_same_whatever_its_decoding_chunk(monkeypatch) -> None:
+    """Writes are decoded in chunks (neurovm.nvm.record): chunks of 1 (each write decoded as
+    it happens), 7 (a boundary inside the run) and 10,000 (the whole run at the end) give the
+    same codes and gates, and every instance's trace equals the RVM's."""
+    from neurovm.nvm import record
+
+    program = assemble_file(EXAMPLES / "countdown.nasm")
+    nvm = NVM(compile_program(program))
+    recordings = []
+    for chunk in (1, 7, 10_000):
+        monkeypatch.setattr(record, "CHUNK", chunk)
+        run = nvm.run(3, record=True, max_ticks=MAX_TICKS)
+        recordings.append(run.rows)
+        for b in range(3):
+            assert first_divergence(RVM(program).run(max_ticks=MAX_TICKS).trace, run.trace(b)) is None
+    first = recordings[0]
+    assert len(first) > 7
+    for other in recordings[1:]:
+        assert len(other) == len(first) and torch.equal(other.gates, first.gates)
+        for name in first.names:
+            assert torch.equal(other.codes(name), first.codes(name)), name

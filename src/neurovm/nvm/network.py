@@ -25,6 +25,7 @@ import torch
 from neurovm.nvm import tick
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.learning import TANH1
+from neurovm.nvm.record import Recorder, Recording
 from neurovm.nvm.result import NVMRun, decode_rows
 from neurovm.trace import (
     DEFAULT_MAX_TICKS,
@@ -122,11 +123,10 @@ class NVM:
         s.grad = grad and any(w.requires_grad for w in s.W.values())
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
-        rows: list | None = [] if record else None
-        codes = {n: self._decode_codes(n, v) for n, v in s.acts.items()} if record else {}
+        rec = Recorder(self, s.acts) if record else None
         while True:
-            if rows is not None:
-                rows.append((dict(codes), s.gb))
+            if rec is not None:
+                rec.tick(s.gb)
             anyf, allf = tick.gate_flags(s)
             plan = self._plan(anyf, allf)
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
@@ -139,13 +139,13 @@ class NVM:
             if outs:
                 tick.collect_outputs(s, plan, new, outs)
             s.acts.update(new)
-            if rows is not None:
-                for n, v in new.items():
-                    codes[n] = self._decode_codes(n, v)
+            if rec is not None:
+                rec.write(new)
             s.set_gates(gnext)
             s.t += 1
         ticks = [t if t >= 0 else s.t for t in s.ticks]
-        return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs, rows,
+        return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
+                      rec.finish() if rec is not None else None,
                       time.perf_counter() - t0)
 
     @staticmethod
@@ -203,12 +203,5 @@ class NVM:
         return plan
 
     # ------------------------------------------------------------------ decoding
-    def _decode_codes(self, name: str, v: torch.Tensor) -> torch.Tensor:
-        """Symbol indices [B] of activities ``v`` [B, N] (-1: undecodable); real values as is."""
-        v = v.detach()
-        if name in self.real:
-            return v
-        return self.compiled.codecs[name].decode_batch(v, margins=False)[0]
-
-    def decode_rows(self, rows: list, b: int, ticks: int, outcome: str) -> Trace:
+    def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)

@@ -4,7 +4,7 @@ network reads it back)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -15,6 +15,7 @@ from neurovm.trace import UNDECODABLE, RunResult, Trace, first_divergence
 
 if TYPE_CHECKING:
     from neurovm.nvm.network import NVM
+    from neurovm.nvm.record import Recording
 
 
 @dataclass
@@ -28,9 +29,8 @@ class NVMRun:
     acts: dict[str, torch.Tensor]  # final activities [B, N]
     weights: dict[str, torch.Tensor]  # final weights: [N, M] shared or [B, N, M]
     outputs: dict[str, list[list[tuple[int, torch.Tensor]]]]  # reg -> per instance [(t, v)]
-    rows: list | None = None  # recorded (acts, gate bits) per tick, for traces
+    rows: Recording | None = None  # the recorded ticks (record=True), for traces
     seconds: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     def weight(self, name: str, b: int) -> torch.Tensor:
         w = self.weights[name]
@@ -54,10 +54,7 @@ class NVMRun:
         recorded values ``[T, B, N]`` for a real register."""
         if self.rows is None:
             raise ValueError("run with record=True")
-        cache = self.extra.setdefault("codes", {})
-        if name not in cache:
-            cache[name] = torch.stack([r[0][name] for r in self.rows]).cpu()
-        return cache[name]
+        return self.rows.codes(name)
 
     def first_divergence(self, b: int, expected: Trace, atol: float = 1e-4) -> dict | None:
         """Like :func:`neurovm.trace.first_divergence` against instance ``b``, vectorized.
@@ -80,9 +77,7 @@ class NVMRun:
                 bad = want != got
             if bool(bad.any()):
                 return first_divergence(expected, self.trace(b), atol)
-        gates = self.extra.get("gates")
-        if gates is None:
-            gates = self.extra["gates"] = torch.stack([r[1] for r in self.rows]).cpu()
+        gates = self.rows.gates
         gi = c.gate_index
         want_g = torch.zeros(T, len(gi), dtype=torch.bool)
         for t, row in enumerate(expected.rows):
@@ -119,8 +114,8 @@ class NVMRun:
         return RunResult(ticks, outcome, message, final, mems, tr, outs, self.seconds)
 
 
-def decode_rows(nvm: NVM, rows: list, b: int, ticks: int, outcome: str) -> Trace:
-    """Instance ``b``'s recorded rows (symbol indices per register, gate bits) as a trace;
+def decode_rows(nvm: NVM, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
+    """Instance ``b``'s recorded ticks (symbol indices per register, gate bits) as a trace;
     the first undecodable register ends it as a fault, one tick after its cause."""
     prog = nvm.compiled.program
     names = nvm.reg_names
@@ -128,9 +123,9 @@ def decode_rows(nvm: NVM, rows: list, b: int, ticks: int, outcome: str) -> Trace
     cols: list[list[Value]] = []
     first_bad = T
     for n in names:
-        stack = torch.stack([rows[t][0][n][b] for t in range(T)]).cpu()
+        stack = rows.codes(n)[:T, b]
         if n in nvm.real:
-            cols.append([tuple(float(x) for x in row) for row in stack.double()])
+            cols.append([tuple(row) for row in stack.double().tolist()])
             continue
         syms = nvm.compiled.codecs[n].symbols
         col: list[Value] = []
@@ -142,10 +137,14 @@ def decode_rows(nvm: NVM, rows: list, b: int, ticks: int, outcome: str) -> Trace
                 first_bad = min(first_bad, t)
         cols.append(col)
     gate_names = prog.gates
-    gbits = torch.stack([rows[t][1][b] for t in range(T)]).cpu().numpy()
+    gbits = rows.gates[:T, b].numpy()
+    open_gates: dict[bytes, tuple[str, ...]] = {}  # a program has few distinct gate rows
     tr = Trace(names)
     for t in range(T):
-        g = tuple(sorted(gate_names[i] for i in np.flatnonzero(gbits[t])))
+        key = gbits[t].tobytes()
+        g = open_gates.get(key)
+        if g is None:
+            g = open_gates[key] = tuple(sorted(gate_names[i] for i in np.flatnonzero(gbits[t])))
         tr.rows.append((tuple(col[t] for col in cols), g))
     tr.outcome = outcome
     if first_bad < T:

@@ -1,0 +1,97 @@
+"""What a recorded NVM run (``record=True``) keeps for its traces, and how it decodes them.
+
+Per tick the run notes its gate bits and, for every register, which of the register's writes
+is the current one. The writes themselves are decoded into symbol indices in chunks: one
+similarity product for :data:`CHUNK` writes of a register, instead of one per write and
+tick (decoding a write as it happens cost about as much as the tick itself). A chunk's
+activities are kept until it is decoded, so the memory is bounded by ``CHUNK`` writes per
+register whatever the length of the run. Decoding is observation only: nothing in the
+network reads it back.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+
+if TYPE_CHECKING:
+    from neurovm.nvm.network import NVM
+
+#: Writes of one register decoded together.
+CHUNK = 64
+
+
+class Recorder:
+    """Collects a run's ticks (:meth:`tick`) and register writes (:meth:`write`)."""
+
+    def __init__(self, nvm: NVM, acts: dict[str, torch.Tensor]):
+        self.nvm = nvm
+        self.names = tuple(acts)
+        self.decoded: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
+        self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
+        self.count = dict.fromkeys(self.names, 0)
+        self.current = dict.fromkeys(self.names, 0)
+        self.ticks: list[tuple[int, ...]] = []
+        self.gates: list[torch.Tensor] = []
+        self.write(acts)
+        self.current = dict.fromkeys(self.names, 0)
+
+    def tick(self, gates: torch.Tensor) -> None:
+        """The state a tick starts from: the current writes and the gate bits ``[B, G]``."""
+        self.ticks.append(tuple(self.current[n] for n in self.names))
+        self.gates.append(gates)
+
+    def write(self, new: dict[str, torch.Tensor]) -> None:
+        """Registers written this tick, activities ``[B, N]`` (never changed afterwards)."""
+        for n, v in new.items():
+            self.current[n] = self.count[n]
+            self.count[n] += 1
+            pending = self.pending[n]
+            pending.append(v.detach())
+            if len(pending) >= CHUNK:
+                self._flush(n)
+
+    def _flush(self, n: str) -> None:
+        pending = self.pending[n]
+        if not pending:
+            return
+        v = torch.stack(pending)  # [K, B, N]
+        if n not in self.nvm.real:
+            v = self.nvm.compiled.codecs[n].decode_batch(v, margins=False)[0]  # [K, B]
+        self.decoded[n].append(v)
+        self.pending[n] = []
+
+    def finish(self) -> Recording:
+        for n in self.names:
+            self._flush(n)
+        return Recording(
+            self.names,
+            {n: torch.cat(self.decoded[n]).cpu() for n in self.names},
+            torch.from_numpy(np.array(self.ticks, dtype=np.int64).reshape(len(self.ticks), -1)),
+            torch.stack(self.gates).cpu(),
+        )
+
+
+class Recording:
+    """A recorded run: ``codes(name)`` ``[T, B]`` symbol indices per tick (-1: undecodable;
+    ``[T, B, N]`` values for a real register), ``gates`` ``[T, B, G]`` the gate bits."""
+
+    def __init__(self, names: tuple[str, ...], writes: dict[str, torch.Tensor],
+                 index: torch.Tensor, gates: torch.Tensor):
+        self.names = names
+        self.writes = writes  # register -> its writes' codes [W, B] (values [W, B, N])
+        self.index = index  # [T, R]: which write of each register is current at each tick
+        self.gates = gates
+        self._codes: dict[str, torch.Tensor] = {}
+
+    def __len__(self) -> int:
+        return self.index.shape[0]
+
+    def codes(self, name: str) -> torch.Tensor:
+        c = self._codes.get(name)
+        if c is None:
+            which = self.index[:, self.names.index(name)]
+            c = self._codes[name] = self.writes[name].index_select(0, which)
+        return c
