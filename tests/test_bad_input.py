@@ -676,3 +676,87 @@ def test_a_codec_too_small_for_its_recalls_warns_in_one_line(tmp_path):
     assert json.loads(p.stdout)["final"]["r0"] != "j"
     rvm = run_subprocess("run", str(prog), "--machine", "rvm", "--json", timeout=120)
     assert rvm.stderr.strip() == "" and json.loads(rvm.stdout)["final"]["r0"] == "j"
+
+
+# --------------------------------------------------------------------------- damaged result folders
+
+def _damage(path: Path, how: str) -> None:
+    """Put a folder, binary junk or text that is no record where a result file belongs."""
+    if path.exists():
+        path.unlink()
+    if how == "folder":
+        path.mkdir()
+    elif how == "binary":
+        path.write_bytes(b"\xff\xfe\x00junk\x81\n")
+    else:
+        path.write_text("iteration,reward\nnot,a number\n")
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a trials file"),
+                                        ("binary", "not a trials file: the file is not UTF-8")])
+def test_validate_resume_over_a_damaged_trials_file(tmp_path, how, needle):
+    out = tmp_path / "v"
+    out.mkdir()
+    _damage(out / "trials.jsonl", how)
+    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a survey records file"),
+                                        ("binary", "not a survey records file: the file is not")])
+def test_survey_over_a_damaged_records_file(tmp_path, how, needle):
+    out = tmp_path / "s"
+    out.mkdir()
+    _damage(out / "problems.jsonl", how)
+    args = ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
+                                        ("binary", "not a neurovm metrics file"),
+                                        ("text", "not a neurovm metrics file")])
+def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle):
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    _damage(out / "metrics.csv", how)
+    args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), needle)
+
+
+def test_tune_table_over_a_summary_that_is_no_object_and_an_out_under_a_file(trained, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    (run / "summary.json").write_text("[1, 2]\n")
+    assert_one_line_error(*_ce(invoke("tune-table", str(run))), "not a training summary")
+    (tmp_path / "afile").write_text("x")
+    assert_one_line_error(*_ce(invoke("tune-table", str(trained), "--out",
+                                      str(tmp_path / "afile" / "sub"))), "is a file")
+    assert not (tmp_path / "afile").is_dir()
+
+
+def test_an_os_error_anywhere_is_one_line_naming_the_file(problem, monkeypatch):
+    """The last line of defence for files: an OSError that no reader turned into a message
+    (a disk full, a file vanishing) is still one line with its file, status 2."""
+    import neurovm.blocks.problem as bp
+
+    def full(path):
+        raise OSError(28, "No space left on device", "/somewhere/out.json")
+
+    monkeypatch.setattr(bp, "load_problem", full)
+    assert_one_line_error(*_ce(invoke("solve", str(problem))),
+                          "/somewhere/out.json: No space left on device")
+
+
+def test_a_program_with_a_byte_order_mark_assembles(tmp_path):
+    from clihelp import ROOT
+
+    text = (ROOT / "examples" / "countdown.nasm").read_text()
+    f = tmp_path / "bom.nasm"
+    f.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    with_mark, plain = invoke("asm", str(f)), invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
+    assert with_mark[0] == plain[0] == 0, with_mark[2]
+    assert with_mark[1] == plain[1]

@@ -81,6 +81,32 @@ def write_text(path: str | os.PathLike[str], text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
 
 
+def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:
+    """The complete lines of an appended record file (``trials.jsonl``, ``problems.jsonl``):
+    a torn last line (a run stopped while writing it) is left out, and ``repair`` truncates
+    it away. Nothing there: no lines. A folder in its place, an unreadable file or one that
+    is not UTF-8 text: a one-line NeurovmError naming it as ``what``."""
+    name = show_path(path)
+    try:
+        if not path.exists():
+            return []
+        if path.is_dir():
+            raise NeurovmError(f"{name}: is a folder, not {what}")
+        data = path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data) and repair:
+            with open(path, "r+b") as f:
+                f.truncate(end)
+                f.flush()
+                os.fsync(f.fileno())
+    except OSError as e:
+        raise NeurovmError(f"{name}: cannot read: {e.strerror or e}") from None
+    try:
+        return data[:end].decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise NeurovmError(f"{name}: not {what}: the file is not UTF-8 text") from None
+
+
 # --------------------------------------------------------------------------- result folders
 
 

@@ -257,7 +257,7 @@ def assemble_file(path, machine: MachineSpec | None = None,
                   max_build_bytes: int | None = None) -> Program:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is not the first token
     except OSError as e:
         raise NeurovmError(f"{p}: cannot read program: {e.strerror}") from None
     except UnicodeDecodeError:

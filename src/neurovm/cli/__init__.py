@@ -18,7 +18,7 @@ import click
 
 from neurovm.cli import experiments, problems, programs, tools
 from neurovm.cli.common import block_range, emit, say
-from neurovm.errors import NeurovmError, one_line
+from neurovm.errors import NeurovmError, one_line, show_path
 
 __all__ = ["block_range", "cli", "emit", "main", "say"]
 
@@ -61,6 +61,10 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(e.exit_code)
     except BrokenPipeError:
         sys.exit(0)
+    except OSError as e:  # a file the user named or left in a result folder: still one line
+        where = f"{show_path(e.filename)}: " if e.filename is not None else ""
+        click.echo(f"neurovm: error: {where}{one_line(e.strerror or str(e))}", err=True)
+        sys.exit(2)
 
 
 def _one_line_warnings() -> None:

@@ -193,7 +193,7 @@ def _explain_line(name: str, e: dict) -> str:
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
-    from neurovm.atomic import write_text
+    from neurovm.atomic import make_out_dir, write_text
     from neurovm.experiments.train_records import plot_repeats
     from neurovm.experiments.tune_table import markdown_table, run_metrics
     from neurovm.experiments.tune_table import tune_table as build
@@ -201,7 +201,7 @@ def tune_table(folders, out, as_json):
     table = build(list(folders))
     text = markdown_table(table)
     if out:
-        Path(out).mkdir(parents=True, exist_ok=True)
+        make_out_dir(out)
         write_text(Path(out) / "tune_table.md", text)
         write_text(Path(out) / "tune_table.json", json.dumps(table, indent=1) + "\n")
         for folder in folders:

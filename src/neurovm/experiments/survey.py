@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from neurovm.atomic import make_out_dir, write_text
+from neurovm.atomic import make_out_dir, read_complete_lines, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
@@ -281,17 +281,8 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
 
 def read_records(path: Path, *, repair: bool = False) -> list[dict]:
     """The complete lines of ``problems.jsonl``; ``repair`` truncates a torn last line."""
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if end < len(data) and repair:
-        with open(path, "r+b") as f:
-            f.truncate(end)
-            f.flush()
-            os.fsync(f.fileno())
     out = []
-    for n, line in enumerate(data[:end].decode("utf-8").splitlines(), 1):
+    for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
         try:
             rec = json.loads(line)
             int(rec["index"])

@@ -17,6 +17,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from neurovm.atomic import write_text
+from neurovm.errors import NeurovmError, show_path
 from neurovm.experiments.plots import save_figure
 
 METRICS = "metrics.csv"
@@ -43,11 +44,20 @@ def metric_columns(trainable: tuple[str, ...], algo: str = "vpg") -> list[str]:
 
 
 def read_metrics(path: Path) -> list[dict]:
+    """The rows of a run's ``metrics.csv`` (none when it is not there); a folder in its
+    place, an unreadable file or one that is not a metrics table: a one-line NeurovmError."""
     if not path.exists():
         return []
-    with open(path, newline="") as f:
-        return [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
-                for row in csv.DictReader(f)]
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            return [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
+                    for row in csv.DictReader(f)]
+    except IsADirectoryError:
+        raise NeurovmError(f"{show_path(path)}: is a folder, not a metrics file") from None
+    except OSError as e:
+        raise NeurovmError(f"{show_path(path)}: cannot read: {e.strerror or e}") from None
+    except (ValueError, TypeError, csv.Error):  # not UTF-8, a cell not a number, a short row
+        raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file") from None
 
 
 def write_metrics(path: Path, rows: list[dict], columns: list[str]) -> None:

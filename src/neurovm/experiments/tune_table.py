@@ -55,9 +55,13 @@ def run_metrics(folder: Path | str) -> list[list[dict]]:
 
 def _read(path: Path) -> dict:
     try:
-        return json.loads(path.read_text())
+        summary = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
         raise NeurovmError(f"{path}: not a readable summary ({e})") from None
+    if not isinstance(summary, dict):
+        raise NeurovmError(f"{path}: not a training summary (a JSON object expected, got "
+                           f"{type(summary).__name__})")
+    return summary
 
 
 def targets_met(paired: dict) -> dict[str, bool | None]:

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm.atomic import make_out_dir, write_text
+from neurovm.atomic import make_out_dir, read_complete_lines, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
@@ -129,19 +129,8 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
 
 def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
     """The complete lines of ``trials.jsonl``; ``repair`` truncates a torn last line away."""
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if end < len(data):
-        if repair:
-            with open(path, "r+b") as f:
-                f.truncate(end)
-                f.flush()
-                os.fsync(f.fileno())
-        data = data[:end]
     records = []
-    for n, line in enumerate(data.decode("utf-8").splitlines(), 1):
+    for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
         if not line.strip():
             continue
         try:
