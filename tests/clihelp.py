@@ -73,7 +73,7 @@ def run_subprocess(*args: str, timeout: float = 120, cwd: Path | None = None
 
 
 def error_lines(err: str) -> list[str]:
-    return [ln for ln in err.splitlines() if ln.strip() and "pybullet build time" not in ln]
+    return [ln for ln in err.splitlines() if ln.strip()]
 
 
 def assert_one_line_error(code: int, err: str, *needles: str) -> str:

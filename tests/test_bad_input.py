@@ -760,3 +760,11 @@ def test_a_program_with_a_byte_order_mark_assembles(tmp_path):
     with_mark, plain = invoke("asm", str(f)), invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
     assert with_mark[0] == plain[0] == 0, with_mark[2]
     assert with_mark[1] == plain[1]
+
+
+def test_a_refusal_after_pybullet_is_loaded_is_still_one_line(tmp_path, problem):
+    """PyBullet writes a banner on stderr when imported; neurovm imports it with the banner
+    sent to the null device, so a refusal after the import is one line (a true process)."""
+    p = run_subprocess("render", str(problem), "--out", str(tmp_path / "still.jpg"), timeout=120)
+    assert_one_line_error(p.returncode, p.stderr, "write a .png file")
+    assert p.stderr.count("\n") == 1, p.stderr

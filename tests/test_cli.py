@@ -24,7 +24,7 @@ def neurovm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 
 def one_line_error(p: subprocess.CompletedProcess) -> str:
     assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip() and "pybullet build time" not in ln]
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, p.stderr
     assert "Traceback" not in p.stderr
     return lines[0]

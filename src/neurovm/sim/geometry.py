@@ -15,9 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
 from neurovm.errors import NeurovmError
+from neurovm.sim._pybullet import pb
 
 CUBE_SIDE = 0.02  # m
 CUBE_PITCH = 0.0201  # m, vertical spacing of placed cubes (a hair of air between them)

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
 from neurovm.atomic import write_text
 from neurovm.blocks.vocabulary import (
@@ -47,6 +46,7 @@ from neurovm.blocks.vocabulary import pose_symbols as grip_poses
 from neurovm.errors import NeurovmError
 from neurovm.sim import short_poses as sp
 from neurovm.sim import world as w
+from neurovm.sim._pybullet import pb
 from neurovm.sim.short_poses import short_template, template_symbols
 
 IK_ITERATIONS = 1000  # per calculateInverseKinematics2 call

@@ -24,10 +24,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as pb
 
 from neurovm.blocks.vocabulary import NUM_JOINTS
 from neurovm.errors import NeurovmError
+from neurovm.sim._pybullet import pb
 from neurovm.sim.geometry import FINGERTIP_LINKS
 
 TIME_STEP = 1.0 / 240.0  # s

@@ -12,10 +12,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 
 from neurovm.atomic import atomic_path
 from neurovm.errors import NeurovmError
+from neurovm.sim._pybullet import pb
 from neurovm.sim.world import BLOCK_COLOURS, World, block_number
 
 # A camera in front of the arc, a little above it, looking back at the robot.

@@ -12,9 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-import pybullet as pb
-
 from neurovm.blocks.vocabulary import checked_block_number as block_number
+from neurovm.sim._pybullet import pb
 from neurovm.sim.geometry import CUBE_PITCH, CUBE_SIDE, base_yaw, cube_position
 from neurovm.sim.perturb import Perturbation
 

@@ -21,12 +21,12 @@ from types import TracebackType
 from typing import Self
 
 import numpy as np
-import pybullet as pb
 import pybullet_data
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
+from neurovm.sim._pybullet import pb
 from neurovm.sim.geometry import (
     ARC_ANGLE,
     ARC_RADIUS,
