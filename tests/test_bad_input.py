@@ -251,7 +251,8 @@ def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, valu
 
 WORLD_BAD = [("friction_scale=abc", "number"), ("bogus=1", "unknown key"),
              ("servo_bias=nan", "finite"), ("base_jitter=-0.001", "finite"),
-             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected")]
+             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected"),
+             ("hard,servo_bias=0.01,servo_bias=0.02", "given twice")]
 
 
 @pytest.mark.parametrize("cmd", ["validate", "train", "evaluate"])
@@ -768,3 +769,52 @@ def test_a_refusal_after_pybullet_is_loaded_is_still_one_line(tmp_path, problem)
     p = run_subprocess("render", str(problem), "--out", str(tmp_path / "still.jpg"), timeout=120)
     assert_one_line_error(p.returncode, p.stderr, "write a .png file")
     assert p.stderr.count("\n") == 1, p.stderr
+
+
+@pytest.mark.parametrize("damage,needle", [
+    ("no_metrics", "does not match checkpoint.pt"),
+    ("row_twice", "does not match checkpoint.pt"),
+    ("no_checkpoint", "holds 1 iterations but there is no checkpoint.pt"),
+])
+def test_train_resume_refuses_metrics_that_are_not_the_checkpoints(trained, tmp_path, damage,
+                                                                   needle):
+    """A resumed run keeps one metrics row per checkpointed iteration; a folder whose
+    metrics.csv lost rows, repeats one, or has no checkpoint behind it is refused, and its
+    files are left as they were."""
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    metrics = out / "metrics.csv"
+    if damage == "no_metrics":
+        metrics.unlink()
+    elif damage == "row_twice":
+        lines = metrics.read_text().splitlines()
+        metrics.write_text("\n".join([*lines, lines[1]]) + "\n")
+    else:
+        (out / "checkpoint.pt").unlink()
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), needle)
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize("cmd", ["solve", "demo", "render"])
+@pytest.mark.parametrize("name,needle", [("x.txt", "write a"), ("no/such/x.gif", "no folder"),
+                                          ("afile/y.gif", "no folder"), ("adir.gif", "is a directory")])
+def test_result_files_are_checked_before_the_episode(problem, tmp_path, monkeypatch, cmd,
+                                                     name, needle):
+    """--record (solve, demo) and render's --out are refused before any episode runs."""
+    from neurovm import episode
+
+    def never(*a, **k):
+        raise AssertionError("the episode ran before the result file was checked")
+
+    monkeypatch.setattr(episode, "solve", never)
+    (tmp_path / "afile").write_text("a file where a folder would be")
+    (tmp_path / ("adir.png" if cmd == "render" else "adir.gif")).mkdir()
+    target = str(tmp_path / (name.replace(".gif", ".png") if cmd == "render" else name))
+    args = {"solve": ["solve", str(problem), "--sim", "pybullet", "--record", target],
+            "demo": ["demo", "--record", target],
+            "render": ["render", str(problem), "--out", target]}[cmd]
+    assert_one_line_error(*_ce(invoke(*args)), needle)

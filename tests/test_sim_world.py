@@ -425,7 +425,7 @@ def test_render_still_and_recorder(poses: dict[str, np.ndarray], tmp_path) -> No
         assert [p.name for p in tmp_path.iterdir()] == ["motion.gif"]
         with pytest.raises(NeurovmError):
             recorder.save(tmp_path / "motion.avi")
-        if render._mp4_backend() is None:
+        if render.mp4_backend() is None:
             with pytest.raises(NeurovmError, match="mp4"):
                 recorder.save(tmp_path / "motion.mp4")
 

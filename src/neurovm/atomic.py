@@ -152,6 +152,29 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     return p
 
 
+def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
+                   option: str = "--out") -> Path:
+    """``path`` as a result file a command can write at its end, checked before its work
+    starts: one of ``suffixes`` (lower case, with the dot), not a folder, in a folder that
+    exists and is writable; else a one-line NeurovmError."""
+    text = os.fspath(path)
+    where = f"{option} {show_path(text)}"
+    p = Path(text)
+    if not str(text).strip() or "\0" in str(text) or p.suffix.lower() not in suffixes:
+        raise NeurovmError(f"{where}: write a {' or '.join(suffixes)} file")
+    try:
+        if p.is_dir():
+            raise NeurovmError(f"{where}: is a folder")
+        parent = p.absolute().parent
+        if not parent.is_dir():
+            raise NeurovmError(f"{where}: cannot write: no folder {show_path(parent)}")
+    except OSError as e:  # a name too long, a loop of links
+        raise NeurovmError(f"{where}: cannot write: {e.strerror or e}") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise NeurovmError(f"{where}: cannot write: {show_path(parent)} is not writable")
+    return p
+
+
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """Create folder ``path`` (and its parents) for results, when a command starts its
     work; a one-line NeurovmError if it cannot be (see :func:`check_out_dir`)."""

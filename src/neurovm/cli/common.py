@@ -111,6 +111,19 @@ def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
     return parse
 
 
+def check_video_path(path: str) -> None:
+    """``--record PATH``: a .gif or .mp4 file the episode can be written to, checked before
+    the episode runs (a one-line NeurovmError, not a refusal after the work)."""
+    from neurovm.atomic import check_out_file
+
+    if check_out_file(path, (".gif", ".mp4"), "--record").suffix.lower() == ".mp4":
+        from neurovm.sim.render import mp4_backend
+
+        if mp4_backend() is None:
+            raise NeurovmError(f"--record {path}: writing .mp4 needs the 'av' or "
+                               "'imageio-ffmpeg' package; install one or record a .gif")
+
+
 def seed_option(f):
     # every command takes --seed (interfaces.md); deterministic commands simply ignore it
     return click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)(f)

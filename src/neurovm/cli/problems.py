@@ -6,7 +6,16 @@ import sys
 
 import click
 
-from neurovm.cli.common import MACHINE, SIM, emit, json_option, nvm_options, say, seed_option
+from neurovm.cli.common import (
+    MACHINE,
+    SIM,
+    check_video_path,
+    emit,
+    json_option,
+    nvm_options,
+    say,
+    seed_option,
+)
 from neurovm.cli.params import bounded_int
 from neurovm.errors import NeurovmError
 
@@ -28,6 +37,8 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
 
     if (record or gui) and sim != "pybullet":
         raise NeurovmError("--record and --gui need --sim pybullet")
+    if record:
+        check_video_path(record)
     prob = load_problem(problem)
     world = None
     if gui:
@@ -128,14 +139,13 @@ def render(problem, out, width, height, seed):
     import imageio.v3 as iio
     import numpy as np
 
-    from neurovm.atomic import atomic_path
+    from neurovm.atomic import atomic_path, check_out_file
     from neurovm.blocks.problem import load_problem
     from neurovm.sim.render import render_still, towers_strip
     from neurovm.sim.world import World
 
+    check_out_file(out, (".png",))
     prob = load_problem(problem)
-    if not out.lower().endswith(".png"):
-        raise NeurovmError(f"--out {out!r}: write a .png file")
     with World(prob.bases) as w:
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from neurovm.cli.common import SIM, emit, json_option, seed_option
+from neurovm.cli.common import SIM, check_video_path, emit, json_option, seed_option
 from neurovm.cli.problems import episode_summary
 from neurovm.errors import NeurovmError
 
@@ -29,6 +29,8 @@ def demo(num_blocks, bases, sim, record, seed):
         raise NeurovmError(f"--blocks {num_blocks} needs at least as many --bases")
     if record and sim != "pybullet":
         raise NeurovmError("--record needs --sim pybullet")
+    if record:
+        check_video_path(record)
     prob = sample_problem(np.random.default_rng(seed), num_blocks, bases)
     click.echo(f"A random {num_blocks}-block problem on {bases} bases (seed {seed}):")
     click.echo(format_problem(prob))

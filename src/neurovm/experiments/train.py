@@ -175,8 +175,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         state = new_state(cfg, nvm)
     make_out_dir(out)
     columns = metric_columns(cfg.trainable, cfg.algo)
-    # rows past the checkpoint (a crash between the two writes) are recomputed
-    state.rows = [r for r in read_metrics(out / METRICS) if r["iteration"] < state.iteration]
+    state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)
     write_metrics(out / METRICS, state.rows, columns)
     write_config(out / CONFIG, cfg.as_dict())
     scalars = Scalars(out / "tensorboard", columns, state.iteration)
@@ -207,6 +206,22 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     if log and summary["heldout"]:
         log("\n".join(heldout.report_lines(summary["heldout"])))
     return state.rows
+
+
+def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:
+    """The metrics rows a run resumed at ``iteration`` keeps: one per iteration before it, in
+    order. Rows past it (a crash between the metrics and the checkpoint writes) are
+    recomputed; rows with no checkpoint (``iteration`` 0), a gap, a repeat or a row out of
+    order are a folder that does not hold one run: a one-line NeurovmError, nothing
+    overwritten."""
+    if iteration == 0 and rows:
+        raise NeurovmError(f"{out}/{METRICS} holds {len(rows)} iterations but there is no "
+                           f"{CHECKPOINT} to resume them from; choose another --out")
+    kept = [r for r in rows if r["iteration"] < iteration]
+    if [r["iteration"] for r in kept] == list(range(iteration)):
+        return kept
+    raise NeurovmError(f"{out}/{METRICS} does not match {CHECKPOINT}: iterations "
+                       f"0..{iteration - 1} expected once each, in order; choose another --out")
 
 
 def write_summary(state: TrainState, out: Path) -> dict:

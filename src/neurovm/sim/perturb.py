@@ -137,6 +137,8 @@ def parse_world(text: str) -> WorldSetting:
                                f"first only)")
         if key not in KEYS:
             raise NeurovmError(f"--world: unknown key {show(key)} (keys: {', '.join(KEYS)})")
+        if key in changes:
+            raise NeurovmError(f"--world: {key} is given twice; give each key once")
         try:
             number = float(value)
         except ValueError:

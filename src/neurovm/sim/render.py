@@ -170,8 +170,8 @@ class MotionRecorder:
         suffix = target.suffix.lower()
         if suffix not in (".gif", ".mp4"):
             raise NeurovmError(f"{target}: unknown video format {suffix!r}; use .gif or .mp4")
-        mp4_backend = _mp4_backend() if suffix == ".mp4" else None
-        if suffix == ".mp4" and mp4_backend is None:
+        backend = mp4_backend() if suffix == ".mp4" else None
+        if suffix == ".mp4" and backend is None:
             raise NeurovmError(
                 f"{target}: writing .mp4 needs the 'av' or 'imageio-ffmpeg' package; "
                 "install one or save as .gif"
@@ -184,11 +184,11 @@ class MotionRecorder:
 
                 iio.imwrite(temp, frames, extension=".gif", duration=duration, loop=0)
             else:
-                _write_mp4(temp, frames, 1000.0 / duration, mp4_backend)
+                _write_mp4(temp, frames, 1000.0 / duration, backend)
         return target
 
 
-def _mp4_backend() -> str | None:
+def mp4_backend() -> str | None:
     """Which installed package can write MP4: PyAV, imageio-ffmpeg, or none."""
     import importlib.util
 
