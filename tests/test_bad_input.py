@@ -818,3 +818,26 @@ def test_result_files_are_checked_before_the_episode(problem, tmp_path, monkeypa
             "demo": ["demo", "--record", target],
             "render": ["render", str(problem), "--out", target]}[cmd]
     assert_one_line_error(*_ce(invoke(*args)), needle)
+
+
+def test_gui_without_a_display_is_refused_not_hung(problem, monkeypatch):
+    """PyBullet's GUI connect never returns without a display: --gui is refused first."""
+    import sys
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    args = ["solve", str(problem), "--sim", "pybullet", "--gui"]
+    assert_one_line_error(*_ce(invoke(*args)), "--gui needs a display")
+
+
+def test_validate_resume_refuses_a_record_of_another_problem(tmp_path):
+    out = tmp_path / "v"
+    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--out", str(out)]
+    code, _, err = invoke(*args)
+    assert code == 0, err
+    trials = out / "trials.jsonl"
+    rec = json.loads(trials.read_text())
+    rec["problem"]["goal"] = list(reversed(rec["problem"]["goal"]))
+    trials.write_text(json.dumps(rec) + "\n")
+    assert_one_line_error(*_ce(invoke(*args, "--resume")), "holds another problem than --seed 0")

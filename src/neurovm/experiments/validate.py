@@ -65,6 +65,16 @@ def trial_problem(seed: int, blocks: int, index: int, bases: int = BASES):
     return sample_problem(rng, blocks, bases, MAX_HEIGHT)
 
 
+def check_problems(records: list[dict], seed: int, path: Path) -> None:
+    """Every record of a resumed run holds the problem its trial draws under ``seed``; one
+    that does not (an edited file, another version's draw) is refused, not summarized."""
+    for r in records:
+        b, i = int(r["blocks"]), int(r["index"])
+        if r.get("problem") != trial_problem(seed, b, i).to_json():
+            raise NeurovmError(f"{path}: trial ({b} blocks, #{i}) holds another problem than "
+                               f"--seed {seed} draws for it; use another --out")
+
+
 # --------------------------------------------------------------------------- the worker side
 
 
@@ -286,6 +296,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     if existing and worlds != {world.spec}:
         raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
                            f"{world.spec}: resume with the same --world")
+    check_problems(existing, seed, path)
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
     # lazily: a run of any length holds only the jobs in flight (never all of them)
     todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)

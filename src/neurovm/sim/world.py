@@ -15,6 +15,8 @@ their own and are re-exported here, so ``from neurovm.sim.world import ...`` giv
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -106,6 +108,15 @@ DEFAULT_SOLVER_RESIDUAL = 1e-7
 # --------------------------------------------------------------------------- the world
 
 
+def check_display() -> None:
+    """A GUI client needs a display: on Linux without one, PyBullet's GUI connect prints
+    "cannot connect to X server" and never returns, so it is refused before (a NeurovmError)."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                 or os.environ.get("WAYLAND_DISPLAY")):
+        raise NeurovmError("--gui needs a display, and DISPLAY is not set: run without --gui "
+                           "(or under xvfb-run)")
+
+
 class World:
     """A PyBullet scene: ground plane, Poppy Ergo Jr at the origin, cubes on ``num_bases``.
 
@@ -168,6 +179,8 @@ class World:
             raise NeurovmError(f"setting must be a WorldSetting, got {type(setting).__name__}")
         self.setting = setting
         self.perturbation: Perturbation | None = None  # this episode's draw (None: default)
+        if gui:
+            check_display()
         self._client = pb.connect(pb.GUI if gui else pb.DIRECT)
         if self._client < 0:
             raise NeurovmError("cannot start PyBullet (GUI mode needs a display; use gui=False)")
