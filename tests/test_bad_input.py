@@ -318,6 +318,7 @@ def test_ray_backend_with_a_bad_address_is_one_line(tmp_path):
                 ["validate", "--blocks", "3", "--trials", "1", "--out", str(tmp_path / "v")]):
         assert_one_line_error(*_ce(invoke(*cmd, "--backend", "ray", "--address", "nowhere")),
                               "cannot start or reach the cluster at", "nowhere")
+    assert not (tmp_path / "t").exists() and not (tmp_path / "v").exists()  # no files left
 
 
 @pytest.mark.parametrize("key,value,needle", [

@@ -169,11 +169,17 @@ def _discard_pool() -> None:
         _POOL = None
 
 
-def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
-    from neurovm.errors import NeurovmError, show
-
-    check_backend("ray")
+def start_backend(backend: str, address: str | None = None) -> None:
+    """Reach the backend before a command writes its first file: for ``ray``, connect to
+    the cluster at ``address`` (None: start a local Ray), a one-line NeurovmError when it
+    cannot be reached, so a wrong address leaves no result files behind; ``local`` starts
+    its workers with the first jobs."""
+    check_backend(backend)
+    if backend != "ray":
+        return
     import ray
+
+    from neurovm.errors import NeurovmError, show
     if not ray.is_initialized():
         try:
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
@@ -182,6 +188,12 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
             where = f"the cluster at {show(address)}" if address else "a local Ray"
             raise NeurovmError(f"--backend ray: cannot start or reach {where}: "
                                f"{type(e).__name__}: {show(str(e), 160)}") from None
+
+
+def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
+    import ray
+
+    start_backend("ray", address)
     remote = ray.remote(max_retries=retries, num_cpus=1)(fn)
     limit = IN_FLIGHT * (workers or max(1, int(ray.cluster_resources().get("CPU", 1))))
     source = enumerate(jobs)

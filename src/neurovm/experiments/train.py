@@ -48,6 +48,7 @@ from neurovm.experiments.train_records import (
     write_metrics,
 )
 from neurovm.experiments.tune_table import markdown_table, tune_table
+from neurovm.parallel import start_backend
 from neurovm.sim.perturb import parse_world, world_seed
 
 __all__ = ["TrainConfig", "metric_columns", "network", "read_metrics", "train",
@@ -173,6 +174,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
     else:
         state = new_state(cfg, nvm)
+    start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
     columns = metric_columns(cfg.trainable, cfg.algo)
     state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)

@@ -270,10 +270,9 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     trials run on ``backend`` (:data:`neurovm.parallel.BACKENDS`; ``ray``: the cluster at
     ``address``, None for a local Ray); a trial's record does not depend on where it ran.
     ``world``: the world setting (:mod:`neurovm.sim.perturb`)."""
-    from neurovm.parallel import JobFailed, TrackedJobs, check_backend, default_workers, run_jobs
+    from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs, start_backend
 
     check_blocks(blocks)
-    check_backend(backend)
     if trials < 1:
         raise NeurovmError(f"--trials must be at least 1, got {trials}")
     if workers is not None and workers < 1:
@@ -283,6 +282,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # on Ray, no --workers means as many jobs in flight as the cluster has CPUs (not this
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
+    start_backend(backend, address)
     make_out_dir(out)
     path = out / TRIALS_FILE
     if path.exists() and path.stat().st_size > 0 and not resume:
