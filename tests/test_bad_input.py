@@ -842,3 +842,18 @@ def test_validate_resume_refuses_a_record_of_another_problem(tmp_path):
     rec["problem"]["goal"] = list(reversed(rec["problem"]["goal"]))
     trials.write_text(json.dumps(rec) + "\n")
     assert_one_line_error(*_ce(invoke(*args, "--resume")), "holds another problem than --seed 0")
+
+
+def test_an_address_without_the_ray_backend_is_refused(trained, tmp_path):
+    for cmd in (["train", "--iterations", "1", *TINY_TRAIN, "--out", str(tmp_path / "t")],
+                ["validate", "--blocks", "3", "--trials", "1", "--out", str(tmp_path / "v")],
+                ["evaluate", str(trained / "checkpoint.pt"), "--problems", "1"]):
+        assert_one_line_error(*_ce(invoke(*cmd, "--address", "127.0.0.1:6379")),
+                              "--address names a Ray cluster: it needs --backend ray")
+    assert not (tmp_path / "t").exists() and not (tmp_path / "v").exists()
+
+
+def test_a_bad_connection_default_names_its_line_and_column(tmp_path):
+    f = tmp_path / "d.nasm"
+    f.write_text(".register num n0 n1\n.connection c num num default zz\nmain:\n    halt\n")
+    assert_one_line_error(*_ce(invoke("asm", str(f))), "d.nasm:2:31: default 'zz' is not a symbol")

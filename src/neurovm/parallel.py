@@ -75,6 +75,7 @@ def run_jobs(
     before their results come back, so a run of any length (a generator of a trillion
     trials) holds only a bounded number of jobs in memory.
     """
+    check_address(backend, address)
     if backend == "ray":
         yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return
@@ -169,12 +170,22 @@ def _discard_pool() -> None:
         _POOL = None
 
 
+def check_address(backend: str, address: str | None) -> None:
+    """An ``address`` names a Ray cluster: given with another backend it would be ignored,
+    so it is refused (a one-line NeurovmError)."""
+    if address is not None and backend != "ray":
+        from neurovm.errors import NeurovmError
+
+        raise NeurovmError("--address names a Ray cluster: it needs --backend ray")
+
+
 def start_backend(backend: str, address: str | None = None) -> None:
     """Reach the backend before a command writes its first file: for ``ray``, connect to
     the cluster at ``address`` (None: start a local Ray), a one-line NeurovmError when it
     cannot be reached, so a wrong address leaves no result files behind; ``local`` starts
     its workers with the first jobs."""
     check_backend(backend)
+    check_address(backend, address)
     if backend != "ray":
         return
     import ray

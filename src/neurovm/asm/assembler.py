@@ -231,7 +231,7 @@ class _Asm:
 
     def check_memory(self, registers: dict[str, Register], symsets: dict[str, set[str]],
                      c: Connection, k: str | None, v: Value) -> None:
-        loc = self.decl.memory_locs.get((c.name, k)) if k is not None else None
+        loc = self.decl.memory_locs.get((c.name, k))
         where = f"{loc}: " if loc else f"{self.file}: "
         dst = registers[c.dst]
         if k is not None and k not in symsets[c.src]:

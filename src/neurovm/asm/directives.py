@@ -21,7 +21,8 @@ class Declarations:
     """What directives declared beyond the builder's machine, with source locations."""
 
     builder: MachineBuilder
-    memory_locs: dict[tuple[str, str], SourceLoc] = field(default_factory=dict)
+    # (connection, key) -> where its .memory pair is; (connection, None): its default
+    memory_locs: dict[tuple[str, str | None], SourceLoc] = field(default_factory=dict)
     codecs: dict[str, tuple[int, str, SourceLoc, Tok, Tok]] = field(default_factory=dict)
     # .program NAME LABEL REG=SYM ...: name -> (label, presets, loc, operand tokens)
     starts: dict[str, tuple[str, dict[str, str], SourceLoc, list[Tok]]] = field(default_factory=dict)
@@ -111,6 +112,8 @@ def _connection(d: Directive, decl: Declarations) -> None:
             plastic = True
         elif rest[i].text == "default" and i + 1 < len(rest):
             default = rest[i + 1].text
+            decl.memory_locs[(d.args[0].text, None)] = SourceLoc(d.loc.file, d.loc.line,
+                                                                 rest[i + 1].col, d.loc.text)
             i += 1
         else:
             raise err(d.loc, rest[i].col, f"unexpected {rest[i].text!r} in .connection")
