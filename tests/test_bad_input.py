@@ -251,7 +251,8 @@ def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, valu
 
 WORLD_BAD = [("friction_scale=abc", "number"), ("bogus=1", "unknown key"),
              ("servo_bias=nan", "finite"), ("base_jitter=-0.001", "finite"),
-             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected")]
+             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected"),
+             ("hard,servo_bias=0.01,servo_bias=0.02", "given twice")]
 
 
 @pytest.mark.parametrize("cmd", ["validate", "train", "evaluate"])
@@ -317,6 +318,7 @@ def test_ray_backend_with_a_bad_address_is_one_line(tmp_path):
                 ["validate", "--blocks", "3", "--trials", "1", "--out", str(tmp_path / "v")]):
         assert_one_line_error(*_ce(invoke(*cmd, "--backend", "ray", "--address", "nowhere")),
                               "cannot start or reach the cluster at", "nowhere")
+    assert not (tmp_path / "t").exists() and not (tmp_path / "v").exists()  # no files left
 
 
 @pytest.mark.parametrize("key,value,needle", [
@@ -676,3 +678,182 @@ def test_a_codec_too_small_for_its_recalls_warns_in_one_line(tmp_path):
     assert json.loads(p.stdout)["final"]["r0"] != "j"
     rvm = run_subprocess("run", str(prog), "--machine", "rvm", "--json", timeout=120)
     assert rvm.stderr.strip() == "" and json.loads(rvm.stdout)["final"]["r0"] == "j"
+
+
+# --------------------------------------------------------------------------- damaged result folders
+
+def _damage(path: Path, how: str) -> None:
+    """Put a folder, binary junk or text that is no record where a result file belongs."""
+    if path.exists():
+        path.unlink()
+    if how == "folder":
+        path.mkdir()
+    elif how == "binary":
+        path.write_bytes(b"\xff\xfe\x00junk\x81\n")
+    else:
+        path.write_text("iteration,reward\nnot,a number\n")
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a trials file"),
+                                        ("binary", "not a trials file: the file is not UTF-8")])
+def test_validate_resume_over_a_damaged_trials_file(tmp_path, how, needle):
+    out = tmp_path / "v"
+    out.mkdir()
+    _damage(out / "trials.jsonl", how)
+    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a survey records file"),
+                                        ("binary", "not a survey records file: the file is not")])
+def test_survey_over_a_damaged_records_file(tmp_path, how, needle):
+    out = tmp_path / "s"
+    out.mkdir()
+    _damage(out / "problems.jsonl", how)
+    args = ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+
+
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
+                                        ("binary", "not a neurovm metrics file"),
+                                        ("text", "not a neurovm metrics file")])
+def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle):
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    _damage(out / "metrics.csv", how)
+    args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), needle)
+
+
+def test_tune_table_over_a_summary_that_is_no_object_and_an_out_under_a_file(trained, tmp_path):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    (run / "summary.json").write_text("[1, 2]\n")
+    assert_one_line_error(*_ce(invoke("tune-table", str(run))), "not a training summary")
+    (tmp_path / "afile").write_text("x")
+    assert_one_line_error(*_ce(invoke("tune-table", str(trained), "--out",
+                                      str(tmp_path / "afile" / "sub"))), "is a file")
+    assert not (tmp_path / "afile").is_dir()
+
+
+def test_an_os_error_anywhere_is_one_line_naming_the_file(problem, monkeypatch):
+    """The last line of defence for files: an OSError that no reader turned into a message
+    (a disk full, a file vanishing) is still one line with its file, status 2."""
+    import neurovm.blocks.problem as bp
+
+    def full(path):
+        raise OSError(28, "No space left on device", "/somewhere/out.json")
+
+    monkeypatch.setattr(bp, "load_problem", full)
+    assert_one_line_error(*_ce(invoke("solve", str(problem))),
+                          "/somewhere/out.json: No space left on device")
+
+
+def test_a_program_with_a_byte_order_mark_assembles(tmp_path):
+    from clihelp import ROOT
+
+    text = (ROOT / "examples" / "countdown.nasm").read_text()
+    f = tmp_path / "bom.nasm"
+    f.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    with_mark, plain = invoke("asm", str(f)), invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
+    assert with_mark[0] == plain[0] == 0, with_mark[2]
+    assert with_mark[1] == plain[1]
+
+
+def test_a_refusal_after_pybullet_is_loaded_is_still_one_line(tmp_path, problem):
+    """PyBullet writes a banner on stderr when imported; neurovm imports it with the banner
+    sent to the null device, so a refusal after the import is one line (a true process)."""
+    p = run_subprocess("render", str(problem), "--out", str(tmp_path / "still.jpg"), timeout=120)
+    assert_one_line_error(p.returncode, p.stderr, "write a .png file")
+    assert p.stderr.count("\n") == 1, p.stderr
+
+
+@pytest.mark.parametrize("damage,needle", [
+    ("no_metrics", "does not match checkpoint.pt"),
+    ("row_twice", "does not match checkpoint.pt"),
+    ("no_checkpoint", "holds 1 iterations but there is no checkpoint.pt"),
+])
+def test_train_resume_refuses_metrics_that_are_not_the_checkpoints(trained, tmp_path, damage,
+                                                                   needle):
+    """A resumed run keeps one metrics row per checkpointed iteration; a folder whose
+    metrics.csv lost rows, repeats one, or has no checkpoint behind it is refused, and its
+    files are left as they were."""
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    metrics = out / "metrics.csv"
+    if damage == "no_metrics":
+        metrics.unlink()
+    elif damage == "row_twice":
+        lines = metrics.read_text().splitlines()
+        metrics.write_text("\n".join([*lines, lines[1]]) + "\n")
+    else:
+        (out / "checkpoint.pt").unlink()
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), needle)
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize("cmd", ["solve", "demo", "render"])
+@pytest.mark.parametrize("name,needle", [("x.txt", "write a"), ("no/such/x.gif", "no folder"),
+                                          ("afile/y.gif", "no folder"), ("adir.gif", "is a directory")])
+def test_result_files_are_checked_before_the_episode(problem, tmp_path, monkeypatch, cmd,
+                                                     name, needle):
+    """--record (solve, demo) and render's --out are refused before any episode runs."""
+    from neurovm import episode
+
+    def never(*a, **k):
+        raise AssertionError("the episode ran before the result file was checked")
+
+    monkeypatch.setattr(episode, "solve", never)
+    (tmp_path / "afile").write_text("a file where a folder would be")
+    (tmp_path / ("adir.png" if cmd == "render" else "adir.gif")).mkdir()
+    target = str(tmp_path / (name.replace(".gif", ".png") if cmd == "render" else name))
+    args = {"solve": ["solve", str(problem), "--sim", "pybullet", "--record", target],
+            "demo": ["demo", "--record", target],
+            "render": ["render", str(problem), "--out", target]}[cmd]
+    assert_one_line_error(*_ce(invoke(*args)), needle)
+
+
+def test_gui_without_a_display_is_refused_not_hung(problem, monkeypatch):
+    """PyBullet's GUI connect never returns without a display: --gui is refused first."""
+    import sys
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
+    args = ["solve", str(problem), "--sim", "pybullet", "--gui"]
+    assert_one_line_error(*_ce(invoke(*args)), "--gui needs a display")
+
+
+def test_validate_resume_refuses_a_record_of_another_problem(tmp_path):
+    out = tmp_path / "v"
+    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--out", str(out)]
+    code, _, err = invoke(*args)
+    assert code == 0, err
+    trials = out / "trials.jsonl"
+    rec = json.loads(trials.read_text())
+    rec["problem"]["goal"] = list(reversed(rec["problem"]["goal"]))
+    trials.write_text(json.dumps(rec) + "\n")
+    assert_one_line_error(*_ce(invoke(*args, "--resume")), "holds another problem than --seed 0")
+
+
+def test_an_address_without_the_ray_backend_is_refused(trained, tmp_path):
+    for cmd in (["train", "--iterations", "1", *TINY_TRAIN, "--out", str(tmp_path / "t")],
+                ["validate", "--blocks", "3", "--trials", "1", "--out", str(tmp_path / "v")],
+                ["evaluate", str(trained / "checkpoint.pt"), "--problems", "1"]):
+        assert_one_line_error(*_ce(invoke(*cmd, "--address", "127.0.0.1:6379")),
+                              "--address names a Ray cluster: it needs --backend ray")
+    assert not (tmp_path / "t").exists() and not (tmp_path / "v").exists()
+
+
+def test_a_bad_connection_default_names_its_line_and_column(tmp_path):
+    f = tmp_path / "d.nasm"
+    f.write_text(".register num n0 n1\n.connection c num num default zz\nmain:\n    halt\n")
+    assert_one_line_error(*_ce(invoke("asm", str(f))), "d.nasm:2:31: default 'zz' is not a symbol")

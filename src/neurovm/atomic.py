@@ -81,6 +81,32 @@ def write_text(path: str | os.PathLike[str], text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
 
 
+def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:
+    """The complete lines of an appended record file (``trials.jsonl``, ``problems.jsonl``):
+    a torn last line (a run stopped while writing it) is left out, and ``repair`` truncates
+    it away. Nothing there: no lines. A folder in its place, an unreadable file or one that
+    is not UTF-8 text: a one-line NeurovmError naming it as ``what``."""
+    name = show_path(path)
+    try:
+        if not path.exists():
+            return []
+        if path.is_dir():
+            raise NeurovmError(f"{name}: is a folder, not {what}")
+        data = path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data) and repair:
+            with open(path, "r+b") as f:
+                f.truncate(end)
+                f.flush()
+                os.fsync(f.fileno())
+    except OSError as e:
+        raise NeurovmError(f"{name}: cannot read: {e.strerror or e}") from None
+    try:
+        return data[:end].decode("utf-8").splitlines()
+    except UnicodeDecodeError:
+        raise NeurovmError(f"{name}: not {what}: the file is not UTF-8 text") from None
+
+
 # --------------------------------------------------------------------------- result folders
 
 
@@ -123,6 +149,29 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     if not os.access(parent, os.W_OK | os.X_OK):
         raise NeurovmError(f"{where}: cannot create the folder: {show_path(parent)} is not "
                            "writable")
+    return p
+
+
+def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
+                   option: str = "--out") -> Path:
+    """``path`` as a result file a command can write at its end, checked before its work
+    starts: one of ``suffixes`` (lower case, with the dot), not a folder, in a folder that
+    exists and is writable; else a one-line NeurovmError."""
+    text = os.fspath(path)
+    where = f"{option} {show_path(text)}"
+    p = Path(text)
+    if not str(text).strip() or "\0" in str(text) or p.suffix.lower() not in suffixes:
+        raise NeurovmError(f"{where}: write a {' or '.join(suffixes)} file")
+    try:
+        if p.is_dir():
+            raise NeurovmError(f"{where}: is a folder")
+        parent = p.absolute().parent
+        if not parent.is_dir():
+            raise NeurovmError(f"{where}: cannot write: no folder {show_path(parent)}")
+    except OSError as e:  # a name too long, a loop of links
+        raise NeurovmError(f"{where}: cannot write: {e.strerror or e}") from None
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise NeurovmError(f"{where}: cannot write: {show_path(parent)} is not writable")
     return p
 
 

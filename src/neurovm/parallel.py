@@ -75,6 +75,7 @@ def run_jobs(
     before their results come back, so a run of any length (a generator of a trillion
     trials) holds only a bounded number of jobs in memory.
     """
+    check_address(backend, address)
     if backend == "ray":
         yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return
@@ -169,11 +170,27 @@ def _discard_pool() -> None:
         _POOL = None
 
 
-def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
-    from neurovm.errors import NeurovmError, show
+def check_address(backend: str, address: str | None) -> None:
+    """An ``address`` names a Ray cluster: given with another backend it would be ignored,
+    so it is refused (a one-line NeurovmError)."""
+    if address is not None and backend != "ray":
+        from neurovm.errors import NeurovmError
 
-    check_backend("ray")
+        raise NeurovmError("--address names a Ray cluster: it needs --backend ray")
+
+
+def start_backend(backend: str, address: str | None = None) -> None:
+    """Reach the backend before a command writes its first file: for ``ray``, connect to
+    the cluster at ``address`` (None: start a local Ray), a one-line NeurovmError when it
+    cannot be reached, so a wrong address leaves no result files behind; ``local`` starts
+    its workers with the first jobs."""
+    check_backend(backend)
+    check_address(backend, address)
+    if backend != "ray":
+        return
     import ray
+
+    from neurovm.errors import NeurovmError, show
     if not ray.is_initialized():
         try:
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
@@ -182,6 +199,12 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
             where = f"the cluster at {show(address)}" if address else "a local Ray"
             raise NeurovmError(f"--backend ray: cannot start or reach {where}: "
                                f"{type(e).__name__}: {show(str(e), 160)}") from None
+
+
+def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
+    import ray
+
+    start_backend("ray", address)
     remote = ray.remote(max_retries=retries, num_cpus=1)(fn)
     limit = IN_FLIGHT * (workers or max(1, int(ray.cluster_resources().get("CPU", 1))))
     source = enumerate(jobs)

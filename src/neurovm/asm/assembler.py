@@ -231,7 +231,7 @@ class _Asm:
 
     def check_memory(self, registers: dict[str, Register], symsets: dict[str, set[str]],
                      c: Connection, k: str | None, v: Value) -> None:
-        loc = self.decl.memory_locs.get((c.name, k)) if k is not None else None
+        loc = self.decl.memory_locs.get((c.name, k))
         where = f"{loc}: " if loc else f"{self.file}: "
         dst = registers[c.dst]
         if k is not None and k not in symsets[c.src]:
@@ -257,7 +257,7 @@ def assemble_file(path, machine: MachineSpec | None = None,
                   max_build_bytes: int | None = None) -> Program:
     p = Path(path)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is not the first token
     except OSError as e:
         raise NeurovmError(f"{p}: cannot read program: {e.strerror}") from None
     except UnicodeDecodeError:

@@ -27,7 +27,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm.atomic import make_out_dir, write_text
+from neurovm.atomic import make_out_dir, read_complete_lines, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
@@ -63,6 +63,16 @@ def trial_problem(seed: int, blocks: int, index: int, bases: int = BASES):
 
     rng = np.random.default_rng([seed, blocks, index])
     return sample_problem(rng, blocks, bases, MAX_HEIGHT)
+
+
+def check_problems(records: list[dict], seed: int, path: Path) -> None:
+    """Every record of a resumed run holds the problem its trial draws under ``seed``; one
+    that does not (an edited file, another version's draw) is refused, not summarized."""
+    for r in records:
+        b, i = int(r["blocks"]), int(r["index"])
+        if r.get("problem") != trial_problem(seed, b, i).to_json():
+            raise NeurovmError(f"{path}: trial ({b} blocks, #{i}) holds another problem than "
+                               f"--seed {seed} draws for it; use another --out")
 
 
 # --------------------------------------------------------------------------- the worker side
@@ -129,19 +139,8 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
 
 def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
     """The complete lines of ``trials.jsonl``; ``repair`` truncates a torn last line away."""
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    end = data.rfind(b"\n") + 1
-    if end < len(data):
-        if repair:
-            with open(path, "r+b") as f:
-                f.truncate(end)
-                f.flush()
-                os.fsync(f.fileno())
-        data = data[:end]
     records = []
-    for n, line in enumerate(data.decode("utf-8").splitlines(), 1):
+    for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
         if not line.strip():
             continue
         try:
@@ -271,10 +270,9 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     trials run on ``backend`` (:data:`neurovm.parallel.BACKENDS`; ``ray``: the cluster at
     ``address``, None for a local Ray); a trial's record does not depend on where it ran.
     ``world``: the world setting (:mod:`neurovm.sim.perturb`)."""
-    from neurovm.parallel import JobFailed, TrackedJobs, check_backend, default_workers, run_jobs
+    from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs, start_backend
 
     check_blocks(blocks)
-    check_backend(backend)
     if trials < 1:
         raise NeurovmError(f"--trials must be at least 1, got {trials}")
     if workers is not None and workers < 1:
@@ -284,6 +282,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # on Ray, no --workers means as many jobs in flight as the cluster has CPUs (not this
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
+    start_backend(backend, address)
     make_out_dir(out)
     path = out / TRIALS_FILE
     if path.exists() and path.stat().st_size > 0 and not resume:
@@ -297,6 +296,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     if existing and worlds != {world.spec}:
         raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
                            f"{world.spec}: resume with the same --world")
+    check_problems(existing, seed, path)
     done = {(int(r["blocks"]), int(r["index"])) for r in existing}
     # lazily: a run of any length holds only the jobs in flight (never all of them)
     todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
