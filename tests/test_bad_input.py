@@ -857,3 +857,16 @@ def test_a_bad_connection_default_names_its_line_and_column(tmp_path):
     f = tmp_path / "d.nasm"
     f.write_text(".register num n0 n1\n.connection c num num default zz\nmain:\n    halt\n")
     assert_one_line_error(*_ce(invoke("asm", str(f))), "d.nasm:2:31: default 'zz' is not a symbol")
+
+
+@pytest.mark.parametrize("lines,needle", [
+    ([".connection c num num", ".memory c n0 n1", ".memory c n0 n0"],
+     ":4:11: c already has a .memory for key 'n0' (line 3)"),
+    ([".stack 4", ".stack 8"], ":3:8: the stack depth is already set (line 2)"),
+])
+def test_a_directive_repeated_with_another_value_is_refused(tmp_path, lines, needle):
+    """The last of two .memory values for one key, or of two .stack depths, would win
+    silently: refused, with both lines named."""
+    f = tmp_path / "twice.nasm"
+    f.write_text("\n".join([".register num n0 n1", *lines, "main:", "    halt"]) + "\n")
+    assert_one_line_error(*_ce(invoke("asm", str(f))), needle)

@@ -23,6 +23,7 @@ class Declarations:
     builder: MachineBuilder
     # (connection, key) -> where its .memory pair is; (connection, None): its default
     memory_locs: dict[tuple[str, str | None], SourceLoc] = field(default_factory=dict)
+    stack_line: int | None = None  # where .stack set the depth
     codecs: dict[str, tuple[int, str, SourceLoc, Tok, Tok]] = field(default_factory=dict)
     # .program NAME LABEL REG=SYM ...: name -> (label, presets, loc, operand tokens)
     starts: dict[str, tuple[str, dict[str, str], SourceLoc, list[Tok]]] = field(default_factory=dict)
@@ -137,6 +138,10 @@ def _memory(d: Directive, decl: Declarations) -> None:
     need(d, 3, ".memory CONNECTION KEY VALUE", exact=True)
     conn, key = d.args[0], d.args[1]
     v = value(d, d.args[2])
+    first = decl.memory_locs.get((conn.text, key.text))
+    if first is not None:
+        raise err(d.loc, key.col, f"{conn.text} already has a .memory for key {key.text!r} "
+                  f"(line {first.line}); give each key one value")
     at(d, conn, lambda: decl.builder.memory(conn.text, {key.text: v}))
     decl.memory_locs[(conn.text, key.text)] = SourceLoc(d.loc.file, d.loc.line, key.col, d.loc.text)
 
@@ -144,7 +149,11 @@ def _memory(d: Directive, decl: Declarations) -> None:
 def _stack(d: Directive, decl: Declarations) -> None:
     need(d, 1, ".stack DEPTH", exact=True)
     depth = integer(d, d.args[0])
+    if decl.stack_line is not None:
+        raise err(d.loc, d.args[0].col, f"the stack depth is already set (line "
+                  f"{decl.stack_line}); give one .stack")
     at(d, d.args[0], lambda: decl.builder.stack(depth))
+    decl.stack_line = d.loc.line
 
 
 def _program(d: Directive, decl: Declarations) -> None:
