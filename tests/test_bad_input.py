@@ -690,6 +690,8 @@ def _damage(path: Path, how: str) -> None:
         path.mkdir()
     elif how == "binary":
         path.write_bytes(b"\xff\xfe\x00junk\x81\n")
+    elif how == "no_iteration":
+        path.write_text("reward,mean_symbolic_distance\n-1.0,0.5\n")
     else:
         path.write_text("iteration,reward\nnot,a number\n")
 
@@ -716,7 +718,8 @@ def test_survey_over_a_damaged_records_file(tmp_path, how, needle):
 
 @pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
                                         ("binary", "not a neurovm metrics file"),
-                                        ("text", "not a neurovm metrics file")])
+                                        ("text", "not a neurovm metrics file"),
+                                        ("no_iteration", "not a neurovm metrics file")])
 def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle):
     import shutil
 

@@ -50,8 +50,12 @@ def read_metrics(path: Path) -> list[dict]:
         return []
     try:
         with open(path, newline="", encoding="utf-8") as f:
-            return [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
-                    for row in csv.DictReader(f)]
+            reader = csv.DictReader(f)
+            rows = [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
+                    for row in reader]
+            if rows and "iteration" not in (reader.fieldnames or ()):
+                raise ValueError("no iteration column")
+            return rows
     except IsADirectoryError:
         raise NeurovmError(f"{show_path(path)}: is a folder, not a metrics file") from None
     except OSError as e:

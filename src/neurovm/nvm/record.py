@@ -35,8 +35,7 @@ class Recorder:
         self.current = dict.fromkeys(self.names, 0)
         self.ticks: list[tuple[int, ...]] = []
         self.gates: list[torch.Tensor] = []
-        self.write(acts)
-        self.current = dict.fromkeys(self.names, 0)
+        self.write(acts)  # write 0 of every register: the start state
 
     def tick(self, gates: torch.Tensor) -> None:
         """The state a tick starts from: the current writes and the gate bits ``[B, G]``."""
