@@ -864,12 +864,16 @@ def test_a_bad_connection_default_names_its_line_and_column(tmp_path):
 
 @pytest.mark.parametrize("lines,needle", [
     ([".connection c num num", ".memory c n0 n1", ".memory c n0 n0"],
-     ":4:11: c already has a .memory for key 'n0' (line 3)"),
-    ([".stack 4", ".stack 8"], ":3:8: the stack depth is already set (line 2)"),
+     ":4:11: c already has another .memory value for key 'n0' (line 3)"),
+    ([".stack 4", ".stack 8"], ":3:8: the stack depth is already set to another value (line 2)"),
 ])
 def test_a_directive_repeated_with_another_value_is_refused(tmp_path, lines, needle):
     """The last of two .memory values for one key, or of two .stack depths, would win
-    silently: refused, with both lines named."""
+    silently: refused, with both lines named. The same line twice is harmless: accepted."""
     f = tmp_path / "twice.nasm"
     f.write_text("\n".join([".register num n0 n1", *lines, "main:", "    halt"]) + "\n")
     assert_one_line_error(*_ce(invoke("asm", str(f))), needle)
+    f.write_text("\n".join([".register num n0 n1", *lines[:-1], lines[-2], "main:", "    halt"])
+                 + "\n")
+    code, _, err = invoke("asm", str(f))
+    assert code == 0, err

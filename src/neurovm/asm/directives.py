@@ -139,9 +139,9 @@ def _memory(d: Directive, decl: Declarations) -> None:
     conn, key = d.args[0], d.args[1]
     v = value(d, d.args[2])
     first = decl.memory_locs.get((conn.text, key.text))
-    if first is not None:
-        raise err(d.loc, key.col, f"{conn.text} already has a .memory for key {key.text!r} "
-                  f"(line {first.line}); give each key one value")
+    if first is not None and decl.builder.spec.memories[conn.text][key.text] != v:
+        raise err(d.loc, key.col, f"{conn.text} already has another .memory value for key "
+                  f"{key.text!r} (line {first.line}); give each key one value")
     at(d, conn, lambda: decl.builder.memory(conn.text, {key.text: v}))
     decl.memory_locs[(conn.text, key.text)] = SourceLoc(d.loc.file, d.loc.line, key.col, d.loc.text)
 
@@ -149,9 +149,9 @@ def _memory(d: Directive, decl: Declarations) -> None:
 def _stack(d: Directive, decl: Declarations) -> None:
     need(d, 1, ".stack DEPTH", exact=True)
     depth = integer(d, d.args[0])
-    if decl.stack_line is not None:
-        raise err(d.loc, d.args[0].col, f"the stack depth is already set (line "
-                  f"{decl.stack_line}); give one .stack")
+    if decl.stack_line is not None and decl.builder.spec.stack_depth != depth:
+        raise err(d.loc, d.args[0].col, f"the stack depth is already set to another value "
+                  f"(line {decl.stack_line}); give one .stack")
     at(d, d.args[0], lambda: decl.builder.stack(depth))
     decl.stack_line = d.loc.line
 
