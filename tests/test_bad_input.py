@@ -696,24 +696,24 @@ def _damage(path: Path, how: str) -> None:
         path.write_text("iteration,reward\nnot,a number\n")
 
 
-@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a trials file"),
-                                        ("binary", "not a trials file: the file is not UTF-8")])
-def test_validate_resume_over_a_damaged_trials_file(tmp_path, how, needle):
-    out = tmp_path / "v"
-    out.mkdir()
-    _damage(out / "trials.jsonl", how)
-    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]
-    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+RECORD_FILES = {  # command -> (its appended record file, what the message calls it, args)
+    "validate": ("trials.jsonl", "a trials file",
+                 ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]),
+    "survey": ("problems.jsonl", "a survey records file",
+               ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]),
+}
 
 
-@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a survey records file"),
-                                        ("binary", "not a survey records file: the file is not")])
-def test_survey_over_a_damaged_records_file(tmp_path, how, needle):
-    out = tmp_path / "s"
+@pytest.mark.parametrize("cmd", sorted(RECORD_FILES))
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not {}"),
+                                        ("binary", "not {}: the file is not UTF-8 text")])
+def test_a_rerun_over_a_damaged_record_file(tmp_path, cmd, how, needle):
+    """validate --resume and a survey rerun read their appended records back first."""
+    name, what, args = RECORD_FILES[cmd]
+    out = tmp_path / "o"
     out.mkdir()
-    _damage(out / "problems.jsonl", how)
-    args = ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]
-    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+    _damage(out / name, how)
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle.format(what))
 
 
 @pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
