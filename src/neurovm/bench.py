@@ -1,7 +1,8 @@
 """Performance figures for `neurovm bench` (printed, never asserted).
 
 All NVM figures run the restacking program (the largest program we have) on random 5-block
-problems on 7 bases, one torch thread, float32, no autograd unless named. The problems
+problems on 7 bases, one torch thread, float32, no autograd unless named;
+``nvm_traced_run_ms`` is one recorded run with its trace decoded (:func:`traced_seconds`). The problems
 enter the network as the episode path's machine side builds them
 (:func:`neurovm.blocks.encode.problem_weights`); the figures time ``NVM.run`` alone.
 ``episode_steps_<n>_blocks`` and ``episode_seconds_<n>_blocks`` (n = 3..7) are means over
@@ -60,6 +61,21 @@ def nvm_rate(problems, batch: int, repeats: int, grad: bool = False) -> float:
     return total_ticks / best
 
 
+def traced_seconds(problems) -> float:
+    """Mean seconds of one recorded NVM run with its trace decoded (what ``compare``,
+    ``trace`` and ``validate``'s trace check do per problem), best of two passes."""
+    from neurovm.episode import run_machine
+
+    run_machine(problems[0], "nvm", trace=True)  # compile and warm up, untimed
+    best = float("inf")
+    for _ in range(2):
+        t0 = time.perf_counter()
+        for p in problems:
+            run_machine(p, "nvm", trace=True)
+        best = min(best, (time.perf_counter() - t0) / len(problems))
+    return best
+
+
 EPISODE_BLOCKS = (3, 4, 5, 6, 7)
 # The paper's implementation, physics steps per episode (reference-facts §5), for comparison.
 REFERENCE_EPISODE_STEPS = {3: 833, 4: 1155, 5: 1521, 6: 1805, 7: 2071}
@@ -107,6 +123,7 @@ def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
         "nvm_ticks_per_s_b1_autograd": round(nvm_rate(probs, 1, reps, grad=True)),
         "nvm_ticks_per_s_b16": round(nvm_rate(probs, 16, reps)),
         "nvm_ticks_per_s_b256": round(nvm_rate(probs, 256, reps)),
+        "nvm_traced_run_ms": round(1000 * traced_seconds(probs[:5 if quick else 20]), 1),
         "reference_nvm_ticks_per_s": 1270,
     }
     from neurovm.nvm.compile_bench import compile_figures
