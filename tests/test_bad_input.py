@@ -877,3 +877,11 @@ def test_a_directive_repeated_with_another_value_is_refused(tmp_path, lines, nee
                  + "\n")
     code, _, err = invoke("asm", str(f))
     assert code == 0, err
+
+
+def test_machine_connection_names_are_refused_where_declared(tmp_path):
+    f = tmp_path / "inc.nasm"
+    for name in ("inc", "stash_r0", "mov_a_b"):
+        f.write_text(f".register num n0 n1\n.connection {name} num num\nmain:\n    halt\n")
+        assert_one_line_error(*_ce(invoke("asm", str(f))), "inc.nasm:2:13:",
+                              f"connection name {name!r} is reserved for the machine")

@@ -262,7 +262,7 @@ def test_stack_overflow_faults_both_at_same_tick(dtype) -> None:
     program = assemble(RECURSE.format(depth=2), "deep.nasm")
     refs, run = run_both(program, dtype)
     ref, got = refs[0].trace, run.trace(0)
-    assert ref.outcome == "fault" and "push" in ref.message
+    assert ref.outcome == "fault" and "in push (stack overflow" in ref.message
     assert got.outcome == "fault" and "spt" in got.message
     assert first_divergence(ref, got) is None
     assert fault_tick(got) == fault_tick(ref)
@@ -329,6 +329,7 @@ def test_unbalanced_pop_faults_both_at_same_tick(dtype) -> None:
     refs, run = run_both(program, dtype)
     ref, got = refs[0].trace, run.trace(0)
     assert ref.outcome == got.outcome == "fault"
+    assert "in pop (stack underflow" in ref.message
     assert first_divergence(ref, got) is None
     assert fault_tick(got) == fault_tick(ref)
 
@@ -550,7 +551,9 @@ def test_a_dry_input_faults_on_both_machines_without_a_recording(dtype) -> None:
     # a program that loops for ever on valid symbols is still a limit, not a fault
     loop = assemble(".register r0 a b\nmain:\n    put r0 a\n    jmp main\n", "forever.nasm")
     assert RVM(loop).run(max_ticks=300).outcome == "limit"
-    assert NVM(compile_program(loop), dtype).run(1, max_ticks=300).result(0).outcome == "limit"
+    stopped = NVM(compile_program(loop), dtype).run(1, max_ticks=300).result(0)
+    assert stopped.outcome == "limit"
+    assert stopped.message == RVM(loop).run(max_ticks=300).message == "no halt within 300 ticks"
 
 
 def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> None:

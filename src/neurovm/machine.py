@@ -73,6 +73,12 @@ class Connection:
     kind: str = "user"  # user | core | mov | put | stash
 
 
+#: Connection names the assembler gives the machine's own connections (the instruction
+#: pointer's, the stack's, and one per jump register, mov pair, put register, stash).
+CORE_NAMES = ("inc", "call", "ret", "push", "pop", "rin")
+CORE_PREFIXES = ("jump_", "mov_", "put_", "stash_")
+
+
 @dataclass
 class MachineSpec:
     """Registers, connections, mov groups and initial memories of a machine."""
@@ -167,9 +173,10 @@ class MachineBuilder:
     def check_new_connection(self, name: str) -> None:
         if not NAME_RE.match(name):
             raise NeurovmError(f"connection name {name!r} is not an identifier")
-        if name.startswith("__"):
-            raise NeurovmError(f"connection name {name!r} is reserved for the machine"
-                               " (names starting with '__')")
+        if name.startswith("__") or name in CORE_NAMES or name.startswith(CORE_PREFIXES):
+            raise NeurovmError(f"connection name {name!r} is reserved for the machine ("
+                               f"{', '.join(CORE_NAMES)} and names starting with "
+                               f"{', '.join(CORE_PREFIXES)} or __)")
         if name in self.spec.connections:
             raise NeurovmError(f"connection {name!r} declared twice")
 

@@ -79,7 +79,7 @@ class RVM:
             try:
                 new[conn.dst] = self.mem[c][key]  # type: ignore[index]
             except KeyError:
-                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}"
+                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{_why(c)}"
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
@@ -136,6 +136,15 @@ class RVM:
             outputs=outs,
             seconds=time.perf_counter() - t0,
         )
+
+
+def _why(connection: str) -> str:
+    """What an unbound key of the stack's own connections means."""
+    if connection == "push":
+        return " (stack overflow: calls, rin and pushes nest deeper than the .stack depth)"
+    if connection == "pop":
+        return " (stack underflow: a pop or return with nothing on the stack)"
+    return ""
 
 
 def run_rvm(program: Program, memories=None, start: str | None = None,

@@ -102,6 +102,8 @@ class NVMRun:
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
         message = tr.message if tr else ""
+        if tr is None and outcome == "limit":
+            message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]
         if tr is None and bad and outcome in ("halt", "limit"):
             # without a recording the fault's tick is unknown, but not that it happened (a
