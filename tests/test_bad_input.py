@@ -690,33 +690,36 @@ def _damage(path: Path, how: str) -> None:
         path.mkdir()
     elif how == "binary":
         path.write_bytes(b"\xff\xfe\x00junk\x81\n")
+    elif how == "no_iteration":
+        path.write_text("reward,mean_symbolic_distance\n-1.0,0.5\n")
     else:
         path.write_text("iteration,reward\nnot,a number\n")
 
 
-@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a trials file"),
-                                        ("binary", "not a trials file: the file is not UTF-8")])
-def test_validate_resume_over_a_damaged_trials_file(tmp_path, how, needle):
-    out = tmp_path / "v"
-    out.mkdir()
-    _damage(out / "trials.jsonl", how)
-    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]
-    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+RECORD_FILES = {  # command -> (its appended record file, what the message calls it, args)
+    "validate": ("trials.jsonl", "a trials file",
+                 ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--resume"]),
+    "survey": ("problems.jsonl", "a survey records file",
+               ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]),
+}
 
 
-@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a survey records file"),
-                                        ("binary", "not a survey records file: the file is not")])
-def test_survey_over_a_damaged_records_file(tmp_path, how, needle):
-    out = tmp_path / "s"
+@pytest.mark.parametrize("cmd", sorted(RECORD_FILES))
+@pytest.mark.parametrize("how,needle", [("folder", "is a folder, not {}"),
+                                        ("binary", "not {}: the file is not UTF-8 text")])
+def test_a_rerun_over_a_damaged_record_file(tmp_path, cmd, how, needle):
+    """validate --resume and a survey rerun read their appended records back first."""
+    name, what, args = RECORD_FILES[cmd]
+    out = tmp_path / "o"
     out.mkdir()
-    _damage(out / "problems.jsonl", how)
-    args = ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]
-    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle)
+    _damage(out / name, how)
+    assert_one_line_error(*_ce(invoke(*args, "--out", str(out))), needle.format(what))
 
 
 @pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
                                         ("binary", "not a neurovm metrics file"),
-                                        ("text", "not a neurovm metrics file")])
+                                        ("text", "not a neurovm metrics file"),
+                                        ("no_iteration", "not a neurovm metrics file")])
 def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle):
     import shutil
 
@@ -861,12 +864,24 @@ def test_a_bad_connection_default_names_its_line_and_column(tmp_path):
 
 @pytest.mark.parametrize("lines,needle", [
     ([".connection c num num", ".memory c n0 n1", ".memory c n0 n0"],
-     ":4:11: c already has a .memory for key 'n0' (line 3)"),
-    ([".stack 4", ".stack 8"], ":3:8: the stack depth is already set (line 2)"),
+     ":4:11: c already has another .memory value for key 'n0' (line 3)"),
+    ([".stack 4", ".stack 8"], ":3:8: the stack depth is already set to another value (line 2)"),
 ])
 def test_a_directive_repeated_with_another_value_is_refused(tmp_path, lines, needle):
     """The last of two .memory values for one key, or of two .stack depths, would win
-    silently: refused, with both lines named."""
+    silently: refused, with both lines named. The same line twice is harmless: accepted."""
     f = tmp_path / "twice.nasm"
     f.write_text("\n".join([".register num n0 n1", *lines, "main:", "    halt"]) + "\n")
     assert_one_line_error(*_ce(invoke("asm", str(f))), needle)
+    f.write_text("\n".join([".register num n0 n1", *lines[:-1], lines[-2], "main:", "    halt"])
+                 + "\n")
+    code, _, err = invoke("asm", str(f))
+    assert code == 0, err
+
+
+def test_machine_connection_names_are_refused_where_declared(tmp_path):
+    f = tmp_path / "inc.nasm"
+    for name in ("inc", "stash_r0", "mov_a_b"):
+        f.write_text(f".register num n0 n1\n.connection {name} num num\nmain:\n    halt\n")
+        assert_one_line_error(*_ce(invoke("asm", str(f))), "inc.nasm:2:13:",
+                              f"connection name {name!r} is reserved for the machine")
