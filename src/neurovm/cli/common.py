@@ -115,13 +115,9 @@ def check_video_path(path: str) -> None:
     """``--record PATH``: a .gif or .mp4 file the episode can be written to, checked before
     the episode runs (a one-line NeurovmError, not a refusal after the work)."""
     from neurovm.atomic import check_out_file
+    from neurovm.sim.render import VIDEO_SUFFIXES, video_backend
 
-    if check_out_file(path, (".gif", ".mp4"), "--record").suffix.lower() == ".mp4":
-        from neurovm.sim.render import mp4_backend
-
-        if mp4_backend() is None:
-            raise NeurovmError(f"--record {path}: writing .mp4 needs the 'av' or "
-                               "'imageio-ffmpeg' package; install one or record a .gif")
+    video_backend(check_out_file(path, VIDEO_SUFFIXES, "--record"), f"--record {path}")
 
 
 def seed_option(f):

@@ -168,14 +168,7 @@ class MotionRecorder:
         if not self.frames:
             raise NeurovmError(f"{target}: nothing recorded yet; pass the recorder to move_to")
         suffix = target.suffix.lower()
-        if suffix not in (".gif", ".mp4"):
-            raise NeurovmError(f"{target}: unknown video format {suffix!r}; use .gif or .mp4")
-        backend = mp4_backend() if suffix == ".mp4" else None
-        if suffix == ".mp4" and backend is None:
-            raise NeurovmError(
-                f"{target}: writing .mp4 needs the 'av' or 'imageio-ffmpeg' package; "
-                "install one or save as .gif"
-            )
+        backend = video_backend(target, str(target))
         duration = self.frame_duration_ms if duration_ms is None else float(duration_ms)
         frames = np.stack(self.frames)  # [n, H, W, 3]
         with atomic_path(target, suffix=suffix) as temp:
@@ -186,6 +179,24 @@ class MotionRecorder:
             else:
                 _write_mp4(temp, frames, 1000.0 / duration, backend)
         return target
+
+
+VIDEO_SUFFIXES = (".gif", ".mp4")
+
+
+def video_backend(target: Path, where: str) -> str | None:
+    """The writer a video ``target`` needs (None for a GIF, imageio's own), or a one-line
+    NeurovmError starting ``where`` for another suffix or an MP4 with no writer installed."""
+    suffix = target.suffix.lower()
+    if suffix not in VIDEO_SUFFIXES:
+        raise NeurovmError(f"{where}: unknown video format {suffix!r}; use .gif or .mp4")
+    if suffix != ".mp4":
+        return None
+    backend = mp4_backend()
+    if backend is None:
+        raise NeurovmError(f"{where}: writing .mp4 needs the 'av' or 'imageio-ffmpeg' package; "
+                           "install one or save as .gif")
+    return backend
 
 
 def mp4_backend() -> str | None:
