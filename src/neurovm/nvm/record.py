@@ -31,21 +31,19 @@ class Recorder:
         self.names = tuple(acts)
         self.decoded: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
         self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
-        self.count = dict.fromkeys(self.names, 0)
-        self.current = dict.fromkeys(self.names, 0)
+        self.count = dict.fromkeys(self.names, 0)  # writes so far; the last is current
         self.ticks: list[tuple[int, ...]] = []
         self.gates: list[torch.Tensor] = []
         self.write(acts)  # write 0 of every register: the start state
 
     def tick(self, gates: torch.Tensor) -> None:
         """The state a tick starts from: the current writes and the gate bits ``[B, G]``."""
-        self.ticks.append(tuple(self.current[n] for n in self.names))
+        self.ticks.append(tuple(self.count[n] - 1 for n in self.names))
         self.gates.append(gates)
 
     def write(self, new: dict[str, torch.Tensor]) -> None:
         """Registers written this tick, activities ``[B, N]`` (never changed afterwards)."""
         for n, v in new.items():
-            self.current[n] = self.count[n]
             self.count[n] += 1
             pending = self.pending[n]
             pending.append(v.detach())
