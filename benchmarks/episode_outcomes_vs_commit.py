@@ -8,7 +8,10 @@ final towers, physics steps or movement penalty comes from the code, not the dra
     PYTHONPATH=/tmp/old/src python benchmarks/episode_outcomes_vs_commit.py 200 > old.jsonl
 
 A second argument runs under that world setting (``hard``, ``servo_bias=0.03``, ...), problem
-i with world seed i.
+i with world seed i (``default``: the default world); a third picks the machine (``rvm``, the
+default, or ``nvm``)::
+
+    PYTHONPATH=src python benchmarks/episode_outcomes_vs_commit.py 300 default nvm > nvm.jsonl
 """
 
 import json
@@ -20,7 +23,8 @@ from neurovm.blocks.problem import sample_problem
 from neurovm.episode import solve
 
 n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
-world = sys.argv[2] if len(sys.argv) > 2 else None
+world = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != "default" else None
+machine = sys.argv[3] if len(sys.argv) > 3 else "rvm"
 extra = {}
 if world is not None:
     from neurovm.sim.perturb import parse_world
@@ -29,7 +33,7 @@ if world is not None:
 rng = np.random.default_rng(2026)
 for i in range(n):
     p = sample_problem(rng, 3 + i % 5, 7, 3)
-    ep, _ = solve(p, "rvm", "pybullet", **({**extra, "world_seed": i} if extra else {}))
+    ep, _ = solve(p, machine, "pybullet", **({**extra, "world_seed": i} if extra else {}))
     print(json.dumps({"i": i, "start": [list(t) for t in p.start], "final": ep.final,
                       "steps": ep.physics_steps, "penalty": ep.movement_penalty,
                       "distance": ep.symbolic_distance}), flush=True)
