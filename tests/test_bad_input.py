@@ -663,21 +663,52 @@ def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_p
                           "other settings", "problems")
 
 
-def test_a_codec_too_small_for_its_recalls_warns_in_one_line(tmp_path):
-    """Random codes of 4 neurons for 10 symbols compile (the user asked for them) but the
-    NVM cannot tell the symbols apart: the warning says so on one line of its own, and the
-    run still answers (here wrongly: the RVM holds j at the end, the NVM not)."""
+def test_a_codec_too_small_for_its_recalls_is_refused_in_one_line(tmp_path):
+    """Random codes of 4 neurons for 10 symbols: the compiled network recalls a wrong symbol
+    from a clean key (the NVM would end with r0 != j where the RVM holds j), so `run` refuses
+    the program in one line, exit status 2, before running it; the RVM, which has no codes,
+    runs it."""
     prog = tmp_path / "tiny_codec.nasm"
     prog.write_text(".register r0 a b c d e f g h i j\n.codec r0 random 4\n"
                     "main:\n    put r0 a\n    put r0 j\n    halt\n")
-    p = run_subprocess("run", str(prog), "--json", timeout=120)
-    assert p.returncode == 0, p.stderr
-    lines = [x for x in p.stderr.splitlines() if x.strip()]
-    assert len(lines) == 1 and lines[0].startswith("neurovm: warning: ")
-    assert "layer 'r0' (4 random neurons, 10 symbols) is too small" in lines[0]
-    assert json.loads(p.stdout)["final"]["r0"] != "j"
+    for machine in ("nvm", "both"):
+        p = run_subprocess("run", str(prog), "--machine", machine, "--json", timeout=120)
+        assert_one_line_error(p.returncode, p.stderr,
+                              "layer 'r0' (4 random neurons, 10 symbols) is too small",
+                              "a wrong symbol or none")
+        assert p.stdout == ""
     rvm = run_subprocess("run", str(prog), "--machine", "rvm", "--json", timeout=120)
     assert rvm.stderr.strip() == "" and json.loads(rvm.stdout)["final"]["r0"] == "j"
+
+
+def test_a_codec_with_thin_margins_warns_in_one_line(tmp_path):
+    """Random codes whose clean recalls still name the right symbol, with margins under 0.5:
+    a one-line warning, and the run goes on (here the NVM matches the RVM)."""
+    prog = tmp_path / "thin_codec.nasm"
+    prog.write_text(THIN_CODEC)
+    p = run_subprocess("run", str(prog), "--machine", "both", "--json", timeout=120)
+    assert p.returncode == 0, p.stderr
+    lines = [x for x in p.stderr.splitlines() if x.strip()]
+    assert lines and all(x.startswith("neurovm: warning: ") for x in lines)
+    assert "decoding margin 0.41 (< 0.5)" in lines[0]
+    out = json.loads(p.stdout)
+    assert out["traces_equal"] and out["nvm"]["ticks"] == out["rvm"]["ticks"] == 109
+
+
+THIN_CODEC = """.register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil
+.connection dec num num default nil
+""" + "".join(f".memory dec n{i} n{i - 1}\n" for i in range(9, 0, -1)) + """.memory dec n0 nil
+.codec num random 64
+main:
+    put num n9
+loop:
+    cmp num nil
+    jeq done
+    recall dec
+    jmp loop
+done:
+    halt
+"""
 
 
 # --------------------------------------------------------------------------- damaged result folders

@@ -119,6 +119,14 @@ def test_examples_run_on_both_machines(example):
         assert p.returncode == 0, p.stderr
         outs[m] = json.loads(p.stdout)
     assert outs["rvm"]["ticks"] == outs["nvm"]["ticks"]
+    p = neurovm("run", str(ROOT / "examples" / example), "--machine", "both", "--json",
+                *EXAMPLE_ARGS.get(example, ()))
+    assert p.returncode == 0, p.stderr
+    both = json.loads(p.stdout)
+    assert both["traces_equal"] is True and both["first_divergence"] is None
+    for m in ("rvm", "nvm"):  # the same runs as one machine at a time (but for the clock)
+        assert {k: v for k, v in both[m].items() if k != "seconds"} == \
+            {k: v for k, v in outs[m].items() if k != "seconds"}
     rf, nf = outs["rvm"]["final"], outs["nvm"]["final"]
     assert rf.keys() == nf.keys()
     for k in rf:
@@ -126,6 +134,44 @@ def test_examples_run_on_both_machines(example):
             assert rf[k] == pytest.approx(nf[k], abs=1e-4), k
         else:
             assert rf[k] == nf[k], k
+
+
+#: Random codes of 24 neurons for 11 symbols: every clean recall names its own value (so
+#: the program compiles, with a thin-margin warning), but the patterns drift along the loop.
+DRIFTING = """.register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil
+.connection dec num num default nil
+""" + "".join(f".memory dec n{i} n{i - 1}\n" for i in range(9, 0, -1)) + """.memory dec n0 nil
+.codec num random 24
+main:
+    put num n9
+loop:
+    cmp num nil
+    jeq done
+    recall dec
+    jmp loop
+done:
+    halt
+"""
+
+
+def test_run_both_finds_where_the_machines_part(tmp_path):
+    prog = tmp_path / "drift.nasm"
+    prog.write_text(DRIFTING)
+    alone = {m: neurovm("run", str(prog), "--machine", m, "--json") for m in ("rvm", "nvm")}
+    rvm, nvm = (json.loads(alone[m].stdout) for m in ("rvm", "nvm"))
+    assert rvm["outcome"] == "halt" and rvm["ticks"] == 109
+    assert nvm["outcome"] == "fault" and nvm["ticks"] < rvm["ticks"]
+    p = neurovm("run", str(prog), "--machine", "both", "--json")
+    assert p.returncode == 1
+    both = json.loads(p.stdout)
+    assert both["traces_equal"] is False
+    assert both["first_divergence"] == {"tick": nvm["ticks"] + 1, "register": "ticks",
+                                        "expected": 109, "got": nvm["ticks"]}
+    text = neurovm("run", str(prog), "--machine", "both")
+    assert text.returncode == 1
+    assert (f"traces diverge at tick {nvm['ticks'] + 1}: the RVM's trace has 109 ticks, the "
+            f"NVM's {nvm['ticks']}") in text.stderr
+    assert f"NVM: fault after {nvm['ticks']} ticks" in text.stderr
 
 
 def test_asm_listing_shows_pads():

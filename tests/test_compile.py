@@ -128,11 +128,31 @@ def test_random_codec_sizes_and_patterns() -> None:
     assert assemble(RANDOM.format(size="100"), "r.nasm").register("num").size == 100
 
 
-def test_small_random_layer_warns_with_its_margin() -> None:
-    from neurovm.nvm.capacity import CapacityWarning, check_capacity, pattern_crosstalk
+def test_small_random_layer_warns_or_is_refused_by_its_margin() -> None:
+    from neurovm.nvm.capacity import (
+        CapacityError,
+        CapacityWarning,
+        check_capacity,
+        pattern_crosstalk,
+        recall_margins,
+    )
 
-    with pytest.warns(CapacityWarning, match=r"layer 'num' \(9 random neurons, 9 symbols\) is too small"):
-        compile_program(assemble(RANDOM.format(size="x1"), "r.nasm"), seed=0)
+    # x2: every clean key still recalls its own value, with a thin margin: a warning
+    with pytest.warns(CapacityWarning, match=r"layer 'num' \(18 random neurons, 9 symbols\) "
+                      r"is too small: connection 'succ' recalls key '\w+' with decoding margin 0\.17"):
+        thin = compile_program(assemble(RANDOM.format(size="x2"), "r.nasm"), seed=0)
+    assert 0 < recall_margins(thin, "succ")[0] < 0.5
+    # x1: a stored association recalls the wrong symbol from its own clean key: refused
+    tiny = assemble(RANDOM.format(size="x1"), "r.nasm")
+    with pytest.raises(CapacityError, match=r"layer 'num' \(9 random neurons, 9 symbols\) is too "
+                       r"small: .* margin -0\.57 \(a wrong symbol or none\)"):
+        compile_program(tiny, seed=0)
+    with pytest.warns(CapacityWarning, match="a wrong symbol or none"):  # asked only to warn
+        broken = compile_program(tiny, seed=0, strict_capacity=False)
+    margin, key = recall_margins(broken, "succ")
+    num = broken.codecs["num"]
+    recalled = torch.tanh(broken.weights["succ"] @ torch.from_numpy(num.encode(key))) / np.tanh(1)
+    assert margin <= 0 and num.decode(recalled.numpy())[0] != tiny.memories["succ"][key]
     import warnings
 
     with warnings.catch_warnings():

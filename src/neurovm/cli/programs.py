@@ -7,8 +7,10 @@ import sys
 import click
 
 from neurovm import limits
-from neurovm.cli.common import MACHINE, emit, json_option, nvm_options, say, seed_option
+from neurovm.cli.common import emit, json_option, nvm_options, say, seed_option
 from neurovm.cli.params import INPUT_SYMBOLS, bounded_int
+
+RUN_MACHINE = click.Choice(["rvm", "nvm", "both"])
 
 
 @click.command()
@@ -32,7 +34,8 @@ def asm(program, seed, as_json):
 
 @click.command()
 @click.argument("program", type=click.Path(dir_okay=False))
-@click.option("--machine", type=MACHINE, default="nvm", show_default=True)
+@click.option("--machine", type=RUN_MACHINE, default="nvm", show_default=True,
+              help="both: run RVM and NVM, recorded, and compare their traces tick by tick.")
 @click.option("--max-ticks", type=bounded_int(1, limits.MAX_RUN_TICKS), default=100_000,
               show_default=True)
 @click.option("--trace", "show_trace", is_flag=True, help="Also print the whole trace table.")
@@ -44,27 +47,77 @@ def asm(program, seed, as_json):
 @seed_option
 @json_option
 def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, seed, as_json):
-    """Run a general PROGRAM.nasm and print the final registers."""
+    """Run a general PROGRAM.nasm and print the final registers (--machine both: compare the
+    two machines' traces)."""
     from neurovm.asm import assemble_file
     from neurovm.runner import run_program
-    from neurovm.trace import format_table
+    from neurovm.trace import first_divergence, format_table
 
     p = assemble_file(program)
-    res = run_program(p, machine, start=start, inputs=inputs, max_ticks=max_ticks,
-                      record=show_trace, seed=seed, dtype=dtype, device=device)
-    if show_trace and res.trace is not None:
-        click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1))
+    machines = ("rvm", "nvm") if machine == "both" else (machine,)
+    record = show_trace or machine == "both"
+    results = {m: run_program(p, m, start=start, inputs=inputs, max_ticks=max_ticks,
+                              record=record, seed=seed, dtype=dtype, device=device)
+               for m in machines}
+    div = None
+    if machine == "both":
+        div = first_divergence(results["rvm"].trace, results["nvm"].trace)
+    if show_trace:
+        for m, res in results.items():
+            if len(results) > 1:
+                click.echo(f"{m.upper()}:")
+            click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1))
     if as_json:
-        emit({"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
-              "final": res.final, "memories": res.memories, "seconds": res.seconds})
+        out = {m: _result_json(res) for m, res in results.items()}
+        emit(out[machine] if machine != "both" else
+             {**out, "traces_equal": div is None, "first_divergence": div})
     else:
-        say(f"{machine.upper()}: {res.outcome} after {res.ticks} ticks"
-            + (f" ({res.message})" if res.message else ""))
-        for k, v in res.final.items():
-            val = " ".join(f"{x:+.4f}" for x in v) if isinstance(v, tuple) else v
-            click.echo(f"{k:>8s}  {val}")
-    if res.outcome != "halt":
+        for m, res in results.items():
+            say(f"{m.upper()}: {res.outcome} after {res.ticks} ticks"
+                + (f" ({res.message})" if res.message else ""))
+        if machine == "both":
+            say(divergence_text(div))
+        _final_table(results)
+    if div is not None or any(res.outcome != "halt" for res in results.values()):
         sys.exit(1)
+
+
+def divergence_text(div: dict | None) -> str:
+    """:func:`neurovm.trace.first_divergence`'s answer in words."""
+    if div is None:
+        return "traces equal at every tick"
+    t, reg, a, b = div["tick"], div["register"], div["expected"], div["got"]
+    if reg == "ticks":
+        what = f"the RVM's trace has {a} ticks, the NVM's {b}"
+    elif reg == "outcome":
+        what = f"the RVM ends in {a}, the NVM in {b}"
+    elif reg == "gts":
+        what = f"open gates {' '.join(a) or '-'} on the RVM, {' '.join(b) or '-'} on the NVM"
+    else:
+        what = f"{reg} holds {a} on the RVM, {b} on the NVM"
+    return f"traces diverge at tick {t}: {what}"
+
+
+def _result_json(res) -> dict:
+    return {"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
+            "final": res.final, "memories": res.memories, "seconds": res.seconds}
+
+
+def _final_table(results: dict) -> None:
+    """The final registers, one line each (one column per machine, headed when two)."""
+    def cell(v) -> str:
+        return " ".join(f"{x:+.4f}" for x in v) if isinstance(v, tuple) else str(v)
+
+    names = list(next(iter(results.values())).final)
+    cols = [[cell(res.final.get(k)) for k in names] for res in results.values()]
+    if len(cols) == 1:
+        for k, v in zip(names, cols[0]):
+            click.echo(f"{k:>8s}  {v}")
+        return
+    width = max(3, *(len(v) for v in cols[0]))
+    click.echo(f"{'':>8s}  {'RVM':<{width}s}  NVM")
+    for k, a, b in zip(names, *cols):
+        click.echo(f"{k:>8s}  {a:<{width}s}  {b}")
 
 
 COMMANDS = [asm, run]

@@ -5,6 +5,9 @@ codes (Katz et al. 2019) are only nearly orthogonal: each recall carries crossta
 the other keys of the connection, about ``sqrt(K / N)`` for K stored keys in N neurons, so
 margins shrink as a layer fills up. Below :data:`MIN_MARGIN` a recall is close to naming
 the wrong symbol (or none), and the network can part from the RVM: compile_program warns.
+At a margin of 0 or less a clean key already recalls the wrong symbol (or none): the network
+does not hold its own program, and compile_program refuses it (:class:`CapacityError`, a
+user error: the codec is too small) unless asked only to warn.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ import warnings
 import numpy as np
 import torch
 
+from neurovm.errors import NeurovmError
 from neurovm.nvm.learning import sigma
 
 #: Smallest decoding margin (best minus second similarity) accepted without a warning.
@@ -22,6 +26,10 @@ MIN_MARGIN = 0.5
 
 class CapacityWarning(UserWarning):
     """A layer is too small for its codes: recalls come back with thin decoding margins."""
+
+
+class CapacityError(NeurovmError):
+    """A layer is too small for its codes: a stored association recalls the wrong symbol."""
 
 
 def pattern_crosstalk(codec) -> float:
@@ -56,10 +64,11 @@ def recall_margins(compiled, connection: str) -> tuple[float, str | None]:
     return float(margin[i]), names[i]
 
 
-def check_capacity(compiled, min_margin: float = MIN_MARGIN) -> dict[str, float]:
+def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True) -> dict[str, float]:
     """Margins of every connection touching a random codec; warns (CapacityWarning) for
-    each one under ``min_margin``, naming the layer to enlarge. Returns connection ->
-    smallest margin."""
+    each one under ``min_margin``, naming the layer to enlarge, and raises CapacityError for
+    the first one at 0 or below (``strict=False``: warns for those too). Returns connection
+    -> smallest margin."""
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
     out: dict[str, float] = {}
@@ -71,9 +80,13 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN) -> dict[str, float]
         if margin < min_margin:
             layer = c.src if c.src in random else c.dst
             cd = compiled.codecs[layer]
-            warnings.warn(CapacityWarning(
-                f"{prog.source_file}: layer {layer!r} ({cd.size} random neurons,"
-                f" {len(cd.symbols)} symbols) is too small: connection {c.name!r} recalls key"
-                f" {key!r} with decoding margin {margin:.2f} (< {min_margin}); give it more"
-                " neurons (.codec REGISTER random SIZE|xFACTOR)"), stacklevel=3)
+            broken = margin <= 0
+            text = (f"{prog.source_file}: layer {layer!r} ({cd.size} random neurons,"
+                    f" {len(cd.symbols)} symbols) is too small: connection {c.name!r} recalls"
+                    f" key {key!r} with decoding margin {margin:.2f}"
+                    + (" (a wrong symbol or none)" if broken else f" (< {min_margin})")
+                    + "; give it more neurons (.codec REGISTER random SIZE|xFACTOR)")
+            if broken and strict:
+                raise CapacityError(text)
+            warnings.warn(CapacityWarning(text), stacklevel=3)
     return out

@@ -153,14 +153,17 @@ def check_build(program: Program, max_build_bytes: int | None = None) -> int:
 def compile_program(program: Program, seed: int = 0,
                     memories: dict[str, dict[str, Value]] | None = None,
                     max_build_bytes: int | None = None, threads: int | None = 1,
-                    sequential: bool = False) -> CompiledNVM:
+                    sequential: bool = False, strict_capacity: bool = True) -> CompiledNVM:
     """Build codecs and W(0) for every connection of ``program`` (plus extra ``memories``).
 
     The memory the build needs is estimated first (:func:`check_build`). ``threads``: torch
     CPU threads while compiling (restored afterwards; None leaves torch's setting alone):
     on a busy machine torch's default pool made every store far slower. ``sequential``
     applies the fast store-erase rule one association at a time (the reference the closed
-    form is tested against; always so for random codes).
+    form is tested against; always so for random codes). A random codec too small for a
+    stored association to recall its own value raises CapacityError
+    (:func:`~neurovm.nvm.capacity.check_capacity`; ``strict_capacity=False``: a warning, to
+    study such a network).
     """
     check_build(program, max_build_bytes)
     before = torch.get_num_threads()
@@ -169,7 +172,7 @@ def compile_program(program: Program, seed: int = 0,
     try:
         compiled = _compile(program, seed, memories, sequential)
         if any(cd.kind == "random" for cd in compiled.codecs.values()):
-            check_capacity(compiled)  # warns when a random layer is too small
+            check_capacity(compiled, strict=strict_capacity)  # a random layer too small?
         return compiled
     finally:
         torch.set_num_threads(before)
