@@ -273,6 +273,36 @@ def test_stack_overflow_faults_both_at_same_tick(dtype) -> None:
     assert_same_runs(program, refs, run)
 
 
+#: Faults in the machine's own connections, and the hint the RVM gives beside the key.
+MACHINE_FAULTS = {
+    "pop another register": (".register a x nil\n.register b x nil\nmain:\n    put a x\n"
+                             "    push a\n    pop b\n    halt\n",
+                             "in stash_b (pop b: no b was pushed at stack depth 0"),
+    "ret over a pushed register": (".register a x nil\nmain:\n    call f\n    halt\nf:\n"
+                                   "    put a x\n    push a\n    ret\n",
+                                   "in ret (no return address at stack depth 1"),
+    "heap full": (".heap 2\n.register v p nil\n.mov hv v\nmain:\n    put v p\nfill:\n"
+                  "    alloc\n    mov hv v\n    mem\n    jmp fill\n",
+                  "in mov___hf_hp (heap full"),
+    "nxt off the heap": (".heap 2\nmain:\n    put hp h1\n    nxt\n    nxt\n    halt\n",
+                         "in __hnx (nxt from nil: off either end of the heap)"),
+    "drf of no ref": (".heap 2\n.register k apple pear nil\n.mov hv k\nmain:\n    alloc\n"
+                      "    put hv pear\n    drf\n    halt\n",
+                      "in __ref (drf pear: no ref stored the heap address of 'pear')"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MACHINE_FAULTS))
+def test_machine_faults_say_why_and_fault_both_at_the_same_tick(case) -> None:
+    text, hint = MACHINE_FAULTS[case]
+    program = assemble(text, "fault.nasm")
+    refs, run = run_both(program, torch.float32)
+    ref, got = refs[0].trace, run.trace(0)
+    assert ref.outcome == "fault" and hint in ref.message, ref.message
+    assert got.outcome == "fault" and first_divergence(ref, got) is None
+    assert fault_tick(got) == fault_tick(ref)
+
+
 UNBOUND = """
 .register key k0 k1 k2
 .register val v0 v1 nil

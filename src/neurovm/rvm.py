@@ -79,7 +79,7 @@ class RVM:
             try:
                 new[conn.dst] = self.mem[c][key]  # type: ignore[index]
             except KeyError:
-                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{_why(c)}"
+                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{_why(c, key)}"
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
@@ -138,12 +138,25 @@ class RVM:
         )
 
 
-def _why(connection: str) -> str:
-    """What an unbound key of the stack's own connections means."""
+def _why(connection: str, key: str = "") -> str:
+    """What an unbound key of the machine's own connections (stack, heap) means."""
     if connection == "push":
         return " (stack overflow: calls, rin and pushes nest deeper than the .stack depth)"
     if connection == "pop":
         return " (stack underflow: a pop or return with nothing on the stack)"
+    if connection.startswith("stash_"):
+        reg = connection[len("stash_"):]
+        return (f" (pop {reg}: no {reg} was pushed at stack depth {key}; each register has its"
+                " own slots, so push a then pop b faults)")
+    if connection == "ret":
+        return (f" (no return address at stack depth {key}: the frame on top was left by a push,"
+                " not a call or rin)")
+    if connection == "mov___hf_hp" and key == "full":
+        return " (heap full: alloc past the last .heap cell)"
+    if connection in ("__hnx", "__hpv"):
+        return f" ({'nxt' if connection == '__hnx' else 'prv'} from {key}: off either end of the heap)"
+    if connection == "__ref":
+        return f" (drf {key}: no ref stored the heap address of {key!r})"
     return ""
 
 

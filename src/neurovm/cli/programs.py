@@ -62,11 +62,11 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
     div = None
     if machine == "both":
         div = first_divergence(results["rvm"].trace, results["nvm"].trace)
-    if show_trace:
+    if show_trace:  # human text: on stderr when stdout carries the JSON object
         for m, res in results.items():
             if len(results) > 1:
-                click.echo(f"{m.upper()}:")
-            click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1))
+                click.echo(f"{m.upper()}:", err=as_json)
+            click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1), err=as_json)
     if as_json:
         out = {m: _result_json(res) for m, res in results.items()}
         emit(out[machine] if machine != "both" else
