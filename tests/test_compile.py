@@ -7,6 +7,7 @@ Walsh–Hadamard transform, per connection) must give the same weights to roundi
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,7 @@ from hypothesis import strategies as st
 from neurovm.asm import assemble, assemble_file
 from neurovm.blocks.machine import problem_memories, restack_program
 from neurovm.blocks.problem import sample_problem
-from neurovm.nvm import Codec, compile_program, hadamard
+from neurovm.nvm import NVM, Codec, compile_program, hadamard
 from neurovm.nvm.closed_form import fwht_, stored_weights
 from neurovm.nvm.compile_bench import compile_figure, straight_line_source
 from strategies import programs
@@ -76,13 +77,18 @@ def test_problem_memories_on_top_of_compiled_weights() -> None:
         assert c.decode_memory(conn, fast) == c.decode_memory(conn, slow)
 
 
+@pytest.mark.parametrize("kind", ["hadamard", "random"])
 @pytest.mark.parametrize("k", [3, 200])  # the product path and the transform path
-def test_stored_weights_over_a_base_by_hand(k: int) -> None:
-    keys = Codec(tuple(f"k{i}" for i in range(256)), None, np.random.default_rng(0))
+def test_stored_weights_over_a_base_by_hand(k: int, kind: str) -> None:
+    """Random keys take the low-rank path (the Gram matrix of the keys, one product at the
+    end); a repeated key must be overwritten as the rule does it, step by step."""
+    keys = Codec(tuple(f"k{i}" for i in range(256)), 256, np.random.default_rng(0), kind=kind)
     vals = Codec(tuple(f"v{i}" for i in range(8)), None, np.random.default_rng(1))
     rng = np.random.default_rng(k)
     base = torch.from_numpy(rng.standard_normal((vals.size, keys.size)))
     key_idx = rng.permutation(256)[:k]
+    if kind == "random":
+        key_idx[-1] = key_idx[0]  # stored again, later, with another value
     val_idx = rng.integers(0, 8, size=k)
     w = base.clone()
     for a, b in zip(key_idx, val_idx):
@@ -161,6 +167,44 @@ def test_small_random_layer_warns_or_is_refused_by_its_margin() -> None:
     margins = check_capacity(big)
     assert margins["succ"] > 0.5 and pattern_crosstalk(big.codecs["num"]) < 0.5
     assert pattern_crosstalk(big.codecs["ipt"]) == 0.0  # Hadamard: exactly orthogonal
+
+
+def chain_program(symbols: int, factor: int) -> str:
+    """A chain of ``symbols`` walked by self-recall, in random codes of ``factor`` neurons
+    per symbol."""
+    names = [f"w{i}" for i in range(symbols)]
+    return (f".register x {' '.join(names)} nil\n.codec x random x{factor}\n"
+            ".connection nxt x x default nil\n"
+            + "".join(f".memory nxt {a} {b}\n" for a, b in itertools.pairwise(names))
+            + f"main:\n    put x w0\nloop:\n    recall nxt\n    cmp x {names[-1]}\n"
+            "    jne loop\n    halt\n")
+
+
+def test_a_chain_of_recalls_that_loses_its_symbol_warns() -> None:
+    """Every clean recall of the x8 chain decodes with a margin above 0.5, but a recalled
+    pattern is no clean code, and used as the next key its crosstalk compounds: the check
+    follows the chain and warns where a symbol is lost; the oracle is the network itself,
+    whose trace parts from the RVM's (tests/test_nvm_vs_rvm.py: CHAIN40, the same program).
+    At x16 the chain holds, and nothing warns."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning, chained_recalls, recall_margins
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    p = assemble(chain_program(40, 8), "chain.nasm")
+    with pytest.warns(CapacityWarning, match=r"layer 'x' \(328 random neurons, 41 symbols\) "
+                      r"loses symbol 'w\d+' after \d+ recalls in a row"):
+        c = compile_program(p, seed=0)
+    assert recall_margins(c, "nxt")[0] > 0.5  # the clean-key check alone sees nothing
+    sim, layer, _, depth = chained_recalls(c)
+    assert layer == "x" and sim <= 0.5 and depth > 1
+    run = NVM(c).run(1, record=True)
+    assert first_divergence(run_rvm(p, trace=True).trace, run.trace(0)) is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        roomy = compile_program(assemble(chain_program(40, 16), "chain.nasm"), seed=0)
+    assert chained_recalls(roomy) is None
 
 
 def test_random_codes_compile_step_by_step() -> None:

@@ -275,19 +275,19 @@ def test_stack_overflow_faults_both_at_same_tick(dtype) -> None:
 
 #: Faults in the machine's own connections, and the hint the RVM gives beside the key.
 MACHINE_FAULTS = {
-    "pop another register": (".register a x nil\n.register b x nil\nmain:\n    put a x\n"
-                             "    push a\n    pop b\n    halt\n",
+    "pop another register": ((".register a x nil\n.register b x nil\nmain:\n    put a x\n"
+                             "    push a\n    pop b\n    halt\n"),
                              "in stash_b (pop b: no b was pushed at stack depth 0"),
-    "ret over a pushed register": (".register a x nil\nmain:\n    call f\n    halt\nf:\n"
-                                   "    put a x\n    push a\n    ret\n",
+    "ret over a pushed register": ((".register a x nil\nmain:\n    call f\n    halt\nf:\n"
+                                   "    put a x\n    push a\n    ret\n"),
                                    "in ret (no return address at stack depth 1"),
-    "heap full": (".heap 2\n.register v p nil\n.mov hv v\nmain:\n    put v p\nfill:\n"
-                  "    alloc\n    mov hv v\n    mem\n    jmp fill\n",
+    "heap full": ((".heap 2\n.register v p nil\n.mov hv v\nmain:\n    put v p\nfill:\n"
+                  "    alloc\n    mov hv v\n    mem\n    jmp fill\n"),
                   "in mov___hf_hp (heap full"),
     "nxt off the heap": (".heap 2\nmain:\n    put hp h1\n    nxt\n    nxt\n    halt\n",
                          "in __hnx (nxt from nil: off either end of the heap)"),
-    "drf of no ref": (".heap 2\n.register k apple pear nil\n.mov hv k\nmain:\n    alloc\n"
-                      "    put hv pear\n    drf\n    halt\n",
+    "drf of no ref": ((".heap 2\n.register k apple pear nil\n.mov hv k\nmain:\n    alloc\n"
+                      "    put hv pear\n    drf\n    halt\n"),
                       "in __ref (drf pear: no ref stored the heap address of 'pear')"),
 }
 
@@ -598,6 +598,39 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
         assert ref.outcome == got.outcome == "fault"
         assert got.ticks == ref.ticks and got.trace is None
         assert got.message == f"tick {ref.ticks}: register 'r0' undecodable"
+        # the registers at the fault, as the RVM has them (not the network's later state,
+        # which would depend on how long it ran on)
+        assert got.final == ref.final
+
+
+#: A 40-symbol chain walked by self-recall in 320 random neurons (seed 0): the pattern of x
+#: falls under the decoding threshold for one tick and the next recall brings it back.
+CHAIN40 = (".register x " + " ".join(f"w{i}" for i in range(40)) + " nil\n.codec x random x8\n"
+           ".connection nxt x x default nil\n"
+           + "".join(f".memory nxt w{i} w{i + 1}\n" for i in range(39))
+           + "main:\n    put x w0\nloop:\n    recall nxt\n    cmp x w39\n    jne loop\n"
+           "    halt\n")
+
+
+def test_a_pattern_that_leaves_every_symbol_is_a_fault_where_it_left() -> None:
+    """A recorded run sees every tick: x falls off every symbol for a tick (the next recall
+    brings it back), and that tick is the fault, reported with the registers of the tick
+    before it (the RVM's trace, equal up to there), not those the network went on to. An
+    unrecorded run reads only the final registers, so it cannot see it: it halts at the
+    RVM's tick with the RVM's answer (the README says so)."""
+    from neurovm.runner import run_program
+
+    program = assemble(CHAIN40, "chain40.nasm")
+    ref = run_program(program, "rvm", record=True)
+    plain = run_program(program, "nvm")
+    recorded = run_program(program, "nvm", record=True)
+    assert ref.outcome == plain.outcome == "halt" and ref.ticks == plain.ticks == 314
+    assert plain.final == ref.final
+    assert recorded.outcome == "fault" and recorded.message.endswith("register 'x' undecodable")
+    t = recorded.ticks
+    assert t < 314 and recorded.message == f"tick {t}: register 'x' undecodable"
+    assert recorded.trace.rows == ref.trace.rows[: t + 1]  # equal up to the fault
+    assert recorded.final == dict(zip(ref.trace.registers, ref.trace.rows[t][0]))
 
 
 @pytest.mark.parametrize("name", ["linked_list.nasm", "heap_list.nasm", "strcmp.nasm", "counter.nasm"])

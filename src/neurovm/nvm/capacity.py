@@ -89,4 +89,66 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
+    chain = chained_recalls(compiled)
+    if chain is not None:
+        sim, layer, symbol, depth = chain
+        cd = compiled.codecs[layer]
+        warnings.warn(CapacityWarning(
+            f"{prog.source_file}: layer {layer!r} ({cd.size} {cd.kind} neurons,"
+            f" {len(cd.symbols)} symbols) loses symbol {symbol!r} after {depth} recalls in a"
+            f" row (similarity {sim:.2f}): crosstalk of random codes compounds along chains of"
+            " recalls, and the NVM may part from the RVM; give the random layers more neurons"
+            " (.codec REGISTER random SIZE|xFACTOR)"), stacklevel=3)
     return out
+
+
+#: Rounds of chained recalls :func:`chained_recalls` follows (a chain that still decodes
+#: after this many has reached its steady state in every case tried).
+CHAIN_ROUNDS = 32
+#: A pattern that loses less similarity than this in a round has settled.
+CHAIN_TOLERANCE = 1e-3
+
+
+def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, str, int] | None:
+    """Crosstalk compounds when a recalled pattern (``sigma`` of a sum, not a clean code) is
+    the key of the next recall: a successor chain walked by self-recall, a ``mov`` of a
+    recalled symbol. Follows every symbol's worst pattern through the program's stored
+    associations for up to ``rounds`` recalls in a row, starting from the recalls out of
+    random codes. Returns ``(similarity, register, symbol, recalls)`` for the first pattern
+    that no longer names its symbol (its own similarity at most DECODE_THRESHOLD, or another
+    symbol as close), or None when every chain still decodes."""
+    from neurovm.nvm.codec import DECODE_THRESHOLD
+
+    prog = compiled.program
+    conns = [c for c in prog.connections if c.kind == "user" and c.src == c.dst
+             and prog.memories.get(c.name) and not prog.register(c.dst).real]
+    worst: dict[str, dict[str, np.ndarray]] = {}  # register -> symbol -> its worst pattern
+    score: dict[tuple[str, str], float] = {}  # (register, symbol) -> that pattern's similarity
+    changed = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
+    for depth in range(1, rounds + 1):
+        touched: set[str] = set()
+        for c in conns:
+            if c.src not in changed and not (depth == 1 and c.dst in changed):
+                continue
+            keys, vals = compiled.codecs[c.src], compiled.codecs[c.dst]
+            pairs = prog.memories[c.name]
+            names = [k for k in pairs if k in keys.index]
+            mine = worst.get(c.src, {})
+            x = np.stack([mine.get(k, keys.patterns[keys.index[k]]) for k in names])
+            acts = sigma(torch.from_numpy(x) @ compiled.weights[c.name].T.to(torch.float64)).numpy()
+            sims = vals.similarities(acts)  # [K, S_dst]
+            for i, k in enumerate(names):
+                y = pairs[k]
+                j = vals.index[y]
+                own = float(sims[i, j])
+                other = float(np.delete(sims[i], j).max()) if sims.shape[1] > 1 else -1.0
+                if own <= DECODE_THRESHOLD or other >= own:
+                    return own, c.dst, str(y), depth
+                if own < score.get((c.dst, y), np.inf) - CHAIN_TOLERANCE:
+                    score[(c.dst, y)] = own
+                    worst.setdefault(c.dst, {})[y] = acts[i]
+                    touched.add(c.dst)
+        if not touched:
+            return None
+        changed = touched
+    return None

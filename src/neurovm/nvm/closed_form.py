@@ -25,7 +25,6 @@ import numpy as np
 import torch
 
 from neurovm.nvm.codec import Codec, hadamard
-from neurovm.nvm.learning import fast_store_erase
 
 #: Rows of Z transformed at a time: bounds the scratch memory (bytes) of a large build.
 CHUNK_BYTES = 32 * 2**20
@@ -55,6 +54,29 @@ def fwht_(x: torch.Tensor) -> torch.Tensor:
     return x
 
 
+def _sequential_low_rank(keys: Codec, key_idx: np.ndarray, table: np.ndarray,
+                         val_idx: np.ndarray, base: torch.Tensor | None) -> torch.Tensor:
+    """The K store-erase steps one at a time, for keys that are not orthogonal (random
+    codes), without touching the [M, N] weights K times: after step k the weights are
+    ``W + sum_{i<=k} a_i x_i^T`` with ``a_k = (y_k - W x_k - sum_{i<k} a_i (x_i . x_k)) / N``,
+    so the steps need only the keys' Gram matrix, and W once at the end (one product). The
+    same steps as :func:`~neurovm.nvm.learning.fast_store_erase` in a loop, summed in
+    another order (equal to rounding)."""
+    N = keys.size
+    x = torch.from_numpy(keys.patterns[key_idx])  # [K, N]
+    y = torch.from_numpy(np.ascontiguousarray(table[val_idx])).double()  # [K, M]
+    gram = x @ x.T  # [K, K]
+    r = y.T.clone()  # [M, K]: y_k - W x_k, then a_k N
+    if base is not None:
+        r -= base.double() @ x.T
+    a = torch.empty_like(r)
+    for k in range(len(key_idx)):
+        col = r[:, k] - a[:, :k] @ gram[:k, k] if k else r[:, k]
+        a[:, k] = col / N
+    w = a @ x
+    return w if base is None else w + base.double()
+
+
 def _small(k: int, n: int) -> bool:
     """Few enough keys that plain matrix products beat the transform."""
     return k <= 2 * math.log2(max(n, 2)) + 8
@@ -69,11 +91,10 @@ def stored_weights(keys: Codec, key_idx: np.ndarray, table: np.ndarray, val_idx:
     table has no rows to tell it."""
     M = table.shape[1] if table.ndim == 2 and table.shape[0] else int(rows_out or 0)
     N, K = keys.size, len(key_idx)
-    if K == 0 or not keys.orthogonal:
-        w = torch.zeros(M, N, dtype=torch.float64) if base is None else base.double().clone()
-        for k, v in zip(key_idx, val_idx):  # none, or random keys: step by step
-            w = fast_store_erase(w, torch.from_numpy(keys.patterns[k]), torch.from_numpy(table[v]))
-        return w
+    if K == 0:
+        return torch.zeros(M, N, dtype=torch.float64) if base is None else base.double().clone()
+    if not keys.orthogonal:
+        return _sequential_low_rank(keys, key_idx, table, val_idx, base)
     if _small(K, N):
         x = torch.from_numpy(keys.patterns[key_idx])  # [K, N]
         y = torch.from_numpy(np.ascontiguousarray(table[val_idx]))  # [K, M]

@@ -95,6 +95,10 @@ class NVMRun:
             for c in prog.learned_connections:
                 mems[c.name] = self.nvm.compiled.decode_memory(c.name, self.weight(c.name, b).cpu())
         tr = self.trace(b) if self.rows is not None else None
+        if tr is not None and tr.outcome == "fault" and tr.rows:
+            # the registers at the fault, as the RVM reports them, not whatever the network
+            # went on to hold after it
+            final = dict(zip(tr.registers, tr.rows[-1][0]))
         outs = {
             r: [(t, tuple(float(x) for x in v.detach().cpu().double())) for t, v in per[b]]
             for r, per in self.outputs.items()
@@ -150,7 +154,8 @@ def decode_rows(nvm: NVM, rows: Recording, b: int, ticks: int, outcome: str) -> 
         tr.rows.append((tuple(col[t] for col in cols), g))
     tr.outcome = outcome
     if first_bad < T:
-        # the tick before the undecodable pattern appeared is where the fault happened
+        # the tick before the undecodable pattern appeared is where the fault happened (even
+        # if later recalls bring the pattern back: the RVM's unbound key has no later)
         reg = next(n for n, col in zip(names, cols) if col[first_bad] == UNDECODABLE)
         tr.rows = tr.rows[:first_bad]
         tr.outcome = "fault"
