@@ -601,6 +601,13 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
         # the registers at the fault, as the RVM has them (not the network's later state,
         # which would depend on how long it ran on)
         assert got.final == ref.final
+    # echo loops on after its input ran dry: unchecked it runs to the limit, checked it stops
+    # at the first check after the fault (and the recorded re-run finds tick 23)
+    nvm = NVM(compile_program(program))
+    on = nvm.run(1, inputs=["a", "b"], max_ticks=3000)
+    checked = nvm.run(1, inputs=["a", "b"], max_ticks=3000, check_every=256)
+    assert on.ticks[0] == 3000 and on.result(0).outcome == "fault"
+    assert checked.ticks[0] == 256 and checked.result(0).outcome == "fault"
 
 
 #: A 40-symbol chain walked by self-recall in 320 random neurons (seed 0): the pattern of x

@@ -15,6 +15,9 @@ from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_input
 # an NVM fault found without a recording is run again, recorded, to find its tick, over at
 # most this many ticks (a recording costs about 0.2 ms a tick here: 3 s at this length)
 RECORDED_RERUN_TICKS = 16_384
+# an unrecorded NVM run checks every this many ticks that each register still holds a
+# symbol, and stops there as a fault if not (a faulted network may loop on to --max-ticks)
+FAULT_CHECK_TICKS = 1024
 
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
@@ -40,8 +43,8 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
     with torch.no_grad():
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
         streams = [inputs] if inputs is not None else None
-        res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
-                      inputs=streams).result(0)
+        res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start, inputs=streams,
+                      check_every=0 if record else FAULT_CHECK_TICKS).result(0)
         if not record and res.outcome == "fault" and not callable(inputs):
             # an unrecorded run only knows that it left the symbols, not when: the same run
             # again (deterministic), recorded over 64, 1024, ... ticks, finds the tick, as the

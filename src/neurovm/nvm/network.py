@@ -105,6 +105,7 @@ class NVM:
         outputs: tuple[str, ...] = (),
         starts: str | Sequence[str | None] | None = None,
         inputs: InputSource | Sequence[InputSource | None] | None = None,
+        check_every: int = 0,
     ) -> NVMRun:
         """Run ``batch`` instances until every one halts (or faults, or ``max_ticks``).
 
@@ -115,6 +116,9 @@ class NVM:
         instance runs (one name for all, or one per instance; None: the default program).
         ``inputs``: what the environment writes when ``in REG`` asks, per instance (a list)
         or, for ``batch == 1``, one source: symbols in order or ``f(tick, register)``.
+        ``check_every`` (one instance, > 0): every that many ticks, stop as a fault if some
+        register holds no symbol (the tick of the fault is then at or before the stop; a
+        recorded run finds it), instead of running on to ``max_ticks``.
         """
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
@@ -143,10 +147,19 @@ class NVM:
                 rec.write(new)
             s.set_gates(gnext)
             s.t += 1
+            if check_every and batch == 1 and s.t % check_every == 0 and self._left_symbols(s):
+                s.ticks[0], s.outcome[0] = s.t, "fault"
+                break
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
                       time.perf_counter() - t0)
+
+    def _left_symbols(self, s: tick.RunState) -> bool:
+        """Some symbolic register of instance 0 is undecodable now."""
+        codecs = self.compiled.codecs
+        return any(int(codecs[n].decode_batch(v[:1], margins=False)[0][0]) < 0
+                   for n, v in s.acts.items() if n in codecs and n not in self.real)
 
     @staticmethod
     def _streams(B: int, inputs) -> list[InputStream]:
