@@ -120,6 +120,23 @@ ERRORS = [
      "program 'p' declared twice"),
     ("random codec factor not a number", ".codec a random xq\n", 8, 17, "expected a factor like x8"),
     ("random codec of size zero", ".codec a random 0\n", 8, 17, "codec size must be >= 1"),
+    ("random codec factor infinite", ".codec a random xinf\n", 8, 17, "expected a factor like x8"),
+    ("random codec factor past a float", ".codec a random x1e400\n", 8, 17,
+     "expected a factor like x8"),
+    ("random codec factor too large", ".codec a random x1e300\n", 8, 17,
+     "size factor must be > 0 and at most 1000000"),
+    ("random codec factor under a neuron", ".codec a random x0.0001\n", 8, 17,
+     "is under 0.001 neurons per symbol"),
+    ("codec given twice", ".codec a 8\n.codec a 16\n", 9, 8,
+     "the codec of 'a' is already set at line 8"),
+    ("codec size with 1300 digits", ".codec a 1" + "0" * 1300 + "\n", 8, 10,
+     "has more than 12 digits"),
+    ("stack depth of 400 digits", ".stack " + "9" * 400 + "\n", 8, 8, "has more than 12 digits"),
+    ("integer with an underscore", ".codec a 1_6\n", 8, 10, "expected an integer, got '1_6'"),
+    ("integer in another script's digits", ".stack \u0663\u0662\n", 8, 8,
+     "expected an integer"),
+    ("vector with an empty item", ".real j 3\n.connection v a j\n.memory v x [1,,2]\n", 10, 13,
+     "bad vector '[1,,2]'"),
     ("register name reserved for the machine", ".register __k x\n", 8, 11,
      "register name '__k' is reserved"),
 ]
@@ -134,6 +151,28 @@ def test_error_names_file_line_col(case: str, code: str, line: int, col: int, me
     assert text.startswith(f"prog.nasm:{line}:{col}: "), text
     assert message in text
     assert "\n" not in text  # the CLI prints it on one line
+
+
+def test_lines_end_only_at_line_breaks() -> None:
+    """A form feed, vertical tab, U+2028 or NEL inside a comment is part of the comment (it
+    does not end the line and run the rest as code), and later line numbers stay the
+    editor's."""
+    from neurovm.rvm import run_rvm
+
+    for sep in ("\x0c", "\x0b", "\u2028", "\u2029", "\x85", "\x1c"):
+        p = assemble(f".register a p q nil\nmain:\n    put a p   ; set a{sep} put a q\n    halt\n",
+                     "ff.nasm")
+        assert run_rvm(p).final["a"] == "p", repr(sep)
+        with pytest.raises(NeurovmError, match=r"^ff\.nasm:3:13: literal 'zz'"):
+            assemble(f".register a p q nil\n; note{sep}more\nmain: put a zz\n", "ff.nasm")
+    for end in ("\r\n", "\r"):  # the line breaks of other systems still are
+        p = assemble(end.join([".register a p q nil", "main:", "    put a q", "    halt", ""]), "c.nasm")
+        assert run_rvm(p).final["a"] == "q"
+
+
+def test_an_endless_program_file_is_refused(tmp_path) -> None:
+    with pytest.raises(NeurovmError, match=r"^/dev/zero: larger than 64 MiB; not a program file"):
+        assemble_file("/dev/zero")
 
 
 def test_errors_take_the_file_name_of_assemble_file(tmp_path) -> None:

@@ -399,6 +399,12 @@ def _mutations(src: dict) -> dict[str, object]:
         "config_missing": m(lambda c: c["config"].pop("seed")),
         "config_world_bad": m(lambda c: c["config"].__setitem__("world", "servo_bias=nan")),
         "huge_key": m(lambda c: c.__setitem__("k" * 10**6, 1)),
+        "requires_grad": m(lambda c: c["weights"].__setitem__(
+            "ik", c["weights"]["ik"].clone().requires_grad_(True))),
+        "float16_weight": m(lambda c: c["weights"].__setitem__("ik", c["weights"]["ik"].half())),
+        "adam_nan": m(lambda c: c["adam"]["state"][0]["exp_avg"].fill_(float("nan"))),
+        "adam_negative_sq": m(lambda c: c["adam"]["state"][0]["exp_avg_sq"].fill_(-1.0)),
+        "freeze_keys_unmatched": m(lambda c: c["config"].__setitem__("freeze_keys", "ik=[")),
     }
 
 
@@ -416,7 +422,8 @@ def mutated(trained, tmp_path_factory) -> dict[str, Path]:
 MUTATIONS = [
     "foo", "state_dict", "bare_tensor", "no_adam", "extra_weight", "misshapen_weight",
     "nan_weight", "iteration_x", "format_else", "relabelled_bases", "relabelled_bases_v1",
-    "adam_shape", "rng", "config_lr_nan", "config_missing", "config_world_bad", "huge_key"]
+    "adam_shape", "rng", "config_lr_nan", "config_missing", "config_world_bad", "huge_key",
+    "requires_grad", "float16_weight", "adam_nan", "adam_negative_sq", "freeze_keys_unmatched"]
 
 
 @pytest.mark.parametrize("name", MUTATIONS)

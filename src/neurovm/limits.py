@@ -35,6 +35,13 @@ MAX_BLOCK_DIGITS = 4
 MAX_JSON_INT_DIGITS = 20
 #: Size of a problem file or problem set (bytes): 100,000 problems fit in far less.
 MAX_PROBLEM_FILE_BYTES = 64 * 2**20
+#: Size of a program file (bytes): a 50,000-line program is about 1 MB; /dev/zero is endless.
+MAX_PROGRAM_FILE_BYTES = 64 * 2**20
+#: Digits of an integer in a directive (.stack, .heap, .real, .codec): any size a machine
+#: could be built at has at most 12 (the build limit refuses far smaller ones).
+MAX_DIRECTIVE_DIGITS = 12
+#: Neurons per symbol of ``.codec R random xF``.
+MAX_CODEC_FACTOR = 10**6
 
 # --------------------------------------------------------------------------- flags
 

@@ -258,11 +258,14 @@ def max_build_bytes(limit: int | None = None) -> int:
 
 
 def format_bytes(n: float) -> str:
-    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
-        if n < 1024 or unit == "TiB":
+    """``n`` bytes in B, KiB ... TiB; whole TiB counted exactly for any size."""
+    for unit in ("B", "KiB", "MiB", "GiB"):
+        if n < 1024:
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1024
-    raise AssertionError
+    if n < 1024**3:
+        return f"{n / 1024:.1f} TiB"
+    return f"{int(n) // 1024:,} TiB"
 
 
 def check_build_bytes(need: int, what: str, limit: int | None = None) -> None:

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from neurovm import limits
 from neurovm.asm import directives
 from neurovm.asm.checks import Needs, check_tick
 from neurovm.asm.complete import (
@@ -52,7 +53,7 @@ from neurovm.asm.complete import (
 from neurovm.asm.layout import Layout, lay_out
 from neurovm.asm.program import Program, SourceLoc, Start
 from neurovm.asm.syntax import Directive, Line, err, parse_line, tokenize
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 from neurovm.machine import (
     Connection,
     MachineBuilder,
@@ -256,12 +257,19 @@ def assemble(text: str, filename: str = "<program>", machine: MachineSpec | None
 def assemble_file(path, machine: MachineSpec | None = None,
                   max_build_bytes: int | None = None) -> Program:
     p = Path(path)
+    where = show_path(path)
     try:
-        text = p.read_text(encoding="utf-8-sig")  # a byte-order mark is not the first token
+        with open(p, "rb") as f:  # read at most the limit: /dev/zero never ends
+            data = f.read(limits.MAX_PROGRAM_FILE_BYTES + 1)
     except OSError as e:
-        raise NeurovmError(f"{p}: cannot read program: {e.strerror}") from None
+        raise NeurovmError(f"{where}: cannot read program: {e.strerror}") from None
+    if len(data) > limits.MAX_PROGRAM_FILE_BYTES:
+        raise NeurovmError(f"{where}: larger than {limits.MAX_PROGRAM_FILE_BYTES // 2**20} MiB;"
+                           " not a program file")
+    try:
+        text = data.decode("utf-8-sig")  # a byte-order mark is not the first token
     except UnicodeDecodeError:
-        raise NeurovmError(f"{p}: not a text file") from None
+        raise NeurovmError(f"{where}: not a text file") from None
     return assemble(text, str(p), machine, max_build_bytes)
 
 

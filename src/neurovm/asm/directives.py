@@ -7,12 +7,15 @@ operand is missing.
 
 from __future__ import annotations
 
+import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+from neurovm import limits
 from neurovm.asm.program import SourceLoc
 from neurovm.asm.syntax import Directive, Tok, err
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.machine import MachineBuilder, Value
 
 
@@ -44,11 +47,27 @@ def need(d: Directive, n: int, usage: str, exact: bool = False) -> None:
         raise err(d.loc, col, f"usage: {usage}")
 
 
+_INTEGER = re.compile(r"[+-]?[0-9]+")
+_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
+
+
 def integer(d: Directive, tok: Tok) -> int:
-    try:
-        return int(tok.text)
-    except ValueError:
-        raise err(d.loc, tok.col, f"expected an integer, got {tok.text!r}") from None
+    """An integer of ASCII digits (as the flags take them: no ``1_000``, no other scripts'
+    digits), at most MAX_DIRECTIVE_DIGITS of them."""
+    if not _INTEGER.fullmatch(tok.text):
+        raise err(d.loc, tok.col, f"expected an integer, got {show(tok.text)}")
+    if len(tok.text.lstrip("+-")) > limits.MAX_DIRECTIVE_DIGITS:
+        raise err(d.loc, tok.col, f"{show(tok.text)} has more than {limits.MAX_DIRECTIVE_DIGITS}"
+                  " digits; no machine that large can be built")
+    return int(tok.text)
+
+
+def number(text: str) -> float | None:
+    """A finite decimal number (ASCII: ``8``, ``0.5``, ``1e-3``), else None."""
+    if not _NUMBER.fullmatch(text):
+        return None
+    x = float(text)
+    return x if math.isfinite(x) else None
 
 
 def value(d: Directive, tok: Tok) -> Value:
@@ -56,10 +75,12 @@ def value(d: Directive, tok: Tok) -> Value:
     if t.startswith("["):
         if not t.endswith("]"):
             raise err(d.loc, tok.col, "unterminated vector '['")
-        try:
-            return tuple(float(x) for x in t[1:-1].replace(",", " ").split())
-        except ValueError:
-            raise err(d.loc, tok.col, f"bad vector {t!r}") from None
+        items = [x.strip() for x in t[1:-1].split(",")] if "," in t else t[1:-1].split()
+        nums = [number(x) for x in items]
+        if any(x is None for x in nums) or (items and not all(items)):
+            raise err(d.loc, tok.col, f"bad vector {show(t)}: finite numbers, separated by"
+                      " commas or by spaces")
+        return tuple(nums)  # type: ignore[arg-type]
     return t
 
 
@@ -89,18 +110,26 @@ def _codec(d: Directive, decl: Declarations) -> None:
         need(d, 2, ".codec REGISTER SIZE", exact=True)
         kind, size_tok = "hadamard", d.args[1]
     if kind == "random" and size_tok.text.startswith("x"):  # neurons per symbol
-        try:
-            factor = float(size_tok.text[1:])
-        except ValueError:
-            raise err(d.loc, size_tok.col, f"expected a factor like x8, got {size_tok.text!r}") from None
-        if not factor > 0:
-            raise err(d.loc, size_tok.col, f"size factor must be > 0, got {size_tok.text!r}")
+        factor = number(size_tok.text[1:])
+        if factor is None:
+            raise err(d.loc, size_tok.col, f"expected a factor like x8, got {show(size_tok.text)}")
+        if not 0 < factor <= limits.MAX_CODEC_FACTOR:
+            raise err(d.loc, size_tok.col, f"size factor must be > 0 and at most "
+                      f"{limits.MAX_CODEC_FACTOR}, got {show(size_tok.text)}")
         size = -int(factor * 1000)  # resolved against the final symbol count (per mille)
+        if size == 0:
+            raise err(d.loc, size_tok.col, f"size factor {show(size_tok.text)} is under 0.001"
+                      " neurons per symbol")
     else:
         size = integer(d, size_tok)
         if size < 1:
             raise err(d.loc, size_tok.col, f"codec size must be >= 1, got {size}")
-    decl.codecs[d.args[0].text] = (size, kind, d.loc, d.args[0], size_tok)
+    name = d.args[0].text
+    earlier = decl.codecs.get(name)
+    if earlier is not None and (earlier[0], earlier[1]) != (size, kind):
+        raise err(d.loc, d.args[0].col, f"the codec of {name!r} is already set at line "
+                  f"{earlier[2].line}; give one .codec per register")
+    decl.codecs[name] = (size, kind, d.loc, d.args[0], size_tok)
 
 
 def _connection(d: Directive, decl: Declarations) -> None:

@@ -54,9 +54,14 @@ def err(loc: SourceLoc, col: int | None, msg: str) -> NeurovmError:
     return NeurovmError(f"{loc.file}:{loc.line}:{col or loc.col}: {msg}")
 
 
+LINE_END_RE = re.compile(r"\r\n|\r|\n")
+
+
 def tokenize(text: str, filename: str):
     """Yield ``(tokens, loc)`` for every line with code, in order."""
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    # lines end at \n, \r\n or \r only (as editors count them): str.splitlines would also
+    # end one at a form feed, U+2028 and the like, and run a comment's rest as code
+    for lineno, raw in enumerate(LINE_END_RE.split(text), start=1):
         code = COMMENT_RE.split(raw, maxsplit=1)[0]
         toks = [Tok(m.group(0), m.start() + 1) for m in TOKEN_RE.finditer(code)]
         if toks:

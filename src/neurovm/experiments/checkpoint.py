@@ -290,8 +290,17 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
                                 f"({cfg['bases']} bases: {mine[:12]}...)")
     trainable = list(cfg["trainable"])
     for entry in ("weights", "initial"):
-        _check_tensors(ckpt[entry], entry, trainable, nvm, source)
+        _check_tensors(ckpt[entry], entry, trainable, nvm, source, getattr(torch, cfg["dtype"]))
     _check_initial(ckpt["initial"], nvm, cfg, source)
+    if cfg.get("freeze_keys"):  # patterns parse (config_errors); here they must name keys
+        from types import SimpleNamespace
+
+        from neurovm.experiments.tuning import frozen_key_projections
+
+        try:
+            frozen_key_projections(SimpleNamespace(freeze_keys=cfg["freeze_keys"]), nvm)
+        except (NeurovmError, KeyError) as e:
+            raise _fail(source, f"config freeze_keys: {e}") from None
     _check_adam(ckpt["adam"], trainable, nvm, source)
     _check_rng(ckpt["rng"], source)
 
@@ -306,7 +315,8 @@ def _is_tensor(x: Any) -> bool:
     return isinstance(x, torch.Tensor)
 
 
-def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str) -> None:
+def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str,
+                   dtype: torch.dtype) -> None:
     if not isinstance(d, dict):
         raise _fail(source, f"{entry} must map connection names to tensors, got {show(d)}")
     extra = [k for k in d if k not in trainable]
@@ -324,6 +334,11 @@ def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str) -
                                 f"{c} is {list(shape)}")
         if not bool(torch.isfinite(w).all()):
             raise _fail(source, f"{entry}[{show(c)}] holds NaN or infinite values")
+        if w.dtype != dtype:
+            raise _fail(source, f"{entry}[{show(c)}] is {str(w.dtype).removeprefix('torch.')},"
+                                f" the config's dtype is {str(dtype).removeprefix('torch.')}")
+        if w.requires_grad:
+            raise _fail(source, f"{entry}[{show(c)}] carries an autograd flag (requires_grad)")
 
 
 def _check_initial(initial: dict, nvm, cfg: dict, source: str) -> None:
@@ -369,6 +384,10 @@ def _check_adam(adam: Any, trainable: list[str], nvm, source: str) -> None:
             if not _is_tensor(s[m]) or tuple(s[m].shape) != shape:
                 raise _fail(source, f"adam's {m} of {trainable[k]} does not have shape "
                                     f"{list(shape)}")
+            if not s[m].is_floating_point() or not bool(torch.isfinite(s[m]).all()):
+                raise _fail(source, f"adam's {m} of {trainable[k]} holds NaN or infinite values")
+        if bool((s["exp_avg_sq"] < 0).any()):
+            raise _fail(source, f"adam's exp_avg_sq of {trainable[k]} holds negative values")
         step = s["step"]
         if _is_tensor(step):
             step = step.item() if step.numel() == 1 else None

@@ -117,6 +117,15 @@ class TrainConfig:
 
         self.blocks = tuple(self.blocks)
         self.trainable = tuple(self.trainable) or TRAINABLE
+        # the rule a checkpoint's config is held to (checkpoint.config_errors), applied here
+        # so that a run never finishes with a checkpoint its own loader refuses
+        odd = [t for t in self.trainable if t not in TRAINABLE]
+        if odd:
+            raise NeurovmError(f"--trainable: {odd[0]!r} is not a trainable connection; the "
+                               f"paper's are {', '.join(TRAINABLE)}")
+        if len(set(self.trainable)) != len(self.trainable):
+            twice = next(t for t in self.trainable if self.trainable.count(t) > 1)
+            raise NeurovmError(f"--trainable: {twice!r} named twice")
         # the CLI's types bound every flag already; library callers are checked here
         errors = field_errors(asdict(self))
         if errors:
