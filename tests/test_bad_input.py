@@ -923,3 +923,60 @@ def test_machine_connection_names_are_refused_where_declared(tmp_path):
         f.write_text(f".register num n0 n1\n.connection {name} num num\nmain:\n    halt\n")
         assert_one_line_error(*_ce(invoke("asm", str(f))), "inc.nasm:2:13:",
                               f"connection name {name!r} is reserved for the machine")
+
+
+# ---------------------------------------------------------------- fuzz campaign 10 (Dec 18)
+
+
+def test_trace_registers_are_checked_first_and_shape_the_json(problem):
+    t0 = time.perf_counter()
+    assert_one_line_error(*_ce(invoke("trace", str(problem), "--registers", "ipt,nosuch")),
+                          "--registers: unknown register 'nosuch'; have ipt, spt")
+    assert time.perf_counter() - t0 < 3  # before the NVM run, not after it
+    code, out, err = invoke("trace", str(problem), "--machine", "rvm", "--registers", "loc,ipt",
+                            "--start", "1", "--ticks", "3", "--json")
+    assert code == 0, err
+    j = json.loads(out)
+    code, out, _ = invoke("trace", str(problem), "--machine", "rvm", "--start", "1", "--ticks",
+                          "3", "--json")
+    full = json.loads(out)
+    assert j["registers"] == ["loc", "ipt"] and len(j["rows"]) == 3
+    li, ii = full["registers"].index("loc"), full["registers"].index("ipt")
+    for row, whole in zip(j["rows"], full["rows"]):  # the oracle: the unfiltered rows
+        assert row["values"] == [whole["values"][li], whole["values"][ii]]
+        assert row["gates"] == whole["gates"]
+
+
+@pytest.mark.parametrize("heldout", ["x", [1], {"paired": {"reward": {"compiled": 1}}}])
+def test_tune_table_refuses_a_summary_of_another_shape(trained, tmp_path, heldout):
+    run = tmp_path / "cfg"
+    run.mkdir()
+    summary = json.loads((trained / "summary.json").read_text())
+    summary["heldout"] = heldout
+    (run / "summary.json").write_text(json.dumps(summary))
+    assert_one_line_error(*_ce(invoke("tune-table", str(run), "--out", str(tmp_path / "t"))),
+                          "is not a training run's summary")
+    assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("value", ["abc", "1000"])
+@pytest.mark.parametrize("cmd", [["validate", "--blocks", "3", "--trials", "1"],
+                                 ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0"]])
+def test_a_build_limit_is_checked_before_a_result_folder(tmp_path, monkeypatch, cmd, value):
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", value)
+    out = tmp_path / "o"
+    assert_one_line_error(*_ce(invoke(*cmd, "--out", str(out))), "NEUROVM_MAX_BUILD_BYTES"
+                          if value == "abc" else "over the build limit of 1000 B")
+    assert not out.exists()
+
+
+def test_more_messages_name_the_real_cause(tmp_path):
+    one = tmp_path / "one.json"
+    one.write_text('{"bases": 1, "start": [["b0"]], "goal": [["b0"]]}')
+    assert_one_line_error(*_ce(invoke("solve", str(one), "--sim", "pybullet")),
+                          "the PyBullet world needs at least 2 bases: this problem has 1")
+    assert_one_line_error(*_ce(invoke("asm", "")), "'': cannot read program: an empty file name")
+    (tmp_path / "f").write_text("")
+    for out in ("f/x.png", "f/y/x.png"):
+        assert_one_line_error(*_ce(invoke("render", str(one), "--out", str(tmp_path / out))),
+                              "f is a file, not a folder")

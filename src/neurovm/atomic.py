@@ -167,6 +167,10 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
             raise NeurovmError(f"{where}: is a folder")
         parent = p.absolute().parent
         if not parent.is_dir():
+            up = next((a for a in parent.parents if a.exists()), None)
+            if parent.exists() or (up is not None and not up.is_dir()):
+                raise NeurovmError(f"{where}: cannot write: {show_path(parent if parent.exists() else up)}"
+                                   " is a file, not a folder")
             raise NeurovmError(f"{where}: cannot write: no folder {show_path(parent)}")
     except OSError as e:  # a name too long, a loop of links
         raise NeurovmError(f"{where}: cannot write: {e.strerror or e}") from None

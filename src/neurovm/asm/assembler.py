@@ -258,6 +258,8 @@ def assemble_file(path, machine: MachineSpec | None = None,
                   max_build_bytes: int | None = None) -> Program:
     p = Path(path)
     where = show_path(path)
+    if str(path) == "":  # Path("") is "."
+        raise NeurovmError("'': cannot read program: an empty file name")
     try:
         with open(p, "rb") as f:  # read at most the limit: /dev/zero never ends
             data = f.read(limits.MAX_PROGRAM_FILE_BYTES + 1)

@@ -57,6 +57,7 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, addre
     """Paper §3.4: RVM vs NVM on random problems in PyBullet (Figures 8 and 9)."""
     from neurovm.experiments.validate import human_summary, run_validation
 
+    check_restack_build()
     with progress_bar("trial", "validate", per_call=1) as progress:
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
                                  resume, progress=progress, backend=backend, address=address,
@@ -64,6 +65,17 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, addre
     say(human_summary(summary))
     if as_json:
         emit(summary)
+
+
+def check_restack_build() -> None:
+    """The restacking NVM of the experiments' 7 bases fits the build limit
+    (NEUROVM_MAX_BUILD_BYTES, if set, must be a number of bytes): checked here, before a
+    result folder or a worker exists, not in every worker's job."""
+    from neurovm.blocks.machine import restack_program
+    from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
+    from neurovm.nvm.compile import check_build
+
+    check_build(restack_program(DEFAULT_BASES, MAX_HEIGHT))
 
 
 _TRAIN_TEXT = {"blocks": lambda v: ",".join(str(b) for b in v), "trainable": lambda v: "",
@@ -243,6 +255,7 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
                        noise=noise, checkpoint=checkpoint, gallery=gallery,
                        world=None if world is None else world.spec)
+    check_restack_build()
     with progress_bar("problem", "survey") as progress:
         summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
     for label in summary["runs"]:

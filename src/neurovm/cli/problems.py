@@ -17,7 +17,7 @@ from neurovm.cli.common import (
     seed_option,
 )
 from neurovm.cli.params import bounded_int
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 
 
 @click.command()
@@ -110,21 +110,27 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
     from neurovm.trace import format_table
 
     prob = load_problem(problem)
+    program = restack_program(prob.bases, prob.max_height)
+    names = [r.name for r in program.registers]  # checked before the run, not after it
+    regs = tuple(registers.split(",")) if registers else None
+    for r in regs or ():
+        if r not in names:
+            raise NeurovmError(f"--registers: unknown register {show(r)}; have {', '.join(names)}")
     res = run_machine(prob, machine, trace=True, dtype=dtype, device=device, seed=seed)
     tr = res.trace
     if start > tr.ticks:
         raise NeurovmError(f"--start {start} is past the last tick ({tr.ticks})")
-    regs = tuple(registers.split(",")) if registers else None
-    for r in regs or ():
-        if r not in tr.registers:
-            raise NeurovmError(f"--registers: unknown register {r!r}; have {', '.join(tr.registers)}")
     if as_json:
         j = tr.to_json()
         j["rows"] = j["rows"][start : start + ticks]
+        if regs:  # the columns asked for, as in the table
+            cols = [tr.registers.index(r) for r in regs]
+            j["registers"] = list(regs)
+            for row in j["rows"]:
+                row["values"] = [row["values"][i] for i in cols]
         j["start"] = start
         emit(j)
     else:
-        program = restack_program(prob.bases, prob.max_height)
         click.echo(format_table(tr, program, start, ticks, regs))
 
 

@@ -95,6 +95,9 @@ def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
         if max_height != MAX_HEIGHT:
             raise NeurovmError(f"the PyBullet world has levels 0..{MAX_HEIGHT}: problems need "
                                f"max_height {MAX_HEIGHT}")
+        if num_bases < 2:
+            raise NeurovmError(f"the PyBullet world needs at least 2 bases: this problem has "
+                               f"{num_bases} (run it with --sim none)")
         table = pose_table(num_bases) if method is None else pose_table(num_bases, method)
         return {k: tuple(float(x) for x in v) for k, v in table.items()}
     return placeholder_ik(num_bases, max_height)

@@ -17,7 +17,7 @@ import json
 import re
 from pathlib import Path
 
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, one_line, show_path
 
 TABLE_FORMAT = "neurovm-tune-table-1"
 RUN_FORMAT = "neurovm-train-summary-1"
@@ -104,12 +104,18 @@ def tune_table(folders: list[Path | str]) -> dict:
     configs = []
     for f in folders:
         summaries = run_summaries(f)
-        runs = [run_row(s) for s in summaries]
-        cfg = summaries[0]["config"]
-        counts = {t: sum(bool(r["targets"].get(t)) for r in runs) for t in TARGETS}
-        counts["all"] = sum(bool(r["all_targets"]) for r in runs)
-        configs.append({"folder": str(f), "label": Path(f).name, "algo": cfg["algo"],
-                        "config": cfg, "runs": runs, "targets_met": counts})
+        try:  # a summary.json of another shape (an entry of the wrong type, one missing)
+            runs = [run_row(s) for s in summaries]
+            cfg = summaries[0]["config"]
+            counts = {t: sum(bool(r["targets"].get(t)) for r in runs) for t in TARGETS}
+            counts["all"] = sum(bool(r["all_targets"]) for r in runs)
+            entry = {"folder": str(f), "label": Path(f).name, "algo": cfg["algo"],
+                     "config": cfg, "runs": runs, "targets_met": counts}
+            markdown_table({"configurations": [entry]})  # every cell it needs is there
+        except (KeyError, TypeError, AttributeError, ValueError, IndexError) as e:
+            raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
+                               f"summary ({type(e).__name__}: {one_line(str(e), 80)})") from None
+        configs.append(entry)
     return {"format": TABLE_FORMAT, "configurations": configs}
 
 
