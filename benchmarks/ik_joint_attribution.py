@@ -10,7 +10,10 @@ variant the paired differences against W(0) (95 % t interval over problems): noi
 movement penalty, noisy symbolic distance and noisy penalty. A joint whose restoring removes
 the noiseless cost but keeps the noisy gain would be one to freeze in training.
 
-    PYTHONPATH=src python benchmarks/ik_joint_attribution.py CHECKPOINT PROBLEMS [K] > out.json
+    PYTHONPATH=src python benchmarks/ik_joint_attribution.py CHECKPOINT PROBLEMS [K [VARIANTS]] > out.json
+
+VARIANTS: a comma-separated choice of "all tuned", "tc* mJ compiled" (J = 1..6), "tc* m2+m6
+compiled", "tc* all joints compiled" (default: all of them).
 """
 
 from __future__ import annotations
@@ -52,15 +55,15 @@ def main() -> None:
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]
     base_p, base_d = episodes(world, probs, initial, noisy, eps)
-    variants = {"all tuned": None, **{f"tc* m{j + 1} compiled": j for j in range(6)},
-                "tc* all joints compiled": "all"}
+    variants = {"all tuned": None, **{f"tc* m{j + 1} compiled": (j,) for j in range(6)},
+                "tc* m2+m6 compiled": (1, 5), "tc* all joints compiled": tuple(range(6))}
+    if len(sys.argv) > 4:  # a comma-separated choice of the variants above
+        variants = {k: variants[k] for k in sys.argv[4].split(",")}
     out = {}
-    for name, joint in variants.items():
+    for name, joints in variants.items():
         ik = w1.clone()
-        if joint == "all":
-            ik = w1 - (w1 - w0) @ proj
-        elif joint is not None:
-            ik[joint] = w1[joint] - (w1 - w0)[joint] @ proj
+        for j in joints or ():
+            ik[j] = w1[j] - (w1 - w0)[j] @ proj
         weights = {**ck["weights"], "ik": ik.to(initial["ik"].dtype)}
         p, d = episodes(world, probs, {**initial, **weights}, noisy, eps)
         r = {"noiseless_penalty": ci(p[:, 0] - base_p[:, 0]),

@@ -88,3 +88,14 @@ def assert_one_line_error(code: int, err: str, *needles: str) -> str:
     for n in needles:
         assert n in line, (n, line)
     return line
+
+
+def countdown_program(neurons: int) -> str:
+    """n9 down to nil through a `dec` successor table, compared with `cmp` every step, in
+    random codes of ``neurons`` neurons for the 11 symbols (a thin codec at 24-64)."""
+    return (".register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil\n"
+            ".connection dec num num default nil\n"
+            + "".join(f".memory dec n{i} n{i - 1}\n" for i in range(9, 0, -1))
+            + f".memory dec n0 nil\n.codec num random {neurons}\n"
+            "main:\n    put num n9\nloop:\n    cmp num nil\n    jeq done\n    recall dec\n"
+            "    jmp loop\ndone:\n    halt\n")

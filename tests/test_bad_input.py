@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import torch
 
-from clihelp import assert_one_line_error, error_lines, invoke, run_subprocess
+from clihelp import assert_one_line_error, countdown_program, error_lines, invoke, run_subprocess
 from neurovm import limits
 from neurovm.errors import NeurovmError, one_line, show_path
 
@@ -702,20 +702,7 @@ def test_a_codec_with_thin_margins_warns_in_one_line(tmp_path):
     assert out["traces_equal"] and out["nvm"]["ticks"] == out["rvm"]["ticks"] == 109
 
 
-THIN_CODEC = """.register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil
-.connection dec num num default nil
-""" + "".join(f".memory dec n{i} n{i - 1}\n" for i in range(9, 0, -1)) + """.memory dec n0 nil
-.codec num random 64
-main:
-    put num n9
-loop:
-    cmp num nil
-    jeq done
-    recall dec
-    jmp loop
-done:
-    halt
-"""
+THIN_CODEC = countdown_program(64)
 
 
 # --------------------------------------------------------------------------- damaged result folders
@@ -843,7 +830,7 @@ def test_train_resume_refuses_metrics_that_are_not_the_checkpoints(trained, tmp_
 
 @pytest.mark.parametrize("cmd", ["solve", "demo", "render"])
 @pytest.mark.parametrize("name,needle", [("x.txt", "write a"), ("no/such/x.gif", "no folder"),
-                                          ("afile/y.gif", "no folder"), ("adir.gif", "is a directory")])
+                                          ("afile/y.gif", "is a file, not a folder"), ("adir.gif", "is a directory")])
 def test_result_files_are_checked_before_the_episode(problem, tmp_path, monkeypatch, cmd,
                                                      name, needle):
     """--record (solve, demo) and render's --out are refused before any episode runs."""

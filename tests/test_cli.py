@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from clihelp import countdown_program
+
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_CASE = {
     "bases": 7,
@@ -138,20 +140,7 @@ def test_examples_run_on_both_machines(example):
 
 #: Random codes of 24 neurons for 11 symbols: every clean recall names its own value (so
 #: the program compiles, with a thin-margin warning), but the patterns drift along the loop.
-DRIFTING = """.register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil
-.connection dec num num default nil
-""" + "".join(f".memory dec n{i} n{i - 1}\n" for i in range(9, 0, -1)) + """.memory dec n0 nil
-.codec num random 24
-main:
-    put num n9
-loop:
-    cmp num nil
-    jeq done
-    recall dec
-    jmp loop
-done:
-    halt
-"""
+DRIFTING = countdown_program(24)
 
 
 def test_run_both_finds_where_the_machines_part(tmp_path):
