@@ -111,10 +111,11 @@ CHAIN_TOLERANCE = 1e-3
 
 def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, str, int] | None:
     """Crosstalk compounds when a recalled pattern (``sigma`` of a sum, not a clean code) is
-    the key of the next recall: a successor chain walked by self-recall, a ``mov`` of a
-    recalled symbol. Follows every symbol's worst pattern through the program's stored
-    associations for up to ``rounds`` recalls in a row, starting from the recalls out of
-    random codes. Returns ``(similarity, register, symbol, recalls)`` for the first pattern
+    the key of the next recall, as in a successor table walked by self-recall (``recall
+    nxt`` with ``.connection nxt x x``). Follows every symbol's worst pattern through the
+    program's self-recall tables (user connections from a random register into itself) for
+    up to ``rounds`` recalls in a row; other connections (``mov``, the firmware's) are not
+    followed: their crosstalk adds up differently and the check would cry wolf. Returns ``(similarity, register, symbol, recalls)`` for the first pattern
     that no longer names its symbol (its own similarity at most DECODE_THRESHOLD, or another
     symbol as close), or None when every chain still decodes."""
     from neurovm.nvm.codec import DECODE_THRESHOLD
