@@ -545,7 +545,8 @@ class _Plants:
         return (os.mkdir, (self.where,))
 
 
-@pytest.mark.parametrize("kind", ["empty", "truncated", "junk", "json", "code", "code_zip"])
+@pytest.mark.parametrize("kind", ["empty", "truncated", "junk", "json", "code", "code_zip",
+                                  "empty_zip", "other_zip"])
 def test_refused_checkpoint_files_are_one_line(trained, tmp_path, kind):
     f = tmp_path / "c.pt"
     marker = tmp_path / "EXECUTED"
@@ -560,11 +561,19 @@ def test_refused_checkpoint_files_are_one_line(trained, tmp_path, kind):
         f.write_text(json.dumps({"format": "neurovm-train-2"}))
     elif kind == "code":
         f.write_bytes(pickle.dumps(_Plants(str(marker))))
+    elif kind in ("empty_zip", "other_zip"):
+        import zipfile
+
+        with zipfile.ZipFile(f, "w") as z:
+            if kind == "other_zip":
+                z.writestr("notes.txt", "a zip of something else")
     else:
         torch.save({"format": "neurovm-train-2", "x": _Plants(str(marker))}, f)
     for cmd in ("evaluate", "explain"):
         line = assert_one_line_error(*_ce(invoke(cmd, str(f))), "not a neurovm checkpoint")
         assert "nothing in it was executed" in line or kind == "empty"
+        if kind in ("empty_zip", "other_zip"):
+            assert "a zip archive without a torch file's data.pkl" in line
     assert not marker.exists()
 
 

@@ -24,6 +24,7 @@ tensor shapes happen to agree). Whatever is wrong becomes one NeurovmError line.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -34,6 +35,7 @@ import warnings
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -192,6 +194,8 @@ def safe_load(path: str | os.PathLike[str]) -> Any:
                    and (head.startswith(b"PK") or head[:1] == b"\x80"))
         if head.lstrip()[:1] in (b"{", b"["):
             what = "it is JSON text, not a torch file"
+        elif head.startswith(b"PK") and not _torch_zip(path):
+            what = "a zip archive without a torch file's data.pkl"
         elif refused:
             what = "it holds Python objects beyond tensors and plain values, refused unread"
         elif head.startswith(b"PK"):
@@ -200,6 +204,12 @@ def safe_load(path: str | os.PathLike[str]) -> Any:
             what = "not a torch file"
         raise NeurovmError(f"{name}: not a neurovm checkpoint: {what} (nothing in it was "
                            "executed)") from None
+
+
+def _torch_zip(path: str | os.PathLike[str]) -> bool:  # torch.save writes a data.pkl
+    with contextlib.suppress(zipfile.BadZipFile, OSError, ValueError), zipfile.ZipFile(path) as z:
+        return any(n.endswith("data.pkl") for n in z.namelist())
+    return True  # not readable as a zip: the caller's other words apply
 
 
 def load_checkpoint(path: str | os.PathLike[str]) -> dict:
@@ -293,8 +303,6 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
         _check_tensors(ckpt[entry], entry, trainable, nvm, source, getattr(torch, cfg["dtype"]))
     _check_initial(ckpt["initial"], nvm, cfg, source)
     if cfg.get("freeze_keys"):  # patterns parse (config_errors); here they must name keys
-        from types import SimpleNamespace
-
         from neurovm.experiments.tuning import frozen_key_projections
 
         try:
