@@ -976,3 +976,26 @@ def test_more_messages_name_the_real_cause(tmp_path):
     for out in ("f/x.png", "f/y/x.png"):
         assert_one_line_error(*_ce(invoke("render", str(one), "--out", str(tmp_path / out))),
                               "f is a file, not a folder")
+
+
+@pytest.mark.parametrize("what", ["summary.json", "figures"])
+def test_validate_refuses_a_result_it_would_write_over_before_any_work(tmp_path, what):
+    """summary.json as a folder (or figures/ as a file): refused before any trial runs and
+    before the figures are drawn again, so nothing of the earlier run changes."""
+    out = tmp_path / "v"
+    args = ("validate", "--blocks", "3", "--trials", "1", "--workers", "1", "--out", str(out))
+    code, _, err = invoke(*args)
+    assert code == 0, err
+    target = out / what
+    if what == "figures":
+        import shutil
+
+        shutil.rmtree(target)
+        target.write_text("not a folder")
+    else:
+        target.unlink()
+        target.mkdir()
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    kind = "a folder" if what == "summary.json" else "a file"
+    assert_one_line_error(*_ce(invoke(*args, "--resume")), f"{what} is {kind} of another run")
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
