@@ -997,5 +997,37 @@ def test_validate_refuses_a_result_it_would_write_over_before_any_work(tmp_path,
         target.mkdir()
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     kind = "a folder" if what == "summary.json" else "a file"
-    assert_one_line_error(*_ce(invoke(*args, "--resume")), f"{what} is {kind} of another run")
+    assert_one_line_error(*_ce(invoke(*args, "--resume")), f"{what} is {kind} where this run")
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
+
+
+def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
+    """validate, train and survey each refuse a folder holding another one's results (a
+    validate run would have replaced a training run's summary.json), before writing."""
+    v = tmp_path / "v"
+    code, _, err = invoke("validate", "--blocks", "3", "--trials", "1", "--workers", "1",
+                          "--out", str(v))
+    assert code == 0, err
+    cases = [(("validate", "--blocks", "3", "--trials", "1", "--out", str(trained)), "train"),
+             (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(v)), "validate"),
+             (("survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--out", str(v)),
+              "validate")]
+    for args, owner in cases:
+        folder = Path(args[args.index("--out") + 1])
+        before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+        assert_one_line_error(*_ce(invoke(*args)), f"a `neurovm {owner}` folder: give "
+                              f"`{args[0]}` a folder of its own")
+        assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+
+
+def test_train_resume_rewrites_a_damaged_summary(trained, tmp_path):
+    """summary.json is the run's own output: junk there is rewritten on --resume, as a
+    damaged config.json is, not a traceback."""
+    import shutil
+
+    run = tmp_path / "r"
+    shutil.copytree(trained, run)
+    (run / "summary.json").write_text("{junk")
+    code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run), "--resume")
+    assert code == 0, err
+    assert json.loads((run / "summary.json").read_text())["iterations"] == 2

@@ -179,6 +179,27 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     return p
 
 
+#: A file that marks a result folder as one experiment's: (name, what made it).
+EXPERIMENT_MARKS = (("trials.jsonl", "validate"), ("metrics.csv", "train"),
+                    ("survey_config.json", "survey"))
+
+
+def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
+                        folders: tuple[str, ...] = ()) -> None:
+    """Before ``command`` writes into ``out``: one line (NeurovmError) if the folder holds
+    another experiment's results (EXPERIMENT_MARKS), a folder where it writes one of
+    ``files``, or a file where it writes one of ``folders``; so nothing is written first."""
+    for name, maker in EXPERIMENT_MARKS:
+        if maker != command and (out / name).exists():
+            raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
+                               f"folder: give `{command}` a folder of its own")
+    for name, want_dir in [(f, False) for f in files] + [(f, True) for f in folders]:
+        p = out / name
+        if p.exists() and p.is_dir() != want_dir:
+            raise NeurovmError(f"{show_path(p)} is {'a file' if want_dir else 'a folder'} "
+                               "where this run writes its own: move it away, or use another --out")
+
+
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     """Create folder ``path`` (and its parents) for results, when a command starts its
     work; a one-line NeurovmError if it cannot be (see :func:`check_out_dir`)."""

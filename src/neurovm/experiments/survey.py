@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from neurovm.atomic import make_out_dir, read_complete_lines, write_text
+from neurovm.atomic import check_result_folder, make_out_dir, read_complete_lines, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
@@ -237,6 +237,8 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     cfg = resolve_config(cfg)
     check_config(cfg)
     out = make_out_dir(out)
+    check_result_folder(out, "survey", (CONFIG_FILE, RECORDS_FILE, SURVEY_FILE, TABLE_FILE),
+                        ("gallery", "figures"))
     _check_resume(out, cfg)
     path = out / RECORDS_FILE
     done = {r["index"] for r in read_records(path, repair=True)}

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from neurovm.atomic import make_out_dir, write_text
+from neurovm.atomic import check_result_folder, make_out_dir, write_text
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
@@ -176,6 +176,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
+    check_result_folder(out, "train", (METRICS, CONFIG, CHECKPOINT, SUMMARY),
+                        ("figures", "tensorboard", HELDOUT))
     columns = metric_columns(cfg.trainable, cfg.algo)
     state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)
     write_metrics(out / METRICS, state.rows, columns)
@@ -230,11 +232,14 @@ def write_summary(state: TrainState, out: Path) -> dict:
     """``DIR/summary.json``: the run's config, wall time, last metrics row, and the final
     held-out check (per-episode numbers included); a finished run's check is reused."""
     cfg = state.cfg
-    old = json.loads((out / SUMMARY).read_text()) if (out / SUMMARY).exists() else {}
+    try:  # a finished run's own summary; anything else there (damaged) is rewritten
+        old = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        old = {}
     check = None
     if cfg.heldout_problems:
-        check = old.get("heldout")
-        if not heldout.same_check(check, cfg, state.iteration):
+        check = old.get("heldout") if isinstance(old, dict) else None
+        if not isinstance(check, dict) or not heldout.same_check(check, cfg, state.iteration):
             check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
     train_s = float(sum(r["seconds"] for r in state.rows))
     summary = {"format": SUMMARY_FORMAT, "algo": cfg.algo, "seed": cfg.seed,

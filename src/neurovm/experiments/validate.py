@@ -27,9 +27,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm.atomic import make_out_dir, read_complete_lines, write_text
+from neurovm.atomic import check_result_folder, make_out_dir, read_complete_lines, write_text
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
-from neurovm.errors import NeurovmError, show_path
+from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
 from neurovm.experiments.stats import mean, rate, standard_error
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
@@ -284,12 +284,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     t0 = time.perf_counter()
     start_backend(backend, address)
     make_out_dir(out)
-    for name in (SUMMARY_FILE, TRIALS_FILE, "figures"):  # what this run will write
-        target = out / name
-        if target.is_dir() != (name == "figures") and target.exists():
-            kind = "a folder" if target.is_dir() else "a file"
-            raise NeurovmError(f"{show_path(target)} is {kind} of another run or tool: move it "
-                               "away, or use another --out")
+    check_result_folder(out, "validate", (SUMMARY_FILE, TRIALS_FILE), ("figures",))
     path = out / TRIALS_FILE
     if path.exists() and path.stat().st_size > 0 and not resume:
         raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
