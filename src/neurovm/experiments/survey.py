@@ -237,7 +237,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     cfg = resolve_config(cfg)
     check_config(cfg)
     out = make_out_dir(out)
-    check_result_folder(out, "survey", (CONFIG_FILE, RECORDS_FILE, SURVEY_FILE, TABLE_FILE),
+    check_result_folder(out, "survey", (CONFIG_FILE, SURVEY_FILE, TABLE_FILE),  # records: read_records
                         ("gallery", "figures"))
     _check_resume(out, cfg)
     path = out / RECORDS_FILE

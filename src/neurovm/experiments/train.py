@@ -176,7 +176,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
-    check_result_folder(out, "train", (METRICS, CONFIG, CHECKPOINT, SUMMARY),
+    check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY),  # metrics: read_metrics
                         ("figures", "tensorboard", HELDOUT))
     columns = metric_columns(cfg.trainable, cfg.algo)
     state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)

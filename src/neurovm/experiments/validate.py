@@ -284,7 +284,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     t0 = time.perf_counter()
     start_backend(backend, address)
     make_out_dir(out)
-    check_result_folder(out, "validate", (SUMMARY_FILE, TRIALS_FILE), ("figures",))
+    check_result_folder(out, "validate", (SUMMARY_FILE,), ("figures",))  # trials: read_trials
     path = out / TRIALS_FILE
     if path.exists() and path.stat().st_size > 0 and not resume:
         raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
