@@ -55,17 +55,24 @@ def ci(xs) -> list[float]:
     return [round(s[k], 4) for k in ("mean", "ci_low", "ci_high")]
 
 
+def setup(argv: list[str]):
+    """From ``CHECKPOINT PROBLEMS [K]``: the checkpoint, K, the pose codec (the source of
+    ``ik``), W_ik(0) and the tuned W_ik (float64), and the held-out problems."""
+    ck = load_checkpoint(argv[1])
+    noisy = int(argv[3]) if len(argv) > 3 else 0
+    cfg, initial = ck["config"], ck["initial"]
+    compiled = compiled_restack(int(cfg["bases"]), MAX_HEIGHT, "pybullet")
+    codec = compiled.codecs[compiled.program.connection("ik").src]
+    probs = evaluation_problems(int(argv[2]), tuple(cfg["blocks"]), int(cfg["bases"]),
+                                HELDOUT_SEED)
+    return ck, noisy, codec, initial["ik"].double(), ck["weights"]["ik"].double(), probs
+
+
 def main() -> None:
-    ck = load_checkpoint(sys.argv[1])
-    problems = int(sys.argv[2])
-    noisy = int(sys.argv[3]) if len(sys.argv) > 3 else 0
+    ck, noisy, codec, w0, w1, probs = setup(sys.argv)
     cfg, initial = ck["config"], ck["initial"]
     bases = int(cfg["bases"])
-    compiled = compiled_restack(bases, MAX_HEIGHT, "pybullet")
-    codec = compiled.codecs[compiled.program.connection("ik").src]
     syms = list(codec.symbols)
-    w0, w1 = initial["ik"].double(), ck["weights"]["ik"].double()
-    probs = evaluation_problems(problems, tuple(cfg["blocks"]), bases, HELDOUT_SEED)
     world = World(bases)
     base_p, base_d = episodes(world, probs, initial, noisy, float(cfg["epsilon"]))
     variants = {g: [i for i, s in enumerate(syms) if group(s) == g]

@@ -23,11 +23,6 @@ import json
 import sys
 from pathlib import Path
 
-from neurovm.blocks.vocabulary import MAX_HEIGHT
-from neurovm.episode import compiled_restack
-from neurovm.experiments.checkpoint import load_checkpoint
-from neurovm.experiments.evaluate import evaluation_problems
-from neurovm.experiments.heldout import HELDOUT_SEED
 from neurovm.experiments.tuning import key_projection
 from neurovm.sim.world import World
 
@@ -39,17 +34,11 @@ episodes, ci = _groups.episodes, _groups.ci
 
 
 def main() -> None:
-    ck = load_checkpoint(sys.argv[1])
-    problems = int(sys.argv[2])
-    noisy = int(sys.argv[3]) if len(sys.argv) > 3 else 0
+    ck, noisy, codec, w0, w1, probs = _groups.setup(sys.argv)
     cfg, initial = ck["config"], ck["initial"]
-    bases = int(cfg["bases"])
-    compiled = compiled_restack(bases, MAX_HEIGHT, "pybullet")
-    codec = compiled.codecs[compiled.program.connection("ik").src]
+    bases, problems = int(cfg["bases"]), len(probs)
     closed = [i for i, s in enumerate(codec.symbols) if s.startswith("tc")]
     proj = key_projection(codec.patterns, closed)
-    w0, w1 = initial["ik"].double(), ck["weights"]["ik"].double()
-    probs = evaluation_problems(problems, tuple(cfg["blocks"]), bases, HELDOUT_SEED)
     world = World(bases)
     eps = float(cfg["epsilon"])
     with open("/proc/loadavg") as f:
