@@ -1031,3 +1031,23 @@ def test_train_resume_rewrites_a_damaged_summary(trained, tmp_path):
     code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run), "--resume")
     assert code == 0, err
     assert json.loads((run / "summary.json").read_text())["iterations"] == 2
+
+
+def test_a_run_killed_before_its_first_checkpoint_resumes(trained, tmp_path):
+    """Killed in its first iteration after the metrics row and before checkpoint.pt (the
+    files such a kill leaves: config and row 0, no checkpoint, no summary): --resume starts
+    the run again and gets the same numbers (the runs are deterministic)."""
+    import shutil
+
+    from clihelp import metric_numbers
+    from neurovm.experiments.train import read_metrics
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    (out / "checkpoint.pt").unlink()
+    (out / "summary.json").unlink()
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--resume", "--out", str(out))
+    assert code == 0, err
+    assert metric_numbers(read_metrics(out / "metrics.csv")) == \
+        metric_numbers(read_metrics(trained / "metrics.csv"))
+    assert (out / "checkpoint.pt").exists() and (out / "summary.json").exists()

@@ -217,7 +217,10 @@ def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:
     order. Rows past it (a crash between the metrics and the checkpoint writes) are
     recomputed; rows with no checkpoint (``iteration`` 0), a gap, a repeat or a row out of
     order are a folder that does not hold one run: a one-line NeurovmError, nothing
-    overwritten."""
+    overwritten. One exception: a run killed in its first iteration, after the metrics row
+    and before the first checkpoint (row 0 alone, no summary yet), starts again."""
+    if iteration == 0 and [r["iteration"] for r in rows] == [0] and not (out / SUMMARY).exists():
+        return []
     if iteration == 0 and rows:
         raise NeurovmError(f"{out}/{METRICS} holds {len(rows)} iterations but there is no "
                            f"{CHECKPOINT} to resume them from; choose another --out")
