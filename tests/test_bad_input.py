@@ -1012,6 +1012,10 @@ def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
              (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(v)), "validate"),
              (("survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--out", str(v)),
               "validate")]
+    repeats = tmp_path / "repeats"  # the table and figures of `train --repeats` at the top
+    (repeats / "repeat-0").mkdir(parents=True)
+    (repeats / "summary.json").write_text("{}")
+    cases.append((("validate", "--blocks", "3", "--trials", "1", "--out", str(repeats)), "train"))
     for args, owner in cases:
         folder = Path(args[args.index("--out") + 1])
         before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}

@@ -181,7 +181,7 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
 
 #: A file that marks a result folder as one experiment's: (name, what made it).
 EXPERIMENT_MARKS = (("trials.jsonl", "validate"), ("metrics.csv", "train"),
-                    ("survey_config.json", "survey"))
+                    ("repeat-0", "train"), ("survey_config.json", "survey"))
 
 
 def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
