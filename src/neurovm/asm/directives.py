@@ -77,7 +77,7 @@ def value(d: Directive, tok: Tok) -> Value:
             raise err(d.loc, tok.col, "unterminated vector '['")
         items = [x.strip() for x in t[1:-1].split(",")] if "," in t else t[1:-1].split()
         nums = [number(x) for x in items]
-        if any(x is None for x in nums) or (items and not all(items)):
+        if any(x is None for x in nums):  # ("" is no number: [1,,2] and [1,] too)
             raise err(d.loc, tok.col, f"bad vector {show(t)}: finite numbers, separated by"
                       " commas or by spaces")
         return tuple(nums)  # type: ignore[arg-type]

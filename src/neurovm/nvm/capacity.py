@@ -129,7 +129,7 @@ def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, s
     for depth in range(1, rounds + 1):
         touched: set[str] = set()
         for c in conns:
-            if c.src not in changed and not (depth == 1 and c.dst in changed):
+            if c.src not in changed:  # (src == dst: a self-recall table)
                 continue
             keys, vals = compiled.codecs[c.src], compiled.codecs[c.dst]
             pairs = prog.memories[c.name]
