@@ -1015,13 +1015,45 @@ def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
     repeats = tmp_path / "repeats"  # the table and figures of `train --repeats` at the top
     (repeats / "repeat-0").mkdir(parents=True)
     (repeats / "summary.json").write_text("{}")
-    cases.append((("validate", "--blocks", "3", "--trials", "1", "--out", str(repeats)), "train"))
+    cases.append((("validate", "--blocks", "3", "--trials", "1", "--out", str(repeats)),
+                  "train --repeats"))
+    # a single run and a --repeats folder are not each other's: the table of --repeats
+    # would replace the run's summary.json, and the run's would replace the table
+    cases.append((("train", "--iterations", "1", *TINY_TRAIN, "--out", str(repeats)),
+                  "train --repeats"))
+    cases.append((("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2",
+                   "--out", str(trained)), "train"))
     for args, owner in cases:
         folder = Path(args[args.index("--out") + 1])
         before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+        command = "train --repeats" if "--repeats" in args else args[0]
         assert_one_line_error(*_ce(invoke(*args)), f"a `neurovm {owner}` folder: give "
-                              f"`{args[0]}` a folder of its own")
+                              f"`{command}` a folder of its own")
         assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+
+
+@pytest.mark.parametrize("name", ["trials.jsonl", "metrics.csv", "checkpoint.pt", "summary.json"])
+def test_a_fifo_where_a_result_file_is_read_is_refused_not_waited_on(trained, tmp_path, name):
+    """A FIFO in a result folder (or given as a checkpoint) is refused in one line: reading
+    it would block until some writer opened it."""
+    import shutil
+
+    run = tmp_path / "r"
+    if name == "trials.jsonl":
+        run.mkdir()
+        args = ("validate", "--blocks", "3", "--trials", "1", "--out", str(run), "--resume")
+    else:
+        shutil.copytree(trained, run)
+        (run / name).unlink()
+        args = ("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run), "--resume")
+    os.mkfifo(run / name)
+    assert_one_line_error(*_ce(invoke(*args)), "is not a regular file")
+    assert stat.S_ISFIFO(os.stat(run / name).st_mode)
+    if name == "checkpoint.pt":
+        assert_one_line_error(*_ce(invoke("explain", str(run / name))), "is not a regular file")
+    if name == "summary.json":
+        assert_one_line_error(*_ce(invoke("tune-table", str(run), "--out", str(tmp_path / "t"))),
+                              "is not a regular file")
 
 
 def test_train_resume_rewrites_a_damaged_summary(trained, tmp_path):

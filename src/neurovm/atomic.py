@@ -81,6 +81,13 @@ def write_text(path: str | os.PathLike[str], text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
 
 
+def refuse_special(path: str | os.PathLike[str], what: str) -> None:
+    """A one-line NeurovmError where ``path`` is a FIFO, a socket or a device, which a read
+    of a result file or checkpoint would block on or never finish."""
+    if os.path.exists(path) and not os.path.isfile(path) and not os.path.isdir(path):
+        raise NeurovmError(f"{show_path(path)}: is not a regular file, not {what}")
+
+
 def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:
     """The complete lines of an appended record file (``trials.jsonl``, ``problems.jsonl``):
     a torn last line (a run stopped while writing it) is left out, and ``repair`` truncates
@@ -92,6 +99,7 @@ def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[
             return []
         if path.is_dir():
             raise NeurovmError(f"{name}: is a folder, not {what}")
+        refuse_special(path, what)
         data = path.read_bytes()
         end = data.rfind(b"\n") + 1
         if end < len(data) and repair:
@@ -181,7 +189,7 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
 
 #: A file that marks a result folder as one experiment's: (name, what made it).
 EXPERIMENT_MARKS = (("trials.jsonl", "validate"), ("metrics.csv", "train"),
-                    ("repeat-0", "train"), ("survey_config.json", "survey"))
+                    ("repeat-0", "train --repeats"), ("survey_config.json", "survey"))
 
 
 def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
@@ -198,6 +206,9 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
         if p.exists() and p.is_dir() != want_dir:
             raise NeurovmError(f"{show_path(p)} is {'a file' if want_dir else 'a folder'} "
                                "where this run writes its own: move it away, or use another --out")
+        if p.exists() and not want_dir and not p.is_file():
+            raise NeurovmError(f"{show_path(p)} is not a regular file (a FIFO, a device) where "
+                               "this run writes its own: move it away, or use another --out")
 
 
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:

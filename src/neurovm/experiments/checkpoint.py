@@ -42,7 +42,7 @@ import numpy as np
 import torch
 
 from neurovm import limits
-from neurovm.atomic import atomic_path
+from neurovm.atomic import atomic_path, refuse_special
 from neurovm.errors import NeurovmError, show, show_path
 from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
 from neurovm.experiments.tuning import frozen_key_projections, param_groups
@@ -164,8 +164,8 @@ def fingerprint_for(bases: int) -> str:
 def safe_load(path: str | os.PathLike[str]) -> Any:
     """``torch.load(path, weights_only=True)``; a file it refuses is one line saying what
     the file is not, and that nothing in it was executed."""
-
     name = show_path(path)
+    refuse_special(path, "a checkpoint file")
     try:
         size = os.stat(path).st_size
         with open(path, "rb") as f:

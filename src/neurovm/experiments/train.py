@@ -283,6 +283,9 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     """``repeats`` independent runs with seeds seed, seed + 1, ... in ``out/repeat-<r>``;
     Figure 14 shows them together."""
     out = Path(out)
+    # a single run's folder holds metrics.csv and its own summary.json, which the table
+    # written below would replace
+    check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
     runs = []
     for r in range(repeats):
         c = replace(cfg, seed=cfg.seed + r)

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from neurovm.atomic import write_text
+from neurovm.atomic import refuse_special, write_text
 from neurovm.errors import NeurovmError, show_path
 from neurovm.experiments.plots import save_figure
 
@@ -48,6 +48,7 @@ def read_metrics(path: Path) -> list[dict]:
     place, an unreadable file or one that is not a metrics table: a one-line NeurovmError."""
     if not path.exists():
         return []
+    refuse_special(path, "a metrics file")
     try:
         with open(path, newline="", encoding="utf-8") as f:
             reader = csv.DictReader(f)

@@ -17,6 +17,7 @@ import json
 import re
 from pathlib import Path
 
+from neurovm.atomic import refuse_special
 from neurovm.errors import NeurovmError, one_line, show_path
 
 TABLE_FORMAT = "neurovm-tune-table-1"
@@ -54,6 +55,7 @@ def run_metrics(folder: Path | str) -> list[list[dict]]:
 
 
 def _read(path: Path) -> dict:
+    refuse_special(path, "a training summary")
     try:
         summary = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
