@@ -407,3 +407,19 @@ def test_rvm_validates_memory_overrides() -> None:
             RVM(p, memories=mem)
     with pytest.raises(NeurovmError, match="no program named 'zz'"):
         RVM(p, start="zz")
+
+
+@pytest.mark.parametrize("op", ["call", "jmp"])
+def test_a_jump_through_a_register_without_labels_is_refused(op) -> None:
+    """`call REG`/`jmp REG` through a register none of whose symbols is a label could only
+    fault at run time; the assembler says so, at the site. One label among its symbols is
+    enough (another symbol there is a run-time fault, as on the RVM)."""
+    with pytest.raises(NeurovmError, match=re.escape(
+            f"j.nasm:4:{6 + len(op)}: register 'r' holds no label (its symbols: a, b), "
+            f"so '{op} r' could only fault")):
+        assemble(f".register r a b\nmain:\n    put r a\n    {op} r\n    halt\n", "j.nasm")
+    p = assemble(f".register r a f\nmain:\n    put r f\n    {op} r\n    halt\nf:\n    halt\n",
+                 "j.nasm")
+    from neurovm.rvm import RVM
+
+    assert RVM(p).run().outcome == "halt"

@@ -42,7 +42,7 @@ from pathlib import Path
 
 from neurovm import limits
 from neurovm.asm import directives
-from neurovm.asm.checks import Needs, check_tick
+from neurovm.asm.checks import Needs, check_tick, jump_registers_hold_labels
 from neurovm.asm.complete import (
     core_connections,
     core_memories,
@@ -83,6 +83,7 @@ class _Asm:
         labels = self.collect_labels()
         needs = self.check_statements(labels)
         derive_symbols(self.spec, needs.puts, self.file, self.seeds(needs))
+        jump_registers_hold_labels(needs)
         self.check_flag(needs)
         lay = lay_out(self.lines, labels)
         registers = self.complete_registers(lay, needs)

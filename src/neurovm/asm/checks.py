@@ -46,7 +46,8 @@ class Needs:
     stashes: set[str] = field(default_factory=set)
     recalled: set[str] = field(default_factory=set)  # user connections recalled somewhere
     tick_conns: set[str] = field(default_factory=set)  # connections used in the current tick
-    jumps_via: set[str] = field(default_factory=set)  # registers of indirect jumps and calls
+    # registers of indirect jumps and calls -> (statement, token) of the first such site
+    jumps_via: dict[str, tuple[Stmt, Tok]] = field(default_factory=dict)
     compared: dict[str, None] = field(default_factory=dict)  # registers cmp reads, in order
     compared_literals: dict[str, None] = field(default_factory=dict)  # symbols cmp compares with
     flag_loc: Stmt | None = None  # the first cmp/jeq/jne: they need eq and ne in jmp
@@ -140,8 +141,19 @@ def _call_jmp(n: Needs, s: Stmt) -> list[str]:
     if not is_reg and tok.text not in MACHINE_REGISTERS:
         raise err(s.loc, tok.col, f"unknown {'routine' if op == 'call' else 'label'} {tok.text!r}"
                   " (neither a label nor a register)")
-    n.jumps_via.add(reg(n, tok, s).name)
+    n.jumps_via.setdefault(reg(n, tok, s).name, (s, tok))
     return []
+
+
+def jump_registers_hold_labels(n: Needs) -> None:
+    """After the registers' symbols are known: a register that ``call REG``/``jmp REG``
+    reads must hold some label, else every jump through it faults."""
+    for name, (s, tok) in n.jumps_via.items():
+        syms = n.spec.registers[name].symbols or ()
+        if not any(x in n.labels for x in syms):
+            shown = ", ".join(syms[:6]) + (", ..." if len(syms) > 6 else "")
+            raise err(s.loc, tok.col, f"register {name!r} holds no label (its symbols: {shown}), "
+                      f"so '{s.op.text} {name}' could only fault; put a label's name in it")
 
 
 def _cmp(n: Needs, s: Stmt) -> list[str]:
