@@ -19,6 +19,20 @@ def sigma(a: torch.Tensor) -> torch.Tensor:
     return torch.tanh(a) * (1.0 / TANH1)
 
 
+def batched_mv(w: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """``w[b] @ x[b]`` for every b: ``w [B, N, M]``, ``x [B, M]`` -> ``[B, N]``.
+
+    Written as rows times the transposed matrices, ``x[b]^T w[b]^T``: PyTorch's CPU ``bmm``
+    of ``[B, N, M]`` by ``[B, M, 1]`` (a batch of matrix-vector products) runs 5-7x slower
+    than this form at the NVM's sizes (measured: B = 24, 128 x 64, 248 against 35 us), and
+    the per-instance memories (``ret``, a problem's tables) are read this way on every tick.
+    The products are the same; the order of the sums may differ by kernel, but on the
+    restacking NVM (``benchmarks/nvm_digest.py``: ticks, joint commands and final registers
+    of 138 runs) and its gradients the results were bit-identical to the ``bmm`` form.
+    """
+    return torch.bmm(x.unsqueeze(1), w.transpose(1, 2)).squeeze(1)
+
+
 def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
                       out: torch.Tensor | None = None) -> torch.Tensor:
     """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x).
@@ -30,7 +44,7 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
     xn = x / x.shape[-1]  # scale the key, not the [.., Ny, Nx] product: one op fewer per entry
     if x.dim() == 1:
         return torch.outer(y - w @ x, xn)
-    wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else torch.bmm(w, x.unsqueeze(2)).squeeze(2)
+    wx = torch.einsum("...ij,bj->bi", w, x) if w.dim() == 2 else batched_mv(w, x)
     if out is None:
         return (y - wx).unsqueeze(2) * xn.unsqueeze(1)
     return torch.mul((y - wx).unsqueeze(2), xn.unsqueeze(1), out=out)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from neurovm.nvm.learning import sigma, store_erase_delta
+from neurovm.nvm.learning import batched_mv, sigma, store_erase_delta
 from neurovm.nvm.state import RunState
 
 
@@ -139,7 +139,7 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
             w = s.rows_of(name, w, idx) if s is not None else w.index_select(0, idx)
     if w.dim() == 2:
         return x @ w.T if s is None or real or s.grad else torch.mm(x, s.wt(name))
-    return torch.bmm(w, x.unsqueeze(2)).squeeze(2)
+    return batched_mv(w, x)
 
 
 def _act(s: RunState, a: torch.Tensor) -> torch.Tensor:
