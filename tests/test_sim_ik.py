@@ -64,7 +64,7 @@ def test_numpy_kinematics_matches_pybullet_and_finite_differences() -> None:
         np.testing.assert_allclose(jacobian[:, :, j], (moved - tips).reshape(-1, 6) / h, atol=1e-5)
 
 
-def test_every_pose_of_every_method_is_within_1_mm_of_its_targets(
+def test_every_pose_of_every_method_is_within_its_tolerance_of_its_targets(
     tables: dict[str, dict[str, np.ndarray]],
 ) -> None:
     client = pb.connect(pb.DIRECT)
@@ -91,6 +91,8 @@ def test_every_pose_of_every_method_is_within_1_mm_of_its_targets(
             assert report.max_error == pytest.approx(worst, abs=1e-7)
             if method == "exact":
                 assert worst < 1e-5
+            elif method == "paper":  # PyBullet's default damping stalls short, as documented
+                assert 1e-3 < worst < 5e-3
             else:
                 assert worst < 1e-3
                 assert worst <= sp.SHORT_TOLERANCE + 1e-7

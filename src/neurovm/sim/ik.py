@@ -12,6 +12,9 @@ Pose methods (:data:`POSE_METHODS`):
 - ``"short"``: every fingertip within ``SHORT_TOLERANCE`` (under 1 mm) of its target, the
   poses chosen so that the motions the restacking program makes between them are short in
   joint space (:mod:`neurovm.sim.short_poses`).
+- ``"paper"``: what the paper's implementation stores (reference-facts §1): one
+  ``calculateInverseKinematics2`` call of 1000 iterations from the rest pose with PyBullet's
+  default damping, which stalls 1-4 mm short of the targets (:func:`solve_pose_paper`).
 
 Solver choice: PyBullet's damped least squares with its default damping (0.1) stalls a few
 millimetres short of these targets however many iterations it is given (measured: 2-9 mm
@@ -55,13 +58,16 @@ IK_ROUNDS = 20  # calls at most per pose
 IK_RESIDUAL = 1e-7  # m, stop refining a pose once both fingertips are this close
 IK_CACHE_VERSION = 2  # bump when a solver changes meaning
 
-POSE_METHODS = ("exact", "short")
+POSE_METHODS = ("exact", "short", "paper")
 # "short" cuts physics steps per episode by 22-23 % with the same symbolic distances on 500
 # problems, but raises the movement penalty by 13 % (benchmarks/results/
 # pose_outcomes_exact_vs_short_centred.json); issue 11 asks for outcomes the same or better,
 # so the default stays "exact" until that is fixed or accepted. With the Linf motion norm and
 # velocity feed-forward (the default motion since) it still raises it by 18 % (+0.041;
 # benchmarks/results/feedforward_outcomes.json).
+# "paper" (the paper implementation's solver) cuts steps by 40 %, below the paper's own
+# figures, with the same distances on 500 problems, but raises the penalty by 56 % (+0.125;
+# benchmarks/results/pose_outcomes_exact_vs_paper.json).
 DEFAULT_POSE_METHOD = "exact"
 
 __all__ = ["REST", "location_symbol", "pose_symbol", "pose_symbols", "pose_table",
@@ -128,6 +134,17 @@ def solve_pose(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray
     return angles, _fingertip_error(robot, client, angles, targets)
 
 
+def solve_pose_paper(robot: int, client: int, targets: np.ndarray) -> tuple[np.ndarray, float]:
+    """The paper implementation's pose: one 1000-iteration call from the rest pose with
+    PyBullet's default damping and residual; and the worst fingertip error (m)."""
+    w.set_joint_angles(robot, np.zeros(NUM_JOINTS), client)
+    solution = pb.calculateInverseKinematics2(robot, list(w.FINGERTIP_LINKS), targets.tolist(),
+                                              maxNumIterations=IK_ITERATIONS,
+                                              physicsClientId=client)
+    angles = _wrap(np.asarray(solution, dtype=float))
+    return angles, _fingertip_error(robot, client, angles, targets)
+
+
 def _checked_method(method: str) -> str:
     if method not in POSE_METHODS:
         raise NeurovmError(
@@ -179,6 +196,8 @@ def compute_pose_table(
             if method == "short":
                 table[symbol] = short[symbol]
                 errors[symbol] = _fingertip_error(robot, client, short[symbol], targets)
+            elif method == "paper":
+                table[symbol], errors[symbol] = solve_pose_paper(robot, client, targets)
             else:
                 table[symbol], errors[symbol] = solve_pose(robot, client, targets)
         return {s: table[s] for s in pose_symbols(num_bases)}, errors
