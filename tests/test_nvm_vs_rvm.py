@@ -602,12 +602,15 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
         # which would depend on how long it ran on)
         assert got.final == ref.final
     # echo loops on after its input ran dry: unchecked it runs to the limit, checked it stops
-    # at the first check after the fault (and the recorded re-run finds tick 23)
+    # at the first check after the fault; watched, at the tick the fault shows (23 + 1)
     nvm = NVM(compile_program(program))
     on = nvm.run(1, inputs=["a", "b"], max_ticks=3000)
     checked = nvm.run(1, inputs=["a", "b"], max_ticks=3000, check_every=256)
+    watched = nvm.run(1, inputs=["a", "b"], max_ticks=3000, watch=True)
     assert on.ticks[0] == 3000 and on.result(0).outcome == "fault"
     assert checked.ticks[0] == 256 and checked.result(0).outcome == "fault"
+    ref = run_program(program, "rvm", inputs=["a", "b"])
+    assert watched.ticks[0] == ref.ticks + 1 and watched.outcome[0] == "fault"
 
 
 #: A 40-symbol chain walked by self-recall in 320 random neurons (seed 0): the pattern of x
@@ -623,21 +626,28 @@ def test_a_pattern_that_leaves_every_symbol_is_a_fault_where_it_left() -> None:
     """A recorded run sees every tick: x falls off every symbol for a tick (the next recall
     brings it back), and that tick is the fault, reported with the registers of the tick
     before it (the RVM's trace, equal up to there), not those the network went on to. An
-    unrecorded run reads only the final registers, so it cannot see it: it halts at the
-    RVM's tick with the RVM's answer (the README says so)."""
+    unrecorded run watches every write too (in chunks), so it reports the same fault, tick,
+    message and registers, though the network itself went on to the RVM's answer."""
+    from neurovm.nvm import NVM, compile_program
     from neurovm.runner import run_program
 
     program = assemble(CHAIN40, "chain40.nasm")
     ref = run_program(program, "rvm", record=True)
     plain = run_program(program, "nvm")
     recorded = run_program(program, "nvm", record=True)
-    assert ref.outcome == plain.outcome == "halt" and ref.ticks == plain.ticks == 314
-    assert plain.final == ref.final
+    assert ref.outcome == "halt" and ref.ticks == 314
     assert recorded.outcome == "fault" and recorded.message.endswith("register 'x' undecodable")
     t = recorded.ticks
     assert t < 314 and recorded.message == f"tick {t}: register 'x' undecodable"
     assert recorded.trace.rows == ref.trace.rows[: t + 1]  # equal up to the fault
     assert recorded.final == dict(zip(ref.trace.registers, ref.trace.rows[t][0]))
+    assert (plain.outcome, plain.ticks, plain.message, plain.final) == (
+        "fault", t, recorded.message, recorded.final)
+    # unwatched, the network runs on to the RVM's answer: the pattern came back
+    with pytest.warns(Warning):
+        nvm = NVM(compile_program(program))
+    blind = nvm.run(1).result(0)
+    assert blind.outcome == "halt" and blind.ticks == 314 and blind.final == ref.final
 
 
 @pytest.mark.parametrize("name", ["linked_list.nasm", "heap_list.nasm", "strcmp.nasm", "counter.nasm"])
@@ -675,3 +685,22 @@ def test_a_recording_is_the_same_whatever_its_decoding_chunk(monkeypatch) -> Non
         assert len(other) == len(first) and torch.equal(other.gates, first.gates)
         for name in first.names:
             assert torch.equal(other.codes(name), first.codes(name)), name
+
+
+@pytest.mark.parametrize("code", [
+    "    mov d0 d1\n    put d0 a\n",  # d1's nil is no symbol of d0: the copy faults
+    "    recall f\n    put d0 a\n",  # f binds no key nil: the recall faults
+])
+def test_a_fault_that_a_later_write_hides_is_reported_unrecorded_too(code) -> None:
+    """With Hadamard codes: the faulting register is written again before the halt, so the
+    network ends on valid symbols; the plain run (what `neurovm run` does) still reports the
+    RVM's fault, tick and registers (it used to say halt, exit 0)."""
+    from neurovm.runner import run_program
+
+    program = assemble(".register d0 a\n.register d1 a nil\n.mov d0 d1\n"
+                       ".connection f d1 d0\n.memory f a a\nmain:\n" + code, "hide.nasm")
+    ref = run_program(program, "rvm")
+    got = run_program(program, "nvm")
+    assert ref.outcome == "fault" and ref.ticks == 1
+    assert (got.outcome, got.ticks, got.final) == (ref.outcome, ref.ticks, ref.final)
+    assert got.message == "tick 1: register 'd0' undecodable"

@@ -12,12 +12,9 @@ from dataclasses import replace
 from neurovm.asm.program import Program
 from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_inputs
 
-# an NVM fault found without a recording is run again, recorded, to find its tick, over at
+# an NVM fault found without a recording is run again, recorded, for its registers, over at
 # most this many ticks (a recording costs about 0.2 ms a tick here: 3 s at this length)
 RECORDED_RERUN_TICKS = 16_384
-# an unrecorded NVM run checks every this many ticks that each register still holds a
-# symbol, and stops there as a fault if not (a faulted network may loop on to --max-ticks)
-FAULT_CHECK_TICKS = 1024
 
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
@@ -44,18 +41,14 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
         streams = [inputs] if inputs is not None else None
         res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start, inputs=streams,
-                      check_every=0 if record else FAULT_CHECK_TICKS).result(0)
-        if not record and res.outcome == "fault" and not callable(inputs):
-            # an unrecorded run only knows that it left the symbols, not when: the same run
-            # again (deterministic), recorded over 64, 1024, ... ticks, finds the tick, as the
-            # RVM reports it (a recording costs about 0.2 ms a tick, so it stops at 16,384)
-            limit = 64
-            while limit <= RECORDED_RERUN_TICKS:
-                again = nvm.run(1, max_ticks=min(limit, res.ticks), record=True, starts=start,
-                                inputs=streams).result(0)
-                if again.outcome == "fault":  # (its trace was not asked for)
-                    return replace(again, trace=None, seconds=res.seconds + again.seconds)
-                if limit >= res.ticks:
-                    break
-                limit *= 16
+                      watch=not record).result(0)
+        if (not record and res.outcome == "fault" and not callable(inputs)
+                and res.ticks <= RECORDED_RERUN_TICKS):
+            # the unrecorded run's watch (NVM.run(watch=True)) stopped at most 64 ticks past
+            # the tick where an undecodable write shows: the same run again (deterministic),
+            # recorded to there, reports the fault's tick and registers as the RVM does
+            again = nvm.run(1, max_ticks=res.ticks, record=True, starts=start,
+                            inputs=streams).result(0)
+            if again.outcome == "fault":  # (its trace was not asked for)
+                return replace(again, trace=None, seconds=res.seconds + again.seconds)
     return res

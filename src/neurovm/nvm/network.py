@@ -25,7 +25,7 @@ import torch
 from neurovm.nvm import tick
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.learning import TANH1
-from neurovm.nvm.record import Recorder, Recording
+from neurovm.nvm.record import FaultWatch, Recorder, Recording
 from neurovm.nvm.result import NVMRun, decode_rows
 from neurovm.trace import (
     DEFAULT_MAX_TICKS,
@@ -106,6 +106,7 @@ class NVM:
         starts: str | Sequence[str | None] | None = None,
         inputs: InputSource | Sequence[InputSource | None] | None = None,
         check_every: int = 0,
+        watch: bool = False,
     ) -> NVMRun:
         """Run ``batch`` instances until every one halts (or faults, or ``max_ticks``).
 
@@ -118,7 +119,11 @@ class NVM:
         or, for ``batch == 1``, one source: symbols in order or ``f(tick, register)``.
         ``check_every`` (one instance, > 0): every that many ticks, stop as a fault if some
         register holds no symbol (the tick of the fault is then at or before the stop; a
-        recorded run finds it), instead of running on to ``max_ticks``.
+        recorded run finds it), instead of running on to ``max_ticks``. ``watch`` (one
+        instance, not recorded): check every write of every symbolic register, decoded in
+        chunks (:class:`neurovm.nvm.record.FaultWatch`), and stop as a fault at most 64 ticks
+        after the first that is no symbol's pattern, its ``ticks`` the tick it shows at (a
+        recorded run to there reports the fault's tick, as the RVM does).
         """
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
@@ -128,6 +133,7 @@ class NVM:
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
         rec = Recorder(self, s.acts) if record else None
+        fw = FaultWatch(self) if watch and batch == 1 and not record else None
         while True:
             if rec is not None:
                 rec.tick(s.gb)
@@ -145,11 +151,16 @@ class NVM:
             s.acts.update(new)
             if rec is not None:
                 rec.write(new)
+            if fw is not None and (bad := fw.write(s.t, new)) is not None:
+                s.ticks[0], s.outcome[0] = bad, "fault"
+                break
             s.set_gates(gnext)
             s.t += 1
             if check_every and batch == 1 and s.t % check_every == 0 and self._left_symbols(s):
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
+        if fw is not None and s.outcome[0] != "fault" and (bad := fw.finish()) is not None:
+            s.ticks[0], s.outcome[0] = bad, "fault"
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,

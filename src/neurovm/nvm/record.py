@@ -71,6 +71,47 @@ class Recorder:
         )
 
 
+class FaultWatch:
+    """What an unrecorded run of one instance checks (``NVM.run(watch=True)``): that every
+    write of a symbolic register is some symbol's pattern, as a recorded run would decode it,
+    in chunks of :data:`CHUNK` writes (nothing kept past a chunk). :meth:`write` returns the
+    tick at which the first undecodable write shows (the tick after it was made: a recorded
+    run to that tick reports the fault) once its chunk is decoded, so a run stops at most
+    ``CHUNK`` ticks past a fault."""
+
+    def __init__(self, nvm: NVM):
+        codecs = nvm.compiled.codecs
+        self.codecs = {n: codecs[n] for n in nvm.reg_names if n not in nvm.real}
+        self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.codecs}
+        self.at: dict[str, list[int]] = {n: [] for n in self.codecs}
+
+    def write(self, t: int, new: dict[str, torch.Tensor]) -> int | None:
+        """Writes made at tick ``t`` (shown at ``t + 1``); the first bad tick, when known."""
+        full = False
+        for n, v in new.items():  # v [1, N], never changed afterwards
+            pending = self.pending.get(n)
+            if pending is not None:
+                pending.append(v)
+                self.at[n].append(t)
+                if len(pending) >= CHUNK:
+                    full = True
+        return self.finish() if full else None
+
+    def finish(self) -> int | None:
+        """Decode every pending write: the tick the first undecodable one shows, or None."""
+        first = None
+        for n, pending in self.pending.items():
+            if pending:
+                with torch.no_grad():
+                    codes = self.codecs[n].decode_batch(torch.cat(pending), margins=False)[0]
+                bad = torch.nonzero(codes < 0)
+                if len(bad):
+                    t = self.at[n][int(bad[0, 0])] + 1
+                    first = t if first is None else min(first, t)
+                self.pending[n], self.at[n] = [], []
+        return first
+
+
 class Recording:
     """A recorded run: ``codes(name)`` ``[T, B]`` symbol indices per tick (-1: undecodable;
     ``[T, B, N]`` values for a real register), ``gates`` ``[T, B, G]`` the gate bits."""
