@@ -423,3 +423,16 @@ def test_a_jump_through_a_register_without_labels_is_refused(op) -> None:
     from neurovm.rvm import RVM
 
     assert RVM(p).run().outcome == "halt"
+
+
+@pytest.mark.parametrize("reg", ["ipt", "spt"])
+def test_the_machines_own_registers_refuse_random_codes(reg) -> None:
+    """Random codes on ipt or spt ran without a capacity warning and the NVM parted from the
+    RVM on trivial programs (seven nops under `.codec ipt random 64`; 8 pushes under
+    `.codec spt random x8`): refused at the directive. Hadamard sizes stay allowed."""
+    for size in ("64", "x32"):
+        with pytest.raises(NeurovmError, match=re.escape(
+                f"m.nasm:1:12: {reg!r} takes Hadamard codes only")):
+            assemble(f".codec {reg} random {size}\nmain:\n    halt\n", "m.nasm")
+    p = assemble(f".codec {reg} 64\nmain:\n    halt\n", "m.nasm")
+    assert p.register(reg).size == 64

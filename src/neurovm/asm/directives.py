@@ -125,6 +125,11 @@ def _codec(d: Directive, decl: Declarations) -> None:
         if size < 1:
             raise err(d.loc, size_tok.col, f"codec size must be >= 1, got {size}")
     name = d.args[0].text
+    if kind == "random" and name in ("ipt", "spt"):
+        why = ("ipt is recalled from itself every tick and the gates are read from it"
+               if name == "ipt" else "push and pop recall spt from itself")
+        raise err(d.loc, d.args[1].col, f"{name!r} takes Hadamard codes only: {why}, so the "
+                  f"crosstalk of random codes compounds with every step (use .codec {name} SIZE)")
     earlier = decl.codecs.get(name)
     if earlier is not None and (earlier[0], earlier[1]) != (size, kind):
         raise err(d.loc, d.args[0].col, f"the codec of {name!r} is already set at line "
