@@ -245,7 +245,10 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         w = s.W[name]
         x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
         if w.dim() == 2:  # B == 1
-            d = store_erase_delta(w, x[0], y[0])
+            buf = None if grad else s.extra.get((name, "delta"))
+            if buf is None and not grad:
+                buf = s.extra[(name, "delta")] = torch.empty_like(w)
+            d = store_erase_delta(w, x[0], y[0], out=buf)
             if grad:  # (recalls never read W^T while gradients are recorded)
                 s.W[name] = w + d
             else:
