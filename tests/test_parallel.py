@@ -3,6 +3,12 @@
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
 
 from neurovm.parallel import JobFailed, run_jobs
 
@@ -40,3 +46,68 @@ def test_a_job_that_keeps_killing_workers_is_reported(tmp_path):
 def test_exceptions_become_job_failures():
     out = dict(run_jobs(raise_value_error, [(1,), (2,)], workers=2))
     assert all(isinstance(v, JobFailed) and "ValueError" in str(v) for v in out.values())
+
+
+def _children(pid: int) -> set[int]:
+    """The PIDs whose parent is ``pid`` (Linux /proc)."""
+    out = set()
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                out.add(int(entry))
+    return out
+
+
+def _alive(pids: set[int]) -> set[int]:
+    alive = set()
+    for p in pids:
+        try:
+            with open(f"/proc/{p}/stat") as f:
+                if f.read().rsplit(")", 1)[1].split()[0] != "Z":
+                    alive.add(p)
+        except OSError:
+            pass
+    return alive
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
+def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
+    """kill (SIGTERM) and Ctrl-C (SIGINT to the whole group, as a terminal sends it) stop a
+    run with "aborted", exit 130 and no traceback from any worker; after SIGKILL, which the
+    run cannot see, its workers notice their parent is gone and exit within seconds (they
+    used to idle on for good, holding the caller's stderr open)."""
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3-4",
+                          "--trials", "200", "--workers", "2", "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        trials = out / "trials.jsonl"  # (made empty at the start; a line once a trial is done)
+        while time.time() < deadline and not (trials.exists() and trials.stat().st_size > 0):
+            time.sleep(0.2)
+        workers = _children(p.pid)
+        assert len(workers) >= 2, "the pool did not start"
+        if sig == signal.SIGINT:
+            os.killpg(p.pid, sig)
+        else:
+            p.send_signal(sig)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    if sig == signal.SIGKILL:
+        assert p.returncode == -signal.SIGKILL
+    else:
+        assert p.returncode == 130, err[-2000:]
+        assert "Traceback" not in err and err.replace("\r", "\n").strip().splitlines()[-1] == "aborted"
+    deadline = time.time() + 15
+    while _alive(workers) and time.time() < deadline:
+        time.sleep(0.2)
+    assert not _alive(workers)

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -52,9 +54,36 @@ def check_backend(backend: str) -> None:
 
 
 def _init_worker() -> None:
+    """First thing in every worker: Ctrl-C is the parent's to handle (a worker importing
+    torch when it comes would print its own traceback), and a worker whose parent died
+    (SIGKILL) exits within a second instead of idling on forever."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="neurovm-parent-watch").start()
     import torch
 
     torch.set_num_threads(1)
+
+
+def shutdown_workers() -> None:
+    """Stop this process's worker pool now (the command line's exit path, normal or
+    aborted): its processes are terminated, not joined at interpreter exit."""
+    global _POOL
+    if _POOL is None:
+        return
+    ex = _POOL[1]
+    _POOL = None
+    for proc in list((getattr(ex, "_processes", None) or {}).values()):
+        proc.terminate()
+    ex.shutdown(wait=False, cancel_futures=True)
 
 
 def run_jobs(

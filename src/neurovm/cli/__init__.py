@@ -39,6 +39,28 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: user errors -> one line on stderr, exit status 2."""
     _one_torch_thread()
     _one_line_warnings()
+    _terminate_as_interrupt()
+    try:
+        _run(argv)
+    finally:
+        from neurovm.parallel import shutdown_workers
+
+        shutdown_workers()  # (a kill or a Ctrl-C in a run: its workers go with it)
+
+
+def _terminate_as_interrupt() -> None:
+    """SIGTERM (kill, a job scheduler) stops a command as Ctrl-C does: "aborted", exit 130,
+    the worker pool shut down; results already written stay whole (atomic writes)."""
+    import signal
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, stop)
+
+
+def _run(argv: list[str] | None) -> None:
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
     except NeurovmError as e:  # the last line of defence: still one short line
