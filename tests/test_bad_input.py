@@ -1056,6 +1056,47 @@ def test_a_fifo_where_a_result_file_is_read_is_refused_not_waited_on(trained, tm
                               "is not a regular file")
 
 
+def test_a_folder_in_use_by_another_run_is_refused(trained, tmp_path):
+    """Two runs at once on one --out mixed their configs and records (two surveys counted
+    every problem twice): while a run holds the folder, validate, train and survey refuse
+    it in one line and change nothing; a finished run leaves no lock behind."""
+    import shutil
+
+    from neurovm.atomic import LOCK_FILE, folder_lock
+
+    run = tmp_path / "r"
+    shutil.copytree(trained, run)
+    v = tmp_path / "v"
+    v.mkdir()
+    cases = [(run, ("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run), "--resume")),
+             (v, ("validate", "--blocks", "3", "--trials", "1", "--out", str(v))),
+             (v, ("survey", "--problems", "1", "--blocks", "3", "--gallery", "0",
+                  "--out", str(v)))]
+    for folder, args in cases:
+        with folder_lock(folder):  # as a run in another process would hold it
+            before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+            assert_one_line_error(*_ce(invoke(*args)), "is in use by another neurovm run")
+            assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+    code, _, err = invoke("validate", "--blocks", "3", "--trials", "1", "--out", str(v))
+    assert code == 0, err
+    assert not (v / LOCK_FILE).exists() and not (run / LOCK_FILE).exists()
+
+
+def test_train_resume_to_fewer_iterations_than_done_is_refused(trained, tmp_path):
+    """`--resume --iterations 1` on a run of 2 rewrote config.json and the summary to 1
+    while metrics.csv and the checkpoint held 2; now refused, nothing changed."""
+    import shutil
+
+    run = tmp_path / "r"
+    shutil.copytree(trained, run)
+    code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(run), "--resume")
+    assert code == 0, err
+    before = {p: p.stat().st_mtime_ns for p in run.rglob("*")}
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, "--out",
+                                      str(run), "--resume")), "has done 2 already")
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*")} == before
+
+
 def test_train_resume_rewrites_a_damaged_summary(trained, tmp_path):
     """summary.json is the run's own output: junk there is rewritten on --resume, as a
     damaged config.json is, not a traceback."""

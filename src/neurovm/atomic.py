@@ -225,3 +225,39 @@ def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
     if not p.is_dir():
         raise NeurovmError(f"{where}: exists and is not a folder")
     return p
+
+
+#: The file a running validate, train or survey holds locked in its result folder.
+LOCK_FILE = ".neurovm.lock"
+
+
+@contextlib.contextmanager
+def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
+    """Hold ``out`` for one run: an exclusive lock on ``out/.neurovm.lock`` (released, and
+    the file removed, when the run ends; the system drops it if the process dies). A second
+    run on the same folder gets a one-line NeurovmError before it reads or writes anything:
+    two runs at once mixed their configs and records. Where the system has no ``flock``
+    (Windows), nothing is locked."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not on Linux or macOS
+        yield
+        return
+    path = out / LOCK_FILE
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as e:
+        raise NeurovmError(f"{option} {show_path(out)}: cannot lock: {e.strerror or e}") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise NeurovmError(f"{option} {show_path(out)} is in use by another neurovm run (it "
+                           f"holds {LOCK_FILE}): wait for it to end, or use another {option}") from None
+    try:
+        yield
+    finally:
+        with contextlib.suppress(OSError):
+            os.unlink(path)
+        os.close(fd)
+

@@ -32,7 +32,13 @@ from typing import Any
 
 import numpy as np
 
-from neurovm.atomic import check_result_folder, make_out_dir, read_complete_lines, write_text
+from neurovm.atomic import (
+    check_result_folder,
+    folder_lock,
+    make_out_dir,
+    read_complete_lines,
+    write_text,
+)
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
@@ -239,31 +245,32 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     out = make_out_dir(out)
     check_result_folder(out, "survey", (CONFIG_FILE, SURVEY_FILE, TABLE_FILE),  # records: read_records
                         ("gallery", "figures"))
-    _check_resume(out, cfg)
-    path = out / RECORDS_FILE
-    done = {r["index"] for r in read_records(path, repair=True)}
-    chunks = [(s, min(s + CHUNK, cfg.problems)) for s in range(0, cfg.problems, CHUNK)]
-    todo = [c for c in chunks if any(j not in done for j in range(*c))]
-    total = sum(b - a for a, b in todo)
-    with open(path, "a", encoding="utf-8") as f:
-        for i, res in run_jobs(survey_chunk, [(cfg.to_json(), a, b) for a, b in todo],
-                               workers=workers):
-            if isinstance(res, JobFailed):
-                raise NeurovmError(f"survey problems {todo[i][0]}..{todo[i][1] - 1}: {res}")
-            for rec in res:
-                if rec["index"] not in done:
-                    f.write(json.dumps(rec) + "\n")
-                    done.add(rec["index"])
-            f.flush()
-            os.fsync(f.fileno())
-            if progress is not None:
-                progress(len(res), total)
-    records = sorted(read_records(path), key=lambda r: r["index"])
-    summary = summarize(cfg, records)
-    summary.update(write_pictures(out, cfg, records, log=log))
-    write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
-    write_text(out / TABLE_FILE, markdown_table(summary))
-    return summary
+    with folder_lock(out):
+        _check_resume(out, cfg)
+        path = out / RECORDS_FILE
+        done = {r["index"] for r in read_records(path, repair=True)}
+        chunks = [(s, min(s + CHUNK, cfg.problems)) for s in range(0, cfg.problems, CHUNK)]
+        todo = [c for c in chunks if any(j not in done for j in range(*c))]
+        total = sum(b - a for a, b in todo)
+        with open(path, "a", encoding="utf-8") as f:
+            for i, res in run_jobs(survey_chunk, [(cfg.to_json(), a, b) for a, b in todo],
+                                   workers=workers):
+                if isinstance(res, JobFailed):
+                    raise NeurovmError(f"survey problems {todo[i][0]}..{todo[i][1] - 1}: {res}")
+                for rec in res:
+                    if rec["index"] not in done:
+                        f.write(json.dumps(rec) + "\n")
+                        done.add(rec["index"])
+                f.flush()
+                os.fsync(f.fileno())
+                if progress is not None:
+                    progress(len(res), total)
+        records = sorted(read_records(path), key=lambda r: r["index"])
+        summary = summarize(cfg, records)
+        summary.update(write_pictures(out, cfg, records, log=log))
+        write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
+        write_text(out / TABLE_FILE, markdown_table(summary))
+        return summary
 
 
 def _check_resume(out: Path, cfg: SurveyConfig) -> None:

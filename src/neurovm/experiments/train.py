@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from neurovm.atomic import check_result_folder, make_out_dir, write_text
+from neurovm.atomic import check_result_folder, folder_lock, make_out_dir, write_text
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
@@ -172,44 +172,48 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     nvm = network(cfg.bases, cfg.dtype)
     if resume and ckpt_path.exists():
         state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
+        if state.iteration > cfg.iterations:  # it would rewrite config.json to fewer
+            raise NeurovmError(f"--iterations {cfg.iterations}: the run in {out} has done "
+                               f"{state.iteration} already; resume it to at least that many")
     else:
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
     check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY),  # metrics: read_metrics
                         ("figures", "tensorboard", HELDOUT))
-    columns = metric_columns(cfg.trainable, cfg.algo)
-    state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)
-    write_metrics(out / METRICS, state.rows, columns)
-    write_config(out / CONFIG, cfg.as_dict())
-    scalars = Scalars(out / "tensorboard", columns, state.iteration)
-    try:
-        while state.iteration < cfg.iterations:
-            row = train_iteration(state)
-            state.rows.append(row)
-            if (cfg.heldout_problems and cfg.heldout_every and state.iteration < cfg.iterations
-                    and state.iteration % cfg.heldout_every == 0):
-                # before the checkpoint: a run killed during the check redoes the iteration
-                check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
-                (out / HELDOUT).mkdir(exist_ok=True)
-                write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
-                scalars.add_heldout(check)
+    with folder_lock(out):
+        columns = metric_columns(cfg.trainable, cfg.algo)
+        state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)
+        write_metrics(out / METRICS, state.rows, columns)
+        write_config(out / CONFIG, cfg.as_dict())
+        scalars = Scalars(out / "tensorboard", columns, state.iteration)
+        try:
+            while state.iteration < cfg.iterations:
+                row = train_iteration(state)
+                state.rows.append(row)
+                if (cfg.heldout_problems and cfg.heldout_every and state.iteration < cfg.iterations
+                        and state.iteration % cfg.heldout_every == 0):
+                    # before the checkpoint: a run killed during the check redoes the iteration
+                    check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
+                    (out / HELDOUT).mkdir(exist_ok=True)
+                    write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
+                    scalars.add_heldout(check)
+                    if log:
+                        log("\n".join(heldout.report_lines(check)))
+                write_metrics(out / METRICS, state.rows, columns)
+                save_checkpoint(ckpt_path, state)
+                scalars.add(row)
+                plot_training(state.rows, cfg.trainable, out / "figures")
                 if log:
-                    log("\n".join(heldout.report_lines(check)))
-            write_metrics(out / METRICS, state.rows, columns)
-            save_checkpoint(ckpt_path, state)
-            scalars.add(row)
+                    log(_progress_line(row, cfg.iterations))
+        finally:
+            scalars.close()
+        if state.rows:
             plot_training(state.rows, cfg.trainable, out / "figures")
-            if log:
-                log(_progress_line(row, cfg.iterations))
-    finally:
-        scalars.close()
-    if state.rows:
-        plot_training(state.rows, cfg.trainable, out / "figures")
-    summary = write_summary(state, out)
-    if log and summary["heldout"]:
-        log("\n".join(heldout.report_lines(summary["heldout"])))
-    return state.rows
+        summary = write_summary(state, out)
+        if log and summary["heldout"]:
+            log("\n".join(heldout.report_lines(summary["heldout"])))
+        return state.rows
 
 
 def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:

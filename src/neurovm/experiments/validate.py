@@ -27,7 +27,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm.atomic import check_result_folder, make_out_dir, read_complete_lines, write_text
+from neurovm.atomic import (
+    check_result_folder,
+    folder_lock,
+    make_out_dir,
+    read_complete_lines,
+    write_text,
+)
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
@@ -285,52 +291,53 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     start_backend(backend, address)
     make_out_dir(out)
     check_result_folder(out, "validate", (SUMMARY_FILE,), ("figures",))  # trials: read_trials
-    path = out / TRIALS_FILE
-    if path.exists() and path.stat().st_size > 0 and not resume:
-        raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
-    existing = read_trials(path, repair=True) if resume else []
-    seeds = {r.get("seed") for r in existing}
-    if existing and seeds != {seed}:
-        raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
-                           f"not {seed}: resume with the same seed")
-    worlds = {r.get("world", "default") for r in existing}
-    if existing and worlds != {world.spec}:
-        raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
-                           f"{world.spec}: resume with the same --world")
-    check_problems(existing, seed, path)
-    done = {(int(r["blocks"]), int(r["index"])) for r in existing}
-    # lazily: a run of any length holds only the jobs in flight (never all of them)
-    todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
-    extra = () if world.is_default else (world.spec,)
-    jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json(), *extra)
-                        for b, i in todo),
-                       total=len(blocks) * trials - _requested(done, blocks, trials))
+    with folder_lock(out):
+        path = out / TRIALS_FILE
+        if path.exists() and path.stat().st_size > 0 and not resume:
+            raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
+        existing = read_trials(path, repair=True) if resume else []
+        seeds = {r.get("seed") for r in existing}
+        if existing and seeds != {seed}:
+            raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
+                               f"not {seed}: resume with the same seed")
+        worlds = {r.get("world", "default") for r in existing}
+        if existing and worlds != {world.spec}:
+            raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
+                               f"{world.spec}: resume with the same --world")
+        check_problems(existing, seed, path)
+        done = {(int(r["blocks"]), int(r["index"])) for r in existing}
+        # lazily: a run of any length holds only the jobs in flight (never all of them)
+        todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
+        extra = () if world.is_default else (world.spec,)
+        jobs = TrackedJobs(((seed, b, i, trial_problem(seed, b, i).to_json(), *extra)
+                            for b, i in todo),
+                           total=len(blocks) * trials - _requested(done, blocks, trials))
 
-    records = list(existing)
-    with open(path, "ab") as f:
-        for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers, backend=backend,
-                                              address=address), 1):
-            s, b, i, pj, *_ = jobs.done(j)
-            if isinstance(res, JobFailed):
-                rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
-                if extra:
-                    rec["world"] = world.spec
-            else:
-                rec = res
-            f.write((json.dumps(rec, separators=(",", ":")) + "\n").encode("utf-8"))
-            f.flush()
-            os.fsync(f.fileno())
-            records.append(rec)
-            if progress is not None:
-                progress(n, len(jobs))
+        records = list(existing)
+        with open(path, "ab") as f:
+            for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers, backend=backend,
+                                                  address=address), 1):
+                s, b, i, pj, *_ = jobs.done(j)
+                if isinstance(res, JobFailed):
+                    rec = {"blocks": b, "index": i, "seed": s, "problem": pj, "error": str(res)}
+                    if extra:
+                        rec["world"] = world.spec
+                else:
+                    rec = res
+                f.write((json.dumps(rec, separators=(",", ":")) + "\n").encode("utf-8"))
+                f.flush()
+                os.fsync(f.fileno())
+                records.append(rec)
+                if progress is not None:
+                    progress(n, len(jobs))
 
-    summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
-                        wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
-                        world=world, backend=backend)
-    write_figures(records_in_order(records, blocks, trials), out / "figures")
-    summary["wall_seconds"] = time.perf_counter() - t0  # figures included
-    write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
-    return summary
+        summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
+                            wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
+                            world=world, backend=backend)
+        write_figures(records_in_order(records, blocks, trials), out / "figures")
+        summary["wall_seconds"] = time.perf_counter() - t0  # figures included
+        write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
+        return summary
 
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:
