@@ -658,6 +658,10 @@ def test_sampler_skips_full_towers():
         ((3, 7, 1), "max_height must be at least 2"),
         ((22,), "num_blocks 22 does not fit on 7 bases of max_height 3 (at most 21)"),
         ((5, 2, 2), "num_blocks 5 does not fit on 2 bases of max_height 2 (at most 4)"),
+        # the limits before any sampling (10**4 bases sampled for 38 s, 10**30 for ever)
+        ((3, 11), "num_bases must be at most 10, got 11"),
+        ((3, 10**30), "num_bases must be at most 10"),
+        ((3, 7, 10**4), "max_height must be at most"),
     ],
 )
 def test_sampler_rejects_sizes_it_cannot_sample(args, expected):

@@ -496,3 +496,11 @@ def test_solver_settings_reach_bullet() -> None:
         assert params["numSolverIterations"] == 17  # the residual is not read back by PyBullet
         w.reset(START)  # and they survive resetSimulation
         assert pb.getPhysicsEngineParameters(physicsClientId=w.client)["numSolverIterations"] == 17
+
+
+@pytest.mark.parametrize("bases", [1, 11, 10**9, 2.0, True])
+def test_a_world_outside_the_bases_limit_is_refused_before_any_work(bases):
+    """World(10**9) built bases for ever; 11 was accepted while every problem of 11 bases
+    is refused (limits.MAX_BASES)."""
+    with pytest.raises(NeurovmError, match="num_bases must be an integer from 2 to 10"):
+        World(bases)

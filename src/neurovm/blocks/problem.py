@@ -278,12 +278,15 @@ def save_problems(path: str | os.PathLike[str], problems: Problem | Iterable[Pro
 # --------------------------------------------------------------------------- sampling
 
 
-def _checked_count(value: Any, key: str, minimum: int, why: str = "") -> int:
+def _checked_count(value: Any, key: str, minimum: int, why: str = "",
+                   maximum: int | None = None) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise NeurovmError(f"{key} must be an integer, got {_show(value)}")
     if value < minimum:
         reason = f" {why}" if why else ""
         raise NeurovmError(f"{key} must be at least {minimum}{reason}, got {value}")
+    if maximum is not None and value > maximum:  # checked before any sampling
+        raise NeurovmError(f"{key} must be at most {maximum}, got {_show(value)}")
     return int(value)
 
 
@@ -319,11 +322,11 @@ def sample_problem(
         num_blocks, "num_blocks", 2, "(a problem with one block is always already solved)"
     )
     num_bases = _checked_count(
-        num_bases, "num_bases", 2, "(on one base the sampler always builds the same tower)"
-    )
+        num_bases, "num_bases", 2, "(on one base the sampler always builds the same tower)",
+        limits.MAX_BASES)
     max_height = _checked_count(
-        max_height, "max_height", 2, "(with towers of one block nothing is ever on top)"
-    )
+        max_height, "max_height", 2, "(with towers of one block nothing is ever on top)",
+        limits.MAX_HEIGHT)
     if num_blocks > num_bases * max_height:
         raise NeurovmError(
             f"num_blocks {num_blocks} does not fit on {num_bases} bases of max_height "

@@ -25,6 +25,7 @@ from typing import Self
 import numpy as np
 import pybullet_data
 
+from neurovm import limits
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
@@ -165,8 +166,10 @@ class World:
         feedforward: bool = DEFAULT_FEEDFORWARD,
         setting: WorldSetting = DEFAULT_WORLD,
     ) -> None:
-        if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
-            raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
+        if (isinstance(num_bases, bool) or not isinstance(num_bases, int)
+                or not 2 <= num_bases <= limits.MAX_BASES):
+            raise NeurovmError(f"num_bases must be an integer from 2 to {limits.MAX_BASES}, "
+                               f"got {repr(num_bases)[:40]}")
         self.num_bases = num_bases
         self.fast = fast
         self.gui = gui
