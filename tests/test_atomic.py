@@ -30,3 +30,14 @@ def test_failure_keeps_the_old_file(tmp_path):
 def test_unwritable_folder_is_a_user_error(tmp_path):
     with pytest.raises(NeurovmError, match="cannot write"):
         write_text(tmp_path / "missing" / "x.json", "{}")
+
+
+def test_a_name_at_the_file_systems_limit_can_be_written(tmp_path):
+    """The temporary file beside the target was named after the whole target, so a valid
+    255-byte name could not be written ("File name too long")."""
+    from neurovm.atomic import write_text
+
+    target = tmp_path / ("z" * 251 + ".png")
+    write_text(target, "x")
+    assert target.read_text() == "x"
+    assert [p.name for p in tmp_path.iterdir()] == [target.name]

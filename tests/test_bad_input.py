@@ -1123,6 +1123,11 @@ def test_a_run_killed_before_its_first_checkpoint_resumes(trained, tmp_path):
     shutil.copytree(trained, out)
     (out / "checkpoint.pt").unlink()
     (out / "summary.json").unlink()
+    # without --resume it is refused, as validate refuses its killed folder (it started over)
+    before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, "--out",
+                                      str(out))), "already holds a training run")
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
     code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--resume", "--out", str(out))
     assert code == 0, err
     assert metric_numbers(read_metrics(out / "metrics.csv")) == \

@@ -46,7 +46,10 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
     if not os.fspath(path) or target.name in ("", ".", ".."):
         raise NeurovmError(f"{show_path(path)}: name a file to write")
     try:
-        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=suffix, dir=target.parent)
+        # the target's name cut to 96 bytes: a temporary name longer than the target made
+        # names near the file system's 255-byte limit unwritable
+        stem = target.name.encode("utf-8", "surrogateescape")[:96].decode("utf-8", "ignore")
+        fd, name = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=target.parent)
     except OSError as e:
         raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
     except ValueError:  # an embedded NUL

@@ -166,7 +166,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     """Train to ``cfg.iterations`` iterations in ``out``; returns all metrics rows."""
     out = Path(out)
     ckpt_path = out / CHECKPOINT
-    if ckpt_path.exists() and not resume:
+    metrics_path = out / METRICS  # (a run killed before its first checkpoint has metrics only)
+    if not resume and (ckpt_path.exists() or (metrics_path.is_file() and metrics_path.stat().st_size)):
         raise NeurovmError(f"{out} already holds a training run: pass --resume to continue it "
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
