@@ -149,6 +149,9 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
             if not os.access(p, os.W_OK | os.X_OK):
                 raise NeurovmError(f"{where}: the folder is not writable")
             return p
+        if os.path.islink(p):  # a link to nothing: mkdir would fail on it later
+            raise NeurovmError(f"{where}: a symbolic link to {show_path(os.readlink(p))}, "
+                               "which does not exist: create that folder, or use another path")
         parent = p.absolute().parent
         while _stat(parent) is None and parent != parent.parent:
             parent = parent.parent
