@@ -9,6 +9,7 @@ import copy
 import json
 import os
 import pickle
+import re
 import stat
 import time
 from pathlib import Path
@@ -1133,3 +1134,33 @@ def test_a_run_killed_before_its_first_checkpoint_resumes(trained, tmp_path):
     assert metric_numbers(read_metrics(out / "metrics.csv")) == \
         metric_numbers(read_metrics(trained / "metrics.csv"))
     assert (out / "checkpoint.pt").exists() and (out / "summary.json").exists()
+
+
+def test_the_machines_python_calls_name_a_bad_argument():
+    """Wrong arguments to NVM / run_rvm raised from deep inside (a NoneType comparison, a
+    torch RuntimeError, an AssertionError for CUDA) or were taken silently (max_ticks=-1 or
+    2.5); now a TypeError or ValueError that names the argument."""
+    from neurovm.asm import assemble
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.rvm import run_rvm
+
+    program = assemble(".register cnt c0 c1\nmain:\n    put cnt c1\n    halt\n", "p.nasm")
+    compiled = compile_program(program)
+    nvm = NVM(compiled)
+    shape = tuple(nvm.weights["inc"].shape)
+    cases = [
+        (lambda: nvm.run(batch=0), ValueError, "batch must be at least 1"),
+        (lambda: nvm.run(batch=2.0), TypeError, "batch must be an integer"),
+        (lambda: nvm.run(max_ticks=-1), ValueError, "max_ticks must be at least 0"),
+        (lambda: run_rvm(program, max_ticks=2.5), TypeError, "max_ticks must be an integer"),
+        (lambda: nvm.run(weights={"inc": torch.zeros(1)}), ValueError,
+         f"weights['inc']: a tensor of shape {shape}"),
+        (lambda: NVM(compiled, dtype=torch.int32), TypeError, "dtype must be torch.float16"),
+        (lambda: NVM(compiled, device="nosuch"), ValueError, "device 'nosuch': not a torch device"),
+    ]
+    if not torch.cuda.is_available():
+        cases.append((lambda: NVM(compiled, device="cuda"), ValueError, "no CUDA device"))
+    for call, kind, text in cases:
+        with pytest.raises(kind, match=re.escape(text)):
+            call()
+    assert nvm.run(1, max_ticks=np.int64(3)).ticks == [min(3, run_rvm(program).ticks)]

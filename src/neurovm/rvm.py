@@ -20,6 +20,7 @@ from neurovm.trace import (
     RunResult,
     Trace,
     check_input,
+    checked_count,
     initial_state,
 )
 
@@ -95,6 +96,7 @@ class RVM:
         outputs: tuple[str, ...] = (),
         on_tick: Callable[[int, dict[str, Value]], None] | None = None,
     ) -> RunResult:
+        max_ticks = checked_count(max_ticks, "max_ticks")
         t0 = time.perf_counter()
         regs = tuple(r.name for r in self.program.registers)
         tr = Trace(regs) if trace else None

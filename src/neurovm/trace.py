@@ -83,6 +83,18 @@ class InputStream:
         return sym
 
 
+def checked_count(value, name: str, minimum: int = 0) -> int:
+    """An integer argument of a public call (``max_ticks``, ``batch``): a TypeError or
+    ValueError naming it, not a failure deep inside (or a silent rounding of 2.5)."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r:.40}")
+    if value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+    return int(value)
+
+
 def check_input(program: Program, register: str, symbol: str) -> None:
     """An input symbol must be one the register can hold (a user error otherwise)."""
     if symbol not in program.register(register).symbols:  # type: ignore[operator]

@@ -33,6 +33,7 @@ from neurovm.trace import (
     InputStream,
     Trace,
     check_input,
+    checked_count,
     initial_state,
 )
 
@@ -49,8 +50,16 @@ class NVM:
         leaves torch's setting alone."""
         self.compiled = compiled
         self.threads = threads
+        if not isinstance(dtype, torch.dtype) or dtype not in (torch.float16, torch.float32,
+                                                              torch.float64):
+            raise TypeError(f"dtype must be torch.float16, float32 or float64, got {dtype!r}")
         self.dtype = dtype
-        self.device = torch.device(device)
+        try:
+            self.device = torch.device(device)
+        except (RuntimeError, TypeError) as e:
+            raise ValueError(f"device {device!r}: not a torch device ({e})") from None
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError(f"device {device!r}: no CUDA device is available to this torch")
         prog = compiled.program
         self.conns = prog.connections
         self.halt_gate = compiled.gate_index["halt"]
@@ -125,6 +134,8 @@ class NVM:
         after the first that is no symbol's pattern, its ``ticks`` the tick it shows at (a
         recorded run to there reports the fault's tick, as the RVM does).
         """
+        batch = checked_count(batch, "batch", 1)
+        max_ticks = checked_count(max_ticks, "max_ticks")
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
@@ -192,6 +203,12 @@ class NVM:
         for k, w in (weights or {}).items():
             if k not in W:
                 raise KeyError(f"unknown connection {k!r}")
+            shape = tuple(W[k].shape)
+            if not isinstance(w, torch.Tensor) or not (
+                    tuple(w.shape) == shape or tuple(w.shape) == (B, *shape)):
+                got = tuple(w.shape) if isinstance(w, torch.Tensor) else type(w).__name__
+                raise ValueError(f"weights[{k!r}]: a tensor of shape {shape} (shared) or "
+                                 f"{(B, *shape)} (one per instance) expected, got {got}")
             W[k] = w.to(dtype=self.dtype, device=self.device)
         if B == 1:
             W = {k: (w[0] if w.dim() == 3 else w) for k, w in W.items()}
