@@ -7,6 +7,7 @@ oracle is a Python dict fed the same stores.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -336,3 +337,16 @@ def test_the_runs_transposed_weights_are_copies_that_a_store_keeps_in_step(shape
     x, y = x[0], y[0]
     assert torch.equal(s.wt("c"), w.T.contiguous())
     assert torch.allclose(w @ x, y)  # eq. 4: after the store, W x == y
+
+
+def test_a_build_just_over_the_limit_says_so_in_bytes():
+    """1 byte over a 23.6 MiB limit read "needs about 23.6 MiB ... over the build limit of
+    23.6 MiB"; where the rounded figures are equal, the message gives the bytes."""
+    from neurovm.errors import NeurovmError
+    from neurovm.machine import check_build_bytes
+
+    limit = 24_747_000
+    with pytest.raises(NeurovmError, match=re.escape(
+            "needs about 24,747,001 bytes of memory, over the build limit of 24,747,000 bytes")):
+        check_build_bytes(limit + 1, "the program", limit)
+    check_build_bytes(limit, "the program", limit)

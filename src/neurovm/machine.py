@@ -273,8 +273,11 @@ def check_build_bytes(need: int, what: str, limit: int | None = None) -> None:
     build limit (see :func:`max_build_bytes`), before anything that large is allocated."""
     lim = max_build_bytes(limit)
     if need > lim:
+        shown, cap = format_bytes(need), format_bytes(lim)
+        if shown == cap:  # (just over: the rounded figures would read the same)
+            shown, cap = f"{need:,} bytes", f"{lim:,} bytes"
         raise NeurovmError(
-            f"{what} needs about {format_bytes(need)} of memory, over the build limit of"
-            f" {format_bytes(lim)}; make it smaller, or raise the limit"
+            f"{what} needs about {shown} of memory, over the build limit of"
+            f" {cap}; make it smaller, or raise the limit"
             " (environment variable NEUROVM_MAX_BUILD_BYTES, or argument max_build_bytes)"
         )

@@ -127,12 +127,10 @@ class NVM:
         ``inputs``: what the environment writes when ``in REG`` asks, per instance (a list)
         or, for ``batch == 1``, one source: symbols in order or ``f(tick, register)``.
         ``check_every`` (one instance, > 0): every that many ticks, stop as a fault if some
-        register holds no symbol (the tick of the fault is then at or before the stop; a
-        recorded run finds it), instead of running on to ``max_ticks``. ``watch`` (one
-        instance, not recorded): check every write of every symbolic register, decoded in
-        chunks (:class:`neurovm.nvm.record.FaultWatch`), and stop as a fault at most 64 ticks
-        after the first that is no symbol's pattern, its ``ticks`` the tick it shows at (a
-        recorded run to there reports the fault's tick, as the RVM does).
+        register holds no symbol. ``watch`` (one instance, unrecorded): check every write
+        (:class:`neurovm.nvm.record.FaultWatch`) and stop as a fault at most 64 ticks after
+        the first undecodable one, ``ticks`` where it shows (a recorded run to there reports
+        the fault's tick, as the RVM does).
         """
         batch = checked_count(batch, "batch", 1)
         max_ticks = checked_count(max_ticks, "max_ticks")
@@ -152,16 +150,7 @@ class NVM:
             plan = self._plan(anyf, allf)
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
                 break
-            gnext = tick.next_gates(s, self.exe_t)
-            fed = tick.read_inputs(s, plan, streams, self.encode_input) if plan.inputs else {}
-            new = tick.recalls(s, plan, self.dtype)
-            new.update(fed)
-            tick.stores(s, plan, s.grad)
-            if outs:
-                tick.collect_outputs(s, plan, new, outs)
-            s.acts.update(new)
-            if rec is not None:
-                rec.write(new)
+            gnext, new = self._tick(s, plan, streams, outs, rec)
             if fw is not None and (bad := fw.write(s.t, new)) is not None:
                 s.ticks[0], s.outcome[0] = bad, "fault"
                 break
@@ -176,6 +165,21 @@ class NVM:
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
                       time.perf_counter() - t0)
+
+    def _tick(self, s: tick.RunState, plan: tick.Plan, streams, outs: dict,
+              rec: Recorder | None) -> tuple:
+        """Steps 1-3 of a tick (module tick): the next gate bits and the registers written."""
+        gnext = tick.next_gates(s, self.exe_t)
+        fed = tick.read_inputs(s, plan, streams, self.encode_input) if plan.inputs else {}
+        new = tick.recalls(s, plan, self.dtype)
+        new.update(fed)
+        tick.stores(s, plan, s.grad)
+        if outs:
+            tick.collect_outputs(s, plan, new, outs)
+        s.acts.update(new)
+        if rec is not None:
+            rec.write(new)
+        return gnext, new
 
     def _left_symbols(self, s: tick.RunState) -> bool:
         """Some symbolic register of instance 0 is undecodable now."""
