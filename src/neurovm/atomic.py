@@ -256,10 +256,12 @@ def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
         raise NeurovmError(f"{option} {show_path(out)}: cannot lock: {e.strerror or e}") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
+    except BlockingIOError:
         os.close(fd)
         raise NeurovmError(f"{option} {show_path(out)} is in use by another neurovm run (it "
                            f"holds {LOCK_FILE}): wait for it to end, or use another {option}") from None
+    except OSError:  # a file system without locks (some network mounts): run unlocked
+        pass
     try:
         yield
     finally:
