@@ -212,9 +212,8 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
         if p.exists() and p.is_dir() != want_dir:
             raise NeurovmError(f"{show_path(p)} is {'a file' if want_dir else 'a folder'} "
                                "where this run writes its own: move it away, or use another --out")
-        if p.exists() and not want_dir and not p.is_file():
-            raise NeurovmError(f"{show_path(p)} is not a regular file (a FIFO, a device) where "
-                               "this run writes its own: move it away, or use another --out")
+        if not want_dir:
+            refuse_special(p, "a file this run writes: move it away, or use another --out")
 
 
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:

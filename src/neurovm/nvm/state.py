@@ -72,7 +72,8 @@ class RunState:
 
     def buffer(self, name: str, slot: str, like: torch.Tensor, rows: int) -> torch.Tensor | None:
         """Without gradients, the first ``rows`` rows of a per-run scratch tensor shaped like
-        ``like`` (``[B, N, M]``; allocated once, not on every tick); with gradients, None."""
+        ``like`` (``[B, N, M]``, or ``[N, M]`` for one instance; allocated once, not on every
+        tick); with gradients, None."""
         if self.grad:
             return None
         buf = self.extra.get((name, slot))

@@ -245,10 +245,7 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         w = s.W[name]
         x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
         if w.dim() == 2:  # B == 1
-            buf = None if grad else s.extra.get((name, "delta"))
-            if buf is None and not grad:
-                buf = s.extra[(name, "delta")] = torch.empty_like(w)
-            d = store_erase_delta(w, x[0], y[0], out=buf)
+            d = store_erase_delta(w, x[0], y[0], out=s.buffer(name, "delta", w, w.shape[0]))
             if grad:  # (recalls never read W^T while gradients are recorded)
                 s.W[name] = w + d
             else:

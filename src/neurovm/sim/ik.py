@@ -292,19 +292,13 @@ def _cached_table(
     return table, errors
 
 
-def _checked_bases(num_bases: int) -> int:
-    if isinstance(num_bases, bool) or not isinstance(num_bases, int) or num_bases < 2:
-        raise NeurovmError(f"num_bases must be an integer of at least 2, got {num_bases!r}")
-    return num_bases
-
-
 def pose_table(num_bases: int = DEFAULT_BASES, method: str = DEFAULT_POSE_METHOD) -> dict[str, np.ndarray]:
     """Pose symbol -> joint angles m1..m6 [6] (radians), for every symbol of pose_symbols.
 
     ``method`` is one of :data:`POSE_METHODS` (module docstring). Solved once per process
     and cached on disk (see :func:`cache_dir`); the arrays returned are fresh copies.
     """
-    table, _ = _cached_table(_checked_bases(num_bases), _checked_method(method))
+    table, _ = _cached_table(w.checked_bases(num_bases), _checked_method(method))
     return {symbol: angles.copy() for symbol, angles in table.items()}
 
 
@@ -325,6 +319,6 @@ class IKReport:
 
 def pose_table_report(num_bases: int = DEFAULT_BASES, method: str = DEFAULT_POSE_METHOD) -> IKReport:
     """The forward-kinematics check of :func:`pose_table` (same cache)."""
-    _, errors = _cached_table(_checked_bases(num_bases), _checked_method(method))
+    _, errors = _cached_table(w.checked_bases(num_bases), _checked_method(method))
     worst = max(errors, key=lambda symbol: errors[symbol])
     return IKReport(max_error=errors[worst], worst_pose=worst, errors=dict(errors))

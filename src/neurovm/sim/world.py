@@ -118,6 +118,16 @@ def check_display() -> None:
                            "(or under xvfb-run)")
 
 
+def checked_bases(num_bases) -> int:
+    """``num_bases`` of a PyBullet world or pose table: an integer from 2 to
+    ``limits.MAX_BASES`` (as every problem's), else a one-line NeurovmError."""
+    if (isinstance(num_bases, bool) or not isinstance(num_bases, int)
+            or not 2 <= num_bases <= limits.MAX_BASES):
+        raise NeurovmError(f"num_bases must be an integer from 2 to {limits.MAX_BASES}, "
+                           f"got {repr(num_bases)[:40]}")
+    return num_bases
+
+
 class World:
     """A PyBullet scene: ground plane, Poppy Ergo Jr at the origin, cubes on ``num_bases``.
 
@@ -166,11 +176,7 @@ class World:
         feedforward: bool = DEFAULT_FEEDFORWARD,
         setting: WorldSetting = DEFAULT_WORLD,
     ) -> None:
-        if (isinstance(num_bases, bool) or not isinstance(num_bases, int)
-                or not 2 <= num_bases <= limits.MAX_BASES):
-            raise NeurovmError(f"num_bases must be an integer from 2 to {limits.MAX_BASES}, "
-                               f"got {repr(num_bases)[:40]}")
-        self.num_bases = num_bases
+        self.num_bases = checked_bases(num_bases)
         self.fast = fast
         self.gui = gui
         self.solver_iterations = solver_iterations
