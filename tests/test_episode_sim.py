@@ -79,3 +79,26 @@ def test_symbolic_distance_is_eq10_pairs_not_the_towers_reading():
         # put back on top, off centre but within s/2 in x and y
         _move_cube(world, "b1", (bottom[0] + 0.009, bottom[1] - 0.009, top[2]))
         assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 0
+
+
+def test_rollouts_of_problems_come_back_in_problem_order_whatever_runs_first():
+    """run_rollouts hands the longest problem out first (expected_steps) and still returns
+    each problem's episodes at its index: the same numbers as each problem rolled out alone."""
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands, rollouts, run_rollouts
+    from neurovm.episode.rollout import expected_steps
+
+    rng = np.random.default_rng(3)
+    problems = [sample_problem(rng, n, 4) for n in (2, 4, 3)]
+    joints = [c.joints for c in machine_commands(problems, "rvm", sim="pybullet").commands]
+    noise = [0.0174 * rng.standard_normal((1, *j.shape)) for j in joints]
+    expected = [expected_steps(j) for j in joints]
+    assert sorted(expected, reverse=True) != expected  # the order is exercised
+    together = run_rollouts(problems, joints, noise, workers=2)
+    for p, j, z, e, got in zip(problems, joints, noise, expected, together):
+        alone = rollouts(p, j, z)
+        np.testing.assert_array_equal(got.penalties, alone.penalties)
+        np.testing.assert_array_equal(got.distance, alone.distance)
+        np.testing.assert_array_equal(got.steps, alone.steps)
+        # the estimate the order comes from: within 2 % of the noiseless episode's steps
+        assert abs(int(alone.steps[0]) - e) <= 0.02 * e
