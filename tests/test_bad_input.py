@@ -286,9 +286,12 @@ def test_resume_under_another_world_is_refused(trained, tmp_path):
 
 
 def test_validate_resume_under_another_world_is_refused(tmp_path):
+    from neurovm.experiments.validate import trial_problem
+
     out = tmp_path / "v"
     out.mkdir()
-    rec = {"blocks": 3, "index": 0, "seed": 0, "error": "x", "world": "servo_bias=0.01"}
+    rec = {"blocks": 3, "index": 0, "seed": 0, "problem": trial_problem(0, 3, 0).to_json(),
+           "error": "x", "world": "servo_bias=0.01"}  # a failed trial's line, as written
     (out / "trials.jsonl").write_text(json.dumps(rec) + "\n")
     assert_one_line_error(*_ce(invoke("validate", "--blocks", "3", "--trials", "1", "--out",
                                       str(out), "--resume")), "--world")
@@ -406,6 +409,21 @@ def _mutations(src: dict) -> dict[str, object]:
         "adam_nan": m(lambda c: c["adam"]["state"][0]["exp_avg"].fill_(float("nan"))),
         "adam_negative_sq": m(lambda c: c["adam"]["state"][0]["exp_avg_sq"].fill_(-1.0)),
         "freeze_keys_unmatched": m(lambda c: c["config"].__setitem__("freeze_keys", "ik=[")),
+        # Adam's settings and state as a resumed run would take them (fuzz12 A2/B2)
+        **{f"adam_{k}": m(lambda c, k=k, v=v: [g.__setitem__(k, v)
+                                                for g in c["adam"]["param_groups"]])
+           for k, v in (("maximize", True), ("amsgrad", True), ("capturable", True),
+                        ("lr", 1e6), ("weight_decay", 1e30), ("eps", 1e300),
+                        ("momentum", 0.9))},
+        "adam_state_dropped": m(lambda c: c["adam"].__setitem__("state", {})),
+        "adam_step_bool": m(lambda c: [s.__setitem__("step", True)
+                                       for s in c["adam"]["state"].values()]),
+        "adam_step_huge": m(lambda c: [s.__setitem__("step", torch.tensor(1e30))
+                                       for s in c["adam"]["state"].values()]),
+        "adam_moment_f16": m(lambda c: [s.__setitem__("exp_avg", s["exp_avg"].half())
+                                        for s in c["adam"]["state"].values()]),
+        "sparse_weight": m(lambda c: c["weights"].__setitem__("next",
+                                                              c["weights"]["next"].to_sparse())),
     }
 
 
@@ -424,7 +442,10 @@ MUTATIONS = [
     "foo", "state_dict", "bare_tensor", "no_adam", "extra_weight", "misshapen_weight",
     "nan_weight", "iteration_x", "format_else", "relabelled_bases", "relabelled_bases_v1",
     "adam_shape", "rng", "config_lr_nan", "config_missing", "config_world_bad", "huge_key",
-    "requires_grad", "float16_weight", "adam_nan", "adam_negative_sq", "freeze_keys_unmatched"]
+    "requires_grad", "float16_weight", "adam_nan", "adam_negative_sq", "freeze_keys_unmatched",
+    "adam_maximize", "adam_amsgrad", "adam_capturable", "adam_lr", "adam_weight_decay",
+    "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
+    "adam_moment_f16", "sparse_weight"]
 
 
 @pytest.mark.parametrize("name", MUTATIONS)
@@ -434,7 +455,8 @@ def test_foreign_checkpoints_are_refused_by_evaluate_and_explain(mutated, name):
 
 
 @pytest.mark.parametrize("name", ["foo", "no_adam", "relabelled_bases", "format_else",
-                                  "adam_shape", "iteration_x"])
+                                  "adam_shape", "iteration_x", "adam_maximize", "adam_amsgrad",
+                                  "adam_lr", "sparse_weight"])
 def test_foreign_checkpoints_are_refused_by_resume(mutated, tmp_path, name):
     out = tmp_path / "r"
     out.mkdir()
@@ -680,6 +702,44 @@ def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_p
                           "other settings", "problems")
 
 
+def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_path):
+    """problems.jsonl edited by hand: a record outside --problems, an index that is no
+    integer, a key missing: one line, exit 2, before anything is appended; the file as it
+    was continues (nothing to run) to the same survey."""
+    out = tmp_path / "s"
+    args = ("survey", "--problems", "2", "--blocks", "2", "--gallery", "0", "--workers", "1",
+            "--out", str(out))
+    code, _, err = invoke(*args)
+    assert code == 0, err[-2000:]
+    records, first = out / "problems.jsonl", (out / "survey.json").read_bytes()
+    good = records.read_text()
+    recs = [json.loads(x) for x in good.splitlines()]
+    assert [r["index"] for r in recs] == [0, 1]
+
+    def edit(j, **change):
+        rec = {k: v for k, v in {**recs[j], **change}.items() if v is not None}
+        return "".join(json.dumps(rec if i == j else r) + "\n" for i, r in enumerate(recs))
+
+    for text, needle in (
+            (good + json.dumps({**recs[0], "index": 7}) + "\n",
+             ":3: not a survey record (index 7 is not one of problems 0..1)"),
+            (edit(1, index="1"), ':2: not a survey record (index "1" is not an integer)'),
+            (edit(1, index=True), "(index true is not an integer)"),
+            (edit(0, index=0.0), "(index 0.0 is not an integer)"),
+            (edit(0, index=-1), "(index -1 is not one of problems 0..1)"),
+            (edit(1, compiled=None), ":2: not a survey record (no 'compiled')"),
+            (edit(0, index=None), ":1: not a survey record (no 'index')"),
+            (edit(0, compiled={"distance": 0}), "('compiled' is not an episode's record)"),
+            ("[1, 2]\n" + good, ":1: not a survey record")):
+        records.write_text(text)
+        assert_one_line_error(*_ce(invoke(*args)), needle)
+        assert records.read_text() == text  # nothing appended
+    records.write_text(good)
+    code, _, err = invoke(*args)
+    assert code == 0, err[-2000:]
+    assert records.read_text() == good and (out / "survey.json").read_bytes() == first
+
+
 def test_a_codec_too_small_for_its_recalls_is_refused_in_one_line(tmp_path):
     """Random codes of 4 neurons for 10 symbols: the compiled network recalls a wrong symbol
     from a clean key (the NVM would end with r0 != j where the RVM holds j), so `run` refuses
@@ -763,6 +823,28 @@ def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle
     _damage(out / "metrics.csv", how)
     args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
     assert_one_line_error(*_ce(invoke(*args)), needle)
+
+
+def test_train_resume_refuses_a_metrics_file_that_lacks_columns(trained, tmp_path):
+    """fuzz12 B1: a metrics.csv cut to its first 3 columns was a KeyError traceback; now one
+    line naming the file and the missing columns, before anything is rewritten. The whole
+    file still resumes."""
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    metrics = out / "metrics.csv"
+    whole = metrics.read_text()
+    metrics.write_text("".join(",".join(ln.split(",")[:3]) + "\n" for ln in whole.splitlines()))
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    args = ["train", "--iterations", "1", *TINY_TRAIN, "--resume", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), "metrics.csv: no column noiseless_symbolic_"
+                          "distance, noiseless_reward, mean_movement_penalty and ", " more")
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+    metrics.write_text(whole)
+    code, _, err = invoke(*args)
+    assert code == 0, err
+    assert metrics.read_text() == whole
 
 
 def test_tune_table_over_a_summary_that_is_no_object_and_an_out_under_a_file(trained, tmp_path):
@@ -867,7 +949,36 @@ def test_gui_without_a_display_is_refused_not_hung(problem, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(sys, "platform", "linux")
     args = ["solve", str(problem), "--sim", "pybullet", "--gui"]
-    assert_one_line_error(*_ce(invoke(*args)), "--gui needs a display")
+    assert_one_line_error(*_ce(invoke(*args)), "--gui needs an X display, and DISPLAY is not set")
+    # Wayland alone: PyBullet's GUI needs X
+    monkeypatch.setenv("WAYLAND_DISPLAY", "wayland-0")
+    assert_one_line_error(*_ce(invoke(*args)), "DISPLAY is not set")
+
+
+def test_gui_with_a_display_no_server_answers_at_is_refused_not_hung(problem, monkeypatch):
+    """A stale DISPLAY (closed ssh -X session, stopped Xvfb) hung PyBullet's GUI connect: the
+    display is probed first. The oracle for a reachable one: a TCP listener at 6000 + N."""
+    import os
+    import socket
+    import sys
+
+    from neurovm.sim.display import x_display_reachable
+
+    monkeypatch.setattr(sys, "platform", "linux")
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        port = server.getsockname()[1]
+        assert port > 6000
+        assert x_display_reachable(f"127.0.0.1:{port - 6000}")
+        assert x_display_reachable(f"127.0.0.1:{port - 6000}.0")
+    assert not x_display_reachable(f"127.0.0.1:{port - 6000}", timeout=0.5)
+    free = next(n for n in range(99, 200) if not os.path.exists(f"/tmp/.X11-unix/X{n}"))
+    for display in (f":{free}", f"unix:{free}.0", "nonsense", ":x"):
+        assert not x_display_reachable(display, timeout=0.5)
+    monkeypatch.setenv("DISPLAY", f":{free}")
+    args = ["solve", str(problem), "--sim", "pybullet", "--gui"]
+    assert_one_line_error(*_ce(invoke(*args)), f"no X server answers at DISPLAY=':{free}'")
 
 
 def test_validate_resume_refuses_a_record_of_another_problem(tmp_path):
@@ -954,6 +1065,81 @@ def test_tune_table_refuses_a_summary_of_another_shape(trained, tmp_path, heldou
     assert_one_line_error(*_ce(invoke("tune-table", str(run), "--out", str(tmp_path / "t"))),
                           "is not a training run's summary")
     assert not (tmp_path / "t").exists()
+
+
+def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:
+    """A configuration folder of committed runs (summary.json and metrics.csv of each)."""
+    from clihelp import ROOT
+
+    for r in repeats:
+        (folder / f"repeat-{r}").mkdir(parents=True)
+        for name in ("summary.json", "metrics.csv"):
+            (folder / f"repeat-{r}" / name).write_bytes(
+                (ROOT / "benchmarks/results/tuning" / src / f"repeat-{r}" / name).read_bytes())
+    return folder
+
+
+def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
+    """A copy like repeat-0-backup is no run; repeat-00 next to repeat-0 is refused."""
+    import shutil
+
+    cfg = _tuning_copy(tmp_path / "cfg", (0, 1))
+    shutil.copytree(cfg / "repeat-0", cfg / "repeat-0-backup")
+    code, out, err = invoke("tune-table", str(cfg), "--json")
+    assert code == 0, err
+    assert [r["seed"] for r in json.loads(out)["configurations"][0]["runs"]] == [0, 1]
+    shutil.copytree(cfg / "repeat-1", cfg / "repeat-01")
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
+                          "repeat-01 and repeat-1 are both repeat 1")
+
+
+def test_tune_table_refuses_a_folder_twice_and_names_that_collide(tmp_path):
+    a, b = _tuning_copy(tmp_path / "a" / "cfg"), _tuning_copy(tmp_path / "b" / "cfg", (1,))
+    out = tmp_path / "t"
+    for args, needle in (((a, b), f"{a} and {b}: both labelled 'cfg' in the table"),
+                         ((a, tmp_path / "a" / "." / "cfg"), "the same folder, given twice")):
+        assert_one_line_error(*_ce(invoke("tune-table", *map(str, args), "--out", str(out))),
+                              needle)
+    c, d = _tuning_copy(tmp_path / "x y"), _tuning_copy(tmp_path / "x_y", (1,))
+    assert_one_line_error(*_ce(invoke("tune-table", str(c), str(d))),
+                          "both drawn in fig14_x_y.png")
+    assert not out.exists()
+    code, _, err = invoke("tune-table", str(a), str(d), "--out", str(out))
+    assert code == 0, err
+    assert sorted(f.name for f in out.glob("fig14_*")) == ["fig14_cfg.png", "fig14_x_y.png"]
+
+
+@pytest.mark.parametrize("damage,needle", [
+    ("metrics:iteration,x\n0,abc\n", "repeat-1/metrics.csv: not a neurovm metrics file"),
+    ("metrics:iteration,x\n0,1\n", "metrics.csv: not a training run's metrics (no mean_reward"),
+    ("metrics:iteration,mean_reward,mean_symbolic_distance\n", "metrics.csv: no iterations"),
+    ("no metrics", "repeat-1/metrics.csv: no such file (Figure 14 draws every run)"),
+    ('"ci_low": NaN', "summary.json: heldout.paired.reward.difference.ci_low = NaN is not a"),
+    ('"ci_low": -Infinity', "ci_low = -Infinity is not a finite number"),
+    ('"ci_low": 1e400', "ci_low = Infinity is not a finite number"),
+    ('"ci_low": 1' + "0" * 400, "ci_low = a huge integer is not a finite number"),
+], ids=["metrics-junk", "metrics-columns", "metrics-empty", "metrics-missing", "nan", "-inf",
+        "1e400", "huge-int"])
+def test_tune_table_out_checks_every_input_before_it_writes(tmp_path, damage, needle):
+    """A bad second configuration leaves no table, JSON or figure of the first behind."""
+    import re as regex
+
+    good, bad = _tuning_copy(tmp_path / "good"), _tuning_copy(tmp_path / "bad", (0, 1))
+    metrics, summary = bad / "repeat-1" / "metrics.csv", bad / "repeat-1" / "summary.json"
+    if damage == "no metrics":
+        metrics.unlink()
+    elif damage.startswith("metrics:"):
+        metrics.write_text(damage.removeprefix("metrics:"))
+    else:
+        text = summary.read_text()
+        assert '"ci_low": ' in text
+        summary.write_text(regex.sub(r'"ci_low": [^,}\s]+', damage, text, count=1))
+    out = tmp_path / "t"
+    line = assert_one_line_error(*_ce(invoke("tune-table", str(good), str(bad), "--out",
+                                             str(out))), needle)
+    assert not out.exists(), line
+    if damage.startswith('"'):  # the summaries are read without --out too
+        assert_one_line_error(*_ce(invoke("tune-table", str(bad), "--json")), needle)
 
 
 @pytest.mark.parametrize("value", ["abc", "1000"])
@@ -1164,3 +1350,60 @@ def test_the_machines_python_calls_name_a_bad_argument():
         with pytest.raises(kind, match=re.escape(text)):
             call()
     assert nvm.run(1, max_ticks=np.int64(3)).ticks == [min(3, run_rvm(program).ticks)]
+
+
+def test_diverged_weights_are_refused_at_the_first_motion_not_run_for_ever(trained, tmp_path):
+    """Tuned ik weights x 1e5 are finite and pass the checkpoint's checks, but their joint
+    commands are tens of thousands of radians (days of motion): the world refuses the first
+    one and the command says so in one line (it ran for ever, or crashed at 3e38)."""
+    for scale, says in ((1e5, "within +-6.28 rad"), (None, "finite angles")):
+        ckpt = torch.load(trained / "checkpoint.pt", weights_only=True)
+        if scale is None:
+            ckpt["weights"]["ik"].fill_(3e38)
+        else:
+            ckpt["weights"]["ik"] *= scale
+        f = tmp_path / f"ik-{scale}.pt"
+        torch.save(ckpt, f)
+        start = time.perf_counter()
+        assert_one_line_error(*_ce(invoke("evaluate", str(f), "--problems", "1", "--noisy", "0",
+                                          "--workers", "1")), "physics of problem 0", says)
+        assert time.perf_counter() - start < 120
+
+
+def test_warnings_raised_as_errors_are_one_line(tmp_path):
+    """PYTHONWARNINGS=error turns neurovm's capacity warning into an exception: one line."""
+    import subprocess
+    import sys
+
+    f = tmp_path / "thin.nasm"
+    f.write_text(".register a s0 s1 s2 s3 s4 s5 s6 s7 s8 s9 nil\n.connection up a a default nil\n"
+                 ".memory up s0 s1\n.memory up s1 s2\n.codec a random 24\n"
+                 "main:\n put a s0\n recall up\n recall up\n halt\n")
+    plain = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(f)],
+                           capture_output=True, text=True, timeout=120, check=False)
+    # (seed 0's 24 random neurons: warned, and the NVM faults: exit 1, a run's outcome)
+    assert plain.returncode == 1 and "neurovm: warning:" in plain.stderr, plain.stderr
+    strict = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(f)],
+                            capture_output=True, text=True, timeout=120, check=False,
+                            env={**os.environ, "PYTHONWARNINGS": "error"})
+    assert_one_line_error(strict.returncode, strict.stderr, "thin.nasm")
+
+
+def test_trace_with_no_register_named_is_refused(problem):
+    assert_one_line_error(*_ce(invoke("trace", str(problem), "--registers", "")),
+                          "unknown register ''")
+
+
+def test_a_program_given_as_a_problem_points_to_run(program):
+    for cmd in ("trace", "solve"):
+        assert_one_line_error(*_ce(invoke(cmd, str(program))), "not JSON", "neurovm run FILE")
+
+
+def test_a_lock_file_that_is_a_link_is_not_followed(tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    target = tmp_path / "elsewhere"
+    (out / ".neurovm.lock").symlink_to(target)
+    args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--out", str(out)]
+    assert_one_line_error(*_ce(invoke(*args)), ".neurovm.lock is a symbolic link")
+    assert not target.exists()

@@ -31,6 +31,10 @@ def test_explain_names_the_changed_associations(tmp_path):
     cfg = TrainConfig(iterations=3, problems=1, episodes=2, blocks=(3,), bases=3,
                       trainable=("above", "ik"))
     state = new_state(cfg, network(3, "float32"))
+    for _ in range(3):  # three iterations' Adam steps (zero gradients: nothing moves)
+        for p in state.params.values():
+            p.grad = torch.zeros_like(p)
+        state.optimizer.step()
     state.iteration = 3
     with torch.no_grad():
         state.params["above"].copy_(tuned_above.float())

@@ -611,6 +611,18 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
     assert checked.ticks[0] == 256 and checked.result(0).outcome == "fault"
     ref = run_program(program, "rvm", inputs=["a", "b"])
     assert watched.ticks[0] == ref.ticks + 1 and watched.outcome[0] == "fault"
+    # recorded and watched (run_program's recorded runs, --machine both): the recording's own
+    # decoding stops the run at most 64 ticks past the fault, and its trace ends at the fault
+    # exactly as the recording to the limit does
+    full = nvm.run(1, inputs=["a", "b"], max_ticks=3000, record=True)
+    seen = nvm.run(1, inputs=["a", "b"], max_ticks=3000, record=True, watch=True)
+    assert full.ticks[0] == 3000 and len(seen.rows) <= ref.ticks + 1 + 64 + 1
+    assert seen.ticks[0] == ref.ticks + 1 and seen.outcome[0] == "fault"
+    traced = run_program(program, "rvm", inputs=["a", "b"], record=True).trace
+    assert seen.trace(0).rows == full.trace(0).rows == traced.rows
+    assert seen.trace(0).message == full.trace(0).message
+    both = run_program(program, "nvm", inputs=["a", "b"], record=True, max_ticks=3000)
+    assert (both.outcome, both.ticks, both.final) == ("fault", ref.ticks, ref.final)
 
 
 #: A 40-symbol chain walked by self-recall in 320 random neurons (seed 0): the pattern of x

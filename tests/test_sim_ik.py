@@ -208,3 +208,57 @@ def test_short_perch_poses_are_raised_and_closed_poses_hold_the_cube_centred(
                 np.testing.assert_allclose(
                     tips[0].mean(axis=0), centre + [0.0, 0.0, lift], atol=1e-9
                 )
+
+
+@pytest.mark.parametrize("damage", ["zeros-as-bools", "strings", "huge", "other-bases",
+                                    "other-method", "bad-error", "fifo", "folder"])
+def test_a_damaged_pose_cache_is_solved_again_not_used(
+    tables: dict[str, dict[str, np.ndarray]], tmp_path, monkeypatch, damage: str
+) -> None:
+    """The cache is read back only if it is this table's file and every entry is sane; a
+    poisoned one (the oracle: the table solved in a fresh cache) is solved again."""
+    import json
+    import os
+
+    monkeypatch.setenv("NEUROVM_CACHE", str(tmp_path))
+    ik._cached_table.cache_clear()
+    try:
+        path = ik._cache_path(4, "exact")
+        good = ik.pose_table(4, "exact")  # writes the cache
+        data = json.loads(path.read_text())
+        pose = next(iter(data["poses"]))
+        if damage == "zeros-as-bools":
+            data["poses"][pose] = [True] * 6
+        elif damage == "strings":
+            data["poses"][pose] = [str(a) for a in data["poses"][pose]]
+        elif damage == "huge":
+            data["poses"][pose] = [1e6] * 6
+        elif damage == "other-bases":
+            data["num_bases"] = 3
+        elif damage == "other-method":
+            data["method"] = "short"
+        elif damage == "bad-error":
+            data["errors"][pose] = float("nan")
+        path.unlink()
+        if damage == "fifo":
+            os.mkfifo(path)
+        elif damage == "folder":
+            path.mkdir()
+        else:
+            path.write_text(json.dumps(data))
+        ik._cached_table.cache_clear()
+        assert ik._read_cache(path, 4, "exact") is None
+        again = ik.pose_table(4, "exact")
+        assert again.keys() == good.keys()
+        for s in good:
+            np.testing.assert_array_equal(again[s], good[s])
+    finally:
+        ik._cached_table.cache_clear()
+
+
+def test_a_relative_xdg_cache_home_is_ignored(monkeypatch) -> None:
+    monkeypatch.delenv("NEUROVM_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", "relcache")
+    assert ik.cache_dir().is_absolute()
+    monkeypatch.setenv("XDG_CACHE_HOME", "/abs/cache")
+    assert str(ik.cache_dir()) == "/abs/cache/neurovm"

@@ -323,6 +323,17 @@ def test_feedforward_removes_the_position_loops_lag(poses: dict[str, np.ndarray]
     assert lag[True] < 0.5 * per_step
 
 
+@pytest.mark.parametrize("target", [[1e6] * 6, [0, 0, 0, 0, 0, 6.3], [0, 0, 0, 0, 0, -7.0]])
+def test_a_joint_target_beyond_one_turn_is_refused_before_any_step(target) -> None:
+    """A diverged command (tuned ik weights x 1e5, a poisoned pose cache) would be a motion of
+    days and millions of waypoints: refused at once, the world not stepped."""
+    with World(3) as w:
+        with pytest.raises(NeurovmError, match="within \\+-6.28 rad"):
+            w.move_to(target)
+        assert w.physics_steps == 0
+        assert w.move_to([0, 0, 0, 0, 0, 6.28]).steps > 0  # one turn is still a command
+
+
 def test_an_unknown_motion_norm_raises_the_project_error() -> None:
     with pytest.raises(NeurovmError, match="motion norm"):
         World(NUM_BASES, motion_norm="l1")

@@ -167,6 +167,36 @@ def test_tuned_weights_equal_to_the_compiled_ones_change_nothing(checkpoint, tmp
     assert json.loads((tmp_path / "s" / SURVEY_FILE).read_text()) == s
 
 
+def test_a_survey_continues_only_with_the_checkpoint_it_ran(checkpoint, tmp_path):
+    """The config records the checkpoint file's SHA-256: other weights at the same path
+    are refused in one line (problems.jsonl untouched), the same bytes again continue; a
+    worker refuses a file that is not the one recorded."""
+    import hashlib
+    import shutil
+
+    from neurovm.experiments.survey import weight_sets
+
+    ck = tmp_path / "c.pt"
+    shutil.copyfile(checkpoint, ck)
+    cfg = SurveyConfig(problems=1, blocks=(3,), gallery=0, checkpoint=str(ck))
+    s = run_survey(tmp_path / "s", cfg, workers=1)
+    digest = hashlib.sha256(ck.read_bytes()).hexdigest()
+    assert s["config"]["checkpoint_sha256"] == digest
+    records = (tmp_path / "s" / RECORDS_FILE).read_bytes()
+    other = torch.load(ck, weights_only=True)
+    other["weights"] = {k: v.clone() for k, v in other["initial"].items() if k in other["weights"]}
+    torch.save(other, ck)
+    with pytest.raises(NeurovmError, match=f"holds a survey of other weights: {ck} has "
+                                           f"changed since .SHA-256 {digest[:16]} then") as e:
+        run_survey(tmp_path / "s", cfg, workers=1)
+    assert "\n" not in str(e.value)
+    assert (tmp_path / "s" / RECORDS_FILE).read_bytes() == records
+    with pytest.raises(NeurovmError, match="the checkpoint changed while the survey ran"):
+        weight_sets(SurveyConfig(checkpoint=str(ck), checkpoint_sha256="0" * 64))
+    shutil.copyfile(checkpoint, ck)
+    assert run_survey(tmp_path / "s", cfg, workers=1) == s
+
+
 def test_world_setting_reaches_every_episode_with_validates_world_seed(tmp_path):
     """--world: problem j meets the world seed of validate's trial (blocks, index), and its
     recorded distance is what a plain rollout of the same commands gives in that world."""

@@ -148,7 +148,7 @@ def test_per_connection_learning_rates() -> None:
     assert [g["lr"] for g in groups] == [0.0005, 0.0001]
     groups = tuning.param_groups(TrainConfig(lr_scale="fan-in", lr=0.0064), params)
     assert [g["lr"] for g in groups] == [0.0064 / 16, 0.0064 / 64]
-    for bad in ("ik=x", "ik=-1", "nope=0.1", "=0.1"):
+    for bad in ("ik=x", "ik=-1", "nope=0.1", "=0.1", "ik=0.1,ik=0.2"):
         with pytest.raises(NeurovmError, match="lr-per-connection"):
             TrainConfig(lr_per_connection=bad)
 
@@ -371,6 +371,8 @@ def test_explain_reads_association_changes_of_above(tmp_path) -> None:
     cfg = TrainConfig(iterations=1, problems=1, episodes=2, blocks=(3,), bases=3,
                       trainable=("above",))
     state = new_state(cfg, network(3, "float32"))
+    state.params["above"].grad = torch.zeros_like(state.params["above"])
+    state.optimizer.step()  # an iteration's Adam step (a zero gradient: nothing moves)
     state.iteration = 1
     with torch.no_grad():
         state.params["above"].copy_(w1.float())

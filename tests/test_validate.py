@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from clihelp import local_ray
+from clihelp import assert_one_line_error, invoke, local_ray
 from neurovm.experiments.plots import FIGURES
 from neurovm.experiments.validate import TRIAL_FIELDS, trial_problem
 
@@ -189,6 +190,94 @@ def test_kill_then_resume_equals_uninterrupted(tiny_run, tmp_path):
         for m in ("rvm", "nvm"):
             for k in ("ticks_mean", "symbolic_distance_mean", "symbolic_distance_se"):
                 assert a["by_blocks"][g][m][k] == b["by_blocks"][g][m][k]
+
+
+# --------------------------------------------------------------------------- edited trials.jsonl
+
+
+def _first(**fields):
+    """An edit of a trials file's lines: ``fields`` set in its first record."""
+    return lambda recs: [{**recs[0], **fields}, *recs[1:]]
+
+
+def _without(name):
+    return lambda recs: [{k: v for k, v in recs[0].items() if k != name}, *recs[1:]]
+
+
+def _edited_copy(tiny_run, tmp_path: Path, edit) -> tuple[Path, list[str]]:
+    """A copy of the tiny run whose trials.jsonl lines ``edit`` rewrote, and the arguments
+    that resume it."""
+    out = tmp_path / "edited"
+    shutil.copytree(tiny_run[0], out)
+    trials = out / "trials.jsonl"
+    trials.write_text("".join(json.dumps(r) + "\n" for r in edit(lines(trials))))
+    return out, ["validate", "--blocks", "3-4", "--trials", "2", "--seed", "5", "--workers", "1",
+                 "--out", str(out), "--resume", "--json"]
+
+
+def _strict_json(text: str):
+    def refuse(name):
+        raise AssertionError(f"{name} in a JSON file")
+    return json.loads(text, parse_constant=refuse)
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda recs: [{**recs[0], "nvm_ticks": 999, "ticks_equal": False}, *recs],
+     (":2: trial (", "is recorded differently on line 1")),  # a conflicting copy, first
+    (_first(nvm_symbolic_distance=math.nan), ":1: nvm_symbolic_distance must be an integer"),
+    (_first(nvm_symbolic_distance=-5), ":1: nvm_symbolic_distance must be an integer from 0 to 7"),
+    (_first(rvm_ticks=math.inf), ":1: rvm_ticks must be an integer from 0 to 100000, got inf"),
+    (_first(rvm_ticks=None), "rvm_ticks must be an integer"),
+    (_first(rvm_ticks=10**400), "rvm_ticks must be an integer"),
+    (_first(blocks=3.9), "blocks must be an integer from 2 to 7, got 3.9"),
+    (_first(index=True), "index must be an integer from 0 to 999999999999, got True"),
+    (_first(seed="5"), "seed must be an integer"),
+    (_first(ticks_equal="no"), "ticks_equal must be true or false, got 'no'"),
+    (_first(ticks_equal=False), "ticks_equal contradicts rvm_ticks and nvm_ticks"),
+    (_first(traces_equal=False), "traces_equal contradicts trace_divergence"),
+    (_first(nvm_final="garbage"), "nvm_final must be a list of towers, got 'garbage'"),
+    (_first(nvm_outcome="won"), "nvm_outcome must be halt, fault or limit"),
+    (_first(rvm_seconds=-1.0), "rvm_seconds must be a number from 0 to 1e12, got -1.0"),
+    (_first(nvm_movement_penalty=math.nan), "nvm_movement_penalty must be null or a number"),
+    (_first(nvm_penalties=[0.1, "x"]), "nvm_penalties must be numbers from 0 to 1e12"),
+    (_first(zzz=1), ":1: unknown field 'zzz'"),
+    (_first(error="boom"), "unknown field 'nvm_final' (a failed trial's line holds no results)"),
+    (_without("ticks_equal"), ":1: no field 'ticks_equal'"),
+])
+def test_resume_refuses_an_edited_trial_record(tiny_run, tmp_path, edit, needle):
+    """fuzz12 A3/B1: every field of a trial line is checked as this version writes it; a
+    line that is not, or two different lines for one trial, is one line naming the file,
+    line and field, exit 2, nothing rewritten."""
+    out, args = _edited_copy(tiny_run, tmp_path, edit)
+    before = {f: (out / f).read_bytes() for f in ("trials.jsonl", "summary.json")}
+    needles = needle if isinstance(needle, tuple) else (needle,)
+    assert_one_line_error(*_code_err(invoke(*args)), "trials.jsonl:", *needles)
+    assert {f: (out / f).read_bytes() for f in before} == before
+
+
+def test_resume_keeps_an_exact_repeat_and_writes_strict_json(tiny_run, tmp_path):
+    """A valid file resumes (an exact repeat of a line counts once); a figure that overflows
+    (clock rates over 5e-324 s, a valid time) is null in summary.json, never Infinity."""
+    out, args = _edited_copy(tiny_run, tmp_path, lambda recs: [*recs, recs[0]])
+    code, stdout, err = invoke(*args)
+    assert code == 0, err
+    summary = _strict_json((out / "summary.json").read_text())
+    assert _strict_json(stdout) == summary
+    assert summary["overall"]["trials"] == summary["overall"]["ticks_equal"] == 4
+    assert summary["trials_run"] == 0
+    out, args = _edited_copy(tiny_run, tmp_path / "tiny",
+                             lambda recs: [{**r, "rvm_network_seconds": 5e-324} for r in recs])
+    code, stdout, err = invoke(*args)
+    assert code == 0, err
+    summary = _strict_json((out / "summary.json").read_text())
+    assert _strict_json(stdout) == summary
+    assert summary["overall"]["rvm"]["network_clock_rate_hz"] is None
+    assert "Clock rates: RVM n/a ticks/s alone" in err
+
+
+def _code_err(result):
+    code, _, err = result
+    return code, err
 
 
 @pytest.mark.parametrize("flags, words", [

@@ -250,9 +250,11 @@ def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
         return
     path = out / LOCK_FILE
     try:
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        # never through a link: a dangling one would create its target outside ``out``
+        fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o644)
     except OSError as e:
-        raise NeurovmError(f"{option} {show_path(out)}: cannot lock: {e.strerror or e}") from None
+        why = f"{LOCK_FILE} is a symbolic link" if path.is_symlink() else e.strerror or e
+        raise NeurovmError(f"{option} {show_path(out)}: cannot lock: {why}") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

@@ -23,11 +23,23 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from neurovm.errors import NeurovmError
+
 BACKENDS = ("local", "ray")
 
 
 class JobFailed(Exception):
-    """A job that kept failing (its worker died ``retries + 1`` times, or it raised)."""
+    """A job that kept failing (its worker died ``retries + 1`` times, or it raised).
+    ``bad_input``: it raised a NeurovmError (the job's input was refused, e.g. a joint
+    command of diverged weights), not a crash."""
+
+    def __init__(self, message: str, bad_input: bool = False):
+        super().__init__(message)
+        self.bad_input = bad_input
+
+
+def _failed(i: int, e: BaseException) -> JobFailed:
+    return JobFailed(f"job {i}: {type(e).__name__}: {e}", isinstance(e, NeurovmError))
 
 
 def default_workers() -> int:
@@ -116,7 +128,7 @@ def run_jobs(
             try:
                 yield i, fn(*job)
             except Exception as e:  # noqa: BLE001 - reported per job
-                yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
+                yield i, _failed(i, e)
         return
     source = enumerate(jobs)
     pending: dict[int, tuple] = {}  # taken from ``jobs``, no result yet (bounded)
@@ -155,7 +167,7 @@ def run_jobs(
                 except Exception as e:  # noqa: BLE001
                     pending.pop(i)
                     deaths.pop(i)
-                    yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
+                    yield i, _failed(i, e)
                     continue
                 pending.pop(i)
                 deaths.pop(i)
@@ -255,7 +267,7 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
             try:
                 yield i, ray.get(r)
             except Exception as e:  # noqa: BLE001
-                yield i, JobFailed(f"job {i}: {type(e).__name__}: {e}")
+                yield i, _failed(i, e)
 
 
 class TrackedJobs:

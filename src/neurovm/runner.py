@@ -41,7 +41,7 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
         streams = [inputs] if inputs is not None else None
         res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start, inputs=streams,
-                      watch=not record).result(0)
+                      watch=True).result(0)
         if (not record and res.outcome == "fault" and not callable(inputs)
                 and res.ticks <= RECORDED_RERUN_TICKS):
             # the unrecorded run's watch (NVM.run(watch=True)) stopped at most 64 ticks past

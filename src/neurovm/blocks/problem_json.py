@@ -65,8 +65,10 @@ def read_json(path: str | os.PathLike[str]) -> Any:
     except _StrictJsonError as error:
         raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
     except json.JSONDecodeError as error:
+        hint = ("; an assembly program runs with `neurovm run FILE` (--trace for its trace)"
+                if str(name).lower().endswith(".nasm") else "")
         raise NeurovmError(
-            f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}"
+            f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}{hint}"
         ) from None
     except RecursionError:
         raise NeurovmError(f"{name}: not JSON: nested too deeply") from None

@@ -19,6 +19,7 @@ import click
 from neurovm.cli import experiments, problems, programs, tools
 from neurovm.cli.common import block_range, emit, say
 from neurovm.errors import NeurovmError, one_line, show_path
+from neurovm.parallel import JobFailed
 
 __all__ = ["block_range", "cli", "emit", "main", "say"]
 
@@ -83,10 +84,16 @@ def _run(argv: list[str] | None) -> None:
         sys.exit(e.exit_code)
     except BrokenPipeError:
         sys.exit(0)
+    except Warning as e:  # a warning raised as an error (PYTHONWARNINGS=error, -W error)
+        click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
+        sys.exit(2)
     except OSError as e:  # a file the user named or left in a result folder: still one line
         where = f"{show_path(e.filename)}: " if e.filename is not None else ""
         click.echo(f"neurovm: error: {where}{one_line(e.strerror or str(e))}", err=True)
         sys.exit(2)
+    except JobFailed as e:  # a worker that kept dying (not bad input): one line, status 1
+        click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
+        sys.exit(1)
 
 
 def _one_line_warnings() -> None:

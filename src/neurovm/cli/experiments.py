@@ -207,19 +207,19 @@ def tune_table(folders, out, as_json):
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
     from neurovm.atomic import make_out_dir, write_text
     from neurovm.experiments.train_records import plot_repeats
-    from neurovm.experiments.tune_table import markdown_table, run_metrics
+    from neurovm.experiments.tune_table import figure_name, markdown_table, run_metrics
     from neurovm.experiments.tune_table import tune_table as build
 
     table = build(list(folders))
     text = markdown_table(table)
-    if out:
+    if out:  # every input (summaries, then metrics) read and checked before any write
+        figures = {figure_name(f): run_metrics(f) for f in folders}
+        doc = json.dumps(table, indent=1, allow_nan=False) + "\n"
         make_out_dir(out)
         write_text(Path(out) / "tune_table.md", text)
-        write_text(Path(out) / "tune_table.json", json.dumps(table, indent=1) + "\n")
-        for folder in folders:
-            name = "".join(ch if ch.isalnum() or ch in "-_." else "_"
-                           for ch in Path(folder).resolve().name)
-            plot_repeats(run_metrics(folder), Path(out) / f"fig14_{name}.png")
+        write_text(Path(out) / "tune_table.json", doc)
+        for name, runs in figures.items():
+            plot_repeats(runs, Path(out) / f"fig14_{name}.png")
     if as_json:
         emit(table)
     else:

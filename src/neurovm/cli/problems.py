@@ -112,7 +112,7 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
     prob = load_problem(problem)
     program = restack_program(prob.bases, prob.max_height)
     names = [r.name for r in program.registers]  # checked before the run, not after it
-    regs = tuple(registers.split(",")) if registers else None
+    regs = tuple(registers.split(",")) if registers is not None else None  # "": refused
     for r in regs or ():
         if r not in names:
             raise NeurovmError(f"--registers: unknown register {show(r)}; have {', '.join(names)}")

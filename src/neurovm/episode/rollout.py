@@ -220,9 +220,11 @@ def expected_steps(joints: np.ndarray, norm: str | None = None) -> int:
     """About how many physics steps a noiseless episode of ``joints`` [T, 6] takes: the
     motions' durations from the rest pose, each from the last command (an episode's motions
     start from the measured angles, a little off the command)."""
-    from neurovm.sim.motion import DEFAULT_MOTION_NORM, motion_steps
+    from neurovm.sim.motion import DEFAULT_MOTION_NORM, MAX_JOINT_TARGET, motion_steps
 
     path = np.vstack([np.zeros((1, 6)), np.asarray(joints, dtype=float).reshape(-1, 6)])
+    path = np.clip(np.nan_to_num(path), -MAX_JOINT_TARGET, MAX_JOINT_TARGET)  # (an estimate:
+    # a command the world refuses is refused by the rollout, in its worker)
     deltas = np.diff(path, axis=0)  # [T, 6]
     return sum(motion_steps(d, norm or DEFAULT_MOTION_NORM) for d in deltas)
 
@@ -255,7 +257,7 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
     for k, res in run_jobs(fn, [jobs[i] for i in order], workers=workers, backend=backend,
                            address=address):
         i = order[k]
-        if isinstance(res, JobFailed):
-            raise JobFailed(f"physics of problem {i}: {res}")
+        if isinstance(res, JobFailed):  # a refused command is the caller's bad input
+            raise (NeurovmError if res.bad_input else JobFailed)(f"physics of problem {i}: {res}")
         results[i] = res
     return results

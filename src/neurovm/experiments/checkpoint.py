@@ -27,7 +27,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import math
 import numbers
 import os
 import pickle
@@ -44,6 +43,7 @@ import torch
 from neurovm import limits
 from neurovm.atomic import atomic_path, refuse_special
 from neurovm.errors import NeurovmError, show, show_path
+from neurovm.experiments.checkpoint_adam import check_adam
 from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
 from neurovm.experiments.tuning import frozen_key_projections, param_groups
 
@@ -309,7 +309,8 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
             frozen_key_projections(SimpleNamespace(freeze_keys=cfg["freeze_keys"]), nvm)
         except (NeurovmError, KeyError) as e:
             raise _fail(source, f"config freeze_keys: {e}") from None
-    _check_adam(ckpt["adam"], trainable, nvm, source)
+    check_adam(ckpt["adam"], trainable, nvm, TrainConfig.from_dict(cfg), ckpt["iteration"],
+               source)
     _check_rng(ckpt["rng"], source)
 
 
@@ -334,8 +335,8 @@ def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str,
         if c not in d:
             raise _fail(source, f"{entry} lacks connection {show(c)}")
         w = d[c]
-        if not _is_tensor(w) or not w.is_floating_point():
-            raise _fail(source, f"{entry}[{show(c)}] is not a floating-point tensor")
+        if not _is_tensor(w) or w.layout != torch.strided or not w.is_floating_point():
+            raise _fail(source, f"{entry}[{show(c)}] is not a dense floating-point tensor")
         shape = tuple(nvm.weights[c].shape)
         if tuple(w.shape) != shape:
             raise _fail(source, f"{entry}[{show(c)}] has shape {list(w.shape)}, the machine's "
@@ -360,47 +361,6 @@ def _check_initial(initial: dict, nvm, cfg: dict, source: str) -> None:
             raise _fail(source, f"initial[{show(c)}] is not the compiled weights of the "
                                 f"machine its config names ({cfg['bases']} bases): trained "
                                 "on another machine?")
-
-
-def _check_adam(adam: Any, trainable: list[str], nvm, source: str) -> None:
-    if not isinstance(adam, dict) or set(adam) != {"state", "param_groups"}:
-        raise _fail(source, "adam is not an Adam optimizer's state_dict")
-    groups, state = adam["param_groups"], adam["state"]
-    n = len(trainable)
-    # one group (the paper's single rate) or one per connection (--lr-per-connection,
-    # --lr-scale): either way the groups hold the n trainable tensors in order
-    if (not isinstance(groups, list) or not groups
-            or not all(isinstance(g, dict) and isinstance(g.get("params"), list) for g in groups)
-            or [p for g in groups for p in g["params"]] != list(range(n))):
-        raise _fail(source, f"adam's parameter groups do not hold the {n} trainable tensors")
-    for g in groups:
-        for k in ("lr", "eps", "weight_decay"):
-            if not (isinstance(g.get(k), numbers.Real) and math.isfinite(g[k]) and g[k] >= 0):
-                raise _fail(source, f"adam's {k} is {show(g.get(k))}")
-        betas = g.get("betas")
-        if not (isinstance(betas, (list, tuple)) and len(betas) == 2
-                and all(isinstance(b, numbers.Real) and 0 <= b < 1 for b in betas)):
-            raise _fail(source, f"adam's betas are {show(betas)}")
-    if not isinstance(state, dict) or any(not _int(k, 0, n - 1) for k in state):
-        raise _fail(source, "adam's state is not keyed by the trainable tensors")
-    for k, s in state.items():
-        shape = tuple(nvm.weights[trainable[k]].shape)
-        if not isinstance(s, dict) or set(s) - {"step", "exp_avg", "exp_avg_sq"} \
-                or not {"step", "exp_avg", "exp_avg_sq"} <= set(s):
-            raise _fail(source, f"adam's state of {trainable[k]} lacks step/exp_avg/exp_avg_sq")
-        for m in ("exp_avg", "exp_avg_sq"):
-            if not _is_tensor(s[m]) or tuple(s[m].shape) != shape:
-                raise _fail(source, f"adam's {m} of {trainable[k]} does not have shape "
-                                    f"{list(shape)}")
-            if not s[m].is_floating_point() or not bool(torch.isfinite(s[m]).all()):
-                raise _fail(source, f"adam's {m} of {trainable[k]} holds NaN or infinite values")
-        if bool((s["exp_avg_sq"] < 0).any()):
-            raise _fail(source, f"adam's exp_avg_sq of {trainable[k]} holds negative values")
-        step = s["step"]
-        if _is_tensor(step):
-            step = step.item() if step.numel() == 1 else None
-        if not (isinstance(step, numbers.Real) and math.isfinite(step) and step >= 0):
-            raise _fail(source, f"adam's step of {trainable[k]} is not a count")
 
 
 def _check_rng(rng: Any, source: str) -> None:

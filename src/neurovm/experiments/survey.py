@@ -23,6 +23,7 @@ order, :func:`world_seed`) on.
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import os
 from collections.abc import Callable
@@ -37,10 +38,11 @@ from neurovm.atomic import (
     folder_lock,
     make_out_dir,
     read_complete_lines,
+    refuse_special,
     write_text,
 )
 from neurovm.blocks.vocabulary import DEFAULT_BASES
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 
 CHUNK = 25  # problems per NVM batch and per job
@@ -50,6 +52,9 @@ SURVEY_FILE = "survey.json"
 TABLE_FILE = "table.md"
 NOISE_STREAM = 0x5E5  # seed-sequence prefix of the survey's exploration noise
 DEFAULT_GALLERY = 12
+RECORD_KEYS = ("index", "blocks", "seed", "problem", "world_seed")  # and one per weight set
+RUN_KEYS = ("distance", "failures", "events", "movement_penalty", "phase_penalties", "motions",
+            "physics_steps")  # of each weight set's episode (run_record)
 
 
 @dataclass(frozen=True)
@@ -67,6 +72,8 @@ class SurveyConfig:
         gallery: pictures for at most this many failures (of the compiled weights).
         world: the world setting's spec (:mod:`neurovm.sim.perturb`); None: the checkpoint's
             world, or the default world without one.
+        checkpoint_sha256: the SHA-256 of the checkpoint file's bytes (set by
+            :func:`resolve_config`): a survey continues only with the same weights.
     """
 
     problems: int = 1000
@@ -77,9 +84,13 @@ class SurveyConfig:
     checkpoint: str | None = None
     gallery: int = DEFAULT_GALLERY
     world: str | None = None
+    checkpoint_sha256: str | None = None
 
     def to_json(self) -> dict:
-        return {**asdict(self), "blocks": list(self.blocks)}
+        d = {**asdict(self), "blocks": list(self.blocks)}
+        if self.checkpoint is None:  # no weights to identify (and configs as they were)
+            del d["checkpoint_sha256"]
+        return d
 
 
 def survey_problem(cfg: SurveyConfig, j: int):
@@ -142,18 +153,37 @@ def survey_rollout(problem, joints: np.ndarray, *, noise: np.ndarray | None = No
 # --------------------------------------------------------------------------- the worker side
 
 
+def checkpoint_digest(path: str) -> str:
+    """The SHA-256 of a checkpoint file's bytes: what a survey records of its weights."""
+    refuse_special(path, "a checkpoint file")
+    try:
+        with open(path, "rb") as f:
+            return hashlib.file_digest(f, "sha256").hexdigest()
+    except FileNotFoundError:
+        raise NeurovmError(f"{show_path(path)}: no such checkpoint") from None
+    except IsADirectoryError:
+        raise NeurovmError(f"{show_path(path)}: is a folder, not a checkpoint file") from None
+    except OSError as e:
+        raise NeurovmError(f"{show_path(path)}: cannot read: {e.strerror or e}") from None
+
+
 @functools.lru_cache(maxsize=2)
-def _checkpoint(path: str) -> dict:
+def _checkpoint(path: str, digest: str) -> dict:
+    """The checked checkpoint at ``path``, still the file of SHA-256 ``digest`` (every chunk
+    of a survey runs the same weights)."""
     from neurovm.experiments.checkpoint import load_checkpoint
 
-    return load_checkpoint(path)
+    ckpt = load_checkpoint(path)
+    if checkpoint_digest(path) != digest:
+        raise NeurovmError(f"{show_path(path)}: the checkpoint changed while the survey ran")
+    return ckpt
 
 
 def weight_sets(cfg: SurveyConfig) -> dict[str, tuple[Any, str]]:
     """Label -> (weights, dtype): the compiled NVM, and the checkpoint's tuned weights."""
     if cfg.checkpoint is None:
         return {"compiled": (None, "float32")}
-    ckpt = _checkpoint(cfg.checkpoint)
+    ckpt = _checkpoint(cfg.checkpoint, str(cfg.checkpoint_sha256))
     dtype = str(ckpt["config"]["dtype"])
     return {"compiled": (ckpt["initial"], dtype), "tuned": (ckpt["weights"], dtype)}
 
@@ -220,12 +250,14 @@ def check_config(cfg: SurveyConfig) -> None:
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
     """``cfg`` with a checkpoint's number of bases (its tuned weights are for those) and the
-    world's canonical spec (without ``--world``: the checkpoint's world, else the default)."""
+    world's canonical spec (without ``--world``: the checkpoint's world, else the default),
+    and the SHA-256 of the checkpoint file."""
     from neurovm.sim.perturb import parse_world
 
     fields = asdict(cfg)
     if cfg.checkpoint is not None:
-        ckpt = _checkpoint(str(cfg.checkpoint))
+        fields["checkpoint_sha256"] = checkpoint_digest(str(cfg.checkpoint))
+        ckpt = _checkpoint(str(cfg.checkpoint), fields["checkpoint_sha256"])
         fields["bases"] = int(ckpt["config"]["bases"])
         if cfg.world is None:
             fields["world"] = str(ckpt["config"].get("world", "default"))
@@ -248,7 +280,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     with folder_lock(out):
         _check_resume(out, cfg)
         path = out / RECORDS_FILE
-        done = {r["index"] for r in read_records(path, repair=True)}
+        done = {r["index"] for r in read_records(path, cfg, repair=True)}
         chunks = [(s, min(s + CHUNK, cfg.problems)) for s in range(0, cfg.problems, CHUNK)]
         todo = [c for c in chunks if any(j not in done for j in range(*c))]
         total = sum(b - a for a, b in todo)
@@ -265,7 +297,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
                 os.fsync(f.fileno())
                 if progress is not None:
                     progress(len(res), total)
-        records = sorted(read_records(path), key=lambda r: r["index"])
+        records = sorted(read_records(path, cfg), key=lambda r: r["index"])
         summary = summarize(cfg, records)
         summary.update(write_pictures(out, cfg, records, log=log))
         write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
@@ -274,31 +306,60 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
 
 
 def _check_resume(out: Path, cfg: SurveyConfig) -> None:
-    path = out / CONFIG_FILE
+    path, new = out / CONFIG_FILE, cfg.to_json()
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
-        except (ValueError, OSError):
+            diff = sorted(k for k in {**old, **new} if old.get(k) != new.get(k))
+        except (ValueError, OSError, TypeError, AttributeError):  # not even a JSON object
             raise NeurovmError(f"{path}: not a survey configuration") from None
-        if old != cfg.to_json():
-            diff = sorted(k for k in cfg.to_json() if old.get(k) != cfg.to_json()[k])
-            raise NeurovmError(f"{out} holds a survey with other settings ({', '.join(diff)}); "
-                               "use another --out or the same settings")
+        if diff == ["checkpoint_sha256"]:
+            raise NeurovmError(one_line(
+                f"{show_path(out)} holds a survey of other weights: {show_path(cfg.checkpoint)} "
+                f"has changed since (SHA-256 {str(old.get(diff[0]) or 'unrecorded')[:16]} then, "
+                f"{new[diff[0]][:16]} now); use another --out or that checkpoint"))
+        if diff:
+            raise NeurovmError(one_line(f"{out} holds a survey with other settings "
+                                        f"({', '.join(diff)}); use another --out or the same "
+                                        "settings"))
     else:
-        write_text(path, json.dumps(cfg.to_json(), indent=1) + "\n")
+        write_text(path, json.dumps(new, indent=1) + "\n")
 
 
-def read_records(path: Path, *, repair: bool = False) -> list[dict]:
-    """The complete lines of ``problems.jsonl``; ``repair`` truncates a torn last line."""
+def read_records(path: Path, cfg: SurveyConfig, *, repair: bool = False) -> list[dict]:
+    """The complete lines of ``problems.jsonl``, each a record of survey ``cfg``
+    (:func:`record_error`); ``repair`` truncates a torn last line."""
     out = []
     for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
         try:
             rec = json.loads(line)
-            int(rec["index"])
-        except (ValueError, KeyError, TypeError):
-            raise NeurovmError(f"{path}:{n}: not a survey record") from None
+        except ValueError:
+            rec = None
+        bad = record_error(rec, cfg)
+        if bad is not None:
+            raise NeurovmError(one_line(f"{path}:{n}: not a survey record{bad}"))
         out.append(rec)
     return out
+
+
+def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
+    """Why ``rec`` is not a record of one of survey ``cfg``'s problems (``""``: not even a
+    JSON object), or None: it holds every key the summary reads, an index in
+    0..problems-1, and an episode's record per weight set."""
+    if not isinstance(rec, dict):
+        return ""
+    missing = [k for k in (*RECORD_KEYS, *weight_sets_labels(cfg)) if k not in rec]
+    if missing:
+        return f" (no {missing[0]!r})"
+    j = rec["index"]
+    if not isinstance(j, int) or isinstance(j, bool):
+        return f" (index {one_line(json.dumps(j), 60)} is not an integer)"
+    if not 0 <= j < cfg.problems:
+        return f" (index {one_line(str(j), 60)} is not one of problems 0..{cfg.problems - 1})"
+    for label in weight_sets_labels(cfg):
+        if not isinstance(rec[label], dict) or any(k not in rec[label] for k in RUN_KEYS):
+            return f" ({label!r} is not an episode's record)"
+    return None
 
 
 # --------------------------------------------------------------------------- the summary

@@ -184,7 +184,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                         ("figures", "tensorboard", HELDOUT))
     with folder_lock(out):
         columns = metric_columns(cfg.trainable, cfg.algo)
-        state.rows = resumed_rows(read_metrics(out / METRICS), state.iteration, out)
+        state.rows = resumed_rows(read_metrics(out / METRICS, columns), state.iteration, out)
         write_metrics(out / METRICS, state.rows, columns)
         write_config(out / CONFIG, cfg.as_dict())
         scalars = Scalars(out / "tensorboard", columns, state.iteration)

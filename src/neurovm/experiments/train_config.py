@@ -228,6 +228,8 @@ def learning_rates(cfg: TrainConfig) -> dict[str, float]:
         if not name.strip() or not (math.isfinite(lr) and 0 < lr <= limits.MAX_LR):
             raise NeurovmError(f"--lr-per-connection: expected CONNECTION=RATE (a finite "
                                f"number in (0, {limits.MAX_LR:g}]), got {show(part)}")
+        if name.strip() in out:
+            raise NeurovmError(f"--lr-per-connection: {name.strip()!r} named twice")
         out[name.strip()] = lr
     return out
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Sequence
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -43,9 +44,10 @@ def metric_columns(trainable: tuple[str, ...], algo: str = "vpg") -> list[str]:
             + ["seconds", "nvm_seconds", "physics_seconds", "backward_seconds"])
 
 
-def read_metrics(path: Path) -> list[dict]:
+def read_metrics(path: Path, columns: list[str] | None = None) -> list[dict]:
     """The rows of a run's ``metrics.csv`` (none when it is not there); a folder in its
-    place, an unreadable file or one that is not a metrics table: a one-line NeurovmError."""
+    place, an unreadable file, one that is not a metrics table or (given ``columns``, the
+    header this version writes) one whose header lacks any of them: a one-line NeurovmError."""
     if not path.exists():
         return []
     refuse_special(path, "a metrics file")
@@ -54,15 +56,27 @@ def read_metrics(path: Path) -> list[dict]:
             reader = csv.DictReader(f)
             rows = [{k: (int(v) if k == "iteration" else float(v)) for k, v in row.items()}
                     for row in reader]
-            if rows and "iteration" not in (reader.fieldnames or ()):
-                raise ValueError("no iteration column")
-            return rows
+            header = reader.fieldnames
     except IsADirectoryError:
         raise NeurovmError(f"{show_path(path)}: is a folder, not a metrics file") from None
     except OSError as e:
         raise NeurovmError(f"{show_path(path)}: cannot read: {e.strerror or e}") from None
     except (ValueError, TypeError, csv.Error):  # not UTF-8, a cell not a number, a short row
         raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file") from None
+    if rows and "iteration" not in (header or ()):
+        raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file")
+    _check_header(path, header, columns)
+    return rows
+
+
+def _check_header(path: Path, header: Sequence[str] | None, columns: list[str] | None) -> None:
+    """``header`` (None: an empty file) holds every one of ``columns`` (None: any header)."""
+    if header is None or columns is None:
+        return
+    if missing := [c for c in columns if c not in header]:
+        more = f" and {len(missing) - 3} more" if len(missing) > 3 else ""
+        raise NeurovmError(f"{show_path(path)}: no column {', '.join(missing[:3])}{more}: not "
+                           f"a metrics file of this version's run; choose another --out")
 
 
 def write_metrics(path: Path, rows: list[dict], columns: list[str]) -> None:

@@ -14,6 +14,7 @@ time; per configuration: how many runs meet each target of the issue:
 from __future__ import annotations
 
 import json
+import math
 import re
 from pathlib import Path
 
@@ -23,17 +24,29 @@ from neurovm.errors import NeurovmError, one_line, show_path
 TABLE_FORMAT = "neurovm-tune-table-1"
 RUN_FORMAT = "neurovm-train-summary-1"
 TARGETS = ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty")
+REPEAT = re.compile(r"repeat-([0-9]+)")  # a run of ``neurovm train --repeats``
+FIGURE_COLUMNS = ("mean_reward", "mean_symbolic_distance")  # of metrics.csv: Figure 14
 
 
 def _run_folders(folder: Path) -> list[Path]:
     """The finished runs of one configuration's folder: the folder itself when it holds a
-    run's summary, else its ``repeat-<r>/`` folders that hold one, in repeat order."""
+    run's summary, else its ``repeat-<digits>/`` folders that hold one, in repeat order
+    (another name, a copy like ``repeat-0-backup``, is no run; two folders of one repeat
+    number, ``repeat-01`` and ``repeat-1``: a one-line NeurovmError)."""
     own = folder / "summary.json"
     if own.exists() and _read(own).get("format") == RUN_FORMAT:
         return [folder]
-    reps = sorted(folder.glob("repeat-*/summary.json"),
-                  key=lambda p: int(re.sub(r"\D", "", p.parent.name) or 0))
-    return [p.parent for p in reps]
+    runs: dict[int, Path] = {}
+    for p in sorted(folder.glob("repeat-*/summary.json")):
+        m = REPEAT.fullmatch(p.parent.name)
+        if m is None:
+            continue
+        r = int(m.group(1))
+        if r in runs:
+            raise NeurovmError(f"{show_path(folder)}: {show_path(runs[r].name)} and "
+                               f"{show_path(p.parent.name)} are both repeat {r}: keep one")
+        runs[r] = p.parent
+    return [runs[r] for r in sorted(runs)]
 
 
 def run_summaries(folder: Path | str) -> list[dict]:
@@ -48,10 +61,46 @@ def run_summaries(folder: Path | str) -> list[dict]:
 
 def run_metrics(folder: Path | str) -> list[list[dict]]:
     """The per-iteration metrics of each finished run of one configuration's folder (the
-    runs :func:`run_summaries` reads): what Figure 14 draws."""
+    runs :func:`run_summaries` reads): what Figure 14 draws, so every run's
+    ``metrics.csv`` must be there with the figure's columns (else a one-line NeurovmError)."""
+    return [_figure_rows(r / "metrics.csv") for r in _run_folders(Path(folder))]
+
+
+def _figure_rows(path: Path) -> list[dict]:
     from neurovm.experiments.train_records import read_metrics
 
-    return [read_metrics(r / "metrics.csv") for r in _run_folders(Path(folder))]
+    if not path.exists():  # read_metrics reads no rows from a missing file
+        raise NeurovmError(f"{show_path(path)}: no such file (Figure 14 draws every run)")
+    rows = read_metrics(path)
+    if not rows:
+        raise NeurovmError(f"{show_path(path)}: no iterations (Figure 14 draws every run)")
+    missing = [k for k in FIGURE_COLUMNS if k not in rows[0]]
+    if missing:
+        raise NeurovmError(f"{show_path(path)}: not a training run's metrics (no "
+                           f"{missing[0]} column)")
+    return rows
+
+
+def figure_name(folder: Path | str) -> str:
+    """The ``<name>`` of a configuration's ``fig14_<name>.png``: its folder's name, with
+    ``_`` for characters other than letters, digits, ``-``, ``_`` and ``.``."""
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_"
+                   for ch in Path(folder).resolve().name)
+
+
+def check_folders(folders: list[Path | str]) -> None:
+    """One line for a folder given twice, or two folders that would share a label in the
+    table or a Figure 14 file (each configuration needs a folder name of its own)."""
+    own = "; give each configuration a folder of its own name"
+    seen: dict[tuple[str, object], Path | str] = {}
+    for f in folders:
+        label, name = Path(f).name, figure_name(f)
+        for key, why in ((("folder", Path(f).resolve()), "the same folder, given twice"),
+                         (("label", label), f"both labelled {label!r} in the table{own}"),
+                         (("figure", name), f"both drawn in fig14_{name}.png{own}")):
+            if key in seen:
+                raise NeurovmError(one_line(f"{show_path(seen[key])} and {show_path(f)}: {why}"))
+            seen[key] = f
 
 
 def _read(path: Path) -> dict:
@@ -63,7 +112,32 @@ def _read(path: Path) -> dict:
     if not isinstance(summary, dict):
         raise NeurovmError(f"{path}: not a training summary (a JSON object expected, got "
                            f"{type(summary).__name__})")
+    bad = _first_nonfinite(summary)
+    if bad is not None:
+        raise NeurovmError(one_line(f"{show_path(path)}: {bad} is not a finite number"))
     return summary
+
+
+def _first_nonfinite(doc: object) -> str | None:
+    """The first field of a JSON document (``a.b[2]``) that holds NaN, an infinity or an
+    integer past a float's range, and its value; None when every number is finite."""
+    stack: list[tuple[str, object]] = [("", doc)]
+    while stack:  # depth first, in the document's order, without recursion
+        name, x = stack.pop()
+        if isinstance(x, dict):
+            stack.extend((f"{name}.{k}" if name else str(k), v) for k, v in reversed(x.items()))
+        elif isinstance(x, list):
+            stack.extend((f"{name}[{i}]", v) for i, v in reversed(list(enumerate(x))))
+        elif isinstance(x, (int, float)) and not isinstance(x, bool) and not _finite(x):
+            return f"{name} = " + (json.dumps(x) if isinstance(x, float) else "a huge integer")
+    return None
+
+
+def _finite(x: float) -> bool:
+    try:
+        return math.isfinite(x)
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 def targets_met(paired: dict) -> dict[str, bool | None]:
@@ -102,7 +176,9 @@ def run_row(s: dict) -> dict:
 
 
 def tune_table(folders: list[Path | str]) -> dict:
-    """Per configuration (folder) its runs and how many meet each target."""
+    """Per configuration (folder) its runs and how many meet each target; a folder given
+    twice, two folders of one name, or a summary with a number not finite: NeurovmError."""
+    check_folders(folders)
     configs = []
     for f in folders:
         summaries = run_summaries(f)

@@ -21,12 +21,14 @@ and ``--resume`` refuses a file written under another one.
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from neurovm import limits
 from neurovm.atomic import (
     check_result_folder,
     folder_lock,
@@ -35,10 +37,11 @@ from neurovm.atomic import (
     write_text,
 )
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.experiments.plots import write_figures
 from neurovm.experiments.stats import mean, rate, standard_error
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
+from neurovm.trace import DEFAULT_MAX_TICKS
 
 BASES = DEFAULT_BASES
 MIN_BLOCKS = 2
@@ -48,15 +51,41 @@ SUMMARY_FILE = "summary.json"
 
 # Fields every complete (non-error) trial line holds; tests check them.
 TRIAL_FIELDS = (
-    "blocks", "index", "seed", "problem", "error",
+    "blocks", "index", "seed", "problem", "error",  # the fields of a failed job's line
     "rvm_ticks", "nvm_ticks", "ticks_equal", "traces_equal", "trace_divergence",
     "rvm_seconds", "nvm_seconds", "rvm_network_seconds", "nvm_network_seconds",
-    "rvm_physics_steps", "nvm_physics_steps",
-    "rvm_symbolic_distance", "nvm_symbolic_distance",
-    "rvm_movement_penalty", "nvm_movement_penalty",
-    "rvm_final", "nvm_final", "rvm_outcome", "nvm_outcome", "nvm_penalties",
-    "trial_seconds",
+    "rvm_physics_steps", "nvm_physics_steps", "rvm_symbolic_distance", "nvm_symbolic_distance",
+    "rvm_movement_penalty", "nvm_movement_penalty", "rvm_final", "nvm_final", "rvm_outcome",
+    "nvm_outcome", "nvm_penalties", "trial_seconds",
 )
+
+
+def _number(v: object) -> bool:  # seconds, penalties: 1e12 is past any measurement
+    return type(v) in (int, float) and 0 <= v <= 1e12  # no bool, NaN or infinity
+
+
+def _ints(lo: int, hi: int, *names: str) -> dict:
+    return {k: (lambda v: type(v) is int and lo <= v <= hi, f"an integer from {lo} to {hi}")
+            for k in names}
+
+
+_KINDS = {  # what each field of a trial line holds, as run_trial (or a failed job) writes it
+    **_ints(MIN_BLOCKS, BASES, "blocks"), **_ints(0, limits.MAX_TRIALS - 1, "index"),
+    **_ints(0, limits.MAX_SEED, "seed", "rvm_physics_steps", "nvm_physics_steps"),
+    **_ints(0, DEFAULT_MAX_TICKS, "rvm_ticks", "nvm_ticks"),
+    **_ints(0, BASES, "rvm_symbolic_distance", "nvm_symbolic_distance"),
+    "error": (lambda v: v is None or isinstance(v, str) and v != "", "null or a message"),
+    **{k: (lambda v: type(v) is bool, "true or false") for k in ("ticks_equal", "traces_equal")},
+    "trace_divergence": (lambda v: v is None or isinstance(v, dict), "null or an object"),
+    **{k: (_number, "a number from 0 to 1e12") for k in TRIAL_FIELDS if k.endswith("seconds")},
+    **{f"{m}_movement_penalty": (lambda v: v is None or _number(v),
+                                 "null or a number from 0 to 1e12") for m in ("rvm", "nvm")},
+    "nvm_penalties": (lambda v: type(v) is list and all(map(_number, v)), "numbers from 0 to 1e12"),
+    **{f"{m}_final": (lambda v: isinstance(v, list) and all(isinstance(t, list) and all(
+        isinstance(b, str) for b in t) for t in v), "a list of towers") for m in ("rvm", "nvm")},
+    **{f"{m}_outcome": (lambda v: v in ("halt", "fault", "limit"), "halt, fault or limit")
+       for m in ("rvm", "nvm")},
+}
 
 # --------------------------------------------------------------------------- problems
 
@@ -144,38 +173,61 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
 
 
 def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
-    """The complete lines of ``trials.jsonl``; ``repair`` truncates a torn last line away."""
-    records = []
+    """The complete lines of ``trials.jsonl``, each one :func:`check_trial` accepts, none two
+    different lines of one trial; ``repair`` truncates a torn last line away."""
+    records, first = [], {}
     for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
         if not line.strip():
             continue
         try:
             rec = json.loads(line)
-            key = (int(rec["blocks"]), int(rec["index"]))
-        except (ValueError, KeyError, TypeError):
-            raise NeurovmError(f"{path}:{n}: not a trial record") from None
-        del key
+            check_trial(rec)
+        except (ValueError, TypeError) as e:
+            why = "not a trial record" if isinstance(e, json.JSONDecodeError) else e
+            raise NeurovmError(f"{path}:{n}: {why}") from None
+        m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))
+        if seen != rec:
+            raise NeurovmError(f"{path}:{n}: trial ({b} blocks, #{i}) is recorded differently "
+                               f"on line {m}; use another --out")
         records.append(rec)
     return records
+
+
+def check_trial(rec: object) -> None:
+    """``rec`` is a trial line as this version writes it: exactly its fields (and ``world``,
+    ``world_seed`` under another world setting), each of its type and range, consistent."""
+    if not isinstance(rec, dict):
+        raise TypeError("not a trial record")
+    failed = rec.get("error") is not None
+    fields = set(TRIAL_FIELDS[:5] if failed else TRIAL_FIELDS)
+    world = {"world"} if failed else {"world", "world_seed"}
+    if (have := set(rec) - (world if world <= set(rec) else set())) != fields:
+        k = min(have ^ fields)
+        why = " (a failed trial's line holds no results)" if failed and k in have else ""
+        raise ValueError(f"{'unknown' if k in have else 'no'} field {show(k)}{why}")
+    for k, (ok, what) in _KINDS.items():
+        if k in fields and not ok(rec[k]):
+            raise ValueError(f"{k} must be {what}, got {show(rec[k])}")
+    if "world" in rec and not (isinstance(rec["world"], str) and (failed or rec["world_seed"]
+                               == world_seed(rec["seed"], rec["blocks"], rec["index"]))):
+        raise ValueError("world must be a setting, world_seed the one the trial's world draws")
+    if not failed and rec["ticks_equal"] != (rec["rvm_ticks"] == rec["nvm_ticks"]):
+        raise ValueError("ticks_equal contradicts rvm_ticks and nvm_ticks")
+    if not failed and rec["traces_equal"] != (rec["trace_divergence"] is None):
+        raise ValueError("traces_equal contradicts trace_divergence")
 
 
 def summarize_group(records: list[dict]) -> dict:
     """Figures of one group of trial records (a block count, or all)."""
     ok = [r for r in records if not r.get("error")]
-    out: dict[str, Any] = {
-        "trials": len(records),
-        "completed": len(ok),
-        "errors": len(records) - len(ok),
-        "ticks_equal": sum(1 for r in ok if r["ticks_equal"]),
-        "traces_equal": sum(1 for r in ok if r["traces_equal"]),
-    }
+    out: dict[str, Any] = {"trials": len(records), "completed": len(ok),
+                           "errors": len(records) - len(ok),
+                           "ticks_equal": sum(1 for r in ok if r["ticks_equal"]),
+                           "traces_equal": sum(1 for r in ok if r["traces_equal"])}
     for m in ("rvm", "nvm"):
-        ticks = [r[f"{m}_ticks"] for r in ok]
-        secs = [r[f"{m}_seconds"] for r in ok]
-        net = [r[f"{m}_network_seconds"] for r in ok]
-        dist = [r[f"{m}_symbolic_distance"] for r in ok]
+        ticks, secs, net, dist, steps = ([r[f"{m}_{k}"] for r in ok] for k in (
+            "ticks", "seconds", "network_seconds", "symbolic_distance", "physics_steps"))
         pen = [r[f"{m}_movement_penalty"] for r in ok if r[f"{m}_movement_penalty"] is not None]
-        steps = [r[f"{m}_physics_steps"] for r in ok]
         out[m] = {
             "ticks_mean": mean(ticks),
             "ticks_min": min(ticks) if ticks else None,
@@ -216,7 +268,7 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
     }
     if not world.is_default:
         out["world"] = world.spec
-    return out
+    return _finite(out)  # a sum that overflowed: null, not Infinity
 
 
 def _where(s: dict) -> str:
@@ -228,6 +280,9 @@ def _where(s: dict) -> str:
 
 
 def human_summary(s: dict) -> str:
+    def _hz(rate: float | None) -> str:  # None: no time measured, or a sum that overflowed
+        return "n/a" if rate is None else f"{rate:,.0f}"
+
     o = s["overall"]
     parts = [
         (f"{o['trials']} trials ({', '.join(str(b) for b in s['blocks'])} blocks, seed "
@@ -239,9 +294,9 @@ def human_summary(s: dict) -> str:
         r, n = o["rvm"], o["nvm"]
         parts.append(
             f" Mean ticks {r['ticks_mean']:.0f} (range {r['ticks_min']}-{r['ticks_max']})."
-            f" Clock rates: RVM {r['network_clock_rate_hz']:,.0f} ticks/s alone, "
-            f"{r['clock_rate_hz']:,.0f} with physics; NVM {n['network_clock_rate_hz']:,.0f} "
-            f"alone, {n['clock_rate_hz']:,.0f} with physics."
+            f" Clock rates: RVM {_hz(r['network_clock_rate_hz'])} ticks/s alone, "
+            f"{_hz(r['clock_rate_hz'])} with physics; NVM {_hz(n['network_clock_rate_hz'])} "
+            f"alone, {_hz(n['clock_rate_hz'])} with physics."
         )
         dist = "; ".join(
             f"{b}: NVM {g['nvm']['symbolic_distance_mean']:.2f}±{g['nvm']['symbolic_distance_se']:.2f}"
@@ -336,8 +391,16 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                             world=world, backend=backend)
         write_figures(records_in_order(records, blocks, trials), out / "figures")
         summary["wall_seconds"] = time.perf_counter() - t0  # figures included
-        write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2) + "\n")
+        write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2, allow_nan=False) + "\n")
         return summary
+
+
+def _finite(x: Any) -> Any:
+    """``x`` with NaN and infinities as None (as train's summary writer does): strict JSON."""
+    if isinstance(x, dict | list):
+        return ({k: _finite(v) for k, v in x.items()} if isinstance(x, dict)
+                else [_finite(v) for v in x])
+    return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:

@@ -127,10 +127,9 @@ class NVM:
         ``inputs``: what the environment writes when ``in REG`` asks, per instance (a list)
         or, for ``batch == 1``, one source: symbols in order or ``f(tick, register)``.
         ``check_every`` (one instance, > 0): every that many ticks, stop as a fault if some
-        register holds no symbol. ``watch`` (one instance, unrecorded): check every write
-        (:class:`neurovm.nvm.record.FaultWatch`) and stop as a fault at most 64 ticks after
-        the first undecodable one, ``ticks`` where it shows (a recorded run to there reports
-        the fault's tick, as the RVM does).
+        register holds no symbol. ``watch`` (one instance): check every write (FaultWatch, or
+        the recording's decoding), stop as a fault at most 64 ticks after the first bad one,
+        ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
         batch = checked_count(batch, "batch", 1)
         max_ticks = checked_count(max_ticks, "max_ticks")
@@ -141,7 +140,7 @@ class NVM:
         s.grad = grad and any(w.requires_grad for w in s.W.values())
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
-        rec = Recorder(self, s.acts) if record else None
+        rec = Recorder(self, s.acts, watch and batch == 1) if record else None
         fw = FaultWatch(self) if watch and batch == 1 and not record else None
         while True:
             if rec is not None:
@@ -151,7 +150,8 @@ class NVM:
             if tick.halting(s, plan, anyf, self.halt_gate) or s.t >= max_ticks:
                 break
             gnext, new = self._tick(s, plan, streams, outs, rec)
-            if fw is not None and (bad := fw.write(s.t, new)) is not None:
+            bad = fw.write(s.t, new) if fw is not None else rec.first_bad if rec else None
+            if bad is not None:  # watched: the tick where the first undecodable write shows
                 s.ticks[0], s.outcome[0] = bad, "fault"
                 break
             s.set_gates(gnext)
@@ -178,7 +178,7 @@ class NVM:
             tick.collect_outputs(s, plan, new, outs)
         s.acts.update(new)
         if rec is not None:
-            rec.write(new)
+            rec.write(new, s.t)
         return gnext, new
 
     def _left_symbols(self, s: tick.RunState) -> bool:

@@ -26,29 +26,41 @@ CHUNK = 64
 class Recorder:
     """Collects a run's ticks (:meth:`tick`) and register writes (:meth:`write`)."""
 
-    def __init__(self, nvm: NVM, acts: dict[str, torch.Tensor]):
+    def __init__(self, nvm: NVM, acts: dict[str, torch.Tensor], watch: bool = False):
+        """``watch`` (one instance): note in :attr:`first_bad` the tick at which the first
+        undecodable write of a symbolic register shows, once its chunk is decoded (as
+        :class:`FaultWatch` does for unrecorded runs), so the run can stop there."""
         self.nvm = nvm
         self.names = tuple(acts)
         self.decoded: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
         self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
+        self.shows: dict[str, list[int]] = {n: [] for n in self.names}  # tick of each pending
         self.count = dict.fromkeys(self.names, 0)  # writes so far; the last is current
         self.ticks: list[tuple[int, ...]] = []
         self.gates: list[torch.Tensor] = []
-        self.write(acts)  # write 0 of every register: the start state
+        self.watch = watch
+        self.first_bad: int | None = None
+        self.write(acts, -1)  # write 0 of every register: the start state, shown at tick 0
 
     def tick(self, gates: torch.Tensor) -> None:
         """The state a tick starts from: the current writes and the gate bits ``[B, G]``."""
         self.ticks.append(tuple(self.count[n] - 1 for n in self.names))
         self.gates.append(gates)
 
-    def write(self, new: dict[str, torch.Tensor]) -> None:
-        """Registers written this tick, activities ``[B, N]`` (never changed afterwards)."""
+    def write(self, new: dict[str, torch.Tensor], t: int) -> None:
+        """Registers written at tick ``t`` (shown at ``t + 1``), activities ``[B, N]`` (never
+        changed afterwards)."""
         for n, v in new.items():
             self.count[n] += 1
             pending = self.pending[n]
             pending.append(v.detach())
+            self.shows[n].append(t + 1)
             if len(pending) >= CHUNK:
-                self._flush(n)
+                if self.watch:  # every register's writes so far, as FaultWatch decodes them
+                    for m in self.names:
+                        self._flush(m)
+                else:
+                    self._flush(n)
 
     def _flush(self, n: str) -> None:
         pending = self.pending[n]
@@ -57,8 +69,12 @@ class Recorder:
         v = torch.stack(pending)  # [K, B, N]
         if n not in self.nvm.real:
             v = self.nvm.compiled.codecs[n].decode_batch(v, margins=False)[0]  # [K, B]
+            bad = torch.nonzero(v[:, 0] < 0) if self.watch else ()
+            if len(bad):
+                t = self.shows[n][int(bad[0, 0])]
+                self.first_bad = t if self.first_bad is None else min(self.first_bad, t)
         self.decoded[n].append(v)
-        self.pending[n] = []
+        self.pending[n], self.shows[n] = [], []
 
     def finish(self) -> Recording:
         for n in self.names:

@@ -50,6 +50,7 @@ from neurovm.errors import NeurovmError
 from neurovm.sim import short_poses as sp
 from neurovm.sim import world as w
 from neurovm.sim._pybullet import pb
+from neurovm.sim.motion import MAX_JOINT_TARGET
 from neurovm.sim.short_poses import short_template, template_symbols
 
 IK_ITERATIONS = 1000  # per calculateInverseKinematics2 call
@@ -212,7 +213,9 @@ def cache_dir() -> Path:
     """``$NEUROVM_CACHE`` if set, else ``$XDG_CACHE_HOME/neurovm``, else ``~/.cache/neurovm``."""
     if os.environ.get("NEUROVM_CACHE"):
         return Path(os.environ["NEUROVM_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    # the XDG spec: a relative path is invalid and ignored
+    base = xdg if os.path.isabs(xdg) else str(Path.home() / ".cache")
     return Path(base) / "neurovm"
 
 
@@ -247,19 +250,36 @@ def _cache_path(num_bases: int, method: str) -> Path:
     return cache_dir() / f"ik-{cache_key(num_bases, method)}.json"
 
 
+def _number(x, bound: float) -> bool:
+    """``x`` is a JSON number (not a bool or a string) with ``|x| <= bound``."""
+    return (isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+            and abs(x) <= bound)
+
+
 def _read_cache(
-    path: Path, num_bases: int
+    path: Path, num_bases: int, method: str
 ) -> tuple[dict[str, np.ndarray], dict[str, float]] | None:
+    """The cached table, or None (solve again and overwrite) unless the file is a regular
+    file written for these bases and method, every pose six numeric angles within
+    MAX_JOINT_TARGET and every error a finite length >= 0."""
     try:
+        if not path.is_file():  # missing, or a FIFO or device that would block
+            return None
         data = json.loads(path.read_text(encoding="utf-8"))
+        if data["num_bases"] != num_bases or data["method"] != method:
+            return None
         symbols = pose_symbols(num_bases)
-        table = {s: np.array(data["poses"][s], dtype=float) for s in symbols}
-        errors = {s: float(data["errors"][s]) for s in symbols}
+        poses = [data["poses"][s] for s in symbols]
+        errors = {s: data["errors"][s] for s in symbols}
     except (OSError, ValueError, KeyError, TypeError):
         return None  # missing or damaged: solve again and overwrite
-    if any(angles.shape != (NUM_JOINTS,) for angles in table.values()):
+    if not all(isinstance(p, list) and len(p) == NUM_JOINTS
+               and all(_number(a, MAX_JOINT_TARGET) for a in p) for p in poses):
         return None
-    return table, errors
+    if not all(_number(e, 1.0) and e >= 0 for e in errors.values()):  # metres
+        return None
+    table = {s: np.array(p, dtype=float) for s, p in zip(symbols, poses)}
+    return table, {s: float(e) for s, e in errors.items()}
 
 
 def _write_cache(
@@ -284,7 +304,7 @@ def _cached_table(
     num_bases: int, method: str = DEFAULT_POSE_METHOD
 ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
     path = _cache_path(num_bases, method)
-    cached = _read_cache(path, num_bases)
+    cached = _read_cache(path, num_bases, method)
     if cached is not None:
         return cached
     table, errors = compute_pose_table(num_bases, method)

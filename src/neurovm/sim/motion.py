@@ -37,6 +37,7 @@ PENALTY_STRIDE = 5  # physics steps between samples of the movement penalty
 MOTION_NORMS = ("l2", "linf")  # joint-space distance that sets a motion's duration
 DEFAULT_MOTION_NORM = "linf"
 DEFAULT_FEEDFORWARD = True  # command the interpolation's velocity too (see above)
+MAX_JOINT_TARGET = 2 * math.pi  # rad: no servo command is more than a turn from 0
 
 
 @dataclass(frozen=True)
@@ -59,11 +60,18 @@ StepHook = Callable[[int], None]
 
 
 def joint_target(target: Sequence[float]) -> np.ndarray:
-    """``target`` as a [6] array of radians; NeurovmError unless six finite angles."""
+    """``target`` as a [6] array of radians; NeurovmError unless six finite angles within
+    MAX_JOINT_TARGET (a motion lasts as long as its largest joint distance, so a diverged
+    command of 1e6 rad would be days of motion and millions of waypoints)."""
     goal = np.asarray(target, dtype=float)
     if goal.shape != (NUM_JOINTS,) or not np.all(np.isfinite(goal)):
         raise NeurovmError(
             f"a joint target must be {NUM_JOINTS} finite angles in radians, got {target!r}"
+        )
+    if np.abs(goal).max() > MAX_JOINT_TARGET:
+        raise NeurovmError(
+            f"a joint target must lie within +-{MAX_JOINT_TARGET:.2f} rad (one turn), got "
+            f"{np.array2string(goal, precision=4)}: diverged weights, or a damaged pose table?"
         )
     return goal
 

@@ -15,8 +15,6 @@ their own and are re-exported here, so ``from neurovm.sim.world import ...`` giv
 from __future__ import annotations
 
 import contextlib
-import os
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -30,6 +28,7 @@ from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
 from neurovm.sim._pybullet import pb
+from neurovm.sim.display import check_display
 from neurovm.sim.geometry import (
     ARC_ANGLE,
     ARC_RADIUS,
@@ -107,15 +106,6 @@ DEFAULT_SOLVER_RESIDUAL = 1e-7
 
 
 # --------------------------------------------------------------------------- the world
-
-
-def check_display() -> None:
-    """A GUI client needs a display: on Linux without one, PyBullet's GUI connect prints
-    "cannot connect to X server" and never returns, so it is refused before (a NeurovmError)."""
-    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
-                                                 or os.environ.get("WAYLAND_DISPLAY")):
-        raise NeurovmError("--gui needs a display, and DISPLAY is not set: run without --gui "
-                           "(or under xvfb-run)")
 
 
 def checked_bases(num_bases) -> int:
