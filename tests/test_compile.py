@@ -211,3 +211,64 @@ def test_random_codes_compile_step_by_step() -> None:
     """Keys that are not orthogonal: the closed form does not apply; both paths are the rule."""
     p = assemble(RANDOM.format(size="x16"), "r.nasm")
     assert_same_weights(compile_program(p, seed=4), compile_program(p, seed=4, sequential=True))
+
+
+def _all_pairs_program(factor: str) -> str:
+    """Every pair of 6 symbols compared by `cmp c d` (random codes on both), counting the
+    equal answers in `hits`: the RVM ends at k6."""
+    syms = ["a", "b", "c", "d", "e", "f"]
+    pairs = list(itertools.product(syms, syms))
+    text = (f".codec c random {factor}\n.codec d random {factor}\n"
+            f".register c {' '.join(syms)}\n.register d {' '.join(syms)}\n"
+            f".register hits {' '.join(f'k{i}' for i in range(len(pairs) + 1))}\n"
+            ".connection inc_h hits hits\n"
+            + "".join(f".memory inc_h k{i} k{i + 1}\n" for i in range(len(pairs)))
+            + ".program main main hits=k0\nmain:\n")
+    for i, (x, y) in enumerate(pairs):
+        text += f"    put c {x} | put d {y}\n    cmp c d\n    jne s{i}\n    recall inc_h\ns{i}:\n"
+    return text + "    halt\n"
+
+
+def test_cmp_with_random_codes_is_checked_against_what_the_network_answers() -> None:
+    """The comparison check (nvm.compare_check) against the oracle, the RVM: a site whose
+    replayed answer is wrong (margin <= 0) is refused, and the network does answer wrongly
+    there; a margin of 0.5 or more runs equal to the RVM with no warning; between, a
+    warning. Seeds of 5, 6 and 16 neurons per symbol."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityError, CapacityWarning
+    from neurovm.nvm.compare_check import compare_margin
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    seen = set()
+    for factor, seeds in (("x5", range(6)), ("x6", range(6)), ("x16", range(3))):
+        program = assemble(_all_pairs_program(factor), "pairs.nasm")
+        ref = run_rvm(program)
+        assert ref.final["hits"] == "k6"
+        for seed in seeds:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                loose = compile_program(program, seed=seed, strict_capacity=False)
+            margin = compare_margin(loose)[0]
+            run = NVM(loose).run(1, record=True).result(0)
+            equal = first_divergence(ref.trace, run.trace) is None
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                if margin <= 0:
+                    with pytest.raises(CapacityError, match="`cmp c d` with random codes"):
+                        compile_program(program, seed=seed)
+                else:
+                    compile_program(program, seed=seed)
+            said = [w for w in caught if issubclass(w.category, CapacityWarning)
+                    and "`cmp c d`" in str(w.message)]
+            if margin <= 0:
+                assert not equal, (factor, seed, margin)  # the refusal is a real failure
+                seen.add("refused")
+            elif margin >= 0.5:
+                assert equal and not said, (factor, seed, margin)
+                seen.add("clean")
+            else:
+                assert said, (factor, seed, margin)
+                seen.add("warned")
+    assert seen == {"refused", "clean", "warned"}

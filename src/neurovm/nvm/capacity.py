@@ -89,6 +89,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
+    _check_comparisons(compiled, min_margin, strict)
     chain = chained_recalls(compiled)
     if chain is not None:
         sim, layer, symbol, depth = chain
@@ -100,6 +101,27 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             " recalls, and the NVM may part from the RVM; give the random layers more neurons"
             " (.codec REGISTER random SIZE|xFACTOR)"), stacklevel=3)
     return out
+
+
+def _check_comparisons(compiled, min_margin: float, strict: bool) -> None:
+    """The ``cmp`` sites with random codes (:mod:`neurovm.nvm.compare_check`): a margin
+    under ``min_margin`` warns, one at 0 or below (a wrong answer) is a CapacityError."""
+    from neurovm.nvm.compare_check import compare_margin
+
+    found = compare_margin(compiled)
+    if found is None or found[0] >= min_margin:
+        return
+    margin, site, x, y = found
+    broken = margin <= 0
+    text = (f"{compiled.program.source_file}: `{site}` with random codes answers "
+            f"{'wrongly' if broken else 'with a thin margin'} for {x!r} against {y!r} "
+            f"(margin {margin:.2f}{'' if broken else f' < {min_margin}'}): the keys the two "
+            "sides leave in the comparison layer differ by their crosstalk; give the compared "
+            "registers more neurons (.codec REGISTER random SIZE|xFACTOR, 16 or more per "
+            "symbol) or Hadamard codes")
+    if broken and strict:
+        raise CapacityError(text)
+    warnings.warn(CapacityWarning(text), stacklevel=4)
 
 
 #: Rounds of chained recalls :func:`chained_recalls` follows (a chain that still decodes
