@@ -730,10 +730,19 @@ def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_pa
             (edit(1, compiled=None), ":2: not a survey record (no 'compiled')"),
             (edit(0, index=None), ":1: not a survey record (no 'index')"),
             (edit(0, compiled={"distance": 0}), "('compiled' is not an episode's record)"),
-            ("[1, 2]\n" + good, ":1: not a survey record")):
+            ("[1, 2]\n" + good, ":1: not a survey record"),
+            (edit(1, problem=recs[0]["problem"]), "(problem 1 is not the one seed 0 draws)"),
+            (edit(0, world_seed=recs[0]["world_seed"] + 1), "(problem 0 is not the one seed"),
+            (good + json.dumps({**recs[1], "compiled": {**recs[1]["compiled"], "distance": 3}})
+             + "\n", ":3: not a survey record (problem 1 is recorded differently on an earlier")):
         records.write_text(text)
         assert_one_line_error(*_ce(invoke(*args)), needle)
         assert records.read_text() == text  # nothing appended
+    # an exact repeat (a line written twice) is counted once
+    records.write_text(good + good.splitlines(keepends=True)[1])
+    code, _, err = invoke(*args)
+    assert code == 0, err[-2000:]
+    assert (out / "survey.json").read_bytes() == first
     records.write_text(good)
     code, _, err = invoke(*args)
     assert code == 0, err[-2000:]

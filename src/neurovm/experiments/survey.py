@@ -7,17 +7,15 @@ trial_problem`), so it does not depend on the run's size. The compiled NVM (and,
 cube positions recorded, and :mod:`neurovm.experiments.failures` classifies every goal
 pair missing at the end.
 
-Problems run in fixed chunks of CHUNK consecutive indices (one NVM batch each, so a
-problem's commands never depend on which other problems a run or a resume batches with
-it). The parent appends one JSON line per problem to ``DIR/problems.jsonl`` (flushed and
-fsynced); a rerun with the same ``--out`` and settings reruns only the chunks that file
-lacks, then rewrites ``survey.json``, ``table.md`` and the pictures
-(:mod:`neurovm.experiments.survey_figures`) from it, atomically. The commands of every run
-that failed are kept in the file, so the gallery replays exactly those episodes.
+Problems run in fixed chunks of CHUNK consecutive indices (one NVM batch each, so a problem's
+commands never depend on which other problems a run or a resume batches with it). The parent
+appends one JSON line per problem to ``DIR/problems.jsonl`` (flushed and fsynced); a rerun
+with the same ``--out`` and settings reruns only the chunks that file lacks, then rewrites
+``survey.json``, ``table.md`` and the pictures (:mod:`neurovm.experiments.survey_figures`)
+from it, atomically. The commands of every failed run are kept, so the gallery replays them.
 
-Every episode goes through :func:`survey_rollout` with the keywords of :func:`world_args`:
-the one place that will pass a world setting and per-problem world seeds (drawn in problem
-order, :func:`world_seed`) on.
+Every episode goes through :func:`survey_rollout` with the keywords of :func:`world_args`: the
+one place that passes a world setting and per-problem world seeds (:func:`world_seed`) on.
 """
 
 from __future__ import annotations
@@ -328,24 +326,25 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
 
 def read_records(path: Path, cfg: SurveyConfig, *, repair: bool = False) -> list[dict]:
     """The complete lines of ``problems.jsonl``, each a record of survey ``cfg``
-    (:func:`record_error`); ``repair`` truncates a torn last line."""
-    out = []
+    (:func:`record_error`), one per problem (an exact repeat is dropped, a differing one
+    refused); ``repair`` truncates a torn last line."""
+    out: dict[int, dict] = {}
     for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
         try:
             rec = json.loads(line)
         except ValueError:
             rec = None
         bad = record_error(rec, cfg)
+        if bad is None and out.setdefault(rec["index"], rec) != rec:
+            bad = f" (problem {rec['index']} is recorded differently on an earlier line)"
         if bad is not None:
             raise NeurovmError(one_line(f"{path}:{n}: not a survey record{bad}"))
-        out.append(rec)
-    return out
+    return list(out.values())
 
 
 def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
-    """Why ``rec`` is not a record of one of survey ``cfg``'s problems (``""``: not even a
-    JSON object), or None: it holds every key the summary reads, an index in
-    0..problems-1, and an episode's record per weight set."""
+    """Why ``rec`` is not a record of survey ``cfg``'s problem at its index (``""``: not a
+    JSON object), or None: every key the summary reads, an episode's per weight set."""
     if not isinstance(rec, dict):
         return ""
     missing = [k for k in (*RECORD_KEYS, *weight_sets_labels(cfg)) if k not in rec]
@@ -356,6 +355,10 @@ def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
         return f" (index {one_line(json.dumps(j), 60)} is not an integer)"
     if not 0 <= j < cfg.problems:
         return f" (index {one_line(str(j), 60)} is not one of problems 0..{cfg.problems - 1})"
+    p, seed = survey_problem(cfg, j)
+    if [rec["problem"], rec["seed"], rec["blocks"], rec["world_seed"]] != [
+            p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]:
+        return f" (problem {j} is not the one seed {cfg.seed} draws)"
     for label in weight_sets_labels(cfg):
         if not isinstance(rec[label], dict) or any(k not in rec[label] for k in RUN_KEYS):
             return f" ({label!r} is not an episode's record)"
