@@ -27,15 +27,15 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import numbers
 import os
 import pickle
 import warnings
 import zipfile
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 import torch
@@ -43,7 +43,7 @@ import torch
 from neurovm import limits
 from neurovm.atomic import atomic_path, refuse_special
 from neurovm.errors import NeurovmError, show, show_path
-from neurovm.experiments.checkpoint_adam import check_adam
+from neurovm.experiments.checkpoint_adam import _fail, _int, _is_tensor, check_adam
 from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
 from neurovm.experiments.tuning import frozen_key_projections, param_groups
 
@@ -161,15 +161,14 @@ def fingerprint_for(bases: int) -> str:
 # --------------------------------------------------------------------------- loading
 
 
-def safe_load(path: str | os.PathLike[str]) -> Any:
-    """``torch.load(path, weights_only=True)``; a file it refuses is one line saying what
-    the file is not, and that nothing in it was executed."""
+def _read_file(path: str | os.PathLike[str], read: Callable[[BinaryIO], Any]) -> Any:
+    """``read(f)`` of the checkpoint file opened for reading; one NeurovmError line where it
+    cannot be (missing, a folder, a FIFO or device, unreadable, an invalid path)."""
     name = show_path(path)
     refuse_special(path, "a checkpoint file")
     try:
-        size = os.stat(path).st_size
         with open(path, "rb") as f:
-            head = f.read(8)
+            return read(f)
     except FileNotFoundError:
         raise NeurovmError(f"{name}: no such checkpoint") from None
     except IsADirectoryError:
@@ -178,6 +177,18 @@ def safe_load(path: str | os.PathLike[str]) -> Any:
         raise NeurovmError(f"{name}: cannot read: {e.strerror or e}") from None
     except ValueError:
         raise NeurovmError(f"{name}: not a valid path") from None
+
+
+def checkpoint_sha256(path: str | os.PathLike[str]) -> str:
+    """The SHA-256 of a checkpoint file's bytes (what a survey records of its weights)."""
+    return _read_file(path, lambda f: hashlib.file_digest(f, "sha256").hexdigest())
+
+
+def safe_load(path: str | os.PathLike[str]) -> Any:
+    """``torch.load(path, weights_only=True)``; a file it refuses is one line saying what
+    the file is not, and that nothing in it was executed."""
+    name = show_path(path)
+    size, head = _read_file(path, lambda f: (os.fstat(f.fileno()).st_size, f.read(8)))
     if os.path.isdir(path):
         raise NeurovmError(f"{name}: is a folder, not a checkpoint file")
     if size == 0:
@@ -220,14 +231,6 @@ def load_checkpoint(path: str | os.PathLike[str]) -> dict:
 
 
 # --------------------------------------------------------------------------- the schema
-
-
-def _fail(source: str, what: str) -> NeurovmError:
-    return NeurovmError(f"{source}: not a valid neurovm checkpoint: {what}")
-
-
-def _int(x: Any, lo: int, hi: int) -> bool:
-    return isinstance(x, numbers.Integral) and not isinstance(x, bool) and lo <= x <= hi
 
 
 LATER_KEYS = ("world", "penalty_discount", "freeze_keys")
@@ -318,10 +321,6 @@ def _machine(cfg: dict):
     from neurovm.experiments.train import network  # train imports this module
 
     return network(int(cfg["bases"]), cfg["dtype"])
-
-
-def _is_tensor(x: Any) -> bool:
-    return isinstance(x, torch.Tensor)
 
 
 def _check_tensors(d: Any, entry: str, trainable: list[str], nvm, source: str,

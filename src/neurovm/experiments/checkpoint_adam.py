@@ -20,6 +20,8 @@ from neurovm.errors import NeurovmError, show
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.experiments.tuning import param_groups
 
+# the checkpoint's schema helpers (neurovm.experiments.checkpoint uses them too)
+
 
 def _fail(source: str, what: str) -> NeurovmError:
     return NeurovmError(f"{source}: not a valid neurovm checkpoint: {what}")

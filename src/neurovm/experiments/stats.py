@@ -53,3 +53,16 @@ def mean_ci(xs: list[float]) -> dict:
         return {"n": n, "mean": m, "se": None, "ci_low": None, "ci_high": None}
     half = t_quantile_975(n - 1) * se
     return {"n": n, "mean": m, "se": se, "ci_low": m - half, "ci_high": m + half}
+
+
+def json_finite(x):
+    """``x`` (nested dicts, lists, tuples) with NaN and infinities as None: what a summary
+    file writes, so it stays strict JSON (a diagnostic with nothing to compare, a rate whose
+    sum overflowed)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: json_finite(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [json_finite(v) for v in x]
+    return x

@@ -21,7 +21,6 @@ one place that passes a world setting and per-problem world seeds (:func:`world_
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import os
 from collections.abc import Callable
@@ -36,7 +35,6 @@ from neurovm.atomic import (
     folder_lock,
     make_out_dir,
     read_complete_lines,
-    refuse_special,
     write_text,
 )
 from neurovm.blocks.vocabulary import DEFAULT_BASES
@@ -151,28 +149,14 @@ def survey_rollout(problem, joints: np.ndarray, *, noise: np.ndarray | None = No
 # --------------------------------------------------------------------------- the worker side
 
 
-def checkpoint_digest(path: str) -> str:
-    """The SHA-256 of a checkpoint file's bytes: what a survey records of its weights."""
-    refuse_special(path, "a checkpoint file")
-    try:
-        with open(path, "rb") as f:
-            return hashlib.file_digest(f, "sha256").hexdigest()
-    except FileNotFoundError:
-        raise NeurovmError(f"{show_path(path)}: no such checkpoint") from None
-    except IsADirectoryError:
-        raise NeurovmError(f"{show_path(path)}: is a folder, not a checkpoint file") from None
-    except OSError as e:
-        raise NeurovmError(f"{show_path(path)}: cannot read: {e.strerror or e}") from None
-
-
 @functools.lru_cache(maxsize=2)
 def _checkpoint(path: str, digest: str) -> dict:
     """The checked checkpoint at ``path``, still the file of SHA-256 ``digest`` (every chunk
     of a survey runs the same weights)."""
-    from neurovm.experiments.checkpoint import load_checkpoint
+    from neurovm.experiments.checkpoint import checkpoint_sha256, load_checkpoint
 
     ckpt = load_checkpoint(path)
-    if checkpoint_digest(path) != digest:
+    if checkpoint_sha256(path) != digest:
         raise NeurovmError(f"{show_path(path)}: the checkpoint changed while the survey ran")
     return ckpt
 
@@ -254,7 +238,9 @@ def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
 
     fields = asdict(cfg)
     if cfg.checkpoint is not None:
-        fields["checkpoint_sha256"] = checkpoint_digest(str(cfg.checkpoint))
+        from neurovm.experiments.checkpoint import checkpoint_sha256
+
+        fields["checkpoint_sha256"] = checkpoint_sha256(str(cfg.checkpoint))
         ckpt = _checkpoint(str(cfg.checkpoint), fields["checkpoint_sha256"])
         fields["bases"] = int(ckpt["config"]["bases"])
         if cfg.world is None:

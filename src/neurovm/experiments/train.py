@@ -11,7 +11,6 @@ commands and commands into rewards.
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -34,6 +33,7 @@ from neurovm.experiments.checkpoint import (
     save_checkpoint,
 )
 from neurovm.experiments.ppo import ppo_update
+from neurovm.experiments.stats import json_finite
 from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
 from neurovm.experiments.train_records import (
     CONFIG,
@@ -262,17 +262,7 @@ def write_summary(state: TrainState, out: Path) -> dict:
 
 def _json(obj: dict) -> str:
     # NaN (a diagnostic with nothing to compare) as null: summary files stay strict JSON
-    return json.dumps(_finite(obj), indent=1) + "\n"
-
-
-def _finite(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite(v) for v in x]
-    return x
+    return json.dumps(json_finite(obj), indent=1) + "\n"
 
 
 def _progress_line(row: dict, iterations: int) -> str:

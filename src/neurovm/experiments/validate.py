@@ -21,7 +21,6 @@ and ``--resume`` refuses a file written under another one.
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Callable
@@ -39,7 +38,7 @@ from neurovm.atomic import (
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
 from neurovm.errors import NeurovmError, show
 from neurovm.experiments.plots import write_figures
-from neurovm.experiments.stats import mean, rate, standard_error
+from neurovm.experiments.stats import json_finite, mean, rate, standard_error
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
 from neurovm.trace import DEFAULT_MAX_TICKS
 
@@ -268,7 +267,7 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
     }
     if not world.is_default:
         out["world"] = world.spec
-    return _finite(out)  # a sum that overflowed: null, not Infinity
+    return json_finite(out)  # a sum that overflowed: null, not Infinity
 
 
 def _where(s: dict) -> str:
@@ -393,14 +392,6 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         summary["wall_seconds"] = time.perf_counter() - t0  # figures included
         write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2, allow_nan=False) + "\n")
         return summary
-
-
-def _finite(x: Any) -> Any:
-    """``x`` with NaN and infinities as None (as train's summary writer does): strict JSON."""
-    if isinstance(x, dict | list):
-        return ({k: _finite(v) for k, v in x.items()} if isinstance(x, dict)
-                else [_finite(v) for v in x])
-    return None if isinstance(x, float) and not math.isfinite(x) else x
 
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:

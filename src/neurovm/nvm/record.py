@@ -34,7 +34,7 @@ class Recorder:
         self.names = tuple(acts)
         self.decoded: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
         self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.names}
-        self.shows: dict[str, list[int]] = {n: [] for n in self.names}  # tick of each pending
+        self.shows: dict[str, list[int]] = {n: [] for n in self.names}  # watched: tick shown
         self.count = dict.fromkeys(self.names, 0)  # writes so far; the last is current
         self.ticks: list[tuple[int, ...]] = []
         self.gates: list[torch.Tensor] = []
@@ -54,7 +54,8 @@ class Recorder:
             self.count[n] += 1
             pending = self.pending[n]
             pending.append(v.detach())
-            self.shows[n].append(t + 1)
+            if self.watch:
+                self.shows[n].append(t + 1)
             if len(pending) >= CHUNK:
                 if self.watch:  # every register's writes so far, as FaultWatch decodes them
                     for m in self.names:
