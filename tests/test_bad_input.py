@@ -11,6 +11,7 @@ import os
 import pickle
 import re
 import stat
+import subprocess
 import time
 from pathlib import Path
 
@@ -18,7 +19,14 @@ import numpy as np
 import pytest
 import torch
 
-from clihelp import assert_one_line_error, countdown_program, error_lines, invoke, run_subprocess
+from clihelp import (
+    ROOT,
+    assert_one_line_error,
+    countdown_program,
+    error_lines,
+    invoke,
+    run_subprocess,
+)
 from neurovm import limits
 from neurovm.errors import NeurovmError, one_line, show_path
 
@@ -1416,3 +1424,25 @@ def test_a_lock_file_that_is_a_link_is_not_followed(tmp_path):
     args = ["validate", "--trials", "1", "--blocks", "3", "--workers", "1", "--out", str(out)]
     assert_one_line_error(*_ce(invoke(*args)), ".neurovm.lock is a symbolic link")
     assert not target.exists()
+
+
+def test_a_fifo_given_as_a_program_or_problem_file_is_read_not_waited_on(tmp_path):
+    """A named pipe with no writer as PROGRAM or PROBLEM: it reads as the empty file it is
+    (an empty program halts at once; an empty problem file is not JSON, exit 2) instead of
+    blocking in open() until some writer comes; a pipe that is being written, as the shell's
+    ``<(cat prog.nasm)`` makes, is read whole."""
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    empty = run_subprocess("run", str(fifo), "--machine", "rvm", timeout=60)
+    assert empty.returncode == 0 and "RVM: halt after 1 ticks" in empty.stderr, empty.stderr
+    for cmd in ("solve", "trace", "compare"):
+        got = run_subprocess(cmd, str(fifo), timeout=60)
+        assert_one_line_error(got.returncode, got.stderr, "pipe: not JSON")
+    writer = subprocess.Popen(["sh", "-c", f"cat {ROOT / 'examples' / 'countdown.nasm'} > {fifo}"])
+    try:
+        got = run_subprocess("run", str(fifo), "--machine", "both", timeout=60)
+    finally:
+        writer.wait(timeout=60)
+    plain = run_subprocess("run", str(ROOT / "examples" / "countdown.nasm"), "--machine", "both")
+    assert got.returncode == plain.returncode == 0 and "traces equal" in got.stderr
+    assert got.stdout == plain.stdout

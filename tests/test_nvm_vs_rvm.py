@@ -8,6 +8,7 @@ oracle of instance ``b`` gets the same pairs as ``memories``.
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 import pytest
@@ -546,6 +547,28 @@ def test_examples_with_random_codes_run_equal(name: str, dtype) -> None:
     refs, run = run_both(program, dtype, seed=1)
     assert refs[0].outcome == "halt"
     assert_same_runs(program, refs, run)
+
+
+def test_a_worn_memory_cell_is_reported_undecodable_not_left_out() -> None:
+    """heap_list with 8 random neurons per symbol on hv and hp (seed 0): the traces are
+    equal, but crosstalk of the stores wears the never-read cell h6 below the decoding
+    threshold. The NVM's memories list every cell the RVM's do; each is the RVM's symbol or
+    '?' where the recall names none (the cell held nil from the start, so it is not simply
+    absent). With Hadamard codes every cell decodes to the RVM's symbol."""
+    from neurovm.trace import UNDECODABLE
+
+    text = (EXAMPLES / "heap_list.nasm").read_text()
+    for extra, worn in (("", False), (".codec hv random x8\n.codec hp random x8\n", True)):
+        program = assemble(extra + text, "heap_list.nasm")
+        ref = RVM(program).run()
+        with pytest.warns(Warning) if worn else contextlib.nullcontext():
+            run = NVM(compile_program(program, seed=0), torch.float64).run(1, record=True)
+        assert first_divergence(ref.trace, run.trace(0)) is None
+        got, want = run.result(0).memories["__heap"], ref.memories["__heap"]
+        assert set(got) == set(want)
+        assert all(got[k] in (want[k], UNDECODABLE) for k in want)
+        bad = [k for k in want if got[k] == UNDECODABLE]
+        assert bad == (["h6"] if worn else [])
 
 
 def test_run_program_helper_on_both_machines() -> None:

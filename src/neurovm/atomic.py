@@ -91,6 +91,22 @@ def refuse_special(path: str | os.PathLike[str], what: str) -> None:
         raise NeurovmError(f"{show_path(path)}: is not a regular file, not {what}")
 
 
+def read_at_most(path: str | os.PathLike[str], limit: int) -> bytes:
+    """At most ``limit + 1`` bytes of an input file (a program, a problem file), so that an
+    endless one (``/dev/zero``) is seen as too large. A named pipe is opened without waiting
+    for a writer: one that has none reads as empty at once instead of hanging, and one being
+    written (``<(cat prog.nasm)``) is read as usual. OSError and ValueError (an embedded NUL)
+    are the caller's to word."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    try:
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)  # a pipe with no writer reads as end of file
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return f.read(limit + 1)
+    finally:
+        os.close(fd)
+
+
 def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:
     """The complete lines of an appended record file (``trials.jsonl``, ``problems.jsonl``):
     a torn last line (a run stopped while writing it) is left out, and ``repair`` truncates

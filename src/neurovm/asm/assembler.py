@@ -53,6 +53,7 @@ from neurovm.asm.complete import (
 from neurovm.asm.layout import Layout, lay_out
 from neurovm.asm.program import Program, SourceLoc, Start
 from neurovm.asm.syntax import Directive, Line, err, parse_line, tokenize
+from neurovm.atomic import read_at_most
 from neurovm.errors import NeurovmError, show_path
 from neurovm.machine import (
     Connection,
@@ -262,8 +263,9 @@ def assemble_file(path, machine: MachineSpec | None = None,
     if str(path) == "":  # Path("") is "."
         raise NeurovmError("'': cannot read program: an empty file name")
     try:
-        with open(p, "rb") as f:  # read at most the limit: /dev/zero never ends
-            data = f.read(limits.MAX_PROGRAM_FILE_BYTES + 1)
+        data = read_at_most(p, limits.MAX_PROGRAM_FILE_BYTES)
+    except ValueError:  # an embedded NUL
+        raise NeurovmError(f"{where}: cannot read program: not a valid path") from None
     except OSError as e:
         raise NeurovmError(f"{where}: cannot read program: {e.strerror}") from None
     if len(data) > limits.MAX_PROGRAM_FILE_BYTES:

@@ -14,6 +14,7 @@ import os
 from typing import Any
 
 from neurovm import limits
+from neurovm.atomic import read_at_most
 from neurovm.errors import NeurovmError, show_path
 
 
@@ -46,8 +47,7 @@ def read_json(path: str | os.PathLike[str]) -> Any:
     file for anything else."""
     name = show_path(path)
     try:
-        with open(path, "rb") as f:
-            data = f.read(limits.MAX_PROBLEM_FILE_BYTES + 1)
+        data = read_at_most(path, limits.MAX_PROBLEM_FILE_BYTES)
     except OSError as error:
         raise NeurovmError(f"{name}: cannot read: {error.strerror or error}") from None
     except ValueError:  # an embedded NUL

@@ -23,6 +23,7 @@ from neurovm.nvm.capacity import check_capacity
 from neurovm.nvm.closed_form import stored_weights
 from neurovm.nvm.codec import Codec
 from neurovm.nvm.learning import fast_store_erase
+from neurovm.trace import UNDECODABLE
 
 #: ``compile_memory(..., base=ZERO)``: start from zero weights without allocating them first.
 ZERO = torch.zeros(0)
@@ -104,8 +105,13 @@ class CompiledNVM:
         return key_idx, vals.patterns, val_idx
 
     def decode_memory(self, connection: str, w: torch.Tensor) -> dict[str, Value]:
-        """Recall every key of ``connection`` from weights ``w`` and decode the values."""
+        """Recall every key of ``connection`` from weights ``w`` and decode the values.
+
+        A key that decodes to no symbol is left out (it holds nothing: never stored, no
+        default), except a key of the program's initial memory: that one held a symbol, and
+        crosstalk (random codes) wore it away, so it is reported as UNDECODABLE, not hidden."""
         c = self.program.connection(connection)
+        initial = self.program.memories.get(connection, {})
         keys = self.codecs[c.src]
         out = w.detach().double() @ torch.from_numpy(keys.patterns).T  # [N_dst, S_src]
         dst = self.program.register(c.dst)
@@ -118,6 +124,8 @@ class CompiledNVM:
                 sym, _ = self.codecs[c.dst].decode(col)
                 if sym is not None:
                     res[k] = sym
+                elif k in initial:
+                    res[k] = UNDECODABLE
         return res
 
 
