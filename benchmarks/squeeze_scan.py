@@ -9,14 +9,16 @@ fingertips' separation along the grip axis by ``s`` mm (negative: closer, a hard
 the fingertip Jacobian at the compiled angles, as in grip_projection; this is almost all m6,
 so the midpoint moves by s/2 towards the fixed finger), or, for ``cS``, by the least joint
 motion that changes the separation by S mm and holds the midpoint, everything else
-compiled. Each recall is set exactly through the dual codes of the pose codec, so no other
+compiled; ``zD`` moves the open and closed poses at the towers' levels (grasp and placement,
+not the perch) up by D mm (down where negative), the separation and the midpoint's x, y held,
+and terms joined by ``&`` add (``-0.8&z-1.5``). Each recall is set exactly through the dual codes of the pose codec, so no other
 recall changes. It runs the training's held-out problems (noiseless + K noisy episodes, the
 held-out check's noise) for W(0) and every ``s``, on two processes, and prints per ``s`` the
 paired differences against W(0) (95 % t interval over problems): if no ``s`` cuts the noisy
 distance by half, no tuning of the squeeze can; if every ``s`` that helps under noise costs
 noiselessly, the two targets pull against each other along it.
 
-    PYTHONPATH=src python benchmarks/squeeze_scan.py CHECKPOINT PROBLEMS K [S,cS,... [WORKERS]]
+    PYTHONPATH=src python benchmarks/squeeze_scan.py CHECKPOINT PROBLEMS K [S,cS,zD,S&zD,... [WORKERS]]
 
 (CHECKPOINT gives only the configuration and W(0): any run of the default configuration.)
 """
@@ -33,6 +35,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.sim.kinematics import fingertip_kinematics
 
 _spec = importlib.util.spec_from_file_location(
@@ -57,18 +60,41 @@ def squeeze_change(theta0: np.ndarray, step_mm: float, centred: bool) -> np.ndar
     return np.linalg.pinv(np.array(rows)) @ np.array(goal)
 
 
+def height_change(theta0: np.ndarray, step_mm: float) -> np.ndarray:
+    """The joint change [6] of least norm that moves the fingertips' midpoint up by
+    ``step_mm`` (down where negative), its x and y and the fingertips' separation held."""
+    tips, jac = fingertip_kinematics(theta0[None])
+    axis = tips[0, 1] - tips[0, 0]
+    axis = axis / np.linalg.norm(axis)
+    rows = [axis @ (jac[0, 3:6] - jac[0, 0:3]), *((jac[0, 0:3] + jac[0, 3:6]) / 2)]
+    return np.linalg.pinv(np.array(rows)) @ np.array([0.0, 0.0, 0.0, step_mm * 1e-3])
+
+
+def _changes(step: str, symbol: str, theta0: np.ndarray) -> np.ndarray:
+    """The joint change of pose ``symbol`` under ``step``: terms joined by ``&``, each ``S``
+    (squeeze the closed poses by S mm), ``cS`` (the same, midpoint held) or ``zD`` (move
+    the open and closed poses at the towers' levels, not the perch, up by D mm)."""
+    change = np.zeros(6)
+    for term in step.split("&"):
+        if term.startswith("z"):
+            if symbol.startswith(("tc", "to")) and int(symbol.split("_")[1]) < MAX_HEIGHT:
+                change += height_change(theta0, float(term[1:]))
+        elif symbol.startswith("tc"):
+            centred = term.startswith("c")
+            change += squeeze_change(theta0, float(term[1:] if centred else term), centred)
+    return change
+
+
 def squeezed_ik(w0: np.ndarray, patterns: np.ndarray, symbols, step: str) -> np.ndarray:
-    """W_ik [6, N] (float64): W(0) with every closed pose moved by :func:`squeeze_change`
-    (``step``: millimetres, a leading ``c`` for the centred squeeze); every other recall
-    W(0)'s."""
-    centred = step.startswith("c")
-    step_mm = float(step[1:] if centred else step)
+    """W_ik [6, N] (float64): W(0) with every pose moved by its change under ``step``
+    (:func:`_changes`); every other recall W(0)'s."""
     x = np.asarray(patterns, dtype=float)  # [S, N]
     dual = np.linalg.solve(x @ x.T, x)  # dual @ x.T = I: W += d dual_k moves key k only
     w = w0.copy()
     for k, s in enumerate(symbols):
-        if s.startswith("tc"):
-            w += np.outer(squeeze_change(w0 @ x[k], step_mm, centred), dual[k])
+        change = _changes(step, s, w0 @ x[k])
+        if change.any():
+            w += np.outer(change, dual[k])
     return w
 
 
