@@ -737,11 +737,24 @@ def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_pa
             (edit(0, index=-1), "(index -1 is not one of problems 0..1)"),
             (edit(1, compiled=None), ":2: not a survey record (no 'compiled')"),
             (edit(0, index=None), ":1: not a survey record (no 'index')"),
-            (edit(0, compiled={"distance": 0}), "('compiled' is not an episode's record)"),
+            (edit(0, compiled={"distance": 0}), "('compiled': is not an episode's record)"),
+            (edit(0, compiled={**recs[0]["compiled"], "movement_penalty": float("nan")}),
+             "('compiled': movement_penalty nan is not a finite number >= 0)"),
+            (edit(0, compiled={**recs[0]["compiled"], "distance": 5}),
+             "('compiled': distance 5 is more than the goal's"),
+            (edit(0, compiled={**recs[0]["compiled"], "distance": 1, "failures": []}),
+             "('compiled': failures: not one per missing goal pair"),
+            (edit(0, compiled={**recs[0]["compiled"], "events": 1.5}),
+             "('compiled': events 1.5 is not a whole number)"),
+            (edit(0, compiled={**recs[0]["compiled"], "phase_penalties": {"fly": 1.0}}),
+             "('compiled': phase_penalties is not a table"),
+            (edit(0, compiled={**recs[0]["compiled"], "joints": [[0.0] * 6]}),
+             "('compiled': joints and poses: one without the other)"),
             ("[1, 2]\n" + good, ":1: not a survey record"),
             (edit(1, problem=recs[0]["problem"]), "(problem 1 is not the one seed 0 draws)"),
             (edit(0, world_seed=recs[0]["world_seed"] + 1), "(problem 0 is not the one seed"),
-            (good + json.dumps({**recs[1], "compiled": {**recs[1]["compiled"], "distance": 3}})
+            (good + json.dumps({**recs[1], "compiled": {**recs[1]["compiled"],
+                                                        "events": recs[1]["compiled"]["events"] + 1}})
              + "\n", ":3: not a survey record (problem 1 is recorded differently on an earlier")):
         records.write_text(text)
         assert_one_line_error(*_ce(invoke(*args)), needle)
@@ -755,6 +768,12 @@ def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_pa
     code, _, err = invoke(*args)
     assert code == 0, err[-2000:]
     assert records.read_text() == good and (out / "survey.json").read_bytes() == first
+    # records without the configuration they were made under: their settings are unknown, so
+    # no flags can be checked against them (a --noise 0.05 rerun kept the noiseless records)
+    (out / "survey_config.json").unlink()
+    assert_one_line_error(*_ce(invoke(*args[:-2], "--noise", "0.05", "--out", str(out))),
+                          "holds survey records but no survey_config.json")
+    assert records.read_text() == good and not (out / "survey_config.json").exists()
 
 
 def test_a_codec_too_small_for_its_recalls_is_refused_in_one_line(tmp_path):
@@ -831,13 +850,27 @@ def test_a_rerun_over_a_damaged_record_file(tmp_path, cmd, how, needle):
 @pytest.mark.parametrize("how,needle", [("folder", "is a folder, not a metrics file"),
                                         ("binary", "not a neurovm metrics file"),
                                         ("text", "not a neurovm metrics file"),
-                                        ("no_iteration", "not a neurovm metrics file")])
+                                        ("no_iteration", "not a neurovm metrics file"),
+                                        ("nan", "metrics.csv:2: mean_reward is nan, not a"),
+                                        ("inf", "metrics.csv:2: mean_reward is -inf, not a")])
 def test_train_resume_over_a_damaged_metrics_file(trained, tmp_path, how, needle):
+    """A damaged metrics.csv is refused before the run resumes (a NaN or an infinity too:
+    the curve would carry it; only a split-half cosine may be NaN, which the run writes)."""
     import shutil
 
     out = tmp_path / "t"
     shutil.copytree(trained, out)
-    _damage(out / "metrics.csv", how)
+    metrics = out / "metrics.csv"
+    if how in ("nan", "inf"):
+        head, row = metrics.read_text().splitlines()[:2]
+        cells = row.split(",")
+        assert head.split(",")[1] == "mean_reward"
+        cells[1] = "nan" if how == "nan" else "-1e999"
+        metrics.write_text(head + "\n" + ",".join(cells) + "\n")
+        # the run's own NaN cosines (one problem: no halves to compare) resume elsewhere
+        assert cells[head.split(",").index("grad_cosine_ik")] == "nan"
+    else:
+        _damage(metrics, how)
     args = ["train", "--iterations", "2", *TINY_TRAIN, "--resume", "--out", str(out)]
     assert_one_line_error(*_ce(invoke(*args)), needle)
 
@@ -1130,12 +1163,17 @@ def test_tune_table_refuses_a_folder_twice_and_names_that_collide(tmp_path):
     ("metrics:iteration,x\n0,abc\n", "repeat-1/metrics.csv: not a neurovm metrics file"),
     ("metrics:iteration,x\n0,1\n", "metrics.csv: not a training run's metrics (no mean_reward"),
     ("metrics:iteration,mean_reward,mean_symbolic_distance\n", "metrics.csv: no iterations"),
+    ("metrics:iteration,mean_reward,mean_symbolic_distance\n0,nan,0.1\n",
+     "repeat-1/metrics.csv:2: mean_reward is nan, not a finite number"),
+    ("metrics:iteration,mean_reward,mean_symbolic_distance\n0,-1.0,1e999\n",
+     "metrics.csv:2: mean_symbolic_distance is inf, not a finite number"),
     ("no metrics", "repeat-1/metrics.csv: no such file (Figure 14 draws every run)"),
     ('"ci_low": NaN', "summary.json: heldout.paired.reward.difference.ci_low = NaN is not a"),
     ('"ci_low": -Infinity', "ci_low = -Infinity is not a finite number"),
     ('"ci_low": 1e400', "ci_low = Infinity is not a finite number"),
     ('"ci_low": 1' + "0" * 400, "ci_low = a huge integer is not a finite number"),
-], ids=["metrics-junk", "metrics-columns", "metrics-empty", "metrics-missing", "nan", "-inf",
+], ids=["metrics-junk", "metrics-columns", "metrics-empty", "metrics-nan", "metrics-inf",
+        "metrics-missing", "nan", "-inf",
         "1e400", "huge-int"])
 def test_tune_table_out_checks_every_input_before_it_writes(tmp_path, damage, needle):
     """A bad second configuration leaves no table, JSON or figure of the first behind."""
@@ -1446,3 +1484,61 @@ def test_a_fifo_given_as_a_program_or_problem_file_is_read_not_waited_on(tmp_pat
     plain = run_subprocess("run", str(ROOT / "examples" / "countdown.nasm"), "--machine", "both")
     assert got.returncode == plain.returncode == 0 and "traces equal" in got.stderr
     assert got.stdout == plain.stdout
+
+
+def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
+    """SIGTERM stops a running command as Ctrl-C does; once the command is done the default
+    is back, so a kill that lands in an exit handler ends the process as killed (-15 here,
+    143 in a shell), not with a KeyboardInterrupt traceback and exit 0."""
+    import signal
+    import sys
+
+    script = ("import atexit, os, signal\n"
+              "from neurovm.cli import main\n"
+              "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"
+              f"main(['asm', {str(ROOT / 'examples' / 'countdown.nasm')!r}])\n")
+    got = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert got.returncode == -signal.SIGTERM, (got.returncode, got.stderr)
+    assert "Traceback" not in got.stderr and "KeyboardInterrupt" not in got.stderr
+    code, _, _ = invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
+    assert code == 0 and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_build_sizes_are_shown_in_the_right_unit():
+    """machine.format_bytes against hand-made sizes, and the refusal of a 2e11-neuron codec
+    says how many TiB it would need (it said 0.0 TiB between 1 TiB and 1 PiB)."""
+    from neurovm.machine import format_bytes
+
+    assert format_bytes(512) == "512 B" and format_bytes(1536) == "1.5 KiB"
+    assert format_bytes(3 * 2**30) == "3.0 GiB" and format_bytes(1.5 * 2**40) == "1.5 TiB"
+    assert format_bytes(2**60) == "1,048,576 TiB"
+    prog = ".register num a nil\n.codec num random 200000000000\nmain:\n    halt\n"
+    from neurovm.asm import assemble
+    from neurovm.nvm import compile_program
+
+    with pytest.raises(NeurovmError, match=r"needs about [1-9][0-9,.]* [PT]iB") as e:
+        compile_program(assemble(prog, "big.nasm"))
+    assert "0.0 TiB" not in str(e.value)
+
+
+@pytest.mark.parametrize("value", ["1_0", "\u0660.\u0660\u0661", "nan", "0x1", "1e5e"])
+def test_float_flags_take_ascii_decimals_only(tmp_path, value):
+    """float() reads 1_0 as 10 and Arabic-Indic digits as ASCII ones; the flags take what the
+    README says (ASCII digits), as directives and --world do."""
+    out = tmp_path / "o"
+    assert_one_line_error(*_ce(invoke("train", "--lr", value, *TINY_TRAIN, "--out", str(out))),
+                          "--lr", "is not a number")
+    assert_one_line_error(*_ce(invoke("survey", "--noise", value, "--out", str(out))),
+                          "--noise", "is not a number")
+    assert not out.exists()
+
+
+def test_ppo_options_need_algo_ppo(tmp_path):
+    """--ppo-epochs / --ppo-clip with the default VPG did nothing but were recorded in the
+    run's config; now refused in one line, as --address without --backend ray is."""
+    out = tmp_path / "o"
+    for flag, value in (("--ppo-epochs", "7"), ("--ppo-clip", "0.5")):
+        assert_one_line_error(*_ce(invoke("train", flag, value, *TINY_TRAIN, "--out", str(out))),
+                              f"{flag} is PPO's: it needs --algo ppo")
+    assert not out.exists()

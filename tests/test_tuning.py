@@ -420,7 +420,7 @@ def test_freeze_keys_holds_the_closed_poses_through_training(algo, tmp_path) -> 
     out = tmp_path / "freeze"
     _neurovm("train", "--iterations", "2", "--problems", "2", "--episodes", "3", "--blocks", "3",
              "--bases", "3", "--seed", "4", "--workers", "1", "--heldout-problems", "0",
-             "--algo", algo, "--ppo-epochs", "2",
+             "--algo", algo, *(["--ppo-epochs", "2"] if algo == "ppo" else []),
              "--lr-scale", "fan-in", "--lr", "0.05", "--freeze-keys", "ik=tc*", "--out", str(out))
     ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
     assert ckpt["config"]["freeze_keys"] == "ik=tc*"

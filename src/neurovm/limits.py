@@ -10,6 +10,20 @@ Standard library only: ``blocks/problem.py`` (which must not import click or tor
 
 from __future__ import annotations
 
+import re
+
+#: How a number is typed, wherever one is read from text (directives, --world, float flags):
+#: ASCII digits with an optional sign, point and exponent. Python's float() also takes
+#: ``1_000``, other scripts' digits and ``nan``/``inf``, which no input here means.
+DECIMAL = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
+
+
+def decimal(text: str) -> float | None:
+    """The float that ``text`` (surrounding spaces aside) types in :data:`DECIMAL`'s form,
+    else None. May be infinite (``1e999``): the caller bounds it."""
+    text = text.strip()
+    return float(text) if DECIMAL.fullmatch(text) else None
+
 # --------------------------------------------------------------------------- problems
 
 #: Bases (towers) of a problem. The restacking program recurses once per base on the

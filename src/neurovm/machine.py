@@ -263,9 +263,9 @@ def format_bytes(n: float) -> str:
         if n < 1024:
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1024
-    if n < 1024**3:
-        return f"{n / 1024:.1f} TiB"
-    return f"{int(n) // 1024:,} TiB"
+    if n < 1024:
+        return f"{n:.1f} TiB"
+    return f"{int(n):,} TiB"
 
 
 def check_build_bytes(need: int, what: str, limit: int | None = None) -> None:

@@ -48,7 +48,6 @@ def need(d: Directive, n: int, usage: str, exact: bool = False) -> None:
 
 
 _INTEGER = re.compile(r"[+-]?[0-9]+")
-_NUMBER = re.compile(r"[+-]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][+-]?[0-9]+)?")
 
 
 def integer(d: Directive, tok: Tok) -> int:
@@ -64,10 +63,8 @@ def integer(d: Directive, tok: Tok) -> int:
 
 def number(text: str) -> float | None:
     """A finite decimal number (ASCII: ``8``, ``0.5``, ``1e-3``), else None."""
-    if not _NUMBER.fullmatch(text):
-        return None
-    x = float(text)
-    return x if math.isfinite(x) else None
+    x = limits.decimal(text) if text == text.strip() else None
+    return x if x is not None and math.isfinite(x) else None
 
 
 def value(d: Directive, tok: Tok) -> Value:

@@ -46,7 +46,10 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         from neurovm.parallel import shutdown_workers
 
-        shutdown_workers()  # (a kill or a Ctrl-C in a run: its workers go with it)
+        try:
+            shutdown_workers()  # (a kill or a Ctrl-C in a run: its workers go with it)
+        finally:
+            _terminate_by_default()
 
 
 def _terminate_as_interrupt() -> None:
@@ -54,11 +57,22 @@ def _terminate_as_interrupt() -> None:
     the worker pool shut down; results already written stay whole (atomic writes)."""
     import signal
 
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, stop)
+        signal.signal(signal.SIGTERM, _stop)
+
+
+def _stop(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
+def _terminate_by_default() -> None:
+    """Once the command is done (its results written), SIGTERM is the default again: a kill
+    during the interpreter's exit ends it as a kill (status 143), not as a KeyboardInterrupt
+    raised in some finalizer, which Python prints as a traceback and then exits 0."""
+    import signal
+
+    if signal.getsignal(signal.SIGTERM) is _stop:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _run(argv: list[str] | None) -> None:

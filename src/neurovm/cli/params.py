@@ -94,10 +94,9 @@ class FiniteFloat(click.ParamType):
         self.lo, self.hi, self.lo_open, self.unit = lo, hi, lo_open, unit
 
     def convert(self, value, param, ctx) -> float:
-        try:
-            x = float(value)
-        except (TypeError, ValueError, OverflowError):
-            self.fail(f"{show(value)} is not a number", param, ctx)
+        x = value if isinstance(value, float) else limits.decimal(str(value))
+        if x is None:
+            self.fail(f"{show(value)} is not a number (ASCII digits, e.g. 0.5)", param, ctx)
         if not math.isfinite(x):
             self.fail(f"{show(value)} is not a finite number", param, ctx)
         if x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:

@@ -40,6 +40,7 @@ from neurovm.atomic import (
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
+from neurovm.experiments.survey_records import episode_error
 
 CHUNK = 25  # problems per NVM batch and per job
 CONFIG_FILE = "survey_config.json"
@@ -49,8 +50,6 @@ TABLE_FILE = "table.md"
 NOISE_STREAM = 0x5E5  # seed-sequence prefix of the survey's exploration noise
 DEFAULT_GALLERY = 12
 RECORD_KEYS = ("index", "blocks", "seed", "problem", "world_seed")  # and one per weight set
-RUN_KEYS = ("distance", "failures", "events", "movement_penalty", "phase_penalties", "motions",
-            "physics_steps")  # of each weight set's episode (run_record)
 
 
 @dataclass(frozen=True)
@@ -306,6 +305,10 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
             raise NeurovmError(one_line(f"{out} holds a survey with other settings "
                                         f"({', '.join(diff)}); use another --out or the same "
                                         "settings"))
+    elif (out / RECORDS_FILE).exists() and (out / RECORDS_FILE).stat().st_size:
+        raise NeurovmError(one_line(
+            f"{show_path(out)} holds survey records but no {CONFIG_FILE}: the settings they "
+            f"were made with are unknown; use another --out"))
     else:
         write_text(path, json.dumps(new, indent=1) + "\n")
 
@@ -346,8 +349,9 @@ def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
             p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]:
         return f" (problem {j} is not the one seed {cfg.seed} draws)"
     for label in weight_sets_labels(cfg):
-        if not isinstance(rec[label], dict) or any(k not in rec[label] for k in RUN_KEYS):
-            return f" ({label!r} is not an episode's record)"
+        bad = episode_error(rec[label], p.goal)
+        if bad is not None:
+            return f" ({label!r}: {bad})"
     return None
 
 

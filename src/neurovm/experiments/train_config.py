@@ -130,6 +130,11 @@ class TrainConfig:
         errors = field_errors(asdict(self))
         if errors:
             raise NeurovmError(errors[0])
+        ppo_set = [f.name for f in fields(self) if f.name.startswith("ppo_")
+                   and getattr(self, f.name) != f.default]
+        if ppo_set and self.algo != "ppo":
+            raise NeurovmError(f"--{ppo_set[0].replace('_', '-')} is PPO's: it needs --algo "
+                               f"ppo (this run's algorithm is {self.algo})")
         self.blocks = tuple(int(b) for b in self.blocks)
         self.world = parse_world(self.world).spec  # "hard" is recorded as what it means
         if max(self.blocks) > self.bases:

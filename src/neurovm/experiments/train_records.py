@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -47,7 +48,9 @@ def metric_columns(trainable: tuple[str, ...], algo: str = "vpg") -> list[str]:
 def read_metrics(path: Path, columns: list[str] | None = None) -> list[dict]:
     """The rows of a run's ``metrics.csv`` (none when it is not there); a folder in its
     place, an unreadable file, one that is not a metrics table or (given ``columns``, the
-    header this version writes) one whose header lacks any of them: a one-line NeurovmError."""
+    header this version writes) one whose header lacks any of them, or a cell that is NaN or
+    infinite (only a split-half cosine may be NaN: nothing to compare): a one-line
+    NeurovmError."""
     if not path.exists():
         return []
     refuse_special(path, "a metrics file")
@@ -66,6 +69,12 @@ def read_metrics(path: Path, columns: list[str] | None = None) -> list[dict]:
     if rows and "iteration" not in (header or ()):
         raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file")
     _check_header(path, header, columns)
+    for line, row in enumerate(rows, 2):
+        for k, v in row.items():
+            if k != "iteration" and not math.isfinite(v) and not (
+                    k.startswith("grad_cosine_") and math.isnan(v)):
+                raise NeurovmError(f"{show_path(path)}:{line}: {k} is {v!r}, not a finite "
+                                   "number: not a metrics file a run wrote")
     return rows
 
 

@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from neurovm.errors import NeurovmError, show
-from neurovm.limits import MAX_WORLD_SPEC, WORLD_BOUNDS
+from neurovm.limits import MAX_WORLD_SPEC, WORLD_BOUNDS, decimal
 
 #: First word of every world seed's numpy seed sequence (no other stream starts with it).
 WORLD_STREAM = 16_180
@@ -139,10 +139,10 @@ def parse_world(text: str) -> WorldSetting:
             raise NeurovmError(f"--world: unknown key {show(key)} (keys: {', '.join(KEYS)})")
         if key in changes:
             raise NeurovmError(f"--world: {key} is given twice; give each key once")
-        try:
-            number = float(value)
-        except ValueError:
-            raise NeurovmError(f"--world: {key} must be a number, got {show(value)}") from None
+        number = decimal(value)
+        if number is None:
+            raise NeurovmError(f"--world: {key} must be a number (ASCII digits, e.g. 0.01), "
+                               f"got {show(value)}")
         changes[key] = number
     return replace(setting, **changes)
 
