@@ -11,7 +11,8 @@ so the midpoint moves by s/2 towards the fixed finger), or, for ``cS``, by the l
 motion that changes the separation by S mm and holds the midpoint, everything else
 compiled; ``zD`` moves the open and closed poses at the towers' levels (grasp and placement,
 not the perch) up by D mm (down where negative), the separation and the midpoint's x, y held,
-and terms joined by ``&`` add (``-0.8&z-1.5``). Each recall is set exactly through the dual codes of the pose codec, so no other
+``oS`` opens every open pose (``to*``) S mm wider, and terms joined by ``&`` add
+(``-0.8&z-1.5``). Each recall is set exactly through the dual codes of the pose codec, so no other
 recall changes. It runs the training's held-out problems (noiseless + K noisy episodes, the
 held-out check's noise) for W(0) and every ``s``, on two processes, and prints per ``s`` the
 paired differences against W(0) (95 % t interval over problems): if no ``s`` cuts the noisy
@@ -72,11 +73,15 @@ def height_change(theta0: np.ndarray, step_mm: float) -> np.ndarray:
 
 def _changes(step: str, symbol: str, theta0: np.ndarray) -> np.ndarray:
     """The joint change of pose ``symbol`` under ``step``: terms joined by ``&``, each ``S``
-    (squeeze the closed poses by S mm), ``cS`` (the same, midpoint held) or ``zD`` (move
-    the open and closed poses at the towers' levels, not the perch, up by D mm)."""
+    (squeeze the closed poses by S mm), ``cS`` (the same, midpoint held), ``zD`` (move
+    the open and closed poses at the towers' levels, not the perch, up by D mm) or ``oS``
+    (open every open pose S mm wider)."""
     change = np.zeros(6)
     for term in step.split("&"):
-        if term.startswith("z"):
+        if term.startswith("o"):
+            if symbol.startswith("to"):
+                change += squeeze_change(theta0, float(term[1:]), False)
+        elif term.startswith("z"):
             if symbol.startswith(("tc", "to")) and int(symbol.split("_")[1]) < MAX_HEIGHT:
                 change += height_change(theta0, float(term[1:]))
         elif symbol.startswith("tc"):
