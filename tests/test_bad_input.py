@@ -43,7 +43,7 @@ main:
     halt
 """
 HUGE = "1" * 5000  # past Python's 4,300-digit int conversion limit
-TINY_TRAIN = ["--problems", "1", "--episodes", "2", "--blocks", "3", "--bases", "3",
+TINY_TRAIN = ["--problems", "1", "--episodes", "3", "--blocks", "3", "--bases", "3",
               "--seed", "7", "--workers", "1", "--heldout-problems", "0"]
 
 

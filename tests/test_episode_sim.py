@@ -35,8 +35,35 @@ def test_three_block_problem_solved_in_pybullet(episodes, machine):
     assert ep.outcome == "halt"
     assert ep.symbolic_distance == 0, ep.final
     assert ep.agrees, (ep.final, ep.program_final)
+    assert ep.missing_pairs == []
     assert ep.movement_penalty is not None and ep.movement_penalty >= 0
     assert ep.physics_steps > 0 and len(ep.penalties) == ep.motions
+
+
+TEN_ON_THE_GROUND = Problem.from_json({
+    "bases": 10, "start": [[f"b{9 - k}"] for k in range(10)],
+    "goal": [["b3", "b1", "b0"], ["b9", "b2", "b8"], ["b5", "b6", "b4"], ["b7"], [], [], [], [], [],
+             []]})
+
+
+def test_a_cube_slid_off_its_tower_is_named_and_the_world_disagrees():
+    """valid13 F1: 10 blocks on 10 bases, the RVM's commands in PyBullet: b0 ends beside b1,
+    not on it (the eq. 10 pairs lack (b1, b0): distance 1). The towers drawn from the cube
+    positions may still stack it, so the result names the missing pair, and `agrees` (world
+    and program) compares the on-top pairs too: it is false here. Independently: the missing
+    pairs are the goal's pairs the rollout's own pair set lacks."""
+    from neurovm.blocks.distance import on_top_pairs
+    from neurovm.episode import machine_commands, rollout
+    from neurovm.sim.world import World
+
+    ep, _ = solve(TEN_ON_THE_GROUND, "rvm", "pybullet")
+    assert ep.symbolic_distance == len(ep.missing_pairs) == 1
+    assert ep.missing_pairs == [["b1", "b0"]] and not ep.agrees
+    cmd = machine_commands([TEN_ON_THE_GROUND], "rvm", sim="pybullet").commands[0]
+    with World(10) as world:
+        ro = rollout(world, TEN_ON_THE_GROUND, cmd.joints)
+    assert sorted(map(list, on_top_pairs(TEN_ON_THE_GROUND.goal) - set(ro.pairs))) == \
+        ep.missing_pairs
 
 
 def test_both_machines_send_the_same_joint_commands(episodes):

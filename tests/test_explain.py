@@ -28,7 +28,7 @@ def test_explain_names_the_changed_associations(tmp_path):
     from neurovm.experiments.checkpoint import new_state, save_checkpoint
     from neurovm.experiments.train import TrainConfig, network
 
-    cfg = TrainConfig(iterations=3, problems=1, episodes=2, blocks=(3,), bases=3,
+    cfg = TrainConfig(iterations=3, problems=1, episodes=3, blocks=(3,), bases=3,
                       trainable=("above", "ik"))
     state = new_state(cfg, network(3, "float32"))
     for _ in range(3):  # three iterations' Adam steps (zero gradients: nothing moves)

@@ -317,7 +317,7 @@ def files(tmp_path_factory):
     program = d / "ok.nasm"
     program.write_text(PROGRAM)
     out = d / "trained"
-    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
                           "--blocks", "3", "--bases", "3", "--workers", "1", "--heldout-problems", "0",
                           "--out", str(out))
     assert code == 0, err

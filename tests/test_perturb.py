@@ -280,7 +280,7 @@ def test_train_and_evaluate_record_and_use_the_world(tmp_path):
     from clihelp import invoke
 
     out, spec = tmp_path / "t", parse_world("servo_bias=0.03").spec
-    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
                           "--blocks", "3", "--bases", "3", "--seed", "7", "--workers", "1",
                           "--heldout-problems", "2", "--heldout-noisy", "1",
                           "--world", "servo_bias=0.03", "--out", str(out))

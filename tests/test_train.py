@@ -197,7 +197,8 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
 
 
 def test_user_errors_exit_2(tmp_path, capsys) -> None:
-    for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"]):
+    for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"],
+                 ["--episodes", "2"]):
         with pytest.raises(SystemExit) as e:
             _neurovm("train", "--iterations", "1", *TINY, *args, "--out", str(tmp_path / "x"))
         assert e.value.code == 2
@@ -213,7 +214,7 @@ def test_repeats_are_independent_runs(tmp_path) -> None:
 
     from neurovm.experiments.train import TrainConfig, train_repeats
 
-    cfg = TrainConfig(iterations=1, problems=1, episodes=2, blocks=(3,), bases=3, seed=7,
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=3, seed=7,
                       workers=1, heldout_problems=2, heldout_noisy=1)
     runs = train_repeats(cfg, tmp_path, repeats=2)
     assert [len(r) for r in runs] == [1, 1]

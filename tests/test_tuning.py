@@ -368,7 +368,7 @@ def test_explain_reads_association_changes_of_above(tmp_path) -> None:
     from neurovm.experiments.checkpoint import new_state, save_checkpoint
     from neurovm.experiments.train import TrainConfig, network
 
-    cfg = TrainConfig(iterations=1, problems=1, episodes=2, blocks=(3,), bases=3,
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=3,
                       trainable=("above",))
     state = new_state(cfg, network(3, "float32"))
     state.params["above"].grad = torch.zeros_like(state.params["above"])
@@ -436,7 +436,7 @@ def test_freeze_keys_holds_the_closed_poses_through_training(algo, tmp_path) -> 
     for bad, says in (("ik", "CONNECTION=PATTERN"), ("ik=zz*", "no key of 'ik' matches"),
                       ("inc=t*", "not among the trained connections")):
         with pytest.raises(SystemExit) as e:
-            _neurovm("train", "--iterations", "1", "--problems", "1", "--episodes", "2",
+            _neurovm("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
                      "--blocks", "3", "--bases", "3", "--workers", "1", "--freeze-keys", bad,
                      "--out", str(tmp_path / "bad"))
         assert e.value.code == 2

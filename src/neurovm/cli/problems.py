@@ -63,8 +63,13 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
 def episode_summary(ep) -> str:
     pen = "" if ep.movement_penalty is None else f", movement penalty {ep.movement_penalty:.4f}"
     errs = f", {len(ep.world_errors)} world errors" if ep.world_errors else ""
+    missing = ""
+    if ep.missing_pairs:  # the towers drawn above may not show it: a cube slid off
+        more = f" and {len(ep.missing_pairs) - 3} more" if len(ep.missing_pairs) > 3 else ""
+        missing = " (not on top: " + ", ".join(
+            f"{above} on {below}" for below, above in ep.missing_pairs[:3]) + more + ")"
     return (f"{ep.machine.upper()}: {ep.ticks} ticks, {ep.motions} motions, symbolic distance "
-            f"{ep.symbolic_distance}{pen}{errs}, {ep.seconds:.2f} s")
+            f"{ep.symbolic_distance}{missing}{pen}{errs}, {ep.seconds:.2f} s")
 
 
 @click.command()

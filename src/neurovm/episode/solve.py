@@ -6,6 +6,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
+from neurovm.blocks.distance import on_top_pairs
 from neurovm.blocks.machine import towers_from_memory
 from neurovm.blocks.problem import Problem, symbolic_distance
 from neurovm.blocks.symbolic_world import SymbolicWorld
@@ -27,7 +28,8 @@ class EpisodeResult:
     symbolic_distance: int  # paper §3.4; in PyBullet from the final eq. 10 pairs
     final: list[list[str]]  # towers the world ends with (in PyBullet: read for pictures)
     program_final: list[list[str]]  # towers the program believes in (its obj_at)
-    agrees: bool  # world and program agree
+    agrees: bool  # world and program agree: the same on-top pairs (eq. 10), not only pictures
+    missing_pairs: list[list[str]]  # goal pairs [below, above] the world does not hold
     motions: int
     movement_penalty: float | None
     seconds: float  # whole episode
@@ -68,6 +70,7 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
         errors = [str(e) for e in w.apply_all(commands.poses)]
         final = w.towers()
         dist = symbolic_distance(problem.goal, final)
+        pairs = on_top_pairs(final)
     else:
         from neurovm.sim.world import World
 
@@ -84,10 +87,14 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
         final, penalties, steps = ro.final, ro.penalties.tolist(), ro.physics_steps
         penalty = float(sum(penalties))
         dist = ro.symbolic_distance(problem.goal)  # eq. 10 pairs, not the towers reading
+        pairs = set(ro.pairs)
     ep = EpisodeResult(
         machine=machine, sim=sim, ticks=res.ticks, outcome=res.outcome,
         symbolic_distance=dist, final=final, program_final=program_final,
-        agrees=[list(t) for t in final] == program_final, motions=len(commands),
+        agrees=([list(t) for t in final] == program_final
+                and pairs == on_top_pairs(program_final)),
+        missing_pairs=[list(p) for p in sorted(on_top_pairs(problem.goal) - pairs)],
+        motions=len(commands),
         movement_penalty=penalty, seconds=time.perf_counter() - t0,
         network_seconds=res.seconds, world_errors=errors, poses=list(commands.poses),
         penalties=penalties, physics_steps=steps, message=res.message,

@@ -43,8 +43,9 @@ class TrainConfig:
     problems: int = field(default=16, metadata=_doc(
         "Problems per iteration (P).", min=1, max=limits.MAX_PROBLEMS))
     episodes: int = field(default=16, metadata=_doc(
-        "Episodes per problem (N): one noiseless, N - 1 noisy.", min=2, max=limits.MAX_EPISODES,
-        why="one noiseless, one or more noisy"))
+        "Episodes per problem (N): one noiseless, N - 1 noisy.", min=3, max=limits.MAX_EPISODES,
+        why="one noiseless and two or more noisy: the baseline is the noisy episodes' mean, so "
+            "with one every advantage would be 0 and nothing would train"))
     blocks: tuple[int, ...] = field(default=(5,), metadata=_doc(
         "Blocks per problem (a count, or a range like 3-5 sampled uniformly)."))
     bases: int = field(default=5, metadata=_doc(
