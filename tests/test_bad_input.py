@@ -1542,3 +1542,31 @@ def test_ppo_options_need_algo_ppo(tmp_path):
         assert_one_line_error(*_ce(invoke("train", flag, value, *TINY_TRAIN, "--out", str(out))),
                               f"{flag} is PPO's: it needs --algo ppo")
     assert not out.exists()
+
+
+def test_render_names_the_file_that_does_not_fit_the_pybullet_world(tmp_path):
+    """valid13 F6: render said `num_bases must be …` (an internal name) and no file; now the
+    file and the rule solve --sim pybullet applies (2 bases or more, max_height 3)."""
+    cases = (({"bases": 1, "start": [["b0"]], "goal": [["b0"]]}, "needs at least 2 bases"),
+             ({"bases": 3, "max_height": 1, "start": [["b0"], ["b1"], []],
+               "goal": [["b1"], ["b0"], []]}, "problems need max_height 3, this one has 1"),
+             ({"bases": 4, "max_height": 6, "start": [["b0", "b1", "b2", "b3"], [], [], []],
+               "goal": [[], ["b3", "b2", "b1", "b0"], [], []]}, "this one has 6"))
+    for k, (problem, needle) in enumerate(cases):
+        f = write_problem(tmp_path, json.dumps(problem), f"p{k}.json")
+        out = tmp_path / f"p{k}.png"
+        assert_one_line_error(*_ce(invoke("render", str(f), "--out", str(out))),
+                              f"p{k}.json: the PyBullet world", needle)
+        assert not out.exists()
+        code, _, err = invoke("solve", str(f), "--sim", "none")  # valid without physics
+        assert code == 0, err
+
+
+def test_demo_takes_as_many_blocks_as_bases():
+    """valid13 F4: demo's --blocks stopped at 7 although the limits are 2..10 (at most
+    --bases); 9 blocks on 10 bases now solve without physics, NVM equal to RVM."""
+    code, out, err = invoke("demo", "--blocks", "9", "--bases", "10", "--sim", "none")
+    assert code == 0, err
+    assert "symbolic distance 0" in out + err
+    assert_one_line_error(*_ce(invoke("demo", "--blocks", "9", "--bases", "8", "--sim", "none")),
+                          "--blocks 9 needs at least as many --bases")

@@ -17,7 +17,7 @@ from neurovm.cli.common import (
     seed_option,
 )
 from neurovm.cli.params import bounded_int
-from neurovm.errors import NeurovmError, show
+from neurovm.errors import NeurovmError, show, show_path
 
 
 @click.command()
@@ -152,11 +152,16 @@ def render(problem, out, width, height, seed):
 
     from neurovm.atomic import atomic_path, check_out_file
     from neurovm.blocks.problem import load_problem
+    from neurovm.episode.machine import check_pybullet_problem
     from neurovm.sim.render import render_still, towers_strip
     from neurovm.sim.world import World
 
     check_out_file(out, (".png",))
     prob = load_problem(problem)
+    try:
+        check_pybullet_problem(prob.bases, prob.max_height)
+    except NeurovmError as e:
+        raise NeurovmError(f"{show_path(problem)}: {e}") from None
     with World(prob.bases) as w:
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)

@@ -10,7 +10,8 @@ from neurovm.errors import NeurovmError
 
 
 @click.command()
-@click.option("--blocks", "num_blocks", type=click.IntRange(2, 7), default=4, show_default=True)
+@click.option("--blocks", "num_blocks", type=click.IntRange(2, 10), default=4, show_default=True,
+              help="Blocks, at most --bases.")
 @click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True)
 @click.option("--sim", type=SIM, default="pybullet", show_default=True)
 @click.option("--record", type=click.Path(dir_okay=False), default=None,

@@ -85,6 +85,19 @@ class MachineRun:
 # --------------------------------------------------------------------------- the programs
 
 
+def check_pybullet_problem(num_bases: int, max_height: int) -> None:
+    """One NeurovmError line where a problem does not fit the PyBullet world: 2 bases or
+    more, and ``max_height`` 3 (towers of up to 3 cubes, the perch one level above them)."""
+    if max_height != MAX_HEIGHT:
+        raise NeurovmError(f"the PyBullet world stacks towers of up to {MAX_HEIGHT} cubes (its "
+                           f"perch is one level above them): problems need max_height "
+                           f"{MAX_HEIGHT}, this one has {max_height} (lower towers may declare "
+                           f"{MAX_HEIGHT}; taller ones run with --sim none)")
+    if num_bases < 2:
+        raise NeurovmError(f"the PyBullet world needs at least 2 bases: this problem has "
+                           f"{num_bases} (run it with --sim none)")
+
+
 def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
              method: str | None = None) -> dict[str, tuple[float, ...]]:
     """The ``ik`` memory: PyBullet inverse kinematics with pose ``method`` (one of
@@ -92,12 +105,7 @@ def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
     if sim == "pybullet":
         from neurovm.sim.ik import pose_table
 
-        if max_height != MAX_HEIGHT:
-            raise NeurovmError(f"the PyBullet world has levels 0..{MAX_HEIGHT}: problems need "
-                               f"max_height {MAX_HEIGHT}")
-        if num_bases < 2:
-            raise NeurovmError(f"the PyBullet world needs at least 2 bases: this problem has "
-                               f"{num_bases} (run it with --sim none)")
+        check_pybullet_problem(num_bases, max_height)
         table = pose_table(num_bases) if method is None else pose_table(num_bases, method)
         return {k: tuple(float(x) for x in v) for k, v in table.items()}
     return placeholder_ik(num_bases, max_height)
