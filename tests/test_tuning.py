@@ -350,6 +350,38 @@ def test_tune_table_from_run_folders(ppo_run, tmp_path, capsys) -> None:
     assert e.value.code == 2
 
 
+def test_tune_table_counts_an_undecided_target_as_undecided() -> None:
+    """valid13 F5: with one held-out problem there is no interval, so a target is neither met
+    nor missed: the run's all_targets is None (not False), and the counts say how many runs
+    decided it ("0/1 (1 undecided)" was "0/1", read as missed)."""
+    from neurovm.experiments.tune_table import markdown_table, run_row, targets_met
+
+    def st(mean, lo, hi, compiled=0.2, tuned=0.1):
+        return {"compiled": compiled, "tuned": tuned, "relative_change": tuned / compiled - 1,
+                "difference": {"mean": mean, "ci_low": lo, "ci_high": hi}}
+
+    names = ("reward", "symbolic_distance", "symbolic_distance_noiseless",
+             "movement_penalty", "movement_penalty_noiseless")
+    decided = {n: st(0.1 if n == "reward" else -0.1, 0.05 if n == "reward" else -0.2, 0.2)
+               for n in names}
+    undecided = {n: st(0.0, None, None) for n in names}
+    assert targets_met(decided) == {"reward": True, "distance_halved": True,
+                                    "noiseless_distance": True, "noiseless_penalty": True}
+    assert set(targets_met(undecided).values()) == {None, True}  # the halving needs no CI
+    summary = {"seed": 0, "algo": "vpg", "iterations": 1, "episodes": 3, "wall_seconds": 60.0}
+    rows = [run_row({**summary, "heldout": {"problems": p, "noisy_episodes": 1, "paired": pd}})
+            for p, pd in ((2, decided), (1, undecided))]
+    assert rows[0]["all_targets"] is True and rows[1]["all_targets"] is None
+    entry = {"label": "cfg", "algo": "vpg", "runs": rows,
+             "targets_met": {"reward": 1, "distance_halved": 2, "noiseless_distance": 1,
+                             "noiseless_penalty": 1, "all": 1},
+             "targets_decided": {"reward": 1, "distance_halved": 2, "noiseless_distance": 1,
+                                 "noiseless_penalty": 1, "all": 1}}
+    last = markdown_table({"configurations": [entry]}).strip().splitlines()[-1]
+    assert last == ("| cfg (vpg) | 2 | 1/1 (1 undecided) | 2/2 | 1/1 (1 undecided) | "
+                    "1/1 (1 undecided) | 1/1 (1 undecided) |")
+
+
 # --------------------------------------------------------------------------- explain
 
 

@@ -171,7 +171,8 @@ def run_row(s: dict) -> dict:
                      "relative_change": st["relative_change"], **st["difference"]}
     met = targets_met(paired)
     row["targets"] = met
-    row["all_targets"] = all(met.values()) if paired else None
+    # undecided (a check without the figure or its interval) is neither met nor missed
+    row["all_targets"] = None if not paired or None in met.values() else all(met.values())
     return row
 
 
@@ -187,8 +188,11 @@ def tune_table(folders: list[Path | str]) -> dict:
             cfg = summaries[0]["config"]
             counts = {t: sum(bool(r["targets"].get(t)) for r in runs) for t in TARGETS}
             counts["all"] = sum(bool(r["all_targets"]) for r in runs)
+            decided = {t: sum(r["targets"].get(t) is not None for r in runs) for t in TARGETS}
+            decided["all"] = sum(r["all_targets"] is not None for r in runs)
             entry = {"folder": str(f), "label": Path(f).name, "algo": cfg["algo"],
-                     "config": cfg, "runs": runs, "targets_met": counts}
+                     "config": cfg, "runs": runs, "targets_met": counts,
+                     "targets_decided": decided}
             markdown_table({"configurations": [entry]})  # every cell it needs is there
         except (KeyError, TypeError, AttributeError, ValueError, IndexError) as e:
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
@@ -233,6 +237,8 @@ def markdown_table(table: dict) -> str:
     lines.append("| " + " | ".join(["---"] * 7) + " |")
     for c in table["configurations"]:
         t, n = c["targets_met"], len(c["runs"])
+        d = c.get("targets_decided", dict.fromkeys((*TARGETS, "all"), n))
         lines.append(f"| {c['label']} ({c['algo']}) | {n} | " + " | ".join(
-            f"{t[k]}/{n}" for k in (*TARGETS, "all")) + " |")
+            f"{t[k]}/{n}" if d[k] == n else f"{t[k]}/{d[k]} ({n - d[k]} undecided)"
+            for k in (*TARGETS, "all")) + " |")
     return "\n".join(lines) + "\n"
