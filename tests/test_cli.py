@@ -65,6 +65,12 @@ def test_trace_table_has_requested_ticks(problem_file):
     rows = p.stdout.strip().splitlines()
     assert rows[0].split()[:4] == ["tick", "ipt", "spt", "jmp"]
     assert [r.split()[0] for r in rows[2:]] == ["40", "41", "42", "43", "44"]
+    # the JSON rows say their tick too, with the same values as the table's
+    j = neurovm("trace", str(problem_file), "--start", "40", "--ticks", "5",
+                "--registers", "ipt,spt,jmp", "--json")
+    got = json.loads(j.stdout)
+    assert [r["tick"] for r in got["rows"]] == [40, 41, 42, 43, 44]
+    assert [r["values"] for r in got["rows"]] == [r.split()[1:4] for r in rows[2:]]
 
 
 @pytest.mark.parametrize("bad, needle", [
