@@ -259,7 +259,7 @@ def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, valu
 
 
 WORLD_BAD = [("friction_scale=abc", "number"), ("bogus=1", "unknown key"),
-             ("servo_bias=nan", "finite"), ("base_jitter=-0.001", "finite"),
+             ("servo_bias=nan", "number"), ("base_jitter=-0.001", "finite"),
              ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected"),
              ("hard,servo_bias=0.01,servo_bias=0.02", "given twice")]
 
@@ -1493,6 +1493,7 @@ def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
     import signal
     import sys
 
+    before = signal.getsignal(signal.SIGTERM)  # (Ray, started by an earlier test, sets one)
     script = ("import atexit, os, signal\n"
               "from neurovm.cli import main\n"
               "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"
@@ -1502,7 +1503,7 @@ def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
     assert got.returncode == -signal.SIGTERM, (got.returncode, got.stderr)
     assert "Traceback" not in got.stderr and "KeyboardInterrupt" not in got.stderr
     code, _, _ = invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
-    assert code == 0 and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert code == 0 and signal.getsignal(signal.SIGTERM) is before  # put back as it was
 
 
 def test_build_sizes_are_shown_in_the_right_unit():

@@ -305,7 +305,7 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
             raise NeurovmError(one_line(f"{out} holds a survey with other settings "
                                         f"({', '.join(diff)}); use another --out or the same "
                                         "settings"))
-    elif (out / RECORDS_FILE).exists() and (out / RECORDS_FILE).stat().st_size:
+    elif read_complete_lines(out / RECORDS_FILE, "a survey records file"):
         raise NeurovmError(one_line(
             f"{show_path(out)} holds survey records but no {CONFIG_FILE}: the settings they "
             f"were made with are unknown; use another --out"))
