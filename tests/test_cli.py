@@ -144,6 +144,23 @@ def test_examples_run_on_both_machines(example):
             assert rf[k] == nf[k], k
 
 
+def test_run_trace_json_holds_both_traces_with_their_ticks():
+    """`run --trace --json` carried no trace; now each machine's, a row per tick from 0,
+    equal between the machines (symbols and gates) as `traces_equal` says, and the last
+    row's registers the final ones."""
+    p = neurovm("run", str(ROOT / "examples" / "countdown.nasm"), "--machine", "both",
+                "--trace", "--json")
+    assert p.returncode == 0, p.stderr
+    got = json.loads(p.stdout)
+    rvm, nvm = got["rvm"]["trace"], got["nvm"]["trace"]
+    assert got["traces_equal"] is True and rvm["registers"] == nvm["registers"]
+    assert [r["tick"] for r in rvm["rows"]] == list(range(got["rvm"]["ticks"] + 1))
+    assert [(r["values"], r["gates"]) for r in rvm["rows"]] == \
+        [(r["values"], r["gates"]) for r in nvm["rows"]]
+    assert dict(zip(rvm["registers"], rvm["rows"][-1]["values"])) == {
+        k: v for k, v in got["rvm"]["final"].items() if k in rvm["registers"]}
+
+
 #: Random codes of 24 neurons for 11 symbols: every clean recall names its own value (so
 #: the program compiles, with a thin-margin warning), but the patterns drift along the loop.
 DRIFTING = countdown_program(24)

@@ -68,7 +68,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
                 click.echo(f"{m.upper()}:", err=as_json)
             click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1), err=as_json)
     if as_json:
-        out = {m: _result_json(res) for m, res in results.items()}
+        out = {m: _result_json(res, show_trace) for m, res in results.items()}
         emit(out[machine] if machine != "both" else
              {**out, "traces_equal": div is None, "first_divergence": div})
     else:
@@ -98,9 +98,16 @@ def divergence_text(div: dict | None) -> str:
     return f"traces diverge at tick {t}: {what}"
 
 
-def _result_json(res) -> dict:
-    return {"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
-            "final": res.final, "memories": res.memories, "seconds": res.seconds}
+def _result_json(res, with_trace: bool = False) -> dict:
+    """One machine's run as JSON; with ``with_trace`` (``--trace``) its trace too, each row
+    with its tick, as ``neurovm trace --json`` writes rows."""
+    out = {"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
+           "final": res.final, "memories": res.memories, "seconds": res.seconds}
+    if with_trace and res.trace is not None:
+        tr = res.trace.to_json()
+        tr["rows"] = [{"tick": t, **row} for t, row in enumerate(tr["rows"])]
+        out["trace"] = tr
+    return out
 
 
 def _final_table(results: dict) -> None:
