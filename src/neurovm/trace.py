@@ -38,8 +38,9 @@ class Trace:
         return {
             "registers": list(self.registers),
             "rows": [
-                {"values": [list(v) if isinstance(v, tuple) else v for v in vals], "gates": list(g)}
-                for vals, g in self.rows
+                {"tick": t, "values": [list(v) if isinstance(v, tuple) else v for v in vals],
+                 "gates": list(g)}
+                for t, (vals, g) in enumerate(self.rows)
             ],
             "outcome": self.outcome,
             "message": self.message,

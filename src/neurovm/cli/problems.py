@@ -127,8 +127,7 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
         raise NeurovmError(f"--start {start} is past the last tick ({tr.ticks})")
     if as_json:
         j = tr.to_json()
-        j["rows"] = [{"tick": t, **row} for t, row in
-                     enumerate(j["rows"][start : start + ticks], start)]
+        j["rows"] = j["rows"][start : start + ticks]
         if regs:  # the columns asked for, as in the table
             cols = [tr.registers.index(r) for r in regs]
             j["registers"] = list(regs)

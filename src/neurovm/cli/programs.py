@@ -104,9 +104,7 @@ def _result_json(res, with_trace: bool = False) -> dict:
     out = {"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
            "final": res.final, "memories": res.memories, "seconds": res.seconds}
     if with_trace and res.trace is not None:
-        tr = res.trace.to_json()
-        tr["rows"] = [{"tick": t, **row} for t, row in enumerate(tr["rows"])]
-        out["trace"] = tr
+        out["trace"] = res.trace.to_json()
     return out
 
 
