@@ -71,6 +71,9 @@ def test_trace_table_has_requested_ticks(problem_file):
     got = json.loads(j.stdout)
     assert [r["tick"] for r in got["rows"]] == [40, 41, 42, 43, 44]
     assert [r["values"] for r in got["rows"]] == [r.split()[1:4] for r in rows[2:]]
+    at = rows[0].index("source")  # and the table's source column, line by line
+    assert [r["source"] for r in got["rows"]] == [r[at:].strip() for r in rows[2:]]
+    assert all(r["source"] for r in got["rows"])
 
 
 @pytest.mark.parametrize("bad, needle", [
@@ -159,6 +162,15 @@ def test_run_trace_json_holds_both_traces_with_their_ticks():
         [(r["values"], r["gates"]) for r in nvm["rows"]]
     assert dict(zip(rvm["registers"], rvm["rows"][-1]["values"])) == {
         k: v for k, v in got["rvm"]["final"].items() if k in rvm["registers"]}
+    # each row names the source line whose gates act at its tick (countdown.nasm's own text)
+    lines = (ROOT / "examples" / "countdown.nasm").read_text().splitlines()
+    assert rvm["rows"][0]["source"] == "boot"
+    assert rvm["rows"][1]["source"] == "11: put num n3" == f"11: {lines[10].strip()}"
+    for r in rvm["rows"][1:]:
+        if r["source"][:1].isdigit():
+            n, text = r["source"].split(": ", 1)
+            assert lines[int(n) - 1].strip() == text
+    assert [r["source"] for r in rvm["rows"]] == [r["source"] for r in nvm["rows"]]
 
 
 #: Random codes of 24 neurons for 11 symbols: every clean recall names its own value (so

@@ -34,14 +34,19 @@ class Trace:
     def value(self, tick: int, register: str) -> Value:
         return self.rows[tick][0][self.registers.index(register)]
 
-    def to_json(self) -> dict:
+    def to_json(self, program=None) -> dict:
+        """Rows of ``tick``, ``values`` and ``gates``; given the ``program`` that ran, also
+        ``source``: the line whose gates act at that tick (as :func:`format_table` shows it)."""
+        rows = []
+        for t, (vals, g) in enumerate(self.rows):
+            row = {"tick": t, "values": [list(v) if isinstance(v, tuple) else v for v in vals],
+                   "gates": list(g)}
+            if program is not None:
+                row["source"] = source_at(self, program, t)
+            rows.append(row)
         return {
             "registers": list(self.registers),
-            "rows": [
-                {"tick": t, "values": [list(v) if isinstance(v, tuple) else v for v in vals],
-                 "gates": list(g)}
-                for t, (vals, g) in enumerate(self.rows)
-            ],
+            "rows": rows,
             "outcome": self.outcome,
             "message": self.message,
         }
@@ -170,6 +175,20 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
     return None
 
 
+def source_at(trace: Trace, program: Program, t: int) -> str:
+    """The source of the instruction whose gates act at tick ``t`` (read from ``ipt`` at
+    t - 1): ``LINE: TEXT``, the firmware's note, ``boot`` at tick 0, or "" where ``ipt``
+    holds no address."""
+    if t == 0:
+        return "boot"
+    prev = trace.rows[t - 1][0][trace.registers.index("ipt")]
+    try:
+        ins = program.code[int(prev)]
+    except (ValueError, IndexError):
+        return ""
+    return f"{ins.loc.line}: {ins.loc.text.strip()}" if ins.loc else ins.note
+
+
 def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10,
                  registers: tuple[str, ...] | None = None) -> str:
     """Register symbols and open gates tick by tick, as in the paper's Figure 7C."""
@@ -183,18 +202,8 @@ def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10
         for i in idx:
             v = vals[i]
             row.append(" ".join(f"{x:+.2f}" for x in v) if isinstance(v, tuple) else str(v))
-        src = ""
-        if t > 0:
-            prev = trace.rows[t - 1][0][trace.registers.index("ipt")]
-            try:
-                ins = program.code[int(prev)]  # gates acting at t come from ipt at t - 1
-                src = f"{ins.loc.line}: {ins.loc.text.strip()}" if ins.loc else ins.note
-            except (ValueError, IndexError):
-                src = ""
-        else:
-            src = "boot"
         row.append(" ".join(gates))
-        row.append(src)
+        row.append(source_at(trace, program, t))
         cells.append(row)
     head = ["tick", *regs, "open gates", "source"]
     widths = [max(len(head[j]), *(len(r[j]) for r in cells)) if cells else len(head[j])

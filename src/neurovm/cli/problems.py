@@ -126,7 +126,7 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
     if start > tr.ticks:
         raise NeurovmError(f"--start {start} is past the last tick ({tr.ticks})")
     if as_json:
-        j = tr.to_json()
+        j = tr.to_json(program)
         j["rows"] = j["rows"][start : start + ticks]
         if regs:  # the columns asked for, as in the table
             cols = [tr.registers.index(r) for r in regs]

@@ -68,7 +68,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
                 click.echo(f"{m.upper()}:", err=as_json)
             click.echo(format_table(res.trace, p, 0, res.trace.ticks + 1), err=as_json)
     if as_json:
-        out = {m: _result_json(res, show_trace) for m, res in results.items()}
+        out = {m: _result_json(res, p if show_trace else None) for m, res in results.items()}
         emit(out[machine] if machine != "both" else
              {**out, "traces_equal": div is None, "first_divergence": div})
     else:
@@ -98,13 +98,13 @@ def divergence_text(div: dict | None) -> str:
     return f"traces diverge at tick {t}: {what}"
 
 
-def _result_json(res, with_trace: bool = False) -> dict:
-    """One machine's run as JSON; with ``with_trace`` (``--trace``) its trace too, each row
-    with its tick, as ``neurovm trace --json`` writes rows."""
+def _result_json(res, traced_program=None) -> dict:
+    """One machine's run as JSON; given the program (``--trace``) its trace too, each row
+    with its tick and source line, as ``neurovm trace --json`` writes rows."""
     out = {"ticks": res.ticks, "outcome": res.outcome, "message": res.message,
            "final": res.final, "memories": res.memories, "seconds": res.seconds}
-    if with_trace and res.trace is not None:
-        out["trace"] = res.trace.to_json()
+    if traced_program is not None and res.trace is not None:
+        out["trace"] = res.trace.to_json(traced_program)
     return out
 
 
