@@ -94,11 +94,20 @@ SMALL_HELDOUT = {"heldout_problems": 2, "heldout_noisy": 1}
 
 @pytest.fixture(scope="module")
 def two(tmp_path_factory):
-    """2 iterations with two worker processes (the physics in parallel)."""
+    """2 iterations with two worker processes (the physics in parallel), started by
+    --resume in a folder with nothing to resume: it says so and starts a new run (whose
+    numbers the tests compare with a run started without --resume)."""
+    import contextlib
+    import io
+
     from neurovm.experiments.train import read_metrics
 
     out = tmp_path_factory.mktemp("two")
-    _neurovm("train", "--iterations", "2", *TINY, "--workers", "2", "--out", str(out))
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        _neurovm("train", "--iterations", "2", *TINY, "--workers", "2", "--out", str(out),
+                 "--resume")
+    assert f"{out}: no checkpoint to resume from; starting a new run" in err.getvalue()
     return out, read_metrics(out / "metrics.csv")
 
 

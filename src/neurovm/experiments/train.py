@@ -177,6 +177,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
             raise NeurovmError(f"--iterations {cfg.iterations}: the run in {out} has done "
                                f"{state.iteration} already; resume it to at least that many")
     else:
+        if resume and log:  # (a run killed before its first checkpoint has nothing to keep)
+            log(f"{out}: no checkpoint to resume from; starting a new run")
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
