@@ -114,6 +114,20 @@ def test_resume_continues_and_gives_the_same_survey(surveyed, tmp_path):
         run_survey(out, SurveyConfig(**{**CFG.__dict__, "seed": 1}), workers=1)
 
 
+def test_two_workers_give_the_same_survey_problem_by_problem(surveyed, tmp_path):
+    """Each problem's episodes are a job of their own (the NVM batch stays the chunk): two
+    workers share even a one-chunk survey, the progress moves per problem, and every record
+    and figure is the one-worker survey's."""
+    out, s = surveyed
+    calls = []
+    two = run_survey(tmp_path, CFG, workers=2, progress=lambda n, total: calls.append((n, total)))
+    assert calls == [(1, CFG.problems)] * CFG.problems
+    assert two == s
+    assert (tmp_path / SURVEY_FILE).read_bytes() == (out / SURVEY_FILE).read_bytes()
+    lines = sorted((tmp_path / RECORDS_FILE).read_text().splitlines())
+    assert lines == sorted((out / RECORDS_FILE).read_text().splitlines())
+
+
 @pytest.fixture(scope="module")
 def checkpoint(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("trained")

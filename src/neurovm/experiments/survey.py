@@ -7,10 +7,11 @@ trial_problem`), so it does not depend on the run's size. The compiled NVM (and,
 cube positions recorded, and :mod:`neurovm.experiments.failures` classifies every goal
 pair missing at the end.
 
-Problems run in fixed chunks of CHUNK consecutive indices (one NVM batch each, so a problem's
-commands never depend on which other problems a run or a resume batches with it). The parent
-appends one JSON line per problem to ``DIR/problems.jsonl`` (flushed and fsynced); a rerun
-with the same ``--out`` and settings reruns only the chunks that file lacks, then rewrites
+The NVM runs the problems in fixed chunks of CHUNK consecutive indices in the parent (one batch
+per weight set, so a problem's commands never depend on which other problems a run or a
+resume asks for); each problem's episodes are then one job on the workers. The parent appends
+one JSON line per problem to ``DIR/problems.jsonl`` (flushed and fsynced) as its job ends; a
+rerun with the same ``--out`` and settings runs only the problems that file lacks, then rewrites
 ``survey.json``, ``table.md`` and the pictures (:mod:`neurovm.experiments.survey_figures`)
 from it, atomically. The commands of every failed run are kept, so the gallery replays them.
 
@@ -42,7 +43,7 @@ from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 from neurovm.experiments.survey_records import episode_error
 
-CHUNK = 25  # problems per NVM batch and per job
+CHUNK = 25  # problems per NVM batch
 CONFIG_FILE = "survey_config.json"
 RECORDS_FILE = "problems.jsonl"
 SURVEY_FILE = "survey.json"
@@ -169,28 +170,43 @@ def weight_sets(cfg: SurveyConfig) -> dict[str, tuple[Any, str]]:
     return {"compiled": (ckpt["initial"], dtype), "tuned": (ckpt["weights"], dtype)}
 
 
-def survey_chunk(cfg_json: dict, start: int, stop: int) -> list[dict]:
-    """Problems ``start .. stop - 1`` with every weight set: one record each."""
+def chunk_commands(cfg: SurveyConfig, start: int, stop: int) -> dict[str, list]:
+    """Label -> the commands (joints, poses) of problems ``start .. stop - 1``, computed as
+    one NVM batch per weight set (so they never depend on which problems a run or a resume
+    asks for)."""
     from neurovm.episode import machine_commands
     from neurovm.experiments.train import MAX_TICKS
 
+    probs = [survey_problem(cfg, j)[0] for j in range(start, stop)]
+    return {label: [(c.joints, c.poses) for c in machine_commands(
+                probs, "nvm", sim="pybullet", weights=weights, dtype=dtype,
+                max_ticks=MAX_TICKS).commands]
+            for label, (weights, dtype) in weight_sets(cfg).items()}
+
+
+def survey_episodes(cfg_json: dict, j: int, commands: dict[str, tuple]) -> dict:
+    """Problem ``j``'s record: one episode per weight set, from its ``commands``."""
     cfg = config_from_json(cfg_json)
-    found = [survey_problem(cfg, j) for j in range(start, stop)]
-    probs = [p for p, _ in found]
-    records = [{"index": j, "blocks": seed[1], "seed": seed, "problem": p.to_json(),
-                "world_seed": world_seed(cfg.seed, j, cfg.blocks)}
-               for j, (p, seed) in zip(range(start, stop), found)]
-    for label, (weights, dtype) in weight_sets(cfg).items():
-        run = machine_commands(probs, "nvm", sim="pybullet", weights=weights, dtype=dtype,
-                               max_ticks=MAX_TICKS)
-        for j, rec, p, c in zip(range(start, stop), records, probs, run.commands):
-            rec[label] = run_record(p, c.joints, c.poses, survey_noise(cfg, j, len(c)),
-                                    **world_args(cfg, j))
-    for rec in records:  # keep the commands of both runs where either failed (the gallery)
-        if not any(rec[label]["distance"] for label in weight_sets(cfg)):
-            for label in weight_sets(cfg):
-                rec[label].pop("joints"), rec[label].pop("poses")
-    return records
+    p, seed = survey_problem(cfg, j)
+    rec = {"index": j, "blocks": seed[1], "seed": seed, "problem": p.to_json(),
+           "world_seed": world_seed(cfg.seed, j, cfg.blocks)}
+    for label, (joints, poses) in commands.items():
+        rec[label] = run_record(p, joints, poses, survey_noise(cfg, j, len(poses)),
+                                **world_args(cfg, j))
+    if not any(rec[label]["distance"] for label in commands):  # kept where either failed
+        for label in commands:  # (the gallery replays them)
+            rec[label].pop("joints"), rec[label].pop("poses")
+    return rec
+
+
+def survey_jobs(cfg: SurveyConfig, todo: list[int]):
+    """One job per problem of ``todo``, its chunk's NVM run when the job is taken (the
+    physics of the problems before runs on the workers meanwhile)."""
+    cfg_json = cfg.to_json()
+    for start in sorted({j - j % CHUNK for j in todo}):
+        commands = chunk_commands(cfg, start, min(start + CHUNK, cfg.problems))
+        for j in (j for j in todo if start <= j < start + CHUNK):
+            yield cfg_json, j, {label: c[j - start] for label, c in commands.items()}
 
 
 def run_record(problem, joints: np.ndarray, poses, noise: np.ndarray | None,
@@ -264,22 +280,16 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         _check_resume(out, cfg)
         path = out / RECORDS_FILE
         done = {r["index"] for r in read_records(path, cfg, repair=True)}
-        chunks = [(s, min(s + CHUNK, cfg.problems)) for s in range(0, cfg.problems, CHUNK)]
-        todo = [c for c in chunks if any(j not in done for j in range(*c))]
-        total = sum(b - a for a, b in todo)
+        todo = [j for j in range(cfg.problems) if j not in done]
         with open(path, "a", encoding="utf-8") as f:
-            for i, res in run_jobs(survey_chunk, [(cfg.to_json(), a, b) for a, b in todo],
-                                   workers=workers):
+            for i, res in run_jobs(survey_episodes, survey_jobs(cfg, todo), workers=workers):
                 if isinstance(res, JobFailed):
-                    raise NeurovmError(f"survey problems {todo[i][0]}..{todo[i][1] - 1}: {res}")
-                for rec in res:
-                    if rec["index"] not in done:
-                        f.write(json.dumps(rec) + "\n")
-                        done.add(rec["index"])
+                    raise NeurovmError(f"survey problem {todo[i]}: {res}")
+                f.write(json.dumps(res) + "\n")
                 f.flush()
                 os.fsync(f.fileno())
                 if progress is not None:
-                    progress(len(res), total)
+                    progress(1, len(todo))
         records = sorted(read_records(path, cfg), key=lambda r: r["index"])
         summary = summarize(cfg, records)
         summary.update(write_pictures(out, cfg, records, log=log))
