@@ -202,10 +202,12 @@ def survey_episodes(cfg_json: dict, j: int, commands: dict[str, tuple]) -> dict:
 def survey_jobs(cfg: SurveyConfig, todo: list[int]):
     """One job per problem of ``todo``, its chunk's NVM run when the job is taken (the
     physics of the problems before runs on the workers meanwhile)."""
-    cfg_json = cfg.to_json()
-    for start in sorted({j - j % CHUNK for j in todo}):
+    cfg_json, chunks = cfg.to_json(), {}
+    for j in todo:
+        chunks.setdefault(j - j % CHUNK, []).append(j)
+    for start, js in sorted(chunks.items()):
         commands = chunk_commands(cfg, start, min(start + CHUNK, cfg.problems))
-        for j in (j for j in todo if start <= j < start + CHUNK):
+        for j in js:
             yield cfg_json, j, {label: c[j - start] for label, c in commands.items()}
 
 
@@ -268,7 +270,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
                progress: Callable[[int, int], None] | None = None,
                log: Callable[[str], None] | None = None) -> dict:
     """Run (or continue) the survey in ``out``; returns survey.json's content."""
-    from neurovm.experiments.survey_figures import write_pictures
+    from neurovm.experiments.survey_figures import survey_table, write_pictures
     from neurovm.parallel import JobFailed, run_jobs
 
     cfg = resolve_config(cfg)
@@ -294,7 +296,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         summary = summarize(cfg, records)
         summary.update(write_pictures(out, cfg, records, log=log))
         write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
-        write_text(out / TABLE_FILE, markdown_table(summary))
+        write_text(out / TABLE_FILE, survey_table(summary))
         return summary
 
 
@@ -396,25 +398,3 @@ def summarize(cfg: SurveyConfig, records: list[dict]) -> dict:
 
 def weight_sets_labels(cfg: SurveyConfig) -> tuple[str, ...]:
     return ("compiled",) if cfg.checkpoint is None else ("compiled", "tuned")
-
-
-def markdown_table(summary: dict) -> str:
-    """Failures by type per block count (table.md)."""
-    types = summary["failure_types"]
-    c = summary["config"]
-    title = (f"Failures by type, {c['problems']} problems on {c['bases']} bases "
-             f"(seed {c['seed']}, noise {c['noise']} rad)")
-    lines = [title, "",
-             "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
-             + " | all |", "|" + "---|" * (len(types) + 6)]
-    rows = [(b, summary["by_blocks"][b]) for b in summary["by_blocks"]]
-    rows.append(("all", summary["totals"]))
-    for lab in summary["runs"]:
-        for b, group in rows:
-            t = group[lab]
-            dist = "-" if t["mean_symbolic_distance"] is None else \
-                f"{t['mean_symbolic_distance']:.3f}"
-            lines.append(f"| {lab} | {b} | {t['problems']} | {t['problems_failed']} | {dist} | "
-                         + " | ".join(str(t["by_type"][k]) for k in types)
-                         + f" | {t['failures']} |")
-    return "\n".join(lines) + "\n"

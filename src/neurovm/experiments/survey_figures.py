@@ -1,4 +1,5 @@
-"""The survey's pictures: the failure gallery and Figures 11-13 (paper §4.2).
+"""The survey's pictures: the failure gallery and Figures 11-13 (paper §4.2); and its
+``table.md`` (:func:`survey_table`).
 
 Rendering costs about 60 ms a frame (320x240, PyBullet's software renderer), so only the
 failing episodes are replayed, from the commands ``problems.jsonl`` kept (the same
@@ -281,3 +282,25 @@ def fig13(records: list[dict], path: Path) -> None:
     ax.set_title(f"Failures by type, {len(records)} problems", fontsize=10)
     ax.legend()
     save_figure(fig, path)
+
+
+def survey_table(summary: dict) -> str:
+    """Failures by type per block count (table.md)."""
+    types = summary["failure_types"]
+    c = summary["config"]
+    title = (f"Failures by type, {c['problems']} problems on {c['bases']} bases "
+             f"(seed {c['seed']}, noise {c['noise']} rad)")
+    lines = [title, "",
+             "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
+             + " | all |", "|" + "---|" * (len(types) + 6)]
+    rows = [(b, summary["by_blocks"][b]) for b in summary["by_blocks"]]
+    rows.append(("all", summary["totals"]))
+    for lab in summary["runs"]:
+        for b, group in rows:
+            t = group[lab]
+            dist = "-" if t["mean_symbolic_distance"] is None else \
+                f"{t['mean_symbolic_distance']:.3f}"
+            lines.append(f"| {lab} | {b} | {t['problems']} | {t['problems_failed']} | {dist} | "
+                         + " | ".join(str(t["by_type"][k]) for k in types)
+                         + f" | {t['failures']} |")
+    return "\n".join(lines) + "\n"
