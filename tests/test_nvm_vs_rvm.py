@@ -633,7 +633,8 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
     assert on.ticks[0] == 3000 and on.result(0).outcome == "fault"
     assert checked.ticks[0] == 256 and checked.result(0).outcome == "fault"
     ref = run_program(program, "rvm", inputs=["a", "b"])
-    assert watched.ticks[0] == ref.ticks + 1 and watched.outcome[0] == "fault"
+    assert watched.ticks[0] == ref.ticks and watched.outcome[0] == "fault"  # the fault's tick
+    assert watched.result(0).message == f"tick {ref.ticks}: register 'r0' undecodable"
     # recorded and watched (run_program's recorded runs, --machine both): the recording's own
     # decoding stops the run at most 64 ticks past the fault, and its trace ends at the fault
     # exactly as the recording to the limit does
@@ -739,3 +740,72 @@ def test_a_fault_that_a_later_write_hides_is_reported_unrecorded_too(code) -> No
     assert ref.outcome == "fault" and ref.ticks == 1
     assert (got.outcome, got.ticks, got.final) == (ref.outcome, ref.ticks, ref.final)
     assert got.message == "tick 1: register 'd0' undecodable"
+
+
+@pytest.mark.parametrize("program_text, ticks, register", [
+    # pop b with only a pushed: the network's own check (no gate open) ends the run a tick
+    # after the bad write, before the watch decodes its chunk
+    ((".register a p q nil\n.register b p q nil\nmain:\n    put a p\n    push a\n    pop b\n"
+      "    halt\n"), 4, "b"),
+    # a ret with nothing called: the program runs on for ticks past the fault
+    (".register a p nil\nmain:\n    put a p\n    ret\n    put a p\n    halt\n", None, None),
+])
+def test_a_watched_run_reports_the_faults_tick_and_register(program_text, ticks, register) -> None:
+    """NVM.run(watch=True) used to report the tick its run stopped (one to 64 ticks past the
+    fault, or where the network ended itself) and no message; now the tick the first bad
+    write was made, as the RVM and a recorded run report it, and that run's message."""
+    from neurovm.runner import run_program
+
+    program = assemble(program_text, "watched.nasm")
+    ref = run_program(program, "rvm")
+    nvm = NVM(compile_program(program))
+    recorded = nvm.run(1, record=True, max_ticks=500).result(0)
+    watched = nvm.run(1, watch=True, max_ticks=500).result(0)
+    assert ref.outcome == recorded.outcome == watched.outcome == "fault"
+    assert watched.ticks == recorded.ticks == ref.ticks
+    assert watched.message == recorded.message
+    if ticks is not None:
+        assert ref.ticks == ticks and watched.message == f"tick {ticks}: register {register!r} undecodable"
+
+
+def _nested_loops(n: int) -> str:
+    """Two nested counting loops of n x n, then a pop on an empty stack."""
+    regs = "".join(f".register {r} " + " ".join(f"{r}{i}" for i in range(n + 1)) + " nil\n"
+                   for r in "cd")
+    mems = "".join(f".memory {r}n {r}{i} {r}{i + 1}\n" for i in range(n) for r in "cd")
+    return (regs + ".register a p nil\n.connection cn c c default nil\n"
+            ".connection dn d d default nil\n" + mems +
+            f"main:\n    put c c0 | put a p\nouter:\n    put d d0\ninner:\n    recall dn\n"
+            f"    cmp d d{n}\n    jne inner\n    recall cn\n    cmp c c{n}\n    jne outer\n"
+            "    pop a\n    halt\n")
+
+
+def test_a_fault_after_many_ticks_is_reported_as_the_rvm_reports_it() -> None:
+    """run_program (`neurovm run --machine nvm`) re-ran a fault recorded only up to 16,384
+    ticks; past that (16,607 here) it gave the watch's stopping tick, no message and the
+    network's later registers. The re-run is now unrecorded and has no such bound."""
+    from neurovm.runner import run_program
+
+    program = assemble(_nested_loops(45), "late.nasm")
+    ref = run_program(program, "rvm", max_ticks=20_000)
+    got = run_program(program, "nvm", max_ticks=20_000)
+    assert ref.outcome == "fault" and ref.ticks > 16_384
+    assert (got.outcome, got.ticks, got.final) == (ref.outcome, ref.ticks, ref.final)
+    assert got.message == f"tick {ref.ticks}: register 'spt' undecodable"
+
+
+def test_a_recorded_fault_reports_the_memories_of_the_faults_tick() -> None:
+    """A recorded run that faults (input run dry at tick 1) went on past the fault and wrote
+    its undecodable r0 into heap cells: run_program reported those cells as `?`, where the
+    RVM has them as they were at the fault (never written: nil)."""
+    from neurovm.runner import run_program
+
+    program = assemble(".heap 4\n.register r0 a eof nil\n.mov hv r0\nmain:\nread:\n"
+                       "    in r0\n    cmp r0 eof\n    jeq done\n    alloc\n    mov hv r0\n"
+                       "    mem\n    jmp read\ndone:\n    halt\n", "dry.nasm")
+    ref = run_program(program, "rvm")
+    for record in (False, True):
+        got = run_program(program, "nvm", record=record)
+        assert (got.outcome, got.ticks, got.final) == (ref.outcome, ref.ticks, ref.final)
+        assert got.memories == ref.memories
+        assert set(ref.memories["__heap"].values()) == {"nil"}

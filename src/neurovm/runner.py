@@ -12,10 +12,6 @@ from dataclasses import replace
 from neurovm.asm.program import Program
 from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_inputs
 
-# an NVM fault found without a recording is run again, recorded, for its registers, over at
-# most this many ticks (a recording costs about 0.2 ms a tick here: 3 s at this length)
-RECORDED_RERUN_TICKS = 16_384
-
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
                 inputs: InputSource | None = None, max_ticks: int = DEFAULT_MAX_TICKS,
@@ -42,13 +38,12 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         streams = [inputs] if inputs is not None else None
         res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start, inputs=streams,
                       watch=True).result(0)
-        if (not record and res.outcome == "fault" and not callable(inputs)
-                and res.ticks <= RECORDED_RERUN_TICKS):
-            # the unrecorded run's watch (NVM.run(watch=True)) stopped at most 64 ticks past
-            # the tick where an undecodable write shows: the same run again (deterministic),
-            # recorded to there, reports the fault's tick and registers as the RVM does
-            again = nvm.run(1, max_ticks=res.ticks, record=True, starts=start,
-                            inputs=streams).result(0)
-            if again.outcome == "fault":  # (its trace was not asked for)
-                return replace(again, trace=None, seconds=res.seconds + again.seconds)
+        if res.outcome == "fault" and (inputs is None or isinstance(inputs, (list, tuple))):
+            # a watched run (NVM.run(watch=True), recorded or not) names the fault's tick but
+            # went on past it: the same run again (deterministic, unrecorded) to that tick
+            # holds the registers and memories there, as the RVM reports them (a function
+            # or an iterator as the input cannot be read again)
+            again = nvm.run(1, max_ticks=res.ticks, starts=start, inputs=streams).result(0)
+            return replace(res, final=again.final, memories=again.memories,
+                           seconds=res.seconds + again.seconds)
     return res

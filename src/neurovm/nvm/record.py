@@ -101,6 +101,7 @@ class FaultWatch:
         self.codecs = {n: codecs[n] for n in nvm.reg_names if n not in nvm.real}
         self.pending: dict[str, list[torch.Tensor]] = {n: [] for n in self.codecs}
         self.at: dict[str, list[int]] = {n: [] for n in self.codecs}
+        self.fault: tuple[int, str] | None = None  # (tick, register) of the first bad write
 
     def write(self, t: int, new: dict[str, torch.Tensor]) -> int | None:
         """Writes made at tick ``t`` (shown at ``t + 1``); the first bad tick, when known."""
@@ -115,7 +116,8 @@ class FaultWatch:
         return self.finish() if full else None
 
     def finish(self) -> int | None:
-        """Decode every pending write: the tick the first undecodable one shows, or None."""
+        """Decode every pending write: the tick the first undecodable one shows, or None;
+        :attr:`fault` then holds the tick it was written (the fault's) and its register."""
         first = None
         for n, pending in self.pending.items():
             if pending:
@@ -123,10 +125,14 @@ class FaultWatch:
                     codes = self.codecs[n].decode_batch(torch.cat(pending), margins=False)[0]
                 bad = torch.nonzero(codes < 0)
                 if len(bad):
-                    t = self.at[n][int(bad[0, 0])] + 1
-                    first = t if first is None else min(first, t)
+                    t = self.at[n][int(bad[0, 0])]
+                    if first is None or t < first[0]:
+                        first = (t, n)
                 self.pending[n], self.at[n] = [], []
-        return first
+        if first is None:
+            return None
+        self.fault = first
+        return first[0] + 1
 
 
 class Recording:

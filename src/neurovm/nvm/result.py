@@ -31,6 +31,7 @@ class NVMRun:
     outputs: dict[str, list[list[tuple[int, torch.Tensor]]]]  # reg -> per instance [(t, v)]
     rows: Recording | None = None  # the recorded ticks (record=True), for traces
     seconds: float = 0.0
+    message: str = ""  # a watched run's fault (one instance): its tick and register
 
     def weight(self, name: str, b: int) -> torch.Tensor:
         w = self.weights[name]
@@ -105,7 +106,7 @@ class NVMRun:
         }
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
-        message = tr.message if tr else ""
+        message = tr.message if tr else self.message
         if tr is None and outcome == "limit":
             message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]
