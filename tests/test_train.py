@@ -107,7 +107,7 @@ def two(tmp_path_factory):
     with contextlib.redirect_stderr(err):
         _neurovm("train", "--iterations", "2", *TINY, "--workers", "2", "--out", str(out),
                  "--resume")
-    assert f"{out}: no checkpoint to resume from; starting a new run" in err.getvalue()
+    assert f"{out}: no run to resume there; starting a new one" in err.getvalue()
     return out, read_metrics(out / "metrics.csv")
 
 

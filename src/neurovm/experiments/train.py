@@ -177,8 +177,6 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
             raise NeurovmError(f"--iterations {cfg.iterations}: the run in {out} has done "
                                f"{state.iteration} already; resume it to at least that many")
     else:
-        if resume and log:  # (a run killed before its first checkpoint has nothing to keep)
-            log(f"{out}: no checkpoint to resume from; starting a new run")
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     make_out_dir(out)
@@ -187,6 +185,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     with folder_lock(out):
         columns = metric_columns(cfg.trainable, cfg.algo)
         state.rows = resumed_rows(read_metrics(out / METRICS, columns), state.iteration, out)
+        if resume and log and not ckpt_path.exists():  # (and no metrics: resumed_rows)
+            log(f"{out}: no run to resume there; starting a new one")
         write_metrics(out / METRICS, state.rows, columns)
         write_config(out / CONFIG, cfg.as_dict())
         scalars = Scalars(out / "tensorboard", columns, state.iteration)
