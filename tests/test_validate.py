@@ -222,8 +222,17 @@ def _strict_json(text: str):
 
 
 @pytest.mark.parametrize("edit, needle", [
-    (lambda recs: [{**recs[0], "nvm_ticks": 999, "ticks_equal": False}, *recs],
+    (lambda recs: [{**recs[0], "nvm_ticks": 999, "ticks_equal": False, "traces_equal": False,
+                    "trace_divergence": {"tick": 1}}, *recs],
      (":2: trial (", "is recorded differently on line 1")),  # a conflicting copy, first
+    # fuzz14 A1: fields that contradict each other or the trial's problem
+    (lambda recs: [{**recs[0], "nvm_ticks": recs[0]["rvm_ticks"] + 1, "ticks_equal": False},
+                   *recs[1:]], ":1: traces_equal is true for runs of different lengths"),
+    (_first(nvm_symbolic_distance=7), ":1: nvm_symbolic_distance 7 exceeds the"),
+    (_first(rvm_final=[["zz"], [], [], [], [], [], []]), "rvm_final is not a placement"),
+    (_first(nvm_final=[]), "nvm_final is not a placement of the problem's blocks on its bases"),
+    (_first(nvm_penalties=[9.0, 9.0]), "nvm_penalties add up to 18, not nvm_movement_penalty"),
+    (_first(problem={"bases": 7}), ":1: problem must be a problem of"),
     (_first(nvm_symbolic_distance=math.nan), ":1: nvm_symbolic_distance must be an integer"),
     (_first(nvm_symbolic_distance=-5), ":1: nvm_symbolic_distance must be an integer from 0 to 7"),
     (_first(rvm_ticks=math.inf), ":1: rvm_ticks must be an integer from 0 to 100000, got inf"),
@@ -302,3 +311,17 @@ def test_problems_do_not_depend_on_run_size():
     assert trial_problem(0, 5, 3).to_json() == trial_problem(0, 5, 3).to_json()
     assert trial_problem(0, 5, 3).to_json() != trial_problem(1, 5, 3).to_json()
     assert trial_problem(0, 5, 3).num_blocks == 5
+
+
+def test_a_resume_asking_for_fewer_trials_says_what_the_file_holds_besides(tiny_run, tmp_path):
+    """fuzz14 B4: resumed with --blocks 3 --trials 1, the summary is of that one trial, and
+    says (summary.json's `not_asked`, the printed line) that the file holds 3 trials more."""
+    out, args = _edited_copy(tiny_run, tmp_path, lambda recs: recs)
+    args[args.index("--blocks") + 1], args[args.index("--trials") + 1] = "3", "1"
+    code, stdout, err = invoke(*args)
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["overall"]["trials"] == 1 and s["not_asked"] == 3 and s["trials_run"] == 0
+    assert "1 trial (3 blocks, seed 5, 1 worker," in err and "0 new trials" in err
+    assert "also holds 3 trials of other --blocks or --trials, not counted here" in err
+    assert len(lines(out / "trials.jsonl")) == 4  # nothing dropped from the file

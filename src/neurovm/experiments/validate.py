@@ -27,64 +27,28 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from neurovm import limits
 from neurovm.atomic import (
     check_result_folder,
     folder_lock,
     make_out_dir,
-    read_complete_lines,
     write_text,
 )
-from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT
-from neurovm.errors import NeurovmError, show
+from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.errors import NeurovmError
 from neurovm.experiments.plots import write_figures
 from neurovm.experiments.stats import json_finite, mean, rate, standard_error
+from neurovm.experiments.validate_records import (  # noqa: F401 (TRIAL_FIELDS, check_trial: tests)
+    BASES,
+    MIN_BLOCKS,
+    TRIAL_FIELDS,
+    check_trial,
+    read_trials,
+)
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
-from neurovm.trace import DEFAULT_MAX_TICKS
 
-BASES = DEFAULT_BASES
-MIN_BLOCKS = 2
 SIM = "pybullet"
 TRIALS_FILE = "trials.jsonl"
 SUMMARY_FILE = "summary.json"
-
-# Fields every complete (non-error) trial line holds; tests check them.
-TRIAL_FIELDS = (
-    "blocks", "index", "seed", "problem", "error",  # the fields of a failed job's line
-    "rvm_ticks", "nvm_ticks", "ticks_equal", "traces_equal", "trace_divergence",
-    "rvm_seconds", "nvm_seconds", "rvm_network_seconds", "nvm_network_seconds",
-    "rvm_physics_steps", "nvm_physics_steps", "rvm_symbolic_distance", "nvm_symbolic_distance",
-    "rvm_movement_penalty", "nvm_movement_penalty", "rvm_final", "nvm_final", "rvm_outcome",
-    "nvm_outcome", "nvm_penalties", "trial_seconds",
-)
-
-
-def _number(v: object) -> bool:  # seconds, penalties: 1e12 is past any measurement
-    return type(v) in (int, float) and 0 <= v <= 1e12  # no bool, NaN or infinity
-
-
-def _ints(lo: int, hi: int, *names: str) -> dict:
-    return {k: (lambda v: type(v) is int and lo <= v <= hi, f"an integer from {lo} to {hi}")
-            for k in names}
-
-
-_KINDS = {  # what each field of a trial line holds, as run_trial (or a failed job) writes it
-    **_ints(MIN_BLOCKS, BASES, "blocks"), **_ints(0, limits.MAX_TRIALS - 1, "index"),
-    **_ints(0, limits.MAX_SEED, "seed", "rvm_physics_steps", "nvm_physics_steps"),
-    **_ints(0, DEFAULT_MAX_TICKS, "rvm_ticks", "nvm_ticks"),
-    **_ints(0, BASES, "rvm_symbolic_distance", "nvm_symbolic_distance"),
-    "error": (lambda v: v is None or isinstance(v, str) and v != "", "null or a message"),
-    **{k: (lambda v: type(v) is bool, "true or false") for k in ("ticks_equal", "traces_equal")},
-    "trace_divergence": (lambda v: v is None or isinstance(v, dict), "null or an object"),
-    **{k: (_number, "a number from 0 to 1e12") for k in TRIAL_FIELDS if k.endswith("seconds")},
-    **{f"{m}_movement_penalty": (lambda v: v is None or _number(v),
-                                 "null or a number from 0 to 1e12") for m in ("rvm", "nvm")},
-    "nvm_penalties": (lambda v: type(v) is list and all(map(_number, v)), "numbers from 0 to 1e12"),
-    **{f"{m}_final": (lambda v: isinstance(v, list) and all(isinstance(t, list) and all(
-        isinstance(b, str) for b in t) for t in v), "a list of towers") for m in ("rvm", "nvm")},
-    **{f"{m}_outcome": (lambda v: v in ("halt", "fault", "limit"), "halt, fault or limit")
-       for m in ("rvm", "nvm")},
-}
 
 # --------------------------------------------------------------------------- problems
 
@@ -168,54 +132,6 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
     return rec
 
 
-# --------------------------------------------------------------------------- the trials file
-
-
-def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
-    """The complete lines of ``trials.jsonl``, each one :func:`check_trial` accepts, none two
-    different lines of one trial; ``repair`` truncates a torn last line away."""
-    records, first = [], {}
-    for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
-        if not line.strip():
-            continue
-        try:
-            rec = json.loads(line)
-            check_trial(rec)
-        except (ValueError, TypeError) as e:
-            why = "not a trial record" if isinstance(e, json.JSONDecodeError) else e
-            raise NeurovmError(f"{path}:{n}: {why}") from None
-        m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))
-        if seen != rec:
-            raise NeurovmError(f"{path}:{n}: trial ({b} blocks, #{i}) is recorded differently "
-                               f"on line {m}; use another --out")
-        records.append(rec)
-    return records
-
-
-def check_trial(rec: object) -> None:
-    """``rec`` is a trial line as this version writes it: exactly its fields (and ``world``,
-    ``world_seed`` under another world setting), each of its type and range, consistent."""
-    if not isinstance(rec, dict):
-        raise TypeError("not a trial record")
-    failed = rec.get("error") is not None
-    fields = set(TRIAL_FIELDS[:5] if failed else TRIAL_FIELDS)
-    world = {"world"} if failed else {"world", "world_seed"}
-    if (have := set(rec) - (world if world <= set(rec) else set())) != fields:
-        k = min(have ^ fields)
-        why = " (a failed trial's line holds no results)" if failed and k in have else ""
-        raise ValueError(f"{'unknown' if k in have else 'no'} field {show(k)}{why}")
-    for k, (ok, what) in _KINDS.items():
-        if k in fields and not ok(rec[k]):
-            raise ValueError(f"{k} must be {what}, got {show(rec[k])}")
-    if "world" in rec and not (isinstance(rec["world"], str) and (failed or rec["world_seed"]
-                               == world_seed(rec["seed"], rec["blocks"], rec["index"]))):
-        raise ValueError("world must be a setting, world_seed the one the trial's world draws")
-    if not failed and rec["ticks_equal"] != (rec["rvm_ticks"] == rec["nvm_ticks"]):
-        raise ValueError("ticks_equal contradicts rvm_ticks and nvm_ticks")
-    if not failed and rec["traces_equal"] != (rec["trace_divergence"] is None):
-        raise ValueError("traces_equal contradicts trace_divergence")
-
-
 def summarize_group(records: list[dict]) -> dict:
     """Figures of one group of trial records (a block count, or all)."""
     ok = [r for r in records if not r.get("error")]
@@ -261,6 +177,8 @@ def summarize(records: list[dict], *, blocks: list[int], trials: int, seed: int,
         "wall_seconds": wall_seconds,  # this invocation
         "trials_run": trials_run,  # by this invocation (the rest came from the file)
         "missing": len(blocks) * trials - len(recs),
+        # in the file from a run with other --blocks or fewer --trials: not summarized here
+        "not_asked": len({(r["blocks"], r["index"]) for r in records}) - len(recs),
         "by_blocks": {str(b): summarize_group([r for r in recs if r["blocks"] == b])
                       for b in blocks},
         "overall": summarize_group(recs),
@@ -274,8 +192,13 @@ def _where(s: dict) -> str:
     """'2 workers', or on Ray '2 workers on Ray' / 'Ray, one job per cluster CPU'."""
     n, backend = s.get("workers"), s.get("backend", "local")
     if backend == "local":
-        return f"{n} workers"
-    return f"{n} workers on Ray" if n else "Ray, one job per cluster CPU"
+        return _count(n, "worker")
+    return f"{_count(n, 'worker')} on Ray" if n else "Ray, one job per cluster CPU"
+
+
+def _count(n: int, thing: str) -> str:
+    """'1 trial', '2 trials'."""
+    return f"{n} {thing}{'' if n == 1 else 's'}"
 
 
 def human_summary(s: dict) -> str:
@@ -284,9 +207,9 @@ def human_summary(s: dict) -> str:
 
     o = s["overall"]
     parts = [
-        (f"{o['trials']} trials ({', '.join(str(b) for b in s['blocks'])} blocks, seed "
-        f"{s['seed']}, {_where(s)}, {s['wall_seconds']:.0f} s for {s['trials_run']} "
-        f"new trials): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
+        (f"{_count(o['trials'], 'trial')} ({', '.join(str(b) for b in s['blocks'])} blocks, "
+        f"seed {s['seed']}, {_where(s)}, {s['wall_seconds']:.0f} s for "
+        f"{_count(s['trials_run'], 'new trial')}): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
         f"traces equal in {o['traces_equal']}; {o['errors']} errors.")
     ]
     if o["completed"]:
@@ -306,7 +229,10 @@ def human_summary(s: dict) -> str:
     if s.get("world"):
         parts.append(f" World: {s['world']}.")
     if s["missing"]:
-        parts.append(f" {s['missing']} trials missing (run again with --resume).")
+        parts.append(f" {_count(s['missing'], 'trial')} missing (run again with --resume).")
+    if s.get("not_asked"):
+        parts.append(f" The trials file also holds {_count(s['not_asked'], 'trial')} of other"
+                     " --blocks or --trials, not counted here.")
     return "".join(parts)
 
 

@@ -1,0 +1,126 @@
+"""The records of `neurovm validate`: the fields of a trial line in ``trials.jsonl``, and the
+checks a resumed run applies to every line before it counts it (:func:`read_trials`): each
+field of its type and range, and the fields consistent with each other and with the trial's
+problem (a line that contradicts itself is refused, not summarized)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from neurovm import limits
+from neurovm.atomic import read_complete_lines
+from neurovm.blocks.vocabulary import DEFAULT_BASES
+from neurovm.errors import NeurovmError, show
+from neurovm.sim.perturb import world_seed
+from neurovm.trace import DEFAULT_MAX_TICKS
+
+BASES = DEFAULT_BASES
+MIN_BLOCKS = 2
+
+# Fields every complete (non-error) trial line holds; tests check them.
+TRIAL_FIELDS = (
+    "blocks", "index", "seed", "problem", "error",  # the fields of a failed job's line
+    "rvm_ticks", "nvm_ticks", "ticks_equal", "traces_equal", "trace_divergence",
+    "rvm_seconds", "nvm_seconds", "rvm_network_seconds", "nvm_network_seconds",
+    "rvm_physics_steps", "nvm_physics_steps", "rvm_symbolic_distance", "nvm_symbolic_distance",
+    "rvm_movement_penalty", "nvm_movement_penalty", "rvm_final", "nvm_final", "rvm_outcome",
+    "nvm_outcome", "nvm_penalties", "trial_seconds",
+)
+
+
+def _number(v: object) -> bool:  # seconds, penalties: 1e12 is past any measurement
+    return type(v) in (int, float) and 0 <= v <= 1e12  # no bool, NaN or infinity
+
+
+def _ints(lo: int, hi: int, *names: str) -> dict:
+    return {k: (lambda v: type(v) is int and lo <= v <= hi, f"an integer from {lo} to {hi}")
+            for k in names}
+
+
+_KINDS = {  # what each field of a trial line holds, as run_trial (or a failed job) writes it
+    **_ints(MIN_BLOCKS, BASES, "blocks"), **_ints(0, limits.MAX_TRIALS - 1, "index"),
+    **_ints(0, limits.MAX_SEED, "seed", "rvm_physics_steps", "nvm_physics_steps"),
+    **_ints(0, DEFAULT_MAX_TICKS, "rvm_ticks", "nvm_ticks"),
+    **_ints(0, BASES, "rvm_symbolic_distance", "nvm_symbolic_distance"),
+    "error": (lambda v: v is None or isinstance(v, str) and v != "", "null or a message"),
+    **{k: (lambda v: type(v) is bool, "true or false") for k in ("ticks_equal", "traces_equal")},
+    "trace_divergence": (lambda v: v is None or isinstance(v, dict), "null or an object"),
+    **{k: (_number, "a number from 0 to 1e12") for k in TRIAL_FIELDS if k.endswith("seconds")},
+    **{f"{m}_movement_penalty": (lambda v: v is None or _number(v),
+                                 "null or a number from 0 to 1e12") for m in ("rvm", "nvm")},
+    "nvm_penalties": (lambda v: type(v) is list and all(map(_number, v)), "numbers from 0 to 1e12"),
+    **{f"{m}_final": (lambda v: isinstance(v, list) and all(isinstance(t, list) and all(
+        isinstance(b, str) for b in t) for t in v), "a list of towers") for m in ("rvm", "nvm")},
+    **{f"{m}_outcome": (lambda v: v in ("halt", "fault", "limit"), "halt, fault or limit")
+       for m in ("rvm", "nvm")},
+}
+
+def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
+    """The complete lines of ``trials.jsonl``, each one :func:`check_trial` accepts, none two
+    different lines of one trial; ``repair`` truncates a torn last line away."""
+    records, first = [], {}
+    for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
+        if not line.strip():
+            continue
+        try:
+            rec = json.loads(line)
+            check_trial(rec)
+        except (ValueError, TypeError) as e:
+            why = "not a trial record" if isinstance(e, json.JSONDecodeError) else e
+            raise NeurovmError(f"{path}:{n}: {why}") from None
+        m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))
+        if seen != rec:
+            raise NeurovmError(f"{path}:{n}: trial ({b} blocks, #{i}) is recorded differently "
+                               f"on line {m}; use another --out")
+        records.append(rec)
+    return records
+
+
+def check_trial(rec: object) -> None:
+    """``rec`` is a trial line as this version writes it: exactly its fields (and ``world``,
+    ``world_seed`` under another world setting), each of its type and range, consistent."""
+    if not isinstance(rec, dict):
+        raise TypeError("not a trial record")
+    failed = rec.get("error") is not None
+    fields = set(TRIAL_FIELDS[:5] if failed else TRIAL_FIELDS)
+    world = {"world"} if failed else {"world", "world_seed"}
+    if (have := set(rec) - (world if world <= set(rec) else set())) != fields:
+        k = min(have ^ fields)
+        why = " (a failed trial's line holds no results)" if failed and k in have else ""
+        raise ValueError(f"{'unknown' if k in have else 'no'} field {show(k)}{why}")
+    for k, (ok, what) in _KINDS.items():
+        if k in fields and not ok(rec[k]):
+            raise ValueError(f"{k} must be {what}, got {show(rec[k])}")
+    if "world" in rec and not (isinstance(rec["world"], str) and (failed or rec["world_seed"]
+                               == world_seed(rec["seed"], rec["blocks"], rec["index"]))):
+        raise ValueError("world must be a setting, world_seed the one the trial's world draws")
+    if not failed and rec["ticks_equal"] != (rec["rvm_ticks"] == rec["nvm_ticks"]):
+        raise ValueError("ticks_equal contradicts rvm_ticks and nvm_ticks")
+    if not failed and rec["traces_equal"] != (rec["trace_divergence"] is None):
+        raise ValueError("traces_equal contradicts trace_divergence")
+    if not failed:
+        _check_results(rec)
+
+
+def _check_results(rec: dict) -> None:
+    """The results of one trial agree with each other and with its problem."""
+    if rec["traces_equal"] and not rec["ticks_equal"]:
+        raise ValueError("traces_equal is true for runs of different lengths")
+    p = rec["problem"]
+    blocks = (sorted(b for t in p["start"] for b in t) if isinstance(p, dict) and isinstance(
+        p.get("start"), list) and all(isinstance(t, list) for t in p["start"]) else None)
+    if blocks is None or len(blocks) != rec["blocks"]:
+        raise ValueError(f"problem must be a problem of {rec['blocks']} blocks")
+    for m in ("rvm", "nvm"):
+        if rec[f"{m}_symbolic_distance"] > rec["blocks"]:  # one goal pair per block (eq. 10)
+            raise ValueError(f"{m}_symbolic_distance {rec[f'{m}_symbolic_distance']} exceeds "
+                             f"the {rec['blocks']} goal pairs of the trial")
+        final = rec[f"{m}_final"]
+        if len(final) != p.get("bases") or sorted(b for t in final for b in t) != blocks:
+            raise ValueError(f"{m}_final is not a placement of the problem's blocks on its "
+                             "bases")
+    total, pens = rec["nvm_movement_penalty"], rec["nvm_penalties"]
+    if total is not None and abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
+        raise ValueError(f"nvm_penalties add up to {sum(pens):.6g}, not nvm_movement_penalty "
+                         f"{total:.6g}")
