@@ -1117,6 +1117,47 @@ def test_tune_table_refuses_a_summary_of_another_shape(trained, tmp_path, heldou
     assert not (tmp_path / "t").exists()
 
 
+def _set(doc: dict, path: str, value) -> dict:
+    *parents, last = path.split(".")
+    for k in parents:
+        doc = doc[k]
+    doc[last] = value
+
+
+@pytest.mark.parametrize("path, value, needle", [
+    ("seed", 5, "seed 5 is not the run's configured 0"),
+    ("algo", "ppo", "algo 'ppo' is not the run's configured 'vpg'"),
+    ("iterations", 99, "iterations 99 is not the run's configured 64"),
+    ("episodes", -3, "episodes -3 is not iterations x problems x episodes (16384)"),
+    ("wall_seconds", -1.0, "wall_seconds -1.0 is not a duration"),
+    ("heldout.problems", 50, "heldout.problems 50 is not the episodes' 64 problems"),
+    ("heldout.paired.reward.difference.mean", 5.0,
+     "heldout.paired.reward.difference.mean is not what its episodes give"),
+    ("heldout.paired.symbolic_distance.tuned", 0.01,
+     "heldout.paired.symbolic_distance.tuned is not what its episodes give"),
+])
+def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, value, needle):
+    """fuzz14 A2: a summary whose settings, counts or held-out statistics (recomputed from
+    the per-episode numbers it keeps) disagree is one line naming the file and field."""
+    cfg = _tuning_copy(tmp_path / "vpg")
+    f = cfg / "repeat-0" / "summary.json"
+    summary = json.loads(f.read_text())
+    _set(summary, path, value)
+    f.write_text(json.dumps(summary))
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))), "summary.json: " + needle)
+
+
+def test_tune_table_refuses_metrics_of_another_length_and_a_missing_folder(tmp_path):
+    cfg = _tuning_copy(tmp_path / "vpg")
+    assert invoke("tune-table", str(cfg), "--out", str(tmp_path / "ok"))[0] == 0  # as committed
+    m = cfg / "repeat-0" / "metrics.csv"
+    m.write_text("".join(m.read_text().splitlines(keepends=True)[:-1]))  # the last row gone
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg), "--out", str(tmp_path / "t"))),
+                          "metrics.csv: 63 iterations, where its summary.json says 64")
+    assert_one_line_error(*_ce(invoke("tune-table", str(tmp_path / "nowhere"))),
+                          "nowhere: no such folder")
+
+
 def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:
     """A configuration folder of committed runs (summary.json and metrics.csv of each)."""
     from clihelp import ROOT

@@ -19,7 +19,7 @@ import re
 from pathlib import Path
 
 from neurovm.atomic import refuse_special
-from neurovm.errors import NeurovmError, one_line, show_path
+from neurovm.errors import NeurovmError, one_line, show, show_path
 
 TABLE_FORMAT = "neurovm-tune-table-1"
 RUN_FORMAT = "neurovm-train-summary-1"
@@ -52,18 +52,83 @@ def _run_folders(folder: Path) -> list[Path]:
 def run_summaries(folder: Path | str) -> list[dict]:
     """The run summaries of one configuration's folder, in repeat order."""
     folder = Path(folder)
+    if not folder.exists():
+        raise NeurovmError(f"{show_path(folder)}: no such folder")
     runs = _run_folders(folder)
     if not runs:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
                            f"repeat-*/summary.json): is the run finished?")
-    return [_read(r / "summary.json") for r in runs]
+    summaries = []
+    for r in runs:
+        summary = _read(r / "summary.json")
+        why = summary_error(summary)
+        if why is not None:
+            raise NeurovmError(one_line(f"{show_path(r / 'summary.json')}: {why}"))
+        summaries.append(summary)
+    return summaries
+
+
+def summary_error(s: dict) -> str | None:
+    """Why a run's summary contradicts itself (its run's settings, its counts, its held-out
+    statistics recomputed from the episodes it keeps), or None; a summary of another shape
+    is left to :func:`tune_table`'s reading."""
+    from neurovm.experiments.heldout import paired_statistics
+
+    cfg = s.get("config")
+    if not isinstance(cfg, dict):
+        return None
+    for key in ("seed", "algo", "iterations"):
+        if key in s and s[key] != cfg.get(key):
+            return f"{key} {show(s[key])} is not the run's configured {show(cfg.get(key))}"
+    try:
+        per_run = cfg["iterations"] * cfg["problems"] * cfg["episodes"]
+    except (KeyError, TypeError):
+        return None
+    if s.get("episodes") != per_run:
+        return f"episodes {show(s.get('episodes'))} is not iterations x problems x episodes ({per_run})"
+    for key in ("wall_seconds", "training_seconds"):
+        if not (isinstance(s.get(key, 0), (int, float)) and s.get(key, 0) >= 0):
+            return f"{key} {show(s.get(key))} is not a duration"
+    h = s.get("heldout")
+    if not isinstance(h, dict) or not isinstance(h.get("episodes"), dict):
+        return None
+    try:
+        eps = h["episodes"]
+        shapes = {len(eps[w][k]) for w in ("compiled", "tuned")
+                  for k in ("symbolic_distance", "movement_penalty")}
+        if shapes != {h["problems"]}:
+            return f"heldout.problems {show(h['problems'])} is not the episodes' {min(shapes)} problems"
+        again = paired_statistics(eps["compiled"], eps["tuned"])
+    except (KeyError, TypeError, ValueError) as e:
+        return f"heldout.episodes are not a held-out check's ({type(e).__name__})"
+    bad = _first_difference(h.get("paired"), again, "heldout.paired")
+    return None if bad is None else f"{bad} is not what its episodes give"
+
+
+def _first_difference(saved: object, again: object, name: str) -> str | None:
+    """The first field where ``saved`` is not ``again`` (numbers to 1e-9, relative)."""
+    if isinstance(again, dict):
+        if not isinstance(saved, dict) or set(saved) != set(again):
+            return name
+        return next((d for k in again if (d := _first_difference(
+            saved[k], again[k], f"{name}.{k}")) is not None), None)
+    if isinstance(again, float) and isinstance(saved, (int, float)) and not isinstance(saved, bool):
+        return None if math.isclose(saved, again, rel_tol=1e-9, abs_tol=1e-12) else name
+    return None if saved == again else name
 
 
 def run_metrics(folder: Path | str) -> list[list[dict]]:
     """The per-iteration metrics of each finished run of one configuration's folder (the
     runs :func:`run_summaries` reads): what Figure 14 draws, so every run's
     ``metrics.csv`` must be there with the figure's columns (else a one-line NeurovmError)."""
-    return [_figure_rows(r / "metrics.csv") for r in _run_folders(Path(folder))]
+    out = []
+    for r in _run_folders(Path(folder)):
+        rows, done = _figure_rows(r / "metrics.csv"), _read(r / "summary.json").get("iterations")
+        if len(rows) != done:
+            raise NeurovmError(f"{show_path(r / 'metrics.csv')}: {len(rows)} iterations, where "
+                               f"its summary.json says {show(done)}")
+        out.append(rows)
+    return out
 
 
 def _figure_rows(path: Path) -> list[dict]:
