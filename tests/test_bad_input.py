@@ -432,6 +432,10 @@ def _mutations(src: dict) -> dict[str, object]:
                                         for s in c["adam"]["state"].values()]),
         "sparse_weight": m(lambda c: c["weights"].__setitem__("next",
                                                               c["weights"]["next"].to_sparse())),
+        # fuzz14 B1/B2: more iterations than the run was set to; a bad setting of its config
+        "iteration_past_config": m(lambda c: c.__setitem__("iteration", 50)),
+        "config_lr_per_connection": m(lambda c: c["config"].__setitem__("lr_per_connection",
+                                                                        "zz=1")),
     }
 
 
@@ -453,7 +457,18 @@ MUTATIONS = [
     "requires_grad", "float16_weight", "adam_nan", "adam_negative_sq", "freeze_keys_unmatched",
     "adam_maximize", "adam_amsgrad", "adam_capturable", "adam_lr", "adam_weight_decay",
     "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
-    "adam_moment_f16", "sparse_weight"]
+    "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection"]
+
+
+@pytest.mark.parametrize("name, needle", [
+    ("iteration_past_config", "iteration 50 exceeds its config's iterations 1"),
+    ("config_lr_per_connection", "config: lr_per_connection: zz not among the trained"),
+])
+def test_a_checkpoint_names_its_own_bad_settings(mutated, name, needle):
+    """Not a flag the user gave: the file is named, and the config's field."""
+    for cmd in ("evaluate", "explain"):
+        line = assert_one_line_error(*_ce(invoke(cmd, str(mutated[name]))), needle)
+        assert f"{name}.pt: not a valid neurovm checkpoint" in line and "--" not in line
 
 
 @pytest.mark.parametrize("name", MUTATIONS)

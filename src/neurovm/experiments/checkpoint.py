@@ -29,6 +29,7 @@ import hashlib
 import json
 import os
 import pickle
+import re
 import warnings
 import zipfile
 from collections.abc import Callable
@@ -312,8 +313,16 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
             frozen_key_projections(SimpleNamespace(freeze_keys=cfg["freeze_keys"]), nvm)
         except (NeurovmError, KeyError) as e:
             raise _fail(source, f"config freeze_keys: {e}") from None
-    check_adam(ckpt["adam"], trainable, nvm, TrainConfig.from_dict(cfg), ckpt["iteration"],
-               source)
+    try:  # the run's own checks of its settings, named as the config's fields
+        run_cfg = TrainConfig.from_dict(cfg)
+    except NeurovmError as e:
+        raise _fail(source, "config: " + re.sub(r"--([a-z][a-z-]*)",
+                                                lambda m: m.group(1).replace("-", "_"), str(e))
+                    ) from None
+    if ckpt["iteration"] > run_cfg.iterations:
+        raise _fail(source, f"iteration {ckpt['iteration']} exceeds its config's iterations "
+                            f"{run_cfg.iterations}")
+    check_adam(ckpt["adam"], trainable, nvm, run_cfg, ckpt["iteration"], source)
     _check_rng(ckpt["rng"], source)
 
 
