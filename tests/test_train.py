@@ -213,6 +213,14 @@ def test_user_errors_exit_2(tmp_path, capsys) -> None:
         assert e.value.code == 2
     err = capsys.readouterr().err
     assert "inc_typo" in err
+    # fuzz14 B3: an empty --trainable trained the default 8 connections; an empty name
+    for value, why in (("", "name at least one"), (",", "name at least one"),
+                       ("ik,", "an empty name in 'ik,'"), ("ik,,tc", "an empty name")):
+        with pytest.raises(SystemExit) as e:
+            _neurovm("train", "--iterations", "1", *TINY, "--trainable", value, "--out",
+                     str(tmp_path / "y"))
+        assert e.value.code == 2 and f"--trainable: {why}" in capsys.readouterr().err
+    assert not (tmp_path / "y").exists()
     with pytest.raises(SystemExit) as e:
         _neurovm("evaluate", str(tmp_path / "missing.pt"))
     assert e.value.code == 2

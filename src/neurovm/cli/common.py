@@ -98,14 +98,17 @@ def block_range(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCK
 
 
 def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
-    """A parser for comma-separated names (``--trainable above,ik``); empty: the default."""
+    """A parser for comma-separated names (``--trainable above,ik``); None (the option not
+    given): the default, ``()``. An empty value or an empty name (``ik,``) is refused."""
 
     def parse(text: str | None) -> tuple[str, ...]:
-        if not text:
+        if text is None:
             return ()
-        names = tuple(n.strip() for n in text.split(",") if n.strip())
-        if not names:
+        names = tuple(n.strip() for n in text.split(","))
+        if not any(names):
             raise NeurovmError(f"{option}: name at least one")
+        if not all(names):
+            raise NeurovmError(f"{option}: an empty name in {show(text)}")
         return names
 
     return parse
