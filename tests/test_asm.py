@@ -352,9 +352,10 @@ def test_build_limit_from_environment_and_argument(monkeypatch) -> None:
     assemble(".real big 1000000000\n", "big.nasm")  # 7.5 GiB is under 1 TB
     with pytest.raises(NeurovmError, match="over the build limit of 1.0 KiB"):
         assemble(".real big 1000\n", "big.nasm", max_build_bytes=1024)
-    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "lots")
-    with pytest.raises(NeurovmError, match="NEUROVM_MAX_BUILD_BYTES='lots' is not a number"):
-        max_build_bytes()
+    for bad in ("lots", "1_000", "\u0661\u0660\u0660", "nan", "-5"):  # ASCII decimals only
+        monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", bad)
+        with pytest.raises(NeurovmError, match="is not a number of bytes"):
+            max_build_bytes()
 
 
 def test_listing_shows_every_label_of_an_address() -> None:

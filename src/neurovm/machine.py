@@ -21,6 +21,7 @@ import os
 import re
 from dataclasses import dataclass, field
 
+from neurovm import limits
 from neurovm.errors import NeurovmError, show
 from neurovm.limits import DEFAULT_MAX_BUILD_BYTES
 
@@ -246,15 +247,10 @@ def max_build_bytes(limit: int | None = None) -> int:
     env = os.environ.get("NEUROVM_MAX_BUILD_BYTES", "").strip()
     if not env:
         return DEFAULT_MAX_BUILD_BYTES
-    try:
-        n = float(env)
-        if not math.isfinite(n) or n < 0:
-            raise ValueError(env)
-        return int(n)
-    except ValueError:
-        raise NeurovmError(
-            f"NEUROVM_MAX_BUILD_BYTES={show(env)} is not a number of bytes"
-        ) from None
+    n = limits.decimal(env)  # ASCII decimals, as the flags take numbers (no 1_000)
+    if n is None or not math.isfinite(n) or n < 0:
+        raise NeurovmError(f"NEUROVM_MAX_BUILD_BYTES={show(env)} is not a number of bytes")
+    return int(n)
 
 
 def format_bytes(n: float) -> str:
