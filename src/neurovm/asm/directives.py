@@ -140,9 +140,12 @@ def _connection(d: Directive, decl: Declarations) -> None:
     rest = d.args[3:]
     i = 0
     while i < len(rest):
-        if rest[i].text == "plastic":
+        word = rest[i].text
+        if (word == "plastic" and plastic) or (word == "default" and default is not None):
+            raise err(d.loc, rest[i].col, f"{word!r} given twice in .connection")
+        if word == "plastic":
             plastic = True
-        elif rest[i].text == "default" and i + 1 < len(rest):
+        elif word == "default" and i + 1 < len(rest):
             default = rest[i + 1].text
             decl.memory_locs[(d.args[0].text, None)] = SourceLoc(d.loc.file, d.loc.line,
                                                                  rest[i + 1].col, d.loc.text)
