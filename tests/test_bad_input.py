@@ -1476,9 +1476,11 @@ def test_diverged_weights_are_refused_at_the_first_motion_not_run_for_ever(train
         f = tmp_path / f"ik-{scale}.pt"
         torch.save(ckpt, f)
         start = time.perf_counter()
-        assert_one_line_error(*_ce(invoke("evaluate", str(f), "--problems", "1", "--noisy", "0",
-                                          "--workers", "1")), "physics of problem 0", says)
+        line = assert_one_line_error(*_ce(invoke("evaluate", str(f), "--problems", "1",
+                                                 "--noisy", "0", "--workers", "1")),
+                                     "physics of problem 0: a joint target", says)
         assert time.perf_counter() - start < 120
+        assert "job 0" not in line and "NeurovmError" not in line and "\\n" not in line
 
 
 def test_warnings_raised_as_errors_are_one_line(tmp_path):

@@ -39,7 +39,11 @@ class JobFailed(Exception):
 
 
 def _failed(i: int, e: BaseException) -> JobFailed:
-    return JobFailed(f"job {i}: {type(e).__name__}: {e}", isinstance(e, NeurovmError))
+    """A refused input says what it said (a user's line); a crash names the job and the
+    exception's type."""
+    if isinstance(e, NeurovmError):
+        return JobFailed(str(e), True)
+    return JobFailed(f"job {i}: {type(e).__name__}: {e}")
 
 
 def default_workers() -> int:

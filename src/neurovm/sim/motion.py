@@ -71,7 +71,8 @@ def joint_target(target: Sequence[float]) -> np.ndarray:
     if np.abs(goal).max() > MAX_JOINT_TARGET:
         raise NeurovmError(
             f"a joint target must lie within +-{MAX_JOINT_TARGET:.2f} rad (one turn), got "
-            f"{np.array2string(goal, precision=4)}: diverged weights, or a damaged pose table?"
+            f"{np.array2string(goal, precision=4, max_line_width=10**6)}: diverged weights, or a "
+            "damaged pose table?"
         )
     return goal
 
