@@ -1,7 +1,7 @@
 ; A loop with `jmp`: walk `num` down the chain n9 -> ... -> n0 -> nil, counting the steps
 ; in `cnt` (k0, k1, ...). No recursion: the stack stays at depth 0, so the loop's length is
 ; not bounded by `.stack` (here 1).
-; Final: num = nil, cnt = k10, jmp = ne, spt = 0.
+; Final: num = nil, cnt = k10, jmp = eq (the cmp that ends the loop), spt = 0.
 .register num n0 n1 n2 n3 n4 n5 n6 n7 n8 n9 nil
 .register cnt k0 k1 k2 k3 k4 k5 k6 k7 k8 k9 k10 nil
 .register end nil

@@ -306,7 +306,9 @@ def test_connection_into_real_register_must_bind_every_key():
 
     src = (".register k a b nil\n.real v 2\n.connection f k v\n.memory f a [1, 2]\n"
            "main:\n    put k a\n    recall f\n")
-    with pytest.raises(NeurovmError, match="must bind every symbol of 'k'; 'b' has no .memory"):
+    with pytest.raises(NeurovmError, match=r"^real.nasm:3:13: connection 'f' into real-valued "
+                       r"register 'v' must bind every symbol of 'k' \(it is recalled\); 'b' has "
+                       r"no .memory$"):  # (valid14 B3: the line and column of the connection)
         assemble(src, "real.nasm")
     assemble(src.replace(".memory f a [1, 2]\n", ".memory f a [1, 2]\n.memory f b [0, 0]\n"
                         ".memory f nil [0, 0]\n"), "real.nasm")

@@ -227,9 +227,11 @@ class _Asm:
                 # the NVM while the RVM faults, so every key must be bound
                 missing = [k for k in registers[c.src].symbols or () if k not in mem[c.name]]
                 if missing:
+                    loc = self.decl.connection_locs.get(c.name, self.file)
                     raise NeurovmError(
-                        f"{self.file}: connection {c.name!r} into real-valued register {c.dst!r}"
-                        f" must bind every symbol of {c.src!r}; {missing[0]!r} has no .memory"
+                        f"{loc}: connection {c.name!r} into real-valued register {c.dst!r}"
+                        f" must bind every symbol of {c.src!r} (it is recalled); {missing[0]!r}"
+                        " has no .memory"
                     )
 
     def check_memory(self, registers: dict[str, Register], symsets: dict[str, set[str]],

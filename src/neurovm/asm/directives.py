@@ -31,6 +31,7 @@ class Declarations:
     # .program NAME LABEL REG=SYM ...: name -> (label, presets, loc, operand tokens)
     starts: dict[str, tuple[str, dict[str, str], SourceLoc, list[Tok]]] = field(default_factory=dict)
     heap: tuple[int, SourceLoc, Tok] | None = None
+    connection_locs: dict[str, SourceLoc] = field(default_factory=dict)  # its name's place
 
 
 def at(d: Directive, tok: Tok | None, fn: Callable[[], object]) -> None:
@@ -156,6 +157,7 @@ def _connection(d: Directive, decl: Declarations) -> None:
     name, src, dst = d.args[:3]
     b = decl.builder
     at(d, name, lambda: b.check_new_connection(name.text))
+    decl.connection_locs[name.text] = SourceLoc(d.loc.file, d.loc.line, name.col, d.loc.text)
     for r in (src, dst):
         at(d, r, lambda r=r: b.check_endpoint(name.text, r.text, source=r is src))
     at(d, name, lambda: b.connection(name.text, src.text, dst.text, plastic=plastic, default=default))
