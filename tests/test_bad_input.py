@@ -1530,7 +1530,7 @@ def test_a_fifo_given_as_a_program_or_problem_file_is_read_not_waited_on(tmp_pat
     fifo = tmp_path / "pipe"
     os.mkfifo(fifo)
     empty = run_subprocess("run", str(fifo), "--machine", "rvm", timeout=60)
-    assert empty.returncode == 0 and "RVM: halt after 1 ticks" in empty.stderr, empty.stderr
+    assert empty.returncode == 0 and "RVM: halt after 1 tick\n" in empty.stderr, empty.stderr
     for cmd in ("solve", "trace", "compare"):
         got = run_subprocess(cmd, str(fifo), timeout=60)
         assert_one_line_error(got.returncode, got.stderr, "pipe: not JSON")

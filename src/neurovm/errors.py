@@ -67,3 +67,8 @@ def show_path(path: object) -> str:
     if len(shown) > 160:
         shown = shown[:80] + "..." + shown[-60:]
     return shown
+
+
+def counted(n: int, noun: str) -> str:
+    """``1 trial``, ``2 trials``: a count and its noun, in the singular for one."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"

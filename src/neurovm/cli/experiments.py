@@ -30,6 +30,7 @@ from neurovm.cli.params import (
     world_callback,
     world_option,
 )
+from neurovm.errors import counted
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 
@@ -102,7 +103,7 @@ def train(out, resume, repeats, **fields):
     t0 = time.perf_counter()
     if repeats == 1:
         rows = train_run(cfg, out, resume=resume, log=say)
-        say(f"{len(rows)} iterations in {out} ({time.perf_counter() - t0:.0f} s)")
+        say(f"{counted(len(rows), 'iteration')} in {out} ({time.perf_counter() - t0:.0f} s)")
     else:
         train_repeats(cfg, out, repeats, resume=resume, log=say)
         say(f"{repeats} runs in {out} ({time.perf_counter() - t0:.0f} s)")

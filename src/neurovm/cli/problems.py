@@ -17,7 +17,7 @@ from neurovm.cli.common import (
     seed_option,
 )
 from neurovm.cli.params import bounded_int
-from neurovm.errors import NeurovmError, show, show_path
+from neurovm.errors import NeurovmError, counted, show, show_path
 
 
 @click.command()
@@ -68,7 +68,7 @@ def episode_summary(ep) -> str:
         more = f" and {len(ep.missing_pairs) - 3} more" if len(ep.missing_pairs) > 3 else ""
         missing = " (not on top: " + ", ".join(
             f"{above} on {below}" for below, above in ep.missing_pairs[:3]) + more + ")"
-    return (f"{ep.machine.upper()}: {ep.ticks} ticks, {ep.motions} motions, symbolic distance "
+    return (f"{ep.machine.upper()}: {counted(ep.ticks, 'tick')}, {counted(ep.motions, 'motion')}, symbolic distance "
             f"{ep.symbolic_distance}{missing}{pen}{errs}, {ep.seconds:.2f} s")
 
 

@@ -9,6 +9,7 @@ import click
 from neurovm import limits
 from neurovm.cli.common import emit, json_option, nvm_options, say, seed_option
 from neurovm.cli.params import INPUT_SYMBOLS, bounded_int
+from neurovm.errors import counted
 
 RUN_MACHINE = click.Choice(["rvm", "nvm", "both"])
 
@@ -73,7 +74,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
              {**out, "traces_equal": div is None, "first_divergence": div})
     else:
         for m, res in results.items():
-            say(f"{m.upper()}: {res.outcome} after {res.ticks} ticks"
+            say(f"{m.upper()}: {res.outcome} after {counted(res.ticks, 'tick')}"
                 + (f" ({res.message})" if res.message else ""))
         if machine == "both":
             say(divergence_text(div))

@@ -34,7 +34,7 @@ from neurovm.atomic import (
     write_text,
 )
 from neurovm.blocks.vocabulary import MAX_HEIGHT
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, counted
 from neurovm.experiments.plots import write_figures
 from neurovm.experiments.stats import json_finite, mean, rate, standard_error
 from neurovm.experiments.validate_records import (  # noqa: F401 (TRIAL_FIELDS, check_trial: tests)
@@ -192,13 +192,8 @@ def _where(s: dict) -> str:
     """'2 workers', or on Ray '2 workers on Ray' / 'Ray, one job per cluster CPU'."""
     n, backend = s.get("workers"), s.get("backend", "local")
     if backend == "local":
-        return _count(n, "worker")
-    return f"{_count(n, 'worker')} on Ray" if n else "Ray, one job per cluster CPU"
-
-
-def _count(n: int, thing: str) -> str:
-    """'1 trial', '2 trials'."""
-    return f"{n} {thing}{'' if n == 1 else 's'}"
+        return counted(n, "worker")
+    return f"{counted(n, 'worker')} on Ray" if n else "Ray, one job per cluster CPU"
 
 
 def human_summary(s: dict) -> str:
@@ -207,9 +202,9 @@ def human_summary(s: dict) -> str:
 
     o = s["overall"]
     parts = [
-        (f"{_count(o['trials'], 'trial')} ({', '.join(str(b) for b in s['blocks'])} blocks, "
+        (f"{counted(o['trials'], 'trial')} ({', '.join(str(b) for b in s['blocks'])} blocks, "
         f"seed {s['seed']}, {_where(s)}, {s['wall_seconds']:.0f} s for "
-        f"{_count(s['trials_run'], 'new trial')}): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
+        f"{counted(s['trials_run'], 'new trial')}): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
         f"traces equal in {o['traces_equal']}; {o['errors']} errors.")
     ]
     if o["completed"]:
@@ -229,9 +224,9 @@ def human_summary(s: dict) -> str:
     if s.get("world"):
         parts.append(f" World: {s['world']}.")
     if s["missing"]:
-        parts.append(f" {_count(s['missing'], 'trial')} missing (run again with --resume).")
+        parts.append(f" {counted(s['missing'], 'trial')} missing (run again with --resume).")
     if s.get("not_asked"):
-        parts.append(f" The trials file also holds {_count(s['not_asked'], 'trial')} of other"
+        parts.append(f" The trials file also holds {counted(s['not_asked'], 'trial')} of other"
                      " --blocks or --trials, not counted here.")
     return "".join(parts)
 
