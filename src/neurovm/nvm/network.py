@@ -159,16 +159,21 @@ class NVM:
             if check_every and batch == 1 and s.t % check_every == 0 and self._left_symbols(s):
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
-        message = ""
-        if fw is not None:  # (also where the run ended as a fault of its own after the write)
-            fw.finish()
-            if fw.fault is not None and (s.outcome[0] != "fault" or fw.fault[0] < s.ticks[0]):
-                s.ticks[0], s.outcome[0] = fw.fault[0], "fault"  # the tick it was written
-                message = f"tick {fw.fault[0]}: register {fw.fault[1]!r} undecodable"
+        message = self._watched_fault(s, fw) if fw is not None else ""
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
                       time.perf_counter() - t0, message)
+
+    @staticmethod
+    def _watched_fault(s: tick.RunState, fw: FaultWatch) -> str:
+        """A watched run's fault (also where the run ended as a fault of its own after the
+        bad write): instance 0's tick set to the tick the write was made; its message."""
+        fw.finish()
+        if fw.fault is None or (s.outcome[0] == "fault" and fw.fault[0] >= s.ticks[0]):
+            return ""
+        s.ticks[0], s.outcome[0] = fw.fault[0], "fault"
+        return f"tick {fw.fault[0]}: register {fw.fault[1]!r} undecodable"
 
     def _tick(self, s: tick.RunState, plan: tick.Plan, streams, outs: dict,
               rec: Recorder | None) -> tuple:
