@@ -229,6 +229,7 @@ def _strict_json(text: str):
     (lambda recs: [{**recs[0], "nvm_ticks": recs[0]["rvm_ticks"] + 1, "ticks_equal": False},
                    *recs[1:]], ":1: traces_equal is true for runs of different lengths"),
     (_first(nvm_symbolic_distance=7), ":1: nvm_symbolic_distance 7 exceeds the"),
+    (_first(nvm_outcome="fault"), ":1: traces_equal is true for runs of different outcomes"),
     (_first(rvm_final=[["zz"], [], [], [], [], [], []]), "rvm_final is not a placement"),
     (_first(nvm_final=[]), "nvm_final is not a placement of the problem's blocks on its bases"),
     (_first(nvm_penalties=[9.0, 9.0]), "nvm_penalties add up to 18, not nvm_movement_penalty"),

@@ -48,6 +48,11 @@ def episode_error(run: Any, goal: list[list[str]]) -> str | None:
     if not isinstance(phases, dict) or any(
             p not in PHASES or not _amount(v) for p, v in phases.items()):
         return "phase_penalties is not a table of phases to finite numbers >= 0"
+    if abs(sum(phases.values()) - run["movement_penalty"]) > 1e-9 * max(
+            1.0, run["movement_penalty"]):  # (the same motions' penalties, summed by phase)
+        return "phase_penalties do not add up to movement_penalty"
+    if run["physics_steps"] < run["motions"]:
+        return "physics_steps are fewer than its motions (a motion is one step at least)"
     pairs = on_top_pairs(goal)
     fails = run["failures"]
     if run["distance"] > len(pairs):

@@ -89,9 +89,14 @@ def summary_error(s: dict) -> str | None:
     for key in ("wall_seconds", "training_seconds"):
         if not (isinstance(s.get(key, 0), (int, float)) and s.get(key, 0) >= 0):
             return f"{key} {show(s.get(key))} is not a duration"
+    last = s.get("last_iteration")
+    if isinstance(last, dict) and "iteration" in last and last["iteration"] != cfg["iterations"] - 1:
+        return f"last_iteration.iteration {show(last['iteration'])} is not the run's last"
     h = s.get("heldout")
     if not isinstance(h, dict) or not isinstance(h.get("episodes"), dict):
         return None
+    if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
+        return f"heldout.seconds {show(h.get('seconds'))} is not a duration"
     try:
         eps = h["episodes"]
         shapes = {len(eps[w][k]) for w in ("compiled", "tuned")

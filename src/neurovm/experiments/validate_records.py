@@ -107,6 +107,8 @@ def _check_results(rec: dict) -> None:
     """The results of one trial agree with each other and with its problem."""
     if rec["traces_equal"] and not rec["ticks_equal"]:
         raise ValueError("traces_equal is true for runs of different lengths")
+    if rec["traces_equal"] and rec["rvm_outcome"] != rec["nvm_outcome"]:
+        raise ValueError("traces_equal is true for runs of different outcomes")
     p = rec["problem"]
     blocks = (sorted(b for t in p["start"] for b in t) if isinstance(p, dict) and isinstance(
         p.get("start"), list) and all(isinstance(t, list) for t in p["start"]) else None)
