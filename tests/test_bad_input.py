@@ -436,6 +436,9 @@ def _mutations(src: dict) -> dict[str, object]:
         "iteration_past_config": m(lambda c: c.__setitem__("iteration", 50)),
         "config_lr_per_connection": m(lambda c: c["config"].__setitem__("lr_per_connection",
                                                                         "zz=1")),
+        # check14: a connection named twice read as "must be a list of connection names"
+        "config_trainable_twice": m(lambda c: c["config"].__setitem__(
+            "trainable", list(c["config"]["trainable"]) + [c["config"]["trainable"][0]])),
     }
 
 
@@ -457,12 +460,14 @@ MUTATIONS = [
     "requires_grad", "float16_weight", "adam_nan", "adam_negative_sq", "freeze_keys_unmatched",
     "adam_maximize", "adam_amsgrad", "adam_capturable", "adam_lr", "adam_weight_decay",
     "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
-    "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection"]
+    "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection",
+    "config_trainable_twice"]
 
 
 @pytest.mark.parametrize("name, needle", [
     ("iteration_past_config", "iteration 50 exceeds its config's iterations 1"),
     ("config_lr_per_connection", "config: lr_per_connection: zz not among the trained"),
+    ("config_trainable_twice", "config trainable names 'next' twice"),
 ])
 def test_a_checkpoint_names_its_own_bad_settings(mutated, name, needle):
     """Not a flag the user gave: the file is named, and the config's field."""

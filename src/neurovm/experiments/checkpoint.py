@@ -263,9 +263,11 @@ def config_errors(cfg: dict) -> list[str]:
     bad += text_field_errors(cfg)
     trainable = cfg["trainable"]
     if not (isinstance(trainable, (list, tuple)) and trainable
-            and all(isinstance(t, str) for t in trainable)
-            and len(set(trainable)) == len(trainable)):
+            and all(isinstance(t, str) for t in trainable)):
         bad.append(f"config trainable = {show(trainable)} must be a list of connection names")
+    elif len(set(trainable)) != len(trainable):
+        twice = next(t for i, t in enumerate(trainable) if t in trainable[:i])
+        bad.append(f"config trainable names {show(twice)} twice")
     elif any(t not in TRAINABLE for t in trainable):
         odd = next(t for t in trainable if t not in TRAINABLE)
         bad.append(f"config trainable names {show(odd)}, not a trainable connection")
