@@ -248,7 +248,10 @@ def _strict_json(text: str):
     (_first(nvm_final="garbage"), "nvm_final must be a list of towers, got 'garbage'"),
     (_first(nvm_outcome="won"), "nvm_outcome must be halt, fault or limit"),
     (_first(rvm_seconds=-1.0), "rvm_seconds must be a number from 0 to 1e12, got -1.0"),
-    (_first(nvm_movement_penalty=math.nan), "nvm_movement_penalty must be null or a number"),
+    (_first(nvm_movement_penalty=math.nan), "nvm_movement_penalty must be a number"),
+    # check14: every trial runs in PyBullet, so null beside a penalty list is an edit
+    (_first(nvm_movement_penalty=None), "nvm_movement_penalty must be a number from 0 to"),
+    (_first(rvm_movement_penalty=None), "rvm_movement_penalty must be a number from 0 to"),
     (_first(nvm_penalties=[0.1, "x"]), "nvm_penalties must be numbers from 0 to 1e12"),
     (_first(zzz=1), ":1: unknown field 'zzz'"),
     (_first(error="boom"), "unknown field 'nvm_final' (a failed trial's line holds no results)"),

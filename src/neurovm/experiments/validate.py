@@ -142,7 +142,7 @@ def summarize_group(records: list[dict]) -> dict:
     for m in ("rvm", "nvm"):
         ticks, secs, net, dist, steps = ([r[f"{m}_{k}"] for r in ok] for k in (
             "ticks", "seconds", "network_seconds", "symbolic_distance", "physics_steps"))
-        pen = [r[f"{m}_movement_penalty"] for r in ok if r[f"{m}_movement_penalty"] is not None]
+        pen = [r[f"{m}_movement_penalty"] for r in ok]
         out[m] = {
             "ticks_mean": mean(ticks),
             "ticks_min": min(ticks) if ticks else None,

@@ -47,8 +47,8 @@ _KINDS = {  # what each field of a trial line holds, as run_trial (or a failed j
     **{k: (lambda v: type(v) is bool, "true or false") for k in ("ticks_equal", "traces_equal")},
     "trace_divergence": (lambda v: v is None or isinstance(v, dict), "null or an object"),
     **{k: (_number, "a number from 0 to 1e12") for k in TRIAL_FIELDS if k.endswith("seconds")},
-    **{f"{m}_movement_penalty": (lambda v: v is None or _number(v),
-                                 "null or a number from 0 to 1e12") for m in ("rvm", "nvm")},
+    # every trial runs in PyBullet, so every episode has a penalty (0 without motions)
+    **{f"{m}_movement_penalty": (_number, "a number from 0 to 1e12") for m in ("rvm", "nvm")},
     "nvm_penalties": (lambda v: type(v) is list and all(map(_number, v)), "numbers from 0 to 1e12"),
     **{f"{m}_final": (lambda v: isinstance(v, list) and all(isinstance(t, list) and all(
         isinstance(b, str) for b in t) for t in v), "a list of towers") for m in ("rvm", "nvm")},
@@ -123,6 +123,6 @@ def _check_results(rec: dict) -> None:
             raise ValueError(f"{m}_final is not a placement of the problem's blocks on its "
                              "bases")
     total, pens = rec["nvm_movement_penalty"], rec["nvm_penalties"]
-    if total is not None and abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
+    if abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
         raise ValueError(f"nvm_penalties add up to {sum(pens):.6g}, not nvm_movement_penalty "
                          f"{total:.6g}")
