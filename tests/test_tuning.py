@@ -285,6 +285,80 @@ def test_heldout_statistics_recomputed_from_the_episodes(ppo_run) -> None:
     assert res["episodes"] == h["episodes"]["tuned"]
 
 
+def test_heldout_checks_of_a_run_share_w0s_episodes_which_are_the_fresh_ones(ppo_run) -> None:
+    """The --heldout-every check and the summary's meet W(0) once in the run; its episodes
+    there are the ones a fresh evaluation of the checkpoint's initial weights gives."""
+    from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
+    from neurovm.experiments.heldout import HELDOUT_SEED
+
+    out, _ = ppo_run
+    mid = json.loads((out / "heldout" / "iteration-2.json").read_text())["episodes"]
+    end = json.loads((out / "summary.json").read_text())["heldout"]["episodes"]
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
+    probs = evaluation_problems(3, (3,), 3, HELDOUT_SEED)
+    fresh = evaluate_weights(ckpt["initial"], probs, HELDOUT_SEED, 2, 0.0174, "float32", workers=1)
+    assert mid["compiled"] == end["compiled"] == fresh["episodes"]
+    assert mid["tuned"] != end["tuned"]  # the tuned weights moved between the two checks
+
+
+def test_heldout_memo_runs_a_weight_set_once_per_setting(monkeypatch) -> None:
+    """heldout_check with a memo evaluates each (setting, weights) once: W(0) again is not
+    run, one changed bit or another check setting is; the episodes handed out are copies."""
+    from dataclasses import replace
+
+    import neurovm.experiments.evaluate as ev
+    from neurovm.experiments.heldout import heldout_check
+    from neurovm.experiments.train_config import TrainConfig
+
+    calls = []
+
+    def fake(weights, probs, seed, noisy, *a, **k):
+        calls.append(float(weights["w"].sum()))
+        row = [float(weights["w"].sum())] * (1 + noisy)
+        return {"episodes": {"symbolic_distance": [row] * len(probs),
+                             "movement_penalty": [row] * len(probs)}}
+
+    monkeypatch.setattr(ev, "evaluate_weights", fake)
+    cfg = TrainConfig(heldout_problems=2, heldout_noisy=1)
+    w0, memo = {"w": torch.zeros(3)}, {}
+    first = heldout_check(cfg, w0, {"w": torch.ones(3)}, 1, memo)
+    heldout_check(cfg, w0, {"w": torch.full((3,), 2.0)}, 2, memo)
+    assert calls == [0.0, 3.0, 6.0]  # W(0) once, each tuned set once
+    first["episodes"]["compiled"]["symbolic_distance"][0][0] = 99.0  # a copy, not the memo's
+    again = heldout_check(cfg, w0, w0, 3, memo)
+    assert calls == [0.0, 3.0, 6.0] and again["episodes"]["compiled"]["symbolic_distance"][0][0] == 0
+    bit = w0["w"].clone()
+    bit.view(torch.int32)[0] = 1  # the smallest float32 above 0: one bit
+    heldout_check(cfg, {"w": bit}, w0, 4, memo)  # the bit runs; W(0) as tuned does not
+    assert calls[3:] == [float(bit.sum())]
+    heldout_check(replace(cfg, heldout_noisy=2), w0, {"w": torch.ones(3)}, 5, memo)
+    assert calls[4:] == [0.0, 3.0]  # another setting: both again
+    heldout_check(cfg, w0, {"w": torch.ones(3)}, 6)  # no memo: both again
+    assert calls[6:] == [0.0, 3.0]
+
+
+def test_repeats_run_each_seed_and_meet_w0_once(tmp_path, monkeypatch) -> None:
+    """train --repeats 2: two runs of seeds s and s + 1, each with its held-out check, the
+    table and Figure 14; W(0)'s held-out episodes are run once for both, and equal."""
+    import neurovm.experiments.evaluate as ev
+
+    real, calls = ev.evaluate_weights, []
+    monkeypatch.setattr(ev, "evaluate_weights",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    out = tmp_path / "rep"
+    _neurovm("train", "--iterations", "1", "--problems", "1", "--episodes", "3", "--blocks",
+             "3", "--bases", "3", "--seed", "5", "--workers", "1", "--heldout-problems", "2",
+             "--heldout-noisy", "1", "--repeats", "2", "--out", str(out))
+    runs = [json.loads((out / f"repeat-{r}" / "summary.json").read_text()) for r in (0, 1)]
+    assert [r["seed"] for r in runs] == [5, 6]
+    assert len(calls) == 3  # W(0) once, each run's tuned weights once
+    assert runs[0]["heldout"]["episodes"]["compiled"] == runs[1]["heldout"]["episodes"]["compiled"]
+    table = json.loads((out / "summary.json").read_text())
+    assert [len(c["runs"]) for c in table["configurations"]] == [2]
+    assert "| rep (vpg) |" in (out / "table.md").read_text()
+    assert (out / "figures").is_dir() and any((out / "figures").iterdir())
+
+
 def test_ppo_kill_and_resume_is_exact(ppo_run, tmp_path) -> None:
     """Kill a PPO run (SIGKILL) after its first iteration, resume: the same numbers."""
     import os

@@ -15,9 +15,12 @@ for reward (reward = -(movement penalty + symbolic distance), eq. 14 summed over
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import time
 
 import numpy as np
+import torch
 
 from neurovm.experiments.stats import mean_ci
 from neurovm.experiments.train_config import TrainConfig
@@ -63,8 +66,31 @@ def paired_statistics(compiled: dict, tuned: dict) -> dict:
     return out
 
 
-def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int) -> dict:
-    """Run the check for ``cfg``'s held-out sizes; per-episode numbers are kept in it."""
+_KEPT = 8  # weight sets a memo of heldout_check holds
+
+
+def _check_key(cfg: TrainConfig, world: str, weights: dict) -> tuple:
+    """What a weight set's held-out episodes depend on: the check's settings and the weights'
+    every bit (a SHA-256 of each tensor's dtype, shape and bytes, in name order)."""
+    h = hashlib.sha256()
+    for name in sorted(weights):
+        t = torch.as_tensor(weights[name]).detach().cpu().contiguous()
+        h.update(f"{name}|{t.dtype}|{tuple(t.shape)}|".encode())
+        h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return (cfg.heldout_problems, tuple(cfg.blocks), cfg.bases, cfg.heldout_noisy, cfg.epsilon,
+            cfg.dtype, world, h.hexdigest())
+
+
+def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int,
+                  memo: dict | None = None) -> dict:
+    """Run the check for ``cfg``'s held-out sizes; per-episode numbers are kept in it.
+
+    ``memo`` (a dict the caller keeps) holds the episodes of the weight sets checked with it:
+    compiled W(0) meets the same problems, noise and worlds at every ``--heldout-every``
+    check of a run and in every run of ``--repeats``, and its episodes are a function of
+    those and its weights alone (physics is deterministic, whatever the workers or backend),
+    so a weight set found there is not run again; its episodes are bit for bit the same."""
+    memo = {} if memo is None else memo
     from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
     from neurovm.sim.perturb import parse_world
 
@@ -73,10 +99,15 @@ def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int) 
     episodes = {}
     setting = parse_world(cfg.world)  # the same world seeds for both weight sets
     for name, w in (("compiled", initial), ("tuned", tuned)):
-        res = evaluate_weights(w, probs, HELDOUT_SEED, cfg.heldout_noisy, cfg.epsilon, cfg.dtype,
-                               workers=cfg.workers, backend=cfg.backend, address=cfg.address,
-                               setting=setting)
-        episodes[name] = res["episodes"]
+        key = _check_key(cfg, setting.spec, w)
+        if key not in memo:
+            res = evaluate_weights(w, probs, HELDOUT_SEED, cfg.heldout_noisy, cfg.epsilon,
+                                   cfg.dtype, workers=cfg.workers, backend=cfg.backend,
+                                   address=cfg.address, setting=setting)
+            while len(memo) >= _KEPT:
+                memo.pop(next(iter(memo)))
+            memo[key] = res["episodes"]
+        episodes[name] = copy.deepcopy(memo[key])
     return {"iteration": iteration, "problems": cfg.heldout_problems,
             "noisy_episodes": cfg.heldout_noisy, "blocks": list(cfg.blocks), "bases": cfg.bases,
             "seed": HELDOUT_SEED, "paired": paired_statistics(episodes["compiled"],

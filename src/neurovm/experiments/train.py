@@ -162,9 +162,10 @@ def episode_metrics(results: list, motions: list[int]) -> dict:
 
 
 def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
-          log: Log | None = None) -> list[dict]:
-    """Train to ``cfg.iterations`` iterations in ``out``; returns all metrics rows."""
-    out = Path(out)
+          log: Log | None = None, memo: dict | None = None) -> list[dict]:
+    """Train to ``cfg.iterations`` iterations in ``out``; returns all metrics rows. ``memo``:
+    the held-out episodes of weight sets checked before (:func:`heldout.heldout_check`)."""
+    out, memo = Path(out), ({} if memo is None else memo)
     ckpt_path = out / CHECKPOINT
     metrics_path = out / METRICS  # (a run killed before its first checkpoint has metrics only)
     if not resume and (ckpt_path.exists() or (metrics_path.is_file() and metrics_path.stat().st_size)):
@@ -197,7 +198,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                 if (cfg.heldout_problems and cfg.heldout_every and state.iteration < cfg.iterations
                         and state.iteration % cfg.heldout_every == 0):
                     # before the checkpoint: a run killed during the check redoes the iteration
-                    check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
+                    check = heldout.heldout_check(cfg, state.initial, state.params,
+                                                  state.iteration, memo)
                     (out / HELDOUT).mkdir(exist_ok=True)
                     write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
                     scalars.add_heldout(check)
@@ -213,7 +215,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
             scalars.close()
         if state.rows:
             plot_training(state.rows, cfg.trainable, out / "figures")
-        summary = write_summary(state, out)
+        summary = write_summary(state, out, memo)
         if log and summary["heldout"]:
             log("\n".join(heldout.report_lines(summary["heldout"])))
         return state.rows
@@ -238,7 +240,7 @@ def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:
                        f"0..{iteration - 1} expected once each, in order; choose another --out")
 
 
-def write_summary(state: TrainState, out: Path) -> dict:
+def write_summary(state: TrainState, out: Path, memo: dict | None = None) -> dict:
     """``DIR/summary.json``: the run's config, wall time, last metrics row, and the final
     held-out check (per-episode numbers included); a finished run's check is reused."""
     cfg = state.cfg
@@ -250,7 +252,8 @@ def write_summary(state: TrainState, out: Path) -> dict:
     if cfg.heldout_problems:
         check = old.get("heldout") if isinstance(old, dict) else None
         if not isinstance(check, dict) or not heldout.same_check(check, cfg, state.iteration):
-            check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration)
+            check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration,
+                                          memo)
     train_s = float(sum(r["seconds"] for r in state.rows))
     summary = {"format": SUMMARY_FORMAT, "algo": cfg.algo, "seed": cfg.seed,
                "iterations": state.iteration, "config": cfg.as_dict(),
@@ -283,12 +286,12 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     # a single run's folder holds metrics.csv and its own summary.json, which the table
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
-    runs = []
+    runs, memo = [], {}  # every run's held-out check meets the same W(0) episodes
     for r in range(repeats):
         c = replace(cfg, seed=cfg.seed + r)
         if log:
             log(f"repeat {r + 1}/{repeats} (seed {c.seed})")
-        runs.append(train(c, out / f"repeat-{r}", resume=resume, log=log))
+        runs.append(train(c, out / f"repeat-{r}", resume=resume, log=log, memo=memo))
     plot_repeats(runs, out / "figures" / FIGURE_14)
     table = tune_table([out])
     write_text(out / SUMMARY, json.dumps(table, indent=1) + "\n")
