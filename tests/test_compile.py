@@ -207,6 +207,63 @@ def test_a_chain_of_recalls_that_loses_its_symbol_warns() -> None:
     assert chained_recalls(roomy) is None
 
 
+def _countdown_program(factor: str, start: int, n: int = 100) -> str:
+    """b counts down from v{start} by a self-recall table (random codes) until `cmp b zero`
+    (a Hadamard register holding v0) says eq."""
+    syms = " ".join(f"v{i}" for i in range(n)) + " nil"
+    return (f".register b {syms}\n.register zero v0\n.connection pred b b default nil\n"
+            + "".join(f".memory pred v{i + 1} v{i}\n" for i in range(n - 1))
+            + f".codec b random {factor}\n.program main main b=v{start}\n"
+            "main:\n    cmp b zero\n    jeq done\n    recall pred\n    jmp main\ndone:\n"
+            "    halt\n")
+
+
+def test_cmp_after_a_chain_of_recalls_is_checked_on_the_drifted_patterns() -> None:
+    """valid15 A1: at x12 the keys of clean codes compare right, but b reaches v0 by recalls,
+    and the pattern they leave is not v0's code: the NVM answered ne and looped with no
+    warning. The check now replays each comparison with the chains' worst patterns too and
+    warns (not refuses: a run that starts at v0 never meets the drift). Against the oracle,
+    the RVM, on six seeds: a drifted margin at or below 0 is a run that parts, one of 0.5 or
+    more a run equal with no word; with Hadamard codes for b nothing is said and all is equal."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning, drifted_patterns
+    from neurovm.nvm.compare_check import compare_margin
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    program = assemble(_countdown_program("x12", 40, 60), "count.nasm")
+    ref = run_rvm(program)
+    assert ref.outcome == "halt" and ref.final["b"] == "v0"
+    seen = set()
+    for seed in range(6):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            compiled = compile_program(program, seed=seed)
+        said = [str(w.message) for w in caught if issubclass(w.category, CapacityWarning)
+                and "`cmp b zero`" in str(w.message)]
+        assert compare_margin(compiled)[0] > 0  # the clean codes alone: a right answer
+        margin = compare_margin(compiled, drifted_patterns(compiled))[0]
+        run = NVM(compiled).run(1, record=True, max_ticks=2000).result(0)
+        equal = first_divergence(ref.trace, run.trace) is None
+        if margin <= 0:
+            assert not equal and said and "after a chain of recalls" in said[0], (seed, margin)
+            seen.add("parts")
+        elif margin >= 0.5:
+            assert equal and not said, (seed, margin)
+            seen.add("clean")
+        else:
+            assert said, (seed, margin)
+    assert seen == {"parts", "clean"}
+    plain = assemble(_countdown_program("x12", 40, 60).replace(".codec b random x12\n", ""),
+                     "h.nasm")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning at all
+        clean = compile_program(plain, seed=0)
+    assert first_divergence(run_rvm(plain).trace,
+                            NVM(clean).run(1, record=True).result(0).trace) is None
+
+
 def test_random_codes_compile_step_by_step() -> None:
     """Keys that are not orthogonal: the closed form does not apply; both paths are the rule."""
     p = assemble(RANDOM.format(size="x16"), "r.nasm")

@@ -89,8 +89,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
-    _check_comparisons(compiled, min_margin, strict)
-    chain = chained_recalls(compiled)
+    chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
+    _check_comparisons(compiled, min_margin, strict, drifted)
     if chain is not None:
         sim, layer, symbol, depth = chain
         cd = compiled.codecs[layer]
@@ -103,23 +103,28 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     return out
 
 
-def _check_comparisons(compiled, min_margin: float, strict: bool) -> None:
+def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> None:
     """The ``cmp`` sites with random codes (:mod:`neurovm.nvm.compare_check`): a margin
-    under ``min_margin`` warns, one at 0 or below (a wrong answer) is a CapacityError."""
+    under ``min_margin`` warns, one at 0 or below (a wrong answer) is a CapacityError. With
+    the patterns chains of recalls leave (``drifted``) a wrong answer only warns: whether a
+    run meets such a pattern depends on its input and path, like the chain check's loss."""
     from neurovm.nvm.compare_check import compare_margin
 
     found = compare_margin(compiled)
+    after = None
+    if drifted and (found is None or found[0] >= min_margin):
+        found, after = compare_margin(compiled, drifted), "after a chain of recalls "
     if found is None or found[0] >= min_margin:
         return
     margin, site, x, y = found
     broken = margin <= 0
     text = (f"{compiled.program.source_file}: `{site}` with random codes answers "
             f"{'wrongly' if broken else 'with a thin margin'} for {x!r} against {y!r} "
-            f"(margin {margin:.2f}{'' if broken else f' < {min_margin}'}): the keys the two "
-            "sides leave in the comparison layer differ by their crosstalk; give the compared "
-            "registers more neurons (.codec REGISTER random SIZE|xFACTOR, 16 or more per "
-            "symbol) or Hadamard codes")
-    if broken and strict:
+            f"{after or ''}(margin {margin:.2f}{'' if broken else f' < {min_margin}'}): the "
+            "keys the two sides leave in the comparison layer differ by their crosstalk"
+            f"{' and the drift' if after else ''}; give the compared registers more neurons "
+            "(.codec REGISTER random SIZE|xFACTOR, 16 or more per symbol) or Hadamard codes")
+    if broken and strict and not after:
         raise CapacityError(text)
     warnings.warn(CapacityWarning(text), stacklevel=4)
 
@@ -140,6 +145,18 @@ def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, s
     followed: their crosstalk adds up differently and the check would cry wolf. Returns ``(similarity, register, symbol, recalls)`` for the first pattern
     that no longer names its symbol (its own similarity at most DECODE_THRESHOLD, or another
     symbol as close), or None when every chain still decodes."""
+    return _follow_chains(compiled, rounds)[0]
+
+
+def drifted_patterns(compiled, rounds: int = CHAIN_ROUNDS) -> dict[str, dict[str, np.ndarray]]:
+    """Register -> symbol -> the worst pattern (least like its code) that the chains of
+    :func:`chained_recalls` leave in that register for that symbol, float64 [N]; registers
+    and symbols no self-recall chain reaches are absent (they hold clean codes)."""
+    return _follow_chains(compiled, rounds)[1]
+
+
+def _follow_chains(compiled, rounds: int):
+    """(the first pattern lost, as :func:`chained_recalls`, or None; the worst patterns)."""
     from neurovm.nvm.codec import DECODE_THRESHOLD
 
     prog = compiled.program
@@ -166,12 +183,12 @@ def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, s
                 own = float(sims[i, j])
                 other = float(np.delete(sims[i], j).max()) if sims.shape[1] > 1 else -1.0
                 if own <= DECODE_THRESHOLD or other >= own:
-                    return own, c.dst, str(y), depth
+                    return (own, c.dst, str(y), depth), worst
                 if own < score.get((c.dst, y), np.inf) - CHAIN_TOLERANCE:
                     score[(c.dst, y)] = own
                     worst.setdefault(c.dst, {})[y] = acts[i]
                     touched.add(c.dst)
         if not touched:
-            return None
+            return None, worst
         changed = touched
-    return None
+    return None, worst

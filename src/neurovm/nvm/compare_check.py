@@ -12,7 +12,11 @@ that compare random-coded registers went wrong without a warning).
 
 :func:`compare_margin` replays the store and the recall of every site, for every pair of
 symbols the two sides can hold, from W(0) (one comparison at a time: the table's erase after
-each comparison is not followed), and returns the smallest decoding margin of the answer.
+each comparison is not followed), and returns the smallest decoding margin of the answer. A
+side walked by a chain of recalls is compared with its clean codes and with the worst patterns
+the chain leaves (:func:`~neurovm.nvm.capacity.drifted_patterns`): a held-out campaign found a
+counter at ``x12`` whose ``cmp`` answered ``ne`` for equal symbols after three recalls, with
+no warning from the clean codes.
 """
 
 from __future__ import annotations
@@ -37,17 +41,24 @@ def _sides(compiled) -> set[tuple[str, str, bool]]:
     return sites
 
 
-def _keys(compiled, register: str) -> tuple[list[str], torch.Tensor]:
-    """Every symbol of ``register`` and the key ``[S, N_cmk]`` its ``mov`` leaves in __cmk."""
+def _keys(compiled, register: str, drifted: dict) -> tuple[list[str], torch.Tensor]:
+    """Every symbol of ``register`` and the key ``[S, N_cmk]`` its ``mov`` leaves in __cmk:
+    from its clean code, and again from the worst pattern a chain of recalls leaves for it
+    (``drifted``, :func:`~neurovm.nvm.capacity.drifted_patterns`), so a symbol may come twice."""
     codec = compiled.codecs[register]
     w = compiled.weights[f"mov_{register}_{CMP_KEY}"].double()
-    return list(codec.symbols), sigma(torch.from_numpy(codec.patterns).double() @ w.T)
+    extra = drifted.get(register, {})
+    symbols = list(codec.symbols) + [s for s in codec.symbols if s in extra]
+    x = np.concatenate([codec.patterns, *([np.stack([extra[s] for s in codec.symbols
+                                                      if s in extra])] if extra else [])])
+    return symbols, sigma(torch.from_numpy(x).double() @ w.T)
 
 
-def compare_margin(compiled) -> tuple[float, str, str, str] | None:
+def compare_margin(compiled, drifted: dict | None = None) -> tuple[float, str, str, str] | None:
     """The smallest margin ``(margin, site, symbol of A, symbol of B)`` by which a ``cmp``
     site's answer (``eq`` for equal symbols, ``ne`` otherwise) beats the other answer, over
-    the sites with a random codec on some side; None when no such site exists."""
+    the sites with a random codec on some side; None when no such site exists. ``drifted``
+    (:func:`~neurovm.nvm.capacity.drifted_patterns`): compare those patterns too."""
     codecs = compiled.codecs
     if TABLE not in compiled.weights:
         return None
@@ -55,17 +66,17 @@ def compare_margin(compiled) -> tuple[float, str, str, str] | None:
     table = compiled.weights[TABLE].double()  # [N_cmv, N_cmk]
     eq = torch.from_numpy(val_codec.patterns[val_codec.index["eq"]]).double()
     i_eq, i_ne = val_codec.index["eq"], val_codec.index["ne"]
-    worst = None
+    worst, drifted = None, drifted or {}
     for a, b, literal in sorted(_sides(compiled)):
         sides = [a] if literal else [a, b]
         if all(codecs[r].kind != "random" for r in (*sides, CMP_KEY, CMP_VAL)):
             continue
-        syms_a, keys_a = _keys(compiled, a)
+        syms_a, keys_a = _keys(compiled, a, drifted)
         if literal:
             syms_b = [b]
             keys_b = torch.from_numpy(key_codec.patterns[[key_codec.index[b]]]).double()
         else:
-            syms_b, keys_b = _keys(compiled, b)
+            syms_b, keys_b = _keys(compiled, b, drifted)
         # store eq under key A (eq. 4), then recall under key B, for every pair at once:
         # W' k_B = W k_B + (eq - W k_A) (k_A . k_B) / N
         rest = eq[None, :] - keys_a @ table.T  # [S_A, N_cmv]
