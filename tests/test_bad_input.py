@@ -1642,3 +1642,48 @@ def test_demo_takes_as_many_blocks_as_bases():
     assert "symbolic distance 0" in out + err
     assert_one_line_error(*_ce(invoke("demo", "--blocks", "9", "--bases", "8", "--sim", "none")),
                           "--blocks 9 needs at least as many --bases")
+
+
+@pytest.mark.parametrize("sub", ["figures", "tensorboard"])
+def test_an_unwritable_subfolder_is_found_before_the_run(trained, tmp_path, monkeypatch, sub):
+    """fuzz15 F1/F2: a read-only figures/ was found only after the run's work (summary.json
+    left behind the other files), a read-only tensorboard/ printed a thread's traceback.
+    Now one line before anything is written. (As root, chmod does not stop writes: a
+    read-only mount does, so os.access says it here.)"""
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **k: (
+        False if Path(p).name == sub and mode & os.W_OK else real(p, mode, **k)))
+    code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(out),
+                          "--resume")
+    assert_one_line_error(code, err, f"{sub}: the folder is not writable")
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_a_full_disk_under_the_checkpoint_is_one_line(trained, tmp_path, monkeypatch):
+    """fuzz15 F3: torch.save on a full disk raised a RuntimeError, not an OSError: a
+    traceback and exit status 1. The checkpoint is now serialized in memory and written as
+    every other file, so a full disk reads as one."""
+    import errno
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    real = Path.write_bytes
+
+    def full(self, data):
+        if self.name.startswith(".checkpoint.pt."):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(out),
+                          "--resume")
+    assert_one_line_error(code, err, "checkpoint.pt: cannot write: No space left on device")
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
+    assert ckpt["iteration"] == 1  # the old checkpoint, whole
+    assert not [p for p in out.iterdir() if p.name.startswith(".checkpoint")]

@@ -218,7 +218,8 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                         folders: tuple[str, ...] = ()) -> None:
     """Before ``command`` writes into ``out``: one line (NeurovmError) if the folder holds
     another experiment's results (EXPERIMENT_MARKS), a folder where it writes one of
-    ``files``, or a file where it writes one of ``folders``; so nothing is written first."""
+    ``files``, a file where it writes one of ``folders``, or one of ``folders`` it cannot
+    write into; so nothing is written first."""
     for name, maker in EXPERIMENT_MARKS:
         if maker != command and (out / name).exists():
             raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
@@ -228,6 +229,10 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
         if p.exists() and p.is_dir() != want_dir:
             raise NeurovmError(f"{show_path(p)} is {'a file' if want_dir else 'a folder'} "
                                "where this run writes its own: move it away, or use another --out")
+        if want_dir and p.is_dir() and not os.access(p, os.W_OK | os.X_OK):
+            # (found here, not after the run's work: fuzz15 F1/F2, a read-only figures/)
+            raise NeurovmError(f"{show_path(p)}: the folder is not writable, and this run "
+                               "writes into it: make it writable, or use another --out")
         if not want_dir:
             refuse_special(p, "a file this run writes: move it away, or use another --out")
 

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import io
 import json
 import os
 import pickle
@@ -42,7 +43,7 @@ import numpy as np
 import torch
 
 from neurovm import limits
-from neurovm.atomic import atomic_path, refuse_special
+from neurovm.atomic import refuse_special, write_bytes
 from neurovm.errors import NeurovmError, show, show_path
 from neurovm.experiments.checkpoint_adam import _fail, _int, _is_tensor, check_adam
 from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
@@ -109,8 +110,9 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
         "rng": {"numpy_noise": state.noise_rng.bit_generator.state,
                 "torch": torch.get_rng_state()},
     }
-    with atomic_path(path) as tmp:
-        torch.save(ckpt, tmp)
+    buffer = io.BytesIO()  # torch reports a full disk as a RuntimeError, not an OSError:
+    torch.save(ckpt, buffer)  # serialized in memory, the file is written as any other
+    write_bytes(path, buffer.getvalue())
 
 
 def restore_state(cfg: TrainConfig, nvm, ckpt: dict) -> TrainState:
