@@ -304,6 +304,41 @@ def test_machine_faults_say_why_and_fault_both_at_the_same_tick(case) -> None:
     assert fault_tick(got) == fault_tick(ref)
 
 
+NIL_CELL = """
+.heap 1
+.register v x y nil
+.mov hv v
+main:
+    put hv x
+    mem | ref            ; hp starts at nil: the cell named nil
+    put hv y
+    rem
+    mov v hv
+    alloc
+    nxt                  ; past the end: nil again
+    rem
+    halt
+"""
+
+
+def test_the_heap_cell_at_nil_is_one_more_cell_on_both_machines() -> None:
+    """valid15 B2, as documented (docs/language.md): mem, rem and ref at hp = nil use a
+    cell named nil, no fault; the RVM and the NVM agree on it, tick by tick, and on the
+    memories that list it."""
+    from neurovm.runner import run_program
+
+    program = assemble(NIL_CELL, "nil.nasm")
+    refs, run = run_both(program, torch.float32)
+    ref = refs[0]
+    assert ref.outcome == "halt" and ref.final["v"] == "x" and ref.final["hv"] == "x"
+    assert ref.final["hp"] == "nil"
+    assert first_divergence(ref.trace, run.trace(0)) is None
+    rvm, nvm = (run_program(program, m) for m in ("rvm", "nvm"))
+    assert rvm.memories["__heap"]["nil"] == nvm.memories["__heap"]["nil"] == "x"
+    assert rvm.memories["__ref"]["x"] == nvm.memories["__ref"]["x"] == "nil"
+    assert rvm.memories == nvm.memories
+
+
 UNBOUND = """
 .register key k0 k1 k2
 .register val v0 v1 nil
