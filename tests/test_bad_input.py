@@ -972,6 +972,11 @@ def test_a_refusal_after_pybullet_is_loaded_is_still_one_line(tmp_path, problem)
     ("no_metrics", "does not match checkpoint.pt"),
     ("row_twice", "does not match checkpoint.pt"),
     ("no_checkpoint", "holds 1 iterations but there is no checkpoint.pt"),
+    # fuzz15 F7/F9: a column twice (the last one's values were taken), values no run writes
+    ("column_twice", "metrics.csv: column mean_reward given twice"),
+    ("negative_motions", "metrics.csv:2: motions is -9.0, below 0"),
+    ("positive_reward", "metrics.csv:2: mean_reward is 1e+300, above 0"),
+    ("cosine_past_1", "metrics.csv:2: grad_cosine_ik is 1.5, not a cosine"),
 ])
 def test_train_resume_refuses_metrics_that_are_not_the_checkpoints(trained, tmp_path, damage,
                                                                    needle):
@@ -988,6 +993,16 @@ def test_train_resume_refuses_metrics_that_are_not_the_checkpoints(trained, tmp_
     elif damage == "row_twice":
         lines = metrics.read_text().splitlines()
         metrics.write_text("\n".join([*lines, lines[1]]) + "\n")
+    elif damage == "column_twice":
+        head, *rows = metrics.read_text().splitlines()
+        metrics.write_text("\n".join([head + ",mean_reward", *(r + ",1" for r in rows)]) + "\n")
+    elif damage != "no_checkpoint":
+        column, value = {"negative_motions": ("motions", "-9"), "positive_reward": (
+            "mean_reward", "1e300"), "cosine_past_1": ("grad_cosine_ik", "1.5")}[damage]
+        head, row = metrics.read_text().splitlines()
+        cells = row.split(",")
+        cells[head.split(",").index(column)] = value
+        metrics.write_text(f"{head}\n{','.join(cells)}\n")
     else:
         (out / "checkpoint.pt").unlink()
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
@@ -1210,6 +1225,25 @@ def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
     shutil.copytree(cfg / "repeat-1", cfg / "repeat-01")
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
                           "repeat-01 and repeat-1 are both repeat 1")
+
+
+def test_tune_table_refuses_one_run_counted_twice_and_metrics_out_of_order(tmp_path):
+    """fuzz15 F5: a copied repeat folder (repeat-2 holding repeat-1's run, seed 1) was a
+    third independent run in every count; F8: with --out, metrics rows whose iterations are
+    not 0..I-1 in order were drawn (train --resume refuses them)."""
+    import shutil
+
+    cfg = _tuning_copy(tmp_path / "cfg", (0, 1))
+    shutil.copytree(cfg / "repeat-1", cfg / "repeat-2")
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
+                          "repeat-1 and repeat-2 are both runs of seed 1")
+    shutil.rmtree(cfg / "repeat-2")
+    metrics = cfg / "repeat-1" / "metrics.csv"
+    head, first, second, *rest = metrics.read_text().splitlines()
+    metrics.write_text("\n".join([head, second, first, *rest]) + "\n")  # iterations 1, 0, 2..
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg), "--out", str(tmp_path / "o"))),
+                          "metrics.csv: iterations 0..63 expected once each, in order")
+    assert not (tmp_path / "o").exists()
 
 
 def test_tune_table_refuses_a_folder_twice_and_names_that_collide(tmp_path):

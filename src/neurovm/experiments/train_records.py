@@ -68,6 +68,9 @@ def read_metrics(path: Path, columns: list[str] | None = None) -> list[dict]:
         raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file") from None
     if rows and "iteration" not in (header or ()):
         raise NeurovmError(f"{show_path(path)}: not a neurovm metrics file")
+    if header and (twice := next((c for i, c in enumerate(header) if c in header[:i]), None)):
+        raise NeurovmError(f"{show_path(path)}: column {twice} given twice: not a metrics file "
+                           "a run wrote")
     _check_header(path, header, columns)
     for line, row in enumerate(rows, 2):
         for k, v in row.items():
@@ -75,7 +78,26 @@ def read_metrics(path: Path, columns: list[str] | None = None) -> list[dict]:
                     k.startswith("grad_cosine_") and math.isnan(v)):
                 raise NeurovmError(f"{show_path(path)}:{line}: {k} is {v!r}, not a finite "
                                    "number: not a metrics file a run wrote")
+            if (why := _out_of_range(k, v)) is not None:
+                raise NeurovmError(f"{show_path(path)}:{line}: {k} is {v!r}, {why}: not a "
+                                   "metrics file a run wrote")
     return rows
+
+
+_SLACK = 1e-9  # float rounding of figures that are exactly 0 at their bound
+
+
+def _out_of_range(column: str, v: float) -> str | None:
+    """Why ``v`` cannot be a value of ``column`` as a run writes it (None: it can)."""
+    if column == "iteration":
+        return None if v >= 0 else "not an iteration"
+    if column.endswith("_reward"):  # -(distance + penalty)
+        return None if v <= _SLACK else "above 0 (a reward is minus a distance and a penalty)"
+    if column.startswith("grad_cosine_"):
+        return None if math.isnan(v) or abs(v) <= 1 + _SLACK else "not a cosine"
+    if column == "ppo_clip_fraction":
+        return None if -_SLACK <= v <= 1 + _SLACK else "not a fraction"
+    return None if v >= -_SLACK else "below 0"
 
 
 def _check_header(path: Path, header: Sequence[str] | None, columns: list[str] | None) -> None:

@@ -58,12 +58,18 @@ def run_summaries(folder: Path | str) -> list[dict]:
     if not runs:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
                            f"repeat-*/summary.json): is the run finished?")
-    summaries = []
+    summaries, seeds = [], {}
     for r in runs:
         summary = _read(r / "summary.json")
         why = summary_error(summary)
         if why is not None:
             raise NeurovmError(one_line(f"{show_path(r / 'summary.json')}: {why}"))
+        seed = summary.get("seed")
+        if isinstance(seed, int) and seed in seeds:  # a run is deterministic: one run twice
+            raise NeurovmError(f"{show_path(folder)}: {show_path(seeds[seed].name)} and "
+                               f"{show_path(r.name)} are both runs of seed {seed}, one run "
+                               "counted twice (a copy?): keep one")
+        seeds[seed] = r
         summaries.append(summary)
     return summaries
 
@@ -144,6 +150,9 @@ def _figure_rows(path: Path) -> list[dict]:
     rows = read_metrics(path)
     if not rows:
         raise NeurovmError(f"{show_path(path)}: no iterations (Figure 14 draws every run)")
+    if [r["iteration"] for r in rows] != list(range(len(rows))):  # as train --resume wants
+        raise NeurovmError(f"{show_path(path)}: iterations 0..{len(rows) - 1} expected once "
+                           "each, in order: not a training run's metrics")
     missing = [k for k in FIGURE_COLUMNS if k not in rows[0]]
     if missing:
         raise NeurovmError(f"{show_path(path)}: not a training run's metrics (no "
