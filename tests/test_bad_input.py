@@ -436,6 +436,13 @@ def _mutations(src: dict) -> dict[str, object]:
         "iteration_past_config": m(lambda c: c.__setitem__("iteration", 50)),
         "config_lr_per_connection": m(lambda c: c["config"].__setitem__("lr_per_connection",
                                                                         "zz=1")),
+        # fuzz15 F4: states numpy or torch would take, but no run writes
+        "rng_inc_even": m(lambda c: c["rng"]["numpy_noise"]["state"].__setitem__("inc", 2)),
+        "rng_has_uint32_2": m(lambda c: c["rng"]["numpy_noise"].__setitem__("has_uint32", 2)),
+        "adam_step_shape": m(lambda c: [s.__setitem__("step", s["step"].reshape(1))
+                                        for s in c["adam"]["state"].values()]),
+        "config_address_local": m(lambda c: c["config"].update(address="1.2.3.4:5",
+                                                               backend="local")),
         # check14: a connection named twice read as "must be a list of connection names"
         "config_trainable_twice": m(lambda c: c["config"].__setitem__(
             "trainable", list(c["config"]["trainable"]) + [c["config"]["trainable"][0]])),
@@ -461,13 +468,17 @@ MUTATIONS = [
     "adam_maximize", "adam_amsgrad", "adam_capturable", "adam_lr", "adam_weight_decay",
     "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
     "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection",
-    "config_trainable_twice"]
+    "config_trainable_twice", "rng_inc_even", "rng_has_uint32_2", "adam_step_shape",
+    "config_address_local"]
 
 
 @pytest.mark.parametrize("name, needle", [
     ("iteration_past_config", "iteration 50 exceeds its config's iterations 1"),
     ("config_lr_per_connection", "config: lr_per_connection: zz not among the trained"),
     ("config_trainable_twice", "config trainable names 'next' twice"),
+    ("rng_inc_even", "rng numpy_noise is not a PCG64 state"),
+    ("adam_step_shape", "adam's step of"),
+    ("config_address_local", "config address = '1.2.3.4:5' is for backend ray, not 'local'"),
 ])
 def test_a_checkpoint_names_its_own_bad_settings(mutated, name, needle):
     """Not a flag the user gave: the file is named, and the config's field."""

@@ -260,6 +260,9 @@ def config_errors(cfg: dict) -> list[str]:
     bad = field_errors(cfg, prefix="config ")
     if not (cfg["address"] is None or isinstance(cfg["address"], str)):
         bad.append(f"config address = {show(cfg['address'])} must be text or None")
+    elif cfg["address"] is not None and cfg.get("backend") != "ray":  # as --address wants
+        bad.append(f"config address = {show(cfg['address'])} is for backend ray, not "
+                   f"{show(cfg.get('backend'))}")
     if not bad and max(cfg["blocks"]) > cfg["bases"]:
         bad.append(f"config blocks = {show(cfg['blocks'])} do not fit on {cfg['bases']} bases")
     bad += text_field_errors(cfg)
@@ -379,9 +382,15 @@ def _check_rng(rng: Any, source: str) -> None:
     if not isinstance(rng, dict) or set(rng) != {"numpy_noise", "torch"}:
         raise _fail(source, "rng must hold 'numpy_noise' and 'torch' states")
     try:
-        np.random.PCG64().state = rng["numpy_noise"]
+        np.random.PCG64().state = st = rng["numpy_noise"]
+        # numpy takes any integers; a PCG64 it made has an odd increment (2 x stream + 1)
+        # and a cached half-word flag of 0 or 1 (fuzz15 F4: an even one changed the noise)
+        ok = st["state"]["inc"] % 2 == 1 and st["has_uint32"] in (0, 1) and not isinstance(
+            st["has_uint32"], bool)
     except (TypeError, ValueError, KeyError, OverflowError):
-        raise _fail(source, "rng numpy_noise is not a PCG64 state") from None
+        ok = False
+    if not ok:
+        raise _fail(source, "rng numpy_noise is not a PCG64 state")
     t = rng["torch"]
     if (not _is_tensor(t) or t.dtype != torch.uint8
             or tuple(t.shape) != tuple(torch.get_rng_state().shape)):

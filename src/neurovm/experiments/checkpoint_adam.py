@@ -104,8 +104,8 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
         if bool((s["exp_avg_sq"] < 0).any()):
             raise _fail(source, f"adam's exp_avg_sq of {trainable[k]} holds negative values")
         step = s["step"]
-        if _is_tensor(step):
-            step = step.item() if step.numel() == 1 else None
+        if _is_tensor(step):  # torch keeps a 0-dim tensor (fuzz15: [1] was let through)
+            step = step.item() if step.dim() == 0 else None
         most = iteration * max(1, cfg.ppo_epochs if cfg.algo == "ppo" else 1)
         if isinstance(step, bool) or not (isinstance(step, numbers.Real) and math.isfinite(step)
                                           and step == int(step) and 0 <= step <= most):
