@@ -1732,3 +1732,25 @@ def test_a_full_disk_under_the_checkpoint_is_one_line(trained, tmp_path, monkeyp
     ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
     assert ckpt["iteration"] == 1  # the old checkpoint, whole
     assert not [p for p in out.iterdir() if p.name.startswith(".checkpoint")]
+
+
+@pytest.mark.parametrize("cmd", ["render", "solve"])
+def test_a_full_disk_under_a_picture_is_one_line(problem, tmp_path, monkeypatch, cmd):
+    """fuzz15 F10: on a full disk, render's PNG and solve's GIF printed the right line, then
+    imageio's finalizer traceback as it retried the write at exit. Pictures are encoded in
+    memory now and written as every other result file; nothing is left behind."""
+    import errno
+
+    real = Path.write_bytes
+
+    def full(self, data):
+        if self.name.startswith(".pic."):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    args = {"render": ["render", str(problem), "--out", str(tmp_path / "pic.png")],
+            "solve": ["solve", str(problem), "--sim", "pybullet", "--record",
+                      str(tmp_path / "pic.gif")]}[cmd]
+    assert_one_line_error(*_ce(invoke(*args)), "cannot write: No space left on device")
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith((".pic", "pic"))]

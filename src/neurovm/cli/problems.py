@@ -147,13 +147,12 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @seed_option
 def render(problem, out, width, height, seed):
     """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
-    import imageio.v3 as iio
     import numpy as np
 
-    from neurovm.atomic import atomic_path, check_out_file
+    from neurovm.atomic import check_out_file
     from neurovm.blocks.problem import load_problem
     from neurovm.episode.machine import check_pybullet_problem
-    from neurovm.sim.render import render_still, towers_strip
+    from neurovm.sim.render import render_still, towers_strip, write_image
     from neurovm.sim.world import World
 
     check_out_file(out, (".png",))
@@ -166,8 +165,7 @@ def render(problem, out, width, height, seed):
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)
     strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
-    with atomic_path(out, suffix=".png") as tmp:
-        iio.imwrite(tmp, np.concatenate([img, strip], axis=0))
+    write_image(out, np.concatenate([img, strip], axis=0), ".png")
     say(f"wrote {out}")
 
 

@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from neurovm.atomic import atomic_path
 from neurovm.blocks.problem import Problem
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES
 from neurovm.experiments.plots import save_figure
@@ -78,18 +77,15 @@ class WindowRecorder:
 
 
 def save_gif(path: Path, frames: list[np.ndarray], every: int = FRAME_EVERY) -> None:
-    import imageio.v3 as iio
+    from neurovm.sim.render import write_image
 
-    with atomic_path(path, suffix=".gif") as tmp:
-        iio.imwrite(tmp, np.stack(frames), extension=".gif", duration=1000 * every / 240,
-                    loop=0)
+    write_image(path, np.stack(frames), ".gif", duration=1000 * every / 240, loop=0)
 
 
 def save_png(path: Path, image: np.ndarray) -> None:
-    import imageio.v3 as iio
+    from neurovm.sim.render import write_image
 
-    with atomic_path(path, suffix=".png") as tmp:
-        iio.imwrite(tmp, image, extension=".png")
+    write_image(path, image, ".png")
 
 
 def _window(step: int | None, steps: int) -> tuple[int, int, int]:

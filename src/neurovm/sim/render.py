@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from neurovm.atomic import atomic_path
+from neurovm.atomic import atomic_path, write_bytes
 from neurovm.errors import NeurovmError
 from neurovm.sim._pybullet import pb
 from neurovm.sim.world import BLOCK_COLOURS, World, block_number
@@ -171,14 +171,22 @@ class MotionRecorder:
         backend = video_backend(target, str(target))
         duration = self.frame_duration_ms if duration_ms is None else float(duration_ms)
         frames = np.stack(self.frames)  # [n, H, W, 3]
+        if suffix == ".gif":
+            write_image(target, frames, ".gif", duration=duration, loop=0)
+            return target
         with atomic_path(target, suffix=suffix) as temp:
-            if suffix == ".gif":
-                import imageio.v3 as iio
-
-                iio.imwrite(temp, frames, extension=".gif", duration=duration, loop=0)
-            else:
-                _write_mp4(temp, frames, 1000.0 / duration, backend)
+            _write_mp4(temp, frames, 1000.0 / duration, backend)
         return target
+
+
+def write_image(path: str | os.PathLike[str], image: np.ndarray, extension: str,
+                **options) -> None:
+    """``image`` (a PNG, or GIF frames) encoded in memory by imageio, then written atomically
+    as every result file is: a full disk or a read-only folder is one NeurovmError line, and
+    no imageio writer is left open for its finalizer to retry (and fail) at exit."""
+    import imageio.v3 as iio
+
+    write_bytes(path, iio.imwrite("<bytes>", image, extension=extension, **options))
 
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
