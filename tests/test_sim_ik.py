@@ -211,7 +211,10 @@ def test_short_perch_poses_are_raised_and_closed_poses_hold_the_cube_centred(
 
 
 @pytest.mark.parametrize("damage", ["zeros-as-bools", "strings", "huge", "other-bases",
-                                    "other-method", "bad-error", "fifo", "folder"])
+                                    "other-method", "bad-error", "fifo", "folder",
+                                    # fuzz15 F6: poses in range but wrong, their errors kept
+                                    "all-zeros", "two-swapped", "nudged", "errors-redone",
+                                    "rest-moved"])
 def test_a_damaged_pose_cache_is_solved_again_not_used(
     tables: dict[str, dict[str, np.ndarray]], tmp_path, monkeypatch, damage: str
 ) -> None:
@@ -239,6 +242,20 @@ def test_a_damaged_pose_cache_is_solved_again_not_used(
             data["method"] = "short"
         elif damage == "bad-error":
             data["errors"][pose] = float("nan")
+        elif damage == "all-zeros":
+            data["poses"] = {s: [0.0] * 6 for s in data["poses"]}
+        elif damage == "two-swapped":
+            p = data["poses"]
+            p["tc0_0"], p["tc1_0"] = p["tc1_0"], p["tc0_0"]
+        elif damage == "nudged":  # 0.001 rad on the gripper: about 40 um at a fingertip
+            data["poses"]["tc2_1"][5] += 1e-3
+        elif damage == "errors-redone":  # wrong poses with errors that match them
+            data["poses"]["to1_2"] = [0.0] * 6
+            tips, _ = kinematics.fingertip_kinematics(np.zeros((1, 6)))
+            data["errors"]["to1_2"] = float(np.linalg.norm(
+                tips[0] - ik.pose_targets("to1_2", 4), axis=1).max())
+        elif damage == "rest-moved":
+            data["poses"]["rest"] = [0.1] * 6
         path.unlink()
         if damage == "fifo":
             os.mkfifo(path)

@@ -279,7 +279,36 @@ def _read_cache(
     if not all(_number(e, 1.0) and e >= 0 for e in errors.values()):  # metres
         return None
     table = {s: np.array(p, dtype=float) for s, p in zip(symbols, poses)}
+    if not _poses_hold(table, errors, num_bases, method):
+        return None
     return table, {s: float(e) for s, e in errors.items()}
+
+
+#: How far the numpy forward kinematics may put a fingertip from where PyBullet's put it
+#: when the table was solved (they agree to about 1e-8 m), and how far from its targets an
+#: "exact" pose may leave one (they are solved to IK_RESIDUAL).
+CACHE_FK_TOLERANCE = 1e-6  # m
+CACHE_EXACT_BOUND = 1e-5  # m
+
+
+def _poses_hold(table: dict[str, np.ndarray], errors: dict[str, float], num_bases: int,
+                method: str) -> bool:
+    """Whether every cached pose still puts the fingertips where its recorded error says
+    (forward kinematics, here, of every pose at once), ``rest`` is all zeros, and an exact
+    pose hits its targets: a file with poses in range but wrong (fuzz15 F6: all zeros, with
+    the errors of before) would have moved the arm elsewhere with no word."""
+    from neurovm.sim.kinematics import fingertip_kinematics
+
+    grips = [s for s in table if s != REST]
+    if np.any(table[REST] != 0) or errors[REST] != 0:
+        return False
+    tips, _ = fingertip_kinematics(np.stack([table[s] for s in grips]))
+    targets = np.stack([pose_targets(s, num_bases) for s in grips])
+    fk = np.linalg.norm(tips - targets, axis=2).max(1)
+    recorded = np.array([errors[s] for s in grips])
+    if np.max(np.abs(fk - recorded)) > CACHE_FK_TOLERANCE:
+        return False
+    return method != "exact" or float(fk.max()) <= CACHE_EXACT_BOUND
 
 
 def _write_cache(
