@@ -432,6 +432,49 @@ def test_a_jump_through_a_register_without_labels_is_refused(op) -> None:
     assert RVM(p).run().outcome == "halt"
 
 
+JUMP_THROUGH = """
+.register st s0 s1 done
+.register n k0 k1 k2 k3
+.connection up n n
+.memory up k0 k1
+.memory up k1 k2
+.memory up k2 k3
+main:
+    put st s0
+    jmp st
+s0:
+    recall up | put st s1
+    jmp st
+s1:
+    recall up | put st done
+    {op} st
+done:
+    halt
+"""
+
+
+@pytest.mark.parametrize("op", ["jmp", "call"])
+def test_a_register_jumped_through_refuses_random_codes(op) -> None:
+    """valid15 A2: `jmp st` / `call fn` with random codes on the label register recalled a
+    noisy ipt, whose gates dropped `inc` a few ticks later (x8: 2 of 18 draws parted from the
+    RVM, one with a wrong final register, exit 0, no warning). Refused at its .codec, as for
+    ipt itself; with Hadamard codes both machines run the program alike."""
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    text = JUMP_THROUGH.format(op=op)
+    for size in ("x8", "256"):
+        with pytest.raises(NeurovmError, match=re.escape(
+                f"m.nasm:19:8: 'st' takes Hadamard codes only: 'jmp st' (line 10) recalls ipt")):
+            assemble(text + f".codec st random {size}\n", "m.nasm")
+    p = assemble(text + ".codec st 8\n", "m.nasm")
+    ref = run_rvm(p)
+    assert ref.outcome == "halt" and ref.final["n"] == "k2"
+    assert first_divergence(ref.trace, NVM(compile_program(p)).run(1, record=True)
+                            .result(0).trace) is None
+
+
 @pytest.mark.parametrize("reg", ["ipt", "spt"])
 def test_the_machines_own_registers_refuse_random_codes(reg) -> None:
     """Random codes on ipt or spt ran without a capacity warning and the NVM parted from the

@@ -139,9 +139,17 @@ class _Asm:
         for ln in self.lines:
             for tick in ln.ticks:
                 check_tick(needs, tick)
-        for name, (_, _, loc, reg_tok, _) in self.decl.codecs.items():
+        for name, (_, kind, loc, reg_tok, _) in self.decl.codecs.items():
             if name not in spec.registers and name not in ("ipt", "spt"):
                 raise err(loc, reg_tok.col, f"unknown register {name!r}")
+            if kind == "random" and name in needs.jumps_via:
+                # valid15 A2: at x6-x8 a label's random code recalled a noisy ipt, whose
+                # gates dropped `inc` ticks later: the NVM parted from the RVM with no word
+                s, _ = needs.jumps_via[name]
+                raise err(loc, reg_tok.col, f"{name!r} takes Hadamard codes only: "
+                          f"'{s.op.text} {name}' (line {s.loc.line}) recalls ipt from it, and "
+                          "ipt's codes must be clean (the gates are read from them and it is "
+                          f"recalled from itself every tick); use .codec {name} SIZE")
         return needs
 
     def seeds(self, needs: Needs) -> dict[str, list[str]]:
