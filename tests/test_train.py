@@ -253,3 +253,34 @@ def test_ray_backend_gives_the_same_numbers(straight, tmp_path) -> None:
         out = tmp_path / "ray"
         _neurovm("train", "--iterations", "2", *TINY, "--backend", "ray", "--out", str(out))
         assert _numbers(read_metrics(out / "metrics.csv")) == _numbers(rows[:2])
+
+
+def test_a_diverged_update_stops_the_run_before_it_is_saved(tmp_path, capsys, monkeypatch):
+    """fuzz15 F12: --epsilon 1e-200 overflowed the log-density, wrote NaN weights into the
+    checkpoint (which the product then refused as its own file) and ended in a worker's
+    reshape error, exit 1. The flag now has a floor, and an update that leaves any weight
+    non-finite (here forced) stops the run in one line before anything of it is saved."""
+    from neurovm.experiments import tuning
+
+    for value in ("1e-200", "0", "9e-7"):
+        with pytest.raises(SystemExit) as e:
+            _neurovm("train", "--iterations", "1", *TINY, "--epsilon", value, "--out",
+                     str(tmp_path / "e"))
+        assert e.value.code == 2
+        assert "--epsilon" in capsys.readouterr().err
+    assert not (tmp_path / "e").exists()
+    real = tuning.gradient_step
+
+    def diverge(optimizer, params, *a, **k):
+        out = real(optimizer, params, *a, **k)
+        with torch.no_grad():
+            params["above"].view(-1)[0] = float("nan")
+        return out
+
+    monkeypatch.setattr(tuning, "gradient_step", diverge)
+    with pytest.raises(SystemExit) as e:
+        _neurovm("train", "--iterations", "2", *TINY, "--out", str(tmp_path / "d"))
+    err = capsys.readouterr().err
+    assert e.value.code == 2
+    assert "iteration 0: the update left non-finite weights in 'above'" in err
+    assert not (tmp_path / "d" / "checkpoint.pt").exists()

@@ -88,8 +88,12 @@ MAX_REPEATS = 100
 #: ``train --lr``: Adam's step size, in (0, MAX_LR]. Beyond 1 every step leaves the compiled
 #: weights' range (they are within [-2, 2]).
 MAX_LR = 1.0
-#: ``train --epsilon``: the exploration noise's standard deviation (rad), in (0, MAX_EPSILON].
-#: One radian is 57 degrees of noise on every joint: anything larger is not exploration.
+#: ``train --epsilon``: the exploration noise's standard deviation (rad), in
+#: [MIN_EPSILON, MAX_EPSILON]. One radian is 57 degrees of noise on every joint: anything
+#: larger is not exploration. Below a microradian the noise is under float32's resolution of
+#: a joint angle, and the policy's log-density (which divides by epsilon squared) overflows
+#: from about 1e-154 (fuzz15 F12: --epsilon 1e-200 wrote NaN weights).
+MIN_EPSILON = 1e-6
 MAX_EPSILON = 1.0
 
 # --------------------------------------------------------------------------- builds

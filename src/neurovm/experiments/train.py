@@ -133,6 +133,9 @@ def train_iteration(state: TrainState) -> dict:
         terms = [rl.surrogate_loss(m, z, a, cfg.epsilon, scale) if len(m) else None
                  for m, z, a in zip(means, noise, adv)]
         step = tuning.gradient_step(state.optimizer, state.params, terms, after_step=hold)
+    if bad := next((c for c, w in state.params.items() if not torch.isfinite(w).all()), None):
+        raise NeurovmError(f"iteration {i}: the update left non-finite weights in {bad!r} (a "
+                           "diverged step); the run stops before saving them")
     state.iteration = i + 1
     t_back = time.perf_counter()
 

@@ -58,8 +58,9 @@ class TrainConfig:
     lr: float = field(default=0.0005, metadata=_doc(
         f"Adam learning rate, in (0, {limits.MAX_LR:g}].", above=0.0, max=limits.MAX_LR))
     epsilon: float = field(default=0.0174, metadata=_doc(
-        "Standard deviation of the joint-command noise, eq. 13 (rad).", above=0.0,
-        max=limits.MAX_EPSILON, unit="rad"))
+        "Standard deviation of the joint-command noise, eq. 13 (rad).", min=limits.MIN_EPSILON,
+        max=limits.MAX_EPSILON, unit="rad",
+        why="below a microradian the noise is under float32's resolution of an angle"))
     dtype: str = field(default="float32", metadata=_doc(
         "NVM floating-point precision.", choices=("float32", "float64")))
     workers: int | None = field(default=None, metadata=_doc(
@@ -188,6 +189,15 @@ def _bound_error(flag: str, value: Any, meta: dict) -> str | None:
             unit = f" {meta['unit']}" if "unit" in meta else ""
             return (f"{flag} must be a finite number in ({meta['above']:g}, {meta['max']:g}]"
                     f"{unit}, got {show(value)}")
+        return None
+    if isinstance(meta.get("min"), float):  # a float in [min, max]
+        ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+              and math.isfinite(value) and meta["min"] <= value <= meta["max"])
+        if not ok:
+            unit = f" {meta['unit']}" if "unit" in meta else ""
+            why = f" ({meta['why']})" if "why" in meta else ""
+            return (f"{flag} must be a finite number in [{meta['min']:g}, {meta['max']:g}]"
+                    f"{unit}{why}, got {show(value)}")
         return None
     if "min" in meta:  # an integer in [min, max]
         ok = (isinstance(value, numbers.Integral) and not isinstance(value, bool)
