@@ -207,7 +207,8 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
 
 def test_user_errors_exit_2(tmp_path, capsys) -> None:
     for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"],
-                 ["--episodes", "2"]):
+                 ["--episodes", "2"],
+                 ["--heldout-problems", "0", "--heldout-every", "1"]):  # fuzz15 F13
         with pytest.raises(SystemExit) as e:
             _neurovm("train", "--iterations", "1", *TINY, *args, "--out", str(tmp_path / "x"))
         assert e.value.code == 2

@@ -137,6 +137,9 @@ class TrainConfig:
         if ppo_set and self.algo != "ppo":
             raise NeurovmError(f"--{ppo_set[0].replace('_', '-')} is PPO's: it needs --algo "
                                f"ppo (this run's algorithm is {self.algo})")
+        if self.heldout_every and not self.heldout_problems:  # (fuzz15 F13)
+            raise NeurovmError(f"--heldout-every {self.heldout_every}: with --heldout-problems "
+                               "0 there is no held-out check to repeat")
         self.blocks = tuple(int(b) for b in self.blocks)
         self.world = parse_world(self.world).spec  # "hard" is recorded as what it means
         if max(self.blocks) > self.bases:
