@@ -208,12 +208,14 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
 def test_user_errors_exit_2(tmp_path, capsys) -> None:
     for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"],
                  ["--episodes", "2"],
-                 ["--heldout-problems", "0", "--heldout-every", "1"]):  # fuzz15 F13
+                 ["--heldout-problems", "0", "--heldout-every", "1"],  # fuzz15 F13
+                 ["--repeats", "2", "--seed", str(2**63 - 1)]):  # F15: before repeat 0 runs
         with pytest.raises(SystemExit) as e:
             _neurovm("train", "--iterations", "1", *TINY, *args, "--out", str(tmp_path / "x"))
         assert e.value.code == 2
     err = capsys.readouterr().err
-    assert "inc_typo" in err
+    assert "inc_typo" in err and "the runs take seeds up to 9223372036854775808" in err
+    assert not (tmp_path / "x").exists()
     # fuzz14 B3: an empty --trainable trained the default 8 connections; an empty name
     for value, why in (("", "name at least one"), (",", "name at least one"),
                        ("ik,", "an empty name in 'ik,'"), ("ik,,tc", "an empty name")):

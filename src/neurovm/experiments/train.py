@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from neurovm import limits
 from neurovm.atomic import check_result_folder, folder_lock, make_out_dir, write_text
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
@@ -286,6 +287,10 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     """``repeats`` independent runs with seeds seed, seed + 1, ... in ``out/repeat-<r>``;
     Figure 14 shows them together."""
     out = Path(out)
+    if cfg.seed + repeats - 1 > limits.MAX_SEED:  # (fuzz15 F15: found after repeat 0 ran)
+        raise NeurovmError(f"--seed {cfg.seed} with --repeats {repeats}: the runs take seeds "
+                           f"up to {cfg.seed + repeats - 1}, past {limits.MAX_SEED}; use "
+                           f"--seed {limits.MAX_SEED - repeats + 1} or less")
     # a single run's folder holds metrics.csv and its own summary.json, which the table
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
