@@ -466,7 +466,7 @@ def test_a_register_jumped_through_refuses_random_codes(op) -> None:
     text = JUMP_THROUGH.format(op=op)
     for size in ("x8", "256"):
         with pytest.raises(NeurovmError, match=re.escape(
-                f"m.nasm:19:8: 'st' takes Hadamard codes only: 'jmp st' (line 10) recalls ipt")):
+                "m.nasm:19:8: 'st' takes Hadamard codes only: 'jmp st' (line 10) recalls ipt")):
             assemble(text + f".codec st random {size}\n", "m.nasm")
     p = assemble(text + ".codec st 8\n", "m.nasm")
     ref = run_rvm(p)

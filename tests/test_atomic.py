@@ -54,3 +54,37 @@ def test_a_dangling_symlink_as_an_output_folder_is_named_as_such(tmp_path):
         check_out_dir(link)
     (tmp_path / "missing").mkdir()
     assert check_out_dir(link) == link
+
+
+def test_a_record_that_does_not_fit_leaves_no_torn_line(tmp_path, monkeypatch):
+    """fuzz15 F11: a full disk during validate's append left half a trial line and the
+    message named no file. append_record writes a line whole or not at all."""
+    import errno
+    import os
+    import types
+
+    from neurovm import atomic
+    from neurovm.atomic import append_record, open_records
+
+    path = tmp_path / "trials.jsonl"
+    with open_records(path) as f:
+        append_record(f, path, b'{"a":1}\n')
+        room = [5]  # bytes the disk takes before it is full
+
+        def write(fd, data):
+            if not room[0]:
+                raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            n = min(len(data), room[0])
+            room[0] -= n
+            return os.write(fd, bytes(data[:n]))
+
+        fake = types.SimpleNamespace(**{k: getattr(os, k) for k in dir(os)
+                                        if not k.startswith("__")})
+        fake.write = write
+        monkeypatch.setattr(atomic, "os", fake)
+        with pytest.raises(NeurovmError, match=r"trials.jsonl: cannot write: No space left"):
+            append_record(f, path, b'{"b":2222222}\n')
+        monkeypatch.undo()
+        assert path.read_bytes() == b'{"a":1}\n'
+        append_record(f, path, b'{"c":3}\n')  # appends after the whole lines
+    assert path.read_bytes() == b'{"a":1}\n{"c":3}\n'

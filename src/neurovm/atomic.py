@@ -75,6 +75,31 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
             os.close(dfd)
 
 
+def open_records(path: str | os.PathLike[str]):
+    """``path`` opened to append records with :func:`append_record` (unbuffered, binary)."""
+    try:
+        return open(path, "ab", buffering=0)
+    except OSError as e:
+        raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e}") from None
+
+
+def append_record(f, path: str | os.PathLike[str], data: bytes) -> None:
+    """Append one whole record ``data`` (a line) to ``f`` (from :func:`open_records`) and make
+    it durable. On failure (a full disk) the file is cut back to where it was, so no torn
+    line is left behind, and the error is one NeurovmError line naming ``path``."""
+    fd = f.fileno()
+    at = os.lseek(fd, 0, os.SEEK_END)
+    try:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view):]
+        os.fsync(fd)
+    except OSError as e:
+        with contextlib.suppress(OSError):
+            os.ftruncate(fd, at)
+        raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e}") from None
+
+
 def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)

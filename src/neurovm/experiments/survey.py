@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import json
-import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -32,9 +31,11 @@ from typing import Any
 import numpy as np
 
 from neurovm.atomic import (
+    append_record,
     check_result_folder,
     folder_lock,
     make_out_dir,
+    open_records,
     read_complete_lines,
     write_text,
 )
@@ -283,13 +284,11 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         path = out / RECORDS_FILE
         done = {r["index"] for r in read_records(path, cfg, repair=True)}
         todo = [j for j in range(cfg.problems) if j not in done]
-        with open(path, "a", encoding="utf-8") as f:
+        with open_records(path) as f:
             for i, res in run_jobs(survey_episodes, survey_jobs(cfg, todo), workers=workers):
                 if isinstance(res, JobFailed):
                     raise NeurovmError(f"survey problem {todo[i]}: {res}")
-                f.write(json.dumps(res) + "\n")
-                f.flush()
-                os.fsync(f.fileno())
+                append_record(f, path, (json.dumps(res) + "\n").encode("utf-8"))
                 if progress is not None:
                     progress(1, len(todo))
         records = sorted(read_records(path, cfg), key=lambda r: r["index"])

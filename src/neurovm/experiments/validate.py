@@ -21,16 +21,17 @@ and ``--resume`` refuses a file written under another one.
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from neurovm.atomic import (
+    append_record,
     check_result_folder,
     folder_lock,
     make_out_dir,
+    open_records,
     write_text,
 )
 from neurovm.blocks.vocabulary import MAX_HEIGHT
@@ -289,7 +290,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                            total=len(blocks) * trials - _requested(done, blocks, trials))
 
         records = list(existing)
-        with open(path, "ab") as f:
+        with open_records(path) as f:
             for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers, backend=backend,
                                                   address=address), 1):
                 s, b, i, pj, *_ = jobs.done(j)
@@ -299,9 +300,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                         rec["world"] = world.spec
                 else:
                     rec = res
-                f.write((json.dumps(rec, separators=(",", ":")) + "\n").encode("utf-8"))
-                f.flush()
-                os.fsync(f.fileno())
+                append_record(f, path, (json.dumps(rec, separators=(",", ":")) + "\n").encode())
                 records.append(rec)
                 if progress is not None:
                     progress(n, len(jobs))
