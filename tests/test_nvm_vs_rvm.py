@@ -339,6 +339,25 @@ def test_the_heap_cell_at_nil_is_one_more_cell_on_both_machines() -> None:
     assert rvm.memories == nvm.memories
 
 
+def test_a_fault_with_live_inputs_reports_the_fault_ticks_registers() -> None:
+    """valid15 B3: with a function (or an iterator) as the input, run_program did not re-run
+    to a fault's tick (the input could not be read again) and reported registers from past
+    it ('?' where the RVM has symbols). What the source gave is replayed now: the NVM's
+    outcome, tick, registers and memories are the RVM's on the same inputs given as a list."""
+    from neurovm.runner import run_program
+
+    program = assemble_file(EXAMPLES / "echo.nasm")
+    given = ["a", "b"]  # then the input runs dry: a fault at the third `in`
+    rvm = run_program(program, "rvm", inputs=given)
+    assert rvm.outcome == "fault"
+    for kind in ("function", "iterator"):
+        feed = iter(given)
+        source = (lambda tick, reg, feed=feed: next(feed, None)) if kind == "function" else feed
+        nvm = run_program(program, "nvm", inputs=source)
+        assert (nvm.outcome, nvm.ticks, nvm.final, nvm.memories) == (
+            rvm.outcome, rvm.ticks, rvm.final, rvm.memories), kind
+
+
 UNBOUND = """
 .register key k0 k1 k2
 .register val v0 v1 nil

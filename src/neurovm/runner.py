@@ -35,15 +35,37 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
 
     with torch.no_grad():
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
-        streams = [inputs] if inputs is not None else None
-        res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start, inputs=streams,
-                      watch=True).result(0)
-        if res.outcome == "fault" and (inputs is None or isinstance(inputs, (list, tuple))):
+        given: list[str] = []  # what a function or an iterator gave, for the re-run
+        source = inputs if inputs is None or isinstance(inputs, (list, tuple)) else (
+            _recorded(inputs, given))
+        res = nvm.run(1, max_ticks=max_ticks, record=record, starts=start,
+                      inputs=None if source is None else [source], watch=True).result(0)
+        if res.outcome == "fault":
             # a watched run (NVM.run(watch=True), recorded or not) names the fault's tick but
             # went on past it: the same run again (deterministic, unrecorded) to that tick
-            # holds the registers and memories there, as the RVM reports them (a function
-            # or an iterator as the input cannot be read again)
-            again = nvm.run(1, max_ticks=res.ticks, starts=start, inputs=streams).result(0)
+            # holds the registers and memories there, as the RVM reports them; a function or
+            # an iterator cannot be read again, so what it gave is replayed in order
+            again_in = None if inputs is None else [
+                inputs if isinstance(inputs, (list, tuple)) else given]
+            again = nvm.run(1, max_ticks=res.ticks, starts=start, inputs=again_in).result(0)
             return replace(res, final=again.final, memories=again.memories,
                            seconds=res.seconds + again.seconds)
     return res
+
+
+def _recorded(source: InputSource, given: list[str]) -> InputSource:
+    """``source`` (a function ``(tick, register) -> symbol`` or an iterable), appending every
+    symbol it gives to ``given``."""
+    if callable(source):
+        def live(tick: int, register: str) -> str | None:
+            sym = source(tick, register)
+            if sym is not None:
+                given.append(sym)
+            return sym
+        return live
+
+    def stream():
+        for sym in source:
+            given.append(sym)
+            yield sym
+    return stream()
