@@ -820,6 +820,10 @@ def test_a_watched_run_reports_the_faults_tick_and_register(program_text, ticks,
     assert watched.message == recorded.message
     if ticks is not None:
         assert ref.ticks == ticks and watched.message == f"tick {ticks}: register {register!r} undecodable"
+    # valid15 B4: with more instances the watch was dropped without a word
+    for kwargs in ({"watch": True}, {"check_every": 4}):
+        with pytest.raises(ValueError, match="checks one instance's writes: run batch=1, not 2"):
+            nvm.run(2, **kwargs)
 
 
 def _nested_loops(n: int) -> str:

@@ -131,8 +131,7 @@ class NVM:
         the recording's decoding), stop as a fault at most 64 ticks after the first bad one,
         ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
-        batch = checked_count(batch, "batch", 1)
-        max_ticks = checked_count(max_ticks, "max_ticks")
+        batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every)
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
@@ -140,8 +139,8 @@ class NVM:
         s.grad = grad and any(w.requires_grad for w in s.W.values())
         streams = self._streams(batch, inputs)
         outs: dict[str, list] = {r: [[] for _ in range(batch)] for r in outputs}
-        rec = Recorder(self, s.acts, watch and batch == 1) if record else None
-        fw = FaultWatch(self) if watch and batch == 1 and not record else None
+        rec = Recorder(self, s.acts, watch) if record else None
+        fw = FaultWatch(self) if watch and not record else None
         while True:
             if rec is not None:
                 rec.tick(s.gb)
@@ -156,7 +155,7 @@ class NVM:
                 break
             s.set_gates(gnext)
             s.t += 1
-            if check_every and batch == 1 and s.t % check_every == 0 and self._left_symbols(s):
+            if check_every and s.t % check_every == 0 and self._left_symbols(s):
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
         message = self._watched_fault(s, fw) if fw is not None else ""
@@ -259,3 +258,14 @@ class NVM:
     # ------------------------------------------------------------------ decoding
     def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)
+
+
+def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, int]:
+    """``batch`` and ``max_ticks`` of :meth:`NVM.run`, checked; ``watch`` and ``check_every``
+    look at one instance, so with more a ValueError (valid15 B4: they were ignored)."""
+    batch = checked_count(batch, "batch", 1)
+    max_ticks = checked_count(max_ticks, "max_ticks")
+    if batch > 1 and (watch or check_every):
+        raise ValueError(f"{'watch' if watch else 'check_every'} checks one instance's "
+                         f"writes: run batch=1, not {batch}")
+    return batch, max_ticks
