@@ -1,7 +1,7 @@
-; String comparison: two strings stored as linked lists of characters in the heap,
-; compared character by character with `cmp` and `jne`. `same` ends as yes or no.
-; The strings are "cat" (at h0 h1 h2) and "car" (at h3 h4 h5); a cell holds a character,
-; the next cell the link to the next character cell (or nil).
+; String comparison: two strings stored as arrays of characters in the heap, one
+; character a cell, walked with `nxt` and compared character by character with `cmp` and
+; `jne`. `same` ends as yes or no. The strings are "cat" (at h0 h1 h2) and "car" (at h3 h4
+; h5). (examples/heap_list.nasm keeps a linked list: [value, link] cells.)
 ; `.program` presets e1 = h3, where string 1 ends. Final: same = no (they differ at the
 ; third character: t against r), c1 = t, ch = r.
 .heap 12
