@@ -110,6 +110,21 @@ def test_bad_flags_exit_2(args):
     one_line_error(neurovm(*args))
 
 
+@pytest.mark.parametrize("args,name", [
+    (["run", "examples/echo.nasm", "--input", "a", "--input", "eof"], "--input"),
+    (["run", "examples/two_programs.nasm", "--program", "swap", "--program=twice"], "--program"),
+    (["validate", "--trials", "3", "--trials=4"], "--trials"),
+])
+def test_an_option_given_twice_is_refused(args, name):
+    """valid15 C3: click keeps the last of a repeated option without a word (`--input a
+    --input eof` dropped `a`); the command line now refuses it. Flags may repeat."""
+    line = one_line_error(neurovm(*args, cwd=ROOT))
+    assert f"{name} given twice: it takes one value" in line, line
+    ok = neurovm("run", "examples/echo.nasm", "--input", "--not-an-option", "--machine", "rvm",
+                 "--json", "--json", cwd=ROOT)  # a value like an option is a value
+    assert "given twice" not in ok.stderr
+
+
 def test_asm_error_has_file_line_col(tmp_path):
     f = tmp_path / "bad.nasm"
     f.write_text(".register a x y nil\nmain:\n    put a z\n")

@@ -205,16 +205,25 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
         assert res[name]["noisy"]["mean_reward"] <= 0
 
 
+def _tiny(*args: str) -> list[str]:
+    """TINY with the flags of ``args`` (FLAG VALUE pairs) in place of its own (an option
+    given twice is refused)."""
+    given = set(args[::2])
+    pairs = [TINY[i:i + 2] for i in range(0, len(TINY), 2)]
+    return [x for pair in pairs if pair[0] not in given for x in pair] + list(args)
+
+
 def test_user_errors_exit_2(tmp_path, capsys) -> None:
     for args in (["--trainable", "next,inc_typo"], ["--bases", "2"], ["--episodes", "1"],
                  ["--episodes", "2"],
                  ["--heldout-problems", "0", "--heldout-every", "1"],  # fuzz15 F13
                  ["--repeats", "2", "--seed", str(2**63 - 1)]):  # F15: before repeat 0 runs
         with pytest.raises(SystemExit) as e:
-            _neurovm("train", "--iterations", "1", *TINY, *args, "--out", str(tmp_path / "x"))
+            _neurovm("train", "--iterations", "1", *_tiny(*args), "--out", str(tmp_path / "x"))
         assert e.value.code == 2
     err = capsys.readouterr().err
     assert "inc_typo" in err and "the runs take seeds up to 9223372036854775808" in err
+    assert "there is no held-out check to repeat" in err and "given twice" not in err
     assert not (tmp_path / "x").exists()
     # fuzz14 B3: an empty --trainable trained the default 8 connections; an empty name
     for value, why in (("", "name at least one"), (",", "name at least one"),

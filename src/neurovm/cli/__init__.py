@@ -31,8 +31,40 @@ def cli() -> None:
     here driving a simulated Poppy Ergo Jr arm that restacks blocks."""
 
 
+def _refuse_repeated_options(command: click.Command) -> None:
+    """An option that takes a value given twice is a usage error: click keeps the last one
+    without a word (valid15 C3: `run --input a --input eof` dropped `a`). Flags may repeat."""
+    parse = command.parse_args
+    names = {o: p for p in command.params if isinstance(p, click.Option)
+             and not (p.is_flag or p.count) for o in p.opts}
+    flags = {o for p in command.params if isinstance(p, click.Option)
+             and (p.is_flag or p.count) for o in (*p.opts, *p.secondary_opts)}
+
+    def parse_args(ctx: click.Context, args: list[str]) -> list[str]:
+        seen: dict[str, str] = {}
+        it = iter(args)
+        for a in it:
+            if a == "--":
+                break
+            name = a.split("=", 1)[0]
+            if name in flags or name not in names:
+                continue
+            if names[name].name in seen:
+                first = seen[names[name].name]
+                also = "" if first == name else f" (first as {first})"
+                raise click.UsageError(f"{name} given twice{also}: it takes one value; give it "
+                                       "once", ctx=ctx)
+            seen[names[name].name] = name
+            if "=" not in a:
+                next(it, None)  # its value, which may look like an option
+        return parse(ctx, args)
+
+    command.parse_args = parse_args  # type: ignore[method-assign]
+
+
 for _module in (problems, programs, tools, experiments):
     for _command in _module.COMMANDS:
+        _refuse_repeated_options(_command)
         cli.add_command(_command)
 
 
