@@ -282,6 +282,25 @@ def test_general_purpose_symbols_are_derived() -> None:
     assert set(p.register("jmp").symbols) == {"x", "y", "nil"}
 
 
+def test_the_aligned_listing_lines_up_its_columns() -> None:
+    """valid15 C2: `neurovm asm` padded the source column to 44 characters, so a longer line
+    (a comment) pushed the note and gates out of line. The aligned listing sizes it to the
+    widest line (cut at LISTING_SOURCE_MAX with "…"); the plain one, which machine
+    fingerprints hash, is unchanged."""
+    from neurovm.asm.program import LISTING_SOURCE_MAX
+
+    text = (".register a p q nil\nmain:\n    put a p ; " + "c" * 40 + "\n"
+            "    put a q ; " + "x" * 100 + "\n    halt\n")
+    p = assemble(text, "m.nasm")
+    rows = p.listing(aligned=True).splitlines()
+    col = 23 + LISTING_SOURCE_MAX + 1  # address and label, the source column, a space
+    for row, ins in zip(rows, p.code):
+        assert row[col:].startswith(ins.note), (row, col)
+    assert rows[1][23:col - 1].endswith("x…")
+    plain = p.listing().splitlines()  # 44 columns, overrun as before
+    assert plain[2][23 + 44 + 1:].startswith("halt") and "x" * 100 + " put" in plain[1]
+
+
 def test_listing_shows_every_address() -> None:
     p = assemble(LAYOUT, "layout.nasm")
     lines = p.listing().splitlines()

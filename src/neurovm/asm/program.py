@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 from neurovm.errors import NeurovmError, show
 from neurovm.machine import Connection, MachineSpec, Register, Value
 
+LISTING_SOURCE_MAX = 72  # characters of a source line `neurovm asm` shows
+
 
 @dataclass(frozen=True)
 class SourceLoc:
@@ -125,16 +127,25 @@ class Program:
     def symbolic_registers(self) -> tuple[Register, ...]:
         return tuple(r for r in self.registers if not r.real)
 
-    def listing(self) -> str:
-        """Address, source line and gates of every program address."""
+    def listing(self, aligned: bool = False) -> str:
+        """Address, source line and gates of every program address. ``aligned`` (what
+        ``neurovm asm`` prints): the source column as wide as its widest line, up to
+        LISTING_SOURCE_MAX characters (a longer line is cut with "…"), so the note and gates
+        line up; the plain listing (44 columns) is also what a machine's fingerprint
+        hashes, so it stays as it is."""
         by_addr: dict[int, list[str]] = {}
         for name, a in self.labels.items():
             by_addr.setdefault(a, []).append(name)
-        lines = []
+        rows = []
         for a, ins in enumerate(self.code):
             label = " ".join(f"{n}:" for n in by_addr.get(a, []))
             src = f"{ins.loc.line:4d}  {ins.loc.text.strip()}" if ins.loc else "      "
-            lines.append(
-                f"{a:5d}  {label:<16s}{src:<44s} {ins.note:<14s} {' '.join(ins.gate_names)}"
-            )
-        return "\n".join(lines)
+            rows.append((a, label, src, ins))
+        width = 44
+        if aligned and rows:
+            width = min(max(len(r[2]) for r in rows), LISTING_SOURCE_MAX)
+            rows = [(a, label, src if len(src) <= width else src[:width - 1] + "…", ins)
+                    for a, label, src, ins in rows]
+        return "\n".join(
+            f"{a:5d}  {label:<16s}{src:<{width}s} {ins.note:<14s} {' '.join(ins.gate_names)}"
+            for a, label, src, ins in rows)

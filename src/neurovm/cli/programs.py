@@ -30,7 +30,7 @@ def asm(program, seed, as_json):
               "code": [{"address": a, "line": i.loc.line if i.loc else None, "note": i.note,
                         "gates": list(i.gate_names)} for a, i in enumerate(p.code)]})
     else:
-        click.echo(p.listing())
+        click.echo(p.listing(aligned=True))
 
 
 @click.command()
