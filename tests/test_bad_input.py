@@ -790,6 +790,10 @@ def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_pa
             ("[1, 2]\n" + good, ":1: not a survey record"),
             (edit(1, problem=recs[0]["problem"]), "(problem 1 is not the one seed 0 draws)"),
             (edit(0, world_seed=recs[0]["world_seed"] + 1), "(problem 0 is not the one seed"),
+            # fuzz15 F14: == took 2.0 for 2 and false for 0, and survey.json echoed them
+            (edit(0, blocks=float(recs[0]["blocks"])), "(problem 0 is not the one seed"),
+            (edit(0, seed=[bool(x) if i != 1 else x for i, x in enumerate(recs[0]["seed"])]),
+             "(problem 0 is not the one seed"),
             (good + json.dumps({**recs[1], "compiled": {**recs[1]["compiled"],
                                                         "events": recs[1]["compiled"]["events"] + 1}})
              + "\n", ":3: not a survey record (problem 1 is recorded differently on an earlier")):
@@ -805,6 +809,12 @@ def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_pa
     code, _, err = invoke(*args)
     assert code == 0, err[-2000:]
     assert records.read_text() == good and (out / "survey.json").read_bytes() == first
+    config = out / "survey_config.json"
+    settings = json.loads(config.read_text())
+    for key, value in (("problems", 2.0), ("gallery", False), ("seed", 0.0)):
+        config.write_text(json.dumps({**settings, key: value}))  # fuzz15 F14
+        assert_one_line_error(*_ce(invoke(*args)), f"holds a survey with other settings ({key})")
+    config.write_text(json.dumps(settings))
     # records without the configuration they were made under: their settings are unknown, so
     # no flags can be checked against them (a --noise 0.05 rerun kept the noiseless records)
     (out / "survey_config.json").unlink()

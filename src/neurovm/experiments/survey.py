@@ -299,12 +299,18 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         return summary
 
 
+def _same(a: object, b: object) -> bool:
+    """Equal as JSON writes them: 3.0 is not 3 and false is not 0 (fuzz15 F14: Python's ==
+    took them, and survey.json echoed the booleans)."""
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
 def _check_resume(out: Path, cfg: SurveyConfig) -> None:
     path, new = out / CONFIG_FILE, cfg.to_json()
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
-            diff = sorted(k for k in {**old, **new} if old.get(k) != new.get(k))
+            diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)))
         except (ValueError, OSError, TypeError, AttributeError):  # not even a JSON object
             raise NeurovmError(f"{path}: not a survey configuration") from None
         if diff == ["checkpoint_sha256"]:
@@ -356,8 +362,8 @@ def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
     if not 0 <= j < cfg.problems:
         return f" (index {one_line(str(j), 60)} is not one of problems 0..{cfg.problems - 1})"
     p, seed = survey_problem(cfg, j)
-    if [rec["problem"], rec["seed"], rec["blocks"], rec["world_seed"]] != [
-            p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]:
+    if not _same([rec["problem"], rec["seed"], rec["blocks"], rec["world_seed"]],
+                 [p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]):
         return f" (problem {j} is not the one seed {cfg.seed} draws)"
     for label in weight_sets_labels(cfg):
         bad = episode_error(rec[label], p.goal)
