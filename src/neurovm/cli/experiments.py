@@ -105,8 +105,12 @@ def train(out, resume, repeats, **fields):
         rows = train_run(cfg, out, resume=resume, log=say)
         say(f"{counted(len(rows), 'iteration')} in {out} ({time.perf_counter() - t0:.0f} s)")
     else:
+        from neurovm.experiments.tune_table import run_summaries
+
         train_repeats(cfg, out, repeats, resume=resume, log=say)
-        say(f"{repeats} runs in {out} ({time.perf_counter() - t0:.0f} s)")
+        held = len(run_summaries(out))  # (fuzz15 F16: a folder of more repeats than asked)
+        more = f"; the folder holds {held}, and its table counts them all" if held != repeats else ""
+        say(f"{repeats} runs in {out} ({time.perf_counter() - t0:.0f} s){more}")
 
 
 @click.command("evaluate")
