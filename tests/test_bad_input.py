@@ -1764,3 +1764,27 @@ def test_a_full_disk_under_a_picture_is_one_line(problem, tmp_path, monkeypatch,
                       str(tmp_path / "pic.gif")]}[cmd]
     assert_one_line_error(*_ce(invoke(*args)), "cannot write: No space left on device")
     assert not [p for p in tmp_path.iterdir() if p.name.startswith((".pic", "pic"))]
+
+
+def test_resume_refuses_a_checkpoint_of_another_run_in_the_folder(trained, tmp_path):
+    """fuzz15 F19: a checkpoint of seed 8 copied into a folder of seed 7, resumed with
+    --seed 8: accepted, config.json rewritten to seed 8, metrics.csv mixing the two runs.
+    The folder's config.json is now the run a resume must continue."""
+    import shutil
+
+    other = tmp_path / "other"
+    args8 = [*[x if x != "7" else "8" for x in TINY_TRAIN]]
+    code, _, err = invoke("train", "--iterations", "1", *args8, "--out", str(other))
+    assert code == 0, err
+    mix = tmp_path / "mix"
+    shutil.copytree(trained, mix)
+    shutil.copy(other / "checkpoint.pt", mix / "checkpoint.pt")
+    before = {p.name: p.read_bytes() for p in mix.iterdir() if p.is_file()}
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *args8, "--out", str(mix),
+                                      "--resume")),
+                          "config.json: the run in this folder has seed=7, not 8")
+    assert {p.name: p.read_bytes() for p in mix.iterdir() if p.is_file()} == before
+    (mix / "config.json").write_text("[1]")
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *args8, "--out", str(mix),
+                                      "--resume")),
+                          "config.json: not a training run's configuration")

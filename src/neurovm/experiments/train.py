@@ -24,7 +24,7 @@ from neurovm.atomic import check_result_folder, folder_lock, make_out_dir, write
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 from neurovm.experiments import heldout, rl, tuning
 from neurovm.experiments.checkpoint import (
     TrainState,
@@ -176,6 +176,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         raise NeurovmError(f"{out} already holds a training run: pass --resume to continue it "
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
+    if resume:
+        _check_config_file(out / CONFIG, cfg)
     if resume and ckpt_path.exists():
         state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
         if state.iteration > cfg.iterations:  # it would rewrite config.json to fewer
@@ -223,6 +225,24 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         if log and summary["heldout"]:
             log("\n".join(heldout.report_lines(summary["heldout"])))
         return state.rows
+
+
+def _check_config_file(path: Path, cfg: TrainConfig) -> None:
+    """A resumed run's config.json (if there) says the run that ``cfg`` continues: fuzz15
+    F19, a checkpoint of seed 1 dropped into a folder of seed 0 was resumed with --seed 1,
+    config.json rewritten and two runs' rows mixed in metrics.csv."""
+    if not path.exists():
+        return
+    try:
+        old = TrainConfig.from_dict(json.loads(path.read_text(encoding="utf-8"))).fixed()
+    except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError):
+        raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
+                           "another --out") from None
+    want = cfg.fixed()
+    if diff := next((k for k in want if old.get(k) != want[k]), None):
+        raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff}="
+                           f"{old.get(diff)!r}, not {want[diff]!r}: resume it with its own "
+                           "settings, or choose another --out")
 
 
 def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:
