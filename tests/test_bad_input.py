@@ -1199,6 +1199,12 @@ def _set(doc: dict, path: str, value) -> dict:
      "heldout.paired.reward.difference.mean is not what its episodes give"),
     ("heldout.paired.symbolic_distance.tuned", 0.01,
      "heldout.paired.symbolic_distance.tuned is not what its episodes give"),
+    # fuzz15 F17/F18: counts of another type; held-out sizes the episodes or the run deny
+    ("seed", False, "seed False is not a whole number"),
+    ("iterations", 64.0, "iterations 64.0 is not a whole number"),
+    ("heldout.noisy_episodes", 5, "heldout.noisy_episodes 5 is not the episodes' 15 noisy"),
+    ("heldout.bases", 7, "heldout.bases 7 is not the run's bases 5"),
+    ("config.heldout_problems", 32, "heldout.problems 64 is not the run's heldout_problems 32"),
 ])
 def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, value, needle):
     """fuzz14 A2: a summary whose settings, counts or held-out statistics (recomputed from
@@ -1209,6 +1215,24 @@ def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, va
     _set(summary, path, value)
     f.write_text(json.dumps(summary))
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))), "summary.json: " + needle)
+
+
+def test_tune_table_refuses_a_summary_config_that_is_not_the_runs(tmp_path):
+    """fuzz15 F17: tune-table reported the settings of the summary's own config block (an
+    edited lr 0.5, world hard) over the run's config.json, which a run writes alike."""
+    from clihelp import ROOT
+
+    cfg = _tuning_copy(tmp_path / "vpg")
+    src = ROOT / "benchmarks/results/tuning/vpg/repeat-0/config.json"
+    (cfg / "repeat-0" / "config.json").write_bytes(src.read_bytes())
+    code, _, err = invoke("tune-table", str(cfg))
+    assert code == 0, err
+    f = cfg / "repeat-0" / "summary.json"
+    summary = json.loads(f.read_text())
+    summary["config"]["lr"] = 0.5
+    f.write_text(json.dumps(summary))
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
+                          "summary.json: config.lr 0.5 is not its run's config.json (0.0005)")
 
 
 def test_tune_table_refuses_metrics_of_another_length_and_a_missing_folder(tmp_path):

@@ -61,7 +61,7 @@ def run_summaries(folder: Path | str) -> list[dict]:
     summaries, seeds = [], {}
     for r in runs:
         summary = _read(r / "summary.json")
-        why = summary_error(summary)
+        why = summary_error(summary) or _config_file_error(r, summary)
         if why is not None:
             raise NeurovmError(one_line(f"{show_path(r / 'summary.json')}: {why}"))
         seed = summary.get("seed")
@@ -74,6 +74,25 @@ def run_summaries(folder: Path | str) -> list[dict]:
     return summaries
 
 
+def _config_file_error(run: Path, summary: dict) -> str | None:
+    """The summary's ``config`` is not the run folder's config.json (fuzz15 F17: a summary
+    edited to lr 0.5 and world hard was reported so). A run writes both from one config."""
+    path = run / "config.json"
+    if not path.exists() or not isinstance(summary.get("config"), dict):
+        return None
+    try:
+        written = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return "its run's config.json is not readable JSON"
+    if not isinstance(written, dict):
+        return "its run's config.json is not a configuration"
+    diff = next((k for k in sorted({*written, *summary["config"]})
+                 if json.dumps(written.get(k)) != json.dumps(summary["config"].get(k))), None)
+    return None if diff is None else (
+        f"config.{diff} {show(summary['config'].get(diff))} is not its run's config.json "
+        f"({show(written.get(diff))})")
+
+
 def summary_error(s: dict) -> str | None:
     """Why a run's summary contradicts itself (its run's settings, its counts, its held-out
     statistics recomputed from the episodes it keeps), or None; a summary of another shape
@@ -83,6 +102,9 @@ def summary_error(s: dict) -> str | None:
     cfg = s.get("config")
     if not isinstance(cfg, dict):
         return None
+    for key in ("seed", "iterations", "episodes"):  # (fuzz15 F18: false, 2.0 were taken)
+        if key in s and type(s[key]) is not int:
+            return f"{key} {show(s[key])} is not a whole number"
     for key in ("seed", "algo", "iterations"):
         if key in s and s[key] != cfg.get(key):
             return f"{key} {show(s[key])} is not the run's configured {show(cfg.get(key))}"
@@ -109,9 +131,18 @@ def summary_error(s: dict) -> str | None:
                   for k in ("symbolic_distance", "movement_penalty")}
         if shapes != {h["problems"]}:
             return f"heldout.problems {show(h['problems'])} is not the episodes' {min(shapes)} problems"
+        widths = {len(row) for w in ("compiled", "tuned")
+                  for k in ("symbolic_distance", "movement_penalty") for row in eps[w][k]}
+        if widths != {1 + h["noisy_episodes"]}:
+            return (f"heldout.noisy_episodes {show(h['noisy_episodes'])} is not the episodes' "
+                    f"{min(widths) - 1} noisy ones")
         again = paired_statistics(eps["compiled"], eps["tuned"])
     except (KeyError, TypeError, ValueError) as e:
         return f"heldout.episodes are not a held-out check's ({type(e).__name__})"
+    for key, ran in (("problems", "heldout_problems"), ("noisy_episodes", "heldout_noisy"),
+                     ("bases", "bases"), ("blocks", "blocks")):  # (fuzz15 F17)
+        if key in h and h[key] != cfg.get(ran):
+            return f"heldout.{key} {show(h[key])} is not the run's {ran} {show(cfg.get(ran))}"
     bad = _first_difference(h.get("paired"), again, "heldout.paired")
     return None if bad is None else f"{bad} is not what its episodes give"
 
