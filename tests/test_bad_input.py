@@ -1289,6 +1289,11 @@ def test_tune_table_refuses_one_run_counted_twice_and_metrics_out_of_order(tmp_p
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg), "--out", str(tmp_path / "o"))),
                           "metrics.csv: iterations 0..63 expected once each, in order")
     assert not (tmp_path / "o").exists()
+    # F26: without --out too (the table alone read no metrics.csv), and NaN where no run has it
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))), "iterations 0..63 expected")
+    metrics.write_text("\n".join([head, first.replace(",", ",nan,", 1).rsplit(",", 1)[0],
+                                  second, *rest]) + "\n")
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))), "metrics.csv:2: mean_reward is nan")
 
 
 def test_tune_table_refuses_a_folder_twice_and_names_that_collide(tmp_path):

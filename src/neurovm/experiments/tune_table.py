@@ -159,12 +159,16 @@ def _first_difference(saved: object, again: object, name: str) -> str | None:
     return None if saved == again else name
 
 
-def run_metrics(folder: Path | str) -> list[list[dict]]:
+def run_metrics(folder: Path | str, required: bool = True) -> list[list[dict]]:
     """The per-iteration metrics of each finished run of one configuration's folder (the
     runs :func:`run_summaries` reads): what Figure 14 draws, so every run's
-    ``metrics.csv`` must be there with the figure's columns (else a one-line NeurovmError)."""
+    ``metrics.csv`` must be there with the figure's columns (else a one-line NeurovmError).
+    ``required=False`` (the table alone): a run without one is passed over, one that is
+    there is checked all the same."""
     out = []
     for r in _run_folders(Path(folder)):
+        if not required and not (r / "metrics.csv").exists():
+            continue
         rows, done = _figure_rows(r / "metrics.csv"), _read(r / "summary.json").get("iterations")
         if len(rows) != done:
             raise NeurovmError(f"{show_path(r / 'metrics.csv')}: {len(rows)} iterations, where "
@@ -293,6 +297,7 @@ def tune_table(folders: list[Path | str]) -> dict:
     configs = []
     for f in folders:
         summaries = run_summaries(f)
+        run_metrics(f, required=False)  # (fuzz15 F26: read only with --out before)
         try:  # a summary.json of another shape (an entry of the wrong type, one missing)
             runs = [run_row(s) for s in summaries]
             cfg = summaries[0]["config"]
