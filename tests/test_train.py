@@ -281,6 +281,9 @@ def test_a_diverged_update_stops_the_run_before_it_is_saved(tmp_path, capsys, mo
         assert e.value.code == 2
         assert "--epsilon" in capsys.readouterr().err
     assert not (tmp_path / "e").exists()
+    with pytest.raises(SystemExit) as e:  # fuzz15 F27: none ran, and left no checkpoint
+        _neurovm("train", "--iterations", "0", *TINY, "--out", str(tmp_path / "e"))
+    assert e.value.code == 2 and "--iterations" in capsys.readouterr().err
     real = tuning.gradient_step
 
     def diverge(optimizer, params, *a, **k):

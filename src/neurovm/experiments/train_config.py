@@ -39,7 +39,8 @@ class TrainConfig:
     """What a training run does (the paper's §3.5 by default)."""
 
     iterations: int = field(default=64, metadata=_doc(
-        "Training iterations.", min=0, max=limits.MAX_ITERATIONS))
+        "Training iterations.", min=1, max=limits.MAX_ITERATIONS,
+        why="a run with none would train nothing and leave no checkpoint"))
     problems: int = field(default=16, metadata=_doc(
         "Problems per iteration (P).", min=1, max=limits.MAX_PROBLEMS))
     episodes: int = field(default=16, metadata=_doc(
