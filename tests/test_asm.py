@@ -505,3 +505,17 @@ def test_the_machines_own_registers_refuse_random_codes(reg) -> None:
             assemble(f".codec {reg} random {size}\nmain:\n    halt\n", "m.nasm")
     p = assemble(f".codec {reg} 64\nmain:\n    halt\n", "m.nasm")
     assert p.register(reg).size == 64
+
+
+@pytest.mark.parametrize("directive,needle", [
+    (".stack +4", "2:8: expected an integer, got '+4'"),
+    (".codec num +16", "2:12: expected an integer, got '+16'"),
+    (".codec num random x+8", "2:19: expected a factor like x8, got 'x+8'"),
+    (".heap 1_000", "2:7: expected an integer, got '1_000'"),
+    (".stack -4", "2:8: stack depth must be >= 1, got -4"),
+])
+def test_directive_integers_are_ascii_digits(directive, needle) -> None:
+    """fuzz15 F22: a leading + was taken (`.stack +4`, `x+8`) where the README says ASCII
+    digits; a - stays readable so that its refusal can say why."""
+    with pytest.raises(NeurovmError, match=re.escape(needle)):
+        assemble(f".register num n0 n1 nil\n{directive}\nmain:\n    halt\n", "d.nasm")

@@ -48,7 +48,7 @@ def need(d: Directive, n: int, usage: str, exact: bool = False) -> None:
         raise err(d.loc, col, f"usage: {usage}")
 
 
-_INTEGER = re.compile(r"[+-]?[0-9]+")
+_INTEGER = re.compile(r"-?[0-9]+")  # (a '-' to say why it is refused; no '+': fuzz15 F22)
 
 
 def integer(d: Directive, tok: Tok) -> int:
@@ -108,7 +108,7 @@ def _codec(d: Directive, decl: Declarations) -> None:
         need(d, 2, ".codec REGISTER SIZE", exact=True)
         kind, size_tok = "hadamard", d.args[1]
     if kind == "random" and size_tok.text.startswith("x"):  # neurons per symbol
-        factor = number(size_tok.text[1:])
+        factor = number(size_tok.text[1:]) if size_tok.text[1:2] not in "+-" else None
         if factor is None:
             raise err(d.loc, size_tok.col, f"expected a factor like x8, got {show(size_tok.text)}")
         if not 0 < factor <= limits.MAX_CODEC_FACTOR:
