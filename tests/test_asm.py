@@ -519,3 +519,14 @@ def test_directive_integers_are_ascii_digits(directive, needle) -> None:
     digits; a - stays readable so that its refusal can say why."""
     with pytest.raises(NeurovmError, match=re.escape(needle)):
         assemble(f".register num n0 n1 nil\n{directive}\nmain:\n    halt\n", "d.nasm")
+
+
+def test_the_heaps_registers_declared_by_hand_are_named_as_the_heaps() -> None:
+    """fuzz15 F23: `.register hv` and `.heap` said "register 'hv' declared twice", as if the
+    program had declared it twice."""
+    for text, needle in (
+            (".register hv a b\n.heap 4\n", "2:1: .heap declares registers hp and hv, and 'hv' "
+                                             "is declared already"),
+            (".heap 4\n.register hp x\n", "2:11: 'hp' is the heap's register: .heap at line 1")):
+        with pytest.raises(NeurovmError, match=re.escape(needle)):
+            assemble(text + "main:\n    halt\n", "h.nasm")

@@ -90,6 +90,9 @@ def _register(d: Directive, decl: Declarations) -> None:
         if s.text in seen:
             raise err(d.loc, s.col, f"register {name.text!r} lists symbol {s.text!r} twice")
         seen[s.text] = s
+    if decl.heap is not None and name.text in HEAP_REGISTERS:  # (fuzz15 F23)
+        raise err(d.loc, name.col, f"{name.text!r} is the heap's register: .heap at line "
+                  f"{decl.heap[1].line} declares hp and hv")
     at(d, name, lambda: decl.builder.register(name.text, [s.text for s in syms] or None))
 
 
@@ -208,6 +211,9 @@ def _program(d: Directive, decl: Declarations) -> None:
     decl.starts[name.text] = (d.args[1].text, presets, d.loc, d.args)
 
 
+HEAP_REGISTERS = ("hp", "hv")  # what .heap declares
+
+
 def _heap(d: Directive, decl: Declarations) -> None:
     need(d, 1, ".heap SIZE", exact=True)
     size = integer(d, d.args[0])
@@ -216,6 +222,9 @@ def _heap(d: Directive, decl: Declarations) -> None:
     if size < 1:
         raise err(d.loc, d.args[0].col, f"heap size must be >= 1, got {size}")
     b = decl.builder
+    if taken := [r for r in HEAP_REGISTERS if r in b.spec.registers]:  # (fuzz15 F23)
+        raise err(d.loc, d.name.col, f".heap declares registers hp and hv, and {taken[0]!r} "
+                  "is declared already: rename that register")
     at(d, d.args[0], lambda: b.check_symbol_count(f"a heap of {size} cells", 3 * size))
     at(d, d.name, lambda: b.register("hp", [*(f"h{i}" for i in range(size)), "nil"]))
     at(d, d.name, lambda: b.register("hv"))
