@@ -1817,3 +1817,17 @@ def test_resume_refuses_a_checkpoint_of_another_run_in_the_folder(trained, tmp_p
     assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *args8, "--out", str(mix),
                                       "--resume")),
                           "config.json: not a training run's configuration")
+
+
+def test_tune_table_names_a_file_as_no_folder_and_escapes_its_labels(tmp_path):
+    """fuzz15 F24: a file (or <(echo)) read as "is the run finished?"; F25: a | or a line
+    break in a folder's name broke the markdown table's columns."""
+    f = tmp_path / "apipe"  # (a regular file is click's to refuse: "is a file")
+    os.mkfifo(f)
+    assert_one_line_error(*_ce(invoke("tune-table", str(f))), "apipe: not a folder")
+    cfg = _tuning_copy(tmp_path / "a|b\nc")
+    code, out, err = invoke("tune-table", str(cfg))
+    assert code == 0, err
+    rows = [ln for ln in out.splitlines() if ln.startswith("| a")]
+    assert rows and all(ln.startswith("| a\\|b c (vpg) |") for ln in rows)
+    assert {ln.count("|") - ln.count("\\|") for ln in rows[:1]} == {10}

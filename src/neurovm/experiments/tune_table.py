@@ -54,6 +54,8 @@ def run_summaries(folder: Path | str) -> list[dict]:
     folder = Path(folder)
     if not folder.exists():
         raise NeurovmError(f"{show_path(folder)}: no such folder")
+    if not folder.is_dir():  # (fuzz15 F24: <(echo) read as a run not finished)
+        raise NeurovmError(f"{show_path(folder)}: not a folder (give a training run's folder)")
     runs = _run_folders(folder)
     if not runs:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
@@ -316,6 +318,12 @@ def tune_table(folders: list[Path | str]) -> dict:
     return {"format": TABLE_FORMAT, "configurations": configs}
 
 
+def _cell(text: str) -> str:
+    """``text`` as one markdown table cell: a | escaped, line breaks as spaces (fuzz15 F25:
+    a folder named so broke the table)."""
+    return " ".join(text.replace("|", "\\|").splitlines()) or " "
+
+
 def _ci(r: dict, name: str, digits: int = 3) -> str:
     x = r.get(name)
     if not x:
@@ -341,7 +349,7 @@ def markdown_table(table: dict) -> str:
     lines = [head, "| " + " | ".join(["---"] * 9) + " |"]
     for c in table["configurations"]:
         for r in c["runs"]:
-            lines.append(f"| {c['label']} ({c['algo']}) | {r['seed']} | {_ci(r, 'reward')} | "
+            lines.append(f"| {_cell(c['label'])} ({c['algo']}) | {r['seed']} | {_ci(r, 'reward')} | "
                          f"{_dist(r)} | {_ci(r, 'symbolic_distance_noiseless')} | "
                          f"{_ci(r, 'movement_penalty')} | "
                          f"{_ci(r, 'movement_penalty_noiseless')} | {r['episodes']:,} | "
@@ -353,7 +361,7 @@ def markdown_table(table: dict) -> str:
     for c in table["configurations"]:
         t, n = c["targets_met"], len(c["runs"])
         d = c.get("targets_decided", dict.fromkeys((*TARGETS, "all"), n))
-        lines.append(f"| {c['label']} ({c['algo']}) | {n} | " + " | ".join(
+        lines.append(f"| {_cell(c['label'])} ({c['algo']}) | {n} | " + " | ".join(
             f"{t[k]}/{n}" if d[k] == n else f"{t[k]}/{d[k]} ({n - d[k]} undecided)"
             for k in (*TARGETS, "all")) + " |")
     return "\n".join(lines) + "\n"
