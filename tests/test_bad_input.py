@@ -325,8 +325,7 @@ def test_ray_backend_without_ray_says_how_to_install(tmp_path, monkeypatch):
 
 
 def test_ray_backend_with_a_bad_address_is_one_line(tmp_path):
-    for cmd in (["train", "--iterations", "1", *TINY_TRAIN, "--heldout-problems", "0",
-                 "--out", str(tmp_path / "t")],
+    for cmd in (["train", "--iterations", "1", *TINY_TRAIN, "--out", str(tmp_path / "t")],
                 ["validate", "--blocks", "3", "--trials", "1", "--out", str(tmp_path / "v")]):
         assert_one_line_error(*_ce(invoke(*cmd, "--backend", "ray", "--address", "nowhere")),
                               "cannot start or reach the cluster at", "nowhere")

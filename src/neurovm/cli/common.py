@@ -158,7 +158,8 @@ def _click_type(hint: Any, meta: dict) -> tuple[Any, bool]:
         if "above" in meta:
             return FiniteFloat(meta["above"], meta["max"], lo_open=True,
                                unit=meta.get("unit", "")), optional
-        return FiniteFloat(meta.get("min", -math.inf), meta.get("max", math.inf)), optional
+        return FiniteFloat(meta.get("min", -math.inf), meta.get("max", math.inf),
+                           unit=meta.get("unit", ""), why=meta.get("why", "")), optional
     return str, optional  # text, parsed by the command (tuples: ranges, name lists)
 
 

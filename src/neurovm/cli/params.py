@@ -90,8 +90,9 @@ class FiniteFloat(click.ParamType):
 
     name = "float"
 
-    def __init__(self, lo: float, hi: float, *, lo_open: bool = False, unit: str = "") -> None:
-        self.lo, self.hi, self.lo_open, self.unit = lo, hi, lo_open, unit
+    def __init__(self, lo: float, hi: float, *, lo_open: bool = False, unit: str = "",
+                 why: str = "") -> None:
+        self.lo, self.hi, self.lo_open, self.unit, self.why = lo, hi, lo_open, unit, why
 
     def convert(self, value, param, ctx) -> float:
         x = value if isinstance(value, float) else limits.decimal(str(value))
@@ -102,7 +103,9 @@ class FiniteFloat(click.ParamType):
         if x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:
             left = "(" if self.lo_open else "["
             unit = f" {self.unit}" if self.unit else ""
-            self.fail(f"{x!r} is not in {left}{self.lo:g}, {self.hi:g}]{unit}", param, ctx)
+            why = f" ({self.why})" if self.why else ""
+            self.fail(f"{x!r} is not a number in {left}{self.lo:g}, {self.hi:g}]{unit}{why}",
+                      param, ctx)
         return x
 
     def __repr__(self) -> str:
