@@ -525,8 +525,9 @@ def test_the_heaps_registers_declared_by_hand_are_named_as_the_heaps() -> None:
     """fuzz15 F23: `.register hv` and `.heap` said "register 'hv' declared twice", as if the
     program had declared it twice."""
     for text, needle in (
-            (".register hv a b\n.heap 4\n", "2:1: .heap declares registers hp and hv, and 'hv' "
-                                             "is declared already"),
+            (".register hv a b\n.heap 4\n",
+             "2:1: .heap declares registers hp and hv, and 'hv' is declared already"),
+            (".heap 2\n.real hv 3\n", "2:7: 'hv' is the heap's register"),  # check15 K1
             (".heap 4\n.register hp x\n", "2:11: 'hp' is the heap's register: .heap at line 1")):
         with pytest.raises(NeurovmError, match=re.escape(needle)):
             assemble(text + "main:\n    halt\n", "h.nasm")

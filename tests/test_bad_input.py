@@ -1204,6 +1204,8 @@ def _set(doc: dict, path: str, value) -> dict:
     ("heldout.noisy_episodes", 5, "heldout.noisy_episodes 5 is not the episodes' 15 noisy"),
     ("heldout.bases", 7, "heldout.bases 7 is not the run's bases 5"),
     ("config.heldout_problems", 32, "heldout.problems 64 is not the run's heldout_problems 32"),
+    ("heldout.bases", 5.0, "heldout.bases 5.0 is not a whole number"),  # check15 K3
+    ("heldout.iteration", True, "heldout.iteration True is not a whole number"),
 ])
 def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, value, needle):
     """fuzz14 A2: a summary whose settings, counts or held-out statistics (recomputed from
@@ -1282,6 +1284,10 @@ def test_tune_table_refuses_one_run_counted_twice_and_metrics_out_of_order(tmp_p
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
                           "repeat-1 and repeat-2 are both runs of seed 1")
     shutil.rmtree(cfg / "repeat-2")
+    (cfg / "repeat-1").rename(cfg / "repeat-5")  # check15 K4: seed S + r, renamed
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
+                          "repeat-0 is a run of seed 0 and repeat-5 of seed 1")
+    (cfg / "repeat-5").rename(cfg / "repeat-1")
     metrics = cfg / "repeat-1" / "metrics.csv"
     head, first, second, *rest = metrics.read_text().splitlines()
     metrics.write_text("\n".join([head, second, first, *rest]) + "\n")  # iterations 1, 0, 2..
@@ -1816,6 +1822,10 @@ def test_resume_refuses_a_checkpoint_of_another_run_in_the_folder(trained, tmp_p
     assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *args8, "--out", str(mix),
                                       "--resume")),
                           "config.json: not a training run's configuration")
+    (mix / "config.json").unlink()  # check15 K6: then the run's summary.json says the run
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *args8, "--out", str(mix),
+                                      "--resume")),
+                          "summary.json: the run in this folder has seed=7, not 8")
 
 
 def test_tune_table_names_a_file_as_no_folder_and_escapes_its_labels(tmp_path):

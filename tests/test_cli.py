@@ -123,6 +123,8 @@ def test_an_option_given_twice_is_refused(args, name):
     ok = neurovm("run", "examples/echo.nasm", "--input", "--not-an-option", "--machine", "rvm",
                  "--json", "--json", cwd=ROOT)  # a value like an option is a value
     assert "given twice" not in ok.stderr
+    helped = neurovm("run", "examples/echo.nasm", "--input", "a", "-h", "--input", "b", cwd=ROOT)
+    assert helped.returncode == 0 and "Usage:" in helped.stdout  # check15 K2: help first
 
 
 def test_asm_error_has_file_line_col(tmp_path):

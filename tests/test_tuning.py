@@ -357,6 +357,23 @@ def test_repeats_run_each_seed_and_meet_w0_once(tmp_path, monkeypatch) -> None:
     assert [len(c["runs"]) for c in table["configurations"]] == [2]
     assert "| rep (vpg) |" in (out / "table.md").read_text()
     assert (out / "figures").is_dir() and any((out / "figures").iterdir())
+    # check15 K5: a repeat's unwritable figures/ is found before any repeat trains on
+    import os
+    from pathlib import Path
+
+    from clihelp import invoke
+
+    real = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **k: False if (
+        Path(p).name == "figures" and Path(p).parent.name == "repeat-1" and mode & os.W_OK)
+        else real(p, mode, **k))
+    before = (out / "repeat-0" / "checkpoint.pt").read_bytes()
+    code, _, err = invoke("train", "--iterations", "2", "--problems", "1", "--episodes", "3",
+                          "--blocks", "3", "--bases", "3", "--seed", "5", "--workers", "1",
+                          "--heldout-problems", "2", "--heldout-noisy", "1", "--repeats", "2",
+                          "--out", str(out), "--resume")
+    assert code == 2 and "repeat-1/figures: the folder is not writable" in err, err
+    assert (out / "repeat-0" / "checkpoint.pt").read_bytes() == before
 
 
 def test_ppo_kill_and_resume_is_exact(ppo_run, tmp_path) -> None:

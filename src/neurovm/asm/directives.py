@@ -98,6 +98,9 @@ def _register(d: Directive, decl: Declarations) -> None:
 
 def _real(d: Directive, decl: Declarations) -> None:
     need(d, 2, ".real NAME SIZE", exact=True)
+    if decl.heap is not None and d.args[0].text in HEAP_REGISTERS:  # (check15 K1)
+        raise err(d.loc, d.args[0].col, f"{d.args[0].text!r} is the heap's register: .heap at "
+                  f"line {decl.heap[1].line} declares hp and hv")
     size = integer(d, d.args[1])
     at(d, d.args[1], lambda: decl.builder.register(d.args[0].text, real=size))
 

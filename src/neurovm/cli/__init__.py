@@ -42,6 +42,8 @@ def _refuse_repeated_options(command: click.Command) -> None:
 
     def parse_args(ctx: click.Context, args: list[str]) -> list[str]:
         seen: dict[str, str] = {}
+        if any(a in ctx.help_option_names for a in args):  # help first (check15 K2)
+            return parse(ctx, args)
         it = iter(args)
         for a in it:
             if a == "--":

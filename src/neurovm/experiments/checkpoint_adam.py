@@ -105,7 +105,10 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             raise _fail(source, f"adam's exp_avg_sq of {trainable[k]} holds negative values")
         step = s["step"]
         if _is_tensor(step):  # torch keeps a 0-dim tensor (fuzz15: [1] was let through)
-            step = step.item() if step.dim() == 0 else None
+            if step.dim() != 0:
+                raise _fail(source, f"adam's step of {trainable[k]} is a tensor of shape "
+                                    f"{list(step.shape)}, not a count")
+            step = step.item()
         most = iteration * max(1, cfg.ppo_epochs if cfg.algo == "ppo" else 1)
         if isinstance(step, bool) or not (isinstance(step, numbers.Real) and math.isfinite(step)
                                           and step == int(step) and 0 <= step <= most):

@@ -176,8 +176,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         raise NeurovmError(f"{out} already holds a training run: pass --resume to continue it "
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
-    if resume:
-        _check_config_file(out / CONFIG, cfg)
+    if resume:  # the run's config.json, else (check15 K6: removed) its summary's config
+        _check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
     if resume and ckpt_path.exists():
         state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
         if state.iteration > cfg.iterations:  # it would rewrite config.json to fewer
@@ -234,7 +234,12 @@ def _check_config_file(path: Path, cfg: TrainConfig) -> None:
     if not path.exists():
         return
     try:
-        old = TrainConfig.from_dict(json.loads(path.read_text(encoding="utf-8"))).fixed()
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if path.name == SUMMARY:
+            if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
+                return  # a damaged summary is rewritten (write_summary)
+            doc = doc["config"]
+        old = TrainConfig.from_dict(doc).fixed()
     except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError):
         raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
                            "another --out") from None
@@ -314,6 +319,10 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     # a single run's folder holds metrics.csv and its own summary.json, which the table
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
+    for r in range(repeats):  # every repeat's folders before any run (check15 K5)
+        if (out / f"repeat-{r}").is_dir():
+            check_result_folder(out / f"repeat-{r}", "train", (CONFIG, CHECKPOINT, SUMMARY),
+                                ("figures", "tensorboard", HELDOUT))
     runs, memo = [], {}  # every run's held-out check meets the same W(0) episodes
     for r in range(repeats):
         c = replace(cfg, seed=cfg.seed + r)

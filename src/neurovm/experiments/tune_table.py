@@ -61,6 +61,7 @@ def run_summaries(folder: Path | str) -> list[dict]:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
                            f"repeat-*/summary.json): is the run finished?")
     summaries, seeds = [], {}
+    first: tuple[int, Path] | None = None  # (S, the first repeat folder)
     for r in runs:
         summary = _read(r / "summary.json")
         why = summary_error(summary) or _config_file_error(r, summary)
@@ -72,6 +73,14 @@ def run_summaries(folder: Path | str) -> list[dict]:
                                f"{show_path(r.name)} are both runs of seed {seed}, one run "
                                "counted twice (a copy?): keep one")
         seeds[seed] = r
+        base = _base_seed(r, seed)  # repeat-<r> of --repeats runs seed S + r (check15 K4)
+        if base is not None and first is None:
+            first = (base, r)
+        elif base is not None and first is not None and first[0] != base:
+            raise NeurovmError(f"{show_path(folder)}: {show_path(first[1].name)} is a run of "
+                               f"seed {first[0] + _repeat(first[1])} and {show_path(r.name)} of "
+                               f"seed {seed}: repeat r of a folder runs seed S + r (a renamed "
+                               "copy?)")
         summaries.append(summary)
     return summaries
 
@@ -93,6 +102,18 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
     return None if diff is None else (
         f"config.{diff} {show(summary['config'].get(diff))} is not its run's config.json "
         f"({show(written.get(diff))})")
+
+
+def _repeat(run: Path) -> int:
+    m = REPEAT.fullmatch(run.name)
+    return int(m.group(1)) if m else 0
+
+
+def _base_seed(run: Path, seed: object) -> int | None:
+    """S of a ``repeat-<r>`` run of seed S + r (None: not a repeat folder, or no seed)."""
+    if REPEAT.fullmatch(run.name) is None or type(seed) is not int:
+        return None
+    return seed - _repeat(run)
 
 
 def summary_error(s: dict) -> str | None:
@@ -127,6 +148,12 @@ def summary_error(s: dict) -> str | None:
         return None
     if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
         return f"heldout.seconds {show(h.get('seconds'))} is not a duration"
+    for key in ("iteration", "problems", "noisy_episodes", "bases", "seed"):  # (check15 K3)
+        if key in h and type(h[key]) is not int:
+            return f"heldout.{key} {show(h[key])} is not a whole number"
+    if "blocks" in h and not (isinstance(h["blocks"], list)
+                              and all(type(b) is int for b in h["blocks"])):
+        return f"heldout.blocks {show(h['blocks'])} is not a list of block counts"
     try:
         eps = h["episodes"]
         shapes = {len(eps[w][k]) for w in ("compiled", "tuned")
@@ -321,7 +348,7 @@ def tune_table(folders: list[Path | str]) -> dict:
 def _cell(text: str) -> str:
     """``text`` as one markdown table cell: a | escaped, line breaks as spaces (fuzz15 F25:
     a folder named so broke the table)."""
-    return " ".join(text.replace("|", "\\|").splitlines()) or " "
+    return " ".join(text.replace("\\", "\\\\").replace("|", "\\|").splitlines()) or " "
 
 
 def _ci(r: dict, name: str, digits: int = 3) -> str:
