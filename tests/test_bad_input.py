@@ -1753,23 +1753,29 @@ def test_an_unwritable_subfolder_is_found_before_the_run(trained, tmp_path, monk
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 
-def test_a_full_disk_under_the_checkpoint_is_one_line(trained, tmp_path, monkeypatch):
-    """fuzz15 F3: torch.save on a full disk raised a RuntimeError, not an OSError: a
-    traceback and exit status 1. The checkpoint is now serialized in memory and written as
-    every other file, so a full disk reads as one."""
+def _disk_full_for(monkeypatch, prefix: str) -> None:
+    """Writes of files whose (temporary) name starts with ``prefix`` meet a full disk."""
     import errno
-    import shutil
 
-    out = tmp_path / "t"
-    shutil.copytree(trained, out)
     real = Path.write_bytes
 
     def full(self, data):
-        if self.name.startswith(".checkpoint.pt."):
+        if self.name.startswith(prefix):
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         return real(self, data)
 
     monkeypatch.setattr(Path, "write_bytes", full)
+
+
+def test_a_full_disk_under_the_checkpoint_is_one_line(trained, tmp_path, monkeypatch):
+    """fuzz15 F3: torch.save on a full disk raised a RuntimeError, not an OSError: a
+    traceback and exit status 1. The checkpoint is now serialized in memory and written as
+    every other file, so a full disk reads as one."""
+    import shutil
+
+    out = tmp_path / "t"
+    shutil.copytree(trained, out)
+    _disk_full_for(monkeypatch, ".checkpoint.pt.")
     code, _, err = invoke("train", "--iterations", "2", *TINY_TRAIN, "--out", str(out),
                           "--resume")
     assert_one_line_error(code, err, "checkpoint.pt: cannot write: No space left on device")
@@ -1783,16 +1789,7 @@ def test_a_full_disk_under_a_picture_is_one_line(problem, tmp_path, monkeypatch,
     """fuzz15 F10: on a full disk, render's PNG and solve's GIF printed the right line, then
     imageio's finalizer traceback as it retried the write at exit. Pictures are encoded in
     memory now and written as every other result file; nothing is left behind."""
-    import errno
-
-    real = Path.write_bytes
-
-    def full(self, data):
-        if self.name.startswith(".pic."):
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        return real(self, data)
-
-    monkeypatch.setattr(Path, "write_bytes", full)
+    _disk_full_for(monkeypatch, ".pic.")
     args = {"render": ["render", str(problem), "--out", str(tmp_path / "pic.png")],
             "solve": ["solve", str(problem), "--sim", "pybullet", "--record",
                       str(tmp_path / "pic.gif")]}[cmd]
