@@ -90,17 +90,21 @@ def _register(d: Directive, decl: Declarations) -> None:
         if s.text in seen:
             raise err(d.loc, s.col, f"register {name.text!r} lists symbol {s.text!r} twice")
         seen[s.text] = s
-    if decl.heap is not None and name.text in HEAP_REGISTERS:  # (fuzz15 F23)
+    _not_the_heaps(d, name, decl)
+    at(d, name, lambda: decl.builder.register(name.text, [s.text for s in syms] or None))
+
+
+def _not_the_heaps(d: Directive, name: Tok, decl: Declarations) -> None:
+    """A register declared after .heap under the name of one of the heap's registers is
+    named as the heap's (fuzz15 F23, check15 K1: it read "declared twice")."""
+    if decl.heap is not None and name.text in HEAP_REGISTERS:
         raise err(d.loc, name.col, f"{name.text!r} is the heap's register: .heap at line "
                   f"{decl.heap[1].line} declares hp and hv")
-    at(d, name, lambda: decl.builder.register(name.text, [s.text for s in syms] or None))
 
 
 def _real(d: Directive, decl: Declarations) -> None:
     need(d, 2, ".real NAME SIZE", exact=True)
-    if decl.heap is not None and d.args[0].text in HEAP_REGISTERS:  # (check15 K1)
-        raise err(d.loc, d.args[0].col, f"{d.args[0].text!r} is the heap's register: .heap at "
-                  f"line {decl.heap[1].line} declares hp and hv")
+    _not_the_heaps(d, d.args[0], decl)
     size = integer(d, d.args[1])
     at(d, d.args[1], lambda: decl.builder.register(d.args[0].text, real=size))
 

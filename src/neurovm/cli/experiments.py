@@ -212,13 +212,13 @@ def tune_table(folders, out, as_json):
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
     from neurovm.atomic import make_out_dir, write_text
     from neurovm.experiments.train_records import plot_repeats
-    from neurovm.experiments.tune_table import figure_name, markdown_table, run_metrics
+    from neurovm.experiments.tune_table import markdown_table
     from neurovm.experiments.tune_table import tune_table as build
 
-    table = build(list(folders))
+    figures: dict | None = {} if out else None  # (Figure 14 of each, with --out)
+    table = build(list(folders), figures)  # every input read and checked before any write
     text = markdown_table(table)
-    if out:  # every input (summaries, then metrics) read and checked before any write
-        figures = {figure_name(f): run_metrics(f) for f in folders}
+    if out:
         doc = json.dumps(table, indent=1, allow_nan=False) + "\n"
         make_out_dir(out)
         write_text(Path(out) / "tune_table.md", text)

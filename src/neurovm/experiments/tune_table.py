@@ -319,14 +319,15 @@ def run_row(s: dict) -> dict:
     return row
 
 
-def tune_table(folders: list[Path | str]) -> dict:
+def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
     """Per configuration (folder) its runs and how many meet each target; a folder given
-    twice, two folders of one name, or a summary with a number not finite: NeurovmError."""
+    twice, two folders of one name, or a summary with a number not finite: NeurovmError.
+    Every run's metrics.csv that is there is checked (fuzz15 F26); with ``figures`` (a dict
+    to fill: Figure 14's name -> its runs' metrics rows) every run must have one."""
     check_folders(folders)
     configs = []
     for f in folders:
         summaries = run_summaries(f)
-        run_metrics(f, required=False)  # (fuzz15 F26: read only with --out before)
         try:  # a summary.json of another shape (an entry of the wrong type, one missing)
             runs = [run_row(s) for s in summaries]
             cfg = summaries[0]["config"]
@@ -342,6 +343,10 @@ def tune_table(folders: list[Path | str]) -> dict:
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
                                f"summary ({type(e).__name__}: {one_line(str(e), 80)})") from None
         configs.append(entry)
+    for f in folders:  # the summaries first, then the metrics
+        rows = run_metrics(f, required=figures is not None)
+        if figures is not None:
+            figures[figure_name(f)] = rows
     return {"format": TABLE_FORMAT, "configurations": configs}
 
 
