@@ -1837,3 +1837,20 @@ def test_tune_table_names_a_file_as_no_folder_and_escapes_its_labels(tmp_path):
     rows = [ln for ln in out.splitlines() if ln.startswith("| a")]
     assert rows and all(ln.startswith("| a\\|b c (vpg) |") for ln in rows)
     assert {ln.count("|") - ln.count("\\|") for ln in rows[:1]} == {10}
+
+
+def test_a_closed_standard_output_is_refused_not_silently_dropped():
+    """Started with fd 1 closed (`neurovm ... >&-`), Python has no sys.stdout and every print
+    vanished: `asm` and `--json` results were lost with exit 0 (fuzz15 F21). Now one line."""
+    import subprocess
+    import sys
+
+    prog = str(ROOT / "examples" / "countdown.nasm")
+    for args in (["asm", prog], ["run", prog, "--machine", "rvm", "--json"]):
+        p = subprocess.run([sys.executable, "-m", "neurovm.cli", *args], stdout=subprocess.DEVNULL,
+                           stderr=subprocess.PIPE, text=True, timeout=120, check=False,
+                           preexec_fn=lambda: os.close(1))
+        assert_one_line_error(p.returncode, p.stderr, "standard output is closed")
+    open_ = subprocess.run([sys.executable, "-m", "neurovm.cli", "asm", prog],
+                           capture_output=True, text=True, timeout=120, check=False)
+    assert open_.returncode == 0 and "halt" in open_.stdout  # the same command, fd 1 open

@@ -110,6 +110,10 @@ def _terminate_by_default() -> None:
 
 
 def _run(argv: list[str] | None) -> None:
+    if sys.stdout is None:  # started with fd 1 closed: every print would vanish (fuzz15 F21)
+        click.echo("neurovm: error: standard output is closed: results would be lost "
+                   "(redirect it, e.g. >/dev/null)", err=True)
+        sys.exit(2)
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
     except NeurovmError as e:  # the last line of defence: still one short line
