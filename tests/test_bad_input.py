@@ -1854,3 +1854,27 @@ def test_a_closed_standard_output_is_refused_not_silently_dropped():
     open_ = subprocess.run([sys.executable, "-m", "neurovm.cli", "asm", prog],
                            capture_output=True, text=True, timeout=120, check=False)
     assert open_.returncode == 0 and "halt" in open_.stdout  # the same command, fd 1 open
+
+
+def test_tune_table_says_which_repeats_it_leaves_out(tmp_path):
+    """check15: a folder whose repeat-0 was deleted (or whose repeat-2 never finished) was
+    counted as the runs it held without a word: now a one-line warning names them."""
+    import shutil
+    import warnings
+
+    from neurovm.experiments.tune_table import RunFolderWarning, run_summaries
+
+    cfg = _tuning_copy(tmp_path / "cfg", (0, 1, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(run_summaries(cfg)) == 3  # all there: no word
+    shutil.rmtree(cfg / "repeat-0")
+    (cfg / "repeat-2" / "summary.json").unlink()
+    with pytest.warns(RunFolderWarning) as caught:
+        assert [s["seed"] for s in run_summaries(cfg)] == [1]
+    text = str(caught[0].message)
+    assert "repeat 2 not finished" in text and "repeat 0 missing" in text
+    assert "counts the 1 finished runs" in text
+    p = run_subprocess("tune-table", str(cfg), timeout=120)  # (a fresh warnings registry)
+    assert p.returncode == 0 and "| 1 |" in p.stdout, p.stderr
+    assert p.stderr.splitlines() == [f"neurovm: warning: {text}"]

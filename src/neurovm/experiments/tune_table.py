@@ -49,6 +49,26 @@ def _run_folders(folder: Path) -> list[Path]:
     return [runs[r] for r in sorted(runs)]
 
 
+class RunFolderWarning(UserWarning):
+    """A repeats folder whose table leaves runs out: unfinished or missing repeats."""
+
+
+def _warn_of_gaps(folder: Path, runs: list[Path]) -> None:
+    """Say which repeats the table does not count (check15: a deleted repeat-0 went unsaid)."""
+    import warnings
+
+    done = {_repeat(r) for r in runs if r != folder}
+    numbers = {int(m.group(1)) for d in folder.glob("repeat-*")
+               if (m := REPEAT.fullmatch(d.name)) is not None and d.is_dir()}
+    unfinished = ", ".join(map(str, sorted(numbers - done)))
+    missing = ", ".join(str(r) for r in range(max(done, default=-1)) if r not in numbers)
+    why = [f"repeat {unfinished} not finished (no summary.json)"] * bool(unfinished)
+    why += [f"repeat {missing} missing"] * bool(missing)
+    if done and why:
+        warnings.warn(RunFolderWarning(one_line(f"{show_path(folder)}: {'; '.join(why)}: the "
+                                                f"table counts the {len(runs)} finished runs")))
+
+
 def run_summaries(folder: Path | str) -> list[dict]:
     """The run summaries of one configuration's folder, in repeat order."""
     folder = Path(folder)
@@ -57,6 +77,7 @@ def run_summaries(folder: Path | str) -> list[dict]:
     if not folder.is_dir():  # (fuzz15 F24: <(echo) read as a run not finished)
         raise NeurovmError(f"{show_path(folder)}: not a folder (give a training run's folder)")
     runs = _run_folders(folder)
+    _warn_of_gaps(folder, runs)
     if not runs:
         raise NeurovmError(f"{folder}: no training run summary (summary.json or "
                            f"repeat-*/summary.json): is the run finished?")
