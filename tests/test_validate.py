@@ -256,6 +256,12 @@ def _strict_json(text: str):
     (_first(zzz=1), ":1: unknown field 'zzz'"),
     (_first(error="boom"), "unknown field 'nvm_final' (a failed trial's line holds no results)"),
     (_without("ticks_equal"), ":1: no field 'ticks_equal'"),
+    # the goal pairs missed: each a goal pair of the problem, as many as the distance
+    (_first(nvm_missing_pairs=[["b9", "b8"]]), ":1: nvm_missing_pairs must be goal pairs"),
+    (_first(rvm_missing_pairs="b0"), ":1: rvm_missing_pairs must be goal pairs [below, above]"),
+    (lambda recs: [{**recs[0], "nvm_missing_pairs": [_goal_pair(recs[0])]}, *recs[1:]],
+     ":1: nvm_missing_pairs must be 0 distinct pairs (nvm_symbolic_distance), got 1"),
+    (_without("rvm_missing_pairs"), ":1: no field 'rvm_missing_pairs'"),  # both or neither
 ])
 def test_resume_refuses_an_edited_trial_record(tiny_run, tmp_path, edit, needle):
     """fuzz12 A3/B1: every field of a trial line is checked as this version writes it; a
@@ -266,6 +272,27 @@ def test_resume_refuses_an_edited_trial_record(tiny_run, tmp_path, edit, needle)
     needles = needle if isinstance(needle, tuple) else (needle,)
     assert_one_line_error(*_code_err(invoke(*args)), "trials.jsonl:", *needles)
     assert {f: (out / f).read_bytes() for f in before} == before
+
+
+def _goal_pair(rec: dict) -> list[str]:
+    return next([t[i], t[i + 1]] for t in rec["problem"]["goal"] for i in range(len(t) - 1))
+
+
+def test_missing_pairs_give_the_distance_and_older_lines_resume(tiny_run, tmp_path):
+    """Each episode's record names the goal pairs it missed (eq. 10), so its distance can be
+    recomputed; a line written before these fields resumes as it is."""
+    for r in lines(tiny_run[0] / "trials.jsonl"):
+        for m in ("rvm", "nvm"):
+            assert len(r[f"{m}_missing_pairs"]) == r[f"{m}_symbolic_distance"]
+    older = lambda recs: [{k: v for k, v in r.items() if not k.endswith("_missing_pairs")}
+                          for r in recs]
+    missed = lambda recs: [{**recs[0], "nvm_symbolic_distance": 1,
+                            "nvm_missing_pairs": [_goal_pair(recs[0])]}, *recs[1:]]
+    for i, edit in enumerate((older, missed)):
+        _, args = _edited_copy(tiny_run, tmp_path / str(i), edit)
+        code, stdout, err = invoke(*args)
+        assert code == 0, err
+        assert json.loads(stdout)["trials_run"] == 0
 
 
 def test_resume_keeps_an_exact_repeat_and_writes_strict_json(tiny_run, tmp_path):

@@ -123,6 +123,8 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
         "nvm_movement_penalty": nvm.movement_penalty,
         "rvm_final": rvm.final,
         "nvm_final": nvm.final,
+        "rvm_missing_pairs": rvm.missing_pairs,  # goal pairs [below, above] not held (eq. 10)
+        "nvm_missing_pairs": nvm.missing_pairs,
         "rvm_outcome": rvm.outcome,
         "nvm_outcome": nvm.outcome,
         "nvm_penalties": [_sig(p) for p in nvm.penalties],  # per motion (eq. 12), for Fig. 9B

@@ -27,6 +27,9 @@ TRIAL_FIELDS = (
     "rvm_movement_penalty", "nvm_movement_penalty", "rvm_final", "nvm_final", "rvm_outcome",
     "nvm_outcome", "nvm_penalties", "trial_seconds",
 )
+# Written since 2026-12-24 (the goal pairs each episode missed: its distance, recomputable);
+# a line of an earlier run lacks them and is read all the same.
+PAIR_FIELDS = ("rvm_missing_pairs", "nvm_missing_pairs")
 
 
 def _number(v: object) -> bool:  # seconds, penalties: 1e12 is past any measurement
@@ -84,6 +87,8 @@ def check_trial(rec: object) -> None:
         raise TypeError("not a trial record")
     failed = rec.get("error") is not None
     fields = set(TRIAL_FIELDS[:5] if failed else TRIAL_FIELDS)
+    if not failed and any(k in rec for k in PAIR_FIELDS):  # both, or (an older line) neither
+        fields |= set(PAIR_FIELDS)
     world = {"world"} if failed else {"world", "world_seed"}
     if (have := set(rec) - (world if world <= set(rec) else set())) != fields:
         k = min(have ^ fields)
@@ -122,7 +127,25 @@ def _check_results(rec: dict) -> None:
         if len(final) != p.get("bases") or sorted(b for t in final for b in t) != blocks:
             raise ValueError(f"{m}_final is not a placement of the problem's blocks on its "
                              "bases")
+        if f"{m}_missing_pairs" in rec:
+            _check_missing(rec, m, p)
     total, pens = rec["nvm_movement_penalty"], rec["nvm_penalties"]
     if abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
         raise ValueError(f"nvm_penalties add up to {sum(pens):.6g}, not nvm_movement_penalty "
                          f"{total:.6g}")
+
+
+def _check_missing(rec: dict, m: str, problem: dict) -> None:
+    """``<m>_missing_pairs``: distinct goal pairs of the problem, as many as the distance."""
+    from neurovm.blocks.distance import on_top_pairs
+
+    pairs, goal = rec[f"{m}_missing_pairs"], problem.get("goal")
+    ok = isinstance(goal, list) and all(isinstance(t, list) for t in goal) and isinstance(
+        pairs, list) and all(isinstance(q, list) and len(q) == 2 and all(
+            isinstance(b, str) for b in q) for q in pairs)
+    if not ok or not {tuple(q) for q in pairs} <= on_top_pairs(goal):
+        raise ValueError(f"{m}_missing_pairs must be goal pairs [below, above] of the problem")
+    if len({tuple(q) for q in pairs}) != len(pairs) or len(pairs) != rec[
+            f"{m}_symbolic_distance"]:
+        raise ValueError(f"{m}_missing_pairs must be {rec[f'{m}_symbolic_distance']} distinct "
+                         f"pairs ({m}_symbolic_distance), got {len(pairs)}")
