@@ -223,7 +223,8 @@ def _strict_json(text: str):
 
 @pytest.mark.parametrize("edit, needle", [
     (lambda recs: [{**recs[0], "nvm_ticks": 999, "ticks_equal": False, "traces_equal": False,
-                    "trace_divergence": {"tick": 1}}, *recs],
+                    "trace_divergence": {"tick": 1, "register": "ipt", "expected": "a",
+                                         "got": "b"}}, *recs],
      (":2: trial (", "is recorded differently on line 1")),  # a conflicting copy, first
     # fuzz14 A1: fields that contradict each other or the trial's problem
     (lambda recs: [{**recs[0], "nvm_ticks": recs[0]["rvm_ticks"] + 1, "ticks_equal": False},
@@ -245,6 +246,10 @@ def _strict_json(text: str):
     (_first(ticks_equal="no"), "ticks_equal must be true or false, got 'no'"),
     (_first(ticks_equal=False), "ticks_equal contradicts rvm_ticks and nvm_ticks"),
     (_first(traces_equal=False), "traces_equal contradicts trace_divergence"),
+    (_first(traces_equal=False, trace_divergence={"tick": 1}), "trace_divergence must be null"),
+    (_first(traces_equal=False, trace_divergence={"tick": 10**6, "register": "ipt",
+                                                  "expected": "a", "got": "b"}),
+     "trace_divergence must be null or {tick, register, expected, got} with a tick of the runs"),
     (_first(nvm_final="garbage"), "nvm_final must be a list of towers, got 'garbage'"),
     (_first(nvm_outcome="won"), "nvm_outcome must be halt, fault or limit"),
     (_first(rvm_seconds=-1.0), "rvm_seconds must be a number from 0 to 1e12, got -1.0"),

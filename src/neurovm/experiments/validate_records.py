@@ -104,6 +104,12 @@ def check_trial(rec: object) -> None:
         raise ValueError("ticks_equal contradicts rvm_ticks and nvm_ticks")
     if not failed and rec["traces_equal"] != (rec["trace_divergence"] is None):
         raise ValueError("traces_equal contradicts trace_divergence")
+    if not failed and (d := rec["trace_divergence"]) is not None and not (
+            set(d) == {"tick", "register", "expected", "got"} and type(d["tick"]) is int
+            and 0 <= d["tick"] <= max(rec["rvm_ticks"], rec["nvm_ticks"])
+            and isinstance(d["register"], str) and d["register"]):
+        raise ValueError("trace_divergence must be null or {tick, register, expected, got} "
+                         "with a tick of the runs")
     if not failed:
         _check_results(rec)
 
