@@ -117,11 +117,9 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
 
 def restore_state(cfg: TrainConfig, nvm, ckpt: dict) -> TrainState:
     """The state a checkpoint holds, for a run configured as ``cfg`` (checked against it)."""
-    want = cfg.fixed()
-    for k, v in TrainConfig.from_dict(ckpt["config"]).fixed().items():
-        if want[k] != v:
-            raise NeurovmError(f"--resume: the checkpoint was trained with {k}={v!r}, "
-                               f"not {want[k]!r}")
+    if diff := cfg.difference(TrainConfig.from_dict(ckpt["config"])):
+        raise NeurovmError(f"--resume: the checkpoint was trained with {diff[0]}={diff[1]!r}, "
+                           f"not {diff[2]!r}")
     state = new_state(cfg, nvm)
     with torch.no_grad():
         for c, w in ckpt["weights"].items():

@@ -239,15 +239,14 @@ def _check_config_file(path: Path, cfg: TrainConfig) -> None:
             if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
                 return  # a damaged summary is rewritten (write_summary)
             doc = doc["config"]
-        old = TrainConfig.from_dict(doc).fixed()
+        old = TrainConfig.from_dict(doc)
     except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError):
         raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
                            "another --out") from None
-    want = cfg.fixed()
-    if diff := next((k for k in want if old.get(k) != want[k]), None):
-        raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff}="
-                           f"{old.get(diff)!r}, not {want[diff]!r}: resume it with its own "
-                           "settings, or choose another --out")
+    if diff := cfg.difference(old):
+        raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff[0]}="
+                           f"{diff[1]!r}, not {diff[2]!r}: resume it with its own settings, "
+                           "or choose another --out")
 
 
 def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:

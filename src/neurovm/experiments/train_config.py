@@ -160,6 +160,13 @@ class TrainConfig:
         """What must match between a checkpoint and a resumed run."""
         return {k: v for k, v in self.as_dict().items() if k not in RUNTIME_FIELDS}
 
+    def difference(self, old: TrainConfig) -> tuple[str, object, object] | None:
+        """The first setting :meth:`fixed` keeps where the run ``old`` differs from this one:
+        ``(name, old's value, this one's)``, or None (a resume's check, of a checkpoint or of a
+        folder's config.json)."""
+        theirs, want = old.fixed(), self.fixed()
+        return next(((k, theirs.get(k), v) for k, v in want.items() if theirs.get(k) != v), None)
+
     def as_dict(self) -> dict:
         d = asdict(self)
         d["blocks"] = list(self.blocks)
