@@ -1878,3 +1878,24 @@ def test_tune_table_says_which_repeats_it_leaves_out(tmp_path):
     p = run_subprocess("tune-table", str(cfg), timeout=120)  # (a fresh warnings registry)
     assert p.returncode == 0 and "| 1 |" in p.stdout, p.stderr
     assert p.stderr.splitlines() == [f"neurovm: warning: {text}"]
+
+
+def test_a_real_value_beyond_the_dtype_is_refused_and_json_is_strict(tmp_path, capsys):
+    """fuzz16 A1: a .memory vector of 3.5e38 (finite, past float32's 3.4e38) became +inf on
+    the NVM, printed as `Infinity` with exit 0. Refused in float32, held in float64; and
+    --json never prints NaN or Infinity (they are null)."""
+    import math
+
+    from neurovm.cli.common import emit
+
+    f = tmp_path / "big.nasm"
+    f.write_text(".register k a nil\n.real v 2\n.connection c k v\n.memory c a [3.5e38, 1]\n"
+                 ".memory c nil [0, 0]\nmain:\n    put k a\n    recall c\n    halt\n")
+    assert_one_line_error(*_ce(invoke("run", str(f))), ".memory c a", "float32", "float64")
+    code, out, err = invoke("run", str(f), "--dtype", "float64", "--json", "--machine", "both")
+    assert code == 0, err
+    both = json.loads(out)
+    assert both["traces_equal"] and both["nvm"]["final"]["v"] == [3.5e38, 1.0]
+    emit({"a": math.inf, "b": [1.0, math.nan, {"c": -math.inf}], "d": "x"})
+    assert json.loads(capsys.readouterr().out, parse_constant=lambda c: 1 / 0) == {
+        "a": None, "b": [1.0, None, {"c": None}], "d": "x"}

@@ -57,7 +57,21 @@ def progress_bar(unit: str, desc: str, *, per_call: int | None = None
 
 
 def emit(obj: dict) -> None:
-    click.echo(json.dumps(obj, default=_jsonable))
+    """``obj`` as one line of strict JSON on stdout: a NaN or an infinity is null (JSON has
+    neither; fuzz16 A1 printed ``Infinity``)."""
+    try:
+        text = json.dumps(obj, default=_jsonable, allow_nan=False)
+    except ValueError:
+        text = json.dumps(_nulls(json.loads(json.dumps(obj, default=_jsonable))), allow_nan=False)
+    click.echo(text)
+
+
+def _nulls(x):
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, list):
+        return [_nulls(v) for v in x]
+    return {k: _nulls(v) for k, v in x.items()} if isinstance(x, dict) else x
 
 
 def _jsonable(x):

@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import torch
 
+from neurovm.errors import NeurovmError
 from neurovm.nvm import tick
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.learning import TANH1
@@ -66,6 +67,7 @@ class NVM:
         self.real = {r.name for r in prog.registers if r.real}
         self.weights = {k: w.to(dtype=dtype, device=self.device) for k, w in compiled.weights.items()}
         self.exe_t = compiled.exe.T.contiguous().to(dtype=dtype, device=self.device)  # [N_ipt, G]
+        _memories_held_by(dtype, prog.memories)
         self._start_acts: dict[str, dict[str, torch.Tensor]] = {}
         self.init_acts = self.start_acts(None)
         boot = torch.zeros(compiled.num_gates, dtype=torch.bool)
@@ -83,6 +85,7 @@ class NVM:
                 n: self.compiled.encode_value(n, v).to(dtype=self.dtype, device=self.device)
                 for n, v in state.items()
             }
+            _held_by(self.dtype, self._start_acts[key])
         return self._start_acts[key]
 
     def encode_input(self, register: str, symbol: str | None) -> torch.Tensor:
@@ -269,3 +272,27 @@ def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, i
         raise ValueError(f"{'watch' if watch else 'check_every'} checks one instance's "
                          f"writes: run batch=1, not {batch}")
     return batch, max_ticks
+
+
+
+def _range_error(dtype: torch.dtype, what: str) -> NeurovmError:
+    top = torch.finfo(dtype).max
+    return NeurovmError(f"{what}: a value beyond {str(dtype).split('.')[-1]}'s range "
+                        f"(+-{top:.3g}); use a wider --dtype (float64) or smaller values")
+
+
+def _memories_held_by(dtype: torch.dtype, memories: dict) -> None:
+    """Every real vector of a .memory within ``dtype``'s range (fuzz16 A1: 3.5e38 became
+    +inf in float32 and the run reported it with exit 0), else a one-line NeurovmError."""
+    top = torch.finfo(dtype).max
+    for conn, table in memories.items():
+        for key, v in table.items():
+            if isinstance(v, tuple) and any(abs(x) > top for x in v):
+                raise _range_error(dtype, f".memory {conn} {key}")
+
+
+def _held_by(dtype: torch.dtype, acts: dict[str, torch.Tensor]) -> None:
+    """Every start value finite in ``dtype`` (a real register's preset), else NeurovmError."""
+    for name, t in acts.items():
+        if not bool(torch.isfinite(t).all()):
+            raise _range_error(dtype, f"the start value of register {name!r}")
