@@ -1899,3 +1899,21 @@ def test_a_real_value_beyond_the_dtype_is_refused_and_json_is_strict(tmp_path, c
     emit({"a": math.inf, "b": [1.0, math.nan, {"c": -math.inf}], "d": "x"})
     assert json.loads(capsys.readouterr().out, parse_constant=lambda c: 1 / 0) == {
         "a": None, "b": [1.0, None, {"c": None}], "d": "x"}
+
+
+def test_large_real_values_are_equal_within_float32s_rounding(tmp_path):
+    """fuzz16 B2: 4097.3 is 4097.2998 in float32, and --machine both called it a divergence
+    (exit 1): real registers now compare within 1e-4 absolute or relative."""
+    from neurovm.trace import Trace, first_divergence
+
+    f = tmp_path / "v.nasm"
+    f.write_text(".register k a nil\n.real v 2\n.connection c k v\n.memory c a [4097.3, 1e20]\n"
+                 ".memory c nil [0, 0]\nmain:\n    put k a\n    recall c\n    halt\n")
+    code, out, err = invoke("run", str(f), "--machine", "both")
+    assert code == 0 and "traces equal at every tick" in out + err, err
+
+    def trace(v):
+        return Trace(registers=("v",), rows=[((v,), ())], outcome="halt")
+    assert first_divergence(trace((4097.3, 1.0)), trace((4097.2998, 1.0))) is None
+    assert first_divergence(trace((4097.3, 1.0)), trace((4097.8, 1.0)))["register"] == "v"
+    assert first_divergence(trace((0.5, 1.0)), trace((0.5002, 1.0))) is not None  # 1e-4 absolute

@@ -145,7 +145,7 @@ def initial_state(program: Program, start: str | None = None) -> dict[str, Value
 def _same(a: Value, b: Value, atol: float) -> bool:
     if isinstance(a, tuple) and isinstance(b, tuple):
         return len(a) == len(b) and all(
-            math.isclose(x, y, rel_tol=0.0, abs_tol=atol) for x, y in zip(a, b)
+            math.isclose(x, y, rel_tol=atol, abs_tol=atol) for x, y in zip(a, b)
         )
     return a == b
 
@@ -157,7 +157,8 @@ def _fmt(v: Value) -> str | list[float]:
 def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | None:
     """The first (tick, register, expected, got) where two traces differ, or None.
 
-    Real-valued registers compare within ``atol``. Different lengths diverge at the first tick
+    Real-valued registers compare within ``atol``, absolute or relative to the larger value
+    (float32 holds 4097.3 as 4097.2998: the same number, fuzz16 B2). Different lengths diverge at the first tick
     one trace lacks (register ``"ticks"``); different outcomes at the end (``"outcome"``).
     """
     for t, (row_e, row_g) in enumerate(zip(expected.rows, got.rows)):
