@@ -1917,3 +1917,25 @@ def test_large_real_values_are_equal_within_float32s_rounding(tmp_path):
     assert first_divergence(trace((4097.3, 1.0)), trace((4097.2998, 1.0))) is None
     assert first_divergence(trace((4097.3, 1.0)), trace((4097.8, 1.0)))["register"] == "v"
     assert first_divergence(trace((0.5, 1.0)), trace((0.5002, 1.0))) is not None  # 1e-4 absolute
+
+
+def test_a_build_or_batch_past_the_machines_memory_is_one_line(tmp_path):
+    """fuzz16 A2: NEUROVM_MAX_BUILD_BYTES raised past this computer's memory gave numpy's
+    MemoryError traceback (exit 1), and NVM.run(batch=10**9) torch's allocation error."""
+    import subprocess
+    import sys
+
+    from neurovm.asm import assemble
+    from neurovm.nvm import NVM, compile_program
+
+    f = tmp_path / "big.nasm"
+    f.write_text(".stack 999999\nmain:\n    halt\n")
+    p = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(f)], capture_output=True,
+                       text=True, timeout=120, check=False,
+                       env={**os.environ, "NEUROVM_MAX_BUILD_BYTES": "1" + "0" * 30})
+    assert_one_line_error(p.returncode, p.stderr, "out of memory", "NEUROVM_MAX_BUILD_BYTES")
+    nvm = NVM(compile_program(assemble((ROOT / "examples" / "countdown.nasm").read_text())))
+    with pytest.raises(NeurovmError, match="a batch of 1000000000 instances needs .* past the "
+                       "build limit"):
+        nvm.run(batch=10**9)
+    assert nvm.run(batch=3).outcome == ["halt"] * 3

@@ -136,6 +136,12 @@ def _run(argv: list[str] | None) -> None:
         sys.exit(e.exit_code)
     except BrokenPipeError:
         sys.exit(0)
+    except MemoryError as e:  # (fuzz16 A2: NEUROVM_MAX_BUILD_BYTES raised past the machine)
+        _out_of_memory(str(e))
+    except RuntimeError as e:
+        if "alloc" not in str(e) or "memory" not in str(e):  # torch's allocator, else a bug
+            raise
+        _out_of_memory(str(e))
     except Warning as e:  # a warning raised as an error (PYTHONWARNINGS=error, -W error)
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
@@ -146,6 +152,13 @@ def _run(argv: list[str] | None) -> None:
     except JobFailed as e:  # a worker that kept dying (not bad input): one line, status 1
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(1)
+
+
+def _out_of_memory(why: str) -> None:
+    click.echo(f"neurovm: error: out of memory ({one_line(why, 100)}): the machine or batch "
+               "asked for does not fit this computer (NEUROVM_MAX_BUILD_BYTES bounds a "
+               "build)", err=True)
+    sys.exit(2)
 
 
 def _one_line_warnings() -> None:

@@ -135,6 +135,7 @@ class NVM:
         ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
         batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every)
+        self._check_batch_fits(batch)
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
         s = self._start(batch, weights, starts)
@@ -259,6 +260,19 @@ class NVM:
         return plan
 
     # ------------------------------------------------------------------ decoding
+    def _check_batch_fits(self, batch: int) -> None:
+        """A batch's per-instance state (activities, plastic weights) within the build limit
+        (fuzz16 A2: batch=10**9 was torch's allocation error)."""
+        from neurovm.machine import format_bytes, max_build_bytes
+
+        plastic = sum(self.weights[c.name].numel() for c in self.conns if c.plastic)
+        acts = sum(v.numel() for v in self.init_acts.values())
+        need = batch * (plastic + acts) * torch.finfo(self.dtype).bits // 8
+        if need > (limit := max_build_bytes()):
+            raise NeurovmError(f"a batch of {batch} instances needs {format_bytes(need)} of "
+                               f"state, past the build limit {format_bytes(limit)} "
+                               "(NEUROVM_MAX_BUILD_BYTES): run fewer at a time")
+
     def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)
 
