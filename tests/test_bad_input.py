@@ -1271,6 +1271,9 @@ def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
     shutil.copytree(cfg / "repeat-1", cfg / "repeat-01")
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
                           "repeat-01 and repeat-1 are both repeat 1")
+    shutil.rmtree(cfg / "repeat-01")  # fuzz16 B5: a folder and one of its own repeats
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg), str(cfg / "repeat-0"))),
+                          "repeat-0 lies inside", "whose runs it is")
 
 
 def test_tune_table_refuses_one_run_counted_twice_and_metrics_out_of_order(tmp_path):

@@ -9,6 +9,7 @@ oracle of instance ``b`` gets the same pairs as ``memories``.
 from __future__ import annotations
 
 import contextlib
+import warnings
 from pathlib import Path
 
 import pytest
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 
 from neurovm.asm import assemble, assemble_file
 from neurovm.asm.program import Program
+from neurovm.errors import NeurovmError
 from neurovm.nvm import NVM, NVMRun, compile_program
 from neurovm.rvm import RVM, RunResult, run_rvm
 from neurovm.trace import Trace, first_divergence
@@ -867,3 +869,75 @@ def test_a_recorded_fault_reports_the_memories_of_the_faults_tick() -> None:
         assert (got.outcome, got.ticks, got.final) == (ref.outcome, ref.ticks, ref.final)
         assert got.memories == ref.memories
         assert set(ref.memories["__heap"].values()) == {"nil"}
+
+
+def test_put_jmp_eq_runs_equal() -> None:
+    """valid16 B1: `put jmp eq` was refused (eq 'not a symbol of any register') although
+    `cmp jmp ne` takes the same literal and jmp holds eq and ne."""
+    program = assemble(".register a p q\nmain:\n    put a p\n    cmp a q\n    jeq bad\n"
+                       "    put jmp eq\n    jeq ok\nbad:\n    put a q\nok:\n    halt\n", "j.nasm")
+    refs, run = run_both(program, torch.float32)
+    assert refs[0].final["a"] == "p" and refs[0].outcome == "halt"
+    assert_same_runs(program, refs, run)
+
+
+REAL_KEYS = (".register k a b c nil\n.real vec 3\n.connection emb k vec\n"
+             ".memory emb a [1, 0, 0]\n.memory emb b [0, 2.5, 0]\n.memory emb c [0, 0, -3]\n"
+             ".memory emb nil [0, 0, 0]\n{codec}main:\n    put k a\n    recall emb\n"
+             "    put k c\n    recall emb\n    halt\n")
+
+
+def test_a_real_register_recalled_through_random_keys_is_refused() -> None:
+    """valid16 A3: no sigma cleans a real value, so the crosstalk of random keys came back
+    in it ([1, 0, 0] as [0.989, 0.097, -0.287] at 128 neurons per symbol), exit 0 and no
+    word. Refused now (CapacityError); Hadamard keys run equal, to the last digit."""
+    from neurovm.nvm.capacity import CapacityError
+
+    for factor in ("x4", "x128"):
+        with pytest.raises(CapacityError, match="recalls the real register 'vec' from random"):
+            compile_program(assemble(REAL_KEYS.format(codec=f".codec k random {factor}\n"), "r"))
+    program = assemble(REAL_KEYS.format(codec=""), "r.nasm")
+    refs, run = run_both(program, torch.float32)
+    assert refs[0].final["vec"] == (0.0, 0.0, -3.0)
+    assert_same_runs(program, refs, run)
+
+
+COUNT_SMALL = (".register h d0 d1 d2 eof\n.register y d0 d1 d2 eof\n.register end eof\n"
+               ".register cnt k0 k1 k2 k3 k4 nil\n.mov h y\n.connection small y jmp default ne\n"
+               ".memory small d0 eq\n.connection up cnt cnt default nil\n.memory up k0 k1\n"
+               ".memory up k1 k2\n.memory up k2 k3\n.memory up k3 k4\n.codec y random {x}\n"
+               "main:\n    put cnt k0\nloop:\n    in h\n    cmp h end\n    jeq done\n"
+               "    mov y h\n    recall small\n    jne loop\n    recall up\n    jmp loop\n"
+               "done:\n    halt\n")
+
+
+def test_random_keys_of_a_register_the_jumps_read_need_16_per_symbol() -> None:
+    """valid16 A2: `recall small` from a random y into jmp, then `jne`: at x6-x12 the noisy
+    jmp recalled a noisy ipt and the NVM parted from the RVM (or faulted), exit 0. Under 16
+    neurons per symbol it is refused at the .codec; at x16 every seed runs equal."""
+    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons for 4 symbols, and "
+                       r"connection 'small' recalls jmp from it.*16 or more"):
+        assemble(COUNT_SMALL.format(x="x6"), "c.nasm")
+    program = assemble(COUNT_SMALL.format(x="x16"), "c.nasm")
+    feed = ["d0", "d1", "d0", "d2", "d0", "eof"]
+    for seed in range(4):
+        refs, run = run_both(program, torch.float32, seed=seed, inputs=[feed])
+        assert refs[0].final["cnt"] == "k3"
+        assert_same_runs(program, refs, run)
+
+
+def test_a_chain_across_connections_with_thin_random_codes_warns() -> None:
+    """valid16 A1: a pattern recalled from random keys that keys the next recall of another
+    connection (t0 into st, then t1 keyed by st) lost symbols at 6 neurons per symbol with
+    no warning; the self-recall check follows one table at a time. It warns now, not at 16."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    text = (".register st s0 s1 s2\n.connection t0 st st\n.memory t0 s0 s0\n.memory t0 s1 s2\n"
+            ".memory t0 s2 s1\n.connection t1 st st\n.memory t1 s0 s1\n.memory t1 s1 s0\n"
+            ".memory t1 s2 s2\n.codec st random {x}\nmain:\n    put st s0\n    recall t1\n"
+            "    recall t0\n    halt\n")
+    with pytest.warns(CapacityWarning, match="'st' takes patterns recalled from random codes"):
+        compile_program(assemble(text.format(x="x6"), "f.nasm"), seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        compile_program(assemble(text.format(x="x16"), "f.nasm"), seed=0)

@@ -189,6 +189,14 @@ class _Asm:
                     check_codec_size(name, size, n_syms)
             except NeurovmError as e:
                 raise err(loc, size_tok.col, str(e)) from None
+            way = _feeds_a_jump(self.spec, name, needs) if kind == "random" else None
+            if way is not None and size < JUMP_KEY_NEURONS * n_syms:
+                # valid16 A2: at x6-x12 a key left by `mov` recalled a noisy jmp, then `jne` a
+                # noisy ipt: the NVM parted from the RVM, exit 0 (x16-x32 ran equal)
+                raise err(loc, size_tok.col, f"{name!r}: {size} random neurons for {n_syms} "
+                          f"symbols, and {way}: the jumps read ipt from there, so its keys "
+                          f"need {JUMP_KEY_NEURONS} or more neurons per symbol "
+                          f"(.codec {name} random x{JUMP_KEY_NEURONS}) or Hadamard codes")
             registers[name] = Register(name, r.symbols, size=size, code=kind)
         for r in registers.values():
             if r.size is not None and not r.real and r.code == "hadamard":
@@ -289,3 +297,20 @@ def assemble_file(path, machine: MachineSpec | None = None,
 
 
 __all__ = ["assemble", "assemble_file", "next_pow2"]
+
+
+#: Random neurons per symbol a register needs when it writes a register the jumps read.
+JUMP_KEY_NEURONS = 16
+
+
+def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
+    """How register ``name`` writes a register the jumps read (``jmp``, read by ``jeq``/``jne``,
+    or a register ``jmp REG``/``call REG`` reads): a connection or a mov from it; or None."""
+    jumps = {"jmp", *needs.jumps_via}
+    for c in spec.connections.values():
+        if c.src == name and c.dst in jumps and c.dst != name:
+            return f"connection {c.name!r} recalls {c.dst} from it"
+    for g in spec.mov_groups:
+        if name in g and (to := next((r for r in g if r in jumps and r != name), None)):
+            return f"'mov {to} {name}' may copy it into {to}"
+    return None

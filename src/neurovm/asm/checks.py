@@ -99,7 +99,7 @@ def _put(n: Needs, s: Stmt) -> list[str]:
     if dst.symbols is not None and lit not in dst.symbols:
         raise err(s.loc, s.args[1].col, f"literal {lit!r} is not a symbol of register {dst.name!r}")
     if dst.symbols is None and lit not in n.symbols_anywhere and lit not in n.labels \
-            and not (dst.name == "jmp" and lit == "nil"):
+            and not (dst.name == "jmp" and lit in ("eq", "ne", "nil")):  # (cmp's own: valid16 B1)
         raise err(s.loc, s.args[1].col,
                   f"literal {lit!r} is not a symbol of any register; declare it in a .register")
     n.puts.setdefault(dst.name, set()).add(lit)

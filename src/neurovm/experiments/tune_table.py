@@ -15,16 +15,20 @@ from __future__ import annotations
 
 import json
 import math
-import re
 from pathlib import Path
 
 from neurovm.atomic import refuse_special
 from neurovm.errors import NeurovmError, one_line, show, show_path
+from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: its callers)
+    REPEAT,
+    RunFolderWarning,
+    _repeat,
+    _warn_of_gaps,
+)
 
 TABLE_FORMAT = "neurovm-tune-table-1"
 RUN_FORMAT = "neurovm-train-summary-1"
 TARGETS = ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty")
-REPEAT = re.compile(r"repeat-([0-9]+)")  # a run of ``neurovm train --repeats``
 FIGURE_COLUMNS = ("mean_reward", "mean_symbolic_distance")  # of metrics.csv: Figure 14
 
 
@@ -47,26 +51,6 @@ def _run_folders(folder: Path) -> list[Path]:
                                f"{show_path(p.parent.name)} are both repeat {r}: keep one")
         runs[r] = p.parent
     return [runs[r] for r in sorted(runs)]
-
-
-class RunFolderWarning(UserWarning):
-    """A repeats folder whose table leaves runs out: unfinished or missing repeats."""
-
-
-def _warn_of_gaps(folder: Path, runs: list[Path]) -> None:
-    """Say which repeats the table does not count (check15: a deleted repeat-0 went unsaid)."""
-    import warnings
-
-    done = {_repeat(r) for r in runs if r != folder}
-    numbers = {int(m.group(1)) for d in folder.glob("repeat-*")
-               if (m := REPEAT.fullmatch(d.name)) is not None and d.is_dir()}
-    unfinished = ", ".join(map(str, sorted(numbers - done)))
-    missing = ", ".join(str(r) for r in range(max(done, default=-1)) if r not in numbers)
-    why = [f"repeat {unfinished} not finished (no summary.json)"] * bool(unfinished)
-    why += [f"repeat {missing} missing"] * bool(missing)
-    if done and why:
-        warnings.warn(RunFolderWarning(one_line(f"{show_path(folder)}: {'; '.join(why)}: the "
-                                                f"table counts the {len(runs)} finished runs")))
 
 
 def run_summaries(folder: Path | str) -> list[dict]:
@@ -123,11 +107,6 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
     return None if diff is None else (
         f"config.{diff} {show(summary['config'].get(diff))} is not its run's config.json "
         f"({show(written.get(diff))})")
-
-
-def _repeat(run: Path) -> int:
-    m = REPEAT.fullmatch(run.name)
-    return int(m.group(1)) if m else 0
 
 
 def _base_seed(run: Path, seed: object) -> int | None:
@@ -265,6 +244,12 @@ def check_folders(folders: list[Path | str]) -> None:
             if key in seen:
                 raise NeurovmError(one_line(f"{show_path(seen[key])} and {show_path(f)}: {why}"))
             seen[key] = f
+    where = {Path(f).resolve(): f for f in folders}
+    for f in folders:  # (fuzz16 B5: `rep rep/repeat-0` counted that run twice)
+        inner = next((where[p] for p in Path(f).resolve().parents if p in where), None)
+        if inner is not None:
+            raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
+                                        "runs it is: give one of the two"))
 
 
 def _read(path: Path) -> dict:

@@ -89,6 +89,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
+    _check_real_recalls(compiled, random, strict)
+    _check_mixed_chains(compiled, random)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
     _check_comparisons(compiled, min_margin, strict, drifted)
     if chain is not None:
@@ -101,6 +103,68 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             " recalls, and the NVM may part from the RVM; give the random layers more neurons"
             " (.codec REGISTER random SIZE|xFACTOR)"), stacklevel=3)
     return out
+
+
+#: Random neurons per symbol under which a chain across connections warns (valid16 A1).
+CHAIN_NEURONS = 16
+CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and the heap's
+
+
+def _check_mixed_chains(compiled, random: set[str]) -> None:
+    """A pattern recalled from a random key (never clean) that keys the next recall of
+    another connection: the self-recall chains are followed (:func:`chained_recalls`), these
+    are not, and under CHAIN_NEURONS per symbol they lost symbols (valid16 A1: `mov y x`,
+    then `recall` keyed by y, at 8 per symbol: a sorted array ended with nil, exit 0)."""
+    prog = compiled.program
+    per = {r: compiled.codecs[r].size / max(1, len(compiled.codecs[r].symbols)) for r in random}
+    for c1 in prog.connections:
+        if c1.src not in random or c1.dst not in per or c1.kind not in CHAIN_KINDS:
+            continue
+        c2 = next((c for c in prog.connections if c.src == c1.dst and c.kind in CHAIN_KINDS
+                   and c is not c1 and not prog.register(c.dst).real), None)
+        thin = min(per[c1.src], per[c1.dst])
+        if c2 is not None and thin < CHAIN_NEURONS:
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: {c1.dst!r} takes patterns recalled from random codes of "
+                f"{c1.src!r} ({c1.name!r}) and keys {c2.name!r} with them, at {thin:.3g} random "
+                f"neurons per symbol: crosstalk compounds along such chains, and the NVM may "
+                f"part from the RVM; give both {CHAIN_NEURONS} or more per symbol "
+                f"(.codec REGISTER random x{CHAIN_NEURONS})"), stacklevel=4)
+            return
+
+
+#: How far a real register's recalled value may lie from its stored vector (the traces'
+#: tolerance, :func:`neurovm.trace.first_divergence`: absolute or relative).
+REAL_TOLERANCE = 1e-4
+
+
+def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
+    """A real register recalled through random keys: no sigma saturates the crosstalk away,
+    so each clean key's recall must give its stored vector to REAL_TOLERANCE (valid16 A3: at
+    128 random neurons per symbol [1, 0, 0] came back [0.989, 0.097, -0.287], exit 0). Past
+    it a CapacityError (``strict``) or a warning."""
+    prog = compiled.program
+    for c in prog.connections:
+        pairs = prog.memories.get(c.name, {})
+        if c.src not in random or not prog.register(c.dst).real or len(pairs) < 2:
+            continue
+        keys = compiled.codecs[c.src]
+        names = [k for k in pairs if k in keys.index]
+        x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]])
+        got = (x @ compiled.weights[c.name].T.to(x.dtype)).numpy()
+        want = np.array([pairs[k] for k in names], dtype=np.float64)
+        err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
+        if (worst := float(err.max())) <= REAL_TOLERANCE:
+            continue
+        key = names[int(err.max(1).argmax())]
+        text = (f"{prog.source_file}: connection {c.name!r} recalls the real register "
+                f"{c.dst!r} from random codes of {c.src!r}: key {key!r} comes back off its "
+                f"vector by {worst:.3g} (crosstalk; a real value has no sigma to clean it, and "
+                f"the traces must agree to {REAL_TOLERANCE:g}); give {c.src!r} Hadamard codes "
+                f"(.codec {c.src} SIZE)")
+        if strict:
+            raise CapacityError(text)
+        warnings.warn(CapacityWarning(text), stacklevel=4)
 
 
 def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> None:
