@@ -1942,3 +1942,32 @@ def test_a_build_or_batch_past_the_machines_memory_is_one_line(tmp_path):
                        "build limit"):
         nvm.run(batch=10**9)
     assert nvm.run(batch=3).outcome == ["halt"] * 3
+
+
+def test_a_closed_pipe_a_deleted_folder_and_a_readonly_home_are_handled():
+    """fuzz16 B9: `run ... | true` exited 1 (click's own broken-pipe status, which `run` uses
+    for a fault); B8: in a deleted working folder oneMKL failed to load torch; B6: with HOME a
+    file, matplotlib's two-line warning came before every error."""
+    import subprocess
+    import sys
+    import tempfile
+
+    cmd = [sys.executable, "-m", "neurovm.cli"]
+    prog = str(ROOT / "examples" / "linked_list.nasm")
+    p = subprocess.Popen([*cmd, "run", prog, "--machine", "both"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    p.stdout.close()  # the reader is gone before the first line
+    err = p.stderr.read()
+    assert p.wait(timeout=120) == 0 and "Traceback" not in err, err
+    gone = Path(tempfile.mkdtemp())
+    script = f"cd {gone} && rmdir {gone} && exec {sys.executable} -m neurovm.cli run {prog}"
+    p2 = subprocess.run(["sh", "-c", script], capture_output=True, text=True, timeout=120,
+                        check=False)
+    assert_one_line_error(p2.returncode, p2.stderr, "the current folder no longer exists")
+    home = gone.parent / f"{gone.name}.file"
+    home.write_text("not a folder")
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLCONFIGDIR", "XDG_CONFIG_HOME")}
+    p3 = subprocess.run([*cmd, "tune-table", str(gone / "nowhere")], capture_output=True,
+                        text=True, timeout=120, env={**env, "HOME": str(home)}, check=False)
+    home.unlink()
+    assert_one_line_error(p3.returncode, p3.stderr, "no such folder")

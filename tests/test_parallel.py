@@ -76,10 +76,11 @@ def _alive(pids: set[int]) -> set[int]:
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
-@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL])
 def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
-    """kill (SIGTERM) and Ctrl-C (SIGINT to the whole group, as a terminal sends it) stop a
-    run with "aborted", exit 130 and no traceback from any worker; after SIGKILL, which the
+    """kill (SIGTERM), Ctrl-C (SIGINT to the whole group, as a terminal sends it) and a
+    closed terminal (SIGHUP) stop a run with "aborted", exit 130, no traceback from any
+    worker and the folder's lock gone; after SIGKILL, which the
     run cannot see, its workers notice their parent is gone and exit within seconds (they
     used to idle on for good, holding the caller's stderr open)."""
     out = tmp_path / "o"
@@ -107,6 +108,7 @@ def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
     else:
         assert p.returncode == 130, err[-2000:]
         assert "Traceback" not in err and err.replace("\r", "\n").strip().splitlines()[-1] == "aborted"
+        assert not (out / ".neurovm.lock").exists()  # (fuzz16 C6: SIGHUP left it, exit 129)
     deadline = time.time() + 15
     while _alive(workers) and time.time() < deadline:
         time.sleep(0.2)

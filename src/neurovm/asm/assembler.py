@@ -305,12 +305,9 @@ JUMP_KEY_NEURONS = 16
 
 def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
     """How register ``name`` writes a register the jumps read (``jmp``, read by ``jeq``/``jne``,
-    or a register ``jmp REG``/``call REG`` reads): a connection or a mov from it; or None."""
+    or a register ``jmp REG``/``call REG`` reads): a connection from it; or None."""
     jumps = {"jmp", *needs.jumps_via}
     for c in spec.connections.values():
         if c.src == name and c.dst in jumps and c.dst != name:
             return f"connection {c.name!r} recalls {c.dst} from it"
-    for g in spec.mov_groups:
-        if name in g and (to := next((r for r in g if r in jumps and r != name), None)):
-            return f"'mov {to} {name}' may copy it into {to}"
-    return None
+    return None  # (a mov into jmp ran equal: heap_list's `mov jmp hv` at x8, tests)

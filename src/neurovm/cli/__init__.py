@@ -14,6 +14,38 @@ from __future__ import annotations
 import os
 import sys
 
+
+def _usable_folders() -> None:
+    """Before torch or matplotlib load: a deleted working folder is one line (fuzz16 B8:
+    oneMKL's "Cannot load libtorch_cpu.so"), and where matplotlib cannot write its config
+    folder (a read-only HOME) a private one under the temp folder, so that its two-line
+    warning does not come before every error (fuzz16 B6)."""
+    try:
+        os.getcwd()
+    except FileNotFoundError:
+        sys.stderr.write("neurovm: error: the current folder no longer exists: cd to another\n")
+        raise SystemExit(2) from None
+    if os.environ.get("MPLCONFIGDIR"):
+        return
+    home = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    try:
+        os.makedirs(os.path.join(home, "matplotlib"), exist_ok=True)
+        if os.access(os.path.join(home, "matplotlib"), os.W_OK):
+            return
+    except OSError:
+        pass
+    import tempfile
+
+    own = os.path.join(tempfile.gettempdir(), f"neurovm-matplotlib-{os.getuid()}")
+    try:
+        os.makedirs(own, mode=0o700, exist_ok=True)
+        os.environ["MPLCONFIGDIR"] = own
+    except OSError:
+        pass  # (then matplotlib's own fallback, and its warning)
+
+
+_usable_folders()
+
 import click
 
 from neurovm.cli import experiments, problems, programs, tools
@@ -91,8 +123,9 @@ def _terminate_as_interrupt() -> None:
     the worker pool shut down; results already written stay whole (atomic writes)."""
     import signal
 
-    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
-        signal.signal(signal.SIGTERM, _stop)
+    for sig in (signal.SIGTERM, signal.SIGHUP):  # (a closed terminal too: fuzz16 C6)
+        if signal.getsignal(sig) is signal.SIG_DFL:
+            signal.signal(sig, _stop)
 
 
 def _stop(signum, frame) -> None:
@@ -105,8 +138,9 @@ def _terminate_by_default() -> None:
     raised in some finalizer, which Python prints as a traceback and then exits 0."""
     import signal
 
-    if signal.getsignal(signal.SIGTERM) is _stop:
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) is _stop:
+            signal.signal(sig, signal.SIG_DFL)
 
 
 def _run(argv: list[str] | None) -> None:
@@ -114,8 +148,13 @@ def _run(argv: list[str] | None) -> None:
         click.echo("neurovm: error: standard output is closed: results would be lost "
                    "(redirect it, e.g. >/dev/null)", err=True)
         sys.exit(2)
+    stdout = sys.stdout
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
+    except SystemExit:  # click's own exit 1 on a closed pipe (fuzz16 B9: `run ... | true`)
+        if sys.stdout is not stdout and type(sys.stdout).__name__ == "_PacifyFlushWrapper":
+            sys.exit(0)  # as a BrokenPipeError below: the reader took what it wanted
+        raise
     except NeurovmError as e:  # the last line of defence: still one short line
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
