@@ -1971,3 +1971,16 @@ def test_a_closed_pipe_a_deleted_folder_and_a_readonly_home_are_handled():
                         text=True, timeout=120, env={**env, "HOME": str(home)}, check=False)
     home.unlink()
     assert_one_line_error(p3.returncode, p3.stderr, "no such folder")
+
+
+@pytest.mark.parametrize("flag,value,needle", [
+    ("--lr-per-connection", "ik=1_0e-4", "expected CONNECTION=RATE"),  # fuzz16 C1: as --lr
+    ("--lr-per-connection", "ik=\u0660.\u0661", "expected CONNECTION=RATE"),
+    ("--lr-per-connection", "ik= 0.1", "expected CONNECTION=RATE"),
+    ("--freeze-keys", ",", "name at least one"),  # fuzz16 C2: as --trainable ','
+])
+def test_training_text_flags_take_what_the_number_flags_take(tmp_path, flag, value, needle):
+    out = tmp_path / "t"
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, flag, value,
+                                      "--out", str(out))), flag, needle)
+    assert not out.exists()

@@ -248,10 +248,8 @@ def learning_rates(cfg: TrainConfig) -> dict[str, float]:
     out: dict[str, float] = {}
     for part in filter(None, (p.strip() for p in cfg.lr_per_connection.split(","))):
         name, _, value = part.partition("=")
-        try:
-            lr = float(value)
-        except ValueError:
-            lr = -1.0
+        lr = limits.decimal(value) if value == value.strip() else None  # as --lr (fuzz16 C1)
+        lr = -1.0 if lr is None else lr
         if not name.strip() or not (math.isfinite(lr) and 0 < lr <= limits.MAX_LR):
             raise NeurovmError(f"--lr-per-connection: expected CONNECTION=RATE (a finite "
                                f"number in (0, {limits.MAX_LR:g}]), got {show(part)}")
@@ -264,6 +262,8 @@ def learning_rates(cfg: TrainConfig) -> dict[str, float]:
 def frozen_key_patterns(cfg: TrainConfig) -> dict[str, tuple[str, ...]]:
     """``--freeze-keys`` as {connection: (pattern, ...)}."""
     out: dict[str, tuple[str, ...]] = {}
+    if cfg.freeze_keys.strip() and not cfg.freeze_keys.strip(", "):  # (fuzz16 C2: ",")
+        raise NeurovmError("--freeze-keys: name at least one CONNECTION=PATTERN")
     for part in filter(None, (p.strip() for p in cfg.freeze_keys.split(","))):
         name, eq, pats = part.partition("=")
         patterns = tuple(q.strip() for q in pats.split("+"))
