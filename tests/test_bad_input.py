@@ -379,6 +379,8 @@ def test_blocks_flag_is_bounded(tmp_path):
         assert_one_line_error(*_ce(invoke("validate", "--blocks", text, "--out",
                                           str(tmp_path / "v"))), "--blocks")
         assert time.perf_counter() - t0 < 5
+    assert_one_line_error(*_ce(invoke("validate", "--blocks", "2--2", "--out", str(tmp_path / "v"))),
+                          "expected a count or a range like 3-7")  # fuzz16 C8: not ">= 2"
 
 
 # --------------------------------------------------------------------------- checkpoints

@@ -403,6 +403,7 @@ def test_a_non_object_entry_in_a_set_is_named_by_index(tmp_path):
         (b'"problem"', "expected a problem object or a list of them, got 'problem'"),
         (b"null", "expected a problem object or a list of them, got null"),
         (b"\xff\xfe{}", "not JSON: the file is not UTF-8 text"),
+        ('{"bases": 7}'.encode("utf-16-le"), "not JSON: the file is not UTF-8 text"),  # no BOM
         (
             json.dumps(EXAMPLE).replace('"bases": 7', '"bases": NaN').encode(),
             "NaN is not a JSON number",

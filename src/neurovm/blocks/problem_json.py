@@ -57,6 +57,8 @@ def read_json(path: str | os.PathLike[str]) -> Any:
                            "not a problem file")
     try:
         text = data.decode("utf-8-sig")
+        if "\0" in text:  # UTF-16 or UTF-32 without a BOM decodes, with NULs (fuzz16 C5)
+            raise UnicodeDecodeError("utf-8", data, 0, 1, "NUL")
     except UnicodeDecodeError:
         raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
     try:

@@ -95,7 +95,7 @@ def block_range(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCK
         for e in ends:
             e = e.strip()
             if not e.isdigit() or not e.isascii() or len(e) > 6:
-                if e.lstrip("-").isdigit() and e.startswith("-"):
+                if len(ends) == 1 and e.lstrip("-").isdigit() and e.startswith("-"):  # (-3)
                     raise NeurovmError(f"{option}: block counts must be >= {bottom}, "
                                        f"got {show(text)}")
                 raise bad
