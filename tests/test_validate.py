@@ -361,3 +361,16 @@ def test_a_resume_asking_for_fewer_trials_says_what_the_file_holds_besides(tiny_
     assert "1 trial (3 blocks, seed 5, 1 worker," in err and "0 new trials" in err
     assert "also holds 3 trials of other --blocks or --trials, not counted here" in err
     assert len(lines(out / "trials.jsonl")) == 4  # nothing dropped from the file
+
+
+def test_a_symlinked_trials_file_is_not_appended_through(tiny_run, tmp_path):
+    """fuzz16 B4: a trials.jsonl linking to another run's was appended to by --resume (the
+    other folder's summary then stale, and its lock never taken): refused, nothing written."""
+    out = tmp_path / "linked"
+    out.mkdir()
+    (out / "trials.jsonl").symlink_to(tiny_run[0] / "trials.jsonl")
+    before = (tiny_run[0] / "trials.jsonl").read_bytes()
+    assert_one_line_error(*_code_err(invoke(
+        "validate", "--blocks", "3-4", "--trials", "3", "--seed", "5", "--workers", "1",
+        "--out", str(out), "--resume")), "trials.jsonl: is a symbolic link")
+    assert (tiny_run[0] / "trials.jsonl").read_bytes() == before

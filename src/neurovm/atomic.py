@@ -76,7 +76,12 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
 
 
 def open_records(path: str | os.PathLike[str]):
-    """``path`` opened to append records with :func:`append_record` (unbuffered, binary)."""
+    """``path`` opened to append records with :func:`append_record` (unbuffered, binary); a
+    symbolic link is refused (fuzz16 B4: a resume appended through one to another run's
+    trials.jsonl, outside the folder it had locked)."""
+    if os.path.islink(path):
+        raise NeurovmError(f"{show_path(path)}: is a symbolic link; a run appends only to its "
+                           "own folder's records: copy the file in its place, or use another --out")
     try:
         return open(path, "ab", buffering=0)
     except OSError as e:
