@@ -1986,3 +1986,15 @@ def test_training_text_flags_take_what_the_number_flags_take(tmp_path, flag, val
     assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, flag, value,
                                       "--out", str(out))), flag, needle)
     assert not out.exists()
+
+
+def test_tune_table_checks_every_output_name_before_writing(tmp_path):
+    """fuzz16 B7: a configuration folder of 250 characters (legal) made fig14_<name>.png too
+    long a name, found after tune_table.md and .json were written: now before anything."""
+    cfg = _tuning_copy(tmp_path / ("w" * 250), (0,))
+    out = tmp_path / "table"
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg), "--out", str(out))),
+                          "the file name is longer than")
+    assert not out.exists()
+    code, _, err = invoke("tune-table", str(cfg))  # the table alone writes no file: fine
+    assert code == 0, err

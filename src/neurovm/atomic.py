@@ -265,6 +265,26 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                                "writes into it: make it writable, or use another --out")
         if not want_dir:
             refuse_special(p, "a file this run writes: move it away, or use another --out")
+        for q in (sorted(p.iterdir()) if want_dir and p.is_dir() else [p]):
+            refuse_unwritable(q)  # (fuzz16 B7: an immutable figure, found after the work)
+
+
+def refuse_unwritable(path: Path) -> None:
+    """One line (NeurovmError) where a file a run will replace cannot be written (immutable,
+    or read-only for this user), or where its name is longer than the file system takes:
+    found before the run's work, not after."""
+    limit = 255
+    with contextlib.suppress(OSError, ValueError):
+        limit = os.pathconf(path.parent if path.parent.exists() else ".", "PC_NAME_MAX")
+    if len(os.fsencode(path.name)) > limit:
+        raise NeurovmError(f"{show_path(path)}: the file name is longer than the {limit} bytes "
+                           "a name may have here: give the folder a shorter name")
+    if path.is_file() and not path.is_symlink():
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_APPEND))
+        except OSError as e:
+            raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e} (a file this "
+                               "run replaces): make it writable, or use another --out") from None
 
 
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:

@@ -210,7 +210,7 @@ def _explain_line(name: str, e: dict) -> str:
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
-    from neurovm.atomic import make_out_dir, write_text
+    from neurovm.atomic import make_out_dir, refuse_unwritable, write_text
     from neurovm.experiments.train_records import plot_repeats
     from neurovm.experiments.tune_table import markdown_table
     from neurovm.experiments.tune_table import tune_table as build
@@ -220,6 +220,8 @@ def tune_table(folders, out, as_json):
     text = markdown_table(table)
     if out:
         doc = json.dumps(table, indent=1, allow_nan=False) + "\n"
+        for name in ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]:
+            refuse_unwritable(Path(out) / name)  # every output, before any is written
         make_out_dir(out)
         write_text(Path(out) / "tune_table.md", text)
         write_text(Path(out) / "tune_table.json", doc)
