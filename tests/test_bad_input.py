@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import pickle
 import re
@@ -1998,3 +1999,47 @@ def test_tune_table_checks_every_output_name_before_writing(tmp_path):
     assert not out.exists()
     code, _, err = invoke("tune-table", str(cfg))  # the table alone writes no file: fine
     assert code == 0, err
+
+
+def test_library_entry_points_check_their_arguments_before_any_file(tmp_path):
+    """fuzz16 A4/B1: run_program ran the NVM for machine='RVM', compile_program dropped
+    memories of an unknown connection (run_rvm refuses them), run_validation took seed=True
+    and blocks=[3, 3] (and left a folder behind for trials=1.5), run_survey took noise=-1,
+    evaluate noisy=-1 (NaN statistics), explain_checkpoint top=-3 (the list cut from the end)."""
+    from neurovm.asm import assemble_file
+    from neurovm.experiments.evaluate import evaluate
+    from neurovm.experiments.explain import explain_checkpoint
+    from neurovm.experiments.survey import SurveyConfig, run_survey
+    from neurovm.experiments.validate import run_validation
+    from neurovm.nvm import compile_program
+    from neurovm.runner import run_program
+
+    p = assemble_file(ROOT / "examples" / "countdown.nasm")
+    ckpt = ROOT / "benchmarks/results/tuning/vpg-fanin/repeat-0/checkpoint.pt"
+    calls = [
+        (lambda: run_program(p, "RVM"), ValueError, "machine must be 'rvm' or 'nvm'"),
+        (lambda: run_program(None), TypeError, "assembled Program"),
+        (lambda: compile_program(p, memories={"typo": {}}), NeurovmError, "unknown connection"),
+        (lambda: compile_program(p, seed=-1), ValueError, "seed"),
+        (lambda: compile_program("main: halt"), TypeError, "assembled Program"),
+        (lambda: evaluate(ckpt, noisy=-1), ValueError, "noisy"),
+        (lambda: evaluate(ckpt, problems=True), TypeError, "problems"),
+        (lambda: evaluate(ckpt, seed=2**64), NeurovmError, "--seed must be at most"),
+        (lambda: explain_checkpoint(ckpt, top=-3), ValueError, "top"),
+        (lambda: explain_checkpoint(123), TypeError, "file name"),
+    ]
+    for i, (kw, err, needle) in enumerate([
+            ({"seed": True}, TypeError, "seed"), ({"seed": 2**64}, NeurovmError, "--seed"),
+            ({"blocks": [3, 3]}, NeurovmError, "distinct"), ({"trials": 1.5}, TypeError, "trials"),
+            ({"workers": 1.5}, TypeError, "workers"), ({"world": "hard"}, TypeError, "world")]):
+        args = {"blocks": [3], "trials": 1, **kw}
+        calls.append((lambda i=i, args=args: run_validation(tmp_path / f"v{i}", **args), err,
+                      needle))
+    for i, (kw, needle) in enumerate([({"noise": -1.0}, "--noise"), ({"seed": True}, "--seed"),
+                                      ({"bases": 20}, "--bases"), ({"noise": math.nan}, "--noise")]):
+        calls.append((lambda i=i, kw=kw: run_survey(tmp_path / f"s{i}", SurveyConfig(
+            problems=1, blocks=(3,), **kw)), NeurovmError, needle))
+    for call, err, needle in calls:
+        with pytest.raises(err, match=re.escape(needle)):
+            call()
+    assert not list(tmp_path.iterdir())  # no folder made for a call refused

@@ -22,6 +22,10 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
     An unknown ``start`` or an input symbol no ``in`` can read is a NeurovmError raised
     before either machine is built.
     """
+    if machine not in ("rvm", "nvm"):  # (fuzz16 A4: 'RVM', 'both' ran the NVM)
+        raise ValueError(f"machine must be 'rvm' or 'nvm', got {machine!r:.40}")
+    if not isinstance(program, Program):
+        raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
     program.start(start)
     if isinstance(inputs, (list, tuple)):
         check_inputs(program, inputs)

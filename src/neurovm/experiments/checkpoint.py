@@ -226,6 +226,8 @@ def _torch_zip(path: str | os.PathLike[str]) -> bool:  # torch.save writes a dat
 
 def load_checkpoint(path: str | os.PathLike[str]) -> dict:
     """A checked checkpoint: loaded safely and matched against the machine it names."""
+    if not isinstance(path, (str, os.PathLike)):  # (fuzz16 B1: 123 was read as a descriptor)
+        raise TypeError(f"a checkpoint's path must be a file name, got {type(path).__name__}")
     ckpt = safe_load(path)
     check_checkpoint(ckpt, show_path(path))
     return ckpt

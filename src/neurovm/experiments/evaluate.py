@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from neurovm import limits
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, run_rollouts
@@ -48,6 +49,15 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     ``world``: the world setting (None: the one the checkpoint was trained in); both weight
     sets meet the same world seeds (:func:`evaluation_world_seeds`).
     """
+    from neurovm.trace import checked_count
+
+    # (fuzz16 A4: noisy=-1 gave NaN statistics, problems=True one problem, seed=2**64 ran)
+    if checked_count(problems, "problems", 1) > limits.MAX_PROBLEMS:
+        raise NeurovmError(f"--problems must be at most {limits.MAX_PROBLEMS}, got {problems}")
+    if checked_count(noisy, "noisy") > limits.MAX_EPISODES:
+        raise NeurovmError(f"--noisy must be at most {limits.MAX_EPISODES}, got {noisy}")
+    if checked_count(seed, "seed") > limits.MAX_SEED:
+        raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])

@@ -28,7 +28,10 @@ def explain_checkpoint(path, top: int = 5) -> dict:
     means as symbols (keys decoding differently, margins) or as poses (``ik``)."""
     from neurovm.episode import compiled_restack
     from neurovm.experiments.checkpoint import load_checkpoint
+    from neurovm.trace import checked_count
 
+    if checked_count(top, "top", 1) > 100:  # the command line's 1..100 (fuzz16 A4: -3 cut)
+        raise ValueError(f"top must be at most 100, got {top}")
     ckpt = load_checkpoint(path)
     bases = int(ckpt["config"]["bases"])
     compiled = compiled_restack(bases, MAX_HEIGHT, "pybullet")

@@ -236,16 +236,22 @@ def config_from_json(d: dict) -> SurveyConfig:
 
 
 def check_config(cfg: SurveyConfig) -> None:
-    """One-line errors for settings no survey can run."""
-    if cfg.problems < 1:
-        raise NeurovmError(f"--problems must be at least 1, got {cfg.problems}")
-    if not cfg.blocks or min(cfg.blocks) < 2:
-        raise NeurovmError("--blocks: block counts must be at least 2")
+    """One-line errors for settings no survey can run: the command line's ranges, for
+    library callers too (fuzz16 A4: noise=-1 and seed=True were surveyed and written)."""
+    from neurovm import limits
+
+    for k, lo, hi in (("problems", 1, limits.MAX_SURVEY_PROBLEMS), ("seed", 0, limits.MAX_SEED),
+                      ("bases", 2, limits.MAX_BASES), ("gallery", 0, limits.MAX_GALLERY)):
+        if type(v := getattr(cfg, k)) is not int or not lo <= v <= hi:
+            raise NeurovmError(f"--{k} must be an integer from {lo} to {hi}, got {v!r:.40}")
+    if type(cfg.noise) not in (int, float) or not 0 <= cfg.noise <= limits.MAX_EPSILON:
+        raise NeurovmError(f"--noise must be a number from 0 to {limits.MAX_EPSILON} rad, got "
+                           f"{cfg.noise!r:.40}")
+    if not cfg.blocks or not all(type(b) is int for b in cfg.blocks) or min(cfg.blocks) < 2:
+        raise NeurovmError(f"--blocks: block counts of at least 2 expected, got {cfg.blocks!r:.60}")
     if max(cfg.blocks) > cfg.bases:
         raise NeurovmError(f"--blocks {max(cfg.blocks)} does not fit {cfg.bases} bases "
                            "(the program needs a free ground spot per block)")
-    if cfg.gallery < 0:
-        raise NeurovmError(f"--gallery must be at least 0, got {cfg.gallery}")
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
@@ -274,6 +280,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     from neurovm.experiments.survey_figures import survey_table, write_pictures
     from neurovm.parallel import JobFailed, run_jobs
 
+    check_config(cfg)  # (before the checkpoint is read, and again with its bases)
     cfg = resolve_config(cfg)
     check_config(cfg)
     out = make_out_dir(out)

@@ -26,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from neurovm import limits
 from neurovm.atomic import (
     append_record,
     check_result_folder,
@@ -255,12 +256,24 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     ``address``, None for a local Ray); a trial's record does not depend on where it ran.
     ``world``: the world setting (:mod:`neurovm.sim.perturb`)."""
     from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs, start_backend
+    from neurovm.trace import checked_count
 
-    check_blocks(blocks)
-    if trials < 1:
-        raise NeurovmError(f"--trials must be at least 1, got {trials}")
-    if workers is not None and workers < 1:
+    # (fuzz16 A4/B1: seed=True, 2**64, blocks=[3, 3], trials=1.5 were taken, or failed
+    # after the folder was made; here as the command line takes them, before any file)
+    if not isinstance(blocks, (list, tuple)) or len(set(blocks)) != len(blocks) or not all(
+            type(b) is int for b in blocks):
+        raise NeurovmError(f"--blocks: distinct block counts expected, got {blocks!r:.60}")
+    check_blocks(list(blocks))
+    if checked_count(trials, "trials", 1) > limits.MAX_TRIALS:
+        raise NeurovmError(f"--trials must be at most {limits.MAX_TRIALS}, got {trials}")
+    if checked_count(seed, "seed") > limits.MAX_SEED:
+        raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
+    if workers is not None and checked_count(workers, "workers") < 1:
         raise NeurovmError(f"--workers must be at least 1, got {workers}")
+    if not isinstance(world, WorldSetting):
+        raise TypeError(f"world must be a WorldSetting (neurovm.sim.perturb.parse_world), "
+                        f"got {world!r:.40}")
+    out = Path(out)
     if workers is None and backend == "local":
         workers = default_workers()
     # on Ray, no --workers means as many jobs in flight as the cluster has CPUs (not this

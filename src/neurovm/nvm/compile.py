@@ -173,6 +173,19 @@ def compile_program(program: Program, seed: int = 0,
     (:func:`~neurovm.nvm.capacity.check_capacity`; ``strict_capacity=False``: a warning, to
     study such a network).
     """
+    from neurovm.rvm import check_memories
+    from neurovm.trace import checked_count
+
+    if not isinstance(program, Program):  # (fuzz16 B1: AttributeError deep inside)
+        raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
+    checked_count(seed, "seed")
+    if threads is not None:
+        checked_count(threads, "threads", 1)
+    if memories is not None:  # as run_rvm takes them (fuzz16 A4: an unknown one was dropped)
+        if not isinstance(memories, dict):
+            raise TypeError(f"memories must be a dict, got {type(memories).__name__}")
+        for name, pairs in memories.items():
+            check_memories(program, name, pairs)
     check_build(program, max_build_bytes)
     before = torch.get_num_threads()
     if threads is not None:
