@@ -2043,3 +2043,13 @@ def test_library_entry_points_check_their_arguments_before_any_file(tmp_path):
         with pytest.raises(err, match=re.escape(needle)):
             call()
     assert not list(tmp_path.iterdir())  # no folder made for a call refused
+
+
+def test_a_step_that_moves_the_poses_past_a_turn_stops_before_saving(tmp_path):
+    """fuzz16 B3: --lr 1 (in its documented range) moved the ik poses to 13-26 rad; the
+    checkpoint saved then failed in every later iteration and resume ("diverged weights, or
+    a damaged pose table?"). The run now stops at the update, naming --lr, with no checkpoint."""
+    out = tmp_path / "t"
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, "--lr", "1",
+                                      "--out", str(out))), "iteration 0", "past a turn", "--lr 1")
+    assert not (out / "checkpoint.pt").exists()

@@ -76,6 +76,24 @@ def training_problems(cfg: TrainConfig, iteration: int) -> list:
             for _ in range(cfg.problems)]
 
 
+def _check_poses(state: TrainState, i: int) -> None:
+    """The tuned ``ik`` poses within a turn of 0, as every joint command must be (fuzz16 B3:
+    --lr 1 moved them to 13 rad; the checkpoint saved then failed in every later iteration)."""
+    from neurovm.sim.motion import MAX_JOINT_TARGET
+
+    if (w := state.params.get("ik")) is None:
+        return
+    compiled = network(state.cfg.bases, state.cfg.dtype).compiled
+    codec = compiled.codecs[compiled.program.connection("ik").src]
+    rows = [codec.index[k] for k in compiled.program.memories.get("ik", {})]
+    with torch.no_grad():
+        top = float((torch.from_numpy(codec.patterns[rows]).to(w.dtype) @ w.T).abs().max())
+    if top > MAX_JOINT_TARGET:
+        raise NeurovmError(f"iteration {i}: the update moved an ik pose to {top:.3g} rad, past "
+                           f"a turn (a step too large: lower --lr {state.cfg.lr:g}); the run "
+                           "stops before saving it")
+
+
 def train_iteration(state: TrainState) -> dict:
     """One VPG iteration; updates ``state`` and returns its metrics row."""
     cfg, i = state.cfg, state.iteration
@@ -137,6 +155,7 @@ def train_iteration(state: TrainState) -> dict:
     if bad := next((c for c, w in state.params.items() if not torch.isfinite(w).all()), None):
         raise NeurovmError(f"iteration {i}: the update left non-finite weights in {bad!r} (a "
                            "diverged step); the run stops before saving them")
+    _check_poses(state, i)
     state.iteration = i + 1
     t_back = time.perf_counter()
 
