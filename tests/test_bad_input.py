@@ -2053,3 +2053,31 @@ def test_a_step_that_moves_the_poses_past_a_turn_stops_before_saving(tmp_path):
     assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *TINY_TRAIN, "--lr", "1",
                                       "--out", str(out))), "iteration 0", "past a turn", "--lr 1")
     assert not (out / "checkpoint.pt").exists()
+
+
+def test_files_of_two_runs_mixed_in_one_folder_are_refused(tmp_path):
+    """fuzz16 A3: another run's metrics.csv in a folder was resumed (two runs' rows in one
+    curve), and another run's summary.json + config.json beside this run's metrics.csv made
+    tune-table report seed 1 with seed 0's Figure 14. The checkpoint keeps its rows'
+    rewards, the summary its last row: both are checked."""
+    import shutil
+
+    runs = {}
+    for seed in (0, 1):
+        runs[seed] = tmp_path / f"s{seed}"
+        tiny = [a if a != "7" else str(seed) for a in TINY_TRAIN]  # --seed 7 -> 0, 1
+        code, _, err = invoke("train", "--iterations", "1", *tiny, "--out", str(runs[seed]))
+        assert code == 0, err
+    mixed = tmp_path / "mixed"
+    shutil.copytree(runs[0], mixed)
+    shutil.copy(runs[1] / "metrics.csv", mixed / "metrics.csv")
+    tiny0 = [a if a != "7" else "0" for a in TINY_TRAIN]
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *tiny0, "--out", str(mixed),
+                                      "--resume")), "metrics.csv: its rows are not the checkpoint's")
+    shutil.copy(runs[0] / "metrics.csv", mixed / "metrics.csv")
+    for name in ("summary.json", "config.json"):
+        shutil.copy(runs[1] / name, mixed / name)
+    assert_one_line_error(*_ce(invoke("tune-table", str(mixed))),
+                          "metrics.csv and summary.json are of different runs")
+    code, _, err = invoke("tune-table", str(runs[0]))  # each run's own files: fine
+    assert code == 0, err

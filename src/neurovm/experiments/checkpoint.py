@@ -28,6 +28,7 @@ import contextlib
 import hashlib
 import io
 import json
+import math
 import os
 import pickle
 import re
@@ -109,6 +110,8 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
         "adam": state.optimizer.state_dict(),
         "rng": {"numpy_noise": state.noise_rng.bit_generator.state,
                 "torch": torch.get_rng_state()},
+        # each iteration's mean reward: a resume keeps only metrics rows of this run
+        "rewards": [float(r["mean_reward"]) for r in state.rows[:state.iteration]],
     }
     buffer = io.BytesIO()  # torch reports a full disk as a RuntimeError, not an OSError:
     torch.save(ckpt, buffer)  # serialized in memory, the file is written as any other
@@ -293,11 +296,14 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
     missing = [k for k in TOP_KEYS + ("machine",) if k in want and k not in ckpt]
     if missing:
         raise _fail(source, f"it lacks the {show(missing[0])} entry")
-    extra = [k for k in ckpt if k not in want]
+    extra = [k for k in ckpt if k not in want | {"rewards"}]  # (rewards: since fuzz16 A3)
     if extra:
         raise _fail(source, f"unknown entry {show(extra[0])}")
     if not _int(ckpt["iteration"], 0, limits.MAX_ITERATIONS):
         raise _fail(source, f"iteration {show(ckpt['iteration'])} is not a count of iterations")
+    if "rewards" in ckpt and not (isinstance(r := ckpt["rewards"], list) and len(r) == ckpt[
+            "iteration"] and all(type(x) is float and math.isfinite(x) for x in r)):
+        raise _fail(source, "rewards must be one finite mean reward per iteration done")
     errs = config_errors(ckpt["config"])
     if errs:
         raise _fail(source, errs[0])

@@ -197,8 +197,10 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     nvm = network(cfg.bases, cfg.dtype)
     if resume:  # the run's config.json, else (check15 K6: removed) its summary's config
         _check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
+    saved = None  # the checkpoint's own record of its rows' rewards
     if resume and ckpt_path.exists():
-        state = restore_state(cfg, nvm, load_checkpoint(ckpt_path))
+        state = restore_state(cfg, nvm, ckpt := load_checkpoint(ckpt_path))
+        saved = ckpt.get("rewards")
         if state.iteration > cfg.iterations:  # it would rewrite config.json to fewer
             raise NeurovmError(f"--iterations {cfg.iterations}: the run in {out} has done "
                                f"{state.iteration} already; resume it to at least that many")
@@ -211,6 +213,10 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     with folder_lock(out):
         columns = metric_columns(cfg.trainable, cfg.algo)
         state.rows = resumed_rows(read_metrics(out / METRICS, columns), state.iteration, out)
+        if saved is not None and [r["mean_reward"] for r in state.rows] != saved:
+            raise NeurovmError(f"{show_path(out / METRICS)}: its rows are not the checkpoint's "
+                               "run (their rewards differ from those it saved): another run's "
+                               "file? Resume with the run's own, or choose another --out")
         if resume and log and not ckpt_path.exists():  # (and no metrics: resumed_rows)
             log(f"{out}: no run to resume there; starting a new one")
         write_metrics(out / METRICS, state.rows, columns)

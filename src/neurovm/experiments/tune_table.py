@@ -198,10 +198,15 @@ def run_metrics(folder: Path | str, required: bool = True) -> list[list[dict]]:
     for r in _run_folders(Path(folder)):
         if not required and not (r / "metrics.csv").exists():
             continue
-        rows, done = _figure_rows(r / "metrics.csv"), _read(r / "summary.json").get("iterations")
+        summary = _read(r / "summary.json")
+        rows, done = _figure_rows(r / "metrics.csv"), summary.get("iterations")
         if len(rows) != done:
             raise NeurovmError(f"{show_path(r / 'metrics.csv')}: {len(rows)} iterations, where "
                                f"its summary.json says {show(done)}")
+        last = (summary.get("last_iteration") or {}).get("mean_reward")
+        if isinstance(last, float) and rows[-1]["mean_reward"] != last:  # (fuzz16 A3)
+            raise NeurovmError(f"{show_path(r)}: metrics.csv and summary.json are of different "
+                               "runs (the last iteration's mean reward differs)")
         out.append(rows)
     return out
 
