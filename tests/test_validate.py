@@ -267,6 +267,10 @@ def _strict_json(text: str):
     (lambda recs: [{**recs[0], "nvm_missing_pairs": [_goal_pair(recs[0])]}, *recs[1:]],
      ":1: nvm_missing_pairs must be 0 distinct pairs (nvm_symbolic_distance), got 1"),
     (_without("rvm_missing_pairs"), ":1: no field 'rvm_missing_pairs'"),  # both or neither
+    # fuzz16 A5: times and steps that contradict the episode they describe
+    (lambda recs: [{**recs[0], "nvm_network_seconds": recs[0]["nvm_seconds"] + 1}, *recs[1:]],
+     ":1: nvm_network_seconds exceed nvm_seconds"),
+    (_first(nvm_physics_steps=1), ":1: nvm_physics_steps are fewer than its motions"),
 ])
 def test_resume_refuses_an_edited_trial_record(tiny_run, tmp_path, edit, needle):
     """fuzz12 A3/B1: every field of a trial line is checked as this version writes it; a

@@ -202,7 +202,7 @@ def _where(s: dict) -> str:
 
 def human_summary(s: dict) -> str:
     def _hz(rate: float | None) -> str:  # None: no time measured, or a sum that overflowed
-        return "n/a" if rate is None else f"{rate:,.0f}"
+        return "n/a" if rate is None else f"{rate:,.0f}" if rate < 1e12 else f"{rate:.3g}"
 
     o = s["overall"]
     parts = [

@@ -135,6 +135,10 @@ def _check_results(rec: dict) -> None:
                              "bases")
         if f"{m}_missing_pairs" in rec:
             _check_missing(rec, m, p)
+        if rec[f"{m}_network_seconds"] > rec[f"{m}_seconds"] * (1 + 1e-9):  # (fuzz16 A5)
+            raise ValueError(f"{m}_network_seconds exceed {m}_seconds, the episode they are in")
+    if rec["nvm_physics_steps"] < len(rec["nvm_penalties"]):  # a step per motion at least
+        raise ValueError("nvm_physics_steps are fewer than its motions (nvm_penalties)")
     total, pens = rec["nvm_movement_penalty"], rec["nvm_penalties"]
     if abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
         raise ValueError(f"nvm_penalties add up to {sum(pens):.6g}, not nvm_movement_penalty "
