@@ -2081,3 +2081,13 @@ def test_files_of_two_runs_mixed_in_one_folder_are_refused(tmp_path):
                           "metrics.csv and summary.json are of different runs")
     code, _, err = invoke("tune-table", str(runs[0]))  # each run's own files: fine
     assert code == 0, err
+
+
+def test_an_output_name_ending_in_a_slash_is_a_folder(tmp_path):
+    """fuzz16 C3: `render --out x.png/` wrote the file x.png and said `wrote x.png/`."""
+    for cmd, name in ((["render", str(ROOT / "docs" / "example.json"), "--out"], "x.png"),
+                      (["solve", str(ROOT / "docs" / "example.json"), "--sim", "pybullet",
+                        "--record"], "x.gif")):
+        assert_one_line_error(*_ce(invoke(*cmd, str(tmp_path / name) + "/")),
+                              "is a folder; name a file")
+    assert not list(tmp_path.iterdir())

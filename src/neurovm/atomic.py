@@ -222,6 +222,8 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     p = Path(text)
     if not str(text).strip() or "\0" in str(text) or p.suffix.lower() not in suffixes:
         raise NeurovmError(f"{where}: write a {' or '.join(suffixes)} file")
+    if text.endswith(os.sep) or (os.altsep and text.endswith(os.altsep)):  # (fuzz16 C3)
+        raise NeurovmError(f"{where}: a name ending in {os.sep} is a folder; name a file")
     try:
         if p.is_dir():
             raise NeurovmError(f"{where}: is a folder")

@@ -143,7 +143,9 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
 @click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
-@click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True)
+@click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True,
+              help="Height of the world's picture; the strip of start and goal towers is "
+                   "added below it (valid16 C1).")
 @seed_option
 def render(problem, out, width, height, seed):
     """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
