@@ -226,6 +226,12 @@ def test_demo_symbolic():
     assert p.returncode == 0, p.stderr
     assert "NVM trace == RVM trace at every tick: yes" in p.stdout
     assert "symbolic distance 0" in p.stdout
+    j = neurovm("demo", "--sim", "none", "--blocks", "3", "--seed", "1", "--json")  # valid16 C2
+    assert j.returncode == 0, j.stderr
+    got = json.loads(j.stdout)
+    assert got["traces_equal"] is True and got["symbolic_distance"] == len(got["missing_pairs"]) == 0
+    assert sorted(b for t in got["final"] for b in t) == ["b0", "b1", "b2"]
+    assert "NVM trace == RVM trace at every tick: yes" in j.stderr  # the text goes to stderr
 
 
 @pytest.mark.sim

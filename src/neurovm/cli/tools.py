@@ -17,8 +17,11 @@ from neurovm.errors import NeurovmError
 @click.option("--record", type=click.Path(dir_okay=False), default=None,
               help="Record the episode (.gif); needs --sim pybullet.")
 @seed_option
-def demo(num_blocks, bases, sim, record, seed):
+@json_option
+def demo(num_blocks, bases, sim, record, seed, as_json):
     """Sample a problem, solve it on the NVM, show start, goal and outcome."""
+    import functools
+
     import numpy as np
 
     from neurovm.blocks.problem import format_problem, format_towers, sample_problem
@@ -32,21 +35,27 @@ def demo(num_blocks, bases, sim, record, seed):
         raise NeurovmError("--record needs --sim pybullet")
     if record:
         check_video_path(record)
+    say = functools.partial(click.echo, err=as_json)  # --json: the text to stderr (valid16 C2)
     prob = sample_problem(np.random.default_rng(seed), num_blocks, bases)
-    click.echo(f"A random {num_blocks}-block problem on {bases} bases (seed {seed}):")
-    click.echo(format_problem(prob))
+    say(f"A random {num_blocks}-block problem on {bases} bases (seed {seed}):")
+    say(format_problem(prob))
     ep, n = solve_episode(prob, "nvm", sim, seed=seed, record=record, trace=True)
     r = run_machine(prob, "rvm", sim, trace=True)  # the oracle, on the same ik table
-    click.echo(f"\nThe neural VM ran {ep.ticks} ticks ({ep.ticks / max(ep.network_seconds, 1e-9):,.0f}"
+    say(f"\nThe neural VM ran {ep.ticks} ticks ({ep.ticks / max(ep.network_seconds, 1e-9):,.0f}"
                f" ticks/s) and sent {ep.motions} joint commands to the "
                + ("simulated Poppy Ergo Jr." if sim == "pybullet" else "symbolic world."))
-    click.echo("Final towers:")
-    click.echo(format_towers(ep.final))
-    click.echo(episode_summary(ep))
+    say("Final towers:")
+    say(format_towers(ep.final))
+    say(episode_summary(ep))
     div = first_divergence(r.trace, n.trace)
-    click.echo("NVM trace == RVM trace at every tick: " + ("yes" if div is None else f"no, {div}"))
+    say("NVM trace == RVM trace at every tick: " + ("yes" if div is None else f"no, {div}"))
     if record:
-        click.echo(f"recorded {record}")
+        say(f"recorded {record}")
+    if as_json:
+        emit({"problem": prob.to_json(), "machine": "nvm", "sim": sim, "ticks": ep.ticks,
+              "motions": ep.motions, "final": ep.final, "symbolic_distance": ep.symbolic_distance,
+              "missing_pairs": ep.missing_pairs, "movement_penalty": ep.movement_penalty,
+              "traces_equal": div is None, "first_divergence": div})
 
 
 @click.command()

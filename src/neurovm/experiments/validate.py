@@ -209,7 +209,7 @@ def human_summary(s: dict) -> str:
         (f"{counted(o['trials'], 'trial')} ({', '.join(str(b) for b in s['blocks'])} blocks, "
         f"seed {s['seed']}, {_where(s)}, {s['wall_seconds']:.0f} s for "
         f"{counted(s['trials_run'], 'new trial')}): NVM ticks equal RVM ticks in {o['ticks_equal']} of {o['completed']}, "
-        f"traces equal in {o['traces_equal']}; {o['errors']} errors.")
+        f"traces equal in {o['traces_equal']}; {counted(o['errors'], 'trial')} failed to run.")
     ]
     if o["completed"]:
         r, n = o["rvm"], o["nvm"]
