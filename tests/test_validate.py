@@ -378,3 +378,16 @@ def test_a_symlinked_trials_file_is_not_appended_through(tiny_run, tmp_path):
         "validate", "--blocks", "3-4", "--trials", "3", "--seed", "5", "--workers", "1",
         "--out", str(out), "--resume")), "trials.jsonl: is a symbolic link")
     assert (tiny_run[0] / "trials.jsonl").read_bytes() == before
+
+
+def test_a_resume_sweeps_what_a_killed_write_left(tiny_run, tmp_path):
+    """fuzz16 C7: `kill -9` during a figure's write left `.fig8a_ticks.png.<8>.png` behind,
+    and no later run removed it. The run that holds the folder now does; other files stay."""
+    out, args = _edited_copy(tiny_run, tmp_path, lambda recs: recs)
+    stale = [out / "figures" / ".fig8a_ticks.png.ab12cd_x.png", out / ".summary.json.zz9yy8xx.tmp"]
+    keep = [out / "figures" / "notes.txt", out / ".hidden"]
+    for f in stale + keep:
+        f.write_text("x")
+    code, _, err = invoke(*args)
+    assert code == 0, err
+    assert not any(f.exists() for f in stale) and all(f.exists() for f in keep)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import stat
 import tempfile
 import threading
@@ -336,6 +337,7 @@ def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
                            f"holds {LOCK_FILE}): wait for it to end, or use another {option}") from None
     except OSError:  # a file system without locks (some network mounts): run unlocked
         pass
+    _sweep_temporaries(out)
     try:
         yield
     finally:
@@ -343,3 +345,16 @@ def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
             os.unlink(path)
         os.close(fd)
 
+
+#: A temporary file of :func:`atomic_path`: ``.NAME.`` + mkstemp's 8 characters + a suffix.
+TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.[A-Za-z0-9]{1,4}")
+
+
+def _sweep_temporaries(out: Path) -> None:
+    """Remove what a run killed mid-write (``kill -9``, a power cut) left of atomic writes in
+    the folder it now holds, and in its subfolders (fuzz16 C7: never cleaned up)."""
+    for folder in (out, *(d for d in out.iterdir() if d.is_dir() and not d.is_symlink())):
+        for f in folder.iterdir():
+            if TEMPORARY.fullmatch(f.name) and f.is_file() and not f.is_symlink():
+                with contextlib.suppress(OSError):
+                    f.unlink()
