@@ -1275,6 +1275,13 @@ def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
                           "repeat-01 and repeat-1 are both repeat 1")
     shutil.rmtree(cfg / "repeat-01")  # fuzz16 B5: a folder and one of its own repeats
+    (cfg / "table.md").write_text("x")  # fuzz16 C4: a repeat linked to its folder (whose
+    (cfg / "summary.json").write_text('{"format": "neurovm-tune-table-1"}')  # aggregate)
+    (cfg / "repeat-2").symlink_to(".")
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
+                          "repeat-2/summary.json: not a training run's summary (format")
+    (cfg / "repeat-2").unlink()
+    (cfg / "summary.json").unlink()
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg), str(cfg / "repeat-0"))),
                           "repeat-0 lies inside", "whose runs it is")
 

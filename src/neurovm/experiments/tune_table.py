@@ -46,6 +46,9 @@ def _run_folders(folder: Path) -> list[Path]:
         if m is None:
             continue
         r = int(m.group(1))
+        if (fmt := _read(p).get("format")) != RUN_FORMAT:  # (fuzz16 C4: repeat-2 -> .)
+            raise NeurovmError(f"{show_path(p)}: not a training run's summary (format "
+                               f"{show(fmt)}, expected {RUN_FORMAT})")
         if r in runs:
             raise NeurovmError(f"{show_path(folder)}: {show_path(runs[r].name)} and "
                                f"{show_path(p.parent.name)} are both repeat {r}: keep one")
