@@ -2098,3 +2098,20 @@ def test_an_output_name_ending_in_a_slash_is_a_folder(tmp_path):
         assert_one_line_error(*_ce(invoke(*cmd, str(tmp_path / name) + "/")),
                               "is a folder; name a file")
     assert not list(tmp_path.iterdir())
+
+
+def test_machines_refuse_what_is_not_their_program():
+    """fuzz16 B1: run_rvm(None), NVM(program) (a Program, not its compiled network) and
+    run_program(p, dtype='banana') failed deep inside with AttributeError."""
+    from neurovm.asm import assemble_file
+    from neurovm.nvm import NVM
+    from neurovm.runner import run_program
+    from neurovm.rvm import run_rvm
+
+    p = assemble_file(ROOT / "examples" / "countdown.nasm")
+    for call, needle in ((lambda: run_rvm(None), "assembled Program"),
+                         (lambda: run_rvm(p, memories=5), "memories must be a dict"),
+                         (lambda: NVM(p), "compile_program(program)"),
+                         (lambda: run_program(p, dtype="banana"), "dtype")):
+        with pytest.raises((TypeError, ValueError), match=re.escape(needle)):
+            call()

@@ -26,6 +26,8 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         raise ValueError(f"machine must be 'rvm' or 'nvm', got {machine!r:.40}")
     if not isinstance(program, Program):
         raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
+    if dtype not in ("float16", "float32", "float64"):
+        raise ValueError(f"dtype must be float16, float32 or float64, got {dtype!r:.40}")
     program.start(start)
     if isinstance(inputs, (list, tuple)):
         check_inputs(program, inputs)

@@ -36,6 +36,10 @@ class RVM:
                  start: str | None = None, inputs: InputSource | None = None):
         """``start``: which named program runs (None: the default); ``inputs``: what the
         environment writes when the program executes ``in REG``."""
+        if not isinstance(program, Program):  # (fuzz16 B1: AttributeError deep inside)
+            raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
+        if memories is not None and not isinstance(memories, dict):
+            raise TypeError(f"memories must be a dict, got {type(memories).__name__}")
         self.program = program
         self.conns = {c.name: c for c in program.connections}
         self.mem: dict[str, dict[str, Value]] = {k: dict(v) for k, v in program.memories.items()}

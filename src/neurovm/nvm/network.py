@@ -49,6 +49,9 @@ class NVM:
         """``threads``: torch CPU threads while a batch runs (restored afterwards). The
         layers are small, so one thread is fastest and never fights other processes; None
         leaves torch's setting alone."""
+        if not isinstance(compiled, CompiledNVM):  # (fuzz16 B1: a Program given)
+            raise TypeError(f"NVM takes a compiled network (compile_program(program)), got "
+                            f"{type(compiled).__name__}")
         self.compiled = compiled
         self.threads = threads
         if not isinstance(dtype, torch.dtype) or dtype not in (torch.float16, torch.float32,
