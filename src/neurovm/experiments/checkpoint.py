@@ -110,9 +110,10 @@ def save_checkpoint(path: Path, state: TrainState) -> None:
         "adam": state.optimizer.state_dict(),
         "rng": {"numpy_noise": state.noise_rng.bit_generator.state,
                 "torch": torch.get_rng_state()},
-        # each iteration's mean reward: a resume keeps only metrics rows of this run
-        "rewards": [float(r["mean_reward"]) for r in state.rows[:state.iteration]],
     }
+    if len(state.rows) >= state.iteration:  # each iteration's mean reward, where the rows are
+        # known: a resume keeps only metrics rows of this run (fuzz16 A3)
+        ckpt["rewards"] = [float(r["mean_reward"]) for r in state.rows[:state.iteration]]
     buffer = io.BytesIO()  # torch reports a full disk as a RuntimeError, not an OSError:
     torch.save(ckpt, buffer)  # serialized in memory, the file is written as any other
     write_bytes(path, buffer.getvalue())
