@@ -353,7 +353,9 @@ TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.[A-Za-z0-9]{1,4}")
 def _sweep_temporaries(out: Path) -> None:
     """Remove what a run killed mid-write (``kill -9``, a power cut) left of atomic writes in
     the folder it now holds, and in its subfolders (fuzz16 C7: never cleaned up)."""
-    for folder in (out, *(d for d in out.iterdir() if d.is_dir() and not d.is_symlink())):
+    subfolders = (d for d in out.iterdir() if d.is_dir() and not d.is_symlink()
+                  and not (d / LOCK_FILE).exists())  # (not another run's folder, maybe live)
+    for folder in (out, *subfolders):
         for f in folder.iterdir():
             if TEMPORARY.fullmatch(f.name) and f.is_file() and not f.is_symlink():
                 with contextlib.suppress(OSError):
