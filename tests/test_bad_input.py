@@ -445,6 +445,9 @@ def _mutations(src: dict) -> dict[str, object]:
                                         for s in c["adam"]["state"].values()]),
         "config_address_local": m(lambda c: c["config"].update(address="1.2.3.4:5",
                                                                backend="local")),
+        # fuzz16 A3: the rewards of the rows it saved, one finite number per iteration
+        "rewards_short": m(lambda c: c.__setitem__("rewards", [])),
+        "rewards_nan": m(lambda c: c.__setitem__("rewards", [math.nan] * c["iteration"])),
         # check14: a connection named twice read as "must be a list of connection names"
         "config_trainable_twice": m(lambda c: c["config"].__setitem__(
             "trainable", list(c["config"]["trainable"]) + [c["config"]["trainable"][0]])),
@@ -471,7 +474,7 @@ MUTATIONS = [
     "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
     "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection",
     "config_trainable_twice", "rng_inc_even", "rng_has_uint32_2", "adam_step_shape",
-    "config_address_local"]
+    "config_address_local", "rewards_short", "rewards_nan"]
 
 
 @pytest.mark.parametrize("name, needle", [
@@ -481,6 +484,8 @@ MUTATIONS = [
     ("rng_inc_even", "rng numpy_noise is not a PCG64 state"),
     ("adam_step_shape", "adam's step of"),
     ("config_address_local", "config address = '1.2.3.4:5' is for backend ray, not 'local'"),
+    ("rewards_short", "rewards must be one finite mean reward per iteration done"),
+    ("rewards_nan", "rewards must be one finite mean reward per iteration done"),
 ])
 def test_a_checkpoint_names_its_own_bad_settings(mutated, name, needle):
     """Not a flag the user gave: the file is named, and the config's field."""

@@ -302,9 +302,6 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
         raise _fail(source, f"unknown entry {show(extra[0])}")
     if not _int(ckpt["iteration"], 0, limits.MAX_ITERATIONS):
         raise _fail(source, f"iteration {show(ckpt['iteration'])} is not a count of iterations")
-    if "rewards" in ckpt and not (isinstance(r := ckpt["rewards"], list) and len(r) == ckpt[
-            "iteration"] and all(type(x) is float and math.isfinite(x) for x in r)):
-        raise _fail(source, "rewards must be one finite mean reward per iteration done")
     errs = config_errors(ckpt["config"])
     if errs:
         raise _fail(source, errs[0])
@@ -338,6 +335,9 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
                             f"{run_cfg.iterations}")
     check_adam(ckpt["adam"], trainable, nvm, run_cfg, ckpt["iteration"], source)
     _check_rng(ckpt["rng"], source)
+    if "rewards" in ckpt and not (isinstance(r := ckpt["rewards"], list) and len(r) == ckpt[
+            "iteration"] and all(type(x) is float and math.isfinite(x) for x in r)):
+        raise _fail(source, "rewards must be one finite mean reward per iteration done")
 
 
 def _machine(cfg: dict):
