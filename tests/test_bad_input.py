@@ -2106,17 +2106,23 @@ def test_an_output_name_ending_in_a_slash_is_a_folder(tmp_path):
 
 
 def test_machines_refuse_what_is_not_their_program():
-    """fuzz16 B1: run_rvm(None), NVM(program) (a Program, not its compiled network) and
-    run_program(p, dtype='banana') failed deep inside with AttributeError."""
+    """fuzz16 B1: run_rvm(None), NVM(program) (a Program, not its compiled network),
+    run_program(p, dtype='banana'), first_divergence(None, t) and solve(None) failed deep
+    inside with AttributeError."""
     from neurovm.asm import assemble_file
+    from neurovm.episode import machine_commands, solve
     from neurovm.nvm import NVM
     from neurovm.runner import run_program
     from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
 
     p = assemble_file(ROOT / "examples" / "countdown.nasm")
     for call, needle in ((lambda: run_rvm(None), "assembled Program"),
                          (lambda: run_rvm(p, memories=5), "memories must be a dict"),
                          (lambda: NVM(p), "compile_program(program)"),
-                         (lambda: run_program(p, dtype="banana"), "dtype")):
+                         (lambda: run_program(p, dtype="banana"), "dtype"),
+                         (lambda: first_divergence(None, None), "two Traces"),
+                         (lambda: solve(None), "Problem objects"),
+                         (lambda: machine_commands([{"bases": 7}], "rvm"), "Problem objects")):
         with pytest.raises((TypeError, ValueError), match=re.escape(needle)):
             call()

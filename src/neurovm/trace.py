@@ -161,6 +161,9 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
     (float32 holds 4097.3 as 4097.2998: the same number, fuzz16 B2). Different lengths diverge at the first tick
     one trace lacks (register ``"ticks"``); different outcomes at the end (``"outcome"``).
     """
+    if not (isinstance(expected, Trace) and isinstance(got, Trace)):  # (fuzz16 B1)
+        raise TypeError(f"first_divergence compares two Traces, got {type(expected).__name__} "
+                        f"and {type(got).__name__}")
     for t, (row_e, row_g) in enumerate(zip(expected.rows, got.rows)):
         for name, a, b in zip(expected.registers, row_e[0], row_g[0]):
             if not _same(a, b, atol):

@@ -198,6 +198,9 @@ def machine_commands(
     problems = list(problems)
     if not problems:
         raise NeurovmError("machine_commands needs at least one problem")
+    if bad := next((p for p in problems if not isinstance(p, Problem)), None):  # (fuzz16 B1)
+        raise TypeError(f"problems must be Problem objects (Problem.from_json, load_problem), "
+                        f"got {type(bad).__name__}")
     memories = [problem_memories(p) for p in problems]  # once per run
     if machine == "rvm":
         if weights:

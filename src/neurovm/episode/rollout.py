@@ -102,6 +102,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         world_seed: draws the episode's perturbations under ``world.setting`` (ignored by the
             default setting).
     """
+    if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
+        raise TypeError(f"problem must be a Problem, got {type(problem).__name__}")
     joints = np.asarray(joints, dtype=np.float64).reshape(len(joints), -1)
     targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
     start = [list(t) for t in problem.start]

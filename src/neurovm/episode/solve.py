@@ -55,6 +55,9 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
     under ``setting`` and closed; ``world_seed`` draws the episode's perturbations
     (:mod:`neurovm.sim.perturb`); ``record`` writes the episode as a .gif or .mp4.
     """
+    if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
+        raise TypeError(f"problem must be one of the Problem objects (Problem.from_json, "
+                        f"load_problem), got {type(problem).__name__}")
     t0 = time.perf_counter()
     run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
                            seed=seed)
