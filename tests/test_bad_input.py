@@ -1874,6 +1874,32 @@ def test_a_closed_standard_output_is_refused_not_silently_dropped():
     assert open_.returncode == 0 and "halt" in open_.stdout  # the same command, fd 1 open
 
 
+def test_a_stderr_that_cannot_be_written_keeps_the_exit_status(tmp_path):
+    """fuzz15 F20: with stderr full or its reader gone (`2>/dev/full`, a closed log pipe)
+    every command exited 1, the failed write's, success and bad input alike. The text is lost
+    either way; the status still says 0 (halt), 1 (a fault) or 2 (bad input)."""
+    import sys
+
+    drift = tmp_path / "drift.nasm"  # (random codes too thin: the NVM faults; tests/test_cli.py)
+    drift.write_text(countdown_program(24))
+    good = str(ROOT / "examples" / "countdown.nasm")
+    cases = ((["run", good, "--machine", "both"], 0), (["run", str(drift), "--machine", "nvm"], 1),
+             (["run", str(tmp_path / "none.nasm")], 2), (["nosuch"], 2), (["run", good, "--seed", "x"], 2))
+    for env in ({}, {"PYTHONUNBUFFERED": "1"}):
+        for args, status in cases:
+            read, write = os.pipe()
+            os.close(read)  # (a write to stderr now fails with EPIPE)
+            try:
+                p = subprocess.run([sys.executable, "-m", "neurovm.cli", *args], stdout=subprocess.PIPE,
+                                   stderr=write, timeout=120, check=False, env={**os.environ, **env})
+            finally:
+                os.close(write)
+            assert p.returncode == status, (args, env, p.returncode)
+    ok = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", good], capture_output=True,
+                        text=True, timeout=120, check=False)
+    assert ok.returncode == 0 and "halt after" in ok.stderr  # stderr open: the text is there
+
+
 def test_tune_table_says_which_repeats_it_leaves_out(tmp_path):
     """check15: a folder whose repeat-0 was deleted (or whose repeat-2 never finished) was
     counted as the runs it held without a word: now a one-line warning names them."""

@@ -44,6 +44,53 @@ def _usable_folders() -> None:
         pass  # (then matplotlib's own fallback, and its warning)
 
 
+class _TolerantStderr:
+    """fd 2 as a raw stream whose failed writes are dropped: with stderr full or gone
+    (`2>/dev/full`, a closed log pipe) the human text is lost either way, and the exit status
+    must still say what happened (0, 1 a fault, 2 bad input), not Python's 1 for the failed
+    write (fuzz15 F20)."""
+
+    def __init__(self, raw):
+        self._raw = raw
+
+    def __getattr__(self, name):
+        return getattr(self._raw, name)
+
+    def write(self, b) -> int:
+        try:
+            return self._raw.write(b)
+        except OSError:
+            return len(b)
+
+    def flush(self) -> None:
+        try:
+            self._raw.flush()
+        except OSError:
+            pass
+
+    def close(self) -> None:  # (fd 2 stays open: sys.__stderr__ still writes to it)
+        self.flush()
+
+
+def _tolerant_stderr() -> None:
+    """The process's own stderr only (not a test's or CliRunner's capture), once."""
+    import io
+
+    err = sys.stderr
+    if err is None or err is not sys.__stderr__ or not hasattr(err, "buffer"):
+        return
+    raw = getattr(err.buffer, "raw", err.buffer)  # (no BufferedWriter under python -u)
+    try:
+        err.flush()
+    except OSError:
+        pass
+    tolerant = _TolerantStderr(raw)
+    layer = tolerant if raw is err.buffer else io.BufferedWriter(tolerant)  # type: ignore[arg-type]
+    sys.stderr = io.TextIOWrapper(layer, encoding=err.encoding, errors=err.errors,  # type: ignore[arg-type]
+                                  line_buffering=err.line_buffering,
+                                  write_through=err.write_through)
+
+
 _usable_folders()
 
 import click
@@ -104,6 +151,7 @@ for _module in (problems, programs, tools, experiments):
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: user errors -> one line on stderr, exit status 2."""
+    _tolerant_stderr()
     _one_torch_thread()
     _one_line_warnings()
     _terminate_as_interrupt()
