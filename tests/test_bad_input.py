@@ -2152,3 +2152,32 @@ def test_machines_refuse_what_is_not_their_program():
                          (lambda: machine_commands([{"bases": 7}], "rvm"), "Problem objects")):
         with pytest.raises((TypeError, ValueError), match=re.escape(needle)):
             call()
+
+
+def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
+    """fuzz17 A1: arrays nested 200,000 deep in a summary.json, config.json, trials.jsonl,
+    survey_config.json or problems.jsonl raised RecursionError (a 40-line traceback, exit 1);
+    in the pose cache the table is solved again, as for any other bad cache file."""
+    from neurovm.experiments import survey, train, tune_table, validate_records
+    from neurovm.experiments.train import TrainConfig
+    from neurovm.sim import ik
+
+    deep = "[" * 200_000 + "]" * 200_000
+    for name in ("summary.json", "config.json", "trials.jsonl", "survey_config.json",
+                 "problems.jsonl"):
+        (tmp_path / name).write_text(deep + "\n")
+    cfg = survey.SurveyConfig(problems=1, blocks=(3,))
+    cases = (
+        (lambda: tune_table._read(tmp_path / "summary.json"), "summary.json: not a readable summary (nested too deeply)"),
+        (lambda: train._check_config_file(tmp_path / "config.json", TrainConfig(blocks=(2,))),
+         "config.json: not a training run's configuration"),
+        (lambda: validate_records.read_trials(tmp_path / "trials.jsonl"), "trials.jsonl:1: not a trial record"),
+        (lambda: survey._check_resume(tmp_path, cfg), "survey_config.json: not a survey configuration"),
+        (lambda: survey.read_records(tmp_path / "problems.jsonl", cfg), "problems.jsonl:1: not a survey record"),
+    )
+    for call, needle in cases:
+        with pytest.raises(NeurovmError, match=re.escape(needle)):
+            call()
+    assert tune_table._config_file_error(tmp_path, {"config": {}}) == (
+        "its run's config.json is not readable JSON")
+    assert ik._read_cache(tmp_path / "summary.json", 7, "exact") is None  # solved again

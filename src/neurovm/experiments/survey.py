@@ -318,7 +318,7 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
             diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)))
-        except (ValueError, OSError, TypeError, AttributeError):  # not even a JSON object
+        except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON
             raise NeurovmError(f"{path}: not a survey configuration") from None
         if diff == ["checkpoint_sha256"]:
             raise NeurovmError(one_line(
@@ -345,7 +345,7 @@ def read_records(path: Path, cfg: SurveyConfig, *, repair: bool = False) -> list
     for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
         try:
             rec = json.loads(line)
-        except ValueError:
+        except (ValueError, RecursionError):  # (fuzz17 A1: nested too deeply)
             rec = None
         bad = record_error(rec, cfg)
         if bad is None and out.setdefault(rec["index"], rec) != rec:

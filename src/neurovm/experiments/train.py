@@ -265,7 +265,8 @@ def _check_config_file(path: Path, cfg: TrainConfig) -> None:
                 return  # a damaged summary is rewritten (write_summary)
             doc = doc["config"]
         old = TrainConfig.from_dict(doc)
-    except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError):
+    except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError,
+            RecursionError):  # (fuzz17 A1: JSON nested too deeply)
         raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
                            "another --out") from None
     if diff := cfg.difference(old):
@@ -299,7 +300,7 @@ def write_summary(state: TrainState, out: Path, memo: dict | None = None) -> dic
     cfg = state.cfg
     try:  # a finished run's own summary; anything else there (damaged) is rewritten
         old = json.loads((out / SUMMARY).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         old = {}
     check = None
     if cfg.heldout_problems:

@@ -101,7 +101,7 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
         return None
     try:
         written = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return "its run's config.json is not readable JSON"
     if not isinstance(written, dict):
         return "its run's config.json is not a configuration"
@@ -264,12 +264,14 @@ def _read(path: Path) -> dict:
     refuse_special(path, "a training summary")
     try:
         summary = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(summary, dict):
+            raise NeurovmError(f"{path}: not a training summary (a JSON object expected, got "
+                               f"{type(summary).__name__})")
+        bad = _first_nonfinite(summary)
+    except RecursionError:  # (fuzz17 A1: arrays nested 200,000 deep)
+        raise NeurovmError(f"{path}: not a readable summary (nested too deeply)") from None
     except (OSError, ValueError) as e:
         raise NeurovmError(f"{path}: not a readable summary ({e})") from None
-    if not isinstance(summary, dict):
-        raise NeurovmError(f"{path}: not a training summary (a JSON object expected, got "
-                           f"{type(summary).__name__})")
-    bad = _first_nonfinite(summary)
     if bad is not None:
         raise NeurovmError(one_line(f"{show_path(path)}: {bad} is not a finite number"))
     return summary

@@ -69,8 +69,9 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
         try:
             rec = json.loads(line)
             check_trial(rec)
-        except (ValueError, TypeError) as e:
-            why = "not a trial record" if isinstance(e, json.JSONDecodeError) else e
+        except (ValueError, TypeError, RecursionError) as e:  # (fuzz17 A1: JSON nested deep)
+            bad_json = isinstance(e, (json.JSONDecodeError, RecursionError))
+            why = "not a trial record" if bad_json else e
             raise NeurovmError(f"{path}:{n}: {why}") from None
         m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))
         if seen != rec:

@@ -271,7 +271,7 @@ def _read_cache(
         symbols = pose_symbols(num_bases)
         poses = [data["poses"][s] for s in symbols]
         errors = {s: data["errors"][s] for s in symbols}
-    except (OSError, ValueError, KeyError, TypeError):
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):  # (fuzz17 A1: nesting)
         return None  # missing or damaged: solve again and overwrite
     if not all(isinstance(p, list) and len(p) == NUM_JOINTS
                and all(_number(a, MAX_JOINT_TARGET) for a in p) for p in poses):
