@@ -2181,3 +2181,17 @@ def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
     assert tune_table._config_file_error(tmp_path, {"config": {}}) == (
         "its run's config.json is not readable JSON")
     assert ik._read_cache(tmp_path / "summary.json", 7, "exact") is None  # solved again
+
+
+def test_a_matplotlib_backend_that_does_not_exist_does_not_stop_the_figures(tmp_path):
+    """fuzz17 A2: MPLBACKEND=nonsense (a typo, a notebook's inline backend left behind) made
+    every command that draws fail at matplotlib's import with a 30-line ValueError, exit 1.
+    Figures are drawn on Agg's canvas, never through pyplot: the CLI takes Agg."""
+    import sys
+
+    cfg = _tuning_copy(tmp_path / "vpg")
+    p = subprocess.run([sys.executable, "-m", "neurovm.cli", "tune-table", str(cfg), "--out",
+                        str(tmp_path / "table")], capture_output=True, text=True, timeout=120,
+                       check=False, env={**os.environ, "MPLBACKEND": "nonsense"})
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    assert (tmp_path / "table" / f"fig14_{cfg.name}.png").stat().st_size > 1000

@@ -17,14 +17,17 @@ import sys
 
 def _usable_folders() -> None:
     """Before torch or matplotlib load: a deleted working folder is one line (fuzz16 B8:
-    oneMKL's "Cannot load libtorch_cpu.so"), and where matplotlib cannot write its config
-    folder (a read-only HOME) a private one under the temp folder, so that its two-line
-    warning does not come before every error (fuzz16 B6)."""
+    oneMKL's "Cannot load libtorch_cpu.so"); matplotlib on Agg whatever MPLBACKEND says; and
+    where matplotlib cannot write its config folder (a read-only HOME) a private one under
+    the temp folder, so that its two-line warning does not come before every error (fuzz16
+    B6)."""
     try:
         os.getcwd()
     except FileNotFoundError:
         sys.stderr.write("neurovm: error: the current folder no longer exists: cd to another\n")
         raise SystemExit(2) from None
+    if os.environ.get("MPLBACKEND"):  # every figure is drawn on Agg's canvas (no pyplot): a
+        os.environ["MPLBACKEND"] = "Agg"  # stale or mistyped name would fail the import (fuzz17 A2)
     if os.environ.get("MPLCONFIGDIR"):
         return
     home = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
