@@ -88,3 +88,25 @@ def test_a_record_that_does_not_fit_leaves_no_torn_line(tmp_path, monkeypatch):
         assert path.read_bytes() == b'{"a":1}\n'
         append_record(f, path, b'{"c":3}\n')  # appends after the whole lines
     assert path.read_bytes() == b'{"a":1}\n{"c":3}\n'
+
+
+def test_record_files_are_read_line_by_line_and_a_torn_tail_is_passed_over(tmp_path, monkeypatch):
+    """fuzz17 B1: trials.jsonl was read whole, so a torn tail of 6 GB took 6.5 GB of memory
+    (and a larger one the machine's). Lines are read one at a time up to
+    MAX_RECORD_LINE_BYTES: a longer torn tail is skipped unread and cut by ``repair``; a
+    longer line followed by more lines is no record file."""
+    from neurovm import limits
+    from neurovm.atomic import read_complete_lines
+
+    monkeypatch.setattr(limits, "MAX_RECORD_LINE_BYTES", 64)
+    f = tmp_path / "trials.jsonl"
+    f.write_bytes(b'{"a": 1}\n\n{"b": "\xc3\xa9"}\r\n' + b"\0" * 10_000)
+    assert read_complete_lines(f, "a trials file") == ['{"a": 1}', "", '{"b": "\u00e9"}']
+    assert f.stat().st_size > 10_000  # not repaired unless asked
+    assert read_complete_lines(f, "a trials file", repair=True) == ['{"a": 1}', "", '{"b": "\u00e9"}']
+    assert f.read_bytes() == b'{"a": 1}\n\n{"b": "\xc3\xa9"}\r\n'
+    f.write_bytes(b'{"a": 1}\n' + b"x" * 65 + b'\n{"c": 2}\n')
+    with pytest.raises(NeurovmError, match=r"trials.jsonl:2: not a trials file: a line of more than 64 bytes"):
+        read_complete_lines(f, "a trials file", repair=True)
+    f.write_bytes(b'{"a": 1}\n' + b"x" * 64 + b"\n")  # at the limit: a line like any other
+    assert read_complete_lines(f, "a trials file") == ['{"a": 1}', "x" * 64]

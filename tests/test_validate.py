@@ -380,6 +380,23 @@ def test_a_symlinked_trials_file_is_not_appended_through(tiny_run, tmp_path):
     assert (tiny_run[0] / "trials.jsonl").read_bytes() == before
 
 
+def test_a_hard_linked_trials_file_is_not_appended_to_or_cut(tiny_run, tmp_path):
+    """fuzz17 B3: the fuzz16 B4 refusal held for symbolic links only; a hard link of another
+    run's trials.jsonl was appended to (that run's file grew behind its summary, its lock
+    never taken). Refused, and a torn last line there is not cut either."""
+    other = tmp_path / "other"
+    shutil.copytree(tiny_run[0], other)
+    (other / "trials.jsonl").open("ab").write(b'{"torn')
+    before = (other / "trials.jsonl").read_bytes()
+    out = tmp_path / "linked"
+    out.mkdir()
+    os.link(other / "trials.jsonl", out / "trials.jsonl")
+    assert_one_line_error(*_code_err(invoke(
+        "validate", "--blocks", "3-4", "--trials", "3", "--seed", "5", "--workers", "1",
+        "--out", str(out), "--resume")), "trials.jsonl: has other names (a hard link)")
+    assert (other / "trials.jsonl").read_bytes() == before
+
+
 def test_a_resume_sweeps_what_a_killed_write_left(tiny_run, tmp_path):
     """fuzz16 C7: `kill -9` during a figure's write left `.fig8a_ticks.png.<8>.png` behind,
     and no later run removed it. The run that holds the folder now does; other files stay."""

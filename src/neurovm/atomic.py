@@ -78,15 +78,29 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
 
 def open_records(path: str | os.PathLike[str]):
     """``path`` opened to append records with :func:`append_record` (unbuffered, binary); a
-    symbolic link is refused (fuzz16 B4: a resume appended through one to another run's
-    trials.jsonl, outside the folder it had locked)."""
-    if os.path.islink(path):
-        raise NeurovmError(f"{show_path(path)}: is a symbolic link; a run appends only to its "
-                           "own folder's records: copy the file in its place, or use another --out")
+    symbolic or hard link is refused (:func:`refuse_shared_records`; fuzz16 B4: a resume
+    appended through one to another run's trials.jsonl, outside the folder it had locked)."""
+    refuse_shared_records(path)
     try:
         return open(path, "ab", buffering=0)
     except OSError as e:
         raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e}") from None
+
+
+def refuse_shared_records(path: str | os.PathLike[str]) -> None:
+    """A record file a run would append to (or cut a torn line from) that is another
+    file's too: a symbolic link (fuzz16 B4), or a hard link, whose other name is in another
+    run's folder (fuzz17 B3): a one-line NeurovmError, before anything is written."""
+    how = None
+    if os.path.islink(path):
+        how = "is a symbolic link"
+    else:
+        with contextlib.suppress(OSError):
+            if os.stat(path).st_nlink > 1:
+                how = "has other names (a hard link)"
+    if how is not None:
+        raise NeurovmError(f"{show_path(path)}: {how}; a run appends only to its own folder's "
+                           "records: copy the file in its place, or use another --out")
 
 
 def append_record(f, path: str | os.PathLike[str], data: bytes) -> None:
@@ -141,18 +155,34 @@ def read_at_most(path: str | os.PathLike[str], limit: int) -> bytes:
 def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:
     """The complete lines of an appended record file (``trials.jsonl``, ``problems.jsonl``):
     a torn last line (a run stopped while writing it) is left out, and ``repair`` truncates
-    it away. Nothing there: no lines. A folder in its place, an unreadable file or one that
-    is not UTF-8 text: a one-line NeurovmError naming it as ``what``."""
+    it away. Nothing there: no lines. A folder in its place, an unreadable file, one that is
+    not UTF-8 text or a line longer than MAX_RECORD_LINE_BYTES: a one-line NeurovmError
+    naming it as ``what``. Read line by line: a torn tail of gigabytes (fuzz17 B1: a 6 GB
+    one took 6.5 GB of memory) is passed over, not held."""
+    from neurovm.limits import MAX_RECORD_LINE_BYTES
+
     name = show_path(path)
+    lines: list[bytes] = []
     try:
         if not path.exists():
             return []
         if path.is_dir():
             raise NeurovmError(f"{name}: is a folder, not {what}")
         refuse_special(path, what)
-        data = path.read_bytes()
-        end = data.rfind(b"\n") + 1
-        if end < len(data) and repair:
+        with open(path, "rb") as f:
+            end = 0  # where the complete lines end
+            while raw := f.readline(MAX_RECORD_LINE_BYTES + 1):
+                if raw.endswith(b"\n"):
+                    lines.append(raw)
+                    end += len(raw)
+                elif len(raw) > MAX_RECORD_LINE_BYTES and _newline_follows(f):
+                    raise NeurovmError(f"{name}:{len(lines) + 1}: not {what}: a line of more "
+                                       f"than {MAX_RECORD_LINE_BYTES:,} bytes")
+                else:  # the torn last line
+                    break
+            torn = f.seek(0, os.SEEK_END) > end
+        if torn and repair:
+            refuse_shared_records(path)
             with open(path, "r+b") as f:
                 f.truncate(end)
                 f.flush()
@@ -160,9 +190,17 @@ def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[
     except OSError as e:
         raise NeurovmError(f"{name}: cannot read: {e.strerror or e}") from None
     try:
-        return data[:end].decode("utf-8").splitlines()
+        return [part for raw in lines for part in raw.decode("utf-8").splitlines()]
     except UnicodeDecodeError:
         raise NeurovmError(f"{name}: not {what}: the file is not UTF-8 text") from None
+
+
+def _newline_follows(f, chunk: int = 2**20) -> bool:
+    """Whether a line break lies between ``f``'s position and its end (read in chunks)."""
+    while block := f.read(chunk):
+        if b"\n" in block:
+            return True
+    return False
 
 
 # --------------------------------------------------------------------------- result folders

@@ -51,6 +51,9 @@ MAX_JSON_INT_DIGITS = 20
 MAX_PROBLEM_FILE_BYTES = 64 * 2**20
 #: Size of a program file (bytes): a 50,000-line program is about 1 MB; /dev/zero is endless.
 MAX_PROGRAM_FILE_BYTES = 64 * 2**20
+#: Length of one line of an appended record file (trials.jsonl, problems.jsonl): a record is
+#: about 1 kB; a longer line is no record, and a torn tail past it is not read into memory.
+MAX_RECORD_LINE_BYTES = 16 * 2**20
 #: Digits of an integer in a directive (.stack, .heap, .real, .codec): any size a machine
 #: could be built at has at most 12 (the build limit refuses far smaller ones).
 MAX_DIRECTIVE_DIGITS = 12

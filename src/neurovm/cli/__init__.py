@@ -245,9 +245,10 @@ def _run(argv: list[str] | None) -> None:
 
 
 def _out_of_memory(why: str) -> None:
-    click.echo(f"neurovm: error: out of memory ({one_line(why, 100)}): the machine or batch "
-               "asked for does not fit this computer (NEUROVM_MAX_BUILD_BYTES bounds a "
-               "build)", err=True)
+    why = f" ({one_line(why, 100)})" if why.strip() else ""  # (fuzz17 B1: "out of memory ()")
+    click.echo(f"neurovm: error: out of memory{why}: what the command asked for (an NVM "
+               "build, a batch, a file read whole) does not fit this computer's memory "
+               "(NEUROVM_MAX_BUILD_BYTES bounds a build)", err=True)
     sys.exit(2)
 
 
