@@ -129,3 +129,20 @@ def test_rollouts_of_problems_come_back_in_problem_order_whatever_runs_first():
         np.testing.assert_array_equal(got.steps, alone.steps)
         # the estimate the order comes from: within 2 % of the noiseless episode's steps
         assert abs(int(alone.steps[0]) - e) <= 0.02 * e
+
+
+def test_an_episode_without_a_single_command_is_a_result():
+    """fuzz17 B4: tuned weights whose NVM faults before its first joint command (every weight
+    3e38, a checkpoint the checker accepts) made `evaluate`, `survey` and `train --resume`
+    stop on "cannot reshape array of size 0". No motion is an episode: the world stays at
+    the start, its distance the goal pairs the start lacks, its penalty nothing."""
+    from neurovm.episode import rollout
+    from neurovm.sim.world import World
+
+    with World(7) as world:
+        for none, noise in ((np.zeros((0, 6)), np.zeros((0, 6))), ([], None), (np.zeros(0), None)):
+            ro = rollout(world, THREE_BLOCKS, none, noise=noise)
+            assert ro.physics_steps == 0 and len(ro.penalties) == 0 and list(ro.motion_steps) == [0]
+            assert ro.final == [list(t) for t in THREE_BLOCKS.start]
+            assert ro.pairs == {("b0", "b1")}  # b1 on b0; the goal's b0 on b2 is missing
+            assert ro.symbolic_distance(THREE_BLOCKS.goal) == 1

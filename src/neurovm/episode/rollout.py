@@ -104,7 +104,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
     """
     if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"problem must be a Problem, got {type(problem).__name__}")
-    joints = np.asarray(joints, dtype=np.float64).reshape(len(joints), -1)
+    joints = np.asarray(joints, dtype=np.float64)  # (no command at all, a machine that
+    joints = joints.reshape(len(joints), -1) if len(joints) else joints.reshape(0, 6)  # faulted)
     targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
     start = [list(t) for t in problem.start]
     world.reset(start, seed=world_seed)
