@@ -2154,6 +2154,33 @@ def test_machines_refuse_what_is_not_their_program():
             call()
 
 
+def test_assembler_inputs_and_tables_refuse_what_is_not_theirs(tmp_path):
+    """fuzz17 B2: assemble(b"...") or assemble(None) failed inside `re`, machine="x" with an
+    AttributeError, filename=None printed errors as "None:1:7"; run_rvm(inputs=5) was "'int'
+    object is not iterable" and inputs="a b" fed one character a tick; tune_table("DIR")
+    read the string as folders "/", "t", ... ("the same folder, given twice");
+    markdown_table({}) a KeyError."""
+    from neurovm.asm import assemble
+    from neurovm.experiments.tune_table import markdown_table, tune_table
+    from neurovm.rvm import run_rvm
+
+    p = assemble("main: halt")
+    for call, needle in ((lambda: assemble(b"main: halt"), "text must be the program as a str, got bytes"),
+                         (lambda: assemble(None), "text must be the program as a str, got NoneType"),
+                         (lambda: assemble("main: halt", machine="x"), "machine must be a MachineSpec"),
+                         (lambda: assemble("main: halt", filename=None), "filename must be a str"),
+                         (lambda: run_rvm(p, inputs=5), "inputs must be the symbols in order"),
+                         (lambda: run_rvm(p, inputs="a b"), "split it"),
+                         (lambda: tune_table(str(tmp_path)), "folders must be a list of folders"),
+                         (lambda: tune_table(tmp_path), "folders must be a list of folders"),
+                         (lambda: markdown_table({}), "what tune_table returns"),
+                         (lambda: markdown_table(None), "what tune_table returns")):
+        with pytest.raises(TypeError, match=re.escape(needle)):
+            call()
+    assert assemble("main: halt", filename=tmp_path / "a.nasm").source_file == str(tmp_path / "a.nasm")
+    assert run_rvm(p, inputs=("a" for _ in ())).outcome == "halt"  # any iterable of symbols
+
+
 def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
     """fuzz17 A1: arrays nested 200,000 deep in a summary.json, config.json, trials.jsonl,
     survey_config.json or problems.jsonl raised RecursionError (a 40-line traceback, exit 1);

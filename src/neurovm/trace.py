@@ -75,6 +75,13 @@ class InputStream:
     """The environment's side of ``in REG``: asked for a symbol at the tick ``in`` acts."""
 
     def __init__(self, source: InputSource | None = None):
+        if isinstance(source, (str, bytes)):  # (iterated, it would feed one character a tick)
+            raise TypeError("inputs must be the symbols in order (a list) or a function "
+                            f"(tick, register) -> symbol, not a {type(source).__name__}: "
+                            "split it, e.g. 'a b'.split()")
+        if source is not None and not callable(source) and not hasattr(source, "__iter__"):
+            raise TypeError("inputs must be the symbols in order (a list) or a function "
+                            f"(tick, register) -> symbol, got {type(source).__name__}")
         self._fn = source if callable(source) else None
         self._it = None if callable(source) else iter(source or ())
         self.consumed: list[tuple[int, str, str]] = []  # (tick, register, symbol)

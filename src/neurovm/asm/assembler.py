@@ -38,6 +38,7 @@ memories (:mod:`~neurovm.asm.complete`). Every user error raises NeurovmError as
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from neurovm import limits
@@ -271,6 +272,15 @@ def assemble(text: str, filename: str = "<program>", machine: MachineSpec | None
 
     ``max_build_bytes`` bounds the memory the symbolic machine may need (default: the
     NEUROVM_MAX_BUILD_BYTES environment variable, else 4 GiB)."""
+    if not isinstance(text, str):  # (fuzz17 B2: re's "cannot use a string pattern ...")
+        raise TypeError(f"text must be the program as a str, got {type(text).__name__} "
+                        "(assemble_file reads a file)")
+    if isinstance(filename, os.PathLike):
+        filename = os.fspath(filename)
+    if not isinstance(filename, str):
+        raise TypeError(f"filename must be a str, got {type(filename).__name__}")
+    if machine is not None and not isinstance(machine, MachineSpec):
+        raise TypeError(f"machine must be a MachineSpec or None, got {type(machine).__name__}")
     return _Asm(text, filename, machine, max_build_bytes).assemble()
 
 

@@ -242,6 +242,9 @@ def figure_name(folder: Path | str) -> str:
 def check_folders(folders: list[Path | str]) -> None:
     """One line for a folder given twice, or two folders that would share a label in the
     table or a Figure 14 file (each configuration needs a folder name of its own)."""
+    if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
+        raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}: "
+                        "[folder]")
     own = "; give each configuration a folder of its own name"
     seen: dict[tuple[str, object], Path | str] = {}
     for f in folders:
@@ -394,6 +397,8 @@ def markdown_table(table: dict) -> str:
     head = ("| configuration | seed | held-out reward Δ [95 % CI] | noisy symbolic distance | "
             "noiseless distance Δ | movement penalty Δ (noisy) | movement penalty Δ "
             "(noiseless) | training episodes | wall time (min) |")
+    if not isinstance(table, dict) or not isinstance(table.get("configurations"), list):
+        raise TypeError("table must be what tune_table returns (a dict of 'configurations')")
     lines = [head, "| " + " | ".join(["---"] * 9) + " |"]
     for c in table["configurations"]:
         for r in c["runs"]:
