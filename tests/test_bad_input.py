@@ -1450,10 +1450,11 @@ def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
         assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
 
 
-@pytest.mark.parametrize("name", ["trials.jsonl", "metrics.csv", "checkpoint.pt", "summary.json"])
+@pytest.mark.parametrize("name", ["trials.jsonl", "metrics.csv", "checkpoint.pt", "summary.json",
+                                  "config.json"])
 def test_a_fifo_where_a_result_file_is_read_is_refused_not_waited_on(trained, tmp_path, name):
     """A FIFO in a result folder (or given as a checkpoint) is refused in one line: reading
-    it would block until some writer opened it."""
+    it would block until some writer opened it (config.json: fuzz17 A4, waited on for ever)."""
     import shutil
 
     run = tmp_path / "r"
@@ -1469,9 +1470,9 @@ def test_a_fifo_where_a_result_file_is_read_is_refused_not_waited_on(trained, tm
     assert stat.S_ISFIFO(os.stat(run / name).st_mode)
     if name == "checkpoint.pt":
         assert_one_line_error(*_ce(invoke("explain", str(run / name))), "is not a regular file")
-    if name == "summary.json":
+    if name in ("summary.json", "config.json"):
         assert_one_line_error(*_ce(invoke("tune-table", str(run), "--out", str(tmp_path / "t"))),
-                              "is not a regular file")
+                              f"{name}: is not a regular file")
 
 
 def test_a_folder_in_use_by_another_run_is_refused(trained, tmp_path):

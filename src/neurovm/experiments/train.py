@@ -20,7 +20,13 @@ import numpy as np
 import torch
 
 from neurovm import limits
-from neurovm.atomic import check_result_folder, folder_lock, make_out_dir, write_text
+from neurovm.atomic import (
+    check_result_folder,
+    folder_lock,
+    make_out_dir,
+    refuse_special,
+    write_text,
+)
 from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
@@ -258,6 +264,7 @@ def _check_config_file(path: Path, cfg: TrainConfig) -> None:
     config.json rewritten and two runs' rows mixed in metrics.csv."""
     if not path.exists():
         return
+    refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
         if path.name == SUMMARY:

@@ -99,6 +99,7 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
     path = run / "config.json"
     if not path.exists() or not isinstance(summary.get("config"), dict):
         return None
+    refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
     try:
         written = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError, RecursionError):
@@ -243,8 +244,7 @@ def check_folders(folders: list[Path | str]) -> None:
     """One line for a folder given twice, or two folders that would share a label in the
     table or a Figure 14 file (each configuration needs a folder name of its own)."""
     if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
-        raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}: "
-                        "[folder]")
+        raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
     own = "; give each configuration a folder of its own name"
     seen: dict[tuple[str, object], Path | str] = {}
     for f in folders:
