@@ -2223,3 +2223,24 @@ def test_a_matplotlib_backend_that_does_not_exist_does_not_stop_the_figures(tmp_
                        check=False, env={**os.environ, "MPLBACKEND": "nonsense"})
     assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
     assert (tmp_path / "table" / f"fig14_{cfg.name}.png").stat().st_size > 1000
+
+
+def test_a_progress_bar_setting_tqdm_cannot_use_is_refused_before_any_work(tmp_path):
+    """fuzz17 A3: tqdm reads TQDM_* variables as its defaults and keeps one it cannot convert
+    as text, so TQDM_MININTERVAL=banana failed at the bar's first update, after the first
+    trial was recorded: a traceback, exit 1, a stale summary. Now one line, nothing made."""
+    import sys
+
+    env = {**os.environ, "TQDM_MININTERVAL": "banana"}
+    for args in (["validate", "--blocks", "3", "--trials", "1", "--workers", "1"],
+                 ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]):
+        out = tmp_path / args[0]
+        p = subprocess.run([sys.executable, "-m", "neurovm.cli", *args, "--out", str(out)],
+                           capture_output=True, text=True, timeout=120, check=False, env=env)
+        assert_one_line_error(p.returncode, p.stderr, "TQDM_MININTERVAL='banana'", "fix or unset")
+        assert not out.exists()
+    ok = subprocess.run([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3", "--trials",
+                         "1", "--workers", "1", "--out", str(tmp_path / "ok")], capture_output=True,
+                        text=True, timeout=300, check=False,
+                        env={**os.environ, "TQDM_MININTERVAL": "0.5", "TQDM_NCOLS": "abc"})
+    assert ok.returncode == 0 and (tmp_path / "ok" / "summary.json").exists(), ok.stderr

@@ -10,6 +10,7 @@ import contextlib
 import dataclasses
 import json
 import math
+import os
 import sys
 import types
 import typing
@@ -40,13 +41,13 @@ def progress_bar(unit: str, desc: str, *, per_call: int | None = None
     by ``n``, or by ``per_call`` on every call when given."""
     from tqdm import tqdm
 
+    _check_tqdm_settings(tqdm, unit=unit, desc=desc, dynamic_ncols=True)
     bar = None
 
     def progress(n: int, total: int) -> None:
         nonlocal bar
         if bar is None:
-            bar = tqdm(total=total, file=sys.stderr, unit=unit, desc=desc,
-                       dynamic_ncols=True)
+            bar = tqdm(total=total, file=sys.stderr, unit=unit, desc=desc, dynamic_ncols=True)
         bar.update(n if per_call is None else per_call)
 
     try:
@@ -54,6 +55,23 @@ def progress_bar(unit: str, desc: str, *, per_call: int | None = None
     finally:
         if bar is not None:
             bar.close()
+
+
+def _check_tqdm_settings(tqdm, **kw) -> None:
+    """tqdm takes its defaults from TQDM_* variables and keeps a value it cannot convert as
+    text, which fails at the bar's first update: after a run's first record (fuzz17 A3:
+    TQDM_MININTERVAL=banana, a traceback and a stale summary). Tried before any work."""
+    import io
+
+    try:
+        with tqdm(total=3, file=io.StringIO(), **kw) as trial:
+            trial.update(1)
+            trial.update(2)
+    except (TypeError, ValueError, AttributeError) as e:
+        names = ", ".join(f"{k}={v!r}" for k, v in sorted(os.environ.items())
+                          if k.startswith("TQDM_"))
+        raise NeurovmError(f"the progress bar (tqdm) cannot use {names or 'the TQDM_* settings'}"
+                           f" ({e}): fix or unset them") from None
 
 
 def emit(obj: dict) -> None:
