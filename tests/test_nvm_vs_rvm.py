@@ -902,6 +902,32 @@ def test_a_real_register_recalled_through_random_keys_is_refused() -> None:
     assert_same_runs(program, refs, run)
 
 
+WIDE_TABLE = (".register k a b c nil\n.real v 1\n.connection emb k v\n.memory emb a [{big}]\n"
+              ".memory emb b [0.1]\n.memory emb c [0]\n.memory emb nil [0]\n"
+              "main:\n    put k b\n    recall emb\n    halt\n")
+
+
+def test_a_real_table_float32_cannot_hold_is_refused_and_float64_runs_it() -> None:
+    """valid17 A2: Hadamard keys, float32: W = sum v k^T / N keeps 24 bits for a table's
+    1e4 and its 0.1 together, so b's 0.1 came back 0.0996 (1e6: 0.125), exit 0. Refused
+    for float32 now, naming --dtype float64, in which the run equals the RVM's; 1e3 (off by
+    2.4e-5, within the traces' 1e-4) still runs in float32."""
+    from neurovm.nvm import NVM
+    from neurovm.nvm.capacity import CapacityError
+
+    for big in ("1e4", "1e6"):
+        program = assemble(WIDE_TABLE.format(big=big), "w.nasm")
+        with pytest.raises(CapacityError, match=r"'emb' recalls the real register 'v' in "
+                           r"float32 with key 'b' off its vector by .*--dtype float64"):
+            NVM(compile_program(program), dtype=torch.float32)
+        refs, run = run_both(program, torch.float64)
+        assert refs[0].final["v"] == (0.1,)
+        assert_same_runs(program, refs, run)
+    program = assemble(WIDE_TABLE.format(big="1e3"), "w.nasm")
+    refs, run = run_both(program, torch.float32)
+    assert_same_runs(program, refs, run)
+
+
 COUNT_SMALL = (".register h d0 d1 d2 eof\n.register y d0 d1 d2 eof\n.register end eof\n"
                ".register cnt k0 k1 k2 k3 k4 nil\n.mov h y\n.connection small y jmp default ne\n"
                ".memory small d0 eq\n.connection up cnt cnt default nil\n.memory up k0 k1\n"

@@ -167,6 +167,33 @@ def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
         warnings.warn(CapacityWarning(text), stacklevel=4)
 
 
+def check_real_precision(compiled, weights: dict[str, torch.Tensor], dtype: torch.dtype) -> None:
+    """Every stored vector of a real register recalled from its clean key in the run's
+    ``dtype`` to REAL_TOLERANCE (valid17 A2: Hadamard keys, float32, a table holding 1e4
+    beside 0.1 gave 0.0996, exit 0: W = sum v k^T / N keeps 24 bits for both), else a
+    one-line CapacityError naming ``--dtype float64``. Random keys: :func:`_check_real_recalls`."""
+    prog = compiled.program
+    for c in prog.connections:
+        pairs = prog.memories.get(c.name, {})
+        keys = compiled.codecs.get(c.src)
+        if not prog.register(c.dst).real or len(pairs) < 2 or keys is None or keys.kind == "random":
+            continue
+        names = [k for k in pairs if k in keys.index]
+        w = weights[c.name]
+        x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]]).to(w)
+        got = (x @ w.T).double().cpu().numpy()
+        want = np.array([pairs[k] for k in names], dtype=np.float64)
+        err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
+        if (worst := float(err.max())) > REAL_TOLERANCE:
+            key = names[int(err.max(1).argmax())]
+            raise CapacityError(
+                f"{prog.source_file}: connection {c.name!r} recalls the real register {c.dst!r} "
+                f"in {str(dtype).removeprefix('torch.')} with key {key!r} off its vector by "
+                f"{worst:.3g} (its values span too many orders of magnitude for the dtype's "
+                f"precision; the traces must agree to {REAL_TOLERANCE:g}): run with --dtype "
+                "float64, or scale the table")
+
+
 def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> None:
     """The ``cmp`` sites with random codes (:mod:`neurovm.nvm.compare_check`): a margin
     under ``min_margin`` warns, one at 0 or below (a wrong answer) is a CapacityError. With

@@ -24,6 +24,7 @@ import torch
 
 from neurovm.errors import NeurovmError
 from neurovm.nvm import tick
+from neurovm.nvm.capacity import check_real_precision
 from neurovm.nvm.compile import CompiledNVM
 from neurovm.nvm.learning import TANH1
 from neurovm.nvm.record import FaultWatch, Recorder, Recording
@@ -71,6 +72,7 @@ class NVM:
         self.weights = {k: w.to(dtype=dtype, device=self.device) for k, w in compiled.weights.items()}
         self.exe_t = compiled.exe.T.contiguous().to(dtype=dtype, device=self.device)  # [N_ipt, G]
         _memories_held_by(dtype, prog.memories)
+        check_real_precision(compiled, self.weights, dtype)  # (valid17 A2)
         self._start_acts: dict[str, dict[str, torch.Tensor]] = {}
         self.init_acts = self.start_acts(None)
         boot = torch.zeros(compiled.num_gates, dtype=torch.bool)
