@@ -531,3 +531,25 @@ def test_the_heaps_registers_declared_by_hand_are_named_as_the_heaps() -> None:
             (".heap 4\n.register hp x\n", "2:11: 'hp' is the heap's register: .heap at line 1")):
         with pytest.raises(NeurovmError, match=re.escape(needle)):
             assemble(text + "main:\n    halt\n", "h.nasm")
+
+
+def test_a_connection_into_a_real_register_takes_a_vector_default():
+    """valid17 B1: the docs bind a real table's keys by `.memory` or `default`, but `default
+    [1,2]` was read as a symbol and refused as "not a vector"; now the vector is recalled for
+    every key no .memory binds (RVM and NVM alike), and a symbol there is still refused."""
+    import torch
+
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.rvm import run_rvm
+
+    text = (".register k a b nil\n.real v 2\n.connection emb k v default {d}\n.memory emb b [3, 4]\n"
+            "main:\n    put k a\n    recall emb\n    put k b\n    recall emb\n    put k a\n    recall emb\n    halt\n")
+    for d in ("[1,2]", "[1, 2]", "[1 2]"):
+        p = assemble(text.format(d=d), "r.nasm")
+        assert p.memories["emb"] == {"a": (1.0, 2.0), "b": (3.0, 4.0), "nil": (1.0, 2.0)}
+        ref = run_rvm(p)
+        assert ref.final["v"] == (1.0, 2.0) and ref.outcome == "halt"
+        run = NVM(compile_program(p), torch.float64).run(1, record=True).result(0)
+        assert run.final["v"] == (1.0, 2.0) and run.ticks == ref.ticks
+    with pytest.raises(NeurovmError, match="memory value of emb must be a vector of 2 numbers"):
+        assemble(text.format(d="nil"), "r.nasm")

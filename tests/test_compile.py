@@ -329,3 +329,37 @@ def test_cmp_with_random_codes_is_checked_against_what_the_network_answers() -> 
                 assert said, (factor, seed, margin)
                 seen.add("warned")
     assert seen == {"refused", "clean", "warned"}
+
+
+def _walk_to(factor: str) -> str:
+    """t walks d0, d1, ... by a self-recall table until `cmp t y` (y random too) says eq."""
+    syms = " ".join(f"d{i}" for i in range(10)) + " nil"
+    return (f".register t {syms}\n.register y {syms}\n.connection succ t t default nil\n"
+            + "".join(f".memory succ d{i} d{i + 1}\n" for i in range(9))
+            + f".codec t random {factor}\n.codec y random {factor}\n"
+            "main:\n    put y d7 | put t d0\nloop:\n    cmp t y\n    jeq done\n    recall succ\n"
+            "    jmp loop\ndone:\n    halt\n")
+
+
+def test_cmp_of_two_random_registers_one_walked_warns_under_32_per_symbol() -> None:
+    """valid17 A1: a search tree compared a walked t with y (`cmp t y`, both random) on one
+    table again and again; at 16 per symbol one seed of 12 faulted with no warning (the
+    replay starts from W(0) each time). Under 32 per symbol such a site warns now; at 32
+    it does not, and the runs equal the RVM's."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    with pytest.warns(CapacityWarning, match=r"`cmp t y` compares 't', which a chain of recalls "
+                      r"walks, at 16 random neurons per symbol.*x32"):
+        compile_program(assemble(_walk_to("x16"), "walk.nasm"), seed=0)
+    program = assemble(_walk_to("x32"), "walk.nasm")
+    ref = run_rvm(program)
+    assert ref.outcome == "halt" and ref.final["t"] == "d7"
+    for seed in range(3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            compiled = compile_program(program, seed=seed)
+        assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None

@@ -928,6 +928,40 @@ def test_a_real_table_float32_cannot_hold_is_refused_and_float64_runs_it() -> No
     assert_same_runs(program, refs, run)
 
 
+def _mov_jmp_program(codec: str) -> str:
+    """valid17 A3's program: `in f` (eq/ne), `mov jmp f`, `jeq`, two counters."""
+    ks = " ".join(f"k{i}" for i in range(13))
+    ups = "".join(f".memory {c} k{i} k{i + 1}\n" for c in ("up", "um") for i in range(12))
+    return (f".register f eq ne a b c d e g h i j nil\n.register n {ks} nil\n.register m {ks} nil\n"
+            f".connection up n n default nil\n.connection um m m default nil\n{ups}.mov jmp f\n"
+            f"{codec}main:\n    put n k0 | put m k0\nlp:\n    in f\n    cmp f nil\n    jeq done\n"
+            "    mov jmp f\n    jeq yes\n    recall um\n    jmp lp\nyes:\n    recall up\n"
+            "    jmp lp\ndone:\n    halt\n")
+
+
+def test_a_mov_into_jmp_from_thin_random_codes_warns_and_a_dead_network_says_so() -> None:
+    """valid17 A3: `mov jmp f` from f at 6 random neurons per symbol, then `jeq`: seed 10
+    parted from the RVM (no gate open at tick 14) with no warning; it warns now, and not at
+    16 per symbol, where it runs equal. valid17 B2: the unrecorded run said only "fault"
+    where a recorded one says "tick 14: no gate open"; both say it now."""
+    from neurovm.nvm import NVM
+    from neurovm.nvm.capacity import CapacityWarning
+
+    feed = ["eq", "ne", "eq", "eq", "ne", "ne", "eq", "ne", "eq", "eq", "ne", "eq", "nil"]
+    thin = assemble(_mov_jmp_program(".codec f random x6\n"), "movjmp.nasm")
+    with pytest.warns(CapacityWarning, match="'mov_f_jmp' writes jmp from random codes of 'f' at 6"):
+        net = NVM(compile_program(thin, seed=10))
+    plain, recorded = net.run(1, inputs=feed).result(0), net.run(1, inputs=feed, record=True).result(0)
+    assert (recorded.outcome, recorded.ticks, recorded.message) == ("fault", 14, "tick 14: no gate open")
+    assert (plain.outcome, plain.ticks, plain.message) == ("fault", 14, "tick 14: no gate open")
+    program = assemble(_mov_jmp_program(".codec f random x16\n"), "movjmp.nasm")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CapacityWarning)
+        refs, run = run_both(program, torch.float32, seed=10, inputs=[feed])
+    assert refs[0].final["n"] == "k7" and refs[0].final["m"] == "k5"  # 7 eq, 5 ne
+    assert_same_runs(program, refs, run)
+
+
 COUNT_SMALL = (".register h d0 d1 d2 eof\n.register y d0 d1 d2 eof\n.register end eof\n"
                ".register cnt k0 k1 k2 k3 k4 nil\n.mov h y\n.connection small y jmp default ne\n"
                ".memory small d0 eq\n.connection up cnt cnt default nil\n.memory up k0 k1\n"

@@ -70,7 +70,7 @@ class Connection:
     src: str
     dst: str
     plastic: bool = False
-    default: str | None = None
+    default: Value | None = None  # a vector where dst is real
     kind: str = "user"  # user | core | mov | put | stash
 
 
@@ -162,7 +162,7 @@ class MachineBuilder:
         dst: str,
         *,
         plastic: bool = False,
-        default: str | None = None,
+        default: Value | None = None,
         kind: str = "user",
     ) -> MachineBuilder:
         self.check_new_connection(name)

@@ -146,7 +146,7 @@ def _codec(d: Directive, decl: Declarations) -> None:
 
 
 def _connection(d: Directive, decl: Declarations) -> None:
-    need(d, 3, ".connection NAME SRC DST [plastic] [default SYMBOL]")
+    need(d, 3, ".connection NAME SRC DST [plastic] [default SYMBOL|VECTOR]")
     plastic, default = False, None
     rest = d.args[3:]
     i = 0
@@ -157,7 +157,7 @@ def _connection(d: Directive, decl: Declarations) -> None:
         if word == "plastic":
             plastic = True
         elif word == "default" and i + 1 < len(rest):
-            default = rest[i + 1].text
+            default = value(d, rest[i + 1])  # a vector into a real register (valid17 B1)
             decl.memory_locs[(d.args[0].text, None)] = SourceLoc(d.loc.file, d.loc.line,
                                                                  rest[i + 1].col, d.loc.text)
             i += 1

@@ -92,7 +92,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     _check_real_recalls(compiled, random, strict)
     _check_mixed_chains(compiled, random)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
-    _check_comparisons(compiled, min_margin, strict, drifted)
+    if not _check_comparisons(compiled, min_margin, strict, drifted):
+        _check_walked_comparisons(compiled, drifted)
     if chain is not None:
         sim, layer, symbol, depth = chain
         cd = compiled.codecs[layer]
@@ -117,6 +118,14 @@ def _check_mixed_chains(compiled, random: set[str]) -> None:
     then `recall` keyed by y, at 8 per symbol: a sorted array ended with nil, exit 0)."""
     prog = compiled.program
     per = {r: compiled.codecs[r].size / max(1, len(compiled.codecs[r].symbols)) for r in random}
+    for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
+        if c.kind == "mov" and c.dst == "jmp" and c.src in per and per[c.src] < CHAIN_NEURONS:
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: {c.name!r} writes jmp from random codes of {c.src!r} at "
+                f"{per[c.src]:.3g} neurons per symbol: the jumps read ipt from there, and the NVM "
+                f"may part from the RVM; give {c.src!r} {CHAIN_NEURONS} or more per symbol "
+                f"(.codec {c.src} random x{CHAIN_NEURONS})"), stacklevel=4)
+            break
     for c1 in prog.connections:
         if c1.src not in random or c1.dst not in per or c1.kind not in CHAIN_KINDS:
             continue
@@ -194,11 +203,12 @@ def check_real_precision(compiled, weights: dict[str, torch.Tensor], dtype: torc
                 "float64, or scale the table")
 
 
-def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> None:
+def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> bool:
     """The ``cmp`` sites with random codes (:mod:`neurovm.nvm.compare_check`): a margin
     under ``min_margin`` warns, one at 0 or below (a wrong answer) is a CapacityError. With
     the patterns chains of recalls leave (``drifted``) a wrong answer only warns: whether a
-    run meets such a pattern depends on its input and path, like the chain check's loss."""
+    run meets such a pattern depends on its input and path, like the chain check's loss.
+    True when it warned."""
     from neurovm.nvm.compare_check import compare_margin
 
     found = compare_margin(compiled)
@@ -206,7 +216,7 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
     if drifted and (found is None or found[0] >= min_margin):
         found, after = compare_margin(compiled, drifted), "after a chain of recalls "
     if found is None or found[0] >= min_margin:
-        return
+        return False
     margin, site, x, y = found
     broken = margin <= 0
     text = (f"{compiled.program.source_file}: `{site}` with random codes answers "
@@ -218,6 +228,36 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
     if broken and strict and not after:
         raise CapacityError(text)
     warnings.warn(CapacityWarning(text), stacklevel=4)
+    return True
+
+
+#: Random neurons per symbol under which a compared register a self-recall chain walks warns.
+WALKED_CMP_NEURONS = 32
+
+
+def _check_walked_comparisons(compiled, drifted: dict) -> None:
+    """A ``cmp`` of two random-coded registers, one of which a self-recall chain walks,
+    compared again and again on the one table: the replay of :func:`_check_comparisons` starts from W(0) each time and the
+    table's erase is not exact with random codes, so under WALKED_CMP_NEURONS per symbol it
+    can miss a wrong answer (valid17 A1: a search tree's `less` walks t by `succ` and
+    compares `cmp t y`; at 23 per symbol one seed of 12 faulted with no warning, at 46 none)."""
+    from neurovm.nvm.compare_check import _sides
+
+    codecs = compiled.codecs
+    for a, b, literal in sorted(_sides(compiled)):
+        if literal or codecs[a].kind != "random" or codecs[b].kind != "random":
+            continue  # (against a clean code, a Hadamard side or a literal: replayed right)
+        for r in (a, b):
+            cd = codecs[r]
+            per = cd.size / max(1, len(cd.symbols))
+            if r in drifted and per < WALKED_CMP_NEURONS:
+                warnings.warn(CapacityWarning(
+                    f"{compiled.program.source_file}: `cmp {a} {b}` compares {r!r}, which a chain "
+                    f"of recalls walks, at {per:.3g} random neurons per symbol: comparisons "
+                    "repeated on one table (its erase is not exact with random codes) can part "
+                    f"the NVM from the RVM; give it {WALKED_CMP_NEURONS} or more per symbol "
+                    f"(.codec {r} random x{WALKED_CMP_NEURONS})"), stacklevel=4)
+                return
 
 
 #: Rounds of chained recalls :func:`chained_recalls` follows (a chain that still decodes

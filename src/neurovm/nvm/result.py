@@ -110,6 +110,10 @@ class NVMRun:
         if tr is None and outcome == "limit":
             message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]
+        if tr is None and outcome == "fault" and not message:  # every gate closed (valid17 B2)
+            message = (f"tick {ticks}: no gate open" if not bad else
+                       f"no gate open at tick {ticks}, register {bad[0]!r} undecodable; a "
+                       "recorded run (--trace) finds the tick of the fault")
         if tr is None and bad and outcome in ("halt", "limit"):
             # without a recording the fault's tick is unknown, but not that it happened (a
             # run that ran into the tick limit with a register off every symbol left the
