@@ -2244,3 +2244,35 @@ def test_a_progress_bar_setting_tqdm_cannot_use_is_refused_before_any_work(tmp_p
                         text=True, timeout=300, check=False,
                         env={**os.environ, "TQDM_MININTERVAL": "0.5", "TQDM_NCOLS": "abc"})
     assert ok.returncode == 0 and (tmp_path / "ok" / "summary.json").exists(), ok.stderr
+
+
+def test_a_damaged_heldout_check_of_a_finished_run_is_run_again_not_trusted(tmp_path):
+    """fuzz17 A5: `train --resume` of a finished run reused its summary's held-out check when
+    four settings matched: a cut-down one was a KeyError traceback, one with no figures and
+    a 1e308 s duration was written back (exit 0) and tune-table printed it. A check is
+    reused only when whole and this run's; else it is run again, to the same numbers."""
+    import shutil
+
+    args = ["train", "--iterations", "1", *TINY_TRAIN[:-2], "--heldout-problems", "2",
+            "--heldout-noisy", "1"]
+    run = tmp_path / "run"
+    code, _, err = invoke(*args, "--out", str(run))
+    assert code == 0, err
+    good = json.loads((run / "summary.json").read_text())["heldout"]
+    keep = {k: good[k] for k in ("iteration", "problems", "noisy_episodes", "blocks")}
+    for n, edit in enumerate(({}, {"seconds": 1.0}, {"seconds": "x"},
+                              {"seconds": 1e308, "paired": {}, "episodes": good["episodes"]},
+                              {**good, "seed": 1}, {**good, "bases": 7},
+                              {**good, "paired": {**good["paired"], "reward": {}}})):
+        copy = tmp_path / f"c{n}"
+        shutil.copytree(run, copy)
+        s = json.loads((copy / "summary.json").read_text())
+        s["heldout"] = {**keep, **edit}
+        (copy / "summary.json").write_text(json.dumps(s))
+        code, _, err = invoke(*args, "--out", str(copy), "--resume")
+        assert code == 0, (n, err)
+        again = json.loads((copy / "summary.json").read_text())["heldout"]
+        assert again["paired"] == good["paired"] and again["episodes"] == good["episodes"], n
+        assert 0 <= again["seconds"] < 600 and (again["seed"], again["bases"]) == (good["seed"], good["bases"])
+    code, _, err = invoke(*args, "--out", str(run), "--resume")  # whole: reused, bit for bit
+    assert code == 0 and json.loads((run / "summary.json").read_text())["heldout"] == good

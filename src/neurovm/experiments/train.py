@@ -54,7 +54,7 @@ from neurovm.experiments.train_records import (
     write_config,
     write_metrics,
 )
-from neurovm.experiments.tune_table import markdown_table, tune_table
+from neurovm.experiments.tune_table import markdown_table, summary_error, tune_table
 from neurovm.parallel import start_backend
 from neurovm.sim.perturb import parse_world, world_seed
 
@@ -312,7 +312,7 @@ def write_summary(state: TrainState, out: Path, memo: dict | None = None) -> dic
     check = None
     if cfg.heldout_problems:
         check = old.get("heldout") if isinstance(old, dict) else None
-        if not isinstance(check, dict) or not heldout.same_check(check, cfg, state.iteration):
+        if not _reusable(check, cfg, state.iteration):
             check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration,
                                           memo)
     train_s = float(sum(r["seconds"] for r in state.rows))
@@ -324,6 +324,28 @@ def write_summary(state: TrainState, out: Path, memo: dict | None = None) -> dic
                "last_iteration": state.rows[-1] if state.rows else None, "heldout": check}
     write_text(out / SUMMARY, _json(summary))
     return summary
+
+
+#: The longest held-out check a summary may claim (s): a year, far past any run's.
+MAX_CHECK_SECONDS = 365 * 24 * 3600.0
+
+
+def _reusable(check: object, cfg: TrainConfig, iteration: int) -> bool:
+    """A finished run's saved check is whole and this run's: the settings it was asked for,
+    its episodes there and giving its statistics, a duration (fuzz17 A5: a cut-down check
+    was a KeyError, one with no figures and 1e308 s was written back with exit 0)."""
+    if not isinstance(check, dict) or not heldout.same_check(check, cfg, iteration):
+        return False
+    if (check.get("seed"), check.get("bases")) != (heldout.HELDOUT_SEED, cfg.bases):
+        return False
+    secs = check.get("seconds")
+    if not isinstance(check.get("episodes"), dict) or not isinstance(check.get("paired"), dict) \
+            or type(secs) not in (int, float) or not 0 <= secs <= MAX_CHECK_SECONDS:
+        return False
+    return summary_error({"config": cfg.as_dict(), "seed": cfg.seed, "algo": cfg.algo,
+                          "iterations": iteration,
+                          "episodes": iteration * cfg.problems * cfg.episodes,
+                          "heldout": check}) is None
 
 
 def _json(obj: dict) -> str:
