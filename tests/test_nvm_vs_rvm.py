@@ -971,6 +971,24 @@ COUNT_SMALL = (".register h d0 d1 d2 eof\n.register y d0 d1 d2 eof\n.register en
                "done:\n    halt\n")
 
 
+def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too() -> None:
+    """valid17 A4: y -> x (recall cyx) -> jmp (recall isq), y random: at x4-x12 the noisy x
+    recalled a noisy jmp (seed 8 at x12: jmp undecodable at tick 69) with no word, where
+    the docs say a register feeding such a register needs 16 per symbol: refused now."""
+    text = (".register y a b nil\n.register x a b nil\n.connection cyx y x default nil\n"
+            ".memory cyx a a\n.memory cyx b b\n.connection isq x jmp default ne\n.memory isq a eq\n"
+            "{codec}main:\n    put y a\n    recall cyx\n    recall isq\n    jeq yes\n    halt\n"
+            "yes:\n    put y b\n    halt\n")
+    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons for 3 symbols, and connection "
+                       r"'cyx' writes 'x', from which 'isq' recalls jmp.*x16"):
+        assemble(text.format(codec=".codec y random x8\n"), "f.nasm")
+    program = assemble(text.format(codec=".codec y random x16\n"), "f.nasm")
+    for seed in range(3):
+        refs, run = run_both(program, torch.float32, seed=seed)
+        assert refs[0].final["y"] == "b"
+        assert_same_runs(program, refs, run)
+
+
 def test_random_keys_of_a_register_the_jumps_read_need_16_per_symbol() -> None:
     """valid16 A2: `recall small` from a random y into jmp, then `jne`: at x6-x12 the noisy
     jmp recalled a noisy ipt and the NVM parted from the RVM (or faulted), exit 0. Under 16

@@ -315,9 +315,16 @@ JUMP_KEY_NEURONS = 16
 
 def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
     """How register ``name`` writes a register the jumps read (``jmp``, read by ``jeq``/``jne``,
-    or a register ``jmp REG``/``call REG`` reads): a connection from it; or None."""
+    or a register ``jmp REG``/``call REG`` reads): a connection from it, or one into a
+    register with such a connection (valid17 A4: y -> x -> jmp at x12 parted); or None."""
     jumps = {"jmp", *needs.jumps_via}
+    into = {c.src: c for c in spec.connections.values() if c.dst in jumps and c.src != c.dst}
     for c in spec.connections.values():
         if c.src == name and c.dst in jumps and c.dst != name:
             return f"connection {c.name!r} recalls {c.dst} from it"
+    for c in spec.connections.values():
+        if c.src == name and c.dst in into and c.dst != name:
+            then = into[c.dst]
+            return (f"connection {c.name!r} writes {c.dst!r}, from which {then.name!r} "
+                    f"recalls {then.dst}")
     return None  # (a mov into jmp ran equal: heap_list's `mov jmp hv` at x8, tests)
