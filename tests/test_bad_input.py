@@ -2276,3 +2276,16 @@ def test_a_damaged_heldout_check_of_a_finished_run_is_run_again_not_trusted(tmp_
         assert 0 <= again["seconds"] < 600 and (again["seed"], again["bases"]) == (good["seed"], good["bases"])
     code, _, err = invoke(*args, "--out", str(run), "--resume")  # whole: reused, bit for bit
     assert code == 0 and json.loads((run / "summary.json").read_text())["heldout"] == good
+
+
+def test_a_matplotlibrc_with_an_unknown_key_in_the_working_folder_is_not_echoed(tmp_path):
+    """fuzz17 B5: matplotlib reads ./matplotlibrc first, and an unknown key there put five
+    lines of its own before every message (and on success). The figures come out as before."""
+    import sys
+
+    (tmp_path / "matplotlibrc").write_text("foo: bar\n")
+    p = subprocess.run([sys.executable, "-m", "neurovm.cli", "render",
+                        str(ROOT / "docs" / "example.json"), "--out", "r.png"], cwd=tmp_path,
+                       capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0 and p.stderr.strip().splitlines() == ["wrote r.png"], p.stderr
+    assert (tmp_path / "r.png").stat().st_size > 1000

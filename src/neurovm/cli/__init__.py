@@ -28,6 +28,9 @@ def _usable_folders() -> None:
         raise SystemExit(2) from None
     if os.environ.get("MPLBACKEND"):  # every figure is drawn on Agg's canvas (no pyplot): a
         os.environ["MPLBACKEND"] = "Agg"  # stale or mistyped name would fail the import (fuzz17 A2)
+    import logging  # a ./matplotlibrc with an unknown key: five lines before every message
+
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)  # (fuzz17 B5)
     if os.environ.get("MPLCONFIGDIR"):
         return
     home = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
