@@ -7,6 +7,7 @@ problems has some to classify and picture; the default world fails on only a few
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -209,6 +210,14 @@ def test_a_survey_continues_only_with_the_checkpoint_it_ran(checkpoint, tmp_path
         weight_sets(SurveyConfig(checkpoint=str(ck), checkpoint_sha256="0" * 64))
     shutil.copyfile(checkpoint, ck)
     assert run_survey(tmp_path / "s", cfg, workers=1) == s
+    # fuzz17 B7: the same bytes named another way (an absolute path, ./, a copy) continue
+    copy = tmp_path / "copy" / "c.pt"
+    copy.parent.mkdir()
+    shutil.copyfile(checkpoint, copy)
+    for name in (str(ck.resolve()), str(copy), os.path.relpath(ck)):
+        again = run_survey(tmp_path / "s", SurveyConfig(problems=1, blocks=(3,), gallery=0,
+                                                        checkpoint=name), workers=1)
+        assert again["records"] == s["records"]
 
 
 def test_world_setting_reaches_every_episode_with_validates_world_seed(tmp_path):

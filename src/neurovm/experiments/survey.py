@@ -262,9 +262,10 @@ def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
 
     fields = asdict(cfg)
     if cfg.checkpoint is not None:
-        from neurovm.experiments.checkpoint import checkpoint_sha256
+        from neurovm.experiments.checkpoint import checkpoint_sha256, load_checkpoint
 
-        fields["checkpoint_sha256"] = checkpoint_sha256(str(cfg.checkpoint))
+        load_checkpoint(str(cfg.checkpoint))  # no checkpoint: refused before hashing it all
+        fields["checkpoint_sha256"] = checkpoint_sha256(str(cfg.checkpoint))  # (fuzz17 C7)
         ckpt = _checkpoint(str(cfg.checkpoint), fields["checkpoint_sha256"])
         fields["bases"] = int(ckpt["config"]["bases"])
         if cfg.world is None:
@@ -318,6 +319,8 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
             diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)))
+            if "checkpoint_sha256" not in diff and isinstance(old.get("checkpoint"), str) and new.get("checkpoint"):
+                diff = [k for k in diff if k != "checkpoint"]  # the same file named another way
         except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON
             raise NeurovmError(f"{path}: not a survey configuration") from None
         if diff == ["checkpoint_sha256"]:
