@@ -436,6 +436,13 @@ def test_load_problem_wants_exactly_one(tmp_path):
         NeurovmError, match=r"problems\.json: holds a set of 2 problems, expected exactly one$"
     ):
         load_problem(path)
+    # fuzz17 B8: a set is counted before its problems are checked (a second one that is no
+    # problem at all does not change the answer); a set of one is that problem
+    path.write_text(json.dumps([EXAMPLE, {"bases": "x"}]))
+    with pytest.raises(NeurovmError, match=r"holds a set of 2 problems, expected exactly one$"):
+        load_problem(path)
+    path.write_text(json.dumps([EXAMPLE]))
+    assert load_problem(path) == load_problems(path)[0]
 
 
 # --------------------------------------------------------------------------- symbolic distance

@@ -232,8 +232,10 @@ class Problem:
 
 def load_problems(path: str | os.PathLike[str]) -> list[Problem]:
     """Every problem in a file holding one problem object or a list of them (a problem set)."""
-    name = show_path(path)
-    obj = read_json(path)
+    return _problems_of(read_json(path), show_path(path))
+
+
+def _problems_of(obj: object, name: str) -> list[Problem]:
     if isinstance(obj, dict):
         return [Problem.from_json(obj, source=name)]
     if isinstance(obj, list):
@@ -244,13 +246,12 @@ def load_problems(path: str | os.PathLike[str]) -> list[Problem]:
 
 
 def load_problem(path: str | os.PathLike[str]) -> Problem:
-    """The one problem in a file (a problem set of one is accepted)."""
-    problems = load_problems(path)
-    if len(problems) != 1:
-        raise NeurovmError(
-            f"{show_path(path)}: holds a set of {len(problems)} problems, expected exactly one"
-        )
-    return problems[0]
+    """The one problem in a file (a problem set of one is accepted); a set of more is
+    refused before its problems are checked (fuzz17 B8: 945,195 of them took 2 minutes)."""
+    obj = read_json(path)
+    if isinstance(obj, list) and len(obj) > 1:
+        raise NeurovmError(f"{show_path(path)}: holds a set of {len(obj)} problems, expected exactly one")
+    return _problems_of(obj, show_path(path))[0]
 
 
 def _format_problem_json(problem: Problem, indent: str) -> str:
