@@ -2289,3 +2289,28 @@ def test_a_matplotlibrc_with_an_unknown_key_in_the_working_folder_is_not_echoed(
                        capture_output=True, text=True, timeout=120, check=False)
     assert p.returncode == 0 and p.stderr.strip().splitlines() == ["wrote r.png"], p.stderr
     assert (tmp_path / "r.png").stat().st_size > 1000
+
+
+def test_fuzz17_small_things(tmp_path, trained):
+    """fuzz17 C1: render's --help named a campaign; C2: a --blocks past 200 characters was
+    "expected a count"; C3: train's last line printed an --out with a line break raw; C4:
+    tune-table wrote its files into a run's folder; C5: `.program main main v=[1,2]` was
+    refused as "got 'v='"; C6: a trials.jsonl line with a key twice was read last-wins."""
+    code, out, _ = invoke("render", "--help")
+    assert code == 0 and "valid16" not in out and "fuzz" not in out
+    assert_one_line_error(*_ce(invoke("validate", "--blocks", ",".join(["3"] * 101), "--trials", "1",
+                                      "--out", str(tmp_path / "v"))), "--blocks: too long (at most 200")
+    odd = tmp_path / "t\nx y"
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--out", str(odd))
+    assert code == 0 and f"1 iteration in {str(odd)!r}" in err.splitlines()[-1], err
+    for where in (trained, trained / "figures"):
+        assert_one_line_error(*_ce(invoke("tune-table", str(trained), "--out", str(where))),
+                              "is a run's folder (it holds")
+    prog = tmp_path / "preset.nasm"
+    prog.write_text(".real v 2\n.program main main v=[1,2]\nmain: halt\n")
+    assert_one_line_error(*_ce(invoke("asm", str(prog))), "got 'v=[1,2]': a .program presets symbols")
+    from neurovm.atomic import loads_record
+
+    with pytest.raises(ValueError, match="a key given twice"):
+        loads_record('{"nvm_ticks": 482, "nvm_ticks": 483}')
+    assert loads_record('{"a": {"b": 1}, "c": [{"d": 2}]}') == {"a": {"b": 1}, "c": [{"d": 2}]}

@@ -7,6 +7,7 @@ file in the same folder, flushed to disk, then renamed over the target.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import re
 import stat
@@ -150,6 +151,18 @@ def read_at_most(path: str | os.PathLike[str], limit: int) -> bytes:
             return f.read(limit + 1)
     finally:
         os.close(fd)
+
+
+def loads_record(line: str) -> object:
+    """One line of a record file as JSON, a key given twice refused (ValueError) as problem
+    files refuse it: two readers must not read one line two ways (fuzz17 C6: last-wins)."""
+    def pairs(items: list) -> dict:
+        out = dict(items)
+        if len(out) != len(items):
+            raise ValueError("a key given twice")
+        return out
+
+    return json.loads(line, object_pairs_hook=pairs)
 
 
 def read_complete_lines(path: Path, what: str, *, repair: bool = False) -> list[str]:

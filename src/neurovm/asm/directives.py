@@ -208,8 +208,12 @@ def _program(d: Directive, decl: Declarations) -> None:
     if name.text in decl.starts:
         raise err(d.loc, name.col, f"program {name.text!r} declared twice")
     presets: dict[str, str] = {}
-    for a in d.args[2:]:
+    rest = d.args[2:]
+    for i, a in enumerate(rest):
         reg, eq, sym = a.text.partition("=")
+        if eq and reg and not sym and i + 1 < len(rest) and rest[i + 1].text.startswith("["):
+            raise err(d.loc, a.col, f"expected REGISTER=SYMBOL, got {a.text + rest[i + 1].text!r}:"
+                      " a .program presets symbols, not a real register's vector")  # (fuzz17 C5)
         if not eq or not reg or not sym:
             raise err(d.loc, a.col, f"expected REGISTER=SYMBOL, got {a.text!r}")
         if reg in presets:

@@ -105,8 +105,10 @@ def block_range(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCK
     """'3-7' -> [3, 4, 5, 6, 7]; '5' -> [5]; '3,5' -> [3, 5]; every count in bottom..top."""
     out: set[int] = set()
     bad = NeurovmError(f"{option}: expected a count or a range like 3-7, got {show(text)}")
-    if not isinstance(text, str) or len(text) > 200:
+    if not isinstance(text, str):
         raise bad
+    if len(text) > 200:  # (fuzz17 C2: a long list of counts was "expected a count")
+        raise NeurovmError(f"{option}: too long (at most 200 characters), got {show(text)}")
     for part in text.split(","):
         ends = part.split("-", 1) if "-" in part.strip()[1:] else [part]
         nums = []

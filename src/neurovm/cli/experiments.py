@@ -30,7 +30,7 @@ from neurovm.cli.params import (
     world_callback,
     world_option,
 )
-from neurovm.errors import counted
+from neurovm.errors import NeurovmError, counted, show_path
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 
@@ -103,14 +103,14 @@ def train(out, resume, repeats, **fields):
     t0 = time.perf_counter()
     if repeats == 1:
         rows = train_run(cfg, out, resume=resume, log=say)
-        say(f"{counted(len(rows), 'iteration')} in {out} ({time.perf_counter() - t0:.0f} s)")
+        say(f"{counted(len(rows), 'iteration')} in {show_path(out)} ({time.perf_counter() - t0:.0f} s)")
     else:
         from neurovm.experiments.tune_table import run_summaries
 
         train_repeats(cfg, out, repeats, resume=resume, log=say)
         held = len(run_summaries(out))  # (fuzz15 F16: a folder of more repeats than asked)
         more = f"; the folder holds {held}, and its table counts them all" if held != repeats else ""
-        say(f"{repeats} runs in {out} ({time.perf_counter() - t0:.0f} s){more}")
+        say(f"{repeats} runs in {show_path(out)} ({time.perf_counter() - t0:.0f} s){more}")
 
 
 @click.command("evaluate")
@@ -201,6 +201,22 @@ def _explain_line(name: str, e: dict) -> str:
                    f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
 
 
+#: Files that make a folder (or the folder above it) a run's: tune-table writes elsewhere.
+RUN_FILES = ("summary.json", "trials.jsonl", "survey_config.json", "checkpoint.pt",
+             "metrics.csv", "config.json", ".neurovm.lock")
+
+
+def _not_a_run_folder(out: Path) -> None:
+    """fuzz17 C4: `tune-table RUN --out RUN` (or a validate or survey folder, or a run's
+    figures/) mixed the table's files into a run's; validate, train and survey refuse each
+    other's folders, and tune-table refuses theirs."""
+    for where in (out, out.parent):
+        found = next((n for n in RUN_FILES if (where / n).is_file()), None)
+        if found is not None:
+            raise NeurovmError(f"--out {show_path(out)}: {show_path(where)} is a run's folder (it "
+                               f"holds {found}): give the table a folder of its own")
+
+
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--out", default=None, type=click.Path(file_okay=False),
@@ -220,6 +236,7 @@ def tune_table(folders, out, as_json):
     text = markdown_table(table)
     if out:
         doc = json.dumps(table, indent=1, allow_nan=False) + "\n"
+        _not_a_run_folder(Path(out))
         for name in ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]:
             refuse_unwritable(Path(out) / name)  # every output, before any is written
         make_out_dir(out)
@@ -270,7 +287,7 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
         kinds = ", ".join(f"{k} {n}" for k, n in t["by_type"].items() if n) or "none"
         say(f"{label}: {t['problems_failed']}/{t['problems']} problems failed, "
             f"{t['failures']} failures ({kinds}); mean distance {t['mean_symbolic_distance']:.3f}")
-    say(f"written to {out_dir}")
+    say(f"written to {show_path(out_dir)}")
     if as_json:
         emit({k: v for k, v in summary.items() if k != "records"})
 

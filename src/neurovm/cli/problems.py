@@ -57,7 +57,7 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
         say(format_towers(ep.final))
         say(episode_summary(ep))
     if record:
-        say(f"recorded {record}")
+        say(f"recorded {show_path(record)}")
 
 
 def episode_summary(ep) -> str:
@@ -145,7 +145,7 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
 @click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True,
               help="Height of the world's picture; the strip of start and goal towers is "
-                   "added below it (valid16 C1).")
+                   "added below it.")
 @seed_option
 def render(problem, out, width, height, seed):
     """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
@@ -168,7 +168,7 @@ def render(problem, out, width, height, seed):
         img = render_still(w, width, height)
     strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
     write_image(out, np.concatenate([img, strip], axis=0), ".png")
-    say(f"wrote {out}")
+    say(f"wrote {show_path(out)}")
 
 
 COMMANDS = [solve, compare, trace, render]

@@ -6,7 +6,7 @@ import click
 
 from neurovm.cli.common import SIM, check_video_path, emit, json_option, seed_option
 from neurovm.cli.problems import episode_summary
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 
 
 @click.command()
@@ -50,7 +50,7 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
     div = first_divergence(r.trace, n.trace)
     say("NVM trace == RVM trace at every tick: " + ("yes" if div is None else f"no, {div}"))
     if record:
-        say(f"recorded {record}")
+        say(f"recorded {show_path(record)}")
     if as_json:
         emit({"problem": prob.to_json(), "machine": "nvm", "sim": sim, "ticks": ep.ticks,
               "motions": ep.motions, "final": ep.final, "symbolic_distance": ep.symbolic_distance,

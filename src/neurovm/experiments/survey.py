@@ -34,6 +34,7 @@ from neurovm.atomic import (
     append_record,
     check_result_folder,
     folder_lock,
+    loads_record,
     make_out_dir,
     open_records,
     read_complete_lines,
@@ -347,7 +348,7 @@ def read_records(path: Path, cfg: SurveyConfig, *, repair: bool = False) -> list
     out: dict[int, dict] = {}
     for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
         try:
-            rec = json.loads(line)
+            rec = loads_record(line)
         except (ValueError, RecursionError):  # (fuzz17 A1: nested too deeply)
             rec = None
         bad = record_error(rec, cfg)
