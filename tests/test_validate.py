@@ -408,3 +408,29 @@ def test_a_resume_sweeps_what_a_killed_write_left(tiny_run, tmp_path):
     code, _, err = invoke(*args)
     assert code == 0, err
     assert not any(f.exists() for f in stale) and all(f.exists() for f in keep)
+
+
+def test_a_trial_that_failed_to_run_is_run_again_on_resume(tiny_run, tmp_path):
+    """fuzz17 B6: a trial recorded as failed to run (its job kept dying: a crash, a kill) was
+    final: every --resume counted it as failed. It is run again now, its new line appended
+    and counted; a failed line after a trial's complete one is still refused."""
+    def failed(recs):
+        r = recs[0]
+        return [{k: r[k] for k in ("blocks", "index", "seed", "problem")} | {"error": "job 0: boom"},
+                *recs[1:]]
+
+    out, args = _edited_copy(tiny_run, tmp_path, failed)
+    want = lines(tiny_run[0] / "trials.jsonl")
+    code, stdout, err = invoke(*args)
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["overall"]["errors"] == 0 and s["trials_run"] == 1 and "1 new trial" in err
+    got = lines(out / "trials.jsonl")
+    def same(a, b):  # (but for the clocks)
+        return {k: v for k, v in a.items() if "seconds" not in k} == {
+            k: v for k, v in b.items() if "seconds" not in k}
+    assert len(got) == len(want) + 1 and same(got[-1], want[0]) and got[0]["error"] == "job 0: boom"
+    code, stdout, err = invoke(*args)  # nothing left to run
+    assert code == 0 and json.loads(stdout)["trials_run"] == 0 and "0 new trials" in err
+    (out / "trials.jsonl").open("a").write(json.dumps(failed(want)[0]) + "\n")
+    assert_one_line_error(*_code_err(invoke(*args)), "is recorded differently on line")

@@ -296,7 +296,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
             raise NeurovmError(f"{path} was written with --world {min(worlds)}, not "
                                f"{world.spec}: resume with the same --world")
         check_problems(existing, seed, path)
-        done = {(int(r["blocks"]), int(r["index"])) for r in existing}
+        # a trial that failed to run (its job kept dying) is run again (fuzz17 B6)
+        done = {(int(r["blocks"]), int(r["index"])) for r in existing if r.get("error") is None}
         # lazily: a run of any length holds only the jobs in flight (never all of them)
         todo = ((b, i) for b in blocks for i in range(trials) if (b, i) not in done)
         extra = () if world.is_default else (world.spec,)
@@ -304,7 +305,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                             for b, i in todo),
                            total=len(blocks) * trials - _requested(done, blocks, trials))
 
-        records = list(existing)
+        latest = {(r["blocks"], r["index"]): r for r in existing}  # (a retried trial: its new line)
         with open_records(path) as f:
             for n, (j, res) in enumerate(run_jobs(run_trial, jobs, workers=workers, backend=backend,
                                                   address=address), 1):
@@ -316,10 +317,11 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                 else:
                     rec = res
                 append_record(f, path, (json.dumps(rec, separators=(",", ":")) + "\n").encode())
-                records.append(rec)
+                latest[(b, i)] = rec
                 if progress is not None:
                     progress(n, len(jobs))
 
+        records = list(latest.values())
         summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                             wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
                             world=world, backend=backend)

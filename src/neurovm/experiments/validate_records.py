@@ -60,9 +60,11 @@ _KINDS = {  # what each field of a trial line holds, as run_trial (or a failed j
 }
 
 def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
-    """The complete lines of ``trials.jsonl``, each one :func:`check_trial` accepts, none two
-    different lines of one trial; ``repair`` truncates a torn last line away."""
-    records, first = [], {}
+    """The complete lines of ``trials.jsonl``, each one :func:`check_trial` accepts, one per
+    trial: a line repeated is read once, and a trial that failed to run may be recorded
+    again later (a resume runs it again: fuzz17 B6), its last line counting; other pairs
+    of different lines of one trial are refused. ``repair`` truncates a torn last line."""
+    first: dict[tuple, tuple[int, dict]] = {}
     for n, line in enumerate(read_complete_lines(path, "a trials file", repair=repair), 1):
         if not line.strip():
             continue
@@ -75,11 +77,12 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
             why = "not a trial record" if bad_json else e
             raise NeurovmError(f"{path}:{n}: {why}") from None
         m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))
-        if seen != rec:
+        if seen.get("error") is not None and seen != rec:
+            first[(b, i)] = (n, rec)  # a failed trial run again
+        elif seen != rec:
             raise NeurovmError(f"{path}:{n}: trial ({b} blocks, #{i}) is recorded differently "
                                f"on line {m}; use another --out")
-        records.append(rec)
-    return records
+    return [rec for _, rec in first.values()]
 
 
 def check_trial(rec: object) -> None:
