@@ -2231,13 +2231,19 @@ def test_a_progress_bar_setting_tqdm_cannot_use_is_refused_before_any_work(tmp_p
     trial was recorded: a traceback, exit 1, a stale summary. Now one line, nothing made."""
     import sys
 
-    env = {**os.environ, "TQDM_MININTERVAL": "banana"}
-    for args in (["validate", "--blocks", "3", "--trials", "1", "--workers", "1"],
-                 ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]):
+    validate = ["validate", "--blocks", "3", "--trials", "1", "--workers", "1"]
+    survey = ["survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1"]
+    # fuzz18 A1: other settings raise other errors (ASCII a ZeroDivisionError, a format a
+    # KeyError), and one that fails tqdm's __init__ complained from __del__ after the line
+    for args, name, value in ((validate, "TQDM_MININTERVAL", "banana"),
+                              (survey, "TQDM_MININTERVAL", "banana"),
+                              (validate, "TQDM_ASCII", "x"), (validate, "TQDM_BAR_FORMAT", "{zz}"),
+                              (validate, "TQDM_POSITION", "x")):
         out = tmp_path / args[0]
         p = subprocess.run([sys.executable, "-m", "neurovm.cli", *args, "--out", str(out)],
-                           capture_output=True, text=True, timeout=120, check=False, env=env)
-        assert_one_line_error(p.returncode, p.stderr, "TQDM_MININTERVAL='banana'", "fix or unset")
+                           capture_output=True, text=True, timeout=120, check=False,
+                           env={**os.environ, name: value})
+        assert_one_line_error(p.returncode, p.stderr, f"{name}={value!r}", "fix or unset")
         assert not out.exists()
     ok = subprocess.run([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3", "--trials",
                          "1", "--workers", "1", "--out", str(tmp_path / "ok")], capture_output=True,

@@ -60,18 +60,28 @@ def progress_bar(unit: str, desc: str, *, per_call: int | None = None
 def _check_tqdm_settings(tqdm, **kw) -> None:
     """tqdm takes its defaults from TQDM_* variables and keeps a value it cannot convert as
     text, which fails at the bar's first update: after a run's first record (fuzz17 A3:
-    TQDM_MININTERVAL=banana, a traceback and a stale summary). Tried before any work."""
+    TQDM_MININTERVAL=banana, a traceback and a stale summary). Tried before any work, and
+    any failure of the trial bar is one line (fuzz18 A1: TQDM_ASCII=x, TQDM_BAR_FORMAT)."""
+    import gc
     import io
 
+    failure = None
+    hook = sys.unraisablehook  # (a bar its __init__ gave up on complains from __del__)
+    sys.unraisablehook = lambda _: None
     try:
         with tqdm(total=3, file=io.StringIO(), **kw) as trial:
             trial.update(1)
             trial.update(2)
-    except (TypeError, ValueError, AttributeError) as e:
-        names = ", ".join(f"{k}={v!r}" for k, v in sorted(os.environ.items())
-                          if k.startswith("TQDM_"))
-        raise NeurovmError(f"the progress bar (tqdm) cannot use {names or 'the TQDM_* settings'}"
-                           f" ({e}): fix or unset them") from None
+    except Exception as e:  # noqa: BLE001 (whatever a setting makes tqdm raise)
+        failure = f"{type(e).__name__}: {e}"
+    finally:
+        gc.collect()
+        sys.unraisablehook = hook
+    if failure is None:
+        return
+    names = ", ".join(f"{k}={v!r}" for k, v in sorted(os.environ.items()) if k.startswith("TQDM_"))
+    raise NeurovmError(f"the progress bar (tqdm) cannot use {names or 'the TQDM_* settings'} "
+                       f"({failure}): fix or unset them")
 
 
 def emit(obj: dict) -> None:
