@@ -2320,3 +2320,22 @@ def test_fuzz17_small_things(tmp_path, trained):
     with pytest.raises(ValueError, match="a key given twice"):
         loads_record('{"nvm_ticks": 482, "nvm_ticks": 483}')
     assert loads_record('{"a": {"b": 1}, "c": [{"d": 2}]}') == {"a": {"b": 1}, "c": [{"d": 2}]}
+
+
+def test_a_torch_or_numpy_setting_they_cannot_start_with_is_one_line(tmp_path):
+    """fuzz18 A2: TORCH_LOGS=banana, PYTORCH_JIT=banana or NUMPY_MADVISE_HUGEPAGE=banana made
+    every command that imports them (even `run --machine rvm`) fail at the import with a
+    45-line traceback, exit 1. Now one line naming the variable, exit 2."""
+    import sys
+
+    prog = str(ROOT / "examples" / "countdown.nasm")
+    for name, value in (("TORCH_LOGS", "banana"), ("PYTORCH_JIT", "banana"),
+                        ("NUMPY_MADVISE_HUGEPAGE", "banana")):
+        p = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", prog, "--machine", "rvm"],
+                           capture_output=True, text=True, timeout=120, check=False,
+                           env={**os.environ, name: value})
+        assert_one_line_error(p.returncode, p.stderr, f"{name}={value!r}", "fix or unset them")
+    ok = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", prog, "--machine", "nvm"],
+                        capture_output=True, text=True, timeout=120, check=False,
+                        env={**os.environ, "TORCH_CPP_LOG_LEVEL": "ERROR"})
+    assert ok.returncode == 0 and "NVM: halt after" in ok.stderr, ok.stderr

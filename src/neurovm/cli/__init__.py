@@ -97,7 +97,27 @@ def _tolerant_stderr() -> None:
                                   write_through=err.write_through)
 
 
+def _libraries_start() -> None:
+    """numpy and torch read some variables at import and fail on a bad one with a traceback
+    (fuzz18 A2: TORCH_LOGS=banana, PYTORCH_JIT=banana, NUMPY_MADVISE_HUGEPAGE=banana, even
+    for `run --machine rvm`). Where such variables are set, both are imported here first,
+    and a failure is one line (exit 2); otherwise torch stays lazy."""
+    set_ = sorted(k for k in os.environ if k.startswith(("TORCH_", "PYTORCH_", "NUMPY_")))
+    if not set_:
+        return
+    try:
+        import numpy  # noqa: F401
+        import torch  # noqa: F401
+    except Exception as e:  # noqa: BLE001 (whatever the library raises for its setting)
+        shown = ", ".join(f"{k}={os.environ[k]!r}" for k in set_)[:300]
+        why = str(e).strip().splitlines()[0][:200] if str(e).strip() else type(e).__name__
+        sys.stderr.write(f"neurovm: error: numpy or torch cannot start with {shown} ({why}): "
+                         "fix or unset them\n")
+        raise SystemExit(2) from None
+
+
 _usable_folders()
+_libraries_start()
 
 import click
 
