@@ -2339,3 +2339,23 @@ def test_a_torch_or_numpy_setting_they_cannot_start_with_is_one_line(tmp_path):
                         capture_output=True, text=True, timeout=120, check=False,
                         env={**os.environ, "TORCH_CPP_LOG_LEVEL": "ERROR"})
     assert ok.returncode == 0 and "NVM: halt after" in ok.stderr, ok.stderr
+
+
+def test_a_matplotlibrc_that_is_a_fifo_or_a_device_is_refused_not_read_for_ever(tmp_path):
+    """fuzz18 A3: matplotlib reads ./matplotlibrc (and $MATPLOTLIBRC) at import: a FIFO there
+    blocked every command that draws, even a flag error, and MATPLOTLIBRC=/dev/zero was read
+    for ever. One line now; a folder of that name is no rc file and changes nothing."""
+    import sys
+
+    os.mkfifo(tmp_path / "matplotlibrc")
+    cmd = [sys.executable, "-m", "neurovm.cli", "render", str(ROOT / "docs" / "example.json"),
+           "--out", str(tmp_path / "r.png")]
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=60, check=False)
+    assert_one_line_error(p.returncode, p.stderr, "'matplotlibrc', which matplotlib would read")
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False,
+                       env={**os.environ, "MATPLOTLIBRC": "/dev/zero"})
+    assert_one_line_error(p.returncode, p.stderr, "'/dev/zero', which matplotlib would read")
+    os.unlink(tmp_path / "matplotlibrc")
+    (tmp_path / "matplotlibrc").mkdir()
+    p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 0 and (tmp_path / "r.png").exists(), p.stderr

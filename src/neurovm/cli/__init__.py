@@ -28,6 +28,7 @@ def _usable_folders() -> None:
         raise SystemExit(2) from None
     if os.environ.get("MPLBACKEND"):  # every figure is drawn on Agg's canvas (no pyplot): a
         os.environ["MPLBACKEND"] = "Agg"  # stale or mistyped name would fail the import (fuzz17 A2)
+    _regular_matplotlibrc()
     import logging  # a ./matplotlibrc with an unknown key: five lines before every message
 
     logging.getLogger("matplotlib").setLevel(logging.ERROR)  # (fuzz17 B5)
@@ -95,6 +96,21 @@ def _tolerant_stderr() -> None:
     sys.stderr = io.TextIOWrapper(layer, encoding=err.encoding, errors=err.errors,  # type: ignore[arg-type]
                                   line_buffering=err.line_buffering,
                                   write_through=err.write_through)
+
+
+def _regular_matplotlibrc() -> None:
+    """matplotlib reads ./matplotlibrc and $MATPLOTLIBRC at import: a FIFO there blocked
+    every command that draws, and /dev/zero was read for ever (fuzz18 A3). One line."""
+    env = os.environ.get("MATPLOTLIBRC")
+    places = ["matplotlibrc"]
+    if env:
+        places += [env, os.path.join(env, "matplotlibrc")] if os.path.isdir(env) else [env]
+    for p in places:
+        if os.path.exists(p) and not os.path.isfile(p) and not os.path.isdir(p):
+            sys.stderr.write(f"neurovm: error: {p!r}, which matplotlib would read as its rc "
+                             "file, is not a regular file (a FIFO or a device): remove it "
+                             "or run elsewhere\n")
+            raise SystemExit(2)
 
 
 def _libraries_start() -> None:
