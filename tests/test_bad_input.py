@@ -2179,6 +2179,23 @@ def test_assembler_inputs_and_tables_refuse_what_is_not_theirs(tmp_path):
         with pytest.raises(TypeError, match=re.escape(needle)):
             call()
     assert assemble("main: halt", filename=tmp_path / "a.nasm").source_file == str(tmp_path / "a.nasm")
+    # fuzz18 B1: run_program iterated inputs itself first; a dict ran on its keys; an
+    # NVMRun took trace('0') into a list index and -1 as Python's last; seed 2**64 compiled
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.runner import run_program
+
+    for call, err, needle in ((lambda: run_program(p, "nvm", inputs=5), TypeError, "inputs must be"),
+                              (lambda: run_program(p, "nvm", inputs={"a": 1}), TypeError, "not a dict"),
+                              (lambda: run_rvm(p, inputs={"a": 1}), TypeError, "not a dict"),
+                              (lambda: compile_program(p, seed=2**64), ValueError, "seed must be at most")):
+        with pytest.raises(err, match=re.escape(needle)):
+            call()
+    run = NVM(compile_program(p)).run(1, record=True)
+    for b, err in (("0", TypeError), (True, TypeError), (-1, IndexError), (1, IndexError)):
+        for get in (run.trace, run.result):
+            with pytest.raises(err, match="instance"):
+                get(b)
+    assert run.result(0).outcome == run.trace(0).outcome == "halt"
     assert run_rvm(p, inputs=("a" for _ in ())).outcome == "halt"  # any iterable of symbols
 
 

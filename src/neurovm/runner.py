@@ -10,7 +10,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 from neurovm.asm.program import Program
-from neurovm.trace import DEFAULT_MAX_TICKS, InputSource, RunResult, check_inputs
+from neurovm.trace import (
+    DEFAULT_MAX_TICKS,
+    InputSource,
+    RunResult,
+    check_input_source,
+    check_inputs,
+)
 
 
 def run_program(program: Program, machine: str = "nvm", *, start: str | None = None,
@@ -41,6 +47,7 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
 
     with torch.no_grad():
         nvm = NVM(compile_program(program, seed=seed), getattr(torch, dtype), device)
+        check_input_source(inputs)  # (fuzz18 B1: inputs=5 failed inside _recorded)
         given: list[str] = []  # what a function or an iterator gave, for the re-run
         source = inputs if inputs is None or isinstance(inputs, (list, tuple)) else (
             _recorded(inputs, given))

@@ -71,17 +71,26 @@ class RunResult:
 InputSource = Iterable[str] | Callable[[int, str], "str | None"]
 
 
+def check_input_source(source: object) -> None:
+    """``inputs=`` of a run: None, symbols in order (an iterable) or a function ``(tick,
+    register) -> symbol``; a str (iterated, a character a tick), a dict (its keys) or a
+    number is a TypeError naming it (fuzz17 B2, fuzz18 B1)."""
+    from collections.abc import Mapping
+
+    if isinstance(source, (str, bytes, Mapping)):
+        raise TypeError("inputs must be the symbols in order (a list) or a function "
+                        f"(tick, register) -> symbol, not a {type(source).__name__}"
+                        + (": split it, e.g. 'a b'.split()" if isinstance(source, (str, bytes)) else ""))
+    if source is not None and not callable(source) and not hasattr(source, "__iter__"):
+        raise TypeError("inputs must be the symbols in order (a list) or a function "
+                        f"(tick, register) -> symbol, got {type(source).__name__}")
+
+
 class InputStream:
     """The environment's side of ``in REG``: asked for a symbol at the tick ``in`` acts."""
 
     def __init__(self, source: InputSource | None = None):
-        if isinstance(source, (str, bytes)):  # (iterated, it would feed one character a tick)
-            raise TypeError("inputs must be the symbols in order (a list) or a function "
-                            f"(tick, register) -> symbol, not a {type(source).__name__}: "
-                            "split it, e.g. 'a b'.split()")
-        if source is not None and not callable(source) and not hasattr(source, "__iter__"):
-            raise TypeError("inputs must be the symbols in order (a list) or a function "
-                            f"(tick, register) -> symbol, got {type(source).__name__}")
+        check_input_source(source)
         self._fn = source if callable(source) else None
         self._it = None if callable(source) else iter(source or ())
         self.consumed: list[tuple[int, str, str]] = []  # (tick, register, symbol)

@@ -18,6 +18,7 @@ import torch
 
 from neurovm.asm.program import Instruction, Program
 from neurovm.errors import NeurovmError
+from neurovm.limits import MAX_SEED
 from neurovm.machine import Value, check_build_bytes, next_pow2
 from neurovm.nvm.capacity import check_capacity
 from neurovm.nvm.closed_form import stored_weights
@@ -178,7 +179,8 @@ def compile_program(program: Program, seed: int = 0,
 
     if not isinstance(program, Program):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
-    checked_count(seed, "seed")
+    if checked_count(seed, "seed") > MAX_SEED:  # (fuzz18 B1: as every other seed)
+        raise ValueError(f"seed must be at most {MAX_SEED}, got {seed}")
     if threads is not None:
         checked_count(threads, "threads", 1)
     if memories is not None:  # as run_rvm takes them (fuzz16 A4: an unknown one was dropped)

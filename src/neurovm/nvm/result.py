@@ -44,8 +44,20 @@ class NVMRun:
         sym, _ = self.nvm.compiled.codecs[name].decode(v)
         return sym if sym is not None else UNDECODABLE
 
+    def instance(self, b: object) -> int:
+        """``b`` as an instance of this batch: an int from 0 to B - 1, else a TypeError or
+        IndexError naming it (fuzz18 B1: trace('0') failed inside, -1 was Python's last)."""
+        import numbers
+
+        if isinstance(b, bool) or not isinstance(b, numbers.Integral):
+            raise TypeError(f"instance must be an int, got {type(b).__name__}")
+        if not 0 <= int(b) < len(self.ticks):
+            raise IndexError(f"instance {b} of a batch of {len(self.ticks)}")
+        return int(b)
+
     def trace(self, b: int = 0) -> Trace:
         """Decode instance ``b``'s recorded activity into the RVM's trace format."""
+        b = self.instance(b)
         if self.rows is None:
             raise ValueError("run with record=True to get traces")
         return decode_rows(self.nvm, self.rows, b, self.ticks[b], self.outcome[b])
@@ -89,6 +101,7 @@ class NVMRun:
         return None
 
     def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
+        b = self.instance(b)
         prog = self.nvm.compiled.program
         final = {r.name: self.decode_register(r.name, b) for r in prog.registers}
         mems = {}
