@@ -2376,3 +2376,20 @@ def test_a_matplotlibrc_that_is_a_fifo_or_a_device_is_refused_not_read_for_ever(
     (tmp_path / "matplotlibrc").mkdir()
     p = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 0 and (tmp_path / "r.png").exists(), p.stderr
+
+
+def test_an_output_that_is_the_problem_file_itself_is_refused(tmp_path):
+    """fuzz18 B2: `render p.png --out p.png` and `solve p.gif --record p.gif` (or a link to
+    it) replaced the user's only copy of the problem with the picture, exit 0."""
+    import shutil
+
+    src = ROOT / "docs" / "example.json"
+    png, gif = tmp_path / "p.png", tmp_path / "p.gif"
+    shutil.copyfile(src, png)
+    shutil.copyfile(src, gif)
+    os.link(gif, tmp_path / "also.gif")
+    for args, needle in ((["render", str(png), "--out", str(png)], "--out"),
+                         (["solve", str(gif), "--sim", "pybullet", "--machine", "rvm", "--record",
+                           str(tmp_path / "also.gif")], "--record")):
+        assert_one_line_error(*_ce(invoke(*args)), needle, "is the problem file itself")
+    assert png.read_bytes() == gif.read_bytes() == src.read_bytes()

@@ -22,7 +22,7 @@ import click
 
 from neurovm import limits
 from neurovm.cli.params import DEVICE, SEED, SEED_HELP, FiniteFloat, bounded_int
-from neurovm.errors import NeurovmError, show
+from neurovm.errors import NeurovmError, show, show_path
 
 MACHINE = click.Choice(["rvm", "nvm"])
 SIM = click.Choice(["none", "pybullet"])
@@ -165,6 +165,18 @@ def check_video_path(path: str) -> None:
     from neurovm.sim.render import VIDEO_SUFFIXES, video_backend
 
     video_backend(check_out_file(path, VIDEO_SUFFIXES, "--record"), f"--record {path}")
+
+
+def not_the_input(out: str, given: str, option: str) -> None:
+    """An output that is the input file itself (the same file: a name, a link) would replace
+    the user's problem (fuzz18 B2: `render p.png --out p.png`): one line, before the work."""
+    try:
+        same = os.path.exists(out) and os.path.samefile(out, given)
+    except OSError:
+        same = False
+    if same:
+        raise NeurovmError(f"{option} {show_path(out)} is the problem file itself: it would be "
+                           "replaced; write elsewhere")
 
 
 def seed_option(f):

@@ -12,6 +12,7 @@ from neurovm.cli.common import (
     check_video_path,
     emit,
     json_option,
+    not_the_input,
     nvm_options,
     say,
     seed_option,
@@ -39,6 +40,7 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
         raise NeurovmError("--record and --gui need --sim pybullet")
     if record:
         check_video_path(record)
+        not_the_input(record, problem, "--record")
     prob = load_problem(problem)
     world = None
     if gui:
@@ -158,6 +160,7 @@ def render(problem, out, width, height, seed):
     from neurovm.sim.world import World
 
     check_out_file(out, (".png",))
+    not_the_input(out, problem, "--out")
     prob = load_problem(problem)
     try:
         check_pybullet_problem(prob.bases, prob.max_height)
