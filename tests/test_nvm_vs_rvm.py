@@ -987,6 +987,24 @@ def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too
         refs, run = run_both(program, torch.float32, seed=seed)
         assert refs[0].final["y"] == "b"
         assert_same_runs(program, refs, run)
+    # valid18 A2/A3: y reaching x by a .mov, and z two connections up, parted the same way
+    by_mov = text.replace(".connection cyx y x default nil\n.memory cyx a a\n.memory cyx b b\n",
+                          ".mov x y\n").replace("recall cyx", "mov x y")
+    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons .* \.mov y x writes 'x', "
+                       r"from which 'isq' recalls jmp"):
+        assemble(by_mov.format(codec=".codec y random x8\n"), "m.nasm")
+    two_up = (text.replace(".register y", ".register z a b nil\n.register y")
+              .replace(".connection isq", ".connection czy z y default nil\n.memory czy a a\n"
+                       ".memory czy b b\n.connection isq")
+              .replace("    put y a\n", "    put z a\n    recall czy\n"))
+    with pytest.raises(NeurovmError, match=r"'z': 24 random neurons .* connection 'czy', then "
+                       r"connection 'cyx' writes 'x'"):
+        assemble(two_up.format(codec=".codec z random x8\n"), "z.nasm")
+    for prog in (by_mov, two_up):
+        program = assemble(prog.format(codec=""), "h.nasm")  # Hadamard: no word, equal
+        refs, run = run_both(program, torch.float32)
+        assert refs[0].final["y"] == "b"
+        assert_same_runs(program, refs, run)
 
 
 def test_random_keys_of_a_register_the_jumps_read_need_16_per_symbol() -> None:

@@ -315,16 +315,32 @@ JUMP_KEY_NEURONS = 16
 
 def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
     """How register ``name`` writes a register the jumps read (``jmp``, read by ``jeq``/``jne``,
-    or a register ``jmp REG``/``call REG`` reads): a connection from it, or one into a
-    register with such a connection (valid17 A4: y -> x -> jmp at x12 parted); or None."""
+    or a register ``jmp REG``/``call REG`` reads): a connection from it, or a path of
+    connections and movs from it into a register with such a connection (valid17 A4:
+    y -> x -> jmp at x12 parted; valid18 A2/A3: by a mov, and two steps up); or None. A mov
+    straight into jmp is not counted (heap_list's `mov jmp hv` at x8 runs equal; it warns)."""
     jumps = {"jmp", *needs.jumps_via}
-    into = {c.src: c for c in spec.connections.values() if c.dst in jumps and c.src != c.dst}
-    for c in spec.connections.values():
+    conns = [c for c in spec.connections.values() if c.src != c.dst]
+    into = {c.src: c for c in conns if c.dst in jumps}
+    for c in conns:
         if c.src == name and c.dst in jumps and c.dst != name:
             return f"connection {c.name!r} recalls {c.dst} from it"
-    for c in spec.connections.values():
-        if c.src == name and c.dst in into and c.dst != name:
-            then = into[c.dst]
-            return (f"connection {c.name!r} writes {c.dst!r}, from which {then.name!r} "
-                    f"recalls {then.dst}")
+    steps: dict[str, list[tuple[str, str]]] = {}  # register -> [(next register, how)]
+    for c in conns:
+        steps.setdefault(c.src, []).append((c.dst, f"connection {c.name!r}"))
+    for g in spec.mov_groups:
+        for x in g:
+            steps.setdefault(x, []).extend((y, f".mov {x} {y}") for y in g if y != x)
+    seen, todo = {name}, [(name, "")]
+    while todo:  # breadth first: the shortest way
+        here, how = todo.pop(0)
+        for there, by in steps.get(here, ()):
+            if there in seen or there.startswith("__") or there in jumps:
+                continue
+            way = f"{how}, then {by}" if how else by
+            if there in into:
+                return (f"{way} writes {there!r}, from which {into[there].name!r} recalls "
+                        f"{into[there].dst}")
+            seen.add(there)
+            todo.append((there, way))
     return None  # (a mov into jmp ran equal: heap_list's `mov jmp hv` at x8, tests)
