@@ -363,3 +363,36 @@ def test_cmp_of_two_random_registers_one_walked_warns_under_32_per_symbol() -> N
             warnings.simplefilter("error", CapacityWarning)
             compiled = compile_program(program, seed=seed)
         assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None
+
+
+def test_cmp_of_a_register_random_recalls_write_warns_under_32_per_symbol() -> None:
+    """valid18 A4: `cmp r2 r5`, r5 written by a recall from r6's random codes (no self-recall
+    chain): at 16 per symbol seed 1 faulted with no warning. Such a site warns under 32 now;
+    at 32 it does not, and the runs equal the RVM's."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    syms = " ".join(f"d{i}" for i in range(10)) + " nil"
+
+    def text(factor: str) -> str:
+        return (f".register s {syms}\n.register t {syms}\n.register y {syms}\n"
+                ".connection pick s t default nil\n"
+                + "".join(f".memory pick d{i} d{i + 1}\n" for i in range(9))
+                + "".join(f".codec {r} random {factor}\n" for r in "sty")
+                + "main:\n    put s d3 | put y d4\n    recall pick\n    cmp t y\n    jeq yes\n"
+                "    halt\nyes:\n    put s d0\n    halt\n")
+
+    with pytest.warns(CapacityWarning, match=r"`cmp t y` compares 't', which recalls from random "
+                      r"codes of 's' write, at 16 random neurons per symbol"):
+        compile_program(assemble(text("x16"), "pick.nasm"), seed=0)
+    program = assemble(text("x32"), "pick.nasm")
+    ref = run_rvm(program)
+    assert ref.final["s"] == "d0"
+    for seed in range(3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            compiled = compile_program(program, seed=seed)
+        assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None

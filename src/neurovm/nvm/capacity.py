@@ -236,24 +236,31 @@ WALKED_CMP_NEURONS = 32
 
 
 def _check_walked_comparisons(compiled, drifted: dict) -> None:
-    """A ``cmp`` of two random-coded registers, one of which a self-recall chain walks,
-    compared again and again on the one table: the replay of :func:`_check_comparisons` starts from W(0) each time and the
+    """A ``cmp`` of two random-coded registers, one of which a self-recall chain walks (or a
+    recall from another random register writes: valid18 A4), compared again and again on
+    the one table: the replay of :func:`_check_comparisons` starts from W(0) each time and the
     table's erase is not exact with random codes, so under WALKED_CMP_NEURONS per symbol it
     can miss a wrong answer (valid17 A1: a search tree's `less` walks t by `succ` and
     compares `cmp t y`; at 23 per symbol one seed of 12 faulted with no warning, at 46 none)."""
     from neurovm.nvm.compare_check import _sides
 
     codecs = compiled.codecs
+    recalled = {c.dst: c.src for c in compiled.program.connections  # (valid18 A4: r5 from r6)
+                if c.kind == "user" and c.src != c.dst and codecs.get(c.src) is not None
+                and codecs[c.src].kind == "random"}
     for a, b, literal in sorted(_sides(compiled)):
         if literal or codecs[a].kind != "random" or codecs[b].kind != "random":
             continue  # (against a clean code, a Hadamard side or a literal: replayed right)
         for r in (a, b):
             cd = codecs[r]
             per = cd.size / max(1, len(cd.symbols))
-            if r in drifted and per < WALKED_CMP_NEURONS:
+            how = ("which a chain of recalls walks" if r in drifted else
+                   f"which recalls from random codes of {recalled[r]!r} write" if r in recalled
+                   else None)
+            if how is not None and per < WALKED_CMP_NEURONS:
                 warnings.warn(CapacityWarning(
-                    f"{compiled.program.source_file}: `cmp {a} {b}` compares {r!r}, which a chain "
-                    f"of recalls walks, at {per:.3g} random neurons per symbol: comparisons "
+                    f"{compiled.program.source_file}: `cmp {a} {b}` compares {r!r}, {how}, "
+                    f"at {per:.3g} random neurons per symbol: comparisons "
                     "repeated on one table (its erase is not exact with random codes) can part "
                     f"the NVM from the RVM; give it {WALKED_CMP_NEURONS} or more per symbol "
                     f"(.codec {r} random x{WALKED_CMP_NEURONS})"), stacklevel=4)
