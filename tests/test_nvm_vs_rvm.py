@@ -1037,3 +1037,29 @@ def test_a_chain_across_connections_with_thin_random_codes_warns() -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         compile_program(assemble(text.format(x="x16"), "f.nasm"), seed=0)
+
+
+def test_a_plastic_real_table_that_can_store_values_float32_cannot_hold_warns() -> None:
+    """valid18 A1: [1e5] recalled from one table and stored beside [0.1] in a plastic one
+    gave 0.0996 for the 0.1 in float32, exit 0 (no replay sees what a run stores). Such a
+    table warns now outside float64, where the run equals the RVM's; one of one magnitude
+    does not warn."""
+    from neurovm.nvm import NVM
+    from neurovm.nvm.capacity import CapacityWarning
+
+    text = (".register k a b c nil\n.register s p q nil\n.real v 1\n.connection big s v\n"
+            ".memory big p [{m}]\n.memory big q [{m}]\n.memory big nil [{m}]\n"
+            ".connection tab k v plastic\n.memory tab a [0.1]\n.memory tab b [0.1]\n"
+            ".memory tab c [0.1]\n.memory tab nil [0.1]\n"
+            "main:\n    put s p\n    recall big\n    put k a\n    store tab\n    put k b\n"
+            "    recall tab\n    halt\n")
+    program = assemble(text.format(m="1e5"), "rstore.nasm")
+    with pytest.warns(CapacityWarning, match=r"plastic connection 'tab' into the real register 'v' "
+                      r"can store values from 0.1 to 1e\+05.*--dtype float64"):
+        NVM(compile_program(program), dtype=torch.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CapacityWarning)
+        refs, run = run_both(program, torch.float64)
+        assert refs[0].final["v"] == (0.1,)
+        assert_same_runs(program, refs, run)
+        NVM(compile_program(assemble(text.format(m="0.5"), "r.nasm")), dtype=torch.float32)

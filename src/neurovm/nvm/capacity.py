@@ -199,8 +199,37 @@ def check_real_precision(compiled, weights: dict[str, torch.Tensor], dtype: torc
                 f"{prog.source_file}: connection {c.name!r} recalls the real register {c.dst!r} "
                 f"in {str(dtype).removeprefix('torch.')} with key {key!r} off its vector by "
                 f"{worst:.3g} (its values span too many orders of magnitude for the dtype's "
-                f"precision; the traces must agree to {REAL_TOLERANCE:g}): run with --dtype "
-                "float64, or scale the table")
+                f"precision; the traces must agree to {REAL_TOLERANCE:g}): "
+                + ("run with --dtype float64, or scale the table" if dtype != torch.float64
+                   else "scale the table"))
+    _warn_wide_plastic_tables(compiled, dtype)
+
+
+#: A real register's known values spanning this ratio (largest / smallest, at least 1) can
+#: share a float32 table only to about 1e-4: a plastic table stored at run time warns.
+WIDE_RATIO = 1e4
+
+
+def _warn_wide_plastic_tables(compiled, dtype: torch.dtype) -> None:
+    """valid18 A1: a plastic table into a real register fills at run time (``store``), where
+    no replay sees it: [1e5] stored beside [0.1] gave 0.0996 in float32, exit 0. Where the
+    values of the register's tables span WIDE_RATIO, such a table warns outside float64."""
+    if dtype == torch.float64:
+        return
+    prog = compiled.program
+    for c in prog.connections:
+        if not c.plastic or not prog.register(c.dst).real:
+            continue
+        vals = [abs(x) for d in prog.connections if d.dst == c.dst
+                for v in prog.memories.get(d.name, {}).values() for x in v if x != 0]
+        if vals and max(vals) / max(1.0, min(vals)) >= WIDE_RATIO:
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: the plastic connection {c.name!r} into the real register "
+                f"{c.dst!r} can store values from {min(vals):.3g} to {max(vals):.3g} at run "
+                f"time, which {str(dtype).removeprefix('torch.')} may not hold together in "
+                f"one table to the traces' {REAL_TOLERANCE:g}: run with --dtype float64"),
+                stacklevel=4)
+            return
 
 
 def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict) -> bool:
