@@ -157,3 +157,21 @@ def test_render_and_bad_arguments() -> None:
         env.close()
     with pytest.raises(NeurovmError):
         PoppyBlocksEnv(render_mode="human")
+
+
+def test_the_env_refuses_sizes_and_actions_of_the_wrong_type():
+    """fuzz18 B4: num_blocks='3' failed building the observation space, max_motions='5' in a
+    comparison, max_motions=1.5 ran (truncated after 2 motions), step('abc') in numpy."""
+    from neurovm.sim.env import PoppyBlocksEnv
+
+    for kw, name in (({"num_blocks": "3"}, "num_blocks"), ({"max_motions": "5"}, "max_motions"),
+                     ({"max_motions": 1.5}, "max_motions"), ({"num_bases": True}, "num_bases")):
+        with pytest.raises(TypeError, match=f"{name} must be an integer"):
+            PoppyBlocksEnv(**{"num_blocks": 3, "num_bases": 3, **kw})
+    env = PoppyBlocksEnv(num_blocks=3, num_bases=3)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(TypeError, match="action must be 6 joint angles"):
+            env.step("abc")
+    finally:
+        env.close()

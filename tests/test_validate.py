@@ -380,6 +380,22 @@ def test_a_symlinked_trials_file_is_not_appended_through(tiny_run, tmp_path):
     assert (tiny_run[0] / "trials.jsonl").read_bytes() == before
 
 
+def test_a_symlinked_figures_folder_is_not_drawn_through(tiny_run, tmp_path):
+    """fuzz18 B3: a figures/ that links to another run's was redrawn through by --resume (the
+    other run's figures then of two trials, its summary of one). Refused, nothing changed."""
+    other = tmp_path / "other"
+    shutil.copytree(tiny_run[0], other)
+    out = tmp_path / "linked"
+    shutil.copytree(tiny_run[0], out)
+    shutil.rmtree(out / "figures")
+    (out / "figures").symlink_to(other / "figures")
+    before = {p.name: p.read_bytes() for p in (other / "figures").iterdir()}
+    assert_one_line_error(*_code_err(invoke(
+        "validate", "--blocks", "3-4", "--trials", "3", "--seed", "5", "--workers", "1",
+        "--out", str(out), "--resume")), "figures is a symbolic link")
+    assert {p.name: p.read_bytes() for p in (other / "figures").iterdir()} == before
+
+
 def test_a_hard_linked_trials_file_is_not_appended_to_or_cut(tiny_run, tmp_path):
     """fuzz17 B3: the fuzz16 B4 refusal held for symbolic links only; a hard link of another
     run's trials.jsonl was appended to (that run's file grew behind its summary, its lock

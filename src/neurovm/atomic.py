@@ -310,6 +310,9 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                                f"folder: give `{command}` a folder of its own")
     for name, want_dir in [(f, False) for f in files] + [(f, True) for f in folders]:
         p = out / name
+        if want_dir and p.is_symlink():  # (fuzz18 B3: another run's figures/ redrawn through it)
+            raise NeurovmError(f"{show_path(p)} is a symbolic link; a run writes only into its "
+                               "own folder: put a folder in its place, or use another --out")
         if p.exists() and p.is_dir() != want_dir:
             raise NeurovmError(f"{show_path(p)} is {'a file' if want_dir else 'a folder'} "
                                "where this run writes its own: move it away, or use another --out")

@@ -72,6 +72,11 @@ class PoppyBlocksEnv(gymnasium.Env):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise NeurovmError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        from neurovm.trace import checked_count
+
+        for value, name in ((num_blocks, "num_blocks"), (num_bases, "num_bases"),
+                            (max_height, "max_height"), (max_motions, "max_motions")):
+            checked_count(value, name)  # an int (fuzz18 B4: '3' and 1.5 failed inside or ran)
         if max_motions < 1:
             raise NeurovmError(f"max_motions must be at least 1, got {max_motions}")
         self.num_blocks = num_blocks
@@ -146,7 +151,11 @@ class PoppyBlocksEnv(gymnasium.Env):
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if self._problem is None:
             raise NeurovmError("call reset() before step()")
-        target = np.clip(np.asarray(action, dtype=float), -math.pi, math.pi)
+        try:
+            target = np.clip(np.asarray(action, dtype=float), -math.pi, math.pi)
+        except (TypeError, ValueError):  # (fuzz18 B4: numpy's "could not convert string")
+            raise TypeError(f"action must be {NUM_JOINTS} joint angles (numbers), got "
+                            f"{type(action).__name__}") from None
         motion = self._world.move_to(target)
         self._motions += 1
         distance = self._distance()
