@@ -553,3 +553,20 @@ def test_a_connection_into_a_real_register_takes_a_vector_default():
         assert run.final["v"] == (1.0, 2.0) and run.ticks == ref.ticks
     with pytest.raises(NeurovmError, match="memory value of emb must be a vector of 2 numbers"):
         assemble(text.format(d="nil"), "r.nasm")
+
+
+def test_an_odd_file_name_is_quoted_in_file_line_col_messages(tmp_path):
+    """fuzz18 C2: a program whose name is not UTF-8 (or holds a space) was quoted in "cannot
+    read" messages but printed raw (a lone surrogate) before :LINE:COL."""
+    import os
+
+    for name in (os.fsdecode(b"\xfd.nasm"), "my prog.nasm"):
+        path = tmp_path / name
+        path.write_text("main:\n    frob\n")
+        with pytest.raises(NeurovmError) as e:
+            assemble_file(path)
+        assert str(e.value) == f"{str(path)!r}:2:5: unknown instruction 'frob'"
+    plain = tmp_path / "plain.nasm"
+    plain.write_text("main:\n    frob\n")
+    with pytest.raises(NeurovmError, match=re.escape(f"{plain}:2:5: unknown instruction")):
+        assemble_file(plain)

@@ -34,8 +34,10 @@ class SourceLoc:
     col: int
     text: str
 
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.col}"
+    def __str__(self) -> str:  # (an odd file name quoted, as every message does: fuzz18 C2)
+        from neurovm.errors import show_path
+
+        return f"{show_path(self.file)}:{self.line}:{self.col}"
 
 
 @dataclass(frozen=True)

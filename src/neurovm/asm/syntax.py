@@ -10,7 +10,7 @@ import re
 from dataclasses import dataclass, field
 
 from neurovm.asm.program import SourceLoc
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show_path
 
 TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^\s|\[]+")
 COMMENT_RE = re.compile(r"[;#]")
@@ -51,7 +51,7 @@ class Directive:
 
 
 def err(loc: SourceLoc, col: int | None, msg: str) -> NeurovmError:
-    return NeurovmError(f"{loc.file}:{loc.line}:{col or loc.col}: {msg}")
+    return NeurovmError(f"{show_path(loc.file)}:{loc.line}:{col or loc.col}: {msg}")
 
 
 LINE_END_RE = re.compile(r"\r\n|\r|\n")
