@@ -2393,3 +2393,17 @@ def test_an_output_that_is_the_problem_file_itself_is_refused(tmp_path):
                            str(tmp_path / "also.gif")], "--record")):
         assert_one_line_error(*_ce(invoke(*args)), needle, "is the problem file itself")
     assert png.read_bytes() == gif.read_bytes() == src.read_bytes()
+
+
+def test_repeats_without_resume_on_a_folder_holding_runs_is_one_line(tmp_path, trained):
+    """fuzz18 C1: `train --repeats 2` without --resume on a folder whose repeat-0 was stopped
+    printed `repeat 1/2 (seed 0)` and then refused it under repeat-0's name. Now one line
+    naming the folder given, before any run."""
+    import shutil
+
+    out = tmp_path / "rk"
+    out.mkdir()
+    shutil.copytree(trained, out / "repeat-0")
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2", "--out", str(out))
+    assert_one_line_error(code, err, f"{out} already holds runs of --repeats (repeat-0): pass --resume")
+    assert not (out / "repeat-1").exists()

@@ -374,9 +374,15 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
     for r in range(repeats):  # every repeat's folders before any run (check15 K5)
-        if (out / f"repeat-{r}").is_dir():
-            check_result_folder(out / f"repeat-{r}", "train", (CONFIG, CHECKPOINT, SUMMARY),
+        if (rep := out / f"repeat-{r}").is_dir():
+            check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY),
                                 ("figures", "tensorboard", HELDOUT))
+            metrics = rep / METRICS
+            if not resume and ((rep / CHECKPOINT).exists()
+                               or (metrics.is_file() and metrics.stat().st_size)):
+                raise NeurovmError(f"{show_path(out)} already holds runs of --repeats "  # (fuzz18 C1)
+                                   f"({rep.name}): pass --resume to continue them or choose "
+                                   "another --out")
     runs, memo = [], {}  # every run's held-out check meets the same W(0) episodes
     for r in range(repeats):
         c = replace(cfg, seed=cfg.seed + r)
