@@ -153,13 +153,17 @@ def read_at_most(path: str | os.PathLike[str], limit: int) -> bytes:
         os.close(fd)
 
 
+class KeyGivenTwice(ValueError):
+    """A record line's JSON object names one key twice (:func:`loads_record`)."""
+
+
 def loads_record(line: str) -> object:
-    """One line of a record file as JSON, a key given twice refused (ValueError) as problem
-    files refuse it: two readers must not read one line two ways (fuzz17 C6: last-wins)."""
+    """One record line as JSON; a key given twice is a KeyGivenTwice (a ValueError), as in
+    a problem file: two readers must not read one line two ways (fuzz17 C6: last-wins)."""
     def pairs(items: list) -> dict:
         out = dict(items)
         if len(out) != len(items):
-            raise ValueError("a key given twice")
+            raise KeyGivenTwice("a key given twice")
         return out
 
     return json.loads(line, object_pairs_hook=pairs)

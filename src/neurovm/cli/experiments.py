@@ -201,17 +201,14 @@ def _explain_line(name: str, e: dict) -> str:
                    f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
 
 
-#: Files that make a folder (or the folder above it) a run's: tune-table writes elsewhere.
-RUN_FILES = ("summary.json", "trials.jsonl", "survey_config.json", "checkpoint.pt",
-             "metrics.csv", "config.json", ".neurovm.lock")
-
-
 def _not_a_run_folder(out: Path) -> None:
     """fuzz17 C4: `tune-table RUN --out RUN` (or a validate or survey folder, or a run's
     figures/) mixed the table's files into a run's; validate, train and survey refuse each
-    other's folders, and tune-table refuses theirs."""
+    other's folders (atomic.EXPERIMENT_MARKS), and tune-table refuses theirs."""
+    from neurovm.atomic import EXPERIMENT_MARKS
+
     for where in (out, out.parent):
-        found = next((n for n in RUN_FILES if (where / n).is_file()), None)
+        found = next((n for n, _ in EXPERIMENT_MARKS if (where / n).exists()), None)
         if found is not None:
             raise NeurovmError(f"--out {show_path(out)}: {show_path(where)} is a run's folder (it "
                                f"holds {found}): give the table a folder of its own")

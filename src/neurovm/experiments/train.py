@@ -196,8 +196,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     the held-out episodes of weight sets checked before (:func:`heldout.heldout_check`)."""
     out, memo = Path(out), ({} if memo is None else memo)
     ckpt_path = out / CHECKPOINT
-    metrics_path = out / METRICS  # (a run killed before its first checkpoint has metrics only)
-    if not resume and (ckpt_path.exists() or (metrics_path.is_file() and metrics_path.stat().st_size)):
+    if not resume and _holds_a_run(out):
         raise NeurovmError(f"{out} already holds a training run: pass --resume to continue it "
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
@@ -256,6 +255,12 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         if log and summary["heldout"]:
             log("\n".join(heldout.report_lines(summary["heldout"])))
         return state.rows
+
+
+def _holds_a_run(out: Path) -> bool:
+    """A run's checkpoint is there, or its metrics (a run killed before its first checkpoint)."""
+    metrics = out / METRICS
+    return (out / CHECKPOINT).exists() or (metrics.is_file() and metrics.stat().st_size > 0)
 
 
 def _check_config_file(path: Path, cfg: TrainConfig) -> None:
@@ -377,9 +382,7 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
         if (rep := out / f"repeat-{r}").is_dir():
             check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY),
                                 ("figures", "tensorboard", HELDOUT))
-            metrics = rep / METRICS
-            if not resume and ((rep / CHECKPOINT).exists()
-                               or (metrics.is_file() and metrics.stat().st_size)):
+            if not resume and _holds_a_run(rep):
                 raise NeurovmError(f"{show_path(out)} already holds runs of --repeats "  # (fuzz18 C1)
                                    f"({rep.name}): pass --resume to continue them or choose "
                                    "another --out")

@@ -9,7 +9,7 @@ import json
 from pathlib import Path
 
 from neurovm import limits
-from neurovm.atomic import loads_record, read_complete_lines
+from neurovm.atomic import KeyGivenTwice, loads_record, read_complete_lines
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError, show
 from neurovm.sim.perturb import world_seed
@@ -72,8 +72,7 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
             rec = loads_record(line)
             check_trial(rec)
         except (ValueError, TypeError, RecursionError) as e:  # (fuzz17 A1: JSON nested deep)
-            bad_json = isinstance(e, (json.JSONDecodeError, RecursionError)) or (
-                str(e) == "a key given twice")
+            bad_json = isinstance(e, (json.JSONDecodeError, RecursionError, KeyGivenTwice))
             why = "not a trial record" if bad_json else e
             raise NeurovmError(f"{path}:{n}: {why}") from None
         m, seen = first.setdefault((b := rec["blocks"], i := rec["index"]), (n, rec))

@@ -147,6 +147,19 @@ def _check_mixed_chains(compiled, random: set[str]) -> None:
 REAL_TOLERANCE = 1e-4
 
 
+def _worst_real_recall(compiled, c, w: torch.Tensor) -> tuple[float, str]:
+    """The largest error (absolute, relative past 1: the traces' measure) with which
+    connection ``c`` into a real register gives back a stored vector from its clean key,
+    computed in ``w``'s dtype, and that key."""
+    pairs, keys = compiled.program.memories[c.name], compiled.codecs[c.src]
+    names = [k for k in pairs if k in keys.index]
+    x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]]).to(w)
+    got = (x @ w.T).double().cpu().numpy()
+    want = np.array([pairs[k] for k in names], dtype=np.float64)
+    err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
+    return float(err.max()), names[int(err.max(1).argmax())]
+
+
 def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
     """A real register recalled through random keys: no sigma saturates the crosstalk away,
     so each clean key's recall must give its stored vector to REAL_TOLERANCE (valid16 A3: at
@@ -157,15 +170,9 @@ def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
         pairs = prog.memories.get(c.name, {})
         if c.src not in random or not prog.register(c.dst).real or len(pairs) < 2:
             continue
-        keys = compiled.codecs[c.src]
-        names = [k for k in pairs if k in keys.index]
-        x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]])
-        got = (x @ compiled.weights[c.name].T.to(x.dtype)).numpy()
-        want = np.array([pairs[k] for k in names], dtype=np.float64)
-        err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
-        if (worst := float(err.max())) <= REAL_TOLERANCE:
+        worst, key = _worst_real_recall(compiled, c, compiled.weights[c.name])
+        if worst <= REAL_TOLERANCE:
             continue
-        key = names[int(err.max(1).argmax())]
         text = (f"{prog.source_file}: connection {c.name!r} recalls the real register "
                 f"{c.dst!r} from random codes of {c.src!r}: key {key!r} comes back off its "
                 f"vector by {worst:.3g} (crosstalk; a real value has no sigma to clean it, and "
@@ -187,14 +194,8 @@ def check_real_precision(compiled, weights: dict[str, torch.Tensor], dtype: torc
         keys = compiled.codecs.get(c.src)
         if not prog.register(c.dst).real or len(pairs) < 2 or keys is None or keys.kind == "random":
             continue
-        names = [k for k in pairs if k in keys.index]
-        w = weights[c.name]
-        x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]]).to(w)
-        got = (x @ w.T).double().cpu().numpy()
-        want = np.array([pairs[k] for k in names], dtype=np.float64)
-        err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
-        if (worst := float(err.max())) > REAL_TOLERANCE:
-            key = names[int(err.max(1).argmax())]
+        worst, key = _worst_real_recall(compiled, c, weights[c.name])
+        if worst > REAL_TOLERANCE:
             raise CapacityError(
                 f"{prog.source_file}: connection {c.name!r} recalls the real register {c.dst!r} "
                 f"in {str(dtype).removeprefix('torch.')} with key {key!r} off its vector by "
