@@ -179,6 +179,22 @@ def test_an_endless_program_file_is_refused(tmp_path) -> None:
         assemble_file("/dev/zero")
 
 
+def test_a_program_of_too_many_lines_is_refused_before_it_is_parsed(monkeypatch) -> None:
+    """fuzz18 B5: a million-line program took 70 s and 1.4 GB before the NVM's build-limit
+    refusal. Lines are counted as the tokenizer counts them (\\n, \\r\\n, \\r), so a
+    program of exactly the limit still assembles and runs, and one line more is refused."""
+    from neurovm import limits
+    from neurovm.rvm import run_rvm
+
+    monkeypatch.setattr(limits, "MAX_PROGRAM_LINES", 6)
+    for end in ("\n", "\r\n", "\r"):
+        body = end.join([".register a p q nil", "main:", "    put a q", "", "    nop", "    halt"])
+        assert run_rvm(assemble(body + end, "ok.nasm")).final["a"] == "q"  # 6 lines, ended
+        assert run_rvm(assemble(body, "ok.nasm")).final["a"] == "q"        # 6, the last open
+        with pytest.raises(NeurovmError, match=r"^big\.nasm: 7 lines, over the 6 a program may have$"):
+            assemble(body + end + "    nop", "big.nasm")
+
+
 def test_errors_take_the_file_name_of_assemble_file(tmp_path) -> None:
     path = tmp_path / "bad.nasm"
     path.write_text(HEAD + "    put a z\n")

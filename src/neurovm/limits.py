@@ -51,6 +51,10 @@ MAX_JSON_INT_DIGITS = 20
 MAX_PROBLEM_FILE_BYTES = 64 * 2**20
 #: Size of a program file (bytes): a 50,000-line program is about 1 MB; /dev/zero is endless.
 MAX_PROGRAM_FILE_BYTES = 64 * 2**20
+#: Lines of a program: assembly keeps about 1.4 kB and takes about 50 us a line, so 250,000
+#: lines cost some 350 MB and 15 s; a machine of that many addresses is already over the
+#: NVM's build limit (fuzz18 B5: a million-line file took 70 s and 1.4 GB before its refusal).
+MAX_PROGRAM_LINES = 250_000
 #: Length of one line of an appended record file (trials.jsonl, problems.jsonl): a record is
 #: about 1 kB; a longer line is no record, and a torn tail past it is not read into memory.
 MAX_RECORD_LINE_BYTES = 16 * 2**20

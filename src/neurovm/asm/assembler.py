@@ -109,6 +109,11 @@ class _Asm:
 
     def parse(self) -> None:
         """Pass 1: directives declare the machine as they come; code lines are kept."""
+        t = self.text
+        lines = t.count("\n") + t.count("\r") - t.count("\r\n") + (not t.endswith(("\n", "\r")))
+        if lines > limits.MAX_PROGRAM_LINES:
+            raise NeurovmError(f"{show_path(self.file)}: {lines:,} lines, over the "
+                               f"{limits.MAX_PROGRAM_LINES:,} a program may have")
         for toks, loc in tokenize(self.text, self.file):
             item = parse_line(toks, loc)
             if isinstance(item, Directive):
