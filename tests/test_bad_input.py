@@ -1255,6 +1255,35 @@ def test_tune_table_refuses_metrics_of_another_length_and_a_missing_folder(tmp_p
                           "nowhere: no such folder")
 
 
+def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table_last(
+        tmp_path, monkeypatch):
+    """fuzz18 C4: a tune-table killed mid-write left `.fig14_vpg.png.XXXXXXXX.png`, which
+    every rerun kept, and the table files came before the figure. Now a rerun removes the
+    temporaries of its own outputs (no other file) and tune_table.md, the last, marks it done."""
+    from neurovm.experiments import train_records
+
+    cfg, out = _tuning_copy(tmp_path / "vpg"), tmp_path / "t"
+    out.mkdir()
+    ours = [out / ".fig14_vpg.png.4guoscv_.png", out / ".tune_table.md.abcd1234.tmp"]
+    theirs = [out / ".notes.txt.abcd1234.tmp", out / ".fig14_vpg.png.keep", out / "mine.txt"]
+    for f in ours + theirs:
+        f.write_text("x")
+    written = []
+    real = train_records.plot_repeats
+    monkeypatch.setattr(train_records, "plot_repeats",
+                        lambda runs, path: (written.append(path.name), real(runs, path)))
+    import neurovm.atomic as atomic
+    real_write = atomic.write_text
+    monkeypatch.setattr(atomic, "write_text",
+                        lambda path, text: (written.append(Path(path).name), real_write(path, text)))
+    code, _, err = invoke("tune-table", str(cfg), "--out", str(out))
+    assert code == 0, err
+    assert not any(f.exists() for f in ours) and all(f.exists() for f in theirs)
+    assert written == ["fig14_vpg.png", "tune_table.json", "tune_table.md"]
+    assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
+        "fig14_vpg.png", "mine.txt", "tune_table.json", "tune_table.md"]
+
+
 def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:
     """A configuration folder of committed runs (summary.json and metrics.csv of each)."""
     from clihelp import ROOT

@@ -3,6 +3,7 @@ tune-table, survey (§4.2)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -214,6 +215,18 @@ def _not_a_run_folder(out: Path) -> None:
                                f"holds {found}): give the table a folder of its own")
 
 
+def _sweep_own_temporaries(out: Path, names: list[str]) -> None:
+    """fuzz18 C4: a tune-table killed mid-write (kill -9) left a hidden temporary of one of
+    its files that every rerun kept. Only the temporaries of this command's own files go."""
+    from neurovm.atomic import TEMPORARY
+
+    for f in out.iterdir():
+        if (TEMPORARY.fullmatch(f.name) and any(f.name.startswith(f".{n}.") for n in names)
+                and f.is_file() and not f.is_symlink()):
+            with contextlib.suppress(OSError):
+                f.unlink()
+
+
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--out", default=None, type=click.Path(file_okay=False),
@@ -237,10 +250,12 @@ def tune_table(folders, out, as_json):
         for name in ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]:
             refuse_unwritable(Path(out) / name)  # every output, before any is written
         make_out_dir(out)
-        write_text(Path(out) / "tune_table.md", text)
-        write_text(Path(out) / "tune_table.json", doc)
-        for name, runs in figures.items():
+        _sweep_own_temporaries(Path(out), ["tune_table.md", "tune_table.json",
+                                           *(f"fig14_{n}.png" for n in figures)])
+        for name, runs in figures.items():  # the figures first, the table last (fuzz18 C4)
             plot_repeats(runs, Path(out) / f"fig14_{name}.png")
+        write_text(Path(out) / "tune_table.json", doc)
+        write_text(Path(out) / "tune_table.md", text)
     if as_json:
         emit(table)
     else:
