@@ -111,6 +111,8 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             step = step.item()
         most = iteration * max(1, cfg.ppo_epochs if cfg.algo == "ppo" else 1)
         if isinstance(step, bool) or not (isinstance(step, numbers.Real) and math.isfinite(step)
-                                          and step == int(step) and 0 <= step <= most):
+                                          and step == int(step) and 1 <= step <= most):
+            # (fuzz19 A1: step 0 beside moments: torch makes a state in its first step and
+            # counts it, so a kept state has 1 or more; a resume restarted the bias correction)
             raise _fail(source, f"adam's step of {trainable[k]} is {show(step)}, not a count "
-                                f"of the {most} Adam steps of {iteration} iterations")
+                                f"from 1 to the {most} Adam steps of {iteration} iterations")
