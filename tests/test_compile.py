@@ -365,6 +365,40 @@ def test_cmp_of_two_random_registers_one_walked_warns_under_32_per_symbol() -> N
         assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None
 
 
+def test_cmp_of_a_register_a_mov_fills_from_random_recalls_warns_under_32_per_symbol() -> None:
+    """valid19 A1: `recall pick` into t, `mov u t`, `cmp u y` (all random, x16): a `mov`
+    carries the recalled pattern to the comparison, and 5 seeds of 16 faulted with no word.
+    The rule now follows `mov` chains (t -> u -> v); at 32 per symbol nothing warns and the
+    runs equal the RVM's."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    syms = " ".join(f"d{i}" for i in range(10)) + " nil"
+
+    def text(factor: str) -> str:
+        return ("".join(f".register {r} {syms}\n" for r in "stuvy")
+                + ".connection pick s t default nil\n.mov u t\n.mov v u\n"
+                + "".join(f".memory pick d{i} d{i + 1}\n" for i in range(9))
+                + "".join(f".codec {r} random {factor}\n" for r in "stuvy")
+                + "main:\n    put s d3 | put y d4\n    recall pick\n    mov u t\n    mov v u\n"
+                "    cmp v y\n    jeq yes\n    halt\nyes:\n    put s d0\n    halt\n")
+
+    with pytest.warns(CapacityWarning, match=r"`cmp v y` compares 'v', which a `mov` fills from "
+                      r"patterns recalled from 's', at 16 random neurons per symbol"):
+        compile_program(assemble(text("x16"), "pick.nasm"), seed=0)
+    program = assemble(text("x32"), "pick.nasm")
+    ref = run_rvm(program)
+    assert ref.final["s"] == "d0" and ref.final["v"] == "d4"
+    for seed in range(3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            compiled = compile_program(program, seed=seed)
+        assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None
+
+
 def test_cmp_of_a_register_random_recalls_write_warns_under_32_per_symbol() -> None:
     """valid18 A4: `cmp r2 r5`, r5 written by a recall from r6's random codes (no self-recall
     chain): at 16 per symbol seed 1 faulted with no warning. Such a site warns under 32 now;

@@ -275,9 +275,15 @@ def _check_walked_comparisons(compiled, drifted: dict) -> None:
     from neurovm.nvm.compare_check import _sides
 
     codecs = compiled.codecs
-    recalled = {c.dst: c.src for c in compiled.program.connections  # (valid18 A4: r5 from r6)
+    conns = compiled.program.connections
+    recalled = {c.dst: c.src for c in conns  # (valid18 A4: r5 from r6)
                 if c.kind == "user" and c.src != c.dst and codecs.get(c.src) is not None
                 and codecs[c.src].kind == "random"}
+    moved = {r: src for r, src in recalled.items()}  # (valid19 A1: recall f -> y, mov z y, cmp z w)
+    moved.update({r: r for r in drifted})
+    while new := {c.dst: moved[c.src] for c in conns
+                  if c.kind == "mov" and c.src in moved and c.dst not in moved}:
+        moved.update(new)
     for a, b, literal in sorted(_sides(compiled)):
         if literal or codecs[a].kind != "random" or codecs[b].kind != "random":
             continue  # (against a clean code, a Hadamard side or a literal: replayed right)
@@ -286,7 +292,8 @@ def _check_walked_comparisons(compiled, drifted: dict) -> None:
             per = cd.size / max(1, len(cd.symbols))
             how = ("which a chain of recalls walks" if r in drifted else
                    f"which recalls from random codes of {recalled[r]!r} write" if r in recalled
-                   else None)
+                   else f"which a `mov` fills from patterns recalled from {moved[r]!r}"
+                   if r in moved else None)
             if how is not None and per < WALKED_CMP_NEURONS:
                 warnings.warn(CapacityWarning(
                     f"{compiled.program.source_file}: `cmp {a} {b}` compares {r!r}, {how}, "
