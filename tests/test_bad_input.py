@@ -1277,7 +1277,7 @@ def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table
     real = train_records.plot_repeats
     monkeypatch.setattr(train_records, "plot_repeats",
                         lambda runs, path: (written.append(path.name), real(runs, path)))
-    import neurovm.atomic as atomic
+    from neurovm import atomic
     real_write = atomic.write_text
     monkeypatch.setattr(atomic, "write_text",
                         lambda path, text: (written.append(Path(path).name), real_write(path, text)))

@@ -1007,6 +1007,68 @@ def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too
         assert_same_runs(program, refs, run)
 
 
+def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
+    """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
+    executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read
+    ipt from there"): accepted now, and equal. valid19 A4: `.codec jmp random x4` in a program
+    that branches (jeq/jne recall ipt from jmp's codes) parted on one seed of 16 with no word:
+    refused under 16 per symbol now; at 16 it runs equal, and with no branch x4 is taken."""
+    unused = (".register x a b c nil\n.register out a b c nil\n.register y a b c nil\n"
+              ".codec x random x8\n{decl}.connection cp x out default nil\n.memory cp a a\n"
+              ".memory cp b b\nmain:\n    in x\n    recall cp\n    halt\n")
+    for decl in (".connection isq x jmp default nil\n.memory isq a eq\n",
+                 ".mov y x\n.connection isq y jmp default nil\n.memory isq a eq\n"):
+        program = assemble(unused.format(decl=decl), "u.nasm")
+        refs, run = run_both(program, torch.float32, seed=0, inputs=[["b"]])
+        assert refs[0].final["out"] == "b"
+        assert_same_runs(program, refs, run)
+    read = unused.format(decl=".connection isq x jmp default ne\n.memory isq a eq\n").replace(
+        "    halt\n", "    recall isq\n    jeq yes\n    halt\nyes:\n    put out c\n    halt\n")
+    with pytest.raises(NeurovmError, match=r"'x': 32 random neurons for 4 symbols, and connection "
+                       r"'isq' recalls jmp from it"):
+        assemble(read, "r.nasm")
+    count = (".register n k0 k1 k2 k3 k4 k5 nil\n.connection dec n n default nil\n"
+             + "".join(f".memory dec k{i + 1} k{i}\n" for i in range(5)) + "{codec}"
+             "main:\n    put n k5\nloop:\n    cmp n k0\n    jeq done\n    recall dec\n"
+             "    jmp loop\ndone:\n    halt\n")
+    with pytest.raises(NeurovmError, match=r"'jmp': 12 random neurons for 3 symbols, and jeq, jne "
+                       r"and rin recall ipt from its own codes.*x16"):
+        assemble(count.format(codec=".codec jmp random x4\n"), "c.nasm")
+    program = assemble(count.format(codec=".codec jmp random x16\n"), "c.nasm")
+    for seed in range(3):
+        refs, run = run_both(program, torch.float32, seed=seed)
+        assert refs[0].final["n"] == "k0"
+        assert_same_runs(program, refs, run)
+    no_branch = ".register n k0 k1 nil\n.codec jmp random x4\nmain:\n    put n k1\n    cmp n k0\n    halt\n"
+    program = assemble(no_branch, "nb.nasm")
+    refs, run = run_both(program, torch.float32, seed=0)
+    assert refs[0].final["jmp"] == "ne"
+    assert_same_runs(program, refs, run)
+
+
+def test_random_codes_upstream_of_a_real_table_s_keys_are_refused() -> None:
+    """valid19 A2: x random -> `recall f` (or `mov y x`) -> y Hadamard -> `recall emb` into a
+    real register: y decodes right, but its pattern is a recall of noisy keys, and the vectors
+    came back 0.02-1.1 off at x8-x256 (float64 alike), exit 0. Refused now; all Hadamard, the
+    same program runs equal."""
+    text = (".register x s0 s1 s2 nil\n.register y s0 s1 s2 nil\n.real v 2\n{codec}{link}"
+            ".connection emb y v\n.memory emb s0 [1,0]\n.memory emb s1 [2,-1]\n"
+            ".memory emb s2 [0.5,3]\n.memory emb nil [0,0]\nmain:\n    put x s0\n    {op}\n"
+            "    recall emb\n    halt\n")
+    recall = {"link": ".connection f x y default nil\n.memory f s0 s1\n.memory f s1 s2\n"
+                  ".memory f s2 s0\n", "op": "recall f"}
+    by_mov = {"link": ".mov x y\n", "op": "mov y x"}
+    for how, parts in (("connection 'f'", recall), (r"\.mov x y", by_mov)):
+        for factor in ("x16", "x256"):
+            with pytest.raises(NeurovmError, match=rf"'x': random codes, and {how} writes 'y', the "
+                               r"keys of 'emb' into the real register 'v'.*Hadamard"):
+                assemble(text.format(codec=f".codec x random {factor}\n", **parts), "r.nasm")
+        program = assemble(text.format(codec="", **parts), "r.nasm")
+        refs, run = run_both(program, torch.float32)
+        assert refs[0].final["v"] == ((2.0, -1.0) if parts is recall else (1.0, 0.0))
+        assert_same_runs(program, refs, run)
+
+
 def test_random_keys_of_a_register_the_jumps_read_need_16_per_symbol() -> None:
     """valid16 A2: `recall small` from a random y into jmp, then `jne`: at x6-x12 the noisy
     jmp recalled a noisy ipt and the NVM parted from the RVM (or faulted), exit 0. Under 16

@@ -196,6 +196,9 @@ class _Asm:
             except NeurovmError as e:
                 raise err(loc, size_tok.col, str(e)) from None
             way = _feeds_a_jump(self.spec, name, needs) if kind == "random" else None
+            if kind == "random" and name == "jmp" and needs.reads_flag:
+                # (valid19 A4: at x4 the noisy ipt of a branch dropped the gates, no word)
+                way = "jeq, jne and rin recall ipt from its own codes"
             if way is not None and size < JUMP_KEY_NEURONS * n_syms:
                 # valid16 A2: at x6-x12 a key left by `mov` recalled a noisy jmp, then `jne` a
                 # noisy ipt: the NVM parted from the RVM, exit 0 (x16-x32 ran equal)
@@ -203,6 +206,12 @@ class _Asm:
                           f"symbols, and {way}: the jumps read ipt from there, so its keys "
                           f"need {JUMP_KEY_NEURONS} or more neurons per symbol "
                           f"(.codec {name} random x{JUMP_KEY_NEURONS}) or Hadamard codes")
+            way = _feeds_a_real_key(self.spec, name, needs) if kind == "random" else None
+            if way is not None:
+                raise err(loc, size_tok.col, f"{name!r}: random codes, and {way}: a pattern "
+                          "recalled from random codes is never clean and a real value has no "
+                          "sigma to clean it (the traces must agree to 0.0001); "
+                          f"use Hadamard codes (.codec {name} SIZE)")
             registers[name] = Register(name, r.symbols, size=size, code=kind)
         for r in registers.values():
             if r.size is not None and not r.real and r.code == "hadamard":
@@ -318,34 +327,67 @@ __all__ = ["assemble", "assemble_file", "next_pow2"]
 JUMP_KEY_NEURONS = 16
 
 
+def _used_steps(spec, needs: Needs) -> tuple[list, dict[str, list[tuple[str, str]]]]:
+    """The connections some `recall` uses (between two registers) and, per register, where
+    those and the executed `mov`s take its patterns: (next register, how). A connection or
+    `.mov` the program never runs carries nothing (valid19 B2: one was counted)."""
+    conns = [c for c in spec.connections.values() if c.src != c.dst and c.name in needs.recalled]
+    steps: dict[str, list[tuple[str, str]]] = {}
+    for c in conns:
+        steps.setdefault(c.src, []).append((c.dst, f"connection {c.name!r}"))
+    for src, dst in sorted(needs.movs_used):
+        steps.setdefault(src, []).append((dst, f".mov {src} {dst}"))
+    return conns, steps
+
+
+def _first_way(steps, name: str, into: dict, stop: set[str]) -> tuple[str, str] | None:
+    """The shortest way (breadth first) from ``name`` to a register of ``into``, one step or
+    more, not through ``stop`` or the machine's own registers: (how, register)."""
+    seen, todo = {name}, [(name, "")]
+    while todo:
+        here, how = todo.pop(0)
+        for there, by in steps.get(here, ()):
+            if there in seen or there.startswith("__") or there in stop:
+                continue
+            way = f"{how}, then {by}" if how else by
+            if there in into:
+                return way, there
+            seen.add(there)
+            todo.append((there, way))
+    return None
+
+
 def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
-    """How register ``name`` writes a register the jumps read (``jmp``, read by ``jeq``/``jne``,
-    or a register ``jmp REG``/``call REG`` reads): a connection from it, or a path of
-    connections and movs from it into a register with such a connection (valid17 A4:
-    y -> x -> jmp at x12 parted; valid18 A2/A3: by a mov, and two steps up); or None. A mov
-    straight into jmp is not counted (heap_list's `mov jmp hv` at x8 runs equal; it warns)."""
-    jumps = {"jmp", *needs.jumps_via}
-    conns = [c for c in spec.connections.values() if c.src != c.dst]
+    """How register ``name`` writes a register the jumps read (``jmp``, where ``jeq``/``jne``/
+    ``rin`` read it, or a register ``jmp REG``/``call REG`` reads): a recalled connection from
+    it, or a path of recalled connections and executed movs from it into a register with such
+    a connection (valid17 A4: y -> x -> jmp at x12 parted; valid18 A2/A3: by a mov, and two
+    steps up); or None. A mov straight into jmp is not counted (heap_list's `mov jmp hv` at
+    x8 runs equal; it warns)."""
+    jumps = {*(("jmp",) if needs.reads_flag else ()), *needs.jumps_via}
+    conns, steps = _used_steps(spec, needs)
     into = {c.src: c for c in conns if c.dst in jumps}
     for c in conns:
         if c.src == name and c.dst in jumps and c.dst != name:
             return f"connection {c.name!r} recalls {c.dst} from it"
-    steps: dict[str, list[tuple[str, str]]] = {}  # register -> [(next register, how)]
-    for c in conns:
-        steps.setdefault(c.src, []).append((c.dst, f"connection {c.name!r}"))
-    for g in spec.mov_groups:
-        for x in g:
-            steps.setdefault(x, []).extend((y, f".mov {x} {y}") for y in g if y != x)
-    seen, todo = {name}, [(name, "")]
-    while todo:  # breadth first: the shortest way
-        here, how = todo.pop(0)
-        for there, by in steps.get(here, ()):
-            if there in seen or there.startswith("__") or there in jumps:
-                continue
-            way = f"{how}, then {by}" if how else by
-            if there in into:
-                return (f"{way} writes {there!r}, from which {into[there].name!r} recalls "
-                        f"{into[there].dst}")
-            seen.add(there)
-            todo.append((there, way))
-    return None  # (a mov into jmp ran equal: heap_list's `mov jmp hv` at x8, tests)
+    found = _first_way(steps, name, into, jumps)
+    if found is None:
+        return None  # (a mov into jmp ran equal: heap_list's `mov jmp hv` at x8, tests)
+    way, there = found
+    return f"{way} writes {there!r}, from which {into[there].name!r} recalls {into[there].dst}"
+
+
+def _feeds_a_real_key(spec, name: str, needs: Needs) -> str | None:
+    """valid19 A2: random x -> `recall f` -> y (Hadamard) -> `recall emb` into a real register
+    gave vectors 0.02-1.1 off at x8-x256 (float64 alike): y decodes right, but its pattern is
+    a recall of a noisy key, and no sigma cleans a real value. How ``name`` reaches the keys of
+    a recalled connection into a real register, one step or more; or None."""
+    conns, steps = _used_steps(spec, needs)
+    into = {c.src: c for c in conns if spec.registers[c.dst].real}
+    reals = {r for r, reg in spec.registers.items() if reg.real}
+    found = _first_way(steps, name, into, reals)
+    if found is None:
+        return None
+    way, there = found
+    return (f"{way} writes {there!r}, the keys of {into[there].name!r} into the real register "
+            f"{into[there].dst!r}")

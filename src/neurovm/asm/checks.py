@@ -51,6 +51,7 @@ class Needs:
     compared: dict[str, None] = field(default_factory=dict)  # registers cmp reads, in order
     compared_literals: dict[str, None] = field(default_factory=dict)  # symbols cmp compares with
     flag_loc: Stmt | None = None  # the first cmp/jeq/jne: they need eq and ne in jmp
+    reads_flag: bool = False  # a jeq, jne or rin: ipt is recalled from jmp's codes
     inputs: dict[str, None] = field(default_factory=dict)  # registers `in` writes
     heap: bool = False  # a .heap was declared
 
@@ -186,6 +187,13 @@ def _branch(n: Needs, s: Stmt) -> list[str]:
     arity(s, 1, f"{s.op.text} LABEL")
     label(n, s, s.args[0], "label")
     n.flag_loc = n.flag_loc or s
+    n.reads_flag = True
+    return []
+
+
+def _rin(n: Needs, s: Stmt) -> list[str]:
+    arity(s, 0, "rin")
+    n.reads_flag = True
     return []
 
 
@@ -236,7 +244,7 @@ CHECKS: dict[str, Callable[[Needs, Stmt], list[str]]] = {
     "in": _in,
     **{op: _heap_op for op in HEAP_OPS},
     "ret": _no_operands,
-    "rin": _no_operands,
+    "rin": _rin,
     "nop": _no_operands,
     "halt": _no_operands,
     "push": _push_pop,
