@@ -195,6 +195,21 @@ def test_a_program_of_too_many_lines_is_refused_before_it_is_parsed(monkeypatch)
             assemble(body + end + "    nop", "big.nasm")
 
 
+def test_a_directive_that_names_what_comes_later_says_the_order_matters() -> None:
+    """valid19 B1: `.mov a hv` above `.heap` said "unknown register 'hv'" of a register the
+    file declares two lines down. The message says what to move; in order the program runs."""
+    from neurovm.rvm import run_rvm
+
+    body = "main:\n    put a x\n    mov hv a\n    mem\n    halt\n"
+    with pytest.raises(NeurovmError, match=r"^o\.nasm:2:8: mov group: unknown register 'hv' "
+                       r"\(\.heap declares it: put the \.heap line above this one\)$"):
+        assemble(".register a x y nil\n.mov a hv\n.heap 4\n" + body, "o.nasm")
+    with pytest.raises(NeurovmError, match=r"unknown register 'a' \(a directive names only "
+                       r"registers the lines above it declare\)$"):
+        assemble(".mov a b\n.register a x nil\n.register b x nil\nmain:\n    halt\n", "o.nasm")
+    assert run_rvm(assemble(".register a x y nil\n.heap 4\n.mov a hv\n" + body, "o.nasm")).outcome == "halt"
+
+
 def test_errors_take_the_file_name_of_assemble_file(tmp_path) -> None:
     path = tmp_path / "bad.nasm"
     path.write_text(HEAD + "    put a z\n")

@@ -389,9 +389,46 @@ def test_cmp_of_a_register_a_mov_fills_from_random_recalls_warns_under_32_per_sy
     with pytest.warns(CapacityWarning, match=r"`cmp v y` compares 'v', which a `mov` fills from "
                       r"patterns recalled from 's', at 16 random neurons per symbol"):
         compile_program(assemble(text("x16"), "pick.nasm"), seed=0)
+    hadamard_y = text("x16").replace(".codec y random x16\n", "")  # (valid19 A1: w Hadamard
+    with pytest.warns(CapacityWarning, match=r"`cmp v y` compares 'v', which a `mov` fills"):
+        compile_program(assemble(hadamard_y, "pick.nasm"), seed=0)  # answered wrongly, exit 0)
     program = assemble(text("x32"), "pick.nasm")
     ref = run_rvm(program)
     assert ref.final["s"] == "d0" and ref.final["v"] == "d4"
+    for seed in range(3):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            compiled = compile_program(program, seed=seed)
+        assert first_divergence(ref.trace, NVM(compiled).run(1, record=True).result(0).trace) is None
+
+
+def test_a_hadamard_register_random_recalls_write_and_cmp_compares_warns_under_16() -> None:
+    """valid19 A3: x random -> `recall f` -> y Hadamard -> `cmp y w`: at x4 and x8 the NVM
+    faulted or took an extra gate with no word (the chain warning looked only at random
+    middle registers). Under 16 per symbol of x it warns now, naming x; at 16 nothing warns
+    and the runs equal the RVM's."""
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    syms = " ".join(f"d{i}" for i in range(10)) + " nil"
+
+    def text(factor: str) -> str:
+        return (f".register x {syms}\n.register y {syms}\n.register w {syms}\n"
+                ".connection f x y default nil\n"
+                + "".join(f".memory f d{i} d{(i + 3) % 10}\n" for i in range(10))
+                + f".codec x random {factor}\nmain:\n    put x d2 | put w d4\n    recall f\n"
+                "    cmp y w\n    jne no\n    put w d0\n    halt\nno:\n    put w d9\n    halt\n")
+
+    with pytest.warns(CapacityWarning, match=r"'y' takes patterns recalled from random codes of "
+                      r"'x' \('f'\) and keys a `cmp` with them, at 8 random neurons per symbol.*"
+                      r"give 'x' 16 or more per symbol \(\.codec x random x16\)"):
+        compile_program(assemble(text("x8"), "up.nasm"), seed=0)
+    program = assemble(text("x16"), "up.nasm")
+    ref = run_rvm(program)
+    assert ref.final["y"] == "d5" and ref.final["w"] == "d9"
     for seed in range(3):
         with warnings.catch_warnings():
             warnings.simplefilter("error", CapacityWarning)

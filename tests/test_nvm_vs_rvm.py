@@ -1007,6 +1007,27 @@ def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too
         assert_same_runs(program, refs, run)
 
 
+def test_a_register_on_a_cycle_that_writes_jmp_warns_under_64_per_symbol() -> None:
+    """valid19 A5: examples/linked_list.nasm with cur, nxt and prv random: cur's patterns go
+    round cur -> nxt -> cur (`recall next`, `mov cur nxt`) and `mov jmp cur` feeds `rin`; at
+    x16 and x32 some seeds parted with no word (one a wrong result, exit 0), at x64 none. It
+    warns under 64 now, naming the cycle; at 64 it does not, and the runs equal the RVM's."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    text = (EXAMPLES / "linked_list.nasm").read_text()
+    with pytest.warns(CapacityWarning, match=r"'mov_cur_jmp' writes jmp from random codes of "
+                      r"'cur', whose patterns go round cur -> nxt -> cur, at 32 neurons.*x64"):
+        compile_program(assemble(text + "".join(f".codec {r} random x32\n" for r in
+                                                ("cur", "nxt", "prv")), "ll.nasm"), seed=14)
+    program = assemble(text + "".join(f".codec {r} random x64\n" for r in ("cur", "nxt", "prv")),
+                       "ll.nasm")
+    for seed in (4, 14):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            refs, run = run_both(program, torch.float32, seed=seed)
+        assert_same_runs(program, refs, run)
+
+
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
     """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
     executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read

@@ -184,7 +184,8 @@ class MachineBuilder:
     def check_endpoint(self, name: str, register: str, source: bool) -> None:
         """``register`` may be the source (key) or destination of connection ``name``."""
         if register not in self.spec.registers and register not in ("ipt", "spt"):
-            raise NeurovmError(f"connection {name!r}: unknown register {register!r}")
+            raise NeurovmError(f"connection {name!r}: unknown register {register!r}"
+                               + _declare_first(register))
         if source and register in self.spec.registers and self.spec.registers[register].real:
             raise NeurovmError(
                 f"connection {name!r}: real-valued register {register!r} cannot be a key (source)"
@@ -192,7 +193,7 @@ class MachineBuilder:
 
     def check_mov_member(self, r: str) -> None:
         if r not in self.spec.registers:
-            raise NeurovmError(f"mov group: unknown register {r!r}")
+            raise NeurovmError(f"mov group: unknown register {r!r}" + _declare_first(r))
         if self.spec.registers[r].real:
             raise NeurovmError(f"mov group: real-valued register {r!r} cannot take part")
 
@@ -209,7 +210,8 @@ class MachineBuilder:
 
     def memory(self, connection: str, pairs: dict[str, Value]) -> MachineBuilder:
         if connection not in self.spec.connections:
-            raise NeurovmError(f"memory: unknown connection {connection!r}")
+            raise NeurovmError(f"memory: unknown connection {connection!r} (a directive "
+                               "names only what the lines above it declare)")
         self.spec.memories.setdefault(connection, {}).update(pairs)
         return self
 
@@ -277,3 +279,12 @@ def check_build_bytes(need: int, what: str, limit: int | None = None) -> None:
             f" {cap}; make it smaller, or raise the limit"
             " (environment variable NEUROVM_MAX_BUILD_BYTES, or argument max_build_bytes)"
         )
+
+
+def _declare_first(register: str) -> str:
+    """valid19 B1: a directive sees only what the lines above it declare; `.mov hv r0` above
+    `.heap` said "unknown register 'hv'" of a register the file declares."""
+    if register in ("hp", "hv"):
+        return " (.heap declares it: put the .heap line above this one)"
+    return " (a directive names only registers the lines above it declare)"
+

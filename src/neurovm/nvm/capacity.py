@@ -111,6 +111,32 @@ CHAIN_NEURONS = 16
 CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and the heap's
 
 
+#: Random neurons per symbol under which a register whose patterns go round a cycle of
+#: recalls and movs warns where it writes jmp (valid19 A5: linked_list's cur -> nxt -> cur,
+#: then `mov jmp cur` and `rin`: silent parts on 3 of 16 seeds at x16, 1 at x32, none at x64).
+CYCLE_JUMP_NEURONS = 64
+
+
+def _cycle_through(prog, start: str) -> str | None:
+    """A cycle of two or more registers through ``start`` along the program's connections
+    and movs (``"cur -> nxt -> cur"``), or None. Self-recall tables are
+    :func:`chained_recalls`'s."""
+    steps: dict[str, set[str]] = {}
+    for c in prog.connections:
+        if c.kind in CHAIN_KINDS and c.src != c.dst and not c.dst.startswith("__"):
+            steps.setdefault(c.src, set()).add(c.dst)
+    paths, todo = {start: [start]}, [start]
+    while todo:  # breadth first: the shortest cycle
+        here = todo.pop(0)
+        for there in sorted(steps.get(here, ())):
+            if there == start:
+                return " -> ".join([*paths[here], start])
+            if there not in paths:
+                paths[there] = [*paths[here], there]
+                todo.append(there)
+    return None
+
+
 def _check_mixed_chains(compiled, random: set[str]) -> None:
     """A pattern recalled from a random key (never clean) that keys the next recall of
     another connection: the self-recall chains are followed (:func:`chained_recalls`), these
@@ -119,26 +145,34 @@ def _check_mixed_chains(compiled, random: set[str]) -> None:
     prog = compiled.program
     per = {r: compiled.codecs[r].size / max(1, len(compiled.codecs[r].symbols)) for r in random}
     for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
-        if c.kind == "mov" and c.dst == "jmp" and c.src in per and per[c.src] < CHAIN_NEURONS:
+        if c.kind != "mov" or c.dst != "jmp" or c.src not in per:
+            continue
+        cycle = _cycle_through(prog, c.src)
+        need = CYCLE_JUMP_NEURONS if cycle else CHAIN_NEURONS
+        if per[c.src] < need:
+            how = f", whose patterns go round {cycle}," if cycle else ""
             warnings.warn(CapacityWarning(
-                f"{prog.source_file}: {c.name!r} writes jmp from random codes of {c.src!r} at "
-                f"{per[c.src]:.3g} neurons per symbol: the jumps read ipt from there, and the NVM "
-                f"may part from the RVM; give {c.src!r} {CHAIN_NEURONS} or more per symbol "
-                f"(.codec {c.src} random x{CHAIN_NEURONS})"), stacklevel=4)
+                f"{prog.source_file}: {c.name!r} writes jmp from random codes of {c.src!r}{how} "
+                f"at {per[c.src]:.3g} neurons per symbol: the jumps read ipt from there, and the "
+                f"NVM may part from the RVM; give {c.src!r} {need} or more per symbol "
+                f"(.codec {c.src} random x{need})"), stacklevel=4)
             break
-    for c1 in prog.connections:
-        if c1.src not in random or c1.dst not in per or c1.kind not in CHAIN_KINDS:
+    for c1 in prog.connections:  # (valid19 A3: the middle register Hadamard parted alike)
+        if c1.src not in random or c1.kind not in CHAIN_KINDS or prog.register(c1.dst).real:
             continue
         c2 = next((c for c in prog.connections if c.src == c1.dst and c.kind in CHAIN_KINDS
                    and c is not c1 and not prog.register(c.dst).real), None)
-        thin = min(per[c1.src], per[c1.dst])
+        thin = min(per[c1.src], per.get(c1.dst, per[c1.src]))
         if c2 is not None and thin < CHAIN_NEURONS:
+            keyed = "a `cmp`" if c2.dst.startswith("__cm") else repr(c2.name)
+            give = (f"both {CHAIN_NEURONS} or more per symbol (.codec REGISTER random "
+                    f"x{CHAIN_NEURONS})" if c1.dst in per else f"{c1.src!r} {CHAIN_NEURONS} or "
+                    f"more per symbol (.codec {c1.src} random x{CHAIN_NEURONS})")
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: {c1.dst!r} takes patterns recalled from random codes of "
-                f"{c1.src!r} ({c1.name!r}) and keys {c2.name!r} with them, at {thin:.3g} random "
+                f"{c1.src!r} ({c1.name!r}) and keys {keyed} with them, at {thin:.3g} random "
                 f"neurons per symbol: crosstalk compounds along such chains, and the NVM may "
-                f"part from the RVM; give both {CHAIN_NEURONS} or more per symbol "
-                f"(.codec REGISTER random x{CHAIN_NEURONS})"), stacklevel=4)
+                f"part from the RVM; give {give}"), stacklevel=4)
             return
 
 
@@ -266,8 +300,9 @@ WALKED_CMP_NEURONS = 32
 
 
 def _check_walked_comparisons(compiled, drifted: dict) -> None:
-    """A ``cmp`` of two random-coded registers, one of which a self-recall chain walks (or a
-    recall from another random register writes: valid18 A4), compared again and again on
+    """A ``cmp`` of a random-coded register that a self-recall chain walks (or a recall from
+    another random register writes, valid18 A4, directly or through movs), compared again and
+    again on
     the one table: the replay of :func:`_check_comparisons` starts from W(0) each time and the
     table's erase is not exact with random codes, so under WALKED_CMP_NEURONS per symbol it
     can miss a wrong answer (valid17 A1: a search tree's `less` walks t by `succ` and
@@ -285,10 +320,12 @@ def _check_walked_comparisons(compiled, drifted: dict) -> None:
                   if c.kind == "mov" and c.src in moved and c.dst not in moved}:
         moved.update(new)
     for a, b, literal in sorted(_sides(compiled)):
-        if literal or codecs[a].kind != "random" or codecs[b].kind != "random":
-            continue  # (against a clean code, a Hadamard side or a literal: replayed right)
-        for r in (a, b):
-            cd = codecs[r]
+        # (valid19 A1: against a Hadamard side too: `cmp z w`, w put from a literal, seed 7
+        # of x16 answered wrongly with exit 0; the noisy side's store is what the erase misses)
+        for r in (a,) if literal else (a, b):
+            cd = codecs.get(r)
+            if cd is None or cd.kind != "random":
+                continue
             per = cd.size / max(1, len(cd.symbols))
             how = ("which a chain of recalls walks" if r in drifted else
                    f"which recalls from random codes of {recalled[r]!r} write" if r in recalled
