@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -175,3 +177,33 @@ def test_the_env_refuses_sizes_and_actions_of_the_wrong_type():
             env.step("abc")
     finally:
         env.close()
+
+
+def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
+    """fuzz19 B1: render_size (100000, 100000) crashed PyBullet (a segfault), 6000 x 6000 took
+    39 s and 1.4 GB: bounded as render --width/--height (2048 a side). fuzz19 C1: options=[1]
+    failed on `.get`, and an infinite target was clipped to +-pi where NaN was refused."""
+    from neurovm.errors import NeurovmError
+    from neurovm.sim.env import PoppyBlocksEnv
+
+    for size, err, needle in (((100000, 100000), ValueError, "render_size width must be at most 2048"),
+                              ((64, 2049), ValueError, "render_size height must be at most 2048"),
+                              ("ab", TypeError, "render_size must be"),
+                              ((2.5, 3), TypeError, "render_size width must be an integer"),
+                              ((64, 0), ValueError, "render_size height must be at least 1")):
+        with pytest.raises(err, match=needle):
+            PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=size)
+    env = PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=[2048, 16])
+    try:
+        with pytest.raises(TypeError, match="options must be a dict or None, got list"):
+            env.reset(seed=0, options=[1])
+        env.reset(seed=0)
+        assert env.render().shape == (16, 2048, 3)
+        for bad in ([math.inf] * 6, [0, 0, -math.inf, 0, 0, 0]):
+            with pytest.raises(NeurovmError, match="a joint target must be 6 finite angles"):
+                env.step(bad)
+        _, _, _, _, info = env.step([4.0, 0, 0, 0, 0, 0])  # a finite one out of range: clipped
+        assert info["physics_steps"] > 0
+    finally:
+        env.close()
+

@@ -51,6 +51,9 @@ MAX_JSON_INT_DIGITS = 20
 MAX_PROBLEM_FILE_BYTES = 64 * 2**20
 #: Size of a program file (bytes): a 50,000-line program is about 1 MB; /dev/zero is endless.
 MAX_PROGRAM_FILE_BYTES = 64 * 2**20
+#: Pixels of a rendered frame's side (render --width/--height, the Gym env's render_size):
+#: a frame of 6000 x 6000 took 39 s and 1.4 GB, one of 100000 x 100000 crashed PyBullet.
+MAX_RENDER_SIDE = 2048
 #: Lines of a program: assembly keeps about 1.4 kB and takes about 50 us a line, so 250,000
 #: lines cost some 350 MB and 15 s; a machine of that many addresses is already over the
 #: NVM's build limit (fuzz18 B5: a million-line file took 70 s and 1.4 GB before its refusal).

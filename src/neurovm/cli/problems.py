@@ -6,6 +6,7 @@ import sys
 
 import click
 
+from neurovm import limits
 from neurovm.cli.common import (
     MACHINE,
     SIM,
@@ -144,8 +145,8 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
-@click.option("--width", type=click.IntRange(64, 2048), default=640, show_default=True)
-@click.option("--height", type=click.IntRange(48, 2048), default=480, show_default=True,
+@click.option("--width", type=click.IntRange(64, limits.MAX_RENDER_SIDE), default=640, show_default=True)
+@click.option("--height", type=click.IntRange(48, limits.MAX_RENDER_SIDE), default=480, show_default=True,
               help="Height of the world's picture; the strip of start and goal towers is "
                    "added below it.")
 @seed_option

@@ -27,6 +27,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+from neurovm import limits
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
@@ -84,7 +85,14 @@ class PoppyBlocksEnv(gymnasium.Env):
         self.max_height = max_height
         self.max_motions = max_motions
         self.render_mode = render_mode
-        self.render_size = render_size
+        if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2):
+            raise TypeError(f"render_size must be (width, height), got {render_size!r:.40}")
+        for value, name in zip(render_size, ("width", "height")):
+            checked_count(value, f"render_size {name}", 1)  # (fuzz19 B1: 100000 segfaulted)
+            if value > limits.MAX_RENDER_SIDE:
+                raise ValueError(f"render_size {name} must be at most {limits.MAX_RENDER_SIDE} "
+                                 f"(as render --width/--height), got {value}")
+        self.render_size = (int(render_size[0]), int(render_size[1]))
         self.action_space = spaces.Box(-math.pi, math.pi, shape=(NUM_JOINTS,), dtype=np.float32)
         grid = np.full((num_bases, num_blocks), num_blocks + 1, dtype=np.int64)
         self.observation_space = spaces.Dict(
@@ -129,6 +137,8 @@ class PoppyBlocksEnv(gymnasium.Env):
         super().reset(seed=seed)
         from neurovm.blocks.problem import Problem, sample_problem
 
+        if options is not None and not isinstance(options, dict):  # (fuzz19 C1)
+            raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
         problem = (options or {}).get("problem")
         if problem is None:
             problem = sample_problem(
@@ -152,10 +162,14 @@ class PoppyBlocksEnv(gymnasium.Env):
         if self._problem is None:
             raise NeurovmError("call reset() before step()")
         try:
-            target = np.clip(np.asarray(action, dtype=float), -math.pi, math.pi)
+            target = np.asarray(action, dtype=float)
         except (TypeError, ValueError):  # (fuzz18 B4: numpy's "could not convert string")
             raise TypeError(f"action must be {NUM_JOINTS} joint angles (numbers), got "
                             f"{type(action).__name__}") from None
+        if np.isinf(target).any():  # (fuzz19 C1: clipped to +-pi, where NaN was refused)
+            raise NeurovmError(f"a joint target must be {NUM_JOINTS} finite angles in radians, "
+                               f"got {action!r:.80}")
+        target = np.clip(target, -math.pi, math.pi)
         motion = self._world.move_to(target)
         self._motions += 1
         distance = self._distance()
