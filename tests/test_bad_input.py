@@ -443,6 +443,8 @@ def _mutations(src: dict) -> dict[str, object]:
         "rng_has_uint32_2": m(lambda c: c["rng"]["numpy_noise"].__setitem__("has_uint32", 2)),
         "adam_step_shape": m(lambda c: [s.__setitem__("step", s["step"].reshape(1))
                                         for s in c["adam"]["state"].values()]),
+        # fuzz19 A2: a run trained free, its config saying the closed poses were held
+        "freeze_claimed": m(lambda c: c["config"].__setitem__("freeze_keys", "ik=tc*")),
         # fuzz19 A1: a state no step made (its moments kept): the resume's numbers differed
         "adam_step_zero": m(lambda c: [s.__setitem__("step", torch.tensor(0.0))
                                        for s in c["adam"]["state"].values()]),
@@ -477,7 +479,7 @@ MUTATIONS = [
     "adam_eps", "adam_momentum", "adam_state_dropped", "adam_step_bool", "adam_step_huge",
     "adam_moment_f16", "sparse_weight", "iteration_past_config", "config_lr_per_connection",
     "config_trainable_twice", "rng_inc_even", "rng_has_uint32_2", "adam_step_shape",
-    "adam_step_zero",
+    "adam_step_zero", "freeze_claimed",
     "config_address_local", "rewards_short", "rewards_nan"]
 
 
@@ -488,6 +490,7 @@ MUTATIONS = [
     ("rng_inc_even", "rng numpy_noise is not a PCG64 state"),
     ("adam_step_shape", "adam's step of"),
     ("adam_step_zero", "adam's step of next is 0.0, not a count from 1 to the 1 Adam steps"),
+    ("freeze_claimed", "config freeze_keys holds ik=tc*, but weights.ik moved those keys' recalls by"),
     ("config_address_local", "config address = '1.2.3.4:5' is for backend ray, not 'local'"),
     ("rewards_short", "rewards must be one finite mean reward per iteration done"),
     ("rewards_nan", "rewards must be one finite mean reward per iteration done"),

@@ -547,6 +547,9 @@ def test_freeze_keys_holds_the_closed_poses_through_training(algo, tmp_path) -> 
              "--lr-scale", "fan-in", "--lr", "0.05", "--freeze-keys", "ik=tc*", "--out", str(out))
     ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
     assert ckpt["config"]["freeze_keys"] == "ik=tc*"
+    from neurovm.experiments.checkpoint import load_checkpoint
+
+    load_checkpoint(out / "checkpoint.pt")  # (fuzz19 A2's check: a held run's keys did not move)
     compiled = compiled_restack(3, MAX_HEIGHT, "pybullet")
     codec = compiled.codecs[compiled.program.connection("ik").src]
     x = torch.from_numpy(codec.patterns).double().T  # [N, S]

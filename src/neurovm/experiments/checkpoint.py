@@ -318,12 +318,15 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
         _check_tensors(ckpt[entry], entry, trainable, nvm, source, getattr(torch, cfg["dtype"]))
     _check_initial(ckpt["initial"], nvm, cfg, source)
     if cfg.get("freeze_keys"):  # patterns parse (config_errors); here they must name keys
-        from neurovm.experiments.tuning import frozen_key_projections
+        from neurovm.experiments.tuning import frozen_key_projections, frozen_keys_moved
 
         try:
-            frozen_key_projections(SimpleNamespace(freeze_keys=cfg["freeze_keys"]), nvm)
+            keep = frozen_key_projections(SimpleNamespace(freeze_keys=cfg["freeze_keys"]), nvm)
         except (NeurovmError, KeyError) as e:
             raise _fail(source, f"config freeze_keys: {e}") from None
+        if moved := frozen_keys_moved(keep, ckpt["weights"], ckpt["initial"]):
+            raise _fail(source, f"config freeze_keys holds {cfg['freeze_keys']}, but weights."
+                                f"{moved[0]} moved those keys' recalls by {moved[1]:.2g}")
     try:  # the run's own checks of its settings, named as the config's fields
         run_cfg = TrainConfig.from_dict(cfg)
     except NeurovmError as e:

@@ -129,6 +129,23 @@ def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
     return out
 
 
+def frozen_keys_moved(keep: dict[str, torch.Tensor], weights: dict, initial: dict
+                      ) -> tuple[str, float] | None:
+    """The first connection whose weights moved its frozen keys' recalls (``keep`` from
+    :func:`frozen_key_projections`): (name, largest |(W - W(0)) P|), or None. A run puts them
+    back after every step, so only the dtype's rounding is left (fuzz19 A2: a checkpoint
+    trained free with freeze_keys written into its config was resumed as if frozen)."""
+    for name, q in keep.items():
+        if name not in weights:
+            continue
+        w, w0 = weights[name].double(), initial[name].double()
+        moved = float(((w - w0) @ (torch.eye(q.shape[0], dtype=torch.float64) - q)).abs().max())
+        scale = float(torch.finfo(weights[name].dtype).eps) * 64 * max(1.0, float(w.abs().max()))
+        if moved > scale:
+            return name, moved
+    return None
+
+
 def key_projection(patterns, rows: list[int]) -> torch.Tensor:
     """P = X^T (X X^T)^-1 X [N, N] (float64), X the codes ``patterns[rows]`` [F, N]: W P
     keeps what W does to those keys and nothing of what it does to any other code."""
