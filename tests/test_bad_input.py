@@ -1710,6 +1710,7 @@ def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
     import sys
 
     before = signal.getsignal(signal.SIGTERM)  # (Ray, started by an earlier test, sets one)
+    before_int = signal.getsignal(signal.SIGINT)
     script = ("import atexit, os, signal\n"
               "from neurovm.cli import main\n"
               "atexit.register(lambda: os.kill(os.getpid(), signal.SIGTERM))\n"
@@ -1720,6 +1721,7 @@ def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
     assert "Traceback" not in got.stderr and "KeyboardInterrupt" not in got.stderr
     code, _, _ = invoke("asm", str(ROOT / "examples" / "countdown.nasm"))
     assert code == 0 and signal.getsignal(signal.SIGTERM) is before  # put back as it was
+    assert signal.getsignal(signal.SIGINT) is before_int
 
 
 def test_build_sizes_are_shown_in_the_right_unit():

@@ -78,7 +78,7 @@ def _alive(pids: set[int]) -> set[int]:
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT, signal.SIGHUP, signal.SIGKILL])
 def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
-    """kill (SIGTERM), Ctrl-C (SIGINT to the whole group, as a terminal sends it) and a
+    """kill (SIGTERM), Ctrl-C (SIGINT to the whole group, as a terminal sends it; twice) and a
     closed terminal (SIGHUP) stop a run with "aborted", exit 130, no traceback from any
     worker and the folder's lock gone; after SIGKILL, which the
     run cannot see, its workers notice their parent is gone and exit within seconds (they
@@ -97,6 +97,8 @@ def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
         assert len(workers) >= 2, "the pool did not start"
         if sig == signal.SIGINT:
             os.killpg(p.pid, sig)
+            time.sleep(0.01)  # fuzz19 A3: Ctrl-C twice (or under `timeout`, which sends it
+            os.killpg(p.pid, sig)  # on again) gave a traceback after "aborted", or -2
         else:
             p.send_signal(sig)
         _, err = p.communicate(timeout=60)

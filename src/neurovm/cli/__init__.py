@@ -216,9 +216,20 @@ def _terminate_as_interrupt() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):  # (a closed terminal too: fuzz16 C6)
         if signal.getsignal(sig) is signal.SIG_DFL:
             signal.signal(sig, _stop)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _stop)
 
 
 def _stop(signum, frame) -> None:
+    """The first stop signal aborts the command; the ones after it are ignored, so that its
+    exit (the pool shut down, the interpreter's exit handlers) is not broken off half-way:
+    fuzz19 A3: Ctrl-C twice, or Ctrl-C under `timeout`, which sends it on once more, gave a
+    traceback after "aborted", or a death by SIGINT in place of exit status 130."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) is _stop:
+            signal.signal(sig, signal.SIG_IGN)
     raise KeyboardInterrupt
 
 
@@ -231,6 +242,8 @@ def _terminate_by_default() -> None:
     for sig in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) is _stop:
             signal.signal(sig, signal.SIG_DFL)
+    if signal.getsignal(signal.SIGINT) is _stop:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _run(argv: list[str] | None) -> None:
