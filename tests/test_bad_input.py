@@ -1485,6 +1485,20 @@ def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
         assert_one_line_error(*_ce(invoke(*args)), f"a `neurovm {owner}` folder: give "
                               f"`{command}` a folder of its own")
         assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+    # fuzz19 B2: nor a folder inside one (its figures/, tensorboard/; the run redrew its
+    # figures beside the nested run's records); a --repeats run's repeat-<r> is its own
+    inside = [(("validate", "--blocks", "3", "--trials", "1", "--out", str(v / "figures")),
+               "validate", "trials.jsonl"),
+              (("survey", "--problems", "1", "--blocks", "3", "--gallery", "0",
+                "--out", str(trained / "tensorboard")), "train", "metrics.csv"),
+              (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(repeats / "figures")),
+               "train --repeats", "repeat-0")]
+    for args, owner, mark in inside:
+        folder = Path(args[args.index("--out") + 1]).parent
+        before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+        assert_one_line_error(*_ce(invoke(*args)), f"lies in a `neurovm {owner}` folder (it "
+                              f"holds {mark}): give `{args[0]}` a folder of its own")
+        assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
 
 
 @pytest.mark.parametrize("name", ["trials.jsonl", "metrics.csv", "checkpoint.pt", "summary.json",

@@ -24,8 +24,7 @@ _UMASK_LOCK = threading.Lock()
 def _umask() -> int:
     """The process's umask (reading it means setting it: done under a lock, put back)."""
     with _UMASK_LOCK:
-        mask = os.umask(0o022)
-        os.umask(mask)
+        os.umask(mask := os.umask(0o022))
     return mask
 
 
@@ -304,14 +303,17 @@ EXPERIMENT_MARKS = (("trials.jsonl", "validate"), ("metrics.csv", "train"),
 
 def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                         folders: tuple[str, ...] = ()) -> None:
-    """Before ``command`` writes into ``out``: one line (NeurovmError) if the folder holds
-    another experiment's results (EXPERIMENT_MARKS), a folder where it writes one of
-    ``files``, a file where it writes one of ``folders``, or one of ``folders`` it cannot
-    write into; so nothing is written first."""
+    """Before ``command`` writes into ``out``: one line (NeurovmError) if it or its parent
+    holds another experiment's results (EXPERIMENT_MARKS), a folder where it writes one of
+    ``files``, a file where it writes one of ``folders``, or a ``folders`` it cannot write."""
     for name, maker in EXPERIMENT_MARKS:
         if maker != command and (out / name).exists():
             raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
                                f"folder: give `{command}` a folder of its own")
+        if (out.resolve().parent / name).exists() and not (  # (fuzz19 B2: in RUN/figures)
+                command == "train" and re.fullmatch(r"repeat-\d+", out.name)):  # (--repeats)
+            raise NeurovmError(f"--out {show_path(out)} lies in a `neurovm {maker}` folder (it "
+                               f"holds {name}): give `{command}` a folder of its own")
     for name, want_dir in [(f, False) for f in files] + [(f, True) for f in folders]:
         p = out / name
         if want_dir and p.is_symlink():  # (fuzz18 B3: another run's figures/ redrawn through it)
@@ -370,11 +372,9 @@ LOCK_FILE = ".neurovm.lock"
 
 @contextlib.contextmanager
 def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
-    """Hold ``out`` for one run: an exclusive lock on ``out/.neurovm.lock`` (released, and
-    the file removed, when the run ends; the system drops it if the process dies). A second
-    run on the same folder gets a one-line NeurovmError before it reads or writes anything:
-    two runs at once mixed their configs and records. Where the system has no ``flock``
-    (Windows), nothing is locked."""
+    """Hold ``out`` for one run: an exclusive lock on ``out/.neurovm.lock`` (removed at the
+    end; the system drops it if the process dies). A second run on the folder gets one line
+    before it reads or writes anything (two at once mixed records). No ``flock``: no lock."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not on Linux or macOS

@@ -285,9 +285,9 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
     check_config(cfg)  # (before the checkpoint is read, and again with its bases)
     cfg = resolve_config(cfg)
     check_config(cfg)
+    check_result_folder(Path(out), "survey", (CONFIG_FILE, SURVEY_FILE, TABLE_FILE),  # records
+                        ("gallery", "figures"))  # (read_records; all before the folder is made)
     out = make_out_dir(out)
-    check_result_folder(out, "survey", (CONFIG_FILE, SURVEY_FILE, TABLE_FILE),  # records: read_records
-                        ("gallery", "figures"))
     with folder_lock(out):
         _check_resume(out, cfg)
         path = out / RECORDS_FILE

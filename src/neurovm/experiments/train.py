@@ -212,9 +212,9 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     else:
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
-    make_out_dir(out)
     check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY),  # metrics: read_metrics
-                        ("figures", "tensorboard", HELDOUT))
+                        ("figures", "tensorboard", HELDOUT))  # (before the folder is made)
+    make_out_dir(out)
     with folder_lock(out):
         columns = metric_columns(cfg.trainable, cfg.algo)
         state.rows = resumed_rows(read_metrics(out / METRICS, columns), state.iteration, out)

@@ -280,8 +280,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
     start_backend(backend, address)
-    make_out_dir(out)
     check_result_folder(out, "validate", (SUMMARY_FILE,), ("figures",))  # trials: read_trials
+    make_out_dir(out)
     with folder_lock(out):
         path = out / TRIALS_FILE
         if path.exists() and path.stat().st_size > 0 and not resume:
