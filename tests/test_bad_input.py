@@ -724,7 +724,7 @@ def test_subprocess_internal_bug_is_a_traceback(problem):
 @pytest.mark.parametrize("args,needles", [
     (["--problems", "0"], ["--problems"]),
     (["--problems", HUGE], ["--problems"]),
-    (["--blocks", "8"], ["--blocks 8", "does not fit 7 bases"]),
+    (["--blocks", "8"], ["--blocks 8 (default 5-7)", "does not fit 7 bases: "]),
     (["--blocks", "1"], ["--blocks"]),
     (["--blocks", "3-x"], ["--blocks"]),
     (["--noise", "nan"], ["--noise"]),
@@ -743,9 +743,12 @@ def test_survey_flags_are_checked_before_any_work(tmp_path, args, needles):
 
 
 def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_path, problem):
-    # the tiny checkpoint has 3 bases: the default 5-7 blocks do not fit
+    # the tiny checkpoint has 3 bases: the default 5-7 blocks do not fit (fuzz19 C3: the
+    # message named "--blocks 7", which the user never gave)
     assert_one_line_error(*_ce(invoke("survey", "--checkpoint", str(trained / "checkpoint.pt"),
-                                      "--out", str(tmp_path / "c"))), "does not fit 3 bases")
+                                      "--out", str(tmp_path / "c"))),
+                          "--blocks 5,6,7 (default 5-7) does not fit 3 bases (the checkpoint's)",
+                          "give --blocks 3 or fewer")
     assert_one_line_error(*_ce(invoke("survey", "--out", str(problem))), "--out", "not a folder")
     out = tmp_path / "s"
     code, _, err = invoke("survey", "--problems", "1", "--blocks", "2", "--gallery", "0",
@@ -1290,6 +1293,24 @@ def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table
     assert written == ["fig14_vpg.png", "tune_table.json", "tune_table.md"]
     assert sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) == [
         "fig14_vpg.png", "mine.txt", "tune_table.json", "tune_table.md"]
+
+
+def test_tune_table_names_a_summary_of_another_kind_and_a_field_it_lacks(tmp_path):
+    """fuzz19 C2: a finished run whose summary.json is validate's was "no training run
+    summary ...: is the run finished?", and one of the right format with nothing else ended
+    in "(KeyError: 'seed')". Now the file is named with its format, and the missing field."""
+    cfg = _tuning_copy(tmp_path / "vpg")
+    run = cfg / "repeat-0"
+    run.rename(tmp_path / "one")  # a single run's folder
+    one = tmp_path / "one"
+    (one / "summary.json").write_text('{"format": "neurovm-validate-summary-2", "trials": 5}')
+    assert_one_line_error(*_ce(invoke("tune-table", str(one))),
+                          "one/summary.json: not a training run's summary (format "
+                          "'neurovm-validate-summary-2', expected neurovm-train-summary-1)")
+    (one / "summary.json").write_text('{"format": "neurovm-train-summary-1"}')
+    line = assert_one_line_error(*_ce(invoke("tune-table", str(one))),
+                                 "a summary.json there is not a training run's summary (it lacks")
+    assert "KeyError" not in line
 
 
 def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:

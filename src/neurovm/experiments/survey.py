@@ -251,8 +251,10 @@ def check_config(cfg: SurveyConfig) -> None:
     if not cfg.blocks or not all(type(b) is int for b in cfg.blocks) or min(cfg.blocks) < 2:
         raise NeurovmError(f"--blocks: block counts of at least 2 expected, got {cfg.blocks!r:.60}")
     if max(cfg.blocks) > cfg.bases:
-        raise NeurovmError(f"--blocks {max(cfg.blocks)} does not fit {cfg.bases} bases "
-                           "(the program needs a free ground spot per block)")
+        whose = " (the checkpoint's)" if cfg.checkpoint else ""  # (fuzz19 C3: a default)
+        raise NeurovmError(f"--blocks {','.join(map(str, cfg.blocks))} (default 5-7) does not "
+                           f"fit {cfg.bases} bases{whose}: the program needs a free ground "
+                           f"spot per block; give --blocks {cfg.bases} or fewer")
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:

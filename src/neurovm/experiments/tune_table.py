@@ -7,8 +7,7 @@ time; per configuration: how many runs meet each target of the issue:
 
 - ``reward``: the held-out noisy reward improves, its CI excluding 0 (ci_low > 0);
 - ``distance_halved``: the noisy symbolic distance falls by >= 50 %;
-- ``noiseless_distance``, ``noiseless_penalty``: no worse, i.e. not significantly worse
-  (the CI of tuned - compiled reaches 0 or below: ci_low <= 0).
+- ``noiseless_distance``, ``noiseless_penalty``: not significantly worse (ci_low <= 0).
 """
 
 from __future__ import annotations
@@ -37,8 +36,7 @@ def _run_folders(folder: Path) -> list[Path]:
     run's summary, else its ``repeat-<digits>/`` folders that hold one, in repeat order
     (another name, a copy like ``repeat-0-backup``, is no run; two folders of one repeat
     number, ``repeat-01`` and ``repeat-1``: a one-line NeurovmError)."""
-    own = folder / "summary.json"
-    if own.exists() and _read(own).get("format") == RUN_FORMAT:
+    if (own := folder / "summary.json").exists() and _read(own).get("format") == RUN_FORMAT:
         return [folder]
     runs: dict[int, Path] = {}
     for p in sorted(folder.glob("repeat-*/summary.json")):
@@ -58,16 +56,18 @@ def _run_folders(folder: Path) -> list[Path]:
 
 def run_summaries(folder: Path | str) -> list[dict]:
     """The run summaries of one configuration's folder, in repeat order."""
-    folder = Path(folder)
-    if not folder.exists():
+    if not (folder := Path(folder)).exists():
         raise NeurovmError(f"{show_path(folder)}: no such folder")
     if not folder.is_dir():  # (fuzz15 F24: <(echo) read as a run not finished)
         raise NeurovmError(f"{show_path(folder)}: not a folder (give a training run's folder)")
     runs = _run_folders(folder)
     _warn_of_gaps(folder, runs)
+    if not runs and (own := folder / "summary.json").exists():  # (fuzz19 C2: validate's)
+        raise NeurovmError(f"{show_path(own)}: not a training run's summary (format "
+                           f"{show(_read(own).get('format'))}, expected {RUN_FORMAT})")
     if not runs:
-        raise NeurovmError(f"{folder}: no training run summary (summary.json or "
-                           f"repeat-*/summary.json): is the run finished?")
+        raise NeurovmError(f"{show_path(folder)}: no training run summary (summary.json or "
+                           "repeat-*/summary.json): is the run finished?")
     summaries, seeds = [], {}
     first: tuple[int, Path] | None = None  # (S, the first repeat folder)
     for r in runs:
@@ -193,11 +193,9 @@ def _first_difference(saved: object, again: object, name: str) -> str | None:
 
 
 def run_metrics(folder: Path | str, required: bool = True) -> list[list[dict]]:
-    """The per-iteration metrics of each finished run of one configuration's folder (the
-    runs :func:`run_summaries` reads): what Figure 14 draws, so every run's
-    ``metrics.csv`` must be there with the figure's columns (else a one-line NeurovmError).
-    ``required=False`` (the table alone): a run without one is passed over, one that is
-    there is checked all the same."""
+    """The per-iteration metrics of each run :func:`run_summaries` reads: Figure 14's, so
+    every ``metrics.csv`` must be there with its columns (else one line). ``required=False``
+    (the table alone): a run without one is passed over; one that is there is checked."""
     out = []
     for r in _run_folders(Path(folder)):
         if not required and not (r / "metrics.csv").exists():
@@ -359,8 +357,10 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
                      "targets_decided": decided}
             markdown_table({"configurations": [entry]})  # every cell it needs is there
         except (KeyError, TypeError, AttributeError, ValueError, IndexError) as e:
+            why = (f"it lacks {show(e.args[0])}" if isinstance(e, KeyError) and e.args else
+                   f"an entry of another type or shape: {one_line(str(e), 80)}")  # (fuzz19 C2)
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
-                               f"summary ({type(e).__name__}: {one_line(str(e), 80)})") from None
+                               f"summary ({why})") from None
         configs.append(entry)
     for f in folders:  # the summaries first, then the metrics
         rows = run_metrics(f, required=figures is not None)
