@@ -1028,6 +1028,33 @@ def test_a_register_on_a_cycle_that_writes_jmp_warns_under_64_per_symbol() -> No
         assert_same_runs(program, refs, run)
 
 
+def test_a_fault_is_one_message_recorded_or_not(monkeypatch) -> None:
+    """valid19 B3: `.codec jmp random x4` (refused now; built here with the rule lowered)
+    faults at tick 63 on seed 0, where a bad `ipt` write leaves no gate open at tick 64. The
+    unrecorded run said "tick 63: register 'ipt' undecodable", the recorded one (its
+    recording ends before that write shows) "tick 64: no gate open". One message now."""
+    import neurovm.asm.assembler as asm
+    from neurovm.runner import run_program
+
+    monkeypatch.setattr(asm, "JUMP_KEY_NEURONS", 1)
+    text = (".register n " + " ".join(f"k{i}" for i in range(10)) + " nil\n"
+            ".register m " + " ".join(f"k{i}" for i in range(10)) + " nil\n"
+            ".connection dec n n default nil\n"
+            + "".join(f".memory dec k{i + 1} k{i}\n" for i in range(9))
+            + ".connection up m m default nil\n"
+            + "".join(f".memory up k{i} k{i + 1}\n" for i in range(9))
+            + ".codec jmp random x4\nmain:\n    put n k9 | put m k0\nloop:\n    cmp n k0\n"
+            "    jeq done\n    recall dec\n    cmp n k5\n    jne loop\n    recall up\n"
+            "    jmp loop\ndone:\n    halt\n")
+    program = assemble(text, "j.nasm")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        runs = [run_program(program, "nvm", record=r, seed=0) for r in (False, True)]
+    assert run_program(program, "rvm").outcome == "halt"
+    assert {(r.outcome, r.ticks, r.message) for r in runs} == {
+        ("fault", 63, "tick 63: register 'ipt' undecodable")}
+
+
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
     """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
     executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read

@@ -168,6 +168,10 @@ class NVM:
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
         message = self._watched_fault(s, fw) if fw is not None else ""
+        if rec is not None and rec.first_bad is not None and s.ticks[0] == rec.first_bad:
+            # (valid19 B3: the recording ends before the bad write shows, and its trace said
+            # "tick 64: no gate open" where the unrecorded run said the write of tick 63)
+            message = f"tick {rec.first_bad - 1}: register {rec.bad_register!r} undecodable"
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
@@ -178,7 +182,9 @@ class NVM:
         """A watched run's fault (also where the run ended as a fault of its own after the
         bad write): instance 0's tick set to the tick the write was made; its message."""
         fw.finish()
-        if fw.fault is None or (s.outcome[0] == "fault" and fw.fault[0] >= s.ticks[0]):
+        # (a bad write at the tick the run ended on, as a fault of its own (no gate open
+        # next), is its cause: valid19 B3, "tick 64: no gate open" beside "tick 63: 'ipt'")
+        if fw.fault is None or (s.outcome[0] == "fault" and fw.fault[0] > s.ticks[0]):
             return ""
         s.ticks[0], s.outcome[0] = fw.fault[0], "fault"
         return f"tick {fw.fault[0]}: register {fw.fault[1]!r} undecodable"

@@ -40,6 +40,7 @@ class Recorder:
         self.gates: list[torch.Tensor] = []
         self.watch = watch
         self.first_bad: int | None = None
+        self.bad_register: str | None = None  # the register of that write
         self.write(acts, -1)  # write 0 of every register: the start state, shown at tick 0
 
     def tick(self, gates: torch.Tensor) -> None:
@@ -73,7 +74,8 @@ class Recorder:
             bad = torch.nonzero(v[:, 0] < 0) if self.watch else ()
             if len(bad):
                 t = self.shows[n][int(bad[0, 0])]
-                self.first_bad = t if self.first_bad is None else min(self.first_bad, t)
+                if self.first_bad is None or t < self.first_bad:
+                    self.first_bad, self.bad_register = t, n
         self.decoded[n].append(v)
         self.pending[n], self.shows[n] = [], []
 

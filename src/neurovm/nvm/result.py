@@ -119,7 +119,9 @@ class NVMRun:
         }
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
-        message = tr.message if tr else self.message
+        # a watched run's fault names the bad write; the recording ends before it shows
+        message = self.message if tr is not None and tr.outcome == "fault" and self.message \
+            else tr.message if tr else self.message
         if tr is None and outcome == "limit":
             message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]
