@@ -1514,12 +1514,26 @@ def test_an_experiment_refuses_another_experiments_folder(trained, tmp_path):
                 "--out", str(trained / "tensorboard")), "train", "metrics.csv"),
               (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(repeats / "figures")),
                "train --repeats", "repeat-0")]
+    # fuzz20 B1: at any depth, and `train --out X/repeat-<r>` only in a --repeats folder
+    inside += [(("validate", "--blocks", "3", "--trials", "1", "--out",
+                 str(trained / "figures" / "sub" / "deeper")), "train", "metrics.csv"),
+               (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(v / "repeat-0")),
+                "validate", "trials.jsonl"),
+               (("train", "--iterations", "1", *TINY_TRAIN, "--out", str(trained / "repeat-3")),
+                "train", "metrics.csv")]
     for args, owner, mark in inside:
-        folder = Path(args[args.index("--out") + 1]).parent
+        out = Path(args[args.index("--out") + 1])
+        folder = next(p for p in out.parents if p.exists())
         before = {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
-        assert_one_line_error(*_ce(invoke(*args)), f"lies in a `neurovm {owner}` folder (it "
-                              f"holds {mark}): give `{args[0]}` a folder of its own")
-        assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before
+        line = assert_one_line_error(*_ce(invoke(*args)), f"lies in a `neurovm {owner}` "
+                                     "folder (", f" holds {mark}): give `{args[0]}` a folder")
+        assert {p: p.stat().st_mtime_ns for p in folder.rglob("*")} == before, line
+    project = tmp_path / "project"  # a project's own metrics.csv (no config.json) is no run
+    (project / "runs").mkdir(parents=True)
+    (project / "metrics.csv").write_text("epoch,loss\n")
+    code, _, err = invoke("validate", "--blocks", "3", "--trials", "1", "--workers", "1",
+                          "--out", str(project / "runs" / "v"))
+    assert code == 0, err
 
 
 @pytest.mark.parametrize("name", ["trials.jsonl", "metrics.csv", "checkpoint.pt", "summary.json",

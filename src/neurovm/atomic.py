@@ -296,24 +296,11 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     return p
 
 
-#: A file that marks a result folder as one experiment's: (name, what made it).
-EXPERIMENT_MARKS = (("trials.jsonl", "validate"), ("metrics.csv", "train"),
-                    ("repeat-0", "train --repeats"), ("survey_config.json", "survey"))
-
-
-def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
+def check_written_files(out: Path, files: tuple[str, ...] = (),
                         folders: tuple[str, ...] = ()) -> None:
-    """Before ``command`` writes into ``out``: one line (NeurovmError) if it or its parent
-    holds another experiment's results (EXPERIMENT_MARKS), a folder where it writes one of
-    ``files``, a file where it writes one of ``folders``, or a ``folders`` it cannot write."""
-    for name, maker in EXPERIMENT_MARKS:
-        if maker != command and (out / name).exists():
-            raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
-                               f"folder: give `{command}` a folder of its own")
-        if (out.resolve().parent / name).exists() and not (  # (fuzz19 B2: in RUN/figures)
-                command == "train" and re.fullmatch(r"repeat-\d+", out.name)):  # (--repeats)
-            raise NeurovmError(f"--out {show_path(out)} lies in a `neurovm {maker}` folder (it "
-                               f"holds {name}): give `{command}` a folder of its own")
+    """Before a run writes into ``out``: one line (NeurovmError) for a folder where it writes
+    one of ``files``, a file where it writes one of ``folders``, or a ``folders`` it cannot
+    write into; so nothing is written first."""
     for name, want_dir in [(f, False) for f in files] + [(f, True) for f in folders]:
         p = out / name
         if want_dir and p.is_symlink():  # (fuzz18 B3: another run's figures/ redrawn through it)

@@ -205,11 +205,11 @@ def _explain_line(name: str, e: dict) -> str:
 def _not_a_run_folder(out: Path) -> None:
     """fuzz17 C4: `tune-table RUN --out RUN` (or a validate or survey folder, or a run's
     figures/) mixed the table's files into a run's; validate, train and survey refuse each
-    other's folders (atomic.EXPERIMENT_MARKS), and tune-table refuses theirs."""
-    from neurovm.atomic import EXPERIMENT_MARKS
+    other's folders (run_folders.EXPERIMENT_MARKS), and tune-table refuses theirs."""
+    from neurovm.experiments.run_folders import EXPERIMENT_MARKS
 
     for where in (out, out.parent):
-        found = next((n for n, _ in EXPERIMENT_MARKS if (where / n).exists()), None)
+        found = next((n for n, _, _ in EXPERIMENT_MARKS if (where / n).exists()), None)
         if found is not None:
             raise NeurovmError(f"--out {show_path(out)}: {show_path(where)} is a run's folder (it "
                                f"holds {found}): give the table a folder of its own")

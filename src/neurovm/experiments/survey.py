@@ -32,7 +32,6 @@ import numpy as np
 
 from neurovm.atomic import (
     append_record,
-    check_result_folder,
     folder_lock,
     loads_record,
     make_out_dir,
@@ -43,6 +42,7 @@ from neurovm.atomic import (
 from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
+from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.survey_records import episode_error
 
 CHUNK = 25  # problems per NVM batch

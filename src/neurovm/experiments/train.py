@@ -21,7 +21,6 @@ import torch
 
 from neurovm import limits
 from neurovm.atomic import (
-    check_result_folder,
     folder_lock,
     make_out_dir,
     refuse_special,
@@ -40,6 +39,7 @@ from neurovm.experiments.checkpoint import (
     save_checkpoint,
 )
 from neurovm.experiments.ppo import ppo_update
+from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.stats import json_finite
 from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
 from neurovm.experiments.train_records import (

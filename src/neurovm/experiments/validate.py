@@ -29,7 +29,6 @@ from typing import Any
 from neurovm import limits
 from neurovm.atomic import (
     append_record,
-    check_result_folder,
     folder_lock,
     make_out_dir,
     open_records,
@@ -38,6 +37,7 @@ from neurovm.atomic import (
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.errors import NeurovmError, counted
 from neurovm.experiments.plots import write_figures
+from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.stats import json_finite, mean, rate, standard_error
 from neurovm.experiments.validate_records import (  # noqa: F401 (TRIAL_FIELDS, check_trial: tests)
     BASES,
