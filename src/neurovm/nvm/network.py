@@ -167,11 +167,7 @@ class NVM:
             if check_every and s.t % check_every == 0 and self._left_symbols(s):
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
-        message = self._watched_fault(s, fw) if fw is not None else ""
-        if rec is not None and rec.first_bad is not None and s.ticks[0] == rec.first_bad:
-            # (valid19 B3: the recording ends before the bad write shows, and its trace said
-            # "tick 64: no gate open" where the unrecorded run said the write of tick 63)
-            message = f"tick {rec.first_bad - 1}: register {rec.bad_register!r} undecodable"
+        message = self._watched_fault(s, fw) if fw is not None else _recorded_fault(s, rec)
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
@@ -286,6 +282,15 @@ class NVM:
 
     def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)
+
+
+def _recorded_fault(s: tick.RunState, rec: Recorder | None) -> str:
+    """A watched recorded run that stopped at its first bad write: that write's message, as
+    the unrecorded run says it (valid19 B3: the recording ends before the write shows, and
+    its trace said "tick 64: no gate open" where the unrecorded run named tick 63's)."""
+    if rec is not None and rec.first_bad is not None and s.ticks[0] == rec.first_bad:
+        return f"tick {rec.first_bad - 1}: register {rec.bad_register!r} undecodable"
+    return ""
 
 
 def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, int]:
