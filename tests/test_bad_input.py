@@ -1773,6 +1773,43 @@ def test_a_kill_while_the_interpreter_exits_is_a_kill_not_a_traceback():
     assert signal.getsignal(signal.SIGINT) is before_int
 
 
+def test_ctrl_c_while_loading_or_while_the_pool_shuts_down_is_no_traceback():
+    """fuzz20 C1: Ctrl-C while the command line loads (before main) printed the import's
+    traceback (-2); fuzz20 A1: one during the pool's shutdown after the results were
+    written left the pool half shut down (a traceback, a hang, or exit 0 after "Exception
+    ignored"). Both are sent here at exactly those points, from inside the process."""
+    import signal
+    import sys
+
+    countdown = str(ROOT / "examples" / "countdown.nasm")
+    loading = ("import os, signal, sys\n"
+               "class Hit:\n"
+               "    def find_spec(self, name, path=None, target=None):\n"
+               "        if name == 'neurovm.cli.problems':\n"
+               "            os.kill(os.getpid(), signal.SIGINT)\n"
+               "sys.meta_path.insert(0, Hit())\n"
+               "import neurovm.cli\n"
+               "print('loaded')\n")
+    got = subprocess.run([sys.executable, "-c", loading], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert (got.returncode, got.stdout, got.stderr) == (130, "", "aborted\n"), got.stderr[-800:]
+    shutting = ("import os, signal, sys\n"
+                "import neurovm.parallel as par\n"
+                "real = par.shutdown_workers\n"
+                "def late():\n"
+                "    os.kill(os.getpid(), signal.SIGINT)\n"
+                "    real()\n"
+                "par.shutdown_workers = late\n"
+                "from neurovm.cli import main\n"
+                f"sys.argv = ['neurovm', 'asm', {countdown!r}]\n"
+                "main()\n")
+    got = subprocess.run([sys.executable, "-c", shutting], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert got.returncode == 0 and got.stderr == "", got.stderr[-800:]
+    assert got.stdout == run_subprocess("asm", countdown).stdout
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # (this process's)
+
+
 def test_build_sizes_are_shown_in_the_right_unit():
     """machine.format_bytes against hand-made sizes, and the refusal of a 2e11-neuron codec
     says how many TiB it would need (it said 0.0 TiB between 1 TiB and 1 PiB)."""

@@ -12,7 +12,24 @@ run), :mod:`.tools` (demo, bench), :mod:`.experiments` (validate, train, evaluat
 from __future__ import annotations
 
 import os
+import signal
 import sys
+
+
+def _stopped_while_loading(signum, frame) -> None:
+    """Ctrl-C while the command line loads (torch, PyBullet: a few tenths of a second), before
+    :func:`main` takes the signal: "aborted", exit 130, not a traceback of the import
+    (fuzz20 C1). Nothing is written yet."""
+    with __import__("contextlib").suppress(OSError, ValueError):
+        sys.stderr.write("aborted\n")
+        sys.stderr.flush()
+    os._exit(130)
+
+
+_INT_BEFORE = signal.getsignal(signal.SIGINT)
+if _INT_BEFORE is signal.default_int_handler:
+    with __import__("contextlib").suppress(ValueError):  # (not in the main thread)
+        signal.signal(signal.SIGINT, _stopped_while_loading)
 
 
 def _usable_folders() -> None:
@@ -189,6 +206,8 @@ for _module in (problems, programs, tools, experiments):
     for _command in _module.COMMANDS:
         _refuse_repeated_options(_command)
         cli.add_command(_command)
+if signal.getsignal(signal.SIGINT) is _stopped_while_loading:  # loaded: main() takes it
+    signal.signal(signal.SIGINT, _INT_BEFORE)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -202,17 +221,16 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         from neurovm.parallel import shutdown_workers
 
+        _hold_stops()  # (fuzz20 A1: a Ctrl-C here left the pool half shut down, and hung)
         try:
             shutdown_workers()  # (a kill or a Ctrl-C in a run: its workers go with it)
         finally:
-            _terminate_by_default()
+            _terminate_by_default(process=argv is None)
 
 
 def _terminate_as_interrupt() -> None:
     """SIGTERM (kill, a job scheduler) stops a command as Ctrl-C does: "aborted", exit 130,
     the worker pool shut down; results already written stay whole (atomic writes)."""
-    import signal
-
     for sig in (signal.SIGTERM, signal.SIGHUP):  # (a closed terminal too: fuzz16 C6)
         if signal.getsignal(sig) is signal.SIG_DFL:
             signal.signal(sig, _stop)
@@ -225,25 +243,32 @@ def _stop(signum, frame) -> None:
     exit (the pool shut down, the interpreter's exit handlers) is not broken off half-way:
     fuzz19 A3: Ctrl-C twice, or Ctrl-C under `timeout`, which sends it on once more, gave a
     traceback after "aborted", or a death by SIGINT in place of exit status 130."""
-    import signal
-
-    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        if signal.getsignal(sig) is _stop:
-            signal.signal(sig, signal.SIG_IGN)
+    _hold_stops()
     raise KeyboardInterrupt
 
 
-def _terminate_by_default() -> None:
-    """Once the command is done (its results written), SIGTERM is the default again: a kill
-    during the interpreter's exit ends it as a kill (status 143), not as a KeyboardInterrupt
-    raised in some finalizer, which Python prints as a traceback and then exits 0."""
-    import signal
+def _held(signum, frame) -> None:
+    """A stop signal while the command stops (or its work is done and its pool shuts down):
+    taken, and nothing more done; the exit goes on."""
 
-    for sig in (signal.SIGTERM, signal.SIGHUP):
+
+def _hold_stops() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) is _stop:
+            signal.signal(sig, _held)
+
+
+def _terminate_by_default(process: bool = False) -> None:
+    """Once the command is done (its results written), SIGTERM and SIGHUP are the defaults
+    again: a kill during the interpreter's exit ends it as a kill (status 143), not as a
+    KeyboardInterrupt raised in some finalizer, which Python prints as a traceback and then
+    exits 0. Ctrl-C: in neurovm's own ``process`` it stays taken through the exit (fuzz20
+    A1: one in threading's shutdown printed a traceback); in a caller's, Python's default."""
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        if signal.getsignal(sig) in (_stop, _held):
             signal.signal(sig, signal.SIG_DFL)
-    if signal.getsignal(signal.SIGINT) is _stop:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if signal.getsignal(signal.SIGINT) in (_stop, _held):
+        signal.signal(signal.SIGINT, _held if process else signal.default_int_handler)
 
 
 def _run(argv: list[str] | None) -> None:
