@@ -1055,6 +1055,31 @@ def test_a_fault_is_one_message_recorded_or_not(monkeypatch) -> None:
         ("fault", 63, "tick 63: register 'ipt' undecodable")}
 
 
+def test_the_cycle_and_chain_warnings_keep_off_programs_that_run_equal() -> None:
+    """valid20 B2: heap_list with hv random at x16 asked for 64 per symbol (a cycle through
+    the heap) but ran equal on 30 of 30 seeds: the cycle rule now needs a table the run
+    rewrites (linked_list's `next`). valid20 C2: x random -> `recall f` -> y Hadamard ->
+    `recall g` warned at x8 and ran equal on 20 of 20: a Hadamard middle register warns only
+    where it keys a `cmp`."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    heap = assemble((EXAMPLES / "heap_list.nasm").read_text() + ".codec hv random x16\n", "h.nasm")
+    syms = " ".join(f"d{i}" for i in range(10)) + " nil"
+    chain = assemble(f".register x {syms}\n.register y {syms}\n.register z {syms}\n"
+                     ".connection f x y default nil\n.connection g y z default nil\n"
+                     + "".join(f".memory f d{i} d{(i + 3) % 10}\n.memory g d{i} d{(i + 1) % 10}\n"
+                               for i in range(10))
+                     + ".codec x random x8\nmain:\n    put x d2\n    recall f\n    recall g\n"
+                     "    halt\n", "c.nasm")
+    for program in (heap, chain):
+        for seed in range(2):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", CapacityWarning)
+                refs, run = run_both(program, torch.float32, seed=seed)
+            assert_same_runs(program, refs, run)
+    assert refs[0].final["z"] == "d6"
+
+
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
     """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
     executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read
@@ -1114,6 +1139,35 @@ def test_random_codes_upstream_of_a_real_table_s_keys_are_refused() -> None:
         program = assemble(text.format(codec="", **parts), "r.nasm")
         refs, run = run_both(program, torch.float32)
         assert refs[0].final["v"] == ((2.0, -1.0) if parts is recall else (1.0, 0.0))
+        assert_same_runs(program, refs, run)
+
+
+REAL_HEAP = (".heap 8\n.register w s0 s1 s2 s3 s4 s5 nil\n.real v 2\n{codec}"
+             ".connection emb hv v default [7, 7]\n"
+             + "".join(f".memory emb s{i} [{i}, {-i / 2}]\n" for i in range(6))
+             + ".memory emb nil [9, 9]\n.mov hv w\nmain:\n    in w\n    cmp w nil\n"
+             "    jeq back\n    alloc\n    mov hv w\n    mem\n    jmp main\nback:\n    rem\n"
+             "    recall emb\n    prv\n    cmp hp nil\n    jne back\n    halt\n")
+REAL_CMP = (".register x s0 s1 s2 s3 s4 s5 nil\n.register r eq ne nil\n.real v 2\n{codec}"
+            ".connection emb r v\n.memory emb eq [1, 0.5]\n.memory emb ne [-1, 0.25]\n"
+            ".memory emb nil [0, 0]\n.mov r jmp\nmain:\nnext:\n    in x\n    cmp x s2\n"
+            "    mov r jmp\n    recall emb\n    cmp x nil\n    jne next\n    halt\n")
+
+
+def test_the_firmware_s_ways_into_a_real_table_s_keys_count_too() -> None:
+    """valid20 A1: random hp, `rem` into hv, `recall emb` (hv -> a real register): vectors
+    off at x16-x256, exit 0; A2: random x, `cmp x s2` into jmp, `mov r jmp`, `recall emb`:
+    the same. The heap's recalls and `cmp` are ways as recalls and movs are: refused; all
+    Hadamard, both run equal."""
+    feed = ["s0", "s1", "s2", "s3", "s4", "s5", "nil"]
+    for text, reg, how in ((REAL_HEAP, "hp", "`rem` writes 'hv'"),
+                           (REAL_CMP, "x", r"`cmp x`, then \.mov jmp r writes 'r'")):
+        with pytest.raises(NeurovmError, match=rf"'{reg}': random codes, and {how}, the keys of "
+                           r"'emb' into the real register 'v'"):
+            assemble(text.format(codec=f".codec {reg} random x64\n"), "r.nasm")
+        program = assemble(text.format(codec=""), "r.nasm")
+        refs, run = run_both(program, torch.float32, inputs=[feed])
+        assert refs[0].outcome == "halt"
         assert_same_runs(program, refs, run)
 
 

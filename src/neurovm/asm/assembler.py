@@ -337,6 +337,12 @@ def _used_steps(spec, needs: Needs) -> tuple[list, dict[str, list[tuple[str, str
         steps.setdefault(c.src, []).append((c.dst, f"connection {c.name!r}"))
     for src, dst in sorted(needs.movs_used):
         steps.setdefault(src, []).append((dst, f".mov {src} {dst}"))
+    # the firmware's ways (valid20 A1: random hp, `rem` into hv; A2: `cmp x s2` into jmp)
+    for name, src, dst in (("__heap", "hp", "hv"), ("__ref", "hv", "hp")):
+        if name in needs.recalled:
+            steps.setdefault(src, []).append((dst, f"`{'rem' if src == 'hp' else 'drf'}`"))
+    for r in needs.compared:
+        steps.setdefault(r, []).append(("jmp", f"`cmp {r}`"))
     return conns, steps
 
 

@@ -212,6 +212,7 @@ def _heap_op(n: Needs, s: Stmt) -> list[str]:
     if not n.heap:
         raise err(s.loc, s.op.col, f"'{s.op.text}' needs a heap; declare one with .heap SIZE")
     recalls, stores, writes = HEAP_OPS[s.op.text]
+    n.recalled.update(c for c in recalls if c in ("__heap", "__ref"))  # (the value's ways)
     for c in (*recalls, *stores):
         if c in n.tick_conns:
             raise err(s.loc, s.op.col, f"'{s.op.text}' uses heap connection {c!r} a second time in this tick")
