@@ -724,7 +724,7 @@ def test_subprocess_internal_bug_is_a_traceback(problem):
 @pytest.mark.parametrize("args,needles", [
     (["--problems", "0"], ["--problems"]),
     (["--problems", HUGE], ["--problems"]),
-    (["--blocks", "8"], ["--blocks 8 (default 5-7)", "does not fit 7 bases: "]),
+    (["--blocks", "8"], ["--blocks 8 does not fit 7 bases: ", "give --blocks 7 or fewer"]),
     (["--blocks", "1"], ["--blocks"]),
     (["--blocks", "3-x"], ["--blocks"]),
     (["--noise", "nan"], ["--noise"]),
@@ -747,7 +747,7 @@ def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_p
     # message named "--blocks 7", which the user never gave)
     assert_one_line_error(*_ce(invoke("survey", "--checkpoint", str(trained / "checkpoint.pt"),
                                       "--out", str(tmp_path / "c"))),
-                          "--blocks 5,6,7 (default 5-7) does not fit 3 bases (the checkpoint's)",
+                          "--blocks 5,6,7 (the default) does not fit 3 bases (the checkpoint's)",
                           "give --blocks 3 or fewer")
     assert_one_line_error(*_ce(invoke("survey", "--out", str(problem))), "--out", "not a folder")
     out = tmp_path / "s"

@@ -193,6 +193,11 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
                               ((64, 0), ValueError, "render_size height must be at least 1")):
         with pytest.raises(err, match=needle):
             PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=size)
+    for kw, needle in (({"num_blocks": 10**9, "num_bases": 5}, "num_blocks 1000000000 does not fit"),
+                       ({"num_blocks": 3, "num_bases": 100000}, "num_bases must be from 2 to 10"),
+                       ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit")):
+        with pytest.raises(ValueError, match=needle):  # (fuzz20 B2: a 37 GiB grid first)
+            PoppyBlocksEnv(**kw)
     env = PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=[2048, 16])
     try:
         with pytest.raises(TypeError, match="options must be a dict or None, got list"):

@@ -251,10 +251,11 @@ def check_config(cfg: SurveyConfig) -> None:
     if not cfg.blocks or not all(type(b) is int for b in cfg.blocks) or min(cfg.blocks) < 2:
         raise NeurovmError(f"--blocks: block counts of at least 2 expected, got {cfg.blocks!r:.60}")
     if max(cfg.blocks) > cfg.bases:
-        whose = " (the checkpoint's)" if cfg.checkpoint else ""  # (fuzz19 C3: a default)
-        raise NeurovmError(f"--blocks {','.join(map(str, cfg.blocks))} (default 5-7) does not "
-                           f"fit {cfg.bases} bases{whose}: the program needs a free ground "
-                           f"spot per block; give --blocks {cfg.bases} or fewer")
+        whose = " (the checkpoint's)" if cfg.checkpoint else ""  # (fuzz19 C3, fuzz20 C2)
+        raise NeurovmError(f"--blocks {','.join(map(str, cfg.blocks))}"
+                           f"{' (the default)' if cfg.blocks == (5, 6, 7) else ''} does not "
+                           f"fit {cfg.bases} bases{whose}: the program needs a free ground spot "
+                           f"per block; give --blocks {cfg.bases}{' or fewer' * (cfg.bases > 2)}")
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:

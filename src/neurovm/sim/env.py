@@ -80,6 +80,13 @@ class PoppyBlocksEnv(gymnasium.Env):
             checked_count(value, name)  # an int (fuzz18 B4: '3' and 1.5 failed inside or ran)
         if max_motions < 1:
             raise NeurovmError(f"max_motions must be at least 1, got {max_motions}")
+        if not limits.MIN_SIM_BASES <= num_bases <= limits.MAX_BASES:  # (fuzz20 B2: before
+            raise ValueError(f"num_bases must be from {limits.MIN_SIM_BASES} to "  # a grid of
+                             f"{limits.MAX_BASES}, got {num_bases}")  # 10**9 blocks is made)
+        if not 1 <= max_height <= limits.MAX_HEIGHT or not 1 <= num_blocks <= num_bases * max_height:
+            raise ValueError(f"num_blocks {num_blocks} does not fit on {num_bases} bases of "
+                             f"max_height {max_height} (1 to {num_bases * max_height} blocks, "
+                             f"max_height 1 to {limits.MAX_HEIGHT})")
         self.num_blocks = num_blocks
         self.num_bases = num_bases
         self.max_height = max_height

@@ -210,9 +210,11 @@ def compute_pose_table(
 
 
 def cache_dir() -> Path:
-    """``$NEUROVM_CACHE`` if set, else ``$XDG_CACHE_HOME/neurovm``, else ``~/.cache/neurovm``."""
+    """``$NEUROVM_CACHE`` if set (``~`` expanded, fuzz20 C3: a literal ``./~/`` was made; a
+    relative one is from the working folder, as any relative path), else
+    ``$XDG_CACHE_HOME/neurovm``, else ``~/.cache/neurovm``."""
     if os.environ.get("NEUROVM_CACHE"):
-        return Path(os.environ["NEUROVM_CACHE"])
+        return Path(os.environ["NEUROVM_CACHE"]).expanduser().absolute()
     xdg = os.environ.get("XDG_CACHE_HOME", "")
     # the XDG spec: a relative path is invalid and ignored
     base = xdg if os.path.isabs(xdg) else str(Path.home() / ".cache")
