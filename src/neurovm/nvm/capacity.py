@@ -326,11 +326,16 @@ def _check_walked_comparisons(compiled, drifted: dict) -> None:
                   if c.kind == "mov" and c.src in moved and c.dst not in moved}:
         moved.update(new)
     for a, b, literal in sorted(_sides(compiled)):
-        # (valid19 A1: against a Hadamard side too: `cmp z w`, w put from a literal, seed 7
-        # of x16 answered wrongly with exit 0; the noisy side's store is what the erase misses)
-        for r in (a,) if literal else (a, b):
+        # (valid19 A1: against a Hadamard register too, for a side a `mov` fills: `cmp z w`,
+        # w put from a literal, seed 7 of x16 answered wrongly with exit 0; a walked side
+        # against a Hadamard one or a literal is the drifted replay's, which ran equal)
+        if literal:
+            continue
+        both = all(codecs.get(r) is not None and codecs[r].kind == "random" for r in (a, b))
+        for r in (a, b):
             cd = codecs.get(r)
-            if cd is None or cd.kind != "random":
+            if cd is None or cd.kind != "random" or not (both or r in moved and r not in
+                                                         drifted and r not in recalled):
                 continue
             per = cd.size / max(1, len(cd.symbols))
             how = ("which a chain of recalls walks" if r in drifted else
