@@ -1275,8 +1275,9 @@ def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table
 
     cfg, out = _tuning_copy(tmp_path / "vpg"), tmp_path / "t"
     out.mkdir()
-    ours = [out / ".fig14_vpg.png.4guoscv_.png", out / ".tune_table.md.abcd1234.tmp"]
-    theirs = [out / ".notes.txt.abcd1234.tmp", out / ".fig14_vpg.png.keep", out / "mine.txt"]
+    ours = [out / ".fig14_vpg.png.neurovm-4guoscv_.png", out / ".tune_table.md.neurovm-abcd1234.tmp"]
+    theirs = [out / ".notes.txt.neurovm-abcd1234.tmp", out / ".fig14_vpg.png.keep",
+              out / "mine.txt", out / ".tune_table.md.abcd1234.tmp"]
     for f in ours + theirs:
         f.write_text("x")
     written = []

@@ -417,8 +417,10 @@ def test_a_resume_sweeps_what_a_killed_write_left(tiny_run, tmp_path):
     """fuzz16 C7: `kill -9` during a figure's write left `.fig8a_ticks.png.<8>.png` behind,
     and no later run removed it. The run that holds the folder now does; other files stay."""
     out, args = _edited_copy(tiny_run, tmp_path, lambda recs: recs)
-    stale = [out / "figures" / ".fig8a_ticks.png.ab12cd_x.png", out / ".summary.json.zz9yy8xx.tmp"]
-    keep = [out / "figures" / "notes.txt", out / ".hidden"]
+    stale = [out / "figures" / ".fig8a_ticks.png.neurovm-ab12cd_x.png",
+             out / ".summary.json.neurovm-zz9yy8xx.tmp"]
+    keep = [out / "figures" / "notes.txt", out / ".hidden",  # fuzz20 A2: a user's own, of the
+            out / ".env.20240101.bak", out / "figures" / ".todo.20261224.md"]  # same shape
     for f in stale + keep:
         f.write_text("x")
     code, _, err = invoke(*args)

@@ -50,7 +50,8 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
         # the target's name cut to 96 bytes: a temporary name longer than the target made
         # names near the file system's 255-byte limit unwritable
         stem = target.name.encode("utf-8", "surrogateescape")[:96].decode("utf-8", "ignore")
-        fd, name = tempfile.mkstemp(prefix=f".{stem}.", suffix=suffix, dir=target.parent)
+        fd, name = tempfile.mkstemp(prefix=f".{stem}.{TEMP_MARK}", suffix=suffix,
+                                    dir=target.parent)
     except OSError as e:
         raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
     except ValueError:  # an embedded NUL
@@ -391,8 +392,10 @@ def folder_lock(out: Path, option: str = "--out") -> Iterator[None]:
         os.close(fd)
 
 
-#: A temporary file of :func:`atomic_path`: ``.NAME.`` + mkstemp's 8 characters + a suffix.
-TEMPORARY = re.compile(r"\..+\.[a-z0-9_]{8}\.[A-Za-z0-9]{1,4}")
+#: A temporary file of :func:`atomic_path`: ``.NAME.neurovm-`` + mkstemp's 8 characters +
+#: a suffix; the mark keeps a user's own ``.env.20240101.bak`` from the sweep (fuzz20 A2).
+TEMP_MARK = "neurovm-"
+TEMPORARY = re.compile(r"\..+\.neurovm-[a-z0-9_]{8}\.[A-Za-z0-9]{1,4}")
 
 
 def _sweep_temporaries(out: Path) -> None:
