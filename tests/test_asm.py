@@ -174,6 +174,17 @@ def test_lines_end_only_at_line_breaks() -> None:
         assert run_rvm(p).final["a"] == "q"
 
 
+def test_a_program_in_another_encoding_is_named_so(tmp_path) -> None:
+    """fuzz20 C4: a Latin-1 byte in a comment was "not a text file"."""
+    f = tmp_path / "latin1.nasm"
+    f.write_bytes(b".register r0 a b\nstart: ; caf\xe9\n    put r0 a\n    halt\n")
+    with pytest.raises(NeurovmError, match=r"latin1\.nasm: not UTF-8 text \(byte 0xe9 at line 2\)"):
+        assemble_file(f)
+    f.write_bytes(b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\xff")
+    with pytest.raises(NeurovmError, match=r"latin1\.nasm: not a text file$"):
+        assemble_file(f)
+
+
 def test_an_endless_program_file_is_refused(tmp_path) -> None:
     with pytest.raises(NeurovmError, match=r"^/dev/zero: larger than 64 MiB; not a program file"):
         assemble_file("/dev/zero")

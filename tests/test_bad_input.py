@@ -742,6 +742,17 @@ def test_survey_flags_are_checked_before_any_work(tmp_path, args, needles):
     assert not out.exists()
 
 
+def test_survey_noise_minus_zero_is_the_noiseless_setting(tmp_path):
+    """fuzz20 C6: `--noise -0.0` was kept as -0.0, and a rerun with `--noise 0` refused."""
+    out = tmp_path / "s"
+    tiny = ("survey", "--problems", "1", "--blocks", "3", "--gallery", "0", "--workers", "1",
+            "--out", str(out))
+    for noise in ("-0.0", "0"):
+        code, _, err = invoke(*tiny, "--noise", noise)
+        assert code == 0, err
+    assert "-0.0" not in (out / "survey_config.json").read_text()
+
+
 def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_path, problem):
     # the tiny checkpoint has 3 bases: the default 5-7 blocks do not fit (fuzz19 C3: the
     # message named "--blocks 7", which the user never gave)

@@ -198,12 +198,15 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
                        ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit")):
         with pytest.raises(ValueError, match=needle):  # (fuzz20 B2: a 37 GiB grid first)
             PoppyBlocksEnv(**kw)
+    PoppyBlocksEnv(num_blocks=2, num_bases=2, render_size=np.array([64, 48])).close()  # (C5)
     env = PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=[2048, 16])
     try:
         with pytest.raises(TypeError, match="options must be a dict or None, got list"):
             env.reset(seed=0, options=[1])
         env.reset(seed=0)
         assert env.render().shape == (16, 2048, 3)
+        with pytest.raises(TypeError, match="action must be 6 joint angles"):  # (fuzz20 C5)
+            env.step("123456")
         for bad in ([math.inf] * 6, [0, 0, -math.inf, 0, 0, 0]):
             with pytest.raises(NeurovmError, match="a joint target must be 6 finite angles"):
                 env.step(bad)

@@ -315,8 +315,12 @@ def assemble_file(path, machine: MachineSpec | None = None,
                            " not a program file")
     try:
         text = data.decode("utf-8-sig")  # a byte-order mark is not the first token
-    except UnicodeDecodeError:
-        raise NeurovmError(f"{where}: not a text file") from None
+    except UnicodeDecodeError as e:  # (fuzz20 C4: a Latin-1 comment was "not a text file")
+        if b"\0" in data[:4096]:
+            raise NeurovmError(f"{where}: not a text file") from None
+        line = data.count(b"\n", 0, e.start) + 1
+        raise NeurovmError(f"{where}: not UTF-8 text (byte 0x{data[e.start]:02x} at line "
+                           f"{line}): save it as UTF-8") from None
     return assemble(text, str(p), machine, max_build_bytes)
 
 

@@ -92,7 +92,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         self.max_height = max_height
         self.max_motions = max_motions
         self.render_mode = render_mode
-        if not (isinstance(render_size, (tuple, list)) and len(render_size) == 2):
+        if not (isinstance(render_size, (tuple, list, np.ndarray)) and len(render_size) == 2):
             raise TypeError(f"render_size must be (width, height), got {render_size!r:.40}")
         for value, name in zip(render_size, ("width", "height")):
             checked_count(value, f"render_size {name}", 1)  # (fuzz19 B1: 100000 segfaulted)
@@ -169,6 +169,8 @@ class PoppyBlocksEnv(gymnasium.Env):
         if self._problem is None:
             raise NeurovmError("call reset() before step()")
         try:
+            if isinstance(action, (str, bytes)):  # (fuzz20 C5: "123456" was read as a number)
+                raise TypeError
             target = np.asarray(action, dtype=float)
         except (TypeError, ValueError):  # (fuzz18 B4: numpy's "could not convert string")
             raise TypeError(f"action must be {NUM_JOINTS} joint angles (numbers), got "
