@@ -990,7 +990,7 @@ def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too
     # valid18 A2/A3: y reaching x by a .mov, and z two connections up, parted the same way
     by_mov = text.replace(".connection cyx y x default nil\n.memory cyx a a\n.memory cyx b b\n",
                           ".mov x y\n").replace("recall cyx", "mov x y")
-    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons .* \.mov y x writes 'x', "
+    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons .* `mov x y` writes 'x', "
                        r"from which 'isq' recalls jmp"):
         assemble(by_mov.format(codec=".codec y random x8\n"), "m.nasm")
     two_up = (text.replace(".register y", ".register z a b nil\n.register y")
@@ -1131,7 +1131,7 @@ def test_random_codes_upstream_of_a_real_table_s_keys_are_refused() -> None:
     recall = {"link": ".connection f x y default nil\n.memory f s0 s1\n.memory f s1 s2\n"
                   ".memory f s2 s0\n", "op": "recall f"}
     by_mov = {"link": ".mov x y\n", "op": "mov y x"}
-    for how, parts in (("connection 'f'", recall), (r"\.mov x y", by_mov)):
+    for how, parts in (("connection 'f'", recall), ("`mov y x`", by_mov)):
         for factor in ("x16", "x256"):
             with pytest.raises(NeurovmError, match=rf"'x': random codes, and {how} writes 'y', the "
                                r"keys of 'emb' into the real register 'v'.*Hadamard"):
@@ -1161,7 +1161,7 @@ def test_the_firmware_s_ways_into_a_real_table_s_keys_count_too() -> None:
     Hadamard, both run equal."""
     feed = ["s0", "s1", "s2", "s3", "s4", "s5", "nil"]
     for text, reg, how in ((REAL_HEAP, "hp", "`rem` writes 'hv'"),
-                           (REAL_CMP, "x", r"`cmp x`, then \.mov jmp r writes 'r'")):
+                           (REAL_CMP, "x", r"`cmp x`, then `mov r jmp` writes 'r'")):
         with pytest.raises(NeurovmError, match=rf"'{reg}': random codes, and {how}, the keys of "
                            r"'emb' into the real register 'v'"):
             assemble(text.format(codec=f".codec {reg} random x64\n"), "r.nasm")

@@ -340,7 +340,7 @@ def _used_steps(spec, needs: Needs) -> tuple[list, dict[str, list[tuple[str, str
     for c in conns:
         steps.setdefault(c.src, []).append((c.dst, f"connection {c.name!r}"))
     for src, dst in sorted(needs.movs_used):
-        steps.setdefault(src, []).append((dst, f".mov {src} {dst}"))
+        steps.setdefault(src, []).append((dst, f"`mov {dst} {src}`"))  # (as the code says it)
     # the firmware's ways (valid20 A1: random hp, `rem` into hv; A2: `cmp x s2` into jmp)
     for name, src, dst in (("__heap", "hp", "hv"), ("__ref", "hv", "hp")):
         if name in needs.recalled:
