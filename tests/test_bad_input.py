@@ -2544,3 +2544,14 @@ def test_repeats_without_resume_on_a_folder_holding_runs_is_one_line(tmp_path, t
     code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2", "--out", str(out))
     assert_one_line_error(code, err, f"{out} already holds runs of --repeats (repeat-0): pass --resume")
     assert not (out / "repeat-1").exists()
+
+
+def test_repeats_refuse_a_file_where_a_repeat_would_run_before_any_run(tmp_path):
+    """fuzz20 B3: `train --repeats 2` where repeat-1 was a file trained repeat-0 in full, and
+    only then said "exists and is not a folder". Now before any run."""
+    out = tmp_path / "rp"
+    out.mkdir()
+    (out / "repeat-1").write_text("x")
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2", "--out", str(out))
+    assert_one_line_error(code, err, "rp/repeat-1 exists and is not a folder: repeat 1 would run there")
+    assert sorted(p.name for p in out.iterdir()) == ["repeat-1"]

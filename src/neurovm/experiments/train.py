@@ -379,7 +379,10 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
     for r in range(repeats):  # every repeat's folders before any run (check15 K5)
-        if (rep := out / f"repeat-{r}").is_dir():
+        if ((rep := out / f"repeat-{r}").exists() or rep.is_symlink()) and not rep.is_dir():
+            raise NeurovmError(f"{show_path(rep)} exists and is not a folder: repeat {r} "  # (fuzz20
+                               "would run there; move it away or use another --out")  # B3)
+        if rep.is_dir():
             check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY),
                                 ("figures", "tensorboard", HELDOUT))
             if not resume and _holds_a_run(rep):
