@@ -971,6 +971,19 @@ COUNT_SMALL = (".register h d0 d1 d2 eof\n.register y d0 d1 d2 eof\n.register en
                "done:\n    halt\n")
 
 
+def _refused_below_equal_at(text: str, reg: str, low: str, high: str, final: tuple[str, str],
+                            match: str) -> None:
+    """``text`` (a ``{codec}`` slot) with ``reg`` random at ``low`` per symbol is refused
+    (``match``); at ``high`` it runs equal to the RVM on 3 seeds, ending with ``final``."""
+    with pytest.raises(NeurovmError, match=match):
+        assemble(text.format(codec=f".codec {reg} random {low}\n"), "f.nasm")
+    program = assemble(text.format(codec=f".codec {reg} random {high}\n"), "f.nasm")
+    for seed in range(3):
+        refs, run = run_both(program, torch.float32, seed=seed)
+        assert refs[0].final[final[0]] == final[1]
+        assert_same_runs(program, refs, run)
+
+
 def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too() -> None:
     """valid17 A4: y -> x (recall cyx) -> jmp (recall isq), y random: at x4-x12 the noisy x
     recalled a noisy jmp (seed 8 at x12: jmp undecodable at tick 69) with no word, where
@@ -979,14 +992,9 @@ def test_a_register_one_connection_upstream_of_the_jumps_needs_16_per_symbol_too
             ".memory cyx a a\n.memory cyx b b\n.connection isq x jmp default ne\n.memory isq a eq\n"
             "{codec}main:\n    put y a\n    recall cyx\n    recall isq\n    jeq yes\n    halt\n"
             "yes:\n    put y b\n    halt\n")
-    with pytest.raises(NeurovmError, match=r"'y': 24 random neurons for 3 symbols, and connection "
-                       r"'cyx' writes 'x', from which 'isq' recalls jmp.*x16"):
-        assemble(text.format(codec=".codec y random x8\n"), "f.nasm")
-    program = assemble(text.format(codec=".codec y random x16\n"), "f.nasm")
-    for seed in range(3):
-        refs, run = run_both(program, torch.float32, seed=seed)
-        assert refs[0].final["y"] == "b"
-        assert_same_runs(program, refs, run)
+    _refused_below_equal_at(text, "y", "x8", "x16", ("y", "b"),
+                            r"'y': 24 random neurons for 3 symbols, and connection "
+                            r"'cyx' writes 'x', from which 'isq' recalls jmp.*x16")
     # valid18 A2/A3: y reaching x by a .mov, and z two connections up, parted the same way
     by_mov = text.replace(".connection cyx y x default nil\n.memory cyx a a\n.memory cyx b b\n",
                           ".mov x y\n").replace("recall cyx", "mov x y")
@@ -1104,14 +1112,9 @@ def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -
              + "".join(f".memory dec k{i + 1} k{i}\n" for i in range(5)) + "{codec}"
              "main:\n    put n k5\nloop:\n    cmp n k0\n    jeq done\n    recall dec\n"
              "    jmp loop\ndone:\n    halt\n")
-    with pytest.raises(NeurovmError, match=r"'jmp': 12 random neurons for 3 symbols, and jeq, jne "
-                       r"and rin recall ipt from its own codes.*x16"):
-        assemble(count.format(codec=".codec jmp random x4\n"), "c.nasm")
-    program = assemble(count.format(codec=".codec jmp random x16\n"), "c.nasm")
-    for seed in range(3):
-        refs, run = run_both(program, torch.float32, seed=seed)
-        assert refs[0].final["n"] == "k0"
-        assert_same_runs(program, refs, run)
+    _refused_below_equal_at(count, "jmp", "x4", "x16", ("n", "k0"),
+                            r"'jmp': 12 random neurons for 3 symbols, and jeq, jne "
+                            r"and rin recall ipt from its own codes.*x16")
     no_branch = ".register n k0 k1 nil\n.codec jmp random x4\nmain:\n    put n k1\n    cmp n k0\n    halt\n"
     program = assemble(no_branch, "nb.nasm")
     refs, run = run_both(program, torch.float32, seed=0)
