@@ -289,7 +289,8 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     from neurovm.experiments.survey import SurveyConfig, run_survey
 
     cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
-                       noise=noise + 0.0,  # (-0.0 is 0: fuzz20 C6) checkpoint=checkpoint, gallery=gallery,
+                       noise=noise + 0.0,  # (-0.0 is 0: fuzz20 C6)
+                       checkpoint=checkpoint, gallery=gallery,
                        world=None if world is None else world.spec)
     check_restack_build()
     with progress_bar("problem", "survey") as progress:
