@@ -1279,7 +1279,7 @@ def test_tune_table_refuses_metrics_of_another_length_and_a_missing_folder(tmp_p
 
 def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table_last(
         tmp_path, monkeypatch):
-    """fuzz18 C4: a tune-table killed mid-write left `.fig14_vpg.png.XXXXXXXX.png`, which
+    """fuzz18 C4: a tune-table killed mid-write left `.fig14_vpg.png.<8 random>.png`, which
     every rerun kept, and the table files came before the figure. Now a rerun removes the
     temporaries of its own outputs (no other file) and tune_table.md, the last, marks it done."""
     from neurovm.experiments import train_records

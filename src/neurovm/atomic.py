@@ -404,7 +404,13 @@ def _sweep_temporaries(out: Path) -> None:
     subfolders = (d for d in out.iterdir() if d.is_dir() and not d.is_symlink()
                   and not (d / LOCK_FILE).exists())  # (not another run's folder, maybe live)
     for folder in (out, *subfolders):
-        for f in folder.iterdir():
-            if TEMPORARY.fullmatch(f.name) and f.is_file() and not f.is_symlink():
-                with contextlib.suppress(OSError):
-                    f.unlink()
+        remove_temporaries(folder)
+
+
+def remove_temporaries(folder: Path, names: list[str] | None = None) -> None:
+    """Remove the temporaries of atomic writes in ``folder`` (of ``names`` only, if given)."""
+    for f in folder.iterdir():
+        if (TEMPORARY.fullmatch(f.name) and f.is_file() and not f.is_symlink()
+                and (names is None or any(f.name.startswith(f".{n}.") for n in names))):
+            with contextlib.suppress(OSError):
+                f.unlink()

@@ -183,6 +183,7 @@ class _Asm:
         registers["ipt"] = Register("ipt", tuple(str(a) for a in range(len(lay.code) + 1)))
         registers["spt"] = Register("spt", tuple(str(s) for s in range(self.spec.stack_depth + 1)))
         machine_registers(registers, needs, self.decl.heap[0] if self.decl.heap else None)
+        ways = None
         for name, (size, kind, loc, reg_tok, size_tok) in self.decl.codecs.items():
             r = registers[name]
             if r.real:
@@ -195,7 +196,9 @@ class _Asm:
                     check_codec_size(name, size, n_syms)
             except NeurovmError as e:
                 raise err(loc, size_tok.col, str(e)) from None
-            way = _feeds_a_jump(self.spec, name, needs) if kind == "random" else None
+            if kind == "random" and ways is None:  # (once: every random codec reads them)
+                ways = _used_steps(self.spec, needs)
+            way = _feeds_a_jump(ways, name, needs) if kind == "random" else None
             if kind == "random" and name == "jmp" and needs.reads_flag:
                 # (valid19 A4: at x4 the noisy ipt of a branch dropped the gates, no word)
                 way = "jeq, jne and rin recall ipt from its own codes"
@@ -206,7 +209,7 @@ class _Asm:
                           f"symbols, and {way}: the jumps read ipt from there, so its keys "
                           f"need {JUMP_KEY_NEURONS} or more neurons per symbol "
                           f"(.codec {name} random x{JUMP_KEY_NEURONS}) or Hadamard codes")
-            way = _feeds_a_real_key(self.spec, name, needs) if kind == "random" else None
+            way = _feeds_a_real_key(self.spec, ways, name) if kind == "random" else None
             if way is not None:
                 raise err(loc, size_tok.col, f"{name!r}: random codes, and {way}: a pattern "
                           "recalled from random codes is never clean and a real value has no "
@@ -331,7 +334,10 @@ __all__ = ["assemble", "assemble_file", "next_pow2"]
 JUMP_KEY_NEURONS = 16
 
 
-def _used_steps(spec, needs: Needs) -> tuple[list, dict[str, list[tuple[str, str]]]]:
+Ways = tuple[list, dict[str, list[tuple[str, str]]]]  # what :func:`_used_steps` gives
+
+
+def _used_steps(spec, needs: Needs) -> Ways:
     """The connections some `recall` uses (between two registers) and, per register, where
     those and the executed `mov`s take its patterns: (next register, how). A connection or
     `.mov` the program never runs carries nothing (valid19 B2: one was counted)."""
@@ -367,7 +373,7 @@ def _first_way(steps, name: str, into: dict, stop: set[str]) -> tuple[str, str] 
     return None
 
 
-def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
+def _feeds_a_jump(ways: Ways, name: str, needs: Needs) -> str | None:
     """How register ``name`` writes a register the jumps read (``jmp``, where ``jeq``/``jne``/
     ``rin`` read it, or a register ``jmp REG``/``call REG`` reads): a recalled connection from
     it, or a path of recalled connections and executed movs from it into a register with such
@@ -375,7 +381,7 @@ def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
     steps up); or None. A mov straight into jmp is not counted (heap_list's `mov jmp hv` at
     x8 runs equal; it warns)."""
     jumps = {*(("jmp",) if needs.reads_flag else ()), *needs.jumps_via}
-    conns, steps = _used_steps(spec, needs)
+    conns, steps = ways
     into = {c.src: c for c in conns if c.dst in jumps}
     for c in conns:
         if c.src == name and c.dst in jumps and c.dst != name:
@@ -387,12 +393,12 @@ def _feeds_a_jump(spec, name: str, needs: Needs) -> str | None:
     return f"{way} writes {there!r}, from which {into[there].name!r} recalls {into[there].dst}"
 
 
-def _feeds_a_real_key(spec, name: str, needs: Needs) -> str | None:
+def _feeds_a_real_key(spec, ways: Ways, name: str) -> str | None:
     """valid19 A2: random x -> `recall f` -> y (Hadamard) -> `recall emb` into a real register
     gave vectors 0.02-1.1 off at x8-x256 (float64 alike): y decodes right, but its pattern is
     a recall of a noisy key, and no sigma cleans a real value. How ``name`` reaches the keys of
     a recalled connection into a real register, one step or more; or None."""
-    conns, steps = _used_steps(spec, needs)
+    conns, steps = ways
     into = {c.src: c for c in conns if spec.registers[c.dst].real}
     reals = {r for r, reg in spec.registers.items() if reg.real}
     found = _first_way(steps, name, into, reals)

@@ -11,6 +11,7 @@ run), :mod:`.tools` (demo, bench), :mod:`.experiments` (validate, train, evaluat
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
@@ -20,7 +21,7 @@ def _stopped_while_loading(signum, frame) -> None:
     """Ctrl-C while the command line loads (torch, PyBullet: a few tenths of a second), before
     :func:`main` takes the signal: "aborted", exit 130, not a traceback of the import
     (fuzz20 C1). Nothing is written yet."""
-    with __import__("contextlib").suppress(OSError, ValueError):
+    with contextlib.suppress(OSError, ValueError):
         sys.stderr.write("aborted\n")
         sys.stderr.flush()
     os._exit(130)
@@ -28,7 +29,7 @@ def _stopped_while_loading(signum, frame) -> None:
 
 _INT_BEFORE = signal.getsignal(signal.SIGINT)
 if _INT_BEFORE is signal.default_int_handler:
-    with __import__("contextlib").suppress(ValueError):  # (not in the main thread)
+    with contextlib.suppress(ValueError):  # (not in the main thread)
         signal.signal(signal.SIGINT, _stopped_while_loading)
 
 

@@ -3,7 +3,6 @@ tune-table, survey (§4.2)."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import time
 from pathlib import Path
@@ -215,18 +214,6 @@ def _not_a_run_folder(out: Path) -> None:
                                f"holds {found}): give the table a folder of its own")
 
 
-def _sweep_own_temporaries(out: Path, names: list[str]) -> None:
-    """fuzz18 C4: a tune-table killed mid-write (kill -9) left a hidden temporary of one of
-    its files that every rerun kept. Only the temporaries of this command's own files go."""
-    from neurovm.atomic import TEMPORARY
-
-    for f in out.iterdir():
-        if (TEMPORARY.fullmatch(f.name) and any(f.name.startswith(f".{n}.") for n in names)
-                and f.is_file() and not f.is_symlink()):
-            with contextlib.suppress(OSError):
-                f.unlink()
-
-
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--out", default=None, type=click.Path(file_okay=False),
@@ -236,7 +223,7 @@ def _sweep_own_temporaries(out: Path, names: list[str]) -> None:
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
-    from neurovm.atomic import make_out_dir, refuse_unwritable, write_text
+    from neurovm.atomic import make_out_dir, refuse_unwritable, remove_temporaries, write_text
     from neurovm.experiments.train_records import plot_repeats
     from neurovm.experiments.tune_table import markdown_table
     from neurovm.experiments.tune_table import tune_table as build
@@ -250,8 +237,9 @@ def tune_table(folders, out, as_json):
         for name in ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]:
             refuse_unwritable(Path(out) / name)  # every output, before any is written
         make_out_dir(out)
-        _sweep_own_temporaries(Path(out), ["tune_table.md", "tune_table.json",
-                                           *(f"fig14_{n}.png" for n in figures)])
+        # (fuzz18 C4: what a kill -9 left of this command's own files; no other file)
+        remove_temporaries(Path(out), ["tune_table.md", "tune_table.json",
+                                       *(f"fig14_{n}.png" for n in figures)])
         for name, runs in figures.items():  # the figures first, the table last (fuzz18 C4)
             plot_repeats(runs, Path(out) / f"fig14_{name}.png")
         write_text(Path(out) / "tune_table.json", doc)

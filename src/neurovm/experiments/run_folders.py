@@ -61,10 +61,11 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
         if maker != command and (out / name).exists():
             raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
                                f"folder: give `{command}` a folder of its own")
-    for up in out.resolve().parents:
+    where = out.resolve()
+    for up in where.parents:
         mark = made_by(up)
-        if mark is not None and not (mark[1] == "train --repeats" and command == "train" and up
-                                     == out.resolve().parent and REPEAT.fullmatch(out.name)):
+        if mark is not None and not (mark[1] == "train --repeats" and command == "train"
+                                     and up == where.parent and REPEAT.fullmatch(out.name)):
             raise NeurovmError(f"--out {show_path(out)} lies in a `neurovm {mark[1]}` folder "
                                f"({show_path(up)} holds {mark[0]}): give `{command}` a folder "
                                "of its own")

@@ -320,7 +320,7 @@ def _check_walked_comparisons(compiled, drifted: dict) -> None:
     recalled = {c.dst: c.src for c in conns  # (valid18 A4: r5 from r6)
                 if c.kind == "user" and c.src != c.dst and codecs.get(c.src) is not None
                 and codecs[c.src].kind == "random"}
-    moved = {r: src for r, src in recalled.items()}  # (valid19 A1: recall f -> y, mov z y, cmp z w)
+    moved = dict(recalled)  # (valid19 A1: recall f -> y, mov z y, cmp z w)
     moved.update({r: r for r in drifted})
     while new := {c.dst: moved[c.src] for c in conns
                   if c.kind == "mov" and c.src in moved and c.dst not in moved}:
