@@ -2463,9 +2463,24 @@ def test_fuzz17_small_things(tmp_path, trained):
     odd = tmp_path / "t\nx y"
     code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--out", str(odd))
     assert code == 0 and f"1 iteration in {str(odd)!r}" in err.splitlines()[-1], err
-    for where in (trained, trained / "figures"):
+    for where, says in ((trained, "holds metrics.csv, a `neurovm train` folder"),
+                        (trained / "figures", "lies in a `neurovm train` folder"),
+                        (trained / "figures" / "sub", "lies in a `neurovm train` folder")):
         assert_one_line_error(*_ce(invoke("tune-table", str(trained), "--out", str(where))),
-                              "is a run's folder (it holds")
+                              says, "give `tune-table` a folder of its own")
+    # fuzz20 B1: a table's folder is one too (a validate run there made the table's own
+    # command refuse it), and the table may be written again where it is
+    table = tmp_path / "table"
+    for _ in range(2):
+        code, _, err = invoke("tune-table", str(trained), "--out", str(table))
+        assert code == 0 and (table / "tune_table.md").is_file(), err
+    before = {p: p.stat().st_mtime_ns for p in table.rglob("*")}
+    for args in (("validate", "--blocks", "3", "--trials", "1", "--out", str(table)),
+                 ("survey", "--problems", "1", "--blocks", "3", "--out", str(table / "s")),
+                 ("train", "--iterations", "1", *TINY_TRAIN, "--out", str(table))):
+        assert_one_line_error(*_ce(invoke(*args)), "a `neurovm tune-table` folder",
+                              f"give `{args[0]}` a folder of its own")
+    assert {p: p.stat().st_mtime_ns for p in table.rglob("*")} == before
     prog = tmp_path / "preset.nasm"
     prog.write_text(".real v 2\n.program main main v=[1,2]\nmain: halt\n")
     assert_one_line_error(*_ce(invoke("asm", str(prog))), "got 'v=[1,2]': a .program presets symbols")

@@ -201,19 +201,6 @@ def _explain_line(name: str, e: dict) -> str:
                    f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
 
 
-def _not_a_run_folder(out: Path) -> None:
-    """fuzz17 C4: `tune-table RUN --out RUN` (or a validate or survey folder, or a run's
-    figures/) mixed the table's files into a run's; validate, train and survey refuse each
-    other's folders (run_folders.EXPERIMENT_MARKS), and tune-table refuses theirs."""
-    from neurovm.experiments.run_folders import EXPERIMENT_MARKS
-
-    for where in (out, out.parent):
-        found = next((n for n, _, _ in EXPERIMENT_MARKS if (where / n).exists()), None)
-        if found is not None:
-            raise NeurovmError(f"--out {show_path(out)}: {show_path(where)} is a run's folder (it "
-                               f"holds {found}): give the table a folder of its own")
-
-
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
 @click.option("--out", default=None, type=click.Path(file_okay=False),
@@ -223,7 +210,8 @@ def _not_a_run_folder(out: Path) -> None:
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
-    from neurovm.atomic import make_out_dir, refuse_unwritable, remove_temporaries, write_text
+    from neurovm.atomic import make_out_dir, remove_temporaries, write_text
+    from neurovm.experiments.run_folders import check_result_folder
     from neurovm.experiments.train_records import plot_repeats
     from neurovm.experiments.tune_table import markdown_table
     from neurovm.experiments.tune_table import tune_table as build
@@ -233,13 +221,12 @@ def tune_table(folders, out, as_json):
     text = markdown_table(table)
     if out:
         doc = json.dumps(table, indent=1, allow_nan=False) + "\n"
-        _not_a_run_folder(Path(out))
-        for name in ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]:
-            refuse_unwritable(Path(out) / name)  # every output, before any is written
+        names = ["tune_table.md", "tune_table.json", *(f"fig14_{n}.png" for n in figures)]
+        # fuzz17 C4, fuzz20 B1: not in (or under) a run's folder, and no run in the table's
+        check_result_folder(Path(out), "tune-table", tuple(names))  # (every output writable)
         make_out_dir(out)
         # (fuzz18 C4: what a kill -9 left of this command's own files; no other file)
-        remove_temporaries(Path(out), ["tune_table.md", "tune_table.json",
-                                       *(f"fig14_{n}.png" for n in figures)])
+        remove_temporaries(Path(out), names)
         for name, runs in figures.items():  # the figures first, the table last (fuzz18 C4)
             plot_repeats(runs, Path(out) / f"fig14_{name}.png")
         write_text(Path(out) / "tune_table.json", doc)

@@ -41,7 +41,8 @@ def _repeat(run: Path) -> int:
 #: must stand beside it for the mark to count: a project's own metrics.csv is no run).
 EXPERIMENT_MARKS = (("trials.jsonl", "validate", None), ("metrics.csv", "train", "config.json"),
                     ("repeat-0", "train --repeats", None),
-                    ("survey_config.json", "survey", None))
+                    ("survey_config.json", "survey", None),
+                    ("tune_table.md", "tune-table", None))  # fuzz20 B1: a table's folder too
 
 
 def made_by(folder: Path) -> tuple[str, str] | None:
