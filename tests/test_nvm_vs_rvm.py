@@ -9,6 +9,7 @@ oracle of instance ``b`` gets the same pairs as ``memories``.
 from __future__ import annotations
 
 import contextlib
+import re
 import warnings
 from pathlib import Path
 
@@ -1086,6 +1087,61 @@ def test_the_cycle_and_chain_warnings_keep_off_programs_that_run_equal() -> None
                 refs, run = run_both(program, torch.float32, seed=seed)
             assert_same_runs(program, refs, run)
     assert refs[0].final["z"] == "d6"
+
+
+HEAP_LABELS = """.heap 8
+.register cnt c0 c1 c2 c3 c4 c5 c6 c7 c8
+.connection up cnt cnt
+""" + "".join(f".memory up c{i} c{(i + 1) % 9}\n" for i in range(9)) + """{codec}
+main:
+    put cnt c0
+""" + "".join(f"    alloc\n    put hv {label}\n    mem\n" for label in ("la", "lb", "la", "lc", "lc")) + """go:
+    rem
+    jmp hv
+la:
+    recall up
+    jmp next
+lb:
+    recall up
+    recall up
+    jmp next
+lc:
+    recall up
+    recall up
+    recall up
+next:
+    prv
+    cmp hp nil
+    jne go
+    halt
+"""
+
+
+def test_recalls_from_random_codes_into_what_the_jumps_read_or_compare_warn() -> None:
+    """valid20 A4: return labels on the heap, `rem` keyed by a random hp into hv, then `jmp
+    hv`: at x16 one seed of 40 dropped its gates (a fault, no word); x24 and x32 ran equal on
+    24 of 24. valid20 A3: `mov hp res` from a random res, `rem` into a random hv, `mov res hv`,
+    `cmp res nil`: one seed of 32 faulted at x16 with no word; heap_list with hp, hv, val, head
+    and seen random at x16 (`cmp hv r0`, hv filled by `mov hv head` from such patterns) parted
+    silently on seed 9 of 24 and ran equal on 24 of 24 at x32. Both warn under 32 per symbol."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    heap = (EXAMPLES / "heap_list.nasm").read_text()
+    five = "".join(f".codec {r} random x{{f}}\n" for r in ("hp", "hv", "val", "head", "seen"))
+    jumps = "`rem` writes hv from random codes of 'hp' at 16 neurons per symbol"
+    compares = "`cmp hv r0` compares 'hv', which a `mov` fills from patterns recalled from"
+    cases = [(HEAP_LABELS.format(codec=".codec hp random x{f}"), jumps, "cnt", "c1"),
+             (heap + five, compares, "seen", "z")]
+    for text, says, register, final in cases:
+        with pytest.warns(CapacityWarning, match=re.escape(says) + ".*give .* 32 or more"):
+            compile_program(assemble(text.format(f=16), "p.nasm"), seed=0)
+        program = assemble(text.format(f=32), "p.nasm")
+        for seed in range(2):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", CapacityWarning)
+                refs, run = run_both(program, torch.float32, seed=seed)
+            assert_same_runs(program, refs, run)
+            assert refs[0].final[register] == final
 
 
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:

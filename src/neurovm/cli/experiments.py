@@ -30,7 +30,7 @@ from neurovm.cli.params import (
     world_callback,
     world_option,
 )
-from neurovm.errors import NeurovmError, counted, show_path
+from neurovm.errors import counted, show_path
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 

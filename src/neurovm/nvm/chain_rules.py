@@ -1,0 +1,159 @@
+"""Capacity rules for patterns recalled from random codes that travel on: into the
+registers the jumps read, along chains of recalls and movs, and into comparisons. Each rule
+warns (CapacityWarning) below the neurons per symbol at which a held-out campaign saw the
+NVM part from the RVM; called by :func:`neurovm.nvm.capacity.check_capacity`."""
+
+from __future__ import annotations
+
+import itertools
+import warnings
+
+from neurovm.nvm.capacity import CapacityWarning
+
+#: Random neurons per symbol under which a chain across connections warns (valid16 A1).
+CHAIN_NEURONS = 16
+CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and the heap's
+
+
+#: Random neurons per symbol under which a register whose patterns go round a cycle of
+#: recalls and movs warns where it writes jmp (valid19 A5: linked_list's cur -> nxt -> cur,
+#: then `mov jmp cur` and `rin`: silent parts on 3 of 16 seeds at x16, 1 at x32, none at x64).
+CYCLE_JUMP_NEURONS = 64
+#: Random neurons per symbol under which a recall from random codes straight into a register
+#: that `jmp REG` / `call REG` reads warns (valid20 A4: `rem` keyed by hp into hv, then `jmp
+#: hv`: one seed of 40 dropped its gates at x16 with no word; 24 of 24 equal at x24 and x32).
+JUMP_VIA_NEURONS = 32
+
+
+def _cycle_through(prog, start: str) -> str | None:
+    """A cycle of two or more registers through ``start`` along the program's connections
+    and movs, one step of it a plastic table the run rewrites (``"cur -> nxt -> cur"``), or
+    None. Self-recall tables are :func:`chained_recalls`'s."""
+    steps: dict[str, set[str]] = {}
+    for c in prog.connections:
+        if c.kind in CHAIN_KINDS and c.src != c.dst and not c.dst.startswith("__"):
+            steps.setdefault(c.src, set()).add(c.dst)
+    rewritten = {(c.src, c.dst) for c in prog.connections if c.kind == "user" and c.plastic}
+    paths, todo = {start: [start]}, [start]
+    while todo:  # breadth first: the shortest cycle through a table the run rewrites
+        here = todo.pop(0)  # (valid20 B2: heap_list's hv at x16-x32 ran equal on 30 of 30)
+        for there in sorted(steps.get(here, ())):
+            cycle = [*paths[here], start]
+            if there == start and any(p in rewritten for p in itertools.pairwise(cycle)):
+                return " -> ".join(cycle)
+            if there not in paths:
+                paths[there] = [*paths[here], there]
+                todo.append(there)
+    return None
+
+
+def check_mixed_chains(compiled, random: set[str]) -> None:
+    """A pattern recalled from a random key (never clean) that keys the next recall of
+    another connection: the self-recall chains are followed (:func:`chained_recalls`), these
+    are not, and under CHAIN_NEURONS per symbol they lost symbols (valid16 A1: `mov y x`,
+    then `recall` keyed by y, at 8 per symbol: a sorted array ended with nil, exit 0)."""
+    prog = compiled.program
+    per = {r: compiled.codecs[r].size / max(1, len(compiled.codecs[r].symbols)) for r in random}
+    # the registers `jmp REG` and `call REG` recall ipt from (Hadamard: the assembler's rule)
+    via = {c.src for c in prog.connections
+           if c.kind == "core" and c.dst == "ipt" and c.src not in ("ipt", "spt", "jmp")}
+    used = {name for ins in prog.code for name in ins.recalls}  # (the heap's are declared)
+    for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
+        if c.src not in per or c.src == c.dst or c.name not in used:
+            continue
+        if c.kind == "mov" and c.dst == "jmp":
+            cycle = _cycle_through(prog, c.src)
+            need = CYCLE_JUMP_NEURONS if cycle else CHAIN_NEURONS
+        elif c.kind in CHAIN_KINDS and c.dst in via:  # (a mov as one into jmp)
+            cycle, need = None, CHAIN_NEURONS if c.kind == "mov" else JUMP_VIA_NEURONS
+        else:
+            continue
+        if per[c.src] < need:
+            how = f", whose patterns go round {cycle}," if cycle else ""
+            name = {"__heap": "`rem`", "__ref": "`drf`"}.get(c.name, repr(c.name))
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: {name} writes {c.dst} from random codes of {c.src!r}{how} "
+                f"at {per[c.src]:.3g} neurons per symbol: the jumps read ipt from there, and the "
+                f"NVM may part from the RVM; give {c.src!r} {need} or more per symbol "
+                f"(.codec {c.src} random x{need})"), stacklevel=4)
+            break
+    for c1 in prog.connections:  # (valid19 A3: the middle register Hadamard parted alike)
+        if c1.src not in random or c1.kind not in CHAIN_KINDS or prog.register(c1.dst).real:
+            continue
+        # a Hadamard middle register only where it keys a `cmp` (valid19 A3 parted there;
+        # valid20 C2: a recall keyed so ran equal on 20 of 20 seeds at x8-x12)
+        c2 = next((c for c in prog.connections if c.src == c1.dst and c.kind in CHAIN_KINDS
+                   and c is not c1 and not prog.register(c.dst).real
+                   and (c1.dst in per or c.dst.startswith("__cm"))), None)
+        thin = min(per[c1.src], per.get(c1.dst, per[c1.src]))
+        if c2 is not None and thin < CHAIN_NEURONS:
+            keyed = "a `cmp`" if c2.dst.startswith("__cm") else repr(c2.name)
+            give = (f"both {CHAIN_NEURONS} or more per symbol (.codec REGISTER random "
+                    f"x{CHAIN_NEURONS})" if c1.dst in per else f"{c1.src!r} {CHAIN_NEURONS} or "
+                    f"more per symbol (.codec {c1.src} random x{CHAIN_NEURONS})")
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: {c1.dst!r} takes patterns recalled from random codes of "
+                f"{c1.src!r} ({c1.name!r}) and keys {keyed} with them, at {thin:.3g} random "
+                f"neurons per symbol: crosstalk compounds along such chains, and the NVM may "
+                f"part from the RVM; give {give}"), stacklevel=4)
+            return
+
+
+#: Random neurons per symbol under which a compared register a self-recall chain walks warns.
+WALKED_CMP_NEURONS = 32
+
+
+def check_walked_comparisons(compiled, drifted: dict) -> None:
+    """A ``cmp`` of a random-coded register that a self-recall chain walks (or a recall from
+    another random register writes, valid18 A4, directly or through movs), compared again and
+    again on
+    the one table: the replay of :func:`_check_comparisons` starts from W(0) each time and the
+    table's erase is not exact with random codes, so under WALKED_CMP_NEURONS per symbol it
+    can miss a wrong answer (valid17 A1: a search tree's `less` walks t by `succ` and
+    compares `cmp t y`; at 23 per symbol one seed of 12 faulted with no warning, at 46 none)."""
+    from neurovm.nvm.compare_check import _sides
+
+    codecs = compiled.codecs
+    conns = compiled.program.connections
+    recalled = {c.dst: c.src for c in conns  # (valid18 A4: r5 from r6)
+                if c.kind == "user" and c.src != c.dst and codecs.get(c.src) is not None
+                and codecs[c.src].kind == "random"}
+    moved = dict(recalled)  # (valid19 A1: recall f -> y, mov z y, cmp z w)
+    # (valid20 A3: `mov hp res`, res random, then `rem` keyed by hp into a random hv, `mov res
+    # hv` and `cmp res nil`: one seed of 32 faulted at x16, none at x24-x32; heap_list's `cmp
+    # hv r0` of the recalled hv itself ran equal on 30 of 30 at x16, valid20 B2)
+    random = {r for r, cd in codecs.items() if cd.kind == "random"}
+    used = {name for ins in compiled.program.code for name in ins.recalls}
+    fed = random | {c.dst for c in conns if c.kind in CHAIN_KINDS and c.src in random}
+    heaped = {c.dst: c.src for c in conns if c.kind == "heap" and c.name in used
+              and c.src != c.dst and c.src in fed and c.dst in random}
+    moved.update({c.dst: heaped[c.src] for c in conns if c.kind == "mov" and c.name in used
+                  and c.src in heaped and c.dst in random and c.dst not in moved})
+    moved.update({r: r for r in drifted})
+    while new := {c.dst: moved[c.src] for c in conns
+                  if c.kind == "mov" and c.src in moved and c.dst not in moved}:
+        moved.update(new)
+    for a, b, _ in sorted(_sides(compiled)):
+        # (valid19 A1: against a Hadamard register too, for a side a `mov` fills: `cmp z w`,
+        # w put from a literal, seed 7 of x16 answered wrongly with exit 0; against a literal
+        # alike, valid20 A3; a walked side against a Hadamard one or a literal is the drifted
+        # replay's, which ran equal)
+        both = all(codecs.get(r) is not None and codecs[r].kind == "random" for r in (a, b))
+        for r in (a, b):
+            cd = codecs.get(r)
+            if cd is None or cd.kind != "random" or not (both or r in moved and r not in
+                                                         drifted and r not in recalled):
+                continue
+            per = cd.size / max(1, len(cd.symbols))
+            how = ("which a chain of recalls walks" if r in drifted else
+                   f"which recalls from random codes of {recalled[r]!r} write" if r in recalled
+                   else f"which a `mov` fills from patterns recalled from {moved[r]!r}"
+                   if r in moved else None)
+            if how is not None and per < WALKED_CMP_NEURONS:
+                warnings.warn(CapacityWarning(
+                    f"{compiled.program.source_file}: `cmp {a} {b}` compares {r!r}, {how}, "
+                    f"at {per:.3g} random neurons per symbol: comparisons "
+                    "repeated on one table (its erase is not exact with random codes) can part "
+                    f"the NVM from the RVM; give it {WALKED_CMP_NEURONS} or more per symbol "
+                    f"(.codec {r} random x{WALKED_CMP_NEURONS})"), stacklevel=4)
+                return
