@@ -104,6 +104,20 @@ def test_huge_integer_flags(problem, program, tmp_path, args):
     assert "5,0" in line  # says how long, never echoes the digits
 
 
+@pytest.mark.parametrize("value", ["+-5", "++5", "-+1", "--1", "+", "5-"])
+def test_an_integer_flag_with_two_signs_is_one_line(program, tmp_path, value):
+    """fuzz21 A1: `--max-ticks +-5` passed the digit check (any run of signs stripped) and
+    int() raised a ValueError traceback on every bounded integer flag."""
+    for args in (["run", str(program), "--machine", "rvm", f"--max-ticks={value}"],
+                 ["asm", str(program), f"--seed={value}"],
+                 ["validate", "--blocks", "3", f"--trials={value}", "--out", str(tmp_path / "v")]):
+        assert_one_line_error(*_ce(invoke(*args)), f"{value!r} is not an integer")
+    assert not (tmp_path / "v").exists()
+    countdown = Path(__file__).parents[1] / "examples" / "countdown.nasm"
+    code, _, err = invoke("run", str(countdown), "--machine", "rvm", "--max-ticks=+5000")
+    assert code == 0 and "halt after" in err, err  # one sign is a number
+
+
 def _ce(result):
     code, _, err = result
     return code, err
@@ -2449,6 +2463,70 @@ def test_a_matplotlibrc_with_an_unknown_key_in_the_working_folder_is_not_echoed(
                        capture_output=True, text=True, timeout=120, check=False)
     assert p.returncode == 0 and p.stderr.strip().splitlines() == ["wrote r.png"], p.stderr
     assert (tmp_path / "r.png").stat().st_size > 1000
+
+
+def test_a_repeats_folder_holds_one_configuration(tmp_path, trained):
+    """fuzz21 A3: `train --out RPT/repeat-1` with other settings than RPT's repeat-0 was
+    taken, and tune-table counted both as repeats of one configuration (repeat-0's config
+    in its JSON). B3: a repeat-<r> that is a link to another run's folder was trained in
+    place by `train --repeats --resume`."""
+    import json
+    import shutil
+
+    base = ["--problems", "1", "--episodes", "3", "--blocks", "3", "--workers", "1",
+            "--heldout-problems", "0"]  # TINY_TRAIN but its --seed and --bases
+    rpt = tmp_path / "rpt"
+    code, _, err = invoke("train", "--iterations", "1", *base, "--seed", "0", "--bases", "3",
+                          "--out", str(rpt / "repeat-0"))  # (as `--repeats` writes it)
+    assert code == 0, err
+    for other, says in ((["--seed", "1", "--bases", "4"], "have bases=3, not 4"),
+                        (["--seed", "1", "--bases", "3", "--lr", "0.1"], "have lr=0.0005, not 0.1"),
+                        (["--seed", "5", "--bases", "3"], "have seed=1, not 5 (repeat r runs")):
+        assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *base, *other, "--out",
+                                          str(rpt / "repeat-1"))), says)
+        assert not (rpt / "repeat-1").exists()
+    code, _, err = invoke("train", "--iterations", "1", *base, "--seed", "1", "--bases", "3",
+                          "--out", str(rpt / "repeat-1"))
+    assert code == 0, err
+    code, out, err = invoke("tune-table", str(rpt))
+    assert code == 0 and "| rpt (vpg) | 2 |" in out, out + err
+    for name in ("config.json", "summary.json"):  # repeat-1 as another configuration's run
+        f = rpt / "repeat-1" / name
+        doc = json.loads(f.read_text())
+        (doc if name == "config.json" else doc["config"])["lr"] = 0.1
+        f.write_text(json.dumps(doc))
+    assert_one_line_error(*_ce(invoke("tune-table", str(rpt))), "repeat-0 ran lr=0.0005 and "
+                          "repeat-1 lr=0.1: the runs of one folder are one configuration's")
+    linked = tmp_path / "linked"
+    linked.mkdir()
+    (linked / "repeat-0").symlink_to(trained)
+    before = {p: p.stat().st_mtime_ns for p in trained.rglob("*")}
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "2", *TINY_TRAIN, "--repeats",
+                                      "2", "--resume", "--out", str(linked))),
+                          "repeat-0 is a symbolic link")
+    assert {p: p.stat().st_mtime_ns for p in trained.rglob("*")} == before
+    shutil.rmtree(linked)
+
+
+def test_a_result_folder_whose_name_is_not_utf8(tmp_path, trained):
+    """fuzz21 A2: `train --out $'tx\\xff'` died in tensorboard's writer with a traceback and left
+    a folder its rerun refused; `tune-table` of a run so named died writing tune_table.md after
+    the figures and the JSON. --out takes UTF-8 names only; a table names the run as it is."""
+    import os
+    import shutil
+
+    odd = tmp_path / os.fsdecode(b"tx\xff")
+    for args in (("train", "--iterations", "1", *TINY_TRAIN), ("validate", "--blocks", "3",
+                 "--trials", "1"), ("tune-table", str(trained))):
+        assert_one_line_error(*_ce(invoke(*args, "--out", str(odd))),
+                              "the name is not UTF-8 (byte 0xff): rename it")
+        assert not odd.exists()
+    run = tmp_path / os.fsdecode(b"t\xff")
+    shutil.copytree(trained, run)
+    code, out, err = invoke("tune-table", str(run), "--out", str(tmp_path / "table"))
+    assert code == 0 and "Traceback" not in err, err
+    table = (tmp_path / "table" / "tune_table.md").read_bytes()
+    assert b"| t\\xff (vpg) |" in table and table.decode("utf-8", "replace").strip() == out.strip()
 
 
 def test_fuzz17_small_things(tmp_path, trained):

@@ -127,7 +127,9 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
-    write_bytes(path, text.encode("utf-8"))
+    """``text`` as UTF-8; a file name's undecodable bytes in it (surrogate escapes, as Python
+    reads them from the system) are written back as those bytes (fuzz21 A2: a traceback)."""
+    write_bytes(path, text.encode("utf-8", "surrogateescape"))
 
 
 def refuse_special(path: str | os.PathLike[str], what: str) -> None:
@@ -242,6 +244,10 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
                            "current folder)")
     if "\0" in str(text):
         raise NeurovmError(f"{where}: not a valid path")
+    bad = next((c for c in str(text) if "\udc80" <= c <= "\udcff"), None)
+    if bad is not None:  # (fuzz21 A2: tensorboard's writer could not encode it, a traceback)
+        raise NeurovmError(f"{where}: the name is not UTF-8 (byte 0x{ord(bad) - 0xdc00:02x}): "
+                           "rename it, or use another folder")
     p = Path(text)
     try:
         st = _stat(p)

@@ -203,7 +203,7 @@ def _explain_line(name: str, e: dict) -> str:
 
 @click.command("tune-table")
 @click.argument("folders", nargs=-1, required=True, type=click.Path(file_okay=False))
-@click.option("--out", default=None, type=click.Path(file_okay=False),
+@click.option("--out", default=None, type=OUT_DIR,
               help="Also write DIR/tune_table.md, DIR/tune_table.json and, per FOLDER, "
                    "Figure 14 of its runs (DIR/fig14_<folder name>.png).")
 @json_option

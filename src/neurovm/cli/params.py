@@ -41,7 +41,7 @@ def _integer(param_type: click.ParamType, value: Any, param, ctx) -> int:
     if isinstance(value, int):
         return value
     text = str(value).strip()
-    digits = text.lstrip("+-")
+    digits = text[1:] if text[:1] in ("+", "-") else text  # (fuzz21 A1: one sign, `+-5`)
     if not digits.isdigit() or not digits.isascii():
         param_type.fail(f"{show(value)} is not an integer", param, ctx)
     if len(digits.lstrip("0")) > _INT_DIGITS:

@@ -8,7 +8,7 @@ import warnings
 from pathlib import Path
 
 from neurovm.atomic import check_written_files
-from neurovm.errors import NeurovmError, one_line, show_path
+from neurovm.errors import NeurovmError, one_line, show, show_path
 
 REPEAT = re.compile(r"repeat-([0-9]+)")  # a run of ``neurovm train --repeats``
 
@@ -71,3 +71,56 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                                f"({show_path(up)} holds {mark[0]}): give `{command}` a folder "
                                "of its own")
     check_written_files(out, files, folders)
+
+
+#: What the runs of one configuration may differ in: the seed (repeat r runs S + r) and how
+#: or where they ran; every other setting (the held-out check's sizes and the iterations
+#: among them: the numbers compared) must be one (fuzz21 A3: 2 and 3 bases in one row).
+FREE_SETTINGS = ("seed", "workers", "backend", "address", "heldout_every")
+
+
+def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict]) -> None:
+    """One line (NeurovmError) where two runs of ``folder`` differ in a setting but those of
+    FREE_SETTINGS: the table would count them as repeats of one configuration. (A config
+    of another shape is the table's reading to refuse.)"""
+    if not all(isinstance(c, dict) for c in configs):
+        return
+    for run, cfg in zip(runs[1:], configs[1:]):
+        keys = sorted({*configs[0], *cfg} - set(FREE_SETTINGS))
+        diff = next((k for k in keys if configs[0].get(k) != cfg.get(k)), None)
+        if diff is not None:
+            raise NeurovmError(one_line(
+                f"{show_path(folder)}: {show_path(runs[0].name)} ran {diff}="
+                f"{show(configs[0].get(diff))} and {show_path(run.name)} {diff}="
+                f"{show(cfg.get(diff))}: the runs of one folder are one configuration's "
+                "(other settings: another folder)"))
+
+
+def figure_name(folder: Path | str) -> str:
+    """The ``<name>`` of a configuration's ``fig14_<name>.png``: its folder's name, with
+    ``_`` for characters other than letters, digits, ``-``, ``_`` and ``.``."""
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_"
+                   for ch in Path(folder).resolve().name)
+
+
+def check_folders(folders: list[Path | str]) -> None:
+    """One line for a folder given twice, or two folders that would share a label in the
+    table or a Figure 14 file (each configuration needs a folder name of its own)."""
+    if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
+        raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
+    own = "; give each configuration a folder of its own name"
+    seen: dict[tuple[str, object], Path | str] = {}
+    for f in folders:
+        label, name = Path(f).name, figure_name(f)
+        for key, why in ((("folder", Path(f).resolve()), "the same folder, given twice"),
+                         (("label", label), f"both labelled {label!r} in the table{own}"),
+                         (("figure", name), f"both drawn in fig14_{name}.png{own}")):
+            if key in seen:
+                raise NeurovmError(one_line(f"{show_path(seen[key])} and {show_path(f)}: {why}"))
+            seen[key] = f
+    where = {Path(f).resolve(): f for f in folders}
+    for f in folders:  # (fuzz16 B5: `rep rep/repeat-0` counted that run twice)
+        inner = next((where[p] for p in Path(f).resolve().parents if p in where), None)
+        if inner is not None:
+            raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
+                                        "runs it is: give one of the two"))

@@ -39,7 +39,7 @@ from neurovm.experiments.checkpoint import (
     save_checkpoint,
 )
 from neurovm.experiments.ppo import ppo_update
-from neurovm.experiments.run_folders import check_result_folder
+from neurovm.experiments.run_folders import REPEAT, check_result_folder
 from neurovm.experiments.stats import json_finite
 from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
 from neurovm.experiments.train_records import (
@@ -202,6 +202,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     nvm = network(cfg.bases, cfg.dtype)
     if resume:  # the run's config.json, else (check15 K6: removed) its summary's config
         _check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
+    if (m := REPEAT.fullmatch(out.name)) and (first := out.parent / "repeat-0" / CONFIG).is_file():
+        _check_config_file(first, cfg, int(m.group(1)))  # (fuzz21 A3: another configuration)
     saved = None  # the checkpoint's own record of its rows' rewards
     if resume and ckpt_path.exists():
         state = restore_state(cfg, nvm, ckpt := load_checkpoint(ckpt_path))
@@ -263,10 +265,11 @@ def _holds_a_run(out: Path) -> bool:
     return (out / CHECKPOINT).exists() or (metrics.is_file() and metrics.stat().st_size > 0)
 
 
-def _check_config_file(path: Path, cfg: TrainConfig) -> None:
+def _check_config_file(path: Path, cfg: TrainConfig, repeat: int | None = None) -> None:
     """A resumed run's config.json (if there) says the run that ``cfg`` continues: fuzz15
     F19, a checkpoint of seed 1 dropped into a folder of seed 0 was resumed with --seed 1,
-    config.json rewritten and two runs' rows mixed in metrics.csv."""
+    config.json rewritten and two runs' rows mixed in metrics.csv. With ``repeat`` r, the
+    config.json of repeat 0 beside repeat r: the same settings, seed S + r."""
     if not path.exists():
         return
     refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
@@ -281,7 +284,13 @@ def _check_config_file(path: Path, cfg: TrainConfig) -> None:
             RecursionError):  # (fuzz17 A1: JSON nested too deeply)
         raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
                            "another --out") from None
-    if diff := cfg.difference(old):
+    if repeat is not None and repeat > 0:
+        old = replace(old, seed=old.seed + repeat)
+    if (diff := cfg.difference(old)) and repeat is not None:
+        raise NeurovmError(f"{show_path(path)}: the runs of this --repeats folder have "
+                           f"{diff[0]}={diff[1]!r}, not {diff[2]!r} (repeat r runs seed S + r): "
+                           "give another configuration a folder of its own")
+    if diff:
         raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff[0]}="
                            f"{diff[1]!r}, not {diff[2]!r}: resume it with its own settings, "
                            "or choose another --out")
@@ -379,7 +388,11 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
     # written below would replace
     check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
     for r in range(repeats):  # every repeat's folders before any run (check15 K5)
-        if ((rep := out / f"repeat-{r}").exists() or rep.is_symlink()) and not rep.is_dir():
+        if (rep := out / f"repeat-{r}").is_symlink():  # (fuzz21 B3: trained another run)
+            raise NeurovmError(f"{show_path(rep)} is a symbolic link: repeat {r} would run "
+                               "in the folder it names; put the run's own folder there, or "
+                               "use another --out")
+        if rep.exists() and not rep.is_dir():
             raise NeurovmError(f"{show_path(rep)} exists and is not a folder: repeat {r} "  # (fuzz20
                                "would run there; move it away or use another --out")  # B3)
         if rep.is_dir():

@@ -23,6 +23,9 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     RunFolderWarning,
     _repeat,
     _warn_of_gaps,
+    check_folders,
+    check_one_configuration,
+    figure_name,
 )
 
 TABLE_FORMAT = "neurovm-tune-table-1"
@@ -90,6 +93,7 @@ def run_summaries(folder: Path | str) -> list[dict]:
                                f"seed {seed}: repeat r of a folder runs seed S + r (a renamed "
                                "copy?)")
         summaries.append(summary)
+    check_one_configuration(folder, runs, [s.get("config") for s in summaries])
     return summaries
 
 
@@ -231,36 +235,6 @@ def _figure_rows(path: Path) -> list[dict]:
     return rows
 
 
-def figure_name(folder: Path | str) -> str:
-    """The ``<name>`` of a configuration's ``fig14_<name>.png``: its folder's name, with
-    ``_`` for characters other than letters, digits, ``-``, ``_`` and ``.``."""
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_"
-                   for ch in Path(folder).resolve().name)
-
-
-def check_folders(folders: list[Path | str]) -> None:
-    """One line for a folder given twice, or two folders that would share a label in the
-    table or a Figure 14 file (each configuration needs a folder name of its own)."""
-    if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
-        raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
-    own = "; give each configuration a folder of its own name"
-    seen: dict[tuple[str, object], Path | str] = {}
-    for f in folders:
-        label, name = Path(f).name, figure_name(f)
-        for key, why in ((("folder", Path(f).resolve()), "the same folder, given twice"),
-                         (("label", label), f"both labelled {label!r} in the table{own}"),
-                         (("figure", name), f"both drawn in fig14_{name}.png{own}")):
-            if key in seen:
-                raise NeurovmError(one_line(f"{show_path(seen[key])} and {show_path(f)}: {why}"))
-            seen[key] = f
-    where = {Path(f).resolve(): f for f in folders}
-    for f in folders:  # (fuzz16 B5: `rep rep/repeat-0` counted that run twice)
-        inner = next((where[p] for p in Path(f).resolve().parents if p in where), None)
-        if inner is not None:
-            raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
-                                        "runs it is: give one of the two"))
-
-
 def _read(path: Path) -> dict:
     refuse_special(path, "a training summary")
     try:
@@ -371,8 +345,9 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
 
 def _cell(text: str) -> str:
     """``text`` as one markdown table cell: a | escaped, line breaks as spaces (fuzz15 F25:
-    a folder named so broke the table)."""
-    return " ".join(text.replace("\\", "\\\\").replace("|", "\\|").splitlines()) or " "
+    a folder named so broke the table); a name's undecodable bytes as \\xff (fuzz21 A2)."""
+    text = " ".join(text.replace("\\", "\\\\").replace("|", "\\|").splitlines()) or " "
+    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
 
 
 def _ci(r: dict, name: str, digits: int = 3) -> str:
