@@ -1144,6 +1144,52 @@ def test_recalls_from_random_codes_into_what_the_jumps_read_or_compare_warn() ->
             assert refs[0].final[register] == final
 
 
+FREQ = """.register w apple pear fig plum eof nil
+.register cnt k0 k1 k2 k3 k4 k5 k6 nil
+.register end eof
+.connection freq w cnt plastic default k0
+.connection up cnt cnt default nil
+""" + "".join(f".memory up k{i} k{i + 1}\n" for i in range(6)) + """.codec w random x{f}
+main:
+    in w
+    cmp w end
+    jeq done
+    recall freq
+    recall up
+    store freq
+    jmp main
+done:
+    put w pear
+    recall freq
+    halt
+"""
+
+
+def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns() -> None:
+    """valid21 A1: a word counter (`recall freq`, `recall up`, `store freq`, keyed by a random
+    w) gave wrong counts or faults with no word at x16 on 4 of 40 seeds (exit 0 on some), and
+    with 10 words on 1 of 16 at x24; at x32 none of 112. A table whose stored values are `put`
+    (counter.nasm's `stop`, 16 of 16 equal at x16) does not warn."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    with pytest.warns(CapacityWarning, match="the plastic table 'freq' is keyed by random codes "
+                      "of 'w' at 16 neurons per symbol, and the run stores back what it recalled"):
+        compile_program(assemble(FREQ.format(f=16), "f.nasm"), seed=0)
+    words = "apple pear apple fig pear apple plum apple fig pear pear eof".split()
+    program = assemble(FREQ.format(f=32), "f.nasm")
+    for seed in range(2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            refs, run = run_both(program, torch.float32, seed=seed, inputs=[words])
+        assert_same_runs(program, refs, run)
+        assert refs[0].final["cnt"] == "k4"
+    counter = (EXAMPLES / "counter.nasm").read_text() + ".codec num random x16\n"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        compile_program(assemble(counter, "c.nasm"), seed=0)
+    assert not [w for w in caught if "plastic table" in str(w.message)]
+
+
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
     """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
     executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read

@@ -69,7 +69,11 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     each one under ``min_margin``, naming the layer to enlarge, and raises CapacityError for
     the first one at 0 or below (``strict=False``: warns for those too). Returns connection
     -> smallest margin."""
-    from neurovm.nvm.chain_rules import check_mixed_chains, check_walked_comparisons
+    from neurovm.nvm.chain_rules import (
+        check_mixed_chains,
+        check_rewritten_tables,
+        check_walked_comparisons,
+    )
 
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
@@ -93,6 +97,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             warnings.warn(CapacityWarning(text), stacklevel=3)
     _check_real_recalls(compiled, random, strict)
     check_mixed_chains(compiled, random)
+    check_rewritten_tables(compiled)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
     if not _check_comparisons(compiled, min_margin, strict, drifted):
         check_walked_comparisons(compiled, drifted)

@@ -1,5 +1,6 @@
-"""Capacity rules for patterns recalled from random codes that travel on: into the
-registers the jumps read, along chains of recalls and movs, and into comparisons. Each rule
+"""Capacity rules for patterns recalled from random codes that travel on (into the
+registers the jumps read, along chains of recalls and movs, into comparisons) and for
+tables keyed by random codes that the run rewrites and reads back. Each rule
 warns (CapacityWarning) below the neurons per symbol at which a held-out campaign saw the
 NVM part from the RVM; called by :func:`neurovm.nvm.capacity.check_capacity`."""
 
@@ -157,3 +158,61 @@ def check_walked_comparisons(compiled, drifted: dict) -> None:
                     f"the NVM from the RVM; give it {WALKED_CMP_NEURONS} or more per symbol "
                     f"(.codec {r} random x{WALKED_CMP_NEURONS})"), stacklevel=4)
                 return
+
+
+#: Random neurons per symbol under which the keys of a plastic table the run stores back
+#: what it recalled from warn (valid21 A1: a word counter, `recall freq` / `recall up` /
+#: `store freq` keyed by a random w: at x16 4 of 40 seeds gave wrong counts or faults with
+#: no word, exit 0 on some; 10 words, 80 stores: 7 of 16 at x16, 1 of 16 at x24; at x32 none
+#: of 112, float64 alike: each store's crosstalk leaks into the other keys' cells, and the
+#: count read back off is stored again).
+REWRITTEN_TABLE_NEURONS = 32
+
+
+def _stores_what_it_recalled(prog, table) -> bool:
+    """Whether a `store` of ``table`` stores a value that the straight-line code before it
+    (up to 32 addresses, not across a jump) recalled from ``table``, directly or through
+    recalls and movs of the value register (`recall freq`, `recall up`, `store freq`). A
+    value `put` or read in first is clean: counter.nasm's `stop`, valid14's storeloop and
+    valid19's wear ran equal at x16 on 16 of 16 seeds."""
+    conns = {c.name: c for c in prog.connections}
+    for i, ins in enumerate(prog.code):
+        if table.name not in ins.stores:
+            continue
+        reg = table.dst
+        for back in reversed(prog.code[max(0, i - 32):i]):
+            into = [conns[n] for n in back.recalls if n in conns]
+            if any(c.dst == "ipt" and c.name != "inc" for c in into) or back.halt:
+                break  # (a jump, a call, a return: another path)
+            w = next((c for c in into if c.dst == reg), None)
+            if w is None or w.src == w.dst:  # (a self-recall keeps what the register held)
+                continue
+            if w.name == table.name:
+                return True
+            if w.kind not in ("user", "mov"):
+                break  # (a put, an input: a clean code)
+            reg = w.src
+    return False
+
+
+def check_rewritten_tables(compiled) -> None:
+    """A plastic table of the program's keyed by a random register whose code stores back
+    what it recalled from it (:func:`_stores_what_it_recalled`), under
+    REWRITTEN_TABLE_NEURONS per symbol: a warning (the compile-time checks see only W(0),
+    recalled from clean keys)."""
+    prog = compiled.program
+    for c in prog.connections:
+        cd = compiled.codecs.get(c.src)
+        if (c.kind != "user" or not c.plastic or cd is None or cd.kind != "random"
+                or not _stores_what_it_recalled(prog, c)):
+            continue
+        per = cd.size / max(1, len(cd.symbols))
+        if per < REWRITTEN_TABLE_NEURONS:
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: the plastic table {c.name!r} is keyed by random codes of "
+                f"{c.src!r} at {per:.3g} neurons per symbol, and the run stores back what it "
+                "recalled from it: each store's crosstalk leaks into the other keys' cells, "
+                f"and the NVM may part from the RVM; give {c.src!r} "
+                f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
+                f"(.codec {c.src} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
+            return
