@@ -193,16 +193,23 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
                               ((64, 0), ValueError, "render_size height must be at least 1")):
         with pytest.raises(err, match=needle):
             PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=size)
-    for kw, needle in (({"num_blocks": 10**9, "num_bases": 5}, "num_blocks 1000000000 does not fit"),
+    for kw, needle in (({"num_blocks": 5, "num_bases": 3, "max_height": 6},  # (fuzz21 B1:
+                        "max_height 1 to 3 in the PyBullet world"),  # reset refused 12 of 60)
+                       ({"num_blocks": 7, "num_bases": 2, "max_height": 3}, "1 to 6 blocks"),
+                       ({"num_blocks": 10**9, "num_bases": 5}, "num_blocks 1000000000 does not fit"),
                        ({"num_blocks": 3, "num_bases": 100000}, "num_bases must be from 2 to 10"),
                        ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit")):
         with pytest.raises(ValueError, match=needle):  # (fuzz20 B2: a 37 GiB grid first)
             PoppyBlocksEnv(**kw)
     PoppyBlocksEnv(num_blocks=2, num_bases=2, render_size=np.array([64, 48])).close()  # (C5)
+    with pytest.raises(TypeError, match="fast must be True or False"):
+        PoppyBlocksEnv(num_blocks=2, num_bases=2, fast="no")
     env = PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=[2048, 16])
     try:
         with pytest.raises(TypeError, match="options must be a dict or None, got list"):
             env.reset(seed=0, options=[1])
+        with pytest.raises(ValueError, match="unknown key 'problme'"):  # (fuzz21 C4: a typo
+            env.reset(seed=0, options={"problme": None})  # ran a random problem)
         env.reset(seed=0)
         assert env.render().shape == (16, 2048, 3)
         with pytest.raises(TypeError, match="action must be 6 joint angles"):  # (fuzz20 C5)

@@ -75,6 +75,9 @@ class PoppyBlocksEnv(gymnasium.Env):
             raise NeurovmError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         from neurovm.trace import checked_count
 
+        if not isinstance(fast, (bool, np.bool_)):  # (fuzz21 C4: "no" was taken as True)
+            raise TypeError(f"fast must be True or False, got {fast!r:.40}")
+
         for value, name in ((num_blocks, "num_blocks"), (num_bases, "num_bases"),
                             (max_height, "max_height"), (max_motions, "max_motions")):
             checked_count(value, name)  # an int (fuzz18 B4: '3' and 1.5 failed inside or ran)
@@ -83,10 +86,12 @@ class PoppyBlocksEnv(gymnasium.Env):
         if not limits.MIN_SIM_BASES <= num_bases <= limits.MAX_BASES:  # (fuzz20 B2: before
             raise ValueError(f"num_bases must be from {limits.MIN_SIM_BASES} to "  # a grid of
                              f"{limits.MAX_BASES}, got {num_bases}")  # 10**9 blocks is made)
-        if not 1 <= max_height <= limits.MAX_HEIGHT or not 1 <= num_blocks <= num_bases * max_height:
+        # (fuzz21 B1: the world holds SIM_MAX_HEIGHT cubes a base, not --sim none's 6)
+        top = limits.SIM_MAX_HEIGHT
+        if not 1 <= max_height <= top or not 1 <= num_blocks <= num_bases * max_height:
             raise ValueError(f"num_blocks {num_blocks} does not fit on {num_bases} bases of "
-                             f"max_height {max_height} (1 to {num_bases * max_height} blocks, "
-                             f"max_height 1 to {limits.MAX_HEIGHT})")
+                             f"max_height {max_height} (1 to {num_bases * min(max_height, top)} "
+                             f"blocks, max_height 1 to {top} in the PyBullet world)")
         self.num_blocks = num_blocks
         self.num_bases = num_bases
         self.max_height = max_height
@@ -146,6 +151,8 @@ class PoppyBlocksEnv(gymnasium.Env):
 
         if options is not None and not isinstance(options, dict):  # (fuzz19 C1)
             raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+        if unknown := sorted(map(repr, set(options or {}) - {"problem"})):  # (fuzz21 C4)
+            raise ValueError(f"options: unknown key {unknown[0]} (the env takes 'problem')")
         problem = (options or {}).get("problem")
         if problem is None:
             problem = sample_problem(
