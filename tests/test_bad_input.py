@@ -2465,6 +2465,28 @@ def test_a_matplotlibrc_with_an_unknown_key_in_the_working_folder_is_not_echoed(
     assert (tmp_path / "r.png").stat().st_size > 1000
 
 
+def test_an_experiment_refuses_a_folder_whose_subfolders_hold_runs(tmp_path, trained):
+    """fuzz21 B2: `validate --out par` over par/v0 (a validate run) and par/t0 (a train run)
+    was taken, and both then refused their own --resume ("lies in a `neurovm validate`
+    folder"). A --repeats folder's repeat-<r> runs are its own."""
+    import shutil
+
+    par = tmp_path / "par"
+    par.mkdir()
+    shutil.copytree(trained, par / "t0")
+    for args in (("validate", "--blocks", "3", "--trials", "1", "--workers", "1"),
+                 ("survey", "--problems", "1", "--blocks", "3", "--gallery", "0"),
+                 ("train", "--iterations", "1", *TINY_TRAIN),
+                 ("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2")):
+        command = "train --repeats" if "--repeats" in args else args[0]
+        assert_one_line_error(*_ce(invoke(*args, "--out", str(par))), "holds t0, a `neurovm "
+                              f"train` folder: give `{command}` a folder of its own")
+    assert sorted(p.name for p in par.iterdir()) == ["t0"]
+    code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--resume",
+                          "--out", str(par / "t0"))
+    assert code == 0, err
+
+
 def test_a_repeats_folder_holds_one_configuration(tmp_path, trained):
     """fuzz21 A3: `train --out RPT/repeat-1` with other settings than RPT's repeat-0 was
     taken, and tune-table counted both as repeats of one configuration (repeat-0's config

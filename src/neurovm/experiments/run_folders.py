@@ -54,7 +54,7 @@ def made_by(folder: Path) -> tuple[str, str] | None:
 def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
                         folders: tuple[str, ...] = ()) -> None:
     """Before ``command`` writes into ``out``: one line (NeurovmError) if it holds another
-    experiment's results, or lies anywhere inside one's folder (fuzz19 B2: RUN/figures;
+    experiment's results (or a subfolder of it does), or lies anywhere inside one's folder (fuzz19 B2: RUN/figures;
     fuzz20 B1: RUN/figures/sub; only a `train --repeats` folder holds train runs, as
     repeat-<r>), a folder where it writes one of ``files``, a file where it writes one of
     ``folders``, or a ``folders`` it cannot write."""
@@ -70,6 +70,13 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
             raise NeurovmError(f"--out {show_path(out)} lies in a `neurovm {mark[1]}` folder "
                                f"({show_path(up)} holds {mark[0]}): give `{command}` a folder "
                                "of its own")
+    for child in sorted(out.iterdir()) if out.is_dir() else ():  # (fuzz21 B2: a run in the
+        if command == "train --repeats" and REPEAT.fullmatch(child.name):  # folder made its
+            continue  # subfolders' runs refuse their own --resume; its repeats are its own)
+        if child.is_dir() and not child.is_symlink() and (mark := made_by(child)) is not None:
+            raise NeurovmError(f"--out {show_path(out)} holds {show_path(child.name)}, a `neurovm "
+                               f"{mark[1]}` folder: give `{command}` a folder of its own (the "
+                               "run inside could not be resumed)")
     check_written_files(out, files, folders)
 
 
