@@ -174,6 +174,19 @@ def test_lines_end_only_at_line_breaks() -> None:
         assert run_rvm(p).final["a"] == "q"
 
 
+def test_a_unicode_space_in_code_is_refused_not_taken_as_a_separator() -> None:
+    """fuzz21 C3: `.register r<U+00A0>x a b` declared `r` with the symbols x a b (a zero-width
+    space was refused); tokens part at ASCII spaces and tabs only, in comments anything goes."""
+    from neurovm.rvm import run_rvm
+
+    for space, name in (("\u00a0", "U+00A0 NO-BREAK SPACE"), ("\u3000", "U+3000 IDEOGRAPHIC SPACE"),
+                        ("\u2009", "U+2009 THIN SPACE")):
+        with pytest.raises(NeurovmError, match=re.escape(f"u.nasm:1:12: {name} in code: sep")):
+            assemble(f".register r{space}x a b\nmain: put r a\n halt\n", "u.nasm")
+    p = assemble(".register r x a b\t; a\u00a0comment\nmain:\tput\tr a\n halt\n", "t.nasm")
+    assert run_rvm(p).final["r"] == "a"
+
+
 def test_a_program_in_another_encoding_is_named_so(tmp_path) -> None:
     """fuzz20 C4: a Latin-1 byte in a comment was "not a text file"."""
     f = tmp_path / "latin1.nasm"

@@ -403,7 +403,8 @@ def test_a_non_object_entry_in_a_set_is_named_by_index(tmp_path):
         (b'"problem"', "expected a problem object or a list of them, got 'problem'"),
         (b"null", "expected a problem object or a list of them, got null"),
         (b"\xff\xfe{}", "not JSON: the file is not UTF-8 text"),
-        ('{"bases": 7}'.encode("utf-16-le"), "not JSON: the file is not UTF-8 text"),  # no BOM
+        ('{"bases": 7}'.encode("utf-16-le"), "not JSON: a NUL byte at line 1 (UTF-16"),  # no BOM
+        (json.dumps(EXAMPLE).encode() + b"\n\0", "not JSON: a NUL byte at line 2"),  # (fuzz21 C2)
         (
             json.dumps(EXAMPLE).replace('"bases": 7', '"bases": NaN').encode(),
             "NaN is not a JSON number",

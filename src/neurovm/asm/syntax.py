@@ -7,12 +7,14 @@ A line is ``[LABEL:] [STATEMENT [| STATEMENT ...]]``, or a directive ``.NAME ARG
 from __future__ import annotations
 
 import re
+import unicodedata
 from dataclasses import dataclass, field
 
 from neurovm.asm.program import SourceLoc
 from neurovm.errors import NeurovmError, show_path
 
-TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^\s|\[]+")
+TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^ \t\f\v|\[]+")  # (tokens part at ASCII blanks)
+OTHER_SPACE_RE = re.compile(r"[^\S \t\f\v]")  # a Unicode space (U+00A0, U+3000, ...)
 COMMENT_RE = re.compile(r"[;#]")
 #: A label: an identifier, with dots allowed after its first character (`stl.not`, as in the
 #: 2019 NVM's standard library). Labels are symbols of `ipt` and of jump registers.
@@ -63,6 +65,11 @@ def tokenize(text: str, filename: str):
     # end one at a form feed, U+2028 and the like, and run a comment's rest as code
     for lineno, raw in enumerate(LINE_END_RE.split(text), start=1):
         code = COMMENT_RE.split(raw, maxsplit=1)[0]
+        if odd := OTHER_SPACE_RE.search(code):  # (fuzz21 C3: U+00A0 split `r x` unseen)
+            c = odd.group(0)
+            raise err(SourceLoc(filename, lineno, odd.start() + 1, raw), odd.start() + 1,
+                      f"U+{ord(c):04X} {unicodedata.name(c, 'a space')} in code: separate "
+                      "tokens with ASCII spaces or tabs")
         toks = [Tok(m.group(0), m.start() + 1) for m in TOKEN_RE.finditer(code)]
         if toks:
             yield toks, SourceLoc(filename, lineno, toks[0].col, raw)

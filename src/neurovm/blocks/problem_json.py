@@ -57,10 +57,12 @@ def read_json(path: str | os.PathLike[str]) -> Any:
                            "not a problem file")
     try:
         text = data.decode("utf-8-sig")
-        if "\0" in text:  # UTF-16 or UTF-32 without a BOM decodes, with NULs (fuzz16 C5)
-            raise UnicodeDecodeError("utf-8", data, 0, 1, "NUL")
     except UnicodeDecodeError:
         raise NeurovmError(f"{name}: not JSON: the file is not UTF-8 text") from None
+    if "\0" in text:  # (UTF-16 or UTF-32 without a BOM decodes, with NULs: fuzz16 C5)
+        line = text[:text.index("\0")].count("\n") + 1
+        raise NeurovmError(f"{name}: not JSON: a NUL byte at line {line} (UTF-16 or UTF-32 "
+                           "text, or a binary file? save it as UTF-8)")
     try:
         return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants,
                           parse_int=_no_long_integers)

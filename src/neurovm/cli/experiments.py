@@ -133,8 +133,8 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
     """Compiled vs tuned weights of CHECKPOINT on the same seeded held-out problems."""
     from neurovm.experiments.evaluate import evaluate as evaluate_checkpoint
 
-    res = evaluate_checkpoint(checkpoint, problems,
-                              tuple(block_range(blocks)) if blocks else None, seed, noisy=noisy,
+    counts = None if blocks is None else tuple(block_range(blocks))  # (fuzz21 C1: "")
+    res = evaluate_checkpoint(checkpoint, problems, counts, seed, noisy=noisy,
                               workers=workers, backend=backend, address=address,
                               world=world)
     if as_json:
