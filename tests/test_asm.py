@@ -187,6 +187,17 @@ def test_a_unicode_space_in_code_is_refused_not_taken_as_a_separator() -> None:
     assert run_rvm(p).final["r"] == "a"
 
 
+def test_the_machine_pointers_in_a_mov_or_preset_are_named_so() -> None:
+    """fuzz21 C7: `.mov r ipt` said "a directive names only registers the lines above it
+    declare", as if a line could declare ipt."""
+    with pytest.raises(NeurovmError, match="'ipt' is the machine's instruction pointer"):
+        assemble(".register r a b\n.mov r ipt\nmain: halt\n", "m.nasm")
+    with pytest.raises(NeurovmError, match="'spt' is the machine's stack pointer"):
+        assemble(".register r a b\n.mov spt r\nmain: halt\n", "m.nasm")
+    with pytest.raises(NeurovmError, match="unknown register 'ipt' in a preset .the machine's "):
+        assemble(".register r a b\n.program p main ipt=main\nmain: halt\n", "m.nasm")
+
+
 def test_a_program_in_another_encoding_is_named_so(tmp_path) -> None:
     """fuzz20 C4: a Latin-1 byte in a comment was "not a text file"."""
     f = tmp_path / "latin1.nasm"

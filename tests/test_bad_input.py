@@ -1196,8 +1196,10 @@ def test_trace_registers_are_checked_first_and_shape_the_json(problem):
     assert_one_line_error(*_ce(invoke("trace", str(problem), "--registers", "ipt,nosuch")),
                           "--registers: unknown register 'nosuch'; have ipt, spt")
     assert time.perf_counter() - t0 < 3  # before the NVM run, not after it
-    code, out, err = invoke("trace", str(problem), "--machine", "rvm", "--registers", "loc,ipt",
-                            "--start", "1", "--ticks", "3", "--json")
+    assert_one_line_error(*_ce(invoke("trace", str(problem), "--registers", "ipt,loc,ipt")),
+                          "--registers: 'ipt' given twice")  # (fuzz21 C6: two columns)
+    code, out, err = invoke("trace", str(problem), "--machine", "rvm", "--registers", "loc, ipt",
+                            "--start", "1", "--ticks", "3", "--json")  # (C6: ' ipt' unknown)
     assert code == 0, err
     j = json.loads(out)
     code, out, _ = invoke("trace", str(problem), "--machine", "rvm", "--start", "1", "--ticks",

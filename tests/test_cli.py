@@ -125,6 +125,9 @@ def test_an_option_given_twice_is_refused(args, name):
     assert "given twice" not in ok.stderr
     helped = neurovm("run", "examples/echo.nasm", "--input", "a", "-h", "--input", "b", cwd=ROOT)
     assert helped.returncode == 0 and "Usage:" in helped.stdout  # check15 K2: help first
+    # fuzz21 C5: both halves of a --x/--no-x pair (the last won); one half twice is a flag
+    line = one_line_error(neurovm("bench", "--physics", "--quick", "--no-physics", cwd=ROOT))
+    assert "--physics and --no-physics: give one" in line, line
 
 
 def test_asm_error_has_file_line_col(tmp_path):

@@ -113,6 +113,13 @@ def test_resume_continues_and_gives_the_same_survey(surveyed, tmp_path):
     assert len((out / RECORDS_FILE).read_bytes().splitlines()) == CFG.problems
     with pytest.raises(NeurovmError, match="other settings"):
         run_survey(out, SurveyConfig(**{**CFG.__dict__, "seed": 1}), workers=1)
+    # fuzz21 C7: --gallery picks how many failures get pictures, not the records: a rerun
+    # with another one draws them and says so in survey_config.json
+    records = (out / RECORDS_FILE).read_bytes()
+    one = run_survey(out, SurveyConfig(**{**CFG.__dict__, "gallery": 1}), workers=1)
+    assert one["gallery"] == s["gallery"][:1] and one["totals"] == s["totals"]
+    assert json.loads((out / "survey_config.json").read_text())["gallery"] == 1
+    assert (out / RECORDS_FILE).read_bytes() == records  # (no problem run again)
 
 
 def test_two_workers_give_the_same_survey_problem_by_problem(surveyed, tmp_path):

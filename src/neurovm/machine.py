@@ -286,5 +286,8 @@ def _declare_first(register: str) -> str:
     `.heap` said "unknown register 'hv'" of a register the file declares."""
     if register in ("hp", "hv"):
         return " (.heap declares it: put the .heap line above this one)"
+    if register in ("ipt", "spt"):  # (fuzz21 C7: as if a line could declare it)
+        return (f" ({register!r} is the machine's {'instruction' if register == 'ipt' else 'stack'}"
+                " pointer, moved by jumps, calls and returns: no .mov names it)")
     return " (a directive names only registers the lines above it declare)"
 

@@ -232,7 +232,9 @@ class _Asm:
                 reg, _, sym = tok.text.partition("=")
                 r = registers.get(reg)
                 if r is None or reg in ("ipt", "spt") or reg.startswith("__"):
-                    raise err(loc, tok.col, f"unknown register {reg!r} in a preset")
+                    why = (" (the machine's pointer: a .program starts at its label)"
+                           if reg in ("ipt", "spt") else "")  # (fuzz21 C7)
+                    raise err(loc, tok.col, f"unknown register {reg!r} in a preset{why}")
                 if r.real:
                     raise err(loc, tok.col, f"register {reg!r} is real-valued; presets are symbols")
                 if sym not in (r.symbols or ()):

@@ -172,12 +172,16 @@ def cli() -> None:
 
 def _refuse_repeated_options(command: click.Command) -> None:
     """An option that takes a value given twice is a usage error: click keeps the last one
-    without a word (valid15 C3: `run --input a --input eof` dropped `a`). Flags may repeat."""
+    without a word (valid15 C3: `run --input a --input eof` dropped `a`). Flags may repeat,
+    but not both halves of a --x/--no-x pair."""
     parse = command.parse_args
     names = {o: p for p in command.params if isinstance(p, click.Option)
              and not (p.is_flag or p.count) for o in p.opts}
     flags = {o for p in command.params if isinstance(p, click.Option)
              and (p.is_flag or p.count) for o in (*p.opts, *p.secondary_opts)}
+    # both halves of a --x/--no-x pair (fuzz21 C5: `--physics --no-physics`, the last won)
+    halves = {o: p for p in command.params if isinstance(p, click.Option) and p.secondary_opts
+              for o in (*p.opts, *p.secondary_opts)}
 
     def parse_args(ctx: click.Context, args: list[str]) -> list[str]:
         seen: dict[str, str] = {}
@@ -188,6 +192,10 @@ def _refuse_repeated_options(command: click.Command) -> None:
             if a == "--":
                 break
             name = a.split("=", 1)[0]
+            if name in halves:
+                other = seen.setdefault(halves[name].name, name)
+                if other != name:
+                    raise click.UsageError(f"{other} and {name}: give one", ctx=ctx)
             if name in flags or name not in names:
                 continue
             if names[name].name in seen:

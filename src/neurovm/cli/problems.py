@@ -120,10 +120,13 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
     prob = load_problem(problem)
     program = restack_program(prob.bases, prob.max_height)
     names = [r.name for r in program.registers]  # checked before the run, not after it
-    regs = tuple(registers.split(",")) if registers is not None else None  # "": refused
-    for r in regs or ():
+    # (fuzz21 C6: spaces around the names stripped, as --trainable's; one given twice refused)
+    regs = tuple(r.strip() for r in registers.split(",")) if registers is not None else None
+    for i, r in enumerate(regs or ()):  # ("": refused)
         if r not in names:
             raise NeurovmError(f"--registers: unknown register {show(r)}; have {', '.join(names)}")
+        if r in regs[:i]:
+            raise NeurovmError(f"--registers: {show(r)} given twice; name each register once")
     res = run_machine(prob, machine, trace=True, dtype=dtype, device=device, seed=seed)
     tr = res.trace
     if start > tr.ticks:

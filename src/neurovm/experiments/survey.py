@@ -11,9 +11,9 @@ The NVM runs the problems in fixed chunks of CHUNK consecutive indices in the pa
 per weight set, so a problem's commands never depend on which other problems a run or a
 resume asks for); each problem's episodes are then one job on the workers. The parent appends
 one JSON line per problem to ``DIR/problems.jsonl`` (flushed and fsynced) as its job ends; a
-rerun with the same ``--out`` and settings runs only the problems that file lacks, then rewrites
-``survey.json``, ``table.md`` and the pictures (:mod:`neurovm.experiments.survey_figures`)
-from it, atomically. The commands of every failed run are kept, so the gallery replays them.
+rerun with the same ``--out`` and settings (but --gallery) runs the problems that file lacks,
+then rewrites ``survey.json``, ``table.md`` and the pictures (:mod:`neurovm.experiments.
+survey_figures`) from it, atomically. Failed runs keep their commands for the gallery.
 
 Every episode goes through :func:`survey_rollout` with the keywords of :func:`world_args`: the
 one place that passes a world setting and per-problem world seeds (:func:`world_seed`) on.
@@ -259,9 +259,8 @@ def check_config(cfg: SurveyConfig) -> None:
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:
-    """``cfg`` with a checkpoint's number of bases (its tuned weights are for those) and the
-    world's canonical spec (without ``--world``: the checkpoint's world, else the default),
-    and the SHA-256 of the checkpoint file."""
+    """``cfg`` with a checkpoint's bases (its weights' own), the world's canonical spec (no
+    ``--world``: the checkpoint's, else the default) and the checkpoint file's SHA-256."""
     from neurovm.sim.perturb import parse_world
 
     fields = asdict(cfg)
@@ -312,8 +311,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
 
 
 def _same(a: object, b: object) -> bool:
-    """Equal as JSON writes them: 3.0 is not 3 and false is not 0 (fuzz15 F14: Python's ==
-    took them, and survey.json echoed the booleans)."""
+    """Equal as JSON writes them: 3.0 is not 3, false is not 0 (fuzz15 F14: == took them)."""
     return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
 
@@ -322,7 +320,8 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
     if path.exists():
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
-            diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)))
+            diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)) and (
+                k != "gallery" or type(old[k]) is not int))  # (fuzz21 C7: pictures, not records)
             if "checkpoint_sha256" not in diff and isinstance(old.get("checkpoint"), str) and new.get("checkpoint"):
                 diff = [k for k in diff if k != "checkpoint"]  # the same file named another way
         except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON
@@ -336,6 +335,8 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
             raise NeurovmError(one_line(f"{out} holds a survey with other settings "
                                         f"({', '.join(diff)}); use another --out or the same "
                                         "settings"))
+        if not _same(old.get("gallery"), new.get("gallery")):  # (the pictures' count)
+            write_text(path, json.dumps(new, indent=1) + "\n")
     elif read_complete_lines(out / RECORDS_FILE, "a survey records file"):
         raise NeurovmError(one_line(
             f"{show_path(out)} holds survey records but no {CONFIG_FILE}: the settings they "
