@@ -1175,7 +1175,7 @@ def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns()
     with pytest.warns(CapacityWarning, match="the plastic table 'freq' is keyed by random codes "
                       "of 'w' at 16 neurons per symbol, and the run stores back what it recalled"):
         compile_program(assemble(FREQ.format(f=16), "f.nasm"), seed=0)
-    words = "apple pear apple fig pear apple plum apple fig pear pear eof".split()
+    words = ["apple", "pear", "apple", "fig", "pear", "apple", "plum", "apple", "fig", "pear", "pear", "eof"]
     program = assemble(FREQ.format(f=32), "f.nasm")
     for seed in range(2):
         with warnings.catch_warnings():
