@@ -1190,6 +1190,27 @@ def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns()
     assert not [w for w in caught if "plastic table" in str(w.message)]
 
 
+def test_a_literal_a_register_holds_only_through_a_table_is_taken() -> None:
+    """valid21 B1: `cmp r0 odd` / `put r0 even` / `cmp jmp yes`, where r0 (or jmp) holds odd,
+    even or yes only as the values of a `.memory`, were refused as "not a symbol of any
+    register" (a preset r0=odd was taken); they run, equal on both machines."""
+    head = (".register num n0 n1 n2 nil\n.register r0\n.connection kind num r0 default other\n"
+            ".memory kind n1 odd\n.memory kind n2 even\n.connection isit num jmp default no\n"
+            ".memory isit n1 yes\n")
+    for code, register, final in (("put num n1\n    recall kind\n    cmp r0 odd\n    jeq y\n"
+                                   "    halt\ny:  put r0 even\n    halt\n", "r0", "even"),
+                                  ("put num n2\n    recall kind\n    cmp r0 odd\n    jeq y\n"
+                                   "    halt\ny:  put r0 even\n    halt\n", "r0", "even"),
+                                  ("put num n1\n    recall isit\n    cmp jmp yes\n    jeq y\n"
+                                   "    put num n0\n    halt\ny:  halt\n", "num", "n1")):
+        program = assemble(head + "main:\n    " + code, "d.nasm")
+        refs, run = run_both(program, torch.float32)
+        assert_same_runs(program, refs, run)
+        assert refs[0].final[register] == final
+    with pytest.raises(NeurovmError, match="'odd' is neither a register nor a symbol"):
+        assemble(".register r0\nmain:\n    cmp r0 odd\n    halt\n", "n.nasm")
+
+
 def test_the_jump_rule_counts_only_what_the_program_runs_and_jmp_s_own_codes() -> None:
     """valid19 B2: a connection into jmp the program never recalls, or a `.mov` it never
     executes, in a program that never reads jmp, refused random codes at x8 ("the jumps read

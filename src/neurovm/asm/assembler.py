@@ -139,7 +139,11 @@ class _Asm:
             spec=spec,
             labels=set(labels),
             mov_ok={(a, b) for g in spec.mov_groups for a in g for b in g if a != b},
-            symbols_anywhere={s for r in spec.registers.values() for s in r.symbols or ()},
+            symbols_anywhere={s for r in spec.registers.values() for s in r.symbols or ()} | {
+                s for name, pairs in spec.memories.items() for pair in pairs.items()
+                for s in pair if isinstance(s, str)} | {  # (valid21 B1: `.memory kind n1 odd`
+                c.default for c in spec.connections.values()  # then `cmp r0 odd`: refused)
+                if isinstance(c.default, str)},
             heap=self.decl.heap is not None,
         )
         for ln in self.lines:

@@ -95,7 +95,8 @@ class Program:
             return self.starts[name]
         if name == self.default_start:
             return Start(name, self.entry)
-        known = ", ".join(sorted(self.starts)) or "none declared"
+        # (valid21 C2: the default program, from its label, is a name too)
+        known = ", ".join(sorted({*self.starts, self.default_start})) or "none declared"
         raise NeurovmError(f"{self.source_file}: no program named {show(name)} "
                            f"(programs: {known})")
 
