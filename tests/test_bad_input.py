@@ -153,7 +153,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 @pytest.mark.parametrize("machine", ["rvm", "nvm"])
 @pytest.mark.parametrize(("example", "args", "needles"), [
-    ("two_programs.nasm", ["--program", "nope"], ["no program named 'nope'", "main, swap, twice"]),
+    ("two_programs.nasm", ["--program", "nope"], ["no program named 'nope'", "(programs: swap, twice)"]),
     ("two_programs.nasm", ["--program", "k" * 10_000], ["no program named", "..."]),
     ("two_programs.nasm", ["--program", ""], ["no program named ''"]),
     ("echo.nasm", ["--input", "a zz eof"], ["input 'zz' is not a symbol of r0"]),
