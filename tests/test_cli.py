@@ -243,3 +243,25 @@ def test_demo_default_pybullet():
     assert p.returncode == 0, p.stderr
     assert "simulated Poppy Ergo Jr" in p.stdout
     assert "NVM trace == RVM trace at every tick: yes" in p.stdout
+
+
+def test_a_progress_bar_warning_is_one_line():
+    """fuzz18 C3: TQDM_COLOUR=notacolour printed tqdm's warning in Python's two-line format,
+    with a source line of tqdm's, once per progress bar."""
+    import warnings
+
+    from tqdm import TqdmWarning
+
+    from neurovm.cli import _one_line_warnings
+
+    saved = warnings.formatwarning, warnings.filters[:]
+    try:
+        _one_line_warnings()
+        text = warnings.formatwarning(TqdmWarning("Unknown colour (x)"), TqdmWarning, "std.py", 1)
+        assert text == "neurovm: warning: progress bar: Unknown colour (x)\n"
+        other = warnings.formatwarning(UserWarning("u"), UserWarning, "lib.py", 3, "x = 1")
+        assert other.startswith("lib.py:3: UserWarning: u")  # other libraries: Python's
+    finally:
+        warnings.formatwarning = saved[0]
+        warnings.filters[:] = saved[1]
+

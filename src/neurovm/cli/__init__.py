@@ -351,10 +351,13 @@ def _one_line_warnings() -> None:
     def fmt(message, category, filename, lineno, line=None):
         if category.__module__.split(".")[0] == "neurovm":
             return f"neurovm: warning: {one_line(str(message))}\n"
+        if category.__module__.split(".")[0] == "tqdm":  # (fuzz18 C3: TQDM_COLOUR=nonsense,
+            return f"neurovm: warning: progress bar: {one_line(str(message))}\n"  # 4 lines)
         return plain(message, category, filename, lineno, line)
 
     fmt.neurovm = True  # type: ignore[attr-defined]
     warnings.formatwarning = fmt
+    warnings.filterwarnings("once", module="tqdm")  # (one per bar otherwise)
 
 
 def _one_torch_thread() -> None:
