@@ -1197,12 +1197,11 @@ def test_a_literal_a_register_holds_only_through_a_table_is_taken() -> None:
     head = (".register num n0 n1 n2 nil\n.register r0\n.connection kind num r0 default other\n"
             ".memory kind n1 odd\n.memory kind n2 even\n.connection isit num jmp default no\n"
             ".memory isit n1 yes\n")
-    for code, register, final in (("put num n1\n    recall kind\n    cmp r0 odd\n    jeq y\n"
-                                   "    halt\ny:  put r0 even\n    halt\n", "r0", "even"),
-                                  ("put num n2\n    recall kind\n    cmp r0 odd\n    jeq y\n"
-                                   "    halt\ny:  put r0 even\n    halt\n", "r0", "even"),
+    branch = "    cmp r0 odd\n    jeq y\n    halt\ny:  put r0 even\n    halt\n"
+    for code, register, final in (("put num n1\n    recall kind\n" + branch, "r0", "even"),
+                                  ("put num n2\n    recall kind\n" + branch, "r0", "even"),
                                   ("put num n1\n    recall isit\n    cmp jmp yes\n    jeq y\n"
-                                   "    put num n0\n    halt\ny:  halt\n", "num", "n1")):
+                                   + "    put num n0\n    halt\ny:  halt\n", "num", "n1")):
         program = assemble(head + "main:\n    " + code, "d.nasm")
         refs, run = run_both(program, torch.float32)
         assert_same_runs(program, refs, run)
