@@ -92,6 +92,15 @@ def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict])
     of another shape is the table's reading to refuse.)"""
     if not all(isinstance(c, dict) for c in configs):
         return
+    from dataclasses import MISSING, fields
+
+    from neurovm.experiments.train_config import TrainConfig
+
+    # a setting a run wrote before it existed (missing, or None then) is its default
+    # (the paper's VPG seed 1 in benchmarks/results: penalty_discount null)
+    defaults = {f.name: f.default for f in fields(TrainConfig) if f.default is not MISSING}
+    configs = [{**defaults, **{k: v for k, v in c.items() if v is not None or
+                               defaults.get(k) is None}} for c in configs]
     for run, cfg in zip(runs[1:], configs[1:]):
         keys = sorted({*configs[0], *cfg} - set(FREE_SETTINGS))
         diff = next((k for k in keys if configs[0].get(k) != cfg.get(k)), None)
