@@ -205,6 +205,31 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
         assert res[name]["noisy"]["mean_reward"] <= 0
 
 
+def test_weights_whose_machine_does_not_halt_are_named_so(straight, tmp_path, capsys) -> None:
+    """valid22 B1: tuned weights whose NVM faulted before its first motion read as distance
+    1 and movement penalty 0 ("-100 %") in evaluate and the held-out check, with no word."""
+    import torch
+
+    from neurovm.experiments.heldout import report_lines
+
+    out, _ = straight
+    ckpt = torch.load(out / "checkpoint.pt", weights_only=True)
+    ckpt["weights"]["next"] = torch.zeros_like(ckpt["weights"]["next"])  # the loop counter
+    torch.save(ckpt, tmp_path / "broken.pt")
+    capsys.readouterr()
+    _neurovm("evaluate", str(tmp_path / "broken.pt"), "--problems", "2", "--blocks", "3",
+             "--workers", "1")
+    captured = capsys.readouterr()
+    text = captured.out + captured.err
+    assert text.count("did not halt") == 1 and "its NVM did not halt on 2 of 2 problems" in text
+    assert text.index("tuned:") < text.index("did not halt")
+    check = {"iteration": 1, "problems": 2, "noisy_episodes": 1, "paired": {},
+             "machine_did_not_halt": {"compiled": 0, "tuned": 2}}
+    assert report_lines(check)[1:] == [
+        "  the tuned weights' NVM did not halt on 2 of 2 problems (a fault or the tick limit): "
+        "their episodes end where it stopped, so a smaller penalty there is no better motion"]
+
+
 def _tiny(*args: str) -> list[str]:
     """TINY with the flags of ``args`` (FLAG VALUE pairs) in place of its own (an option
     given twice is refused)."""

@@ -146,6 +146,9 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
         r = res[name]
         say(f"  {name:>8s}: mean symbolic distance {r['mean_symbolic_distance']:.3f}, "
             f"mean movement penalty {r['mean_movement_penalty']:.4f}")
+        if stopped := sum(o != "halt" for o in r["machine_outcomes"]):  # (valid22 B1)
+            say(f"  {'':>8s}  its NVM did not halt on {stopped} of {problems} problems (a "
+                "fault or the tick limit): those episodes end where it stopped")
         if noisy:
             q = r["noisy"]
             say(f"  {'':>8s}  with noise ({noisy} episodes each): mean reward "

@@ -97,7 +97,9 @@ def evaluate_weights(weights, probs: list, seed: int, noisy: int, epsilon: float
     seeds = None if setting.is_default else evaluation_world_seeds(seed, len(probs), noisy)
     res = run_rollouts(probs, joints, noise, workers=workers, backend=backend, address=address,
                        setting=setting, world_seeds=seeds)
-    return _figures(res, [len(j) for j in joints], noisy)
+    # (valid22 B1: weights whose NVM faults before any motion read as distance 1 and a
+    # movement penalty of 0, "-100 %"; how each machine run ended is said)
+    return {**_figures(res, [len(j) for j in joints], noisy), "machine_outcomes": run.outcomes}
 
 
 def _figures(res: list, motions: list[int], noisy: int) -> dict:

@@ -96,7 +96,7 @@ def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int,
 
     t0 = time.perf_counter()
     probs = evaluation_problems(cfg.heldout_problems, cfg.blocks, cfg.bases, HELDOUT_SEED)
-    episodes = {}
+    episodes, stopped = {}, {}
     setting = parse_world(cfg.world)  # the same world seeds for both weight sets
     for name, w in (("compiled", initial), ("tuned", tuned)):
         key = _check_key(cfg, setting.spec, w)
@@ -106,9 +106,11 @@ def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int,
                                    address=cfg.address, setting=setting)
             while len(memo) >= _KEPT:
                 memo.pop(next(iter(memo)))
-            memo[key] = res["episodes"]
-        episodes[name] = copy.deepcopy(memo[key])
+            memo[key] = res["episodes"], res["machine_outcomes"]
+        episodes[name] = copy.deepcopy(memo[key][0])
+        stopped[name] = sum(o != "halt" for o in memo[key][1])  # (valid22 B1)
     return {"iteration": iteration, "problems": cfg.heldout_problems,
+            "machine_did_not_halt": stopped,
             "noisy_episodes": cfg.heldout_noisy, "blocks": list(cfg.blocks), "bases": cfg.bases,
             "seed": HELDOUT_SEED, "paired": paired_statistics(episodes["compiled"],
                                                               episodes["tuned"]),
@@ -134,4 +136,9 @@ def report_lines(check: dict) -> list[str]:
         ci = "" if d["ci_low"] is None else f" [{d['ci_low']:+.4f}, {d['ci_high']:+.4f}]"
         lines.append(f"  {name:>28s}: {s['compiled']:.4f} -> {s['tuned']:.4f}{rel}, "
                      f"difference {d['mean']:+.4f}{ci}")
+    for name, n in (check.get("machine_did_not_halt") or {}).items():
+        if n:
+            lines.append(f"  the {name} weights' NVM did not halt on {n} of {check['problems']} "
+                         "problems (a fault or the tick limit): their episodes end where it "
+                         "stopped, so a smaller penalty there is no better motion")
     return lines

@@ -75,6 +75,18 @@ class WindowRecorder:
 
     __call__ = on_step
 
+    def finish(self) -> None:
+        """A window that no step reached (an episode of no motion: a faulted machine's, or
+        one shorter than the window) gets the scene as it ends, as its frame and still
+        (valid22 A5: the gallery's GIF had no frame, a traceback)."""
+        from neurovm.sim.render import render_still
+
+        if any(not f for f in self.frames) or any(s is None for s in self.stills):
+            frame = np.concatenate([render_still(self.world, self.width, self.height),
+                                    self._strip], axis=0)
+            self.frames = [f or [frame] for f in self.frames]
+            self.stills = [frame if s is None else s for s in self.stills]
+
 
 def save_gif(path: Path, frames: list[np.ndarray], every: int = FRAME_EVERY) -> None:
     from neurovm.sim.render import write_image
@@ -107,6 +119,7 @@ def replay(rec: dict, label: str, cfg, windows: list[tuple[int, int, int]]):
 
     ro = survey_rollout(problem, joints, noise=survey_noise(cfg, rec["index"], len(joints)),
                         recorder=recorder, **world_args(cfg, rec["index"]))
+    made[0].finish()
     return ro, made[0]
 
 
