@@ -225,9 +225,10 @@ def test_weights_whose_machine_does_not_halt_are_named_so(straight, tmp_path, ca
     assert text.index("tuned:") < text.index("did not halt")
     check = {"iteration": 1, "problems": 2, "noisy_episodes": 1, "paired": {},
              "machine_did_not_halt": {"compiled": 0, "tuned": 2}}
-    assert report_lines(check)[1:] == [
-        "  the tuned weights' NVM did not halt on 2 of 2 problems (a fault or the tick limit): "
-        "their episodes end where it stopped, so a smaller penalty there is no better motion"]
+    said = ("  the tuned weights' NVM did not halt on 2 of 2 problems (a fault or the tick "
+            "limit): their episodes end where it stopped, so a smaller penalty there is no "
+            "better motion")
+    assert report_lines(check)[1:] == [said]
 
 
 def _tiny(*args: str) -> list[str]:
