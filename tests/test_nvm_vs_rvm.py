@@ -1168,15 +1168,40 @@ done:
 def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns() -> None:
     """valid21 A1: a word counter (`recall freq`, `recall up`, `store freq`, keyed by a random
     w) gave wrong counts or faults with no word at x16 on 4 of 40 seeds (exit 0 on some), and
-    with 10 words on 1 of 16 at x24; at x32 none of 112. A table whose stored values are `put`
-    (counter.nasm's `stop`, 16 of 16 equal at x16) does not warn."""
+    with 10 words on 1 of 16 at x24; valid22 A4: 350 words, 2 of 32 at x32, none at x48-x64;
+    A1: a `call` between the recall and the store; A2: counters in the heap's cells. Warned
+    under 64 per symbol. A table whose stored values are `put` (counter.nasm's `stop`, 16 of
+    16 equal at x16) does not warn."""
     from neurovm.nvm.capacity import CapacityWarning
 
-    with pytest.warns(CapacityWarning, match="the plastic table 'freq' is keyed by random codes "
-                      "of 'w' at 16 neurons per symbol, and the run stores back what it recalled"):
-        compile_program(assemble(FREQ.format(f=16), "f.nasm"), seed=0)
-    words = ["apple", "pear", "apple", "fig", "pear", "apple", "plum", "apple", "fig", "pear", "pear", "eof"]
-    program = assemble(FREQ.format(f=32), "f.nasm")
+    said = "is keyed by random codes of '{}' at {} neurons per symbol, and the run stores back"
+    called = FREQ.replace("    recall up\n", "    call bump\n").replace(
+        "done:", "bump:\n    recall up\n    ret\ndone:")  # (valid22 A1)
+    heap = (".register w apple pear fig plum eof nil\n.register end eof\n.heap 6\n"  # (A2)
+            ".connection slot w hp default nil\n" + "".join(
+                f".memory slot {w} h{i}\n" for i, w in enumerate(("apple", "pear", "fig")))
+            + ".connection up hv hv default nil\n.memory up nil k1\n.memory up k1 k2\n"
+            ".memory up k2 k3\n.codec hp random x{f}\nmain:\n    in w\n    cmp w end\n"
+            "    jeq done\n    recall slot\n    rem\n    recall up\n    mem\n    jmp main\n"
+            "done:\n    halt\n")
+    fed = FREQ.replace(".connection freq w cnt", ".register c fruit veg nil\n.connection cat w c"
+                       " default nil\n.memory cat apple fruit\n.memory cat fig veg\n"
+                       ".connection freq c cnt").replace("    recall freq\n    recall up",
+                                                         "    recall cat\n    recall freq\n"
+                                                         "    recall up")  # (valid22 A3)
+    with pytest.warns(CapacityWarning, match=re.escape(
+            "the plastic table 'freq' is keyed by patterns recalled into 'c' from random codes "
+            "of 'w' at 16 neurons per symbol")):
+        compile_program(assemble(fed.format(f=16), "f.nasm"), seed=0)
+    for text, f, table, key in ((FREQ, 16, "the plastic table 'freq'", "w"),
+                                (FREQ, 32, "the plastic table 'freq'", "w"),
+                                (called, 16, "the plastic table 'freq'", "w"),
+                                (heap, 16, "the heap", "hp")):
+        with pytest.warns(CapacityWarning, match=re.escape(f"{table} " + said.format(
+                key, 16 if key == "hp" else f))):
+            compile_program(assemble(text.format(f=f), "f.nasm"), seed=0)
+    words = "apple pear apple fig pear apple plum apple fig pear pear eof".split()  # noqa: SIM905
+    program = assemble(FREQ.format(f=64), "f.nasm")
     for seed in range(2):
         with warnings.catch_warnings():
             warnings.simplefilter("error", CapacityWarning)

@@ -163,27 +163,28 @@ def check_walked_comparisons(compiled, drifted: dict) -> None:
 #: Random neurons per symbol under which the keys of a plastic table the run stores back
 #: what it recalled from warn (valid21 A1: a word counter, `recall freq` / `recall up` /
 #: `store freq` keyed by a random w: at x16 4 of 40 seeds gave wrong counts or faults with
-#: no word, exit 0 on some; 10 words, 80 stores: 7 of 16 at x16, 1 of 16 at x24; at x32 none
-#: of 112, float64 alike: each store's crosstalk leaks into the other keys' cells, and the
-#: count read back off is stored again).
-REWRITTEN_TABLE_NEURONS = 32
+#: no word, exit 0 on some; 10 words, 80 stores: 7 of 16 at x16, 1 of 16 at x24; valid22 A4:
+#: 350 stores, 2 of 32 at x32, none at x48 and x64; float64 alike: each store's crosstalk
+#: leaks into the other keys' cells, and the count read back off is stored again).
+REWRITTEN_TABLE_NEURONS = 64
 
 
 def _stores_what_it_recalled(prog, table) -> bool:
-    """Whether a `store` of ``table`` stores a value that the straight-line code before it
-    (up to 32 addresses, not across a jump) recalled from ``table``, directly or through
-    recalls and movs of the value register (`recall freq`, `recall up`, `store freq`). A
-    value `put` or read in first is clean: counter.nasm's `stop`, valid14's storeloop and
-    valid19's wear ran equal at x16 on 16 of 16 seeds."""
+    """Whether a `store` of ``table`` (the heap's `mem`) stores a value that the code before
+    it (up to 32 addresses back, through calls and branches, not past a `jmp`, `ret` or
+    `halt`) recalled from ``table``, directly or through recalls and movs of the value
+    register (`recall freq`, `call bump`, `store freq`; valid22 A1). A value `put` or read in
+    first is clean: counter.nasm's `stop`, valid14's storeloop and valid19's wear ran equal
+    at x16 on 16 of 16 seeds."""
     conns = {c.name: c for c in prog.connections}
     for i, ins in enumerate(prog.code):
         if table.name not in ins.stores:
             continue
         reg = table.dst
         for back in reversed(prog.code[max(0, i - 32):i]):
+            if back.halt or back.note.split()[:1] in (["jmp"], ["ret"]):
+                break  # (the code above it does not run into this store)
             into = [conns[n] for n in back.recalls if n in conns]
-            if any(c.dst == "ipt" and c.name != "inc" for c in into) or back.halt:
-                break  # (a jump, a call, a return: another path)
             w = next((c for c in into if c.dst == reg), None)
             if w is None or w.src == w.dst:  # (a self-recall keeps what the register held)
                 continue
@@ -196,23 +197,32 @@ def _stores_what_it_recalled(prog, table) -> bool:
 
 
 def check_rewritten_tables(compiled) -> None:
-    """A plastic table of the program's keyed by a random register whose code stores back
-    what it recalled from it (:func:`_stores_what_it_recalled`), under
-    REWRITTEN_TABLE_NEURONS per symbol: a warning (the compile-time checks see only W(0),
-    recalled from clean keys)."""
+    """A plastic table (the program's, or the heap's) keyed by random codes, or by patterns
+    a recall from random codes leaves (valid22 A3: `recall cat` from a random w into c, then
+    `freq` keyed by c), whose code stores back what it recalled from it
+    (:func:`_stores_what_it_recalled`), under REWRITTEN_TABLE_NEURONS per symbol: a warning
+    (the compile-time checks see only W(0), recalled from clean keys)."""
     prog = compiled.program
+    random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
+    used = {n for ins in prog.code for n in ins.recalls}
     for c in prog.connections:
-        cd = compiled.codecs.get(c.src)
-        if (c.kind != "user" or not c.plastic or cd is None or cd.kind != "random"
-                or not _stores_what_it_recalled(prog, c)):
+        if not c.plastic or c.kind not in ("user", "heap"):
             continue
+        via = next((d for d in prog.connections if d.dst == c.src and d.src in random and
+                    d.src != d.dst and d.kind in CHAIN_KINDS and d.name in used), None)
+        key = c.src if c.src in random else via.src if via is not None else None
+        if key is None or not _stores_what_it_recalled(prog, c):
+            continue
+        cd = compiled.codecs[key]
         per = cd.size / max(1, len(cd.symbols))
         if per < REWRITTEN_TABLE_NEURONS:
+            name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
+            how = "" if key == c.src else f"patterns recalled into {c.src!r} from "
             warnings.warn(CapacityWarning(
-                f"{prog.source_file}: the plastic table {c.name!r} is keyed by random codes of "
-                f"{c.src!r} at {per:.3g} neurons per symbol, and the run stores back what it "
+                f"{prog.source_file}: {name} is keyed by {how}random codes of "
+                f"{key!r} at {per:.3g} neurons per symbol, and the run stores back what it "
                 "recalled from it: each store's crosstalk leaks into the other keys' cells, "
-                f"and the NVM may part from the RVM; give {c.src!r} "
+                f"and the NVM may part from the RVM; give {key!r} "
                 f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
-                f"(.codec {c.src} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
+                f"(.codec {key} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
             return
