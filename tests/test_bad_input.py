@@ -1252,6 +1252,12 @@ def _set(doc: dict, path: str, value) -> dict:
     ("config.heldout_problems", 32, "heldout.problems 64 is not the run's heldout_problems 32"),
     ("heldout.bases", 5.0, "heldout.bases 5.0 is not a whole number"),  # check15 K3
     ("heldout.iteration", True, "heldout.iteration True is not a whole number"),
+    # fuzz22 B1: what `train --resume` would take for damaged, the table took
+    ("heldout.iteration", 7, "heldout.iteration 7 is not the run's iterations 64"),
+    ("heldout.seed", 99, "heldout.seed 99 is not the run's held-out check's seed 0"),
+    ("heldout", None, "heldout is missing, though the run's heldout_problems is 64"),
+    ("heldout.seconds", 1e300, "wall_seconds 2"),
+    ("wall_seconds", 600000.0, "wall_seconds 600000.0 is not training_seconds + heldout.seconds"),
 ])
 def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, value, needle):
     """fuzz14 A2: a summary whose settings, counts or held-out statistics (recomputed from

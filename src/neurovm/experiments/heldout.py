@@ -106,7 +106,7 @@ def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int,
                                    address=cfg.address, setting=setting)
             while len(memo) >= _KEPT:
                 memo.pop(next(iter(memo)))
-            memo[key] = res["episodes"], res["machine_outcomes"]
+            memo[key] = res["episodes"], res.get("machine_outcomes", ())
         episodes[name] = copy.deepcopy(memo[key][0])
         stopped[name] = sum(o != "halt" for o in memo[key][1])  # (valid22 B1)
     return {"iteration": iteration, "problems": cfg.heldout_problems,

@@ -152,16 +152,29 @@ def summary_error(s: dict) -> str | None:
     if isinstance(last, dict) and "iteration" in last and last["iteration"] != cfg["iterations"] - 1:
         return f"last_iteration.iteration {show(last['iteration'])} is not the run's last"
     h = s.get("heldout")
+    if h is None and cfg.get("heldout_problems"):  # (fuzz22 B1: a row of dashes)
+        return f"heldout is missing, though the run's heldout_problems is {cfg['heldout_problems']}"
     if not isinstance(h, dict) or not isinstance(h.get("episodes"), dict):
         return None
+    from neurovm.experiments.heldout import HELDOUT_SEED
+
     if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
         return f"heldout.seconds {show(h.get('seconds'))} is not a duration"
+    wall, parts = s.get("wall_seconds"), (s.get("training_seconds"), h.get("seconds"))
+    if all(isinstance(x, (int, float)) for x in (wall, *parts)) and not math.isclose(
+            wall, sum(parts), rel_tol=1e-9, abs_tol=1e-6):  # (fuzz22 B1: 10000 min shown)
+        return (f"wall_seconds {show(wall)} is not training_seconds + heldout.seconds "
+                f"({show(sum(parts))})")
     for key in ("iteration", "problems", "noisy_episodes", "bases", "seed"):  # (check15 K3)
         if key in h and type(h[key]) is not int:
             return f"heldout.{key} {show(h[key])} is not a whole number"
     if "blocks" in h and not (isinstance(h["blocks"], list)
                               and all(type(b) is int for b in h["blocks"])):
         return f"heldout.blocks {show(h['blocks'])} is not a list of block counts"
+    for key, want in (("iteration", cfg["iterations"]), ("seed", HELDOUT_SEED)):
+        if key in h and h[key] != want:  # (fuzz22 B1: resume's check would redo it)
+            what = "iterations" if key == "iteration" else "held-out check's seed"
+            return f"heldout.{key} {show(h[key])} is not the run's {what} {show(want)}"
     try:
         eps = h["episodes"]
         shapes = {len(eps[w][k]) for w in ("compiled", "tuned")
