@@ -2362,8 +2362,9 @@ def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
     """fuzz17 A1: arrays nested 200,000 deep in a summary.json, config.json, trials.jsonl,
     survey_config.json or problems.jsonl raised RecursionError (a 40-line traceback, exit 1);
     in the pose cache the table is solved again, as for any other bad cache file."""
-    from neurovm.experiments import survey, train, tune_table, validate_records
+    from neurovm.experiments import survey, tune_table, validate_records
     from neurovm.experiments.train import TrainConfig
+    from neurovm.experiments.train_config import check_config_file
     from neurovm.sim import ik
 
     deep = "[" * 200_000 + "]" * 200_000
@@ -2373,7 +2374,7 @@ def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
     cfg = survey.SurveyConfig(problems=1, blocks=(3,))
     cases = (
         (lambda: tune_table._read(tmp_path / "summary.json"), "summary.json: not a readable summary (nested too deeply)"),
-        (lambda: train._check_config_file(tmp_path / "config.json", TrainConfig(blocks=(2,))),
+        (lambda: check_config_file(tmp_path / "config.json", TrainConfig(blocks=(2,))),
          "config.json: not a training run's configuration"),
         (lambda: validate_records.read_trials(tmp_path / "trials.jsonl"), "trials.jsonl:1: not a trial record"),
         (lambda: survey._check_resume(tmp_path, cfg), "survey_config.json: not a survey configuration"),
@@ -2511,8 +2512,11 @@ def test_a_repeats_folder_holds_one_configuration(tmp_path, trained):
     assert code == 0, err
     for other, says in ((["--seed", "1", "--bases", "4"], "have bases=3, not 4"),
                         (["--seed", "1", "--bases", "3", "--lr", "0.1"], "have lr=0.0005, not 0.1"),
-                        (["--seed", "5", "--bases", "3"], "have seed=1, not 5 (repeat r runs")):
-        assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *base, *other, "--out",
+                        (["--seed", "5", "--bases", "3"], "have seed=1, not 5 (repeat r runs"),
+                        (["--seed", "1", "--bases", "3", "--iterations", "2"],  # (fuzz22 B2)
+                         "have iterations=1, not 2")):
+        iterations = [] if "--iterations" in other else ["--iterations", "1"]
+        assert_one_line_error(*_ce(invoke("train", *iterations, *base, *other, "--out",
                                           str(rpt / "repeat-1"))), says)
         assert not (rpt / "repeat-1").exists()
     code, _, err = invoke("train", "--iterations", "1", *base, "--seed", "1", "--bases", "3",
@@ -2527,6 +2531,15 @@ def test_a_repeats_folder_holds_one_configuration(tmp_path, trained):
         f.write_text(json.dumps(doc))
     assert_one_line_error(*_ce(invoke("tune-table", str(rpt))), "repeat-0 ran lr=0.0005 and "
                           "repeat-1 lr=0.1: the runs of one folder are one configuration's")
+    # fuzz22 B2: a repeat of another seed, found before repeat 0 is trained in full
+    late = tmp_path / "late"
+    code, _, err = invoke("train", "--iterations", "1", *base, "--seed", "5", "--bases", "3",
+                          "--out", str(late / "repeat-1"))
+    assert code == 0, err
+    assert_one_line_error(*_ce(invoke("train", "--iterations", "1", *base, "--seed", "0",
+                                      "--bases", "3", "--repeats", "2", "--resume", "--out",
+                                      str(late))), "has seed=5, not 1")
+    assert not (late / "repeat-0").exists()
     linked = tmp_path / "linked"
     linked.mkdir()
     (linked / "repeat-0").symlink_to(trained)

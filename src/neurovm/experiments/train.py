@@ -23,7 +23,6 @@ from neurovm import limits
 from neurovm.atomic import (
     folder_lock,
     make_out_dir,
-    refuse_special,
     write_text,
 )
 from neurovm.blocks.problem import sample_problem
@@ -41,7 +40,7 @@ from neurovm.experiments.checkpoint import (
 from neurovm.experiments.ppo import ppo_update
 from neurovm.experiments.run_folders import REPEAT, check_result_folder
 from neurovm.experiments.stats import json_finite
-from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
+from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig, check_config_file
 from neurovm.experiments.train_records import (
     CONFIG,
     FIGURE_14,
@@ -201,9 +200,10 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
     if resume:  # the run's config.json, else (check15 K6: removed) its summary's config
-        _check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
-    if (m := REPEAT.fullmatch(out.name)) and (first := out.parent / "repeat-0" / CONFIG).is_file():
-        _check_config_file(first, cfg, int(m.group(1)))  # (fuzz21 A3: another configuration)
+        check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
+    if ((m := REPEAT.fullmatch(out.name)) and int(m.group(1)) > 0
+            and (first := out.parent / "repeat-0" / CONFIG).is_file()):
+        check_config_file(first, cfg, int(m.group(1)))  # (fuzz21 A3: another configuration)
     saved = None  # the checkpoint's own record of its rows' rewards
     if resume and ckpt_path.exists():
         state = restore_state(cfg, nvm, ckpt := load_checkpoint(ckpt_path))
@@ -263,37 +263,6 @@ def _holds_a_run(out: Path) -> bool:
     """A run's checkpoint is there, or its metrics (a run killed before its first checkpoint)."""
     metrics = out / METRICS
     return (out / CHECKPOINT).exists() or (metrics.is_file() and metrics.stat().st_size > 0)
-
-
-def _check_config_file(path: Path, cfg: TrainConfig, repeat: int | None = None) -> None:
-    """A resumed run's config.json (if there) says the run that ``cfg`` continues: fuzz15
-    F19, a checkpoint of seed 1 dropped into a folder of seed 0 was resumed with --seed 1,
-    config.json rewritten and two runs' rows mixed in metrics.csv. With ``repeat`` r, the
-    config.json of repeat 0 beside repeat r: the same settings, seed S + r."""
-    if not path.exists():
-        return
-    refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-        if path.name == SUMMARY:
-            if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
-                return  # a damaged summary is rewritten (write_summary)
-            doc = doc["config"]
-        old = TrainConfig.from_dict(doc)
-    except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError,
-            RecursionError):  # (fuzz17 A1: JSON nested too deeply)
-        raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
-                           "another --out") from None
-    if repeat is not None and repeat > 0:
-        old = replace(old, seed=old.seed + repeat)
-    if (diff := cfg.difference(old)) and repeat is not None:
-        raise NeurovmError(f"{show_path(path)}: the runs of this --repeats folder have "
-                           f"{diff[0]}={diff[1]!r}, not {diff[2]!r} (repeat r runs seed S + r): "
-                           "give another configuration a folder of its own")
-    if diff:
-        raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff[0]}="
-                           f"{diff[1]!r}, not {diff[2]!r}: resume it with its own settings, "
-                           "or choose another --out")
 
 
 def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:
@@ -398,6 +367,8 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
         if rep.is_dir():
             check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY),
                                 ("figures", "tensorboard", HELDOUT))
+            if resume and (rep / CONFIG).is_file():  # (fuzz22 B2: found after repeat 0 ran)
+                check_config_file(rep / CONFIG, replace(cfg, seed=cfg.seed + r))
             if not resume and _holds_a_run(rep):
                 raise NeurovmError(f"{show_path(out)} already holds runs of --repeats "  # (fuzz18 C1)
                                    f"({rep.name}): pass --resume to continue them or choose "

@@ -7,14 +7,17 @@ iterations of 16 problems x 16 episodes, 5 blocks on 5 bases) and reference-fact
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any
 
 from neurovm import limits
-from neurovm.errors import NeurovmError, show
+from neurovm.atomic import refuse_special
+from neurovm.errors import NeurovmError, show, show_path
 from neurovm.parallel import BACKENDS
 
 TRAIN_STREAM = 31_415  # problem streams: training and evaluation never share a problem
@@ -293,3 +296,38 @@ def text_field_errors(cfg: Mapping[str, Any]) -> list[str]:
         except NeurovmError as e:
             bad.append(f"config {key}: {e}")
     return bad
+
+
+def check_config_file(path: Path, cfg: TrainConfig, repeat: int | None = None) -> None:
+    """A resumed run's config.json (if there) says the run that ``cfg`` continues: fuzz15
+    F19, a checkpoint of seed 1 dropped into a folder of seed 0 was resumed with --seed 1,
+    config.json rewritten and two runs' rows mixed in metrics.csv. With ``repeat`` r, the
+    config.json of repeat 0 beside repeat r: the same settings, seed S + r."""
+    if not path.exists():
+        return
+    refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+        if path.name == "summary.json":  # (check15 K6: the summary's config)
+            if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
+                return  # a damaged summary is rewritten (write_summary)
+            doc = doc["config"]
+        old = TrainConfig.from_dict(doc)
+    except (OSError, ValueError, TypeError, KeyError, AttributeError, NeurovmError,
+            RecursionError):  # (fuzz17 A1: JSON nested too deeply)
+        raise NeurovmError(f"{show_path(path)}: not a training run's configuration; choose "
+                           "another --out") from None
+    if repeat is None:
+        if diff := cfg.difference(old):
+            raise NeurovmError(f"{show_path(path)}: the run in this folder has {diff[0]}="
+                               f"{diff[1]!r}, not {diff[2]!r}: resume it with its own "
+                               "settings, or choose another --out")
+        return
+    old = replace(old, seed=old.seed + repeat)  # (and what the table compares: fuzz22 B2)
+    diff = cfg.difference(old) or next(((k, getattr(old, k), getattr(cfg, k)) for k in (
+        "iterations", "heldout_problems", "heldout_noisy") if getattr(old, k) != getattr(cfg, k)),
+        None)
+    if diff:
+        raise NeurovmError(f"{show_path(path)}: the runs of this --repeats folder have "
+                           f"{diff[0]}={diff[1]!r}, not {diff[2]!r} (repeat r runs seed S + r): "
+                           "give another configuration a folder of its own")
