@@ -127,8 +127,7 @@ def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:
-    """``text`` as UTF-8; a file name's undecodable bytes in it (surrogate escapes, as Python
-    reads them from the system) are written back as those bytes (fuzz21 A2: a traceback)."""
+    """``text`` as UTF-8, a file name's undecodable bytes in it as those bytes (fuzz21 A2)."""
     write_bytes(path, text.encode("utf-8", "surrogateescape"))
 
 
@@ -246,8 +245,7 @@ def check_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
         raise NeurovmError(f"{where}: not a valid path")
     bad = next((c for c in str(text) if "\udc80" <= c <= "\udcff"), None)
     if bad is not None:  # (fuzz21 A2: tensorboard's writer could not encode it, a traceback)
-        raise NeurovmError(f"{where}: the name is not UTF-8 (byte 0x{ord(bad) - 0xdc00:02x}): "
-                           "rename it, or use another folder")
+        raise NeurovmError(f"{where}: the name is not UTF-8 (byte 0x{ord(bad) - 0xdc00:02x}): rename it")
     p = Path(text)
     try:
         st = _stat(p)
