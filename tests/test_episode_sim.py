@@ -129,6 +129,13 @@ def test_rollouts_of_problems_come_back_in_problem_order_whatever_runs_first():
         np.testing.assert_array_equal(got.steps, alone.steps)
         # the estimate the order comes from: within 2 % of the noiseless episode's steps
         assert abs(int(alone.steps[0]) - e) <= 0.02 * e
+    # fuzz22 B3: one episode's noise [T, 6] ran T episodes, each a constant row; a list of
+    # fewer joints than problems gave fewer results
+    with pytest.raises(ValueError, match=r"noise must be \[K, T, 6\]"):
+        rollouts(problems[0], joints[0], noise[0][0])
+    with pytest.raises(ValueError, match="3 problems need as many joints and noise arrays"):
+        run_rollouts(problems, joints[:1], noise, workers=1)
+    assert len(rollouts(problems[0], joints[0], noise[0][:0]).distance) == 1  # K = 0
 
 
 def test_an_episode_without_a_single_command_is_a_result():

@@ -201,6 +201,10 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
     ``world_seeds``: one world seed per episode ``[1 + K]`` (None: every episode seed None).
     """
     world = world if world is not None else process_world(problem.bases, setting)
+    shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
+    if len(shape) != 3 or shape[1:] != np.shape(np.asarray(joints).reshape(-1, 6)):
+        raise ValueError(f"noise must be [K, T, 6] for joints of {len(joints)} motions "
+                         f"(K noisy episodes, K may be 0), got shape {shape}")
     episodes = [None, *noise]
     seeds = [None] * len(episodes) if world_seeds is None else [int(s) for s in world_seeds]
     if len(seeds) != len(episodes):
@@ -245,6 +249,9 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
     if world_seeds is not None and len(world_seeds) != len(problems):
         raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
                            f"got {len(world_seeds)}")
+    if not len(problems) == len(joints) == len(noise):  # (fuzz22 B3: zip dropped the rest)
+        raise ValueError(f"{len(problems)} problems need as many joints and noise arrays, got "
+                         f"{len(joints)} and {len(noise)}")
     if setting.is_default and world_seeds is None:
         jobs = list(zip(problems, joints, noise))
         fn = rollouts
