@@ -1215,6 +1215,33 @@ def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns()
     assert not [w for w in caught if "plastic table" in str(w.message)]
 
 
+def test_a_put_right_after_a_branch_on_random_codes_into_a_real_key_warns() -> None:
+    """valid22 A6: `cmp w yes` (w random), `jeq one`, `put loc p0`, `recall where` into a
+    real register: the vector came back 1e-4 to 7e-4 off at x16 to x256 (no word, exit 0);
+    the put is keyed by the branch's ipt (three `nop`s between: still 2.8e-4 off). Warned at
+    any size; not where w is Hadamard (or only jmp random), and those run equal."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    text = (".register w yes no nil\n.register loc p0 p1 nil\n.real pos 2\n"
+            ".connection where loc pos default [0, 0]\n.memory where p0 [0.1, 0.25]\n"
+            ".memory where p1 [0.2, -0.5]\n.memory where nil [0, 0]\n{codec}main:\n"
+            "    in w\n    cmp w yes\n    jeq one\n{nops}    put loc p0\n    recall where\n"
+            "    halt\none:\n{nops}    put loc p1\n    recall where\n    halt\n")
+    for f, nops in ((16, ""), (256, ""), (16, "    nop\n" * 3)):
+        with pytest.warns(CapacityWarning, match=re.escape(
+                "`jeq one` branches on a comparison of random codes of 'w', and a `put loc` "
+                "right after it writes the key of 'where' into the real register 'pos'")):
+            compile_program(assemble(text.format(codec=f".codec w random x{f}\n", nops=nops),
+                                     "b.nasm"), seed=0)
+    for codec, nops in (("", ""), (".codec jmp random x16\n", "")):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            program = assemble(text.format(codec=codec, nops=nops), "b.nasm")
+            refs, run = run_both(program, torch.float32, inputs=[["yes"]])
+        assert_same_runs(program, refs, run)
+        assert tuple(refs[0].final["pos"]) == (0.2, -0.5)
+
+
 def test_a_literal_a_register_holds_only_through_a_table_is_taken() -> None:
     """valid21 B1: `cmp r0 odd` / `put r0 even` / `cmp jmp yes`, where r0 (or jmp) holds odd,
     even or yes only as the values of a `.memory`, were refused as "not a symbol of any

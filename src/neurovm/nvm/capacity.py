@@ -70,6 +70,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     the first one at 0 or below (``strict=False``: warns for those too). Returns connection
     -> smallest margin."""
     from neurovm.nvm.chain_rules import (
+        check_branch_puts,
         check_mixed_chains,
         check_rewritten_tables,
         check_walked_comparisons,
@@ -98,6 +99,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     _check_real_recalls(compiled, random, strict)
     check_mixed_chains(compiled, random)
     check_rewritten_tables(compiled)
+    check_branch_puts(compiled)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
     if not _check_comparisons(compiled, min_margin, strict, drifted):
         check_walked_comparisons(compiled, drifted)

@@ -226,3 +226,47 @@ def check_rewritten_tables(compiled) -> None:
                 f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
                 f"(.codec {key} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
             return
+
+
+#: Addresses after a branch (either way) in which a `put` still meets the branch's noisy ipt
+#: (each `inc` recall shrinks the noise by about tanh'(1) / tanh(1) = 0.55: three `nop`s
+#: left 2.8e-4 of it in a real vector; eight leave under 1e-5 of the worst seen, 7e-4).
+BRANCH_PUT_WINDOW = 8
+
+
+def check_branch_puts(compiled) -> None:
+    """valid22 A6: `cmp w yes` (w random), `jeq one`, then `put loc p0` with loc the key of a
+    table into a real register: the branch recalls ipt from the jmp the comparison left (a
+    recall under w's random pattern), the put is keyed by ipt, and the real vector came back
+    1e-4 to 7e-4 off at x16 to x256, float64 alike (no sigma cleans a real value), and
+    still 2.8e-4 with three `nop`s between. A warning at any size: the noise does not shrink
+    with the codec."""
+    from neurovm.nvm.compare_check import _sides
+
+    prog = compiled.program
+    random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
+    compared = sorted({r for a, b, _ in _sides(compiled) for r in (a, b) if r in random})
+    conns = {c.name: c for c in prog.connections}
+    keys = {c.src: c for c in prog.connections if c.kind == "user" and prog.register(c.dst).real}
+    if not compared or not keys:
+        return
+    for i, ins in enumerate(prog.code):
+        if not any(conns[n].src == "jmp" and conns[n].dst == "ipt" for n in ins.recalls
+                   if n in conns):
+            continue
+        words = ins.note.split()
+        starts = [i + 1] + [prog.labels[words[1]]] * (len(words) > 1 and words[1] in prog.labels)
+        for k in (k for t in starts for k in range(t, min(t + BRANCH_PUT_WINDOW, len(prog.code)))):
+            put = next((conns[n] for n in prog.code[k].recalls if n in conns
+                        and conns[n].kind == "put" and conns[n].dst in keys), None)
+            if put is not None:
+                table = keys[put.dst]
+                warnings.warn(CapacityWarning(
+                    f"{prog.source_file}: `{ins.note}` branches on a comparison of random codes "
+                    f"of {compared[0]!r}, and a `put {put.dst}` right after it writes the key of "
+                    f"{table.name!r} into the real register {table.dst!r}: the put is keyed by "
+                    "the branch's ipt, which carries the comparison's crosstalk, and no sigma "
+                    f"cleans a real value (off by up to 7e-4 at any size); give {compared[0]!r} "
+                    "Hadamard codes"), stacklevel=4)
+                return
+
