@@ -1359,6 +1359,13 @@ def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:
     return folder
 
 
+def test_tune_table_refuses_an_empty_folder_name(tmp_path, monkeypatch):
+    """fuzz22 C5: `tune-table ""` read the working folder as a configuration."""
+    monkeypatch.chdir(tmp_path)
+    for args in (("",), ("nosuch", ""), (" ",)):
+        assert_one_line_error(*_ce(invoke("tune-table", *args)), "a FOLDER is an empty name")
+
+
 def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
     """A copy like repeat-0-backup is no run; repeat-00 next to repeat-0 is refused."""
     import shutil

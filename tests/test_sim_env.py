@@ -198,7 +198,9 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
                        ({"num_blocks": 7, "num_bases": 2, "max_height": 3}, "1 to 6 blocks"),
                        ({"num_blocks": 10**9, "num_bases": 5}, "num_blocks 1000000000 does not fit"),
                        ({"num_blocks": 3, "num_bases": 100000}, "num_bases must be from 2 to 10"),
-                       ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit")):
+                       ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit"),
+                       ({"max_motions": 0}, "max_motions must be at least 1, got 0"),  # (fuzz22
+                       ({"max_motions": -1}, "max_motions must be at least 1, got -1")):  # C3)
         with pytest.raises(ValueError, match=needle):  # (fuzz20 B2: a 37 GiB grid first)
             PoppyBlocksEnv(**kw)
     PoppyBlocksEnv(num_blocks=2, num_bases=2, render_size=np.array([64, 48])).close()  # (C5)

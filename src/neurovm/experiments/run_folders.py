@@ -124,6 +124,8 @@ def check_folders(folders: list[Path | str]) -> None:
     table or a Figure 14 file (each configuration needs a folder name of its own)."""
     if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
         raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
+    if any(not str(f).strip() for f in folders):  # (fuzz22 C5: '' read the working folder)
+        raise NeurovmError("a FOLDER is an empty name: give a training run's folder")
     own = "; give each configuration a folder of its own name"
     seen: dict[tuple[str, object], Path | str] = {}
     for f in folders:

@@ -79,10 +79,9 @@ class PoppyBlocksEnv(gymnasium.Env):
             raise TypeError(f"fast must be True or False, got {fast!r:.40}")
 
         for value, name in ((num_blocks, "num_blocks"), (num_bases, "num_bases"),
-                            (max_height, "max_height"), (max_motions, "max_motions")):
+                            (max_height, "max_height")):
             checked_count(value, name)  # an int (fuzz18 B4: '3' and 1.5 failed inside or ran)
-        if max_motions < 1:
-            raise NeurovmError(f"max_motions must be at least 1, got {max_motions}")
+        checked_count(max_motions, "max_motions", 1)  # (fuzz22 C3: -1 and 0 said it apart)
         if not limits.MIN_SIM_BASES <= num_bases <= limits.MAX_BASES:  # (fuzz20 B2: before
             raise ValueError(f"num_bases must be from {limits.MIN_SIM_BASES} to "  # a grid of
                              f"{limits.MAX_BASES}, got {num_bases}")  # 10**9 blocks is made)
