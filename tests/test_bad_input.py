@@ -1359,6 +1359,15 @@ def _tuning_copy(folder: Path, repeats=(0,), src: str = "vpg") -> Path:
     return folder
 
 
+def test_a_number_flag_that_rounds_to_zero_is_named_so(tmp_path):
+    """fuzz22 C4: `--lr 1e-400` was refused as "0.0 is not a number in (0, 1]", and `survey
+    --noise 1e-400` ran noiseless without a word."""
+    for args in (("train", "--lr", "1e-400", "--out", str(tmp_path / "t")),
+                 ("survey", "--noise", "1e-400", "--out", str(tmp_path / "s"))):
+        assert_one_line_error(*_ce(invoke(*args)), "'1e-400' is too small: it rounds to 0")
+    assert not list(tmp_path.iterdir())
+
+
 def test_tune_table_refuses_an_empty_folder_name(tmp_path, monkeypatch):
     """fuzz22 C5: `tune-table ""` read the working folder as a configuration."""
     monkeypatch.chdir(tmp_path)

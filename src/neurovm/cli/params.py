@@ -100,6 +100,9 @@ class FiniteFloat(click.ParamType):
             self.fail(f"{show(value)} is not a number (ASCII digits, e.g. 0.5)", param, ctx)
         if not math.isfinite(x):
             self.fail(f"{show(value)} is not a finite number", param, ctx)
+        if x == 0 and not isinstance(value, float) and any(c in "123456789" for c in
+                                                           str(value).lower().split("e")[0]):
+            self.fail(f"{show(value)} is too small: it rounds to 0", param, ctx)  # (fuzz22 C4)
         if x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:
             left = "(" if self.lo_open else "["
             unit = f" {self.unit}" if self.unit else ""
