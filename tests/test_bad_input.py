@@ -1707,6 +1707,10 @@ def test_the_machines_python_calls_name_a_bad_argument():
         (lambda: nvm.run(batch=2.0), TypeError, "batch must be an integer"),
         (lambda: nvm.run(max_ticks=-1), ValueError, "max_ticks must be at least 0"),
         (lambda: run_rvm(program, max_ticks=2.5), TypeError, "max_ticks must be an integer"),
+        (lambda: nvm.run(outputs="cnt"), TypeError, "outputs must be a sequence of register"),
+        (lambda: nvm.run(outputs=("nope",)), ValueError, "'nope' is not a register"),  # fuzz22
+        (lambda: nvm.run(check_every=-1), ValueError, "check_every must be at least 0"),  # C1
+        (lambda: nvm.run(check_every=0.5), TypeError, "check_every must be an integer"),
         (lambda: nvm.run(weights={"inc": torch.zeros(1)}), ValueError,
          f"weights['inc']: a tensor of shape {shape}"),
         (lambda: NVM(compiled, dtype=torch.int32), TypeError, "dtype must be torch.float16"),

@@ -140,6 +140,7 @@ class NVM:
         ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
         batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every)
+        outputs = _checked_outputs(self.compiled.program, outputs)
         self._check_batch_fits(batch)
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
@@ -298,11 +299,23 @@ def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, i
     look at one instance, so with more a ValueError (valid15 B4: they were ignored)."""
     batch = checked_count(batch, "batch", 1)
     max_ticks = checked_count(max_ticks, "max_ticks")
+    checked_count(check_every, "check_every")  # (fuzz22 C1: -1 and 0.5 were taken)
     if batch > 1 and (watch or check_every):
         raise ValueError(f"{'watch' if watch else 'check_every'} checks one instance's "
                          f"writes: run batch=1, not {batch}")
     return batch, max_ticks
 
+
+
+def _checked_outputs(program, outputs) -> tuple[str, ...]:
+    """``outputs`` of :meth:`NVM.run` as register names of ``program`` (fuzz22 C1: "out" was
+    split into 'o', 'u', 't', and an unknown name was taken without a word)."""
+    if isinstance(outputs, str) or not all(isinstance(r, str) for r in outputs):
+        raise TypeError(f"outputs must be a sequence of register names, got {outputs!r:.60}")
+    names = {r.name for r in program.registers}
+    if unknown := [r for r in outputs if r not in names]:
+        raise ValueError(f"outputs: {unknown[0]!r} is not a register of the program")
+    return tuple(outputs)
 
 
 def _range_error(dtype: torch.dtype, what: str) -> NeurovmError:
