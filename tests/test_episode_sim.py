@@ -138,6 +138,23 @@ def test_rollouts_of_problems_come_back_in_problem_order_whatever_runs_first():
     assert len(rollouts(problems[0], joints[0], noise[0][:0]).distance) == 1  # K = 0
 
 
+def test_the_episode_calls_name_a_bad_argument():
+    """fuzz22 C2: rollout with world None or joints "abc", and machine_commands given one
+    Problem, failed deep in numpy or Python."""
+    from neurovm.episode import machine_commands, rollout
+    from neurovm.sim.world import World
+
+    with pytest.raises(TypeError, match="one problem as \\[problem\\]"):
+        machine_commands(THREE_BLOCKS, "rvm")
+    with pytest.raises(TypeError, match="world must be a World, got NoneType"):
+        rollout(None, THREE_BLOCKS, np.zeros((1, 6)))
+    with World(7) as world:
+        for joints, noise in (("abc", None), (0.5, None), ([[0.0] * 6, [0.0] * 5], None),
+                              (np.zeros((2, 6)), np.zeros((3, 6)))):
+            with pytest.raises(ValueError, match="joints must be \\[T, 6\\] angles"):
+                rollout(world, THREE_BLOCKS, joints, noise=noise)
+
+
 def test_an_episode_without_a_single_command_is_a_result():
     """fuzz17 B4: tuned weights whose NVM faults before its first joint command (every weight
     3e38, a checkpoint the checker accepts) made `evaluate`, `survey` and `train --resume`

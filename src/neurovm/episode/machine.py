@@ -195,6 +195,8 @@ def machine_commands(
         raise NeurovmError(f"unknown machine {machine!r}: choose rvm or nvm")
     if sim not in SIMS:
         raise NeurovmError(f"unknown sim {sim!r}: choose none or pybullet")
+    if isinstance(problems, Problem):  # (fuzz22 C2: "'Problem' object is not iterable")
+        raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
     problems = list(problems)
     if not problems:
         raise NeurovmError("machine_commands needs at least one problem")

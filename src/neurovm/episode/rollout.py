@@ -104,9 +104,18 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
     """
     if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"problem must be a Problem, got {type(problem).__name__}")
-    joints = np.asarray(joints, dtype=np.float64)  # (no command at all, a machine that
-    joints = joints.reshape(len(joints), -1) if len(joints) else joints.reshape(0, 6)  # faulted)
-    targets = joints if noise is None else joints + np.asarray(noise, dtype=np.float64)
+    from neurovm.sim import world as sim_world
+
+    if not isinstance(world, sim_world.World):  # (fuzz22 C2: None failed deep inside)
+        raise TypeError(f"world must be a World, got {type(world).__name__}")
+    try:  # (fuzz22 C2: None, 0.5, "abc" or a ragged list failed in numpy)
+        joints = np.asarray(joints, dtype=np.float64)  # (no command: a machine that faulted)
+        joints = joints.reshape(len(joints), 6) if len(joints) else joints.reshape(0, 6)
+        z = None if noise is None else np.asarray(noise, dtype=np.float64).reshape(joints.shape)
+    except (TypeError, ValueError):
+        raise ValueError(f"joints must be [T, 6] angles and noise None or [T, 6] (the same "
+                         f"T), got {str(joints)[:40]!r} and noise {str(noise)[:40]!r}") from None
+    targets = joints if z is None else joints + z
     start = [list(t) for t in problem.start]
     world.reset(start, seed=world_seed)
     if recorder is None and frames:
