@@ -1258,6 +1258,10 @@ def _set(doc: dict, path: str, value) -> dict:
     ("heldout", None, "heldout is missing, though the run's heldout_problems is 64"),
     ("heldout.seconds", 1e300, "wall_seconds 2"),
     ("wall_seconds", 600000.0, "wall_seconds 600000.0 is not training_seconds + heldout.seconds"),
+    # fuzz23 A1/B1: the new count (a list crashed train --resume's reading)
+    ("heldout.machine_did_not_halt", [1], "heldout.machine_did_not_halt [1] is not a count"),
+    ("heldout.machine_did_not_halt", {"compiled": 5, "tuned": -3},
+     "heldout.machine_did_not_halt {'compiled': 5, 'tuned': -3} is not a count per weight"),
 ])
 def test_tune_table_refuses_a_summary_that_contradicts_itself(tmp_path, path, value, needle):
     """fuzz14 A2: a summary whose settings, counts or held-out statistics (recomputed from

@@ -1189,10 +1189,14 @@ def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns()
                        ".connection freq c cnt").replace("    recall freq\n    recall up",
                                                          "    recall cat\n    recall freq\n"
                                                          "    recall up")  # (valid22 A3)
-    with pytest.warns(CapacityWarning, match=re.escape(
-            "the plastic table 'freq' is keyed by patterns recalled into 'c' from random codes "
-            "of 'w' at 16 neurons per symbol")):
-        compile_program(assemble(fed.format(f=16), "f.nasm"), seed=0)
+    moved = fed.replace(".connection freq c cnt", ".register c2 fruit veg nil\n.mov c2 c\n"
+                        ".connection freq c2 cnt").replace("    recall cat\n",
+                                                           "    recall cat\n    mov c2 c\n")
+    for text, key in ((fed, "c"), (moved, "c2")):  # (valid23 A2: a mov between)
+        with pytest.warns(CapacityWarning, match=re.escape(
+                f"the plastic table 'freq' is keyed by patterns recalled into '{key}' from "
+                "random codes of 'w' at 16 neurons per symbol")):
+            compile_program(assemble(text.format(f=16), "f.nasm"), seed=0)
     for text, f, table, key in ((FREQ, 16, "the plastic table 'freq'", "w"),
                                 (FREQ, 32, "the plastic table 'freq'", "w"),
                                 (called, 16, "the plastic table 'freq'", "w"),
@@ -1215,28 +1219,33 @@ def test_a_table_keyed_by_random_codes_that_stores_back_what_it_recalled_warns()
     assert not [w for w in caught if "plastic table" in str(w.message)]
 
 
-def test_a_put_right_after_a_branch_on_random_codes_into_a_real_key_warns() -> None:
+def test_a_branch_on_random_codes_in_a_program_with_a_real_table_warns() -> None:
     """valid22 A6: `cmp w yes` (w random), `jeq one`, `put loc p0`, `recall where` into a
     real register: the vector came back 1e-4 to 7e-4 off at x16 to x256 (no word, exit 0);
-    the put is keyed by the branch's ipt (three `nop`s between: still 2.8e-4 off). Warned at
-    any size; not where w is Hadamard (or only jmp random), and those run equal."""
+    the put is keyed by the branch's ipt. valid23 A1/A3: the same with nine `nop`s between,
+    a `jmp` to the put, or a put into another register moved on. Warned at any size; not
+    where the branch's own comparison is Hadamard (valid23 B1), and those run equal."""
     from neurovm.nvm.capacity import CapacityWarning
 
-    text = (".register w yes no nil\n.register loc p0 p1 nil\n.real pos 2\n"
-            ".connection where loc pos default [0, 0]\n.memory where p0 [0.1, 0.25]\n"
-            ".memory where p1 [0.2, -0.5]\n.memory where nil [0, 0]\n{codec}main:\n"
-            "    in w\n    cmp w yes\n    jeq one\n{nops}    put loc p0\n    recall where\n"
-            "    halt\none:\n{nops}    put loc p1\n    recall where\n    halt\n")
-    for f, nops in ((16, ""), (256, ""), (16, "    nop\n" * 3)):
-        with pytest.warns(CapacityWarning, match=re.escape(
-                "`jeq one` branches on a comparison of random codes of 'w', and a `put loc` "
-                "right after it writes the key of 'where' into the real register 'pos'")):
-            compile_program(assemble(text.format(codec=f".codec w random x{f}\n", nops=nops),
-                                     "b.nasm"), seed=0)
-    for codec, nops in (("", ""), (".codec jmp random x16\n", "")):
+    text = (".register w yes no nil\n.register loc p0 p1 nil\n.register tmp p0 p1 nil\n"
+            ".real pos 2\n.connection where loc pos default [0, 0]\n.memory where p0 [0.1, 0.25]\n"
+            ".memory where p1 [0.2, -0.5]\n.memory where nil [0, 0]\n.mov loc tmp\n{codec}main:\n"
+            "    in w\n    cmp {side} yes\n    jeq one\n{nops}    put loc p0\n    recall where\n"
+            "    halt\none:\n{nops}    {put}\n    recall where\n    halt\n")
+    said = ("`jeq one` branches on a comparison of random codes of 'w', and the program writes "
+            "'loc', the key of 'where' into the real register 'pos'")
+    for f, nops, put in ((16, "", "put loc p1"), (256, "", "put loc p1"),
+                         (16, "    nop\n" * 9, "put loc p1"),
+                         (16, "", "put tmp p1\n    mov loc tmp")):
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            compile_program(assemble(text.format(codec=f".codec w random x{f}\n", nops=nops,
+                                                 side="w", put=put), "b.nasm"), seed=0)
+    for codec, side in (("", "w"), (".codec jmp random x16\n", "w"),
+                        (".register v yes no nil\n.codec v random x16\n", "w")):
         with warnings.catch_warnings():
             warnings.simplefilter("error", CapacityWarning)
-            program = assemble(text.format(codec=codec, nops=nops), "b.nasm")
+            program = assemble(text.format(codec=codec, nops="", side=side, put="put loc p1"),
+                               "b.nasm")
             refs, run = run_both(program, torch.float32, inputs=[["yes"]])
         assert_same_runs(program, refs, run)
         assert tuple(refs[0].final["pos"]) == (0.2, -0.5)

@@ -43,6 +43,15 @@ def test_a_job_that_keeps_killing_workers_is_reported(tmp_path):
     assert dict(run_jobs(square_or_die, [(2, str(tmp_path / "m"))], workers=2)) == {0: 4}
 
 
+def test_a_worker_count_below_one_is_refused():
+    """fuzz23 A2: run_jobs(..., workers=-1) queued no job and gave nothing back, so a
+    caller's results were [None] without a word."""
+    for bad in (-1, 0, 2.0, True):
+        with pytest.raises(ValueError, match="workers must be a count of at least 1"):
+            list(run_jobs(abs, [(1,), (2,)], workers=bad))
+    assert [r for _, r in run_jobs(abs, [(-1,), (-2,)], workers=1)] == [1, 2]
+
+
 def test_exceptions_become_job_failures():
     out = dict(run_jobs(raise_value_error, [(1,), (2,)], workers=2))
     assert all(isinstance(v, JobFailed) and "ValueError" in str(v) for v in out.values())

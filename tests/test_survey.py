@@ -120,6 +120,8 @@ def test_resume_continues_and_gives_the_same_survey(surveyed, tmp_path):
     assert one["gallery"] == s["gallery"][:1] and one["totals"] == s["totals"]
     assert json.loads((out / "survey_config.json").read_text())["gallery"] == 1
     assert (out / RECORDS_FILE).read_bytes() == records  # (no problem run again)
+    assert run_survey(out, CFG, workers=1) == s  # (and back: the module's survey is shared)
+    assert (out / SURVEY_FILE).read_bytes() == first
 
 
 def test_two_workers_give_the_same_survey_problem_by_problem(surveyed, tmp_path):

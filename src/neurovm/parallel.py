@@ -121,6 +121,10 @@ def run_jobs(
     trials) holds only a bounded number of jobs in memory.
     """
     check_address(backend, address)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):  # (fuzz23 A2: -1 ran nothing, silently)
+        raise ValueError(f"workers must be a count of at least 1 (None: the default), got "
+                         f"{workers!r:.40}")
     if backend == "ray":
         yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return

@@ -136,8 +136,9 @@ def report_lines(check: dict) -> list[str]:
         ci = "" if d["ci_low"] is None else f" [{d['ci_low']:+.4f}, {d['ci_high']:+.4f}]"
         lines.append(f"  {name:>28s}: {s['compiled']:.4f} -> {s['tuned']:.4f}{rel}, "
                      f"difference {d['mean']:+.4f}{ci}")
-    for name, n in (check.get("machine_did_not_halt") or {}).items():
-        if n:
+    stopped = check.get("machine_did_not_halt")
+    for name, n in (stopped.items() if isinstance(stopped, dict) else ()):
+        if type(n) is int and n > 0:
             lines.append(f"  the {name} weights' NVM did not halt on {n} of {check['problems']} "
                          "problems (a fault or the tick limit): their episodes end where it "
                          "stopped, so a smaller penalty there is no better motion")

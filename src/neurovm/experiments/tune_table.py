@@ -171,6 +171,10 @@ def summary_error(s: dict) -> str | None:
     if "blocks" in h and not (isinstance(h["blocks"], list)
                               and all(type(b) is int for b in h["blocks"])):
         return f"heldout.blocks {show(h['blocks'])} is not a list of block counts"
+    stopped = h.get("machine_did_not_halt", {})  # (fuzz23 A1/B1: a list crashed a resume)
+    if not (isinstance(stopped, dict) and set(stopped) <= {"compiled", "tuned"} and all(
+            type(n) is int and 0 <= n <= h.get("problems", 0) for n in stopped.values())):
+        return f"heldout.machine_did_not_halt {show(stopped)} is not a count per weight set"
     for key, want in (("iteration", cfg["iterations"]), ("seed", HELDOUT_SEED)):
         if key in h and h[key] != want:  # (fuzz22 B1: resume's check would redo it)
             what = "iterations" if key == "iteration" else "held-out check's seed"

@@ -196,6 +196,18 @@ def _stores_what_it_recalled(prog, table) -> bool:
     return False
 
 
+def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
+    """Register -> the random register whose recalled patterns reach it: one recall (user,
+    heap or mov) from random codes, then any number of movs (valid23 A2: `recall cat`, `mov
+    c2 c`, then the table keyed by c2)."""
+    fed = {d.dst: d.src for d in prog.connections if d.src in random and d.src != d.dst
+           and d.kind in CHAIN_KINDS and d.name in used and d.dst not in random}
+    while new := {d.dst: fed[d.src] for d in prog.connections if d.kind == "mov"
+                  and d.name in used and d.src in fed and d.dst not in {*fed, *random}}:
+        fed.update(new)
+    return fed
+
+
 def check_rewritten_tables(compiled) -> None:
     """A plastic table (the program's, or the heap's) keyed by random codes, or by patterns
     a recall from random codes leaves (valid22 A3: `recall cat` from a random w into c, then
@@ -208,9 +220,7 @@ def check_rewritten_tables(compiled) -> None:
     for c in prog.connections:
         if not c.plastic or c.kind not in ("user", "heap"):
             continue
-        via = next((d for d in prog.connections if d.dst == c.src and d.src in random and
-                    d.src != d.dst and d.kind in CHAIN_KINDS and d.name in used), None)
-        key = c.src if c.src in random else via.src if via is not None else None
+        key = c.src if c.src in random else _fed_from_random(prog, random, used).get(c.src)
         if key is None or not _stores_what_it_recalled(prog, c):
             continue
         cd = compiled.codecs[key]
@@ -228,45 +238,45 @@ def check_rewritten_tables(compiled) -> None:
             return
 
 
-#: Addresses after a branch (either way) in which a `put` still meets the branch's noisy ipt
-#: (each `inc` recall shrinks the noise by about tanh'(1) / tanh(1) = 0.55: three `nop`s
-#: left 2.8e-4 of it in a real vector; eight leave under 1e-5 of the worst seen, 7e-4).
-BRANCH_PUT_WINDOW = 8
+def _noisy_branch(prog, i: int, random: set[str]) -> str | None:
+    """The random register the `cmp` before the branch at address ``i`` compares (the
+    comparison's five ticks just before it), or None."""
+    for back in reversed(prog.code[max(0, i - 6):i]):
+        words = back.note.split()
+        if words[:1] == ["cmp"] and len(words) >= 3:
+            return next((r for r in words[1:3] if r in random), None)
+    return None
 
 
 def check_branch_puts(compiled) -> None:
     """valid22 A6: `cmp w yes` (w random), `jeq one`, then `put loc p0` with loc the key of a
     table into a real register: the branch recalls ipt from the jmp the comparison left (a
-    recall under w's random pattern), the put is keyed by ipt, and the real vector came back
-    1e-4 to 7e-4 off at x16 to x256, float64 alike (no sigma cleans a real value), and
-    still 2.8e-4 with three `nop`s between. A warning at any size: the noise does not shrink
-    with the codec."""
-    from neurovm.nvm.compare_check import _sides
-
+    recall under w's random pattern), and whatever ipt keys after it (puts, jumps, calls,
+    and movs and recalls of what those wrote) carries the crosstalk: the real vector came
+    back 1e-4 to 3e-2 off at x16 to x256, float64 alike, with three or nine `nop`s between,
+    a `jmp` or a `call` to the put, or a `put` into another register moved on (valid23 A1,
+    A3). No sigma cleans a real value, so it warns at any size wherever a branch on a
+    comparison of random codes runs in a program with a table into a real register whose
+    keys some put, mov or recall writes."""
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
-    compared = sorted({r for a, b, _ in _sides(compiled) for r in (a, b) if r in random})
     conns = {c.name: c for c in prog.connections}
-    keys = {c.src: c for c in prog.connections if c.kind == "user" and prog.register(c.dst).real}
-    if not compared or not keys:
+    used = {n for ins in prog.code for n in ins.recalls}
+    keys = {c.src: c for c in prog.connections if c.kind == "user" and c.name in used
+            and prog.register(c.dst).real}
+    written = {c.dst for c in prog.connections if c.name in used and c.kind != "core"}
+    table = next((keys[k] for k in sorted(keys) if k in written), None)
+    if table is None or not random:
         return
     for i, ins in enumerate(prog.code):
         if not any(conns[n].src == "jmp" and conns[n].dst == "ipt" for n in ins.recalls
                    if n in conns):
             continue
-        words = ins.note.split()
-        starts = [i + 1] + [prog.labels[words[1]]] * (len(words) > 1 and words[1] in prog.labels)
-        for k in (k for t in starts for k in range(t, min(t + BRANCH_PUT_WINDOW, len(prog.code)))):
-            put = next((conns[n] for n in prog.code[k].recalls if n in conns
-                        and conns[n].kind == "put" and conns[n].dst in keys), None)
-            if put is not None:
-                table = keys[put.dst]
-                warnings.warn(CapacityWarning(
-                    f"{prog.source_file}: `{ins.note}` branches on a comparison of random codes "
-                    f"of {compared[0]!r}, and a `put {put.dst}` right after it writes the key of "
-                    f"{table.name!r} into the real register {table.dst!r}: the put is keyed by "
-                    "the branch's ipt, which carries the comparison's crosstalk, and no sigma "
-                    f"cleans a real value (off by up to 7e-4 at any size); give {compared[0]!r} "
-                    "Hadamard codes"), stacklevel=4)
-                return
-
+        if (reg := _noisy_branch(prog, i, random)) is not None:
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: `{ins.note}` branches on a comparison of random codes of "
+                f"{reg!r}, and the program writes {table.src!r}, the key of {table.name!r} into "
+                f"the real register {table.dst!r}: what ipt keys after the branch (puts, jumps, "
+                "calls) carries the comparison's crosstalk, and no sigma cleans a real value "
+                f"(1e-4 to 3e-2 off at any size); give {reg!r} Hadamard codes"), stacklevel=4)
+            return
