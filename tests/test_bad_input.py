@@ -1396,8 +1396,13 @@ def test_tune_table_counts_each_repeat_digits_folder_once(tmp_path):
     (cfg / "summary.json").write_text('{"format": "neurovm-tune-table-1"}')  # aggregate)
     (cfg / "repeat-2").symlink_to(".")
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg))),
-                          "repeat-2/summary.json: not a training run's summary (format")
+                          "repeat-2 is a symbolic link: a repeat is its folder's own run")
     (cfg / "repeat-2").unlink()
+    other = _tuning_copy(tmp_path / "other", (0,))  # fuzz23 B3: one run in two rows
+    shutil.rmtree(other / "repeat-0")
+    (other / "repeat-0").symlink_to(cfg / "repeat-0")
+    assert_one_line_error(*_ce(invoke("tune-table", str(cfg), str(other))),
+                          "repeat-0 is a symbolic link")
     (cfg / "summary.json").unlink()
     assert_one_line_error(*_ce(invoke("tune-table", str(cfg), str(cfg / "repeat-0"))),
                           "repeat-0 lies inside", "whose runs it is")

@@ -325,3 +325,14 @@ def test_a_diverged_update_stops_the_run_before_it_is_saved(tmp_path, capsys, mo
     assert e.value.code == 2
     assert "iteration 0: the update left non-finite weights in 'above'" in err
     assert not (tmp_path / "d" / "checkpoint.pt").exists()
+    # fuzz23 B2: what that first iteration left (config.json, a metrics header) is no run:
+    # the advised rerun at another --lr, with or without --resume, starts it afresh
+    monkeypatch.setattr(tuning, "gradient_step", real)
+    for resume in ((), ("--resume",)):
+        _neurovm("train", "--iterations", "1", *TINY, "--lr", "0.0001", *resume,
+                 "--out", str(tmp_path / "d"))
+        assert (tmp_path / "d" / "checkpoint.pt").exists()
+        (tmp_path / "d" / "checkpoint.pt").unlink()
+        (tmp_path / "d" / "summary.json").unlink()
+        lines = (tmp_path / "d" / "metrics.csv").read_text().splitlines()
+        (tmp_path / "d" / "metrics.csv").write_text(lines[0] + "\n")

@@ -199,7 +199,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         raise NeurovmError(f"{out} already holds a training run: pass --resume to continue it "
                            f"or choose another --out")
     nvm = network(cfg.bases, cfg.dtype)
-    if resume:  # the run's config.json, else (check15 K6: removed) its summary's config
+    if resume and _holds_a_run(out):  # the run's config.json, else (check15 K6) its summary's
         check_config_file(out / CONFIG if (out / CONFIG).exists() else out / SUMMARY, cfg)
     if ((m := REPEAT.fullmatch(out.name)) and int(m.group(1)) > 0
             and (first := out.parent / "repeat-0" / CONFIG).is_file()):
@@ -260,9 +260,14 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
 
 
 def _holds_a_run(out: Path) -> bool:
-    """A run's checkpoint is there, or its metrics (a run killed before its first checkpoint)."""
+    """A run's checkpoint is there, or a row of its metrics (a run killed before its first
+    checkpoint); a header alone is none (fuzz23 B2: a first update refused left one, and
+    both a rerun and a resume at the lower --lr it advised were refused)."""
     metrics = out / METRICS
-    return (out / CHECKPOINT).exists() or (metrics.is_file() and metrics.stat().st_size > 0)
+    if (out / CHECKPOINT).exists() or not metrics.is_file() or metrics.stat().st_size == 0:
+        return (out / CHECKPOINT).exists()
+    with open(metrics, "rb") as f:
+        return len(f.read(1 << 16).splitlines()) > 1
 
 
 def resumed_rows(rows: list[dict], iteration: int, out: Path) -> list[dict]:

@@ -47,6 +47,9 @@ def _run_folders(folder: Path) -> list[Path]:
         if m is None:
             continue
         r = int(m.group(1))
+        if p.parent.is_symlink():  # (fuzz23 B3: one run counted in two folders)
+            raise NeurovmError(f"{show_path(p.parent)} is a symbolic link: a repeat is its "
+                               "folder's own run (train refuses one too)")
         if (fmt := _read(p).get("format")) != RUN_FORMAT:  # (fuzz16 C4: repeat-2 -> .)
             raise NeurovmError(f"{show_path(p)}: not a training run's summary (format "
                                f"{show(fmt)}, expected {RUN_FORMAT})")
