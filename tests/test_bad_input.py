@@ -1720,6 +1720,9 @@ def test_the_machines_python_calls_name_a_bad_argument():
         (lambda: nvm.run(outputs=("nope",)), ValueError, "'nope' is not a register"),  # fuzz22
         (lambda: nvm.run(check_every=-1), ValueError, "check_every must be at least 0"),  # C1
         (lambda: nvm.run(check_every=0.5), TypeError, "check_every must be an integer"),
+        (lambda: nvm.run(starts=5), TypeError, "starts must be a program name"),  # fuzz23 C1
+        (lambda: nvm.run(weights=[1]), TypeError, "weights must be a dict"),
+        (lambda: NVM(compiled, threads=0), ValueError, "threads must be at least 1"),
         (lambda: nvm.run(weights={"inc": torch.zeros(1)}), ValueError,
          f"weights['inc']: a tensor of shape {shape}"),
         (lambda: NVM(compiled, dtype=torch.int32), TypeError, "dtype must be torch.float16"),

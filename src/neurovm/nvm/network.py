@@ -54,7 +54,7 @@ class NVM:
             raise TypeError(f"NVM takes a compiled network (compile_program(program)), got "
                             f"{type(compiled).__name__}")
         self.compiled = compiled
-        self.threads = threads
+        self.threads = None if threads is None else checked_count(threads, "threads", 1)
         if not isinstance(dtype, torch.dtype) or dtype not in (torch.float16, torch.float32,
                                                               torch.float64):
             raise TypeError(f"dtype must be torch.float16, float32 or float64, got {dtype!r}")
@@ -224,6 +224,11 @@ class NVM:
         """Initial weights (overrides cast; private copies of plastic ones, so stores never
         touch the caller's tensors), activities and the boot gates of a batch of ``B``."""
         W: dict[str, torch.Tensor] = dict(self.weights)
+        if weights is not None and not isinstance(weights, dict):  # (fuzz23 C1: [1])
+            raise TypeError(f"weights must be a dict of connection -> tensor, got "
+                            f"{type(weights).__name__}")
+        if not (starts is None or isinstance(starts, (str, list, tuple))):  # (starts=5)
+            raise TypeError(f"starts must be a program name or one per instance, got {starts!r:.40}")
         for k, w in (weights or {}).items():
             if k not in W:
                 raise KeyError(f"unknown connection {k!r}")
