@@ -146,6 +146,14 @@ def test_the_episode_calls_name_a_bad_argument():
 
     with pytest.raises(TypeError, match="one problem as \\[problem\\]"):
         machine_commands(THREE_BLOCKS, "rvm")
+    import torch
+
+    for kw, needle in (({"dtype": torch.float32}, "dtype must be 'float16'"),  # (fuzz23 C2)
+                       ({"weights": [1]}, "weights must be a dict"),
+                       ({"grad": "no"}, "grad must be True or False"),
+                       ({"trace": "no"}, "trace must be True or False")):
+        with pytest.raises(TypeError, match=needle):
+            machine_commands([THREE_BLOCKS], "nvm", **kw)
     with pytest.raises(TypeError, match="world must be a World, got NoneType"):
         rollout(None, THREE_BLOCKS, np.zeros((1, 6)))
     with World(7) as world:

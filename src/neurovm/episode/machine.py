@@ -195,6 +195,15 @@ def machine_commands(
         raise NeurovmError(f"unknown machine {machine!r}: choose rvm or nvm")
     if sim not in SIMS:
         raise NeurovmError(f"unknown sim {sim!r}: choose none or pybullet")
+    # (fuzz23 C2: torch.float32, weights=[1], grad="no" failed deep inside or were taken)
+    if dtype not in ("float16", "float32", "float64"):
+        raise TypeError(f"dtype must be 'float16', 'float32' or 'float64', got {dtype!r:.40}")
+    if weights is not None and not isinstance(weights, Mapping):
+        raise TypeError(f"weights must be a dict of connection -> tensor, got "
+                        f"{type(weights).__name__}")
+    for flag, value in (("grad", grad), ("trace", trace)):
+        if not isinstance(value, bool):
+            raise TypeError(f"{flag} must be True or False, got {value!r:.40}")
     if isinstance(problems, Problem):  # (fuzz22 C2: "'Problem' object is not iterable")
         raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
     problems = list(problems)
