@@ -205,6 +205,19 @@ def test_evaluate_compares_compiled_and_tuned(straight, capsys) -> None:
         assert res[name]["noisy"]["mean_reward"] <= 0
 
 
+def test_evaluate_from_python_names_bad_blocks_and_takes_a_world_by_name(straight) -> None:
+    """fuzz23 C4: evaluate(blocks="2") was a raw TypeError, blocks=(2.5,) "does not fit",
+    and world="hard" an AttributeError."""
+    from neurovm.experiments.evaluate import evaluate
+
+    out, _ = straight
+    for blocks in ("2", (2.5,)):
+        with pytest.raises(TypeError, match="blocks must be block counts"):
+            evaluate(out / "checkpoint.pt", 1, blocks, workers=1)
+    res = evaluate(out / "checkpoint.pt", 1, (3,), workers=1, world="servo_bias=0.01")
+    assert res["world"] == "servo_bias=0.01" and len(res["tuned"]["symbolic_distance"]) == 1
+
+
 def test_weights_whose_machine_does_not_halt_are_named_so(straight, tmp_path, capsys) -> None:
     """valid22 B1: tuned weights whose NVM faulted before its first motion read as distance
     1 and movement penalty 0 ("-100 %") in evaluate and the held-out check, with no word."""

@@ -41,7 +41,7 @@ def evaluation_world_seeds(seed: int, problems: int, noisy: int) -> list[list[in
 def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...] | None = None,
              seed: int = 0, *, noisy: int = 0, workers: int | None = None,
              backend: str = "local", address: str | None = None,
-             world: WorldSetting | None = None) -> dict:
+             world: WorldSetting | str | None = None) -> dict:
     """Compiled W(0) vs tuned weights on the same held-out problems, noiseless, in PyBullet.
 
     With ``noisy`` > 0 also that many episodes per problem with the training's exploration
@@ -58,6 +58,10 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
         raise NeurovmError(f"--noisy must be at most {limits.MAX_EPISODES}, got {noisy}")
     if checked_count(seed, "seed") > limits.MAX_SEED:
         raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
+    if blocks is not None and (isinstance(blocks, str) or not all(  # (fuzz23 C4: "2", 2.5)
+            type(b) is int for b in blocks)):
+        raise TypeError(f"blocks must be block counts, e.g. (3, 5), got {blocks!r:.40}")
+    world = parse_world(world) if isinstance(world, str) else world  # (fuzz23 C4: "hard")
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])
