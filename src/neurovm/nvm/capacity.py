@@ -98,11 +98,11 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             warnings.warn(CapacityWarning(text), stacklevel=3)
     _check_real_recalls(compiled, random, strict)
     check_mixed_chains(compiled, random)
-    check_rewritten_tables(compiled)
-    check_branch_puts(compiled)
+    check_rewritten_tables(compiled, random)
+    check_branch_puts(compiled, random)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
     if not _check_comparisons(compiled, min_margin, strict, drifted):
-        check_walked_comparisons(compiled, drifted)
+        check_walked_comparisons(compiled, drifted, random)
     if chain is not None:
         sim, layer, symbol, depth = chain
         cd = compiled.codecs[layer]

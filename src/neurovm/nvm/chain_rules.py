@@ -11,6 +11,12 @@ import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
 
+
+def recalled_names(prog) -> set[str]:
+    """The connections some address of ``prog`` recalls (the heap's are always declared)."""
+    return {name for ins in prog.code for name in ins.recalls}
+
+
 #: Random neurons per symbol under which a chain across connections warns (valid16 A1).
 CHAIN_NEURONS = 16
 CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and the heap's
@@ -58,7 +64,7 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
     # the registers `jmp REG` and `call REG` recall ipt from (Hadamard: the assembler's rule)
     via = {c.src for c in prog.connections
            if c.kind == "core" and c.dst == "ipt" and c.src not in ("ipt", "spt", "jmp")}
-    used = {name for ins in prog.code for name in ins.recalls}  # (the heap's are declared)
+    used = recalled_names(prog)
     for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
         if c.src not in per or c.src == c.dst or c.name not in used:
             continue
@@ -104,7 +110,7 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
 WALKED_CMP_NEURONS = 32
 
 
-def check_walked_comparisons(compiled, drifted: dict) -> None:
+def check_walked_comparisons(compiled, drifted: dict, random: set[str]) -> None:
     """A ``cmp`` of a random-coded register that a self-recall chain walks (or a recall from
     another random register writes, valid18 A4, directly or through movs), compared again and
     again on
@@ -123,8 +129,7 @@ def check_walked_comparisons(compiled, drifted: dict) -> None:
     # (valid20 A3: `mov hp res`, res random, then `rem` keyed by hp into a random hv, `mov res
     # hv` and `cmp res nil`: one seed of 32 faulted at x16, none at x24-x32; heap_list's `cmp
     # hv r0` of the recalled hv itself ran equal on 30 of 30 at x16, valid20 B2)
-    random = {r for r, cd in codecs.items() if cd.kind == "random"}
-    used = {name for ins in compiled.program.code for name in ins.recalls}
+    used = recalled_names(compiled.program)
     fed = random | {c.dst for c in conns if c.kind in CHAIN_KINDS and c.src in random}
     heaped = {c.dst: c.src for c in conns if c.kind == "heap" and c.name in used
               and c.src != c.dst and c.src in fed and c.dst in random}
@@ -208,19 +213,18 @@ def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
     return fed
 
 
-def check_rewritten_tables(compiled) -> None:
+def check_rewritten_tables(compiled, random: set[str]) -> None:
     """A plastic table (the program's, or the heap's) keyed by random codes, or by patterns
     a recall from random codes leaves (valid22 A3: `recall cat` from a random w into c, then
     `freq` keyed by c), whose code stores back what it recalled from it
     (:func:`_stores_what_it_recalled`), under REWRITTEN_TABLE_NEURONS per symbol: a warning
     (the compile-time checks see only W(0), recalled from clean keys)."""
     prog = compiled.program
-    random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
-    used = {n for ins in prog.code for n in ins.recalls}
+    fed = _fed_from_random(prog, random, recalled_names(prog))
     for c in prog.connections:
         if not c.plastic or c.kind not in ("user", "heap"):
             continue
-        key = c.src if c.src in random else _fed_from_random(prog, random, used).get(c.src)
+        key = c.src if c.src in random else fed.get(c.src)
         if key is None or not _stores_what_it_recalled(prog, c):
             continue
         cd = compiled.codecs[key]
@@ -248,7 +252,7 @@ def _noisy_branch(prog, i: int, random: set[str]) -> str | None:
     return None
 
 
-def check_branch_puts(compiled) -> None:
+def check_branch_puts(compiled, random: set[str]) -> None:
     """valid22 A6: `cmp w yes` (w random), `jeq one`, then `put loc p0` with loc the key of a
     table into a real register: the branch recalls ipt from the jmp the comparison left (a
     recall under w's random pattern), and whatever ipt keys after it (puts, jumps, calls,
@@ -259,9 +263,8 @@ def check_branch_puts(compiled) -> None:
     comparison of random codes runs in a program with a table into a real register whose
     keys some put, mov or recall writes."""
     prog = compiled.program
-    random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
     conns = {c.name: c for c in prog.connections}
-    used = {n for ins in prog.code for n in ins.recalls}
+    used = recalled_names(prog)
     keys = {c.src: c for c in prog.connections if c.kind == "user" and c.name in used
             and prog.register(c.dst).real}
     written = {c.dst for c in prog.connections if c.name in used and c.kind != "core"}
