@@ -1369,7 +1369,21 @@ def test_a_number_flag_that_rounds_to_zero_is_named_so(tmp_path):
     for args in (("train", "--lr", "1e-400", "--out", str(tmp_path / "t")),
                  ("survey", "--noise", "1e-400", "--out", str(tmp_path / "s"))):
         assert_one_line_error(*_ce(invoke(*args)), "'1e-400' is too small: it rounds to 0")
+    # fuzz23 C6: --world values the same way, and a typed value past a bound that its float
+    # rounds onto (--lr 1.00000000000000001 ran as 1)
+    for args, says in (
+            (("--world", "friction_scale=1e-400"), "friction_scale=1e-400 is too small: it rounds"),
+            (("--world", "size_spread=1e-400"), "size_spread=1e-400 is too small: it rounds to 0"),
+            (("--world", "friction_scale=4.0000000000000000001"),
+             "friction_scale must be a finite number in [0.05, 4], got 4.0000000000000000001"),
+            (("--lr", "1.00000000000000001"), "1.00000000000000001 is not a number in (0, 1]")):
+        assert_one_line_error(*_ce(invoke("train", *args, "--out", str(tmp_path / "t"))), says)
     assert not list(tmp_path.iterdir())
+    from neurovm.limits import typed_misfit
+
+    assert [typed_misfit(t, 0.05, 4) for t in ("0.05", "4", "4.0", "0.0499999999999999999",
+                                               "1e-320", "2")] == [
+        None, None, None, "out of range", None, None]
 
 
 def test_tune_table_refuses_an_empty_folder_name(tmp_path, monkeypatch):
@@ -1727,6 +1741,7 @@ def test_the_machines_python_calls_name_a_bad_argument():
          f"weights['inc']: a tensor of shape {shape}"),
         (lambda: NVM(compiled, dtype=torch.int32), TypeError, "dtype must be torch.float16"),
         (lambda: NVM(compiled, device="nosuch"), ValueError, "device 'nosuch': not a torch device"),
+        (lambda: NVM(compiled, device="meta"), ValueError, "'meta' cannot run the NVM"),  # fuzz23
     ]
     if not torch.cuda.is_available():
         cases.append((lambda: NVM(compiled, device="cuda"), ValueError, "no CUDA device"))
@@ -2602,6 +2617,11 @@ def test_a_result_folder_whose_name_is_not_utf8(tmp_path, trained):
     assert code == 0 and "Traceback" not in err, err
     table = (tmp_path / "table" / "tune_table.md").read_bytes()
     assert b"| t\\xff (vpg) |" in table and table.decode("utf-8", "replace").strip() == out.strip()
+    # fuzz23 C7: the same folder in a message was 't\udcff'; now as the table writes it
+    shutil.copytree(trained, tmp_path / "t_")
+    line = assert_one_line_error(*_ce(invoke("tune-table", str(run), str(tmp_path / "t_"),
+                                             "--out", str(tmp_path / "t2"))), "both drawn in")
+    assert "t\\xff" in line and "udcff" not in line
 
 
 def test_fuzz17_small_things(tmp_path, trained):

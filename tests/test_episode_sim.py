@@ -154,6 +154,29 @@ def test_the_episode_calls_name_a_bad_argument():
                        ({"trace": "no"}, "trace must be True or False")):
         with pytest.raises(TypeError, match=needle):
             machine_commands([THREE_BLOCKS], "nvm", **kw)
+    from neurovm.episode import rollouts, run_rollouts
+
+    for kw, kind, needle in (({"max_ticks": 0}, ValueError, "max_ticks must be at least 1"),
+                             ({"device": "meta"}, ValueError, "'meta' cannot run the NVM"),
+                             ({"weights": {"nope": torch.zeros(1)}}, ValueError,
+                              "weights: 'nope' is not a connection of the program")):
+        with pytest.raises(kind, match=needle):  # (fuzz23 C2: accepted, or torch's KeyError)
+            machine_commands([THREE_BLOCKS], "nvm", **kw)
+    z = np.zeros((1, 2, 6))
+    with pytest.raises(TypeError, match="one problem as \\[problem\\]"):
+        run_rollouts(THREE_BLOCKS, [z[0]], [z], workers=1)
+    with pytest.raises(TypeError, match="problem must be a Problem .*got NoneType"):
+        rollouts(None, z[0], z)
+    # fuzz23 C3: int(s) took 1.7 as 1, "12" as the seeds 1 and 2, and 2**70
+    for seeds, kind, needle in (([1.7, 2.2], TypeError, "world_seeds must be integers, got 1.7"),
+                                (["1", "2"], TypeError, "must be integers, got '1'"),
+                                ("12", TypeError, "world_seeds must be a list of integers"),
+                                ([2**70, 1], ValueError, "from 0 to 2\\*\\*63 - 1"),
+                                ([-1, 2], ValueError, "from 0 to 2\\*\\*63 - 1, got -1")):
+        with pytest.raises(kind, match=needle):
+            rollouts(THREE_BLOCKS, z[0], z, world_seeds=seeds)
+        with pytest.raises(kind, match=needle):  # (before any worker starts)
+            run_rollouts([THREE_BLOCKS], [z[0]], [z], workers=1, world_seeds=[seeds])
     with pytest.raises(TypeError, match="world must be a World, got NoneType"):
         rollout(None, THREE_BLOCKS, np.zeros((1, 6)))
     with World(7) as world:

@@ -219,8 +219,19 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
         for bad in ([math.inf] * 6, [0, 0, -math.inf, 0, 0, 0]):
             with pytest.raises(NeurovmError, match="a joint target must be 6 finite angles"):
                 env.step(bad)
+        for bad in (["0"] * 6, np.zeros(6, complex), None, [True] * 6):  # (fuzz23 C5: the
+            with pytest.raises(TypeError, match="action must be 6 joint angles"):  # first two
+                env.step(bad)  # were taken, None "got nan")
         _, _, _, _, info = env.step([4.0, 0, 0, 0, 0, 0])  # a finite one out of range: clipped
         assert info["physics_steps"] > 0
+        _, info = env.reset(seed=np.int64(3))  # (fuzz23 C5: gymnasium's "python integer")
+        assert info == env.reset(seed=3)[1]
     finally:
         env.close()
+    from neurovm.blocks.problem import Problem
+
+    tall = Problem(3, 3, (("b0", "b1", "b2"), (), ()), ((), (), ("b2", "b1", "b0")))
+    with (PoppyBlocksEnv(num_blocks=3, num_bases=3, max_height=2) as low,
+          pytest.raises(NeurovmError, match="max_height 3; this env takes .* max_height 2")):
+        low.reset(seed=0, options={"problem": tall})
 

@@ -4,6 +4,7 @@ kill and resume; the comparison table; ``explain`` on the symbolic connections."
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import subprocess
@@ -151,6 +152,49 @@ def test_per_connection_learning_rates() -> None:
     for bad in ("ik=x", "ik=-1", "nope=0.1", "=0.1", "ik=0.1,ik=0.2"):
         with pytest.raises(NeurovmError, match="lr-per-connection"):
             TrainConfig(lr_per_connection=bad)
+
+
+@pytest.mark.parametrize("scale", ["none", "fan-in"])
+def test_trainable_in_one_order_and_an_old_order_adam_state_reordered(scale) -> None:
+    """fuzz22 B4: ``--trainable ik,next`` and ``next,ik`` are one configuration (kept in the
+    machine's order), and an Adam state saved in a typed order is moved to that order: the
+    same moments per connection, and the next step moves each tensor alike."""
+    from neurovm.experiments.checkpoint_adam import reorder_adam
+    from neurovm.experiments.train_config import TrainConfig
+
+    cfg = TrainConfig(trainable=("ik", "next"), lr_scale=scale)
+    assert cfg.trainable == ("next", "ik")
+    assert TrainConfig.from_dict(cfg.as_dict()).difference(TrainConfig()) == (
+        "trainable", list(TrainConfig().trainable), ["next", "ik"])
+    gen = torch.Generator().manual_seed(3)
+    start = {"next": torch.randn(16, 16, generator=gen), "ik": torch.randn(6, 64, generator=gen)}
+    grads = [{c: torch.randn(w.shape, generator=gen) for c, w in start.items()} for _ in range(3)]
+
+    def adam(order):
+        params = {c: start[c].clone().requires_grad_(True) for c in order}
+        return params, torch.optim.Adam(tuning.param_groups(cfg, params), lr=cfg.lr)
+
+    def step(params, opt, g):
+        for c, w in params.items():
+            w.grad = g[c].clone()
+        opt.step()
+
+    typed, opt_typed = adam(("ik", "next"))  # an older version's order
+    for g in grads[:2]:
+        step(typed, opt_typed, g)
+    kept, opt_kept = adam(cfg.trainable)
+    with torch.no_grad():
+        for c in kept:
+            kept[c].copy_(typed[c])
+    saved = copy.deepcopy(opt_typed.state_dict())  # (as torch.load gives it: no shared tensors)
+    opt_kept.load_state_dict(reorder_adam(saved, ("ik", "next"), cfg.trainable))
+    for c in cfg.trainable:
+        assert torch.equal(opt_kept.state[kept[c]]["exp_avg"], opt_typed.state[typed[c]]["exp_avg"])
+        assert opt_kept.param_groups[0 if scale == "none" else cfg.trainable.index(c)]["lr"] == (
+            cfg.lr / (start[c].shape[-1] if scale == "fan-in" else 1))
+    step(typed, opt_typed, grads[2])
+    step(kept, opt_kept, grads[2])
+    assert all(torch.equal(kept[c], typed[c]) for c in cfg.trainable)
 
 
 # --------------------------------------------------------------------------- diagnostics

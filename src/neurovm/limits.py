@@ -10,6 +10,7 @@ Standard library only: ``blocks/problem.py`` (which must not import click or tor
 
 from __future__ import annotations
 
+import math
 import re
 
 #: How a number is typed, wherever one is read from text (directives, --world, float flags):
@@ -23,6 +24,23 @@ def decimal(text: str) -> float | None:
     else None. May be infinite (``1e999``): the caller bounds it."""
     text = text.strip()
     return float(text) if DECIMAL.fullmatch(text) else None
+
+
+def typed_misfit(text: str, lo: float, hi: float, lo_open: bool = False) -> str | None:
+    """What is wrong with the number ``text`` types (:func:`decimal` took it) that its float
+    hides: ``"rounds to 0"`` (``1e-400``), ``"out of range"`` where the typed value lies
+    outside ``[lo, hi]`` (``(lo, hi]``) but its float does not (``1.00000000000000001`` is
+    1.0); else None. Bounds are compared as their shortest decimal (0.05, not 0.05000...03)."""
+    from decimal import Decimal
+
+    typed, x = Decimal(text.strip()), float(text)
+    if x == 0 and typed != 0:
+        return "rounds to 0"
+    low, high = Decimal(repr(float(lo))), Decimal(repr(float(hi)))
+    inside = (low < typed if lo_open else low <= typed) and typed <= high
+    if math.isfinite(x) and not inside and (lo < x if lo_open else lo <= x) and x <= hi:
+        return "out of range"
+    return None
 
 # --------------------------------------------------------------------------- problems
 

@@ -100,14 +100,16 @@ class FiniteFloat(click.ParamType):
             self.fail(f"{show(value)} is not a number (ASCII digits, e.g. 0.5)", param, ctx)
         if not math.isfinite(x):
             self.fail(f"{show(value)} is not a finite number", param, ctx)
-        if x == 0 and not isinstance(value, float) and any(c in "123456789" for c in
-                                                           str(value).lower().split("e")[0]):
+        misfit = None if isinstance(value, float) else limits.typed_misfit(
+            str(value), self.lo, self.hi, self.lo_open)  # (fuzz23 C6: 1.00000000000000001)
+        if misfit == "rounds to 0":
             self.fail(f"{show(value)} is too small: it rounds to 0", param, ctx)  # (fuzz22 C4)
-        if x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:
+        if misfit or x < self.lo or (self.lo_open and x == self.lo) or x > self.hi:
             left = "(" if self.lo_open else "["
             unit = f" {self.unit}" if self.unit else ""
             why = f" ({self.why})" if self.why else ""
-            self.fail(f"{x!r} is not a number in {left}{self.lo:g}, {self.hi:g}]{unit}{why}",
+            typed = str(value).strip() if misfit else repr(x)
+            self.fail(f"{typed} is not a number in {left}{self.lo:g}, {self.hi:g}]{unit}{why}",
                       param, ctx)
         return x
 

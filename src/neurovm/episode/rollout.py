@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from neurovm.blocks.problem import Problem, pairs_of_relation, symbolic_distance_of_pairs
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
 
 if TYPE_CHECKING:
@@ -209,13 +209,16 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
 
     ``world_seeds``: one world seed per episode ``[1 + K]`` (None: every episode seed None).
     """
+    if not isinstance(problem, Problem):  # (fuzz23 C2: None failed on problem.bases)
+        raise TypeError(f"problem must be a Problem (Problem.from_json, load_problem), got "
+                        f"{type(problem).__name__}")
     world = world if world is not None else process_world(problem.bases, setting)
     shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
     if len(shape) != 3 or shape[1:] != np.shape(np.asarray(joints).reshape(-1, 6)):
         raise ValueError(f"noise must be [K, T, 6] for joints of {len(joints)} motions "
                          f"(K noisy episodes, K may be 0), got shape {shape}")
     episodes = [None, *noise]
-    seeds = [None] * len(episodes) if world_seeds is None else [int(s) for s in world_seeds]
+    seeds = [None] * len(episodes) if world_seeds is None else _seeds(world_seeds)
     if len(seeds) != len(episodes):
         raise NeurovmError(f"world_seeds: {len(episodes)} episodes need as many seeds, "
                            f"got {len(seeds)}")
@@ -226,6 +229,19 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
         np.array([r.symbolic_distance(problem.goal) for r in runs], dtype=np.float64),
         np.array([r.physics_steps for r in runs], dtype=np.int64),
     )
+
+
+def _seeds(world_seeds: Sequence[int]) -> list[int]:
+    """Each a whole number from 0 to 2**63 - 1, as ``--seed`` (fuzz23 C3: ``int(s)`` took 1.7
+    as 1, "12" as the seeds 1 and 2, and 2**70)."""
+    if isinstance(world_seeds, (str, bytes)) or not isinstance(world_seeds, Sequence):
+        raise TypeError(f"world_seeds must be a list of integers, got {show(world_seeds)}")
+    for s in world_seeds:
+        if isinstance(s, bool) or not isinstance(s, (int, np.integer)):
+            raise TypeError(f"world_seeds must be integers, got {show(s)}")
+        if not 0 <= s < 2**63:
+            raise ValueError(f"world_seeds must be from 0 to 2**63 - 1, got {s}")
+    return [int(s) for s in world_seeds]
 
 
 def _rollouts_job(problem, joints, noise, setting, seeds) -> Rollouts:
@@ -255,9 +271,13 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
     per problem, one world seed per episode (None: no seeds)."""
     from neurovm.parallel import JobFailed, run_jobs
 
+    if isinstance(problems, Problem):  # (fuzz23 C2, as machine_commands)
+        raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
     if world_seeds is not None and len(world_seeds) != len(problems):
         raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
                            f"got {len(world_seeds)}")
+    if world_seeds is not None:  # (checked here, not in a worker)
+        world_seeds = [_seeds(s) for s in world_seeds]
     if not len(problems) == len(joints) == len(noise):  # (fuzz22 B3: zip dropped the rest)
         raise ValueError(f"{len(problems)} problems need as many joints and noise arrays, got "
                          f"{len(joints)} and {len(noise)}")

@@ -46,7 +46,7 @@ import torch
 from neurovm import limits
 from neurovm.atomic import refuse_special, write_bytes
 from neurovm.errors import NeurovmError, show, show_path
-from neurovm.experiments.checkpoint_adam import _fail, _int, _is_tensor, check_adam
+from neurovm.experiments.checkpoint_adam import _fail, _int, _is_tensor, check_adam, reorder_adam
 from neurovm.experiments.train_config import TrainConfig, field_errors, text_field_errors
 from neurovm.experiments.tuning import frozen_key_projections, param_groups
 
@@ -129,7 +129,8 @@ def restore_state(cfg: TrainConfig, nvm, ckpt: dict) -> TrainState:
         for c, w in ckpt["weights"].items():
             state.params[c].copy_(w)
             state.initial[c] = ckpt["initial"][c]
-    state.optimizer.load_state_dict(ckpt["adam"])
+    state.optimizer.load_state_dict(reorder_adam(ckpt["adam"], tuple(ckpt["config"]["trainable"]),
+                                                 cfg.trainable))
     state.noise_rng.bit_generator.state = ckpt["rng"]["numpy_noise"]
     torch.set_rng_state(ckpt["rng"]["torch"])
     state.iteration = int(ckpt["iteration"])

@@ -116,3 +116,18 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             # counts it, so a kept state has 1 or more; a resume restarted the bias correction)
             raise _fail(source, f"adam's step of {trainable[k]} is {show(step)}, not a count "
                                 f"from 1 to the {most} Adam steps of {iteration} iterations")
+
+
+def reorder_adam(adam: dict, saved: tuple[str, ...], order: tuple[str, ...]) -> dict:
+    """``adam`` (a state_dict over the connections ``saved``, in that order; checked by
+    :func:`check_adam`) over the same connections in ``order``: a checkpoint of a version
+    that kept ``--trainable`` in the order typed, resumed by one that keeps one order."""
+    if tuple(saved) == tuple(order):
+        return adam
+    old = [list(saved).index(c) for c in order]  # new index j holds old index old[j]
+    state = {j: adam["state"][i] for j, i in enumerate(old) if i in adam["state"]}
+    groups = adam["param_groups"]
+    if len(groups) == 1:  # one rate: the group lists every tensor, 0..n-1 either way
+        return {"state": state, "param_groups": groups}
+    return {"state": state,
+            "param_groups": [{**groups[i], "params": [j]} for j, i in enumerate(old)]}

@@ -132,6 +132,8 @@ class TrainConfig:
         if len(set(self.trainable)) != len(self.trainable):
             twice = next(t for t in self.trainable if self.trainable.count(t) > 1)
             raise NeurovmError(f"--trainable: {twice!r} named twice")
+        # one order however typed (fuzz22 B4: a reordered set was another configuration)
+        self.trainable = tuple(t for t in TRAINABLE if t in self.trainable)
         # the CLI's types bound every flag already; library callers are checked here
         errors = field_errors(asdict(self))
         if errors:

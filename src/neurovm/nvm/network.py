@@ -63,6 +63,9 @@ class NVM:
             self.device = torch.device(device)
         except (RuntimeError, TypeError) as e:
             raise ValueError(f"device {device!r}: not a torch device ({e})") from None
+        if self.device.type not in ("cpu", "cuda", "mps"):  # (fuzz22 C1: "meta" ran on)
+            raise ValueError(f"device {device!r} cannot run the NVM: choose cpu, cuda, cuda:N "
+                             "or mps (where this machine has them)")
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise ValueError(f"device {device!r}: no CUDA device is available to this torch")
         prog = compiled.program
@@ -231,7 +234,8 @@ class NVM:
             raise TypeError(f"starts must be a program name or one per instance, got {starts!r:.40}")
         for k, w in (weights or {}).items():
             if k not in W:
-                raise KeyError(f"unknown connection {k!r}")
+                raise ValueError(f"weights: {k!r:.40} is not a connection of the program; "
+                                 f"it has {', '.join(sorted(W))}")  # (fuzz23 C2: a KeyError)
             shape = tuple(W[k].shape)
             if not isinstance(w, torch.Tensor) or not (
                     tuple(w.shape) == shape or tuple(w.shape) == (B, *shape)):

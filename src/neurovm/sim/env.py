@@ -145,6 +145,8 @@ class PoppyBlocksEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        if isinstance(seed, np.integer):  # (fuzz23 C5: gymnasium takes a Python int only)
+            seed = int(seed)
         super().reset(seed=seed)
         from neurovm.blocks.problem import Problem, sample_problem
 
@@ -159,10 +161,12 @@ class PoppyBlocksEnv(gymnasium.Env):
             )
         elif not isinstance(problem, Problem):
             raise NeurovmError(f"options['problem'] must be a Problem, got {type(problem)}")
-        elif problem.bases != self.num_bases or problem.num_blocks > self.num_blocks:
+        elif (problem.bases != self.num_bases or problem.num_blocks > self.num_blocks
+              or problem.max_height > self.max_height):  # (fuzz23 C5: a taller one was taken)
             raise NeurovmError(
-                f"problem has {problem.bases} bases and {problem.num_blocks} blocks; this env "
-                f"takes {self.num_bases} bases and at most {self.num_blocks} blocks"
+                f"problem has {problem.bases} bases, {problem.num_blocks} blocks and max_height "
+                f"{problem.max_height}; this env takes {self.num_bases} bases, at most "
+                f"{self.num_blocks} blocks and max_height {self.max_height}"
             )
         self._problem = problem
         self._goal_grid = encode_towers(problem.goal, self.num_bases, self.num_blocks)
@@ -177,7 +181,10 @@ class PoppyBlocksEnv(gymnasium.Env):
         try:
             if isinstance(action, (str, bytes)):  # (fuzz20 C5: "123456" was read as a number)
                 raise TypeError
-            target = np.asarray(action, dtype=float)
+            target = np.asarray(action)
+            if target.dtype.kind not in "iuf":  # (fuzz23 C5: ["0"] * 6 and complex were taken,
+                raise TypeError  # and None said "got nan")
+            target = target.astype(float)
         except (TypeError, ValueError):  # (fuzz18 B4: numpy's "could not convert string")
             raise TypeError(f"action must be {NUM_JOINTS} joint angles (numbers), got "
                             f"{type(action).__name__}") from None

@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from neurovm.errors import NeurovmError, show
-from neurovm.limits import MAX_WORLD_SPEC, WORLD_BOUNDS, decimal
+from neurovm.limits import MAX_WORLD_SPEC, WORLD_BOUNDS, decimal, typed_misfit
 
 #: First word of every world seed's numpy seed sequence (no other stream starts with it).
 WORLD_STREAM = 16_180
@@ -143,6 +143,13 @@ def parse_world(text: str) -> WorldSetting:
         if number is None:
             raise NeurovmError(f"--world: {key} must be a number (ASCII digits, e.g. 0.01), "
                                f"got {show(value)}")
+        misfit = None if not math.isfinite(number) else typed_misfit(value, *WORLD_BOUNDS[key])
+        if misfit == "rounds to 0":  # (fuzz23 C6: size_spread=1e-400 ran as 0)
+            raise NeurovmError(f"--world: {key}={value} is too small: it rounds to 0")
+        if misfit:  # (and friction_scale=4.0000000000000000001 ran as 4)
+            lo, hi = WORLD_BOUNDS[key]
+            raise NeurovmError(f"--world: {key} must be a finite number in [{lo:g}, {hi:g}], "
+                               f"got {value}")
         changes[key] = number
     return replace(setting, **changes)
 
