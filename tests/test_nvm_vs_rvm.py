@@ -1232,8 +1232,8 @@ def test_a_branch_on_random_codes_in_a_program_with_a_real_table_warns() -> None
             ".memory where p1 [0.2, -0.5]\n.memory where nil [0, 0]\n.mov loc tmp\n{codec}main:\n"
             "    in w\n    cmp {side} yes\n    jeq one\n{nops}    put loc p0\n    recall where\n"
             "    halt\none:\n{nops}    {put}\n    recall where\n    halt\n")
-    said = ("`jeq one` branches on a comparison of random codes of 'w', and the program writes "
-            "'loc', the key of 'where' into the real register 'pos'")
+    said = ("`jeq one` jumps on patterns from random codes of 'w' (through 'jmp'), and the code "
+            "it runs on into writes 'loc', the key of 'where' into the real register 'pos'")
     for f, nops, put in ((16, "", "put loc p1"), (256, "", "put loc p1"),
                          (16, "    nop\n" * 9, "put loc p1"),
                          (16, "", "put tmp p1\n    mov loc tmp")):
@@ -1249,6 +1249,81 @@ def test_a_branch_on_random_codes_in_a_program_with_a_real_table_warns() -> None
             refs, run = run_both(program, torch.float32, inputs=[["yes"]])
         assert_same_runs(program, refs, run)
         assert tuple(refs[0].final["pos"]) == (0.2, -0.5)
+
+
+REAL_TABLE = (".register w yes no nil\n.register loc p0 p1 nil\n.real pos 2\n"
+              ".connection where loc pos default [0, 0]\n.memory where p0 [0.1, 0.25]\n"
+              ".memory where p1 [0.2, -0.5]\n.memory where nil [0, 0]\n")
+
+
+def test_the_branch_rule_follows_the_flow_both_ways() -> None:
+    """valid24 A1: the rule looked for the `cmp` within six addresses of the branch: eight
+    `nop`s or six recalls between, `jmp` stashed in a register and moved back, a random
+    register moved straight into `jmp`, or a dispatch table keyed by random codes into the
+    register of a `jmp REG` gave real vectors up to 0.014 off with no word, at x16 to x256.
+    valid24 B1: it warned where no key is written after the branch (the put before it, the
+    key read in or popped), and those ran equal on every seed."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    tail = "    put loc p0\n    recall where\n    halt\none:\n    put loc p1\n    recall where\n    halt\n"
+    warned = {
+        "gap": "main:\n    in w\n    cmp w yes\n" + "    nop\n" * 8 + "    jeq one\n" + tail,
+        "work": ".register n k0 k1 nil\n.connection up n n default k0\nmain:\n    in w\n"
+                "    cmp w yes\n" + "    recall up\n" * 6 + "    jeq one\n" + tail,
+        "stash": ".register r0\n.mov r0 jmp\nmain:\n    in w\n    cmp w yes\n    mov r0 jmp\n"
+                 + "    nop\n" * 6 + "    mov jmp r0\n    jeq one\n" + tail,
+        "movjmp": ".register v eq ne nil\n.mov jmp v\n.mov v w\nmain:\n    in w\n    mov v w\n"
+                  "    mov jmp v\n    jeq one\n" + tail,
+        "disp": ".register h\n.connection disp w h\n.memory disp yes one\n.memory disp no zero\n"
+                ".memory disp nil zero\nmain:\n    in w\n    recall disp\n    jmp h\nzero:\n"
+                + tail,
+    }
+    for name, body in warned.items():
+        for f in (32, 64) if name == "disp" else (16, 64):  # (under 32 the jump rule's too)
+            with pytest.warns(CapacityWarning, match="jumps on patterns from random codes of 'w'"):
+                compile_program(assemble(REAL_TABLE + f".codec w random x{f}\n" + body,
+                                         f"{name}.nasm"), seed=0)
+    clean = {
+        "before": ".register v yes no nil\nmain:\n    put loc p1\n    in w\n    cmp w yes\n"
+                  "    jeq one\n    put v no\n    recall where\n    halt\none:\n    put v yes\n"
+                  "    recall where\n    halt\n",
+        "read": "main:\n    in w\n    cmp w yes\n    jeq one\n    in loc\n    recall where\n"
+                "    halt\none:\n    in loc\n    recall where\n    halt\n",
+        "popped": ".stack 4\n.program main main loc=p1\nmain:\n    push loc\n    in w\n"
+                  "    cmp w yes\n    jeq one\n    pop loc\n    recall where\n    halt\none:\n"
+                  "    pop loc\n    recall where\n    halt\n",
+    }
+    for name, body in clean.items():
+        program = assemble(REAL_TABLE + ".codec w random x16\n" + body, f"{name}.nasm")
+        inputs = [["yes", "p0"]] if name == "read" else [["yes"]]
+        for seed in range(2):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", CapacityWarning)
+                refs, run = run_both(program, torch.float32, seed=seed, inputs=inputs)
+            assert_same_runs(program, refs, run)
+            assert tuple(refs[0].final["pos"]) == ((0.1, 0.25) if name == "read" else (0.2, -0.5))
+
+
+def test_the_rewritten_table_rule_follows_a_loop_back_edge() -> None:
+    """valid24 A2: an in-place linked-list reversal on the heap (`rem`, `mov nx hv`, `mov cur
+    nx`, `mov prev cur`, then `mov hv prev` and `mem` in the next iteration) faulted on one
+    seed of 40 at x16 with only hp random and no word: the rule's scan ran up the code past
+    the loop's top, not round its back edge. Warned under 64 per symbol now."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    text = (".heap 6\n.register cur h0 h1 h2 h3 h4 h5 nil\n.register prev h0 h1 h2 h3 h4 h5 nil\n"
+            ".register nx h0 h1 h2 h3 h4 h5 nil\n.mov hp hv cur prev nx\n.codec hp random x{f}\n"
+            "main:\n    put prev nil\nloop:\n    cmp cur nil\n    jeq done\n    mov hp cur\n"
+            "    nxt\n    rem\n    mov nx hv\n    mov hv prev\n    mem\n    mov prev cur\n"
+            "    mov cur nx\n    jmp loop\ndone:\n    halt\n")
+    for f in (16, 32):
+        with pytest.warns(CapacityWarning, match=re.escape(
+                f"the heap is keyed by random codes of 'hp' at {f} neurons per symbol, and the "
+                "run stores back")):
+            compile_program(assemble(text.format(f=f), "rev.nasm"), seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CapacityWarning)
+        compile_program(assemble(text.format(f=64), "rev.nasm"), seed=0)
 
 
 def test_a_literal_a_register_holds_only_through_a_table_is_taken() -> None:

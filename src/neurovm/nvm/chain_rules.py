@@ -10,6 +10,7 @@ import itertools
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
+from neurovm.nvm.flow import predecessors, reaching, successors
 
 
 def recalled_names(prog) -> set[str]:
@@ -174,30 +175,31 @@ def check_walked_comparisons(compiled, drifted: dict, random: set[str]) -> None:
 REWRITTEN_TABLE_NEURONS = 64
 
 
-def _stores_what_it_recalled(prog, table) -> bool:
+def _stores_what_it_recalled(prog, table, pred: list[set[int]]) -> bool:
     """Whether a `store` of ``table`` (the heap's `mem`) stores a value that the code before
-    it (up to 32 addresses back, through calls and branches, not past a `jmp`, `ret` or
-    `halt`) recalled from ``table``, directly or through recalls and movs of the value
-    register (`recall freq`, `call bump`, `store freq`; valid22 A1). A value `put` or read in
-    first is clean: counter.nasm's `stop`, valid14's storeloop and valid19's wear ran equal
-    at x16 on 16 of 16 seeds."""
+    it (up to 64 addresses back along the control flow ``pred``: through calls, branches and
+    a loop's back edge twice, valid24 A2) recalled from ``table``, directly or through recalls and
+    movs of the value register (`recall freq`, `call bump`, `store freq`; valid22 A1). A
+    value `put` or read in first is clean: counter.nasm's `stop`, valid14's storeloop and
+    valid19's wear ran equal at x16 on 16 of 16 seeds."""
     conns = {c.name: c for c in prog.connections}
-    for i, ins in enumerate(prog.code):
-        if table.name not in ins.stores:
+    sites = [i for i, ins in enumerate(prog.code) if table.name in ins.stores]
+    todo = [(p, table.dst, 1) for i in sites for p in pred[i]]
+    seen = set()
+    while todo:
+        i, reg, depth = todo.pop()
+        if (i, reg) in seen or depth > 64:
             continue
-        reg = table.dst
-        for back in reversed(prog.code[max(0, i - 32):i]):
-            if back.halt or back.note.split()[:1] in (["jmp"], ["ret"]):
-                break  # (the code above it does not run into this store)
-            into = [conns[n] for n in back.recalls if n in conns]
-            w = next((c for c in into if c.dst == reg), None)
-            if w is None or w.src == w.dst:  # (a self-recall keeps what the register held)
-                continue
+        seen.add((i, reg))
+        w = next((c for c in (conns[n] for n in prog.code[i].recalls if n in conns)
+                  if c.dst == reg), None)
+        if w is not None and w.src != w.dst:  # (a self-recall keeps what the register held)
             if w.name == table.name:
                 return True
             if w.kind not in ("user", "mov"):
-                break  # (a put, an input: a clean code)
+                continue  # (a put, an input: a clean code on this path)
             reg = w.src
+        todo.extend((p, reg, depth + 1) for p in pred[i])
     return False
 
 
@@ -221,11 +223,12 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
     (the compile-time checks see only W(0), recalled from clean keys)."""
     prog = compiled.program
     fed = _fed_from_random(prog, random, recalled_names(prog))
+    pred = predecessors(successors(prog))
     for c in prog.connections:
         if not c.plastic or c.kind not in ("user", "heap"):
             continue
         key = c.src if c.src in random else fed.get(c.src)
-        if key is None or not _stores_what_it_recalled(prog, c):
+        if key is None or not _stores_what_it_recalled(prog, c, pred):
             continue
         cd = compiled.codecs[key]
         per = cd.size / max(1, len(cd.symbols))
@@ -242,13 +245,52 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
             return
 
 
-def _noisy_branch(prog, i: int, random: set[str]) -> str | None:
-    """The random register the `cmp` before the branch at address ``i`` compares (the
-    comparison's five ticks just before it), or None."""
-    for back in reversed(prog.code[max(0, i - 6):i]):
-        words = back.note.split()
-        if words[:1] == ["cmp"] and len(words) >= 3:
-            return next((r for r in words[1:3] if r in random), None)
+def _tainted(prog, random: set[str], used: set[str]) -> dict[str, str]:
+    """Register -> the random register whose patterns may reach it along the program's
+    recalls and movs (any number of them), from random codes other than those a jump reads
+    (`.codec jmp random x16` ran equal: the jump rules hold those). A `cmp`'s scratch
+    registers are left out: which comparison left `jmp` is read off the code
+    (:func:`_noisy_writer`)."""
+    reads = {c.src for c in prog.connections if c.dst == "ipt"}
+    scratch = {"ipt", "spt", "jmp", "__cmk", "__cmv"}  # (jmp: traced, as a cmp's result)
+    out = {r: r for r in random - reads}
+    while new := {c.dst: out[c.src] for c in prog.connections if c.name in used
+                  and c.kind in CHAIN_KINDS and c.src in out and c.dst not in out
+                  and c.dst not in scratch and c.src not in scratch
+                  and not prog.register(c.dst).real}:
+        out.update(new)
+    return out
+
+
+def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
+                  pred: list[set[int]]) -> str | None:
+    """The random register whose patterns what ``reg`` holds at address ``i`` may carry: it
+    is fed from one, or (back along the flow, up to 64 addresses, following movs) a `cmp`
+    of one wrote `jmp` (valid24 A1: eight `nop`s or six recalls between, `jmp` stashed in
+    a register and moved back), else None."""
+    conns = {c.name: c for c in prog.connections}
+    if reg in tainted:
+        return tainted[reg]
+    todo, seen = [(p, reg, 1) for p in pred[i]], set()
+    while todo:
+        j, reg, depth = todo.pop()
+        if reg in tainted:
+            return tainted[reg]
+        if (j, reg) in seen or depth > 64:
+            continue
+        seen.add((j, reg))
+        w = next((c for c in (conns[n] for n in prog.code[j].recalls if n in conns)
+                  if c.dst == reg and c.src != c.dst), None)
+        if w is not None and w.src == "__cmv":  # `cmp A B k/5`: A and B (a register or a
+            words = prog.code[j].note.split()  # symbol of A) are read off the note
+            if hit := next((tainted[r] for r in words[1:3] if r in tainted), None):
+                return hit
+            continue
+        if w is not None:
+            if w.kind not in ("user", "mov"):
+                continue  # (a put, an input, a pop: a clean code on this path)
+            reg = w.src
+        todo.extend((p, reg, depth + 1) for p in pred[j])
     return None
 
 
@@ -259,27 +301,35 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     and movs and recalls of what those wrote) carries the crosstalk: the real vector came
     back 1e-4 to 3e-2 off at x16 to x256, float64 alike, with three or nine `nop`s between,
     a `jmp` or a `call` to the put, or a `put` into another register moved on (valid23 A1,
-    A3). No sigma cleans a real value, so it warns at any size wherever a branch on a
-    comparison of random codes runs in a program with a table into a real register whose
-    keys some put, mov or recall writes."""
+    A3), and where `jmp` or the register of a `jmp REG` holds patterns moved or recalled
+    from random codes (valid24 A1). No sigma cleans a real value, so it warns at any size
+    where such a jump may run on into code that puts, moves or recalls such a key (valid24
+    B1: a key written before the branch, read in or popped ran equal)."""
     prog = compiled.program
     conns = {c.name: c for c in prog.connections}
     used = recalled_names(prog)
-    keys = {c.src: c for c in prog.connections if c.kind == "user" and c.name in used
-            and prog.register(c.dst).real}
-    written = {c.dst for c in prog.connections if c.name in used and c.kind != "core"}
-    table = next((keys[k] for k in sorted(keys) if k in written), None)
-    if table is None or not random:
+    tables = {c.src: c for c in prog.connections if c.kind == "user" and c.name in used
+              and prog.register(c.dst).real}
+    if not tables or not random:
         return
+    succ = successors(prog)
+    writes = {i for i, ins in enumerate(prog.code) for n in ins.recalls if n in conns
+              and conns[n].dst in tables and conns[n].src != conns[n].dst
+              and conns[n].kind in ("put", "mov", "user", "heap")}
+    runs_into = reaching(succ, writes)
+    tainted, pred = _tainted(prog, random, used), predecessors(succ)
     for i, ins in enumerate(prog.code):
-        if not any(conns[n].src == "jmp" and conns[n].dst == "ipt" for n in ins.recalls
-                   if n in conns):
-            continue
-        if (reg := _noisy_branch(prog, i, random)) is not None:
+        for jump in (conns[n] for n in ins.recalls if n in conns):
+            if (jump.dst != "ipt" or jump.src in ("ipt", "spt") or not succ[i] & runs_into
+                    or (reg := _noisy_writer(prog, i, jump.src, tainted, pred)) is None):
+                continue
+            key = min(r for r in tables if any(conns[n].dst == r for j in runs_into
+                                               for n in prog.code[j].recalls if n in conns))
             warnings.warn(CapacityWarning(
-                f"{prog.source_file}: `{ins.note}` branches on a comparison of random codes of "
-                f"{reg!r}, and the program writes {table.src!r}, the key of {table.name!r} into "
-                f"the real register {table.dst!r}: what ipt keys after the branch (puts, jumps, "
-                "calls) carries the comparison's crosstalk, and no sigma cleans a real value "
-                f"(1e-4 to 3e-2 off at any size); give {reg!r} Hadamard codes"), stacklevel=4)
+                f"{prog.source_file}: `{ins.note}` jumps on patterns from random codes of "
+                f"{reg!r} (through {jump.src!r}), and the code it runs on into writes "
+                f"{key!r}, the key of {tables[key].name!r} into the real register "
+                f"{tables[key].dst!r}: what ipt keys after the jump (puts, jumps, calls) "
+                "carries the crosstalk, and no sigma cleans a real value (1e-4 to 3e-2 off "
+                f"at any size); give {reg!r} Hadamard codes"), stacklevel=4)
             return
