@@ -222,17 +222,22 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
     (:func:`_stores_what_it_recalled`), under REWRITTEN_TABLE_NEURONS per symbol: a warning
     (the compile-time checks see only W(0), recalled from clean keys)."""
     prog = compiled.program
+    if not random:
+        return
     fed = _fed_from_random(prog, random, recalled_names(prog))
-    pred = predecessors(successors(prog))
+    pred = None  # (the flow, read once and only where a table may warn)
     for c in prog.connections:
         if not c.plastic or c.kind not in ("user", "heap"):
             continue
         key = c.src if c.src in random else fed.get(c.src)
-        if key is None or not _stores_what_it_recalled(prog, c, pred):
+        if key is None:
             continue
         cd = compiled.codecs[key]
         per = cd.size / max(1, len(cd.symbols))
-        if per < REWRITTEN_TABLE_NEURONS:
+        if per >= REWRITTEN_TABLE_NEURONS:
+            continue
+        pred = pred or predecessors(successors(prog))
+        if _stores_what_it_recalled(prog, c, pred):
             name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
             how = "" if key == c.src else f"patterns recalled into {c.src!r} from "
             warnings.warn(CapacityWarning(
