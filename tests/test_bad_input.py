@@ -1749,6 +1749,18 @@ def test_the_machines_python_calls_name_a_bad_argument():
         with pytest.raises(kind, match=re.escape(text)):
             call()
     assert nvm.run(1, max_ticks=np.int64(3)).ticks == [min(3, run_rvm(program).ticks)]
+    from neurovm.trace import format_table
+
+    tr = run_rvm(program, trace=True).trace  # fuzz24 B1: start -5 printed the last rows
+    for kw, kind, text in (({"start": -5}, ValueError, "start must be at least 0, got -5"),
+                           ({"ticks": -1}, ValueError, "ticks must be at least 1"),
+                           ({"ticks": 2.5}, TypeError, "ticks must be an integer"),
+                           ({"registers": "ipt"}, TypeError, "registers must be a list"),
+                           ({"registers": ["nope"]}, ValueError, "'nope' is not in the trace")):
+        with pytest.raises(kind, match=re.escape(text)):
+            format_table(tr, program, **kw)
+    table = format_table(tr, program, 1, 2, ["cnt"]).splitlines()
+    assert [r.split()[0] for r in table[2:]] == ["1", "2"] and table[0].split()[:2] == ["tick", "cnt"]
 
 
 def test_diverged_weights_are_refused_at_the_first_motion_not_run_for_ever(trained, tmp_path):
@@ -2433,6 +2445,26 @@ def test_json_nested_too_deeply_in_a_result_file_is_one_line(tmp_path):
     assert tune_table._config_file_error(tmp_path, {"config": {}}) == (
         "its run's config.json is not readable JSON")
     assert ik._read_cache(tmp_path / "summary.json", 7, "exact") is None  # solved again
+
+
+def test_a_survey_config_lacking_a_setting_or_holding_a_checkpoint_is_other_settings(tmp_path):
+    """fuzz24 A1: a survey_config.json without "gallery" (or {}) was a KeyError traceback on
+    every rerun; A2: one holding a checkpoint_sha256, rerun without --checkpoint, too."""
+    from neurovm.experiments import survey
+
+    cfg = survey.SurveyConfig(problems=1, blocks=(3,))
+    path = tmp_path / "survey_config.json"
+    full = cfg.to_json()
+    for old, needle in (({k: v for k, v in full.items() if k != "gallery"}, "(gallery)"),
+                        ({}, "other settings ("),
+                        ({**full, "checkpoint_sha256": "abc"}, "(checkpoint_sha256)")):
+        path.write_text(json.dumps(old))
+        with pytest.raises(NeurovmError, match=re.escape(needle)):
+            survey._check_resume(tmp_path, cfg)
+        assert json.loads(path.read_text()) == old  # (left as it was)
+    path.write_text(json.dumps({**full, "gallery": full["gallery"] + 1}))
+    survey._check_resume(tmp_path, cfg)  # (the pictures' count: taken, and rewritten)
+    assert json.loads(path.read_text()) == full
 
 
 def test_a_matplotlib_backend_that_does_not_exist_does_not_stop_the_figures(tmp_path):

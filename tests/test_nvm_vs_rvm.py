@@ -589,6 +589,14 @@ def test_echo_streams_different_input_per_instance(dtype) -> None:
     live = RVM(program, inputs=lambda t, reg: "eof" if t > 20 else "b").run()
     nvm = NVM(compile_program(program), dtype).run(1, inputs=lambda t, reg: "eof" if t > 20 else "b")
     assert nvm.result(0).final == live.final and nvm.ticks[0] == live.ticks
+    # fuzz24 B2: run dry, the NVM alone said "register 'r0' undecodable"; now the cause
+    from neurovm.runner import run_program
+
+    for stream in (["a", "b"], []):
+        rvm = run_program(program, "rvm", inputs=stream)
+        nvm_run = run_program(program, "nvm", inputs=stream, dtype=str(dtype).split(".")[-1])
+        assert nvm_run.outcome == rvm.outcome == "fault"
+        assert nvm_run.message == rvm.message and "no input left for 'r0'" in rvm.message
 
 
 @pytest.mark.parametrize("dtype", DTYPES)

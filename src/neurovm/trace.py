@@ -94,6 +94,7 @@ class InputStream:
         self._fn = source if callable(source) else None
         self._it = None if callable(source) else iter(source or ())
         self.consumed: list[tuple[int, str, str]] = []  # (tick, register, symbol)
+        self.dry: tuple[int, str] | None = None  # where it first had no symbol to give
 
     def next(self, tick: int, register: str) -> str | None:
         if self._fn is not None:
@@ -102,7 +103,16 @@ class InputStream:
             sym = next(self._it, None)  # type: ignore[arg-type]
         if sym is not None:
             self.consumed.append((tick, register, sym))
+        elif self.dry is None:
+            self.dry = (tick, register)
         return sym
+
+    def dry_fault(self, fault_tick: int) -> str | None:
+        """The RVM's message for a run that faulted at ``fault_tick`` after the stream ran
+        dry (fuzz24 B2: the NVM said "register 'r0' undecodable"), else None."""
+        if self.dry is None or self.dry[0] > fault_tick:
+            return None
+        return f"tick {self.dry[0]}: no input left for {self.dry[1]!r}"
 
 
 def checked_count(value, name: str, minimum: int = 0) -> int:
@@ -212,6 +222,14 @@ def source_at(trace: Trace, program: Program, t: int) -> str:
 def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10,
                  registers: tuple[str, ...] | None = None) -> str:
     """Register symbols and open gates tick by tick, as in the paper's Figure 7C."""
+    start = checked_count(start, "start")  # (fuzz24 B1: -5 printed the trace's last rows)
+    ticks = checked_count(ticks, "ticks", 1)
+    if isinstance(registers, str) or not (registers is None or (
+            isinstance(registers, (list, tuple)) and all(isinstance(r, str) for r in registers))):
+        raise TypeError(f"registers must be a list of register names, got {registers!r:.40}")
+    if odd := [r for r in registers or () if r not in trace.registers]:
+        raise ValueError(f"registers: {odd[0]!r:.40} is not in the trace; it has "
+                         f"{', '.join(trace.registers)}")
     regs = registers or tuple(r for r in trace.registers)
     idx = [trace.registers.index(r) for r in regs]
     end = min(len(trace.rows), start + ticks)

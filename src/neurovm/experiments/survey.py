@@ -321,12 +321,13 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
             diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)) and (
-                k != "gallery" or type(old[k]) is not int))  # (fuzz21 C7: pictures, not records)
+                k != "gallery" or type(old.get(k)) is not int))  # (fuzz21 C7: pictures, not
+            # records; fuzz24 A1: a config without one was a KeyError)
             if "checkpoint_sha256" not in diff and isinstance(old.get("checkpoint"), str) and new.get("checkpoint"):
                 diff = [k for k in diff if k != "checkpoint"]  # the same file named another way
         except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON
             raise NeurovmError(f"{path}: not a survey configuration") from None
-        if diff == ["checkpoint_sha256"]:
+        if diff == ["checkpoint_sha256"] and new.get(diff[0]):  # (fuzz24 A2: none now)
             raise NeurovmError(one_line(
                 f"{show_path(out)} holds a survey of other weights: {show_path(cfg.checkpoint)} "
                 f"has changed since (SHA-256 {str(old.get(diff[0]) or 'unrecorded')[:16]} then, "

@@ -172,6 +172,8 @@ class NVM:
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
         message = self._watched_fault(s, fw) if fw is not None else _recorded_fault(s, rec)
+        if s.outcome[0] == "fault" and (dry := streams[0].dry_fault(s.ticks[0])):
+            message = dry  # (the cause, as the RVM names it)
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
