@@ -2141,6 +2141,11 @@ def test_tune_table_says_which_repeats_it_leaves_out(tmp_path):
     p = run_subprocess("tune-table", str(cfg), timeout=120)  # (a fresh warnings registry)
     assert p.returncode == 0 and "| 1 |" in p.stdout, p.stderr
     assert p.stderr.splitlines() == [f"neurovm: warning: {text}"]
+    # fuzz24 C6: a file at repeat-3, beside finished repeats, went unsaid
+    shutil.rmtree(cfg / "repeat-2")
+    (cfg / "repeat-3").write_text("x\n")
+    with pytest.warns(RunFolderWarning, match="repeat-3 not a folder: the table counts the 1"):
+        assert [s["seed"] for s in run_summaries(cfg)] == [1]
 
 
 def test_a_real_value_beyond_the_dtype_is_refused_and_json_is_strict(tmp_path, capsys):
@@ -2775,3 +2780,70 @@ def test_repeats_refuse_a_file_where_a_repeat_would_run_before_any_run(tmp_path)
     code, _, err = invoke("train", "--iterations", "1", *TINY_TRAIN, "--repeats", "2", "--out", str(out))
     assert_one_line_error(code, err, "rp/repeat-1 exists and is not a folder: repeat 1 would run there")
     assert sorted(p.name for p in out.iterdir()) == ["repeat-1"]
+
+
+def test_fuzz24_library_arguments_are_named(tmp_path, monkeypatch):
+    """fuzz24 C1-C5: library callers' wrong arguments failed deep inside (raw TypeErrors and
+    AttributeErrors, int()'s and matplotlib's and PIL's messages) or were taken: blocks
+    (2, 2) sampled one count twice as often, trainable "ik" was split into letters, a build
+    limit of -1 or 1.5 B, strict_capacity "no", settle(-1), a lone b5 in a world of one."""
+    from neurovm.asm import assemble
+    from neurovm.experiments.evaluate import evaluate
+    from neurovm.experiments.train_config import TrainConfig
+    from neurovm.experiments.tune_table import tune_table
+    from neurovm.nvm import compile_program
+    from neurovm.sim.render import MotionRecorder, render_still, towers_strip
+    from neurovm.sim.world import World
+
+    program = assemble(".register r a b\nmain:\n    put r b\n    halt\n", "p.nasm")
+    cases = [
+        (lambda: TrainConfig(blocks=(2, 2)), NeurovmError, "blocks must be distinct block counts"),
+        (lambda: TrainConfig(blocks=5), NeurovmError, "--blocks must be a list, got 5"),
+        (lambda: TrainConfig(trainable=None), NeurovmError, "--trainable must be a list"),
+        (lambda: TrainConfig(trainable="ik"), NeurovmError, "--trainable must be a list, got 'ik'"),
+        (lambda: TrainConfig(lr_per_connection=5), NeurovmError, "--lr_per_connection must be text"),
+        (lambda: TrainConfig(freeze_keys=5), NeurovmError, "--freeze_keys must be text"),
+        (lambda: TrainConfig(address="x"), NeurovmError, "--address names a Ray cluster: it needs"),
+        (lambda: tune_table([None]), TypeError, "folders must be paths, got None"),
+        (lambda: tune_table([str(tmp_path)], figures=[]), TypeError, "figures must be a dict"),
+        (lambda: evaluate(tmp_path / "c.pt", 1, world=5), TypeError, "world must be a preset"),
+        (lambda: evaluate(tmp_path / "c.pt", 1, [2, 2]), ValueError, "distinct block counts"),
+        (lambda: compile_program(program, max_build_bytes="x"), TypeError,
+         "max_build_bytes must be an integer"),
+        (lambda: compile_program(program, max_build_bytes=-1), ValueError,
+         "max_build_bytes must be at least 1"),
+        (lambda: compile_program(program, max_build_bytes=1.5), TypeError, "must be an integer"),
+        (lambda: compile_program(program, strict_capacity="no"), TypeError,
+         "strict_capacity must be True or False"),
+        (lambda: towers_strip([["b0"], []], None, -5), ValueError, "width must be at least 1"),
+        (lambda: World(2, solver_iterations=-1), ValueError, "solver_iterations must be at least 1"),
+        (lambda: World(2, solver_residual=float("nan")), ValueError, "solver_residual must be"),
+        (lambda: World(2, fast="no"), TypeError, "fast must be True or False"),
+    ]
+    for call, kind, text in cases:
+        with pytest.raises(kind, match=re.escape(text)):
+            call()
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "1.5")
+    with pytest.raises(NeurovmError, match="NEUROVM_MAX_BUILD_BYTES='1.5' is not a number of bytes"):
+        compile_program(program)
+    monkeypatch.delenv("NEUROVM_MAX_BUILD_BYTES")
+    with World(2) as world:
+        for call, kind, text in (
+                (lambda: world.settle(-1), ValueError, "steps must be at least 0"),
+                (lambda: world.reset([["b5"], []]), NeurovmError, "must be b0 to b0"),
+                (lambda: world.reset([["b0"], []], seed=-1), NeurovmError, "a world seed must"),
+                (lambda: render_still(world, "8", "8"), TypeError, "width must be an integer"),
+                (lambda: render_still(world, 100000, 1), ValueError, "at most 2048 pixels"),
+                (lambda: MotionRecorder(world, every="x"), TypeError, "every must be an integer")):
+            with pytest.raises(kind, match=re.escape(text)):
+                call()
+        steps = world.physics_steps
+        world.settle(3)
+        assert world.physics_steps == steps + 3
+        recorder = MotionRecorder(world, width=32, height=24)
+        recorder.capture()
+        for bad in (float("nan"), -5, 0, "x"):
+            with pytest.raises(ValueError, match="duration_ms must be a finite number"):
+                recorder.save(tmp_path / "x.gif", duration_ms=bad)
+        assert not (tmp_path / "x.gif").exists()
+        assert recorder.save(tmp_path / "x.gif", duration_ms=40).stat().st_size > 0

@@ -17,6 +17,7 @@ Standard library only.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 import re
 from dataclasses import dataclass, field
@@ -244,13 +245,18 @@ def next_pow2(n: int) -> int:
 def max_build_bytes(limit: int | None = None) -> int:
     """The build memory limit: ``limit`` if given, else NEUROVM_MAX_BUILD_BYTES, else
     :data:`DEFAULT_MAX_BUILD_BYTES`."""
-    if limit is not None:
+    if limit is not None:  # (fuzz24 C3: "x" was int()'s error, -1 and 1.5 were taken)
+        if isinstance(limit, bool) or not isinstance(limit, numbers.Integral):
+            raise TypeError(f"max_build_bytes must be an integer, got {limit!r:.40}")
+        if limit < 1:
+            raise ValueError(f"max_build_bytes must be at least 1, got {limit}")
         return int(limit)
     env = os.environ.get("NEUROVM_MAX_BUILD_BYTES", "").strip()
     if not env:
         return DEFAULT_MAX_BUILD_BYTES
     n = limits.decimal(env)  # ASCII decimals, as the flags take numbers (no 1_000)
-    if n is None or not math.isfinite(n) or n < 0:
+    if n is None or not math.isfinite(n) or n < 1 or n != int(n):  # (a whole number: 1.5
+        # was 1 B, silently)
         raise NeurovmError(f"NEUROVM_MAX_BUILD_BYTES={show(env)} is not a number of bytes")
     return int(n)
 

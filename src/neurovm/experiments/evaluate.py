@@ -61,7 +61,12 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     if blocks is not None and (isinstance(blocks, str) or not all(  # (fuzz23 C4: "2", 2.5)
             type(b) is int for b in blocks)):
         raise TypeError(f"blocks must be block counts, e.g. (3, 5), got {blocks!r:.40}")
+    if blocks is not None and len(set(blocks)) != len(blocks):  # (fuzz24 C2: [2, 2] reported)
+        raise ValueError(f"blocks must be distinct block counts, got {blocks!r:.40}")
     world = parse_world(world) if isinstance(world, str) else world  # (fuzz23 C4: "hard")
+    if not (world is None or isinstance(world, WorldSetting)):  # (fuzz24 C2: 5)
+        raise TypeError(f"world must be a preset name, a spec or a WorldSetting, got "
+                        f"{world!r:.40}")
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])

@@ -21,12 +21,15 @@ def _warn_of_gaps(folder: Path, runs: list[Path]) -> None:
     """Say which repeats the table does not count (check15: a deleted repeat-0 went unsaid)."""
 
     done = {_repeat(r) for r in runs if r != folder}
-    numbers = {int(m.group(1)) for d in folder.glob("repeat-*")
-               if (m := REPEAT.fullmatch(d.name)) is not None and d.is_dir()}
+    entries = {int(m.group(1)): d.is_dir() for d in folder.glob("repeat-*")
+               if (m := REPEAT.fullmatch(d.name)) is not None}
+    numbers = {r for r, is_dir in entries.items() if is_dir}
     unfinished = ", ".join(map(str, sorted(numbers - done)))
-    missing = ", ".join(str(r) for r in range(max(done, default=-1)) if r not in numbers)
-    why = [f"repeat {unfinished} not finished (no summary.json)"] * bool(unfinished)
+    missing = ", ".join(str(r) for r in range(max(done, default=-1)) if r not in entries)
+    files = ", ".join(f"repeat-{r}" for r in sorted(set(entries) - numbers))  # (fuzz24 C6:
+    why = [f"repeat {unfinished} not finished (no summary.json)"] * bool(unfinished)  # unsaid)
     why += [f"repeat {missing} missing"] * bool(missing)
+    why += [f"{files} not a folder"] * bool(files)
     if done and why:
         warnings.warn(RunFolderWarning(one_line(f"{show_path(folder)}: {'; '.join(why)}: the "
                                                 f"table counts the {len(runs)} finished runs")))
@@ -124,6 +127,9 @@ def check_folders(folders: list[Path | str]) -> None:
     table or a Figure 14 file (each configuration needs a folder name of its own)."""
     if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
         raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
+    for f in folders:  # (fuzz24 C2: None and 5 were pathlib's TypeError)
+        if not isinstance(f, (str, Path)):
+            raise TypeError(f"folders must be paths, got {f!r:.40}")
     if any(not str(f).strip() for f in folders):  # (fuzz22 C5: '' read the working folder)
         raise NeurovmError("a FOLDER is an empty name: give a training run's folder")
     own = "; give each configuration a folder of its own name"

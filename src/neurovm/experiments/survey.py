@@ -321,8 +321,7 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
         try:
             old = json.loads(path.read_text(encoding="utf-8"))
             diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)) and (
-                k != "gallery" or type(old.get(k)) is not int))  # (fuzz21 C7: pictures, not
-            # records; fuzz24 A1: a config without one was a KeyError)
+                k != "gallery" or type(old.get(k)) is not int))  # (fuzz21 C7, fuzz24 A1)
             if "checkpoint_sha256" not in diff and isinstance(old.get("checkpoint"), str) and new.get("checkpoint"):
                 diff = [k for k in diff if k != "checkpoint"]  # the same file named another way
         except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON

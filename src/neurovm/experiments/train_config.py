@@ -121,6 +121,10 @@ class TrainConfig:
         from neurovm.blocks.machine import TRAINABLE
         from neurovm.sim.perturb import parse_world
 
+        for name in ("blocks", "trainable"):  # (fuzz24 C1: blocks=5 and trainable=None were
+            value = getattr(self, name)  # raw TypeErrors, and "ik" was split into letters)
+            if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+                raise NeurovmError(f"--{name} must be a list, got {show(value)}")
         self.blocks = tuple(self.blocks)
         self.trainable = tuple(self.trainable) or TRAINABLE
         # the rule a checkpoint's config is held to (checkpoint.config_errors), applied here
@@ -134,10 +138,15 @@ class TrainConfig:
             raise NeurovmError(f"--trainable: {twice!r} named twice")
         # one order however typed (fuzz22 B4: a reordered set was another configuration)
         self.trainable = tuple(t for t in TRAINABLE if t in self.trainable)
+        for name in ("lr_per_connection", "freeze_keys"):  # (the CLI's "not given": None)
+            if getattr(self, name) is None:
+                setattr(self, name, "")
         # the CLI's types bound every flag already; library callers are checked here
         errors = field_errors(asdict(self))
         if errors:
             raise NeurovmError(errors[0])
+        if self.address is not None and self.backend != "ray":  # (fuzz24 C1: as the CLI)
+            raise NeurovmError("--address names a Ray cluster: it needs --backend ray")
         ppo_set = [f.name for f in fields(self) if f.name.startswith("ppo_")
                    and getattr(self, f.name) != f.default]
         if ppo_set and self.algo != "ppo":
@@ -150,12 +159,10 @@ class TrainConfig:
         self.world = parse_world(self.world).spec  # "hard" is recorded as what it means
         if max(self.blocks) > self.bases:
             raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
-        self.lr_per_connection = self.lr_per_connection or ""
         unknown = set(learning_rates(self)) - set(self.trainable)
         if unknown:
             raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "
                                f"the trained connections ({', '.join(self.trainable)})")
-        self.freeze_keys = self.freeze_keys or ""
         unknown = set(frozen_key_patterns(self)) - set(self.trainable)
         if unknown:
             raise NeurovmError(f"--freeze-keys: {', '.join(sorted(unknown))} not among "
@@ -245,6 +252,12 @@ def field_errors(values: Mapping[str, Any], prefix: str = "--") -> list[str]:
                     and 2 <= b <= limits.MAX_BLOCKS for b in blocks)):
         errors.append(f"{prefix}blocks must be block counts in 2..{limits.MAX_BLOCKS}, "
                       f"got {show(blocks)}")
+    elif len(set(blocks)) != len(blocks):  # (fuzz24 C1: (2, 3, 3) sampled 3 twice as often)
+        errors.append(f"{prefix}blocks must be distinct block counts, got {show(blocks)}")
+    for name in ("lr_per_connection", "freeze_keys", "address"):  # (fuzz24 C1: 5 was an
+        value = values.get(name, "")  # AttributeError deep inside)
+        if not (isinstance(value, str) or (name == "address" and value is None)):
+            errors.append(f"{prefix}{name} must be text, got {show(value)}")
     return errors
 
 

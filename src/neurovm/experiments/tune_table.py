@@ -336,6 +336,8 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
     Every run's metrics.csv that is there is checked (fuzz15 F26); with ``figures`` (a dict
     to fill: Figure 14's name -> its runs' metrics rows) every run must have one."""
     check_folders(folders)
+    if figures is not None and not isinstance(figures, dict):  # (fuzz24 C2: [] or "x")
+        raise TypeError(f"figures must be a dict to fill (or None), got {figures!r:.40}")
     configs = []
     for f in folders:
         summaries = run_summaries(f)

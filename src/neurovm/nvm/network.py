@@ -171,13 +171,18 @@ class NVM:
             if check_every and s.t % check_every == 0 and self._left_symbols(s):
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
-        message = self._watched_fault(s, fw) if fw is not None else _recorded_fault(s, rec)
-        if s.outcome[0] == "fault" and (dry := streams[0].dry_fault(s.ticks[0])):
-            message = dry  # (the cause, as the RVM names it)
+        message = self._fault_message(s, fw, rec, streams[0])
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
                       time.perf_counter() - t0, message)
+
+    def _fault_message(self, s: tick.RunState, fw: FaultWatch | None, rec: Recorder | None,
+                       stream: InputStream) -> str:
+        """Instance 0's fault: its input run dry (fuzz24 B2: the cause, as the RVM names it,
+        not "register 'r0' undecodable"), else the watch's or the recording's first bad write."""
+        message = self._watched_fault(s, fw) if fw is not None else _recorded_fault(s, rec)
+        return (stream.dry_fault(s.ticks[0]) or message) if s.outcome[0] == "fault" else message
 
     @staticmethod
     def _watched_fault(s: tick.RunState, fw: FaultWatch) -> str:

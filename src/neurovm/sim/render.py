@@ -7,6 +7,8 @@ explicit view and projection matrices, so it works headless; about 17 frames/s a
 
 from __future__ import annotations
 
+import math
+import numbers
 import os
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,10 +28,21 @@ CAMERA_FOV = 42.0  # degrees, vertical
 STRIP_HEIGHT = 64  # px, the start/goal panel under each recorded frame
 
 
+def _side(value: object, name: str) -> int:
+    """An image side in pixels: a whole number from 1 to the CLI's bound (fuzz24 C4: "8" and
+    1.5 failed inside, -5 in matplotlib, 100000 rendered for minutes; fuzz19 B1)."""
+    from neurovm.limits import MAX_RENDER_SIDE
+    from neurovm.trace import checked_count
+
+    n = checked_count(value, name, 1)
+    if n > MAX_RENDER_SIDE:
+        raise ValueError(f"{name} must be at most {MAX_RENDER_SIDE} pixels, got {n}")
+    return n
+
+
 def render_still(world: World, width: int = 320, height: int = 240) -> np.ndarray:
     """The scene as an RGB image, shape [height, width, 3], uint8."""
-    if width < 1 or height < 1:
-        raise NeurovmError(f"image size must be positive, got {width}x{height}")
+    width, height = _side(width, "width"), _side(height, "height")
     view = pb.computeViewMatrix(CAMERA_EYE, CAMERA_TARGET, CAMERA_UP)
     projection = pb.computeProjectionMatrixFOV(
         fov=CAMERA_FOV, aspect=width / height, nearVal=0.01, farVal=3.0
@@ -58,6 +71,7 @@ def towers_strip(
     Drawn with matplotlib's Agg backend (headless); each block in its simulation colour,
     with its name, one column per base.
     """
+    width, height = _side(width, "width"), _side(height, "height")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,12 +137,11 @@ class MotionRecorder:
         start_towers: Sequence[Sequence[str]] | None = None,
         goal_towers: Sequence[Sequence[str]] | None = None,
     ) -> None:
-        if every < 1:
-            raise NeurovmError(f"every must be a positive number of physics steps, got {every}")
+        from neurovm.trace import checked_count
+
         self.world = world
-        self.every = every
-        self.width = width
-        self.height = height
+        self.every = checked_count(every, "every", 1)  # (physics steps per frame)
+        self.width, self.height = _side(width, "width"), _side(height, "height")
         self.frames: list[np.ndarray] = []  # each [height (+ strip), width, 3] uint8
         self._steps = 0
         self._strip = (
@@ -165,6 +178,11 @@ class MotionRecorder:
             duration_ms: per frame; real time (:attr:`frame_duration_ms`) by default.
         """
         target = Path(path)
+        if duration_ms is not None and (  # (fuzz24 C4: nan was PIL's error, -5 was written)
+                isinstance(duration_ms, bool) or not isinstance(duration_ms, numbers.Real)
+                or not math.isfinite(duration_ms) or duration_ms <= 0):
+            raise ValueError(f"duration_ms must be a finite number of milliseconds above 0, "
+                             f"got {duration_ms!r:.40}")
         if not self.frames:
             raise NeurovmError(f"{target}: nothing recorded yet; pass the recorder to move_to")
         suffix = target.suffix.lower()

@@ -15,6 +15,7 @@ their own and are re-exported here, so ``from neurovm.sim.world import ...`` giv
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -118,6 +119,23 @@ def checked_bases(num_bases) -> int:
     return num_bases
 
 
+
+def _check_settings(**kw) -> None:
+    """A World's switches are booleans, its solver settings numbers in range (fuzz24 C5:
+    fast="no" was taken as true, solver_iterations -1 and residual NaN went to PyBullet)."""
+    for name, value in kw.items():
+        if name == "solver_iterations":
+            from neurovm.trace import checked_count
+
+            checked_count(value, name, 1)
+        elif name == "solver_residual":
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value) or value < 0):
+                raise ValueError(f"solver_residual must be a finite number >= 0, got "
+                                 f"{value!r:.40}")
+        elif not isinstance(value, bool):
+            raise TypeError(f"{name} must be True or False, got {value!r:.40}")
+
 class World:
     """A PyBullet scene: ground plane, Poppy Ergo Jr at the origin, cubes on ``num_bases``.
 
@@ -167,6 +185,9 @@ class World:
         setting: WorldSetting = DEFAULT_WORLD,
     ) -> None:
         self.num_bases = checked_bases(num_bases)
+        _check_settings(gui=gui, fast=fast, solver_iterations=solver_iterations,
+                        solver_residual=solver_residual, sleep_at_reset=sleep_at_reset,
+                        feedforward=feedforward)
         self.fast = fast
         self.gui = gui
         self.solver_iterations = solver_iterations
@@ -256,6 +277,14 @@ class World:
         """
         self._check_open()
         towers = check_towers(start_towers, self.num_bases, MAX_HEIGHT)
+        numbers = sorted(block_number(name) for tower in towers for name in tower)
+        if numbers != list(range(len(numbers))):  # (fuzz24 C5: a lone b5 was placed)
+            raise NeurovmError(f"the blocks of a world of {len(numbers)} must be b0 to "
+                               f"b{len(numbers) - 1}, as a problem's, got {towers!r:.80}")
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                                 or not 0 <= seed < 2**63):  # (whatever the setting: fuzz24 C5)
+            raise NeurovmError(f"a world seed must be an integer from 0 to 2**63 - 1, got "
+                               f"{seed!r:.40}")
         self.perturbation = None if self.setting.is_default else draw(self.setting, seed)
         self._gains = [POSITION_GAIN * self.setting.servo_gain_scale] * NUM_JOINTS
         c = self._client
@@ -378,6 +407,9 @@ class World:
 
     def settle(self, steps: int = 240) -> None:
         """Simulate ``steps`` physics steps holding the last command (cubes come to rest)."""
+        from neurovm.trace import checked_count
+
+        steps = checked_count(steps, "steps")  # (fuzz24 C5: -1 took 1 off physics_steps)
         self._check_open()
         self._prepare_to_step()
         for _ in range(steps):
