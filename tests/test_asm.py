@@ -631,7 +631,8 @@ def test_an_odd_file_name_is_quoted_in_file_line_col_messages(tmp_path):
         path.write_text("main:\n    frob\n")
         with pytest.raises(NeurovmError) as e:
             assemble_file(path)
-        assert str(e.value) == f"{str(path)!r}:2:5: unknown instruction 'frob'"
+        shown = repr(str(path)) if " " in name else f"'{tmp_path}/\\xfd.nasm'"  # (the
+        assert str(e.value) == f"{shown}:2:5: unknown instruction 'frob'"  # byte as \xfd)
     plain = tmp_path / "plain.nasm"
     plain.write_text("main:\n    frob\n")
     with pytest.raises(NeurovmError, match=re.escape(f"{plain}:2:5: unknown instruction")):

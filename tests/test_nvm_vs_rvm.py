@@ -685,7 +685,7 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
         got = run_program(program, "nvm", inputs=inputs)
         assert ref.outcome == got.outcome == "fault"
         assert got.ticks == ref.ticks and got.trace is None
-        assert got.message == f"tick {ref.ticks}: register 'r0' undecodable"
+        assert got.message == ref.message == f"tick {ref.ticks}: no input left for 'r0'"
         # the registers at the fault, as the RVM has them (not the network's later state,
         # which would depend on how long it ran on)
         assert got.final == ref.final
@@ -699,7 +699,7 @@ def test_run_program_finds_the_tick_of_an_nvm_fault_as_the_rvm_reports_it() -> N
     assert checked.ticks[0] == 256 and checked.result(0).outcome == "fault"
     ref = run_program(program, "rvm", inputs=["a", "b"])
     assert watched.ticks[0] == ref.ticks and watched.outcome[0] == "fault"  # the fault's tick
-    assert watched.result(0).message == f"tick {ref.ticks}: register 'r0' undecodable"
+    assert watched.result(0).message == ref.message  # (fuzz24 B2: the cause, not the symptom)
     # recorded and watched (run_program's recorded runs, --machine both): the recording's own
     # decoding stops the run at most 64 ticks past the fault, and its trace ends at the fault
     # exactly as the recording to the limit does
@@ -1286,6 +1286,15 @@ def test_the_branch_rule_follows_the_flow_both_ways() -> None:
                 ".memory disp nil zero\nmain:\n    in w\n    recall disp\n    jmp h\nzero:\n"
                 + tail,
     }
+    # valid25 A1-A3: the cmp in a called routine, jmp pushed and popped or kept in the heap,
+    # the cmp 70 addresses up
+    warned["routine"] = ("main:\n    in w\n    call test\n    jeq one\n" + tail
+                         + "test:\n    cmp w yes\n    ret\n")
+    warned["pushed"] = (".stack 4\nmain:\n    in w\n    cmp w yes\n    push jmp\n    nop\n"
+                        "    pop jmp\n    jeq one\n" + tail)
+    warned["heap"] = (".heap 2\n.mov hv jmp\nmain:\n    in w\n    alloc\n    cmp w yes\n"
+                      "    mov hv jmp\n    mem\n    rem\n    mov jmp hv\n    jeq one\n" + tail)
+    warned["far"] = "main:\n    in w\n    cmp w yes\n" + "    nop\n" * 70 + "    jeq one\n" + tail
     for name, body in warned.items():
         for f in (32, 64) if name == "disp" else (16, 64):  # (under 32 the jump rule's too)
             with pytest.warns(CapacityWarning, match="jumps on patterns from random codes of 'w'"):
@@ -1300,6 +1309,19 @@ def test_the_branch_rule_follows_the_flow_both_ways() -> None:
         "popped": ".stack 4\n.program main main loc=p1\nmain:\n    push loc\n    in w\n"
                   "    cmp w yes\n    jeq one\n    pop loc\n    recall where\n    halt\none:\n"
                   "    pop loc\n    recall where\n    halt\n",
+        # valid25 B1-B3: a `rin` on random codes, a key moved from a register put before the
+        # branch, a key put after it but never recalled; b_subjeq: the branch in a routine,
+        # the key put by the caller after the `ret`
+        "rin": ".stack 4\n.mov jmp w\nmain:\n    in w\n    call sub\n    put loc p1\n"
+               "    recall where\n    halt\nsub:\n    mov jmp w\n    rin\n    ret\n",
+        "moved": ".register tmp p0 p1 nil\n.mov loc tmp\nmain:\n    put tmp p1\n    in w\n"
+                 "    cmp w yes\n    jeq one\n    mov loc tmp\n    recall where\n    halt\n"
+                 "one:\n    mov loc tmp\n    recall where\n    halt\n",
+        "unread": "main:\n    put loc p1\n    recall where\n    in w\n    cmp w yes\n"
+                  "    jeq one\n    put loc p0\n    halt\none:\n    put loc nil\n    halt\n",
+        "returned": ".stack 4\nmain:\n    in w\n    call test\n    put loc p1\n"
+                    "    recall where\n    halt\ntest:\n    cmp w yes\n    jeq out\nout:\n"
+                    "    ret\n",
     }
     for name, body in clean.items():
         program = assemble(REAL_TABLE + ".codec w random x16\n" + body, f"{name}.nasm")
@@ -1310,6 +1332,10 @@ def test_the_branch_rule_follows_the_flow_both_ways() -> None:
                 refs, run = run_both(program, torch.float32, seed=seed, inputs=inputs)
             assert_same_runs(program, refs, run)
             assert tuple(refs[0].final["pos"]) == ((0.1, 0.25) if name == "read" else (0.2, -0.5))
+    with pytest.warns(CapacityWarning, match="'pos', with what ipt keys there"):  # (controls:
+        compile_program(assemble(REAL_TABLE + ".codec w random x16\n" + clean["unread"].replace(
+            "    put loc p0\n    halt\n", "    put loc p0\n    recall where\n    halt\n"),
+            "u.nasm"), seed=0)  # recalled after all, or the key put, not moved, after it)
 
 
 def test_the_rewritten_table_rule_follows_a_loop_back_edge() -> None:
@@ -1329,6 +1355,21 @@ def test_the_rewritten_table_rule_follows_a_loop_back_edge() -> None:
                 f"the heap is keyed by random codes of 'hp' at {f} neurons per symbol, and the "
                 "run stores back")):
             compile_program(assemble(text.format(f=f), "rev.nasm"), seed=0)
+    # valid25 A4: the recall in a called routine, 70 nops before the store, two tables
+    # storing into each other, the count pushed and popped: faults at x16 with no word
+    said = "the plastic table 'freq' is keyed by random codes of 'w' at 16 neurons per symbol"
+    for old, new in (("    recall freq\n", "    call get\n"),
+                     ("    store freq\n", "    nop\n" * 70 + "    store freq\n"),
+                     ("    store freq\n", "    push cnt\n    pop cnt\n    store freq\n")):
+        text = FREQ.replace(old, new).replace("done:", "get:\n    recall freq\n    ret\ndone:")
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            compile_program(assemble(".stack 4\n" + text.format(f=16), "f.nasm"), seed=0)
+    alternate = FREQ.replace(".connection up", ".connection fb w cnt plastic default k0\n"
+                             ".connection up").replace(
+        "    recall freq\n    recall up\n    store freq\n",
+        "    recall freq\n    recall up\n    store fb\n    recall fb\n    store freq\n")
+    with pytest.warns(CapacityWarning, match="is keyed by random codes of 'w' at 16"):
+        compile_program(assemble(alternate.format(f=16), "f.nasm"), seed=0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CapacityWarning)
         compile_program(assemble(text.format(f=64), "rev.nasm"), seed=0)

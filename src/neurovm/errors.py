@@ -62,13 +62,16 @@ def show_path(path: object) -> str:
         text = str(path)
     if isinstance(text, bytes):
         text = text.decode("utf-8", "backslashreplace")
+    odd = text
     try:  # a name's undecodable bytes as \xff, as tune-table's rows show them (fuzz23 C7:
-        # the same folder was 'tq\udcff' here)
-        text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        # the same folder was 'tq\udcff' here), quoted: an odd name (fuzz18 C2)
+        odd = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
     except UnicodeEncodeError:  # (a lone surrogate of no byte: left to repr)
         pass
     plain = text != "" and text.isprintable() and not any(ch.isspace() for ch in text)
     shown = text if plain else repr(text)
+    if odd != text and odd.isprintable() and "'" not in odd:
+        shown = f"'{odd}'"
     if len(shown) > 160:
         shown = shown[:80] + "..." + shown[-60:]
     return shown

@@ -10,7 +10,7 @@ import itertools
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
-from neurovm.nvm.flow import predecessors, reaching, successors
+from neurovm.nvm.flow import predecessors, reaching, successors, trace_back
 
 
 def recalled_names(prog) -> set[str]:
@@ -175,32 +175,18 @@ def check_walked_comparisons(compiled, drifted: dict, random: set[str]) -> None:
 REWRITTEN_TABLE_NEURONS = 64
 
 
-def _stores_what_it_recalled(prog, table, pred: list[set[int]]) -> bool:
+def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str]) -> bool:
     """Whether a `store` of ``table`` (the heap's `mem`) stores a value that the code before
-    it (up to 64 addresses back along the control flow ``pred``: through calls, branches and
-    a loop's back edge twice, valid24 A2) recalled from ``table``, directly or through recalls and
-    movs of the value register (`recall freq`, `call bump`, `store freq`; valid22 A1). A
-    value `put` or read in first is clean: counter.nasm's `stop`, valid14's storeloop and
-    valid19's wear ran equal at x16 on 16 of 16 seeds."""
-    conns = {c.name: c for c in prog.connections}
-    sites = [i for i, ins in enumerate(prog.code) if table.name in ins.stores]
-    todo = [(p, table.dst, 1) for i in sites for p in pred[i]]
-    seen = set()
-    while todo:
-        i, reg, depth = todo.pop()
-        if (i, reg) in seen or depth > 64:
-            continue
-        seen.add((i, reg))
-        w = next((c for c in (conns[n] for n in prog.code[i].recalls if n in conns)
-                  if c.dst == reg), None)
-        if w is not None and w.src != w.dst:  # (a self-recall keeps what the register held)
-            if w.name == table.name:
-                return True
-            if w.kind not in ("user", "mov"):
-                continue  # (a put, an input: a clean code on this path)
-            reg = w.src
-        todo.extend((p, reg, depth + 1) for p in pred[i])
-    return False
+    it recalled from a table of ``noisy`` (those keyed by random codes, ``table`` among
+    them: valid25 A4, two tables storing into each other), directly or through recalls,
+    movs, a push and pop of the value register (`recall freq`, `call bump`, `store freq`;
+    valid22 A1), back along the control flow however far (:func:`flow.trace_back`: round a
+    loop's back edge, valid24 A2, into a called routine, valid25 A4). A value `put` or read
+    in first is clean: counter.nasm's `stop`, valid14's storeloop and valid19's wear ran
+    equal at x16 on 16 of 16 seeds."""
+    sites = [(i, table.dst) for i, ins in enumerate(prog.code) if table.name in ins.stores]
+    return bool(trace_back(prog, pred, sites,
+                           lambda reg, w, ins: w is not None and w.name in noisy or None))
 
 
 def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
@@ -225,6 +211,8 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
     if not random:
         return
     fed = _fed_from_random(prog, random, recalled_names(prog))
+    noisy = {c.name for c in prog.connections if c.plastic and c.kind in ("user", "heap")
+             and (c.src in random or c.src in fed)}
     pred = None  # (the flow, read once and only where a table may warn)
     for c in prog.connections:
         if not c.plastic or c.kind not in ("user", "heap"):
@@ -237,7 +225,7 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
         if per >= REWRITTEN_TABLE_NEURONS:
             continue
         pred = pred or predecessors(successors(prog))
-        if _stores_what_it_recalled(prog, c, pred):
+        if _stores_what_it_recalled(prog, c, pred, noisy):
             name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
             how = "" if key == c.src else f"patterns recalled into {c.src!r} from "
             warnings.warn(CapacityWarning(
@@ -270,32 +258,44 @@ def _tainted(prog, random: set[str], used: set[str]) -> dict[str, str]:
 def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
                   pred: list[set[int]]) -> str | None:
     """The random register whose patterns what ``reg`` holds at address ``i`` may carry: it
-    is fed from one, or (back along the flow, up to 64 addresses, following movs) a `cmp`
-    of one wrote `jmp` (valid24 A1: eight `nop`s or six recalls between, `jmp` stashed in
-    a register and moved back), else None."""
+    is fed from one, or (back along the flow however far, through movs, pushes and pops,
+    the heap and stash tables, into called routines) a `cmp` of one wrote `jmp` (valid24
+    A1: eight `nop`s or six recalls between, `jmp` moved through a register; valid25 A1-A3:
+    the `cmp` in a called routine, `jmp` pushed and popped or kept in the heap, 70
+    `nop`s up), else None."""
+    def judge(r: str, w, ins):
+        if w is None:
+            return tainted.get(r)
+        if w.src == "__cmv":  # `cmp A B k/5`: A and B (a register or a symbol of A) are
+            words = ins.note.split()  # read off the note
+            return next((tainted[x] for x in words[1:3] if x in tainted), False)
+        return None
+
+    return trace_back(prog, pred, [(i, reg)], judge)
+
+
+def _noisy_keys(prog, succ, i: int, tables: dict, runs_to_recall: dict) -> str | None:
+    """A key of ``tables`` that code the jump at ``i`` may run into writes with what ipt
+    keys there (a `put`, or a mov or recall of a register some put there wrote) and then
+    recalls its table with (valid25 B2: a key moved from a register put before the
+    jump, or the heap's `rem` keyed by an address allocated before, ran equal; B3: one
+    never recalled after its write), else None."""
     conns = {c.name: c for c in prog.connections}
-    if reg in tainted:
-        return tainted[reg]
-    todo, seen = [(p, reg, 1) for p in pred[i]], set()
-    while todo:
-        j, reg, depth = todo.pop()
-        if reg in tainted:
-            return tainted[reg]
-        if (j, reg) in seen or depth > 64:
-            continue
-        seen.add((j, reg))
-        w = next((c for c in (conns[n] for n in prog.code[j].recalls if n in conns)
-                  if c.dst == reg and c.src != c.dst), None)
-        if w is not None and w.src == "__cmv":  # `cmp A B k/5`: A and B (a register or a
-            words = prog.code[j].note.split()  # symbol of A) are read off the note
-            if hit := next((tainted[r] for r in words[1:3] if r in tainted), None):
-                return hit
-            continue
-        if w is not None:
-            if w.kind not in ("user", "mov"):
-                continue  # (a put, an input, a pop: a clean code on this path)
-            reg = w.src
-        todo.extend((p, reg, depth + 1) for p in pred[j])
+    ahead, todo = set(), list(succ[i])
+    while todo:  # (not on from a `ret`: its ipt comes back from the stack, clean, valid25
+        j = todo.pop()  # b_subjeq and b_rin ran equal)
+        if j not in ahead:
+            ahead.add(j)
+            todo.extend(succ[j] if "ret" not in prog.code[j].recalls else ())
+    recalled = [conns[n] for j in ahead for n in prog.code[j].recalls if n in conns]
+    noisy = {c.dst for c in recalled if c.kind == "put"}  # (a pop is clean: b_pushpop)
+    while new := {c.dst for c in recalled if c.src in noisy and c.kind in CHAIN_KINDS} - noisy:
+        noisy |= new
+    for j in sorted(ahead):
+        for c in (conns[n] for n in prog.code[j].recalls if n in conns):
+            if (c.dst in tables and c.src != c.dst and (c.kind == "put" or c.src in noisy)
+                    and succ[j] & runs_to_recall[c.dst]):
+                return c.dst
     return None
 
 
@@ -304,12 +304,14 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     table into a real register: the branch recalls ipt from the jmp the comparison left (a
     recall under w's random pattern), and whatever ipt keys after it (puts, jumps, calls,
     and movs and recalls of what those wrote) carries the crosstalk: the real vector came
-    back 1e-4 to 3e-2 off at x16 to x256, float64 alike, with three or nine `nop`s between,
+    back 1e-4 to 0.1 off at x16 to x256, float64 alike, with nine or seventy `nop`s between,
     a `jmp` or a `call` to the put, or a `put` into another register moved on (valid23 A1,
-    A3), and where `jmp` or the register of a `jmp REG` holds patterns moved or recalled
-    from random codes (valid24 A1). No sigma cleans a real value, so it warns at any size
-    where such a jump may run on into code that puts, moves or recalls such a key (valid24
-    B1: a key written before the branch, read in or popped ran equal)."""
+    A3), and where `jmp` or the register of a `jmp REG` holds patterns moved, recalled,
+    pushed or stored from random codes (valid24 A1, valid25 A1-A3: :func:`_noisy_writer`).
+    No sigma cleans a real value, so it warns at any size where such a jump may run on into
+    code that writes such a key with what ipt keys and then recalls its table
+    (:func:`_noisy_keys`). `rin` is not counted: its jumps on random codes ran equal
+    (valid25 B1)."""
     prog = compiled.program
     conns = {c.name: c for c in prog.connections}
     used = recalled_names(prog)
@@ -318,23 +320,20 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     if not tables or not random:
         return
     succ = successors(prog)
-    writes = {i for i, ins in enumerate(prog.code) for n in ins.recalls if n in conns
-              and conns[n].dst in tables and conns[n].src != conns[n].dst
-              and conns[n].kind in ("put", "mov", "user", "heap")}
-    runs_into = reaching(succ, writes)
+    runs_to_recall = {k: reaching(succ, {j for j, ins in enumerate(prog.code)
+                                         if t.name in ins.recalls}) for k, t in tables.items()}
     tainted, pred = _tainted(prog, random, used), predecessors(succ)
     for i, ins in enumerate(prog.code):
         for jump in (conns[n] for n in ins.recalls if n in conns):
-            if (jump.dst != "ipt" or jump.src in ("ipt", "spt") or not succ[i] & runs_into
+            if (jump.dst != "ipt" or jump.src in ("ipt", "spt") or jump.name == "rin"
+                    or (key := _noisy_keys(prog, succ, i, tables, runs_to_recall)) is None
                     or (reg := _noisy_writer(prog, i, jump.src, tainted, pred)) is None):
                 continue
-            key = min(r for r in tables if any(conns[n].dst == r for j in runs_into
-                                               for n in prog.code[j].recalls if n in conns))
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: `{ins.note}` jumps on patterns from random codes of "
                 f"{reg!r} (through {jump.src!r}), and the code it runs on into writes "
                 f"{key!r}, the key of {tables[key].name!r} into the real register "
-                f"{tables[key].dst!r}: what ipt keys after the jump (puts, jumps, calls) "
-                "carries the crosstalk, and no sigma cleans a real value (1e-4 to 3e-2 off "
-                f"at any size); give {reg!r} Hadamard codes"), stacklevel=4)
+                f"{tables[key].dst!r}, with what ipt keys there (puts), and recalls it: the "
+                "jump's crosstalk goes with them, and no sigma cleans a real value (1e-4 to "
+                f"0.1 off at any size); give {reg!r} Hadamard codes"), stacklevel=4)
             return
