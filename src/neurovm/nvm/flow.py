@@ -71,10 +71,10 @@ def trace_back(prog, pred: list[set[int]], starts, judge) -> object:
     """Follow what a register holds back along the flow from ``starts`` (``(address, reg)``:
     the value ``reg`` holds as ``address`` runs), to each write of it. ``judge(reg, w, ins)``
     is asked of each register reached (``w`` None) and of each writer ``w`` of it (a
-    connection recalled into it at the instruction ``ins``): a result ends the walk (returned), ``False`` ends the
-    path (a clean code), None follows on: through a mov or a recall of a table to its key,
-    and from a plastic table's recall to the stores of that table (the stored register's
-    value there). Returns None where no path judged a result."""
+    connection recalled into it at the instruction ``ins``): a result ends the walk (it is
+    returned), ``False`` ends the path (a clean code), None follows on: through a mov or a
+    recall of a table to its key, and from a plastic table's recall to the stores of that
+    table (the stored register's value there). None where no path judged a result."""
     conns = {c.name: c for c in prog.connections}
     todo = [(a, reg, None, True) for a, reg in starts]  # (address, reg, seek, at the start)
     seen: set = set()
