@@ -1322,10 +1322,13 @@ def test_the_branch_rule_follows_the_flow_both_ways() -> None:
         "returned": ".stack 4\nmain:\n    in w\n    call test\n    put loc p1\n"
                     "    recall where\n    halt\ntest:\n    cmp w yes\n    jeq out\nout:\n"
                     "    ret\n",
+        # valid26 B1: the put after the jump overwritten clean before the recall
+        "overread": "main:\n    in w\n    cmp w yes\n    jeq one\none:\n    put loc p0\n"
+                    "    in loc\n    recall where\n    halt\n",
     }
     for name, body in clean.items():
         program = assemble(REAL_TABLE + ".codec w random x16\n" + body, f"{name}.nasm")
-        inputs = [["yes", "p0"]] if name == "read" else [["yes"]]
+        inputs = [["yes", "p0"]] if name == "read" else [["yes", "p1"]] if name == "overread" else [["yes"]]
         for seed in range(2):
             with warnings.catch_warnings():
                 warnings.simplefilter("error", CapacityWarning)
@@ -1370,6 +1373,15 @@ def test_the_rewritten_table_rule_follows_a_loop_back_edge() -> None:
         "    recall freq\n    recall up\n    store fb\n    recall fb\n    store freq\n")
     with pytest.warns(CapacityWarning, match="is keyed by random codes of 'w' at 16"):
         compile_program(assemble(alternate.format(f=16), "f.nasm"), seed=0)
+    # valid26 A1: the key two recalls away from the random codes (faults at x16, no word)
+    two = FREQ.replace(".connection freq w cnt", ".register a fa fb nil\n.register c ca cb nil\n"
+                       ".connection m1 w a default nil\n.memory m1 apple fa\n"
+                       ".connection m2 a c default nil\n.memory m2 fa ca\n"
+                       ".connection freq c cnt").replace(
+        "    recall freq\n    recall up", "    recall m1\n    recall m2\n    recall freq\n    recall up")
+    with pytest.warns(CapacityWarning, match="keyed by patterns recalled into 'c' from random "
+                      "codes of 'w' at 16"):
+        compile_program(assemble(two.format(f=16), "f.nasm"), seed=0)
     with warnings.catch_warnings():
         warnings.simplefilter("error", CapacityWarning)
         compile_program(assemble(text.format(f=64), "rev.nasm"), seed=0)

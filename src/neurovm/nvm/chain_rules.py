@@ -10,7 +10,7 @@ import itertools
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
-from neurovm.nvm.flow import predecessors, reaching, successors, trace_back
+from neurovm.nvm.flow import predecessors, successors, trace_back
 
 
 def recalled_names(prog) -> set[str]:
@@ -191,12 +191,13 @@ def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str])
 
 def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
     """Register -> the random register whose recalled patterns reach it: one recall (user,
-    heap or mov) from random codes, then any number of movs (valid23 A2: `recall cat`, `mov
-    c2 c`, then the table keyed by c2)."""
+    heap or mov) from random codes, then any number of movs and recalls (valid23 A2: `recall
+    cat`, `mov c2 c`, then the table keyed by c2; valid26 A1: `recall m1`, `recall m2`)."""
     fed = {d.dst: d.src for d in prog.connections if d.src in random and d.src != d.dst
            and d.kind in CHAIN_KINDS and d.name in used and d.dst not in random}
-    while new := {d.dst: fed[d.src] for d in prog.connections if d.kind == "mov"
-                  and d.name in used and d.src in fed and d.dst not in {*fed, *random}}:
+    while new := {d.dst: fed[d.src] for d in prog.connections if d.kind in CHAIN_KINDS
+                  and d.name in used and d.src in fed and d.dst not in {*fed, *random}
+                  and not prog.register(d.dst).real}:
         fed.update(new)
     return fed
 
@@ -274,12 +275,13 @@ def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
     return trace_back(prog, pred, [(i, reg)], judge)
 
 
-def _noisy_keys(prog, succ, i: int, tables: dict, runs_to_recall: dict) -> str | None:
+def _noisy_keys(prog, succ, i: int, tables: dict) -> str | None:
     """A key of ``tables`` that code the jump at ``i`` may run into writes with what ipt
-    keys there (a `put`, or a mov or recall of a register some put there wrote) and then
-    recalls its table with (valid25 B2: a key moved from a register put before the
-    jump, or the heap's `rem` keyed by an address allocated before, ran equal; B3: one
-    never recalled after its write), else None."""
+    keys there (a `put`, or a mov or recall of a register some put there wrote) and then,
+    before any clean write of it, recalls its table with (valid25 B2: a key moved from a
+    register put before the jump, or the heap's `rem` keyed by an address allocated before,
+    ran equal; B3: one never recalled after its write; valid26 B1: one read in, popped or
+    moved clean over it first), else None."""
     conns = {c.name: c for c in prog.connections}
     ahead, todo = set(), list(succ[i])
     while todo:  # (not on from a `ret`: its ipt comes back from the stack, clean, valid25
@@ -291,11 +293,24 @@ def _noisy_keys(prog, succ, i: int, tables: dict, runs_to_recall: dict) -> str |
     noisy = {c.dst for c in recalled if c.kind == "put"}  # (a pop is clean: b_pushpop)
     while new := {c.dst for c in recalled if c.src in noisy and c.kind in CHAIN_KINDS} - noisy:
         noisy |= new
+
+    def writes(j: int, key: str) -> bool | None:  # True: noisy, False: clean, None: none
+        into = [c for n in prog.code[j].recalls if n in conns
+                and (c := conns[n]).dst == key and c.src != c.dst]
+        return None if not into else any(c.kind == "put" or c.src in noisy for c in into)
+
     for j in sorted(ahead):
-        for c in (conns[n] for n in prog.code[j].recalls if n in conns):
-            if (c.dst in tables and c.src != c.dst and (c.kind == "put" or c.src in noisy)
-                    and succ[j] & runs_to_recall[c.dst]):
-                return c.dst
+        for key in (k for k in tables if writes(j, k)):
+            seen, todo = set(), list(succ[j])  # on to a recall of the table, not past a
+            while todo:  # clean write of the key (the full flow: a key outlives a `ret`)
+                k = todo.pop()
+                if k in seen:
+                    continue
+                seen.add(k)
+                if tables[key].name in prog.code[k].recalls:
+                    return key
+                if writes(k, key) is not False:
+                    todo.extend(succ[k])
     return None
 
 
@@ -304,7 +319,7 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     table into a real register: the branch recalls ipt from the jmp the comparison left (a
     recall under w's random pattern), and whatever ipt keys after it (puts, jumps, calls,
     and movs and recalls of what those wrote) carries the crosstalk: the real vector came
-    back 1e-4 to 0.1 off at x16 to x256, float64 alike, with nine or seventy `nop`s between,
+    back 1e-4 to 0.11 off at x16 to x256, float64 alike, with nine or seventy `nop`s between,
     a `jmp` or a `call` to the put, or a `put` into another register moved on (valid23 A1,
     A3), and where `jmp` or the register of a `jmp REG` holds patterns moved, recalled,
     pushed or stored from random codes (valid24 A1, valid25 A1-A3: :func:`_noisy_writer`).
@@ -320,13 +335,11 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     if not tables or not random:
         return
     succ = successors(prog)
-    runs_to_recall = {k: reaching(succ, {j for j, ins in enumerate(prog.code)
-                                         if t.name in ins.recalls}) for k, t in tables.items()}
     tainted, pred = _tainted(prog, random, used), predecessors(succ)
     for i, ins in enumerate(prog.code):
         for jump in (conns[n] for n in ins.recalls if n in conns):
             if (jump.dst != "ipt" or jump.src in ("ipt", "spt") or jump.name == "rin"
-                    or (key := _noisy_keys(prog, succ, i, tables, runs_to_recall)) is None
+                    or (key := _noisy_keys(prog, succ, i, tables)) is None
                     or (reg := _noisy_writer(prog, i, jump.src, tainted, pred)) is None):
                 continue
             warnings.warn(CapacityWarning(
@@ -335,5 +348,5 @@ def check_branch_puts(compiled, random: set[str]) -> None:
                 f"{key!r}, the key of {tables[key].name!r} into the real register "
                 f"{tables[key].dst!r}, with what ipt keys there (puts), and recalls it: the "
                 "jump's crosstalk goes with them, and no sigma cleans a real value (1e-4 to "
-                f"0.1 off at any size); give {reg!r} Hadamard codes"), stacklevel=4)
+                f"0.11 off at any size); give {reg!r} Hadamard codes"), stacklevel=4)
             return

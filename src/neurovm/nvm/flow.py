@@ -16,8 +16,6 @@ written: through movs and recalls, and from a plastic table's recall (a `pop`, t
 
 from __future__ import annotations
 
-from collections import deque
-
 
 def successors(prog) -> list[set[int]]:
     """For each address of ``prog.code``, the addresses that may run next."""
@@ -53,18 +51,6 @@ def predecessors(succ: list[set[int]]) -> list[set[int]]:
         for j in nxt:
             pred[j].add(i)
     return pred
-
-
-def reaching(succ: list[set[int]], goals: set[int]) -> set[int]:
-    """The addresses from which some address of ``goals`` may run (``goals`` included)."""
-    pred = predecessors(succ)
-    seen, todo = set(goals), deque(goals)
-    while todo:
-        for p in pred[todo.popleft()]:
-            if p not in seen:
-                seen.add(p)
-                todo.append(p)
-    return seen
 
 
 def trace_back(prog, pred: list[set[int]], starts, judge) -> object:
