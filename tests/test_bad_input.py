@@ -2843,7 +2843,64 @@ def test_fuzz24_library_arguments_are_named(tmp_path, monkeypatch):
         recorder = MotionRecorder(world, width=32, height=24)
         recorder.capture()
         for bad in (float("nan"), -5, 0, "x"):
-            with pytest.raises(ValueError, match="duration_ms must be a finite number"):
+            with pytest.raises(ValueError, match="duration_ms must be a number of milliseconds"):
                 recorder.save(tmp_path / "x.gif", duration_ms=bad)
         assert not (tmp_path / "x.gif").exists()
         assert recorder.save(tmp_path / "x.gif", duration_ms=40).stat().st_size > 0
+
+
+def test_fuzz25_edges_of_the_new_checks(tmp_path):
+    """fuzz25: an exponent past Decimal's range crashed the typed-number check (A1); numpy
+    seed arrays and numpy scalars were refused where lists and Python numbers are taken (B1,
+    C1); `--lr-per-connection ik=1e-3` did not resume a run of `ik=0.001` (B2); a GIF frame of
+    1e7 ms was PIL's OverflowError and 0.4 ms was written (C2); the env refused a 2-block
+    problem declared 3 high (C3) and left its seeds to gymnasium (C4); a name with a quote and
+    an undecodable byte was shown two ways (C5)."""
+    import os
+
+    from neurovm.asm import assemble
+    from neurovm.episode.rollout import _seeds
+    from neurovm.errors import show_path
+    from neurovm.experiments.evaluate import evaluate
+    from neurovm.experiments.train_config import TrainConfig
+    from neurovm.limits import typed_misfit
+    from neurovm.nvm import compile_program
+    from neurovm.sim.env import PoppyBlocksEnv
+    from neurovm.sim.perturb import parse_world
+    from neurovm.sim.render import MotionRecorder
+    from neurovm.sim.world import World
+
+    huge = "1e-" + "9" * 30
+    assert typed_misfit(huge, 0, 1, True) == "rounds to 0"
+    assert typed_misfit("1e" + "9" * 30, 0, 1) is None  # (inf: the caller's finite check)
+    with pytest.raises(NeurovmError, match="is too small: it rounds to 0"):
+        parse_world(f"friction_scale={huge}")
+    assert_one_line_error(*_ce(invoke("train", "--lr", huge, "--out", str(tmp_path / "t"))),
+                          "is too small: it rounds to 0")
+    assert _seeds(np.array([1, 2])) == [1, 2] and _seeds(range(3)) == [0, 1, 2]
+    with pytest.raises(TypeError, match="world_seeds must be integers"):
+        _seeds(np.array([1.5]))
+    for a, b in (("pc=0.002,ik=0.001", "ik=1e-3,pc=0.002"), ("ik=rest+tc*", "ik=tc*+rest")):
+        key = "freeze_keys" if "*" in a else "lr_per_connection"
+        x, y = TrainConfig(**{key: a}), TrainConfig(**{key: b})
+        assert x.difference(y) is None and getattr(x, key) == getattr(y, key)
+    assert TrainConfig(blocks=np.array([2, 3])).blocks == (2, 3)
+    program = assemble(".register r a b\nmain:\n    put r b\n    halt\n", "p.nasm")
+    compile_program(program, strict_capacity=np.bool_(False))
+    with pytest.raises(NeurovmError, match="c.pt"):  # (the blocks taken: the file is next)
+        evaluate(tmp_path / "c.pt", 1, (np.int64(2),))
+    with World(2, solver_residual=np.float32(1e-5), fast=np.bool_(True)) as world:
+        recorder = MotionRecorder(world, width=16, height=16)
+        recorder.capture()
+        for bad in (1e7, 0.4):
+            with pytest.raises(ValueError, match="from 1 to 655350"):
+                recorder.save(tmp_path / "x.gif", duration_ms=bad)
+    from neurovm.blocks.problem import Problem
+
+    low = Problem(2, 3, (("b0",), ("b1",)), (("b1", "b0"), ()))
+    with PoppyBlocksEnv(num_blocks=2, num_bases=2, max_height=2) as env:
+        assert env.reset(seed=0, options={"problem": low})[1]["symbolic_distance"] == 1
+        for seed in (-1, 1.5, True, 2**64):
+            with pytest.raises(ValueError, match="seed must be an integer from 0 to 2\\*\\*63"):
+                env.reset(seed=seed)
+    assert show_path(os.fsdecode(b"t'q\xff")) == '"t\'q\\xff"'

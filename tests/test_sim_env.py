@@ -232,6 +232,6 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
 
     tall = Problem(3, 3, (("b0", "b1", "b2"), (), ()), ((), (), ("b2", "b1", "b0")))
     with (PoppyBlocksEnv(num_blocks=3, num_bases=3, max_height=2) as low,
-          pytest.raises(NeurovmError, match="max_height 3; this env takes .* max_height 2")):
+          pytest.raises(NeurovmError, match="towers of up to 3; this env takes .* up to 2")):
         low.reset(seed=0, options={"problem": tall})
 

@@ -70,8 +70,8 @@ def show_path(path: object) -> str:
         pass
     plain = text != "" and text.isprintable() and not any(ch.isspace() for ch in text)
     shown = text if plain else repr(text)
-    if odd != text and odd.isprintable() and "'" not in odd:
-        shown = f"'{odd}'"
+    if odd != text and odd.isprintable():  # (fuzz25 C5: one with a quote too)
+        shown = f"'{odd}'" if "'" not in odd else f'"{odd}"' if '"' not in odd else repr(odd)
     if len(shown) > 160:
         shown = shown[:80] + "..." + shown[-60:]
     return shown

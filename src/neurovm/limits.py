@@ -31,13 +31,18 @@ def typed_misfit(text: str, lo: float, hi: float, lo_open: bool = False) -> str 
     hides: ``"rounds to 0"`` (``1e-400``), ``"out of range"`` where the typed value lies
     outside ``[lo, hi]`` (``(lo, hi]``) but its float does not (``1.00000000000000001`` is
     1.0); else None. Bounds are compared as their shortest decimal (0.05, not 0.05000...03)."""
-    from decimal import Decimal
+    from decimal import Decimal, InvalidOperation
 
-    typed, x = Decimal(text.strip()), float(text)
-    if x == 0 and typed != 0:
-        return "rounds to 0"
-    low, high = Decimal(repr(float(lo))), Decimal(repr(float(hi)))
-    inside = (low < typed if lo_open else low <= typed) and typed <= high
+    x = float(text)
+    try:
+        typed = Decimal(text.strip())
+        if x == 0 and typed != 0:
+            return "rounds to 0"
+        low, high = Decimal(repr(float(lo))), Decimal(repr(float(hi)))
+        inside = (low < typed if lo_open else low <= typed) and typed <= high
+    except InvalidOperation:  # (fuzz25 A1: an exponent past Decimal's range, 1e-999...9)
+        mantissa = text.strip().lower().split("e")[0]
+        return "rounds to 0" if x == 0 and any(c in "123456789" for c in mantissa) else None
     if math.isfinite(x) and not inside and (lo < x if lo_open else lo <= x) and x <= hi:
         return "out of range"
     return None

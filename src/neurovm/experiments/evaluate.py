@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,7 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     if checked_count(seed, "seed") > limits.MAX_SEED:
         raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
     if blocks is not None and (isinstance(blocks, str) or not all(  # (fuzz23 C4: "2", 2.5)
-            type(b) is int for b in blocks)):
+            isinstance(b, numbers.Integral) and not isinstance(b, bool) for b in blocks)):
         raise TypeError(f"blocks must be block counts, e.g. (3, 5), got {blocks!r:.40}")
     if blocks is not None and len(set(blocks)) != len(blocks):  # (fuzz24 C2: [2, 2] reported)
         raise ValueError(f"blocks must be distinct block counts, got {blocks!r:.40}")

@@ -123,6 +123,9 @@ class TrainConfig:
 
         for name in ("blocks", "trainable"):  # (fuzz24 C1: blocks=5 and trainable=None were
             value = getattr(self, name)  # raw TypeErrors, and "ik" was split into letters)
+            if type(value).__name__ == "ndarray":  # (numpy's, fuzz25 C1)
+                value = value.tolist()
+                setattr(self, name, value)
             if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
                 raise NeurovmError(f"--{name} must be a list, got {show(value)}")
         self.blocks = tuple(self.blocks)
@@ -167,6 +170,12 @@ class TrainConfig:
         if unknown:
             raise NeurovmError(f"--freeze-keys: {', '.join(sorted(unknown))} not among "
                                f"the trained connections ({', '.join(self.trainable)})")
+        # one text per meaning, as --trainable's order (fuzz25 B2: "ik=1e-3" did not resume
+        # a run of "ik=0.001", nor "ik=rest+tc*" one of "ik=tc*+rest")
+        rates, frozen = learning_rates(self), frozen_key_patterns(self)
+        self.lr_per_connection = ",".join(f"{c}={rates[c]!r}" for c in TRAINABLE if c in rates)
+        self.freeze_keys = ",".join(f"{c}={'+'.join(sorted(set(frozen[c])))}"
+                                    for c in TRAINABLE if c in frozen)
 
     def fixed(self) -> dict:
         """What must match between a checkpoint and a resumed run."""

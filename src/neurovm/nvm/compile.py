@@ -184,7 +184,7 @@ def compile_program(program: Program, seed: int = 0,
     if threads is not None:
         checked_count(threads, "threads", 1)
     for flag, value in (("sequential", sequential), ("strict_capacity", strict_capacity)):
-        if not isinstance(value, bool):  # (fuzz24 C3: "no" was taken as true)
+        if not isinstance(value, (bool, np.bool_)):  # (fuzz24 C3: "no" was taken as true)
             raise TypeError(f"{flag} must be True or False, got {value!r:.40}")
     if memories is not None:  # as run_rvm takes them (fuzz16 A4: an unknown one was dropped)
         if not isinstance(memories, dict):

@@ -147,6 +147,9 @@ class PoppyBlocksEnv(gymnasium.Env):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         if isinstance(seed, np.integer):  # (fuzz23 C5: gymnasium takes a Python int only)
             seed = int(seed)
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
+                                 or not 0 <= seed < 2**63):  # (fuzz25 C4: as --seed)
+            raise ValueError(f"seed must be an integer from 0 to 2**63 - 1, got {seed!r:.40}")
         super().reset(seed=seed)
         from neurovm.blocks.problem import Problem, sample_problem
 
@@ -161,12 +164,13 @@ class PoppyBlocksEnv(gymnasium.Env):
             )
         elif not isinstance(problem, Problem):
             raise NeurovmError(f"options['problem'] must be a Problem, got {type(problem)}")
-        elif (problem.bases != self.num_bases or problem.num_blocks > self.num_blocks
-              or problem.max_height > self.max_height):  # (fuzz23 C5: a taller one was taken)
+        tall = max(map(len, (*problem.start, *problem.goal)))  # (fuzz23 C5: a taller one was
+        if (problem.bases != self.num_bases or problem.num_blocks > self.num_blocks  # taken;
+                or tall > self.max_height):  # fuzz25 C3: its towers count, not its field)
             raise NeurovmError(
-                f"problem has {problem.bases} bases, {problem.num_blocks} blocks and max_height "
-                f"{problem.max_height}; this env takes {self.num_bases} bases, at most "
-                f"{self.num_blocks} blocks and max_height {self.max_height}"
+                f"problem has {problem.bases} bases, {problem.num_blocks} blocks and towers "
+                f"of up to {tall}; this env takes {self.num_bases} bases, at most "
+                f"{self.num_blocks} blocks and towers of up to {self.max_height}"
             )
         self._problem = problem
         self._goal_grid = encode_towers(problem.goal, self.num_bases, self.num_blocks)

@@ -178,11 +178,11 @@ class MotionRecorder:
             duration_ms: per frame; real time (:attr:`frame_duration_ms`) by default.
         """
         target = Path(path)
-        if duration_ms is not None and (  # (fuzz24 C4: nan was PIL's error, -5 was written)
+        if duration_ms is not None and (  # (fuzz24 C4: nan was PIL's error, -5 was written;
                 isinstance(duration_ms, bool) or not isinstance(duration_ms, numbers.Real)
-                or not math.isfinite(duration_ms) or duration_ms <= 0):
-            raise ValueError(f"duration_ms must be a finite number of milliseconds above 0, "
-                             f"got {duration_ms!r:.40}")
+                or not math.isfinite(duration_ms) or not 1 <= duration_ms <= 655_350):  # fuzz25
+            raise ValueError(f"duration_ms must be a number of milliseconds from 1 to 655350 "
+                             f"(a GIF's longest frame), got {duration_ms!r:.40}")  # C2: 1e7)
         if not self.frames:
             raise NeurovmError(f"{target}: nothing recorded yet; pass the recorder to move_to")
         suffix = target.suffix.lower()

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import numbers
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -128,12 +129,12 @@ def _check_settings(**kw) -> None:
             from neurovm.trace import checked_count
 
             checked_count(value, name, 1)
-        elif name == "solver_residual":
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
+        elif name == "solver_residual":  # (numpy numbers too: fuzz25 C1)
+            if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
                     or not math.isfinite(value) or value < 0):
                 raise ValueError(f"solver_residual must be a finite number >= 0, got "
                                  f"{value!r:.40}")
-        elif not isinstance(value, bool):
+        elif not isinstance(value, (bool, np.bool_)):
             raise TypeError(f"{name} must be True or False, got {value!r:.40}")
 
 class World:
