@@ -2784,9 +2784,10 @@ def test_repeats_refuse_a_file_where_a_repeat_would_run_before_any_run(tmp_path)
 
 def test_fuzz24_library_arguments_are_named(tmp_path, monkeypatch):
     """fuzz24 C1-C5: library callers' wrong arguments failed deep inside (raw TypeErrors and
-    AttributeErrors, int()'s and matplotlib's and PIL's messages) or were taken: blocks
-    (2, 2) sampled one count twice as often, trainable "ik" was split into letters, a build
-    limit of -1 or 1.5 B, strict_capacity "no", settle(-1), a lone b5 in a world of one."""
+    AttributeErrors, int()'s and matplotlib's and PIL's messages) or were taken: trainable
+    "ik" was split into letters, a build
+    limit of -1 or 1.5 B, strict_capacity "no", settle(-1), a lone b5 in a world of one.
+    (Repeated block counts stay a library caller's choice: an older version recorded them.)"""
     from neurovm.asm import assemble
     from neurovm.experiments.evaluate import evaluate
     from neurovm.experiments.train_config import TrainConfig
@@ -2797,7 +2798,6 @@ def test_fuzz24_library_arguments_are_named(tmp_path, monkeypatch):
 
     program = assemble(".register r a b\nmain:\n    put r b\n    halt\n", "p.nasm")
     cases = [
-        (lambda: TrainConfig(blocks=(2, 2)), NeurovmError, "blocks must be distinct block counts"),
         (lambda: TrainConfig(blocks=5), NeurovmError, "--blocks must be a list, got 5"),
         (lambda: TrainConfig(trainable=None), NeurovmError, "--trainable must be a list"),
         (lambda: TrainConfig(trainable="ik"), NeurovmError, "--trainable must be a list, got 'ik'"),
@@ -2904,3 +2904,47 @@ def test_fuzz25_edges_of_the_new_checks(tmp_path):
             with pytest.raises(ValueError, match="seed must be an integer from 0 to 2\\*\\*63"):
                 env.reset(seed=seed)
     assert show_path(os.fsdecode(b"t'q\xff")) == '"t\'q\\xff"'
+
+
+def test_session20_review_older_runs_and_numpy_values_still_work(tmp_path):
+    """Review of session 20: a config an older version wrote with a block count twice is read
+    (it ran so: refusing it broke evaluate, explain and resume of that run); a repeats
+    folder whose repeat-0 an older version wrote with `--trainable ik,tc --lr-per-connection
+    tc=1e-3` is one configuration with a repeat written now; numpy block counts go into
+    evaluate's JSON as plain ints; a range of blocks, an iterator of world seeds and a
+    problem without seeds are taken; a bytes path is shown as its str name is."""
+    import os
+
+    from neurovm.episode.rollout import _seeds
+    from neurovm.errors import show_path
+    from neurovm.experiments.checkpoint import config_errors
+    from neurovm.experiments.run_folders import check_one_configuration
+    from neurovm.experiments.train_config import TrainConfig
+
+    old = TrainConfig(bases=3, blocks=(2, 3)).as_dict()
+    old["blocks"] = [2, 3, 3]
+    assert config_errors(old) == [] and TrainConfig.from_dict(old).blocks == (2, 3, 3)
+    typed = {**TrainConfig().as_dict(), "trainable": ["ik", "tc"], "lr_per_connection": "tc=1e-3"}
+    now = TrainConfig(trainable=("ik", "tc"), lr_per_connection="tc=1e-3").as_dict()
+    assert now["trainable"] == ["tc", "ik"] and now["lr_per_connection"] == "tc=0.001"
+    check_one_configuration(tmp_path, [tmp_path / "repeat-0", tmp_path / "repeat-1"],
+                            [typed, {**now, "seed": 1}])
+    with pytest.raises(NeurovmError, match="ran lr_per_connection="):
+        check_one_configuration(tmp_path, [tmp_path / "repeat-0", tmp_path / "repeat-1"],
+                                [typed, {**now, "lr_per_connection": "tc=0.002"}])
+    assert TrainConfig(bases=5, blocks=range(3, 6)).blocks == (3, 4, 5)
+    assert _seeds(iter([1, 2])) == [1, 2]
+    assert show_path(b"tq\xff") == show_path(os.fsdecode(b"tq\xff")) == "'tq\\xff'"
+
+
+def test_evaluate_takes_numpy_block_counts_as_plain_ints(trained, monkeypatch):
+    """Review of session 20: numpy block counts passed the check, then an array failed in an
+    `if` and np.int64 counts went into the result, which json.dumps refused."""
+    import json
+
+    from neurovm.experiments import evaluate as ev
+
+    monkeypatch.setattr(ev, "evaluate_weights", lambda *a, **k: {"reward": 0.0})
+    for blocks in (np.array([2]), [np.int64(2)]):
+        out = ev.evaluate(trained / "checkpoint.pt", 1, blocks, workers=1)
+        assert out["blocks"] == [2] and json.dumps(out["blocks"]) == "[2]"

@@ -60,8 +60,8 @@ def show_path(path: object) -> str:
         text = os.fspath(path)  # type: ignore[arg-type]
     except TypeError:
         text = str(path)
-    if isinstance(text, bytes):
-        text = text.decode("utf-8", "backslashreplace")
+    if isinstance(text, bytes):  # (as a str name of those bytes: quoted, with \xff)
+        text = os.fsdecode(text)
     odd = text
     try:  # a name's undecodable bytes as \xff, as tune-table's rows show them (fuzz23 C7:
         # the same folder was 'tq\udcff' here), quoted: an odd name (fuzz18 C2)

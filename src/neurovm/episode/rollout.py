@@ -21,7 +21,7 @@ default setting the seeds change nothing.
 from __future__ import annotations
 
 import atexit
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -236,6 +236,8 @@ def _seeds(world_seeds: Sequence[int]) -> list[int]:
     as 1, "12" as the seeds 1 and 2, and 2**70); a numpy array of them too (fuzz25 B1)."""
     if isinstance(world_seeds, np.ndarray) and world_seeds.ndim == 1:
         world_seeds = world_seeds.tolist()
+    elif isinstance(world_seeds, Iterator):  # (a generator: taken once, as a list)
+        world_seeds = list(world_seeds)
     if isinstance(world_seeds, (str, bytes)) or not isinstance(world_seeds, Sequence):
         raise TypeError(f"world_seeds must be a list of integers, got {show(world_seeds)}")
     for s in world_seeds:
@@ -279,8 +281,8 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
         raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
                            f"got {len(world_seeds)}")
     if world_seeds is not None:  # (checked here, not in a worker)
-        world_seeds = [_seeds(s) for s in (list(world_seeds) if isinstance(
-            world_seeds, np.ndarray) else world_seeds)]
+        world_seeds = [None if s is None else _seeds(s) for s in (  # (None: no seeds there)
+            list(world_seeds) if isinstance(world_seeds, np.ndarray) else world_seeds)]
     if not len(problems) == len(joints) == len(noise):  # (fuzz22 B3: zip dropped the rest)
         raise ValueError(f"{len(problems)} problems need as many joints and noise arrays, got "
                          f"{len(joints)} and {len(noise)}")

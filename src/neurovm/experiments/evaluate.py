@@ -64,6 +64,8 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
         raise TypeError(f"blocks must be block counts, e.g. (3, 5), got {blocks!r:.40}")
     if blocks is not None and len(set(blocks)) != len(blocks):  # (fuzz24 C2: [2, 2] reported)
         raise ValueError(f"blocks must be distinct block counts, got {blocks!r:.40}")
+    if blocks is not None:  # (plain ints: numpy's went into the JSON, an array into `if`)
+        blocks = tuple(int(b) for b in blocks)
     world = parse_world(world) if isinstance(world, str) else world  # (fuzz23 C4: "hard")
     if not (world is None or isinstance(world, WorldSetting)):  # (fuzz24 C2: 5)
         raise TypeError(f"world must be a preset name, a spec or a WorldSetting, got "
@@ -71,7 +73,7 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])
-    blocks = tuple(blocks) if blocks else tuple(cfg["blocks"])
+    blocks = blocks or tuple(cfg["blocks"])
     if max(blocks) > bases:
         raise NeurovmError(f"--blocks {max(blocks)} does not fit the checkpoint's {bases} bases")
     probs = evaluation_problems(problems, blocks, bases, seed)

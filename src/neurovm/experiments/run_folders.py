@@ -102,8 +102,8 @@ def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict])
     # a setting a run wrote before it existed (missing, or None then) is its default
     # (the paper's VPG seed 1 in benchmarks/results: penalty_discount null)
     defaults = {f.name: f.default for f in fields(TrainConfig) if f.default is not MISSING}
-    configs = [{**defaults, **{k: v for k, v in c.items() if v is not None or
-                               defaults.get(k) is None}} for c in configs]
+    configs = [_one_form({**defaults, **{k: v for k, v in c.items() if v is not None or
+                                         defaults.get(k) is None}}) for c in configs]
     for run, cfg in zip(runs[1:], configs[1:]):
         keys = sorted({*configs[0], *cfg} - set(FREE_SETTINGS))
         diff = next((k for k in keys if configs[0].get(k) != cfg.get(k)), None)
@@ -113,6 +113,20 @@ def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict])
                 f"{show(configs[0].get(diff))} and {show_path(run.name)} {diff}="
                 f"{show(cfg.get(diff))}: the runs of one folder are one configuration's "
                 "(other settings: another folder)"))
+
+
+def _one_form(cfg: dict) -> dict:
+    """``cfg`` with the settings a run records in one form (the trainable connections'
+    order, the per-connection rates and frozen patterns) as this version writes them, so a
+    repeat an older version wrote (``tc=1e-3``, ``['ik', 'tc']``) is the same configuration
+    as one written now (review of session 20); a config that is not one is left as it is."""
+    from neurovm.experiments.train_config import TrainConfig
+
+    try:
+        now = TrainConfig.from_dict(cfg).as_dict()
+    except Exception:  # (its reading is the table's to refuse)  # noqa: BLE001
+        return cfg
+    return {**cfg, **{k: now[k] for k in ("trainable", "lr_per_connection", "freeze_keys")}}
 
 
 def figure_name(folder: Path | str) -> str:

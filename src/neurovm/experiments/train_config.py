@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 import numbers
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -126,8 +126,8 @@ class TrainConfig:
             if type(value).__name__ == "ndarray":  # (numpy's, fuzz25 C1)
                 value = value.tolist()
                 setattr(self, name, value)
-            if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-                raise NeurovmError(f"--{name} must be a list, got {show(value)}")
+            if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):  # (a range
+                raise NeurovmError(f"--{name} must be a list, got {show(value)}")  # is one)
         self.blocks = tuple(self.blocks)
         self.trainable = tuple(self.trainable) or TRAINABLE
         # the rule a checkpoint's config is held to (checkpoint.config_errors), applied here
@@ -261,8 +261,6 @@ def field_errors(values: Mapping[str, Any], prefix: str = "--") -> list[str]:
                     and 2 <= b <= limits.MAX_BLOCKS for b in blocks)):
         errors.append(f"{prefix}blocks must be block counts in 2..{limits.MAX_BLOCKS}, "
                       f"got {show(blocks)}")
-    elif len(set(blocks)) != len(blocks):  # (fuzz24 C1: (2, 3, 3) sampled 3 twice as often)
-        errors.append(f"{prefix}blocks must be distinct block counts, got {show(blocks)}")
     for name in ("lr_per_connection", "freeze_keys", "address"):  # (fuzz24 C1: 5 was an
         value = values.get(name, "")  # AttributeError deep inside)
         if not (isinstance(value, str) or (name == "address" and value is None)):

@@ -275,15 +275,18 @@ def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
     return trace_back(prog, pred, [(i, reg)], judge)
 
 
-def _noisy_keys(prog, succ, i: int, tables: dict) -> str | None:
-    """A key of ``tables`` that code the jump at ``i`` may run into writes with what ipt
+def _noisy_keys(prog, succ, pred, starts, tables: dict, memo: dict) -> str | None:
+    """A key of ``tables`` that code a jump may run into (from the addresses ``starts``, the
+    jump's successors) writes with what ipt
     keys there (a `put`, or a mov or recall of a register some put there wrote) and then,
     before any clean write of it, recalls its table with (valid25 B2: a key moved from a
     register put before the jump, or the heap's `rem` keyed by an address allocated before,
     ran equal; B3: one never recalled after its write; valid26 B1: one read in, popped or
-    moved clean over it first), else None."""
+    moved clean over it first), else None. ``memo``: per key, the addresses that run on to
+    its table's recall, shared by a program's jumps where the same registers are noisy (a
+    walk per jump and write made the rule cubic in the program's length)."""
     conns = {c.name: c for c in prog.connections}
-    ahead, todo = set(), list(succ[i])
+    ahead, todo = set(), list(starts)
     while todo:  # (not on from a `ret`: its ipt comes back from the stack, clean, valid25
         j = todo.pop()  # b_subjeq and b_rin ran equal)
         if j not in ahead:
@@ -299,18 +302,24 @@ def _noisy_keys(prog, succ, i: int, tables: dict) -> str | None:
                 and (c := conns[n]).dst == key and c.src != c.dst]
         return None if not into else any(c.kind == "put" or c.src in noisy for c in into)
 
+    def recalling(key: str) -> set[int]:  # the addresses that run on to a recall of the
+        found = {k for k, ins in enumerate(prog.code)  # table, not past a clean write of the
+                 if tables[key].name in ins.recalls}  # key (the full flow: a key outlives a
+        todo = list(found)  # `ret`), by one walk back from the recalls
+        while todo:
+            for p in pred[todo.pop()]:
+                if p not in found and writes(p, key) is not False:
+                    found.add(p)
+                    todo.append(p)
+        return found
+
+    state = frozenset(noisy)
     for j in sorted(ahead):
         for key in (k for k in tables if writes(j, k)):
-            seen, todo = set(), list(succ[j])  # on to a recall of the table, not past a
-            while todo:  # clean write of the key (the full flow: a key outlives a `ret`)
-                k = todo.pop()
-                if k in seen:
-                    continue
-                seen.add(k)
-                if tables[key].name in prog.code[k].recalls:
-                    return key
-                if writes(k, key) is not False:
-                    todo.extend(succ[k])
+            if (reach := memo.get((key, state))) is None:
+                reach = memo[key, state] = recalling(key)
+            if succ[j] & reach:
+                return key
     return None
 
 
@@ -335,13 +344,19 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     if not tables or not random:
         return
     succ = successors(prog)
-    tainted, pred = _tainted(prog, random, used), predecessors(succ)
-    for i, ins in enumerate(prog.code):
-        for jump in (conns[n] for n in ins.recalls if n in conns):
-            if (jump.dst != "ipt" or jump.src in ("ipt", "spt") or jump.name == "rin"
-                    or (key := _noisy_keys(prog, succ, i, tables)) is None
-                    or (reg := _noisy_writer(prog, i, jump.src, tainted, pred)) is None):
-                continue
+    tainted, pred, memo = _tainted(prog, random, used), predecessors(succ), {}
+    jumps = [(i, ins, jump) for i, ins in enumerate(prog.code)
+             for jump in (conns[n] for n in ins.recalls if n in conns)
+             if jump.dst == "ipt" and jump.src not in ("ipt", "spt") and jump.name != "rin"]
+    # every jump at once first: what runs after any of them, with every register some put
+    # there wrote noisy, holds each jump's own case (one walk where none warns: the walks
+    # per jump made the rule quadratic to cubic in the program's length)
+    if not jumps or _noisy_keys(prog, succ, pred, {j for i, *_ in jumps for j in succ[i]},
+                                tables, {}) is None:
+        return
+    for i, ins, jump in jumps:
+        if ((reg := _noisy_writer(prog, i, jump.src, tainted, pred)) is not None
+                and (key := _noisy_keys(prog, succ, pred, succ[i], tables, memo)) is not None):
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: `{ins.note}` jumps on patterns from random codes of "
                 f"{reg!r} (through {jump.src!r}), and the code it runs on into writes "
