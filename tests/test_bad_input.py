@@ -2410,7 +2410,8 @@ def test_assembler_inputs_and_tables_refuse_what_is_not_theirs(tmp_path):
     for call, err, needle in ((lambda: run_program(p, "nvm", inputs=5), TypeError, "inputs must be"),
                               (lambda: run_program(p, "nvm", inputs={"a": 1}), TypeError, "not a dict"),
                               (lambda: run_rvm(p, inputs={"a": 1}), TypeError, "not a dict"),
-                              (lambda: compile_program(p, seed=2**64), ValueError, "seed must be at most")):
+                              (lambda: compile_program(p, seed=2**64), ValueError,
+                               "seed must be an integer from 0 to 2**63 - 1, got 18446744073709551616")):
         with pytest.raises(err, match=re.escape(needle)):
             call()
     run = NVM(compile_program(p)).run(1, record=True)
@@ -2831,7 +2832,7 @@ def test_fuzz24_library_arguments_are_named(tmp_path, monkeypatch):
         for call, kind, text in (
                 (lambda: world.settle(-1), ValueError, "steps must be at least 0"),
                 (lambda: world.reset([["b5"], []]), NeurovmError, "must be b0 to b0"),
-                (lambda: world.reset([["b0"], []], seed=-1), NeurovmError, "a world seed must"),
+                (lambda: world.reset([["b0"], []], seed=-1), ValueError, "a world seed must"),
                 (lambda: render_still(world, "8", "8"), TypeError, "width must be an integer"),
                 (lambda: render_still(world, 100000, 1), ValueError, "at most 2048 pixels"),
                 (lambda: MotionRecorder(world, every="x"), TypeError, "every must be an integer")):
@@ -2878,7 +2879,7 @@ def test_fuzz25_edges_of_the_new_checks(tmp_path):
     assert_one_line_error(*_ce(invoke("train", "--lr", huge, "--out", str(tmp_path / "t"))),
                           "is too small: it rounds to 0")
     assert _seeds(np.array([1, 2])) == [1, 2] and _seeds(range(3)) == [0, 1, 2]
-    with pytest.raises(TypeError, match="world_seeds must be integers"):
+    with pytest.raises(TypeError, match="each of world_seeds must be an integer"):
         _seeds(np.array([1.5]))
     for a, b in (("pc=0.002,ik=0.001", "ik=1e-3,pc=0.002"), ("ik=rest+tc*", "ik=tc*+rest")):
         key = "freeze_keys" if "*" in a else "lr_per_connection"
@@ -2900,8 +2901,9 @@ def test_fuzz25_edges_of_the_new_checks(tmp_path):
     low = Problem(2, 3, (("b0",), ("b1",)), (("b1", "b0"), ()))
     with PoppyBlocksEnv(num_blocks=2, num_bases=2, max_height=2) as env:
         assert env.reset(seed=0, options={"problem": low})[1]["symbolic_distance"] == 1
-        for seed in (-1, 1.5, True, 2**64):
-            with pytest.raises(ValueError, match="seed must be an integer from 0 to 2\\*\\*63"):
+        for seed, kind in ((-1, ValueError), (1.5, TypeError), (True, TypeError),
+                           (2**64, ValueError)):  # (a wrong type a TypeError, as everywhere)
+            with pytest.raises(kind, match="seed must be an integer from 0 to 2\\*\\*63"):
                 env.reset(seed=seed)
     assert show_path(os.fsdecode(b"t'q\xff")) == '"t\'q\\xff"'
 
@@ -2948,3 +2950,40 @@ def test_evaluate_takes_numpy_block_counts_as_plain_ints(trained, monkeypatch):
     for blocks in (np.array([2]), [np.int64(2)]):
         out = ev.evaluate(trained / "checkpoint.pt", 1, blocks, workers=1)
         assert out["blocks"] == [2] and json.dumps(out["blocks"]) == "[2]"
+
+
+def test_seeds_and_flags_are_checked_alike_by_every_caller():
+    """Session 20's review: the seed range and the True-or-False check were written out in
+    four places each, with different words and exception types (the World and the draw said
+    NeurovmError, the env and the rollouts ValueError; the episode refused numpy's bools).
+    One check each now (trace.checked_seed, trace.checked_bool): the same words everywhere."""
+    from neurovm.asm import assemble
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import machine_commands, rollouts
+    from neurovm.nvm import compile_program
+    from neurovm.sim.env import PoppyBlocksEnv
+    from neurovm.sim.perturb import PRESETS, draw
+    from neurovm.sim.world import World
+
+    p = assemble(countdown_program(256), "c.nasm")
+    problem = Problem(2, 3, [["b0"], []], [[], ["b0"]])
+    z = np.zeros((1, 6))
+    with World(2) as world, PoppyBlocksEnv(num_blocks=2, num_bases=2) as env:
+        calls = {"world": lambda s: world.reset([["b0"], []], seed=s),
+                 "env": lambda s: env.reset(seed=s),
+                 "rollouts": lambda s: rollouts(problem, z, z[None], world_seeds=[s, s]),
+                 "draw": lambda s: draw(PRESETS["hard"], s),
+                 "compile": lambda s: compile_program(p, seed=s)}
+        for call in calls.values():
+            for bad, kind in ((-1, ValueError), (2**63, ValueError), (2.0, TypeError),
+                              ("7", TypeError), (False, TypeError)):
+                with pytest.raises(kind, match=r"must be an integer from 0 to 2\*\*63 - 1, got"):
+                    call(bad)
+            call(np.uint64(2**63 - 1))  # (the top of the range, as a numpy integer)
+    for bad in ("no", 1, None):
+        for call in (lambda v: compile_program(p, sequential=v),
+                     lambda v: machine_commands([problem], "nvm", trace=v),
+                     lambda v: World(2, fast=v)):
+            with pytest.raises(TypeError, match=r"must be True or False, got"):
+                call(bad)
+    assert machine_commands([problem], "rvm", trace=np.True_).result(0).trace  # (was refused)

@@ -168,8 +168,9 @@ def test_the_episode_calls_name_a_bad_argument():
     with pytest.raises(TypeError, match="problem must be a Problem .*got NoneType"):
         rollouts(None, z[0], z)
     # fuzz23 C3: int(s) took 1.7 as 1, "12" as the seeds 1 and 2, and 2**70
-    for seeds, kind, needle in (([1.7, 2.2], TypeError, "world_seeds must be integers, got 1.7"),
-                                (["1", "2"], TypeError, "must be integers, got '1'"),
+    for seeds, kind, needle in (([1.7, 2.2], TypeError,
+                                 "each of world_seeds must be an integer from 0 to 2.*, got 1.7"),
+                                (["1", "2"], TypeError, "must be an integer .*, got '1'"),
                                 ("12", TypeError, "world_seeds must be a list of integers"),
                                 ([2**70, 1], ValueError, "from 0 to 2\\*\\*63 - 1"),
                                 ([-1, 2], ValueError, "from 0 to 2\\*\\*63 - 1, got -1")):

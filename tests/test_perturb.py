@@ -6,6 +6,7 @@ bodies (mass, friction, shape), and physics (a servo held long enough settles on
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pybullet as pb
@@ -87,8 +88,12 @@ def test_library_callers_are_checked_too():
             WorldSetting(**bad)
     with pytest.raises(NeurovmError):
         World(3, setting="hard")
-    with pytest.raises(NeurovmError):
-        draw(SHAKY, -1)
+    for seed, kind in ((-1, ValueError), (2**63, ValueError), (1.5, TypeError), (True, TypeError)):
+        with pytest.raises(kind, match=re.escape("a world seed must be an integer from 0 to "
+                                                 "2**63 - 1")):
+            draw(SHAKY, seed)
+    a, b = draw(SHAKY, np.int64(7)), draw(SHAKY, 7)  # (numpy's integers: one check, trace.py)
+    assert type(a.seed) is int and a.seed == 7 and a.joint_bias.tobytes() == b.joint_bias.tobytes()
 
 
 # --------------------------------------------------------------------------- seeding

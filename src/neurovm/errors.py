@@ -51,6 +51,15 @@ def show(value: object, limit: int | None = None) -> str:
     return text
 
 
+def escaped_bytes(text: str) -> str:
+    """``text`` with the undecodable bytes of a file name (``os.fsdecode``'s surrogate
+    escapes) written as ``\xff``; unchanged where it holds a lone surrogate of no byte."""
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:
+        return text
+
+
 def show_path(path: object) -> str:
     """A path for a message: as it is when plain, quoted (escaped) when it holds spaces,
     line breaks or control characters, cut in the middle when very long."""
@@ -62,12 +71,9 @@ def show_path(path: object) -> str:
         text = str(path)
     if isinstance(text, bytes):  # (as a str name of those bytes: quoted, with \xff)
         text = os.fsdecode(text)
-    odd = text
-    try:  # a name's undecodable bytes as \xff, as tune-table's rows show them (fuzz23 C7:
-        # the same folder was 'tq\udcff' here), quoted: an odd name (fuzz18 C2)
-        odd = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-    except UnicodeEncodeError:  # (a lone surrogate of no byte: left to repr)
-        pass
+    # a name's undecodable bytes as \xff, as tune-table's rows show them (fuzz23 C7: the
+    # same folder was 'tq\udcff' here), quoted: an odd name (fuzz18 C2)
+    odd = escaped_bytes(text)
     plain = text != "" and text.isprintable() and not any(ch.isspace() for ch in text)
     shown = text if plain else repr(text)
     if odd != text and odd.isprintable():  # (fuzz25 C5: one with a quote too)

@@ -127,6 +127,30 @@ def checked_count(value, name: str, minimum: int = 0) -> int:
     return int(value)
 
 
+def checked_seed(value, name: str = "seed") -> int:
+    """A seed argument of a public call: an integer from 0 to ``limits.MAX_SEED`` (numpy
+    integers too), the range ``--seed`` takes. The one check of the World's, the Gym env's,
+    the rollouts' and the perturbation draw's seeds, and compile_program's."""
+    import numbers
+
+    from neurovm.limits import MAX_SEED
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer from 0 to 2**63 - 1, got {show(value)}")
+    if not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{name} must be an integer from 0 to 2**63 - 1, got {value}")
+    return int(value)
+
+
+def checked_bool(value, name: str) -> bool:
+    """A flag argument of a public call: True or False (numpy's too), not a truthy "no"."""
+    import numpy as np
+
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r:.40}")
+    return bool(value)
+
+
 def check_input(program: Program, register: str, symbol: str) -> None:
     """An input symbol must be one the register can hold (a user error otherwise)."""
     if symbol not in program.register(register).symbols:  # type: ignore[operator]

@@ -19,6 +19,7 @@ so the gate pattern stored at program address ``a`` acts in the tick *after* ``i
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 from neurovm.errors import NeurovmError, show
@@ -112,6 +113,12 @@ class Program:
             if r.name == name:
                 return r
         raise KeyError(name)
+
+    @functools.cached_property
+    def connections_by_name(self) -> dict[str, Connection]:
+        """Each connection by its name, made once (the capacity rules look up the ones every
+        address recalls)."""
+        return {c.name: c for c in self.connections}
 
     def connection(self, name: str) -> Connection:
         for c in self.connections:

@@ -25,7 +25,7 @@ from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
 from neurovm.errors import NeurovmError
 from neurovm.rvm import RVM, RunResult
-from neurovm.trace import UNDECODABLE, checked_count
+from neurovm.trace import UNDECODABLE, checked_bool, checked_count
 
 if TYPE_CHECKING:
     import torch
@@ -201,9 +201,7 @@ def machine_commands(
     if weights is not None and not isinstance(weights, Mapping):
         raise TypeError(f"weights must be a dict of connection -> tensor, got "
                         f"{type(weights).__name__}")
-    for flag, value in (("grad", grad), ("trace", trace)):
-        if not isinstance(value, bool):
-            raise TypeError(f"{flag} must be True or False, got {value!r:.40}")
+    grad, trace = checked_bool(grad, "grad"), checked_bool(trace, "trace")
     checked_count(max_ticks, "max_ticks", 1)  # (fuzz23 C2: 0 ran no tick; the CLI's bound)
     if isinstance(problems, Problem):  # (fuzz22 C2: "'Problem' object is not iterable")
         raise TypeError("problems must be a list of Problem objects: one problem as [problem]")

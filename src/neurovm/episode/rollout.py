@@ -240,12 +240,9 @@ def _seeds(world_seeds: Sequence[int]) -> list[int]:
         world_seeds = list(world_seeds)
     if isinstance(world_seeds, (str, bytes)) or not isinstance(world_seeds, Sequence):
         raise TypeError(f"world_seeds must be a list of integers, got {show(world_seeds)}")
-    for s in world_seeds:
-        if isinstance(s, bool) or not isinstance(s, (int, np.integer)):
-            raise TypeError(f"world_seeds must be integers, got {show(s)}")
-        if not 0 <= s < 2**63:
-            raise ValueError(f"world_seeds must be from 0 to 2**63 - 1, got {s}")
-    return [int(s) for s in world_seeds]
+    from neurovm.trace import checked_seed
+
+    return [checked_seed(s, "each of world_seeds") for s in world_seeds]
 
 
 def _rollouts_job(problem, joints, noise, setting, seeds) -> Rollouts:

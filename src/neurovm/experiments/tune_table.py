@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 
 from neurovm.atomic import refuse_special
-from neurovm.errors import NeurovmError, one_line, show, show_path
+from neurovm.errors import NeurovmError, escaped_bytes, one_line, show, show_path
 from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: its callers)
     REPEAT,
     RunFolderWarning,
@@ -369,7 +369,7 @@ def _cell(text: str) -> str:
     """``text`` as one markdown table cell: a | escaped, line breaks as spaces (fuzz15 F25:
     a folder named so broke the table); a name's undecodable bytes as \\xff (fuzz21 A2)."""
     text = " ".join(text.replace("\\", "\\\\").replace("|", "\\|").splitlines()) or " "
-    return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    return escaped_bytes(text)
 
 
 def _ci(r: dict, name: str, digits: int = 3) -> str:

@@ -189,17 +189,26 @@ def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str])
                            lambda reg, w, ins: w is not None and w.name in noisy or None))
 
 
+def _carried(prog, seeds: dict[str, str], used: set[str], skip: set[str]) -> dict[str, str]:
+    """``seeds`` (register -> the random register whose patterns it holds) carried on along
+    the recalls and movs the code makes, any number of them, into registers neither real
+    nor in ``skip`` (and not on from those)."""
+    out = dict(seeds)
+    while new := {c.dst: out[c.src] for c in prog.connections if c.kind in CHAIN_KINDS
+                  and c.name in used and c.src in out and c.dst not in out
+                  and c.src not in skip and c.dst not in skip
+                  and not prog.register(c.dst).real}:
+        out.update(new)
+    return out
+
+
 def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
     """Register -> the random register whose recalled patterns reach it: one recall (user,
     heap or mov) from random codes, then any number of movs and recalls (valid23 A2: `recall
     cat`, `mov c2 c`, then the table keyed by c2; valid26 A1: `recall m1`, `recall m2`)."""
-    fed = {d.dst: d.src for d in prog.connections if d.src in random and d.src != d.dst
-           and d.kind in CHAIN_KINDS and d.name in used and d.dst not in random}
-    while new := {d.dst: fed[d.src] for d in prog.connections if d.kind in CHAIN_KINDS
-                  and d.name in used and d.src in fed and d.dst not in {*fed, *random}
-                  and not prog.register(d.dst).real}:
-        fed.update(new)
-    return fed
+    first = {d.dst: d.src for d in prog.connections if d.src in random and d.src != d.dst
+             and d.kind in CHAIN_KINDS and d.name in used and d.dst not in random}
+    return _carried(prog, first, used, random)
 
 
 def check_rewritten_tables(compiled, random: set[str]) -> None:
@@ -247,13 +256,7 @@ def _tainted(prog, random: set[str], used: set[str]) -> dict[str, str]:
     (:func:`_noisy_writer`)."""
     reads = {c.src for c in prog.connections if c.dst == "ipt"}
     scratch = {"ipt", "spt", "jmp", "__cmk", "__cmv"}  # (jmp: traced, as a cmp's result)
-    out = {r: r for r in random - reads}
-    while new := {c.dst: out[c.src] for c in prog.connections if c.name in used
-                  and c.kind in CHAIN_KINDS and c.src in out and c.dst not in out
-                  and c.dst not in scratch and c.src not in scratch
-                  and not prog.register(c.dst).real}:
-        out.update(new)
-    return out
+    return _carried(prog, {r: r for r in random - reads}, used, scratch)
 
 
 def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
@@ -277,15 +280,15 @@ def _noisy_writer(prog, i: int, reg: str, tainted: dict[str, str],
 
 def _noisy_keys(prog, succ, pred, starts, tables: dict, memo: dict) -> str | None:
     """A key of ``tables`` that code a jump may run into (from the addresses ``starts``, the
-    jump's successors) writes with what ipt
-    keys there (a `put`, or a mov or recall of a register some put there wrote) and then,
-    before any clean write of it, recalls its table with (valid25 B2: a key moved from a
+    jump's successors) writes with what ipt keys there (a `put`, or a mov or recall of a
+    register some put there wrote) and then, before any clean write of it, recalls its
+    table with (valid25 B2: a key moved from a
     register put before the jump, or the heap's `rem` keyed by an address allocated before,
     ran equal; B3: one never recalled after its write; valid26 B1: one read in, popped or
     moved clean over it first), else None. ``memo``: per key, the addresses that run on to
     its table's recall, shared by a program's jumps where the same registers are noisy (a
     walk per jump and write made the rule cubic in the program's length)."""
-    conns = {c.name: c for c in prog.connections}
+    conns = prog.connections_by_name
     ahead, todo = set(), list(starts)
     while todo:  # (not on from a `ret`: its ipt comes back from the stack, clean, valid25
         j = todo.pop()  # b_subjeq and b_rin ran equal)
@@ -337,7 +340,7 @@ def check_branch_puts(compiled, random: set[str]) -> None:
     (:func:`_noisy_keys`). `rin` is not counted: its jumps on random codes ran equal
     (valid25 B1)."""
     prog = compiled.program
-    conns = {c.name: c for c in prog.connections}
+    conns = prog.connections_by_name
     used = recalled_names(prog)
     tables = {c.src: c for c in prog.connections if c.kind == "user" and c.name in used
               and prog.register(c.dst).real}

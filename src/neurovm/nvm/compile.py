@@ -18,7 +18,6 @@ import torch
 
 from neurovm.asm.program import Instruction, Program
 from neurovm.errors import NeurovmError
-from neurovm.limits import MAX_SEED
 from neurovm.machine import Value, check_build_bytes, next_pow2
 from neurovm.nvm.capacity import check_capacity
 from neurovm.nvm.closed_form import stored_weights
@@ -175,17 +174,15 @@ def compile_program(program: Program, seed: int = 0,
     study such a network).
     """
     from neurovm.rvm import check_memories
-    from neurovm.trace import checked_count
+    from neurovm.trace import checked_bool, checked_count, checked_seed
 
     if not isinstance(program, Program):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
-    if checked_count(seed, "seed") > MAX_SEED:  # (fuzz18 B1: as every other seed)
-        raise ValueError(f"seed must be at most {MAX_SEED}, got {seed}")
+    checked_seed(seed)  # (fuzz18 B1: as every other seed)
     if threads is not None:
         checked_count(threads, "threads", 1)
-    for flag, value in (("sequential", sequential), ("strict_capacity", strict_capacity)):
-        if not isinstance(value, (bool, np.bool_)):  # (fuzz24 C3: "no" was taken as true)
-            raise TypeError(f"{flag} must be True or False, got {value!r:.40}")
+    sequential = checked_bool(sequential, "sequential")  # (fuzz24 C3: "no" was taken as true)
+    strict_capacity = checked_bool(strict_capacity, "strict_capacity")
     if memories is not None:  # as run_rvm takes them (fuzz16 A4: an unknown one was dropped)
         if not isinstance(memories, dict):
             raise TypeError(f"memories must be a dict, got {type(memories).__name__}")

@@ -61,7 +61,7 @@ def trace_back(prog, pred: list[set[int]], starts, judge) -> object:
     returned), ``False`` ends the path (a clean code), None follows on: through a mov or a
     recall of a table to its key, and from a plastic table's recall to the stores of that
     table (the stored register's value there). None where no path judged a result."""
-    conns = {c.name: c for c in prog.connections}
+    conns = prog.connections_by_name
     todo = [(a, reg, None, True) for a, reg in starts]  # (address, reg, seek, at the start)
     seen: set = set()
     while todo:

@@ -73,10 +73,9 @@ class PoppyBlocksEnv(gymnasium.Env):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise NeurovmError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        from neurovm.trace import checked_count
+        from neurovm.trace import checked_bool, checked_count
 
-        if not isinstance(fast, (bool, np.bool_)):  # (fuzz21 C4: "no" was taken as True)
-            raise TypeError(f"fast must be True or False, got {fast!r:.40}")
+        fast = checked_bool(fast, "fast")  # (fuzz21 C4: "no" was taken as True)
 
         for value, name in ((num_blocks, "num_blocks"), (num_bases, "num_bases"),
                             (max_height, "max_height")):
@@ -98,12 +97,11 @@ class PoppyBlocksEnv(gymnasium.Env):
         self.render_mode = render_mode
         if not (isinstance(render_size, (tuple, list, np.ndarray)) and len(render_size) == 2):
             raise TypeError(f"render_size must be (width, height), got {render_size!r:.40}")
-        for value, name in zip(render_size, ("width", "height")):
-            checked_count(value, f"render_size {name}", 1)  # (fuzz19 B1: 100000 segfaulted)
-            if value > limits.MAX_RENDER_SIDE:
-                raise ValueError(f"render_size {name} must be at most {limits.MAX_RENDER_SIDE} "
-                                 f"(as render --width/--height), got {value}")
-        self.render_size = (int(render_size[0]), int(render_size[1]))
+        from neurovm.sim.render import checked_side
+
+        # (as render --width/--height; fuzz19 B1: 100000 segfaulted)
+        self.render_size = (checked_side(render_size[0], "render_size width"),
+                            checked_side(render_size[1], "render_size height"))
         self.action_space = spaces.Box(-math.pi, math.pi, shape=(NUM_JOINTS,), dtype=np.float32)
         grid = np.full((num_bases, num_blocks), num_blocks + 1, dtype=np.int64)
         self.observation_space = spaces.Dict(
@@ -145,11 +143,10 @@ class PoppyBlocksEnv(gymnasium.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-        if isinstance(seed, np.integer):  # (fuzz23 C5: gymnasium takes a Python int only)
-            seed = int(seed)
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
-                                 or not 0 <= seed < 2**63):  # (fuzz25 C4: as --seed)
-            raise ValueError(f"seed must be an integer from 0 to 2**63 - 1, got {seed!r:.40}")
+        if seed is not None:  # (a Python int for gymnasium, fuzz23 C5; in range, fuzz25 C4)
+            from neurovm.trace import checked_seed
+
+            seed = checked_seed(seed)
         super().reset(seed=seed)
         from neurovm.blocks.problem import Problem, sample_problem
 

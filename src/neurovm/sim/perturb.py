@@ -188,13 +188,13 @@ class Perturbation:
 
 def draw(setting: WorldSetting, seed: int | None, joints: int = 6) -> Perturbation:
     """The perturbation of an episode with world seed ``seed`` (None: 0) under ``setting``."""
-    seed = 0 if seed is None else seed
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise NeurovmError(f"a world seed must be a non-negative integer, got {show(seed)}")
-    u = np.random.default_rng([WORLD_STREAM, int(seed)]).uniform(-1.0, 1.0, joints)
+    from neurovm.trace import checked_seed
+
+    seed = 0 if seed is None else checked_seed(seed, "a world seed")
+    u = np.random.default_rng([WORLD_STREAM, seed]).uniform(-1.0, 1.0, joints)
     scale = np.full(joints, setting.servo_bias)
     scale[-1] = setting.grip_bias  # m6, the gripper
-    return Perturbation(setting, int(seed), scale * u + fixed_offset(setting, joints))
+    return Perturbation(setting, seed, scale * u + fixed_offset(setting, joints))
 
 
 def fixed_offset(setting: WorldSetting, joints: int = 6) -> np.ndarray:

@@ -28,7 +28,7 @@ CAMERA_FOV = 42.0  # degrees, vertical
 STRIP_HEIGHT = 64  # px, the start/goal panel under each recorded frame
 
 
-def _side(value: object, name: str) -> int:
+def checked_side(value: object, name: str) -> int:
     """An image side in pixels: a whole number from 1 to the CLI's bound (fuzz24 C4: "8" and
     1.5 failed inside, -5 in matplotlib, 100000 rendered for minutes; fuzz19 B1)."""
     from neurovm.limits import MAX_RENDER_SIDE
@@ -42,7 +42,7 @@ def _side(value: object, name: str) -> int:
 
 def render_still(world: World, width: int = 320, height: int = 240) -> np.ndarray:
     """The scene as an RGB image, shape [height, width, 3], uint8."""
-    width, height = _side(width, "width"), _side(height, "height")
+    width, height = checked_side(width, "width"), checked_side(height, "height")
     view = pb.computeViewMatrix(CAMERA_EYE, CAMERA_TARGET, CAMERA_UP)
     projection = pb.computeProjectionMatrixFOV(
         fov=CAMERA_FOV, aspect=width / height, nearVal=0.01, farVal=3.0
@@ -71,7 +71,7 @@ def towers_strip(
     Drawn with matplotlib's Agg backend (headless); each block in its simulation colour,
     with its name, one column per base.
     """
-    width, height = _side(width, "width"), _side(height, "height")
+    width, height = checked_side(width, "width"), checked_side(height, "height")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -141,7 +141,7 @@ class MotionRecorder:
 
         self.world = world
         self.every = checked_count(every, "every", 1)  # (physics steps per frame)
-        self.width, self.height = _side(width, "width"), _side(height, "height")
+        self.width, self.height = checked_side(width, "width"), checked_side(height, "height")
         self.frames: list[np.ndarray] = []  # each [height (+ strip), width, 3] uint8
         self._steps = 0
         self._strip = (

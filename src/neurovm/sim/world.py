@@ -124,18 +124,19 @@ def checked_bases(num_bases) -> int:
 def _check_settings(**kw) -> None:
     """A World's switches are booleans, its solver settings numbers in range (fuzz24 C5:
     fast="no" was taken as true, solver_iterations -1 and residual NaN went to PyBullet)."""
+    from neurovm.trace import checked_bool, checked_count
+
     for name, value in kw.items():
         if name == "solver_iterations":
-            from neurovm.trace import checked_count
-
             checked_count(value, name, 1)
         elif name == "solver_residual":  # (numpy numbers too: fuzz25 C1)
             if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
                     or not math.isfinite(value) or value < 0):
                 raise ValueError(f"solver_residual must be a finite number >= 0, got "
                                  f"{value!r:.40}")
-        elif not isinstance(value, (bool, np.bool_)):
-            raise TypeError(f"{name} must be True or False, got {value!r:.40}")
+        else:
+            checked_bool(value, name)
+
 
 class World:
     """A PyBullet scene: ground plane, Poppy Ergo Jr at the origin, cubes on ``num_bases``.
@@ -282,10 +283,10 @@ class World:
         if numbers != list(range(len(numbers))):  # (fuzz24 C5: a lone b5 was placed)
             raise NeurovmError(f"the blocks of a world of {len(numbers)} must be b0 to "
                                f"b{len(numbers) - 1}, as a problem's, got {towers!r:.80}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
-                                 or not 0 <= seed < 2**63):  # (whatever the setting: fuzz24 C5)
-            raise NeurovmError(f"a world seed must be an integer from 0 to 2**63 - 1, got "
-                               f"{seed!r:.40}")
+        if seed is not None:  # (whatever the setting: fuzz24 C5)
+            from neurovm.trace import checked_seed
+
+            seed = checked_seed(seed, "a world seed")
         self.perturbation = None if self.setting.is_default else draw(self.setting, seed)
         self._gains = [POSITION_GAIN * self.setting.servo_gain_scale] * NUM_JOINTS
         c = self._client
