@@ -1085,7 +1085,7 @@ def test_the_cycle_and_chain_warnings_keep_off_programs_that_run_equal() -> None
     chain = assemble(f".register x {syms}\n.register y {syms}\n.register z {syms}\n"
                      ".connection f x y default nil\n.connection g y z default nil\n"
                      + "".join(f".memory f d{i} d{(i + 3) % 10}\n.memory g d{i} d{(i + 1) % 10}\n"
-                               for i in range(10))
+                               for i in range(12))
                      + ".codec x random x8\nmain:\n    put x d2\n    recall f\n    recall g\n"
                      "    halt\n", "c.nasm")
     for program in (heap, chain):
@@ -1326,8 +1326,9 @@ def test_the_branch_rule_follows_the_flow_both_ways() -> None:
         "overread": "main:\n    in w\n    cmp w yes\n    jeq one\none:\n    put loc p0\n"
                     "    in loc\n    recall where\n    halt\n",
     }
-    for name, body in clean.items():
-        program = assemble(REAL_TABLE + ".codec w random x16\n" + body, f"{name}.nasm")
+    for name, body in clean.items():  # (the `rin` at x32: under it the rin rule warns)
+        size = 32 if name == "rin" else 16
+        program = assemble(REAL_TABLE + f".codec w random x{size}\n" + body, f"{name}.nasm")
         inputs = [["yes", "p0"]] if name == "read" else [["yes", "p1"]] if name == "overread" else [["yes"]]
         for seed in range(2):
             with warnings.catch_warnings():
@@ -1549,3 +1550,56 @@ def test_a_plastic_real_table_that_can_store_values_float32_cannot_hold_warns() 
         assert refs[0].final["v"] == (0.1,)
         assert_same_runs(program, refs, run)
         NVM(compile_program(assemble(text.format(m="0.5"), "r.nasm")), dtype=torch.float32)
+
+
+SWAP = (".register r0 s0 s1\n.register r1 s0 s1\n.codec r0 random {f}\n.codec r1 random {f}\n"
+        ".mov r0 r1\nmain:\n    put r0 s0 | put r1 s1\n" + "    mov r0 r1 | mov r1 r0\n" * 30
+        + "    halt\n")
+PLASTIC_REAL = (".register w w0 w1 w2 w3 w4 w5 nil\n{codec}.real vec 2\n.register sel a b nil\n"
+                ".connection src sel vec default [0, 0]\n.memory src a [1, 2]\n"
+                ".memory src b [-3, 0.5]\n.connection keep w vec plastic default [0, 0]\nmain:\n"
+                "    put sel a | put w w0\n    recall src\n    store keep\n"
+                "    put sel b | put w w1\n    recall src\n    store keep\n"
+                "    put w w0\n    recall keep\n    put w w1\n    recall keep\n    halt\n")
+
+
+def test_cycles_rins_and_plastic_real_tables_on_random_codes_warn() -> None:
+    """valid27 B3: two random registers swapped by movs thirty times parted at x16 (seed 2:
+    r1 took r0's value, a swap cannot duplicate one) with no word; B5: countdown's `rin` on
+    a random jmp at x16 dropped its gates (seed 2); B2: a plastic table into a real register
+    keyed by random codes gave vectors 0.25 off at x64 (0.1 at x256). Each warns now, and
+    the program past the bound (x64, x32, Hadamard keys) runs equal with no word. B6: a
+    chain warning named the heap's `__hnx`, which a program without `nxt` never recalls."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    countdown = (EXAMPLES / "countdown.nasm").read_text().replace(
+        "main:", ".codec jmp random F\nmain:", 1)
+    heap = (".heap 12\n.register v yes no maybe nil\n.mov hv v\n.codec hp random x8\nmain:\n"
+            + "".join(f"    put hp h{i} | put hv {('yes', 'no', 'maybe')[i % 3]}\n    mem\n"
+                      for i in range(12))
+            + "".join(f"    put hp h{i}\n    rem\n" for i in range(12)) + "    halt\n")
+    for thin, said, wide in (
+            (SWAP.format(f="x16"), "the patterns of 'r0' go round r0 -> r1 -> r0",
+             SWAP.format(f="x64")),
+            (countdown.replace(" F\n", " x16\n"), "`rin` recalls ipt from jmp, and 'jmp' holds "
+             "random", countdown.replace(" F\n", " x32\n")),
+            (PLASTIC_REAL.format(codec=".codec w random x64\n"),
+             "the plastic table 'keep' stores vectors of the real register 'vec' under random",
+             PLASTIC_REAL.format(codec=""))):
+        program = assemble(thin, "thin.nasm")
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            refs, run = run_both(program, torch.float32, seed=2)
+        assert first_divergence(refs[0].trace, run.trace(0)) is not None  # (it does part)
+        program = assemble(wide, "wide.nasm")
+        for seed in range(3):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", CapacityWarning)
+                refs, run = run_both(program, torch.float32, seed=seed)
+            assert_same_runs(program, refs, run)
+    program = assemble(heap, "heap.nasm")
+    for seed in range(3):  # (the traces: the heap's never-stored cell `nil` reads back '?'
+        with warnings.catch_warnings():  # at the end, B1's stores into thin random keys)
+            warnings.simplefilter("error", CapacityWarning)
+            refs, run = run_both(program, torch.float32, seed=seed)
+        assert first_divergence(refs[0].trace, run.trace(0)) is None
+        assert run.result(0).final == refs[0].final and refs[0].final["hv"] == "maybe"

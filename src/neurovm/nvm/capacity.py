@@ -75,6 +75,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
         check_rewritten_tables,
         check_walked_comparisons,
     )
+    from neurovm.nvm.cycle_rules import check_cycles, check_rin_jumps
 
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
@@ -100,6 +101,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     check_mixed_chains(compiled, random)
     check_rewritten_tables(compiled, random)
     check_branch_puts(compiled, random)
+    check_cycles(compiled, random)
+    check_rin_jumps(compiled, random)
     chain, drifted = _follow_chains(compiled, CHAIN_ROUNDS)
     if not _check_comparisons(compiled, min_margin, strict, drifted):
         check_walked_comparisons(compiled, drifted, random)
@@ -139,12 +142,21 @@ def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
     128 random neurons per symbol [1, 0, 0] came back [0.989, 0.097, -0.287], exit 0). Past
     it a CapacityError (``strict``) or a warning."""
     prog = compiled.program
+    stored = {n for ins in prog.code for n in ins.stores}
     for c in prog.connections:
         pairs = prog.memories.get(c.name, {})
-        if c.src not in random or not prog.register(c.dst).real or len(pairs) < 2:
+        if c.src not in random or not prog.register(c.dst).real:
             continue
-        worst, key = _worst_real_recall(compiled, c, compiled.weights[c.name])
+        worst, key = (_worst_real_recall(compiled, c, compiled.weights[c.name])
+                      if len(pairs) >= 2 else (0.0, ""))
         if worst <= REAL_TOLERANCE:
+            if c.plastic and c.name in stored:  # (valid27 B2: what a run stores, unseen)
+                warnings.warn(CapacityWarning(
+                    f"{prog.source_file}: the plastic table {c.name!r} stores vectors of the "
+                    f"real register {c.dst!r} under random codes of {c.src!r}: each key's "
+                    "crosstalk leaks into the others' vectors, which come back off (no sigma "
+                    f"cleans a real value; 0.1 off at x256); give {c.src!r} Hadamard codes "
+                    f"(.codec {c.src} SIZE)"), stacklevel=4)
             continue
         text = (f"{prog.source_file}: connection {c.name!r} recalls the real register "
                 f"{c.dst!r} from random codes of {c.src!r}: key {key!r} comes back off its "

@@ -10,7 +10,7 @@ import itertools
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
-from neurovm.nvm.flow import predecessors, successors, trace_back
+from neurovm.nvm.flow import predecessors, shortest_cycle, successors, trace_back
 
 
 def recalled_names(prog) -> set[str]:
@@ -36,23 +36,15 @@ JUMP_VIA_NEURONS = 32
 def _cycle_through(prog, start: str) -> str | None:
     """A cycle of two or more registers through ``start`` along the program's connections
     and movs, one step of it a plastic table the run rewrites (``"cur -> nxt -> cur"``), or
-    None. Self-recall tables are :func:`chained_recalls`'s."""
+    None. Self-recall tables are :func:`chained_recalls`'s. (valid20 B2: heap_list's hv at
+    x16-x32 ran equal on 30 of 30: the shortest cycle through a table the run rewrites.)"""
     steps: dict[str, set[str]] = {}
     for c in prog.connections:
         if c.kind in CHAIN_KINDS and c.src != c.dst and not c.dst.startswith("__"):
             steps.setdefault(c.src, set()).add(c.dst)
     rewritten = {(c.src, c.dst) for c in prog.connections if c.kind == "user" and c.plastic}
-    paths, todo = {start: [start]}, [start]
-    while todo:  # breadth first: the shortest cycle through a table the run rewrites
-        here = todo.pop(0)  # (valid20 B2: heap_list's hv at x16-x32 ran equal on 30 of 30)
-        for there in sorted(steps.get(here, ())):
-            cycle = [*paths[here], start]
-            if there == start and any(p in rewritten for p in itertools.pairwise(cycle)):
-                return " -> ".join(cycle)
-            if there not in paths:
-                paths[there] = [*paths[here], there]
-                todo.append(there)
-    return None
+    return shortest_cycle(steps, start,
+                           lambda cycle: any(p in rewritten for p in itertools.pairwise(cycle)))
 
 
 def check_mixed_chains(compiled, random: set[str]) -> None:
@@ -86,12 +78,13 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
                 f"(.codec {c.src} random x{need})"), stacklevel=4)
             break
     for c1 in prog.connections:  # (valid19 A3: the middle register Hadamard parted alike)
-        if c1.src not in random or c1.kind not in CHAIN_KINDS or prog.register(c1.dst).real:
+        if (c1.src not in random or c1.kind not in CHAIN_KINDS or c1.name not in used
+                or prog.register(c1.dst).real):  # (valid27 B6: one the code never recalls)
             continue
         # a Hadamard middle register only where it keys a `cmp` (valid19 A3 parted there;
         # valid20 C2: a recall keyed so ran equal on 20 of 20 seeds at x8-x12)
         c2 = next((c for c in prog.connections if c.src == c1.dst and c.kind in CHAIN_KINDS
-                   and c is not c1 and not prog.register(c.dst).real
+                   and c is not c1 and c.name in used and not prog.register(c.dst).real
                    and (c1.dst in per or c.dst.startswith("__cm"))), None)
         thin = min(per[c1.src], per.get(c1.dst, per[c1.src]))
         if c2 is not None and thin < CHAIN_NEURONS:

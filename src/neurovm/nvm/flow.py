@@ -90,3 +90,20 @@ def trace_back(prog, pred: list[set[int]], starts, judge) -> object:
         elif w.kind in ("user", "mov", "heap"):
             todo.extend((p, w.src, None, False) for p in pred[j])
     return None
+
+
+def shortest_cycle(steps: dict[str, set[str]], start: str, ok=None) -> str | None:
+    """Not of addresses but of registers: the shortest cycle of two or more through
+    ``start`` along ``steps`` (register -> the registers its connections write) for which
+    ``ok(cycle)`` holds (``"cur -> nxt -> cur"``), or None. Breadth first."""
+    paths, todo = {start: [start]}, [start]
+    while todo:
+        here = todo.pop(0)
+        for there in sorted(steps.get(here, ())):
+            cycle = [*paths[here], start]
+            if there == start and (ok is None or ok(cycle)):
+                return " -> ".join(cycle)
+            if there not in paths:
+                paths[there] = [*paths[here], there]
+                todo.append(there)
+    return None
