@@ -2987,3 +2987,21 @@ def test_seeds_and_flags_are_checked_alike_by_every_caller():
             with pytest.raises(TypeError, match=r"must be True or False, got"):
                 call(bad)
     assert machine_commands([problem], "rvm", trace=np.True_).result(0).trace  # (was refused)
+
+
+def test_valid27_the_environment_is_blamed_not_a_line_and_tabs_keep_the_listing_aligned(
+        tmp_path, monkeypatch):
+    """valid27: a bad NEUROVM_MAX_BUILD_BYTES was reported as "prog.nasm:4:7: ..." (the
+    `.heap` line, the first to need the limit), and `asm` printed a source line's tabs as
+    they are, so the note and gate columns of that row stood off the others."""
+    path = tmp_path / "p.nasm"
+    path.write_text(".heap 16\nmain:\n    nop\t\t; a comment after tabs\n    halt\n")
+    monkeypatch.setenv("NEUROVM_MAX_BUILD_BYTES", "abc")
+    for command in ("asm", "run"):
+        line = assert_one_line_error(*invoke(command, str(path))[::2], "NEUROVM_MAX_BUILD_BYTES")
+        assert line == "neurovm: error: NEUROVM_MAX_BUILD_BYTES='abc' is not a number of bytes"
+    monkeypatch.delenv("NEUROVM_MAX_BUILD_BYTES")
+    code, out, _ = invoke("asm", str(path))
+    rows = [r for r in out.splitlines() if r[:5].strip().isdigit()]
+    assert code == 0 and "\t" not in out and len(rows) == 3
+    assert rows[0].index("nop", 40) == rows[1].index("halt", 40), out  # (one note column)

@@ -1085,7 +1085,7 @@ def test_the_cycle_and_chain_warnings_keep_off_programs_that_run_equal() -> None
     chain = assemble(f".register x {syms}\n.register y {syms}\n.register z {syms}\n"
                      ".connection f x y default nil\n.connection g y z default nil\n"
                      + "".join(f".memory f d{i} d{(i + 3) % 10}\n.memory g d{i} d{(i + 1) % 10}\n"
-                               for i in range(12))
+                               for i in range(10))
                      + ".codec x random x8\nmain:\n    put x d2\n    recall f\n    recall g\n"
                      "    halt\n", "c.nasm")
     for program in (heap, chain):
@@ -1568,7 +1568,7 @@ def test_cycles_rins_and_plastic_real_tables_on_random_codes_warn() -> None:
     r1 took r0's value, a swap cannot duplicate one) with no word; B5: countdown's `rin` on
     a random jmp at x16 dropped its gates (seed 2); B2: a plastic table into a real register
     keyed by random codes gave vectors 0.25 off at x64 (0.1 at x256). Each warns now, and
-    the program past the bound (x64, x32, Hadamard keys) runs equal with no word. B6: a
+    the program past the bound (x64, x32, Hadamard keys) runs equal with no word. B7: a
     chain warning named the heap's `__hnx`, which a program without `nxt` never recalls."""
     from neurovm.nvm.capacity import CapacityWarning
 
@@ -1581,8 +1581,9 @@ def test_cycles_rins_and_plastic_real_tables_on_random_codes_warn() -> None:
     for thin, said, wide in (
             (SWAP.format(f="x16"), "the patterns of 'r0' go round r0 -> r1 -> r0",
              SWAP.format(f="x64")),
-            (countdown.replace(" F\n", " x16\n"), "`rin` recalls ipt from jmp, and 'jmp' holds "
-             "random", countdown.replace(" F\n", " x32\n")),
+            (countdown.replace(" F\n", " x16\n"),
+             "`rin` recalls ipt from jmp, and 'jmp' holds random",
+             countdown.replace(" F\n", " x32\n")),
             (PLASTIC_REAL.format(codec=".codec w random x64\n"),
              "the plastic table 'keep' stores vectors of the real register 'vec' under random",
              PLASTIC_REAL.format(codec=""))):
@@ -1598,8 +1599,98 @@ def test_cycles_rins_and_plastic_real_tables_on_random_codes_warn() -> None:
             assert_same_runs(program, refs, run)
     program = assemble(heap, "heap.nasm")
     for seed in range(3):  # (the traces: the heap's never-stored cell `nil` reads back '?'
-        with warnings.catch_warnings():  # at the end, B1's stores into thin random keys)
-            warnings.simplefilter("error", CapacityWarning)
+        with warnings.catch_warnings(record=True) as caught:  # at the end: B1's stores
+            warnings.simplefilter("always")  # into thin random keys, which warn)
             refs, run = run_both(program, torch.float32, seed=seed)
+        said = [str(w.message) for w in caught if w.category is CapacityWarning]
+        assert said and all("the code stores into the heap, keyed by random codes of 'hp'" in t
+                            for t in said), said
         assert first_divergence(refs[0].trace, run.trace(0)) is None
         assert run.result(0).final == refs[0].final and refs[0].final["hv"] == "maybe"
+
+
+INTERP = """.heap 16
+.register pc p0 p1 p2 p3 p4 p5 p6 p7 p8 nil
+.register tgt p0 p1 p2 p3 p4 p5 p6 p7 p8 nil
+.register op i_load i_out i_dec i_jnz i_dbl i_halt nil
+.register acc v0 v1 v2 v3 v4 v5 v6 v7 v8 v9 v10 nil
+.connection code pc op default i_halt
+.connection argv pc acc default nil
+.memory argv p0 v5
+.connection argp pc tgt default nil
+.memory argp p3 p1
+.connection nextpc pc pc default nil
+.connection decv acc acc default nil
+.connection dbl acc acc default nil
+.mov pc tgt
+.mov hv acc
+""" + "".join(f".memory code p{i} {op}\n" for i, op in enumerate(
+    ["i_load", "i_out", "i_dec", "i_jnz", "i_out", "i_dbl", "i_out", "i_halt"])) + "".join(
+    f".memory nextpc p{i} p{i + 1}\n" for i in range(8)) + "".join(
+    f".memory decv v{i} v{i - 1}\n" for i in range(1, 6)) + "".join(
+    f".memory dbl v{i} v{2 * i}\n" for i in range(6)) + """PC_CODEC
+main:
+    put pc p0 | put acc nil
+fetch:
+    recall code
+    call op
+    jmp fetch
+i_load:
+    recall argv | recall nextpc
+    ret
+i_out:
+    alloc | mov hv acc
+    mem | recall nextpc
+    ret
+i_dec:
+    recall decv | recall nextpc
+    ret
+i_dbl:
+    recall dbl | recall nextpc
+    ret
+i_jnz:
+    cmp acc v0
+    jeq jnz_fall
+    recall argp
+    mov pc tgt
+    ret
+jnz_fall:
+    recall nextpc
+    ret
+i_halt:
+    halt
+"""
+
+
+def test_thin_stored_tables_and_walked_jump_keys_warn() -> None:
+    """valid27 B1: twelve `put` values stored under random keys at x8 and read back parted
+    on 3 of 16 seeds (seed 5: `no` read back as `none`) with no word; at x16 none of 16.
+    valid27 B6: a bytecode interpreter whose pc, walked by `nextpc`, keys the label table
+    that `call op` jumps through parted at x32 on 3 of 16 seeds (seed 5 halted early, exit
+    0); at x64 16 of 16 ran equal. Each warns now; past the bound, equal and silent."""
+    from neurovm.nvm.capacity import CapacityWarning
+
+    def table(f: str) -> str:
+        vals = "yes maybe yes no yes no no no maybe no yes yes".split()  # noqa: SIM905
+        return (".register x " + " ".join(f"k{i}" for i in range(12)) + "\n"
+                ".register y yes no maybe none\n" + f".codec x random {f}\n"
+                ".connection t x y plastic default none\nmain:\n"
+                + "".join(f"    put x k{i} | put y {v}\n    store t\n" for i, v in enumerate(vals))
+                + "".join(f"    put x k{i}\n    recall t\n" for i in range(12)) + "    halt\n")
+
+    for thin, said, wide in (
+            (table("x8"), "the code stores into the plastic table 't', keyed by random codes",
+             table("x16")),
+            (INTERP.replace("PC_CODEC", ".codec pc random x32"),
+             "'code' writes op from random codes of 'pc', whose patterns go round pc -> pc",
+             INTERP.replace("PC_CODEC", ".codec pc random x64"))):
+        program = assemble(thin, "thin.nasm")
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            refs, run = run_both(program, torch.float32, seed=5)
+        assert first_divergence(refs[0].trace, run.trace(0)) is not None  # (it does part)
+        program = assemble(wide, "wide.nasm")
+        for seed in (0, 5, 11):
+            with warnings.catch_warnings():
+                warnings.simplefilter("error", CapacityWarning)
+                refs, run = run_both(program, torch.float32, seed=seed)
+            assert_same_runs(program, refs, run)

@@ -65,6 +65,7 @@ from neurovm.machine import (
     check_codec_size,
     next_pow2,
 )
+from neurovm.machine import max_build_bytes as build_limit
 
 
 class _Asm:
@@ -304,6 +305,9 @@ def assemble(text: str, filename: str = "<program>", machine: MachineSpec | None
         raise TypeError(f"filename must be a str, got {type(filename).__name__}")
     if machine is not None and not isinstance(machine, MachineSpec):
         raise TypeError(f"machine must be a MachineSpec or None, got {type(machine).__name__}")
+    # the limit read once, before any line: a bad NEUROVM_MAX_BUILD_BYTES is the
+    # environment's error, not the line's that first needed it (valid27: "prog:4:7: ...")
+    max_build_bytes = build_limit(max_build_bytes)
     return _Asm(text, filename, machine, max_build_bytes).assemble()
 
 

@@ -152,7 +152,8 @@ class Program:
             src = f"{ins.loc.line:4d}  {ins.loc.text.strip()}" if ins.loc else "      "
             rows.append((a, label, src, ins))
         width = 44
-        if aligned and rows:
+        if aligned and rows:  # (a tab as spaces: a column holds its width, valid27)
+            rows = [(a, label, src.expandtabs(8), ins) for a, label, src, ins in rows]
             width = min(max(len(r[2]) for r in rows), LISTING_SOURCE_MAX)
             rows = [(a, label, src if len(src) <= width else src[:width - 1] + "…", ins)
                     for a, label, src, ins in rows]

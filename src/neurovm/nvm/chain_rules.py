@@ -29,7 +29,10 @@ CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and
 CYCLE_JUMP_NEURONS = 64
 #: Random neurons per symbol under which a recall from random codes straight into a register
 #: that `jmp REG` / `call REG` reads warns (valid20 A4: `rem` keyed by hp into hv, then `jmp
-#: hv`: one seed of 40 dropped its gates at x16 with no word; 24 of 24 equal at x24 and x32).
+#: hv`: one seed of 40 dropped its gates at x16 with no word; 24 of 24 equal at x24 and x32);
+#: CYCLE_JUMP_NEURONS where a self-recall table walks the key register (valid27 B6: an
+#: interpreter's pc walked by `nextpc` keying `code` into op, `call op`: 3 of 16 seeds
+#: parted at x32, none of 16 at x64).
 JUMP_VIA_NEURONS = 32
 
 
@@ -58,6 +61,8 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
     via = {c.src for c in prog.connections
            if c.kind == "core" and c.dst == "ipt" and c.src not in ("ipt", "spt", "jmp")}
     used = recalled_names(prog)
+    walked = {c.src: c.name for c in prog.connections  # (self-recall tables the code walks)
+              if c.kind == "user" and c.src == c.dst and c.name in used and not c.plastic}
     for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
         if c.src not in per or c.src == c.dst or c.name not in used:
             continue
@@ -66,6 +71,8 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
             need = CYCLE_JUMP_NEURONS if cycle else CHAIN_NEURONS
         elif c.kind in CHAIN_KINDS and c.dst in via:  # (a mov as one into jmp)
             cycle, need = None, CHAIN_NEURONS if c.kind == "mov" else JUMP_VIA_NEURONS
+            if c.src in walked and c.kind != "mov":  # (valid27 B6: an interpreter's pc)
+                cycle, need = f"{c.src} -> {c.src} ({walked[c.src]!r})", CYCLE_JUMP_NEURONS
         else:
             continue
         if per[c.src] < need:
@@ -79,7 +86,7 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
             break
     for c1 in prog.connections:  # (valid19 A3: the middle register Hadamard parted alike)
         if (c1.src not in random or c1.kind not in CHAIN_KINDS or c1.name not in used
-                or prog.register(c1.dst).real):  # (valid27 B6: one the code never recalls)
+                or prog.register(c1.dst).real):  # (valid27 B7: one the code never recalls)
             continue
         # a Hadamard middle register only where it keys a `cmp` (valid19 A3 parted there;
         # valid20 C2: a recall keyed so ran equal on 20 of 20 seeds at x8-x12)
@@ -238,6 +245,42 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
                 f"and the NVM may part from the RVM; give {key!r} "
                 f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
                 f"(.codec {key} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
+            return
+    _check_stored_tables(compiled, random)
+
+
+#: Random neurons per symbol under which a plastic table keyed by random codes that the code
+#: stores into warns, and under STORED_MANY_NEURONS where its keys number STORED_MANY_KEYS or
+#: more (valid27 B1: put values stored under 12 and 24 keys and read back parted on 3 and 7 of
+#: 16 seeds at x8; at x16 on none of 16 with 12 or 24 keys, 1 of 16 and 1 of 32 with 64 keys,
+#: 1 of 30 with 128; at x24 on 1 of 32 with 96 keys, which the margin check warned).
+STORED_TABLE_NEURONS = 16
+STORED_MANY_NEURONS, STORED_MANY_KEYS = 32, 32
+
+
+def _check_stored_tables(compiled, random: set[str]) -> None:
+    """A store into a plastic table (the program's or the heap) keyed by random codes: the
+    store-erase rule is exact only on orthogonal keys, so each store disturbs the cells
+    written before it, and the W(0) margins say nothing of that. Under the bounds above, a
+    warning."""
+    prog = compiled.program
+    stored = {n for ins in prog.code for n in ins.stores}
+    for c in prog.connections:
+        if (not c.plastic or c.kind not in ("user", "heap") or c.src not in random
+                or c.name not in stored or prog.register(c.dst).real):
+            continue  # (a real one: capacity._check_real_recalls warns at any size)
+        cd = compiled.codecs[c.src]
+        per = cd.size / max(1, len(cd.symbols))
+        need = STORED_MANY_NEURONS if len(cd.symbols) >= STORED_MANY_KEYS else STORED_TABLE_NEURONS
+        if per < need:
+            name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: the code stores into {name}, keyed by random codes of "
+                f"{c.src!r} ({len(cd.symbols)} symbols) at {per:.3g} neurons per symbol: "
+                "the store-erase rule is exact only on orthogonal keys, so each store "
+                "disturbs the cells written before it, and the NVM may part from the RVM; "
+                f"give {c.src!r} {need} or more per symbol (.codec {c.src} random x{need})"),
+                stacklevel=4)
             return
 
 
