@@ -318,10 +318,9 @@ def _noisy_keys(prog, succ, pred, starts, tables: dict, memo: dict) -> str | Non
     """A key of ``tables`` that code a jump may run into (from the addresses ``starts``, the
     jump's successors) writes with what ipt keys there (a `put`, or a mov or recall of a
     register some put there wrote) and then, before any clean write of it, recalls its
-    table with (valid25 B2: a key moved from a
-    register put before the jump, or the heap's `rem` keyed by an address allocated before,
-    ran equal; B3: one never recalled after its write; valid26 B1: one read in, popped or
-    moved clean over it first), else None. ``memo``: per key, the addresses that run on to
+    table with (valid25 B2: a key moved from a register put before the jump, or the heap's
+    `rem` keyed by an address allocated before, ran equal; B3: one never recalled after its
+    write; valid26 B1: one read in, popped or moved clean over it first), else None. ``memo``: per key, the addresses that run on to
     its table's recall, shared by a program's jumps where the same registers are noisy (a
     walk per jump and write made the rule cubic in the program's length)."""
     conns = prog.connections_by_name
