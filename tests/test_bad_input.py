@@ -1112,21 +1112,43 @@ def test_gui_without_a_display_is_refused_not_hung(problem, monkeypatch):
 
 def test_gui_with_a_display_no_server_answers_at_is_refused_not_hung(problem, monkeypatch):
     """A stale DISPLAY (closed ssh -X session, stopped Xvfb) hung PyBullet's GUI connect: the
-    display is probed first. The oracle for a reachable one: a TCP listener at 6000 + N."""
+    display is probed first. The oracle for a reachable one: a TCP listener at 6000 + N that
+    answers X11's connection setup."""
     import os
     import socket
     import sys
+    import threading
 
-    from neurovm.sim.display import x_display_reachable
+    from neurovm.sim.display import x_display_problem, x_display_reachable
 
     monkeypatch.setattr(sys, "platform", "linux")
-    with socket.socket() as server:
-        server.bind(("127.0.0.1", 0))
-        server.listen(1)
-        port = server.getsockname()[1]
-        assert port > 6000
-        assert x_display_reachable(f"127.0.0.1:{port - 6000}")
-        assert x_display_reachable(f"127.0.0.1:{port - 6000}.0")
+    monkeypatch.setenv("XAUTHORITY", os.devnull)
+    # fuzz26 A1: a listener that accepts and closes (a stale ssh -X forward) hung PyBullet's
+    # GUI connect for ever, deaf to SIGTERM: the probe now asks for X11's connection setup,
+    # and only a server that answers it with success (first byte 1) counts
+    for answer, expected in ((b"\1\0\x0b\0\0\0\0\0", None), (b"", "no X server answers"),
+                             (b"HTTP/1.1 400", "no X server answers"),
+                             (b"\0\x05\x0b\0\0\0\0\0", "refuses the connection")):
+        with socket.socket() as server:
+            server.bind(("127.0.0.1", 0))
+            server.listen(2)
+            port = server.getsockname()[1]
+            assert port > 6000
+
+            def serve(server=server, answer=answer):
+                for _ in range(2):
+                    conn, _ = server.accept()
+                    with conn:
+                        request = conn.recv(12)
+                        assert request[:1] == b"l" and request[2:4] == b"\x0b\0"  # (11.0)
+                        conn.sendall(answer)
+
+            thread = threading.Thread(target=serve, daemon=True)
+            thread.start()
+            got = x_display_problem(f"127.0.0.1:{port - 6000}", timeout=2)
+            assert got == expected or expected in (got or ""), (answer, got)
+            assert x_display_reachable(f"127.0.0.1:{port - 6000}.0") is (expected is None)
+            thread.join(5)
     assert not x_display_reachable(f"127.0.0.1:{port - 6000}", timeout=0.5)
     free = next(n for n in range(99, 200) if not os.path.exists(f"/tmp/.X11-unix/X{n}"))
     for display in (f":{free}", f"unix:{free}.0", "nonsense", ":x"):
