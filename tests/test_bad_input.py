@@ -3027,3 +3027,24 @@ def test_valid27_the_environment_is_blamed_not_a_line_and_tabs_keep_the_listing_
     rows = [r for r in out.splitlines() if r[:5].strip().isdigit()]
     assert code == 0 and "\t" not in out and len(rows) == 3
     assert rows[0].index("nop", 40) == rows[1].index("halt", 40), out  # (one note column)
+
+
+def test_fuzz26_a_world_and_the_env_refuse_to_be_copied():
+    """fuzz26 A4: deepcopy and pickle of a World (or the Gym env) went through; the copy held
+    the same PyBullet client, and dropping it disconnected the original (pybullet.error:
+    "Not connected to physics server"). Both refuse now, and the original stays usable."""
+    import copy
+    import gc
+
+    from neurovm.sim.env import PoppyBlocksEnv
+    from neurovm.sim.world import World
+
+    with World(2) as world, PoppyBlocksEnv(num_blocks=2, num_bases=2) as env:
+        world.reset([["b0"], ["b1"]])
+        env.reset(seed=0)
+        for thing, name in ((world, "a World"), (env, "a PoppyBlocksEnv")):
+            for call in (copy.copy, copy.deepcopy, pickle.dumps):
+                with pytest.raises(TypeError, match=f"{name} holds a PyBullet client"):
+                    call(thing)
+        gc.collect()
+        assert len(world.joint_angles()) == 6 and env.reset(seed=1)[1] is not None

@@ -220,3 +220,8 @@ class PoppyBlocksEnv(gymnasium.Env):
 
     def close(self) -> None:
         self._world.close()
+
+    def __reduce_ex__(self, protocol: object) -> object:  # (fuzz26 A4: as a World)
+        raise TypeError("a PoppyBlocksEnv holds a PyBullet client and cannot be copied or "
+                        "pickled: make a new one (in each process; gymnasium's vector envs "
+                        "take a function that makes it)")

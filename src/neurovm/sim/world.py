@@ -19,7 +19,6 @@ import math
 import numbers
 from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
 from typing import Self
 
 import numpy as np
@@ -246,13 +245,14 @@ class World:
     def __enter__(self) -> Self:
         return self
 
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
+    def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def __reduce_ex__(self, protocol: object) -> object:
+        """Not copied or pickled (fuzz26 A4: a copy shared the PyBullet client, and closing
+        it disconnected the original; another process's copy named no client)."""
+        raise TypeError("a World holds a PyBullet client and cannot be copied or pickled: "
+                        "make a new World (in each process)")
 
     def __del__(self) -> None:
         # At interpreter exit pybullet may already be half torn down.
