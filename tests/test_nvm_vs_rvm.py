@@ -1694,3 +1694,81 @@ def test_thin_stored_tables_and_walked_jump_keys_warn() -> None:
                 warnings.simplefilter("error", CapacityWarning)
                 refs, run = run_both(program, torch.float32, seed=seed)
             assert_same_runs(program, refs, run)
+
+
+def _movkey(f: str) -> str:
+    """valid28 C6: a plastic table keyed by a Hadamard k that `mov k w` fills from a random w."""
+    import random
+
+    draw = random.Random(3)  # (the campaign's values)
+    vals = [draw.choice(["yes", "no", "maybe"]) for _ in range(24)]
+    return ("".join(f".register {r} " + " ".join(f"k{i}" for i in range(24)) + "\n"
+                    for r in ("w", "k"))
+            + f".register y yes no maybe none\n.codec w random {f}\n.mov w k\n"
+            ".connection t k y plastic default none\nmain:\n"
+            + "".join(f"    put w k{i} | put y {v}\n    mov k w\n    store t\n"
+                      for i, v in enumerate(vals))
+            + "".join(f"    put w k{i}\n    mov k w\n    recall t\n" for i in range(24))
+            + "    halt\n")
+
+
+def _walkstore(f: str, n: int = 31) -> str:
+    """valid28 C7: a plastic table keyed by a random x that a self-recall table walks."""
+    return (".register x " + " ".join(f"k{i}" for i in range(n)) + f"\n.codec x random {f}\n"
+            ".register y yes no maybe none\n.connection nxt x x\n"
+            + "".join(f".memory nxt k{i} k{(i + 1) % n}\n" for i in range(n))
+            + ".register cnt " + " ".join(f"c{i}" for i in range(n)) + f"\n.register last c{n - 1}\n"
+            ".connection up cnt cnt\n" + "".join(f".memory up c{i} c{i + 1}\n" for i in range(n - 1))
+            + ".connection t x y plastic default none\nmain:\n"
+            f"    put x k0 | put cnt c0 | put last c{n - 1}\nw:\n    in y\n    store t\n"
+            "    recall nxt | recall up\n    cmp cnt last\n    jne w\n    put x k0 | put cnt c0\n"
+            "r:\n    recall t\n    recall nxt | recall up\n    cmp cnt last\n    jne r\n    halt\n")
+
+
+def test_valid28_keys_moved_or_walked_jumps_moved_and_both_sides_of_rin_warn() -> None:
+    """valid28 C6: the stored-table rule looked only at tables keyed by a random register,
+    not by one a mov fills from random codes (x8: 4 of 40 seeds parted silently; seed 12
+    faulted); C7: keys a self-recall table walks parted far above its bound (31 keys at x16:
+    8 of 16 silent; 2 of 40 at x32); C4: an interpreter's walked pc moved into pc2, which
+    keys the label table (2 of 32 at x32); C5: `rin` with both num and jmp random, 60 levels
+    deep (4 of 32 at x32); C2: a cycle through plastic tables the code never stores (7 of 16
+    at x16). Each warns now; the moved key past its bound runs equal and silent."""
+    import random
+
+    from neurovm.nvm.capacity import CapacityWarning
+
+    draw = random.Random(4)  # (the campaign's input)
+    inputs = [[draw.choice(["yes", "no", "maybe"]) for _ in range(31)]]
+    for thin, said, seed, feed in (
+            (_movkey("x8"), ("the plastic table 't', keyed by random codes of 'w' (24 symbols, "
+                             "through 'k') at 8"), 12, None),
+            (_walkstore("x16"), ("keyed by random codes of 'x' (31 symbols, walked by x -> x "
+                                 "('nxt')) at 16 neurons per symbol"), 0, inputs)):
+        program = assemble(thin, "thin.nasm")
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            refs, run = run_both(program, torch.float32, seed=seed, inputs=feed and inputs)
+        assert first_divergence(refs[0].trace, run.trace(0)) is not None  # (it does part)
+    program = assemble(_movkey("x16"), "wide.nasm")
+    for seed in (0, 12):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            refs, run = run_both(program, torch.float32, seed=seed)
+        assert_same_runs(program, refs, run)
+    moved = (".register pc2 p0 p1 p2 p3 p4 p5 p6 p7 p8 nil\n" + INTERP).replace(
+        "PC_CODEC", ".mov pc2 pc\n.codec pc random x32\n.codec pc2 random x32\n").replace(
+        ".connection code pc op", ".connection code pc2 op").replace(
+        "fetch:\n    recall code", "fetch:\n    mov pc2 pc\n    recall code")
+    countdown = (EXAMPLES / "countdown.nasm").read_text().replace(
+        "main:", ".codec jmp random x32\n.codec num random x32\nmain:", 1)
+    syms = " ".join(f"s{i}" for i in range(20))
+    plastic = (f".register a {syms}\n.register b {syms}\n.codec a random x16\n"
+               ".codec b random x16\n.connection f a b plastic\n.connection g b a\n"
+               + "".join(f".memory f s{i} s{(i * 7 + 3) % 20}\n.memory g s{i} s{(i * 3 + 1) % 20}\n"
+                         for i in range(20))
+               + "main:\n    put a s0\n" + "    recall f\n    recall g\n" * 10 + "    halt\n")
+    for text, said in ((moved, ("'code' writes op from random codes of 'pc2', whose patterns "
+                                "go round pc -> pc ('nextpc'), moved into 'pc2', at 32")),
+                       (countdown, "give 'jmp' 64 or more per symbol"),
+                       (plastic, "the patterns of 'a' go round a -> b -> a")):
+        with pytest.warns(CapacityWarning, match=re.escape(said)):
+            compile_program(assemble(text, "w.nasm"), seed=0)

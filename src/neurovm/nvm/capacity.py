@@ -75,7 +75,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
         check_rewritten_tables,
         check_walked_comparisons,
     )
-    from neurovm.nvm.cycle_rules import check_cycles, check_rin_jumps
+    from neurovm.nvm.cycle_rules import check_cycles, check_rin_jumps, check_stored_tables
 
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
@@ -99,7 +99,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             warnings.warn(CapacityWarning(text), stacklevel=3)
     _check_real_recalls(compiled, random, strict)
     check_mixed_chains(compiled, random)
-    check_rewritten_tables(compiled, random)
+    if not check_rewritten_tables(compiled, random):  # (one warning per table's stores)
+        check_stored_tables(compiled, random)
     check_branch_puts(compiled, random)
     check_cycles(compiled, random)
     check_rin_jumps(compiled, random)

@@ -50,6 +50,21 @@ def _cycle_through(prog, start: str) -> str | None:
                            lambda cycle: any(p in rewritten for p in itertools.pairwise(cycle)))
 
 
+def walked_registers(prog, used: set[str], movs: bool = True) -> dict[str, str]:
+    """Register -> how a fixed self-recall table of the program that the code recalls walks
+    it (``"pc -> pc ('nextpc')"``), and (``movs``) on through the movs the code makes
+    (valid28 C4: `mov pc2 pc`, the jump table keyed by pc2). The heap's `nxt` is not
+    counted: `rem` keyed by hp walked so, then `jmp hv`, ran equal at x32 with 8 and 20
+    cells (valid20 A4, valid28 C8), and parted on 2 of 40 seeds with 60 (left open)."""
+    out = {c.src: f"{c.src} -> {c.src} ({c.name!r})" for c in prog.connections
+           if c.kind == "user" and c.src == c.dst and c.name in used and not c.plastic}
+    while movs and (new := {c.dst: f"{out[c.src]}, moved into {c.dst!r}" for c in prog.connections
+                            if c.kind == "mov" and c.name in used and c.src in out
+                            and c.dst not in out}):
+        out.update(new)
+    return out
+
+
 def check_mixed_chains(compiled, random: set[str]) -> None:
     """A pattern recalled from a random key (never clean) that keys the next recall of
     another connection: the self-recall chains are followed (:func:`chained_recalls`), these
@@ -61,8 +76,7 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
     via = {c.src for c in prog.connections
            if c.kind == "core" and c.dst == "ipt" and c.src not in ("ipt", "spt", "jmp")}
     used = recalled_names(prog)
-    walked = {c.src: c.name for c in prog.connections  # (self-recall tables the code walks)
-              if c.kind == "user" and c.src == c.dst and c.name in used and not c.plastic}
+    walked = walked_registers(prog, used)
     for c in prog.connections:  # (valid17 A3: `mov jmp f` at x6, then `jeq`: parted silently)
         if c.src not in per or c.src == c.dst or c.name not in used:
             continue
@@ -71,8 +85,8 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
             need = CYCLE_JUMP_NEURONS if cycle else CHAIN_NEURONS
         elif c.kind in CHAIN_KINDS and c.dst in via:  # (a mov as one into jmp)
             cycle, need = None, CHAIN_NEURONS if c.kind == "mov" else JUMP_VIA_NEURONS
-            if c.src in walked and c.kind != "mov":  # (valid27 B6: an interpreter's pc)
-                cycle, need = f"{c.src} -> {c.src} ({walked[c.src]!r})", CYCLE_JUMP_NEURONS
+            if c.src in walked and c.kind != "mov":  # (valid27 B6: an interpreter's pc;
+                cycle, need = walked[c.src], CYCLE_JUMP_NEURONS  # valid28 C4, C8)
         else:
             continue
         if per[c.src] < need:
@@ -202,7 +216,7 @@ def _carried(prog, seeds: dict[str, str], used: set[str], skip: set[str]) -> dic
     return out
 
 
-def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
+def fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
     """Register -> the random register whose recalled patterns reach it: one recall (user,
     heap or mov) from random codes, then any number of movs and recalls (valid23 A2: `recall
     cat`, `mov c2 c`, then the table keyed by c2; valid26 A1: `recall m1`, `recall m2`)."""
@@ -211,16 +225,16 @@ def _fed_from_random(prog, random: set[str], used: set[str]) -> dict[str, str]:
     return _carried(prog, first, used, random)
 
 
-def check_rewritten_tables(compiled, random: set[str]) -> None:
+def check_rewritten_tables(compiled, random: set[str]) -> bool:
     """A plastic table (the program's, or the heap's) keyed by random codes, or by patterns
     a recall from random codes leaves (valid22 A3: `recall cat` from a random w into c, then
     `freq` keyed by c), whose code stores back what it recalled from it
     (:func:`_stores_what_it_recalled`), under REWRITTEN_TABLE_NEURONS per symbol: a warning
-    (the compile-time checks see only W(0), recalled from clean keys)."""
+    (the compile-time checks see only W(0), recalled from clean keys). True where it warned."""
     prog = compiled.program
     if not random:
-        return
-    fed = _fed_from_random(prog, random, recalled_names(prog))
+        return False
+    fed = fed_from_random(prog, random, recalled_names(prog))
     noisy = {c.name for c in prog.connections if c.plastic and c.kind in ("user", "heap")
              and (c.src in random or c.src in fed)}
     pred = None  # (the flow, read once and only where a table may warn)
@@ -245,43 +259,8 @@ def check_rewritten_tables(compiled, random: set[str]) -> None:
                 f"and the NVM may part from the RVM; give {key!r} "
                 f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
                 f"(.codec {key} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
-            return
-    _check_stored_tables(compiled, random)
-
-
-#: Random neurons per symbol under which a plastic table keyed by random codes that the code
-#: stores into warns, and under STORED_MANY_NEURONS where its keys number STORED_MANY_KEYS or
-#: more (valid27 B1: put values stored under 12 and 24 keys and read back parted on 3 and 7 of
-#: 16 seeds at x8; at x16 on none of 16 with 12 or 24 keys, 1 of 16 and 1 of 32 with 64 keys,
-#: 1 of 30 with 128; at x24 on 1 of 32 with 96 keys, which the margin check warned).
-STORED_TABLE_NEURONS = 16
-STORED_MANY_NEURONS, STORED_MANY_KEYS = 32, 32
-
-
-def _check_stored_tables(compiled, random: set[str]) -> None:
-    """A store into a plastic table (the program's or the heap) keyed by random codes: the
-    store-erase rule is exact only on orthogonal keys, so each store disturbs the cells
-    written before it, and the W(0) margins say nothing of that. Under the bounds above, a
-    warning."""
-    prog = compiled.program
-    stored = {n for ins in prog.code for n in ins.stores}
-    for c in prog.connections:
-        if (not c.plastic or c.kind not in ("user", "heap") or c.src not in random
-                or c.name not in stored or prog.register(c.dst).real):
-            continue  # (a real one: capacity._check_real_recalls warns at any size)
-        cd = compiled.codecs[c.src]
-        per = cd.size / max(1, len(cd.symbols))
-        need = STORED_MANY_NEURONS if len(cd.symbols) >= STORED_MANY_KEYS else STORED_TABLE_NEURONS
-        if per < need:
-            name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
-            warnings.warn(CapacityWarning(
-                f"{prog.source_file}: the code stores into {name}, keyed by random codes of "
-                f"{c.src!r} ({len(cd.symbols)} symbols) at {per:.3g} neurons per symbol: "
-                "the store-erase rule is exact only on orthogonal keys, so each store "
-                "disturbs the cells written before it, and the NVM may part from the RVM; "
-                f"give {c.src!r} {need} or more per symbol (.codec {c.src} random x{need})"),
-                stacklevel=4)
-            return
+            return True
+    return False
 
 
 def _tainted(prog, random: set[str], used: set[str]) -> dict[str, str]:

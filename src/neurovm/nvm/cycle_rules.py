@@ -1,6 +1,7 @@
-"""Capacity rules for random codes that go round: a register on a cycle of the code's
-recalls and movs (:func:`check_cycles`), and the registers `rin` jumps on
-(:func:`check_rin_jumps`). Each warns (CapacityWarning) below the neurons per symbol at
+"""Capacity rules for random codes that go round or pile up: a register on a cycle of the
+code's recalls and movs (:func:`check_cycles`), the registers `rin` jumps on
+(:func:`check_rin_jumps`), and stores into tables keyed by random codes
+(:func:`check_stored_tables`). Each warns (CapacityWarning) below the neurons per symbol at
 which a held-out campaign saw the NVM part from the RVM; called by
 :func:`neurovm.nvm.capacity.check_capacity`."""
 
@@ -9,15 +10,17 @@ from __future__ import annotations
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
-from neurovm.nvm.chain_rules import CHAIN_KINDS, recalled_names
+from neurovm.nvm.chain_rules import CHAIN_KINDS, fed_from_random, recalled_names, walked_registers
 from neurovm.nvm.flow import shortest_cycle
 
 #: Random neurons per symbol under which a register whose patterns go round a cycle of two
 #: or more registers, along movs and fixed tables the code recalls, warns (valid27 B3:
-#: `mov r0 r1 | mov r1 r0` thirty times at x16 parted on 2 of 8 seeds, in a loop of 60 rounds on 5 of 6
-#: at x16 and 2 of 8 at x32, a ring of 8 registers on 8 of 8 at x16, none at x64; B4: tables
-#: f: a -> b and g: b -> a walked 40 rounds faulted at x16; self-recall tables are
-#: :func:`chained_recalls`'s, which replays them).
+#: `mov r0 r1 | mov r1 r0` thirty times at x16 parted on 2 of 8 seeds, in a loop of 60
+#: rounds on 5 of 6 at x16 and 2 of 8 at x32, a ring of 8 registers on 8 of 8 at x16, none
+#: at x64; B4: tables f: a -> b and g: b -> a walked 40 rounds faulted at x16; valid28 C2:
+#: plastic tables the code never stores as fixed ones; C3: three tables gone round 200 times
+#: still parted on 2 of 40 seeds at x64, none of 24 at x128 in 40 rounds; self-recall
+#: tables are :func:`chained_recalls`'s, which replays them).
 CYCLE_NEURONS = 64
 
 
@@ -30,10 +33,11 @@ def check_cycles(compiled, random: set[str]) -> None:
     plastic table are the rewritten-table and jump rules'."""
     prog = compiled.program
     used = recalled_names(prog)
+    stored = {n for ins in prog.code for n in ins.stores}
     steps: dict[str, set[str]] = {}
-    for c in prog.connections:
-        if (c.kind in CHAIN_KINDS and c.name in used and c.src != c.dst and not c.plastic
-                and c.src in random and c.dst in random):
+    for c in prog.connections:  # (a plastic table never stored is as fixed: valid28 C2)
+        if (c.kind in CHAIN_KINDS and c.name in used and c.src != c.dst
+                and not (c.plastic and c.name in stored) and c.src in random and c.dst in random):
             steps.setdefault(c.src, set()).add(c.dst)
     for r in sorted(random):
         cd = compiled.codecs[r]
@@ -53,6 +57,9 @@ def check_cycles(compiled, random: set[str]) -> None:
 #: `rin` with `jmp` or `num` at x16 dropped its gates on 1 and 2 of 16 seeds; 24 of 24 equal
 #: at x32).
 RIN_NEURONS = 32
+#: ... and under this where `jmp` and a register that writes it are both random (valid28 C5:
+#: 60 levels deep, 4 of 32 seeds parted at x32; none of 16 at x64 or with one side random).
+RIN_BOTH_NEURONS = 64
 
 
 def check_rin_jumps(compiled, random: set[str]) -> None:
@@ -66,14 +73,66 @@ def check_rin_jumps(compiled, random: set[str]) -> None:
     while new := {c.src for c in prog.connections if c.kind in CHAIN_KINDS and c.name in used
                   and c.dst in feeds and c.src not in feeds}:
         feeds |= new
+    both = "jmp" in random and len(feeds & random) > 1  # (valid28 C5: jmp and num random)
+    need = RIN_BOTH_NEURONS if both else RIN_NEURONS
     for r in sorted(feeds & random):
         cd = compiled.codecs[r]
         per = cd.size / max(1, len(cd.symbols))
-        if per < RIN_NEURONS:
+        if per < need:
             how = "" if r == "jmp" else ", which writes jmp,"
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: `rin` recalls ipt from jmp, and {r!r}{how} holds random "
                 f"codes at {per:.3g} neurons per symbol: a return may open no gate, and the "
-                f"NVM may part from the RVM; give {r!r} {RIN_NEURONS} or more per symbol "
-                f"(.codec {r} random x{RIN_NEURONS}) or Hadamard codes"), stacklevel=4)
+                f"NVM may part from the RVM; give {r!r} {need} or more per symbol "
+                f"(.codec {r} random x{need}) or Hadamard codes"), stacklevel=4)
+            return
+
+
+#: Random neurons per symbol under which a plastic table keyed by random codes that the code
+#: stores into warns, and under STORED_MANY_NEURONS where its keys number STORED_MANY_KEYS or
+#: more (valid27 B1: put values stored under 12 and 24 keys and read back parted on 3 and 7 of
+#: 16 seeds at x8; at x16 on none of 16 with 12 or 24 keys, 1 of 16 and 1 of 32 with 64 keys,
+#: 1 of 30 with 128; at x24 on 1 of 32 with 96 keys, which the margin check warned).
+STORED_TABLE_NEURONS = 16
+STORED_MANY_NEURONS, STORED_MANY_KEYS = 32, 32
+#: ... and under this where a self-recall table walks the key register, of 16 symbols or
+#: more (valid28 C7: each of 31 keys stored once with a read-in value and read back under
+#: the same walk: 8 of 16 seeds parted at x16, 1 of 16 at x24, 2 of 40 at x32, and with 16
+#: keys 1 of 16 at x16; the walk alone ran equal; examples/counter.nasm's `stop`, 8 keys
+#: walked by `succ`, ran equal at x16).
+STORED_WALKED_NEURONS, STORED_WALKED_KEYS = 64, 16
+
+
+def check_stored_tables(compiled, random: set[str]) -> None:
+    """A store into a plastic table (the program's or the heap) keyed by random codes: the
+    store-erase rule is exact only on orthogonal keys, so each store disturbs the cells
+    written before it, and the W(0) margins say nothing of that. Under the bounds above, a
+    warning."""
+    prog = compiled.program
+    stored = {n for ins in prog.code for n in ins.stores}
+    used = recalled_names(prog)
+    fed, walked = fed_from_random(prog, random, used), walked_registers(prog, used, movs=False)
+    for c in prog.connections:
+        if (not c.plastic or c.kind not in ("user", "heap") or c.name not in stored
+                or prog.register(c.dst).real):
+            continue  # (a real one: capacity._check_real_recalls warns at any size)
+        key = c.src if c.src in random else fed.get(c.src)  # (valid28 C6: `mov k w`)
+        if key is None:
+            continue
+        cd = compiled.codecs[key]
+        per = cd.size / max(1, len(cd.symbols))
+        need = (STORED_WALKED_NEURONS if c.src == key and key in walked
+                and len(cd.symbols) >= STORED_WALKED_KEYS else STORED_MANY_NEURONS
+                if len(cd.symbols) >= STORED_MANY_KEYS else STORED_TABLE_NEURONS)
+        if per < need:
+            name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
+            how = (f", walked by {walked[key]}" if need == STORED_WALKED_NEURONS else ""
+                   if key == c.src else f", through {c.src!r}")
+            warnings.warn(CapacityWarning(
+                f"{prog.source_file}: the code stores into {name}, keyed by random codes of "
+                f"{key!r} ({len(cd.symbols)} symbols{how}) at {per:.3g} neurons per symbol: "
+                "the store-erase rule is exact only on orthogonal keys, so each store "
+                "disturbs the cells written before it, and the NVM may part from the RVM; "
+                f"give {key!r} {need} or more per symbol (.codec {key} random x{need})"),
+                stacklevel=4)
             return
