@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 from neurovm.asm.program import SourceLoc
 from neurovm.errors import NeurovmError, show_path
 
-TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^ \t\f\v|\[]+")  # (tokens part at ASCII blanks)
-OTHER_SPACE_RE = re.compile(r"[^\S \t\f\v]")  # a Unicode space (U+00A0, U+3000, ...)
+TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^ \t|\[]+")  # (tokens part at ASCII spaces and tabs)
+# a Unicode space (U+00A0, U+3000, ...), a form feed or a vertical tab (fuzz26 A9: FF/VT split)
+OTHER_SPACE_RE = re.compile(r"[^\S \t]")
+SPACE_NAMES = {"\f": "FORM FEED", "\v": "VERTICAL TAB"}  # (unicodedata names no controls)
 COMMENT_RE = re.compile(r"[;#]")
 #: A label: an identifier, with dots allowed after its first character (`stl.not`, as in the
 #: 2019 NVM's standard library). Labels are symbols of `ipt` and of jump registers.
@@ -67,8 +69,9 @@ def tokenize(text: str, filename: str):
         code = COMMENT_RE.split(raw, maxsplit=1)[0]
         if odd := OTHER_SPACE_RE.search(code):  # (fuzz21 C3: U+00A0 split `r x` unseen)
             c = odd.group(0)
+            name = SPACE_NAMES.get(c) or unicodedata.name(c, "a space")
             raise err(SourceLoc(filename, lineno, odd.start() + 1, raw), odd.start() + 1,
-                      f"U+{ord(c):04X} {unicodedata.name(c, 'a space')} in code: separate "
+                      f"U+{ord(c):04X} {name} in code: separate "
                       "tokens with ASCII spaces or tabs")
         toks = [Tok(m.group(0), m.start() + 1) for m in TOKEN_RE.finditer(code)]
         if toks:

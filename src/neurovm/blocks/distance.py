@@ -10,6 +10,23 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 
+from neurovm.errors import show
+
+
+def towers_arg(value: object, name: str) -> list[Sequence[str]]:
+    """A towers argument of a public call as a list: a TypeError naming it for None, a str
+    (its characters taken as towers) or towers that are not lists of block names
+    (fuzz26 A13: symbolic_distance(goal, "xx") returned 1, None failed inside)."""
+    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
+        raise TypeError(f"{name} must be a list of towers (lists of block names), "
+                        f"got {show(value)}")
+    towers = list(value)
+    for k, tower in enumerate(towers):
+        if isinstance(tower, (str, bytes)) or not isinstance(tower, Sequence) or not all(
+                isinstance(b, str) for b in tower):
+            raise TypeError(f"{name}[{k}] must be a list of block names, got {show(tower)}")
+    return towers
+
 
 def on_top_pairs(towers: Iterable[Sequence[str]]) -> set[tuple[str, str]]:
     """Every ``(b, b')`` with ``b'`` directly on top of ``b``."""
@@ -33,7 +50,7 @@ def symbolic_distance_of_pairs(
     never pairs read from reconstructed towers: a cube knocked off its tower and lying
     beside it is on top of nothing, wherever a towers reading would stack it.
     """
-    return len(on_top_pairs(goal_towers) - set(final_pairs))
+    return len(on_top_pairs(towers_arg(goal_towers, "goal_towers")) - set(final_pairs))
 
 
 def symbolic_distance(
@@ -45,4 +62,5 @@ def symbolic_distance(
     towers (a problem, the symbolic world); the embodied world uses
     :func:`symbolic_distance_of_pairs` with the eq. 10 pairs.
     """
-    return symbolic_distance_of_pairs(goal_towers, on_top_pairs(final_towers))
+    final = towers_arg(final_towers, "final_towers")
+    return symbolic_distance_of_pairs(towers_arg(goal_towers, "goal_towers"), on_top_pairs(final))

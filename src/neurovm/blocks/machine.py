@@ -14,10 +14,12 @@ A problem is input as weights: one fast store-erase step per key-value pair of `
 from __future__ import annotations
 
 import functools
+from collections.abc import Mapping
 from importlib import resources
 
 import numpy as np
 
+from neurovm import limits
 from neurovm.asm import Program, assemble
 from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import (
@@ -31,12 +33,27 @@ from neurovm.blocks.vocabulary import (
     pose_symbol,
     pose_symbols,
 )
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.machine import MachineBuilder, MachineSpec
+from neurovm.trace import checked_count
 
 PROBLEM_CONNECTIONS = ("loc_of", "obj_at", "goal")
 #: The paper's trainable connections (eq. 15).
 TRAINABLE = ("next", "right_of", "above", "to", "tc", "po", "pc", "ik")
+
+
+def checked_size(num_bases: object, max_height: object) -> tuple[int, int]:
+    """``num_bases`` and ``max_height`` of a blocks machine: integers from 1 to
+    limits.MAX_BASES and limits.MAX_HEIGHT, the bounds a problem file has (fuzz26 A13:
+    blocks_machine(11) and restack_program(2, 7) were taken, "3" failed inside)."""
+    K, H = checked_count(num_bases, "num_bases", 1), checked_count(max_height, "max_height", 1)
+    if K > limits.MAX_BASES:
+        raise ValueError(f"num_bases must be at most {limits.MAX_BASES} (the restacking "
+                         f"program's stack holds no more), got {K}")
+    if H > limits.MAX_HEIGHT:
+        raise ValueError(f"max_height must be at most {limits.MAX_HEIGHT} (the restacking "
+                         f"program's stack holds no taller towers), got {H}")
+    return K, H
 
 
 def placeholder_ik(num_bases: int, max_height: int = MAX_HEIGHT) -> dict[str, tuple[float, ...]]:
@@ -56,9 +73,7 @@ def placeholder_ik(num_bases: int, max_height: int = MAX_HEIGHT) -> dict[str, tu
 def blocks_machine(num_bases: int = DEFAULT_BASES, max_height: int = MAX_HEIGHT,
                    ik: dict[str, tuple[float, ...]] | None = None) -> MachineSpec:
     """The Figure 5 machine for ``num_bases`` towers of at most ``max_height`` blocks."""
-    if num_bases < 1 or max_height < 1:
-        raise NeurovmError("the blocks machine needs at least one base and max_height >= 1")
-    K, H = num_bases, max_height
+    K, H = checked_size(num_bases, max_height)
     blocks = [block_name(n) for n in range(K)]
     bases = [base_name(k) for k in range(K)]
     locs = [location_symbol(k, h) for k in range(K) for h in range(H + 1)]
@@ -103,6 +118,9 @@ def restack_source() -> str:
 def restack_program(num_bases: int = DEFAULT_BASES, max_height: int = MAX_HEIGHT,
                     ik: dict[str, tuple[float, ...]] | None = None) -> Program:
     """The restacking program assembled on the blocks machine."""
+    num_bases, max_height = checked_size(num_bases, max_height)  # (before the cache's key)
+    if ik is not None and not isinstance(ik, Mapping):
+        raise TypeError(f"ik must be a dict of pose -> joint values, got {show(ik)}")
     key = None if ik is None else tuple(sorted((k, tuple(v)) for k, v in ik.items()))
     return _restack_cached(num_bases, max_height, key)
 
@@ -124,6 +142,8 @@ def check_solvable(problem: Problem) -> None:
 
 def problem_memories(problem: Problem) -> dict[str, dict[str, str]]:
     """The key-value pairs a problem puts into ``loc_of``, ``obj_at`` and ``goal``."""
+    if not isinstance(problem, Problem):  # (fuzz26 A13: 5 failed inside, on .num_blocks)
+        raise TypeError(f"problem must be a Problem, got {show(problem)}")
     check_solvable(problem)
     loc_of, obj_at, goal = {}, {}, {}
     for k, tower in enumerate(problem.start):
@@ -140,6 +160,9 @@ def problem_memories(problem: Problem) -> dict[str, dict[str, str]]:
 
 def towers_from_memory(obj_at: dict[str, str], num_bases: int, max_height: int) -> list[list[str]]:
     """Read towers back from an ``obj_at`` table (the program's own bookkeeping)."""
+    if not isinstance(obj_at, Mapping):  # (fuzz26 A13: None failed inside, on .get)
+        raise TypeError(f"obj_at must be a dict of location -> block, got {show(obj_at)}")
+    num_bases, max_height = checked_size(num_bases, max_height)
     out = []
     for k in range(num_bases):
         tower = []

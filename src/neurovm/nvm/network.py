@@ -17,6 +17,7 @@ Gradients flow from any layer at any tick to the initial weights of any connecti
 
 from __future__ import annotations
 
+import itertools
 import time
 from collections.abc import Sequence
 
@@ -224,6 +225,14 @@ class NVM:
         if B == 1 and (callable(inputs) or not isinstance(inputs, (list, tuple))
                        or all(isinstance(x, str) for x in inputs)):
             return [InputStream(inputs)]
+        if callable(inputs):  # (fuzz26 A10: "object of type 'function' has no len()")
+            raise TypeError(f"inputs: a function is one source: for a batch of {B}, give a"
+                            f" list of {B} (one per instance)")
+        if not hasattr(inputs, "__len__"):  # a generator of per-instance sources: its first B
+            if not hasattr(inputs, "__iter__"):
+                raise TypeError(f"inputs: one source per instance expected for a batch of {B},"
+                                f" got {type(inputs).__name__}")
+            inputs = list(itertools.islice(inputs, B + 1))
         if len(inputs) != B or any(isinstance(x, str) for x in inputs):
             raise ValueError(f"inputs: one source (a list of symbols, or a function) per"
                              f" instance expected for a batch of {B}")
@@ -249,6 +258,7 @@ class NVM:
                 got = tuple(w.shape) if isinstance(w, torch.Tensor) else type(w).__name__
                 raise ValueError(f"weights[{k!r}]: a tensor of shape {shape} (shared) or "
                                  f"{(B, *shape)} (one per instance) expected, got {got}")
+            _check_weight_kind(k, w)
             W[k] = w.to(dtype=self.dtype, device=self.device)
         if B == 1:
             W = {k: (w[0] if w.dim() == 3 else w) for k, w in W.items()}
@@ -299,6 +309,14 @@ class NVM:
 
     def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)
+
+
+def _check_weight_kind(k: str, w: torch.Tensor) -> None:
+    """(fuzz26 A11: a sparse or meta tensor failed inside torch, a complex or bool one ran.)"""
+    if w.layout != torch.strided or w.is_meta or not w.is_floating_point():
+        got = "a meta tensor" if w.is_meta else str(
+            w.layout if w.layout != torch.strided else w.dtype).removeprefix("torch.")
+        raise TypeError(f"weights[{k!r}] must be a dense real floating-point tensor, got {got}")
 
 
 def _recorded_fault(s: tick.RunState, rec: Recorder | None) -> str:

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from neurovm.atomic import atomic_path, write_bytes
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.sim._pybullet import pb
 from neurovm.sim.world import BLOCK_COLOURS, World, block_number
 
@@ -72,6 +72,10 @@ def towers_strip(
     with its name, one column per base.
     """
     width, height = checked_side(width, "width"), checked_side(height, "height")
+    if start_towers is None and goal_towers is None:  # (fuzz26 A13: a blank strip)
+        raise ValueError("towers_strip needs start_towers or goal_towers; both are None")
+    panels = [(label, _strip_towers(towers, f"{label}_towers")) for label, towers in
+              (("start", start_towers), ("goal", goal_towers)) if towers is not None]
     import matplotlib
 
     matplotlib.use("Agg")
@@ -82,8 +86,6 @@ def towers_strip(
     dpi = 100
     figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor="white")
     canvas = FigureCanvasAgg(figure)
-    panels = [("start", start_towers), ("goal", goal_towers)]
-    panels = [(label, towers) for label, towers in panels if towers is not None]
     for i, (label, towers) in enumerate(panels):
         axes = figure.add_axes((i / len(panels), 0.0, 1 / len(panels), 1.0))
         axes.set_axis_off()
@@ -112,6 +114,19 @@ def towers_strip(
     canvas.draw()
     pixels = np.asarray(canvas.buffer_rgba(), dtype=np.uint8)[:, :, :3]
     return np.ascontiguousarray(pixels[:height, :width])
+
+
+def _strip_towers(towers: object, name: str) -> list[Sequence[str]]:
+    """Towers of a strip: lists of block names ``b<n>`` (each drawn in its colour)."""
+    from neurovm.blocks.distance import towers_arg
+    from neurovm.blocks.vocabulary import block_number as number_of
+
+    checked = towers_arg(towers, name)
+    for k, tower in enumerate(checked):
+        for b in tower:
+            if number_of(b) is None:
+                raise ValueError(f"{name}[{k}]: {show(b)} is not a block name (b0, b1, ...)")
+    return checked
 
 
 class MotionRecorder:
@@ -204,6 +219,11 @@ def write_image(path: str | os.PathLike[str], image: np.ndarray, extension: str,
     no imageio writer is left open for its finalizer to retry (and fail) at exit."""
     import imageio.v3 as iio
 
+    # (fuzz26 A13: a float image was PIL's "Cannot handle this data type")
+    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or not 2 <= image.ndim <= 4:
+        got = (f"{image.dtype} of shape {image.shape}" if isinstance(image, np.ndarray)
+               else show(image))
+        raise TypeError(f"image must be a uint8 array ([H, W], [H, W, 3|4] or frames), got {got}")
     write_bytes(path, iio.imwrite("<bytes>", image, extension=extension, **options))
 
 
