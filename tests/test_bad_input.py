@@ -3048,3 +3048,15 @@ def test_fuzz26_a_world_and_the_env_refuse_to_be_copied():
                     call(thing)
         gc.collect()
         assert len(world.joint_angles()) == 6 and env.reset(seed=1)[1] is not None
+
+
+def test_fuzz26_encode_towers_names_its_arguments():
+    """fuzz26 A16: more towers than bases was numpy's IndexError; None failed inside."""
+    from neurovm.sim.env import encode_towers
+
+    assert encode_towers([["b0", "b1"], []], 2, 3).tolist() == [[1, 2, 0], [0, 0, 0]]
+    for args, kind, needle in ((([["b0"], ["b1"], ["b2"]], 2, 2), ValueError, "3 towers for 2"),
+                               ((None, 2, 2), TypeError, "towers must be a list of towers"),
+                               (([["b0"]], 0, 2), ValueError, "num_bases must be at least 1")):
+        with pytest.raises(kind, match=re.escape(needle)):
+            encode_towers(*args)

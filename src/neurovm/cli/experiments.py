@@ -30,7 +30,7 @@ from neurovm.cli.params import (
     world_callback,
     world_option,
 )
-from neurovm.errors import counted, show_path
+from neurovm.errors import NeurovmError, counted, show_path
 from neurovm.experiments.train_config import TrainConfig
 from neurovm.parallel import BACKENDS
 
@@ -99,6 +99,12 @@ def train(out, resume, repeats, **fields):
 
     fields["blocks"] = tuple(block_range(fields["blocks"]))
     fields["trainable"] = name_list("--trainable")(fields["trainable"])
+    ctx = click.get_current_context()
+    for name in ("ppo_epochs", "ppo_clip"):  # (fuzz26 A10: a typed default was let through)
+        given = ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
+        if given and fields["algo"] != "ppo":
+            raise NeurovmError(f"--{name.replace('_', '-')} is PPO's: it needs --algo ppo "
+                               f"(this run's algorithm is {fields['algo']})")
     cfg = TrainConfig(**fields)
     t0 = time.perf_counter()
     if repeats == 1:

@@ -84,9 +84,8 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
     _check_settings(groups, cfg, nvm, trainable, source)
     if not isinstance(state, dict) or any(not _int(k, 0, n - 1) for k in state):
         raise _fail(source, "adam's state is not keyed by the trainable tensors")
-    if iteration > 0 and not state:
-        raise _fail(source, f"adam's state is empty after {iteration} iterations (its moments "
-                            "were dropped)")
+    # (an empty state is no damage: a connection no episode recalled got no gradient, and
+    # Adam keeps no moments for it; fuzz26 A2: `--trainable next` on 2 blocks was refused)
     for k, s in state.items():
         shape = tuple(nvm.weights[trainable[k]].shape)
         if not isinstance(s, dict) or set(s) - {"step", "exp_avg", "exp_avg_sq"} \

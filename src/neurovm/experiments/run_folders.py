@@ -89,6 +89,30 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
 FREE_SETTINGS = ("seed", "workers", "backend", "address", "heldout_every")
 
 
+def refuse_in_use(run: Path) -> None:
+    """A run folder another neurovm run holds (its ``.neurovm.lock`` locked) is being written:
+    one line saying so (fuzz26 A15: tune-table on a run `train --resume` was working on said
+    its summary and config disagreed, as if the folder were damaged)."""
+    import fcntl
+    import os
+
+    from neurovm.atomic import LOCK_FILE
+
+    try:
+        fd = os.open(run / LOCK_FILE, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    except OSError:  # (no lock file: no run holds it)
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        raise NeurovmError(f"{show_path(run)}: a neurovm run is in progress there (it holds "
+                           f"{LOCK_FILE}): wait for it to end") from None
+    except OSError:  # (a file system without locks)
+        pass
+    finally:
+        os.close(fd)
+
+
 def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict]) -> None:
     """One line (NeurovmError) where two runs of ``folder`` differ in a setting but those of
     FREE_SETTINGS: the table would count them as repeats of one configuration. (A config

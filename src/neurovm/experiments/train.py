@@ -229,20 +229,27 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         write_metrics(out / METRICS, state.rows, columns)
         write_config(out / CONFIG, cfg.as_dict())
         scalars = Scalars(out / "tensorboard", columns, state.iteration)
-        try:
+        def periodic_check() -> None:
+            check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration, memo)
+            (out / HELDOUT).mkdir(exist_ok=True)
+            write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
+            scalars.add_heldout(check)
+            if log:
+                log("\n".join(heldout.report_lines(check)))
+
+        def due() -> bool:
+            return bool(cfg.heldout_problems and cfg.heldout_every and state.iteration
+                        and state.iteration < cfg.iterations
+                        and state.iteration % cfg.heldout_every == 0)
+
+        try:  # (fuzz26 A9: a finished run resumed further had skipped its last iteration's
+            if due() and not (out / HELDOUT / f"iteration-{state.iteration}.json").exists():
+                periodic_check()  # periodic check, the end-of-run one standing in for it)
             while state.iteration < cfg.iterations:
                 row = train_iteration(state)
                 state.rows.append(row)
-                if (cfg.heldout_problems and cfg.heldout_every and state.iteration < cfg.iterations
-                        and state.iteration % cfg.heldout_every == 0):
-                    # before the checkpoint: a run killed during the check redoes the iteration
-                    check = heldout.heldout_check(cfg, state.initial, state.params,
-                                                  state.iteration, memo)
-                    (out / HELDOUT).mkdir(exist_ok=True)
-                    write_text(out / HELDOUT / f"iteration-{state.iteration}.json", _json(check))
-                    scalars.add_heldout(check)
-                    if log:
-                        log("\n".join(heldout.report_lines(check)))
+                if due():  # before the checkpoint: a run killed during it redoes the iteration
+                    periodic_check()
                 write_metrics(out / METRICS, state.rows, columns)
                 save_checkpoint(ckpt_path, state)
                 scalars.add(row)

@@ -271,6 +271,7 @@ def field_errors(values: Mapping[str, Any], prefix: str = "--") -> list[str]:
 def learning_rates(cfg: TrainConfig) -> dict[str, float]:
     """``--lr-per-connection`` as {connection: learning rate} (connections not named: --lr)."""
     out: dict[str, float] = {}
+    _no_empty_item("--lr-per-connection", cfg.lr_per_connection, "CONNECTION=RATE")
     for part in filter(None, (p.strip() for p in cfg.lr_per_connection.split(","))):
         name, _, value = part.partition("=")
         lr = limits.decimal(value) if value == value.strip() else None  # as --lr (fuzz16 C1)
@@ -284,11 +285,20 @@ def learning_rates(cfg: TrainConfig) -> dict[str, float]:
     return out
 
 
+def _no_empty_item(flag: str, text: str, form: str) -> None:
+    """An empty item between commas refused, as ``--trainable`` refuses one (fuzz26 A17:
+    ``,`` and a trailing ``ik=0.001,`` were taken)."""
+    if text.strip() and any(not p.strip() for p in text.split(",")):
+        raise NeurovmError(f"--{flag.lstrip('-')}: an empty item in {show(text)}: give "
+                           f"{form}[,{form}...]")
+
+
 def frozen_key_patterns(cfg: TrainConfig) -> dict[str, tuple[str, ...]]:
     """``--freeze-keys`` as {connection: (pattern, ...)}."""
     out: dict[str, tuple[str, ...]] = {}
     if cfg.freeze_keys.strip() and not cfg.freeze_keys.strip(", "):  # (fuzz16 C2: ",")
         raise NeurovmError("--freeze-keys: name at least one CONNECTION=PATTERN")
+    _no_empty_item("--freeze-keys", cfg.freeze_keys, "CONNECTION=PATTERN")
     for part in filter(None, (p.strip() for p in cfg.freeze_keys.split(","))):
         name, eq, pats = part.partition("=")
         patterns = tuple(q.strip() for q in pats.split("+"))

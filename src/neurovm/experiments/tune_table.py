@@ -26,6 +26,7 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     check_folders,
     check_one_configuration,
     figure_name,
+    refuse_in_use,
 )
 
 TABLE_FORMAT = "neurovm-tune-table-1"
@@ -77,6 +78,7 @@ def run_summaries(folder: Path | str) -> list[dict]:
     summaries, seeds = [], {}
     first: tuple[int, Path] | None = None  # (S, the first repeat folder)
     for r in runs:
+        refuse_in_use(r)
         summary = _read(r / "summary.json")
         why = summary_error(summary) or _config_file_error(r, summary)
         if why is not None:

@@ -35,7 +35,15 @@ from neurovm.sim.world import World
 
 
 def encode_towers(towers: Any, num_bases: int, levels: int) -> np.ndarray:
-    """Towers -> [num_bases, levels] int64, entry n + 1 for block bn, 0 for empty."""
+    """Towers -> [num_bases, levels] int64, entry n + 1 for block bn, 0 for empty (levels
+    past ``levels`` left out)."""
+    from neurovm.blocks.distance import towers_arg
+    from neurovm.trace import checked_count
+
+    num_bases, levels = checked_count(num_bases, "num_bases", 1), checked_count(levels, "levels")
+    towers = towers_arg(towers, "towers")
+    if len(towers) > num_bases:  # (fuzz26 A16: numpy's IndexError)
+        raise ValueError(f"towers: {len(towers)} towers for {num_bases} bases")
     grid = np.zeros((num_bases, levels), dtype=np.int64)
     for k, tower in enumerate(towers):
         for h, name in enumerate(tower[:levels]):
