@@ -124,3 +124,28 @@ def test_a_stopped_run_takes_its_workers_with_it(tmp_path, sig):
     while _alive(workers) and time.time() < deadline:
         time.sleep(0.2)
     assert not _alive(workers)
+
+
+def test_a_ray_run_stopped_by_sigterm_says_aborted_too(tmp_path):
+    """fuzz26 A6: `ray.init` put its fatal-signal handler over the command's, so SIGTERM on a
+    `--backend ray` run printed Ray's C++ stack dump and exited 15, not "aborted" and 130."""
+    out = tmp_path / "o"
+    p = subprocess.Popen([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3-4",
+                          "--trials", "60", "--workers", "1", "--backend", "ray",
+                          "--out", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        trials = out / "trials.jsonl"
+        while time.time() < deadline and not (trials.exists() and trials.stat().st_size > 0):
+            time.sleep(0.2)
+        assert p.poll() is None, "the run ended before a trial was written"
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 130, err[-2000:]
+    assert "SIGTERM received" not in err and "Traceback" not in err, err[-2000:]
+    assert err.replace("\r", "\n").strip().splitlines()[-1] == "aborted"

@@ -14,6 +14,7 @@ of their own module, created on first use inside the worker.
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
 import threading
@@ -241,6 +242,11 @@ def start_backend(backend: str, address: str | None = None) -> None:
 
     from neurovm.errors import NeurovmError, show
     if not ray.is_initialized():
+        import signal
+
+        # (fuzz26 A6: ray.init put its own fatal-signal handler over the command's: SIGTERM
+        # printed a C++ stack dump and exited 15, not "aborted" and 130; the command's back)
+        held = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
         try:
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
@@ -248,6 +254,11 @@ def start_backend(backend: str, address: str | None = None) -> None:
             where = f"the cluster at {show(address)}" if address else "a local Ray"
             raise NeurovmError(f"--backend ray: cannot start or reach {where}: "
                                f"{type(e).__name__}: {show(str(e), 160)}") from None
+        finally:
+            for sig, handler in held.items():
+                if handler is not None:
+                    with contextlib.suppress(ValueError):  # (not the main thread)
+                        signal.signal(sig, handler)
 
 
 def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
