@@ -45,8 +45,8 @@ def test_a_name_at_the_file_systems_limit_can_be_written(tmp_path):
 
 def test_a_dangling_symlink_as_an_output_folder_is_named_as_such(tmp_path):
     """It was refused only when the run started, as "exists and is not a folder"."""
-    from neurovm.atomic import check_out_dir
     from neurovm.errors import NeurovmError
+    from neurovm.out_paths import check_out_dir
 
     link = tmp_path / "dang"
     link.symlink_to(tmp_path / "missing")

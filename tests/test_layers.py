@@ -17,7 +17,7 @@ SRC = Path(neurovm.__file__).parent
 
 # Each module's layer; a module may import only from its own layer or lower ones.
 LAYERS = [
-    ("errors", "limits", "atomic", "parallel", "machine"),
+    ("errors", "limits", "atomic", "out_paths", "parallel", "machine"),
     ("asm", "trace", "rvm", "nvm"),
     ("runner",),
     ("blocks",),

@@ -161,7 +161,7 @@ def name_list(option: str) -> Callable[[str | None], tuple[str, ...]]:
 def check_video_path(path: str) -> None:
     """``--record PATH``: a .gif or .mp4 file the episode can be written to, checked before
     the episode runs (a one-line NeurovmError, not a refusal after the work)."""
-    from neurovm.atomic import check_out_file
+    from neurovm.out_paths import check_out_file
     from neurovm.sim.render import VIDEO_SUFFIXES, video_backend
 
     video_backend(check_out_file(path, VIDEO_SUFFIXES, "--record"), f"--record {path}")

@@ -219,11 +219,12 @@ def _explain_line(name: str, e: dict) -> str:
 def tune_table(folders, out, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
-    from neurovm.atomic import make_out_dir, remove_temporaries, write_text
+    from neurovm.atomic import remove_temporaries, write_text
     from neurovm.experiments.run_folders import check_result_folder
     from neurovm.experiments.train_records import plot_repeats
     from neurovm.experiments.tune_table import markdown_table
     from neurovm.experiments.tune_table import tune_table as build
+    from neurovm.out_paths import make_out_dir
 
     figures: dict | None = {} if out else None  # (Figure 14 of each, with --out)
     table = build(list(folders), figures)  # every input read and checked before any write

@@ -10,7 +10,7 @@ OS into a message.
 - :data:`DEVICE`: ``--device``, a torch device this machine has (cpu, cuda, cuda:N, mps).
 - :class:`FiniteFloat`: a float flag in a range, never NaN or infinite.
 - :data:`OUT_DIR`: ``--out DIR``, checked while parsing, created only when the command
-  starts its work (:func:`neurovm.atomic.make_out_dir`), so a command that fails on another
+  starts its work (:func:`neurovm.out_paths.make_out_dir`), so a command that fails on another
   flag leaves no empty folder behind.
 - :func:`bounded_int`: ``click.IntRange`` whose message never echoes a huge value.
 - :data:`INPUT_SYMBOLS`: ``run --input "a b c"``, the symbols ``in`` reads, as a tuple
@@ -29,8 +29,8 @@ from typing import Any
 import click
 
 from neurovm import limits
-from neurovm.atomic import check_out_dir
 from neurovm.errors import NeurovmError, show
+from neurovm.out_paths import check_out_dir
 
 _INT_DIGITS = 40  # no bounded integer flag needs more; Python refuses past 4,300
 
@@ -168,7 +168,7 @@ DEVICE = Device()
 
 class OutDir(click.ParamType):
     """``--out DIR``: a folder for results that can be created (see
-    :func:`neurovm.atomic.check_out_dir`); nothing is created while parsing."""
+    :func:`neurovm.out_paths.check_out_dir`); nothing is created while parsing."""
 
     name = "directory"
 

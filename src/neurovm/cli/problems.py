@@ -157,9 +157,9 @@ def render(problem, out, width, height, seed):
     """A still of the world at PROBLEM's start, with start and goal towers drawn below."""
     import numpy as np
 
-    from neurovm.atomic import check_out_file
     from neurovm.blocks.problem import load_problem
     from neurovm.episode.machine import check_pybullet_problem
+    from neurovm.out_paths import check_out_file
     from neurovm.sim.render import render_still, towers_strip, write_image
     from neurovm.sim.world import World
 

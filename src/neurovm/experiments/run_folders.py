@@ -7,8 +7,8 @@ import re
 import warnings
 from pathlib import Path
 
-from neurovm.atomic import check_written_files
 from neurovm.errors import NeurovmError, one_line, show, show_path
+from neurovm.out_paths import check_written_files
 
 REPEAT = re.compile(r"repeat-([0-9]+)")  # a run of ``neurovm train --repeats``
 

@@ -34,7 +34,6 @@ from neurovm.atomic import (
     append_record,
     folder_lock,
     loads_record,
-    make_out_dir,
     open_records,
     read_complete_lines,
     write_text,
@@ -44,6 +43,7 @@ from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.survey_records import episode_error
+from neurovm.out_paths import make_out_dir
 
 CHUNK = 25  # problems per NVM batch
 CONFIG_FILE = "survey_config.json"

@@ -22,7 +22,6 @@ import torch
 from neurovm import limits
 from neurovm.atomic import (
     folder_lock,
-    make_out_dir,
     write_text,
 )
 from neurovm.blocks.problem import sample_problem
@@ -54,6 +53,7 @@ from neurovm.experiments.train_records import (
     write_metrics,
 )
 from neurovm.experiments.tune_table import markdown_table, summary_error, tune_table
+from neurovm.out_paths import make_out_dir
 from neurovm.parallel import start_backend
 from neurovm.sim.perturb import parse_world, world_seed
 

@@ -30,7 +30,6 @@ from neurovm import limits
 from neurovm.atomic import (
     append_record,
     folder_lock,
-    make_out_dir,
     open_records,
     write_text,
 )
@@ -46,6 +45,7 @@ from neurovm.experiments.validate_records import (  # noqa: F401 (TRIAL_FIELDS, 
     check_trial,
     read_trials,
 )
+from neurovm.out_paths import make_out_dir
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
 
 SIM = "pybullet"
