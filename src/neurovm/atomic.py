@@ -47,11 +47,13 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
     if not os.fspath(path) or target.name in ("", ".", ".."):
         raise NeurovmError(f"{show_path(path)}: name a file to write")
     try:
+        # through a link, to the file it names (fuzz26 A5: the rename replaced the link itself)
+        real = Path(os.path.realpath(target)) if target.is_symlink() else target
         # the target's name cut to 96 bytes: a temporary name longer than the target made
         # names near the file system's 255-byte limit unwritable
-        stem = target.name.encode("utf-8", "surrogateescape")[:96].decode("utf-8", "ignore")
+        stem = real.name.encode("utf-8", "surrogateescape")[:96].decode("utf-8", "ignore")
         fd, name = tempfile.mkstemp(prefix=f".{stem}.{TEMP_MARK}", suffix=suffix,
-                                    dir=target.parent)
+                                    dir=real.parent)
     except OSError as e:
         raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
     except ValueError:  # an embedded NUL
@@ -62,15 +64,15 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
         yield temp
         with open(temp, "rb+") as f:
             os.fsync(f.fileno())
-        os.chmod(temp, plain_write_mode(target))
-        os.replace(temp, target)
+        os.chmod(temp, plain_write_mode(real))
+        os.replace(temp, real)
     except OSError as e:
         raise NeurovmError(f"{show_path(target)}: cannot write: {e.strerror or e}") from None
     finally:
         if temp.exists():
             temp.unlink()
     with contextlib.suppress(OSError):  # make the rename itself durable
-        dfd = os.open(target.parent, os.O_RDONLY)
+        dfd = os.open(real.parent, os.O_RDONLY)
         try:
             os.fsync(dfd)
         finally:

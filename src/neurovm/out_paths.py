@@ -7,9 +7,10 @@ from __future__ import annotations
 import contextlib
 import os
 import stat
+import tempfile
 from pathlib import Path
 
-from neurovm.atomic import refuse_special
+from neurovm.atomic import TEMP_MARK, refuse_special
 from neurovm.errors import NeurovmError, show_path
 
 
@@ -76,7 +77,8 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     try:
         if p.is_dir():
             raise NeurovmError(f"{where}: is a folder")
-        parent = p.absolute().parent
+        # a link's own folder is not where it is written (fuzz26 A5: a dangling one)
+        parent = (Path(os.path.realpath(p)) if p.is_symlink() else p.absolute()).parent
         if not parent.is_dir():
             up = next((a for a in parent.parents if a.exists()), None)
             if parent.exists() or (up is not None and not up.is_dir()):
@@ -85,9 +87,23 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
             raise NeurovmError(f"{where}: cannot write: no folder {show_path(parent)}")
     except OSError as e:  # a name too long, a loop of links
         raise NeurovmError(f"{where}: cannot write: {e.strerror or e}") from None
-    if not os.access(parent, os.W_OK | os.X_OK):
+    if not can_make_files(parent):
         raise NeurovmError(f"{where}: cannot write: {show_path(parent)} is not writable")
     return p
+
+
+def can_make_files(folder: Path) -> bool:
+    """Whether a file can be made in ``folder``: a real temporary one, made and removed
+    (fuzz26 A12: os.access says yes to root on a read-only or /proc folder, and the episode
+    ran before the write failed)."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".probe.{TEMP_MARK}", suffix=".tmp", dir=folder)
+    except (OSError, ValueError):
+        return False
+    os.close(fd)
+    with contextlib.suppress(OSError):
+        os.unlink(name)
+    return True
 
 
 def check_written_files(out: Path, files: tuple[str, ...] = (),
@@ -129,6 +145,10 @@ def refuse_unwritable(path: Path) -> None:
         except OSError as e:
             raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e} (a file this "
                                "run replaces): make it writable, or use another --out") from None
+    real = Path(os.path.realpath(path)) if path.is_symlink() else None  # written through it
+    if real is not None and not real.parent.is_dir():  # (fuzz26 A5: a dangling link)
+        raise NeurovmError(f"{show_path(path)}: cannot write: a symbolic link to "
+                           f"{show_path(os.readlink(path))}, whose folder does not exist")
 
 
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:
