@@ -44,6 +44,7 @@ from neurovm.experiments.train_records import (
     CONFIG,
     FIGURE_14,
     METRICS,
+    RUN_FIGURES,
     Scalars,
     metric_columns,
     plot_repeats,
@@ -214,8 +215,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
     else:
         state = new_state(cfg, nvm)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
-    check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY),  # metrics: read_metrics
-                        ("figures", "tensorboard", HELDOUT))  # (before the folder is made)
+    check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY, *RUN_FIGURES),  # metrics:
+                        ("figures", "tensorboard", HELDOUT))  # read_metrics; before the mkdir
     make_out_dir(out)
     with folder_lock(out):
         columns = metric_columns(cfg.trainable, cfg.algo)
@@ -367,7 +368,8 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
                            f"--seed {limits.MAX_SEED - repeats + 1} or less")
     # a single run's folder holds metrics.csv and its own summary.json, which the table
     # written below would replace
-    check_result_folder(out, "train --repeats", (SUMMARY, "table.md"), ("figures",))
+    check_result_folder(out, "train --repeats", (SUMMARY, "table.md", f"figures/{FIGURE_14}"),
+                        ("figures",))  # (fuzz26 A15: Figure 14 too)
     for r in range(repeats):  # every repeat's folders before any run (check15 K5)
         if (rep := out / f"repeat-{r}").is_symlink():  # (fuzz21 B3: trained another run)
             raise NeurovmError(f"{show_path(rep)} is a symbolic link: repeat {r} would run "
@@ -377,7 +379,7 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
             raise NeurovmError(f"{show_path(rep)} exists and is not a folder: repeat {r} "  # (fuzz20
                                "would run there; move it away or use another --out")  # B3)
         if rep.is_dir():
-            check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY),
+            check_result_folder(rep, "train", (CONFIG, CHECKPOINT, SUMMARY, *RUN_FIGURES),
                                 ("figures", "tensorboard", HELDOUT))
             if resume and (rep / CONFIG).is_file():  # (fuzz22 B2: found after repeat 0 ran)
                 check_config_file(rep / CONFIG, replace(cfg, seed=cfg.seed + r))

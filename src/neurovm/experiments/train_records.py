@@ -27,6 +27,9 @@ CONFIG = "config.json"
 FIGURE_10A = "fig10a_reward_distance.png"
 FIGURE_10B = "fig10b_weight_change.png"
 FIGURE_14 = "fig14_repeats.png"
+#: What a run writes in figures/, checked before it starts (fuzz26 A15: a folder there was
+#: found after the run's iterations, the checkpoint and metrics written, the summary not)
+RUN_FIGURES = (f"figures/{FIGURE_10A}", f"figures/{FIGURE_10B}")
 
 
 #: per connection and iteration (experiments/tuning.py): the split-half gradient cosine (the

@@ -35,7 +35,7 @@ from neurovm.atomic import (
 )
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.errors import NeurovmError, counted
-from neurovm.experiments.plots import write_figures
+from neurovm.experiments.plots import FIGURES, write_figures
 from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.stats import json_finite, mean, rate, standard_error
 from neurovm.experiments.validate_records import (  # noqa: F401 (TRIAL_FIELDS, check_trial: tests)
@@ -280,7 +280,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
     start_backend(backend, address)
-    check_result_folder(out, "validate", (SUMMARY_FILE,), ("figures",))  # trials: read_trials
+    files = (SUMMARY_FILE, *(f"figures/{n}.png" for n in FIGURES))  # trials: read_trials
+    check_result_folder(out, "validate", files, ("figures",))  # (fuzz26 A15: figures too)
     make_out_dir(out)
     with folder_lock(out):
         path = out / TRIALS_FILE
