@@ -33,7 +33,6 @@ import numpy as np
 from neurovm.atomic import (
     append_record,
     folder_lock,
-    loads_record,
     open_records,
     read_complete_lines,
     write_text,
@@ -42,7 +41,7 @@ from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 from neurovm.experiments.run_folders import check_result_folder
-from neurovm.experiments.survey_records import episode_error
+from neurovm.experiments.survey_records import read_records
 from neurovm.out_paths import make_out_dir
 
 CHUNK = 25  # problems per NVM batch
@@ -236,9 +235,10 @@ def config_from_json(d: dict) -> SurveyConfig:
     return SurveyConfig(**{**d, "blocks": tuple(d["blocks"])})
 
 
-def check_config(cfg: SurveyConfig) -> None:
+def check_config(cfg: SurveyConfig, bases: bool = True) -> None:
     """One-line errors for settings no survey can run: the command line's ranges, for
-    library callers too (fuzz16 A4: noise=-1 and seed=True were surveyed and written)."""
+    library callers too (fuzz16 A4: noise=-1 and seed=True were surveyed and written);
+    ``bases`` False: the blocks are not checked against ``cfg.bases`` (not yet known)."""
     from neurovm import limits
 
     for k, lo, hi in (("problems", 1, limits.MAX_SURVEY_PROBLEMS), ("seed", 0, limits.MAX_SEED),
@@ -250,7 +250,7 @@ def check_config(cfg: SurveyConfig) -> None:
                            f"{cfg.noise!r:.40}")
     if not cfg.blocks or not all(type(b) is int for b in cfg.blocks) or min(cfg.blocks) < 2:
         raise NeurovmError(f"--blocks: block counts of at least 2 expected, got {cfg.blocks!r:.60}")
-    if max(cfg.blocks) > cfg.bases:
+    if bases and max(cfg.blocks) > cfg.bases:
         whose = " (the checkpoint's)" if cfg.checkpoint else ""  # (fuzz19 C3, fuzz20 C2)
         raise NeurovmError(f"--blocks {','.join(map(str, cfg.blocks))}"
                            f"{' (the default)' if cfg.blocks == (5, 6, 7) else ''} does not "
@@ -281,14 +281,21 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
                progress: Callable[[int, int], None] | None = None,
                log: Callable[[str], None] | None = None) -> dict:
     """Run (or continue) the survey in ``out``; returns survey.json's content."""
-    from neurovm.experiments.survey_figures import survey_table, write_pictures
+    from neurovm.experiments.survey_figures import (
+        picture_names,
+        remove_unlisted,
+        survey_table,
+        write_pictures,
+    )
     from neurovm.parallel import JobFailed, run_jobs
 
-    check_config(cfg)  # (before the checkpoint is read, and again with its bases)
+    # before the checkpoint is read, but for the blocks its bases take; then again with them
+    check_config(cfg, bases=cfg.checkpoint is None)  # (fuzz26 A3: checked against 7 bases)
     cfg = resolve_config(cfg)
     check_config(cfg)
-    check_result_folder(Path(out), "survey", (CONFIG_FILE, SURVEY_FILE, TABLE_FILE),  # records
-                        ("gallery", "figures"))  # (read_records; all before the folder is made)
+    # all before the folder is made; the records: read_records (fuzz26 A15: the pictures too)
+    files = (CONFIG_FILE, SURVEY_FILE, TABLE_FILE, *picture_names(Path(out), cfg))
+    check_result_folder(Path(out), "survey", files, ("gallery", "figures"))
     out = make_out_dir(out)
     with folder_lock(out):
         _check_resume(out, cfg)
@@ -307,6 +314,7 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         summary.update(write_pictures(out, cfg, records, log=log))
         write_text(out / SURVEY_FILE, json.dumps(summary, indent=1) + "\n")
         write_text(out / TABLE_FILE, survey_table(summary))
+        remove_unlisted(out, summary)  # (after survey.json: a stop before leaves extra ones)
         return summary
 
 
@@ -343,48 +351,6 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
             f"were made with are unknown; use another --out"))
     else:
         write_text(path, json.dumps(new, indent=1) + "\n")
-
-
-def read_records(path: Path, cfg: SurveyConfig, *, repair: bool = False) -> list[dict]:
-    """The complete lines of ``problems.jsonl``, each a record of survey ``cfg``
-    (:func:`record_error`), one per problem (an exact repeat is dropped, a differing one
-    refused); ``repair`` truncates a torn last line."""
-    out: dict[int, dict] = {}
-    for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
-        try:
-            rec = loads_record(line)
-        except (ValueError, RecursionError):  # (fuzz17 A1: nested too deeply)
-            rec = None
-        bad = record_error(rec, cfg)
-        if bad is None and out.setdefault(rec["index"], rec) != rec:
-            bad = f" (problem {rec['index']} is recorded differently on an earlier line)"
-        if bad is not None:
-            raise NeurovmError(one_line(f"{path}:{n}: not a survey record{bad}"))
-    return list(out.values())
-
-
-def record_error(rec: Any, cfg: SurveyConfig) -> str | None:
-    """Why ``rec`` is not a record of survey ``cfg``'s problem at its index (``""``: not a
-    JSON object), or None: every key the summary reads, an episode's per weight set."""
-    if not isinstance(rec, dict):
-        return ""
-    missing = [k for k in (*RECORD_KEYS, *weight_sets_labels(cfg)) if k not in rec]
-    if missing:
-        return f" (no {missing[0]!r})"
-    j = rec["index"]
-    if not isinstance(j, int) or isinstance(j, bool):
-        return f" (index {one_line(json.dumps(j), 60)} is not an integer)"
-    if not 0 <= j < cfg.problems:
-        return f" (index {one_line(str(j), 60)} is not one of problems 0..{cfg.problems - 1})"
-    p, seed = survey_problem(cfg, j)
-    if not _same([rec["problem"], rec["seed"], rec["blocks"], rec["world_seed"]],
-                 [p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]):
-        return f" (problem {j} is not the one seed {cfg.seed} draws)"
-    for label in weight_sets_labels(cfg):
-        bad = episode_error(rec[label], p.goal)
-        if bad is not None:
-            return f" ({label!r}: {bad})"
-    return None
 
 
 # --------------------------------------------------------------------------- the summary

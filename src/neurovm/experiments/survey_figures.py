@@ -19,6 +19,8 @@ step. Files already there are not rendered again (a resumed survey).
 
 from __future__ import annotations
 
+import contextlib
+import re
 from collections.abc import Callable
 from pathlib import Path
 
@@ -35,6 +37,9 @@ GALLERY_DIR = "gallery"
 FIG11, FIG12AB, FIG12C, FIG13 = ("fig11_fixed_case.gif", "fig12ab_trajectories.png",
                                  "fig12c_phase_penalties.png", "fig13_failure_types.png")
 COLOURS = {"compiled": "tab:orange", "tuned": "tab:green", "rvm": "tab:blue"}
+#: a picture's name in gallery/ (write_gallery's): [tuned-]P-K-TYPE.gif or .png
+GALLERY_FILE = re.compile(rf"(?:tuned-)?[0-9]{{5,}}-[0-9]+-"
+                          rf"(?:{'|'.join(map(re.escape, FAILURE_TYPES))})\.(?:gif|png)")
 
 
 class WindowRecorder:
@@ -141,13 +146,40 @@ def write_pictures(out: Path, cfg, records: list[dict],
         return res
     rec, failure = case
     res["fixed_case"] = {"index": rec["index"], "failure": failure}
-    if not (out / FIG11).exists() or not (out / FIG12AB).exists():
+    if not (out / FIG11).is_file() or not (out / FIG12AB).is_file():
         if log:
             log(f"survey: Figures 11 and 12A/B on problem {rec['index']}")
         fig11(rec, failure, cfg, out / FIG11)
         fig12ab(rec, failure, cfg, out / FIG12AB)
     res["figures"].update({"fig11": FIG11, "fig12ab": FIG12AB})
     return res
+
+
+def picture_names(out: Path, cfg) -> tuple[str, ...]:
+    """The pictures a survey in ``out`` may write, for the folder's check before its work
+    (fuzz26 A15: a folder named as a gallery GIF was listed as the GIF): Figures 11-13 with
+    a checkpoint, and what in ``gallery/`` is named as a picture of it (a new one's name
+    has nothing in its way)."""
+    names = (FIG11, FIG12AB, FIG12C, FIG13) if cfg.checkpoint is not None else ()
+    folder = out / GALLERY_DIR
+    if folder.is_dir() and not folder.is_symlink():
+        names += tuple(f"{GALLERY_DIR}/{f.name}" for f in sorted(folder.iterdir())
+                       if GALLERY_FILE.fullmatch(f.name))
+    return names
+
+
+def remove_unlisted(out: Path, summary: dict) -> None:
+    """Remove the gallery's pictures that ``summary`` (survey.json, written) no longer lists
+    (fuzz26 A6: a rerun with a smaller --gallery left the earlier run's): only files named
+    as its pictures, never others a user put there."""
+    listed = {e[k].removeprefix(f"{GALLERY_DIR}/") for g in ("gallery", "gallery_tuned")
+              for e in summary.get(g, ()) for k in ("gif", "png")}
+    folder = out / GALLERY_DIR
+    for f in sorted(folder.iterdir()) if folder.is_dir() and not folder.is_symlink() else ():
+        if (GALLERY_FILE.fullmatch(f.name) and f.name not in listed and f.is_file()
+                and not f.is_symlink()):
+            with contextlib.suppress(FileNotFoundError):
+                f.unlink()
 
 
 def write_gallery(out: Path, cfg, records: list[dict], log,
@@ -174,7 +206,7 @@ def write_gallery(out: Path, cfg, records: list[dict], log,
             entries.append({"index": rec["index"], "failure": k, "type": f["type"],
                             "step": f["step"], "gif": f"{GALLERY_DIR}/{name}.gif",
                             "png": f"{GALLERY_DIR}/{name}.png"})
-        if all((folder / f"{n}.gif").exists() and (folder / f"{n}.png").exists()
+        if all((folder / f"{n}.gif").is_file() and (folder / f"{n}.png").is_file()
                for n in names):
             continue
         if log:

@@ -7,16 +7,20 @@ what :func:`neurovm.experiments.survey.run_record` writes: the distance is the n
 goal pairs missing, one failure each (a distinct goal pair, a known type and phase, a
 physics step and motion inside the episode); the counts are whole numbers; the penalties
 are finite and not negative; the commands (kept where either weight set failed, for the
-gallery) are one finite 6-vector and one pose name per motion.
+gallery) are one finite 6-vector and one pose name per motion. :func:`read_records` reads
+the file, every line checked so (moved here from :mod:`neurovm.experiments.survey`).
 """
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Any
 
+from neurovm.atomic import loads_record, read_complete_lines
 from neurovm.blocks.distance import on_top_pairs
-from neurovm.errors import one_line
+from neurovm.errors import NeurovmError, one_line
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES
 
 RUN_KEYS = ("distance", "failures", "events", "movement_penalty", "phase_penalties", "motions",
@@ -99,4 +103,57 @@ def _commands_error(run: dict) -> str | None:
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
                 for x in j) for j in joints):
         return "joints and poses: not six finite angles and a pose name per motion"
+    return None
+
+
+# --------------------------------------------------------------------------- the records file
+
+
+def read_records(path: Path, cfg: Any, *, repair: bool = False) -> list[dict]:
+    """The complete lines of ``problems.jsonl``, each a record of survey ``cfg``
+    (:func:`record_error`), one per problem (an exact repeat is dropped, a differing one
+    refused); ``repair`` truncates a torn last line."""
+    out: dict[int, dict] = {}
+    for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
+        try:
+            rec = loads_record(line)
+        except (ValueError, RecursionError):  # (fuzz17 A1: nested too deeply)
+            rec = None
+        bad = record_error(rec, cfg)
+        if bad is None and out.setdefault(rec["index"], rec) != rec:
+            bad = f" (problem {rec['index']} is recorded differently on an earlier line)"
+        if bad is not None:
+            raise NeurovmError(one_line(f"{path}:{n}: not a survey record{bad}"))
+    return list(out.values())
+
+
+def record_error(rec: Any, cfg: Any) -> str | None:
+    """Why ``rec`` is not a record of survey ``cfg``'s problem at its index (``""``: not a
+    JSON object), or None: every key the summary reads, an episode's per weight set."""
+    from neurovm.experiments.survey import (
+        RECORD_KEYS,
+        _same,
+        survey_problem,
+        weight_sets_labels,
+        world_seed,
+    )
+
+    if not isinstance(rec, dict):
+        return ""
+    missing = [k for k in (*RECORD_KEYS, *weight_sets_labels(cfg)) if k not in rec]
+    if missing:
+        return f" (no {missing[0]!r})"
+    j = rec["index"]
+    if not isinstance(j, int) or isinstance(j, bool):
+        return f" (index {one_line(json.dumps(j), 60)} is not an integer)"
+    if not 0 <= j < cfg.problems:
+        return f" (index {one_line(str(j), 60)} is not one of problems 0..{cfg.problems - 1})"
+    p, seed = survey_problem(cfg, j)
+    if not _same([rec["problem"], rec["seed"], rec["blocks"], rec["world_seed"]],
+                 [p.to_json(), seed, seed[1], world_seed(cfg.seed, j, cfg.blocks)]):
+        return f" (problem {j} is not the one seed {cfg.seed} draws)"
+    for label in weight_sets_labels(cfg):
+        bad = episode_error(rec[label], p.goal)
+        if bad is not None:
+            return f" ({label!r}: {bad})"
     return None
