@@ -338,6 +338,12 @@ def check_checkpoint(ckpt: Any, source: str = "<checkpoint>") -> None:
         raise _fail(source, f"iteration {ckpt['iteration']} exceeds its config's iterations "
                             f"{run_cfg.iterations}")
     check_adam(ckpt["adam"], trainable, nvm, run_cfg, ckpt["iteration"], source)
+    # a tensor without moments never got a gradient, so never moved (fuzz26 A2: one that no
+    # episode recalls); one that moved without them had its moments dropped
+    if moved := next((t for k, t in enumerate(trainable) if k not in ckpt["adam"]["state"]
+                      and not torch.equal(ckpt["weights"][t], ckpt["initial"][t])), None):
+        raise _fail(source, f"adam keeps no moments of {moved}, whose weights moved (they "
+                            "were dropped)")
     _check_rng(ckpt["rng"], source)
     if "rewards" in ckpt and not (isinstance(r := ckpt["rewards"], list) and len(r) == ckpt[
             "iteration"] and all(type(x) is float and math.isfinite(x) for x in r)):
