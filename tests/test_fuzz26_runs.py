@@ -66,6 +66,13 @@ def test_ppo_flags_at_their_defaults_and_empty_list_items_are_refused(tmp_path):
         assert not out.exists()  # (refused before the folder is made)
     code, _, err = _train(tmp_path / "ppo", *base, "--algo", "ppo", "--ppo-clip", "0.2")
     assert code == 0, err
+    # A17: a run that freezes every key of every trained connection can change no recall
+    out = tmp_path / "frozen"
+    assert_one_line_error(*_train(out, *base, "--trainable", "ik", "--freeze-keys", "ik=*")[::2],
+                          "--freeze-keys freezes every key of ik")
+    assert not out.exists()
+    code, _, err = _train(out, *base, "--trainable", "ik,next", "--freeze-keys", "ik=*")
+    assert code == 0, err
 
 
 def test_tune_table_on_a_run_in_progress_says_so(tmp_path):

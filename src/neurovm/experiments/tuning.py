@@ -114,7 +114,7 @@ def update_sizes(before: dict[str, torch.Tensor], params: dict[str, torch.Tensor
 def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
     """``--freeze-keys`` as the matrices Q = I - X^T (X X^T)^-1 X, X the frozen keys' codes
     [F, N] of each named connection's source layer (float64)."""
-    out = {}
+    out, whole = {}, set()
     for name, patterns in frozen_key_patterns(cfg).items():
         codec = nvm.compiled.codecs.get(nvm.compiled.program.connection(name).src)
         if codec is None:
@@ -126,6 +126,13 @@ def frozen_key_projections(cfg: TrainConfig, nvm) -> dict[str, torch.Tensor]:
                                f"{', ...' if len(codec.symbols) > 8 else ''})")
         proj = key_projection(codec.patterns, rows)
         out[name] = torch.eye(proj.shape[0], dtype=torch.float64) - proj
+        if len(rows) == len(codec.symbols):
+            whole.add(name)
+    trained = set(getattr(cfg, "trainable", ()))
+    if trained and trained <= whole:  # (fuzz26 A17: `--trainable ik --freeze-keys 'ik=*'`)
+        raise NeurovmError(f"--freeze-keys freezes every key of {', '.join(sorted(trained))}: "
+                           "no recall of a trained connection could change; free some keys, "
+                           "or train another connection too")
     return out
 
 
