@@ -3060,3 +3060,64 @@ def test_fuzz26_encode_towers_names_its_arguments():
                                (([["b0"]], 0, 2), ValueError, "num_bases must be at least 1")):
         with pytest.raises(kind, match=re.escape(needle)):
             encode_towers(*args)
+
+
+def test_fuzz27_the_cookie_of_this_machine_a_fifo_lock_a_linked_summary_and_a_page_break(
+        tmp_path, monkeypatch):
+    """fuzz27 D1: the display probe sent the first cookie of the display's number, another
+    machine's in a shared home, and a working display was refused; D4: XAUTHORITY naming a
+    FIFO, and D3: a FIFO for .neurovm.lock, blocked for ever; D2: a run-folder file linked
+    into a folder where no file can be made was found after the work; D5: a line holding
+    only a form feed (a page break) was refused as a space in code."""
+    import socket
+    import struct
+    import threading
+
+    from neurovm.asm import assemble
+    from neurovm.experiments.run_folders import refuse_in_use
+    from neurovm.out_paths import refuse_unwritable
+    from neurovm.sim.display import _cookie, x_display_problem
+
+    def entry(family: int, address: bytes, number: str, data: bytes) -> bytes:
+        parts = [address, number.encode(), b"MIT-MAGIC-COOKIE-1", data]
+        return struct.pack(">H", family) + b"".join(struct.pack(">H", len(p)) + p for p in parts)
+
+    mine, other = b"\xbb" * 16, b"\xaa" * 16
+    with socket.socket() as server:
+        server.bind(("127.0.0.1", 0))
+        server.listen(1)
+        number = str(server.getsockname()[1] - 6000)
+        xauth = tmp_path / "xauth"
+        xauth.write_bytes(entry(256, b"othermachine", number, other)
+                          + entry(256, socket.gethostname().encode(), number, mine))
+        monkeypatch.setenv("XAUTHORITY", str(xauth))
+        assert _cookie("localhost", number) == (b"MIT-MAGIC-COOKIE-1", mine)
+
+        def serve():  # an X server that takes this machine's cookie only
+            conn, _ = server.accept()
+            with conn:
+                head = conn.recv(12)
+                n, d = struct.unpack("<HH", head[6:10])
+                body = conn.recv(4096)
+                sent = body[(n + 3) // 4 * 4:][:d]
+                conn.sendall(b"\1\0\x0b\0\0\0\0\0" if sent == mine else b"\0\5\x0b\0\0\0\0\0")
+
+        thread = threading.Thread(target=serve, daemon=True)
+        thread.start()
+        assert x_display_problem(f"localhost:{number}", timeout=2) is None
+        thread.join(5)
+    fifo = tmp_path / "xfifo"
+    os.mkfifo(fifo)
+    monkeypatch.setenv("XAUTHORITY", str(fifo))
+    assert _cookie("", "0") == (b"", b"")  # (at once, not waiting for a writer)
+    run = tmp_path / "run"
+    run.mkdir()
+    os.mkfifo(run / ".neurovm.lock")
+    refuse_in_use(run)  # (returns: a FIFO is no lock a run holds)
+    if os.path.isdir("/proc/self"):
+        (run / "summary.json").symlink_to("/proc/self/summary.json")
+        with pytest.raises(NeurovmError, match="a symbolic link into /proc/[0-9a-z]*, where no file"):
+            refuse_unwritable(run / "summary.json")
+    assemble(".register r0 a b\n\f\nmain:\n    halt\n", "ff.nasm")  # (a page break)
+    with pytest.raises(NeurovmError, match="U[+]000C FORM FEED in code"):
+        assemble(".register r0 a\fb\nmain:\n    halt\n", "ff.nasm")

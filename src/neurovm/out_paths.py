@@ -149,6 +149,9 @@ def refuse_unwritable(path: Path) -> None:
     if real is not None and not real.parent.is_dir():  # (fuzz26 A5: a dangling link)
         raise NeurovmError(f"{show_path(path)}: cannot write: a symbolic link to "
                            f"{show_path(os.readlink(path))}, whose folder does not exist")
+    if real is not None and not can_make_files(real.parent):  # (fuzz27 D2: found after)
+        raise NeurovmError(f"{show_path(path)}: cannot write: a symbolic link into "
+                           f"{show_path(real.parent)}, where no file can be made")
 
 
 def make_out_dir(path: str | os.PathLike[str], option: str = "--out") -> Path:

@@ -67,6 +67,8 @@ def tokenize(text: str, filename: str):
     # end one at a form feed, U+2028 and the like, and run a comment's rest as code
     for lineno, raw in enumerate(LINE_END_RE.split(text), start=1):
         code = COMMENT_RE.split(raw, maxsplit=1)[0]
+        if not code.strip(" \t\f\v"):  # (a line of blanks only: a form feed as a page
+            code = ""  # break, as in old sources, fuzz27 D5)
         if odd := OTHER_SPACE_RE.search(code):  # (fuzz21 C3: U+00A0 split `r x` unseen)
             c = odd.group(0)
             name = SPACE_NAMES.get(c) or unicodedata.name(c, "a space")

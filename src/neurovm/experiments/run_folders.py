@@ -95,14 +95,17 @@ def refuse_in_use(run: Path) -> None:
     its summary and config disagreed, as if the folder were damaged)."""
     import fcntl
     import os
+    import stat
 
     from neurovm.atomic import LOCK_FILE
 
-    try:
-        fd = os.open(run / LOCK_FILE, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0))
+    try:  # (not blocking: a FIFO there would wait for a writer, fuzz27 D3)
+        fd = os.open(run / LOCK_FILE, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0))
     except OSError:  # (no lock file: no run holds it)
         return
     try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):  # (no lock a run would take)
+            return
         fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
     except BlockingIOError:
         raise NeurovmError(f"{show_path(run)}: a neurovm run is in progress there (it holds "

@@ -15,39 +15,72 @@ def x_display_reachable(display: str, timeout: float = 2.0) -> bool:
     return x_display_problem(display, timeout) is None
 
 
-def _cookie(number: str) -> tuple[bytes, bytes]:
-    """The MIT-MAGIC-COOKIE-1 of display ``number`` in $XAUTHORITY (else ~/.Xauthority), as
-    (name, data), or two empty strings: what Xlib would send, so a server that wants it
-    answers the probe as it will answer PyBullet."""
+def _entries(path: str) -> list[tuple[int, bytes, str, bytes, bytes]]:
+    """An X authority file's entries (family, address, display number, name, data); none
+    where it is not a regular file (fuzz27 D4: a FIFO blocked) or is torn."""
+    import stat
     import struct
 
-    path = os.environ.get("XAUTHORITY") or os.path.join(os.path.expanduser("~"), ".Xauthority")
     try:
-        with open(path, "rb") as f:
-            data = f.read(1 << 20)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except OSError:
-        return b"", b""
-    i = 0
+        return []
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return []
+        data = os.read(fd, 1 << 20)
+    except OSError:
+        return []
+    finally:
+        os.close(fd)
+    out, i = [], 0
     try:
         while i + 2 <= len(data):
-            i += 2  # (the family)
+            (family,) = struct.unpack(">H", data[i:i + 2])
+            i += 2
             fields = []
             for _ in range(4):  # address, number, name, data: each a length and its bytes
                 (n,) = struct.unpack(">H", data[i:i + 2])
                 fields.append(data[i + 2:i + 2 + n])
                 i += 2 + n
-            if fields[1].decode("ascii", "replace") == number and fields[2] == b"MIT-MAGIC-COOKIE-1":
-                return fields[2], fields[3]
-    except struct.error:  # (a torn file: no cookie)
+            out.append((family, fields[0], fields[1].decode("ascii", "replace"), *fields[2:]))
+    except struct.error:  # (a torn file: the entries before the tear)
         pass
-    return b"", b""
+    return out
 
 
-def _setup_request(number: str) -> bytes:
+def _cookie(host: str, number: str) -> tuple[bytes, bytes]:
+    """The MIT-MAGIC-COOKIE-1 Xlib would send to display ``number`` of ``host``, as (name,
+    data), or two empty strings: from $XAUTHORITY (else ~/.Xauthority), the entry of this
+    machine (a local display, or localhost) or of the host's IPv4 address, else a wildcard
+    one (fuzz27 D1: the first entry of the number was another machine's)."""
+    import socket
+
+    path = os.environ.get("XAUTHORITY") or os.path.join(os.path.expanduser("~"), ".Xauthority")
+    local = host in ("", "unix", "localhost", "::1") or host.startswith("127.")
+    want = []
+    if local:
+        want.append((256, socket.gethostname().encode()))  # FamilyLocal
+    else:
+        try:
+            want.append((0, socket.inet_aton(host)))  # FamilyInternet
+        except OSError:
+            pass
+    entries = [e for e in _entries(path) if e[3] == b"MIT-MAGIC-COOKIE-1"
+               and e[2] in (number, "")]
+    for family, address in want:
+        for e in entries:
+            if e[0] == family and e[1] == address:
+                return e[3], e[4]
+    wild = next((e for e in entries if e[0] == 65535), None)  # FamilyWild
+    return (wild[3], wild[4]) if wild else (b"", b"")
+
+
+def _setup_request(host: str, number: str) -> bytes:
     """X11's connection setup (little-endian, protocol 11.0), with the display's cookie."""
     import struct
 
-    name, data = _cookie(number)
+    name, data = _cookie(host, number)
 
     def pad(b: bytes) -> bytes:
         return b + b"\0" * (-len(b) % 4)
@@ -81,7 +114,7 @@ def x_display_problem(display: str, timeout: float = 2.0) -> str | None:
             with socket.socket(family, socket.SOCK_STREAM) as sock:
                 sock.settimeout(timeout)
                 sock.connect(target)
-                sock.sendall(_setup_request(number))
+                sock.sendall(_setup_request(host.strip("[]"), number))
                 reply = sock.recv(8)
         except (OSError, ValueError, OverflowError):
             continue
