@@ -62,5 +62,5 @@ def symbolic_distance(
     towers (a problem, the symbolic world); the embodied world uses
     :func:`symbolic_distance_of_pairs` with the eq. 10 pairs.
     """
-    final = towers_arg(final_towers, "final_towers")
-    return symbolic_distance_of_pairs(towers_arg(goal_towers, "goal_towers"), on_top_pairs(final))
+    final = towers_arg(final_towers, "final_towers")  # (each checked once)
+    return len(on_top_pairs(towers_arg(goal_towers, "goal_towers")) - on_top_pairs(final))

@@ -142,8 +142,10 @@ def _check_real_recalls(compiled, random: set[str], strict: bool) -> None:
     so each clean key's recall must give its stored vector to REAL_TOLERANCE (valid16 A3: at
     128 random neurons per symbol [1, 0, 0] came back [0.989, 0.097, -0.287], exit 0). Past
     it a CapacityError (``strict``) or a warning."""
+    from neurovm.nvm.chain_rules import stored_names
+
     prog = compiled.program
-    stored = {n for ins in prog.code for n in ins.stores}
+    stored = stored_names(prog)
     for c in prog.connections:
         pairs = prog.memories.get(c.name, {})
         if c.src not in random or not prog.register(c.dst).real:

@@ -18,6 +18,11 @@ def recalled_names(prog) -> set[str]:
     return {name for ins in prog.code for name in ins.recalls}
 
 
+def stored_names(prog) -> set[str]:
+    """The connections some address of ``prog`` stores into."""
+    return {name for ins in prog.code for name in ins.stores}
+
+
 #: Random neurons per symbol under which a chain across connections warns (valid16 A1).
 CHAIN_NEURONS = 16
 CHAIN_KINDS = ("user", "mov", "heap")  # the program's own connections, movs and the heap's

@@ -10,7 +10,13 @@ from __future__ import annotations
 import warnings
 
 from neurovm.nvm.capacity import CapacityWarning
-from neurovm.nvm.chain_rules import CHAIN_KINDS, fed_from_random, recalled_names, walked_registers
+from neurovm.nvm.chain_rules import (
+    CHAIN_KINDS,
+    fed_from_random,
+    recalled_names,
+    stored_names,
+    walked_registers,
+)
 from neurovm.nvm.flow import shortest_cycle
 
 #: Random neurons per symbol under which a register whose patterns go round a cycle of two
@@ -33,7 +39,7 @@ def check_cycles(compiled, random: set[str]) -> None:
     plastic table are the rewritten-table and jump rules'."""
     prog = compiled.program
     used = recalled_names(prog)
-    stored = {n for ins in prog.code for n in ins.stores}
+    stored = stored_names(prog)
     steps: dict[str, set[str]] = {}
     for c in prog.connections:  # (a plastic table never stored is as fixed: valid28 C2)
         if (c.kind in CHAIN_KINDS and c.name in used and c.src != c.dst
@@ -109,7 +115,7 @@ def check_stored_tables(compiled, random: set[str]) -> None:
     written before it, and the W(0) margins say nothing of that. Under the bounds above, a
     warning."""
     prog = compiled.program
-    stored = {n for ins in prog.code for n in ins.stores}
+    stored = stored_names(prog)
     used = recalled_names(prog)
     fed, walked = fed_from_random(prog, random, used), walked_registers(prog, used, movs=False)
     for c in prog.connections:
