@@ -21,6 +21,7 @@ from neurovm.trace import (
     Trace,
     check_input,
     checked_count,
+    checked_outputs,
     initial_state,
 )
 
@@ -101,6 +102,7 @@ class RVM:
         on_tick: Callable[[int, dict[str, Value]], None] | None = None,
     ) -> RunResult:
         max_ticks = checked_count(max_ticks, "max_ticks")
+        outputs = checked_outputs(self.program, outputs)
         t0 = time.perf_counter()
         regs = tuple(r.name for r in self.program.registers)
         tr = Trace(regs) if trace else None

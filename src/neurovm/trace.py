@@ -151,6 +151,32 @@ def checked_bool(value, name: str) -> bool:
     return bool(value)
 
 
+def checked_outputs(program: Program, outputs) -> tuple[str, ...]:
+    """``outputs`` of a run (NVM or RVM) as register names of ``program`` (fuzz22 C1, fuzz28
+    A1: "out" was split into 'o', 'u', 't', and an unknown name gave an empty list)."""
+    if isinstance(outputs, (str, bytes)) or not isinstance(outputs, Iterable):
+        raise TypeError(f"outputs must be a sequence of register names, got {show(outputs)}")
+    outputs = tuple(outputs)  # (a generator is read once)
+    if not all(isinstance(r, str) for r in outputs):
+        raise TypeError(f"outputs must be a sequence of register names, got {show(outputs)}")
+    names = {r.name for r in program.registers}
+    if unknown := [r for r in outputs if r not in names]:
+        raise ValueError(f"outputs: {show(unknown[0])} is not a register of the program")
+    return outputs
+
+
+def checked_tolerance(value, name: str = "atol") -> float:
+    """A tolerance argument: a finite real number >= 0 (fuzz28 A2: NaN reported equal values
+    as a divergence, inf called any two real values equal, True was taken as 1)."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {show(value)}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+    return float(value)
+
+
 def check_input(program: Program, register: str, symbol: str) -> None:
     """An input symbol must be one the register can hold (a user error otherwise)."""
     if symbol not in program.register(register).symbols:  # type: ignore[operator]
@@ -214,6 +240,7 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
     if not (isinstance(expected, Trace) and isinstance(got, Trace)):  # (fuzz16 B1)
         raise TypeError(f"first_divergence compares two Traces, got {type(expected).__name__} "
                         f"and {type(got).__name__}")
+    atol = checked_tolerance(atol)
     for t, (row_e, row_g) in enumerate(zip(expected.rows, got.rows)):
         for name, a, b in zip(expected.registers, row_e[0], row_g[0]):
             if not _same(a, b, atol):

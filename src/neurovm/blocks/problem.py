@@ -15,6 +15,7 @@ with a one-line message ``SOURCE: what is wrong``; the file format is in
 from __future__ import annotations
 
 import json
+import math
 import numbers
 import os
 from collections.abc import Iterable, Mapping
@@ -343,14 +344,29 @@ def sample_problem(
 # --------------------------------------------------------------------------- enumeration
 
 
+def count_states(blocks: int, bases: int, max_height: int) -> int:
+    """How many arrangements :func:`all_states` lists: ``blocks!`` orders times the ways to
+    split ``blocks`` into ``bases`` tower heights of at most ``max_height``."""
+    ways = [1] + [0] * blocks  # ways[n]: tower heights so far summing to n
+    for _ in range(bases):
+        ways = [sum(ways[n - k] for k in range(min(n, max_height) + 1)) for n in range(blocks + 1)]
+    return math.factorial(blocks) * ways[blocks]
+
+
+MAX_ENUMERATED = 10**6  # states of all_states, (start, goal) pairs of all_problems
+
+
 def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
     """Every arrangement of ``b0``..``b{blocks-1}`` on ``bases`` towers of at most ``max_height``.
 
-    For exhaustive tests on small cases: the count grows like ``bases * (bases+1) * ...``.
+    For exhaustive tests on small cases: the count grows like ``bases * (bases+1) * ...``,
+    so more than MAX_ENUMERATED arrangements, or blocks that do not fit, are refused
+    (fuzz28 B1: 2**63 blocks ran for ever, 6 blocks on 2 bases of 2 gave ``[]``).
     """
-    blocks = _checked_count(blocks, "blocks", 1)
-    bases = _checked_count(bases, "bases", 1)
-    max_height = _checked_count(max_height, "max_height", 1)
+    blocks = _checked_count(blocks, "blocks", 1, maximum=limits.MAX_BASES * limits.MAX_HEIGHT)
+    bases = _checked_count(bases, "bases", 1, maximum=limits.MAX_BASES)
+    max_height = _checked_count(max_height, "max_height", 1, maximum=limits.MAX_HEIGHT)
+    _check_enumerable(blocks, bases, max_height, 1)
     # Insert each new block at any height of any tower with room: every arrangement arises
     # exactly once, because removing its highest-numbered block gives back its one parent.
     states: list[Towers] = [tuple(() for _ in range(bases))]
@@ -367,8 +383,25 @@ def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
     return states
 
 
+def _check_enumerable(blocks: int, bases: int, max_height: int, power: int) -> None:
+    if blocks > bases * max_height:
+        raise NeurovmError(f"blocks {blocks} does not fit on {bases} bases of max_height "
+                           f"{max_height} (at most {bases * max_height})")
+    n = count_states(blocks, bases, max_height)
+    if n**power > MAX_ENUMERATED:
+        what = "arrangements" if power == 1 else "pairs of arrangements"
+        raise NeurovmError(f"{blocks} blocks on {bases} bases of max_height {max_height} have "
+                           f"{n**power:,} {what}, more than the {MAX_ENUMERATED:,} this lists; "
+                           "sample them (sample_problem) instead")
+
+
 def all_problems(blocks: int, bases: int, max_height: int) -> list[Problem]:
-    """Every (start, goal) pair of :func:`all_states` with symbolic distance > 0."""
+    """Every (start, goal) pair of :func:`all_states` with symbolic distance > 0 (at most
+    MAX_ENUMERATED pairs of states)."""
+    blocks = _checked_count(blocks, "blocks", 1, maximum=limits.MAX_BASES * limits.MAX_HEIGHT)
+    bases = _checked_count(bases, "bases", 1, maximum=limits.MAX_BASES)
+    max_height = _checked_count(max_height, "max_height", 1, maximum=limits.MAX_HEIGHT)
+    _check_enumerable(blocks, bases, max_height, 2)
     states = all_states(blocks, bases, max_height)
     pairs = [on_top_pairs(state) for state in states]
     return [

@@ -25,7 +25,7 @@ from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
 from neurovm.errors import NeurovmError
 from neurovm.rvm import RVM, RunResult
-from neurovm.trace import UNDECODABLE, checked_bool, checked_count
+from neurovm.trace import UNDECODABLE, checked_bool, checked_count, checked_seed
 
 if TYPE_CHECKING:
     import torch
@@ -113,7 +113,9 @@ def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
 
 def compiled_restack(num_bases: int, max_height: int, sim: str, seed: int = 0, *,
                      pose_method: str | None = None) -> CompiledNVM:
-    """The compiled (float64) NVM of the restacking program; cached per world and pose table."""
+    """The compiled (float64) NVM of the restacking program; cached per world and pose table
+    (the seed checked first: fuzz28 B3, 0.0 and False found seed 0's entry in the cache)."""
+    seed = checked_seed(seed)
     return _compiled_restack(num_bases, max_height, sim, seed, pose_method)
 
 
@@ -128,7 +130,8 @@ def _compiled_restack(num_bases, max_height, sim, seed, pose_method) -> Compiled
 def restack_nvm(num_bases: int, max_height: int, sim: str, dtype: str = "float32",
                 device: str = "cpu", seed: int = 0, *,
                 pose_method: str | None = None) -> NVM:
-    """The restacking NVM as tensors of ``dtype`` on ``device``; cached."""
+    """The restacking NVM as tensors of ``dtype`` on ``device``; cached (seed checked first)."""
+    seed = checked_seed(seed)
     return _restack_nvm(num_bases, max_height, sim, dtype, device, seed, pose_method)
 
 
@@ -202,6 +205,8 @@ def machine_commands(
         raise TypeError(f"weights must be a dict of connection -> tensor, got "
                         f"{type(weights).__name__}")
     grad, trace = checked_bool(grad, "grad"), checked_bool(trace, "trace")
+    seed = checked_seed(seed)  # (fuzz28 B2: the RVM took seed=nan and device=[] unchecked)
+    check_device(device)
     checked_count(max_ticks, "max_ticks", 1)  # (fuzz23 C2: 0 ran no tick; the CLI's bound)
     if isinstance(problems, Problem):  # (fuzz22 C2: "'Problem' object is not iterable")
         raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
@@ -218,6 +223,17 @@ def machine_commands(
         return _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method)
     return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
                          max_ticks, pose_method)
+
+
+def check_device(device: object) -> None:
+    """A torch device argument: a name ('cpu', 'cuda:0') or a torch.device, whichever machine
+    runs (the RVM ignores it; the NVM checks that it can run there)."""
+    import sys
+
+    torch = sys.modules.get("torch")  # (the RVM path imports no torch)
+    if not isinstance(device, str) and not (torch is not None and isinstance(device, torch.device)):
+        raise TypeError(f"device must be a torch device name such as 'cpu' or 'cuda', got "
+                        f"{type(device).__name__}")
 
 
 def _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method) -> MachineRun:

@@ -44,6 +44,24 @@ class EpisodeResult:
         return asdict(self)
 
 
+def _check_world_arguments(sim: str, world, record, world_seed) -> None:
+    """fuzz28 B2: with ``sim="none"`` a recording asked for was silently not made, and a
+    junk world or world_seed went unread; in PyBullet each is checked for its type."""
+    import os
+
+    from neurovm.trace import checked_seed
+
+    if sim == "none":
+        for name, value in (("record", record), ("world", world), ("world_seed", world_seed)):
+            if value is not None:
+                raise ValueError(f"{name} is for sim='pybullet': the symbolic world has none")
+        return
+    if record is not None and not isinstance(record, (str, os.PathLike)):
+        raise TypeError(f"record must be a file path (.gif or .mp4), got {type(record).__name__}")
+    if world_seed is not None:
+        checked_seed(world_seed, "world_seed")
+
+
 def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: int = 0,
           dtype: str = "float32", device: str = "cpu", world: World | None = None,
           record: str | None = None, trace: bool = False,
@@ -58,6 +76,7 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
     if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"problem must be one of the Problem objects (Problem.from_json, "
                         f"load_problem), got {type(problem).__name__}")
+    _check_world_arguments(sim, world, record, world_seed)
     t0 = time.perf_counter()
     run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
                            seed=seed)

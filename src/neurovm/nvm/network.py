@@ -37,6 +37,7 @@ from neurovm.trace import (
     Trace,
     check_input,
     checked_count,
+    checked_outputs,
     initial_state,
 )
 
@@ -144,7 +145,7 @@ class NVM:
         ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
         batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every)
-        outputs = _checked_outputs(self.compiled.program, outputs)
+        outputs = checked_outputs(self.compiled.program, outputs)
         self._check_batch_fits(batch)
         t0 = time.perf_counter()
         grad = torch.is_grad_enabled()
@@ -339,17 +340,6 @@ def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, i
                          f"writes: run batch=1, not {batch}")
     return batch, max_ticks
 
-
-
-def _checked_outputs(program, outputs) -> tuple[str, ...]:
-    """``outputs`` of :meth:`NVM.run` as register names of ``program`` (fuzz22 C1: "out" was
-    split into 'o', 'u', 't', and an unknown name was taken without a word)."""
-    if isinstance(outputs, str) or not all(isinstance(r, str) for r in outputs):
-        raise TypeError(f"outputs must be a sequence of register names, got {outputs!r:.60}")
-    names = {r.name for r in program.registers}
-    if unknown := [r for r in outputs if r not in names]:
-        raise ValueError(f"outputs: {unknown[0]!r} is not a register of the program")
-    return tuple(outputs)
 
 
 def _range_error(dtype: torch.dtype, what: str) -> NeurovmError:

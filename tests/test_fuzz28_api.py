@@ -1,0 +1,135 @@
+"""fuzz28: public calls given bad arguments refuse them by name, whatever ran before, instead
+of taking them silently (a string split into letters, a NaN tolerance, a recording never
+made) or running for ever."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from clihelp import ROOT
+
+REAL = """\
+.register k a b nil
+.real v 3
+.connection f k v default [0, 0, 0]
+.memory f a [1, 2.5, -3e-1]
+.memory f b [4097.3, 0, 1]
+main:
+    put k a
+    recall f
+    put k b
+    recall f
+    halt
+"""
+
+
+def test_rvm_outputs_are_register_names_as_for_the_nvm() -> None:
+    """A1: run_rvm(outputs="num") recorded the registers 'n', 'u', 'm' (empty), and an
+    unknown name an empty list; a generator is read once, its names kept."""
+    from neurovm.asm import assemble_file
+    from neurovm.rvm import run_rvm
+
+    p = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    with pytest.raises(TypeError, match="outputs must be a sequence of register names"):
+        run_rvm(p, outputs="num")
+    with pytest.raises(ValueError, match="outputs: 'nope' is not a register of the program"):
+        run_rvm(p, outputs=("nope",))
+    with pytest.raises(TypeError, match="outputs must be a sequence"):
+        run_rvm(p, outputs=5)
+    writes = run_rvm(p, outputs=(r for r in ["num"])).outputs["num"]
+    assert writes and writes == run_rvm(p, outputs=["num"]).outputs["num"]
+
+
+def test_first_divergence_tolerance_is_a_finite_number() -> None:
+    """A2: atol NaN reported equal real values as a divergence, inf called 2.5 and 99 equal,
+    True was taken as 1; a negative or text atol failed inside math.isclose."""
+    from neurovm.asm import assemble
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import first_divergence
+
+    p = assemble(REAL, "real.nasm")
+    a = run_rvm(p).trace
+    b = NVM(compile_program(p)).run(batch=1, record=True).trace(0)
+    assert first_divergence(a, b) is None
+    for atol, err in ((math.nan, ValueError), (math.inf, ValueError), (-1, ValueError),
+                      (True, TypeError), ("x", TypeError), (None, TypeError)):
+        with pytest.raises(err, match="atol must be"):
+            first_divergence(a, b, atol)
+    b.rows[3] = (tuple((1.0, 99.0, 0.0) if r == "v" else x
+                       for r, x in zip(b.registers, b.rows[3][0])), b.rows[3][1])
+    assert first_divergence(a, b, 1e-4)["register"] == "v"  # the oracle: 2.5 != 99
+    assert first_divergence(a, b, np.float64(1e-3))["tick"] == 3
+
+
+def test_all_states_refuses_what_cannot_fit_or_be_listed() -> None:
+    """B1: 2**63 blocks ran for ever, 6 blocks on 2 bases of 2 gave [] (sample_problem says
+    they do not fit); the counts it lists are checked against a count by hand."""
+    from neurovm.blocks.problem import all_problems, all_states, count_states, on_top_pairs
+    from neurovm.errors import NeurovmError
+
+    # 2 blocks on 2 bases of height 3: 2 orders x 3 height splits (2-0, 1-1, 0-2) = 6
+    assert len(all_states(2, 2, 3)) == count_states(2, 2, 3) == 6
+    # 3 blocks on 3 bases, unbounded enough: 3 * 4 * 5 arrangements
+    assert len(set(all_states(3, 3, 3))) == count_states(3, 3, 3) == 60
+    states = all_states(3, 3, 3)
+    assert len(all_problems(3, 3, 3)) == sum(
+        1 for s in states for g in states if on_top_pairs(g) - on_top_pairs(s))
+    for args, words in (((2**63, 2, 2), "blocks must be at most"),
+                        ((5, 2, 2), "blocks 5 does not fit on 2 bases of max_height 2"),
+                        ((2, 2**63, 2), "bases must be at most"),
+                        ((2, 2, 2**64), "max_height must be at most"),
+                        ((9, 7, 6), "1,745,089,920 arrangements, more than the 1,000,000")):
+        with pytest.raises(NeurovmError, match=words):
+            all_states(*args)
+    with pytest.raises(NeurovmError, match="does not fit"):
+        all_problems(5, 2, 2)
+    with pytest.raises(NeurovmError, match="pairs of arrangements"):
+        all_problems(6, 3, 3)  # 6! orders x 7 height splits = 5,040 states, 25.4M pairs
+
+
+def test_solve_refuses_world_arguments_the_symbolic_world_cannot_use(tmp_path) -> None:
+    """B2: solve(..., 'none', record='x.gif') made no recording and said nothing; junk seeds,
+    devices, worlds and world seeds were taken whenever the machine or world did not read
+    them."""
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands, solve
+
+    p = sample_problem(np.random.default_rng(0), 3, 5)
+    gif = tmp_path / "x.gif"
+    for kw, err, words in (({"record": str(gif)}, ValueError, "record is for sim='pybullet'"),
+                           ({"world": object()}, ValueError, "world is for sim='pybullet'"),
+                           ({"world_seed": 3}, ValueError, "world_seed is for"),
+                           ({"seed": "x"}, TypeError, "seed must be an integer"),
+                           ({"seed": math.nan}, TypeError, "seed must be an integer"),
+                           ({"device": object()}, TypeError, "device must be a torch device")):
+        with pytest.raises(err, match=words):
+            solve(p, "rvm", "none", **kw)
+    assert not gif.exists()
+    with pytest.raises(TypeError, match="record must be a file path"):
+        solve(p, "rvm", "pybullet", record=12345)
+    with pytest.raises(TypeError, match="world_seed must be an integer"):
+        solve(p, "rvm", "pybullet", world_seed="y")
+    with pytest.raises(TypeError, match="device must be"):
+        machine_commands([p], "rvm", sim="none", device=[])
+    assert solve(p, "rvm", "none", seed=np.int64(3))[0].symbolic_distance == 0
+
+
+def test_the_restacking_nvm_s_seed_is_checked_before_its_cache() -> None:
+    """B3: -0.0, 0.0, np.float64(0) and False were refused in a fresh process but taken once
+    seed 0 had run (they hash as 0, so the cache answered before the check)."""
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import compiled_restack, restack_nvm, solve
+
+    p = sample_problem(np.random.default_rng(0), 3, 5)
+    assert solve(p, "nvm", "none", seed=0)[0].symbolic_distance == 0
+    for s in (-0.0, 0.0, np.float64(0), False):
+        with pytest.raises(TypeError, match="seed must be an integer"):
+            solve(p, "nvm", "none", seed=s)
+        with pytest.raises(TypeError, match="seed must be an integer"):
+            restack_nvm(5, 3, "none", seed=s)
+        with pytest.raises(TypeError, match="seed must be an integer"):
+            compiled_restack(5, 3, "none", s)
