@@ -65,9 +65,9 @@ def test_first_divergence_tolerance_is_a_finite_number() -> None:
     assert first_divergence(a, b, np.float64(1e-3))["tick"] == 3
 
 
-def test_all_states_refuses_what_cannot_fit_or_be_listed() -> None:
-    """B1: 2**63 blocks ran for ever, 6 blocks on 2 bases of 2 gave [] (sample_problem says
-    they do not fit); the counts it lists are checked against a count by hand."""
+def test_all_states_refuses_more_than_it_can_list() -> None:
+    """B1: 2**63 blocks ran for ever (blocks that do not fit have no arrangement: []); the
+    counts it lists are checked against a count by hand."""
     from neurovm.blocks.problem import all_problems, all_states, count_states, on_top_pairs
     from neurovm.errors import NeurovmError
 
@@ -79,14 +79,12 @@ def test_all_states_refuses_what_cannot_fit_or_be_listed() -> None:
     assert len(all_problems(3, 3, 3)) == sum(
         1 for s in states for g in states if on_top_pairs(g) - on_top_pairs(s))
     for args, words in (((2**63, 2, 2), "blocks must be at most"),
-                        ((5, 2, 2), "blocks 5 does not fit on 2 bases of max_height 2"),
                         ((2, 2**63, 2), "bases must be at most"),
                         ((2, 2, 2**64), "max_height must be at most"),
                         ((9, 7, 6), "1,745,089,920 arrangements, more than the 1,000,000")):
         with pytest.raises(NeurovmError, match=words):
             all_states(*args)
-    with pytest.raises(NeurovmError, match="does not fit"):
-        all_problems(5, 2, 2)
+    assert all_states(5, 2, 2) == all_problems(5, 2, 2) == [] and count_states(5, 2, 2) == 0
     with pytest.raises(NeurovmError, match="pairs of arrangements"):
         all_problems(6, 3, 3)  # 6! orders x 7 height splits = 5,040 states, 25.4M pairs
 

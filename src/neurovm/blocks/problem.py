@@ -360,8 +360,8 @@ def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
     """Every arrangement of ``b0``..``b{blocks-1}`` on ``bases`` towers of at most ``max_height``.
 
     For exhaustive tests on small cases: the count grows like ``bases * (bases+1) * ...``,
-    so more than MAX_ENUMERATED arrangements, or blocks that do not fit, are refused
-    (fuzz28 B1: 2**63 blocks ran for ever, 6 blocks on 2 bases of 2 gave ``[]``).
+    so more than MAX_ENUMERATED arrangements are refused (fuzz28 B1: 2**63 blocks ran for
+    ever); blocks that do not fit have none: ``[]``.
     """
     blocks = _checked_count(blocks, "blocks", 1, maximum=limits.MAX_BASES * limits.MAX_HEIGHT)
     bases = _checked_count(bases, "bases", 1, maximum=limits.MAX_BASES)
@@ -384,9 +384,6 @@ def all_states(blocks: int, bases: int, max_height: int) -> list[Towers]:
 
 
 def _check_enumerable(blocks: int, bases: int, max_height: int, power: int) -> None:
-    if blocks > bases * max_height:
-        raise NeurovmError(f"blocks {blocks} does not fit on {bases} bases of max_height "
-                           f"{max_height} (at most {bases * max_height})")
     n = count_states(blocks, bases, max_height)
     if n**power > MAX_ENUMERATED:
         what = "arrangements" if power == 1 else "pairs of arrangements"
