@@ -64,7 +64,10 @@ def check_cycles(compiled, random: set[str]) -> None:
 #: at x32).
 RIN_NEURONS = 32
 #: ... and under this where `jmp` and a register that writes it are both random (valid28 C5:
-#: 60 levels deep, 4 of 32 seeds parted at x32; none of 16 at x64 or with one side random).
+#: 60 levels deep, 4 of 32 seeds parted at x32; none of 16 at x64 or with one side random),
+#: and where a self-recall table of 16 symbols or more walks the register that writes it
+#: (valid29 F1: recursion 50 deep, `n` walked by `dec` and moved into jmp, parted on 1 of
+#: 40 seeds at x32 with no word; countdown's 5 symbols, walked 3 steps, ran equal at x32).
 RIN_BOTH_NEURONS = 64
 
 
@@ -80,12 +83,16 @@ def check_rin_jumps(compiled, random: set[str]) -> None:
                   and c.dst in feeds and c.src not in feeds}:
         feeds |= new
     both = "jmp" in random and len(feeds & random) > 1  # (valid28 C5: jmp and num random)
-    need = RIN_BOTH_NEURONS if both else RIN_NEURONS
+    walked = walked_registers(prog, used, movs=False)
     for r in sorted(feeds & random):
         cd = compiled.codecs[r]
         per = cd.size / max(1, len(cd.symbols))
+        long_walk = r in walked and len(cd.symbols) >= STORED_WALKED_KEYS
+        need = RIN_BOTH_NEURONS if both or long_walk else RIN_NEURONS
         if per < need:
             how = "" if r == "jmp" else ", which writes jmp,"
+            if long_walk:
+                how = f"{how} walked {walked[r]}{',' if how else ''}"
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: `rin` recalls ipt from jmp, and {r!r}{how} holds random "
                 f"codes at {per:.3g} neurons per symbol: a return may open no gate, and the "

@@ -1,0 +1,58 @@
+"""valid29: programs of the 2019 NVM's kind, run NVM against RVM, where a compile-time rule on
+random codes said nothing and the machines parted."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+
+from neurovm.asm import assemble
+from neurovm.nvm import NVM, compile_program
+from neurovm.nvm.capacity import CapacityWarning
+from neurovm.rvm import run_rvm
+from neurovm.trace import first_divergence
+
+
+def deep_recursion(levels: int, per_symbol: int) -> str:
+    """down(n) calls itself, `rin` on n moved into jmp, until `dec` has walked n to nil; on the
+    way back `up` counts c up, so c ends at z{levels} (the oracle)."""
+    z = " ".join(f"z{i}" for i in range(levels + 1))
+    dec = "".join(f".memory dec z{i + 1} z{i}\n" for i in range(levels))
+    up = "".join(f".memory up z{i} z{i + 1}\n" for i in range(levels))
+    return (f".register n {z} nil\n.register c {z} nil\n.register r0\n.mov r0 n jmp\n"
+            f".connection dec n n default nil\n.connection up c c default nil\n.stack 128\n"
+            f".codec n random x{per_symbol}\n"
+            f"main:\n    put n z{levels - 1} | put c z0\n    call down\n    halt\n"
+            "down:\n    mov jmp n\n    rin\n    recall dec\n    call down\n    recall up\n"
+            f"    ret\n{dec}{up}")
+
+
+def test_rin_on_a_register_walked_by_a_long_self_recall_chain_needs_64() -> None:
+    """F1: 50 levels, `n` random at x32 (the `rin` rule's clean size) walked 47 steps by `dec`:
+    the NVM's `rin` found no address at tick 475 on seed 0 with no word. It warns under 64
+    now; at 64 it is silent and equal."""
+    p = assemble(deep_recursion(50, 32), "deep50.nasm")
+    ref = run_rvm(p)
+    assert ref.outcome == "halt" and ref.final["c"] == "z50"  # z49 .. z0: 50 returns count up
+    with pytest.warns(CapacityWarning, match=r"`rin` recalls ipt from jmp, and 'n', which "
+                      r"writes jmp, walked n -> n \('dec'\), holds random codes at 32 neurons "
+                      r"per symbol.*\(\.codec n random x64\)"):
+        compiled = compile_program(p, seed=0)
+    got = NVM(compiled).run(batch=1, record=True).trace(0)
+    assert got.outcome == "fault" and first_divergence(ref.trace, got) is not None  # it parts
+    wide = assemble(deep_recursion(50, 64), "deep50.nasm")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CapacityWarning)
+        for seed in (0, 1):
+            got = NVM(compile_program(wide, seed=seed)).run(batch=1, record=True).trace(0)
+            assert first_divergence(run_rvm(wide).trace, got) is None
+
+
+def test_a_short_walk_into_rin_keeps_the_32_bound() -> None:
+    """The countdown of examples/ (5 symbols, walked 3 steps) stays silent at x32."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CapacityWarning)
+        p = assemble(deep_recursion(3, 32), "short.nasm")  # 5 symbols: under 16
+        got = NVM(compile_program(p, seed=0)).run(batch=1, record=True).trace(0)
+    assert first_divergence(run_rvm(p).trace, got) is None
