@@ -131,3 +131,16 @@ def test_the_restacking_nvm_s_seed_is_checked_before_its_cache() -> None:
             restack_nvm(5, 3, "none", seed=s)
         with pytest.raises(TypeError, match="seed must be an integer"):
             compiled_restack(5, 3, "none", s)
+
+
+def test_more_blocks_than_bases_names_the_problem_file(tmp_path) -> None:
+    """prob29 F5: every other problem error names the file; this one did not."""
+    from clihelp import assert_one_line_error, invoke
+
+    path = tmp_path / "nb4k3.json"
+    path.write_text('{"bases":3,"start":[["b0","b1"],["b2","b3"],[]],'
+                    '"goal":[["b0"],["b1"],["b2","b3"]]}')
+    for command in ("compare", "solve", "trace"):
+        line = assert_one_line_error(*invoke(command, str(path))[::2],
+                                     "needs at most one block per base: 4 blocks on 3 bases")
+        assert line.startswith(f"neurovm: error: {path}: the restacking program"), line

@@ -194,8 +194,12 @@ def test_the_env_bounds_its_frames_and_refuses_options_and_infinite_targets():
         with pytest.raises(err, match=needle):
             PoppyBlocksEnv(num_blocks=2, num_bases=2, render_mode="rgb_array", render_size=size)
     for kw, needle in (({"num_blocks": 5, "num_bases": 3, "max_height": 6},  # (fuzz21 B1:
-                        "max_height 1 to 3 in the PyBullet world"),  # reset refused 12 of 60)
-                       ({"num_blocks": 7, "num_bases": 2, "max_height": 3}, "1 to 6 blocks"),
+                        "max_height 2 to 3 in the PyBullet world"),  # reset refused 12 of 60)
+                       ({"num_blocks": 7, "num_bases": 2, "max_height": 3}, "2 to 6 blocks"),
+                       # (prob29 F3: one block, or towers of one, and every reset refused)
+                       ({"num_blocks": 1, "num_bases": 2}, ("num_blocks 1 does not fit.*"
+                        "every problem is already solved")),
+                       ({"num_blocks": 2, "num_bases": 2, "max_height": 1}, "max_height 2 to 3"),
                        ({"num_blocks": 10**9, "num_bases": 5}, "num_blocks 1000000000 does not fit"),
                        ({"num_blocks": 3, "num_bases": 100000}, "num_bases must be from 2 to 10"),
                        ({"num_blocks": 0, "num_bases": 3}, "num_blocks 0 does not fit"),

@@ -131,12 +131,13 @@ def _restack_cached(num_bases: int, max_height: int, ik_key) -> Program:
     return assemble(restack_source(), "restack.nasm", blocks_machine(num_bases, max_height, ik))
 
 
-def check_solvable(problem: Problem) -> None:
-    """The unstack-then-restack procedure needs a ground spot for every block."""
+def check_solvable(problem: Problem, source: str = "") -> None:
+    """The unstack-then-restack procedure needs a ground spot for every block (``source``:
+    the problem file, named first as every problem error names it; prob29 F5)."""
     if problem.num_blocks > problem.bases:
         raise NeurovmError(
-            f"the restacking program needs at most one block per base: {problem.num_blocks}"
-            f" blocks on {problem.bases} bases"
+            f"{source + ': ' if source else ''}the restacking program needs at most one block "
+            f"per base: {problem.num_blocks} blocks on {problem.bases} bases"
         )
 
 

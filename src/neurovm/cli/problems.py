@@ -34,7 +34,7 @@ from neurovm.errors import NeurovmError, counted, show, show_path
 @json_option
 def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
     """Run the restacking program on one PROBLEM file."""
-    from neurovm.blocks.problem import format_problem, format_towers, load_problem
+    from neurovm.blocks.problem import format_problem, format_towers
     from neurovm.episode import solve as solve_episode
 
     if (record or gui) and sim != "pybullet":
@@ -42,7 +42,7 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
     if record:
         check_video_path(record)
         not_the_input(record, problem, "--record")
-    prob = load_problem(problem)
+    prob = solvable_problem(problem)
     world = None
     if gui:
         from neurovm.sim.world import World
@@ -82,11 +82,10 @@ def episode_summary(ep) -> str:
 @json_option
 def compare(problem, dtype, device, seed, as_json):
     """Run RVM and NVM on PROBLEM without physics and compare their traces tick by tick."""
-    from neurovm.blocks.problem import load_problem
     from neurovm.episode import run_machine
     from neurovm.trace import first_divergence
 
-    prob = load_problem(problem)
+    prob = solvable_problem(problem)
     r = run_machine(prob, "rvm", trace=True)
     n = run_machine(prob, "nvm", trace=True, dtype=dtype, device=device, seed=seed)
     div = first_divergence(r.trace, n.trace)
@@ -113,11 +112,10 @@ def compare(problem, dtype, device, seed, as_json):
 def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_json):
     """Register symbols and open gates for TICKS ticks from START (paper Figure 7C)."""
     from neurovm.blocks.machine import restack_program
-    from neurovm.blocks.problem import load_problem
     from neurovm.episode import run_machine
     from neurovm.trace import format_table
 
-    prob = load_problem(problem)
+    prob = solvable_problem(problem)
     program = restack_program(prob.bases, prob.max_height)
     names = [r.name for r in program.registers]  # checked before the run, not after it
     # (fuzz21 C6: spaces around the names stripped, as --trainable's; one given twice refused)
@@ -178,4 +176,16 @@ def render(problem, out, width, height, seed):
     say(f"wrote {show_path(out)}")
 
 
+def solvable_problem(path):
+    """The problem of the file ``path``, one the restacking program can solve, or a one-line
+    error that names the file (prob29 F5: "more blocks than bases" did not)."""
+    from neurovm.blocks.machine import check_solvable
+    from neurovm.blocks.problem import load_problem
+
+    prob = load_problem(path)
+    check_solvable(prob, show_path(path))
+    return prob
+
+
 COMMANDS = [solve, compare, trace, render]
+

@@ -94,10 +94,13 @@ class PoppyBlocksEnv(gymnasium.Env):
                              f"{limits.MAX_BASES}, got {num_bases}")  # 10**9 blocks is made)
         # (fuzz21 B1: the world holds SIM_MAX_HEIGHT cubes a base, not --sim none's 6)
         top = limits.SIM_MAX_HEIGHT
-        if not 1 <= max_height <= top or not 1 <= num_blocks <= num_bases * max_height:
+        if not 2 <= max_height <= top or not 2 <= num_blocks <= num_bases * max_height:
+            # (prob29 F3: 1 block or towers of 1 were taken, and every reset() that samples
+            # refused them: such a problem is always solved already)
             raise ValueError(f"num_blocks {num_blocks} does not fit on {num_bases} bases of "
-                             f"max_height {max_height} (1 to {num_bases * min(max_height, top)} "
-                             f"blocks, max_height 1 to {top} in the PyBullet world)")
+                             f"max_height {max_height} (2 to {num_bases * min(max_height, top)} "
+                             f"blocks, max_height 2 to {top} in the PyBullet world: with one "
+                             "block, or towers of one, every problem is already solved)")
         self.num_blocks = num_blocks
         self.num_bases = num_bases
         self.max_height = max_height
