@@ -54,7 +54,8 @@ def typed_misfit(text: str, lo: float, hi: float, lo_open: bool = False) -> str 
 #: level (``unstack_from``): at 16 bases a sampled 3-high problem overflows it. 10 bases with
 #: towers of 6 are checked case by case (tests/test_bad_input.py). The world's arc is 0.25 m
 #: long: at 10 bases 8 mm of air is left between neighbouring cubes for the open jaws (a
-#: 7-block problem on 10 bases is solved in PyBullet); beyond, the jaws meet the neighbours.
+#: 7-block problem on 10 bases is solved in PyBullet; 10 blocks on 10 fail in about one
+#: problem of five, README "Where the program fails"); beyond, the jaws meet the neighbours.
 MAX_BASES = 10
 #: Fewest bases the PyBullet world (and the sampler) can lay out on its arc.
 MIN_SIM_BASES = 2
