@@ -257,13 +257,21 @@ def test_towers_reading_places_every_block_once() -> None:
 
 def test_reset_places_cubes_and_reads_them_back() -> None:
     start = [["b3", "b1", "b0"], [], ["b2"], [], [], [], ["b4"]]
-    with World(NUM_BASES) as w:
+    with World(NUM_BASES, settle_steps=0) as w:  # placed as they are, 0.1 mm of air apart
         w.reset(start)
         positions = w.block_positions()
         for k, tower in enumerate(start):
             for h, name in enumerate(tower):
                 np.testing.assert_allclose(positions[name], world.cube_position(k, h, NUM_BASES))
         assert positions["b1"][2] == pytest.approx(0.01 + 0.0201)
+    with World(NUM_BASES) as w:  # landed: each cube on the one below, within 0.05 mm
+        w.reset(start)
+        positions = w.block_positions()
+        assert w.physics_steps == 0  # the settling is the scene's, not the episode's
+        for k, tower in enumerate(start):
+            for h, name in enumerate(tower):
+                np.testing.assert_allclose(positions[name], world.cube_position(k, h, NUM_BASES)
+                                           - [0, 0, 0.0001 * h], atol=5e-5)
         w.settle(120)
         assert w.towers() == start
         assert w.on_top() == {"b3": "b1", "b1": "b0", "b0": None, "b2": None, "b4": None}

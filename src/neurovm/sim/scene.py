@@ -19,6 +19,12 @@ from neurovm.sim.perturb import Perturbation
 
 CUBE_MASS = 2.0  # kg
 AIR = CUBE_PITCH - CUBE_SIDE  # m, between a placed cube and the one under it
+#: Steps a reset runs before the episode (0.3 s, the arm at rest): at its first step every
+#: cube falls for one step before its contact acts (g * dt = 0.041 m/s on a cube, 0.002 on
+#: the ground), then its 0.1 mm of air; by step 48 the fastest moves 1e-4 m/s, by 72 5e-5,
+#: where it stays. Eq. 11 charged that landing as motion, five times over (the stride):
+#: 0.014 for a problem with nothing to move, a fifth of a typical episode's (prob29 F6).
+SETTLE_STEPS = 72
 
 # One colour per block, in block-number order; cycled beyond ten blocks.
 BLOCK_COLOURS = (
@@ -89,3 +95,9 @@ def place_cubes(client: int, towers: Sequence[Sequence[str]], num_bases: int, *,
                     )
             cubes.append((block_number(name), name, body))
     return cubes
+
+
+def settle_cubes(client: int, steps: int) -> None:
+    """Step ``client`` ``steps`` times (the cubes land; the World counts none of them)."""
+    for _ in range(steps):
+        pb.stepSimulation(physicsClientId=client)

@@ -15,8 +15,6 @@ their own and are re-exported here, so ``from neurovm.sim.world import ...`` giv
 from __future__ import annotations
 
 import contextlib
-import math
-import numbers
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Self
@@ -24,7 +22,6 @@ from typing import Self
 import numpy as np
 import pybullet_data
 
-from neurovm import limits
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
 from neurovm.errors import NeurovmError
@@ -72,7 +69,8 @@ from neurovm.sim.motion import (
 )
 from neurovm.sim.perturb import DEFAULT_WORLD, Perturbation, WorldSetting, draw
 from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
-from neurovm.sim.scene import BLOCK_COLOURS, CUBE_MASS, place_cubes
+from neurovm.sim.scene import BLOCK_COLOURS, CUBE_MASS, SETTLE_STEPS, place_cubes, settle_cubes
+from neurovm.sim.world_checks import check_settings, checked_bases
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
@@ -109,34 +107,6 @@ DEFAULT_SOLVER_RESIDUAL = 1e-7
 # --------------------------------------------------------------------------- the world
 
 
-def checked_bases(num_bases) -> int:
-    """``num_bases`` of a PyBullet world or pose table: an integer from 2 to
-    ``limits.MAX_BASES`` (as every problem's), else a one-line NeurovmError."""
-    if (isinstance(num_bases, bool) or not isinstance(num_bases, int)
-            or not 2 <= num_bases <= limits.MAX_BASES):
-        raise NeurovmError(f"num_bases must be an integer from 2 to {limits.MAX_BASES}, "
-                           f"got {repr(num_bases)[:40]}")
-    return num_bases
-
-
-
-def _check_settings(**kw) -> None:
-    """A World's switches are booleans, its solver settings numbers in range (fuzz24 C5:
-    fast="no" was taken as true, solver_iterations -1 and residual NaN went to PyBullet)."""
-    from neurovm.trace import checked_bool, checked_count
-
-    for name, value in kw.items():
-        if name == "solver_iterations":
-            checked_count(value, name, 1)
-        elif name == "solver_residual":  # (numpy numbers too: fuzz25 C1)
-            if (isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real)
-                    or not math.isfinite(value) or value < 0):
-                raise ValueError(f"solver_residual must be a finite number >= 0, got "
-                                 f"{value!r:.40}")
-        else:
-            checked_bool(value, name)
-
-
 class World:
     """A PyBullet scene: ground plane, Poppy Ergo Jr at the origin, cubes on ``num_bases``.
 
@@ -162,6 +132,9 @@ class World:
             stillness: they are placed at rest, and a touch wakes them (and the cubes in
             contact with them). Bullet still integrates the first step, so an upper cube
             drops its 0.1 mm of air before it sleeps.
+        settle_steps: physics steps :meth:`reset` runs, the arm held at rest, before the
+            episode, so the cubes have landed (scene.SETTLE_STEPS; 0: none, the scene of
+            2026-12-24 and before, whose first step's settling eq. 11 charged as motion).
         motion_norm: what sets a motion's duration, ``"linf"`` or ``"l2"`` (sim.motion).
         feedforward: command the interpolation's joint velocity as the target velocity (the
             joints follow without lag) instead of 0 (they lag ~4 steps); default True.
@@ -181,19 +154,21 @@ class World:
         solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
         solver_residual: float = DEFAULT_SOLVER_RESIDUAL,
         sleep_at_reset: bool = False,
+        settle_steps: int = SETTLE_STEPS,
         motion_norm: str = DEFAULT_MOTION_NORM,
         feedforward: bool = DEFAULT_FEEDFORWARD,
         setting: WorldSetting = DEFAULT_WORLD,
     ) -> None:
         self.num_bases = checked_bases(num_bases)
-        _check_settings(gui=gui, fast=fast, solver_iterations=solver_iterations,
+        check_settings(gui=gui, fast=fast, solver_iterations=solver_iterations,
                         solver_residual=solver_residual, sleep_at_reset=sleep_at_reset,
-                        feedforward=feedforward)
+                        feedforward=feedforward, settle_steps=settle_steps)
         self.fast = fast
         self.gui = gui
         self.solver_iterations = solver_iterations
         self.solver_residual = solver_residual
         self.sleep_at_reset = sleep_at_reset
+        self.settle_steps = settle_steps
         self.motion_norm = checked_motion_norm(motion_norm)
         self.feedforward = feedforward
         if not isinstance(setting, WorldSetting):
@@ -316,6 +291,10 @@ class World:
         cubes.sort()
         self._cubes = {name: body for _, name, body in cubes}
         self._cube_ids = tuple(body for _, _, body in cubes)
+        if cubes and self.settle_steps:
+            self._prepare_to_step()  # (the contact threshold is process-wide)
+            settle_cubes(c, self.settle_steps)
+            set_joint_angles(self._robot, self._zeros, c)  # at rest exactly, as ever
         self.physics_steps = 0
         if self.gui:
             pb.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 1, physicsClientId=c)
