@@ -56,3 +56,26 @@ def test_a_short_walk_into_rin_keeps_the_32_bound() -> None:
         p = assemble(deep_recursion(3, 32), "short.nasm")  # 5 symbols: under 16
         got = NVM(compile_program(p, seed=0)).run(batch=1, record=True).trace(0)
     assert first_divergence(run_rvm(p).trace, got) is None
+
+
+def test_the_rewritten_table_warning_names_the_table_the_value_came_from() -> None:
+    """F4: a table only ever stored, with values the heap's `rem` recalled, was said to
+    "store back what it recalled from it"; the warning names the heap now, and a table
+    that does store back its own recall keeps the old words."""
+    heap = (".heap 4\n.register val x0 x1 x2 x3 nil\n.register k k0 k1 k2 k3 nil\n"
+            ".connection out k val plastic default nil\n.mov hv val\n.codec k random x16\n"
+            ".codec hp random x16\nmain:\n    put hp h0 | put hv x1\n    mem\n"
+            "    put hp h1 | put hv x2\n    mem\n" + "".join(
+                f"    put hp h{i} | put k k{i}\n    rem\n    mov val hv\n    store out\n"
+                for i in (0, 1)) + "    halt\n")
+    with pytest.warns(CapacityWarning, match=r"the plastic table 'out' is keyed by random "
+                      r"codes of 'k' at 16 neurons per symbol, and the run stores into it "
+                      r"what it recalled from the heap, keyed by random codes too") as said:
+        compile_program(assemble(heap, "f4.nasm"), seed=0)
+    assert not any("stores back" in str(w.message) for w in said)
+    own = (".register w a b nil\n.register n c0 c1 c2 nil\n.codec w random x16\n"
+           ".connection freq w n plastic default c0\n.connection up n n default c2\n"
+           ".memory up c0 c1\n.memory up c1 c2\nmain:\n    put w a\n    recall freq\n"
+           "    recall up\n    store freq\n    halt\n")
+    with pytest.warns(CapacityWarning, match="the run stores back what it recalled from it"):
+        compile_program(assemble(own, "own.nasm"), seed=0)

@@ -194,8 +194,9 @@ def check_walked_comparisons(compiled, drifted: dict, random: set[str]) -> None:
 REWRITTEN_TABLE_NEURONS = 64
 
 
-def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str]) -> bool:
-    """Whether a `store` of ``table`` (the heap's `mem`) stores a value that the code before
+def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str]) -> str | None:
+    """The table of ``noisy`` (``table`` itself, or another) from which the code recalled
+    a value that a `store` of ``table`` (the heap's `mem`) stores, else None: the code before
     it recalled from a table of ``noisy`` (those keyed by random codes, ``table`` among
     them: valid25 A4, two tables storing into each other), directly or through recalls,
     movs, a push and pop of the value register (`recall freq`, `call bump`, `store freq`;
@@ -204,8 +205,9 @@ def _stores_what_it_recalled(prog, table, pred: list[set[int]], noisy: set[str])
     in first is clean: counter.nasm's `stop`, valid14's storeloop and valid19's wear ran
     equal at x16 on 16 of 16 seeds."""
     sites = [(i, table.dst) for i, ins in enumerate(prog.code) if table.name in ins.stores]
-    return bool(trace_back(prog, pred, sites,
-                           lambda reg, w, ins: w is not None and w.name in noisy or None))
+    got = trace_back(prog, pred, sites,
+                     lambda reg, w, ins: w.name if w is not None and w.name in noisy else None)
+    return got or None
 
 
 def _carried(prog, seeds: dict[str, str], used: set[str], skip: set[str]) -> dict[str, str]:
@@ -254,13 +256,19 @@ def check_rewritten_tables(compiled, random: set[str]) -> bool:
         if per >= REWRITTEN_TABLE_NEURONS:
             continue
         pred = pred or predecessors(successors(prog))
-        if _stores_what_it_recalled(prog, c, pred, noisy):
-            name = {"__heap": "the heap"}.get(c.name, f"the plastic table {c.name!r}")
+        if source := _stores_what_it_recalled(prog, c, pred, noisy):
+            def named(t: str) -> str:
+                return {"__heap": "the heap"}.get(t, f"the plastic table {t!r}")
+
             how = "" if key == c.src else f"patterns recalled into {c.src!r} from "
+            # (valid29 F4: a table only stored, from the heap, was said to store back)
+            what = ("stores back what it recalled from it" if source == c.name else
+                    f"stores into it what it recalled from {named(source)}, keyed by random "
+                    "codes too")
             warnings.warn(CapacityWarning(
-                f"{prog.source_file}: {name} is keyed by {how}random codes of "
-                f"{key!r} at {per:.3g} neurons per symbol, and the run stores back what it "
-                "recalled from it: each store's crosstalk leaks into the other keys' cells, "
+                f"{prog.source_file}: {named(c.name)} is keyed by {how}random codes of "
+                f"{key!r} at {per:.3g} neurons per symbol, and the run {what}: each "
+                "store's crosstalk leaks into the other keys' cells, "
                 f"and the NVM may part from the RVM; give {key!r} "
                 f"{REWRITTEN_TABLE_NEURONS} or more per symbol "
                 f"(.codec {key} random x{REWRITTEN_TABLE_NEURONS})"), stacklevel=4)
