@@ -144,3 +144,24 @@ def test_more_blocks_than_bases_names_the_problem_file(tmp_path) -> None:
         line = assert_one_line_error(*invoke(command, str(path))[::2],
                                      "needs at most one block per base: 4 blocks on 3 bases")
         assert line.startswith(f"neurovm: error: {path}: the restacking program"), line
+
+
+def test_validate_resume_refuses_physics_steps_no_episode_can_take(tmp_path) -> None:
+    """C1: a trial record with 10**12 physics steps (or the RVM's 0) was summarized."""
+    import json
+
+    from clihelp import assert_one_line_error, invoke
+
+    out = tmp_path / "v"
+    args = ("validate", "--blocks", "3", "--trials", "2", "--seed", "0", "--workers", "1",
+            "--out", str(out))
+    assert invoke(*args)[0] == 0
+    lines = (out / "trials.jsonl").read_text().splitlines()
+    first = json.loads(lines[0])
+    assert first["traces_equal"] and len(first["nvm_penalties"]) == 9
+    for key, value, words in (("rvm_physics_steps", 10**12, "exceed what 9 motions can take"),
+                              ("nvm_physics_steps", 10**12, "exceed what 9 motions can take"),
+                              ("rvm_physics_steps", 0, "fewer than its motions")):
+        bad = dict(first, **{key: value})
+        (out / "trials.jsonl").write_text("\n".join([json.dumps(bad), *lines[1:]]) + "\n")
+        assert_one_line_error(*invoke(*args, "--resume")[::2], "trials.jsonl:1:", key, words)

@@ -6,6 +6,7 @@ problem (a line that contradicts itself is refused, not summarized)."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from neurovm import limits
@@ -141,8 +142,12 @@ def _check_results(rec: dict) -> None:
             _check_missing(rec, m, p)
         if rec[f"{m}_network_seconds"] > rec[f"{m}_seconds"] * (1 + 1e-9):  # (fuzz16 A5)
             raise ValueError(f"{m}_network_seconds exceed {m}_seconds, the episode they are in")
-    if rec["nvm_physics_steps"] < len(rec["nvm_penalties"]):  # a step per motion at least
-        raise ValueError("nvm_physics_steps are fewer than its motions (nvm_penalties)")
+    motions = len(rec["nvm_penalties"])  # the RVM's too where the traces are equal
+    for m in ("nvm", "rvm") if rec["traces_equal"] else ("nvm",):
+        if rec[f"{m}_physics_steps"] < motions:  # a step per motion at least
+            raise ValueError(f"{m}_physics_steps are fewer than its motions (nvm_penalties)")
+        if rec[f"{m}_physics_steps"] > motions * _most_motion_steps():  # (fuzz28 C1: 10**12)
+            raise ValueError(f"{m}_physics_steps exceed what {motions} motions can take")
     total, pens = rec["nvm_movement_penalty"], rec["nvm_penalties"]
     if abs(sum(pens) - total) > 1e-3 * total + 1e-6:  # (4 digits each)
         raise ValueError(f"nvm_penalties add up to {sum(pens):.6g}, not nvm_movement_penalty "
@@ -163,3 +168,13 @@ def _check_missing(rec: dict, m: str, problem: dict) -> None:
             f"{m}_symbolic_distance"]:
         raise ValueError(f"{m}_missing_pairs must be {rec[f'{m}_symbolic_distance']} distinct "
                          f"pairs ({m}_symbolic_distance), got {len(pairs)}")
+
+
+def _most_motion_steps() -> int:
+    """The most physics steps one motion can take: the longest joint-space move within
+    MAX_JOINT_TARGET of 0, by the L2 norm (the longer one), at JOINT_SPEED."""
+    from neurovm.blocks.vocabulary import NUM_JOINTS
+    from neurovm.sim.motion import JOINT_SPEED, MAX_JOINT_TARGET, TIME_STEP
+
+    longest = math.sqrt(NUM_JOINTS) * 2 * MAX_JOINT_TARGET
+    return math.ceil(longest / JOINT_SPEED / TIME_STEP) + 1
