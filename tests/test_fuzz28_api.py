@@ -165,3 +165,27 @@ def test_validate_resume_refuses_physics_steps_no_episode_can_take(tmp_path) -> 
         bad = dict(first, **{key: value})
         (out / "trials.jsonl").write_text("\n".join([json.dumps(bad), *lines[1:]]) + "\n")
         assert_one_line_error(*invoke(*args, "--resume")[::2], "trials.jsonl:1:", key, words)
+
+
+def test_a_cached_pose_turned_by_a_full_turn_is_solved_again(tmp_path, monkeypatch) -> None:
+    """D1: a joint of a cached pose + 2 pi kept every fingertip in place, so the FK check
+    passed, and the arm turned a whole revolution on its way there, knocking the tower: the
+    cache now holds the solver's wrapped angles ([-pi, pi]) only."""
+    import json
+
+    from neurovm.sim import ik
+
+    monkeypatch.setenv("NEUROVM_CACHE", str(tmp_path))
+    ik._cached_table.cache_clear()
+    try:
+        first = ik.pose_table(3)
+        (path,) = tmp_path.glob("ik-*.json")
+        data = json.loads(path.read_text())
+        data["poses"]["to1_0"][0] += 2 * math.pi
+        path.write_text(json.dumps(data))
+        ik._cached_table.cache_clear()
+        again = ik.pose_table(3)
+        np.testing.assert_allclose(again["to1_0"], first["to1_0"], atol=1e-12)
+        assert abs(json.loads(path.read_text())["poses"]["to1_0"][0]) <= math.pi  # rewritten
+    finally:
+        ik._cached_table.cache_clear()

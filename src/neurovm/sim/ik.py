@@ -50,7 +50,6 @@ from neurovm.errors import NeurovmError
 from neurovm.sim import short_poses as sp
 from neurovm.sim import world as w
 from neurovm.sim._pybullet import pb
-from neurovm.sim.motion import MAX_JOINT_TARGET
 from neurovm.sim.short_poses import short_template, template_symbols
 
 IK_ITERATIONS = 1000  # per calculateInverseKinematics2 call
@@ -252,6 +251,9 @@ def _cache_path(num_bases: int, method: str) -> Path:
     return cache_dir() / f"ik-{cache_key(num_bases, method)}.json"
 
 
+WRAPPED = math.pi + 1e-12  # rad: a solved pose's angles lie in [-pi, pi] (:func:`_wrap`)
+
+
 def _number(x, bound: float) -> bool:
     """``x`` is a JSON number (not a bool or a string) with ``|x| <= bound``."""
     return (isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
@@ -263,7 +265,9 @@ def _read_cache(
 ) -> tuple[dict[str, np.ndarray], dict[str, float]] | None:
     """The cached table, or None (solve again and overwrite) unless the file is a regular
     file written for these bases and method, every pose six numeric angles within
-    MAX_JOINT_TARGET and every error a finite length >= 0."""
+    [-pi, pi] (the solver wraps them so: fuzz28 D1, a joint turned by 2 pi kept every
+    fingertip where it was, and the arm turned a full revolution on the way, knocking the
+    tower) and every error a finite length >= 0."""
     try:
         if not path.is_file():  # missing, or a FIFO or device that would block
             return None
@@ -276,7 +280,7 @@ def _read_cache(
     except (OSError, ValueError, KeyError, TypeError, RecursionError):  # (fuzz17 A1: nesting)
         return None  # missing or damaged: solve again and overwrite
     if not all(isinstance(p, list) and len(p) == NUM_JOINTS
-               and all(_number(a, MAX_JOINT_TARGET) for a in p) for p in poses):
+               and all(_number(a, WRAPPED) for a in p) for p in poses):
         return None
     if not all(_number(e, 1.0) and e >= 0 for e in errors.values()):  # metres
         return None
