@@ -79,3 +79,27 @@ def test_the_rewritten_table_warning_names_the_table_the_value_came_from() -> No
            "    recall up\n    store freq\n    halt\n")
     with pytest.warns(CapacityWarning, match="the run stores back what it recalled from it"):
         compile_program(assemble(own, "own.nasm"), seed=0)
+
+
+def test_final_memories_are_compared_too() -> None:
+    """F2: with every tick's registers equal, two keys of a plastic table that the run never
+    stored read back `s1` on the NVM (`nil` on the RVM), and `run --machine both` said
+    "traces equal" with exit 0. The final memories are compared now."""
+    from clihelp import ROOT, invoke
+    from neurovm.trace import first_memory_divergence
+
+    rvm = {"q0": {"s4": "nil", "s2": "s9"}, "v": {"a": (1.0, 2.5)}}
+    assert first_memory_divergence(rvm, {"q0": {"s4": "nil", "s2": "s9"},
+                                         "v": {"a": (1.00001, 2.5), "b": (1e-9, 0.0)}}) is None
+    assert first_memory_divergence(rvm, {"q0": {"s4": "s1", "s2": "s9"}, "v": rvm["v"]}) == {
+        "connection": "q0", "key": "s4", "expected": "nil", "got": "s1"}
+    assert first_memory_divergence(rvm, {"q0": {"s2": "s9", "s7": "s1"}, "v": rvm["v"]})[
+        "key"] == "s4"  # a key one side lacks holds nothing there
+    assert first_memory_divergence(rvm, {"q0": rvm["q0"], "v": {"a": (1.0, 2.6)}})["got"] == [
+        1.0, 2.6]
+    code, out, _ = invoke("run", str(ROOT / "examples" / "linked_list.nasm"), "--machine",
+                          "both", "--json")
+    import json
+
+    got = json.loads(out)
+    assert code == 0 and got["memories_equal"] and got["first_memory_divergence"] is None

@@ -256,6 +256,24 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
     return None
 
 
+def first_memory_divergence(expected: dict, got: dict, atol: float = 1e-4) -> dict | None:
+    """The first (connection, key, expected, got) where two runs' final plastic memories
+    differ (``RunResult.memories``), or None (valid29 F2: a key never stored read back
+    another symbol on the NVM, with every tick's registers equal). A key missing on one side
+    holds nothing there (``None``); real vectors compare as :func:`first_divergence`'s."""
+    atol = checked_tolerance(atol)
+    for name in sorted(set(expected) | set(got)):
+        a, b = expected.get(name, {}), got.get(name, {})
+        real = any(isinstance(v, tuple) for v in (*a.values(), *b.values()))
+        keys = sorted(a) if real else sorted(set(a) | set(b))  # (an unset real key: ~0)
+        for k in keys:
+            x, y = a.get(k), b.get(k)
+            if not (x is not None and y is not None and _same(x, y, atol)) and x != y:
+                return {"connection": name, "key": k, "expected": None if x is None else _fmt(x),
+                        "got": None if y is None else _fmt(y)}
+    return None
+
+
 def source_at(trace: Trace, program: Program, t: int) -> str:
     """The source of the instruction whose gates act at tick ``t`` (read from ``ipt`` at
     t - 1): ``LINE: TEXT``, the firmware's note, ``boot`` at tick 0, or "" where ``ipt``

@@ -52,7 +52,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
     two machines' traces)."""
     from neurovm.asm import assemble_file
     from neurovm.runner import run_program
-    from neurovm.trace import first_divergence, format_table
+    from neurovm.trace import first_divergence, first_memory_divergence, format_table
 
     p = assemble_file(program)
     machines = ("rvm", "nvm") if machine == "both" else (machine,)
@@ -60,9 +60,10 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
     results = {m: run_program(p, m, start=start, inputs=inputs, max_ticks=max_ticks,
                               record=record, seed=seed, dtype=dtype, device=device)
                for m in machines}
-    div = None
+    div = mdiv = None
     if machine == "both":
         div = first_divergence(results["rvm"].trace, results["nvm"].trace)
+        mdiv = first_memory_divergence(results["rvm"].memories, results["nvm"].memories)
     if show_trace:  # human text: on stderr when stdout carries the JSON object
         for m, res in results.items():
             if len(results) > 1:
@@ -71,15 +72,19 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
     if as_json:
         out = {m: _result_json(res, p if show_trace else None) for m, res in results.items()}
         emit(out[machine] if machine != "both" else
-             {**out, "traces_equal": div is None, "first_divergence": div})
+             {**out, "traces_equal": div is None, "first_divergence": div,
+              "memories_equal": mdiv is None, "first_memory_divergence": mdiv})
     else:
         for m, res in results.items():
             say(f"{m.upper()}: {res.outcome} after {counted(res.ticks, 'tick')}"
                 + (f" ({res.message})" if res.message else ""))
         if machine == "both":
             say(divergence_text(div))
+            if mdiv is not None:  # (valid29 F2: with every tick's registers equal)
+                say(f"final memories differ: {mdiv['connection']}[{mdiv['key']}] holds "
+                    f"{mdiv['expected']} on the RVM, {mdiv['got']} on the NVM")
         _final_table(results)
-    if div is not None or any(res.outcome != "halt" for res in results.values()):
+    if div is not None or mdiv is not None or any(res.outcome != "halt" for res in results.values()):
         sys.exit(1)
 
 
