@@ -189,3 +189,30 @@ def test_a_cached_pose_turned_by_a_full_turn_is_solved_again(tmp_path, monkeypat
         assert abs(json.loads(path.read_text())["poses"]["to1_0"][0]) <= math.pi  # rewritten
     finally:
         ik._cached_table.cache_clear()
+
+
+LEAK = """
+import os, sys
+if sys.argv[1] == "cli":
+    from neurovm.cli import _one_line_warnings
+    _one_line_warnings()
+import multiprocessing as mp
+lock = mp.get_context("spawn").Lock()  # registered with multiprocessing's resource tracker
+os._exit(0)  # as a pool stopped with work in flight: nothing unregisters it
+"""
+
+
+def test_the_resource_tracker_keeps_quiet_about_a_stopped_pool() -> None:
+    """E1: `train` stopped by SIGTERM while its held-out pool had work in flight printed
+    "aborted" and then the resource tracker's two-line warning about leaked semaphores (it
+    cleans them up). Its process starts with neurovm's -W options, which now quiet it; the
+    plain interpreter shows what the test would catch."""
+    import subprocess
+    import sys
+
+    def stderr_of(mode: str) -> str:
+        return subprocess.run([sys.executable, "-c", LEAK, mode], check=False, capture_output=True,
+                              text=True, timeout=120, cwd=ROOT).stderr
+
+    assert "leaked semaphore" in stderr_of("plain")
+    assert stderr_of("cli") == ""

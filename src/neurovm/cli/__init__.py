@@ -358,6 +358,12 @@ def _one_line_warnings() -> None:
     fmt.neurovm = True  # type: ignore[attr-defined]
     warnings.formatwarning = fmt
     warnings.filterwarnings("once", module="tqdm")  # (one per bar otherwise)
+    # fuzz28 E1: a run stopped while its worker pool had work in flight left the pool's
+    # semaphores to multiprocessing's resource tracker, whose own process (started with
+    # this process's -W options) cleans them up and said so in two lines after "aborted".
+    quiet = "ignore::UserWarning:multiprocessing.resource_tracker"
+    if quiet not in sys.warnoptions:
+        sys.warnoptions.append(quiet)
 
 
 def _one_torch_thread() -> None:
