@@ -134,7 +134,7 @@ def test_a_cube_draw_does_not_depend_on_where_it_stands():
     p = draw(SHAKY, 11)
     assert p.cube(2, CUBE_SIDE, CUBE_MASS) == draw(SHAKY, 11).cube(2, CUBE_SIDE, CUBE_MASS)
     assert p.cube(2, CUBE_SIDE, CUBE_MASS) != p.cube(1, CUBE_SIDE, CUBE_MASS)
-    with World(3, setting=SHAKY) as w:
+    with World(3, setting=SHAKY, settle_steps=0) as w:  # (the draw as placed, not landed)
         w.reset([["b0", "b1"], [], ["b2"]], seed=11)
         one = _start_poses(w)["b2"]
         w.reset([["b2"], ["b0"], ["b1"]], seed=11)
@@ -152,7 +152,7 @@ def test_a_cube_draw_does_not_depend_on_where_it_stands():
 def test_jitter_moves_start_cubes_within_its_bounds(seed):
     s = WorldSetting(base_jitter=0.004, yaw_jitter=0.2)
     towers = [["b0", "b1", "b3"], [], ["b2"]]
-    with World(3, setting=s) as w:
+    with World(3, setting=s, settle_steps=0) as w:  # (as placed, not landed)
         w.reset(towers, seed=seed)
         poses = _start_poses(w)
     moved = 0.0
@@ -172,7 +172,7 @@ def test_jitter_moves_start_cubes_within_its_bounds(seed):
 def test_mass_size_and_friction_are_as_set():
     s = WorldSetting(size_spread=0.1, mass_spread=0.5, friction_scale=0.3)
     towers = [["b0", "b1", "b3"], [], ["b2"]]
-    with World(3, setting=s) as w, World(3) as plain:
+    with World(3, setting=s, settle_steps=0) as w, World(3) as plain:  # (as placed)
         w.reset(towers, seed=5)
         plain.reset(towers)
         c, cubes = w.client, w.cube_ids
