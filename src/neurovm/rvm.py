@@ -20,6 +20,7 @@ from neurovm.trace import (
     RunResult,
     Trace,
     check_input,
+    checked_bool,
     checked_count,
     checked_outputs,
     initial_state,
@@ -102,6 +103,7 @@ class RVM:
         on_tick: Callable[[int, dict[str, Value]], None] | None = None,
     ) -> RunResult:
         max_ticks = checked_count(max_ticks, "max_ticks")
+        trace = checked_bool(trace, "trace")  # (fuzz28 F1: "no" or NaN recorded a trace)
         outputs = checked_outputs(self.program, outputs)
         t0 = time.perf_counter()
         regs = tuple(r.name for r in self.program.registers)

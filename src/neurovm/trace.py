@@ -32,11 +32,24 @@ class Trace:
         return len(self.rows) - 1
 
     def value(self, tick: int, register: str) -> Value:
-        return self.rows[tick][0][self.registers.index(register)]
+        """``register``'s symbol at ``tick`` (0 to ``len(rows) - 1``; fuzz28 F1: 2**63 gave a
+        bare IndexError from the rows list)."""
+        import numbers
+
+        if isinstance(tick, bool) or not isinstance(tick, numbers.Integral):
+            raise TypeError(f"tick must be an integer, got {show(tick)}")
+        if not 0 <= tick < len(self.rows):
+            raise IndexError(f"tick {tick} is not in the trace: it has {len(self.rows)} rows "
+                             f"(ticks 0 to {len(self.rows) - 1})")
+        if register not in self.registers:
+            raise ValueError(f"register {show(register)} is not in the trace")
+        return self.rows[int(tick)][0][self.registers.index(register)]
 
     def to_json(self, program=None) -> dict:
         """Rows of ``tick``, ``values`` and ``gates``; given the ``program`` that ran, also
         ``source``: the line whose gates act at that tick (as :func:`format_table` shows it)."""
+        if program is not None and not isinstance(program, Program):
+            raise TypeError(f"program must be a Program or None, got {show(program)}")
         rows = []
         for t, (vals, g) in enumerate(self.rows):
             row = {"tick": t, "values": [list(v) if isinstance(v, tuple) else v for v in vals],
@@ -81,9 +94,12 @@ def check_input_source(source: object) -> None:
         raise TypeError("inputs must be the symbols in order (a list) or a function "
                         f"(tick, register) -> symbol, not a {type(source).__name__}"
                         + (": split it, e.g. 'a b'.split()" if isinstance(source, (str, bytes)) else ""))
-    if source is not None and not callable(source) and not hasattr(source, "__iter__"):
-        raise TypeError("inputs must be the symbols in order (a list) or a function "
-                        f"(tick, register) -> symbol, got {type(source).__name__}")
+    if source is not None and not callable(source):
+        try:  # (fuzz28 F1: a 0-d torch tensor has __iter__ but cannot be iterated)
+            iter(source)  # type: ignore[call-overload]
+        except TypeError:
+            raise TypeError("inputs must be the symbols in order (a list) or a function "
+                            f"(tick, register) -> symbol, got {show(source)}") from None
 
 
 class InputStream:
@@ -156,7 +172,10 @@ def checked_outputs(program: Program, outputs) -> tuple[str, ...]:
     A1: "out" was split into 'o', 'u', 't', and an unknown name gave an empty list)."""
     if isinstance(outputs, (str, bytes)) or not isinstance(outputs, Iterable):
         raise TypeError(f"outputs must be a sequence of register names, got {show(outputs)}")
-    outputs = tuple(outputs)  # (a generator is read once)
+    try:
+        outputs = tuple(outputs)  # (a generator is read once)
+    except TypeError:  # (fuzz28 F1: a 0-d torch tensor)
+        raise TypeError(f"outputs must be a sequence of register names, got {show(outputs)}") from None
     if not all(isinstance(r, str) for r in outputs):
         raise TypeError(f"outputs must be a sequence of register names, got {show(outputs)}")
     names = {r.name for r in program.registers}
@@ -291,6 +310,10 @@ def source_at(trace: Trace, program: Program, t: int) -> str:
 def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10,
                  registers: tuple[str, ...] | None = None) -> str:
     """Register symbols and open gates tick by tick, as in the paper's Figure 7C."""
+    if not isinstance(trace, Trace):  # (fuzz28 F1: AttributeError deep inside)
+        raise TypeError(f"trace must be a Trace, got {show(trace)}")
+    if not isinstance(program, Program):
+        raise TypeError(f"program must be a Program, got {show(program)}")
     start = checked_count(start, "start")  # (fuzz24 B1: -5 printed the trace's last rows)
     ticks = checked_count(ticks, "ticks", 1)
     if isinstance(registers, str) or not (registers is None or (

@@ -137,6 +137,8 @@ def block_range(text: str, option: str = "--blocks", top: int = limits.MAX_BLOCK
             raise NeurovmError(f"{option}: block counts must be >= {bottom}, got {show(text)}")
         if hi > top:
             raise NeurovmError(f"{option}: block counts must be at most {top}, got {show(text)}")
+        if twice := out.intersection(range(lo, hi + 1)):  # (fuzz28 E2: 2,2 was taken as 2)
+            raise NeurovmError(f"{option}: block count {min(twice)} given twice, got {show(text)}")
         out.update(range(lo, hi + 1))
     return sorted(out)
 

@@ -30,6 +30,7 @@ import numpy as np
 from neurovm.blocks.problem import Problem, pairs_of_relation, symbolic_distance_of_pairs
 from neurovm.errors import NeurovmError, show
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
+from neurovm.trace import checked_bool
 
 if TYPE_CHECKING:
     from neurovm.sim.render import MotionRecorder
@@ -115,6 +116,11 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
     except (TypeError, ValueError):
         raise ValueError(f"joints must be [T, 6] angles and noise None or [T, 6] (the same "
                          f"T), got {str(joints)[:40]!r} and noise {str(noise)[:40]!r}") from None
+    trajectory, frames, cubes = (checked_bool(trajectory, "trajectory"),  # (fuzz28 F1:
+                                 checked_bool(frames, "frames"), checked_bool(cubes, "cubes"))
+    if recorder is not None and not callable(getattr(recorder, "on_step", None)):
+        raise TypeError(f"recorder must have an on_step(i) method (a MotionRecorder) or be "
+                        f"None, got {show(recorder)}")  # (fuzz28 F1: failed after the reset)
     targets = joints if z is None else joints + z
     start = [list(t) for t in problem.start]
     world.reset(start, seed=world_seed)

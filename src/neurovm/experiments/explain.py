@@ -38,7 +38,9 @@ def explain_checkpoint(path, top: int = 5) -> dict:
     prog = compiled.program
     report: dict = {"checkpoint": str(path), "iterations": int(ckpt["iteration"]), "connections": {}}
     for name, tuned in ckpt["weights"].items():
-        w0 = ckpt["initial"][name].double()
+        # this machine's compiled W(0), not the checkpoint's `initial`: that may be off by
+        # the IK's tolerance (fuzz28 E3: a 0.01 shift was reported as training)
+        w0 = compiled.weights[name].to(tuned.dtype).double()
         w1 = tuned.double()
         c = prog.connection(name)
         keys = compiled.codecs[c.src]

@@ -23,7 +23,7 @@ from collections.abc import Sequence
 
 import torch
 
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.nvm import tick
 from neurovm.nvm.capacity import check_real_precision
 from neurovm.nvm.compile import CompiledNVM
@@ -36,6 +36,7 @@ from neurovm.trace import (
     InputStream,
     Trace,
     check_input,
+    checked_bool,
     checked_count,
     checked_outputs,
     initial_state,
@@ -61,10 +62,7 @@ class NVM:
                                                               torch.float64):
             raise TypeError(f"dtype must be torch.float16, float32 or float64, got {dtype!r}")
         self.dtype = dtype
-        try:
-            self.device = torch.device(device)
-        except (RuntimeError, TypeError) as e:
-            raise ValueError(f"device {device!r}: not a torch device ({e})") from None
+        self.device = _checked_device(device)
         if self.device.type not in ("cpu", "cuda", "mps"):  # (fuzz22 C1: "meta" ran on)
             raise ValueError(f"device {device!r} cannot run the NVM: choose cpu, cuda, cuda:N "
                              "or mps (where this machine has them)")
@@ -144,7 +142,7 @@ class NVM:
         the recording's decoding), stop as a fault at most 64 ticks after the first bad one,
         ``ticks`` where it shows (a recorded run to there reports it, as the RVM does).
         """
-        batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every)
+        batch, max_ticks = _run_counts(batch, max_ticks, watch, check_every, record)
         outputs = checked_outputs(self.compiled.program, outputs)
         self._check_batch_fits(batch)
         t0 = time.perf_counter()
@@ -329,9 +327,13 @@ def _recorded_fault(s: tick.RunState, rec: Recorder | None) -> str:
     return ""
 
 
-def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, int]:
+def _run_counts(batch, max_ticks, watch: bool, check_every: int,
+                record: bool) -> tuple[int, int]:
     """``batch`` and ``max_ticks`` of :meth:`NVM.run`, checked; ``watch`` and ``check_every``
-    look at one instance, so with more a ValueError (valid15 B4: they were ignored)."""
+    look at one instance, so with more a ValueError (valid15 B4: they were ignored).
+    ``record`` and ``watch`` are True or False (fuzz28 F1: "no" and NaN were taken as True)."""
+    checked_bool(record, "record")
+    checked_bool(watch, "watch")
     batch = checked_count(batch, "batch", 1)
     max_ticks = checked_count(max_ticks, "max_ticks")
     checked_count(check_every, "check_every")  # (fuzz22 C1: -1 and 0.5 were taken)
@@ -340,6 +342,19 @@ def _run_counts(batch, max_ticks, watch: bool, check_every: int) -> tuple[int, i
                          f"writes: run batch=1, not {batch}")
     return batch, max_ticks
 
+
+
+def _checked_device(device) -> torch.device:
+    """``device`` of :class:`NVM`: a torch.device or its name, as one line (fuzz28 F1: None
+    gave a NeurovmError holding torch's 10-line "invalid combination of arguments")."""
+    if isinstance(device, bool) or not isinstance(device, (str, torch.device, int)):
+        raise TypeError("device must be a torch device or its name (cpu, cuda, cuda:N, mps), "
+                        f"got {show(device)}")
+    try:
+        return torch.device(device)
+    except (RuntimeError, TypeError, ValueError) as e:
+        first = (str(e).strip().splitlines() or [""])[0]
+        raise ValueError(f"device {show(device)}: not a torch device ({first})") from None
 
 
 def _range_error(dtype: torch.dtype, what: str) -> NeurovmError:

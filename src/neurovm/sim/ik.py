@@ -46,7 +46,7 @@ from neurovm.blocks.vocabulary import (
     pose_symbol,
 )
 from neurovm.blocks.vocabulary import pose_symbols as grip_poses
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.sim import short_poses as sp
 from neurovm.sim import world as w
 from neurovm.sim._pybullet import pb
@@ -83,6 +83,9 @@ def pose_symbols(num_bases: int = DEFAULT_BASES) -> list[str]:
 
 def pose_targets(symbol: str, num_bases: int = DEFAULT_BASES) -> np.ndarray:
     """The two fingertip targets (fixed tip, moving tip) of a pose symbol, shape [2, 3]."""
+    if not isinstance(symbol, str):  # (fuzz28 F1: a list failed on .split, inf bases gave NaN)
+        raise TypeError(f"symbol must be a pose symbol (a str such as 'to0_0'), got {show(symbol)}")
+    num_bases = w.checked_bases(num_bases)
     try:
         kind, rest = symbol[:2], symbol[2:]
         k_text, h_text = rest.split("_")

@@ -42,6 +42,10 @@ def checked_side(value: object, name: str) -> int:
 
 def render_still(world: World, width: int = 320, height: int = 240) -> np.ndarray:
     """The scene as an RGB image, shape [height, width, 3], uint8."""
+    from neurovm.sim.world import World
+
+    if not isinstance(world, World):  # (fuzz28 F1: None failed on world.client)
+        raise TypeError(f"world must be a World, got {type(world).__name__}")
     width, height = checked_side(width, "width"), checked_side(height, "height")
     view = pb.computeViewMatrix(CAMERA_EYE, CAMERA_TARGET, CAMERA_UP)
     projection = pb.computeProjectionMatrixFOV(

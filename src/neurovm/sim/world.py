@@ -70,7 +70,7 @@ from neurovm.sim.motion import (
 from neurovm.sim.perturb import DEFAULT_WORLD, Perturbation, WorldSetting, draw
 from neurovm.sim.readings import Towers, on_top_relation, towers_from_positions
 from neurovm.sim.scene import BLOCK_COLOURS, CUBE_MASS, SETTLE_STEPS, place_cubes, settle_cubes
-from neurovm.sim.world_checks import check_settings, checked_bases
+from neurovm.sim.world_checks import MAX_SETTLE_STEPS, check_settings, checked_bases
 
 __all__ = [
     "ARC_ANGLE", "ARC_RADIUS", "BLOCK_COLOURS", "CLOSED_DELTA", "CUBE_MASS", "CUBE_PITCH",
@@ -391,6 +391,8 @@ class World:
         from neurovm.trace import checked_count
 
         steps = checked_count(steps, "steps")  # (fuzz24 C5: -1 took 1 off physics_steps)
+        if steps > MAX_SETTLE_STEPS:  # (fuzz28 F1: 2**63 ran for ever)
+            raise ValueError(f"steps must be at most {MAX_SETTLE_STEPS}, got {steps}")
         self._check_open()
         self._prepare_to_step()
         for _ in range(steps):
