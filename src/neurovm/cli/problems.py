@@ -43,6 +43,8 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
         check_video_path(record)
         not_the_input(record, problem, "--record")
     prob = solvable_problem(problem)
+    if sim == "pybullet":  # (prob30 A1: named the file in render, not here; --gui's World
+        fits_pybullet(prob, problem)  # said "num_bases must be ... from 2 to 10" first)
     world = None
     if gui:
         from neurovm.sim.world import World
@@ -156,7 +158,6 @@ def render(problem, out, width, height, seed):
     import numpy as np
 
     from neurovm.blocks.problem import load_problem
-    from neurovm.episode.machine import check_pybullet_problem
     from neurovm.out_paths import check_out_file
     from neurovm.sim.render import render_still, towers_strip, write_image
     from neurovm.sim.world import World
@@ -164,16 +165,24 @@ def render(problem, out, width, height, seed):
     check_out_file(out, (".png",))
     not_the_input(out, problem, "--out")
     prob = load_problem(problem)
-    try:
-        check_pybullet_problem(prob.bases, prob.max_height)
-    except NeurovmError as e:
-        raise NeurovmError(f"{show_path(problem)}: {e}") from None
+    fits_pybullet(prob, problem)  # (valid13 F6: the rule solve --sim pybullet applies)
     with World(prob.bases) as w:
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)
     strip = towers_strip([list(t) for t in prob.start], [list(t) for t in prob.goal], width)
     write_image(out, np.concatenate([img, strip], axis=0), ".png")
     say(f"wrote {show_path(out)}")
+
+
+def fits_pybullet(prob, path) -> None:
+    """``prob`` (of the file ``path``) fits the PyBullet world the restacking program drives
+    (2 bases or more, max_height 3), or a one-line error naming the file."""
+    from neurovm.episode.machine import check_pybullet_problem
+
+    try:
+        check_pybullet_problem(prob.bases, prob.max_height)
+    except NeurovmError as e:
+        raise NeurovmError(f"{show_path(path)}: {e}") from None
 
 
 def solvable_problem(path):
