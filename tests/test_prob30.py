@@ -32,3 +32,27 @@ def test_solve_in_pybullet_names_the_problem_file_that_does_not_fit(tmp_path) ->
         # the symbolic world takes both
         code, _, err = invoke("solve", path, "--machine", "rvm", "--json")
         assert code == 0, err
+
+
+def test_the_two_machines_traces_read_the_same_where_they_are_equal(tmp_path) -> None:
+    """A2: the NVM's joint angles of -4e-9 rad showed as -0.00 where the RVM's 0 showed
+    +0.00, so two tables of equal traces (compare: 'traces equal at every tick') differed."""
+    path = _file(tmp_path, "one.json", {"bases": 2, "start": [["b0"], []], "goal": [[], ["b0"]]})
+    code, out, err = invoke("compare", path)
+    assert code == 0 and "traces equal at every tick" in err, err
+    tables = {}
+    for machine in ("rvm", "nvm"):
+        code, out, err = invoke("trace", path, "--start", "0", "--ticks", "1000", "--machine",
+                                machine, "--registers", "ipt,tar,jnt")
+        assert code == 0, err
+        tables[machine] = out
+    assert "-0.00" not in tables["nvm"]
+    assert tables["rvm"] == tables["nvm"]
+
+
+def test_signed_keeps_the_sign_of_what_does_not_round_to_zero() -> None:
+    from neurovm.trace import signed
+
+    assert [signed(x) for x in (-4e-9, -0.0, 0.004, -0.004)] == ["+0.00"] * 4
+    assert [signed(x) for x in (-0.006, 1.234, -1.5)] == ["-0.01", "+1.23", "-1.50"]
+    assert signed(-3e-5, 4) == "+0.0000" and signed(-3e-4, 4) == "-0.0003"

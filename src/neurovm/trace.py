@@ -307,6 +307,12 @@ def source_at(trace: Trace, program: Program, t: int) -> str:
     return f"{ins.loc.line}: {ins.loc.text.strip()}" if ins.loc else ins.note
 
 
+def signed(x: float, digits: int = 2) -> str:
+    """``x`` as ``+0.00`` text, a value that rounds to zero always ``+`` (prob30 A2: the
+    NVM's -4e-9 showed as -0.00 beside the RVM's +0.00 on equal traces)."""
+    return f"{x if round(x, digits) != 0 else 0.0:+.{digits}f}"
+
+
 def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10,
                  registers: tuple[str, ...] | None = None) -> str:
     """Register symbols and open gates tick by tick, as in the paper's Figure 7C."""
@@ -331,7 +337,7 @@ def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10
         row = [str(t)]
         for i in idx:
             v = vals[i]
-            row.append(" ".join(f"{x:+.2f}" for x in v) if isinstance(v, tuple) else str(v))
+            row.append(" ".join(map(signed, v)) if isinstance(v, tuple) else str(v))
         row.append(" ".join(gates))
         row.append(source_at(trace, program, t))
         cells.append(row)

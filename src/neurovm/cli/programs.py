@@ -117,7 +117,9 @@ def _result_json(res, traced_program=None) -> dict:
 def _final_table(results: dict) -> None:
     """The final registers, one line each (one column per machine, headed when two)."""
     def cell(v) -> str:
-        return " ".join(f"{x:+.4f}" for x in v) if isinstance(v, tuple) else str(v)
+        from neurovm.trace import signed
+
+        return " ".join(signed(x, 4) for x in v) if isinstance(v, tuple) else str(v)
 
     names = list(next(iter(results.values())).final)
     cols = [[cell(res.final.get(k)) for k in names] for res in results.values()]
