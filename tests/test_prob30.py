@@ -56,3 +56,18 @@ def test_signed_keeps_the_sign_of_what_does_not_round_to_zero() -> None:
     assert [signed(x) for x in (-4e-9, -0.0, 0.004, -0.004)] == ["+0.00"] * 4
     assert [signed(x) for x in (-0.006, 1.234, -1.5)] == ["-0.01", "+1.23", "-1.50"]
     assert signed(-3e-5, 4) == "+0.0000" and signed(-3e-4, 4) == "-0.0003"
+
+
+def test_render_does_not_point_to_a_sim_flag_it_lacks(tmp_path) -> None:
+    """A3: render refused these problems (valid13 F6: the rule of solve --sim pybullet) with
+    solve's advice, "run it with --sim none": render has no --sim (its --sim is an error)."""
+    for name, problem, needle in (("one_base.json", ONE_BASE, "at least 2 bases"),
+                                  ("tall.json", TALL, "max_height 3")):
+        path = _file(tmp_path, name, problem)
+        png = tmp_path / (name + ".png")
+        code, _, err = invoke("render", path, "--out", str(png))
+        line = assert_one_line_error(code, err, path, needle, "`neurovm solve --sim none`")
+        assert "with --sim none" not in line
+        assert not png.exists()
+        code, _, err = invoke("render", path, "--out", str(png), "--sim", "none")
+        assert code == 2 and "No such option" in err, err

@@ -165,7 +165,8 @@ def render(problem, out, width, height, seed):
     check_out_file(out, (".png",))
     not_the_input(out, problem, "--out")
     prob = load_problem(problem)
-    fits_pybullet(prob, problem)  # (valid13 F6: the rule solve --sim pybullet applies)
+    # (valid13 F6: the rule solve --sim pybullet applies; prob30 A3: render has no --sim)
+    fits_pybullet(prob, problem, "with `neurovm solve --sim none`")
     with World(prob.bases) as w:
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)
@@ -174,13 +175,13 @@ def render(problem, out, width, height, seed):
     say(f"wrote {show_path(out)}")
 
 
-def fits_pybullet(prob, path) -> None:
+def fits_pybullet(prob, path, instead: str = "with --sim none") -> None:
     """``prob`` (of the file ``path``) fits the PyBullet world the restacking program drives
     (2 bases or more, max_height 3), or a one-line error naming the file."""
     from neurovm.episode.machine import check_pybullet_problem
 
     try:
-        check_pybullet_problem(prob.bases, prob.max_height)
+        check_pybullet_problem(prob.bases, prob.max_height, instead=instead)
     except NeurovmError as e:
         raise NeurovmError(f"{show_path(path)}: {e}") from None
 

@@ -85,17 +85,20 @@ class MachineRun:
 # --------------------------------------------------------------------------- the programs
 
 
-def check_pybullet_problem(num_bases: int, max_height: int) -> None:
+def check_pybullet_problem(num_bases: int, max_height: int, *,
+                           instead: str = "with --sim none") -> None:
     """One NeurovmError line where a problem does not fit the PyBullet world: 2 bases or
-    more, and ``max_height`` 3 (towers of up to 3 cubes, the perch one level above them)."""
+    more, and ``max_height`` 3 (towers of up to 3 cubes, the perch one level above them).
+    ``instead``: how the message says to run it without physics (prob30 A3: render, which
+    has no --sim, was told "run it with --sim none")."""
     if max_height != MAX_HEIGHT:
         raise NeurovmError(f"the PyBullet world stacks towers of up to {MAX_HEIGHT} cubes (its "
                            f"perch is one level above them): problems need max_height "
                            f"{MAX_HEIGHT}, this one has {max_height} (lower towers may declare "
-                           f"{MAX_HEIGHT}; taller ones run with --sim none)")
+                           f"{MAX_HEIGHT}; taller ones run {instead})")
     if num_bases < 2:
         raise NeurovmError(f"the PyBullet world needs at least 2 bases: this problem has "
-                           f"{num_bases} (run it with --sim none)")
+                           f"{num_bases} (run it {instead})")
 
 
 def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
