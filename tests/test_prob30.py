@@ -71,3 +71,31 @@ def test_render_does_not_point_to_a_sim_flag_it_lacks(tmp_path) -> None:
         assert not png.exists()
         code, _, err = invoke("render", path, "--out", str(png), "--sim", "none")
         assert code == 2 and "No such option" in err, err
+
+
+def test_float16_is_refused_where_its_recalled_keys_move_the_joint_angles() -> None:
+    """A4: the precision check recalled the joint table from clean +-1 keys, but a key
+    register recalled in float16 holds tanh(1) / tanh(1) = 1 + 2**-10: on 2, 4, 5 and 6
+    bases (--sim none) it passed and the NVM's jnt came back [-0.300293, 0.300293, ...]
+    against the RVM's [-0.3, 0.3, ...] (3e-4 past the traces' 1e-4) from tick 72 on."""
+    import pytest
+    import torch
+
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import run_machine
+    from neurovm.nvm.capacity import CapacityError
+    from neurovm.nvm.learning import sigma
+    from neurovm.trace import first_divergence
+
+    assert sigma(torch.ones(1, dtype=torch.float16)).item() == 1.0  # (the grad path's sigma)
+    assert (torch.ones(1, dtype=torch.float16).tanh()
+            * torch.tensor(1 / 0.7615941559557649, dtype=torch.float16)).item() == 1 + 2**-10
+    for bases in (2, 4):
+        p = Problem(bases=bases, start=[["b0", "b1"]] + [[]] * (bases - 1),
+                    goal=[["b1", "b0"]] + [[]] * (bases - 1))
+        with pytest.raises(CapacityError, match=r"'jnt' in float16 .* off its vector by"):
+            run_machine(p, "nvm", dtype="float16")
+        rvm = run_machine(p, "rvm", trace=True)
+        for dtype in ("float32", "float64"):  # (sigma(+-1) is +-1 there: nothing changes)
+            nvm = run_machine(p, "nvm", trace=True, dtype=dtype)
+            assert first_divergence(rvm.trace, nvm.trace) is None

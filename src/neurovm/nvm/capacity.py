@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from neurovm.errors import NeurovmError
-from neurovm.nvm.learning import sigma
+from neurovm.nvm.learning import TANH1, sigma
 
 #: Smallest decoding margin (best minus second similarity) accepted without a warning.
 MIN_MARGIN = 0.5
@@ -131,9 +131,13 @@ def _worst_real_recall(compiled, c, w: torch.Tensor) -> tuple[float, str]:
     pairs, keys = compiled.program.memories[c.name], compiled.codecs[c.src]
     names = [k for k in pairs if k in keys.index]
     x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]]).to(w)
-    got = (x @ w.T).double().cpu().numpy()
     want = np.array([pairs[k] for k in names], dtype=np.float64)
-    err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
+    # the key as put (x) and as a recall leaves it, sigma in the run's dtype both ways the
+    # tick takes (prob30 A4: float16's tanh(1) / tanh(1) is 1 + 2**-10, so every recalled
+    # angle came back 0.1 % large, 3e-4 rad at 0.3, past what the clean key showed)
+    inv = torch.tensor(1.0 / TANH1, dtype=x.dtype, device=x.device)
+    err = np.max([np.abs((k @ w.T).double().cpu().numpy() - want) for k in (
+        x, x.tanh() * inv, sigma(x))], axis=0) / np.maximum(1.0, np.abs(want))
     return float(err.max()), names[int(err.max(1).argmax())]
 
 
