@@ -187,13 +187,16 @@ def check_real_precision(compiled, weights: dict[str, torch.Tensor], dtype: torc
         if not prog.register(c.dst).real or len(pairs) < 2 or keys is None or keys.kind == "random":
             continue
         worst, key = _worst_real_recall(compiled, c, weights[c.name])
+        why = ("float16 keeps 11 bits, and a key a recall left reads 1 + 2**-10"
+               if dtype == torch.float16 else  # (prob30 A4)
+               "its values span too many orders of magnitude for the dtype's precision")
         if worst > REAL_TOLERANCE:
             raise CapacityError(
                 f"{prog.source_file}: connection {c.name!r} recalls the real register {c.dst!r} "
                 f"in {str(dtype).removeprefix('torch.')} with key {key!r} off its vector by "
-                f"{worst:.3g} (its values span too many orders of magnitude for the dtype's "
-                f"precision; the traces must agree to {REAL_TOLERANCE:g}): "
-                + ("run with --dtype float64, or scale the table" if dtype != torch.float64
+                f"{worst:.3g} ({why}; the traces must agree to {REAL_TOLERANCE:g}): "
+                + ("run in float32 or float64" if dtype == torch.float16 else
+                   "run with --dtype float64, or scale the table" if dtype != torch.float64
                    else "scale the table"))
     _warn_wide_plastic_tables(compiled, dtype)
 
