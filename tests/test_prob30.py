@@ -93,7 +93,8 @@ def test_float16_is_refused_where_its_recalled_keys_move_the_joint_angles() -> N
     for bases in (2, 4):
         p = Problem(bases=bases, start=[["b0", "b1"]] + [[]] * (bases - 1),
                     goal=[["b1", "b0"]] + [[]] * (bases - 1))
-        with pytest.raises(CapacityError, match=r"'jnt' in float16 .* off its vector by .*run in float32 or float64"):
+        with pytest.raises(CapacityError, match=r"'jnt' in float16 .* off its vector by "
+                           r".*run in float32 or float64"):
             run_machine(p, "nvm", dtype="float16")
         rvm = run_machine(p, "rvm", trace=True)
         for dtype in ("float32", "float64"):  # (sigma(+-1) is +-1 there: nothing changes)
