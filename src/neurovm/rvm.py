@@ -54,6 +54,10 @@ class RVM:
         self.inputs = InputStream(inputs)
         # the connections an ``in`` opens: most programs have none, and the tick loop is hot
         self.input_conns = frozenset(c for c, conn in self.conns.items() if conn.kind == "input")
+        # which frame each stack depth holds: the last of `ret` (a call or rin) and
+        # `stash_R` (push R) stored there (V30-A1: a stale slot of an older frame at the
+        # same depth was read back as if it were the top one, where a fault is promised)
+        self.frames: dict[Value, str] = {}
 
     def read_inputs(self, g: Instruction) -> str | None:
         """The environment writes the input layer for every open ``in`` gate."""
@@ -83,6 +87,10 @@ class RVM:
         for c in g.recalls:
             conn = self.conns[c]
             key = st[conn.src]
+            older = self.frames.get(key, c) if _is_frame(c) and key in self.mem[c] else c
+            if older != c:
+                return (f"tick {self.tick_count}: recall of key {key!r} in {c} from an older"
+                        f" frame{_stale(c, key, older)}")
             try:
                 new[conn.dst] = self.mem[c][key]  # type: ignore[index]
             except KeyError:
@@ -90,6 +98,8 @@ class RVM:
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
+            if _is_frame(c):
+                self.frames[st[conn.src]] = c
         st.update(new)
         self.gates = nxt
         self.tick_count += 1
@@ -146,6 +156,22 @@ class RVM:
             outputs=outs,
             seconds=time.perf_counter() - t0,
         )
+
+
+def _is_frame(connection: str) -> bool:
+    return connection == "ret" or connection.startswith("stash_")
+
+
+def _stale(connection: str, key: Value, top: str) -> str:
+    """Why a stack slot that holds a value of an older frame faults: the frame on top of
+    the stack at ``key`` was stored by ``top`` (``ret``: a call or rin; ``stash_R``: push R)."""
+    left = "a call or rin" if top == "ret" else f"push {top[len('stash_'):]}"
+    if connection == "ret":
+        return (f" (no return address at stack depth {key}: the frame on top was left by"
+                f" {left}, not a call or rin)")
+    reg = connection[len("stash_"):]
+    return (f" (pop {reg}: the frame on top at stack depth {key} was left by {left}, not"
+            f" push {reg}; each register has its own slots, so push a then pop b faults)")
 
 
 def _why(connection: str, key: str = "") -> str:

@@ -1,0 +1,90 @@
+"""valid30: programs of the 2019 NVM's kind (counters, loops, recursion, stacks, heap lists,
+dispatch tables), run on both machines; the families where the RVM itself or the rules
+were wrong."""
+
+from __future__ import annotations
+
+from neurovm.asm import assemble
+from neurovm.nvm import NVM, compile_program
+from neurovm.rvm import run_rvm
+from neurovm.trace import first_divergence
+
+# A1: a stack slot keeps what an older frame at the same depth stored there
+POP_OVER_CALL = """.register r0 a b nil
+main:
+    put r0 a
+    push r0
+    pop r0
+    put r0 b
+    call f
+    halt
+f:
+    pop r0
+    halt
+"""
+
+POP_OTHER_REGISTER = """.register r0 a b nil
+.register r1 a b nil
+main:
+    put r0 a | put r1 b
+    push r0
+    pop r0
+    put r0 b
+    push r1
+    pop r0
+    halt
+"""
+
+RET_OVER_PUSH = """.register r0 a b nil
+main:
+    put r0 a
+    call g
+    push r0
+    ret
+g:
+    ret
+"""
+
+
+def test_pop_over_a_call_frame_faults_even_where_an_older_push_left_the_slot() -> None:
+    """V30-A1: `pop r0` in a routine pops the call's frame; stash_r0 at that depth still held
+    the `a` an earlier push r0 / pop r0 left, and the RVM halted with r0 = a (exit 0)."""
+    res = run_rvm(assemble(POP_OVER_CALL, "pop_call.nasm"))
+    assert res.outcome == "fault" and res.ticks == 9
+    assert "pop r0: the frame on top at stack depth 0 was left by a call or rin" in res.message
+
+
+def test_push_one_register_pop_another_faults_on_a_reused_depth() -> None:
+    """V30-A1: README: `push a` then `pop b` faults; it did only where b had never been pushed at
+    that depth (r0 came back as the stale `a`)."""
+    res = run_rvm(assemble(POP_OTHER_REGISTER, "pop_other.nasm"))
+    assert res.outcome == "fault" and res.ticks == 8
+    assert "was left by push r1, not push r0" in res.message
+    assert res.final["r0"] == "b"  # the registers of the fault's tick
+
+
+def test_ret_over_a_pushed_register_faults_where_an_earlier_call_used_the_depth() -> None:
+    """V30-A1: the `ret` read the return address `call g` had left at depth 0 and went round
+    push / ret for ever (limit, no word); it is the promised fault now."""
+    res = run_rvm(assemble(RET_OVER_PUSH, "ret_push.nasm"), max_ticks=500)
+    assert res.outcome == "fault" and res.ticks == 10
+    assert "no return address at stack depth 0: the frame on top was left by push r0" in res.message
+
+
+def test_balanced_frames_reusing_depths_still_run_equal() -> None:
+    """The check follows the stack's discipline: pushes, pops, calls and `rin` frames that
+    reuse the same depths many times run as before, on both machines."""
+    text = (".register n n0 n1 n2 n3 nil\n.register m n0 n1 n2 n3 nil\n.mov m n\n.mov jmp m n\n"
+            ".connection pred n n default nil\n.memory pred n1 n0\n.memory pred n2 n1\n"
+            ".memory pred n3 n2\n.connection predm m m default nil\n.memory predm n1 n0\n"
+            ".memory predm n2 n1\n.memory predm n3 n2\n"
+            "main:\n    put n n3\n    call tri\n    halt\n"
+            "tri:\n    mov jmp n\n    rin\n    push n\n    recall pred\n    call tri\n    pop n\n"
+            "    mov m n\n    call walk\n    ret\n"
+            "walk:\n    mov jmp m\n    rin\n    push m\n    recall predm\n    call walk\n"
+            "    pop m\n    ret\n")
+    p = assemble(text, "tri.nasm")
+    ref = run_rvm(p)
+    assert ref.outcome == "halt" and ref.final["n"] == "n3"
+    got = NVM(compile_program(p)).run(batch=1, record=True).trace(0)
+    assert first_divergence(ref.trace, got) is None
