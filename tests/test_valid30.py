@@ -4,6 +4,8 @@ were wrong."""
 
 from __future__ import annotations
 
+import pytest
+
 from neurovm.asm import assemble
 from neurovm.nvm import NVM, compile_program
 from neurovm.rvm import run_rvm
@@ -88,3 +90,23 @@ def test_balanced_frames_reusing_depths_still_run_equal() -> None:
     assert ref.outcome == "halt" and ref.final["n"] == "n3"
     got = NVM(compile_program(p)).run(batch=1, record=True).trace(0)
     assert first_divergence(ref.trace, got) is None
+
+
+# A2: faults of a mov, a jump through a register and a user table named the connection only
+@pytest.mark.parametrize(("text", "why"), [
+    (".register t fa x nil\nmain:\n    put t x\n    jmp t\nfa:\n    halt\n",
+     "in jump_t ('t' holds 'x', which is no label: `jmp t` and `call t` need one)"),
+    ((".register end eof\n.register r0 a b eof\n.mov end r0\nmain:\n    put r0 b\n    mov end r0\n"
+      "    halt\n"), "in mov_r0_end ('end' cannot hold 'b': it is not one of its symbols)"),
+    ((".register k a b nil\n.register v p q\n.connection f k v\n.memory f a p\nmain:\n"
+      "    put k b\n    recall f\n    halt\n"),
+     "in f (no association of 'f' binds 'b', and it has no default)"),
+])
+def test_unbound_keys_of_movs_jumps_and_tables_say_why(text: str, why: str) -> None:
+    """V30-A2: `recall of unbound key 'x' in jump_t` left the reader to work out that t held
+    a symbol that is no label (and a mov's, that the register cannot hold the symbol)."""
+    p = assemble(text, "why.nasm")
+    res = run_rvm(p)
+    assert res.outcome == "fault" and res.message.endswith(why), res.message
+    got = NVM(compile_program(p)).run(batch=1, record=True).trace(0)
+    assert got.outcome == "fault" and first_divergence(res.trace, got) is None

@@ -94,7 +94,8 @@ class RVM:
             try:
                 new[conn.dst] = self.mem[c][key]  # type: ignore[index]
             except KeyError:
-                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{_why(c, key)}"
+                why = _why(c, key) or _why_unbound(conn, key)
+                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{why}"
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
@@ -172,6 +173,19 @@ def _stale(connection: str, key: Value, top: str) -> str:
     reg = connection[len("stash_"):]
     return (f" (pop {reg}: the frame on top at stack depth {key} was left by {left}, not"
             f" push {reg}; each register has its own slots, so push a then pop b faults)")
+
+
+def _why_unbound(conn, key: Value) -> str:
+    """What an unbound key of a mov, a jump through a register or a user's table means
+    (V30-A2: these faults named the connection alone)."""
+    if conn.kind == "mov":
+        return f" ({conn.dst!r} cannot hold {key!r}: it is not one of its symbols)"
+    if conn.name.startswith("jump_"):
+        return (f" ({conn.src!r} holds {key!r}, which is no label: `jmp {conn.src}` and"
+                f" `call {conn.src}` need one)")
+    if conn.kind == "user":
+        return f" (no association of {conn.name!r} binds {key!r}, and it has no default)"
+    return ""
 
 
 def _why(connection: str, key: str = "") -> str:
