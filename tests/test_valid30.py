@@ -4,9 +4,14 @@ were wrong."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 
 from neurovm.asm import assemble
+from neurovm.errors import NeurovmError
+from neurovm.machine import MachineBuilder
 from neurovm.nvm import NVM, compile_program
 from neurovm.rvm import run_rvm
 from neurovm.trace import first_divergence
@@ -110,3 +115,24 @@ def test_unbound_keys_of_movs_jumps_and_tables_say_why(text: str, why: str) -> N
     assert res.outcome == "fault" and res.message.endswith(why), res.message
     got = NVM(compile_program(p)).run(batch=1, record=True).trace(0)
     assert got.outcome == "fault" and first_divergence(res.trace, got) is None
+
+
+# A3: a connection named `halt` shared its gate neuron's name with the machine's halt gate
+HALT_TABLE = (".register a p q nil\n.connection halt a a default nil\n.memory halt p q\n"
+              "main:\n    put a p\n    recall halt\n    halt\n")
+
+
+def test_a_connection_named_halt_is_refused_in_one_line(tmp_path) -> None:
+    """V30-A3: the RVM ran it, and compiling the NVM raised IndexError (`run --machine nvm`
+    or `both`: a traceback) as the gate names held 'halt' twice."""
+    with pytest.raises(NeurovmError, match=r"halt.nasm:2:\d+: connection name 'halt' is "
+                       r"reserved for the machine \(the gate that stops it\)"):
+        assemble(HALT_TABLE, "halt.nasm")
+    with pytest.raises(NeurovmError, match="connection name 'halt' is reserved"):
+        MachineBuilder().register("a", ["p", "q"]).connection("halt", "a", "a")
+    prog = tmp_path / "halt.nasm"
+    prog.write_text(HALT_TABLE)
+    out = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(prog), "--machine", "both"],
+                         check=False, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1 and "reserved" in out.stderr

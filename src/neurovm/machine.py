@@ -179,6 +179,9 @@ class MachineBuilder:
             raise NeurovmError(f"connection name {name!r} is reserved for the machine ("
                                f"{', '.join(CORE_NAMES)} and names starting with "
                                f"{', '.join(CORE_PREFIXES)} or __)")
+        if name == "halt":  # (V30-A3: a gate neuron of that name is the machine's halt)
+            raise NeurovmError("connection name 'halt' is reserved for the machine (the gate"
+                               " that stops it)")
         if name in self.spec.connections:
             raise NeurovmError(f"connection {name!r} declared twice")
 
