@@ -101,11 +101,15 @@ def core_connections(lay: Layout, needs: Needs, spec: MachineSpec, file: str) ->
         conns.append(Connection(f"put_{r}", "ipt", r, kind="put"))
     for r in sorted(needs.stashes):
         conns.append(Connection(f"stash_{r}", "spt", r, plastic=True, kind="stash"))
-    seen: set[str] = set()
+    seen: dict[str, Connection] = {}
     for c in conns:
-        if c.name in seen:
-            raise NeurovmError(f"{file}: connection name {c.name!r} clashes with a core connection")
-        seen.add(c.name)
+        if c.name in seen:  # (V30-A4: `.mov x y_z` and `.mov x_y z` were refused naming neither)
+            a = seen[c.name]
+            raise NeurovmError(f"{file}: connection name {c.name!r} would stand for both"
+                               f" {a.src} -> {a.dst} and {c.src} -> {c.dst} (the machine's"
+                               " connections join register names with '_'); rename one of the"
+                               " registers")
+        seen[c.name] = c
     return conns
 
 
