@@ -117,9 +117,10 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
         return "its run's config.json is not a configuration"
     diff = next((k for k in sorted({*written, *summary["config"]})
                  if json.dumps(written.get(k)) != json.dumps(summary["config"].get(k))), None)
-    return None if diff is None else (
-        f"config.{diff} {show(summary['config'].get(diff))} is not its run's config.json "
-        f"({show(written.get(diff))})")
+    n, m = written.get(diff), summary["config"].get(diff)
+    if diff == "iterations" and type(n) is int and type(m) is int and n > m:  # (fuzz30 A1)
+        return f"the run is not finished ({m} iterations; config.json asks {n}): resume it"
+    return diff and f"config.{diff} {show(m)} is not its run's config.json ({show(n)})"
 
 
 def _base_seed(run: Path, seed: object) -> int | None:

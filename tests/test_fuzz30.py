@@ -1,0 +1,60 @@
+"""fuzz30 A1-A3: result folders given again after an edit or a stopped run. A resume stopped
+before its end named as a mix-up of two runs by tune-table (A1); a blank line in a survey's
+problems.jsonl refused as a bad record, where validate's trials.jsonl passes over it (A2); a
+key given twice in a run's config.json or survey_config.json read last-wins (A3)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from clihelp import invoke
+
+TINY = ("--problems", "1", "--episodes", "3", "--blocks", "2", "--bases", "2",
+        "--heldout-problems", "1", "--heldout-noisy", "0", "--workers", "1")
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    """A finished two-iteration training run (seconds)."""
+    out = tmp_path_factory.mktemp("fuzz30") / "run"
+    code, _, err = invoke("train", "--iterations", "2", *TINY, "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+@pytest.fixture(scope="module")
+def survey_folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fuzz30s") / "survey"
+    code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
+                          "--workers", "1", "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+def _lines(err: str) -> list[str]:
+    return [x for x in err.strip().splitlines() if x.strip()]
+
+
+def test_tune_table_names_a_stopped_resume_as_unfinished(finished_run, tmp_path) -> None:
+    """A1: `train --resume --iterations 50` stopped after a few iterations (Ctrl-C, a diverged
+    weight) leaves config.json asking 50 beside the summary of the 2 done; tune-table said
+    'config.iterations 2 is not its run's config.json (50)', as if two runs were mixed."""
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["iterations"] = 50  # what the resume writes before its first new iteration
+    (run / "config.json").write_text(json.dumps(cfg, indent=1))
+    code, out, err = invoke("tune-table", str(run))
+    assert code == 2 and out == "" and len(_lines(err)) == 1, err
+    assert "the run is not finished (2 iterations; config.json asks 50): resume it" in err
+    cfg["iterations"], cfg["seed"] = 2, 9  # a real mix-up is still named as one
+    (run / "config.json").write_text(json.dumps(cfg, indent=1))
+    code, _, err = invoke("tune-table", str(run))
+    assert code == 2 and "config.seed 0 is not its run's config.json (9)" in err, err
+    cfg["iterations"], cfg["seed"] = 1, 0  # fewer asked than the summary holds: a mix-up
+    (run / "config.json").write_text(json.dumps(cfg, indent=1))
+    code, _, err = invoke("tune-table", str(run))
+    assert code == 2 and "config.iterations 2 is not its run's config.json (1)" in err, err
