@@ -58,3 +58,21 @@ def test_tune_table_names_a_stopped_resume_as_unfinished(finished_run, tmp_path)
     (run / "config.json").write_text(json.dumps(cfg, indent=1))
     code, _, err = invoke("tune-table", str(run))
     assert code == 2 and "config.iterations 2 is not its run's config.json (1)" in err, err
+
+
+def test_survey_rerun_passes_over_a_blank_line(survey_folder, tmp_path) -> None:
+    """A2: an empty line in problems.jsonl (an editor's, `echo >> problems.jsonl`) was
+    'problems.jsonl:3: not a survey record', exit 2; validate's trials.jsonl skips it."""
+    out = tmp_path / "survey"
+    shutil.copytree(survey_folder, out)
+    records = (out / "problems.jsonl").read_text()
+    (out / "problems.jsonl").write_text(records + "\n  \n")
+    code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
+                          "--workers", "1", "--out", str(out))
+    assert code == 0, err
+    assert json.loads((out / "survey.json").read_text()) == json.loads(
+        (survey_folder / "survey.json").read_text())
+    (out / "problems.jsonl").write_text(records + "junk\n")  # junk is still refused
+    code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
+                          "--workers", "1", "--out", str(out))
+    assert code == 2 and "problems.jsonl:3: not a survey record" in err, err

@@ -115,6 +115,8 @@ def read_records(path: Path, cfg: Any, *, repair: bool = False) -> list[dict]:
     refused); ``repair`` truncates a torn last line."""
     out: dict[int, dict] = {}
     for n, line in enumerate(read_complete_lines(path, "a survey records file", repair=repair), 1):
+        if not line.strip():  # a blank line is no record, as in validate's (fuzz30 A2)
+            continue
         try:
             rec = loads_record(line)
         except (ValueError, RecursionError):  # (fuzz17 A1: nested too deeply)
