@@ -76,3 +76,25 @@ def test_survey_rerun_passes_over_a_blank_line(survey_folder, tmp_path) -> None:
     code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
                           "--workers", "1", "--out", str(out))
     assert code == 2 and "problems.jsonl:3: not a survey record" in err, err
+
+
+def test_a_configuration_with_a_key_twice_is_refused(finished_run, survey_folder,
+                                                     tmp_path) -> None:
+    """A3: {"seed": 5, ..., "seed": 0} in config.json resumed as seed 0, and the same in
+    survey_config.json continued the survey: two readers could read it two ways."""
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    text = (run / "config.json").read_text()
+    (run / "config.json").write_text(text.replace("{", '{"seed": 5,', 1))
+    before = {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()}
+    code, _, err = invoke("train", "--resume", "--iterations", "3", *TINY, "--out", str(run))
+    assert code == 2 and len(_lines(err)) == 1, err
+    assert "config.json: not a training run's configuration" in err
+    assert {p.name: p.read_bytes() for p in run.iterdir() if p.is_file()} == before
+    out = tmp_path / "survey"
+    shutil.copytree(survey_folder, out)
+    text = (out / "survey_config.json").read_text()
+    (out / "survey_config.json").write_text(text.replace("{", '{"seed": 3,', 1))
+    code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
+                          "--workers", "1", "--out", str(out))
+    assert code == 2 and "survey_config.json: not a survey configuration" in err, err

@@ -33,6 +33,7 @@ import numpy as np
 from neurovm.atomic import (
     append_record,
     folder_lock,
+    loads_record,
     open_records,
     read_complete_lines,
     write_text,
@@ -327,7 +328,7 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
     path, new = out / CONFIG_FILE, cfg.to_json()
     if path.exists():
         try:
-            old = json.loads(path.read_text(encoding="utf-8"))
+            old = loads_record(path.read_text(encoding="utf-8"))  # a key twice: fuzz30 A3
             diff = sorted(k for k in {**old, **new} if not _same(old.get(k), new.get(k)) and (
                 k != "gallery" or type(old.get(k)) is not int))  # (fuzz21 C7, fuzz24 A1)
             if "checkpoint_sha256" not in diff and isinstance(old.get("checkpoint"), str) and new.get("checkpoint"):

@@ -7,7 +7,6 @@ iterations of 16 problems x 16 episodes, 5 blocks on 5 bases) and reference-fact
 
 from __future__ import annotations
 
-import json
 import math
 import numbers
 from collections.abc import Mapping, Sequence
@@ -16,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from neurovm import limits
-from neurovm.atomic import refuse_special
+from neurovm.atomic import loads_record, refuse_special
 from neurovm.errors import NeurovmError, show, show_path
 from neurovm.parallel import BACKENDS
 
@@ -339,7 +338,7 @@ def check_config_file(path: Path, cfg: TrainConfig, repeat: int | None = None) -
         return
     refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = loads_record(path.read_text(encoding="utf-8"))  # a key twice (fuzz30 A3)
         if path.name == "summary.json":  # (check15 K6: the summary's config)
             if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
                 return  # a damaged summary is rewritten (write_summary)
