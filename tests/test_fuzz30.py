@@ -98,3 +98,23 @@ def test_a_configuration_with_a_key_twice_is_refused(finished_run, survey_folder
     code, _, err = invoke("survey", "--problems", "2", "--blocks", "2", "--gallery", "0",
                           "--workers", "1", "--out", str(out))
     assert code == 2 and "survey_config.json: not a survey configuration" in err, err
+
+
+def test_a_learning_rate_float32_rounds_to_0_is_refused(tmp_path) -> None:
+    """A4: --lr 1e-46 (or 1e-320, or ik=1e-50 per connection) trained nothing: in float32 it
+    rounds to 0, every update of every weight was exactly 0, and the run ended with exit 0
+    and a checkpoint, as a real one. 2**-150 is the last rate float32 rounds to 0: a rate just
+    above it moves the weights by the smallest float32 step."""
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.train_config import TrainConfig
+
+    for flags in (("--lr", "1e-46"), ("--lr", "1e-320"), ("--lr-per-connection", "ik=1e-50")):
+        out = tmp_path / "run"
+        code, _, err = invoke("train", "--iterations", "1", *TINY, *flags, "--out", str(out))
+        assert code == 2 and len(_lines(err)) == 1, err
+        assert "rounds to 0 in float32: no Adam step would move a weight" in err
+        assert not out.exists()
+    with pytest.raises(NeurovmError, match="--lr 7e-46 rounds to 0 in float32"):
+        TrainConfig(lr=7e-46)
+    assert TrainConfig(lr=7.1e-46).lr == 7.1e-46  # float32 holds it (1.4e-45)
+    assert TrainConfig(lr=1e-320, dtype="float64").lr == 1e-320  # float64 holds it

@@ -165,6 +165,12 @@ class TrainConfig:
         if unknown:
             raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "
                                f"the trained connections ({', '.join(self.trainable)})")
+        rates = {"--lr": self.lr, **{f"--lr-per-connection {c}": r
+                                    for c, r in learning_rates(self).items()}}
+        for flag, r in rates.items():  # float32 rounds a step of 2**-150 or less to 0 (fuzz30 A4)
+            if self.dtype == "float32" and r <= 2.0**-150:
+                raise NeurovmError(f"{flag} {r!r} rounds to 0 in float32: no Adam step would "
+                                   "move a weight (a larger rate, or --dtype float64)")
         unknown = set(frozen_key_patterns(self)) - set(self.trainable)
         if unknown:
             raise NeurovmError(f"--freeze-keys: {', '.join(sorted(unknown))} not among "
