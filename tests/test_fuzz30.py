@@ -118,3 +118,24 @@ def test_a_learning_rate_float32_rounds_to_0_is_refused(tmp_path) -> None:
         TrainConfig(lr=7e-46)
     assert TrainConfig(lr=7.1e-46).lr == 7.1e-46  # float32 holds it (1.4e-45)
     assert TrainConfig(lr=1e-320, dtype="float64").lr == 1e-320  # float64 holds it
+
+
+def test_an_empty_record_name_is_refused_before_the_episode(tmp_path, monkeypatch) -> None:
+    """A5: `--record ''` is falsy, so no check saw it: with --sim none solve and demo ended in
+    a ValueError traceback from the library; with --sim pybullet the episode ran (seconds)
+    and then failed as ".: unknown video format ''", naming no flag."""
+    monkeypatch.chdir(tmp_path)
+    problem = tmp_path / "p.json"
+    problem.write_text(json.dumps({"bases": 2, "start": [["b0"], ["b1"]],
+                                   "goal": [["b1", "b0"], []]}))
+    for args, want in ((("solve", str(problem), "--record", ""), "--record and --gui need --sim"),
+                       (("demo", "--blocks", "2", "--bases", "2", "--sim", "none", "--record",
+                         ""), "--record needs --sim pybullet"),
+                       (("solve", str(problem), "--sim", "pybullet", "--record", ""),
+                        "--record '': write a .gif or .mp4 file"),
+                       (("demo", "--blocks", "2", "--bases", "2", "--record", ""),
+                        "--record '': write a .gif or .mp4 file")):
+        code, out, err = invoke(*args)
+        assert code == 2 and out == "" and len(_lines(err)) == 1, (args, err)
+        assert want in err, (args, err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.json"]

@@ -37,9 +37,9 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
     from neurovm.blocks.problem import format_problem, format_towers
     from neurovm.episode import solve as solve_episode
 
-    if (record or gui) and sim != "pybullet":
+    if (record is not None or gui) and sim != "pybullet":  # '' too (fuzz30 A5)
         raise NeurovmError("--record and --gui need --sim pybullet")
-    if record:
+    if record is not None:
         check_video_path(record)
         not_the_input(record, problem, "--record")
     prob = solvable_problem(problem)

@@ -31,9 +31,9 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
 
     if num_blocks > bases:
         raise NeurovmError(f"--blocks {num_blocks} needs at least as many --bases")
-    if record and sim != "pybullet":
+    if record is not None and sim != "pybullet":  # '' too (fuzz30 A5: a traceback)
         raise NeurovmError("--record needs --sim pybullet")
-    if record:
+    if record is not None:
         check_video_path(record)
     say = functools.partial(click.echo, err=as_json)  # --json: the text to stderr (valid16 C2)
     prob = sample_problem(np.random.default_rng(seed), num_blocks, bases)
