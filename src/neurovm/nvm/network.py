@@ -175,7 +175,7 @@ class NVM:
         ticks = [t if t >= 0 else s.t for t in s.ticks]
         return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
                       rec.finish() if rec is not None else None,
-                      time.perf_counter() - t0, message)
+                      time.perf_counter() - t0, message, [st.dry for st in streams])
 
     def _fault_message(self, s: tick.RunState, fw: FaultWatch | None, rec: Recorder | None,
                        stream: InputStream) -> str:

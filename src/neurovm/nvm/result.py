@@ -4,7 +4,7 @@ network reads it back)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -32,6 +32,10 @@ class NVMRun:
     rows: Recording | None = None  # the recorded ticks (record=True), for traces
     seconds: float = 0.0
     message: str = ""  # a watched run's fault (one instance): its tick and register
+    # instance 0's alone: ``message`` says nothing of the others (B30-A1: a batch's other
+    # instances, halted ones too, reported instance 0's fault as theirs); ``dry``: per
+    # instance, (tick, register) where its input first had no symbol to give, or None
+    dry: list = field(default_factory=list)
 
     def weight(self, name: str, b: int) -> torch.Tensor:
         w = self.weights[name]
@@ -100,6 +104,14 @@ class NVMRun:
             return first_divergence(expected, self.trace(b), atol)
         return None
 
+    def _dry_fault(self, b: int, ticks: int) -> str:
+        """Instance ``b``'s fault as the RVM names it where its input ran dry by ``ticks``
+        (as a run of that instance alone says it), else ""."""
+        dry = self.dry[b] if b < len(self.dry) else None
+        if dry is None or dry[0] > ticks:
+            return ""
+        return f"tick {dry[0]}: no input left for {dry[1]!r}"
+
     def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
         b = self.instance(b)
         prog = self.nvm.compiled.program
@@ -120,8 +132,10 @@ class NVMRun:
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
         # a watched run's fault names the bad write; the recording ends before it shows
-        message = self.message if tr is not None and tr.outcome == "fault" and self.message \
-            else tr.message if tr else self.message
+        own = self.message if b == 0 else self._dry_fault(b, self.ticks[b]) \
+            if self.outcome[b] == "fault" else ""
+        message = own if tr is not None and tr.outcome == "fault" and own \
+            else tr.message if tr else own
         if tr is None and outcome == "limit":
             message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]

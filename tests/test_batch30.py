@@ -1,0 +1,43 @@
+"""batch30: the batched NVM and the Python API: every instance of a batch as its own run."""
+
+from __future__ import annotations
+
+import pytest
+
+from neurovm.asm import assemble
+from neurovm.nvm import NVM, compile_program
+from neurovm.rvm import run_rvm
+
+# `jmp r0` through the symbol `in` just read: an input run dry leaves ipt on no address, so
+# the network ends the instance itself (no gate open) a few ticks after the RVM's fault
+JUMP_IN = """\
+.register r0 main l1 nil
+main:
+    in r0
+    jmp r0
+l1:
+    halt
+"""
+FEEDS = [[], ["main"], ["l1"], ["main", "main"]]
+
+
+@pytest.fixture(scope="module")
+def jump_in():
+    program = assemble(JUMP_IN)
+    return program, NVM(compile_program(program))
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_each_instance_of_a_batch_reports_its_own_fault(jump_in, record) -> None:
+    """A1: every instance took instance 0's message: a halted one said "tick 1: no input
+    left for 'r0'", and instances whose input ran dry at ticks 4 and 7 said tick 1 too."""
+    program, nvm = jump_in
+    run = nvm.run(batch=len(FEEDS), record=record, inputs=FEEDS, max_ticks=50)
+    for b, feed in enumerate(FEEDS):
+        alone = nvm.run(batch=1, record=record, inputs=[feed], max_ticks=50).result(0)
+        got = run.result(b)
+        assert (got.ticks, got.outcome, got.message) == (alone.ticks, alone.outcome, alone.message)
+        rvm = run_rvm(program, inputs=feed, max_ticks=50)
+        assert got.message == rvm.message, (b, got.message, rvm.message)
+        if record:
+            assert (got.ticks, got.outcome) == (rvm.ticks, rvm.outcome)
