@@ -41,3 +41,22 @@ def test_each_instance_of_a_batch_reports_its_own_fault(jump_in, record) -> None
         assert got.message == rvm.message, (b, got.message, rvm.message)
         if record:
             assert (got.ticks, got.outcome) == (rvm.ticks, rvm.outcome)
+
+
+ECHO_FEEDS = [["a", "b", "eof"], ["a"], []]
+
+
+def test_an_input_run_dry_is_named_as_the_rvm_names_it() -> None:
+    """A2: a recorded run (no watch: any batch) whose input ran dry said "tick 12: register
+    'r0' undecodable" where the RVM says "tick 12: no input left for 'r0'" (the watched run
+    of `neurovm run` already said it)."""
+    from neurovm.asm import assemble_file
+
+    program = assemble_file("examples/echo.nasm")
+    nvm = NVM(compile_program(program))
+    run = nvm.run(batch=len(ECHO_FEEDS), record=True, inputs=ECHO_FEEDS, max_ticks=60)
+    for b, feed in enumerate(ECHO_FEEDS):
+        rvm = run_rvm(program, inputs=feed, max_ticks=60)
+        for got in (run.result(b), nvm.run(record=True, inputs=feed, max_ticks=60).result(0)):
+            assert (got.ticks, got.outcome, got.message) == (rvm.ticks, rvm.outcome, rvm.message)
+            assert got.trace.message == rvm.trace.message

@@ -151,6 +151,10 @@ class NVMRun:
             message = (f"register {bad[0]!r} undecodable at the end"
                        + (" and no halt" if self.outcome[b] == "limit" else "")
                        + "; a recorded run (--trace) finds the tick of the fault")
+        if tr is not None and tr.outcome == "fault" and (dry := self._dry_fault(b, ticks)):
+            # its input ran dry: the cause, as the RVM names it (B30-A2: a recorded run
+            # said "register 'r0' undecodable", one tick after the `in` that read nothing)
+            message = tr.message = dry
         return RunResult(ticks, outcome, message, final, mems, tr, outs, self.seconds)
 
 
