@@ -60,3 +60,21 @@ def test_an_input_run_dry_is_named_as_the_rvm_names_it() -> None:
         for got in (run.result(b), nvm.run(record=True, inputs=feed, max_ticks=60).result(0)):
             assert (got.ticks, got.outcome, got.message) == (rvm.ticks, rvm.outcome, rvm.message)
             assert got.trace.message == rvm.trace.message
+
+
+def test_outputs_of_a_symbolic_register_are_symbols_as_on_the_rvm() -> None:
+    """A3: result(b).outputs of a symbolic register held each write's raw +-1 pattern (a
+    tuple of 8 floats) where the RVM's hold the symbol written ('q', 'r')."""
+    from neurovm.asm import assemble_file
+    from neurovm.rvm import RVM
+
+    program = assemble_file("examples/two_programs.nasm")
+    nvm = NVM(compile_program(program))
+    starts = ["twice", "swap", "twice"]
+    run = nvm.run(batch=3, record=True, starts=starts, outputs=("a", "b"))
+    for b, start in enumerate(starts):
+        want = RVM(program, start=start).run(outputs=("a", "b")).outputs
+        assert run.result(b).outputs == want
+        alone = nvm.run(starts=start, outputs=("a", "b")).result(0).outputs
+        assert alone == want
+    assert run.result(0).outputs["a"] == [(1, "q"), (2, "r")]

@@ -42,7 +42,12 @@ class NVMRun:
         return w[b] if w.dim() == 3 else w
 
     def decode_register(self, name: str, b: int) -> Value:
-        v = self.acts[name][b].detach().double().cpu().numpy()
+        return self.decode_value(name, self.acts[name][b])
+
+    def decode_value(self, name: str, v: torch.Tensor) -> Value:
+        """One activity ``[N]`` of register ``name`` as the RVM holds it: a symbol (``?``
+        where none is within reach), or a tuple of floats for a real register."""
+        v = v.detach().double().cpu().numpy()
         if name in self.nvm.real:
             return tuple(float(x) for x in v)
         sym, _ = self.nvm.compiled.codecs[name].decode(v)
@@ -125,10 +130,9 @@ class NVMRun:
             # the registers at the fault, as the RVM reports them, not whatever the network
             # went on to hold after it
             final = dict(zip(tr.registers, tr.rows[-1][0]))
-        outs = {
-            r: [(t, tuple(float(x) for x in v.detach().cpu().double())) for t, v in per[b]]
-            for r, per in self.outputs.items()
-        }
+        # symbols for a symbolic register, as the RVM's outputs (B30-A3: its raw pattern)
+        outs = {r: [(t, self.decode_value(r, v)) for t, v in per[b]]
+                for r, per in self.outputs.items()}
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
         # a watched run's fault names the bad write; the recording ends before it shows
