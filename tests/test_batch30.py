@@ -78,3 +78,32 @@ def test_outputs_of_a_symbolic_register_are_symbols_as_on_the_rvm() -> None:
         alone = nvm.run(starts=start, outputs=("a", "b")).result(0).outputs
         assert alone == want
     assert run.result(0).outputs["a"] == [(1, "q"), (2, "r")]
+
+
+def test_a_batch_run_s_accessors_check_their_arguments() -> None:
+    """A4: NVMRun.first_divergence(2, ...) of a batch of 2 said "list index out of range",
+    ("0", ...) "list indices must be integers", a non-Trace an AttributeError, atol NaN was
+    taken; code_matrix("nope") "tuple.index(x): x not in tuple"; weight("nope", 0) and
+    decode_register("nope", 0) a bare KeyError, weight(name, 9) returned a matrix;
+    result(0, plastic_memories="no") was taken as True."""
+    from neurovm.asm import assemble_file
+
+    program = assemble_file("examples/echo.nasm")
+    run = NVM(compile_program(program)).run(batch=2, record=True, inputs=[["a", "eof"], ["eof"]])
+    expected = run_rvm(program, inputs=["a", "eof"]).trace
+    assert run.first_divergence(0, expected) is None
+    cases = [
+        (lambda: run.first_divergence(2, expected), IndexError, "instance 2 of a batch of 2"),
+        (lambda: run.first_divergence("0", expected), TypeError, "instance must be an int"),
+        (lambda: run.first_divergence(0, "x"), TypeError, "expected must be a Trace"),
+        (lambda: run.first_divergence(0, expected, float("nan")), ValueError, "atol must be"),
+        (lambda: run.code_matrix("nope"), ValueError, "'nope' is not a register"),
+        (lambda: run.decode_register("nope", 0), ValueError, "'nope' is not a register"),
+        (lambda: run.decode_register("r0", 9), IndexError, "instance 9 of a batch of 2"),
+        (lambda: run.weight("nope", 0), ValueError, "'nope' is not a connection"),
+        (lambda: run.weight("count", 9), IndexError, "instance 9 of a batch of 2"),
+        (lambda: run.result(0, plastic_memories="no"), TypeError, "plastic_memories must be"),
+    ]
+    for call, err, needle in cases:
+        with pytest.raises(err, match=needle):
+            call()

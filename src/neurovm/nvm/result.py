@@ -10,8 +10,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
+from neurovm.errors import show
 from neurovm.machine import Value
-from neurovm.trace import UNDECODABLE, RunResult, Trace, first_divergence
+from neurovm.trace import (
+    UNDECODABLE,
+    RunResult,
+    Trace,
+    checked_bool,
+    checked_tolerance,
+    first_divergence,
+)
 
 if TYPE_CHECKING:
     from neurovm.nvm.network import NVM
@@ -38,11 +46,22 @@ class NVMRun:
     dry: list = field(default_factory=list)
 
     def weight(self, name: str, b: int) -> torch.Tensor:
+        """Connection ``name``'s final weights in instance ``b`` (B30-A4: any b of a shared
+        matrix, a bare KeyError for an unknown name)."""
+        b = self.instance(b)
+        if not isinstance(name, str) or name not in self.weights:
+            raise ValueError(f"{show(name)} is not a connection of the program")
         w = self.weights[name]
         return w[b] if w.dim() == 3 else w
 
+    def _register(self, name: object) -> str:
+        """``name`` as a register of the program, else a ValueError naming it (B30-A4)."""
+        if not isinstance(name, str) or name not in self.nvm.reg_names:
+            raise ValueError(f"{show(name)} is not a register of the program")
+        return name
+
     def decode_register(self, name: str, b: int) -> Value:
-        return self.decode_value(name, self.acts[name][b])
+        return self.decode_value(self._register(name), self.acts[name][self.instance(b)])
 
     def decode_value(self, name: str, v: torch.Tensor) -> Value:
         """One activity ``[N]`` of register ``name`` as the RVM holds it: a symbol (``?``
@@ -76,7 +95,7 @@ class NVMRun:
         recorded values ``[T, B, N]`` for a real register."""
         if self.rows is None:
             raise ValueError("run with record=True")
-        return self.rows.codes(name)
+        return self.rows.codes(self._register(name))
 
     def first_divergence(self, b: int, expected: Trace, atol: float = 1e-4) -> dict | None:
         """Like :func:`neurovm.trace.first_divergence` against instance ``b``, vectorized.
@@ -84,6 +103,10 @@ class NVMRun:
         Much faster than decoding a full trace when checking many instances of a batch.
         """
         c = self.nvm.compiled
+        b = self.instance(b)  # (B30-A4: 2 of 2 was "list index out of range", -1 the last)
+        if not isinstance(expected, Trace):
+            raise TypeError(f"expected must be a Trace (run_rvm(...).trace), got {show(expected)}")
+        checked_tolerance(atol)
         if expected.ticks != self.ticks[b] or expected.outcome != self.outcome[b]:
             return first_divergence(expected, self.trace(b), atol)
         T = expected.ticks + 1
@@ -119,6 +142,7 @@ class NVMRun:
 
     def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
         b = self.instance(b)
+        checked_bool(plastic_memories, "plastic_memories")
         prog = self.nvm.compiled.program
         final = {r.name: self.decode_register(r.name, b) for r in prog.registers}
         mems = {}
