@@ -107,3 +107,66 @@ def test_a_batch_run_s_accessors_check_their_arguments() -> None:
     for call, err, needle in cases:
         with pytest.raises(err, match=needle):
             call()
+
+
+# `in op` picks what a round does: `up` recalls dec, `st` stores num under op in the
+# plastic `seen`, `bad` recalls `bump`, which binds n0 only (a fault from n1 up), `fin` halts
+DISPATCH = """\
+.register op go up st bad fin nil
+.register num n0 n1 n2 n3 nil
+.register r0
+.connection dec num num default nil
+.memory dec n1 n0
+.memory dec n2 n1
+.memory dec n3 n2
+.connection seen op num plastic
+.connection bump num op
+.memory bump n0 go
+.mov r0 op jmp num
+.register fin_sym fin
+.register up_sym up
+.register st_sym st
+.register bad_sym bad
+.program main main num=n3
+main:
+    in op
+    mov jmp op
+    cmp op fin_sym
+    jeq done
+    cmp op up_sym
+    jeq doup
+    cmp op st_sym
+    jeq dost
+    cmp op bad_sym
+    jeq dobad
+    jmp main
+doup:
+    recall dec
+    jmp main
+dost:
+    store seen
+    jmp main
+dobad:
+    recall bump
+    jmp main
+done:
+    halt
+"""
+
+
+def test_a_faulted_instance_reports_the_memories_and_outputs_at_its_fault() -> None:
+    """A5: a recorded run reported a faulted instance's registers at the fault (as the RVM)
+    but the plastic memories and outputs the network went on to make after it: `bad` then
+    `st` gave seen = {st: n3} and a second write of num where the RVM stopped at `bad`."""
+    program = assemble(DISPATCH)
+    nvm = NVM(compile_program(program))
+    feeds = [["bad", "st", "fin"], ["up", "bad", "up", "st", "fin"], ["st", "up", "fin"]]
+    run = nvm.run(batch=3, record=True, inputs=feeds, outputs=("num", "op"), max_ticks=150)
+    for b, feed in enumerate(feeds):
+        rvm = run_rvm(program, inputs=feed, outputs=("num", "op"), max_ticks=150)
+        alone = nvm.run(record=True, inputs=feed, outputs=("num", "op"), max_ticks=150).result(0)
+        for got in (run.result(b), alone):
+            assert (got.ticks, got.outcome, got.final) == (rvm.ticks, rvm.outcome, rvm.final)
+            assert got.memories == rvm.memories, (b, got.memories, rvm.memories)
+            assert got.outputs == rvm.outputs
+    assert run_rvm(program, inputs=feeds[0]).outcome == "fault"

@@ -172,10 +172,10 @@ class NVM:
                 s.ticks[0], s.outcome[0] = s.t, "fault"
                 break
         message = self._fault_message(s, fw, rec, streams[0])
-        ticks = [t if t >= 0 else s.t for t in s.ticks]
-        return NVMRun(self, batch, ticks, s.outcome, s.acts, s.W, outs,
-                      rec.finish() if rec is not None else None,
-                      time.perf_counter() - t0, message, [st.dry for st in streams])
+        return NVMRun(self, batch, [t if t >= 0 else s.t for t in s.ticks], s.outcome, s.acts,
+                      s.W, outs, rec.finish() if rec is not None else None,
+                      time.perf_counter() - t0, message, [st.dry for st in streams],
+                      (weights, starts, [[x for *_, x in st.consumed] for st in streams]))
 
     def _fault_message(self, s: tick.RunState, fw: FaultWatch | None, rec: Recorder | None,
                        stream: InputStream) -> str:

@@ -44,6 +44,9 @@ class NVMRun:
     # instances, halted ones too, reported instance 0's fault as theirs); ``dry``: per
     # instance, (tick, register) where its input first had no symbol to give, or None
     dry: list = field(default_factory=list)
+    # (weights, starts, per instance the input symbols it read) of the run, to run one
+    # instance again to its fault's tick (:meth:`_memories_at`)
+    replay: tuple | None = None
 
     def weight(self, name: str, b: int) -> torch.Tensor:
         """Connection ``name``'s final weights in instance ``b`` (B30-A4: any b of a shared
@@ -140,6 +143,19 @@ class NVMRun:
             return ""
         return f"tick {dry[0]}: no input left for {dry[1]!r}"
 
+    def _memories_at(self, b: int, ticks: int) -> dict:
+        """Instance ``b``'s plastic memories after ``ticks`` ticks: the instance alone, run
+        again (deterministic, unrecorded) to there, as ``run_program`` does for a fault."""
+        if self.replay is None:
+            return {}
+        weights, starts, read = self.replay
+        one = {k: (w[b:b + 1] if w.dim() == 3 else w).detach() for k, w in (weights or {}).items()}
+        start = starts if starts is None or isinstance(starts, str) else starts[b]
+        with torch.no_grad():
+            again = self.nvm.run(1, weights=one, max_ticks=ticks, starts=start,
+                                 inputs=[read[b]])
+        return again.result(0).memories
+
     def result(self, b: int = 0, plastic_memories: bool = True) -> RunResult:
         b = self.instance(b)
         checked_bool(plastic_memories, "plastic_memories")
@@ -154,8 +170,11 @@ class NVMRun:
             # the registers at the fault, as the RVM reports them, not whatever the network
             # went on to hold after it
             final = dict(zip(tr.registers, tr.rows[-1][0]))
+            if plastic_memories and self.ticks[b] > tr.ticks:  # and so its memories (B30-A5)
+                mems = self._memories_at(b, tr.ticks)
         # symbols for a symbolic register, as the RVM's outputs (B30-A3: its raw pattern)
-        outs = {r: [(t, self.decode_value(r, v)) for t, v in per[b]]
+        end = tr.ticks if tr is not None and tr.outcome == "fault" else self.ticks[b]
+        outs = {r: [(t, self.decode_value(r, v)) for t, v in per[b] if t < end]
                 for r, per in self.outputs.items()}
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
