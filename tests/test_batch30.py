@@ -170,3 +170,25 @@ def test_a_faulted_instance_reports_the_memories_and_outputs_at_its_fault() -> N
             assert got.memories == rvm.memories, (b, got.memories, rvm.memories)
             assert got.outputs == rvm.outputs
     assert run_rvm(program, inputs=feeds[0]).outcome == "fault"
+
+
+def test_first_divergence_refuses_traces_of_different_registers() -> None:
+    """A6: traces compared column by column whatever their registers: one lacking register
+    y was called equal (None) to one that has it, and two programs declaring x and y in the
+    other order parted at tick 2 "x: expected q, got p" where both hold x = q."""
+    from neurovm.trace import first_divergence
+
+    both = run_rvm(assemble(".register x p q\n.register y p q\nmain:\n    put x q\n    halt\n"))
+    swapped = run_rvm(assemble(".register y p q\n.register x p q\nmain:\n    put x q\n    halt\n"))
+    lacking = run_rvm(assemble(".register x p q\nmain:\n    put x q\n    halt\n"))
+    assert first_divergence(both.trace, both.trace) is None
+    for a, b, needle in ((both, lacking, "column 4: 'y' against nothing"),
+                         (lacking, both, "column 4: nothing against 'y'"),
+                         (both, swapped, "column 3: 'x' against 'y'")):
+        with pytest.raises(ValueError, match=f"the traces hold different registers \\({needle}"):
+            first_divergence(a.trace, b.trace)
+    run = NVM(compile_program(assemble(".register x p q\nmain:\n    put x q\n    halt\n"))).run(
+        batch=2, record=True)
+    assert run.first_divergence(1, lacking.trace) is None
+    with pytest.raises(ValueError, match="different registers"):
+        run.first_divergence(1, both.trace)

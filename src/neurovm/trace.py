@@ -260,6 +260,7 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
         raise TypeError(f"first_divergence compares two Traces, got {type(expected).__name__} "
                         f"and {type(got).__name__}")
     atol = checked_tolerance(atol)
+    check_same_registers(expected.registers, got.registers)
     for t, (row_e, row_g) in enumerate(zip(expected.rows, got.rows)):
         for name, a, b in zip(expected.registers, row_e[0], row_g[0]):
             if not _same(a, b, atol):
@@ -273,6 +274,20 @@ def first_divergence(expected: Trace, got: Trace, atol: float = 1e-4) -> dict | 
         return {"tick": expected.ticks, "register": "outcome",
                 "expected": expected.outcome, "got": got.outcome}
     return None
+
+
+def check_same_registers(expected: tuple[str, ...], got: tuple[str, ...]) -> None:
+    """Two traces compare column by column: they must hold the same registers in the same
+    order, else a ValueError naming the first that differs (B30-A6: a trace lacking a
+    register was called equal, and one in another order parted at a register it held)."""
+    if tuple(expected) == tuple(got):
+        return
+    i = next((i for i, (a, b) in enumerate(zip(expected, got)) if a != b),
+             min(len(expected), len(got)))
+    a = show(expected[i]) if i < len(expected) else "nothing"
+    b = show(got[i]) if i < len(got) else "nothing"
+    raise ValueError(f"the traces hold different registers (column {i}: {a} against {b}): "
+                     "compare traces of one program")
 
 
 def first_memory_divergence(expected: dict, got: dict, atol: float = 1e-4) -> dict | None:

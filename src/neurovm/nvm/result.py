@@ -16,6 +16,7 @@ from neurovm.trace import (
     UNDECODABLE,
     RunResult,
     Trace,
+    check_same_registers,
     checked_bool,
     checked_tolerance,
     first_divergence,
@@ -110,6 +111,7 @@ class NVMRun:
         if not isinstance(expected, Trace):
             raise TypeError(f"expected must be a Trace (run_rvm(...).trace), got {show(expected)}")
         checked_tolerance(atol)
+        check_same_registers(expected.registers, self.nvm.reg_names)
         if expected.ticks != self.ticks[b] or expected.outcome != self.outcome[b]:
             return first_divergence(expected, self.trace(b), atol)
         T = expected.ticks + 1
