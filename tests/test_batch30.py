@@ -192,3 +192,14 @@ def test_first_divergence_refuses_traces_of_different_registers() -> None:
     assert run.first_divergence(1, lacking.trace) is None
     with pytest.raises(ValueError, match="different registers"):
         run.first_divergence(1, both.trace)
+
+
+def test_a_batch_s_first_divergence_names_a_gate_its_network_lacks() -> None:
+    """A6: NVMRun.first_divergence against the trace of a program with the same registers
+    but a connection this network lacks failed with a bare KeyError: 'f'."""
+    same_registers = ".register x p q\n.connection f x x\n.memory f p q\nmain:\n    recall f\n    halt\n"
+    expected = run_rvm(assemble(same_registers)).trace
+    run = NVM(compile_program(assemble(".register x p q\nmain:\n    put x q\n    halt\n"))).run(
+        batch=2, record=True)
+    assert run.first_divergence(1, expected) == {
+        "tick": 1, "register": "gts", "expected": ["f", "inc"], "got": ["inc", "put_x"]}

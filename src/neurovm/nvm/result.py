@@ -132,6 +132,8 @@ class NVMRun:
         want_g = torch.zeros(T, len(gi), dtype=torch.bool)
         for t, row in enumerate(expected.rows):
             for g in row[1]:
+                if g not in gi:  # a gate this network lacks: they part there (B30-A6)
+                    return first_divergence(expected, self.trace(b), atol)
                 want_g[t, gi[g]] = True
         if not torch.equal(want_g, gates[:T, b]):
             return first_divergence(expected, self.trace(b), atol)
