@@ -203,3 +203,17 @@ def test_a_batch_s_first_divergence_names_a_gate_its_network_lacks() -> None:
         batch=2, record=True)
     assert run.first_divergence(1, expected) == {
         "tick": 1, "register": "gts", "expected": ["f", "inc"], "got": ["inc", "put_x"]}
+
+
+def test_a_symbol_an_instance_cannot_read_names_the_instance() -> None:
+    """A7: one instance of a batch reading a symbol its register cannot hold stopped the
+    whole batch with "input 'zz' for register 'r0' is not one of its symbols": which of the
+    instances, and when, was not said."""
+    from neurovm.asm import assemble_file
+    from neurovm.errors import NeurovmError
+
+    nvm = NVM(compile_program(assemble_file("examples/echo.nasm")))
+    with pytest.raises(NeurovmError, match=r"^instance 2, tick 12: input 'zz' for register 'r0'"):
+        nvm.run(batch=3, inputs=[["a", "eof"], ["b"], ["a", "zz"]])
+    with pytest.raises(NeurovmError, match=r"^input 'zz' for register 'r0' is not one of its"):
+        nvm.run(batch=1, inputs=["a", "zz"])  # one instance: as the RVM says it

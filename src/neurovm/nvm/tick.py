@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from neurovm.errors import NeurovmError
 from neurovm.nvm.learning import batched_mv, sigma, store_erase_delta
 from neurovm.nvm.state import RunState
 
@@ -74,7 +75,13 @@ def read_inputs(s: RunState, plan: Plan, streams: list, encode) -> dict[str, tor
     for _, dst, gi in plan.inputs:
         who = [0] if s.batch == 1 else np.flatnonzero(s.gn[:, gi]).tolist()
         for b in who:
-            v[b] = encode(dst, streams[b].next(s.t, dst))
+            sym = streams[b].next(s.t, dst)
+            try:
+                v[b] = encode(dst, sym)
+            except NeurovmError as e:  # (B30-A7: which instance of a batch read it)
+                if s.batch == 1:
+                    raise
+                raise NeurovmError(f"instance {b}, tick {s.t}: {e}") from None
     s.acts[layer] = v
     return {layer: v}
 
