@@ -217,3 +217,23 @@ def test_a_symbol_an_instance_cannot_read_names_the_instance() -> None:
         nvm.run(batch=3, inputs=[["a", "eof"], ["b"], ["a", "zz"]])
     with pytest.raises(NeurovmError, match=r"^input 'zz' for register 'r0' is not one of its"):
         nvm.run(batch=1, inputs=["a", "zz"])  # one instance: as the RVM says it
+
+
+def test_an_rvm_object_runs_once() -> None:
+    """A8: RVM(...).run() a second time went on from where the first ended: a halted one
+    returned ticks 20 with a trace of one row (trace.ticks 0); one stopped by max_ticks=10
+    and run to 40 gave ticks 40 with a 31-row trace whose tick 0 was tick 10."""
+    from neurovm.asm import assemble_file
+    from neurovm.rvm import RVM
+
+    program = assemble_file("examples/echo.nasm")
+    machine = RVM(program, inputs=["a", "eof"])
+    assert machine.run().ticks == 20
+    with pytest.raises(ValueError, match=r"this RVM already ran \(halt at tick 20\): an RVM runs"):
+        machine.run()
+    machine = RVM(program, inputs=["a", "b", "eof"])
+    assert machine.run(max_ticks=10).outcome == "limit"
+    with pytest.raises(ValueError, match=r"already ran \(limit at tick 10\)"):
+        machine.run(max_ticks=40)
+    again = run_rvm(program, inputs=["a", "eof"])
+    assert again.ticks == again.trace.ticks == 20

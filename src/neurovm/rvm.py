@@ -58,6 +58,7 @@ class RVM:
         # `stash_R` (push R) stored there (V30-A1: a stale slot of an older frame at the
         # same depth was read back as if it were the top one, where a fault is promised)
         self.frames: dict[Value, str] = {}
+        self.ran: str | None = None  # how its run ended, once it has run
 
     def read_inputs(self, g: Instruction) -> str | None:
         """The environment writes the input layer for every open ``in`` gate."""
@@ -113,6 +114,9 @@ class RVM:
         outputs: tuple[str, ...] = (),
         on_tick: Callable[[int, dict[str, Value]], None] | None = None,
     ) -> RunResult:
+        if self.ran is not None:  # (B30-A8: its state, memories and input went on from there)
+            raise ValueError(f"this RVM already ran ({self.ran}): an RVM runs once; make a new"
+                             " RVM(program, ...) (or call run_rvm) to run the program again")
         max_ticks = checked_count(max_ticks, "max_ticks")
         trace = checked_bool(trace, "trace")  # (fuzz28 F1: "no" or NaN recorded a trace)
         outputs = checked_outputs(self.program, outputs)
@@ -144,6 +148,7 @@ class RVM:
                     outs[r].append((t, self.state[r]))
             if on_tick is not None:
                 on_tick(t, self.state)
+        self.ran = f"{outcome} at tick {self.tick_count}"
         if tr is not None:
             tr.outcome, tr.message = outcome, message
         plastic = {c.name: dict(self.mem[c.name]) for c in self.program.learned_connections}
