@@ -10,9 +10,7 @@ neighbour tower while closing (a push), releases the cube off-centre over the to
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
-pytest.importorskip("pybullet")
+import pybullet  # noqa: F401  (a dependency: without it these tests fail, not skip)
 
 from neurovm.blocks.distance import on_top_pairs
 from neurovm.blocks.problem import Problem
