@@ -354,6 +354,7 @@ class World:
 
     def movement_penalty(self) -> float:
         """Paper eq. 11 now (:func:`neurovm.sim.motion.movement_penalty`)."""
+        self._check_open()  # (sim30 A1: a closed World's was PyBullet's "Not connected")
         return movement_penalty(self._client, self._robot, self._cube_ids)
 
     def move_to(self, target: Sequence[float], *, on_step: StepHook | None = None) -> MotionResult:
