@@ -374,6 +374,9 @@ class World:
             0, 5, 10, ... of the motion and multiplied by PENALTY_STRIDE.
         """
         self._check_open()
+        if on_step is not None and not callable(on_step):  # (sim30 A2: "'int' object is not
+            raise TypeError(f"on_step must be a function of the step or None, got "  # callable"
+                            f"{type(on_step).__name__}")  # after a step was simulated)
         start = self.joint_angles()
         goal = joint_target(target)
         p = self.perturbation
