@@ -94,6 +94,12 @@ def checked_block_number(name: object) -> int:
     return number
 
 
+def _listlike(value: object) -> bool:
+    """A list, tuple or array (not text, not a set: its order is not a tower's)."""
+    return (not isinstance(value, (str, bytes, dict)) and hasattr(value, "__len__")
+            and hasattr(value, "__getitem__"))
+
+
 def check_towers(towers: Sequence[Sequence[str]], num_bases: int,
                  max_height: int = MAX_HEIGHT) -> list[list[str]]:
     """A towers value as lists: one tower per base, each at most ``max_height`` blocks of
@@ -102,15 +108,15 @@ def check_towers(towers: Sequence[Sequence[str]], num_bases: int,
     (A problem file's towers are checked more strictly, with file-level messages, by
     :class:`neurovm.blocks.problem.Problem`.)
     """
-    if isinstance(towers, (str, bytes)) or len(towers) != num_bases:
+    if not _listlike(towers) or len(towers) != num_bases:  # (sim30 A3: None, 5 said "len()")
         raise NeurovmError(
             f"towers must be a list of {num_bases} towers (one per base), got {towers!r}"
         )
     seen: set[str] = set()
     checked = []
     for k, tower in enumerate(towers):
-        if isinstance(tower, (str, bytes)):
-            raise NeurovmError(f"tower {k} must be a list of block names, got {tower!r}")
+        if not _listlike(tower):
+            raise NeurovmError(f"tower {k} must be a list of block names, got {tower!r:.80}")
         if len(tower) > max_height:
             raise NeurovmError(
                 f"tower {k} has {len(tower)} blocks; at most {max_height} fit on a base"
