@@ -109,6 +109,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
 
     if not isinstance(world, sim_world.World):  # (fuzz22 C2: None failed deep inside)
         raise TypeError(f"world must be a World, got {type(world).__name__}")
+    if world.num_bases != problem.bases:  # (sim30 A4: "towers must be a list of 5 towers")
+        raise ValueError(f"world has {world.num_bases} bases, the problem {problem.bases}")
     try:  # (fuzz22 C2: None, 0.5, "abc" or a ragged list failed in numpy)
         joints = np.asarray(joints, dtype=np.float64)  # (no command: a machine that faulted)
         joints = joints.reshape(len(joints), 6) if len(joints) else joints.reshape(0, 6)
