@@ -33,3 +33,39 @@ def test_s30_a3_world_reset_names_towers_that_are_not_lists(towers):
     # a set (no order) was placed in whatever order it iterated
     with World(3) as world, pytest.raises(NeurovmError, match="must be a list of"):
         world.reset(towers)
+
+
+def _problem(blocks: int, bases: int):
+    import numpy as np
+
+    from neurovm.blocks.problem import sample_problem
+
+    return sample_problem(np.random.default_rng(1), blocks, bases)
+
+
+def test_s30_a4_rollout_on_a_world_of_other_bases_names_both():
+    # S30-A4: "towers must be a list of 5 towers (one per base), got [[], ['b0'], ...]"
+    import numpy as np
+
+    from neurovm.episode import rollout, solve
+
+    problem = _problem(4, 7)
+    with World(5) as world:
+        with pytest.raises(ValueError, match="world has 5 bases, the problem 7"):
+            rollout(world, problem, np.zeros((2, 6)))
+        with pytest.raises(ValueError, match="world has 5 bases, the problem 7"):
+            solve(problem, "rvm", "pybullet", world=world)
+
+
+def test_s30_a5_solve_checks_its_setting_whatever_the_world():
+    # S30-A5: setting="hard" (a string) was taken silently with a world given, and a
+    # perturbed setting went unread with sim="none"
+    from neurovm.episode import solve
+    from neurovm.sim.perturb import HARD_WORLD
+
+    problem = _problem(3, 5)
+    with World(5) as world, pytest.raises(TypeError, match="setting must be a WorldSetting"):
+        solve(problem, "rvm", "pybullet", world=world, setting="hard")
+    with pytest.raises(ValueError, match="setting is for sim='pybullet'"):
+        solve(problem, "rvm", "none", setting=HARD_WORLD)
+    assert solve(problem, "rvm", "none")[0].symbolic_distance == 0

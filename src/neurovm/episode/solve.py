@@ -44,18 +44,30 @@ class EpisodeResult:
         return asdict(self)
 
 
-def _check_world_arguments(sim: str, world, record, world_seed) -> None:
+def _check_world_arguments(problem: Problem, sim: str, world, record, world_seed,
+                           setting) -> None:
     """fuzz28 B2: with ``sim="none"`` a recording asked for was silently not made, and a
-    junk world or world_seed went unread; in PyBullet each is checked for its type."""
+    junk world or world_seed went unread; in PyBullet each is checked for its type (sim30
+    A5: the setting too, and a world of other bases before the machine runs)."""
     import os
 
     from neurovm.trace import checked_seed
 
+    if not isinstance(setting, WorldSetting):
+        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
     if sim == "none":
-        for name, value in (("record", record), ("world", world), ("world_seed", world_seed)):
+        for name, value in (("record", record), ("world", world), ("world_seed", world_seed),
+                            ("setting", None if setting.is_default else setting)):
             if value is not None:
                 raise ValueError(f"{name} is for sim='pybullet': the symbolic world has none")
         return
+    if world is not None:
+        from neurovm.sim.world import World
+
+        if not isinstance(world, World):
+            raise TypeError(f"world must be a World or None, got {type(world).__name__}")
+        if world.num_bases != problem.bases:
+            raise ValueError(f"world has {world.num_bases} bases, the problem {problem.bases}")
     if record is not None and not isinstance(record, (str, os.PathLike)):
         raise TypeError(f"record must be a file path (.gif or .mp4), got {type(record).__name__}")
     if world_seed is not None:
@@ -76,7 +88,7 @@ def solve(problem: Problem, machine: str = "rvm", sim: str = "none", *, seed: in
     if not isinstance(problem, Problem):  # (fuzz16 B1: AttributeError deep inside)
         raise TypeError(f"problem must be one of the Problem objects (Problem.from_json, "
                         f"load_problem), got {type(problem).__name__}")
-    _check_world_arguments(sim, world, record, world_seed)
+    _check_world_arguments(problem, sim, world, record, world_seed, setting)
     t0 = time.perf_counter()
     run = machine_commands([problem], machine, sim=sim, trace=trace, dtype=dtype, device=device,
                            seed=seed)
