@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import importlib.resources
 import math
+import numbers
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -49,10 +50,22 @@ def arc_angle(num_bases: int) -> float:
     return ARC_ANGLE * (num_bases - 1) / 6
 
 
-def base_yaw(k: int, num_bases: int) -> float:
-    """theta_k, the angle (and the cube yaw) of base k, in radians."""
+def _checked_num_bases(num_bases: object) -> int:
+    # (sim30 A6: None, "7" and 7.0 failed in arithmetic or range())
+    if isinstance(num_bases, bool) or not isinstance(num_bases, numbers.Integral):
+        raise TypeError(f"num_bases must be an integer, got {num_bases!r:.40}")
     if num_bases < 2:
         raise NeurovmError(f"num_bases must be at least 2, got {num_bases}")
+    return int(num_bases)
+
+
+def base_yaw(k: int, num_bases: int) -> float:
+    """theta_k, the angle (and the cube yaw) of base k, in radians."""
+    num_bases = _checked_num_bases(num_bases)
+    if isinstance(k, bool) or not isinstance(k, numbers.Integral):  # (sim30 A6: "0" failed
+        raise TypeError(f"base k must be an integer, got {k!r:.40}")  # in numpy, 1.5 ran)
+    if not 0 <= k < num_bases:  # (sim30 A6: -1 and num_bases gave bases off the arc)
+        raise ValueError(f"base k must be from 0 to {num_bases - 1}, got {k}")
     alpha = arc_angle(num_bases)
     return (math.pi - alpha) / 2 + alpha * k / (num_bases - 1)
 
@@ -65,6 +78,7 @@ def base_position(k: int, num_bases: int) -> np.ndarray:
 
 def base_positions(num_bases: int) -> np.ndarray:
     """All bases, shape [num_bases, 3]."""
+    num_bases = _checked_num_bases(num_bases)  # (sim30 A6: 0 said "need at least one array")
     return np.stack([base_position(k, num_bases) for k in range(num_bases)])
 
 
