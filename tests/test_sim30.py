@@ -69,3 +69,46 @@ def test_s30_a5_solve_checks_its_setting_whatever_the_world():
     with pytest.raises(ValueError, match="setting is for sim='pybullet'"):
         solve(problem, "rvm", "none", setting=HARD_WORLD)
     assert solve(problem, "rvm", "none")[0].symbolic_distance == 0
+
+
+@pytest.mark.parametrize(("k", "num_bases", "err", "needle"), [
+    (7, 7, ValueError, "base k must be from 0 to 6, got 7"),
+    (-1, 7, ValueError, "base k must be from 0 to 6, got -1"),
+    (1.5, 7, TypeError, "base k must be an integer"),
+    ("0", 7, TypeError, "base k must be an integer"),
+    (0, 7.0, TypeError, "num_bases must be an integer"),
+    (0, None, TypeError, "num_bases must be an integer"),
+])
+def test_s30_a6_base_geometry_refuses_a_base_that_is_not_on_the_arc(k, num_bases, err, needle):
+    # S30-A6: base 7 of 7, base -1 and base 1.5 were placed off the arc; "0" and None
+    # failed in arithmetic
+    from neurovm.sim import base_position, base_yaw
+
+    for function in (base_position, base_yaw):
+        with pytest.raises(err, match=needle):
+            function(k, num_bases)
+
+
+@pytest.mark.parametrize("num_bases", [0, 7.0, None])
+def test_s30_a6_base_positions_names_a_bad_number_of_bases(num_bases):
+    from neurovm.sim import base_positions
+
+    with pytest.raises((TypeError, NeurovmError), match="num_bases must be"):
+        base_positions(num_bases)
+
+
+@pytest.mark.parametrize(("positions", "err", "needle"), [
+    (None, TypeError, "positions must be a dict of block name"),
+    ([1, 2], TypeError, "positions must be a dict of block name"),
+    ({"b0": [0.1, 0.1]}, ValueError, "every centre must be \\[x, y, z\\]"),
+    ({"b0": "abc"}, ValueError, "every centre must be \\[x, y, z\\]"),
+    ({"b0": [float("nan"), 0.1, 0.01]}, ValueError, "a centre is not finite"),
+])
+def test_s30_a7_position_readings_refuse_bad_centres(positions, err, needle):
+    # S30-A7: numpy's reshape / iteration errors, and a NaN cube read as standing on base 0
+    from neurovm.sim import on_top_relation, towers_from_positions
+
+    with pytest.raises(err, match=needle):
+        on_top_relation(positions)
+    with pytest.raises(err, match=needle):
+        towers_from_positions(positions, 5)

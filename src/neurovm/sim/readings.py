@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from neurovm.blocks.vocabulary import checked_block_number as block_number
@@ -12,14 +14,30 @@ from neurovm.sim.geometry import CUBE_SIDE, base_positions
 Towers = list[list[str]]
 
 
+def _checked_positions(positions: object) -> tuple[list[str], np.ndarray]:
+    """The block names in order and their centres [n, 3]; sim30 A7: None, a centre of two
+    numbers or of text failed in numpy, and a NaN centre was read as standing on base 0."""
+    if not isinstance(positions, Mapping):
+        raise TypeError(f"positions must be a dict of block name -> [x, y, z], got "
+                        f"{type(positions).__name__}")
+    names = sorted(positions, key=block_number)
+    try:
+        xyz = np.array([positions[name] for name in names], dtype=float).reshape(len(names), 3)
+    except (TypeError, ValueError):
+        raise ValueError(f"positions: every centre must be [x, y, z] (three numbers), got "
+                         f"{positions!r:.80}") from None
+    if not np.isfinite(xyz).all():
+        raise ValueError(f"positions: a centre is not finite, got {positions!r:.80}")
+    return names, xyz
+
+
 def on_top_relation(positions: dict[str, np.ndarray]) -> dict[str, str | None]:
     """Paper eq. 10: for each block, the lowest block above it within s/2 in x and y.
 
     ``positions`` maps block names to centres, shape [3]. Blocks with nothing on top map to
     None. Ties in z are broken by name so the result never depends on dict order.
     """
-    names = sorted(positions, key=block_number)
-    xyz = np.array([positions[name] for name in names]).reshape(-1, 3)  # [n, 3]
+    names, xyz = _checked_positions(positions)
     result: dict[str, str | None] = {}
     for i, name in enumerate(names):
         near = np.max(np.abs(xyz[:, :2] - xyz[i, :2]), axis=1) < CUBE_SIDE / 2
@@ -48,13 +66,13 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
     Only the on-top pairs matter to the symbolic distance; this reading exists for
     observations and pictures. A tower read this way may be taller than MAX_HEIGHT.
     """
+    bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
     on_top = on_top_relation(positions)
     supported = {upper for upper in on_top.values() if upper is not None}
     bottoms = sorted(
         (name for name in on_top if name not in supported),
         key=lambda name: (float(positions[name][2]), block_number(name)),
     )
-    bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
     chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
     placed: set[str] = set()
     for bottom in bottoms:
