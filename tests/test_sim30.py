@@ -112,3 +112,34 @@ def test_s30_a7_position_readings_refuse_bad_centres(positions, err, needle):
         on_top_relation(positions)
     with pytest.raises(err, match=needle):
         towers_from_positions(positions, 5)
+
+
+def test_s30_a8_process_world_replaces_a_world_its_caller_closed():
+    # S30-A8: the cached world, once closed, was handed out closed for the rest of the
+    # process: every rollouts() after it said "this World is closed"
+    import numpy as np
+
+    from neurovm.episode import process_world, rollouts
+
+    problem = _problem(3, 5)
+    first = process_world(5)
+    first.close()
+    assert first.closed
+    again = process_world(5)
+    assert again is not first and not again.closed
+    assert process_world(5) is again
+    assert rollouts(problem, np.zeros((2, 6)), np.zeros((0, 2, 6))).steps.shape == (1,)
+
+
+def test_s30_a9_rollouts_check_their_setting():
+    # S30-A9: rollouts(..., world=w, setting="hard") ran, the setting unread; run_rollouts
+    # said "'str' object has no attribute 'is_default'"
+    import numpy as np
+
+    from neurovm.episode import rollouts, run_rollouts
+
+    problem = _problem(3, 5)
+    with World(5) as world, pytest.raises(TypeError, match="setting must be a WorldSetting"):
+        rollouts(problem, np.zeros((2, 6)), np.zeros((0, 2, 6)), world=world, setting="hard")
+    with pytest.raises(TypeError, match="setting must be a WorldSetting"):
+        run_rollouts([problem], [np.zeros((2, 6))], [np.zeros((0, 2, 6))], setting="hard")

@@ -180,7 +180,8 @@ def process_world(num_bases: int, setting: WorldSetting = DEFAULT_WORLD) -> Worl
     """This process's PyBullet world with ``num_bases`` bases under ``setting`` (worker
     processes reuse it)."""
     world = _WORLDS.get((num_bases, setting))
-    if world is None:
+    if world is None or world.closed:  # (sim30 A8: one closed by a caller was handed
+        # out, closed, for the rest of the process)
         from neurovm.sim.world import World
 
         if not _WORLDS:  # close them before interpreter teardown half-unloads pybullet
@@ -220,6 +221,8 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
     if not isinstance(problem, Problem):  # (fuzz23 C2: None failed on problem.bases)
         raise TypeError(f"problem must be a Problem (Problem.from_json, load_problem), got "
                         f"{type(problem).__name__}")
+    if not isinstance(setting, WorldSetting):  # (sim30 A9: ignored with a world given)
+        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
     world = world if world is not None else process_world(problem.bases, setting)
     shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
     if len(shape) != 3 or shape[1:] != np.shape(np.asarray(joints).reshape(-1, 6)):
@@ -282,6 +285,8 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
 
     if isinstance(problems, Problem):  # (fuzz23 C2, as machine_commands)
         raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
+    if not isinstance(setting, WorldSetting):  # (sim30 A9: "'str' object has no attribute")
+        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
     if world_seeds is not None and len(world_seeds) != len(problems):
         raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
                            f"got {len(world_seeds)}")

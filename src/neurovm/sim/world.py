@@ -234,6 +234,11 @@ class World:
         with contextlib.suppress(pb.error, AttributeError, TypeError):
             self.close()
 
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has run (the World is then unusable)."""
+        return self._client < 0
+
     def _check_open(self) -> None:
         if self._client < 0:
             raise NeurovmError("this World is closed; create a new one")
