@@ -143,3 +143,13 @@ def test_s30_a9_rollouts_check_their_setting():
         rollouts(problem, np.zeros((2, 6)), np.zeros((0, 2, 6)), world=world, setting="hard")
     with pytest.raises(TypeError, match="setting must be a WorldSetting"):
         run_rollouts([problem], [np.zeros((2, 6))], [np.zeros((0, 2, 6))], setting="hard")
+
+
+@pytest.mark.parametrize("method", ["paper", "bogus"])
+def test_s30_a10_pose_method_is_refused_in_the_symbolic_world(method):
+    # S30-A10: machine_commands(..., sim="none", pose_method="bogus") ran, the method unread
+    from neurovm.episode import machine_commands
+
+    with pytest.raises(ValueError, match="pose_method is for sim='pybullet'"):
+        machine_commands([_problem(3, 5)], "rvm", sim="none", pose_method=method)
+    assert machine_commands([_problem(3, 5)], "rvm", sim="none").result(0).outcome == "halt"

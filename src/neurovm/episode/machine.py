@@ -201,6 +201,9 @@ def machine_commands(
         raise NeurovmError(f"unknown machine {machine!r}: choose rvm or nvm")
     if sim not in SIMS:
         raise NeurovmError(f"unknown sim {sim!r}: choose none or pybullet")
+    if sim == "none" and pose_method is not None:  # (sim30 A10: taken, even "bogus", unread)
+        raise ValueError(f"pose_method is for sim='pybullet' (its IK pose table): the symbolic "
+                         f"world has none, got {pose_method!r:.40}")
     # (fuzz23 C2: torch.float32, weights=[1], grad="no" failed deep inside or were taken)
     if dtype not in ("float16", "float32", "float64"):
         raise TypeError(f"dtype must be 'float16', 'float32' or 'float64', got {dtype!r:.40}")
