@@ -153,3 +153,14 @@ def test_s30_a10_pose_method_is_refused_in_the_symbolic_world(method):
     with pytest.raises(ValueError, match="pose_method is for sim='pybullet'"):
         machine_commands([_problem(3, 5)], "rvm", sim="none", pose_method=method)
     assert machine_commands([_problem(3, 5)], "rvm", sim="none").result(0).outcome == "halt"
+
+
+def test_s30_a11_encode_towers_refuses_a_block_given_twice():
+    # S30-A11: [["b0"], ["b0"]] was encoded as two cubes b0
+    from neurovm.sim.env import encode_towers
+
+    with pytest.raises(ValueError, match="block b0 appears twice"):
+        encode_towers([["b0"], ["b0"]], 3, 3)
+    with pytest.raises(ValueError, match="block b1 appears twice"):
+        encode_towers([["b0", "b1"], ["b1"]], 3, 1)  # (the second b1 past the levels kept)
+    assert encode_towers([["b0", "b2"], ["b1"]], 3, 1).tolist() == [[1], [2], [0]]

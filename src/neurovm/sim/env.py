@@ -45,9 +45,14 @@ def encode_towers(towers: Any, num_bases: int, levels: int) -> np.ndarray:
     if len(towers) > num_bases:  # (fuzz26 A16: numpy's IndexError)
         raise ValueError(f"towers: {len(towers)} towers for {num_bases} bases")
     grid = np.zeros((num_bases, levels), dtype=np.int64)
+    seen: set[int] = set()
     for k, tower in enumerate(towers):
-        for h, name in enumerate(tower[:levels]):
-            grid[k, h] = block_number(name) + 1
+        for h, name in enumerate(tower):
+            if (n := block_number(name)) in seen:  # (sim30 A11: encoded twice)
+                raise ValueError(f"towers: block {name} appears twice")
+            seen.add(n)
+            if h < levels:
+                grid[k, h] = n + 1
     return grid
 
 
