@@ -164,3 +164,22 @@ def test_s30_a11_encode_towers_refuses_a_block_given_twice():
     with pytest.raises(ValueError, match="block b1 appears twice"):
         encode_towers([["b0", "b1"], ["b1"]], 3, 1)  # (the second b1 past the levels kept)
     assert encode_towers([["b0", "b2"], ["b1"]], 3, 1).tolist() == [[1], [2], [0]]
+
+
+def test_s30_a12_numpy_integer_bases_are_integers():
+    # S30-A12: World(np.int64(5)) and PoppyBlocksEnv(num_bases=np.int64(5)) said "num_bases
+    # must be an integer from 2 to 10, got np.int64(5)"
+    import numpy as np
+
+    from neurovm.sim.env import PoppyBlocksEnv
+
+    with World(np.int64(5)) as world:
+        assert world.num_bases == 5 and type(world.num_bases) is int
+    env = PoppyBlocksEnv(num_bases=np.int64(5), num_blocks=np.int64(3))
+    try:
+        obs, _ = env.reset(seed=0)
+        assert env.observation_space.contains(obs)
+    finally:
+        env.close()
+    with pytest.raises(NeurovmError, match="num_bases must be an integer from 2 to 10"):
+        World(np.int64(11))

@@ -18,11 +18,12 @@ MAX_SETTLE_STEPS = 24_000
 def checked_bases(num_bases) -> int:
     """``num_bases`` of a PyBullet world or pose table: an integer from 2 to
     ``limits.MAX_BASES`` (as every problem's), else a one-line NeurovmError."""
-    if (isinstance(num_bases, bool) or not isinstance(num_bases, int)
+    # (sim30 A12: numpy's integers were refused as "must be an integer")
+    if (isinstance(num_bases, bool) or not isinstance(num_bases, numbers.Integral)
             or not 2 <= num_bases <= limits.MAX_BASES):
         raise NeurovmError(f"num_bases must be an integer from 2 to {limits.MAX_BASES}, "
                            f"got {repr(num_bases)[:40]}")
-    return num_bases
+    return int(num_bases)
 
 
 
