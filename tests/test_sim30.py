@@ -183,3 +183,15 @@ def test_s30_a12_numpy_integer_bases_are_integers():
         env.close()
     with pytest.raises(NeurovmError, match="num_bases must be an integer from 2 to 10"):
         World(np.int64(11))
+
+
+@pytest.mark.parametrize(("k", "h"), [(-1, 0), ("a", 0), (0, -2), (1.0, 0), (True, 0)])
+def test_s30_a13_place_symbols_refuse_a_place_that_is_not_one(k, h):
+    # S30-A13: location_symbol(-1, 0) was 'l-1_0' and location_symbol("a", 0) 'la_0'
+    from neurovm.blocks.vocabulary import location_symbol, pose_symbol
+
+    with pytest.raises(ValueError, match="must be an integer >= 0"):
+        location_symbol(k, h)
+    with pytest.raises(ValueError, match="must be an integer >= 0"):
+        pose_symbol(k, h, True)
+    assert location_symbol(2, 1) == "l2_1" and pose_symbol(2, 1, False) == "to2_1"

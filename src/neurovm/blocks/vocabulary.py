@@ -12,6 +12,7 @@ and the PyBullet world.
 
 from __future__ import annotations
 
+import numbers
 import re
 from collections.abc import Sequence
 
@@ -48,13 +49,22 @@ def base_name(k: int) -> str:
     return f"t{k}"
 
 
+def _checked_place(k: object, h: object) -> None:
+    # (sim30 A13: -1 and "a" made the symbols 'l-1_0' and 'la_0', which nothing knows)
+    for value, name in ((k, "base k"), (h, "level h")):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+            raise ValueError(f"{name} must be an integer >= 0, got {value!r:.40}")
+
+
 def location_symbol(k: int, h: int) -> str:
     """``l{k}_{h}``: level h of base k."""
+    _checked_place(k, h)
     return f"l{k}_{h}"
 
 
 def pose_symbol(k: int, h: int, closed: bool) -> str:
     """``tc{k}_{h}`` (gripper closed) or ``to{k}_{h}`` (open) at level h of base k."""
+    _checked_place(k, h)
     return f"{'tc' if closed else 'to'}{k}_{h}"
 
 
