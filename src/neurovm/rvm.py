@@ -58,6 +58,7 @@ class RVM:
         # `stash_R` (push R) stored there (V30-A1: a stale slot of an older frame at the
         # same depth was read back as if it were the top one, where a fault is promised)
         self.frames: dict[Value, str] = {}
+        self.frame_conns = frozenset(c for c in self.conns if _is_frame(c))  # once, not per tick
         self.ran: str | None = None  # how its run ended, once it has run
 
     def read_inputs(self, g: Instruction) -> str | None:
@@ -88,7 +89,7 @@ class RVM:
         for c in g.recalls:
             conn = self.conns[c]
             key = st[conn.src]
-            older = self.frames.get(key, c) if _is_frame(c) and key in self.mem[c] else c
+            older = self.frames.get(key, c) if c in self.frame_conns and key in self.mem[c] else c
             if older != c:
                 return (f"tick {self.tick_count}: recall of key {key!r} in {c} from an older"
                         f" frame{_stale(c, key, older)}")
@@ -100,7 +101,7 @@ class RVM:
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
-            if _is_frame(c):
+            if c in self.frame_conns:
                 self.frames[st[conn.src]] = c
         st.update(new)
         self.gates = nxt
