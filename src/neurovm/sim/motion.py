@@ -122,12 +122,14 @@ def path_velocity(path: list[list[float]], start: np.ndarray) -> list[float]:
 
 def drive(client: int, robot: int, cube_ids: Sequence[int], path: list[list[float]],
           command: Callable[[list[float], list[float] | None], None],
-          on_step: StepHook | None = None, velocity: list[float] | None = None) -> float:
+          on_step: StepHook | None = None, velocity: list[float] | None = None,
+          ran: list[int] | None = None) -> float:
     """Command each angle vector of ``path`` and step once; eq. 12 over the motion.
 
     ``command(angles, velocities)`` sends one position-control command (velocities None:
     target velocity 0); ``velocity``, if given, is the target velocity of every step but the
-    last (which stops at 0); ``on_step(i)`` runs after step i.
+    last (which stops at 0); ``on_step(i)`` runs after step i. ``ran[0]``, if given, is kept
+    at the number of steps simulated so far (right even when ``on_step`` raises).
     """
     step = pb.stepSimulation
     penalty = 0.0
@@ -135,6 +137,8 @@ def drive(client: int, robot: int, cube_ids: Sequence[int], path: list[list[floa
     for i, angles in enumerate(path):
         command(angles, velocity if i < last else None)
         step(physicsClientId=client)
+        if ran is not None:
+            ran[0] = i + 1
         if i % PENALTY_STRIDE == 0:
             penalty += PENALTY_STRIDE * movement_penalty(client, robot, cube_ids)
         if on_step is not None:

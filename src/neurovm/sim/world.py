@@ -390,9 +390,12 @@ class World:
         path = waypoints(start, goal, self.motion_norm)
         velocity = path_velocity(path, start) if self.feedforward else None
         self._prepare_to_step()
-        penalty = drive(self._client, self._robot, self._cube_ids, path, self._command,
-                        on_step, velocity)
-        self.physics_steps += len(path)
+        ran = [0]  # steps simulated so far (gym31 G3: those before a raising on_step count)
+        try:
+            penalty = drive(self._client, self._robot, self._cube_ids, path, self._command,
+                            on_step, velocity, ran)
+        finally:
+            self.physics_steps += ran[0]
         return MotionResult(steps=len(path), movement_penalty=penalty, joints=self.joint_angles())
 
     def settle(self, steps: int = 240) -> None:
