@@ -12,8 +12,10 @@ step is one motion (paper §3.5: a joint command held until its interpolation en
     ``goal``    the goal towers in the same encoding (constant over an episode).
   ``num_blocks`` levels per base make the encoding lossless: no reading is taller.
 - reward: minus the movement penalty of the motion (eqs. 11-12); at the end of the episode
-  minus the symbolic distance (§3.4) is added (the paper's eq. 14 in spirit).
+  minus the symbolic distance (§3.4) is added (the paper's eq. 14 in spirit), once.
 - terminated: the symbolic distance reached 0; truncated: ``max_motions`` motions made.
+- after an episode ended (terminated or truncated), ``step()`` raises NeurovmError until
+  ``reset()``: the world is not simulated further and nothing is paid twice.
 - info: ``movement_penalty``, ``symbolic_distance``, ``physics_steps``, ``reward_movement``,
   ``reward_symbolic`` (the two reward terms), and ``problem`` (JSON) after reset.
 """
@@ -131,6 +133,12 @@ class PoppyBlocksEnv(gymnasium.Env):
         self._problem: Any = None
         self._goal_grid = np.zeros((num_bases, num_blocks), dtype=np.int64)
         self._motions = 0
+        self._ended = False
+
+    @property
+    def episode_ended(self) -> bool:
+        """Whether the episode ended (terminated or truncated) since the last reset."""
+        return self._ended
 
     @property
     def world(self) -> World:
@@ -189,12 +197,16 @@ class PoppyBlocksEnv(gymnasium.Env):
         self._goal_grid = encode_towers(problem.goal, self.num_bases, self.num_blocks)
         self._world.reset(problem.start)
         self._motions = 0
+        self._ended = False
         info = {"problem": problem.to_json(), "symbolic_distance": self._distance()}
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         if self._problem is None:
             raise NeurovmError("call reset() before step()")
+        if self._ended:  # (gym31 G2: it simulated on and paid the end distance again)
+            raise NeurovmError("the episode has ended (terminated or truncated): call reset() "
+                               "before step()")
         try:
             if isinstance(action, (str, bytes)):  # (fuzz20 C5: "123456" was read as a number)
                 raise TypeError
@@ -215,7 +227,8 @@ class PoppyBlocksEnv(gymnasium.Env):
         terminated = distance == 0
         truncated = not terminated and self._motions >= self.max_motions
         reward_movement = -motion.movement_penalty
-        reward_symbolic = -float(distance) if terminated or truncated else 0.0
+        self._ended = terminated or truncated
+        reward_symbolic = -float(distance) if self._ended else 0.0
         info = {
             "movement_penalty": motion.movement_penalty,
             "symbolic_distance": distance,
