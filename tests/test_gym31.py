@@ -5,9 +5,11 @@ from __future__ import annotations
 import pytest
 
 pytest.importorskip("pybullet")
+gymnasium = pytest.importorskip("gymnasium")
 
 from neurovm.blocks.problem import Problem
 from neurovm.errors import NeurovmError
+from neurovm.sim import ENV_ID
 from neurovm.sim.env import PoppyBlocksEnv
 from neurovm.sim.world import World
 
@@ -51,3 +53,53 @@ def test_g2_step_after_the_end_of_an_episode_raises_until_reset():
         env.reset(options={"problem": ONE_PAIR})
         assert not env.episode_ended
         assert env.step(REST)[4]["reward_symbolic"] == 0.0
+
+
+def _rest_episode(env, motions: int) -> list[tuple]:
+    env.reset(options={"problem": ONE_PAIR})
+    return [env.step(REST)[1:] for _ in range(motions)]
+
+
+def test_g1_gymnasium_time_limit_pays_the_end_distance():
+    # G1: gymnasium.make(..., max_episode_steps=2) truncated after 2 motions with
+    # reward_symbolic 0.0: the end distance (1 here) was never paid
+    env = gymnasium.make(ENV_ID, num_blocks=2, num_bases=3, max_episode_steps=2)
+    try:
+        first, last = _rest_episode(env, 2)
+        assert not any(first[1:3]) and first[3]["reward_symbolic"] == 0.0
+        reward, terminated, truncated, info = last
+        assert truncated and not terminated
+        assert info["reward_symbolic"] == -1.0
+        assert reward == pytest.approx(-info["movement_penalty"] - 1.0)
+        with pytest.raises(NeurovmError, match="the episode has ended"):  # (and G2 with it)
+            env.step(REST)
+        # a limit past the env's own max_motions: the env's truncation pays it, once
+        again = gymnasium.make(ENV_ID, num_blocks=2, num_bases=3, max_motions=1,
+                               max_episode_steps=1)
+        try:
+            (reward, _, truncated, info), = _rest_episode(again, 1)
+            assert truncated and info["reward_symbolic"] == -1.0
+            assert reward == pytest.approx(-info["movement_penalty"] - 1.0)
+        finally:
+            again.close()
+    finally:
+        env.close()
+
+
+def test_g1_own_time_limit_with_pay_end_distance_and_the_same_rewards_as_max_motions():
+    from gymnasium.wrappers import TimeLimit
+
+    from neurovm.sim import PayEndDistance
+
+    with PoppyBlocksEnv(num_blocks=2, num_bases=3, max_motions=3) as bare:
+        by_env = _rest_episode(bare, 3)
+    wrapped = PayEndDistance(TimeLimit(PoppyBlocksEnv(num_blocks=2, num_bases=3), 3))
+    try:
+        by_wrapper = _rest_episode(wrapped, 3)
+        assert wrapped.unwrapped.end_episode() == 0.0  # ended and paid already
+    finally:
+        wrapped.close()
+    assert [r[:3] for r in by_wrapper] == [r[:3] for r in by_env]  # bit for bit
+    assert [r[3]["reward_symbolic"] for r in by_wrapper] == [0.0, 0.0, -1.0]
+    with pytest.raises(TypeError, match="PayEndDistance wraps a PoppyBlocksEnv"):
+        PayEndDistance(gymnasium.make("CartPole-v1"))

@@ -30,6 +30,7 @@ _EXPORTS = {
     "render_still": "render",
     "MotionRecorder": "render",
     "PoppyBlocksEnv": "env",
+    "PayEndDistance": "env",
     "WorldSetting": "perturb",
     "DEFAULT_WORLD": "perturb",
     "PRESETS": "perturb",
@@ -53,6 +54,7 @@ __all__ = [  # noqa: RUF022 - grouped by module, like _EXPORTS
     "render_still",
     "MotionRecorder",
     "PoppyBlocksEnv",
+    "PayEndDistance",
     "WorldSetting",
     "DEFAULT_WORLD",
     "PRESETS",
@@ -66,7 +68,12 @@ def _register() -> None:
     except ImportError:  # the env is optional for users of the world alone
         return
     if ENV_ID not in gymnasium.registry:
-        gymnasium.register(id=ENV_ID, entry_point="neurovm.sim.env:PoppyBlocksEnv")
+        from gymnasium.envs.registration import WrapperSpec
+
+        # outside gymnasium.make's TimeLimit, to pay the end distance it truncates at (gym31 G1)
+        pay = WrapperSpec("PayEndDistance", "neurovm.sim.env:PayEndDistance", {})
+        gymnasium.register(id=ENV_ID, entry_point="neurovm.sim.env:PoppyBlocksEnv",
+                           additional_wrappers=(pay,))
 
 
 _register()

@@ -14,6 +14,10 @@ step is one motion (paper §3.5: a joint command held until its interpolation en
 - reward: minus the movement penalty of the motion (eqs. 11-12); at the end of the episode
   minus the symbolic distance (§3.4) is added (the paper's eq. 14 in spirit), once.
 - terminated: the symbolic distance reached 0; truncated: ``max_motions`` motions made.
+  ``gymnasium.make(ENV_ID, max_episode_steps=n)`` (gymnasium's TimeLimit) truncates after n
+  motions and pays the end distance too: the registered id adds :class:`PayEndDistance`
+  outside the TimeLimit. A TimeLimit of one's own around the bare env needs
+  ``PayEndDistance(TimeLimit(env, n))`` for that; ``max_motions=n`` alone does the same.
 - after an episode ended (terminated or truncated), ``step()`` raises NeurovmError until
   ``reset()``: the world is not simulated further and nothing is paid twice.
 - info: ``movement_penalty``, ``symbolic_distance``, ``physics_steps``, ``reward_movement``,
@@ -140,6 +144,19 @@ class PoppyBlocksEnv(gymnasium.Env):
         """Whether the episode ended (terminated or truncated) since the last reset."""
         return self._ended
 
+    def end_episode(self) -> float:
+        """End the episode now (a time limit outside the env); the reward term it pays.
+
+        Returns minus the symbolic distance now, or 0.0 if the episode had already ended
+        (its end term was paid then); afterwards step() raises until reset().
+        """
+        if self._problem is None:
+            raise NeurovmError("call reset() before end_episode()")
+        if self._ended:
+            return 0.0
+        self._ended = True
+        return -float(self._distance())
+
     @property
     def world(self) -> World:
         """The simulation (for scripted control and pictures)."""
@@ -254,3 +271,30 @@ class PoppyBlocksEnv(gymnasium.Env):
         raise TypeError("a PoppyBlocksEnv holds a PyBullet client and cannot be copied or "
                         "pickled: make a new one (in each process; gymnasium's vector envs "
                         "take a function that makes it)")
+
+
+class PayEndDistance(gymnasium.Wrapper, gymnasium.utils.RecordConstructorArgs):
+    """Pays a PoppyBlocksEnv's end distance when a wrapper inside this one truncates.
+
+    gymnasium's TimeLimit ends an episode the env does not know has ended, so the env's
+    end-of-episode term (minus the symbolic distance) would go unpaid (gym31 G1). Outside the
+    TimeLimit this wrapper ends the env's episode at that step (:meth:`PoppyBlocksEnv.
+    end_episode`), adds the term to the reward and sets ``info["reward_symbolic"]``.
+    ``gymnasium.make`` of the registered id puts it there.
+    """
+
+    def __init__(self, env: gymnasium.Env) -> None:
+        if not isinstance(env.unwrapped, PoppyBlocksEnv):
+            raise TypeError(f"PayEndDistance wraps a PoppyBlocksEnv, got "
+                            f"{type(env.unwrapped).__name__}")
+        gymnasium.utils.RecordConstructorArgs.__init__(self)
+        gymnasium.Wrapper.__init__(self, env)
+
+    def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        inner = self.env.unwrapped
+        if (terminated or truncated) and not inner.episode_ended:
+            term = inner.end_episode()
+            reward = float(reward) + term
+            info = {**info, "reward_symbolic": term}
+        return obs, reward, terminated, truncated, info
