@@ -103,3 +103,15 @@ def test_g1_own_time_limit_with_pay_end_distance_and_the_same_rewards_as_max_mot
     assert [r[3]["reward_symbolic"] for r in by_wrapper] == [0.0, 0.0, -1.0]
     with pytest.raises(TypeError, match="PayEndDistance wraps a PoppyBlocksEnv"):
         PayEndDistance(gymnasium.make("CartPole-v1"))
+
+
+def test_g4_a_closed_env_says_the_env_is_closed():
+    # G4: reset/step/render of a closed env said "this World is closed; create a new one"
+    env = PoppyBlocksEnv(num_blocks=2, num_bases=3, render_mode="rgb_array", render_size=(8, 8))
+    env.reset(options={"problem": ONE_PAIR})
+    env.close()
+    env.close()  # twice is fine
+    for call in (lambda: env.reset(seed=0), lambda: env.step(REST), env.render,
+                 env.unwrapped.end_episode):
+        with pytest.raises(NeurovmError, match="this PoppyBlocksEnv is closed; make a new one"):
+            call()

@@ -150,6 +150,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         Returns minus the symbolic distance now, or 0.0 if the episode had already ended
         (its end term was paid then); afterwards step() raises until reset().
         """
+        self._check_open()
         if self._problem is None:
             raise NeurovmError("call reset() before end_episode()")
         if self._ended:
@@ -181,9 +182,14 @@ class PoppyBlocksEnv(gymnasium.Env):
         return symbolic_distance_of_pairs(self._problem.goal,
                                           pairs_of_relation(self._world.on_top()))
 
+    def _check_open(self) -> None:
+        if self._world.closed:  # (gym31 G4: "this World is closed", of a World never made)
+            raise NeurovmError("this PoppyBlocksEnv is closed; make a new one")
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        self._check_open()
         if seed is not None:  # (a Python int for gymnasium, fuzz23 C5; in range, fuzz25 C4)
             from neurovm.trace import checked_seed
 
@@ -219,6 +225,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        self._check_open()
         if self._problem is None:
             raise NeurovmError("call reset() before step()")
         if self._ended:  # (gym31 G2: it simulated on and paid the end distance again)
@@ -259,6 +266,7 @@ class PoppyBlocksEnv(gymnasium.Env):
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
             return None
+        self._check_open()
         from neurovm.sim.render import render_still
 
         width, height = self.render_size
