@@ -115,3 +115,21 @@ def test_g4_a_closed_env_says_the_env_is_closed():
                  env.unwrapped.end_episode):
         with pytest.raises(NeurovmError, match="this PoppyBlocksEnv is closed; make a new one"):
             call()
+
+
+def test_g5_an_episode_does_not_end_solved_while_the_gripper_holds_the_cube():
+    # G5: eq. 10 counts b1 carried over b0 as on b0, and the env said terminated at tc0_3,
+    # b1 still in the closed gripper three levels up; the release (to0_1) was never made
+    from neurovm.episode import machine_commands
+
+    commands = machine_commands([ONE_PAIR], "rvm", sim="pybullet").commands[0]
+    with PoppyBlocksEnv(num_blocks=2, num_bases=3) as env:
+        env.reset(options={"problem": ONE_PAIR})
+        seen = []
+        for pose, joints in zip(commands.poses, commands.joints):
+            _, _, terminated, truncated, info = env.step(joints)
+            seen.append((pose, info["symbolic_distance"], terminated))
+            assert not truncated and info["reward_symbolic"] == 0.0
+            if terminated:
+                break
+    assert seen[4:] == [("tc0_3", 0, False), ("tc0_1", 0, False), ("to0_1", 0, True)]

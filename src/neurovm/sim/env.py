@@ -13,7 +13,9 @@ step is one motion (paper §3.5: a joint command held until its interpolation en
   ``num_blocks`` levels per base make the encoding lossless: no reading is taller.
 - reward: minus the movement penalty of the motion (eqs. 11-12); at the end of the episode
   minus the symbolic distance (§3.4) is added (the paper's eq. 14 in spirit), once.
-- terminated: the symbolic distance reached 0; truncated: ``max_motions`` motions made.
+- terminated: the symbolic distance reached 0 with no cube touching the arm (eq. 10 counts a
+  cube carried over its goal as on top of it: an episode does not end while the gripper
+  holds one, gym31 G5); truncated: ``max_motions`` motions made, not terminated.
   ``gymnasium.make(ENV_ID, max_episode_steps=n)`` (gymnasium's TimeLimit) truncates after n
   motions and pays the end distance too: the registered id adds :class:`PayEndDistance`
   outside the TimeLimit. A TimeLimit of one's own around the bare env needs
@@ -182,6 +184,14 @@ class PoppyBlocksEnv(gymnasium.Env):
         return symbolic_distance_of_pairs(self._problem.goal,
                                           pairs_of_relation(self._world.on_top()))
 
+    def _arm_touches_a_cube(self) -> bool:
+        """Whether a cube was in contact with the arm at the last physics step (held)."""
+        from neurovm.sim._pybullet import pb
+
+        robot, client = self._world.robot, self._world.client
+        return any(pb.getContactPoints(bodyA=robot, bodyB=body, physicsClientId=client)
+                   for body in self._world.cube_ids.values())
+
     def _check_open(self) -> None:
         if self._world.closed:  # (gym31 G4: "this World is closed", of a World never made)
             raise NeurovmError("this PoppyBlocksEnv is closed; make a new one")
@@ -248,7 +258,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         motion = self._world.move_to(target)
         self._motions += 1
         distance = self._distance()
-        terminated = distance == 0
+        terminated = distance == 0 and not self._arm_touches_a_cube()
         truncated = not terminated and self._motions >= self.max_motions
         reward_movement = -motion.movement_penalty
         self._ended = terminated or truncated
