@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 pytest.importorskip("pybullet")
@@ -133,3 +134,18 @@ def test_g5_an_episode_does_not_end_solved_while_the_gripper_holds_the_cube():
             if terminated:
                 break
     assert seen[4:] == [("tc0_3", 0, False), ("tc0_1", 0, False), ("to0_1", 0, True)]
+
+
+@pytest.mark.parametrize("target", ["abcdef", ["0.1"] * 6, [True] * 6, [0.1] * 5 + [None],
+                                    {"m1": 0.1}, [0j] * 6, None])
+def test_g6_world_move_to_refuses_targets_that_are_not_numbers(target):
+    # G6: ["0.1"] * 6 and [True] * 6 were taken as angles, complex ones with numpy's
+    # ComplexWarning; "abcdef" and a dict said numpy's "could not convert" / "float() argument"
+    with World(3) as world:
+        world.reset([["b0"], ["b1"], []])
+        with pytest.raises(TypeError, match=r"a joint target must be 6 angles in radians \(num"):
+            world.move_to(target)
+        assert world.physics_steps == 0
+        with pytest.raises(NeurovmError, match="a joint target must be 6 finite angles"):
+            world.move_to([[0.1, 0.2], [0.3]])  # ragged: the shape message, as before
+        assert world.move_to(np.float32([0.1] * 6)).steps > 0

@@ -63,7 +63,15 @@ def joint_target(target: Sequence[float]) -> np.ndarray:
     """``target`` as a [6] array of radians; NeurovmError unless six finite angles within
     MAX_JOINT_TARGET (a motion lasts as long as its largest joint distance, so a diverged
     command of 1e6 rad would be days of motion and millions of waypoints)."""
-    goal = np.asarray(target, dtype=float)
+    try:  # (gym31 G6: "0.1" and True were taken as angles, complex with a warning, and a
+        # string or a dict said numpy's "could not convert string to float")
+        raw = None if isinstance(target, (str, bytes)) else np.asarray(target)
+    except ValueError:  # ragged: not [6]
+        raw = np.zeros(0)
+    if raw is None or raw.dtype.kind not in "iuf":
+        raise TypeError(f"a joint target must be {NUM_JOINTS} angles in radians (numbers), got "
+                        f"{target!r:.60}")
+    goal = raw.astype(float)
     if goal.shape != (NUM_JOINTS,) or not np.all(np.isfinite(goal)):
         raise NeurovmError(
             f"a joint target must be {NUM_JOINTS} finite angles in radians, got {target!r}"
