@@ -130,8 +130,11 @@ def test_g5_an_episode_does_not_end_solved_while_the_gripper_holds_the_cube():
         for pose, joints in zip(commands.poses, commands.joints):
             _, _, terminated, truncated, info = env.step(joints)
             seen.append((pose, info["symbolic_distance"], terminated))
+            if pose.startswith("tc"):  # closed on the cube from tc1_0 on
+                assert env.world.cubes_touching_arm() == (["b1"] if len(seen) > 2 else [])
             assert not truncated and info["reward_symbolic"] == 0.0
             if terminated:
+                assert env.world.cubes_touching_arm() == []
                 break
     assert seen[4:] == [("tc0_3", 0, False), ("tc0_1", 0, False), ("to0_1", 0, True)]
 

@@ -184,14 +184,6 @@ class PoppyBlocksEnv(gymnasium.Env):
         return symbolic_distance_of_pairs(self._problem.goal,
                                           pairs_of_relation(self._world.on_top()))
 
-    def _arm_touches_a_cube(self) -> bool:
-        """Whether a cube was in contact with the arm at the last physics step (held)."""
-        from neurovm.sim._pybullet import pb
-
-        robot, client = self._world.robot, self._world.client
-        return any(pb.getContactPoints(bodyA=robot, bodyB=body, physicsClientId=client)
-                   for body in self._world.cube_ids.values())
-
     def _check_open(self) -> None:
         if self._world.closed:  # (gym31 G4: "this World is closed", of a World never made)
             raise NeurovmError("this PoppyBlocksEnv is closed; make a new one")
@@ -258,7 +250,7 @@ class PoppyBlocksEnv(gymnasium.Env):
         motion = self._world.move_to(target)
         self._motions += 1
         distance = self._distance()
-        terminated = distance == 0 and not self._arm_touches_a_cube()
+        terminated = distance == 0 and not self._world.cubes_touching_arm()
         truncated = not terminated and self._motions >= self.max_motions
         reward_movement = -motion.movement_penalty
         self._ended = terminated or truncated

@@ -321,6 +321,12 @@ class World:
         """The point midway between the fingertips, shape [3] (where a held cube sits)."""
         return self.fingertips().mean(axis=0)
 
+    def cubes_touching_arm(self) -> list[str]:
+        """The cubes in contact with the arm at the last physics step (held, or brushed)."""
+        self._check_open()
+        return [name for name, body in self._cubes.items() if pb.getContactPoints(
+            bodyA=self._robot, bodyB=body, physicsClientId=self._client)]
+
     def block_positions(self) -> dict[str, np.ndarray]:
         """Block name -> centre position, shape [3], metres."""
         self._check_open()
