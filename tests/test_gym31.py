@@ -152,3 +152,15 @@ def test_g6_world_move_to_refuses_targets_that_are_not_numbers(target):
         with pytest.raises(NeurovmError, match="a joint target must be 6 finite angles"):
             world.move_to([[0.1, 0.2], [0.3]])  # ragged: the shape message, as before
         assert world.move_to(np.float32([0.1] * 6)).steps > 0
+
+
+@pytest.mark.parametrize("world", [None, "world", 3])
+def test_g7_motion_recorder_refuses_a_world_that_is_not_one_when_made(world):
+    # G7: MotionRecorder(None) was made; as a move_to hook it failed at its first frame,
+    # mid-motion, with `every` physics steps already run
+    from neurovm.sim.render import MotionRecorder
+
+    with pytest.raises(TypeError, match="world must be a World, got"):
+        MotionRecorder(world, width=8, height=8)
+    with World(3) as real:
+        assert MotionRecorder(real, width=8, height=8).frames == []

@@ -156,9 +156,12 @@ class MotionRecorder:
         start_towers: Sequence[Sequence[str]] | None = None,
         goal_towers: Sequence[Sequence[str]] | None = None,
     ) -> None:
+        from neurovm.sim.world import World
         from neurovm.trace import checked_count
 
-        self.world = world
+        if not isinstance(world, World):  # (gym31 G7: refused only at the first frame, by
+            raise TypeError(f"world must be a World, got {type(world).__name__}")  # then
+        self.world = world  # mid-motion, its physics steps already run)
         self.every = checked_count(every, "every", 1)  # (physics steps per frame)
         self.width, self.height = checked_side(width, "width"), checked_side(height, "height")
         self.frames: list[np.ndarray] = []  # each [height (+ strip), width, 3] uint8
