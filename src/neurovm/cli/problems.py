@@ -96,8 +96,10 @@ def compare(problem, dtype, device, seed, as_json):
     if as_json:
         emit(out)
     else:
-        say(f"RVM {r.ticks} ticks, NVM {n.ticks} ticks: traces "
-            + ("equal at every tick" if div is None else f"diverge: {div}"))
+        from neurovm.cli.programs import divergence_text
+
+        # (expl31 X5: the divergence was printed as a Python dict; in words, as `run`'s)
+        say(f"RVM {r.ticks} ticks, NVM {n.ticks} ticks: {divergence_text(div)}")
     if div is not None:
         sys.exit(1)
 

@@ -48,7 +48,10 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
     say(format_towers(ep.final))
     say(episode_summary(ep))
     div = first_divergence(r.trace, n.trace)
-    say("NVM trace == RVM trace at every tick: " + ("yes" if div is None else f"no, {div}"))
+    from neurovm.cli.programs import divergence_text
+
+    say("NVM trace == RVM trace at every tick: "  # (expl31 X5: not a Python dict)
+        + ("yes" if div is None else f"no, {divergence_text(div)}"))
     if record:
         say(f"recorded {show_path(record)}")
     if as_json:
