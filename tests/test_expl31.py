@@ -4,6 +4,7 @@ reading (the traces, the weights, the listing's own rows)."""
 from __future__ import annotations
 
 import json
+import re
 
 from tests.clihelp import invoke
 
@@ -53,3 +54,31 @@ def test_demo_says_where_the_traces_part_in_words(monkeypatch) -> None:
     assert "NVM trace == RVM trace at every tick: no, traces diverge at tick 5: obj holds b9 " \
         "on the RVM, nil on the NVM" in text, text
     assert "'tick'" not in text
+
+
+def test_the_aligned_listing_keeps_its_columns_apart() -> None:
+    """X4: `neurovm asm` printed ``main: the_long_label_name:1004  put r y`` (the label column
+    fixed at 16 characters ran into a line number of four digits) and ``not_nil ret 1/2 inc
+    pop`` (a 15-character note one space from the gates, which also part at spaces). Every
+    column now ends at least two spaces before the next, read back from the rows."""
+    from neurovm.asm import assemble
+
+    text = (".register r x y nil\nmain:\n" + "; c\n" * 1000
+            + "the_long_label_name:\n    put r y\n    rin\n    halt\n")
+    p = assemble(text, "long.nasm")
+    rows = p.listing(aligned=True).splitlines()
+    assert len(rows) == len(p.code)
+    labels = {a: [] for a in range(len(p.code))}
+    for name, a in p.labels.items():
+        labels[a].append(f"{name}:")
+    for row, (a, ins) in zip(rows, enumerate(p.code)):
+        label = " ".join(labels[a])
+        assert row.startswith(f"{a:5d}  {label}")
+        rest = row[len(f"{a:5d}  {label}"):]
+        if ins.loc:
+            assert re.match(f" {{2,}}{ins.loc.line}  ", rest), row
+        gates = " ".join(ins.gate_names)
+        assert re.search(re.escape(ins.note) + " {2,}" + re.escape(gates) + "$", row), row
+    long_notes = [ins.note for ins in p.code if len(ins.note) >= 15]
+    assert long_notes  # the firmware's `ret 1/2` notes
+    assert p.listing().splitlines()[0].startswith("    0  main: the_long_label_name:1004")  # plain

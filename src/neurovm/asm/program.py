@@ -151,12 +151,16 @@ class Program:
             label = " ".join(f"{n}:" for n in by_addr.get(a, []))
             src = f"{ins.loc.line:4d}  {ins.loc.text.strip()}" if ins.loc else "      "
             rows.append((a, label, src, ins))
-        width = 44
+        width, labels, notes = 44, 16, 14
         if aligned and rows:  # (a tab as spaces: a column holds its width, valid27)
             rows = [(a, label, src.expandtabs(8), ins) for a, label, src, ins in rows]
             width = min(max(len(r[2]) for r in rows), LISTING_SOURCE_MAX)
             rows = [(a, label, src if len(src) <= width else src[:width - 1] + "…", ins)
                     for a, label, src, ins in rows]
+            # (expl31 X4: a label of 16 characters or more ran into a line number of 1000 or
+            # more, `x:1004  put`, and a note of 15 ran into the gates, `ret 1/2 inc pop`)
+            labels = max(labels, *(len(r[1]) + 2 for r in rows))
+            notes = max(notes, *(len(r[3].note) + 1 for r in rows))
         return "\n".join(
-            f"{a:5d}  {label:<16s}{src:<{width}s} {ins.note:<14s} {' '.join(ins.gate_names)}"
-            for a, label, src, ins in rows)
+            f"{a:5d}  {label:<{labels}s}{src:<{width}s} {ins.note:<{notes}s} "
+            f"{' '.join(ins.gate_names)}" for a, label, src, ins in rows)
