@@ -82,3 +82,53 @@ def test_the_aligned_listing_keeps_its_columns_apart() -> None:
     long_notes = [ins.note for ins in p.code if len(ins.note) >= 15]
     assert long_notes  # the firmware's `ret 1/2` notes
     assert p.listing().splitlines()[0].startswith("    0  main: the_long_label_name:1004")  # plain
+
+
+def _cheap_bench(monkeypatch) -> dict:
+    """``neurovm.bench`` with every timed part replaced by a stub; returns what the episode
+    figures were asked for."""
+    import torch
+
+    import neurovm.sim.bench as sim_bench
+    from neurovm import bench
+    from neurovm.nvm import compile_bench
+
+    asked: dict = {}
+    monkeypatch.setattr(torch, "set_num_threads", lambda n: None)  # (this process's threads)
+
+    def episodes(problems_per_count=2, seed=0):
+        asked["seed"] = seed
+        return {"episode_steps_3_blocks": 1.0}
+
+    monkeypatch.setattr(bench, "rvm_rate", lambda probs: 1.0)
+    monkeypatch.setattr(bench, "nvm_rate", lambda *a, **k: 1.0)
+    monkeypatch.setattr(bench, "traced_seconds", lambda probs: 0.001)
+    monkeypatch.setattr(bench, "episode_figures", episodes)
+    monkeypatch.setattr(compile_bench, "compile_figures", lambda **k: {"compile": [
+        {"addresses": 500, "compile_s": 0.034}, {"addresses": 1000, "compile_s": 0.174}]})
+    monkeypatch.setattr(sim_bench, "physics_figures", lambda quick=False: {"physics_steps_per_s": 2})
+    return asked
+
+
+def test_bench_seed_reaches_the_episode_figures(monkeypatch) -> None:
+    """X3: `bench --seed S` drew the episodes' problems (``episode_steps_<n>_blocks``) from
+    seed 5 whatever S was; every seeded figure now follows --seed."""
+    from neurovm.bench import run_bench
+
+    asked = _cheap_bench(monkeypatch)
+    run_bench(quick=True, seed=7)
+    assert asked["seed"] == 7
+
+
+def test_bench_text_shows_the_compile_figures_as_text(monkeypatch) -> None:
+    """X3: without --json, bench printed the compile figures as a Python list of dicts
+    (``[{'addresses': 500, ...}]``); one line per program length now, the JSON unchanged."""
+    _cheap_bench(monkeypatch)
+    code, out, _ = invoke("bench", "--quick")
+    assert code == 0
+    assert "{" not in out and "[{" not in out, out
+    lines = [ln.split(None, 1) for ln in out.splitlines()]
+    assert ["compile[0]", "addresses 500, compile_s 0.034"] in lines
+    assert ["compile[1]", "addresses 1000, compile_s 0.174"] in lines
+    code, out, _ = invoke("bench", "--quick", "--json")
+    assert json.loads(out)["compile"][1] == {"addresses": 1000, "compile_s": 0.174}

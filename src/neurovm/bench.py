@@ -81,7 +81,7 @@ EPISODE_BLOCKS = (3, 4, 5, 6, 7)
 REFERENCE_EPISODE_STEPS = {3: 833, 4: 1155, 5: 1521, 6: 1805, 7: 2071}
 
 
-def episode_figures(problems_per_count: int = 2, seed: int = 5) -> dict[str, float]:
+def episode_figures(problems_per_count: int = 2, seed: int = 0) -> dict[str, float]:
     """Physics steps and wall seconds of whole NVM episodes in PyBullet, 7 bases, by blocks.
 
     For each block count n in EPISODE_BLOCKS, ``problems_per_count`` random problems are
@@ -136,5 +136,6 @@ def run_bench(quick: bool = False, physics: bool = True, seed: int = 0) -> dict:
             figs["physics"] = "unavailable"
         else:
             figs.update(physics_figures(quick=quick))
-            figs.update(episode_figures(1 if quick else 2))
+            # (expl31 X3: the episodes' problems ignored --seed: seed 5 whatever was asked)
+            figs.update(episode_figures(1 if quick else 2, seed=seed))
     return figs

@@ -74,8 +74,11 @@ def bench(quick, physics, seed, as_json):
     if as_json:
         emit(figs)
     else:
-        for k, v in figs.items():
-            click.echo(f"{k:>32s}  {v}")
+        for k, v in figs.items():  # (expl31 X3: the compile figures were a Python list)
+            for i, e in enumerate(v if isinstance(v, list) else [v]):
+                name = f"{k}[{i}]" if isinstance(v, list) else k
+                text = ", ".join(f"{a} {b}" for a, b in e.items()) if isinstance(e, dict) else e
+                click.echo(f"{name:>32s}  {text}")
 
 
 COMMANDS = [demo, bench]
