@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 
+import pytest
 from tests.clihelp import invoke
 
 FAIL = {"bases": 7,
@@ -132,3 +133,67 @@ def test_bench_text_shows_the_compile_figures_as_text(monkeypatch) -> None:
     assert ["compile[1]", "addresses 1000, compile_s 0.174"] in lines
     code, out, _ = invoke("bench", "--quick", "--json")
     assert json.loads(out)["compile"][1] == {"addresses": 1000, "compile_s": 0.174}
+
+
+def _checkpoint(tmp_path, tuned: dict, trainable: tuple[str, ...]):
+    """A complete 3-base checkpoint (what explain checks) holding the ``tuned`` weights."""
+    import torch
+
+    from neurovm.experiments.checkpoint import new_state, save_checkpoint
+    from neurovm.experiments.train import TrainConfig, network
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=3,
+                      trainable=trainable)
+    state = new_state(cfg, network(3, "float32"))
+    for p in state.params.values():
+        p.grad = torch.zeros_like(p)
+    state.optimizer.step()
+    state.iteration = 1
+    with torch.no_grad():
+        for name, w in tuned.items():
+            state.params[name].copy_(w.float())
+    path = tmp_path / "ck.pt"
+    save_checkpoint(path, state)
+    return path
+
+
+def test_explain_calls_no_change_a_direction(tmp_path) -> None:
+    """X2: explain listed an untouched connection as "0% of the change in directions keys
+    use" with "away from b0 +0.0000" per key (a change of exactly 0 labelled a direction), and
+    a key recalling nothing as "tuned: None". Read against the weights: `next` untouched,
+    `above[l0_0]` rewired to l0_2, `above[l1_0]` erased (it recalls nothing)."""
+    import torch
+
+    from neurovm.episode import compiled_restack
+    from neurovm.experiments.explain import explain_checkpoint
+
+    c = compiled_restack(3, 3, "pybullet")
+    w0 = c.weights["above"].double()
+    x = torch.as_tensor(c.encode_value("loc", "l0_0"), dtype=torch.float64)
+    y = torch.as_tensor(c.encode_value("loc", "l0_2"), dtype=torch.float64)
+    w1 = w0 + torch.outer(y - w0 @ x, x) / x.numel()
+    z = torch.as_tensor(c.encode_value("loc", "l1_0"), dtype=torch.float64)
+    w1 = w1 - torch.outer(w1 @ z, z) / z.numel()
+    path = _checkpoint(tmp_path, {"above": w1}, ("next", "above"))
+    rep = explain_checkpoint(path, top=100)["connections"]
+    nxt = rep["next"]["associations"]
+    assert rep["next"]["max_abs_change"] == 0.0
+    assert nxt["in_key_span"] is None  # no change has no share in any span
+    moves = [m for k in nxt["largest_association_changes"] for m in k["associations"]]
+    assert moves and all(m["association_change"] == 0.0 for m in moves)
+    assert {m["direction"] for m in moves} == {"unchanged"}
+    above = {k["key"]: k for k in rep["above"]["associations"]["largest_association_changes"]}
+    assert rep["above"]["keys_decoding_differently"] == ["l0_0", "l1_0"]
+    first = {m["symbol"]: m for m in above["l0_0"]["associations"]}
+    assert first["l0_1"]["direction"] == "away from" and first["l0_2"]["direction"] == "towards"
+    assert first["l0_2"]["association_change"] == pytest.approx(1.0, abs=1e-6)
+    for k in above.values():  # a direction only where the change is one
+        for m in k["associations"]:
+            assert (m["direction"] == "unchanged") == (abs(m["association_change"]) <= 1e-6)
+    assert above["l1_0"]["tuned"] is None
+    code, out, err = invoke("explain", str(path), "--top", "100")
+    assert code == 0, err
+    block = out.split("      above:")[0].split("       next:")[1]
+    assert "unchanged by training" in block and "away from" not in block and "%" not in \
+        block.split("\n", 1)[1]
+    assert "tuned: None" not in out and "(tuned: nothing, margin" in out

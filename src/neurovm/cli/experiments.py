@@ -182,20 +182,32 @@ def explain(checkpoint, top, seed, as_json):
     for name, e in rep["connections"].items():
         click.echo(_explain_line(name, e))
         if "associations" in e:
-            a = e["associations"]
-            mean = a["mean_stored_association_change"]
-            click.echo(f"             {a['in_key_span']:.0%} of the change in directions keys use; "
-                       f"stored associations changed by {mean or 0.0:+.4f} on average "
-                       f"(compiled strength 1)")
-            for k in a["largest_association_changes"][:top]:
-                moves = ", ".join(f"{m['direction']} {m['symbol']} {m['association_change']:+.4f}"
-                                  for m in k["associations"])
-                click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {k['tuned']}, "
-                           f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): "
-                           f"{moves}")
+            _explain_associations(e["associations"], top)
         for m in e.get("largest_gripper_shifts", []):
             x, y, z = m["gripper_shift_mm_xyz"]
             click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")
+
+
+def _explain_associations(a: dict, top: int) -> None:
+    """A symbolic connection's association changes, one line per key (expl31 X2: an
+    untouched connection read "0% of the change in directions keys use" and listed
+    "away from b0 +0.0000"; a key recalling nothing read "tuned: None")."""
+    from neurovm.trace import signed
+
+    if a["in_key_span"] is None:
+        click.echo("             unchanged by training")
+        return
+    mean = a["mean_stored_association_change"]
+    click.echo(f"             {a['in_key_span']:.0%} of the change in directions keys use; "
+               f"stored associations changed by {signed(mean or 0.0, 4)} on average "
+               f"(compiled strength 1)")
+    for k in a["largest_association_changes"][:top]:
+        moves = ", ".join(f"{m['symbol']} unchanged" if m["direction"] == "unchanged" else
+                          f"{m['direction']} {m['symbol']} {signed(m['association_change'], 4)}"
+                          for m in k["associations"])
+        tuned = "nothing" if k["tuned"] is None else k["tuned"]
+        click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {tuned}, "
+                   f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): {moves}")
 
 
 def _explain_line(name: str, e: dict) -> str:

@@ -12,7 +12,8 @@ value and 0 for every other symbol s. Training moves W by dW; per key we report
 - the recalled symbol and its margin (best - second similarity after sigma, eq. 5) under
   W(0) and under the tuned W: a margin below 0 would name another symbol;
 - ``in_key_span``: the share of |dW| (Frobenius) that lies in the span of the source
-  codec's patterns. The rest moves directions no key ever presents: it changes no recall.
+  codec's patterns (None where dW is 0). The rest moves directions no key ever presents:
+  it changes no recall.
 """
 
 from __future__ import annotations
@@ -21,6 +22,10 @@ import numpy as np
 import torch
 
 from neurovm.nvm.learning import sigma
+
+#: an association change this small is the float32 rounding of the weights, not a direction
+#: (expl31 X2: an untouched connection listed "away from b0 +0.0000")
+UNCHANGED = 1e-6
 
 
 def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int = 5,
@@ -42,7 +47,7 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
     q = src.patterns.T / np.sqrt(src.size)  # [N_src, S_src], orthonormal columns
     dwn = dw.numpy()
     total = float(np.linalg.norm(dwn))
-    in_span = float(np.linalg.norm(dwn @ q)) / total if total else 0.0
+    in_span = float(np.linalg.norm(dwn @ q)) / total if total else None  # (no change: none)
     keys = []
     for k, key in enumerate(src.symbols):
         if s0[k] is None:
@@ -53,7 +58,7 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
             "margin_compiled": float(m0[k]), "margin_tuned": float(m1[k]),
             "largest_change": float(np.abs(assoc[:, k]).max()),
             "associations": [{"symbol": dst.symbols[i], "association_change": float(assoc[i, k]),
-                              "direction": "towards" if assoc[i, k] > 0 else "away from"}
+                              "direction": _direction(float(assoc[i, k]))}
                              for i in order],
         })
     keys.sort(key=lambda e: -e["largest_change"])
@@ -65,3 +70,10 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         "mean_stored_association_change": float(np.mean(stored)) if stored else None,
         "largest_association_changes": keys[:top],
     }
+
+
+def _direction(change: float) -> str:
+    """``towards`` / ``away from`` the symbol, or ``unchanged`` within :data:`UNCHANGED`."""
+    if abs(change) <= UNCHANGED:
+        return "unchanged"
+    return "towards" if change > 0 else "away from"
