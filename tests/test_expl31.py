@@ -197,3 +197,19 @@ def test_explain_calls_no_change_a_direction(tmp_path) -> None:
     assert "unchanged by training" in block and "away from" not in block and "%" not in \
         block.split("\n", 1)[1]
     assert "tuned: None" not in out and "(tuned: nothing, margin" in out
+
+
+def test_evaluate_text_names_the_block_counts_as_text(tmp_path, monkeypatch) -> None:
+    """X6: evaluate's text said "4 held-out problems, [3, 5] blocks on 7 bases" (a Python
+    list); the counts now, as the command line takes them."""
+    import neurovm.experiments.evaluate as ev
+
+    figures = {"mean_symbolic_distance": 0.25, "mean_movement_penalty": 0.125,
+               "machine_outcomes": ["halt"] * 4}
+    res = {"checkpoint": "c.pt", "iterations_trained": 2, "problems": 4, "blocks": [3, 5],
+           "bases": 7, "seed": 0, "noisy_episodes": 0, "compiled": figures, "tuned": figures}
+    monkeypatch.setattr(ev, "evaluate", lambda *a, **k: res)
+    code, _, err = invoke("evaluate", str(tmp_path / "c.pt"), "--problems", "4")
+    assert code == 0, err
+    assert "4 held-out problems, 3, 5 blocks on 7 bases, after 2 iterations:" in err
+    assert "[" not in err

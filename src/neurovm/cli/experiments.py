@@ -146,7 +146,8 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
     if as_json:
         emit(res)
         return
-    say(f"{problems} held-out problems, {res['blocks']} blocks on {res['bases']} bases, "
+    blocks = ", ".join(map(str, res["blocks"]))  # (expl31 X6: "[3, 5] blocks", a list)
+    say(f"{problems} held-out problems, {blocks} blocks on {res['bases']} bases, "
         f"after {res['iterations_trained']} iterations:")
     for name in ("compiled", "tuned"):
         r = res[name]
