@@ -4,8 +4,11 @@ For every tuned connection, every key is recalled through the compiled W(0) and 
 W, and the two recalls are compared where a person can read them:
 
 - a symbolic destination (``above``, ``to``, ``po`` ...): does the key still decode to the
-  same symbol, and how much decoding margin is left (1 = a clean ±1 pattern; below 0 the
-  recall would name another symbol)?
+  same symbol (``keys_decoding_differently``: another symbol, or none), and how clean is
+  its recall: the margin, best minus second-best similarity after sigma (1 = a clean ±1
+  pattern, near 0 a near tie). The margin is never negative: a key rewired cleanly to
+  another symbol keeps a margin of 1 and is named among the keys decoding differently
+  (expl31 X1: this said a margin below 0 would name another symbol)?
 - ``ik`` (joint angles): how far each pose's joint vector moved (degrees), and where the
   gripper ends up instead (millimetres, by forward kinematics of the URDF; + z is up), the
   paper's Figure 12 in numbers.

@@ -10,7 +10,8 @@ value and 0 for every other symbol s. Training moves W by dW; per key we report
   most: + towards s, - away from s (the stored value's own strength falling is the
   association weakening; another symbol's rising is a rival growing);
 - the recalled symbol and its margin (best - second similarity after sigma, eq. 5) under
-  W(0) and under the tuned W: a margin below 0 would name another symbol;
+  W(0) and under the tuned W: 0 or more, whichever symbol is recalled (one that is not
+  the compiled one shows in ``tuned``, not in the margin);
 - ``in_key_span``: the share of |dW| (Frobenius) that lies in the span of the source
   codec's patterns (None where dW is 0). The rest moves directions no key ever presents:
   it changes no recall.
