@@ -213,3 +213,42 @@ def test_evaluate_text_names_the_block_counts_as_text(tmp_path, monkeypatch) -> 
     assert code == 0, err
     assert "4 held-out problems, 3, 5 blocks on 7 bases, after 2 iterations:" in err
     assert "[" not in err
+
+
+def test_tune_table_counts_a_distance_rising_from_zero_as_missed() -> None:
+    """X7: a run whose noisy held-out distance rose from 0 to 1 had no relative change (0 has
+    none), and tune-table counted its "noisy distance -50 %" target undecided, not missed
+    (``0/0 (1 undecided)``); nor did one missed target miss "all" while another was undecided.
+    From the halving's own rule, tuned <= compiled / 2: 0 -> 1 misses it, 0 -> 0 decides
+    nothing."""
+    from neurovm.experiments.tune_table import markdown_table, run_row, targets_met
+
+    def st(compiled, tuned, lo=None):
+        rel = None if compiled == 0 else (tuned - compiled) / abs(compiled)
+        return {"compiled": compiled, "tuned": tuned, "relative_change": rel,
+                "difference": {"n": 1, "mean": tuned - compiled, "se": None, "ci_low": lo,
+                               "ci_high": lo}}
+
+    names = ("reward", "symbolic_distance_noiseless", "movement_penalty",
+             "movement_penalty_noiseless")
+    rising = {"symbolic_distance": st(0.0, 1.0), **{n: st(0.1, 0.1) for n in names}}
+    staying = {"symbolic_distance": st(0.0, 0.0), **{n: st(0.1, 0.1) for n in names}}
+    halved = {"symbolic_distance": st(0.4, 0.2), **{n: st(0.1, 0.1) for n in names}}
+    assert targets_met(rising)["distance_halved"] is False
+    assert targets_met(staying)["distance_halved"] is None
+    assert targets_met(halved)["distance_halved"] is True
+    summary = {"seed": 0, "algo": "vpg", "iterations": 1, "episodes": 3, "wall_seconds": 6.0}
+    rows = [run_row({**summary, "seed": i, "heldout": {"problems": 1, "noisy_episodes": 1,
+                                                        "paired": p}})
+            for i, p in enumerate((rising, staying))]
+    assert rows[0]["all_targets"] is False and rows[1]["all_targets"] is None
+    counts = {t: sum(bool(r["targets"][t]) for r in rows) for t in ("reward", "distance_halved")}
+    decided = {t: sum(r["targets"][t] is not None for r in rows) for t in counts}
+    entry = {"label": "cfg", "algo": "vpg", "runs": rows,
+             "targets_met": {**counts, "noiseless_distance": 0, "noiseless_penalty": 0,
+                             "all": sum(bool(r["all_targets"]) for r in rows)},
+             "targets_decided": {**decided, "noiseless_distance": 0, "noiseless_penalty": 0,
+                                 "all": sum(r["all_targets"] is not None for r in rows)}}
+    last = markdown_table({"configurations": [entry]}).strip().splitlines()[-1]
+    assert last.split(" | ")[3] == "0/1 (1 undecided)"  # the halving: missed once, undecided once
+    assert last.split(" | ")[-1] == "0/1 (1 undecided) |"

@@ -298,16 +298,16 @@ def _finite(x: float) -> bool:
 
 
 def targets_met(paired: dict) -> dict[str, bool | None]:
-    """Which of :data:`TARGETS` a held-out check meets (None: the check lacks the figure)."""
-
-    def diff(name):
-        return paired.get(name, {}).get("difference", {})
+    """Which of :data:`TARGETS` a held-out check meets (None: the check lacks the figure;
+    a noisy distance rising from 0 misses the halving, one staying at 0 leaves it undecided)."""
 
     def ok(name, test):
-        d = diff(name)
+        d = paired.get(name, {}).get("difference", {})
         return None if d.get("ci_low") is None else bool(test(d))
 
-    rel = paired.get("symbolic_distance", {}).get("relative_change")
+    d = paired.get("symbolic_distance", {})  # (expl31 X7: 0 -> 1 was undecided, not missed)
+    rel = math.inf if d.get("compiled") == 0 and (d.get("tuned") or 0) > 0 else \
+        d.get("relative_change")
     return {
         "reward": ok("reward", lambda d: d["ci_low"] > 0),
         "distance_halved": None if rel is None else rel <= -0.5,
@@ -328,8 +328,8 @@ def run_row(s: dict) -> dict:
                      "relative_change": st["relative_change"], **st["difference"]}
     met = targets_met(paired)
     row["targets"] = met
-    # undecided (a check without the figure or its interval) is neither met nor missed
-    row["all_targets"] = None if not paired or None in met.values() else all(met.values())
+    # one missed target misses them all, else an undecided one leaves all undecided (expl31 X7)
+    row["all_targets"] = None if not paired else min(met.values(), key=[False, None, True].index)
     return row
 
 
