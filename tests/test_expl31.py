@@ -252,3 +252,19 @@ def test_tune_table_counts_a_distance_rising_from_zero_as_missed() -> None:
     last = markdown_table({"configurations": [entry]}).strip().splitlines()[-1]
     assert last.split(" | ")[3] == "0/1 (1 undecided)"  # the halving: missed once, undecided once
     assert last.split(" | ")[-1] == "0/1 (1 undecided) |"
+
+
+def test_the_held_out_report_counts_one_in_the_singular() -> None:
+    """X8: a run of one iteration and one held-out problem reported "held-out check after 1
+    iterations: 1 problems x ..."; the counts now take their nouns as `counted` gives them."""
+    from neurovm.experiments.heldout import report_lines
+
+    diff = {"n": 1, "mean": 0.5, "se": None, "ci_low": None, "ci_high": None}
+    check = {"iteration": 1, "problems": 1, "noisy_episodes": 1,
+             "paired": {"reward": {"compiled": -0.5, "tuned": 0.0, "relative_change": 1.0,
+                                   "difference": diff}}}
+    head = report_lines(check)[0]
+    assert head.startswith("held-out check after 1 iteration: 1 problem x (1 noiseless + 1 "
+                           "noisy) episodes"), head
+    check = {**check, "iteration": 64, "problems": 2}
+    assert report_lines(check)[0].startswith("held-out check after 64 iterations: 2 problems x")

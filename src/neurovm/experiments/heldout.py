@@ -126,8 +126,11 @@ def same_check(a: dict | None, cfg: TrainConfig, iteration: int) -> bool:
 
 def report_lines(check: dict) -> list[str]:
     """The check as text: one line per figure, compiled -> tuned, difference [95 % CI]."""
-    head = (f"held-out check after {check['iteration']} iterations: {check['problems']} "
-            f"problems x (1 noiseless + {check['noisy_episodes']} noisy) episodes, the same "
+    from neurovm.errors import counted  # (expl31 X8: "after 1 iterations: 1 problems")
+
+    head = (f"held-out check after {counted(check['iteration'], 'iteration')}: "
+            f"{counted(check['problems'], 'problem')} x (1 noiseless + "
+            f"{check['noisy_episodes']} noisy) episodes, the same "
             f"noise for both weight sets (tuned - compiled, 95 % CI over problems):")
     lines = [head]
     for name, s in check["paired"].items():
