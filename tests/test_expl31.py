@@ -268,3 +268,22 @@ def test_the_held_out_report_counts_one_in_the_singular() -> None:
                            "noisy) episodes"), head
     check = {**check, "iteration": 64, "problems": 2}
     assert report_lines(check)[0].startswith("held-out check after 64 iterations: 2 problems x")
+
+
+def test_format_table_refuses_a_window_past_the_trace() -> None:
+    """X9: format_table(trace, program, start=S) with S past the last tick returned a table
+    of headers and no rows (`neurovm trace --start` refuses it in one line), and
+    registers=[] showed every register. Both are ValueErrors now, the last tick still shown."""
+    from neurovm.asm import assemble
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import format_table
+
+    p = assemble(".register r x y nil\nmain:\n    put r x\n    put r y\n    halt\n", "t.nasm")
+    tr = run_rvm(p, trace=True).trace
+    assert tr.ticks == 3
+    last = format_table(tr, p, 3, 10).splitlines()
+    assert len(last) == 3 and last[2].split()[0] == "3" and "halt" in last[2]
+    with pytest.raises(ValueError, match=r"start 4 is past the trace's last tick \(3\)"):
+        format_table(tr, p, 4, 10)
+    with pytest.raises(ValueError, match="name at least one register"):
+        format_table(tr, p, 0, 10, [])

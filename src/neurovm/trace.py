@@ -340,6 +340,10 @@ def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10
     if isinstance(registers, str) or not (registers is None or (
             isinstance(registers, (list, tuple)) and all(isinstance(r, str) for r in registers))):
         raise TypeError(f"registers must be a list of register names, got {registers!r:.40}")
+    if start > trace.ticks:  # (expl31 X9: a table of no rows; the command line refuses it)
+        raise ValueError(f"start {start} is past the trace's last tick ({trace.ticks})")
+    if registers is not None and not registers:  # (expl31 X9: [] showed every register)
+        raise ValueError("registers: name at least one register (None: all of them)")
     if odd := [r for r in registers or () if r not in trace.registers]:
         raise ValueError(f"registers: {odd[0]!r:.40} is not in the trace; it has "
                          f"{', '.join(trace.registers)}")
