@@ -287,3 +287,22 @@ def test_format_table_refuses_a_window_past_the_trace() -> None:
         format_table(tr, p, 4, 10)
     with pytest.raises(ValueError, match="name at least one register"):
         format_table(tr, p, 0, 10, [])
+
+
+def test_explain_and_evaluate_count_one_in_the_singular(tmp_path, monkeypatch) -> None:
+    """X8: "ck.pt: 1 iterations of training" (explain) and "1 held-out problems, 3 blocks on 3
+    bases, after 1 iterations:" (evaluate)."""
+    import neurovm.experiments.evaluate as ev
+
+    path = _checkpoint(tmp_path, {}, ("next",))
+    code, out, err = invoke("explain", str(path))
+    assert code == 0, err
+    assert out.splitlines()[0] == f"{path}: 1 iteration of training"
+    figures = {"mean_symbolic_distance": 0.0, "mean_movement_penalty": 0.1,
+               "machine_outcomes": ["halt"]}
+    res = {"checkpoint": str(path), "iterations_trained": 1, "problems": 1, "blocks": [3],
+           "bases": 3, "seed": 0, "noisy_episodes": 0, "compiled": figures, "tuned": figures}
+    monkeypatch.setattr(ev, "evaluate", lambda *a, **k: res)
+    code, _, err = invoke("evaluate", str(path), "--problems", "1")
+    assert code == 0, err
+    assert err.splitlines()[0] == "1 held-out problem, 3 blocks on 3 bases, after 1 iteration:"

@@ -147,8 +147,8 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
         emit(res)
         return
     blocks = ", ".join(map(str, res["blocks"]))  # (expl31 X6: "[3, 5] blocks", a list)
-    say(f"{problems} held-out problems, {blocks} blocks on {res['bases']} bases, "
-        f"after {res['iterations_trained']} iterations:")
+    say(f"{counted(problems, 'held-out problem')}, {blocks} blocks on {res['bases']} bases, "
+        f"after {counted(res['iterations_trained'], 'iteration')}:")  # (expl31 X8: 1 ...s)
     for name in ("compiled", "tuned"):
         r = res[name]
         say(f"  {name:>8s}: mean symbolic distance {r['mean_symbolic_distance']:.3f}, "
@@ -179,7 +179,7 @@ def explain(checkpoint, top, seed, as_json):
     if as_json:
         click.echo(json.dumps(rep))
         return
-    click.echo(f"{checkpoint}: {rep['iterations']} iterations of training")
+    click.echo(f"{checkpoint}: {counted(rep['iterations'], 'iteration')} of training")
     for name, e in rep["connections"].items():
         click.echo(_explain_line(name, e))
         if "associations" in e:
