@@ -300,9 +300,12 @@ def test_explain_and_evaluate_count_one_in_the_singular(tmp_path, monkeypatch) -
     assert out.splitlines()[0] == f"{path}: 1 iteration of training"
     figures = {"mean_symbolic_distance": 0.0, "mean_movement_penalty": 0.1,
                "machine_outcomes": ["halt"]}
+    figures["noisy"] = {"mean_reward": -0.1, "mean_symbolic_distance": 0.0,
+                        "mean_movement_penalty": 0.1}
     res = {"checkpoint": str(path), "iterations_trained": 1, "problems": 1, "blocks": [3],
-           "bases": 3, "seed": 0, "noisy_episodes": 0, "compiled": figures, "tuned": figures}
+           "bases": 3, "seed": 0, "noisy_episodes": 1, "compiled": figures, "tuned": figures}
     monkeypatch.setattr(ev, "evaluate", lambda *a, **k: res)
-    code, _, err = invoke("evaluate", str(path), "--problems", "1")
+    code, _, err = invoke("evaluate", str(path), "--problems", "1", "--noisy", "1")
     assert code == 0, err
     assert err.splitlines()[0] == "1 held-out problem, 3 blocks on 3 bases, after 1 iteration:"
+    assert "with noise (1 episode each): mean reward -0.1000" in err

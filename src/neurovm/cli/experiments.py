@@ -158,7 +158,7 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
                 "fault or the tick limit): those episodes end where it stopped")
         if noisy:
             q = r["noisy"]
-            say(f"  {'':>8s}  with noise ({noisy} episodes each): mean reward "
+            say(f"  {'':>8s}  with noise ({counted(noisy, 'episode')} each): mean reward "
                 f"{q['mean_reward']:.4f}, symbolic distance {q['mean_symbolic_distance']:.3f}, "
                 f"movement penalty {q['mean_movement_penalty']:.4f}")
 
