@@ -309,3 +309,19 @@ def test_explain_and_evaluate_count_one_in_the_singular(tmp_path, monkeypatch) -
     assert code == 0, err
     assert err.splitlines()[0] == "1 held-out problem, 3 blocks on 3 bases, after 1 iteration:"
     assert "with noise (1 episode each): mean reward -0.1000" in err
+
+
+def test_the_aligned_listing_cuts_a_long_note() -> None:
+    """X4: a `call` note holds its label, so one long label widened every row's note column
+    (or, before, ran its note into the gates); past LISTING_NOTE_MAX characters the aligned
+    listing cuts the note with "…", two spaces before the gates, and the plain one keeps it."""
+    from neurovm.asm import assemble
+
+    name = "a_really_quite_long_label_name_for_a_routine_somewhere"
+    p = assemble(f".register r x y nil\nmain:\n    call {name}\n    halt\n{name}:\n"
+                 "    put r x\n    ret\n", "long.nasm")
+    rows = p.listing(aligned=True).splitlines()
+    cut = f"call {name}"[:39] + "…"  # LISTING_NOTE_MAX, 40
+    assert re.search(re.escape(cut) + r"  +call push ret\(store\)$", rows[0]), rows[0]
+    assert all(len(r) < 200 for r in rows)
+    assert f"call {name} call push ret(store)" in p.listing().splitlines()[0]

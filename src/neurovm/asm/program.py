@@ -26,6 +26,12 @@ from neurovm.errors import NeurovmError, show
 from neurovm.machine import Connection, MachineSpec, Register, Value
 
 LISTING_SOURCE_MAX = 72  # characters of a source line `neurovm asm` shows
+LISTING_NOTE_MAX = 40  # and of a note (`call LABEL` holds the label), cut with "…" past it
+
+
+def _cut(text: str, width: int | None) -> str:
+    """``text`` cut to ``width`` characters, its last one "…" where it is longer."""
+    return text if width is None or len(text) <= width else text[:width - 1] + "…"
 
 
 @dataclass(frozen=True)
@@ -160,7 +166,8 @@ class Program:
             # (expl31 X4: a label of 16 characters or more ran into a line number of 1000 or
             # more, `x:1004  put`, and a note of 15 ran into the gates, `ret 1/2 inc pop`)
             labels = max(labels, *(len(r[1]) + 2 for r in rows))
-            notes = max(notes, *(len(r[3].note) + 1 for r in rows))
+            notes = min(max(notes, *(len(r[3].note) + 1 for r in rows)), LISTING_NOTE_MAX + 1)
+        cut = notes - 1 if aligned else None  # (the plain listing: notes whole, as hashed)
         return "\n".join(
-            f"{a:5d}  {label:<{labels}s}{src:<{width}s} {ins.note:<{notes}s} "
+            f"{a:5d}  {label:<{labels}s}{src:<{width}s} {_cut(ins.note, cut):<{notes}s} "
             f"{' '.join(ins.gate_names)}" for a, label, src, ins in rows)
