@@ -138,12 +138,10 @@ def test_a_connection_named_halt_is_refused_in_one_line(tmp_path) -> None:
     assert len(out.stderr.strip().splitlines()) == 1 and "reserved" in out.stderr
 
 
-def test_two_movs_one_name_say_which_registers_clash() -> None:
-    """V30-A4: `.mov x y_z` and `.mov x_y z` both make `mov_x_y_z`; the program was refused
-    as `connection name 'mov_x_y_z' clashes with a core connection`, naming no register."""
+def test_two_movs_one_name_would_stand_for_now_run() -> None:
+    """V30-A4 refused `.mov x y_z` with `.mov x_y z` (both were `mov_x_y_z`); asm31 A1 names
+    them apart (tests/test_asm31.py): the program runs."""
     text = (".register x p q nil\n.register y_z p q nil\n.register x_y p q nil\n"
             ".register z p q nil\n.mov x y_z\n.mov x_y z\nmain:\n    put x p | put x_y q\n"
             "    mov y_z x | mov z x_y\n    halt\n")
-    with pytest.raises(NeurovmError, match=r"us.nasm: connection name 'mov_x_y_z' would stand "
-                       r"for both x -> y_z and x_y -> z .*rename one of the registers"):
-        assemble(text, "us.nasm")
+    assert run_rvm(assemble(text, "us.nasm")).final["z"] == "q"

@@ -81,6 +81,23 @@ CORE_NAMES = ("inc", "call", "ret", "push", "pop", "rin")
 CORE_PREFIXES = ("jump_", "mov_", "put_", "stash_")
 
 
+def _split_mov(text: str) -> tuple[str, str]:
+    """Read ``A_B`` back: A ends at the first ``_`` after a leading ``__`` (if any)."""
+    i = text.find("_", 2 if text.startswith("__") else 0)
+    return (text[:i], text[i + 1:]) if i >= 0 else (text, "")
+
+
+def mov_name(src: str, dst: str) -> str:
+    """The connection a ``mov`` from ``src`` into ``dst`` uses: ``mov_SRC_DST`` where that
+    reads back as this pair (no ``_`` in ``src`` but a leading ``__``, as ``mov_obj_jmp`` or
+    ``mov___hf_hp``), else ``mov_LEN_SRC_DST`` (``LEN`` the length of ``src``, a digit where
+    a register name cannot start). One name stands for one pair (A1 of asm31: ``x`` -> ``y_z``
+    and ``x_y`` -> ``z`` were both ``mov_x_y_z`` and the program was refused)."""
+    if _split_mov(f"{src}_{dst}") == (src, dst):
+        return f"mov_{src}_{dst}"
+    return f"mov_{len(src)}_{src}_{dst}"
+
+
 @dataclass
 class MachineSpec:
     """Registers, connections, mov groups and initial memories of a machine."""

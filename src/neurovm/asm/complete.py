@@ -9,7 +9,7 @@ from __future__ import annotations
 from neurovm.asm.checks import CMP_KEY, CMP_VAL, INPUT, Needs
 from neurovm.asm.layout import NOT_NIL, YES_NIL, Layout
 from neurovm.errors import NeurovmError
-from neurovm.machine import Connection, MachineSpec, Register, Value
+from neurovm.machine import Connection, MachineSpec, Register, Value, mov_name
 
 
 class _SymbolSets:
@@ -96,19 +96,18 @@ def core_connections(lay: Layout, needs: Needs, spec: MachineSpec, file: str) ->
     conns += [Connection(f"{INPUT}_{r}", INPUT, r, kind="input") for r in needs.inputs]
     conns += list(spec.connections.values())
     for a, b in sorted(needs.movs_used):
-        conns.append(Connection(f"mov_{a}_{b}", a, b, kind="mov"))
+        conns.append(Connection(mov_name(a, b), a, b, kind="mov"))
     for r in sorted(needs.puts):
         conns.append(Connection(f"put_{r}", "ipt", r, kind="put"))
     for r in sorted(needs.stashes):
         conns.append(Connection(f"stash_{r}", "spt", r, plastic=True, kind="stash"))
     seen: dict[str, Connection] = {}
     for c in conns:
-        if c.name in seen:  # (V30-A4: `.mov x y_z` and `.mov x_y z` were refused naming neither)
+        if c.name in seen:  # (a safety net: asm31 A1 names every mov pair apart)
             a = seen[c.name]
             raise NeurovmError(f"{file}: connection name {c.name!r} would stand for both"
-                               f" {a.src} -> {a.dst} and {c.src} -> {c.dst} (the machine's"
-                               " connections join register names with '_'); rename one of the"
-                               " registers")
+                               f" {a.src} -> {a.dst} and {c.src} -> {c.dst}; rename one of"
+                               " the registers")
         seen[c.name] = c
     return conns
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from neurovm.asm.checks import CMP_KEY, CMP_VAL, DATA_OPS, HEAP_OPS, INPUT
 from neurovm.asm.program import Instruction, SourceLoc
 from neurovm.asm.syntax import Line, Stmt
+from neurovm.machine import mov_name
 
 NOT_NIL, YES_NIL = "__not_nil", "__yes_nil"
 
@@ -36,7 +37,7 @@ def data_connections(s: Stmt) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The connections one data operation recalls and stores."""
     op = s.op.text
     if op == "mov":
-        return (f"mov_{s.args[1].text}_{s.args[0].text}",), ()
+        return (mov_name(s.args[1].text, s.args[0].text),), ()
     if op == "put":
         return (f"put_{s.args[0].text}",), ()
     if op == "in":
@@ -98,7 +99,7 @@ def _cmp(lay: Layout, s: Stmt) -> list[Instruction]:
     the plastic table ``__cmt`` (every key maps to ``ne`` otherwise), recall it under B, copy
     the result to ``jmp``, and store ``ne`` under A again so the table is as it was."""
     a, b = s.args[0].text, s.args[1].text
-    mov_a, mov_b, put = f"mov_{a}_{CMP_KEY}", f"mov_{b}_{CMP_KEY}", f"put_{CMP_VAL}"
+    mov_a, mov_b, put = mov_name(a, CMP_KEY), mov_name(b, CMP_KEY), f"put_{CMP_VAL}"
     if s.literal:  # cmp A SYMBOL: the key layer gets the symbol from a put
         mov_b = f"put_{CMP_KEY}"
         lay.put_lits.append((lay.here + 1, CMP_KEY, b))
@@ -108,7 +109,7 @@ def _cmp(lay: Layout, s: Stmt) -> list[Instruction]:
         (("inc", mov_a, put), ()),  # key <- A; val <- eq
         (("inc", mov_b), ("__cmt",)),  # cmt[A] <- eq; key <- B
         (("inc", "__cmt", mov_a), ()),  # val <- cmt[B]; key <- A
-        (("inc", f"mov_{CMP_VAL}_jmp", put), ()),  # jmp <- val; val <- ne
+        (("inc", mov_name(CMP_VAL, "jmp"), put), ()),  # jmp <- val; val <- ne
         (("inc",), ("__cmt",)),  # cmt[A] <- ne
     ]
     return [Instruction(r, st, loc=s.loc, note=f"cmp {a} {b} {i + 1}/5") for i, (r, st) in enumerate(steps)]

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 
 from neurovm.asm.checks import CMP_KEY, CMP_VAL
+from neurovm.machine import mov_name
 from neurovm.nvm.learning import sigma
 
 TABLE = "__cmt"
@@ -46,7 +47,7 @@ def _keys(compiled, register: str, drifted: dict) -> tuple[list[str], torch.Tens
     from its clean code, and again from the worst pattern a chain of recalls leaves for it
     (``drifted``, :func:`~neurovm.nvm.capacity.drifted_patterns`), so a symbol may come twice."""
     codec = compiled.codecs[register]
-    w = compiled.weights[f"mov_{register}_{CMP_KEY}"].double()
+    w = compiled.weights[mov_name(register, CMP_KEY)].double()
     extra = drifted.get(register, {})
     symbols = list(codec.symbols) + [s for s in codec.symbols if s in extra]
     x = np.concatenate([codec.patterns, *([np.stack([extra[s] for s in codec.symbols
