@@ -4,11 +4,13 @@ programs), run on both machines and against a tiny interpreter written here."""
 from __future__ import annotations
 
 import itertools
+import re
 
 import pytest
 
 from neurovm.asm import assemble
 from neurovm.blocks.machine import restack_program
+from neurovm.errors import NeurovmError
 from neurovm.machine import mov_name
 from neurovm.nvm import NVM, compile_program
 from neurovm.rvm import run_rvm
@@ -64,3 +66,24 @@ def test_mov_names_without_underscores_in_the_source_stay_as_they_were(a: str, b
 def test_the_restacking_program_keeps_its_connection_names() -> None:
     movs = [c for c in restack_program(3).connections if c.kind == "mov"]
     assert movs and all(c.name == f"mov_{c.src}_{c.dst}" for c in movs)
+
+
+# A2: a byte-order mark at the start of the text (what Path.read_text() leaves) was
+# "unknown instruction '\ufeff.register'"; invisible characters stuck to a name
+def test_a_byte_order_mark_before_the_text_is_dropped_as_the_file_reader_does() -> None:
+    ref = both("\ufeff.register r0 a b nil\nmain:\n    put r0 b\n    halt\n")
+    assert ref.final["r0"] == "b"
+
+
+@pytest.mark.parametrize("text, where", [
+    (".register r0 a b nil\nmain:\n    put r0 b\u200b\n", "t.nasm:3:13: U+200B ZERO WIDTH SPACE"),
+    (".register r0 a b nil\n\ufeffmain:\n    halt\n", "t.nasm:2:1: U+FEFF ZERO WIDTH NO-BREAK SPACE"),
+    (".register r0 a\u00ad b nil\nmain:\n    halt\n", "t.nasm:1:15: U+00AD SOFT HYPHEN"),
+])
+def test_an_invisible_character_in_code_is_named(text: str, where: str) -> None:
+    with pytest.raises(NeurovmError, match="^" + re.escape(f"{where} in code: an invisible")):
+        assemble(text, "t.nasm")
+
+
+def test_an_invisible_character_in_a_comment_is_left_alone() -> None:
+    assert both(".register r0 a b nil ; \u200b\nmain:\n    put r0 b\n").final["r0"] == "b"

@@ -17,6 +17,11 @@ TOKEN_RE = re.compile(r"\[[^\]]*\]?|\||[^ \t|\[]+")  # (tokens part at ASCII spa
 # a Unicode space (U+00A0, U+3000, ...), a form feed or a vertical tab (fuzz26 A9: FF/VT split)
 OTHER_SPACE_RE = re.compile(r"[^\S \t]")
 SPACE_NAMES = {"\f": "FORM FEED", "\v": "VERTICAL TAB"}  # (unicodedata names no controls)
+#: Invisible format characters (a zero-width space or joiner, a soft hyphen, a byte-order mark
+#: past the first character, a direction mark): no space to Python, so they stuck to a token
+#: and the message showed a name that looked right (asm31 A2)
+INVISIBLE_RE = re.compile("[\u00ad\u061c\u180e\u200b-\u200f\u202a-\u202e\u2060-\u2064"
+                          "\u2066-\u206f\ufeff]")
 COMMENT_RE = re.compile(r"[;#]")
 #: A label: an identifier, with dots allowed after its first character (`stl.not`, as in the
 #: 2019 NVM's standard library). Labels are symbols of `ipt` and of jump registers.
@@ -65,10 +70,17 @@ def tokenize(text: str, filename: str):
     """Yield ``(tokens, loc)`` for every line with code, in order."""
     # lines end at \n, \r\n or \r only (as editors count them): str.splitlines would also
     # end one at a form feed, U+2028 and the like, and run a comment's rest as code
+    # a byte-order mark, as assemble_file drops it (asm31 A2: `Path.read_text()` of such a
+    text = text.removeprefix("\ufeff")  # file was "unknown instruction '\ufeff.register'")
     for lineno, raw in enumerate(LINE_END_RE.split(text), start=1):
         code = COMMENT_RE.split(raw, maxsplit=1)[0]
         if not code.strip(" \t\f\v"):  # (a line of blanks only: a form feed as a page
             code = ""  # break, as in old sources, fuzz27 D5)
+        if odd := INVISIBLE_RE.search(code):
+            c = odd.group(0)
+            raise err(SourceLoc(filename, lineno, odd.start() + 1, raw), odd.start() + 1,
+                      f"U+{ord(c):04X} {unicodedata.name(c, 'an invisible character')} in code:"
+                      " an invisible character; delete it")
         if odd := OTHER_SPACE_RE.search(code):  # (fuzz21 C3: U+00A0 split `r x` unseen)
             c = odd.group(0)
             name = SPACE_NAMES.get(c) or unicodedata.name(c, "a space")
