@@ -87,3 +87,13 @@ def test_an_invisible_character_in_code_is_named(text: str, where: str) -> None:
 
 def test_an_invisible_character_in_a_comment_is_left_alone() -> None:
     assert both(".register r0 a b nil ; \u200b\nmain:\n    put r0 b\n").final["r0"] == "b"
+
+
+# A3: an empty statement between two '|' or before the first was placed at the line's last
+# token (`put r0 a||put r1 b`: column 22, the `b`)
+@pytest.mark.parametrize("code, col", [("    put r0 a||put r1 b", 14), ("main: | put r0 a", 7),
+                                       ("    | put r0 a | put r1 b", 5)])
+def test_an_empty_statement_is_placed_at_its_bar(code: str, col: int) -> None:
+    text = f".register r0 a b nil\n.register r1 a b nil\n{code}\n"
+    with pytest.raises(NeurovmError, match=f"^t.nasm:3:{col}: empty statement around '\\|'$"):
+        assemble(text, "t.nasm")

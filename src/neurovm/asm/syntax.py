@@ -118,12 +118,14 @@ def statements(toks: list[Tok], loc: SourceLoc) -> list[Stmt]:
     groups: list[list[Tok]] = [[]]
     for t in toks:
         if t.text == "|":
+            if not groups[-1]:  # (asm31 A3: the column was the line's last token's)
+                raise err(loc, t.col, "empty statement around '|'")
             groups.append([])
         else:
             groups[-1].append(t)
+    if not groups[-1]:
+        raise err(loc, toks[-1].col, "empty statement around '|'")
     stmts = []
     for g in groups:
-        if not g:
-            raise err(loc, toks[-1].col, "empty statement around '|'")
         stmts.append(Stmt(g[0], g[1:], SourceLoc(loc.file, loc.line, g[0].col, loc.text)))
     return stmts
