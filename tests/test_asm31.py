@@ -97,3 +97,10 @@ def test_an_empty_statement_is_placed_at_its_bar(code: str, col: int) -> None:
     text = f".register r0 a b nil\n.register r1 a b nil\n{code}\n"
     with pytest.raises(NeurovmError, match=f"^t.nasm:3:{col}: empty statement around '\\|'$"):
         assemble(text, "t.nasm")
+
+
+# A4: a directive after a label on its line was "unknown instruction '.stack'"
+def test_a_directive_after_a_label_says_so() -> None:
+    with pytest.raises(NeurovmError, match=r"^t.nasm:1:7: directive '.stack' after a label: "
+                       "a directive stands on a line of its own$"):
+        assemble("main: .stack 3\n    halt\n", "t.nasm")

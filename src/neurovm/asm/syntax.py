@@ -108,6 +108,9 @@ def parse_line(toks: list[Tok], loc: SourceLoc) -> Line | Directive:
     elif len(toks) > 1 and toks[1].text == ":":
         raise err(loc, toks[1].col, "no space allowed before ':' of a label")
     line = Line(label, label_loc)
+    if toks and toks[0].text.startswith("."):  # (asm31 A4: "unknown instruction '.stack'")
+        raise err(loc, toks[0].col, f"directive {toks[0].text!r} after a label: a directive"
+                  " stands on a line of its own")
     if toks:
         line.ticks.append(statements(toks, loc))
     return line
