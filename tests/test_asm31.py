@@ -248,3 +248,12 @@ def test_random_programs_agree_with_the_oracle_on_both_machines(seed: int) -> No
     assert ref.outcome == outcome or outcome == "limit"
     if outcome == "halt":
         assert {r: ref.final[r] for r in regs} == regs
+
+
+# A5: a run stopped after one tick said "no halt within 1 ticks" (RVM, NVM, recorded or not)
+def test_a_one_tick_limit_says_tick() -> None:
+    p = assemble(CLASH, "t.nasm")
+    nvm = NVM(compile_program(p))
+    messages = {run_rvm(p, max_ticks=1).message, nvm.run(batch=1, max_ticks=1).result(0).message,
+                nvm.run(batch=1, max_ticks=1, record=True).trace(0).message}
+    assert messages == {"no halt within 1 tick"}

@@ -11,7 +11,7 @@ import time
 from collections.abc import Callable
 
 from neurovm.asm.program import Instruction, Program
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, counted
 from neurovm.machine import Value
 from neurovm.trace import (
     DEFAULT_MAX_TICKS,
@@ -126,7 +126,7 @@ class RVM:
         tr = Trace(regs) if trace else None
         outs: dict[str, list[tuple[int, Value]]] = {r: [] for r in outputs}
         writers = {r: {c.name for c in self.program.connections if c.dst == r} for r in outputs}
-        outcome, message = "limit", f"no halt within {max_ticks} ticks"
+        outcome, message = "limit", f"no halt within {counted(max_ticks, 'tick')}"
         while True:
             g = self.gates
             if tr is not None:

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import torch
 
-from neurovm.errors import show
+from neurovm.errors import counted, show
 from neurovm.machine import Value
 from neurovm.trace import (
     UNDECODABLE,
@@ -188,7 +188,7 @@ class NVMRun:
         message = own if tr is not None and tr.outcome == "fault" and own \
             else tr.message if tr else own
         if tr is None and outcome == "limit":
-            message = f"no halt within {ticks} ticks"  # as the RVM and a recorded run say
+            message = f"no halt within {counted(ticks, 'tick')}"  # as the RVM and a recorded run say
         bad = [n for n, v in final.items() if v == UNDECODABLE]
         if tr is None and outcome == "fault" and not message:  # every gate closed (valid17 B2)
             message = (f"tick {ticks}: no gate open" if not bad else
@@ -252,5 +252,5 @@ def decode_rows(nvm: NVM, rows: Recording, b: int, ticks: int, outcome: str) -> 
     elif outcome == "fault":
         tr.message = f"tick {ticks}: no gate open"
     elif outcome == "limit":
-        tr.message = f"no halt within {ticks} ticks"
+        tr.message = f"no halt within {counted(ticks, 'tick')}"
     return tr
