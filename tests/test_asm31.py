@@ -257,3 +257,10 @@ def test_a_one_tick_limit_says_tick() -> None:
     messages = {run_rvm(p, max_ticks=1).message, nvm.run(batch=1, max_ticks=1).result(0).message,
                 nvm.run(batch=1, max_ticks=1, record=True).trace(0).message}
     assert messages == {"no halt within 1 tick"}
+
+
+@pytest.mark.parametrize("src, dst", [(1, "x"), ("x", None), ("", "x"), (b"x", "y")])
+def test_mov_name_refuses_what_is_no_register_name(src, dst) -> None:
+    with pytest.raises(ValueError if src == "" else TypeError,
+                       match=r"^mov_name: (src|dst) must be a register name"):
+        mov_name(src, dst)

@@ -93,6 +93,11 @@ def mov_name(src: str, dst: str) -> str:
     ``mov___hf_hp``), else ``mov_LEN_SRC_DST`` (``LEN`` the length of ``src``, a digit where
     a register name cannot start). One name stands for one pair (A1 of asm31: ``x`` -> ``y_z``
     and ``x_y`` -> ``z`` were both ``mov_x_y_z`` and the program was refused)."""
+    for what, name in (("src", src), ("dst", dst)):
+        if not isinstance(name, str) or not name:
+            kind = ValueError if isinstance(name, str) else TypeError
+            raise kind(f"mov_name: {what} must be a register name (a non-empty str),"
+                       f" got {name!r}")
     if _split_mov(f"{src}_{dst}") == (src, dst):
         return f"mov_{src}_{dst}"
     return f"mov_{len(src)}_{src}_{dst}"
