@@ -228,8 +228,11 @@ def _explain_line(name: str, e: dict) -> str:
 @click.option("--out", default=None, type=OUT_DIR,
               help="Also write DIR/tune_table.md, DIR/tune_table.json and, per FOLDER, "
                    "Figure 14 of its runs (DIR/fig14_<folder name>.png).")
+@click.option("--seed", type=SEED, default=0, show_default=True,
+              help="Accepted like every command's (0 to 2**63 - 1; negative seeds are rejected); "
+                   "tune-table is deterministic.")
 @json_option
-def tune_table(folders, out, as_json):
+def tune_table(folders, out, seed, as_json):
     """The comparison table of training runs: one FOLDER per configuration (a run, or the
     repeat-<r>/ runs of --repeats), held-out differences with 95 % CIs and targets met."""
     from neurovm.atomic import remove_temporaries, write_text

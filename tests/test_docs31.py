@@ -1,0 +1,40 @@
+"""docs31: the README as a new user reads it -- its claims about the commands, checked against
+the commands themselves (every flag it names, every option a command has, what a copy-paste
+example prints)."""
+
+from __future__ import annotations
+
+import click
+
+from clihelp import ROOT, assert_one_line_error, invoke
+
+README = (ROOT / "README.md").read_text(encoding="utf-8")
+ONE_RUN = ROOT / "benchmarks" / "results" / "tuning" / "vpg-fanin-lr0.0025"
+
+
+def commands() -> dict[str, click.Command]:
+    from neurovm.cli import cli
+
+    return dict(cli.commands)
+
+
+def option_names(cmd: click.Command) -> set[str]:
+    return {o for p in cmd.params if isinstance(p, click.Option) for o in p.opts + p.secondary_opts
+            if o.startswith("--")}
+
+
+def test_every_command_takes_seed_as_the_readme_says():
+    """D1: README "Every command takes `--help` and `--seed`"; tune-table had no --seed (its
+    `--seed 0` was "No such option")."""
+    assert "Every command takes `--help` and `--seed`" in README
+    lacking = sorted(name for name, cmd in commands().items() if "--seed" not in option_names(cmd))
+    assert lacking == []
+
+
+def test_tune_table_accepts_a_seed_and_refuses_a_negative_one():
+    code, out, err = invoke("tune-table", str(ONE_RUN), "--seed", "3")
+    assert code == 0, err
+    plain = invoke("tune-table", str(ONE_RUN))
+    assert out == plain[1] and "vpg-fanin-lr0.0025 (vpg)" in out  # deterministic
+    code, _, err = invoke("tune-table", str(ONE_RUN), "--seed", "-1")
+    assert_one_line_error(code, err, "--seed")
