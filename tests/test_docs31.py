@@ -4,6 +4,8 @@ example prints)."""
 
 from __future__ import annotations
 
+import re
+
 import click
 
 from clihelp import ROOT, assert_one_line_error, invoke
@@ -38,3 +40,13 @@ def test_tune_table_accepts_a_seed_and_refuses_a_negative_one():
     assert out == plain[1] and "vpg-fanin-lr0.0025 (vpg)" in out  # deterministic
     code, _, err = invoke("tune-table", str(ONE_RUN), "--seed", "-1")
     assert_one_line_error(code, err, "--seed")
+
+
+def test_the_commands_without_json_are_the_ones_the_readme_names():
+    """D2: README "those that report figures take `--json`": `train` reports figures (its
+    held-out check) and has no --json; the README now names the commands without it."""
+    m = re.search(r"every one but (.*?) takes `--json`", README, re.DOTALL)
+    assert m, "the README's Commands section names the commands without --json"
+    named = set(re.findall(r"`([a-z-]+)`", re.sub(r"\(.*?\)", "", m.group(1), flags=re.DOTALL)))
+    lacking = {name for name, cmd in commands().items() if "--json" not in option_names(cmd)}
+    assert lacking == named == {"train", "render"}
