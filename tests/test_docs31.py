@@ -5,6 +5,8 @@ example prints)."""
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 import click
 
@@ -50,3 +52,17 @@ def test_the_commands_without_json_are_the_ones_the_readme_names():
     named = set(re.findall(r"`([a-z-]+)`", re.sub(r"\(.*?\)", "", m.group(1), flags=re.DOTALL)))
     lacking = {name for name, cmd in commands().items() if "--json" not in option_names(cmd)}
     assert lacking == named == {"train", "render"}
+
+
+def test_the_readme_gym_env_line_makes_the_env_in_a_fresh_interpreter():
+    """D3: README "The Gym env (`gymnasium.make("neurovm/PoppyBlocks-v0")`" failed as written
+    (gymnasium's NamespaceNotFound: the id is registered by importing neurovm.sim)."""
+    m = re.search(r"The Gym env \((.*?)\) pays eq\. 14", README, re.DOTALL)
+    assert m
+    code = [c for c in re.findall(r"`([^`]+)`", m.group(1)) if "import" in c or "make(" in c]
+    assert any("gymnasium.make(" in c for c in code)
+    script = "\n".join(["import gymnasium", *code[:-1], f"env = {code[-1]}",
+                        "env.reset(seed=0)", "env.close()", "print('made')"])
+    p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                       timeout=120, check=False)
+    assert p.returncode == 0 and "made" in p.stdout, p.stderr[-1500:]
