@@ -4,6 +4,7 @@ example prints)."""
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -66,3 +67,17 @@ def test_the_readme_gym_env_line_makes_the_env_in_a_fresh_interpreter():
     p = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                        timeout=120, check=False)
     assert p.returncode == 0 and "made" in p.stdout, p.stderr[-1500:]
+
+
+def test_the_readme_says_what_a_named_pipe_input_does(tmp_path):
+    """D4: README said "a named pipe given as an input file blocks until something writes to
+    it, as `cat` would", against its own limits table and the code: an idle FIFO is read as
+    an empty file, at once."""
+    flat = " ".join(README.split())
+    assert "blocks until something writes to it" not in flat
+    assert "an idle one is an empty file" in flat
+    fifo = tmp_path / "idle.nasm"
+    os.mkfifo(fifo)
+    p = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(fifo), "--machine", "rvm"],
+                       capture_output=True, text=True, timeout=60, check=False)
+    assert p.returncode == 0 and "halt after 1 tick" in p.stderr, p.stderr[-800:]
