@@ -81,3 +81,30 @@ def test_the_readme_says_what_a_named_pipe_input_does(tmp_path):
     p = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(fifo), "--machine", "rvm"],
                        capture_output=True, text=True, timeout=60, check=False)
     assert p.returncode == 0 and "halt after 1 tick" in p.stderr, p.stderr[-800:]
+
+
+def figure_rows() -> list[tuple[str, str]]:
+    """(figures, command cell) of the README's "Reproducing the paper's figures" table."""
+    part = README.split("## Reproducing the paper's figures", 1)[1].split("\n## ", 1)[0]
+    rows = [ln.split(" | ", 1) for ln in part.splitlines() if ln.startswith("| ")]
+    return [(f[2:], c) for f, c in rows[2:]]
+
+
+def test_each_figure_row_names_a_command_that_can_draw_it():
+    """D5: the row "3C / 11 (the failure case, before and after training)" gave `neurovm solve
+    ... --record before.gif`, which runs the compiled weights only (solve takes no checkpoint:
+    no "after"), and fail.json does not fail in our world (distance 0). Figure 11 comes from
+    `survey --checkpoint` (fig11_fixed_case.gif); Figure 14 of `train --repeats` is
+    figures/fig14_repeats.png."""
+    from neurovm.experiments.train_records import FIGURE_14
+
+    rows = figure_rows()
+    assert rows
+    solve = option_names(commands()["solve"])
+    assert "--checkpoint" not in solve
+    for figs, cell in rows:
+        names = re.findall(r"\d+[A-D]?", figs.split("(")[0])
+        if "11" in names or "after training" in figs:
+            assert "--checkpoint" in cell, (figs, cell)
+        if "14" in names and "--repeats" in cell:
+            assert f"figures/{FIGURE_14}" in cell, cell
