@@ -108,3 +108,35 @@ def test_each_figure_row_names_a_command_that_can_draw_it():
             assert "--checkpoint" in cell, (figs, cell)
         if "14" in names and "--repeats" in cell:
             assert f"figures/{FIGURE_14}" in cell, cell
+
+
+def readme_units() -> list[str]:
+    """The README cut into paragraphs; a table's rows each one unit, with the paragraph before
+    the table (what names its command) in front."""
+    units, before = [], ""
+    for block in re.split(r"\n\s*\n", README):
+        rows = [ln for ln in block.splitlines() if ln.startswith("|")]
+        if rows and len(rows) == len(block.strip().splitlines()):
+            units += [before + "\n" + r for r in rows]
+        else:
+            units.append(block)
+            before = block
+    return units
+
+
+def named(word: str, text: str) -> bool:
+    return re.search(rf"(?<![\w-]){re.escape(word)}(?![\w-])", text) is not None
+
+
+def test_every_option_of_every_command_is_in_the_readme_beside_its_command():
+    """D6: bench --quick and --physics/--no-physics, explain --top, demo --bases, the --device
+    and --dtype of solve/compare/trace (and train's --dtype), solve's --gui were in no README
+    paragraph (or table row) that names their command (--help, --seed, --json: said of every
+    command at once)."""
+    units = readme_units()
+    missing = []
+    for name, cmd in sorted(commands().items()):
+        for opt in sorted(option_names(cmd) - {"--help", "--seed", "--json"}):
+            if not any(named(opt, u) and named(name, u) for u in units):
+                missing.append(f"{name} {opt}")
+    assert missing == []
