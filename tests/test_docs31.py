@@ -140,3 +140,17 @@ def test_every_option_of_every_command_is_in_the_readme_beside_its_command():
             if not any(named(opt, u) and named(name, u) for u in units):
                 missing.append(f"{name} {opt}")
     assert missing == []
+
+
+def test_demo_record_help_names_the_formats_the_readme_and_the_check_accept():
+    """D7: demo --help said "Record the episode (.gif)", where the README ("`--record FILE`
+    (`solve`, `demo`) ... `.gif` or `.mp4`") and the check it runs accept .mp4 too."""
+    from neurovm.sim.render import VIDEO_SUFFIXES
+
+    for name in ("demo", "solve"):
+        code, out, _ = invoke(name, "--help")
+        assert code == 0
+        flat = " ".join(out.split())
+        assert all(s in flat for s in VIDEO_SUFFIXES), (name, flat)
+    code, _, err = invoke("demo", "--record", "x.avi")
+    assert_one_line_error(code, err, "--record")

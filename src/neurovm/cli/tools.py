@@ -15,7 +15,7 @@ from neurovm.errors import NeurovmError, show_path
 @click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True)
 @click.option("--sim", type=SIM, default="pybullet", show_default=True)
 @click.option("--record", type=click.Path(dir_okay=False), default=None,
-              help="Record the episode (.gif); needs --sim pybullet.")
+              help="Record the episode as .gif or .mp4; needs --sim pybullet.")
 @seed_option
 @json_option
 def demo(num_blocks, bases, sim, record, seed, as_json):
