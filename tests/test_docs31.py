@@ -154,3 +154,18 @@ def test_demo_record_help_names_the_formats_the_readme_and_the_check_accept():
         assert all(s in flat for s in VIDEO_SUFFIXES), (name, flat)
     code, _, err = invoke("demo", "--record", "x.avi")
     assert_one_line_error(code, err, "--record")
+
+
+def test_the_readme_ray_example_prints_where_the_trials_ran_as_validate_says_it():
+    """D8: the README's `validate ... --backend ray --address ...` example printed "2 workers";
+    on Ray without --workers validate says "Ray, one job per cluster CPU" (since e8a6ae5)."""
+    from neurovm.experiments.validate import _where
+
+    m = re.search(r"\$ (neurovm validate [^\n]*--backend ray[^\n]*)\n(\d+ trials \(([^)]*)\))",
+                  README)
+    assert m, "the README shows a validate run on Ray with its output"
+    command, parts = m.group(1), m.group(3).split(", ")
+    assert "--workers" not in command
+    where = _where({"workers": None, "backend": "ray"})
+    assert where in m.group(3), (where, m.group(2))
+    assert parts[2].startswith("seed ") and ", ".join(parts[3:5]) == where
