@@ -169,3 +169,17 @@ def test_the_readme_ray_example_prints_where_the_trials_ran_as_validate_says_it(
     where = _where({"workers": None, "backend": "ray"})
     assert where in m.group(3), (where, m.group(2))
     assert parts[2].startswith("seed ") and ", ".join(parts[3:5]) == where
+
+
+def test_the_readme_assembly_example_assembles_and_runs_equal(tmp_path):
+    """D9: the README's ```nasm example named registers no line declares (`.connection heap
+    ptr val`: "unknown register 'ptr'"), a `.program` on a label and registers that do not
+    exist (`swap`, `a`, `b`) and ended in `...`: copied, it did not assemble."""
+    m = re.search(r"```nasm\n(.*?)```", README, re.DOTALL)
+    assert m
+    prog = tmp_path / "example.nasm"
+    prog.write_text(m.group(1), encoding="utf-8")
+    for extra in ((), ("--program", "other")):
+        code, _, err = invoke("run", str(prog), "--machine", "both", *extra)
+        assert code == 0, err[-1500:]
+        assert "traces equal at every tick" in err
