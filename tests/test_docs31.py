@@ -183,3 +183,38 @@ def test_the_readme_assembly_example_assembles_and_runs_equal(tmp_path):
         code, _, err = invoke("run", str(prog), "--machine", "both", *extra)
         assert code == 0, err[-1500:]
         assert "traces equal at every tick" in err
+
+
+def readme_command_lines() -> list[str]:
+    """Every `neurovm CMD ...` the README gives: in backticks, on a code block's line (a `\\`
+    continuation joined), or after a `$ ` prompt; a `#` comment cut off."""
+    flat = README.replace("\\\n", " ")
+    found = re.findall(r"`(neurovm [a-z-]+ [^`]*)`", flat)
+    for line in flat.splitlines():
+        s = line.strip().removeprefix("$ ")
+        if s.startswith("neurovm "):
+            found.append(s.split(" #")[0].strip())
+    return list(dict.fromkeys(found))
+
+
+def test_every_readme_command_line_parses_with_its_required_options(tmp_path, monkeypatch):
+    """D10: `neurovm validate --seed 0`, `neurovm train --seed 0`, `neurovm train --iterations
+    16 ... --heldout-problems 0` and the `survey --checkpoint runs/train-short/...` after it
+    (and three more) were given without the --out they require: "Missing option '--out'"."""
+    import shlex
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "fail.json").write_text(
+        re.search(r"cat > fail.json <<'EOF'\n(.*?)EOF", README, re.DOTALL).group(1))
+    cmds, lines, bad = commands(), readme_command_lines(), []
+    assert len(lines) > 40
+    for line in lines:
+        if any(p in line for p in ("…", "<", "CKPT", "CHECKPOINT", "FOLDER")):
+            continue  # a placeholder, not a command to paste
+        name, *args = shlex.split(line)[1:]
+        try:
+            cmds[name].make_context(name, args)
+        except click.ClickException as e:
+            bad.append(f"{line}: {e.format_message()}")
+    assert bad == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fail.json"]  # parsing made nothing
