@@ -218,3 +218,21 @@ def test_every_readme_command_line_parses_with_its_required_options(tmp_path, mo
             bad.append(f"{line}: {e.format_message()}")
     assert bad == []
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fail.json"]  # parsing made nothing
+
+
+def test_explain_top_limits_keys_and_poses_as_its_help_and_the_readme_say():
+    """D11: explain --help said --top is "How many poses to list by gripper shift"; it also cuts
+    every symbolic connection's list of changed keys (`--top 2`: two keys under `next`)."""
+    ckpt = ROOT / "benchmarks" / "results" / "tuning" / "vpg-fanin" / "repeat-0" / "checkpoint.pt"
+    code, out, err = invoke("explain", str(ckpt), "--top", "2")
+    assert code == 0, err
+    blocks = re.split(r"\n(?=\s+\w+: max \|dW\|)", out)
+    nxt = next(b for b in blocks if b.lstrip().startswith("next:"))
+    ik = next(b for b in blocks if b.lstrip().startswith("ik:"))
+    assert len(re.findall(r" -> .*\(tuned: ", nxt)) == 2
+    assert len(re.findall(r"gripper moved", ik)) == 2
+    code, help_text, _ = invoke("explain", "--help")
+    flat = " ".join(help_text.split())
+    assert "keys" in flat.split("--top", 1)[1].split("--seed", 1)[0]
+    row = next(ln for ln in README.splitlines() if ln.startswith("| explain |"))
+    assert "`--top N`: how many keys" in row

@@ -166,7 +166,8 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
 @click.command("explain")
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
 @click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
-              help="How many poses to list by gripper shift.")
+              help="How many keys to list per symbolic connection (by change) and poses by "
+                   "gripper shift.")
 @click.option("--seed", type=SEED, default=0, show_default=True,
               help="Accepted like every command's (0 to 2**63 - 1; negative seeds are rejected); "
                    "explain is deterministic.")
