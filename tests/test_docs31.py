@@ -236,3 +236,13 @@ def test_explain_top_limits_keys_and_poses_as_its_help_and_the_readme_say():
     assert "keys" in flat.split("--top", 1)[1].split("--seed", 1)[0]
     row = next(ln for ln in README.splitlines() if ln.startswith("| explain |"))
     assert "`--top N`: how many keys" in row
+
+
+def test_every_option_has_a_help_line():
+    """D12: 14 options showed no help in their command's --help (bench --physics, demo --bases
+    and --sim, evaluate --problems/--workers/--backend/--address, render --width, run
+    --max-ticks, solve --machine and --sim, trace --start/--ticks/--machine)."""
+    bare = sorted(f"{name} {p.opts[0]}" for name, cmd in commands().items() for p in cmd.params
+                  if isinstance(p, click.Option) and not (p.help or "").strip()
+                  and "--help" not in p.opts)
+    assert bare == []

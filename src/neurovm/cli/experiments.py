@@ -122,15 +122,16 @@ def train(out, resume, repeats, **fields):
 @click.command("evaluate")
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
 @click.option("--problems", type=bounded_int(1, limits.MAX_PROBLEMS), default=64,
-              show_default=True)
+              show_default=True, help="Held-out problems, each run with both weight sets.")
 @click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
 @click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
 @click.option("--noisy", type=bounded_int(0, limits.MAX_EPISODES), default=0, show_default=True,
               help="Also this many episodes per problem with the training's exploration noise.")
-@click.option("--workers", type=WORKERS, default=None)
+@click.option("--workers", type=WORKERS, default=None,
+              help="Physics worker processes (default: one per CPU).")
 @click.option("--backend", type=click.Choice(BACKENDS), default="local",
-              show_default=True, callback=backend_callback)
-@click.option("--address", default=None)
+              show_default=True, callback=backend_callback, help="Where the physics runs.")
+@click.option("--address", default=None, help="Ray cluster address (default: a local Ray).")
 @world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
               "validate) [default: the checkpoint's, as trained].")
 @json_option

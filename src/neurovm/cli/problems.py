@@ -24,8 +24,10 @@ from neurovm.errors import NeurovmError, counted, show, show_path
 
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
-@click.option("--machine", type=MACHINE, default="nvm", show_default=True)
-@click.option("--sim", type=SIM, default="none", show_default=True)
+@click.option("--machine", type=MACHINE, default="nvm", show_default=True,
+              help="The neural VM, or the symbolic reference VM.")
+@click.option("--sim", type=SIM, default="none", show_default=True,
+              help="none: the symbolic world; pybullet: the simulated arm.")
 @click.option("--record", type=click.Path(dir_okay=False), default=None,
               help="With --sim pybullet: record the episode as .gif or .mp4.")
 @click.option("--gui", is_flag=True, help="With --sim pybullet: watch in a PyBullet window.")
@@ -106,9 +108,12 @@ def compare(problem, dtype, device, seed, as_json):
 
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
-@click.option("--start", type=bounded_int(0), default=0, show_default=True)
-@click.option("--ticks", type=bounded_int(1), default=10, show_default=True)
-@click.option("--machine", type=MACHINE, default="nvm", show_default=True)
+@click.option("--start", type=bounded_int(0), default=0, show_default=True,
+              help="First tick shown.")
+@click.option("--ticks", type=bounded_int(1), default=10, show_default=True,
+              help="How many ticks are shown.")
+@click.option("--machine", type=MACHINE, default="nvm", show_default=True,
+              help="Whose trace: the neural VM's or the reference VM's.")
 @click.option("--registers", default=None, help="Comma-separated registers to show.")
 @nvm_options
 @seed_option
@@ -150,7 +155,8 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
-@click.option("--width", type=click.IntRange(64, limits.MAX_RENDER_SIDE), default=640, show_default=True)
+@click.option("--width", type=click.IntRange(64, limits.MAX_RENDER_SIDE), default=640,
+              show_default=True, help="Width of the picture.")
 @click.option("--height", type=click.IntRange(48, limits.MAX_RENDER_SIDE), default=480, show_default=True,
               help="Height of the world's picture; the strip of start and goal towers is "
                    "added below it.")

@@ -38,7 +38,7 @@ def asm(program, seed, as_json):
 @click.option("--machine", type=RUN_MACHINE, default="nvm", show_default=True,
               help="both: run RVM and NVM, recorded, and compare their traces tick by tick.")
 @click.option("--max-ticks", type=bounded_int(1, limits.MAX_RUN_TICKS), default=100_000,
-              show_default=True)
+              show_default=True, help="Stop a run that has not halted after this many ticks.")
 @click.option("--trace", "show_trace", is_flag=True, help="Also print the whole trace table.")
 @click.option("--program", "start", default=None, metavar="NAME",
               help="Which named program (.program) to run; default: the default one.")

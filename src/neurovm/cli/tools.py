@@ -12,8 +12,10 @@ from neurovm.errors import NeurovmError, show_path
 @click.command()
 @click.option("--blocks", "num_blocks", type=click.IntRange(2, 10), default=4, show_default=True,
               help="Blocks, at most --bases.")
-@click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True)
-@click.option("--sim", type=SIM, default="pybullet", show_default=True)
+@click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True,
+              help="Tower bases of the random problem.")
+@click.option("--sim", type=SIM, default="pybullet", show_default=True,
+              help="pybullet: the simulated arm; none: the symbolic world.")
 @click.option("--record", type=click.Path(dir_okay=False), default=None,
               help="Record the episode as .gif or .mp4; needs --sim pybullet.")
 @seed_option
@@ -63,7 +65,8 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
 
 @click.command()
 @click.option("--quick", is_flag=True, help="Fewer repetitions.")
-@click.option("--physics/--no-physics", default=True, show_default=True)
+@click.option("--physics/--no-physics", default=True, show_default=True,
+              help="Also the physics figures (steps/s, episode steps by block count).")
 @seed_option
 @json_option
 def bench(quick, physics, seed, as_json):
