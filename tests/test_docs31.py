@@ -10,6 +10,7 @@ import subprocess
 import sys
 
 import click
+import pytest
 
 from clihelp import ROOT, assert_one_line_error, invoke
 
@@ -246,3 +247,20 @@ def test_every_option_has_a_help_line():
                   if isinstance(p, click.Option) and not (p.help or "").strip()
                   and "--help" not in p.opts)
     assert bare == []
+
+
+def test_bench_help_says_what_it_prints_without_json(monkeypatch):
+    """D13: bench --help said "Performance figures (...) as JSON", but without --json it prints
+    one figure per line (`rvm_ticks_per_s  545987`), as every command's --json is optional."""
+    import json
+
+    import neurovm.bench
+
+    monkeypatch.setattr(neurovm.bench, "run_bench", lambda **kw: {"rvm_ticks_per_s": 5})
+    code, out, err = invoke("bench", "--quick", "--no-physics")
+    assert code == 0, err
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(out)
+    code, help_text, _ = invoke("bench", "--help")
+    summary = " ".join(help_text.split("Options:")[0].split())
+    assert "as JSON" not in summary and "--json" in summary

@@ -70,7 +70,8 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
 @seed_option
 @json_option
 def bench(quick, physics, seed, as_json):
-    """Performance figures (ticks/s of RVM and NVM, physics steps/s) as JSON."""
+    """Performance figures (ticks/s of RVM and NVM, physics steps/s), one per line (--json: one
+    JSON object)."""
     from neurovm.bench import run_bench
 
     figs = run_bench(quick=quick, physics=physics, seed=seed)
