@@ -264,3 +264,18 @@ def test_bench_help_says_what_it_prints_without_json(monkeypatch):
     code, help_text, _ = invoke("bench", "--help")
     summary = " ".join(help_text.split("Options:")[0].split())
     assert "as JSON" not in summary and "--json" in summary
+
+
+def test_the_readme_figure_7c_table_is_what_trace_prints(tmp_path):
+    """D14: `neurovm trace fail.json --start 40 --ticks 10 --registers ipt,spt,obj,loc,jmp`
+    printed every line padded with spaces after its last column, so the README's table (as a
+    user copies it, and as an editor keeps it) differed from the output line by line."""
+    m = re.search(r"```console\n\$ (neurovm trace fail\.json [^\n]*)\n(.*?)```", README, re.DOTALL)
+    assert m
+    (tmp_path / "fail.json").write_text(
+        re.search(r"cat > fail.json <<'EOF'\n(.*?)EOF", README, re.DOTALL).group(1))
+    args = m.group(1).split()[1:]
+    args[1] = str(tmp_path / "fail.json")
+    code, out, err = invoke(*args)
+    assert code == 0, err
+    assert out.splitlines() == m.group(2).splitlines()

@@ -366,4 +366,4 @@ def format_table(trace: Trace, program: Program, start: int = 0, ticks: int = 10
     out = ["  ".join(h.ljust(w) for h, w in zip(head, widths))]
     out.append("  ".join("-" * w for w in widths))
     out += ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in cells]
-    return "\n".join(out)
+    return "\n".join(line.rstrip() for line in out)  # (docs31 D14: no padding after the last column)
