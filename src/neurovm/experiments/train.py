@@ -50,6 +50,7 @@ from neurovm.experiments.train_records import (
     plot_repeats,
     plot_training,
     read_metrics,
+    saved_checks,
     write_config,
     write_metrics,
 )
@@ -228,8 +229,10 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
         if resume and log and not ckpt_path.exists():  # (and no metrics: resumed_rows)
             log(f"{out}: no run to resume there; starting a new one")
         write_metrics(out / METRICS, state.rows, columns)
-        write_config(out / CONFIG, cfg.as_dict())
-        scalars = Scalars(out / "tensorboard", columns, state.iteration)
+        if not ckpt_path.exists():  # a resumed run's once it moves on (resume31 R1: a
+            write_config(out / CONFIG, cfg.as_dict())  # resume that failed had rewritten it)
+        scalars = Scalars(out / "tensorboard", columns, state.rows,
+                          saved_checks(out / HELDOUT, state.rows, state.iteration))
         def periodic_check() -> None:
             check = heldout.heldout_check(cfg, state.initial, state.params, state.iteration, memo)
             (out / HELDOUT).mkdir(exist_ok=True)
@@ -253,6 +256,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                     periodic_check()
                 write_metrics(out / METRICS, state.rows, columns)
                 save_checkpoint(ckpt_path, state)
+                write_config(out / CONFIG, cfg.as_dict())
                 scalars.add(row)
                 plot_training(state.rows, cfg.trainable, out / "figures")
                 if log:
@@ -261,6 +265,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
             scalars.close()
         if state.rows:
             plot_training(state.rows, cfg.trainable, out / "figures")
+        write_config(out / CONFIG, cfg.as_dict())
         summary = write_summary(state, out, memo)
         if log and summary["heldout"]:
             log("\n".join(heldout.report_lines(summary["heldout"])))

@@ -127,28 +127,67 @@ def write_config(path: Path, config: dict) -> None:
 
 
 class Scalars:
-    """TensorBoard scalars ``train/<column>`` of every metrics row."""
+    """TensorBoard scalars ``train/<column>`` of every metrics row. The writer opens at the
+    first scalar (resume31 R1: a resume that failed first had started an event file, and every
+    resume of a finished run left an empty one). A resumed run's writer drops what the killed
+    run logged from its last kept row on and logs that row and ``replay`` (the held-out checks
+    saved from there on) again (resume31 R2: a kill after the checkpoint lost them)."""
 
-    def __init__(self, folder: Path, columns: list[str], first_step: int) -> None:
-        from torch.utils.tensorboard import SummaryWriter
+    def __init__(self, folder: Path, columns: list[str], rows: list[dict],
+                 replay: Sequence[dict] = ()) -> None:
+        self.folder, self.columns, self.replay = folder, columns, list(replay)
+        self.last = rows[-1] if rows else None
+        self.writer = None
 
-        self.columns = columns
-        self.writer = SummaryWriter(str(folder), purge_step=first_step or None)
+    def _open(self):
+        if self.writer is None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(str(self.folder), purge_step=(
+                None if self.last is None else self.last["iteration"]))
+            for k in self.columns[1:] if self.last else ():
+                self.writer.add_scalar(f"train/{k}", self.last[k], self.last["iteration"])
+            for check in self.replay:
+                self._heldout(check)
+        return self.writer
 
     def add(self, row: dict) -> None:
+        w = self._open()
         for k in self.columns[1:]:
-            self.writer.add_scalar(f"train/{k}", row[k], row["iteration"])
-        self.writer.flush()
+            w.add_scalar(f"train/{k}", row[k], row["iteration"])
+        w.flush()
 
     def add_heldout(self, check: dict) -> None:
         """``heldout/<figure>_difference`` (tuned - compiled) of a held-out check."""
+        self._open()
+        self._heldout(check)
+        self.writer.flush()
+
+    def _heldout(self, check: dict) -> None:
         for name, st in check["paired"].items():
             self.writer.add_scalar(f"heldout/{name}_difference", st["difference"]["mean"],
                                    check["iteration"])
-        self.writer.flush()
 
     def close(self) -> None:
-        self.writer.close()
+        if self.writer is not None:
+            self.writer.close()
+
+
+def saved_checks(folder: Path, rows: list[dict], iteration: int) -> list[dict]:
+    """The periodic checks saved for the iterations from the last kept row's to ``iteration``,
+    which a resumed run's TensorBoard writer logs again (one it cannot read is left out)."""
+    checks = []
+    for i in range(rows[-1]["iteration"], iteration + 1) if rows else ():
+        path = folder / f"iteration-{i}.json"
+        try:
+            check = json.loads(path.read_text(encoding="utf-8")) if path.is_file() else None
+            if check and check["iteration"] == i and all(
+                    type(st["difference"]["mean"]) in (int, float)
+                    for st in check["paired"].values()):
+                checks.append(check)
+        except (OSError, ValueError, KeyError, TypeError, AttributeError, RecursionError):
+            pass
+    return checks
 
 
 def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) -> list[Path]:

@@ -1,0 +1,107 @@
+"""resume31: training runs stopped at run time and resumed. A resume that failed in its first
+iteration had already rewritten config.json and started a TensorBoard file, and a resume of a
+finished run left an empty one (R1); a kill after a checkpoint lost TensorBoard scalars that the
+uninterrupted run logs (R2)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import warnings
+
+import pytest
+
+from clihelp import invoke
+
+TINY = ("--problems", "1", "--episodes", "3", "--blocks", "2", "--bases", "2", "--seed", "3",
+        "--heldout-problems", "1", "--heldout-noisy", "2", "--workers", "1")
+
+
+def _config(out, **changes):
+    from neurovm.experiments.train_config import TrainConfig
+
+    doc = json.loads((out / "config.json").read_text())
+    return TrainConfig.from_dict({**doc, **changes})
+
+
+def _events(out) -> list[str]:
+    return sorted(p.name for p in (out / "tensorboard").iterdir())
+
+
+def _scalars(out) -> dict:
+    """Every TensorBoard tag's steps, as TensorBoard shows them (purges applied)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        acc = EventAccumulator(str(out / "tensorboard"), size_guidance={"scalars": 0})
+        acc.Reload()
+    return {t: [e.step for e in acc.Scalars(t)] for t in acc.Tags()["scalars"]}
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """A finished two-iteration run with a held-out check after iteration 1 (seconds)."""
+    out = tmp_path_factory.mktemp("resume31") / "run"
+    code, _, err = invoke("train", "--iterations", "2", "--heldout-every", "1", *TINY,
+                          "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+def test_a_resume_stopped_in_its_first_iteration_leaves_the_folder_as_it_was(
+        finished, tmp_path, monkeypatch):
+    """R1: config.json said the 9 iterations the stopped resume asked for (the folder's
+    summary and checkpoint: 2), and tensorboard/ held a new event file."""
+    from neurovm.experiments import train as train_mod
+
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    before = (out / "config.json").read_bytes(), _events(out)
+
+    def stopped(state):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_mod, "train_iteration", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        train_mod.train(_config(out, iterations=9, heldout_every=0), out, resume=True)
+    assert ((out / "config.json").read_bytes(), _events(out)) == before
+
+
+def test_a_resume_of_a_finished_run_starts_no_event_file(finished, tmp_path):
+    """R1: every resume of a finished run added an empty TensorBoard event file."""
+    out = tmp_path / "run"
+    shutil.copytree(finished, out)
+    before = _events(out)
+    code, _, err = invoke("train", "--iterations", "2", "--heldout-every", "1", *TINY,
+                          "--out", str(out), "--resume")
+    assert code == 0, err
+    assert _events(out) == before
+
+
+def test_a_kill_after_the_checkpoint_loses_no_scalar(finished, tmp_path, monkeypatch):
+    """R2: stopped after iteration 1's check and checkpoint, before its scalars, the resumed
+    run's TensorBoard lacked the check's heldout/* and iteration 0's train/* was all it had
+    of the run before (the writer purged from the checkpoint's iteration on)."""
+    from neurovm.experiments import train as train_mod
+    from neurovm.experiments.train_records import Scalars
+
+    out = tmp_path / "run"
+    real = Scalars.add
+
+    def add(self, row):
+        if row["iteration"] == 0:
+            raise KeyboardInterrupt
+        real(self, row)
+
+    monkeypatch.setattr(Scalars, "add", add)
+    with pytest.raises(KeyboardInterrupt):
+        train_mod.train(_config(finished), out)
+    assert (out / "heldout" / "iteration-1.json").is_file()
+    monkeypatch.setattr(Scalars, "add", real)
+    code, _, err = invoke("train", "--iterations", "2", "--heldout-every", "1", *TINY,
+                          "--out", str(out), "--resume")
+    assert code == 0, err
+    want = _scalars(finished)
+    assert "heldout/reward_difference" in want
+    assert _scalars(out) == want
