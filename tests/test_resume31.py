@@ -1,7 +1,8 @@
 """resume31: training runs stopped at run time and resumed. A resume that failed in its first
 iteration had already rewritten config.json and started a TensorBoard file, and a resume of a
 finished run left an empty one (R1); a kill after a checkpoint lost TensorBoard scalars that the
-uninterrupted run logs (R2)."""
+uninterrupted run logs (R2); the checkpoint saved torch's generator as each process had seeded it
+at random (R3)."""
 
 from __future__ import annotations
 
@@ -105,3 +106,14 @@ def test_a_kill_after_the_checkpoint_loses_no_scalar(finished, tmp_path, monkeyp
     want = _scalars(finished)
     assert "heldout/reward_difference" in want
     assert _scalars(out) == want
+
+
+def test_the_checkpoint_saves_the_seeds_torch_state(finished):
+    """R3: the checkpoint saved the process's torch generator, seeded at random by each
+    process, so two runs of one seed (and a resumed run and the run it continues) wrote
+    different checkpoints; now it is the state --seed gives."""
+    import torch
+
+    ckpt = torch.load(finished / "checkpoint.pt", weights_only=True)
+    want = torch.Generator().manual_seed(3).get_state()
+    assert torch.equal(ckpt["rng"]["torch"], want)

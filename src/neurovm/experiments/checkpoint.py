@@ -95,6 +95,7 @@ def new_state(cfg: TrainConfig, nvm) -> TrainState:
     # Adam with the paper's learning rate and default betas / eps
     opt = torch.optim.Adam(param_groups(cfg, params), lr=cfg.lr)
     rng = np.random.default_rng([cfg.seed, 1])  # the exploration noise, one stream per run
+    torch.manual_seed(cfg.seed)  # the torch state saved: the seed's (resume31 R3: the process's)
     return TrainState(cfg, params, initial, opt, rng, keep=frozen_key_projections(cfg, nvm))
 
 
