@@ -117,3 +117,41 @@ def test_the_checkpoint_saves_the_seeds_torch_state(finished):
     ckpt = torch.load(finished / "checkpoint.pt", weights_only=True)
     want = torch.Generator().manual_seed(3).get_state()
     assert torch.equal(ckpt["rng"]["torch"], want)
+
+
+_STOP_AT_SUMMARY = """
+import os, re, signal, sys
+import neurovm.cli.experiments as experiments
+real, pattern = experiments.say, re.compile(sys.argv[1])
+def say(msg=""):
+    if pattern.match(msg):
+        os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C as the summary is printed
+    real(msg)
+experiments.say = say
+from neurovm.cli import main
+main(sys.argv[2:])
+"""
+
+
+@pytest.mark.parametrize("pattern,command", [
+    (r"\d+ trials? \(", ("validate", "--blocks", "2", "--trials", "1", "--workers", "1",
+                         "--json")),
+    (r"written to ", ("survey", "--problems", "1", "--blocks", "2", "--gallery", "0",
+                      "--workers", "1", "--json")),
+    (r"\d+ iterations? in ", ("train", "--iterations", "1", *TINY)),
+])
+def test_a_ctrl_c_once_the_results_are_written_ends_the_command_as_it_would_have(
+        tmp_path, pattern, command):
+    """R4: README "stopping a run": a Ctrl-C once its results are written is ignored, the
+    command ending as it would have. One while validate, survey or train printed its summary
+    (every result file written) said "aborted", exit 130, and --json printed nothing."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    p = subprocess.run([sys.executable, "-c", _STOP_AT_SUMMARY, pattern, *command,
+                        "--out", str(out)], check=False, capture_output=True, text=True,
+                       timeout=240)
+    assert (p.returncode, "aborted" in p.stderr) == (0, False), p.stderr[-300:]
+    if "--json" in command:
+        assert isinstance(json.loads(p.stdout), dict)

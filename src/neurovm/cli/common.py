@@ -84,6 +84,16 @@ def _check_tqdm_settings(tqdm, **kw) -> None:
                        f"({failure}): fix or unset them")
 
 
+def results_written() -> None:
+    """The command's results are all written: a stop signal from here on is taken and
+    nothing more, and the command ends as it would have (README "stopping a run"; resume31
+    R4: a Ctrl-C while validate, train or survey printed its summary said "aborted", exit
+    130, its --json never printed). Outside neurovm's own handlers nothing changes."""
+    from neurovm.cli import _hold_stops
+
+    _hold_stops()
+
+
 def emit(obj: dict) -> None:
     """``obj`` as one line of strict JSON on stdout: a NaN or an infinity is null (JSON has
     neither; fuzz16 A1 printed ``Infinity``)."""

@@ -17,6 +17,7 @@ from neurovm.cli.common import (
     json_option,
     name_list,
     progress_bar,
+    results_written,
     say,
 )
 from neurovm.cli.params import (
@@ -63,6 +64,7 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, addre
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
                                  resume, progress=progress, backend=backend, address=address,
                                  world=world)
+        results_written()
     say(human_summary(summary))
     if as_json:
         emit(summary)
@@ -109,11 +111,13 @@ def train(out, resume, repeats, **fields):
     t0 = time.perf_counter()
     if repeats == 1:
         rows = train_run(cfg, out, resume=resume, log=say)
+        results_written()
         say(f"{counted(len(rows), 'iteration')} in {show_path(out)} ({time.perf_counter() - t0:.0f} s)")
     else:
         from neurovm.experiments.tune_table import run_summaries
 
         train_repeats(cfg, out, repeats, resume=resume, log=say)
+        results_written()
         held = len(run_summaries(out))  # (fuzz15 F16: a folder of more repeats than asked)
         more = f"; the folder holds {held}, and its table counts them all" if held != repeats else ""
         say(f"{repeats} runs in {show_path(out)} ({time.perf_counter() - t0:.0f} s){more}")
@@ -298,6 +302,7 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     check_restack_build()
     with progress_bar("problem", "survey") as progress:
         summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
+        results_written()
     for label in summary["runs"]:
         t = summary["totals"][label]
         kinds = ", ".join(f"{k} {n}" for k, n in t["by_type"].items() if n) or "none"
