@@ -155,3 +155,29 @@ def test_a_ctrl_c_once_the_results_are_written_ends_the_command_as_it_would_have
     assert (p.returncode, "aborted" in p.stderr) == (0, False), p.stderr[-300:]
     if "--json" in command:
         assert isinstance(json.loads(p.stdout), dict)
+
+
+_STOP_AT_IMPORT = """
+import os, sys
+class Stop:
+    def find_spec(self, name, path=None, target=None):
+        if name == sys.argv[1]:
+            os.kill(os.getpid(), 2)  # Ctrl-C as the command line imports it
+        return None
+sys.meta_path.insert(0, Stop())
+from neurovm.cli import main
+main(["validate", "--blocks", "2", "--trials", "1", "--out", sys.argv[2]])
+"""
+
+
+@pytest.mark.parametrize("module", ["signal", "enum", "click"])
+def test_a_ctrl_c_in_the_first_imports_is_aborted_not_a_traceback(tmp_path, module):
+    """R5: the loading handler (fuzz20 C1) was set only after `import signal`, which loads
+    enum: a Ctrl-C in the command's first 30 ms was a KeyboardInterrupt traceback."""
+    import subprocess
+    import sys
+
+    p = subprocess.run([sys.executable, "-c", _STOP_AT_IMPORT, module, str(tmp_path / "v")],
+                       check=False, capture_output=True, text=True, timeout=120)
+    assert (p.returncode, p.stderr) == (130, "aborted\n")
+    assert not (tmp_path / "v").exists()

@@ -11,26 +11,32 @@ run), :mod:`.tools` (demo, bench), :mod:`.experiments` (validate, train, evaluat
 
 from __future__ import annotations
 
-import contextlib
+import _signal  # first: the C module, so the handler below is set before `signal` loads enum
 import os
-import signal
 import sys
 
 
 def _stopped_while_loading(signum, frame) -> None:
     """Ctrl-C while the command line loads (torch, PyBullet: a few tenths of a second), before
     :func:`main` takes the signal: "aborted", exit 130, not a traceback of the import
-    (fuzz20 C1). Nothing is written yet."""
-    with contextlib.suppress(OSError, ValueError):
+    (fuzz20 C1; resume31 R5: one while `import signal` loaded enum, in the first 30 ms, was a
+    traceback). Nothing is written yet."""
+    try:
         sys.stderr.write("aborted\n")
         sys.stderr.flush()
+    except (OSError, ValueError, AttributeError):
+        pass
     os._exit(130)
 
 
-_INT_BEFORE = signal.getsignal(signal.SIGINT)
-if _INT_BEFORE is signal.default_int_handler:
-    with contextlib.suppress(ValueError):  # (not in the main thread)
-        signal.signal(signal.SIGINT, _stopped_while_loading)
+_INT_BEFORE = _signal.getsignal(_signal.SIGINT)
+if _INT_BEFORE is _signal.default_int_handler:
+    try:
+        _signal.signal(_signal.SIGINT, _stopped_while_loading)
+    except ValueError:  # (not in the main thread)
+        pass
+
+import signal
 
 
 def _usable_folders() -> None:
