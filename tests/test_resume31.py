@@ -181,3 +181,26 @@ def test_a_ctrl_c_in_the_first_imports_is_aborted_not_a_traceback(tmp_path, modu
                        check=False, capture_output=True, text=True, timeout=120)
     assert (p.returncode, p.stderr) == (130, "aborted\n")
     assert not (tmp_path / "v").exists()
+
+
+@pytest.mark.parametrize("left", ["", '{"index": 0, "blo'])
+def test_a_survey_stopped_before_its_first_record_takes_other_settings(tmp_path, left):
+    """R6: a survey stopped in its first seconds (survey_config.json written, no record in
+    problems.jsonl, or a torn one) refused every rerun with other settings as "holds a
+    survey with other settings": there was no survey to continue. A record there still
+    keeps its settings."""
+    out = tmp_path / "s"
+    args = ("survey", "--problems", "1", "--gallery", "0", "--workers", "1", "--out", str(out))
+    code, _, err = invoke(*args, "--blocks", "2")
+    assert code == 0, err[-2000:]
+    records = (out / "problems.jsonl").read_text()
+    for name in ("survey.json", "table.md"):
+        (out / name).unlink()
+    (out / "problems.jsonl").write_text(left)
+    code, _, err = invoke(*args, "--blocks", "3")
+    assert code == 0, err[-2000:]
+    assert json.loads((out / "survey_config.json").read_text())["blocks"] == [3]
+    assert json.loads((out / "problems.jsonl").read_text())["blocks"] == 3
+    (out / "problems.jsonl").write_text(records)
+    code, _, err = invoke(*args, "--blocks", "2")
+    assert code == 2 and "other settings (blocks)" in err, err

@@ -335,6 +335,8 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
                 diff = [k for k in diff if k != "checkpoint"]  # the same file named another way
         except (ValueError, OSError, TypeError, AttributeError, RecursionError):  # not JSON
             raise NeurovmError(f"{path}: not a survey configuration") from None
+        if diff and _no_records(out):  # (resume31 R6: a survey stopped before its first
+            diff, old = [], {}  # record was refused to any other settings: none to continue)
         if diff == ["checkpoint_sha256"] and new.get(diff[0]):  # (fuzz24 A2: none now)
             raise NeurovmError(one_line(
                 f"{show_path(out)} holds a survey of other weights: {show_path(cfg.checkpoint)} "
@@ -352,6 +354,13 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
             f"were made with are unknown; use another --out"))
     else:
         write_text(path, json.dumps(new, indent=1) + "\n")
+
+
+def _no_records(out: Path) -> bool:
+    """The survey in ``out`` has opened its records file and holds no record there yet."""
+    path = out / RECORDS_FILE
+    return path.is_file() and not any(
+        line.strip() for line in read_complete_lines(path, "a survey records file"))
 
 
 # --------------------------------------------------------------------------- the summary
