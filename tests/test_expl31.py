@@ -7,7 +7,7 @@ import json
 import re
 
 import pytest
-from tests.clihelp import invoke
+from clihelp import invoke
 
 FAIL = {"bases": 7,
         "start": [["b0", "b2", "b4"], [], ["b3"], [], ["b1"], [], []],
