@@ -7,6 +7,7 @@ import json
 import re
 
 import pytest
+
 from clihelp import invoke
 
 FAIL = {"bases": 7,
