@@ -39,7 +39,12 @@ from neurovm.experiments.checkpoint import (
 from neurovm.experiments.ppo import ppo_update
 from neurovm.experiments.run_folders import REPEAT, check_result_folder
 from neurovm.experiments.stats import json_finite
-from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig, check_config_file
+from neurovm.experiments.train_config import (
+    TRAIN_STREAM,
+    TrainConfig,
+    check_config_file,
+    check_run_call,
+)
 from neurovm.experiments.train_records import (
     CONFIG,
     FIGURE_14,
@@ -195,6 +200,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
           log: Log | None = None, memo: dict | None = None) -> list[dict]:
     """Train to ``cfg.iterations`` iterations in ``out``; returns all metrics rows. ``memo``:
     the held-out episodes of weight sets checked before (:func:`heldout.heldout_check`)."""
+    check_run_call(cfg, out, resume, log, memo)
     out, memo = Path(out), ({} if memo is None else memo)
     ckpt_path = out / CHECKPOINT
     if not resume and _holds_a_run(out):
@@ -366,6 +372,7 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
                   log: Log | None = None) -> list[list[dict]]:
     """``repeats`` independent runs with seeds seed, seed + 1, ... in ``out/repeat-<r>``;
     Figure 14 shows them together."""
+    check_run_call(cfg, out, resume, log, None, repeats)
     out = Path(out)
     if cfg.seed + repeats - 1 > limits.MAX_SEED:  # (fuzz15 F15: found after repeat 0 ran)
         raise NeurovmError(f"--seed {cfg.seed} with --repeats {repeats}: the runs take seeds "

@@ -368,3 +368,23 @@ def check_config_file(path: Path, cfg: TrainConfig, repeat: int | None = None) -
         raise NeurovmError(f"{show_path(path)}: the runs of this --repeats folder have "
                            f"{diff[0]}={diff[1]!r}, not {diff[2]!r} (repeat r runs seed S + r): "
                            "give another configuration a folder of its own")
+
+
+def check_run_call(cfg: object, out: object, resume: object, log: object = None,
+                   memo: object = None, repeats: object = 1) -> None:
+    """The arguments of a public ``train`` / ``train_repeats`` call, before any file is made
+    (train31 X1: resume="no" resumed, repeats=0 left a figure of no run, a log or memo of the
+    wrong type failed after the iterations, with the checkpoint written and no summary)."""
+    from neurovm.trace import checked_bool, checked_count
+
+    if not isinstance(cfg, TrainConfig):
+        raise TypeError(f"cfg must be a TrainConfig, got {type(cfg).__name__}")
+    if not isinstance(out, (str, Path)) and not hasattr(out, "__fspath__"):
+        raise TypeError(f"out must be a folder path, got {show(out)}")
+    checked_bool(resume, "resume")
+    if log is not None and not callable(log):
+        raise TypeError(f"log must be a function of one line of text or None, got {show(log)}")
+    if memo is not None and not isinstance(memo, dict):
+        raise TypeError(f"memo must be a dict (or None), got {type(memo).__name__}")
+    if checked_count(repeats, "repeats", 1) > limits.MAX_REPEATS:
+        raise ValueError(f"repeats must be at most {limits.MAX_REPEATS}, got {repeats}")
