@@ -8,8 +8,8 @@ from neurovm.experiments.train import TrainConfig, train, train_repeats
 
 
 def _tiny(**more) -> TrainConfig:
-    return TrainConfig(iterations=1, problems=1, episodes=3, blocks=(2,), bases=2,
-                       heldout_problems=0, workers=1, **more)
+    return TrainConfig(**{"iterations": 1, "problems": 1, "episodes": 3, "blocks": (2,),
+                          "bases": 2, "heldout_problems": 0, "workers": 1, **more})
 
 
 # --------------------------------------------------------------------------- X1
@@ -34,3 +34,36 @@ def test_x1_bad_arguments_of_train_are_refused_before_any_file(tmp_path, call, k
     with pytest.raises(kind, match=words):
         call(out)
     assert not out.exists()  # nothing trained, no figure of no run, no checkpoint left
+
+
+# --------------------------------------------------------------------------- X2
+
+
+def _heldout_steps(folder) -> list[int]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(folder / "tensorboard"))
+    acc.Reload()
+    return [e.step for e in acc.Scalars("heldout/reward_difference")]
+
+
+def test_x2_a_resumed_run_keeps_the_periodic_checks_in_tensorboard(tmp_path, monkeypatch):
+    import neurovm.experiments.train as T
+
+    cfg = _tiny(iterations=3, heldout_problems=1, heldout_noisy=1, heldout_every=1)
+    first = T.train_iteration
+
+    def killed_in_iteration_1(state):
+        if state.iteration == 1:  # after iteration 0, its check at 1 and its checkpoint
+            raise KeyboardInterrupt
+        return first(state)
+
+    monkeypatch.setattr(T, "train_iteration", killed_in_iteration_1)
+    with pytest.raises(KeyboardInterrupt):
+        train(cfg, tmp_path / "run")
+    assert (tmp_path / "run" / "heldout" / "iteration-1.json").is_file()
+    monkeypatch.setattr(T, "train_iteration", first)
+    train(cfg, tmp_path / "run", resume=True)
+    # the resume purges TensorBoard's events from step 1 on; the check of iteration 1 is
+    # not run again (its file is there), so its scalars must be written again from it
+    assert _heldout_steps(tmp_path / "run") == [1, 2]

@@ -253,8 +253,10 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                         and state.iteration % cfg.heldout_every == 0)
 
         try:  # (fuzz26 A9: a finished run resumed further had skipped its last iteration's
-            if due() and not (out / HELDOUT / f"iteration-{state.iteration}.json").exists():
-                periodic_check()  # periodic check, the end-of-run one standing in for it)
+            if due() and not scalars.add_saved_heldout(  # periodic check, the end-of-run
+                    out / HELDOUT / f"iteration-{state.iteration}.json",  # one standing in)
+                    lambda c: heldout.same_check(c, cfg, state.iteration)):
+                periodic_check()
             while state.iteration < cfg.iterations:
                 row = train_iteration(state)
                 state.rows.append(row)

@@ -168,6 +168,20 @@ class Scalars:
             self.writer.add_scalar(f"heldout/{name}_difference", st["difference"]["mean"],
                                    check["iteration"])
 
+    def add_saved_heldout(self, path: Path, wanted) -> bool:
+        """A periodic check saved before a resume, added again (its step's scalars were
+        purged: train31 X2, they were lost); False where it is missing, damaged or not the
+        check ``wanted(check)`` accepts (the caller runs it again)."""
+        try:
+            check = json.loads(path.read_text(encoding="utf-8"))
+            ok = isinstance(check, dict) and wanted(check) and all(
+                isinstance(s["difference"]["mean"], float) for s in check["paired"].values())
+        except (OSError, ValueError, TypeError, KeyError, AttributeError, RecursionError):
+            return False
+        if ok:
+            self.add_heldout(check)
+        return ok
+
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
