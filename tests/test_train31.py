@@ -67,3 +67,17 @@ def test_x2_a_resumed_run_keeps_the_periodic_checks_in_tensorboard(tmp_path, mon
     # the resume purges TensorBoard's events from step 1 on; the check of iteration 1 is
     # not run again (its file is there), so its scalars must be written again from it
     assert _heldout_steps(tmp_path / "run") == [1, 2]
+
+
+# --------------------------------------------------------------------------- X3
+
+
+def test_x3_iterations_whose_nvm_does_not_halt_say_so(tmp_path):
+    lines: list[str] = []
+    cfg = _tiny(iterations=4, problems=2, lr=0.05)  # a step so large the program faults
+    rows = train(cfg, tmp_path / "run", log=lines.append)
+    progress = [ln for ln in lines if ln.startswith("iteration ")]
+    assert len(progress) == 4
+    assert "did not halt" not in progress[0]  # the compiled weights run the program
+    assert "the NVM did not halt on 2 of 2 problems" in progress[-1]
+    assert all("did_not_halt" not in r for r in rows)  # not a metrics.csv column

@@ -171,7 +171,8 @@ def train_iteration(state: TrainState) -> dict:
     state.iteration = i + 1
     t_back = time.perf_counter()
 
-    row = {"iteration": i, **episode_metrics(results, [len(c) for c in run.commands])}
+    row = {"iteration": i, **episode_metrics(results, [len(c) for c in run.commands]),
+           "did_not_halt": sum(o != "halt" for o in run.outcomes)}  # (train31 X3; not a column)
     with torch.no_grad():  # ||W_C(i+1) - W_C(0)||_inf, after this iteration's step
         for c, w in state.params.items():
             row[f"max_change_{c}"] = float((w - state.initial[c]).abs().max())
@@ -259,6 +260,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                 periodic_check()
             while state.iteration < cfg.iterations:
                 row = train_iteration(state)
+                stopped = row.pop("did_not_halt", 0)
                 state.rows.append(row)
                 if due():  # before the checkpoint: a run killed during it redoes the iteration
                     periodic_check()
@@ -268,7 +270,7 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                 scalars.add(row)
                 plot_training(state.rows, cfg.trainable, out / "figures")
                 if log:
-                    log(_progress_line(row, cfg.iterations))
+                    log(_progress_line(row, cfg.iterations, stopped, cfg.problems))
         finally:
             scalars.close()
         if state.rows:
@@ -362,12 +364,14 @@ def _json(obj: dict) -> str:
     return json.dumps(json_finite(obj), indent=1) + "\n"
 
 
-def _progress_line(row: dict, iterations: int) -> str:
+def _progress_line(row: dict, iterations: int, stopped: int = 0, problems: int = 0) -> str:
+    halt = (f"; the NVM did not halt on {stopped} of {problems} problems (a fault or the tick "
+            "limit: a smaller penalty there is no better motion)") if stopped else ""
     return (f"iteration {row['iteration'] + 1}/{iterations}: reward {row['mean_reward']:.4f}, "
             f"symbolic distance {row['mean_symbolic_distance']:.3f} (noiseless "
             f"{row['noiseless_symbolic_distance']:.3f}), {row['seconds']:.1f} s (nvm "
             f"{row['nvm_seconds']:.1f}, physics {row['physics_seconds']:.1f}, backward "
-            f"{row['backward_seconds']:.1f})")
+            f"{row['backward_seconds']:.1f}){halt}")
 
 
 def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool = False,
