@@ -81,3 +81,21 @@ def test_x3_iterations_whose_nvm_does_not_halt_say_so(tmp_path):
     assert "did not halt" not in progress[0]  # the compiled weights run the program
     assert "the NVM did not halt on 2 of 2 problems" in progress[-1]
     assert all("did_not_halt" not in r for r in rows)  # not a metrics.csv column
+
+
+# --------------------------------------------------------------------------- X4
+
+
+def test_x4_a_fan_in_rate_that_rounds_to_0_in_float32_is_refused(tmp_path, capsys):
+    from clihelp import run_main
+
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as e:
+        run_main("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
+                 "--blocks", "2", "--bases", "2", "--heldout-problems", "0", "--workers",
+                 "1", "--lr", "1e-44", "--lr-scale", "fan-in", "--out", str(out))
+    err = capsys.readouterr().err
+    assert e.value.code == 2, err
+    assert "rounds to 0 in float32" in err and "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not out.exists()

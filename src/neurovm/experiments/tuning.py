@@ -46,6 +46,10 @@ def param_groups(cfg: TrainConfig, params: dict[str, torch.Tensor]) -> list:
         lr = rates.get(c, cfg.lr)
         if cfg.lr_scale == "fan-in":
             lr /= w.shape[-1]
+            if w.dtype == torch.float32 and lr <= 2.0**-150:  # (train31 X4: as fuzz30 A4)
+                raise NeurovmError(f"--lr-scale fan-in: {c}'s rate {lr:.3g} (the rate over "
+                                   f"its fan-in {w.shape[-1]}) rounds to 0 in float32: no "
+                                   "Adam step would move it (a larger rate, or --dtype float64)")
         groups.append({"params": [w], "lr": lr})
     return groups
 
