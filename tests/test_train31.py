@@ -99,3 +99,21 @@ def test_x4_a_fan_in_rate_that_rounds_to_0_in_float32_is_refused(tmp_path, capsy
     assert "rounds to 0 in float32" in err and "Traceback" not in err
     assert len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- X5
+
+
+def test_x5_numpy_numbers_in_the_config_are_plain_and_the_run_finishes(tmp_path):
+    import json
+
+    import numpy as np
+
+    cfg = _tiny(iterations=np.int64(1), bases=np.int64(2), workers=np.int32(1),
+                seed=np.uint64(3), lr=np.float32(0.001), epsilon=np.float64(0.0174))
+    assert [type(x) for x in (cfg.iterations, cfg.bases, cfg.workers, cfg.seed)] == [int] * 4
+    assert type(cfg.lr) is float and type(cfg.epsilon) is float
+    train(cfg, tmp_path / "run")
+    saved = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert saved["iterations"] == 1 and saved["seed"] == 3
+    assert (tmp_path / "run" / "summary.json").is_file()

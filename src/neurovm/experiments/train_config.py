@@ -147,6 +147,11 @@ class TrainConfig:
         errors = field_errors(asdict(self))
         if errors:
             raise NeurovmError(errors[0])
+        for f in fields(self):  # plain numbers (train31 X5: numpy's failed config.json mid-run)
+            if (v := getattr(self, f.name)) is not None and f.type in ("int", "int | None"):
+                setattr(self, f.name, int(v))
+            elif f.type == "float":
+                setattr(self, f.name, float(v))
         if self.address is not None and self.backend != "ray":  # (fuzz24 C1: as the CLI)
             raise NeurovmError("--address names a Ray cluster: it needs --backend ray")
         ppo_set = [f.name for f in fields(self) if f.name.startswith("ppo_")
