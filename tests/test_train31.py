@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from neurovm.experiments.train import TrainConfig, train, train_repeats
@@ -117,3 +119,31 @@ def test_x5_numpy_numbers_in_the_config_are_plain_and_the_run_finishes(tmp_path)
     saved = json.loads((tmp_path / "run" / "config.json").read_text())
     assert saved["iterations"] == 1 and saved["seed"] == 3
     assert (tmp_path / "run" / "summary.json").is_file()
+
+
+# --------------------------------------------------------------------------- X8
+
+
+def test_x8_ppo_far_from_pi_old_writes_a_finite_kl_and_resumes(tmp_path):
+    from neurovm.experiments.train_records import read_metrics
+
+    cfg = _tiny(problems=2, lr=0.05, algo="ppo", ppo_epochs=3)  # ratios underflow to 0
+    rows = train(cfg, tmp_path / "run")
+    assert rows[0]["ppo_clip_fraction"] == 1.0
+    assert math.isfinite(rows[0]["ppo_approx_kl"]) and rows[0]["ppo_approx_kl"] > 100
+    more = train(_tiny(problems=2, lr=0.05, algo="ppo", ppo_epochs=3, iterations=2),
+                 tmp_path / "run", resume=True)  # its own metrics.csv is read back
+    assert [r["iteration"] for r in more] == [0, 1]
+    assert len(read_metrics(tmp_path / "run" / "metrics.csv")) == 2
+
+
+def test_x8_the_kl_from_log_ratios_equals_the_ratio_form_where_both_are_finite():
+    import torch
+
+    from neurovm.experiments import rl
+
+    log_r = torch.tensor([-800.0, -0.3, 0.0, 0.2, 4.0], dtype=torch.float64)
+    st = rl.ppo_statistics(torch.exp(log_r), 0.2, log_r)
+    want = [(-1.0 + 800.0)] + [math.exp(x) - 1 - x for x in (-0.3, 0.0, 0.2, 4.0)]
+    assert st["approx_kl"] == pytest.approx(sum(want) / 5, rel=1e-12)
+    assert st["clip_fraction"] == pytest.approx(4 / 5)  # all but log r = 0

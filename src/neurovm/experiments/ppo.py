@@ -60,7 +60,7 @@ def ppo_update(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor]
             means = [n.means if n.ticks == c.ticks else None for n, c in zip(new, commands)]
             dropped += sum(m is None for m in means)
         terms: list[torch.Tensor | None] = []
-        ratios = []
+        ratios, logs = [], []
         for m, th, lp, a in zip(means, theta, logp_old, adv):
             if m is None or len(m) == 0:
                 terms.append(None)
@@ -68,12 +68,15 @@ def ppo_update(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tensor]
             loss, r = rl.clipped_surrogate_loss(m, th, lp, a, epsilon, clip, scale)
             terms.append(loss)
             ratios.append(r.ravel())
+            with torch.no_grad():  # log r itself: r underflows to 0 far from pi_old (X8)
+                logs.append((rl.gaussian_log_prob(th, m.double().unsqueeze(0), epsilon)
+                             - lp).ravel())
         diag = gradient_step(optimizer, params, terms, diagnose=epoch == 0,
                              after_step=after_step)
         if epoch == 0:
             row.update(diag)
         if ratios:
-            stats = rl.ppo_statistics(torch.cat(ratios), clip)
+            stats = rl.ppo_statistics(torch.cat(ratios), clip, torch.cat(logs))
             row["ppo_clip_fraction"] = stats["clip_fraction"]
             row["ppo_approx_kl"] = stats["approx_kl"]
     row.setdefault("ppo_clip_fraction", 0.0)

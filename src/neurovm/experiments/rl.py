@@ -151,12 +151,19 @@ def clipped_surrogate_loss(means: torch.Tensor, theta: torch.Tensor, log_prob_ol
     return -scale * objective.sum(), ratio.detach()
 
 
-def ppo_statistics(ratio: torch.Tensor, clip: float) -> dict:
+def ppo_statistics(ratio: torch.Tensor, clip: float,
+                   log_ratio: torch.Tensor | None = None) -> dict:
     """Fraction of motions whose ratio is outside [1 - c, 1 + c], and the approximate KL
-    E[(r - 1) - log r] (>= 0, Schulman's low-variance estimator) of pi_old || pi_new."""
+    E[(r - 1) - log r] (>= 0, Schulman's low-variance estimator) of pi_old || pi_new.
+
+    ``log_ratio`` (log pi_new - log pi_old, as the ratio's own log): the KL from it, finite
+    where the ratio underflows to 0 (train31 X8: log 0 wrote an infinite ``ppo_approx_kl``,
+    and the run's metrics.csv was refused on --resume). It never overflows: log pi_new is
+    at most the density's peak, so log r <= |z|^2 / 2."""
     r = ratio.double()
+    lr = torch.log(r) if log_ratio is None else log_ratio.double()
     return {"clip_fraction": float(((r - 1).abs() > clip).double().mean()),
-            "approx_kl": float(((r - 1) - torch.log(r)).mean())}
+            "approx_kl": float((torch.expm1(lr) - lr).mean())}
 
 
 # --------------------------------------------------------------------------- practical options
