@@ -21,6 +21,7 @@ def _tiny(**more) -> TrainConfig:
     (lambda out: train("x", out), TypeError, "cfg must be a TrainConfig"),
     (lambda out: train(_tiny().as_dict(), out), TypeError, "cfg must be a TrainConfig"),
     (lambda out: train(_tiny(), 5), TypeError, "out must be a folder path"),
+    (lambda out: train(_tiny(), ""), ValueError, "out must name a folder"),
     (lambda out: train(_tiny(), out, resume="no"), TypeError, "resume must be True or False"),
     (lambda out: train(_tiny(), out, log=5), TypeError, "log must be a function"),
     (lambda out: train(_tiny(), out, memo=[]), TypeError, "memo must be a dict"),
@@ -31,11 +32,12 @@ def _tiny(**more) -> TrainConfig:
     (lambda out: train_repeats(_tiny(), out, "2"), TypeError, "repeats must be an integer"),
     (lambda out: train_repeats(_tiny(), out, 1, resume=1), TypeError, "resume must be True"),
 ])
-def test_x1_bad_arguments_of_train_are_refused_before_any_file(tmp_path, call, kind, words):
-    out = tmp_path / "run"
+def test_x1_bad_arguments_of_train_are_refused_before_any_file(tmp_path, monkeypatch, call,
+                                                              kind, words):
+    monkeypatch.chdir(tmp_path)  # out="" named the current folder
     with pytest.raises(kind, match=words):
-        call(out)
-    assert not out.exists()  # nothing trained, no figure of no run, no checkpoint left
+        call(tmp_path / "run")
+    assert not list(tmp_path.iterdir())  # nothing trained, no figure of no run, no checkpoint
 
 
 # --------------------------------------------------------------------------- X2

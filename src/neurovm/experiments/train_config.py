@@ -386,6 +386,8 @@ def check_run_call(cfg: object, out: object, resume: object, log: object = None,
         raise TypeError(f"cfg must be a TrainConfig, got {type(cfg).__name__}")
     if not isinstance(out, (str, Path)) and not hasattr(out, "__fspath__"):
         raise TypeError(f"out must be a folder path, got {show(out)}")
+    if isinstance(out, str) and not out:  # as --out '' (the current folder, unasked)
+        raise ValueError("out must name a folder: an empty name would write into the current one")
     checked_bool(resume, "resume")
     if log is not None and not callable(log):
         raise TypeError(f"log must be a function of one line of text or None, got {show(log)}")
