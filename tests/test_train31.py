@@ -149,3 +149,29 @@ def test_x8_the_kl_from_log_ratios_equals_the_ratio_form_where_both_are_finite()
     want = [(-1.0 + 800.0)] + [math.exp(x) - 1 - x for x in (-0.3, 0.0, 0.2, 4.0)]
     assert st["approx_kl"] == pytest.approx(sum(want) / 5, rel=1e-12)
     assert st["clip_fraction"] == pytest.approx(4 / 5)  # all but log r = 0
+
+
+# --------------------------------------------------------------------------- X9
+
+
+def test_x9_the_compiled_episodes_stay_memoised_however_many_checks(monkeypatch):
+    import torch
+
+    from neurovm.experiments import evaluate, heldout
+
+    runs = []
+
+    def fake(weights, probs, *args, **kwargs):  # no physics: count who is run
+        runs.append(float(weights["ik"].sum()))
+        return {"episodes": {"symbolic_distance": [[0.0, 0.0]] * len(probs),
+                             "movement_penalty": [[0.1, 0.2]] * len(probs)},
+                "machine_outcomes": ["halt"] * len(probs)}
+
+    monkeypatch.setattr(evaluate, "evaluate_weights", fake)
+    cfg = _tiny(heldout_problems=2, heldout_noisy=1)
+    w0 = {"ik": torch.zeros(2, 2)}
+    memo: dict = {}
+    for k in range(1, 13):  # 12 checks, each of a new tuned weight set (--heldout-every)
+        heldout.heldout_check(cfg, w0, {"ik": torch.full((2, 2), float(k))}, k, memo)
+    assert runs.count(0.0) == 1  # W(0)'s episodes were run once, as the README promises
+    assert len(runs) == 13

@@ -107,6 +107,8 @@ def heldout_check(cfg: TrainConfig, initial: dict, tuned: dict, iteration: int,
             while len(memo) >= _KEPT:
                 memo.pop(next(iter(memo)))
             memo[key] = res["episodes"], res.get("machine_outcomes", ())
+        else:  # the most recently used last: W(0), met by every check, is never evicted
+            memo[key] = memo.pop(key)  # (train31 X9: the 8th weight set pushed it out)
         episodes[name] = copy.deepcopy(memo[key][0])
         stopped[name] = sum(o != "halt" for o in memo[key][1])  # (valid22 B1)
     return {"iteration": iteration, "problems": cfg.heldout_problems,
