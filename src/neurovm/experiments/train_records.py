@@ -177,8 +177,12 @@ class Scalars:
             ok = isinstance(check, dict) and wanted(check) and all(
                 isinstance(s["difference"]["mean"], float) for s in check["paired"].values())
         except (OSError, ValueError, TypeError, KeyError, AttributeError, RecursionError):
-            return False
-        if ok:
+            check, ok = None, False
+        if self.writer is None:  # logged once, at the writer's opening, with ``replay``
+            step = path.stem.rpartition("-")[2]  # (not twice: resume31 R2 replays it too)
+            self.replay = [c for c in self.replay if str(c["iteration"]) != step]
+            self.replay += [check] if ok else []
+        elif ok:
             self.add_heldout(check)
         return ok
 
