@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import csv
 import json
+import re
 
 from clihelp import ROOT
 
@@ -37,3 +39,70 @@ def test_paper_pose_speedup_is_the_ratio_of_the_cited_files_episode_times():
     text = flat(README)
     assert f"episodes {lo:.2f}-{hi:.2f}x faster".replace("x", "\u00d7") in text
     assert f"({totals[0]:.2f}\u00d7 RVM, {totals[1]:.2f}\u00d7 NVM over all 500)" in text
+
+
+def _intervals(value, found: list) -> None:
+    """Every (mean, low, high) a result file stores, in any of its three shapes."""
+    if isinstance(value, dict):
+        if {"mean", "ci_low", "ci_high"} <= value.keys():
+            found.append((value["mean"], value["ci_low"], value["ci_high"]))
+        if {"mean_difference", "ci95"} <= value.keys():
+            found.append((value["mean_difference"], *value["ci95"]))
+        for item in value.values():
+            _intervals(item, found)
+    elif isinstance(value, list):
+        if (len(value) == 3 and all(isinstance(x, (int, float)) for x in value)
+                and value[1] <= value[0] <= value[2]):
+            found.append(tuple(value))
+        for item in value:
+            _intervals(item, found)
+
+
+def test_every_interval_the_readme_quotes_is_one_a_result_file_stores():
+    # R2: -0.211 [-0.288, -0.135] (file: -0.1345 -> -0.134), the penalty split's
+    # [-0.006, +0.001] (-0.0055) and [-0.060, -0.023] (-0.0595) were off by one in the last digit
+    stored: list = []
+    for path in sorted(RESULTS.rglob("*.json")):
+        _intervals(json.loads(path.read_text(encoding="utf-8")), stored)
+    # the hard world's tuning run (runs/hard-tune) is the one quoted run without a committed file
+    text = README.split("### Tuning in the hard world")[0] + README.split("## The assembly")[1]
+    quoted = re.findall(r"([+-]\d\.\d{3}) \[([+-]\d\.\d{3}), ([+-]\d\.\d{3})\]", flat(text))
+    assert len(quoted) > 150
+
+    def rounds_to(q, s) -> bool:  # 3 decimals of a value a file may hold to only 4
+        return all(abs(float(a) - b) <= 0.0005 + 1e-9 for a, b in zip(q, s))
+
+    missing = [" ".join(q) for q in quoted if not any(rounds_to(q, s) for s in stored)]
+    assert missing == []
+
+
+def _summary(configuration: str, seed: int) -> dict:
+    path = TUNING / configuration / f"repeat-{seed}" / "summary.json"
+    return json.loads(path.read_text(encoding="utf-8"))["heldout"]["paired"]
+
+
+def test_the_noiseless_penalty_ranges_of_the_tuning_runs_are_their_summaries():
+    # R2: the paper's VPG raised it 74-193 % (seed 2: +74.4 %), not 75-193 %
+    text = flat(README)
+    for configuration, seeds, quoted in [("vpg", range(5), "noiseless movement penalty {}-{} %"),
+                                         ("vpg-fanin", range(5), "(+{} % to +{} %; the target"),
+                                         ("ppo-fanin", range(5), "(+{} % to +{} %). So four"),
+                                         ("vpg-fanin-128", range(5), "noiseless penalty +{} % to +{} %")]:
+        change = [100 * _summary(configuration, s)["movement_penalty_noiseless"]["relative_change"]
+                  for s in seeds]
+        assert quoted.format(round(min(change)), round(max(change))) in text, configuration
+
+
+def test_the_ppo_clip_and_kl_figures_are_the_runs_metrics():
+    # R2: the clip fraction peaked at 41.4 % (not 42 %), the mean KL is 0.017-0.018 by seed
+    means, peaks, kls = [], [], []
+    for seed in range(5):
+        with open(TUNING / "ppo-fanin" / f"repeat-{seed}" / "metrics.csv", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+        clip = [float(r["ppo_clip_fraction"]) for r in rows]
+        means.append(sum(clip) / len(clip))
+        peaks.append(max(clip))
+        kls.append(sum(float(r["ppo_approx_kl"]) for r in rows) / len(rows))
+    text = flat(README)
+    assert f"{100 * min(means):.0f}-{100 * max(means):.0f} % of the motions' ratios" in text
+    assert f"at most {100 * max(peaks):.0f} %; approximate KL {min(kls):.3f}-{max(kls):.3f};" in text
