@@ -106,3 +106,29 @@ def test_the_ppo_clip_and_kl_figures_are_the_runs_metrics():
     text = flat(README)
     assert f"{100 * min(means):.0f}-{100 * max(means):.0f} % of the motions' ratios" in text
     assert f"at most {100 * max(peaks):.0f} %; approximate KL {min(kls):.3f}-{max(kls):.3f};" in text
+
+
+def test_the_speed_table_is_the_cited_bench_file():
+    # R3: the physics row said 12,550 steps/s with PyBullet's defaults; the file has 12,654
+    runs = load("bench_nvm_before_after_2026-12-17.json")["runs"]
+    after = [r for r in runs if r["code"].startswith("after")]
+    before = [r for r in runs if r["code"].startswith("before")]
+
+    def span(rows, key, step):
+        values = [round(r[key] / step) * step for r in rows]
+        return f"{min(values):,}-{max(values):,}"
+
+    physics = next(r for r in after if "physics_steps_per_s" in r)
+    row = (f"| NVM, one instance (ticks/s) | {span(after, 'nvm_ticks_per_s_b1', 100)} "
+           f"({span(after, 'nvm_ticks_per_s_b1_autograd', 100)} with autograd) | 1,270 (880) |")
+    text = flat(README)
+    assert row in text
+    assert f"together (instance-ticks/s) | {span(after, 'nvm_ticks_per_s_b16', 100)} |" in text
+    assert f"together (instance-ticks/s) | {span(after, 'nvm_ticks_per_s_b256', 1000)} |" in text
+    assert f"| RVM (ticks/s) | {span(after, 'rvm_ticks_per_s', 1000)} |" in text
+    steps = round(physics["physics_steps_per_s"], -3)
+    default = round(physics["physics_steps_per_s_default"], -1)
+    assert f"arm moving (steps/s) | {steps:,} ({default:,} with PyBullet defaults) |" in text
+    assert f"| one 5-block NVM episode in PyBullet (s) | {physics['episode_seconds_5_blocks']:.2f} |" in text
+    assert (f"gave {span(before, 'nvm_ticks_per_s_b1', 100)} and "
+            f"{span(before, 'nvm_ticks_per_s_b256', 1000)}.") in text
