@@ -133,8 +133,15 @@ def paired(before: list[float], after: list[float]) -> dict:
     }
 
 
+#: Up to this many nonzero differences the signed-rank p is exact (all 2^n sign patterns), above
+#: it the normal approximation: with 2 differences that gave 0.35 where the exact p is 0.5.
+EXACT_WILCOXON_MAX = 16
+
+
 def wilcoxon_p(d: np.ndarray) -> float:
-    """Two-sided Wilcoxon signed-rank p (zeros dropped, ties mid-ranked, normal approx.)."""
+    """Two-sided Wilcoxon signed-rank p (zeros dropped, ties mid-ranked; exact for up to
+    ``EXACT_WILCOXON_MAX`` nonzero differences, else the normal approximation)."""
+    d = np.asarray(d, dtype=float)
     d = d[d != 0]
     n = d.size
     if n == 0:
@@ -148,6 +155,10 @@ def wilcoxon_p(d: np.ndarray) -> float:
         ranks[tied] = ranks[tied].mean()
     w_plus = float(ranks[d > 0].sum())
     mean = n * (n + 1) / 4
+    if n <= EXACT_WILCOXON_MAX:  # every sign pattern is equally likely under H0
+        signs = (np.arange(2**n)[:, None] >> np.arange(n)) & 1
+        spread = np.abs(signs @ ranks - mean)
+        return float(np.mean(spread >= abs(w_plus - mean) - 1e-9))
     _, counts = np.unique(magnitude, return_counts=True)
     var = n * (n + 1) * (2 * n + 1) / 24 - float(np.sum(counts**3 - counts)) / 48
     if var <= 0:

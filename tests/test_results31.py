@@ -132,3 +132,40 @@ def test_the_speed_table_is_the_cited_bench_file():
     assert f"| one 5-block NVM episode in PyBullet (s) | {physics['episode_seconds_5_blocks']:.2f} |" in text
     assert (f"gave {span(before, 'nvm_ticks_per_s_b1', 100)} and "
             f"{span(before, 'nvm_ticks_per_s_b256', 1000)}.") in text
+
+
+def _pose_outcomes():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("pose_outcomes",
+                                                  ROOT / "benchmarks" / "pose_outcomes.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_signed_rank_p_of_a_few_differences_is_exact():
+    # R4: two equal nonzero differences among 500 gave p 0.35 (normal approximation); under H0
+    # each of the 4 sign patterns is equally likely and 2 of them are as extreme: p = 0.5
+    import numpy as np
+
+    p = _pose_outcomes().wilcoxon_p
+    assert p(np.array([0.0] * 498 + [1.0, 1.0])) == 0.5
+    assert p(np.array([1.0])) == 1.0
+    # 8 distinct ranks, negatives at ranks 2 and 8: W- = 10; 40 of 256 patterns as extreme each side
+    assert abs(p(np.array([1.0, -2, 3, 4, 5, 6, 7, -8])) - 80 / 256) < 1e-12
+    assert p(np.array([1.0, 1, 2, -2, 3])) == 12 / 32  # mid-ranked ties
+
+
+def test_the_settle_paragraph_quotes_the_exact_p_not_the_normal_approximation():
+    report = load("settle_outcomes_500.json")
+    distance = report["nvm"]["vs_before_exact"]["paired_distance"]
+    assert (distance["worse"], distance["better"]) == (2, 0)
+    import numpy as np
+
+    before = report["nvm"]["per_problem"]["exact+settle_steps=0"]["distance"]
+    after = report["nvm"]["per_problem"]["exact"]["distance"]
+    exact = _pose_outcomes().wilcoxon_p(np.asarray(after, float) - np.asarray(before, float))
+    text = flat(README)
+    assert f"2 worse, none better: exact p {exact:.1f};" in text
+    assert f"Wilcoxon p {distance['wilcoxon_p']:.2f})" not in text
