@@ -48,6 +48,9 @@ def _intervals(value, found: list) -> None:
             found.append((value["mean"], value["ci_low"], value["ci_high"]))
         if {"mean_difference", "ci95"} <= value.keys():
             found.append((value["mean_difference"], *value["ci95"]))
+        for key, ci in value.items():
+            if key.endswith("_ci") and isinstance(value.get(key[:-3]), float):
+                found.append((value[key[:-3]], *ci))
         for item in value.values():
             _intervals(item, found)
     elif isinstance(value, list):
@@ -66,8 +69,9 @@ def test_every_interval_the_readme_quotes_is_one_a_result_file_stores():
         _intervals(json.loads(path.read_text(encoding="utf-8")), stored)
     # the hard world's tuning run (runs/hard-tune) is the one quoted run without a committed file
     text = README.split("### Tuning in the hard world")[0] + README.split("## The assembly")[1]
+    text += (ROOT / "benchmarks" / "README.md").read_text(encoding="utf-8")
     quoted = re.findall(r"([+-]\d\.\d{3}) \[([+-]\d\.\d{3}), ([+-]\d\.\d{3})\]", flat(text))
-    assert len(quoted) > 150
+    assert len(quoted) > 200
 
     def rounds_to(q, s) -> bool:  # 3 decimals of a value a file may hold to only 4
         return all(abs(float(a) - b) <= 0.0005 + 1e-9 for a, b in zip(q, s))
@@ -169,3 +173,15 @@ def test_the_settle_paragraph_quotes_the_exact_p_not_the_normal_approximation():
     text = flat(README)
     assert f"2 worse, none better: exact p {exact:.1f};" in text
     assert f"Wilcoxon p {distance['wilcoxon_p']:.2f})" not in text
+
+
+def test_the_tuned_ik_share_of_the_noisy_distance_gain_is_the_files():
+    # R2: the run's noisy distance fell by 0.0417 (-0.042), not -0.041
+    whole = _summary("vpg-fanin", 0)["symbolic_distance"]["difference"]["mean"]
+    variants = load("tuned_attribution_vpg_fanin_0_noisy.json")["variants"]
+    only_ik = (variants["only ik"]["noisy symbolic_distance"]
+               - variants["compiled"]["noisy symbolic_distance"])
+    assert f"whole noisy-distance gain ({only_ik:+.3f} of {whole:+.3f})" in flat(README)
+    bench = flat((ROOT / "benchmarks" / "README.md").read_text(encoding="utf-8"))
+    assert f"| all tuned (the run's check) | +0.107 [+0.091, +0.122] | 0.167 | {whole:+.3f} |" in bench
+    assert f"| 1 | +0.107 [+0.091, +0.122] | 0.167 | {whole:+.3f} |" in bench
