@@ -185,3 +185,27 @@ def test_the_tuned_ik_share_of_the_noisy_distance_gain_is_the_files():
     bench = flat((ROOT / "benchmarks" / "README.md").read_text(encoding="utf-8"))
     assert f"| all tuned (the run's check) | +0.107 [+0.091, +0.122] | 0.167 | {whole:+.3f} |" in bench
     assert f"| 1 | +0.107 [+0.091, +0.122] | 0.167 | {whole:+.3f} |" in bench
+
+
+def test_the_attribution_shares_are_the_ratios_of_the_files_effects():
+    # R2: the squeeze alone keeps 0.0393 / 0.0659 = 60 % of the reward gain (not 59 %); m2 + m6
+    # at their compiled angles remove 1 - 0.0207 / 0.056 = 63 % of it (not 60 %)
+    grip = load("grip_projection_vpg_fanin_0.json")["variants"]
+    share = (grip["tc squeeze only"]["against W(0)"]["noisy_reward"][0]
+             / grip["all tuned"]["against W(0)"]["noisy_reward"][0])
+    joints = load("ik_joint_attribution_vpg_fanin_0_k8.json")["variants"]
+    removed = 1 - joints["tc* m2+m6 compiled"]["noisy_reward"][0] / joints["all tuned"]["noisy_reward"][0]
+    cost = 1 - (joints["tc* m2+m6 compiled"]["noiseless_penalty"][0]
+                / joints["all tuned"]["noiseless_penalty"][0])
+    text = flat(README)
+    assert f"({100 * share:.0f} % of the reward gain)" in text
+    assert round(cost, 2) == 0.66  # "two thirds of the cost"
+    assert f"two thirds of the cost and {100 * removed:.0f} % of the reward gain:" in text
+
+
+def test_the_per_iteration_estimate_is_the_quoted_division():
+    # R2: 34.6 s / 1.31 is 26.4 s, not 26.5
+    seconds = load("train_iteration_seconds.json")["back_to_back_2_workers"]
+    ratio = seconds[0]["seconds"] / seconds[1]["seconds"]
+    text = flat(README)
+    assert f"the estimate for the defaults at {ratio:.2f}× is ≈ {34.6 / round(ratio, 2):.1f} s" in text
