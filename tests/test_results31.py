@@ -209,3 +209,14 @@ def test_the_per_iteration_estimate_is_the_quoted_division():
     ratio = seconds[0]["seconds"] / seconds[1]["seconds"]
     text = flat(README)
     assert f"the estimate for the defaults at {ratio:.2f}× is ≈ {34.6 / round(ratio, 2):.1f} s" in text
+
+
+def test_a_speed_row_the_cited_file_lacks_says_so():
+    # R5: the traced-run row sits under "measured ... bench_nvm_before_after_2026-12-17.json",
+    # whose runs have no nvm_traced_run_ms (it was measured a day later, and not committed)
+    runs = load("bench_nvm_before_after_2026-12-17.json")["runs"]
+    assert not any("nvm_traced_run_ms" in r for r in runs)
+    assert not any("nvm_traced_run_ms" in json.dumps(load(p.name))
+                   for p in RESULTS.glob("bench*.json"))
+    row = next(line for line in README.splitlines() if "`nvm_traced_run_ms`" in line)
+    assert "not in the file above, no file was committed" in row
