@@ -220,3 +220,15 @@ def test_a_speed_row_the_cited_file_lacks_says_so():
                    for p in RESULTS.glob("bench*.json"))
     row = next(line for line in README.splitlines() if "`nvm_traced_run_ms`" in line)
     assert "not in the file above, no file was committed" in row
+
+
+def test_the_256_instance_gain_per_round_is_the_files():
+    # R2: the three interleaved rounds gained +28 %, +18 % and +23 % (README said +17 to +29 %)
+    rounds = load("bench_nvm_before_after_2026-12-18.json")["rounds"]
+    gains = [100 * (r["after"]["b256"] / r["before"]["b256"] - 1) for r in rounds]
+    before = [r["before"]["b256"] for r in rounds]
+    after = [r["after"]["b256"] for r in rounds]
+    text = flat(README)
+    assert (f"{round(min(before), -2):,}-{round(max(before), -2):,} -> "
+            f"{round(min(after), -2):,}-{round(max(after), -2):,}").replace("->", "\u2192") in text
+    assert f"(+{min(gains):.0f} to +{max(gains):.0f} % per round)" in text
