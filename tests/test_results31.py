@@ -232,3 +232,11 @@ def test_the_256_instance_gain_per_round_is_the_files():
     assert (f"{round(min(before), -2):,}-{round(max(before), -2):,} -> "
             f"{round(min(after), -2):,}-{round(max(after), -2):,}").replace("->", "\u2192") in text
     assert f"(+{min(gains):.0f} to +{max(gains):.0f} % per round)" in text
+
+
+def test_the_full_run_time_quoted_beside_figure_10a_is_the_vpg_runs():
+    # R2: "takes 38-47 min on the idle machine" matched no run; the paper's VPG runs took
+    # 33.5-41.4 min (summary.json wall_seconds), with other jobs beside most of them
+    minutes = [json.loads((TUNING / "vpg" / f"repeat-{s}" / "summary.json").read_text())
+               ["wall_seconds"] / 60 for s in range(5)]
+    assert f"(which took {min(minutes):.1f}-{max(minutes):.1f} min a run here," in flat(README)
