@@ -240,3 +240,15 @@ def test_the_full_run_time_quoted_beside_figure_10a_is_the_vpg_runs():
     minutes = [json.loads((TUNING / "vpg" / f"repeat-{s}" / "summary.json").read_text())
                ["wall_seconds"] / 60 for s in range(5)]
     assert f"(which took {min(minutes):.1f}-{max(minutes):.1f} min a run here," in flat(README)
+
+
+def test_the_landing_share_of_the_penalty_is_the_settle_files():
+    # R2: "0.014 ..., about a fifth of a typical episode's penalty": 0.014 is 6 % of 0.224; the
+    # fifth is the file's mean landing charge, 0.049 (22 % of the penalty on the same problems)
+    rvm = load("settle_outcomes_500.json")["rvm"]["per_problem"]
+    before, after = rvm["exact+settle_steps=0"]["penalty"], rvm["exact"]["penalty"]
+    landing = sum(b - a for b, a in zip(before, after)) / len(before)
+    share = landing / (sum(before) / len(before))
+    assert round(share, 1) == 0.2
+    assert (f"and {landing:.3f} on the average problem below, about a fifth of a typical "
+            "episode's penalty.") in flat(README)
