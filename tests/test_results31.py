@@ -252,3 +252,21 @@ def test_the_landing_share_of_the_penalty_is_the_settle_files():
     assert round(share, 1) == 0.2
     assert (f"and {landing:.3f} on the average problem below, about a fifth of a typical "
             "episode's penalty.") in flat(README)
+
+
+def _mean_column(configuration: str, seed: int, column: str) -> float:
+    path = TUNING / configuration / f"repeat-{seed}" / "metrics.csv"
+    with open(path, encoding="utf-8") as f:
+        values = [float(r[column]) for r in csv.DictReader(f)]
+    return sum(values) / len(values)
+
+
+def test_the_ppo_epochs_cost_is_the_runs_backward_time():
+    # R2: "about 2.6 s per iteration": PPO's backward time exceeds fan-in VPG's by 2.5-3.4 s a
+    # seed, 3.0 s on average (so 3 min a run)
+    extra = [_mean_column("ppo-fanin", s, "backward_seconds")
+             - _mean_column("vpg-fanin", s, "backward_seconds") for s in range(5)]
+    mean = sum(extra) / len(extra)
+    assert round(64 * mean / 60) == 3
+    assert (f"epochs add about {mean:.1f} s per iteration (backward time, {min(extra):.1f}-"
+            f"{max(extra):.1f} s by seed") in flat(README)
