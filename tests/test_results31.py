@@ -270,3 +270,12 @@ def test_the_ppo_epochs_cost_is_the_runs_backward_time():
     assert round(64 * mean / 60) == 3
     assert (f"epochs add about {mean:.1f} s per iteration (backward time, {min(extra):.1f}-"
             f"{max(extra):.1f} s by seed") in flat(README)
+
+
+def test_the_one_instance_best_of_15_names_which_is_before():
+    # R2: "(best of 15: 25,100 against 24,400)" read as a gain; the file has before 25,097,
+    # after 24,371
+    best = load("bench_nvm_before_after_2026-12-18.json")["b1_best_of_15_interleaved"]
+    assert best["after"] < best["before"]
+    assert (f"(best of 15: {round(best['after'], -2):,} after against "
+            f"{round(best['before'], -2):,} before)") in flat(README)
