@@ -279,3 +279,17 @@ def test_the_one_instance_best_of_15_names_which_is_before():
     assert best["after"] < best["before"]
     assert (f"(best of 15: {round(best['after'], -2):,} after against "
             f"{round(best['before'], -2):,} before)") in flat(README)
+
+
+def test_the_wider_opening_cost_is_compared_with_the_right_baseline():
+    # R2: "-12 % at a sixteenth of the squeeze's noiseless cost": +0.015 is a third of the
+    # squeeze's +0.042; a sixteenth is of W(0)'s whole noiseless penalty, 0.244
+    wider = load("open_scan_64x7.json")["steps"]["o+2"]
+    squeeze = load("squeeze_scan_64x7.json")
+    cost = wider["against W(0)"]["noiseless_penalty"][0]
+    squeezed = squeeze["steps"]["-0.8"]["against W(0)"]["noiseless_penalty"][0]
+    base = squeeze["W(0)"]["noiseless_penalty"]
+    assert round(squeezed / cost) == 3 and round(base / cost) == 16
+    assert (f"({100 * wider['noisy_distance_change']:.0f} % for {cost:+.3f} of noiseless penalty, "
+            f"a third of the squeeze's {squeezed:+.3f} and a sixteenth of W(0)'s {base:.3f})"
+            ) in flat(README)
