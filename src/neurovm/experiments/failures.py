@@ -202,7 +202,7 @@ def find_events(problem: Problem, poses: Sequence[str], motion_steps: np.ndarray
                 grasp_offset, lost = float(here[-1]), False
             elif not lost:
                 new = _held_events(i, phase, a, here, grasp_offset, rows, start, col, target,
-                                   poses[i])
+                                   poses[i], gripper[max(a - 1, 0):b, 2])
                 lost = bool(new)
                 events += new
         if phase == "rest" or phase == "approach":
@@ -234,9 +234,16 @@ def _release_events(i, phase, a, rows, start, col, released) -> list[Event]:
                   f"gripper opened on it ({phase})")]
 
 
-def _held_events(i, phase, a, here, grasp_offset, rows, start, col, target, pose) -> list:
+def _held_events(i, phase, a, here, grasp_offset, rows, start, col, target, pose,
+                 grip_z) -> list:
     far = here - grasp_offset > DROP_M
     if not far.any():
+        # (survey31 S1) a cube away from the fingers (one the program only thinks is there)
+        # is never further by DROP_M, but it stays where it is while the gripper goes up
+        rise = float(rows[:, col[target], 2].max() - start[col[target], 2])
+        if phase == "lift" and rise < LIFT_M and grip_z.max() - grip_z[0] - rise > LIFT_M:
+            return [Event("other", target, a + len(here) - 1, i, phase,
+                          f"missed grasp: {target} stayed behind ({1000 * rise:.1f} mm up)")]
         return []
     step = int(np.argmax(far))
     if phase == "lift":

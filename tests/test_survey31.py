@@ -1,0 +1,78 @@
+"""survey31: the failure classifier against episodes whose failure is known (paper §4.2).
+
+The episodes here are scripted arrays (cube centres and the gripper point after every
+physics step), not PyBullet runs: the classifier is a pure function of them, and the arrays
+say exactly what happened.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from neurovm.blocks.problem import Problem
+from neurovm.experiments.failures import classify, find_events
+
+BASES = 7
+NAMES = ("b0", "b1", "b2", "b3")
+STEPS = 10  # physics steps per motion
+
+
+def _point(pose: str) -> np.ndarray:
+    """Where a pose puts the gripper point: bases 5 cm apart along x, levels 25 mm apart."""
+    base, level = int(pose[2]), int(pose[4])
+    return np.array([0.05 * base, 0.0, 0.0125 + 0.025 * level])
+
+
+def _towers(**kw: list[str]) -> list[list[str]]:
+    out: list[list[str]] = [[] for _ in range(BASES)]
+    for name, tower in kw.items():
+        out[int(name[1:])] = tower
+    return out
+
+
+def _scripted(poses: list[str], carried: dict[int, str], lost: dict[int, np.ndarray]):
+    """The arrays of an episode of ``poses``: the gripper goes straight to each pose in
+    STEPS steps; a cube in ``carried`` (motion -> cube, from the end of that close motion)
+    moves with it until a motion in ``lost`` (motion -> where the cube lands), where it
+    falls there at once; other cubes stay where the start put them."""
+    start = {"b0": (2, 0), "b1": (2, 1), "b2": (3, 0), "b3": (3, 1)}
+    cubes = np.array([[0.05 * b, 0.0, 0.0125 + 0.025 * lv] for b, lv in start.values()])
+    grip = np.array([0.05 * 3, 0.0, 0.2])
+    cube_path, gripper, holding = [cubes.copy()], [], None
+    for i, pose in enumerate(poses):
+        aim = np.array([0.05 * 3, 0.0, 0.2]) if pose == "rest" else _point(pose)
+        begin = grip
+        for k in range(1, STEPS + 1):
+            grip = begin + (aim - begin) * k / STEPS
+            if holding is not None:
+                cubes[NAMES.index(holding)] = grip
+            gripper.append(grip.copy())
+            cube_path.append(cubes.copy())
+        if i in carried:
+            holding = carried[i]
+        if i + 1 in lost:
+            cubes[NAMES.index(holding)] = lost[i + 1]
+            holding = None
+    motion_steps = np.arange(len(poses) + 1) * STEPS
+    return motion_steps, np.array(cube_path), np.array(gripper)
+
+
+def test_a_phantom_carry_does_not_hide_the_drop_that_caused_the_failure():
+    # S1: b3 falls out of the gripper far away during its first carry; the program then
+    # "picks it up" at t5 where it thinks it is: the fingers close on nothing, b3 never
+    # rises while the gripper lifts. That carry put nothing right, so the missing pair
+    # (b1, b3) is the drop's, not "no event of either cube explains the missing pair".
+    problem = Problem(bases=BASES, max_height=3, start=_towers(t2=["b0", "b1"], t3=["b2", "b3"]),
+                      goal=_towers(t2=["b0", "b1", "b3"], t3=["b2"]))
+    poses = ["to3_3", "to3_1", "tc3_1", "tc3_3", "tc5_3", "tc5_0", "to5_0", "to5_3",
+             "to5_0", "tc5_0", "tc5_3", "tc2_3", "tc2_2", "to2_2", "to2_3", "rest"]
+    far_away = np.array([-0.1, 0.0, 0.0125])
+    steps, path, grip = _scripted(poses, carried={2: "b3"}, lost={4: far_away})
+    events = find_events(problem, poses, steps, path, NAMES, grip)
+    assert [(e.type, e.cube, e.motion) for e in events] == [
+        ("dropped", "b3", 4), ("other", "b3", 10)]  # the drop, then the grasp of nothing
+    pairs = frozenset({("b0", "b1")})
+    failures = classify(problem, poses, pairs, events, steps)
+    assert [(f.below, f.above, f.type, f.cube, f.motion) for f in failures] == [
+        ("b1", "b3", "dropped", "b3", 4)]
+    assert steps[4] <= failures[0].step < steps[5]
