@@ -34,7 +34,8 @@ def _scripted(poses: list[str], carried: dict[int, str], lost: dict[int, np.ndar
     """The arrays of an episode of ``poses``: the gripper goes straight to each pose in
     STEPS steps; a cube in ``carried`` (motion -> cube, from the end of that close motion)
     moves with it until a motion in ``lost`` (motion -> where the cube lands), where it
-    falls there at once; other cubes stay where the start put them."""
+    falls there at once, or until the gripper opens; other cubes stay where the start put
+    them."""
     start = {"b0": (2, 0), "b1": (2, 1), "b2": (3, 0), "b3": (3, 1)}
     cubes = np.array([[0.05 * b, 0.0, 0.0125 + 0.025 * lv] for b, lv in start.values()])
     grip = np.array([0.05 * 3, 0.0, 0.2])
@@ -42,6 +43,8 @@ def _scripted(poses: list[str], carried: dict[int, str], lost: dict[int, np.ndar
     for i, pose in enumerate(poses):
         aim = np.array([0.05 * 3, 0.0, 0.2]) if pose == "rest" else _point(pose)
         begin = grip
+        if pose.startswith("to"):  # an open gripper lets go of what it held
+            holding = None
         for k in range(1, STEPS + 1):
             grip = begin + (aim - begin) * k / STEPS
             if holding is not None:
@@ -76,3 +79,27 @@ def test_a_phantom_carry_does_not_hide_the_drop_that_caused_the_failure():
     assert [(f.below, f.above, f.type, f.cube, f.motion) for f in failures] == [
         ("b1", "b3", "dropped", "b3", 4)]
     assert steps[4] <= failures[0].step < steps[5]
+
+
+def test_a_cube_sliding_off_over_release_and_retreat_is_an_unstable_release():
+    # S2: b3, put on b1 at t2 level 2, slides 4 mm while the gripper opens and 4 mm more
+    # while it goes up (8 mm from where the gripper opened on it: over SETTLE_M), then
+    # falls off as the arm leaves. Each motion measured from its own start saw 4 mm twice,
+    # and the fall was taken for the arm knocking the cube ("knocked", approach).
+    problem = Problem(bases=BASES, max_height=3, start=_towers(t2=["b0", "b1"], t3=["b2", "b3"]),
+                      goal=_towers(t2=["b0", "b1", "b3"], t3=["b2"]))
+    poses = ["to3_3", "to3_1", "tc3_1", "tc3_3", "tc2_3", "tc2_2", "to2_2", "to2_3",
+             "to4_3", "rest"]
+    steps, path, grip = _scripted(poses, carried={2: "b3"}, lost={})
+    j = NAMES.index("b3")
+    ramp = np.linspace(0.0, 0.004, STEPS)
+    path[steps[6] + 1:steps[7] + 1, j, 0] += ramp  # during the release
+    path[steps[7] + 1:, j, 0] += 0.004
+    path[steps[7] + 1:steps[8] + 1, j, 0] += ramp  # during the retreat
+    path[steps[8] + 1:, j, 0] += 0.004
+    path[steps[8] + 3:, j] += [0.03, 0.0, -0.025]  # off the tower as the arm leaves
+    events = find_events(problem, poses, steps, path, NAMES, grip)
+    failures = classify(problem, poses, frozenset({("b0", "b1")}), events, steps)
+    assert [(f.below, f.above, f.type, f.cube, f.phase) for f in failures] == [
+        ("b1", "b3", "unstable-release", "b3", "retreat")]
+    assert steps[7] <= failures[0].step < steps[8]

@@ -17,7 +17,8 @@ centre and the gripper point after every physics step) and the program's motion 
 3. Events: a cube that should stand still and moves more than MOVED_M during a motion
    (measured from where it was when the motion began), a held cube that falls more than
    DROP_M away from the gripper point, a grasp after which the held cube never rose, and
-   a released cube that moves more than SETTLE_M during its release or the retreat.
+   a released cube that moves more than SETTLE_M during its release or the retreat (or
+   gets that far from where the gripper opened on it).
 4. A failure's type is that of the earliest event of its two cubes since each cube was
    last carried successfully (a cube picked up and carried again afterwards was put
    right, so what happened to it before does not explain where it ended):
@@ -165,6 +166,7 @@ def find_events(problem: Problem, poses: Sequence[str], motion_steps: np.ndarray
     events: list[Event] = []
     moved_already: set[str] = set()  # one still-cube event per cube until it is carried again
     released: str | None = None
+    opened_at = np.zeros(3)  # where the released cube was when the gripper opened on it
     grasp_offset, lost = 0.0, False
     for i, phase in enumerate(phases):
         a, b = int(motion_steps[i]), int(motion_steps[i + 1])
@@ -177,10 +179,12 @@ def find_events(problem: Problem, poses: Sequence[str], motion_steps: np.ndarray
             moved_already.discard(target)
         if phase == "release":
             released = target
+            if target is not None:
+                opened_at = start[col[target]]
         skip = {target} if target is not None else set()
         if phase in ("release", "retreat") and released is not None:
             skip.add(released)
-            events += _release_events(i, phase, a, rows, start, col, released)
+            events += _release_events(i, phase, a, rows, start, opened_at, col, released)
         for name, j in col.items():
             if name in skip or name in moved_already:
                 continue
@@ -224,13 +228,18 @@ def _near_xy(p: np.ndarray, q: np.ndarray) -> bool:
     return bool(np.max(np.abs(p[:2] - q[:2])) < SAME_TOWER_M)
 
 
-def _release_events(i, phase, a, rows, start, col, released) -> list[Event]:
+def _release_events(i, phase, a, rows, start, opened_at, col, released) -> list[Event]:
+    """The released cube once SETTLE_M from where this motion began or from where the
+    gripper opened on it (survey31 S2: a cube sliding on over the release and the
+    retreat, under SETTLE_M in each, was missed, and its fall taken for a knock)."""
     j = col[released]
-    step = _first_moved(rows[:, j], start[j], SETTLE_M)
-    if step is None:
+    steps = [s for s in (_first_moved(rows[:, j], ref, SETTLE_M) for ref in (start[j], opened_at))
+             if s is not None]
+    if not steps:
         return []
-    return [Event("unstable-release", released, a + step, i, phase,
-                  f"{released} moved {_shift_mm(rows[:, j], start[j]):.1f} mm after the "
+    shift = max(_shift_mm(rows[:, j], start[j]), _shift_mm(rows[:, j], opened_at))
+    return [Event("unstable-release", released, a + min(steps), i, phase,
+                  f"{released} moved {shift:.1f} mm after the "
                   f"gripper opened on it ({phase})")]
 
 
