@@ -103,3 +103,33 @@ def test_a_cube_sliding_off_over_release_and_retreat_is_an_unstable_release():
     assert [(f.below, f.above, f.type, f.cube, f.phase) for f in failures] == [
         ("b1", "b3", "unstable-release", "b3", "retreat")]
     assert steps[7] <= failures[0].step < steps[8]
+
+
+def test_the_classifier_refuses_arguments_of_the_wrong_kind():
+    # S3: a pose string was classified as one pose per character, a missing rollout or
+    # problem was an AttributeError, arrays of the wrong length an IndexError deep inside
+    import pytest
+
+    from neurovm.experiments.failures import failures_of, held_blocks, motion_phases
+
+    problem = Problem(bases=BASES, max_height=3, start=_towers(t2=["b0", "b1"], t3=["b2", "b3"]),
+                      goal=_towers(t2=["b0", "b1", "b3"], t3=["b2"]))
+    poses = ["to3_3", "to3_1"]
+    steps, path, grip = _scripted(poses, carried={}, lost={})
+    with pytest.raises(TypeError, match="poses must be a sequence of pose names"):
+        motion_phases("to3_3", BASES)
+    with pytest.raises(TypeError, match="bases must be a whole number"):
+        motion_phases(poses, "7")
+    with pytest.raises(TypeError, match="problem must be a Problem"):
+        held_blocks(None, poses)
+    with pytest.raises(TypeError, match="ro must be a Rollout"):
+        failures_of(problem, poses, None)
+    with pytest.raises(ValueError, match="motion_steps must be 3 rising whole numbers"):
+        find_events(problem, poses, steps[:2], path, NAMES, grip)
+    with pytest.raises(ValueError, match="cube_names must name the problem's blocks"):
+        find_events(problem, poses, steps, path, ("w", "x", "y", "z"), grip)
+    with pytest.raises(ValueError, match="cube_path must be"):
+        find_events(problem, poses, steps, path[:-1], NAMES, grip)
+    with pytest.raises(TypeError, match="pairs must be a set"):
+        classify(problem, poses, "b0b1", [], steps)
+    assert find_events(problem, poses, steps, path, NAMES, grip) == []  # (well formed: none)

@@ -99,6 +99,9 @@ class Failure:
 
 def motion_phases(poses: Sequence[str], bases: int) -> list[str]:
     """The phase of every motion (module docstring) from its pose and the previous one."""
+    poses = _checked_poses(poses)
+    if not isinstance(bases, (int, np.integer)) or isinstance(bases, bool) or bases < 1:
+        raise TypeError(f"bases must be a whole number >= 1, got {bases!r:.40}")
     out, prev = [], None  # prev: (base, level, closed) or None at rest
     for pose in poses:
         try:
@@ -136,7 +139,7 @@ def held_blocks(problem: Problem, poses: Sequence[str]) -> list[str | None]:
     The close motion holds the block it closes on; the release motion still holds the
     block it lets go of. Undecodable poses leave the symbolic state as it was.
     """
-    world = SymbolicWorld(problem)
+    world = SymbolicWorld(_checked_problem(problem))
     out = []
     for pose in poses:
         before = world.holding
@@ -160,8 +163,10 @@ def find_events(problem: Problem, poses: Sequence[str], motion_steps: np.ndarray
         cube_names: the columns of ``cube_path``.
         gripper: ``[S, 3]`` gripper point after every step (``Rollout.trajectory``).
     """
-    phases = motion_phases(poses, problem.bases)
+    phases = motion_phases(poses, _checked_problem(problem).bases)
     held = held_blocks(problem, poses)
+    motion_steps, cube_path, gripper = _checked_arrays(problem, len(phases), motion_steps,
+                                                       cube_path, cube_names, gripper)
     col = {name: j for j, name in enumerate(cube_names)}
     events: list[Event] = []
     moved_already: set[str] = set()  # one still-cube event per cube until it is carried again
@@ -267,7 +272,14 @@ def _held_events(i, phase, a, here, grasp_offset, rows, start, col, target, pose
 def classify(problem: Problem, poses: Sequence[str], pairs: frozenset[tuple[str, str]],
              events: Sequence[Event], motion_steps: np.ndarray) -> list[Failure]:
     """One :class:`Failure` per goal pair that ``pairs`` (the final eq. 10 pairs) lacks."""
-    phases = motion_phases(poses, problem.bases)
+    phases = motion_phases(poses, _checked_problem(problem).bases)
+    if not isinstance(pairs, (set, frozenset, list, tuple)) or not all(
+            isinstance(q, tuple) and len(q) == 2 for q in pairs):
+        raise TypeError(f"pairs must be a set of (below, above) block pairs, got "
+                        f"{type(pairs).__name__}")
+    if isinstance(events, (str, bytes)) or not all(isinstance(e, Event) for e in events):
+        raise TypeError("events must be a sequence of Event (find_events')")
+    motion_steps = _checked_steps(motion_steps, len(phases))
     held = held_blocks(problem, poses)
     last_carry: dict[str, int] = {}  # cube -> first step of its last carry (close .. lower)
     for i, phase in enumerate(phases):
@@ -292,8 +304,51 @@ def classify(problem: Problem, poses: Sequence[str], pairs: frozenset[tuple[str,
 
 def failures_of(problem: Problem, poses: Sequence[str], ro) -> tuple[list[Failure], list[Event]]:
     """The failures and events of a rollout made with ``cubes=True, trajectory=True``."""
+    if not all(hasattr(ro, k) for k in ("cube_path", "trajectory", "motion_steps", "pairs",
+                                         "cube_names")):
+        raise TypeError(f"ro must be a Rollout (neurovm.episode.rollout), got "
+                        f"{type(ro).__name__}")
     if ro.cube_path is None or ro.trajectory is None:
         raise ValueError("failures_of needs a rollout made with cubes=True and trajectory=True")
     events = find_events(problem, poses, ro.motion_steps, ro.cube_path, ro.cube_names,
                          ro.trajectory)
     return classify(problem, poses, ro.pairs, events, ro.motion_steps), events
+
+
+# --------------------------------------------------------------------------- argument checks
+# (survey31 S3: a pose string was read as one pose per character, None an AttributeError)
+
+
+def _checked_poses(poses: Sequence[str]) -> list[str]:
+    if isinstance(poses, (str, bytes)) or not isinstance(poses, Sequence) or not all(
+            isinstance(p, str) for p in poses):
+        raise TypeError(f"poses must be a sequence of pose names, got {type(poses).__name__}")
+    return list(poses)
+
+
+def _checked_problem(problem: Problem) -> Problem:
+    if not isinstance(problem, Problem):
+        raise TypeError(f"problem must be a Problem, got {type(problem).__name__}")
+    return problem
+
+
+def _checked_steps(motion_steps: np.ndarray, motions: int) -> np.ndarray:
+    steps = np.asarray(motion_steps)
+    if (steps.shape != (motions + 1,) or not np.issubdtype(steps.dtype, np.integer)
+            or steps[0] != 0 or np.any(np.diff(steps) < 0)):
+        raise ValueError(f"motion_steps must be {motions + 1} rising whole numbers from 0 "
+                         f"(one per motion and the end), got shape {steps.shape}")
+    return steps
+
+
+def _checked_arrays(problem, motions, motion_steps, cube_path, cube_names, gripper):
+    steps = _checked_steps(motion_steps, motions)
+    if isinstance(cube_names, (str, bytes)) or sorted(cube_names) != sorted(problem.blocks):
+        raise ValueError(f"cube_names must name the problem's blocks once each, got "
+                         f"{cube_names!r:.60}")
+    path, grip, end = np.asarray(cube_path, float), np.asarray(gripper, float), int(steps[-1])
+    if path.shape != (end + 1, len(problem.blocks), 3) or grip.shape != (end, 3):
+        raise ValueError(f"cube_path must be [{end + 1}, {len(problem.blocks)}, 3] and gripper "
+                         f"[{end}, 3] for {end} physics steps, got {path.shape} and "
+                         f"{grip.shape}")
+    return steps, path, grip
