@@ -133,3 +133,20 @@ def test_the_classifier_refuses_arguments_of_the_wrong_kind():
     with pytest.raises(TypeError, match="pairs must be a set"):
         classify(problem, poses, "b0b1", [], steps)
     assert find_events(problem, poses, steps, path, NAMES, grip) == []  # (well formed: none)
+
+
+def test_the_tower_moving_after_its_released_cube_fell_off_is_an_unstable_release():
+    # S4: b3, let go on b1, falls off beside the tower at once; then, as the gripper goes
+    # up, b1 under it shifts 5 mm. The tower the cube was put on moved after the gripper
+    # opened: unstable-release, not "knocked" for b1 being far from where b3 fell to.
+    problem = Problem(bases=BASES, max_height=3, start=_towers(t2=["b0", "b1"], t3=["b2", "b3"]),
+                      goal=_towers(t2=["b0", "b1", "b3"], t3=["b2"]))
+    poses = ["to3_3", "to3_1", "tc3_1", "tc3_3", "tc2_3", "tc2_2", "to2_2", "to2_3", "rest"]
+    steps, path, grip = _scripted(poses, carried={2: "b3"}, lost={})
+    path[steps[6] + 2:, NAMES.index("b3")] += [0.04, 0.0, -0.05]  # off the tower, released
+    path[steps[7] + 2:, NAMES.index("b1"), 0] += 0.005  # the tower, during the retreat
+    events = find_events(problem, poses, steps, path, NAMES, grip)
+    failures = classify(problem, poses, frozenset(), events, steps)
+    assert [(f.below, f.above, f.type, f.cube, f.phase) for f in failures] == [
+        ("b0", "b1", "unstable-release", "b1", "retreat"),
+        ("b1", "b3", "unstable-release", "b3", "release")]

@@ -198,7 +198,7 @@ def find_events(problem: Problem, poses: Sequence[str], motion_steps: np.ndarray
                 continue
             kind = _STILL_TYPE[phase]
             near = (released is not None and phase in ("release", "retreat") and
-                    _near_xy(start[j], start[col[released]]))
+                    _near_xy(start[j], opened_at))  # (survey31 S4: not where it fell to)
             if near:
                 kind = "unstable-release"
             moved_already.add(name)
