@@ -150,3 +150,16 @@ def test_the_tower_moving_after_its_released_cube_fell_off_is_an_unstable_releas
     assert [(f.below, f.above, f.type, f.cube, f.phase) for f in failures] == [
         ("b0", "b1", "unstable-release", "b1", "retreat"),
         ("b1", "b3", "unstable-release", "b3", "release")]
+
+
+def test_the_table_of_a_perturbed_world_says_which_world():
+    # S5: table.md of `survey --world hard` read exactly as the default world's
+    from neurovm.experiments.survey import SurveyConfig, summarize
+    from neurovm.experiments.survey_figures import survey_table
+
+    spec = "servo_bias=0.04,grip_bias=0.025"
+    hard = survey_table(summarize(SurveyConfig(problems=1, blocks=(3,), world=spec), []))
+    assert hard.splitlines()[0].endswith(f"(seed 0, noise 0.0 rad, world {spec})")
+    plain = survey_table(summarize(SurveyConfig(problems=1, blocks=(3,), world="default"), []))
+    assert plain.splitlines()[0].endswith("(seed 0, noise 0.0 rad)")
+    assert "| compiled | 3 | 0 | 0 | - |" in plain  # no problem recorded yet: no mean

@@ -330,7 +330,9 @@ def survey_table(summary: dict) -> str:
     types = summary["failure_types"]
     c = summary["config"]
     title = (f"Failures by type, {c['problems']} problems on {c['bases']} bases "
-             f"(seed {c['seed']}, noise {c['noise']} rad)")
+             f"(seed {c['seed']}, noise {c['noise']} rad"
+             + ("" if c.get("world") in (None, "default") else f", world {c['world']}")
+             + ")")  # (survey31 S5: a perturbed world's table did not say so)
     lines = [title, "",
              "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
              + " | all |", "|" + "---|" * (len(types) + 6)]
