@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
+import gymnasium
 import numpy as np
+import pybullet  # noqa: F401  (a core dependency: missing is a failure, not a skip)
 import pytest
-
-pytest.importorskip("pybullet")
-gymnasium = pytest.importorskip("gymnasium")
 
 from neurovm.blocks.problem import Problem
 from neurovm.errors import NeurovmError

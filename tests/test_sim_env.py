@@ -4,12 +4,10 @@ from __future__ import annotations
 
 import math
 
+import gymnasium
 import numpy as np
+import pybullet  # noqa: F401  (a core dependency: missing is a failure, not a skip)
 import pytest
-
-pytest.importorskip("pybullet")
-gymnasium = pytest.importorskip("gymnasium")
-
 from gymnasium.utils.env_checker import check_env
 
 from neurovm.blocks.problem import Problem

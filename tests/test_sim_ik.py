@@ -10,9 +10,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
-
-pb = pytest.importorskip("pybullet")
 
 from neurovm.errors import NeurovmError
 from neurovm.sim import ik, kinematics, world

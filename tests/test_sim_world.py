@@ -12,9 +12,8 @@ import json
 import math
 
 import numpy as np
+import pybullet as pb
 import pytest
-
-pb = pytest.importorskip("pybullet")
 
 from neurovm.errors import NeurovmError
 from neurovm.sim import ik, world
@@ -423,7 +422,8 @@ def test_closed_world_refuses_work() -> None:
 
 
 def test_render_still_and_recorder(poses: dict[str, np.ndarray], tmp_path) -> None:
-    imageio = pytest.importorskip("imageio.v3")
+    import imageio.v3 as imageio
+
     from neurovm.sim import render
 
     with World(NUM_BASES) as w:

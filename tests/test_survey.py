@@ -10,12 +10,11 @@ import json
 import os
 from pathlib import Path
 
+import imageio.v3 as iio
 import numpy as np
+import pybullet  # noqa: F401  (a core dependency: missing is a failure, not a skip)
 import pytest
-
-pytest.importorskip("pybullet")
-torch = pytest.importorskip("torch")
-iio = pytest.importorskip("imageio.v3")
+import torch
 
 from clihelp import invoke
 from neurovm.blocks.problem import Problem
