@@ -29,7 +29,7 @@ import numpy as np
 
 from neurovm.blocks.problem import Problem, pairs_of_relation, symbolic_distance_of_pairs
 from neurovm.errors import NeurovmError, show
-from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, checked_setting
 from neurovm.trace import checked_bool
 
 if TYPE_CHECKING:
@@ -221,8 +221,7 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
     if not isinstance(problem, Problem):  # (fuzz23 C2: None failed on problem.bases)
         raise TypeError(f"problem must be a Problem (Problem.from_json, load_problem), got "
                         f"{type(problem).__name__}")
-    if not isinstance(setting, WorldSetting):  # (sim30 A9: ignored with a world given)
-        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
+    checked_setting(setting)  # (sim30 A9)
     world = world if world is not None else process_world(problem.bases, setting)
     shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
     if len(shape) != 3 or shape[1:] != np.shape(np.asarray(joints).reshape(-1, 6)):
@@ -285,8 +284,7 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
 
     if isinstance(problems, Problem):  # (fuzz23 C2, as machine_commands)
         raise TypeError("problems must be a list of Problem objects: one problem as [problem]")
-    if not isinstance(setting, WorldSetting):  # (sim30 A9: "'str' object has no attribute")
-        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
+    checked_setting(setting)  # (sim30 A9)
     if world_seeds is not None and len(world_seeds) != len(problems):
         raise NeurovmError(f"world_seeds: {len(problems)} problems need as many seed lists, "
                            f"got {len(world_seeds)}")

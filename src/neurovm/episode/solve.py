@@ -13,7 +13,7 @@ from neurovm.blocks.symbolic_world import SymbolicWorld
 from neurovm.episode.machine import machine_commands
 from neurovm.episode.rollout import rollout
 from neurovm.rvm import RunResult
-from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting
+from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, checked_setting
 
 if TYPE_CHECKING:
     from neurovm.sim.world import World
@@ -53,8 +53,7 @@ def _check_world_arguments(problem: Problem, sim: str, world, record, world_seed
 
     from neurovm.trace import checked_seed
 
-    if not isinstance(setting, WorldSetting):
-        raise TypeError(f"setting must be a WorldSetting, got {type(setting).__name__}")
+    checked_setting(setting)  # (sim30 A5)
     if sim == "none":
         for name, value in (("record", record), ("world", world), ("world_seed", world_seed),
                             ("setting", None if setting.is_default else setting)):

@@ -186,12 +186,19 @@ class Perturbation:
                         mass=float(mass * (1.0 + s.mass_spread * u[4])))
 
 
+def checked_setting(setting) -> WorldSetting:
+    """``setting`` if it is a WorldSetting, else a one-line TypeError (every entry point that
+    takes one: draw, solve, rollouts, run_rollouts)."""
+    if not isinstance(setting, WorldSetting):
+        raise TypeError(f"setting must be a WorldSetting (parse_world), got {show(setting)}")
+    return setting
+
+
 def draw(setting: WorldSetting, seed: int | None, joints: int = 6) -> Perturbation:
     """The perturbation of an episode with world seed ``seed`` (None: 0) under ``setting``."""
     from neurovm.trace import checked_count, checked_seed
 
-    if not isinstance(setting, WorldSetting):
-        raise TypeError(f"setting must be a WorldSetting (parse_world), got {show(setting)}")
+    checked_setting(setting)
     seed = 0 if seed is None else checked_seed(seed, "a world seed")
     joints = checked_count(joints, "joints", 1)  # (fuzz26 A13: 0 and -1 failed in numpy)
     u = np.random.default_rng([WORLD_STREAM, seed]).uniform(-1.0, 1.0, joints)
