@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
+from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_LEVELS
 from neurovm.errors import NeurovmError
+from neurovm.limits import MAX_BASES
 from neurovm.sim._pybullet import pb
 
 CUBE_SIDE = 0.02  # m
@@ -45,6 +47,7 @@ def arc_angle(num_bases: int) -> float:
     ended wrong in 11 and 49 of 60 random problems; on the wider arc in 4 and 2, and no
     problem ended worse (``benchmarks/wide_arc_outcomes.py``). 8 bases (3.6 cm) keep the
     paper's arc: there the wider one changed no distance but raised the movement penalty."""
+    num_bases = _checked_num_bases(num_bases)  # (kin32 X1: "9" failed in a comparison)
     if num_bases <= 8:
         return ARC_ANGLE
     return ARC_ANGLE * (num_bases - 1) / 6
@@ -56,7 +59,19 @@ def _checked_num_bases(num_bases: object) -> int:
         raise TypeError(f"num_bases must be an integer, got {num_bases!r:.40}")
     if num_bases < 2:
         raise NeurovmError(f"num_bases must be at least 2, got {num_bases}")
+    if num_bases > MAX_BASES:  # (kin32 X1: 10**9 bases ran out of memory building the arc)
+        raise NeurovmError(f"num_bases must be at most {MAX_BASES}, got {num_bases}")
     return int(num_bases)
+
+
+def _checked_level(h: object, levels: int) -> int:
+    """A level argument: an integer from 0 to ``levels - 1`` (kin32 X1: 99 gave a target
+    2 m up, -1 one under the ground, 1.5 one between levels, "1" numpy's error)."""
+    if isinstance(h, bool) or not isinstance(h, numbers.Integral):
+        raise TypeError(f"level h must be an integer, got {h!r:.40}")
+    if not 0 <= h < levels:
+        raise ValueError(f"level h must be from 0 to {levels - 1}, got {h}")
+    return int(h)
 
 
 def base_yaw(k: int, num_bases: int) -> float:
@@ -83,7 +98,9 @@ def base_positions(num_bases: int) -> np.ndarray:
 
 
 def cube_position(k: int, h: int, num_bases: int) -> np.ndarray:
-    """Where a cube placed at level h of base k starts (its centre), shape [3]."""
+    """Where a cube placed at level h (0 to MAX_HEIGHT - 1) of base k starts (its centre),
+    shape [3]."""
+    h = _checked_level(h, MAX_HEIGHT)
     return base_position(k, num_bases) + np.array([0.0, 0.0, CUBE_SIDE / 2 + h * CUBE_PITCH])
 
 
@@ -95,8 +112,14 @@ def fingertip_targets(k: int, h: int, delta: float, num_bases: int) -> np.ndarra
     round the jaws open the natural way (m6 turns by about +0.13 rad to open and -0.16 rad to
     close from rest); the other assignment is also reachable, but only with the moving finger
     swung right through the fixed one (m6 near -1 rad), which cannot grip a cube.
+    ``h`` is 0 to NUM_LEVELS - 1 (the perch), ``delta`` a length > 0 in metres.
     """
-    theta = base_yaw(k, num_bases)
+    h = _checked_level(h, NUM_LEVELS)
+    if isinstance(delta, (bool, np.bool_)) or not isinstance(delta, numbers.Real):
+        raise TypeError(f"delta must be a length in metres, got {delta!r:.40}")
+    if not (math.isfinite(delta) and delta > 0):  # (kin32 X1: NaN gave NaN targets, a
+        raise ValueError(f"delta must be a finite length > 0, got {delta!r:.40}")  # negative
+    theta = base_yaw(k, num_bases)  # one swapped the fingers)
     centre = base_position(k, num_bases)
     centre[2] = GRIP_LEVEL_Z0 + GRIP_LEVEL_PITCH * h
     local_y = np.array([-math.sin(theta), math.cos(theta), 0.0])

@@ -78,6 +78,7 @@ __all__ = ["REST", "location_symbol", "pose_symbol", "pose_symbols", "pose_table
 
 def pose_symbols(num_bases: int = DEFAULT_BASES) -> list[str]:
     """Every pose symbol: for each base, for each level, open then closed; then ``rest``."""
+    num_bases = w.checked_bases(num_bases)  # (kin32 X1: 0 gave [rest], 10**9 ran for ever)
     return [*grip_poses(num_bases, NUM_LEVELS - 1), REST]
 
 

@@ -1,0 +1,92 @@
+"""Held-out campaign kin32: the robot side checked against independent computations.
+
+X1: the geometry's public functions took any level, finger offset and number of bases.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from neurovm.errors import NeurovmError
+from neurovm.sim import geometry, ik
+
+# --------------------------------------------------------------------------- X1
+
+
+def test_x1_fingertip_targets_hold_to_the_formula_on_the_levels_there_are():
+    """The targets of reference-facts §1, computed here from the formula itself, on levels
+    0..3; level 4 (a target 9 cm up, between nothing) was given too."""
+    for bases in (2, 7, 9, 10):
+        alpha = 1.57 if bases <= 8 else 1.57 * (bases - 1) / 6
+        for k in range(bases):
+            theta = (math.pi - alpha) / 2 + alpha * k / (bases - 1)
+            for h in range(4):
+                for delta in (0.01, 0.02):
+                    centre = np.array([-0.16 * math.cos(theta), -0.16 * math.sin(theta),
+                                       0.01 + 0.02 * h])
+                    side = np.array([-math.sin(theta), math.cos(theta), 0.0])
+                    want = np.stack([centre - delta * side, centre + delta * side])
+                    got = geometry.fingertip_targets(k, h, delta, bases)
+                    assert np.allclose(got, want, atol=1e-12, rtol=0)
+            with pytest.raises(ValueError, match="level h must be from 0 to 3"):
+                geometry.fingertip_targets(k, 4, 0.01, bases)
+
+
+@pytest.mark.parametrize("h, error", [
+    (4, ValueError), (99, ValueError), (-1, ValueError),
+    (1.5, TypeError), ("1", TypeError), (None, TypeError), (True, TypeError),
+])
+def test_x1_fingertip_targets_refuse_a_level_off_the_table(h, error):
+    with pytest.raises(error, match="level h must be"):
+        geometry.fingertip_targets(0, h, 0.02, 7)
+
+
+@pytest.mark.parametrize("delta, error", [
+    (float("nan"), ValueError), (float("inf"), ValueError), (-0.02, ValueError),
+    (0.0, ValueError), ("0.02", TypeError), (None, TypeError), (True, TypeError),
+])
+def test_x1_fingertip_targets_refuse_a_bad_finger_offset(delta, error):
+    with pytest.raises(error, match="delta must be"):
+        geometry.fingertip_targets(0, 0, delta, 7)
+
+
+@pytest.mark.parametrize("h, error", [(3, ValueError), (-5, ValueError), ("1", TypeError),
+                                      (None, TypeError)])
+def test_x1_cube_position_refuses_a_level_no_cube_stands_on(h, error):
+    with pytest.raises(error, match="level h must be"):
+        geometry.cube_position(0, h, 7)
+    assert geometry.cube_position(2, 2, 7)[2] == pytest.approx(0.01 + 2 * 0.0201)
+
+
+_BASES_CALLS = {
+    "base_positions": lambda n: geometry.base_positions(n),
+    "base_yaw": lambda n: geometry.base_yaw(0, n),
+    "base_position": lambda n: geometry.base_position(0, n),
+    "arc_angle": lambda n: geometry.arc_angle(n),
+    "pose_symbols": lambda n: ik.pose_symbols(n),
+}
+
+
+@pytest.mark.parametrize("name, bases", [
+    *((name, bases) for name in _BASES_CALLS for bases in (11, 10**5)),
+    ("arc_angle", 0), ("arc_angle", -3), ("pose_symbols", 0), ("pose_symbols", 1),
+    ("pose_symbols", -3),
+])
+def test_x1_bases_out_of_the_worlds_range_are_refused(name, bases):
+    """2 to 10 bases, as a World's and a pose table's (10**9 ran out of memory; pose_symbols
+    of 0 bases was ``[rest]``)."""
+    with pytest.raises(NeurovmError, match="num_bases must be"):
+        _BASES_CALLS[name](bases)
+
+
+def test_x1_arc_angle_and_pose_symbols_name_a_bad_type():
+    with pytest.raises(TypeError, match="num_bases must be an integer"):
+        geometry.arc_angle("9")
+    for bad in ("7", 7.0, True, None):
+        with pytest.raises(NeurovmError, match="num_bases must be an integer"):
+            ik.pose_symbols(bad)
+    assert len(ik.pose_symbols(np.int64(7))) == 7 * 4 * 2 + 1
+    assert geometry.arc_angle(10) == pytest.approx(1.57 * 9 / 6)
