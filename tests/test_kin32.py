@@ -1,6 +1,7 @@
 """Held-out campaign kin32: the robot side checked against independent computations.
 
 X1: the geometry's public functions took any level, finger offset and number of bases.
+X2: a World took any number of solver iterations (2**31: PyBullet's OverflowError).
 """
 
 from __future__ import annotations
@@ -90,3 +91,16 @@ def test_x1_arc_angle_and_pose_symbols_name_a_bad_type():
             ik.pose_symbols(bad)
     assert len(ik.pose_symbols(np.int64(7))) == 7 * 4 * 2 + 1
     assert geometry.arc_angle(10) == pytest.approx(1.57 * 9 / 6)
+
+
+# --------------------------------------------------------------------------- X2
+
+
+@pytest.mark.parametrize("iterations", [2**31, 10**9, 10_001])
+def test_x2_a_world_refuses_solver_iterations_past_the_bound(iterations):
+    """2**31 was PyBullet's OverflowError (a traceback) and 10**9 a reset that never ended
+    (with solver_residual=0): refused in one line before PyBullet starts."""
+    from neurovm.sim.world import World
+
+    with pytest.raises(ValueError, match="solver_iterations must be at most 10000"):
+        World(7, solver_iterations=iterations, solver_residual=0.0)

@@ -13,6 +13,10 @@ from neurovm.errors import NeurovmError
 
 #: Most settle_steps a World takes (100 s of simulated time).
 MAX_SETTLE_STEPS = 24_000
+#: Most solver_iterations a World takes: 200 times Bullet's default. (kin32 X2: 2**31 was
+#: PyBullet's OverflowError at the first reset, and 10**9 with solver_residual 0 never
+#: finished the reset's settling; 10**5 took 13 s for its 72 steps.)
+MAX_SOLVER_ITERATIONS = 10_000
 
 
 def checked_bases(num_bases) -> int:
@@ -34,7 +38,9 @@ def check_settings(**kw) -> None:
 
     for name, value in kw.items():
         if name == "solver_iterations":
-            checked_count(value, name, 1)
+            if checked_count(value, name, 1) > MAX_SOLVER_ITERATIONS:
+                raise ValueError(f"solver_iterations must be at most {MAX_SOLVER_ITERATIONS}, "
+                                 f"got {value}")
         elif name == "settle_steps":
             if checked_count(value, name) > MAX_SETTLE_STEPS:
                 raise ValueError(f"settle_steps must be at most {MAX_SETTLE_STEPS}, got {value}")
