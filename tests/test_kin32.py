@@ -2,6 +2,8 @@
 
 X1: the geometry's public functions took any level, finger offset and number of bases.
 X2: a World took any number of solver iterations (2**31: PyBullet's OverflowError).
+X3: on_top_relation took text, booleans and nested lists as centres, and
+    towers_from_positions then failed on them in numpy.
 """
 
 from __future__ import annotations
@@ -104,3 +106,38 @@ def test_x2_a_world_refuses_solver_iterations_past_the_bound(iterations):
 
     with pytest.raises(ValueError, match="solver_iterations must be at most 10000"):
         World(7, solver_iterations=iterations, solver_residual=0.0)
+
+
+# --------------------------------------------------------------------------- X3
+
+
+@pytest.mark.parametrize("centre", [
+    ["0", "-0.16", "0.01"], [0.0, -0.16, True], [[0.0], [-0.16], [0.01]],
+    np.zeros((1, 3)), np.zeros((3, 1)), np.array([True, False, True]),
+    np.array(["0", "0", "0"]),
+])
+def test_x3_readings_refuse_what_is_not_three_numbers(centre):
+    """"0" was read as 0.0 and True as 1.0 (a cube 1 m up), [[x], [y], [z]] was flattened;
+    towers_from_positions then failed in numpy (UFuncTypeError, IndexError, float())."""
+    from neurovm.sim import on_top_relation, towers_from_positions
+
+    positions = {"b0": [0.0, -0.16, 0.01], "b1": centre}
+    for read in (on_top_relation, lambda p: towers_from_positions(p, 7)):
+        with pytest.raises(ValueError, match=r"every centre must be \[x, y, z\].*got b1: "):
+            read(positions)
+
+
+def test_x3_towers_are_read_from_the_checked_centres():
+    """Centres as tuples, lists of ints and float32 arrays read as the same towers, and
+    eq. 10 by hand agrees (a cube 9 mm off in x is on top, 10.5 mm off beside; the reading
+    still stacks the one beside at the nearest base, rule 3)."""
+    from neurovm.sim import on_top_relation, towers_from_positions
+
+    x, y = geometry.base_position(3, 7)[:2]
+    positions = {"b0": (x, y, 0.01), "b1": np.array([x + 0.009, y, 0.0301], np.float32),
+                 "b2": [x + 0.0195, y, 0.0502], "b3": np.array([1, 1, 0])}
+    assert on_top_relation(positions) == {"b0": "b1", "b1": None, "b2": None, "b3": None}
+    towers = towers_from_positions(positions, 7)
+    assert towers[3] == ["b0", "b1", "b2"] and ["b3"] in towers
+    with pytest.raises(ValueError, match="got b3: "):
+        towers_from_positions({**positions, "b3": [1, 1, False]}, 7)

@@ -4,14 +4,27 @@
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Mapping
 
 import numpy as np
 
 from neurovm.blocks.vocabulary import checked_block_number as block_number
+from neurovm.errors import show
 from neurovm.sim.geometry import CUBE_SIDE, base_positions
 
 Towers = list[list[str]]
+
+
+def _centre(value: object) -> bool:
+    """Whether ``value`` is a centre: three real numbers (kin32 X3: ["0", "0", "0"] and
+    True were read as numbers, [[x], [y], [z]] was flattened, and towers_from_positions then
+    failed on them in numpy)."""
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "iuf" and value.shape == (3,)
+    return (isinstance(value, (list, tuple)) and len(value) == 3
+            and all(isinstance(v, numbers.Real) and not isinstance(v, (bool, np.bool_))
+                    for v in value))
 
 
 def _checked_positions(positions: object) -> tuple[list[str], np.ndarray]:
@@ -21,11 +34,10 @@ def _checked_positions(positions: object) -> tuple[list[str], np.ndarray]:
         raise TypeError(f"positions must be a dict of block name -> [x, y, z], got "
                         f"{type(positions).__name__}")
     names = sorted(positions, key=block_number)
-    try:
-        xyz = np.array([positions[name] for name in names], dtype=float).reshape(len(names), 3)
-    except (TypeError, ValueError):
+    if bad := next((name for name in names if not _centre(positions[name])), None):
         raise ValueError(f"positions: every centre must be [x, y, z] (three numbers), got "
-                         f"{positions!r:.80}") from None
+                         f"{bad}: {show(positions[bad])}")
+    xyz = np.array([positions[name] for name in names], dtype=float).reshape(len(names), 3)
     if not np.isfinite(xyz).all():
         raise ValueError(f"positions: a centre is not finite, got {positions!r:.80}")
     return names, xyz
@@ -37,7 +49,10 @@ def on_top_relation(positions: dict[str, np.ndarray]) -> dict[str, str | None]:
     ``positions`` maps block names to centres, shape [3]. Blocks with nothing on top map to
     None. Ties in z are broken by name so the result never depends on dict order.
     """
-    names, xyz = _checked_positions(positions)
+    return _on_top(*_checked_positions(positions))
+
+
+def _on_top(names: list[str], xyz: np.ndarray) -> dict[str, str | None]:
     result: dict[str, str | None] = {}
     for i, name in enumerate(names):
         near = np.max(np.abs(xyz[:, :2] - xyz[i, :2]), axis=1) < CUBE_SIDE / 2
@@ -67,11 +82,13 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
     observations and pictures. A tower read this way may be taller than MAX_HEIGHT.
     """
     bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
-    on_top = on_top_relation(positions)
+    names, xyz = _checked_positions(positions)
+    centre = dict(zip(names, xyz))  # (kin32 X3: the centres as checked, not as given)
+    on_top = _on_top(names, xyz)
     supported = {upper for upper in on_top.values() if upper is not None}
     bottoms = sorted(
         (name for name in on_top if name not in supported),
-        key=lambda name: (float(positions[name][2]), block_number(name)),
+        key=lambda name: (float(centre[name][2]), block_number(name)),
     )
     chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
     placed: set[str] = set()
@@ -82,9 +99,8 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
             chain.append(block)
             placed.add(block)
             block = on_top[block]
-        xy = np.asarray(positions[bottom][:2])
-        k = int(np.argmin(np.linalg.norm(bases_xy - xy, axis=1)))
-        chains_at[k].append((float(positions[bottom][2]), chain))
+        k = int(np.argmin(np.linalg.norm(bases_xy - centre[bottom][:2], axis=1)))
+        chains_at[k].append((float(centre[bottom][2]), chain))
     towers: Towers = []
     for chains in chains_at:
         chains.sort(key=lambda item: item[0])
