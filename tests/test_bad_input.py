@@ -275,7 +275,7 @@ def test_float_flags_reject_nan_infinities_and_out_of_range(tmp_path, flag, valu
 
 WORLD_BAD = [("friction_scale=abc", "number"), ("bogus=1", "unknown key"),
              ("servo_bias=nan", "number"), ("base_jitter=-0.001", "finite"),
-             ("base_jitter=0.5", "[0, 0.01]"), ("nope", "unknown preset"), ("hard,,", "expected"),
+             ("base_jitter=0.5", "[0, 0.004]"), ("nope", "unknown preset"), ("hard,,", "expected"),
              ("hard,servo_bias=0.01,servo_bias=0.02", "given twice")]
 
 

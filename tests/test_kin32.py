@@ -4,11 +4,14 @@ X1: the geometry's public functions took any level, finger offset and number of 
 X2: a World took any number of solver iterations (2**31: PyBullet's OverflowError).
 X3: on_top_relation took text, booleans and nested lists as centres, and
     towers_from_positions then failed on them in numpy.
+X4: the world's bounds let base_jitter topple start towers at reset and size_spread
+    draw cubes the closed jaws cannot hold.
 """
 
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -141,3 +144,59 @@ def test_x3_towers_are_read_from_the_checked_centres():
     assert towers[3] == ["b0", "b1", "b2"] and ["b3"] in towers
     with pytest.raises(ValueError, match="got b3: "):
         towers_from_positions({**positions, "b3": [1, 1, False]}, 7)
+
+
+# --------------------------------------------------------------------------- X4
+
+
+def test_x4_start_towers_stand_at_the_largest_jitter_accepted():
+    """At the old bound (0.01 m) two cubes of a tower could start 2 cm apart: 139 of 240
+    start pairs were off each other after the reset (eq. 10, measured here by hand)."""
+    from neurovm.limits import WORLD_BOUNDS
+    from neurovm.sim.perturb import WorldSetting
+    from neurovm.sim.world import World
+
+    jitter = WORLD_BOUNDS["base_jitter"][1]
+    towers = [["b0", "b1", "b2"], [], [], ["b3", "b4", "b5"], [], [], ["b6"]]
+    pairs = [("b0", "b1"), ("b1", "b2"), ("b3", "b4"), ("b4", "b5")]
+    with World(7, setting=WorldSetting(base_jitter=jitter, yaw_jitter=0.785)) as world:
+        for seed in range(16):
+            world.reset(towers, seed=seed)
+            world.settle(60)
+            centres = world.block_positions()
+            for below, above in pairs:
+                a, b = centres[below], centres[above]
+                assert np.abs(a[:2] - b[:2]).max() < 0.01 and b[2] > a[2] + 0.015, (seed, below)
+
+
+def test_x4_the_smallest_cube_accepted_is_lifted():
+    """At the old bound (size_spread 0.2) a cube could be 16 mm wide; the closed jaws'
+    plates stand 17.2 mm apart, and every cube under about 17.7 mm stayed on the ground."""
+    from neurovm.limits import WORLD_BOUNDS
+    from neurovm.sim.perturb import WORLD_STREAM, WorldSetting
+    from neurovm.sim.world import World
+
+    spread = WORLD_BOUNDS["size_spread"][1]
+    u = [np.random.default_rng([WORLD_STREAM, seed, 0]).uniform(-1.0, 1.0, 5)[3]
+         for seed in range(400)]
+    seeds = [int(i) for i in np.argsort(u)[:3]]  # b0 drawn smallest: u near -1
+    table = ik.pose_table(7)
+    with World(7, setting=WorldSetting(size_spread=spread)) as world:
+        for seed in seeds:
+            k = seed % 7
+            towers = [[] for _ in range(7)]
+            towers[k] = ["b0"]
+            world.reset(towers, seed=seed)
+            for pose in (f"to{k}_3", f"to{k}_0", f"tc{k}_0", f"tc{k}_3"):
+                world.move_to(table[pose])
+            side = 0.02 * (1 + spread * u[seed])
+            assert world.block_positions()["b0"][2] > 0.06, (seed, side)
+
+
+@pytest.mark.parametrize("text, needle", [("base_jitter=0.005", "[0, 0.004]"),
+                                          ("size_spread=0.15", "[0, 0.1]")])
+def test_x4_settings_past_the_new_bounds_are_refused(text, needle):
+    from neurovm.sim.perturb import parse_world
+
+    with pytest.raises(NeurovmError, match=re.escape(needle)):
+        parse_world(text)

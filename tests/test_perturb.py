@@ -69,7 +69,7 @@ def test_presets_overrides_and_the_canonical_spec():
     ("servo_bias=nan", "must be a number"), ("base_jitter=1e999", "finite"),
     ("servo_bias=0.0_1", "must be a number"), ("servo_bias=\u0660.\u0660\u0661", "must be a number"),
     ("servo_bias=1_0", "got '1_0'"), ("servo_bias=0x1", "must be a number"),
-    ("base_jitter=-0.001", "[0, 0.01]"), ("base_jitter=0.5", "[0, 0.01]"),
+    ("base_jitter=-0.001", "[0, 0.004]"), ("base_jitter=0.5", "[0, 0.004]"),
     ("friction_scale=0", "[0.05, 4]"), ("nope", "unknown preset"), ("", "expected"),
     ("hard,,", "expected"), ("hard,hard", "KEY=VALUE"), ("servo_bias", "unknown preset"),
     ("x" * 1000, "too long"),

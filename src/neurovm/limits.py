@@ -150,9 +150,12 @@ MESSAGE_LIMIT = 400
 #: (:mod:`neurovm.sim.perturb`), name -> (lowest, highest), closed. Each bound is where the
 #: world stops being the paper's task rather than a harder version of it:
 WORLD_BOUNDS = {
-    # cube side drawn from s (1 +- spread): a 0.02 m cube narrower than 0.016 m slips through
-    # the closed jaws (0.02 m apart), one wider than 0.024 m no longer fits the open ones
-    "size_spread": (0.0, 0.2),
+    # cube side drawn from s (1 +- spread): the closed jaws' plates stand 17.2 mm apart (the
+    # fingertips 20 mm, less the plates' 3 mm), so a cube narrower than about 17.7 mm is not
+    # squeezed and stays on the ground (kin32 X4, lifted by tc/pc at level 0: 1 of 40 cubes
+    # of 17.2-17.4 mm, 25 of 30 of 17.6-17.8 mm, every one of 155 from 17.8 to 18.6 mm); at
+    # the old bound 0.2 one cube in five could not be lifted at all. 0.1: 18 mm at least
+    "size_spread": (0.0, 0.1),
     # cube mass drawn from m (1 +- spread): a mass must stay positive
     "mass_spread": (0.0, 0.9),
     # cube lateral friction times this: below 0.05 nothing can be lifted, above 4 cubes glue
@@ -165,8 +168,13 @@ WORLD_BOUNDS = {
     "grip_bias": (0.0, 0.2),
     # the servos' position gain times this (lower: the joints lag the command more)
     "servo_gain_scale": (0.1, 4.0),
-    # per-cube offset in x and y at reset (m): beyond s/2 a cube is not on its tower (eq. 10)
-    "base_jitter": (0.0, 0.01),
+    # per-cube offset in x and y at reset (m): each cube of a tower is offset on its own, so
+    # two of them stand up to 2 x jitter apart in x and y (eq. 10 wants < s/2), and more along
+    # the faces of cubes turned by their base's yaw: towers fell at reset (kin32 X4: start
+    # pairs no longer on top after the reset's settling, two towers of three on 7 bases,
+    # 150 world seeds: 0 of 600 at 0.004, 1 at 0.0045, 6 at 0.005; 139 of 240 at the old
+    # bound 0.01), so episodes were scored on starts the world never held
+    "base_jitter": (0.0, 0.004),
     # per-cube yaw offset at reset (rad): a quarter turn is the same cube again
     "yaw_jitter": (0.0, 0.785),
 }
