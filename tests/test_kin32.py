@@ -6,6 +6,7 @@ X3: on_top_relation took text, booleans and nested lists as centres, and
     towers_from_positions then failed on them in numpy.
 X4: the world's bounds let base_jitter topple start towers at reset and size_spread
     draw cubes the closed jaws cannot hold.
+X5: pose_targets read pose symbols with int()'s leniency.
 """
 
 from __future__ import annotations
@@ -200,3 +201,21 @@ def test_x4_settings_past_the_new_bounds_are_refused(text, needle):
 
     with pytest.raises(NeurovmError, match=re.escape(needle)):
         parse_world(text)
+
+
+# --------------------------------------------------------------------------- X5
+
+
+@pytest.mark.parametrize("symbol", ["to 1_1", "to+1_1", "to-0_1", "to01_1", "to1_01",
+                                    "to1_1 ", "to\u0661_1", "tc1_\uff11"])
+def test_x5_pose_targets_read_only_canonical_symbols(symbol):
+    """int() read these as to1_1 (or to0_1), so a symbol no table holds had targets."""
+    with pytest.raises(NeurovmError, match="not a pose symbol with targets"):
+        ik.pose_targets(symbol, 7)
+    for pose in ik.pose_symbols(7):  # every pose of the table still has its targets
+        if pose == "rest":
+            continue
+        k, h = (int(v) for v in pose[2:].split("_"))
+        delta = 0.01 if pose.startswith("tc") else 0.02
+        assert np.array_equal(ik.pose_targets(pose, 7),
+                              geometry.fingertip_targets(k, h, delta, 7))

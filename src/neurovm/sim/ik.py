@@ -43,6 +43,7 @@ from neurovm.blocks.vocabulary import (
     NUM_LEVELS,
     REST,
     location_symbol,
+    parse_pose,
     pose_symbol,
 )
 from neurovm.blocks.vocabulary import pose_symbols as grip_poses
@@ -87,18 +88,17 @@ def pose_targets(symbol: str, num_bases: int = DEFAULT_BASES) -> np.ndarray:
     if not isinstance(symbol, str):  # (fuzz28 F1: a list failed on .split, inf bases gave NaN)
         raise TypeError(f"symbol must be a pose symbol (a str such as 'to0_0'), got {show(symbol)}")
     num_bases = w.checked_bases(num_bases)
-    try:
-        kind, rest = symbol[:2], symbol[2:]
-        k_text, h_text = rest.split("_")
-        k, h = int(k_text), int(h_text)
-        if kind not in ("to", "tc") or not (0 <= k < num_bases and 0 <= h < NUM_LEVELS):
+    try:  # (kin32 X5: int() took "to 1_1", "to+1_1", "to01_1" and other scripts' digits)
+        place = parse_pose(symbol, num_bases, NUM_LEVELS - 1)
+        if place is None:  # rest
             raise ValueError
+        k, h, closed = place
     except ValueError:
         raise NeurovmError(
             f"not a pose symbol with targets: {symbol!r} (expected to{{k}}_{{h}} or "
             f"tc{{k}}_{{h}}, k < {num_bases}, h < {NUM_LEVELS})"
         ) from None
-    delta = w.CLOSED_DELTA if kind == "tc" else w.OPEN_DELTA
+    delta = w.CLOSED_DELTA if closed else w.OPEN_DELTA
     return w.fingertip_targets(k, h, delta, num_bases)
 
 
