@@ -7,12 +7,14 @@ X3: on_top_relation took text, booleans and nested lists as centres, and
 X4: the world's bounds let base_jitter topple start towers at reset and size_spread
     draw cubes the closed jaws cannot hold.
 X5: pose_targets read pose symbols with int()'s leniency.
+X6: the "paper" poses' error range was documented as 1-4 mm (it is 0.5-5.7 mm).
 """
 
 from __future__ import annotations
 
 import math
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -219,3 +221,22 @@ def test_x5_pose_targets_read_only_canonical_symbols(symbol):
         delta = 0.01 if pose.startswith("tc") else 0.02
         assert np.array_equal(ik.pose_targets(pose, 7),
                               geometry.fingertip_targets(k, h, delta, 7))
+
+
+# --------------------------------------------------------------------------- X6
+
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+
+
+def test_x6_the_paper_poses_fall_short_as_the_readme_says():
+    """README said "stalls 1-4 mm short"; the poses measured (their recorded errors, which
+    the cache check holds to the forward kinematics) are 0.5-4.0 mm on 2-8 bases and reach
+    5.2 and 5.7 mm on the widened arcs of 9 and 10 bases."""
+    flat = " ".join(README.split())
+    assert ("stalls 0.5–4.0 mm short of the fingertip targets on 2–8 bases, up to 5.2 mm on 9 "
+            "and 5.7 mm on 10") in flat
+    for bases, (low, high) in {**dict.fromkeys(range(2, 9), (0.5, 4.0)),
+                               9: (0.5, 5.2), 10: (0.5, 5.7)}.items():
+        errors = [e * 1e3 for s, e in ik.pose_table_report(bases, "paper").errors.items()
+                  if s != "rest"]
+        assert round(min(errors), 1) >= low - 0.05 and round(max(errors), 1) == high, bases

@@ -14,7 +14,8 @@ Pose methods (:data:`POSE_METHODS`):
   joint space (:mod:`neurovm.sim.short_poses`).
 - ``"paper"``: what the paper's implementation stores (reference-facts §1): one
   ``calculateInverseKinematics2`` call of 1000 iterations from the rest pose with PyBullet's
-  default damping, which stalls 1-4 mm short of the targets (:func:`solve_pose_paper`).
+  default damping, which stalls 0.5-4.0 mm short of the targets on 2-8 bases, up to 5.2 mm
+  on 9 and 5.7 mm on 10 (:func:`solve_pose_paper`).
 
 Solver choice: PyBullet's damped least squares with its default damping (0.1) stalls a few
 millimetres short of these targets however many iterations it is given (measured: 2-9 mm
