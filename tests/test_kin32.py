@@ -8,6 +8,7 @@ X4: the world's bounds let base_jitter topple start towers at reset and size_spr
     draw cubes the closed jaws cannot hold.
 X5: pose_targets read pose symbols with int()'s leniency.
 X6: the "paper" poses' error range was documented as 1-4 mm (it is 0.5-5.7 mm).
+X7: "the fastest joint turns at 1.5 rad/s": with the feed-forward it starts faster.
 """
 
 from __future__ import annotations
@@ -240,3 +241,31 @@ def test_x6_the_paper_poses_fall_short_as_the_readme_says():
         errors = [e * 1e3 for s, e in ik.pose_table_report(bases, "paper").errors.items()
                   if s != "rest"]
         assert round(min(errors), 1) >= low - 0.05 and round(max(errors), 1) == high, bases
+
+
+# --------------------------------------------------------------------------- X7
+
+
+def test_x7_the_joints_top_speed_is_the_one_the_readme_gives():
+    """The commanded angles turn at 1.5 rad/s; the joint itself peaks at 1.6-2.0 rad/s in the
+    first 3 steps with the feed-forward (measured here from PyBullet's joint states), back
+    under 1.55 within 15, and never passes 1.5 without it."""
+    from neurovm.sim.world import World
+
+    flat = " ".join(README.split())
+    assert ("peaks at 1.6–2.0 rad/s within its first 3 steps and is back under 1.55 rad/s "
+            "after a median of 7 steps") in flat
+    table = ik.pose_table(7)
+    for feedforward, low, high in ((True, 1.6, 2.0), (False, 0.0, 1.5 + 1e-6)):
+        with World(7, feedforward=feedforward, motion_norm="linf") as world:
+            for pose in ("to3_3", "to3_1", "tc3_1", "tc0_3", "rest"):
+                angles = [world.joint_angles()]
+
+                def record(_, angles=angles, world=world):
+                    angles.append(world.joint_angles())
+
+                world.move_to(table[pose], on_step=record)
+                speed = np.abs(np.diff(np.array(angles), axis=0)).max(axis=1) * 240
+                assert low <= speed.max() <= high, (feedforward, pose, speed.max())
+                if feedforward:
+                    assert speed.argmax() <= 2 and speed[15:].max() <= 1.55, (pose, speed[:16])

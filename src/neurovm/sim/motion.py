@@ -9,7 +9,9 @@ authors' public code (their blocks-world env's trajectory code, in a commented-o
 duration = distance / velocity``), the default; or ``"l2"``, the Euclidean joint distance
 (the first build's). By default (DEFAULT_FEEDFORWARD) each command also carries the
 interpolation's joint velocity as its target velocity (0 at the motion's last step), so the
-joints follow without the ~4 steps of lag a 0.25 position gain gives at target velocity 0;
+joints follow without the ~4 steps of lag a 0.25 position gain gives at target velocity 0
+(catching up with the first waypoint, a step ahead, the fastest joint then peaks at
+1.6-2.0 rad/s within the motion's first 3 steps, back under 1.55 after about 7: kin32 X7);
 Linf alone (faster in Cartesian space, more lag) ended 5-7 of 500 problems worse, Linf with
 the feed-forward none worse and the movement penalty unchanged (benchmarks/results/
 motion_norm_solver_outcomes.json, feedforward_outcomes.json). The movement penalty of eq. 11 (sum over cubes of
