@@ -9,6 +9,7 @@ X4: the world's bounds let base_jitter topple start towers at reset and size_spr
 X5: pose_targets read pose symbols with int()'s leniency.
 X6: the "paper" poses' error range was documented as 1-4 mm (it is 0.5-5.7 mm).
 X7: "the fastest joint turns at 1.5 rad/s": with the feed-forward it starts faster.
+X8: set_joint_angles and fingertip_kinematics took any number of angles, and NaN.
 """
 
 from __future__ import annotations
@@ -269,3 +270,51 @@ def test_x7_the_joints_top_speed_is_the_one_the_readme_gives():
                 assert low <= speed.max() <= high, (feedforward, pose, speed.max())
                 if feedforward:
                     assert speed.argmax() <= 2 and speed[15:].max() <= 1.55, (pose, speed[:16])
+
+
+# --------------------------------------------------------------------------- X8
+
+
+@pytest.mark.parametrize("angles, error", [
+    ([0.5], ValueError), ([0.1] * 8, ValueError), ([float("nan")] * 6, ValueError),
+    ([0.0] * 5 + [float("inf")], ValueError), (np.zeros((2, 6)), ValueError),
+    (["a"] * 6, TypeError), (None, TypeError), ([True] * 6, TypeError),
+])
+def test_x8_set_joint_angles_takes_six_finite_angles(angles, error):
+    """One angle set m1 alone (the others kept), eight dropped two, NaN made every joint NaN,
+    all silently."""
+    from neurovm.sim._pybullet import pb
+
+    client = pb.connect(pb.DIRECT)
+    try:
+        robot = geometry.load_robot(client)
+        geometry.set_joint_angles(robot, [0.2] * 6, client)
+        with pytest.raises(error, match="angles must be"):
+            geometry.set_joint_angles(robot, angles, client)
+        states = pb.getJointStates(robot, geometry.MOVABLE_JOINTS, physicsClientId=client)
+        assert [s[0] for s in states] == pytest.approx([0.2] * 6)  # nothing was set
+    finally:
+        pb.disconnect(physicsClientId=client)
+
+
+@pytest.mark.parametrize("angles, error", [
+    (np.zeros(5), ValueError), (np.zeros((2, 7)), ValueError), (np.full(6, np.nan), ValueError),
+    (np.zeros((1, 2, 6)), ValueError), (None, TypeError), (["a"] * 6, TypeError),
+])
+def test_x8_fingertip_kinematics_takes_rows_of_six_finite_angles(angles, error):
+    """[n, 7] dropped the seventh column, NaN gave NaN fingertips, [5] and None failed on an
+    index; rows of six still give the fingertips PyBullet's forward kinematics gives."""
+    from neurovm.sim._pybullet import pb
+    from neurovm.sim.kinematics import fingertip_kinematics
+
+    with pytest.raises(error, match="angles must be"):
+        fingertip_kinematics(angles)
+    pose = [0.3, -0.4, 0.5, 0.6, -0.7, 0.1]
+    tips, _ = fingertip_kinematics([pose, [0.0] * 6])
+    client = pb.connect(pb.DIRECT)
+    try:
+        robot = geometry.load_robot(client)
+        geometry.set_joint_angles(robot, pose, client)
+        assert np.allclose(tips[0], geometry.fingertip_positions(robot, client), atol=1e-7)
+    finally:
+        pb.disconnect(physicsClientId=client)

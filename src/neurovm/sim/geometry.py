@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_LEVELS
-from neurovm.errors import NeurovmError
+from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, NUM_LEVELS
+from neurovm.errors import NeurovmError, show
 from neurovm.limits import MAX_BASES
 from neurovm.sim._pybullet import pb
 
@@ -159,8 +159,27 @@ def load_robot(client: int) -> int:
     )
 
 
+def checked_angles(angles: object, name: str = "angles") -> np.ndarray:
+    """``angles`` as float64, if it is m1..m6 (shape [6], or [n, 6] rows of them) of finite
+    radians; else a one-line TypeError or ValueError naming it (kin32 X8)."""
+    try:
+        raw = None if isinstance(angles, (str, bytes)) else np.asarray(angles)
+    except ValueError:  # ragged
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be joint angles m1..m6 in radians (numbers), got "
+                        f"{show(angles)}")
+    if raw.shape[-1:] != (NUM_JOINTS,) or raw.ndim > 2 or not np.isfinite(raw).all():
+        raise ValueError(f"{name} must be {NUM_JOINTS} finite joint angles (m1..m6) in "
+                         f"radians, got {show(angles)}")
+    return raw.astype(float)
+
+
 def set_joint_angles(robot: int, angles: Sequence[float], client: int) -> None:
     """Teleport the six joints to ``angles`` with zero velocity (no physics)."""
+    angles = checked_angles(angles)  # (kin32 X8: one angle set m1 alone, eight dropped two,
+    if angles.ndim != 1:  # NaN made every joint NaN)
+        raise ValueError(f"angles must be {NUM_JOINTS} joint angles, got shape {angles.shape}")
     for index, angle in zip(MOVABLE_JOINTS, angles):
         pb.resetJointState(robot, index, float(angle), 0.0, physicsClientId=client)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from neurovm.blocks.vocabulary import NUM_JOINTS
 from neurovm.errors import NeurovmError
-from neurovm.sim.geometry import urdf_text
+from neurovm.sim.geometry import checked_angles, urdf_text
 
 
 @dataclass(frozen=True)
@@ -101,7 +101,8 @@ def fingertip_kinematics(angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         tips [n, 2, 3] (fixed tip, moving tip; link frames, as world.fingertip_positions)
         and jacobian [n, 6, 6]: d(tips.reshape(n, 6)) / d(angles), metres per radian.
     """
-    q = np.atleast_2d(np.asarray(angles, dtype=float))
+    q = np.atleast_2d(checked_angles(angles))  # (kin32 X8: [n, 7] dropped a column, [5] and
+    # None failed on an index, NaN gave NaN fingertips)
     n = q.shape[0]
     tips = np.empty((n, 2, 3))
     jacobian = np.zeros((n, 6, NUM_JOINTS))
