@@ -10,6 +10,8 @@ X5: pose_targets read pose symbols with int()'s leniency.
 X6: the "paper" poses' error range was documented as 1-4 mm (it is 0.5-5.7 mm).
 X7: "the fastest joint turns at 1.5 rad/s": with the feed-forward it starts faster.
 X8: set_joint_angles and fingertip_kinematics took any number of angles, and NaN.
+X9: WorldSetting called numpy's float32 and int64 "not a number", and 10**400 a traceback;
+    world_seed and fixed_offset said numpy's errors (or took True as a seed).
 """
 
 from __future__ import annotations
@@ -318,3 +320,51 @@ def test_x8_fingertip_kinematics_takes_rows_of_six_finite_angles(angles, error):
         assert np.allclose(tips[0], geometry.fingertip_positions(robot, client), atol=1e-7)
     finally:
         pb.disconnect(physicsClientId=client)
+
+
+# --------------------------------------------------------------------------- X9
+
+
+def test_x9_world_settings_take_numpys_numbers():
+    """np.float32(0.5) and np.int64(1) are numbers (np.float64 already was, as a float)."""
+    from neurovm.sim.perturb import WorldSetting, parse_world
+
+    setting = WorldSetting(friction_scale=np.float32(0.5), servo_gain_scale=np.int64(2),
+                           servo_bias=np.float32(0.04))
+    assert setting.friction_scale == 0.5 and setting.servo_gain_scale == 2.0
+    assert type(setting.servo_bias) is float and parse_world(setting.spec) == setting
+    for bad in (np.bool_(True), np.float32("nan"), "0.5"):
+        with pytest.raises(NeurovmError, match="friction_scale must be a"):
+            WorldSetting(friction_scale=bad)
+
+
+@pytest.mark.parametrize("value", [10**400, -(10**400)])
+def test_x9_a_huge_integer_setting_is_out_of_range_not_a_traceback(value):
+    from neurovm.sim.perturb import WorldSetting
+
+    with pytest.raises(NeurovmError, match=re.escape("must be a finite number in [0.05, 4]")):
+        WorldSetting(friction_scale=value)
+
+
+@pytest.mark.parametrize("args, error, needle", [
+    ((-1,), ValueError, "seed must be an integer from 0"), ((True,), TypeError, "seed must be"),
+    (("a",), TypeError, "seed must be"), ((0, -1), ValueError, "a world seed key must be"),
+    ((0, 1.5), TypeError, "a world seed key must be"),
+])
+def test_x9_world_seed_names_a_bad_seed_or_key(args, error, needle):
+    """numpy said "expected non-negative integer" / "unrecognized seed string" /
+    "seed must be integer", and True drew a seed."""
+    from neurovm.sim.perturb import world_seed
+
+    with pytest.raises(error, match=needle):
+        world_seed(*args)
+    assert world_seed(np.int64(3), np.int64(5)) == world_seed(3, 5)
+
+
+@pytest.mark.parametrize("joints, error", [(0, ValueError), (-1, ValueError), ("6", TypeError)])
+def test_x9_fixed_offset_names_a_bad_joint_count(joints, error):
+    """0 failed on an index (u[-1]) and -1 in numpy ("negative dimensions")."""
+    from neurovm.sim.perturb import DEFAULT_WORLD, fixed_offset
+
+    with pytest.raises(error, match="joints must be"):
+        fixed_offset(DEFAULT_WORLD, joints)

@@ -40,6 +40,7 @@ Standard library and numpy only (the CLI parses settings without loading PyBulle
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -70,12 +71,17 @@ class WorldSetting:
         for f in fields(self):
             value = getattr(self, f.name)
             lo, hi = WORLD_BOUNDS[f.name]
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # (kin32 X9: numpy's float32 and int64 were "not a number")
+            if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
                 raise NeurovmError(f"--world: {f.name} must be a number, got {show(value)}")
-            if not (math.isfinite(value) and lo <= value <= hi):
+            try:
+                number = float(value)
+            except OverflowError:  # (kin32 X9: 10**400 was float()'s traceback)
+                number = math.inf
+            if not (math.isfinite(number) and lo <= number <= hi):
                 raise NeurovmError(f"--world: {f.name} must be a finite number in "
                                    f"[{lo:g}, {hi:g}], got {show(value)}")
-            object.__setattr__(self, f.name, float(value))
+            object.__setattr__(self, f.name, number)
 
     @property
     def is_default(self) -> bool:
@@ -209,6 +215,10 @@ def draw(setting: WorldSetting, seed: int | None, joints: int = 6) -> Perturbati
 
 def fixed_offset(setting: WorldSetting, joints: int = 6) -> np.ndarray:
     """``servo_offset``'s calibration error [joints] rad: the same in every episode (m6: 0)."""
+    from neurovm.trace import checked_count
+
+    checked_setting(setting)  # (kin32 X9: joints=0 failed on an index, -1 in numpy)
+    joints = checked_count(joints, "joints", 1)
     u = np.random.default_rng([WORLD_STREAM, 2]).uniform(-1.0, 1.0, joints)
     u[-1] = 0.0
     return setting.servo_offset * u
@@ -218,4 +228,8 @@ def world_seed(seed: int, *keys: int) -> int:
     """A world seed for the episode(s) identified by ``keys`` under a run's ``seed`` (e.g.
     ``(blocks, index)`` of a validation trial): a function of these numbers only, never of
     workers or backend."""
-    return int(np.random.default_rng([WORLD_STREAM, 1, seed, *keys]).integers(2**63 - 1))
+    from neurovm.trace import checked_count, checked_seed
+
+    seed = checked_seed(seed)  # (kin32 X9: -1 was numpy's "expected non-negative integer",
+    keys = tuple(checked_count(k, "a world seed key") for k in keys)  # True a key, 1.5 its
+    return int(np.random.default_rng([WORLD_STREAM, 1, seed, *keys]).integers(2**63 - 1))  # error
