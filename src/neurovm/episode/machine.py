@@ -20,7 +20,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from neurovm.blocks.machine import placeholder_ik, problem_memories, restack_program
+from neurovm.blocks.machine import (
+    PROBLEM_CONNECTIONS,
+    placeholder_ik,
+    problem_memories,
+    restack_program,
+)
 from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
 from neurovm.errors import NeurovmError
@@ -210,6 +215,12 @@ def machine_commands(
     if weights is not None and not isinstance(weights, Mapping):
         raise TypeError(f"weights must be a dict of connection -> tensor, got "
                         f"{type(weights).__name__}")
+    if weights and (own := next((k for k in PROBLEM_CONNECTIONS if k in weights), None)):
+        # (grad32 X1: a whole weight set, e.g. dict(nvm.weights), replaced every problem's
+        # memories with the compiled blank ones: the NVM halted with nothing restacked)
+        raise ValueError(f"weights[{own!r}]: a problem connection, written from each "
+                         f"problem's own memories ({', '.join(PROBLEM_CONNECTIONS)}); leave "
+                         "it out of weights")
     grad, trace = checked_bool(grad, "grad"), checked_bool(trace, "trace")
     seed = checked_seed(seed)  # (fuzz28 B2: the RVM took seed=nan and device=[] unchecked)
     check_device(device)
