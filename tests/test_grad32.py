@@ -37,3 +37,14 @@ def test_x1_trainable_weights_still_run_as_before():
     assert given.ticks == plain.ticks and given.outcomes == plain.outcomes
     assert [len(c) for c in given.commands] == [len(c) for c in plain.commands]
     assert all(len(c) > 1 for c in plain.commands)
+
+
+# --------------------------------------------------------------------------- X2
+
+
+def test_x2_grad_with_the_rvm_is_refused():
+    """grad=True with the RVM was taken and gave Commands.means None for every problem."""
+    with pytest.raises(ValueError, match="grad=True is for the NVM"):
+        machine_commands(_problems(1), "rvm", sim="none", grad=True)
+    run = machine_commands(_problems(1), "rvm", sim="none")  # grad=False: as before
+    assert run.commands[0].means is None and run.outcomes == ["halt"]

@@ -237,6 +237,9 @@ def machine_commands(
     if machine == "rvm":
         if weights:
             raise NeurovmError("weights are for the NVM: the RVM has none")
+        if grad:  # (grad32 X2: taken, and every Commands.means was None)
+            raise ValueError("grad=True is for the NVM (means with autograd): the RVM has "
+                             "no weights to differentiate; run machine='nvm'")
         return _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method)
     return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
                          max_ticks, pose_method)
