@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import machine_commands, restack_nvm
@@ -48,3 +49,76 @@ def test_x2_grad_with_the_rvm_is_refused():
         machine_commands(_problems(1), "rvm", sim="none", grad=True)
     run = machine_commands(_problems(1), "rvm", sim="none")  # grad=False: as before
     assert run.commands[0].means is None and run.outcomes == ["halt"]
+
+
+# --------------------------------------------------------------------------- X3
+
+# a loop that recalls, stores and recalls the stored symbols back: sigma on every write
+LOOP = """
+.register a p q r nil
+.register b u v w nil
+.register c c0 c1 c2 c3 nil
+.connection f a b
+.memory f p u
+.memory f q v
+.memory f r w
+.memory f nil nil
+.connection t c b plastic default nil
+.connection nx c c
+.memory nx c0 c1
+.memory nx c1 c2
+.memory nx c2 c3
+.memory nx c3 nil
+.connection ca c a default nil
+.memory ca c0 p
+.memory ca c1 q
+.memory ca c2 r
+.program second other
+main:
+    put c c0
+loop:
+    recall ca
+    recall f
+    store t
+    recall nx
+    cmp c c3
+    jne loop
+    put c c1
+    recall t
+    halt
+other:
+    put c c1
+    jmp loop
+"""
+
+
+def _loop_nvm(dtype):
+    from neurovm.asm import assemble
+    from neurovm.nvm import NVM, compile_program
+
+    return NVM(compile_program(assemble(LOOP, "loop.nasm"), seed=1), dtype=dtype)
+
+
+@pytest.mark.parametrize("dtype", [torch.float16, torch.float32, torch.float64])
+@pytest.mark.parametrize("starts", [None, ["main", "second", "second", "main", "second"]])
+def test_x3_autograd_on_gives_the_same_forward_as_off(dtype, starts):
+    """sigma with gradients multiplied by the Python float 1/tanh(1), without by its 0-dim
+    tensor: in float16 the two products differ by an ulp, and the outputs by 3."""
+    nvm = _loop_nvm(dtype)
+    batch = 1 if starts is None else len(starts)
+    runs = []
+    for grad in (False, True):
+        w = {n: nvm.weights[n].clone().requires_grad_(grad) for n in ("f", "ca")}
+        runs.append(nvm.run(batch, weights=w, outputs=("b",), starts=starts))
+    trained = w["f"]
+    off, on = runs
+    assert on.ticks == off.ticks and on.outcome == off.outcome == ["halt"] * batch
+    for a, b in zip(off.outputs["b"], on.outputs["b"]):
+        assert [t for t, _ in a] == [t for t, _ in b] and len(a) >= 2
+        for (_, x), (_, y) in zip(a, b):
+            assert torch.equal(x, y.detach())
+    for name, v in off.acts.items():
+        assert torch.equal(v, on.acts[name].detach()), name
+    (g,) = torch.autograd.grad(sum(v.float().sum() for _, v in on.outputs["b"][0]),
+                               trained)
+    assert torch.isfinite(g).all() and g.abs().max() > 0  # gradients still flow

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from neurovm.errors import NeurovmError
-from neurovm.nvm.learning import batched_mv, sigma, store_erase_delta
+from neurovm.nvm.learning import batched_mv, store_erase_delta
 from neurovm.nvm.state import RunState
 
 
@@ -152,8 +152,10 @@ def recall(w: torch.Tensor, x: torch.Tensor, idx: torch.Tensor | None = None,
 def _act(s: RunState, a: torch.Tensor) -> torch.Tensor:
     """sigma(a) (eq. 5); in place on the fresh sum ``a`` when no gradients are recorded,
     the factor 1/tanh(1) a 0-dim tensor of the run's dtype (the same product as the Python
-    float, without wrapping a scalar on every call)."""
-    return sigma(a) if s.grad else a.tanh_().mul_(s.inv_tanh1)
+    float in float32 and float64, without wrapping a scalar on every call). With gradients
+    the same factor: in float16 the Python float's product rounds once, from float32, and
+    the 0-dim half's twice (grad32 X3: outputs 1-3 ulps apart with and without autograd)."""
+    return torch.tanh(a) * s.inv_tanh1 if s.grad else a.tanh_().mul_(s.inv_tanh1)
 
 
 def _add_rows(s: RunState, acc: torch.Tensor, idx: torch.Tensor, r: torch.Tensor) -> torch.Tensor:
