@@ -9,6 +9,7 @@ import torch
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import machine_commands, restack_nvm
+from neurovm.nvm import fast_store_erase, store_erase_delta
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -122,3 +123,52 @@ def test_x3_autograd_on_gives_the_same_forward_as_off(dtype, starts):
     (g,) = torch.autograd.grad(sum(v.float().sum() for _, v in on.outputs["b"][0]),
                                trained)
     assert torch.isfinite(g).all() and g.abs().max() > 0  # gradients still flow
+
+
+# --------------------------------------------------------------------------- X4
+
+
+def _rule_args():
+    w = torch.zeros(3, 4, dtype=torch.float64)
+    return w, torch.ones(4, dtype=torch.float64), torch.ones(3, dtype=torch.float64)
+
+
+@pytest.mark.parametrize("call, kind, words", [
+    (lambda w, x, y: store_erase_delta(w.numpy(), x.numpy(), y.numpy()), TypeError,
+     "w must be a real floating-point torch tensor, got ndarray"),
+    (lambda w, x, y: fast_store_erase([[0.0] * 4] * 3, x, y), TypeError, "got list"),
+    (lambda w, x, y: store_erase_delta(w.long(), x.long(), y.long()), TypeError, "got int64"),
+    (lambda w, x, y: store_erase_delta(w.float(), x, y), TypeError, "share one dtype"),
+    (lambda w, x, y: store_erase_delta(w, torch.ones(5, dtype=w.dtype), y), ValueError,
+     r"got w \(3, 4\), x \(5,\)"),
+    (lambda w, x, y: fast_store_erase(w, x, y[:2]), ValueError, r"y \(2,\)"),
+    (lambda w, x, y: store_erase_delta(w, x[0], y), ValueError, r"x \(\)"),
+    (lambda w, x, y: store_erase_delta(w.expand(2, 3, 4), x, y), ValueError, "batched"),
+    (lambda w, x, y: store_erase_delta(w, x.expand(2, 4), y), ValueError, r"y \(3,\)"),
+    (lambda w, x, y: store_erase_delta(w.expand(2, 3, 4), x.expand(5, 4), y.expand(5, 3)),
+     ValueError, r"w \(2, 3, 4\)"),
+    (lambda w, x, y: store_erase_delta(w, x, y, out=torch.empty(2, 2, dtype=w.dtype)),
+     ValueError, r"out must be a torch.float64 tensor of shape \(3, 4\)"),
+    (lambda w, x, y: store_erase_delta(w.requires_grad_(True), x, y, out=torch.empty_like(w)),
+     ValueError, "out= records no gradients"),
+])
+def test_x4_the_public_store_erase_rule_checks_its_arguments(call, kind, words):
+    """Wrong types, shapes, dtypes and out= under autograd failed inside torch with an
+    AttributeError, IndexError or RuntimeError (or warned and resized ``out``)."""
+    with pytest.raises(kind, match=words):
+        call(*_rule_args())
+
+
+def test_x4_the_checked_rule_still_computes_eq_4_and_its_gradient():
+    w, x, y = _rule_args()
+    w = (w + torch.arange(12, dtype=w.dtype).view(3, 4) / 10).requires_grad_(True)
+    x = torch.tensor([1.0, -1.0, 1.0, 1.0], dtype=w.dtype)
+    d = store_erase_delta(w, x, y)
+    assert torch.allclose(d, torch.outer(y - w.detach() @ x, x) / 4)
+    assert torch.allclose(fast_store_erase(w, x, y) @ x, y)
+    (g,) = torch.autograd.grad(d.sum(), w)
+    assert torch.allclose(g, -torch.outer(torch.ones(3, dtype=w.dtype), x) * x.sum() / 4)
+    out = torch.empty(2, 3, 4, dtype=w.dtype)
+    with torch.no_grad():
+        b = store_erase_delta(w.expand(2, 3, 4), x.expand(2, 4), y.expand(2, 3), out=out)
+    assert b.data_ptr() == out.data_ptr() and torch.allclose(b[1], d)

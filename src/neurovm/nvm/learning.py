@@ -35,14 +35,55 @@ def batched_mv(w: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
 
 def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
                       out: torch.Tensor | None = None) -> torch.Tensor:
-    """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x).
+    """H(W, x, y) = (y - W x) x^T / N (eq. 4), N = len(x), the arguments checked (shapes
+    below; one real floating dtype; a TypeError or ValueError naming what is wrong).
 
     Unbatched: ``w [Ny, Nx]``, ``x [Nx]``, ``y [Ny]``. Batched: ``w [B, Ny, Nx]`` (or shared
     ``[Ny, Nx]``), ``x [B, Nx]``, ``y [B, Ny]`` -> ``[B, Ny, Nx]``, written into ``out`` when
     given (a buffer reused across ticks saves a large allocation per store, and the heap
     fragmentation that allocations of that size, freed tick after tick among the small
     lasting ones of a recorded run, left behind: 380 MB for 5,400 ticks of a 512 x 1024 store).
+    ``out`` takes no part in autograd: not while an argument requires grad.
     """
+    _check_rule(w, x, y, out)
+    return delta(w, x, y, out)
+
+
+def _check_rule(w, x, y, out) -> None:
+    """The arguments of eq. 4 (grad32 X4: numpy arrays, mismatched shapes or dtypes and
+    ``out`` under autograd failed inside torch: AttributeError, IndexError, RuntimeError)."""
+    for name, t in (("w", w), ("x", x), ("y", y)):
+        if not isinstance(t, torch.Tensor) or not t.is_floating_point():
+            got = str(t.dtype).removeprefix("torch.") if isinstance(t, torch.Tensor) \
+                else type(t).__name__
+            raise TypeError(f"{name} must be a real floating-point torch tensor, got {got}")
+    if not w.dtype == x.dtype == y.dtype:
+        raise TypeError(f"w, x and y must share one dtype, got {w.dtype}, {x.dtype}, {y.dtype}")
+    batched = x.dim() == 2
+    shapes = f"w {tuple(w.shape)}, x {tuple(x.shape)}, y {tuple(y.shape)}"
+    ok = x.dim() in (1, 2) and x.shape[-1] > 0 and w.dim() in ((2, 3) if batched else (2,))
+    if ok:
+        rows = w.shape[-2]
+        ok = w.shape[-1] == x.shape[-1] and tuple(y.shape) == (
+            (x.shape[0], rows) if batched else (rows,)) and (w.dim() == 2 or
+                                                             w.shape[0] == x.shape[0])
+    if not ok:
+        raise ValueError(f"store_erase_delta: expected w [Ny, Nx], x [Nx], y [Ny], or batched "
+                         f"w [Ny, Nx] or [B, Ny, Nx], x [B, Nx], y [B, Ny]; got {shapes}")
+    if out is None:
+        return
+    want = (*x.shape[:-1], w.shape[-2], x.shape[-1]) if batched else tuple(w.shape)
+    if not isinstance(out, torch.Tensor) or tuple(out.shape) != want or out.dtype != w.dtype:
+        got = f"{tuple(out.shape)} {out.dtype}" if isinstance(out, torch.Tensor) \
+            else type(out).__name__
+        raise ValueError(f"out must be a {w.dtype} tensor of shape {want}, got {got}")
+    if torch.is_grad_enabled() and (w.requires_grad or x.requires_grad or y.requires_grad):
+        raise ValueError("out= records no gradients: leave it out where w, x or y requires grad")
+
+
+def delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
+          out: torch.Tensor | None = None) -> torch.Tensor:
+    """:func:`store_erase_delta` unchecked: the network's own stores, every tick."""
     xn = x / x.shape[-1]  # scale the key, not the [.., Ny, Nx] product: one op fewer per entry
     if x.dim() == 1:
         return torch.outer(y - w @ x, xn) if out is None else torch.outer(y - w @ x, xn, out=out)
@@ -54,5 +95,5 @@ def store_erase_delta(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
 
 def fast_store_erase(w: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
     """W + H(W, x, y) (eqs. 2-4): after it, W x == y for ±1 x, and every key orthogonal to x
-    is untouched."""
+    is untouched (the arguments checked as :func:`store_erase_delta`'s)."""
     return w + store_erase_delta(w, x, y)

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 
 from neurovm.errors import NeurovmError
-from neurovm.nvm.learning import batched_mv, store_erase_delta
+from neurovm.nvm.learning import batched_mv, delta
 from neurovm.nvm.state import RunState
 
 
@@ -254,7 +254,7 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
         w = s.W[name]
         x, y = s.acts[src], s.acts[dst]  # [B, M], [B, N]
         if w.dim() == 2:  # B == 1
-            d = store_erase_delta(w, x[0], y[0], out=s.buffer(name, "delta", w, w.shape[0]))
+            d = delta(w, x[0], y[0], out=s.buffer(name, "delta", w, w.shape[0]))
             if grad:  # (recalls never read W^T while gradients are recorded)
                 s.W[name] = w + d
             else:
@@ -264,11 +264,11 @@ def stores(s: RunState, plan: Plan, grad: bool) -> None:
                     wt.add_(d.T)
             continue
         if full:
-            d = store_erase_delta(w, x, y, out=s.buffer(name, "delta", w, s.batch))
+            d = delta(w, x, y, out=s.buffer(name, "delta", w, s.batch))
             s.W[name] = w + d if grad else w.add_(d)
             continue
         idx = s.open_in(gi)
-        d = store_erase_delta(s.rows_of(name, w, idx), x.index_select(0, idx),
+        d = delta(s.rows_of(name, w, idx), x.index_select(0, idx),
                               y.index_select(0, idx), out=s.buffer(name, "delta", w, len(idx)))
         s.W[name] = w.index_add(0, idx, d) if grad else w.index_add_(0, idx, d)
 
