@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from neurovm.blocks.problem import sample_problem
-from neurovm.episode import machine_commands, restack_nvm
+from neurovm.episode import compiled_restack, ik_table, machine_commands, restack_nvm
 from neurovm.nvm import fast_store_erase, store_erase_delta
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -172,3 +172,31 @@ def test_x4_the_checked_rule_still_computes_eq_4_and_its_gradient():
     with torch.no_grad():
         b = store_erase_delta(w.expand(2, 3, 4), x.expand(2, 4), y.expand(2, 3), out=out)
     assert b.data_ptr() == out.data_ptr() and torch.allclose(b[1], d)
+
+
+# --------------------------------------------------------------------------- X5
+
+
+@pytest.mark.parametrize("call, kind, words", [
+    (lambda: restack_nvm(3, 3, "pybulet"), ValueError, "sim must be 'none' or 'pybullet'"),
+    (lambda: restack_nvm(3, 3, None), ValueError, "got None"),
+    (lambda: compiled_restack(3, 3, "None"), ValueError, "got 'None'"),
+    (lambda: ik_table("bogus", 3, 3), ValueError, "sim must be"),
+    (lambda: restack_nvm(3, 3, "none", torch.float64), TypeError, "dtype must be 'float16'"),
+    (lambda: restack_nvm(3, 3, "none", "foo"), TypeError, "got 'foo'"),
+    (lambda: restack_nvm("3", 3, "none"), TypeError, "num_bases must be an integer"),
+    (lambda: compiled_restack(3, 2.5, "none"), TypeError, "max_height must be an integer"),
+    (lambda: restack_nvm(3, 3, "none", "float32", []), TypeError, "device must be"),
+])
+def test_x5_the_restacking_network_checks_its_world_arguments(call, kind, words):
+    """A misspelt sim ran the placeholder poses of sim='none' (no error, other joint
+    commands); a torch dtype, "3" bases or a list device failed inside (getattr, range,
+    the cache's hash)."""
+    with pytest.raises(kind, match=words):
+        call()
+
+
+def test_x5_good_world_arguments_still_build_the_cached_network():
+    nvm = restack_nvm(3, 3, "none", "float64")
+    assert nvm.dtype == torch.float64 and restack_nvm(3, 3, "none", "float64") is nvm
+    assert compiled_restack(3, 3, "none") is nvm.compiled

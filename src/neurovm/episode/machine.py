@@ -22,6 +22,7 @@ import numpy as np
 
 from neurovm.blocks.machine import (
     PROBLEM_CONNECTIONS,
+    checked_size,
     placeholder_ik,
     problem_memories,
     restack_program,
@@ -110,6 +111,7 @@ def ik_table(sim: str, num_bases: int, max_height: int = MAX_HEIGHT, *,
              method: str | None = None) -> dict[str, tuple[float, ...]]:
     """The ``ik`` memory: PyBullet inverse kinematics with pose ``method`` (one of
     ``neurovm.sim.ik.POSE_METHODS``; None: its default), or placeholders for ``--sim none``."""
+    num_bases, max_height = _checked_world(num_bases, max_height, sim)
     if sim == "pybullet":
         from neurovm.sim.ik import pose_table
 
@@ -124,7 +126,16 @@ def compiled_restack(num_bases: int, max_height: int, sim: str, seed: int = 0, *
     """The compiled (float64) NVM of the restacking program; cached per world and pose table
     (the seed checked first: fuzz28 B3, 0.0 and False found seed 0's entry in the cache)."""
     seed = checked_seed(seed)
+    num_bases, max_height = _checked_world(num_bases, max_height, sim)
     return _compiled_restack(num_bases, max_height, sim, seed, pose_method)
+
+
+def _checked_world(num_bases: object, max_height: object, sim: object) -> tuple[int, int]:
+    """(grad32 X5: sim="pybulet" or None ran the placeholder poses of ``--sim none``, and
+    "3" bases or a list for a device failed in the cache: "unhashable type: 'list'".)"""
+    if not isinstance(sim, str) or sim not in SIMS:
+        raise ValueError(f"sim must be 'none' or 'pybullet', got {sim!r:.40}")
+    return checked_size(num_bases, max_height)
 
 
 @functools.lru_cache(maxsize=8)
@@ -140,6 +151,11 @@ def restack_nvm(num_bases: int, max_height: int, sim: str, dtype: str = "float32
                 pose_method: str | None = None) -> NVM:
     """The restacking NVM as tensors of ``dtype`` on ``device``; cached (seed checked first)."""
     seed = checked_seed(seed)
+    num_bases, max_height = _checked_world(num_bases, max_height, sim)
+    if not isinstance(dtype, str) or dtype not in ("float16", "float32", "float64"):
+        raise TypeError(f"dtype must be 'float16', 'float32' or 'float64' (a name), got "
+                        f"{dtype!r:.40}")  # (grad32 X5: torch.float64 failed in getattr)
+    check_device(device)
     return _restack_nvm(num_bases, max_height, sim, dtype, device, seed, pose_method)
 
 
