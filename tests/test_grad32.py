@@ -200,3 +200,51 @@ def test_x5_good_world_arguments_still_build_the_cached_network():
     nvm = restack_nvm(3, 3, "none", "float64")
     assert nvm.dtype == torch.float64 and restack_nvm(3, 3, "none", "float64") is nvm
     assert compiled_restack(3, 3, "none") is nvm.compiled
+
+
+# --------------------------------------------------------------------------- X6
+
+# a real register recalled through a plastic table and a fixed one, the table's keys symbolic
+REAL = """
+.register a p q nil
+.register b u v nil
+.real x 3
+.connection f a b default nil
+.memory f p u
+.memory f q v
+.connection g b x plastic default [0.05, -0.1, 0.2]
+.memory g u [0.3, -0.2, 0.7]
+.memory g v [0.1, 0.5, -0.6]
+.connection h b x default [0.0, 0.0, 0.0]
+.memory h u [0.6, 0.1, -0.3]
+main:
+    put a p
+    recall f
+    recall g
+    recall h | store g
+    put a q
+    recall f
+    recall g
+    halt
+"""
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_x6_a_compiled_network_whose_weights_require_grad_builds_and_differentiates(dtype):
+    """NVM(compiled) failed in the real-precision check ("Can't call numpy() on Tensor that
+    requires grad") where the compiled weights of a connection into a real register, or
+    of one the margins read, had requires_grad set: a network to differentiate directly."""
+    from neurovm.asm import assemble
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.nvm.capacity import recall_margins
+
+    compiled = compile_program(assemble(REAL, "real.nasm"), seed=1)
+    for name in ("f", "g", "h"):
+        compiled.weights[name].requires_grad_(True)
+    assert recall_margins(compiled, "f")[0] > 0.5
+    nvm = NVM(compiled, dtype=dtype)
+    run = nvm.run(outputs=("x",))
+    assert run.outcome == ["halt"] and len(run.outputs["x"][0]) == 3
+    loss = sum((v.double() ** 2).sum() for _, v in run.outputs["x"][0])
+    grads = torch.autograd.grad(loss, [compiled.weights[n] for n in ("f", "g", "h")])
+    assert all(torch.isfinite(g).all() for g in grads) and grads[2].abs().max() > 0

@@ -54,7 +54,7 @@ def recall_margins(compiled, connection: str) -> tuple[float, str | None]:
     keys, vals = compiled.codecs[c.src], compiled.codecs[c.dst]
     names = list(pairs)
     x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]])  # [K, N_src]
-    acts = sigma(x @ compiled.weights[connection].T).numpy()  # [K, N_dst]
+    acts = sigma(x @ compiled.weights[connection].detach().T).numpy()  # [K, N_dst]
     sims = vals.similarities(acts)  # [K, S_dst]
     want = np.array([vals.index[pairs[k]] for k in names])
     right = sims[np.arange(len(names)), want]
@@ -127,7 +127,9 @@ REAL_TOLERANCE = 1e-4
 def _worst_real_recall(compiled, c, w: torch.Tensor) -> tuple[float, str]:
     """The largest error (absolute, relative past 1: the traces' measure) with which
     connection ``c`` into a real register gives back a stored vector from its clean key,
-    computed in ``w``'s dtype, and that key."""
+    computed in ``w``'s dtype, and that key (grad32 X6: weights that require grad, a
+    network to differentiate, failed in numpy())."""
+    w = w.detach()
     pairs, keys = compiled.program.memories[c.name], compiled.codecs[c.src]
     names = [k for k in pairs if k in keys.index]
     x = torch.from_numpy(keys.patterns[[keys.index[k] for k in names]]).to(w)
@@ -302,7 +304,7 @@ def _follow_chains(compiled, rounds: int):
             names = [k for k in pairs if k in keys.index]
             mine = worst.get(c.src, {})
             x = np.stack([mine.get(k, keys.patterns[keys.index[k]]) for k in names])
-            acts = sigma(torch.from_numpy(x) @ compiled.weights[c.name].T.to(torch.float64)).numpy()
+            acts = sigma(torch.from_numpy(x) @ compiled.weights[c.name].detach().T.double()).numpy()
             sims = vals.similarities(acts)  # [K, S_dst]
             for i, k in enumerate(names):
                 y = pairs[k]
