@@ -9,6 +9,7 @@ import torch
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import compiled_restack, ik_table, machine_commands, restack_nvm
+from neurovm.experiments import rl
 from neurovm.nvm import fast_store_erase, store_erase_delta
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -248,3 +249,52 @@ def test_x6_a_compiled_network_whose_weights_require_grad_builds_and_differentia
     loss = sum((v.double() ** 2).sum() for _, v in run.outputs["x"][0])
     grads = torch.autograd.grad(loss, [compiled.weights[n] for n in ("f", "g", "h")])
     assert all(torch.isfinite(g).all() for g in grads) and grads[2].abs().max() > 0
+
+
+# --------------------------------------------------------------------------- X7
+
+
+def _policy(K: int = 4, T: int = 3):
+    means = torch.linspace(-0.3, 0.3, T * 6, dtype=torch.float64).view(T, 6).requires_grad_(True)
+    noise = 0.02 * np.random.default_rng(0).standard_normal((K, T, 6))
+    return means, noise, np.arange(K * T, dtype=np.float64).reshape(K, T) - 5.0
+
+
+@pytest.mark.parametrize("change, words", [
+    (lambda m, z, a: (m, z[:, :1], a), r"noise must be \[K, T, joints\]"),
+    (lambda m, z, a: (m, z[0], a), r"got \(3, 6\)"),
+    (lambda m, z, a: (m, z, a[0]), r"adv must be \[K, T\] = \(4, 3\)"),
+    (lambda m, z, a: (m, z, a[:, :1]), r"got \(4, 1\)"),
+    (lambda m, z, a: (m[0], z, a), "means must be a"),
+])
+def test_x7_the_policy_gradient_losses_refuse_shapes_that_broadcast(change, words):
+    """One motion's noise for every motion, or one advantage per motion for all episodes,
+    broadcast into a loss of another estimator, and training stepped along its gradient."""
+    m, z, a = change(*_policy())
+    with pytest.raises(ValueError, match=words):
+        rl.surrogate_loss(m, z, a, 0.02, 0.1)
+    theta = torch.zeros(np.shape(z), dtype=torch.float64)
+    with pytest.raises(ValueError, match=words.replace("noise", "theta")):
+        rl.clipped_surrogate_loss(m, theta, torch.zeros(theta.shape[:2], dtype=torch.float64),
+                                  a, 0.02, 0.2, 0.1)
+
+
+@pytest.mark.parametrize("epsilon", [0.0, -0.02, float("nan"), True])
+def test_x7_epsilon_must_be_above_0(epsilon):
+    m, z, a = _policy()
+    with pytest.raises(ValueError, match="epsilon must be a finite number above 0"):
+        rl.surrogate_loss(m, z, a, epsilon, 0.1)
+
+
+def test_x7_good_shapes_give_eq_18_and_ppo_its_first_epoch_gradient():
+    m, z, a = _policy()
+    (g,) = torch.autograd.grad(rl.surrogate_loss(m, z, a, 0.02, 0.1), m)
+    by_hand = -0.1 * (torch.from_numpy(a)[..., None] * torch.from_numpy(z) / 0.02**2).sum(0)
+    assert torch.allclose(g, by_hand)
+    theta = m.detach().unsqueeze(0) + torch.from_numpy(z)
+    old = rl.gaussian_log_prob(theta, m.detach().unsqueeze(0), 0.02)
+    with pytest.raises(ValueError, match=r"log_prob_old must be \[K, T\]"):
+        rl.clipped_surrogate_loss(m, theta, old[0], a, 0.02, 0.2, 0.1)
+    loss, ratio = rl.clipped_surrogate_loss(m, theta, old, a, np.float32(0.02), 0.2, 0.1)
+    assert torch.allclose(torch.autograd.grad(loss, m)[0], by_hand, rtol=1e-5)
+    assert torch.allclose(ratio, torch.ones_like(ratio), rtol=1e-4)

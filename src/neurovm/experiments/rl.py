@@ -27,6 +27,7 @@ not depend on earlier sampled actions: the world never feeds back into the machi
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 import torch
@@ -116,10 +117,33 @@ def surrogate_loss(means: torch.Tensor, noise: np.ndarray, adv: np.ndarray, epsi
         adv: R - b [K, T].
         scale: 1 / (P * K) for eq. 18's average over problems and episodes.
     """
+    check_policy_shapes(means, np.shape(noise), np.shape(adv), epsilon, "noise")
     # theta is a sample, a constant: the episodes ran with exactly these commands
     theta = means.detach().double().unsqueeze(0) + torch.as_tensor(noise, dtype=torch.float64)
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
     return -scale * (torch.as_tensor(adv, dtype=torch.float64) * logp).sum()
+
+
+def check_policy_shapes(means: torch.Tensor, samples: tuple, adv: tuple, epsilon: float,
+                        what: str) -> None:
+    """means [T, J], ``what`` (the noise or the sampled commands) [K, T, J], advantages
+    [K, T] and epsilon > 0 (grad32 X7: a [K, 1, J] noise, a [T] advantage or one motion's
+    noise for all broadcast into another estimator without a word; epsilon 0 was "math
+    domain error")."""
+    if not isinstance(means, torch.Tensor) or means.dim() != 2:
+        raise ValueError(f"means must be a [T, joints] tensor, got "
+                         f"{tuple(means.shape) if isinstance(means, torch.Tensor) else means!r:.40}")
+    K = samples[0] if len(samples) == 3 else None
+    if K is None or tuple(samples[1:]) != tuple(means.shape):
+        raise ValueError(f"{what} must be [K, T, joints] with [T, joints] = "
+                         f"{tuple(means.shape)} (one per episode, motion and joint), got "
+                         f"{tuple(samples)}")
+    if tuple(adv) != (K, means.shape[0]):
+        raise ValueError(f"adv must be [K, T] = {(K, means.shape[0])}, one per episode and "
+                         f"motion, got {tuple(adv)}")
+    if isinstance(epsilon, bool) or not (isinstance(epsilon, numbers.Real) and epsilon > 0
+                                         and math.isfinite(epsilon)):
+        raise ValueError(f"epsilon must be a finite number above 0, got {epsilon!r:.40}")
 
 
 # --------------------------------------------------------------------------- PPO (reference-facts §8)
@@ -144,6 +168,10 @@ def clipped_surrogate_loss(means: torch.Tensor, theta: torch.Tensor, log_prob_ol
     Returns:
         (loss, ratio [K, T] detached)
     """
+    check_policy_shapes(means, tuple(theta.shape), np.shape(adv), epsilon, "theta")
+    if tuple(log_prob_old.shape) != tuple(theta.shape[:2]):
+        raise ValueError(f"log_prob_old must be [K, T] = {tuple(theta.shape[:2])}, one per "
+                         f"episode and motion, got {tuple(log_prob_old.shape)}")
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
     ratio = torch.exp(logp - log_prob_old)
     a = torch.as_tensor(adv, dtype=torch.float64)
