@@ -298,3 +298,32 @@ def test_x7_good_shapes_give_eq_18_and_ppo_its_first_epoch_gradient():
     loss, ratio = rl.clipped_surrogate_loss(m, theta, old, a, np.float32(0.02), 0.2, 0.1)
     assert torch.allclose(torch.autograd.grad(loss, m)[0], by_hand, rtol=1e-5)
     assert torch.allclose(ratio, torch.ones_like(ratio), rtol=1e-4)
+
+
+# --------------------------------------------------------------------------- X8
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda: rl.rewards(np.ones(3), np.ones(1)), r"penalties must be \[K, T\]"),
+    (lambda: rl.advantages(np.ones((4, 3)), np.ones(3)), r"distance must be \[K\] = \(4,\)"),
+    (lambda: rl.advantages(np.ones((4, 3)), np.ones(2), 0.5), r"got \(2,\)"),
+    (lambda: rl.advantages(np.ones((4, 3)), 1.0), r"got \(\)"),
+    (lambda: rl.advantages(np.ones((4, 0)), np.ones(4)), "T >= 1"),
+    (lambda: rl.rewards_to_go(np.ones((4, 3)), 2.0), r"discount must be a number in \[0, 1\]"),
+    (lambda: rl.rewards_to_go(np.ones((4, 3)), float("nan")), "discount must be"),
+    (lambda: rl.advantages(np.ones((4, 3)), np.ones(4), -0.5), "discount must be"),
+    (lambda: rl.rewards_to_go(np.ones(3)), r"rewards must be \[K, T\]"),
+])
+def test_x8_the_reward_pieces_check_episode_shapes_and_discount(call, words):
+    """1-D penalties failed as "too many indices", a distance per motion as numpy's
+    broadcast error, one of another length or a scalar broadcast over the episodes, and a
+    discount of 2 grew the rewards-to-go without a word."""
+    with pytest.raises(ValueError, match=words):
+        call()
+
+
+def test_x8_good_episodes_still_give_eq_14_to_17():
+    pen = np.array([[0.1, 0.2], [0.3, 0.0]])
+    R = rl.rewards_to_go(rl.rewards(pen, np.array([1.0, 0.5])))
+    np.testing.assert_allclose(R, [[-1.3, -1.2], [-0.8, -0.5]])
+    np.testing.assert_allclose(rl.advantages(pen, np.array([1.0, 0.5])), R - R.mean(0))

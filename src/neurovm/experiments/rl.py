@@ -37,9 +37,27 @@ import torch
 
 def rewards(penalties: np.ndarray, distance: np.ndarray) -> np.ndarray:
     """Eq. 14: r_t = -rho_hat_t, and at the last motion also -d_sym.  [K, T] -> [K, T]."""
+    _check_episodes(penalties, distance)
     r = -np.asarray(penalties, dtype=np.float64).copy()
     r[:, -1] -= np.asarray(distance, dtype=np.float64)
     return r
+
+
+def _check_episodes(penalties, distance) -> None:
+    """(grad32 X8: 1-D penalties failed as "too many indices", a distance per motion as
+    numpy's broadcast error; a distance of another length was broadcast.)"""
+    shape = np.shape(penalties)
+    if len(shape) != 2 or shape[1] < 1:
+        raise ValueError(f"penalties must be [K, T] (episodes, motions), T >= 1, got {shape}")
+    if np.shape(distance) != (shape[0],):
+        raise ValueError(f"distance must be [K] = ({shape[0]},), one per episode, got "
+                         f"{np.shape(distance)}")
+
+
+def _check_discount(discount) -> None:
+    if isinstance(discount, bool) or not (isinstance(discount, numbers.Real)
+                                          and 0.0 <= discount <= 1.0):
+        raise ValueError(f"discount must be a number in [0, 1], got {discount!r:.40}")
 
 
 def rewards_to_go(r: np.ndarray, discount: float = 1.0) -> np.ndarray:
@@ -47,7 +65,10 @@ def rewards_to_go(r: np.ndarray, discount: float = 1.0) -> np.ndarray:
 
     ``discount`` 1 (the paper) is a reversed cumulative sum.
     """
+    _check_discount(discount)
     r = np.asarray(r, dtype=np.float64)
+    if r.ndim != 2:
+        raise ValueError(f"rewards must be [K, T] (episodes, motions), got {r.shape}")
     if discount == 1.0:
         return np.flip(np.cumsum(np.flip(r, axis=1), axis=1), axis=1).copy()
     R = np.zeros_like(r)
@@ -79,9 +100,11 @@ def advantages(penalties: np.ndarray, distance: np.ndarray,
     later motions' penalties add only their own noise to R_t: a shorter credit horizon cuts
     that variance (and ignores effects further ahead than about 1 / (1 - gamma) motions).
     """
+    _check_discount(penalty_discount)
     if penalty_discount == 1.0:
         R = rewards_to_go(rewards(penalties, distance))
     else:
+        _check_episodes(penalties, distance)
         pen = -np.asarray(penalties, dtype=np.float64)
         R = rewards_to_go(pen, penalty_discount) - np.asarray(distance, dtype=np.float64)[:, None]
     return R - baseline(R)[None, :]
