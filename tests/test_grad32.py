@@ -327,3 +327,34 @@ def test_x8_good_episodes_still_give_eq_14_to_17():
     R = rl.rewards_to_go(rl.rewards(pen, np.array([1.0, 0.5])))
     np.testing.assert_allclose(R, [[-1.3, -1.2], [-0.8, -0.5]])
     np.testing.assert_allclose(rl.advantages(pen, np.array([1.0, 0.5])), R - R.mean(0))
+
+
+# --------------------------------------------------------------------------- X9
+
+
+def test_x9_gradient_step_takes_one_scalar_loss_per_problem():
+    """A float term failed as "'float' object has no attribute 'requires_grad'", a vector
+    one in backward ("grad can be implicitly created only for scalar outputs")."""
+    from neurovm.experiments import tuning
+
+    w = torch.zeros(3, dtype=torch.float64, requires_grad=True)
+    opt = torch.optim.SGD([w], lr=0.5)
+    for terms in ([1.0, (w * 3).sum()], [w * 2, (w * 3).sum()], (w * 2).sum()):
+        with pytest.raises(TypeError, match="terms must be a list of 0-dim loss tensors"):
+            tuning.gradient_step(opt, {"ik": w}, terms)
+    assert torch.equal(w, torch.zeros(3, dtype=torch.float64))  # no step was taken
+    row = tuning.gradient_step(opt, {"ik": w}, [(w - 1).pow(2).sum(), None, (w + 1).sum()])
+    assert row["grad_norm_ik"] == pytest.approx(float(torch.ones(3).norm() * 1))
+    assert torch.allclose(w.detach(), torch.full((3,), 0.5, dtype=torch.float64))
+
+
+@pytest.mark.parametrize("call, words", [
+    (lambda: rl.split_half_cosine(torch.ones(3), torch.ones(4)), "one size, got 3 and 4"),
+    (lambda: rl.sample_noise(np.random.default_rng(0), 2, 3, -0.1), "epsilon must be"),
+    (lambda: rl.antithetic_noise(np.random.default_rng(0), 2, 3, 0.0), "epsilon must be"),
+])
+def test_x9_the_diagnostics_and_the_noise_check_their_arguments(call, words):
+    """Gradients of two sizes were torch's "inconsistent tensor size"; a negative epsilon
+    drew mirrored noise without a word."""
+    with pytest.raises(ValueError, match=words):
+        call()

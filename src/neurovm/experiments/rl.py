@@ -116,6 +116,7 @@ def advantages(penalties: np.ndarray, distance: np.ndarray,
 def sample_noise(rng: np.random.Generator, episodes: int, motions: int, epsilon: float,
                  joints: int = 6) -> np.ndarray:
     """eps * z with z ~ N(0, I): the exploration of ``episodes`` episodes.  [K, T, joints]."""
+    _check_epsilon(epsilon)
     return epsilon * rng.standard_normal((episodes, motions, joints))
 
 
@@ -164,6 +165,10 @@ def check_policy_shapes(means: torch.Tensor, samples: tuple, adv: tuple, epsilon
     if tuple(adv) != (K, means.shape[0]):
         raise ValueError(f"adv must be [K, T] = {(K, means.shape[0])}, one per episode and "
                          f"motion, got {tuple(adv)}")
+    _check_epsilon(epsilon)
+
+
+def _check_epsilon(epsilon) -> None:
     if isinstance(epsilon, bool) or not (isinstance(epsilon, numbers.Real) and epsilon > 0
                                          and math.isfinite(epsilon)):
         raise ValueError(f"epsilon must be a finite number above 0, got {epsilon!r:.40}")
@@ -237,6 +242,7 @@ def antithetic_noise(rng: np.random.Generator, episodes: int, motions: int, epsi
     Each is still a sample of N(0, eps^2 I), but the pair's first-order effects on the
     reward cancel in the baseline-subtracted estimate, lowering its variance.  [K, T, joints].
     """
+    _check_epsilon(epsilon)
     half = epsilon * rng.standard_normal(((episodes + 1) // 2, motions, joints))
     pairs = np.stack([half, -half], axis=1).reshape(-1, motions, joints)
     return pairs[:episodes]
@@ -253,6 +259,9 @@ def split_half_cosine(a: torch.Tensor, b: torch.Tensor) -> float:
     NaN when either is zero (nothing to compare).
     """
     a, b = a.double().ravel(), b.double().ravel()
+    if a.numel() != b.numel():  # (grad32 X9: torch's "inconsistent tensor size")
+        raise ValueError(f"the two gradients must have one size, got {a.numel()} and "
+                         f"{b.numel()} entries")
     na, nb = float(a.norm()), float(b.norm())
     if na == 0.0 or nb == 0.0:
         return math.nan

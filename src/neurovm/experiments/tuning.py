@@ -74,6 +74,12 @@ def gradient_step(optimizer: torch.optim.Optimizer, params: dict[str, torch.Tens
     ``grad_norm_c`` = |g| (Frobenius). ``after_step`` runs after the optimizer's step
     (``--freeze-keys``: the frozen keys put back).
     """
+    if not isinstance(terms, (list, tuple)) or any(
+            t is not None and not (isinstance(t, torch.Tensor) and t.dim() == 0) for t in terms):
+        # (grad32 X9: a float was "'float' object has no attribute 'requires_grad'", a
+        # vector "grad can be implicitly created only for scalar outputs")
+        raise TypeError("terms must be a list of 0-dim loss tensors (None for a problem "
+                        "without motions), one per problem")
     loss = torch.zeros((), dtype=torch.float64)
     for t in terms:
         if t is not None:
