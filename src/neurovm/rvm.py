@@ -81,7 +81,9 @@ class RVM:
         a = int(ipt)  # type: ignore[arg-type]
         code = self.program.code
         nxt = code[a] if a < len(code) else EMPTY
+        held = None  # what the input layers held before this tick's `in` wrote them
         if self.input_conns and not self.input_conns.isdisjoint(g.recalls):
+            held = {self.conns[c].src: st[self.conns[c].src] for c in self.input_conns}
             fault = self.read_inputs(g)
             if fault is not None:
                 return fault
@@ -91,13 +93,15 @@ class RVM:
             key = st[conn.src]
             older = self.frames.get(key, c) if c in self.frame_conns and key in self.mem[c] else c
             if older != c:
-                return (f"tick {self.tick_count}: recall of key {key!r} in {c} from an older"
-                        f" frame{_stale(c, key, older)}")
+                fault = (f"tick {self.tick_count}: recall of key {key!r} in {c} from an older"
+                         f" frame{_stale(c, key, older)}")
+                return _undo(st, held, fault)
             try:
                 new[conn.dst] = self.mem[c][key]  # type: ignore[index]
             except KeyError:
                 why = _why(c, key) or _why_unbound(conn, key)
-                return f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{why}"
+                fault = f"tick {self.tick_count}: recall of unbound key {key!r} in {c}{why}"
+                return _undo(st, held, fault)
         for c in g.stores:
             conn = self.conns[c]
             self.mem[c][st[conn.src]] = st[conn.dst]  # type: ignore[index]
@@ -163,6 +167,15 @@ class RVM:
             outputs=outs,
             seconds=time.perf_counter() - t0,
         )
+
+
+def _undo(state: dict[str, Value], held: dict[str, Value] | None, fault: str) -> str:
+    """A tick that faults changes nothing: put back what its `in` wrote into the input
+    layer, so the final registers are the trace's last row, as the NVM reports them
+    (trace32 X3: `in a | recall t` with t unbound left the symbol read in `__in`)."""
+    if held:
+        state.update(held)
+    return fault
 
 
 def _is_frame(connection: str) -> bool:
