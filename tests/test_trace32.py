@@ -39,3 +39,46 @@ def test_a_fault_in_a_tick_that_reads_input_leaves_the_registers_as_the_trace_sh
     assert first_divergence(rvm.trace, recorded.trace) is None
     assert recorded.final == rvm.final
 
+
+# a plastic table into a real register: the run stores under p0 only
+REAL_STORE = """\
+.register loc p0 p1 nil
+.real jnt 3
+.connection pose loc jnt
+.memory pose p0 [1,2.5,-0.3]
+.memory pose p1 [0,0,4]
+.memory pose nil [0,0,0]
+.connection keep loc jnt plastic
+main:
+    put loc p0
+    recall pose
+    store keep
+    halt
+"""
+
+
+def test_a_real_vector_only_the_second_run_holds_is_a_memory_divergence() -> None:
+    """X1: for a real table only the first argument's keys were compared, so a vector the
+    NVM held under a key the RVM never stored (crosstalk, drift) was called equal, while
+    the same two memories the other way round parted."""
+    import pytest
+
+    from neurovm.trace import first_memory_divergence
+
+    program = assemble(REAL_STORE)
+    rvm = run_rvm(program).memories
+    nvm = run_program(program, "nvm").memories
+    assert rvm == {"keep": {"p0": (1.0, 2.5, -0.3)}}  # the RVM lists what it stored
+    assert set(nvm["keep"]) == {"p0", "p1", "nil"}  # the NVM recalls every key: p1 ~0
+    assert first_memory_divergence(rvm, nvm) is None
+    drifted = {"keep": {**nvm["keep"], "p1": (0.0, 0.3, 0.0)}}
+    want = {"connection": "keep", "key": "p1", "expected": None, "got": [0.0, 0.3, 0.0]}
+    assert first_memory_divergence(rvm, drifted) == want
+    assert first_memory_divergence(drifted, rvm) == {**want, "expected": want["got"],
+                                                     "got": None}
+    assert first_memory_divergence({"keep": {}}, {"keep": {"p1": (9.0,)}})["key"] == "p1"
+    # an unset key on either side is the zero vector: ~0 there is no divergence
+    assert first_memory_divergence({"keep": {"p0": (0.0, 1e-9)}}, {}) is None
+    for bad in ([], None, "keep", {"keep": [("p0", (1.0,))]}):  # (a list was "equal")
+        with pytest.raises(TypeError, match="memories"):
+            first_memory_divergence(bad, {})

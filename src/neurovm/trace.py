@@ -294,14 +294,25 @@ def first_memory_divergence(expected: dict, got: dict, atol: float = 1e-4) -> di
     """The first (connection, key, expected, got) where two runs' final plastic memories
     differ (``RunResult.memories``), or None (valid29 F2: a key never stored read back
     another symbol on the NVM, with every tick's registers equal). A key missing on one side
-    holds nothing there (``None``); real vectors compare as :func:`first_divergence`'s."""
+    holds nothing there (``None``), a real table's the zero vector (an unset key recalls ~0:
+    either side's, trace32 X1: a vector under a key only ``got`` held was never compared);
+    real vectors compare as :func:`first_divergence`'s."""
+    from collections.abc import Mapping
+
+    for what, mem in (("expected", expected), ("got", got)):  # (a RunResult, a list: None)
+        if not (isinstance(mem, Mapping) and all(isinstance(t, Mapping) for t in mem.values())):
+            raise TypeError(f"{what} must be a run's memories (RunResult.memories: connection "
+                            f"-> key -> value), got {show(mem)}")
     atol = checked_tolerance(atol)
     for name in sorted(set(expected) | set(got)):
         a, b = expected.get(name, {}), got.get(name, {})
-        real = any(isinstance(v, tuple) for v in (*a.values(), *b.values()))
-        keys = sorted(a) if real else sorted(set(a) | set(b))  # (an unset real key: ~0)
-        for k in keys:
+        real = next((len(v) for v in (*a.values(), *b.values()) if isinstance(v, tuple)), None)
+        for k in sorted(set(a) | set(b)):
             x, y = a.get(k), b.get(k)
+            if real is not None:  # (an unset real key holds the zero vector)
+                zero = (0.0,) * real
+                if _same(zero if x is None else x, zero if y is None else y, atol):
+                    continue
             if not (x is not None and y is not None and _same(x, y, atol)) and x != y:
                 return {"connection": name, "key": k, "expected": None if x is None else _fmt(x),
                         "got": None if y is None else _fmt(y)}
