@@ -82,3 +82,34 @@ def test_a_real_vector_only_the_second_run_holds_is_a_memory_divergence() -> Non
     for bad in ([], None, "keep", {"keep": [("p0", (1.0,))]}):  # (a list was "equal")
         with pytest.raises(TypeError, match="memories"):
             first_memory_divergence(bad, {})
+
+
+def test_a_batch_s_first_divergence_sees_a_nan_and_vectors_of_another_length() -> None:
+    """X2: ``NVMRun.first_divergence`` (the vectorized check) compared real registers by
+    ``|want - got| > atol``, False for a NaN: weights that recall NaN into a real register
+    were no divergence there, where :func:`neurovm.trace.first_divergence` names the tick;
+    and an expected trace whose vectors have another length was torch's RuntimeError."""
+    import torch
+
+    program = assemble(REAL_STORE)
+    expected = run_rvm(program).trace
+    nvm = NVM(compile_program(program))
+    assert nvm.run(1, record=True).first_divergence(0, expected) is None
+    for bad in (float("nan"), float("inf")):
+        w = nvm.weights["pose"].clone()
+        w[0, :] = bad
+        run = nvm.run(1, weights={"pose": w}, record=True)
+        full = first_divergence(expected, run.trace(0))
+        assert full is not None and full["tick"] == 3 and full["register"] == "jnt"
+        fast = run.first_divergence(0, expected)
+        assert fast is not None  # (a NaN is equal to nothing, itself too: compare the rest)
+        assert {k: fast[k] for k in ("tick", "register", "expected")} == {
+            k: full[k] for k in ("tick", "register", "expected")}
+    shorter = assemble(REAL_STORE.replace(".real jnt 3", ".real jnt 2")
+                       .replace("[1,2.5,-0.3]", "[1,2.5]").replace("[0,0,4]", "[0,4]")
+                       .replace("[0,0,0]", "[0,0]"))
+    other = run_rvm(shorter).trace
+    with torch.no_grad():
+        got = nvm.run(1, record=True).first_divergence(0, other)
+    assert got == first_divergence(other, nvm.run(1, record=True).trace(0))
+    assert got is not None and got["register"] == "jnt" and got["tick"] == 0

@@ -120,7 +120,11 @@ class NVMRun:
             got = self.code_matrix(name)[:T, b]
             if name in self.nvm.real:
                 want = torch.tensor(col, dtype=got.dtype)
-                bad = ((want - got).abs() > atol).any(1)
+                if want.shape != got.shape:  # (vectors of another length: they part)
+                    return first_divergence(expected, self.trace(b), atol)
+                # within atol, else the full comparison decides (trace32 X2: `> atol` is
+                # False for a NaN, and a NaN joint angle was no divergence here)
+                bad = ~((want - got).abs() <= atol).all(1)
             else:
                 index = c.codecs[name].index
                 want = torch.tensor([index.get(v, -2) for v in col])  # type: ignore[arg-type]
