@@ -113,3 +113,42 @@ def test_a_batch_s_first_divergence_sees_a_nan_and_vectors_of_another_length() -
         got = nvm.run(1, record=True).first_divergence(0, other)
     assert got == first_divergence(other, nvm.run(1, record=True).trace(0))
     assert got is not None and got["register"] == "jnt" and got["tick"] == 0
+
+
+FAIL = {"bases": 7,
+        "start": [["b0", "b2", "b4"], [], ["b3"], [], ["b1"], [], []],
+        "goal": [["b0", "b4"], ["b1"], [], ["b2", "b3"], [], [], []]}
+
+
+def test_compare_compares_the_final_memories_too(tmp_path, monkeypatch) -> None:
+    """X4: `compare` checked the traces alone: an NVM whose final `obj_at` parted from the
+    RVM's, every tick's registers equal, was "traces equal" with exit 0 (`run --machine
+    both` has said "final memories differ", exit 1, since valid29 F2)."""
+    import json
+
+    from clihelp import invoke
+    from neurovm import episode
+
+    prob = tmp_path / "fail.json"
+    prob.write_text(json.dumps(FAIL))
+    code, out, _ = invoke("compare", str(prob), "--json")
+    got = json.loads(out)
+    assert code == 0 and got["traces_equal"] and got["memories_equal"]
+    assert got["first_memory_divergence"] is None
+    real = episode.run_machine
+
+    def run_machine(problem, which="rvm", *args, **kwargs):
+        res = real(problem, which, *args, **kwargs)
+        if which == "nvm":
+            res.memories["obj_at"] = {**res.memories["obj_at"], "l0_3": "b9"}
+        return res
+
+    monkeypatch.setattr(episode, "run_machine", run_machine)
+    code, out, _ = invoke("compare", str(prob), "--json")
+    got = json.loads(out)
+    assert code == 1 and got["traces_equal"] and not got["memories_equal"]
+    assert got["first_memory_divergence"]["connection"] == "obj_at"
+    assert got["first_memory_divergence"]["got"] == "b9"
+    code, _, err = invoke("compare", str(prob))
+    assert code == 1 and "traces equal at every tick" in err
+    assert "final memories differ: obj_at[l0_3] holds" in err and "b9 on the NVM" in err

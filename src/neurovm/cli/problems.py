@@ -87,22 +87,28 @@ def episode_summary(ep) -> str:
 def compare(problem, dtype, device, seed, as_json):
     """Run RVM and NVM on PROBLEM without physics and compare their traces tick by tick."""
     from neurovm.episode import run_machine
-    from neurovm.trace import first_divergence
+    from neurovm.trace import first_divergence, first_memory_divergence
 
     prob = solvable_problem(problem)
     r = run_machine(prob, "rvm", trace=True)
     n = run_machine(prob, "nvm", trace=True, dtype=dtype, device=device, seed=seed)
     div = first_divergence(r.trace, n.trace)
+    # the final plastic memories (obj_at, loc_of) too, as `run --machine both` compares them
+    # (trace32 X4: a run whose memories alone parted was "traces equal", exit 0)
+    mdiv = first_memory_divergence(r.memories, n.memories)
     out = {"rvm_ticks": r.ticks, "nvm_ticks": n.ticks, "traces_equal": div is None,
-           "first_divergence": div, "rvm_seconds": r.seconds, "nvm_seconds": n.seconds}
+           "first_divergence": div, "memories_equal": mdiv is None,
+           "first_memory_divergence": mdiv, "rvm_seconds": r.seconds, "nvm_seconds": n.seconds}
     if as_json:
         emit(out)
     else:
-        from neurovm.cli.programs import divergence_text
+        from neurovm.cli.programs import divergence_text, memory_divergence_text
 
         # (expl31 X5: the divergence was printed as a Python dict; in words, as `run`'s)
         say(f"RVM {r.ticks} ticks, NVM {n.ticks} ticks: {divergence_text(div)}")
-    if div is not None:
+        if mdiv is not None:
+            say(memory_divergence_text(mdiv))
+    if div is not None or mdiv is not None:
         sys.exit(1)
 
 

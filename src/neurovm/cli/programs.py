@@ -81,8 +81,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
         if machine == "both":
             say(divergence_text(div))
             if mdiv is not None:  # (valid29 F2: with every tick's registers equal)
-                say(f"final memories differ: {mdiv['connection']}[{mdiv['key']}] holds "
-                    f"{mdiv['expected']} on the RVM, {mdiv['got']} on the NVM")
+                say(memory_divergence_text(mdiv))
         _final_table(results)
     if div is not None or mdiv is not None or any(res.outcome != "halt" for res in results.values()):
         sys.exit(1)
@@ -102,6 +101,12 @@ def divergence_text(div: dict | None) -> str:
     else:
         what = f"{reg} holds {a} on the RVM, {b} on the NVM"
     return f"traces diverge at tick {t}: {what}"
+
+
+def memory_divergence_text(mdiv: dict) -> str:
+    """:func:`neurovm.trace.first_memory_divergence`'s answer (not None) in words."""
+    return (f"final memories differ: {mdiv['connection']}[{mdiv['key']}] holds "
+            f"{mdiv['expected']} on the RVM, {mdiv['got']} on the NVM")
 
 
 def _result_json(res, traced_program=None) -> dict:
