@@ -152,3 +152,44 @@ def test_compare_compares_the_final_memories_too(tmp_path, monkeypatch) -> None:
     code, _, err = invoke("compare", str(prob))
     assert code == 1 and "traces equal at every tick" in err
     assert "final memories differ: obj_at[l0_3] holds" in err and "b9 on the NVM" in err
+
+
+def test_a_written_trace_reads_back_equal(tmp_path) -> None:
+    """X5: ``Trace.to_json`` (and `run --trace --json`) wrote traces nothing read back; a
+    saved run could not be compared with ``first_divergence`` (a hand-made reader's lists
+    for real values were never equal to the tuples). ``Trace.from_json`` reads them."""
+    import json
+
+    import pytest
+
+    from clihelp import ROOT, invoke
+    from neurovm.asm import assemble_file
+    from neurovm.trace import Trace
+
+    echo = assemble_file(ROOT / "examples" / "echo.nasm")
+    real = assemble(REAL_STORE)
+    traces = [(echo, run_rvm(echo, inputs=["a", "b", "eof"]).trace),
+              (echo, run_program(echo, "nvm", inputs=["a"], record=True).trace),  # a fault
+              (echo, run_rvm(echo, inputs=["a", "b", "eof"], max_ticks=5).trace),  # limit
+              (real, run_program(real, "nvm", record=True).trace)]  # float32 vectors
+    for program, tr in traces:
+        for written in (tr.to_json(program), tr.to_json()):
+            back = Trace.from_json(json.loads(json.dumps(written)))
+            assert back == tr and first_divergence(tr, back) is None
+    src = tmp_path / "real.nasm"
+    src.write_text(REAL_STORE)
+    code, out, _ = invoke("run", str(src), "--machine", "both", "--trace", "--json")
+    got = json.loads(out)
+    assert code == 0
+    assert Trace.from_json(got["rvm"]["trace"]) == run_rvm(real).trace
+    assert Trace.from_json(got["nvm"]["trace"]) == traces[-1][1]
+    assert Trace.from_json(got["nvm"]["trace"]).value(3, "jnt") == traces[-1][1].value(3, "jnt")
+    window = {**traces[0][1].to_json(), "start": 0}  # as `neurovm trace --json` writes one
+    bad = [window, {"registers": ["a"], "rows": [{"values": [1], "gates": []}]},
+           {"registers": ["a"], "rows": [{"tick": 1, "values": ["x"], "gates": []}]},
+           {"registers": ["a"], "rows": [], "outcome": "boom"}]
+    for data in bad:
+        with pytest.raises(ValueError, match="not a trace as Trace.to_json writes it"):
+            Trace.from_json(data)
+    with pytest.raises(TypeError, match="registers and rows"):
+        Trace.from_json([])

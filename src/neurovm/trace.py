@@ -64,6 +64,44 @@ class Trace:
             "message": self.message,
         }
 
+    @classmethod
+    def from_json(cls, data: object) -> Trace:
+        """The trace :meth:`to_json` wrote (parsed JSON; a row's ``tick`` and ``source`` are
+        checked and dropped): equal to it, real values tuples again, a ``null`` in one NaN
+        (trace32 X5: nothing read a written trace back for :func:`first_divergence`)."""
+        def fail(why: str) -> ValueError:
+            return ValueError(f"not a trace as Trace.to_json writes it: {why}")
+
+        if not isinstance(data, dict) or not {"registers", "rows"} <= set(data):
+            raise TypeError(f"data must be a dict with registers and rows, got {show(data)}")
+        regs, rows = data["registers"], data["rows"]
+        if not (isinstance(regs, list) and all(isinstance(r, str) for r in regs)):
+            raise fail(f"registers {show(regs)}")
+        if "start" in data or not isinstance(rows, list):  # (`neurovm trace --json`)
+            raise fail("a window of rows (neurovm trace --start/--ticks), not a whole trace")
+        tr = cls(tuple(regs), outcome=data.get("outcome", "halt"), message=data.get("message", ""))
+        if tr.outcome not in ("halt", "fault", "limit") or not isinstance(tr.message, str):
+            raise fail(f"outcome {show(tr.outcome)}, message {show(tr.message)}")
+        for t, row in enumerate(rows):
+            vals = row.get("values") if isinstance(row, dict) else None
+            gates = row.get("gates") if isinstance(row, dict) else None
+            if (not isinstance(vals, list) or len(vals) != len(regs) or row.get("tick", t) != t
+                    or not (isinstance(gates, list) and all(isinstance(g, str) for g in gates))):
+                raise fail(f"row {t} {show(row)}")
+            tr.rows.append((tuple(_json_value(v, t) for v in vals), tuple(gates)))
+        return tr
+
+
+def _json_value(v: object, t: int) -> Value:
+    """One value of a written trace's row ``t``: a symbol, or a list of numbers (``null``:
+    a NaN or an infinity, which JSON cannot hold) read back as a tuple of floats."""
+    if isinstance(v, str):
+        return v
+    if isinstance(v, list) and all(x is None or (isinstance(x, (int, float))
+                                                 and not isinstance(x, bool)) for x in v):
+        return tuple(math.nan if x is None else float(x) for x in v)
+    raise ValueError(f"not a trace as Trace.to_json writes it: row {t} holds {show(v)}")
+
 
 @dataclass
 class RunResult:
