@@ -193,3 +193,20 @@ def test_a_written_trace_reads_back_equal(tmp_path) -> None:
             Trace.from_json(data)
     with pytest.raises(TypeError, match="registers and rows"):
         Trace.from_json([])
+
+
+def test_a_run_stopped_by_check_every_does_not_say_no_gate_was_open() -> None:
+    """X6: ``NVM.run(check_every=N)`` stopping where a register holds no symbol said
+    "no gate open at tick 3, register 'v' undecodable", though every tick had its gates
+    (the RVM: an unbound key at tick 2); it names the check now."""
+    program = assemble(".register k p q\n.register v u w nil\n.connection t k v\n"
+                       ".memory t p u\nmain:\n    put k q\n    recall t\n"
+                       + "    nop\n" * 6 + "    halt\n")
+    assert run_rvm(program).message.startswith("tick 2: recall of unbound key 'q' in t")
+    nvm = NVM(compile_program(program))
+    for every, tick in ((1, 3), (2, 4)):
+        res = nvm.run(1, check_every=every).result(0)
+        assert (res.ticks, res.outcome) == (tick, "fault")
+        assert "no gate open" not in res.message
+        assert res.message == (f"register 'v' undecodable at tick {tick} (check_every); a "
+                               "recorded run (--trace) finds the tick of the fault")

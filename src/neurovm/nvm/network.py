@@ -168,8 +168,8 @@ class NVM:
                 break
             s.set_gates(gnext)
             s.t += 1
-            if check_every and s.t % check_every == 0 and self._left_symbols(s):
-                s.ticks[0], s.outcome[0] = s.t, "fault"
+            if check_every and s.t % check_every == 0 and (off := self._left_symbols(s)):
+                s.ticks[0], s.outcome[0], s.extra["checked"] = s.t, "fault", off
                 break
         message = self._fault_message(s, fw, rec, streams[0])
         return NVMRun(self, batch, [t if t >= 0 else s.t for t in s.ticks], s.outcome, s.acts,
@@ -182,6 +182,9 @@ class NVM:
         """Instance 0's fault: its input run dry (fuzz24 B2: the cause, as the RVM names it,
         not "register 'r0' undecodable"), else the watch's or the recording's first bad write."""
         message = self._watched_fault(s, fw) if fw is not None else _recorded_fault(s, rec)
+        if off := s.extra.get("checked"):  # (trace32 X6: it said "no gate open at tick 3")
+            message = (f"register {off!r} undecodable at tick {s.t} (check_every); a recorded "
+                       "run (--trace) finds the tick of the fault")
         return (stream.dry_fault(s.ticks[0]) or message) if s.outcome[0] == "fault" else message
 
     @staticmethod
@@ -211,11 +214,11 @@ class NVM:
             rec.write(new, s.t)
         return gnext, new
 
-    def _left_symbols(self, s: tick.RunState) -> bool:
-        """Some symbolic register of instance 0 is undecodable now."""
+    def _left_symbols(self, s: tick.RunState) -> str | None:
+        """The first symbolic register of instance 0 that is undecodable now, or None."""
         codecs = self.compiled.codecs
-        return any(int(codecs[n].decode_batch(v[:1], margins=False)[0][0]) < 0
-                   for n, v in s.acts.items() if n in codecs and n not in self.real)
+        return next((n for n, v in s.acts.items() if n in codecs and n not in self.real
+                     and int(codecs[n].decode_batch(v[:1], margins=False)[0][0]) < 0), None)
 
     @staticmethod
     def _streams(B: int, inputs) -> list[InputStream]:
