@@ -210,3 +210,30 @@ def test_a_run_stopped_by_check_every_does_not_say_no_gate_was_open() -> None:
         assert "no gate open" not in res.message
         assert res.message == (f"register 'v' undecodable at tick {tick} (check_every); a "
                                "recorded run (--trace) finds the tick of the fault")
+
+
+def test_memories_given_to_the_rvm_are_checked_as_the_vectors_they_must_be() -> None:
+    """X8: ``run_rvm(program, memories=...)`` took a vector of strings, bools or NaN for a
+    real register (its trace then held ('a', 'b', 'c') in ``jnt``; ints stayed ints beside
+    the NVM's floats), said "must be 3 numbers" of [1, 2, 3], and a table given as a list,
+    or a connection named by a number, was an AttributeError or a KeyError."""
+    import math
+
+    import pytest
+
+    from neurovm.errors import NeurovmError
+
+    program = assemble(REAL_STORE)
+    res = run_rvm(program, memories={"pose": {"p0": (1, 2, 3)}})
+    assert res.trace.value(3, "jnt") == (1.0, 2.0, 3.0)
+    assert all(isinstance(x, float) for x in res.trace.value(3, "jnt"))
+    assert res.memories == {"keep": {"p0": (1.0, 2.0, 3.0)}}
+    for vector in [("a", "b", "c"), (True, 2, 3), (math.nan, 2, 3), (1, 2), [1, 2, 3]]:
+        with pytest.raises(NeurovmError, match=r"must be a tuple of 3 finite numbers, got"):
+            run_rvm(program, memories={"pose": {"p0": vector}})
+        with pytest.raises(NeurovmError, match=r"must be a tuple of 3 finite numbers"):
+            compile_program(program, memories={"pose": {"p0": vector}})
+    with pytest.raises(TypeError, match=r"memories\['pose'\] must be a dict"):
+        run_rvm(program, memories={"pose": [("p0", (1.0, 2.0, 3.0))]})
+    with pytest.raises(NeurovmError, match="unknown connection 5"):
+        run_rvm(program, memories={5: {}})

@@ -7,11 +7,12 @@ must reproduce tick for tick. Standard library only.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
 from neurovm.asm.program import Instruction, Program
-from neurovm.errors import NeurovmError, counted
+from neurovm.errors import NeurovmError, counted, show
 from neurovm.machine import Value
 from neurovm.trace import (
     DEFAULT_MAX_TICKS,
@@ -46,8 +47,8 @@ class RVM:
         self.conns = {c.name: c for c in program.connections}
         self.mem: dict[str, dict[str, Value]] = {k: dict(v) for k, v in program.memories.items()}
         for k, v in (memories or {}).items():
-            check_memories(program, k, v)
-            self.mem[k].update(v)
+            pairs = check_memories(program, k, v)  # (before self.mem[k]: 5 was a KeyError)
+            self.mem[k].update(pairs)
         self.state = initial_state(program, start)
         self.gates: Instruction = program.boot
         self.tick_count = 0
@@ -234,20 +235,35 @@ def run_rvm(program: Program, memories=None, start: str | None = None,
     return RVM(program, memories, start, inputs).run(**kw)
 
 
-def check_memories(program: Program, connection: str, pairs: dict[str, Value]) -> None:
-    """``memories=`` overrides must name a connection and fit its registers (user error)."""
+def check_memories(program: Program, connection: str, pairs: dict[str, Value]) -> dict:
+    """``memories=`` overrides must name a connection and fit its registers (user error);
+    the pairs as the machine holds them (a real vector a tuple of floats). trace32 X8: a
+    vector of strings, bools or NaN was taken (the trace then held ('a', 'b', 'c') in a
+    real register), and a list of pairs was an AttributeError."""
+    import numbers
+
     try:
         c = program.connection(connection)
-    except KeyError:
-        raise NeurovmError(f"memories: unknown connection {connection!r}") from None
+    except (KeyError, TypeError):
+        raise NeurovmError(f"memories: unknown connection {show(connection)}") from None
+    if not isinstance(pairs, dict):
+        raise TypeError(f"memories[{connection!r}] must be a dict of key -> value, got "
+                        f"{show(pairs)}")
     src, dst = program.register(c.src), program.register(c.dst)
     keys, vals = set(src.symbols or ()), set(dst.symbols or ())
+    out: dict[str, Value] = {}
     for k, v in pairs.items():
         if k not in keys:
             raise NeurovmError(f"memories: key {k!r} of {connection!r} is not a symbol of {c.src!r}")
         if dst.real:
-            if not isinstance(v, tuple) or len(v) != dst.size:
-                raise NeurovmError(f"memories: value of {connection!r}[{k!r}] must be"
-                                   f" {dst.size} numbers")
-        elif v not in vals:
-            raise NeurovmError(f"memories: value {v!r} of {connection!r} is not a symbol of {c.dst!r}")
+            if not (isinstance(v, tuple) and len(v) == dst.size and all(
+                    isinstance(x, numbers.Real) and not isinstance(x, bool) and math.isfinite(x)
+                    for x in v)):
+                raise NeurovmError(f"memories: value of {connection!r}[{k!r}] must be a tuple "
+                                   f"of {dst.size} finite numbers, got {show(v)}")
+            out[k] = tuple(float(x) for x in v)
+        elif not isinstance(v, str) or v not in vals:
+            raise NeurovmError(f"memories: value {show(v)} of {connection!r} is not a symbol of {c.dst!r}")
+        else:
+            out[k] = v
+    return out
