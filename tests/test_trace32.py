@@ -237,3 +237,37 @@ def test_memories_given_to_the_rvm_are_checked_as_the_vectors_they_must_be() -> 
         run_rvm(program, memories={"pose": [("p0", (1.0, 2.0, 3.0))]})
     with pytest.raises(NeurovmError, match="unknown connection 5"):
         run_rvm(program, memories={5: {}})
+
+
+def test_an_rvm_stopped_by_an_error_does_not_run_on_from_there() -> None:
+    """X9: ``RVM.run(on_tick=5)`` failed at the first tick with Python's "'int' object is
+    not callable"; and an RVM whose run an error stopped (``on_tick`` raising, an input no
+    register can hold) ran again from the tick it stopped at, its trace's row 0 that tick's
+    state (an RVM runs once, B30-A8)."""
+    import pytest
+
+    from clihelp import ROOT
+    from neurovm.asm import assemble_file
+    from neurovm.errors import NeurovmError
+    from neurovm.rvm import RVM
+
+    program = assemble_file(ROOT / "examples" / "countdown.nasm")
+    with pytest.raises(TypeError, match="on_tick must be a function"):
+        RVM(program).run(on_tick=5)
+    rvm = RVM(program)
+
+    def stop(tick: int, state: dict) -> None:
+        if tick == 3:
+            raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        rvm.run(on_tick=stop)
+    with pytest.raises(ValueError, match="an RVM runs once"):
+        rvm.run()
+    echo = assemble_file(ROOT / "examples" / "echo.nasm")
+    rvm = RVM(echo, inputs=["a", "zz"])
+    with pytest.raises(NeurovmError, match="input 'zz' for register 'r0'"):
+        rvm.run()
+    with pytest.raises(ValueError, match="an RVM runs once"):
+        rvm.run()
+    assert RVM(program).run(on_tick=lambda tick, state: None).ticks == 68

@@ -126,6 +126,11 @@ class RVM:
         max_ticks = checked_count(max_ticks, "max_ticks")
         trace = checked_bool(trace, "trace")  # (fuzz28 F1: "no" or NaN recorded a trace)
         outputs = checked_outputs(self.program, outputs)
+        if on_tick is not None and not callable(on_tick):  # (trace32 X9: a TypeError mid-run)
+            raise TypeError(f"on_tick must be a function (tick, state) -> None, got {show(on_tick)}")
+        # (trace32 X9: a run stopped by an error, an input symbol no `in` can hold or one
+        # on_tick raised, could be run on from where it stopped, its trace starting there)
+        self.ran = "stopped by an error"
         t0 = time.perf_counter()
         regs = tuple(r.name for r in self.program.registers)
         tr = Trace(regs) if trace else None
