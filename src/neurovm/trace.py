@@ -66,8 +66,8 @@ class Trace:
 
     @classmethod
     def from_json(cls, data: object) -> Trace:
-        """The trace :meth:`to_json` wrote (parsed JSON; a row's ``tick`` and ``source`` are
-        checked and dropped): equal to it, real values tuples again, a ``null`` in one NaN
+        """The trace :meth:`to_json` wrote (parsed JSON; a row's ``tick`` is checked, its
+        ``source`` dropped): equal to it, real values tuples again, a ``null`` in one NaN
         (trace32 X5: nothing read a written trace back for :func:`first_divergence`)."""
         def fail(why: str) -> ValueError:
             return ValueError(f"not a trace as Trace.to_json writes it: {why}")
