@@ -271,3 +271,27 @@ def test_an_rvm_stopped_by_an_error_does_not_run_on_from_there() -> None:
     with pytest.raises(ValueError, match="an RVM runs once"):
         rvm.run()
     assert RVM(program).run(on_tick=lambda tick, state: None).ticks == 68
+
+
+def test_a_recorded_episode_that_faults_keeps_only_the_poses_before_its_fault() -> None:
+    """X10: ``machine_commands(..., trace=True).result(i)`` put every pose write of the run
+    back into ``outputs["tar"]``, past the fault: with the ``to`` table zeroed the NVM's
+    result on docs/example.json faults at tick 71 with no joint command, and still listed
+    25 poses up to tick 579. Its outputs now end where the result's do, as
+    ``NVMRun.result`` filters them."""
+    import torch
+
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import machine_commands
+    from neurovm.episode.machine import restack_nvm
+
+    problem = Problem.from_json(FAIL)
+    nvm = restack_nvm(problem.bases, problem.max_height, "none")
+    weights = {"to": torch.zeros_like(nvm.weights["to"])}
+    res = machine_commands([problem], "nvm", weights=weights, trace=True).result(0)
+    assert res.outcome == "fault" and res.trace.ticks == res.ticks
+    assert all(t < res.ticks for t, _ in res.outputs["jnt"])
+    assert res.outputs["tar"] and all(t < res.ticks for t, _ in res.outputs["tar"])
+    assert all(isinstance(pose, str) for _, pose in res.outputs["tar"])
+    plain = machine_commands([problem], "nvm").result(0)  # compiled weights: every pose
+    assert plain.outcome == "halt" and len(plain.outputs["tar"]) == len(plain.outputs["jnt"])

@@ -317,7 +317,10 @@ def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, 
 
     def result(i: int) -> RunResult:
         res = run.result(i)
-        res.outputs["tar"] = poses[i]
+        # the pose symbols up to where the result's outputs end: a recorded instance that
+        # faulted keeps those before its fault, as its `jnt` (trace32 X10: every write was
+        # put back, 25 poses beside 0 joint commands for a fault at tick 71)
+        res.outputs["tar"] = poses[i][:len(res.outputs.get("tar", ()))]
         return res
 
     return MachineRun("nvm", problems, commands, list(run.ticks), list(run.outcome), run.seconds,
