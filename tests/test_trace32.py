@@ -295,3 +295,31 @@ def test_a_recorded_episode_that_faults_keeps_only_the_poses_before_its_fault() 
     assert all(isinstance(pose, str) for _, pose in res.outputs["tar"])
     plain = machine_commands([problem], "nvm").result(0)  # compiled weights: every pose
     assert plain.outcome == "halt" and len(plain.outputs["tar"]) == len(plain.outputs["jnt"])
+
+
+def test_memories_read_back_from_run_json_compare_as_the_runs_did(tmp_path) -> None:
+    """X11: the memories `run --json` prints hold real vectors as lists, and
+    ``first_memory_divergence`` compared lists exactly and as symbols: the two machines'
+    memories read back from one `run --machine both --json` (memories_equal: true) parted
+    at keep[p0] (-0.3 against float32's -0.30000007) and at keys only the NVM lists."""
+    import json
+
+    import pytest
+
+    from clihelp import invoke
+    from neurovm.trace import first_memory_divergence
+
+    src = tmp_path / "real.nasm"
+    src.write_text(REAL_STORE)
+    code, out, _ = invoke("run", str(src), "--machine", "both", "--json")
+    got = json.loads(out)
+    assert code == 0 and got["memories_equal"]
+    rvm, nvm = got["rvm"]["memories"], got["nvm"]["memories"]
+    assert nvm["keep"]["p0"] != rvm["keep"]["p0"]  # float32's -0.3 is not float64's
+    assert first_memory_divergence(rvm, nvm) is None
+    assert first_memory_divergence(rvm, run_program(assemble(REAL_STORE), "nvm").memories) is None
+    nvm["keep"]["p1"] = [0.0, 0.5, 0.0]
+    assert first_memory_divergence(rvm, nvm) == {"connection": "keep", "key": "p1",
+                                                 "expected": None, "got": [0.0, 0.5, 0.0]}
+    with pytest.raises(ValueError, match="neither a symbol nor a vector"):
+        first_memory_divergence({"keep": {"p0": 5}}, {})

@@ -57,12 +57,8 @@ class Trace:
             if program is not None:
                 row["source"] = source_at(self, program, t)
             rows.append(row)
-        return {
-            "registers": list(self.registers),
-            "rows": rows,
-            "outcome": self.outcome,
-            "message": self.message,
-        }
+        return {"registers": list(self.registers), "rows": rows, "outcome": self.outcome,
+                "message": self.message}
 
     @classmethod
     def from_json(cls, data: object) -> Trace:
@@ -92,14 +88,17 @@ class Trace:
         return tr
 
 
-def _json_value(v: object, t: int) -> Value:
-    """One value of a written trace's row ``t``: a symbol, or a list of numbers (``null``:
-    a NaN or an infinity, which JSON cannot hold) read back as a tuple of floats."""
-    if isinstance(v, str):
+def _json_value(v: object, t: int | None = None) -> Value:
+    """One value of a written trace's row ``t`` (None: of written memories, as `run --json`
+    prints them): a symbol, or a list of numbers (``null``: a NaN or an infinity, which JSON
+    cannot hold) read back as a tuple of floats."""
+    if isinstance(v, (str, tuple)):
         return v
     if isinstance(v, list) and all(x is None or (isinstance(x, (int, float))
                                                  and not isinstance(x, bool)) for x in v):
         return tuple(math.nan if x is None else float(x) for x in v)
+    if t is None:
+        raise ValueError(f"memories: {show(v)} is neither a symbol nor a vector")
     raise ValueError(f"not a trace as Trace.to_json writes it: row {t} holds {show(v)}")
 
 
@@ -342,8 +341,8 @@ def first_memory_divergence(expected: dict, got: dict, atol: float = 1e-4) -> di
             raise TypeError(f"{what} must be a run's memories (RunResult.memories: connection "
                             f"-> key -> value), got {show(mem)}")
     atol = checked_tolerance(atol)
-    for name in sorted(set(expected) | set(got)):
-        a, b = expected.get(name, {}), got.get(name, {})
+    for name in sorted(set(expected) | set(got)):  # (lists: memories read back from JSON)
+        a, b = ({k: _json_value(v) for k, v in m.get(name, {}).items()} for m in (expected, got))
         real = next((len(v) for v in (*a.values(), *b.values()) if isinstance(v, tuple)), None)
         for k in sorted(set(a) | set(b)):
             x, y = a.get(k), b.get(k)
