@@ -21,6 +21,8 @@ and ``--resume`` refuses a file written under another one.
 from __future__ import annotations
 
 import json
+import numbers
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -261,18 +263,23 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # (fuzz16 A4/B1: seed=True, 2**64, blocks=[3, 3], trials=1.5 were taken, or failed
     # after the folder was made; here as the command line takes them, before any file)
     if not isinstance(blocks, (list, tuple)) or len(set(blocks)) != len(blocks) or not all(
-            type(b) is int for b in blocks):
+            isinstance(b, numbers.Integral) and not isinstance(b, bool) for b in blocks):
         raise NeurovmError(f"--blocks: distinct block counts expected, got {blocks!r:.60}")
-    check_blocks(list(blocks))
-    if checked_count(trials, "trials", 1) > limits.MAX_TRIALS:
+    blocks = [int(b) for b in blocks]  # (numpy integers as the ints they are: X1)
+    check_blocks(blocks)
+    # (validate32 X1: numpy integers passed these checks and were used as given: the seed
+    # failed the first record's JSON, the trials the summary's, after the work; the checked
+    # values, plain ints, are the ones used)
+    if (trials := checked_count(trials, "trials", 1)) > limits.MAX_TRIALS:
         raise NeurovmError(f"--trials must be at most {limits.MAX_TRIALS}, got {trials}")
-    if checked_count(seed, "seed") > limits.MAX_SEED:
+    if (seed := checked_count(seed, "seed")) > limits.MAX_SEED:
         raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
-    if workers is not None and checked_count(workers, "workers") < 1:
+    if workers is not None and (workers := checked_count(workers, "workers")) < 1:
         raise NeurovmError(f"--workers must be at least 1, got {workers}")
     if not isinstance(world, WorldSetting):
         raise TypeError(f"world must be a WorldSetting (neurovm.sim.perturb.parse_world), "
                         f"got {world!r:.40}")
+    _check_call(out, resume, progress)
     out = Path(out)
     if workers is None and backend == "local":
         workers = default_workers()
@@ -330,6 +337,20 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         summary["wall_seconds"] = time.perf_counter() - t0  # figures included
         write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2, allow_nan=False) + "\n")
         return summary
+
+
+def _check_call(out: object, resume: object, progress: object) -> None:
+    """The other arguments of :func:`run_validation`, checked before any work (validate32
+    X1: a progress that is not callable failed after the first trial, resume="no" resumed)."""
+    if not isinstance(out, (str, os.PathLike)):
+        raise TypeError(f"out must be a folder name, got {out!r:.40}")
+    if not os.fspath(out):
+        raise ValueError("out must be a folder name, got an empty one")
+    if not isinstance(resume, bool):
+        raise TypeError(f"resume must be True or False, got {resume!r:.40}")
+    if progress is not None and not callable(progress):
+        raise TypeError(f"progress must be a function of (done, total) or None, got "
+                        f"{progress!r:.40}")
 
 
 def records_in_order(records: list[dict], blocks: list[int], trials: int) -> list[dict]:

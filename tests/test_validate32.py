@@ -1,0 +1,50 @@
+"""Held-out campaign validate32: the validation experiment (`neurovm validate`, paper §4.1)
+against an independent recount.
+
+X1: run_validation took numpy integers (and a progress that is not callable, a resume that
+    is not a bool) through its up-front checks, then failed after the work had started.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from neurovm.experiments.validate import run_validation, trial_problem
+
+
+def test_x1_numpy_integers_are_the_counts_they_hold(tmp_path):
+    """X1: seed=np.int64(3) ran a trial, then its record was not JSON (no line, no summary);
+    trials=np.int64(1) ran every trial and failed at the summary; blocks=[np.int64(2)]
+    was 'distinct block counts expected'. They are now the plain ints they hold."""
+    out = tmp_path / "v"
+    summary = run_validation(out, [np.int64(2)], np.int64(1), np.int64(3), np.int64(1))
+    assert summary["blocks"] == [2] and summary["trials_per_block_count"] == 1
+    assert summary["seed"] == 3 and summary["workers"] == 1
+    assert summary["overall"]["completed"] == 1
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summary))
+    (line,) = (out / "trials.jsonl").read_text().splitlines()
+    rec = json.loads(line)
+    assert (rec["blocks"], rec["index"], rec["seed"]) == (2, 0, 3)
+    assert rec["problem"] == trial_problem(3, 2, 0).to_json()
+    assert len(list((out / "figures").glob("*.png"))) == 6
+
+
+@pytest.mark.parametrize(("kwargs", "needle"), [
+    ({"progress": 5}, "progress must be a function"),
+    ({"resume": "no"}, "resume must be True or False"),
+    ({"resume": 1}, "resume must be True or False"),
+    ({"out": None}, "out must be a folder name"),
+    ({"out": 7}, "out must be a folder name"),
+])
+def test_x1_other_arguments_are_refused_before_any_work(tmp_path, kwargs, needle):
+    """X1: progress=5 ran the first trial and wrote its line before "'int' object is not
+    callable"; resume="no" resumed; out=None was pathlib's message. Each is now a
+    TypeError naming the argument, and nothing is written."""
+    args = {"out": tmp_path / "v", "blocks": [2], "trials": 1, "workers": 1, **kwargs}
+    with pytest.raises(TypeError, match=needle):
+        run_validation(**args)
+    assert not list(tmp_path.iterdir())
