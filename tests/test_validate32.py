@@ -3,16 +3,20 @@ against an independent recount.
 
 X1: run_validation took numpy integers (and a progress that is not callable, a resume that
     is not a bool) through its up-front checks, then failed after the work had started.
+X2: the first trial of each worker process timed one-time set-up (the pose table, the NVM's
+    build, torch's import on Ray) as its episodes' seconds.
 """
 
 from __future__ import annotations
 
+import functools
 import json
+import time
 
 import numpy as np
 import pytest
 
-from neurovm.experiments.validate import run_validation, trial_problem
+from neurovm.experiments.validate import run_trial, run_validation, trial_problem
 
 
 def test_x1_numpy_integers_are_the_counts_they_hold(tmp_path):
@@ -48,3 +52,27 @@ def test_x1_other_arguments_are_refused_before_any_work(tmp_path, kwargs, needle
     with pytest.raises(TypeError, match=needle):
         run_validation(**args)
     assert not list(tmp_path.iterdir())
+
+
+def test_x2_a_process_first_trial_does_not_time_its_set_up(monkeypatch):
+    """X2: a fresh worker's first trial timed the NVM's build (torch's import with it: on
+    Ray 2.5 s of a 0.2 s NVM episode, "NVM 99 ticks/s with physics" against the RVM's 620)
+    and the pose table's load as episode seconds. Here both are made slow (3 s each, on
+    first use, as a cold process's are); the episodes' seconds do not hold them."""
+    from neurovm.episode import machine
+    from neurovm.sim import ik
+
+    def slow_once(real):
+        @functools.cache
+        def slow(*args):
+            time.sleep(3.0)
+            return real(*args)
+        return slow
+
+    monkeypatch.setattr(machine, "_restack_nvm", slow_once(machine._restack_nvm))
+    monkeypatch.setattr(ik, "_cached_table", slow_once(ik._cached_table))
+    rec = run_trial(0, 2, 0, trial_problem(0, 2, 0).to_json())
+    assert rec["traces_equal"] and rec["ticks_equal"]
+    assert rec["nvm_seconds"] < 2.5, rec["nvm_seconds"]
+    assert rec["rvm_seconds"] < 2.5, rec["rvm_seconds"]
+    assert rec["trial_seconds"] >= 3.0  # (the set-up is the trial's, not an episode's)

@@ -89,7 +89,7 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
     """One trial: both machines on one problem in PyBullet, plus the trace comparison;
     ``world``: the setting's spec (both episodes under the trial's world seed)."""
     from neurovm.blocks.problem import Problem
-    from neurovm.episode import process_world, run_machine, solve
+    from neurovm.episode import ik_table, process_world, restack_nvm, run_machine, solve
     from neurovm.trace import first_divergence
 
     t0 = time.perf_counter()
@@ -97,6 +97,11 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
     setting = parse_world(world)
     # one per worker process, reset for each episode
     physical = process_world(problem.bases, setting)
+    # (validate32 X2) what a process does once, before its first timed episodes: the pose
+    # table and the NVM (torch's import with it), both cached; else a worker's first trial
+    # timed them as its episodes' (a Ray worker's first NVM episode 2.5 s, not 0.2)
+    ik_table(SIM, problem.bases, problem.max_height)
+    restack_nvm(problem.bases, problem.max_height, SIM)
     ws = None if setting.is_default else world_seed(seed, blocks, index)
     rvm, _ = solve(problem, "rvm", SIM, world=physical, world_seed=ws)
     nvm, _ = solve(problem, "nvm", SIM, world=physical, world_seed=ws)
