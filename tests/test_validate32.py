@@ -76,3 +76,32 @@ def test_x2_a_process_first_trial_does_not_time_its_set_up(monkeypatch):
     assert rec["nvm_seconds"] < 2.5, rec["nvm_seconds"]
     assert rec["rvm_seconds"] < 2.5, rec["rvm_seconds"]
     assert rec["trial_seconds"] >= 3.0  # (the set-up is the trial's, not an episode's)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder"])
+def test_x3_a_trials_file_that_is_no_file_is_refused_without_resume(tmp_path, kind):
+    """X3: without --resume a FIFO in place of trials.jsonl was opened to append records
+    and waited on for ever (for a reader); a folder there "already holds trials: use
+    --resume". Both are now refused in one line, exit 2, before any work."""
+    import os
+    import subprocess
+    import sys
+
+    out = tmp_path / "v"
+    out.mkdir()
+    if kind == "fifo":
+        os.mkfifo(out / "trials.jsonl")
+    else:
+        (out / "trials.jsonl").mkdir()
+    try:
+        p = subprocess.run([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "2",
+                            "--trials", "1", "--workers", "1", "--out", str(out)],
+                           check=False, capture_output=True, text=True, timeout=90)
+    except subprocess.TimeoutExpired:
+        pytest.fail("validate waited on the trials file")
+    assert p.returncode == 2, p.stderr[-500:]
+    err = p.stderr.strip().splitlines()
+    assert len(err) == 1 and "trials.jsonl" in err[0], err
+    assert ("is not a regular file" if kind == "fifo" else "is a folder") in err[0]
+    assert "already holds trials" not in err[0]
+    assert sorted(q.name for q in out.iterdir()) == ["trials.jsonl"]

@@ -292,7 +292,9 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
     start_backend(backend, address)
-    files = (SUMMARY_FILE, *(f"figures/{n}.png" for n in FIGURES))  # trials: read_trials
+    # (validate32 X3: trials.jsonl too; a FIFO there was opened to append, without
+    # --resume, and waited on for ever; a folder there "already held trials")
+    files = (TRIALS_FILE, SUMMARY_FILE, *(f"figures/{n}.png" for n in FIGURES))
     check_result_folder(out, "validate", files, ("figures",))  # (fuzz26 A15: figures too)
     make_out_dir(out)
     with folder_lock(out):
