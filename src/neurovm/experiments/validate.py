@@ -292,13 +292,15 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
     # machine's count); the summary records the backend beside the number
     t0 = time.perf_counter()
     start_backend(backend, address)
-    # (validate32 X3: trials.jsonl too; a FIFO there was opened to append, without
-    # --resume, and waited on for ever; a folder there "already held trials")
-    files = (TRIALS_FILE, SUMMARY_FILE, *(f"figures/{n}.png" for n in FIGURES))
+    files = (SUMMARY_FILE, *(f"figures/{n}.png" for n in FIGURES))  # trials: read_trials
     check_result_folder(out, "validate", files, ("figures",))  # (fuzz26 A15: figures too)
     make_out_dir(out)
     with folder_lock(out):
         path = out / TRIALS_FILE
+        if not resume and (path.is_dir() or path.exists() and not path.is_file()):
+            # (validate32 X3: a FIFO there was opened to append and waited on for ever; a
+            # folder "already held trials"): refused as --resume's read refuses them
+            read_trials(path)
         if path.exists() and path.stat().st_size > 0 and not resume:
             raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
         existing = read_trials(path, repair=True) if resume else []
