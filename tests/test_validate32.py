@@ -105,3 +105,58 @@ def test_x3_a_trials_file_that_is_no_file_is_refused_without_resume(tmp_path, ki
     assert ("is not a regular file" if kind == "fifo" else "is a folder") in err[0]
     assert "already holds trials" not in err[0]
     assert sorted(q.name for q in out.iterdir()) == ["trials.jsonl"]
+
+
+def _placed_states(blocks: int, bases: int = 7, height: int = 3) -> dict[tuple, float]:
+    """Every placement the paper's sampler makes (block n's tower, in block order) with its
+    probability: each block on a tower chosen uniformly among those not yet full."""
+    from collections import Counter
+
+    out = {(): 1.0}
+    for _ in range(blocks):
+        grown: dict[tuple, float] = {}
+        for placed, p in out.items():
+            heights = Counter(placed)
+            free = [k for k in range(bases) if heights[k] < height]
+            for k in free:
+                grown[placed + (k,)] = grown.get(placed + (k,), 0.0) + p / len(free)
+        out = grown
+    return out
+
+
+def _pairs_of(placed: tuple) -> frozenset:
+    top: dict[int, int] = {}
+    pairs = set()
+    for b, k in enumerate(placed):
+        if k in top:
+            pairs.add((top[k], b))
+        top[k] = b
+    return frozenset(pairs)
+
+
+def test_x4_the_readme_says_how_much_distance_zero_leaves_out_of_distinct_pairs():
+    """X4: the paper's "distinct start and goal states" is drawn as symbolic distance > 0,
+    which the README did not say; of the pairs distinct as placed it leaves out 66 % at 3
+    blocks. The README's figures are those an exact enumeration gives, and the sampler
+    never draws a pair of distance 0."""
+    import re
+    from pathlib import Path
+
+    from neurovm.blocks.distance import symbolic_distance
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    m = re.search(r"distinct as placed, it leaves out ([\d.]+) % at 3 blocks, ([\d.]+) % at 4, "
+                  r"([\d.]+) % at 5", readme)
+    assert m, "the README says what the distance > 0 condition leaves out"
+    for blocks, quoted in zip((3, 4, 5), m.groups()):
+        states = _placed_states(blocks)
+        by_pairs: dict[frozenset, float] = {}
+        for placed, p in states.items():
+            by_pairs[_pairs_of(placed)] = by_pairs.get(_pairs_of(placed), 0.0) + p
+        solved = sum(ps * sum(pg for g, pg in by_pairs.items() if g <= s)
+                     for s, ps in by_pairs.items())  # start holds every goal pair
+        same = sum(p * p for p in states.values())  # start and goal placed alike
+        assert f"{100 * (solved - same) / (1 - same):.1f}" == quoted, blocks
+    for i in range(300):
+        p = trial_problem(0, 3, i)
+        assert symbolic_distance(p.goal, p.start) > 0
