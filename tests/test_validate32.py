@@ -160,3 +160,22 @@ def test_x4_the_readme_says_how_much_distance_zero_leaves_out_of_distinct_pairs(
     for i in range(300):
         p = trial_problem(0, 3, i)
         assert symbolic_distance(p.goal, p.start) > 0
+
+
+def test_x6_a_run_two_levels_down_is_found_before_anything_is_written(tmp_path):
+    """X6: `validate --out D` with a validate run in D/a/b was taken (only D's own
+    subfolders were looked at); afterwards that run's --resume was refused, as lying in a
+    validate folder. A run at any depth below --out is now refused first, as one level
+    down was, and nothing is written."""
+    from clihelp import invoke
+
+    out = tmp_path / "d"
+    inner = out / "a" / "b"
+    inner.mkdir(parents=True)
+    (inner / "trials.jsonl").write_text("")
+    code, _, err = invoke("validate", "--blocks", "2", "--trials", "1", "--workers", "1",
+                          "--out", str(out))
+    assert code == 2, err[-500:]
+    assert len(err.strip().splitlines()) == 1
+    assert "holds a/b, a `neurovm validate` folder" in err
+    assert sorted(p.name for p in out.iterdir()) == ["a"]

@@ -73,14 +73,35 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
             raise NeurovmError(f"--out {show_path(out)} lies in a `neurovm {mark[1]}` folder "
                                f"({show_path(up)} holds {mark[0]}): give `{command}` a folder "
                                "of its own")
-    for child in sorted(out.iterdir()) if out.is_dir() else ():  # (fuzz21 B2: a run in the
-        if command == "train --repeats" and REPEAT.fullmatch(child.name):  # folder made its
-            continue  # subfolders' runs refuse their own --resume; its repeats are its own)
-        if child.is_dir() and not child.is_symlink() and (mark := made_by(child)) is not None:
-            raise NeurovmError(f"--out {show_path(out)} holds {show_path(child.name)}, a `neurovm "
-                               f"{mark[1]}` folder: give `{command}` a folder of its own (the "
-                               "run inside could not be resumed)")
+    # (fuzz21 B2: a run in the folder made its subfolders' runs refuse their own --resume;
+    # validate32 X6: a run two levels down was not looked for)
+    if (found := _run_below(out, command)) is not None:
+        raise NeurovmError(f"--out {show_path(out)} holds {show_path(found[0])}, a `neurovm "
+                           f"{found[1][1]}` folder: give `{command}` a folder of its own (the "
+                           "run inside could not be resumed)")
     check_written_files(out, files, folders)
+
+
+def _run_below(out: Path, command: str, limit: int = 2_000) -> tuple[Path, tuple] | None:
+    """The shallowest folder below ``out`` (at any depth, links not followed, at most
+    ``limit`` folders looked at) that holds an experiment's results: its path relative to
+    ``out`` and its mark; a ``train --repeats`` folder's own ``repeat-<r>`` runs excepted."""
+    todo, seen = [Path()], 0
+    while todo and seen < limit:
+        here = todo.pop(0)
+        try:
+            children = sorted(c for c in (out / here).iterdir()
+                              if c.is_dir() and not c.is_symlink())
+        except OSError:  # (no folder yet, or one this user cannot list)
+            continue
+        for child in children:
+            if not here.parts and command == "train --repeats" and REPEAT.fullmatch(child.name):
+                continue
+            seen += 1
+            if (mark := made_by(child)) is not None:
+                return here / child.name, mark
+            todo.append(here / child.name)
+    return None
 
 
 #: What the runs of one configuration may differ in: the seed (repeat r runs S + r) and how
