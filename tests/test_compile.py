@@ -151,7 +151,8 @@ def test_small_random_layer_warns_or_is_refused_by_its_margin() -> None:
     # x1: a stored association recalls the wrong symbol from its own clean key: refused
     tiny = assemble(RANDOM.format(size="x1"), "r.nasm")
     with pytest.raises(CapacityError, match=r"layer 'num' \(9 random neurons, 9 symbols\) is too "
-                       r"small: .* margin -0\.57 \(a wrong symbol or none\)"):
+                       r"small: .* margin -0\.82 \(a wrong symbol or none\)"):  # (cap32 X1:
+        # 'n4' recalls none, at 0.5 - 0.82 = -0.32; -0.57 was another key's wrong symbol)
         compile_program(tiny, seed=0)
     with pytest.warns(CapacityWarning, match="a wrong symbol or none"):  # asked only to warn
         broken = compile_program(tiny, seed=0, strict_capacity=False)

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from neurovm.errors import NeurovmError
+from neurovm.nvm.codec import DECODE_THRESHOLD
 from neurovm.nvm.learning import TANH1, sigma
 
 #: Smallest decoding margin (best minus second similarity) accepted without a warning.
@@ -60,6 +61,9 @@ def recall_margins(compiled, connection: str) -> tuple[float, str | None]:
     right = sims[np.arange(len(names)), want]
     sims[np.arange(len(names)), want] = -np.inf
     margin = right - sims.max(1) if sims.shape[1] > 1 else right + 1.0
+    # a recall no better than DECODE_THRESHOLD names no symbol, however far the others lie
+    # (cap32 X1: 'yes' alone at 0.37, margin 1.37; 'a' at 0.08 beside 'b' at -1.08: exit 0)
+    margin = np.where(right <= DECODE_THRESHOLD, np.minimum(margin, right - DECODE_THRESHOLD), margin)
     i = int(np.argmin(margin))
     return float(margin[i]), names[i]
 

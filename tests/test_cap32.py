@@ -1,0 +1,39 @@
+"""cap32: a held-out campaign on the capacity rules and the codecs (oracle: the RVM)."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from neurovm.asm import assemble
+from neurovm.nvm import NVM, CapacityError, compile_program
+from neurovm.rvm import run_rvm
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+def _table(keys: int, neurons: int, values: list[str], value_neurons: int, put: str) -> str:
+    lines = [".register k " + " ".join(f"k{i}" for i in range(keys)),
+             ".register v " + " ".join(values), ".connection f k v"]
+    lines += [f".memory f k{i} {values[i % len(values)]}" for i in range(keys)]
+    lines += [f".codec k random {neurons}", f".codec v random {value_neurons}",
+              f"put k {put}", "recall f", "halt"]
+    return "\n".join(lines) + "\n"
+
+
+# X1: a clean key whose recall is no closer than 0.5 to any symbol (undecodable: the NVM
+# faults) was passed as long as the other symbols lay further off still
+@pytest.mark.parametrize("values, put, seed", [(["yes"], "k3", 0), (["a", "b"], "k0", 8),
+                                               (["a", "b"], "k1", 41)])
+def test_x1_an_undecodable_recall_is_refused(values, put, seed):
+    text = _table(6 if seed < 41 else 16, 8 if seed < 41 else 16, values, 4, put)
+    p = assemble(text)
+    assert run_rvm(p).outcome == "halt"
+    with pytest.raises(CapacityError, match=r"connection 'f' recalls key 'k\d+' with decoding "
+                       r"margin -[0-9.]+ \(a wrong symbol or none\)"):
+        compile_program(p, seed=seed)
+    with pytest.warns(UserWarning, match="a wrong symbol or none"):
+        loose = compile_program(p, seed=seed, strict_capacity=False)
+    assert NVM(loose).run(1).result(0).outcome == "fault"  # (the rule is right: it parts)
+
