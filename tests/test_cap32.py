@@ -37,3 +37,41 @@ def test_x1_an_undecodable_recall_is_refused(values, put, seed):
         loose = compile_program(p, seed=seed, strict_capacity=False)
     assert NVM(loose).run(1).result(0).outcome == "fault"  # (the rule is right: it parts)
 
+
+# X2: Codec and hadamard, public, took or tripped over what no codec is built from
+@pytest.mark.parametrize("kwargs, error, words", [
+    ({"size": 0, "kind": "random"}, ValueError, "codec size must be at least 1, got 0"),
+    ({"size": -3, "kind": "random"}, ValueError, "codec size must be at least 1, got -3"),
+    ({"size": 3.5, "kind": "random"}, TypeError, "codec size must be an integer or None"),
+    ({"size": 2.0}, TypeError, "codec size must be an integer or None, got 2.0"),
+    ({"size": True}, TypeError, "codec size must be an integer or None, got True"),
+    ({"size": "4"}, TypeError, "codec size must be an integer or None, got '4'"),
+    ({"kind": "hadamrd"}, ValueError, "codec kind must be 'hadamard' or 'random'"),
+    ({"symbols": "ab"}, TypeError, "symbols must be a tuple or list of strings, got 'ab'"),
+    ({"symbols": None}, TypeError, "symbols must be a tuple or list of strings, got None"),
+    ({"symbols": ("a", "a")}, ValueError, "symbols must be distinct"),
+    ({"rng": 5}, TypeError, "rng must be a numpy.random.Generator or None, got int"),
+    ({"size": 2**40, "kind": "random"}, ValueError, "over the build limit"),
+    ({"size": 2**62}, ValueError, "over the build limit"),
+])
+def test_x2_codec_arguments_are_checked(kwargs, error, words):
+    from neurovm.nvm import Codec
+
+    args = {"symbols": ("a", "b"), **kwargs}
+    with pytest.raises(error, match=re.escape(words)) as got:
+        Codec(**args)
+    assert "\n" not in str(got.value)
+
+
+@pytest.mark.parametrize("n, error, words", [
+    (2.0, TypeError, "Hadamard size must be an integer, got 2.0"),
+    ("4", TypeError, "Hadamard size must be an integer, got '4'"),
+    (True, TypeError, "Hadamard size must be an integer, got True"),
+    (2**40, ValueError, "over the build limit"),
+])
+def test_x2_hadamard_arguments_are_checked(n, error, words):
+    from neurovm.nvm import hadamard
+
+    with pytest.raises(error, match=re.escape(words)):
+        hadamard(n)
+

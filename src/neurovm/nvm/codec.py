@@ -23,8 +23,17 @@ DECODE_THRESHOLD = 0.5
 
 def hadamard(n: int) -> np.ndarray:
     """Sylvester's construction: an ``n x n`` ±1 matrix with orthogonal rows (n a power of 2)."""
+    import numbers
+
+    from neurovm.machine import max_build_bytes
+
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral):  # (cap32 X2)
+        raise TypeError(f"Hadamard size must be an integer, got {n!r:.40}")
     if n < 1 or n & (n - 1):
         raise ValueError(f"Hadamard size must be a power of two, got {n}")
+    if 8 * n * n > max_build_bytes():  # (2**40: a MemoryError)
+        raise ValueError(f"a Hadamard matrix of size {n:,} needs {8 * n * n:,} bytes, over "
+                         f"the build limit of {max_build_bytes():,}")
     return hadamard_rows(np.arange(n), n)
 
 
@@ -46,6 +55,35 @@ def hadamard_rows(rows: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _check_args(symbols, size, rng, kind: str) -> None:
+    """cap32 X2: a TypeError or ValueError in one line for what no codec can be built from
+    (size 0 gave a codec of no neurons whose every similarity is NaN, "ab" the symbols 'a'
+    and 'b', a repeated symbol two patterns under one name, kind "hadamrd" a Hadamard
+    codec, rng=5 an AttributeError, 2**40 random neurons a MemoryError)."""
+    import numbers
+
+    from neurovm.machine import max_build_bytes
+
+    if kind not in ("hadamard", "random"):
+        raise ValueError(f"codec kind must be 'hadamard' or 'random', got {kind!r:.40}")
+    if not isinstance(symbols, (tuple, list)) or not all(isinstance(x, str) for x in symbols):
+        raise TypeError(f"symbols must be a tuple or list of strings, got {symbols!r:.60}")
+    if len(set(symbols)) != len(symbols):
+        raise ValueError(f"symbols must be distinct, got {tuple(symbols)!r:.60}")
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator or None, got {type(rng).__name__}")
+    if size is None:
+        return
+    if isinstance(size, bool) or not isinstance(size, numbers.Integral):
+        raise TypeError(f"codec size must be an integer or None, got {size!r:.40}")
+    if size < 1:
+        raise ValueError(f"codec size must be at least 1, got {size}")
+    need = 8 * int(size) * (len(symbols) + (kind == "hadamard"))  # the patterns (and rows)
+    if need > max_build_bytes():
+        raise ValueError(f"a codec of {size:,} neurons for {len(symbols)} symbols needs "
+                         f"{need:,} bytes, over the build limit of {max_build_bytes():,}")
+
+
 class Codec:
     """Bidirectional symbol <-> pattern table of one register.
 
@@ -58,6 +96,7 @@ class Codec:
     def __init__(self, symbols: tuple[str, ...], size: int | None = None,
                  rng: np.random.Generator | None = None, name: str = "?",
                  kind: str = "hadamard"):
+        _check_args(symbols, size, rng, kind)
         rng = rng if rng is not None else np.random.default_rng(0)
         self.name = name
         self.symbols = tuple(symbols)
