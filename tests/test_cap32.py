@@ -35,7 +35,7 @@ def test_x1_an_undecodable_recall_is_refused(values, put, seed):
         compile_program(p, seed=seed)
     with pytest.warns(UserWarning, match="a wrong symbol or none"):
         loose = compile_program(p, seed=seed, strict_capacity=False)
-    assert NVM(loose).run(1).result(0).outcome == "fault"  # (the rule is right: it parts)
+    assert NVM(loose).run(1, watch=True).result(0).outcome == "fault"  # (the rule is right: it parts)
 
 
 # X2: Codec and hadamard, public, took or tripped over what no codec is built from
@@ -75,3 +75,31 @@ def test_x2_hadamard_arguments_are_checked(n, error, words):
     with pytest.raises(error, match=re.escape(words)):
         hadamard(n)
 
+
+
+COMPARED = """.register a s0 s1 s2 s3 s4 s5
+.register b s0 s1 s2 s3 s4 s5
+.codec a random 48
+.codec b random 48
+in a
+in b
+cmp a b
+jeq same
+put a s0
+same:
+halt
+"""
+
+
+# X3: a `cmp` whose answer names neither eq nor ne (both under 0.5: the NVM faults) passed
+# the replay with no word where ne beat eq by 0.5 (seed 7), or only warned of a thin margin
+@pytest.mark.parametrize("seed, inputs", [(7, ["s0", "s1"]), (19, ["s0", "s2"])])
+def test_x3_a_comparison_answering_nothing_is_refused(seed, inputs):
+    p = assemble(COMPARED)
+    assert run_rvm(p, inputs=inputs).outcome == "halt"
+    with pytest.raises(CapacityError, match=rf"`cmp a b` with random codes answers wrongly for "
+                       rf"'{inputs[0]}' against '{inputs[1]}' \(margin -0\.\d+\)"):
+        compile_program(p, seed=seed)
+    with pytest.warns(UserWarning, match="`cmp a b` with random codes answers wrongly"):
+        loose = compile_program(p, seed=seed, strict_capacity=False)
+    assert NVM(loose).run(1, inputs=[inputs], watch=True).result(0).outcome == "fault"

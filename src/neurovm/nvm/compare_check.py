@@ -26,6 +26,7 @@ import torch
 
 from neurovm.asm.checks import CMP_KEY, CMP_VAL
 from neurovm.machine import mov_name
+from neurovm.nvm.codec import DECODE_THRESHOLD
 from neurovm.nvm.learning import sigma
 
 TABLE = "__cmt"
@@ -87,7 +88,8 @@ def compare_margin(compiled, drifted: dict | None = None) -> tuple[float, str, s
         same = np.array([[x == y for y in syms_b] for x in syms_a])
         right = np.where(same, sims[..., i_eq], sims[..., i_ne])
         wrong = np.where(same, sims[..., i_ne], sims[..., i_eq])
-        margin = right - wrong
+        margin = right - wrong  # (cap32 X3: an answer no better than 0.5 is none at all)
+        margin = np.where(right <= DECODE_THRESHOLD, np.minimum(margin, right - DECODE_THRESHOLD), margin)
         i, j = np.unravel_index(int(np.argmin(margin)), margin.shape)
         if worst is None or margin[i, j] < worst[0]:
             worst = (float(margin[i, j]), f"cmp {a} {b}", syms_a[i], syms_b[j])
