@@ -1812,12 +1812,13 @@ def test_warnings_raised_as_errors_are_one_line(tmp_path):
 
     f = tmp_path / "thin.nasm"
     f.write_text(".register a s0 s1 s2 s3 s4 s5 s6 s7 s8 s9 nil\n.connection up a a default nil\n"
-                 ".memory up s0 s1\n.memory up s1 s2\n.codec a random 24\n"
+                 ".memory up s0 s1\n.memory up s1 s2\n.codec a random 36\n"
                  "main:\n put a s0\n recall up\n recall up\n halt\n")
     plain = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(f)],
                            capture_output=True, text=True, timeout=120, check=False)
-    # (seed 0's 24 random neurons: warned, and the NVM faults: exit 1, a run's outcome)
-    assert plain.returncode == 1 and "neurovm: warning:" in plain.stderr, plain.stderr
+    # (seed 0's 36 random neurons: warned, and the run goes on; at 24 the NVM faulted on a
+    # warning, and since cap32 X1, s1's recall naming no symbol, that network is refused)
+    assert plain.returncode == 0 and "neurovm: warning:" in plain.stderr, plain.stderr
     strict = subprocess.run([sys.executable, "-m", "neurovm.cli", "run", str(f)],
                             capture_output=True, text=True, timeout=120, check=False,
                             env={**os.environ, "PYTHONWARNINGS": "error"})
