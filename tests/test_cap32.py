@@ -103,3 +103,19 @@ def test_x3_a_comparison_answering_nothing_is_refused(seed, inputs):
     with pytest.warns(UserWarning, match="`cmp a b` with random codes answers wrongly"):
         loose = compile_program(p, seed=seed, strict_capacity=False)
     assert NVM(loose).run(1, inputs=[inputs], watch=True).result(0).outcome == "fault"
+
+
+# X4: two symbols of a random codec drawn the same pattern: a register no connection stores
+# read its initial 'nil' as 'x' at tick 0, with no word (seeds 3, 5, 7 at 2 neurons)
+@pytest.mark.parametrize("neurons, seed", [(2, 3), (2, 5), (4, 6), (4, 9)])
+def test_x4_symbols_with_one_random_code_are_refused(neurons, seed):
+    p = assemble(f".register a x y nil\n.register b p q\n.codec a random {neurons}\n"
+                 "put b q\nhalt\n")
+    with pytest.raises(CapacityError, match=rf"layer 'a' \({neurons} random neurons, 3 symbols\)"
+                       r" is too small: symbols '\w+' and '\w+' drew the same random code"):
+        compile_program(p, seed=seed)
+    with pytest.warns(UserWarning, match="drew the same random code"):
+        loose = compile_program(p, seed=seed, strict_capacity=False)
+    nvm = NVM(loose).run(1, watch=True, record=True).result(0)
+    assert nvm.trace.value(0, "a") != run_rvm(p, trace=True).trace.value(0, "a") == "nil"
+

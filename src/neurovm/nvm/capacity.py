@@ -68,6 +68,28 @@ def recall_margins(compiled, connection: str) -> tuple[float, str | None]:
     return float(margin[i]), names[i]
 
 
+def _check_distinct_codes(compiled, random: set[str], strict: bool) -> None:
+    """cap32 X4: two symbols of a random codec drawn the same pattern are one symbol to the
+    network: the later decodes as the earlier wherever it stands (a register the code only
+    declares read 'x' for its initial 'nil' at tick 0, in 2 random neurons for 3 symbols),
+    and no connection's margin sees it where no connection stores them. A CapacityError
+    (``strict``) or a warning."""
+    for name in sorted(random):
+        cd = compiled.codecs[name]
+        p = cd.patterns
+        same = np.argwhere(np.triu(p @ p.T >= cd.size, 1)) if len(p) > 1 else ()
+        if len(same) == 0:
+            continue
+        i, j = same[0]
+        text = (f"{compiled.program.source_file}: layer {name!r} ({cd.size} random neurons, "
+                f"{len(cd.symbols)} symbols) is too small: symbols {cd.symbols[i]!r} and "
+                f"{cd.symbols[j]!r} drew the same random code, and the network reads one as the"
+                " other; give it more neurons (.codec REGISTER random SIZE|xFACTOR)")
+        if strict:
+            raise CapacityError(text)
+        warnings.warn(CapacityWarning(text), stacklevel=4)
+
+
 def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True) -> dict[str, float]:
     """Margins of every connection touching a random codec; warns (CapacityWarning) for
     each one under ``min_margin``, naming the layer to enlarge, and raises CapacityError for
@@ -101,6 +123,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
+    _check_distinct_codes(compiled, random, strict)
     _check_real_recalls(compiled, random, strict)
     check_mixed_chains(compiled, random)
     if not check_rewritten_tables(compiled, random):  # (one warning per table's stores)
