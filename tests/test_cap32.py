@@ -119,3 +119,13 @@ def test_x4_symbols_with_one_random_code_are_refused(neurons, seed):
     nvm = NVM(loose).run(1, watch=True, record=True).result(0)
     assert nvm.trace.value(0, "a") != run_rvm(p, trace=True).trace.value(0, "a") == "nil"
 
+
+# X5: a Hadamard size that is no power of two named no size that would do
+@pytest.mark.parametrize("size, use", [("3", "8"), ("12", "8 or 16"), ("6", "8"),
+                                       ("999999999999", "549,755,813,888 or 1,099,511,627,776")])
+def test_x5_a_size_no_power_of_two_names_the_sizes_that_fit(size, use):
+    from neurovm.errors import NeurovmError
+
+    with pytest.raises(NeurovmError, match=rf"codec size {size} of register 'num' is not a power "
+                       rf"of two; use {use} \(a power of two, at least its 6 symbols\)$"):
+        assemble(f".register num n0 n1 n2 n3 n4 nil\n.codec num {size}\nput num n2\nhalt\n")

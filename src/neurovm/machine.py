@@ -255,7 +255,12 @@ class MachineBuilder:
 def check_codec_size(register: str, size: int, n_symbols: int) -> None:
     """Raise NeurovmError unless ``size`` is a power of two that holds ``n_symbols``."""
     if size < 1 or size & (size - 1):
-        raise NeurovmError(f"codec size {size} of register {register!r} is not a power of two")
+        below = 1 << max(0, int(size).bit_length() - 1)  # (cap32 X5: which size would do)
+        fits = [n for n in (below, 2 * below) if size >= 1 and n >= max(1, n_symbols)]
+        use = " or ".join(f"{n:,}" for n in fits) if fits else f"{next_pow2(max(1, n_symbols)):,}"
+        plural = "s" * (n_symbols != 1)
+        raise NeurovmError(f"codec size {size} of register {register!r} is not a power of two;"
+                           f" use {use} (a power of two, at least its {n_symbols} symbol{plural})")
     if size < n_symbols:
         raise NeurovmError(
             f"codec too small: register {register!r} has {n_symbols} symbols but size {size};"
