@@ -129,3 +129,25 @@ def test_x5_a_size_no_power_of_two_names_the_sizes_that_fit(size, use):
     with pytest.raises(NeurovmError, match=rf"codec size {size} of register 'num' is not a power "
                        rf"of two; use {use} \(a power of two, at least its 6 symbols\)$"):
         assemble(f".register num n0 n1 n2 n3 n4 nil\n.codec num {size}\nput num n2\nhalt\n")
+
+
+FIXED_POINT = """.register b s0 s1 s2
+.connection t0 b b
+.memory t0 s0 s0
+.memory t0 s1 s2
+.memory t0 s2 s1
+.codec b random x64
+put b s0
+""" + "recall t0\n" * 40 + "halt\n"
+
+
+# X6: the chain check stopped after 32 recalls although the pattern still lost 0.025 a round
+# there: s0, its own fixed point, named nothing at the 33rd recall (x64, seed 35), no word
+def test_x6_a_chain_still_drifting_after_32_recalls_is_followed_on():
+    p = assemble(FIXED_POINT)
+    assert run_rvm(p).outcome == "halt"
+    with pytest.warns(UserWarning, match=r"layer 'b' \(192 random neurons, 3 symbols\) loses "
+                      r"symbol 's0' after 33 recalls in a row \(similarity 0\.49\)"):
+        c = compile_program(p, seed=35)
+    nvm = NVM(c).run(1, watch=True).result(0)
+    assert nvm.outcome == "fault" and nvm.ticks == 34

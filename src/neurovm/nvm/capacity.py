@@ -285,9 +285,11 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
     return True
 
 
-#: Rounds of chained recalls :func:`chained_recalls` follows (a chain that still decodes
-#: after this many has reached its steady state in every case tried).
-CHAIN_ROUNDS = 32
+#: Rounds of chained recalls :func:`chained_recalls` follows at most; it stops sooner where
+#: every pattern has settled (cap32 X6: at 32, then the bound, a 3-symbol table with a fixed
+#: point s0 -> s0 and a swap s1 <-> s2 at x64 still lost 0.025 a round there: s0 was gone at
+#: the 33rd recall, no word, the NVM faulted; one seed of 40).
+CHAIN_ROUNDS = 256
 #: A pattern that loses less similarity than this in a round has settled.
 CHAIN_TOLERANCE = 1e-3
 
