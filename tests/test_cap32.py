@@ -151,3 +151,22 @@ def test_x6_a_chain_still_drifting_after_32_recalls_is_followed_on():
         c = compile_program(p, seed=35)
     nvm = NVM(c).run(1, watch=True).result(0)
     assert nvm.outcome == "fault" and nvm.ticks == 34
+
+
+# X7: MachineBuilder.register took sizes and symbols of the wrong kind, or failed deep inside
+@pytest.mark.parametrize("kwargs, words", [
+    ({"symbols": ["a", "b"], "size": 2.0}, "size of register 'r' must be an integer, got 2.0"),
+    ({"symbols": ["a", "b"], "size": "4"}, "size of register 'r' must be an integer, got '4'"),
+    ({"symbols": ["a", "b"], "size": True}, "size of register 'r' must be an integer, got True"),
+    ({"real": 2.5}, "real of register 'r' must be an integer, got 2.5"),
+    ({"real": True}, "real of register 'r' must be an integer, got True"),
+    ({"symbols": "ab"}, "symbols of register 'r' must be a list or tuple of strings, got 'ab'"),
+    ({"symbols": ["a", 3]}, "symbols of register 'r' must be a list or tuple of strings"),
+])
+def test_x7_builder_register_arguments_are_checked(kwargs, words):
+    from neurovm.machine import MachineBuilder
+
+    with pytest.raises(TypeError, match=re.escape(words)):
+        MachineBuilder().register("r", **kwargs)
+    with pytest.raises(TypeError, match="register name must be a string, got 5"):
+        MachineBuilder().register(5, ["a"])

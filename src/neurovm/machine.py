@@ -145,6 +145,7 @@ class MachineBuilder:
         real: int | None = None,
         size: int | None = None,
     ) -> MachineBuilder:
+        _check_register_args(name, symbols, real, size)
         if not NAME_RE.match(name):
             raise NeurovmError(f"register name {name!r} is not an identifier")
         if name in CORE_REGISTERS or name.startswith("__"):
@@ -250,6 +251,21 @@ class MachineBuilder:
 
     def build(self) -> MachineSpec:
         return self.spec.copy()
+
+
+def _check_register_args(name, symbols, real, size) -> None:
+    """cap32 X7: MachineBuilder.register's arguments of the wrong kind, a TypeError in one line
+    (real=2.5 and real=True were taken, symbols="ab" read as 'a' and 'b', size=2.0 failed
+    in a bitwise operator, a name 5 in the regular expression)."""
+    if not isinstance(name, str):
+        raise TypeError(f"register name must be a string, got {name!r:.40}")
+    if symbols is not None and (not isinstance(symbols, (list, tuple))
+                                or not all(isinstance(s, str) for s in symbols)):
+        raise TypeError(f"symbols of register {name!r} must be a list or tuple of strings, "
+                        f"got {symbols!r:.60}")
+    for what, n in (("real", real), ("size", size)):
+        if n is not None and (isinstance(n, bool) or not isinstance(n, numbers.Integral)):
+            raise TypeError(f"{what} of register {name!r} must be an integer, got {n!r:.40}")
 
 
 def check_codec_size(register: str, size: int, n_symbols: int) -> None:
