@@ -170,3 +170,15 @@ def test_x7_builder_register_arguments_are_checked(kwargs, words):
         MachineBuilder().register("r", **kwargs)
     with pytest.raises(TypeError, match="register name must be a string, got 5"):
         MachineBuilder().register(5, ["a"])
+
+
+# X6 too: a worst pattern kept only when it fell 1e-3 in one round froze at 0.56 a drift of
+# 0.0009 a round, and the NVM lost s0 at the 95th recall (x32, seed 8; 1,500 recalls)
+def test_x6_a_slow_drift_is_followed_until_it_settles():
+    p = assemble(FIXED_POINT.replace("x64", "x32").replace("recall t0\n" * 40,
+                                                           "recall t0\n" * 1500))
+    with pytest.warns(UserWarning, match=r"layer 'b' \(96 random neurons, 3 symbols\) loses "
+                      r"symbol 's0' after 95 recalls in a row \(similarity 0\.48\)"):
+        c = compile_program(p, seed=8)
+    nvm = NVM(c).run(1, watch=True, max_ticks=2000).result(0)
+    assert nvm.outcome == "fault" and nvm.ticks == 96

@@ -290,8 +290,9 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
 #: point s0 -> s0 and a swap s1 <-> s2 at x64 still lost 0.025 a round there: s0 was gone at
 #: the 33rd recall, no word, the NVM faulted; one seed of 40).
 CHAIN_ROUNDS = 256
-#: A pattern that loses less similarity than this in a round has settled.
+#: A pattern that loses less similarity than this in CHAIN_PATIENCE rounds has settled.
 CHAIN_TOLERANCE = 1e-3
+CHAIN_PATIENCE = 8
 
 
 def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, str, int] | None:
@@ -314,7 +315,13 @@ def drifted_patterns(compiled, rounds: int = CHAIN_ROUNDS) -> dict[str, dict[str
 
 
 def _follow_chains(compiled, rounds: int):
-    """(the first pattern lost, as :func:`chained_recalls`, or None; the worst patterns)."""
+    """(the first pattern lost, as :func:`chained_recalls`, or None; the worst patterns).
+
+    Each round recalls from every symbol's latest pattern (the worst of the round's where
+    several keys give one symbol) and keeps each symbol's worst so far; it stops where no
+    symbol's worst has fallen CHAIN_TOLERANCE in CHAIN_PATIENCE rounds (cap32 X6: a worst kept
+    only when it fell 1e-3 in one round froze a drift of 0.0009 a round at 0.56, and the NVM
+    lost that symbol 25 recalls later)."""
     from neurovm.nvm.codec import DECODE_THRESHOLD
 
     prog = compiled.program
@@ -322,16 +329,17 @@ def _follow_chains(compiled, rounds: int):
              and prog.memories.get(c.name) and not prog.register(c.dst).real]
     worst: dict[str, dict[str, np.ndarray]] = {}  # register -> symbol -> its worst pattern
     score: dict[tuple[str, str], float] = {}  # (register, symbol) -> that pattern's similarity
-    changed = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
+    latest: dict[str, dict[str, np.ndarray]] = {}  # register -> symbol -> the last round's
+    history: list[dict[tuple[str, str], float]] = []
     for depth in range(1, rounds + 1):
-        touched: set[str] = set()
+        now: dict[str, dict[str, tuple[float, np.ndarray]]] = {}
         for c in conns:
-            if c.src not in changed:  # (src == dst: a self-recall table)
-                continue
             keys, vals = compiled.codecs[c.src], compiled.codecs[c.dst]
+            if keys.kind != "random":
+                continue
             pairs = prog.memories[c.name]
             names = [k for k in pairs if k in keys.index]
-            mine = worst.get(c.src, {})
+            mine = latest.get(c.src, {})
             x = np.stack([mine.get(k, keys.patterns[keys.index[k]]) for k in names])
             acts = sigma(torch.from_numpy(x) @ compiled.weights[c.name].detach().T.double()).numpy()
             sims = vals.similarities(acts)  # [K, S_dst]
@@ -342,11 +350,15 @@ def _follow_chains(compiled, rounds: int):
                 other = float(np.delete(sims[i], j).max()) if sims.shape[1] > 1 else -1.0
                 if own <= DECODE_THRESHOLD or other >= own:
                     return (own, c.dst, str(y), depth), worst
-                if own < score.get((c.dst, y), np.inf) - CHAIN_TOLERANCE:
+                if own < now.setdefault(c.dst, {}).get(y, (np.inf, None))[0]:
+                    now[c.dst][y] = (own, acts[i])
+                if own < score.get((c.dst, y), np.inf):
                     score[(c.dst, y)] = own
                     worst.setdefault(c.dst, {})[y] = acts[i]
-                    touched.add(c.dst)
-        if not touched:
+        latest = {r: {y: a for y, (_, a) in ys.items()} for r, ys in now.items()}
+        history.append(dict(score))
+        before = history[-1 - CHAIN_PATIENCE] if len(history) > CHAIN_PATIENCE else {}
+        if len(history) > CHAIN_PATIENCE and all(
+                v >= before.get(k, np.inf) - CHAIN_TOLERANCE for k, v in score.items()):
             return None, worst
-        changed = touched
     return None, worst
