@@ -626,8 +626,11 @@ def test_a_worn_memory_cell_is_reported_undecodable_not_left_out() -> None:
     for extra, worn in (("", False), (".codec hv random x8\n.codec hp random x8\n", True)):
         program = assemble(extra + text, "heap_list.nasm")
         ref = RVM(program).run()
+        # (cap32 X1: at x8 the clean key h1 recalls its initial nil at 0.49, no symbol, so a
+        # strict compile refuses the network; the program stores h1 before it reads it)
         with pytest.warns(Warning) if worn else contextlib.nullcontext():
-            run = NVM(compile_program(program, seed=0), torch.float64).run(1, record=True)
+            run = NVM(compile_program(program, seed=0, strict_capacity=not worn),
+                      torch.float64).run(1, record=True)
         assert first_divergence(ref.trace, run.trace(0)) is None
         got, want = run.result(0).memories["__heap"], ref.memories["__heap"]
         assert set(got) == set(want)
