@@ -182,3 +182,21 @@ def test_x6_a_slow_drift_is_followed_until_it_settles():
         c = compile_program(p, seed=8)
     nvm = NVM(c).run(1, watch=True, max_ticks=2000).result(0)
     assert nvm.outcome == "fault" and nvm.ticks == 96
+
+
+# X8: check_capacity (public) took a NaN margin that silenced it, and failed deep on others
+def test_x8_check_capacity_arguments_are_checked():
+    from neurovm.nvm import check_capacity
+
+    c = compile_program(assemble(".register a x y\nput a y\nhalt\n"))
+    for kwargs, error, words in [
+            ({"min_margin": float("nan")}, ValueError, "min_margin must be from 0 to 2"),
+            ({"min_margin": -1}, ValueError, "min_margin must be from 0 to 2"),
+            ({"min_margin": "a"}, TypeError, "min_margin must be a number, got 'a'"),
+            ({"min_margin": None}, TypeError, "min_margin must be a number, got None"),
+            ({"strict": "no"}, TypeError, "strict must be True or False, got 'no'")]:
+        with pytest.raises(error, match=re.escape(words)):
+            check_capacity(c, **kwargs)
+    with pytest.raises(TypeError, match="compiled must be a CompiledNVM"):
+        check_capacity("x")
+    assert check_capacity(c, min_margin=1) == {}

@@ -90,6 +90,27 @@ def _check_distinct_codes(compiled, random: set[str], strict: bool) -> None:
         warnings.warn(CapacityWarning(text), stacklevel=4)
 
 
+def _checked_args(compiled, min_margin, strict) -> tuple[float, bool]:
+    """cap32 X8: check_capacity's arguments, a TypeError or ValueError in one line (a NaN
+    min_margin silenced every margin warning, "a" or None failed in a comparison, a string
+    for compiled in an attribute lookup)."""
+    import math
+    import numbers
+
+    from neurovm.nvm.compile import CompiledNVM
+    from neurovm.trace import checked_bool
+
+    if not isinstance(compiled, CompiledNVM):
+        raise TypeError(f"compiled must be a CompiledNVM (compile_program's), got "
+                        f"{type(compiled).__name__}")
+    if isinstance(min_margin, bool) or not isinstance(min_margin, numbers.Real):
+        raise TypeError(f"min_margin must be a number, got {min_margin!r:.40}")
+    if not (math.isfinite(min_margin) and 0 <= min_margin <= 2):
+        raise ValueError(f"min_margin must be from 0 to 2 (a difference of two similarities), "
+                         f"got {min_margin!r:.40}")
+    return float(min_margin), checked_bool(strict, "strict")
+
+
 def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True) -> dict[str, float]:
     """Margins of every connection touching a random codec; warns (CapacityWarning) for
     each one under ``min_margin``, naming the layer to enlarge, and raises CapacityError for
@@ -103,6 +124,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
     )
     from neurovm.nvm.cycle_rules import check_cycles, check_rin_jumps, check_stored_tables
 
+    min_margin, strict = _checked_args(compiled, min_margin, strict)
     prog = compiled.program
     random = {n for n, cd in compiled.codecs.items() if cd.kind == "random"}
     out: dict[str, float] = {}
