@@ -200,3 +200,23 @@ def test_x8_check_capacity_arguments_are_checked():
     with pytest.raises(TypeError, match="compiled must be a CompiledNVM"):
         check_capacity("x")
     assert check_capacity(c, min_margin=1) == {}
+
+
+def test_x8_the_other_capacity_helpers_check_their_arguments():
+    from neurovm.nvm.capacity import (
+        chained_recalls,
+        drifted_patterns,
+        pattern_crosstalk,
+        recall_margins,
+    )
+
+    c = compile_program(assemble(".register a x y\nput a y\nhalt\n"))
+    for call, error, words in [
+            (lambda: chained_recalls(c, 0), ValueError, "rounds must be at least 1, got 0"),
+            (lambda: drifted_patterns(c, 2.5), TypeError, "rounds must be an integer, got 2.5"),
+            (lambda: recall_margins(c, "nope"), ValueError, "unknown connection 'nope'"),
+            (lambda: recall_margins(c, 5), TypeError, "connection must be a connection's name"),
+            (lambda: pattern_crosstalk("x"), TypeError, "codec must be a Codec, got str")]:
+        with pytest.raises(error, match=re.escape(words)):
+            call()
+    assert recall_margins(c, "put_a")[0] == 1.0 and chained_recalls(c, 1) is None

@@ -35,6 +35,10 @@ class CapacityError(NeurovmError):
 
 def pattern_crosstalk(codec) -> float:
     """Largest |similarity| between two distinct patterns of a codec (0 for Hadamard)."""
+    from neurovm.nvm.codec import Codec
+
+    if not isinstance(codec, Codec):  # (cap32 X8)
+        raise TypeError(f"codec must be a Codec, got {type(codec).__name__}")
     p = codec.patterns
     if len(p) < 2:
         return 0.0
@@ -47,7 +51,12 @@ def recall_margins(compiled, connection: str) -> tuple[float, str | None]:
     """The smallest decoding margin over the stored keys of ``connection`` (recalled from
     W(0) as the network would, through sigma), and the key it belongs to; ``(1.0, None)``
     for a connection with nothing to check (no keys, or a real-valued destination)."""
+    _checked_args(compiled, MIN_MARGIN, True)
     prog = compiled.program
+    if not isinstance(connection, str):
+        raise TypeError(f"connection must be a connection's name, got {connection!r:.40}")
+    if connection not in prog.connections_by_name:
+        raise ValueError(f"unknown connection {connection!r:.60} of {prog.source_file}")
     c = prog.connection(connection)
     pairs = prog.memories.get(connection, {})
     if not pairs or prog.register(c.dst).real:
@@ -326,14 +335,26 @@ def chained_recalls(compiled, rounds: int = CHAIN_ROUNDS) -> tuple[float, str, s
     followed: their crosstalk adds up differently and the check would cry wolf. Returns ``(similarity, register, symbol, recalls)`` for the first pattern
     that no longer names its symbol (its own similarity at most DECODE_THRESHOLD, or another
     symbol as close), or None when every chain still decodes."""
-    return _follow_chains(compiled, rounds)[0]
+    return _follow_chains(compiled, _checked_rounds(compiled, rounds))[0]
+
+
+def _checked_rounds(compiled, rounds) -> int:
+    """cap32 X8: rounds a whole number of at least 1 (0 said no chain loses a symbol)."""
+    import numbers
+
+    _checked_args(compiled, MIN_MARGIN, True)
+    if isinstance(rounds, bool) or not isinstance(rounds, numbers.Integral):
+        raise TypeError(f"rounds must be an integer, got {rounds!r:.40}")
+    if rounds < 1:
+        raise ValueError(f"rounds must be at least 1, got {rounds}")
+    return int(rounds)
 
 
 def drifted_patterns(compiled, rounds: int = CHAIN_ROUNDS) -> dict[str, dict[str, np.ndarray]]:
     """Register -> symbol -> the worst pattern (least like its code) that the chains of
     :func:`chained_recalls` leave in that register for that symbol, float64 [N]; registers
     and symbols no self-recall chain reaches are absent (they hold clean codes)."""
-    return _follow_chains(compiled, rounds)[1]
+    return _follow_chains(compiled, _checked_rounds(compiled, rounds))[1]
 
 
 def _follow_chains(compiled, rounds: int):
