@@ -220,3 +220,27 @@ def test_x8_the_other_capacity_helpers_check_their_arguments():
         with pytest.raises(error, match=re.escape(words)):
             call()
     assert recall_margins(c, "put_a")[0] == 1.0 and chained_recalls(c, 1) is None
+
+
+MANY_TO_ONE = """.register b s0 s1 s2 s3 s4
+.connection t b b
+.memory t s0 s1
+.memory t s1 s1
+.memory t s2 s0
+.memory t s3 s1
+.memory t s4 s3
+.codec b random x32
+put b s3
+""" + "recall t\n" * 140 + "halt\n"
+
+
+# X6 too: the worst pattern of a round may come from another key each round (s1's from s0,
+# s1 and s3), so the one long walk s3 -> s1 -> s1 ... was never followed: lost at the 32nd
+# recall (x32, seed 966), no word; now every walk from a clean code is followed as well
+def test_x6_a_walk_from_a_clean_code_is_followed_as_a_run_walks_it():
+    p = assemble(MANY_TO_ONE)
+    with pytest.warns(UserWarning, match=r"layer 'b' \(160 random neurons, 5 symbols\) loses "
+                      r"symbol 's1' after 30 recalls in a row"):
+        c = compile_program(p, seed=966)
+    nvm = NVM(c).run(1, watch=True).result(0)
+    assert nvm.outcome == "fault" and nvm.ticks == 33 and run_rvm(p).outcome == "halt"

@@ -403,5 +403,8 @@ def _follow_chains(compiled, rounds: int):
         before = history[-1 - CHAIN_PATIENCE] if len(history) > CHAIN_PATIENCE else {}
         if len(history) > CHAIN_PATIENCE and all(
                 v >= before.get(k, np.inf) - CHAIN_TOLERANCE for k, v in score.items()):
-            return None, worst
-    return None, worst
+            break
+    from neurovm.nvm.cycle_rules import walk_from_clean_codes
+
+    return walk_from_clean_codes(compiled, conns, rounds), worst
+

@@ -9,7 +9,10 @@ from __future__ import annotations
 
 import warnings
 
-from neurovm.nvm.capacity import CapacityWarning
+import numpy as np
+import torch
+
+from neurovm.nvm.capacity import CHAIN_PATIENCE, CHAIN_TOLERANCE, CapacityWarning
 from neurovm.nvm.chain_rules import (
     CHAIN_KINDS,
     fed_from_random,
@@ -18,6 +21,7 @@ from neurovm.nvm.chain_rules import (
     walked_registers,
 )
 from neurovm.nvm.flow import shortest_cycle
+from neurovm.nvm.learning import sigma
 
 #: Random neurons per symbol under which a register whose patterns go round a cycle of two
 #: or more registers, along movs and fixed tables the code recalls, warns (valid27 B3:
@@ -149,3 +153,44 @@ def check_stored_tables(compiled, random: set[str]) -> None:
                 f"give {key!r} {need} or more per symbol (.codec {key} random x{need})"),
                 stacklevel=4)
             return
+
+
+def walk_from_clean_codes(compiled, conns, rounds: int):
+    """cap32 X6: each self-recall table in ``conns`` walked from every clean code as a run
+    walks it, each pattern the recall of the last (the worst of a round that
+    :func:`~neurovm.nvm.capacity.chained_recalls` follows can come from another key each
+    round, and so never follow one long walk: s3 -> s1 -> s1 ... at x32 lost s1 at the 32nd
+    recall, no word). The first pattern lost, as chained_recalls, or None."""
+    from neurovm.nvm.codec import DECODE_THRESHOLD
+
+    for c in conns:
+        keys, vals = compiled.codecs[c.src], compiled.codecs[c.dst]
+        pairs = compiled.program.memories[c.name]
+        syms = [k for k in pairs if k in keys.index]
+        if keys.kind != "random" or not syms:
+            continue
+        x = keys.patterns[[keys.index[k] for k in syms]]
+        w = compiled.weights[c.name].T.to(torch.float64)
+        low, history = np.full(len(syms), np.inf), []
+        for depth in range(1, rounds + 1):
+            live = [i for i, k in enumerate(syms) if k in pairs]  # (an unbound key faults)
+            if not live:
+                break
+            if len(live) < len(syms):
+                history = []
+            syms, x, low = [pairs[syms[i]] for i in live], x[live], low[live]
+            acts = sigma(torch.from_numpy(x) @ w).numpy()
+            sims = vals.similarities(acts)  # [K, S_dst]
+            rows, cols = np.arange(len(syms)), [vals.index[k] for k in syms]
+            own = sims[rows, cols]
+            sims[rows, cols] = -np.inf
+            other = sims.max(1) if sims.shape[1] > 1 else np.full(len(syms), -1.0)
+            lost = np.flatnonzero((own <= DECODE_THRESHOLD) | (other >= own))
+            if len(lost):
+                return float(own[lost[0]]), c.dst, str(syms[lost[0]]), depth
+            x, low = acts, np.minimum(low, own)
+            history.append(low.copy())
+            if (len(history) > CHAIN_PATIENCE
+                    and np.all(low >= history[-1 - CHAIN_PATIENCE] - CHAIN_TOLERANCE)):
+                break
+    return None
