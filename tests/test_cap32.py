@@ -244,3 +244,54 @@ def test_x6_a_walk_from_a_clean_code_is_followed_as_a_run_walks_it():
         c = compile_program(p, seed=966)
     nvm = NVM(c).run(1, watch=True).result(0)
     assert nvm.outcome == "fault" and nvm.ticks == 33 and run_rvm(p).outcome == "halt"
+
+
+def _ring(symbols: int, codec: str, seed: int = 3):
+    import warnings
+
+    names = [f"s{i}" for i in range(symbols)]
+    lines = [".register w " + " ".join(names), ".connection t w w"]
+    lines += [f".memory t s{i} s{(i + 1) % symbols}" for i in range(symbols)]
+    lines += [f".codec w random {codec}", "put w s0", "recall t", "halt"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        compiled = compile_program(assemble("\n".join(lines) + "\n"), seed=seed,
+                                   strict_capacity=False)
+    cd = compiled.codecs["w"]
+    return compiled, cd.patterns[[cd.index[k] for k in compiled.program.memories["t"]]]
+
+
+@pytest.mark.parametrize("symbols, codec", [(10, "x16"), (24, "x8"), (40, "x32"), (5, "x4")])
+def test_the_walks_factored_recall_is_the_dense_product(symbols, codec):
+    """The walk's recall through the keys' span (W = (W X) G^-1 X^T) gives W x for any x,
+    not only for the keys: a drifted pattern, a random vector (oracle: the dense product)."""
+    import torch
+
+    from neurovm.nvm.cycle_rules import _table_recall
+
+    compiled, keys = _ring(symbols, codec)
+    w = compiled.weights["t"].double()
+    recall = _table_recall(compiled.weights["t"], keys)
+    assert "xk" in recall.__code__.co_freevars  # the factored form was taken
+    x = torch.randn(7, w.shape[1], generator=torch.Generator().manual_seed(1),
+                    dtype=torch.float64)
+    assert float((recall(x) - x @ w.T).abs().max()) < 1e-12
+
+
+def test_weights_outside_the_keys_span_fall_back_to_the_dense_product():
+    import torch
+
+    from neurovm.nvm.cycle_rules import _table_recall
+
+    compiled, keys = _ring(10, "x16")
+    w = compiled.weights["t"].double().clone()
+    g = torch.Generator().manual_seed(2)
+    w += 0.01 * torch.outer(torch.randn(w.shape[0], generator=g, dtype=torch.float64),
+                            torch.randn(w.shape[1], generator=g, dtype=torch.float64))
+    x = torch.randn(3, w.shape[1], generator=g, dtype=torch.float64)
+    w0 = compiled.weights["t"].double()
+    # a row off the keys' span; a key given twice (a singular Gram matrix)
+    for weights, k in ((w, keys), (w0, keys[[0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9]])):
+        recall = _table_recall(weights, k)
+        assert "xk" not in recall.__code__.co_freevars
+        assert torch.equal(recall(x), x @ weights.T)

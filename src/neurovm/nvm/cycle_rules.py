@@ -170,7 +170,7 @@ def walk_from_clean_codes(compiled, conns, rounds: int):
         if keys.kind != "random" or not syms:
             continue
         x = keys.patterns[[keys.index[k] for k in syms]]
-        w = compiled.weights[c.name].T.to(torch.float64)
+        recall = _table_recall(compiled.weights[c.name], x)
         low, history = np.full(len(syms), np.inf), []
         for depth in range(1, rounds + 1):
             live = [i for i, k in enumerate(syms) if k in pairs]  # (an unbound key faults)
@@ -179,7 +179,7 @@ def walk_from_clean_codes(compiled, conns, rounds: int):
             if len(live) < len(syms):
                 history = []
             syms, x, low = [pairs[syms[i]] for i in live], x[live], low[live]
-            acts = sigma(torch.from_numpy(x) @ w).numpy()
+            acts = sigma(recall(torch.from_numpy(x))).numpy()
             sims = vals.similarities(acts)  # [K, S_dst]
             rows, cols = np.arange(len(syms)), [vals.index[k] for k in syms]
             own = sims[rows, cols]
@@ -194,3 +194,25 @@ def walk_from_clean_codes(compiled, conns, rounds: int):
                     and np.all(low >= history[-1 - CHAIN_PATIENCE] - CHAIN_TOLERANCE)):
                 break
     return None
+
+
+def _table_recall(weights: torch.Tensor, keys: np.ndarray):
+    """``x -> x W^T`` in float64 for the walks of :func:`walk_from_clean_codes`, as a product
+    through the table's K stored keys where W's rows lie in their span, as the compiled
+    weights of a table do (the stores add ``(y - W x) x^T``): ``W = (W X) G^-1 X^T``, X the
+    keys, G their Gram matrix, so a walk's round costs 2 K N per pattern, not N^2 (a 127-key
+    chain at 4,096 neurons: 15 s -> 5 s to compile). Where the identity does not hold to
+    1e-9 (weights given from outside, too few neurons for the keys), the dense product."""
+    w = weights.detach().to(torch.float64)
+    wt = w.T
+    k, n = keys.shape
+    if 2 * k >= n:
+        return lambda x: x @ wt
+    xk = torch.from_numpy(np.ascontiguousarray(keys.T, dtype=np.float64))  # [N_src, K]
+    try:
+        b = torch.linalg.solve(xk.T @ xk, (w @ xk).T)  # G^-1 (W X)^T  [K, N_dst]
+    except RuntimeError:  # a singular Gram matrix: keys that repeat
+        return lambda x: x @ wt
+    if not bool(torch.allclose(xk @ b, wt, rtol=0.0, atol=1e-9 * float(w.abs().max()))):
+        return lambda x: x @ wt
+    return lambda x: (x @ xk) @ b
