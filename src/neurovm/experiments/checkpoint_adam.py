@@ -86,6 +86,7 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
         raise _fail(source, "adam's state is not keyed by the trainable tensors")
     # (an empty state is no damage: a connection no episode recalled got no gradient, and
     # Adam keeps no moments for it; fuzz26 A2: `--trainable next` on 2 blocks was refused)
+    seen: set[int] = set()  # the moments' memories
     for k, s in state.items():
         shape = tuple(nvm.weights[trainable[k]].shape)
         if not isinstance(s, dict) or set(s) - {"step", "exp_avg", "exp_avg_sq"} \
@@ -100,6 +101,12 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             if s[m].dtype != nvm.weights[trainable[k]].dtype or s[m].requires_grad:
                 raise _fail(source, f"adam's {m} of {trainable[k]} is not a plain tensor of "
                                     "the weights' dtype")
+            # (ckpt32 X1: Adam updates the moments in place: a broadcast view made the resume
+            # a traceback, two moments on one memory a silently different run)
+            if not s[m].is_contiguous() or s[m].untyped_storage().data_ptr() in seen:
+                raise _fail(source, f"adam's {m} of {trainable[k]} is not a tensor of its own "
+                                    "(a view or a memory shared with another moment)")
+            seen.add(s[m].untyped_storage().data_ptr())
         if bool((s["exp_avg_sq"] < 0).any()):
             raise _fail(source, f"adam's exp_avg_sq of {trainable[k]} holds negative values")
         step = s["step"]
@@ -107,6 +114,10 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             if step.dim() != 0:
                 raise _fail(source, f"adam's step of {trainable[k]} is a tensor of shape "
                                     f"{list(step.shape)}, not a count")
+            if step.untyped_storage().data_ptr() in seen:  # (X1: counted on in place too)
+                raise _fail(source, f"adam's step of {trainable[k]} shares its memory with "
+                                    "another tensor of adam's state")
+            seen.add(step.untyped_storage().data_ptr())
             step = step.item()
         most = iteration * max(1, cfg.ppo_epochs if cfg.algo == "ppo" else 1)
         if isinstance(step, bool) or not (isinstance(step, numbers.Real) and math.isfinite(step)
