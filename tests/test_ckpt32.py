@@ -1,6 +1,8 @@
 """ckpt32: checkpoints as users hand them to commands. Adam's moments and step counts are
 updated in place by a resumed run: a moment that was a broadcast view made `train --resume`
-a traceback, and two tensors on one memory made it a silently different run (X1)."""
+a traceback, and two tensors on one memory made it a silently different run (X1); a step
+count kept in a small integer or half-precision tensor wrapped round or stopped counting
+(X2)."""
 
 from __future__ import annotations
 
@@ -80,6 +82,17 @@ def test_one_step_count_shared_by_two_connections_is_refused(ckpt):
     a, b = _states(ckpt)[:2]
     b["step"] = a["step"]
     _refused(ckpt, f"step of {_names(ckpt)[1]} shares its memory")
+
+
+@pytest.mark.parametrize("dtype", [torch.uint8, torch.int8, torch.float16, torch.bfloat16,
+                                   torch.int64])
+def test_a_step_count_of_another_dtype_is_refused(ckpt, dtype):
+    """X2: torch counts on in the step tensor's dtype: uint8 255 + 1 = 0 (a ZeroDivisionError
+    in the bias correction), int8 127 + 1 = -128 (a complex-number RuntimeError), float16 and
+    bfloat16 stop counting (another run's numbers)."""
+    for s in _states(ckpt):
+        s["step"] = s["step"].to(dtype)
+    _refused(ckpt, f"step of {_names(ckpt)[0]} is a tensor of dtype {str(dtype).removeprefix('torch.')}")
 
 
 def test_resume_refuses_a_broadcast_moment_in_one_line_leaving_the_run(run, ckpt, tmp_path):

@@ -114,6 +114,11 @@ def check_adam(adam: Any, trainable: list[str], nvm, cfg: TrainConfig, iteration
             if step.dim() != 0:
                 raise _fail(source, f"adam's step of {trainable[k]} is a tensor of shape "
                                     f"{list(step.shape)}, not a count")
+            if step.dtype not in (torch.float32, torch.float64):  # (ckpt32 X2: torch counts
+                # on in the tensor's own dtype: uint8 wrapped to 0, float16 stuck at 2048)
+                raise _fail(source, f"adam's step of {trainable[k]} is a tensor of dtype "
+                                    f"{str(step.dtype).removeprefix('torch.')}, not torch's "
+                                    "float32 count")
             if step.untyped_storage().data_ptr() in seen:  # (X1: counted on in place too)
                 raise _fail(source, f"adam's step of {trainable[k]} shares its memory with "
                                     "another tensor of adam's state")
