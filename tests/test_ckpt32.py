@@ -108,3 +108,21 @@ def test_resume_refuses_a_broadcast_moment_in_one_line_leaving_the_run(run, ckpt
     assert len(err.strip().splitlines()) == 1, err
     assert f"adam's exp_avg of {_names(ckpt)[0]} is not a tensor of its own" in err
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+@pytest.mark.parametrize("fn", ["checkpoint_sha256", "safe_load", "load_checkpoint"])
+def test_a_descriptor_number_is_no_checkpoint_path(run, fn):
+    """X3: checkpoint_sha256(fd) and safe_load(fd) read whatever file the process had open
+    as descriptor fd (the SHA-256 of summary.json here) and closed it behind its owner."""
+    import os
+
+    from neurovm.experiments import checkpoint
+
+    fd = os.open(run / "summary.json", os.O_RDONLY)
+    try:
+        for arg in (fd, True, 2.0):
+            with pytest.raises(TypeError, match="a checkpoint's path must be a file name, got"):
+                getattr(checkpoint, fn)(arg)
+        os.fstat(fd)  # still open: nothing read it or closed it
+    finally:
+        os.close(fd)

@@ -171,6 +171,9 @@ def fingerprint_for(bases: int) -> str:
 def _read_file(path: str | os.PathLike[str], read: Callable[[BinaryIO], Any]) -> Any:
     """``read(f)`` of the checkpoint file opened for reading; one NeurovmError line where it
     cannot be (missing, a folder, a FIFO or device, unreadable, an invalid path)."""
+    if not isinstance(path, (str, os.PathLike)):  # (ckpt32 X3: open(3) read descriptor 3,
+        # whatever file the process had there, and closed it)
+        raise TypeError(f"a checkpoint's path must be a file name, got {type(path).__name__}")
     name = show_path(path)
     refuse_special(path, "a checkpoint file")
     try:
@@ -232,9 +235,7 @@ def _torch_zip(path: str | os.PathLike[str]) -> bool:  # torch.save writes a dat
 
 def load_checkpoint(path: str | os.PathLike[str]) -> dict:
     """A checked checkpoint: loaded safely and matched against the machine it names."""
-    if not isinstance(path, (str, os.PathLike)):  # (fuzz16 B1: 123 was read as a descriptor)
-        raise TypeError(f"a checkpoint's path must be a file name, got {type(path).__name__}")
-    ckpt = safe_load(path)
+    ckpt = safe_load(path)  # (fuzz16 B1: 123 was read as a descriptor; _read_file says so)
     check_checkpoint(ckpt, show_path(path))
     return ckpt
 
