@@ -126,3 +126,13 @@ def test_a_descriptor_number_is_no_checkpoint_path(run, fn):
         os.fstat(fd)  # still open: nothing read it or closed it
     finally:
         os.close(fd)
+
+
+@pytest.mark.parametrize("blocks", [(), []])
+def test_evaluate_refuses_no_block_counts(run, blocks):
+    """X4: blocks=() (or []) evaluated the checkpoint's trained block counts, as None does,
+    and reported them as asked."""
+    from neurovm.experiments.evaluate import evaluate
+
+    with pytest.raises(ValueError, match="blocks must name at least one block count"):
+        evaluate(run / "checkpoint.pt", 1, blocks, workers=1)

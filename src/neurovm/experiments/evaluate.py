@@ -62,6 +62,8 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     if blocks is not None and (isinstance(blocks, str) or not all(  # (fuzz23 C4: "2", 2.5)
             isinstance(b, numbers.Integral) and not isinstance(b, bool) for b in blocks)):
         raise TypeError(f"blocks must be block counts, e.g. (3, 5), got {blocks!r:.40}")
+    if blocks is not None and not len(blocks):  # (ckpt32 X4: () ran the trained ones)
+        raise ValueError("blocks must name at least one block count (None: as trained)")
     if blocks is not None and len(set(blocks)) != len(blocks):  # (fuzz24 C2: [2, 2] reported)
         raise ValueError(f"blocks must be distinct block counts, got {blocks!r:.40}")
     if blocks is not None:  # (plain ints: numpy's went into the JSON, an array into `if`)
