@@ -208,17 +208,25 @@ def saved_checks(folder: Path, rows: list[dict], iteration: int) -> list[dict]:
     return checks
 
 
+def _dot(points: int) -> dict:
+    """A line's style arguments: a marker where it has one point (a line of one point
+    draws nothing), none else."""
+    return {"marker": "o"} if points == 1 else {}
+
+
 def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) -> list[Path]:
     """Figure 10A (reward, symbolic distance per iteration) and Figure 10B (max-norm change)."""
     figdir.mkdir(parents=True, exist_ok=True)
     it = [r["iteration"] for r in rows]
+    dot = _dot(len(it))  # (fig32 X1: one iteration's lines had one point each: no mark)
     fig = Figure(figsize=(10, 3.8))
     ax = fig.subplots(1, 2)
-    ax[0].plot(it, [r["mean_reward"] for r in rows], label="noisy episodes")
-    ax[0].plot(it, [r["noiseless_reward"] for r in rows], label="noiseless", alpha=0.7)
+    ax[0].plot(it, [r["mean_reward"] for r in rows], label="noisy episodes", **dot)
+    ax[0].plot(it, [r["noiseless_reward"] for r in rows], label="noiseless", alpha=0.7, **dot)
     ax[0].set(xlabel="training iteration", ylabel="average reward", title="reward")
-    ax[1].plot(it, [r["mean_symbolic_distance"] for r in rows], label="noisy episodes")
-    ax[1].plot(it, [r["noiseless_symbolic_distance"] for r in rows], label="noiseless", alpha=0.7)
+    ax[1].plot(it, [r["mean_symbolic_distance"] for r in rows], label="noisy episodes", **dot)
+    ax[1].plot(it, [r["noiseless_symbolic_distance"] for r in rows], label="noiseless",
+               alpha=0.7, **dot)
     ax[1].set(xlabel="training iteration", ylabel="average symbolic distance",
               title="symbolic distance")
     for a in ax:
@@ -229,7 +237,7 @@ def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) ->
     fig = Figure(figsize=(6, 3.8))
     ax1 = fig.add_subplot()
     for c in trainable:
-        ax1.plot(it, [r[f"max_change_{c}"] for r in rows], label=c)
+        ax1.plot(it, [r[f"max_change_{c}"] for r in rows], label=c, **dot)
     ax1.set(xlabel="training iteration", ylabel=r"$\|W_C^{(i)} - W_C^{(0)}\|_\infty$",
             title="max-norm weight change")
     ax1.legend(ncol=2, fontsize=8)
@@ -251,15 +259,19 @@ def plot_repeats(runs: list[list[dict]], path: Path) -> Path:
                           (ax[1], "mean_symbolic_distance", "average symbolic distance")):
         for r, rows in enumerate(runs):
             a.plot([x["iteration"] for x in rows], [x[key] for x in rows], lw=0.7, alpha=0.4,
-                   label=f"run {r}")
+                   label=f"run {r}", **_dot(len(rows)))
         n = min((len(rows) for rows in runs), default=0)
         if n and len(runs) > 1:
             stats = [mean_ci([rows[i][key] for rows in runs]) for i in range(n)]
             it = [runs[0][i]["iteration"] for i in range(n)]
-            a.plot(it, [s["mean"] for s in stats], color="k", lw=2,
-                   label=f"mean of {len(runs)} runs")
-            a.fill_between(it, [s["ci_low"] for s in stats], [s["ci_high"] for s in stats],
-                           color="k", alpha=0.15, label="95 % CI")
+            means = [s["mean"] for s in stats]
+            a.plot(it, means, color="k", lw=2, label=f"mean of {len(runs)} runs", **_dot(n))
+            low, high = [s["ci_low"] for s in stats], [s["ci_high"] for s in stats]
+            if n == 1:  # a band over one iteration has no width: its interval as a bar
+                a.errorbar(it, means, yerr=[[means[0] - low[0]], [high[0] - means[0]]],
+                           fmt="none", capsize=4, color="k", alpha=0.5, label="95 % CI")
+            else:
+                a.fill_between(it, low, high, color="k", alpha=0.15, label="95 % CI")
         a.set(xlabel="training iteration", ylabel=label)
     ax[0].legend(fontsize=8)
     fig.tight_layout()

@@ -1,0 +1,81 @@
+"""Held-out campaign fig32: the figures as the product draws them (Figures 8-14)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from neurovm.experiments import train_records
+
+
+def _row(i: int, reward: float, distance: float) -> dict:
+    return {"iteration": i, "mean_reward": reward, "noiseless_reward": reward / 2,
+            "mean_symbolic_distance": distance, "noiseless_symbolic_distance": distance / 2,
+            "max_change_ik": 0.001 * (i + 1), "max_change_to": 0.002 * (i + 1)}
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """The Figures that train_records saves, by file name (and still written)."""
+    figs = {}
+    real = train_records.save_figure
+
+    def keep(fig, path):
+        figs[Path(path).name] = fig
+        real(fig, path)
+
+    monkeypatch.setattr(train_records, "save_figure", keep)
+    return figs
+
+
+def _data_lines(fig):
+    return [ln for ax in fig.axes for ln in ax.get_lines() if len(ln.get_xdata()) > 0
+            and not ln.get_label().startswith("_")]
+
+
+def test_x1_one_iteration_training_figures_show_their_points(tmp_path, drawn):
+    # fig32 X1: a run of one iteration (train --iterations 1) drew Figures 10A/B as empty
+    # axes: each line had one point and no marker
+    train_records.plot_training([_row(0, -1.0, 0.25)], ("ik", "to"), tmp_path)
+    for name in (train_records.FIGURE_10A, train_records.FIGURE_10B):
+        lines = _data_lines(drawn[name])
+        assert len(lines) == (4 if name == train_records.FIGURE_10A else 2)
+        for ln in lines:
+            assert len(ln.get_xdata()) == 1
+            assert ln.get_marker() not in (None, "", "None", " ", "none"), (name, ln.get_label())
+    a = drawn[train_records.FIGURE_10A]
+    ys = sorted(float(ln.get_ydata()[0]) for ln in a.axes[0].get_lines())
+    assert ys == [-1.0, -0.5]  # the reward and the noiseless reward, as the rows give them
+
+
+def test_x1_one_iteration_figure_14_shows_runs_mean_and_interval(tmp_path, drawn):
+    runs = [[_row(0, r, 0.1 * (k + 1))] for k, r in enumerate((-1.0, -0.8, -0.9))]
+    train_records.plot_repeats(runs, tmp_path / "fig14.png")
+    fig = drawn["fig14.png"]
+    for ax in fig.axes:
+        lines = _data_lines(ax.figure)
+        assert lines and all(ln.get_marker() not in (None, "", "None", " ", "none")
+                             for ln in lines)
+    ax = fig.axes[0]
+    labels = ax.get_legend_handles_labels()[1]
+    assert "95 % CI" in labels
+    # the interval is drawn with a height (a band of one x has none): its vertical extent
+    lo, hi = ax.get_ylim()
+    mean = sum((-1.0, -0.8, -0.9)) / 3
+    assert lo < mean - 0.1 and hi > mean + 0.1  # the t interval (±0.25) is in view
+    from matplotlib.collections import LineCollection
+
+    bars = [seg for c in ax.collections if isinstance(c, LineCollection)
+            for seg in c.get_segments()]
+    assert any(abs(seg[1][1] - seg[0][1]) > 0.2 and seg[0][0] == seg[1][0] for seg in bars)
+    means = [ln for ln in ax.get_lines() if ln.get_label() == "mean of 3 runs"]
+    assert len(means) == 1 and means[0].get_ydata()[0] == pytest.approx(mean)
+
+
+def test_x1_many_iterations_keep_plain_lines(tmp_path, drawn):
+    rows = [_row(i, -1.0 + 0.1 * i, 0.3 - 0.05 * i) for i in range(4)]
+    train_records.plot_training(rows, ("ik", "to"), tmp_path)
+    for ln in _data_lines(drawn[train_records.FIGURE_10A]):
+        assert list(ln.get_xdata()) == [0, 1, 2, 3]
+        assert ln.get_marker() in (None, "", "None", " ", "none")
