@@ -79,3 +79,31 @@ def test_x1_many_iterations_keep_plain_lines(tmp_path, drawn):
     for ln in _data_lines(drawn[train_records.FIGURE_10A]):
         assert list(ln.get_xdata()) == [0, 1, 2, 3]
         assert ln.get_marker() in (None, "", "None", " ", "none")
+
+
+TUNING = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tuning"
+
+
+def test_x2_table_labels_a_dot_folder_by_its_name(monkeypatch):
+    # fig32 X2: `tune-table .` labelled the configuration with nothing (its Figure 14 was
+    # fig14_vpg.png), `tune-table runs/vpg/repeat-0/..` with ".."
+    from neurovm.experiments.tune_table import markdown_table, tune_table
+
+    monkeypatch.chdir(TUNING / "vpg")
+    figures: dict = {}
+    table = tune_table(["."], figures)
+    assert [c["label"] for c in table["configurations"]] == ["vpg"]
+    assert list(figures) == ["vpg"]
+    assert "| vpg (vpg) | 0 |" in markdown_table(table)
+    monkeypatch.chdir(TUNING / "vpg" / "repeat-0")
+    assert [c["label"] for c in tune_table([".."])["configurations"]] == ["vpg"]
+
+
+def test_x2_two_parent_folders_are_two_labels(monkeypatch):
+    from neurovm.experiments.tune_table import tune_table
+
+    monkeypatch.chdir(TUNING)
+    table = tune_table(["vpg/repeat-0/..", "ppo-fanin/repeat-0/.."])  # was: both ".."
+    assert [c["label"] for c in table["configurations"]] == ["vpg", "ppo-fanin"]
+    assert [c["folder"] for c in table["configurations"]] == ["vpg/repeat-0/..",
+                                                              "ppo-fanin/repeat-0/.."]

@@ -3,6 +3,7 @@ them (repeat r runs seed S + r): their numbers, and a warning for those a table 
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 from pathlib import Path
@@ -184,9 +185,17 @@ def figure_name(folder: Path | str) -> str:
                    for ch in Path(folder).resolve().name)
 
 
-def check_folders(folders: list[Path | str]) -> None:
+def table_label(folder: Path | str) -> str:
+    """A configuration's label in the table: its folder's name, of the folder as named
+    (a link's own name), "." and ".." taken as the folders they are (fig32 X2: `.` was
+    labelled with nothing, `runs/vpg/repeat-0/..` as "..", beside fig14_vpg.png)."""
+    return Path(os.path.abspath(folder)).name
+
+
+def check_folders(folders: list[Path | str]) -> list[str]:
     """One line for a folder given twice, or two folders that would share a label in the
-    table or a Figure 14 file (each configuration needs a folder name of its own)."""
+    table or a Figure 14 file (each configuration needs a folder name of its own); returns
+    their labels (:func:`table_label`)."""
     if isinstance(folders, (str, bytes)) or hasattr(folders, "__fspath__"):  # (fuzz17 B2)
         raise TypeError(f"folders must be a list of folders, got one {type(folders).__name__}")
     for f in folders:  # (fuzz24 C2: None and 5 were pathlib's TypeError)
@@ -197,7 +206,7 @@ def check_folders(folders: list[Path | str]) -> None:
     own = "; give each configuration a folder of its own name"
     seen: dict[tuple[str, object], Path | str] = {}
     for f in folders:
-        label, name = Path(f).name, figure_name(f)
+        label, name = table_label(f), figure_name(f)
         for key, why in ((("folder", Path(f).resolve()), "the same folder, given twice"),
                          (("label", label), f"both labelled {label!r} in the table{own}"),
                          (("figure", name), f"both drawn in fig14_{name}.png{own}")):
@@ -210,3 +219,4 @@ def check_folders(folders: list[Path | str]) -> None:
         if inner is not None:
             raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
                                         "runs it is: give one of the two"))
+    return [table_label(f) for f in folders]

@@ -338,11 +338,11 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
     twice, two folders of one name, or a summary with a number not finite: NeurovmError.
     Every run's metrics.csv that is there is checked (fuzz15 F26); with ``figures`` (a dict
     to fill: Figure 14's name -> its runs' metrics rows) every run must have one."""
-    check_folders(folders)
+    labels = check_folders(folders)  # (fig32 X2: the label of "." was empty)
     if figures is not None and not isinstance(figures, dict):  # (fuzz24 C2: [] or "x")
         raise TypeError(f"figures must be a dict to fill (or None), got {figures!r:.40}")
     configs = []
-    for f in folders:
+    for f, label in zip(folders, labels, strict=True):
         summaries = run_summaries(f)
         try:  # a summary.json of another shape (an entry of the wrong type, one missing)
             runs = [run_row(s) for s in summaries]
@@ -351,7 +351,7 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
             counts["all"] = sum(bool(r["all_targets"]) for r in runs)
             decided = {t: sum(r["targets"].get(t) is not None for r in runs) for t in TARGETS}
             decided["all"] = sum(r["all_targets"] is not None for r in runs)
-            entry = {"folder": str(f), "label": Path(f).name, "algo": cfg["algo"],
+            entry = {"folder": str(f), "label": label, "algo": cfg["algo"],
                      "config": cfg, "runs": runs, "targets_met": counts,
                      "targets_decided": decided}
             markdown_table({"configurations": [entry]})  # every cell it needs is there
