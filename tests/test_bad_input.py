@@ -1342,7 +1342,8 @@ def test_tune_table_removes_its_own_temporaries_a_kill_left_and_writes_the_table
     written = []
     real = train_records.plot_repeats
     monkeypatch.setattr(train_records, "plot_repeats",
-                        lambda runs, path: (written.append(path.name), real(runs, path)))
+                        lambda runs, path, *labels: (written.append(path.name),
+                                                     real(runs, path, *labels)))
     from neurovm import atomic
     real_write = atomic.write_text
     monkeypatch.setattr(atomic, "write_text",

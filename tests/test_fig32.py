@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -107,3 +108,30 @@ def test_x2_two_parent_folders_are_two_labels(monkeypatch):
     assert [c["label"] for c in table["configurations"]] == ["vpg", "ppo-fanin"]
     assert [c["folder"] for c in table["configurations"]] == ["vpg/repeat-0/..",
                                                               "ppo-fanin/repeat-0/.."]
+
+
+def test_x3_figure_14_names_runs_by_seed_as_the_table_does(tmp_path, monkeypatch, drawn):
+    # fig32 X3: with repeat-1 missing (warned), Figure 14's legend called repeat-2 "run 1"
+    # while the table lists it as seed 2
+    import shutil
+    import warnings
+
+    from clihelp import invoke
+
+    cfg = tmp_path / "vpg"
+    for r in (0, 2):
+        shutil.copytree(TUNING / "vpg" / f"repeat-{r}", cfg / f"repeat-{r}")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        code, out, err = invoke("tune-table", str(cfg), "--out", str(tmp_path / "t"), "--json")
+    assert code == 0, err
+    seeds = [r["seed"] for r in json.loads(out)["configurations"][0]["runs"]]
+    assert seeds == [0, 2]
+    ax = drawn["fig14_vpg.png"].axes[0]
+    names = [ln.get_label() for ln in ax.get_lines()]
+    assert names[:2] == ["seed 0", "seed 2"] and names[2] == "mean of 2 runs"
+
+
+def test_x3_figure_14_labels_must_name_each_run(tmp_path):
+    with pytest.raises(ValueError, match="name each of the 2 runs"):
+        train_records.plot_repeats([[_row(0, -1.0, 0.2)]] * 2, tmp_path / "f.png", ["a"])

@@ -259,8 +259,11 @@ def tune_table(folders, out, seed, as_json):
         make_out_dir(out)
         # (fuzz18 C4: what a kill -9 left of this command's own files; no other file)
         remove_temporaries(Path(out), names)
-        for name, runs in figures.items():  # the figures first, the table last (fuzz18 C4)
-            plot_repeats(runs, Path(out) / f"fig14_{name}.png")
+        for (name, runs), c in zip(figures.items(), table["configurations"], strict=True):
+            # the figures first, the table last (fuzz18 C4); each run named by its seed, as
+            # in the table (fig32 X3: "run 1" was repeat-2 where repeat-1 is missing)
+            plot_repeats(runs, Path(out) / f"fig14_{name}.png",
+                         [f"seed {r['seed']}" for r in c["runs"]])
         write_text(Path(out) / "tune_table.json", doc)
         write_text(Path(out) / "tune_table.md", text)
     if as_json:

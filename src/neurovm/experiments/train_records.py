@@ -247,9 +247,14 @@ def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) ->
     return [a_path, b_path]
 
 
-def plot_repeats(runs: list[list[dict]], path: Path) -> Path:
+def plot_repeats(runs: list[list[dict]], path: Path, labels: list[str] | None = None) -> Path:
     """Figure 14: reward and symbolic distance per iteration over independent runs: their
-    mean and 95 % confidence band (t interval over runs), each run a thin line."""
+    mean and 95 % confidence band (t interval over runs), each run a thin line, named by
+    ``labels`` (one per run; default ``run 0``, ``run 1``, ...)."""
+    if labels is None:
+        labels = [f"run {r}" for r in range(len(runs))]
+    if len(labels) != len(runs):
+        raise ValueError(f"labels must name each of the {len(runs)} runs, got {len(labels)}")
     from neurovm.experiments.stats import mean_ci
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -257,9 +262,9 @@ def plot_repeats(runs: list[list[dict]], path: Path) -> Path:
     ax = fig.subplots(1, 2)
     for a, key, label in ((ax[0], "mean_reward", "average reward"),
                           (ax[1], "mean_symbolic_distance", "average symbolic distance")):
-        for r, rows in enumerate(runs):
+        for rows, name in zip(runs, labels, strict=True):
             a.plot([x["iteration"] for x in rows], [x[key] for x in rows], lw=0.7, alpha=0.4,
-                   label=f"run {r}", **_dot(len(rows)))
+                   label=name, **_dot(len(rows)))
         n = min((len(rows) for rows in runs), default=0)
         if n and len(runs) > 1:
             stats = [mean_ci([rows[i][key] for rows in runs]) for i in range(n)]
