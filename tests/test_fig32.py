@@ -135,3 +135,18 @@ def test_x3_figure_14_names_runs_by_seed_as_the_table_does(tmp_path, monkeypatch
 def test_x3_figure_14_labels_must_name_each_run(tmp_path):
     with pytest.raises(ValueError, match="name each of the 2 runs"):
         train_records.plot_repeats([[_row(0, -1.0, 0.2)]] * 2, tmp_path / "f.png", ["a"])
+
+
+@pytest.mark.parametrize("iterations", [1, 2, 3])
+def test_x4_training_figures_tick_whole_iterations(tmp_path, drawn, iterations):
+    # fig32 X4: Figures 10A/B and 14 of a short run were ticked at iterations 0.5, 1.5, ...
+    rows = [_row(i, -1.0 + 0.1 * i, 0.3 - 0.05 * i) for i in range(iterations)]
+    train_records.plot_training(rows, ("ik", "to"), tmp_path)
+    train_records.plot_repeats([rows, rows], tmp_path / "fig14.png")
+    for name in (train_records.FIGURE_10A, train_records.FIGURE_10B, "fig14.png"):
+        fig = drawn[name]
+        fig.canvas.draw()
+        for ax in fig.axes:
+            lo, hi = ax.get_xlim()
+            ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
+            assert ticks and all(float(t).is_integer() for t in ticks), (name, ticks)

@@ -214,6 +214,16 @@ def _dot(points: int) -> dict:
     return {"marker": "o"} if points == 1 else {}
 
 
+def _whole_iterations(axes, iterations: list[int]) -> None:
+    """Ticks at whole iterations only (fig32 X4: a run of 1-5 iterations was ticked at
+    iteration 0.5, 1.5, ..., -0.04, iterations no run has); one iteration: its own tick."""
+    from matplotlib.ticker import FixedLocator, MaxNLocator
+
+    for a in axes:
+        a.xaxis.set_major_locator(FixedLocator(iterations) if len(set(iterations)) == 1
+                                  else MaxNLocator(integer=True))
+
+
 def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) -> list[Path]:
     """Figure 10A (reward, symbolic distance per iteration) and Figure 10B (max-norm change)."""
     figdir.mkdir(parents=True, exist_ok=True)
@@ -231,6 +241,7 @@ def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) ->
               title="symbolic distance")
     for a in ax:
         a.legend()
+    _whole_iterations(ax, it)
     fig.tight_layout()
     a_path = figdir / FIGURE_10A
     save_figure(fig, a_path)
@@ -241,6 +252,7 @@ def plot_training(rows: list[dict], trainable: tuple[str, ...], figdir: Path) ->
     ax1.set(xlabel="training iteration", ylabel=r"$\|W_C^{(i)} - W_C^{(0)}\|_\infty$",
             title="max-norm weight change")
     ax1.legend(ncol=2, fontsize=8)
+    _whole_iterations([ax1], it)
     fig.tight_layout()
     b_path = figdir / FIGURE_10B
     save_figure(fig, b_path)
@@ -279,6 +291,7 @@ def plot_repeats(runs: list[list[dict]], path: Path, labels: list[str] | None = 
                 a.fill_between(it, low, high, color="k", alpha=0.15, label="95 % CI")
         a.set(xlabel="training iteration", ylabel=label)
     ax[0].legend(fontsize=8)
+    _whole_iterations(ax, [x["iteration"] for rows in runs for x in rows])
     fig.tight_layout()
     save_figure(fig, path)
     return path
