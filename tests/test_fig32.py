@@ -150,3 +150,28 @@ def test_x4_training_figures_tick_whole_iterations(tmp_path, drawn, iterations):
             lo, hi = ax.get_xlim()
             ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
             assert ticks and all(float(t).is_integer() for t in ticks), (name, ticks)
+
+
+def _trial(blocks: int, index: int, rvm: int, nvm: int) -> dict:
+    return {"blocks": blocks, "index": index, "error": None, "rvm_ticks": rvm, "nvm_ticks": nvm,
+            "rvm_seconds": 0.2, "nvm_seconds": 0.3}
+
+
+def test_x5_figure_8a_says_what_its_colours_are(tmp_path, monkeypatch):
+    # fig32 X5: Figure 8A coloured its points by block count with no colour bar (8C has one)
+    from neurovm.experiments import plots
+
+    figs = {}
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.setdefault("a", fig))
+    trials = [_trial(3, 0, 480, 480), _trial(5, 0, 700, 700), _trial(5, 1, 650, 651)]
+    plots.fig8a(trials, tmp_path / "a.png")
+    fig = figs["a"]
+    assert len(fig.axes) == 2
+    bar = fig.axes[1]
+    assert bar.get_ylabel() == "blocks"
+    assert [int(t) for t in bar.get_yticks()] == [3, 5]
+    main = fig.axes[0]
+    points = main.collections[0]
+    assert [list(p) for p in points.get_offsets()] == [[480, 480], [700, 700], [650, 651]]
+    assert list(points.get_array()) == [3, 5, 5]
+    assert main.get_title() == "A: ticks, NVM vs RVM (2/3 equal)"

@@ -55,7 +55,9 @@ def fig8a(records, path):
         y = [r["nvm_ticks"] for r in ok]
         lo, hi = min(x + y), max(x + y)
         ax.plot([lo, hi], [lo, hi], color="0.6", lw=1, zorder=0, label="NVM = RVM")
-        ax.scatter(x, y, s=8, alpha=0.5, c=[r["blocks"] for r in ok], cmap="viridis")
+        sc = ax.scatter(x, y, s=8, alpha=0.5, c=[r["blocks"] for r in ok], cmap="viridis")
+        # the colours' key, as in Figure 8C (fig32 X5: coloured by block count, unsaid)
+        fig.colorbar(sc, ax=ax, label="blocks", ticks=sorted({r["blocks"] for r in ok}))
         eq = sum(a == b for a, b in zip(x, y))
         ax.set_title(f"A: ticks, NVM vs RVM ({eq}/{len(ok)} equal)")
         ax.legend(loc="upper left", fontsize=8)
