@@ -175,3 +175,24 @@ def test_x5_figure_8a_says_what_its_colours_are(tmp_path, monkeypatch):
     assert [list(p) for p in points.get_offsets()] == [[480, 480], [700, 700], [650, 651]]
     assert list(points.get_array()) == [3, 5, 5]
     assert main.get_title() == "A: ticks, NVM vs RVM (2/3 equal)"
+
+
+def test_x3_train_repeats_figure_14_names_runs_by_seed(tmp_path, monkeypatch, drawn):
+    # fig32 X3: `train --repeats 2 --seed 7` drew "run 0", "run 1" beside a table of seeds 7, 8
+    from neurovm.experiments import train as train_module
+
+    seeds = []
+
+    def fake_train(c, out, **kw):
+        seeds.append(c.seed)
+        return [_row(i, -1.0 + 0.01 * c.seed, 0.2) for i in range(2)]
+
+    monkeypatch.setattr(train_module, "train", fake_train)
+    monkeypatch.setattr(train_module, "tune_table", lambda folders: {"configurations": []})
+    monkeypatch.setattr(train_module, "markdown_table", lambda table: "")
+    cfg = train_module.TrainConfig(iterations=2, problems=1, episodes=3, blocks=(3,), bases=3,
+                                   seed=7, workers=1)
+    train_module.train_repeats(cfg, tmp_path / "r", repeats=2)
+    assert seeds == [7, 8]
+    ax = drawn["fig14_repeats.png"].axes[0]
+    assert [ln.get_label() for ln in ax.get_lines()][:2] == ["seed 7", "seed 8"]

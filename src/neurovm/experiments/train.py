@@ -411,7 +411,7 @@ def train_repeats(cfg: TrainConfig, out: Path | str, repeats: int, resume: bool 
         if log:
             log(f"repeat {r + 1}/{repeats} (seed {c.seed})")
         runs.append(train(c, out / f"repeat-{r}", resume=resume, log=log, memo=memo))
-    plot_repeats(runs, out / "figures" / FIGURE_14)
+    plot_repeats(runs, out / "figures" / FIGURE_14, [f"seed {cfg.seed + r}" for r in range(repeats)])
     table = tune_table([out])
     write_text(out / SUMMARY, json.dumps(table, indent=1) + "\n")
     write_text(out / "table.md", markdown_table(table))
