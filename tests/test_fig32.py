@@ -196,3 +196,23 @@ def test_x3_train_repeats_figure_14_names_runs_by_seed(tmp_path, monkeypatch, dr
     assert seeds == [7, 8]
     ax = drawn["fig14_repeats.png"].axes[0]
     assert [ln.get_label() for ln in ax.get_lines()][:2] == ["seed 7", "seed 8"]
+
+
+def test_x6_figure_9b_both_axes_start_at_zero(tmp_path, monkeypatch):
+    # fig32 X6: Figure 9B's cumulative axis began below 0, so its 0 sat above the bars' 0
+    from neurovm.experiments import plots
+
+    figs = {}
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.setdefault("b", fig))
+    pens = [0.0002, 0.0002, 0.0003, 0.0117, 0.0401, 0.0193, 0.0004, 0.0001, 0.0005]
+    trial = {"blocks": 3, "index": 0, "error": None, "nvm_penalties": pens,
+             "nvm_movement_penalty": sum(pens), "nvm_symbolic_distance": 0}
+    plots.fig9b([trial], tmp_path / "b.png")
+    bars, total = figs["b"].axes
+    assert bars.get_ylim()[0] == 0 and total.get_ylim()[0] == 0
+    assert total.get_ylim()[1] >= sum(pens)
+    assert [p.get_height() for p in bars.patches] == pens
+    line = total.get_lines()[0]
+    assert list(line.get_xdata()) == list(range(1, 10))
+    assert line.get_ydata()[-1] == pytest.approx(sum(pens))
+    assert bars.get_title() == "B: movement penalty, 3 blocks, trial 0 (symbolic distance 0)"

@@ -186,6 +186,7 @@ def fig9b(records, path):
         ax2 = ax.twinx()
         ax2.plot(xs, cum, color="k", lw=1.5, label="cumulative")
         ax2.set_ylabel("cumulative movement penalty")
+        ax2.set_ylim(bottom=0)  # both axes from 0 (fig32 X6: the total's 0 sat above the bars')
         h1, l1 = ax.get_legend_handles_labels()
         h2, l2 = ax2.get_legend_handles_labels()
         from matplotlib.ticker import MaxNLocator
