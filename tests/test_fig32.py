@@ -162,7 +162,7 @@ def test_x5_figure_8a_says_what_its_colours_are(tmp_path, monkeypatch):
     from neurovm.experiments import plots
 
     figs = {}
-    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.setdefault("a", fig))
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path, *note: figs.setdefault("a", fig))
     trials = [_trial(3, 0, 480, 480), _trial(5, 0, 700, 700), _trial(5, 1, 650, 651)]
     plots.fig8a(trials, tmp_path / "a.png")
     fig = figs["a"]
@@ -203,7 +203,7 @@ def test_x6_figure_9b_both_axes_start_at_zero(tmp_path, monkeypatch):
     from neurovm.experiments import plots
 
     figs = {}
-    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.setdefault("b", fig))
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path, *note: figs.setdefault("b", fig))
     pens = [0.0002, 0.0002, 0.0003, 0.0117, 0.0401, 0.0193, 0.0004, 0.0001, 0.0005]
     trial = {"blocks": 3, "index": 0, "error": None, "nvm_penalties": pens,
              "nvm_movement_penalty": sum(pens), "nvm_symbolic_distance": 0}
@@ -216,3 +216,29 @@ def test_x6_figure_9b_both_axes_start_at_zero(tmp_path, monkeypatch):
     assert list(line.get_xdata()) == list(range(1, 10))
     assert line.get_ydata()[-1] == pytest.approx(sum(pens))
     assert bars.get_title() == "B: movement penalty, 3 blocks, trial 0 (symbolic distance 0)"
+
+
+def test_x7_validation_figures_name_a_perturbed_world(tmp_path, monkeypatch):
+    # fig32 X7: `validate --world hard`'s Figures 8-9 read exactly as the default world's
+    from neurovm.experiments import plots
+
+    figs = {}
+    real = plots.save_figure
+
+    def keep(fig, path, *note):
+        figs[Path(path).name] = fig
+        real(fig, path, *note)
+
+    monkeypatch.setattr(plots, "save_figure", keep)
+    trials = [{**_trial(3, 0, 480, 480), "rvm_network_seconds": 0.001,
+               "nvm_network_seconds": 0.02, "rvm_symbolic_distance": 0,
+               "nvm_symbolic_distance": 1, "nvm_penalties": [0.01, 0.02],
+               "nvm_movement_penalty": 0.03}]
+    plots.write_figures(trials, tmp_path / "hard", world="servo_bias=0.04,grip_bias=0.025")
+    assert sorted(figs) == sorted(f"{n}.png" for n in plots.FIGURES)
+    for name, fig in figs.items():
+        assert fig.get_suptitle() == "world servo_bias=0.04,grip_bias=0.025", name
+        assert (tmp_path / "hard" / name).stat().st_size > 1000
+    figs.clear()
+    plots.write_figures(trials, tmp_path / "default", world="default")
+    assert all(fig.get_suptitle() == "" for fig in figs.values()) and len(figs) == 6

@@ -21,8 +21,13 @@ FIGURES = ("fig8a_ticks", "fig8b_ticks_by_blocks", "fig8c_runtime", "fig8d_runti
 COLOURS = {"rvm": "tab:blue", "nvm": "tab:orange"}
 
 
-def save_figure(fig: Figure, path: Path) -> None:
-    """Write ``fig`` as a PNG atomically (a temporary file beside ``path``, then renamed)."""
+def save_figure(fig: Figure, path: Path, note: str | None = None) -> None:
+    """Write ``fig`` as a PNG atomically (a temporary file beside ``path``, then renamed);
+    ``note`` (e.g. ``world hard``) goes above it."""
+    if note:  # (fig32 X7: a perturbed world's figures read as the default world's)
+        import textwrap
+
+        fig.suptitle(textwrap.fill(note, 70), y=1.02, fontsize=8)
     FigureCanvasAgg(fig)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight")
@@ -45,7 +50,7 @@ def representative_trial(records: list[dict]) -> dict | None:
     return cands[len(cands) // 2]
 
 
-def fig8a(records, path):
+def fig8a(records, path, note=None):
     """Figure 8A: ticks of the NVM against the RVM, one point per trial."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
@@ -65,10 +70,10 @@ def fig8a(records, path):
         _empty(ax)
     ax.set_xlabel("RVM ticks")
     ax.set_ylabel("NVM ticks")
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig8b(records, path):
+def fig8b(records, path, note=None):
     """Figure 8B: NVM ticks by block count."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
@@ -84,10 +89,10 @@ def fig8b(records, path):
     ax.set_xlabel("blocks")
     ax.set_ylabel("ticks")
     ax.set_title("B: ticks by block count")
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig8c(records, path):
+def fig8c(records, path, note=None):
     """Figure 8C: episode runtime with physics, NVM against RVM."""
     ok = _ok(records)
     fig = Figure(figsize=(4.5, 4.2))
@@ -105,10 +110,10 @@ def fig8c(records, path):
     ax.set_xlabel("RVM episode time (s)")
     ax.set_ylabel("NVM episode time (s)")
     ax.set_title("C: runtime with physics, NVM vs RVM")
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig8d(records, path):
+def fig8d(records, path, note=None):
     """Figure 8D: runtime histograms, with physics and of the machine alone."""
     ok = _ok(records)
     fig = Figure(figsize=(9, 3.8))
@@ -135,10 +140,10 @@ def fig8d(records, path):
         ax.set_xlabel("runtime (s)" if key == "seconds" else "runtime (ms)")
         ax.set_ylabel("trials")
         ax.set_title(f"D: runtime, {title}", fontsize=10)
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig9a(records, path):
+def fig9a(records, path, note=None):
     """Figure 9A: mean symbolic distance (± s.e.) by block count, NVM and RVM."""
     ok = _ok(records)
     fig = Figure(figsize=(4.8, 4.2))
@@ -162,10 +167,10 @@ def fig9a(records, path):
     ax.set_xlabel("blocks")
     ax.set_ylabel("symbolic distance (mean ± s.e.)")
     ax.set_title("A: symbolic distance by block count")
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig9b(records, path):
+def fig9b(records, path, note=None):
     """Figure 9B: movement penalty per motion (eq. 12) of a representative episode."""
     rep = representative_trial(records)
     fig = Figure(figsize=(6.5, 4.0))
@@ -196,16 +201,17 @@ def fig9b(records, path):
         ax.legend(h1 + h2, l1 + l2, loc="lower right", fontsize=8)
         ax.set_title(f"B: movement penalty, {rep['blocks']} blocks, trial {rep['index']} "
                      f"(symbolic distance {rep['nvm_symbolic_distance']})", fontsize=10)
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def write_figures(records: list[dict], folder: Path) -> list[Path]:
-    """The six validation figures as PNGs in ``folder``; returns their paths."""
+def write_figures(records: list[dict], folder: Path, world: str | None = None) -> list[Path]:
+    """The six validation figures as PNGs in ``folder``; returns their paths. ``world``:
+    the spec of a perturbed world the trials ran in, noted above each figure."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
     for name, fn in zip(FIGURES, (fig8a, fig8b, fig8c, fig8d, fig9a, fig9b)):
         p = folder / f"{name}.png"
-        fn(records, p)
+        fn(records, p, None if world in (None, "default") else f"world {world}")
         paths.append(p)
     return paths

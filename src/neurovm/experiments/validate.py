@@ -342,7 +342,7 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         summary = summarize(records, blocks=blocks, trials=trials, seed=seed, workers=workers,
                             wall_seconds=time.perf_counter() - t0, trials_run=len(jobs),
                             world=world, backend=backend)
-        write_figures(records_in_order(records, blocks, trials), out / "figures")
+        write_figures(records_in_order(records, blocks, trials), out / "figures", world.spec)
         summary["wall_seconds"] = time.perf_counter() - t0  # figures included
         write_text(out / SUMMARY_FILE, json.dumps(summary, indent=2, allow_nan=False) + "\n")
         return summary
