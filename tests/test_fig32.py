@@ -242,3 +242,33 @@ def test_x7_validation_figures_name_a_perturbed_world(tmp_path, monkeypatch):
     figs.clear()
     plots.write_figures(trials, tmp_path / "default", world="default")
     assert all(fig.get_suptitle() == "" for fig in figs.values()) and len(figs) == 6
+
+
+def test_x7_survey_figures_name_their_noise_and_world(tmp_path, monkeypatch):
+    # fig32 X7: Figures 12C and 13 of a noisy survey in a perturbed world said neither
+    # (its table.md's title does)
+    from types import SimpleNamespace
+
+    from neurovm.experiments import plots, survey_figures
+
+    figs = {}
+    real = plots.save_figure
+
+    def keep(fig, path, *note):
+        figs[Path(path).name] = fig
+        real(fig, path, *note)
+
+    monkeypatch.setattr(survey_figures, "save_figure", keep)
+    run = {"failures": [], "distance": 0, "phase_penalties": {"carry": 0.1, "lift": 0.05}}
+    records = [{"index": 0, "compiled": run, "tuned": {**run, "phase_penalties": {"carry": 0.2}}}]
+    cfg = SimpleNamespace(checkpoint="c.pt", gallery=0, noise=0.03, world="grip_bias=0.025")
+    res = survey_figures.write_pictures(tmp_path, cfg, records)
+    assert res["fixed_case"] is None
+    for name in (survey_figures.FIG12C, survey_figures.FIG13):
+        assert figs[name].get_suptitle() == "noise 0.03 rad, world grip_bias=0.025", name
+    bars = figs[survey_figures.FIG12C].axes[0].patches
+    assert [round(b.get_height(), 6) for b in bars] == [0.05, 0.1, 0.0, 0.2]  # lift, carry
+    figs.clear()
+    survey_figures.write_pictures(tmp_path, SimpleNamespace(**{**vars(cfg), "noise": 0.0,
+                                                               "world": "default"}), records)
+    assert [f.get_suptitle() for f in figs.values()] == ["", ""]

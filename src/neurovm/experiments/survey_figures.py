@@ -135,8 +135,8 @@ def write_pictures(out: Path, cfg, records: list[dict],
     if cfg.checkpoint is None:
         return res
     res["gallery_tuned"] = write_gallery(out, cfg, records, log, "tuned")
-    fig13(records, out / FIG13)
-    fig12c(records, out / FIG12C)
+    fig13(records, out / FIG13, _note(cfg))
+    fig12c(records, out / FIG12C, _note(cfg))
     res["figures"] = {"fig13": FIG13, "fig12c": FIG12C}
     case = fixed_case(records)
     if case is None:
@@ -153,6 +153,14 @@ def write_pictures(out: Path, cfg, records: list[dict],
         fig12ab(rec, failure, cfg, out / FIG12AB)
     res["figures"].update({"fig11": FIG11, "fig12ab": FIG12AB})
     return res
+
+
+def _note(cfg) -> str | None:
+    """What Figures 12C and 13 say above them of a survey not in the noiseless default
+    world (fig32 X7: as its table.md's title does)."""
+    parts = ([f"noise {cfg.noise} rad"] if cfg.noise else []) + (
+        [] if cfg.world in (None, "default") else [f"world {cfg.world}"])
+    return ", ".join(parts) or None
 
 
 def picture_names(out: Path, cfg) -> tuple[str, ...]:
@@ -290,7 +298,7 @@ def fig12ab(rec: dict, failure: dict, cfg, path: Path) -> None:
     save_figure(fig, path)
 
 
-def fig12c(records: list[dict], path: Path) -> None:
+def fig12c(records: list[dict], path: Path, note: str | None = None) -> None:
     """Figure 12C: mean movement penalty per problem by motion phase, compiled vs tuned."""
     phases = [p for p in PHASES if any(r[lab]["phase_penalties"].get(p) for r in records
                                        for lab in ("compiled", "tuned"))]
@@ -305,10 +313,10 @@ def fig12c(records: list[dict], path: Path) -> None:
     ax.set_ylabel("movement penalty per problem (eq. 12)")
     ax.set_title(f"C: movement penalty by motion, {len(records)} problems", fontsize=10)
     ax.legend()
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
-def fig13(records: list[dict], path: Path) -> None:
+def fig13(records: list[dict], path: Path, note: str | None = None) -> None:
     """Figure 13: failures by type, compiled vs tuned, on the same problems."""
     fig = Figure(figsize=(6.5, 3.6))
     ax = fig.add_subplot()
@@ -322,7 +330,7 @@ def fig13(records: list[dict], path: Path) -> None:
     ax.set_ylabel("failures (missing goal pairs)")
     ax.set_title(f"Failures by type, {len(records)} problems", fontsize=10)
     ax.legend()
-    save_figure(fig, path)
+    save_figure(fig, path, note)
 
 
 def survey_table(summary: dict) -> str:
