@@ -31,4 +31,6 @@ def main(lengths: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    main([int(a) for a in sys.argv[1:]] or [500, 1000, 2000, 10000])
+    from _cli import count, guard
+
+    guard(lambda: main([count(a, "LENGTH") for a in sys.argv[1:]] or [500, 1000, 2000, 10000]))

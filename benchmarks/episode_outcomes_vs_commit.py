@@ -18,22 +18,31 @@ import json
 import sys
 
 import numpy as np
+from _cli import UsageError, arg, count, guard
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import solve
 
-n = int(sys.argv[1]) if len(sys.argv) > 1 else 200
-world = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != "default" else None
-machine = sys.argv[3] if len(sys.argv) > 3 else "rvm"
-extra = {}
-if world is not None:
-    from neurovm.sim.perturb import parse_world
 
-    extra = {"setting": parse_world(world)}
-rng = np.random.default_rng(2026)
-for i in range(n):
-    p = sample_problem(rng, 3 + i % 5, 7, 3)
-    ep, _ = solve(p, machine, "pybullet", **({**extra, "world_seed": i} if extra else {}))
-    print(json.dumps({"i": i, "start": [list(t) for t in p.start], "final": ep.final,
-                      "steps": ep.physics_steps, "penalty": ep.movement_penalty,
-                      "distance": ep.symbolic_distance}), flush=True)
+def main() -> None:
+    n = count(arg(sys.argv, 1, "N", "200"), "N")
+    world = sys.argv[2] if len(sys.argv) > 2 and sys.argv[2] != "default" else None
+    machine = arg(sys.argv, 3, "MACHINE", "rvm")
+    if machine not in ("rvm", "nvm"):
+        raise UsageError(f"MACHINE must be rvm or nvm, not {machine!r}")
+    extra = {}
+    if world is not None:
+        from neurovm.sim.perturb import parse_world
+
+        extra = {"setting": parse_world(world)}
+    rng = np.random.default_rng(2026)
+    for i in range(n):
+        p = sample_problem(rng, 3 + i % 5, 7, 3)
+        ep, _ = solve(p, machine, "pybullet", **({**extra, "world_seed": i} if extra else {}))
+        print(json.dumps({"i": i, "start": [list(t) for t in p.start], "final": ep.final,
+                          "steps": ep.physics_steps, "penalty": ep.movement_penalty,
+                          "distance": ep.symbolic_distance}), flush=True)
+
+
+if __name__ == "__main__":
+    guard(main)

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from _cli import arg, count, guard
 
 from neurovm.sim.kinematics import fingertip_kinematics
 
@@ -111,9 +112,10 @@ def _diff(p, d, bp, bd, noisy: int) -> dict:
 
 
 def main() -> None:
-    checkpoint, problems = sys.argv[1], int(sys.argv[2])
-    noisy = int(sys.argv[3]) if len(sys.argv) > 3 else 0
-    workers = int(sys.argv[4]) if len(sys.argv) > 4 else 2
+    checkpoint = arg(sys.argv, 1, "CHECKPOINT")
+    problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
+    noisy = count(arg(sys.argv, 3, "K", "0"), "K", 0)
+    workers = count(arg(sys.argv, 4, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]
     t0 = time.perf_counter()
@@ -138,4 +140,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

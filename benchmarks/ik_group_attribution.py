@@ -18,6 +18,7 @@ import json
 import sys
 
 import numpy as np
+from _cli import arg, count, guard
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import compiled_restack, machine_commands, rollout
@@ -58,12 +59,14 @@ def ci(xs) -> list[float]:
 def setup(argv: list[str]):
     """From ``CHECKPOINT PROBLEMS [K]``: the checkpoint, K, the pose codec (the source of
     ``ik``), W_ik(0) and the tuned W_ik (float64), and the held-out problems."""
-    ck = load_checkpoint(argv[1])
-    noisy = int(argv[3]) if len(argv) > 3 else 0
+    checkpoint = arg(argv, 1, "CHECKPOINT")
+    problems = count(arg(argv, 2, "PROBLEMS"), "PROBLEMS")
+    noisy = count(arg(argv, 3, "K", "0"), "K", 0)
+    ck = load_checkpoint(checkpoint)
     cfg, initial = ck["config"], ck["initial"]
     compiled = compiled_restack(int(cfg["bases"]), MAX_HEIGHT, "pybullet")
     codec = compiled.codecs[compiled.program.connection("ik").src]
-    probs = evaluation_problems(int(argv[2]), tuple(cfg["blocks"]), int(cfg["bases"]),
+    probs = evaluation_problems(problems, tuple(cfg["blocks"]), int(cfg["bases"]),
                                 HELDOUT_SEED)
     return ck, noisy, codec, initial["ik"].double(), ck["weights"]["ik"].double(), probs
 
@@ -97,4 +100,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

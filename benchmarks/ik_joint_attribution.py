@@ -23,6 +23,8 @@ import json
 import sys
 from pathlib import Path
 
+from _cli import UsageError, guard
+
 from neurovm.experiments.tuning import key_projection
 from neurovm.sim.world import World
 
@@ -47,6 +49,9 @@ def main() -> None:
     variants = {"all tuned": None, **{f"tc* m{j + 1} compiled": (j,) for j in range(6)},
                 "tc* m2+m6 compiled": (1, 5), "tc* all joints compiled": tuple(range(6))}
     if len(sys.argv) > 4:  # a comma-separated choice of the variants above
+        unknown = [k for k in sys.argv[4].split(",") if k not in variants]
+        if unknown:
+            raise UsageError(f"unknown variant {unknown[0]!r}: choose from {', '.join(variants)}")
         variants = {k: variants[k] for k in sys.argv[4].split(",")}
     out = {}
     for name, joints in variants.items():
@@ -71,4 +76,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 import pybullet as pb
+from _cli import arg, count, guard
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import machine_commands, rollout
@@ -39,7 +40,7 @@ class _MaximalCoordinates:
 
 
 def main() -> None:
-    problems = int(sys.argv[1]) if len(sys.argv) > 1 else 6
+    problems = count(arg(sys.argv, 1, "PROBLEMS", "6"), "PROBLEMS")
     rng = np.random.default_rng(5)
     probs = [sample_problem(rng, 5, 5) for _ in range(problems)]
     joints = [c.joints for c in machine_commands(probs, "rvm", sim="pybullet").commands]
@@ -71,4 +72,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

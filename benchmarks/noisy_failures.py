@@ -29,6 +29,7 @@ from collections import Counter
 from pathlib import Path
 
 import torch
+from _cli import arg, count, guard
 
 
 def _module(name: str):
@@ -102,9 +103,11 @@ def tally(rows: list[dict]) -> dict:
 
 
 def main() -> None:
-    checkpoint, problems, noisy = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    checkpoint = arg(sys.argv, 1, "CHECKPOINT")
+    problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
+    noisy = count(arg(sys.argv, 3, "K"), "K", 0)
     sets = sys.argv[4].split(",") if len(sys.argv) > 4 else ["W0", "-0.8"]
-    workers = int(sys.argv[5]) if len(sys.argv) > 5 else 2
+    workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]
     t0 = time.perf_counter()
@@ -129,4 +132,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import sys
 
+from _cli import UsageError, guard
+
 
 def _ci(p: dict) -> str:
     lo, hi = p["ci95"]
@@ -43,13 +45,21 @@ def rows(report: dict) -> list[str]:
 
 
 def main() -> None:
+    if not sys.argv[1:]:
+        raise UsageError("give one or more pose_outcomes.py result files")
+    tables = []
+    for path in sys.argv[1:]:
+        with open(path) as f:
+            try:
+                tables.append(rows(json.load(f)))
+            except (ValueError, KeyError, TypeError) as e:
+                raise UsageError(f"{path}: not a pose_outcomes.py result ({e!r})") from None
     print("| setting | machine | steps/episode 3..7 blocks | distance | penalty "
           "| Δ distance [95% CI] | Δ penalty [95% CI] | different towers | verdict |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for path in sys.argv[1:]:
-        with open(path) as f:
-            print("\n".join(rows(json.load(f))))
+    for table in tables:
+        print("\n".join(table))
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from _cli import arg, count, guard
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.sim.kinematics import fingertip_kinematics
@@ -121,9 +122,11 @@ def _run(args):
 
 
 def main() -> None:
-    checkpoint, problems, noisy = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+    checkpoint = arg(sys.argv, 1, "CHECKPOINT")
+    problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
+    noisy = count(arg(sys.argv, 3, "K"), "K", 0)
     steps = tuple(sys.argv[4].split(",")) if len(sys.argv) > 4 else DEFAULT_STEPS
-    workers = int(sys.argv[5]) if len(sys.argv) > 5 else 2
+    workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]
     t0 = time.perf_counter()
@@ -157,4 +160,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

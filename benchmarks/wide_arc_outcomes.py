@@ -19,6 +19,7 @@ import subprocess
 import sys
 
 import numpy as np
+from _cli import arg, count, guard
 
 
 def episodes(arc: str, n: int, counts: list[int]) -> dict:
@@ -55,8 +56,10 @@ def main() -> None:
         arc, n, counts = sys.argv[2], int(sys.argv[3]), [int(x) for x in sys.argv[4].split(",")]
         print(json.dumps(episodes(arc, n, counts)))
         return
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 60
-    spec = sys.argv[2] if len(sys.argv) > 2 else "7,8,9,10"
+    n = count(arg(sys.argv, 1, "N", "60"), "N")
+    spec = arg(sys.argv, 2, "BASES", "7,8,9,10")
+    for part in spec.split(","):
+        count(part, "each of BASES", 2)
     runs = {}
     for arc in ("paper", "wide"):
         child = subprocess.run([sys.executable, __file__, "--arc", arc, str(n), spec],
@@ -83,4 +86,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -1,0 +1,57 @@
+"""What every benchmark script does with a bad argument: one line on stderr, exit status 2.
+
+A script's ``main`` runs under :func:`guard`; positional arguments are read with
+:func:`arg` and counts with :func:`count` (or ``type=positive`` for argparse options), so a
+missing or malformed argument, and the library's own refusals (:class:`NeurovmError`: an
+unknown world preset, a missing checkpoint, ...), end the run in one line, not a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from neurovm.errors import NeurovmError
+
+
+class UsageError(Exception):
+    """A benchmark's argument is missing or malformed."""
+
+
+def arg(argv: list[str], i: int, name: str, default: str | None = None) -> str:
+    """Positional argument ``i`` (1-based, as in ``sys.argv``), or ``default`` when absent."""
+    if i < len(argv):
+        return argv[i]
+    if default is None:
+        raise UsageError(f"missing argument {name}")
+    return default
+
+
+def count(text: str, name: str, minimum: int = 1) -> int:
+    """``text`` as an integer of at least ``minimum``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise UsageError(f"{name} must be an integer, not {text!r}") from None
+    if value < minimum:
+        raise UsageError(f"{name} must be at least {minimum}, not {value}")
+    return value
+
+
+def positive(text: str) -> int:
+    """An argparse ``type``: an integer of at least 1."""
+    try:
+        return count(text, "the value")
+    except UsageError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def guard(main, *args):
+    """Run ``main(*args)``; a usage error or a NeurovmError exits 2 with one line on stderr."""
+    try:
+        return main(*args)
+    except (UsageError, NeurovmError, FileNotFoundError, IsADirectoryError) as e:
+        text = " ".join(str(e).split()) or type(e).__name__
+        print(f"{os.path.basename(sys.argv[0])}: error: {text}", file=sys.stderr)
+        raise SystemExit(2) from None

@@ -1,0 +1,76 @@
+"""bench32: the benchmark scripts under benchmarks/ refuse bad arguments in one line, exit 2.
+
+Each case runs a script as its usage line does (``python benchmarks/X.py ...``, the source
+tree on PYTHONPATH) with an argument that is missing, malformed, zero or unknown to the
+library, and checks the exit status 2, no traceback and one line on stderr naming the
+problem. Every case stops before any episode runs, so the file takes seconds a case.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from clihelp import ROOT
+
+BENCH = ROOT / "benchmarks"
+
+
+def run_script(name: str, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run([sys.executable, str(BENCH / name), *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout, check=False)
+
+
+def error_lines(out: subprocess.CompletedProcess) -> list[str]:
+    """stderr without argparse's usage lines and PyBullet's banner."""
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip()]
+    return [ln for ln in lines if not ln.startswith(("usage:", " ", "pybullet build time"))]
+
+
+def assert_one_line(out: subprocess.CompletedProcess, *words: str) -> str:
+    assert "Traceback" not in out.stderr, out.stderr[-2000:]
+    assert out.returncode == 2, (out.returncode, out.stderr[-2000:])
+    lines = error_lines(out)
+    assert len(lines) == 1, lines
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]
+
+
+# X1: positional arguments read as sys.argv[i] / int(sys.argv[i]): IndexError or ValueError
+POSITIONAL = [
+    ("grip_projection.py", (), "CHECKPOINT"),
+    ("grip_projection.py", ("ck.pt", "many"), "PROBLEMS"),
+    ("ik_group_attribution.py", (), "CHECKPOINT"),
+    ("ik_group_attribution.py", ("ck.pt", "x"), "PROBLEMS"),
+    ("ik_joint_attribution.py", (), "CHECKPOINT"),
+    ("noisy_failures.py", ("ck.pt", "4"), "K"),
+    ("squeeze_scan.py", (), "CHECKPOINT"),
+    ("squeeze_scan.py", ("ck.pt", "4", "two"), "K"),
+    ("maximal_coordinates.py", ("six",), "PROBLEMS"),
+    ("wide_arc_outcomes.py", ("abc",), "N"),
+    ("wide_arc_outcomes.py", ("2", "7,x"), "BASES"),
+    ("compile_scaling.py", ("1k",), "LENGTH"),
+    ("compile_scaling.py", ("0",), "LENGTH"),
+    ("episode_outcomes_vs_commit.py", ("ten",), "N"),
+    ("episode_outcomes_vs_commit.py", ("1", "default", "xvm"), "MACHINE"),
+    ("outcome_table.py", (), "result files"),
+    ("outcome_table.py", ("benchmarks/README.md",), "not a pose_outcomes.py result"),
+    ("outcome_table.py", ("benchmarks/results/gradient_signal.json",), "not a pose_outcomes"),
+]
+
+
+@pytest.mark.parametrize(("script", "args", "word"), POSITIONAL,
+                         ids=[f"{s}-{'-'.join(a) or 'none'}" for s, a, _ in POSITIONAL])
+def test_positional_arguments_refused_in_one_line(script, args, word):
+    assert_one_line(run_script(script, *args), word)
+
+
+def test_outcome_table_prints_no_header_before_refusing_a_missing_file(tmp_path):
+    out = run_script("outcome_table.py", str(tmp_path / "none.json"))
+    assert_one_line(out, "none.json")
+    assert out.stdout == ""
