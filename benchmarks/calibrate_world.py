@@ -32,6 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _cli import guard
 
 from neurovm.atomic import write_text
 from neurovm.episode import machine_commands, run_rollouts
@@ -165,4 +166,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    raise SystemExit(guard(main))

@@ -25,6 +25,7 @@ import json
 import time
 
 import numpy as np
+from _cli import guard
 from gradient_signal import signal
 
 
@@ -83,4 +84,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

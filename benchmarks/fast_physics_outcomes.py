@@ -19,6 +19,7 @@ import time
 from collections import Counter
 
 import numpy as np
+from _cli import guard
 
 _WORLDS: dict = {}
 
@@ -90,4 +91,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

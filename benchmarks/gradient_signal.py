@@ -30,6 +30,7 @@ import time
 from collections import defaultdict
 
 import numpy as np
+from _cli import guard
 
 DISCOUNTS = (1.0, 0.8, 0.5, 0.2, 0.05)
 EPSILON = 0.0174
@@ -122,4 +123,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

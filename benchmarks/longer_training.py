@@ -16,6 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from _cli import guard
+
 from neurovm.experiments.heldout import paired_statistics
 from neurovm.experiments.tune_table import run_summaries
 
@@ -65,4 +67,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -25,6 +25,7 @@ import time
 
 import numpy as np
 import pybullet as pb
+from _cli import guard
 
 from neurovm.episode import machine_commands, rollout
 from neurovm.experiments.checkpoint import load_checkpoint
@@ -133,4 +134,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

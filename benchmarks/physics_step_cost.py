@@ -28,6 +28,7 @@ import multiprocessing as mp
 import time
 
 import numpy as np
+from _cli import guard
 
 TARGETS = ([0.5, -0.3, 0.4, 0.2, 0.3, 0.2], [0.0] * 6)
 
@@ -153,4 +154,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -26,6 +26,7 @@ import math
 import time
 
 import numpy as np
+from _cli import guard
 
 # World keyword arguments by option name (added with each physics lever).
 WORLD_OPTIONS: dict[str, dict] = {
@@ -282,4 +283,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

@@ -22,6 +22,8 @@ import json
 import os
 import time
 
+from _cli import guard
+
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -87,4 +89,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

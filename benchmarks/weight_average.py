@@ -24,6 +24,8 @@ import os
 import time
 from pathlib import Path
 
+from _cli import guard
+
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -101,4 +103,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

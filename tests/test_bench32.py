@@ -74,3 +74,25 @@ def test_outcome_table_prints_no_header_before_refusing_a_missing_file(tmp_path)
     out = run_script("outcome_table.py", str(tmp_path / "none.json"))
     assert_one_line(out, "none.json")
     assert out.stdout == ""
+
+
+# X2: the library's own one-line refusals (NeurovmError) escaped as tracebacks
+LIBRARY = [
+    ("es_signal.py", ("--problems", "1", "--world", "bogus"), "unknown preset"),
+    ("gradient_signal.py", ("--problems", "1", "--world", "bogus"), "unknown preset"),
+    ("episode_outcomes_vs_commit.py", ("1", "bogus"), "unknown preset"),
+    ("pose_outcomes.py", ("--problems", "5", "--before", "bogus", "--after", "short"),
+     "unknown pose method"),
+    ("penalty_split.py", ("no-such.pt",), "no such checkpoint"),
+    ("tuned_attribution.py", ("no-such.pt",), "no such checkpoint"),
+    ("grip_projection.py", ("no-such.pt", "2"), "no such checkpoint"),
+    ("ik_group_attribution.py", ("no-such.pt", "2"), "no such checkpoint"),
+    ("longer_training.py", ("no-such-a", "no-such-b"), "no such folder"),
+    ("weight_average.py", ("no-such-a", "no-such-b"), "no such folder"),
+]
+
+
+@pytest.mark.parametrize(("script", "args", "word"), LIBRARY,
+                         ids=[f"{s}-{a[-1]}" for s, a, _ in LIBRARY])
+def test_library_refusals_reach_the_user_in_one_line(script, args, word):
+    assert_one_line(run_script(script, *args), word)
