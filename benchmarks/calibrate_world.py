@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 
 from neurovm.atomic import write_text
 from neurovm.episode import machine_commands, run_rollouts
@@ -108,11 +108,11 @@ def summarize(records: list[dict], spec: str, blocks: list[int], n: int) -> dict
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--world", default="hard", help="a --world setting (default: hard)")
-    ap.add_argument("--problems", type=int, default=500, help="trials per block count")
+    ap.add_argument("--problems", type=positive, default=500, help="trials per block count")
     ap.add_argument("--blocks", default="3-7", help="block counts, e.g. 3-7 or 5")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--chunk", type=int, default=50, help="trials per saved chunk")
+    ap.add_argument("--workers", type=positive, default=2)
+    ap.add_argument("--chunk", type=positive, default=50, help="trials per saved chunk")
     ap.add_argument("--machines", default="nvm,rvm", help="nvm,rvm (default) or one of them")
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--cache", type=Path, default=None,

@@ -25,7 +25,7 @@ import json
 import time
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 from gradient_signal import signal
 
 
@@ -34,8 +34,8 @@ def main() -> None:
     from neurovm.episode import machine_commands, run_rollouts
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=int, default=24)
-    parser.add_argument("--pairs", type=int, default=7)
+    parser.add_argument("--problems", type=positive, default=24)
+    parser.add_argument("--pairs", type=positive, default=7)
     parser.add_argument("--sigma", type=float, default=0.0174)
     parser.add_argument("--epsilon", type=float, default=0.0174)
     parser.add_argument("--seed", type=int, default=0)

@@ -19,7 +19,7 @@ import time
 from collections import Counter
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 
 _WORLDS: dict = {}
 
@@ -58,8 +58,8 @@ def main() -> None:
     from neurovm.parallel import run_jobs
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problems", type=int, default=200)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--problems", type=positive, default=200)
+    ap.add_argument("--workers", type=positive, default=2)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)

@@ -30,7 +30,7 @@ import time
 from collections import defaultdict
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 
 DISCOUNTS = (1.0, 0.8, 0.5, 0.2, 0.05)
 EPSILON = 0.0174
@@ -66,10 +66,10 @@ def main() -> None:
     from neurovm.sim.perturb import parse_world, world_seed
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=int, default=32)
-    parser.add_argument("--episodes", type=int, default=15, help="noisy episodes per problem")
+    parser.add_argument("--problems", type=positive, default=32)
+    parser.add_argument("--episodes", type=positive, default=15, help="noisy episodes per problem")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--workers", type=positive, default=None)
     parser.add_argument("--epsilon", type=float, default=EPSILON, help="exploration noise (rad)")
     parser.add_argument("--world", default="default", help="a --world setting (sim.perturb)")
     args = parser.parse_args()

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 import pybullet as pb
-from _cli import guard
+from _cli import guard, positive
 
 from neurovm.episode import machine_commands, rollout
 from neurovm.experiments.checkpoint import load_checkpoint
@@ -100,7 +100,7 @@ def episodes(weights, probs, cfg, noisy: int, split: Split) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
-    ap.add_argument("--problems", type=int, default=64)
+    ap.add_argument("--problems", type=positive, default=64)
     ap.add_argument("--noisy", type=int, default=0)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()

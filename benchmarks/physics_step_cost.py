@@ -28,7 +28,7 @@ import multiprocessing as mp
 import time
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 
 TARGETS = ([0.5, -0.3, 0.4, 0.2, 0.3, 0.2], [0.0] * 6)
 
@@ -124,7 +124,7 @@ def _robot_cost(_: int = 0) -> dict:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=int, default=8)
+    parser.add_argument("--problems", type=positive, default=8)
     args = parser.parse_args()
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]

@@ -26,7 +26,7 @@ import math
 import time
 
 import numpy as np
-from _cli import guard
+from _cli import guard, positive
 
 # World keyword arguments by option name (added with each physics lever).
 WORLD_OPTIONS: dict[str, dict] = {
@@ -208,8 +208,8 @@ def main() -> None:
     from neurovm.parallel import JobFailed, run_jobs
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--problems", type=int, default=500)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--problems", type=positive, default=500)
+    ap.add_argument("--workers", type=positive, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--before", default="exact")
     ap.add_argument("--after", default="short", help="one setting, or several, comma-separated")

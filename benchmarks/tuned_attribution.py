@@ -22,7 +22,7 @@ import json
 import os
 import time
 
-from _cli import guard
+from _cli import guard, positive
 
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
@@ -35,8 +35,8 @@ SYMBOLIC = ("next", "right_of", "above", "to")
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
-    ap.add_argument("--problems", type=int, default=64)
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--problems", type=positive, default=64)
+    ap.add_argument("--workers", type=positive, default=1)
     ap.add_argument("--out", default=None)
     ap.add_argument("--noisy", type=int, default=0)
     ap.add_argument("--only", default="")

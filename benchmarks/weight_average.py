@@ -24,7 +24,7 @@ import os
 import time
 from pathlib import Path
 
-from _cli import guard
+from _cli import guard, positive
 
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
@@ -57,7 +57,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dir_a")
     ap.add_argument("dir_b")
-    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--workers", type=positive, default=1)
     ap.add_argument("--seeds", default="")
     ap.add_argument("--out")
     args = ap.parse_args()

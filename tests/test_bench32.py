@@ -96,3 +96,22 @@ LIBRARY = [
                          ids=[f"{s}-{a[-1]}" for s, a, _ in LIBRARY])
 def test_library_refusals_reach_the_user_in_one_line(script, args, word):
     assert_one_line(run_script(script, *args), word)
+
+
+# X3: a count of 0 (or less) ran into ZeroDivisionError or a refusal deep inside
+ZERO = [
+    ("pose_outcomes.py", ("--problems", "0")),
+    ("fast_physics_outcomes.py", ("--problems", "0")),
+    ("gradient_signal.py", ("--problems", "0")),
+    ("es_signal.py", ("--problems", "0")),
+    ("physics_step_cost.py", ("--problems", "0")),
+    ("penalty_split.py", ("x.pt", "--problems", "-3")),
+    ("calibrate_world.py", ("--problems", "0", "--out", "unused")),
+    ("calibrate_world.py", ("--chunk", "0", "--out", "unused")),
+]
+
+
+@pytest.mark.parametrize(("script", "args"), ZERO, ids=[f"{s}-{'-'.join(a)}" for s, a in ZERO])
+def test_counts_below_one_are_refused_before_running(script, args, tmp_path):
+    assert_one_line(run_script(script, *args), "at least 1")
+    assert not (ROOT / "unused").exists()
