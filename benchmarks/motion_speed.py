@@ -10,13 +10,17 @@ Usage: python benchmarks/motion_speed.py
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 
 import numpy as np
+from _cli import guard
 
 
 def main() -> None:
+    argparse.ArgumentParser(description="Seconds and steps per training-like episode "
+                            "(takes no arguments).").parse_args()
     from neurovm.blocks.problem import sample_problem
     from neurovm.episode import machine_commands, rollout
     from neurovm.sim.world import World
@@ -49,4 +53,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    guard(main)

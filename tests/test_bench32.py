@@ -115,3 +115,10 @@ ZERO = [
 def test_counts_below_one_are_refused_before_running(script, args, tmp_path):
     assert_one_line(run_script(script, *args), "at least 1")
     assert not (ROOT / "unused").exists()
+
+
+def test_motion_speed_refuses_arguments_it_does_not_take():
+    # X4: it took none and silently ignored any, running the whole benchmark
+    out = run_script("motion_speed.py", "--problems", "2", timeout=60)
+    assert_one_line(out, "unrecognized arguments")
+    assert out.stdout == ""
