@@ -108,21 +108,17 @@ def episode(problem_json: dict, setting: str, machine: str) -> dict:
 # --------------------------------------------------------------------------- statistics
 
 
-def _t_quantile_975(dof: int) -> float:
-    """Two-sided 95% quantile of Student's t (Cornish-Fisher series; < 1e-3 off for dof >= 5)."""
-    z = 1.959963984540054
-    g1 = (z**3 + z) / 4
-    g2 = (5 * z**5 + 16 * z**3 + 3 * z) / 96
-    g3 = (3 * z**7 + 19 * z**5 + 17 * z**3 - 15 * z) / 384
-    return z + g1 / dof + g2 / dof**2 + g3 / dof**3
-
-
 def paired(before: list[float], after: list[float]) -> dict:
-    """Mean of after - before, its 95% t interval, Wilcoxon signed-rank and sign-test p."""
+    """Mean of after - before, its 95% t interval, Wilcoxon signed-rank and sign-test p.
+
+    The t quantile is :func:`neurovm.experiments.stats.t_quantile_975` (exact to 30 degrees of
+    freedom; the series alone gave 9.71 for 1 and 4.17 for 2, not 12.71 and 4.30)."""
+    from neurovm.experiments.stats import t_quantile_975
+
     d = np.asarray(after, dtype=float) - np.asarray(before, dtype=float)
     n = d.size
     mean = float(d.mean())
-    half = _t_quantile_975(n - 1) * float(d.std(ddof=1)) / math.sqrt(n) if n > 1 else math.inf
+    half = t_quantile_975(n - 1) * float(d.std(ddof=1)) / math.sqrt(n) if n > 1 else math.inf
     return {
         "mean_difference": mean,
         "ci95": [mean - half, mean + half],

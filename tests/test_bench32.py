@@ -122,3 +122,21 @@ def test_motion_speed_refuses_arguments_it_does_not_take():
     out = run_script("motion_speed.py", "--problems", "2", timeout=60)
     assert_one_line(out, "unrecognized arguments")
     assert out.stdout == ""
+
+
+def load_benchmark(name: str, monkeypatch):
+    import importlib
+
+    monkeypatch.syspath_prepend(str(BENCH))
+    monkeypatch.delitem(sys.modules, name, raising=False)
+    return importlib.import_module(name)
+
+
+def test_pose_outcomes_paired_interval_uses_the_t_table_for_few_problems(monkeypatch):
+    # X5: the Cornish-Fisher series alone gave t(1) = 9.71 (12.71) and t(2) = 4.17 (4.30),
+    # so the paired 95 % interval of a short run was too narrow
+    po = load_benchmark("pose_outcomes", monkeypatch)
+    two = po.paired([0.0, 0.0], [1.0, 3.0])  # d = 1, 3: mean 2, standard error 1
+    assert two["ci95"] == pytest.approx([2 - 12.706, 2 + 12.706])
+    three = po.paired([0.0, 0.0, 0.0], [1.0, 2.0, 3.0])  # mean 2, standard error 1/sqrt(3)
+    assert three["ci95"][1] - 2 == pytest.approx(4.303 / 3**0.5)
