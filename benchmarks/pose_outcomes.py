@@ -191,7 +191,7 @@ def summary(results: list[dict], blocks: list[int]) -> dict:
     d = [r["distance"] for r in results]
     return {
         "mean_symbolic_distance": float(np.mean(d)),
-        "stderr": float(np.std(d, ddof=1) / math.sqrt(len(d))),
+        "stderr": float(np.std(d, ddof=1) / math.sqrt(len(d))) if len(d) > 1 else None,
         "any_error": int(sum(x > 0 for x in d)),
         "mean_movement_penalty": float(np.mean([r["penalty"] for r in results])),
         "steps_per_s": sum(r["steps"] for r in results) / sum(r["seconds"] for r in results),
@@ -275,7 +275,10 @@ def main() -> None:
                 "max_joint_difference": worst,
                 "same_on_top_pairs": same_outcome,
             }
-    print(json.dumps(report, indent=2))
+    from neurovm.experiments.stats import json_finite
+
+    # strict JSON: one problem has no standard error and an unbounded interval (null here)
+    print(json.dumps(json_finite(report), indent=2, allow_nan=False))
 
 
 if __name__ == "__main__":

@@ -140,3 +140,20 @@ def test_pose_outcomes_paired_interval_uses_the_t_table_for_few_problems(monkeyp
     assert two["ci95"] == pytest.approx([2 - 12.706, 2 + 12.706])
     three = po.paired([0.0, 0.0, 0.0], [1.0, 2.0, 3.0])  # mean 2, standard error 1/sqrt(3)
     assert three["ci95"][1] - 2 == pytest.approx(4.303 / 3**0.5)
+
+
+def test_pose_outcomes_prints_strict_json_for_one_problem():
+    # X6: one problem gave "stderr": NaN and "ci95": [-Infinity, Infinity] (not JSON)
+    import json
+
+    out = run_script("pose_outcomes.py", "--problems", "1", "--workers", "1", "--machines",
+                     "rvm", "--before", "exact", "--after", "short")
+    assert out.returncode == 0, out.stderr[-2000:]
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the output")
+
+    report = json.loads(out.stdout, parse_constant=refuse)
+    assert report["rvm"]["exact"]["stderr"] is None
+    assert report["rvm"]["vs_before_short"]["paired_penalty"]["ci95"] == [None, None]
+    assert "RuntimeWarning" not in out.stderr
