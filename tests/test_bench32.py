@@ -157,3 +157,21 @@ def test_pose_outcomes_prints_strict_json_for_one_problem():
     assert report["rvm"]["exact"]["stderr"] is None
     assert report["rvm"]["vs_before_short"]["paired_penalty"]["ci95"] == [None, None]
     assert "RuntimeWarning" not in out.stderr
+
+
+@pytest.mark.parametrize("repeats", ["0", "-2"])
+def test_sim_bench_refuses_repeats_below_one_in_one_line(repeats):
+    # X8: --repeats 0 built every scene and then failed in max() of nothing (a traceback)
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    out = subprocess.run([sys.executable, "-m", "neurovm.sim.bench", "--repeats", repeats],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+                         check=False)
+    assert_one_line(out, "--repeats")
+
+
+@pytest.mark.parametrize("repeats", [0, -1, 1.5, True, "3"])
+def test_physics_figures_refuses_repeats_that_are_no_positive_whole_number(repeats):
+    from neurovm.sim.bench import physics_figures
+
+    with pytest.raises(ValueError, match="repeats must be a whole number of at least 1"):
+        physics_figures(repeats)

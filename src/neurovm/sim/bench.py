@@ -45,6 +45,9 @@ def _rate(world: World, towers: list[list[str]], symbols: list[str], poses: dict
 
 def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
     """Steps per second of the scenes in the module docstring (best of ``repeats``)."""
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        # (bench32 X8: 0 ran every scene's set-up, then max() of nothing: a bare ValueError)
+        raise ValueError(f"repeats must be a whole number of at least 1, not {repeats!r}")
     if quick:
         repeats = 1
     poses = pose_table(NUM_BASES)
@@ -66,9 +69,20 @@ def physics_figures(repeats: int = 3, quick: bool = False) -> dict[str, float]:
     return figures
 
 
+def _repeats(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3, help="runs per figure; best is kept")
+    parser.add_argument("--repeats", type=_repeats, default=3,
+                        help="runs per figure (at least 1); best is kept")
     args = parser.parse_args()
     print(json.dumps(physics_figures(args.repeats), indent=2))
 
