@@ -55,3 +55,15 @@ def guard(main, *args):
         text = " ".join(str(e).split()) or type(e).__name__
         print(f"{os.path.basename(sys.argv[0])}: error: {text}", file=sys.stderr)
         raise SystemExit(2) from None
+
+
+def out_path(path: str | None) -> str | None:
+    """An ``--out`` file checked before the run (a missing folder used to surface after it)."""
+    if path is None:
+        return None
+    folder = os.path.dirname(os.path.abspath(path))
+    if os.path.isdir(path):
+        raise UsageError(f"--out {path!r} is a folder, not a file")
+    if not os.path.isdir(folder):
+        raise UsageError(f"--out {path!r}: no such folder {folder!r}")
+    return path

@@ -16,8 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from _cli import guard
+from _cli import guard, out_path
 
+from neurovm.atomic import write_text
 from neurovm.experiments.heldout import paired_statistics
 from neurovm.experiments.tune_table import run_summaries
 
@@ -53,6 +54,7 @@ def main() -> None:
     ap.add_argument("later")
     ap.add_argument("--out")
     args = ap.parse_args()
+    out_path(args.out)
     res = compare(args.earlier, args.later)
     for r in res["seeds"]:
         k0, k1 = r["iterations"]
@@ -62,8 +64,7 @@ def main() -> None:
                   f"{_ci(r['later'][name])})")
     text = json.dumps(res, indent=1) + "\n"
     if args.out:
-        with open(args.out, "w") as f:
-            f.write(text)
+        write_text(args.out, text)  # whole or not at all
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 import pybullet as pb
-from _cli import guard, positive
+from _cli import guard, out_path, positive
 
 from neurovm.episode import machine_commands, rollout
 from neurovm.experiments.checkpoint import load_checkpoint
@@ -104,6 +104,7 @@ def main() -> None:
     ap.add_argument("--noisy", type=int, default=0)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
+    out_path(a.out)
     ckpt = load_checkpoint(a.checkpoint)
     cfg = ckpt["config"]
     probs = evaluation_problems(a.problems, tuple(cfg["blocks"]), int(cfg["bases"]), HELDOUT_SEED)

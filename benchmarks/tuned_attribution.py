@@ -22,8 +22,9 @@ import json
 import os
 import time
 
-from _cli import guard, positive
+from _cli import guard, out_path, positive
 
+from neurovm.atomic import write_text
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -42,6 +43,7 @@ def main() -> None:
     ap.add_argument("--only", default="")
     ap.add_argument("--scales", default="")
     a = ap.parse_args()
+    out_path(a.out)
     ckpt = load_checkpoint(a.checkpoint)
     cfg = ckpt["config"]
     initial, tuned = ckpt["initial"], ckpt["weights"]
@@ -84,8 +86,7 @@ def main() -> None:
            "load_at_start": os.getloadavg(), "seconds": time.perf_counter() - t0,
            "variants": table}
     if a.out:
-        with open(a.out, "w") as f:
-            json.dump(out, f, indent=1)
+        write_text(a.out, json.dumps(out, indent=1) + "\n")  # whole or not at all
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ import os
 import time
 from pathlib import Path
 
-from _cli import guard, positive
+from _cli import guard, out_path, positive
 
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
@@ -61,6 +61,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="")
     ap.add_argument("--out")
     args = ap.parse_args()
+    out_path(args.out)
     runs_a, runs_b = _runs(args.dir_a), _runs(args.dir_b)
     seeds = sorted(set(runs_a) & set(runs_b))
     if args.seeds:

@@ -175,3 +175,29 @@ def test_physics_figures_refuses_repeats_that_are_no_positive_whole_number(repea
 
     with pytest.raises(ValueError, match="repeats must be a whole number of at least 1"):
         physics_figures(repeats)
+
+
+CHECKPOINT = "benchmarks/results/tuning/vpg-fanin/repeat-0/checkpoint.pt"
+RUNS = ("benchmarks/results/tuning/vpg-fanin", "benchmarks/results/tuning/vpg-fanin-128")
+
+
+@pytest.mark.parametrize("script", ["tuned_attribution.py", "penalty_split.py"])
+def test_out_in_a_missing_folder_is_refused_before_any_episode(script, tmp_path):
+    # X9: the folder was found missing only when the result was written, after the whole run
+    out = run_script(script, CHECKPOINT, "--problems", "1", "--out",
+                     str(tmp_path / "missing" / "r.json"), timeout=300)
+    assert_one_line(out, "no such folder")
+    assert out.stdout == ""
+
+
+def test_longer_training_out_is_written_whole_and_a_folder_refused(tmp_path):
+    out = run_script("longer_training.py", *RUNS, "--out", str(tmp_path))
+    assert_one_line(out, "is a folder")
+    target = tmp_path / "longer.json"
+    ok = run_script("longer_training.py", *RUNS, "--out", str(target))
+    assert ok.returncode == 0, ok.stderr[-2000:]
+    committed = (ROOT / "benchmarks/results/longer_training_vpg_fanin.json").read_text()
+    import json
+
+    assert json.loads(target.read_text()) == json.loads(committed)
+    assert [p.name for p in tmp_path.iterdir()] == ["longer.json"]  # no temporary left
