@@ -201,3 +201,19 @@ def test_longer_training_out_is_written_whole_and_a_folder_refused(tmp_path):
 
     assert json.loads(target.read_text()) == json.loads(committed)
     assert [p.name for p in tmp_path.iterdir()] == ["longer.json"]  # no temporary left
+
+
+def test_every_committed_result_file_is_named_in_a_readme():
+    # X7: twelve files under benchmarks/results/ were named in no README
+    import fnmatch
+    import re
+
+    docs = (ROOT / "README.md").read_text(encoding="utf-8") + (
+        BENCH / "README.md").read_text(encoding="utf-8")
+    patterns = []
+    for p in re.findall(r"([\w.*{},\-]+\.json)", docs):  # with or without results/
+        m = re.fullmatch(r"(.*)\{([^}]*)\}(.*)", p)
+        patterns += [m.group(1) + part + m.group(3) for part in m.group(2).split(",")] if m else [p]
+    unnamed = [f.name for f in sorted((BENCH / "results").glob("*.json"))
+               if not any(fnmatch.fnmatch(f.name, p) for p in patterns)]
+    assert unnamed == []
