@@ -32,10 +32,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from _cli import guard, positive
 
 from neurovm.atomic import write_text
 from neurovm.episode import machine_commands, run_rollouts
+from neurovm.experiments.bench_cli import guard, positive
 from neurovm.experiments.stats import mean, standard_error
 from neurovm.experiments.validate import trial_problem
 from neurovm.sim.perturb import parse_world, world_seed

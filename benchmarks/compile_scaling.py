@@ -31,6 +31,6 @@ def main(lengths: list[int]) -> None:
 
 
 if __name__ == "__main__":
-    from _cli import count, guard
+    from neurovm.experiments.bench_cli import count, guard
 
     guard(lambda: main([count(a, "LENGTH") for a in sys.argv[1:]] or [500, 1000, 2000, 10000]))

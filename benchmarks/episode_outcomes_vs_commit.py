@@ -18,10 +18,10 @@ import json
 import sys
 
 import numpy as np
-from _cli import UsageError, arg, count, guard
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import solve
+from neurovm.experiments.bench_cli import UsageError, arg, count, guard
 
 
 def main() -> None:

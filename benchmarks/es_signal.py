@@ -25,8 +25,9 @@ import json
 import time
 
 import numpy as np
-from _cli import guard, positive
 from gradient_signal import signal
+
+from neurovm.experiments.bench_cli import guard, positive
 
 
 def main() -> None:

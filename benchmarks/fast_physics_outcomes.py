@@ -19,7 +19,8 @@ import time
 from collections import Counter
 
 import numpy as np
-from _cli import guard, positive
+
+from neurovm.experiments.bench_cli import guard, positive
 
 _WORLDS: dict = {}
 

@@ -30,7 +30,8 @@ import time
 from collections import defaultdict
 
 import numpy as np
-from _cli import guard, positive
+
+from neurovm.experiments.bench_cli import guard, positive
 
 DISCOUNTS = (1.0, 0.8, 0.5, 0.2, 0.05)
 EPSILON = 0.0174

@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _cli import arg, count, guard
 
+from neurovm.experiments.bench_cli import arg, count, guard
 from neurovm.sim.kinematics import fingertip_kinematics
 
 _spec = importlib.util.spec_from_file_location(

@@ -18,10 +18,10 @@ import json
 import sys
 
 import numpy as np
-from _cli import arg, count, guard
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import compiled_restack, machine_commands, rollout
+from neurovm.experiments.bench_cli import arg, count, guard
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluation_noise, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED

@@ -23,8 +23,7 @@ import json
 import sys
 from pathlib import Path
 
-from _cli import UsageError, guard
-
+from neurovm.experiments.bench_cli import UsageError, guard
 from neurovm.experiments.tuning import key_projection
 from neurovm.sim.world import World
 

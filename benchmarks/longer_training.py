@@ -16,9 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from _cli import guard, out_path
-
 from neurovm.atomic import write_text
+from neurovm.experiments.bench_cli import guard, out_path
 from neurovm.experiments.heldout import paired_statistics
 from neurovm.experiments.tune_table import run_summaries
 

@@ -20,10 +20,10 @@ import time
 
 import numpy as np
 import pybullet as pb
-from _cli import arg, count, guard
 
 from neurovm.blocks.problem import sample_problem
 from neurovm.episode import machine_commands, rollout
+from neurovm.experiments.bench_cli import arg, count, guard
 from neurovm.sim import scene
 from neurovm.sim.world import World
 

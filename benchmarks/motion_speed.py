@@ -15,7 +15,8 @@ import json
 import time
 
 import numpy as np
-from _cli import guard
+
+from neurovm.experiments.bench_cli import guard
 
 
 def main() -> None:

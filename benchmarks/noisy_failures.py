@@ -29,7 +29,8 @@ from collections import Counter
 from pathlib import Path
 
 import torch
-from _cli import arg, count, guard
+
+from neurovm.experiments.bench_cli import arg, count, guard
 
 
 def _module(name: str):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import sys
 
-from _cli import UsageError, guard
+from neurovm.experiments.bench_cli import UsageError, guard
 
 
 def _ci(p: dict) -> str:

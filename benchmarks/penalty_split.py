@@ -25,9 +25,9 @@ import time
 
 import numpy as np
 import pybullet as pb
-from _cli import guard, out_path, positive
 
 from neurovm.episode import machine_commands, rollout
+from neurovm.experiments.bench_cli import guard, out_path, positive
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluation_noise, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED

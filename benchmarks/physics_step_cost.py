@@ -28,7 +28,8 @@ import multiprocessing as mp
 import time
 
 import numpy as np
-from _cli import guard, positive
+
+from neurovm.experiments.bench_cli import guard, positive
 
 TARGETS = ([0.5, -0.3, 0.4, 0.2, 0.3, 0.2], [0.0] * 6)
 

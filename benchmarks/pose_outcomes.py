@@ -26,7 +26,8 @@ import math
 import time
 
 import numpy as np
-from _cli import guard, positive
+
+from neurovm.experiments.bench_cli import guard, positive
 
 # World keyword arguments by option name (added with each physics lever).
 WORLD_OPTIONS: dict[str, dict] = {

@@ -35,9 +35,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from _cli import arg, count, guard
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.experiments.bench_cli import arg, count, guard
 from neurovm.sim.kinematics import fingertip_kinematics
 
 _spec = importlib.util.spec_from_file_location(

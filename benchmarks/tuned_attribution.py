@@ -22,9 +22,8 @@ import json
 import os
 import time
 
-from _cli import guard, out_path, positive
-
 from neurovm.atomic import write_text
+from neurovm.experiments.bench_cli import guard, out_path, positive
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics

@@ -19,7 +19,8 @@ import subprocess
 import sys
 
 import numpy as np
-from _cli import arg, count, guard
+
+from neurovm.experiments.bench_cli import arg, count, guard
 
 
 def episodes(arc: str, n: int, counts: list[int]) -> dict:

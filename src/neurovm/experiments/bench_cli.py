@@ -1,4 +1,4 @@
-"""What every benchmark script does with a bad argument: one line on stderr, exit status 2.
+"""What every script under benchmarks/ does with a bad argument: one line on stderr, exit status 2.
 
 A script's ``main`` runs under :func:`guard`; positional arguments are read with
 :func:`arg` and counts with :func:`count` (or ``type=positive`` for argparse options), so a
