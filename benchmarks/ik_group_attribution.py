@@ -53,7 +53,8 @@ def episodes(world, probs, weights, noisy: int, epsilon: float):
 
 def ci(xs) -> list[float]:
     s = mean_ci(list(xs))
-    return [round(s[k], 4) for k in ("mean", "ci_low", "ci_high")]
+    # one problem has no interval: null, not round(None) (bench32 X10)
+    return [None if s[k] is None else round(s[k], 4) for k in ("mean", "ci_low", "ci_high")]
 
 
 def setup(argv: list[str]):

@@ -106,7 +106,7 @@ def tally(rows: list[dict]) -> dict:
 def main() -> None:
     checkpoint = arg(sys.argv, 1, "CHECKPOINT")
     problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
-    noisy = count(arg(sys.argv, 3, "K"), "K", 0)
+    noisy = count(arg(sys.argv, 3, "K"), "K")  # the noisy episodes are what it measures
     sets = sys.argv[4].split(",") if len(sys.argv) > 4 else ["W0", "-0.8"]
     workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:

@@ -124,7 +124,7 @@ def _run(args):
 def main() -> None:
     checkpoint = arg(sys.argv, 1, "CHECKPOINT")
     problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
-    noisy = count(arg(sys.argv, 3, "K"), "K", 0)
+    noisy = count(arg(sys.argv, 3, "K"), "K")  # the noisy episodes are what it measures
     steps = tuple(sys.argv[4].split(",")) if len(sys.argv) > 4 else DEFAULT_STEPS
     workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:

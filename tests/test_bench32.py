@@ -217,3 +217,20 @@ def test_every_committed_result_file_is_named_in_a_readme():
     unnamed = [f.name for f in sorted((BENCH / "results").glob("*.json"))
                if not any(fnmatch.fnmatch(f.name, p) for p in patterns)]
     assert unnamed == []
+
+
+def test_ik_group_attribution_of_one_problem_prints_null_intervals():
+    # X10: one held-out problem has no interval, and round(None) ended the run in a TypeError
+    import json
+
+    out = run_script("ik_group_attribution.py", CHECKPOINT, "1", timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = json.loads(out.stdout)
+    text = json.dumps(report)
+    assert "null" in text and "NaN" not in text
+
+
+@pytest.mark.parametrize("script", ["noisy_failures.py", "squeeze_scan.py"])
+def test_noisy_scripts_refuse_zero_noisy_episodes(script):
+    # X10: K = 0 left nothing to count (a ZeroDivisionError or NaN after the episodes)
+    assert_one_line(run_script(script, CHECKPOINT, "1", "0", timeout=300), "K must be at least 1")
