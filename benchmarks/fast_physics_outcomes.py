@@ -78,7 +78,7 @@ def main() -> None:
         name = "fast" if fast else "default"
         res[name] = {
             "mean_symbolic_distance": float(np.mean(d)),
-            "stderr": float(np.std(d, ddof=1) / math.sqrt(len(d))),
+            "stderr": float(np.std(d, ddof=1) / math.sqrt(len(d))) if len(d) > 1 else None,
             "histogram": dict(sorted(Counter(d).items())),
             "mean_movement_penalty": float(np.mean([r["penalty"] for r in rs])),
             "steps_per_s": sum(r["steps"] for r in rs) / sum(r["seconds"] for r in rs),
@@ -88,7 +88,7 @@ def main() -> None:
     res["same_distance"] = sum(a == b for a, b in zip(dist[True], dist[False]))
     res["same_final_towers"] = same_towers
     res["sign_test_p"] = sign_test(dist[True], dist[False])
-    print(json.dumps(res, indent=2))
+    print(json.dumps(res, indent=2, allow_nan=False))  # strict JSON (bench32 X6)
 
 
 if __name__ == "__main__":

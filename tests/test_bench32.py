@@ -234,3 +234,17 @@ def test_ik_group_attribution_of_one_problem_prints_null_intervals():
 def test_noisy_scripts_refuse_zero_noisy_episodes(script):
     # X10: K = 0 left nothing to count (a ZeroDivisionError or NaN after the episodes)
     assert_one_line(run_script(script, CHECKPOINT, "1", "0", timeout=300), "K must be at least 1")
+
+
+def test_fast_physics_outcomes_prints_strict_json_for_one_problem():
+    # X6 too: one problem gave "stderr": NaN
+    import json
+
+    out = run_script("fast_physics_outcomes.py", "--problems", "1", "--workers", "1")
+    assert out.returncode == 0, out.stderr[-2000:]
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the output")
+
+    report = json.loads(out.stdout, parse_constant=refuse)
+    assert report["fast"]["stderr"] is None and report["problems"] == 1
