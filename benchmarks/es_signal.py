@@ -27,7 +27,7 @@ import time
 import numpy as np
 from gradient_signal import signal
 
-from neurovm.experiments.bench_cli import guard, positive
+from neurovm.experiments.bench_cli import at_least_two, guard, positive
 
 
 def main() -> None:
@@ -35,7 +35,7 @@ def main() -> None:
     from neurovm.episode import machine_commands, run_rollouts
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=positive, default=24)
+    parser.add_argument("--problems", type=at_least_two, default=24)
     parser.add_argument("--pairs", type=positive, default=7)
     parser.add_argument("--sigma", type=float, default=0.0174)
     parser.add_argument("--epsilon", type=float, default=0.0174)

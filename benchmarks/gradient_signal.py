@@ -31,7 +31,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from neurovm.experiments.bench_cli import guard, positive
+from neurovm.experiments.bench_cli import at_least_two, guard, positive
 
 DISCOUNTS = (1.0, 0.8, 0.5, 0.2, 0.05)
 EPSILON = 0.0174
@@ -67,7 +67,7 @@ def main() -> None:
     from neurovm.sim.perturb import parse_world, world_seed
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--problems", type=positive, default=32)
+    parser.add_argument("--problems", type=at_least_two, default=32)
     parser.add_argument("--episodes", type=positive, default=15, help="noisy episodes per problem")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=positive, default=None)

@@ -248,3 +248,11 @@ def test_fast_physics_outcomes_prints_strict_json_for_one_problem():
 
     report = json.loads(out.stdout, parse_constant=refuse)
     assert report["fast"]["stderr"] is None and report["problems"] == 1
+
+
+@pytest.mark.parametrize("script", ["gradient_signal.py", "es_signal.py"])
+def test_gradient_signal_scripts_need_two_problems(script):
+    # X11: the U-statistics over pairs of problems divided by P (P - 1) = 0: NaN in the JSON
+    out = run_script(script, "--problems", "1")
+    assert_one_line(out, "--problems", "at least 2")
+    assert out.stdout == ""

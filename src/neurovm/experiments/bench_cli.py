@@ -47,6 +47,14 @@ def positive(text: str) -> int:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def at_least_two(text: str) -> int:
+    """An argparse ``type``: an integer of at least 2 (a statistic over pairs of problems)."""
+    try:
+        return count(text, "the value", 2)
+    except UsageError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def guard(main, *args):
     """Run ``main(*args)``; a usage error or a NeurovmError exits 2 with one line on stderr."""
     try:
