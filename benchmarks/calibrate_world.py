@@ -35,7 +35,7 @@ import numpy as np
 
 from neurovm.atomic import write_text
 from neurovm.episode import machine_commands, run_rollouts
-from neurovm.experiments.bench_cli import guard, positive
+from neurovm.experiments.bench_cli import UsageError, count, guard, positive
 from neurovm.experiments.stats import mean, standard_error
 from neurovm.experiments.validate import trial_problem
 from neurovm.sim.perturb import parse_world, world_seed
@@ -120,7 +120,13 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     setting = parse_world(a.world)
     lo, _, hi = a.blocks.partition("-")
-    blocks = list(range(int(lo), int(hi or lo) + 1))
+    first, last = count(lo, "--blocks", 0), count(hi or lo, "--blocks", 0)
+    if last < first:  # (bench32 X12: 7-3 ran no trial and said all_nvm_within_50pct: true)
+        raise UsageError(f"--blocks {a.blocks!r}: the range is empty (write LOW-HIGH)")
+    blocks = list(range(first, last + 1))
+    machines = tuple(a.machines.split(","))
+    if not machines or any(m not in MACHINES for m in machines):  # before --out is made
+        raise UsageError(f"--machines: choose among {', '.join(MACHINES)}")
     a.out.mkdir(parents=True, exist_ok=True)
     a.cache = a.cache or a.out / "commands"
     path = a.out / "trials.jsonl"
@@ -135,10 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError:  # a line torn by an interrupted run: its chunk is run again
             continue
     if any(r["world"] != setting.spec or r["seed"] != a.seed for r in records):
-        sys.exit(f"{path} holds trials of another --world or --seed: use another --out")
-    machines = tuple(a.machines.split(","))
-    if not machines or any(m not in MACHINES for m in machines):
-        sys.exit(f"--machines: choose among {', '.join(MACHINES)}")
+        raise UsageError(f"{path} holds trials of another --world or --seed: use another --out")
     merged: dict = {}  # (blocks, index) -> the trial, its lines merged (one per machine run)
     for r in records:
         merged.setdefault((r["blocks"], r["index"]), {}).update(r)

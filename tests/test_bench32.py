@@ -256,3 +256,30 @@ def test_gradient_signal_scripts_need_two_problems(script):
     out = run_script(script, "--problems", "1")
     assert_one_line(out, "--problems", "at least 2")
     assert out.stdout == ""
+
+
+@pytest.mark.parametrize(("blocks", "word"), [("3-x", "integer"), ("3,5", "integer"),
+                                              ("7-3", "range is empty")])
+def test_calibrate_world_refuses_a_bad_blocks_range_before_making_out(blocks, word, tmp_path):
+    # X12: 3-x and 3,5 were ValueError tracebacks; 7-3 ran no trial and printed
+    # "all_nvm_within_50pct": true
+    out = run_script("calibrate_world.py", "--blocks", blocks, "--problems", "1", "--machines",
+                     "rvm", "--workers", "1", "--out", str(tmp_path / "cal"))
+    assert_one_line(out, "--blocks", word)
+    assert not (tmp_path / "cal").exists()
+
+
+def test_calibrate_world_refuses_unknown_machines_with_status_2_and_no_folder(tmp_path):
+    # X12: exit status 1, after --out had been made
+    out = run_script("calibrate_world.py", "--machines", "foo", "--out", str(tmp_path / "cal"))
+    assert_one_line(out, "--machines")
+    assert not (tmp_path / "cal").exists()
+
+
+def test_calibrate_world_refuses_another_seeds_folder_with_status_2(tmp_path):
+    # X12: "holds trials of another --world or --seed" exited 1
+    args = ("--problems", "1", "--blocks", "3", "--machines", "rvm", "--workers", "1",
+            "--out", str(tmp_path / "cal"))
+    first = run_script("calibrate_world.py", *args)
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert_one_line(run_script("calibrate_world.py", *args, "--seed", "1"), "another --world")
