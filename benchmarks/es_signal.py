@@ -27,7 +27,7 @@ import time
 import numpy as np
 from gradient_signal import signal
 
-from neurovm.experiments.bench_cli import at_least_two, guard, positive
+from neurovm.experiments.bench_cli import at_least_two, guard, positive, positive_float
 
 
 def main() -> None:
@@ -37,8 +37,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problems", type=at_least_two, default=24)
     parser.add_argument("--pairs", type=positive, default=7)
-    parser.add_argument("--sigma", type=float, default=0.0174)
-    parser.add_argument("--epsilon", type=float, default=0.0174)
+    parser.add_argument("--sigma", type=positive_float, default=0.0174)
+    parser.add_argument("--epsilon", type=positive_float, default=0.0174)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--world", default="default", help="a --world setting (sim.perturb)")
     args = parser.parse_args()

@@ -31,7 +31,7 @@ from collections import defaultdict
 
 import numpy as np
 
-from neurovm.experiments.bench_cli import at_least_two, guard, positive
+from neurovm.experiments.bench_cli import at_least_two, guard, positive, positive_float
 
 DISCOUNTS = (1.0, 0.8, 0.5, 0.2, 0.05)
 EPSILON = 0.0174
@@ -71,7 +71,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=positive, default=15, help="noisy episodes per problem")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=positive, default=None)
-    parser.add_argument("--epsilon", type=float, default=EPSILON, help="exploration noise (rad)")
+    parser.add_argument("--epsilon", type=positive_float, default=EPSILON, help="exploration noise (rad)")
     parser.add_argument("--world", default="default", help="a --world setting (sim.perturb)")
     args = parser.parse_args()
     with open("/proc/loadavg") as f:

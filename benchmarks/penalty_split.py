@@ -27,7 +27,7 @@ import numpy as np
 import pybullet as pb
 
 from neurovm.episode import machine_commands, rollout
-from neurovm.experiments.bench_cli import guard, out_path, positive
+from neurovm.experiments.bench_cli import guard, non_negative, out_path, positive
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluation_noise, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED
@@ -101,7 +101,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
     ap.add_argument("--problems", type=positive, default=64)
-    ap.add_argument("--noisy", type=int, default=0)
+    ap.add_argument("--noisy", type=non_negative, default=0)
     ap.add_argument("--out", default=None)
     a = ap.parse_args()
     out_path(a.out)

@@ -27,7 +27,7 @@ import time
 
 import numpy as np
 
-from neurovm.experiments.bench_cli import guard, positive
+from neurovm.experiments.bench_cli import UsageError, guard, positive
 
 # World keyword arguments by option name (added with each physics lever).
 WORLD_OPTIONS: dict[str, dict] = {
@@ -70,8 +70,8 @@ def _parse(setting: str) -> tuple[str, dict]:
         elif option in WORLD_OPTIONS:
             kwargs.update(WORLD_OPTIONS[option])
         else:
-            raise SystemExit(f"unknown option {option!r} (known: {', '.join(WORLD_OPTIONS)}, "
-                             "or KEY=VALUE of a World keyword)")
+            raise UsageError(f"unknown option {option!r} (known: {', '.join(WORLD_OPTIONS)}, "
+                            "or KEY=VALUE of a World keyword)")
     return method, kwargs
 
 
@@ -214,11 +214,13 @@ def main() -> None:
     args = ap.parse_args()
     afters = args.after.split(",")
     settings = [args.before, *afters]
+    machines = args.machines.split(",")
+    if not machines or any(m not in ("rvm", "nvm") for m in machines):
+        raise UsageError(f"--machines {args.machines!r}: rvm, nvm or both (comma-separated)")
     from neurovm.sim.ik import pose_table
 
     for setting in settings:
         pose_table(7, _parse(setting)[0])  # solved (and cached on disk) before the workers start
-    machines = args.machines.split(",")
     rng = np.random.default_rng(args.seed)
     blocks = [3 + i % 5 for i in range(args.problems)]
     problems = [sample_problem(rng, n, 7).to_json() for n in blocks]

@@ -23,7 +23,7 @@ import os
 import time
 
 from neurovm.atomic import write_text
-from neurovm.experiments.bench_cli import guard, out_path, positive
+from neurovm.experiments.bench_cli import UsageError, guard, non_negative, out_path, positive
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument("--problems", type=positive, default=64)
     ap.add_argument("--workers", type=positive, default=1)
     ap.add_argument("--out", default=None)
-    ap.add_argument("--noisy", type=int, default=0)
+    ap.add_argument("--noisy", type=non_negative, default=0)
     ap.add_argument("--only", default="")
     ap.add_argument("--scales", default="")
     a = ap.parse_args()
@@ -54,11 +54,18 @@ def main() -> None:
     variants["symbolic connections"] = (tuple(c for c in SYMBOLIC if c in tuned), 1.0)
     variants.update({f"all but {c}": (tuple(n for n in names if n != c), 1.0) for c in names})
     variants["all tuned"] = (tuple(names), 1.0)
-    scales = [float(x) for x in a.scales.split(",") if x.strip()]
+    try:
+        scales = [float(x) for x in a.scales.split(",") if x.strip()]
+    except ValueError:
+        raise UsageError(f"--scales {a.scales!r}: comma-separated numbers") from None
     variants.update({f"all tuned x{x:g}": (tuple(names), x) for x in scales})
     if a.only:
         keep = [v.strip() for v in a.only.split(",")] + [f"all tuned x{x:g}" for x in scales]
-        variants = {k: variants[k] for k in ["compiled"] + keep if k in variants}
+        unknown = [k for k in keep if k not in variants]
+        if unknown:  # (bench32 X13: it was dropped, and the table ended in a TypeError)
+            raise UsageError(f"--only: unknown variant {unknown[0]!r} (choose from "
+                             f"{', '.join(variants)})")
+        variants = {k: variants[k] for k in ["compiled"] + keep}
     t0 = time.perf_counter()
     episodes = {}
     for name, (which, x) in variants.items():

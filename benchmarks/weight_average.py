@@ -24,7 +24,7 @@ import os
 import time
 from pathlib import Path
 
-from neurovm.experiments.bench_cli import guard, out_path, positive
+from neurovm.experiments.bench_cli import UsageError, guard, out_path, positive
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -65,6 +65,8 @@ def main() -> None:
     seeds = sorted(set(runs_a) & set(runs_b))
     if args.seeds:
         seeds = [s for s in seeds if str(s) in args.seeds.split(",")]
+    if not seeds:  # (bench32 X13: --seeds x averaged nothing and exited 0)
+        raise UsageError(f"no seed both folders hold matches --seeds {args.seeds!r}")
     out: dict = {"a": args.dir_a, "b": args.dir_b, "seeds": []}
     with open("/proc/loadavg") as f:
         out["load_at_start"] = f.read().split()[:3]

@@ -283,3 +283,29 @@ def test_calibrate_world_refuses_another_seeds_folder_with_status_2(tmp_path):
     first = run_script("calibrate_world.py", *args)
     assert first.returncode == 0, first.stderr[-2000:]
     assert_one_line(run_script("calibrate_world.py", *args, "--seed", "1"), "another --world")
+
+
+X13 = [
+    ("pose_outcomes.py", ("--problems", "1", "--machines", "foo"), "--machines"),
+    ("pose_outcomes.py", ("--problems", "1", "--machines", "rvm", "--after", "exact+bogus"),
+     "unknown option"),
+    ("gradient_signal.py", ("--problems", "2", "--epsilon", "0"), "--epsilon"),
+    ("es_signal.py", ("--problems", "2", "--sigma", "0"), "--sigma"),
+    ("es_signal.py", ("--problems", "2", "--epsilon", "nan"), "--epsilon"),
+    ("penalty_split.py", (CHECKPOINT, "--problems", "1", "--noisy", "-1"), "--noisy"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--noisy", "-1"), "--noisy"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--only", "bogus"),
+     "unknown variant 'bogus'"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--scales", "x"), "--scales"),
+    ("weight_average.py", (*RUNS, "--seeds", "x"), "--seeds"),
+]
+
+
+@pytest.mark.parametrize(("script", "args", "word"), X13,
+                         ids=[f"{s}-{'-'.join(a[-2:])}" for s, a, _ in X13])
+def test_other_options_are_checked_before_running(script, args, word):
+    # X13: exit 1 (pose_outcomes), a traceback (gradient_signal, tuned_attribution), NaN in
+    # the JSON (es_signal --sigma 0, --noisy -1) or an empty result with exit 0 (weight_average)
+    out = run_script(script, *args, timeout=300)
+    assert_one_line(out, word)
+    assert out.stdout == ""

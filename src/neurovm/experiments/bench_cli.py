@@ -55,6 +55,25 @@ def at_least_two(text: str) -> int:
         raise argparse.ArgumentTypeError(str(e)) from None
 
 
+def non_negative(text: str) -> int:
+    """An argparse ``type``: an integer of at least 0 (a count of noisy episodes)."""
+    try:
+        return count(text, "the value", 0)
+    except UsageError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def positive_float(text: str) -> float:
+    """An argparse ``type``: a finite number above 0 (a noise scale)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a finite number above 0, not {text}")
+    return value
+
+
 def guard(main, *args):
     """Run ``main(*args)``; a usage error or a NeurovmError exits 2 with one line on stderr."""
     try:
