@@ -108,6 +108,9 @@ def main() -> None:
     problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
     noisy = count(arg(sys.argv, 3, "K"), "K")  # the noisy episodes are what it measures
     sets = sys.argv[4].split(",") if len(sys.argv) > 4 else ["W0", "-0.8"]
+    for s in sets:  # W0, tuned, or a squeeze step of squeeze_scan.py
+        if s not in ("W0", "tuned"):
+            _module("squeeze_scan").check_step(s)
     workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]

@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT
-from neurovm.experiments.bench_cli import arg, count, guard
+from neurovm.experiments.bench_cli import UsageError, arg, count, guard
 from neurovm.sim.kinematics import fingertip_kinematics
 
 _spec = importlib.util.spec_from_file_location(
@@ -91,6 +91,18 @@ def _changes(step: str, symbol: str, theta0: np.ndarray) -> np.ndarray:
     return change
 
 
+def check_step(step: str) -> str:
+    """``step`` unchanged if every ``&`` term is ``S``, ``cS``, ``zD`` or ``oS`` with a number
+    (bench32 X14: a bad term was a float() traceback in a worker, after W(0)'s episodes)."""
+    for term in step.split("&"):
+        text = term[1:] if term[:1] in ("c", "z", "o") else term
+        try:
+            float(text)
+        except ValueError:
+            raise UsageError(f"step {step!r}: {term!r} is not S, cS, zD or oS (mm)") from None
+    return step
+
+
 def squeezed_ik(w0: np.ndarray, patterns: np.ndarray, symbols, step: str) -> np.ndarray:
     """W_ik [6, N] (float64): W(0) with every pose moved by its change under ``step``
     (:func:`_changes`); every other recall W(0)'s."""
@@ -126,6 +138,7 @@ def main() -> None:
     problems = count(arg(sys.argv, 2, "PROBLEMS"), "PROBLEMS")
     noisy = count(arg(sys.argv, 3, "K"), "K")  # the noisy episodes are what it measures
     steps = tuple(sys.argv[4].split(",")) if len(sys.argv) > 4 else DEFAULT_STEPS
+    steps = tuple(check_step(s) for s in steps)
     workers = count(arg(sys.argv, 5, "WORKERS", "2"), "WORKERS")
     with open("/proc/loadavg") as f:
         load = f.read().split()[:3]
@@ -140,7 +153,9 @@ def main() -> None:
         p, d = got[s]
         out[s] = {
             "noisy_distance": round(float(d[:, 1:].mean()), 4),
-            "noisy_distance_change": round(float(d[:, 1:].mean() / bd[:, 1:].mean() - 1), 3),
+            # relative to W(0)'s noisy distance; none when that is 0 (was NaN or Infinity)
+            "noisy_distance_change": (round(float(d[:, 1:].mean() / bd[:, 1:].mean() - 1), 3)
+                                      if bd[:, 1:].mean() > 0 else None),
             "noiseless_penalty": round(float(p[:, 0].mean()), 4),
             "against W(0)": {
                 "noiseless_penalty": ci(p[:, 0] - bp[:, 0]),

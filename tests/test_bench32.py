@@ -309,3 +309,27 @@ def test_other_options_are_checked_before_running(script, args, word):
     out = run_script(script, *args, timeout=300)
     assert_one_line(out, word)
     assert out.stdout == ""
+
+
+@pytest.mark.parametrize(("script", "sets"), [("noisy_failures.py", "W0,bogus"),
+                                              ("squeeze_scan.py", "-0.4,c-x")])
+def test_squeeze_steps_are_checked_before_any_episode(script, sets):
+    # X14: a step that is no number was a float() traceback in a worker, after W(0) had run
+    out = run_script(script, CHECKPOINT, "1", "1", sets, "1", timeout=300)
+    assert_one_line(out, "is not S, cS, zD or oS")
+    assert out.stdout == ""
+
+
+def test_squeeze_scan_prints_strict_json_when_w0_has_no_noisy_failure():
+    # X14: noisy_distance_change divided by W(0)'s noisy distance, 0 here: NaN in the JSON
+    import json
+
+    out = run_script("squeeze_scan.py", CHECKPOINT, "1", "1", "-0.4", "1", timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+
+    def refuse(constant):
+        raise AssertionError(f"{constant} in the output")
+
+    report = json.loads(out.stdout, parse_constant=refuse)
+    assert report["W(0)"]["noisy_distance"] == 0
+    assert "RuntimeWarning" not in out.stderr
