@@ -78,8 +78,8 @@ def test_outcome_table_prints_no_header_before_refusing_a_missing_file(tmp_path)
 
 # X2: the library's own one-line refusals (NeurovmError) escaped as tracebacks
 LIBRARY = [
-    ("es_signal.py", ("--problems", "1", "--world", "bogus"), "unknown preset"),
-    ("gradient_signal.py", ("--problems", "1", "--world", "bogus"), "unknown preset"),
+    ("es_signal.py", ("--problems", "2", "--world", "bogus"), "unknown preset"),
+    ("gradient_signal.py", ("--problems", "2", "--world", "bogus"), "unknown preset"),
     ("episode_outcomes_vs_commit.py", ("1", "bogus"), "unknown preset"),
     ("pose_outcomes.py", ("--problems", "5", "--before", "bogus", "--after", "short"),
      "unknown pose method"),
@@ -113,7 +113,7 @@ ZERO = [
 
 @pytest.mark.parametrize(("script", "args"), ZERO, ids=[f"{s}-{'-'.join(a)}" for s, a in ZERO])
 def test_counts_below_one_are_refused_before_running(script, args, tmp_path):
-    assert_one_line(run_script(script, *args), "at least 1")
+    assert_one_line(run_script(script, *args), "must be at least")  # 2 for the U-statistics
     assert not (ROOT / "unused").exists()
 
 
