@@ -23,7 +23,14 @@ import os
 import time
 
 from neurovm.atomic import write_text
-from neurovm.experiments.bench_cli import UsageError, guard, non_negative, out_path, positive
+from neurovm.experiments.bench_cli import (
+    UsageError,
+    at_least_two,
+    guard,
+    non_negative,
+    out_path,
+    positive,
+)
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.evaluate import evaluate_weights, evaluation_problems
 from neurovm.experiments.heldout import HELDOUT_SEED, paired_statistics
@@ -35,7 +42,7 @@ SYMBOLIC = ("next", "right_of", "above", "to")
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("checkpoint")
-    ap.add_argument("--problems", type=positive, default=64)
+    ap.add_argument("--problems", type=at_least_two, default=64)  # a paired interval
     ap.add_argument("--workers", type=positive, default=1)
     ap.add_argument("--out", default=None)
     ap.add_argument("--noisy", type=non_negative, default=0)

@@ -184,7 +184,7 @@ RUNS = ("benchmarks/results/tuning/vpg-fanin", "benchmarks/results/tuning/vpg-fa
 @pytest.mark.parametrize("script", ["tuned_attribution.py", "penalty_split.py"])
 def test_out_in_a_missing_folder_is_refused_before_any_episode(script, tmp_path):
     # X9: the folder was found missing only when the result was written, after the whole run
-    out = run_script(script, CHECKPOINT, "--problems", "1", "--out",
+    out = run_script(script, CHECKPOINT, "--problems", "2", "--out",
                      str(tmp_path / "missing" / "r.json"), timeout=300)
     assert_one_line(out, "no such folder")
     assert out.stdout == ""
@@ -293,10 +293,10 @@ X13 = [
     ("es_signal.py", ("--problems", "2", "--sigma", "0"), "--sigma"),
     ("es_signal.py", ("--problems", "2", "--epsilon", "nan"), "--epsilon"),
     ("penalty_split.py", (CHECKPOINT, "--problems", "1", "--noisy", "-1"), "--noisy"),
-    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--noisy", "-1"), "--noisy"),
-    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--only", "bogus"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "2", "--noisy", "-1"), "--noisy"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "2", "--only", "bogus"),
      "unknown variant 'bogus'"),
-    ("tuned_attribution.py", (CHECKPOINT, "--problems", "1", "--scales", "x"), "--scales"),
+    ("tuned_attribution.py", (CHECKPOINT, "--problems", "2", "--scales", "x"), "--scales"),
     ("weight_average.py", (*RUNS, "--seeds", "x"), "--seeds"),
 ]
 
@@ -333,3 +333,11 @@ def test_squeeze_scan_prints_strict_json_when_w0_has_no_noisy_failure():
     report = json.loads(out.stdout, parse_constant=refuse)
     assert report["W(0)"]["noisy_distance"] == 0
     assert "RuntimeWarning" not in out.stderr
+
+
+def test_tuned_attribution_needs_two_problems():
+    # X15: one problem has no paired interval; the table's format of None was a TypeError
+    # after every variant's episodes had run
+    out = run_script("tuned_attribution.py", CHECKPOINT, "--problems", "1", "--only", "only ik")
+    assert_one_line(out, "--problems", "at least 2")
+    assert out.stdout == ""
