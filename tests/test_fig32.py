@@ -218,18 +218,27 @@ def test_x6_figure_9b_both_axes_start_at_zero(tmp_path, monkeypatch):
     assert bars.get_title() == "B: movement penalty, 3 blocks, trial 0 (symbolic distance 0)"
 
 
-def test_x7_validation_figures_name_a_perturbed_world(tmp_path, monkeypatch):
-    # fig32 X7: `validate --world hard`'s Figures 8-9 read exactly as the default world's
+
+def _kept_figures(monkeypatch, module) -> dict:
+    """File name -> Figure of every figure ``module`` saves (still saved as before)."""
     from neurovm.experiments import plots
 
-    figs = {}
+    figs: dict = {}
     real = plots.save_figure
 
     def keep(fig, path, *note):
         figs[Path(path).name] = fig
         real(fig, path, *note)
 
-    monkeypatch.setattr(plots, "save_figure", keep)
+    monkeypatch.setattr(module, "save_figure", keep)
+    return figs
+
+
+def test_x7_validation_figures_name_a_perturbed_world(tmp_path, monkeypatch):
+    # fig32 X7: `validate --world hard`'s Figures 8-9 read exactly as the default world's
+    from neurovm.experiments import plots
+
+    figs = _kept_figures(monkeypatch, plots)
     trials = [{**_trial(3, 0, 480, 480), "rvm_network_seconds": 0.001,
                "nvm_network_seconds": 0.02, "rvm_symbolic_distance": 0,
                "nvm_symbolic_distance": 1, "nvm_penalties": [0.01, 0.02],
@@ -249,16 +258,9 @@ def test_x7_survey_figures_name_their_noise_and_world(tmp_path, monkeypatch):
     # (its table.md's title does)
     from types import SimpleNamespace
 
-    from neurovm.experiments import plots, survey_figures
+    from neurovm.experiments import survey_figures
 
-    figs = {}
-    real = plots.save_figure
-
-    def keep(fig, path, *note):
-        figs[Path(path).name] = fig
-        real(fig, path, *note)
-
-    monkeypatch.setattr(survey_figures, "save_figure", keep)
+    figs = _kept_figures(monkeypatch, survey_figures)
     run = {"failures": [], "distance": 0, "phase_penalties": {"carry": 0.1, "lift": 0.05}}
     records = [{"index": 0, "compiled": run, "tuned": {**run, "phase_penalties": {"carry": 0.2}}}]
     cfg = SimpleNamespace(checkpoint="c.pt", gallery=0, noise=0.03, world="grip_bias=0.025")
