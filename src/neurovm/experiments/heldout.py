@@ -16,16 +16,22 @@ for reward (reward = -(movement penalty + symbolic distance), eq. 14 summed over
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import time
 
 import numpy as np
 import torch
 
+from neurovm.blocks.problem import sample_problem
+from neurovm.blocks.vocabulary import MAX_HEIGHT
+from neurovm.errors import NeurovmError
 from neurovm.experiments.stats import mean_ci
-from neurovm.experiments.train_config import TrainConfig
+from neurovm.experiments.train_config import TRAIN_STREAM, TrainConfig
 
 HELDOUT_SEED = 0
+#: draws in a row a training problem may take to miss the held-out ones (tune33 X1)
+MAX_REDRAWS = 10_000
 #: what the check reports, name -> (figure, episodes): noisy = the mean over the noisy ones
 METRICS = {
     "reward": ("reward", "noisy"),
@@ -35,6 +41,39 @@ METRICS = {
     "symbolic_distance_noiseless": ("symbolic_distance", "noiseless"),
     "movement_penalty_noiseless": ("movement_penalty", "noiseless"),
 }
+
+
+@functools.lru_cache(maxsize=16)
+def _held_out(problems: int, blocks: tuple[int, ...], bases: int) -> frozenset:
+    from neurovm.experiments.evaluate import evaluation_problems
+
+    return frozenset(evaluation_problems(problems, blocks, bases, HELDOUT_SEED))
+
+
+def training_problems(cfg: TrainConfig, iteration: int) -> list:
+    """The P problems of ``iteration`` (a function of the seed, the iteration and the
+    problems of the run's held-out check): none is one of the check's problems, a draw that
+    is one (the block count too) is drawn again from the same stream. (tune33 X1: the two
+    streams differ, but on 3 blocks and 3 bases 55 of the 64 held-out problems were training
+    problems too; where no draw met one, as at the paper's 5 blocks on 5 bases, the problems
+    are those the plain stream gives.)"""
+    rng = np.random.default_rng([TRAIN_STREAM, cfg.seed, iteration])
+    held = _held_out(cfg.heldout_problems, tuple(cfg.blocks), cfg.bases)
+    out = []
+    for _ in range(cfg.problems):
+        for _ in range(MAX_REDRAWS):
+            p = sample_problem(rng, int(rng.choice(cfg.blocks)), cfg.bases, MAX_HEIGHT)
+            if p not in held:
+                break
+        else:
+            raise NeurovmError(
+                f"--blocks {','.join(map(str, cfg.blocks))} on {cfg.bases} bases: "
+                f"{MAX_REDRAWS:,} training draws in a row were all problems of the "
+                f"{cfg.heldout_problems} the held-out check keeps for itself (they hold "
+                "nearly every problem there is): lower --heldout-problems, or use more "
+                "blocks or bases")
+        out.append(p)
+    return out
 
 
 def per_problem(episodes: dict) -> dict[str, np.ndarray]:

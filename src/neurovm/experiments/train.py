@@ -24,7 +24,6 @@ from neurovm.atomic import (
     folder_lock,
     write_text,
 )
-from neurovm.blocks.problem import sample_problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT
 from neurovm.episode import machine_commands, restack_nvm, run_rollouts
 from neurovm.errors import NeurovmError, show_path
@@ -81,11 +80,7 @@ def network(bases: int, dtype: str):
     return restack_nvm(bases, MAX_HEIGHT, SIM, dtype)
 
 
-def training_problems(cfg: TrainConfig, iteration: int) -> list:
-    """The P problems of ``iteration`` (a function of seed and iteration only)."""
-    rng = np.random.default_rng([TRAIN_STREAM, cfg.seed, iteration])
-    return [sample_problem(rng, int(rng.choice(cfg.blocks)), cfg.bases, MAX_HEIGHT)
-            for _ in range(cfg.problems)]
+training_problems = heldout.training_problems  # none of them a held-out one (tune33 X1)
 
 
 def _check_poses(state: TrainState, i: int) -> None:
@@ -222,6 +217,8 @@ def train(cfg: TrainConfig, out: Path | str, resume: bool = False,
                                f"{state.iteration} already; resume it to at least that many")
     else:
         state = new_state(cfg, nvm)
+    if state.iteration < cfg.iterations:  # (tune33 X1: held-out problems fill the space)
+        training_problems(cfg, state.iteration)
     start_backend(cfg.backend, cfg.address)  # a wrong --address leaves no files behind
     check_result_folder(out, "train", (CONFIG, CHECKPOINT, SUMMARY, *RUN_FIGURES),  # metrics:
                         ("figures", "tensorboard", HELDOUT))  # read_metrics; before the mkdir

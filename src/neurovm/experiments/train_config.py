@@ -19,7 +19,7 @@ from neurovm.atomic import loads_record, refuse_special
 from neurovm.errors import NeurovmError, show, show_path
 from neurovm.parallel import BACKENDS
 
-TRAIN_STREAM = 31_415  # problem streams: training and evaluation never share a problem
+TRAIN_STREAM = 31_415  # problem streams (a training draw that is a held-out problem: redrawn)
 EVAL_STREAM = 27_182
 #: fields that only say how episodes are run: they never change a number, so they may
 #: differ between a checkpoint and the run that resumes it

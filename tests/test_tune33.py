@@ -1,0 +1,82 @@
+"""tune33: the tuning experiment's accounting and held-out-ness, each checked by a recount.
+
+X1: the held-out check's problems were drawn from a stream of their own, which README read
+as "problems no training run draws"; on a small problem space the two streams meet (3 blocks
+on 3 bases: 146 of seed 0's 1,024 training problems were held-out ones, 55 of the 60 distinct
+held-out problems trained on), so the check measured partly the training set.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from clihelp import assert_one_line_error, invoke
+
+
+def _plain_stream(cfg, iteration):
+    """The training draw as it was before X1: the stream alone."""
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.blocks.vocabulary import MAX_HEIGHT
+    from neurovm.experiments.train_config import TRAIN_STREAM
+
+    rng = np.random.default_rng([TRAIN_STREAM, cfg.seed, iteration])
+    return [sample_problem(rng, int(rng.choice(cfg.blocks)), cfg.bases, MAX_HEIGHT)
+            for _ in range(cfg.problems)]
+
+
+@pytest.mark.parametrize("blocks,bases", [((3,), 3), ((2, 3, 4, 5), 5), ((3,), 5)])
+def test_x1_no_training_problem_is_a_held_out_one(blocks, bases):
+    from neurovm.experiments.evaluate import evaluation_problems
+    from neurovm.experiments.heldout import HELDOUT_SEED
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    held = set(evaluation_problems(64, blocks, bases, HELDOUT_SEED))
+    for seed in (0, 1):
+        cfg = TrainConfig(blocks=blocks, bases=bases, seed=seed, problems=16)
+        drawn = [p for i in range(64) for p in training_problems(cfg, i)]
+        assert len(drawn) == 64 * 16
+        assert not [p for p in drawn if p in held], (blocks, bases, seed)
+        assert all(p.bases == bases and sum(map(len, p.start)) in blocks for p in drawn)
+
+
+def test_x1_a_draw_meeting_no_held_out_problem_is_unchanged():
+    """The paper's 5 blocks on 5 bases: no draw of seeds 0-2 meets a held-out problem, so
+    the runs (and benchmarks/results) are those of the plain stream, bit for bit."""
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    for seed in (0, 1, 2):
+        cfg = TrainConfig(seed=seed)
+        for i in (0, 1, 31, 63):
+            assert training_problems(cfg, i) == _plain_stream(cfg, i)
+
+
+def test_x1_with_no_held_out_check_nothing_is_excluded():
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    cfg = TrainConfig(blocks=(3,), bases=3, heldout_problems=0, problems=8)
+    assert all(training_problems(cfg, i) == _plain_stream(cfg, i) for i in range(8))
+
+
+def test_x1_a_space_the_held_out_problems_fill_is_refused(tmp_path):
+    """2 blocks on 2 bases have 4 problems, and the 64 held-out draws hold all of them:
+    no training problem is left; refused in one line before a folder is made."""
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    with pytest.raises(NeurovmError, match="lower --heldout-problems"):
+        training_problems(TrainConfig(blocks=(2,), bases=2, problems=1), 0)
+    out = tmp_path / "run"
+    assert_one_line_error(*invoke("train", "--iterations", "1", "--problems", "1",
+                                  "--episodes", "3", "--blocks", "2", "--bases", "2",
+                                  "--workers", "1", "--out", str(out))[::2],
+                          "training draws in a row were all problems of the 64")
+    assert not out.exists()
+    # one held-out problem leaves three to train on
+    cfg = TrainConfig(blocks=(2,), bases=2, problems=4, heldout_problems=1)
+    assert len(training_problems(cfg, 0)) == 4
+
