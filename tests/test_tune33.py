@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clihelp import assert_one_line_error, invoke
+from clihelp import assert_one_line_error, invoke, run_subprocess
 
 
 def _plain_stream(cfg, iteration):
@@ -79,4 +79,69 @@ def test_x1_a_space_the_held_out_problems_fill_is_refused(tmp_path):
     # one held-out problem leaves three to train on
     cfg = TrainConfig(blocks=(2,), bases=2, problems=4, heldout_problems=1)
     assert len(training_problems(cfg, 0)) == 4
+
+
+# X3: tune-table set configurations side by side whose held-out checks met other problems or
+# other noise (a check of 2 problems beside one of 3, --epsilon 0.03 beside 0.0174), with
+# no word that their rows were then no paired comparison.
+
+RUN = ("--iterations", "1", "--problems", "1", "--episodes", "3", "--blocks", "3", "--bases",
+       "3", "--heldout-noisy", "1", "--workers", "1")
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("tune33")
+    made = {}
+    for name, extra in (("a", ("--heldout-problems", "2")), ("b", ("--heldout-problems", "2",
+                                                                   "--seed", "1")),
+                        ("c", ("--heldout-problems", "1")),
+                        ("d", ("--heldout-problems", "2", "--epsilon", "0.03"))):
+        code, _, err = invoke("train", *RUN, *extra, "--out", str(root / name))
+        assert code == 0, err
+        made[name] = root / name
+    return made
+
+
+def test_x3_configurations_checked_on_other_episodes_are_said_to_be_unpaired(runs):
+    from neurovm.experiments.tune_table import RunFolderWarning, tune_table
+
+    for other, needle in (("c", "heldout_problems 2 and 1"), ("d", "epsilon 0.0174 and 0.03")):
+        with pytest.warns(RunFolderWarning, match="checked on different held-out episodes"
+                          ) as got:
+            tune_table([runs["a"], runs[other]])
+        assert any(needle in str(w.message) for w in got), [str(w.message) for w in got]
+    done = run_subprocess("tune-table", str(runs["c"]), str(runs["a"]))
+    assert done.returncode == 0, done.stderr
+    lines = [ln for ln in done.stderr.splitlines() if ln.strip()]
+    want = ("neurovm: warning: c and a were checked on different held-out episodes "
+            "(heldout_problems 1 and 2): their rows are not a paired comparison, read them apart")
+    assert lines == [want], done.stderr
+    assert "| a (vpg) |" in done.stdout and "| c (vpg) |" in done.stdout
+
+
+def test_x3_configurations_of_one_check_are_not_warned_about(runs):
+    import warnings
+
+    from neurovm.experiments.tune_table import tune_table
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        table = tune_table([runs["a"], runs["b"]])  # seeds 0 and 1, the same check
+    first, second = (c["runs"][0] for c in table["configurations"])
+    assert first["heldout_problems"] == second["heldout_problems"] == 2
+
+
+def test_x3_the_readme_table_compares_one_check():
+    """Every configuration of README's table met the same 64 x 16 held-out episodes."""
+    import warnings
+    from pathlib import Path
+
+    from neurovm.experiments.tune_table import tune_table
+
+    root = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tuning"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        table = tune_table([root / "vpg", root / "vpg-fanin", root / "vpg-fanin-128"])
+    assert [len(c["runs"]) for c in table["configurations"]] == [5, 5, 5]
 

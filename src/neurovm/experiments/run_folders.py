@@ -220,3 +220,23 @@ def check_folders(folders: list[Path | str]) -> list[str]:
             raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
                                         "runs it is: give one of the two"))
     return [table_label(f) for f in folders]
+
+
+#: what a held-out check's episodes depend on besides the weights: its problems and noise
+CHECK_SETTINGS = ("heldout_problems", "heldout_noisy", "blocks", "bases", "world", "epsilon")
+
+
+def warn_of_unpaired(labels: list[str], configs: list[dict]) -> None:
+    """A warning where two configurations of one table were checked on different held-out
+    episodes (tune33 X3: a check of 3 problems beside one of 64, or --epsilon 0.03 beside
+    the paper's 0.0174, were set side by side as paired comparisons without a word)."""
+    first = configs[0] if configs and isinstance(configs[0], dict) else None
+    for label, cfg in zip(labels[1:], configs[1:]):
+        if first is None or not isinstance(cfg, dict):
+            return
+        diff = next((k for k in CHECK_SETTINGS if first.get(k) != cfg.get(k)), None)
+        if diff is not None:
+            warnings.warn(RunFolderWarning(one_line(
+                f"{labels[0]} and {label} were checked on different held-out episodes "
+                f"({diff} {show(first.get(diff))} and {show(cfg.get(diff))}): their rows "
+                "are not a paired comparison, read them apart")))

@@ -27,6 +27,7 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     check_one_configuration,
     figure_name,
     refuse_in_use,
+    warn_of_unpaired,
 )
 
 TABLE_FORMAT = "neurovm-tune-table-1"
@@ -361,6 +362,7 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
                                f"summary ({why})") from None
         configs.append(entry)
+    warn_of_unpaired(labels, [c["config"] for c in configs])  # (tune33 X3)
     for f in folders:  # the summaries first, then the metrics
         rows = run_metrics(f, required=figures is not None)
         if figures is not None:
@@ -376,8 +378,7 @@ def _cell(text: str) -> str:
 
 
 def _ci(r: dict, name: str, digits: int = 3) -> str:
-    x = r.get(name)
-    if not x:
+    if not (x := r.get(name)):
         return "–"
     if x["ci_low"] is None:
         return f"{x['mean']:+.{digits}f}"
@@ -385,8 +386,7 @@ def _ci(r: dict, name: str, digits: int = 3) -> str:
 
 
 def _dist(r: dict) -> str:
-    x = r.get("symbolic_distance")
-    if not x:
+    if not (x := r.get("symbolic_distance")):
         return "–"
     rel = "" if x["relative_change"] is None else f" ({x['relative_change']:+.0%})"
     return f"{x['compiled']:.3f} → {x['tuned']:.3f}{rel}"
