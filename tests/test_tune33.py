@@ -145,3 +145,29 @@ def test_x3_the_readme_table_compares_one_check():
         table = tune_table([root / "vpg", root / "vpg-fanin", root / "vpg-fanin-128"])
     assert [len(c["runs"]) for c in table["configurations"]] == [5, 5, 5]
 
+
+# X2: a seed past 2**32 is two 32-bit words to numpy's SeedSequence, which ignores trailing
+# zero words up to its pool of four: [stream, a + k 2**32, 0] was [stream, a, k], so a run of
+# seed a + k 2**32 trained its first iteration on seed a's problems of iteration k.
+
+def test_x2_a_seed_past_2_32_draws_its_own_problems():
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    for a, k in ((0, 1), (3, 2), (7, 5)):
+        big = training_problems(TrainConfig(seed=a + k * 2**32, problems=4), 0)
+        assert big != training_problems(TrainConfig(seed=a, problems=4), k), (a, k)
+    first = [training_problems(TrainConfig(seed=s, problems=4), 0)
+             for s in (2**32, 2**32 + 1, 2**33, 2**63 - 1)]
+    assert len({tuple(p) for p in first}) == 4
+    again = training_problems(TrainConfig(seed=2**63 - 1, problems=4), 0)
+    assert again == first[-1]  # still a function of the seed
+
+
+def test_x2_seeds_below_2_32_keep_their_problems():
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    for seed in (0, 5, 2**32 - 1):
+        cfg = TrainConfig(seed=seed)
+        assert all(training_problems(cfg, i) == _plain_stream(cfg, i) for i in (0, 1, 9))

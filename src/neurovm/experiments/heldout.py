@@ -57,7 +57,10 @@ def training_problems(cfg: TrainConfig, iteration: int) -> list:
     streams differ, but on 3 blocks and 3 bases 55 of the 64 held-out problems were training
     problems too; where no draw met one, as at the paper's 5 blocks on 5 bases, the problems
     are those the plain stream gives.)"""
-    rng = np.random.default_rng([TRAIN_STREAM, cfg.seed, iteration])
+    # a seed past 2**32 is two words: [S, a + k 2**32, 0] was [S, a, k] (tune33 X2: its
+    # first problems were seed a's of iteration k), so a last word 1 marks it
+    mark = [1] if cfg.seed >= 2**32 else []  # (seeds below it: the words they always had)
+    rng = np.random.default_rng([TRAIN_STREAM, cfg.seed, iteration, *mark])
     held = _held_out(cfg.heldout_problems, tuple(cfg.blocks), cfg.bases)
     out = []
     for _ in range(cfg.problems):
