@@ -171,3 +171,45 @@ def test_x2_seeds_below_2_32_keep_their_problems():
     for seed in (0, 5, 2**32 - 1):
         cfg = TrainConfig(seed=seed)
         assert all(training_problems(cfg, i) == _plain_stream(cfg, i) for i in (0, 1, 9))
+
+
+# X4: `neurovm evaluate` draws its problems from the evaluation stream with its own --seed
+# (README's example: --seed 1), which training never avoided: on 3 blocks and 3 bases, 56 of
+# --seed 1's 64 "held-out" problems were problems the run trained on, and nothing said so.
+
+def test_x4_trained_on_counts_the_evaluation_problems_the_run_trained_on():
+    from neurovm.experiments.evaluate import MAX_RECOUNT, evaluation_problems, trained_on
+    from neurovm.experiments.train import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    cfg = TrainConfig(blocks=(3,), bases=3)
+    probs = evaluation_problems(64, (3,), 3, 1)
+    drawn = [(p.start, p.goal) for i in range(64) for p in training_problems(cfg, i)]
+    recount = sum((p.start, p.goal) in set(drawn) for p in probs)
+    assert recount > 40
+    assert trained_on(cfg.as_dict(), 64, probs) == recount
+    assert trained_on(cfg.as_dict(), 0, probs) == 0  # no iteration: nothing trained on
+    # train's own check (seed 0, its 64 problems) is never trained on (X1)
+    assert trained_on(cfg.as_dict(), 64, evaluation_problems(64, (3,), 3, 0)) == 0
+    big = TrainConfig(blocks=(3,), bases=3, iterations=MAX_RECOUNT, problems=2)
+    assert trained_on(big.as_dict(), MAX_RECOUNT, probs) is None  # not counted
+
+
+def test_x4_evaluate_says_how_many_problems_were_trained_on(runs, tmp_path, monkeypatch):
+    import json
+
+    code, out, err = invoke("evaluate", str(runs["a"] / "checkpoint.pt"), "--problems", "2",
+                            "--workers", "1", "--json")
+    assert code == 0, err
+    assert json.loads(out)["trained_on"] == 0
+    import neurovm.experiments.evaluate as ev
+
+    figures = {"mean_symbolic_distance": 0.25, "mean_movement_penalty": 0.125,
+               "machine_outcomes": ["halt"] * 4}
+    res = {"checkpoint": "c.pt", "iterations_trained": 2, "problems": 4, "blocks": [3],
+           "bases": 3, "seed": 1, "noisy_episodes": 0, "trained_on": 3, "compiled": figures,
+           "tuned": figures}
+    monkeypatch.setattr(ev, "evaluate", lambda *a, **k: res)
+    code, _, err = invoke("evaluate", str(tmp_path / "c.pt"), "--problems", "4")
+    assert code == 0, err
+    assert "  3 of the 4 were training problems of the run too: not held out" in err

@@ -154,6 +154,9 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
     blocks = ", ".join(map(str, res["blocks"]))  # (expl31 X6: "[3, 5] blocks", a list)
     say(f"{counted(problems, 'held-out problem')}, {blocks} blocks on {res['bases']} bases, "
         f"after {counted(res['iterations_trained'], 'iteration')}:")  # (expl31 X8: 1 ...s)
+    if seen := res.get("trained_on"):  # (tune33 X4)
+        say(f"  {seen} of the {problems} were training problems of the run too: not held out "
+            "(a small problem space; train's own held-out check never meets one)")
     for name in ("compiled", "tuned"):
         r = res[name]
         say(f"  {name:>8s}: mean symbolic distance {r['mean_symbolic_distance']:.3f}, "

@@ -83,6 +83,7 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     out: dict = {"checkpoint": str(checkpoint), "iterations_trained": int(ckpt["iteration"]),
                  "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
                  "noisy_episodes": noisy}
+    out["trained_on"] = trained_on(cfg, int(ckpt["iteration"]), probs)  # (tune33 X4)
     if not world.is_default:
         out["world"] = world.spec
     for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
@@ -90,6 +91,29 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
                                      cfg["dtype"], workers=workers, backend=backend,
                                      address=address, setting=world)
     return out
+
+
+#: training draws a count of :func:`trained_on` redraws at most (about 15 s)
+MAX_RECOUNT = 2**16
+
+
+def trained_on(cfg: dict, iterations: int, probs: list) -> int | None:
+    """How many of ``probs`` the checkpoint's run (``cfg``, ``iterations`` done) drew as
+    training problems: the evaluation stream is not the training's, but on a small problem
+    space they meet (tune33 X4: on 3 blocks and 3 bases 56 of `--seed 1`'s 64 problems).
+    None: not counted (a run of more than :data:`MAX_RECOUNT` training problems, or one whose
+    problems this version does not draw)."""
+    from neurovm.experiments.heldout import training_problems
+    from neurovm.experiments.train_config import TrainConfig
+
+    try:
+        run = TrainConfig.from_dict(cfg)
+        if iterations * run.problems > MAX_RECOUNT:
+            return None
+        drawn = {p for i in range(iterations) for p in training_problems(run, i)}
+    except NeurovmError:
+        return None
+    return sum(p in drawn for p in probs)
 
 
 def evaluate_weights(weights, probs: list, seed: int, noisy: int, epsilon: float, dtype: str,
