@@ -111,7 +111,7 @@ def trained_on(cfg: dict, iterations: int, probs: list) -> int | None:
         if iterations * run.problems > MAX_RECOUNT:
             return None
         drawn = {p for i in range(iterations) for p in training_problems(run, i)}
-    except NeurovmError:
+    except (NeurovmError, TypeError, KeyError):  # a config this version does not make
         return None
     return sum(p in drawn for p in probs)
 
