@@ -213,3 +213,21 @@ def test_x4_evaluate_says_how_many_problems_were_trained_on(runs, tmp_path, monk
     code, _, err = invoke("evaluate", str(tmp_path / "c.pt"), "--problems", "4")
     assert code == 0, err
     assert "  3 of the 4 were training problems of the run too: not held out" in err
+
+
+# X5: `train --heldout-problems 0 --heldout-noisy 3` was taken, the noisy episodes of a check
+# that never runs, where `--heldout-every` with no check and PPO's options with VPG are refused.
+
+def test_x5_heldout_noisy_without_a_check_is_refused(tmp_path):
+    out = tmp_path / "run"
+    for extra in (("--heldout-noisy", "3"), ("--heldout-noisy", "15")):
+        assert_one_line_error(*invoke("train", "--iterations", "1", "--problems", "1",
+                                      "--episodes", "3", "--blocks", "3", "--bases", "3",
+                                      "--workers", "1", "--heldout-problems", "0", *extra,
+                                      "--out", str(out))[::2],
+                              f"--heldout-noisy {extra[1]}: with --heldout-problems 0")
+        assert not out.exists()
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
+                          "--blocks", "3", "--bases", "3", "--workers", "1",
+                          "--heldout-problems", "0", "--out", str(out))
+    assert code == 0, err  # the default --heldout-noisy is no request

@@ -108,6 +108,10 @@ def train(out, resume, repeats, **fields):
             raise NeurovmError(f"--{name.replace('_', '-')} is PPO's: it needs --algo ppo "
                                f"(this run's algorithm is {fields['algo']})")
     cfg = TrainConfig(**fields)
+    if (ctx.get_parameter_source("heldout_noisy") == click.core.ParameterSource.COMMANDLINE
+            and cfg.heldout_problems == 0):  # (tune33 X5: as --heldout-every is)
+        raise NeurovmError(f"--heldout-noisy {cfg.heldout_noisy}: with --heldout-problems 0 "
+                           "there is no held-out check to run its episodes")
     t0 = time.perf_counter()
     if repeats == 1:
         rows = train_run(cfg, out, resume=resume, log=say)
