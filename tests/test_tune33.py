@@ -231,3 +231,27 @@ def test_x5_heldout_noisy_without_a_check_is_refused(tmp_path):
                           "--blocks", "3", "--bases", "3", "--workers", "1",
                           "--heldout-problems", "0", "--out", str(out))
     assert code == 0, err  # the default --heldout-noisy is no request
+
+
+# X6: a run whose tuned NVM did not halt on some held-out problems (its summary counts them:
+# heldout.machine_did_not_halt) was tabled like any other, its episodes cut short reading as
+# a smaller movement penalty, and neither the table nor its JSON said so.
+
+def test_x6_tune_table_says_when_a_runs_nvm_did_not_halt(runs, tmp_path):
+    import json
+    import shutil
+
+    from neurovm.experiments.tune_table import RunFolderWarning, tune_table
+
+    run = tmp_path / "faulted"
+    shutil.copytree(runs["a"], run)
+    summary = json.loads((run / "summary.json").read_text())
+    summary["heldout"]["machine_did_not_halt"] = {"compiled": 0, "tuned": 1}
+    (run / "summary.json").write_text(json.dumps(summary))
+    with pytest.warns(RunFolderWarning) as got:
+        table = tune_table([run])
+    said = [str(w.message) for w in got]
+    assert ("faulted, seed 0: the NVM did not halt (a fault or the tick limit) on 1 with the "
+            "tuned weights of its 2 held-out problems") in said[0], said
+    assert table["configurations"][0]["runs"][0]["machine_did_not_halt"] == {"compiled": 0,
+                                                                             "tuned": 1}

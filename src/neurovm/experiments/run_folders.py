@@ -240,3 +240,21 @@ def warn_of_unpaired(labels: list[str], configs: list[dict]) -> None:
                 f"{labels[0]} and {label} were checked on different held-out episodes "
                 f"({diff} {show(first.get(diff))} and {show(cfg.get(diff))}): their rows "
                 "are not a paired comparison, read them apart")))
+
+
+def table_warnings(labels: list[str], entries: list[dict]) -> None:
+    """What a table's rows do not say: configurations checked on other episodes
+    (:func:`warn_of_unpaired`), and runs whose NVM did not halt on some held-out problems
+    (tune33 X6: a tuned machine that faulted read as a smaller movement penalty, and the
+    table, which says nothing of it, counted the noiseless-penalty target met)."""
+    warn_of_unpaired(labels, [e["config"] for e in entries])
+    for label, e in zip(labels, entries):
+        for r in e["runs"]:
+            stops = r.get("machine_did_not_halt") or {}
+            said = " and ".join(f"{n} with the {w} weights" for w, n in stops.items() if n)
+            if said:
+                warnings.warn(RunFolderWarning(one_line(
+                    f"{label}, seed {r['seed']}: the NVM did not halt (a fault or the tick "
+                    f"limit) on {said} of its {r['heldout_problems']} held-out problems: those "
+                    "episodes end where it stopped, so a smaller penalty there is no better "
+                    "motion")))

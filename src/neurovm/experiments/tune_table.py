@@ -1,9 +1,9 @@
 """The comparison table of training configurations (issue 13), from their run folders.
 
 Each folder is one configuration: a single run (``DIR/summary.json``) or repeated runs
-(``DIR/repeat-<r>/summary.json``, as ``neurovm train --repeats R`` writes them). Per run: the
-held-out check's paired differences (tuned - compiled, 95 % CI over problems) and the wall
-time; per configuration: how many runs meet each target of the issue:
+(``DIR/repeat-<r>/summary.json``, as ``neurovm train --repeats R`` writes them). Per run the
+held-out paired differences (tuned - compiled, 95 % CI over problems) and the wall time; per
+configuration how many runs meet each target of the issue:
 
 - ``reward``: the held-out noisy reward improves, its CI excluding 0 (ci_low > 0);
 - ``distance_halved``: the noisy symbolic distance falls by >= 50 %;
@@ -27,7 +27,7 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     check_one_configuration,
     figure_name,
     refuse_in_use,
-    warn_of_unpaired,
+    table_warnings,
 )
 
 TABLE_FORMAT = "neurovm-tune-table-1"
@@ -319,11 +319,11 @@ def targets_met(paired: dict) -> dict[str, bool | None]:
 
 def run_row(s: dict) -> dict:
     """One run of the table: seed, the held-out figures, the targets, the wall time."""
-    h = s.get("heldout") or {}
-    paired = h.get("paired", {})
+    paired = (h := s.get("heldout") or {}).get("paired", {})
     row = {"seed": s["seed"], "algo": s["algo"], "iterations": s["iterations"],
            "episodes": s["episodes"], "wall_seconds": s["wall_seconds"],
-           "heldout_problems": h.get("problems"), "heldout_noisy": h.get("noisy_episodes")}
+           "heldout_problems": h.get("problems"), "heldout_noisy": h.get("noisy_episodes"),
+           "machine_did_not_halt": h.get("machine_did_not_halt", {})}  # (tune33 X6)
     for name, st in paired.items():
         row[name] = {"compiled": st["compiled"], "tuned": st["tuned"],
                      "relative_change": st["relative_change"], **st["difference"]}
@@ -362,7 +362,7 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
                                f"summary ({why})") from None
         configs.append(entry)
-    warn_of_unpaired(labels, [c["config"] for c in configs])  # (tune33 X3)
+    table_warnings(labels, configs)  # (tune33 X3, X6)
     for f in folders:  # the summaries first, then the metrics
         rows = run_metrics(f, required=figures is not None)
         if figures is not None:
