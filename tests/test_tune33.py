@@ -255,3 +255,20 @@ def test_x6_tune_table_says_when_a_runs_nvm_did_not_halt(runs, tmp_path):
             "tuned weights of its 2 held-out problems") in said[0], said
     assert table["configurations"][0]["runs"][0]["machine_did_not_halt"] == {"compiled": 0,
                                                                              "tuned": 1}
+
+
+def test_x3_a_setting_an_older_run_lacks_is_its_default():
+    """An older run's config has no `world` (or holds null for a setting it predates): it
+    ran the default, so it is no other check."""
+    import warnings
+
+    from neurovm.experiments.run_folders import RunFolderWarning, warn_of_unpaired
+
+    now = {"blocks": [5], "bases": 5, "heldout_problems": 64, "heldout_noisy": 15,
+           "epsilon": 0.0174, "world": "default"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warn_of_unpaired(["new", "old"], [now, {**now, "world": None}])
+        warn_of_unpaired(["new", "old"], [now, {k: v for k, v in now.items() if k != "world"}])
+    with pytest.warns(RunFolderWarning, match="blocks \\[5\\] and \\[3\\]"):
+        warn_of_unpaired(["new", "three"], [now, {**now, "blocks": [3]}])

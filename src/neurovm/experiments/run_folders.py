@@ -230,15 +230,22 @@ def warn_of_unpaired(labels: list[str], configs: list[dict]) -> None:
     """A warning where two configurations of one table were checked on different held-out
     episodes (tune33 X3: a check of 3 problems beside one of 64, or --epsilon 0.03 beside
     the paper's 0.0174, were set side by side as paired comparisons without a word)."""
-    first = configs[0] if configs and isinstance(configs[0], dict) else None
-    for label, cfg in zip(labels[1:], configs[1:]):
-        if first is None or not isinstance(cfg, dict):
-            return
-        diff = next((k for k in CHECK_SETTINGS if first.get(k) != cfg.get(k)), None)
+    from dataclasses import fields
+
+    from neurovm.experiments.train_config import TrainConfig
+
+    if not all(isinstance(c, dict) for c in configs):
+        return
+    default = {f.name: list(f.default) if isinstance(f.default, tuple) else f.default
+               for f in fields(TrainConfig)}  # (a setting older runs lack: its default)
+    checks = [{k: default[k] if c.get(k) is None else c[k] for k in CHECK_SETTINGS}
+              for c in configs]
+    for label, check in zip(labels[1:], checks[1:]):
+        diff = next((k for k in CHECK_SETTINGS if checks[0][k] != check[k]), None)
         if diff is not None:
             warnings.warn(RunFolderWarning(one_line(
                 f"{labels[0]} and {label} were checked on different held-out episodes "
-                f"({diff} {show(first.get(diff))} and {show(cfg.get(diff))}): their rows "
+                f"({diff} {show(checks[0][diff])} and {show(check[diff])}): their rows "
                 "are not a paired comparison, read them apart")))
 
 
