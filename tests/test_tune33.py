@@ -41,22 +41,20 @@ def test_x1_no_training_problem_is_a_held_out_one(blocks, bases):
         assert all(p.bases == bases and sum(map(len, p.start)) in blocks for p in drawn)
 
 
-def test_x1_a_draw_meeting_no_held_out_problem_is_unchanged():
-    """The paper's 5 blocks on 5 bases: no draw of seeds 0-2 meets a held-out problem, so
-    the runs (and benchmarks/results) are those of the plain stream, bit for bit."""
+def test_x1_only_a_draw_that_meets_a_held_out_problem_changes():
+    """On 3 blocks and 3 bases some draws were held-out problems and are drawn again; the
+    paper's 5 blocks on 5 bases meet none for seeds 0-2, so those runs (and
+    benchmarks/results) keep the plain stream's problems bit for bit, as does a run with no
+    held-out check."""
     from neurovm.experiments.train import training_problems
     from neurovm.experiments.train_config import TrainConfig
 
+    small = TrainConfig(blocks=(3,), bases=3, problems=16)
+    assert any(training_problems(small, i) != _plain_stream(small, i) for i in range(8))
     for seed in (0, 1, 2):
         cfg = TrainConfig(seed=seed)
         for i in (0, 1, 31, 63):
             assert training_problems(cfg, i) == _plain_stream(cfg, i)
-
-
-def test_x1_with_no_held_out_check_nothing_is_excluded():
-    from neurovm.experiments.train import training_problems
-    from neurovm.experiments.train_config import TrainConfig
-
     cfg = TrainConfig(blocks=(3,), bases=3, heldout_problems=0, problems=8)
     assert all(training_problems(cfg, i) == _plain_stream(cfg, i) for i in range(8))
 
@@ -118,32 +116,13 @@ def test_x3_configurations_checked_on_other_episodes_are_said_to_be_unpaired(run
             "(heldout_problems 1 and 2): their rows are not a paired comparison, read them apart")
     assert lines == [want], done.stderr
     assert "| a (vpg) |" in done.stdout and "| c (vpg) |" in done.stdout
-
-
-def test_x3_configurations_of_one_check_are_not_warned_about(runs):
     import warnings
 
-    from neurovm.experiments.tune_table import tune_table
-
-    with warnings.catch_warnings():
+    with warnings.catch_warnings():  # seeds 0 and 1 of one check: nothing to say
         warnings.simplefilter("error")
-        table = tune_table([runs["a"], runs["b"]])  # seeds 0 and 1, the same check
+        table = tune_table([runs["a"], runs["b"]])
     first, second = (c["runs"][0] for c in table["configurations"])
     assert first["heldout_problems"] == second["heldout_problems"] == 2
-
-
-def test_x3_the_readme_table_compares_one_check():
-    """Every configuration of README's table met the same 64 x 16 held-out episodes."""
-    import warnings
-    from pathlib import Path
-
-    from neurovm.experiments.tune_table import tune_table
-
-    root = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tuning"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        table = tune_table([root / "vpg", root / "vpg-fanin", root / "vpg-fanin-128"])
-    assert [len(c["runs"]) for c in table["configurations"]] == [5, 5, 5]
 
 
 # X2: a seed past 2**32 is two 32-bit words to numpy's SeedSequence, which ignores trailing
@@ -162,15 +141,11 @@ def test_x2_a_seed_past_2_32_draws_its_own_problems():
     assert len({tuple(p) for p in first}) == 4
     again = training_problems(TrainConfig(seed=2**63 - 1, problems=4), 0)
     assert again == first[-1]  # still a function of the seed
-
-
-def test_x2_seeds_below_2_32_keep_their_problems():
-    from neurovm.experiments.train import training_problems
-    from neurovm.experiments.train_config import TrainConfig
-
-    for seed in (0, 5, 2**32 - 1):
+    for seed in (0, 5, 2**32 - 1):  # seeds below 2**32 keep their problems
         cfg = TrainConfig(seed=seed)
         assert all(training_problems(cfg, i) == _plain_stream(cfg, i) for i in (0, 1, 9))
+
+
 
 
 # X4: `neurovm evaluate` draws its problems from the evaluation stream with its own --seed
@@ -272,3 +247,13 @@ def test_x3_a_setting_an_older_run_lacks_is_its_default():
         warn_of_unpaired(["new", "old"], [now, {k: v for k, v in now.items() if k != "world"}])
     with pytest.warns(RunFolderWarning, match="blocks \\[5\\] and \\[3\\]"):
         warn_of_unpaired(["new", "three"], [now, {**now, "blocks": [3]}])
+    # every configuration of README's table met the same 64 x 16 held-out episodes
+    from pathlib import Path
+
+    from neurovm.experiments.tune_table import tune_table
+
+    root = Path(__file__).resolve().parents[1] / "benchmarks" / "results" / "tuning"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        table = tune_table([root / "vpg", root / "vpg-fanin", root / "vpg-fanin-128"])
+    assert [len(c["runs"]) for c in table["configurations"]] == [5, 5, 5]
