@@ -257,3 +257,35 @@ def test_x3_a_setting_an_older_run_lacks_is_its_default():
         warnings.simplefilter("error")
         table = tune_table([root / "vpg", root / "vpg-fanin", root / "vpg-fanin-128"])
     assert [len(c["runs"]) for c in table["configurations"]] == [5, 5, 5]
+
+
+# X7: compiled W(0)'s held-out episodes are one check's, bit for bit, for every run of its
+# settings; runs whose compiled episodes differ (another neurovm version's runs, made before
+# the motion changed, or an edited summary) were tabled as one paired comparison, silently.
+
+def test_x7_runs_of_one_check_with_other_compiled_episodes_are_said_to_differ(runs, tmp_path):
+    import json
+    import shutil
+    import warnings
+
+    from neurovm.experiments.heldout import paired_statistics
+    from neurovm.experiments.tune_table import RunFolderWarning, tune_table
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        table = tune_table([runs["a"], runs["b"]])  # seeds 0 and 1 of one check
+    digests = [c["runs"][0]["compiled_episodes_sha256"] for c in table["configurations"]]
+    assert digests[0] == digests[1] and len(digests[0]) == 64
+    other = tmp_path / "older"
+    shutil.copytree(runs["b"], other)
+    summary = json.loads((other / "summary.json").read_text())
+    h = summary["heldout"]
+    h["episodes"]["compiled"]["movement_penalty"] = [
+        [x + 0.01 for x in row] for row in h["episodes"]["compiled"]["movement_penalty"]]
+    h["paired"] = paired_statistics(h["episodes"]["compiled"], h["episodes"]["tuned"])
+    (other / "summary.json").write_text(json.dumps(summary))
+    with pytest.warns(RunFolderWarning) as got:
+        tune_table([runs["a"], other])
+    said = [str(w.message) for w in got]
+    assert any(m.startswith("a, seed 0, and older, seed 1: one held-out check, but compiled "
+                            "W(0)'s episodes differ") for m in said), said

@@ -3,6 +3,8 @@ them (repeat r runs seed S + r): their numbers, and a warning for those a table 
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import re
 import warnings
@@ -249,12 +251,45 @@ def warn_of_unpaired(labels: list[str], configs: list[dict]) -> None:
                 "are not a paired comparison, read them apart")))
 
 
+def check_record(heldout: dict) -> dict:
+    """What a table row keeps of a run's held-out check beside its statistics: how often each
+    weight set's NVM did not halt (X6), and a SHA-256 of compiled W(0)'s episodes, which one
+    check gives every run bit for bit (X7)."""
+    compiled = (heldout.get("episodes") or {}).get("compiled")
+    digest = None if compiled is None else hashlib.sha256(
+        json.dumps(compiled, sort_keys=True).encode()).hexdigest()
+    return {"machine_did_not_halt": heldout.get("machine_did_not_halt", {}),
+            "compiled_episodes_sha256": digest}
+
+
+def _warn_of_other_baselines(labels: list[str], entries: list[dict]) -> None:
+    """(tune33 X7) Runs of one held-out check (its settings and the dtype) whose compiled W(0)
+    episodes differ were not run on one physics and one W(0): another version's runs (the
+    motion changed since some were made) or an edited file; their rows were set side by
+    side as one paired comparison."""
+    seen: dict = {}
+    for label, e in zip(labels, entries):
+        c = e["config"] if isinstance(e.get("config"), dict) else {}
+        key = json.dumps([c.get(k) for k in (*CHECK_SETTINGS, "dtype")], default=str)
+        for r in e["runs"]:
+            if (digest := r.get("compiled_episodes_sha256")) is None:
+                continue
+            first = seen.setdefault(key, (label, r["seed"], digest))
+            if first[2] != digest:
+                warnings.warn(RunFolderWarning(one_line(
+                    f"{first[0]}, seed {first[1]}, and {label}, seed {r['seed']}: one held-out "
+                    "check, but compiled W(0)'s episodes differ (runs of another neurovm "
+                    "version, or an edited summary?): their rows are not a paired comparison")))
+                return
+
+
 def table_warnings(labels: list[str], entries: list[dict]) -> None:
     """What a table's rows do not say: configurations checked on other episodes
     (:func:`warn_of_unpaired`), and runs whose NVM did not halt on some held-out problems
     (tune33 X6: a tuned machine that faulted read as a smaller movement penalty, and the
     table, which says nothing of it, counted the noiseless-penalty target met)."""
     warn_of_unpaired(labels, [e["config"] for e in entries])
+    _warn_of_other_baselines(labels, entries)
     for label, e in zip(labels, entries):
         for r in e["runs"]:
             stops = r.get("machine_did_not_halt") or {}

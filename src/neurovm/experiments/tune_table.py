@@ -25,6 +25,7 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     _warn_of_gaps,
     check_folders,
     check_one_configuration,
+    check_record,
     figure_name,
     refuse_in_use,
     table_warnings,
@@ -323,7 +324,7 @@ def run_row(s: dict) -> dict:
     row = {"seed": s["seed"], "algo": s["algo"], "iterations": s["iterations"],
            "episodes": s["episodes"], "wall_seconds": s["wall_seconds"],
            "heldout_problems": h.get("problems"), "heldout_noisy": h.get("noisy_episodes"),
-           "machine_did_not_halt": h.get("machine_did_not_halt", {})}  # (tune33 X6)
+           **check_record(h)}  # (tune33 X6, X7)
     for name, st in paired.items():
         row[name] = {"compiled": st["compiled"], "tuned": st["tuned"],
                      "relative_change": st["relative_change"], **st["difference"]}
@@ -407,10 +408,9 @@ def markdown_table(table: dict) -> str:
                          f"{_ci(r, 'movement_penalty')} | "
                          f"{_ci(r, 'movement_penalty_noiseless')} | {r['episodes']:,} | "
                          f"{r['wall_seconds'] / 60:.1f} |")
-    lines.append("")
-    lines.append("| configuration | runs | reward CI > 0 | noisy distance −50 % | noiseless "
-                 "distance no worse | noiseless penalty no worse | all |")
-    lines.append("| " + " | ".join(["---"] * 7) + " |")
+    lines += ["", ("| configuration | runs | reward CI > 0 | noisy distance −50 % | noiseless "
+                   "distance no worse | noiseless penalty no worse | all |"),
+              "| " + " | ".join(["---"] * 7) + " |"]
     for c in table["configurations"]:
         t, n = c["targets_met"], len(c["runs"])
         d = c.get("targets_decided", dict.fromkeys((*TARGETS, "all"), n))
