@@ -213,6 +213,11 @@ def _table_recall(weights: torch.Tensor, keys: np.ndarray):
         b = torch.linalg.solve(xk.T @ xk, (w @ xk).T)  # G^-1 (W X)^T  [K, N_dst]
     except RuntimeError:  # a singular Gram matrix: keys that repeat
         return lambda x: x @ wt
-    if not bool(torch.allclose(xk @ b, wt, rtol=0.0, atol=1e-9 * float(w.abs().max()))):
+    # prog33 X1: the identity is checked on 4 random probes, not by allclose on the whole
+    # [N, N] product (a 600-symbol register at x16: 13.5 s and 4.5 GB of the 40 s compile);
+    # an error within 1e-9 max|W| per entry passes (|E r| <= 1e-9 max|W| |r|_1), as before
+    r = torch.randn(n, 4, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    gap = (w @ r - b.T @ (xk.T @ r)).abs()
+    if not bool((gap <= 1e-9 * float(w.abs().max()) * r.abs().sum(0)).all()):
         return lambda x: x @ wt
     return lambda x: (x @ xk) @ b

@@ -1,0 +1,96 @@
+"""prog33: a held-out campaign of general programs on the NVM against the RVM (oracle: the
+RVM's trace), at the default codecs and at random ones round the capacity rules' bounds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from neurovm.asm import assemble, assemble_file
+from neurovm.nvm import compile_program
+from neurovm.runner import run_program
+from neurovm.trace import first_divergence, first_memory_divergence
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+DATA = Path(__file__).parent / "data" / "prog33"
+
+
+def _many_symbols(n: int) -> str:
+    syms = " ".join(f"s{i}" for i in range(n))
+    return (f".register a {syms}\n.register b {syms}\n.connection f a a\n"
+            ".memory f s0 s1\n.memory f s1 s2\n.memory f s2 s3\n"
+            ".codec a random x16\n.codec b random x16\n"
+            "put a s0 | put b s2\nrecall f\nrecall f\ncmp a b\njeq y\nhalt\ny:\nput a s5\nhalt\n")
+
+
+# X1: the chain check's walk compared the whole [N, N] product of a self-recall table with
+# its weights (torch.allclose) to choose the factored recall: for a register of many symbols
+# and a table of three, most of the compile (600 symbols at x16: 40 s and 4.5 GB of memory
+# for a 16-line program; 18 s and 2.3 GB with the probes)
+def test_x1_the_walk_makes_no_full_comparison_of_a_tables_weights(monkeypatch):
+    import warnings
+
+    import torch
+
+    big = []
+    for name in ("allclose", "isclose"):
+        real = getattr(torch, name)
+
+        def spy(a, b, *args, _real=real, **kwargs):
+            if a.dim() == 2 and min(a.shape) >= 256:
+                big.append(tuple(a.shape))
+            return _real(a, b, *args, **kwargs)
+
+        monkeypatch.setattr(torch, name, spy)
+    p = assemble(_many_symbols(40))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        compile_program(p)
+    assert big == []
+    monkeypatch.undo()
+    rvm = run_program(p, "rvm", record=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        nvm = run_program(p, "nvm", record=True)
+    assert first_divergence(rvm.trace, nvm.trace) is None and rvm.final == nvm.final
+
+
+def test_x1_the_probes_still_refuse_weights_off_the_keys_span():
+    import torch
+
+    from neurovm.nvm.cycle_rules import _table_recall
+
+    p = assemble(_many_symbols(40))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        compiled = compile_program(p)
+    cd = compiled.codecs["a"]
+    keys = cd.patterns[[cd.index[k] for k in p.memories["f"]]]
+    w = compiled.weights["f"].double()
+    x = torch.randn(5, w.shape[1], generator=torch.Generator().manual_seed(3),
+                    dtype=torch.float64)
+    assert float((_table_recall(w, keys)(x) - x @ w.T).abs().max()) < 1e-9
+    off = w.clone()
+    off[7, 11] += 1e-6 * float(w.abs().max())  # one entry off the span
+    recall = _table_recall(off, keys)
+    assert "xk" not in recall.__code__.co_freevars
+    assert torch.equal(recall(x), x @ off.T)
+
+
+# regression guards: programs of the campaign that ran equal (Hadamard codes, the default)
+@pytest.mark.parametrize("name, start, inputs", [
+    ("p02_postfix", None, "d3 d4 plus d2 minus d5 plus end"), ("p04_mutual", "seven", None),
+    ("p06_fsm", None, "a b a b b end"), ("p07_bubble", None, None), ("p08_bst", "low", None),
+    ("p10_copy", None, None), ("p11_dispatch", None, None), ("p13_prv", None, None)])
+def test_guard_programs_run_equal(name, start, inputs):
+    p = assemble_file(DATA / f"{name}.nasm")
+    args = {"start": start, "inputs": inputs.split() if inputs else None, "record": True}
+    rvm, nvm = run_program(p, "rvm", **args), run_program(p, "nvm", **args)
+    assert rvm.outcome == "halt" and (nvm.outcome, nvm.ticks) == (rvm.outcome, rvm.ticks)
+    assert first_divergence(rvm.trace, nvm.trace) is None
+    assert first_memory_divergence(rvm.memories, nvm.memories) is None
+    assert nvm.final == rvm.final
