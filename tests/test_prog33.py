@@ -94,3 +94,36 @@ def test_guard_programs_run_equal(name, start, inputs):
     assert first_divergence(rvm.trace, nvm.trace) is None
     assert first_memory_divergence(rvm.memories, nvm.memories) is None
     assert nvm.final == rvm.final
+
+
+# X2: a program name that is no string: a list was a bare "unhashable type: 'list'"
+# TypeError, a number or bytes "no program named 5" (a NeurovmError, as for a misspelt name)
+@pytest.mark.parametrize("name", [["main"], 5, b"main", ("main",), {"main": 1}])
+def test_x2_a_program_name_must_be_a_string(name):
+    from neurovm.nvm import NVM
+    from neurovm.rvm import run_rvm
+
+    p = assemble_file(DATA / "p08_bst.nasm")
+    words = r"a program name must be a string or None, got "
+    with pytest.raises(TypeError, match=words):
+        run_rvm(p, start=name)
+    with pytest.raises(TypeError, match=words):
+        run_program(p, "nvm", start=name)
+    with pytest.raises(TypeError, match=words):
+        NVM(compile_program(p)).run(2, starts=["main", name])
+    assert run_rvm(p, start="low").final["found"] == "yes"  # (names still work)
+
+
+def test_x2_an_empty_program_name_is_refused_by_the_nvm_as_by_the_rvm():
+    from neurovm.errors import NeurovmError
+    from neurovm.nvm import NVM
+    from neurovm.rvm import run_rvm
+
+    p = assemble_file(DATA / "p08_bst.nasm")
+    with pytest.raises(NeurovmError, match="no program named ''"):
+        run_rvm(p, start="")
+    nvm = NVM(compile_program(p))
+    for starts, batch in (("", 1), (["main", ""], 2)):
+        with pytest.raises(NeurovmError, match="no program named ''"):
+            nvm.run(batch, starts=starts)  # (it ran `main`, 94 ticks)
+    assert nvm.run(2, starts=["low", None]).result(0).ticks == run_rvm(p, start="low").ticks

@@ -98,6 +98,8 @@ class Program:
     def start(self, name: str | None = None) -> Start:
         """The named program (None: the default one); NeurovmError if there is none."""
         name = self.default_start if name is None else name
+        if not isinstance(name, str):  # (prog33 X2: ['main'] was "unhashable type: 'list'")
+            raise TypeError(f"a program name must be a string or None, got {show(name)}")
         if name in self.starts:
             return self.starts[name]
         if name == self.default_start:

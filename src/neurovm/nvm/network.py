@@ -86,7 +86,8 @@ class NVM:
 
     def start_acts(self, start: str | None) -> dict[str, torch.Tensor]:
         """Initial activities ``[N]`` of every register for the named program."""
-        key = start or self.compiled.program.default_start
+        # (prog33 X2: '' ran the default program, a list was "unhashable type: 'list'")
+        key = self.compiled.program.start(start).name
         if key not in self._start_acts:
             state = initial_state(self.compiled.program, start)
             self._start_acts[key] = {
