@@ -127,3 +127,35 @@ def test_x2_an_empty_program_name_is_refused_by_the_nvm_as_by_the_rvm():
         with pytest.raises(NeurovmError, match="no program named ''"):
             nvm.run(batch, starts=starts)  # (it ran `main`, 94 ticks)
     assert nvm.run(2, starts=["low", None]).result(0).ticks == run_rvm(p, start="low").ticks
+
+
+# X3: a random layer's margin refusal or warning, and a chain that loses a symbol, said only
+# "give it more neurons (.codec REGISTER random SIZE|xFACTOR)": now the size that works on
+# that seed, found by building the program again (checked here: its warning is gone there)
+def _capacity_messages(text: str, seed: int = 0) -> list[str]:
+    import warnings
+
+    from neurovm.nvm import CapacityError
+
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        try:
+            compile_program(assemble(text), seed=seed)
+        except CapacityError as e:
+            return [str(e)]
+    return [str(w.message) for w in got]
+
+
+@pytest.mark.parametrize("codec, words", [
+    ("random 15", r"layer 'num' \(15 random neurons, 16 symbols\) is too small: connection 'dec'"),
+    ("random x4", r"layer 'num' \(64 random neurons, 16 symbols\) loses symbol"),
+])
+def test_x3_the_hint_names_a_size_that_works(codec, words):
+    import re
+
+    text = (DATA / "p03_rec.nasm").read_text()
+    said = [m for m in _capacity_messages(text + f".codec num {codec}\n") if re.search(words, m)]
+    assert len(said) == 1 and "REGISTER" not in said[0]
+    size = re.search(r"\(\.codec num random (x\d+): .* there, on seed 0\)$", said[0]).group(1)
+    after = _capacity_messages(text + f".codec num random {size}\n")
+    assert not [m for m in after if re.search(words.split(r" \(")[0] + r" .*(too small|loses)", m)]

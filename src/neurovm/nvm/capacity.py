@@ -132,6 +132,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
         check_walked_comparisons,
     )
     from neurovm.nvm.cycle_rules import check_cycles, check_rin_jumps, check_stored_tables
+    from neurovm.nvm.suggest import more_neurons
 
     min_margin, strict = _checked_args(compiled, min_margin, strict)
     prog = compiled.program
@@ -150,7 +151,9 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
                     f" {len(cd.symbols)} symbols) is too small: connection {c.name!r} recalls"
                     f" key {key!r} with decoding margin {margin:.2f}"
                     + (" (a wrong symbol or none)" if broken else f" (< {min_margin})")
-                    + "; give it more neurons (.codec REGISTER random SIZE|xFACTOR)")
+                    + "; give it more neurons" + more_neurons(  # (prog33 X3: which size)
+                        compiled, layer, lambda c2, n=c.name: recall_margins(c2, n)[0] >= min_margin,
+                        f"{c.name!r} recalls every key with a margin of {min_margin} or more"))
             if broken and strict:
                 raise CapacityError(text)
             warnings.warn(CapacityWarning(text), stacklevel=3)
@@ -173,7 +176,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             f" {len(cd.symbols)} symbols) loses symbol {symbol!r} after {depth} recalls in a"
             f" row (similarity {sim:.2f}): crosstalk of random codes compounds along chains of"
             " recalls, and the NVM may part from the RVM; give the random layers more neurons"
-            " (.codec REGISTER random SIZE|xFACTOR)"), stacklevel=3)
+            + more_neurons(compiled, layer, lambda c2: chained_recalls(c2) is None,
+                           "no chain of recalls loses a symbol")), stacklevel=3)
     return out
 
 
