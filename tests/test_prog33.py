@@ -159,3 +159,12 @@ def test_x3_the_hint_names_a_size_that_works(codec, words):
     size = re.search(r"\(\.codec num random (x\d+): .* there, on seed 0\)$", said[0]).group(1)
     after = _capacity_messages(text + f".codec num random {size}\n")
     assert not [m for m in after if re.search(words.split(r" \(")[0] + r" .*(too small|loses)", m)]
+
+
+def test_x3_two_symbols_drawn_one_code_name_a_size_too():
+    text = ".register r x y nil\n.register q a b\n.codec r random 2\nput q b\nhalt\n"
+    said = _capacity_messages(text, seed=2)
+    assert len(said) == 1 and "'x' and 'y' drew the same random code" in said[0]
+    assert said[0].endswith("give it more neurons (.codec r random x16: its symbols draw "
+                            "distinct codes there, on seed 2)")
+    assert _capacity_messages(text.replace("random 2", "random x16"), seed=2) == []

@@ -83,17 +83,18 @@ def _check_distinct_codes(compiled, random: set[str], strict: bool) -> None:
     declares read 'x' for its initial 'nil' at tick 0, in 2 random neurons for 3 symbols),
     and no connection's margin sees it where no connection stores them. A CapacityError
     (``strict``) or a warning."""
+    from neurovm.nvm.suggest import more_neurons, same_codes
+
     for name in sorted(random):
         cd = compiled.codecs[name]
-        p = cd.patterns
-        same = np.argwhere(np.triu(p @ p.T >= cd.size, 1)) if len(p) > 1 else ()
-        if len(same) == 0:
+        if (same := same_codes(cd)) is None:
             continue
-        i, j = same[0]
+        i, j = same
         text = (f"{compiled.program.source_file}: layer {name!r} ({cd.size} random neurons, "
                 f"{len(cd.symbols)} symbols) is too small: symbols {cd.symbols[i]!r} and "
                 f"{cd.symbols[j]!r} drew the same random code, and the network reads one as the"
-                " other; give it more neurons (.codec REGISTER random SIZE|xFACTOR)")
+                " other; give it more neurons" + more_neurons(compiled, name, lambda c2, n=name: (
+                    same_codes(c2.codecs[n]) is None), "its symbols draw distinct codes"))
         if strict:
             raise CapacityError(text)
         warnings.warn(CapacityWarning(text), stacklevel=4)

@@ -7,6 +7,8 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
+
 from neurovm.errors import NeurovmError
 
 #: Neurons per symbol tried, in order (those at or under the layer's own are skipped).
@@ -44,3 +46,10 @@ def more_neurons(compiled, layer: str, passes, what: str) -> str:
     if factor is None:
         return " (.codec REGISTER random SIZE|xFACTOR)"
     return f" (.codec {layer} random x{factor}: {what} there, on seed {compiled.seed})"
+
+
+def same_codes(codec) -> tuple[int, int] | None:
+    """The first two symbols of a codec drawn the same pattern (indices), or None."""
+    p = codec.patterns
+    same = np.argwhere(np.triu(p @ p.T >= codec.size, 1)) if len(p) > 1 else ()
+    return None if len(same) == 0 else (int(same[0][0]), int(same[0][1]))
