@@ -168,3 +168,26 @@ def test_x3_two_symbols_drawn_one_code_name_a_size_too():
     assert said[0].endswith("give it more neurons (.codec r random x16: its symbols draw "
                             "distinct codes there, on seed 2)")
     assert _capacity_messages(text.replace("random 2", "random x16"), seed=2) == []
+
+
+# X3: a `cmp` thin or wrong with random codes said "16 or more per symbol", also to
+# registers already at 16 (200 symbols at x16: a thin margin); now the size that works
+def test_x3_a_thin_comparison_names_a_size_that_works():
+    text = (DATA / "p22_count.nasm").read_text().replace(".codec num random 24\n", "")
+    said = [m for m in _capacity_messages(text + ".codec num random 96\n", seed=3)
+            if "`cmp num nil`" in m]
+    assert len(said) == 1 and said[0].endswith(
+        "give the compared registers more neurons (.codec num random x16: every `cmp` "
+        "answers with a margin of 0.5 or more there, on seed 3) or Hadamard codes")
+    after = _capacity_messages(text + ".codec num random x16\n", seed=3)
+    assert not [m for m in after if "`cmp num nil`" in m]
+
+
+def test_x3_no_size_found_asks_for_more_than_the_layer_has(monkeypatch):
+    from neurovm.nvm import suggest
+
+    monkeypatch.setattr(suggest, "MAX_NEURONS", 0)  # (no layer rebuilt: the form)
+    said = [m for m in _capacity_messages(_many_symbols(200)) if "`cmp a b`" in m
+            and "thin margin" in m]
+    assert len(said) == 1
+    assert "(.codec REGISTER random SIZE|xFACTOR, more than 16 per symbol)" in said[0]

@@ -300,6 +300,7 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
     run meets such a pattern depends on its input and path, like the chain check's loss.
     True when it warned."""
     from neurovm.nvm.compare_check import compare_margin
+    from neurovm.nvm.suggest import compare_hint
 
     found = compare_margin(compiled)
     after = None
@@ -313,8 +314,8 @@ def _check_comparisons(compiled, min_margin: float, strict: bool, drifted: dict)
             f"{'wrongly' if broken else 'with a thin margin'} for {x!r} against {y!r} "
             f"{after or ''}(margin {margin:.2f}{'' if broken else f' < {min_margin}'}): the "
             "keys the two sides leave in the comparison layer differ by their crosstalk"
-            f"{' and the drift' if after else ''}; give the compared registers more neurons "
-            "(.codec REGISTER random SIZE|xFACTOR, 16 or more per symbol) or Hadamard codes")
+            f"{' and the drift' if after else ''}; give the compared registers more neurons"
+            + compare_hint(compiled, site, min_margin, bool(after)) + " or Hadamard codes")
     if broken and strict and not after:
         raise CapacityError(text)
     warnings.warn(CapacityWarning(text), stacklevel=4)
