@@ -191,3 +191,53 @@ def test_x3_no_size_found_asks_for_more_than_the_layer_has(monkeypatch):
             and "thin margin" in m]
     assert len(said) == 1
     assert "(.codec REGISTER random SIZE|xFACTOR, more than 16 per symbol)" in said[0]
+
+
+# X4: compile_program(memories=...) with random codes: the capacity checks recalled the
+# program's own pairs from weights that held the given ones, so a key given another value
+# was refused as "layer 'k' (192 random neurons, 3 symbols) is too small" (and X3's hint
+# named a size that passed only because the rebuild left the given memories out)
+TABLE = """.register k a b c
+.register v p q r
+.connection f k v
+.memory f a p
+.memory f b q
+.memory f c r
+.codec k random x64
+.codec v random x64
+put k b
+recall f
+halt
+"""
+
+
+def test_x4_given_memories_are_what_the_capacity_check_reads():
+    from neurovm.nvm import NVM, CapacityError
+    from neurovm.rvm import run_rvm
+
+    p = assemble(TABLE)
+    for given in ({"f": {"b": "r"}}, {"f": {"b": "q", "a": "r"}}):
+        res = NVM(compile_program(p, memories=given)).run(1, watch=True).result(0)
+        assert res.final["v"] == run_rvm(p, memories=given).final["v"] == given["f"]["b"]
+    with pytest.raises(CapacityError, match="layer 'k' .* too small: connection 'f'"):
+        compile_program(assemble(TABLE.replace("random x64", "random 1", 1)),
+                        memories={"f": {"b": "r"}})
+
+
+def test_x4_a_batch_of_arrays_given_as_memories_runs_equal_at_x64():
+    import torch
+
+    from neurovm.nvm import NVM
+    from neurovm.rvm import run_rvm
+
+    text = (DATA / "p07_bubble.nasm").read_text() + "".join(
+        f".codec {r} random x64\n" for r in ("ix", "jx", "x", "y", "w", "flag"))
+    p = assemble(text)
+    arrays = [["v4", "v3", "v2", "v1", "v0"], ["v2", "v2", "v1", "v1", "v0"]]
+    given = [{"arr": {f"i{k}": v for k, v in enumerate(a)}} for a in arrays]
+    stacked = torch.stack([compile_program(p, memories=m).weights["arr"] for m in given])
+    run = NVM(compile_program(p)).run(2, weights={"arr": stacked}, record=True)
+    for i, m in enumerate(given):
+        rvm = run_rvm(p, memories=m, trace=True)
+        assert first_divergence(rvm.trace, run.trace(i)) is None
+        assert run.result(i).memories["arr"] == rvm.memories["arr"]

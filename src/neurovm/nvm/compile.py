@@ -11,7 +11,7 @@ is built. The memory a build needs is estimated before anything is allocated.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -183,22 +183,37 @@ def compile_program(program: Program, seed: int = 0,
         checked_count(threads, "threads", 1)
     sequential = checked_bool(sequential, "sequential")  # (fuzz24 C3: "no" was taken as true)
     strict_capacity = checked_bool(strict_capacity, "strict_capacity")
+    given: dict[str, dict[str, Value]] = {}
     if memories is not None:  # as run_rvm takes them (fuzz16 A4: an unknown one was dropped)
         if not isinstance(memories, dict):
             raise TypeError(f"memories must be a dict, got {type(memories).__name__}")
-        for name, pairs in memories.items():
-            check_memories(program, name, pairs)
+        given = {name: check_memories(program, name, pairs) for name, pairs in memories.items()}
     check_build(program, max_build_bytes)
     before = torch.get_num_threads()
     if threads is not None:
         torch.set_num_threads(threads)
     try:
         compiled = _compile(program, seed, memories, sequential)
-        if any(cd.kind == "random" for cd in compiled.codecs.values()):
-            check_capacity(compiled, strict=strict_capacity)  # a random layer too small?
+        if any(cd.kind == "random" for cd in compiled.codecs.values()):  # too small?
+            check_capacity(_with_memories(compiled, given),
+                           strict=strict_capacity)
         return compiled
     finally:
         torch.set_num_threads(before)
+
+
+def _with_memories(compiled: CompiledNVM, given: dict[str, dict[str, Value]]) -> CompiledNVM:
+    """The compiled network as the capacity checks must see it: its program's memories
+    those compiled in (prog33 X4: with ``memories=`` the checks recalled the program's own
+    pairs from weights that held the given ones, and a key given another value was refused
+    as a layer too small, at 64 random neurons per symbol for 3 symbols)."""
+    if not given:
+        return compiled
+    prog = compiled.program
+    merged = dict(prog.memories)
+    for name, pairs in given.items():
+        merged[name] = {**prog.memories.get(name, {}), **pairs}
+    return replace(compiled, program=replace(prog, memories=merged))
 
 
 def _compile(program: Program, seed: int, memories: dict[str, dict[str, Value]] | None,
