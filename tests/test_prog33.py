@@ -241,3 +241,18 @@ def test_x4_a_batch_of_arrays_given_as_memories_runs_equal_at_x64():
         rvm = run_rvm(p, memories=m, trace=True)
         assert first_divergence(rvm.trace, run.trace(i)) is None
         assert run.result(i).memories["arr"] == rvm.memories["arr"]
+
+
+# X3: the mixed-chain warning said "give both 16 or more per symbol (.codec REGISTER random
+# x16)", also where the chain runs from a register into itself: now the registers by name
+@pytest.mark.parametrize("name, regs, said", [
+    ("p01_rev", ("val", "prev", "cur", "nx", "head", "seen", "cnt"),
+     ("give 'cur' and 'prev' 16 or more per symbol (.codec cur random x16, .codec prev "
+      "random x16)")),
+    ("p03_rec", ("num", "acc", "r0"), "give 'num' 16 or more per symbol (.codec num random x16)"),
+])
+def test_x3_a_mixed_chain_names_its_registers(name, regs, said):
+    text = (DATA / f"{name}.nasm").read_text()
+    got = [m for m in _capacity_messages(text + "".join(f".codec {r} random x8\n" for r in regs))
+           if "takes patterns recalled from random codes" in m]
+    assert len(got) == 1 and got[0].endswith(said)

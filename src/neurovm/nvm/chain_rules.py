@@ -115,9 +115,9 @@ def check_mixed_chains(compiled, random: set[str]) -> None:
         thin = min(per[c1.src], per.get(c1.dst, per[c1.src]))
         if c2 is not None and thin < CHAIN_NEURONS:
             keyed = "a `cmp`" if c2.dst.startswith("__cm") else repr(c2.name)
-            give = (f"both {CHAIN_NEURONS} or more per symbol (.codec REGISTER random "
-                    f"x{CHAIN_NEURONS})" if c1.dst in per else f"{c1.src!r} {CHAIN_NEURONS} or "
-                    f"more per symbol (.codec {c1.src} random x{CHAIN_NEURONS})")
+            both = (c1.src, c1.dst) if c1.dst in per and c1.dst != c1.src else (c1.src,)
+            give = (f"{' and '.join(map(repr, both))} {CHAIN_NEURONS} or more per symbol ("
+                    + ", ".join(f".codec {r} random x{CHAIN_NEURONS}" for r in both) + ")")
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: {c1.dst!r} takes patterns recalled from random codes of "
                 f"{c1.src!r} ({c1.name!r}) and keys {keyed} with them, at {thin:.3g} random "
