@@ -177,7 +177,7 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
 
 @click.command("explain")
 @click.argument("checkpoint", type=click.Path(dir_okay=False))
-@click.option("--top", type=click.IntRange(1, 100), default=5, show_default=True,
+@click.option("--top", type=bounded_int(1, 100), default=5, show_default=True,
               help="How many keys to list per symbolic connection (by change) and poses by "
                    "gripper shift.")
 @click.option("--seed", type=SEED, default=0, show_default=True,

@@ -12,7 +12,8 @@ OS into a message.
 - :data:`OUT_DIR`: ``--out DIR``, checked while parsing, created only when the command
   starts its work (:func:`neurovm.out_paths.make_out_dir`), so a command that fails on another
   flag leaves no empty folder behind.
-- :func:`bounded_int`: ``click.IntRange`` whose message never echoes a huge value.
+- :func:`bounded_int`: an integer range, ASCII digits only (no `1_0`, no other scripts' digits,
+  which click.IntRange takes), whose message never echoes a huge value.
 - :data:`INPUT_SYMBOLS`: ``run --input "a b c"``, the symbols ``in`` reads, as a tuple
   (which register may hold each is checked against the program by :mod:`neurovm.runner`).
 - :func:`backend_callback`: ``--backend ray`` needs Ray (:func:`neurovm.parallel.check_backend`).

@@ -161,9 +161,9 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 @click.command()
 @click.argument("problem", type=click.Path(dir_okay=False))
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
-@click.option("--width", type=click.IntRange(64, limits.MAX_RENDER_SIDE), default=640,
+@click.option("--width", type=bounded_int(64, limits.MAX_RENDER_SIDE), default=640,
               show_default=True, help="Width of the picture.")
-@click.option("--height", type=click.IntRange(48, limits.MAX_RENDER_SIDE), default=480, show_default=True,
+@click.option("--height", type=bounded_int(48, limits.MAX_RENDER_SIDE), default=480, show_default=True,
               help="Height of the world's picture; the strip of start and goal towers is "
                    "added below it.")
 @seed_option

@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import click
 
+from neurovm import limits
 from neurovm.cli.common import SIM, check_video_path, emit, json_option, seed_option
+from neurovm.cli.params import bounded_int
 from neurovm.cli.problems import episode_summary
 from neurovm.errors import NeurovmError, show_path
 
 
 @click.command()
-@click.option("--blocks", "num_blocks", type=click.IntRange(2, 10), default=4, show_default=True,
-              help="Blocks, at most --bases.")
-@click.option("--bases", type=click.IntRange(2, 10), default=7, show_default=True,
+@click.option("--blocks", "num_blocks", type=bounded_int(2, limits.MAX_BLOCKS), default=4,
+              show_default=True, help="Blocks, at most --bases.")
+@click.option("--bases", type=bounded_int(2, limits.MAX_BASES), default=7, show_default=True,
               help="Tower bases of the random problem.")
 @click.option("--sim", type=SIM, default="pybullet", show_default=True,
               help="pybullet: the simulated arm; none: the symbolic world.")

@@ -1,0 +1,49 @@
+"""Held-out campaign cli33: the command line's consistency across commands and its
+behaviour as a Unix tool (one family per section, X1, X2, ...)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from clihelp import assert_one_line_error, invoke
+
+PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
+
+
+@pytest.fixture
+def problem_file(tmp_path: Path) -> Path:
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(PROBLEM))
+    return f
+
+
+# ------------------------------------------------------------- X1: integer flags, one rule
+# demo --blocks/--bases, render --width/--height and explain --top were click.IntRange, which
+# takes what int() takes: `1_0` as 10 and other scripts' digits (`--top ١٠`), where --seed,
+# --trials and every other integer flag refuse them (README: ASCII decimals only).
+
+@pytest.mark.parametrize("flag,args", [
+    ("--blocks", ["demo", "--sim", "none", "--bases", "3"]),
+    ("--bases", ["demo", "--sim", "none", "--blocks", "2"]),
+    ("--top", ["explain", "nowhere.pt"]),
+    ("--width", ["render", "nowhere.json", "--out", "x.png"]),
+    ("--height", ["render", "nowhere.json", "--out", "x.png"]),
+])
+@pytest.mark.parametrize("value", ["0_3", "\u0663", "\u0661\u0660\u0660"])
+def test_x1_integer_flags_take_ascii_digits_only(flag, args, value):
+    code, out, err = invoke(*args, flag, value)
+    line = assert_one_line_error(code, err, f"'{flag}'", "is not an integer")
+    assert out == "", line
+
+
+@pytest.mark.parametrize("args,shown", [
+    (["demo", "--blocks", "11"], "'--blocks': 11 is not in the range 2..10"),
+    (["demo", "--bases", "1"], "'--bases': 1 is not in the range 2..10"),
+    (["explain", "nowhere.pt", "--top", "101"], "'--top': 101 is not in the range 1..100"),
+])
+def test_x1_integer_range_messages_as_every_flag_words_them(args, shown):
+    code, _, err = invoke(*args)
+    assert_one_line_error(code, err, shown)
