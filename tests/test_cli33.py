@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from clihelp import assert_one_line_error, invoke
+from clihelp import assert_one_line_error, countdown_program, invoke
 
 PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
 
@@ -47,3 +47,34 @@ def test_x1_integer_flags_take_ascii_digits_only(flag, args, value):
 def test_x1_integer_range_messages_as_every_flag_words_them(args, shown):
     code, _, err = invoke(*args)
     assert_one_line_error(code, err, shown)
+
+
+# ------------------------------------------------------------- X2: `-` is not standard input
+# `neurovm run -` (a Unix tool's "read standard input") said "-: cannot read program: No such
+# file or directory", as if the user had mistyped a name.
+
+@pytest.mark.parametrize("args,what", [
+    (["run", "-"], "program"),
+    (["asm", "-"], "program"),
+    (["solve", "-"], "problem"),
+    (["compare", "-"], "problem"),
+    (["trace", "-"], "problem"),
+    (["render", "-", "--out", "x.png"], "problem"),
+    (["evaluate", "-"], "checkpoint"),
+    (["explain", "-"], "checkpoint"),
+    (["survey", "--checkpoint", "-", "--out", "s"], "checkpoint"),
+])
+def test_x2_dash_is_named_as_standard_input(tmp_path, monkeypatch, args, what):
+    monkeypatch.chdir(tmp_path)
+    code, _, err = invoke(*args)
+    assert_one_line_error(code, err, "standard input", f"{what} file")
+    assert "No such file" not in err
+    assert list(tmp_path.iterdir()) == []  # (no --out folder made)
+
+
+def test_x2_a_file_named_dash_is_still_read(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "-").write_text(countdown_program(64))
+    code, out, err = invoke("run", "-", "--machine", "rvm", "--json")
+    assert code == 0, err
+    assert json.loads(out)["outcome"] == "halt"

@@ -179,6 +179,21 @@ def check_video_path(path: str) -> None:
     video_backend(check_out_file(path, VIDEO_SUFFIXES, "--record"), f"--record {path}")
 
 
+def file_argument(what: str) -> Callable:
+    """A click callback for a file argument (a program, a problem, a checkpoint): ``-``, which
+    Unix tools read as standard input, is refused in one line saying so, not "-: no such
+    file" (cli33 X2); a file named ``-`` in the current folder is still read."""
+
+    def check(ctx, param, value):
+        if value == "-" and not os.path.lexists(value):
+            pipe = "" if what == "checkpoint" else ", or /dev/stdin to read a pipe"
+            raise click.BadParameter(f"'-' (standard input) is not read as a {what} file: give "
+                                     f"its file name{pipe}", ctx, param)
+        return value
+
+    return check
+
+
 def not_the_input(out: str, given: str, option: str) -> None:
     """An output that is the input file itself (the same file: a name, a link) would replace
     the user's problem (fuzz18 B2: `render p.png --out p.png`): one line, before the work."""

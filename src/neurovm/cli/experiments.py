@@ -14,6 +14,7 @@ from neurovm.cli.common import (
     block_range,
     config_options,
     emit,
+    file_argument,
     json_option,
     name_list,
     progress_bar,
@@ -128,7 +129,8 @@ def train(out, resume, repeats, **fields):
 
 
 @click.command("evaluate")
-@click.argument("checkpoint", type=click.Path(dir_okay=False))
+@click.argument("checkpoint", type=click.Path(dir_okay=False),
+                callback=file_argument("checkpoint"))
 @click.option("--problems", type=bounded_int(1, limits.MAX_PROBLEMS), default=64,
               show_default=True, help="Held-out problems, each run with both weight sets.")
 @click.option("--blocks", default=None, help="Blocks per problem (default: as trained).")
@@ -176,7 +178,8 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
 
 
 @click.command("explain")
-@click.argument("checkpoint", type=click.Path(dir_okay=False))
+@click.argument("checkpoint", type=click.Path(dir_okay=False),
+                callback=file_argument("checkpoint"))
 @click.option("--top", type=bounded_int(1, 100), default=5, show_default=True,
               help="How many keys to list per symbolic connection (by change) and poses by "
                    "gripper shift.")
@@ -289,6 +292,7 @@ def tune_table(folders, out, seed, as_json):
               show_default=True, help="Exploration noise eps added to every joint command "
               "(as in training's episodes); 0: the noiseless episode.")
 @click.option("--checkpoint", type=click.Path(dir_okay=False), default=None,
+              callback=file_argument("checkpoint"),
               help="A `neurovm train` checkpoint: also run its tuned weights (Figures 11-13).")
 @click.option("--gallery", type=bounded_int(0, limits.MAX_GALLERY), default=12,
               show_default=True, help="A GIF and a still for at most this many failures.")

@@ -12,6 +12,7 @@ from neurovm.cli.common import (
     SIM,
     check_video_path,
     emit,
+    file_argument,
     json_option,
     not_the_input,
     nvm_options,
@@ -21,9 +22,12 @@ from neurovm.cli.common import (
 from neurovm.cli.params import bounded_int
 from neurovm.errors import NeurovmError, counted, show, show_path
 
+problem_argument = click.argument("problem", type=click.Path(dir_okay=False),
+                                  callback=file_argument("problem"))
+
 
 @click.command()
-@click.argument("problem", type=click.Path(dir_okay=False))
+@problem_argument
 @click.option("--machine", type=MACHINE, default="nvm", show_default=True,
               help="The neural VM, or the symbolic reference VM.")
 @click.option("--sim", type=SIM, default="none", show_default=True,
@@ -80,7 +84,7 @@ def episode_summary(ep) -> str:
 
 
 @click.command()
-@click.argument("problem", type=click.Path(dir_okay=False))
+@problem_argument
 @nvm_options
 @seed_option
 @json_option
@@ -113,7 +117,7 @@ def compare(problem, dtype, device, seed, as_json):
 
 
 @click.command()
-@click.argument("problem", type=click.Path(dir_okay=False))
+@problem_argument
 @click.option("--start", type=bounded_int(0), default=0, show_default=True,
               help="First tick shown.")
 @click.option("--ticks", type=bounded_int(1), default=10, show_default=True,
@@ -159,7 +163,7 @@ def trace(problem, start, ticks, machine, registers, dtype, device, seed, as_jso
 
 
 @click.command()
-@click.argument("problem", type=click.Path(dir_okay=False))
+@problem_argument
 @click.option("--out", type=click.Path(dir_okay=False), required=True, help="PNG file to write.")
 @click.option("--width", type=bounded_int(64, limits.MAX_RENDER_SIDE), default=640,
               show_default=True, help="Width of the picture.")

@@ -7,15 +7,17 @@ import sys
 import click
 
 from neurovm import limits
-from neurovm.cli.common import emit, json_option, nvm_options, say, seed_option
+from neurovm.cli.common import emit, file_argument, json_option, nvm_options, say, seed_option
 from neurovm.cli.params import INPUT_SYMBOLS, bounded_int
 from neurovm.errors import counted
 
 RUN_MACHINE = click.Choice(["rvm", "nvm", "both"])
+program_argument = click.argument("program", type=click.Path(dir_okay=False),
+                                  callback=file_argument("program"))
 
 
 @click.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@program_argument
 @seed_option
 @json_option
 def asm(program, seed, as_json):
@@ -34,7 +36,7 @@ def asm(program, seed, as_json):
 
 
 @click.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@program_argument
 @click.option("--machine", type=RUN_MACHINE, default="nvm", show_default=True,
               help="both: run RVM and NVM, recorded, and compare their traces tick by tick.")
 @click.option("--max-ticks", type=bounded_int(1, limits.MAX_RUN_TICKS), default=100_000,
