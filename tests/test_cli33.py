@@ -78,3 +78,20 @@ def test_x2_a_file_named_dash_is_still_read(tmp_path, monkeypatch):
     code, out, err = invoke("run", "-", "--machine", "rvm", "--json")
     assert code == 0, err
     assert json.loads(out)["outcome"] == "halt"
+
+
+# ------------------------------------------------------------- X3: an empty list, refused
+# `train --trainable ''`, `evaluate --blocks ''` and `--world ''` are refused, but
+# `--lr-per-connection ''` and `--freeze-keys ''` (an unset shell variable) started a whole
+# training run with the defaults.
+
+@pytest.mark.parametrize("flag,form", [("--lr-per-connection", "CONNECTION=RATE"),
+                                       ("--freeze-keys", "CONNECTION=PATTERN")])
+@pytest.mark.parametrize("value", ["", "  "])
+def test_x3_an_empty_value_is_refused_as_trainables_is(tmp_path, flag, form, value):
+    out = tmp_path / "run"
+    code, _, err = invoke("train", "--iterations", "1", "--problems", "1", "--episodes", "3",
+                          "--blocks", "2", "--bases", "2", "--heldout-problems", "0",
+                          "--workers", "1", flag, value, "--out", str(out))
+    assert_one_line_error(code, err, flag, f"name at least one {form}")
+    assert not out.exists()
