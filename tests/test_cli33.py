@@ -95,3 +95,20 @@ def test_x3_an_empty_value_is_refused_as_trainables_is(tmp_path, flag, form, val
                           "--workers", "1", flag, value, "--out", str(out))
     assert_one_line_error(code, err, flag, f"name at least one {form}")
     assert not out.exists()
+
+
+# ------------------------------------------------------------- X4: which command said it
+# A flag left without its value (`solve p.json --seed`) or given one it does not take
+# (`--json=1`) was "neurovm: error: ...", where every other usage error names the command.
+
+@pytest.mark.parametrize("args,said", [
+    (["solve", "p.json", "--seed"], "neurovm solve: error: Option '--seed' requires an argument"),
+    (["run", "x.nasm", "--input"], "neurovm run: error: Option '--input' requires an argument"),
+    (["validate", "--out"], "neurovm validate: error: Option '--out' requires an argument"),
+    (["tune-table", "d", "--json=1"], "neurovm tune-table: error: Option '--json' does not take"),
+    (["bench", "--no-physics=yes"], "neurovm bench: error: Option '--no-physics' does not take"),
+])
+def test_x4_a_missing_value_names_the_command(args, said):
+    code, _, err = invoke(*args)
+    line = assert_one_line_error(code, err)
+    assert line.startswith(said), line

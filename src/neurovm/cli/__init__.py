@@ -190,6 +190,13 @@ def _refuse_repeated_options(command: click.Command) -> None:
               for o in (*p.opts, *p.secondary_opts)}
 
     def parse_args(ctx: click.Context, args: list[str]) -> list[str]:
+        try:
+            return checked(ctx, args)
+        except click.UsageError as e:  # (cli33 X4: click's parser gives "--seed requires an
+            e.ctx = e.ctx or ctx  # argument" no context: "neurovm: error:", not the command)
+            raise
+
+    def checked(ctx: click.Context, args: list[str]) -> list[str]:
         seen: dict[str, str] = {}
         if any(a in ctx.help_option_names for a in args):  # help first (check15 K2)
             return parse(ctx, args)
