@@ -112,3 +112,32 @@ def test_x4_a_missing_value_names_the_command(args, said):
     code, _, err = invoke(*args)
     line = assert_one_line_error(code, err)
     assert line.startswith(said), line
+
+
+# ------------------------------------------------------------- X5: "this machine's cores"
+# --workers' default (validate, train, evaluate, survey) was os.cpu_count(): under
+# `taskset -c 0`, a cpuset or a container limited to some CPUs, as many workers as the
+# host has, all on the CPUs the run may use.
+
+def test_x5_default_workers_are_the_cpus_this_process_may_use(monkeypatch):
+    import os
+
+    from neurovm import parallel
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 64)
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {3}, raising=False)
+    assert parallel.default_workers() == 1
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0, 1, 5}, raising=False)
+    assert parallel.default_workers() == 3
+
+
+def test_x5_without_an_affinity_call_the_cpu_count(monkeypatch):
+    import os
+
+    from neurovm import parallel
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 6)
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)
+    assert parallel.default_workers() == 6
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert parallel.default_workers() == 1

@@ -48,7 +48,14 @@ def _failed(i: int, e: BaseException) -> JobFailed:
 
 
 def default_workers() -> int:
-    return max(1, os.cpu_count() or 1)
+    """One worker per CPU this process may run on: under ``taskset``, a cpuset or a
+    container's CPU list that is fewer than the machine's (cli33 X5: ``os.cpu_count()``
+    counted them all, and each extra worker only fought the others for the same CPUs)."""
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # (no affinity call on macOS and Windows)
+        usable = os.cpu_count() or 1
+    return max(1, usable)
 
 
 def check_backend(backend: str) -> None:
