@@ -141,3 +141,20 @@ def test_x5_without_an_affinity_call_the_cpu_count(monkeypatch):
     assert parallel.default_workers() == 6
     monkeypatch.setattr(os, "cpu_count", lambda: None)
     assert parallel.default_workers() == 1
+
+
+# ------------------------------------------------------------- X6: --resume on every long run
+# validate and train continue a run with --resume; survey, which continues a rerun on its
+# own, refused the flag ("No such option '--resume'"): a script written for the others
+# could not resume a survey.
+
+def test_x6_survey_takes_resume_and_continues(tmp_path):
+    out = tmp_path / "s"
+    args = ("survey", "--problems", "1", "--blocks", "2", "--gallery", "0", "--workers", "1",
+            "--out", str(out), "--json")
+    code, first, err = invoke(*args, "--resume")  # (a new folder: a new survey, as validate's)
+    assert code == 0, err
+    code, again, err = invoke(*args, "--resume")
+    assert code == 0, err
+    assert json.loads(again)["totals"] == json.loads(first)["totals"]
+    assert len((out / "problems.jsonl").read_text().splitlines()) == 1

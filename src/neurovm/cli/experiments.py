@@ -303,11 +303,13 @@ def tune_table(folders, out, seed, as_json):
 @click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (survey.json, table.md, gallery/, figures).")
 @click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
+@click.option("--resume", is_flag=True, help="Continue the survey in --out, as validate's "
+              "and train's --resume (a rerun with the same settings continues without it).")
 @world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
               "validate) [default: the checkpoint's world, else default].")
 @json_option
-def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, world,
-           as_json):
+def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, resume,
+           world, as_json):
     """Where the compiled program fails (paper §4.2): every missing goal pair of N random
     problems classified by what happened physically; with --checkpoint, compiled vs tuned.
     A rerun with the same --out continues."""
