@@ -158,3 +158,20 @@ def test_x6_survey_takes_resume_and_continues(tmp_path):
     assert code == 0, err
     assert json.loads(again)["totals"] == json.loads(first)["totals"]
     assert len((out / "problems.jsonl").read_text().splitlines()) == 1
+
+
+# ------------------------------------------------------------- X7: an unknown command
+# `neurovm help` or a name nothing resembles was "No such command 'help'." and no more: no
+# suggestion, no way to the list (a near miss keeps click's "Did you mean 'solve'?").
+
+@pytest.mark.parametrize("name", ["help", "frobnicate", "--"])
+def test_x7_an_unknown_command_points_to_the_list(name):
+    code, out, err = invoke(name) if name != "--" else invoke("--", "x")
+    line = assert_one_line_error(code, err, "No such command", "`neurovm --help` lists")
+    assert out == "", line
+
+
+def test_x7_a_near_miss_keeps_its_suggestion():
+    code, _, err = invoke("solv")
+    line = assert_one_line_error(code, err, "Did you mean 'solve'?")
+    assert "lists the commands" not in line

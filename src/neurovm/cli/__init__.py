@@ -313,7 +313,10 @@ def _run(argv: list[str] | None) -> None:
         sys.exit(2)
     except click.UsageError as e:
         cmd = e.ctx.command_path if e.ctx else "neurovm"
-        click.echo(f"{one_line(cmd)}: error: {one_line(e.format_message())}", err=True)
+        why = e.format_message()
+        if why.startswith("No such command") and "Did you mean" not in why:  # (cli33 X7:
+            why += " `neurovm --help` lists the commands."  # `neurovm help`, nothing more)
+        click.echo(f"{one_line(cmd)}: error: {one_line(why)}", err=True)
         sys.exit(2)
     except click.exceptions.Abort:
         click.echo("aborted", err=True)
