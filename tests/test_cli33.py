@@ -175,3 +175,15 @@ def test_x7_a_near_miss_keeps_its_suggestion():
     code, _, err = invoke("solv")
     line = assert_one_line_error(code, err, "Did you mean 'solve'?")
     assert "lists the commands" not in line
+
+
+# ------------------------------------------------------------- X8: --blocks in its own form
+# validate said "got [3, 4, 5, 6, 7, 8, 9]" (a Python list) for `--blocks 3-9`, where survey
+# and evaluate show the counts as the flag writes them.
+
+@pytest.mark.parametrize("given,shown", [("3-9", "got 3,4,5,6,7,8,9"), ("2,8", "got 2,8")])
+def test_x8_validate_shows_block_counts_as_the_flag_writes_them(tmp_path, given, shown):
+    code, _, err = invoke("validate", "--blocks", given, "--out", str(tmp_path / "v"))
+    line = assert_one_line_error(code, err, "--blocks", "2..7", shown)
+    assert "[" not in line
+    assert not (tmp_path / "v").exists()

@@ -248,8 +248,10 @@ def human_summary(s: dict) -> str:
 def check_blocks(blocks: list[int]) -> None:
     """Block counts a validation run takes: MIN_BLOCKS..BASES (one block per base at most)."""
     if not blocks or min(blocks) < MIN_BLOCKS or max(blocks) > min(BASES, BASES * MAX_HEIGHT):
+        shown = ",".join(map(str, blocks[:12])) + ",..." * (len(blocks) > 12) or "none"  # (cli33
+        # X8: it was a Python list, [3, 4, 5, 6, 7, 8, 9]; the flag's own form, as survey's)
         raise NeurovmError(f"--blocks: block counts must be within {MIN_BLOCKS}..{BASES} "
-                           f"({BASES} bases), got {blocks}")
+                           f"({BASES} bases: a free ground spot per block), got {shown}")
 
 
 def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 0,
