@@ -4,12 +4,16 @@ behaviour as a Unix tool (one family per section, X1, X2, ...)."""
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from clihelp import assert_one_line_error, countdown_program, invoke
 
+ROOT = Path(__file__).resolve().parents[1]
 PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
 
 
@@ -187,3 +191,42 @@ def test_x8_validate_shows_block_counts_as_the_flag_writes_them(tmp_path, given,
     line = assert_one_line_error(code, err, "--blocks", "2..7", shown)
     assert "[" not in line
     assert not (tmp_path / "v").exists()
+
+
+# ------------------------------------------------------------- X9: a closed pipe keeps the verdict
+# `run` of a program that faults exits 1, and `compare` of parting machines too; with stdout a
+# pipe whose reader is gone (`neurovm run p.nasm | true`, `| head -c 1` done early) the
+# command ended at its write as a closed pipe does, exit 0: `set -o pipefail` saw success.
+
+def _into_closed_pipe(*args: str) -> subprocess.CompletedProcess:
+    read, write = os.pipe()
+    os.close(read)  # (no reader: the first write fails with EPIPE)
+    try:
+        return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], stdout=write,
+                              stderr=subprocess.PIPE, text=True, timeout=120, check=False)
+    finally:
+        os.close(write)
+
+
+ECHO = ROOT / "examples" / "echo.nasm"
+
+
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_x9_a_faulting_run_exits_1_into_a_closed_pipe(json_flag):
+    p = _into_closed_pipe("run", str(ECHO), "--machine", "rvm", "--input", "a b", *json_flag)
+    assert p.returncode == 1, p.stderr
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+
+
+def test_x9_a_run_that_halts_still_exits_0_into_a_closed_pipe():
+    p = _into_closed_pipe("run", str(ECHO), "--machine", "rvm", "--input", "a b eof")
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
+
+
+def test_x9_a_verdict_is_read_once():
+    from neurovm.cli.common import pending_status, verdict
+
+    verdict(True)
+    assert pending_status() == 1
+    assert pending_status() == 0  # (the next command in this process starts from 0)

@@ -162,7 +162,7 @@ _libraries_start()
 import click
 
 from neurovm.cli import experiments, problems, programs, tools
-from neurovm.cli.common import block_range, emit, say
+from neurovm.cli.common import block_range, emit, pending_status, say
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.parallel import JobFailed
 
@@ -299,12 +299,13 @@ def _run(argv: list[str] | None) -> None:
                    "(redirect it, e.g. >/dev/null)", err=True)
         sys.exit(2)
     stdout = sys.stdout
+    pending_status()  # (none yet: a verdict of an earlier command in this process dropped)
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
     except SystemExit:  # click's own exit 1 on a closed pipe (fuzz16 B9: `run ... | true`)
         if sys.stdout is not stdout and type(sys.stdout).__name__ == "_PacifyFlushWrapper":
-            sys.exit(0)  # as a BrokenPipeError below: the reader took what it wanted
-        raise
+            sys.exit(pending_status())  # as a BrokenPipeError below: the reader took what it
+        raise  # wanted, and the command's verdict stands (cli33 X9)
     except NeurovmError as e:  # the last line of defence: still one short line
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
@@ -327,7 +328,7 @@ def _run(argv: list[str] | None) -> None:
     except click.exceptions.Exit as e:
         sys.exit(e.exit_code)
     except BrokenPipeError:
-        sys.exit(0)
+        sys.exit(pending_status())
     except MemoryError as e:  # (fuzz16 A2: NEUROVM_MAX_BUILD_BYTES raised past the machine)
         _out_of_memory(str(e))
     except RuntimeError as e:

@@ -84,6 +84,25 @@ def _check_tqdm_settings(tqdm, **kw) -> None:
                        f"({failure}): fix or unset them")
 
 
+_VERDICT = {"status": 0}
+
+
+def verdict(failed: bool) -> None:
+    """Set before a command prints: it will end with exit status 1 (``failed``: the machines
+    part, a run that did not halt) once its output is out. A reader that closes the pipe
+    early (``| head -1``, ``| true``) ends the command at its next write; the status is still
+    this one, not 0 (cli33 X9: `run` of a faulting program, or `compare --json` of parting
+    machines, piped into `true` exited 0)."""
+    _VERDICT["status"] = 1 if failed else 0
+
+
+def pending_status() -> int:
+    """The exit status :func:`verdict` set (0 if none), read once: the next command starts
+    from 0."""
+    status, _VERDICT["status"] = _VERDICT["status"], 0
+    return status
+
+
 def results_written() -> None:
     """The command's results are all written: a stop signal from here on is taken and
     nothing more, and the command ends as it would have (README "stopping a run"; resume31

@@ -18,6 +18,7 @@ from neurovm.cli.common import (
     nvm_options,
     say,
     seed_option,
+    verdict,
 )
 from neurovm.cli.params import bounded_int
 from neurovm.errors import NeurovmError, counted, show, show_path
@@ -103,6 +104,7 @@ def compare(problem, dtype, device, seed, as_json):
     out = {"rvm_ticks": r.ticks, "nvm_ticks": n.ticks, "traces_equal": div is None,
            "first_divergence": div, "memories_equal": mdiv is None,
            "first_memory_divergence": mdiv, "rvm_seconds": r.seconds, "nvm_seconds": n.seconds}
+    verdict(div is not None or mdiv is not None)
     if as_json:
         emit(out)
     else:

@@ -7,7 +7,15 @@ import sys
 import click
 
 from neurovm import limits
-from neurovm.cli.common import emit, file_argument, json_option, nvm_options, say, seed_option
+from neurovm.cli.common import (
+    emit,
+    file_argument,
+    json_option,
+    nvm_options,
+    say,
+    seed_option,
+    verdict,
+)
 from neurovm.cli.params import INPUT_SYMBOLS, bounded_int
 from neurovm.errors import counted
 
@@ -66,6 +74,9 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
     if machine == "both":
         div = first_divergence(results["rvm"].trace, results["nvm"].trace)
         mdiv = first_memory_divergence(results["rvm"].memories, results["nvm"].memories)
+    failed = div is not None or mdiv is not None or any(
+        res.outcome != "halt" for res in results.values())
+    verdict(failed)
     if show_trace:  # human text: on stderr when stdout carries the JSON object
         for m, res in results.items():
             if len(results) > 1:
@@ -85,7 +96,7 @@ def run(program, machine, max_ticks, show_trace, start, inputs, dtype, device, s
             if mdiv is not None:  # (valid29 F2: with every tick's registers equal)
                 say(memory_divergence_text(mdiv))
         _final_table(results)
-    if div is not None or mdiv is not None or any(res.outcome != "halt" for res in results.values()):
+    if failed:
         sys.exit(1)
 
 
