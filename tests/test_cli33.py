@@ -230,3 +230,38 @@ def test_x9_a_verdict_is_read_once():
     verdict(True)
     assert pending_status() == 1
     assert pending_status() == 0  # (the next command in this process starts from 0)
+
+
+# ------------------------------------------------------------- X10: explain names its file
+# explain's first line printed the checkpoint's name raw: a line break (or a space) in it was
+# not quoted as every other command quotes a path (wrote 'a b.png', recorded ..., written to).
+
+def _checkpoint(path: Path) -> Path:
+    import torch
+
+    from neurovm.experiments.checkpoint import new_state, save_checkpoint
+    from neurovm.experiments.train import TrainConfig, network
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(2,), bases=2)
+    state = new_state(cfg, network(2, "float32"))
+    for p in state.params.values():
+        p.grad = torch.zeros_like(p)
+    state.optimizer.step()
+    state.iteration = 1
+    save_checkpoint(path, state)
+    return path
+
+
+def test_x10_explain_quotes_an_odd_checkpoint_name(tmp_path):
+    ck = _checkpoint(tmp_path / "new\nline.pt")
+    code, out, err = invoke("explain", str(ck))
+    assert code == 0, err
+    first = out.splitlines()[0]
+    assert first == f"{str(ck)!r}: 1 iteration of training", first
+
+
+def test_x10_a_plain_name_is_shown_as_it_is(tmp_path):
+    ck = _checkpoint(tmp_path / "ck.pt")
+    code, out, err = invoke("explain", str(ck))
+    assert code == 0, err
+    assert out.splitlines()[0] == f"{ck}: 1 iteration of training"

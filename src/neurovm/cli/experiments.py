@@ -199,7 +199,8 @@ def explain(checkpoint, top, seed, as_json):
     if as_json:
         click.echo(json.dumps(rep))
         return
-    click.echo(f"{checkpoint}: {counted(rep['iterations'], 'iteration')} of training")
+    # the file's name as every command shows one (cli33 X10: a line break in it split the line)
+    click.echo(f"{show_path(checkpoint)}: {counted(rep['iterations'], 'iteration')} of training")
     for name, e in rep["connections"].items():
         click.echo(_explain_line(name, e))
         if "associations" in e:
