@@ -265,3 +265,31 @@ def test_x10_a_plain_name_is_shown_as_it_is(tmp_path):
     code, out, err = invoke("explain", str(ck))
     assert code == 0, err
     assert out.splitlines()[0] == f"{ck}: 1 iteration of training"
+
+
+# ------------------------------------------------------------- X11: a symbolic link loop
+# `tune-table LOOP` (LOOP -> LOOP2 -> LOOP) was a traceback: pathlib's RuntimeError "Symlink
+# loop" (Python before 3.13), and so was run_validation / run_survey / train with such a
+# folder from Python. The CLI's other inputs already said "Too many levels of symbolic links".
+
+@pytest.fixture
+def loop(tmp_path: Path) -> Path:
+    (tmp_path / "loop_a").symlink_to(tmp_path / "loop_b")
+    (tmp_path / "loop_b").symlink_to(tmp_path / "loop_a")
+    return tmp_path / "loop_a"
+
+
+@pytest.mark.parametrize("below", ["", "x"])
+def test_x11_tune_table_of_a_link_loop_is_one_line(loop, below):
+    code, out, err = invoke("tune-table", str(loop / below) if below else str(loop))
+    assert_one_line_error(code, err, "loop_a", "loop")
+    assert out == ""
+
+
+def test_x11_a_result_folder_in_a_link_loop_is_a_neurovm_error(loop):
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.run_folders import check_result_folder
+
+    for out in (loop, loop / "sub"):
+        with pytest.raises(NeurovmError, match="cannot follow"):
+            check_result_folder(out, "validate")

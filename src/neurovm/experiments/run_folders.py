@@ -68,7 +68,7 @@ def check_result_folder(out: Path, command: str, files: tuple[str, ...] = (),
         if maker != command and (out / name).exists():
             raise NeurovmError(f"--out {show_path(out)} holds {name}, a `neurovm {maker}` "
                                f"folder: give `{command}` a folder of its own")
-    where = out.resolve()
+    where = resolved(out)
     for up in where.parents:
         mark = made_by(up)
         if mark is not None and not (mark[1] == "train --repeats" and command == "train"
@@ -180,11 +180,22 @@ def _one_form(cfg: dict) -> dict:
     return {**cfg, **{k: now[k] for k in ("trainable", "lr_per_connection", "freeze_keys")}}
 
 
+def resolved(folder: Path | str) -> Path:
+    """``folder`` with its links followed, or one line where they go round in a loop (cli33
+    X11: pathlib's RuntimeError "Symlink loop", a traceback of `tune-table LOOP`, before
+    Python 3.13)."""
+    try:
+        return Path(folder).resolve()
+    except (RuntimeError, OSError) as e:
+        why = getattr(e, "strerror", None) or "its symbolic links go round in a loop"
+        raise NeurovmError(f"{show_path(folder)}: cannot follow: {why}") from None
+
+
 def figure_name(folder: Path | str) -> str:
     """The ``<name>`` of a configuration's ``fig14_<name>.png``: its folder's name, with
     ``_`` for characters other than letters, digits, ``-``, ``_`` and ``.``."""
     return "".join(ch if ch.isalnum() or ch in "-_." else "_"
-                   for ch in Path(folder).resolve().name)
+                   for ch in resolved(folder).name)
 
 
 def table_label(folder: Path | str) -> str:
@@ -209,15 +220,15 @@ def check_folders(folders: list[Path | str]) -> list[str]:
     seen: dict[tuple[str, object], Path | str] = {}
     for f in folders:
         label, name = table_label(f), figure_name(f)
-        for key, why in ((("folder", Path(f).resolve()), "the same folder, given twice"),
+        for key, why in ((("folder", resolved(f)), "the same folder, given twice"),
                          (("label", label), f"both labelled {label!r} in the table{own}"),
                          (("figure", name), f"both drawn in fig14_{name}.png{own}")):
             if key in seen:
                 raise NeurovmError(one_line(f"{show_path(seen[key])} and {show_path(f)}: {why}"))
             seen[key] = f
-    where = {Path(f).resolve(): f for f in folders}
+    where = {resolved(f): f for f in folders}
     for f in folders:  # (fuzz16 B5: `rep rep/repeat-0` counted that run twice)
-        inner = next((where[p] for p in Path(f).resolve().parents if p in where), None)
+        inner = next((where[p] for p in resolved(f).parents if p in where), None)
         if inner is not None:
             raise NeurovmError(one_line(f"{show_path(f)} lies inside {show_path(inner)}, whose "
                                         "runs it is: give one of the two"))
