@@ -293,3 +293,48 @@ def test_x11_a_result_folder_in_a_link_loop_is_a_neurovm_error(loop):
     for out in (loop, loop / "sub"):
         with pytest.raises(NeurovmError, match="cannot follow"):
             check_result_folder(out, "validate")
+
+
+# ------------------------------------------------------------- X12: no home folder
+# The pose cache is ~/.cache/neurovm unless NEUROVM_CACHE or XDG_CACHE_HOME says otherwise:
+# `NEUROVM_CACHE='~nobody_here/x'`, or a user with no home (HOME unset, no password entry:
+# a container's arbitrary uid) was pathlib's RuntimeError "Could not determine home
+# directory", a traceback of every --sim pybullet command.
+
+def test_x12_a_cache_under_an_unknown_users_home_is_one_line(problem_file, monkeypatch):
+    from clihelp import run_subprocess
+
+    monkeypatch.setenv("NEUROVM_CACHE", "~no_such_user_cli33/poses")  # (the child's)
+    p = run_subprocess("solve", str(problem_file), "--machine", "rvm", "--sim", "pybullet")
+    assert_one_line_error(p.returncode, p.stderr, "NEUROVM_CACHE", "no_such_user_cli33",
+                          "has no home folder")
+
+
+def test_x12_no_home_at_all_names_the_variables_to_set(monkeypatch):
+    import pwd
+
+    from neurovm.errors import NeurovmError
+    from neurovm.sim.ik import cache_dir
+
+    for k in ("HOME", "NEUROVM_CACHE", "XDG_CACHE_HOME"):
+        monkeypatch.delenv(k, raising=False)
+
+    def no_entry(uid):
+        raise KeyError(uid)
+
+    monkeypatch.setattr(pwd, "getpwuid", no_entry)
+    with pytest.raises(NeurovmError, match="no home folder.*NEUROVM_CACHE or XDG_CACHE_HOME"):
+        cache_dir()
+    monkeypatch.setenv("XDG_CACHE_HOME", "/var/cache/x")  # (either variable is enough)
+    assert cache_dir() == Path("/var/cache/x/neurovm")
+
+
+def test_x12_a_home_folder_is_used_as_before(monkeypatch):
+    from neurovm.sim.ik import cache_dir
+
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    monkeypatch.delenv("NEUROVM_CACHE", raising=False)
+    monkeypatch.setenv("HOME", "/home/someone")
+    assert cache_dir() == Path("/home/someone/.cache/neurovm")
+    monkeypatch.setenv("NEUROVM_CACHE", "~/poses")
+    assert cache_dir() == Path("/home/someone/poses")

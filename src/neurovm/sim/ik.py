@@ -217,11 +217,21 @@ def cache_dir() -> Path:
     """``$NEUROVM_CACHE`` if set (``~`` expanded, fuzz20 C3: a literal ``./~/`` was made; a
     relative one is from the working folder, as any relative path), else
     ``$XDG_CACHE_HOME/neurovm``, else ``~/.cache/neurovm``."""
-    if os.environ.get("NEUROVM_CACHE"):
-        return Path(os.environ["NEUROVM_CACHE"]).expanduser().absolute()
+    # (cli33 X12: a `~user` with no home here, or no home at all, HOME unset and no password
+    # entry, was pathlib's RuntimeError "Could not determine home directory", a traceback)
+    if raw := os.environ.get("NEUROVM_CACHE"):
+        path = os.path.expanduser(raw)
+        if path.startswith("~"):
+            raise NeurovmError(f"NEUROVM_CACHE={show(raw)}: {show(path.split('/')[0])} has no "
+                               "home folder here; give the pose cache's folder as a path")
+        return Path(path).absolute()
     xdg = os.environ.get("XDG_CACHE_HOME", "")
     # the XDG spec: a relative path is invalid and ignored
-    base = xdg if os.path.isabs(xdg) else str(Path.home() / ".cache")
+    home = os.path.expanduser("~")
+    if not os.path.isabs(xdg) and home.startswith("~"):
+        raise NeurovmError("the pose cache has no folder: this user has no home folder (HOME "
+                           "is unset, no password entry); set NEUROVM_CACHE or XDG_CACHE_HOME")
+    base = xdg if os.path.isabs(xdg) else os.path.join(home, ".cache")
     return Path(base) / "neurovm"
 
 
