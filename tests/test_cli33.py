@@ -338,3 +338,23 @@ def test_x12_a_home_folder_is_used_as_before(monkeypatch):
     assert cache_dir() == Path("/home/someone/.cache/neurovm")
     monkeypatch.setenv("NEUROVM_CACHE", "~/poses")
     assert cache_dir() == Path("/home/someone/poses")
+
+
+def test_x12_no_home_makes_no_tilde_folder_for_matplotlib(tmp_path, monkeypatch):
+    """Without a home folder matplotlib's config folder was made as ./~/.config/matplotlib
+    in the working folder (expanduser leaves "~" as it is)."""
+    import pwd
+
+    import neurovm.cli as cli_module
+
+    monkeypatch.chdir(tmp_path)
+    for k in ("HOME", "XDG_CONFIG_HOME", "MPLCONFIGDIR"):
+        monkeypatch.delenv(k, raising=False)
+
+    def no_entry(uid):
+        raise KeyError(uid)
+
+    monkeypatch.setattr(pwd, "getpwuid", no_entry)
+    cli_module._usable_folders()
+    assert not (tmp_path / "~").exists()
+    assert os.path.isabs(os.environ["MPLCONFIGDIR"]), os.environ["MPLCONFIGDIR"]

@@ -60,6 +60,8 @@ def _usable_folders() -> None:
         return
     home = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
     try:
+        if home.startswith("~"):  # no home folder (cli33 X12): not a ./~ folder made here
+            raise OSError
         os.makedirs(os.path.join(home, "matplotlib"), exist_ok=True)
         if os.access(os.path.join(home, "matplotlib"), os.W_OK):
             return
