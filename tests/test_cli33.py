@@ -358,3 +358,35 @@ def test_x12_no_home_makes_no_tilde_folder_for_matplotlib(tmp_path, monkeypatch)
     cli_module._usable_folders()
     assert not (tmp_path / "~").exists()
     assert os.path.isabs(os.environ["MPLCONFIGDIR"]), os.environ["MPLCONFIGDIR"]
+
+
+# ------------------------------------------------------------- X13: the limits table's commands
+# README's "Limits of inputs" named `--world` for validate, train and evaluate and `--out DIR`
+# for validate and train: survey takes both, tune-table --out DIR too, checked alike; and
+# survey's, demo's, explain's, render's and trace's bounds were in no row.
+
+def _commands_taking(option: str, dir_only: bool = False) -> set[str]:
+    from neurovm.cli import cli
+    from neurovm.cli.params import OutDir
+
+    return {name for name, c in cli.commands.items() for p in c.params
+            if option in getattr(p, "opts", ()) and (not dir_only or isinstance(p.type, OutDir))}
+
+
+def test_x13_each_limits_row_names_every_command_taking_its_flag():
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    rows = re.findall(r"^\| `(--[a-z-]+)( DIR| FILE)?` \(((?:`[a-z-]+`(?:, )?)+)\)", text,
+                      re.MULTILINE)
+    assert {r[0] for r in rows} >= {"--world", "--out", "--record"}, rows
+    for option, form, listed in rows:
+        named = set(re.findall(r"`([a-z-]+)`", listed))
+        assert named == _commands_taking(option, form == " DIR"), (option, named)
+
+
+@pytest.mark.parametrize("flag", ["survey --problems", "--gallery", "explain --top",
+                                  "render --width", "trace --start"])
+def test_x13_the_bounds_of_every_command_are_in_the_table(flag):
+    limits = (ROOT / "README.md").read_text().split("## Limits of inputs")[1].split("\n## ")[0]
+    assert f"`{flag}`" in limits
