@@ -390,3 +390,46 @@ def test_x13_each_limits_row_names_every_command_taking_its_flag():
 def test_x13_the_bounds_of_every_command_are_in_the_table(flag):
     limits = (ROOT / "README.md").read_text().split("## Limits of inputs")[1].split("\n## ")[0]
     assert f"`{flag}`" in limits
+
+
+# ------------------------------------------------------------- X14: Ctrl-C during the exit
+# After the command's work, neurovm's own process keeps Ctrl-C taken through the exit
+# (README "stopping a run"); it was a Python handler, which the interpreter's finalization
+# sets back to the default before torch's and the other modules' teardown: a Ctrl-C then
+# killed a finished command (`trace` died of SIGINT, its table already out).
+
+LATE_CTRL_C = """
+import os, signal, sys, time
+import neurovm.cli
+
+
+class Late:  # cleared with neurovm.cli's globals, after the signal handlers are reset
+    def __del__(self):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.3)
+
+
+neurovm.cli.late_ctrl_c = Late()
+sys.argv = ["neurovm", "asm", sys.argv[1]]
+neurovm.cli.main()
+"""
+
+
+def test_x14_a_ctrl_c_in_the_interpreters_exit_does_not_kill_the_finished_command():
+    import signal
+
+    p = subprocess.run([sys.executable, "-c", LATE_CTRL_C, str(ROOT / "examples" / "echo.nasm")],
+                       capture_output=True, text=True, timeout=120, check=False,
+                       preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert p.returncode == 0, (p.returncode, p.stderr[-500:])
+    assert "halt" in p.stdout and "Traceback" not in p.stderr
+
+
+def test_x14_in_a_callers_process_ctrl_c_is_pythons_again():
+    import signal
+
+    from neurovm.cli import main
+
+    before = signal.getsignal(signal.SIGINT)  # (no regression: a caller's own, after main)
+    main(["asm", "--help"])
+    assert signal.getsignal(signal.SIGINT) is before

@@ -287,12 +287,16 @@ def _terminate_by_default(process: bool = False) -> None:
     again: a kill during the interpreter's exit ends it as a kill (status 143), not as a
     KeyboardInterrupt raised in some finalizer, which Python prints as a traceback and then
     exits 0. Ctrl-C: in neurovm's own ``process`` it stays taken through the exit (fuzz20
-    A1: one in threading's shutdown printed a traceback); in a caller's, Python's default."""
+    A1: one in threading's shutdown printed a traceback), ignored, as a Python handler is
+    not: the interpreter's finalization sets every signal with one back to the default,
+    and a Ctrl-C after that, while torch's and the other libraries' exit code ran, killed the
+    finished command (cli33 X14: `trace` died of SIGINT after its table was out, 1 try in
+    2 at the right moment); in a caller's process, Python's default."""
     for sig in (signal.SIGTERM, signal.SIGHUP):
         if signal.getsignal(sig) in (_stop, _held):
             signal.signal(sig, signal.SIG_DFL)
     if signal.getsignal(signal.SIGINT) in (_stop, _held):
-        signal.signal(signal.SIGINT, _held if process else signal.default_int_handler)
+        signal.signal(signal.SIGINT, signal.SIG_IGN if process else signal.default_int_handler)
 
 
 def _run(argv: list[str] | None) -> None:
