@@ -433,3 +433,32 @@ def test_x14_in_a_callers_process_ctrl_c_is_pythons_again():
     before = signal.getsignal(signal.SIGINT)  # (no regression: a caller's own, after main)
     main(["asm", "--help"])
     assert signal.getsignal(signal.SIGINT) is before
+
+
+# ------------------------------------------------------------- X15: demo's verdict
+# `compare` and `run --machine both` exit 1 where NVM and RVM part; `demo` printed "NVM trace
+# == RVM trace at every tick: no, ..." (or "traces_equal": false) and exited 0, so `make demo`
+# passed on a broken machine.
+
+@pytest.fixture
+def parting(monkeypatch):
+    import neurovm.trace
+
+    monkeypatch.setattr(neurovm.trace, "first_divergence", lambda a, b: {
+        "tick": 7, "register": "obj", "expected": "b0", "got": "b1"})
+
+
+@pytest.mark.parametrize("json_flag", [[], ["--json"]])
+def test_x15_demo_exits_1_where_the_machines_part(parting, json_flag):
+    code, out, err = invoke("demo", "--sim", "none", "--blocks", "2", "--bases", "2", *json_flag)
+    assert code == 1, err
+    text = out + err
+    assert "no, traces diverge at tick 7: obj holds b0 on the RVM, b1 on the NVM" in text
+    if json_flag:
+        assert json.loads(out)["traces_equal"] is False
+
+
+def test_x15_demo_exits_0_where_they_agree():
+    code, out, err = invoke("demo", "--sim", "none", "--blocks", "2", "--bases", "2")
+    assert code == 0, err
+    assert "NVM trace == RVM trace at every tick: yes" in out

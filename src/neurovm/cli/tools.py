@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from neurovm import limits
-from neurovm.cli.common import SIM, check_video_path, emit, json_option, seed_option
+from neurovm.cli.common import SIM, check_video_path, emit, json_option, seed_option, verdict
 from neurovm.cli.params import bounded_int
 from neurovm.cli.problems import episode_summary
 from neurovm.errors import NeurovmError, show_path
@@ -52,6 +54,7 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
     say(format_towers(ep.final))
     say(episode_summary(ep))
     div = first_divergence(r.trace, n.trace)
+    verdict(div is not None)  # exit 1 where they part, as compare and run do (cli33 X15)
     from neurovm.cli.programs import divergence_text
 
     say("NVM trace == RVM trace at every tick: "  # (expl31 X5: not a Python dict)
@@ -63,6 +66,8 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
               "motions": ep.motions, "final": ep.final, "symbolic_distance": ep.symbolic_distance,
               "missing_pairs": ep.missing_pairs, "movement_penalty": ep.movement_penalty,
               "traces_equal": div is None, "first_divergence": div})
+    if div is not None:
+        sys.exit(1)
 
 
 @click.command()
