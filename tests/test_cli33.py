@@ -462,3 +462,16 @@ def test_x15_demo_exits_0_where_they_agree():
     code, out, err = invoke("demo", "--sim", "none", "--blocks", "2", "--bases", "2")
     assert code == 0, err
     assert "NVM trace == RVM trace at every tick: yes" in out
+
+
+# ------------------------------------------------------------- X16: python -m neurovm
+# `python -m neurovm --help` was "No module named neurovm.__main__; 'neurovm' is a package
+# and cannot be directly executed" (only `python -m neurovm.cli` ran the command line).
+
+def test_x16_python_dash_m_neurovm_is_the_command_line():
+    run = [sys.executable, "-m", "neurovm"]
+    ok = subprocess.run([*run, "asm", str(ROOT / "examples" / "echo.nasm")], capture_output=True,
+                        text=True, timeout=120, check=False)
+    assert ok.returncode == 0 and "halt" in ok.stdout, ok.stderr
+    bad = subprocess.run([*run, "solv"], capture_output=True, text=True, timeout=120, check=False)
+    assert_one_line_error(bad.returncode, bad.stderr, "Did you mean 'solve'?")
