@@ -475,3 +475,11 @@ def test_x16_python_dash_m_neurovm_is_the_command_line():
     assert ok.returncode == 0 and "halt" in ok.stdout, ok.stderr
     bad = subprocess.run([*run, "solv"], capture_output=True, text=True, timeout=120, check=False)
     assert_one_line_error(bad.returncode, bad.stderr, "Did you mean 'solve'?")
+
+
+@pytest.mark.parametrize("command", ["validate", "train", "evaluate", "survey"])
+def test_x5_every_workers_help_words_the_default_alike(command):
+    from neurovm.cli import cli
+
+    (p,) = [p for p in cli.commands[command].params if "--workers" in p.opts]
+    assert "[default: one per CPU this process may use" in " ".join(p.help.split()), p.help

@@ -46,8 +46,8 @@ from neurovm.parallel import BACKENDS
 @click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (trials.jsonl, summary.json, figures/).")
 @click.option("--workers", type=WORKERS, default=None,
-              help="Worker processes, or jobs in flight on Ray [default: this machine's cores; "
-                   "on Ray the cluster's CPUs].")
+              help="Worker processes, or jobs in flight on Ray [default: one per CPU this "
+                   "process may use; on Ray the cluster's CPUs].")
 @click.option("--resume", is_flag=True, help="Continue the run in --out (adds missing trials).")
 @click.option("--backend", type=click.Choice(BACKENDS), default="local", show_default=True,
               callback=backend_callback, help="Where the trials run: worker processes here, "
@@ -142,7 +142,7 @@ def train(out, resume, repeats, **fields):
 @click.option("--noisy", type=bounded_int(0, limits.MAX_EPISODES), default=0, show_default=True,
               help="Also this many episodes per problem with the training's exploration noise.")
 @click.option("--workers", type=WORKERS, default=None,
-              help="Physics worker processes (default: one per CPU).")
+              help="Physics worker processes [default: one per CPU this process may use].")
 @click.option("--backend", type=click.Choice(BACKENDS), default="local",
               show_default=True, callback=backend_callback, help="Where the physics runs.")
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray).")
@@ -303,7 +303,8 @@ def tune_table(folders, out, seed, as_json):
               show_default=True, help="A GIF and a still for at most this many failures.")
 @click.option("--out", "out_dir", required=True, type=OUT_DIR,
               help="Output folder (survey.json, table.md, gallery/, figures).")
-@click.option("--workers", type=WORKERS, default=None, help="Worker processes [default: cores].")
+@click.option("--workers", type=WORKERS, default=None,
+              help="Worker processes [default: one per CPU this process may use].")
 @click.option("--resume", is_flag=True, help="Continue the survey in --out, as validate's "
               "and train's --resume (a rerun with the same settings continues without it).")
 @world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "

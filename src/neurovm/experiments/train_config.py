@@ -67,7 +67,8 @@ class TrainConfig:
     dtype: str = field(default="float32", metadata=_doc(
         "NVM floating-point precision.", choices=("float32", "float64")))
     workers: int | None = field(default=None, metadata=_doc(
-        "Physics worker processes (default: one per CPU).", min=1, max=limits.MAX_WORKERS))
+        "Physics worker processes [default: one per CPU this process may use].", min=1,
+        max=limits.MAX_WORKERS))
     backend: str = field(default="local", metadata=_doc(
         "Where the physics runs.", choices=BACKENDS))
     address: str | None = field(default=None, metadata=_doc(
