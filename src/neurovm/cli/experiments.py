@@ -102,10 +102,11 @@ def train(out, resume, repeats, **fields):
 
     fields["blocks"] = tuple(block_range(fields["blocks"]))
     fields["trainable"] = name_list("--trainable")(fields["trainable"])
+    # (cli33 X3: an empty value, an unset shell variable, ran the defaults; as --trainable '')
     for name, form in (("lr_per_connection", "CONNECTION=RATE"),
-                       ("freeze_keys", "CONNECTION=PATTERN")):  # (cli33 X3: '' ran the
-        if fields[name] is not None and not fields[name].strip():  # default, as --trainable
-            raise NeurovmError(f"--{name.replace('_', '-')}: name at least one {form}")  # '')
+                       ("freeze_keys", "CONNECTION=PATTERN")):
+        if fields[name] is not None and not fields[name].strip():
+            raise NeurovmError(f"--{name.replace('_', '-')}: name at least one {form}")
     ctx = click.get_current_context()
     for name in ("ppo_epochs", "ppo_clip"):  # (fuzz26 A10: a typed default was let through)
         given = ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE
