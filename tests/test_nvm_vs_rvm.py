@@ -1080,10 +1080,12 @@ def test_the_cycle_and_chain_warnings_keep_off_programs_that_run_equal() -> None
     the heap) but ran equal on 30 of 30 seeds: the cycle rule now needs a table the run
     rewrites (linked_list's `next`). valid20 C2: x random -> `recall f` -> y Hadamard ->
     `recall g` warned at x8 and ran equal on 20 of 20: a Hadamard middle register warns only
-    where it keys a `cmp`."""
+    where it keys a `cmp`. (Since prog33 a cycle through Hadamard registers warns under 64
+    per symbol again, heap_list's among them: a random register swapped thirty times with a
+    Hadamard one parted on 5 of 24 seeds at x32; at x64 heap_list has no word.)"""
     from neurovm.nvm.capacity import CapacityWarning
 
-    heap = assemble((EXAMPLES / "heap_list.nasm").read_text() + ".codec hv random x16\n", "h.nasm")
+    heap = assemble((EXAMPLES / "heap_list.nasm").read_text() + ".codec hv random x64\n", "h.nasm")
     syms = " ".join(f"d{i}" for i in range(10)) + " nil"
     chain = assemble(f".register x {syms}\n.register y {syms}\n.register z {syms}\n"
                      ".connection f x y default nil\n.connection g y z default nil\n"
@@ -1134,7 +1136,9 @@ def test_recalls_from_random_codes_into_what_the_jumps_read_or_compare_warn() ->
     24 of 24. valid20 A3: `mov hp res` from a random res, `rem` into a random hv, `mov res hv`,
     `cmp res nil`: one seed of 32 faulted at x16 with no word; heap_list with hp, hv, val, head
     and seen random at x16 (`cmp hv r0`, hv filled by `mov hv head` from such patterns) parted
-    silently on seed 9 of 24 and ran equal on 24 of 24 at x32. Both warn under 32 per symbol."""
+    silently on seed 9 of 24 and ran equal on 24 of 24 at x32. Both warn under 32 per symbol.
+    (heap_list's head -> hp -> r0 -> head, through the Hadamard r0, also warns under 64 since
+    prog33: that caution is let through at x32, every other warning is an error.)"""
     from neurovm.nvm.capacity import CapacityWarning
 
     heap = (EXAMPLES / "heap_list.nasm").read_text()
@@ -1150,6 +1154,8 @@ def test_recalls_from_random_codes_into_what_the_jumps_read_or_compare_warn() ->
         for seed in range(2):
             with warnings.catch_warnings():
                 warnings.simplefilter("error", CapacityWarning)
+                warnings.filterwarnings("ignore", r".* go round .*through the Hadamard",
+                                        CapacityWarning)
                 refs, run = run_both(program, torch.float32, seed=seed)
             assert_same_runs(program, refs, run)
             assert refs[0].final[register] == final

@@ -256,3 +256,49 @@ def test_x3_a_mixed_chain_names_its_registers(name, regs, said):
     got = [m for m in _capacity_messages(text + "".join(f".codec {r} random x8\n" for r in regs))
            if "takes patterns recalled from random codes" in m]
     assert len(got) == 1 and got[0].endswith(said)
+
+
+# X5 (on landing): a cycle of movs and fixed tables through a random register and Hadamard
+# ones had no word (the README's known gap "a cycle through a Hadamard register"): with only
+# one register random, prog33's rotation parted at x8 with exit 0 (`b = s`, the RVM `p`), the
+# bubble sort at x8-x12 and Hanoi at x4 faulted, and a random register swapped thirty times
+# with a Hadamard one parted on 6 of 24 seeds at x16, 5 of 24 at x32, none at x64. The cycle
+# rule now follows Hadamard registers too: a warning under 64 random neurons per symbol.
+SWAP_HADAMARD = (".register r0 s0 s1\n.register r1 s0 s1\n.codec r0 random {f}\n.mov r0 r1\n"
+                 "main:\n    put r0 s0 | put r1 s1\n" + "    mov r0 r1 | mov r1 r0\n" * 30
+                 + "    halt\n")
+
+
+def _with_codec(name: str, reg: str, factor: str) -> str:
+    text = (DATA / f"{name}.nasm").read_text()
+    return text.replace("main:", f".codec {reg} random {factor}\nmain:", 1)
+
+
+@pytest.mark.parametrize("text, cycle, through", [
+    (SWAP_HADAMARD.format(f="x32"), "'r0' go round r0 -> r1 -> r0", "register 'r1'"),
+    (_with_codec("p12_rotate", "a", "x8"), "'a' go round a -> b -> a", "register 'b'"),
+    (_with_codec("p07_bubble", "y", "x12"), "'y' go round y -> x -> y", "register 'x'"),
+    (_with_codec("p14_hanoi", "from", "x4"), "'from' go round from -> t -> via -> from",
+     "registers 't', 'via'")])
+def test_x5_a_cycle_through_hadamard_registers_warns(text, cycle, through):
+    said = [m for m in _capacity_messages(text) if "go round" in m]
+    assert len(said) == 1, said
+    assert f"the patterns of {cycle}" in said[0]
+    assert f"through the Hadamard {through})" in said[0]
+    assert f"(.codec {cycle.split(chr(39))[1]} random x64)" in said[0]
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_x5_at_64_per_symbol_the_cycles_have_no_word_and_run_equal(seed):
+    import warnings
+
+    from neurovm.nvm.capacity import CapacityWarning
+
+    for text in (SWAP_HADAMARD.format(f="x64"), _with_codec("p12_rotate", "a", "x64"),
+                 _with_codec("p14_hanoi", "from", "x64")):
+        p = assemble(text)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", CapacityWarning)
+            rvm, nvm = run_program(p, "rvm"), run_program(p, "nvm", seed=seed)
+        assert rvm.outcome == "halt" and (nvm.outcome, nvm.ticks) == (rvm.outcome, rvm.ticks)
+        assert nvm.final == rvm.final

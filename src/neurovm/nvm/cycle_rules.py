@@ -37,27 +37,39 @@ CYCLE_NEURONS = 64
 def check_cycles(compiled, random: set[str]) -> None:
     """A random register on a cycle of the code's movs and fixed tables (each pattern
     recalled from the last, round and round) under CYCLE_NEURONS per symbol: a warning.
-    Every register on it random: a Hadamard one's orthogonal keys clean some of the
-    crosstalk on the way (heap_list's hv at x16, its cycle hv -> hp -> r0 -> head -> hv
-    through Hadamard ones, ran equal on 30 of 30 seeds, valid20 B2); cycles through a
-    plastic table are the rewritten-table and jump rules'."""
+    The other registers on it random or Hadamard: a Hadamard one's orthogonal keys clean
+    some of the crosstalk on the way, not all of it (heap_list's hv at x16, its cycle
+    hv -> hp -> r0 -> head -> hv through Hadamard ones, ran equal on 30 of 30 seeds, valid20
+    B2; but `mov r0 r1 | mov r1 r0` thirty times with r0 random and r1 Hadamard parted on 6
+    of 24 seeds at x16, 5 of 24 at x32 and none at x64, a bubble sort moving a random `y`
+    through a Hadamard `x` at x8-x12, a rotation of three registers at x8 with exit 0: prog33,
+    where no rule warned); cycles through a plastic table are the rewritten-table and jump
+    rules'. An all-random cycle is named before one through Hadamard registers."""
     prog = compiled.program
     used = recalled_names(prog)
     stored = stored_names(prog)
-    steps: dict[str, set[str]] = {}
+    steps: dict[str, set[str]] = {}  # every register's
     for c in prog.connections:  # (a plastic table never stored is as fixed: valid28 C2)
         if (c.kind in CHAIN_KINDS and c.name in used and c.src != c.dst
-                and not (c.plastic and c.name in stored) and c.src in random and c.dst in random):
+                and not (c.plastic and c.name in stored)):
             steps.setdefault(c.src, set()).add(c.dst)
+    among = {r: {d for d in to if d in random} for r, to in steps.items() if r in random}
     for r in sorted(random):
         cd = compiled.codecs[r]
         per = cd.size / max(1, len(cd.symbols))
-        if per < CYCLE_NEURONS and (cycle := shortest_cycle(steps, r)) is not None:
+        if per >= CYCLE_NEURONS:
+            continue
+        via = ""
+        if (cycle := shortest_cycle(among, r)) is None and (
+                cycle := shortest_cycle(steps, r)) is not None:
+            hadamard = sorted({h for h in cycle.split(" -> ") if h not in random})
+            via = f", through the Hadamard register{'s' * (len(hadamard) > 1)} {', '.join(map(repr, hadamard))}"
+        if cycle is not None:
             warnings.warn(CapacityWarning(
                 f"{prog.source_file}: the patterns of {r!r} go round {cycle} (movs and fixed "
-                f"tables the code recalls, each keyed by the last) at {per:.3g} random neurons "
+                f"tables the code recalls, each keyed by the last{via}) at {per:.3g} random neurons "
                 "per symbol: crosstalk compounds round such a cycle, and the NVM may part from "
-                f"the RVM; give the registers on it {CYCLE_NEURONS} or more per symbol (.codec "
+                f"the RVM; give the random registers on it {CYCLE_NEURONS} or more per symbol (.codec "
                 f"{r} random x{CYCLE_NEURONS}) or Hadamard codes"), stacklevel=4)
             return
 
