@@ -164,8 +164,7 @@ def run_jobs(
 
     refill()
     while pending:
-        ex = _pool(workers)
-        futs = {ex.submit(fn, *job): i for i, job in pending.items()}
+        futs = {_submit(workers, fn, job): i for i, job in pending.items()}
         broken = False
         while futs:
             done, _ = wait(futs, return_when=FIRST_COMPLETED)
@@ -194,7 +193,7 @@ def run_jobs(
             before = set(pending)
             refill()
             for j in pending.keys() - before:
-                futs[ex.submit(fn, *pending[j])] = j
+                futs[_submit(workers, fn, pending[j])] = j
         if broken:
             _discard_pool()
         refill()
@@ -218,6 +217,19 @@ def _pool(workers: int) -> ProcessPoolExecutor:
                                  initializer=_init_worker)
         _POOL = (workers, ex)
     return _POOL[1]
+
+
+def _submit(workers: int, fn: Callable[..., Any], job: tuple):
+    """``fn(*job)`` on this process's pool; a pool broken before this submission (ray33 X6: a worker
+    killed while the kept pool idled between two calls, e.g. between training iterations,
+    made the next call's ``submit`` raise BrokenProcessPool out of the command) is replaced
+    by a fresh one first. A job already in flight on the broken pool fails with
+    BrokenProcessPool as ever: it is counted and run again on the new pool."""
+    try:
+        return _pool(workers).submit(fn, *job)
+    except BrokenProcessPool:
+        _discard_pool()
+        return _pool(workers).submit(fn, *job)
 
 
 def _discard_pool() -> None:
