@@ -303,9 +303,16 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
         for r in done:
             i = refs.pop(r)
             try:
-                yield i, ray.get(r)
+                res = ray.get(r)
+            except ray.exceptions.RayTaskError as e:
+                # (ray33 X1: the job's exception comes wrapped, its message Ray's traceback
+                # in colour: a refused input's one line was five, and a trial's record
+                # differed from the local backend's; the job's own exception, as locally)
+                cause = getattr(e, "cause", None)
+                res = _failed(i, cause if isinstance(cause, Exception) else e)
             except Exception as e:  # noqa: BLE001
-                yield i, _failed(i, e)
+                res = _failed(i, e)
+            yield i, res
 
 
 class TrackedJobs:
