@@ -278,6 +278,24 @@ def start_backend(backend: str, address: str | None = None) -> None:
                 if handler is not None:
                     with contextlib.suppress(ValueError):  # (not the main thread)
                         signal.signal(sig, handler)
+    _ray_messages_to_stderr()
+
+
+def _ray_messages_to_stderr() -> None:
+    """(ray33 X2) Ray's driver prints the messages its cluster pushes (``(raylet) A worker
+    died or was killed ...``, a task being retried) on stdout, where ``--json`` writes its
+    one object, which no longer parsed: they go to stderr, with the rest of the chatter."""
+    from ray._private import worker as ray_worker
+
+    original = getattr(ray_worker, "print_to_stdstream", None)
+    if original is None or getattr(original, "neurovm_stderr", False):
+        return
+
+    def to_stderr(data, *args, **kwargs):
+        return original({**data, "is_err": True}, *args, **kwargs)
+
+    to_stderr.neurovm_stderr = True
+    ray_worker.print_to_stdstream = to_stderr
 
 
 def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, Any]]:
