@@ -15,6 +15,7 @@ of their own module, created on first use inside the worker.
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing as mp
 import os
 import threading
@@ -267,7 +268,10 @@ def start_backend(backend: str, address: str | None = None) -> None:
         # printed a C++ stack dump and exited 15, not "aborted" and 130; the command's back)
         held = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
         try:
+            # (ray33 X3: Ray's INFO lines, "Connecting to existing Ray cluster at address:
+            # ...", came before the one-line error, and before every run's summary)
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                     logging_level=logging.WARNING,
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
         except Exception as e:  # noqa: BLE001 - Ray raises bare Exceptions for bad addresses
             where = f"the cluster at {show(address)}" if address else "a local Ray"
