@@ -37,3 +37,93 @@ def test_x6_a_worker_killed_between_two_calls_does_not_break_the_next():
     assert sorted(run_jobs(abs, [(-i,) for i in range(5)], workers=2)) == [
         (i, i) for i in range(5)]
     parallel.shutdown_workers()
+
+
+# --------------------------------------------------------------------------- Ray
+
+
+@pytest.fixture(scope="module")
+def ray_address():
+    """One small Ray cluster of this machine for the module's Ray tests (its start-up is
+    the slow part); ``address="local"``: a new one, even beside a cluster of `ray start`."""
+    import ray
+
+    ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
+    try:
+        yield ray.get_runtime_context().gcs_address
+    finally:
+        ray.shutdown()
+
+
+def _divide(a, b):
+    return a / b
+
+
+def test_x1_a_failed_ray_job_says_what_a_local_one_says(ray_address):
+    """ray33 X1: on Ray a job's exception came wrapped in RayTaskError, whose message is
+    Ray's traceback in colour: a refused input (a joint command of diverged weights: the
+    command's one line) was five lines with ANSI codes, and a trial record's error differed
+    from the local backend's."""
+    from neurovm.parallel import JobFailed, check_backend
+
+    def divide(a, b):  # (nested: Ray pickles it by value, as the tests folder is no package)
+        return a / b
+
+    [(_, local)] = run_jobs(_divide, [(1, 0)], workers=1)
+    [(_, on_ray)] = run_jobs(divide, [(1, 0)], backend="ray", address=ray_address)
+    assert isinstance(on_ray, JobFailed) and not on_ray.bad_input
+    assert str(on_ray) == str(local) == "job 0: ZeroDivisionError: division by zero"
+    [(_, refused)] = run_jobs(check_backend, [("nope",)], backend="ray", address=ray_address)
+    assert isinstance(refused, JobFailed) and refused.bad_input
+    assert str(refused) == "--backend 'nope': choose local or ray"
+
+
+def test_x2_ray_messages_stay_off_stdout(ray_address, capfd):
+    """ray33 X2: a Ray worker that died (kill -9, a crash) made the driver print
+    "(raylet) A worker died or was killed ..." on stdout, where `--json` writes its object
+    (`validate --json` no longer parsed); those messages go to stderr."""
+    from neurovm.parallel import JobFailed, start_backend
+
+    def die():
+        os._exit(1)
+
+    start_backend("ray", ray_address)
+    capfd.readouterr()
+    [(_, res)] = run_jobs(die, [()], backend="ray", address=ray_address, retries=0)
+    assert isinstance(res, JobFailed) and "died" in str(res)
+    out = err = ""
+    deadline = time.time() + 20
+    while "(raylet)" not in out + err and time.time() < deadline:
+        time.sleep(0.2)
+        got = capfd.readouterr()
+        out, err = out + got.out, err + got.err
+    assert "(raylet)" not in out, out[-500:]
+    assert "(raylet)" in err  # (the message came, on stderr)
+
+
+@pytest.mark.parametrize(("address", "needle"), [
+    ("foo:bar", "Unable to parse port number"),
+    ("", "is empty"),
+    ("  ", "is empty"),
+])
+def test_x3_x4_a_bad_address_is_one_line(tmp_path, address, needle):
+    """ray33 X3: Ray's INFO line "Connecting to existing Ray cluster at address: foo:bar..."
+    came before the one-line error (two lines); X4: an empty --address said it could not
+    start "a local Ray" (ValueError: 'Invalid address format: ')."""
+    from clihelp import assert_one_line_error, run_subprocess
+
+    out = tmp_path / "o"
+    r = run_subprocess("validate", "--blocks", "3", "--trials", "1", "--backend", "ray",
+                       "--address", address, "--out", str(out), timeout=100)
+    assert_one_line_error(r.returncode, r.stderr, needle)
+    assert not out.exists()
+
+
+def test_x4_an_address_that_is_not_text_is_a_type_error():
+    from neurovm.parallel import start_backend
+
+    for bad in (5, b"127.0.0.1:6379", ["a:1"]):
+        with pytest.raises(TypeError, match="address must be"):
+            list(run_jobs(abs, [(1,)], backend="ray", address=bad))
+        with pytest.raises(TypeError, match="address must be"):
+            start_backend("ray", bad)

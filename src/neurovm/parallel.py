@@ -242,11 +242,19 @@ def _discard_pool() -> None:
 
 def check_address(backend: str, address: str | None) -> None:
     """An ``address`` names a Ray cluster: given with another backend it would be ignored,
-    so it is refused (a one-line NeurovmError)."""
-    if address is not None and backend != "ray":
-        from neurovm.errors import NeurovmError
+    so it is refused (a one-line NeurovmError); so is an empty one (ray33 X4: ``--address ''``
+    was "cannot start or reach a local Ray: ValueError: 'Invalid address format: '"), and
+    one that is not text is a TypeError."""
+    from neurovm.errors import NeurovmError, show
 
+    if address is not None and not isinstance(address, str):
+        raise TypeError(f"address must be a Ray cluster's address (text) or None, got "
+                        f"{show(address)}")
+    if address is not None and backend != "ray":
         raise NeurovmError("--address names a Ray cluster: it needs --backend ray")
+    if address is not None and not address.strip():
+        raise NeurovmError(f"--address {show(address)} is empty: give the HOST:PORT that "
+                           "`ray start --head` prints, or leave it out for a local Ray")
 
 
 def start_backend(backend: str, address: str | None = None) -> None:
