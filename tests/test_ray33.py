@@ -127,3 +127,33 @@ def test_x4_an_address_that_is_not_text_is_a_type_error():
             list(run_jobs(abs, [(1,)], backend="ray", address=bad))
         with pytest.raises(TypeError, match="address must be"):
             start_backend("ray", bad)
+
+
+def test_x5_worker_counts_of_public_calls_are_checked_before_any_work(tmp_path):
+    """ray33 X5: the Python API took a million workers (a process per job in flight, where
+    --workers stops at 256), refused numpy's 2 as "not at least 1", and run_survey and
+    evaluate checked the count only in the physics' first call: the survey's folder was
+    made and left started, evaluate had loaded and run the compiled weights."""
+    import numpy as np
+
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments.evaluate import evaluate
+    from neurovm.experiments.survey import SurveyConfig, run_survey
+    from neurovm.experiments.validate import run_validation
+
+    with pytest.raises(ValueError, match="at most 256"):
+        list(run_jobs(abs, [(1,)], workers=10**6))
+    assert list(run_jobs(abs, [(-3,)], workers=np.int64(1))) == [(0, 3)]
+    for bad in (0, 1000, "2"):
+        out = tmp_path / f"survey{bad}"
+        with pytest.raises(ValueError, match="workers must be a count"):
+            run_survey(out, SurveyConfig(problems=1, blocks=(3,)), workers=bad)
+        assert not out.exists()
+        with pytest.raises(ValueError, match="workers must be a count"):
+            evaluate(tmp_path / "no-such-checkpoint.pt", 1, workers=bad)
+    with pytest.raises(NeurovmError, match="--backend 'x'"):
+        evaluate(tmp_path / "no-such-checkpoint.pt", 1, backend="x")
+    out = tmp_path / "validate"
+    with pytest.raises(NeurovmError, match="--workers must be at most 256"):
+        run_validation(out, [3], 1, workers=1000)
+    assert not out.exists()

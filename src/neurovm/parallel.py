@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import multiprocessing as mp
+import numbers
 import os
 import threading
 import time
@@ -57,6 +58,22 @@ def default_workers() -> int:
     except (AttributeError, OSError):  # (no affinity call on macOS and Windows)
         usable = os.cpu_count() or 1
     return max(1, usable)
+
+
+def checked_workers(workers: object) -> int | None:
+    """``workers`` of a public call: None (the default) or a count from 1 to
+    ``limits.MAX_WORKERS``, numpy's integers too (as a plain int); else a ValueError.
+    (fuzz23 A2: -1 ran nothing, silently; ray33 X5: a million was taken, a process started
+    per job in flight, where ``--workers`` stops at 256, and numpy's 2 was "not at least 1")"""
+    from neurovm.limits import MAX_WORKERS
+
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or not (
+            1 <= workers <= MAX_WORKERS):
+        raise ValueError(f"workers must be a count of at least 1 and at most {MAX_WORKERS} "
+                         f"(None: the default), got {workers!r:.40}")
+    return int(workers)
 
 
 def check_backend(backend: str) -> None:
@@ -130,10 +147,7 @@ def run_jobs(
     trials) holds only a bounded number of jobs in memory.
     """
     check_address(backend, address)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):  # (fuzz23 A2: -1 ran nothing, silently)
-        raise ValueError(f"workers must be a count of at least 1 (None: the default), got "
-                         f"{workers!r:.40}")
+    workers = checked_workers(workers)
     if backend == "ray":
         yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return

@@ -14,6 +14,7 @@ from neurovm.episode import machine_commands, run_rollouts
 from neurovm.errors import NeurovmError
 from neurovm.experiments.checkpoint import load_checkpoint
 from neurovm.experiments.train_config import EVAL_STREAM
+from neurovm.parallel import check_address, check_backend, checked_workers
 from neurovm.sim.perturb import DEFAULT_WORLD, WorldSetting, parse_world, world_seed
 
 
@@ -72,6 +73,11 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     if not (world is None or isinstance(world, WorldSetting)):  # (fuzz24 C2: 5)
         raise TypeError(f"world must be a preset name, a spec or a WorldSetting, got "
                         f"{world!r:.40}")
+    # (ray33 X5: workers and the backend were checked by the physics' first call, after
+    # the checkpoint's load and the compiled weights' NVM runs)
+    workers = checked_workers(workers)
+    check_backend(backend)
+    check_address(backend, address)
     ckpt = load_checkpoint(checkpoint)
     cfg = ckpt["config"]
     bases = int(cfg["bases"])

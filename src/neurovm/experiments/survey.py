@@ -288,8 +288,10 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         survey_table,
         write_pictures,
     )
-    from neurovm.parallel import JobFailed, run_jobs
+    from neurovm.parallel import JobFailed, checked_workers, run_jobs
 
+    # (ray33 X5: a bad count was refused by the first job's call, the folder started)
+    workers = checked_workers(workers)
     # before the checkpoint is read, but for the blocks its bases take; then again with them
     check_config(cfg, bases=cfg.checkpoint is None)  # (fuzz26 A3: checked against 7 bases)
     cfg = resolve_config(cfg)

@@ -283,6 +283,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         raise NeurovmError(f"--seed must be at most {limits.MAX_SEED}, got {seed}")
     if workers is not None and (workers := checked_count(workers, "workers")) < 1:
         raise NeurovmError(f"--workers must be at least 1, got {workers}")
+    if workers is not None and workers > limits.MAX_WORKERS:  # (ray33 X5: 10**6 was taken)
+        raise NeurovmError(f"--workers must be at most {limits.MAX_WORKERS}, got {workers}")
     if not isinstance(world, WorldSetting):
         raise TypeError(f"world must be a WorldSetting (neurovm.sim.perturb.parse_world), "
                         f"got {world!r:.40}")
