@@ -157,3 +157,16 @@ def test_x5_worker_counts_of_public_calls_are_checked_before_any_work(tmp_path):
     with pytest.raises(NeurovmError, match="--workers must be at most 256"):
         run_validation(out, [3], 1, workers=1000)
     assert not out.exists()
+
+
+def test_x7_run_jobs_checks_its_retries_and_function_first():
+    """ray33 X7: retries=None (or "2") failed with a bare "'>' not supported" TypeError
+    at a worker's first death, the run under way; a function that is not callable gave
+    every job a JobFailed instead of one TypeError."""
+    for bad in (None, "2", 1.5):
+        with pytest.raises(TypeError, match="retries must be an integer"):
+            list(run_jobs(abs, [(1,)], workers=1, retries=bad))
+    with pytest.raises(ValueError, match="retries must be at least 0"):
+        list(run_jobs(abs, [(1,)], workers=1, retries=-1))
+    with pytest.raises(TypeError, match="fn must be a function"):
+        list(run_jobs(5, [(1,)], workers=1))

@@ -146,8 +146,15 @@ def run_jobs(
     before their results come back, so a run of any length (a generator of a trillion
     trials) holds only a bounded number of jobs in memory.
     """
+    from neurovm.trace import checked_count
+
     check_address(backend, address)
     workers = checked_workers(workers)
+    # (ray33 X7: retries=None or "2" failed with a bare TypeError at a worker's first death,
+    # after the run had gone on; fn=5 gave every job a JobFailed "'int' object is not callable")
+    retries = checked_count(retries, "retries")
+    if not callable(fn):
+        raise TypeError(f"fn must be a function of the jobs' arguments, got {fn!r:.40}")
     if backend == "ray":
         yield from _run_ray(fn, iter(jobs), address, retries, workers)
         return
