@@ -170,3 +170,23 @@ def test_x7_run_jobs_checks_its_retries_and_function_first():
         list(run_jobs(abs, [(1,)], workers=1, retries=-1))
     with pytest.raises(TypeError, match="fn must be a function"):
         list(run_jobs(5, [(1,)], workers=1))
+
+
+def test_x8_workers_on_ray_is_the_jobs_in_flight(ray_address):
+    """ray33 X8: `--workers W --backend ray` is "jobs in flight on Ray" (--help), but
+    2 W were in flight, and as many ran at once on a cluster with the CPUs: --workers 1
+    ran two trials at a time. Counted here as the jobs taken before the first result."""
+    taken = []
+
+    def jobs():
+        for i in range(4):
+            taken.append(i)
+            yield (i,)
+
+    def triple(i):
+        return 3 * i
+
+    results = run_jobs(triple, jobs(), workers=1, backend="ray", address=ray_address)
+    assert next(results) == (0, 0)
+    assert taken == [0]
+    assert sorted(results) == [(1, 3), (2, 6), (3, 9)]

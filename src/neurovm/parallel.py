@@ -142,8 +142,9 @@ def run_jobs(
     A job whose function raised, or whose worker died more than ``retries`` times, yields
     ``(index, JobFailed(...))`` instead of stopping the whole run.
 
-    ``jobs`` is consumed lazily: at most :data:`IN_FLIGHT` jobs per worker are taken from it
-    before their results come back, so a run of any length (a generator of a trillion
+    ``jobs`` is consumed lazily: at most :data:`IN_FLIGHT` jobs per worker (on Ray: per
+    cluster CPU, or ``workers`` jobs, so many running at once) are taken from it before
+    their results come back, so a run of any length (a generator of a trillion
     trials) holds only a bounded number of jobs in memory.
     """
     from neurovm.trace import checked_count
@@ -336,7 +337,10 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
 
     start_backend("ray", address)
     remote = ray.remote(max_retries=retries, num_cpus=1)(fn)
-    limit = IN_FLIGHT * (workers or max(1, int(ray.cluster_resources().get("CPU", 1))))
+    # --workers on Ray is the jobs in flight, so the most that run at once (ray33 X8: it was
+    # IN_FLIGHT times that: --workers 1 ran two at once on a cluster of two CPUs); without
+    # it, IN_FLIGHT per cluster CPU keep every CPU busy
+    limit = workers or IN_FLIGHT * max(1, int(ray.cluster_resources().get("CPU", 1)))
     source = enumerate(jobs)
     refs: dict[Any, int] = {}
     exhausted = False
