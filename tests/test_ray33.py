@@ -190,3 +190,14 @@ def test_x8_workers_on_ray_is_the_jobs_in_flight(ray_address):
     assert next(results) == (0, 0)
     assert taken == [0]
     assert sorted(results) == [(1, 3), (2, 6), (3, 9)]
+
+
+def test_x5_the_default_worker_count_is_one_the_checks_take(monkeypatch):
+    """ray33 X5 follow-up: with the count checked against 256, a machine of more cores
+    must still get a default (one worker per core, up to 256) that the checks take."""
+    from neurovm.parallel import checked_workers, default_workers
+
+    monkeypatch.setattr(os, "cpu_count", lambda: 1000)
+    assert default_workers() == 256 == checked_workers(default_workers())
+    monkeypatch.setattr(os, "cpu_count", lambda: None)
+    assert default_workers() == 1

@@ -50,14 +50,18 @@ def _failed(i: int, e: BaseException) -> JobFailed:
 
 
 def default_workers() -> int:
-    """One worker per CPU this process may run on: under ``taskset``, a cpuset or a
-    container's CPU list that is fewer than the machine's (cli33 X5: ``os.cpu_count()``
-    counted them all, and each extra worker only fought the others for the same CPUs)."""
+    """One worker per CPU this process may run on (under ``taskset``, a cpuset or a
+    container's CPU list that is fewer than the machine's: cli33 X5, ``os.cpu_count()``
+    counted them all, and each extra worker only fought the others for the same CPUs), at
+    most ``limits.MAX_WORKERS`` (ray33 X5: the count that :func:`checked_workers` takes, so
+    a machine of more cores still runs by default)."""
+    from neurovm.limits import MAX_WORKERS
+
     try:
         usable = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # (no affinity call on macOS and Windows)
         usable = os.cpu_count() or 1
-    return max(1, usable)
+    return min(MAX_WORKERS, max(1, usable))
 
 
 def checked_workers(workers: object) -> int | None:
