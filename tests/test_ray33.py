@@ -201,3 +201,22 @@ def test_x5_the_default_worker_count_is_one_the_checks_take(monkeypatch):
     assert default_workers() == 256 == checked_workers(default_workers())
     monkeypatch.setattr(os, "cpu_count", lambda: None)
     assert default_workers() == 1
+
+
+def test_x9_an_address_where_nothing_listens_is_refused_at_once(tmp_path):
+    """ray33 X9: `--address 127.0.0.1:PORT` with nothing listening kept ray.init in its
+    C++ connection retries for over 13 minutes (README: "over 2 minutes"), deaf to Ctrl-C
+    and SIGTERM; a TCP connection tried first refuses it in one line, in seconds."""
+    import socket
+
+    from clihelp import assert_one_line_error, run_subprocess
+
+    with socket.socket() as held:  # bound, never listening: connections are refused
+        held.bind(("127.0.0.1", 0))
+        port = held.getsockname()[1]
+        out = tmp_path / "o"
+        t0 = time.time()
+        r = run_subprocess("validate", "--blocks", "3", "--trials", "1", "--backend", "ray",
+                           "--address", f"127.0.0.1:{port}", "--out", str(out), timeout=90)
+    assert_one_line_error(r.returncode, r.stderr, "cannot reach the cluster", "refused")
+    assert time.time() - t0 < 60 and not out.exists()

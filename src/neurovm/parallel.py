@@ -294,6 +294,9 @@ def start_backend(backend: str, address: str | None = None) -> None:
         return
     import ray
 
+    if address is not None and not ray.is_initialized():
+        _check_reachable(address)
+
     from neurovm.errors import NeurovmError, show
     if not ray.is_initialized():
         import signal
@@ -317,6 +320,32 @@ def start_backend(backend: str, address: str | None = None) -> None:
                     with contextlib.suppress(ValueError):  # (not the main thread)
                         signal.signal(sig, handler)
     _ray_messages_to_stderr()
+
+
+#: Seconds a TCP connection to ``--address`` may take before the cluster is called unreachable.
+CONNECT_TIMEOUT = 10.0
+
+
+def _check_reachable(address: str) -> None:
+    """(ray33 X9) ``HOST:PORT`` with nothing listening (``127.0.0.1:1``) kept ``ray.init`` in
+    its C++ connection retries for over 13 minutes, deaf to Ctrl-C and SIGTERM (no Python
+    runs meanwhile): a plain TCP connection is tried first, interruptible, and a refused or
+    unanswered one is a one-line NeurovmError. Other forms (``auto``, ``ray://...``, a
+    malformed one) are left to Ray."""
+    import socket
+
+    from neurovm.errors import NeurovmError, show
+
+    host, sep, port = address.strip().rpartition(":")
+    host = host.strip("[]")  # ([::1]:6379)
+    if not sep or not host or "/" in host or not port.isdigit() or not 0 < int(port) < 65536:
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as e:
+        why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or type(e).__name__)
+        raise NeurovmError(f"--backend ray: cannot reach the cluster at {show(address)}: "
+                           f"{why} (the address `ray start --head` prints)") from None
 
 
 def _ray_messages_to_stderr() -> None:
