@@ -220,3 +220,22 @@ def test_x9_an_address_where_nothing_listens_is_refused_at_once(tmp_path):
                            "--address", f"127.0.0.1:{port}", "--out", str(out), timeout=90)
     assert_one_line_error(r.returncode, r.stderr, "cannot reach the cluster", "refused")
     assert time.time() - t0 < 60 and not out.exists()
+
+
+def test_x9_a_ray_address_variable_where_nothing_listens_is_refused_too(tmp_path):
+    """ray33 X9: without --address, ray.init connects to RAY_ADDRESS: the same retries."""
+    import socket
+    import subprocess
+    import sys
+
+    from clihelp import assert_one_line_error
+
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        env = {**os.environ, "RAY_ADDRESS": f"127.0.0.1:{held.getsockname()[1]}"}
+        out = tmp_path / "o"
+        r = subprocess.run([sys.executable, "-m", "neurovm.cli", "validate", "--blocks", "3",
+                            "--trials", "1", "--backend", "ray", "--out", str(out)],
+                           capture_output=True, text=True, timeout=60, env=env, check=False)
+    assert_one_line_error(r.returncode, r.stderr, "(RAY_ADDRESS)", "refused")
+    assert not out.exists()

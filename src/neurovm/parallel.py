@@ -294,8 +294,10 @@ def start_backend(backend: str, address: str | None = None) -> None:
         return
     import ray
 
-    if address is not None and not ray.is_initialized():
-        _check_reachable(address)
+    # (ray33 X9: without --address, ray.init reads RAY_ADDRESS: the same retries)
+    target = address if address is not None else os.environ.get("RAY_ADDRESS") or None
+    if target is not None and not ray.is_initialized():
+        _check_reachable(target, "" if address is not None else " (RAY_ADDRESS)")
 
     from neurovm.errors import NeurovmError, show
     if not ray.is_initialized():
@@ -326,7 +328,7 @@ def start_backend(backend: str, address: str | None = None) -> None:
 CONNECT_TIMEOUT = 10.0
 
 
-def _check_reachable(address: str) -> None:
+def _check_reachable(address: str, source: str = "") -> None:
     """(ray33 X9) ``HOST:PORT`` with nothing listening (``127.0.0.1:1``) kept ``ray.init`` in
     its C++ connection retries for over 13 minutes, deaf to Ctrl-C and SIGTERM (no Python
     runs meanwhile): a plain TCP connection is tried first, interruptible, and a refused or
@@ -344,7 +346,8 @@ def _check_reachable(address: str) -> None:
         socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT).close()
     except OSError as e:
         why = "no answer" if isinstance(e, TimeoutError) else (e.strerror or type(e).__name__)
-        raise NeurovmError(f"--backend ray: cannot reach the cluster at {show(address)}: "
+        raise NeurovmError(f"--backend ray: cannot reach the cluster at {show(address)}"
+                           f"{source}: "
                            f"{why} (the address `ray start --head` prints)") from None
 
 
