@@ -239,3 +239,22 @@ def test_x9_a_ray_address_variable_where_nothing_listens_is_refused_too(tmp_path
                            capture_output=True, text=True, timeout=60, env=env, check=False)
     assert_one_line_error(r.returncode, r.stderr, "(RAY_ADDRESS)", "refused")
     assert not out.exists()
+
+
+def _die():
+    os._exit(1)
+
+
+def test_x10_a_job_whose_worker_keeps_dying_reads_the_same_on_ray(ray_address):
+    """ray33 X10: a job whose Ray worker died more than `retries` times was "job 0:
+    WorkerCrashedError: The worker died unexpectedly while executing this task. Check
+    python-core-worker-*.log files ...", locally "job 0: worker died 1 times": the
+    failed trial's record depended on where it ran."""
+
+    def die():
+        os._exit(1)
+
+    [(_, local)] = run_jobs(_die, [()], workers=2, retries=0)
+    [(_, on_ray)] = run_jobs(die, [()], backend="ray", address=ray_address, retries=0)
+    assert str(on_ray) == str(local) == "job 0: worker died 1 times"
+    parallel.shutdown_workers()

@@ -395,6 +395,10 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
             i = refs.pop(r)
             try:
                 res = ray.get(r)
+            except ray.exceptions.WorkerCrashedError:
+                # (ray33 X10: "job 3: WorkerCrashedError: The worker died unexpectedly ...":
+                # a failed trial's record said otherwise than the local backend's)
+                res = JobFailed(f"job {i}: worker died {retries + 1} times")
             except ray.exceptions.RayTaskError as e:
                 # (ray33 X1: the job's exception comes wrapped, its message Ray's traceback
                 # in colour: a refused input's one line was five, and a trial's record
