@@ -50,11 +50,8 @@ def _failed(i: int, e: BaseException) -> JobFailed:
 
 
 def default_workers() -> int:
-    """One worker per CPU this process may run on (under ``taskset``, a cpuset or a
-    container's CPU list that is fewer than the machine's: cli33 X5, ``os.cpu_count()``
-    counted them all, and each extra worker only fought the others for the same CPUs), at
-    most ``limits.MAX_WORKERS`` (ray33 X5: the count that :func:`checked_workers` takes, so
-    a machine of more cores still runs by default)."""
+    """One worker per CPU this process may run on (cli33 X5: its affinity under taskset or a
+    cpuset, not the host's count), at most ``limits.MAX_WORKERS`` (what checked_workers takes)."""
     from neurovm.limits import MAX_WORKERS
 
     try:
@@ -65,10 +62,8 @@ def default_workers() -> int:
 
 
 def checked_workers(workers: object) -> int | None:
-    """``workers`` of a public call: None (the default) or a count from 1 to
-    ``limits.MAX_WORKERS``, numpy's integers too (as a plain int); else a ValueError.
-    (fuzz23 A2: -1 ran nothing, silently; ray33 X5: a million was taken, a process started
-    per job in flight, where ``--workers`` stops at 256, and numpy's 2 was "not at least 1")"""
+    """None (the default) or a count 1..``limits.MAX_WORKERS`` (numpy's too), else a
+    ValueError (fuzz23 A2: -1 ran nothing; ray33 X5: 10**6 was taken, numpy's 2 refused)."""
     from neurovm.limits import MAX_WORKERS
 
     if workers is None:
@@ -151,13 +146,13 @@ def run_jobs(
     their results come back, so a run of any length (a generator of a trillion
     trials) holds only a bounded number of jobs in memory.
     """
-    from neurovm.trace import checked_count
-
     check_address(backend, address)
     workers = checked_workers(workers)
-    # (ray33 X7: retries=None or "2" failed with a bare TypeError at a worker's first death,
-    # after the run had gone on; fn=5 gave every job a JobFailed "'int' object is not callable")
-    retries = checked_count(retries, "retries")
+    # (ray33 X7: retries=None failed at a worker's first death; fn=5 a JobFailed per job)
+    if isinstance(retries, bool) or not isinstance(retries, numbers.Integral):
+        raise TypeError(f"retries must be an integer, got {retries!r:.40}")
+    if retries < 0:
+        raise ValueError(f"retries must be at least 0, got {retries}")
     if not callable(fn):
         raise TypeError(f"fn must be a function of the jobs' arguments, got {fn!r:.40}")
     if backend == "ray":
@@ -247,11 +242,8 @@ def _pool(workers: int) -> ProcessPoolExecutor:
 
 
 def _submit(workers: int, fn: Callable[..., Any], job: tuple):
-    """``fn(*job)`` on this process's pool; a pool broken before this submission (ray33 X6: a worker
-    killed while the kept pool idled between two calls, e.g. between training iterations,
-    made the next call's ``submit`` raise BrokenProcessPool out of the command) is replaced
-    by a fresh one first. A job already in flight on the broken pool fails with
-    BrokenProcessPool as ever: it is counted and run again on the new pool."""
+    """``fn(*job)`` on the pool, replaced first if it broke while it idled (ray33 X6: a worker
+    killed between two calls made the next ``submit`` raise BrokenProcessPool)."""
     try:
         return _pool(workers).submit(fn, *job)
     except BrokenProcessPool:
@@ -268,9 +260,8 @@ def _discard_pool() -> None:
 
 def check_address(backend: str, address: str | None) -> None:
     """An ``address`` names a Ray cluster: given with another backend it would be ignored,
-    so it is refused (a one-line NeurovmError); so is an empty one (ray33 X4: ``--address ''``
-    was "cannot start or reach a local Ray: ValueError: 'Invalid address format: '"), and
-    one that is not text is a TypeError."""
+    so it is refused (a one-line NeurovmError); so is an empty one (ray33 X4: "cannot start
+    a local Ray"); one that is not text is a TypeError."""
     from neurovm.errors import NeurovmError, show
 
     if address is not None and not isinstance(address, str):
@@ -307,8 +298,7 @@ def start_backend(backend: str, address: str | None = None) -> None:
         # printed a C++ stack dump and exited 15, not "aborted" and 130; the command's back)
         held = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
         try:
-            # (ray33 X3: Ray's INFO lines, "Connecting to existing Ray cluster at address:
-            # ...", came before the one-line error, and before every run's summary)
+            # (ray33 X3: INFO "Connecting to existing Ray cluster..." before the error line)
             ray.init(address=address, include_dashboard=False, log_to_driver=False,
                      logging_level=logging.WARNING,
                      runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}})
@@ -329,11 +319,8 @@ CONNECT_TIMEOUT = 10.0
 
 
 def _check_reachable(address: str, source: str = "") -> None:
-    """(ray33 X9) ``HOST:PORT`` with nothing listening (``127.0.0.1:1``) kept ``ray.init`` in
-    its C++ connection retries for over 13 minutes, deaf to Ctrl-C and SIGTERM (no Python
-    runs meanwhile): a plain TCP connection is tried first, interruptible, and a refused or
-    unanswered one is a one-line NeurovmError. Other forms (``auto``, ``ray://...``, a
-    malformed one) are left to Ray."""
+    """(ray33 X9: nothing listening there kept ray.init retrying in C++ for 13+ minutes, deaf
+    to Ctrl-C) a TCP connection to ``HOST:PORT`` first; other forms are left to Ray."""
     import socket
 
     from neurovm.errors import NeurovmError, show
@@ -352,9 +339,8 @@ def _check_reachable(address: str, source: str = "") -> None:
 
 
 def _ray_messages_to_stderr() -> None:
-    """(ray33 X2) Ray's driver prints the messages its cluster pushes (``(raylet) A worker
-    died or was killed ...``, a task being retried) on stdout, where ``--json`` writes its
-    one object, which no longer parsed: they go to stderr, with the rest of the chatter."""
+    """(ray33 X2) Ray's pushed messages (``(raylet) A worker died ...``) went to stdout,
+    into ``--json``'s object: they go to stderr."""
     from ray._private import worker as ray_worker
 
     original = getattr(ray_worker, "print_to_stdstream", None)
@@ -373,9 +359,7 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
 
     start_backend("ray", address)
     remote = ray.remote(max_retries=retries, num_cpus=1)(fn)
-    # --workers on Ray is the jobs in flight, so the most that run at once (ray33 X8: it was
-    # IN_FLIGHT times that: --workers 1 ran two at once on a cluster of two CPUs); without
-    # it, IN_FLIGHT per cluster CPU keep every CPU busy
+    # --workers: the jobs in flight (ray33 X8: 2 W ran at once); else IN_FLIGHT per CPU
     limit = workers or IN_FLIGHT * max(1, int(ray.cluster_resources().get("CPU", 1)))
     source = enumerate(jobs)
     refs: dict[Any, int] = {}
@@ -396,13 +380,10 @@ def _run_ray(fn, jobs, address, retries, workers=None) -> Iterator[tuple[int, An
             try:
                 res = ray.get(r)
             except ray.exceptions.WorkerCrashedError:
-                # (ray33 X10: "job 3: WorkerCrashedError: The worker died unexpectedly ...":
-                # a failed trial's record said otherwise than the local backend's)
+                # (ray33 X10: "WorkerCrashedError: The worker died ...": as locally now)
                 res = JobFailed(f"job {i}: worker died {retries + 1} times")
             except ray.exceptions.RayTaskError as e:
-                # (ray33 X1: the job's exception comes wrapped, its message Ray's traceback
-                # in colour: a refused input's one line was five, and a trial's record
-                # differed from the local backend's; the job's own exception, as locally)
+                # (ray33 X1: its message was Ray's traceback in colour) the job's own
                 cause = getattr(e, "cause", None)
                 res = _failed(i, cause if isinstance(cause, Exception) else e)
             except Exception as e:  # noqa: BLE001
