@@ -258,3 +258,28 @@ def test_x10_a_job_whose_worker_keeps_dying_reads_the_same_on_ray(ray_address):
     [(_, on_ray)] = run_jobs(die, [()], backend="ray", address=ray_address, retries=0)
     assert str(on_ray) == str(local) == "job 0: worker died 1 times"
     parallel.shutdown_workers()
+
+
+def test_x11_a_survey_job_that_crashed_is_not_called_bad_input(tmp_path, monkeypatch):
+    """ray33 X11: a survey problem whose job crashed (its worker kept dying, or it raised
+    something not a NeurovmError) was raised as a NeurovmError, exit status 2 (bad input);
+    train and evaluate report a crash as JobFailed, exit 1 ("a worker that kept dying")."""
+    from neurovm.errors import NeurovmError
+    from neurovm.experiments import survey
+    from neurovm.parallel import JobFailed
+
+    def crash(*args):
+        raise RuntimeError("segfault-like")
+
+    def refuse(*args):
+        raise NeurovmError("a joint target must lie within +-6.28 rad")
+
+    monkeypatch.setattr(survey, "survey_episodes", crash)
+    with pytest.raises(JobFailed, match="survey problem 0: job 0: RuntimeError") as e:
+        survey.run_survey(tmp_path / "a", survey.SurveyConfig(problems=1, blocks=(3,)),
+                          workers=1)
+    assert not isinstance(e.value, NeurovmError)
+    monkeypatch.setattr(survey, "survey_episodes", refuse)
+    with pytest.raises(NeurovmError, match="survey problem 0: a joint target"):
+        survey.run_survey(tmp_path / "b", survey.SurveyConfig(problems=1, blocks=(3,)),
+                          workers=1)

@@ -307,8 +307,9 @@ def run_survey(out: Path | str, cfg: SurveyConfig, *, workers: int | None = None
         todo = [j for j in range(cfg.problems) if j not in done]
         with open_records(path) as f:
             for i, res in run_jobs(survey_episodes, survey_jobs(cfg, todo), workers=workers):
-                if isinstance(res, JobFailed):
-                    raise NeurovmError(f"survey problem {todo[i]}: {res}")
+                if isinstance(res, JobFailed):  # (ray33 X11: a crash, not bad input: exit 1)
+                    raise (NeurovmError if res.bad_input else JobFailed)(
+                        f"survey problem {todo[i]}: {res}")
                 append_record(f, path, (json.dumps(res) + "\n").encode("utf-8"))
                 if progress is not None:
                     progress(1, len(todo))
