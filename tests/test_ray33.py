@@ -283,3 +283,13 @@ def test_x11_a_survey_job_that_crashed_is_not_called_bad_input(tmp_path, monkeyp
     with pytest.raises(NeurovmError, match="survey problem 0: a joint target"):
         survey.run_survey(tmp_path / "b", survey.SurveyConfig(problems=1, blocks=(3,)),
                           workers=1)
+
+
+def test_x12_a_job_that_is_not_arguments_is_a_type_error_on_one_worker_too():
+    """ray33 X12: run_jobs(abs, [1, 2]) raised TypeError on 2 workers (and on Ray) but gave
+    each job a JobFailed on one worker, where it ran in this process."""
+    for workers in (1, 2):
+        with pytest.raises(TypeError, match="not iterable"):
+            list(run_jobs(abs, [1, 2], workers=workers))
+    assert list(run_jobs(abs, [[-2]], workers=1)) == [(0, 2)]
+    parallel.shutdown_workers()

@@ -163,6 +163,7 @@ def run_jobs(
     workers = workers or default_workers()
     if workers == 1:
         for i, job in enumerate(jobs):
+            job = tuple(job)  # (ray33 X12: not arguments: a TypeError, as on 2 workers, Ray)
             try:
                 yield i, fn(*job)
             except Exception as e:  # noqa: BLE001 - reported per job
