@@ -53,7 +53,6 @@ def default_workers() -> int:
     """One worker per CPU this process may run on (cli33 X5: its affinity under taskset or a
     cpuset, not the host's count), at most ``limits.MAX_WORKERS`` (what checked_workers takes)."""
     from neurovm.limits import MAX_WORKERS
-
     try:
         usable = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # (no affinity call on macOS and Windows)
