@@ -197,6 +197,9 @@ def test_x5_the_default_worker_count_is_one_the_checks_take(monkeypatch):
     must still get a default (one worker per core, up to 256) that the checks take."""
     from neurovm.parallel import checked_workers, default_workers
 
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: set(range(1000)), raising=False)
+    assert default_workers() == 256 == checked_workers(default_workers())
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)  # (cli33 X5: else the count)
     monkeypatch.setattr(os, "cpu_count", lambda: 1000)
     assert default_workers() == 256 == checked_workers(default_workers())
     monkeypatch.setattr(os, "cpu_count", lambda: None)
