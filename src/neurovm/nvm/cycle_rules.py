@@ -41,7 +41,7 @@ def check_cycles(compiled, random: set[str]) -> None:
     some of the crosstalk on the way, not all of it (heap_list's hv at x16, its cycle
     hv -> hp -> r0 -> head -> hv through Hadamard ones, ran equal on 30 of 30 seeds, valid20
     B2; but `mov r0 r1 | mov r1 r0` thirty times with r0 random and r1 Hadamard parted on 6
-    of 24 seeds at x16, 5 of 24 at x32 and none at x64, a bubble sort moving a random `y`
+    of 24 seeds at x16, 5 of 24 at x32 and none at x64 (4 symbols: 1 of 48 there), a bubble sort moving a random `y`
     through a Hadamard `x` at x8-x12, a rotation of three registers at x8 with exit 0: prog33,
     where no rule warned); cycles through a plastic table are the rewritten-table and jump
     rules'. An all-random cycle is named before one through Hadamard registers."""
