@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from neurovm.nvm.learning import sigma
+from neurovm.trace import checked_count
 
 #: an association change this small is the float32 rounding of the weights, not a direction
 #: (expl31 X2: an untouched connection listed "away from b0 +0.0000")
@@ -38,7 +39,8 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         top: how many keys to list (the largest association change first).
         per_key: how many destination symbols to list per key.
     """
-    w0, w1 = w0.double(), w1.double()
+    w0, w1 = _checked(w0, w1, src, dst)  # (sym33 X1: AttributeError, or top=-2 cut keys)
+    top, per_key = checked_count(top, "top", 1), checked_count(per_key, "per_key", 1)
     x = torch.from_numpy(src.patterns).T  # [N_src, S_src]
     dw = w1 - w0
     assoc = dst.patterns @ (dw @ x).numpy() / dst.size  # [S_dst, S_src]: da_s(x)
@@ -71,6 +73,27 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         "mean_stored_association_change": float(np.mean(stored)) if stored else None,
         "largest_association_changes": keys[:top],
     }
+
+
+def _checked(w0, w1, src, dst) -> tuple[torch.Tensor, torch.Tensor]:
+    """The two weight sets as float64, after a TypeError or ValueError for anything that is
+    not two finite ``[N_dst, N_src]`` tensors and two codecs."""
+    from neurovm.errors import show
+    from neurovm.nvm.codec import Codec
+
+    for name, c in (("src", src), ("dst", dst)):
+        if not isinstance(c, Codec):
+            raise TypeError(f"{name} must be a Codec, got {show(c)}")
+    shape = (dst.size, src.size)
+    for name, w in (("w0", w0), ("w1", w1)):
+        if not isinstance(w, torch.Tensor) or not w.is_floating_point():
+            raise TypeError(f"{name} must be a floating-point torch.Tensor, got {show(w)}")
+        if tuple(w.shape) != shape:
+            raise ValueError(f"{name} must have shape [dst.size, src.size] = {list(shape)}, "
+                             f"got {list(w.shape)}")
+        if not bool(torch.isfinite(w).all()):
+            raise ValueError(f"{name} holds NaN or infinite values")
+    return w0.detach().double(), w1.detach().double()
 
 
 def _direction(change: float) -> str:
