@@ -3,7 +3,10 @@ against checkpoints whose change is known (weights edited by hand) and recompute
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
+
+from clihelp import invoke
 
 
 def _compiled():
@@ -44,3 +47,68 @@ def test_explain_associations_refuses_bad_arguments_by_name() -> None:
         explain_associations(w0, w0, src, dst, top=2.5)
     rep = explain_associations(w0, w0, src, dst, top=3)
     assert len(rep["largest_association_changes"]) == 3
+
+
+def _checkpoint(tmp_path, tuned: dict, trainable: tuple[str, ...], bases: int = 3):
+    """A whole checkpoint of one iteration (what explain checks) holding ``tuned``."""
+    import torch
+
+    from neurovm.experiments.checkpoint import new_state, save_checkpoint
+    from neurovm.experiments.train import TrainConfig, network
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=bases,
+                      trainable=trainable)
+    state = new_state(cfg, network(bases, "float32"))
+    for p in state.params.values():
+        p.grad = torch.zeros_like(p)
+    state.optimizer.step()
+    state.iteration = 1
+    with torch.no_grad():
+        for name, w in tuned.items():
+            state.params[name].copy_(torch.as_tensor(w).float())
+    path = tmp_path / "ck.pt"
+    save_checkpoint(path, state)
+    return path
+
+
+def _key_lines(out: str, name: str) -> list[str]:
+    """The per-key lines explain prints under connection ``name``."""
+    block = out.split(f"{name}:", 1)[1].splitlines()[2:]
+    return [ln.strip() for ln in block if " -> " in ln and "(tuned:" in ln]
+
+
+def test_explain_sees_a_recall_moved_off_every_symbol(tmp_path) -> None:
+    """X2: `above[l2_2]` pushed along a direction orthogonal to every loc pattern (3 of the 16
+    dimensions hold no symbol) recalls nothing, yet explain read it "l1_3 unchanged, l0_2
+    unchanged" (no s . dW x sees it) and ranked it below a key moved by 0.01, so --top 2 cut
+    it. The part of dW x off the symbols is named now, recomputed here, and ranks the key."""
+    import torch
+
+    from neurovm.experiments.explain import explain_checkpoint
+
+    c = _compiled()
+    src, dst = _codecs(c, "above")
+    w0 = c.weights["above"].double()
+    d = np.linalg.svd(dst.patterns)[2][-1]  # orthogonal to all 13 patterns
+    assert np.abs(dst.patterns @ d).max() < 1e-9
+    d = d / np.abs(d).max()
+    key = torch.from_numpy(src.encode("l2_2"))
+    w1 = w0 + 3.0 * torch.outer(torch.from_numpy(d), key) / src.size
+    x, y = torch.from_numpy(src.encode("l0_0")), torch.from_numpy(dst.encode("l0_2"))
+    w1 = w1 + 0.01 * torch.outer(y - w0 @ x, x) / src.size  # a small, visible rival
+    path = _checkpoint(tmp_path, {"above": w1}, ("above",))
+    rep = explain_checkpoint(path, top=2)["connections"]["above"]
+    assert rep["keys_decoding_differently"] == ["l2_2"]
+    first, second = rep["associations"]["largest_association_changes"]
+    assert first["key"] == "l2_2" and first["tuned"] is None
+    dy = (w1.float().double() - w0.float().double()).numpy() @ src.encode("l2_2")
+    want = np.linalg.norm(dy - dst.patterns.T @ (dst.patterns @ dy) / dst.size) / 4.0
+    assert want == pytest.approx(3.0 * np.linalg.norm(d) / 4.0, rel=1e-6)
+    assert first["change_outside_symbols"] == pytest.approx(want, rel=1e-6)
+    assert second["key"] == "l0_0" and second["change_outside_symbols"] < 1e-6
+    code, out, err = invoke("explain", str(path), "--top", "2")
+    assert code == 0, err
+    lines = _key_lines(out, "above")
+    assert lines[0].startswith("l2_2 -> l2_3 (tuned: nothing,"), lines
+    assert lines[0].endswith(f"; outside every symbol {want:.4f}"), lines
+    assert "outside every symbol" not in lines[1]

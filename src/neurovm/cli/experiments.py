@@ -215,6 +215,7 @@ def _explain_associations(a: dict, top: int) -> None:
     """A symbolic connection's association changes, one line per key (expl31 X2: an
     untouched connection read "0% of the change in directions keys use" and listed
     "away from b0 +0.0000"; a key recalling nothing read "tuned: None")."""
+    from neurovm.experiments.explain_symbolic import UNCHANGED
     from neurovm.trace import signed
 
     if a["in_key_span"] is None:
@@ -228,6 +229,8 @@ def _explain_associations(a: dict, top: int) -> None:
         moves = ", ".join(f"{m['symbol']} unchanged" if m["direction"] == "unchanged" else
                           f"{m['direction']} {m['symbol']} {signed(m['association_change'], 4)}"
                           for m in k["associations"])
+        if k["change_outside_symbols"] > UNCHANGED:  # (sym33 X2)
+            moves += f"; outside every symbol {k['change_outside_symbols']:.4f}"
         tuned = "nothing" if k["tuned"] is None else k["tuned"]
         click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {tuned}, "
                    f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): {moves}")

@@ -9,6 +9,10 @@ value and 0 for every other symbol s. Training moves W by dW; per key we report
 - ``association_change`` da_s(x) = s . dW x / N_dst for the destination symbols it moved
   most: + towards s, - away from s (the stored value's own strength falling is the
   association weakening; another symbol's rising is a rival growing);
+- ``change_outside_symbols``: the part of dW x orthogonal to every destination symbol, as
+  the root mean square per neuron (1: a whole ±1 pattern). No a_s sees it, yet through
+  sigma it can wash a recall out (sym33 X2: such a key read "unchanged" everywhere and was
+  listed last); keys are ranked by the larger of it and their largest da_s(x);
 - the recalled symbol and its margin (best - second similarity after sigma, eq. 5) under
   W(0) and under the tuned W: 0 or more, whichever symbol is recalled (one that is not
   the compiled one shows in ``tuned``, not in the margin);
@@ -51,6 +55,7 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
     dwn = dw.numpy()
     total = float(np.linalg.norm(dwn))
     in_span = float(np.linalg.norm(dwn @ q)) / total if total else None  # (no change: none)
+    outside = _outside_symbols((dw @ x).numpy(), dst)  # [S_src]
     keys = []
     for k, key in enumerate(src.symbols):
         if s0[k] is None:
@@ -60,11 +65,13 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
             "key": key, "compiled": s0[k], "tuned": s1[k],
             "margin_compiled": float(m0[k]), "margin_tuned": float(m1[k]),
             "largest_change": float(np.abs(assoc[:, k]).max()),
+            "change_outside_symbols": float(outside[k]),
             "associations": [{"symbol": dst.symbols[i], "association_change": float(assoc[i, k]),
                               "direction": _direction(float(assoc[i, k]))}
                              for i in order],
         })
-    keys.sort(key=lambda e: -e["largest_change"])
+    # a recall moved off every symbol (sym33 X2) counts as much as one moved along them
+    keys.sort(key=lambda e: -max(e["largest_change"], e["change_outside_symbols"]))
     stored = [assoc[dst.index[e["compiled"]], src.index[e["key"]]] for e in keys]
     return {
         "in_key_span": in_span,
@@ -73,6 +80,15 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         "mean_stored_association_change": float(np.mean(stored)) if stored else None,
         "largest_association_changes": keys[:top],
     }
+
+
+def _outside_symbols(dy: np.ndarray, dst) -> np.ndarray:
+    """Per key, the part of its recall's change ``dy [N_dst, S_src]`` that no destination
+    symbol reads (orthogonal to all their patterns), as the root mean square per neuron: 1
+    for a whole ±1 pattern's worth, the scale of an association change."""
+    p = dst.patterns.T  # [N_dst, S_dst]
+    along = p @ np.linalg.lstsq(p, dy, rcond=None)[0]  # the projection onto the symbols
+    return np.linalg.norm(dy - along, axis=0) / np.sqrt(dst.size)
 
 
 def _checked(w0, w1, src, dst) -> tuple[torch.Tensor, torch.Tensor]:
