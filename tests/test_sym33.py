@@ -112,3 +112,37 @@ def test_explain_sees_a_recall_moved_off_every_symbol(tmp_path) -> None:
     assert lines[0].startswith("l2_2 -> l2_3 (tuned: nothing,"), lines
     assert lines[0].endswith(f"; outside every symbol {want:.4f}"), lines
     assert "outside every symbol" not in lines[1]
+
+
+def test_explain_text_shows_a_tiny_change_in_its_digits(tmp_path) -> None:
+    """X3: `above[l0_0]` moved 2e-5 of the way to l0_2 read "max |dW| 0.0000, relative
+    0.00%" and "away from l0_1 +0.0000, towards l0_2 +0.0000" (a direction with a change of
+    zero, and a + on "away from"). Such a change is printed in two significant digits now,
+    with its sign, equal to the --json figures."""
+    import json
+
+    import torch
+
+    c = _compiled()
+    src, dst = _codecs(c, "above")
+    w0 = c.weights["above"].double()
+    x, y = torch.from_numpy(src.encode("l0_0")), torch.from_numpy(dst.encode("l0_2"))
+    w1 = w0 + 2e-5 * torch.outer(y - w0 @ x, x) / src.size
+    path = _checkpoint(tmp_path, {"above": w1}, ("above",))
+    code, out, err = invoke("explain", str(path), "--top", "1", "--json")
+    assert code == 0, err
+    rep = json.loads(out)["connections"]["above"]
+    (k,) = rep["associations"]["largest_association_changes"]
+    moves = {m["symbol"]: m["association_change"] for m in k["associations"]}
+    dw = (w1.float().double() - w0.float().double()).numpy()
+    a = dst.patterns @ dw @ src.encode("l0_0") / dst.size
+    assert moves["l0_1"] == pytest.approx(a[dst.index["l0_1"]], rel=1e-9) and moves["l0_1"] < 0
+    assert moves["l0_2"] == pytest.approx(2e-5, rel=0.05)
+    code, out, err = invoke("explain", str(path), "--top", "1")
+    assert code == 0, err
+    assert "+0.0000" not in out and "0.00%" not in out and "0.0000," not in out, out
+    assert f"max |dW| {rep['max_abs_change']:.1e}, relative " \
+        f"{100 * rep['relative_change']:.1e}%;" in out
+    (line,) = _key_lines(out, "above")
+    assert line.endswith(f": away from l0_1 {moves['l0_1']:+.1e}, towards l0_2 "
+                         f"{moves['l0_2']:+.1e}"), line

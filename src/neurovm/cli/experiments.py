@@ -216,28 +216,39 @@ def _explain_associations(a: dict, top: int) -> None:
     untouched connection read "0% of the change in directions keys use" and listed
     "away from b0 +0.0000"; a key recalling nothing read "tuned: None")."""
     from neurovm.experiments.explain_symbolic import UNCHANGED
-    from neurovm.trace import signed
 
     if a["in_key_span"] is None:
         click.echo("             unchanged by training")
         return
     mean = a["mean_stored_association_change"]
     click.echo(f"             {a['in_key_span']:.0%} of the change in directions keys use; "
-               f"stored associations changed by {signed(mean or 0.0, 4)} on average "
+               f"stored associations changed by {_change(mean or 0.0)} on average "
                f"(compiled strength 1)")
     for k in a["largest_association_changes"][:top]:
         moves = ", ".join(f"{m['symbol']} unchanged" if m["direction"] == "unchanged" else
-                          f"{m['direction']} {m['symbol']} {signed(m['association_change'], 4)}"
+                          f"{m['direction']} {m['symbol']} {_change(m['association_change'])}"
                           for m in k["associations"])
         if k["change_outside_symbols"] > UNCHANGED:  # (sym33 X2)
-            moves += f"; outside every symbol {k['change_outside_symbols']:.4f}"
+            moves += f"; outside every symbol {_change(k['change_outside_symbols'], '')}"
         tuned = "nothing" if k["tuned"] is None else k["tuned"]
         click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {tuned}, "
                    f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): {moves}")
 
 
+def _change(x: float, sign: str = "+", digits: int = 4) -> str:
+    """A change as ``+0.0123``, one too small for ``digits`` decimals in two significant
+    digits (sym33 X3: a change of 2e-5 read "away from l0_1 +0.0000", "max |dW| 0.0000");
+    0 itself stays ``0.0000`` (``+0.0000`` with a sign)."""
+    from neurovm.trace import signed
+
+    if x != 0 and round(x, digits) == 0:
+        return f"{x:{sign}.1e}"
+    return signed(x, digits) if sign else f"{x:.{digits}f}"
+
+
 def _explain_line(name: str, e: dict) -> str:
-    line = f"  {name:>9s}: max |dW| {e['max_abs_change']:.4f}, relative {e['relative_change']:.2%}"
+    line = (f"  {name:>9s}: max |dW| {_change(e['max_abs_change'], '')}, relative "
+            f"{_change(100 * e['relative_change'], '', 2)}%")
     if "keys" in e:
         diff = e["keys_decoding_differently"]
         return line + (f"; {e['keys']} keys, {len(diff)} decode differently"
