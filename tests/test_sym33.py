@@ -128,7 +128,8 @@ def test_explain_text_shows_a_tiny_change_in_its_digits(tmp_path) -> None:
     w0 = c.weights["above"].double()
     x, y = torch.from_numpy(src.encode("l0_0")), torch.from_numpy(dst.encode("l0_2"))
     w1 = w0 + 2e-5 * torch.outer(y - w0 @ x, x) / src.size
-    path = _checkpoint(tmp_path, {"above": w1}, ("above",))
+    nxt = c.weights["next"].double() + 0.01  # every weight: its stored mean is float32's 1e-9
+    path = _checkpoint(tmp_path, {"above": w1, "next": nxt}, ("next", "above"))
     code, out, err = invoke("explain", str(path), "--top", "1", "--json")
     assert code == 0, err
     rep = json.loads(out)["connections"]["above"]
@@ -140,9 +141,14 @@ def test_explain_text_shows_a_tiny_change_in_its_digits(tmp_path) -> None:
     assert moves["l0_2"] == pytest.approx(2e-5, rel=0.05)
     code, out, err = invoke("explain", str(path), "--top", "1")
     assert code == 0, err
+    stored = json.loads(invoke("explain", str(path), "--json")[1])["connections"]["next"][
+        "associations"]["mean_stored_association_change"]
+    assert 0 < abs(stored) < 1e-6
+    head, out = out.split("      above:")
+    assert "stored associations changed by +0.0000 on average" in head  # rounding, not 1e-9
     assert "+0.0000" not in out and "0.00%" not in out and "0.0000," not in out, out
     assert f"max |dW| {rep['max_abs_change']:.1e}, relative " \
         f"{100 * rep['relative_change']:.1e}%;" in out
-    (line,) = _key_lines(out, "above")
+    (line,) = _key_lines("above:" + out, "above")
     assert line.endswith(f": away from l0_1 {moves['l0_1']:+.1e}, towards l0_2 "
                          f"{moves['l0_2']:+.1e}"), line

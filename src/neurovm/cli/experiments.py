@@ -220,9 +220,10 @@ def _explain_associations(a: dict, top: int) -> None:
     if a["in_key_span"] is None:
         click.echo("             unchanged by training")
         return
-    mean = a["mean_stored_association_change"]
+    mean = a["mean_stored_association_change"] or 0.0
+    mean = mean if abs(mean) > UNCHANGED else 0.0  # float32's rounding, not a change
     click.echo(f"             {a['in_key_span']:.0%} of the change in directions keys use; "
-               f"stored associations changed by {_change(mean or 0.0)} on average "
+               f"stored associations changed by {_change(mean)} on average "
                f"(compiled strength 1)")
     for k in a["largest_association_changes"][:top]:
         moves = ", ".join(f"{m['symbol']} unchanged" if m["direction"] == "unchanged" else
