@@ -152,3 +152,24 @@ def test_explain_text_shows_a_tiny_change_in_its_digits(tmp_path) -> None:
     (line,) = _key_lines("above:" + out, "above")
     assert line.endswith(f": away from l0_1 {moves['l0_1']:+.1e}, towards l0_2 "
                          f"{moves['l0_2']:+.1e}"), line
+
+
+def test_explain_text_says_when_it_names_only_some_keys(tmp_path) -> None:
+    """X4: `above` negated (every key recalls nothing) read "13 keys, 13 decode differently
+    (l0_0, l0_1, l0_2, l0_3, l1_0)": five named, as if they were all. The rest are counted."""
+    import torch
+
+    c = _compiled()
+    path = _checkpoint(tmp_path, {"above": -c.weights["above"]}, ("above",))
+    code, out, err = invoke("explain", str(path))
+    assert code == 0, err
+    line = out.splitlines()[1]
+    assert "; 13 keys, 13 decode differently (l0_0, l0_1, l0_2, l0_3, l1_0 and 8 more); " \
+        "min margin 1.000 -> 0.000" in line, line
+    few = -c.weights["above"].clone()
+    src, _ = _codecs(c, "above")
+    for key in ("l0_0", "l0_1", "l0_2", "l0_3", "l1_0", "l1_1", "l1_2", "l1_3"):
+        x = torch.from_numpy(src.encode(key))  # these eight back as compiled: five named
+        few = few + 2 * torch.outer(-few @ x, x) / src.size
+    code, out, err = invoke("explain", str(_checkpoint(tmp_path, {"above": few}, ("above",))))
+    assert "; 13 keys, 5 decode differently (l2_0, l2_1, l2_2, l2_3, nil); min" in out, out

@@ -252,8 +252,10 @@ def _explain_line(name: str, e: dict) -> str:
             f"{_change(100 * e['relative_change'], '', 2)}%")
     if "keys" in e:
         diff = e["keys_decoding_differently"]
+        # the first five by name, the rest counted (sym33 X4: 13 of them read as 5 named)
+        named = ", ".join(diff[:5]) + (f" and {len(diff) - 5} more" if len(diff) > 5 else "")
         return line + (f"; {e['keys']} keys, {len(diff)} decode differently"
-                       f"{' (' + ', '.join(diff[:5]) + ')' if diff else ''}; min margin "
+                       f"{' (' + named + ')' if diff else ''}; min margin "
                        f"{e['min_margin_compiled']:.3f} -> {e['min_margin_tuned']:.3f}")
     return line + (f"; joints moved up to {e['max_joint_change_deg']:.2f} deg, gripper by "
                    f"{e['mean_gripper_shift_mm']:.2f} mm on average "
