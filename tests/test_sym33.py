@@ -173,3 +173,37 @@ def test_explain_text_says_when_it_names_only_some_keys(tmp_path) -> None:
         few = few + 2 * torch.outer(-few @ x, x) / src.size
     code, out, err = invoke("explain", str(_checkpoint(tmp_path, {"above": few}, ("above",))))
     assert "; 13 keys, 5 decode differently (l2_0, l2_1, l2_2, l2_3, nil); min" in out, out
+
+
+def test_explain_names_a_key_that_training_bound(tmp_path) -> None:
+    """X5: `to[nil]` recalls nothing in W(0) (12 of loc's 13 keys are bound); bound by hand
+    to to0_0 (W moved 29 %, all of it in the keys' span), explain said "12 keys, 0 decode
+    differently" and listed only unchanged keys: the one association that moved was
+    skipped as unbound. It is listed now, compiled nothing, tuned to0_0, da = +1."""
+    import torch
+
+    from neurovm.experiments.explain import explain_checkpoint
+
+    c = _compiled()
+    src, dst = _codecs(c, "to")
+    w0 = c.weights["to"].double()
+    x, y = torch.from_numpy(src.encode("nil")), torch.from_numpy(dst.encode("to0_0"))
+    assert float((w0 @ x).abs().max()) == 0.0  # unbound
+    w1 = w0 + torch.outer(y - w0 @ x, x) / src.size
+    path = _checkpoint(tmp_path, {"to": w1}, ("to",))
+    rep = explain_checkpoint(path, top=2)["connections"]["to"]
+    assert rep["keys"] == 12 and rep["keys_decoding_differently"] == ["nil"]
+    a = rep["associations"]
+    assert a["bound_keys"] == 12 and a["keys_recalling_differently"] == ["nil"]
+    assert a["mean_stored_association_change"] == pytest.approx(0.0, abs=1e-6)
+    first = a["largest_association_changes"][0]
+    assert (first["key"], first["compiled"], first["tuned"]) == ("nil", None, "to0_0")
+    dw = (w1.float().double() - w0.float().double()).numpy()
+    want = dst.encode("to0_0") @ dw @ src.encode("nil") / dst.size
+    assert first["associations"][0] == {"symbol": "to0_0", "association_change":
+                                        pytest.approx(want, abs=1e-9), "direction": "towards"}
+    code, out, err = invoke("explain", str(path), "--top", "2")
+    assert code == 0, err
+    assert "; 12 keys, 1 decode differently (nil); " in out
+    assert _key_lines(out, "to")[0].startswith("nil -> nothing (tuned: to0_0, margin 0.000 -> "
+                                               "1.000): towards to0_0 +1.0000"), out

@@ -232,7 +232,8 @@ def _explain_associations(a: dict, top: int) -> None:
         if k["change_outside_symbols"] > UNCHANGED:  # (sym33 X2)
             moves += f"; outside every symbol {_change(k['change_outside_symbols'], '')}"
         tuned = "nothing" if k["tuned"] is None else k["tuned"]
-        click.echo(f"             {k['key']:>8s} -> {k['compiled']} (tuned: {tuned}, "
+        compiled = "nothing" if k["compiled"] is None else k["compiled"]  # (sym33 X5)
+        click.echo(f"             {k['key']:>8s} -> {compiled} (tuned: {tuned}, "
                    f"margin {k['margin_compiled']:.3f} -> {k['margin_tuned']:.3f}): {moves}")
 
 

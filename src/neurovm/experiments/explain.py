@@ -4,7 +4,8 @@ For every tuned connection, every key is recalled through the compiled W(0) and 
 W, and the two recalls are compared where a person can read them:
 
 - a symbolic destination (``above``, ``to``, ``po`` ...): does the key still decode to the
-  same symbol (``keys_decoding_differently``: another symbol, or none), and how clean is
+  same symbol (``keys_decoding_differently``: another symbol, or none; or a symbol where it
+  recalled none), and how clean is
   its recall: the margin, best minus second-best similarity after sigma (1 = a clean ±1
   pattern, near 0 a near tie). The margin is never negative: a key rewired cleanly to
   another symbol keeps a margin of 1 and is named among the keys decoding differently
@@ -59,7 +60,8 @@ def explain_checkpoint(path, top: int = 5) -> dict:
             s0, m0 = dst.decode_symbols(sigma(w0 @ x).numpy().T)  # one row per key
             s1, m1 = dst.decode_symbols(sigma(w1 @ x).numpy().T)
             bound = [i for i, s in enumerate(s0) if s is not None]
-            changed = [keys.symbols[i] for i in bound if s1[i] != s0[i]]
+            # a key W(0) leaves unbound but the tuned W binds decodes differently (sym33 X5)
+            changed = [keys.symbols[i] for i in range(len(s0)) if s1[i] != s0[i]]
             entry.update({
                 "keys": len(bound),
                 "keys_decoding_differently": changed,

@@ -13,6 +13,8 @@ value and 0 for every other symbol s. Training moves W by dW; per key we report
   the root mean square per neuron (1: a whole ±1 pattern). No a_s sees it, yet through
   sigma it can wash a recall out (sym33 X2: such a key read "unchanged" everywhere and was
   listed last); keys are ranked by the larger of it and their largest da_s(x);
+- keys W(0) leaves unbound (recalling nothing) are skipped, but for one the tuned W makes
+  recall a symbol: it is listed with ``compiled`` None;
 - the recalled symbol and its margin (best - second similarity after sigma, eq. 5) under
   W(0) and under the tuned W: 0 or more, whichever symbol is recalled (one that is not
   the compiled one shows in ``tuned``, not in the margin);
@@ -58,8 +60,9 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
     outside = _outside_symbols((dw @ x).numpy(), dst)  # [S_src]
     keys = []
     for k, key in enumerate(src.symbols):
-        if s0[k] is None:
-            continue  # unbound: recalls nothing in W(0), so no association to read
+        if s0[k] is None and s1[k] is None:
+            continue  # unbound, and still so: no association to read (one that training
+            # bound is listed, compiled None: sym33 X5, "0 decode differently" hid it)
         order = np.argsort(-np.abs(assoc[:, k]))[:per_key]
         keys.append({
             "key": key, "compiled": s0[k], "tuned": s1[k],
@@ -72,10 +75,11 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         })
     # a recall moved off every symbol (sym33 X2) counts as much as one moved along them
     keys.sort(key=lambda e: -max(e["largest_change"], e["change_outside_symbols"]))
-    stored = [assoc[dst.index[e["compiled"]], src.index[e["key"]]] for e in keys]
+    stored = [assoc[dst.index[e["compiled"]], src.index[e["key"]]] for e in keys
+              if e["compiled"] is not None]
     return {
         "in_key_span": in_span,
-        "bound_keys": len(keys),
+        "bound_keys": len(stored),
         "keys_recalling_differently": [e["key"] for e in keys if e["tuned"] != e["compiled"]],
         "mean_stored_association_change": float(np.mean(stored)) if stored else None,
         "largest_association_changes": keys[:top],
