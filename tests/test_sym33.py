@@ -207,3 +207,25 @@ def test_explain_names_a_key_that_training_bound(tmp_path) -> None:
     assert "; 12 keys, 1 decode differently (nil); " in out
     assert _key_lines(out, "to")[0].startswith("nil -> nothing (tuned: to0_0, margin 0.000 -> "
                                                "1.000): towards to0_0 +1.0000"), out
+
+
+def test_explain_text_shows_a_huge_change_in_powers_of_ten(tmp_path) -> None:
+    """X6: one weight of `above` set to 1e30 (finite, so a valid checkpoint) printed every
+    association as "+62500000940466638742293053440.0000" and "max |dW|" in 31 digits; such
+    figures are in three significant digits now, equal to --json's."""
+    import json
+
+    c = _compiled()
+    w1 = c.weights["above"].clone()
+    w1[0, 0] = 1e30
+    path = _checkpoint(tmp_path, {"above": w1}, ("above",))
+    code, out, err = invoke("explain", str(path), "--top", "1")
+    assert code == 0, err
+    assert max(len(w) for w in out.split("\n", 1)[1].split()) < 30, out
+    rep = json.loads(invoke("explain", str(path), "--top", "1", "--json")[1])
+    above = rep["connections"]["above"]
+    assert f"max |dW| {above['max_abs_change']:.2e}, relative " in out
+    (k,) = above["associations"]["largest_association_changes"]
+    m = k["associations"][0]
+    assert abs(m["association_change"]) == pytest.approx(1e30 / 16, rel=1e-6)
+    assert f"{m['direction']} {m['symbol']} {m['association_change']:+.2e}" in out, out

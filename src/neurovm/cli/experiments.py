@@ -240,11 +240,14 @@ def _explain_associations(a: dict, top: int) -> None:
 def _change(x: float, sign: str = "+", digits: int = 4) -> str:
     """A change as ``+0.0123``, one too small for ``digits`` decimals in two significant
     digits (sym33 X3: a change of 2e-5 read "away from l0_1 +0.0000", "max |dW| 0.0000");
-    0 itself stays ``0.0000`` (``+0.0000`` with a sign)."""
+    0 itself stays ``0.0000`` (``+0.0000`` with a sign); one of a million or more in three
+    (sym33 X6: a weight of 1e30 read "+62500000940466638742293053440.0000" per symbol)."""
     from neurovm.trace import signed
 
     if x != 0 and round(x, digits) == 0:
         return f"{x:{sign}.1e}"
+    if abs(x) >= 1e6:
+        return f"{x:{sign}.2e}"
     return signed(x, digits) if sign else f"{x:.{digits}f}"
 
 
