@@ -229,3 +229,30 @@ def test_explain_text_shows_a_huge_change_in_powers_of_ten(tmp_path) -> None:
     m = k["associations"][0]
     assert abs(m["association_change"]) == pytest.approx(1e30 / 16, rel=1e-6)
     assert f"{m['direction']} {m['symbol']} {m['association_change']:+.2e}" in out, out
+
+
+def test_the_key_span_share_of_random_codecs_is_a_share() -> None:
+    """X7: explain_associations took patterns / sqrt(N) as an orthonormal basis of the keys'
+    span, true only of Hadamard codecs: with random (nearly orthogonal) patterns a change
+    made wholly of the keys' directions was "107 %" in their span. The share is now that of
+    the orthogonal projection, recomputed here by least squares."""
+    import torch
+
+    from neurovm.experiments.explain_symbolic import explain_associations
+    from neurovm.nvm.codec import Codec
+
+    syms = tuple(f"s{i}" for i in range(6))
+    src = Codec(syms, 16, rng=np.random.default_rng(0), kind="random")
+    dst = Codec(syms, 16, rng=np.random.default_rng(1), kind="random")
+    w0 = torch.from_numpy(sum(np.outer(dst.patterns[i + 1], src.patterns[i]) for i in range(5))
+                          / 16)
+    rng = np.random.default_rng(5)
+    inside = rng.normal(size=(16, 6)) @ src.patterns * 0.02
+    rep = explain_associations(w0, w0 + torch.from_numpy(inside), src, dst)
+    assert rep["in_key_span"] == pytest.approx(1.0, abs=1e-9)
+    other = rng.normal(size=(16, 16)) * 0.02
+    p = src.patterns.T  # [N, S]
+    proj = other @ p @ np.linalg.lstsq(p, np.eye(16), rcond=None)[0]  # rows onto the span
+    want = np.linalg.norm(inside + proj) / np.linalg.norm(inside + other)
+    rep = explain_associations(w0, w0 + torch.from_numpy(inside + other), src, dst)
+    assert rep["in_key_span"] == pytest.approx(want, rel=1e-9)

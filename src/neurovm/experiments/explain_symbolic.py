@@ -52,8 +52,9 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
     assoc = dst.patterns @ (dw @ x).numpy() / dst.size  # [S_dst, S_src]: da_s(x)
     s0, m0 = dst.decode_symbols(sigma(w0 @ x).numpy().T)  # the codec decodes, [S_src]
     s1, m1 = dst.decode_symbols(sigma(w1 @ x).numpy().T)
-    # projection of dW onto the span of the keys: Q Q^T with Q orthonormal (patterns / sqrt N)
-    q = src.patterns.T / np.sqrt(src.size)  # [N_src, S_src], orthonormal columns
+    # projection of dW onto the span of the keys: Q Q^T, Q an orthonormal basis of it (for a
+    # Hadamard codec patterns / sqrt N; sym33 X7: that for random patterns made 107 %)
+    q = _basis(src.patterns.T)  # [N_src, rank]
     dwn = dw.numpy()
     total = float(np.linalg.norm(dwn))
     in_span = float(np.linalg.norm(dwn @ q)) / total if total else None  # (no change: none)
@@ -84,6 +85,12 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
         "mean_stored_association_change": float(np.mean(stored)) if stored else None,
         "largest_association_changes": keys[:top],
     }
+
+
+def _basis(a: np.ndarray) -> np.ndarray:
+    """An orthonormal basis ``[N, rank]`` of the span of the columns of ``a``."""
+    u, sv, _ = np.linalg.svd(a, full_matrices=False)
+    return u[:, sv > sv.max() * max(a.shape) * np.finfo(float).eps] if sv.size else u
 
 
 def _outside_symbols(dy: np.ndarray, dst) -> np.ndarray:
