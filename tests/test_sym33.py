@@ -256,3 +256,26 @@ def test_the_key_span_share_of_random_codecs_is_a_share() -> None:
     want = np.linalg.norm(inside + proj) / np.linalg.norm(inside + other)
     rep = explain_associations(w0, w0 + torch.from_numpy(inside + other), src, dst)
     assert rep["in_key_span"] == pytest.approx(want, rel=1e-9)
+
+
+def test_keys_tied_but_for_rounding_keep_the_codecs_order(tmp_path) -> None:
+    """X8: every weight of `next` + 0.01 moves b1, b2 and t1 (their patterns do not sum to 0)
+    and the other four keys by nothing but float32's rounding (1e-8); those four were
+    ranked t0, nil, b0, t2, by the size of that noise. Ties within UNCHANGED keep the
+    codec's order: b0, t0, t2, nil, as do the three equal moves."""
+    from neurovm.experiments.explain import explain_checkpoint
+
+    c = _compiled()
+    src, dst = _codecs(c, "next")
+    sums = {s: abs(float(src.encode(s).sum())) for s in src.symbols}
+    moved = [s for s in src.symbols if sums[s] > 0]
+    assert moved == ["b1", "b2", "t1"]
+    path = _checkpoint(tmp_path, {"next": c.weights["next"] + 0.01}, ("next",))
+    keys = explain_checkpoint(path, top=100)["connections"]["next"]["associations"][
+        "largest_association_changes"]
+    assert [k["key"] for k in keys] == ["b1", "b2", "t1", "b0", "t0", "t2", "nil"]
+    a = dst.patterns @ np.full((8, 8), 0.01) @ src.patterns.T / dst.size  # [S_dst, S_src]
+    for k in keys:  # dW x = 0.01 * sum(x) on every neuron
+        want = np.abs(a[:, src.index[k["key"]]]).max()
+        assert k["largest_change"] == pytest.approx(want, abs=1e-6)
+        assert (want > 0.01) == (k["key"] in moved)

@@ -75,7 +75,10 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
                              for i in order],
         })
     # a recall moved off every symbol (sym33 X2) counts as much as one moved along them
-    keys.sort(key=lambda e: -max(e["largest_change"], e["change_outside_symbols"]))
+    # in steps of UNCHANGED: keys tied but for float32's rounding keep the codec's order
+    # (sym33 X8: four unmoved keys of `next` came in the order of their 1e-8 noise)
+    keys.sort(key=lambda e: -round(max(e["largest_change"], e["change_outside_symbols"])
+                                   / UNCHANGED))
     stored = [assoc[dst.index[e["compiled"]], src.index[e["key"]]] for e in keys
               if e["compiled"] is not None]
     return {
