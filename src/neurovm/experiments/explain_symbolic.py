@@ -42,7 +42,7 @@ def explain_associations(w0: torch.Tensor, w1: torch.Tensor, src, dst, top: int 
 
     Args:
         src, dst: the source and destination codecs (:class:`~neurovm.nvm.codec.Codec`).
-        top: how many keys to list (the largest association change first).
+        top: how many keys to list (the largest change first: along a symbol or off them).
         per_key: how many destination symbols to list per key.
     """
     w0, w1 = _checked(w0, w1, src, dst)  # (sym33 X1: AttributeError, or top=-2 cut keys)
