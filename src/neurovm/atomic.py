@@ -49,6 +49,7 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
     try:
         # through a link, to the file it names (fuzz26 A5: the rename replaced the link itself)
         real = Path(os.path.realpath(target)) if target.is_symlink() else target
+        _refuse_replacing_special(real, target)
         # the target's name cut to 96 bytes: a temporary name longer than the target made
         # names near the file system's 255-byte limit unwritable
         stem = real.name.encode("utf-8", "surrogateescape")[:96].decode("utf-8", "ignore")
@@ -77,6 +78,17 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[
             os.fsync(dfd)
         finally:
             os.close(dfd)
+
+
+def _refuse_replacing_special(real: Path, target: Path) -> None:
+    """rec33 X1: a FIFO, socket or device (``out.gif -> /dev/full``) was replaced by the
+    rename with a regular file (as root, /dev/full itself), and the write said it succeeded."""
+    with contextlib.suppress(FileNotFoundError, NotADirectoryError):
+        mode = os.stat(real).st_mode
+        if not stat.S_ISREG(mode) and not stat.S_ISDIR(mode):
+            via = f" (a link to {show_path(real)})" if real != target else ""
+            raise NeurovmError(f"{show_path(target)}{via}: is not a regular file (a FIFO, "
+                               "socket or device); a result is written only to a file")
 
 
 def open_records(path: str | os.PathLike[str]):

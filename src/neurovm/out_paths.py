@@ -89,6 +89,9 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
         raise NeurovmError(f"{where}: cannot write: {e.strerror or e}") from None
     if not can_make_files(parent):
         raise NeurovmError(f"{where}: cannot write: {show_path(parent)} is not writable")
+    if os.path.exists(p) and not os.path.isfile(p):  # (rec33 X1: a FIFO or a device, or a
+        raise NeurovmError(f"{where}: is not a regular file (a FIFO, socket or device); "
+                           "name a file")  # link to one, was replaced after the work)
     return p
 
 

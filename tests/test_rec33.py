@@ -1,0 +1,77 @@
+"""rec33: the media outputs (render's PNG still, solve/demo --record's GIF) as files on disk."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+SMALL = {"bases": 2, "start": [["b0"], []], "goal": [[], ["b0"]]}
+
+
+def neurovm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "neurovm.cli", *args], check=False,
+                          capture_output=True, text=True, cwd=cwd, timeout=300)
+
+
+def one_error_line(p: subprocess.CompletedProcess) -> str:
+    assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
+    return lines[0]
+
+
+@pytest.fixture
+def small_problem(tmp_path: Path) -> Path:
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(SMALL))
+    return f
+
+
+# ------------------------------------------------------------------ X1: FIFOs and devices
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_x1_render_out_fifo_refused_and_kept(small_problem: Path, tmp_path: Path) -> None:
+    """rec33 X1: a FIFO (or a link to one) as render's --out was replaced by a PNG file."""
+    fifo = tmp_path / "still.png"
+    os.mkfifo(fifo)
+    link = tmp_path / "link.png"
+    link.symlink_to(fifo)
+    for out in (fifo, link):
+        line = one_error_line(neurovm("render", str(small_problem), "--out", str(out),
+                                      "--width", "64", "--height", "48"))
+        assert "not a regular file" in line and out.name in line
+    assert fifo.is_fifo() and link.is_symlink() and link.is_fifo()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_x1_record_fifo_refused_before_the_episode(small_problem: Path, tmp_path: Path) -> None:
+    fifo = tmp_path / "ep.gif"
+    os.mkfifo(fifo)
+    p = neurovm("solve", str(small_problem), "--sim", "pybullet", "--record", str(fifo))
+    line = one_error_line(p)
+    assert "--record" in line and "not a regular file" in line
+    assert "final" not in p.stdout + p.stderr  # refused before the episode
+    assert fifo.is_fifo()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="needs FIFOs")
+def test_x1_python_writers_refuse_a_fifo(tmp_path: Path) -> None:
+    from neurovm.atomic import write_bytes
+    from neurovm.errors import NeurovmError
+    from neurovm.sim.render import write_image
+
+    fifo = tmp_path / "x.png"
+    os.mkfifo(fifo)
+    with pytest.raises(NeurovmError, match="not a regular file"):
+        write_image(fifo, np.zeros((4, 4, 3), np.uint8), ".png")
+    with pytest.raises(NeurovmError, match="not a regular file"):
+        write_bytes(fifo, b"data")
+    assert fifo.is_fifo()
+    assert not [f for f in os.listdir(tmp_path) if f != "x.png"]  # no temporary left
