@@ -75,3 +75,41 @@ def test_x1_python_writers_refuse_a_fifo(tmp_path: Path) -> None:
         write_bytes(fifo, b"data")
     assert fifo.is_fifo()
     assert not [f for f in os.listdir(tmp_path) if f != "x.png"]  # no temporary left
+
+
+# ------------------------------------------------------------------ X5: an unwritable target
+
+
+@pytest.fixture
+def locked_file(tmp_path: Path):
+    """A file this user cannot replace: immutable (root, chattr) or read-only (others)."""
+    f = tmp_path / "locked.gif"
+    f.write_bytes(b"old bytes")
+    if os.geteuid() == 0:
+        if subprocess.run(["chattr", "+i", str(f)], capture_output=True, check=False).returncode:
+            pytest.skip("root without chattr +i: every file is writable")
+        yield f
+        subprocess.run(["chattr", "-i", str(f)], capture_output=True, check=False)
+    else:
+        f.chmod(0o444)
+        yield f
+
+
+def test_x5_unwritable_record_refused_before_the_episode(small_problem: Path,
+                                                         locked_file: Path) -> None:
+    """rec33 X5: the episode ran, then 'cannot write' (the work lost): check_out_file did not
+    try the existing file as the run folders' checks do."""
+    p = neurovm("solve", str(small_problem), "--sim", "pybullet", "--record", str(locked_file))
+    line = one_error_line(p)
+    assert line.startswith("neurovm: error: --record") and "cannot write" in line
+    assert "another --record" in line and "final" not in p.stdout + p.stderr
+    assert locked_file.read_bytes() == b"old bytes"
+
+
+def test_x5_unwritable_still_refused_before_rendering(small_problem: Path,
+                                                      locked_file: Path) -> None:
+    from neurovm.errors import NeurovmError
+    from neurovm.out_paths import check_out_file
+
+    with pytest.raises(NeurovmError, match="--out .*cannot write"):
+        check_out_file(locked_file, (".gif",))

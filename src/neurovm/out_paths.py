@@ -92,6 +92,10 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     if os.path.exists(p) and not os.path.isfile(p):  # (rec33 X1: a FIFO or a device, or a
         raise NeurovmError(f"{where}: is not a regular file (a FIFO, socket or device); "
                            "name a file")  # link to one, was replaced after the work)
+    try:  # (rec33 X5: an immutable or read-only file there was found after the episode)
+        refuse_unwritable(p)
+    except NeurovmError as e:
+        raise NeurovmError(f"{option} {e}".replace("another --out", f"another {option}")) from None
     return p
 
 
