@@ -113,3 +113,69 @@ def test_x5_unwritable_still_refused_before_rendering(small_problem: Path,
 
     with pytest.raises(NeurovmError, match="--out .*cannot write"):
         check_out_file(locked_file, (".gif",))
+
+
+# ------------------------------------------------- X2, X3, X4: one recorded episode, read back
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "docs" / "example.json"
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory) -> tuple[dict, Path]:
+    """docs/example.json solved in PyBullet and recorded (1,794 physics steps: not a multiple
+    of the recorder's 8)."""
+    folder = tmp_path_factory.mktemp("rec33")
+    gif = folder / "episode.gif"
+    p = neurovm("solve", str(EXAMPLE), "--sim", "pybullet", "--record", str(gif), "--json")
+    assert p.returncode == 0, p.stderr
+    return json.loads(p.stdout), gif
+
+
+def _delays(gif: Path) -> list[int]:
+    from PIL import Image
+
+    with Image.open(gif) as im:
+        out = []
+        for i in range(im.n_frames):
+            im.seek(i)
+            out.append(im.info["duration"])
+        return out
+
+
+def test_x2_json_names_the_recording(recorded) -> None:
+    """rec33 X2: solve --json (and demo --json) did not name the file it had written."""
+    out, gif = recorded
+    assert out["record"] == str(gif) and gif.is_file()
+
+
+def test_x2_json_record_is_null_without_one(small_problem: Path) -> None:
+    p = neurovm("solve", str(small_problem), "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["record"] is None
+
+
+def test_x3_gif_plays_in_real_time(recorded) -> None:
+    """rec33 X3: every 33.3 ms frame (8 steps of 1/240 s) was written as 30 ms."""
+    _, gif = recorded
+    delays = _delays(gif)
+    assert set(delays) <= {30, 40}
+    assert abs(sum(delays) - len(delays) * 8000 / 240) <= 10
+
+
+def test_x3_short_durations_are_not_zero(tmp_path: Path) -> None:
+    from neurovm.sim.render import gif_delays, write_image
+
+    frames = np.zeros((5, 8, 8, 3), np.uint8)
+    frames[:, 0, 0, 0] = np.arange(5) * 50  # frames that differ: none is merged
+    write_image(tmp_path / "f.gif", frames, ".gif", duration=5, loop=0)
+    assert _delays(tmp_path / "f.gif") == [10] * 5
+    assert set(gif_delays(6, 25.0)) == {20, 30} and sum(gif_delays(6, 25.0)) == 150
+    assert sum(gif_delays(300, 1000 * 6 / 240)) == 7500
+
+
+def test_x4_last_frame_is_the_end_of_the_episode(recorded) -> None:
+    """rec33 X4: frames every 8 steps only: the last was 2 steps before the episode's end."""
+    out, gif = recorded
+    steps = out["physics_steps"]
+    assert steps % 8, "the example no longer tests a partial last frame"
+    assert len(_delays(gif)) == 1 + -(-steps // 8)

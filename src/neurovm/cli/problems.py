@@ -62,6 +62,7 @@ def solve(problem, machine, sim, record, gui, dtype, device, seed, as_json):
     if as_json:
         out = ep.to_json()
         out.pop("poses")
+        out["record"] = record  # the file written, or None (rec33 X2: it was not named)
         emit(out)
     else:
         say(format_problem(prob))

@@ -65,7 +65,8 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
         emit({"problem": prob.to_json(), "machine": "nvm", "sim": sim, "ticks": ep.ticks,
               "motions": ep.motions, "final": ep.final, "symbolic_distance": ep.symbolic_distance,
               "missing_pairs": ep.missing_pairs, "movement_penalty": ep.movement_penalty,
-              "traces_equal": div is None, "first_divergence": div})
+              "traces_equal": div is None, "first_divergence": div,
+              "record": record})  # the file written, or None (rec33 X2)
     if div is not None:
         sys.exit(1)
 
