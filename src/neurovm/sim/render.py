@@ -7,6 +7,7 @@ explicit view and projection matrices, so it works headless; about 17 frames/s a
 
 from __future__ import annotations
 
+import itertools
 import math
 import numbers
 import os
@@ -231,7 +232,19 @@ def write_image(path: str | os.PathLike[str], image: np.ndarray, extension: str,
         got = (f"{image.dtype} of shape {image.shape}" if isinstance(image, np.ndarray)
                else show(image))
         raise TypeError(f"image must be a uint8 array ([H, W], [H, W, 3|4] or frames), got {got}")
+    if extension == ".gif" and image.ndim == 4 and isinstance(options.get("duration"),
+                                                             numbers.Real):
+        options["duration"] = gif_delays(len(image), float(options["duration"]))
     write_bytes(path, iio.imwrite("<bytes>", image, extension=extension, **options))
+
+
+def gif_delays(frames: int, duration_ms: float) -> list[int]:
+    """Per-frame GIF delays (ms, whole centiseconds, the format's unit) whose running sum
+    stays within 5 ms of ``frames`` x ``duration_ms``: rec33 X3, one 33.3 ms delay for all
+    was cut to 30 ms (a "real-time" recording played 11 % fast) and 1-9 ms to 0 (shown at
+    a viewer's default, often 100 ms). A frame lasts at least 10 ms."""
+    ticks = [round(i * duration_ms / 10) for i in range(frames + 1)]
+    return [10 * max(1, b - a) for a, b in itertools.pairwise(ticks)]
 
 
 VIDEO_SUFFIXES = (".gif", ".mp4")
