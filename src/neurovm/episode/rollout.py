@@ -95,7 +95,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         joints: the commands ``[T, 6]`` radians (``Commands.joints``).
         noise: exploration added to the commands ``[T, 6]`` (eq. 13: theta = v + eps z).
         trajectory: also record the gripper point after every physics step.
-        frames: also record frames (every 8 physics steps) with start and goal drawn under.
+        frames: also record frames (every 8 physics steps, and one of the end) with start
+            and goal drawn under.
         cubes: also record every cube's position after every physics step (``cube_path``).
         recorder: a recorder of one's own (anything with ``on_step(i)``, e.g. one that films
             a window of steps) instead of the one ``frames`` makes; it is returned as
@@ -126,7 +127,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
     targets = joints if z is None else joints + z
     start = [list(t) for t in problem.start]
     world.reset(start, seed=world_seed)
-    if recorder is None and frames:
+    own_recorder = recorder is None and frames
+    if own_recorder:
         from neurovm.sim.render import MotionRecorder
 
         recorder = MotionRecorder(world, start_towers=start,
@@ -144,6 +146,8 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         penalties[i] = float(motion.movement_penalty)
         steps += motion.steps
         starts[i + 1] = steps
+    if own_recorder and steps % recorder.every:  # (rec33 X4: the last frame was up to 7
+        recorder.capture()  # physics steps before the end, not the final towers)
     return Rollout(penalties, final_pairs(world), world.towers(), steps,
                    None if path is None else np.array(path).reshape(-1, 3), recorder, starts,
                    None if cube_rows is None else np.array(cube_rows).reshape(-1, len(names), 3),
