@@ -179,3 +179,64 @@ def test_x4_last_frame_is_the_end_of_the_episode(recorded) -> None:
     steps = out["physics_steps"]
     assert steps % 8, "the example no longer tests a partial last frame"
     assert len(_delays(gif)) == 1 + -(-steps // 8)
+
+
+def test_x2_demo_json_names_no_recording() -> None:
+    p = neurovm("demo", "--blocks", "2", "--bases", "2", "--sim", "none", "--json")
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["record"] is None
+
+
+# ------------------------------------------------------------------ X6: MP4 (PyAV) failures
+
+FULL_DISK = """
+import resource, signal, sys
+import numpy as np
+from neurovm.errors import NeurovmError
+from neurovm.sim.render import MotionRecorder
+
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit: EFBIG, as ENOSPC
+rec = MotionRecorder.__new__(MotionRecorder)
+rec.every = 8
+rec.frames = list((np.random.default_rng(0).random((12, 64, 64, 3)) * 255).astype(np.uint8))
+resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))
+try:
+    rec.save(sys.argv[1])
+except NeurovmError as e:
+    print("NeurovmError:", e)
+"""
+
+
+def _fake_recorder(width: int, height: int):
+    from neurovm.sim.render import MotionRecorder
+
+    rec = MotionRecorder.__new__(MotionRecorder)  # frames of its own, no World needed
+    rec.every = 8
+    rec.frames = [np.full((height, width, 3), 40 * i, np.uint8) for i in range(4)]
+    return rec
+
+
+def test_x6_mp4_on_a_full_disk_is_one_line_and_keeps_the_old_file(tmp_path: Path) -> None:
+    """rec33 X6: PyAV wrote the temporary file itself; a full disk was its traceback
+    (PyAVCallbackError, then an EOFError from a finalizer), exit 1."""
+    pytest.importorskip("av")
+    resource = pytest.importorskip("resource")
+    assert resource
+    old = tmp_path / "old.mp4"
+    old.write_bytes(b"old bytes")
+    p = subprocess.run([sys.executable, "-c", FULL_DISK, str(old)], capture_output=True,
+                       text=True, check=False, timeout=120)
+    assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+    assert p.stdout.startswith("NeurovmError:") and "cannot write" in p.stdout
+    assert old.read_bytes() == b"old bytes" and os.listdir(tmp_path) == ["old.mp4"]
+
+
+def test_x6_mp4_odd_sides_are_a_value_error(tmp_path: Path) -> None:
+    pytest.importorskip("av")
+    with pytest.raises(ValueError, match="even width and height, got 65x49"):
+        _fake_recorder(65, 49).save(tmp_path / "odd.mp4")
+    assert not os.listdir(tmp_path)
+    out = _fake_recorder(64, 48).save(tmp_path / "even.mp4")
+    import imageio.v3 as iio
+
+    assert iio.imread(out, plugin="pyav").shape == (4, 48, 64, 3)

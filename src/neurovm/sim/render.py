@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from neurovm.atomic import atomic_path, write_bytes
-from neurovm.errors import NeurovmError, show
+from neurovm.errors import NeurovmError, show, show_path
 from neurovm.sim._pybullet import pb
 from neurovm.sim.world import BLOCK_COLOURS, World, block_number
 
@@ -215,8 +215,11 @@ class MotionRecorder:
         if suffix == ".gif":
             write_image(target, frames, ".gif", duration=duration, loop=0)
             return target
+        if backend == "pyav":  # encoded in memory, then written as every result file is
+            write_bytes(target, _mp4_bytes(frames, 1000.0 / duration))  # (rec33 X6: a full
+            return target  # disk was PyAV's traceback, exit 1)
         with atomic_path(target, suffix=suffix) as temp:
-            _write_mp4(temp, frames, 1000.0 / duration, backend)
+            _write_mp4(temp, frames, 1000.0 / duration, target)
         return target
 
 
@@ -275,12 +278,29 @@ def mp4_backend() -> str | None:
     return None
 
 
-def _write_mp4(path: Path, frames: np.ndarray, fps: float, backend: str | None) -> None:
-    if backend == "pyav":
-        import imageio.v3 as iio
+def _mp4_bytes(frames: np.ndarray, fps: float) -> bytes:
+    """``frames`` as an H.264 MP4 file's bytes (PyAV); an encoder's refusal (libx264 takes
+    even sides only) is one ValueError line."""
+    import av
+    import imageio.v3 as iio
 
-        iio.imwrite(path, frames, extension=".mp4", plugin="pyav", codec="libx264", fps=fps)
-    else:
-        import imageio.v2 as iio2
+    height, width = frames.shape[1:3]
+    if width % 2 or height % 2:  # (rec33 X6: av.error.ExternalError from avcodec_open2)
+        raise ValueError(f"an MP4 (H.264) frame needs an even width and height, got "
+                         f"{width}x{height} (with the strip): make them even, or save as .gif")
+    try:
+        return iio.imwrite("<bytes>", frames, extension=".mp4", plugin="pyav",
+                           codec="libx264", fps=fps)
+    except (av.error.FFmpegError, OSError, RuntimeError, ValueError) as e:
+        raise ValueError(f"cannot encode {frames.shape[2]}x{frames.shape[1]} frames as MP4: "
+                         f"{str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
 
+
+def _write_mp4(path: Path, frames: np.ndarray, fps: float, target: Path) -> None:
+    import imageio.v2 as iio2
+
+    try:
         iio2.mimwrite(path, list(frames), format="FFMPEG", fps=fps)
+    except (OSError, RuntimeError, ValueError) as e:  # (rec33 X6: a full disk, ffmpeg's pipe)
+        line = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise NeurovmError(f"{show_path(target)}: cannot write MP4: {line}") from None
