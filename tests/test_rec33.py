@@ -240,3 +240,22 @@ def test_x6_mp4_odd_sides_are_a_value_error(tmp_path: Path) -> None:
     import imageio.v3 as iio
 
     assert iio.imread(out, plugin="pyav").shape == (4, 48, 64, 3)
+
+
+# ------------------------------------------------- X7: the Python API's record, checked first
+
+
+@pytest.mark.parametrize("name", ["x.png", "no-such-folder/x.gif", "x"])
+def test_x7_solve_checks_record_before_the_episode(tmp_path: Path, name: str,
+                                                  monkeypatch) -> None:
+    """rec33 X7: solve(record=...) ran the whole episode before the path was refused."""
+    from neurovm.blocks.problem import Problem
+    from neurovm.episode import solve
+    from neurovm.errors import NeurovmError
+
+    where = sys.modules["neurovm.episode.solve"]  # (the package's solve is the function)
+    ran: list[int] = []
+    monkeypatch.setattr(where, "machine_commands", lambda *a, **k: ran.append(1) or 1 / 0)
+    with pytest.raises(NeurovmError, match="record"):
+        solve(Problem.from_json(SMALL), "rvm", "pybullet", record=str(tmp_path / name))
+    assert not ran

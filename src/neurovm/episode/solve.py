@@ -69,6 +69,11 @@ def _check_world_arguments(problem: Problem, sim: str, world, record, world_seed
             raise ValueError(f"world has {world.num_bases} bases, the problem {problem.bases}")
     if record is not None and not isinstance(record, (str, os.PathLike)):
         raise TypeError(f"record must be a file path (.gif or .mp4), got {type(record).__name__}")
+    if record is not None:  # (rec33 X7: a .png, no folder, a FIFO: found after the episode)
+        from neurovm.out_paths import check_out_file
+        from neurovm.sim.render import VIDEO_SUFFIXES, video_backend
+
+        video_backend(check_out_file(record, VIDEO_SUFFIXES, "record"), f"record {record}")
     if world_seed is not None:
         checked_seed(world_seed, "world_seed")
 
