@@ -259,3 +259,19 @@ def test_x7_solve_checks_record_before_the_episode(tmp_path: Path, name: str,
     with pytest.raises(NeurovmError, match="record"):
         solve(Problem.from_json(SMALL), "rvm", "pybullet", record=str(tmp_path / name))
     assert not ran
+
+
+# ------------------------------------------------------------------ X8: a loop of links
+
+
+def test_x8_a_loop_of_links_is_refused_before_the_episode(small_problem: Path,
+                                                          tmp_path: Path) -> None:
+    """rec33 X8: --record over a link to itself ran the episode, then replaced the link with
+    a file (a link is written through to the file it names: a loop names none)."""
+    loop = tmp_path / "loop.gif"
+    loop.symlink_to(loop.name)
+    p = neurovm("solve", str(small_problem), "--sim", "pybullet", "--record", str(loop))
+    line = one_error_line(p)
+    assert "--record" in line and "symbolic links" in line
+    assert "final" not in p.stdout + p.stderr
+    assert loop.is_symlink() and os.readlink(loop) == loop.name

@@ -77,6 +77,9 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
     try:
         if p.is_dir():
             raise NeurovmError(f"{where}: is a folder")
+        if p.is_symlink():  # (rec33 X8: a loop of links, ELOOP here, was found after the
+            with contextlib.suppress(FileNotFoundError):  # work; a dangling one is fine)
+                os.stat(p)
         # a link's own folder is not where it is written (fuzz26 A5: a dangling one)
         parent = (Path(os.path.realpath(p)) if p.is_symlink() else p.absolute()).parent
         if not parent.is_dir():
