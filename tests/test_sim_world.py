@@ -444,9 +444,15 @@ def test_render_still_and_recorder(poses: dict[str, np.ndarray], tmp_path) -> No
         assert [p.name for p in tmp_path.iterdir()] == ["motion.gif"]
         with pytest.raises(NeurovmError):
             recorder.save(tmp_path / "motion.avi")
-        if render.mp4_backend() is None:
+        if render.mp4_backend() is not None:  # the dev extra installs PyAV
+            mp4 = recorder.save(tmp_path / "motion.mp4")
+            assert imageio.imread(mp4, index=None).shape[0] == len(recorder.frames)
+            mp4.unlink()
+        with pytest.MonkeyPatch.context() as mp:  # and a machine without any MP4 writer
+            mp.setattr(render, "mp4_backend", lambda: None)
             with pytest.raises(NeurovmError, match="mp4"):
                 recorder.save(tmp_path / "motion.mp4")
+        assert [p.name for p in tmp_path.iterdir()] == ["motion.gif"]
 
 
 @pytest.mark.slow
