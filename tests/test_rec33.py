@@ -173,6 +173,17 @@ def test_x3_short_durations_are_not_zero(tmp_path: Path) -> None:
     assert sum(gif_delays(300, 1000 * 6 / 240)) == 7500
 
 
+@pytest.mark.parametrize("duration", [5, 40, 33.3])
+def test_x3_one_frame_gif(tmp_path: Path, duration: float) -> None:
+    """rec33 X3 on landing: the per-frame delays went to PIL as a list, which its one-frame
+    path divides by 10 (a TypeError for a recording of one frame)."""
+    from neurovm.sim.render import write_image
+
+    write_image(tmp_path / "one.gif", np.zeros((1, 8, 8, 3), np.uint8), ".gif",
+                duration=duration, loop=0)
+    assert _delays(tmp_path / "one.gif") == [max(10, 10 * round(duration / 10))]
+
+
 def test_x4_last_frame_is_the_end_of_the_episode(recorded) -> None:
     """rec33 X4: frames every 8 steps only: the last was 2 steps before the episode's end."""
     out, gif = recorded

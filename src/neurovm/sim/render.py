@@ -237,7 +237,9 @@ def write_image(path: str | os.PathLike[str], image: np.ndarray, extension: str,
         raise TypeError(f"image must be a uint8 array ([H, W], [H, W, 3|4] or frames), got {got}")
     if extension == ".gif" and image.ndim == 4 and isinstance(options.get("duration"),
                                                              numbers.Real):
-        options["duration"] = gif_delays(len(image), float(options["duration"]))
+        delays = gif_delays(len(image), float(options["duration"]))
+        # one frame: PIL's single-image path divides the duration and takes no list
+        options["duration"] = delays[0] if len(delays) == 1 else delays
     write_bytes(path, iio.imwrite("<bytes>", image, extension=extension, **options))
 
 
