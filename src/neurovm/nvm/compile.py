@@ -11,6 +11,7 @@ is built. The memory a build needs is estimated before anything is allocated.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -109,12 +110,20 @@ class CompiledNVM:
 
         A key that decodes to no symbol is left out (it holds nothing: never stored, no
         default), except a key of the program's initial memory: that one held a symbol, and
-        crosstalk (random codes) wore it away, so it is reported as UNDECODABLE, not hidden."""
+        crosstalk (random codes) wore it away, so it is reported as UNDECODABLE, not hidden.
+
+        A symbolic value is decoded from what a recall of the clean key leaves in the layer,
+        sigma(W k) as a tick computes it (eq. 5), not from the bare sum W k: prog34 X1, a
+        heap cell never written whose sum a few stores had worn to a similarity under 0.5
+        with `nil` was reported as ``?`` (``run --machine both``: "final memories differ",
+        exit 1) where the machine's own `rem` of it read `nil` (traces equal)."""
         c = self.program.connection(connection)
         initial = self.program.memories.get(connection, {})
         keys = self.codecs[c.src]
         out = w.detach().double() @ torch.from_numpy(keys.patterns).T  # [N_dst, S_src]
         dst = self.program.register(c.dst)
+        if not dst.real:  # (a real layer's activation is the identity)
+            out = out.tanh() / math.tanh(1.0)
         res: dict[str, Value] = {}
         for i, k in enumerate(keys.symbols):
             col = out[:, i].numpy()
