@@ -61,3 +61,57 @@ def test_x1_run_both_says_equal_and_exits_0(tmp_path):
     code, _out, err = invoke("run", str(f), "--machine", "both")
     assert code == 0, err
     assert "traces equal at every tick" in err and "memories differ" not in err
+
+
+# X2: the assembler made every token of a line before it looked at the line's first
+# statement, and checked statements only after every line of the file was read: a 60 MB
+# line `nop nop ...` took 28 s and 3.3 GB to say "usage: nop" at its second token, and a
+# 61 MB file whose first line is `mov a b | ... | nop` 77 s and 4.3 GB to name that line.
+# Statements are now checked (instruction, operand count, whether it may share a tick) as
+# their tokens are read; the errors are the same lines and columns as before
+def _counting_tokens(monkeypatch) -> list[int]:
+    from neurovm.asm import syntax
+
+    made = [0]
+    real = syntax.Tok
+
+    def counted(text, col):
+        made[0] += 1
+        return real(text, col)
+
+    monkeypatch.setattr(syntax, "Tok", counted)
+    return made
+
+
+@pytest.mark.parametrize("text, where, says", [
+    ("nop " * 100_000, "1:5", "usage: nop"),
+    ("halt x" + "\nnop" * 50_000, "1:6", "usage: halt"),
+    ("mov a b | " * 3 + "call f" + "\nmov a b" * 50_000, "1:31", "'call' cannot share a tick"),
+    ("frob a b\n" + "nop\n" * 50_000, "1:1", "unknown instruction 'frob'"),
+    ("put a\n" + "nop\n" * 50_000, "1:1", "usage: put DST SYMBOL"),
+    ("main: | nop\n" + "nop\n" * 50_000, "1:7", "empty statement around '|'"),
+])
+def test_x2_a_statement_is_refused_at_the_token_that_shows_it(monkeypatch, text, where, says):
+    from neurovm.errors import NeurovmError
+
+    made = _counting_tokens(monkeypatch)
+    with pytest.raises(NeurovmError) as e:
+        assemble(text, "big.nasm")
+    assert str(e.value).startswith(f"big.nasm:{where}: {says}")
+    assert made[0] < 20  # (the first line's tokens, not the file's)
+
+
+@pytest.mark.parametrize("line, col, says", [
+    ("mov a", 1, "usage: mov DST SRC"), ("mov a b c", 9, "usage: mov DST SRC"),
+    ("nop | mov a b", 1, "'nop' cannot share a tick"),
+    ("mov a b | ret", 11, "'ret' cannot share a tick"), ("mov a b |", 9, "empty statement"),
+    ("| nop", 1, "empty statement"), ("cmp a", 1, "usage: cmp REGISTER REGISTER|SYMBOL"),
+    ("push", 1, "usage: push REGISTER"), ("alloc x", 7, "usage: alloc"),
+    ("x: y: nop", 4, "unknown instruction 'y:'"), ("x : nop", 3, "no space allowed"),
+    ("mov a b | mov b a | in", 21, "usage: in REGISTER")])
+def test_x2_small_lines_are_refused_as_before(line, col, says):
+    from neurovm.errors import NeurovmError
+
+    with pytest.raises(NeurovmError) as e:
+        assemble(".register a x y\n.register b x y\n.mov a b\n" + line + "\n", "p")
+    assert str(e.value).startswith(f"p:4:{col}: {says}")

@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import re
 import unicodedata
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from itertools import chain
 
 from neurovm.asm.program import SourceLoc
 from neurovm.errors import NeurovmError, show_path
@@ -30,7 +32,20 @@ LABEL_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
 RESERVED_PREFIX = "__"
 
 
-@dataclass
+#: Operands of every instruction and its usage line (the checks of :mod:`~neurovm.asm.checks`
+#: say the same): a statement is checked against it as its tokens are read (prog34 X2)
+ARITY: dict[str, tuple[int, str]] = {
+    "mov": (2, "mov DST SRC"), "put": (2, "put DST SYMBOL"),
+    "recall": (1, "recall CONNECTION"), "store": (1, "store CONNECTION"),
+    "call": (1, "call LABEL|REGISTER"), "jmp": (1, "jmp LABEL|REGISTER"),
+    "cmp": (2, "cmp REGISTER REGISTER|SYMBOL"), "jeq": (1, "jeq LABEL"), "jne": (1, "jne LABEL"),
+    "in": (1, "in REGISTER"), "push": (1, "push REGISTER"), "pop": (1, "pop REGISTER"),
+    **{op: (0, op) for op in ("alloc", "nxt", "prv", "mem", "rem", "ref", "drf",
+                              "ret", "rin", "nop", "halt")},
+}
+
+
+@dataclass(slots=True)
 class Tok:
     text: str
     col: int  # 1-based
@@ -87,48 +102,99 @@ def tokenize(text: str, filename: str):
             raise err(SourceLoc(filename, lineno, odd.start() + 1, raw), odd.start() + 1,
                       f"U+{ord(c):04X} {name} in code: separate "
                       "tokens with ASCII spaces or tabs")
-        toks = [Tok(m.group(0), m.start() + 1) for m in TOKEN_RE.finditer(code)]
-        if toks:
-            yield toks, SourceLoc(filename, lineno, toks[0].col, raw)
+        # the tokens one by one (prog34 X2: a 60 MB line of `nop nop ...` was made into 15
+        # million tokens, 3.3 GB and 28 s, before its second token's "usage: nop")
+        found = TOKEN_RE.finditer(code)
+        first = next(found, None)
+        if first is not None:
+            toks = chain((Tok(first.group(0), first.start() + 1),),
+                         (Tok(m.group(0), m.start() + 1) for m in found))
+            yield toks, SourceLoc(filename, lineno, first.start() + 1, raw)
 
 
-def parse_line(toks: list[Tok], loc: SourceLoc) -> Line | Directive:
+def parse_line(tokens: Iterable[Tok], loc: SourceLoc) -> Line | Directive:
     """One line's label and statements, or its directive."""
-    if toks[0].text.startswith("."):
-        return Directive(toks[0], toks[1:], loc)
+    it = iter(tokens)
+    first = next(it)
+    if first.text.startswith("."):
+        return Directive(first, list(it), loc)
     label = label_loc = None
-    if toks[0].text.endswith(":"):
-        label, label_loc = toks[0].text[:-1], loc
+    if first.text.endswith(":"):
+        label, label_loc = first.text[:-1], loc
         if not LABEL_RE.match(label):
-            raise err(loc, toks[0].col, f"bad label name {label!r}")
+            raise err(loc, first.col, f"bad label name {label!r}")
         if label.startswith(RESERVED_PREFIX):
-            raise err(loc, toks[0].col, f"label {label!r} is reserved for the machine's firmware"
+            raise err(loc, first.col, f"label {label!r} is reserved for the machine's firmware"
                       f" (names starting with {RESERVED_PREFIX!r})")
-        toks = toks[1:]
-    elif len(toks) > 1 and toks[1].text == ":":
-        raise err(loc, toks[1].col, "no space allowed before ':' of a label")
+        head = next(it, None)
+    else:
+        head, second = first, next(it, None)
+        if second is not None and second.text == ":":
+            raise err(loc, second.col, "no space allowed before ':' of a label")
+        if second is not None:
+            it = chain((second,), it)
     line = Line(label, label_loc)
-    if toks and toks[0].text.startswith("."):  # (asm31 A4: "unknown instruction '.stack'")
-        raise err(loc, toks[0].col, f"directive {toks[0].text!r} after a label: a directive"
+    if head is not None and head.text.startswith("."):  # (asm31 A4: "unknown instruction '.stack'")
+        raise err(loc, head.col, f"directive {head.text!r} after a label: a directive"
                   " stands on a line of its own")
-    if toks:
-        line.ticks.append(statements(toks, loc))
+    if head is not None:
+        line.ticks.append(statements(chain((head,), it), loc))
     return line
 
 
-def statements(toks: list[Tok], loc: SourceLoc) -> list[Stmt]:
-    """The statements of one tick, split at ``|``."""
-    groups: list[list[Tok]] = [[]]
-    for t in toks:
-        if t.text == "|":
-            if not groups[-1]:  # (asm31 A3: the column was the line's last token's)
-                raise err(loc, t.col, "empty statement around '|'")
-            groups.append([])
-        else:
-            groups[-1].append(t)
-    if not groups[-1]:
-        raise err(loc, toks[-1].col, "empty statement around '|'")
-    stmts = []
-    for g in groups:
-        stmts.append(Stmt(g[0], g[1:], SourceLoc(loc.file, loc.line, g[0].col, loc.text)))
+def statements(tokens: Iterable[Tok], loc: SourceLoc) -> list[Stmt]:
+    """The statements of one tick, split at ``|``, each checked for its instruction, its
+    number of operands and whether it may share a tick as its tokens come (prog34 X2: the
+    first line's error waited for every line of the file, 77 s and 4.3 GB for 61 MB)."""
+    stmts: list[Stmt] = []
+    last: Tok | None = None
+    for t in _statement_tokens(tokens, loc, stmts):
+        last = t
+    if last is None or not stmts or last.text == "|":
+        raise err(loc, last.col if last else loc.col, "empty statement around '|'")
+    _complete(stmts[-1])
     return stmts
+
+
+def _statement_tokens(tokens: Iterable[Tok], loc: SourceLoc, stmts: list[Stmt]) -> Iterator[Tok]:
+    """Fill ``stmts`` from ``tokens`` (yielding each one as it is read), raising a statement's
+    syntax error at the token where it shows."""
+    from neurovm.asm.checks import DATA_OPS
+
+    new = True  # the next token begins a statement
+    for t in tokens:
+        yield t
+        if t.text == "|":
+            if new:  # (asm31 A3: the column was the line's last token's)
+                raise err(loc, t.col, "empty statement around '|'")
+            _complete(stmts[-1])
+            if len(stmts) == 1 and stmts[0].op.text not in DATA_OPS:
+                raise _cannot_share(stmts[0])
+            new = True
+        elif new:
+            s = Stmt(t, [], SourceLoc(loc.file, loc.line, t.col, loc.text))
+            if t.text not in ARITY:
+                raise err(s.loc, t.col, f"unknown instruction {t.text!r}")
+            if stmts and t.text not in DATA_OPS:
+                raise _cannot_share(s)
+            stmts.append(s)
+            new = False
+        else:
+            s = stmts[-1]
+            k, usage = ARITY[s.op.text]
+            if len(s.args) == k:  # (the column of the first operand too many)
+                raise err(s.loc, t.col, f"usage: {usage}")
+            s.args.append(t)
+
+
+def _complete(s: Stmt) -> None:
+    k, usage = ARITY[s.op.text]
+    if len(s.args) < k:
+        raise err(s.loc, s.op.col, f"usage: {usage}")
+
+
+def _cannot_share(s: Stmt) -> Exception:
+    from neurovm.asm.checks import DATA_OPS
+
+    return err(s.loc, s.op.col, f"'{s.op.text}' cannot share a tick; only "
+               f"{', '.join(DATA_OPS)} can be combined with '|'")
