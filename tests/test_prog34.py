@@ -115,3 +115,21 @@ def test_x2_small_lines_are_refused_as_before(line, col, says):
     with pytest.raises(NeurovmError) as e:
         assemble(".register a x y\n.register b x y\n.mov a b\n" + line + "\n", "p")
     assert str(e.value).startswith(f"p:4:{col}: {says}")
+
+
+# regression guards: 2019-NVM-style programs of the campaign (Hadamard codes, the default):
+# tick for tick equal, and the final registers worked out by hand
+@pytest.mark.parametrize("name, inputs, want", [
+    ("count_up", None, {"c": "k7"}), ("fact", None, {"n": "n5", "acc": "a6"}),
+    ("fib", None, {"a": "f6", "b": "f7", "cnt": "c6"}), ("even_odd", None, {"ans": "even"}),
+    ("heap_walk", None, {"out": "x"}), ("tree", None, {"seen": "a", "l": "h9", "rr": "nil"}),
+    ("jumps", None, {"trace": "t5", "lab": "done"}), ("store_many", None, {"out": "v38", "v": "v39"}),
+    ("stack_depth", None, {"r": "s0"}), ("odd_labels", None, {"r": "x", "ipt": "5"}),
+    ("inputs", " ".join(f"i{j % 20}" for j in range(25)) + " end", {"n": "c25", "last": "i4"})])
+def test_guard_programs_run_equal(name, inputs, want):
+    text = (DATA / f"{name}.nasm").read_text()
+    rvm, nvm, ws = _both(text, inputs=inputs.split() if inputs else None)
+    assert ws == [] and rvm.outcome == nvm.outcome == "halt" and rvm.ticks == nvm.ticks
+    assert first_divergence(rvm.trace, nvm.trace) is None
+    assert first_memory_divergence(rvm.memories, nvm.memories) is None
+    assert nvm.final == rvm.final and {k: rvm.final[k] for k in want} == want
