@@ -410,7 +410,7 @@ def test_a_non_object_entry_in_a_set_is_named_by_index(tmp_path):
             "NaN is not a JSON number",
         ),
         (b'{"start": [], "start": [], "goal": []}', "duplicate key 'start'"),
-        (b"[" * 100_000 + b"]" * 100_000, "not JSON"),
+        (b"[" * 100_000 + b"]" * 100_000, "nested more than 64 levels deep"),  # (prob34 X1)
     ],
 )
 def test_bad_files_give_one_line_naming_the_file(tmp_path, content, expected):

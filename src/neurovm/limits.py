@@ -71,6 +71,10 @@ MAX_BLOCKS = MAX_BASES
 MAX_BLOCK_DIGITS = 4
 #: Digits of any integer in a problem file (JSON). Every meaningful number has at most two.
 MAX_JSON_INT_DIGITS = 20
+#: Nesting of a problem file's JSON (a problem set, a problem, its towers, a tower: 4 levels).
+#: Deeper values are refused when read: json.loads takes about 980 levels, and a message
+#: naming such a value could not render it (prob34 X1: a RecursionError traceback).
+MAX_JSON_DEPTH = 64
 #: Size of a problem file or problem set (bytes): 100,000 problems fit in far less.
 MAX_PROBLEM_FILE_BYTES = 64 * 2**20
 #: Size of a program file (bytes): a 50,000-line program is about 1 MB; /dev/zero is endless.

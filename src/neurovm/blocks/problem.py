@@ -35,7 +35,7 @@ from neurovm.blocks.distance import (
 from neurovm.blocks.problem_json import read_json
 from neurovm.blocks.text import format_problem, format_towers
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT, block_name, block_number
-from neurovm.errors import NeurovmError, show_path
+from neurovm.errors import NeurovmError, show, show_path
 
 Towers = tuple[tuple[str, ...], ...]
 
@@ -55,9 +55,20 @@ def _show(value: Any) -> str:
         try:
             text = json.dumps(value)
         except (TypeError, ValueError):
-            text = repr(value)
+            text = show(value, 10 * _SHOW_LIMIT)
+        except RecursionError:  # (prob34 X1: a value nested past the recursion limit)
+            return _nested_prefix(value)
     text = " ".join(text.split())  # never let a value break the message over lines
     return text if len(text) <= _SHOW_LIMIT else text[: _SHOW_LIMIT - 3] + "..."
+
+
+def _nested_prefix(value: Any) -> str:
+    """The opening brackets of a deeply nested list or object, cut as :func:`_show` cuts."""
+    opening = []
+    while isinstance(value, (list, tuple, Mapping)) and value and len(opening) < _SHOW_LIMIT:
+        opening.append("{" if isinstance(value, Mapping) else "[")
+        value = next(iter(value.values())) if isinstance(value, Mapping) else value[0]
+    return "".join(opening)[: _SHOW_LIMIT - 3] + "..."
 
 
 def _block_range(n: int) -> str:

@@ -1,7 +1,8 @@
 """A problem file's JSON, read strictly (design/interfaces.md).
 
 Beyond :func:`json.loads`: duplicate keys, NaN and Infinity, integers of more than
-:data:`neurovm.limits.MAX_JSON_INT_DIGITS` digits and files over
+:data:`neurovm.limits.MAX_JSON_INT_DIGITS` digits, values nested more than
+:data:`neurovm.limits.MAX_JSON_DEPTH` levels deep and files over
 :data:`neurovm.limits.MAX_PROBLEM_FILE_BYTES` are refused, and every failure is one
 NeurovmError line ``FILE: what is wrong``. :mod:`neurovm.blocks.problem` checks the value.
 Standard library only.
@@ -42,6 +43,24 @@ def _no_long_integers(text: str) -> int:
     return int(text)
 
 
+def _nested_too_deeply(value: Any, limit: int) -> bool:
+    """Whether lists and objects nest more than ``limit`` levels (the value itself is level
+    1), walked without recursion."""
+    todo = [(value, 1)] if isinstance(value, (list, dict)) else []
+    while todo:
+        item, depth = todo.pop()
+        if depth > limit:
+            return True
+        children = item.values() if isinstance(item, dict) else item
+        todo.extend((c, depth + 1) for c in children if isinstance(c, (list, dict)))
+    return False
+
+
+def _too_deep(name: str) -> NeurovmError:
+    return NeurovmError(f"{name}: not a valid problem file: nested more than "
+                        f"{limits.MAX_JSON_DEPTH} levels deep (a problem set nests 4)")
+
+
 def read_json(path: str | os.PathLike[str]) -> Any:
     """The JSON value of a problem file, read strictly; a one-line NeurovmError naming the
     file for anything else."""
@@ -64,8 +83,8 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         raise NeurovmError(f"{name}: not JSON: a NUL byte at line {line} (UTF-16 or UTF-32 "
                            "text, or a binary file? save it as UTF-8)")
     try:
-        return json.loads(text, object_pairs_hook=_no_duplicate_keys, parse_constant=_no_constants,
-                          parse_int=_no_long_integers)
+        value = json.loads(text, object_pairs_hook=_no_duplicate_keys,
+                           parse_constant=_no_constants, parse_int=_no_long_integers)
     except _StrictJsonError as error:
         raise NeurovmError(f"{name}: not a valid problem file: {error}") from None
     except json.JSONDecodeError as error:
@@ -74,5 +93,8 @@ def read_json(path: str | os.PathLike[str]) -> Any:
         raise NeurovmError(
             f"{name}: not JSON: {error.msg} at line {error.lineno} column {error.colno}{hint}"
         ) from None
-    except RecursionError:
-        raise NeurovmError(f"{name}: not JSON: nested too deeply") from None
+    except RecursionError:  # (deeper than json.loads goes: the same words as below)
+        raise _too_deep(name) from None
+    if _nested_too_deeply(value, limits.MAX_JSON_DEPTH):  # (prob34 X1: a message naming a
+        raise _too_deep(name)  # value some levels under json's limit could not render it)
+    return value

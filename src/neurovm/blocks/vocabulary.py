@@ -17,7 +17,7 @@ import re
 from collections.abc import Sequence
 
 from neurovm import limits
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 
 MAX_HEIGHT = 3  # cubes per tower at most (the paper's problems and PyBullet world)
 NUM_LEVELS = MAX_HEIGHT + 1  # levels with a location and poses: 0..MAX_HEIGHT (perch)
@@ -100,7 +100,7 @@ def checked_block_number(name: object) -> int:
     """n of a block name ``bn``; NeurovmError for anything else."""
     number = block_number(name)
     if number is None:
-        raise NeurovmError(f"block names must look like 'b0', 'b1', ...; got {name!r}")
+        raise NeurovmError(f"block names must look like 'b0', 'b1', ...; got {show(name)}")
     return number
 
 
@@ -120,13 +120,13 @@ def check_towers(towers: Sequence[Sequence[str]], num_bases: int,
     """
     if not _listlike(towers) or len(towers) != num_bases:  # (sim30 A3: None, 5 said "len()")
         raise NeurovmError(
-            f"towers must be a list of {num_bases} towers (one per base), got {towers!r}"
-        )
+            f"towers must be a list of {num_bases} towers (one per base), got {show(towers)}"
+        )  # (prob34 X1: repr in full, 8 MB for a million towers; deep ones a RecursionError)
     seen: set[str] = set()
     checked = []
     for k, tower in enumerate(towers):
         if not _listlike(tower):
-            raise NeurovmError(f"tower {k} must be a list of block names, got {tower!r:.80}")
+            raise NeurovmError(f"tower {k} must be a list of block names, got {show(tower)}")
         if len(tower) > max_height:
             raise NeurovmError(
                 f"tower {k} has {len(tower)} blocks; at most {max_height} fit on a base"

@@ -24,7 +24,7 @@ import pybullet_data
 
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, check_towers
 from neurovm.blocks.vocabulary import checked_block_number as block_number
-from neurovm.errors import NeurovmError
+from neurovm.errors import NeurovmError, show
 from neurovm.sim._pybullet import pb
 from neurovm.sim.display import check_display
 from neurovm.sim.geometry import (
@@ -262,7 +262,7 @@ class World:
         numbers = sorted(block_number(name) for tower in towers for name in tower)
         if numbers != list(range(len(numbers))):  # (fuzz24 C5: a lone b5 was placed)
             raise NeurovmError(f"the blocks of a world of {len(numbers)} must be b0 to "
-                               f"b{len(numbers) - 1}, as a problem's, got {towers!r:.80}")
+                               f"b{len(numbers) - 1}, as a problem's, got {show(towers)}")
         if seed is not None:  # (whatever the setting: fuzz24 C5)
             from neurovm.trace import checked_seed
 

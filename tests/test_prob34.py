@@ -1,0 +1,93 @@
+"""Held-out campaign prob34: blocks-world problems end to end (problem files, solve, render,
+the episode API). One family per section, X1, X2, ..."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from clihelp import assert_one_line_error, invoke
+from neurovm.blocks.problem import Problem
+from neurovm.errors import NeurovmError
+
+PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
+
+
+def _nested(depth: int) -> list:
+    value: list = []
+    for _ in range(depth - 1):
+        value = [value]
+    return value
+
+
+# ------------------------------------------------------------- X1: deeply nested values
+# A problem file nested a little less deeply than json.loads refuses (about 980 levels here)
+# loaded, and the message naming the offending value then rendered it with json.dumps, which
+# ran out of recursion: a RecursionError traceback, exit 1 (a window of a few levels, whose
+# place depends on how deep the caller's stack is). Problem.from_json on such a Python value
+# (any depth) raised RecursionError too, not the one-line NeurovmError.
+
+@pytest.mark.parametrize("where", ["set", "bases", "start", "tower", "name"])
+def test_x1_a_problem_file_nested_just_under_json_s_limit_is_one_line(tmp_path, where):
+    codes = set()
+    for depth in range(940, 1000, 2):
+        inner = "[" * depth + "]" * depth
+        around = {"set": "{}", "bases": '{"bases": {}, "start": [], "goal": []}',
+                  "start": '{"bases": 3, "start": {}, "goal": []}',
+                  "tower": '{"bases": 3, "start": [{}, [], []], "goal": []}',
+                  "name": '{"bases": 3, "start": [[{}], [], []], "goal": []}'}[where]
+        text = around.replace("{}", inner, 1) if where != "set" else inner
+        f = tmp_path / f"deep{depth}.json"
+        f.write_text(text)
+        code, out, err = invoke("solve", str(f), "--machine", "rvm")
+        assert_one_line_error(code, err, f.name)
+        assert out == ""
+        codes.add(code)
+    assert codes == {2}
+
+
+def test_x1_a_problem_file_says_how_deep_it_may_nest(tmp_path):
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps({**PROBLEM, "bases": _nested(64)}))  # 65 levels with the object
+    code, _, err = invoke("solve", str(f), "--machine", "rvm")
+    assert_one_line_error(code, err, "p.json", "nested more than 64 levels")
+    f.write_text(json.dumps({**PROBLEM, "bases": _nested(63)}))  # within it: the value named
+    code, _, err = invoke("solve", str(f), "--machine", "rvm")
+    assert_one_line_error(code, err, "bases must be a positive integer, got [[[")
+    f.write_text("[" * 5000 + "]" * 5000)  # past json's own limit: the same words
+    code, _, err = invoke("compare", str(f))
+    assert_one_line_error(code, err, "p.json", "nested more than 64 levels")
+
+
+@pytest.mark.parametrize("key", ["bases", "max_height", "start", "goal", "tower", "name"])
+def test_x1_problem_from_json_names_a_deep_python_value_in_one_line(key):
+    obj = json.loads(json.dumps(PROBLEM))
+    deep = _nested(5000)
+    if key == "tower":
+        obj["start"] = [deep, [], []]  # a tower holding a deep list
+    elif key == "name":
+        obj["goal"][0][0] = deep
+    else:
+        obj[key] = deep
+    with pytest.raises(NeurovmError) as info:
+        Problem.from_json(obj)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 200
+    with pytest.raises(NeurovmError):
+        Problem(bases=3, start=deep, goal=[[], [], []])
+
+
+def test_x1_world_towers_name_a_deep_or_huge_value_in_one_short_line():
+    """check_towers (World.reset's, the Gym env's) wrote towers and names with repr: a
+    RecursionError for a deep value, and a million towers gave an 8 MB message."""
+    from neurovm.blocks.vocabulary import check_towers
+    from neurovm.sim.world import World
+
+    deep = _nested(5000)
+    for towers in (deep, [deep, []], [[deep], []], [["b0"]] * 10**6, [["x" * 10**6], []]):
+        with pytest.raises(NeurovmError) as info:
+            check_towers(towers, 2)
+        assert len(str(info.value)) < 200, str(info.value)[:300]
+    with World(2) as world, pytest.raises(NeurovmError) as info:
+        world.reset([deep, []])
+    assert len(str(info.value)) < 200
