@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from clihelp import assert_one_line_error, invoke
@@ -91,3 +92,43 @@ def test_x1_world_towers_name_a_deep_or_huge_value_in_one_short_line():
     with World(2) as world, pytest.raises(NeurovmError) as info:
         world.reset([deep, []])
     assert len(str(info.value)) < 200
+
+
+# ------------------------------------------------------------- X2: a GIF of one frame
+# A recording of one frame (MotionRecorder.capture() once, then save) and write_image of a
+# one-frame stack passed PIL a list of one delay, which PIL's single-frame writer divides by
+# 10: TypeError "unsupported operand type(s) for /: 'list' and 'int'" (test_bad_input's
+# fuzz24 check of save(duration_ms=40) failed on it with Pillow 13).
+
+@pytest.mark.parametrize("duration", [None, 40, 33.3])
+def test_x2_a_recording_of_one_frame_is_a_gif_of_that_frame(tmp_path, duration):
+    from PIL import Image
+
+    from neurovm.sim.render import MotionRecorder
+    from neurovm.sim.world import World
+
+    with World(2) as world:
+        world.reset([["b0"], []])
+        recorder = MotionRecorder(world, width=32, height=24)
+        recorder.capture()
+        path = recorder.save(tmp_path / "one.gif", duration_ms=duration)
+    with Image.open(path) as gif:
+        assert getattr(gif, "n_frames", 1) == 1
+        assert gif.size == recorder.frames[0].shape[1::-1]
+        want = 10 * max(1, round((recorder.frame_duration_ms if duration is None
+                                  else duration) / 10))
+        assert gif.info["duration"] == want
+        assert (np.asarray(gif.convert("RGB")).shape == recorder.frames[0].shape)
+
+
+def test_x2_write_image_takes_a_stack_of_one_frame(tmp_path):
+    from PIL import Image
+
+    from neurovm.sim.render import write_image
+
+    frame = np.zeros((1, 6, 8, 3), np.uint8)
+    frame[0, 2, 3] = (255, 0, 0)
+    write_image(tmp_path / "x.gif", frame, ".gif", duration=70.0, loop=0)
+    with Image.open(tmp_path / "x.gif") as gif:
+        assert gif.info["duration"] == 70
+        assert tuple(np.asarray(gif.convert("RGB"))[2, 3]) == (255, 0, 0)
