@@ -132,3 +132,22 @@ def test_x2_write_image_takes_a_stack_of_one_frame(tmp_path):
     with Image.open(tmp_path / "x.gif") as gif:
         assert gif.info["duration"] == 70
         assert tuple(np.asarray(gif.convert("RGB"))[2, 3]) == (255, 0, 0)
+
+
+# ------------------------------------------------------------- X3: "-0.0 mm up"
+# A survey's missed grasp said "b2 stayed behind (-0.0 mm up)" where the cube had sunk a few
+# hundredths of a millimetre (survey --noise 0.2, problem 1): a rise that rounds to zero is
+# 0.0, as trace tables print such angles (prob30 A2).
+
+@pytest.mark.parametrize("rise,shown", [(-4e-5, "(0.0 mm up)"), (4e-5, "(0.0 mm up)"),
+                                        (-3e-4, "(-0.3 mm up)"), (2e-3, "(2.0 mm up)")])
+def test_x3_a_missed_grasp_s_rise_that_rounds_to_zero_is_0_0(rise, shown):
+    from neurovm.experiments.failures import _held_events
+
+    start = np.array([[0.1, 0.0, 0.01]])
+    rows = np.repeat(start[None], 5, axis=0)
+    rows[:, 0, 2] += rise
+    events = _held_events(3, "lift", 100, np.zeros(5), 0.0, rows, start, {"b2": 0}, "b2",
+                          "tc1_3", np.linspace(0.0, 0.03, 6))
+    assert [e.type for e in events] == ["other"]
+    assert events[0].detail == f"missed grasp: b2 stayed behind {shown}"

@@ -248,6 +248,13 @@ def _release_events(i, phase, a, rows, start, opened_at, col, released) -> list[
                   f"gripper opened on it ({phase})")]
 
 
+def _rise_mm(rise: float) -> str:
+    """A rise (m) in mm to 0.1, one that rounds to zero as 0.0 (prob34 X3: a cube that
+    sank 0.04 mm was "-0.0 mm up")."""
+    mm = 1000.0 * rise
+    return f"{mm if round(mm, 1) != 0 else 0.0:.1f}"
+
+
 def _held_events(i, phase, a, here, grasp_offset, rows, start, col, target, pose,
                  grip_z) -> list:
     far = here - grasp_offset > DROP_M
@@ -257,14 +264,14 @@ def _held_events(i, phase, a, here, grasp_offset, rows, start, col, target, pose
         rise = float(rows[:, col[target], 2].max() - start[col[target], 2])
         if phase == "lift" and rise < LIFT_M and grip_z.max() - grip_z[0] - rise > LIFT_M:
             return [Event("other", target, a + len(here) - 1, i, phase,
-                          f"missed grasp: {target} stayed behind ({1000 * rise:.1f} mm up)")]
+                          f"missed grasp: {target} stayed behind ({_rise_mm(rise)} mm up)")]
         return []
     step = int(np.argmax(far))
     if phase == "lift":
         rise = float(rows[:step + 1, col[target], 2].max() - start[col[target], 2])
         if rise < LIFT_M:
             return [Event("other", target, a + step, i, phase,
-                          f"missed grasp: {target} stayed behind ({1000 * rise:.1f} mm up)")]
+                          f"missed grasp: {target} stayed behind ({_rise_mm(rise)} mm up)")]
     return [Event("dropped", target, a + step, i, phase,
                   f"{target} left the closed gripper ({phase}, pose {pose})")]
 
