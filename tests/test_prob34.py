@@ -4,6 +4,7 @@ the episode API). One family per section, X1, X2, ..."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -151,3 +152,36 @@ def test_x3_a_missed_grasp_s_rise_that_rounds_to_zero_is_0_0(rise, shown):
                           "tc1_3", np.linspace(0.0, 0.03, 6))
     assert [e.type for e in events] == ["other"]
     assert events[0].detail == f"missed grasp: b2 stayed behind {shown}"
+
+
+# ------------------------------------------------------------- X4: survey --resume
+# `survey --resume`'s help said "as validate's and train's --resume", which continue to more
+# --trials / --iterations; a survey given more --problems was refused, --resume or not, as "a
+# survey with other settings (problems)", with no word of why. It cannot grow: its NVM runs
+# the problems in batches of 25 up to the survey's count, so problem 0's commands in a
+# survey of 1 differ from those in a survey of 2 (float32 batches: 0.0833328 against
+# 0.0833327 of movement penalty). The help now says what --resume continues, and the refusal
+# names the recorded count and why.
+
+def _survey(out: Path, problems: int, *more: str) -> tuple[int, str, str]:
+    return invoke("survey", "--problems", str(problems), "--blocks", "2", "--gallery", "0",
+                  "--workers", "1", "--out", str(out), *more)
+
+
+def test_x4_a_survey_of_another_size_is_refused_naming_its_own(tmp_path):
+    out = tmp_path / "s"
+    assert _survey(out, 1)[0] == 0
+    first = (out / "problems.jsonl").read_text()
+    for problems, more in ((2, ()), (2, ("--resume",)), (3, ("--resume", "--json"))):
+        code, stdout, err = _survey(out, problems, *more)
+        assert_one_line_error(code, err, f"holds a survey of 1 problems, not {problems}",
+                              "--problems 1", "batches of 25")
+        assert stdout == ""
+    assert (out / "problems.jsonl").read_text() == first
+    code, stdout, err = _survey(out, 1, "--resume", "--json")  # its own settings: continued
+    assert code == 0, err
+    assert json.loads(stdout)["totals"]["compiled"]["problems"] == 1
+    assert (out / "problems.jsonl").read_text() == first
+    code, stdout, _ = invoke("survey", "--help")
+    text = " ".join(stdout.split())
+    assert "--resume Continue the survey in --out, with the settings it was started with" in text

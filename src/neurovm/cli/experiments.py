@@ -327,8 +327,9 @@ def tune_table(folders, out, seed, as_json):
               help="Output folder (survey.json, table.md, gallery/, figures).")
 @click.option("--workers", type=WORKERS, default=None,
               help="Worker processes [default: one per CPU this process may use].")
-@click.option("--resume", is_flag=True, help="Continue the survey in --out, as validate's "
-              "and train's --resume (a rerun with the same settings continues without it).")
+@click.option("--resume", is_flag=True, help="Continue the survey in --out, with the "
+              "settings it was started with (--gallery may change); a rerun with them "
+              "continues without it.")
 @world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
               "validate) [default: the checkpoint's world, else default].")
 @json_option

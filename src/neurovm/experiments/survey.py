@@ -345,6 +345,13 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
                 f"{show_path(out)} holds a survey of other weights: {show_path(cfg.checkpoint)} "
                 f"has changed since (SHA-256 {str(old.get(diff[0]) or 'unrecorded')[:16]} then, "
                 f"{new[diff[0]][:16]} now); use another --out or that checkpoint"))
+        if diff == ["problems"] and type(old.get("problems")) is int:  # (prob34 X4: said
+            raise NeurovmError(one_line(  # only "other settings", and --resume promised more)
+                f"{show_path(out)} holds a survey of {old['problems']} problems, not "
+                f"{new['problems']}: a survey continues to its own --problems only (its NVM "
+                f"runs the problems in batches of {CHUNK} up to that count, so a problem's "
+                "commands depend on it); use another --out or --problems "
+                f"{old['problems']}"))
         if diff:
             raise NeurovmError(one_line(f"{out} holds a survey with other settings "
                                         f"({', '.join(diff)}); use another --out or the same "
