@@ -174,7 +174,7 @@ def test_x4_a_survey_of_another_size_is_refused_naming_its_own(tmp_path):
     first = (out / "problems.jsonl").read_text()
     for problems, more in ((2, ()), (2, ("--resume",)), (3, ("--resume", "--json"))):
         code, stdout, err = _survey(out, problems, *more)
-        assert_one_line_error(code, err, f"holds a survey of 1 problems, not {problems}",
+        assert_one_line_error(code, err, f"holds a survey of 1 problem, not {problems}",
                               "--problems 1", "batches of 25")
         assert stdout == ""
     assert (out / "problems.jsonl").read_text() == first
@@ -185,3 +185,21 @@ def test_x4_a_survey_of_another_size_is_refused_naming_its_own(tmp_path):
     code, stdout, _ = invoke("survey", "--help")
     text = " ".join(stdout.split())
     assert "--resume Continue the survey in --out, with the settings it was started with" in text
+
+
+# ------------------------------------------------------------- X5: "1 towers"
+# A problem of one tower for several bases said "start has 1 towers, expected bases = 3"
+# (and X4's refusal "a survey of 1 problems"): one is singular, as `counted` words it.
+
+@pytest.mark.parametrize("key", ["start", "goal"])
+def test_x5_one_tower_is_one_tower(tmp_path, key):
+    obj = json.loads(json.dumps(PROBLEM))
+    obj[key] = [["b0", "b1"]] if key == "start" else [["b1", "b0"]]
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(obj))
+    code, _, err = invoke("solve", str(f), "--machine", "rvm")
+    assert_one_line_error(code, err, f"{key} has 1 tower, expected bases = 3")
+    obj[key] = [[], [], [], []]
+    f.write_text(json.dumps(obj))
+    code, _, err = invoke("solve", str(f), "--machine", "rvm")
+    assert_one_line_error(code, err, f"{key} has 4 towers, expected bases = 3")

@@ -35,7 +35,7 @@ from neurovm.blocks.distance import (
 from neurovm.blocks.problem_json import read_json
 from neurovm.blocks.text import format_problem, format_towers
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT, block_name, block_number
-from neurovm.errors import NeurovmError, show, show_path
+from neurovm.errors import NeurovmError, counted, show, show_path
 
 Towers = tuple[tuple[str, ...], ...]
 
@@ -114,7 +114,8 @@ def _checked_towers(value: Any, key: str, bases: int, max_height: int, source: s
                 )
         towers.append(tuple(tower))
     if len(towers) != bases:
-        raise NeurovmError(f"{source}: {key} has {len(towers)} towers, expected bases = {bases}")
+        raise NeurovmError(f"{source}: {key} has {counted(len(towers), 'tower')}, expected "
+                           f"bases = {bases}")  # (prob34 X5: "1 towers")
     total = sum(len(tower) for tower in towers)
     if total > bases * max_height:
         raise NeurovmError(

@@ -39,7 +39,7 @@ from neurovm.atomic import (
     write_text,
 )
 from neurovm.blocks.vocabulary import DEFAULT_BASES
-from neurovm.errors import NeurovmError, one_line, show_path
+from neurovm.errors import NeurovmError, counted, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.survey_records import read_records
@@ -347,7 +347,7 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
                 f"{new[diff[0]][:16]} now); use another --out or that checkpoint"))
         if diff == ["problems"] and type(old.get("problems")) is int:  # (prob34 X4: said
             raise NeurovmError(one_line(  # only "other settings", and --resume promised more)
-                f"{show_path(out)} holds a survey of {old['problems']} problems, not "
+                f"{show_path(out)} holds a survey of {counted(old['problems'], 'problem')}, not "
                 f"{new['problems']}: a survey continues to its own --problems only (its NVM "
                 f"runs the problems in batches of {CHUNK} up to that count, so a problem's "
                 "commands depend on it); use another --out or --problems "
