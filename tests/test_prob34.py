@@ -203,3 +203,129 @@ def test_x5_one_tower_is_one_tower(tmp_path, key):
     f.write_text(json.dumps(obj))
     code, _, err = invoke("solve", str(f), "--machine", "rvm")
     assert_one_line_error(code, err, f"{key} has 4 towers, expected bases = 3")
+
+
+# ------------------------------------------------------------- an oracle of the restacking
+# No defect: the outcome of `--sim none` checked against a model of restack.nasm written
+# from its source (tick costs read off the trace of the 1-block problem, 90 ticks: a call 4,
+# a ret 2, a rin that goes on 6 and one that returns 5, a pop 2, every other line 1, a move
+# 14): its final towers, its poses, its ticks, and distance 0 wherever the program needs at
+# most one block per base. The probe behind it ran 936 problems on the RVM and 400 on the
+# NVM (1 to 10 bases, max_height 1 to 6, start == goal, one tall tower at either end).
+
+_CALL, _RET, _RIN_ON, _RIN_NIL, _POP, _MOVE = 4, 2, 6, 5, 2, 14
+
+
+def _restack_model(bases: int, height: int, start, goal) -> tuple[int, list, list]:
+    """(ticks, final towers, poses) of the restacking program, by hand."""
+    towers, poses = [list(t) for t in start], []
+    where = lambda b: next((k, t.index(b)) for k, t in enumerate(towers) if b in t)
+
+    def move(x, dest):
+        (k, h), (dk, dh) = where(x), dest
+        poses.extend([f"to{k}_{height}", f"to{k}_{h}", f"tc{k}_{h}", f"tc{k}_{height}",
+                      f"tc{dk}_{height}", f"tc{dk}_{dh}", f"to{dk}_{dh}", f"to{dk}_{height}"])
+        towers[k].remove(x)
+        towers[dk].append(x)
+        return _MOVE
+
+    def free_spot(k):
+        if not towers[k]:
+            return 2 + _RIN_NIL, k
+        ticks, spot = free_spot(k + 1)
+        return 2 + _RIN_ON + 1 + _CALL + ticks + _RET, spot
+
+    def unstack_from(k, h):
+        if h >= len(towers[k]):
+            return 1 + _RIN_NIL
+        x = towers[k][h]
+        ticks = 1 + _RIN_ON + 4 + _CALL + unstack_from(k, h + 1) + _POP + 1 + _CALL
+        found, spot = free_spot(0)
+        return ticks + found + 1 + _CALL + move(x, (spot, 0)) + _RET
+
+    def unstack_all(k):
+        if k == bases:
+            return 1 + _RIN_NIL
+        ticks = 1 + _RIN_ON + 3 + _CALL + unstack_from(k, 1) + _POP + 1 + _CALL
+        return ticks + unstack_all(k + 1) + _RET
+
+    above = {}
+    for k, t in enumerate(goal):
+        for below, b in zip([f"t{k}", *t], t):
+            above[below] = b
+
+    def stack_on(y):
+        if y is None:
+            return 1 + _RIN_NIL
+        x, ticks = above.get(y), 1 + _RIN_ON + 2
+        if x is None:
+            return ticks + _RIN_NIL
+        k, h = where(y)
+        return (ticks + _RIN_ON + 3 + _CALL + move(x, (k, h + 1)) + _CALL + stack_on(x)
+                + _RET)
+
+    def stack_all(k):
+        if k == bases:
+            return 1 + _RIN_NIL
+        ticks = 1 + _RIN_ON + 2 + _CALL + stack_on(above.get(f"t{k}")) + _POP + 1 + _CALL
+        return ticks + stack_all(k + 1) + _RET
+
+    ticks = 2 + _CALL + unstack_all(0) + 1 + _CALL + stack_all(0) + 2
+    return ticks, towers, [*poses, "rest"]
+
+
+def _oracle_problems() -> list[Problem]:
+    import random
+
+    from neurovm.blocks.problem import all_problems
+
+    rng = random.Random(34)
+    out = [p for p in all_problems(3, 3, 3) if rng.random() < 0.1]
+    for bases in range(1, 11):
+        for height in (1, 3, 6):
+            for n in sorted({1, bases}):
+                names = [f"b{i}" for i in range(n)]
+                for _ in range(2):
+                    towers = [[], []]
+                    for half in towers:
+                        rng.shuffle(names)
+                        t = [[] for _ in range(bases)]
+                        for b in names:
+                            t[rng.choice([k for k in range(bases) if len(t[k]) < height])].append(b)
+                        half.extend(t)
+                    out.append(Problem(bases=bases, max_height=height, start=towers[0],
+                                       goal=towers[1]))
+                out.append(Problem(bases=bases, max_height=height, start=towers[0],
+                                   goal=towers[0]))  # start == goal
+    return out
+
+
+def test_the_symbolic_outcome_is_the_restacking_model_s():
+    from neurovm.blocks.distance import symbolic_distance
+    from neurovm.episode import solve
+
+    problems = _oracle_problems()
+    assert len(problems) > 400
+    for p in problems:
+        ep, _ = solve(p, "rvm", "none")
+        ticks, final, poses = _restack_model(p.bases, p.max_height, p.start, p.goal)
+        assert (ep.outcome, ep.ticks, ep.final, ep.poses) == ("halt", ticks, final, poses), p
+        assert ep.motions == len(poses) and ep.program_final == final and ep.agrees
+        assert ep.symbolic_distance == symbolic_distance(p.goal, final) == 0
+        assert ep.missing_pairs == [] and ep.world_errors == []
+
+
+@pytest.mark.parametrize("problem", [
+    {"bases": 1, "max_height": 1, "start": [["b0"]], "goal": [["b0"]]},
+    {"bases": 10, "max_height": 6,
+     "start": [["b6"], ["b7"], ["b8"], ["b9"], [], [], [], [], [], [f"b{i}" for i in range(6)]],
+     "goal": [[], [], [], [], [], [f"b{i}" for i in range(5, -1, -1)], ["b9", "b8", "b7", "b6"],
+              [], [], []]}])
+def test_the_nvm_at_the_edges_is_the_restacking_model_s(problem):
+    from neurovm.episode import solve
+
+    p = Problem.from_json(problem)
+    ticks, final, poses = _restack_model(p.bases, p.max_height, p.start, p.goal)
+    ep, _ = solve(p, "nvm", "none")
+    assert (ep.ticks, ep.final, ep.poses, ep.symbolic_distance) == (ticks, final, poses, 0)
+    assert ticks == (90 if p.bases == 1 else 1647)  # 90: the rows of its trace, by hand
