@@ -781,7 +781,7 @@ def test_survey_refuses_a_checkpoint_too_small_and_other_settings(trained, tmp_p
     assert code == 0, err[-2000:]
     assert_one_line_error(*_ce(invoke("survey", "--problems", "2", "--blocks", "2",
                                       "--workers", "1", "--out", str(out))),
-                          "other settings", "problems")
+                          "a survey of 1 problem, not 2", "--problems")  # (prob34 X4)
 
 
 def test_survey_rerun_refuses_records_it_cannot_count_and_appends_nothing(tmp_path):
