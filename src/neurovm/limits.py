@@ -123,6 +123,12 @@ MAX_SURVEY_PROBLEMS = 10**5  # survey.json holds a record (about 1 kB) per probl
 MAX_GALLERY = 1000
 #: ``train --repeats``.
 MAX_REPEATS = 100
+#: The largest size of a run's result number that ``tune-table`` reads (a held-out episode's
+#: symbolic distance or movement penalty, metrics.csv's mean reward and distance that Figure
+#: 14 draws): no run comes near (a distance is at most 10 blocks, a penalty about 1), and
+#: sums and squares of numbers this size stay far inside a float's range, where a finite
+#: 1e160 overflowed the t interval and 1e308 matplotlib's ticks (cmp34 X1).
+MAX_RESULT_MAGNITUDE = 1e9
 #: ``train --lr``: Adam's step size, in (0, MAX_LR]. Beyond 1 every step leaves the compiled
 #: weights' range (they are within [-2, 2]).
 MAX_LR = 1.0

@@ -16,6 +16,7 @@ import json
 import math
 from pathlib import Path
 
+from neurovm import limits
 from neurovm.atomic import refuse_special
 from neurovm.errors import NeurovmError, escaped_bytes, one_line, show, show_path
 from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: its callers)
@@ -198,8 +199,10 @@ def summary_error(s: dict) -> str | None:
         if widths != {1 + h["noisy_episodes"]}:
             return (f"heldout.noisy_episodes {show(h['noisy_episodes'])} is not the episodes' "
                     f"{min(widths) - 1} noisy ones")
+        if (why := _episodes_error(eps)) is not None:
+            return why
         again = paired_statistics(eps["compiled"], eps["tuned"])
-    except (KeyError, TypeError, ValueError) as e:
+    except (KeyError, TypeError, ValueError, ArithmeticError) as e:
         return f"heldout.episodes are not a held-out check's ({type(e).__name__})"
     for key, ran in (("problems", "heldout_problems"), ("noisy_episodes", "heldout_noisy"),
                      ("bases", "bases"), ("blocks", "blocks")):  # (fuzz15 F17)
@@ -207,6 +210,19 @@ def summary_error(s: dict) -> str | None:
             return f"heldout.{key} {show(h[key])} is not the run's {ran} {show(cfg.get(ran))}"
     bad = _first_difference(h.get("paired"), again, "heldout.paired")
     return None if bad is None else f"{bad} is not what its episodes give"
+
+
+def _episodes_error(eps: dict) -> str | None:
+    """Why the held-out episodes' numbers are none a check gives, or None (cmp34 X1: a
+    finite 1e160 overflowed the recomputed t interval, a traceback)."""
+    for w in ("compiled", "tuned"):
+        for k in ("symbolic_distance", "movement_penalty"):
+            for p, row in enumerate(eps[w][k]):
+                for n, x in enumerate(row):
+                    if isinstance(x, (int, float)) and abs(x) > limits.MAX_RESULT_MAGNITUDE:
+                        return (f"heldout.episodes.{w}.{k}[{p}][{n}] = {show(x)} is past "
+                                f"{limits.MAX_RESULT_MAGNITUDE:g} in size: no episode's figure")
+    return None
 
 
 def _first_difference(saved: object, again: object, name: str) -> str | None:
@@ -257,6 +273,12 @@ def _figure_rows(path: Path) -> list[dict]:
     if missing:
         raise NeurovmError(f"{show_path(path)}: not a training run's metrics (no "
                            f"{missing[0]} column)")
+    for line, row in enumerate(rows, 2):  # (cmp34 X1: 1e308 crashed Figure 14's band)
+        if (k := next((k for k in FIGURE_COLUMNS
+                       if abs(row[k]) > limits.MAX_RESULT_MAGNITUDE), None)) is not None:
+            raise NeurovmError(f"{show_path(path)}:{line}: {k} is {row[k]!r}, past "
+                               f"{limits.MAX_RESULT_MAGNITUDE:g} in size: not a metrics file "
+                               "a run wrote")
     return rows
 
 

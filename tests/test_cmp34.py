@@ -1,0 +1,99 @@
+"""cmp34: `neurovm compare`, `evaluate`, `tune-table` and `bench` with valid and bad inputs.
+
+Each section is one family of defects found by a probe of generated inputs (training-run
+folders edited field by field, checkpoints, problem files, flags at their edges); its tests
+failed before the family's fix.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+
+import pytest
+
+from clihelp import assert_one_line_error, invoke
+
+RUN = ("--iterations", "1", "--problems", "1", "--episodes", "3", "--blocks", "3", "--bases",
+       "3", "--heldout-noisy", "1", "--heldout-problems", "2", "--workers", "1")
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """A single run (`one`) and a folder of two repeats (`rep`), the smallest there are."""
+    root = tmp_path_factory.mktemp("cmp34")
+    code, _, err = invoke("train", *RUN, "--out", str(root / "one"))
+    assert code == 0, err
+    code, _, err = invoke("train", *RUN, "--repeats", "2", "--out", str(root / "rep"))
+    assert code == 0, err
+    return {"one": root / "one", "rep": root / "rep"}
+
+
+def _copy(src, dst):
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _edit_summary(run, fn):
+    path = run / "summary.json"
+    s = json.loads(path.read_text())
+    fn(s)
+    path.write_text(json.dumps(s))
+
+
+def _recompute(s):
+    from neurovm.experiments.heldout import paired_statistics
+
+    h = s["heldout"]
+    h["paired"] = paired_statistics(h["episodes"]["compiled"], h["episodes"]["tuned"])
+
+
+def _edit_metrics(path, column, value):
+    rows = list(csv.DictReader(path.open(newline="")))
+    for row in rows:
+        row[column] = value
+    with path.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _table_error(*args, needles=()):
+    return assert_one_line_error(*invoke("tune-table", *map(str, args))[::2], *needles)
+
+
+# X1: finite numbers too large for the statistics crashed tune-table with a traceback: a
+# held-out episode's penalty of 1e160 (or 1e200) overflowed the recomputed t interval
+# (OverflowError), and a metrics.csv mean symbolic distance of 1.7e308 in Figure 14's runs
+# overflowed the band over runs or matplotlib's ticks (ValueError: arange), after the
+# table's folder was made. Now every such number is at most 1e9 in size, checked first.
+
+@pytest.mark.parametrize("value", [1e160, 1e200, 1.5e9])
+def test_x1_a_huge_held_out_number_is_one_line(runs, tmp_path, value):
+    run = _copy(runs["one"], tmp_path / "huge")
+    _edit_summary(run, lambda s: s["heldout"]["episodes"]["tuned"]["movement_penalty"][0]
+                  .__setitem__(1, value))
+    _table_error(run, needles=("heldout.episodes.tuned.movement_penalty[0][1]", "past 1e+09"))
+    _table_error(run, "--out", tmp_path / "table", needles=("past 1e+09",))
+    assert not (tmp_path / "table").exists()
+
+
+@pytest.mark.parametrize("value", ["1.7e308", "1e200", "2e9"])
+def test_x1_a_huge_figure_14_number_is_one_line(runs, tmp_path, value):
+    rep = _copy(runs["rep"], tmp_path / "big")
+    for r in (0, 1):
+        _edit_metrics(rep / f"repeat-{r}" / "metrics.csv", "mean_symbolic_distance", value)
+    line = _table_error(rep, "--out", tmp_path / "table",
+                        needles=("repeat-0/metrics.csv:2: mean_symbolic_distance", "past 1e+09"))
+    assert "a run wrote" in line
+    assert not (tmp_path / "table").exists()
+    _table_error(rep, needles=("past 1e+09",))  # the table alone reads them too
+
+
+def test_x1_numbers_a_run_writes_are_tabled(runs, tmp_path):
+    rep = _copy(runs["rep"], tmp_path / "rep")
+    code, out, err = invoke("tune-table", str(rep), "--out", str(tmp_path / "table"), "--json")
+    assert code == 0, err
+    assert (tmp_path / "table" / "fig14_rep.png").exists()
+    assert len(json.loads(out)["configurations"][0]["runs"]) == 2
