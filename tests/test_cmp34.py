@@ -97,3 +97,46 @@ def test_x1_numbers_a_run_writes_are_tabled(runs, tmp_path):
     assert code == 0, err
     assert (tmp_path / "table" / "fig14_rep.png").exists()
     assert len(json.loads(out)["configurations"][0]["runs"]) == 2
+
+
+# X2: tune-table recomputes a run's held-out statistics from the episodes its summary keeps,
+# but a held-out check that was no mapping ([], "x" was a traceback-free row of dashes, {} the
+# same) or that lacked its `episodes` was tabled unchecked: with the episodes deleted, an
+# edited confidence interval (reward ci_low 0.5) was tabled and counted as a target met.
+
+@pytest.mark.parametrize("heldout,needle", [
+    ([], "heldout [] is not a held-out check"), ("x", "heldout 'x' is not a held-out check"),
+    (5, "heldout 5 is not a held-out check"), ({}, "heldout.episodes is missing"),
+    ({"paired": {}}, "heldout.episodes is missing")])
+def test_x2_a_held_out_check_of_another_shape_is_refused(runs, tmp_path, heldout, needle):
+    run = _copy(runs["one"], tmp_path / "odd")
+    _edit_summary(run, lambda s: s.__setitem__("heldout", heldout))
+    _table_error(run, needles=(needle,))
+
+
+def test_x2_statistics_without_their_episodes_are_refused(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "edited")
+
+    def edit(s):
+        s["heldout"].pop("episodes")
+        s["heldout"]["paired"]["reward"]["difference"]["ci_low"] = 0.5
+
+    _edit_summary(run, edit)
+    _table_error(run, "--json", needles=("heldout.episodes is missing",
+                                         "cannot be recomputed"))
+    # episodes of another type are refused as well
+    _edit_summary(run, lambda s: s["heldout"].__setitem__("episodes", [1, 2]))
+    _table_error(run, needles=("heldout.episodes is [1, 2]",))
+
+
+def test_x2_a_run_without_a_check_is_still_tabled(tmp_path):
+    out = tmp_path / "nocheck"
+    code, _, err = invoke("train", *RUN[:10], "--heldout-problems", "0", "--workers", "1",
+                          "--out", str(out))
+    assert code == 0, err
+    code, text, err = invoke("tune-table", str(out))
+    assert code == 0, err
+    assert "| nocheck (vpg) | 0 | – |" in text
+    # but a check a run of no check cannot have made is refused
+    _edit_summary(out, lambda s: s.__setitem__("heldout", {"episodes": {}}))
+    _table_error(out, needles=("heldout is there, though the run's heldout_problems is 0",))

@@ -163,8 +163,17 @@ def summary_error(s: dict) -> str | None:
     h = s.get("heldout")
     if h is None and cfg.get("heldout_problems"):  # (fuzz22 B1: a row of dashes)
         return f"heldout is missing, though the run's heldout_problems is {cfg['heldout_problems']}"
-    if not isinstance(h, dict) or not isinstance(h.get("episodes"), dict):
+    if h is None:
         return None
+    # (cmp34 X2: a check that was no mapping, or lacked its episodes, was tabled unchecked:
+    # a row of dashes, or statistics edited at will)
+    if not isinstance(h, dict):
+        return f"heldout {show(h)} is not a held-out check (its figures and episodes)"
+    if not cfg.get("heldout_problems"):
+        return f"heldout is there, though the run's heldout_problems is {show(cfg.get('heldout_problems'))}"
+    if not isinstance(h.get("episodes"), dict):
+        return (f"heldout.episodes is {'missing' if 'episodes' not in h else show(h['episodes'])}"
+                ": the check's statistics cannot be recomputed from its episodes")
     from neurovm.experiments.heldout import HELDOUT_SEED
 
     if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
