@@ -140,3 +140,48 @@ def test_x2_a_run_without_a_check_is_still_tabled(tmp_path):
     # but a check a run of no check cannot have made is refused
     _edit_summary(out, lambda s: s.__setitem__("heldout", {"episodes": {}}))
     _table_error(out, needles=("heldout is there, though the run's heldout_problems is 0",))
+
+
+# X3: a held-out episode's numbers were taken as whatever numpy made of them: '0' and false
+# read as 0, a symbolic distance of -3 or 0.5 and a movement penalty of -1 were tabled (their
+# recomputed statistics agreeing), where metrics.csv refuses a negative distance or penalty.
+# Now each is a number, a distance a whole count from 0 to the run's largest block count, a
+# penalty not below 0.
+
+@pytest.mark.parametrize("kind,value,needle", [
+    ("symbolic_distance", "0", "= '0' is not a number"),
+    ("symbolic_distance", False, "= False is not a number"),
+    ("symbolic_distance", None, "= None is not a number"),
+    ("symbolic_distance", -3.0, "= -3.0 is not a symbolic distance (a whole count of goal pairs, 0 to 3)"),
+    ("symbolic_distance", 0.5, "= 0.5 is not a symbolic distance"),
+    ("symbolic_distance", 4, "= 4 is not a symbolic distance"),
+    ("movement_penalty", -1.0, "= -1.0 is not a movement penalty"),
+    ("movement_penalty", [0.1], "= [0.1] is not a number"),
+])
+def test_x3_a_held_out_episode_no_check_gives_is_refused(runs, tmp_path, kind, value, needle):
+    run = _copy(runs["one"], tmp_path / "ep")
+
+    def edit(s):
+        s["heldout"]["episodes"]["tuned"][kind][1][0] = value
+        if type(value) in (int, float):
+            _recompute(s)  # the statistics made to agree, as an edit would
+
+    _edit_summary(run, edit)
+    _table_error(run, needles=(f"heldout.episodes.tuned.{kind}[1][0]", needle))
+
+
+def test_x3_distances_up_to_the_blocks_are_tabled(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "ep")
+
+    def edit(s):
+        s["heldout"]["episodes"]["tuned"]["symbolic_distance"][1][1] = 3  # an int, at the top
+        s["heldout"]["episodes"]["tuned"]["movement_penalty"][1][1] = 0.0
+        _recompute(s)
+
+    _edit_summary(run, edit)
+    code, out, err = invoke("tune-table", str(run), "--json")
+    assert code == 0, err
+    row = json.loads(out)["configurations"][0]["runs"][0]
+    eps = json.loads((run / "summary.json").read_text())["heldout"]["episodes"]
+    noisy = [row_[1] for row_ in eps["tuned"]["symbolic_distance"]]
+    assert row["symbolic_distance"]["tuned"] == pytest.approx(sum(noisy) / len(noisy))

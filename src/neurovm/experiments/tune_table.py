@@ -208,7 +208,7 @@ def summary_error(s: dict) -> str | None:
         if widths != {1 + h["noisy_episodes"]}:
             return (f"heldout.noisy_episodes {show(h['noisy_episodes'])} is not the episodes' "
                     f"{min(widths) - 1} noisy ones")
-        if (why := _episodes_error(eps)) is not None:
+        if (why := _episodes_error(eps, h.get("blocks", cfg.get("blocks")))) is not None:
             return why
         again = paired_statistics(eps["compiled"], eps["tuned"])
     except (KeyError, TypeError, ValueError, ArithmeticError) as e:
@@ -221,16 +221,31 @@ def summary_error(s: dict) -> str | None:
     return None if bad is None else f"{bad} is not what its episodes give"
 
 
-def _episodes_error(eps: dict) -> str | None:
-    """Why the held-out episodes' numbers are none a check gives, or None (cmp34 X1: a
-    finite 1e160 overflowed the recomputed t interval, a traceback)."""
+def _episodes_error(eps: dict, blocks: object) -> str | None:
+    """Why the held-out episodes' numbers are none a check gives, or None: each a number (not
+    text, not true/false), a symbolic distance a whole count of goal pairs from 0 to the
+    largest of ``blocks``, a movement penalty not negative (cmp34 X3: '0', false, a distance
+    of -3 or 0.5 and a penalty of -1 were tabled, as their recomputed statistics agreed), and
+    none past 1e9 in size (cmp34 X1: a finite 1e160 overflowed the t interval)."""
+    top = max(blocks) if isinstance(blocks, list) and blocks and all(
+        type(b) is int for b in blocks) else limits.MAX_BLOCKS
     for w in ("compiled", "tuned"):
         for k in ("symbolic_distance", "movement_penalty"):
             for p, row in enumerate(eps[w][k]):
+                if not isinstance(row, list):
+                    return f"heldout.episodes.{w}.{k}[{p}] is {show(row)}, not a problem's episodes"
                 for n, x in enumerate(row):
-                    if isinstance(x, (int, float)) and abs(x) > limits.MAX_RESULT_MAGNITUDE:
-                        return (f"heldout.episodes.{w}.{k}[{p}][{n}] = {show(x)} is past "
-                                f"{limits.MAX_RESULT_MAGNITUDE:g} in size: no episode's figure")
+                    where = f"heldout.episodes.{w}.{k}[{p}][{n}] = {show(x)}"
+                    if type(x) not in (int, float):
+                        return f"{where} is not a number"
+                    if abs(x) > limits.MAX_RESULT_MAGNITUDE:
+                        return (f"{where} is past {limits.MAX_RESULT_MAGNITUDE:g} in size: no "
+                                "episode's figure")
+                    if k == "symbolic_distance" and not (0 <= x <= top and x == int(x)):
+                        return (f"{where} is not a symbolic distance (a whole count of goal "
+                                f"pairs, 0 to {top})")
+                    if k == "movement_penalty" and x < 0:
+                        return f"{where} is not a movement penalty (one below 0)"
     return None
 
 
