@@ -185,3 +185,30 @@ def test_x3_distances_up_to_the_blocks_are_tabled(runs, tmp_path):
     eps = json.loads((run / "summary.json").read_text())["heldout"]["episodes"]
     noisy = [row_[1] for row_ in eps["tuned"]["symbolic_distance"]]
     assert row["symbolic_distance"]["tuned"] == pytest.approx(sum(noisy) / len(noisy))
+
+
+# X4: tune-table read a run's summary.json and config.json last-wins: a key given twice
+# ({"seed": 5, ..., "seed": 0}, two "lr" in config.json) was tabled as the last one said,
+# where a problem file and every record line refuse one (two readers could read one file
+# two ways).
+
+def test_x4_a_summary_key_given_twice_is_refused(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "twice")
+    text = (run / "summary.json").read_text()
+    (run / "summary.json").write_text(text.replace("{", '{"seed": 5, ', 1))
+    _table_error(run, needles=("summary.json: not a readable summary (a key given twice",))
+    inner = text.replace('"heldout": {', '"heldout": {"seconds": 1e9, ', 1)  # nested too
+    (run / "summary.json").write_text(inner)
+    _table_error(run, needles=("a key given twice",))
+    # a repeat's summary is read by the same rule
+    rep = _copy(runs["rep"], tmp_path / "rep")
+    path = rep / "repeat-1" / "summary.json"
+    path.write_text(path.read_text().replace("{", '{"format": "x", ', 1))
+    _table_error(rep, needles=("repeat-1/summary.json", "a key given twice"))
+
+
+def test_x4_a_config_key_given_twice_is_refused(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "cfg")
+    text = (run / "config.json").read_text()
+    (run / "config.json").write_text(text.replace("{", '{\n "lr": 0.5,', 1))
+    _table_error(run, needles=("config.json gives a key twice",))

@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 
 from neurovm import limits
-from neurovm.atomic import refuse_special
+from neurovm.atomic import KeyGivenTwice, loads_record, refuse_special
 from neurovm.errors import NeurovmError, escaped_bytes, one_line, show, show_path
 from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: its callers)
     REPEAT,
@@ -112,8 +112,10 @@ def _config_file_error(run: Path, summary: dict) -> str | None:
     if not path.exists() or not isinstance(summary.get("config"), dict):
         return None
     refuse_special(path, "a training run's configuration")  # (fuzz17 A4: a FIFO waited on)
-    try:
-        written = json.loads(path.read_text(encoding="utf-8"))
+    try:  # (cmp34 X4: a key given twice was read last-wins)
+        written = loads_record(path.read_text(encoding="utf-8"))
+    except KeyGivenTwice:
+        return "its run's config.json gives a key twice (which one holds?)"
     except (OSError, ValueError, RecursionError):
         return "its run's config.json is not readable JSON"
     if not isinstance(written, dict):
@@ -308,14 +310,17 @@ def _figure_rows(path: Path) -> list[dict]:
 
 def _read(path: Path) -> dict:
     refuse_special(path, "a training summary")
-    try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
+    try:  # a key given twice is refused, as in a problem file or a record (cmp34 X4)
+        summary = loads_record(path.read_text(encoding="utf-8"))
         if not isinstance(summary, dict):
             raise NeurovmError(f"{path}: not a training summary (a JSON object expected, got "
                                f"{type(summary).__name__})")
         bad = _first_nonfinite(summary)
     except RecursionError:  # (fuzz17 A1: arrays nested 200,000 deep)
         raise NeurovmError(f"{path}: not a readable summary (nested too deeply)") from None
+    except KeyGivenTwice:
+        raise NeurovmError(f"{show_path(path)}: not a readable summary (a key given twice: "
+                           "which one holds?)") from None
     except (OSError, ValueError) as e:
         raise NeurovmError(f"{path}: not a readable summary ({e})") from None
     if bad is not None:
