@@ -170,12 +170,15 @@ def summary_error(s: dict) -> str | None:
     # (cmp34 X2: a check that was no mapping, or lacked its episodes, was tabled unchecked:
     # a row of dashes, or statistics edited at will)
     if not isinstance(h, dict):
-        return f"heldout {show(h)} is not a held-out check (its figures and episodes)"
+        return (f"heldout {show(h)} is not a held-out check (its figures and episodes), so "
+                "this is not a training run's summary")
     if not cfg.get("heldout_problems"):
-        return f"heldout is there, though the run's heldout_problems is {show(cfg.get('heldout_problems'))}"
+        return (f"heldout is there, though the run's heldout_problems is "
+                f"{show(cfg.get('heldout_problems'))}, so this is not a training run's summary")
     if not isinstance(h.get("episodes"), dict):
         return (f"heldout.episodes is {'missing' if 'episodes' not in h else show(h['episodes'])}"
-                ": the check's statistics cannot be recomputed from its episodes")
+                " (the check's statistics cannot be recomputed), so this is not a training "
+                "run's summary")
     from neurovm.experiments.heldout import HELDOUT_SEED
 
     if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
