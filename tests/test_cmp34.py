@@ -212,3 +212,48 @@ def test_x4_a_config_key_given_twice_is_refused(runs, tmp_path):
     text = (run / "config.json").read_text()
     (run / "config.json").write_text(text.replace("{", '{\n "lr": 0.5,', 1))
     _table_error(run, needles=("config.json gives a key twice",))
+
+
+# X5: a summary's training figures were checked against its metrics.csv by one number, the
+# last mean reward, and only when `last_iteration` was there: a summary without it, or with
+# its other figures (mean distance, motions, ...) edited, and a `training_seconds` (the
+# table's wall time, which a run sums from its metrics rows) set to any duration were
+# tabled. Now the whole last row and the seconds must be its metrics.csv's.
+
+@pytest.mark.parametrize("edit,needle", [
+    (lambda s: s["last_iteration"].__setitem__("mean_symbolic_distance", 0.25),
+     "the last iteration's mean symbolic distance differs"),
+    (lambda s: s["last_iteration"].__setitem__("motions", 99.0),
+     "the last iteration's motions differs"),
+    (lambda s: s["last_iteration"].pop("motions"), "the last iteration's motions differs"),
+    (lambda s: s["last_iteration"].__setitem__("grad_cosine_ik", 0.5),
+     "the last iteration's grad cosine ik differs"),
+])
+def test_x5_a_last_iteration_not_its_metrics_row_is_refused(runs, tmp_path, edit, needle):
+    run = _copy(runs["one"], tmp_path / "last")
+    _edit_summary(run, edit)
+    _table_error(run, needles=("metrics.csv and summary.json are of different runs", needle))
+
+
+def test_x5_training_seconds_not_its_metrics_sum_are_refused(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "secs")
+
+    def edit(s):  # wall time 10,000 min, its parts made to agree
+        s["training_seconds"] = 600000.0
+        s["wall_seconds"] = 600000.0 + s["heldout"]["seconds"]
+
+    _edit_summary(run, edit)
+    _table_error(run, needles=("training_seconds 600000.0 is not the sum of its metrics",))
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    s = json.loads((runs["one"] / "summary.json").read_text())
+    assert s["training_seconds"] == pytest.approx(sum(float(r["seconds"]) for r in rows))
+
+
+def test_x5_a_summary_without_its_last_iteration_is_refused(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "nolast")
+    _edit_summary(run, lambda s: s.pop("last_iteration"))
+    _table_error(run, needles=("summary.json: last_iteration is missing",))
+    _edit_summary(run, lambda s: s.__setitem__("last_iteration", [0]))
+    _table_error(run, needles=("last_iteration [0] is not the run's last",))
+    (run / "metrics.csv").unlink()  # without metrics.csv too
+    _table_error(run, needles=("last_iteration [0]",))

@@ -84,6 +84,9 @@ def run_summaries(folder: Path | str) -> list[dict]:
         refuse_in_use(r)
         summary = _read(r / "summary.json")
         why = summary_error(summary) or _config_file_error(r, summary)
+        if why is None and isinstance(summary.get("config"), dict) and \
+                "last_iteration" not in summary:  # (cmp34 X5: its metrics went unchecked)
+            why = "last_iteration is missing (the run's last iteration's figures)"
         if why is not None:
             raise NeurovmError(one_line(f"{show_path(r / 'summary.json')}: {why}"))
         seed = summary.get("seed")
@@ -160,7 +163,9 @@ def summary_error(s: dict) -> str | None:
         if not (isinstance(s.get(key, 0), (int, float)) and s.get(key, 0) >= 0):
             return f"{key} {show(s.get(key))} is not a duration"
     last = s.get("last_iteration")
-    if isinstance(last, dict) and "iteration" in last and last["iteration"] != cfg["iterations"] - 1:
+    if "last_iteration" in s and not (isinstance(last, dict) and "iteration" in last):
+        return f"last_iteration {show(last, 40)} is not the run's last iteration's figures"
+    if isinstance(last, dict) and last["iteration"] != cfg["iterations"] - 1:
         return f"last_iteration.iteration {show(last['iteration'])} is not the run's last"
     h = s.get("heldout")
     if h is None and cfg.get("heldout_problems"):  # (fuzz22 B1: a row of dashes)
@@ -279,12 +284,31 @@ def run_metrics(folder: Path | str, required: bool = True) -> list[list[dict]]:
         if len(rows) != done:
             raise NeurovmError(f"{show_path(r / 'metrics.csv')}: {len(rows)} iterations, where "
                                f"its summary.json says {show(done)}")
-        last = (summary.get("last_iteration") or {}).get("mean_reward")
-        if isinstance(last, float) and rows[-1]["mean_reward"] != last:  # (fuzz16 A3)
+        # (fuzz16 A3: the mean reward; cmp34 X5: every figure of the last row, and the
+        # training seconds the table's wall time adds up, which a run sums from its rows)
+        last = summary.get("last_iteration")
+        if isinstance(last, dict) and (k := next((k for k in sorted({*last, *rows[-1]})
+                                                  if not _same_figure(last.get(k, "missing"),
+                                                                      rows[-1].get(k))), None)):
             raise NeurovmError(f"{show_path(r)}: metrics.csv and summary.json are of different "
-                               "runs (the last iteration's mean reward differs)")
+                               f"runs (the last iteration's {k.replace('_', ' ')} differs)")
+        secs = summary.get("training_seconds")
+        if "seconds" in rows[-1] and isinstance(secs, (int, float)) and not math.isclose(
+                secs, math.fsum(row["seconds"] for row in rows), rel_tol=1e-9, abs_tol=1e-6):
+            raise NeurovmError(f"{show_path(r / 'summary.json')}: training_seconds {show(secs)} "
+                               "is not the sum of its metrics.csv's seconds "
+                               f"({math.fsum(row['seconds'] for row in rows):.6g})")
         out.append(rows)
     return out
+
+
+def _same_figure(saved: object, row: object) -> bool:
+    """A summary's last-iteration figure is its metrics.csv row's (NaN there is null here)."""
+    if isinstance(row, float) and math.isnan(row):
+        return saved is None
+    if type(saved) not in (int, float) or not isinstance(row, (int, float)):
+        return False
+    return math.isclose(saved, row, rel_tol=1e-9, abs_tol=1e-12)
 
 
 def _figure_rows(path: Path) -> list[dict]:
