@@ -13,7 +13,7 @@ import shutil
 
 import pytest
 
-from clihelp import assert_one_line_error, invoke
+from clihelp import assert_one_line_error, invoke, run_subprocess
 
 RUN = ("--iterations", "1", "--problems", "1", "--episodes", "3", "--blocks", "3", "--bases",
        "3", "--heldout-noisy", "1", "--heldout-problems", "2", "--workers", "1")
@@ -257,3 +257,32 @@ def test_x5_a_summary_without_its_last_iteration_is_refused(runs, tmp_path):
     _table_error(run, needles=("last_iteration [0] is not the run's last",))
     (run / "metrics.csv").unlink()  # without metrics.csv too
     _table_error(run, needles=("last_iteration [0]",))
+
+
+# X6: tune-table warns where two configurations' held-out checks met other episodes (other
+# problems, noise or world), but a float64 run beside a float32 one was tabled as a paired
+# comparison without a word, though the NVM's precision gives compiled W(0) other episodes
+# (their joint commands part by about 1e-7 rad, which contacts amplify: the 2-problem check
+# here gave a noisy penalty of 0.165465 against 0.165484), and X7's check of compiled
+# episodes keys on the dtype, so it said nothing either.
+
+def test_x6_runs_of_another_dtype_are_said_to_be_unpaired(runs, tmp_path):
+    import warnings
+
+    from neurovm.experiments.tune_table import RunFolderWarning, tune_table
+
+    f64 = tmp_path / "f64"
+    code, _, err = invoke("train", *RUN, "--dtype", "float64", "--out", str(f64))
+    assert code == 0, err
+    mine = json.loads((f64 / "summary.json").read_text())["heldout"]["episodes"]["compiled"]
+    theirs = json.loads((runs["one"] / "summary.json").read_text())["heldout"]["episodes"]
+    assert mine != theirs["compiled"]  # the oracle: other compiled episodes
+    with pytest.warns(RunFolderWarning, match="one and f64 were checked on different held-out "
+                      "episodes \\(dtype 'float32' and 'float64'\\)"):
+        tune_table([runs["one"], f64])
+    done = run_subprocess("tune-table", str(runs["one"]), str(f64))
+    assert done.returncode == 0, done.stderr
+    assert "(dtype 'float32' and 'float64'): their rows are not a paired" in done.stderr
+    with warnings.catch_warnings():  # one dtype, one check: nothing to say
+        warnings.simplefilter("error")
+        tune_table([runs["one"], runs["rep"]])

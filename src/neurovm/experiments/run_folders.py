@@ -235,8 +235,11 @@ def check_folders(folders: list[Path | str]) -> list[str]:
     return [table_label(f) for f in folders]
 
 
-#: what a held-out check's episodes depend on besides the weights: its problems and noise
-CHECK_SETTINGS = ("heldout_problems", "heldout_noisy", "blocks", "bases", "world", "epsilon")
+#: what a held-out check's episodes depend on besides the weights: its problems and noise,
+#: and the NVM's precision (cmp34 X6: a float64 run's compiled W(0) moves its joints by about
+#: 1e-7 rad from a float32 one's, which contacts amplify: its episodes are other episodes)
+CHECK_SETTINGS = ("heldout_problems", "heldout_noisy", "blocks", "bases", "world", "epsilon",
+                  "dtype")
 
 
 def warn_of_unpaired(labels: list[str], configs: list[dict]) -> None:
@@ -281,7 +284,7 @@ def _warn_of_other_baselines(labels: list[str], entries: list[dict]) -> None:
     seen: dict = {}
     for label, e in zip(labels, entries):
         c = e["config"] if isinstance(e.get("config"), dict) else {}
-        key = json.dumps([c.get(k) for k in (*CHECK_SETTINGS, "dtype")], default=str)
+        key = json.dumps([c.get(k) for k in CHECK_SETTINGS], default=str)
         for r in e["runs"]:
             if (digest := r.get("compiled_episodes_sha256")) is None:
                 continue
