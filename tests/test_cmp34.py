@@ -286,3 +286,43 @@ def test_x6_runs_of_another_dtype_are_said_to_be_unpaired(runs, tmp_path):
     with warnings.catch_warnings():  # one dtype, one check: nothing to say
         warnings.simplefilter("error")
         tune_table([runs["one"], runs["rep"]])
+
+
+# X7: a summary's durations were only checked to be >= 0: a held-out check of 1e300 s (with
+# the wall time made to agree) was tabled as a wall time of 300 digits, where `train
+# --resume` does not take a saved check past a year. Now the check is at most a year and
+# the training and wall seconds at most 100 years.
+
+@pytest.mark.parametrize("field,value,needle", [
+    ("heldout", 1e300, "wall_seconds 1e+300 is not a duration (0 to 100 years)"),
+    ("heldout", 4e7, "heldout.seconds 40000000.0 is not a duration (0 to a year)"),
+    ("training", 1e300, "_seconds 1e+300 is not a duration (0 to 100 years)"),
+])
+def test_x7_durations_no_run_takes_are_refused(runs, tmp_path, field, value, needle):
+    run = _copy(runs["one"], tmp_path / "dur")
+    (run / "metrics.csv").unlink()  # (X5 would catch the training seconds there)
+
+    def edit(s):
+        if field == "heldout":
+            s["heldout"]["seconds"] = value
+        else:
+            s["training_seconds"] = value
+        s["wall_seconds"] = s["training_seconds"] + s["heldout"]["seconds"]
+
+    _edit_summary(run, edit)
+    _table_error(run, needles=(needle,))
+
+
+def test_x7_a_long_run_is_tabled_in_minutes(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "long")
+    (run / "metrics.csv").unlink()
+
+    def edit(s):  # a 60-day run with a day's check
+        s["heldout"]["seconds"] = 86400.0
+        s["training_seconds"] = 60 * 86400.0
+        s["wall_seconds"] = 61 * 86400.0
+
+    _edit_summary(run, edit)
+    code, out, err = invoke("tune-table", str(run))
+    assert code == 0, err
+    assert out.splitlines()[2].endswith(f"| 3 | {61 * 86400 / 60:.1f} |")

@@ -129,6 +129,11 @@ MAX_REPEATS = 100
 #: sums and squares of numbers this size stay far inside a float's range, where a finite
 #: 1e160 overflowed the t interval and 1e308 matplotlib's ticks (cmp34 X1).
 MAX_RESULT_MAGNITUDE = 1e9
+#: The longest a training run's summary may say it took (s), 100 years: no run comes near
+#: (the paper's budget is 31 min here, 10**6 iterations about a year); past it the table's
+#: wall time was a 300-digit cell (cmp34 X7). Its held-out check: a year at most, the rule
+#: ``train --resume`` holds a saved check to (``experiments.train.MAX_CHECK_SECONDS``).
+MAX_RUN_SECONDS = 100 * 365.25 * 24 * 3600.0
 #: ``train --lr``: Adam's step size, in (0, MAX_LR]. Beyond 1 every step leaves the compiled
 #: weights' range (they are within [-2, 2]).
 MAX_LR = 1.0

@@ -159,9 +159,10 @@ def summary_error(s: dict) -> str | None:
         return None
     if s.get("episodes") != per_run:
         return f"episodes {show(s.get('episodes'))} is not iterations x problems x episodes ({per_run})"
-    for key in ("wall_seconds", "training_seconds"):
-        if not (isinstance(s.get(key, 0), (int, float)) and s.get(key, 0) >= 0):
-            return f"{key} {show(s.get(key))} is not a duration"
+    for key in ("wall_seconds", "training_seconds"):  # (cmp34 X7: 1e300 s was tabled)
+        if not (isinstance(s.get(key, 0), (int, float)) and
+                0 <= s.get(key, 0) <= limits.MAX_RUN_SECONDS):
+            return f"{key} {show(s.get(key))} is not a duration (0 to 100 years)"
     last = s.get("last_iteration")
     if "last_iteration" in s and not (isinstance(last, dict) and "iteration" in last):
         return f"last_iteration {show(last, 40)} is not the run's last iteration's figures"
@@ -193,6 +194,10 @@ def summary_error(s: dict) -> str | None:
             wall, sum(parts), rel_tol=1e-9, abs_tol=1e-6):  # (fuzz22 B1: 10000 min shown)
         return (f"wall_seconds {show(wall)} is not training_seconds + heldout.seconds "
                 f"({show(sum(parts))})")
+    from neurovm.experiments.train import MAX_CHECK_SECONDS  # (train imports this module)
+
+    if h.get("seconds", 0) > MAX_CHECK_SECONDS:  # (cmp34 X7: as train --resume holds it)
+        return f"heldout.seconds {show(h['seconds'])} is not a duration (0 to a year)"
     for key in ("iteration", "problems", "noisy_episodes", "bases", "seed"):  # (check15 K3)
         if key in h and type(h[key]) is not int:
             return f"heldout.{key} {show(h[key])} is not a whole number"
