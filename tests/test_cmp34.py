@@ -326,3 +326,63 @@ def test_x7_a_long_run_is_tabled_in_minutes(runs, tmp_path):
     code, out, err = invoke("tune-table", str(run))
     assert code == 0, err
     assert out.splitlines()[2].endswith(f"| 3 | {61 * 86400 / 60:.1f} |")
+
+
+# X8: a run's `config` (in summary.json and config.json alike) was never checked as a
+# training configuration: lr -0.0005, epsilon {}, dtype ['float32'], ppo_epochs -4, world
+# true or a trainable list holding None were tabled, and a config whose `episodes` was no
+# number made the summary check stop there, so held-out statistics edited at will passed.
+# Now a config is held to the rules a checkpoint's is (its fields, then the run's own).
+
+def _edit_config(run, key, value, also=None):
+    def edit(s):
+        s["config"][key] = value
+        if also:
+            also(s)
+
+    _edit_summary(run, edit)
+    cfg = json.loads((run / "config.json").read_text())
+    cfg[key] = value
+    (run / "config.json").write_text(json.dumps(cfg))
+
+
+@pytest.mark.parametrize("key,value,needle", [
+    ("lr", -0.0005, "config lr must be"), ("epsilon", {}, "config epsilon must be"),
+    ("dtype", ["float32"], "config dtype must be one of"),
+    ("ppo_epochs", -4, "config ppo_epochs must be"), ("world", True, "config world"),
+    ("trainable", ["next", None], "config trainable"), ("episodes", {}, "config episodes"),
+    ("workers", -1, "config workers"), ("zzz", 1, "config has unknown key 'zzz'"),
+])
+def test_x8_a_config_no_run_has_is_refused(runs, tmp_path, key, value, needle):
+    run = _copy(runs["one"], tmp_path / "cfg")
+    _edit_config(run, key, value)
+    _table_error(run, needles=("summary.json: " + needle,))
+
+
+def test_x8_an_odd_config_no_longer_hides_edited_statistics(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "hidden")
+    _edit_config(run, "episodes", {}, also=lambda s: s["heldout"]["paired"]["reward"][
+        "difference"].__setitem__("ci_low", 0.5))
+    _table_error(run, needles=("config episodes",))
+    # the same edit with the config a run writes: the statistics are recomputed
+    run = _copy(runs["one"], tmp_path / "plain")
+    _edit_summary(run, lambda s: s["heldout"]["paired"]["reward"]["difference"].__setitem__(
+        "ci_low", 0.5))
+    _table_error(run, needles=("heldout.paired.reward.difference.ci_low is not what",))
+
+
+def test_x8_settings_older_runs_lack_are_their_defaults(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "older")
+    _edit_config(run, "penalty_discount", None)  # as the paper's VPG seed 1 holds it
+    code, _, err = invoke("tune-table", str(run))
+    assert code == 0, err
+    for key in ("world", "freeze_keys"):
+        def drop(s, key=key):
+            s["config"].pop(key)
+
+        _edit_summary(run, drop)
+        cfg = json.loads((run / "config.json").read_text())
+        cfg.pop(key)
+        (run / "config.json").write_text(json.dumps(cfg))
+        code, _, err = invoke("tune-table", str(run))
+        assert code == 0, err

@@ -147,6 +147,8 @@ def summary_error(s: dict) -> str | None:
     cfg = s.get("config")
     if not isinstance(cfg, dict):
         return None
+    if (why := _config_error(cfg)) is not None:
+        return why
     for key in ("seed", "iterations", "episodes"):  # (fuzz15 F18: false, 2.0 were taken)
         if key in s and type(s[key]) is not int:
             return f"{key} {show(s[key])} is not a whole number"
@@ -234,6 +236,28 @@ def summary_error(s: dict) -> str | None:
             return f"heldout.{key} {show(h[key])} is not the run's {ran} {show(cfg.get(ran))}"
     bad = _first_difference(h.get("paired"), again, "heldout.paired")
     return None if bad is None else f"{bad} is not what its episodes give"
+
+
+def _config_error(cfg: dict) -> str | None:
+    """Why a summary's ``config`` is no training configuration, by the rules a checkpoint's
+    is held to (cmp34 X8: lr -0.0005, epsilon {}, dtype ['float32'], a trainable None were
+    tabled, and `episodes` {} skipped every check of the held-out statistics after it)."""
+    from dataclasses import MISSING, fields
+
+    from neurovm.experiments.checkpoint import LATER_KEYS, config_errors
+    from neurovm.experiments.train_config import TrainConfig
+
+    # a setting a run wrote before it existed (missing, or None then) is its default
+    later = {f.name: f.default for f in fields(TrainConfig)
+             if f.name in LATER_KEYS and f.default is not MISSING}
+    cfg = {**cfg, **{k: v for k, v in later.items() if k in cfg and cfg[k] is None}}
+    if errs := config_errors(cfg):
+        return errs[0]
+    try:
+        TrainConfig.from_dict(cfg)
+    except (NeurovmError, TypeError, ValueError) as e:
+        return one_line(f"config: {e}")
+    return None
 
 
 def _episodes_error(eps: dict, blocks: object) -> str | None:
