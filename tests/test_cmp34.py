@@ -21,9 +21,10 @@ RUN = ("--iterations", "1", "--problems", "1", "--episodes", "3", "--blocks", "3
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """A single run (`one`) and a folder of two repeats (`rep`), the smallest there are."""
+    """A single run (`one`, seed 5) and a folder of two repeats (`rep`, seeds 0 and 1), the
+    smallest there are."""
     root = tmp_path_factory.mktemp("cmp34")
-    code, _, err = invoke("train", *RUN, "--out", str(root / "one"))
+    code, _, err = invoke("train", *RUN, "--seed", "5", "--out", str(root / "one"))
     assert code == 0, err
     code, _, err = invoke("train", *RUN, "--repeats", "2", "--out", str(root / "rep"))
     assert code == 0, err
@@ -272,7 +273,7 @@ def test_x6_runs_of_another_dtype_are_said_to_be_unpaired(runs, tmp_path):
     from neurovm.experiments.tune_table import RunFolderWarning, tune_table
 
     f64 = tmp_path / "f64"
-    code, _, err = invoke("train", *RUN, "--dtype", "float64", "--out", str(f64))
+    code, _, err = invoke("train", *RUN, "--seed", "5", "--dtype", "float64", "--out", str(f64))
     assert code == 0, err
     mine = json.loads((f64 / "summary.json").read_text())["heldout"]["episodes"]["compiled"]
     theirs = json.loads((runs["one"] / "summary.json").read_text())["heldout"]["episodes"]
@@ -386,3 +387,34 @@ def test_x8_settings_older_runs_lack_are_their_defaults(runs, tmp_path):
         (run / "config.json").write_text(json.dumps(cfg))
         code, _, err = invoke("tune-table", str(run))
         assert code == 0, err
+
+
+# X9: a run copied into a folder of its own (the same settings and seed: a deterministic run
+# gives it bit for bit) was tabled as a second configuration beside the first, its rows and
+# targets counted twice, where one copied into a repeats folder is refused (a copy?).
+
+def test_x9_one_run_in_two_folders_is_refused(runs, tmp_path):
+    copy = _copy(runs["one"], tmp_path / "again")
+    _table_error(runs["one"], copy,
+                 needles=("one and again both hold a run of one configuration and seed 5",))
+    # a repeat of a repeats folder copied out as a run of its own
+    single = _copy(runs["rep"] / "repeat-1", tmp_path / "single")
+    _table_error(runs["rep"], single, needles=("rep and single", "seed 1"))
+    assert not (tmp_path / "t").exists()
+    _table_error(single, runs["rep"], "--out", tmp_path / "t", needles=("single and rep",))
+    assert not (tmp_path / "t").exists()
+
+
+def test_x9_other_seeds_or_settings_are_other_runs(runs, tmp_path):
+    code, _, err = invoke("tune-table", str(runs["one"]), str(runs["rep"]))  # seeds 5 / 0, 1
+    assert code == 0, err
+    other = tmp_path / "other"
+    code, _, err = invoke("train", *RUN, "--seed", "5", "--lr", "0.001", "--out", str(other))
+    assert code == 0, err
+    code, out, err = invoke("tune-table", str(runs["one"]), str(other), "--json")
+    assert code == 0, err
+    assert [c["runs"][0]["seed"] for c in json.loads(out)["configurations"]] == [5, 5]
+    # where it ran is no setting of the run: a copy with other workers is the same run
+    moved = _copy(runs["one"], tmp_path / "moved")
+    _edit_config(moved, "workers", 2)
+    _table_error(runs["one"], moved, needles=("one run counted twice",))

@@ -146,15 +146,7 @@ def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict])
     of another shape is the table's reading to refuse.)"""
     if not all(isinstance(c, dict) for c in configs):
         return
-    from dataclasses import MISSING, fields
-
-    from neurovm.experiments.train_config import TrainConfig
-
-    # a setting a run wrote before it existed (missing, or None then) is its default
-    # (the paper's VPG seed 1 in benchmarks/results: penalty_discount null)
-    defaults = {f.name: f.default for f in fields(TrainConfig) if f.default is not MISSING}
-    configs = [_one_form({**defaults, **{k: v for k, v in c.items() if v is not None or
-                                         defaults.get(k) is None}}) for c in configs]
+    configs = [normal_config(c) for c in configs]
     for run, cfg in zip(runs[1:], configs[1:]):
         keys = sorted({*configs[0], *cfg} - set(FREE_SETTINGS))
         diff = next((k for k in keys if configs[0].get(k) != cfg.get(k)), None)
@@ -164,6 +156,38 @@ def check_one_configuration(folder: Path, runs: list[Path], configs: list[dict])
                 f"{show(configs[0].get(diff))} and {show_path(run.name)} {diff}="
                 f"{show(cfg.get(diff))}: the runs of one folder are one configuration's "
                 "(other settings: another folder)"))
+
+
+def normal_config(cfg: dict) -> dict:
+    """``cfg`` as this version writes it: a setting a run wrote before it existed (missing,
+    or None then) is its default (the paper's VPG seed 1 in benchmarks/results:
+    penalty_discount null), and the settings of one form in it (:func:`_one_form`)."""
+    from dataclasses import MISSING, fields
+
+    from neurovm.experiments.train_config import TrainConfig
+
+    defaults = {f.name: f.default for f in fields(TrainConfig) if f.default is not MISSING}
+    return _one_form({**defaults, **{k: v for k, v in cfg.items() if v is not None or
+                                     defaults.get(k) is None}})
+
+
+def refuse_one_run_twice(labels: list[str], entries: list[dict]) -> None:
+    """One line where two configurations' folders hold one run: the same settings (but how
+    or where it ran) and the same seed, which a deterministic run gives bit for bit (cmp34
+    X9: a copied run in a folder of its own was tabled as a second configuration)."""
+    seen: dict[str, tuple[str, object]] = {}
+    for label, e in zip(labels, entries):
+        if not isinstance(e.get("config"), dict):
+            continue
+        cfg = {k: v for k, v in normal_config(e["config"]).items()
+               if k not in FREE_SETTINGS or k == "seed"}
+        for r in e["runs"]:
+            key = json.dumps({**cfg, "seed": r.get("seed")}, sort_keys=True, default=str)
+            if key in seen and seen[key][0] != label:
+                raise NeurovmError(one_line(
+                    f"{seen[key][0]} and {label} both hold a run of one configuration and seed "
+                    f"{show(r.get('seed'))}: one run counted twice (a copy?): give one"))
+            seen.setdefault(key, (label, r.get("seed")))
 
 
 def _one_form(cfg: dict) -> dict:

@@ -29,6 +29,7 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
     check_record,
     figure_name,
     refuse_in_use,
+    refuse_one_run_twice,
     table_warnings,
 )
 
@@ -470,11 +471,12 @@ def tune_table(folders: list[Path | str], figures: dict | None = None) -> dict:
             raise NeurovmError(f"{show_path(f)}: a summary.json there is not a training run's "
                                f"summary ({why})") from None
         configs.append(entry)
-    table_warnings(labels, configs)  # (tune33 X3, X6)
     for f in folders:  # the summaries first, then the metrics
         rows = run_metrics(f, required=figures is not None)
         if figures is not None:
             figures[figure_name(f)] = rows
+    refuse_one_run_twice(labels, configs)  # (cmp34 X9; every file read and checked first)
+    table_warnings(labels, configs)  # (tune33 X3, X6)
     return {"format": TABLE_FORMAT, "configurations": configs}
 
 
