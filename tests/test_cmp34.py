@@ -418,3 +418,33 @@ def test_x9_other_seeds_or_settings_are_other_runs(runs, tmp_path):
     moved = _copy(runs["one"], tmp_path / "moved")
     _edit_config(moved, "workers", 2)
     _table_error(runs["one"], moved, needles=("one run counted twice",))
+
+
+# Not a family (it passed before): the table's statistics against a hand computation on the
+# two-problem check, and the target counts of a repeats folder against its rows.
+
+def test_the_table_statistics_are_a_hand_computation(runs):
+    import math
+
+    code, out, err = invoke("tune-table", str(runs["rep"]), "--json")
+    assert code == 0, err
+    conf = json.loads(out)["configurations"][0]
+    for r, row in enumerate(conf["runs"]):
+        s = json.loads((runs["rep"] / f"repeat-{r}" / "summary.json").read_text())
+        eps = s["heldout"]["episodes"]
+
+        def reward(w, p, eps=eps):  # the noisy episodes' mean reward of problem p
+            d, m = eps[w]["symbolic_distance"][p][1:], eps[w]["movement_penalty"][p][1:]
+            return -sum(a + b for a, b in zip(d, m)) / len(d)
+
+        diffs = [reward("tuned", p) - reward("compiled", p) for p in range(2)]
+        mean = sum(diffs) / 2
+        se = abs(diffs[0] - diffs[1]) / math.sqrt(2) / math.sqrt(2)  # sd / sqrt(n), n = 2
+        assert row["reward"]["mean"] == pytest.approx(mean, abs=1e-12)
+        assert row["reward"]["ci_low"] == pytest.approx(mean - 12.706 * se, abs=1e-9)
+        assert row["reward"]["ci_high"] == pytest.approx(mean + 12.706 * se, abs=1e-9)
+        assert row["targets"]["reward"] == (mean - 12.706 * se > 0)
+    met = conf["targets_met"]
+    for t in ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty"):
+        assert met[t] == sum(bool(row["targets"][t]) for row in conf["runs"])
+    assert met["all"] == sum(all(row["targets"].values()) for row in conf["runs"])
