@@ -448,3 +448,25 @@ def test_the_table_statistics_are_a_hand_computation(runs):
     for t in ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty"):
         assert met[t] == sum(bool(row["targets"][t]) for row in conf["runs"])
     assert met["all"] == sum(all(row["targets"].values()) for row in conf["runs"])
+
+
+# X10: a held-out check was checked field by field only for the fields it had: one without
+# its `seconds`, `iteration`, `seed`, `bases`, `blocks`, `problems` or `noisy_episodes` was
+# tabled, the checks those fields carry (the run's last iteration, the check's seed, the
+# run's bases) passed over. Now every field a run writes must be there (but
+# machine_did_not_halt, which runs before tune33 X6 lack).
+
+@pytest.mark.parametrize("key", ["seconds", "iteration", "seed", "bases", "blocks",
+                                 "problems", "noisy_episodes", "paired"])
+def test_x10_a_held_out_check_lacking_a_field_is_refused(runs, tmp_path, key):
+    run = _copy(runs["one"], tmp_path / "lack")
+    _edit_summary(run, lambda s: s["heldout"].pop(key))
+    _table_error(run, needles=(f"heldout lacks '{key}'",))
+
+
+def test_x10_a_check_of_an_older_run_without_its_halt_counts_is_tabled(runs, tmp_path):
+    run = _copy(runs["one"], tmp_path / "older")
+    _edit_summary(run, lambda s: s["heldout"].pop("machine_did_not_halt"))
+    code, out, err = invoke("tune-table", str(run), "--json")
+    assert code == 0, err
+    assert json.loads(out)["configurations"][0]["runs"][0]["machine_did_not_halt"] == {}

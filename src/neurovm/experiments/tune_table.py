@@ -35,6 +35,10 @@ from neurovm.experiments.run_folders import (  # noqa: F401 (RunFolderWarning: i
 
 TABLE_FORMAT = "neurovm-tune-table-1"
 RUN_FORMAT = "neurovm-train-summary-1"
+#: what every held-out check of a run's summary holds (``heldout.heldout_check``'s keys but
+#: ``machine_did_not_halt``, which runs before tune33 X6 lack)
+HELD_OUT_KEYS = ("iteration", "problems", "noisy_episodes", "blocks", "bases", "seed",
+                 "paired", "episodes", "seconds")
 TARGETS = ("reward", "distance_halved", "noiseless_distance", "noiseless_penalty")
 FIGURE_COLUMNS = ("mean_reward", "mean_symbolic_distance")  # of metrics.csv: Figure 14
 
@@ -188,6 +192,11 @@ def summary_error(s: dict) -> str | None:
         return (f"heldout.episodes is {'missing' if 'episodes' not in h else show(h['episodes'])}"
                 " (the check's statistics cannot be recomputed), so this is not a training "
                 "run's summary")
+    # (cmp34 X10: a check without its seconds, iteration, seed, bases or blocks was tabled,
+    # the checks of those fields passed over; machine_did_not_halt came later: optional)
+    if (gone := next((k for k in HELD_OUT_KEYS if k not in h), None)) is not None:
+        return (f"heldout lacks {show(gone)}, which every held-out check a run writes holds, "
+                "so this is not a training run's summary")
     from neurovm.experiments.heldout import HELDOUT_SEED
 
     if not (isinstance(h.get("seconds", 0), (int, float)) and h.get("seconds", 0) >= 0):
