@@ -470,3 +470,41 @@ def test_x10_a_check_of_an_older_run_without_its_halt_counts_is_tabled(runs, tmp
     code, out, err = invoke("tune-table", str(run), "--json")
     assert code == 0, err
     assert json.loads(out)["configurations"][0]["runs"][0]["machine_did_not_halt"] == {}
+
+
+# X11: `evaluate --json` named its `world` only where it was not the default, and the text
+# named none: a checkpoint trained in the hard world, evaluated with `--world default`, read
+# exactly as one evaluated in its own world. Now the JSON holds `trained_world` (the
+# checkpoint's) beside `world` (what the episodes ran in; absent, as before, for the
+# default), and the text names a world that is not the default or not the checkpoint's.
+
+def test_x11_evaluate_says_which_world_it_ran(tmp_path):
+    hard = tmp_path / "hard"
+    code, _, err = invoke("train", *RUN, "--world", "hard", "--out", str(hard))
+    assert code == 0, err
+    ckpt = str(hard / "checkpoint.pt")
+    spec = "servo_bias=0.04,grip_bias=0.025"
+    for flags, ran in (((), spec), (("--world", "default"), "default")):
+        code, out, err = invoke("evaluate", ckpt, "--problems", "1", "--workers", "1",
+                                "--json", *flags)
+        assert code == 0, err
+        res = json.loads(out)
+        assert (res.get("world", "default"), res["trained_world"]) == (ran, spec)
+    code, _, err = invoke("evaluate", ckpt, "--problems", "1", "--workers", "1",
+                          "--world", "default")
+    assert code == 0, err
+    assert f"  world: default (the checkpoint's is {spec})" in err
+    code, _, err = invoke("evaluate", ckpt, "--problems", "1", "--workers", "1")
+    assert code == 0, err
+    assert f"  world: {spec} (the checkpoint's)" in err
+
+
+def test_x11_a_default_world_checkpoint_says_nothing_more(runs):
+    code, out, err = invoke("evaluate", str(runs["one"] / "checkpoint.pt"), "--problems", "1",
+                            "--workers", "1", "--json")
+    assert code == 0, err
+    res = json.loads(out)
+    assert "world" not in res and res["trained_world"] == "default"  # (absent: the default)
+    code, _, err = invoke("evaluate", str(runs["one"] / "checkpoint.pt"), "--problems", "1",
+                          "--workers", "1")
+    assert code == 0 and "world:" not in err, err

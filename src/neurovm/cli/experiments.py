@@ -165,6 +165,10 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
     blocks = ", ".join(map(str, res["blocks"]))  # (expl31 X6: "[3, 5] blocks", a list)
     say(f"{counted(problems, 'held-out problem')}, {blocks} blocks on {res['bases']} bases, "
         f"after {counted(res['iterations_trained'], 'iteration')}:")  # (expl31 X8: 1 ...s)
+    ran, trained = res.get("world", "default"), res.get("trained_world", "default")
+    if ran != "default" or ran != trained:  # (cmp34 X11)
+        said = "the checkpoint's" if ran == trained else f"the checkpoint's is {trained}"
+        say(f"  world: {ran} ({said})")
     if seen := res.get("trained_on"):  # (tune33 X4)
         say(f"  {seen} of the {problems} were training problems of the run too: not held out "
             "(a small problem space; train's own held-out check never meets one)")

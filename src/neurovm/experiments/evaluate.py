@@ -90,8 +90,11 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
                  "problems": problems, "blocks": list(blocks), "bases": bases, "seed": seed,
                  "noisy_episodes": noisy}
     out["trained_on"] = trained_on(cfg, int(ckpt["iteration"]), probs)  # (tune33 X4)
-    if not world.is_default:
+    if not world.is_default:  # the world the episodes ran in (absent: the default)
         out["world"] = world.spec
+    # and the checkpoint's (cmp34 X11: a hard-world checkpoint run with --world default read
+    # exactly as one run in its own world, and the text named no world at all)
+    out["trained_world"] = parse_world(cfg.get("world", "default")).spec
     for name, weights in (("compiled", ckpt["initial"]), ("tuned", ckpt["weights"])):
         out[name] = evaluate_weights(weights, probs, seed, noisy, float(cfg["epsilon"]),
                                      cfg["dtype"], workers=workers, backend=backend,
