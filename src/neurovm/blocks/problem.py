@@ -33,42 +33,18 @@ from neurovm.blocks.distance import (
     symbolic_distance_of_pairs,
 )
 from neurovm.blocks.problem_json import read_json
+from neurovm.blocks.problem_json import show_value as _show
 from neurovm.blocks.text import format_problem, format_towers
 from neurovm.blocks.vocabulary import DEFAULT_BASES, MAX_HEIGHT, block_name, block_number
-from neurovm.errors import NeurovmError, counted, show, show_path
+from neurovm.errors import NeurovmError, counted, show_path
 
 Towers = tuple[tuple[str, ...], ...]
 
 DEFAULT_MAX_HEIGHT = MAX_HEIGHT
 _KEYS = ("bases", "max_height", "start", "goal")
-_SHOW_LIMIT = 40  # characters of an offending value quoted in a message
 
 
 # --------------------------------------------------------------------------- messages
-
-
-def _show(value: Any) -> str:
-    """A short rendering of an offending value for a one-line message."""
-    if isinstance(value, str):
-        text = repr(value)
-    else:
-        try:
-            text = json.dumps(value)
-        except (TypeError, ValueError):
-            text = show(value, 10 * _SHOW_LIMIT)
-        except RecursionError:  # (prob34 X1: a value nested past the recursion limit)
-            return _nested_prefix(value)
-    text = " ".join(text.split())  # never let a value break the message over lines
-    return text if len(text) <= _SHOW_LIMIT else text[: _SHOW_LIMIT - 3] + "..."
-
-
-def _nested_prefix(value: Any) -> str:
-    """The opening brackets of a deeply nested list or object, cut as :func:`_show` cuts."""
-    opening = []
-    while isinstance(value, (list, tuple, Mapping)) and value and len(opening) < _SHOW_LIMIT:
-        opening.append("{" if isinstance(value, Mapping) else "[")
-        value = next(iter(value.values())) if isinstance(value, Mapping) else value[0]
-    return "".join(opening)[: _SHOW_LIMIT - 3] + "..."
 
 
 def _block_range(n: int) -> str:

@@ -12,11 +12,14 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping
 from typing import Any
 
 from neurovm import limits
 from neurovm.atomic import read_at_most
-from neurovm.errors import NeurovmError, show_path
+from neurovm.errors import NeurovmError, show, show_path
+
+SHOW_LIMIT = 40  # characters of an offending value quoted in a message
 
 
 class _StrictJsonError(ValueError):
@@ -101,3 +104,28 @@ def read_json(path: str | os.PathLike[str]) -> Any:
     if _nested_too_deeply(value, limits.MAX_JSON_DEPTH):  # (prob34 X1: a message naming a
         raise _too_deep(name)  # value some levels under json's limit could not render it)
     return value
+
+
+def show_value(value: Any) -> str:
+    """A short rendering of an offending value for a one-line message (of at most
+    :data:`SHOW_LIMIT` characters)."""
+    if isinstance(value, str):
+        text = repr(value)
+    else:
+        try:
+            text = json.dumps(value)
+        except (TypeError, ValueError):
+            text = show(value, 10 * SHOW_LIMIT)
+        except RecursionError:  # (prob34 X1: a value nested past the recursion limit)
+            return _nested_prefix(value)
+    text = " ".join(text.split())  # never let a value break the message over lines
+    return text if len(text) <= SHOW_LIMIT else text[: SHOW_LIMIT - 3] + "..."
+
+
+def _nested_prefix(value: Any) -> str:
+    """The opening brackets of a deeply nested list or object, cut as :func:`show_value` cuts."""
+    opening = []
+    while isinstance(value, (list, tuple, Mapping)) and value and len(opening) < SHOW_LIMIT:
+        opening.append("{" if isinstance(value, Mapping) else "[")
+        value = next(iter(value.values())) if isinstance(value, Mapping) else value[0]
+    return "".join(opening)[: SHOW_LIMIT - 3] + "..."
