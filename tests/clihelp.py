@@ -99,3 +99,27 @@ def countdown_program(neurons: int) -> str:
             + f".memory dec n0 nil\n.codec num random {neurons}\n"
             "main:\n    put num n9\nloop:\n    cmp num nil\n    jeq done\n    recall dec\n"
             "    jmp loop\ndone:\n    halt\n")
+
+
+def tuned_checkpoint(tmp_path: Path, tuned: dict, trainable: tuple[str, ...],
+                     bases: int = 3) -> Path:
+    """A complete checkpoint of one iteration (what explain and evaluate check) on ``bases``
+    bases, its weights ``tuned`` (connection -> array or tensor), at ``tmp_path/ck.pt``."""
+    import torch
+
+    from neurovm.experiments.checkpoint import new_state, save_checkpoint
+    from neurovm.experiments.train import TrainConfig, network
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=bases,
+                      trainable=trainable)
+    state = new_state(cfg, network(bases, "float32"))
+    for p in state.params.values():
+        p.grad = torch.zeros_like(p)
+    state.optimizer.step()  # an optimizer state as a real iteration leaves it
+    state.iteration = 1
+    with torch.no_grad():
+        for name, w in tuned.items():
+            state.params[name].copy_(torch.as_tensor(w).float())
+    path = tmp_path / "ck.pt"
+    save_checkpoint(path, state)
+    return path

@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from clihelp import invoke
+from clihelp import invoke, tuned_checkpoint
 
 FAIL = {"bases": 7,
         "start": [["b0", "b2", "b4"], [], ["b3"], [], ["b1"], [], []],
@@ -136,26 +136,7 @@ def test_bench_text_shows_the_compile_figures_as_text(monkeypatch) -> None:
     assert json.loads(out)["compile"][1] == {"addresses": 1000, "compile_s": 0.174}
 
 
-def _checkpoint(tmp_path, tuned: dict, trainable: tuple[str, ...]):
-    """A complete 3-base checkpoint (what explain checks) holding the ``tuned`` weights."""
-    import torch
-
-    from neurovm.experiments.checkpoint import new_state, save_checkpoint
-    from neurovm.experiments.train import TrainConfig, network
-
-    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=3,
-                      trainable=trainable)
-    state = new_state(cfg, network(3, "float32"))
-    for p in state.params.values():
-        p.grad = torch.zeros_like(p)
-    state.optimizer.step()
-    state.iteration = 1
-    with torch.no_grad():
-        for name, w in tuned.items():
-            state.params[name].copy_(w.float())
-    path = tmp_path / "ck.pt"
-    save_checkpoint(path, state)
-    return path
+_checkpoint = tuned_checkpoint  # (tests/clihelp.py)
 
 
 def test_explain_calls_no_change_a_direction(tmp_path) -> None:

@@ -11,6 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from clihelp import assert_one_line_error
+
 SMALL = {"bases": 2, "start": [["b0"], []], "goal": [[], ["b0"]]}
 
 
@@ -20,10 +22,7 @@ def neurovm(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 
 
 def one_error_line(p: subprocess.CompletedProcess) -> str:
-    assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr
-    return lines[0]
+    return assert_one_line_error(p.returncode, p.stderr)
 
 
 @pytest.fixture

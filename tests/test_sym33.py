@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from clihelp import invoke
+from clihelp import invoke, tuned_checkpoint
 
 
 def _compiled():
@@ -49,26 +49,7 @@ def test_explain_associations_refuses_bad_arguments_by_name() -> None:
     assert len(rep["largest_association_changes"]) == 3
 
 
-def _checkpoint(tmp_path, tuned: dict, trainable: tuple[str, ...], bases: int = 3):
-    """A whole checkpoint of one iteration (what explain checks) holding ``tuned``."""
-    import torch
-
-    from neurovm.experiments.checkpoint import new_state, save_checkpoint
-    from neurovm.experiments.train import TrainConfig, network
-
-    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(3,), bases=bases,
-                      trainable=trainable)
-    state = new_state(cfg, network(bases, "float32"))
-    for p in state.params.values():
-        p.grad = torch.zeros_like(p)
-    state.optimizer.step()
-    state.iteration = 1
-    with torch.no_grad():
-        for name, w in tuned.items():
-            state.params[name].copy_(torch.as_tensor(w).float())
-    path = tmp_path / "ck.pt"
-    save_checkpoint(path, state)
-    return path
+_checkpoint = tuned_checkpoint  # (tests/clihelp.py)
 
 
 def _key_lines(out: str, name: str) -> list[str]:
