@@ -96,9 +96,9 @@ def check_out_file(path: str | os.PathLike[str], suffixes: tuple[str, ...],
         raise NeurovmError(f"{where}: is not a regular file (a FIFO, socket or device); "
                            "name a file")  # link to one, was replaced after the work)
     try:  # (rec33 X5: an immutable or read-only file there was found after the episode)
-        refuse_unwritable(p)
+        refuse_unwritable(p, option)
     except NeurovmError as e:
-        raise NeurovmError(f"{option} {e}".replace("another --out", f"another {option}")) from None
+        raise NeurovmError(f"{option} {e}") from None
     return p
 
 
@@ -139,10 +139,10 @@ def check_written_files(out: Path, files: tuple[str, ...] = (),
             refuse_unwritable(q)  # (fuzz16 B7: an immutable figure, found after the work)
 
 
-def refuse_unwritable(path: Path) -> None:
+def refuse_unwritable(path: Path, option: str = "--out") -> None:
     """One line (NeurovmError) where a file a run will replace cannot be written (immutable,
     or read-only for this user), or where its name is longer than the file system takes:
-    found before the run's work, not after."""
+    found before the run's work, not after. ``option`` is the flag that named it."""
     limit = 255
     with contextlib.suppress(OSError, ValueError):
         limit = os.pathconf(path.parent if path.parent.exists() else ".", "PC_NAME_MAX")
@@ -154,7 +154,7 @@ def refuse_unwritable(path: Path) -> None:
             os.close(os.open(path, os.O_WRONLY | os.O_APPEND))
         except OSError as e:
             raise NeurovmError(f"{show_path(path)}: cannot write: {e.strerror or e} (a file this "
-                               "run replaces): make it writable, or use another --out") from None
+                               f"run replaces): make it writable, or use another {option}") from None
     real = Path(os.path.realpath(path)) if path.is_symlink() else None  # written through it
     if real is not None and not real.parent.is_dir():  # (fuzz26 A5: a dangling link)
         raise NeurovmError(f"{show_path(path)}: cannot write: a symbolic link to "

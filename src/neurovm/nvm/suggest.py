@@ -48,9 +48,13 @@ def more_neurons(compiled, layer: str | tuple[str, ...], passes, what: str) -> s
     factor = working_factor(compiled, layer, passes)
     if factor is None:
         return " (.codec REGISTER random SIZE|xFACTOR)"
-    names = ", ".join(f".codec {n} random x{factor}" for n in (
-        (layer,) if isinstance(layer, str) else layer))
-    return f" ({names}: {what} there, on seed {compiled.seed})"
+    return _named((layer,) if isinstance(layer, str) else layer, factor, what, compiled.seed)
+
+
+def _named(layers, factor: int, what: str, seed: int) -> str:
+    """`` (.codec A random xF, .codec B random xF: WHAT there, on seed S)``."""
+    names = ", ".join(f".codec {n} random x{factor}" for n in layers)
+    return f" ({names}: {what} there, on seed {seed})"
 
 
 def compare_hint(compiled, site: str, min_margin: float, drifted: bool) -> str:
@@ -68,9 +72,8 @@ def compare_hint(compiled, site: str, min_margin: float, drifted: bool) -> str:
                   if r in compiled.codecs and compiled.codecs[r].kind == "random")
     factor = working_factor(compiled, sides, passes) if sides else None
     if factor is not None:
-        names = ", ".join(f".codec {r} random x{factor}" for r in sides)
-        return (f" ({names}: every `cmp` answers with a margin of {min_margin} or more there,"
-                f" on seed {compiled.seed})")
+        return _named(sides, factor, f"every `cmp` answers with a margin of {min_margin} or "
+                      "more", compiled.seed)
     per = min((compiled.codecs[r].size / len(compiled.codecs[r].symbols) for r in sides),
               default=0.0)
     least = "16 or more" if per < 16 else f"more than {per:.3g}"
