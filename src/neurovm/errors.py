@@ -11,6 +11,11 @@ class NeurovmError(Exception):
     """A user-caused error: bad program, bad problem file, codec too small, bad flag value."""
 
 
+class ProblemWarning(UserWarning):
+    """A problem a command takes but the restacking program cannot solve (e.g. drawn by
+    ``render``); the CLI prints it on one line, ``neurovm: warning: ...``."""
+
+
 # --------------------------------------------------------------------------- one-line text
 # Messages quote what the user gave them; these keep every quote on one short line.
 

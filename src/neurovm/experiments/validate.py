@@ -143,6 +143,16 @@ def run_trial(seed: int, blocks: int, index: int, problem_json: dict,
     return rec
 
 
+def _distances(blocks: str, g: dict) -> str:
+    """'3: NVM 0.10±0.02 RVM 0.00±0.00'; one trial has no standard error to show."""
+    if g["completed"] == 1:
+        return (f"{blocks} (1 trial, no s.e.): NVM {g['nvm']['symbolic_distance_mean']:.2f}"
+                f" RVM {g['rvm']['symbolic_distance_mean']:.2f}")
+    return (f"{blocks}: " + " ".join(
+        f"{m.upper()} {g[m]['symbolic_distance_mean']:.2f}±{g[m]['symbolic_distance_se']:.2f}"
+        for m in ("nvm", "rvm")))
+
+
 def summarize_group(records: list[dict]) -> dict:
     """Figures of one group of trial records (a block count, or all)."""
     ok = [r for r in records if not r.get("error")]
@@ -165,7 +175,8 @@ def summarize_group(records: list[dict]) -> dict:
             "seconds_mean": mean(secs),
             "network_seconds_mean": mean(net),
             "symbolic_distance_mean": mean(dist),
-            "symbolic_distance_se": standard_error(dist),
+            # one trial has no standard error (null, not 0)
+            "symbolic_distance_se": standard_error(dist) if len(dist) > 1 else None,
             "symbolic_error_fraction": (sum(1 for d in dist if d > 0) / len(dist)) if dist else None,
             "movement_penalty_mean": mean(pen),
             "physics_steps_mean": mean(steps),
@@ -226,11 +237,7 @@ def human_summary(s: dict) -> str:
             f"{_hz(r['clock_rate_hz'])} with physics; NVM {_hz(n['network_clock_rate_hz'])} "
             f"alone, {_hz(n['clock_rate_hz'])} with physics."
         )
-        dist = "; ".join(
-            f"{b}: NVM {g['nvm']['symbolic_distance_mean']:.2f}±{g['nvm']['symbolic_distance_se']:.2f}"
-            f" RVM {g['rvm']['symbolic_distance_mean']:.2f}±{g['rvm']['symbolic_distance_se']:.2f}"
-            for b, g in s["by_blocks"].items() if g["completed"]
-        )
+        dist = "; ".join(_distances(b, g) for b, g in s["by_blocks"].items() if g["completed"])
         parts.append(f" Symbolic distance by block count (mean ± s.e.) {dist}.")
     if s.get("world"):
         parts.append(f" World: {s['world']}.")

@@ -90,8 +90,8 @@ def _check_distinct_codes(compiled, random: set[str], strict: bool) -> None:
         if (same := same_codes(cd)) is None:
             continue
         i, j = same
-        text = (f"{compiled.program.source_file}: layer {name!r} ({cd.size} random neurons, "
-                f"{len(cd.symbols)} symbols) is too small: symbols {cd.symbols[i]!r} and "
+        text = (f"{compiled.program.source_file}: layer {name!r} ({cd.described()}) is too "
+                f"small: symbols {cd.symbols[i]!r} and "
                 f"{cd.symbols[j]!r} drew the same random code, and the network reads one as the"
                 " other; give it more neurons" + more_neurons(compiled, name, lambda c2, n=name: (
                     same_codes(c2.codecs[n]) is None), "its symbols draw distinct codes"))
@@ -148,8 +148,8 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
             layer = c.src if c.src in random else c.dst
             cd = compiled.codecs[layer]
             broken = margin <= 0
-            text = (f"{prog.source_file}: layer {layer!r} ({cd.size} random neurons,"
-                    f" {len(cd.symbols)} symbols) is too small: connection {c.name!r} recalls"
+            text = (f"{prog.source_file}: layer {layer!r} ({cd.described()}) is too"
+                    f" small: connection {c.name!r} recalls"
                     f" key {key!r} with decoding margin {margin:.2f}"
                     + (" (a wrong symbol or none)" if broken else f" (< {min_margin})")
                     + "; give it more neurons" + more_neurons(  # (prog33 X3: which size)
@@ -173,8 +173,7 @@ def check_capacity(compiled, min_margin: float = MIN_MARGIN, strict: bool = True
         sim, layer, symbol, depth = chain
         cd = compiled.codecs[layer]
         warnings.warn(CapacityWarning(
-            f"{prog.source_file}: layer {layer!r} ({cd.size} {cd.kind} neurons,"
-            f" {len(cd.symbols)} symbols) loses symbol {symbol!r} after {depth} recalls in a"
+            f"{prog.source_file}: layer {layer!r} ({cd.described()}) loses symbol {symbol!r} after {depth} recalls in a"
             f" row (similarity {sim:.2f}): crosstalk of random codes compounds along chains of"
             " recalls, and the NVM may part from the RVM; give the random layers more neurons"
             + more_neurons(compiled, layer, lambda c2: chained_recalls(c2) is None,

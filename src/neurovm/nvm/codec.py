@@ -121,6 +121,12 @@ class Codec:
         """Distinct patterns exactly orthogonal (what the closed-form compilation needs)."""
         return self.kind == "hadamard"
 
+    def described(self) -> str:
+        """'N random neurons, K symbols', in the singular where a count is 1 (for messages)."""
+        def n(k: int, word: str) -> str:
+            return f"{k} {word}" + ("" if k == 1 else "s")
+        return f"{n(self.size, self.kind + ' neuron')}, {n(len(self.symbols), 'symbol')}"
+
     def encode(self, symbol: str) -> np.ndarray:
         return self.patterns[self.index[symbol]]
 
