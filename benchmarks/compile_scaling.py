@@ -33,4 +33,5 @@ def main(lengths: list[int]) -> None:
 if __name__ == "__main__":
     from neurovm.experiments.bench_cli import count, guard
 
-    guard(lambda: main([count(a, "LENGTH") for a in sys.argv[1:]] or [500, 1000, 2000, 10000]))
+    guard(lambda: main([count(a, "LENGTH") for a in sys.argv[1:]] or [500, 1000, 2000, 10000]),
+          help_text=__doc__)

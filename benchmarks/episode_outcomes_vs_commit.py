@@ -45,4 +45,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    guard(main)
+    guard(main, help_text=__doc__)

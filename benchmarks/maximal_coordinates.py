@@ -72,4 +72,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    guard(main)
+    guard(main, help_text=__doc__)

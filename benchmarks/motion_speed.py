@@ -20,8 +20,8 @@ from neurovm.experiments.bench_cli import guard
 
 
 def main() -> None:
-    argparse.ArgumentParser(description="Seconds and steps per training-like episode "
-                            "(takes no arguments).").parse_args()
+    argparse.ArgumentParser(description=__doc__.splitlines()[0][:-1] + " (takes no arguments)."
+                            ).parse_args()
     from neurovm.blocks.problem import sample_problem
     from neurovm.episode import machine_commands, rollout
     from neurovm.sim.world import World

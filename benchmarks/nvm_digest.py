@@ -16,6 +16,13 @@ import hashlib
 import json
 import sys
 
+if sys.argv[1:]:  # (bench35: `--help` ran the whole digest, and so did any other argument)
+    if sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        raise SystemExit(0)
+    print(f"nvm_digest.py: error: takes no arguments, got {sys.argv[1]!r}", file=sys.stderr)
+    raise SystemExit(2)
+
 import torch
 
 from neurovm import bench

@@ -9,7 +9,7 @@ import random
 import numpy as np
 import pytest
 
-from clihelp import invoke, run_subprocess
+from clihelp import ROOT, invoke, run_subprocess
 
 
 # --------------------------------------------------------------------------- L1: "1 random neurons"
@@ -93,3 +93,41 @@ def test_render_says_when_the_program_cannot_solve_what_it_draws(tmp_path) -> No
             assert lines == [want], err
         else:
             assert lines == [], err
+
+
+# --------------------------------------------------------------------------- L4: scripts' --help
+SCRIPTS = sorted(p.name for p in (ROOT / "benchmarks").glob("*.py"))
+
+
+@pytest.mark.parametrize("name", SCRIPTS)
+def test_every_benchmark_script_answers_help_without_running(name) -> None:
+    """L4: eleven scripts under benchmarks/ that read their arguments by hand took --help
+    for one ("LENGTH must be an integer, not '--help'", exit 2), and nvm_digest.py ran its
+    whole digest; every script prints its help now (its docstring's first line in it), exit
+    0, and runs nothing (no JSON figures on stdout)."""
+    import ast
+    import os
+    import subprocess
+    import sys
+
+    path = ROOT / "benchmarks" / name
+    first = ast.get_docstring(ast.parse(path.read_text())).splitlines()[0]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    p = subprocess.run([sys.executable, str(path), "--help"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120, check=False)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert " ".join(first.split()[:6]) in " ".join(p.stdout.split()), p.stdout[:500]
+    assert not any(ln.lstrip().startswith("{") for ln in p.stdout.splitlines()), p.stdout[:500]
+
+
+def test_the_digest_script_refuses_an_argument_in_one_line() -> None:
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    p = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "nvm_digest.py"), "40"],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=120,
+                       check=False)
+    assert p.returncode == 2 and p.stdout == ""
+    assert p.stderr.splitlines() == ["nvm_digest.py: error: takes no arguments, got '40'"]

@@ -74,8 +74,15 @@ def positive_float(text: str) -> float:
     return value
 
 
-def guard(main, *args):
-    """Run ``main(*args)``; a usage error or a NeurovmError exits 2 with one line on stderr."""
+def guard(main, *args, help_text: str | None = None):
+    """Run ``main(*args)``; a usage error or a NeurovmError exits 2 with one line on stderr.
+
+    ``help_text`` (a script that reads its arguments by hand passes its docstring, which
+    shows its usage): ``-h`` or ``--help`` prints it and exits 0 instead of running (bench35:
+    ``compile_scaling.py --help`` said "LENGTH must be an integer, not '--help'")."""
+    if help_text is not None and any(a in ("-h", "--help") for a in sys.argv[1:]):
+        print(help_text.strip())
+        raise SystemExit(0)
     try:
         return main(*args)
     except (UsageError, NeurovmError, FileNotFoundError, IsADirectoryError) as e:
