@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from neurovm.asm.syntax import Stmt, Tok, err
+from neurovm.asm.syntax import Stmt, Tok, err, unknown_instruction
 from neurovm.machine import SYMBOL_RE, MachineSpec, Register
 
 #: The heap's instructions (paper Figure 2), each one recall or store of a heap connection:
@@ -267,7 +267,7 @@ def check_tick(n: Needs, tick: list[Stmt]) -> None:
     for s in tick:
         check = CHECKS.get(s.op.text)
         if check is None:
-            raise err(s.loc, s.op.col, f"unknown instruction {s.op.text!r}")
+            raise err(s.loc, s.op.col, unknown_instruction(s.op.text))
         for w in check(n, s):
             if w in writes:
                 raise err(s.loc, s.op.col, f"register {w!r} is written twice in one tick")

@@ -45,6 +45,28 @@ ARITY: dict[str, tuple[int, str]] = {
 }
 
 
+#: The 2019 NVM's instructions (Katz et al.'s `nvm`) that neurovm names otherwise, and what to
+#: write instead (old35 O1: each was a bare "unknown instruction 'sub'")
+OLD_NVM = {
+    "sub": "a call is `call LABEL|REGISTER`", "subv": "a call is `call LABEL`",
+    "subd": "a call through a register is `call REGISTER`", "jie": "use `jeq LABEL`",
+    "exit": "use `halt`", "movv": "a literal is `put DST SYMBOL`",
+    "movd": "a copy is `mov DST SRC`", "jmpv": "use `jmp LABEL`", "jmpd": "use `jmp REGISTER`",
+    "cmpv": "use `cmp REGISTER SYMBOL`", "cmpd": "use `cmp REGISTER REGISTER`",
+    **dict.fromkeys(("mref", "mdrf"), "neurovm has no pointer to a pointer: keep addresses in"
+                    " a plastic table keyed by hp (`.connection link hp q plastic`, `store"
+                    " link`, `recall link`)"),
+}
+
+
+def unknown_instruction(op: str) -> str:
+    """The message for an instruction neurovm does not have (naming neurovm's own where it is
+    one of the 2019 NVM's; README "The 2019 NVM's tests, re-expressed")."""
+    hint = OLD_NVM.get(op)
+    return f"unknown instruction {op!r}" + (
+        f" (the 2019 NVM's '{op}'; {hint})" if hint else "")
+
+
 @dataclass(slots=True)
 class Tok:
     text: str
@@ -174,7 +196,7 @@ def _statement_tokens(tokens: Iterable[Tok], loc: SourceLoc, stmts: list[Stmt]) 
         elif new:
             s = Stmt(t, [], SourceLoc(loc.file, loc.line, t.col, loc.text))
             if t.text not in ARITY:
-                raise err(s.loc, t.col, f"unknown instruction {t.text!r}")
+                raise err(s.loc, t.col, unknown_instruction(t.text))
             if stmts and t.text not in DATA_OPS:
                 raise _cannot_share(s)
             stmts.append(s)
