@@ -57,3 +57,40 @@ def test_o1_on_the_command_line(tmp_path):
     f.write_text(HEAD + "start: sub foo\n  exit\nfoo: ret\n")
     code, _out, err = invoke("run", str(f))
     assert_one_line_error(code, err, "old.nasm:5:8: unknown instruction 'sub'", "`call")
+
+
+# O2: the 2019 NVM's operand forms: `mov r0 A` (its mov of a symbol) said "unknown register
+# 'A'", and `mem r0` / `rem r0` / `ref r1` / `drf r1` (its heap moved the named register) a
+# bare "usage: mem"; now the first names `put`, the others what the instruction moves (hv)
+# and the two lines that do the 2019 one
+@pytest.mark.parametrize("code, where, says", [
+    ("  mov r0 A", "5:10", ("'A' is a symbol, not a register: `mov` copies a register; write"
+                           " the symbol with `put r0 A`")),
+    ("  mov r1 foo\nfoo: halt", "5:10", "write the symbol with `put r1 foo`"),
+    ("  mem r0", "5:7", ("usage: mem (it takes no operand: it writes hv into the cell at hp;"
+                        " for the 2019 NVM's `mem r0` write `mov hv r0`, then `mem`)")),
+    ("  rem r0", "5:7", "for the 2019 NVM's `rem r0` write `rem`, then `mov r0 hv`"),
+    ("  ref r1", "5:7", ("files hp under the symbol in hv; for the 2019 NVM's `ref r1` write"
+                        " `mov hv r1`, then `ref`")),
+    ("  drf r1", "5:7", ("restores hp from the symbol in hv; for the 2019 NVM's `drf r1`"
+                        " write `mov hv r1`, then `drf`")),
+    ("  nop\n  mov r0 hv | rem r0", "6:19", "`rem`, then `mov r0 hv`")])
+def test_o2_a_2019_operand_form_names_the_lines_to_write(code, where, says):
+    text = _refused(code)
+    assert text.startswith(f"old.nasm:{where}: ") and says in text and "\n" not in text, text
+
+
+@pytest.mark.parametrize("code, says", [
+    ("  mov r0 zz", "unknown register 'zz'"), ("  rem 5", "usage: rem"),
+    ("  nxt r0", "usage: nxt"), ("  alloc r0", "usage: alloc")])
+def test_o2_other_operand_errors_stay_as_they_were(code, says):
+    assert _refused(code).endswith(says)
+
+
+def test_o2_the_hinted_lines_assemble_and_do_the_2019_instruction():
+    # (the oracle: the 2019 semantics of mem r0 / rem r0 at one frame, by hand)
+    from neurovm.runner import run_program
+
+    p = assemble(HEAD + "  alloc\n  put r0 A\n  mov hv r0\n  mem\n  put r0 B\n  rem\n"
+                 "  mov r0 hv\n  halt\n", "old.nasm")
+    assert run_program(p, "rvm").final["r0"] == run_program(p, "nvm").final["r0"] == "A"

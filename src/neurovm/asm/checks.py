@@ -81,7 +81,13 @@ def label(n: Needs, s: Stmt, tok: Tok, what: str = "routine") -> str:
 
 def _mov(n: Needs, s: Stmt) -> list[str]:
     arity(s, 2, "mov DST SRC")
-    dst, src = reg(n, s.args[0], s), reg(n, s.args[1], s)
+    dst, lit = reg(n, s.args[0], s), s.args[1].text
+    if lit not in n.spec.registers and lit not in MACHINE_REGISTERS and (
+            lit in (dst.symbols or ()) or lit in n.symbols_anywhere or lit in n.labels):
+        # (old35 O2: the 2019 NVM's `mov r0 A` of a symbol was "unknown register 'A'")
+        raise err(s.loc, s.args[1].col, f"{lit!r} is a symbol, not a register: `mov` copies"
+                  f" a register; write the symbol with `put {dst.name} {lit}`")
+    src = reg(n, s.args[1], s)
     if dst.name == src.name:
         raise err(s.loc, s.args[1].col, "mov from a register to itself")
     if (src.name, dst.name) not in n.mov_ok:

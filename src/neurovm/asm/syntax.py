@@ -28,6 +28,7 @@ COMMENT_RE = re.compile(r"[;#]")
 #: A label: an identifier, with dots allowed after its first character (`stl.not`, as in the
 #: 2019 NVM's standard library). Labels are symbols of `ipt` and of jump registers.
 LABEL_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]*$")
+NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")  # (a register's name, as a hint may show it)
 #: Labels and names the machine keeps for its own firmware and layers.
 RESERVED_PREFIX = "__"
 
@@ -57,6 +58,25 @@ OLD_NVM = {
                     " a plastic table keyed by hp (`.connection link hp q plastic`, `store"
                     " link`, `recall link`)"),
 }
+
+
+#: The 2019 NVM's heap instructions took the register they move (`mem r0`); here they move
+#: ``hv`` (old35 O2: `mem r0` was a bare "usage: mem"): what each does and the two lines
+HEAP_WITH_REGISTER = {
+    "mem": ("writes hv into the cell at hp", "mov hv {r}`, then `mem"),
+    "rem": ("reads the cell at hp into hv", "rem`, then `mov {r} hv"),
+    "ref": ("files hp under the symbol in hv", "mov hv {r}`, then `ref"),
+    "drf": ("restores hp from the symbol in hv", "mov hv {r}`, then `drf"),
+}
+
+
+def too_many_operands(op: str, usage: str, extra: str, first: bool) -> str:
+    """The usage message for an operand too many (``extra``, the first one past ``usage``'s)."""
+    how = HEAP_WITH_REGISTER.get(op) if first and NAME_RE.match(extra) else None
+    if how is None:
+        return f"usage: {usage}"
+    return (f"usage: {op} (it takes no operand: it {how[0]}; for the 2019 NVM's "
+            f"`{op} {extra}` write `" + how[1].format(r=extra) + "`)")
 
 
 def unknown_instruction(op: str) -> str:
@@ -205,7 +225,7 @@ def _statement_tokens(tokens: Iterable[Tok], loc: SourceLoc, stmts: list[Stmt]) 
             s = stmts[-1]
             k, usage = ARITY[s.op.text]
             if len(s.args) == k:  # (the column of the first operand too many)
-                raise err(s.loc, t.col, f"usage: {usage}")
+                raise err(s.loc, t.col, too_many_operands(s.op.text, usage, t.text, k == 0))
             s.args.append(t)
 
 
