@@ -289,7 +289,7 @@ MACHINE_FAULTS = {
                   "    alloc\n    mov hv v\n    mem\n    jmp fill\n"),
                   "in mov___hf_hp (heap full"),
     "nxt off the heap": (".heap 2\nmain:\n    put hp h1\n    nxt\n    nxt\n    halt\n",
-                         "in __hnx (nxt from nil: off either end of the heap)"),
+                         "in __hnx (nxt from nil: hp holds nil until an alloc"),
     "drf of no ref": ((".heap 2\n.register k apple pear nil\n.mov hv k\nmain:\n    alloc\n"
                       "    put hv pear\n    drf\n    halt\n"),
                       "in __ref (drf pear: no ref stored the heap address of 'pear')"),

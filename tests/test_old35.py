@@ -94,3 +94,24 @@ def test_o2_the_hinted_lines_assemble_and_do_the_2019_instruction():
     p = assemble(HEAD + "  alloc\n  put r0 A\n  mov hv r0\n  mem\n  put r0 B\n  rem\n"
                  "  mov r0 hv\n  halt\n", "old.nasm")
     assert run_program(p, "rvm").final["r0"] == run_program(p, "nvm").final["r0"] == "A"
+
+
+# O3: the 2019 NVM's memory frame starts at 0, and its memr and dref tests begin `mem r0`,
+# `nxt`; re-expressed without an `alloc` (hp starts at nil) the RVM's fault said "nxt from
+# nil: off either end of the heap" of a program that had never been on the heap; it now says
+# hp holds nil until an alloc, a put or a preset sets it (and past either end)
+@pytest.mark.parametrize("walk", ["nxt", "prv"])
+def test_o3_a_walk_from_the_unset_hp_says_so(tmp_path, walk):
+    f = tmp_path / "memr.nasm"
+    f.write_text(".heap 4\n.register r0 A B nil\n.mov hv r0\nstart:\n  put r0 A\n  mov hv r0\n"
+                 f"  mem\n  {walk}\n  halt\n")
+    code, _out, err = invoke("run", str(f), "--machine", "rvm")
+    assert code == 1 and "Traceback" not in err
+    assert (f"RVM: fault after 4 ticks (tick 4: recall of unbound key 'nil' in "
+            f"{'__hnx' if walk == 'nxt' else '__hpv'} ({walk} from nil: hp holds nil until an "
+            "alloc, a put of hp or a preset sets it, and again past either end of the heap))"
+            ) in err
+    # with hp preset, as the 2019 frame 0, the same lines run to the halt on both machines
+    f.write_text(f.read_text().replace("start:\n", ".program main start hp=h1\nstart:\n"))
+    code, _out, err = invoke("run", str(f), "--machine", "both")
+    assert code == 0 and "traces equal at every tick" in err, err

@@ -229,7 +229,11 @@ def _why(connection: str, key: str = "") -> str:
     if connection == "mov___hf_hp" and key == "full":
         return " (heap full: alloc past the last .heap cell)"
     if connection in ("__hnx", "__hpv"):
-        return f" ({'nxt' if connection == '__hnx' else 'prv'} from {key}: off either end of the heap)"
+        # (old35 O3: "off either end" where hp had never been set: the 2019 NVM's memory
+        # frame starts at 0, and a re-expression of its tests walked from hp's nil)
+        return (f" ({'nxt' if connection == '__hnx' else 'prv'} from {key}: hp holds nil until"
+                " an alloc, a put of hp or a preset sets it, and again past either end of the"
+                " heap)")
     if connection == "__ref":
         return f" (drf {key}: no ref stored the heap address of {key!r})"
     return ""
