@@ -5,11 +5,17 @@ the RVM and the NVM (Hadamard and random codes) against the 2019 expected regist
 
 from __future__ import annotations
 
+import json
+import warnings
+from pathlib import Path
+
 import pytest
 
 from clihelp import assert_one_line_error, invoke
 from neurovm.asm import assemble
 from neurovm.errors import NeurovmError
+from neurovm.runner import run_program
+from neurovm.trace import first_divergence, first_memory_divergence
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -89,8 +95,6 @@ def test_o2_other_operand_errors_stay_as_they_were(code, says):
 
 def test_o2_the_hinted_lines_assemble_and_do_the_2019_instruction():
     # (the oracle: the 2019 semantics of mem r0 / rem r0 at one frame, by hand)
-    from neurovm.runner import run_program
-
     p = assemble(HEAD + "  alloc\n  put r0 A\n  mov hv r0\n  mem\n  put r0 B\n  rem\n"
                  "  mov r0 hv\n  halt\n", "old.nasm")
     assert run_program(p, "rvm").final["r0"] == run_program(p, "nvm").final["r0"] == "A"
@@ -115,3 +119,122 @@ def test_o3_a_walk_from_the_unset_hp_says_so(tmp_path, walk):
     f.write_text(f.read_text().replace("start:\n", ".program main start hp=h1\nstart:\n"))
     code, _out, err = invoke("run", str(f), "--machine", "both")
     assert code == 0 and "traces equal at every tick" in err, err
+
+
+# The 2019 NVM's 15 test programs (tests/data/old35/NAME.nasm), each with the register trace its
+# tests.py expects before every instruction, 2019 None as nil. (subv and subd list one state
+# past their exit, which the 2019 loop, stopping at the exit, never compares: left out here.)
+DATA = Path(__file__).parent / "data" / "old35"
+N = "nil"
+
+
+def _r0(*xs):
+    return [{"r0": x} for x in xs]
+
+
+def _r01(*pairs):
+    return [{"r0": a, "r1": b} for a, b in pairs]
+
+
+TRACES_2019 = {
+    "noop": {None: _r0(N, N)},
+    "movv": {None: _r0("B", "A")},
+    "movd": {None: _r01((N, N), ("A", N), ("A", "A"))},
+    "jmpv": {None: _r0(N, N)},
+    "jmpd": {None: _r0(N, "end", "end")},
+    "cmpv": {None: _r0(N, "A", "A", "A", "B", "C", "C", "C", "A")},
+    "cmpd": {None: _r01((N, N), ("A", N), ("A", "B"), ("A", "B"), ("A", "B"), ("D", "B"),
+                        ("C", "B"), ("C", "C"), ("C", "C"), ("C", "C"), ("A", "C"))},
+    "memr": {None: _r0(N, "A", "A", "A", "B", "B", "A", "C", "C", "C", "D", "D", "C")},
+    "subv": {None: _r0(N, N, "A", "A", "D", "D", "B", "B", "D", "D", "C", "C")},
+    "subd": {None: _r01((N, "foo"), (N, "foo"), ("A", "foo"), ("A", "bar"), ("A", "bar"),
+                        ("D", "bar"), ("D", "bar"), ("B", "bar"), ("B", "bar"), ("D", "bar"),
+                        ("D", "bar"), ("C", "bar"), ("C", "bar"))},
+    "dref": {None: _r01((N, N), ("A", N), ("A", N), ("A", "X"), ("A", "X"), ("A", "X"),
+                        ("B", "X"), ("B", "X"), ("B", "X"), ("A", "X"))},
+    "twop": {"one": _r01((N, N), ("A", N), ("A", "X")),
+             "two": _r01((N, N), ("B", N), ("B", "Y"))},
+    "xsub": {"one": _r01((N, N), ("A", N), ("A", N), ("B", N), ("B", N), ("C", N))},
+    "memi": {None: _r01(("p0", N), ("p0", N), ("p0", "t2"), ("p0", "t2"), ("p0", "t2"),
+                        ("t0", "t2"), ("p0", "t2"), ("p0", "t1"), ("p0", "t1"), ("p0", "t2"))},
+    "dir_ptr": {None: _r01((N, N), (N, "P"), *[("X", "P")] * 5, *[("Y", "P")] * 5,
+                           *[("Z", "P")] * 6, ("X", "P"), ("X", "P"), ("Y", "P"), ("Y", "P"),
+                           ("Z", "P"), ("Z", "P"), ("X", "P"))},
+}
+#: registers a jmp or call goes through: Hadamard codes only (README's Limits)
+JUMPED_THROUGH = {"jmpd": {"r0"}, "subd": {"r1"}}
+
+
+def _as_2019(program, text: str, trace) -> list[dict]:
+    """The registers r0, r1 before each 2019 instruction: at the tick whose gates are those
+    of the first address of a line marked ;@ (the tick after ipt held it)."""
+    marked = {i for i, ln in enumerate(text.splitlines(), 1) if ";@" in ln}
+    firsts: dict[int, int] = {}
+    for a, ins in enumerate(program.code):
+        if ins.loc is not None and ins.loc.line in marked:
+            firsts.setdefault(ins.loc.line, a)
+    begins = set(firsts.values())
+    regs = trace.registers
+    ipt = regs.index("ipt")
+    shown = [r for r in ("r0", "r1") if r in regs]
+    return [{r: trace.rows[t][0][regs.index(r)] for r in shown}
+            for t in range(1, len(trace.rows)) if int(trace.rows[t - 1][0][ipt]) in begins]
+
+
+def _runs(text: str, name: str, start, seed: int = 0):
+    p = assemble(text, f"{name}.nasm")
+    rvm = run_program(p, "rvm", start=start, record=True)
+    with warnings.catch_warnings(record=True) as ws:
+        warnings.simplefilter("always")
+        nvm = run_program(p, "nvm", start=start, record=True, seed=seed)
+    return p, rvm, nvm, [str(w.message) for w in ws]
+
+
+@pytest.mark.parametrize("name", sorted(TRACES_2019))
+def test_the_2019_tests_give_their_traces_on_both_machines(name):
+    text = (DATA / f"{name}.nasm").read_text()
+    for start, want in TRACES_2019[name].items():
+        p, rvm, nvm, ws = _runs(text, name, start)
+        assert ws == [] and rvm.outcome == nvm.outcome == "halt"
+        assert _as_2019(p, text, rvm.trace) == want
+        assert first_divergence(rvm.trace, nvm.trace) is None
+        assert first_memory_divergence(rvm.memories, nvm.memories) is None
+        assert {r: nvm.final[r] for r in want[-1]} == want[-1]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+@pytest.mark.parametrize("name", sorted(TRACES_2019))
+def test_the_2019_tests_with_random_codes_at_64_per_symbol(name, seed):
+    # every register random at x64 (README: it clears every bound of the table), but those a
+    # jump goes through, and jmp itself where a jeq reads it
+    text = (DATA / f"{name}.nasm").read_text()
+    regs = [ln.split()[1] for ln in text.splitlines() if ln.startswith(".register ")]
+    regs += ["jmp"] + (["hp", "hv"] if ".heap" in text else [])
+    text += "".join(f".codec {r} random x64\n" for r in regs
+                    if r not in JUMPED_THROUGH.get(name, ()))
+    for start, want in TRACES_2019[name].items():
+        p, rvm, nvm, ws = _runs(text, name, start, seed=seed)
+        assert ws == [] and nvm.outcome == "halt"
+        assert first_divergence(rvm.trace, nvm.trace) is None
+        assert first_memory_divergence(rvm.memories, nvm.memories) is None
+        assert _as_2019(p, text, nvm.trace) == want
+
+
+@pytest.mark.parametrize("name, reg", [("jmpd", "r0"), ("subd", "r1")])
+def test_a_register_the_2019_test_jumps_through_takes_hadamard_codes_only(tmp_path, name, reg):
+    f = tmp_path / f"{name}.nasm"
+    f.write_text((DATA / f"{name}.nasm").read_text() + f".codec {reg} random x64\n")
+    code, _out, err = invoke("run", str(f))
+    assert_one_line_error(code, err, f"'{reg}' takes Hadamard codes only",
+                          f"use .codec {reg} SIZE")
+
+
+def test_the_2019_twop_runs_each_program_from_the_command_line(tmp_path):
+    for prog, r0, r1 in (("one", "A", "X"), ("two", "B", "Y")):
+        code, out, err = invoke("run", str(DATA / "twop.nasm"), "--program", prog,
+                                "--machine", "both", "--json")
+        assert code == 0, err
+        d = json.loads(out)
+        assert d["traces_equal"] and d["memories_equal"]
+        assert (d["rvm"]["final"]["r0"], d["rvm"]["final"]["r1"]) == (r0, r1)
+        assert d["nvm"]["final"] == d["rvm"]["final"]
