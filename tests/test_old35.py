@@ -238,3 +238,28 @@ def test_the_2019_twop_runs_each_program_from_the_command_line(tmp_path):
         assert d["traces_equal"] and d["memories_equal"]
         assert (d["rvm"]["final"]["r0"], d["rvm"]["final"]["r1"]) == (r0, r1)
         assert d["nvm"]["final"] == d["rvm"]["final"]
+
+
+# O5: the README did not say what a symbol may be, and a symbol it refuses in a program (the
+# 2019 NVM's addition uses `/` as its list's end) was "not a valid symbol" or "bad literal
+# '/'" with no rule, where `--input` names it; all three now state it
+RULE = "(a symbol is ASCII letters, digits and _ . + -)"
+
+
+@pytest.mark.parametrize("text, where, says", [
+    (".register r0 a / nil\nmain: halt\n", "1:11", "symbol '/' of register 'r0' is not a valid symbol"),
+    (".register r0 a nil\nmain: put r0 /\n", "2:14", "bad literal '/'"),
+    (".register r0 a nil\nmain: cmp r0 a/b\n", "2:14", "bad literal 'a/b'"),
+    (".register r0 a\u00e9 nil\nmain: halt\n", "1:11", "symbol 'a\u00e9' of register 'r0'")])
+def test_o5_a_refused_symbol_names_the_rule(tmp_path, text, where, says):
+    f = tmp_path / "sym.nasm"
+    f.write_text(text, encoding="utf-8")
+    code, _out, err = invoke("run", str(f))
+    line = assert_one_line_error(code, err, f"sym.nasm:{where}: {says}", RULE)
+    assert line.endswith(RULE)
+
+
+def test_o5_the_symbols_the_rule_allows_run():
+    p = assemble(".register r0 0 n+1 x.y a-b _ nil\nmain: put r0 n+1\n  cmp r0 n+1\n"
+                 "  jeq ok\n  halt\nok: put r0 0\n  halt\n", "sym.nasm")
+    assert run_program(p, "rvm").final["r0"] == run_program(p, "nvm").final["r0"] == "0"

@@ -30,6 +30,9 @@ from neurovm.limits import DEFAULT_MAX_BUILD_BYTES
 CORE_REGISTERS = ("ipt", "spt", "gts")
 NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 SYMBOL_RE = re.compile(r"^[A-Za-z0-9_.+\-]+$")
+#: What SYMBOL_RE takes, for the messages that refuse a symbol (old35 O5: "is not a valid
+#: symbol" and "bad literal '/'" named no rule; the 2019 NVM's addition used `/`)
+SYMBOL_RULE = "a symbol is ASCII letters, digits and _ . + -"
 
 Value = str | tuple[float, ...]
 
@@ -168,7 +171,8 @@ class MachineBuilder:
             seen: set[str] = set()
             for s in syms:
                 if not SYMBOL_RE.match(s):
-                    raise NeurovmError(f"symbol {s!r} of register {name!r} is not a valid symbol")
+                    raise NeurovmError(f"symbol {s!r} of register {name!r} is not a valid symbol"
+                                       f" ({SYMBOL_RULE})")
                 if s in seen:
                     raise NeurovmError(f"register {name!r} lists symbol {s!r} twice")
                 seen.add(s)

@@ -12,7 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from neurovm.asm.syntax import Stmt, Tok, err, unknown_instruction
-from neurovm.machine import SYMBOL_RE, MachineSpec, Register
+from neurovm.machine import SYMBOL_RE, SYMBOL_RULE, MachineSpec, Register
 
 #: The heap's instructions (paper Figure 2), each one recall or store of a heap connection:
 #: op -> (recalled connections, stored connections, registers written).
@@ -102,7 +102,7 @@ def _put(n: Needs, s: Stmt) -> list[str]:
     dst = reg(n, s.args[0], s)
     lit = s.args[1].text
     if not SYMBOL_RE.match(lit):
-        raise err(s.loc, s.args[1].col, f"bad literal {lit!r}")
+        raise err(s.loc, s.args[1].col, f"bad literal {lit!r} ({SYMBOL_RULE})")
     if dst.symbols is not None and lit not in dst.symbols:
         raise err(s.loc, s.args[1].col, f"literal {lit!r} is not a symbol of register {dst.name!r}")
     if dst.symbols is None and lit not in n.symbols_anywhere and lit not in n.labels \
@@ -173,7 +173,7 @@ def _cmp(n: Needs, s: Stmt) -> list[str]:
         n.compared[reg(n, b, s).name] = None
     else:
         if not SYMBOL_RE.match(b.text):
-            raise err(s.loc, b.col, f"bad literal {b.text!r}")
+            raise err(s.loc, b.col, f"bad literal {b.text!r} ({SYMBOL_RULE})")
         if ra.symbols is not None and b.text not in ra.symbols:
             raise err(s.loc, b.col, f"{b.text!r} is neither a register nor a symbol of register"
                       f" {ra.name!r}: the comparison could never be equal")
