@@ -145,7 +145,8 @@ class InputStream:
     def __init__(self, source: InputSource | None = None):
         check_input_source(source)
         self._fn = source if callable(source) else None
-        self._it = None if callable(source) else iter(source or ())
+        self._it = None if callable(source) else iter(  # (api35 X1: not `source or ()`, an
+            () if source is None else source)  # array's truth value)
         self.consumed: list[tuple[int, str, str]] = []  # (tick, register, symbol)
         self.dry: tuple[int, str] | None = None  # where it first had no symbol to give
 
@@ -154,6 +155,7 @@ class InputStream:
             sym = self._fn(tick, register)
         else:
             sym = next(self._it, None)  # type: ignore[arg-type]
+        sym = str(sym) if isinstance(sym, str) else sym  # (api35 X1: not numpy's str_)
         if sym is not None:
             self.consumed.append((tick, register, sym))
         elif self.dry is None:
@@ -235,7 +237,8 @@ def checked_tolerance(value, name: str = "atol") -> float:
 
 def check_input(program: Program, register: str, symbol: str) -> None:
     """An input symbol must be one the register can hold (a user error otherwise)."""
-    if symbol not in program.register(register).symbols:  # type: ignore[operator]
+    # (api35 X1: a row of a 2-D array compared element-wise, numpy's "truth value ... ambiguous")
+    if not isinstance(symbol, str) or symbol not in program.register(register).symbols:  # type: ignore[operator]
         raise NeurovmError(f"input {show(symbol)} for register {register!r} is not one of its "
                            "symbols")
 
@@ -246,7 +249,7 @@ def check_inputs(program: Program, symbols: Iterable[str]) -> None:
     readers = sorted({c.dst for c in program.connections if c.kind == "input"})
     known = {s for r in readers for s in program.register(r).symbols or ()}
     for sym in symbols:
-        if sym not in known:
+        if not isinstance(sym, str) or sym not in known:  # (api35 X1: a list was unhashable)
             where = (f"a symbol of {', '.join(readers)} (the registers `in` reads)" if readers
                      else "read: the program has no `in` instruction")
             raise NeurovmError(f"input {show(sym)} is not {where}")
