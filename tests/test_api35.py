@@ -59,3 +59,63 @@ def test_an_input_that_is_no_symbol_is_refused_by_name(echo) -> None:
         with pytest.raises(NeurovmError, match=r"^input .*\['a'.* (is not one of its symbols"
                                                r"|is not a symbol of r0)"):
             call()
+
+
+# ------------------------------------------------------------------ X2: devices and seeds
+# NVM(device="mps") on a machine without one was torch's RuntimeError "PyTorch is not linked
+# with support for mps devices" (and so machine_commands and run_program); cuda:7 of one GPU
+# and cpu:3 were taken where --device refuses them. run_program(machine="rvm") took seed="x",
+# device=[] and record="y" unread, which machine_commands refuses for either machine.
+
+
+def test_a_device_this_machine_lacks_is_one_value_error_as_for_device(monkeypatch) -> None:
+    import torch
+
+    from clihelp import assert_one_line_error, invoke
+    from neurovm.asm import assemble_file
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands
+    from neurovm.nvm import NVM, compile_program
+    from neurovm.nvm.network import device_missing
+    from neurovm.runner import run_program
+
+    program = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    compiled = compile_program(program)
+    problem = sample_problem(np.random.default_rng(0), 3, 5)
+    mps = getattr(torch.backends, "mps", None)
+    if mps is None or not mps.is_available():
+        for call in (lambda: NVM(compiled, device="mps"),
+                     lambda: run_program(program, "nvm", device="mps"),
+                     lambda: machine_commands([problem], "nvm", sim="none", device="mps")):
+            with pytest.raises(ValueError, match=r"^device 'mps': this machine has no MPS "
+                                                 r"device; use cpu$"):
+                call()
+        assert_one_line_error(*invoke("run", str(ROOT / "examples" / "countdown.nasm"),
+                                      "--device", "mps")[::2], "'mps': this machine has no MPS "
+                                                               "device; use --device cpu")
+    with pytest.raises(ValueError, match=r"device 'cpu:3': the CPU device is cpu \(or cpu:0\)"):
+        NVM(compiled, device="cpu:3")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 1)
+    assert device_missing(torch.device("cuda:7")) == (
+        "this machine has 1 CUDA device(s), cuda:0..cuda:0")
+    assert device_missing(torch.device("cuda:0")) is None
+    assert device_missing(torch.device("cpu")) is None
+
+
+def test_run_program_checks_what_the_rvm_does_not_read() -> None:
+    from neurovm.asm import assemble_file
+    from neurovm.runner import run_program
+    from neurovm.rvm import run_rvm
+
+    program = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    for machine in ("rvm", "nvm"):
+        for kw, kind, words in (({"seed": "x"}, TypeError, "seed must be an integer"),
+                                ({"seed": -1}, ValueError, "seed must be an integer"),
+                                ({"device": []}, TypeError, "device must be a torch device"),
+                                ({"record": "y"}, TypeError, "record must be True or False")):
+            with pytest.raises(kind, match=words):
+                run_program(program, machine, **kw)
+    ref = run_rvm(program)
+    got = run_program(program, "rvm", seed=np.int64(3), device="cuda")  # (the RVM: no torch)
+    assert (got.final, got.ticks) == (ref.final, ref.ticks) == (ref.final, 68)

@@ -16,6 +16,8 @@ from neurovm.trace import (
     RunResult,
     check_input_source,
     check_inputs,
+    checked_bool,
+    checked_seed,
 )
 
 
@@ -34,6 +36,9 @@ def run_program(program: Program, machine: str = "nvm", *, start: str | None = N
         raise TypeError(f"program must be an assembled Program, got {type(program).__name__}")
     if dtype not in ("float16", "float32", "float64"):
         raise ValueError(f"dtype must be float16, float32 or float64, got {dtype!r:.40}")
+    checked_seed(seed)  # (api35 X2: with machine="rvm", seed="x" and device=[] were taken
+    check_device(device)  # unread, where machine_commands refuses them for either machine)
+    checked_bool(record, "record")
     program.start(start)
     if isinstance(inputs, (list, tuple)):
         check_inputs(program, inputs)
@@ -82,3 +87,16 @@ def _recorded(source: InputSource, given: list[str]) -> InputSource:
             given.append(sym)
             yield sym
     return stream()
+
+
+def check_device(device: object) -> None:
+    """A torch device argument: a name ('cpu', 'cuda:0') or a torch.device, whichever machine
+    runs (the RVM ignores it; the NVM checks that it can run there)."""
+    import sys
+
+    torch = sys.modules.get("torch")  # (the RVM path imports no torch)
+    if not isinstance(device, str) and not (torch is not None and isinstance(device, torch.device)):
+        from neurovm.errors import show
+
+        raise TypeError("device must be a torch device or its name (cpu, cuda, cuda:N, mps), "
+                        f"got {show(device)}")  # (as the NVM's own check says it)

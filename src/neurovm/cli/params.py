@@ -148,19 +148,10 @@ def check_device(text: str) -> str:
         raise NeurovmError(f"{show(text)} is not a torch device: {choose}") from None
     if dev.type not in Device.KINDS:
         raise NeurovmError(f"{show(text)} cannot run the NVM: {choose}")
-    if dev.type == "cuda":
-        if not torch.cuda.is_available():
-            raise NeurovmError(f"{show(text)}: this machine has no CUDA device; use --device cpu")
-        count = torch.cuda.device_count()
-        if dev.index is not None and dev.index >= count:
-            raise NeurovmError(f"{show(text)}: this machine has {count} CUDA device(s), "
-                               f"cuda:0..cuda:{count - 1}")
-    if dev.type == "mps":
-        mps = getattr(torch.backends, "mps", None)
-        if mps is None or not mps.is_available():
-            raise NeurovmError(f"{show(text)}: this machine has no MPS device; use --device cpu")
-    if dev.type == "cpu" and dev.index not in (None, 0):
-        raise NeurovmError(f"{show(text)}: the CPU device is cpu (or cpu:0)")
+    from neurovm.nvm.network import device_missing
+
+    if (why := device_missing(dev)) is not None:  # (the library's rule: api35 X2)
+        raise NeurovmError(f"{show(text)}: {why.replace('use cpu', 'use --device cpu')}")
     return text
 
 

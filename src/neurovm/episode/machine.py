@@ -30,6 +30,7 @@ from neurovm.blocks.machine import (
 from neurovm.blocks.problem import Problem
 from neurovm.blocks.vocabulary import MAX_HEIGHT, NUM_JOINTS, REST
 from neurovm.errors import NeurovmError
+from neurovm.runner import check_device  # (api35 X2: one check, run_program's too)
 from neurovm.rvm import RVM, RunResult
 from neurovm.trace import UNDECODABLE, checked_bool, checked_count, checked_seed
 
@@ -259,17 +260,6 @@ def machine_commands(
         return _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method)
     return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
                          max_ticks, pose_method)
-
-
-def check_device(device: object) -> None:
-    """A torch device argument: a name ('cpu', 'cuda:0') or a torch.device, whichever machine
-    runs (the RVM ignores it; the NVM checks that it can run there)."""
-    import sys
-
-    torch = sys.modules.get("torch")  # (the RVM path imports no torch)
-    if not isinstance(device, str) and not (torch is not None and isinstance(device, torch.device)):
-        raise TypeError(f"device must be a torch device name such as 'cpu' or 'cuda', got "
-                        f"{type(device).__name__}")
 
 
 def _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method) -> MachineRun:

@@ -66,8 +66,8 @@ class NVM:
         if self.device.type not in ("cpu", "cuda", "mps"):  # (fuzz22 C1: "meta" ran on)
             raise ValueError(f"device {device!r} cannot run the NVM: choose cpu, cuda, cuda:N "
                              "or mps (where this machine has them)")
-        if self.device.type == "cuda" and not torch.cuda.is_available():
-            raise ValueError(f"device {device!r}: no CUDA device is available to this torch")
+        if (why := device_missing(self.device)) is not None:  # (api35 X2: mps, cuda:7)
+            raise ValueError(f"device {show(device)}: {why}")
         prog = compiled.program
         self.conns = prog.connections
         self.halt_gate = compiled.gate_index["halt"]
@@ -359,6 +359,23 @@ def _checked_device(device) -> torch.device:
     except (RuntimeError, TypeError, ValueError) as e:
         first = (str(e).strip().splitlines() or [""])[0]
         raise ValueError(f"device {show(device)}: not a torch device ({first})") from None
+
+
+def device_missing(dev: torch.device) -> str | None:
+    """Why this machine cannot run on ``dev`` (the library's and ``--device``'s one rule:
+    api35 X2, ``mps`` without one was torch's RuntimeError, ``cuda:7`` of one failed later)."""
+    if dev.type == "cuda":
+        count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+        if count == 0:
+            return "this machine has no CUDA device; use cpu"
+        if dev.index is not None and dev.index >= count:
+            return f"this machine has {count} CUDA device(s), cuda:0..cuda:{count - 1}"
+    mps = getattr(torch.backends, "mps", None)
+    if dev.type == "mps" and (mps is None or not mps.is_available()):
+        return "this machine has no MPS device; use cpu"
+    if dev.type == "cpu" and dev.index not in (None, 0):
+        return "the CPU device is cpu (or cpu:0)"
+    return None
 
 
 def _range_error(dtype: torch.dtype, what: str) -> NeurovmError:
