@@ -119,3 +119,44 @@ def test_run_program_checks_what_the_rvm_does_not_read() -> None:
     ref = run_rvm(program)
     got = run_program(program, "rvm", seed=np.int64(3), device="cuda")  # (the RVM: no torch)
     assert (got.final, got.ticks) == (ref.final, ref.ticks) == (ref.final, 68)
+
+
+# ------------------------------------------------------------------ X3: Trace.from_json
+# A written trace read back took rows of no trace any run writes: registers named twice
+# (first_divergence then compared a column under another's name), no rows at all (a trace
+# of ticks == -1) and a row's tick true or 1.0 for 1.
+
+
+def test_trace_from_json_refuses_what_no_run_writes() -> None:
+    import copy
+    import json
+
+    from neurovm.asm import assemble_file
+    from neurovm.rvm import run_rvm
+    from neurovm.trace import Trace, first_divergence
+
+    program = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    trace = run_rvm(program).trace
+    data = json.loads(json.dumps(trace.to_json(program)))
+    back = Trace.from_json(data)
+    assert back == trace and first_divergence(trace, back) is None and back.ticks == 68
+
+    def changed(edit):
+        d = copy.deepcopy(data)
+        edit(d)
+        return d
+
+    regs = data["registers"]
+    cases = [
+        (changed(lambda d: d.__setitem__("registers", [regs[0], regs[0], *regs[2:]])),
+         "register 'ipt' twice"),
+        (changed(lambda d: d.__setitem__("rows", [])), "no rows"),
+        (changed(lambda d: d["rows"][1].__setitem__("tick", True)), "row 1 "),
+        (changed(lambda d: d["rows"][1].__setitem__("tick", 1.0)), "row 1 "),
+    ]
+    for bad, words in cases:
+        with pytest.raises(ValueError, match=r"^not a trace as Trace.to_json writes it: .*"
+                                             + words):
+            Trace.from_json(bad)
+    no_ticks = changed(lambda d: [row.pop("tick") for row in d["rows"]])
+    assert Trace.from_json(no_ticks) == trace  # (tick is optional; its place is its number)

@@ -5,7 +5,8 @@ next to each one. Problem files, command-line flags and checkpoints are all chec
 these numbers before any work starts, so an out-of-range input is one line and exit status 2,
 never a hang, a ``MemoryError`` or a traceback.
 
-Standard library only: ``blocks/problem.py`` (which must not import click or torch) reads it.
+Standard library only: ``blocks/problem.py`` (which must not import click or torch) reads it
+(``checked_bool`` imports numpy when it is called).
 """
 
 from __future__ import annotations
@@ -195,3 +196,57 @@ WORLD_BOUNDS = {
 }
 #: Characters of a ``--world`` setting (seven fields of a few digits each fit in far less).
 MAX_WORLD_SPEC = 400
+
+
+# ------------------------------------------------------------------ argument checks
+# (of every public call; re-exported by neurovm.trace, where they were first)
+
+
+def checked_count(value, name: str, minimum: int = 0) -> int:
+    """An integer argument of a public call (``max_ticks``, ``batch``): a TypeError or
+    ValueError naming it, not a failure deep inside (or a silent rounding of 2.5)."""
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {value!r:.40}")
+    if value < minimum:
+        raise ValueError(f"{name} must be at least {minimum}, got {value}")
+    return int(value)
+
+
+def checked_seed(value, name: str = "seed") -> int:
+    """A seed argument of a public call: an integer from 0 to ``limits.MAX_SEED`` (numpy
+    integers too), the range ``--seed`` takes. The one check of the World's, the Gym env's,
+    the rollouts' and the perturbation draw's seeds, and compile_program's."""
+    import numbers
+
+    from neurovm.errors import show
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer from 0 to 2**63 - 1, got {show(value)}")
+    if not 0 <= value <= MAX_SEED:
+        raise ValueError(f"{name} must be an integer from 0 to 2**63 - 1, got {value}")
+    return int(value)
+
+
+def checked_bool(value, name: str) -> bool:
+    """A flag argument of a public call: True or False (numpy's too), not a truthy "no"."""
+    import numpy as np
+
+    if not isinstance(value, (bool, np.bool_)):
+        raise TypeError(f"{name} must be True or False, got {value!r:.40}")
+    return bool(value)
+
+
+def checked_tolerance(value, name: str = "atol") -> float:
+    """A tolerance argument: a finite real number >= 0 (fuzz28 A2: NaN reported equal values
+    as a divergence, inf called any two real values equal, True was taken as 1)."""
+    import numbers
+
+    from neurovm.errors import show
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {show(value)}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+    return float(value)

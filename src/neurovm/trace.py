@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 from neurovm.asm.program import Program
 from neurovm.errors import NeurovmError, show
+from neurovm.limits import checked_bool, checked_count, checked_seed, checked_tolerance  # noqa: F401
 from neurovm.machine import Value
 
 UNDECODABLE = "?"
@@ -75,13 +76,18 @@ class Trace:
             raise fail(f"registers {show(regs)}")
         if "start" in data or not isinstance(rows, list):  # (`neurovm trace --json`)
             raise fail("a window of rows (neurovm trace --start/--ticks), not a whole trace")
+        if len(set(regs)) != len(regs) or not rows:  # (api35 X3: both were taken)
+            raise fail(f"register {next(r for r in regs if regs.count(r) > 1)!r:.40} twice"
+                       if rows else "no rows (a run's trace holds tick 0 at least)")
         tr = cls(tuple(regs), outcome=data.get("outcome", "halt"), message=data.get("message", ""))
         if tr.outcome not in ("halt", "fault", "limit") or not isinstance(tr.message, str):
             raise fail(f"outcome {show(tr.outcome)}, message {show(tr.message)}")
         for t, row in enumerate(rows):
             vals = row.get("values") if isinstance(row, dict) else None
             gates = row.get("gates") if isinstance(row, dict) else None
-            if (not isinstance(vals, list) or len(vals) != len(regs) or row.get("tick", t) != t
+            tick = row.get("tick", t) if isinstance(row, dict) else None  # (api35 X3: not
+            if (not isinstance(vals, list) or len(vals) != len(regs) or type(tick) is not int
+                    or tick != t  # True for tick 1, nor 1.0)
                     or not (isinstance(gates, list) and all(isinstance(g, str) for g in gates))):
                 raise fail(f"row {t} {show(row)}")
             tr.rows.append((tuple(_json_value(v, t) for v in vals), tuple(gates)))
@@ -170,42 +176,6 @@ class InputStream:
         return f"tick {self.dry[0]}: no input left for {self.dry[1]!r}"
 
 
-def checked_count(value, name: str, minimum: int = 0) -> int:
-    """An integer argument of a public call (``max_ticks``, ``batch``): a TypeError or
-    ValueError naming it, not a failure deep inside (or a silent rounding of 2.5)."""
-    import numbers
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer, got {value!r:.40}")
-    if value < minimum:
-        raise ValueError(f"{name} must be at least {minimum}, got {value}")
-    return int(value)
-
-
-def checked_seed(value, name: str = "seed") -> int:
-    """A seed argument of a public call: an integer from 0 to ``limits.MAX_SEED`` (numpy
-    integers too), the range ``--seed`` takes. The one check of the World's, the Gym env's,
-    the rollouts' and the perturbation draw's seeds, and compile_program's."""
-    import numbers
-
-    from neurovm.limits import MAX_SEED
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be an integer from 0 to 2**63 - 1, got {show(value)}")
-    if not 0 <= value <= MAX_SEED:
-        raise ValueError(f"{name} must be an integer from 0 to 2**63 - 1, got {value}")
-    return int(value)
-
-
-def checked_bool(value, name: str) -> bool:
-    """A flag argument of a public call: True or False (numpy's too), not a truthy "no"."""
-    import numpy as np
-
-    if not isinstance(value, (bool, np.bool_)):
-        raise TypeError(f"{name} must be True or False, got {value!r:.40}")
-    return bool(value)
-
-
 def checked_outputs(program: Program, outputs) -> tuple[str, ...]:
     """``outputs`` of a run (NVM or RVM) as register names of ``program`` (fuzz22 C1, fuzz28
     A1: "out" was split into 'o', 'u', 't', and an unknown name gave an empty list)."""
@@ -221,18 +191,6 @@ def checked_outputs(program: Program, outputs) -> tuple[str, ...]:
     if unknown := [r for r in outputs if r not in names]:
         raise ValueError(f"outputs: {show(unknown[0])} is not a register of the program")
     return outputs
-
-
-def checked_tolerance(value, name: str = "atol") -> float:
-    """A tolerance argument: a finite real number >= 0 (fuzz28 A2: NaN reported equal values
-    as a divergence, inf called any two real values equal, True was taken as 1)."""
-    import numbers
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {show(value)}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-    return float(value)
 
 
 def check_input(program: Program, register: str, symbol: str) -> None:
