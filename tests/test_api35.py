@@ -160,3 +160,32 @@ def test_trace_from_json_refuses_what_no_run_writes() -> None:
             Trace.from_json(bad)
     no_ticks = changed(lambda d: [row.pop("tick") for row in d["rows"]])
     assert Trace.from_json(no_ticks) == trace  # (tick is optional; its place is its number)
+
+
+# ------------------------------------------------------------------ X4: MachineRun.result
+# machine_commands(...).result(i) of the RVM took -1 as the last problem and True as 1, and
+# "0" or 2 of 2 failed inside its list ("list indices must be integers"); the NVM's refused
+# them. Now both refuse them by name, and a numpy integer is taken.
+
+
+def test_machine_run_result_takes_a_problem_index_of_the_batch() -> None:
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands
+
+    problems = [sample_problem(np.random.default_rng(s), 3, 5) for s in range(2)]
+    runs = [machine_commands(problems, m, sim="none") for m in ("rvm", "nvm")]
+    for run in runs:
+        for bad, kind, words in ((-1, IndexError, "problem -1 of a run of 2"),
+                                 (2, IndexError, "problem 2 of a run of 2"),
+                                 (True, TypeError, "problem index must be an int, got bool"),
+                                 ("0", TypeError, "problem index must be an int, got str"),
+                                 (0.0, TypeError, "got float")):
+            with pytest.raises(kind, match=words):
+                run.result(bad)
+    rvm, nvm = runs
+    for i in range(2):
+        a, b = rvm.result(np.int64(i)), nvm.result(i)
+        assert np.allclose(a.final.pop("jnt"), b.final.pop("jnt"), atol=1e-6)  # (float32)
+        assert a.final == b.final and a.ticks == b.ticks and a.outcome == b.outcome == "halt"
+        assert a.memories["obj_at"] == b.memories["obj_at"]
+    assert rvm.result(1) is rvm.result(np.int64(1))  # (decoded once)

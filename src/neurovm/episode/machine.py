@@ -84,6 +84,15 @@ class MachineRun:
     _results: dict[int, RunResult] = field(default_factory=dict, repr=False)
 
     def result(self, i: int = 0) -> RunResult:
+        """Problem ``i``'s run: an int from 0 to P - 1, else a TypeError or IndexError (api35
+        X4: the RVM's took -1 as the last and True as 1, "0" failed in its list)."""
+        import numbers
+
+        if isinstance(i, bool) or not isinstance(i, numbers.Integral):
+            raise TypeError(f"problem index must be an int, got {type(i).__name__}")
+        if not 0 <= i < len(self.problems):
+            raise IndexError(f"problem {i} of a run of {len(self.problems)}")
+        i = int(i)
         if i not in self._results:
             self._results[i] = self._result(i)
         return self._results[i]
