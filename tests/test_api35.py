@@ -189,3 +189,51 @@ def test_machine_run_result_takes_a_problem_index_of_the_batch() -> None:
         assert a.final == b.final and a.ticks == b.ticks and a.outcome == b.outcome == "halt"
         assert a.memories["obj_at"] == b.memories["obj_at"]
     assert rvm.result(1) is rvm.result(np.int64(1))  # (decoded once)
+
+
+# ------------------------------------------------------------------ X5: arrays of angles
+# rollout(world, problem, joints, noise=...) took bool joints as 1 rad, complex ones with a
+# ComplexWarning (the imaginary part dropped), and a torch tensor that requires grad (the
+# NVM's Commands.means) failed in torch: "Can't call numpy() on Tensor that requires grad";
+# env.step() failed the same way on such an action. One rule (sim.motion.angle_array) now
+# serves the world's move_to, the rollout and the env.
+
+
+def test_the_rollout_and_the_env_take_real_angles_only() -> None:
+    import gymnasium
+    import torch
+
+    import neurovm.sim  # noqa: F401 - registers the env
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands, rollout
+    from neurovm.sim.world import World
+
+    problem = sample_problem(np.random.default_rng(1), 3, 5)
+    cmd = machine_commands([problem], "rvm", sim="pybullet").commands[0]
+    grad = torch.from_numpy(cmd.joints).requires_grad_()
+    with World(5) as world:
+        ref = rollout(world, problem, cmd.joints)
+        assert ref.symbolic_distance(problem.goal) == 0
+        for joints, noise in ((cmd.joints.astype(complex), None),
+                              (np.ones((2, 6), dtype=bool), None),
+                              (cmd.joints, np.zeros((len(cmd), 6), dtype=bool))):
+            with pytest.raises(ValueError, match=r"joints must be \[T, 6\] angles .* real "
+                                                 r"numbers \(no bools, complex or text\)"):
+                rollout(world, problem, joints, noise=noise)
+        for joints, noise, name in ((grad, None, "joints"), (cmd.joints, grad * 0, "noise")):
+            with pytest.raises(TypeError, match=f"^{name} is a torch tensor that requires "
+                                                "grad: the physics carries no gradient"):
+                rollout(world, problem, joints, noise=noise)
+        again = rollout(world, problem, grad.detach())  # (the world is fine after a refusal)
+        assert again.physics_steps == ref.physics_steps
+        np.testing.assert_array_equal(again.penalties, ref.penalties)
+    env = gymnasium.make("neurovm/PoppyBlocks-v0", num_blocks=3)
+    try:
+        env.reset(seed=0)
+        with pytest.raises(TypeError, match="^action is a torch tensor that requires grad"):
+            env.step(torch.zeros(6, requires_grad=True))
+        with pytest.raises(TypeError, match="action must be 6 joint angles"):
+            env.step(np.ones(6, dtype=bool))
+        assert env.step(torch.zeros(6))[4]["physics_steps"] >= 1
+    finally:
+        env.close()

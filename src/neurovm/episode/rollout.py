@@ -112,13 +112,21 @@ def rollout(world: World, problem: Problem, joints: np.ndarray, *,
         raise TypeError(f"world must be a World, got {type(world).__name__}")
     if world.num_bases != problem.bases:  # (sim30 A4: "towers must be a list of 5 towers")
         raise ValueError(f"world has {world.num_bases} bases, the problem {problem.bases}")
+    from neurovm.sim.motion import angle_array
+
+    given = joints
+    joints = angle_array(joints, "joints")  # (api35 X5: bools, complex; torch with grad)
+    z = None if noise is None else angle_array(noise, "noise")
     try:  # (fuzz22 C2: None, 0.5, "abc" or a ragged list failed in numpy)
-        joints = np.asarray(joints, dtype=np.float64)  # (no command: a machine that faulted)
-        joints = joints.reshape(len(joints), 6) if len(joints) else joints.reshape(0, 6)
-        z = None if noise is None else np.asarray(noise, dtype=np.float64).reshape(joints.shape)
+        if joints is None or (z is None and noise is not None):
+            raise TypeError  # (no command: a machine that faulted, [0, 6])
+        joints = joints.reshape(len(joints), 6) if joints.size else joints.reshape(0, 6)
+        z = None if z is None else z.reshape(joints.shape)
     except (TypeError, ValueError):
+        joints = given
         raise ValueError(f"joints must be [T, 6] angles and noise None or [T, 6] (the same "
-                         f"T), got {str(joints)[:40]!r} and noise {str(noise)[:40]!r}") from None
+                         f"T), real numbers (no bools, complex or text), got "
+                         f"{str(joints)[:40]!r} and noise {str(noise)[:40]!r}") from None
     trajectory, frames, cubes = (checked_bool(trajectory, "trajectory"),  # (fuzz28 F1:
                                  checked_bool(frames, "frames"), checked_bool(cubes, "cubes"))
     if recorder is not None and not callable(getattr(recorder, "on_step", None)):

@@ -233,16 +233,15 @@ class PoppyBlocksEnv(gymnasium.Env):
         if self._ended:  # (gym31 G2: it simulated on and paid the end distance again)
             raise NeurovmError("the episode has ended (terminated or truncated): call reset() "
                                "before step()")
-        try:
-            if isinstance(action, (str, bytes)):  # (fuzz20 C5: "123456" was read as a number)
-                raise TypeError
-            target = np.asarray(action)
-            if target.dtype.kind not in "iuf":  # (fuzz23 C5: ["0"] * 6 and complex were taken,
-                raise TypeError  # and None said "got nan")
-            target = target.astype(float)
-        except (TypeError, ValueError):  # (fuzz18 B4: numpy's "could not convert string")
+        from neurovm.sim.motion import angle_array
+
+        # (fuzz20 C5: "123456" was read as a number; fuzz23 C5: ["0"] * 6 and complex were
+        # taken, and None said "got nan"; fuzz18 B4: numpy's "could not convert string";
+        # api35 X5: a torch action that requires grad failed in torch)
+        target = angle_array(action, "action")
+        if target is None:
             raise TypeError(f"action must be {NUM_JOINTS} joint angles (numbers), got "
-                            f"{type(action).__name__}") from None
+                            f"{type(action).__name__}")
         if np.isinf(target).any():  # (fuzz19 C1: clipped to +-pi, where NaN was refused)
             raise NeurovmError(f"a joint target must be {NUM_JOINTS} finite angles in radians, "
                                f"got {action!r:.80}")

@@ -61,19 +61,33 @@ class MotionResult:
 StepHook = Callable[[int], None]
 
 
+def angle_array(value: object, name: str, ragged: np.ndarray | None = None) -> np.ndarray | None:
+    """``value`` as a float64 array of angles, or None where it holds no numbers: text, a
+    dict, bools, complex or object values, a ragged list (api35 X5: the rollout's joints and
+    noise took True as 1 rad and complex with a warning, and a torch tensor that requires
+    grad, such as ``Commands.means``, failed in torch: it is a TypeError here)."""
+    if getattr(value, "requires_grad", False):
+        raise TypeError(f"{name} is a torch tensor that requires grad: the physics carries no "
+                        "gradient; pass Commands.joints, or the tensor's .detach()")
+    try:
+        raw = None if isinstance(value, (str, bytes)) else np.asarray(value)
+    except ValueError:  # ragged (``ragged``: what stands for it)
+        return ragged
+    except (TypeError, RuntimeError):  # a tensor on another device
+        return None
+    return raw.astype(np.float64) if raw is not None and raw.dtype.kind in "iuf" else None
+
+
 def joint_target(target: Sequence[float]) -> np.ndarray:
     """``target`` as a [6] array of radians; NeurovmError unless six finite angles within
     MAX_JOINT_TARGET (a motion lasts as long as its largest joint distance, so a diverged
     command of 1e6 rad would be days of motion and millions of waypoints)."""
-    try:  # (gym31 G6: "0.1" and True were taken as angles, complex with a warning, and a
-        # string or a dict said numpy's "could not convert string to float")
-        raw = None if isinstance(target, (str, bytes)) else np.asarray(target)
-    except ValueError:  # ragged: not [6]
-        raw = np.zeros(0)
-    if raw is None or raw.dtype.kind not in "iuf":
+    # (gym31 G6: "0.1" and True were taken as angles, complex with a warning, and a string
+    # or a dict said numpy's "could not convert string to float")
+    goal = angle_array(target, "a joint target", ragged=np.zeros(0))  # (ragged: its shape)
+    if goal is None:
         raise TypeError(f"a joint target must be {NUM_JOINTS} angles in radians (numbers), got "
                         f"{target!r:.60}")
-    goal = raw.astype(float)
     if goal.shape != (NUM_JOINTS,) or not np.all(np.isfinite(goal)):
         raise NeurovmError(
             f"a joint target must be {NUM_JOINTS} finite angles in radians, got {target!r}"
