@@ -5,6 +5,8 @@ the answer the plain kind gives (checked against the RVM or a hand computation).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -237,3 +239,59 @@ def test_the_rollout_and_the_env_take_real_angles_only() -> None:
         assert env.step(torch.zeros(6))[4]["physics_steps"] >= 1
     finally:
         env.close()
+
+
+# ------------------------------------------------------------------ X6: the RL pieces
+# neurovm.experiments.rl's pieces of eqs. 13-18 took what they could not use: sample_noise
+# and antithetic_noise with rng=5 were "no attribute 'standard_normal'", episodes -1 or 2.5
+# numpy's errors (antithetic_noise: -1 an empty draw); baseline of a list was "no attribute
+# 'mean'" and of a [T] vector a number; surrogate_loss took a NaN scale (a NaN loss) and
+# clipped_surrogate_loss a clip of -1 or NaN; gaussian_log_prob with epsilon 0 said "math
+# domain error"; rewards of a torch tensor that requires grad failed in torch, and
+# split_half_cosine of numpy arrays was "no attribute 'double'".
+
+
+def test_the_rl_pieces_refuse_what_they_cannot_use_and_take_array_kinds() -> None:
+    import torch
+
+    from neurovm.experiments import rl
+
+    rng = np.random.default_rng(0)
+    for draw in (rl.sample_noise, rl.antithetic_noise):
+        for args, kind, words in (((5, 2, 3, 0.1), TypeError, "rng must be a numpy.random"),
+                                  ((rng, -1, 3, 0.1), ValueError, "episodes must be at least 0"),
+                                  ((rng, 2.5, 3, 0.1), TypeError, "episodes must be an integer"),
+                                  ((rng, 2, True, 0.1), TypeError, "motions must be an integer"),
+                                  ((rng, 2, 3, 0.1, 0), ValueError, "joints must be at least 1")):
+            with pytest.raises(kind, match=words):
+                draw(*args)
+        assert draw(np.random.default_rng(1), 4, 3, 0.5).shape == (4, 3, 6)
+    pen, dist = np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([10.0, 20.0])
+    r = rl.rewards(pen, dist)
+    np.testing.assert_array_equal(r, [[-1.0, -12.0], [-3.0, -24.0]])  # by hand: eq. 14
+    np.testing.assert_array_equal(rl.rewards(torch.tensor(pen, requires_grad=True),
+                                             torch.tensor(dist)), r)
+    np.testing.assert_array_equal(rl.baseline([[1.0, 2.0], [3.0, 6.0]]), [2.0, 4.0])
+    for bad in (np.ones(3), np.ones((0, 3))):
+        with pytest.raises(ValueError, match=r"R must be \[K, T\]"):
+            rl.baseline(bad)
+    with pytest.raises(TypeError, match="penalties must be an array of real numbers"):
+        rl.rewards(np.array([["a", "b"]]), np.ones(1))
+    means = torch.zeros(2, 6, requires_grad=True)
+    noise, adv = np.full((3, 2, 6), 0.1), np.ones((3, 2))
+    for scale in (math.nan, "x", 0, -1.0, True):
+        with pytest.raises(ValueError, match="scale must be a finite number above 0"):
+            rl.surrogate_loss(means, noise, adv, 0.1, scale)
+    theta = means.detach().double() + torch.as_tensor(noise)
+    old = rl.gaussian_log_prob(theta, means.detach().double(), 0.1)
+    for clip in (-1, 0, 1.0, math.nan, True):
+        with pytest.raises(ValueError, match="clip must be a number above 0 and below 1"):
+            rl.clipped_surrogate_loss(means, theta, old, adv, 0.1, clip, 1.0)
+    with pytest.raises(ValueError, match="epsilon must be a finite number above 0"):
+        rl.gaussian_log_prob(theta, means, 0)
+    # the VPG loss against a hand computation: d/dv of -(R - b) log phi = -(R - b) z / eps
+    loss = rl.surrogate_loss(means, torch.as_tensor(noise), adv, 0.1, 0.5)
+    loss.backward()
+    np.testing.assert_allclose(means.grad.numpy(), np.full((2, 6), -0.5 * 3 * 0.1 / 0.01))
+    assert rl.split_half_cosine(np.array([1.0, 0.0]), np.array([1.0, 1.0])) == pytest.approx(
+        math.sqrt(0.5))

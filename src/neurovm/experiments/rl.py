@@ -38,9 +38,23 @@ import torch
 def rewards(penalties: np.ndarray, distance: np.ndarray) -> np.ndarray:
     """Eq. 14: r_t = -rho_hat_t, and at the last motion also -d_sym.  [K, T] -> [K, T]."""
     _check_episodes(penalties, distance)
-    r = -np.asarray(penalties, dtype=np.float64).copy()
-    r[:, -1] -= np.asarray(distance, dtype=np.float64)
+    r = -_array(penalties, "penalties").copy()
+    r[:, -1] -= _array(distance, "distance")
     return r
+
+
+def _array(value, name: str) -> np.ndarray:
+    """``value`` as float64 numbers (api35 X6: a torch tensor that requires grad failed in
+    torch's numpy(); text, bools and complex values were numpy's errors or taken)."""
+    if isinstance(value, torch.Tensor):
+        value = value.detach().cpu()
+    try:
+        raw = None if isinstance(value, (str, bytes)) else np.asarray(value)
+    except (TypeError, ValueError):
+        raw = None
+    if raw is None or raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be an array of real numbers, got {str(value)[:40]!r}")
+    return raw.astype(np.float64)
 
 
 def _check_episodes(penalties, distance) -> None:
@@ -66,7 +80,7 @@ def rewards_to_go(r: np.ndarray, discount: float = 1.0) -> np.ndarray:
     ``discount`` 1 (the paper) is a reversed cumulative sum.
     """
     _check_discount(discount)
-    r = np.asarray(r, dtype=np.float64)
+    r = _array(r, "rewards")
     if r.ndim != 2:
         raise ValueError(f"rewards must be [K, T] (episodes, motions), got {r.shape}")
     if discount == 1.0:
@@ -85,6 +99,9 @@ def baseline(R: np.ndarray) -> np.ndarray:
     The noiseless episode is not one of the K (reference-facts §4): it is not a sample of
     the policy, so it would bias the baseline.
     """
+    R = _array(R, "R")  # (api35 X6: a list was "no attribute 'mean'", [T] its mean taken)
+    if R.ndim != 2 or R.shape[0] < 1:
+        raise ValueError(f"R must be [K, T] (K >= 1 noisy episodes, motions), got {R.shape}")
     return R.mean(axis=0)
 
 
@@ -116,12 +133,27 @@ def advantages(penalties: np.ndarray, distance: np.ndarray,
 def sample_noise(rng: np.random.Generator, episodes: int, motions: int, epsilon: float,
                  joints: int = 6) -> np.ndarray:
     """eps * z with z ~ N(0, I): the exploration of ``episodes`` episodes.  [K, T, joints]."""
-    _check_epsilon(epsilon)
+    _check_draw(rng, episodes, motions, epsilon, joints)
     return epsilon * rng.standard_normal((episodes, motions, joints))
+
+
+def _check_draw(rng, episodes, motions, epsilon, joints) -> None:
+    """(api35 X6: rng=5 was "no attribute 'standard_normal'", episodes -1 or 2.5 numpy's
+    errors, or for antithetic_noise an empty draw; joints 0 a draw of nothing.)"""
+    from neurovm.limits import checked_count
+
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), "
+                        f"got {type(rng).__name__}")
+    checked_count(episodes, "episodes")
+    checked_count(motions, "motions")
+    checked_count(joints, "joints", 1)
+    _check_epsilon(epsilon)
 
 
 def gaussian_log_prob(theta: torch.Tensor, mean: torch.Tensor, epsilon: float) -> torch.Tensor:
     """log phi(theta | mean, eps^2 I), summed over the last axis (the joints)."""
+    _check_epsilon(epsilon)  # (api35 X6: 0 was "math domain error")
     d = theta.shape[-1]
     sq = ((theta - mean) ** 2).sum(-1)
     return -sq / (2 * epsilon**2) - d * math.log(epsilon * math.sqrt(2 * math.pi))
@@ -142,6 +174,8 @@ def surrogate_loss(means: torch.Tensor, noise: np.ndarray, adv: np.ndarray, epsi
         scale: 1 / (P * K) for eq. 18's average over problems and episodes.
     """
     check_policy_shapes(means, np.shape(noise), np.shape(adv), epsilon, "noise")
+    noise, adv = _array(noise, "noise"), _array(adv, "adv")
+    _check_scale(scale)
     # theta is a sample, a constant: the episodes ran with exactly these commands
     theta = means.detach().double().unsqueeze(0) + torch.as_tensor(noise, dtype=torch.float64)
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
@@ -166,6 +200,13 @@ def check_policy_shapes(means: torch.Tensor, samples: tuple, adv: tuple, epsilon
         raise ValueError(f"adv must be [K, T] = {(K, means.shape[0])}, one per episode and "
                          f"motion, got {tuple(adv)}")
     _check_epsilon(epsilon)
+
+
+def _check_scale(scale) -> None:
+    """(api35 X6: a NaN or text scale gave a NaN loss or failed in torch.)"""
+    if isinstance(scale, bool) or not (isinstance(scale, numbers.Real) and math.isfinite(scale)
+                                       and scale > 0):
+        raise ValueError(f"scale must be a finite number above 0 (1 / (P K)), got {scale!r:.40}")
 
 
 def _check_epsilon(epsilon) -> None:
@@ -200,6 +241,10 @@ def clipped_surrogate_loss(means: torch.Tensor, theta: torch.Tensor, log_prob_ol
     if tuple(log_prob_old.shape) != tuple(theta.shape[:2]):
         raise ValueError(f"log_prob_old must be [K, T] = {tuple(theta.shape[:2])}, one per "
                          f"episode and motion, got {tuple(log_prob_old.shape)}")
+    _check_scale(scale)
+    if isinstance(clip, bool) or not (isinstance(clip, numbers.Real) and 0 < clip < 1):
+        raise ValueError(f"clip must be a number above 0 and below 1, got {clip!r:.40}")
+    adv = _array(adv, "adv")
     logp = gaussian_log_prob(theta, means.double().unsqueeze(0), epsilon)  # [K, T]
     ratio = torch.exp(logp - log_prob_old)
     a = torch.as_tensor(adv, dtype=torch.float64)
@@ -242,7 +287,7 @@ def antithetic_noise(rng: np.random.Generator, episodes: int, motions: int, epsi
     Each is still a sample of N(0, eps^2 I), but the pair's first-order effects on the
     reward cancel in the baseline-subtracted estimate, lowering its variance.  [K, T, joints].
     """
-    _check_epsilon(epsilon)
+    _check_draw(rng, episodes, motions, epsilon, joints)
     half = epsilon * rng.standard_normal(((episodes + 1) // 2, motions, joints))
     pairs = np.stack([half, -half], axis=1).reshape(-1, motions, joints)
     return pairs[:episodes]
@@ -258,7 +303,7 @@ def split_half_cosine(a: torch.Tensor, b: torch.Tensor) -> float:
     |g|^2 / (|g|^2 + noise variance): near 1 the step follows a signal, near 0 it is noise.
     NaN when either is zero (nothing to compare).
     """
-    a, b = a.double().ravel(), b.double().ravel()
+    a, b = (torch.as_tensor(x).double().ravel() for x in (a, b))  # (api35 X6: numpy's too)
     if a.numel() != b.numel():  # (grad32 X9: torch's "inconsistent tensor size")
         raise ValueError(f"the two gradients must have one size, got {a.numel()} and "
                          f"{b.numel()} entries")
