@@ -295,3 +295,55 @@ def test_the_rl_pieces_refuse_what_they_cannot_use_and_take_array_kinds() -> Non
     np.testing.assert_allclose(means.grad.numpy(), np.full((2, 6), -0.5 * 3 * 0.1 / 0.01))
     assert rl.split_half_cosine(np.array([1.0, 0.0]), np.array([1.0, 1.0])) == pytest.approx(
         math.sqrt(0.5))
+
+
+# ------------------------------------------------------------------ X7: public helpers
+# Public helpers a script calls directly failed inside Python or took nonsense: paths of
+# None, 5 or True were pathlib's or open's "expected str, bytes or os.PathLike" (and a bytes
+# path to assemble_file pathlib's "argument should be a str"); SymbolicWorld(5) was
+# "'int' object has no attribute 'start'"; pose_symbol(0, 0, "no") gave the closed pose;
+# on_top_pairs("b0b1") was set() and on_top_pairs(["b0b1"]) pairs of letters;
+# Codec.encode("zz") a bare KeyError; a Problem of numpy str_ names kept them so.
+
+
+def test_public_helpers_name_a_bad_argument(tmp_path) -> None:
+    from neurovm.asm import assemble_file
+    from neurovm.blocks import (
+        Problem,
+        SymbolicWorld,
+        load_problem,
+        load_problems,
+        on_top_pairs,
+        pose_symbol,
+        sample_problem,
+        save_problems,
+    )
+    from neurovm.nvm import Codec
+
+    problem = sample_problem(np.random.default_rng(0), 3, 5)
+    for bad in (None, 5, True, 3.5):
+        for call in (assemble_file, load_problem, load_problems,
+                     lambda p: save_problems(p, [problem])):
+            with pytest.raises(TypeError, match="^path must be a file name \\(a str or "
+                                                f"os.PathLike\\), got {type(bad).__name__}$"):
+                call(bad)
+    countdown = str(ROOT / "examples" / "countdown.nasm")
+    assert assemble_file(countdown.encode()).code == assemble_file(countdown).code
+    with pytest.raises(TypeError, match="problem must be a Problem, got int"):
+        SymbolicWorld(5)
+    assert SymbolicWorld(problem).symbolic_distance() > 0
+    with pytest.raises(TypeError, match="closed must be True or False, got 'no'"):
+        pose_symbol(0, 0, "no")
+    assert [pose_symbol(1, 2, c) for c in (False, np.bool_(True))] == ["to1_2", "tc1_2"]
+    for bad in ("b0b1", ["b0b1"], None):
+        with pytest.raises(TypeError, match="towers"):
+            on_top_pairs(bad)
+    assert on_top_pairs([["b0", "b1", "b2"], ()]) == {("b0", "b1"), ("b1", "b2")}
+    codec = Codec(("a", "b"), name="r")
+    with pytest.raises(ValueError, match="^'zz' is not a symbol of the codec 'r'$"):
+        codec.encode("zz")
+    assert codec.decode(codec.encode("b"))[0] == "b"
+    p = Problem(bases=2, start=[[np.str_("b0")], []], goal=[[], ["b0"]])
+    assert type(p.start[0][0]) is str and p == Problem(bases=2, start=[["b0"], []],
+                                                       goal=[[], ["b0"]])
+    assert repr(p) == "Problem(bases=2, max_height=3, start=(('b0',), ()), goal=((), ('b0',)))"

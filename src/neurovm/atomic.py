@@ -38,11 +38,23 @@ def plain_write_mode(target: Path) -> int:
         return 0o666 & ~_umask()
 
 
+def checked_path(path: object, what: str = "path") -> str | os.PathLike[str]:
+    """``path`` as a file name (bytes decoded as os.fsdecode does), else a TypeError naming
+    it (api35 X7: None or 5 said pathlib's or open's "expected str, bytes or os.PathLike")."""
+    if isinstance(path, bytes):
+        return os.fsdecode(path)
+    if not isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"{what} must be a file name (a str or os.PathLike), got "
+                        f"{type(path).__name__}")
+    return path
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str], suffix: str = ".tmp") -> Iterator[Path]:
     """Yield a temporary path beside ``path`` to write to; it replaces ``path`` on success
     and is removed on failure. ``suffix`` lets writers that go by extension (PNG, GIF)
     recognise the temporary file. An OS error becomes a one-line NeurovmError."""
+    path = checked_path(path)
     target = Path(path)
     if not os.fspath(path) or target.name in ("", ".", ".."):
         raise NeurovmError(f"{show_path(path)}: name a file to write")
@@ -158,7 +170,7 @@ def read_at_most(path: str | os.PathLike[str], limit: int) -> bytes:
     for a writer: one that has none reads as empty at once instead of hanging, and one being
     written (``<(cat prog.nasm)``) is read as usual. OSError and ValueError (an embedded NUL)
     are the caller's to word."""
-    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    fd = os.open(checked_path(path), os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     try:
         if hasattr(os, "set_blocking"):
             os.set_blocking(fd, True)  # a pipe with no writer reads as end of file

@@ -54,7 +54,7 @@ from neurovm.asm.complete import (
 from neurovm.asm.layout import Layout, lay_out
 from neurovm.asm.program import Program, SourceLoc, Start
 from neurovm.asm.syntax import Directive, Line, err, parse_line, tokenize
-from neurovm.atomic import read_at_most
+from neurovm.atomic import checked_path, read_at_most
 from neurovm.errors import NeurovmError, show_path
 from neurovm.machine import (
     Connection,
@@ -313,7 +313,7 @@ def assemble(text: str, filename: str = "<program>", machine: MachineSpec | None
 
 def assemble_file(path, machine: MachineSpec | None = None,
                   max_build_bytes: int | None = None) -> Program:
-    p = Path(path)
+    p = Path(path := checked_path(path))  # (api35 X7: None, 5)
     where = show_path(path)
     if str(path) == "":  # Path("") is "."
         raise NeurovmError("'': cannot read program: an empty file name")

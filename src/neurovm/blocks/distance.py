@@ -29,7 +29,9 @@ def towers_arg(value: object, name: str) -> list[Sequence[str]]:
 
 
 def on_top_pairs(towers: Iterable[Sequence[str]]) -> set[tuple[str, str]]:
-    """Every ``(b, b')`` with ``b'`` directly on top of ``b``."""
+    """Every ``(b, b')`` with ``b'`` directly on top of ``b`` (api35 X7: a str, or a tower
+    that is one, was read as towers of its characters: ``["b0b1"]`` gave ``('b', '0')``)."""
+    towers = towers_arg(towers, "towers")
     return {(tower[i], tower[i + 1]) for tower in towers for i in range(len(tower) - 1)}
 
 

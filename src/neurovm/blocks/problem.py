@@ -88,7 +88,7 @@ def _checked_towers(value: Any, key: str, bases: int, max_height: int, source: s
                 raise NeurovmError(
                     f"{source}: {key} tower {k} holds {_show(name)}, expected a block name like 'b0'"
                 )
-        towers.append(tuple(tower))
+        towers.append(tuple(map(str, tower)))  # (api35 X7: numpy's str_ kept, in its repr)
     if len(towers) != bases:
         raise NeurovmError(f"{source}: {key} has {counted(len(towers), 'tower')}, expected "
                            f"bases = {bases}")  # (prob34 X5: "1 towers")

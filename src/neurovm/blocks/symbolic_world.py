@@ -53,6 +53,8 @@ class SymbolicWorld:
     """The towers of ``problem.start`` and a gripper (open, empty) that ``apply`` moves."""
 
     def __init__(self, problem: Problem) -> None:
+        if not isinstance(problem, Problem):  # (api35 X7: "'int' object has no attribute")
+            raise TypeError(f"problem must be a Problem, got {type(problem).__name__}")
         self.problem = problem
         self._towers = [list(tower) for tower in problem.start]
         self._closed = False

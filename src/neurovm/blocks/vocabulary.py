@@ -65,6 +65,8 @@ def location_symbol(k: int, h: int) -> str:
 def pose_symbol(k: int, h: int, closed: bool) -> str:
     """``tc{k}_{h}`` (gripper closed) or ``to{k}_{h}`` (open) at level h of base k."""
     _checked_place(k, h)
+    if not isinstance(closed, bool):  # (api35 X7: "no" was closed; numpy's bool_ taken)
+        closed = limits.checked_bool(closed, "closed")
     return f"{'tc' if closed else 'to'}{k}_{h}"
 
 

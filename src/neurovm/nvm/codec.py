@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from neurovm.errors import show
 from neurovm.machine import check_codec_size, next_pow2
 
 #: A pattern names a symbol only if its normalized similarity to it exceeds this.
@@ -128,7 +129,10 @@ class Codec:
         return f"{n(self.size, self.kind + ' neuron')}, {n(len(self.symbols), 'symbol')}"
 
     def encode(self, symbol: str) -> np.ndarray:
-        return self.patterns[self.index[symbol]]
+        i = self.index.get(symbol) if isinstance(symbol, str) else None
+        if i is None:  # (api35 X7: a bare KeyError 'zz')
+            raise ValueError(f"{show(symbol)} is not a symbol of the codec {self.name!r}")
+        return self.patterns[i]
 
     def similarities(self, v):
         """Normalized dot products ``[..., S]`` of activities ``v [..., N]`` with every
