@@ -207,7 +207,7 @@ def test_the_rollout_and_the_env_take_real_angles_only() -> None:
 
     import neurovm.sim  # noqa: F401 - registers the env
     from neurovm.blocks.problem import sample_problem
-    from neurovm.episode import machine_commands, rollout
+    from neurovm.episode import machine_commands, rollout, rollouts
     from neurovm.sim.world import World
 
     problem = sample_problem(np.random.default_rng(1), 3, 5)
@@ -226,6 +226,10 @@ def test_the_rollout_and_the_env_take_real_angles_only() -> None:
             with pytest.raises(TypeError, match=f"^{name} is a torch tensor that requires "
                                                 "grad: the physics carries no gradient"):
                 rollout(world, problem, joints, noise=noise)
+        with pytest.raises(TypeError, match="^joints is a torch tensor that requires grad"):
+            rollouts(problem, grad, np.zeros((1, len(cmd), 6)), world=world)
+        with pytest.raises(ValueError, match=r"joints must be \[T, 6\] angles, real numbers"):
+            rollouts(problem, np.ones((2, 6), dtype=bool), np.zeros((0, 2, 6)), world=world)
         again = rollout(world, problem, grad.detach())  # (the world is fine after a refusal)
         assert again.physics_steps == ref.physics_steps
         np.testing.assert_array_equal(again.penalties, ref.penalties)

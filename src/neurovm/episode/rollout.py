@@ -235,8 +235,14 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
                         f"{type(problem).__name__}")
     checked_setting(setting)  # (sim30 A9)
     world = world if world is not None else process_world(problem.bases, setting)
+    from neurovm.sim.motion import angle_array
+
     shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
-    if len(shape) != 3 or shape[1:] != np.shape(np.asarray(joints).reshape(-1, 6)):
+    flat = angle_array(joints, "joints")  # (api35 X5: a torch tensor with grad failed in torch)
+    if flat is None or flat.size % 6:
+        raise ValueError(f"joints must be [T, 6] angles, real numbers (no bools, complex or "
+                         f"text), got {str(joints)[:40]!r}")
+    if len(shape) != 3 or shape[1:] != flat.reshape(-1, 6).shape:
         raise ValueError(f"noise must be [K, T, 6] for joints of {len(joints)} motions "
                          f"(K noisy episodes, K may be 0), got shape {shape}")
     episodes = [None, *noise]
