@@ -351,3 +351,52 @@ def test_public_helpers_name_a_bad_argument(tmp_path) -> None:
     assert type(p.start[0][0]) is str and p == Problem(bases=2, start=[["b0"], []],
                                                        goal=[[], ["b0"]])
     assert repr(p) == "Problem(bases=2, max_height=3, start=(('b0',), ()), goal=((), ('b0',)))"
+
+
+# ------------------------------------------------------------------ X8: a program's parts
+# Program.register("zz") and .connection("zz") were bare KeyErrors ('zz'), and so were
+# CompiledNVM.encode_value, compile_memory and decode_memory of an unknown name; the store
+# and recall of a problem's weights (paper §3.2) failed in torch on a base or w of another
+# shape ("mat1 and mat2 shapes cannot be multiplied") or a numpy array ("no attribute
+# 'double'"), and compile_memory took sequential="yes"; NVM.encode_input of a program with
+# no `in` was KeyError '__in', gate_vector(None) an AttributeError.
+
+
+def test_a_program_s_parts_are_looked_up_by_name_and_weights_checked() -> None:
+    import torch
+
+    from neurovm.asm import assemble_file
+    from neurovm.nvm import NVM, compile_program
+
+    program = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    compiled = compile_program(program)
+    src = program.source_file
+    for call, what in ((lambda: program.register("zz"), "register"),
+                       (lambda: program.connection("zz"), "connection"),
+                       (lambda: compiled.encode_value("zz", "n0"), "register"),
+                       (lambda: compiled.compile_memory("zz", {}), "connection"),
+                       (lambda: compiled.decode_memory("zz", compiled.weights["dec"]),
+                        "connection")):
+        with pytest.raises(ValueError, match=f"^'zz' is not a {what} of {src} \\({what}s: "):
+            call()
+    w0 = compiled.weights["dec"]
+    for kw, kind, words in (({"base": torch.zeros(3, 3)}, ValueError,
+                             r"base: connection 'dec' has weights of shape \(8, 8\), got \(3, 3\)"),
+                            ({"base": [[0.0]]}, TypeError, "base must be a real floating-point"),
+                            ({"sequential": "yes"}, TypeError, "sequential must be True or False")):
+        with pytest.raises(kind, match=words):
+            compiled.compile_memory("dec", {"n1": "n0"}, **kw)
+    with pytest.raises(ValueError, match=r"^w: connection 'dec' has weights of shape"):
+        compiled.decode_memory("dec", torch.zeros(3, 3))
+    # numpy weights are the tensor they hold; the oracle: the program's own memory
+    stored = compiled.compile_memory("dec", {"n3": "n1"}, base=w0.numpy())
+    assert torch.equal(stored, compiled.compile_memory("dec", {"n3": "n1"}, base=w0))
+    # by hand from countdown.nasm: dec[n_k] = n_{k-1}, default nil
+    table = {"n0": "nil", "n1": "n0", "n2": "n1", "n3": "n2", "nil": "nil"}
+    assert compiled.decode_memory("dec", w0) == table
+    assert compiled.decode_memory("dec", stored.numpy()) == {**table, "n3": "n1"}
+    with pytest.raises(ValueError, match="the program has no `in` instruction"):
+        NVM(compiled).encode_input("num", "n0")
+    with pytest.raises(TypeError, match="ins must be an Instruction"):
+        compiled.gate_vector(None)
+    assert compiled.gate_vector(program.code[0]).sum() >= 1

@@ -253,7 +253,7 @@ def check_memories(program: Program, connection: str, pairs: dict[str, Value]) -
 
     try:
         c = program.connection(connection)
-    except (KeyError, TypeError):
+    except (ValueError, TypeError):
         raise NeurovmError(f"memories: unknown connection {show(connection)}") from None
     if not isinstance(pairs, dict):
         raise TypeError(f"memories[{connection!r}] must be a dict of key -> value, got "

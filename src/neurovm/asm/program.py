@@ -120,7 +120,7 @@ class Program:
         for r in self.registers:
             if r.name == name:
                 return r
-        raise KeyError(name)
+        raise _unknown("register", name, self.registers, self.source_file)
 
     @functools.cached_property
     def connections_by_name(self) -> dict[str, Connection]:
@@ -132,7 +132,7 @@ class Program:
         for c in self.connections:
             if c.name == name:
                 return c
-        raise KeyError(name)
+        raise _unknown("connection", name, self.connections, self.source_file)
 
     @property
     def learned_connections(self) -> tuple[Connection, ...]:
@@ -173,3 +173,11 @@ class Program:
         return "\n".join(
             f"{a:5d}  {label:<{labels}s}{src:<{width}s} {_cut(ins.note, cut):<{notes}s} "
             f"{' '.join(ins.gate_names)}" for a, label, src, ins in rows)
+
+
+def _unknown(what: str, name: object, items: tuple, source: str) -> ValueError:
+    """(api35 X8: a bare KeyError 'zz' from Program.register and .connection, and so from
+    CompiledNVM.encode_value, compile_memory and decode_memory.)"""
+    names = [x.name for x in items]
+    known = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+    return ValueError(f"{show(name)} is not a {what} of {source} ({what}s: {known or 'none'})")

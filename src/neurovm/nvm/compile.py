@@ -49,6 +49,8 @@ class CompiledNVM:
         return int(self.exe.numel() + sum(w.numel() for w in self.weights.values()))
 
     def gate_vector(self, ins: Instruction) -> torch.Tensor:
+        if not isinstance(ins, Instruction):  # (api35 X8: "no attribute 'gate_names'")
+            raise TypeError(f"ins must be an Instruction (program.code[i]), got {type(ins).__name__}")
         g = torch.zeros(self.num_gates, dtype=torch.float64)
         for name in ins.gate_names:
             g[self.gate_index[name]] = 1.0
@@ -69,9 +71,14 @@ class CompiledNVM:
         With orthogonal keys all steps are applied at once in closed form
         (:mod:`neurovm.nvm.closed_form`); ``sequential`` forces the step-by-step rule.
         """
+        from neurovm.trace import checked_bool
+
         c = self.program.connection(connection)
         keys = self.codecs[c.src]
         dst = self.program.register(c.dst)
+        sequential = checked_bool(sequential, "sequential")  # (api35 X8: "yes" was taken)
+        if base is not None and base is not ZERO:
+            base = self._matrix(c, base, "base")
         key_idx, table, val_idx = self._pair_arrays(connection, keys, dst, pairs)
         if base is ZERO:  # compiling from zero weights
             w = None if not sequential else torch.zeros(self.sizes[c.dst], self.sizes[c.src],
@@ -83,6 +90,20 @@ class CompiledNVM:
         w = w.double().clone()  # type: ignore[union-attr]
         for k, v in zip(key_idx, val_idx):
             w = fast_store_erase(w, torch.from_numpy(keys.patterns[k]), torch.from_numpy(table[v]))
+        return w
+
+    def _matrix(self, c, w: object, name: str) -> torch.Tensor:
+        """``w`` as connection ``c``'s weights [N_dst, N_src] (a numpy array too), else a
+        TypeError or ValueError naming it (api35 X8: torch's "mat1 and mat2 shapes cannot
+        be multiplied", numpy's "no attribute 'double'")."""
+        if isinstance(w, np.ndarray) and w.dtype.kind == "f":
+            w = torch.from_numpy(w)
+        if not (isinstance(w, torch.Tensor) and w.is_floating_point() and not w.is_complex()):
+            raise TypeError(f"{name} must be a real floating-point tensor, got {type(w).__name__}")
+        want = (self.sizes[c.dst], self.sizes[c.src])
+        if tuple(w.shape) != want:
+            raise ValueError(f"{name}: connection {c.name!r} has weights of shape {want}, got "
+                             f"{tuple(w.shape)}")
         return w
 
     def _pair_arrays(self, connection: str, keys: Codec, dst, pairs: dict[str, Value]):
@@ -120,7 +141,8 @@ class CompiledNVM:
         c = self.program.connection(connection)
         initial = self.program.memories.get(connection, {})
         keys = self.codecs[c.src]
-        out = w.detach().double() @ torch.from_numpy(keys.patterns).T  # [N_dst, S_src]
+        w = self._matrix(c, w, "w")
+        out = w.detach().double().cpu() @ torch.from_numpy(keys.patterns).T  # [N_dst, S_src]
         dst = self.program.register(c.dst)
         if not dst.real:  # (a real layer's activation is the identity)
             out = out.tanh() / math.tanh(1.0)

@@ -99,7 +99,9 @@ class NVM:
 
     def encode_input(self, register: str, symbol: str | None) -> torch.Tensor:
         """The input layer's pattern for ``symbol`` (checked against ``register``)."""
-        codec = self.compiled.codecs["__in"]
+        codec = self.compiled.codecs.get("__in")
+        if codec is None:  # (api35 X8: a bare KeyError '__in')
+            raise ValueError("encode_input: the program has no `in` instruction to read input")
         if symbol is None:
             return torch.zeros(codec.size, dtype=self.dtype, device=self.device)
         check_input(self.compiled.program, register, symbol)
