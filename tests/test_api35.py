@@ -400,3 +400,53 @@ def test_a_program_s_parts_are_looked_up_by_name_and_weights_checked() -> None:
     with pytest.raises(TypeError, match="ins must be an Instruction"):
         compiled.gate_vector(None)
     assert compiled.gate_vector(program.code[0]).sum() >= 1
+
+
+# ------------------------------------------------------------------ X9: a problem as weights
+# problem_weights (paper §3.2: a problem's memories as per-instance weights) of None was
+# "no attribute 'compile_memory'", of [] torch's "stack expects a non-empty TensorList", of
+# a memory without loc_of a bare KeyError; check_solvable(None) "no attribute 'num_blocks'";
+# Codec.similarities and decode_batch of a list "no attribute 'dtype'", of activities of
+# another size numpy's or torch's matmul message; MotionRecorder.save(None) pathlib's.
+
+
+def test_a_problem_s_weights_and_a_codec_s_decoding_check_their_arguments() -> None:
+    import torch
+
+    from neurovm.blocks.encode import problem_weights
+    from neurovm.blocks.machine import check_solvable, problem_memories
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import compiled_restack
+    from neurovm.nvm import Codec
+
+    problem = sample_problem(np.random.default_rng(0), 3, 5)
+    compiled = compiled_restack(5, 3, "none")
+    mem = problem_memories(problem)
+    for call, kind, words in (
+            (lambda: problem_weights(None, [mem]), TypeError, "compiled must be a CompiledNVM"),
+            (lambda: problem_weights(compiled, []), TypeError, "memories must be a list of"),
+            (lambda: problem_weights(compiled, mem), TypeError, "memories must be a list of"),
+            (lambda: problem_weights(compiled, [{"obj_at": {}}]), ValueError,
+             r"memories\[0\] must be problem_memories\(problem\), with loc_of, obj_at, goal"),
+            (lambda: check_solvable(None), TypeError, "problem must be a Problem, got None")):
+        with pytest.raises(kind, match=words):
+            call()
+    w = problem_weights(compiled, [mem, mem])
+    one = compiled.compile_memory("obj_at", mem["obj_at"])
+    assert w["obj_at"].shape == (2, *one.shape) and torch.equal(w["obj_at"][1], one)
+    assert compiled.decode_memory("obj_at", w["obj_at"][0])["l4_0"] == mem["obj_at"]["l4_0"]
+    codec = Codec(("a", "b", "c"), name="r")
+    for v, kind in (("ab", TypeError), (np.zeros((2, 5)), ValueError), (torch.zeros(3), ValueError)):
+        with pytest.raises(kind, match="activities must be"):
+            codec.decode_batch(v)
+    assert codec.decode_batch([list(codec.encode("c")), list(codec.encode("a"))])[0].tolist() == [
+        2, 0]
+    assert codec.similarities(torch.from_numpy(codec.encode("b")))[1] == 1
+
+
+def test_a_recording_is_saved_to_a_path_only(tmp_path) -> None:
+    from neurovm.sim.render import MotionRecorder
+    from neurovm.sim.world import World
+
+    with World(3) as world, pytest.raises(TypeError, match="^path must be a file name"):
+        MotionRecorder(world).save(None)

@@ -134,6 +134,8 @@ def _restack_cached(num_bases: int, max_height: int, ik_key) -> Program:
 def check_solvable(problem: Problem, source: str = "") -> None:
     """The unstack-then-restack procedure needs a ground spot for every block (``source``:
     the problem file, named first as every problem error names it; prob29 F5)."""
+    if not isinstance(problem, Problem):  # (api35 X9: "no attribute 'num_blocks'")
+        raise TypeError(f"problem must be a Problem, got {show(problem)}")
     if problem.num_blocks > problem.bases:
         raise NeurovmError(
             f"{source + ': ' if source else ''}the restacking program needs at most one block "

@@ -137,6 +137,15 @@ class Codec:
     def similarities(self, v):
         """Normalized dot products ``[..., S]`` of activities ``v [..., N]`` with every
         symbol's pattern: 1 for an exact match. NumPy in, NumPy out; torch in, torch out."""
+        if not hasattr(v, "dtype"):  # (api35 X9: a list was "no attribute 'dtype'")
+            try:
+                v = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise TypeError(f"activities must be numbers [..., {self.size}], got "
+                                f"{show(v)}") from None
+        if v.ndim < 1 or v.shape[-1] != self.size:  # (numpy's or torch's matmul message)
+            raise ValueError(f"activities must be [..., {self.size}] for the codec "
+                             f"{self.name!r} ({self.size} neurons), got shape {tuple(v.shape)}")
         return v @ self._patterns_like(v).T / self.size
 
     def decode_batch(self, v, margins: bool = True):

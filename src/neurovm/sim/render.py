@@ -200,7 +200,9 @@ class MotionRecorder:
             path: the file to write; its suffix picks the format.
             duration_ms: per frame; real time (:attr:`frame_duration_ms`) by default.
         """
-        target = Path(path)
+        from neurovm.atomic import checked_path
+
+        target = Path(checked_path(path))  # (api35 X9: None was pathlib's TypeError)
         if duration_ms is not None and (  # (fuzz24 C4: nan was PIL's error, -5 was written;
                 isinstance(duration_ms, bool) or not isinstance(duration_ms, numbers.Real)
                 or not math.isfinite(duration_ms) or not 1 <= duration_ms <= 655_350):  # fuzz25
