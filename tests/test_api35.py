@@ -450,3 +450,35 @@ def test_a_recording_is_saved_to_a_path_only(tmp_path) -> None:
 
     with World(3) as world, pytest.raises(TypeError, match="^path must be a file name"):
         MotionRecorder(world).save(None)
+
+
+# ------------------------------------------------------------------ X10: grad=True's graph
+# machine_commands(..., grad=True) inside torch.no_grad() (a notebook's evaluation cell)
+# gave Commands.means with no graph: the per-motion vectors were stacked after autograd was
+# switched back off, so backward() said "element 0 of tensors does not require grad"; with
+# no weight that requires grad, grad=True gave graphless means the same way, silently.
+
+
+def test_grad_true_gives_means_with_a_graph_or_says_why_it_cannot() -> None:
+    import torch
+
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands, restack_nvm
+
+    problem = sample_problem(np.random.default_rng(0), 3, 5)
+    w0 = restack_nvm(5, 3, "none").weights["ik"]
+    for weights in (None, {"ik": w0}):
+        with pytest.raises(ValueError, match="grad=True differentiates Commands.means back to "
+                                             "weights that require grad, and none of weights"):
+            machine_commands([problem], "nvm", sim="none", grad=True, weights=weights)
+    ik = w0.clone().requires_grad_()
+    free = machine_commands([problem], "nvm", sim="none", grad=True, weights={"ik": ik})
+    free.commands[0].means.sum().backward()
+    want, ik.grad = ik.grad.clone(), None
+    with torch.no_grad():
+        held = machine_commands([problem], "nvm", sim="none", grad=True, weights={"ik": ik})
+    means = held.commands[0].means
+    assert means.requires_grad and torch.equal(means, free.commands[0].means)
+    means.sum().backward()
+    assert torch.equal(ik.grad, want) and float(want.abs().sum()) > 0
+    np.testing.assert_array_equal(held.commands[0].joints, free.commands[0].joints)

@@ -267,6 +267,12 @@ def machine_commands(
             raise ValueError("grad=True is for the NVM (means with autograd): the RVM has "
                              "no weights to differentiate; run machine='nvm'")
         return _rvm_commands(problems, memories, sim, trace, max_ticks, pose_method)
+    if grad and not any(getattr(w, "requires_grad", False) for w in (weights or {}).values()):
+        # (api35 X10: Commands.means came without a graph, and backward() said "element 0 of
+        # tensors does not require grad")
+        raise ValueError("grad=True differentiates Commands.means back to weights that "
+                         "require grad, and none of weights does: pass e.g. weights={'ik': "
+                         "w.clone().requires_grad_()}")
     return _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, seed,
                          max_ticks, pose_method)
 
@@ -309,8 +315,9 @@ def _nvm_commands(problems, memories, sim, weights, grad, trace, dtype, device, 
         poses.append([(t, s or UNDECODABLE) for (t, _), s in zip(per, syms)])
     commands = []
     for per, tar in zip(run.outputs["jnt"], poses):
-        means = torch.stack([v for _, v in per]) if per else torch.zeros(0, NUM_JOINTS,
-                                                                           dtype=nvm.dtype)
+        with torch.set_grad_enabled(grad):  # (api35 X10: in torch.no_grad(), a graphless stack)
+            means = torch.stack([v for _, v in per]) if per else torch.zeros(0, NUM_JOINTS,
+                                                                               dtype=nvm.dtype)
         plain = [(t, v.detach().double().cpu().numpy()) for t, v in per]
         commands.append(commands_of(plain, tar, means if grad else None))
 
