@@ -482,3 +482,30 @@ def test_grad_true_gives_means_with_a_graph_or_says_why_it_cannot() -> None:
     means.sum().backward()
     assert torch.equal(ik.grad, want) and float(want.abs().sum()) > 0
     np.testing.assert_array_equal(held.commands[0].joints, free.commands[0].joints)
+
+
+# ------------------------------------------------------------------ X11: inference mode
+# An NVM built inside torch.inference_mode() (a notebook's evaluation cell; restack_nvm
+# caches the network it builds there) held inference tensors: every later run under
+# autograd failed with torch's "Inference tensors cannot be saved for backward".
+
+
+def test_a_network_built_in_inference_mode_trains_later() -> None:
+    import torch
+
+    from neurovm.asm import assemble_file
+    from neurovm.nvm import NVM, compile_program
+
+    program = assemble_file(str(ROOT / "examples" / "countdown.nasm"))
+    with torch.inference_mode():
+        held = NVM(compile_program(program))
+        assert held.run(1).outcome == ["halt"]
+    plain = NVM(compile_program(program))
+    grads = []
+    for nvm in (held, plain):
+        w = nvm.weights["dec"].clone().requires_grad_()
+        run = nvm.run(1, weights={"dec": w}, record=True)
+        run.acts["num"].sum().backward()
+        grads.append(w.grad)
+        assert run.trace(0).outcome == "halt" and run.ticks == [68]
+    assert torch.equal(*grads) and float(grads[0].abs().sum()) > 0

@@ -72,15 +72,20 @@ class NVM:
         self.conns = prog.connections
         self.halt_gate = compiled.gate_index["halt"]
         self.real = {r.name for r in prog.registers if r.real}
-        self.weights = {k: w.to(dtype=dtype, device=self.device) for k, w in compiled.weights.items()}
-        self.exe_t = compiled.exe.T.contiguous().to(dtype=dtype, device=self.device)  # [N_ipt, G]
-        _memories_held_by(dtype, prog.memories)
-        check_real_precision(compiled, self.weights, dtype)  # (valid17 A2)
-        self._start_acts: dict[str, dict[str, torch.Tensor]] = {}
-        self.init_acts = self.start_acts(None)
-        boot = torch.zeros(compiled.num_gates, dtype=torch.bool)
-        boot[compiled.gate_index["inc"]] = True
-        self.boot = boot.to(self.device)
+        # plain tensors even where built in torch.inference_mode() (api35 X11: a network
+        # built there, or restack_nvm's cached one, failed every later run under autograd:
+        # "Inference tensors cannot be saved for backward")
+        with torch.inference_mode(False):
+            self.weights = {k: _plain(w.to(dtype=dtype, device=self.device))
+                            for k, w in compiled.weights.items()}
+            self.exe_t = _plain(compiled.exe.T.contiguous().to(dtype=dtype, device=self.device))
+            _memories_held_by(dtype, prog.memories)
+            check_real_precision(compiled, self.weights, dtype)  # (valid17 A2)
+            self._start_acts: dict[str, dict[str, torch.Tensor]] = {}
+            self.init_acts = self.start_acts(None)
+            boot = torch.zeros(compiled.num_gates, dtype=torch.bool)
+            boot[compiled.gate_index["inc"]] = True
+            self.boot = boot.to(self.device)
         self.reg_names = tuple(r.name for r in prog.registers)
         self._plans: dict[bytes, tick.Plan] = {}
 
@@ -90,10 +95,11 @@ class NVM:
         key = self.compiled.program.start(start).name
         if key not in self._start_acts:
             state = initial_state(self.compiled.program, start)
-            self._start_acts[key] = {
-                n: self.compiled.encode_value(n, v).to(dtype=self.dtype, device=self.device)
-                for n, v in state.items()
-            }
+            with torch.inference_mode(False):  # (api35 X11: cached for later runs)
+                self._start_acts[key] = {
+                    n: _plain(self.compiled.encode_value(n, v).to(dtype=self.dtype,
+                                                                  device=self.device))
+                    for n, v in state.items()}
             _held_by(self.dtype, self._start_acts[key])
         return self._start_acts[key]
 
@@ -314,6 +320,11 @@ class NVM:
 
     def decode_rows(self, rows: Recording, b: int, ticks: int, outcome: str) -> Trace:
         return decode_rows(self, rows, b, ticks, outcome)
+
+
+def _plain(t: torch.Tensor) -> torch.Tensor:
+    """``t``, or a plain copy of a tensor made in inference mode (api35 X11)."""
+    return t.clone() if t.is_inference() else t
 
 
 def _check_weight_kind(k: str, w: torch.Tensor) -> None:
