@@ -509,3 +509,25 @@ def test_a_network_built_in_inference_mode_trains_later() -> None:
         grads.append(w.grad)
         assert run.trace(0).outcome == "halt" and run.ticks == [68]
     assert torch.equal(*grads) and float(grads[0].abs().sum()) > 0
+
+
+def test_run_rollouts_checks_every_problem_s_arrays_before_its_workers() -> None:
+    """X5, run_rollouts: joints that require grad were torch's RuntimeError (in the sort by
+    expected length), and noise that does a JobFailed from a worker ("job 0: TypeError")."""
+    import torch
+
+    from neurovm.blocks.problem import sample_problem
+    from neurovm.episode import machine_commands, run_rollouts
+
+    problem = sample_problem(np.random.default_rng(1), 3, 5)
+    cmd = machine_commands([problem], "rvm", sim="pybullet").commands[0]
+    T = len(cmd)
+    grad = torch.from_numpy(cmd.joints).requires_grad_()
+    for joints, noise, name in ((grad, np.zeros((1, T, 6)), "joints"),
+                                (cmd.joints, torch.zeros(1, T, 6, requires_grad=True), "noise")):
+        with pytest.raises(TypeError, match=rf"^{name}\[0\] is a torch tensor that requires"):
+            run_rollouts([problem], [joints], [noise], workers=1)
+    with pytest.raises(ValueError, match=r"^noise\[0\] must be \[K, T, 6\]"):
+        run_rollouts([problem], [cmd.joints], [np.zeros((T, 6))], workers=1)
+    (res,) = run_rollouts([problem], [grad.detach()], [torch.zeros(1, T, 6)], workers=1)
+    assert res.distance.tolist() == [0.0, 0.0] and res.penalties.shape == (2, T)

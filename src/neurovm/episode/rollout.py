@@ -235,16 +235,7 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
                         f"{type(problem).__name__}")
     checked_setting(setting)  # (sim30 A9)
     world = world if world is not None else process_world(problem.bases, setting)
-    from neurovm.sim.motion import angle_array
-
-    shape = np.shape(noise)  # (fuzz22 B3: one episode's [T, 6] ran T episodes, row by row)
-    flat = angle_array(joints, "joints")  # (api35 X5: a torch tensor with grad failed in torch)
-    if flat is None or flat.size % 6:
-        raise ValueError(f"joints must be [T, 6] angles, real numbers (no bools, complex or "
-                         f"text), got {str(joints)[:40]!r}")
-    if len(shape) != 3 or shape[1:] != flat.reshape(-1, 6).shape:
-        raise ValueError(f"noise must be [K, T, 6] for joints of {len(joints)} motions "
-                         f"(K noisy episodes, K may be 0), got shape {shape}")
+    joints, noise = episode_arrays(joints, noise)
     episodes = [None, *noise]
     seeds = [None] * len(episodes) if world_seeds is None else _seeds(world_seeds)
     if len(seeds) != len(episodes):
@@ -257,6 +248,24 @@ def rollouts(problem: Problem, joints: np.ndarray, noise: np.ndarray, *,
         np.array([r.symbolic_distance(problem.goal) for r in runs], dtype=np.float64),
         np.array([r.physics_steps for r in runs], dtype=np.int64),
     )
+
+
+def episode_arrays(joints: object, noise: object, where: str = "") -> tuple[np.ndarray, np.ndarray]:
+    """One problem's joints ``[T, 6]`` and noise ``[K, T, 6]`` as float64 arrays, else a
+    TypeError or ValueError naming them (``where``: which problem; fuzz22 B3: one episode's
+    [T, 6] ran T episodes; api35 X5: a torch tensor that requires grad failed in torch, and
+    in run_rollouts' workers as a JobFailed)."""
+    from neurovm.sim.motion import angle_array
+
+    flat = angle_array(joints, f"joints{where}")
+    if flat is None or flat.size % 6:
+        raise ValueError(f"joints{where} must be [T, 6] angles, real numbers (no bools, "
+                         f"complex or text), got {str(joints)[:40]!r}")
+    flat, z = flat.reshape(-1, 6), angle_array(noise, f"noise{where}")
+    if z is None or z.ndim != 3 or z.shape[1:] != flat.shape:
+        raise ValueError(f"noise{where} must be [K, T, 6] for joints of {len(flat)} motions "
+                         f"(K noisy episodes, K may be 0), got shape {np.shape(noise)}")
+    return flat, z
 
 
 def _seeds(world_seeds: Sequence[int]) -> list[int]:
@@ -312,6 +321,8 @@ def run_rollouts(problems: Sequence[Problem], joints: Sequence[np.ndarray],
     if not len(problems) == len(joints) == len(noise):  # (fuzz22 B3: zip dropped the rest)
         raise ValueError(f"{len(problems)} problems need as many joints and noise arrays, got "
                          f"{len(joints)} and {len(noise)}")
+    pairs = [episode_arrays(j, z, f"[{i}]") for i, (j, z) in enumerate(zip(joints, noise))]
+    joints, noise = [j for j, _ in pairs], [z for _, z in pairs]  # (checked here, api35 X5)
     if setting.is_default and world_seeds is None:
         jobs = list(zip(problems, joints, noise))
         fn = rollouts
