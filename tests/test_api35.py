@@ -531,3 +531,26 @@ def test_run_rollouts_checks_every_problem_s_arrays_before_its_workers() -> None
         run_rollouts([problem], [cmd.joints], [np.zeros((T, 6))], workers=1)
     (res,) = run_rollouts([problem], [grad.detach()], [torch.zeros(1, T, 6)], workers=1)
     assert res.distance.tolist() == [0.0, 0.0] and res.penalties.shape == (2, T)
+
+
+# ------------------------------------------------------------------ X12: no world given
+# final_pairs(None) was "'NoneType' object has no attribute 'on_top'" and PayEndDistance(None)
+# "no attribute 'unwrapped'"; rollout, solve and the recorder already named such a world.
+
+
+def test_the_world_side_helpers_name_a_world_that_is_not_one() -> None:
+    import gymnasium
+
+    import neurovm.sim  # noqa: F401 - registers the env
+    from neurovm.episode import final_pairs
+    from neurovm.sim import PayEndDistance
+    from neurovm.sim.world import World
+
+    with pytest.raises(TypeError, match="^world must be a World, got NoneType$"):
+        final_pairs(None)
+    for bad in (None, gymnasium.make("CartPole-v1")):
+        with pytest.raises(TypeError, match="^PayEndDistance wraps a PoppyBlocksEnv, got "):
+            PayEndDistance(bad)
+    with World(3) as world:
+        world.reset([["b0", "b1"], ["b2"], []])
+        assert final_pairs(world) == frozenset({("b0", "b1")})

@@ -79,6 +79,10 @@ class Rollout:
 
 def final_pairs(world: World) -> frozenset[tuple[str, str]]:
     """The on-top pairs of eq. 10 on the world's cube positions now (paper §3.4)."""
+    from neurovm.sim import world as sim_world
+
+    if not isinstance(world, sim_world.World):  # (api35 X12: "no attribute 'on_top'")
+        raise TypeError(f"world must be a World, got {type(world).__name__}")
     return frozenset(pairs_of_relation(world.on_top()))
 
 

@@ -293,9 +293,9 @@ class PayEndDistance(gymnasium.Wrapper, gymnasium.utils.RecordConstructorArgs):
     """
 
     def __init__(self, env: gymnasium.Env) -> None:
-        if not isinstance(env.unwrapped, PoppyBlocksEnv):
-            raise TypeError(f"PayEndDistance wraps a PoppyBlocksEnv, got "
-                            f"{type(env.unwrapped).__name__}")
+        inner = getattr(env, "unwrapped", env)  # (api35 X12: None was "no attribute 'unwrapped'")
+        if not isinstance(inner, PoppyBlocksEnv):
+            raise TypeError(f"PayEndDistance wraps a PoppyBlocksEnv, got {type(inner).__name__}")
         gymnasium.utils.RecordConstructorArgs.__init__(self)
         gymnasium.Wrapper.__init__(self, env)
 
