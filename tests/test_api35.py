@@ -554,3 +554,38 @@ def test_the_world_side_helpers_name_a_world_that_is_not_one() -> None:
     with World(3) as world:
         world.reset([["b0", "b1"], ["b2"], []])
         assert final_pairs(world) == frozenset({("b0", "b1")})
+
+
+# ------------------------------------------------------------------ X13: MachineBuilder
+# Declaring a machine in Python (MachineBuilder, "every method validates"): plastic="no"
+# made a plastic connection (its Connection.plastic the string 'no'), kind="bogus" was
+# taken, a name 5 failed in the regular expression; stack(2.5) failed in range() when the
+# program was assembled and stack(True) made a depth of True; MachineBuilder(spec=5) was
+# "'int' object has no attribute 'copy'".
+
+
+def test_machine_builder_checks_what_it_is_given() -> None:
+    from neurovm.asm import assemble
+    from neurovm.machine import MachineBuilder
+    from neurovm.rvm import run_rvm
+
+    def two():
+        return MachineBuilder().register("r", ["a", "b"]).register("s", ["x", "y"])
+
+    for call, kind, words in (
+            (lambda: two().connection("t", "r", "s", plastic="no"), TypeError,
+             "plastic must be True or False, got 'no'"),
+            (lambda: two().connection("t", "r", "s", kind="bogus"), ValueError,
+             "kind must be one of user, core, heap, input, mov, put, stash, got 'bogus'"),
+            (lambda: two().connection(5, "r", "s"), TypeError, "connection name, src and dst"),
+            (lambda: two().stack(2.5), TypeError, "stack depth must be an integer, got 2.5"),
+            (lambda: two().stack(True), TypeError, "stack depth must be an integer, got True"),
+            (lambda: MachineBuilder(spec=5), TypeError, "spec must be a MachineSpec or None")):
+        with pytest.raises(kind, match=words):
+            call()
+    spec = two().connection("t", "r", "s", plastic=np.bool_(True)).memory("t", {"a": "y"}) \
+        .stack(np.int64(4)).build()
+    program = assemble("main:\n put r a\n recall t\n halt\n", "m.nasm", spec)
+    (t,) = [c for c in program.connections if c.name == "t"]
+    assert t.plastic is True and program.machine.stack_depth == 4
+    assert run_rvm(program).final["s"] == "y"

@@ -75,7 +75,12 @@ class Connection:
     dst: str
     plastic: bool = False
     default: Value | None = None  # a vector where dst is real
-    kind: str = "user"  # user | core | mov | put | stash
+    kind: str = "user"  # one of CONNECTION_KINDS
+
+
+#: What a connection is: the program's own (user), the machine's (core, mov, put, stash),
+#: the heap's, or the environment's input (``in``).
+CONNECTION_KINDS = ("user", "core", "heap", "input", "mov", "put", "stash")
 
 
 #: Connection names the assembler gives the machine's own connections (the instruction
@@ -135,6 +140,8 @@ class MachineBuilder:
     """
 
     def __init__(self, spec: MachineSpec | None = None, max_build_bytes: int | None = None):
+        if spec is not None and not isinstance(spec, MachineSpec):  # (api35 X13: "no 'copy'")
+            raise TypeError(f"spec must be a MachineSpec or None, got {type(spec).__name__}")
         self.spec = spec.copy() if spec is not None else MachineSpec()
         self.max_build_bytes = max_build_bytes
         # the flag register that `rin` reads; general purpose unless declared with symbols
@@ -193,6 +200,16 @@ class MachineBuilder:
         default: Value | None = None,
         kind: str = "user",
     ) -> MachineBuilder:
+        from neurovm.limits import checked_bool
+
+        # (api35 X13: plastic="no" made a plastic connection, kind="bogus" was taken, and a
+        # name 5 failed in the regular expression)
+        if not all(isinstance(x, str) for x in (name, src, dst)):
+            raise TypeError(f"connection name, src and dst must be str, got {name!r:.30}, "
+                            f"{src!r:.30}, {dst!r:.30}")
+        plastic = checked_bool(plastic, "plastic")
+        if kind not in CONNECTION_KINDS:
+            raise ValueError(f"kind must be one of {', '.join(CONNECTION_KINDS)}, got {kind!r:.40}")
         self.check_new_connection(name)
         self.check_endpoint(name, src, source=True)
         self.check_endpoint(name, dst, source=False)
@@ -247,6 +264,11 @@ class MachineBuilder:
         return self
 
     def stack(self, depth: int) -> MachineBuilder:
+        import numbers  # (api35 X13: 2.5 failed in range(), True was a depth of 1)
+
+        if isinstance(depth, bool) or not isinstance(depth, numbers.Integral):
+            raise TypeError(f"stack depth must be an integer, got {depth!r:.40}")
+        depth = int(depth)
         if depth < 1:
             raise NeurovmError(f"stack depth must be >= 1, got {depth}")
         self.check_symbol_count(f"a stack of depth {depth}", depth)
