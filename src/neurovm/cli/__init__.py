@@ -163,7 +163,7 @@ _libraries_start()
 
 import click
 
-from neurovm.cli import experiments, problems, programs, tools
+from neurovm.cli import experiments, problems, programs, stops, tools
 from neurovm.cli.common import block_range, emit, pending_status, say
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.parallel import JobFailed
@@ -245,6 +245,7 @@ def main(argv: list[str] | None = None) -> None:
     finally:
         from neurovm.parallel import shutdown_workers
 
+        stops.cancel()
         _hold_stops()  # (fuzz20 A1: a Ctrl-C here left the pool half shut down, and hung)
         try:
             shutdown_workers()  # (a kill or a Ctrl-C in a run: its workers go with it)
@@ -266,9 +267,10 @@ def _stop(signum, frame) -> None:
     """The first stop signal aborts the command; the ones after it are ignored, so that its
     exit (the pool shut down, the interpreter's exit handlers) is not broken off half-way:
     fuzz19 A3: Ctrl-C twice, or Ctrl-C under `timeout`, which sends it on once more, gave a
-    traceback after "aborted", or a death by SIGINT in place of exit status 130."""
+    traceback after "aborted", or a death by SIGINT in place of exit status 130. One in an
+    import is raised once it is done (solve35 X1: torch's start-up swallowed it)."""
     _hold_stops()
-    raise KeyboardInterrupt
+    stops.interrupt(frame)
 
 
 def _held(signum, frame) -> None:
@@ -308,6 +310,8 @@ def _run(argv: list[str] | None) -> None:
     pending_status()  # (none yet: a verdict of an earlier command in this process dropped)
     try:
         cli.main(args=argv, prog_name="neurovm", standalone_mode=False)
+        if stops.cancel():  # a stop kept through an import the command ended in (X1)
+            raise click.exceptions.Abort
     except SystemExit:  # click's own exit 1 on a closed pipe (fuzz16 B9: `run ... | true`)
         if sys.stdout is not stdout and type(sys.stdout).__name__ == "_PacifyFlushWrapper":
             sys.exit(pending_status())  # as a BrokenPipeError below: the reader took what it

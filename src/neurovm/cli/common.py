@@ -108,9 +108,10 @@ def results_written() -> None:
     nothing more, and the command ends as it would have (README "stopping a run"; resume31
     R4: a Ctrl-C while validate, train or survey printed its summary said "aborted", exit
     130, its --json never printed). Outside neurovm's own handlers nothing changes."""
-    from neurovm.cli import _hold_stops
+    from neurovm.cli import _hold_stops, stops
 
     _hold_stops()
+    stops.cancel()  # (one kept through an import: solve35 X1)
 
 
 def emit(obj: dict) -> None:

@@ -1,0 +1,77 @@
+"""Held-out campaign solve35: `neurovm solve`, `demo` and `compare` as a user runs them on
+problem files of their own (one family per section, X1, X2, ...)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from clihelp import ROOT
+
+PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
+
+
+@pytest.fixture
+def problem_file(tmp_path: Path) -> Path:
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(PROBLEM))
+    return f
+
+
+# ------------------------------------------------------------- X1: Ctrl-C in torch's import
+# `solve`, `compare`, `trace` and `run` import torch while their flags are parsed (--device),
+# and torch's C start-up imports numpy, catching whatever that import raises ("Failed to
+# initialize NumPy"): a Ctrl-C (or kill) landing there, about 0.7-1 s into the command, was
+# swallowed with numpy half imported. The command then went on: a traceback (AttributeError:
+# module 'numpy' has no attribute 'matrix'), exit 1, or the whole run done and exit 0, the
+# Ctrl-C lost (`run --machine rvm`). A stop signal inside an import is now taken when the
+# import is done: "aborted", exit 130, as anywhere else.
+
+_STOP_IN_NUMPY = """
+import os, signal, sys
+SIG = getattr(signal, sys.argv[1])
+class Stop:
+    hit = False
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy._globals" and not Stop.hit:
+            Stop.hit = True
+            os.kill(os.getpid(), SIG)
+        return None
+from neurovm.cli import main
+sys.meta_path.insert(0, Stop())
+sys.argv = ["neurovm", *sys.argv[2:]]
+main()
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("command", [
+    ("solve", "{p}", "--json"),
+    ("solve", "{p}", "--machine", "rvm"),
+    ("compare", "{p}"),
+    ("trace", "{p}"),
+    ("run", str(ROOT / "examples" / "countdown.nasm"), "--machine", "rvm"),
+    ("demo", "--sim", "none", "--blocks", "2", "--bases", "3"),
+])
+def test_x1_a_stop_while_torch_imports_numpy_aborts(problem_file, tmp_path, sig, command):
+    args = [a.format(p=problem_file) for a in command]
+    got = subprocess.run([sys.executable, "-c", _STOP_IN_NUMPY, sig, *args], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert (got.returncode, got.stderr.strip()) == (130, "aborted"), got.stderr[-1500:]
+    assert got.stdout == "" or command[0] == "demo" and "Final" not in got.stdout
+
+
+def test_x1_main_leaves_no_hook_behind(problem_file):
+    """A caller's own process: main() leaves no profile hook or handler behind."""
+    import signal
+
+    from clihelp import invoke
+
+    before = signal.getsignal(signal.SIGINT), sys.getprofile()
+    code, _, err = invoke("compare", str(problem_file))
+    assert code == 0, err
+    assert (signal.getsignal(signal.SIGINT), sys.getprofile()) == before
