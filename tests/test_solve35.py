@@ -75,3 +75,25 @@ def test_x1_main_leaves_no_hook_behind(problem_file):
     code, _, err = invoke("compare", str(problem_file))
     assert code == 0, err
     assert (signal.getsignal(signal.SIGINT), sys.getprofile()) == before
+
+
+# ------------------------------------------------------------- X2: the README's recording
+# README's "The demo" shows docs/solve.gif as what `neurovm solve docs/example.json --machine
+# nvm --sim pybullet --record docs/solve.gif` writes, and says a recording has 1 + ceil(steps
+# / 8) frames (fewer in a GIF, where still frames merge), played in real time with delays of
+# 30 and 40 ms. The picture was an older recorder's: 312 frames, every one 30 ms, 9.36 s for
+# an episode of 1,794 physics steps (7.475 s). It is now the command's own output.
+
+def test_x2_the_readme_recording_is_what_the_command_writes():
+    from PIL import Image, ImageSequence
+
+    from neurovm.blocks.problem import load_problem
+    from neurovm.episode import solve
+
+    ep, _ = solve(load_problem(ROOT / "docs" / "example.json"), "nvm", "pybullet")
+    assert ep.final == [[], ["b2", "b1", "b0"], [], [], [], [], []]  # as the README says
+    with Image.open(ROOT / "docs" / "solve.gif") as im:
+        delays = [f.info["duration"] for f in ImageSequence.Iterator(im)]
+    assert len(delays) <= 1 + -(-ep.physics_steps // 8)
+    assert all(d % 10 == 0 and d >= 30 for d in delays)  # 30 and 40, or merged frames
+    assert abs(sum(delays) - (1 + -(-ep.physics_steps // 8)) * 1000 * 8 / 240) <= 10
