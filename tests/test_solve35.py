@@ -97,3 +97,37 @@ def test_x2_the_readme_recording_is_what_the_command_writes():
     assert len(delays) <= 1 + -(-ep.physics_steps // 8)
     assert all(d % 10 == 0 and d >= 30 for d in delays)  # 30 and 40, or merged frames
     assert abs(sum(delays) - (1 + -(-ep.physics_steps // 8)) * 1000 * 8 / 240) <= 10
+
+
+_HANG_IN_NUMPY = """
+import os, signal, sys, time
+class Hang:
+    def find_spec(self, name, path=None, target=None):
+        if name == "numpy._globals":
+            os.kill(os.getpid(), signal.SIGINT)
+            print("hanging", file=sys.stderr, flush=True)
+            while True:  # an import that never ends
+                time.sleep(0.05)
+        return None
+from neurovm.cli import main
+sys.meta_path.insert(0, Hang())
+main(["demo", "--sim", "none", "--blocks", "2", "--bases", "2"])
+"""
+
+
+def test_x1_a_second_stop_ends_an_import_that_hangs(tmp_path):
+    """The first stop is kept while the import runs; one more, a while later, is raised
+    where it lands (before X1 the first one was: an import that hangs must stay stoppable)."""
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-c", _HANG_IN_NUMPY], cwd=tmp_path, text=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        assert p.stderr.readline() == "hanging\n"
+        time.sleep(1.5)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+    finally:
+        p.kill()
+    assert (p.returncode, err.strip()) == (130, "aborted"), err[-1500:]

@@ -275,7 +275,9 @@ def _stop(signum, frame) -> None:
 
 def _held(signum, frame) -> None:
     """A stop signal while the command stops (or its work is done and its pool shuts down):
-    taken, and nothing more done; the exit goes on."""
+    taken, and nothing more done; the exit goes on (but for an import that has kept the
+    first one for over a second: it may never end)."""
+    stops.insist()
 
 
 def _hold_stops() -> None:

@@ -10,8 +10,11 @@ hook watches for it), and raised there, in the code that asked for the import.
 from __future__ import annotations
 
 import sys
+import time
 
-_kept: dict[str, object] = {}  # "top": the outermost import frame; "profile": the hook before
+#: "top": the outermost import frame; "profile": the hook before; "since": when kept
+_kept: dict[str, object] = {}
+INSIST_AFTER_S = 1.0  # a stop signal this long after the one kept is raised where it lands
 
 
 def _outermost_import(frame):
@@ -32,6 +35,7 @@ def interrupt(frame) -> None:
         raise KeyboardInterrupt
     if "top" not in _kept:
         _kept["profile"] = sys.getprofile()
+        _kept["since"] = time.monotonic()
     _kept["top"] = top
     sys.setprofile(_watch)
 
@@ -42,11 +46,20 @@ def _watch(frame, event, arg) -> None:
         raise KeyboardInterrupt  # (raised from the import statement, its module loaded)
 
 
+def insist() -> None:
+    """Another stop signal: raised at once where a stop has been kept through an import for
+    over INSIST_AFTER_S (an import that hangs must not make Ctrl-C useless; the second
+    signal `timeout` sends at once is still just taken)."""
+    if "top" in _kept and time.monotonic() - _kept["since"] > INSIST_AFTER_S:  # type: ignore[operator]
+        cancel()
+        raise KeyboardInterrupt
+
+
 def cancel() -> bool:
     """No stop kept (the profile hook as it was); whether one was: a command that ended
     with one kept is aborted by main, one whose results are written drops it."""
     if "top" not in _kept:
         return False
-    del _kept["top"]
+    del _kept["top"], _kept["since"]
     sys.setprofile(_kept.pop("profile"))  # type: ignore[arg-type]
     return True
