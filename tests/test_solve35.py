@@ -131,3 +131,41 @@ def test_x1_a_second_stop_ends_an_import_that_hangs(tmp_path):
     finally:
         p.kill()
     assert (p.returncode, err.strip()) == (130, "aborted"), err[-1500:]
+
+
+# ------------------------------------------------------------- X3: a kill while it loads
+# A Ctrl-C in the command line's first few tenths of a second (its imports, before main())
+# is "aborted", exit 130 (fuzz20 C1, resume31 R5), but a kill (SIGTERM) or a closed terminal
+# (SIGHUP) there killed it: exit 143 (-15 from Python) with nothing said, where the README has
+# "Ctrl-C or `kill` (SIGTERM) prints `aborted`, exits 130" (probe: 2 of 60 random stops of
+# solve/compare/demo/trace, both SIGTERM at 0.3 s). Now all three are taken while it loads.
+
+_KILL_AT_IMPORT = """
+import os, signal, sys
+class Stop:
+    def find_spec(self, name, path=None, target=None):
+        if name == sys.argv[1]:
+            os.kill(os.getpid(), getattr(signal, sys.argv[2]))
+        return None
+sys.meta_path.insert(0, Stop())
+from neurovm.cli import main
+main(["solve", sys.argv[3], "--json"])
+"""
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP", "SIGINT"])
+@pytest.mark.parametrize("module", ["click", "neurovm.cli.problems"])
+def test_x3_a_kill_while_the_command_line_loads_is_aborted(problem_file, sig, module):
+    got = subprocess.run([sys.executable, "-c", _KILL_AT_IMPORT, module, sig, str(problem_file)],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert (got.returncode, got.stdout, got.stderr) == (130, "", "aborted\n"), got.stderr[-800:]
+
+
+def test_x3_after_loading_a_kill_is_main_s_again(problem_file):
+    """In a caller's process the handlers are put back once neurovm.cli is loaded."""
+    import signal
+
+    import neurovm.cli  # noqa: F401
+
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+    assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL

@@ -30,11 +30,14 @@ def _stopped_while_loading(signum, frame) -> None:
 
 
 _INT_BEFORE = _signal.getsignal(_signal.SIGINT)
-if _INT_BEFORE is _signal.default_int_handler:
+_LOADING = [s for s, plain in ((_signal.SIGINT, _signal.default_int_handler),  # a kill too
+                               (_signal.SIGTERM, _signal.SIG_DFL), (_signal.SIGHUP, _signal.SIG_DFL))
+            if _signal.getsignal(s) is plain]  # (solve35 X3: it was killed, 143, not 130)
+for _sig in _LOADING:
     try:
-        _signal.signal(_signal.SIGINT, _stopped_while_loading)
+        _signal.signal(_sig, _stopped_while_loading)
     except ValueError:  # (not in the main thread)
-        pass
+        break
 
 import signal
 
@@ -230,8 +233,9 @@ for _module in (problems, programs, tools, experiments):
     for _command in _module.COMMANDS:
         _refuse_repeated_options(_command)
         cli.add_command(_command)
-if signal.getsignal(signal.SIGINT) is _stopped_while_loading:  # loaded: main() takes it
-    signal.signal(signal.SIGINT, _INT_BEFORE)
+for _sig in _LOADING:  # loaded: main() takes them
+    if signal.getsignal(_sig) is _stopped_while_loading:
+        signal.signal(_sig, _INT_BEFORE if _sig == signal.SIGINT else signal.SIG_DFL)
 
 
 def main(argv: list[str] | None = None) -> None:
