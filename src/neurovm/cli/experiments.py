@@ -352,6 +352,9 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     with progress_bar("problem", "survey") as progress:
         summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
         results_written()
+    ran, trained = summary["config"]["world"], summary.get("trained_world")
+    if trained is not None and trained != ran:  # (world35 X1: as evaluate says it, cmp34 X11)
+        say(f"world: {ran} (the checkpoint's is {trained})")
     for label in summary["runs"]:
         t = summary["totals"][label]
         kinds = ", ".join(f"{k} {n}" for k, n in t["by_type"].items() if n) or "none"

@@ -397,9 +397,20 @@ def summarize(cfg: SurveyConfig, records: list[dict]) -> dict:
               for lab in labels} for r in records]
     by_blocks = {str(b): {lab: _totals([r for r in records if r["blocks"] == b], lab)
                           for lab in labels} for b in sorted(set(cfg.blocks))}
-    return {"config": cfg.to_json(), "runs": labels, "failure_types": list(FAILURE_TYPES),
-            "totals": {lab: _totals(records, lab) for lab in labels}, "by_blocks": by_blocks,
-            "records": per}
+    out = {"config": cfg.to_json(), "runs": labels, "failure_types": list(FAILURE_TYPES),
+           "totals": {lab: _totals(records, lab) for lab in labels}, "by_blocks": by_blocks,
+           "records": per}
+    if cfg.checkpoint is not None:  # (world35 X1: as evaluate's, cmp34 X11)
+        out["trained_world"] = trained_world(cfg)
+    return out
+
+
+def trained_world(cfg: SurveyConfig) -> str:
+    """The canonical spec of the world the survey's checkpoint was trained in."""
+    from neurovm.sim.perturb import parse_world
+
+    config = _checkpoint(str(cfg.checkpoint), str(cfg.checkpoint_sha256))["config"]
+    return parse_world(str(config.get("world", "default"))).spec
 
 
 def weight_sets_labels(cfg: SurveyConfig) -> tuple[str, ...]:

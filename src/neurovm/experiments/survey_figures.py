@@ -341,6 +341,8 @@ def survey_table(summary: dict) -> str:
              f"(seed {c['seed']}, noise {c['noise']} rad"
              + ("" if c.get("world") in (None, "default") else f", world {c['world']}")
              + ")")  # (survey31 S5: a perturbed world's table did not say so)
+    if (trained := summary.get("trained_world")) not in (None, c.get("world") or "default"):
+        title += f"; the checkpoint was trained in world {trained}"  # (world35 X1)
     lines = [title, "",
              "| weights | blocks | problems | failed | mean distance | " + " | ".join(types)
              + " | all |", "|" + "---|" * (len(types) + 6)]

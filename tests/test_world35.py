@@ -1,0 +1,71 @@
+"""Held-out campaign world35: the world and noise options as every command that takes them
+reads them (--world, --blocks against the bases, --noise), their record in a results folder
+and their physical outcome (one family per section, X1, X2, ...)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from clihelp import invoke
+
+
+def world_checkpoint(tmp_path: Path, world: str, bases: int = 3) -> Path:
+    """A complete checkpoint of one iteration (compiled weights) trained in ``world``."""
+    import torch
+
+    from neurovm.experiments.checkpoint import new_state, save_checkpoint
+    from neurovm.experiments.train import TrainConfig, network
+
+    cfg = TrainConfig(iterations=1, problems=1, episodes=3, blocks=(2,), bases=bases,
+                      world=world)
+    state = new_state(cfg, network(bases, "float32"))
+    for p in state.params.values():
+        p.grad = torch.zeros_like(p)
+    state.optimizer.step()
+    state.iteration = 1
+    path = tmp_path / f"ck-{bases}.pt"
+    save_checkpoint(path, state)
+    return path
+
+
+SURVEY = ["survey", "--problems", "1", "--blocks", "2", "--gallery", "0", "--workers", "1"]
+HARD = "servo_bias=0.04,grip_bias=0.025"
+
+
+# ------------------------------------------------ X1: survey --checkpoint in another world
+# `evaluate` of a checkpoint in a world other than its own says so (text, `world` and
+# `trained_world`: cmp34 X11); `survey --checkpoint` with another --world said nothing
+# anywhere: not in its text, not in survey.json, not in table.md's title, so a hard-world
+# checkpoint surveyed in the default world read as one surveyed where it was trained.
+
+@pytest.mark.parametrize("trained,ran", [("hard", "default"), ("default", "hard")])
+def test_x1_survey_names_the_checkpoints_world_where_it_runs_in_another(tmp_path, trained,
+                                                                        ran):
+    from neurovm.sim.perturb import parse_world
+
+    ck = world_checkpoint(tmp_path, trained)
+    out = tmp_path / "s"
+    code, stdout, err = invoke(*SURVEY, "--checkpoint", str(ck), "--world", ran, "--out",
+                               str(out), "--json")
+    assert code == 0, err
+    t, r = parse_world(trained).spec, parse_world(ran).spec
+    assert f"world: {r} (the checkpoint's is {t})" in err
+    summary = json.loads((out / "survey.json").read_text())
+    assert summary["trained_world"] == t and summary["config"]["world"] == r
+    assert json.loads(stdout)["trained_world"] == t
+    title = (out / "table.md").read_text().splitlines()[0]
+    assert f"the checkpoint was trained in world {t}" in title
+
+
+def test_x1_survey_in_the_checkpoints_own_world_says_no_more(tmp_path):
+    ck = world_checkpoint(tmp_path, "hard")
+    out = tmp_path / "s"
+    code, _, err = invoke(*SURVEY, "--checkpoint", str(ck), "--out", str(out))  # its own
+    assert code == 0, err
+    assert "the checkpoint's is" not in err
+    summary = json.loads((out / "survey.json").read_text())
+    assert summary["trained_world"] == summary["config"]["world"] == HARD
+    assert "trained in world" not in (out / "table.md").read_text()
