@@ -1991,7 +1991,7 @@ def test_demo_takes_as_many_blocks_as_bases():
     assert code == 0, err
     assert "symbolic distance 0" in out + err
     assert_one_line_error(*_ce(invoke("demo", "--blocks", "9", "--bases", "8", "--sim", "none")),
-                          "--blocks 9 needs at least as many --bases")
+                          "--blocks 9 does not fit 8 bases")  # (world35 X2: one wording)
 
 
 @pytest.mark.parametrize("sub", ["figures", "tensorboard"])

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from clihelp import invoke
+from clihelp import assert_one_line_error, invoke
 
 
 def world_checkpoint(tmp_path: Path, world: str, bases: int = 3) -> Path:
@@ -69,3 +69,60 @@ def test_x1_survey_in_the_checkpoints_own_world_says_no_more(tmp_path):
     summary = json.loads((out / "survey.json").read_text())
     assert summary["trained_world"] == summary["config"]["world"] == HARD
     assert "trained in world" not in (out / "table.md").read_text()
+
+
+# ------------------------------------------------- X2: more blocks than bases, one wording
+# The rule is one (the program puts every block on the ground once: at most one block per
+# base), and validate, survey, train, evaluate and demo said it five ways: "block counts must
+# be within 2..7 (7 bases: ...)", "--blocks 8 does not fit 7 bases: ... give --blocks 7 or
+# fewer", "--blocks 8 needs at least as many --bases" (train, demo: no count of the bases),
+# "--blocks 8 does not fit the checkpoint's 3 bases" (evaluate: no way out named).
+
+def _fit_line(blocks: str, bases: int, whose: str = "", more: str = "") -> str:
+    fewer = f"--blocks {bases}" + (" or fewer" if bases > 2 else "")
+    return (f"neurovm: error: --blocks {blocks} does not fit {bases} bases{whose}: the program "
+            f"needs a free ground spot per block; give {fewer}{more}")
+
+
+@pytest.fixture(scope="module")
+def checkpoint3(tmp_path_factory):
+    return world_checkpoint(tmp_path_factory.mktemp("ck"), "default", bases=3)
+
+
+@pytest.mark.parametrize("blocks", ["8", "3,9", "2-8"])
+def test_x2_every_command_says_more_blocks_than_bases_in_one_wording(tmp_path, checkpoint3,
+                                                                     blocks):
+    top = max(int(b) for b in blocks.replace("-", ",").split(","))
+    shown = ",".join(map(str, range(2, 9))) if blocks == "2-8" else blocks
+    out = str(tmp_path / "o")
+    cases = [
+        (["validate", "--blocks", blocks, "--trials", "1", "--out", out], _fit_line(shown, 7)),
+        (["survey", "--blocks", blocks, "--problems", "1", "--out", out], _fit_line(shown, 7)),
+        (["survey", "--blocks", blocks, "--checkpoint", str(checkpoint3), "--problems", "1",
+          "--out", out], _fit_line(shown, 3, " (the checkpoint's)")),
+        (["evaluate", str(checkpoint3), "--blocks", blocks, "--problems", "1"],
+         _fit_line(shown, 3, " (the checkpoint's)")),
+        (["train", "--blocks", blocks, "--bases", "3", "--out", out],
+         _fit_line(shown, 3, more=f" or --bases {top} or more")),
+    ]
+    if "," not in blocks and "-" not in blocks:
+        cases.append((["demo", "--blocks", blocks, "--bases", "3", "--sim", "none"],
+                      _fit_line(shown, 3, more=f" or --bases {top} or more")))
+    for args, line in cases:
+        assert assert_one_line_error(*_ce(invoke(*args))) == line, args
+    assert not Path(out).exists()
+
+
+def test_x2_two_bases_offer_two_blocks_only():
+    from neurovm.blocks.machine import check_blocks_fit
+    from neurovm.errors import NeurovmError
+
+    with pytest.raises(NeurovmError) as e:
+        check_blocks_fit((3,), 2, bases_flag=True)
+    assert "neurovm: error: " + str(e.value) == _fit_line("3", 2, more=" or --bases 3 or more")
+    check_blocks_fit((2, 3), 3)  # fits: nothing said
+
+
+def _ce(result):
+    code, _, err = result
+    return code, err

@@ -143,6 +143,23 @@ def check_solvable(problem: Problem, source: str = "") -> None:
         )
 
 
+def check_blocks_fit(blocks, bases: int, whose: str = "", default: bool = False,
+                     bases_flag: bool = False) -> None:
+    """Block counts a run asks for (``--blocks``) fit its ``bases``, the rule of
+    :func:`check_solvable`, in one wording for every command (world35 X2: validate, survey,
+    train, evaluate and demo said it five ways). ``whose``: where the bases come from (" (the
+    checkpoint's)"); ``default``: the counts are the flag's default; ``bases_flag``: the
+    command takes --bases too, which the message then offers."""
+    if (top := max(blocks)) <= bases:
+        return
+    shown = ",".join(map(str, list(blocks)[:12])) + ",..." * (len(blocks) > 12)
+    fewer = f"--blocks {bases}{' or fewer' * (bases > 2)}"
+    more = f" or --bases {top} or more" if bases_flag and top <= limits.MAX_BASES else ""
+    raise NeurovmError(f"--blocks {shown}{' (the default)' * default} does not fit {bases} "
+                       f"bases{whose}: the program needs a free ground spot per block; give "
+                       f"{fewer}{more}")
+
+
 def problem_memories(problem: Problem) -> dict[str, dict[str, str]]:
     """The key-value pairs a problem puts into ``loc_of``, ``obj_at`` and ``goal``."""
     if not isinstance(problem, Problem):  # (fuzz26 A13: 5 failed inside, on .num_blocks)

@@ -30,13 +30,13 @@ def demo(num_blocks, bases, sim, record, seed, as_json):
 
     import numpy as np
 
+    from neurovm.blocks.machine import check_blocks_fit
     from neurovm.blocks.problem import format_problem, format_towers, sample_problem
     from neurovm.episode import run_machine
     from neurovm.episode import solve as solve_episode
     from neurovm.trace import first_divergence
 
-    if num_blocks > bases:
-        raise NeurovmError(f"--blocks {num_blocks} needs at least as many --bases")
+    check_blocks_fit([num_blocks], bases, bases_flag=True)  # (world35 X2)
     if record is not None and sim != "pybullet":  # '' too (fuzz30 A5: a traceback)
         raise NeurovmError("--record needs --sim pybullet")
     if record is not None:

@@ -82,8 +82,9 @@ def evaluate(checkpoint: Path | str, problems: int = 64, blocks: tuple[int, ...]
     cfg = ckpt["config"]
     bases = int(cfg["bases"])
     blocks = blocks or tuple(cfg["blocks"])
-    if max(blocks) > bases:
-        raise NeurovmError(f"--blocks {max(blocks)} does not fit the checkpoint's {bases} bases")
+    from neurovm.blocks.machine import check_blocks_fit
+
+    check_blocks_fit(blocks, bases, " (the checkpoint's)")  # (world35 X2: survey's words)
     probs = evaluation_problems(problems, blocks, bases, seed)
     world = parse_world(cfg.get("world", "default")) if world is None else world
     out: dict = {"checkpoint": str(checkpoint), "iterations_trained": int(ckpt["iteration"]),

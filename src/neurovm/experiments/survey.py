@@ -251,12 +251,11 @@ def check_config(cfg: SurveyConfig, bases: bool = True) -> None:
                            f"{cfg.noise!r:.40}")
     if not cfg.blocks or not all(type(b) is int for b in cfg.blocks) or min(cfg.blocks) < 2:
         raise NeurovmError(f"--blocks: block counts of at least 2 expected, got {cfg.blocks!r:.60}")
-    if bases and max(cfg.blocks) > cfg.bases:
-        whose = " (the checkpoint's)" if cfg.checkpoint else ""  # (fuzz19 C3, fuzz20 C2)
-        raise NeurovmError(f"--blocks {','.join(map(str, cfg.blocks))}"
-                           f"{' (the default)' if cfg.blocks == (5, 6, 7) else ''} does not "
-                           f"fit {cfg.bases} bases{whose}: the program needs a free ground spot "
-                           f"per block; give --blocks {cfg.bases}{' or fewer' * (cfg.bases > 2)}")
+    if bases:  # (fuzz19 C3, fuzz20 C2: the checkpoint's bases named)
+        from neurovm.blocks.machine import check_blocks_fit
+
+        check_blocks_fit(cfg.blocks, cfg.bases, " (the checkpoint's)" if cfg.checkpoint else "",
+                         cfg.blocks == (5, 6, 7))
 
 
 def resolve_config(cfg: SurveyConfig) -> SurveyConfig:

@@ -165,8 +165,9 @@ class TrainConfig:
                                "0 there is no held-out check to repeat")
         self.blocks = tuple(int(b) for b in self.blocks)
         self.world = parse_world(self.world).spec  # "hard" is recorded as what it means
-        if max(self.blocks) > self.bases:
-            raise NeurovmError(f"--blocks {max(self.blocks)} needs at least as many --bases")
+        from neurovm.blocks.machine import check_blocks_fit
+
+        check_blocks_fit(self.blocks, self.bases, bases_flag=True)  # (world35 X2)
         unknown = set(learning_rates(self)) - set(self.trainable)
         if unknown:
             raise NeurovmError(f"--lr-per-connection: {', '.join(sorted(unknown))} not among "

@@ -254,6 +254,10 @@ def human_summary(s: dict) -> str:
 
 def check_blocks(blocks: list[int]) -> None:
     """Block counts a validation run takes: MIN_BLOCKS..BASES (one block per base at most)."""
+    if blocks and min(blocks) >= MIN_BLOCKS:  # (world35 X2: in survey's words)
+        from neurovm.blocks.machine import check_blocks_fit
+
+        check_blocks_fit(blocks, BASES)
     if not blocks or min(blocks) < MIN_BLOCKS or max(blocks) > min(BASES, BASES * MAX_HEIGHT):
         shown = ",".join(map(str, blocks[:12])) + ",..." * (len(blocks) > 12) or "none"  # (cli33
         # X8: it was a Python list, [3, 4, 5, 6, 7, 8, 9]; the flag's own form, as survey's)
