@@ -126,3 +126,41 @@ def test_x2_two_bases_offer_two_blocks_only():
 def _ce(result):
     code, _, err = result
     return code, err
+
+
+# ---------------------------------------- X3: a survey folder's refusal names what it holds
+# A rerun of `survey` on a folder made with other settings was refused as "holds a survey with
+# other settings (world)": which world the folder holds, and so what to give to continue it,
+# was not said, where validate's refusal names the folder's --world and --seed and train's its
+# setting (`the run in this folder has world='...'`).
+
+@pytest.fixture(scope="module")
+def hard_survey(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sv") / "s"
+    code, _, err = invoke(*SURVEY, "--world", "hard", "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+@pytest.mark.parametrize("args,was,now", [
+    (["--world", "default"], f"world {HARD}", "world default"),
+    ([], f"world {HARD}", "world default"),
+    (["--world", "servo_offset=0.01"], f"world {HARD}", "world servo_offset=0.01"),
+    (["--world", "hard", "--noise", "0.01"], "noise 0.0", "noise 0.01"),
+    (["--world", "hard", "--seed", "3"], "seed 0", "seed 3"),
+    (["--world", "default", "--seed", "3"], f"seed 0, world {HARD}", "seed 3, world default"),
+])
+def test_x3_a_survey_folder_of_other_settings_says_what_it_holds(hard_survey, args, was, now):
+    before = (hard_survey / "survey.json").read_bytes()
+    line = assert_one_line_error(*_ce(invoke(*SURVEY, *args, "--out", str(hard_survey))))
+    assert f"it was made with {was}, this run asks for {now}; use another --out" in line, line
+    assert (hard_survey / "survey.json").read_bytes() == before
+    code, _, err = invoke(*SURVEY, "--world", "hard", "--out", str(hard_survey))  # its own
+    assert code == 0, err
+
+
+def test_x3_other_block_counts_are_named_as_the_flag_takes_them(hard_survey):
+    line = assert_one_line_error(*_ce(invoke(
+        "survey", "--problems", "1", "--blocks", "2,3", "--gallery", "0", "--world", "hard",
+        "--out", str(hard_survey))))
+    assert "(blocks): it was made with blocks 2, this run asks for blocks 2,3;" in line

@@ -42,7 +42,7 @@ from neurovm.blocks.vocabulary import DEFAULT_BASES
 from neurovm.errors import NeurovmError, counted, one_line, show_path
 from neurovm.experiments.failures import FAILURE_TYPES, PHASES, failures_of, motion_phases
 from neurovm.experiments.run_folders import check_result_folder
-from neurovm.experiments.survey_records import read_records
+from neurovm.experiments.survey_records import read_records, setting_text, trained_world
 from neurovm.out_paths import make_out_dir
 
 CHUNK = 25  # problems per NVM batch
@@ -351,9 +351,12 @@ def _check_resume(out: Path, cfg: SurveyConfig) -> None:
                 f"runs the problems in batches of {CHUNK} up to that count, so a problem's "
                 "commands depend on it); use another --out or --problems "
                 f"{old['problems']}"))
-        if diff:
+        if diff:  # what the folder holds and what this run asks for (world35 X3)
+            was, now = (", ".join(f"{k} {setting_text(d.get(k))}" for k in diff[:4])
+                        for d in (old, new))
             raise NeurovmError(one_line(f"{out} holds a survey with other settings "
-                                        f"({', '.join(diff)}); use another --out or the same "
+                                        f"({', '.join(diff)}): it was made with {was}, this "
+                                        f"run asks for {now}; use another --out or the same "
                                         "settings"))
         if not _same(old.get("gallery"), new.get("gallery")):  # (the pictures' count)
             write_text(path, json.dumps(new, indent=1) + "\n")
@@ -402,14 +405,6 @@ def summarize(cfg: SurveyConfig, records: list[dict]) -> dict:
     if cfg.checkpoint is not None:  # (world35 X1: as evaluate's, cmp34 X11)
         out["trained_world"] = trained_world(cfg)
     return out
-
-
-def trained_world(cfg: SurveyConfig) -> str:
-    """The canonical spec of the world the survey's checkpoint was trained in."""
-    from neurovm.sim.perturb import parse_world
-
-    config = _checkpoint(str(cfg.checkpoint), str(cfg.checkpoint_sha256))["config"]
-    return parse_world(str(config.get("world", "default"))).spec
 
 
 def weight_sets_labels(cfg: SurveyConfig) -> tuple[str, ...]:

@@ -159,3 +159,22 @@ def record_error(rec: Any, cfg: Any) -> str | None:
         if bad is not None:
             return f" ({label!r}: {bad})"
     return None
+
+
+def setting_text(value: object) -> str:
+    """A survey setting as its flag takes it (3,5 for block counts, none for no value), for
+    a refusal that names what a folder holds (world35 X3)."""
+    from neurovm.errors import show
+
+    if isinstance(value, list) and all(type(v) is int for v in value):
+        return ",".join(map(str, value))
+    return "none" if value is None else value if isinstance(value, str) else show(value, 40)
+
+
+def trained_world(cfg) -> str:
+    """The canonical spec of the world the survey's checkpoint was trained in (world35 X1)."""
+    from neurovm.experiments.survey import _checkpoint
+    from neurovm.sim.perturb import parse_world
+
+    config = _checkpoint(str(cfg.checkpoint), str(cfg.checkpoint_sha256))["config"]
+    return parse_world(str(config.get("world", "default"))).spec
