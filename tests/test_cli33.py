@@ -185,10 +185,11 @@ def test_x7_a_near_miss_keeps_its_suggestion():
 # validate said "got [3, 4, 5, 6, 7, 8, 9]" (a Python list) for `--blocks 3-9`, where survey
 # and evaluate show the counts as the flag writes them.
 
-@pytest.mark.parametrize("given,shown", [("3-9", "got 3,4,5,6,7,8,9"), ("2,8", "got 2,8")])
+@pytest.mark.parametrize("given,shown", [("3-9", "3,4,5,6,7,8,9"), ("2,8", "2,8")])
 def test_x8_validate_shows_block_counts_as_the_flag_writes_them(tmp_path, given, shown):
     code, _, err = invoke("validate", "--blocks", given, "--out", str(tmp_path / "v"))
-    line = assert_one_line_error(code, err, "--blocks", "2..7", shown)
+    # (world35 X2: in the one wording of every command, "--blocks 2,8 does not fit 7 bases")
+    line = assert_one_line_error(code, err, f"--blocks {shown} does not fit 7 bases")
     assert "[" not in line
     assert not (tmp_path / "v").exists()
 
