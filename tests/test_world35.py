@@ -164,3 +164,39 @@ def test_x3_other_block_counts_are_named_as_the_flag_takes_them(hard_survey):
         "survey", "--problems", "1", "--blocks", "2,3", "--gallery", "0", "--world", "hard",
         "--out", str(hard_survey))))
     assert "(blocks): it was made with blocks 2, this run asks for blocks 2,3;" in line
+
+
+# --------------------------------------------------- X4: --noise, two meanings of one flag
+# `survey --noise EPS` is the noise's size (rad), which `train` calls --epsilon; `train
+# --noise` is its kind (independent, antithetic). Each refused the other's meaning as junk
+# ("'0.03' is not one of 'independent', 'antithetic'", "'antithetic' is not a number"), with
+# no word that the flag means something else here or which flag to use.
+
+@pytest.mark.parametrize("value", ["0.03", "1e-3", " 0.5"])
+def test_x4_a_size_given_to_train_noise_names_epsilon(tmp_path, value):
+    line = assert_one_line_error(*_ce(invoke("train", "--noise", value, "--out",
+                                             str(tmp_path / "t"))))
+    assert f"{value.strip()} is a size: train's --noise is the noise's kind (independent, " \
+           "antithetic); its size is --epsilon (rad), which survey calls --noise" in line
+    assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.parametrize("value", ["antithetic", "independent"])
+def test_x4_a_kind_given_to_survey_noise_names_its_meaning(tmp_path, value):
+    line = assert_one_line_error(*_ce(invoke(*SURVEY, "--noise", value, "--out",
+                                             str(tmp_path / "s"))))
+    assert f"'{value}' is a kind of noise (train's --noise); survey's --noise is the noise's " \
+           "size eps in rad, as train's --epsilon (0: none)" in line
+    assert not (tmp_path / "s").exists()
+
+
+def test_x4_other_junk_keeps_its_message_and_the_helps_name_each_other(tmp_path):
+    line = assert_one_line_error(*_ce(invoke("train", "--noise", "banana", "--out",
+                                             str(tmp_path / "t"))))
+    assert "'banana' is not one of 'independent', 'antithetic'" in line
+    line = assert_one_line_error(*_ce(invoke(*SURVEY, "--noise", "nan", "--out",
+                                             str(tmp_path / "s"))))
+    assert "'nan' is not a number" in line
+    helps = {c: " ".join(invoke(c, "--help")[1].split()) for c in ("train", "survey")}
+    assert "its size is --epsilon (survey's --noise)" in helps["train"]
+    assert "train's --epsilon" in helps["survey"]

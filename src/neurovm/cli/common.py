@@ -21,7 +21,7 @@ from typing import Any
 import click
 
 from neurovm import limits
-from neurovm.cli.params import DEVICE, SEED, SEED_HELP, FiniteFloat, bounded_int
+from neurovm.cli.params import DEVICE, SEED, SEED_HELP, FiniteFloat, NoiseKind, bounded_int
 from neurovm.errors import NeurovmError, show, show_path
 
 MACHINE = click.Choice(["rvm", "nvm"])
@@ -254,6 +254,8 @@ def _click_type(hint: Any, meta: dict) -> tuple[Any, bool]:
         args = [a for a in typing.get_args(hint) if a is not type(None)]
         optional, hint = True, args[0]
     if "choices" in meta:
+        if set(meta["choices"]) == set(NoiseKind.KINDS):  # train --noise (world35 X4)
+            return NoiseKind(list(meta["choices"])), optional
         return click.Choice(list(meta["choices"])), optional
     if hint is int:
         return bounded_int(meta.get("min"), meta.get("max"), meta.get("why", "")), optional

@@ -26,7 +26,7 @@ from neurovm.cli.params import (
     SEED,
     SEED_HELP,
     WORKERS,
-    FiniteFloat,
+    NoiseSize,
     backend_callback,
     bounded_int,
     world_callback,
@@ -319,9 +319,9 @@ def tune_table(folders, out, seed, as_json):
 @click.option("--blocks", "blocks_text", default="5-7", show_default=True,
               help="Block counts: a range like 5-7, or a list like 3,5.")
 @click.option("--seed", type=SEED, default=0, show_default=True, help=SEED_HELP)
-@click.option("--noise", type=FiniteFloat(0.0, limits.MAX_EPSILON, unit="rad"), default=0.0,
+@click.option("--noise", type=NoiseSize(0.0, limits.MAX_EPSILON, unit="rad"), default=0.0,
               show_default=True, help="Exploration noise eps added to every joint command "
-              "(as in training's episodes); 0: the noiseless episode.")
+              "(as in training's episodes: train's --epsilon); 0: the noiseless episode.")
 @click.option("--checkpoint", type=click.Path(dir_okay=False), default=None,
               callback=file_argument("checkpoint"),
               help="A `neurovm train` checkpoint: also run its tuned weights (Figures 11-13).")

@@ -118,6 +118,34 @@ class FiniteFloat(click.ParamType):
         return f"FiniteFloat({self.lo}, {self.hi})"
 
 
+class NoiseSize(FiniteFloat):
+    """``survey --noise EPS``: the exploration noise's size (rad), which ``train`` calls
+    --epsilon; train's --noise names its kind, which is refused here saying so (world35 X4)."""
+
+    KINDS = ("independent", "antithetic")
+
+    def convert(self, value, param, ctx) -> float:
+        if isinstance(value, str) and value.strip() in self.KINDS:
+            self.fail(f"{show(value.strip())} is a kind of noise (train's --noise); survey's "
+                      "--noise is the noise's size eps in rad, as train's --epsilon (0: none)",
+                      param, ctx)
+        return super().convert(value, param, ctx)
+
+
+class NoiseKind(click.Choice):
+    """``train --noise KIND`` (independent, antithetic); a number given there is refused
+    naming --epsilon, the noise's size, which survey calls --noise (world35 X4)."""
+
+    KINDS = NoiseSize.KINDS
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and limits.decimal(value) is not None:
+            self.fail(f"{value.strip()} is a size: train's --noise is the noise's kind "
+                      f"({', '.join(self.choices)}); its size is --epsilon (rad), which "
+                      "survey calls --noise", param, ctx)
+        return super().convert(value, param, ctx)
+
+
 LR = FiniteFloat(0.0, limits.MAX_LR, lo_open=True)
 EPSILON = FiniteFloat(0.0, limits.MAX_EPSILON, lo_open=True, unit="rad")
 

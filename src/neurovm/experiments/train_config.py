@@ -86,7 +86,8 @@ class TrainConfig:
         "Normalise the advantages R - b over each batch (mean 0, std 1).",
         choices=("none", "batch")))
     noise: str = field(default="independent", metadata=_doc(
-        "Exploration noise: independent per episode (the paper) or antithetic pairs (z, -z).",
+        "Exploration noise: independent per episode (the paper) or antithetic pairs (z, -z); "
+        "its size is --epsilon (survey's --noise).",
         choices=("independent", "antithetic")))
     lr_per_connection: str = field(default="", metadata=_doc(
         "Adam learning rates for some connections, e.g. ik=0.0001,tc=0.0002 (others: --lr)."))
