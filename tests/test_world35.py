@@ -200,3 +200,23 @@ def test_x4_other_junk_keeps_its_message_and_the_helps_name_each_other(tmp_path)
     helps = {c: " ".join(invoke(c, "--help")[1].split()) for c in ("train", "survey")}
     assert "its size is --epsilon (survey's --noise)" in helps["train"]
     assert "train's --epsilon" in helps["survey"]
+
+
+# ------------------------------------------------------ X5: one --world in every --help
+# validate's --help listed the setting's keys; evaluate's and survey's said "(as --world of
+# validate)", and train's (metavar TEXT, where the others say SETTING) named no key either:
+# the keys of the option a command takes were in another command's help.
+
+@pytest.mark.parametrize("command", ["validate", "train", "evaluate", "survey"])
+def test_x5_every_world_help_names_the_presets_and_keys(command):
+    from neurovm import limits
+    from neurovm.sim.perturb import KEYS, PRESETS
+
+    assert limits.WORLD_KEYS == KEYS  # the help's keys are the setting's, in its order
+    code, out, _ = invoke(command, "--help")
+    assert code == 0
+    text = " ".join(out.split())
+    assert "--world SETTING Perturbations of the PyBullet world: a preset " \
+           f"({', '.join(PRESETS)})" in text
+    assert f"keys {', '.join(KEYS)})" in text
+    assert "as --world of validate" not in text

@@ -196,6 +196,14 @@ WORLD_BOUNDS = {
 }
 #: Characters of a ``--world`` setting (seven fields of a few digits each fit in far less).
 MAX_WORLD_SPEC = 400
+#: The keys of a setting, in :class:`neurovm.sim.perturb.WorldSetting`'s field order, and the
+#: help of every command's --world (validate, train, evaluate, survey: world35 X5, where
+#: evaluate's and survey's named no key and train's neither).
+WORLD_KEYS = ("size_spread", "mass_spread", "friction_scale", "servo_bias", "grip_bias",
+              "servo_gain_scale", "base_jitter", "yaw_jitter", "servo_offset")
+WORLD_HELP = ("Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
+              "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"; keys "
+              f"{', '.join(WORLD_KEYS)})")
 
 
 # ------------------------------------------------------------------ argument checks

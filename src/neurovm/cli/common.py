@@ -291,7 +291,8 @@ def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = Non
             help_text = meta.get("help", "")
             f = click.option(f"--{fld.name.replace('_', '-')}", fld.name, type=kind,
                              default=default, show_default=default is not None,
-                             help=help_text, callback=callbacks.get(fld.name))(f)
+                             help=help_text, callback=callbacks.get(fld.name),
+                             metavar="SETTING" if meta.get("world") else None)(f)
         return f
 
     return decorate

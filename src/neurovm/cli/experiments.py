@@ -147,8 +147,8 @@ def train(out, resume, repeats, **fields):
 @click.option("--backend", type=click.Choice(BACKENDS), default="local",
               show_default=True, callback=backend_callback, help="Where the physics runs.")
 @click.option("--address", default=None, help="Ray cluster address (default: a local Ray).")
-@world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
-              "validate) [default: the checkpoint's, as trained].")
+@world_option(default=None, help_text=f"{limits.WORLD_HELP} [default: the checkpoint's, as "
+              "trained].")
 @json_option
 def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, address, world,
              as_json):
@@ -334,8 +334,8 @@ def tune_table(folders, out, seed, as_json):
 @click.option("--resume", is_flag=True, help="Continue the survey in --out, with the "
               "settings it was started with (--gallery may change); a rerun with them "
               "continues without it.")
-@world_option(default=None, help_text="Perturbations of the PyBullet world (as --world of "
-              "validate) [default: the checkpoint's world, else default].")
+@world_option(default=None, help_text=f"{limits.WORLD_HELP} [default: the checkpoint's world, "
+              "else default].")
 @json_option
 def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, workers, resume,
            world, as_json):

@@ -258,10 +258,7 @@ class World(click.ParamType):
 
 
 WORLD = World()
-WORLD_HELP = ("Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
-              "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"; keys "
-              "size_spread, mass_spread, friction_scale, servo_bias, grip_bias, servo_gain_scale, "
-              "base_jitter, yaw_jitter, servo_offset).")
+WORLD_HELP = f"{limits.WORLD_HELP}."
 
 
 def world_option(f=None, *, default: str | None = "default", help_text: str = WORLD_HELP):

@@ -106,9 +106,7 @@ class TrainConfig:
         max=limits.MAX_ITERATIONS))
     # after every other field, so the order of the others (and their options) is unchanged
     world: str = field(default="default", metadata=_doc(
-        "Perturbations of the PyBullet world: a preset (default, hard), KEY=VALUE,... or "
-        "hard,KEY=VALUE,... (README \"A world as hard as the paper's\"); recorded as the "
-        "canonical spec.", world=True))
+        f"{limits.WORLD_HELP}; recorded as the canonical spec.", world=True))
     penalty_discount: float = field(default=1.0, metadata=_doc(
         "Credit each motion with the later motions' movement penalties discounted by this "
         "per motion (the symbolic distance undiscounted); 1: the paper's reward-to-go.",
