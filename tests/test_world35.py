@@ -220,3 +220,36 @@ def test_x5_every_world_help_names_the_presets_and_keys(command):
            f"({', '.join(PRESETS)})" in text
     assert f"keys {', '.join(KEYS)})" in text
     assert "as --world of validate" not in text
+
+
+# --------------------------------------------- X6: extremes together start a fallen task
+# Each WORLD_BOUNDS bound was chosen with the other keys neutral (kin32 X4: past them the start
+# stacks fell apart at the reset). Accepted keys at their extremes together still do: cubes
+# as slippery as accepted (friction_scale 0.05) on towers as misaligned as accepted slide off
+# in the reset's settling, and the episode is scored against a start the world never held.
+# No bound of one key can exclude it (each alone holds), so the README says it and names
+# what holds and what does not; this checks the measured seeds it quotes.
+
+EXTREMES = "size_spread=0.1,base_jitter=0.004,yaw_jitter=0.785"
+
+
+@pytest.mark.parametrize("spec,seed,lost", [
+    (f"{EXTREMES},friction_scale=0.05", 48, {("b3", "b4"), ("b4", "b5")}),
+    (f"{EXTREMES},friction_scale=0.05", 50, {("b4", "b5")}),
+    (EXTREMES, 48, set()),
+    (EXTREMES, 50, set()),
+])
+def test_x6_the_readmes_fallen_starts_are_the_worlds(spec, seed, lost):
+    from neurovm.blocks.distance import on_top_pairs
+    from neurovm.blocks.problem import pairs_of_relation
+    from neurovm.sim.perturb import parse_world
+    from neurovm.sim.world import World
+
+    start = [["b0", "b1", "b2"], [], ["b3", "b4", "b5"], [], ["b6"], [], []]
+    with World(7, setting=parse_world(spec)) as w:
+        w.reset(start, seed=seed)
+        assert on_top_pairs(start) - set(pairs_of_relation(w.on_top())) == lost
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    assert "several keys at their extremes together can still start a task the world does " \
+           "not hold (world35 X6" in readme
+    assert "(world seeds 48 and 50: b4 slid off b3, or b5 off b4)" in readme
