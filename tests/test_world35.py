@@ -253,3 +253,53 @@ def test_x6_the_readmes_fallen_starts_are_the_worlds(spec, seed, lost):
     assert "several keys at their extremes together can still start a task the world does " \
            "not hold (world35 X6" in readme
     assert "(world seeds 48 and 50: b4 slid off b3, or b5 off b4)" in readme
+
+
+# ------------------------------------------- X7: a trial line's world is a written setting
+# trials.jsonl's `world` was only checked to be text: a line saying "hard" (validate writes the
+# setting out: servo_bias=0.04,grip_bias=0.025), "servo_bias=5" (out of range), "banana" or
+# "default" (never written) was read as a record, and `validate --resume --world hard` was
+# then told the file "was written with --world hard, not servo_bias=...: resume with the same
+# --world": the very flag it had given. Now such a line is refused as junk, as every other
+# field of a record is.
+
+@pytest.fixture(scope="module")
+def hard_validation(tmp_path_factory):
+    out = tmp_path_factory.mktemp("va") / "v"
+    code, _, err = invoke("validate", "--blocks", "2", "--trials", "1", "--workers", "1",
+                          "--world", "hard", "--out", str(out))
+    assert code == 0, err
+    return out
+
+
+@pytest.mark.parametrize("world", ["hard", "servo_bias=5", "banana", "default",
+                                   f" {HARD}", "grip_bias=0.025,servo_bias=0.04", 5, None])
+def test_x7_a_trial_line_whose_world_is_no_written_setting_is_refused(hard_validation,
+                                                                       tmp_path, world):
+    import shutil
+
+    out = tmp_path / "v"
+    shutil.copytree(hard_validation, out)
+    path = out / "trials.jsonl"
+    rec = json.loads(path.read_text())
+    assert rec["world"] == HARD
+    rec["world"] = world
+    path.write_text(json.dumps(rec) + "\n")
+    before = path.read_bytes()
+    line = assert_one_line_error(*_ce(invoke(
+        "validate", "--blocks", "2", "--trials", "1", "--workers", "1", "--world", "hard",
+        "--resume", "--out", str(out))))
+    assert "world must be a setting as validate writes one" in line, line
+    assert "resume with the same --world" not in line
+    assert path.read_bytes() == before
+
+
+def test_x7_the_written_line_resumes(hard_validation, tmp_path):
+    import shutil
+
+    out = tmp_path / "v"
+    shutil.copytree(hard_validation, out)
+    code, _, err = invoke("validate", "--blocks", "2", "--trials", "1", "--workers", "1",
+                          "--world", "hard", "--resume", "--out", str(out))
+    assert code == 0, err
+    assert f"World: {HARD}." in err

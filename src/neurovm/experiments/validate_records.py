@@ -85,6 +85,18 @@ def read_trials(path: Path, *, repair: bool = False) -> list[dict]:
     return [rec for _, rec in first.values()]
 
 
+def _written_world(world: object) -> bool:
+    """``world`` is what validate writes of a setting other than the default: its canonical
+    spec (world35 X7: any text was taken, "hard" or "servo_bias=5", and a --resume was then
+    told to give "--world hard" when it had)."""
+    from neurovm.sim.perturb import parse_world
+
+    try:
+        return isinstance(world, str) and world != "default" and parse_world(world).spec == world
+    except NeurovmError:
+        return False
+
+
 def check_trial(rec: object) -> None:
     """``rec`` is a trial line as this version writes it: exactly its fields (and ``world``,
     ``world_seed`` under another world setting), each of its type and range, consistent."""
@@ -102,9 +114,10 @@ def check_trial(rec: object) -> None:
     for k, (ok, what) in _KINDS.items():
         if k in fields and not ok(rec[k]):
             raise ValueError(f"{k} must be {what}, got {show(rec[k])}")
-    if "world" in rec and not (isinstance(rec["world"], str) and (failed or rec["world_seed"]
+    if "world" in rec and not (_written_world(rec["world"]) and (failed or rec["world_seed"]
                                == world_seed(rec["seed"], rec["blocks"], rec["index"]))):
-        raise ValueError("world must be a setting, world_seed the one the trial's world draws")
+        raise ValueError("world must be a setting as validate writes one (a perturbed world's "
+                         "canonical spec), world_seed the one the trial's world draws")
     if not failed and rec["ticks_equal"] != (rec["rvm_ticks"] == rec["nvm_ticks"]):
         raise ValueError("ticks_equal contradicts rvm_ticks and nvm_ticks")
     if not failed and rec["traces_equal"] != (rec["trace_divergence"] is None):
