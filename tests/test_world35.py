@@ -303,3 +303,28 @@ def test_x7_the_written_line_resumes(hard_validation, tmp_path):
                           "--world", "hard", "--resume", "--out", str(out))
     assert code == 0, err
     assert f"World: {HARD}." in err
+
+
+# ------------------------------------------------- X8: antithetic pairs of an odd count
+# README: `--noise antithetic` runs the noisy episodes "in pairs (z, -z)"; at the default
+# `--episodes 16` there are 15 noisy episodes, and the 15th has no mirror (rl.antithetic_noise
+# leaves it out), which the README did not say.
+
+@pytest.mark.parametrize("episodes,pairs,lone", [(16, 7, True), (17, 8, False), (3, 1, False),
+                                                 (4, 1, True)])
+def test_x8_antithetic_noise_pairs_all_but_an_odd_count_s_last(episodes, pairs, lone):
+    import numpy as np
+
+    from neurovm.experiments import tuning
+    from neurovm.experiments.train_config import TrainConfig
+
+    cfg = TrainConfig(episodes=episodes, noise="antithetic", blocks=(3,), bases=3)
+    z = tuning.exploration_noise(cfg, np.random.default_rng(0), episodes - 1, 5)
+    assert z.shape == (episodes - 1, 5, 6)
+    for k in range(pairs):
+        assert np.array_equal(z[2 * k + 1], -z[2 * k])
+    assert (len(z) % 2 == 1) == lone
+    if lone:  # its own draw: the mirror of no episode
+        assert not any(np.array_equal(z[-1], -z[i]) for i in range(len(z) - 1))
+    readme = " ".join((Path(__file__).resolve().parents[1] / "README.md").read_text().split())
+    assert "default `--episodes 16`'s 15, leaves the last one unpaired" in readme
