@@ -87,9 +87,8 @@ def test_render_says_when_the_program_cannot_solve_what_it_draws(tmp_path) -> No
         assert out.is_file() and out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("wrote ")]
         if warned:
-            want = (f"neurovm: warning: {path}: 4 blocks on 3 bases: the restacking program"
-                    " cannot solve this problem (it needs at most one block per base); drawn"
-                    " as given")
+            want = (f"neurovm: warning: {path}: the restacking program needs at most one"
+                    " block per base: 4 blocks on 3 bases; drawn as given")
             assert lines == [want], err
         else:
             assert lines == [], err

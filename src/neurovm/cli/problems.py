@@ -188,14 +188,16 @@ def render(problem, out, width, height, seed):
     prob = load_problem(problem)
     # (valid13 F6: the rule solve --sim pybullet applies; prob30 A3: render has no --sim)
     fits_pybullet(prob, problem, "with `neurovm solve --sim none`")
-    if prob.num_blocks > prob.bases:  # a world the program cannot restack: drawn, and said
+    try:  # a world the program cannot restack is drawn, with check_solvable's words
+        from neurovm.blocks.machine import check_solvable
+
+        check_solvable(prob, show_path(problem))
+    except NeurovmError as e:
         import warnings
 
         from neurovm.errors import ProblemWarning
 
-        warnings.warn(ProblemWarning(f"{show_path(problem)}: {prob.num_blocks} blocks on {prob.bases} bases:"
-                      " the restacking program cannot solve this problem (it needs at most"
-                      " one block per base); drawn as given"), stacklevel=1)
+        warnings.warn(ProblemWarning(f"{e}; drawn as given"), stacklevel=1)
     with World(prob.bases) as w:
         w.reset([list(t) for t in prob.start])
         img = render_still(w, width, height)
