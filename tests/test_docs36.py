@@ -21,3 +21,19 @@ def test_the_hard_preset_is_written_out_as_the_readme_shows_it():
                   FLAT)
     assert m, "the README says how a preset is recorded"
     assert m.group(1) == parse_world("hard").spec
+
+
+def test_the_hard_world_section_names_every_command_that_takes_world():
+    """X2: "A world as hard as the paper's" said `--world` is "on `validate`, `train`,
+    `evaluate`"; `survey` takes it too (its --help sends the reader to that very section)."""
+    import click
+
+    from neurovm.cli import cli
+
+    part = FLAT.split("## A world as hard as the paper's", 1)[1]
+    m = re.search(r"`--world` \(on ([^)]*)\) adds", part)
+    assert m, "the section says which commands take --world"
+    named = set(re.findall(r"`([a-z-]+)`", m.group(1)))
+    having = {name for name, cmd in cli.commands.items()
+              if any(isinstance(p, click.Option) and "--world" in p.opts for p in cmd.params)}
+    assert named == having
