@@ -37,3 +37,24 @@ def test_the_hard_world_section_names_every_command_that_takes_world():
     having = {name for name, cmd in cli.commands.items()
               if any(isinstance(p, click.Option) and "--world" in p.opts for p in cmd.params)}
     assert named == having
+
+
+def test_evaluate_json_reports_machine_outcomes_as_the_readme_says():
+    """X3: the evaluate row said `machine_outcomes` is "on how many of them a weight set's NVM
+    did not halt" (a count, at the top); `evaluate --json` gives, under `compiled` and
+    `tuned`, each problem's outcome (`halt`, `fault`, `limit`), and the text says the count."""
+    import json
+
+    from clihelp import invoke
+
+    row = next(ln for ln in README.splitlines() if ln.startswith("| evaluate |"))
+    assert "`compiled.machine_outcomes` and `tuned.machine_outcomes`, one per problem" in row
+    ckpt = ROOT / "benchmarks" / "results" / "tuning" / "vpg-fanin" / "repeat-0" / "checkpoint.pt"
+    code, out, err = invoke("evaluate", str(ckpt), "--problems", "2", "--blocks", "2",
+                            "--workers", "1", "--json")
+    assert code == 0, err[-1500:]
+    res = json.loads(out)
+    assert "machine_outcomes" not in res
+    for name in ("compiled", "tuned"):
+        outcomes = res[name]["machine_outcomes"]
+        assert len(outcomes) == 2 and set(outcomes) <= {"halt", "fault", "limit"}, outcomes
