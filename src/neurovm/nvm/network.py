@@ -194,6 +194,8 @@ class NVM:
         if off := s.extra.get("checked"):  # (trace32 X6: it said "no gate open at tick 3")
             message = (f"register {off!r} undecodable at tick {s.t} (check_every); a recorded "
                        "run (--trace) finds the tick of the fault")
+        if rec is not None:  # (diff36 X1: its trace may end at an earlier fault than the run
+            return message  # went on to; NVMRun.result names a dry input against the trace)
         return (stream.dry_fault(s.ticks[0]) or message) if s.outcome[0] == "fault" else message
 
     @staticmethod

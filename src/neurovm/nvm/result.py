@@ -187,7 +187,7 @@ class NVMRun:
         outcome = tr.outcome if tr is not None else self.outcome[b]
         ticks = tr.ticks if tr is not None else self.ticks[b]
         # a watched run's fault names the bad write; the recording ends before it shows
-        own = self.message if b == 0 else self._dry_fault(b, self.ticks[b]) \
+        own = self.message if b == 0 else self._dry_fault(b, ticks) \
             if self.outcome[b] == "fault" else ""
         message = own if tr is not None and tr.outcome == "fault" and own \
             else tr.message if tr else own
