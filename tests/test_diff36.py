@@ -54,3 +54,37 @@ def test_a_recorded_fault_is_not_named_after_an_input_that_ran_dry_later(how: st
         assert fault_tick(got.message) == fault_tick(rvm.message) == rvm.ticks, got.message
         assert "no input left" not in got.message
         assert got.message == plain.message
+
+
+def wide_real_table(n_symbols: int, big: float) -> str:
+    """A real table of ``n_symbols`` Hadamard keys holding ``big`` beside 0.1 (the
+    README's "a 1e4 beside a 0.1"), every key recalled once."""
+    syms = [f"s{i}" for i in range(n_symbols)]
+    text = (".register r " + " ".join(syms) + "\n.real v 2\n"
+            ".connection t r v default [0.1, -0.3]\n"
+            f".memory t s0 [{big}, 0.1]\n.memory t s2 [-{big / 3}, 7]\nmain:\n")
+    return text + "".join(f"    put r {s}\n    recall t\n" for s in syms)
+
+
+@pytest.mark.parametrize(("n_symbols", "big"), [(16, 30000.0), (16, 10000.0), (9, 5000.0)])
+def test_a_real_table_float32_cannot_hold_is_refused_not_run_off(n_symbols: int,
+                                                                 big: float) -> None:
+    """X2: the float32 check of a real table recalled every key in one product, which
+    rounds otherwise than a run's recall of its one key: at 16 symbols [3e4, 0.1] beside
+    [0.1, -0.3] passed (1e-4) and the run recalled 0.1 as 0.0992 (exit 0, --machine both
+    exit 1). The README: a table the run's dtype cannot hold to 1e-4 is refused; a network
+    that compiles runs equal to the RVM."""
+    from neurovm.errors import NeurovmError
+    from neurovm.trace import first_divergence
+
+    program = assemble(wide_real_table(n_symbols, big))
+    rvm = run_program(program, "rvm", record=True)
+    assert rvm.outcome == "halt"
+    wide = run_program(program, "nvm", record=True, dtype="float64")  # the same keys, exact
+    assert first_divergence(rvm.trace, wide.trace) is None
+    try:
+        nvm = run_program(program, "nvm", record=True)
+    except NeurovmError as e:
+        assert "--dtype float64" in str(e)
+    else:
+        assert first_divergence(rvm.trace, nvm.trace) is None

@@ -199,9 +199,13 @@ def _worst_real_recall(compiled, c, w: torch.Tensor) -> tuple[float, str]:
     # the key as put (x) and as a recall leaves it, sigma in the run's dtype both ways the
     # tick takes (prob30 A4: float16's tanh(1) / tanh(1) is 1 + 2**-10, so every recalled
     # angle came back 0.1 % large, 3e-4 rad at 0.3, past what the clean key showed)
+    # (diff36 X2: all keys in one product round differently from a run's recall of one
+    # key, `x @ w.T` of a [1, N] row: in float32 [3e4, 0.1] beside [0.1, -0.3] came back
+    # 3e-4 to 8e-4 off in a run where the product of all keys said 1e-4; both are replayed)
     inv = torch.tensor(1.0 / TANH1, dtype=x.dtype, device=x.device)
-    err = np.max([np.abs((k @ w.T).double().cpu().numpy() - want) for k in (
-        x, x.tanh() * inv, sigma(x))], axis=0) / np.maximum(1.0, np.abs(want))
+    err = np.max([np.abs(got.double().cpu().numpy() - want) for k in (
+        x, x.tanh() * inv, sigma(x)) for got in (k @ w.T, torch.cat([
+            k[i:i + 1] @ w.T for i in range(len(k))]))], axis=0) / np.maximum(1.0, np.abs(want))
     return float(err.max()), names[int(err.max(1).argmax())]
 
 
