@@ -332,8 +332,8 @@ def tune_table(folders, out, seed, as_json):
 @click.option("--workers", type=WORKERS, default=None,
               help="Worker processes [default: one per CPU this process may use].")
 @click.option("--resume", is_flag=True, help="Continue the survey in --out, with the "
-              "settings it was started with (--gallery may change); a rerun with them "
-              "continues without it.")
+              "settings it was started with for every flag not given (one given must match "
+              "them; --gallery may change); a rerun that gives them continues without it.")
 @world_option(default=None, help_text=f"{limits.WORLD_HELP} [default: the checkpoint's world, "
               "else default].")
 @json_option
@@ -342,12 +342,29 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     """Where the compiled program fails (paper §4.2): every missing goal pair of N random
     problems classified by what happened physically; with --checkpoint, compiled vs tuned.
     A rerun with the same --out continues."""
-    from neurovm.experiments.survey import SurveyConfig, run_survey
+    from neurovm.experiments.survey import CONFIG_FILE, SurveyConfig, run_survey, stored_settings
 
-    cfg = SurveyConfig(problems=problems, blocks=tuple(block_range(blocks_text)), seed=seed,
+    blocks = tuple(block_range(blocks_text))
+    world = None if world is None else world.spec
+    if resume:  # the folder's settings where the command line leaves them out (docs36)
+        ctx, stored = click.get_current_context(), stored_settings(out_dir)
+        given = {name for name in ("problems", "blocks_text", "seed", "noise", "checkpoint",
+                                   "gallery", "world")
+                 if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE}
+        problems = problems if "problems" in given else stored.get("problems", problems)
+        blocks = blocks if "blocks_text" in given else tuple(stored.get("blocks", blocks))
+        seed = seed if "seed" in given else stored.get("seed", seed)
+        noise = noise if "noise" in given else stored.get("noise", noise)
+        checkpoint = checkpoint if "checkpoint" in given else stored.get("checkpoint",
+                                                                           checkpoint)
+        gallery = gallery if "gallery" in given else stored.get("gallery", gallery)
+        world = world if "world" in given else stored.get("world", world)
+        if not (Path(out_dir) / CONFIG_FILE).exists():
+            say(f"{show_path(out_dir)}: no survey to resume there; starting a new one")
+    cfg = SurveyConfig(problems=problems, blocks=blocks, seed=seed,
                        noise=noise + 0.0,  # (-0.0 is 0: fuzz20 C6)
                        checkpoint=checkpoint, gallery=gallery,
-                       world=None if world is None else world.spec)
+                       world=world)
     check_restack_build()
     with progress_bar("problem", "survey") as progress:
         summary = run_survey(Path(out_dir), cfg, workers=workers, progress=progress, log=say)
