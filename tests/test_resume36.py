@@ -79,3 +79,16 @@ def test_the_help_says_what_resume_takes():
     assert code == 0
     text = " ".join(stdout.split())
     assert "with the settings it was started with for every flag not given" in text
+
+
+def test_validate_resume_on_a_folder_without_a_run_says_so_and_starts_one(tmp_path):
+    out = tmp_path / "v"
+    code, stdout, err = invoke("validate", "--blocks", "3", "--trials", "1", "--workers", "1",
+                               "--resume", "--out", str(out))
+    assert code == 0, err
+    assert "no run to resume there; starting a new one" in stdout + err
+    assert len((out / "trials.jsonl").read_text().splitlines()) == 1
+    code, stdout, err = invoke("validate", "--blocks", "3", "--trials", "1", "--workers", "1",
+                               "--resume", "--out", str(out))
+    assert code == 0, err
+    assert "no run to resume" not in stdout + err  # a run there: resumed, nothing said
