@@ -161,11 +161,25 @@ def test_x3_a_kill_while_the_command_line_loads_is_aborted(problem_file, sig, mo
     assert (got.returncode, got.stdout, got.stderr) == (130, "", "aborted\n"), got.stderr[-800:]
 
 
-def test_x3_after_loading_a_kill_is_main_s_again(problem_file):
-    """In a caller's process the handlers are put back once neurovm.cli is loaded."""
-    import signal
+_HANDLERS_AFTER_IMPORT = """
+import signal, sys
+def own(signum, frame):
+    pass
+if sys.argv[1] == "own":
+    signal.signal(signal.SIGTERM, own)
+    signal.signal(signal.SIGHUP, own)
+import neurovm.cli
+want = own if sys.argv[1] == "own" else signal.SIG_DFL
+print(signal.getsignal(signal.SIGTERM) is want, signal.getsignal(signal.SIGHUP) is want)
+"""
 
-    import neurovm.cli  # noqa: F401
 
-    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
-    assert signal.getsignal(signal.SIGHUP) is signal.SIG_DFL
+@pytest.mark.parametrize("before", ["default", "own"])
+def test_x3_after_loading_a_kill_is_main_s_again(before):
+    """In a caller's process the handlers are put back once neurovm.cli is loaded: the
+    default ones, or the caller's own. In a fresh process each time (CI: in the suite's own
+    process a test that started Ray had left Ray's SIGTERM handler there, and neurovm.cli
+    was loaded long before)."""
+    got = subprocess.run([sys.executable, "-c", _HANDLERS_AFTER_IMPORT, before],
+                         capture_output=True, text=True, timeout=120, check=False)
+    assert (got.returncode, got.stdout) == (0, "True True\n"), got.stderr[-800:]
