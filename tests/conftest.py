@@ -26,3 +26,17 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+#: a two-block swap on three bases: the smallest problem the CLI's commands solve
+TWO_BLOCK_SWAP = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
+
+
+@pytest.fixture
+def problem_file(tmp_path: Path) -> Path:
+    """:data:`TWO_BLOCK_SWAP` as a problem file (a module may define its own instead)."""
+    import json
+
+    f = tmp_path / "p.json"
+    f.write_text(json.dumps(TWO_BLOCK_SWAP))
+    return f

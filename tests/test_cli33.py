@@ -14,16 +14,6 @@ import pytest
 from clihelp import assert_one_line_error, countdown_program, invoke
 
 ROOT = Path(__file__).resolve().parents[1]
-PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
-
-
-@pytest.fixture
-def problem_file(tmp_path: Path) -> Path:
-    f = tmp_path / "p.json"
-    f.write_text(json.dumps(PROBLEM))
-    return f
-
-
 # ------------------------------------------------------------- X1: integer flags, one rule
 # demo --blocks/--bases, render --width/--height and explain --top were click.IntRange, which
 # takes what int() takes: `1_0` as 10 and other scripts' digits (`--top ١٠`), where --seed,

@@ -3,24 +3,12 @@ problem files of their own (one family per section, X1, X2, ...)."""
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from clihelp import ROOT
-
-PROBLEM = {"bases": 3, "start": [["b0", "b1"], [], []], "goal": [["b1", "b0"], [], []]}
-
-
-@pytest.fixture
-def problem_file(tmp_path: Path) -> Path:
-    f = tmp_path / "p.json"
-    f.write_text(json.dumps(PROBLEM))
-    return f
-
 
 # ------------------------------------------------------------- X1: Ctrl-C in torch's import
 # `solve`, `compare`, `trace` and `run` import torch while their flags are parsed (--device),
