@@ -61,14 +61,10 @@ def validate(blocks_text, trials, seed, out_dir, workers, resume, backend, addre
     from neurovm.experiments.validate import human_summary, run_validation
 
     check_restack_build()
-    trials_file = Path(out_dir) / "trials.jsonl"
-    if resume and not (trials_file.is_file() and trials_file.stat().st_size > 0):
-        say(f"{show_path(out_dir)}: no run to resume there; starting a new one")  # (resume36:
-        # as train --resume and survey --resume say it)
     with progress_bar("trial", "validate", per_call=1) as progress:
         summary = run_validation(Path(out_dir), block_range(blocks_text), trials, seed, workers,
                                  resume, progress=progress, backend=backend, address=address,
-                                 world=world)
+                                 world=world, log=say)
         results_written()
     say(human_summary(summary))
     if as_json:

@@ -36,7 +36,7 @@ from neurovm.atomic import (
     write_text,
 )
 from neurovm.blocks.vocabulary import MAX_HEIGHT
-from neurovm.errors import NeurovmError, counted
+from neurovm.errors import NeurovmError, counted, show_path
 from neurovm.experiments.plots import FIGURES, write_figures
 from neurovm.experiments.run_folders import check_result_folder
 from neurovm.experiments.stats import json_finite, mean, rate, standard_error
@@ -269,12 +269,14 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
                    workers: int | None = None, resume: bool = False,
                    progress: Callable[[int, int], None] | None = None,
                    backend: str = "local", address: str | None = None,
-                   world: WorldSetting = DEFAULT_WORLD) -> dict:
+                   world: WorldSetting = DEFAULT_WORLD,
+                   log: Callable[[str], None] | None = None) -> dict:
     """Paper §3.4 in ``out``: every missing trial of ``blocks`` x ``trials``, then the summary
     and Figures 8A-D, 9A-B. ``progress(done, total)`` is called as trials finish. The
     trials run on ``backend`` (:data:`neurovm.parallel.BACKENDS`; ``ray``: the cluster at
     ``address``, None for a local Ray); a trial's record does not depend on where it ran.
-    ``world``: the world setting (:mod:`neurovm.sim.perturb`)."""
+    ``world``: the world setting (:mod:`neurovm.sim.perturb`); ``log``: where a resume of a
+    folder with no trials says it starts a new run (resume36, as ``train``'s)."""
     from neurovm.parallel import JobFailed, TrackedJobs, default_workers, run_jobs, start_backend
     from neurovm.trace import checked_count
 
@@ -319,6 +321,8 @@ def run_validation(out: Path, blocks: list[int], trials: int = 500, seed: int = 
         if path.exists() and path.stat().st_size > 0 and not resume:
             raise NeurovmError(f"{path} already holds trials: use --resume to continue, or another --out")
         existing = read_trials(path, repair=True) if resume else []
+        if resume and log is not None and not path.exists():  # (after the folder's checks)
+            log(f"{show_path(out)}: no run to resume there; starting a new one")
         seeds = {r.get("seed") for r in existing}
         if existing and seeds != {seed}:
             raise NeurovmError(f"{path} was written with --seed {min(seeds, key=str)}, "
