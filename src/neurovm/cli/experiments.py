@@ -199,6 +199,7 @@ def evaluate(checkpoint, problems, blocks, seed, noisy, workers, backend, addres
 def explain(checkpoint, top, seed, as_json):
     """What training changed in CHECKPOINT, read back as symbols, angles and millimetres."""
     from neurovm.experiments.explain import explain_checkpoint
+    from neurovm.trace import signed
 
     rep = explain_checkpoint(checkpoint, top)
     if as_json:
@@ -211,8 +212,9 @@ def explain(checkpoint, top, seed, as_json):
         if "associations" in e:
             _explain_associations(e["associations"], top)
         for m in e.get("largest_gripper_shifts", []):
-            x, y, z = m["gripper_shift_mm_xyz"]
-            click.echo(f"             {m['pose']:>8s}: gripper moved ({x:+.2f}, {y:+.2f}, {z:+.2f}) mm")
+            # (explain36 X1: a frozen pose's -1e-6 mm of FK rounding read "-0.00", a shift)
+            xyz = ", ".join(signed(v) for v in m["gripper_shift_mm_xyz"])
+            click.echo(f"             {m['pose']:>8s}: gripper moved ({xyz}) mm")
 
 
 def _explain_associations(a: dict, top: int) -> None:
@@ -256,6 +258,8 @@ def _change(x: float, sign: str = "+", digits: int = 4) -> str:
 
 
 def _explain_line(name: str, e: dict) -> str:
+    from neurovm.trace import signed
+
     line = (f"  {name:>9s}: max |dW| {_change(e['max_abs_change'], '')}, relative "
             f"{_change(100 * e['relative_change'], '', 2)}%")
     if "keys" in e:
@@ -267,7 +271,7 @@ def _explain_line(name: str, e: dict) -> str:
                        f"{e['min_margin_compiled']:.3f} -> {e['min_margin_tuned']:.3f}")
     return line + (f"; joints moved up to {e['max_joint_change_deg']:.2f} deg, gripper by "
                    f"{e['mean_gripper_shift_mm']:.2f} mm on average "
-                   f"({e['mean_vertical_shift_mm']:+.2f} mm vertically)")
+                   f"({signed(e['mean_vertical_shift_mm'])} mm vertically)")
 
 
 @click.command("tune-table")

@@ -88,7 +88,8 @@ def _explain_ik(poses, j0: np.ndarray, j1: np.ndarray, bases: int, top: int) -> 
                 set_joint_angles(w.robot, j[:, i], w.client)
                 pts.append(fingertip_positions(w.robot, w.client).mean(0))
             d = (pts[1] - pts[0]) * 1000.0
-            moves.append((pose, float(deg[i]), [round(float(v), 2) for v in d]))
+            # + 0.0: a -0.004 mm of FK rounding is 0.0, not -0.0 (explain36 X1)
+            moves.append((pose, float(deg[i]), [round(float(v), 2) + 0.0 for v in d]))
     moves.sort(key=lambda m: -math.hypot(*m[2]))
     dz = [m[2][2] for m in moves]
     return {
