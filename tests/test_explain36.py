@@ -82,3 +82,53 @@ def test_an_unmoved_pose_reads_as_unmoved(tmp_path) -> None:
         for g, v in zip(m["gripper_shift_mm_xyz"], want[m["pose"]]):
             assert g == pytest.approx(v, abs=0.0051)
             assert not (g == 0 and np.signbit(g)), m  # -0.0 in the JSON too
+
+
+def test_the_readme_reading_of_the_fan_in_run_holds_for_its_checkpoint() -> None:
+    """X2: README's reading of `neurovm explain` on the fan-in run of seed 0 said every
+    margin stays within 0.4 % of 1 (`next`'s t0 -> t1 is at 1.009) and that `ik` moves the
+    gripper 1-5 mm per pose (0.35 to 5.15 mm). The ranges it states must hold all the
+    checkpoint's tuned margins (decoded here) and every pose's shift (placed here)."""
+    import math
+    from pathlib import Path
+
+    import torch
+
+    from neurovm.blocks.vocabulary import MAX_HEIGHT
+    from neurovm.episode import compiled_restack
+    from neurovm.nvm.codec import DECODE_THRESHOLD
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    read = readme[readme.index("Read: no key of any symbolic connection"):]
+    read = " ".join(read[:read.index("(`benchmarks/tuned_attribution.py`")].split())
+    if m := re.search(r"every margin stays between ([\d.]+) and ([\d.]+)", read):
+        lo, hi = float(m.group(1)), float(m.group(2))
+    else:
+        pct = float(re.search(r"every margin stays within ([\d.]+) % of 1", read).group(1))
+        lo, hi = 1 - pct / 100, 1 + pct / 100
+    m = re.search(r"([\d.]+)–([\d.]+) mm of gripper motion per pose", read)
+    mm_lo, mm_hi = float(m.group(1)), float(m.group(2))
+    ck = torch.load(root / "benchmarks/results/tuning/vpg-fanin/repeat-0/checkpoint.pt",
+                    weights_only=True)
+    c = compiled_restack(int(ck["config"]["bases"]), MAX_HEIGHT, "pybullet")
+    margins = []
+    for name, w1 in ck["weights"].items():
+        conn = c.program.connection(name)
+        if c.program.register(conn.dst).real:
+            continue
+        src, dst = c.codecs[conn.src], c.codecs[conn.dst]
+        for w, keep in ((c.weights[name].double().numpy(), None), (w1.double().numpy(), 1)):
+            sims = dst.patterns @ (np.tanh(w @ src.patterns.T) / math.tanh(1)) / dst.size
+            top2 = -np.sort(-sims, axis=0)[:2]
+            if keep is None:
+                bound = top2[0] > DECODE_THRESHOLD  # the keys W(0) binds
+            else:
+                margins += list((top2[0] - top2[1])[bound])
+    assert lo <= min(margins) and max(margins) <= hi, (min(margins), max(margins), lo, hi)
+    codec = c.codecs[c.program.connection("ik").src]
+    w0 = c.weights["ik"].float().double().numpy()
+    shift = np.linalg.norm(_tip_positions(ck["weights"]["ik"].double().numpy(), codec.patterns)
+                           - _tip_positions(w0, codec.patterns), axis=1) * 1000
+    assert mm_lo <= shift.min() + 0.005 and shift.max() - 0.005 <= mm_hi, (shift.min(),
+                                                                            shift.max())
