@@ -101,8 +101,9 @@ def test_symbolic_distance_is_eq10_pairs_not_the_towers_reading():
         # 15 mm off the top, onto the ground beside the tower
         _move_cube(world, "b1", (bottom[0] + 0.015, bottom[1], CUBE_SIDE / 2))
         assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 1
-        # the towers reading stacks the stray cube back onto its neighbour: the old error
-        assert symbolic_distance(goal, world.towers()) == 0
+        # the towers reading no longer stacks the stray cube back onto its neighbour (the
+        # old error; metric36 X1: it still did in `final`): it lies on a base of its own
+        assert symbolic_distance(goal, world.towers()) == 1
         # put back on top, off centre but within s/2 in x and y
         _move_cube(world, "b1", (bottom[0] + 0.009, bottom[1] - 0.009, top[2]))
         assert symbolic_distance_of_pairs(goal, final_pairs(world)) == 0

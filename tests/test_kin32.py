@@ -140,7 +140,7 @@ def test_x3_readings_refuse_what_is_not_three_numbers(centre):
 def test_x3_towers_are_read_from_the_checked_centres():
     """Centres as tuples, lists of ints and float32 arrays read as the same towers, and
     eq. 10 by hand agrees (a cube 9 mm off in x is on top, 10.5 mm off beside; the reading
-    still stacks the one beside at the nearest base, rule 3)."""
+    puts the one beside on a free base, not on top: metric36 X1)."""
     from neurovm.sim import on_top_relation, towers_from_positions
 
     x, y = geometry.base_position(3, 7)[:2]
@@ -148,7 +148,7 @@ def test_x3_towers_are_read_from_the_checked_centres():
                  "b2": [x + 0.0195, y, 0.0502], "b3": np.array([1, 1, 0])}
     assert on_top_relation(positions) == {"b0": "b1", "b1": None, "b2": None, "b3": None}
     towers = towers_from_positions(positions, 7)
-    assert towers[3] == ["b0", "b1", "b2"] and ["b3"] in towers
+    assert towers[3] == ["b0", "b1"] and ["b2"] in towers and ["b3"] in towers
     with pytest.raises(ValueError, match="got b3: "):
         towers_from_positions({**positions, "b3": [1, 1, False]}, 7)
 

@@ -250,7 +250,8 @@ def test_towers_reading_places_every_block_once() -> None:
         "b3": world.cube_position(5, 0, nb) + np.array([0.0, -0.05, 0.0]),
     }
     towers = world.towers_from_positions(positions, nb)
-    assert towers == [[], [], ["b0", "b1"], [], [], ["b2", "b3"], []]
+    # (metric36 X1: on a free base of its own, not stacked onto b2, which it is not on)
+    assert towers[2] == ["b0", "b1"] and towers[5] == ["b2"] and ["b3"] in towers
     assert sorted(name for tower in towers for name in tower) == ["b0", "b1", "b2", "b3"]
 
 

@@ -77,7 +77,8 @@ def episode_summary(ep) -> str:
     pen = "" if ep.movement_penalty is None else f", movement penalty {ep.movement_penalty:.4f}"
     errs = f", {len(ep.world_errors)} world errors" if ep.world_errors else ""
     missing = ""
-    if ep.missing_pairs:  # the towers drawn above may not show it: a cube slid off
+    if ep.missing_pairs:  # (the towers drawn above show it since metric36 X1, but for a
+        # cube across two others, or more chains of cubes than bases)
         more = f" and {len(ep.missing_pairs) - 3} more" if len(ep.missing_pairs) > 3 else ""
         missing = " (not on top: " + ", ".join(
             f"{above} on {below}" for below, above in ep.missing_pairs[:3]) + more + ")"

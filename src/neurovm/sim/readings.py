@@ -73,12 +73,18 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
     1. Chains: a block that no other block is on top of (eq. 10) starts a chain, which
        follows ``on_top`` upwards. Chains start lowest first (ties by name); a block that
        two chains would both reach (two blocks under one tilted block) stays in the first.
-    2. Each chain goes to the base nearest (in x, y) to its bottom block, however far that
-       is: a cube knocked off the arc, or a chain standing on a fallen cube, still shows up
-       at the nearest base rather than vanishing.
-    3. Chains sent to the same base are stacked in the order of their bottoms' heights.
+    2. Each chain goes to a base of its own, the nearest (in x, y) to its bottom block that
+       no chain nearer to it has taken (chain-base pairs taken nearest first), however far
+       that is: a cube knocked off the arc, or a chain standing on a fallen cube, still shows
+       up at a base rather than vanishing, and a cube knocked off a tower and lying beside it
+       shows up on a free base, not on top of the tower it lies beside (metric36 X1: stacked
+       there, ``final`` showed a goal pair that ``missing_pairs`` said the world lacks).
+    3. Only where more chains than bases are left (more blocks than bases) does a chain go
+       to the nearest base whatever holds it, and chains sent to one base are stacked in the
+       order of their bottoms' heights.
 
-    Only the on-top pairs matter to the symbolic distance; this reading exists for
+    So the reading's on-top pairs are the eq. 10 pairs wherever every block has a base of
+    its own. Only the on-top pairs matter to the symbolic distance; this reading exists for
     observations and pictures. A tower read this way may be taller than MAX_HEIGHT.
     """
     bases_xy = base_positions(num_bases)[:, :2]  # [k, 2]
@@ -90,7 +96,7 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
         (name for name in on_top if name not in supported),
         key=lambda name: (float(centre[name][2]), block_number(name)),
     )
-    chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
+    chains: list[tuple[str, list[str]]] = []
     placed: set[str] = set()
     for bottom in bottoms:
         chain: list[str] = []
@@ -99,10 +105,19 @@ def towers_from_positions(positions: dict[str, np.ndarray], num_bases: int) -> T
             chain.append(block)
             placed.add(block)
             block = on_top[block]
-        k = int(np.argmin(np.linalg.norm(bases_xy - centre[bottom][:2], axis=1)))
+        chains.append((bottom, chain))
+    far = np.array([np.linalg.norm(bases_xy - centre[bottom][:2], axis=1)
+                    for bottom, _ in chains]).reshape(len(chains), num_bases)  # [chains, k]
+    base_of: dict[int, int] = {}
+    for c, k in sorted(np.ndindex(far.shape), key=lambda ck: (float(far[ck]), ck)):
+        if c not in base_of and k not in base_of.values():
+            base_of[c] = k  # (each chain its own base, nearest pairs first)
+    chains_at: list[list[tuple[float, list[str]]]] = [[] for _ in range(num_bases)]
+    for c, (bottom, chain) in enumerate(chains):
+        k = base_of.get(c, int(np.argmin(far[c])))  # (more chains than bases: stacked)
         chains_at[k].append((float(centre[bottom][2]), chain))
     towers: Towers = []
-    for chains in chains_at:
-        chains.sort(key=lambda item: item[0])
-        towers.append([name for _, chain in chains for name in chain])
+    for at in chains_at:
+        at.sort(key=lambda item: item[0])
+        towers.append([name for _, chain in at for name in chain])
     return towers
