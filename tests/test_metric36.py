@@ -101,3 +101,35 @@ def test_x1_solve_final_shows_no_pair_that_missing_pairs_says_is_missing():
     assert missing and ep.missing_pairs == missing and ep.symbolic_distance == len(missing)
     assert _pairs_of_towers(ep.final) == eq10 == _resting(centres)
     assert not {tuple(p) for p in ep.missing_pairs} & _pairs_of_towers(ep.final)
+
+
+# --------------------------------------------------------------------------- X2
+
+
+def test_x2_agrees_compares_bases_too_as_the_readme_now_says():
+    """Hard-world trial (5 blocks, #6): the carry of b2 drags b1 from base 1 to base 3. The
+    world and the program hold the same on-top pairs (eq. 10 by hand), yet `agrees` is
+    false, rightly: b1 stands on another base than the program believes. The README said
+    `agrees` meant the same on-top pairs; it now says the same towers on the same bases."""
+    from pathlib import Path
+
+    from neurovm.blocks.distance import on_top_pairs
+    from neurovm.episode import solve
+    from neurovm.experiments.validate import trial_problem
+    from neurovm.sim.geometry import base_positions
+    from neurovm.sim.perturb import parse_world, world_seed
+    from neurovm.sim.world import World
+
+    problem = trial_problem(0, 5, 6)
+    with World(7, setting=parse_world("hard")) as world:
+        ep, _ = solve(problem, "rvm", "pybullet", world=world, world_seed=world_seed(0, 5, 6))
+        centres = _cubes(world)
+    assert _eq10(centres) == on_top_pairs(ep.program_final)
+    bases = base_positions(7)[:, :2]
+    believed = next(k for k, t in enumerate(ep.program_final) if "b1" in t)
+    near = np.linalg.norm(bases - centres["b1"][:2], axis=1)
+    assert near.min() < SIDE / 2 and int(near.argmin()) != believed  # b1 is on another base
+    assert ep.agrees is False
+    readme = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    said = readme.split("`agrees` (", 1)[1].split(")", 1)[0]
+    assert "bases" in said and "the two hold the same on-top pairs:" not in said

@@ -28,7 +28,8 @@ class EpisodeResult:
     symbolic_distance: int  # paper §3.4; in PyBullet from the final eq. 10 pairs
     final: list[list[str]]  # towers the world ends with (in PyBullet: read for pictures)
     program_final: list[list[str]]  # towers the program believes in (its obj_at)
-    agrees: bool  # world and program agree: the same on-top pairs (eq. 10), not only pictures
+    agrees: bool  # world and program agree: the same towers on the same bases and the same
+    # on-top pairs (eq. 10), not only pictures
     missing_pairs: list[list[str]]  # goal pairs [below, above] the world does not hold
     motions: int
     movement_penalty: float | None
