@@ -167,7 +167,7 @@ _libraries_start()
 import click
 
 from neurovm.cli import experiments, problems, programs, stops, tools
-from neurovm.cli.common import block_range, emit, pending_status, say
+from neurovm.cli.common import block_range, emit, pending_status, say, stdout_failed
 from neurovm.errors import NeurovmError, one_line, show_path
 from neurovm.parallel import JobFailed
 
@@ -355,29 +355,12 @@ def _run(argv: list[str] | None) -> None:
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(2)
     except OSError as e:  # a file the user named or left in a result folder: still one line
-        where = f"{show_path(e.filename)}: " if e.filename is not None else _stdout_failed(e)
+        where = f"{show_path(e.filename)}: " if e.filename is not None else stdout_failed(e)
         click.echo(f"neurovm: error: {where}{one_line(e.strerror or str(e))}", err=True)
         sys.exit(2)
     except JobFailed as e:  # a worker that kept dying (not bad input): one line, status 1
         click.echo(f"neurovm: error: {one_line(str(e))}", err=True)
         sys.exit(1)
-
-
-def _stdout_failed(e: OSError) -> str:
-    """``"standard output: "`` where the OSError without a file name came from writing
-    standard output (`> /dev/full`, a full disk under a redirect): a frame of its traceback
-    writes to a ``file`` on descriptor 1, as click.echo does; else ``""`` (fuzz36 X1: "No
-    space left on device" did not say which file was full)."""
-    tb = e.__traceback__
-    while tb is not None:
-        file = tb.tb_frame.f_locals.get("file")
-        try:
-            if file is not None and file.fileno() == 1:
-                return "standard output: "
-        except (AttributeError, OSError, ValueError):
-            pass
-        tb = tb.tb_next
-    return ""
 
 
 def _out_of_memory(why: str) -> None:

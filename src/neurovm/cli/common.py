@@ -296,3 +296,20 @@ def config_options(cls: type, text: dict[str, Callable[[Any], str]] | None = Non
         return f
 
     return decorate
+
+
+def stdout_failed(e: OSError) -> str:
+    """``"standard output: "`` where the OSError without a file name came from writing
+    standard output (`> /dev/full`, a full disk under a redirect): a frame of its traceback
+    writes to a ``file`` on descriptor 1, as click.echo does; else ``""`` (fuzz36 X1: "No
+    space left on device" did not say which file was full)."""
+    tb = e.__traceback__
+    while tb is not None:
+        file = tb.tb_frame.f_locals.get("file")
+        try:
+            if file is not None and file.fileno() == 1:
+                return "standard output: "
+        except (AttributeError, OSError, ValueError):
+            pass
+        tb = tb.tb_next
+    return ""

@@ -346,12 +346,13 @@ def survey(problems, blocks_text, seed, noise, checkpoint, gallery, out_dir, wor
     """Where the compiled program fails (paper §4.2): every missing goal pair of N random
     problems classified by what happened physically; with --checkpoint, compiled vs tuned.
     A rerun with the same --out continues."""
-    from neurovm.experiments.survey import CONFIG_FILE, SurveyConfig, run_survey, stored_settings
+    from neurovm.experiments.survey import CONFIG_FILE, SurveyConfig, run_survey
+    from neurovm.experiments.survey_records import stored_settings
 
     blocks = tuple(block_range(blocks_text))
     world = None if world is None else world.spec
     if resume:  # the folder's settings where the command line leaves them out (docs36)
-        ctx, stored = click.get_current_context(), stored_settings(out_dir)
+        ctx, stored = click.get_current_context(), stored_settings(Path(out_dir) / CONFIG_FILE)
         given = {name for name in ("problems", "blocks_text", "seed", "noise", "checkpoint",
                                    "gallery", "world")
                  if ctx.get_parameter_source(name) == click.core.ParameterSource.COMMANDLINE}

@@ -178,3 +178,31 @@ def trained_world(cfg) -> str:
 
     config = _checkpoint(str(cfg.checkpoint), str(cfg.checkpoint_sha256))["config"]
     return parse_world(str(config.get("world", "default"))).spec
+
+
+#: the settings ``survey --resume`` takes from a folder's survey_config.json where the
+#: command line leaves them out, and the types a value must have to be taken
+RESUMED_SETTINGS = {"problems": (int,), "blocks": (list,), "seed": (int,), "noise": (int, float),
+                    "checkpoint": (str, type(None)), "gallery": (int,), "world": (str,)}
+
+
+def stored_settings(path: Path) -> dict[str, Any]:
+    """The settings of a survey's configuration file ``path`` (survey_config.json) that
+    ``--resume`` continues with: each of :data:`RESUMED_SETTINGS` present with its type
+    (blocks a list of integers); {} where there is no such file or it is not JSON. A value
+    left out here is the command line's, and the folder's check (``survey.run_survey``)
+    refuses what does not match (docs36, fuzz36: ``--resume``'s help said it continues with the settings the survey was
+    started with, and a rerun of ``survey --resume --out DIR`` was refused as other settings)."""
+    try:
+        if not path.is_file():
+            return {}
+        doc = loads_record(path.read_text(encoding="utf-8"))
+    except (ValueError, OSError, RecursionError):
+        return {}
+    if not isinstance(doc, dict):
+        return {}
+    taken = {k: doc[k] for k, types in RESUMED_SETTINGS.items()
+             if k in doc and type(doc[k]) in types}
+    if "blocks" in taken and not all(type(b) is int for b in taken["blocks"]):
+        del taken["blocks"]
+    return taken
